@@ -1,1 +1,86 @@
+"""Ingest: files on disk -> :class:`ddfs.science.measurement.Measurement`.
 
+Knows file formats (CSV, TDMS, UFF 58/58b, MATLAB v5/v7.3, text FRFs), the dataset kinds
+and their column rules; not the database or the web. Entry point::
+
+    parsed = parse_file(path, filename="run3.csv", kind="friction", meta={"columns": {"Friction": "force"}})
+
+Every problem with the input is an :class:`IngestError` (status 422, or 415 for formats
+not accepted) whose ``title``/``detail`` name it.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from typing import Any, Mapping
+
+from .dataset import ParsedDataset
+from .detect import detect_format
+from .errors import IngestError
+from .export import measurement_to_csv
+from .kinds import KINDS, ColumnSpec, KindSpec
+from .validate import build_dataset, check_meta, kind_spec
+
+__all__ = [
+    "KINDS", "ColumnSpec", "IngestError", "KindSpec", "ParsedDataset", "measurement_to_csv", "parse_file",
+]
+
+
+def parse_file(
+    path: pathlib.Path, *, filename: str, kind: str, meta: Mapping[str, Any] | None = None
+) -> ParsedDataset:
+    """Read one uploaded file as a dataset of ``kind``.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        Where the bytes are (the caller's temporary or stored copy).
+    filename : str
+        The name the user gave the file; its extension selects the format (confirmed by
+        the file's magic bytes).
+    kind : str
+        One of :data:`KINDS`.
+    meta : mapping, optional
+        Caller's metadata: ``columns`` (file name -> standard name), ``axis``, ``inputs``,
+        ``outputs``, ``group`` (TDMS), ``frequency_start``/``frequency_step``/``channel``
+        (text FRFs), ``encoding`` (CSV), ``Z_g``/``X_g`` (m), ...
+
+    Returns
+    -------
+    ParsedDataset
+
+    Raises
+    ------
+    IngestError
+        For every problem with the file or the metadata (never another exception for bad input).
+    """
+    spec = kind_spec(kind)
+    meta = check_meta(spec, meta)
+    path = pathlib.Path(path)
+    fmt = detect_format(path, filename)
+    hint = None
+    if fmt == "csv":
+        from .csv_format import read_csv
+
+        raw = read_csv(path, kind=spec, meta=meta)
+    elif fmt == "frf_text":
+        from .text_frf import read_frf_text
+
+        raw = read_frf_text(path, kind=spec, meta=meta, filename=filename)
+    elif fmt == "tdms":
+        from .tdms_format import read_tdms
+
+        raw, hint = read_tdms(path, kind=spec, meta=meta)
+    elif fmt == "uff":
+        from .uff_format import read_uff
+
+        raw, hint = read_uff(path, kind=spec, meta=meta)
+    elif fmt == "mat5":
+        from .mat_format import read_mat5
+
+        raw = read_mat5(path, kind=spec, meta=meta)
+    else:
+        from .mat_format import read_mat73
+
+        raw = read_mat73(path, kind=spec, meta=meta)
+    return build_dataset(raw, spec, meta, sample_rate_hint=hint)

@@ -1,0 +1,80 @@
+"""Errors as ``application/problem+json`` (RFC 9457): ``title``, ``status``, ``detail``.
+
+Bad input must never surface as a 500; every exception the services raise on purpose maps
+here to a 4xx, and a database that cannot be reached maps to 503 with ``Retry-After``.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from sqlalchemy.exc import DBAPIError, OperationalError
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from ddfs.ingest import IngestError
+from ddfs.science.rig import RigValidationError
+from ddfs.services.errors import ServiceError
+
+log = logging.getLogger("ddfs.api")
+
+PROBLEM = "application/problem+json"
+RETRY_AFTER_S = 5
+
+
+def problem(status: int, title: str, detail: str, *, errors: list[dict[str, Any]] | None = None, headers: dict[str, str] | None = None) -> JSONResponse:
+    body: dict[str, Any] = {"type": "about:blank", "title": title, "status": status, "detail": detail}
+    if errors:
+        body["errors"] = errors
+    return JSONResponse(body, status_code=status, media_type=PROBLEM, headers=headers)
+
+
+def _field(loc: tuple[Any, ...]) -> str:
+    parts = [str(p) for p in loc if p not in ("body", "query", "path", "header", "form")]
+    return ".".join(parts) or "request"
+
+
+def install(app: FastAPI) -> None:
+    @app.exception_handler(ServiceError)
+    async def _service(_: Request, exc: ServiceError):
+        return problem(exc.status, exc.title, exc.detail, errors=exc.errors, headers=exc.headers)
+
+    @app.exception_handler(IngestError)
+    async def _ingest(_: Request, exc: IngestError):
+        return problem(exc.status, exc.title, exc.detail)
+
+    @app.exception_handler(RigValidationError)
+    async def _rig(_: Request, exc: RigValidationError):
+        detail = "; ".join(f"{e['field']}: {e['message']}" for e in exc.errors) or str(exc)
+        return problem(422, "Invalid rig parameters", detail, errors=exc.errors)
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(_: Request, exc: RequestValidationError):
+        errors = [{"field": _field(tuple(e.get("loc", ()))), "message": e.get("msg", "invalid")} for e in exc.errors()]
+        detail = "; ".join(f"{e['field']}: {e['message']}" for e in errors)
+        return problem(422, "Invalid request", detail, errors=errors)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(_: Request, exc: StarletteHTTPException):
+        title = {404: "Not found", 405: "Method not allowed", 413: "Upload too large"}.get(exc.status_code, "Error")
+        return problem(exc.status_code, title, str(exc.detail), headers=getattr(exc, "headers", None))
+
+    @app.exception_handler(OperationalError)
+    async def _db_down(_: Request, exc: OperationalError):
+        log.warning("database unavailable: %s", exc.orig)
+        return problem(503, "Database unavailable", "the database cannot be reached; retry shortly", headers={"Retry-After": str(RETRY_AFTER_S)})
+
+    @app.exception_handler(DBAPIError)
+    async def _db_error(_: Request, exc: DBAPIError):
+        if exc.connection_invalidated:
+            return problem(503, "Database unavailable", "the database connection was lost; retry shortly", headers={"Retry-After": str(RETRY_AFTER_S)})
+        log.exception("database error")
+        return problem(500, "Internal error", "a database error occurred; it has been logged")
+
+    @app.exception_handler(Exception)
+    async def _unexpected(_: Request, exc: Exception):
+        log.exception("unhandled error")
+        return problem(500, "Internal error", f"an unexpected error occurred ({type(exc).__name__}); it has been logged")

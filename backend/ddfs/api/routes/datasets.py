@@ -1,0 +1,124 @@
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, File, Form, Header, Query, Request, Response, UploadFile
+
+from ddfs.api.deps import SessionDep, SettingsDep
+from ddfs.api.idempotency import replay_or_run
+from ddfs.api.schemas import ChannelData, DatasetOut, DatasetPatch, Page
+from ddfs.ingest import KINDS
+from ddfs.services import datasets as service
+from ddfs.storage import datasets as repo
+
+router = APIRouter(prefix="/datasets", tags=["datasets"])
+
+
+@router.get("/kinds")
+def dataset_kinds() -> list[dict]:
+    """The dataset kinds with their columns and SI units."""
+    return [spec.to_dict() for spec in KINDS.values()]
+
+
+@router.post("", status_code=201, response_model=DatasetOut)
+def upload_dataset(
+    session: SessionDep,
+    settings: SettingsDep,
+    file: Annotated[UploadFile, File(description="The measurement file (CSV, TDMS, UFF 58/58b, MATLAB .mat, FRF text).")],
+    kind: Annotated[str, Form(description="One of GET /api/v1/datasets/kinds.")],
+    rig_id: Annotated[int | None, Form()] = None,
+    name: Annotated[str | None, Form(max_length=300)] = None,
+    tags: Annotated[str | None, Form(description="Comma-separated, or a JSON list.")] = None,
+    meta: Annotated[str | None, Form(description="A JSON object: Z_g, X_g (m), columns, inputs, outputs, ...")] = None,
+    idempotency_key: Annotated[str | None, Header(max_length=200)] = None,
+):
+    def run():
+        ds = service.upload(
+            session=session,
+            stream=file.file,
+            filename=file.filename or "upload",
+            kind=kind,
+            tmp_dir=settings.data_dir / "tmp",
+            max_bytes=settings.max_upload_bytes,
+            rig_id=rig_id,
+            name=name,
+            tags=service.parse_tags(tags),
+            meta=service.parse_meta(meta),
+        )
+        return DatasetOut.model_validate(service.dataset_out(ds)).model_dump(mode="json")
+
+    return replay_or_run(session=session, scope="datasets.upload", key=idempotency_key, status_code=201, run=run)
+
+
+@router.get("", response_model=Page[DatasetOut])
+def list_datasets(
+    session: SessionDep,
+    kind: str | None = None,
+    rig_id: int | None = None,
+    tag: str | None = None,
+    Z_g: float | None = Query(default=None, description="Centre-of-gravity height, m."),
+    X_g: float | None = Query(default=None, description="Centre-of-gravity offset along x, m."),
+    q: str | None = Query(default=None, description="Part of the name."),
+    limit: int = Query(50, ge=1, le=500),
+    offset: int = Query(0, ge=0),
+):
+    f = repo.DatasetFilter(kind=kind, rig_id=rig_id, tag=tag, z_g=Z_g, x_g=X_g, name_contains=q)
+    rows, total = repo.list_page(session, f, limit=limit, offset=offset)
+    return {"items": [service.dataset_out(d) for d in rows], "total": total, "limit": limit, "offset": offset}
+
+
+@router.get("/{dataset_id}", response_model=DatasetOut)
+def get_dataset(dataset_id: int, session: SessionDep):
+    return service.dataset_out(service.get(session=session, dataset_id=dataset_id))
+
+
+@router.patch("/{dataset_id}", response_model=DatasetOut)
+def patch_dataset(dataset_id: int, body: DatasetPatch, session: SessionDep):
+    ds = service.patch(
+        session=session, dataset_id=dataset_id, name=body.name, tags=body.tags, meta=body.meta,
+        rig_id=body.rig_id, rig_id_set="rig_id" in body.model_fields_set,
+    )
+    return service.dataset_out(ds)
+
+
+@router.delete("/{dataset_id}", status_code=204)
+def delete_dataset(dataset_id: int, session: SessionDep):
+    service.delete(session=session, dataset_id=dataset_id)
+    return Response(status_code=204)
+
+
+@router.get("/{dataset_id}/data", response_model=ChannelData, response_model_exclude_none=True)
+def dataset_data(
+    dataset_id: int,
+    session: SessionDep,
+    channels: str | None = Query(default=None, description="Comma-separated channel names; all when omitted."),
+    start: int | None = Query(default=None, description="First sample index (0-based)."),
+    stop: int | None = Query(default=None, description="One past the last sample index."),
+    x: str | None = Query(default=None, description="The x channel (e.g. time) for x_min/x_max and returned x values."),
+    x_min: float | None = None,
+    x_max: float | None = None,
+    max_points: int | None = Query(default=None, description=f"Points per channel, min/max-decimated beyond it (default {service.MAX_POINTS_DEFAULT})."),
+):
+    names = [c.strip() for c in channels.split(",") if c.strip()] if channels else None
+    return service.channel_data(
+        session=session, dataset_id=dataset_id, channels=names, start=start, stop=stop,
+        x_channel=x, x_min=x_min, x_max=x_max, max_points=max_points,
+    )
+
+
+@router.get("/{dataset_id}/file")
+def dataset_file(dataset_id: int, session: SessionDep):
+    """The original bytes, as uploaded."""
+    ds, data = service.original_file(session=session, dataset_id=dataset_id)
+    return Response(
+        data, media_type="application/octet-stream",
+        headers={"Content-Disposition": f'attachment; filename="{ds.original_filename}"', "X-Content-SHA256": ds.sha256},
+    )
+
+
+@router.get("/{dataset_id}/csv")
+def dataset_csv(dataset_id: int, session: SessionDep):
+    """The parsed channels as CSV with ``name [unit]`` headers (SI)."""
+    ds, data = service.csv_export(session=session, dataset_id=dataset_id)
+    stem = ds.original_filename.rsplit(".", 1)[0]
+    return Response(data, media_type="text/csv", headers={"Content-Disposition": f'attachment; filename="{stem}.csv"'})

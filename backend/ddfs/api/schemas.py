@@ -1,0 +1,107 @@
+"""Pydantic request and response schemas of the REST API (kept apart from the ORM models)."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Generic, TypeVar
+
+from pydantic import BaseModel, ConfigDict, Field
+
+T = TypeVar("T")
+
+
+class Page(BaseModel, Generic[T]):
+    items: list[T]
+    total: int
+    limit: int
+    offset: int
+
+
+class Health(BaseModel):
+    status: str
+    database: str
+    version: str
+    migration: str | None = None
+
+
+class RigCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str = Field(min_length=1, max_length=200)
+    description: str = ""
+    parameters: dict[str, Any] = Field(description="Rig parameters in SI units; see GET /api/v1/rigs/parameters.")
+
+
+class RigPatch(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str | None = Field(default=None, min_length=1, max_length=200)
+    description: str | None = None
+    parameters: dict[str, Any] | None = Field(
+        default=None, description="Changed parameters, merged into the current revision (null removes an optional one)."
+    )
+    note: str = Field(default="", description="Why the parameters changed; stored with the new revision.")
+
+
+class RigRevisionOut(BaseModel):
+    revision: int
+    parameters: dict[str, Any]
+    note: str
+    created_at: datetime
+
+
+class RigOut(BaseModel):
+    id: int
+    name: str
+    description: str
+    revision: int
+    parameters: dict[str, Any]
+    created_at: datetime
+    updated_at: datetime
+
+
+class ChannelOut(BaseModel):
+    name: str
+    unit: str
+    length: int
+    minimum: float | None = None
+    maximum: float | None = None
+
+
+class DatasetOut(BaseModel):
+    id: int
+    kind: str
+    rig_id: int | None
+    name: str
+    format: str
+    original_filename: str
+    size: int = Field(description="Size of the original file, bytes.")
+    sha256: str
+    channels: list[ChannelOut]
+    sample_rate: float | None = Field(description="Samples per second (Hz), for uniformly sampled records.")
+    n_samples: int
+    meta: dict[str, Any]
+    tags: list[str]
+    warnings: list[str]
+    source_ids: list[int] = Field(description="Datasets this one was derived from (lineage).")
+    source_job_id: int | None = None
+    created_at: datetime
+    updated_at: datetime
+
+
+class DatasetPatch(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str | None = Field(default=None, min_length=1, max_length=300)
+    tags: list[str] | None = None
+    meta: dict[str, Any] | None = Field(default=None, description="Keys merged into the metadata (null removes one).")
+    rig_id: int | None = None
+
+
+class ChannelData(BaseModel):
+    dataset_id: int
+    start: int
+    stop: int
+    decimated: bool
+    units: dict[str, str]
+    channels: dict[str, list[float | None]]
+    index: dict[str, list[int]] | None = Field(default=None, description="Sample index of every returned point, when decimated.")
+    x: dict[str, list[float | None]] | None = Field(default=None, description="Values of the x channel at the returned points.")
+    x_channel: str | None = None

@@ -1,0 +1,53 @@
+"""The FastAPI application: REST API under /api/v1 and the pages.
+
+``create_app`` builds everything from a :class:`~ddfs.settings.Settings`; it runs no migrations
+(``ddfs serve`` does that as a start-up step) so importing or testing the app never changes a
+database behind one's back.
+"""
+
+from __future__ import annotations
+
+import logging
+from contextlib import asynccontextmanager
+
+from fastapi import APIRouter, FastAPI
+
+from ddfs import __version__
+from ddfs.api import problems
+from ddfs.api.routes import datasets, health, rigs
+from ddfs.api.upload_limit import UploadLimitMiddleware
+from ddfs.settings import Settings, get_settings
+from ddfs.storage.database import make_engine, make_session_factory
+
+log = logging.getLogger("ddfs")
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or get_settings()
+    engine = make_engine(settings.database_url)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI):
+        yield
+        engine.dispose()
+
+    app = FastAPI(
+        title="DDFS Lab",
+        version=__version__,
+        description="Measurements, identification and model comparison for dual-driving feed systems "
+        "driven by the centre of gravity. All quantities in SI units.",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    app.state.engine = engine
+    app.state.session_factory = make_session_factory(engine)
+
+    api = APIRouter(prefix="/api/v1")
+    api.include_router(health.router)
+    api.include_router(rigs.router)
+    api.include_router(datasets.router)
+    app.include_router(api)
+
+    problems.install(app)
+    app.add_middleware(UploadLimitMiddleware, max_bytes=settings.max_upload_bytes)
+    return app

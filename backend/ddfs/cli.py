@@ -1,0 +1,159 @@
+"""The ``ddfs`` command: serve, migrate, import, export, restore."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+from ddfs.settings import Settings, get_settings
+
+
+def _engine(settings: Settings):
+    from ddfs.storage.database import make_engine
+
+    return make_engine(settings.database_url)
+
+
+def cmd_migrate(args, settings: Settings) -> int:
+    from ddfs.storage.migrate import current_revision, upgrade
+
+    engine = _engine(settings)
+    upgrade(engine, args.revision)
+    print(f"database {engine.url.render_as_string(hide_password=True)} at migration {current_revision(engine)}")
+    return 0
+
+
+def cmd_serve(args, settings: Settings) -> int:
+    import uvicorn
+
+    from ddfs.app import create_app
+    from ddfs.storage.migrate import upgrade
+
+    upgrade(_engine(settings))  # start-up step, never at import
+    print(f"DDFS Lab on http://{args.host}:{args.port}  (database: {settings.database_url.split('@')[-1]})", flush=True)
+    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level=settings.log_level)
+    return 0
+
+
+def _iter_files(paths: list[str]):
+    for p in map(Path, paths):
+        if p.is_dir():
+            yield from sorted(f for f in p.rglob("*") if f.is_file() and not f.name.startswith("."))
+        elif p.is_file():
+            yield p
+        else:
+            raise SystemExit(f"ddfs import: {p} does not exist")
+
+
+def cmd_import(args, settings: Settings) -> int:
+    """Bulk import through the same ingestion path as the upload endpoint."""
+    import hashlib
+
+    from sqlalchemy import select
+
+    from ddfs.ingest import IngestError
+    from ddfs.services import datasets as service
+    from ddfs.services.errors import ServiceError
+    from ddfs.storage.database import make_session_factory, session_scope
+    from ddfs.storage.migrate import upgrade
+    from ddfs.storage.models import Dataset
+
+    try:
+        meta = service.parse_meta(args.meta)
+        tags = service.parse_tags(args.tags)
+    except ServiceError as exc:
+        print(f"ddfs import: {exc.detail}", file=sys.stderr)
+        return 2
+    engine = _engine(settings)
+    upgrade(engine)
+    factory = make_session_factory(engine)
+    ok = skipped = failed = 0
+    for path in _iter_files(args.paths):
+        sha = hashlib.sha256(path.read_bytes()).hexdigest()
+        try:
+            with session_scope(factory) as session:
+                existing = session.scalar(select(Dataset.id).where(Dataset.sha256 == sha, Dataset.kind == args.kind))
+                if existing is not None:
+                    print(f"skip  {path}: already stored as dataset {existing}")
+                    skipped += 1
+                    continue
+                with path.open("rb") as stream:
+                    ds = service.upload(
+                        session=session, stream=stream, filename=path.name, kind=args.kind, rig_id=args.rig,
+                        tmp_dir=settings.data_dir / "tmp", max_bytes=settings.max_upload_bytes, tags=tags, meta=meta,
+                    )
+                print(f"ok    {path}: dataset {ds.id} ({ds.format}, {len(ds.channels)} channels, {ds.n_samples} samples)")
+                ok += 1
+        except (IngestError, ServiceError) as exc:
+            print(f"error {path}: {getattr(exc, 'title', 'Error')}: {exc.detail}", file=sys.stderr)
+            failed += 1
+    print(f"{ok} imported, {skipped} skipped, {failed} failed")
+    return 1 if failed else 0
+
+
+def cmd_export(args, settings: Settings) -> int:
+    from ddfs.storage.backup import export_database
+
+    counts = export_database(_engine(settings), Path(args.output), progress=lambda m: print(m, file=sys.stderr))
+    print(f"wrote {args.output}: {json.dumps(counts)}")
+    return 0
+
+
+def cmd_restore(args, settings: Settings) -> int:
+    from ddfs.storage.backup import RestoreError, restore_database
+    from ddfs.storage.migrate import upgrade
+
+    engine = _engine(settings)
+    upgrade(engine)
+    try:
+        counts = restore_database(engine, Path(args.archive), progress=lambda m: print(m, file=sys.stderr))
+    except RestoreError as exc:
+        print(f"ddfs restore: {exc}", file=sys.stderr)
+        return 1
+    print(f"restored {args.archive}: {json.dumps(counts)}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ddfs", description="DDFS Lab: dual-driving feed system test-bench data and analyses.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("serve", help="migrate the database to head, then serve the API and the pages")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8000)
+    p.set_defaults(func=cmd_serve)
+
+    p = sub.add_parser("migrate", help="bring the database to a migration revision (head by default)")
+    p.add_argument("revision", nargs="?", default="head")
+    p.set_defaults(func=cmd_migrate)
+
+    p = sub.add_parser("import", help="import files or folders of measurement files")
+    p.add_argument("paths", nargs="+")
+    p.add_argument("--kind", required=True, help="dataset kind (friction, sweep_sine, hammer, ...)")
+    p.add_argument("--rig", type=int, default=None, help="rig id")
+    p.add_argument("--meta", default=None, help="JSON object applied to every file, e.g. '{\"Z_g\": 0.15}'")
+    p.add_argument("--tags", default=None, help="comma-separated tags")
+    p.set_defaults(func=cmd_import)
+
+    p = sub.add_parser("export", help="write the whole database, with its files, to one zip")
+    p.add_argument("output")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("restore", help="load an export into an empty database (any supported kind)")
+    p.add_argument("archive")
+    p.set_defaults(func=cmd_restore)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    settings = get_settings()
+    logging.basicConfig(level=settings.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
+    return args.func(args, settings)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,247 @@
+"""Delimited text (CSV, semicolon, tab) -> RawTable.
+
+Fast path: the header block (comment lines, the header row, an optional units row) is read
+and sniffed in Python from the first 64 KiB; the body goes to pandas' C parser with every
+numeric column typed float64, reading from a binary handle positioned after the header, so
+there is no per-cell Python. Only when that parse fails, or leaves NaN that may come from a
+short row, does the slow diagnosis walk the file row by row to name the line and column.
+
+Encodings: UTF-8 (with or without BOM) by default, UTF-16 when the file starts with its
+BOM, or ``meta["encoding"]`` when given. Undecodable bytes are a 422 naming the byte offset.
+"""
+
+from __future__ import annotations
+
+import codecs
+import csv
+import io
+import pathlib
+import re
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+
+from .errors import IngestError
+from .kinds import AXIS_KINDS, KindSpec
+from .table import RawTable
+from .units import parse_unit
+from .validate import resolve_names
+
+_HEAD_BYTES = 1 << 16
+_HEADER_UNIT = re.compile(r"^(?P<name>.*?)\s*(?:\[(?P<b>[^\]]*)\]|\((?P<p>[^()]*(?:\([^()]*\)[^()]*)*)\))\s*$")
+_DECIMAL_COMMA = re.compile(r"^[+-]?\d+,\d+(?:[eE][+-]?\d+)?$")
+_CHUNK = 1 << 20
+_LINES = re.compile(r"[^\n]*\n|[^\n]+$")
+
+
+def _encoding_of(head: bytes, meta: Mapping[str, Any]) -> tuple[str, int]:
+    """(codec for the body, BOM length)."""
+    if meta.get("encoding"):
+        name = str(meta["encoding"])
+        try:
+            codecs.lookup(name)
+        except LookupError:
+            raise IngestError("Bad metadata", f"meta.encoding {name!r} is not a known text encoding") from None
+        return name, 0
+    if head.startswith(codecs.BOM_UTF8):
+        return "utf-8", 3
+    if head.startswith(codecs.BOM_UTF16_LE):
+        return "utf-16-le", 2
+    if head.startswith(codecs.BOM_UTF16_BE):
+        return "utf-16-be", 2
+    return "utf-8", 0
+
+
+def undecodable_offset(path: pathlib.Path, encoding: str, start: int) -> tuple[int, bytes] | None:
+    """Byte offset and bytes of the first undecodable sequence, or None when the file decodes."""
+    decoder = codecs.getincrementaldecoder(encoding)()
+    fed = start
+    with path.open("rb") as fh:
+        fh.seek(start)
+        while True:
+            chunk = fh.read(_CHUNK)
+            final = not chunk
+            pending = len(decoder.getstate()[0])
+            try:
+                decoder.decode(chunk, final)
+            except UnicodeDecodeError as exc:
+                offset = fed - pending + exc.start
+                return offset, exc.object[exc.start : exc.end]
+            if final:
+                return None
+            fed += len(chunk)
+
+
+def _encoding_error(path: pathlib.Path, encoding: str, start: int) -> IngestError | None:
+    hit = undecodable_offset(path, encoding, start)
+    if hit is None:
+        return None
+    offset, bad = hit
+    return IngestError(
+        "Wrong encoding",
+        f"byte {bad[:4]!r} at offset {offset} is not valid {encoding.upper()}; save the file as UTF-8 "
+        "(UTF-8 with BOM and UTF-16 with BOM are also read) or give meta.encoding (e.g. 'cp1252')",
+    )
+
+
+def _split_unit(cell: str) -> tuple[str, str]:
+    m = _HEADER_UNIT.match(cell)
+    if m and m.group("name"):
+        unit = m.group("b") if m.group("b") is not None else m.group("p")
+        return m.group("name").strip(), unit.strip()
+    return cell.strip(), ""
+
+
+def _is_number(cell: str, decimal: str) -> bool:
+    text = cell.strip()
+    if decimal == ",":
+        text = text.replace(",", ".")
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _sniff_delimiter(line: str) -> str:
+    counts = {d: line.count(d) for d in ("\t", ";", ",")}
+    best = max(counts, key=lambda d: counts[d])
+    return best if counts[best] else ","
+
+
+def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> RawTable:
+    """Read a delimited text file; see the module docstring for the rules."""
+    with path.open("rb") as fh:
+        head = fh.read(_HEAD_BYTES)
+        at_eof = not fh.read(1)
+    if not head.strip():
+        raise IngestError("Empty file", "the file is empty")
+    encoding, bom = _encoding_of(head, meta)
+    decoder = codecs.getincrementaldecoder(encoding)()
+    try:
+        text = decoder.decode(head[bom:], at_eof)
+    except UnicodeDecodeError:
+        raise _encoding_error(path, encoding, bom) from None
+    if "\x00" in text:
+        raise IngestError("Wrong encoding", "the file contains NUL characters: it is binary, or UTF-16 without a BOM")
+    # Split on "\n" only (as pandas does), keeping the ends so byte offsets can be rebuilt.
+    lines = _LINES.findall(text)
+    if not at_eof and lines:
+        lines = lines[:-1]  # may be cut by the 64 KiB window
+    comments: list[str] = []
+    i = 0
+    while i < len(lines) and (not lines[i].strip() or lines[i].lstrip().startswith("#")):
+        if lines[i].strip():
+            comments.append(lines[i].strip().lstrip("#").strip())
+        i += 1
+    if i == len(lines):
+        raise IngestError("Empty file", "the file holds no header row (only blank or '#' comment lines)")
+    header_line = lines[i]
+    delimiter = _sniff_delimiter(header_line)
+    header = next(csv.reader([header_line], delimiter=delimiter))
+    if header and header[-1].strip() == "" and len(header) > 1:
+        header = header[:-1]  # trailing delimiter
+    names, units = [], []
+    for j, cell in enumerate(header):
+        name, unit = _split_unit(cell)
+        names.append(name or f"column_{j + 1}")
+        units.append(unit)
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise IngestError("Duplicate column", f"column name(s) {', '.join(map(repr, dupes))} appear more than once in the header")
+    if all(_is_number(n, ".") for n in names):
+        raise IngestError("Missing header", f"the first row ({header_line.strip()[:80]!r}) is numbers; a header row with column names is required")
+    i += 1
+    data_rows = [ln for ln in lines[i:] if ln.strip()]
+    first = next(csv.reader([data_rows[0]], delimiter=delimiter)) if data_rows else []
+    decimal = "."
+    if delimiter == ";" and any(_DECIMAL_COMMA.match(c.strip()) for c in first):
+        decimal = ","
+    units_row = False
+    if first and not any(_is_number(c, decimal) for c in first if c.strip()):
+        cells = [c.strip().strip("[]()") for c in first]
+        known = [c for c in cells if c and parse_unit(c) is not None]
+        if cells and len(known) * 2 >= len([c for c in cells if c]):
+            units_row = True
+            units = [(cells[j] if j < len(cells) and cells[j] else units[j]) for j in range(len(names))]
+            while i < len(lines) and not lines[i].strip():
+                i += 1
+            i += 1
+            data_rows = data_rows[1:]
+            if data_rows:
+                first = next(csv.reader([data_rows[0]], delimiter=delimiter))
+                if delimiter == ";" and any(_DECIMAL_COMMA.match(c.strip()) for c in first):
+                    decimal = ","
+    if not data_rows:
+        raise IngestError("No data", f"the file has a header ({', '.join(names)}) but no data rows")
+    data_start = bom + len("".join(lines[:i]).encode(encoding))
+    first_line_no = i + 1  # 1-based line number of the first data line (blank lines counted)
+
+    mapped = resolve_names(names, kind, meta)
+    text_cols = [n for n in names if mapped[n] == "axis" and kind.name in AXIS_KINDS]
+    dtypes: dict[str, Any] = {n: np.float64 for n in names}
+    for n in text_cols:
+        dtypes[n] = str
+
+    def locate(index: int) -> str:
+        return f"data row {index + 1} (line {first_line_no + index})"
+
+    meta_out: dict[str, Any] = {"csv": {"delimiter": delimiter, "decimal": decimal, "encoding": encoding + ("-sig" if bom and encoding == "utf-8" else ""), "units_row": units_row}}
+    if comments:
+        meta_out["csv"]["comments"] = comments
+    ctx = _Context(path, encoding, data_start, first_line_no, delimiter, decimal, names, text_cols)
+    # Reading by path (not from an open handle) keeps pandas on its fastest I/O route;
+    # skiprows counts raw lines, blank ones included, exactly as ``lines`` does.
+    try:
+        frame = pd.read_csv(
+            path, sep=delimiter, header=None, names=names, dtype=dtypes, decimal=decimal, skiprows=i,
+            engine="c", index_col=False, encoding="utf-16" if encoding.startswith("utf-16") and bom else encoding,
+            skip_blank_lines=True,
+        )
+    except (ValueError, pd.errors.ParserError, UnicodeDecodeError, pd.errors.EmptyDataError) as exc:
+        raise ctx.diagnose() or IngestError("Unreadable CSV", f"the CSV body could not be parsed: {exc}") from None
+    columns = {n: frame[n].to_numpy() for n in names}
+    del frame
+    for n in text_cols:
+        columns[n] = np.asarray(columns[n], dtype=object)
+    if any(np.isnan(v).any() for n, v in columns.items() if n not in text_cols):
+        problem = ctx.diagnose(ragged_only=True)
+        if problem:
+            raise problem
+    return RawTable("csv", columns, dict(zip(names, units)), meta_out, [], locate)
+
+
+class _Context:
+    """What the slow diagnosis needs to re-walk the body."""
+
+    def __init__(self, path, encoding, start, first_line_no, delimiter, decimal, names, text_cols):
+        self.path, self.encoding, self.start = path, encoding, start
+        self.first_line_no, self.delimiter, self.decimal = first_line_no, delimiter, decimal
+        self.names, self.text_cols = names, set(text_cols)
+
+    def diagnose(self, *, ragged_only: bool = False) -> IngestError | None:
+        """The first ragged row or non-numeric cell (or encoding error) as an IngestError."""
+        problem = _encoding_error(self.path, self.encoding, self.start)
+        if problem:
+            return problem
+        n = len(self.names)
+        with self.path.open("rb") as fh:
+            fh.seek(self.start)
+            stream = io.TextIOWrapper(fh, encoding=self.encoding, newline="")
+            for k, row in enumerate(csv.reader(stream, delimiter=self.delimiter)):
+                line = self.first_line_no + k
+                if not row or (len(row) == 1 and not row[0].strip()):
+                    continue
+                if len(row) == n + 1 and not row[-1].strip():
+                    row = row[:-1]
+                if len(row) != n:
+                    return IngestError("Ragged row", f"line {line} has {len(row)} field(s) but the header has {n} ({', '.join(self.names)})")
+                if ragged_only:
+                    continue
+                for name, cell in zip(self.names, row):
+                    if name in self.text_cols or not cell.strip():
+                        continue
+                    if not _is_number(cell, self.decimal):
+                        return IngestError("Non-numeric cell", f"line {line}, column {name!r}: {cell.strip()[:40]!r} is not a number")
+        return None

@@ -1,0 +1,200 @@
+"""MATLAB .mat -> RawTable: v5 (and v4) through scipy.io.loadmat, v7.3 through h5py.
+
+Accepted layouts: numeric vectors as top-level variables (one channel each), or one
+struct whose fields are the vectors. Complex vectors become ``<name>_re``/``<name>_im``; an
+N x k real matrix becomes ``<name>_1`` ... ``<name>_k`` (MATLAB's 1-based column numbers).
+Numeric scalars and char arrays go to ``meta["mat"]`` (a ``units`` struct of char fields
+gives channel units). Cell arrays, objects, function handles and other opaque MATLAB
+classes are refused: they hold no plain numbers, and loading them safely is not possible.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import IngestError
+from .kinds import KindSpec
+from .table import RawTable
+
+_NUMERIC_V73 = {"double", "single", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "logical"}
+
+
+def _refuse(name: str, what: str, fmt: str) -> IngestError:
+    return IngestError(
+        "Unsupported MATLAB content",
+        f"variable {name!r} in the {fmt} file is {what}; only numeric vectors (or one struct of them) "
+        "are read; save the data as plain double arrays",
+    )
+
+
+class _Collector:
+    def __init__(self, fmt: str) -> None:
+        self.fmt = fmt
+        self.columns: dict[str, np.ndarray] = {}
+        self.scalars: dict[str, Any] = {}
+        self.text: dict[str, str] = {}
+        self.units: dict[str, str] = {}
+        self.warnings: list[str] = []
+
+    def numeric(self, name: str, value: np.ndarray) -> None:
+        if value.dtype.kind == "b":
+            value = value.astype(np.float64)
+        if value.dtype.kind not in "fiuc":
+            raise _refuse(name, f"of type {value.dtype}", self.fmt)
+        if value.size == 1:
+            v = value.reshape(-1)[0]
+            self.scalars[name] = [float(v.real), float(v.imag)] if value.dtype.kind == "c" else float(v)
+            return
+        if value.ndim > 2:
+            raise _refuse(name, f"an array of shape {value.shape}", self.fmt)
+        if value.ndim == 2 and min(value.shape) > 1 and value.shape[0] < value.shape[1]:
+            raise IngestError(
+                "Unsupported MATLAB content",
+                f"variable {name!r} is a {value.shape[0]} x {value.shape[1]} matrix; store channels as columns "
+                "(N x k, N samples) or as vectors",
+            )
+        if value.ndim == 2 and min(value.shape) > 1:
+            self.warnings.append(f"matrix {name!r} ({value.shape[0]} x {value.shape[1]}) read as channels {name}_1..{name}_{value.shape[1]}")
+            for j in range(value.shape[1]):
+                self._add(f"{name}_{j + 1}", value[:, j])
+            return
+        self._add(name, value.reshape(-1))
+
+    def _add(self, name: str, vector: np.ndarray) -> None:
+        if vector.dtype.kind == "c":
+            self.columns[f"{name}_re"] = np.ascontiguousarray(vector.real, dtype=np.float64)
+            self.columns[f"{name}_im"] = np.ascontiguousarray(vector.imag, dtype=np.float64)
+        else:
+            self.columns[name] = np.ascontiguousarray(vector, dtype=np.float64)
+
+    def table(self) -> RawTable:
+        if not self.columns:
+            raise IngestError("No data", f"the {self.fmt} file holds no numeric vectors")
+        lengths = {n: len(v) for n, v in self.columns.items()}
+        if len(set(lengths.values())) > 1:
+            raise IngestError("Ragged channels", "variables of one dataset must have the same length; "
+                              + ", ".join(f"{n}: {k}" for n, k in lengths.items()))
+        units = {}
+        for name in self.columns:
+            base = name[:-3] if name.endswith(("_re", "_im")) else name
+            units[name] = self.units.get(name, self.units.get(base, ""))
+        meta = {"mat": {"scalars": self.scalars, "text": self.text}}
+        return RawTable(self.fmt, self.columns, units, meta, self.warnings)
+
+
+def read_mat5(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> RawTable:
+    """Read a v4/v5/v7 .mat with scipy.io.loadmat."""
+    import scipy.io
+    from scipy.io.matlab import MatlabFunction, MatlabObject, MatlabOpaque, mat_struct
+
+    try:
+        data = scipy.io.loadmat(str(path), squeeze_me=True, struct_as_record=False, chars_as_strings=True)
+    except NotImplementedError as exc:
+        raise IngestError("Corrupt MAT file", f"scipy cannot read this .mat ({exc}); v7.3 files must be HDF5-based") from None
+    except Exception as exc:
+        raise IngestError("Corrupt MAT file", f"scipy.io.loadmat could not read the file: {type(exc).__name__}: {exc}") from None
+    out = _Collector("mat5")
+    variables = {k: v for k, v in data.items() if not k.startswith("__")}
+
+    def visit(name: str, value: Any, top: bool) -> None:
+        if isinstance(value, MatlabFunction):
+            raise _refuse(name, "a function handle", "mat5")
+        if isinstance(value, MatlabObject):
+            raise _refuse(name, f"an object of class {getattr(value, 'classname', '?')!r}", "mat5")
+        if isinstance(value, MatlabOpaque):
+            raise _refuse(name, "an opaque MATLAB object (string, table, datetime, ...)", "mat5")
+        if isinstance(value, mat_struct):
+            if name == "units":
+                for field in value._fieldnames:
+                    out.units[field] = str(getattr(value, field))
+                return
+            if not top:
+                raise _refuse(name, "a nested struct", "mat5")
+            for field in value._fieldnames:
+                visit(field, getattr(value, field), False)
+            return
+        if isinstance(value, str):
+            out.text[name] = value
+            return
+        value = np.asarray(value)
+        if value.dtype.kind == "O":
+            raise _refuse(name, "a cell array or struct array", "mat5")
+        if value.dtype.kind in "US":
+            out.text[name] = " ".join(map(str, value.reshape(-1)))
+            return
+        out.numeric(name, value)
+
+    for name, value in variables.items():
+        visit(name, value, True)
+    return out.table()
+
+
+def read_mat73(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> RawTable:
+    """Read a v7.3 (HDF5) .mat with h5py; arrays are transposed back from HDF5's row-major order."""
+    import h5py
+
+    out = _Collector("mat73")
+    try:
+        fh = h5py.File(str(path), "r")
+    except Exception as exc:
+        raise IngestError("Corrupt MAT file", f"h5py could not open the v7.3 .mat (HDF5) file: {type(exc).__name__}: {exc}") from None
+
+    def cls(obj) -> str:
+        c = obj.attrs.get("MATLAB_class", b"")
+        return c.decode() if isinstance(c, bytes) else str(c)
+
+    def visit(name: str, obj, top: bool) -> None:
+        kind_ = cls(obj)
+        if "MATLAB_object_decode" in obj.attrs:
+            raise _refuse(name, f"an object of class {kind_!r}", "mat73")
+        if isinstance(obj, h5py.Group):
+            if kind_ not in ("struct", ""):
+                raise _refuse(name, f"of MATLAB class {kind_!r}", "mat73")
+            if name == "units":
+                for field, ds in obj.items():
+                    out.units[field] = _char(ds)
+                return
+            if not top:
+                raise _refuse(name, "a nested struct", "mat73")
+            for field, child in obj.items():
+                visit(field, child, False)
+            return
+        if kind_ == "cell" or obj.dtype.kind == "O" or h5py.check_dtype(ref=obj.dtype) is not None:
+            raise _refuse(name, "a cell array (object references)", "mat73")
+        if kind_ == "function_handle":
+            raise _refuse(name, "a function handle", "mat73")
+        if kind_ == "char":
+            out.text[name] = _char(obj)
+            return
+        if kind_ and kind_ not in _NUMERIC_V73:
+            raise _refuse(name, f"of MATLAB class {kind_!r}", "mat73")
+        if obj.attrs.get("MATLAB_empty", 0):
+            return
+        value = obj[()]
+        if value.dtype.names and {"real", "imag"} <= set(value.dtype.names):
+            value = value["real"] + 1j * value["imag"]
+        value = np.asarray(value).T  # MATLAB is column-major: an N x 1 vector is stored 1 x N
+        out.numeric(name, value)
+
+    try:
+        with fh:
+            for name, obj in fh.items():
+                if name.startswith("#"):
+                    continue  # '#refs#' / '#subsystem#' hold the targets of cells and objects
+                visit(name, obj, True)
+    except IngestError:
+        raise
+    except Exception as exc:
+        raise IngestError("Corrupt MAT file", f"h5py could not read the v7.3 .mat data: {type(exc).__name__}: {exc}") from None
+    return out.table()
+
+
+def _char(ds) -> str:
+    value = np.asarray(ds[()]).reshape(-1)
+    try:
+        return "".join(chr(int(c)) for c in value)
+    except (TypeError, ValueError):
+        return str(value)

@@ -1,0 +1,92 @@
+"""NI TDMS (npTDMS) -> RawTable: the channels of one group.
+
+``meta["group"]`` picks the group when the file has several. The sample interval comes
+from the channels' ``wf_increment`` property; when the group has no time channel and the
+kind needs one, ``time = wf_start_offset + k * wf_increment`` is synthesised from it.
+Units come from each channel's ``unit_string`` property.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import IngestError
+from .kinds import KindSpec
+from .table import RawTable, jsonable
+from .validate import resolve_names
+
+
+def read_tdms(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> tuple[RawTable, float | None]:
+    """Read one TDMS group; returns the table and the sample rate from ``wf_increment`` (Hz) or None."""
+    from nptdms import TdmsFile
+
+    with path.open("rb") as fh:
+        if fh.read(4) != b"TDSm":
+            raise IngestError("Corrupt TDMS", "the file does not start with the TDMS lead-in 'TDSm'")
+    try:
+        tdms = TdmsFile.read(str(path))
+        groups = tdms.groups()
+    except Exception as exc:  # npTDMS raises ValueError, struct.error, EOFError, KeyError... on bad bytes
+        raise IngestError("Corrupt TDMS", f"npTDMS could not read the file: {type(exc).__name__}: {exc}") from None
+    names = [g.name for g in groups]
+    if not groups:
+        raise IngestError("No data", "the TDMS file has no groups")
+    wanted = meta.get("group")
+    if wanted is not None:
+        if wanted not in names:
+            raise IngestError("Unknown group", f"meta.group {wanted!r} is not in the file; groups: {', '.join(names)}")
+        group = tdms[wanted]
+    elif len(groups) == 1:
+        group = groups[0]
+    else:
+        raise IngestError("Several groups", f"the TDMS file has groups {', '.join(map(repr, names))}; choose one with meta.group")
+    warnings: list[str] = []
+    columns: dict[str, np.ndarray] = {}
+    units: dict[str, str] = {}
+    increments: set[float] = set()
+    offsets: set[float] = set()
+    properties: dict[str, Any] = {}
+    try:
+        for ch in group.channels():
+            data = ch[:]
+            if data.dtype.kind not in "fiu":
+                warnings.append(f"TDMS channel {ch.name!r} of type {data.dtype} is not numeric; skipped")
+                continue
+            columns[ch.name] = np.asarray(data, dtype=np.float64)
+            units[ch.name] = str(ch.properties.get("unit_string", "") or "")
+            if "wf_increment" in ch.properties:
+                increments.add(float(ch.properties["wf_increment"]))
+                offsets.add(float(ch.properties.get("wf_start_offset", 0.0)))
+            properties[ch.name] = jsonable(dict(ch.properties))
+    except Exception as exc:
+        raise IngestError("Corrupt TDMS", f"npTDMS could not read the channel data: {type(exc).__name__}: {exc}") from None
+    if not columns:
+        raise IngestError("No data", f"TDMS group {group.name!r} has no numeric channels")
+    lengths = {n: len(v) for n, v in columns.items()}
+    if len(set(lengths.values())) > 1:
+        raise IngestError("Ragged channels", "channels of one dataset must have the same length; "
+                          + ", ".join(f"{n}: {k}" for n, k in lengths.items()))
+    rate = None
+    file_meta: dict[str, Any] = {"tdms": {"group": group.name, "groups": names,
+                                          "group_properties": jsonable(dict(group.properties)),
+                                          "file_properties": jsonable(dict(tdms.properties)),
+                                          "channel_properties": properties}}
+    if len(increments) > 1:
+        warnings.append(f"channels have different wf_increment values {sorted(increments)}; no sample rate taken from them")
+    elif increments:
+        (dt,) = increments
+        if dt > 0:
+            rate = 1.0 / dt
+            mapped = resolve_names(list(columns), kind, meta)
+            needs_time = any("time" in layout for layout in kind.layouts)
+            if needs_time and "time" not in mapped.values():
+                n = next(iter(lengths.values()))
+                columns = {"time": min(offsets) + dt * np.arange(n, dtype=np.float64), **columns}
+                units = {"time": "s", **units}
+                warnings.append(f"time channel built from wf_increment = {dt!r} s")
+            elif "time" in mapped.values():
+                rate = None  # an explicit time channel wins; its spacing is checked
+    return RawTable("tdms", columns, units, file_meta, warnings), rate

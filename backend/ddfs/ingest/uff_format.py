@@ -1,0 +1,195 @@
+"""Universal File Format dataset 58 / 58b (pyuff) -> RawTable.
+
+Time records (function type 1) give ``time`` + one channel per record, named from the
+response DOF (``rsp_ent_name`` such as ``"1+Z"``, else node and direction, else the id
+line). FRFs (function type 4) give ``frequency`` + ``<name>_re`` / ``<name>_im``. Other
+function types (PSD, coherence, ...) are refused with the type named: no dataset kind
+holds them, and an auto-spectrum is not an FRF.
+
+Binary 58b files whose records end in a misplaced ``-1`` line (as many commercial exports
+do) are first read as they are; if pyuff fails, a temporary copy repaired by
+``pyuff.fix_58b`` is read and a warning says so.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import pathlib
+import re
+import shutil
+import tempfile
+import warnings as _warnings
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import IngestError
+from .kinds import KindSpec
+from .table import RawTable, jsonable
+
+# UFF 58 record 6, field 1 (function type), from the UFF dataset 58 specification.
+FUNCTION_TYPES = {
+    0: "general or unknown", 1: "time response", 2: "auto spectrum", 3: "cross spectrum",
+    4: "frequency response function", 5: "transmissibility", 6: "coherence", 7: "auto correlation",
+    8: "cross correlation", 9: "power spectral density", 10: "energy spectral density",
+    11: "probability density function", 12: "spectrum", 13: "cumulative frequency distribution",
+    14: "peaks valley", 15: "stress/cycles", 16: "strain/cycles", 17: "orbit", 18: "mode indicator function",
+    19: "force pattern", 20: "partial power", 21: "partial coherence", 22: "eigenvalue", 23: "eigenvector",
+    24: "shock response spectrum", 25: "finite impulse response filter", 26: "multiple coherence",
+    27: "order function", 28: "phase compensation",
+}
+_DIRECTIONS = {0: "", 1: "+X", 2: "+Y", 3: "+Z", 4: "+RX", 5: "+RY", 6: "+RZ",
+               -1: "-X", -2: "-Y", -3: "-Z", -4: "-RX", -5: "-RY", -6: "-RZ"}
+_TIME_ABSCISSA = 17  # abscissa specific data type "time"
+
+
+def _quiet(fn, *args):
+    """Call a pyuff function with its prints and warnings captured."""
+    sink = io.StringIO()
+    with contextlib.redirect_stdout(sink), _warnings.catch_warnings():
+        _warnings.simplefilter("ignore")
+        return fn(*args)
+
+
+def _read_sets(path: pathlib.Path) -> tuple[list[int], list[dict]]:
+    import pyuff
+
+    uff = _quiet(pyuff.UFF, str(path))
+    types = [int(t) for t in np.atleast_1d(uff.get_set_types())]
+    wanted = [i for i, t in enumerate(types) if t == 58]
+    if not wanted:
+        return types, []
+    sets = _quiet(uff.read_sets, wanted)
+    if isinstance(sets, dict):
+        sets = [sets]
+    return types, list(sets)
+
+
+def _is_binary_58b(path: pathlib.Path) -> bool:
+    with path.open("rb") as fh:
+        return re.search(rb"^\s*58b\b", fh.read(4096), re.MULTILINE) is not None
+
+
+def _label(node: int, direction: int, ent: str) -> str | None:
+    ent = (ent or "").strip()
+    if ent and ent.upper() != "NONE":
+        return ent
+    if node:
+        return f"{node}{_DIRECTIONS.get(direction, f'dir{direction}')}"
+    return None
+
+
+def _unit(text: str) -> str:
+    text = (text or "").strip()
+    return "" if text.upper() == "NONE" else text.replace(",", "_")
+
+
+def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> tuple[RawTable, float | None]:
+    """Read the dataset-58 records of a UFF file; returns the table and the sample rate (Hz) or None."""
+    warnings: list[str] = []
+    binary = _is_binary_58b(path)
+    try:
+        types, sets = _read_sets(path)
+    except Exception as exc:  # pyuff raises anything from ValueError to IndexError on bad bytes
+        if not binary:
+            raise IngestError("Corrupt UFF", f"pyuff could not read the file: {type(exc).__name__}: {exc}") from None
+        import pyuff
+
+        with tempfile.TemporaryDirectory() as tmp:
+            copy = pathlib.Path(tmp) / "upload.uff"
+            shutil.copyfile(path, copy)
+            fixed = pathlib.Path(tmp) / "fixed.uff"
+            try:
+                _quiet(pyuff.fix_58b, str(copy), str(fixed))
+                types, sets = _read_sets(fixed)
+            except Exception as exc2:
+                raise IngestError(
+                    "Corrupt UFF",
+                    f"pyuff could not read the binary UFF 58b file ({type(exc).__name__}: {exc}), "
+                    f"nor a copy repaired with pyuff.fix_58b ({type(exc2).__name__}: {exc2})",
+                ) from None
+        warnings.append("the UFF 58b file has a malformed record end; it was read from a copy repaired with pyuff.fix_58b")
+    if not sets:
+        present = ", ".join(str(t) for t in dict.fromkeys(types)) or "none"
+        raise IngestError(
+            "No function data",
+            f"the UFF file holds no dataset 58 (function at nodal DOF) records, so there is no measured data; "
+            f"dataset types present: {present} (15/2411 nodes, 82 trace lines, 2412 elements are geometry)",
+        )
+    func_types = sorted({int(s.get("func_type", -1)) for s in sets})
+    if len(func_types) > 1:
+        raise IngestError("Mixed UFF records", "records of several function types in one file: "
+                          + ", ".join(f"{t} ({FUNCTION_TYPES.get(t, 'unknown')})" for t in func_types))
+    ftype = func_types[0]
+    is_time = ftype == 1 or (ftype == 0 and int(sets[0].get("abscissa_spec_data_type", 0)) == _TIME_ABSCISSA)
+    wants_time = any("time" in layout for layout in kind.layouts)
+    fname = FUNCTION_TYPES.get(ftype, "unknown")
+    if is_time and not wants_time:
+        raise IngestError("Wrong function type", f"the UFF records are time responses (function type {ftype}); kind {kind.name!r} needs "
+                          + ("function type 4 (frequency response function)" if kind.name == "frf" else "a table, not a time record"))
+    if not is_time and not (ftype == 4 and kind.name == "frf"):
+        need = "function type 4 (frequency response function)" if kind.name == "frf" else "function type 1 (time response)"
+        raise IngestError("Wrong function type", f"the UFF records have function type {ftype} ({fname}); kind {kind.name!r} needs {need}")
+
+    records: list[dict[str, Any]] = []
+    columns: dict[str, np.ndarray] = {}
+    units: dict[str, str] = {}
+    abscissa = None
+    used: dict[str, int] = {}
+    for k, s in enumerate(sets):
+        data = np.asarray(s.get("data"))
+        x = np.asarray(s.get("x"), dtype=np.float64)
+        n = int(s.get("num_pts", -1))
+        if data.ndim != 1 or len(data) != n or len(x) != n:
+            raise IngestError("Corrupt UFF", f"record {k + 1} declares {n} points but holds {len(data)} values")
+        if abscissa is None:
+            abscissa = x
+        elif len(x) != len(abscissa) or not np.allclose(x, abscissa, rtol=1e-9, atol=0.0):
+            raise IngestError("Mismatched UFF records", f"record {k + 1} has a different abscissa from record 1; one dataset needs one time/frequency axis")
+        rsp = _label(int(s.get("rsp_node", 0)), int(s.get("rsp_dir", 0)), s.get("rsp_ent_name", ""))
+        ref = _label(int(s.get("ref_node", 0)), int(s.get("ref_dir", 0)), s.get("ref_ent_name", ""))
+        if is_time:
+            base = rsp
+        else:
+            base = f"{rsp}/{ref}" if rsp and ref else rsp
+        base = (base or str(s.get("id1", "")).strip() or f"record{k + 1}").replace(",", "_")
+        count = used.get(base, 0) + 1
+        used[base] = count
+        name = base if count == 1 else f"{base}#{count}"
+        if count > 1:
+            warnings.append(f"UFF record {k + 1} repeats DOF {base!r}; its channel is named {name!r}")
+        unit = _unit(s.get("ordinate_axis_units_lab", ""))
+        if is_time:
+            columns[name] = np.real(data).astype(np.float64)
+            units[name] = unit
+        else:
+            z = data.astype(np.complex128)
+            columns[f"{name}_re"], columns[f"{name}_im"] = z.real.copy(), z.imag.copy()
+            units[f"{name}_re"] = units[f"{name}_im"] = unit
+        records.append({
+            "channel": name, "id1": s.get("id1"), "id2": s.get("id2"), "id3": s.get("id3"), "id4": s.get("id4"),
+            "id5": s.get("id5"), "rsp_node": s.get("rsp_node"), "rsp_dir": s.get("rsp_dir"), "ref_node": s.get("ref_node"),
+            "ref_dir": s.get("ref_dir"), "ordinate_label": s.get("ordinate_axis_lab"), "ordinate_unit": s.get("ordinate_axis_units_lab"),
+        })
+    assert abscissa is not None
+    first = sets[0]
+    rate = None
+    if is_time:
+        inc = float(first.get("abscissa_inc", 0.0))
+        if int(first.get("abscissa_spacing", 0)) == 1 and inc > 0:
+            # Rebuild from min + k*inc: pyuff's x is that already, but ASCII and binary
+            # files then give bit-identical time channels.
+            abscissa = float(first.get("abscissa_min", 0.0)) + inc * np.arange(len(abscissa), dtype=np.float64)
+            rate = 1.0 / inc
+        columns = {"time": abscissa, **columns}
+        units = {"time": "s", **units}
+    else:
+        columns = {"frequency": abscissa, **columns}
+        units = {"frequency": "Hz", **units}
+    file_meta = {
+        "uff": {"binary": binary, "function_type": ftype, "function": fname, "records": jsonable(records)},
+        "dofs": [r["channel"] for r in records],
+    }
+    fmt = "uff58b" if binary else "uff58"
+    return RawTable(fmt, columns, units, file_meta, warnings), rate

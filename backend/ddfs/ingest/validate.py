@@ -1,0 +1,365 @@
+"""Shared checks: metadata, renaming, units to SI, per-kind rules, sample rate.
+
+Every reader produces a :class:`~ddfs.ingest.table.RawTable`; :func:`build_dataset`
+turns it into a :class:`~ddfs.ingest.dataset.ParsedDataset` or raises an
+:class:`~ddfs.ingest.errors.IngestError` naming the first problem found.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from ddfs.science.measurement import Channel, Measurement
+
+from .dataset import ParsedDataset
+from .errors import IngestError
+from .kinds import AXIS_KINDS, KINDS, KindSpec
+from .table import RawTable, jsonable
+from .units import known_spellings, parse_unit
+
+# Relative spread of the time steps below which a record counts as uniformly sampled.
+# Time stamps printed with 6 significant digits scatter by ~1e-6 relative; 1e-3 leaves
+# room for that while still rejecting genuinely irregular logging.
+UNIFORM_SAMPLING_RTOL = 1e-3
+
+_AXIS_TEXT = {"y1": 1.0, "1": 1.0, "1.0": 1.0, "y2": 2.0, "2": 2.0, "2.0": 2.0}
+
+
+def kind_spec(kind: Any) -> KindSpec:
+    """The :class:`KindSpec` of ``kind`` or a 422 listing the kinds."""
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise IngestError("Unknown kind", f"kind {kind!r} is not one of: {', '.join(KINDS)}")
+    return KINDS[kind]
+
+
+def _bad_meta(detail: str) -> IngestError:
+    return IngestError("Bad metadata", detail)
+
+
+def _str_list(meta: Mapping[str, Any], key: str) -> list[str] | None:
+    value = meta.get(key)
+    if value is None:
+        return None
+    if isinstance(value, str):
+        return [value]
+    if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+        return list(value)
+    raise _bad_meta(f"meta.{key} must be a channel name or a list of channel names, got {value!r}")
+
+
+def _finite_number(meta: Mapping[str, Any], key: str, *, positive: bool = False) -> float | None:
+    value = meta.get(key)
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise _bad_meta(f"meta.{key} must be a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise _bad_meta(f"meta.{key} must be positive, got {value!r}")
+    return float(value)
+
+
+def check_meta(kind: KindSpec, meta: Any) -> dict[str, Any]:
+    """Validate the caller's metadata types early; returns a plain dict copy."""
+    if meta is None:
+        return {}
+    if not isinstance(meta, Mapping):
+        raise _bad_meta(f"meta must be a JSON object, got {type(meta).__name__}")
+    meta = dict(meta)
+    columns = meta.get("columns")
+    if columns is not None and not (
+        isinstance(columns, Mapping) and all(isinstance(k, str) and isinstance(v, str) for k, v in columns.items())
+    ):
+        raise _bad_meta(f"meta.columns must map file column names to channel names (strings), got {columns!r}")
+    for key in ("group", "channel", "controller", "encoding", "unit"):
+        if meta.get(key) is not None and not isinstance(meta[key], str):
+            raise _bad_meta(f"meta.{key} must be a string, got {meta[key]!r}")
+    axis = meta.get("axis")
+    if axis is not None and str(axis).strip().lower() not in _AXIS_TEXT:
+        raise _bad_meta(f"meta.axis must be 'y1' or 'y2' (or 1 / 2), got {axis!r}")
+    for key in ("Z_g", "X_g", "frequency_start"):
+        _finite_number(meta, key)
+    _finite_number(meta, "frequency_step", positive=True)
+    for key in ("inputs", "outputs"):
+        _str_list(meta, key)
+    dofs = meta.get("response_dofs")
+    if dofs is not None and not (isinstance(dofs, Mapping) and all(isinstance(k, str) for k in dofs)):
+        raise _bad_meta(f"meta.response_dofs must map channel names to corner/direction, got {dofs!r}")
+    return meta
+
+
+def resolve_names(file_names: list[str], kind: KindSpec, meta: Mapping[str, Any]) -> dict[str, str]:
+    """File column name -> channel name, applying ``meta.columns`` then case-insensitive standard names."""
+    mapping = dict(meta.get("columns") or {})
+    unknown = [k for k in mapping if k not in file_names]
+    if unknown:
+        raise IngestError(
+            "Bad metadata",
+            f"meta.columns names column(s) {', '.join(map(repr, unknown))} that the file does not have; "
+            f"columns found: {', '.join(file_names)}",
+        )
+    standard = {name.lower(): name for name in kind.columns}
+    out: dict[str, str] = {}
+    for name in file_names:
+        if name in mapping:
+            out[name] = mapping[name]
+        elif name.lower() in standard and name not in kind.columns:
+            out[name] = standard[name.lower()]
+        else:
+            out[name] = name
+    seen: dict[str, str] = {}
+    for src, dst in out.items():
+        if dst in seen:
+            raise IngestError(
+                "Duplicate column",
+                f"columns {seen[dst]!r} and {src!r} both become channel {dst!r}; rename one with meta.columns",
+            )
+        seen[dst] = src
+    return out
+
+
+def axis_values(values: np.ndarray, locate, column: str) -> np.ndarray:
+    """Axis labels (``y1``/``y2``, 1/2, as text or numbers) -> float 1.0 / 2.0."""
+    if values.dtype.kind == "f":
+        ok = (values == 1.0) | (values == 2.0)
+        if not ok.all():
+            i = int(np.flatnonzero(~ok)[0])
+            raise IngestError("Bad axis", f"{locate(i)}, column {column!r}: axis must be y1/y2 or 1/2, got {values[i]!r}")
+        return values.astype(np.float64, copy=False)
+    out = np.empty(len(values), dtype=np.float64)
+    for label in set(values.tolist()):
+        key = str(label).strip().lower()
+        idx = values == label
+        if key not in _AXIS_TEXT:
+            i = int(np.flatnonzero(idx)[0])
+            raise IngestError("Bad axis", f"{locate(i)}, column {column!r}: axis must be y1/y2 or 1/2, got {label!r}")
+        out[idx] = _AXIS_TEXT[key]
+    return out
+
+
+def _convert_units(
+    raw: RawTable, names: dict[str, str], kind: KindSpec, warnings: list[str]
+) -> tuple[dict[str, np.ndarray], dict[str, str], dict[str, str]]:
+    arrays: dict[str, np.ndarray] = {}
+    units: dict[str, str] = {}
+    original: dict[str, str] = {}
+    for src, values in raw.columns.items():
+        name = names[src]
+        unit = (raw.units.get(src) or "").strip()
+        spec = kind.columns.get(name)
+        if name == "axis" and kind.name in AXIS_KINDS:
+            arrays[name] = axis_values(values, raw.locate, src)
+            units[name] = ""
+            continue
+        if values.dtype.kind != "f":
+            raise IngestError("Non-numeric column", f"column {src!r} holds text; only 'axis' may be text")
+        conv = parse_unit(unit) if unit else None
+        if spec is not None:
+            if not unit:
+                conv = None  # no unit given: taken as the SI unit of the standard column
+            elif conv is None:
+                raise IngestError(
+                    "Unknown unit",
+                    f"unit {unit!r} of column {src!r} ({name}) is not known; "
+                    f"give it in {spec.unit or 'no unit (dimensionless)'} or one of: {', '.join(known_spellings(spec.unit))}",
+                )
+            elif conv.si_unit != spec.unit:
+                raise IngestError(
+                    "Wrong unit",
+                    f"column {src!r} ({name}) is in {unit!r} ({conv.si_unit or 'dimensionless'}) "
+                    f"but kind {kind.name!r} needs {spec.unit or 'a dimensionless value'}",
+                )
+            si_unit = spec.unit
+        elif conv is None:
+            si_unit = unit
+            if unit:
+                warnings.append(f"unit {unit!r} of channel {name!r} is not known; kept as written, not converted")
+        else:
+            si_unit = conv.si_unit
+        if conv is not None and conv.factor != 1.0:
+            values = values * conv.factor
+            original[name] = unit
+        elif conv is not None and unit != si_unit:
+            original[name] = unit  # respelled only (m/s2 -> m/s^2)
+        arrays[name] = values
+        units[name] = si_unit
+    return arrays, units, original
+
+
+def _choose_layout(kind: KindSpec, present: set[str], found: list[str], meta: Mapping[str, Any]) -> tuple[str, ...]:
+    for layout in kind.layouts:
+        if set(layout) <= present:
+            return layout
+    best = min(kind.layouts, key=lambda layout: len(set(layout) - present))
+    missing = [c for c in best if c not in present]
+    hint = ""
+    if "axis" in missing and kind.name in AXIS_KINDS:
+        hint = " (or give meta.axis = 'y1' or 'y2' for a single-axis file)"
+    alternatives = ""
+    if len(kind.layouts) > 1:
+        alternatives = "; accepted column sets: " + " | ".join(",".join(layout) for layout in kind.layouts)
+    which = "column" if len(missing) == 1 else "columns"
+    raise IngestError(
+        "Missing column",
+        f"{which} {', '.join(repr(m) for m in missing)} {'is' if len(missing) == 1 else 'are'} required for kind "
+        f"{kind.name!r}{hint}; columns found: {', '.join(found) if found else '(none)'}{alternatives}. "
+        "Map other names with meta.columns, e.g. {\"Fz\": \"force\"}",
+    )
+
+
+def _check_finite(arrays: dict[str, np.ndarray], required: list[str], locate, warnings: list[str]) -> None:
+    for name, values in arrays.items():
+        bad = ~np.isfinite(values)
+        if not bad.any():
+            continue
+        i = int(np.flatnonzero(bad)[0])
+        if name in required:
+            what = "empty cell or NaN" if np.isnan(values[i]) else "infinite value"
+            raise IngestError(
+                "Non-finite value",
+                f"{what} in required channel {name!r} at {locate(i)} ({int(bad.sum())} such value(s) in the channel)",
+            )
+        warnings.append(f"channel {name!r} has {int(bad.sum())} NaN/Inf value(s), first at {locate(i)}")
+
+
+def _check_increasing(values: np.ndarray, name: str, locate) -> None:
+    step = np.diff(values)
+    bad = step <= 0
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0]) + 1
+        problem = "duplicate" if step[i - 1] == 0 else "decreasing"
+        raise IngestError(
+            "Non-monotonic " + name,
+            f"{name} must increase strictly; {locate(i)} has {problem} {name} {values[i]!r} after {values[i - 1]!r}",
+        )
+
+
+def uniform_rate(time: np.ndarray, warnings: list[str]) -> float | None:
+    """Samples per second if ``time`` is uniform within :data:`UNIFORM_SAMPLING_RTOL`, else None (warned)."""
+    if len(time) < 2:
+        return None
+    step = np.diff(time)
+    mean = (time[-1] - time[0]) / (len(time) - 1)
+    spread = float(np.max(np.abs(step - mean)) / mean)
+    if spread <= UNIFORM_SAMPLING_RTOL:
+        return float(1.0 / mean)
+    warnings.append(
+        f"time steps are not uniform (max deviation {spread:.3g} of the mean step {mean:.6g} s); sample_rate left empty"
+    )
+    return None
+
+
+def _kind_rules(kind: KindSpec, arrays: dict[str, np.ndarray], layout: tuple[str, ...], meta: dict, warnings: list[str]) -> list[str]:
+    """Kind-specific checks; returns extra channel names that must be finite."""
+    names = list(arrays)
+    extra = [n for n in names if n not in kind.columns]
+    required: list[str] = []
+    if kind.name == "sweep_sine":
+        if not extra:
+            raise IngestError("Missing column", f"kind 'sweep_sine' needs excitation and response channels besides 'time'; columns found: {', '.join(names)}")
+        for key in ("inputs", "outputs"):
+            listed = _str_list(meta, key)
+            if listed is None:
+                warnings.append(f"meta.{key} not given: name the {'excitation' if key == 'inputs' else 'response'} channels before FRF estimation")
+                continue
+            missing = [c for c in listed if c not in arrays]
+            if missing:
+                raise IngestError("Unknown channel", f"meta.{key} names {', '.join(map(repr, missing))}, not in the file; channels: {', '.join(names)}")
+            required += listed
+    elif kind.name == "hammer":
+        if not extra:
+            raise IngestError("Missing column", f"kind 'hammer' needs at least one response channel besides 'time' and 'force'; columns found: {', '.join(names)}")
+        dofs = meta.get("response_dofs") or {}
+        missing = [c for c in dofs if c not in arrays]
+        if missing:
+            raise IngestError("Unknown channel", f"meta.response_dofs names {', '.join(map(repr, missing))}, not in the file; channels: {', '.join(names)}")
+    elif kind.name == "frf":
+        pairs = [n[:-3] for n in names if n.endswith("_re") and f"{n[:-3]}_im" in arrays]
+        lonely = [n for n in names if (n.endswith("_re") and f"{n[:-3]}_im" not in arrays) or (n.endswith("_im") and f"{n[:-3]}_re" not in arrays)]
+        if lonely:
+            raise IngestError("Missing column", f"FRF channels come in <ch>_re/<ch>_im pairs; {', '.join(map(repr, lonely))} has no partner; columns found: {', '.join(names)}")
+        if not pairs:
+            raise IngestError("Missing column", f"kind 'frf' needs at least one <ch>_re/<ch>_im pair besides 'frequency'; columns found: {', '.join(names)}")
+        if (arrays["frequency"] < 0).any():
+            raise IngestError("Negative frequency", f"frequency must be >= 0 Hz, got {float(arrays['frequency'].min())!r}")
+        required += [f"{p}_{s}" for p in pairs for s in ("re", "im")]
+    elif kind.name == "modal_table":
+        mode = arrays["mode"]
+        if not np.all(np.isfinite(mode)) or not np.all(mode == np.round(mode)) or (mode < 1).any():
+            raise IngestError("Bad mode number", "column 'mode' must hold whole numbers 1, 2, ...")
+        if (arrays["frequency"] <= 0).any():
+            raise IngestError("Bad frequency", "natural frequencies must be > 0 Hz")
+        if "damping" in arrays and (arrays["damping"] < 0).any():
+            raise IngestError("Bad damping", "damping ratios must be >= 0")
+    if kind.name in ("pitch_error", "sync_error"):
+        keys = ("Z_g", "X_g") if kind.name == "pitch_error" else ("X_g",)
+        absent = [k for k in keys if k not in meta]
+        if absent:
+            warnings.append(f"meta.{' and meta.'.join(absent)} not given (m): needed to compare with the model")
+    return required
+
+
+def build_dataset(raw: RawTable, kind: KindSpec, meta: dict[str, Any], *, sample_rate_hint: float | None = None) -> ParsedDataset:
+    """Rename, convert, check and assemble one dataset.
+
+    Parameters
+    ----------
+    raw : RawTable
+        What the reader produced.
+    kind : KindSpec
+        The dataset kind.
+    meta : dict
+        The caller's metadata, already through :func:`check_meta`.
+    sample_rate_hint : float, optional
+        Hz, from the format's own header (TDMS ``wf_increment``, UFF abscissa increment);
+        used when the time channel was synthesised from it.
+    """
+    warnings = list(raw.warnings)
+    if not raw.columns or raw.length == 0:
+        raise IngestError("No data", f"the {raw.format} file holds no data rows")
+    file_names = list(raw.columns)
+    names = resolve_names(file_names, kind, meta)
+    arrays, units, original = _convert_units(raw, names, kind, warnings)
+    present = set(arrays)
+    if kind.name in AXIS_KINDS and "axis" not in present and meta.get("axis") is not None:
+        arrays["axis"] = np.full(raw.length, _AXIS_TEXT[str(meta["axis"]).strip().lower()])
+        units["axis"] = ""
+        present.add("axis")
+    layout = _choose_layout(kind, present, file_names, meta)
+    required = list(layout) + [c for c in kind.optional if c in present and kind.name == "modal_table" and c != "damping"]
+    required += _kind_rules(kind, arrays, layout, meta, warnings)
+    abscissa = kind.abscissa or ("time" if "time" in layout else None)
+    if abscissa and abscissa not in required:
+        required.append(abscissa)
+    _check_finite(arrays, required, raw.locate, warnings)
+    sample_rate = None
+    if abscissa:
+        _check_increasing(arrays[abscissa], abscissa, raw.locate)
+    if abscissa == "time":
+        sample_rate = sample_rate_hint if sample_rate_hint else uniform_rate(arrays["time"], warnings)
+    if kind.name == "friction" and "position" in layout:
+        warnings.append("friction run given with position, not velocity: velocity is derived by the friction analysis")
+
+    file_meta = jsonable(raw.meta)
+    merged: dict[str, Any] = {}
+    for key, value in file_meta.items():
+        merged[key] = value
+    for key, value in meta.items():
+        if key in file_meta and file_meta[key] != value:
+            warnings.append(f"meta.{key} = {value!r} given by the caller overrides {file_meta[key]!r} from the file")
+        merged[key] = jsonable(value)
+    merged["kind"] = kind.name
+    merged["source_format"] = raw.format
+    renamed = {src: dst for src, dst in names.items() if src != dst}
+    if renamed:
+        merged["column_map"] = renamed
+    if original:
+        merged["original_units"] = original
+    if sample_rate:
+        merged["sample_interval"] = 1.0 / sample_rate
+    order = list(arrays)
+    channels = tuple(Channel(n, units[n], arrays[n]) for n in order)
+    measurement = Measurement(channels=channels, sample_rate=sample_rate, meta=merged)
+    return ParsedDataset(format=raw.format, measurement=measurement, meta=merged, warnings=warnings)

@@ -1,0 +1,262 @@
+"""Mass and stiffness matrices of the lumped DDFS models, built from the spring layout.
+
+Two models:
+
+``paper``
+    The 5-DOF model of the paper, q = [y1, y2, y, theta_gz, theta_gx] (eq. 12, with q3 the
+    stage displacement y, as eq. 5 and 14 use it). M is eq. 14. K is *not typed in*: it is
+    assembled as K = sum_s k_s b_s b_s^T from the stretch e_s = b_s . q of each spring,
+
+    - screw drive i (stiffness k_ei) between nut i and its attachment point on the stage,
+      whose displacement is y - l1 theta_gz + Z_g theta_gx (i = 1) or y + l2 theta_gz +
+      Z_g theta_gx (i = 2), eq. 5, so e_1 = y1 - y + l1 theta_gz - Z_g theta_gx ...;
+    - four guide slider blocks at y = -a/2 (blocks 1, 3) and +a/2 (blocks 2, 4), each with
+      lateral stiffness k_bx acting on x_bi = -/+ (a/2) theta_gz (eq. 8 with x_g = Y_g = 0)
+      and vertical stiffness k_bz acting on z_bi = -/+ (a/2) theta_gx (eq. 9).
+
+    With k_e1 = k_e2 this reproduces eq. 15 term by term, with the symmetric
+    K45 = K54 = (l2 - l1) Z_g k_e, and the guides give exactly a^2 k_bx and a^2 k_bz
+    (4 blocks x (a/2)^2 = a^2), as printed. See docs/paper-notes.md.
+
+``two_dof``
+    The paper's "normal 2-DOF model" (eq. 34-35), q = [y, theta_gz]: the nuts are lumped into
+    the stage (D = m_y1 + m_y2 + m_s), the centre of gravity is ignored (l1 = l2 = L/2,
+    Z_g = 0), and the screws act as springs between the locked motors (ground) and the stage
+    at x = -/+ L/2. That gives K_yy = k_e1 + k_e2 (the paper's "k_e" of eq. 34 read as the
+    combined screw stiffness) and the rotational stiffness k_d = (L/2)^2 (k_e1 + k_e2) +
+    a^2 k_bx; with k_e1 != k_e2 the same layout adds the coupling (L/2)(k_e2 - k_e1).
+
+Every function here is batched: rig quantities may be arrays of any common broadcast shape
+(the *batch shape*) and the matrices come back with shape ``(*batch, n, n)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from ..rig import MODEL_FIELDS, RigParameters
+
+__all__ = [
+    "MODELS",
+    "DOFS",
+    "SpringLayout",
+    "model_inputs",
+    "spring_layout",
+    "mass_matrix",
+    "stiffness_matrix",
+    "system_matrices",
+    "rigid_body_vectors",
+    "stiffness_matrix_eq15",
+    "check_model",
+]
+
+#: DOF names of each model, in the order of q.
+DOFS: dict[str, tuple[str, ...]] = {
+    "paper": ("y1", "y2", "y", "theta_gz", "theta_gx"),
+    "two_dof": ("y", "theta_gz"),
+}
+MODELS: tuple[str, ...] = tuple(DOFS)
+
+
+def check_model(model: str) -> tuple[str, ...]:
+    """Return the DOF names of ``model`` or raise ``ValueError`` naming the bad value."""
+    try:
+        return DOFS[model]
+    except KeyError:
+        raise ValueError(f"model must be one of {list(MODELS)}, got {model!r}") from None
+
+
+def model_inputs(params: RigParameters, overrides: Mapping[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    """The numeric rig quantities that enter M and K, as broadcast float arrays.
+
+    Parameters
+    ----------
+    params : RigParameters
+        The rig.
+    overrides : mapping of str to array_like, optional
+        Replacement values for fields in :data:`ddfs.science.rig.MODEL_FIELDS` (e.g. a grid
+        of ``Z_g`` values). All overrides must broadcast to one batch shape.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``m_y1 ... Z_g`` broadcast to the batch shape. ``J_gz``/``J_gx`` are the rig's values,
+        or eq. 22 evaluated with the (possibly overridden) masses, L and a when the rig
+        leaves them unset and they are not overridden.
+    """
+    overrides = dict(overrides or {})
+    for name in overrides:
+        if name not in MODEL_FIELDS:
+            raise ValueError(f"cannot override {name!r}; model fields are {list(MODEL_FIELDS)}")
+    vals: dict[str, np.ndarray] = {}
+    for name in MODEL_FIELDS:
+        if name in overrides:
+            vals[name] = np.asarray(overrides[name], dtype=float)
+        elif name not in ("J_gz", "J_gx"):
+            vals[name] = np.asarray(getattr(params, name), dtype=float)
+    total = vals["m_y1"] + vals["m_y2"] + vals["m_s"]
+    if "J_gz" not in vals:
+        vals["J_gz"] = np.asarray(params.J_gz, dtype=float) if params.J_gz is not None else total * vals["L"] ** 2 / 12.0
+    if "J_gx" not in vals:
+        vals["J_gx"] = np.asarray(params.J_gx, dtype=float) if params.J_gx is not None else total * vals["a"] ** 2 / 12.0
+    arrays = np.broadcast_arrays(*(vals[n] for n in MODEL_FIELDS))
+    return {n: np.asarray(a, dtype=float) for n, a in zip(MODEL_FIELDS, arrays)}
+
+
+@dataclass(frozen=True)
+class SpringLayout:
+    """The springs of a model and how each one is stretched by q.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Spring names (``"screw_1"``, ``"guide_x_1"`` ...), length n_s.
+    stiffness : numpy.ndarray
+        Shape ``(*batch, n_s)``, N/m.
+    gradient : numpy.ndarray
+        Shape ``(*batch, n_s, n_dof)``: stretch e_s = gradient[s] . q (m per unit q).
+    """
+
+    names: tuple[str, ...]
+    stiffness: np.ndarray
+    gradient: np.ndarray
+
+    def strain_energy(self, shapes: np.ndarray) -> np.ndarray:
+        """Strain energy of each spring, 0.5 k_s e_s^2, for shapes of shape ``(*batch, n_dof, n_modes)``.
+
+        Returns shape ``(*batch, n_s, n_modes)`` in J per unit modal amplitude squared.
+        """
+        stretch = self.gradient @ shapes
+        return 0.5 * self.stiffness[..., :, None] * stretch**2
+
+
+def spring_layout(inputs: Mapping[str, np.ndarray], model: str = "paper") -> SpringLayout:
+    """Springs of ``model`` with their stretch written in terms of q.
+
+    Parameters
+    ----------
+    inputs : mapping
+        Output of :func:`model_inputs`.
+    model : {"paper", "two_dof"}
+
+    Returns
+    -------
+    SpringLayout
+    """
+    dofs = check_model(model)
+    L, a = inputs["L"], inputs["a"]
+    shape = L.shape
+    zero, one = np.zeros(shape), np.ones(shape)
+    half_a = a / 2.0
+    if model == "paper":
+        l1 = L / 2.0 - inputs["X_g"]
+        l2 = L / 2.0 + inputs["X_g"]
+        Z = inputs["Z_g"]
+        rows = [
+            # eq. 1 and 5: stretch of screw i = nut displacement - attachment displacement
+            ("screw_1", inputs["k_e1"], [one, zero, -one, l1, -Z]),
+            ("screw_2", inputs["k_e2"], [zero, one, -one, -l2, -Z]),
+        ]
+        # eq. 8 (x_g = 0: the stage has no x DOF; Y_g = 0 as the paper assumes) and eq. 9.
+        # Block j sits at y_j = -a/2 (j = 1, 3) or +a/2 (j = 2, 4); a rotation theta_gz moves
+        # it by -y_j theta_gz along x, a rotation theta_gx by +y_j theta_gx along z.
+        for j, sign in ((1, 1.0), (2, -1.0), (3, 1.0), (4, -1.0)):
+            rows.append((f"guide_x_{j}", inputs["k_bx"], [zero, zero, zero, sign * half_a, zero]))
+        for j, sign in ((1, -1.0), (2, 1.0), (3, -1.0), (4, 1.0)):
+            rows.append((f"guide_z_{j}", inputs["k_bz"], [zero, zero, zero, zero, sign * half_a]))
+    else:
+        half_L = L / 2.0
+        rows = [
+            # locked motor (ground) to the stage point at x = -/+ L/2 (eq. 34)
+            ("screw_1", inputs["k_e1"], [one, -half_L]),
+            ("screw_2", inputs["k_e2"], [one, half_L]),
+        ]
+        for j, sign in ((1, 1.0), (2, -1.0), (3, 1.0), (4, -1.0)):
+            rows.append((f"guide_x_{j}", inputs["k_bx"], [zero, sign * half_a]))
+    names = tuple(r[0] for r in rows)
+    stiffness = np.stack([np.broadcast_to(r[1], shape) for r in rows], axis=-1)
+    gradient = np.stack([np.stack(r[2], axis=-1) for r in rows], axis=-2)
+    assert gradient.shape[-1] == len(dofs)
+    return SpringLayout(names=names, stiffness=stiffness, gradient=gradient)
+
+
+def mass_matrix(inputs: Mapping[str, np.ndarray], model: str = "paper") -> np.ndarray:
+    """Mass matrix, shape ``(*batch, n, n)``: eq. 14 (``paper``) or diag(D, J_gz) (``two_dof``, eq. 35)."""
+    check_model(model)
+    if model == "paper":
+        diag = [inputs["m_y1"], inputs["m_y2"], inputs["m_s"], inputs["J_gz"], inputs["J_gx"]]
+    else:
+        diag = [inputs["m_y1"] + inputs["m_y2"] + inputs["m_s"], inputs["J_gz"]]
+    d = np.stack(diag, axis=-1)
+    n = d.shape[-1]
+    M = np.zeros(d.shape + (n,))
+    idx = np.arange(n)
+    M[..., idx, idx] = d
+    return M
+
+
+def stiffness_matrix(layout: SpringLayout) -> np.ndarray:
+    """K = sum_s k_s b_s b_s^T (the Hessian of eq. 10's strain energy), shape ``(*batch, n, n)``."""
+    g = layout.gradient
+    return np.swapaxes(g * layout.stiffness[..., :, None], -1, -2) @ g
+
+
+def system_matrices(params: RigParameters, *, model: str = "paper",
+                    overrides: Mapping[str, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """M and K of ``model`` for ``params`` (with optional batched ``overrides``).
+
+    Returns
+    -------
+    M, K : numpy.ndarray
+        Shape ``(*batch, n, n)``; SI units (kg, kg m^2; N/m, N m/rad, N/rad).
+    """
+    inputs = model_inputs(params, overrides)
+    return mass_matrix(inputs, model), stiffness_matrix(spring_layout(inputs, model))
+
+
+def rigid_body_vectors(model: str, n_batch_dims: int = 0) -> np.ndarray:
+    """Known zero-stiffness directions of ``model``, shape ``(n, n_rigid)``.
+
+    ``paper``: [1, 1, 1, 0, 0] (nuts and stage translate together: no spring is stretched,
+    since no spring ties y to the ground). ``two_dof``: none (the motors are locked).
+    """
+    check_model(model)
+    if model == "paper":
+        return np.array([[1.0], [1.0], [1.0], [0.0], [0.0]])
+    return np.zeros((2, 0))
+
+
+def stiffness_matrix_eq15(params: RigParameters, *, symmetric: bool = True,
+                          X_g: float | None = None, Z_g: float | None = None) -> np.ndarray:
+    """Eq. 15 typed as printed, for comparison with the layout-derived K only.
+
+    Parameters
+    ----------
+    params : RigParameters
+        Must have k_e1 == k_e2 (eq. 15 has a single k_e).
+    symmetric : bool
+        True: K45 = K54 = (l2 - l1) Z_g k_e (the correction). False: K45 = (l1 - l2) Z_g k_e as
+        printed, which makes K non-symmetric.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (5, 5).
+    """
+    if params.k_e1 != params.k_e2:
+        raise ValueError(f"eq. 15 has one k_e; got k_e1={params.k_e1!r} != k_e2={params.k_e2!r}")
+    k, kbx, kbz, a = params.k_e1, params.k_bx, params.k_bz, params.a
+    Xg = params.X_g if X_g is None else X_g
+    Z = params.Z_g if Z_g is None else Z_g
+    l1, l2 = params.L / 2 - Xg, params.L / 2 + Xg
+    k45 = (l2 - l1) * Z * k if symmetric else (l1 - l2) * Z * k
+    return np.array([
+        [k, 0.0, -k, l1 * k, -Z * k],
+        [0.0, k, -k, -l2 * k, -Z * k],
+        [-k, -k, 2 * k, (l2 - l1) * k, 2 * Z * k],
+        [l1 * k, -l2 * k, (l2 - l1) * k, (l1**2 + l2**2) * k + a**2 * kbx, k45],
+        [-Z * k, -Z * k, 2 * Z * k, (l2 - l1) * Z * k, 2 * Z**2 * k + a**2 * kbz],
+    ])

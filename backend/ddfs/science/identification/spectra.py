@@ -1,0 +1,279 @@
+"""Segment spectra computed once per channel, and every auto/cross spectrum built from them.
+
+The FRF estimators (paper section 2.2: sweep-sine FRFs from the dynamic signal analyser; section
+3.2: hammer tests) need the auto spectra of every channel and the cross spectra of every
+input/output pair. Computing them pair by pair (``scipy.signal.csd`` in a loop) transforms each
+channel once per pair. Here each channel's segments are detrended, windowed and transformed
+exactly once (:func:`segment_spectra`); :func:`cross_spectra` and :func:`auto_spectra` then only
+multiply and average.
+
+Conventions (identical to ``scipy.signal.csd`` so the numbers agree to rounding):
+
+* ``G_ab(f) = scale * mean_s conj(A_s(f)) * B_s(f)``, ``A_s`` the FFT of the detrended, windowed
+  segment ``s`` of channel ``a``.
+* ``scale = 1 / (fs * sum(w**2))`` for ``scaling="density"`` (units^2/Hz) and
+  ``1 / sum(w)**2`` for ``scaling="spectrum"`` (units^2).
+* One-sided spectra double every bin except DC and, for even ``nfft``, the Nyquist bin.
+* Segment ``s`` covers samples ``[s * step, s * step + nperseg)``, ``step = nperseg - noverlap``;
+  trailing samples that do not fill a segment are ignored (scipy's ``boundary=None, padded=False``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Literal
+
+import numpy as np
+import scipy.fft
+import scipy.signal
+
+DetrendSpec = Literal["constant", "linear"] | Callable[[np.ndarray], np.ndarray] | bool | None
+
+
+class SpectraError(ValueError):
+    """Invalid arguments for spectral estimation."""
+
+
+@dataclass(frozen=True)
+class SegmentSpectra:
+    """FFTs of the windowed segments of one or more channels (not yet scaled or averaged).
+
+    Attributes
+    ----------
+    frequency_hz : numpy.ndarray
+        Shape ``(n_f,)``, bin frequencies in Hz.
+    spectra : numpy.ndarray
+        Complex, shape ``(n_channels, n_segments, n_f)``: ``rfft(w * detrend(segment), nfft)``.
+    scale : float
+        Factor applied to ``conj(A) * B`` products (see module docstring).
+    onesided : bool
+        True when ``spectra`` holds only the non-negative frequencies of real signals.
+    nfft : int
+        FFT length; decides whether the last one-sided bin is an unpaired Nyquist bin.
+    """
+
+    frequency_hz: np.ndarray
+    spectra: np.ndarray
+    scale: float
+    onesided: bool
+    nfft: int
+
+    def __post_init__(self) -> None:
+        if self.spectra.ndim != 3:
+            raise SpectraError(f"spectra must be (n_channels, n_segments, n_f), got shape {self.spectra.shape}")
+        if self.spectra.shape[2] != self.frequency_hz.shape[0]:
+            raise SpectraError(
+                f"spectra has {self.spectra.shape[2]} bins but frequency_hz has {self.frequency_hz.shape[0]}"
+            )
+
+    @property
+    def n_channels(self) -> int:
+        return int(self.spectra.shape[0])
+
+    @property
+    def n_segments(self) -> int:
+        return int(self.spectra.shape[1])
+
+    def select(self, channels: slice | list[int] | np.ndarray) -> "SegmentSpectra":
+        """The same segments for a subset of channels (a view where numpy allows it)."""
+        return SegmentSpectra(self.frequency_hz, self.spectra[channels], self.scale, self.onesided, self.nfft)
+
+    def one_sided_weights(self) -> np.ndarray:
+        """Shape ``(n_f,)``: 2 for bins that stand for a +/- frequency pair, 1 for DC and Nyquist."""
+        weights = np.ones(self.frequency_hz.shape[0])
+        if self.onesided:
+            stop = -1 if self.nfft % 2 == 0 else None
+            weights[1:stop] = 2.0
+        return weights
+
+    @staticmethod
+    def concatenate(parts: "list[SegmentSpectra]") -> "SegmentSpectra":
+        """Pool the segments of several records (same channels, bins and scaling) for averaging."""
+        if not parts:
+            raise SpectraError("concatenate needs at least one SegmentSpectra")
+        first = parts[0]
+        for i, p in enumerate(parts[1:], start=1):
+            if p.spectra.shape[0] != first.spectra.shape[0] or not np.array_equal(p.frequency_hz, first.frequency_hz):
+                raise SpectraError(f"part {i} has other channels or bins than part 0")
+            if p.scale != first.scale or p.onesided != first.onesided or p.nfft != first.nfft:
+                raise SpectraError(f"part {i} has another scaling, sidedness or nfft than part 0")
+        return SegmentSpectra(
+            first.frequency_hz,
+            np.concatenate([p.spectra for p in parts], axis=1),
+            first.scale,
+            first.onesided,
+            first.nfft,
+        )
+
+
+def _detrend_segments(segments: np.ndarray, detrend: DetrendSpec) -> np.ndarray:
+    if detrend is None or detrend is False:
+        return segments
+    if callable(detrend):
+        return detrend(segments)
+    if detrend == "constant":
+        return segments - segments.mean(axis=-1, keepdims=True)
+    if detrend == "linear":
+        return scipy.signal.detrend(segments, type="linear", axis=-1)
+    raise SpectraError(f"detrend must be 'constant', 'linear', False or a callable, got {detrend!r}")
+
+
+def segment_spectra(
+    x: np.ndarray,
+    fs: float,
+    *,
+    window: str | tuple | np.ndarray = "hann",
+    nperseg: int | None = None,
+    noverlap: int | None = None,
+    nfft: int | None = None,
+    detrend: DetrendSpec = "constant",
+    scaling: Literal["density", "spectrum"] = "density",
+    block_channels: int = 4,
+) -> SegmentSpectra:
+    """One FFT per channel per Welch segment.
+
+    Parameters
+    ----------
+    x : array_like
+        Shape ``(n_channels, n_samples)`` or ``(n_samples,)``; real time records sampled at ``fs``.
+    fs : float
+        Sample rate in Hz.
+    window : str, tuple or array_like
+        Anything ``scipy.signal.get_window`` accepts (periodic, as scipy's ``csd``), or the
+        window samples themselves (then ``nperseg`` defaults to their length).
+    nperseg, noverlap, nfft : int, optional
+        Segment length (default 256, or the window length), overlap (default ``nperseg // 2``)
+        and FFT length (default ``nperseg``), in samples.
+    detrend : {'constant', 'linear'}, callable or False
+        Applied to each segment before windowing.
+    scaling : {'density', 'spectrum'}
+        Power spectral density (units^2/Hz) or power spectrum (units^2).
+    block_channels : int
+        Channels transformed per FFT call; bounds the temporary memory, not the result.
+
+    Returns
+    -------
+    SegmentSpectra
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[np.newaxis, :]
+    if x.ndim != 2:
+        raise SpectraError(f"x must be (n_channels, n_samples) or (n_samples,), got shape {x.shape}")
+    if not np.isfinite(fs) or fs <= 0:
+        raise SpectraError(f"fs must be a positive sample rate in Hz, got {fs!r}")
+    n_samples = x.shape[1]
+    if isinstance(window, (str, tuple)):
+        nperseg = 256 if nperseg is None else int(nperseg)
+        if nperseg < 1:
+            raise SpectraError(f"nperseg must be a positive integer, got {nperseg}")
+        if nperseg > n_samples:
+            raise SpectraError(f"nperseg={nperseg} exceeds the record length of {n_samples} samples")
+        win = scipy.signal.get_window(window, nperseg)
+    else:
+        win = np.asarray(window, dtype=np.float64)
+        if win.ndim != 1:
+            raise SpectraError(f"window array must be 1-D, got shape {win.shape}")
+        nperseg = win.shape[0] if nperseg is None else int(nperseg)
+        if nperseg != win.shape[0]:
+            raise SpectraError(f"nperseg={nperseg} does not equal the window length {win.shape[0]}")
+        if nperseg > n_samples:
+            raise SpectraError(f"window length {nperseg} exceeds the record length of {n_samples} samples")
+    nfft = nperseg if nfft is None else int(nfft)
+    if nfft < nperseg:
+        raise SpectraError(f"nfft={nfft} must be >= nperseg={nperseg}")
+    noverlap = nperseg // 2 if noverlap is None else int(noverlap)
+    if not 0 <= noverlap < nperseg:
+        raise SpectraError(f"noverlap={noverlap} must be in [0, nperseg={nperseg})")
+    if scaling == "density":
+        scale = 1.0 / (fs * float(np.sum(win * win)))
+    elif scaling == "spectrum":
+        scale = 1.0 / float(np.sum(win)) ** 2
+    else:
+        raise SpectraError(f"scaling must be 'density' or 'spectrum', got {scaling!r}")
+    if block_channels < 1:
+        raise SpectraError(f"block_channels must be >= 1, got {block_channels}")
+
+    step = nperseg - noverlap
+    n_segments = (n_samples - nperseg) // step + 1
+    n_f = nfft // 2 + 1
+    out = np.empty((x.shape[0], n_segments, n_f), dtype=np.complex128)
+    for start in range(0, x.shape[0], block_channels):
+        block = x[start : start + block_channels]
+        segments = np.lib.stride_tricks.sliding_window_view(block, nperseg, axis=-1)[:, ::step, :]
+        segments = _detrend_segments(segments, detrend) * win
+        out[start : start + block_channels] = scipy.fft.rfft(segments, n=nfft, axis=-1)
+    return SegmentSpectra(
+        frequency_hz=scipy.fft.rfftfreq(nfft, d=1.0 / fs),
+        spectra=out,
+        scale=scale,
+        onesided=True,
+        nfft=nfft,
+    )
+
+
+def cross_spectra(a: SegmentSpectra, b: SegmentSpectra) -> np.ndarray:
+    """Averaged cross spectra ``G_ab[i, j, f] = scale * mean_s conj(A_is) B_js``.
+
+    Parameters
+    ----------
+    a, b : SegmentSpectra
+        Same segments, bins and scaling; ``a`` supplies the conjugated factor (scipy's ``csd(x, y)``
+        has ``x`` conjugated).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex, shape ``(n_a, n_b, n_f)``; units^2/Hz for density scaling.
+    """
+    _check_compatible(a, b)
+    # (n_f, n_a, n_s) @ (n_f, n_s, n_b): one batched matrix product over frequency.
+    left = np.conj(a.spectra).transpose(2, 0, 1)
+    right = b.spectra.transpose(2, 1, 0)
+    g = np.matmul(left, right).transpose(1, 2, 0)
+    return g * (a.scale / a.n_segments * a.one_sided_weights())
+
+
+def auto_spectra(a: SegmentSpectra) -> np.ndarray:
+    """Averaged auto spectra ``G_aa[i, f]`` (the diagonal of :func:`cross_spectra` (a, a)), real.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n_a, n_f)``; units^2/Hz for density scaling.
+    """
+    out = np.empty((a.n_channels, a.frequency_hz.shape[0]))
+    for i in range(a.n_channels):  # per channel: keeps the temporaries in cache
+        spec = a.spectra[i]
+        out[i] = np.einsum("sf,sf->f", spec.real, spec.real) + np.einsum("sf,sf->f", spec.imag, spec.imag)
+    return out * (a.scale / a.n_segments * a.one_sided_weights())
+
+
+def paired_cross_spectra(a: SegmentSpectra, b: SegmentSpectra) -> np.ndarray:
+    """Cross spectra of every channel of ``a`` (few) with every channel of ``b`` (many).
+
+    Same numbers as :func:`cross_spectra`, computed as an elementwise product summed over segments,
+    which is faster than a batched matrix product when ``a`` has one or two channels.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex, shape ``(n_a, n_b, n_f)``.
+    """
+    _check_compatible(a, b)
+    factor = a.scale / a.n_segments * a.one_sided_weights()
+    out = np.empty((a.n_channels, b.n_channels, a.frequency_hz.shape[0]), dtype=np.complex128)
+    for i in range(a.n_channels):
+        conj_a = np.conj(a.spectra[i])
+        for j in range(b.n_channels):
+            out[i, j] = np.einsum("sf,sf->f", conj_a, b.spectra[j]) * factor
+    return out
+
+
+def _check_compatible(a: SegmentSpectra, b: SegmentSpectra) -> None:
+    if a.spectra.shape[1:] != b.spectra.shape[1:]:
+        raise SpectraError(
+            f"segment spectra differ in (n_segments, n_f): {a.spectra.shape[1:]} vs {b.spectra.shape[1:]}"
+        )
+    if a.scale != b.scale or a.onesided != b.onesided or a.nfft != b.nfft:
+        raise SpectraError("segment spectra differ in scaling, sidedness or nfft")

@@ -1,0 +1,292 @@
+"""Dataset use cases: upload (ingest + store), read, change, delete, channel data."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, BinaryIO, Sequence
+
+import numpy as np
+from sqlalchemy.orm import Session
+
+from ddfs.ingest import KINDS, IngestError, measurement_to_csv, parse_file
+from ddfs.science.decimation import minmax_indices
+from ddfs.services.errors import Conflict, Invalid, NotFound, TooLarge
+from ddfs.storage import datasets as repo
+from ddfs.storage import rigs as rig_repo
+from ddfs.storage.models import Dataset
+
+COPY_CHUNK = 1 << 20
+MAX_POINTS_DEFAULT = 10_000
+MAX_POINTS_LIMIT = 1_000_000
+
+
+@dataclass(frozen=True)
+class Spooled:
+    """An upload copied to a named file on disk (the importers want a path), with its digest."""
+
+    path: Path
+    sha256: str
+    size: int
+
+
+def spool(stream: BinaryIO, *, tmp_dir: Path, max_bytes: int) -> Spooled:
+    """Copy ``stream`` to a named temporary file, hashing as it goes and stopping at ``max_bytes``."""
+    tmp_dir.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=tmp_dir, prefix="upload-")
+    digest, size = hashlib.sha256(), 0
+    try:
+        with os.fdopen(fd, "wb") as out:
+            while chunk := stream.read(COPY_CHUNK):
+                size += len(chunk)
+                if size > max_bytes:
+                    raise TooLarge(f"the file is larger than the limit of {max_bytes / 2**20:g} MiB (DDFS_MAX_UPLOAD_MB)")
+                digest.update(chunk)
+                out.write(chunk)
+    except BaseException:
+        os.unlink(name)
+        raise
+    return Spooled(Path(name), digest.hexdigest(), size)
+
+
+def parse_meta(raw: str | None) -> dict[str, Any]:
+    if raw is None or raw.strip() == "":
+        return {}
+    try:
+        meta = json.loads(raw)
+    except json.JSONDecodeError as exc:
+        raise Invalid(f"meta must be a JSON object; it is not valid JSON ({exc.msg} at character {exc.pos})") from None
+    if not isinstance(meta, dict):
+        raise Invalid(f"meta must be a JSON object, got {type(meta).__name__}")
+    return meta
+
+
+def parse_tags(raw: str | Sequence[str] | None) -> list[str]:
+    """Tags as a JSON list, or comma separated."""
+    if raw is None:
+        return []
+    if isinstance(raw, str):
+        text = raw.strip()
+        if text.startswith("["):
+            try:
+                values = json.loads(text)
+            except json.JSONDecodeError:
+                raise Invalid("tags must be a JSON list of strings or a comma-separated string") from None
+        else:
+            values = text.split(",")
+    else:
+        values = list(raw)
+    if not all(isinstance(v, str) for v in values):
+        raise Invalid("every tag must be a string")
+    tags = sorted({v.strip() for v in values if v.strip()})
+    too_long = [t for t in tags if len(t) > 100]
+    if too_long:
+        raise Invalid(f"tags are limited to 100 characters: {too_long[0][:40]}...")
+    return tags
+
+
+def _check_kind(kind: str) -> None:
+    if kind not in KINDS:
+        raise Invalid(f"unknown dataset kind {kind!r}; the kinds are: {', '.join(sorted(KINDS))}")
+
+
+def _check_rig(session: Session, rig_id: int | None) -> None:
+    if rig_id is not None and rig_repo.get(session, rig_id) is None:
+        raise Invalid(f"rig_id {rig_id} does not exist")
+
+
+def upload(
+    *,
+    session: Session,
+    stream: BinaryIO,
+    filename: str,
+    kind: str,
+    tmp_dir: Path,
+    max_bytes: int,
+    rig_id: int | None = None,
+    name: str | None = None,
+    tags: Sequence[str] = (),
+    meta: dict[str, Any] | None = None,
+    source_ids: Sequence[int] = (),
+    source_job_id: int | None = None,
+) -> Dataset:
+    """Parse and store one file. Raises before anything is written when the file is bad, and
+    the caller's transaction makes the store all-or-nothing."""
+    _check_kind(kind)
+    _check_rig(session, rig_id)
+    spooled = spool(stream, tmp_dir=tmp_dir, max_bytes=max_bytes)
+    try:
+        if spooled.size == 0:
+            raise IngestError(422, "Empty file", f"{filename!r} is empty (0 bytes)")
+        parsed = parse_file(spooled.path, filename=filename, kind=kind, meta=meta or {})
+        original = spooled.path.read_bytes()
+    finally:
+        spooled.path.unlink(missing_ok=True)
+    return repo.create(
+        session,
+        kind=kind,
+        name=name or Path(filename).name,
+        fmt=parsed.format,
+        original_filename=Path(filename).name,
+        original=original,
+        original_sha256=spooled.sha256,
+        measurement=parsed.measurement,
+        meta=parsed.meta,
+        warnings=parsed.warnings,
+        rig_id=rig_id,
+        tags=tags,
+        source_ids=source_ids,
+        source_job_id=source_job_id,
+    )
+
+
+def get(*, session: Session, dataset_id: int) -> Dataset:
+    ds = repo.get(session, dataset_id)
+    if ds is None:
+        raise NotFound(f"no dataset with id {dataset_id}")
+    return ds
+
+
+def dataset_out(ds: Dataset) -> dict[str, Any]:
+    return {
+        "id": ds.id,
+        "kind": ds.kind,
+        "rig_id": ds.rig_id,
+        "name": ds.name,
+        "format": ds.format,
+        "original_filename": ds.original_filename,
+        "size": ds.size,
+        "sha256": ds.sha256,
+        "channels": [
+            {"name": c.name, "unit": c.unit, "length": c.length, "minimum": c.minimum, "maximum": c.maximum} for c in ds.channels
+        ],
+        "sample_rate": ds.sample_rate,
+        "n_samples": ds.n_samples,
+        "meta": ds.meta or {},
+        "tags": [t.tag for t in ds.tags],
+        "warnings": list(ds.warnings or []),
+        "source_ids": [s.source_id for s in ds.sources],
+        "source_job_id": ds.source_job_id,
+        "created_at": ds.created_at,
+        "updated_at": ds.updated_at,
+    }
+
+
+def patch(
+    *, session: Session, dataset_id: int, name: str | None, tags: list[str] | None, meta: dict[str, Any] | None, rig_id: int | None, rig_id_set: bool
+) -> Dataset:
+    from ddfs.services.rigs import merge_patch
+
+    ds = get(session=session, dataset_id=dataset_id)
+    if name is not None:
+        ds.name = name
+    if tags is not None:
+        repo.set_tags(session, ds, parse_tags(tags))
+    if meta is not None:
+        merged = merge_patch(ds.meta or {}, meta)
+        for key in ("Z_g", "X_g"):
+            value = merged.get(key)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value)):
+                raise Invalid(f"meta.{key} must be a finite number in metres, got {value!r}")
+        ds.meta = merged
+        ds.z_g = merged.get("Z_g")
+        ds.x_g = merged.get("X_g")
+    if rig_id_set:
+        _check_rig(session, rig_id)
+        ds.rig_id = rig_id
+    session.flush()
+    return ds
+
+
+def delete(*, session: Session, dataset_id: int) -> None:
+    ds = get(session=session, dataset_id=dataset_id)
+    derived = repo.derived_ids(session, dataset_id)
+    if derived:
+        raise Conflict(f"dataset {dataset_id} is the source of dataset(s) {', '.join(map(str, derived))}; delete those first")
+    repo.delete(session, ds)
+
+
+def _json_floats(values: np.ndarray) -> list[float | None]:
+    """JSON has no NaN/Inf: send them as null."""
+    out = values.astype(float).tolist()
+    if not np.isfinite(values).all():
+        out = [v if np.isfinite(v) else None for v in out]
+    return out
+
+
+def channel_data(
+    *,
+    session: Session,
+    dataset_id: int,
+    channels: Sequence[str] | None,
+    start: int | None,
+    stop: int | None,
+    x_channel: str | None,
+    x_min: float | None,
+    x_max: float | None,
+    max_points: int | None,
+) -> dict[str, Any]:
+    """Channel values over a range, min/max-decimated to ``max_points`` per channel."""
+    ds = get(session=session, dataset_id=dataset_id)
+    known = [c.name for c in ds.channels]
+    wanted = list(channels) if channels else known
+    missing = [c for c in wanted if c not in known]
+    if missing:
+        raise Invalid(f"unknown channel(s) {', '.join(missing)}; the channels are: {', '.join(known)}")
+    if x_channel is not None and x_channel not in known:
+        raise Invalid(f"unknown x channel {x_channel!r}; the channels are: {', '.join(known)}")
+    limit = MAX_POINTS_DEFAULT if max_points is None else max_points
+    if not 4 <= limit <= MAX_POINTS_LIMIT:
+        raise Invalid(f"max_points must be between 4 and {MAX_POINTS_LIMIT}, got {limit}")
+    n = ds.n_samples
+    lo = 0 if start is None else start
+    hi = n if stop is None else stop
+    if lo < 0 or hi > n or lo > hi:
+        raise Invalid(f"start/stop must satisfy 0 <= start <= stop <= {n}, got start={lo}, stop={hi}")
+    to_load = list(dict.fromkeys(wanted + ([x_channel] if x_channel else [])))
+    values = repo.load_channels(session, ds, to_load)
+    if (x_min is not None or x_max is not None):
+        if x_channel is None:
+            raise Invalid("x_min/x_max need x (the channel they refer to, e.g. x=time)")
+        xs = values[x_channel]
+        if x_min is not None:
+            lo = max(lo, int(np.searchsorted(xs, x_min, side="left")))
+        if x_max is not None:
+            hi = min(hi, int(np.searchsorted(xs, x_max, side="right")))
+        hi = max(hi, lo)
+    units = {c.name: c.unit for c in ds.channels if c.name in to_load}
+    decimated = (hi - lo) > limit
+    out: dict[str, Any] = {
+        "dataset_id": ds.id, "start": lo, "stop": hi, "decimated": decimated, "units": units,
+        "channels": {}, "index": {} if decimated else None, "x": {} if x_channel else None, "x_channel": x_channel,
+    }
+    for name in wanted:
+        seg = values[name][lo:hi]
+        idx = minmax_indices(seg, limit) if decimated else None
+        picked = seg[idx] if idx is not None else seg
+        out["channels"][name] = _json_floats(picked)
+        if idx is not None:
+            out["index"][name] = (idx + lo).tolist()
+        if x_channel:
+            xs = values[x_channel][lo:hi]
+            out["x"][name] = _json_floats(xs[idx] if idx is not None else xs)
+    return out
+
+
+def original_file(*, session: Session, dataset_id: int) -> tuple[Dataset, bytes]:
+    from ddfs.storage import blobs
+
+    ds = get(session=session, dataset_id=dataset_id)
+    blob = blobs.get(session, ds.sha256)
+    if blob is None:  # the foreign key makes this impossible; say so rather than 500
+        raise NotFound(f"the original file of dataset {dataset_id} is missing from the store")
+    return ds, blob.data
+
+
+def csv_export(*, session: Session, dataset_id: int) -> tuple[Dataset, bytes]:
+    ds = get(session=session, dataset_id=dataset_id)
+    return ds, measurement_to_csv(repo.load_measurement(session, ds))

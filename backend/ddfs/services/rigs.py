@@ -1,0 +1,114 @@
+"""Rig use cases: create, change (as a new revision), delete, presets."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from ddfs.science.rig import RigParameters
+from ddfs.services.errors import Conflict, NotFound
+from ddfs.storage import rigs as repo
+from ddfs.storage.models import Rig
+
+
+def merge_patch(target: dict[str, Any], patch: dict[str, Any]) -> dict[str, Any]:
+    """RFC 7386 JSON merge patch: nested objects merge, ``None`` removes a key."""
+    out = dict(target)
+    for key, value in patch.items():
+        if value is None:
+            out.pop(key, None)
+        elif isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge_patch(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def validated(parameters: dict[str, Any]) -> dict[str, Any]:
+    """Validate through the science core's type and store its canonical SI form."""
+    return RigParameters.from_dict(parameters).to_dict()
+
+
+def rig_out(rig: Rig) -> dict[str, Any]:
+    current = repo.current_revision(rig)
+    return {
+        "id": rig.id,
+        "name": rig.name,
+        "description": rig.description,
+        "revision": rig.current_revision,
+        "parameters": current.parameters,
+        "created_at": rig.created_at,
+        "updated_at": rig.updated_at,
+    }
+
+
+def get(*, session: Session, rig_id: int) -> Rig:
+    rig = repo.get(session, rig_id)
+    if rig is None:
+        raise NotFound(f"no rig with id {rig_id}")
+    return rig
+
+
+def parameters_of(*, session: Session, rig_id: int, revision: int | None = None) -> tuple[RigParameters, int]:
+    """The science-core parameters of a rig at a revision (the current one by default)."""
+    rig = get(session=session, rig_id=rig_id)
+    number = revision or rig.current_revision
+    rev = repo.get_revision(session, rig_id, number)
+    if rev is None:
+        raise NotFound(f"rig {rig_id} has no revision {number}")
+    return RigParameters.from_dict(rev.parameters), number
+
+
+def create(*, session: Session, name: str, parameters: dict[str, Any], description: str = "", note: str = "") -> Rig:
+    clean = validated(parameters)
+    if repo.get_by_name(session, name) is not None:
+        raise Conflict(f"a rig named {name!r} exists already")
+    return repo.create(session, name=name, parameters=clean, description=description, note=note)
+
+
+def patch(
+    *, session: Session, rig_id: int, name: str | None, description: str | None, parameters: dict[str, Any] | None, note: str
+) -> Rig:
+    rig = get(session=session, rig_id=rig_id)
+    if name is not None and name != rig.name:
+        if repo.get_by_name(session, name) is not None:
+            raise Conflict(f"a rig named {name!r} exists already")
+        rig.name = name
+    if description is not None:
+        rig.description = description
+    if parameters:
+        current = repo.current_revision(rig).parameters
+        merged = validated(merge_patch(current, parameters))
+        if merged != current:
+            repo.add_revision(session, rig, parameters=merged, note=note or "parameters changed")
+    session.flush()
+    return rig
+
+
+def delete(*, session: Session, rig_id: int) -> None:
+    rig = get(session=session, rig_id=rig_id)
+    n = repo.dataset_count(session, rig_id)
+    if n:
+        raise Conflict(f"rig {rig_id} has {n} dataset(s); delete or move them first")
+    repo.delete(session, rig)
+
+
+def create_paper_preset(*, session: Session, name: str | None = None) -> Rig:
+    """The paper's rig (Tables 1-2, stiffness fitted to Table 3), under a free name."""
+    from ddfs.science.dynamics import paper_preset
+
+    base = name or "Paper rig (Tables 1-3)"
+    candidate, n = base, 1
+    while repo.get_by_name(session, candidate) is not None:
+        if name:
+            raise Conflict(f"a rig named {name!r} exists already")
+        n += 1
+        candidate = f"{base} #{n}"
+    return create(
+        session=session,
+        name=candidate,
+        parameters=paper_preset().to_dict(),
+        description="Preset from the paper: Table 1 and 2 values in SI; stiffnesses fitted to Table 3 (see docs/paper-notes.md).",
+        note="paper preset",
+    )

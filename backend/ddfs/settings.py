@@ -1,0 +1,71 @@
+"""Settings read from the environment (prefix ``DDFS_``), validated once.
+
+Read them through :func:`get_settings` (cached) so that tests can build their own
+:class:`Settings` and hand it to :func:`ddfs.app.create_app`.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field, field_validator, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+def normalise_database_url(url: str) -> str:
+    """Accept the URL spellings people paste (``postgres://``, ``postgresql://``) and pin the
+    psycopg 3 driver, which is the one we install."""
+    for prefix in ("postgres://", "postgresql://"):
+        if url.startswith(prefix):
+            return "postgresql+psycopg://" + url[len(prefix):]
+    return url
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="DDFS_", extra="ignore")
+
+    data_dir: Path = Field(default=Path("./data"), description="Folder for the SQLite file and temporary uploads.")
+    database_url: str = Field(default="", description="SQLAlchemy URL; default sqlite:///<data dir>/ddfs.db.")
+    max_upload_mb: float = Field(default=512, gt=0, description="Largest accepted upload, in MiB; enforced while streaming.")
+    job_workers: int = Field(default=1, ge=0, description="Worker processes `ddfs serve` runs for jobs on the embedded default.")
+    job_backend: str = Field(default="auto", description="'inprocess', 'procrastinate', or 'auto' (procrastinate on PostgreSQL).")
+    heartbeat_s: float = Field(default=5.0, gt=0, description="Worker heartbeat period; a job is stalled after 4 missed beats.")
+    log_level: str = Field(default="info")
+
+    @field_validator("database_url")
+    @classmethod
+    def _normalise(cls, v: str) -> str:
+        return normalise_database_url(v.strip())
+
+    @field_validator("job_backend")
+    @classmethod
+    def _backend(cls, v: str) -> str:
+        if v not in {"auto", "inprocess", "procrastinate"}:
+            raise ValueError(f"job_backend must be auto, inprocess or procrastinate, got {v!r}")
+        return v
+
+    @model_validator(mode="after")
+    def _default_url(self) -> "Settings":
+        if not self.database_url:
+            self.database_url = f"sqlite:///{(self.data_dir / 'ddfs.db').as_posix()}"
+        return self
+
+    @property
+    def is_sqlite(self) -> bool:
+        return self.database_url.startswith("sqlite")
+
+    @property
+    def max_upload_bytes(self) -> int:
+        return int(self.max_upload_mb * 1024 * 1024)
+
+    @property
+    def effective_job_backend(self) -> str:
+        if self.job_backend != "auto":
+            return self.job_backend
+        return "inprocess" if self.is_sqlite else "procrastinate"
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

@@ -1,0 +1,31 @@
+"""Encoding of float64 channel arrays into blob bytes, and back.
+
+Measured signals are noisy, so general-purpose compressors gain little on raw float64 bytes.
+Shuffling the bytes first (all first bytes, then all second bytes, ...) puts the slowly varying
+sign/exponent bytes together, which compress well; zstd at level 1 does that at about 1 GB/s,
+an order of magnitude faster than zlib, which matters for the upload budget (issue 2: upload
+<= 2x a bare CSV parse). Nothing is pickled: the payload is plain little-endian float64.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import zstandard
+
+CODEC = "f64le-shuffle-zstd1"
+_ITEM = 8
+
+
+def encode(values: np.ndarray) -> bytes:
+    """Compress a 1-D float64 array."""
+    raw = np.ascontiguousarray(values, dtype="<f8")
+    shuffled = raw.view(np.uint8).reshape(-1, _ITEM).T.copy()
+    return zstandard.ZstdCompressor(level=1).compress(shuffled.data)
+
+
+def decode(payload: bytes, codec: str = CODEC) -> np.ndarray:
+    """Inverse of :func:`encode`; refuses codecs it does not know rather than guessing."""
+    if codec != CODEC:
+        raise ValueError(f"unknown array codec {codec!r}; this build reads {CODEC!r}")
+    raw = np.frombuffer(zstandard.ZstdDecompressor().decompress(payload), dtype=np.uint8)
+    return raw.reshape(_ITEM, -1).T.copy().view("<f8").ravel()

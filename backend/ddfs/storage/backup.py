@@ -1,0 +1,135 @@
+"""Whole-database backup as one zip file, restorable into any supported database.
+
+Layout of the archive::
+
+    manifest.json             format version, source dialect, migration revision, row counts
+    tables/<table>.jsonl      one JSON object per row, in primary-key order
+    binary/<table>/<n>        the value of a binary column (blobs can be hundreds of MB, so
+                              they never pass through JSON/base64)
+
+Rows are written and restored through SQLAlchemy Core with the models' column types, so a
+SQLite backup restores into PostgreSQL and back.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from datetime import datetime
+from pathlib import Path
+from typing import Any, Callable
+
+from sqlalchemy import DateTime, Integer, LargeBinary, func, insert, select, text
+from sqlalchemy.engine import Engine
+
+from ddfs.storage.migrate import current_revision
+from ddfs.storage.models import Base
+
+FORMAT_VERSION = 1
+
+
+def _tables():
+    return list(Base.metadata.sorted_tables)  # parents before children
+
+
+def export_database(engine: Engine, path: Path, *, progress: Callable[[str], None] = lambda _: None) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf, engine.connect() as conn:
+        for table in _tables():
+            binary_cols = [c.name for c in table.columns if isinstance(c.type, LargeBinary)]
+            order = list(table.primary_key.columns)
+            n = 0
+            with zf.open(f"tables/{table.name}.jsonl", "w", force_zip64=True) as out:
+                for row in conn.execute(select(table).order_by(*order)).mappings():
+                    doc: dict[str, Any] = {}
+                    for key, value in row.items():
+                        if key in binary_cols:
+                            entry = f"binary/{table.name}/{n}.{key}"
+                            with zf.open(entry, "w", force_zip64=True) as bout:
+                                bout.write(value)
+                            doc[key] = {"$binary": entry}
+                        elif isinstance(value, datetime):
+                            doc[key] = value.isoformat()
+                        else:
+                            doc[key] = value
+                    out.write(json.dumps(doc, separators=(",", ":")).encode() + b"\n")
+                    n += 1
+            counts[table.name] = n
+            progress(f"{table.name}: {n} rows")
+        manifest = {
+            "format": FORMAT_VERSION,
+            "source_dialect": engine.dialect.name,
+            "migration": current_revision(engine),
+            "exported_at": datetime.now().astimezone().isoformat(),
+            "counts": counts,
+        }
+        zf.writestr("manifest.json", json.dumps(manifest, indent=2))
+    return counts
+
+
+class RestoreError(RuntimeError):
+    pass
+
+
+def restore_database(engine: Engine, path: Path, *, progress: Callable[[str], None] = lambda _: None, batch: int = 500) -> dict[str, int]:
+    """Load a backup into an empty database that is migrated to the backup's revision."""
+    with zipfile.ZipFile(path) as zf:
+        try:
+            manifest = json.loads(zf.read("manifest.json"))
+        except KeyError:
+            raise RestoreError(f"{path} is not a DDFS Lab backup (no manifest.json)") from None
+        if manifest.get("format") != FORMAT_VERSION:
+            raise RestoreError(f"backup format {manifest.get('format')} is not supported (this build reads {FORMAT_VERSION})")
+        target_rev = current_revision(engine)
+        if manifest.get("migration") != target_rev:
+            raise RestoreError(
+                f"the backup is at migration {manifest.get('migration')}, the target database at {target_rev}; "
+                "run `ddfs migrate` on a database of the same version"
+            )
+        counts: dict[str, int] = {}
+        with engine.begin() as conn:
+            for table in _tables():
+                if conn.execute(select(func.count()).select_from(table)).scalar():
+                    raise RestoreError(f"the target database is not empty (table {table.name} has rows); restore into an empty one")
+            for table in _tables():
+                dt_cols = {c.name for c in table.columns if isinstance(c.type, DateTime)}
+                name = f"tables/{table.name}.jsonl"
+                if name not in zf.namelist():
+                    counts[table.name] = 0
+                    continue
+                rows: list[dict[str, Any]] = []
+                n = 0
+                with zf.open(name) as f:
+                    for line in f:
+                        doc = json.loads(line)
+                        for key, value in doc.items():
+                            if isinstance(value, dict) and "$binary" in value and len(value) == 1:
+                                doc[key] = zf.read(value["$binary"])
+                            elif key in dt_cols and isinstance(value, str):
+                                doc[key] = datetime.fromisoformat(value)
+                        rows.append(doc)
+                        n += 1
+                        # Binary rows can be large: flush them one by one.
+                        if len(rows) >= batch or any(isinstance(v, bytes) for v in doc.values()):
+                            conn.execute(insert(table), rows)
+                            rows = []
+                if rows:
+                    conn.execute(insert(table), rows)
+                counts[table.name] = n
+                progress(f"{table.name}: {n} rows")
+            if engine.dialect.name == "postgresql":
+                _reset_sequences(conn)
+    return counts
+
+
+def _reset_sequences(conn) -> None:
+    """Explicit ids were inserted; move each serial sequence past them."""
+    for table in _tables():
+        pk = list(table.primary_key.columns)
+        if len(pk) == 1 and isinstance(pk[0].type, Integer) and pk[0].autoincrement in (True, "auto"):
+            conn.execute(
+                text(
+                    f"SELECT setval(pg_get_serial_sequence('{table.name}', '{pk[0].name}'), "
+                    f"COALESCE((SELECT MAX({pk[0].name}) FROM {table.name}), 0) + 1, false)"
+                )
+            )

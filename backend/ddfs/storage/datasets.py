@@ -1,0 +1,153 @@
+"""Dataset repository: rows, channels, tags and lineage. Nothing else writes dataset SQL."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session, selectinload
+
+from ddfs.science.measurement import Measurement
+from ddfs.storage import arrays, blobs
+from ddfs.storage.models import Blob, Dataset, DatasetChannel, DatasetSource, DatasetTag
+
+
+@dataclass(frozen=True)
+class DatasetFilter:
+    kind: str | None = None
+    rig_id: int | None = None
+    tag: str | None = None
+    z_g: float | None = None
+    x_g: float | None = None
+    name_contains: str | None = None
+
+
+def _meta_float(meta: dict[str, Any], key: str) -> float | None:
+    value = meta.get(key)
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+
+
+def create(
+    session: Session,
+    *,
+    kind: str,
+    name: str,
+    fmt: str,
+    original_filename: str,
+    original: bytes,
+    original_sha256: str | None,
+    measurement: Measurement,
+    meta: dict[str, Any],
+    warnings: Sequence[str] = (),
+    rig_id: int | None = None,
+    tags: Sequence[str] = (),
+    source_ids: Sequence[int] = (),
+    source_job_id: int | None = None,
+) -> Dataset:
+    """Store the original bytes (once per sha256), each channel's encoded array and the row."""
+    sha = blobs.put(session, original, codec="raw", sha256=original_sha256)
+    n_samples = max((c.length for c in measurement.channels), default=0)
+    ds = Dataset(
+        kind=kind,
+        rig_id=rig_id,
+        name=name,
+        format=fmt,
+        original_filename=original_filename,
+        sha256=sha,
+        size=len(original),
+        sample_rate=measurement.sample_rate,
+        n_samples=n_samples,
+        meta=meta,
+        warnings=list(warnings),
+        z_g=_meta_float(meta, "Z_g"),
+        x_g=_meta_float(meta, "X_g"),
+        source_job_id=source_job_id,
+    )
+    for position, channel in enumerate(measurement.channels):
+        payload = arrays.encode(channel.values)
+        finite = channel.values[np.isfinite(channel.values)]
+        ds.channels.append(
+            DatasetChannel(
+                position=position,
+                name=channel.name,
+                unit=channel.unit,
+                length=channel.length,
+                minimum=float(finite.min()) if finite.size else None,
+                maximum=float(finite.max()) if finite.size else None,
+                blob_sha256=blobs.put(session, payload, codec=arrays.CODEC),
+            )
+        )
+    ds.tags = [DatasetTag(tag=t) for t in sorted(set(tags))]
+    ds.sources = [DatasetSource(source_id=s) for s in sorted(set(source_ids))]
+    session.add(ds)
+    session.flush()
+    return ds
+
+
+def get(session: Session, dataset_id: int) -> Dataset | None:
+    return session.get(
+        Dataset, dataset_id, options=[selectinload(Dataset.channels), selectinload(Dataset.tags), selectinload(Dataset.sources)]
+    )
+
+
+def _filtered(stmt, f: DatasetFilter):
+    if f.kind:
+        stmt = stmt.where(Dataset.kind == f.kind)
+    if f.rig_id is not None:
+        stmt = stmt.where(Dataset.rig_id == f.rig_id)
+    if f.tag:
+        stmt = stmt.where(Dataset.id.in_(select(DatasetTag.dataset_id).where(DatasetTag.tag == f.tag)))
+    if f.z_g is not None:
+        stmt = stmt.where(func.abs(Dataset.z_g - f.z_g) <= 1e-9)
+    if f.x_g is not None:
+        stmt = stmt.where(func.abs(Dataset.x_g - f.x_g) <= 1e-9)
+    if f.name_contains:
+        stmt = stmt.where(Dataset.name.contains(f.name_contains))
+    return stmt
+
+
+def list_page(session: Session, f: DatasetFilter, *, limit: int, offset: int) -> tuple[list[Dataset], int]:
+    total = session.scalar(_filtered(select(func.count()).select_from(Dataset), f)) or 0
+    stmt = (
+        _filtered(select(Dataset), f)
+        .options(selectinload(Dataset.channels), selectinload(Dataset.tags), selectinload(Dataset.sources))
+        # Newest first, id as the tie-break, so pages are stable while rows are added.
+        .order_by(Dataset.created_at.desc(), Dataset.id.desc())
+        .limit(limit)
+        .offset(offset)
+    )
+    return list(session.scalars(stmt).all()), total
+
+
+def derived_ids(session: Session, dataset_id: int) -> list[int]:
+    return list(session.scalars(select(DatasetSource.dataset_id).where(DatasetSource.source_id == dataset_id).order_by(DatasetSource.dataset_id)))
+
+
+def load_channels(session: Session, ds: Dataset, names: Sequence[str] | None = None) -> dict[str, np.ndarray]:
+    """Decode the named channels (all when ``names`` is None), in the order asked."""
+    by_name = {c.name: c for c in ds.channels}
+    wanted = list(names) if names is not None else list(by_name)
+    shas = {by_name[n].blob_sha256 for n in wanted}
+    rows = {b.sha256: b for b in session.scalars(select(Blob).where(Blob.sha256.in_(shas)))}
+    return {n: arrays.decode(rows[by_name[n].blob_sha256].data, rows[by_name[n].blob_sha256].codec) for n in wanted}
+
+
+def load_measurement(session: Session, ds: Dataset) -> Measurement:
+    values = load_channels(session, ds)
+    units = {c.name: c.unit for c in ds.channels}
+    return Measurement.from_arrays(values, units=units, sample_rate=ds.sample_rate, meta=dict(ds.meta or {}))
+
+
+def set_tags(session: Session, ds: Dataset, tags: Sequence[str]) -> None:
+    ds.tags = [DatasetTag(tag=t) for t in sorted(set(tags))]
+    session.flush()
+
+
+def delete(session: Session, ds: Dataset) -> None:
+    """Delete the dataset and any blob that only it referenced."""
+    candidates = {ds.sha256, *(c.blob_sha256 for c in ds.channels)}
+    session.delete(ds)
+    session.flush()
+    blobs.delete_unreferenced(session, candidates)

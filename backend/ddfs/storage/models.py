@@ -1,0 +1,142 @@
+"""The store's tables as typed SQLAlchemy 2 models.
+
+Rows only: no business logic here. Parameters, metadata and results are JSON documents in SI
+units; measured arrays live in :class:`Blob` rows (content-addressed by sha256) so that the
+original file of a dataset and its parsed channels travel with the database to every worker
+and into every backup.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime, timezone
+from typing import Any
+
+from sqlalchemy import JSON, BigInteger, DateTime, Float, ForeignKey, Index, Integer, LargeBinary, String, Text, UniqueConstraint
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+
+def utcnow() -> datetime:
+    return datetime.now(timezone.utc)
+
+
+class Base(DeclarativeBase):
+    type_annotation_map = {dict[str, Any]: JSON, list[Any]: JSON}
+
+
+class Blob(Base):
+    """Immutable bytes, stored once per sha256: original files and encoded channel arrays."""
+
+    __tablename__ = "blobs"
+
+    sha256: Mapped[str] = mapped_column(String(64), primary_key=True)
+    size: Mapped[int] = mapped_column(BigInteger)
+    codec: Mapped[str] = mapped_column(String(32))  # "raw" for originals, an array codec for channels
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class Rig(Base):
+    __tablename__ = "rigs"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    description: Mapped[str] = mapped_column(Text, default="")
+    current_revision: Mapped[int] = mapped_column(Integer, default=1)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, onupdate=utcnow)
+
+    revisions: Mapped[list["RigRevision"]] = relationship(
+        back_populates="rig", order_by="RigRevision.revision", cascade="all, delete-orphan", passive_deletes=True
+    )
+
+
+class RigRevision(Base):
+    """Every parameter change is a new revision; jobs record the one they used."""
+
+    __tablename__ = "rig_revisions"
+    __table_args__ = (UniqueConstraint("rig_id", "revision", name="uq_rig_revision"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    rig_id: Mapped[int] = mapped_column(ForeignKey("rigs.id", ondelete="CASCADE"), index=True)
+    revision: Mapped[int] = mapped_column(Integer)
+    parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
+    note: Mapped[str] = mapped_column(Text, default="")
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+    rig: Mapped[Rig] = relationship(back_populates="revisions")
+
+
+class Dataset(Base):
+    __tablename__ = "datasets"
+    __table_args__ = (Index("ix_datasets_kind_created", "kind", "created_at"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    kind: Mapped[str] = mapped_column(String(32), index=True)
+    rig_id: Mapped[int | None] = mapped_column(ForeignKey("rigs.id", ondelete="RESTRICT"), index=True, nullable=True)
+    name: Mapped[str] = mapped_column(String(300))
+    format: Mapped[str] = mapped_column(String(32))
+    original_filename: Mapped[str] = mapped_column(String(500))
+    sha256: Mapped[str] = mapped_column(ForeignKey("blobs.sha256", ondelete="RESTRICT"), index=True)
+    size: Mapped[int] = mapped_column(BigInteger)
+    sample_rate: Mapped[float | None] = mapped_column(Float, nullable=True)
+    n_samples: Mapped[int] = mapped_column(BigInteger, default=0)
+    meta: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    warnings: Mapped[list[Any]] = mapped_column(JSON, default=list)
+    z_g: Mapped[float | None] = mapped_column(Float, nullable=True)  # m, copied from meta for filtering
+    x_g: Mapped[float | None] = mapped_column(Float, nullable=True)  # m, copied from meta for filtering
+    source_job_id: Mapped[int | None] = mapped_column(Integer, nullable=True, index=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, index=True)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, onupdate=utcnow)
+
+    channels: Mapped[list["DatasetChannel"]] = relationship(
+        back_populates="dataset", order_by="DatasetChannel.position", cascade="all, delete-orphan", passive_deletes=True
+    )
+    tags: Mapped[list["DatasetTag"]] = relationship(cascade="all, delete-orphan", passive_deletes=True, order_by="DatasetTag.tag")
+    sources: Mapped[list["DatasetSource"]] = relationship(
+        foreign_keys="DatasetSource.dataset_id", cascade="all, delete-orphan", passive_deletes=True
+    )
+
+
+class DatasetChannel(Base):
+    __tablename__ = "dataset_channels"
+    __table_args__ = (UniqueConstraint("dataset_id", "name", name="uq_channel_name"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    dataset_id: Mapped[int] = mapped_column(ForeignKey("datasets.id", ondelete="CASCADE"), index=True)
+    position: Mapped[int] = mapped_column(Integer)
+    name: Mapped[str] = mapped_column(String(200))
+    unit: Mapped[str] = mapped_column(String(50), default="")
+    length: Mapped[int] = mapped_column(BigInteger)
+    minimum: Mapped[float | None] = mapped_column(Float, nullable=True)
+    maximum: Mapped[float | None] = mapped_column(Float, nullable=True)
+    blob_sha256: Mapped[str] = mapped_column(ForeignKey("blobs.sha256", ondelete="RESTRICT"), index=True)
+
+    dataset: Mapped[Dataset] = relationship(back_populates="channels")
+
+
+class DatasetTag(Base):
+    __tablename__ = "dataset_tags"
+
+    dataset_id: Mapped[int] = mapped_column(ForeignKey("datasets.id", ondelete="CASCADE"), primary_key=True)
+    tag: Mapped[str] = mapped_column(String(100), primary_key=True, index=True)
+
+
+class DatasetSource(Base):
+    """Lineage: ``dataset_id`` was derived from ``source_id`` (an FRF from its sweep runs)."""
+
+    __tablename__ = "dataset_sources"
+
+    dataset_id: Mapped[int] = mapped_column(ForeignKey("datasets.id", ondelete="CASCADE"), primary_key=True)
+    source_id: Mapped[int] = mapped_column(ForeignKey("datasets.id", ondelete="CASCADE"), primary_key=True, index=True)
+
+
+class IdempotencyRecord(Base):
+    """The first response to a request carrying an ``Idempotency-Key`` header, replayed for repeats."""
+
+    __tablename__ = "idempotency_records"
+
+    key: Mapped[str] = mapped_column(String(200), primary_key=True)
+    scope: Mapped[str] = mapped_column(String(100), primary_key=True)
+    status_code: Mapped[int] = mapped_column(Integer)
+    body: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)

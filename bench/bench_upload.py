@@ -1,0 +1,149 @@
+"""Upload benchmark (issue 2): a 100 MB, 8-channel sweep-sine CSV through the API into the
+store, against a bare ``pandas.read_csv`` of the same file, in one run.
+
+Goal: the whole upload takes at most 2x the bare parse; the server's peak memory stays under
+4x the file size. The server is a real ``ddfs serve`` process (uvicorn) on a fresh database;
+its peak resident memory is read from /proc (VmHWM) after the upload, minus its size at rest.
+
+    python bench/bench_upload.py [--mb 100] [--database sqlite|postgresql] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pandas as pd
+
+FS = 10_000.0
+N_CHANNELS = 8
+
+
+def write_csv(path: Path, target_mb: float, seed: int = 0) -> int:
+    """A sweep-sine record: time + 8 channels, written in chunks, ~target_mb on disk."""
+    rng = np.random.default_rng(seed)
+    names = ["u1", "u2"] + [f"y{i}" for i in range(1, N_CHANNELS - 1)]
+    header = "time [s]," + ",".join(f"{n} [{'V' if n.startswith('u') else 'm'}]" for n in names) + "\n"
+    bytes_per_row = 9 * 19  # about: 9 columns of %.12g plus separators
+    rows = int(target_mb * 1e6 / bytes_per_row)
+    with path.open("w") as f:
+        f.write(header)
+        chunk = 200_000
+        for start in range(0, rows, chunk):
+            n = min(chunk, rows - start)
+            t = (start + np.arange(n)) / FS
+            phase = 2 * np.pi * (1 * t + 0.5 * 99 * t**2 / (rows / FS))
+            block = np.empty((n, N_CHANNELS + 1))
+            block[:, 0] = t
+            block[:, 1] = np.sin(phase)
+            block[:, 2] = rng.normal(0, 0.3, n)
+            for j in range(3, N_CHANNELS + 1):
+                block[:, j] = 1e-5 * np.sin(phase - j) + rng.normal(0, 1e-7, n)
+            np.savetxt(f, block, delimiter=",", fmt="%.12g")
+    return rows
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def vm(pid: int, key: str) -> int:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith(key + ":"):
+            return int(line.split()[1]) * 1024
+    raise KeyError(key)
+
+
+def database_url(kind: str, tmp: Path) -> tuple[str, callable]:
+    if kind == "sqlite":
+        return f"sqlite:///{tmp / 'bench.db'}", lambda: None
+    import psycopg
+
+    name = f"ddfs_bench_{uuid.uuid4().hex[:8]}"
+    with psycopg.connect("postgresql://postgres@127.0.0.1:5432/postgres", autocommit=True) as c:
+        c.execute(f'CREATE DATABASE "{name}"')
+
+    def drop():
+        with psycopg.connect("postgresql://postgres@127.0.0.1:5432/postgres", autocommit=True) as c:
+            c.execute(f"SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE datname='{name}'")
+            c.execute(f'DROP DATABASE IF EXISTS "{name}"')
+
+    return f"postgresql+psycopg://postgres@127.0.0.1:5432/{name}", drop
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--mb", type=float, default=100.0)
+    ap.add_argument("--database", choices=["sqlite", "postgresql"], default="sqlite")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        csv = tmp / "sweep.csv"
+        rows = write_csv(csv, args.mb)
+        size = csv.stat().st_size
+        print(f"file: {size / 1e6:.1f} MB, {rows} rows x {N_CHANNELS + 1} columns")
+
+        parse_times = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            pd.read_csv(csv)
+            parse_times.append(time.perf_counter() - t0)
+        parse = min(parse_times)
+
+        url, drop = database_url(args.database, tmp)
+        port = free_port()
+        env = dict(os.environ, DDFS_DATABASE_URL=url, DDFS_DATA_DIR=str(tmp / "data"), DDFS_MAX_UPLOAD_MB="1024", DDFS_LOG_LEVEL="warning")
+        server = subprocess.Popen([sys.executable, "-m", "ddfs.cli", "serve", "--port", str(port)], env=env)
+        try:
+            base = f"http://127.0.0.1:{port}"
+            for _ in range(200):
+                try:
+                    if httpx.get(base + "/api/v1/health", timeout=1).status_code == 200:
+                        break
+                except httpx.HTTPError:
+                    time.sleep(0.1)
+            rest = vm(server.pid, "VmRSS")
+            upload_times = []
+            meta = json.dumps({"inputs": ["u1", "u2"], "outputs": [f"y{i}" for i in range(1, N_CHANNELS - 1)]})
+            with httpx.Client(timeout=600) as client:
+                for i in range(args.repeat):
+                    with csv.open("rb") as f:
+                        t0 = time.perf_counter()
+                        r = client.post(base + "/api/v1/datasets", data={"kind": "sweep_sine", "meta": meta, "name": f"bench {i}"},
+                                        files={"file": ("sweep.csv", f, "text/csv")})
+                        upload_times.append(time.perf_counter() - t0)
+                    if r.status_code != 201:
+                        print(r.status_code, r.text[:500])
+                        return 1
+            peak = vm(server.pid, "VmHWM")
+        finally:
+            server.terminate()
+            server.wait(timeout=30)
+            drop()
+
+    upload = min(upload_times)
+    ratio = upload / parse
+    mem_ratio = (peak - rest) / size
+    print(f"pandas.read_csv alone : {parse:.2f} s (best of {args.repeat})")
+    print(f"upload through the API: {upload:.2f} s (best of {args.repeat}; all: {', '.join(f'{t:.2f}' for t in upload_times)}) on {args.database}")
+    print(f"ratio upload/parse    : {ratio:.2f}  (goal <= 2.0)")
+    print(f"server peak memory    : {(peak - rest) / 1e6:.0f} MB above rest = {mem_ratio:.2f}x the file (goal < 4)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,109 @@
+"""The ``ddfs`` command as a user runs it: a real process, a real database."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from sqlalchemy import func, select
+
+from ddfs.storage.database import make_engine, make_session_factory
+from ddfs.storage import datasets as repo
+from ddfs.storage.models import Blob, Dataset, Rig, RigRevision
+from tests.api.helpers import sweep_csv
+
+BOTH = ["sqlite", pytest.param("postgresql", marks=pytest.mark.postgres)]
+
+
+def ddfs(*args: str, url: str, data_dir, check=True) -> subprocess.CompletedProcess:
+    env = dict(os.environ, DDFS_DATABASE_URL=url, DDFS_DATA_DIR=str(data_dir))
+    r = subprocess.run([sys.executable, "-m", "ddfs.cli", *args], env=env, capture_output=True, text=True, timeout=300)
+    if check and r.returncode != 0:
+        raise AssertionError(f"ddfs {' '.join(args)} failed ({r.returncode}):\n{r.stdout}\n{r.stderr}")
+    return r
+
+
+def _archive(tmp_path):
+    folder = tmp_path / "archive" / "zg150"
+    folder.mkdir(parents=True)
+    for i in range(3):
+        (folder / f"sweep_{i}.csv").write_bytes(sweep_csv(n=300, seed=i)[0])
+    (folder / "broken.csv").write_bytes(b"time,u1\n0,1\n0,2\n")  # duplicate time stamps
+    return folder.parent
+
+
+@pytest.mark.parametrize("fresh_db_url", BOTH, indirect=True)
+def test_migrate_then_import_a_folder_twice(fresh_db_url, tmp_path):
+    ddfs("migrate", url=fresh_db_url, data_dir=tmp_path)
+    archive = _archive(tmp_path)
+    meta = json.dumps({"inputs": ["u1"], "outputs": ["y1", "y2"], "Z_g": 0.15})
+    r = ddfs("import", str(archive), "--kind", "sweep_sine", "--meta", meta, "--tags", "archive", url=fresh_db_url, data_dir=tmp_path, check=False)
+    assert r.returncode == 1  # one bad file
+    assert "3 imported, 0 skipped, 1 failed" in r.stdout
+    assert "broken.csv" in r.stderr
+    again = ddfs("import", str(archive), "--kind", "sweep_sine", "--meta", meta, url=fresh_db_url, data_dir=tmp_path, check=False)
+    assert "0 imported, 3 skipped, 1 failed" in again.stdout
+    engine = make_engine(fresh_db_url)
+    with make_session_factory(engine)() as s:
+        assert s.scalar(select(func.count()).select_from(Dataset)) == 3
+    engine.dispose()
+
+
+@pytest.mark.parametrize("target", BOTH)
+def test_export_from_sqlite_restore_elsewhere(tmp_path, target, request):
+    source_url = f"sqlite:///{tmp_path / 'source.db'}"
+    ddfs("migrate", url=source_url, data_dir=tmp_path)
+    engine = make_engine(source_url)
+    factory = make_session_factory(engine)
+    content, cols = sweep_csv(n=500)
+    from ddfs.services import datasets as dsvc
+    from ddfs.services import rigs as rsvc
+    import io
+
+    with factory.begin() as s:
+        rig = rsvc.create_paper_preset(session=s)
+        rsvc.patch(session=s, rig_id=rig.id, name=None, description=None, parameters={"Z_g": 0.3}, note="raised")
+        ds = dsvc.upload(session=s, stream=io.BytesIO(content), filename="s.csv", kind="sweep_sine", tmp_dir=tmp_path / "tmp",
+                         max_bytes=10**8, rig_id=rig.id, tags=["t1"], meta={"inputs": ["u1"], "outputs": ["y1"]})
+        ds_id, rig_id = ds.id, rig.id
+    engine.dispose()
+    backup = tmp_path / "backup.zip"
+    ddfs("export", str(backup), url=source_url, data_dir=tmp_path)
+
+    if target == "sqlite":
+        target_url = f"sqlite:///{tmp_path / 'target.db'}"
+        cleanup = None
+    else:
+        from tests.conftest import _create_pg_database, _drop_pg_database
+
+        target_url, admin = _create_pg_database("ddfs_restore")
+        cleanup = lambda: _drop_pg_database(admin, target_url)  # noqa: E731
+    try:
+        ddfs("restore", str(backup), url=target_url, data_dir=tmp_path)
+        engine = make_engine(target_url)
+        with make_session_factory(engine)() as s:
+            rig = s.get(Rig, rig_id)
+            assert rig.current_revision == 2
+            assert s.scalar(select(func.count()).select_from(RigRevision)) == 2
+            ds = repo.get(s, ds_id)
+            assert [t.tag for t in ds.tags] == ["t1"]
+            np.testing.assert_array_equal(repo.load_channels(s, ds, ["y1"])["y1"], cols["y1"])
+            assert s.get(Blob, ds.sha256).data == content
+            # New rows after a restore get fresh ids (sequences moved past the restored ones).
+            from ddfs.services import rigs as rsvc
+
+            new = rsvc.create_paper_preset(session=s)
+            s.flush()
+            assert new.id > rig_id
+            s.rollback()
+        # Restoring twice is refused: the target is not empty.
+        again = ddfs("restore", str(backup), url=target_url, data_dir=tmp_path, check=False)
+        assert again.returncode == 1 and "not empty" in again.stderr
+        engine.dispose()
+    finally:
+        if cleanup:
+            cleanup()

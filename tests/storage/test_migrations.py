@@ -1,0 +1,43 @@
+"""Alembic migrations: empty -> head on both databases, and they agree with the models."""
+
+import pytest
+from alembic.autogenerate import compare_metadata
+from alembic.migration import MigrationContext
+from sqlalchemy import inspect
+
+from ddfs.storage.database import make_engine
+from ddfs.storage.migrate import current_revision, downgrade, head_revision, upgrade
+from ddfs.storage.models import Base
+
+
+@pytest.mark.parametrize("fresh_db_url", ["sqlite", pytest.param("postgresql", marks=pytest.mark.postgres)], indirect=True)
+def test_upgrade_from_empty_to_head_and_back(fresh_db_url):
+    engine = make_engine(fresh_db_url)
+    try:
+        assert current_revision(engine) is None
+        upgrade(engine)
+        assert current_revision(engine) == head_revision()
+        tables = set(inspect(engine).get_table_names())
+        assert set(Base.metadata.tables) <= tables
+        upgrade(engine)  # idempotent
+        downgrade(engine, "base")
+        assert not set(Base.metadata.tables) & set(inspect(engine).get_table_names())
+    finally:
+        engine.dispose()
+
+
+def test_models_and_migrations_agree(migrated_db):
+    _, engine = migrated_db
+    with engine.connect() as conn:
+        diff = compare_metadata(MigrationContext.configure(conn, opts={"compare_type": True}), Base.metadata)
+    # procrastinate's own tables live beside ours and are not in our metadata
+    diff = [d for d in diff if not (d[0] == "remove_table" and d[1].name.startswith("procrastinate"))]
+    assert diff == [], diff
+
+
+def test_sqlite_runs_with_wal_and_foreign_keys(tmp_path):
+    engine = make_engine(f"sqlite:///{tmp_path / 'x.db'}")
+    with engine.connect() as conn:
+        assert conn.exec_driver_sql("PRAGMA journal_mode").scalar() == "wal"
+        assert conn.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
+    engine.dispose()
