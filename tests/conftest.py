@@ -97,7 +97,8 @@ def session(db):
 @pytest.fixture
 def settings(migrated_db, tmp_path) -> Settings:
     url, _ = migrated_db
-    return Settings(database_url=url, data_dir=tmp_path / "data", max_upload_mb=8)
+    # No job engine inside the test app: job tests start real servers and workers.
+    return Settings(database_url=url, data_dir=tmp_path / "data", max_upload_mb=8, job_workers=0)
 
 
 @pytest.fixture

@@ -5,11 +5,59 @@ Goals quoted from the issues are marked with the issue that set them.
 """
 
 # --- dynamics (model, modes, sweeps) ---------------------------------------------------
+DYN_MATRIX_RTOL = 1e-12          # layout-derived K vs eq. 15, symmetry, M-orthonormality (relative to max |entry|)
+DYN_FREQ_RTOL = 1e-9             # frequencies vs closed forms / per-point solution / scipy (issue 3: 1e-9)
+DYN_RIGID_HZ_RTOL = 1e-7         # rigid-body frequency relative to the highest frequency
+DYN_SHAPE_ATOL = 1e-9            # mode-shape components (mass-normalised, compared after scaling)
+DYN_FRF_RTOL = 1e-9              # FRF identities (reciprocity, static limit, modal vs direct solve)
+DYN_FRF_PEAK_REL_HZ = 2e-3       # |peak frequency - natural frequency| / f_n on a 0.01 Hz grid, 0.5 % damping
 
 # --- identification: FRF estimation and modal extraction -------------------------------
+SPECTRA_MATCH_SCIPY_RTOL = 1e-10  # issue 4: same numbers as scipy.signal.csd / welch
+FRF_NOISE_FREE_RTOL = 2e-3  # noise-free FIR system: only Hann-window leakage of the short FIR remains
+FRF_NOISY_RTOL = 0.03  # H1/H2 with 400 averages and the other side's noise: random error ~1/sqrt(n_avg)
+FRF_BIASED_MIN_RATIO = 0.15  # the biased estimator is off by at least this fraction (noise/signal = 0.5)
+COHERENCE_NOISE_FREE_ATOL = 2e-3  # noise-free FIR system: coherence 1 up to Hann leakage of its memory
+SYNTHESIS_EXACT_RTOL = 1e-9  # closed forms against each other (same maths, rounding only)
+SYNTHESIS_NUMERIC_RTOL = 2e-3  # closed-form pulse response against fine-grid numerical convolution
+MODAL_NOISE_FREE_FREQUENCY_RTOL = 1e-4  # LSCF on exact synthesised FRFs
+MODAL_NOISE_FREE_DAMPING_RTOL = 1e-3
+MODAL_HAMMER_FREQUENCY_RTOL = 0.005  # issue 4 goal: 5-hit hammer records, 2 % damping, 1 % noise
+MODAL_HAMMER_DAMPING_RTOL = 0.15  # issue 4 goal, after exponential-window correction
+MODAL_PEAK_FREQUENCY_RTOL = 0.005  # peak picking on exact FRFs with 0.25 Hz lines
+MODAL_PEAK_DAMPING_RTOL = 0.15  # half-power damping, isolated modes, >= 6 lines per half-power band
+MODAL_SHAPE_MAC_MIN = 0.99  # identified vs true shape
+MODAL_MPC_REAL_MIN = 0.99  # proportional damping: real modes
+BEAM_FREQUENCY_RTOL = 0.02  # measured beam vs the nominal 52/142/279/460/687/959 Hz (rounded values)
+BEAM_VS_SDYPY_FREQUENCY_RTOL = 0.001  # issue 4: frequencies agree with sdypy-EMA within 0.1 %
 
 # --- identification: friction and mass -------------------------------------------------
+# Issue 4 accuracy goals on steady-state points with 1 % noise over 0.2 mm/s ... 0.25 m/s.
+FRICTION_COULOMB_STATIC_RTOL = 0.05  # F_C and F_S (issue 4)
+FRICTION_VISCOUS_RTOL = 0.10  # F_v (issue 4), with a realistic F_v
+FRICTION_STRIBECK_VELOCITY_RTOL = 0.10  # v_s: not an issue goal, checked as well
+FRICTION_DELTA_RTOL = 0.10  # free delta recovered
+FRICTION_MODEL_JACOBIAN_RTOL = 1e-6  # analytic vs central-difference Jacobian
+FRICTION_PLATEAU_FORCE_RTOL = 0.01  # plateau mean force vs the model at the plateau velocity
+FRICTION_PLATEAU_VELOCITY_RTOL = 0.01  # plateau mean velocity vs the commanded one
+FRICTION_DERIVATIVE_RTOL = 1e-9  # local-polynomial derivative of a quadratic is exact
+FRICTION_REAL_ROBUST_SCALE_FRACTION = 0.05  # real data: robust residual scale / force level
+MASS_RTOL = 0.02  # mass from noisy constant-acceleration cycles with friction removed
 
 # --- identification: model updating ----------------------------------------------------
+UPDATE_STIFFNESS_RTOL = 0.02     # issue 4: recover stiffness within 2 % from noise-free frequencies
+UPDATE_FREQ_RTOL = 1e-6          # fitted model frequencies vs noise-free targets
 
 # --- ingest and storage round trips ----------------------------------------------------
+# UFF 58 ASCII stores 6 significant digits (E13.5), so ASCII vs binary 58b of the same record
+# agree to half a unit in the 6th digit (5e-6 relative) plus float32 rounding of the binary.
+UFF_ASCII_VS_BINARY_RTOL = 5.1e-6
+# The UFF 58 header prints the abscissa increment as E13.5: 6 significant digits.
+UFF_HEADER_INCREMENT_RTOL = 5e-6
+# Unit conversion (mm -> m, uN -> N, ...) is one float multiplication: a few ulp.
+UNIT_CONVERSION_RTOL = 1e-15
+
+# --- pages (figures for the dashboard) -------------------------------------------------
+# Mode-shape drawing: corner displacements are one 3x5 matrix product of mass-normalised
+# shapes of order 0.1-1; a few ulp of that, in m per unit modal coordinate.
+PAGES_GEOMETRY_ABS = 1e-14

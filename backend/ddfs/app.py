@@ -14,8 +14,9 @@ from fastapi import APIRouter, FastAPI
 
 from ddfs import __version__
 from ddfs.api import problems
-from ddfs.api.routes import datasets, health, rigs
+from ddfs.api.routes import datasets, health, jobs, rigs
 from ddfs.api.upload_limit import UploadLimitMiddleware
+from ddfs import pages
 from ddfs.settings import Settings, get_settings
 from ddfs.storage.database import make_engine, make_session_factory
 
@@ -28,8 +29,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        yield
-        engine.dispose()
+        # The embedded job engine runs inside the server only where no distributed workers
+        # take the jobs (SQLite, or DDFS_JOB_BACKEND=inprocess), and only if asked for workers.
+        job_engine = None
+        if settings.effective_job_backend == "inprocess" and settings.job_workers > 0:
+            from ddfs.jobs.inprocess import InProcessEngine
+
+            job_engine = InProcessEngine(settings.database_url, workers=settings.job_workers, heartbeat_s=settings.heartbeat_s)
+            job_engine.start()
+        app.state.job_engine = job_engine
+        try:
+            yield
+        finally:
+            if job_engine is not None:
+                job_engine.stop()
+            engine.dispose()
 
     app = FastAPI(
         title="DDFS Lab",
@@ -46,7 +60,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     api.include_router(health.router)
     api.include_router(rigs.router)
     api.include_router(datasets.router)
+    api.include_router(jobs.router)
     app.include_router(api)
+    pages.install(app)
 
     problems.install(app)
     app.add_middleware(UploadLimitMiddleware, max_bytes=settings.max_upload_bytes)

@@ -117,6 +117,21 @@ def cmd_restore(args, settings: Settings) -> int:
     return 0
 
 
+def cmd_worker(args, settings: Settings) -> int:
+    """A procrastinate worker on the shared PostgreSQL."""
+    if settings.is_sqlite:
+        print("ddfs worker needs PostgreSQL (DDFS_DATABASE_URL=postgresql://...); on SQLite, `ddfs serve` runs the jobs itself", file=sys.stderr)
+        return 2
+    from ddfs.jobs.queue import run_worker, wait_for_schema
+
+    # A worker never migrates the shared database (that is `ddfs migrate` or `ddfs serve`);
+    # it waits until the database is reachable and at the migration this code expects.
+    wait_for_schema(settings.database_url, retry_s=settings.heartbeat_s)
+    print(f"DDFS Lab worker on {settings.database_url.split('@')[-1]} (concurrency {args.concurrency})", flush=True)
+    run_worker(settings.database_url, concurrency=args.concurrency, heartbeat_s=settings.heartbeat_s)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ddfs", description="DDFS Lab: dual-driving feed system test-bench data and analyses.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -125,6 +140,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
     p.set_defaults(func=cmd_serve)
+
+    p = sub.add_parser("worker", help="take jobs from the shared PostgreSQL (procrastinate worker)")
+    p.add_argument("--concurrency", type=int, default=1, help="jobs run at once by this process")
+    p.set_defaults(func=cmd_worker)
 
     p = sub.add_parser("migrate", help="bring the database to a migration revision (head by default)")
     p.add_argument("revision", nargs="?", default="head")

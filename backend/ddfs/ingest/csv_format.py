@@ -205,7 +205,8 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
     del frame
     for n in text_cols:
         columns[n] = np.asarray(columns[n], dtype=object)
-    if any(np.isnan(v).any() for n, v in columns.items() if n not in text_cols):
+    # A short row leaves NaN; a sum is the cheapest whole-column test (NaN propagates).
+    if any(not np.isfinite(v.sum()) for n, v in columns.items() if n not in text_cols):
         problem = ctx.diagnose(ragged_only=True)
         if problem:
             raise problem

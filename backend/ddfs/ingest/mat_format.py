@@ -88,10 +88,11 @@ class _Collector:
 def read_mat5(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> RawTable:
     """Read a v4/v5/v7 .mat with scipy.io.loadmat."""
     import scipy.io
-    from scipy.io.matlab import MatlabFunction, MatlabObject, MatlabOpaque, mat_struct
+    from scipy.io.matlab import MatlabFunction, MatlabObject, MatlabOpaque
 
     try:
-        data = scipy.io.loadmat(str(path), squeeze_me=True, struct_as_record=False, chars_as_strings=True)
+        # struct_as_record=True keeps objects distinguishable (MatlabObject) from structs.
+        data = scipy.io.loadmat(str(path), squeeze_me=True, struct_as_record=True, chars_as_strings=True)
     except NotImplementedError as exc:
         raise IngestError("Corrupt MAT file", f"scipy cannot read this .mat ({exc}); v7.3 files must be HDF5-based") from None
     except Exception as exc:
@@ -106,15 +107,18 @@ def read_mat5(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) ->
             raise _refuse(name, f"an object of class {getattr(value, 'classname', '?')!r}", "mat5")
         if isinstance(value, MatlabOpaque):
             raise _refuse(name, "an opaque MATLAB object (string, table, datetime, ...)", "mat5")
-        if isinstance(value, mat_struct):
+        if isinstance(value, np.ndarray) and value.dtype.names:
+            if value.size != 1:
+                raise _refuse(name, f"a struct array of {value.size} elements", "mat5")
+            fields = {f: value[f].reshape(-1)[0] for f in value.dtype.names}
             if name == "units":
-                for field in value._fieldnames:
-                    out.units[field] = str(getattr(value, field))
+                for field, unit in fields.items():
+                    out.units[field] = str(unit)
                 return
             if not top:
                 raise _refuse(name, "a nested struct", "mat5")
-            for field in value._fieldnames:
-                visit(field, getattr(value, field), False)
+            for field, child in fields.items():
+                visit(field, child, False)
             return
         if isinstance(value, str):
             out.text[name] = value

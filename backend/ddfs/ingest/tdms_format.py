@@ -33,7 +33,7 @@ def read_tdms(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) ->
         raise IngestError("Corrupt TDMS", f"npTDMS could not read the file: {type(exc).__name__}: {exc}") from None
     names = [g.name for g in groups]
     if not groups:
-        raise IngestError("No data", "the TDMS file has no groups")
+        raise IngestError("Corrupt TDMS", "npTDMS read no groups from the TDMS file: it is empty, truncated or corrupt")
     wanted = meta.get("group")
     if wanted is not None:
         if wanted not in names:

@@ -211,6 +211,8 @@ def _choose_layout(kind: KindSpec, present: set[str], found: list[str], meta: Ma
 
 def _check_finite(arrays: dict[str, np.ndarray], required: list[str], locate, warnings: list[str]) -> None:
     for name, values in arrays.items():
+        if np.isfinite(values.sum()):
+            continue  # the sum is finite only if every value is (overflow merely sends us to the full test)
         bad = ~np.isfinite(values)
         if not bad.any():
             continue
@@ -232,7 +234,7 @@ def _check_increasing(values: np.ndarray, name: str, locate) -> None:
         problem = "duplicate" if step[i - 1] == 0 else "decreasing"
         raise IngestError(
             "Non-monotonic " + name,
-            f"{name} must increase strictly; {locate(i)} has {problem} {name} {values[i]!r} after {values[i - 1]!r}",
+            f"{name} must increase strictly; {locate(i)} has {problem} {name} {float(values[i])!r} after {float(values[i - 1])!r}",
         )
 
 

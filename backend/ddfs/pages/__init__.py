@@ -1,1 +1,45 @@
+"""Server-rendered pages (Jinja2 templates and static files in ``frontend/``).
 
+:func:`install` adds the page routes, the static files under ``/static`` and the Plotly.js
+bundle under ``/vendor/plotly.min.js``. Plotly.js is served from the installed ``plotly``
+Python package: the lab network has no internet, so no page ever loads a CDN.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fastapi import FastAPI
+from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
+
+PLOTLY_URL = "/vendor/plotly.min.js"
+# The bundle changes only with the installed plotly package; the URL carries its version.
+PLOTLY_CACHE = "public, max-age=86400"
+
+
+def plotly_bundle_path() -> Path:
+    """``plotly.min.js`` shipped in the ``plotly`` package's ``package_data``."""
+    import plotly
+
+    path = Path(plotly.__file__).resolve().parent / "package_data" / "plotly.min.js"
+    if not path.is_file():
+        raise RuntimeError(f"the plotly package at {path.parent} does not ship plotly.min.js; reinstall plotly")
+    return path
+
+
+def install(app: FastAPI) -> None:
+    """Mount the page routes and static files on ``app``."""
+    from ddfs.pages.routes import FRONTEND, router, templates
+
+    bundle = plotly_bundle_path()
+    import plotly
+
+    templates.env.globals["plotly_url"] = f"{PLOTLY_URL}?v={plotly.__version__}"
+
+    @app.get(PLOTLY_URL, include_in_schema=False)
+    def plotly_js() -> FileResponse:
+        return FileResponse(bundle, media_type="text/javascript", headers={"Cache-Control": PLOTLY_CACHE})
+
+    app.include_router(router)
+    app.mount("/static", StaticFiles(directory=str(FRONTEND / "static")), name="static")

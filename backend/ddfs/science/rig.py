@@ -11,7 +11,7 @@ client can show every bad field at once (:class:`RigValidationError`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 import numpy as np
@@ -75,7 +75,7 @@ _TOP_FIELDS: tuple[_FieldSpec, ...] = (
     _FieldSpec("L", "m", "distance between the two screws", True, "geometry", "positive"),
     _FieldSpec("a", "m", "axial (y) distance between the slider blocks of one rail", True, "geometry", "positive"),
     _FieldSpec("lead", "m", "screw lead (travel per revolution)", False, "geometry", "positive_or_none"),
-    _FieldSpec("X_g", "m", "centre-of-gravity offset along x from the mid-point between the screws", False, "geometry", "real", 0.0),
+    _FieldSpec("X_g", "m", "centre-of-gravity offset along x; l1 = L/2 - X_g, l2 = L/2 + X_g (eq. 5), so X_g > 0 is towards screw 1", False, "geometry", "real", 0.0),
     _FieldSpec("Z_g", "m", "centre-of-gravity height above the plane of the screw axes", False, "geometry", "real", 0.0),
 )
 

@@ -160,11 +160,16 @@ def synthesize_frf(
     omega = 2 * np.pi * np.asarray(frequency_hz, dtype=np.float64)
     wr = 2 * np.pi * model.natural_frequencies_hz
     zr = model.damping_ratios
+    power = _POWER[kind]
+    jw = 1j * omega[None, :]
+    rigid = (wr == 0)[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
-        modal = 1.0 / (wr[:, None] ** 2 - omega[None, :] ** 2 + 2j * zr[:, None] * wr[:, None] * omega[None, :])
+        elastic = jw**power / (wr[:, None] ** 2 - omega[None, :] ** 2 + 2j * zr[:, None] * wr[:, None] * omega[None, :])
+        # Rigid-body receptance 1 / (jw)^2 times (jw)^p, written so accelerance stays finite at 0 Hz.
+        free = np.ones_like(jw) if power == 2 else jw ** (power - 2)
+    modal = np.where(rigid, free, elastic)
     participation = model.mode_shapes[out_idx][:, None, :] * model.mode_shapes[in_idx][None, :, :]  # (o, i, r)
-    receptance = np.einsum("oir,rf->oif", participation, modal)
-    return receptance * (1j * omega) ** _POWER[kind]
+    return np.einsum("oir,rf->oif", participation, modal)
 
 
 def impulse_response(

@@ -9,6 +9,10 @@ Eq. 5 is the u_y row at the nuts (x = -l1 or +l2, z = -Z_g: the screw axes lie Z
 the centre of gravity), eq. 8 the u_x row and eq. 9 the u_z row at the slider blocks
 (y = -/+ a/2, with Y_g = 0 as the paper assumes).
 
+Sign of X_g: the paper's l1 = L/2 - X_g puts the centre of gravity *closer to screw 1* for
+X_g > 0; with screw 1 at x = -L/2 the centre of gravity is at x = -X_g about the geometric
+centre, z = Z_g above the plane of the screw axes.
+
 Corners: the four accelerometers of the modal test sit on the stage corners. The paper
 gives no stage dimensions, so by default the corners are taken at x = -/+ L/2, y = -/+ a/2
 in the plane of the screw axes (z = 0 about the geometric centre), named
@@ -59,7 +63,9 @@ def point_matrix(params: RigParameters, point: Sequence[float], *, model: str = 
     zg = params.Z_g if Z_g is None else Z_g
     if model == "two_dof":
         xg = zg = 0.0
-    x, y, z = (float(point[0]) - xg, float(point[1]), float(point[2]) - zg)
+    # l1 = L/2 - X_g (eq. 5): X_g > 0 moves the centre of gravity towards screw 1, which sits
+    # at x = -L/2, so the centre of gravity is at x = -X_g about the geometric centre
+    x, y, z = (float(point[0]) + xg, float(point[1]), float(point[2]) - zg)
     T = np.zeros((3, len(dofs)))
     col = {d: i for i, d in enumerate(dofs)}
     T[0, col["theta_gz"]] = -y

@@ -167,8 +167,9 @@ def solve_eigen(M: np.ndarray, K: np.ndarray, rigid: np.ndarray | None = None) -
     K = np.asarray(K, dtype=float)
     batch = M.shape[:-2]
     n = M.shape[-1]
-    m = np.diagonal(M, axis1=-2, axis2=-1).reshape(-1, n)
-    if not np.allclose(M.reshape(-1, n, n)[:, ~np.eye(n, dtype=bool)], 0.0):
+    Mf = M.reshape(-1, n, n)
+    m = np.diagonal(Mf, axis1=-2, axis2=-1)
+    if np.count_nonzero(Mf) != np.count_nonzero(m):
         raise ValueError("solve_eigen needs a diagonal mass matrix (both DDFS models have one)")
     if np.any(m <= 0):
         raise ValueError(f"mass matrix diagonal must be > 0, got min {m.min()!r}")
@@ -176,22 +177,26 @@ def solve_eigen(M: np.ndarray, K: np.ndarray, rigid: np.ndarray | None = None) -
     A = d[:, :, None] * K.reshape(-1, n, n) * d[:, None, :]
     A = 0.5 * (A + np.swapaxes(A, -1, -2))
     if rigid is not None and rigid.shape[-1] == 1:
-        # u = M^1/2 r / |M^1/2 r| spans A's null space; H = I - 2 w w^T maps u to e_1, so
-        # H A H = diag(0, A_red) exactly up to round-off, and we solve A_red only.
+        # u = M^1/2 r / |M^1/2 r| spans A's null space; the reflection H = I - 2 w w^T maps u
+        # to e_1, so H A H = diag(0, A_red) up to round-off and only A_red is solved.
+        # H A H is applied as rank-one updates (cheaper than batched 5x5 products).
         u = np.sqrt(m) * rigid[:, 0]
         u /= np.linalg.norm(u, axis=-1, keepdims=True)
         wv = u.copy()
         wv[:, 0] -= 1.0
         wn = np.linalg.norm(wv, axis=-1, keepdims=True)
         wv = np.where(wn > 1e-12, wv / np.where(wn > 1e-12, wn, 1.0), 0.0)
-        H = np.eye(n) - 2.0 * wv[:, :, None] * wv[:, None, :]
-        Ah = H @ A @ H
-        lam_r, V_r = _eigh_batch(0.5 * (Ah[:, 1:, 1:] + np.swapaxes(Ah[:, 1:, 1:], -1, -2)))
+        Aw = np.einsum("bij,bj->bi", A, wv)
+        wAw = np.einsum("bi,bi->b", wv, Aw)
+        Ah = (A - 2.0 * wv[:, :, None] * Aw[:, None, :] - 2.0 * Aw[:, :, None] * wv[:, None, :]
+              + 4.0 * wAw[:, None, None] * wv[:, :, None] * wv[:, None, :])
+        red = Ah[:, 1:, 1:]
+        lam_r, V_r = _eigh_batch(0.5 * (red + np.swapaxes(red, -1, -2)))
         lam = np.concatenate([np.zeros((lam_r.shape[0], 1)), lam_r], axis=-1)
         Vfull = np.zeros_like(A)
         Vfull[:, 0, 0] = 1.0
         Vfull[:, 1:, 1:] = V_r
-        V = H @ Vfull
+        V = Vfull - 2.0 * wv[:, :, None] * np.einsum("bi,bij->bj", wv, Vfull)[:, None, :]
     else:
         lam, V = _eigh_batch(A)
     # sign: the DOF holding the largest kinetic-energy share is positive

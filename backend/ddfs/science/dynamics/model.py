@@ -201,7 +201,19 @@ def mass_matrix(inputs: Mapping[str, np.ndarray], model: str = "paper") -> np.nd
 def stiffness_matrix(layout: SpringLayout) -> np.ndarray:
     """K = sum_s k_s b_s b_s^T (the Hessian of eq. 10's strain energy), shape ``(*batch, n, n)``."""
     g = layout.gradient
-    return np.swapaxes(g * layout.stiffness[..., :, None], -1, -2) @ g
+    k = layout.stiffness
+    n = g.shape[-1]
+    K = np.zeros(g.shape[:-2] + (n, n))
+    # accumulate spring by spring over its non-zero stretch entries only (most springs act on
+    # one DOF), which is several times faster than a batched dense product for sweeps
+    for s in range(g.shape[-2]):
+        gs = g[..., s, :]
+        nz = [i for i in range(n) if np.any(gs[..., i] != 0.0)]
+        for i in nz:
+            kgi = k[..., s] * gs[..., i]
+            for j in nz:
+                K[..., i, j] += kgi * gs[..., j]
+    return K
 
 
 def system_matrices(params: RigParameters, *, model: str = "paper",

@@ -13,6 +13,7 @@ axis 1 from its first point, all rows at once.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 from typing import Mapping, Sequence
@@ -82,16 +83,37 @@ class SweepResult:
         return out
 
 
-def _best_permutation(macs: np.ndarray) -> np.ndarray:
-    """For MAC matrices (B, n_ref, n_cur), the permutation p (B, n) maximising sum_i MAC[i, p_i]."""
-    B, n, _ = macs.shape
-    if n <= 7:
-        perms = np.array(list(itertools.permutations(range(n))))  # (P, n)
-        score = macs[:, np.arange(n)[None, :], perms].sum(axis=-1)  # (B, P)
-        return perms[np.argmax(score, axis=-1)]
-    from scipy.optimize import linear_sum_assignment
+@functools.lru_cache(maxsize=8)
+def _permutations(n: int) -> np.ndarray:
+    return np.array(list(itertools.permutations(range(n))), dtype=int)
 
-    return np.array([linear_sum_assignment(-m)[1] for m in macs])
+
+def _best_permutation(macs: np.ndarray) -> np.ndarray:
+    """For MAC matrices (B, n_ref, n_cur), the permutation p (B, n) maximising sum_i MAC[i, p_i].
+
+    Fast path: MAC between two orthonormal bases of the same space is doubly stochastic, so
+    when every reference mode has a MAC above 0.5 with a distinct current mode, that
+    assignment is the optimum (any other one replaces an entry > 0.5 by one < 0.5 in each
+    changed row). Only the remaining points go through the exhaustive search.
+    """
+    B, n, _ = macs.shape
+    greedy = np.argmax(macs, axis=-1)
+    best = np.take_along_axis(macs, greedy[..., None], axis=-1)[..., 0]
+    distinct = np.all(np.sort(greedy, axis=-1) == np.arange(n), axis=-1)
+    hard = ~(distinct & np.all(best > 0.5, axis=-1))
+    if not np.any(hard):
+        return greedy
+    out = greedy.copy()
+    sub = macs[hard]
+    if n <= 7:
+        perms = _permutations(n)
+        score = sub[:, np.arange(n)[None, :], perms].sum(axis=-1)
+        out[hard] = perms[np.argmax(score, axis=-1)]
+    else:
+        from scipy.optimize import linear_sum_assignment
+
+        out[hard] = np.array([linear_sum_assignment(-m)[1] for m in sub])
+    return out
 
 
 def _step(ref_w: np.ndarray, cur_w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -164,6 +164,15 @@ def _robust_sigma(values: np.ndarray) -> float:
     return float(1.4826 * np.median(np.abs(values - np.median(values))))
 
 
+def _is_ramp(values: np.ndarray, tolerance: float) -> bool:
+    """A slow ramp cut into tolerance-sized pieces is no plateau: its fitted trend across the piece
+    takes up most of the tolerance, while a noisy plateau's stays far below it."""
+    if values.shape[0] < 3:
+        return False
+    slope = np.polyfit(np.arange(values.shape[0], dtype=np.float64), values, 1)[0]
+    return abs(slope) * values.shape[0] > 0.5 * tolerance
+
+
 def find_constant_segments(
     values: Any,
     *,
@@ -179,7 +188,8 @@ def find_constant_segments(
     steady when the filtered signal varies by at most ``tol = rel_tolerance |level| + abs_tolerance``
     over the centred window, which also drops about ``window / 2`` samples at each transition. Runs
     of steady samples are then cut wherever the level drifts by more than ``tol`` from the run's
-    start, so a slow ramp is not taken for one plateau.
+    start, and pieces whose linear trend spans more than half the tolerance are dropped, so a
+    slow ramp is taken neither for one plateau nor for several.
 
     Parameters
     ----------
@@ -225,7 +235,7 @@ def find_constant_segments(
             limit = rel_tolerance * abs(reference) + abs_tolerance
             outside = np.flatnonzero(np.abs(smooth[start:run_stop] - reference) > limit)
             stop = start + int(outside[0]) if outside.size else int(run_stop)
-            if stop - start >= min_samples:
+            if stop - start >= min_samples and not _is_ramp(smooth[start:stop], limit):
                 segments.append((start, stop))
             start = max(stop, start + 1)
     return segments
@@ -274,14 +284,15 @@ class Plateaus:
         }
 
 
-def _settled_start(force: np.ndarray, window: int, rel_tolerance: float) -> int | None:
-    """First index from which the force of a plateau is settled, or None when it never is.
+def _settled_span(force: np.ndarray, window: int, rel_tolerance: float) -> tuple[int, int] | None:
+    """Offsets ``(start, stop)`` of the settled part of a plateau's force, or None.
 
-    Settled: the median-filtered force stays, to the end of the plateau, in a band around the
-    median of the plateau's second half, and the retained part shows no trend larger than that
-    band (a force still ramping, e.g. pre-sliding through a short stroke, is not steady state).
-    The band is ``rel_tolerance |level|`` or three robust standard deviations of the second half,
-    whichever is larger, so measurement noise alone never rejects a plateau.
+    Settled: the longest stretch where the median-filtered force stays in a band around the
+    median of the plateau's second half (this cuts the breakaway peak, pre-sliding and controller
+    settling at the start and the onset of braking at the end), provided that stretch shows no
+    trend larger than the band (a force still ramping through a short stroke is not steady
+    state). The band is ``rel_tolerance |level|`` or three robust standard deviations of the
+    second half's noise, whichever is larger, so measurement noise alone never rejects a plateau.
     """
     n = force.shape[0]
     size = max(1, min(window, n if n % 2 else n - 1))
@@ -290,14 +301,19 @@ def _settled_start(force: np.ndarray, window: int, rel_tolerance: float) -> int 
     level = float(np.median(tail))
     noise = 3.0 * _robust_sigma(tail - ndimage.median_filter(tail, size=min(size, tail.shape[0])))
     band = max(rel_tolerance * abs(level), noise)
-    outside = np.flatnonzero(np.abs(smooth - level) > band)
-    start = int(outside[-1]) + 1 if outside.size else 0
-    kept = force[start:]
+    inside = np.abs(smooth - level) <= band
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], inside.astype(np.int8), [0]))))
+    if edges.size == 0:
+        return None
+    lengths = edges[1::2] - edges[0::2]
+    k = int(np.argmax(lengths))
+    start, stop = int(edges[2 * k]), int(edges[2 * k + 1])
+    kept = force[start:stop]
     if kept.shape[0] >= 3:
         slope = np.polyfit(np.arange(kept.shape[0], dtype=np.float64), kept, 1)[0]
         if abs(slope) * kept.shape[0] > band:
             return None
-    return start
+    return start, stop
 
 
 def extract_plateaus(
@@ -360,8 +376,8 @@ def extract_plateaus(
         if abs(float(np.median(v[start:stop]))) <= max(min_speed, abs_tolerance):
             continue
         if settle_force:
-            settled = _settled_start(f[start:stop], window, force_rel_tolerance)
-            start = stop if settled is None else start + settled
+            settled = _settled_span(f[start:stop], window, force_rel_tolerance)
+            start, stop = (stop, stop) if settled is None else (start + settled[0], start + settled[1])
         if stop - start < min_samples:
             rejected += 1
             continue
@@ -381,6 +397,21 @@ def extract_plateaus(
 
 # --------------------------------------------------------------------------------------------
 # the fit
+
+
+def _loss_value(z: np.ndarray, loss: str) -> np.ndarray:
+    """rho(z) of scipy's loss functions, z = (r / f_scale)^2."""
+    if loss == "linear":
+        return z
+    if loss == "soft_l1":
+        return 2.0 * (np.sqrt(1.0 + z) - 1.0)
+    if loss == "huber":
+        return np.where(z <= 1.0, z, 2.0 * np.sqrt(z) - 1.0)
+    if loss == "cauchy":
+        return np.log1p(z)
+    if loss == "arctan":
+        return np.arctan(z)
+    raise ValueError(f"loss must be one of {_LOSSES}, got {loss!r}")
 
 
 def _loss_derivatives(z: np.ndarray, loss: str) -> tuple[np.ndarray, np.ndarray]:
@@ -728,35 +759,27 @@ def _fit_side(
     )
 
 
-def _fit_side_or_level(
-    speed: np.ndarray, y: np.ndarray, sigma: np.ndarray, *, min_speed_ratio: float,
-    fixed: Mapping[str, float], notes: list[str], **kwargs: Any,
+def _reduced_fit(
+    speed: np.ndarray, y: np.ndarray, sigma: np.ndarray, *, drop: Sequence[str],
+    fixed: Mapping[str, float], notes: list[str], reason: str, **kwargs: Any,
 ) -> FrictionFit:
-    """:func:`_fit_side`, or a Coulomb level alone when the speeds span too narrow a range to
-    resolve any speed dependence (e.g. a tribometer reciprocating at one speed)."""
-    ratio = float(speed.max() / speed.min())
-    reducible = [name for name in ("F_S", "v_s", "F_v") if name not in fixed]
-    if ratio >= min_speed_ratio or not reducible:
-        return _fit_side(speed, y, sigma, fixed=fixed, notes=notes, **kwargs)
-    # Stribeck term pushed far below the slowest run (so F_S drops out) and no viscous slope:
-    # the model is the constant F_C over the data, and F_S = F_C is the no-information reading.
-    level_fixed = {**fixed, "v_s": fixed.get("v_s", 1e-3 * float(speed.min())), "F_v": fixed.get("F_v", 0.0)}
-    reason = (
-        f"speeds span only a factor {ratio:.3g} (< min_speed_ratio {min_speed_ratio:g}): only a "
-        f"Coulomb level is identifiable; {', '.join(reducible)} are not determined "
-        "(reported as F_S = F_C, v_s = slowest speed, F_v = 0)"
-    )
-    fit = _fit_side(speed, y, sigma, fixed=level_fixed, notes=notes + [reason], **kwargs)
+    """Fit without the parameters in ``drop`` (a subset of F_S, v_s, F_v), reported as not
+    determined: F_S = F_C (no dip), v_s = slowest speed, F_v = 0."""
+    # The Stribeck term is pushed far below the slowest run, so F_S drops out of the model.
+    reduced = {**fixed, "v_s": 1e-3 * float(speed.min())}
+    if "F_v" in drop:
+        reduced["F_v"] = 0.0
+    fit = _fit_side(speed, y, sigma, fixed=reduced, notes=notes + [reason], **kwargs)
     values = fit.parameters.to_dict()
-    values["F_S"] = fixed.get("F_S", values["F_C"])
-    values["v_s"] = fixed.get("v_s", float(speed.min()))
-    values["F_v"] = fixed.get("F_v", 0.0)
+    values.update(F_S=values["F_C"], v_s=float(speed.min()))
+    if "F_v" in drop:
+        values["F_v"] = 0.0
     stderr, ci95, covariance = dict(fit.stderr), dict(fit.ci95), fit.covariance.copy()
-    for name in reducible:
+    for name in drop:
         stderr[name], ci95[name] = np.inf, (-np.inf, np.inf)
         k = PARAMETER_NAMES.index(name)
         covariance[k, :] = covariance[:, k] = np.inf
-    # Keep only the messages about what was actually fitted.
+    # Keep the messages about what was actually fitted; the dropped terms have the reason.
     head = len(notes) + 1
     kept = fit.warnings[:head] + tuple(
         w for w in fit.warnings[head:]
@@ -766,6 +789,71 @@ def _fit_side_or_level(
         fit, parameters=StribeckParameters(**values), stderr=stderr, ci95=ci95,
         covariance=covariance, fixed=tuple(n for n in PARAMETER_NAMES if n in fixed), warnings=kept,
     )
+
+
+def _fit_side_or_level(
+    speed: np.ndarray, y: np.ndarray, sigma: np.ndarray, *, min_speed_ratio: float,
+    fixed: Mapping[str, float], notes: list[str], **kwargs: Any,
+) -> FrictionFit:
+    """:func:`_fit_side` with two model reductions the data may force:
+
+    - speeds spanning less than ``min_speed_ratio``: no speed dependence can be resolved, only a
+      Coulomb level is fitted (a tribometer reciprocating at one speed);
+    - a Stribeck dip that does not improve the fit significantly (F-test of the nested
+      Coulomb + viscous model, 5 %): the dip is not identifiable from these speeds (typically
+      ``v_s`` below the slowest run), and fitting it anyway trades a spurious dip against F_C and
+      F_v. The Coulomb + viscous fit is returned, with the warning.
+    """
+    ratio = float(speed.max() / speed.min())
+    if ratio < min_speed_ratio:
+        drop = [name for name in ("F_S", "v_s", "F_v") if name not in fixed]
+        if drop:
+            reason = (
+                f"speeds span only a factor {ratio:.3g} (< min_speed_ratio {min_speed_ratio:g}): "
+                f"only a Coulomb level is identifiable; {', '.join(drop)} are not determined "
+                "(reported as F_S = F_C, v_s = slowest speed, F_v = 0)"
+            )
+            return _reduced_fit(speed, y, sigma, drop=drop, fixed=fixed, notes=notes,
+                                reason=reason, **kwargs)
+    full = _fit_side(speed, y, sigma, fixed=fixed, notes=notes, **kwargs)
+    stribeck = [name for name in ("F_S", "v_s", "delta") if name not in fixed]
+    if "F_S" in fixed or "v_s" in fixed:
+        return full
+    p_full = len(PARAMETER_NAMES) - len(full.fixed)
+    n = speed.shape[0]
+    if n - p_full <= 0:
+        return full
+    # Both fits on the same loss and residual scale, so their deviances compare (for the linear
+    # loss the deviance is the residual sum of squares and this is the classical F-test).
+    probe_kwargs = {**kwargs, "f_scale": full.f_scale if np.isfinite(full.f_scale) else None}
+    probe = _fit_side(speed, y, sigma, fixed={**fixed, "v_s": 1e-3 * float(speed.min())},
+                      notes=[], **probe_kwargs)
+
+    def deviance(params: StribeckParameters) -> float:
+        r = (y - friction_magnitude(speed, params)) / sigma
+        if full.loss == "linear":
+            return float(r @ r)
+        return float(np.sum(full.f_scale**2 * _loss_value((r / full.f_scale) ** 2, full.loss)))
+
+    rss_full, rss_probe = deviance(full.parameters), deviance(probe.parameters)
+    extra = len(stribeck) - 1 if "delta" in stribeck else len(stribeck)
+    statistic = max(rss_probe - rss_full, 0.0) / extra / max(rss_full / (n - p_full), 1e-300)
+    p_value = float(stats.f.sf(statistic, extra, n - p_full))
+    if p_value <= 0.05:
+        return full
+    reason = (
+        f"the Stribeck dip does not improve the fit significantly (F-test p = {p_value:.2g}): "
+        f"F_S and v_s are not identifiable from these speeds (slowest {float(speed.min()):.3g} m/s); "
+        "Coulomb + viscous fit reported, F_S = F_C"
+    )
+    drop = [name for name in ("F_S", "v_s", "delta") if name not in fixed]
+    reduced = _reduced_fit(speed, y, sigma, drop=[d for d in drop if d != "delta"],
+                           fixed=fixed, notes=notes, reason=reason, **kwargs)
+    if "delta" in drop:
+        stderr = {**reduced.stderr, "delta": np.inf}
+        ci95 = {**reduced.ci95, "delta": (-np.inf, np.inf)}
+        return replace(reduced, stderr=stderr, ci95=ci95)
+    return reduced
 
 
 def fit_friction(

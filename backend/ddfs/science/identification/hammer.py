@@ -9,8 +9,8 @@ starts a *hit*. A hit's block starts ``pre_trigger_s`` before the crossing and l
 
 * its block does not fit in the record (pre-trigger before the start, or the record ends first);
 * a second impact lies inside its block (double hit: hammer bounce, or the next hit too soon):
-  after the main pulse has fallen below the trigger level, the force exceeds
-  ``double_hit_fraction`` of the hit's peak again;
+  after the main pulse has fallen below ``double_hit_fraction`` of the hit's peak, the force
+  exceeds that level again;
 * any channel is overloaded inside the block: it reaches the given full-scale level, or (without
   one) holds its extreme value on ``clip_samples`` or more samples, the flat top of a clipped signal;
 * it starts inside the block of an earlier hit (then it is that hit's second impact).
@@ -257,10 +257,17 @@ def process_hammer_records(
             elif last > force.shape[0]:
                 reason = "record ends before the block"
             else:
-                after = np.abs(force[stop:last])
-                second = np.flatnonzero(after > double_hit_fraction * peak)
+                # The main pulse ends where it first falls below the double-hit level (not the
+                # trigger level, which is set by the record's largest hit); any later excursion
+                # above that level is a second impact.
+                limit = double_hit_fraction * peak
+                tail = np.abs(force[start:last])
+                peak_at = int(np.argmax(tail[: stop - start]))
+                below = np.flatnonzero(tail[peak_at:] < limit)
+                pulse_end = peak_at + (int(below[0]) if below.size else tail.shape[0])
+                second = np.flatnonzero(tail[pulse_end:] > limit)
                 if second.size:
-                    reason = f"double hit: second impact {(stop + second[0] - start) / fs * 1e3:.3g} ms after the trigger"
+                    reason = f"double hit: second impact {(pulse_end + second[0]) / fs * 1e3:.3g} ms after the trigger"
                 else:
                     for name, values in zip(channels, data):
                         n_clip = _overload(values[first:last], overload_levels.get(name), clip_samples)

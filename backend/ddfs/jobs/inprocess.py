@@ -1,0 +1,95 @@
+"""The embedded engine: a pool of worker processes inside ``ddfs serve`` (SQLite default).
+
+Durability comes from the jobs table, not from the pool: a dispatcher thread hands queued
+rows to the pool, and after a restart it finds the queued rows again, and the running ones
+whose heartbeat stopped (their process died with the server), and runs them. CPU-heavy work
+happens in the child processes, never on the API's event loop.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import socket
+import threading
+from concurrent.futures import Future, ProcessPoolExecutor
+
+from sqlalchemy.exc import DBAPIError
+
+from ddfs.storage import jobs as repo
+from ddfs.storage.database import make_engine, make_session_factory, session_scope
+
+log = logging.getLogger("ddfs.jobs")
+
+_child_factory = None
+
+
+def _child_init(database_url: str) -> None:
+    global _child_factory
+    _child_factory = make_session_factory(make_engine(database_url))
+
+
+def _child_run(job_id: int, worker_id: str, heartbeat_s: float) -> str:
+    from ddfs.jobs.runner import execute_job
+
+    return execute_job(_child_factory, job_id, worker_id=worker_id, heartbeat_s=heartbeat_s).status
+
+
+class InProcessEngine:
+    def __init__(self, database_url: str, *, workers: int, heartbeat_s: float, poll_s: float = 0.5):
+        from ddfs.jobs.runner import STALL_HEARTBEATS
+
+        self.database_url = database_url
+        self.workers = max(1, workers)
+        self.heartbeat_s = heartbeat_s
+        self.stale_after_s = STALL_HEARTBEATS * heartbeat_s
+        self.poll_s = poll_s
+        self.factory = make_session_factory(make_engine(database_url))
+        self.worker_id = f"{socket.gethostname()}:{os.getpid()}:serve"
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._inflight: dict[int, Future] = {}
+        self._pool: ProcessPoolExecutor | None = None
+        self._thread: threading.Thread | None = None
+
+    def start(self) -> None:
+        # spawn, not fork: the server has threads (and an event loop) that must not be copied.
+        ctx = multiprocessing.get_context("spawn")
+        self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_child_init, initargs=(self.database_url,))
+        self._thread = threading.Thread(target=self._loop, name="ddfs-dispatcher", daemon=True)
+        self._thread.start()
+
+    def notify(self) -> None:
+        """A job was queued: look now rather than at the next poll."""
+        self._wake.set()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._wake.set()
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self._dispatch()
+            except DBAPIError as exc:
+                log.warning("job dispatcher cannot reach the database (%s); retrying", str(exc).splitlines()[0])
+            except Exception:  # the dispatcher must outlive any single bad poll
+                log.exception("job dispatcher error")
+            self._wake.wait(self.poll_s)
+            self._wake.clear()
+
+    def _dispatch(self) -> None:
+        self._inflight = {k: f for k, f in self._inflight.items() if not f.done()}
+        free = self.workers - len(self._inflight)
+        if free <= 0:
+            return
+        with session_scope(self.factory) as s:
+            ids = repo.stalled_ids(s, stale_after_s=self.stale_after_s, exclude=list(self._inflight))
+            ids += repo.queued_ids(s, limit=free, exclude=list(self._inflight) + ids)
+        for job_id in ids[:free]:
+            self._inflight[job_id] = self._pool.submit(_child_run, job_id, self.worker_id, self.heartbeat_s)

@@ -1,0 +1,154 @@
+"""The distributed engine: procrastinate on PostgreSQL, workers on any machine.
+
+A job row and its procrastinate task are written in the same transaction (the task is
+deferred with procrastinate's own SQL function on the request's connection), so neither can
+exist without the other. ``ddfs worker`` runs procrastinate's worker with one task,
+``ddfs.run_job``, which calls the same runner as the embedded engine. A reaper in every
+worker returns the tasks of dead workers (stale procrastinate heartbeat) to the queue; the
+runner's own claim on the job row keeps a job from running twice at once.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import os
+import signal
+import socket
+
+from sqlalchemy import text
+from sqlalchemy.engine import make_url
+from sqlalchemy.orm import Session
+
+log = logging.getLogger("ddfs.jobs")
+
+QUEUE = "ddfs"
+TASK_NAME = "ddfs.run_job"
+
+
+class JobBusy(RuntimeError):
+    """The job row is owned by a worker whose heartbeat is not stale yet; retry later."""
+
+
+def defer_in_transaction(session: Session, job_id: int) -> int:
+    """Queue the task for ``job_id`` on the session's own connection and transaction."""
+    row = session.execute(
+        text(
+            "SELECT unnest(procrastinate_defer_jobs_v1(ARRAY[ROW(:queue, :task, 0, NULL, NULL, CAST(:args AS jsonb), NULL)"
+            "::procrastinate_job_to_defer_v1])) AS id"
+        ),
+        {"queue": QUEUE, "task": TASK_NAME, "args": json.dumps({"job_id": job_id})},
+    ).scalar_one()
+    return int(row)
+
+
+def libpq_conninfo(database_url: str) -> str:
+    """procrastinate's psycopg connector wants a libpq URL, not SQLAlchemy's."""
+    url = make_url(database_url).set(drivername="postgresql")
+    return url.render_as_string(hide_password=False)
+
+
+def build_app(database_url: str, *, heartbeat_s: float):
+    import procrastinate
+
+    from ddfs.jobs.runner import execute_job
+    from ddfs.storage.database import make_engine, make_session_factory
+
+    app = procrastinate.App(connector=procrastinate.PsycopgConnector(conninfo=libpq_conninfo(database_url)))
+    factory = make_session_factory(make_engine(database_url))
+    worker_id = f"{socket.gethostname()}:{os.getpid()}:worker"
+
+    # The task is retried when it could not run: the database gone for longer than the
+    # runner's own retries, or the job still owned by a worker whose death the reaper noticed
+    # before the job's heartbeat went stale. Failures of the analysis itself are recorded on
+    # the job row by the runner and end the task normally.
+    @app.task(name=TASK_NAME, queue=QUEUE, retry=procrastinate.RetryStrategy(max_attempts=30, wait=heartbeat_s))
+    def run_job(job_id: int) -> str:
+        outcome = execute_job(factory, job_id, worker_id=worker_id, heartbeat_s=heartbeat_s)
+        if outcome.status == "busy":
+            raise JobBusy(f"job {job_id} is still owned by another worker")
+        return outcome.status
+
+    return app
+
+
+async def _reap_stalled(app, *, period_s: float, stalled_after_s: float) -> None:
+    while True:
+        await asyncio.sleep(period_s)
+        try:
+            for job in await app.job_manager.get_stalled_jobs(seconds_since_heartbeat=stalled_after_s):
+                log.warning("task %s of a dead worker goes back to the queue", job.id)
+                await app.job_manager.retry_job(job)
+        except Exception as exc:  # database away: try again next period
+            log.warning("stalled-task reaper: %s", str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+
+
+async def _run_once(database_url: str, *, concurrency: int, heartbeat_s: float) -> None:
+    from ddfs.jobs.runner import STALL_HEARTBEATS
+
+    app = build_app(database_url, heartbeat_s=heartbeat_s)
+    stalled_after = STALL_HEARTBEATS * heartbeat_s
+    async with app.open_async():
+        reaper = asyncio.create_task(_reap_stalled(app, period_s=heartbeat_s, stalled_after_s=stalled_after))
+        try:
+            await app.run_worker_async(
+                queues=[QUEUE], concurrency=concurrency, install_signal_handlers=False,
+                update_heartbeat_interval=heartbeat_s, stalled_worker_timeout=stalled_after, fetch_job_polling_interval=heartbeat_s,
+            )
+        finally:
+            reaper.cancel()
+
+
+def wait_for_schema(database_url: str, *, retry_s: float) -> None:
+    """Block until the database answers and is migrated to this code's head revision."""
+    import time
+
+    from ddfs.storage.database import make_engine
+    from ddfs.storage.migrate import current_revision, head_revision
+
+    head = head_revision()
+    engine = make_engine(database_url)
+    said = None
+    try:
+        while True:
+            try:
+                current = current_revision(engine)
+                if current == head:
+                    return
+                why = f"the database is at migration {current}, this worker needs {head} (run `ddfs migrate`)"
+            except Exception as exc:  # unreachable: wait, as during any outage
+                why = f"the database is not reachable ({str(exc).splitlines()[0]})"
+            if why != said:
+                log.warning("worker waiting: %s", why)
+                said = why
+            time.sleep(retry_s)
+    finally:
+        engine.dispose()
+
+
+def run_worker(database_url: str, *, concurrency: int = 1, heartbeat_s: float = 5.0) -> None:
+    """``ddfs worker``: run until SIGTERM/SIGINT; reconnect when the database goes away."""
+
+    async def main() -> None:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            loop.add_signal_handler(sig, stop.set)
+        while not stop.is_set():
+            worker = asyncio.create_task(_run_once(database_url, concurrency=concurrency, heartbeat_s=heartbeat_s))
+            stopper = asyncio.create_task(stop.wait())
+            done, _ = await asyncio.wait({worker, stopper}, return_when=asyncio.FIRST_COMPLETED)
+            if stopper in done:
+                worker.cancel()
+                try:
+                    await worker
+                except (asyncio.CancelledError, Exception):
+                    pass
+                break
+            stopper.cancel()
+            exc = worker.exception() if not worker.cancelled() else None
+            log.warning("worker stopped (%s); reconnecting in %.0f s", exc, heartbeat_s)
+            await asyncio.sleep(heartbeat_s)
+
+    asyncio.run(main())

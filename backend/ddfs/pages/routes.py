@@ -1,0 +1,149 @@
+"""Page routes: each renders a Jinja2 template from ``frontend/templates``.
+
+The pages render what a reader needs at first paint (names, metadata, parameter forms) from the
+services; everything interactive (filters, uploads, plots, jobs) is done by the ES modules in
+``frontend/static/js`` against the public REST API under ``/api/v1``, the one scripts use.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Iterator
+
+from fastapi import APIRouter, Depends, Query, Request
+from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.templating import Jinja2Templates
+from sqlalchemy.orm import Session
+
+from ddfs import __version__
+from ddfs.ingest import KINDS
+from ddfs.pages import figures
+from ddfs.pages.theme import COLOURS, css_variables
+from ddfs.science.rig import parameter_schema
+from ddfs.services import datasets as dataset_service
+from ddfs.services import rigs as rig_service
+from ddfs.services.errors import NotFound
+from ddfs.storage import datasets as dataset_repo
+from ddfs.storage import rigs as rig_repo
+
+FRONTEND = Path(__file__).resolve().parents[3] / "frontend"
+TEMPLATES = FRONTEND / "templates"
+RECENT = 8
+
+templates = Jinja2Templates(directory=str(TEMPLATES))
+templates.env.globals.update(version=__version__, theme_css=css_variables(), colours=dict(COLOURS))
+
+router = APIRouter(include_in_schema=False)
+
+
+def _session(request: Request) -> Iterator[Session]:
+    """A read-only session per page (pages never write: writes go through the REST API)."""
+    session: Session = request.app.state.session_factory()
+    try:
+        yield session
+    finally:
+        session.rollback()
+        session.close()
+
+
+PageSession = Annotated[Session, Depends(_session)]
+
+
+def _render(request: Request, template: str, *, title: str, status_code: int = 200, **context: Any) -> HTMLResponse:
+    return templates.TemplateResponse(request, template, {"title": title, **context}, status_code=status_code)
+
+
+def _not_found(request: Request, detail: str) -> HTMLResponse:
+    return _render(request, "not_found.html", title="Not found", detail=detail, status_code=404)
+
+
+@router.get("/", response_class=HTMLResponse)
+def overview(request: Request, session: PageSession):
+    rigs, n_rigs = rig_repo.list_page(session, limit=50, offset=0)
+    datasets, n_datasets = dataset_repo.list_page(session, dataset_repo.DatasetFilter(), limit=RECENT, offset=0)
+    return _render(
+        request, "overview.html", title="Overview",
+        rigs=[rig_service.rig_out(r) for r in rigs], n_rigs=n_rigs,
+        datasets=[dataset_service.dataset_out(d) for d in datasets], n_datasets=n_datasets,
+    )
+
+
+def _parameter_rows(values: dict[str, Any]) -> list[dict[str, Any]]:
+    """The flat (top-level, scalar) parameters as form rows, grouped as the schema groups them.
+
+    Nested parameters (friction per axis, motors, damping) are shown read-only as JSON: they
+    are written by identification jobs, and a flat form of them would invite typos.
+    """
+    rows = []
+    for field in parameter_schema():
+        if "." in field["name"]:
+            continue
+        rows.append({**field, "value": values.get(field["name"], field["default"])})
+    return rows
+
+
+@router.get("/rigs/{rig_id}", response_class=HTMLResponse)
+def rig_page(request: Request, rig_id: int, session: PageSession):
+    try:
+        rig = rig_service.rig_out(rig_service.get(session=session, rig_id=rig_id))
+    except NotFound as exc:
+        return _not_found(request, exc.detail)
+    nested = {k: v for k, v in rig["parameters"].items() if isinstance(v, (dict, list))}
+    n_datasets = rig_repo.dataset_count(session, rig_id)
+    return _render(request, "rig.html", title=f"Rig {rig['name']}", rig=rig, rows=_parameter_rows(rig["parameters"]),
+                   nested=nested, n_datasets=n_datasets)
+
+
+@router.get("/rigs/{rig_id}/mode-shape.json")
+def rig_mode_shape(
+    rig_id: int,
+    session: PageSession,
+    mode: int = Query(1, ge=0, description="0-based mode index in order of frequency."),
+    model: str = Query("paper"),
+    Z_g: float | None = Query(None, description="m"),
+    X_g: float | None = Query(None, description="m"),
+):
+    """The animated mode-shape figure of one mode (Plotly JSON) for the rig page."""
+    try:
+        params, revision = rig_service.parameters_of(session=session, rig_id=rig_id)
+        fig = figures.mode_shape_figure(params, mode_index=mode, model=model, X_g=X_g, Z_g=Z_g)
+    except NotFound as exc:
+        return JSONResponse({"title": "Not found", "status": 404, "detail": exc.detail}, status_code=404, media_type="application/problem+json")
+    except ValueError as exc:
+        return JSONResponse({"title": "Invalid input", "status": 422, "detail": str(exc)}, status_code=422, media_type="application/problem+json")
+    fig["layout"]["meta"]["rig_revision"] = revision
+    return fig
+
+
+@router.get("/datasets", response_class=HTMLResponse)
+def datasets_page(request: Request, session: PageSession):
+    rigs, _ = rig_repo.list_page(session, limit=500, offset=0)
+    return _render(request, "datasets.html", title="Datasets", kinds=[k.to_dict() for k in KINDS.values()],
+                   rigs=[{"id": r.id, "name": r.name} for r in rigs])
+
+
+@router.get("/datasets/{dataset_id}", response_class=HTMLResponse)
+def dataset_page(request: Request, dataset_id: int, session: PageSession):
+    try:
+        ds = dataset_service.dataset_out(dataset_service.get(session=session, dataset_id=dataset_id))
+    except NotFound as exc:
+        return _not_found(request, exc.detail)
+    rig = rig_repo.get(session, ds["rig_id"]) if ds["rig_id"] is not None else None
+    spec = KINDS.get(ds["kind"])
+    return _render(request, "dataset.html", title=f"Dataset {ds['name']}", ds=ds,
+                   rig={"id": rig.id, "name": rig.name} if rig else None,
+                   abscissa=spec.abscissa if spec else None,
+                   kind_description=spec.description if spec else "")
+
+
+@router.get("/jobs", response_class=HTMLResponse)
+def jobs_page(request: Request, session: PageSession):
+    rigs, _ = rig_repo.list_page(session, limit=500, offset=0)
+    return _render(request, "jobs.html", title="Jobs", rigs=[{"id": r.id, "name": r.name} for r in rigs])
+
+
+@router.get("/jobs/{job_id}", response_class=HTMLResponse)
+def job_page(request: Request, job_id: int):
+    # The job itself is read by the page from GET /api/v1/jobs/{id}: the job engine owns it.
+    return _render(request, "job.html", title=f"Job {job_id}", job_id=job_id)
+

@@ -1,0 +1,87 @@
+"""Job use cases: submit (validated, queued in the same transaction), read, cancel."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+from pydantic import ValidationError
+from sqlalchemy.orm import Session
+
+from ddfs import __version__
+from ddfs.jobs.registry import kinds
+from ddfs.services.errors import Conflict, Invalid, NotFound
+from ddfs.storage import datasets as dataset_repo
+from ddfs.storage import jobs as repo
+from ddfs.storage import rigs as rig_repo
+from ddfs.storage.models import Job
+
+
+def _params_errors(exc: ValidationError) -> list[dict[str, str]]:
+    return [{"field": "params." + ".".join(str(p) for p in e["loc"]) if e["loc"] else "params", "message": e["msg"]} for e in exc.errors()]
+
+
+def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequence[int], params: dict[str, Any], backend: str) -> Job:
+    registry = kinds()
+    spec = registry.get(kind)
+    if spec is None:
+        raise Invalid(f"unknown job kind {kind!r}; the kinds are: {', '.join(sorted(registry))}", errors=[{"field": "kind", "message": "unknown job kind"}])
+    try:
+        clean = spec.params.model_validate(params).model_dump(mode="json")
+    except ValidationError as exc:
+        errors = _params_errors(exc)
+        raise Invalid("; ".join(f"{e['field']}: {e['message']}" for e in errors), errors=errors) from None
+
+    ids = list(dict.fromkeys(dataset_ids))
+    if len(ids) < spec.min_datasets:
+        raise Invalid(f"{kind} needs at least {spec.min_datasets} dataset(s) of kind {', '.join(spec.input_kinds)}; got {len(ids)}",
+                      errors=[{"field": "dataset_ids", "message": "too few datasets"}])
+    if spec.max_datasets is not None and len(ids) > spec.max_datasets:
+        raise Invalid(f"{kind} takes at most {spec.max_datasets} dataset(s); got {len(ids)}", errors=[{"field": "dataset_ids", "message": "too many datasets"}])
+    for ds_id in ids:
+        ds = dataset_repo.get(session, ds_id)
+        if ds is None:
+            raise Invalid(f"dataset {ds_id} does not exist", errors=[{"field": "dataset_ids", "message": f"no dataset {ds_id}"}])
+        if ds.kind not in spec.input_kinds:
+            raise Invalid(f"dataset {ds_id} is of kind {ds.kind!r}; {kind} takes {', '.join(spec.input_kinds) or 'no datasets'}",
+                          errors=[{"field": "dataset_ids", "message": f"dataset {ds_id} has the wrong kind"}])
+
+    revision = None
+    if rig_id is not None:
+        rig = rig_repo.get(session, rig_id)
+        if rig is None:
+            raise Invalid(f"rig_id {rig_id} does not exist", errors=[{"field": "rig_id", "message": "no such rig"}])
+        revision = rig.current_revision
+    elif spec.needs_rig:
+        raise Invalid(f"{kind} needs a rig (rig_id)", errors=[{"field": "rig_id", "message": "required for this kind"}])
+
+    job = repo.create(session, kind=kind, params=clean, dataset_ids=ids, rig_id=rig_id, rig_revision=revision, code_version=__version__)
+    if backend == "procrastinate":
+        from ddfs.jobs.queue import defer_in_transaction
+
+        defer_in_transaction(session, job.id)
+    return job
+
+
+def job_out(job: Job) -> dict[str, Any]:
+    return {
+        "id": job.id, "kind": job.kind, "status": job.status, "progress": job.progress, "message": job.message,
+        "result": job.result, "error": job.error, "traceback": job.traceback, "rig_id": job.rig_id, "rig_revision": job.rig_revision,
+        "dataset_ids": list(job.dataset_ids or []), "output_dataset_ids": list(job.output_dataset_ids or []), "params": job.params,
+        "created_at": job.created_at, "started_at": job.started_at, "finished_at": job.finished_at, "attempts": job.attempts,
+        "cancel_requested": job.cancel_requested, "code_version": job.code_version,
+    }
+
+
+def get(*, session: Session, job_id: int) -> Job:
+    job = repo.get(session, job_id)
+    if job is None:
+        raise NotFound(f"no job with id {job_id}")
+    return job
+
+
+def cancel(*, session: Session, job_id: int) -> Job:
+    job = get(session=session, job_id=job_id)
+    if job.status in repo.TERMINAL:
+        raise Conflict(f"job {job_id} is {job.status} already")
+    repo.cancel(session, job)
+    return job

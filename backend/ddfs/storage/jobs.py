@@ -1,0 +1,153 @@
+"""Job repository: the job rows and the atomic state transitions workers rely on.
+
+Each transition is one conditional UPDATE, so it is atomic on SQLite and PostgreSQL alike:
+two workers racing for one job see exactly one ``claim`` succeed, and a worker that lost its
+job (its heartbeat went stale and someone else claimed it) cannot write a result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from datetime import datetime, timedelta
+from typing import Any, Sequence
+
+from sqlalchemy import func, or_, select, update
+from sqlalchemy.orm import Session
+
+from ddfs.storage.models import Job, utcnow
+
+TERMINAL = ("succeeded", "failed", "cancelled")
+STATUSES = ("queued", "running", *TERMINAL)
+
+
+@dataclass(frozen=True)
+class JobFilter:
+    status: str | None = None
+    kind: str | None = None
+    rig_id: int | None = None
+
+
+def create(
+    session: Session, *, kind: str, params: dict[str, Any], dataset_ids: Sequence[int], rig_id: int | None, rig_revision: int | None, code_version: str
+) -> Job:
+    job = Job(kind=kind, status="queued", params=params, dataset_ids=list(dataset_ids), rig_id=rig_id, rig_revision=rig_revision, code_version=code_version)
+    session.add(job)
+    session.flush()
+    return job
+
+
+def get(session: Session, job_id: int) -> Job | None:
+    return session.get(Job, job_id)
+
+
+def list_page(session: Session, f: JobFilter, *, limit: int, offset: int) -> tuple[list[Job], int]:
+    def filtered(stmt):
+        if f.status:
+            stmt = stmt.where(Job.status == f.status)
+        if f.kind:
+            stmt = stmt.where(Job.kind == f.kind)
+        if f.rig_id is not None:
+            stmt = stmt.where(Job.rig_id == f.rig_id)
+        return stmt
+
+    total = session.scalar(filtered(select(func.count()).select_from(Job))) or 0
+    rows = session.scalars(filtered(select(Job)).order_by(Job.created_at.desc(), Job.id.desc()).limit(limit).offset(offset)).all()
+    return list(rows), total
+
+
+def claim(session: Session, job_id: int, *, worker_id: str, stale_after_s: float) -> int | None:
+    """Take a queued job, or a running one whose owner stopped beating. Returns the attempt
+    number now owned by ``worker_id``, or None when the job is not claimable."""
+    now = utcnow()
+    result = session.execute(
+        update(Job)
+        .where(
+            Job.id == job_id,
+            Job.cancel_requested.is_(False),
+            or_(Job.status == "queued", (Job.status == "running") & (Job.heartbeat_at < now - timedelta(seconds=stale_after_s))),
+        )
+        .values(status="running", worker_id=worker_id, attempts=Job.attempts + 1, heartbeat_at=now, started_at=func.coalesce(Job.started_at, now))
+        .execution_options(synchronize_session=False)
+    )
+    if result.rowcount != 1:
+        return None
+    return session.scalar(select(Job.attempts).where(Job.id == job_id))
+
+
+def _owned(job_id: int, worker_id: str, attempt: int):
+    return (Job.id == job_id, Job.status == "running", Job.worker_id == worker_id, Job.attempts == attempt)
+
+
+def heartbeat(session: Session, job_id: int, *, worker_id: str, attempt: int) -> tuple[bool, bool]:
+    """Refresh the heartbeat. Returns (still owned, cancel requested)."""
+    result = session.execute(
+        update(Job).where(*_owned(job_id, worker_id, attempt)).values(heartbeat_at=utcnow()).execution_options(synchronize_session=False)
+    )
+    cancel = bool(session.scalar(select(Job.cancel_requested).where(Job.id == job_id)))
+    return result.rowcount == 1, cancel
+
+
+def set_progress(session: Session, job_id: int, *, worker_id: str, attempt: int, progress: float, message: str) -> tuple[bool, bool]:
+    result = session.execute(
+        update(Job)
+        .where(*_owned(job_id, worker_id, attempt))
+        .values(progress=max(0.0, min(1.0, progress)), message=message[:2000], heartbeat_at=utcnow())
+        .execution_options(synchronize_session=False)
+    )
+    cancel = bool(session.scalar(select(Job.cancel_requested).where(Job.id == job_id)))
+    return result.rowcount == 1, cancel
+
+
+def finish(
+    session: Session,
+    job_id: int,
+    *,
+    worker_id: str,
+    attempt: int,
+    status: str,
+    result: dict[str, Any] | None = None,
+    error: str | None = None,
+    traceback: str | None = None,
+    output_dataset_ids: Sequence[int] = (),
+    message: str = "",
+) -> bool:
+    """Write the outcome if ``worker_id`` still owns this attempt; False means someone else
+    took the job over, and the caller must roll back whatever it wrote with it."""
+    if status not in TERMINAL:
+        raise ValueError(f"finish needs a terminal status, got {status!r}")
+    values: dict[str, Any] = {
+        "status": status, "result": result, "error": error, "traceback": traceback, "finished_at": utcnow(),
+        "output_dataset_ids": list(output_dataset_ids), "message": message[:2000],
+    }
+    if status == "succeeded":
+        values["progress"] = 1.0
+    res = session.execute(update(Job).where(*_owned(job_id, worker_id, attempt)).values(**values).execution_options(synchronize_session=False))
+    return res.rowcount == 1
+
+
+def cancel(session: Session, job: Job) -> None:
+    """Cancel a queued job at once; ask a running one to stop at its next progress report."""
+    if job.status == "queued":
+        job.status = "cancelled"
+        job.cancel_requested = True
+        job.finished_at = utcnow()
+        job.message = "cancelled before it started"
+    elif job.status == "running":
+        job.cancel_requested = True
+    session.flush()
+
+
+def queued_ids(session: Session, *, limit: int, exclude: Sequence[int] = ()) -> list[int]:
+    stmt = select(Job.id).where(Job.status == "queued", Job.cancel_requested.is_(False))
+    if exclude:
+        stmt = stmt.where(Job.id.not_in(list(exclude)))
+    return list(session.scalars(stmt.order_by(Job.id).limit(limit)))
+
+
+def stalled_ids(session: Session, *, stale_after_s: float, exclude: Sequence[int] = ()) -> list[int]:
+    """Running jobs whose heartbeat is older than ``stale_after_s`` (their worker died)."""
+    cutoff: datetime = utcnow() - timedelta(seconds=stale_after_s)
+    stmt = select(Job.id).where(Job.status == "running", Job.heartbeat_at < cutoff)
+    if exclude:
+        stmt = stmt.where(Job.id.not_in(list(exclude)))
+    return list(session.scalars(stmt.order_by(Job.id)))

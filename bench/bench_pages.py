@@ -1,0 +1,150 @@
+"""Dataset-page benchmark (issue 7): in headless Chromium, the page of a 2.4 M-sample, 8-channel
+record draws its first plot within 1.5 s of navigation, and no JSON response of the page exceeds
+1 MB.
+
+Baseline in the same run: the page of a 4,000-sample record with the same channels (the cost of
+the page itself, Plotly.js included); the ratio says what the record length adds.
+
+The records are written straight into a fresh SQLite store through the storage repository (a
+2.4 M-row upload would time the CSV parser, which bench_upload.py measures), then a real
+``ddfs serve`` serves them. "First plot" is the ``ddfs:first-plot`` performance mark the page
+sets after Plotly has drawn, relative to navigation start; a zoom (refetch of the visible range)
+is timed too.
+
+    python bench/bench_pages.py [--samples 2400000] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from tests.browser.conftest import CHROMIUM_ARGS, VIEWPORT, start_server, stop_server  # noqa: E402
+
+FS = 10_000.0
+N_CHANNELS = 8
+GOAL_FIRST_PLOT_S = 1.5
+GOAL_JSON_BYTES = 1_000_000
+BASELINE_SAMPLES = 4_000
+
+
+def store_record(data_dir: Path, n: int, name: str, seed: int) -> int:
+    """A sweep-sine record (time + 8 channels, SI) stored directly; returns its dataset id."""
+    from ddfs.science.measurement import Measurement
+    from ddfs.storage import datasets as repo
+    from ddfs.storage.database import make_engine, make_session_factory, session_scope
+    from ddfs.storage.migrate import upgrade
+
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / FS
+    phase = 2 * np.pi * (1 * t + 0.5 * 99 * t**2 / (n / FS))
+    arrays = {"time": t, "u1": np.sin(phase), "u2": rng.normal(0, 0.3, n)}
+    units = {"time": "s", "u1": "V", "u2": "V"}
+    for j in range(1, N_CHANNELS - 1):
+        arrays[f"y{j}"] = 1e-5 * np.sin(phase - j) + rng.normal(0, 1e-7, n)
+        units[f"y{j}"] = "m"
+    m = Measurement.from_arrays(arrays, units=units, sample_rate=FS)
+    engine = make_engine(f"sqlite:///{data_dir / 'ddfs.db'}")
+    upgrade(engine)
+    with session_scope(make_session_factory(engine)) as session:
+        ds = repo.create(session, kind="sweep_sine", name=name, fmt="bench", original_filename=f"{name}.txt",
+                         original=f"bench_pages.py synthesised record, {n} samples, seed {seed}".encode(), original_sha256=None,
+                         measurement=m, meta={"inputs": ["u1"], "outputs": [f"y{j}" for j in range(1, N_CHANNELS - 1)]})
+        ds_id = ds.id
+    engine.dispose()
+    return ds_id
+
+
+def measure(browser, base: str, ds_id: int, n: int) -> dict:
+    context = browser.new_context(viewport=VIEWPORT)
+    page = context.new_page()
+    sizes: list[tuple[str, int]] = []
+    errors: list[str] = []
+
+    def on_response(r):
+        if "json" in (r.headers.get("content-type") or ""):
+            sizes.append((r.url.split("?")[0].replace(base, ""), len(r.body())))
+
+    page.on("response", on_response)
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    def first_plot_after_navigation() -> float:
+        page.goto(f"{base}/datasets/{ds_id}")
+        page.wait_for_function("() => performance.getEntriesByName('ddfs:first-plot').length > 0", timeout=60_000)
+        return page.evaluate("() => performance.getEntriesByName('ddfs:first-plot')[0].startTime") / 1000
+
+    started = time.perf_counter()
+    first_plot = first_plot_after_navigation()  # cold: a new browser profile, Plotly.js not cached
+    wall = time.perf_counter() - started
+    warm = first_plot_after_navigation()  # warm: the same profile again, Plotly.js from the HTTP cache
+    traces = page.locator(".js-plotly-plot .scatterlayer .trace").count()
+    t0 = time.perf_counter()
+    with page.expect_response(lambda r: "/data?" in r.url and "start=" in r.url):
+        # zoom to 1 % of the record, starting at 40 %
+        duration = n / FS
+        page.evaluate("(r) => Plotly.relayout(document.getElementById('plot'), {'xaxis.range': r})", [0.4 * duration, 0.41 * duration])
+    page.wait_for_function("() => document.getElementById('plot-status').textContent.includes('in view') && !document.getElementById('plot-status').textContent.includes('loading')")
+    zoom = time.perf_counter() - t0
+    context.close()
+    return {"first_plot_s": first_plot, "warm_first_plot_s": warm, "wall_s": wall, "zoom_s": zoom, "traces": traces,
+            "largest_json": max(sizes, key=lambda s: s[1]) if sizes else ("", 0), "errors": errors}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--samples", type=int, default=2_400_000)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    with tempfile.TemporaryDirectory(prefix="ddfs-bench-pages-") as tmp:
+        data_dir = Path(tmp)
+        t = time.perf_counter()
+        big = store_record(data_dir, args.samples, "big", seed=1)
+        small = store_record(data_dir, BASELINE_SAMPLES, "baseline", seed=2)
+        print(f"stored {args.samples:,} x {N_CHANNELS} channels (+ time) in {time.perf_counter() - t:.1f} s")
+        base, proc = start_server(data_dir)
+        try:
+            with sync_playwright() as p:
+                browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
+                measure(browser, base, small, BASELINE_SAMPLES)  # warm the server and the browser cache of plotly.min.js
+                runs = {"big": [], "baseline": []}
+                for _ in range(args.repeat):
+                    runs["baseline"].append(measure(browser, base, small, BASELINE_SAMPLES))
+                    runs["big"].append(measure(browser, base, big, args.samples))
+                browser.close()
+        finally:
+            stop_server(proc)
+
+    def median(key, which):
+        return float(np.median([r[key] for r in runs[which]]))
+
+    largest = max((r["largest_json"] for rs in runs.values() for r in rs), key=lambda s: s[1])
+    fp_big, fp_base = median("first_plot_s", "big"), median("first_plot_s", "baseline")
+    big_runs = ", ".join(f"{r['first_plot_s']:.3f}" for r in runs["big"])
+    print(f"first plot (cold cache), {args.samples:,}-sample record: median {fp_big:.3f} s of {args.repeat} "
+          f"(runs: {big_runs}); goal <= {GOAL_FIRST_PLOT_S} s")
+    print(f"first plot, {BASELINE_SAMPLES:,}-sample baseline: median {fp_base:.3f} s; ratio big/baseline {fp_big / fp_base:.2f}")
+    print(f"first plot with Plotly.js cached (second visit): big {median('warm_first_plot_s', 'big'):.3f} s, "
+          f"baseline {median('warm_first_plot_s', 'baseline'):.3f} s")
+    print(f"zoom refetch + redraw, big record: median {median('zoom_s', 'big'):.3f} s; baseline {median('zoom_s', 'baseline'):.3f} s")
+    print(f"traces drawn: {runs['big'][0]['traces']} (expected {N_CHANNELS})")
+    print(f"largest JSON response: {largest[1]:,} bytes ({largest[0]}); goal <= {GOAL_JSON_BYTES:,}")
+    errors = [e for rs in runs.values() for r in rs for e in r["errors"]]
+    print(f"console errors: {len(errors)}" + (f" e.g. {errors[0]}" if errors else ""))
+    ok = fp_big <= GOAL_FIRST_PLOT_S and largest[1] <= GOAL_JSON_BYTES and not errors
+    print("goals met" if ok else "GOALS NOT MET")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

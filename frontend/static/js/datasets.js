@@ -1,0 +1,189 @@
+// Datasets page: drag-and-drop upload with a progress bar and a preview per file, and the
+// filtered, paged table of stored datasets.
+//
+// Preview design: the server is the only parser (CSV dialects, TDMS, UFF, MATLAB...), so a file
+// is uploaded and stored first; its preview then shows what the server parsed (format,
+// channels, units, lengths, first rows, warnings) with Keep or Discard. Discard deletes the
+// dataset (DELETE /api/v1/datasets/{id}); nothing else can have used it yet.
+
+import { api, el, uploadWithProgress } from "./api.js";
+import { fmt, renderTable } from "./tables.js";
+
+const PAGE = 25;
+const PREVIEW_ROWS = 5;
+const kinds = Object.fromEntries(JSON.parse(document.getElementById("kinds-data").textContent).map((k) => [k.name, k]));
+
+// ---------- upload ----------
+const drop = document.getElementById("dropzone");
+const input = document.getElementById("upload-input");
+const list = document.getElementById("upload-list");
+const kindSelect = document.getElementById("upload-kind");
+
+function showKindHint() {
+  const k = kinds[kindSelect.value];
+  if (!k) return;
+  const cols = k.required.map((c) => `${c} (${k.columns[c].unit || "–"})`).join(", ");
+  document.getElementById("kind-hint").textContent = `${k.description} Required columns: ${cols}${k.extra_channels ? `; plus ${k.extra_channels}` : ""}.`;
+}
+kindSelect.addEventListener("change", showKindHint);
+showKindHint();
+
+drop.addEventListener("click", () => input.click());
+drop.addEventListener("keydown", (e) => { if (e.key === "Enter" || e.key === " ") { e.preventDefault(); input.click(); } });
+drop.addEventListener("dragover", (e) => { e.preventDefault(); drop.classList.add("over"); });
+drop.addEventListener("dragleave", () => drop.classList.remove("over"));
+drop.addEventListener("drop", (e) => {
+  e.preventDefault();
+  drop.classList.remove("over");
+  uploadAll([...(e.dataTransfer?.files || [])]);
+});
+input.addEventListener("change", () => { uploadAll([...input.files]); input.value = ""; });
+
+function formFields() {
+  const meta = {};
+  for (const [key, id] of [["Z_g", "upload-zg"], ["X_g", "upload-xg"]]) {
+    const v = document.getElementById(id).value.trim();
+    if (v !== "") meta[key] = Number(v);
+  }
+  return { kind: kindSelect.value, rig_id: document.getElementById("upload-rig").value, tags: document.getElementById("upload-tags").value.trim(), meta };
+}
+
+async function uploadAll(files) {
+  const fields = formFields();
+  // One at a time: the server parses each file fully; parallel uploads would only compete for it.
+  for (const file of files) await uploadOne(file, fields);
+  loadTable();
+}
+
+function sizeText(n) { return n >= 1048576 ? `${(n / 1048576).toFixed(1)} MiB` : n >= 1024 ? `${(n / 1024).toFixed(1)} KiB` : `${n} B`; }
+
+async function uploadOne(file, fields) {
+  const bar = el("progress", { max: "1", value: "0", "aria-label": `Upload progress of ${file.name}` });
+  const state = el("span", { class: "status" }, "uploading…");
+  const body = el("div", { class: "body" }, bar);
+  const item = el("li", { class: "upload-item", "data-state": "uploading", "data-file": file.name },
+    el("div", { class: "head" }, el("span", { class: "name" }, file.name), el("span", { class: "muted" }, `${sizeText(file.size)} · ${fields.kind}`), state), body);
+  list.prepend(item);
+  const form = new FormData();
+  form.append("file", file, file.name);
+  form.append("kind", fields.kind);
+  if (fields.rig_id) form.append("rig_id", fields.rig_id);
+  if (fields.tags) form.append("tags", fields.tags);
+  if (Object.keys(fields.meta).length) form.append("meta", JSON.stringify(fields.meta));
+  try {
+    const ds = await uploadWithProgress("/api/v1/datasets", form, (f) => {
+      bar.value = f;
+      state.textContent = f < 1 ? `uploading ${Math.round(f * 100)} %` : "parsing…";
+    });
+    bar.value = 1;
+    item.dataset.state = "preview";
+    item.dataset.datasetId = ds.id;
+    state.textContent = `parsed as ${ds.format}: ${ds.channels.length} channels, ${ds.n_samples} samples`;
+    body.replaceChildren(await preview(ds, item, state));
+  } catch (err) {
+    item.dataset.state = "rejected";
+    state.textContent = "rejected";
+    body.replaceChildren(el("p", { class: "error", role: "alert" }, err.text || String(err)));
+  }
+}
+
+async function preview(ds, item, state) {
+  const box = el("div", { class: "preview" });
+  const channelTable = renderTable([
+    { key: "name", label: "Channel" }, { key: "unit", label: "Unit", format: (v) => v || "–" },
+    { key: "length", label: "Length", unit: "samples", num: true },
+    { key: "minimum", label: "Minimum", num: true }, { key: "maximum", label: "Maximum", num: true },
+  ], ds.channels, { csvName: `preview-${ds.id}-channels` });
+  box.append(channelTable);
+  try {
+    const data = await api(`datasets/${ds.id}/data`, { query: { start: 0, stop: Math.min(PREVIEW_ROWS, ds.n_samples) } });
+    const names = Object.keys(data.channels);
+    const rows = Array.from({ length: data.stop - data.start }, (_, i) => Object.fromEntries(names.map((n) => [n, data.channels[n][i]])));
+    box.append(el("h3", {}, `First ${rows.length} rows`),
+      renderTable(names.map((n) => ({ key: n, label: n, unit: data.units[n] ?? "", num: true })), rows, { csvName: `preview-${ds.id}-rows` }));
+  } catch (err) {
+    box.append(el("p", { class: "error" }, `Could not read the first rows: ${err.text || err}`));
+  }
+  if (ds.warnings.length) box.append(el("ul", { class: "warnings" }, ds.warnings.map((w) => el("li", {}, w))));
+  const keep = el("button", { type: "button", class: "btn btn-primary" }, "Keep");
+  const discard = el("button", { type: "button", class: "btn btn-danger" }, "Discard");
+  keep.addEventListener("click", () => {
+    item.dataset.state = "kept";
+    state.replaceChildren("kept as ", el("a", { href: `/datasets/${ds.id}` }, `dataset ${ds.id}`));
+    box.replaceChildren();
+  });
+  discard.addEventListener("click", async () => {
+    discard.disabled = keep.disabled = true;
+    try {
+      await api(`datasets/${ds.id}`, { method: "DELETE" });
+      item.dataset.state = "discarded";
+      state.textContent = "discarded";
+      box.replaceChildren();
+      loadTable();
+    } catch (err) {
+      discard.disabled = keep.disabled = false;
+      box.append(el("p", { class: "error" }, err.text || String(err)));
+    }
+  });
+  box.append(el("div", { class: "actions" }, keep, discard));
+  return box;
+}
+
+// ---------- table ----------
+const filters = document.getElementById("filters");
+let offset = 0;
+
+function currentFilters() {
+  const q = {};
+  for (const [k, v] of new FormData(filters)) if (String(v).trim() !== "") q[k] = String(v).trim();
+  return q;
+}
+
+async function loadTable() {
+  const box = document.getElementById("ds-table");
+  const q = currentFilters();
+  const url = new URL(window.location.href);
+  url.search = new URLSearchParams(q).toString();
+  history.replaceState(null, "", url.pathname + url.search + url.hash);
+  try {
+    const page = await api("datasets", { query: { ...q, limit: PAGE, offset } });
+    document.getElementById("ds-total").textContent = page.total;
+    if (!page.total && !Object.keys(q).length) {
+      box.replaceChildren(document.getElementById("no-datasets").content.cloneNode(true));
+    } else {
+      box.replaceChildren(renderTable([
+        { key: "id", label: "Id", num: true },
+        { key: "name", label: "Name", format: (v, r) => el("a", { href: `/datasets/${r.id}` }, v) },
+        { key: "kind", label: "Kind", format: (v) => el("span", { class: "kind" }, v) },
+        { key: "format", label: "Format" },
+        { key: "n_samples", label: "Samples", num: true },
+        { key: "channels", label: "Channels", value: (r) => r.channels.map((c) => c.name).join(" "), format: (v) => v },
+        { key: "Z_g", label: "Z_g", unit: "m", num: true, value: (r) => r.meta.Z_g },
+        { key: "X_g", label: "X_g", unit: "m", num: true, value: (r) => r.meta.X_g },
+        { key: "rig_id", label: "Rig", format: (v) => (v == null ? "–" : el("a", { href: `/rigs/${v}` }, `rig ${v}`)) },
+        { key: "tags", label: "Tags", value: (r) => r.tags.join(" "), format: (v, r) => r.tags.map((t) => el("span", { class: "tag" }, t)) },
+        { key: "created_at", label: "Uploaded (UTC)", format: (v) => v.slice(0, 16).replace("T", " ") },
+      ], page.items, { csvName: "datasets", empty: "No dataset matches these filters." }));
+    }
+    pager(page);
+  } catch (err) {
+    box.replaceChildren(el("p", { class: "error" }, err.text || String(err)));
+  }
+}
+
+function pager(page) {
+  const nav = document.getElementById("ds-pager");
+  nav.replaceChildren();
+  if (page.total <= page.limit) return;
+  const prev = el("button", { type: "button", class: "btn", disabled: page.offset === 0 }, "← Previous");
+  const next = el("button", { type: "button", class: "btn", disabled: page.offset + page.limit >= page.total }, "Next →");
+  prev.addEventListener("click", () => { offset = Math.max(0, offset - PAGE); loadTable(); });
+  next.addEventListener("click", () => { offset += PAGE; loadTable(); });
+  nav.append(prev, `${page.offset + 1}–${Math.min(page.offset + page.limit, page.total)} of ${page.total}`, next);
+}
+
+filters.addEventListener("submit", (e) => { e.preventDefault(); offset = 0; loadTable(); });
+filters.addEventListener("reset", () => setTimeout(() => { offset = 0; loadTable(); }));
+for (const [k, v] of new URLSearchParams(window.location.search)) if (filters.elements[k]) filters.elements[k].value = v;
+if (window.location.hash === "#upload") drop.focus();
+loadTable();

@@ -1,0 +1,91 @@
+// Job page: live status over server-sent events (GET /api/v1/jobs/{id}/events), then the
+// result drawn by the renderer registered for the job's kind (results/index.js).
+
+import { api, el, showError } from "./api.js";
+import { badge, engineMissing, showEngineMissing, TERMINAL, when } from "./jobs_common.js";
+import { renderResult } from "./results/index.js";
+
+const { id } = JSON.parse(document.getElementById("job-data").textContent);
+const POLL_MS = 2000;
+let rendered = false;
+
+function links(ids, what) {
+  if (!ids || !ids.length) return "–";
+  return ids.map((d, i) => [i ? ", " : "", el("a", { href: `/datasets/${d}` }, `${what} ${d}`)]).flat();
+}
+
+function show(job) {
+  document.getElementById("job-kind").textContent = job.kind;
+  const state = document.getElementById("job-state");
+  state.textContent = job.status; state.dataset.status = job.status;
+  const pct = Math.round(100 * (job.progress ?? (job.status === "succeeded" ? 1 : 0)));
+  const bar = document.getElementById("job-progress");
+  bar.setAttribute("aria-valuenow", pct);
+  bar.querySelector(".bar").style.width = `${pct}%`;
+  document.getElementById("job-message").textContent = job.message || "";
+  const cancel = document.getElementById("job-cancel");
+  cancel.hidden = TERMINAL.has(job.status);
+  if (job.error) showError(document.getElementById("job-error"), { message: typeof job.error === "string" ? job.error : JSON.stringify(job.error) });
+  const facts = document.getElementById("job-facts");
+  const row = (k, v) => [el("dt", {}, k), el("dd", {}, v)];
+  facts.replaceChildren(
+    ...row("Progress", `${pct} %`),
+    ...row("Rig", job.rig_id == null ? "–" : [el("a", { href: `/rigs/${job.rig_id}` }, `rig ${job.rig_id}`), job.rig_revision ? ` at revision ${job.rig_revision}` : ""]),
+    ...row("Inputs", links(job.dataset_ids, "dataset")),
+    ...row("Outputs", links(job.output_dataset_ids, "dataset")),
+    ...row("Parameters", el("code", {}, JSON.stringify(job.params || {}))),
+    ...row("Created", `${when(job.created_at)} UTC`),
+    ...row("Started", job.started_at ? `${when(job.started_at)} UTC` : "–"),
+    ...row("Finished", job.finished_at ? `${when(job.finished_at)} UTC` : "–"),
+    ...row("Attempts", String(job.attempts ?? "–")),
+  );
+  if (job.status === "succeeded" && !rendered) {
+    rendered = true;
+    const card = document.getElementById("result-card");
+    card.hidden = false;
+    renderResult(document.getElementById("job-result"), job).catch((err) => {
+      document.getElementById("job-result").append(el("p", { class: "error" }, `Cannot show the result: ${err.text || err.message || err}`));
+    });
+  }
+}
+
+function follow() {
+  if (!window.EventSource) return poll();
+  const source = new EventSource(`/api/v1/jobs/${id}/events`);
+  source.addEventListener("update", (e) => show(JSON.parse(e.data)));
+  source.addEventListener("end", async (e) => {
+    source.close();
+    try { show(e.data ? JSON.parse(e.data) : await api(`jobs/${id}`)); } catch { show(await api(`jobs/${id}`)); }
+  });
+  source.onerror = () => {
+    // The stream closed (server restart, proxy timeout): fall back to polling until terminal.
+    source.close();
+    poll();
+  };
+}
+
+async function poll() {
+  try {
+    const job = await api(`jobs/${id}`);
+    show(job);
+    if (!TERMINAL.has(job.status)) setTimeout(poll, POLL_MS);
+  } catch (err) { showError(document.getElementById("job-error"), err); }
+}
+
+document.getElementById("job-cancel").addEventListener("click", async () => {
+  try { show(await api(`jobs/${id}/cancel`, { method: "POST" })); } catch (err) { showError(document.getElementById("job-error"), err); }
+});
+
+async function main() {
+  let job;
+  try { job = await api(`jobs/${id}`); }
+  catch (err) {
+    if (engineMissing(err) && !/job/i.test(err.detail)) { showEngineMissing(err); document.getElementById("job-card").hidden = true; return; }
+    document.getElementById("job-state").textContent = err.status === 404 ? "not found" : "error";
+    showError(document.getElementById("job-error"), err);
+    return;
+  }
+  show(job);
+  if (!TERMINAL.has(job.status)) follow();
+}
+main();

@@ -1,0 +1,75 @@
+// Tables: build them from rows, and give every table.data a "Download CSV" link.
+
+import { el } from "./api.js";
+
+export function fmt(v, digits = 4) {
+  if (v === null || v === undefined || v === "") return "–";
+  if (typeof v === "number") {
+    if (!Number.isFinite(v)) return String(v);
+    if (Number.isInteger(v) && Math.abs(v) < 1e7) return String(v);
+    return Number(v.toPrecision(digits)).toString();
+  }
+  if (typeof v === "object") return JSON.stringify(v);
+  return String(v);
+}
+
+function csvCell(text) {
+  const s = String(text ?? "");
+  return /[",\n]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
+}
+
+/** CSV of a rendered table; cells may carry the exact value in data-value (not the rounded text). */
+export function tableToCsv(table) {
+  const lines = [];
+  for (const row of table.querySelectorAll("tr")) {
+    lines.push([...row.children].map((c) => csvCell(c.dataset.value ?? c.textContent.trim())).join(","));
+  }
+  return lines.join("\r\n") + "\r\n";
+}
+
+export function downloadText(text, filename, type = "text/csv") {
+  const url = URL.createObjectURL(new Blob([text], { type }));
+  const a = el("a", { href: url, download: filename });
+  document.body.append(a); a.click(); a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 1000);
+}
+
+export function enhanceTable(table) {
+  if (table.dataset.enhanced) return;
+  table.dataset.enhanced = "1";
+  const name = table.dataset.csvName || "table";
+  const button = el("button", { type: "button", class: "csv-link", title: "Download this table as CSV" }, "Download CSV");
+  button.addEventListener("click", () => downloadText(tableToCsv(table), `${name}.csv`));
+  const wrap = el("div", { class: "table-wrap" });
+  table.replaceWith(wrap);
+  wrap.append(table, el("div", { class: "table-tools" }, button));
+}
+
+export function enhanceTables(root = document) {
+  root.querySelectorAll("table.data").forEach(enhanceTable);
+}
+
+/**
+ * columns: [{key, label, unit?, num?, format?(value,row) -> string|Node, value?(row)}]
+ * The header shows "label (unit)"; pass unit "" for a dimensionless quantity and leave it
+ * undefined for a column that is not a quantity (names, links).
+ */
+export function renderTable(columns, rows, { csvName = "table", empty = "No rows." } = {}) {
+  if (!rows.length) return el("p", { class: "muted" }, empty);
+  const head = el("tr", {}, columns.map((c) => el("th", { class: c.num ? "num" : null, scope: "col" },
+    c.unit === undefined ? c.label : `${c.label} (${c.unit || "–"})`)));
+  const body = rows.map((r) => el("tr", {}, columns.map((c) => {
+    const raw = c.value ? c.value(r) : r[c.key];
+    const shown = c.format ? c.format(raw, r) : fmt(raw);
+    const td = el("td", { class: c.num ? "num" : null }, shown);
+    if (raw !== undefined && raw !== null && typeof raw !== "object") td.dataset.value = String(raw);
+    return td;
+  })));
+  const table = el("table", { class: "data", "data-csv-name": csvName }, el("thead", {}, head), el("tbody", {}, body));
+  const holder = el("div", {}, table);
+  enhanceTable(table);
+  return holder;
+}
+
+document.addEventListener("DOMContentLoaded", () => enhanceTables());
+if (document.readyState !== "loading") enhanceTables();

@@ -1,0 +1,148 @@
+"""A real ``ddfs serve`` on a temporary SQLite database, and Debian's Chromium driven by Playwright.
+
+The server is started once per session as a subprocess (exactly as an engineer starts it) and
+stopped afterwards. Chromium is the system package (``/usr/bin/chromium``): a browser is never
+downloaded at test time. Every page a test opens records console errors and failed requests;
+the ``page`` fixture fails the test when any occurred.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+from typing import Iterator
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+SCREENSHOTS = REPO / "test-output" / "screenshots"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+SERVER_START_TIMEOUT_S = 60.0
+VIEWPORT = {"width": 1440, "height": 900}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_until_healthy(url: str, proc: subprocess.Popen, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(f"ddfs serve exited with {proc.returncode}:\n{proc.stdout.read() if proc.stdout else ''}")
+        try:
+            with urllib.request.urlopen(f"{url}/api/v1/health", timeout=2) as r:
+                if r.status == 200:
+                    return
+        except OSError:
+            time.sleep(0.2)
+    raise RuntimeError(f"ddfs serve did not answer {url}/api/v1/health within {timeout_s} s")
+
+
+def start_server(data_dir: Path) -> tuple[str, subprocess.Popen]:
+    """``python -m ddfs.cli serve`` on a free port with its own SQLite file under ``data_dir``."""
+    port = free_port()
+    env = {**os.environ, "DDFS_DATABASE_URL": f"sqlite:///{data_dir / 'ddfs.db'}", "DDFS_DATA_DIR": str(data_dir),
+           "DDFS_LOG_LEVEL": "warning"}
+    log = open(data_dir / "serve.log", "w")
+    proc = subprocess.Popen([sys.executable, "-m", "ddfs.cli", "serve", "--port", str(port)], env=env,
+                            stdout=log, stderr=subprocess.STDOUT, cwd=str(REPO))
+    url = f"http://127.0.0.1:{port}"
+    try:
+        wait_until_healthy(url, proc, SERVER_START_TIMEOUT_S)
+    except BaseException:
+        stop_server(proc)
+        raise RuntimeError(f"{(data_dir / 'serve.log').read_text()}")
+    return url, proc
+
+
+def stop_server(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def launch_chromium(playwright):
+    exe = shutil.which("chromium") or "/usr/bin/chromium"
+    if not Path(exe).exists():
+        pytest.fail("Debian's chromium is not installed (apt-get install chromium); browser tests never download one")
+    return playwright.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS, headless=True)
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory) -> Iterator[str]:
+    url, proc = start_server(tmp_path_factory.mktemp("ddfs-browser"))
+    try:
+        yield url
+    finally:
+        stop_server(proc)
+
+
+@pytest.fixture(scope="session")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = launch_chromium(p)
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+@pytest.fixture(scope="session")
+def screenshots() -> Path:
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    return SCREENSHOTS
+
+
+class PageProblems(list):
+    """Console errors, uncaught exceptions and failed requests seen by one page.
+
+    Chromium logs every 4xx response as a console error ("Failed to load resource"). A test
+    that provokes one on purpose (a rejected upload) lists the status in ``page.expected_statuses``.
+    """
+
+
+_LOAD_FAILED = re.compile(r"Failed to load resource: the server responded with a status of (\d+)")
+
+
+@pytest.fixture
+def page(browser, server):
+    context = browser.new_context(viewport=VIEWPORT, base_url=server, accept_downloads=True)
+    pg = context.new_page()
+    problems = PageProblems()
+    pg.expected_statuses = set()
+
+    def on_console(msg) -> None:
+        if msg.type != "error":
+            return
+        failed = _LOAD_FAILED.search(msg.text)
+        if failed and int(failed.group(1)) in pg.expected_statuses:
+            return
+        problems.append(f"console.error: {msg.text} ({msg.location.get('url', '')})")
+
+    pg.on("console", on_console)
+    pg.on("pageerror", lambda e: problems.append(f"uncaught: {e}"))
+    pg.on("requestfailed", lambda r: problems.append(f"request failed: {r.url} ({r.failure})")
+          if r.failure and "ERR_ABORTED" not in r.failure else None)
+    pg.problems = problems
+    try:
+        yield pg
+    finally:
+        context.close()
+    assert not problems, "the page reported errors:\n" + "\n".join(problems)

@@ -1,0 +1,164 @@
+"""The job engines with real processes: ``ddfs serve``'s own pool on SQLite, ``ddfs worker``
+processes on PostgreSQL, and the faults each must survive."""
+
+from __future__ import annotations
+
+import signal
+import time
+
+import httpx
+import pytest
+from sqlalchemy import text
+
+from ddfs.storage.database import make_engine
+from ddfs.storage.migrate import upgrade
+from tests.jobs.procs import Server, Worker, running, wait_for
+from tests.jobs.tcp_proxy import TcpProxy
+
+pytestmark = pytest.mark.slow
+JOB_TIMEOUT_S = 90.0
+
+
+def _migrate(url: str) -> None:
+    engine = make_engine(url)
+    upgrade(engine)
+    engine.dispose()
+
+
+def _job(base: str, job_id: int) -> dict:
+    return httpx.get(f"{base}/api/v1/jobs/{job_id}", timeout=10).json()
+
+
+def _wait_status(base: str, job_id: int, statuses=("succeeded",), timeout=JOB_TIMEOUT_S) -> dict:
+    return wait_for(lambda: (j := _job(base, job_id))["status"] in statuses and j, timeout=timeout, what=f"job {job_id} in {statuses}")
+
+
+def _submit(base: str, kind: str, **body) -> dict:
+    r = httpx.post(f"{base}/api/v1/jobs", json={"kind": kind, **body}, timeout=10)
+    assert r.status_code == 202, r.text
+    return r.json()
+
+
+def _executions(log_path, job_id: int) -> int:
+    if not log_path.exists():
+        return 0
+    return sum(1 for line in log_path.read_text().splitlines() if line.split()[1] == str(job_id))
+
+
+# --- embedded default: SQLite, the pool inside ddfs serve ------------------------------------
+
+def test_sqlite_serve_runs_jobs_in_its_pool_and_after_a_restart(tmp_path):
+    url = f"sqlite:///{tmp_path / 'ddfs.db'}"
+    server = Server(url, tmp_path)
+    with running(server):
+        rig = httpx.post(server.base + "/api/v1/rigs/presets/paper", timeout=60).json()
+        job = _submit(server.base, "modal_analysis", rig_id=rig["id"], params={"Z_g": 0.3})
+        done = _wait_status(server.base, job["id"])
+        assert len(done["result"]["modes"]) == 5 and done["attempts"] == 1
+        # The API keeps answering while a job computes in the pool.
+        slow = _submit(server.base, "test_slow", params={"seconds": 2.0, "steps": 20})
+        _wait_status(server.base, slow["id"], ("running",))
+        t0 = time.monotonic()
+        assert httpx.get(server.base + "/api/v1/health", timeout=5).status_code == 200
+        assert time.monotonic() - t0 < 1.0
+        _wait_status(server.base, slow["id"])
+
+    # Jobs queued while no server runs are taken by the next start.
+    log = tmp_path / "exec.log"
+    server = Server(url, tmp_path, DDFS_JOB_WORKERS="0")
+    with running(server):
+        queued = [_submit(server.base, "test_slow", params={"seconds": 0.2, "log_path": str(log)})["id"] for _ in range(3)]
+        time.sleep(1.0)
+        assert all(_job(server.base, j)["status"] == "queued" for j in queued)
+    server = Server(url, tmp_path)
+    with running(server):
+        for j in queued:
+            _wait_status(server.base, j)
+            assert _executions(log, j) == 1
+
+
+def test_sqlite_serve_killed_mid_job_finishes_it_after_restart(tmp_path):
+    url = f"sqlite:///{tmp_path / 'ddfs.db'}"
+    log = tmp_path / "exec.log"
+    server = Server(url, tmp_path)
+    job = _submit(server.base, "test_slow", params={"seconds": 3.0, "steps": 30, "log_path": str(log)})
+    _wait_status(server.base, job["id"], ("running",))
+    server.stop(signal.SIGKILL)
+    server = Server(url, tmp_path)
+    with running(server):
+        done = _wait_status(server.base, job["id"])
+        assert done["attempts"] == 2 and _executions(log, job["id"]) == 2 and done["result"]["slept_s"] == 3.0
+
+
+# --- distributed: PostgreSQL, procrastinate workers ------------------------------------------
+
+@pytest.mark.postgres
+@pytest.mark.parametrize("fresh_db_url", ["postgresql"], indirect=True)
+def test_workers_share_the_queue_and_never_run_a_job_twice(fresh_db_url, tmp_path):
+    _migrate(fresh_db_url)
+    log = tmp_path / "exec.log"
+    server = Server(fresh_db_url, tmp_path)
+    workers = [Worker(fresh_db_url, tmp_path) for _ in range(2)]
+    with running(server, *workers):
+        rig = httpx.post(server.base + "/api/v1/rigs/presets/paper", timeout=60).json()
+        ids = [_submit(server.base, "test_slow", params={"seconds": 0.3, "steps": 3, "log_path": str(log)})["id"] for _ in range(8)]
+        ids.append(_submit(server.base, "modal_analysis", rig_id=rig["id"])["id"])
+        pids = set()
+        for j in ids:
+            done = _wait_status(server.base, j)
+            assert done["attempts"] == 1
+            if done["kind"] == "test_slow":
+                assert _executions(log, j) == 1
+                pids.add(done["result"]["pid"])
+        assert len(pids) == 2  # both workers took jobs
+
+
+@pytest.mark.postgres
+@pytest.mark.parametrize("fresh_db_url", ["postgresql"], indirect=True)
+def test_a_worker_killed_mid_job_is_replaced_and_the_result_written_once(fresh_db_url, tmp_path):
+    _migrate(fresh_db_url)
+    log = tmp_path / "exec.log"
+    server = Server(fresh_db_url, tmp_path)
+    first = Worker(fresh_db_url, tmp_path)
+    with running(server):
+        job = _submit(server.base, "test_slow", params={"seconds": 3.0, "steps": 30, "log_path": str(log)})
+        _wait_status(server.base, job["id"], ("running",))
+        first.kill()  # SIGKILL: no goodbye, no heartbeat any more
+        second = Worker(fresh_db_url, tmp_path)
+        with running(second):
+            done = _wait_status(server.base, job["id"])
+        assert done["attempts"] == 2 and _executions(log, job["id"]) == 2
+        engine = make_engine(fresh_db_url)
+        with engine.connect() as conn:
+            assert conn.execute(text("SELECT count(*) FROM jobs WHERE id = :i AND status = 'succeeded'"), {"i": job["id"]}).scalar() == 1
+            states = conn.execute(text("SELECT status FROM procrastinate_jobs")).scalars().all()
+        engine.dispose()
+        assert states and all(s == "succeeded" for s in states)
+
+
+@pytest.mark.postgres
+@pytest.mark.parametrize("fresh_db_url", ["postgresql"], indirect=True)
+def test_database_outage_gives_503_and_loses_nothing(fresh_db_url, tmp_path):
+    _migrate(fresh_db_url)
+    from sqlalchemy.engine import make_url
+
+    real = make_url(fresh_db_url)
+    proxy = TcpProxy(real.host, real.port)
+    via_proxy = real.set(port=proxy.port).render_as_string(hide_password=False)
+    server = Server(via_proxy, tmp_path)
+    worker = Worker(via_proxy, tmp_path)
+    try:
+        with running(server, worker):
+            ids = [_submit(server.base, "test_slow", params={"seconds": 0.5, "steps": 5})["id"] for _ in range(3)]
+            proxy.cut()
+            r = wait_for(lambda: (x := httpx.get(server.base + "/api/v1/jobs", timeout=10)).status_code == 503 and x, timeout=30, what="503")
+            assert int(r.headers["Retry-After"]) > 0 and r.headers["content-type"].startswith("application/problem+json")
+            assert httpx.get(server.base + "/api/v1/health", timeout=10).status_code == 503
+            time.sleep(3.0)
+            proxy.restore()
+            wait_for(lambda: httpx.get(server.base + "/api/v1/health", timeout=10).status_code == 200, timeout=30, what="recovery")
+            ids.append(_submit(server.base, "test_slow", params={"seconds": 0.2})["id"])
+            for j in ids:
+                _wait_status(server.base, j)
+    finally:
+        proxy.close()

@@ -1,0 +1,63 @@
+"""The job runner called directly: results, failures, and the claim that makes a job run once."""
+
+import pytest
+
+from ddfs.jobs.runner import execute_job
+from ddfs.services import jobs as jobs_service
+from ddfs.services import rigs as rigs_service
+from ddfs.storage import jobs as repo
+
+
+@pytest.fixture
+def factory(db):
+    return db[1]
+
+
+def _submit(factory, **kw):
+    with factory() as s:
+        rig = rigs_service.create_paper_preset(session=s)
+        job = jobs_service.submit(session=s, kind="modal_analysis", rig_id=rig.id, dataset_ids=[], params=kw, backend="inprocess")
+        s.commit()
+        return job.id, rig.id
+
+
+def test_a_job_runs_and_records_its_provenance(factory):
+    job_id, rig_id = _submit(factory, Z_g=0.1)
+    out = execute_job(factory, job_id, worker_id="test", heartbeat_s=None)
+    assert out.status == "succeeded"
+    with factory() as s:
+        job = repo.get(s, job_id)
+        assert job.status == "succeeded" and job.progress == 1.0 and job.attempts == 1
+        freqs = [m["frequency_hz"] for m in job.result["modes"]]
+        assert freqs == sorted(freqs) and freqs[0] == pytest.approx(0.0, abs=1e-6)
+        prov = job.result["provenance"]
+        assert prov["rig_id"] == rig_id and prov["rig_revision"] == 1 and prov["code_version"]
+
+
+def test_a_finished_job_is_not_run_again(factory):
+    job_id, _ = _submit(factory)
+    assert execute_job(factory, job_id, worker_id="a", heartbeat_s=None).status == "succeeded"
+    assert execute_job(factory, job_id, worker_id="b", heartbeat_s=None).status == "skipped"
+    with factory() as s:
+        assert repo.get(s, job_id).attempts == 1
+
+
+def test_a_running_job_with_a_fresh_heartbeat_cannot_be_claimed(factory):
+    job_id, _ = _submit(factory)
+    with factory() as s:
+        assert repo.claim(s, job_id, worker_id="a", stale_after_s=60) == 1
+        assert repo.claim(s, job_id, worker_id="b", stale_after_s=60) is None
+        # ... but once the heartbeat is stale, it can, and the old owner can no longer finish.
+        assert repo.claim(s, job_id, worker_id="b", stale_after_s=-1) == 2
+        assert repo.finish(s, job_id, worker_id="a", attempt=1, status="succeeded", result={}) is False
+        assert repo.finish(s, job_id, worker_id="b", attempt=2, status="succeeded", result={"ok": 1}) is True
+        s.commit()
+
+
+def test_invalid_rig_data_fails_the_job_with_a_reason(factory):
+    job_id, rig_id = _submit(factory, X_g=5.0)  # beyond L/2: the science core refuses it
+    out = execute_job(factory, job_id, worker_id="t", heartbeat_s=None)
+    assert out.status == "failed"
+    with factory() as s:
+        job = repo.get(s, job_id)
+        assert job.status == "failed" and "X_g" in job.error and "\n" not in job.error

@@ -1,0 +1,76 @@
+"""Submitting, listing and cancelling jobs through the API (no engine running)."""
+
+import pytest
+
+
+@pytest.fixture
+def rig(client):
+    return client.post("/api/v1/rigs/presets/paper").json()
+
+
+def test_kinds_carry_a_params_schema(client):
+    kinds = {k["name"]: k for k in client.get("/api/v1/jobs/kinds").json()}
+    ma = kinds["modal_analysis"]
+    assert ma["needs_rig"] is True
+    assert {"model", "Z_g", "X_g"} <= set(ma["params_schema"]["properties"])
+    assert "m" in ma["params_schema"]["properties"]["Z_g"]["description"]
+
+
+def test_submit_returns_202_queued_with_the_rig_revision(client, rig):
+    r = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"], "params": {"Z_g": 0.15}})
+    assert r.status_code == 202, r.text
+    job = r.json()
+    assert job["status"] == "queued" and job["rig_revision"] == 1 and job["params"]["Z_g"] == 0.15
+    assert client.get(f"/api/v1/jobs/{job['id']}").json()["status"] == "queued"
+    page = client.get("/api/v1/jobs", params={"status": "queued", "kind": "modal_analysis"}).json()
+    assert page["total"] == 1 and page["items"][0]["id"] == job["id"]
+
+
+@pytest.mark.parametrize(
+    "body, field",
+    [
+        ({"kind": "nonsense"}, "kind"),
+        ({"kind": "modal_analysis", "params": {"Z_g": "tall"}}, "params.Z_g"),
+        ({"kind": "modal_analysis", "params": {"model": "seven_dof"}}, "params.model"),
+        ({"kind": "modal_analysis", "params": {"colour": 1}}, "params.colour"),
+        ({"kind": "modal_analysis"}, "rig_id"),
+        ({"kind": "modal_analysis", "rig_id": 999}, "rig_id"),
+    ],
+)
+def test_bad_submissions_name_the_field(client, rig, body, field):
+    if body.get("params", {}).get("Z_g") == "tall" or "model" in body.get("params", {}) or "colour" in body.get("params", {}):
+        body = dict(body, rig_id=rig["id"])
+    r = client.post("/api/v1/jobs", json=body)
+    assert r.status_code == 422, r.text
+    assert field in {e["field"] for e in r.json()["errors"]}
+    assert client.get("/api/v1/jobs").json()["total"] == 0
+
+
+def test_dataset_of_the_wrong_kind_is_refused(client, rig):
+    ds = client.post("/api/v1/datasets", data={"kind": "friction"}, files={"file": ("f.csv", b"axis,velocity,force\ny1,0.01,40\n")}).json()
+    r = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"], "dataset_ids": [ds["id"]]})
+    assert r.status_code == 422 and "friction" in r.json()["detail"]
+
+
+def test_cancel_a_queued_job(client, rig):
+    job = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"]}).json()
+    r = client.post(f"/api/v1/jobs/{job['id']}/cancel")
+    assert r.status_code == 200 and r.json()["status"] == "cancelled"
+    assert client.post(f"/api/v1/jobs/{job['id']}/cancel").status_code == 409
+
+
+def test_idempotency_key_on_submit(client, rig):
+    h = {"Idempotency-Key": "nightly-7"}
+    a = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"]}, headers=h)
+    b = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"]}, headers=h)
+    assert a.json()["id"] == b.json()["id"] and b.headers["Idempotent-Replayed"] == "true"
+    assert client.get("/api/v1/jobs").json()["total"] == 1
+
+
+def test_events_stream_ends_for_a_finished_job(client, rig):
+    job = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"]}).json()
+    client.post(f"/api/v1/jobs/{job['id']}/cancel")
+    with client.stream("GET", f"/api/v1/jobs/{job['id']}/events") as r:
+        text = "".join(r.iter_text())
+    assert "event: update" in text and "event: end" in text and '"cancelled"' in text
+    assert client.get("/api/v1/jobs/424242/events").status_code == 404

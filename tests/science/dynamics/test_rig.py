@@ -1,0 +1,72 @@
+import json
+
+import pytest
+
+from ddfs.science.rig import RigParameters, RigValidationError, parameter_schema
+from tests.science.dynamics.rigs import BASE, rig
+from tests.tolerances import DYN_MATRIX_RTOL
+
+
+def _errors(data):
+    with pytest.raises(RigValidationError) as info:
+        RigParameters.from_dict(data)
+    return {e["field"]: e["message"] for e in info.value.errors}
+
+
+def test_all_problems_are_reported_at_once():
+    data = dict(BASE, m_s=-1.0, k_bx="stiff", X_g=0.5, colour="red")
+    del data["L"]
+    errs = _errors(data)
+    assert "m_s" in errs and "> 0 kg" in errs["m_s"] and "-1.0" in errs["m_s"]
+    assert "k_bx" in errs and "'stiff'" in errs["k_bx"]
+    assert "L" in errs and "required" in errs["L"]
+    assert "colour" in errs and "unknown" in errs["colour"]
+
+
+def test_x_g_beyond_half_screw_distance_is_rejected():
+    errs = _errors(dict(BASE, X_g=0.41))
+    assert "X_g" in errs and "L/2" in errs["X_g"]
+
+
+@pytest.mark.parametrize("bad", [True, float("nan"), float("inf"), None])
+def test_non_numeric_and_non_finite_are_rejected(bad):
+    assert "k_e1" in _errors(dict(BASE, k_e1=bad))
+
+
+def test_nested_groups_are_validated():
+    errs = _errors(dict(BASE, friction={"y1": {"F_C": 1, "F_S": 2, "v_s": 0, "F_v": 0}},
+                        damping={"model": "modal", "ratios": [0.02, 1.5]}))
+    assert "friction.y1.v_s" in errs and "friction.y2" in errs and "damping.ratios[1]" in errs
+
+
+def test_round_trip_through_json():
+    p = rig(X_g=0.1, Z_g=0.2, lead=0.005, J_gz=None,
+            friction={a: {"F_C": 30.0, "F_S": 110.0, "v_s": 1.2e-3, "F_v": 0.005} for a in ("y1", "y2")},
+            motors={a: {"J": 1.67e-4, "B": 2.3e-4, "k_t": 1.37, "k_a": 8.4} for a in ("y1", "y2")},
+            damping={"model": "rayleigh", "alpha": 1.0, "beta": 1e-5})
+    again = RigParameters.from_dict(json.loads(json.dumps(p.to_dict())))
+    assert again == p
+    assert again.friction["y1"].delta == 2.0
+
+
+def test_inertias_fall_back_to_eq22():
+    p = rig(J_gz=None, J_gx=None, m_y1=7.53, m_y2=7.61, m_s=510.0)
+    total = 7.53 + 7.61 + 510.0
+    assert p.J_gz_effective == pytest.approx(total * 0.8**2 / 12, rel=DYN_MATRIX_RTOL)
+    assert p.J_gx_effective == pytest.approx(total * 0.45**2 / 12, rel=DYN_MATRIX_RTOL)
+    assert p.J_gz_effective == pytest.approx(28.0, abs=0.5)  # the paper's Table 1 prints 78
+    assert rig().J_gz_effective == 78.0
+
+
+def test_with_changes_validates():
+    assert rig().with_changes(Z_g=0.3).Z_g == 0.3
+    with pytest.raises(RigValidationError):
+        rig().with_changes(k_bz=0.0)
+
+
+def test_schema_lists_every_field_with_units():
+    schema = {s["name"]: s for s in parameter_schema()}
+    for name in ("m_y1", "k_e1", "X_g", "friction.<axis>.F_C", "motors.<axis>.k_t", "damping.ratios"):
+        assert name in schema
+    assert schema["k_bz"]["unit"] == "N/m" and schema["k_bz"]["required"]
+    assert schema["Z_g"]["default"] == 0.0 and not schema["J_gz"]["required"]

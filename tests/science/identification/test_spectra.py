@@ -1,0 +1,89 @@
+"""Segment spectra kernel against scipy.signal.csd / welch, and a physics check."""
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from ddfs.science.identification.spectra import (
+    SegmentSpectra,
+    SpectraError,
+    auto_spectra,
+    cross_spectra,
+    paired_cross_spectra,
+    segment_spectra,
+)
+from tests.tolerances import SPECTRA_MATCH_SCIPY_RTOL
+
+FS = 1000.0
+
+
+def _records(n_channels=3, n=8000, seed=0):
+    rng = np.random.default_rng(seed)
+    x = rng.standard_normal((n_channels, n))
+    x[1] += 0.5 * x[0] + 0.3  # correlated, with an offset the detrend must remove
+    return x
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"nperseg": 256},
+        {"nperseg": 200, "noverlap": 50, "nfft": 301, "window": "hamming", "detrend": "linear"},
+        {"nperseg": 128, "noverlap": 0, "window": ("tukey", 0.25), "detrend": False, "scaling": "spectrum"},
+    ],
+)
+def test_cross_and_auto_spectra_match_scipy(kwargs):
+    x = _records()
+    spec = segment_spectra(x, FS, **kwargs)
+    g = cross_spectra(spec, spec)
+    g_paired = paired_cross_spectra(spec.select([0]), spec)
+    g_auto = auto_spectra(spec)
+    for i in range(3):
+        f, p_ii = scipy.signal.welch(x[i], FS, **kwargs)
+        np.testing.assert_allclose(spec.frequency_hz, f)
+        np.testing.assert_allclose(g_auto[i], p_ii, rtol=SPECTRA_MATCH_SCIPY_RTOL)
+        for j in range(3):
+            _, p_ij = scipy.signal.csd(x[i], x[j], FS, **kwargs)
+            np.testing.assert_allclose(g[i, j], p_ij, rtol=SPECTRA_MATCH_SCIPY_RTOL, atol=1e-12 * np.abs(p_ij).max())
+        _, p_0i = scipy.signal.csd(x[0], x[i], FS, **kwargs)
+        np.testing.assert_allclose(g_paired[0, i], p_0i, rtol=SPECTRA_MATCH_SCIPY_RTOL, atol=1e-12 * np.abs(p_0i).max())
+
+
+def test_one_fft_per_channel_per_segment():
+    x = _records(n=1000)
+    spec = segment_spectra(x, FS, nperseg=100, noverlap=50)
+    assert spec.spectra.shape == (3, (1000 - 100) // 50 + 1, 51)
+
+
+def test_sine_power_is_half_amplitude_squared():
+    """A sine of amplitude A carries A^2 / 2 of power (spectrum scaling, summed over the peak)."""
+    amplitude, f0 = 3.0, 125.0  # on a bin: no leakage into far bins
+    t = np.arange(16000) / FS
+    spec = segment_spectra(amplitude * np.sin(2 * np.pi * f0 * t), FS, nperseg=512, window="boxcar", scaling="spectrum")
+    power = auto_spectra(spec)[0]
+    assert power[np.argmin(abs(spec.frequency_hz - f0))] == pytest.approx(amplitude**2 / 2, rel=1e-10)
+
+
+def test_concatenate_pools_segments():
+    x = _records(n=4000)
+    a = segment_spectra(x[:, :2000], FS, nperseg=200, noverlap=0)
+    b = segment_spectra(x[:, 2000:], FS, nperseg=200, noverlap=0)
+    whole = segment_spectra(x, FS, nperseg=200, noverlap=0)
+    pooled = SegmentSpectra.concatenate([a, b])
+    np.testing.assert_allclose(auto_spectra(pooled), auto_spectra(whole), rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"nperseg": 0}, "nperseg"),
+        ({"nperseg": 100, "noverlap": 100}, "noverlap"),
+        ({"nperseg": 100, "nfft": 50}, "nfft"),
+        ({"nperseg": 10**6}, "exceeds"),
+        ({"nperseg": 100, "scaling": "power"}, "scaling"),
+        ({"nperseg": 100, "detrend": "cubic"}, "detrend"),
+    ],
+)
+def test_bad_arguments_name_the_value(kwargs, match):
+    with pytest.raises(SpectraError, match=match):
+        segment_spectra(np.zeros(1000), FS, **kwargs)
