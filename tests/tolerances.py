@@ -48,6 +48,13 @@ MASS_RTOL = 0.02  # mass from noisy constant-acceleration cycles with friction r
 UPDATE_STIFFNESS_RTOL = 0.02     # issue 4: recover stiffness within 2 % from noise-free frequencies
 UPDATE_FREQ_RTOL = 1e-6          # fitted model frequencies vs noise-free targets
 
+# --- job kinds end to end (upload -> job -> result) -------------------------------------
+JOB_FRF_RTOL = 0.05            # H1 of a band-pass filter, 60 averages of white noise
+JOB_MODAL_FREQ_RTOL = 0.01     # beam modes vs the README's nominal values (52, 142, ... Hz)
+JOB_FRICTION_RTOL = 0.05       # issue 4: F_C, F_S within 5 %, F_v within 10 %
+JOB_MASS_RTOL = 0.02
+JOB_UPDATE_RTOL = 0.02         # issue 4: stiffness within 2 % from noise-free frequencies
+
 # --- ingest and storage round trips ----------------------------------------------------
 # UFF 58 ASCII stores 6 significant digits (E13.5), so ASCII vs binary 58b of the same record
 # agree to half a unit in the 6th digit (5e-6 relative) plus float32 rounding of the binary.

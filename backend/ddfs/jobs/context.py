@@ -58,6 +58,7 @@ class JobContext:
     rig_id: int | None
     rig_revision: int | None
     report: Callable[[float, str], None]
+    job_results: dict[int, dict[str, Any]] = field(default_factory=dict)
 
     def progress(self, fraction: float, message: str = "") -> None:
         """Report progress (0..1); raises JobCancelled when the user cancelled the job."""

@@ -7,7 +7,7 @@ the function that does the work. Kinds live in ``ddfs.jobs.kinds``, one module e
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable
 
 from pydantic import BaseModel, ConfigDict
@@ -30,7 +30,9 @@ class JobKind:
     needs_rig: bool = False
     min_datasets: int = 0
     max_datasets: int | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
+    # Name of a params field listing earlier job ids whose results this kind reads
+    # (model updating from modal_extract results); the runner loads them into the context.
+    job_inputs: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {

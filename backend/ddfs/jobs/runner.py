@@ -91,6 +91,16 @@ def _load_inputs(session: Session, job: Job) -> tuple[list[InputDataset], RigPar
     return inputs, rig
 
 
+def _load_job_results(session: Session, job_ids) -> dict[int, dict]:
+    results = {}
+    for jid in job_ids or ():
+        other = repo.get(session, jid)
+        if other is None or other.status != "succeeded":
+            raise JobInputError(f"job {jid} has no result to use (it is {other.status if other else 'missing'})")
+        results[jid] = other.result
+    return results
+
+
 def _retry_db(fn, *, what: str):
     """Call ``fn()``, retrying for up to STORE_RETRY_S while the database is unreachable: an
     outage of a few seconds must not fail a job that did nothing wrong."""
@@ -170,7 +180,8 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
             params = kind.params.model_validate(job.params)
             inputs, rig = _load_inputs(s, job)
             ctx = JobContext(job_id=job.id, kind=job.kind, params=params, datasets=inputs, rig=rig,
-                             rig_id=job.rig_id, rig_revision=job.rig_revision, report=report)
+                             rig_id=job.rig_id, rig_revision=job.rig_revision, report=report,
+                             job_results=_load_job_results(s, getattr(params, kind.job_inputs) if kind.job_inputs else ()))
             provenance = {"job_id": job.id, "kind": job.kind, "rig_id": job.rig_id, "rig_revision": job.rig_revision,
                           "dataset_ids": list(job.dataset_ids), "code_version": __version__}
             return kind, ctx, provenance

@@ -85,3 +85,21 @@ def cancel(*, session: Session, job_id: int) -> Job:
         raise Conflict(f"job {job_id} is {job.status} already")
     repo.cancel(session, job)
     return job
+
+
+def apply_model_update(*, session: Session, job_id: int, note: str = "") -> tuple[Job, int]:
+    """Make a succeeded ``model_update`` job's fitted parameters a new revision of its rig
+    (never an overwrite: the revision the job started from stays as it was)."""
+    from ddfs.services import rigs as rig_service
+
+    job = get(session=session, job_id=job_id)
+    if job.kind != "model_update":
+        raise Invalid(f"job {job_id} is a {job.kind} job; only model_update results can be applied to a rig")
+    if job.status != "succeeded":
+        raise Conflict(f"job {job_id} is {job.status}; only a succeeded job can be applied")
+    if job.rig_id is None:
+        raise Conflict(f"the rig of job {job_id} no longer exists")
+    rig = rig_service.patch(session=session, rig_id=job.rig_id, name=None, description=None,
+                            parameters=dict(job.result["parameters"]),
+                            note=note or f"model_update job {job_id} (from revision {job.rig_revision})")
+    return job, rig.current_revision

@@ -77,6 +77,13 @@ def cancel_job(job_id: int, session: SessionDep):
     return _encode(service.cancel(session=session, job_id=job_id))
 
 
+@router.post("/{job_id}/apply")
+def apply_job(job_id: int, session: SessionDep):
+    """Apply a model_update result: its fitted parameters become a new rig revision."""
+    job, revision = service.apply_model_update(session=session, job_id=job_id)
+    return {"job_id": job.id, "rig_id": job.rig_id, "revision": revision}
+
+
 @router.get("/{job_id}/events")
 async def job_events(job_id: int, request: Request):
     """Server-sent events: ``update`` with the job on every change, ``end`` at a terminal status."""

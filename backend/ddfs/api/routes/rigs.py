@@ -5,6 +5,7 @@ from fastapi import APIRouter, Query, Response
 from ddfs.api.deps import SessionDep
 from ddfs.api.schemas import Page, RigCreate, RigOut, RigPatch, RigRevisionOut
 from ddfs.science.rig import parameter_schema
+from ddfs.services import dynamics
 from ddfs.services import rigs as service
 
 router = APIRouter(prefix="/rigs", tags=["rigs"])
@@ -62,3 +63,63 @@ def rig_revisions(rig_id: int, session: SessionDep):
         {"revision": r.revision, "parameters": r.parameters, "note": r.note, "created_at": r.created_at}
         for r in sorted(rig.revisions, key=lambda r: r.revision, reverse=True)
     ]
+
+
+@router.get("/{rig_id}/modes")
+def rig_modes(
+    rig_id: int,
+    session: SessionDep,
+    model: str = Query("paper", description="paper (5-DOF, eq. 13-18) or two_dof (eq. 34-35)"),
+    Z_g: float | None = Query(None, description="Centre-of-gravity height, m (the rig's value when omitted)."),
+    X_g: float | None = Query(None, description="Centre-of-gravity offset along x, m (the rig's value when omitted)."),
+    revision: int | None = Query(None, ge=1, description="Rig revision (the current one when omitted)."),
+):
+    """Natural frequencies (Hz), mass-normalised shapes and the paper's mode names, beside the
+    paper's printed Table 3."""
+    return dynamics.rig_modes(session=session, rig_id=rig_id, model=model, Z_g=Z_g, X_g=X_g, revision=revision)
+
+
+@router.get("/{rig_id}/modes/sweep")
+def rig_mode_sweep(
+    rig_id: int,
+    session: SessionDep,
+    param: str = Query(..., description="Rig field to sweep (Z_g, X_g, k_e1, m_s, ...), SI."),
+    start: float = Query(...),
+    stop: float = Query(...),
+    num: int = Query(31, ge=2, le=1000),
+    param2: str | None = Query(None, description="A second field for a grid."),
+    start2: float | None = None,
+    stop2: float | None = None,
+    num2: int = Query(31, ge=2, le=1000),
+    model: str = "paper",
+    revision: int | None = Query(None, ge=1),
+):
+    """Frequencies (Hz) of each mode, tracked by MAC, over a line or grid of parameter values."""
+    axes = [(param, start, stop, num)]
+    if param2 is not None:
+        if start2 is None or stop2 is None:
+            from ddfs.services.errors import Invalid
+
+            raise Invalid("param2 needs start2 and stop2")
+        axes.append((param2, start2, stop2, num2))
+    return dynamics.rig_sweep(session=session, rig_id=rig_id, model=model, axes=axes, revision=revision)
+
+
+@router.get("/{rig_id}/frf")
+def rig_frf(
+    rig_id: int,
+    session: SessionDep,
+    input: str = Query("y1", description="y1, y2 (force on a nut), a corner c1..c4 (along y) or c1.z"),
+    output: str = Query("y", description="a DOF (y1, y2, y, theta_gz, theta_gx) or a corner and direction (c3.z)"),
+    quantity: str = Query("receptance", description="receptance (m/N), mobility, accelerance"),
+    f_min: float = Query(1.0, description="Hz"),
+    f_max: float = Query(500.0, description="Hz"),
+    num: int = Query(1000),
+    model: str = "paper",
+    Z_g: float | None = None,
+    X_g: float | None = None,
+    revision: int | None = Query(None, ge=1),
+):
+    """The model FRF as real and imaginary parts over a linear frequency vector."""
+    return dynamics.rig_frf(session=session, rig_id=rig_id, model=model, input=input, output=output, quantity=quantity,
+                            f_min=f_min, f_max=f_max, num=num, Z_g=Z_g, X_g=X_g, revision=revision)

@@ -1,0 +1,47 @@
+"""Turning stored datasets into the arrays the identification functions take."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ddfs.jobs.context import InputDataset, JobInputError
+from ddfs.science.measurement import Measurement
+
+ABSCISSAE = ("time", "frequency")
+
+
+def response_channels(m: Measurement, *, exclude: Sequence[str]) -> list[str]:
+    return [n for n in m.names if n not in ABSCISSAE and n not in exclude]
+
+
+def sweep_channels(ds: InputDataset, inputs: Sequence[str] | None, outputs: Sequence[str] | None) -> tuple[list[str], list[str]]:
+    """Excitation and response channels: the job's params, else the dataset's meta."""
+    ins = list(inputs or ds.meta.get("inputs") or [])
+    if not ins:
+        raise JobInputError(f"dataset {ds.id} ({ds.name}) names no excitation channel: set meta.inputs or the job's inputs")
+    outs = list(outputs or ds.meta.get("outputs") or response_channels(ds.measurement, exclude=ins))
+    missing = [c for c in ins + outs if c not in ds.measurement]
+    if missing:
+        raise JobInputError(f"dataset {ds.id} has no channel(s) {', '.join(missing)}; it has {', '.join(ds.measurement.names)}")
+    return ins, outs
+
+
+def frf_matrix(ds: InputDataset) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """(frequency_hz, H (n_frf, n_f), names) from an ``frf`` dataset's re/im channel pairs."""
+    m = ds.measurement
+    if "frequency" not in m:
+        raise JobInputError(f"dataset {ds.id} has no frequency channel")
+    names = [n for n in m.complex_names() if not n.endswith("__coh")]
+    if not names:
+        raise JobInputError(f"dataset {ds.id} holds no FRF (no <name>_re / <name>_im channel pairs)")
+    return m["frequency"], np.vstack([m.complex(n) for n in names]), names
+
+
+def same_grid(frequencies: list[np.ndarray]) -> np.ndarray:
+    first = frequencies[0]
+    for f in frequencies[1:]:
+        if f.shape != first.shape or not np.allclose(f, first, rtol=1e-9, atol=1e-12):
+            raise JobInputError("the FRF datasets have different frequency lines; extract them separately")
+    return first

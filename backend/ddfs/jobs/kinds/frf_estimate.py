@@ -1,0 +1,102 @@
+"""``frf_estimate``: FRFs with coherence from sweep-sine runs (Welch, H1/H2/Hv, MIMO) or impact
+records (hit detection, force and exponential windows); stored as a new ``frf`` dataset."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from ddfs.jobs.context import JobContext, JobInputError, JobOutput, NewDataset
+from ddfs.jobs.kinds._inputs import response_channels, sweep_channels
+from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.science.identification.frf_estimate import frf_from_spectra
+from ddfs.science.identification.hammer import process_hammer_records
+from ddfs.science.identification.spectra import SegmentSpectra, segment_spectra
+from ddfs.science.measurement import Measurement
+
+
+class FrfEstimateParams(Params):
+    estimator: Literal["H1", "H2", "Hv"] = Field("H1", description="H1 (noise on the output), H2 (noise on the input) or Hv.")
+    window: str = Field("hann", description="Welch window (scipy.signal.get_window name); sweep-sine only.")
+    segment_s: float = Field(1.0, gt=0, description="Welch segment length, s; sweep-sine only.")
+    overlap: float = Field(0.5, ge=0, lt=1, description="Welch segment overlap, fraction of a segment.")
+    inputs: list[str] | None = Field(None, description="Excitation channels (default: the dataset's meta.inputs; 'force' for hammer).")
+    outputs: list[str] | None = Field(None, description="Response channels (default: meta.outputs, else every other channel).")
+    block_length_s: float = Field(1.0, gt=0, description="Impact: length of the block analysed after each hit, s.")
+    pre_trigger_s: float = Field(0.005, ge=0, description="Impact: time kept before the trigger, s.")
+    force_window_s: float = Field(0.01, gt=0, description="Impact: force window length after the trigger, s.")
+    exponential_tau_s: float | None = Field(None, gt=0, description="Impact: exponential window time constant, s (none when omitted).")
+    double_hit_fraction: float = Field(0.05, gt=0, lt=1, description="Impact: a second pulse above this fraction of the peak rejects the hit.")
+
+
+def estimate_sweep(ctx: JobContext, p: FrfEstimateParams):
+    ins = outs = None
+    parts_in, parts_out = [], []
+    for ds in ctx.datasets:
+        i, o = sweep_channels(ds, p.inputs, p.outputs)
+        if ins is not None and (i != ins or o != outs):
+            raise JobInputError(f"dataset {ds.id} has other excitation/response channels than the first; estimate them separately")
+        ins, outs = i, o
+        fs = ds.measurement.sample_rate
+        if not fs:
+            raise JobInputError(f"dataset {ds.id} is not uniformly sampled; the Welch estimate needs a sample rate")
+        nperseg = int(round(p.segment_s * fs))
+        if nperseg > ds.measurement.channel(i[0]).length:
+            raise JobInputError(f"segment_s = {p.segment_s} s is longer than dataset {ds.id} ({ds.measurement.channel(i[0]).length / fs:.3g} s)")
+        welch = dict(window=p.window, nperseg=nperseg, noverlap=int(round(p.overlap * nperseg)))
+        parts_in.append(segment_spectra(np.vstack([ds.measurement[c] for c in i]), fs, **welch))
+        parts_out.append(segment_spectra(np.vstack([ds.measurement[c] for c in o]), fs, **welch))
+        ctx.progress(0.8 * len(parts_in) / len(ctx.datasets), f"spectra of dataset {ds.id}")
+    est = frf_from_spectra(SegmentSpectra.concatenate(parts_in), SegmentSpectra.concatenate(parts_out),
+                           estimator=p.estimator, input_names=ins, output_names=outs)
+    return est, {}
+
+
+def estimate_hammer(ctx: JobContext, p: FrfEstimateParams):
+    force = (p.inputs or ["force"])
+    if len(force) != 1:
+        raise JobInputError("an impact test has one excitation channel (the hammer force)")
+    first = ctx.datasets[0]
+    outs = p.outputs or first.meta.get("outputs") or response_channels(first.measurement, exclude=force)
+    res = process_hammer_records(
+        [d.measurement for d in ctx.datasets], force_channel=force[0], response_channels=outs, block_length_s=p.block_length_s,
+        pre_trigger_s=p.pre_trigger_s, force_window_s=p.force_window_s, exponential_tau_s=p.exponential_tau_s,
+        double_hit_fraction=p.double_hit_fraction, estimator=p.estimator,
+    )
+    hits = res.to_dict().get("hits", [])
+    return res.frf, {"hits": hits, "n_accepted": res.n_accepted, "window_tau_s": p.exponential_tau_s}
+
+
+def run(ctx: JobContext) -> JobOutput:
+    p: FrfEstimateParams = ctx.params
+    kinds = {d.kind for d in ctx.datasets}
+    if len(kinds) > 1:
+        raise JobInputError("mix of sweep-sine and impact datasets; estimate them separately")
+    est, extra = (estimate_hammer if kinds == {"hammer"} else estimate_sweep)(ctx, p)
+    m = est.to_measurement()
+    first = ctx.datasets[0]
+    meta = {**m.meta, "quantity": first.meta.get("quantity"), "source_kind": first.kind,
+            "window_tau_s": extra.get("window_tau_s"), "estimator": p.estimator}
+    for key in ("Z_g", "X_g"):
+        if key in first.meta:
+            meta[key] = first.meta[key]
+    meta = {k: v for k, v in meta.items() if v is not None}
+    m = Measurement(channels=m.channels, sample_rate=None, meta=meta)
+    result = {
+        "estimator": p.estimator, "n_averages": est.n_averages, "inputs": list(est.input_names), "outputs": list(est.output_names),
+        "frequency_range_hz": [float(est.frequency_hz[0]), float(est.frequency_hz[-1])], "n_lines": int(est.frequency_hz.size),
+        "mean_coherence": {o: float(est.multiple_coherence[k].mean()) for k, o in enumerate(est.output_names)},
+        **extra,
+    }
+    name = f"FRF ({p.estimator}) of " + ", ".join(d.name for d in ctx.datasets)[:200]
+    return JobOutput(result=result, datasets=(NewDataset(kind="frf", name=name, measurement=m, meta=meta, filename=f"frf-job-{ctx.job_id}.csv"),),
+                     message=f"{est.n_averages} averages, {len(est.output_names)} output(s)")
+
+
+register(JobKind(
+    name="frf_estimate", title="FRF estimation",
+    description="H1/H2/Hv FRFs with coherence from sweep-sine runs (Welch, several inputs solved jointly) or impact records; stored as an frf dataset.",
+    params=FrfEstimateParams, run=run, input_kinds=("sweep_sine", "hammer"), min_datasets=1,
+))

@@ -1,0 +1,48 @@
+"""``mass_identify``: equivalent mass per axis from constant-acceleration runs (eq. 21)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from ddfs.jobs.context import JobContext, JobInputError, JobOutput
+from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.science.identification.mass import identify_mass
+
+
+class MassIdentifyParams(Params):
+    friction: dict | None = Field(
+        None, description="Friction per axis {y1: {F_C, F_S, v_s, delta, F_v}, y2: ...} (N, N, m/s, -, N s/m): "
+        "a friction_fit job's result 'axes', or omitted to use the rig's friction.")
+    fit_offset: bool = Field(False, description="Also fit a constant force offset per axis (N).")
+
+
+def run(ctx: JobContext) -> JobOutput:
+    p: MassIdentifyParams = ctx.params
+    friction = p.friction
+    if friction is None and ctx.rig is not None and ctx.rig.friction:
+        friction = {axis: fp.to_dict() for axis, fp in ctx.rig.friction.items()}
+    if not friction:
+        raise JobInputError("no friction known: give params.friction (e.g. a friction_fit result's 'axes') or a rig with friction parameters")
+    friction = friction.get("axes", friction)
+    cols = {k: [] for k in ("time", "axis", "acceleration", "velocity", "force")}
+    offset = 0.0
+    for ds in ctx.datasets:
+        m = ds.measurement
+        for k in cols:
+            values = m[k]
+            # Records are stacked in time; keep the time axis increasing across them.
+            cols[k].append(values + offset if k == "time" else values)
+        offset = cols["time"][-1][-1] + 1.0
+    arrays = {k: np.concatenate(v) for k, v in cols.items()}
+    present = [name for code, name in ((1.0, "y1"), (2.0, "y2")) if np.any(arrays["axis"] == code)]
+    fit = identify_mass(arrays["time"], arrays["axis"], arrays["acceleration"], arrays["velocity"], arrays["force"],
+                        friction=friction, axes=present, fit_offset=p.fit_offset)
+    return JobOutput(result=fit.to_dict(), message=", ".join(present))
+
+
+register(JobKind(
+    name="mass_identify", title="Equivalent mass identification",
+    description="m_y1, m_y2 (kg) by least squares over the constant-acceleration phases: force minus friction = m a (eq. 21).",
+    params=MassIdentifyParams, run=run, input_kinds=("accel_run",), min_datasets=1,
+))

@@ -1,0 +1,77 @@
+"""``modal_extract``: modal parameters (frequency, damping, shape, MPC) by LSCF with a
+stabilisation diagram and LSFD residues, or by peak picking with half-power damping."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from ddfs.jobs.context import JobContext, JobInputError, JobOutput
+from ddfs.jobs.kinds import frf_estimate as frf_job
+from ddfs.jobs.kinds._inputs import frf_matrix, same_grid
+from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.science.identification.lscf import StabilityCriteria
+from ddfs.science.identification.modal_extract import extract_modes
+
+
+class ModalExtractParams(Params):
+    f_min: float = Field(1.0, ge=0, description="Lower end of the band, Hz.")
+    f_max: float = Field(500.0, gt=0, description="Upper end of the band, Hz.")
+    max_order: int = Field(40, ge=2, le=200, description="Highest LSCF model order.")
+    method: Literal["lscf", "peak"] = Field("lscf", description="lscf (stabilisation diagram + LSFD) or peak (half-power damping).")
+    n_modes: int | None = Field(None, ge=1, le=100, description="Report this many modes (the most stable).")
+    frf_kind: Literal["receptance", "mobility", "accelerance"] | None = Field(
+        None, description="What the FRFs are (for the residual terms); from the dataset's meta.quantity, else accelerance.")
+    window_tau_s: float | None = Field(None, gt=0, description="Exponential window of the data, s, to correct the damping (from the dataset when omitted).")
+    frequency_tol: float = Field(0.01, gt=0, description="Stability: relative frequency change between orders.")
+    damping_tol: float = Field(0.05, gt=0, description="Stability: relative damping change between orders.")
+    mac_min: float = Field(0.98, gt=0, le=1, description="Stability: least MAC between orders.")
+    frf: frf_job.FrfEstimateParams = Field(default_factory=frf_job.FrfEstimateParams,
+                                            description="How to estimate FRFs first when the inputs are sweep-sine or impact records.")
+
+
+def run(ctx: JobContext) -> JobOutput:
+    p: ModalExtractParams = ctx.params
+    if p.f_max <= p.f_min:
+        raise JobInputError(f"f_max ({p.f_max} Hz) must exceed f_min ({p.f_min} Hz)")
+    kinds = {d.kind for d in ctx.datasets}
+    tau = p.window_tau_s
+    quantity = p.frf_kind
+    if kinds == {"frf"}:
+        parts = [frf_matrix(d) for d in ctx.datasets]
+        f = same_grid([pt[0] for pt in parts])
+        H = np.vstack([pt[1] for pt in parts])
+        names = [n if len(parts) == 1 else f"{d.id}:{n}" for d, pt in zip(ctx.datasets, parts) for n in pt[2]]
+        tau = tau or ctx.datasets[0].meta.get("window_tau_s")
+        quantity = quantity or ctx.datasets[0].meta.get("quantity")
+    elif "frf" in kinds:
+        raise JobInputError("mix of frf datasets and time records; extract them separately")
+    else:
+        sub = replace(ctx, params=p.frf)
+        est, extra = (frf_job.estimate_hammer if kinds == {"hammer"} else frf_job.estimate_sweep)(sub, p.frf)
+        f = est.frequency_hz
+        H = est.H.reshape(-1, f.size)
+        names = [o if len(est.input_names) == 1 else f"{o}__{i}" for o in est.output_names for i in est.input_names]
+        tau = tau or extra.get("window_tau_s")
+    ctx.progress(0.3, "poles over model orders")
+    criteria = StabilityCriteria(frequency_tol=p.frequency_tol, damping_tol=p.damping_tol, mac_min=p.mac_min)
+    quantity = quantity if quantity in ("receptance", "mobility", "accelerance") else "accelerance"
+    ex = extract_modes(f, H, f_min=p.f_min, f_max=min(p.f_max, float(f[-1])), max_order=p.max_order, method=p.method, n_modes=p.n_modes,
+                       channel_names=names, window_tau_s=tau, stability=criteria, frf_kind=quantity)
+    result = ex.to_dict()
+    result["window_tau_s"] = tau
+    result["frf_kind"] = quantity
+    for key in ("Z_g", "X_g"):
+        if key in ctx.datasets[0].meta:
+            result[key] = ctx.datasets[0].meta[key]
+    return JobOutput(result=result, message=f"{len(result['modes'])} modes")
+
+
+register(JobKind(
+    name="modal_extract", title="Modal parameter extraction",
+    description="Natural frequencies (Hz), damping ratios and shapes by LSCF (stabilisation diagram, LSFD residues) or peak picking.",
+    params=ModalExtractParams, run=run, input_kinds=("frf", "hammer", "sweep_sine"), min_datasets=1,
+))

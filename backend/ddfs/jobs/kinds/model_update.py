@@ -1,0 +1,74 @@
+"""``model_update``: fit the 5-DOF model's stiffnesses (or masses, inertias) so its natural
+frequencies match measured ones at one or several centre-of-gravity configurations."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from pydantic import Field
+
+from ddfs.jobs.context import JobContext, JobInputError, JobOutput
+from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.science.identification.updating import FITTABLE, Target, TargetMode, update_model
+
+
+class ModelUpdateParams(Params):
+    parameters: list[str] = Field(["k_e1", "k_e2", "k_bx", "k_bz"], description=f"Rig fields to fit, from: {', '.join(FITTABLE)}.")
+    modal_extract_job_ids: list[int] = Field(default_factory=list, description="modal_extract jobs whose modes are measured targets.")
+    targets: list[dict[str, Any]] = Field(
+        default_factory=list, description="Measured modes typed in: [{Z_g (m), X_g (m), modes: [{frequency_hz, name?}]}].")
+    n_starts: int = Field(12, ge=1, le=200, description="Local fits from different starting values.")
+    seed: int = Field(0, description="Seed of the random starting values (reproducible results).")
+    bound_factor: float = Field(10.0, gt=1, description="Each parameter is bounded to [start/f, start*f].")
+
+
+def _from_modal_tables(ctx: JobContext) -> list[Target]:
+    targets = []
+    for ds in ctx.datasets:
+        m = ds.measurement
+        z = m["Z_g"] if "Z_g" in m else np.full(m.channel("frequency").length, ds.meta.get("Z_g", np.nan))
+        x = m["X_g"] if "X_g" in m else np.full(m.channel("frequency").length, ds.meta.get("X_g", np.nan))
+        configs: dict[tuple[float, float], list[TargetMode]] = {}
+        for f, zg, xg in zip(m["frequency"], z, x):
+            key = (None if np.isnan(zg) else float(zg), None if np.isnan(xg) else float(xg))
+            configs.setdefault(key, []).append(TargetMode(float(f)))
+        for (zg, xg), modes in configs.items():
+            targets.append(Target(modes=tuple(modes), Z_g=zg, X_g=xg, label=f"dataset {ds.id} Z_g={zg} X_g={xg}"))
+    return targets
+
+
+def _from_jobs(ctx: JobContext) -> list[Target]:
+    targets = []
+    for jid, result in ctx.job_results.items():
+        modes = tuple(TargetMode(float(mo["frequency_hz"])) for mo in result.get("modes", []))
+        if not modes:
+            raise JobInputError(f"modal_extract job {jid} found no modes")
+        targets.append(Target(modes=modes, Z_g=result.get("Z_g"), X_g=result.get("X_g"), label=f"job {jid}"))
+    return targets
+
+
+def run(ctx: JobContext) -> JobOutput:
+    p: ModelUpdateParams = ctx.params
+    unknown = [n for n in p.parameters if n not in FITTABLE]
+    if unknown:
+        raise JobInputError(f"cannot fit {', '.join(unknown)}; fittable parameters are {', '.join(FITTABLE)}")
+    targets = _from_modal_tables(ctx) + _from_jobs(ctx) + [Target.from_dict(t) for t in p.targets]
+    if not targets:
+        raise JobInputError("no measured modes: give modal_table datasets, modal_extract_job_ids or targets")
+    ctx.progress(0.1, f"{len(targets)} configuration(s), {p.n_starts} starts")
+    # Inertias left out of the rig come from eq. 22: start from those values.
+    start = {n: getattr(ctx.rig, n) if getattr(ctx.rig, n) is not None else getattr(ctx.rig, f"{n}_effective") for n in p.parameters}
+    bounds = {n: (v / p.bound_factor, v * p.bound_factor) for n, v in start.items()}
+    res = update_model(ctx.rig, targets, parameters=p.parameters, bounds=bounds, n_starts=p.n_starts, rng=np.random.default_rng(p.seed))
+    result = res.to_dict()
+    result["targets"] = [{"label": t.label, "Z_g": t.Z_g, "X_g": t.X_g, "frequencies_hz": [mo.frequency_hz for mo in t.modes]} for t in targets]
+    worst = max((abs(r["relative_error"]) for r in res.after if r.get("relative_error") is not None), default=0.0)
+    return JobOutput(result=result, message=f"largest error after updating {100 * worst:.2f} %")
+
+
+register(JobKind(
+    name="model_update", title="Model updating",
+    description="Bounded least squares in log-parameter space, several starts: fit rig parameters so model frequencies match measured ones.",
+    params=ModelUpdateParams, run=run, input_kinds=("modal_table",), needs_rig=True, job_inputs="modal_extract_job_ids",
+))

@@ -1,0 +1,159 @@
+"""The identification job kinds end to end inside one database: upload through the API,
+submit through the API, run with the real runner, read the result through the API."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from ddfs.jobs.runner import execute_job
+from ddfs.science.dynamics import modes, paper_preset
+from ddfs.science.friction_model import StribeckParameters, friction_force
+from tests.conftest import REAL_DATA
+from tests.tolerances import JOB_FRF_RTOL, JOB_MODAL_FREQ_RTOL, JOB_FRICTION_RTOL, JOB_MASS_RTOL, JOB_UPDATE_RTOL
+
+
+def _csv(columns: dict[str, np.ndarray], header: list[str] | None = None) -> bytes:
+    buf = io.StringIO()
+    buf.write(",".join(header or columns) + "\n")
+    np.savetxt(buf, np.column_stack(list(columns.values())), delimiter=",", fmt="%.17g")
+    return buf.getvalue().encode()
+
+
+def _upload(client, content: bytes, kind: str, filename="data.csv", **form) -> dict:
+    r = client.post("/api/v1/datasets", data={"kind": kind, **form}, files={"file": (filename, content)})
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def _run(client, db, kind: str, *, dataset_ids=(), rig_id=None, params=None) -> dict:
+    r = client.post("/api/v1/jobs", json={"kind": kind, "dataset_ids": list(dataset_ids), "rig_id": rig_id, "params": params or {}})
+    assert r.status_code == 202, r.text
+    execute_job(db[1], r.json()["id"], worker_id="test", heartbeat_s=None)
+    job = client.get(f"/api/v1/jobs/{r.json()['id']}").json()
+    assert job["status"] == "succeeded", job["error"] or job
+    return job
+
+
+def test_frf_estimate_recovers_a_known_filter_and_stores_an_frf_dataset(client, db):
+    rng = np.random.default_rng(3)
+    fs, n = 1000.0, 60_000
+    u = rng.normal(size=n)
+    b, a = signal.butter(2, [40, 120], btype="band", fs=fs)
+    y = signal.lfilter(b, a, u)
+    sweep = _upload(client, _csv({"time": np.arange(n) / fs, "u": u, "y": y}), "sweep_sine",
+                    meta=json.dumps({"inputs": ["u"], "outputs": ["y"], "Z_g": 0.15}))
+    job = _run(client, db, "frf_estimate", dataset_ids=[sweep["id"]], params={"segment_s": 1.0})
+    assert job["result"]["n_averages"] > 50 and job["output_dataset_ids"]
+    frf = client.get(f"/api/v1/datasets/{job['output_dataset_ids'][0]}").json()
+    assert frf["kind"] == "frf" and frf["source_ids"] == [sweep["id"]] and frf["source_job_id"] == job["id"]
+    assert frf["meta"]["Z_g"] == 0.15
+    data = client.get(f"/api/v1/datasets/{frf['id']}/data", params={"max_points": 100000}).json()["channels"]
+    f = np.array(data["frequency"])
+    h = np.array(data["y__u_re"]) + 1j * np.array(data["y__u_im"])
+    _, truth = signal.freqz(b, a, worN=f, fs=fs)
+    band = (f > 20) & (f < 300)
+    np.testing.assert_allclose(h[band], truth[band], rtol=JOB_FRF_RTOL, atol=JOB_FRF_RTOL * np.abs(truth[band]).max())
+    # The derived dataset feeds the next analysis.
+    assert client.delete(f"/api/v1/datasets/{sweep['id']}").status_code == 409  # its FRF depends on it
+
+
+def _beam_frf_files():
+    return sorted((REAL_DATA / "beam-frf").glob("meas_point_*.txt"))
+
+
+def test_modal_extract_on_the_real_beam_frfs(client, db):
+    ids = []
+    for path in _beam_frf_files():
+        meta = {"frequency_step": 1.0, "frequency_start": 0.0, "channel": path.stem, "quantity": "accelerance"}
+        ids.append(_upload(client, path.read_bytes(), "frf", filename=path.name, meta=json.dumps(meta))["id"])
+    job = _run(client, db, "modal_extract", dataset_ids=ids, params={"f_min": 20, "f_max": 1000, "max_order": 60})
+    found = np.array([m["frequency_hz"] for m in job["result"]["modes"]])
+    for expected in (52, 142, 279, 460, 687, 959):
+        assert np.min(np.abs(found - expected)) / expected < JOB_MODAL_FREQ_RTOL, (expected, found)
+    assert job["result"]["stabilisation"]
+
+
+def test_friction_fit_on_steady_state_points(client, db):
+    rng = np.random.default_rng(1)
+    truth = {"y1": StribeckParameters(F_C=30.2, F_S=117.7, v_s=1.22e-3, F_v=120.0), "y2": StribeckParameters(F_C=26.9, F_S=102.1, v_s=1.82e-3, F_v=90.0)}
+    speeds = np.geomspace(2e-4, 0.25, 40)
+    v = np.concatenate([speeds, -speeds])
+    cols = {"axis": [], "velocity": [], "force": []}
+    for code, (name, p) in enumerate(truth.items(), start=1):
+        f = friction_force(v, p)
+        cols["axis"].append(np.full(v.size, code)), cols["velocity"].append(v), cols["force"].append(f * (1 + 0.01 * rng.normal(size=v.size)))
+    ds = _upload(client, _csv({k: np.concatenate(c) for k, c in cols.items()}), "friction")
+    job = _run(client, db, "friction_fit", dataset_ids=[ds["id"]])
+    for name, p in truth.items():
+        fit = job["result"]["axes"][name]
+        assert fit["F_C"] == pytest.approx(p.F_C, rel=JOB_FRICTION_RTOL)
+        assert fit["F_S"] == pytest.approx(p.F_S, rel=JOB_FRICTION_RTOL)
+        assert fit["F_v"] == pytest.approx(p.F_v, rel=2 * JOB_FRICTION_RTOL)
+        assert fit["stderr"]["F_C"] > 0
+
+
+def test_friction_fit_on_the_real_test_file(client, db):
+    content = (REAL_DATA / "friction" / "test_data_1.csv").read_bytes()
+    ds = _upload(client, content, "friction", filename="test_data_1.csv",
+                 meta=json.dumps({"axis": "y1", "columns": {"Time": "time", "Velocity": "velocity", "Friction": "force"}}))
+    job = _run(client, db, "friction_fit", dataset_ids=[ds["id"]], params={"raw_runs": "auto"})
+    assert "every sample" in " ".join(job["result"]["notes"])
+    fit = job["result"]["axes"]["y1"]
+    assert fit["F_C"] > 0 and np.isfinite(fit["rmse"])
+
+
+def test_mass_identify_with_rig_friction(client, db):
+    rig = client.post("/api/v1/rigs/presets/paper").json()
+    fr = {"F_C": 30.2, "F_S": 117.7, "v_s": 1.22e-3, "F_v": 0.0052, "delta": 2.0}
+    client.patch(f"/api/v1/rigs/{rig['id']}", json={"parameters": {"friction": {"y1": fr, "y2": fr}}})
+    rng = np.random.default_rng(5)
+    fs = 2000.0
+    t = np.arange(0, 6.0, 1 / fs)
+    # Trapezoidal velocity: +-2 m/s^2 phases, 0.5 s each, cruise between.
+    a = np.zeros_like(t)
+    for k, t0 in enumerate(np.arange(0.2, 6.0, 1.5)):
+        sign = 1 if k % 2 == 0 else -1
+        a[(t >= t0) & (t < t0 + 0.5)] = 2.0 * sign
+        a[(t >= t0 + 0.75) & (t < t0 + 1.25)] = -2.0 * sign
+    v = np.cumsum(a) / fs
+    rows = []
+    for code, m in ((1, 7.53), (2, 7.61)):
+        p = StribeckParameters(**fr)
+        force = m * a + friction_force(v, p)
+        rows.append(np.column_stack([t, np.full(t.size, code), a + rng.normal(0, 0.02, t.size), v, force + rng.normal(0, 0.1, t.size)]))
+    data = np.vstack(rows)
+    content = _csv({"time": data[:, 0], "axis": data[:, 1], "acceleration": data[:, 2], "velocity": data[:, 3], "force": data[:, 4]})
+    # Two axes share time stamps: store one dataset per axis.
+    ids = []
+    for code in (1, 2):
+        d = data[data[:, 1] == code]
+        ids.append(_upload(client, _csv({"time": d[:, 0], "axis": d[:, 1], "acceleration": d[:, 2], "velocity": d[:, 3], "force": d[:, 4]}), "accel_run")["id"])
+    del content
+    job = _run(client, db, "mass_identify", dataset_ids=ids, rig_id=rig["id"])
+    assert job["result"]["m_y1"] == pytest.approx(7.53, rel=JOB_MASS_RTOL)
+    assert job["result"]["m_y2"] == pytest.approx(7.61, rel=JOB_MASS_RTOL)
+
+
+def test_model_update_from_a_modal_table_and_apply(client, db):
+    truth = paper_preset()
+    rig = client.post("/api/v1/rigs", json={"name": "detuned", "parameters": {
+        **truth.to_dict(), "k_e1": truth.k_e1 * 1.5, "k_e2": truth.k_e2 * 0.7, "k_bx": truth.k_bx * 1.3, "k_bz": truth.k_bz * 0.8}}).json()
+    rows = []
+    for z in (0.0, 0.15, 0.3):
+        for mode in modes(truth, Z_g=z).modes[1:]:
+            rows.append((mode.index, mode.frequency_hz, z, 0.0))
+    rows = np.array(rows)
+    table = _upload(client, _csv({"mode": rows[:, 0], "frequency": rows[:, 1], "Z_g": rows[:, 2], "X_g": rows[:, 3]}), "modal_table")
+    job = _run(client, db, "model_update", dataset_ids=[table["id"]], rig_id=rig["id"], params={"n_starts": 12})
+    fitted = job["result"]["parameters"]
+    for name in ("k_e1", "k_e2", "k_bx", "k_bz"):
+        assert fitted[name] == pytest.approx(getattr(truth, name), rel=JOB_UPDATE_RTOL), name
+    applied = client.post(f"/api/v1/jobs/{job['id']}/apply").json()
+    assert applied["revision"] == 2
+    assert client.get(f"/api/v1/rigs/{rig['id']}").json()["parameters"]["k_e1"] == pytest.approx(fitted["k_e1"])
+    assert client.post(f"/api/v1/jobs/{job['id']}/apply").status_code in (200, 409)
