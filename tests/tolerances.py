@@ -64,6 +64,25 @@ UFF_HEADER_INCREMENT_RTOL = 5e-6
 # Unit conversion (mm -> m, uN -> N, ...) is one float multiplication: a few ulp.
 UNIT_CONVERSION_RTOL = 1e-15
 
+# --- virtual bench (generator physics, writers, round trips) ----------------------------
+# First-order-hold sampling of a mode multiplies its FRF by about sinc^2(f / fs): the
+# simulator's transfer function is within (pi f / fs)^2 / 3 of the model FRF; this factor
+# of headroom covers the aliasing terms neglected by that estimate.
+VB_FOH_BOUND_FACTOR = 1.2
+# H1 of a noise-free random run vs the simulator's own transfer function, where |H| > 5 % of
+# its peak: the worst line is at the sharp 48 Hz peak (Hann window, 0.12 Hz lines, 31 averages);
+# the median line is far closer.
+VB_SIM_VS_SAMPLED_FRF_MAX_RTOL = 0.05
+VB_SIM_VS_SAMPLED_FRF_MEDIAN_RTOL = 1e-3
+VB_EXACT_RTOL = 1e-12  # quantities the generator builds in closed form (friction, m a, quantisation grid)
+VB_WRITER_RTOL = 1e-15  # write -> parse_file: CSV/TDMS/UFF 58b double precision give the numbers back
+VB_FREQUENCY_RTOL = 0.005  # issue 4/6 goal on 5-hit hammer records, 2 % damping, 1 % noise
+VB_DAMPING_RTOL = 0.15  # issue 4/6 goal
+VB_FRICTION_CS_RTOL = 0.05  # F_C, F_S (issue 4/6 goal)
+VB_FRICTION_VISCOUS_RTOL = 0.10  # F_v (issue 4/6 goal)
+VB_MASS_RTOL = 0.02  # = MASS_RTOL of the identification section: eq. 21 masses from noisy cycles
+VB_STIFFNESS_RTOL = 0.02  # issue 6: model updating returns the generating stiffness
+
 # --- pages (figures for the dashboard) -------------------------------------------------
 # Mode-shape drawing: corner displacements are one 3x5 matrix product of mass-normalised
 # shapes of order 0.1-1; a few ulp of that, in m per unit modal coordinate.

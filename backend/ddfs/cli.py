@@ -132,6 +132,19 @@ def cmd_worker(args, settings: Settings) -> int:
     return 0
 
 
+def cmd_demo(args, settings: Settings) -> int:
+    """Paper rig + virtual-bench campaign + every identification job (see ddfs.services.demo)."""
+    from ddfs.services.demo import run_demo
+    from ddfs.storage.database import make_session_factory
+    from ddfs.storage.migrate import upgrade
+
+    engine = _engine(settings)
+    upgrade(engine)
+    run_demo(settings=settings, factory=make_session_factory(engine), run_jobs=not args.queue_only, seed=args.seed,
+             say=lambda line: print(line, flush=True))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ddfs", description="DDFS Lab: dual-driving feed system test-bench data and analyses.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -160,6 +173,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("export", help="write the whole database, with its files, to one zip")
     p.add_argument("output")
     p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("demo", help="create the paper rig, upload a virtual-bench campaign and run every identification job on it")
+    p.add_argument("--queue-only", action="store_true", help="only queue the jobs (a running server or worker executes them)")
+    p.add_argument("--seed", type=int, default=20240601, help="seed of the generated campaign")
+    p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("restore", help="load an export into an empty database (any supported kind)")
     p.add_argument("archive")

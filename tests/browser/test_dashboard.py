@@ -158,7 +158,7 @@ def test_overview_and_rig_page(page, server, screenshots):
     page.wait_for_selector("#mode-shape.js-plotly-plot .gl-container", state="attached", timeout=DRAW_TIMEOUT_MS)
     if modes_api:
         page.wait_for_selector("#modes-table table", timeout=DRAW_TIMEOUT_MS)
-        page.wait_for_selector(f"#sweep-zg {PLOT_TRACE}", timeout=DRAW_TIMEOUT_MS)
+        page.wait_for_selector(f"#sweep-zg{PLOT_TRACE}", timeout=DRAW_TIMEOUT_MS, state="attached")  # a flat line has an empty box
     else:
         page.get_by_text("not available on this server yet").first.wait_for(timeout=DRAW_TIMEOUT_MS)
     # change one parameter: a new revision, and the diff names it

@@ -33,6 +33,11 @@ def _wait_status(base: str, job_id: int, statuses=("succeeded",), timeout=JOB_TI
     return wait_for(lambda: (j := _job(base, job_id))["status"] in statuses and j, timeout=timeout, what=f"job {job_id} in {statuses}")
 
 
+def _wait_computing(base: str, job_id: int) -> dict:
+    """Until the job has reported progress: it is inside its computation, not just claimed."""
+    return wait_for(lambda: (j := _job(base, job_id))["progress"] > 0 and j, timeout=JOB_TIMEOUT_S, what=f"job {job_id} computing")
+
+
 def _submit(base: str, kind: str, **body) -> dict:
     r = httpx.post(f"{base}/api/v1/jobs", json={"kind": kind, **body}, timeout=10)
     assert r.status_code == 202, r.text
@@ -82,7 +87,7 @@ def test_sqlite_serve_killed_mid_job_finishes_it_after_restart(tmp_path):
     log = tmp_path / "exec.log"
     server = Server(url, tmp_path)
     job = _submit(server.base, "test_slow", params={"seconds": 3.0, "steps": 30, "log_path": str(log)})
-    _wait_status(server.base, job["id"], ("running",))
+    _wait_computing(server.base, job["id"])
     server.stop(signal.SIGKILL)
     server = Server(url, tmp_path)
     with running(server):
@@ -122,7 +127,7 @@ def test_a_worker_killed_mid_job_is_replaced_and_the_result_written_once(fresh_d
     first = Worker(fresh_db_url, tmp_path)
     with running(server):
         job = _submit(server.base, "test_slow", params={"seconds": 3.0, "steps": 30, "log_path": str(log)})
-        _wait_status(server.base, job["id"], ("running",))
+        _wait_computing(server.base, job["id"])
         first.kill()  # SIGKILL: no goodbye, no heartbeat any more
         second = Worker(fresh_db_url, tmp_path)
         with running(second):

@@ -28,10 +28,14 @@ def test_upgrade_from_empty_to_head_and_back(fresh_db_url):
 
 def test_models_and_migrations_agree(migrated_db):
     _, engine = migrated_db
+    def ours(obj, name, type_, reflected, compare_to):
+        # procrastinate's own tables (PostgreSQL) live beside ours and are not in our metadata.
+        table = obj if type_ == "table" else getattr(obj, "table", None)
+        return not (table is not None and table.name.startswith("procrastinate"))
+
     with engine.connect() as conn:
-        diff = compare_metadata(MigrationContext.configure(conn, opts={"compare_type": True}), Base.metadata)
-    # procrastinate's own tables live beside ours and are not in our metadata
-    diff = [d for d in diff if not (d[0] == "remove_table" and d[1].name.startswith("procrastinate"))]
+        ctx = MigrationContext.configure(conn, opts={"compare_type": True, "include_object": ours})
+        diff = compare_metadata(ctx, Base.metadata)
     assert diff == [], diff
 
 

@@ -14,6 +14,8 @@ SQLite backup restores into PostgreSQL and back.
 from __future__ import annotations
 
 import json
+import shutil
+import tempfile
 import zipfile
 from datetime import datetime
 from pathlib import Path
@@ -39,7 +41,9 @@ def export_database(engine: Engine, path: Path, *, progress: Callable[[str], Non
             binary_cols = [c.name for c in table.columns if isinstance(c.type, LargeBinary)]
             order = list(table.primary_key.columns)
             n = 0
-            with zf.open(f"tables/{table.name}.jsonl", "w", force_zip64=True) as out:
+            # A zip takes one entry at a time: rows go to a spool file while the binary
+            # entries they point at are written, then the rows become their own entry.
+            with tempfile.TemporaryFile() as out:
                 for row in conn.execute(select(table).order_by(*order)).mappings():
                     doc: dict[str, Any] = {}
                     for key, value in row.items():
@@ -54,6 +58,9 @@ def export_database(engine: Engine, path: Path, *, progress: Callable[[str], Non
                             doc[key] = value
                     out.write(json.dumps(doc, separators=(",", ":")).encode() + b"\n")
                     n += 1
+                out.seek(0)
+                with zf.open(f"tables/{table.name}.jsonl", "w", force_zip64=True) as entry:
+                    shutil.copyfileobj(out, entry)
             counts[table.name] = n
             progress(f"{table.name}: {n} rows")
         manifest = {

@@ -74,7 +74,7 @@ def hammer_test(params: RigParameters, rng: np.random.Generator, *, hit: str = "
     measurement = type(measurement).from_arrays({c.name: c.values for c in measurement.channels}, units=units,
                                                  sample_rate=sample_rate_hz, meta={"synthetic": True})
     bounce_time = None if bounce_spec is None else first + bounce_spec[0] * hit_interval_s + bounce_spec[1]
-    hits = [{"time_s": float(t), "peak_n": float(a), "bounce": bounce_time is not None and abs(t - bounce_time) < 1e-12}
+    hits = [{"time_s": float(t), "peak_n": float(a), "bounce": bool(bounce_time is not None and abs(t - bounce_time) < 1e-12)}
             for t, a in zip(record.hit_times_s, record.hit_amplitudes_n)]
     meta = {"Z_g": rig.Z_g, "X_g": rig.X_g, "hit": hit, "response_dofs": dict(acc), "n_hits": n_hits,
             "pulse_duration_s": pulse_duration_s, "noise_percent": noise_percent}

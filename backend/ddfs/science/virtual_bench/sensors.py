@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import default_corners, point_matrix
+from ..dynamics import point_matrix
 from ..rig import RigParameters
 
 __all__ = ["GRATING_RESOLUTION_M", "ENCODER_BITS", "encoder_resolution", "scale_vector", "accelerometer_channels",
@@ -49,7 +49,3 @@ def accelerometer_channels(directions=DIRECTIONS) -> dict[str, str]:
         if d not in DIRECTIONS:
             raise ValueError(f"direction must be one of {DIRECTIONS}, got {d!r}")
     return {f"acc_{c}_{d}": f"{c}.{d}" for c in CORNERS for d in directions}
-
-
-def corner_names(params: RigParameters) -> dict[str, tuple[float, float, float]]:
-    return default_corners(params)

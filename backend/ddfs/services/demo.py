@@ -1,0 +1,260 @@
+"""The demo campaign: the paper rig, a virtual-bench campaign uploaded like a user's files, and
+every identification and comparison job on it, so a new user's first page has results.
+
+``run_demo`` is idempotent. Everything it creates is marked: the rig by its name
+(:data:`DEMO_RIG_NAME`), datasets by the tag :data:`DEMO_TAG` plus their file stem as name,
+jobs by (kind, rig, dataset ids, params). A second run finds them and creates nothing new.
+
+Jobs: ``ddfs demo`` submits them through :func:`ddfs.services.jobs.submit` (queued in the
+same transaction, deferred to procrastinate on PostgreSQL) and then, by default, runs each one
+itself with :func:`ddfs.jobs.runner.execute_job`. That is safe beside a running ``ddfs serve``
+or ``ddfs worker``: a job is claimed atomically, so whoever comes second gets "skipped" or
+"busy" and does nothing. Running them here means the dashboard is populated when the command
+returns, whether or not a server is up; ``run_jobs=False`` only queues them (the serving
+process or the workers then run them). ``model_update`` needs the modal results, so it is
+submitted after the other jobs have run, with the measured modes of every configuration as
+its targets; with ``run_jobs=False`` it is left out and the summary says so.
+
+Files are written under ``<DDFS_DATA_DIR>/demo/``, each with ``<stem>.truth.json`` beside it.
+Pitch-error and synchronous-error runs are uploaded but have no analysis job yet (their
+comparison belongs to the simulation issue).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from sqlalchemy import select
+from sqlalchemy.orm import Session, sessionmaker
+
+from ddfs.ingest.writers import write_measurement
+from ddfs.science.rig import RigParameters
+from ddfs.science.virtual_bench import BenchRecord, CampaignPlan, campaign
+from ddfs.science.virtual_bench.record import jsonable
+from ddfs.services import datasets as dataset_service
+from ddfs.services import jobs as job_service
+from ddfs.services import rigs as rig_service
+from ddfs.settings import Settings
+from ddfs.storage import rigs as rig_repo
+from ddfs.storage.database import session_scope
+from ddfs.storage.models import Dataset, DatasetTag, Job
+
+__all__ = ["DEMO_TAG", "DEMO_RIG_NAME", "DEMO_SEED", "FORMAT_OF_KIND", "DemoSummary", "run_demo", "jobs_for"]
+
+DEMO_TAG = "demo"
+DEMO_RIG_NAME = "Paper rig (demo)"
+DEMO_SEED = 20240601
+#: File format each kind is written in, so the demo exercises every importer.
+FORMAT_OF_KIND = {"hammer": "uff", "sweep_sine": "tdms", "friction": "csv", "accel_run": "csv",
+                  "pitch_error": "csv", "sync_error": "tdms"}
+#: Hammer blocks and modal band used by the demo's jobs.
+HAMMER_BLOCK_S = 1.0
+MODAL_BAND_HZ = (20.0, 450.0)
+_SAME_MODE_RTOL = 0.01
+
+
+@dataclass
+class DemoSummary:
+    """What a demo run did: ids created or found, and counts."""
+
+    rig_id: int
+    directory: str
+    datasets_created: int = 0
+    datasets_found: int = 0
+    jobs_created: int = 0
+    jobs_found: int = 0
+    job_status: dict[str, int] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    elapsed_s: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+def _demo_rig(session: Session) -> tuple[int, bool]:
+    rig = rig_repo.get_by_name(session, DEMO_RIG_NAME)
+    if rig is not None:
+        return rig.id, False
+    return rig_service.create_paper_preset(session=session, name=DEMO_RIG_NAME).id, True
+
+
+def _existing_dataset(session: Session, rig_id: int, name: str) -> int | None:
+    return session.scalar(select(Dataset.id).join(DatasetTag, DatasetTag.dataset_id == Dataset.id)
+                          .where(Dataset.rig_id == rig_id, Dataset.name == name, DatasetTag.tag == DEMO_TAG))
+
+
+def _write(record: BenchRecord, directory: Path) -> Path:
+    fmt = FORMAT_OF_KIND[record.kind]
+    path = directory / f"{record.name}.{fmt}"
+    write_measurement(record.measurement, path, fmt)
+    (directory / f"{record.name}.truth.json").write_text(json.dumps(jsonable(record.to_dict()), indent=1))
+    return path
+
+
+def jobs_for(kind: str, meta: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """(job kind, params) the demo runs on one dataset of ``kind``."""
+    lo, hi = MODAL_BAND_HZ
+    if kind == "hammer":
+        frf = {"block_length_s": HAMMER_BLOCK_S}
+        return [("frf_estimate", frf), ("modal_extract", {"f_min": lo, "f_max": hi, "frf": frf})]
+    if kind == "sweep_sine":
+        acc = [c for c in meta.get("outputs", []) if c.startswith("acc_")]
+        return [("frf_estimate", {"segment_s": 1.0}),
+                ("modal_extract", {"f_min": lo, "f_max": hi, "frf": {"segment_s": 1.0, "outputs": acc}})]
+    if kind == "friction":
+        return [("friction_fit", {})]
+    if kind == "accel_run":
+        return [("mass_identify", {})]
+    return []
+
+
+def _find_or_submit(session: Session, *, kind: str, rig_id: int, dataset_ids: list[int], params: dict[str, Any],
+                    backend: str) -> tuple[int, bool]:
+    from ddfs.jobs.registry import kinds
+
+    clean = kinds()[kind].params.model_validate(params).model_dump(mode="json")
+    for job in session.scalars(select(Job).where(Job.kind == kind, Job.rig_id == rig_id)):
+        if list(job.dataset_ids or []) == dataset_ids and job.params == clean:
+            return job.id, False
+    job = job_service.submit(session=session, kind=kind, rig_id=rig_id, dataset_ids=dataset_ids, params=params, backend=backend)
+    return job.id, True
+
+
+def _run(factory: sessionmaker[Session], job_ids: list[int], say: Callable[[str], None]) -> dict[int, str]:
+    from ddfs.jobs.runner import execute_job
+
+    out = {}
+    for k, jid in enumerate(job_ids):
+        outcome = execute_job(factory, jid, worker_id="ddfs-demo", heartbeat_s=None)
+        with session_scope(factory) as s:
+            job = s.get(Job, jid)
+            out[jid] = job.status
+            say(f"  job {k + 1}/{len(job_ids)}: {job.kind} #{jid} {job.status}"
+                + ("" if outcome.status in ("succeeded", "skipped") else f" ({outcome.status})")
+                + (f": {job.error}" if job.status == "failed" else ""))
+    return out
+
+
+def _targets(factory: sessionmaker[Session], modal_jobs: list[tuple[int, float, float, dict[str, str]]]) -> list[dict[str, Any]]:
+    """Measured modes per configuration, merged over the y- and z-hit extractions (a y hit does
+    not see the pitch modes at Z_g = 0, a z hit sees little else), each with its corner shape
+    (real part of the shape normalised to its largest component), so that model updating pairs
+    modes by MAC: at X_g = 0 the corners barely see the high-order torsion mode (the nut of
+    drive 2 moves, the stage hardly does), and pairing by order would then be wrong."""
+    per_config: dict[tuple[float, float], list[dict[str, Any]]] = {}
+    with session_scope(factory) as s:
+        for jid, z, x, dofs in modal_jobs:
+            job = s.get(Job, jid)
+            if job is None or job.status != "succeeded":
+                continue
+            found = per_config.setdefault((z, x), [])
+            for mode in job.result.get("modes", []):
+                f = float(mode["frequency_hz"])
+                if any(abs(f - g["frequency_hz"]) <= _SAME_MODE_RTOL * g["frequency_hz"] for g in found):
+                    continue
+                shape = {dofs[ch]: float(v[0]) for ch, v in (mode.get("shape") or {}).items() if ch in dofs}
+                found.append({"frequency_hz": f, **({"shape": shape} if shape else {})})
+    out = []
+    for (z, x), found in sorted(per_config.items()):
+        if found:
+            if not all("shape" in m for m in found):
+                found = [{"frequency_hz": m["frequency_hz"]} for m in found]
+            out.append({"Z_g": z, "X_g": x, "label": f"demo Z_g={z:g} m X_g={x:g} m",
+                        "modes": sorted(found, key=lambda m: m["frequency_hz"])})
+    return out
+
+
+def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bool = True, seed: int = DEMO_SEED,
+             plan: CampaignPlan | None = None, z_values=None, say: Callable[[str], None] = print) -> DemoSummary:
+    """Create (or find) the demo rig, campaign datasets and jobs; run the jobs unless ``run_jobs`` is False.
+
+    Parameters
+    ----------
+    settings : Settings
+        ``data_dir`` receives ``demo/``; upload limits and job backend come from here.
+    factory : sessionmaker
+        Sessions on the migrated database.
+    seed : int
+        Seed of the campaign's random numbers (the same seed gives the same files).
+    plan : CampaignPlan, optional
+        Record sizes; default :meth:`CampaignPlan.demo`.
+    z_values : sequence of float, optional
+        Centre-of-gravity heights (m), default 0, 0.15, 0.30.
+    say : callable
+        Progress lines go here.
+    """
+    started = time.monotonic()
+    backend = settings.effective_job_backend
+    directory = Path(settings.data_dir) / "demo"
+    directory.mkdir(parents=True, exist_ok=True)
+    with session_scope(factory) as s:
+        rig_id, created = _demo_rig(s)
+        params = RigParameters.from_dict(rig_service.parameters_of(session=s, rig_id=rig_id)[0].to_dict())
+    summary = DemoSummary(rig_id=rig_id, directory=str(directory))
+    say(f"demo rig #{rig_id} ({'created' if created else 'found'}): {DEMO_RIG_NAME}")
+
+    kwargs = {} if z_values is None else {"z_values": tuple(z_values)}
+    records = list(campaign(params, np.random.default_rng(seed), plan=plan or CampaignPlan.demo(), **kwargs))
+    say(f"generated {len(records)} virtual-bench records in {time.monotonic() - started:.1f} s")
+    uploaded: list[tuple[int, BenchRecord]] = []
+    for k, record in enumerate(records):
+        path = _write(record, directory)
+        with session_scope(factory) as s:
+            found = _existing_dataset(s, rig_id, record.name)
+            if found is None:
+                with path.open("rb") as stream:
+                    ds = dataset_service.upload(
+                        session=s, stream=stream, filename=path.name, kind=record.kind, tmp_dir=Path(settings.data_dir) / "tmp",
+                        max_bytes=settings.max_upload_bytes, rig_id=rig_id, name=record.name,
+                        tags=[DEMO_TAG, f"demo:{record.kind}"], meta=jsonable(record.meta))
+                found = ds.id
+                summary.datasets_created += 1
+                state = "uploaded"
+            else:
+                summary.datasets_found += 1
+                state = "exists"
+        uploaded.append((found, record))
+        say(f"[{k + 1}/{len(records)}] {state:8s} {path.name} -> dataset {found}")
+
+    job_ids: list[int] = []
+    modal_jobs: list[tuple[int, float, float, dict[str, str]]] = []
+    with session_scope(factory) as s:
+        for ds_id, record in uploaded:
+            for kind, p in jobs_for(record.kind, record.meta):
+                jid, new = _find_or_submit(s, kind=kind, rig_id=rig_id, dataset_ids=[ds_id], params=p, backend=backend)
+                job_ids.append(jid)
+                summary.jobs_created += new
+                summary.jobs_found += not new
+                if kind == "modal_extract" and record.kind == "hammer":
+                    modal_jobs.append((jid, float(record.meta["Z_g"]), float(record.meta["X_g"]), dict(record.meta["response_dofs"])))
+        configs = sorted({(float(r.meta["Z_g"]), float(r.meta["X_g"])) for _, r in uploaded if r.kind == "hammer"})
+        for z, x in configs:  # the model's modes at every tested configuration, to compare with
+            jid, new = _find_or_submit(s, kind="modal_analysis", rig_id=rig_id, dataset_ids=[], params={"Z_g": z, "X_g": x}, backend=backend)
+            job_ids.append(jid)
+            summary.jobs_created += new
+            summary.jobs_found += not new
+    say(f"{summary.jobs_created} job(s) submitted, {summary.jobs_found} found from an earlier run")
+
+    if run_jobs:
+        status = _run(factory, job_ids, say)
+        targets = _targets(factory, modal_jobs)
+        if targets:
+            with session_scope(factory) as s:
+                jid, new = _find_or_submit(s, kind="model_update", rig_id=rig_id, dataset_ids=[],
+                                           params={"targets": targets, "n_starts": 4}, backend=backend)
+                summary.jobs_created += new
+                summary.jobs_found += not new
+            status.update(_run(factory, [jid], say))
+        for st in status.values():
+            summary.job_status[st] = summary.job_status.get(st, 0) + 1
+    else:
+        summary.notes.append("jobs queued only; model_update is submitted by a run that executes the jobs (it needs their modes)")
+    summary.elapsed_s = time.monotonic() - started
+    say(f"demo done in {summary.elapsed_s:.1f} s: {summary.datasets_created} dataset(s) uploaded, {summary.datasets_found} found; "
+        f"jobs {json.dumps(summary.job_status) if summary.job_status else 'queued'}")
+    return summary

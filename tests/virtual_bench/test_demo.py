@@ -1,0 +1,43 @@
+"""`ddfs demo` service: uploads the campaign through the ingestion path, runs the jobs, re-runs safely."""
+
+from __future__ import annotations
+
+from sqlalchemy import func, select
+
+from ddfs.science.virtual_bench import CampaignPlan
+from ddfs.services.demo import DEMO_TAG, run_demo
+from ddfs.settings import Settings
+from ddfs.storage.database import make_engine, make_session_factory, session_scope
+from ddfs.storage.migrate import upgrade
+from ddfs.storage.models import Dataset, DatasetTag, Job
+
+# one centre-of-gravity height and short records keep this a few seconds
+_PLAN = CampaignPlan(sweep_duration_s=4.0, sync_duration_s=0.5)
+
+
+def test_demo_populates_and_reruns_without_duplicates(tmp_path):
+    settings = Settings(database_url=f"sqlite:///{tmp_path}/demo.db", data_dir=tmp_path / "data", job_workers=0)
+    engine = make_engine(settings.database_url)
+    upgrade(engine)
+    factory = make_session_factory(engine)
+    lines: list[str] = []
+    first = run_demo(settings=settings, factory=factory, plan=_PLAN, z_values=(0.15,), say=lines.append)
+    assert first.datasets_created > 0 and first.datasets_found == 0
+    assert first.job_status == {"succeeded": sum(first.job_status.values())}
+    files = sorted(p.name for p in (tmp_path / "data" / "demo").iterdir())
+    assert any(f.endswith(".uff") for f in files) and any(f.endswith(".tdms") for f in files) and any(f.endswith(".csv") for f in files)
+    assert sum(f.endswith(".truth.json") for f in files) == first.datasets_created
+    with session_scope(factory) as s:
+        n_datasets = s.scalar(select(func.count()).select_from(Dataset))
+        n_jobs = s.scalar(select(func.count()).select_from(Job))
+        kinds = set(s.scalars(select(Job.kind)))
+        tagged = s.scalar(select(func.count()).select_from(DatasetTag).where(DatasetTag.tag == DEMO_TAG))
+    assert {"frf_estimate", "modal_extract", "friction_fit", "mass_identify", "modal_analysis", "model_update"} <= kinds
+    assert tagged == first.datasets_created
+
+    second = run_demo(settings=settings, factory=factory, plan=_PLAN, z_values=(0.15,), say=lines.append)
+    assert second.datasets_created == 0 and second.jobs_created == 0
+    with session_scope(factory) as s:
+        assert s.scalar(select(func.count()).select_from(Dataset)) == n_datasets
+        assert s.scalar(select(func.count()).select_from(Job)) == n_jobs
+    assert any("uploaded" in line for line in lines) and any("exists" in line for line in lines)
