@@ -147,20 +147,15 @@ def test_frf_dataset_is_a_bode_plot_with_coherence(page, server, screenshots):
 
 def test_overview_and_rig_page(page, server, screenshots):
     rig = paper_rig(server)
-    modes_api = httpx.get(f"{server}/api/v1/rigs/{rig['id']}/modes").status_code != 404
-    if not modes_api:
-        page.expected_statuses = {404}  # the lead's modes/sweep endpoints are not there yet
     page.goto("/")
     assert page.title() == "Overview · DDFS Lab"
     page.get_by_role("link", name=rig["name"]).first.wait_for()
     shot(page, screenshots, "overview")
     page.goto(f"/rigs/{rig['id']}")
     page.wait_for_selector("#mode-shape.js-plotly-plot .gl-container", state="attached", timeout=DRAW_TIMEOUT_MS)
-    if modes_api:
-        page.wait_for_selector("#modes-table table", timeout=DRAW_TIMEOUT_MS)
-        page.wait_for_selector(f"#sweep-zg{PLOT_TRACE}", timeout=DRAW_TIMEOUT_MS, state="attached")  # a flat line has an empty box
-    else:
-        page.get_by_text("not available on this server yet").first.wait_for(timeout=DRAW_TIMEOUT_MS)
+    page.wait_for_selector("#modes-table table", timeout=DRAW_TIMEOUT_MS)
+    assert "48.4" in page.inner_text("#modes-table")  # the preset's low-order torsion, Hz
+    page.wait_for_selector(f"#sweep-zg{PLOT_TRACE}", timeout=DRAW_TIMEOUT_MS, state="attached")  # a flat line has an empty box
     # change one parameter: a new revision, and the diff names it
     k = rig["parameters"]["k_e1"]
     page.fill("#p-k_e1", str(k * 1.1))
@@ -178,22 +173,7 @@ def test_overview_and_rig_page(page, server, screenshots):
     shot(page, screenshots, "rig")
 
 
-def _job_api(server: str) -> bool:
-    return httpx.get(f"{server}/api/v1/jobs/kinds").status_code == 200
-
-
-def test_jobs_page_says_when_the_engine_is_missing(page, server, screenshots):
-    if _job_api(server):
-        pytest.skip("the job API exists: test_modal_analysis_job_runs_to_success covers the page")
-    page.expected_statuses = {404}
-    page.goto("/jobs")
-    page.get_by_role("heading", name="Job engine not available").wait_for(timeout=DRAW_TIMEOUT_MS)
-    shot(page, screenshots, "jobs-no-engine")
-
-
 def test_modal_analysis_job_runs_to_success(page, server, screenshots):
-    if not _job_api(server):
-        pytest.skip("GET /api/v1/jobs/kinds is 404: the lead's job engine is not in this tree yet")
     rig = paper_rig(server)
     page.goto("/jobs?kind=modal_analysis")
     page.wait_for_selector("#job-form:not([hidden])", timeout=DRAW_TIMEOUT_MS)

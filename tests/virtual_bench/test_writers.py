@@ -34,14 +34,15 @@ def _same(parsed: Measurement, original: Measurement) -> None:
         np.testing.assert_allclose(got.values, c.values, rtol=0, atol=VB_WRITER_RTOL * scale * 4)
 
 
-@pytest.mark.parametrize("fmt", ["csv", "tdms", "uff"])
-@pytest.mark.parametrize("kind", ["hammer", "accel_run", "sync_error", "friction"])
+# UFF 58 holds time records with short entity names: not steady-state friction tables, and
+# not 'acceleration' (12 characters; the writer refuses it, tested below).
+ROUND_TRIPS = [(kind, fmt) for kind in ("hammer", "accel_run", "sync_error", "friction") for fmt in ("csv", "tdms", "uff")
+               if not (fmt == "uff" and kind in ("accel_run", "friction"))]
+
+
+@pytest.mark.parametrize("kind, fmt", ROUND_TRIPS)
 def test_write_then_parse_gives_the_same_numbers(tmp_path, records, kind, fmt):
     r = records[kind]
-    if fmt == "uff" and "time" not in r.measurement:
-        pytest.skip("steady-state friction points are a table, not a UFF 58 time record")
-    if fmt == "uff" and kind == "accel_run":
-        pytest.skip("'acceleration' (12 characters) does not fit a UFF entity name; the writer refuses it (tested below)")
     path = write_measurement(r.measurement, tmp_path / f"{r.name}.{fmt}")
     ds = parse_file(path, filename=path.name, kind=kind, meta=r.meta)
     _same(ds.measurement, r.measurement)

@@ -15,7 +15,6 @@ of the largest eigenvalue; small batches use ``numpy.linalg.eigh``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import numpy as np
 

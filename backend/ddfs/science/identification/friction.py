@@ -537,10 +537,8 @@ def _starting_points(speed: np.ndarray, y: np.ndarray, delta: float) -> list[np.
     u, f = speed[order], y[order]
     n = u.shape[0]
     fast = slice(n // 2, None)
-    if np.ptp(u[fast]) > 0.0 and n >= 4:
-        slope, intercept = np.polyfit(u[fast], f[fast], 1)
-    else:
-        slope, intercept = 0.0, float(np.median(f[fast]))
+    # Only the slope is used: the level comes from a median below, robust to outliers.
+    slope = np.polyfit(u[fast], f[fast], 1)[0] if np.ptp(u[fast]) > 0.0 and n >= 4 else 0.0
     f_v = max(float(slope), 0.0)
     f_c = max(float(np.median(f[fast] - f_v * u[fast])), 1e-12)
     slow = slice(0, max(1, n // 10))

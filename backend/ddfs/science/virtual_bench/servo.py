@@ -31,7 +31,7 @@ from ..measurement import Measurement
 from ..rig import RigParameters
 from .friction_runs import AXES, equivalent_masses, friction_truth
 from .linear import ModalSimulator
-from .record import BenchRecord, quantise
+from .record import BenchRecord
 from .sensors import GRATING_RESOLUTION_M, encoder_resolution, scale_vector
 
 __all__ = ["sync_error_run", "CONTROLLER_NAME"]
