@@ -34,12 +34,15 @@ def write_csv(path: Path, target_mb: float, seed: int = 0) -> int:
     rng = np.random.default_rng(seed)
     names = ["u1", "u2"] + [f"y{i}" for i in range(1, N_CHANNELS - 1)]
     header = "time [s]," + ",".join(f"{n} [{'V' if n.startswith('u') else 'm'}]" for n in names) + "\n"
-    bytes_per_row = 9 * 19  # about: 9 columns of %.12g plus separators
-    rows = int(target_mb * 1e6 / bytes_per_row)
+    target = target_mb * 1e6
+    rows = 10**9  # until the file reaches the target size
     with path.open("w") as f:
         f.write(header)
-        chunk = 200_000
+        chunk = 100_000
         for start in range(0, rows, chunk):
+            if f.tell() >= target:
+                rows = start
+                break
             n = min(chunk, rows - start)
             t = (start + np.arange(n)) / FS
             phase = 2 * np.pi * (1 * t + 0.5 * 99 * t**2 / (rows / FS))

@@ -19,9 +19,16 @@ def upgrade() -> None:
     sa.Column('sha256', sa.String(length=64), nullable=False),
     sa.Column('size', sa.BigInteger(), nullable=False),
     sa.Column('codec', sa.String(length=32), nullable=False),
-    sa.Column('data', sa.LargeBinary(), nullable=False),
+    sa.Column('n_chunks', sa.Integer(), nullable=False),
     sa.Column('created_at', sa.DateTime(timezone=True), nullable=False),
     sa.PrimaryKeyConstraint('sha256')
+    )
+    op.create_table('blob_chunks',
+    sa.Column('sha256', sa.String(length=64), nullable=False),
+    sa.Column('seq', sa.Integer(), nullable=False),
+    sa.Column('data', sa.LargeBinary(), nullable=False),
+    sa.ForeignKeyConstraint(['sha256'], ['blobs.sha256'], ondelete='CASCADE'),
+    sa.PrimaryKeyConstraint('sha256', 'seq')
     )
     op.create_table('idempotency_records',
     sa.Column('key', sa.String(length=200), nullable=False),
@@ -154,4 +161,5 @@ def downgrade() -> None:
     op.drop_table('datasets')
     op.drop_table('rigs')
     op.drop_table('idempotency_records')
+    op.drop_table('blob_chunks')
     op.drop_table('blobs')

@@ -13,7 +13,8 @@ from sqlalchemy import func, select
 
 from ddfs.storage.database import make_engine, make_session_factory
 from ddfs.storage import datasets as repo
-from ddfs.storage.models import Blob, Dataset, Rig, RigRevision
+from ddfs.storage import blobs
+from ddfs.storage.models import Dataset, Rig, RigRevision
 from tests.api.helpers import sweep_csv
 
 BOTH = ["sqlite", pytest.param("postgresql", marks=pytest.mark.postgres)]
@@ -92,7 +93,7 @@ def test_export_from_sqlite_restore_elsewhere(tmp_path, target, request):
             ds = repo.get(s, ds_id)
             assert [t.tag for t in ds.tags] == ["t1"]
             np.testing.assert_array_equal(repo.load_channels(s, ds, ["y1"])["y1"], cols["y1"])
-            assert s.get(Blob, ds.sha256).data == content
+            assert blobs.read(s, ds.sha256) == content
             # New rows after a restore get fresh ids (sequences moved past the restored ones).
             from ddfs.services import rigs as rsvc
 

@@ -123,25 +123,25 @@ def upload(
         if spooled.size == 0:
             raise IngestError(422, "Empty file", f"{filename!r} is empty (0 bytes)")
         parsed = parse_file(spooled.path, filename=filename, kind=kind, meta=meta or {})
-        original = spooled.path.read_bytes()
+        # The original streams from the spool file into the store in chunks.
+        return repo.create(
+            session,
+            kind=kind,
+            name=name or Path(filename).name,
+            fmt=parsed.format,
+            original_filename=Path(filename).name,
+            original=spooled.path,
+            original_sha256=spooled.sha256,
+            measurement=parsed.measurement,
+            meta=parsed.meta,
+            warnings=parsed.warnings,
+            rig_id=rig_id,
+            tags=tags,
+            source_ids=source_ids,
+            source_job_id=source_job_id,
+        )
     finally:
         spooled.path.unlink(missing_ok=True)
-    return repo.create(
-        session,
-        kind=kind,
-        name=name or Path(filename).name,
-        fmt=parsed.format,
-        original_filename=Path(filename).name,
-        original=original,
-        original_sha256=spooled.sha256,
-        measurement=parsed.measurement,
-        meta=parsed.meta,
-        warnings=parsed.warnings,
-        rig_id=rig_id,
-        tags=tags,
-        source_ids=source_ids,
-        source_job_id=source_job_id,
-    )
 
 
 def get(*, session: Session, dataset_id: int) -> Dataset:
@@ -277,14 +277,9 @@ def channel_data(
     return out
 
 
-def original_file(*, session: Session, dataset_id: int) -> tuple[Dataset, bytes]:
-    from ddfs.storage import blobs
-
-    ds = get(session=session, dataset_id=dataset_id)
-    blob = blobs.get(session, ds.sha256)
-    if blob is None:  # the foreign key makes this impossible; say so rather than 500
-        raise NotFound(f"the original file of dataset {dataset_id} is missing from the store")
-    return ds, blob.data
+def original_file(*, session: Session, dataset_id: int) -> Dataset:
+    """The dataset whose original bytes :func:`ddfs.storage.blobs.iter_bytes` streams."""
+    return get(session=session, dataset_id=dataset_id)
 
 
 def csv_export(*, session: Session, dataset_id: int) -> tuple[Dataset, bytes]:

@@ -1,29 +1,70 @@
-"""Content-addressed blob store on top of the ``blobs`` table."""
+"""Content-addressed blob store: ``blobs`` rows with their bytes in ``blob_chunks``."""
 
 from __future__ import annotations
 
 import hashlib
+from typing import BinaryIO, Iterator
 
-from sqlalchemy import delete, exists, select, union_all
+from sqlalchemy import delete, exists, insert, select, union_all
 from sqlalchemy.orm import Session
 
-from ddfs.storage.models import Blob, Dataset, DatasetChannel
+from ddfs.storage.models import Blob, BlobChunk, Dataset, DatasetChannel
+
+CHUNK_BYTES = 4 * 1024 * 1024
 
 
 def sha256_of(data: bytes | memoryview) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def _insert(session: Session, digest: str, size: int, codec: str, chunks: Iterator[bytes]) -> None:
+    session.add(Blob(sha256=digest, size=size, codec=codec, n_chunks=0))
+    session.flush()
+    n = 0
+    for n, chunk in enumerate(chunks, start=1):
+        # Core inserts, one chunk at a time: the ORM would keep every chunk in its identity map.
+        session.execute(insert(BlobChunk), [{"sha256": digest, "seq": n - 1, "data": chunk}])
+    session.get(Blob, digest).n_chunks = n
+
+
 def put(session: Session, data: bytes, *, codec: str, sha256: str | None = None) -> str:
     """Store ``data`` unless identical bytes are already there; return its sha256."""
     digest = sha256 or sha256_of(data)
-    if session.get(Blob, digest) is None:
-        session.add(Blob(sha256=digest, size=len(data), codec=codec, data=data))
+    if not blob_exists(session, digest):
+        view = memoryview(data)
+        _insert(session, digest, len(data), codec, (bytes(view[i:i + CHUNK_BYTES]) for i in range(0, len(data), CHUNK_BYTES)))
     return digest
+
+
+def put_file(session: Session, stream: BinaryIO, *, sha256: str, size: int, codec: str) -> str:
+    """Store the bytes of an open file whose digest is already known, chunk by chunk."""
+    if not blob_exists(session, sha256):
+        _insert(session, sha256, size, codec, iter(lambda: stream.read(CHUNK_BYTES), b""))
+    return sha256
 
 
 def get(session: Session, sha256: str) -> Blob | None:
     return session.get(Blob, sha256)
+
+
+def iter_bytes(session: Session, sha256: str) -> Iterator[bytes]:
+    """The blob's chunks in order, one query each, so a large file streams out."""
+    n = session.scalar(select(Blob.n_chunks).where(Blob.sha256 == sha256)) or 0
+    for seq in range(n):
+        yield session.scalar(select(BlobChunk.data).where(BlobChunk.sha256 == sha256, BlobChunk.seq == seq))
+
+
+def read(session: Session, sha256: str) -> bytes:
+    return b"".join(iter_bytes(session, sha256))
+
+
+def read_many(session: Session, shas: set[str]) -> dict[str, tuple[str, bytes]]:
+    """``{sha: (codec, bytes)}`` for small blobs (channel arrays), in one query."""
+    codecs = dict(session.execute(select(Blob.sha256, Blob.codec).where(Blob.sha256.in_(shas))).all())
+    parts: dict[str, list[bytes]] = {s: [] for s in codecs}
+    for sha, data in session.execute(select(BlobChunk.sha256, BlobChunk.data).where(BlobChunk.sha256.in_(shas)).order_by(BlobChunk.sha256, BlobChunk.seq)):
+        parts[sha].append(data)
+    return {s: (codecs[s], b"".join(p)) for s, p in parts.items()}
 
 
 def delete_unreferenced(session: Session, candidates: set[str]) -> int:
@@ -38,6 +79,7 @@ def delete_unreferenced(session: Session, candidates: set[str]) -> int:
     still_used = set(session.scalars(select(referenced.c.sha)))
     orphans = candidates - still_used
     if orphans:
+        session.execute(delete(BlobChunk).where(BlobChunk.sha256.in_(orphans)))
         session.execute(delete(Blob).where(Blob.sha256.in_(orphans)))
     return len(orphans)
 

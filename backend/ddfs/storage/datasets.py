@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -11,7 +12,7 @@ from sqlalchemy.orm import Session, selectinload
 
 from ddfs.science.measurement import Measurement
 from ddfs.storage import arrays, blobs
-from ddfs.storage.models import Blob, Dataset, DatasetChannel, DatasetSource, DatasetTag
+from ddfs.storage.models import Dataset, DatasetChannel, DatasetSource, DatasetTag
 
 
 @dataclass(frozen=True)
@@ -36,7 +37,7 @@ def create(
     name: str,
     fmt: str,
     original_filename: str,
-    original: bytes,
+    original: bytes | Path,
     original_sha256: str | None,
     measurement: Measurement,
     meta: dict[str, Any],
@@ -46,8 +47,17 @@ def create(
     source_ids: Sequence[int] = (),
     source_job_id: int | None = None,
 ) -> Dataset:
-    """Store the original bytes (once per sha256), each channel's encoded array and the row."""
-    sha = blobs.put(session, original, codec="raw", sha256=original_sha256)
+    """Store the original bytes (once per sha256; a Path is streamed in chunks and needs its
+    sha256), each channel's encoded array and the row."""
+    if isinstance(original, Path):
+        if original_sha256 is None:
+            raise ValueError("a file original needs its sha256")
+        size = original.stat().st_size
+        with original.open("rb") as stream:
+            sha = blobs.put_file(session, stream, sha256=original_sha256, size=size, codec="raw")
+    else:
+        size = len(original)
+        sha = blobs.put(session, original, codec="raw", sha256=original_sha256)
     n_samples = max((c.length for c in measurement.channels), default=0)
     ds = Dataset(
         kind=kind,
@@ -56,7 +66,7 @@ def create(
         format=fmt,
         original_filename=original_filename,
         sha256=sha,
-        size=len(original),
+        size=size,
         sample_rate=measurement.sample_rate,
         n_samples=n_samples,
         meta=meta,
@@ -129,9 +139,12 @@ def load_channels(session: Session, ds: Dataset, names: Sequence[str] | None = N
     """Decode the named channels (all when ``names`` is None), in the order asked."""
     by_name = {c.name: c for c in ds.channels}
     wanted = list(names) if names is not None else list(by_name)
-    shas = {by_name[n].blob_sha256 for n in wanted}
-    rows = {b.sha256: b for b in session.scalars(select(Blob).where(Blob.sha256.in_(shas)))}
-    return {n: arrays.decode(rows[by_name[n].blob_sha256].data, rows[by_name[n].blob_sha256].codec) for n in wanted}
+    payloads = blobs.read_many(session, {by_name[n].blob_sha256 for n in wanted})
+    out = {}
+    for n in wanted:
+        codec, data = payloads[by_name[n].blob_sha256]
+        out[n] = arrays.decode(data, codec)
+    return out
 
 
 def load_measurement(session: Session, ds: Dataset) -> Measurement:

@@ -24,15 +24,28 @@ class Base(DeclarativeBase):
 
 
 class Blob(Base):
-    """Immutable bytes, stored once per sha256: original files and encoded channel arrays."""
+    """Immutable bytes, stored once per sha256: original files and encoded channel arrays.
+
+    The bytes live in :class:`BlobChunk` rows of at most a few MiB, so a 500 MB upload streams
+    into the database without ever being one value in memory (and stays far below
+    PostgreSQL's 1 GB limit on a bytea value).
+    """
 
     __tablename__ = "blobs"
 
     sha256: Mapped[str] = mapped_column(String(64), primary_key=True)
     size: Mapped[int] = mapped_column(BigInteger)
     codec: Mapped[str] = mapped_column(String(32))  # "raw" for originals, an array codec for channels
-    data: Mapped[bytes] = mapped_column(LargeBinary)
+    n_chunks: Mapped[int] = mapped_column(Integer)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class BlobChunk(Base):
+    __tablename__ = "blob_chunks"
+
+    sha256: Mapped[str] = mapped_column(ForeignKey("blobs.sha256", ondelete="CASCADE"), primary_key=True)
+    seq: Mapped[int] = mapped_column(Integer, primary_key=True)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
 
 
 class Rig(Base):

@@ -2,13 +2,15 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, File, Form, Header, Query, Response, UploadFile
+from fastapi import APIRouter, File, Form, Header, Query, Request, Response, UploadFile
+from fastapi.responses import StreamingResponse
 
 from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.idempotency import replay_or_run
 from ddfs.api.schemas import ChannelData, DatasetOut, DatasetPatch, Page
 from ddfs.ingest import KINDS
 from ddfs.services import datasets as service
+from ddfs.storage import blobs
 from ddfs.storage import datasets as repo
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
@@ -107,12 +109,21 @@ def dataset_data(
 
 
 @router.get("/{dataset_id}/file")
-def dataset_file(dataset_id: int, session: SessionDep):
-    """The original bytes, as uploaded."""
-    ds, data = service.original_file(session=session, dataset_id=dataset_id)
-    return Response(
-        data, media_type="application/octet-stream",
-        headers={"Content-Disposition": f'attachment; filename="{ds.original_filename}"', "X-Content-SHA256": ds.sha256},
+def dataset_file(dataset_id: int, request: Request, session: SessionDep):
+    """The original bytes, as uploaded, streamed chunk by chunk."""
+    ds = service.original_file(session=session, dataset_id=dataset_id)
+    factory = request.app.state.session_factory
+    sha = ds.sha256
+
+    def chunks():
+        # Its own session: the request's closes when the handler returns, before the body is sent.
+        with factory() as s:
+            yield from blobs.iter_bytes(s, sha)
+
+    return StreamingResponse(
+        chunks(), media_type="application/octet-stream",
+        headers={"Content-Disposition": f'attachment; filename="{ds.original_filename}"', "X-Content-SHA256": sha,
+                 "Content-Length": str(ds.size)},
     )
 
 
