@@ -74,7 +74,7 @@ def cmd_import(args, settings: Settings) -> int:
     for path in _iter_files(args.paths):
         sha = hashlib.sha256(path.read_bytes()).hexdigest()
         try:
-            with session_scope(factory) as session:
+            with session_scope(factory, write=True) as session:
                 existing = session.scalar(select(Dataset.id).where(Dataset.sha256 == sha, Dataset.kind == args.kind))
                 if existing is not None:
                     print(f"skip  {path}: already stored as dataset {existing}")

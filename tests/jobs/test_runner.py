@@ -61,3 +61,29 @@ def test_invalid_rig_data_fails_the_job_with_a_reason(factory):
     with factory() as s:
         job = repo.get(s, job_id)
         assert job.status == "failed" and "X_g" in job.error and "\n" not in job.error
+
+
+def test_a_cancelled_job_whose_worker_died_is_closed_not_stuck(factory):
+    job_id, _ = _submit(factory)
+    with factory() as s:
+        assert repo.claim(s, job_id, worker_id="a", stale_after_s=60) == 1
+        repo.cancel(s, repo.get(s, job_id))  # cancel requested while running ...
+        s.commit()
+    # ... and the worker dies: the next look closes it as cancelled instead of "busy" for ever.
+    with factory() as s:
+        assert repo.settle_abandoned(s, stale_after_s=-1) == 1
+        s.commit()
+        assert repo.get(s, job_id).status == "cancelled"
+
+
+def test_a_job_whose_worker_keeps_dying_fails_after_the_attempt_limit(factory):
+    job_id, _ = _submit(factory)
+    with factory() as s:
+        for attempt in range(1, repo.MAX_ATTEMPTS + 1):
+            assert repo.claim(s, job_id, worker_id=f"w{attempt}", stale_after_s=-1) == attempt
+        assert repo.claim(s, job_id, worker_id="again", stale_after_s=-1) is None
+        assert repo.settle_abandoned(s, stale_after_s=-1) == 1
+        job = repo.get(s, job_id)
+        s.refresh(job)
+        assert job.status == "failed" and str(repo.MAX_ATTEMPTS) in job.error
+        s.commit()

@@ -8,6 +8,7 @@ from fastapi import Depends, Request
 from sqlalchemy.orm import Session
 
 from ddfs.settings import Settings
+from ddfs.storage.database import for_writing
 
 
 def get_app_settings(request: Request) -> Settings:
@@ -18,6 +19,8 @@ def get_session(request: Request) -> Iterator[Session]:
     """One session per request: committed when the handler returns, rolled back on error."""
     session: Session = request.app.state.session_factory()
     try:
+        if request.method not in ("GET", "HEAD", "OPTIONS"):
+            for_writing(session)
         yield session
         session.commit()
     except BaseException:
@@ -28,4 +31,6 @@ def get_session(request: Request) -> Iterator[Session]:
 
 
 SettingsDep = Annotated[Settings, Depends(get_app_settings)]
-SessionDep = Annotated[Session, Depends(get_session)]
+# scope="function": the session commits when the handler returns, before the response is
+# sent, so a client never hears "stored" about a transaction that then fails to commit.
+SessionDep = Annotated[Session, Depends(get_session, scope="function")]

@@ -32,6 +32,16 @@ def problem(status: int, title: str, detail: str, *, errors: list[dict[str, Any]
     return JSONResponse(body, status_code=status, media_type=PROBLEM, headers=headers)
 
 
+# What an unreachable or busy database says, on psycopg and on sqlite3.
+UNAVAILABLE = ("connection", "could not connect", "server closed", "terminating", "database is locked",
+               "unable to open database", "the database system is", "timeout")
+
+
+def _is_unavailable(exc: DBAPIError) -> bool:
+    text = str(exc.orig).lower()
+    return exc.connection_invalidated or any(marker in text for marker in UNAVAILABLE)
+
+
 def _field(loc: tuple[Any, ...]) -> str:
     parts = [str(p) for p in loc if p not in ("body", "query", "path", "header", "form")]
     return ".".join(parts) or "request"
@@ -64,8 +74,12 @@ def install(app: FastAPI) -> None:
 
     @app.exception_handler(OperationalError)
     async def _db_down(_: Request, exc: OperationalError):
+        if not _is_unavailable(exc):  # a schema or SQL error is ours to fix, not an outage
+            log.exception("database error")
+            return problem(500, "Internal error", "a database error occurred; it has been logged")
         log.warning("database unavailable: %s", exc.orig)
-        return problem(503, "Database unavailable", "the database cannot be reached; retry shortly", headers={"Retry-After": str(RETRY_AFTER_S)})
+        return problem(503, "Database unavailable", "the database cannot be reached or is busy; retry shortly",
+                       headers={"Retry-After": str(RETRY_AFTER_S)})
 
     @app.exception_handler(DBAPIError)
     async def _db_error(_: Request, exc: DBAPIError):

@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Generic, TypeVar
+from typing import Annotated, Any, Generic, TypeVar
 
+from fastapi import Path
 from pydantic import BaseModel, ConfigDict, Field
 
+from ddfs.storage.models import MAX_DB_ID
+
 T = TypeVar("T")
+
+# Row ids are 32-bit on PostgreSQL: a larger number is a 422 here, not a database error.
+DbId = Annotated[int, Field(ge=1, le=MAX_DB_ID)]
+IdPath = Annotated[int, Path(ge=1, le=MAX_DB_ID)]
 
 
 class Page(BaseModel, Generic[T]):
@@ -92,7 +99,7 @@ class DatasetPatch(BaseModel):
     name: str | None = Field(default=None, min_length=1, max_length=300)
     tags: list[str] | None = None
     meta: dict[str, Any] | None = Field(default=None, description="Keys merged into the metadata (null removes one).")
-    rig_id: int | None = None
+    rig_id: DbId | None = None
 
 
 class ChannelData(BaseModel):

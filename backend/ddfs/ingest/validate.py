@@ -54,8 +54,12 @@ def _finite_number(meta: Mapping[str, Any], key: str, *, positive: bool = False)
     value = meta.get(key)
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _bad_meta(f"meta.{key} must be a finite number, got {value!r}")
+    try:
+        finite = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+    except OverflowError:  # a JSON integer with hundreds of digits
+        finite = False
+    if not finite:
+        raise _bad_meta(f"meta.{key} must be a finite number, got {str(value)[:40]!r}")
     if positive and value <= 0:
         raise _bad_meta(f"meta.{key} must be positive, got {value!r}")
     return float(value)

@@ -14,6 +14,7 @@ import os
 import socket
 import threading
 from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 from sqlalchemy.exc import DBAPIError
 
@@ -53,10 +54,13 @@ class InProcessEngine:
         self._pool: ProcessPoolExecutor | None = None
         self._thread: threading.Thread | None = None
 
-    def start(self) -> None:
+    def _new_pool(self) -> ProcessPoolExecutor:
         # spawn, not fork: the server has threads (and an event loop) that must not be copied.
         ctx = multiprocessing.get_context("spawn")
-        self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_child_init, initargs=(self.database_url,))
+        return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_child_init, initargs=(self.database_url,))
+
+    def start(self) -> None:
+        self._pool = self._new_pool()
         self._thread = threading.Thread(target=self._loop, name="ddfs-dispatcher", daemon=True)
         self._thread.start()
 
@@ -88,8 +92,18 @@ class InProcessEngine:
         free = self.workers - len(self._inflight)
         if free <= 0:
             return
-        with session_scope(self.factory) as s:
+        with session_scope(self.factory, write=True) as s:
+            repo.settle_abandoned(s, stale_after_s=self.stale_after_s)
             ids = repo.stalled_ids(s, stale_after_s=self.stale_after_s, exclude=list(self._inflight))
             ids += repo.queued_ids(s, limit=free, exclude=list(self._inflight) + ids)
         for job_id in ids[:free]:
-            self._inflight[job_id] = self._pool.submit(_child_run, job_id, self.worker_id, self.heartbeat_s)
+            try:
+                self._inflight[job_id] = self._pool.submit(_child_run, job_id, self.worker_id, self.heartbeat_s)
+            except BrokenProcessPool:
+                # A child died hard (OOM killer, SIGKILL): the pool is unusable. Start a new
+                # one; the dead child's job has a stale heartbeat and is claimed again.
+                log.warning("job worker process died; starting a new pool")
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = self._new_pool()
+                self._inflight.clear()
+                return

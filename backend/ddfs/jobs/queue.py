@@ -11,36 +11,20 @@ runner's own claim on the job row keeps a job from running twice at once.
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import os
 import signal
 import socket
 
-from sqlalchemy import text
 from sqlalchemy.engine import make_url
-from sqlalchemy.orm import Session
 
 log = logging.getLogger("ddfs.jobs")
 
-QUEUE = "ddfs"
-TASK_NAME = "ddfs.run_job"
+from ddfs.storage.queue import QUEUE, TASK_NAME
 
 
 class JobBusy(RuntimeError):
     """The job row is owned by a worker whose heartbeat is not stale yet; retry later."""
-
-
-def defer_in_transaction(session: Session, job_id: int) -> int:
-    """Queue the task for ``job_id`` on the session's own connection and transaction."""
-    row = session.execute(
-        text(
-            "SELECT unnest(procrastinate_defer_jobs_v1(ARRAY[ROW(:queue, :task, 0, NULL, NULL, CAST(:args AS jsonb), NULL)"
-            "::procrastinate_job_to_defer_v1])) AS id"
-        ),
-        {"queue": QUEUE, "task": TASK_NAME, "args": json.dumps({"job_id": job_id})},
-    ).scalar_one()
-    return int(row)
 
 
 def libpq_conninfo(database_url: str) -> str:
@@ -73,10 +57,20 @@ def build_app(database_url: str, *, heartbeat_s: float):
     return app
 
 
-async def _reap_stalled(app, *, period_s: float, stalled_after_s: float) -> None:
+def _settle_abandoned(settle) -> None:
+    factory, stale_after_s = settle
+    from ddfs.storage import jobs as repo
+    from ddfs.storage.database import session_scope
+
+    with session_scope(factory, write=True) as s:
+        repo.settle_abandoned(s, stale_after_s=stale_after_s)
+
+
+async def _reap_stalled(app, *, period_s: float, stalled_after_s: float, settle) -> None:
     while True:
         await asyncio.sleep(period_s)
         try:
+            await asyncio.to_thread(_settle_abandoned, settle)
             for job in await app.job_manager.get_stalled_jobs(seconds_since_heartbeat=stalled_after_s):
                 log.warning("task %s of a dead worker goes back to the queue", job.id)
                 await app.job_manager.retry_job(job)
@@ -87,10 +81,13 @@ async def _reap_stalled(app, *, period_s: float, stalled_after_s: float) -> None
 async def _run_once(database_url: str, *, concurrency: int, heartbeat_s: float) -> None:
     from ddfs.jobs.runner import STALL_HEARTBEATS
 
+    from ddfs.storage.database import make_engine, make_session_factory
+
     app = build_app(database_url, heartbeat_s=heartbeat_s)
     stalled_after = STALL_HEARTBEATS * heartbeat_s
+    factory = make_session_factory(make_engine(database_url))
     async with app.open_async():
-        reaper = asyncio.create_task(_reap_stalled(app, period_s=heartbeat_s, stalled_after_s=stalled_after))
+        reaper = asyncio.create_task(_reap_stalled(app, period_s=heartbeat_s, stalled_after_s=stalled_after, settle=(factory, stalled_after)))
         try:
             await app.run_worker_async(
                 queues=[QUEUE], concurrency=concurrency, install_signal_handlers=False,

@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict
 class Params(BaseModel):
     """Base of every kind's parameters: unknown fields are an error, not silently ignored."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 @dataclass(frozen=True)

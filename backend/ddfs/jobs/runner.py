@@ -65,7 +65,7 @@ class _Heartbeat(threading.Thread):
     def run(self) -> None:
         while not self.stop_event.wait(self.period_s):
             try:
-                with session_scope(self.factory) as s:
+                with session_scope(self.factory, write=True) as s:
                     owned, cancel = repo.heartbeat(s, self.job_id, worker_id=self.worker_id, attempt=self.attempt)
                 self.lost, self.cancel = not owned, cancel
             except DBAPIError as exc:  # database away for a moment: keep computing, beat later
@@ -123,7 +123,7 @@ def _store_outcome(factory: sessionmaker[Session], job_id: int, worker_id: str, 
     job was taken over by another worker and nothing was written."""
 
     def once() -> bool:
-        with session_scope(factory) as s:
+        with session_scope(factory, write=True) as s:
             if not write(s):
                 raise JobLost()
         return True
@@ -139,10 +139,11 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
     """Claim and run job ``job_id``. Safe to call for a job that is finished (``skipped``) or
     that another worker owns (``busy``): it then does nothing and says so."""
     stale_after = STALL_HEARTBEATS * (heartbeat_s or 5.0)
-    with session_scope(factory) as s:
+    with session_scope(factory, write=True) as s:
         attempt = repo.claim(s, job_id, worker_id=worker_id, stale_after_s=stale_after)
     if attempt is None:
-        with session_scope(factory) as s:
+        with session_scope(factory, write=True) as s:
+            repo.settle_abandoned(s, stale_after_s=stale_after)
             job = repo.get(s, job_id)
             # Running with a fresh heartbeat: its owner may be alive, or may have died an
             # instant ago; the caller should ask again once the heartbeat is stale.
@@ -161,7 +162,7 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
         else:
             last_report[0] = now
             try:
-                with session_scope(factory) as s:
+                with session_scope(factory, write=True) as s:
                     owned, cancel = repo.set_progress(s, job_id, worker_id=worker_id, attempt=attempt, progress=fraction, message=message)
                 if not owned:
                     raise JobLost()

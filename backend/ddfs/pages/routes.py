@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Annotated, Any, Iterator
 
 from fastapi import APIRouter, Depends, Query, Request
+from fastapi import Path as PathParam
 from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.templating import Jinja2Templates
 from sqlalchemy.orm import Session
@@ -25,6 +26,9 @@ from ddfs.services import rigs as rig_service
 from ddfs.services.errors import NotFound
 from ddfs.storage import datasets as dataset_repo
 from ddfs.storage import rigs as rig_repo
+from ddfs.storage.models import MAX_DB_ID
+
+PageId = Annotated[int, PathParam(ge=1, le=MAX_DB_ID)]
 
 FRONTEND = Path(__file__).resolve().parents[3] / "frontend"
 TEMPLATES = FRONTEND / "templates"
@@ -83,7 +87,7 @@ def _parameter_rows(values: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 @router.get("/rigs/{rig_id}", response_class=HTMLResponse)
-def rig_page(request: Request, rig_id: int, session: PageSession):
+def rig_page(request: Request, rig_id: PageId, session: PageSession):
     try:
         rig = rig_service.rig_out(rig_service.get(session=session, rig_id=rig_id))
     except NotFound as exc:
@@ -96,7 +100,7 @@ def rig_page(request: Request, rig_id: int, session: PageSession):
 
 @router.get("/rigs/{rig_id}/mode-shape.json")
 def rig_mode_shape(
-    rig_id: int,
+    rig_id: PageId,
     session: PageSession,
     mode: int = Query(1, ge=0, description="0-based mode index in order of frequency."),
     model: str = Query("paper"),
@@ -123,7 +127,7 @@ def datasets_page(request: Request, session: PageSession):
 
 
 @router.get("/datasets/{dataset_id}", response_class=HTMLResponse)
-def dataset_page(request: Request, dataset_id: int, session: PageSession):
+def dataset_page(request: Request, dataset_id: PageId, session: PageSession):
     try:
         ds = dataset_service.dataset_out(dataset_service.get(session=session, dataset_id=dataset_id))
     except NotFound as exc:
@@ -143,7 +147,7 @@ def jobs_page(request: Request, session: PageSession):
 
 
 @router.get("/jobs/{job_id}", response_class=HTMLResponse)
-def job_page(request: Request, job_id: int):
+def job_page(request: Request, job_id: PageId):
     # The job itself is read by the page from GET /api/v1/jobs/{id}: the job engine owns it.
     return _render(request, "job.html", title=f"Job {job_id}", job_id=job_id)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass
@@ -65,6 +66,15 @@ def parse_meta(raw: str | None) -> dict[str, Any]:
     return meta
 
 
+def _finite_number(value: Any) -> bool:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # a JSON integer with hundreds of digits
+        return False
+
+
 def parse_tags(raw: str | Sequence[str] | None) -> list[str]:
     """Tags as a JSON list, or comma separated."""
     if raw is None:
@@ -80,7 +90,7 @@ def parse_tags(raw: str | Sequence[str] | None) -> list[str]:
             values = text.split(",")
     else:
         values = list(raw)
-    if not all(isinstance(v, str) for v in values):
+    if not isinstance(values, list) or not all(isinstance(v, str) for v in values):
         raise Invalid("every tag must be a string")
     tags = sorted({v.strip() for v in values if v.strip()})
     too_long = [t for t in tags if len(t) > 100]
@@ -92,6 +102,25 @@ def parse_tags(raw: str | Sequence[str] | None) -> list[str]:
 def _check_kind(kind: str) -> None:
     if kind not in KINDS:
         raise Invalid(f"unknown dataset kind {kind!r}; the kinds are: {', '.join(sorted(KINDS))}")
+
+
+# Column sizes of the store (storage/models.py); PostgreSQL refuses longer values.
+MAX_NAME, MAX_FILENAME, MAX_CHANNEL_NAME, MAX_UNIT = 300, 500, 200, 50
+
+
+def _check_lengths(*, filename: str, name: str | None) -> None:
+    if len(Path(filename).name) > MAX_FILENAME:
+        raise Invalid(f"the file name is longer than {MAX_FILENAME} characters")
+    if name is not None and len(name) > MAX_NAME:
+        raise Invalid(f"name is longer than {MAX_NAME} characters")
+
+
+def _check_channels(measurement) -> None:
+    for c in measurement.channels:
+        if len(c.name) > MAX_CHANNEL_NAME:
+            raise Invalid(f"channel name {c.name[:40]!r}... is longer than {MAX_CHANNEL_NAME} characters")
+        if len(c.unit) > MAX_UNIT:
+            raise Invalid(f"the unit of channel {c.name!r} is longer than {MAX_UNIT} characters")
 
 
 def _check_rig(session: Session, rig_id: int | None) -> None:
@@ -118,11 +147,13 @@ def upload(
     the caller's transaction makes the store all-or-nothing."""
     _check_kind(kind)
     _check_rig(session, rig_id)
+    _check_lengths(filename=filename, name=name)
     spooled = spool(stream, tmp_dir=tmp_dir, max_bytes=max_bytes)
     try:
         if spooled.size == 0:
-            raise IngestError(422, "Empty file", f"{filename!r} is empty (0 bytes)")
+            raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
         parsed = parse_file(spooled.path, filename=filename, kind=kind, meta=meta or {})
+        _check_channels(parsed.measurement)
         # The original streams from the spool file into the store in chunks.
         return repo.create(
             session,
@@ -190,7 +221,7 @@ def patch(
         merged = merge_patch(ds.meta or {}, meta)
         for key in ("Z_g", "X_g"):
             value = merged.get(key)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value)):
+            if value is not None and not _finite_number(value):
                 raise Invalid(f"meta.{key} must be a finite number in metres, got {value!r}")
         ds.meta = merged
         ds.z_g = merged.get("Z_g")

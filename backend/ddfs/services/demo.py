@@ -131,7 +131,7 @@ def _run(factory: sessionmaker[Session], job_ids: list[int], say: Callable[[str]
     out = {}
     for k, jid in enumerate(job_ids):
         outcome = execute_job(factory, jid, worker_id="ddfs-demo", heartbeat_s=None)
-        with session_scope(factory) as s:
+        with session_scope(factory, write=True) as s:
             job = s.get(Job, jid)
             out[jid] = job.status
             say(f"  job {k + 1}/{len(job_ids)}: {job.kind} #{jid} {job.status}"
@@ -147,7 +147,7 @@ def _targets(factory: sessionmaker[Session], modal_jobs: list[tuple[int, float, 
     modes by MAC: at X_g = 0 the corners barely see the high-order torsion mode (the nut of
     drive 2 moves, the stage hardly does), and pairing by order would then be wrong."""
     per_config: dict[tuple[float, float], list[dict[str, Any]]] = {}
-    with session_scope(factory) as s:
+    with session_scope(factory, write=True) as s:
         for jid, z, x, dofs in modal_jobs:
             job = s.get(Job, jid)
             if job is None or job.status != "succeeded":
@@ -192,7 +192,7 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
     backend = settings.effective_job_backend
     directory = Path(settings.data_dir) / "demo"
     directory.mkdir(parents=True, exist_ok=True)
-    with session_scope(factory) as s:
+    with session_scope(factory, write=True) as s:
         rig_id, created = _demo_rig(s)
         params = RigParameters.from_dict(rig_service.parameters_of(session=s, rig_id=rig_id)[0].to_dict())
     summary = DemoSummary(rig_id=rig_id, directory=str(directory))
@@ -204,7 +204,7 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
     uploaded: list[tuple[int, BenchRecord]] = []
     for k, record in enumerate(records):
         path = _write(record, directory)
-        with session_scope(factory) as s:
+        with session_scope(factory, write=True) as s:
             found = _existing_dataset(s, rig_id, record.name)
             if found is None:
                 with path.open("rb") as stream:
@@ -223,7 +223,7 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
 
     job_ids: list[int] = []
     modal_jobs: list[tuple[int, float, float, dict[str, str]]] = []
-    with session_scope(factory) as s:
+    with session_scope(factory, write=True) as s:
         for ds_id, record in uploaded:
             for kind, p in jobs_for(record.kind, record.meta):
                 jid, new = _find_or_submit(s, kind=kind, rig_id=rig_id, dataset_ids=[ds_id], params=p, backend=backend)
@@ -244,7 +244,7 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
         status = _run(factory, job_ids, say)
         targets = _targets(factory, modal_jobs)
         if targets:
-            with session_scope(factory) as s:
+            with session_scope(factory, write=True) as s:
                 jid, new = _find_or_submit(s, kind="model_update", rig_id=rig_id, dataset_ids=[],
                                            params={"targets": targets, "n_starts": 4}, backend=backend)
                 summary.jobs_created += new

@@ -56,7 +56,7 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
 
     job = repo.create(session, kind=kind, params=clean, dataset_ids=ids, rig_id=rig_id, rig_revision=revision, code_version=__version__)
     if backend == "procrastinate":
-        from ddfs.jobs.queue import defer_in_transaction
+        from ddfs.storage.queue import defer_in_transaction
 
         defer_in_transaction(session, job.id)
     return job

@@ -17,7 +17,7 @@ import json
 import shutil
 import tempfile
 import zipfile
-from datetime import datetime
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable
 
@@ -36,7 +36,11 @@ def _tables():
 
 def export_database(engine: Engine, path: Path, *, progress: Callable[[str], None] = lambda _: None) -> dict[str, int]:
     counts: dict[str, int] = {}
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf, engine.connect() as conn:
+    # One snapshot for every table: on PostgreSQL a REPEATABLE READ transaction, so rows
+    # added while the export runs cannot appear without the blobs they point at.
+    options = {"isolation_level": "REPEATABLE READ"} if engine.dialect.name == "postgresql" else {}
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf, \
+            engine.connect().execution_options(**options) as conn, conn.begin():
         for table in _tables():
             binary_cols = [c.name for c in table.columns if isinstance(c.type, LargeBinary)]
             order = list(table.primary_key.columns)
@@ -53,7 +57,8 @@ def export_database(engine: Engine, path: Path, *, progress: Callable[[str], Non
                                 bout.write(value)
                             doc[key] = {"$binary": entry}
                         elif isinstance(value, datetime):
-                            doc[key] = value.isoformat()
+                            # SQLite hands back naive times; they were stored as UTC.
+                            doc[key] = (value if value.tzinfo else value.replace(tzinfo=timezone.utc)).isoformat()
                         else:
                             doc[key] = value
                     out.write(json.dumps(doc, separators=(",", ":")).encode() + b"\n")
@@ -126,7 +131,23 @@ def restore_database(engine: Engine, path: Path, *, progress: Callable[[str], No
                 progress(f"{table.name}: {n} rows")
             if engine.dialect.name == "postgresql":
                 _reset_sequences(conn)
+                _requeue_unfinished(conn)
     return counts
+
+
+def _requeue_unfinished(conn) -> None:
+    """Jobs that were queued or running in the backup get a task on this server's queue (the
+    task engine's own tables are not part of a backup)."""
+    from sqlalchemy.orm import Session
+
+    from ddfs.storage.queue import defer_in_transaction
+    from ddfs.storage.models import Job
+
+    session = Session(bind=conn)
+    ids = session.scalars(select(Job.id).where(Job.status.in_(("queued", "running")))).all()
+    session.execute(text("UPDATE jobs SET status = 'queued', worker_id = NULL WHERE status = 'running'"))
+    for job_id in ids:
+        defer_in_transaction(session, job_id)
 
 
 def _reset_sequences(conn) -> None:

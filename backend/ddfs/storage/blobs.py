@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 from typing import BinaryIO, Iterator
 
-from sqlalchemy import delete, exists, insert, select, union_all
+from sqlalchemy import delete, exists, insert, select, union_all, update
 from sqlalchemy.orm import Session
 
 from ddfs.storage.models import Blob, BlobChunk, Dataset, DatasetChannel
@@ -17,14 +17,34 @@ def sha256_of(data: bytes | memoryview) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def _claim_row(session: Session, digest: str, size: int, codec: str) -> bool:
+    """Insert the blob row unless it exists; True when this transaction inserted it.
+
+    ``ON CONFLICT DO NOTHING`` rather than check-then-insert: two uploads sharing bytes (two
+    sweeps with the same time vector) may store them at the same moment."""
+    values = {"sha256": digest, "size": size, "codec": codec, "n_chunks": 0}
+    dialect = session.get_bind().dialect.name
+    if dialect == "postgresql":
+        from sqlalchemy.dialects.postgresql import insert as pg_insert
+
+        stmt = pg_insert(Blob).values(**values).on_conflict_do_nothing(index_elements=["sha256"])
+    else:
+        from sqlalchemy.dialects.sqlite import insert as sqlite_insert
+
+        stmt = sqlite_insert(Blob).values(**values).on_conflict_do_nothing(index_elements=["sha256"])
+    # RETURNING, not rowcount: an ORM-enabled insert reports no row count on psycopg.
+    return session.execute(stmt.returning(Blob.sha256)).scalar_one_or_none() is not None
+
+
 def _insert(session: Session, digest: str, size: int, codec: str, chunks: Iterator[bytes]) -> None:
-    session.add(Blob(sha256=digest, size=size, codec=codec, n_chunks=0))
     session.flush()
+    if not _claim_row(session, digest, size, codec):
+        return
     n = 0
     for n, chunk in enumerate(chunks, start=1):
         # Core inserts, one chunk at a time: the ORM would keep every chunk in its identity map.
         session.execute(insert(BlobChunk), [{"sha256": digest, "seq": n - 1, "data": chunk}])
-    session.get(Blob, digest).n_chunks = n
+    session.execute(update(Blob).where(Blob.sha256 == digest).values(n_chunks=n))
 
 
 def put(session: Session, data: bytes, *, codec: str, sha256: str | None = None) -> str:

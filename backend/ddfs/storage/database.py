@@ -15,6 +15,16 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 
+# Execution option marking a session that will write (see the SQLite "begin" hook below).
+WRITE_OPTION = "ddfs_write"
+
+
+def for_writing(session: Session) -> Session:
+    """Declare, before its first statement, that ``session`` will write."""
+    session.connection(execution_options={WRITE_OPTION: True})
+    return session
+
+
 def make_engine(url: str, **kwargs) -> Engine:
     """Create an engine for ``url`` with the per-dialect settings the store relies on."""
     if url.startswith("sqlite"):
@@ -38,7 +48,11 @@ def make_engine(url: str, **kwargs) -> Engine:
 
         @event.listens_for(engine, "begin")
         def _sqlite_begin(conn) -> None:
-            conn.exec_driver_sql("BEGIN")
+            # A transaction that will write takes the write lock up front (IMMEDIATE), so that
+            # it waits on the busy timeout behind another writer; a deferred one that reads
+            # first and writes later fails at once if someone committed in between.
+            write = conn.get_execution_options().get(WRITE_OPTION)
+            conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
 
         return engine
     kwargs.setdefault("pool_pre_ping", True)
@@ -50,10 +64,12 @@ def make_session_factory(engine: Engine) -> sessionmaker[Session]:
 
 
 @contextmanager
-def session_scope(factory: sessionmaker[Session]) -> Iterator[Session]:
+def session_scope(factory: sessionmaker[Session], *, write: bool = False) -> Iterator[Session]:
     """One unit of work: commit on success, roll back on any error."""
     session = factory()
     try:
+        if write:
+            for_writing(session)
         yield session
         session.commit()
     except BaseException:

@@ -17,6 +17,9 @@ from sqlalchemy.orm import Session
 from ddfs.storage.models import Job, utcnow
 
 TERMINAL = ("succeeded", "failed", "cancelled")
+# A job whose worker died this many times (an analysis that kills its process) is failed
+# rather than run again for ever.
+MAX_ATTEMPTS = 5
 STATUSES = ("queued", "running", *TERMINAL)
 
 
@@ -64,6 +67,7 @@ def claim(session: Session, job_id: int, *, worker_id: str, stale_after_s: float
         .where(
             Job.id == job_id,
             Job.cancel_requested.is_(False),
+            Job.attempts < MAX_ATTEMPTS,
             or_(Job.status == "queued", (Job.status == "running") & (Job.heartbeat_at < now - timedelta(seconds=stale_after_s))),
         )
         .values(status="running", worker_id=worker_id, attempts=Job.attempts + 1, heartbeat_at=now, started_at=func.coalesce(Job.started_at, now))
@@ -144,10 +148,30 @@ def queued_ids(session: Session, *, limit: int, exclude: Sequence[int] = ()) -> 
     return list(session.scalars(stmt.order_by(Job.id).limit(limit)))
 
 
+def settle_abandoned(session: Session, *, stale_after_s: float) -> int:
+    """Close running jobs whose worker died and that must not run again: cancelled ones
+    become ``cancelled``, those out of attempts ``failed``. Returns how many were closed."""
+    cutoff: datetime = utcnow() - timedelta(seconds=stale_after_s)
+    stale = (Job.status == "running") & (Job.heartbeat_at < cutoff)
+    n = session.execute(
+        update(Job).where(stale, Job.cancel_requested.is_(True))
+        .values(status="cancelled", finished_at=utcnow(), message="cancelled (its worker stopped)")
+        .execution_options(synchronize_session=False)
+    ).rowcount
+    n += session.execute(
+        update(Job).where(stale, Job.cancel_requested.is_(False), Job.attempts >= MAX_ATTEMPTS)
+        .values(status="failed", finished_at=utcnow(), error=f"its worker stopped during each of {MAX_ATTEMPTS} attempts",
+                message=f"its worker stopped during each of {MAX_ATTEMPTS} attempts")
+        .execution_options(synchronize_session=False)
+    ).rowcount
+    return n
+
+
 def stalled_ids(session: Session, *, stale_after_s: float, exclude: Sequence[int] = ()) -> list[int]:
     """Running jobs whose heartbeat is older than ``stale_after_s`` (their worker died)."""
     cutoff: datetime = utcnow() - timedelta(seconds=stale_after_s)
-    stmt = select(Job.id).where(Job.status == "running", Job.heartbeat_at < cutoff)
+    stmt = select(Job.id).where(Job.status == "running", Job.heartbeat_at < cutoff, Job.cancel_requested.is_(False),
+                                Job.attempts < MAX_ATTEMPTS)
     if exclude:
         stmt = stmt.where(Job.id.not_in(list(exclude)))
     return list(session.scalars(stmt.order_by(Job.id)))

@@ -1,19 +1,27 @@
 from __future__ import annotations
 
 from typing import Annotated
+from urllib.parse import quote
 
 from fastapi import APIRouter, File, Form, Header, Query, Request, Response, UploadFile
 from fastapi.responses import StreamingResponse
 
 from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.idempotency import replay_or_run
-from ddfs.api.schemas import ChannelData, DatasetOut, DatasetPatch, Page
+from ddfs.api.schemas import MAX_DB_ID, ChannelData, DatasetOut, DatasetPatch, IdPath, Page
 from ddfs.ingest import KINDS
 from ddfs.services import datasets as service
 from ddfs.storage import blobs
 from ddfs.storage import datasets as repo
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
+
+
+def attachment(filename: str) -> str:
+    """Content-Disposition for any file name: an ASCII fallback plus the RFC 5987 UTF-8 form
+    (HTTP headers are latin-1, and lab file names are not)."""
+    ascii_name = filename.encode("ascii", "replace").decode().replace("?", "_").replace('"', "_")
+    return f"attachment; filename=\"{ascii_name}\"; filename*=UTF-8''{quote(filename)}"
 
 
 @router.get("/kinds")
@@ -28,7 +36,7 @@ def upload_dataset(
     settings: SettingsDep,
     file: Annotated[UploadFile, File(description="The measurement file (CSV, TDMS, UFF 58/58b, MATLAB .mat, FRF text).")],
     kind: Annotated[str, Form(description="One of GET /api/v1/datasets/kinds.")],
-    rig_id: Annotated[int | None, Form()] = None,
+    rig_id: Annotated[int | None, Form(ge=1, le=MAX_DB_ID)] = None,
     name: Annotated[str | None, Form(max_length=300)] = None,
     tags: Annotated[str | None, Form(description="Comma-separated, or a JSON list.")] = None,
     meta: Annotated[str | None, Form(description="A JSON object: Z_g, X_g (m), columns, inputs, outputs, ...")] = None,
@@ -56,7 +64,7 @@ def upload_dataset(
 def list_datasets(
     session: SessionDep,
     kind: str | None = None,
-    rig_id: int | None = None,
+    rig_id: int | None = Query(default=None, ge=1, le=MAX_DB_ID),
     tag: str | None = None,
     Z_g: float | None = Query(default=None, description="Centre-of-gravity height, m."),
     X_g: float | None = Query(default=None, description="Centre-of-gravity offset along x, m."),
@@ -70,12 +78,12 @@ def list_datasets(
 
 
 @router.get("/{dataset_id}", response_model=DatasetOut)
-def get_dataset(dataset_id: int, session: SessionDep):
+def get_dataset(dataset_id: IdPath, session: SessionDep):
     return service.dataset_out(service.get(session=session, dataset_id=dataset_id))
 
 
 @router.patch("/{dataset_id}", response_model=DatasetOut)
-def patch_dataset(dataset_id: int, body: DatasetPatch, session: SessionDep):
+def patch_dataset(dataset_id: IdPath, body: DatasetPatch, session: SessionDep):
     ds = service.patch(
         session=session, dataset_id=dataset_id, name=body.name, tags=body.tags, meta=body.meta,
         rig_id=body.rig_id, rig_id_set="rig_id" in body.model_fields_set,
@@ -84,14 +92,14 @@ def patch_dataset(dataset_id: int, body: DatasetPatch, session: SessionDep):
 
 
 @router.delete("/{dataset_id}", status_code=204)
-def delete_dataset(dataset_id: int, session: SessionDep):
+def delete_dataset(dataset_id: IdPath, session: SessionDep):
     service.delete(session=session, dataset_id=dataset_id)
     return Response(status_code=204)
 
 
 @router.get("/{dataset_id}/data", response_model=ChannelData, response_model_exclude_none=True)
 def dataset_data(
-    dataset_id: int,
+    dataset_id: IdPath,
     session: SessionDep,
     channels: str | None = Query(default=None, description="Comma-separated channel names; all when omitted."),
     start: int | None = Query(default=None, description="First sample index (0-based)."),
@@ -109,7 +117,7 @@ def dataset_data(
 
 
 @router.get("/{dataset_id}/file")
-def dataset_file(dataset_id: int, request: Request, session: SessionDep):
+def dataset_file(dataset_id: IdPath, request: Request, session: SessionDep):
     """The original bytes, as uploaded, streamed chunk by chunk."""
     ds = service.original_file(session=session, dataset_id=dataset_id)
     factory = request.app.state.session_factory
@@ -122,14 +130,14 @@ def dataset_file(dataset_id: int, request: Request, session: SessionDep):
 
     return StreamingResponse(
         chunks(), media_type="application/octet-stream",
-        headers={"Content-Disposition": f'attachment; filename="{ds.original_filename}"', "X-Content-SHA256": sha,
+        headers={"Content-Disposition": attachment(ds.original_filename), "X-Content-SHA256": sha,
                  "Content-Length": str(ds.size)},
     )
 
 
 @router.get("/{dataset_id}/csv")
-def dataset_csv(dataset_id: int, session: SessionDep):
+def dataset_csv(dataset_id: IdPath, session: SessionDep):
     """The parsed channels as CSV with ``name [unit]`` headers (SI)."""
     ds, data = service.csv_export(session=session, dataset_id=dataset_id)
     stem = ds.original_filename.rsplit(".", 1)[0]
-    return Response(data, media_type="text/csv", headers={"Content-Disposition": f'attachment; filename="{stem}.csv"'})
+    return Response(data, media_type="text/csv", headers={"Content-Disposition": attachment(f"{stem}.csv")})

@@ -11,7 +11,7 @@ from starlette.concurrency import run_in_threadpool
 
 from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.idempotency import replay_or_run
-from ddfs.api.schemas import Page
+from ddfs.api.schemas import MAX_DB_ID, DbId, IdPath, Page
 from ddfs.jobs.registry import kinds
 from ddfs.services import jobs as service
 from ddfs.storage import jobs as repo
@@ -25,8 +25,8 @@ EVENT_MAX_S = 3600.0
 class JobSubmit(BaseModel):
     model_config = ConfigDict(extra="forbid")
     kind: str
-    rig_id: int | None = None
-    dataset_ids: list[int] = Field(default_factory=list)
+    rig_id: DbId | None = None
+    dataset_ids: list[DbId] = Field(default_factory=list, max_length=1000)
     params: dict[str, Any] = Field(default_factory=dict)
 
 
@@ -57,7 +57,7 @@ def submit_job(body: JobSubmit, request: Request, session: SessionDep, settings:
 
 
 @router.get("", response_model=Page[dict])
-def list_jobs(session: SessionDep, status: str | None = None, kind: str | None = None, rig_id: int | None = None,
+def list_jobs(session: SessionDep, status: str | None = None, kind: str | None = None, rig_id: int | None = Query(None, ge=1, le=MAX_DB_ID),
               limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0)):
     if status is not None and status not in repo.STATUSES:
         from ddfs.services.errors import Invalid
@@ -68,24 +68,24 @@ def list_jobs(session: SessionDep, status: str | None = None, kind: str | None =
 
 
 @router.get("/{job_id}")
-def get_job(job_id: int, session: SessionDep):
+def get_job(job_id: IdPath, session: SessionDep):
     return _encode(service.get(session=session, job_id=job_id))
 
 
 @router.post("/{job_id}/cancel")
-def cancel_job(job_id: int, session: SessionDep):
+def cancel_job(job_id: IdPath, session: SessionDep):
     return _encode(service.cancel(session=session, job_id=job_id))
 
 
 @router.post("/{job_id}/apply")
-def apply_job(job_id: int, session: SessionDep):
+def apply_job(job_id: IdPath, session: SessionDep):
     """Apply a model_update result: its fitted parameters become a new rig revision."""
     job, revision = service.apply_model_update(session=session, job_id=job_id)
     return {"job_id": job.id, "rig_id": job.rig_id, "revision": revision}
 
 
 @router.get("/{job_id}/events")
-async def job_events(job_id: int, request: Request):
+async def job_events(job_id: IdPath, request: Request):
     """Server-sent events: ``update`` with the job on every change, ``end`` at a terminal status."""
     factory = request.app.state.session_factory
 

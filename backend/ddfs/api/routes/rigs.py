@@ -3,7 +3,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Query, Response
 
 from ddfs.api.deps import SessionDep
-from ddfs.api.schemas import Page, RigCreate, RigOut, RigPatch, RigRevisionOut
+from ddfs.api.schemas import MAX_DB_ID, IdPath, Page, RigCreate, RigOut, RigPatch, RigRevisionOut
 from ddfs.science.rig import parameter_schema
 from ddfs.services import dynamics
 from ddfs.services import rigs as service
@@ -38,12 +38,12 @@ def list_rigs(session: SessionDep, limit: int = Query(50, ge=1, le=500), offset:
 
 
 @router.get("/{rig_id}", response_model=RigOut)
-def get_rig(rig_id: int, session: SessionDep):
+def get_rig(rig_id: IdPath, session: SessionDep):
     return service.rig_out(service.get(session=session, rig_id=rig_id))
 
 
 @router.patch("/{rig_id}", response_model=RigOut)
-def patch_rig(rig_id: int, body: RigPatch, session: SessionDep):
+def patch_rig(rig_id: IdPath, body: RigPatch, session: SessionDep):
     rig = service.patch(
         session=session, rig_id=rig_id, name=body.name, description=body.description, parameters=body.parameters, note=body.note
     )
@@ -51,13 +51,13 @@ def patch_rig(rig_id: int, body: RigPatch, session: SessionDep):
 
 
 @router.delete("/{rig_id}", status_code=204)
-def delete_rig(rig_id: int, session: SessionDep):
+def delete_rig(rig_id: IdPath, session: SessionDep):
     service.delete(session=session, rig_id=rig_id)
     return Response(status_code=204)
 
 
 @router.get("/{rig_id}/revisions", response_model=list[RigRevisionOut])
-def rig_revisions(rig_id: int, session: SessionDep):
+def rig_revisions(rig_id: IdPath, session: SessionDep):
     rig = service.get(session=session, rig_id=rig_id)
     return [
         {"revision": r.revision, "parameters": r.parameters, "note": r.note, "created_at": r.created_at}
@@ -67,12 +67,12 @@ def rig_revisions(rig_id: int, session: SessionDep):
 
 @router.get("/{rig_id}/modes")
 def rig_modes(
-    rig_id: int,
+    rig_id: IdPath,
     session: SessionDep,
     model: str = Query("paper", description="paper (5-DOF, eq. 13-18) or two_dof (eq. 34-35)"),
     Z_g: float | None = Query(None, description="Centre-of-gravity height, m (the rig's value when omitted)."),
     X_g: float | None = Query(None, description="Centre-of-gravity offset along x, m (the rig's value when omitted)."),
-    revision: int | None = Query(None, ge=1, description="Rig revision (the current one when omitted)."),
+    revision: int | None = Query(None, ge=1, le=MAX_DB_ID, description="Rig revision (the current one when omitted)."),
 ):
     """Natural frequencies (Hz), mass-normalised shapes and the paper's mode names, beside the
     paper's printed Table 3."""
@@ -81,7 +81,7 @@ def rig_modes(
 
 @router.get("/{rig_id}/modes/sweep")
 def rig_mode_sweep(
-    rig_id: int,
+    rig_id: IdPath,
     session: SessionDep,
     param: str = Query(..., description="Rig field to sweep (Z_g, X_g, k_e1, m_s, ...), SI."),
     start: float = Query(...),
@@ -92,7 +92,7 @@ def rig_mode_sweep(
     stop2: float | None = None,
     num2: int = Query(31, ge=2, le=1000),
     model: str = "paper",
-    revision: int | None = Query(None, ge=1),
+    revision: int | None = Query(None, ge=1, le=MAX_DB_ID),
 ):
     """Frequencies (Hz) of each mode, tracked by MAC, over a line or grid of parameter values."""
     axes = [(param, start, stop, num)]
@@ -107,7 +107,7 @@ def rig_mode_sweep(
 
 @router.get("/{rig_id}/frf")
 def rig_frf(
-    rig_id: int,
+    rig_id: IdPath,
     session: SessionDep,
     input: str = Query("y1", description="y1, y2 (force on a nut), a corner c1..c4 (along y) or c1.z"),
     output: str = Query("y", description="a DOF (y1, y2, y, theta_gz, theta_gx) or a corner and direction (c3.z)"),
@@ -118,7 +118,7 @@ def rig_frf(
     model: str = "paper",
     Z_g: float | None = None,
     X_g: float | None = None,
-    revision: int | None = Query(None, ge=1),
+    revision: int | None = Query(None, ge=1, le=MAX_DB_ID),
 ):
     """The model FRF as real and imaginary parts over a linear frequency vector."""
     return dynamics.rig_frf(session=session, rig_id=rig_id, model=model, input=input, output=output, quantity=quantity,

@@ -16,12 +16,17 @@ def response_channels(m: Measurement, *, exclude: Sequence[str]) -> list[str]:
     return [n for n in m.names if n not in ABSCISSAE and n not in exclude]
 
 
+def _names(value) -> list[str]:
+    """A channel name or a list of them (meta may hold either)."""
+    return [value] if isinstance(value, str) else list(value or [])
+
+
 def sweep_channels(ds: InputDataset, inputs: Sequence[str] | None, outputs: Sequence[str] | None) -> tuple[list[str], list[str]]:
     """Excitation and response channels: the job's params, else the dataset's meta."""
-    ins = list(inputs or ds.meta.get("inputs") or [])
+    ins = _names(inputs or ds.meta.get("inputs"))
     if not ins:
         raise JobInputError(f"dataset {ds.id} ({ds.name}) names no excitation channel: set meta.inputs or the job's inputs")
-    outs = list(outputs or ds.meta.get("outputs") or response_channels(ds.measurement, exclude=ins))
+    outs = _names(outputs or ds.meta.get("outputs")) or response_channels(ds.measurement, exclude=ins)
     missing = [c for c in ins + outs if c not in ds.measurement]
     if missing:
         raise JobInputError(f"dataset {ds.id} has no channel(s) {', '.join(missing)}; it has {', '.join(ds.measurement.names)}")

@@ -69,6 +69,32 @@ def estimate_hammer(ctx: JobContext, p: FrfEstimateParams):
     return res.frf, {"hits": hits, "n_accepted": res.n_accepted, "window_tau_s": p.exponential_tau_s}
 
 
+# What an FRF is, from the unit of its responses (per unit of excitation).
+QUANTITY_OF_UNIT = {"m": "receptance", "rad": "receptance", "m/s": "mobility", "rad/s": "mobility",
+                    "m/s^2": "accelerance", "rad/s^2": "accelerance"}
+
+
+def quantity_of(m: Measurement, outputs) -> str | None:
+    """receptance / mobility / accelerance from the response units; None when unknown or mixed."""
+    kinds = {QUANTITY_OF_UNIT.get(m.channel(o).unit) for o in outputs}
+    return kinds.pop() if len(kinds) == 1 else None
+
+
+def _with_units(m: Measurement, source: Measurement, est) -> Measurement:
+    """Give the FRF channels the unit response/excitation (the estimate knows only numbers)."""
+    from ddfs.science.identification.frf_estimate import frf_channel_name
+    from ddfs.science.measurement import Channel
+
+    units = {}
+    for o in est.output_names:
+        for i in est.input_names:
+            u_out, u_in = source.channel(o).unit, source.channel(i).unit
+            unit = f"{u_out}/{u_in}" if u_out and u_in else ""
+            units[frf_channel_name(o, i, "re")] = units[frf_channel_name(o, i, "im")] = unit
+    return Measurement(channels=tuple(Channel(c.name, units.get(c.name, c.unit), c.values) for c in m.channels),
+                       sample_rate=None, meta=m.meta)
+
+
 def run(ctx: JobContext) -> JobOutput:
     p: FrfEstimateParams = ctx.params
     kinds = {d.kind for d in ctx.datasets}
@@ -77,13 +103,13 @@ def run(ctx: JobContext) -> JobOutput:
     est, extra = (estimate_hammer if kinds == {"hammer"} else estimate_sweep)(ctx, p)
     m = est.to_measurement()
     first = ctx.datasets[0]
-    meta = {**m.meta, "quantity": first.meta.get("quantity"), "source_kind": first.kind,
+    meta = {**m.meta, "quantity": first.meta.get("quantity") or quantity_of(first.measurement, est.output_names), "source_kind": first.kind,
             "window_tau_s": extra.get("window_tau_s"), "estimator": p.estimator}
     for key in ("Z_g", "X_g"):
         if key in first.meta:
             meta[key] = first.meta[key]
     meta = {k: v for k, v in meta.items() if v is not None}
-    m = Measurement(channels=m.channels, sample_rate=None, meta=meta)
+    m = _with_units(Measurement(channels=m.channels, sample_rate=None, meta=meta), first.measurement, est)
     result = {
         "estimator": p.estimator, "n_averages": est.n_averages, "inputs": list(est.input_names), "outputs": list(est.output_names),
         "frequency_range_hz": [float(est.frequency_hz[0]), float(est.frequency_hz[-1])], "n_lines": int(est.frequency_hz.size),

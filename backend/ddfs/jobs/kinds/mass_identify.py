@@ -29,6 +29,9 @@ def run(ctx: JobContext) -> JobOutput:
     offset = 0.0
     for ds in ctx.datasets:
         m = ds.measurement
+        missing = [k for k in cols if k not in m]
+        if missing:
+            raise JobInputError(f"dataset {ds.id} has no {', '.join(missing)} channel(s); an accel_run needs {', '.join(cols)}")
         for k in cols:
             values = m[k]
             # Records are stacked in time; keep the time axis increasing across them.

@@ -45,8 +45,15 @@ def run(ctx: JobContext) -> JobOutput:
         f = same_grid([pt[0] for pt in parts])
         H = np.vstack([pt[1] for pt in parts])
         names = [n if len(parts) == 1 else f"{d.id}:{n}" for d, pt in zip(ctx.datasets, parts) for n in pt[2]]
-        tau = tau or ctx.datasets[0].meta.get("window_tau_s")
-        quantity = quantity or ctx.datasets[0].meta.get("quantity")
+        if tau is None:
+            taus = {d.meta.get("window_tau_s") for d in ctx.datasets}
+            if len(taus) > 1:
+                raise JobInputError("the FRF datasets were made with different exponential windows; extract them separately")
+            tau = taus.pop()
+        quantities = {d.meta.get("quantity") for d in ctx.datasets} - {None}
+        if quantity is None and len(quantities) > 1:
+            raise JobInputError(f"the FRF datasets mix {', '.join(sorted(quantities))}; extract them separately")
+        quantity = quantity or (quantities.pop() if quantities else None)
     elif "frf" in kinds:
         raise JobInputError("mix of frf datasets and time records; extract them separately")
     else:
@@ -56,6 +63,7 @@ def run(ctx: JobContext) -> JobOutput:
         H = est.H.reshape(-1, f.size)
         names = [o if len(est.input_names) == 1 else f"{o}__{i}" for o in est.output_names for i in est.input_names]
         tau = tau or extra.get("window_tau_s")
+        quantity = quantity or frf_job.quantity_of(sub.datasets[0].measurement, est.output_names)
     ctx.progress(0.3, "poles over model orders")
     criteria = StabilityCriteria(frequency_tol=p.frequency_tol, damping_tol=p.damping_tol, mac_min=p.mac_min)
     quantity = quantity if quantity in ("receptance", "mobility", "accelerance") else "accelerance"

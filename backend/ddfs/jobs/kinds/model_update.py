@@ -3,7 +3,7 @@ frequencies match measured ones at one or several centre-of-gravity configuratio
 
 from __future__ import annotations
 
-from typing import Any
+import re
 
 import numpy as np
 from pydantic import Field
@@ -13,11 +13,43 @@ from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.science.identification.updating import FITTABLE, Target, TargetMode, update_model
 
 
+class TargetModeIn(Params):
+    frequency_hz: float = Field(ge=0, description="Measured natural frequency, Hz.")
+    name: str | None = Field(None, description="Mode name in the paper's words, for pairing by name.")
+    shape: dict[str, float] | None = Field(None, description="Real shape at DOFs or corner directions (c1.z ...), for MAC pairing.")
+
+
+class TargetIn(Params):
+    Z_g: float | None = Field(None, description="Centre-of-gravity height of this configuration, m.")
+    X_g: float | None = Field(None, description="Centre-of-gravity offset along x of this configuration, m.")
+    modes: list[TargetModeIn] = Field(min_length=1)
+    label: str | None = None
+
+
+# Accelerometer channel names the measured shapes may use ("acc_c1_z" or "c1.z") -> model location.
+SHAPE_CHANNEL = re.compile(r"^(?:acc_)?(c[1-4])[._]([xyz])$")
+
+
+def _location(channel: str) -> str | None:
+    m = SHAPE_CHANNEL.match(channel.split("__")[0])
+    return f"{m.group(1)}.{m.group(2)}" if m else None
+
+
+def _real_shape(shape: dict[str, list[float]]) -> dict[str, float] | None:
+    """A measured complex shape as signed real amplitudes at model locations, for MAC pairing
+    (sign from the phase: normal modes are in phase or in anti-phase)."""
+    out = {}
+    for channel, (re_, im_) in shape.items():
+        loc = _location(channel)
+        if loc is not None:
+            out[loc] = float(np.sign(re_) * np.hypot(re_, im_)) if re_ != 0 else 0.0
+    return out if len(out) >= 2 else None
+
+
 class ModelUpdateParams(Params):
     parameters: list[str] = Field(["k_e1", "k_e2", "k_bx", "k_bz"], description=f"Rig fields to fit, from: {', '.join(FITTABLE)}.")
     modal_extract_job_ids: list[int] = Field(default_factory=list, description="modal_extract jobs whose modes are measured targets.")
-    targets: list[dict[str, Any]] = Field(
-        default_factory=list, description="Measured modes typed in: [{Z_g (m), X_g (m), modes: [{frequency_hz, name?}]}].")
+    targets: list[TargetIn] = Field(default_factory=list, description="Measured modes typed in, per configuration.")
     n_starts: int = Field(12, ge=1, le=200, description="Local fits from different starting values.")
     seed: int = Field(0, description="Seed of the random starting values (reproducible results).")
     bound_factor: float = Field(10.0, gt=1, description="Each parameter is bounded to [start/f, start*f].")
@@ -41,7 +73,9 @@ def _from_modal_tables(ctx: JobContext) -> list[Target]:
 def _from_jobs(ctx: JobContext) -> list[Target]:
     targets = []
     for jid, result in ctx.job_results.items():
-        modes = tuple(TargetMode(float(mo["frequency_hz"])) for mo in result.get("modes", []))
+        # Shapes on corner accelerometers let the pairing use MAC: a missed or extra mode
+        # then does not shift every pair above it.
+        modes = tuple(TargetMode(float(mo["frequency_hz"]), None, _real_shape(mo.get("shape") or {})) for mo in result.get("modes", []))
         if not modes:
             raise JobInputError(f"modal_extract job {jid} found no modes")
         targets.append(Target(modes=modes, Z_g=result.get("Z_g"), X_g=result.get("X_g"), label=f"job {jid}"))
@@ -53,7 +87,7 @@ def run(ctx: JobContext) -> JobOutput:
     unknown = [n for n in p.parameters if n not in FITTABLE]
     if unknown:
         raise JobInputError(f"cannot fit {', '.join(unknown)}; fittable parameters are {', '.join(FITTABLE)}")
-    targets = _from_modal_tables(ctx) + _from_jobs(ctx) + [Target.from_dict(t) for t in p.targets]
+    targets = _from_modal_tables(ctx) + _from_jobs(ctx) + [Target.from_dict(t.model_dump()) for t in p.targets]
     if not targets:
         raise JobInputError("no measured modes: give modal_table datasets, modal_extract_job_ids or targets")
     ctx.progress(0.1, f"{len(targets)} configuration(s), {p.n_starts} starts")
