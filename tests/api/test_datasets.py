@@ -154,3 +154,16 @@ def test_upload_with_unknown_rig_is_422(client):
 def test_kinds_endpoint(client):
     kinds = {k["name"] for k in client.get("/api/v1/datasets/kinds").json()}
     assert kinds == {"friction", "sweep_sine", "hammer", "accel_run", "frf", "modal_table", "pitch_error", "sync_error"}
+
+
+def test_filter_by_upload_date(client):
+    from datetime import datetime, timedelta, timezone
+
+    content, _ = sweep_csv(n=50)
+    ds = upload(client, content, meta=META).json()
+    today = datetime.now(timezone.utc).date()  # the store keeps UTC
+    ids = lambda **q: [d["id"] for d in client.get("/api/v1/datasets", params=q).json()["items"]]  # noqa: E731
+    assert ds["id"] in ids(created_after=today.isoformat(), created_before=today.isoformat())
+    assert ids(created_after=(today + timedelta(days=1)).isoformat()) == []
+    assert ids(created_before=(today - timedelta(days=1)).isoformat()) == []
+    assert client.get("/api/v1/datasets", params={"created_after": "yesterday"}).status_code == 422

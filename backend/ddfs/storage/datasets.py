@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from datetime import datetime
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -23,6 +24,8 @@ class DatasetFilter:
     z_g: float | None = None
     x_g: float | None = None
     name_contains: str | None = None
+    created_after: datetime | None = None   # inclusive
+    created_before: datetime | None = None  # exclusive
 
 
 def _meta_float(meta: dict[str, Any], key: str) -> float | None:
@@ -115,6 +118,10 @@ def _filtered(stmt, f: DatasetFilter):
         stmt = stmt.where(func.abs(Dataset.x_g - f.x_g) <= 1e-9)
     if f.name_contains:
         stmt = stmt.where(Dataset.name.contains(f.name_contains))
+    if f.created_after is not None:
+        stmt = stmt.where(Dataset.created_at >= f.created_after)
+    if f.created_before is not None:
+        stmt = stmt.where(Dataset.created_at < f.created_before)
     return stmt
 
 

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+from datetime import date, datetime, time, timedelta, timezone
 from typing import Annotated
 from urllib.parse import quote
 
@@ -15,6 +16,16 @@ from ddfs.storage import blobs
 from ddfs.storage import datasets as repo
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
+
+
+def _instant(value: date | datetime | None, *, end_of_day: bool) -> datetime | None:
+    """A query date or datetime as an aware UTC instant; a bare date covers its whole day."""
+    if value is None:
+        return None
+    if not isinstance(value, datetime):
+        start = datetime.combine(value, time.min, tzinfo=timezone.utc)
+        return start + timedelta(days=1) if end_of_day else start
+    return value if value.tzinfo else value.replace(tzinfo=timezone.utc)
 
 
 def attachment(filename: str) -> str:
@@ -69,10 +80,13 @@ def list_datasets(
     Z_g: float | None = Query(default=None, description="Centre-of-gravity height, m."),
     X_g: float | None = Query(default=None, description="Centre-of-gravity offset along x, m."),
     q: str | None = Query(default=None, description="Part of the name."),
+    created_after: date | datetime | None = Query(default=None, description="Uploaded at or after (a date means its start, UTC)."),
+    created_before: date | datetime | None = Query(default=None, description="Uploaded before (a date includes that whole day, UTC)."),
     limit: int = Query(50, ge=1, le=500),
     offset: int = Query(0, ge=0),
 ):
-    f = repo.DatasetFilter(kind=kind, rig_id=rig_id, tag=tag, z_g=Z_g, x_g=X_g, name_contains=q)
+    f = repo.DatasetFilter(kind=kind, rig_id=rig_id, tag=tag, z_g=Z_g, x_g=X_g, name_contains=q,
+                           created_after=_instant(created_after, end_of_day=False), created_before=_instant(created_before, end_of_day=True))
     rows, total = repo.list_page(session, f, limit=limit, offset=offset)
     return {"items": [service.dataset_out(d) for d in rows], "total": total, "limit": limit, "offset": offset}
 
