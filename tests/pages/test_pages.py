@@ -166,3 +166,11 @@ def test_mode_shape_figure_scales_to_the_display_amplitude():
 
 def test_plotly_bundle_is_the_installed_package():
     assert plotly_bundle_path().parent.parent == Path(plotly.__file__).resolve().parent
+
+
+def test_the_basic_plotly_bundle_matches_the_full_one(client):
+    from ddfs.pages import PLOTLY_BASIC, plotly_bundle_path, plotly_js_version
+
+    assert plotly_js_version(PLOTLY_BASIC) == plotly_js_version(plotly_bundle_path())
+    page = client.get("/datasets")
+    assert page.status_code == 200

@@ -14,6 +14,11 @@ from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
 
 PLOTLY_URL = "/vendor/plotly.min.js"
+# Pages that draw only 2-D scatter and bar traces load Plotly's "basic" bundle (1.2 MB instead
+# of 4.8 MB: the first plot of a cold visit waits for the browser to parse it). It is vendored
+# from the npm package plotly.js-basic-dist-min at the version the plotly package ships, which
+# a test keeps equal.
+PLOTLY_BASIC = Path(__file__).resolve().parents[3] / "frontend" / "static" / "vendor" / "plotly-basic.min.js"
 # The bundle changes only with the installed plotly package; the URL carries its version.
 PLOTLY_CACHE = "public, max-age=86400"
 
@@ -28,6 +33,17 @@ def plotly_bundle_path() -> Path:
     return path
 
 
+def plotly_js_version(path: Path) -> str:
+    """The version in a Plotly.js bundle's banner comment (``* plotly.js ... v4.1.1``)."""
+    import re
+
+    head = path.read_text(encoding="utf-8", errors="replace")[:400]
+    match = re.search(r"plotly\.js.*?v(\d+\.\d+\.\d+)", head)
+    if match is None:
+        raise RuntimeError(f"{path} has no Plotly.js version banner")
+    return match.group(1)
+
+
 def install(app: FastAPI) -> None:
     """Mount the page routes and static files on ``app``."""
     from ddfs.pages.routes import FRONTEND, router, templates
@@ -36,6 +52,7 @@ def install(app: FastAPI) -> None:
     import plotly
 
     templates.env.globals["plotly_url"] = f"{PLOTLY_URL}?v={plotly.__version__}"
+    templates.env.globals["plotly_basic_url"] = f"/static/vendor/plotly-basic.min.js?v={plotly_js_version(PLOTLY_BASIC)}"
 
     @app.get(PLOTLY_URL, include_in_schema=False)
     def plotly_js() -> FileResponse:
