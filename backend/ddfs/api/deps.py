@@ -8,7 +8,7 @@ from fastapi import Depends, Request
 from sqlalchemy.orm import Session
 
 from ddfs.settings import Settings
-from ddfs.storage.database import for_writing
+from ddfs.storage.database import session_scope
 
 
 def get_app_settings(request: Request) -> Settings:
@@ -16,21 +16,14 @@ def get_app_settings(request: Request) -> Settings:
 
 
 def get_session(request: Request) -> Iterator[Session]:
-    """One session per request: committed when the handler returns, rolled back on error."""
-    session: Session = request.app.state.session_factory()
-    try:
-        if request.method not in ("GET", "HEAD", "OPTIONS"):
-            for_writing(session)
+    """One session per request: committed when the handler returns, rolled back on error.
+    Requests that may write declare it up front (SQLite then takes its write lock first)."""
+    write = request.method not in ("GET", "HEAD", "OPTIONS")
+    with session_scope(request.app.state.session_factory, write=write) as session:
         yield session
-        session.commit()
-    except BaseException:
-        session.rollback()
-        raise
-    finally:
-        session.close()
 
 
-SettingsDep = Annotated[Settings, Depends(get_app_settings)]
 # scope="function": the session commits when the handler returns, before the response is
 # sent, so a client never hears "stored" about a transaction that then fails to commit.
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
+SettingsDep = Annotated[Settings, Depends(get_app_settings)]

@@ -12,6 +12,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ddfs.science.jsonable import jsonable  # noqa: F401  (re-exported for the readers)
+
 
 def _sample_location(index: int) -> str:
     return f"sample {index}"
@@ -50,27 +52,3 @@ class RawTable:
         return len(next(iter(self.columns.values()))) if self.columns else 0
 
 
-def jsonable(value: Any) -> Any:
-    """``value`` with numpy scalars/arrays, bytes and datetimes made JSON-serialisable."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, (np.floating, float)):
-        v = float(value)
-        return v if np.isfinite(v) else None
-    if isinstance(value, np.datetime64):
-        return str(np.datetime_as_string(value, unit="us"))
-    if isinstance(value, bytes):
-        return value.decode("utf-8", errors="replace")
-    if value is None or isinstance(value, (str, int)):
-        return value
-    if hasattr(value, "isoformat"):
-        return value.isoformat()
-    return str(value)

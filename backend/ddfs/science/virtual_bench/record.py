@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from ..jsonable import jsonable
 
 from ..dynamics import modes
 from ..dynamics.frf import modal_damping_coefficients
@@ -14,21 +15,6 @@ from ..measurement import Measurement
 from ..rig import RigParameters
 
 __all__ = ["BenchRecord", "modal_truth", "add_noise", "quantise", "jsonable"]
-
-
-def jsonable(value: Any) -> Any:
-    """Plain JSON types from numpy scalars/arrays and nested containers."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 @dataclass(frozen=True)
