@@ -5,13 +5,11 @@ Each test saves a screenshot of the page it checks under ``test-output/screensho
 
 from __future__ import annotations
 
-import shutil
 
 import httpx
 import numpy as np
 import pytest
 
-from tests.browser.conftest import REPO
 
 pytestmark = pytest.mark.browser
 
@@ -125,9 +123,7 @@ def test_dataset_page_draws_channels_and_refetches_on_zoom(page, server, screens
         page.evaluate("() => Plotly.relayout(document.getElementById('plot'), {'xaxis.range': [1.0, 1.5]})")
     assert zoomed.value.ok
     page.wait_for_function("() => document.getElementById('plot-status').textContent.includes('all shown')", timeout=DRAW_TIMEOUT_MS)
-    shot(page, screenshots, "dataset")
-    (REPO / "docs").mkdir(exist_ok=True)
-    shutil.copyfile(screenshots / "dataset.png", REPO / "docs" / "screenshot-dataset.png")
+    shot(page, screenshots, "dataset")  # docs/screenshot-dataset.png is a copy of this one, taken by hand
     # the metadata form saves through PATCH
     page.fill("#meta-form input[name=name]", "renamed sweep")
     page.click("#meta-form button[type=submit]")
