@@ -1,5 +1,6 @@
 """The one-way architecture (STYLE.md) holds: import-linter's contracts in pyproject.toml."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -9,6 +10,11 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def test_import_contracts_hold():
-    exe = shutil.which("lint-imports") or str(Path(sys.executable).parent / "lint-imports")
-    result = subprocess.run([exe, "--no-cache"], cwd=REPO, capture_output=True, text=True, env={"PYTHONPATH": str(REPO / "backend"), "PATH": str(Path(sys.executable).parent)})
+    # The lint-imports installed beside this interpreter (the project's venv), not whatever
+    # another Python on PATH provides.
+    beside = Path(sys.executable).parent / "lint-imports"
+    exe = str(beside) if beside.exists() else shutil.which("lint-imports")
+    assert exe, "import-linter is not installed (it is a test dependency)"
+    env = dict(os.environ, PYTHONPATH=str(REPO / "backend"))
+    result = subprocess.run([exe, "--no-cache"], cwd=REPO, capture_output=True, text=True, env=env)
     assert result.returncode == 0, result.stdout + result.stderr
