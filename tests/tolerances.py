@@ -51,6 +51,7 @@ UPDATE_FREQ_RTOL = 1e-6          # fitted model frequencies vs noise-free target
 # --- job kinds end to end (upload -> job -> result) -------------------------------------
 JOB_FRF_RTOL = 0.05            # H1 of a band-pass filter, 60 averages of white noise
 JOB_MODAL_FREQ_RTOL = 0.01     # beam modes vs the README's nominal values (52, 142, ... Hz)
+JOB_FIT_RESIDUAL = 0.2         # LSFD model vs measured beam FRF, relative 2-norm over the band
 JOB_FRICTION_RTOL = 0.05       # issue 4: F_C, F_S within 5 %, F_v within 10 %
 JOB_MASS_RTOL = 0.02
 JOB_UPDATE_RTOL = 0.02         # issue 4: stiffness within 2 % from noise-free frequencies

@@ -14,7 +14,7 @@ from ddfs.jobs.runner import execute_job
 from ddfs.science.dynamics import modes, paper_preset
 from ddfs.science.friction_model import StribeckParameters, friction_force
 from tests.conftest import REAL_DATA
-from tests.tolerances import JOB_FRF_RTOL, JOB_MODAL_FREQ_RTOL, JOB_FRICTION_RTOL, JOB_MASS_RTOL, JOB_UPDATE_RTOL
+from tests.tolerances import JOB_FIT_RESIDUAL, JOB_FRF_RTOL, JOB_MODAL_FREQ_RTOL, JOB_FRICTION_RTOL, JOB_MASS_RTOL, JOB_UPDATE_RTOL
 
 
 def _csv(columns: dict[str, np.ndarray], header: list[str] | None = None) -> bytes:
@@ -75,7 +75,12 @@ def test_modal_extract_on_the_real_beam_frfs(client, db):
     found = np.array([m["frequency_hz"] for m in job["result"]["modes"]])
     for expected in (52, 142, 279, 460, 687, 959):
         assert np.min(np.abs(found - expected)) / expected < JOB_MODAL_FREQ_RTOL, (expected, found)
-    assert job["result"]["stabilisation"]
+    assert job["result"]["stabilisation"]["orders"] and job["result"]["stabilisation"]["selected"]
+    fit = job["result"]["frf_fit"]  # the modal model drawn over the measured FRF on the job page
+    measured = np.array(fit["measured_re"]) + 1j * np.array(fit["measured_im"])
+    fitted = np.array(fit["fitted_re"]) + 1j * np.array(fit["fitted_im"])
+    assert len(fit["frequency_hz"]) == measured.size == fitted.size
+    assert np.linalg.norm(fitted - measured) < JOB_FIT_RESIDUAL * np.linalg.norm(measured)
 
 
 def test_friction_fit_on_steady_state_points(client, db):

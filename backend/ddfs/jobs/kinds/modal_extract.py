@@ -33,6 +33,21 @@ class ModalExtractParams(Params):
                                             description="How to estimate FRFs first when the inputs are sweep-sine or impact records.")
 
 
+FIT_MAX_LINES = 2000
+
+
+def _frf_fit(f, H, names, fit_f, fit_H) -> dict:
+    """The measured and the fitted FRF of the strongest channel over the band, for the page."""
+    k = int(np.argmax(np.abs(fit_H).max(axis=1)))
+    band = (f >= fit_f[0]) & (f <= fit_f[-1])
+    step = max(1, int(band.sum()) // FIT_MAX_LINES)
+    measured = H[k][band][::step]
+    fitted = fit_H[k][::step]
+    return {"channel": names[k], "frequency_hz": f[band][::step].tolist(),
+            "measured_re": measured.real.tolist(), "measured_im": measured.imag.tolist(),
+            "fitted_re": fitted.real.tolist(), "fitted_im": fitted.imag.tolist()}
+
+
 def run(ctx: JobContext) -> JobOutput:
     p: ModalExtractParams = ctx.params
     if p.f_max <= p.f_min:
@@ -70,6 +85,8 @@ def run(ctx: JobContext) -> JobOutput:
     ex = extract_modes(f, H, f_min=p.f_min, f_max=min(p.f_max, float(f[-1])), max_order=p.max_order, method=p.method, n_modes=p.n_modes,
                        channel_names=names, window_tau_s=tau, stability=criteria, frf_kind=quantity)
     result = ex.to_dict()
+    if ex.fit_frf is not None:
+        result["frf_fit"] = _frf_fit(f, H, names, ex.fit_frequency_hz, ex.fit_frf)
     result["window_tau_s"] = tau
     result["frf_kind"] = quantity
     for key in ("Z_g", "X_g"):

@@ -89,6 +89,10 @@ class ModalExtraction:
     f_min_hz: float
     f_max_hz: float
     window_tau_s: float | None
+    # The LSFD fit over the band (LSCF only): frequency lines (Hz) and the modal model's FRFs,
+    # shape (n_frf, n_band), to draw over the measured ones.
+    fit_frequency_hz: np.ndarray | None = None
+    fit_frf: np.ndarray | None = None
 
     @property
     def frequencies_hz(self) -> np.ndarray:
@@ -215,6 +219,7 @@ def extract_modes(
     )
     corrected = diagram.selected_poles()
     modes = []
+    fit = None
     if corrected.size:
         # LSFD fits the data as measured: with the window's pole shift put back.
         measured = corrected - (1.0 / window_tau_s if window_tau_s is not None else 0.0)
@@ -223,4 +228,5 @@ def extract_modes(
         for r in range(corrected.shape[0]):
             shape = fit.residues[:, r]
             modes.append(ExtractedMode(float(fn[r]), float(zeta[r]), _normalised_shape(shape, names), mpc(shape)))
-    return ModalExtraction(tuple(modes), "lscf", diagram, float(f_min), float(f_max), window_tau_s)
+    return ModalExtraction(tuple(modes), "lscf", diagram, float(f_min), float(f_max), window_tau_s,
+                           fit.frequency_hz if fit is not None else None, fit.reconstruction if fit is not None else None)

@@ -11,12 +11,13 @@ export async function render(container, job) {
   container.append(el("h3", {}, "Identified modes"));
   renderGeneric(container, modes, { name: `job-${job.id}-modes` });
   const Plotly = await whenPlotly();
-  const poles = r.stabilisation?.poles;
+  // The diagram is kept per model order: one point per pole, at its order.
+  const poles = r.stabilisation?.poles ?? (r.stabilisation?.orders || []).flatMap((o) => (o.poles || []).map((p) => ({ ...p, order: o.order })));
   if (Array.isArray(poles) && poles.length && poles[0].frequency_hz !== undefined) {
     container.append(el("h3", {}, "Stabilisation diagram"));
     const plot = el("div", { class: "plot" });
     container.append(plot);
-    const stable = (p) => p.stable ?? p.status === "stable";
+    const stable = (p) => p.stable ?? (p.stable_frequency && p.stable_damping && p.stable_shape);
     const groups = [["stable", poles.filter(stable), colour("measured"), "circle"], ["not stable", poles.filter((p) => !stable(p)), colour("neutral"), "x"]];
     const traces = groups.filter(([, ps]) => ps.length).map(([name, ps, c, sym]) => ({
       type: "scatter", mode: "markers", name: `${name} poles`, x: ps.map((p) => p.frequency_hz), y: ps.map((p) => p.order),
