@@ -18,7 +18,7 @@ from ddfs.api.routes import datasets, health, jobs, rigs
 from ddfs.api.upload_limit import UploadLimitMiddleware
 from ddfs import pages
 from ddfs.settings import Settings, get_settings
-from ddfs.storage.database import make_engine, make_session_factory
+from ddfs.storage.database import WalCheckpointer, make_engine, make_session_factory
 
 log = logging.getLogger("ddfs")
 
@@ -38,11 +38,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             job_engine = InProcessEngine(settings.database_url, workers=settings.job_workers, heartbeat_s=settings.heartbeat_s)
             job_engine.start()
         app.state.job_engine = job_engine
+        checkpointer = WalCheckpointer(engine).start() if settings.is_sqlite else None
         try:
             yield
         finally:
             if job_engine is not None:
                 job_engine.stop()
+            if checkpointer is not None:
+                checkpointer.stop()
             engine.dispose()
 
     app = FastAPI(

@@ -45,3 +45,19 @@ def test_sqlite_runs_with_wal_and_foreign_keys(tmp_path):
         assert conn.exec_driver_sql("PRAGMA journal_mode").scalar() == "wal"
         assert conn.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
     engine.dispose()
+
+
+def test_wal_is_checkpointed_in_the_background_not_by_writers(tmp_path):
+    from ddfs.storage.database import WalCheckpointer
+
+    engine = make_engine(f"sqlite:///{tmp_path / 'w.db'}")
+    with engine.begin() as conn:
+        assert conn.exec_driver_sql("PRAGMA wal_autocheckpoint").scalar() == 0
+        conn.exec_driver_sql("CREATE TABLE t (x BLOB)")
+        conn.exec_driver_sql("INSERT INTO t VALUES (randomblob(4000000))")
+    wal = tmp_path / "w.db-wal"
+    db_size = (tmp_path / "w.db").stat().st_size
+    assert wal.stat().st_size > 4_000_000 and db_size < 4_000_000  # still only in the WAL
+    WalCheckpointer(engine).checkpoint()
+    assert (tmp_path / "w.db").stat().st_size > 4_000_000  # copied into the database file
+    engine.dispose()

@@ -44,6 +44,11 @@ def make_engine(url: str, **kwargs) -> Engine:
             cur.execute("PRAGMA journal_mode=WAL")
             cur.execute("PRAGMA foreign_keys=ON")
             cur.execute("PRAGMA synchronous=NORMAL")
+            # No checkpoint inside a writer's transaction: with the default (every 1000 pages)
+            # a 100 MB upload spends most of its commit copying the WAL into the database file.
+            # WalCheckpointer does that work in the background; SQLite also checkpoints when
+            # the last connection to the file closes.
+            cur.execute("PRAGMA wal_autocheckpoint=0")
             cur.close()
 
         @event.listens_for(engine, "begin")
@@ -61,6 +66,43 @@ def make_engine(url: str, **kwargs) -> Engine:
 
 def make_session_factory(engine: Engine) -> sessionmaker[Session]:
     return sessionmaker(engine, expire_on_commit=False)
+
+
+class WalCheckpointer:
+    """Background thread copying committed WAL pages into the SQLite file (PASSIVE: it never
+    blocks readers or writers), so the WAL stays small without costing any request."""
+
+    def __init__(self, engine: Engine, period_s: float = 2.0):
+        import threading
+
+        self.engine, self.period_s = engine, period_s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="sqlite-checkpoint", daemon=True)
+
+    def start(self) -> "WalCheckpointer":
+        self._thread.start()
+        return self
+
+    def checkpoint(self) -> None:
+        with self.engine.connect() as conn:
+            conn.exec_driver_sql("PRAGMA wal_checkpoint(PASSIVE)")
+
+    def _run(self) -> None:
+        import logging
+
+        while not self._stop.wait(self.period_s):
+            try:
+                self.checkpoint()
+            except Exception as exc:  # busy or locked: the next period tries again
+                logging.getLogger("ddfs.storage").debug("checkpoint skipped: %s", exc)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=10)
+        try:
+            self.checkpoint()
+        except Exception:  # noqa: BLE001 - best effort at shutdown; SQLite checkpoints on close too
+            pass
 
 
 @contextmanager
