@@ -7,6 +7,7 @@ import json
 import math
 import os
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO, Sequence
@@ -17,6 +18,7 @@ from sqlalchemy.orm import Session
 from ddfs.ingest import KINDS, IngestError, measurement_to_csv, parse_file
 from ddfs.science.decimation import minmax_indices
 from ddfs.services.errors import Conflict, Invalid, NotFound, TooLarge
+from ddfs.storage import blobs
 from ddfs.storage import datasets as repo
 from ddfs.storage import rigs as rig_repo
 from ddfs.storage.models import Dataset
@@ -152,7 +154,16 @@ def upload(
     try:
         if spooled.size == 0:
             raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
-        parsed = parse_file(spooled.path, filename=filename, kind=kind, meta=meta or {})
+        # Parse on a second thread while this one streams the original bytes into the store:
+        # both spend their time outside the GIL (pandas' tokenizer, sqlite/psycopg I/O). If the
+        # file is bad, the caller's transaction rolls the stored bytes back with everything else.
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="parse") as pool:
+            parsing = pool.submit(parse_file, spooled.path, filename=filename, kind=kind, meta=meta or {})
+            try:
+                with spooled.path.open("rb") as original:
+                    blobs.put_file(session, original, sha256=spooled.sha256, size=spooled.size, codec="raw")
+            finally:
+                parsed = parsing.result()  # re-raises the parser's IngestError
         _check_channels(parsed.measurement)
         # The original streams from the spool file into the store in chunks.
         return repo.create(
