@@ -43,7 +43,9 @@ def test_simulated_random_run_gives_the_simulator_frf(rig):
     Hs = sim.sampled_frf(f[band], input="y1", output="c2.y", quantity="accelerance")
     He = est.H[0, 0, band]
     big = np.abs(Hs) > 0.05 * np.abs(Hs).max()
-    assert np.max(np.abs(He[big] - Hs[big]) / np.abs(Hs[big])) < VB_SIM_VS_SAMPLED_FRF_MAX_RTOL, VB_SIM_VS_SAMPLED_FRF_MEDIAN_RTOL
+    err = np.abs(He[big] - Hs[big]) / np.abs(Hs[big])
+    assert np.max(err) < VB_SIM_VS_SAMPLED_FRF_MAX_RTOL
+    assert np.median(err) < VB_SIM_VS_SAMPLED_FRF_MEDIAN_RTOL
 
 
 def test_sweep_run_channels_quantisation_and_meta(rig):

@@ -17,6 +17,7 @@ import csv
 import io
 import pathlib
 import re
+import warnings
 from typing import Any, Mapping
 
 import numpy as np
@@ -125,6 +126,9 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
         raise _encoding_error(path, encoding, bom) from None
     if "\x00" in text:
         raise IngestError("Wrong encoding", "the file contains NUL characters: it is binary, or UTF-16 without a BOM")
+    if re.search(r"\r(?!\n)", text):
+        raise IngestError("Unsupported line ends", "the file ends lines with a carriage return (CR) alone, as old Mac "
+                          "software does; save it with LF or CRLF line ends")
     # Split on "\n" only (as pandas does), keeping the ends so byte offsets can be rebuilt.
     lines = _LINES.findall(text)
     if not at_eof and lines:
@@ -162,7 +166,7 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
     if first and not any(_is_number(c, decimal) for c in first if c.strip()):
         cells = [c.strip().strip("[]()") for c in first]
         known = [c for c in cells if c and parse_unit(c) is not None]
-        if cells and len(known) * 2 >= len([c for c in cells if c]):
+        if known and len(known) * 2 >= len([c for c in cells if c]):
             units_row = True
             units = [(cells[j] if j < len(cells) and cells[j] else units[j]) for j in range(len(names))]
             while i < len(lines) and not lines[i].strip():
@@ -194,12 +198,19 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
     # Reading by path (not from an open handle) keeps pandas on its fastest I/O route;
     # skiprows counts raw lines, blank ones included, exactly as ``lines`` does.
     try:
-        frame = pd.read_csv(
-            path, sep=delimiter, header=None, names=names, dtype=dtypes, decimal=decimal, skiprows=i,
-            engine="c", index_col=False, encoding="utf-16" if encoding.startswith("utf-16") and bom else encoding,
-            skip_blank_lines=True,
-        )
-    except (ValueError, pd.errors.ParserError, UnicodeDecodeError, pd.errors.EmptyDataError) as exc:
+        with warnings.catch_warnings():
+            # pandas only warns when rows hold more fields than the header names, and drops
+            # the extra ones: here that is an error, never silent data loss.
+            warnings.simplefilter("error", pd.errors.ParserWarning)
+            frame = pd.read_csv(
+                path, sep=delimiter, header=None, names=names, dtype=dtypes, decimal=decimal, skiprows=i,
+                engine="c", index_col=False, encoding="utf-16" if encoding.startswith("utf-16") and bom else encoding,
+                skip_blank_lines=True,
+            )
+    except pd.errors.ParserWarning as exc:
+        raise IngestError("Ragged rows", f"data rows hold more fields than the header has columns ({len(names)}: "
+                          f"{', '.join(names[:20])}); name every column in the header ({str(exc).splitlines()[0]})") from None
+    except (ValueError, pd.errors.ParserError, UnicodeDecodeError, pd.errors.EmptyDataError, csv.Error) as exc:
         raise ctx.diagnose() or IngestError("Unreadable CSV", f"the CSV body could not be parsed: {exc}") from None
     columns = {n: frame[n].to_numpy() for n in names}
     del frame

@@ -25,6 +25,8 @@ _KNOWN_OTHERS = {
 
 
 def _first_line(head: bytes) -> bytes:
+    if head.startswith(b"\xef\xbb\xbf"):  # a UTF-8 BOM is not part of the first line
+        head = head[3:]
     for line in head.splitlines():
         if line.strip():
             return line

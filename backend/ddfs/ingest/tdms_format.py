@@ -26,11 +26,30 @@ def read_tdms(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) ->
     with path.open("rb") as fh:
         if fh.read(4) != b"TDSm":
             raise IngestError("Corrupt TDMS", "the file does not start with the TDMS lead-in 'TDSm'")
+    import logging
+
+    class _Complaints(logging.Handler):
+        def __init__(self):
+            super().__init__(logging.WARNING)
+            self.messages: list[str] = []
+
+        def emit(self, record):
+            self.messages.append(record.getMessage())
+
+    complaints = _Complaints()
+    nptdms_log = logging.getLogger("nptdms")
+    nptdms_log.addHandler(complaints)
     try:
         tdms = TdmsFile.read(str(path))
         groups = tdms.groups()
     except Exception as exc:  # npTDMS raises ValueError, struct.error, EOFError, KeyError... on bad bytes
         raise IngestError("Corrupt TDMS", f"npTDMS could not read the file: {type(exc).__name__}: {exc}") from None
+    finally:
+        nptdms_log.removeHandler(complaints)
+    # npTDMS reads what it can of a truncated file and only logs it: here that is an error.
+    truncated = [m for m in complaints.messages if "less data than expected" in m or "truncat" in m.lower()]
+    if truncated:
+        raise IngestError("Corrupt TDMS", f"the file is truncated ({truncated[0]})")
     names = [g.name for g in groups]
     if not groups:
         raise IngestError("Corrupt TDMS", "npTDMS read no groups from the TDMS file: it is empty, truncated or corrupt")

@@ -44,6 +44,9 @@ _DIRECTIONS = {0: "", 1: "+X", 2: "+Y", 3: "+Z", 4: "+RX", 5: "+RY", 6: "+RZ",
 _TIME_ABSCISSA = 17  # abscissa specific data type "time"
 
 
+_RECORD_58 = re.compile(rb"(?m)^[ \t]*-1[ \t]*\r?\n[ \t]*58b?\b")
+
+
 def _quiet(fn, *args):
     """Call a pyuff function with its prints and warnings captured."""
     sink = io.StringIO()
@@ -63,6 +66,11 @@ def _read_sets(path: pathlib.Path) -> tuple[list[int], list[dict]]:
     sets = _quiet(uff.read_sets, wanted)
     if isinstance(sets, dict):
         sets = [sets]
+    # pyuff passes over a last record cut short; count the dataset-58 headers in the bytes.
+    started = len(_RECORD_58.findall(path.read_bytes()))
+    if started > len(wanted):
+        raise IngestError("Corrupt UFF", f"the file starts {started} function records (dataset 58) but only {len(wanted)} are "
+                          "complete: it is truncated")
     return types, list(sets)
 
 

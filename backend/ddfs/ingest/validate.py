@@ -133,9 +133,10 @@ def axis_values(values: np.ndarray, locate, column: str) -> np.ndarray:
             raise IngestError("Bad axis", f"{locate(i)}, column {column!r}: axis must be y1/y2 or 1/2, got {values[i]!r}")
         return values.astype(np.float64, copy=False)
     out = np.empty(len(values), dtype=np.float64)
-    for label in set(values.tolist()):
-        key = str(label).strip().lower()
-        idx = values == label
+    labels = np.array(["" if not isinstance(v, str) else v for v in values.tolist()], dtype=object)  # empty cells are NaN
+    for label in set(labels.tolist()):
+        key = label.strip().lower()
+        idx = labels == label
         if key not in _AXIS_TEXT:
             i = int(np.flatnonzero(idx)[0])
             raise IngestError("Bad axis", f"{locate(i)}, column {column!r}: axis must be y1/y2 or 1/2, got {label!r}")
@@ -193,9 +194,11 @@ def _convert_units(
 
 
 def _choose_layout(kind: KindSpec, present: set[str], found: list[str], meta: Mapping[str, Any]) -> tuple[str, ...]:
-    for layout in kind.layouts:
-        if set(layout) <= present:
-            return layout
+    # The richest layout the file fits: a raw run (time, axis, velocity, force) also holds the
+    # columns of steady-state points, and must get its time checked.
+    fitting = [layout for layout in kind.layouts if set(layout) <= present]
+    if fitting:
+        return max(fitting, key=len)
     best = min(kind.layouts, key=lambda layout: len(set(layout) - present))
     missing = [c for c in best if c not in present]
     hint = ""
@@ -248,9 +251,14 @@ def uniform_rate(time: np.ndarray, warnings: list[str]) -> float | None:
         return None
     step = np.diff(time)
     mean = (time[-1] - time[0]) / (len(time) - 1)
-    spread = float(np.max(np.abs(step - mean)) / mean)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        spread = float(np.max(np.abs(step - mean)) / mean)
+        rate = 1.0 / mean
+    if not (np.isfinite(rate) and rate > 0 and np.isfinite(spread)):
+        warnings.append(f"time steps of {mean!r} s give no usable sample rate; sample_rate left empty")
+        return None
     if spread <= UNIFORM_SAMPLING_RTOL:
-        return float(1.0 / mean)
+        return float(rate)
     warnings.append(
         f"time steps are not uniform (max deviation {spread:.3g} of the mean step {mean:.6g} s); sample_rate left empty"
     )
@@ -341,10 +349,19 @@ def build_dataset(raw: RawTable, kind: KindSpec, meta: dict[str, Any], *, sample
         required.append(abscissa)
     _check_finite(arrays, required, raw.locate, warnings)
     sample_rate = None
+    # Runs of both axes may share one file (rows of y1 and y2 interleaved, each with its own
+    # clock): time must increase within each axis.
+    groups = [np.flatnonzero(arrays["axis"] == code) for code in np.unique(arrays["axis"])] if (
+        abscissa == "time" and "axis" in arrays and kind.name in AXIS_KINDS) else [None]
     if abscissa:
-        _check_increasing(arrays[abscissa], abscissa, raw.locate)
+        for rows in groups:
+            if rows is None:
+                _check_increasing(arrays[abscissa], abscissa, raw.locate)
+            else:
+                _check_increasing(arrays[abscissa][rows], abscissa, lambda i, rows=rows: raw.locate(int(rows[i])))
     if abscissa == "time":
-        sample_rate = sample_rate_hint if sample_rate_hint else uniform_rate(arrays["time"], warnings)
+        time_of_one_axis = arrays["time"] if groups[0] is None else arrays["time"][groups[0]]
+        sample_rate = sample_rate_hint if sample_rate_hint else uniform_rate(time_of_one_axis, warnings)
     if kind.name == "friction" and "position" in layout:
         warnings.append("friction run given with position, not velocity: velocity is derived by the friction analysis")
 

@@ -138,6 +138,21 @@ def upload(
     kind: str,
     tmp_dir: Path,
     max_bytes: int,
+    **options: Any,
+) -> Dataset:
+    """Parse and store one file read from ``stream`` (the command line's and the jobs' way in;
+    the API receives straight into a spool file and calls :func:`store_spooled`)."""
+    _check_kind(kind)
+    spooled = spool(stream, tmp_dir=tmp_dir, max_bytes=max_bytes)
+    return store_spooled(session=session, spooled=spooled, filename=filename, kind=kind, **options)
+
+
+def store_spooled(
+    *,
+    session: Session,
+    spooled: Spooled,
+    filename: str,
+    kind: str,
     rig_id: int | None = None,
     name: str | None = None,
     tags: Sequence[str] = (),
@@ -145,13 +160,13 @@ def upload(
     source_ids: Sequence[int] = (),
     source_job_id: int | None = None,
 ) -> Dataset:
-    """Parse and store one file. Raises before anything is written when the file is bad, and
-    the caller's transaction makes the store all-or-nothing."""
-    _check_kind(kind)
-    _check_rig(session, rig_id)
-    _check_lengths(filename=filename, name=name)
-    spooled = spool(stream, tmp_dir=tmp_dir, max_bytes=max_bytes)
+    """Parse and store an upload already on disk, then delete the spool file. Raises before
+    anything is written when the file is bad, and the caller's transaction makes the store
+    all-or-nothing."""
     try:
+        _check_kind(kind)
+        _check_rig(session, rig_id)
+        _check_lengths(filename=filename, name=name)
         if spooled.size == 0:
             raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
         # Parse on a second thread while this one streams the original bytes into the store:
@@ -165,7 +180,6 @@ def upload(
             finally:
                 parsed = parsing.result()  # re-raises the parser's IngestError
         _check_channels(parsed.measurement)
-        # The original streams from the spool file into the store in chunks.
         return repo.create(
             session,
             kind=kind,

@@ -17,6 +17,7 @@ const hint = document.getElementById("plot-hint");
 const POINTS = Math.max(800, Math.min(4000, Math.round(plotBox.clientWidth || 1200)));
 const SCATTER_POINTS = 8000;
 const FRF_FULL_LIMIT = 50000;
+const JSON_BUDGET_BYTES = 900_000; // issue 7: no page response over 1 MB
 const MAX_DEFAULT_CHANNELS = 8;
 
 // ---------- metadata ----------
@@ -158,10 +159,12 @@ async function bode(Plotly) {
   if (!pairs.length) return timeSeries(Plotly);
   // Magnitude and phase need re and im at the same frequencies: fetch undecimated (FRFs are
   // short; very long ones are cut to the first FRF_FULL_LIMIT lines and the page says so).
-  const n = Math.min(info.n_samples, FRF_FULL_LIMIT);
   const wanted = [...pairs.flatMap((p) => [`${p}_re`, `${p}_im`]), ...coherence];
-  const data = await api(`datasets/${info.id}/data`, { query: { channels: wanted.join(","), x: "frequency", start: 0, stop: n, max_points: Math.max(4, n) } });
-  const f = data.x[wanted[0]];
+  // The frequency comes once, as a channel, and the line count keeps the response under the
+  // page budget (about 20 bytes per JSON number).
+  const n = Math.min(info.n_samples, FRF_FULL_LIMIT, Math.floor(JSON_BUDGET_BYTES / (20 * (wanted.length + 1))));
+  const data = await api(`datasets/${info.id}/data`, { query: { channels: ["frequency", ...wanted].join(","), start: 0, stop: n, max_points: Math.max(4, n) } });
+  const f = data.channels.frequency;
   const rows = coherence.length ? 3 : 2;
   const domains = rows === 3 ? [[0.5, 1], [0.22, 0.46], [0, 0.16]] : [[0.42, 1], [0, 0.36]];
   const traces = [];

@@ -4,14 +4,20 @@ from datetime import date, datetime, time, timedelta, timezone
 from typing import Annotated
 from urllib.parse import quote
 
-from fastapi import APIRouter, File, Form, Header, Query, Request, Response, UploadFile
+from fastapi import APIRouter, Header, Query, Request, Response
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import StreamingResponse
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from starlette.concurrency import run_in_threadpool
 
 from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.idempotency import replay_or_run
-from ddfs.api.schemas import MAX_DB_ID, ChannelData, DatasetOut, DatasetPatch, IdPath, Page
+from ddfs.api.schemas import MAX_DB_ID, ChannelData, DatasetOut, DatasetPatch, DbId, IdPath, Page
+from ddfs.api.streamed_upload import UploadFormError, receive_upload
 from ddfs.ingest import KINDS
 from ddfs.services import datasets as service
+from ddfs.services.errors import Invalid
+from ddfs.storage.database import session_scope
 from ddfs.storage import blobs
 from ddfs.storage import datasets as repo
 
@@ -41,34 +47,70 @@ def dataset_kinds() -> list[dict]:
     return [spec.to_dict() for spec in KINDS.values()]
 
 
-@router.post("", status_code=201, response_model=DatasetOut)
-def upload_dataset(
-    session: SessionDep,
+class UploadForm(BaseModel):
+    """The form fields beside the file, validated like any request body."""
+
+    model_config = ConfigDict(extra="forbid")
+    kind: str = Field(description="One of GET /api/v1/datasets/kinds.")
+    rig_id: DbId | None = None
+    name: str | None = Field(None, max_length=300)
+    tags: str | None = Field(None, description="Comma-separated, or a JSON list.")
+    meta: str | None = Field(None, description="A JSON object: Z_g, X_g (m), columns, inputs, outputs, ...")
+
+
+UPLOAD_OPENAPI = {
+    "requestBody": {
+        "required": True,
+        "content": {"multipart/form-data": {"schema": {
+            "type": "object", "required": ["file", "kind"],
+            "properties": {
+                "file": {"type": "string", "format": "binary",
+                         "description": "The measurement file (CSV, TDMS, UFF 58/58b, MATLAB .mat, FRF text)."},
+                **UploadForm.model_json_schema()["properties"],
+            },
+        }}},
+    }
+}
+
+
+@router.post("", status_code=201, response_model=DatasetOut, openapi_extra=UPLOAD_OPENAPI)
+async def upload_dataset(
+    request: Request,
     settings: SettingsDep,
-    file: Annotated[UploadFile, File(description="The measurement file (CSV, TDMS, UFF 58/58b, MATLAB .mat, FRF text).")],
-    kind: Annotated[str, Form(description="One of GET /api/v1/datasets/kinds.")],
-    rig_id: Annotated[int | None, Form(ge=1, le=MAX_DB_ID)] = None,
-    name: Annotated[str | None, Form(max_length=300)] = None,
-    tags: Annotated[str | None, Form(description="Comma-separated, or a JSON list.")] = None,
-    meta: Annotated[str | None, Form(description="A JSON object: Z_g, X_g (m), columns, inputs, outputs, ...")] = None,
     idempotency_key: Annotated[str | None, Header(max_length=200)] = None,
 ):
-    def run():
-        ds = service.upload(
-            session=session,
-            stream=file.file,
-            filename=file.filename or "upload",
-            kind=kind,
-            tmp_dir=settings.data_dir / "tmp",
-            max_bytes=settings.max_upload_bytes,
-            rig_id=rig_id,
-            name=name,
-            tags=service.parse_tags(tags),
-            meta=service.parse_meta(meta),
-        )
-        return DatasetOut.model_validate(service.dataset_out(ds)).model_dump(mode="json")
+    """Upload one measurement file as multipart/form-data (``file``, ``kind``, and optional
+    ``rig_id``, ``name``, ``tags``, ``meta``). The file streams to disk as it arrives."""
+    try:
+        received = await receive_upload(request, file_field="file", tmp_dir=settings.data_dir / "tmp", max_bytes=settings.max_upload_bytes)
+    except UploadFormError as exc:
+        raise Invalid(str(exc)) from None
+    try:
+        try:
+            form = UploadForm.model_validate(received.fields)
+        except ValidationError as exc:
+            raise RequestValidationError(exc.errors()) from None
+        if received.file is None:
+            raise RequestValidationError([{"loc": ("file",), "msg": "Field required", "type": "missing"}])
+    except BaseException:
+        received.discard()
+        raise
 
-    return replay_or_run(session=session, scope="datasets.upload", key=idempotency_key, status_code=201, run=run)
+    def store():
+        with session_scope(request.app.state.session_factory, write=True) as session:
+            def run():
+                ds = service.store_spooled(
+                    session=session, spooled=received.file, filename=received.filename or "upload", kind=form.kind,
+                    rig_id=form.rig_id, name=form.name, tags=service.parse_tags(form.tags), meta=service.parse_meta(form.meta),
+                )
+                return DatasetOut.model_validate(service.dataset_out(ds)).model_dump(mode="json")
+
+            return replay_or_run(session=session, scope="datasets.upload", key=idempotency_key, status_code=201, run=run)
+
+    try:
+        return await run_in_threadpool(store)
+    finally:
+        received.discard()
 
 
 @router.get("", response_model=Page[DatasetOut])

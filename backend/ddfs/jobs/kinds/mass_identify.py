@@ -41,7 +41,16 @@ def run(ctx: JobContext) -> JobOutput:
     present = [name for code, name in ((1.0, "y1"), (2.0, "y2")) if np.any(arrays["axis"] == code)]
     fit = identify_mass(arrays["time"], arrays["axis"], arrays["acceleration"], arrays["velocity"], arrays["force"],
                         friction=friction, axes=present, fit_offset=p.fit_offset)
-    return JobOutput(result=fit.to_dict(), message=", ".join(present))
+    result = fit.to_dict()
+    if ctx.rig is not None:
+        # Eq. 21 identifies the mass each drive accelerates, stage share included; the rig's
+        # m_y1/m_y2 (eq. 14) are the nut-side masses alone. The stage splits over the screws
+        # by lever arm: m_eq1 = m_y1 + m_s l2 / L, m_eq2 = m_y2 + m_s l1 / L (docs/paper-notes.md).
+        r = ctx.rig
+        share = {"m_y1": r.m_s * r.l2 / r.L, "m_y2": r.m_s * r.l1 / r.L}
+        result["implied_nut_mass"] = {k: (result[k] - share[k]) if result.get(k) is not None else None for k in share}
+        result["stage_share"] = share
+    return JobOutput(result=result, message=", ".join(present))
 
 
 register(JobKind(

@@ -202,6 +202,11 @@ def extract_modes(
         modes = []
         for peak in pick_peaks(f, frf, f_min=f_min, f_max=f_max, n_modes=n_modes, min_prominence_db=min_prominence_db):
             zeta, fn = peak.damping_ratio, peak.frequency_hz
+            if np.isfinite(zeta) and 2 * zeta**2 < 1:
+                # The magnitude peak is not at the natural frequency but at w_n*sqrt(1 - 2 zeta^2)
+                # for receptance, w_n for mobility and w_n/sqrt(1 - 2 zeta^2) for accelerance.
+                shift = np.sqrt(1 - 2 * zeta**2)
+                fn = {"receptance": fn / shift, "mobility": fn, "accelerance": fn * shift}[frf_kind]
             if window_tau_s is not None and np.isfinite(zeta):
                 w = 2 * np.pi * fn
                 s = remove_exponential_window(np.array([-zeta * w + 1j * w * np.sqrt(max(1 - zeta**2, 0.0))]), window_tau_s)

@@ -1,0 +1,158 @@
+"""Receive a multipart upload straight into a named file, hashing it on the way.
+
+Starlette's form parser spools an uploaded file to a temporary file with one thread hop per
+network chunk (about 0.45 s for 100 MB here, three times a pandas parse of the same file),
+and the importers then need a copy under a name. This reader feeds python-multipart's
+streaming parser from the request body, buffers the file part in 1 MiB blocks, and writes and
+hashes each block on a worker thread, so the file is written once, named, with its sha256
+known when the body ends. Small form fields are kept in memory with a size limit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import anyio
+from fastapi import HTTPException, Request
+from python_multipart.multipart import MultipartParser, parse_options_header
+
+from ddfs.services.datasets import Spooled
+
+BLOCK_BYTES = 1 << 20
+MAX_FIELD_BYTES = 1 << 20
+
+
+class UploadFormError(Exception):
+    """A multipart body that is not a usable upload form (a 422 naming the problem)."""
+
+
+@dataclass
+class ReceivedUpload:
+    fields: dict[str, str] = field(default_factory=dict)
+    filename: str | None = None
+    file: Spooled | None = None
+
+    def discard(self) -> None:
+        if self.file is not None:
+            self.file.path.unlink(missing_ok=True)
+
+
+class _Receiver:
+    def __init__(self, *, file_field: str, tmp_dir: Path, max_bytes: int):
+        self.file_field, self.tmp_dir, self.max_bytes = file_field, tmp_dir, max_bytes
+        self.result = ReceivedUpload()
+        self._header_field = bytearray()
+        self._header_value = bytearray()
+        self._headers: dict[bytes, bytes] = {}
+        self._name: str | None = None
+        self._is_file = False
+        self._value = bytearray()
+        self._pending = bytearray()
+        self._out = None
+        self._path: Path | None = None
+        self._digest = hashlib.sha256()
+        self._size = 0
+        self._blocks: list[bytes] = []
+
+    # python-multipart callbacks (synchronous, in the event loop: they only move bytes around)
+    def on_part_begin(self) -> None:
+        self._headers, self._name, self._is_file = {}, None, False
+        self._value = bytearray()
+
+    def on_header_field(self, data: bytes, start: int, end: int) -> None:
+        self._header_field += data[start:end]
+
+    def on_header_value(self, data: bytes, start: int, end: int) -> None:
+        self._header_value += data[start:end]
+
+    def on_header_end(self) -> None:
+        self._headers[bytes(self._header_field).lower()] = bytes(self._header_value)
+        self._header_field, self._header_value = bytearray(), bytearray()
+
+    def on_headers_finished(self) -> None:
+        disposition, options = parse_options_header(self._headers.get(b"content-disposition", b""))
+        if disposition != b"form-data" or b"name" not in options:
+            raise UploadFormError("every multipart part needs Content-Disposition: form-data; name=...")
+        self._name = options[b"name"].decode("utf-8", "replace")
+        if self._name == self.file_field and b"filename" in options:
+            if self.result.file is not None or self._path is not None:
+                raise UploadFormError(f"send one file per upload (field {self.file_field!r})")
+            self._is_file = True
+            self.result.filename = options[b"filename"].decode("utf-8", "replace") or "upload"
+            self.tmp_dir.mkdir(parents=True, exist_ok=True)
+            fd, name = tempfile.mkstemp(dir=self.tmp_dir, prefix="upload-")
+            self._out, self._path = os.fdopen(fd, "wb"), Path(name)
+
+    def on_part_data(self, data: bytes, start: int, end: int) -> None:
+        if self._is_file:
+            self._size += end - start
+            if self._size > self.max_bytes:
+                raise HTTPException(413, f"the file is larger than the limit of {self.max_bytes / 2**20:g} MiB (DDFS_MAX_UPLOAD_MB)")
+            self._pending += data[start:end]
+            if len(self._pending) >= BLOCK_BYTES:
+                self._blocks.append(bytes(self._pending))
+                self._pending = bytearray()
+        else:
+            self._value += data[start:end]
+            if len(self._value) > MAX_FIELD_BYTES:
+                raise UploadFormError(f"form field {self._name!r} is longer than {MAX_FIELD_BYTES} bytes")
+
+    def on_part_end(self) -> None:
+        if self._is_file:
+            self._blocks.append(bytes(self._pending))
+            self._pending = bytearray()
+        elif self._name is not None:
+            self.result.fields[self._name] = self._value.decode("utf-8", "replace")
+
+    # file I/O, on a worker thread
+    def write_blocks(self) -> None:
+        blocks, self._blocks = self._blocks, []
+        for block in blocks:
+            self._digest.update(block)
+            self._out.write(block)
+
+    def close(self) -> None:
+        if self._out is not None:
+            self._out.close()
+            self._out = None
+            self.result.file = Spooled(self._path, self._digest.hexdigest(), self._size)
+
+    def abort(self) -> None:
+        if self._out is not None:
+            self._out.close()
+            self._out = None
+        if self._path is not None:
+            self._path.unlink(missing_ok=True)
+
+
+async def receive_upload(request: Request, *, file_field: str, tmp_dir: Path, max_bytes: int) -> ReceivedUpload:
+    content_type, options = parse_options_header(request.headers.get("content-type", ""))
+    if content_type != b"multipart/form-data" or b"boundary" not in options:
+        raise UploadFormError("the upload must be multipart/form-data with a boundary")
+    receiver = _Receiver(file_field=file_field, tmp_dir=tmp_dir, max_bytes=max_bytes)
+    parser = MultipartParser(options[b"boundary"], {
+        "on_part_begin": receiver.on_part_begin, "on_part_data": receiver.on_part_data, "on_part_end": receiver.on_part_end,
+        "on_header_field": receiver.on_header_field, "on_header_value": receiver.on_header_value,
+        "on_header_end": receiver.on_header_end, "on_headers_finished": receiver.on_headers_finished,
+    })
+    try:
+        async for chunk in request.stream():
+            parser.write(chunk)
+            if receiver._blocks:
+                await anyio.to_thread.run_sync(receiver.write_blocks)
+        parser.finalize()
+        await anyio.to_thread.run_sync(receiver.write_blocks)
+        receiver.close()
+    except (UploadFormError, HTTPException):
+        receiver.abort()
+        raise
+    except Exception as exc:  # python-multipart's errors on a malformed body
+        receiver.abort()
+        if type(exc).__module__.startswith("python_multipart"):
+            raise UploadFormError(f"the multipart body is malformed ({exc})") from None
+        raise
+    return receiver.result
