@@ -122,6 +122,20 @@ def build() -> None:
     text("frf_no_step.txt", "(1+2j)\n(3-1j)\n", "frf", 422, "give meta.frequency_step")
     text("frf_bad_literal.txt", "(1+2j)\n(3-1j)\n__import__('os')\n", "frf", 422, "line 3", {"frequency_step": 1.0})
     text("frf_text_wrong_kind.txt", "(1+2j)\n(3-1j)\n", "hammer", 422, "upload it with kind 'frf'")
+    # --- found in review: once accepted with data lost, or a crash ----------------------
+    text("cr_line_ends.csv", "time,a\r0,1\r0.1,2\r", "sweep_sine", 422, "carriage return")
+    text("extra_fields.csv", "time,a\n0,1,9\n0.1,2,9\n", "sweep_sine", 422, "more fields than the header")
+    text("empty_axis_cell.csv", "axis,velocity,force\ny1,1,0.1\n,2,0.2\n", "friction", 422, "axis must be y1/y2")
+    text("run_time_backwards.csv", "time,axis,velocity,force\n0,y1,1,1\n1,y1,1,1\n0.5,y1,1,1\n", "friction", 422, "time must increase")
+    tdms_full = HERE / "_full.tdms"
+    write_tdms(tdms_full, {"g": {"time": (t, {}), "force": (np.sin(t), {})}})
+    case("truncated_tail.tdms", "hammer", 422, "the file is truncated").write_bytes(tdms_full.read_bytes()[:-7])
+    tdms_full.unlink()
+    uff_full = HERE / "_full.uff"
+    write_uff(uff_full, [uff58_time_record(f"acc{i}", i, 3, np.sin(t * 100 * i), 1e-3, "m/s^2", binary=False) for i in (1, 2)])
+    raw = uff_full.read_bytes()
+    case("truncated_tail.uff", "hammer", 422, "truncated").write_bytes(raw[: len(raw) * 3 // 4])
+    uff_full.unlink()
     (HERE / "expected.json").write_text(json.dumps(CASES, indent=1) + "\n", encoding="utf-8")
 
 
