@@ -146,3 +146,27 @@ def test_export_round_trip_is_exact(tmp_path) -> None:
         np.testing.assert_array_equal(back[c.name], c.values)
         assert back.channel(c.name).unit == c.unit
     assert back.sample_rate == pytest.approx(2048.0, rel=1e-12)
+
+
+def test_review_cases_read_right(tmp_path):
+    """Files that were once misread: sample rate lost to 6-digit printing, numbered names taken
+    for units, a decimal comma missed when the first row has none or the separator is a tab."""
+    import io as _io
+
+    from ddfs.ingest import parse_file
+
+    t = np.arange(100_000) / 51_200.0
+    buf = _io.StringIO()
+    buf.write("time,a\n")
+    np.savetxt(buf, np.column_stack([t, np.sin(t)]), delimiter=",", fmt="%.6g")
+    p = tmp_path / "six.csv"
+    p.write_text(buf.getvalue())
+    assert parse_file(p, filename=p.name, kind="sweep_sine", meta={}).measurement.sample_rate == pytest.approx(51_200.0, rel=1e-4)
+    p = tmp_path / "numbered.csv"
+    p.write_text("time,acc(1),acc(2)\n0,1,2\n1,2,3\n")
+    assert parse_file(p, filename=p.name, kind="sweep_sine", meta={}).measurement.names == ["time", "acc(1)", "acc(2)"]
+    for body in ("time;a\n0;1\n0,1;2,5\n", "time\ta\n0\t1,5\n0,1\t2,5\n"):
+        p = tmp_path / "dc.csv"
+        p.write_text(body)
+        m = parse_file(p, filename=p.name, kind="sweep_sine", meta={}).measurement
+        assert m["time"].tolist() == [0.0, 0.1] and m["a"][1] == 2.5

@@ -90,7 +90,11 @@ def _split_unit(cell: str) -> tuple[str, str]:
     m = _HEADER_UNIT.match(cell)
     if m and m.group("name"):
         unit = m.group("b") if m.group("b") is not None else m.group("p")
-        return m.group("name").strip(), unit.strip()
+        # "acc(1)" and "acc(2)" are names, not "acc" in units "1" and "2": parentheses count as
+        # a unit after a space ("temp (degC)") or when the unit is one we know ("force(N)").
+        spaced = cell[: cell.index("(")].endswith(" ") if "(" in cell else False
+        if m.group("b") is not None or (not unit.strip().isdigit() and (spaced or parse_unit(unit.strip()) is not None)):
+            return m.group("name").strip(), unit.strip()
     return cell.strip(), ""
 
 
@@ -142,6 +146,9 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
     if i == len(lines):
         raise IngestError("Empty file", "the file holds no header row (only blank or '#' comment lines)")
     header_line = lines[i]
+    if header_line.count('"') % 2:
+        raise IngestError("Line break in a header cell", f"a quoted header cell spans several lines ({header_line.strip()[:60]!r}...); "
+                          "put each column name (and its [unit]) on the header line")
     delimiter = _sniff_delimiter(header_line)
     header = next(csv.reader([header_line], delimiter=delimiter))
     if header and header[-1].strip() == "" and len(header) > 1:
@@ -160,7 +167,10 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
     data_rows = [ln for ln in lines[i:] if ln.strip()]
     first = next(csv.reader([data_rows[0]], delimiter=delimiter)) if data_rows else []
     decimal = "."
-    if delimiter == ";" and any(_DECIMAL_COMMA.match(c.strip()) for c in first):
+    # A decimal comma shows in any of the first rows (0 is written without one), with ";" or
+    # tab as the separator.
+    if delimiter in (";", "\t") and any(_DECIMAL_COMMA.match(c.strip())
+                                         for row in csv.reader(data_rows[:20], delimiter=delimiter) for c in row):
         decimal = ","
     units_row = False
     if first and not any(_is_number(c, decimal) for c in first if c.strip()):
@@ -175,7 +185,8 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
             data_rows = data_rows[1:]
             if data_rows:
                 first = next(csv.reader([data_rows[0]], delimiter=delimiter))
-                if delimiter == ";" and any(_DECIMAL_COMMA.match(c.strip()) for c in first):
+                if delimiter in (";", "\t") and any(_DECIMAL_COMMA.match(c.strip())
+                                                     for row in csv.reader(data_rows[:20], delimiter=delimiter) for c in row):
                     decimal = ","
     if not data_rows:
         raise IngestError("No data", f"the file has a header ({', '.join(names)}) but no data rows")

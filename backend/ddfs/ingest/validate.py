@@ -245,6 +245,10 @@ def _check_increasing(values: np.ndarray, name: str, locate) -> None:
         )
 
 
+# Rounding of a time stamp printed with 6 significant digits, relative to its value.
+PRINTED_DIGITS_RTOL = 1e-5
+
+
 def uniform_rate(time: np.ndarray, warnings: list[str]) -> float | None:
     """Samples per second if ``time`` is uniform within :data:`UNIFORM_SAMPLING_RTOL`, else None (warned)."""
     if len(time) < 2:
@@ -258,6 +262,14 @@ def uniform_rate(time: np.ndarray, warnings: list[str]) -> float | None:
         warnings.append(f"time steps of {mean!r} s give no usable sample rate; sample_rate left empty")
         return None
     if spread <= UNIFORM_SAMPLING_RTOL:
+        return float(rate)
+    # Long records printed with few digits (``%.6g``): each stamp is rounded relative to t,
+    # not to the step. Stamps all within that rounding of one uniform grid are uniform.
+    grid = time[0] + np.arange(len(time)) * mean
+    off_grid = float(np.max(np.abs(time - grid)))
+    if off_grid <= PRINTED_DIGITS_RTOL * float(np.max(np.abs(time))):
+        warnings.append(f"time stamps deviate up to {off_grid:.3g} s from a uniform grid, within the rounding of "
+                        f"6 significant digits; sample_rate {rate:.6g} Hz from the mean step")
         return float(rate)
     warnings.append(
         f"time steps are not uniform (max deviation {spread:.3g} of the mean step {mean:.6g} s); sample_rate left empty"

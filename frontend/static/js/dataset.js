@@ -5,7 +5,7 @@
 // so a 2.4 M-sample record stays fluid and no response grows past a few hundred kB.
 
 import { api, el, showError } from "./api.js";
-import { axis, axisTitle, colour, config, layout, whenPlotly } from "./theme.js";
+import { axis, axisTitle, colour, config, layout, plotText, whenPlotly } from "./theme.js";
 
 const info = JSON.parse(document.getElementById("dataset-data").textContent);
 const units = Object.fromEntries(info.channels.map((c) => [c.name, c.unit]));
@@ -30,6 +30,9 @@ metaForm.addEventListener("submit", async (e) => {
   const f = metaForm.elements;
   const meta = {};
   for (const key of ["Z_g", "X_g"]) {
+    // A number field the browser cannot read (a decimal comma, "15 mm") reads as "": say so
+    // rather than send null, which would delete the stored value.
+    if (f[key].validity.badInput) { showError(err, new Error(`${key} must be a number in metres`)); f[key].focus(); return; }
     const raw = f[key].value.trim();
     meta[key] = raw === "" ? null : Number(raw);
   }
@@ -122,8 +125,8 @@ async function timeSeries(Plotly) {
       const key = i === 0 ? "yaxis" : `yaxis${i + 1}`;
       const top = 1 - i * (h + gap);
       lay[key] = axis(axisTitle(name, units[name]), { domain: [Math.max(0, top - h), top], anchor: "x", title: { text: axisTitle(name, units[name]), standoff: 4, font: { size: 11 } } });
-      traces.push({ type: "scatter", mode: "lines", name, x: xsOf(data, name), y: data.channels[name], yaxis: i === 0 ? "y" : `y${i + 1}`,
-        line: { color: colour("measured"), width: 1 }, hovertemplate: `${name}: %{y:.5g} ${units[name] || ""}<extra></extra>` });
+      traces.push({ type: "scatter", mode: "lines", name: plotText(name), x: xsOf(data, name), y: data.channels[name], yaxis: i === 0 ? "y" : `y${i + 1}`,
+        line: { color: colour("measured"), width: 1 }, hovertemplate: `${plotText(name)}: %{y:.5g} ${plotText(units[name] || "")}<extra></extra>` });
     });
     plotBox.style.minHeight = "0";
     await Plotly.react(plotBox, traces, lay, config(`dataset-${info.id}`));
@@ -174,7 +177,7 @@ async function bode(Plotly) {
     const mag = re.map((r, i) => (r === null || im[i] === null ? null : 20 * Math.log10(Math.hypot(r, im[i]))));
     const ph = re.map((r, i) => (r === null || im[i] === null ? null : (Math.atan2(im[i], r) * 180) / Math.PI));
     const c = greys[k % greys.length];
-    traces.push({ type: "scatter", mode: "lines", name: `|${p}|`, x: f, y: mag, line: { color: c, width: 1.3 }, legendgroup: p });
+    traces.push({ type: "scatter", mode: "lines", name: `|${plotText(p)}|`, x: f, y: mag, line: { color: c, width: 1.3 }, legendgroup: p });
     traces.push({ type: "scatter", mode: "lines", name: `∠${p}`, x: f, y: ph, yaxis: "y2", line: { color: c, width: 1 }, legendgroup: p, showlegend: false });
   });
   coherence.forEach((name) => traces.push({ type: "scatter", mode: "lines", name, x: f, y: data.channels[name], yaxis: "y3", line: { color: colour("neutral"), width: 1 } }));

@@ -42,14 +42,23 @@ input.addEventListener("change", () => { uploadAll([...input.files]); input.valu
 function formFields() {
   const meta = {};
   for (const [key, id] of [["Z_g", "upload-zg"], ["X_g", "upload-xg"]]) {
-    const v = document.getElementById(id).value.trim();
+    const field = document.getElementById(id);
+    // An entry the browser cannot read as a number would silently vanish: refuse the upload.
+    if (field.validity.badInput) throw new Error(`${key} must be a number in metres`);
+    const v = field.value.trim();
     if (v !== "") meta[key] = Number(v);
   }
   return { kind: kindSelect.value, rig_id: document.getElementById("upload-rig").value, tags: document.getElementById("upload-tags").value.trim(), meta };
 }
 
 async function uploadAll(files) {
-  const fields = formFields();
+  let fields;
+  try {
+    fields = formFields();
+  } catch (err) {
+    list.prepend(el("li", { class: "error", role: "alert" }, err.message));
+    return;
+  }
   // One at a time: the server parses each file fully; parallel uploads would only compete for it.
   for (const file of files) await uploadOne(file, fields);
   loadTable();

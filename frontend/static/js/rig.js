@@ -23,6 +23,7 @@ form.addEventListener("submit", async (e) => {
   const changed = {};
   let bad = false;
   for (const input of form.querySelectorAll(".param input")) {
+    if (input.validity.badInput) { fieldError(input.name, "must be a number"); bad = true; continue; }
     const raw = input.value.trim();
     if (raw === input.dataset.initial) continue;
     if (raw === "") {

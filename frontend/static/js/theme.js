@@ -22,8 +22,14 @@ export function whenPlotly() {
 
 const axisStyle = { gridcolor: "#eceff3", zerolinecolor: "#d5dae1", linecolor: "#9aa3af", ticks: "outside", tickcolor: "#9aa3af", automargin: true };
 
+/** Text from a file (channel names, units) made literal for Plotly, which reads a little HTML
+ * (<br>, <b>, entities) in titles, trace names and hover templates. */
+export function plotText(text) {
+  return String(text).replace(/&/g, "&amp;").replace(/</g, "&lt;").replace(/>/g, "&gt;");
+}
+
 /** Axis title with its unit, e.g. axisTitle("force", "N") -> "force (N)"; "–" for dimensionless. */
-export function axisTitle(name, unit) { return `${name} (${unit || "–"})`; }
+export function axisTitle(name, unit) { return `${plotText(name)} (${plotText(unit || "–")})`; }
 
 export function layout(extra = {}) {
   return {
