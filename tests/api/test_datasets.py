@@ -167,3 +167,12 @@ def test_filter_by_upload_date(client):
     assert ids(created_after=(today + timedelta(days=1)).isoformat()) == []
     assert ids(created_before=(today - timedelta(days=1)).isoformat()) == []
     assert client.get("/api/v1/datasets", params={"created_after": "yesterday"}).status_code == 422
+
+
+def test_channel_names_with_commas(client):
+    content = b'time,"force, N",y\n0,1,2\n0.001,2,3\n0.002,3,4\n'
+    ds = upload(client, content, meta='{"inputs": ["force, N"]}').json()
+    assert "force, N" in [c["name"] for c in ds["channels"]]
+    body = client.get(f"/api/v1/datasets/{ds['id']}/data", params=[("channels", "force, N"), ("channels", "y")]).json()
+    assert body["channels"]["force, N"] == [1.0, 2.0, 3.0] and body["channels"]["y"] == [2.0, 3.0, 4.0]
+    assert client.get(f"/api/v1/datasets/{ds['id']}/data", params={"channels": "time,y"}).json()["channels"]["y"] == [2.0, 3.0, 4.0]

@@ -274,6 +274,18 @@ def _json_floats(values: np.ndarray) -> list[float | None]:
     return out
 
 
+def _channel_names(values: Sequence[str], known: Sequence[str]) -> list[str]:
+    """Each value is a channel name, or (for scripts) several joined by commas; a name that
+    itself holds a comma ("force, N") is taken whole."""
+    names: list[str] = []
+    for value in values:
+        if value in known:
+            names.append(value)
+        else:
+            names.extend(part.strip() for part in value.split(",") if part.strip())
+    return names
+
+
 def channel_data(
     *,
     session: Session,
@@ -289,7 +301,7 @@ def channel_data(
     """Channel values over a range, min/max-decimated to ``max_points`` per channel."""
     ds = get(session=session, dataset_id=dataset_id)
     known = [c.name for c in ds.channels]
-    wanted = list(channels) if channels else known
+    wanted = _channel_names(channels, known) if channels else known
     missing = [c for c in wanted if c not in known]
     if missing:
         raise Invalid(f"unknown channel(s) {', '.join(missing)}; the channels are: {', '.join(known)}")

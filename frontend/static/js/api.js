@@ -20,7 +20,11 @@ export async function api(path, { method = "GET", body, query, signal } = {}) {
   let url = path.startsWith("/") ? path : `/api/v1/${path}`;
   if (query) {
     const params = new URLSearchParams();
-    for (const [k, v] of Object.entries(query)) if (v !== undefined && v !== null && v !== "") params.set(k, v);
+    for (const [k, v] of Object.entries(query)) {
+      if (v === undefined || v === null || v === "") continue;
+      // An array is sent as a repeated parameter (channel names may hold commas).
+      if (Array.isArray(v)) v.forEach((item) => params.append(k, item)); else params.set(k, v);
+    }
     const qs = params.toString();
     if (qs) url += (url.includes("?") ? "&" : "?") + qs;
   }

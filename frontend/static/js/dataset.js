@@ -80,7 +80,7 @@ async function timeSeries(Plotly) {
 
   async function fetchRange() {
     const channels = ys.filter((n) => shown.has(n));
-    const query = { channels: channels.join(","), max_points: POINTS };
+    const query = { channels, max_points: POINTS };
     if (uniformTime()) {
       // Uniform sampling: ask by sample index and rebuild time here, so the time channel is
       // neither loaded on the server nor sent.
@@ -166,7 +166,7 @@ async function bode(Plotly) {
   // The frequency comes once, as a channel, and the line count keeps the response under the
   // page budget (about 20 bytes per JSON number).
   const n = Math.min(info.n_samples, FRF_FULL_LIMIT, Math.floor(JSON_BUDGET_BYTES / (20 * (wanted.length + 1))));
-  const data = await api(`datasets/${info.id}/data`, { query: { channels: ["frequency", ...wanted].join(","), start: 0, stop: n, max_points: Math.max(4, n) } });
+  const data = await api(`datasets/${info.id}/data`, { query: { channels: ["frequency", ...wanted], start: 0, stop: n, max_points: Math.max(4, n) } });
   const f = data.channels.frequency;
   const rows = coherence.length ? 3 : 2;
   const domains = rows === 3 ? [[0.5, 1], [0.22, 0.46], [0, 0.16]] : [[0.42, 1], [0, 0.36]];

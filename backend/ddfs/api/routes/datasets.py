@@ -157,7 +157,7 @@ def delete_dataset(dataset_id: IdPath, session: SessionDep):
 def dataset_data(
     dataset_id: IdPath,
     session: SessionDep,
-    channels: str | None = Query(default=None, description="Comma-separated channel names; all when omitted."),
+    channels: list[str] | None = Query(default=None, description="Channel names, as repeated parameters or comma-separated; all when omitted."),
     start: int | None = Query(default=None, description="First sample index (0-based)."),
     stop: int | None = Query(default=None, description="One past the last sample index."),
     x: str | None = Query(default=None, description="The x channel (e.g. time) for x_min/x_max and returned x values."),
@@ -165,9 +165,8 @@ def dataset_data(
     x_max: float | None = None,
     max_points: int | None = Query(default=None, description=f"Points per channel, min/max-decimated beyond it (default {service.MAX_POINTS_DEFAULT})."),
 ):
-    names = [c.strip() for c in channels.split(",") if c.strip()] if channels else None
     return service.channel_data(
-        session=session, dataset_id=dataset_id, channels=names, start=start, stop=stop,
+        session=session, dataset_id=dataset_id, channels=channels, start=start, stop=stop,
         x_channel=x, x_min=x_min, x_max=x_max, max_points=max_points,
     )
 
