@@ -63,13 +63,21 @@ function paramInput(name, prop, required) {
     el("small", { id: `${id}-error`, class: "field-error", role: "alert" }));
 }
 
+const PICKER_LIMIT = 200; // datasets listed per input kind in a job form
+
 async function datasetPicker(kind) {
   const box = el("fieldset", {}, el("legend", {}, `Input datasets (${kind.input_kinds.join(", ")})`));
   const items = [];
+  let total = 0;
   for (const k of kind.input_kinds) {
-    try { items.push(...(await api("datasets", { query: { kind: k, limit: 200 } })).items); }
-    catch (err) { box.append(el("p", { class: "error" }, err.text)); }
+    try {
+      const page = await api("datasets", { query: { kind: k, limit: PICKER_LIMIT } });
+      items.push(...page.items);
+      total += page.total;
+    } catch (err) { box.append(el("p", { class: "error" }, err.text)); }
   }
+  // The newest come first; say when older ones are not listed (they stay reachable by id).
+  if (total > items.length) box.append(el("p", { class: "hint" }, `Showing the newest ${items.length} of ${total}; filter or tag datasets on the Datasets page to find older ones.`));
   const range = kind.max_datasets == null ? `at least ${kind.min_datasets}` : kind.min_datasets === kind.max_datasets ? `exactly ${kind.min_datasets}` : `${kind.min_datasets} to ${kind.max_datasets}`;
   box.append(el("p", { class: "hint" }, `Pick ${range}.`));
   if (!items.length) box.append(el("p", { class: "muted" }, `No ${kind.input_kinds.join(" or ")} datasets yet: upload one on the `, el("a", { href: "/datasets#upload" }, "Datasets page"), "."));
@@ -84,7 +92,7 @@ async function datasetPicker(kind) {
 
 async function selectKind(name) {
   current = kinds.find((k) => k.name === name);
-  document.querySelectorAll("#job-kinds button").forEach((b) => b.setAttribute("aria-selected", String(b.dataset.kind === name)));
+  document.querySelectorAll("#job-kinds button").forEach((b) => b.setAttribute("aria-pressed", String(b.dataset.kind === name)));
   const form = document.getElementById("job-form");
   form.hidden = false;
   document.getElementById("job-error").hidden = true;
@@ -189,7 +197,7 @@ async function main() {
     return;
   }
   tabs.replaceChildren(...kinds.map((k) => {
-    const b = el("button", { type: "button", class: "btn", role: "tab", "aria-selected": "false", "data-kind": k.name, title: k.description || "" }, k.title || k.name);
+    const b = el("button", { type: "button", class: "btn", "aria-pressed": "false", "data-kind": k.name, title: k.description || "" }, k.title || k.name);
     b.addEventListener("click", () => selectKind(k.name));
     return b;
   }));
