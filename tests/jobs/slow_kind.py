@@ -34,3 +34,16 @@ def run(ctx: JobContext) -> JobOutput:
 
 if "test_slow" not in REGISTRY:
     register(JobKind(name="test_slow", title="Slow test job", description="Sleeps; for fault tests.", params=SlowParams, run=run))
+
+
+class NanParams(Params):
+    pass
+
+
+def run_nan(ctx: JobContext) -> JobOutput:
+    # An analysis may leave a value undefined (coherence at 0 Hz): NaN must reach the API as null.
+    return JobOutput(result={"undefined": float("nan"), "values": [1.0, float("inf")]})
+
+
+if "test_nan" not in REGISTRY:
+    register(JobKind(name="test_nan", title="NaN test job", description="Returns NaN; for the JSON test.", params=NanParams, run=run_nan))

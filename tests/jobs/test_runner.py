@@ -87,3 +87,13 @@ def test_a_job_whose_worker_keeps_dying_fails_after_the_attempt_limit(factory):
         s.refresh(job)
         assert job.status == "failed" and str(repo.MAX_ATTEMPTS) in job.error
         s.commit()
+
+
+def test_nan_in_a_result_reaches_the_api_as_null(client, db):
+    import tests.jobs.slow_kind  # noqa: F401  (registers test_nan)
+
+    job = client.post("/api/v1/jobs", json={"kind": "test_nan"}).json()
+    assert execute_job(db[1], job["id"], worker_id="t", heartbeat_s=None).status == "succeeded"
+    r = client.get(f"/api/v1/jobs/{job['id']}")
+    assert r.status_code == 200 and r.json()["result"]["undefined"] is None and r.json()["result"]["values"] == [1.0, None]
+    assert client.get("/api/v1/jobs").status_code == 200

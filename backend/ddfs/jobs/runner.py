@@ -20,6 +20,7 @@ from ddfs import __version__
 from ddfs.ingest import measurement_to_csv
 from ddfs.jobs.context import InputDataset, JobCancelled, JobContext, JobInputError, JobOutput
 from ddfs.jobs.registry import kinds
+from ddfs.science.jsonable import jsonable
 from ddfs.science.rig import RigParameters, RigValidationError
 from ddfs.storage import datasets as dataset_repo
 from ddfs.storage import jobs as repo
@@ -211,7 +212,9 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
         if beat is not None:
             beat.stop_event.set()
 
-    result = dict(output.result)
+    # Plain JSON only: NaN/inf (an undefined coherence at 0 Hz, say) become null, as the API
+    # must send them.
+    result = jsonable(dict(output.result))
     result["provenance"] = provenance
 
     def write(s: Session) -> bool:

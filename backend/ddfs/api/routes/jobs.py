@@ -13,6 +13,7 @@ from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.idempotency import replay_or_run
 from ddfs.api.schemas import MAX_DB_ID, DbId, IdPath, Page
 from ddfs.jobs.registry import kinds
+from ddfs.science.jsonable import jsonable
 from ddfs.services import jobs as service
 from ddfs.storage import jobs as repo
 
@@ -31,7 +32,8 @@ class JobSubmit(BaseModel):
 
 
 def _encode(job) -> dict:
-    return json.loads(json.dumps(service.job_out(job), default=str))
+    # jsonable: datetimes to ISO text, and any NaN in a stored result to null (strict JSON).
+    return jsonable(service.job_out(job))
 
 
 @router.get("/kinds")
