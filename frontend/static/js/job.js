@@ -33,7 +33,9 @@ function show(job) {
     ...row("Rig", job.rig_id == null ? "–" : [el("a", { href: `/rigs/${job.rig_id}` }, `rig ${job.rig_id}`), job.rig_revision ? ` at revision ${job.rig_revision}` : ""]),
     ...row("Inputs", links(job.dataset_ids, "dataset")),
     ...row("Outputs", links(job.output_dataset_ids, "dataset")),
-    ...row("Parameters", el("code", {}, JSON.stringify(job.params || {}))),
+    // Long parameter sets (model_update targets with shapes) fold away instead of running off the card.
+    ...row("Parameters", el("details", { class: "params" }, el("summary", {}, `${Object.keys(job.params || {}).length} parameters`),
+      el("pre", { class: "mono params-json" }, JSON.stringify(job.params || {}, null, 1)))),
     ...row("Created", `${when(job.created_at)} UTC`),
     ...row("Started", job.started_at ? `${when(job.started_at)} UTC` : "–"),
     ...row("Finished", job.finished_at ? `${when(job.finished_at)} UTC` : "–"),
