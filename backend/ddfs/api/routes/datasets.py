@@ -125,7 +125,7 @@ def list_datasets(
     created_after: date | datetime | None = Query(default=None, description="Uploaded at or after (a date means its start, UTC)."),
     created_before: date | datetime | None = Query(default=None, description="Uploaded before (a date includes that whole day, UTC)."),
     limit: int = Query(50, ge=1, le=500),
-    offset: int = Query(0, ge=0),
+    offset: int = Query(0, ge=0, le=MAX_DB_ID),
 ):
     f = repo.DatasetFilter(kind=kind, rig_id=rig_id, tag=tag, z_g=Z_g, x_g=X_g, name_contains=q,
                            created_after=_instant(created_after, end_of_day=False), created_before=_instant(created_before, end_of_day=True))

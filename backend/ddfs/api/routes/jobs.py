@@ -60,7 +60,7 @@ def submit_job(body: JobSubmit, request: Request, session: SessionDep, settings:
 
 @router.get("", response_model=Page[dict])
 def list_jobs(session: SessionDep, status: str | None = None, kind: str | None = None, rig_id: int | None = Query(None, ge=1, le=MAX_DB_ID),
-              limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0)):
+              limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0, le=MAX_DB_ID)):
     if status is not None and status not in repo.STATUSES:
         from ddfs.services.errors import Invalid
 

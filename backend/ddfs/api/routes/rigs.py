@@ -30,7 +30,7 @@ def create_paper_rig(session: SessionDep, name: str | None = Query(default=None,
 
 
 @router.get("", response_model=Page[RigOut])
-def list_rigs(session: SessionDep, limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0)):
+def list_rigs(session: SessionDep, limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0, le=MAX_DB_ID)):
     from ddfs.storage import rigs as repo
 
     rows, total = repo.list_page(session, limit=limit, offset=offset)
