@@ -44,6 +44,8 @@ FRICTION_DERIVATIVE_RTOL = 1e-9  # local-polynomial derivative of a quadratic is
 FRICTION_REAL_ROBUST_SCALE_FRACTION = 0.05  # real data: robust residual scale / force level
 MASS_RTOL = 0.02  # mass from noisy constant-acceleration cycles with friction removed
 
+FRICTION_CI_COVERAGE_MIN = 0.85  # share of 40 draws whose 95 % interval holds the truth
+
 # --- identification: model updating ----------------------------------------------------
 UPDATE_STIFFNESS_RTOL = 0.02     # issue 4: recover stiffness within 2 % from noise-free frequencies
 UPDATE_FREQ_RTOL = 1e-6          # fitted model frequencies vs noise-free targets

@@ -93,7 +93,8 @@ def test_friction_fit_on_steady_state_points(client, db):
         f = friction_force(v, p)
         cols["axis"].append(np.full(v.size, code)), cols["velocity"].append(v), cols["force"].append(f * (1 + 0.01 * rng.normal(size=v.size)))
     ds = _upload(client, _csv({k: np.concatenate(c) for k, c in cols.items()}), "friction")
-    job = _run(client, db, "friction_fit", dataset_ids=[ds["id"]])
+    # The noise above is proportional to the force: say so, and the points are weighted by 1/|F|.
+    job = _run(client, db, "friction_fit", dataset_ids=[ds["id"]], params={"noise": "proportional"})
     for name, p in truth.items():
         fit = job["result"]["axes"][name]
         assert fit["F_C"] == pytest.approx(p.F_C, rel=JOB_FRICTION_RTOL)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ddfs.science.friction_model import StribeckParameters
+from ddfs.science.friction_model import StribeckParameters, friction_force
 from ddfs.science.identification.friction import (
     extract_plateaus,
     fit_friction,
@@ -16,6 +16,7 @@ from ddfs.science.identification.friction import (
     velocity_from_position,
 )
 from tests.tolerances import (
+    FRICTION_CI_COVERAGE_MIN,
     FRICTION_COULOMB_STATIC_RTOL,
     FRICTION_DELTA_RTOL,
     FRICTION_DERIVATIVE_RTOL,
@@ -276,3 +277,21 @@ def test_bad_input_raises_clear_value_errors():
         fit_friction_axes(np.full_like(v, 3.0), v, f)
     with pytest.raises(ValueError, match="increasing"):
         extract_plateaus(v, v, f)
+
+
+def test_95_percent_intervals_cover_the_truth_with_the_right_noise_model():
+    """With force-proportional noise and matching weights, the intervals are honest: over 40
+    fixed noise draws each parameter's 95 % interval holds the truth at least 85 % of the time
+    (binomial: 95 % expected, 85 % is more than 2.5 standard deviations below)."""
+    truth = StribeckParameters(F_C=30.2017, F_S=117.7352, v_s=73.2533e-3 / 60, F_v=120.0)
+    speeds = np.geomspace(2e-4, 0.25, 30)
+    v = np.concatenate([speeds, -speeds])
+    hits = dict.fromkeys(("F_C", "F_S", "v_s", "F_v"), 0)
+    draws = 40
+    for seed in range(draws):
+        f = friction_force(v, truth) * (1 + 0.01 * np.random.default_rng(seed).normal(size=v.size))
+        ci = fit_friction(v, f, sigma=np.abs(f), loss="linear").to_dict()["ci95"]
+        for name in hits:
+            lo, hi = ci[name]
+            hits[name] += lo is not None and lo <= getattr(truth, name) <= hi
+    assert all(n / draws >= FRICTION_CI_COVERAGE_MIN for n in hits.values()), hits

@@ -21,6 +21,9 @@ class FrictionFitParams(Params):
     asymmetric: bool = Field(False, description="Separate parameters for positive and negative velocity.")
     loss: Literal["linear", "soft_l1", "huber", "cauchy"] = Field("soft_l1", description="Robust loss of the least-squares fit.")
     invert_force: bool = Field(False, description="The file logs friction with the opposite sign to the motion.")
+    noise: Literal["additive", "proportional"] = Field(
+        "additive", description="Force noise model: the same spread at every speed, or proportional to the force "
+        "(then points are weighted by 1/|F|). The 95 % intervals are honest when it matches the data.")
     raw_runs: Literal["auto", "plateaus", "samples"] = Field(
         "auto", description="Runs with a time column: fit plateau means (constant-velocity runs), every sample (sweeps), "
         "or auto: plateaus where at least 5 are found, else samples.")
@@ -68,7 +71,8 @@ def run(ctx: JobContext) -> JobOutput:
     p: FrictionFitParams = ctx.params
     axis, v, f, notes = _points(ctx, p)
     present = [name for code, name in ((1.0, "y1"), (2.0, "y2")) if np.any(axis == code)]
-    fit = fit_friction_axes(axis, v, f, axes=present, delta=p.delta, asymmetric=p.asymmetric, loss=p.loss)
+    sigma = np.maximum(np.abs(f), 1e-12 * max(float(np.abs(f).max()), 1.0)) if p.noise == "proportional" else None
+    fit = fit_friction_axes(axis, v, f, axes=present, delta=p.delta, asymmetric=p.asymmetric, loss=p.loss, sigma=sigma)
     result = fit.to_dict()
     step = max(1, v.size // MAX_PLOT_POINTS)
     result["points"] = {"axis": axis[::step].tolist(), "velocity": v[::step].tolist(), "force": f[::step].tolist()}
