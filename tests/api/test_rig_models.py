@@ -18,6 +18,10 @@ def test_modes_match_the_science_core_and_carry_table3(client, rig):
     assert body["modes"][0]["frequency_hz"] == pytest.approx(0.0, abs=1e-9)
     assert body["rig_revision"] == 1 and body["model"] == "paper"
     assert [r["frequency_hz"] for r in body["paper_table3"]] == [0.0, 48.4, 147.5, 317.2, 341.6]
+    # The preset beside Table 3 and Table 4: its errors against the measurements are the paper's.
+    rows = {r["row"]: r for r in body["table3"]}
+    assert rows["w_2"]["model_hz"] == pytest.approx(48.4, rel=1e-6) and rows["w_2"]["table4_measured_hz"] == 51.7
+    assert rows["w_2"]["model_error_percent"] == pytest.approx(100 * abs(48.4 - 51.7) / 51.7, rel=1e-4)
     assert set(body["modes"][1]["shape"]) == {"y1", "y2", "y", "theta_gz", "theta_gx"}
 
 

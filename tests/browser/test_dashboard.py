@@ -151,6 +151,8 @@ def test_overview_and_rig_page(page, server, screenshots):
     page.wait_for_selector("#mode-shape.js-plotly-plot .gl-container", state="attached", timeout=DRAW_TIMEOUT_MS)
     page.wait_for_selector("#modes-table table", timeout=DRAW_TIMEOUT_MS)
     assert "48.4" in page.inner_text("#modes-table")  # the preset's low-order torsion, Hz
+    page.get_by_role("heading", name="Against the paper's Table 3").wait_for(timeout=DRAW_TIMEOUT_MS)
+    assert "51.7" in page.inner_text("#modes-table")  # Table 4's measured low-order torsion, Hz
     page.wait_for_selector(f"#sweep-zg{PLOT_TRACE}", timeout=DRAW_TIMEOUT_MS, state="attached")  # a flat line has an empty box
     # change one parameter: a new revision, and the diff names it
     k = rig["parameters"]["k_e1"]

@@ -9,7 +9,7 @@ import numpy as np
 from sqlalchemy.orm import Session
 
 from ddfs.science import paper
-from ddfs.science.dynamics import MODELS, QUANTITIES, frf, modes, sweep
+from ddfs.science.dynamics import MODELS, QUANTITIES, frf, modes, sweep, table3_comparison
 from ddfs.science.rig import RigValidationError
 from ddfs.services import rigs as rig_service
 from ddfs.services.errors import Invalid
@@ -39,8 +39,17 @@ def rig_modes(*, session: Session, rig_id: int, model: str, Z_g: float | None, X
     params, number = rig_service.parameters_of(session=session, rig_id=rig_id, revision=revision)
     result = _science(lambda: modes(params, model=model, Z_g=Z_g, X_g=X_g)).to_dict()
     result["rig_revision"] = number
-    # The paper's printed Table 3 beside every modes table (data, not our numbers).
+    # The paper's printed Table 3 beside every modes table (data, not our numbers), and this
+    # rig's modes in Table 3's configuration (Z_g = X_g = 0) against Table 3 and Table 4.
     result["paper_table3"] = [dict(row) for row in paper.TABLE3]
+    if model == "paper":
+        result["table3"] = [
+            {"row": r["row"], "paper_name": r["paper_name"], "paper_hz": r["paper_hz"], "model_name": r["model_name"],
+             "model_hz": r["model_hz"], "table4_measured_hz": r["table4_measured_hz"],
+             "model_error_percent": None if r["model_error_vs_measured"] is None else 100 * r["model_error_vs_measured"],
+             "paper_error_percent": None if r["paper_error_vs_measured"] is None else 100 * r["paper_error_vs_measured"]}
+            for r in table3_comparison(params)
+        ]
     return result
 
 

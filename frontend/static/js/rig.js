@@ -135,7 +135,8 @@ async function loadModes() {
     ], modes, { csvName: `rig-${rig.id}-modes-${q.model}` })];
     if (Array.isArray(res.table3) && res.table3.length) {
       const cols = Object.keys(res.table3[0]).map((k) => ({ key: k, label: k.replace(/_hz$/, ""), unit: k.endsWith("_hz") ? "Hz" : k.endsWith("_percent") || k.endsWith("_pct") ? "%" : undefined, num: typeof res.table3[0][k] === "number" }));
-      blocks.push(el("h3", {}, "Against the paper's Table 3"), renderTable(cols, res.table3, { csvName: `rig-${rig.id}-table3` }));
+      // Table 3's configuration (Z_g = X_g = 0) with Table 4's measurements; wide, so it scrolls.
+      blocks.push(el("h3", {}, "Against the paper's Table 3"), el("div", { class: "scroll-x" }, renderTable(cols, res.table3, { csvName: `rig-${rig.id}-table3` })));
     }
     box.replaceChildren(...blocks);
     stat.textContent = `${MODEL_LABEL[q.model]}, rig revision ${res.rig_revision ?? rig.revision}`;

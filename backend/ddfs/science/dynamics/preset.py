@@ -118,8 +118,9 @@ def paper_preset_provenance() -> dict:
     return out
 
 
-def table3_comparison() -> list[dict]:
-    """The preset's modes at Z_g = X_g = 0 beside Table 3 (and Table 4's measurements).
+def table3_comparison(params: RigParameters | None = None) -> list[dict]:
+    """A rig's modes (the preset's by default) at Z_g = X_g = 0, Table 3's configuration,
+    beside Table 3 (and Table 4's measurements).
 
     Rows pair Table 3 row i with the preset's i-th mode by frequency order (the fit pairs by
     order too, because the model's energy-based names do not reproduce Table 3's names; see
@@ -133,7 +134,7 @@ def table3_comparison() -> list[dict]:
         "paper_error_vs_measured"}``; model_shape_scaled is the shape scaled to a largest
         component of 1, as Table 3 prints its vectors (mixing m and rad).
     """
-    res = modes(paper_preset(), Z_g=0.0, X_g=0.0)
+    res = modes(params if params is not None else paper_preset(), Z_g=0.0, X_g=0.0)
     measured = {r["predicted_hz"]: r for r in paper.TABLE4}
     rows = []
     for row, mode in zip(paper.TABLE3, res.modes):
