@@ -8,7 +8,7 @@ from pydantic import Field
 
 from ddfs.jobs.context import JobContext, JobOutput
 from ddfs.jobs.registry import JobKind, Params, register
-from ddfs.science.dynamics import modes
+from ddfs.science.dynamics import modes, table3_comparison
 
 
 class ModalAnalysisParams(Params):
@@ -21,6 +21,8 @@ def run(ctx: JobContext) -> JobOutput:
     p: ModalAnalysisParams = ctx.params
     ctx.progress(0.1, "solving the eigenproblem")
     result = modes(ctx.rig, model=p.model, Z_g=p.Z_g, X_g=p.X_g).to_dict()
+    if p.model == "paper":  # beside the paper's Table 3 (and Table 4), at Table 3's Z_g = X_g = 0
+        result["table3"] = table3_comparison(ctx.rig)
     return JobOutput(result=result, message=f"{len(result.get('modes', []))} modes")
 
 
