@@ -39,12 +39,12 @@ def _child_run(job_id: int, worker_id: str, heartbeat_s: float) -> str:
 
 class InProcessEngine:
     def __init__(self, database_url: str, *, workers: int, heartbeat_s: float, poll_s: float = 0.5):
-        from ddfs.jobs.runner import STALL_HEARTBEATS
+        from ddfs.jobs.runner import stall_after_s
 
         self.database_url = database_url
         self.workers = max(1, workers)
         self.heartbeat_s = heartbeat_s
-        self.stale_after_s = STALL_HEARTBEATS * heartbeat_s
+        self.stale_after_s = stall_after_s(heartbeat_s)
         self.poll_s = poll_s
         self.factory = make_session_factory(make_engine(database_url))
         self.worker_id = f"{socket.gethostname()}:{os.getpid()}:serve"

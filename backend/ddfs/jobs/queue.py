@@ -33,14 +33,12 @@ def libpq_conninfo(database_url: str) -> str:
     return url.render_as_string(hide_password=False)
 
 
-def build_app(database_url: str, *, heartbeat_s: float):
+def build_app(database_url: str, *, factory, heartbeat_s: float):
     import procrastinate
 
     from ddfs.jobs.runner import execute_job
-    from ddfs.storage.database import make_engine, make_session_factory
 
     app = procrastinate.App(connector=procrastinate.PsycopgConnector(conninfo=libpq_conninfo(database_url)))
-    factory = make_session_factory(make_engine(database_url))
     worker_id = f"{socket.gethostname()}:{os.getpid()}:worker"
 
     # The task is retried when it could not run: the database gone for longer than the
@@ -57,8 +55,7 @@ def build_app(database_url: str, *, heartbeat_s: float):
     return app
 
 
-def _settle_abandoned(settle) -> None:
-    factory, stale_after_s = settle
+def _settle_abandoned(factory, stale_after_s: float) -> None:
     from ddfs.storage import jobs as repo
     from ddfs.storage.database import session_scope
 
@@ -66,11 +63,11 @@ def _settle_abandoned(settle) -> None:
         repo.settle_abandoned(s, stale_after_s=stale_after_s)
 
 
-async def _reap_stalled(app, *, period_s: float, stalled_after_s: float, settle) -> None:
+async def _reap_stalled(app, *, factory, period_s: float, stalled_after_s: float) -> None:
     while True:
         await asyncio.sleep(period_s)
         try:
-            await asyncio.to_thread(_settle_abandoned, settle)
+            await asyncio.to_thread(_settle_abandoned, factory, stalled_after_s)
             for job in await app.job_manager.get_stalled_jobs(seconds_since_heartbeat=stalled_after_s):
                 log.warning("task %s of a dead worker goes back to the queue", job.id)
                 await app.job_manager.retry_job(job)
@@ -78,16 +75,13 @@ async def _reap_stalled(app, *, period_s: float, stalled_after_s: float, settle)
             log.warning("stalled-task reaper: %s", str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
 
 
-async def _run_once(database_url: str, *, concurrency: int, heartbeat_s: float) -> None:
-    from ddfs.jobs.runner import STALL_HEARTBEATS
+async def _run_once(database_url: str, *, factory, concurrency: int, heartbeat_s: float) -> None:
+    from ddfs.jobs.runner import stall_after_s
 
-    from ddfs.storage.database import make_engine, make_session_factory
-
-    app = build_app(database_url, heartbeat_s=heartbeat_s)
-    stalled_after = STALL_HEARTBEATS * heartbeat_s
-    factory = make_session_factory(make_engine(database_url))
+    app = build_app(database_url, factory=factory, heartbeat_s=heartbeat_s)
+    stalled_after = stall_after_s(heartbeat_s)
     async with app.open_async():
-        reaper = asyncio.create_task(_reap_stalled(app, period_s=heartbeat_s, stalled_after_s=stalled_after, settle=(factory, stalled_after)))
+        reaper = asyncio.create_task(_reap_stalled(app, factory=factory, period_s=heartbeat_s, stalled_after_s=stalled_after))
         try:
             await app.run_worker_async(
                 queues=[QUEUE], concurrency=concurrency, install_signal_handlers=False,
@@ -125,7 +119,14 @@ def wait_for_schema(database_url: str, *, retry_s: float) -> None:
 
 
 def run_worker(database_url: str, *, concurrency: int = 1, heartbeat_s: float = 5.0) -> None:
-    """``ddfs worker``: run until SIGTERM/SIGINT; reconnect when the database goes away."""
+    """``ddfs worker``: run until SIGTERM/SIGINT; reconnect when the database goes away.
+
+    One engine serves the process across reconnects (its pool pre-pings, so connections that
+    died with the database are replaced)."""
+    from ddfs.storage.database import make_engine, make_session_factory
+
+    engine = make_engine(database_url)
+    factory = make_session_factory(engine)
 
     async def main() -> None:
         stop = asyncio.Event()
@@ -133,7 +134,7 @@ def run_worker(database_url: str, *, concurrency: int = 1, heartbeat_s: float = 
         for sig in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(sig, stop.set)
         while not stop.is_set():
-            worker = asyncio.create_task(_run_once(database_url, concurrency=concurrency, heartbeat_s=heartbeat_s))
+            worker = asyncio.create_task(_run_once(database_url, factory=factory, concurrency=concurrency, heartbeat_s=heartbeat_s))
             stopper = asyncio.create_task(stop.wait())
             done, _ = await asyncio.wait({worker, stopper}, return_when=asyncio.FIRST_COMPLETED)
             if stopper in done:
@@ -148,4 +149,7 @@ def run_worker(database_url: str, *, concurrency: int = 1, heartbeat_s: float = 
             log.warning("worker stopped (%s); reconnecting in %.0f s", exc, heartbeat_s)
             await asyncio.sleep(heartbeat_s)
 
-    asyncio.run(main())
+    try:
+        asyncio.run(main())
+    finally:
+        engine.dispose()

@@ -136,10 +136,15 @@ def _store_outcome(factory: sessionmaker[Session], job_id: int, worker_id: str, 
         return False
 
 
+def stall_after_s(heartbeat_s: float | None) -> float:
+    """Seconds without a heartbeat after which a running job counts as abandoned."""
+    return STALL_HEARTBEATS * (heartbeat_s or 5.0)
+
+
 def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, heartbeat_s: float | None = 5.0) -> RunOutcome:
     """Claim and run job ``job_id``. Safe to call for a job that is finished (``skipped``) or
     that another worker owns (``busy``): it then does nothing and says so."""
-    stale_after = STALL_HEARTBEATS * (heartbeat_s or 5.0)
+    stale_after = stall_after_s(heartbeat_s)
     with session_scope(factory, write=True) as s:
         attempt = repo.claim(s, job_id, worker_id=worker_id, stale_after_s=stale_after)
     if attempt is None:
