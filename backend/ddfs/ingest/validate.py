@@ -50,15 +50,21 @@ def _str_list(meta: Mapping[str, Any], key: str) -> list[str] | None:
     raise _bad_meta(f"meta.{key} must be a channel name or a list of channel names, got {value!r}")
 
 
+def is_finite_number(value: Any) -> bool:
+    """A JSON number that is a finite float (not a bool, not NaN/inf, not a 400-digit integer)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # a JSON integer with hundreds of digits
+        return False
+
+
 def _finite_number(meta: Mapping[str, Any], key: str, *, positive: bool = False) -> float | None:
     value = meta.get(key)
     if value is None:
         return None
-    try:
-        finite = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
-    except OverflowError:  # a JSON integer with hundreds of digits
-        finite = False
-    if not finite:
+    if not is_finite_number(value):
         raise _bad_meta(f"meta.{key} must be a finite number, got {str(value)[:40]!r}")
     if positive and value <= 0:
         raise _bad_meta(f"meta.{key} must be positive, got {value!r}")

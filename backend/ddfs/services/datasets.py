@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
@@ -16,6 +15,7 @@ import numpy as np
 from sqlalchemy.orm import Session
 
 from ddfs.ingest import KINDS, IngestError, measurement_to_csv, parse_file
+from ddfs.ingest.validate import is_finite_number
 from ddfs.science.decimation import minmax_indices
 from ddfs.services.errors import Conflict, Invalid, NotFound, TooLarge
 from ddfs.storage import blobs
@@ -66,15 +66,6 @@ def parse_meta(raw: str | None) -> dict[str, Any]:
     if not isinstance(meta, dict):
         raise Invalid(f"meta must be a JSON object, got {type(meta).__name__}")
     return meta
-
-
-def _finite_number(value: Any) -> bool:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return False
-    try:
-        return math.isfinite(float(value))
-    except OverflowError:  # a JSON integer with hundreds of digits
-        return False
 
 
 def parse_tags(raw: str | Sequence[str] | None) -> list[str]:
@@ -246,7 +237,7 @@ def patch(
         merged = merge_patch(ds.meta or {}, meta)
         for key in ("Z_g", "X_g"):
             value = merged.get(key)
-            if value is not None and not _finite_number(value):
+            if value is not None and not is_finite_number(value):
                 raise Invalid(f"meta.{key} must be a finite number in metres, got {value!r}")
         ds.meta = merged
         ds.z_g = merged.get("Z_g")
