@@ -35,7 +35,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if settings.effective_job_backend == "inprocess" and settings.job_workers > 0:
             from ddfs.jobs.inprocess import InProcessEngine
 
-            job_engine = InProcessEngine(settings.database_url, workers=settings.job_workers, heartbeat_s=settings.heartbeat_s)
+            job_engine = InProcessEngine(settings.database_url, workers=settings.job_workers, heartbeat_s=settings.heartbeat_s,
+                                         keep_freed_memory=settings.keep_freed_memory)
             job_engine.start()
         app.state.job_engine = job_engine
         checkpointer = WalCheckpointer(engine).start() if settings.is_sqlite else None

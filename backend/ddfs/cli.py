@@ -8,6 +8,7 @@ import logging
 import sys
 from pathlib import Path
 
+from ddfs.allocator import keep_freed_memory
 from ddfs.settings import Settings, get_settings
 
 
@@ -33,6 +34,8 @@ def cmd_serve(args, settings: Settings) -> int:
     from ddfs.storage.migrate import upgrade
 
     upgrade(_engine(settings))  # start-up step, never at import
+    if settings.keep_freed_memory:
+        keep_freed_memory()
     print(f"DDFS Lab on http://{args.host}:{args.port}  (database: {settings.database_url.split('@')[-1]})", flush=True)
     uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level=settings.log_level)
     return 0
@@ -127,6 +130,8 @@ def cmd_worker(args, settings: Settings) -> int:
     # A worker never migrates the shared database (that is `ddfs migrate` or `ddfs serve`);
     # it waits until the database is reachable and at the migration this code expects.
     wait_for_schema(settings.database_url, retry_s=settings.heartbeat_s)
+    if settings.keep_freed_memory:
+        keep_freed_memory()
     print(f"DDFS Lab worker on {settings.database_url.split('@')[-1]} (concurrency {args.concurrency})", flush=True)
     run_worker(settings.database_url, concurrency=args.concurrency, heartbeat_s=settings.heartbeat_s)
     return 0

@@ -18,6 +18,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 from sqlalchemy.exc import DBAPIError
 
+from ddfs.allocator import keep_freed_memory
 from ddfs.storage import jobs as repo
 from ddfs.storage.database import make_engine, make_session_factory, session_scope
 
@@ -26,8 +27,10 @@ log = logging.getLogger("ddfs.jobs")
 _child_factory = None
 
 
-def _child_init(database_url: str) -> None:
+def _child_init(database_url: str, keep_memory: bool) -> None:
     global _child_factory
+    if keep_memory:
+        keep_freed_memory()
     _child_factory = make_session_factory(make_engine(database_url))
 
 
@@ -38,10 +41,12 @@ def _child_run(job_id: int, worker_id: str, heartbeat_s: float) -> str:
 
 
 class InProcessEngine:
-    def __init__(self, database_url: str, *, workers: int, heartbeat_s: float, poll_s: float = 0.5):
+    def __init__(self, database_url: str, *, workers: int, heartbeat_s: float, poll_s: float = 0.5,
+                 keep_freed_memory: bool = False):
         from ddfs.jobs.runner import stall_after_s
 
         self.database_url = database_url
+        self.keep_freed_memory = keep_freed_memory  # in the job processes (ddfs.allocator)
         self.workers = max(1, workers)
         self.heartbeat_s = heartbeat_s
         self.stale_after_s = stall_after_s(heartbeat_s)
@@ -57,7 +62,8 @@ class InProcessEngine:
     def _new_pool(self) -> ProcessPoolExecutor:
         # spawn, not fork: the server has threads (and an event loop) that must not be copied.
         ctx = multiprocessing.get_context("spawn")
-        return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_child_init, initargs=(self.database_url,))
+        return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_child_init,
+                                   initargs=(self.database_url, self.keep_freed_memory))
 
     def start(self) -> None:
         self._pool = self._new_pool()

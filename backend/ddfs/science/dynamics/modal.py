@@ -5,21 +5,27 @@ with M diagonal (both models), A = M^-1/2 K M^-1/2 is symmetric, its orthonormal
 eigenvectors v give the mass-normalised shapes phi = M^-1/2 v (phi^T M phi = I), and
 v_j^2 = m_j phi_j^2 is directly the share of mode r's kinetic energy carried by DOF j.
 
-The paper model's rigid-body direction [1, 1, 1, 0, 0] is deflated exactly (Householder
-reflection in the standard form), so the rigid mode comes out at exactly 0 Hz and the
-remaining (n-1) x (n-1) problem is solved. Large batches (sweeps) use a vectorised cyclic
-Jacobi iteration, which runs all grid points at once in numpy and is accurate to a few ulps
-of the largest eigenvalue; small batches use ``numpy.linalg.eigh``.
+The paper model's rigid-body direction [1, 1, 1, 0, 0] is deflated exactly (the columns of
+a Householder reflection span its complement in the standard form), so the rigid mode comes
+out at exactly 0 Hz and the remaining (n-1) x (n-1) problem is solved.
+
+Batches are solved batch last: every matrix entry is one contiguous vector over the batch.
+:func:`solve_model` assembles the reduced stiffness straight from the springs
+(no M, no K), :func:`solve_eigen` takes matrices. Large batches (sweeps) use the vectorised
+cyclic Jacobi iteration of :mod:`.jacobi`, which runs all grid points at once in numpy and
+is accurate to a few ulps of the largest eigenvalue; small batches use ``numpy.linalg.eigh``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Mapping
 
 import numpy as np
 
 from ..rig import RigParameters
-from .model import check_model, mass_matrix, model_inputs, rigid_body_vectors, spring_layout, stiffness_matrix
+from .jacobi import jacobi_eigh
+from .model import SpringLayout, check_model, mass_diagonal, model_inputs, rigid_body_vectors, spring_layout
 
 __all__ = [
     "MODE_NAMES",
@@ -28,7 +34,9 @@ __all__ = [
     "ModalResult",
     "EigenSolution",
     "solve_eigen",
+    "solve_model",
     "classify_modes",
+    "mode_codes",
     "modes",
 ]
 
@@ -46,9 +54,6 @@ RIGID_EIGENVALUE_RATIO = 1e-10
 
 #: Batches at least this large use the vectorised Jacobi solver; smaller ones LAPACK.
 JACOBI_MIN_BATCH = 256
-
-_JACOBI_MAX_SWEEPS = 12
-
 
 @dataclass(frozen=True)
 class EigenSolution:
@@ -78,76 +83,151 @@ class EigenSolution:
         return np.sqrt(np.clip(self.omega2, 0.0, None)) / (2.0 * np.pi)
 
 
-def _jacobi_eigh(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Cyclic Jacobi eigen-solution of a batch of small symmetric matrices.
+def _eigh_batch_last(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ascending eigen-solution of symmetric matrices stored batch last, shape ``(k, k, B)``.
 
-    The matrix is held as n x n contiguous vectors over the batch, so every rotation is a
-    handful of whole-batch vector operations; only the lower triangle is rotated (symmetry).
-    Converges quadratically; iteration stops when the off-diagonal norm of every matrix is
-    below 1e-14 of its Frobenius norm.
+    Only the lower triangle is read; A is overwritten. Returns w of shape (k, B) and the eigenvectors
+    mode-major, shape (k, k, B): V[j, :, b] belongs to w[j, b].
+    """
+    k, _, B = A.shape
+    if k == 0:
+        return np.zeros((0, B)), np.zeros((0, 0, B))
+    if B >= JACOBI_MIN_BATCH and k > 1:
+        w, V = jacobi_eigh(A, overwrite_a=True)  # A is the caller's scratch
+        # odd-even transposition sort of the k eigenpairs, vectorised over the batch (an
+        # argsort along the short strided axis costs more than the whole network)
+        for sweep_ in range(k):
+            for i in range(sweep_ % 2, k - 1, 2):
+                swap = w[i] > w[i + 1]
+                if np.any(swap):
+                    w[i], w[i + 1] = np.where(swap, w[i + 1], w[i]), np.where(swap, w[i], w[i + 1])
+                    V[i], V[i + 1] = np.where(swap, V[i + 1], V[i]), np.where(swap, V[i], V[i + 1])
+        return w, V
+    w, V = np.linalg.eigh(np.moveaxis(A, -1, 0))  # (B, k), (B, k_row, k_mode)
+    return np.moveaxis(w, 0, -1), np.ascontiguousarray(np.moveaxis(V, (0, 1, 2), (2, 1, 0)))
+
+
+def _householder_complement(u: np.ndarray) -> np.ndarray:
+    """Orthonormal basis of the complement of unit vectors u, shape (n, B) -> (n, n-1, B).
+
+    The reflection H = I - 2 w w^T with w = (u - e_1)/|u - e_1| maps e_1 to u, so its columns
+    2..n span u's orthogonal complement exactly (to round-off), whatever u is.
+    """
+    n, B = u.shape
+    w = u.copy()
+    w[0] -= 1.0
+    norm = np.sqrt(np.sum(w * w, axis=0))
+    ok = norm > 1e-12  # u = e_1 already: H = I
+    w = np.where(ok, w / np.where(ok, norm, 1.0), 0.0)
+    Q = -2.0 * w[:, None, :] * w[None, 1:, :]
+    for j in range(1, n):
+        Q[j, j - 1] += 1.0
+    return Q
+
+
+def _congruence(T: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """T^T K T for batch-last K (n, n, B) and T either shared (n, k) or per point (n, k, B)."""
+    n, _, B = K.shape
+    if T.ndim == 2:
+        # two GEMMs over the whole batch: Y[i, l, b] = sum_j T[j, i] K[j, l, b], then T^T Y[i]
+        Y = (T.T @ K.reshape(n, n * B)).reshape(T.shape[1], n, B)
+        return np.matmul(T.T, Y)
+    return np.einsum("jib,jlb,lkb->ikb", T, K, T, optimize=True)
+
+
+def _apply_basis(T: np.ndarray, V: np.ndarray, out: np.ndarray) -> None:
+    """out[m] = T V[m] for mode-major V (m, k, B) and T shared (n, k) or per point (n, k, B)."""
+    if T.ndim == 2:
+        np.matmul(T, V, out=out)
+    else:
+        np.einsum("nkb,mkb->mnb", T, V, optimize=True, out=out)
+
+
+def _standard_basis(m: np.ndarray, rigid: np.ndarray | None):
+    """The reduced standard coordinates x of K phi = omega^2 M phi, for M = diag(m).
 
     Parameters
     ----------
-    A : numpy.ndarray
-        Shape ``(B, n, n)``, symmetric.
+    m : numpy.ndarray
+        Shape (n, B) or (n, 1): the mass diagonal, batch last (one column: shared by the batch).
+    rigid : numpy.ndarray or None
+        Shape (n, 1): a null vector of K to deflate.
 
     Returns
     -------
-    w : numpy.ndarray
-        Shape ``(B, n)``, unsorted eigenvalues.
-    V : numpy.ndarray
-        Shape ``(B, n, n)``, orthonormal eigenvectors (columns).
+    sqrt_m : numpy.ndarray
+        Shape like m.
+    u : numpy.ndarray or None
+        Shape like m: the unit rigid-body vector in standard form, M^1/2 r / |M^1/2 r|.
+    Q : numpy.ndarray
+        Orthonormal basis of the standard-form subspace solved (u's complement), (n, k) when
+        shared, else (n, k, B).
+    T : numpy.ndarray
+        M^-1/2 Q: maps x to q, shaped like Q.
     """
-    B, n, _ = A.shape
-    a = [[np.ascontiguousarray(A[:, i, j]) for j in range(n)] for i in range(n)]
-    v = [[np.full(B, 1.0 if i == j else 0.0) for j in range(n)] for i in range(n)]
-    scale = np.einsum("bij,bij->b", A, A)
-    zero = np.zeros(B)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for _ in range(_JACOBI_MAX_SWEEPS):
-            off = sum(a[p][q] ** 2 for p in range(n) for q in range(p + 1, n))
-            if np.all(off <= 1e-28 * scale):
-                break
-            for p in range(n - 1):
-                for q in range(p + 1, n):
-                    apq = a[p][q]
-                    tau = (a[q][q] - a[p][p]) / (2.0 * apq)
-                    t = np.copysign(1.0, tau) / (np.abs(tau) + np.sqrt(1.0 + tau * tau))
-                    t[~np.isfinite(t)] = 0.0  # apq == 0 (nothing to rotate) or tau overflow
-                    c = 1.0 / np.sqrt(1.0 + t * t)
-                    s = t * c
-                    ta = t * apq
-                    a[p][p] = a[p][p] - ta
-                    a[q][q] = a[q][q] + ta
-                    a[p][q] = a[q][p] = zero
-                    for k in range(n):
-                        if k != p and k != q:
-                            akp, akq = a[k][p], a[k][q]
-                            a[k][p] = a[p][k] = c * akp - s * akq
-                            a[k][q] = a[q][k] = s * akp + c * akq
-                        vkp, vkq = v[k][p], v[k][q]
-                        v[k][p] = c * vkp - s * vkq
-                        v[k][q] = s * vkp + c * vkq
-    w = np.stack([a[i][i] for i in range(n)], axis=-1)
-    V = np.stack([np.stack(row, axis=-1) for row in v], axis=-2)
-    return w, V
+    n = m.shape[0]
+    sqrt_m = np.sqrt(m)
+    u = None
+    if rigid is not None and rigid.shape[-1] == 1:
+        # u spans the null space of the standard form M^-1/2 K M^-1/2; only its orthogonal
+        # complement Q is solved, so the rigid mode comes out at exactly 0 Hz.
+        u = sqrt_m * rigid[:, :1]
+        u = u / np.sqrt(np.sum(u * u, axis=0))
+        Q = _householder_complement(u)
+    else:
+        Q = np.broadcast_to(np.eye(n)[:, :, None], (n, n, m.shape[1]))
+    T = Q / sqrt_m[:, None, :]
+    if m.shape[1] == 1:
+        return sqrt_m, u, Q[:, :, 0], T[:, :, 0]
+    return sqrt_m, u, Q, T
 
 
-def _eigh_batch(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sorted eigen-solution of symmetric matrices of shape ``(B, n, n)``."""
-    if A.shape[-1] == 0:
-        return np.zeros(A.shape[:-1]), A.copy()
-    if A.shape[0] >= JACOBI_MIN_BATCH and A.shape[-1] > 1:
-        w, V = _jacobi_eigh(A)
-        order = np.argsort(w, axis=-1)
-        w = np.take_along_axis(w, order, axis=-1)
-        V = np.take_along_axis(V, order[:, None, :], axis=-1)
-        return w, V
-    return np.linalg.eigh(A)
+def _finish(red: np.ndarray, sqrt_m: np.ndarray, u: np.ndarray | None, Q: np.ndarray,
+            batch: tuple[int, ...], normalise_signs: bool = True) -> EigenSolution:
+    """Solve the reduced standard problem ``red`` (k, k, B) and map the modes back to q."""
+    n = sqrt_m.shape[0]
+    B = red.shape[-1]
+    lam_r, V_r = _eigh_batch_last(red)
+    # mode-major storage (mode, DOF, batch): the elastic modes are one contiguous block
+    V = np.empty((n, n, B))
+    if u is not None:
+        lam = np.concatenate([np.zeros((1, B)), lam_r], axis=0)
+        V[0] = u
+        _apply_basis(Q, V_r, V[1:])
+    else:
+        lam = lam_r
+        _apply_basis(Q, V_r, V)
+    # sign: the DOF holding the largest kinetic-energy share is positive (a running maximum
+    # over the few DOFs: argmax along the short strided axis is slow)
+    if normalise_signs:
+        dominant = V[:, 0].copy()
+        for j in range(1, n):
+            dominant = np.where(np.abs(V[:, j]) > np.abs(dominant), V[:, j], dominant)
+        V *= np.where(dominant < 0, -1.0, 1.0)[:, None, :]
+    phi = V / sqrt_m  # mass-normalised shapes M^-1/2 v
+
+    def batch_first(x):  # (mode, [DOF,] B) -> (*batch, [DOF,] mode): a view, no copy
+        x = x.reshape(x.shape[:-1] + batch)
+        if x.ndim == len(batch) + 1:
+            return np.moveaxis(x, 0, -1)
+        return np.moveaxis(x, (0, 1), (-1, -2))
+
+    return EigenSolution(
+        omega2=batch_first(lam),
+        shapes=batch_first(phi),
+        weighted=batch_first(V),
+        mass_diagonal=np.moveaxis(np.broadcast_to(sqrt_m**2, (n, B)).reshape((n,) + batch), 0, -1),
+    )
 
 
 def solve_eigen(M: np.ndarray, K: np.ndarray, rigid: np.ndarray | None = None) -> EigenSolution:
     """Solve K phi = omega^2 M phi for a batch of diagonal-M systems (eq. 17-18).
+
+    The work is done batch last (one contiguous vector per matrix entry), which is how
+    :func:`~.model.stiffness_matrix` stores K: the matrices come in without a copy. When
+    every point of the batch has the same masses (sweeps of geometry or stiffness), the
+    transformation to the reduced standard form is one matrix shared by all points and is
+    applied as two GEMMs. :func:`solve_model` goes from the springs instead, without K.
 
     Parameters
     ----------
@@ -166,50 +246,55 @@ def solve_eigen(M: np.ndarray, K: np.ndarray, rigid: np.ndarray | None = None) -
     K = np.asarray(K, dtype=float)
     batch = M.shape[:-2]
     n = M.shape[-1]
-    Mf = M.reshape(-1, n, n)
-    m = np.diagonal(Mf, axis1=-2, axis2=-1)
-    if np.count_nonzero(Mf) != np.count_nonzero(m):
+    B = int(np.prod(batch, dtype=int))
+    Mt = np.moveaxis(M, (-2, -1), (0, 1)).reshape(n, n, B)
+    Kt = np.moveaxis(K, (-2, -1), (0, 1)).reshape(n, n, B)
+    if any(np.any(Mt[i, j]) for i in range(n) for j in range(n) if i != j):
         raise ValueError("solve_eigen needs a diagonal mass matrix (both DDFS models have one)")
+    m = np.array([Mt[i, i] for i in range(n)]).reshape(n, B)
     if np.any(m <= 0):
         raise ValueError(f"mass matrix diagonal must be > 0, got min {m.min()!r}")
-    d = 1.0 / np.sqrt(m)
-    A = d[:, :, None] * K.reshape(-1, n, n) * d[:, None, :]
-    A = 0.5 * (A + np.swapaxes(A, -1, -2))
-    if rigid is not None and rigid.shape[-1] == 1:
-        # u = M^1/2 r / |M^1/2 r| spans A's null space; the reflection H = I - 2 w w^T maps u
-        # to e_1, so H A H = diag(0, A_red) up to round-off and only A_red is solved.
-        # H A H is applied as rank-one updates (cheaper than batched 5x5 products).
-        u = np.sqrt(m) * rigid[:, 0]
-        u /= np.linalg.norm(u, axis=-1, keepdims=True)
-        wv = u.copy()
-        wv[:, 0] -= 1.0
-        wn = np.linalg.norm(wv, axis=-1, keepdims=True)
-        wv = np.where(wn > 1e-12, wv / np.where(wn > 1e-12, wn, 1.0), 0.0)
-        Aw = np.einsum("bij,bj->bi", A, wv)
-        wAw = np.einsum("bi,bi->b", wv, Aw)
-        Ah = (A - 2.0 * wv[:, :, None] * Aw[:, None, :] - 2.0 * Aw[:, :, None] * wv[:, None, :]
-              + 4.0 * wAw[:, None, None] * wv[:, :, None] * wv[:, None, :])
-        red = Ah[:, 1:, 1:]
-        lam_r, V_r = _eigh_batch(0.5 * (red + np.swapaxes(red, -1, -2)))
-        lam = np.concatenate([np.zeros((lam_r.shape[0], 1)), lam_r], axis=-1)
-        Vfull = np.zeros_like(A)
-        Vfull[:, 0, 0] = 1.0
-        Vfull[:, 1:, 1:] = V_r
-        V = Vfull - 2.0 * wv[:, :, None] * np.einsum("bi,bij->bj", wv, Vfull)[:, None, :]
+    if B > 1 and np.all(m == m[:, :1]):
+        m = m[:, :1]
+    sqrt_m, u, Q, T = _standard_basis(m, rigid)
+    return _finish(_congruence(T, Kt), sqrt_m, u, Q, batch)
+
+
+def solve_model(inputs: Mapping[str, np.ndarray], model: str = "paper", *,
+                normalise_signs: bool = True) -> tuple[EigenSolution, SpringLayout]:
+    """Modes of ``model`` straight from its springs and masses (eq. 14, 17-18), for any batch.
+
+    Equal to ``solve_eigen(mass_matrix(inputs), stiffness_matrix(spring_layout(inputs)))``,
+    but the reduced stiffness is assembled spring by spring in the reduced coordinates
+    (:meth:`~.model.SpringLayout.reduced_stiffness`), so neither M nor K is formed. This is
+    what makes a 10^4-point sweep cheap in memory as well as time.
+
+    Parameters
+    ----------
+    inputs : mapping
+        Output of :func:`~.model.model_inputs`.
+    model : {"paper", "two_dof"}
+    normalise_signs : bool
+        Apply :func:`solve_eigen`'s sign convention at every point. A sweep passes False:
+        it fixes the signs by continuity along the grid instead.
+
+    Returns
+    -------
+    EigenSolution, SpringLayout
+    """
+    check_model(model)
+    layout = spring_layout(inputs, model)
+    batch = layout.batch_shape
+    B = int(np.prod(batch, dtype=int))
+    masses = mass_diagonal(inputs, model)
+    if all(np.ndim(x) == 0 for x in masses):
+        m = np.array([float(x) for x in masses])[:, None]
     else:
-        lam, V = _eigh_batch(A)
-    # sign: the DOF holding the largest kinetic-energy share is positive
-    dominant = np.argmax(V**2, axis=-2)
-    sign = np.sign(np.take_along_axis(V, dominant[:, None, :], axis=-2))
-    sign[sign == 0] = 1.0
-    V = V * sign
-    phi = d[:, :, None] * V
-    return EigenSolution(
-        omega2=lam.reshape(batch + (n,)),
-        shapes=phi.reshape(batch + (n, n)),
-        weighted=V.reshape(batch + (n, n)),
-        mass_diagonal=m.reshape(batch + (n,)),
-    )
+        m = np.stack([np.broadcast_to(x, batch).reshape(B) for x in masses])
+    if np.any(m <= 0):
+        raise ValueError(f"masses and inertias must be > 0, got min {m.min()!r}")
+    sqrt_m, u, Q, T = _standard_basis(m, rigid_body_vectors(model) if model == "paper" else None)
+    return _finish(layout.reduced_stiffness(T), sqrt_m, u, Q, batch, normalise_signs), layout
 
 
 def classify_modes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
@@ -236,36 +321,47 @@ def classify_modes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
     Returns
     -------
     numpy.ndarray of str
-        Shape ``(*batch, n)``.
+        Shape ``(*batch, n)``, dtype object (each element one of :data:`MODE_NAMES`).
     """
+    return np.asarray(MODE_NAMES, dtype=object)[mode_codes(sol, model)]
+
+
+def mode_codes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
+    """:func:`classify_modes` as indices into :data:`MODE_NAMES`, shape ``(*batch, n)``."""
     check_model(model)
-    share = sol.weighted**2  # (*batch, n_dof, n_modes)
-    phi = sol.shapes
+    # batch-last views of the solver's storage, one (n_modes, *batch) block per DOF
+    v = np.moveaxis(sol.weighted, (-2, -1), (0, 1))
     if model == "paper":
-        c2 = (0.5 * (phi[..., 0, :] + phi[..., 1, :])) ** 2
-        d2 = (0.5 * (phi[..., 1, :] - phi[..., 0, :])) ** 2
-        nuts = share[..., 0, :] + share[..., 1, :]
-        denom = np.where(c2 + d2 > 0, c2 + d2, 1.0)
-        nut_common, nut_diff = nuts * c2 / denom, nuts * d2 / denom
-        s_y, s_gz, s_gx = share[..., 2, :], share[..., 3, :], share[..., 4, :]
+        phi = np.moveaxis(sol.shapes, (-2, -1), (0, 1))
+        c2 = 0.5 * (phi[0] + phi[1])
+        c2 *= c2
+        d2 = 0.5 * (phi[1] - phi[0])
+        d2 *= d2
+        nuts = v[0] * v[0] + v[1] * v[1]
+        cd = c2 + d2
+        nuts /= np.where(cd > 0, cd, 1.0)
+        nut_common, nut_diff = nuts * c2, nuts * d2
+        s_y, s_gz, s_gx = v[2] * v[2], v[3] * v[3], v[4] * v[4]
     else:
-        nut_common = nut_diff = np.zeros(share.shape[:-2] + share.shape[-1:])
-        s_y, s_gz = share[..., 0, :], share[..., 1, :]
+        nut_common = nut_diff = np.zeros(v.shape[1:])
+        s_y, s_gz = v[0] * v[0], v[1] * v[1]
         s_gx = np.zeros_like(s_y)
     A = s_y + nut_common
     T = s_gz + nut_diff
     P = s_gx
-    lam_max = np.max(np.abs(sol.omega2), axis=-1, keepdims=True)
-    rigid = sol.omega2 <= RIGID_EIGENVALUE_RATIO * lam_max
+    omega2 = np.moveaxis(sol.omega2, -1, 0)
+    lam_max = np.max(np.abs(omega2), axis=0)
+    rigid = omega2 <= RIGID_EIGENVALUE_RATIO * lam_max
     coupled = T >= COUPLED_SHARE
-    return np.select(
-        [rigid,
-         (P >= A) & (P >= T) & coupled, (P >= A) & (P >= T),
-         (A >= T) & coupled, A >= T,
-         s_gz >= nut_diff],
-        ["axial", "pitch and torsion", "pitch", "axial and torsion", "axial", "low-order torsion"],
-        default="high-order torsion",
+    pitch = (P >= A) & (P >= T)
+    code = {name: i for i, name in enumerate(MODE_NAMES)}
+    codes = np.select(
+        [rigid, pitch & coupled, pitch, (A >= T) & coupled, A >= T, s_gz >= nut_diff],
+        [code["axial"], code["pitch and torsion"], code["pitch"], code["axial and torsion"], code["axial"],
+         code["low-order torsion"]],
+        default=code["high-order torsion"],
     )
+    return np.moveaxis(codes, 0, -1)
 
 
 @dataclass(frozen=True)
@@ -368,11 +464,7 @@ def modes(params: RigParameters, *, model: str = "paper", Z_g: float | None = No
     xg = overrides.get("X_g", params.X_g)
     if abs(xg) > params.L / 2:
         raise ValueError(f"|X_g| must be <= L/2 = {params.L / 2!r} m, got {xg!r}")
-    inputs = model_inputs(params, overrides)
-    layout = spring_layout(inputs, model)
-    M = mass_matrix(inputs, model)
-    K = stiffness_matrix(layout)
-    sol = solve_eigen(M, K, rigid_body_vectors(model) if model == "paper" else None)
+    sol, layout = solve_model(model_inputs(params, overrides), model)
     names = classify_modes(sol, model)
     freqs = sol.frequencies_hz
     strain = layout.strain_energy(sol.shapes)

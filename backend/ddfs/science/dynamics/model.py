@@ -32,6 +32,7 @@ Every function here is batched: rig quantities may be arrays of any common broad
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -46,6 +47,7 @@ __all__ = [
     "model_inputs",
     "spring_layout",
     "mass_matrix",
+    "mass_diagonal",
     "stiffness_matrix",
     "system_matrices",
     "rigid_body_vectors",
@@ -106,23 +108,97 @@ def model_inputs(params: RigParameters, overrides: Mapping[str, np.ndarray] | No
     return {n: np.asarray(a, dtype=float) for n, a in zip(MODEL_FIELDS, arrays)}
 
 
+def lean(x: np.ndarray) -> np.ndarray:
+    """``x`` itself, or its single value as a 0-d array when it is a broadcast scalar.
+
+    :func:`model_inputs` broadcasts every quantity to the batch shape; in a sweep most of
+    them are one value seen through zero strides. Arithmetic on that value instead of on
+    the broadcast view keeps the assembly of K to the few quantities that really vary.
+    """
+    x = np.asarray(x)
+    if x.ndim and not any(x.strides):
+        return x.reshape(-1)[:1].reshape(())
+    return x
+
+
 @dataclass(frozen=True)
 class SpringLayout:
     """The springs of a model and how each one is stretched by q.
+
+    Each spring is held sparsely, as its stiffness and the few DOFs its stretch depends on
+    (a guide block moves with one rotation only); the dense arrays are derived on demand.
 
     Attributes
     ----------
     names : tuple of str
         Spring names (``"screw_1"``, ``"guide_x_1"`` ...), length n_s.
-    stiffness : numpy.ndarray
-        Shape ``(*batch, n_s)``, N/m.
-    gradient : numpy.ndarray
-        Shape ``(*batch, n_s, n_dof)``: stretch e_s = gradient[s] . q (m per unit q).
+    n_dof : int
+    springs : tuple of (numpy.ndarray, dict of int to array_like)
+        Per spring: its stiffness (N/m, batch shape) and the non-zero stretch coefficients
+        {DOF index: d e_s / d q_j} (scalars or batch-shaped arrays).
+    batch_shape : tuple of int
     """
 
     names: tuple[str, ...]
-    stiffness: np.ndarray
-    gradient: np.ndarray
+    n_dof: int
+    springs: tuple[tuple[np.ndarray, dict[int, np.ndarray | float]], ...]
+    batch_shape: tuple[int, ...]
+
+    @functools.cached_property
+    def stiffness(self) -> np.ndarray:
+        """Shape ``(*batch, n_s)``, N/m."""
+        return np.stack([np.broadcast_to(k, self.batch_shape) for k, _ in self.springs], axis=-1)
+
+    @functools.cached_property
+    def gradient(self) -> np.ndarray:
+        """Shape ``(*batch, n_s, n_dof)``: stretch e_s = gradient[s] . q (m per unit q)."""
+        g = np.zeros(self.batch_shape + (len(self.springs), self.n_dof))
+        for s, (_, coef) in enumerate(self.springs):
+            for j, c in coef.items():
+                g[..., s, j] = c
+        return g
+
+    def reduced_stiffness(self, T: np.ndarray) -> np.ndarray:
+        """T^T K T assembled spring by spring, without forming K: sum_s k_s c_s c_s^T, c_s = T^T b_s.
+
+        Parameters
+        ----------
+        T : numpy.ndarray
+            Basis of the coordinates to reduce to, q = T x: shape (n_dof, k), shared by the
+            whole batch, or (n_dof, k, B) per point (B = prod(batch_shape)).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(k, k, B)``, batch last, symmetric. Terms equal at every point (a guide
+            spring acting through a fixed lever) are summed once as a k x k matrix.
+        """
+        n, k = T.shape[:2]
+        B = int(np.prod(self.batch_shape, dtype=int))
+
+        def flat(x):
+            return x if np.ndim(x) == 0 else np.reshape(x, -1)
+
+        red = np.zeros((k, k, B))
+        fixed = np.zeros((k, k))
+        for stiffness, coef in self.springs:
+            ks = flat(stiffness)
+            terms = [(T[j], flat(b)) for j, b in coef.items()]  # T[j]: (k,) or (k, B)
+            c = [sum(Tj[i] * b for Tj, b in terms) for i in range(k)]  # stretch per unit x_i
+            for i in range(k):
+                kci = ks * c[i]
+                for j in range(i + 1):
+                    term = kci * c[j]
+                    if np.ndim(term) == 0:
+                        fixed[i, j] += term
+                    else:
+                        red[i, j] += term
+        for i in range(k):
+            for j in range(i + 1):
+                red[i, j] += fixed[i, j]
+                if j < i:
+                    red[j, i] = red[i, j]
+        return red
 
     def strain_energy(self, shapes: np.ndarray) -> np.ndarray:
         """Strain energy of each spring, 0.5 k_s e_s^2, for shapes of shape ``(*batch, n_dof, n_modes)``.
@@ -147,9 +223,9 @@ def spring_layout(inputs: Mapping[str, np.ndarray], model: str = "paper") -> Spr
     SpringLayout
     """
     dofs = check_model(model)
+    batch_shape = np.shape(inputs["L"])
+    inputs = {name: lean(value) for name, value in inputs.items()}
     L, a = inputs["L"], inputs["a"]
-    shape = L.shape
-    zero, one = np.zeros(shape), np.ones(shape)
     half_a = a / 2.0
     if model == "paper":
         l1 = L / 2.0 - inputs["X_g"]
@@ -157,63 +233,72 @@ def spring_layout(inputs: Mapping[str, np.ndarray], model: str = "paper") -> Spr
         Z = inputs["Z_g"]
         rows = [
             # eq. 1 and 5: stretch of screw i = nut displacement - attachment displacement
-            ("screw_1", inputs["k_e1"], [one, zero, -one, l1, -Z]),
-            ("screw_2", inputs["k_e2"], [zero, one, -one, -l2, -Z]),
+            ("screw_1", inputs["k_e1"], {0: 1.0, 2: -1.0, 3: l1, 4: -Z}),
+            ("screw_2", inputs["k_e2"], {1: 1.0, 2: -1.0, 3: -l2, 4: -Z}),
         ]
         # eq. 8 (x_g = 0: the stage has no x DOF; Y_g = 0 as the paper assumes) and eq. 9.
         # Block j sits at y_j = -a/2 (j = 1, 3) or +a/2 (j = 2, 4); a rotation theta_gz moves
         # it by -y_j theta_gz along x, a rotation theta_gx by +y_j theta_gx along z.
         for j, sign in ((1, 1.0), (2, -1.0), (3, 1.0), (4, -1.0)):
-            rows.append((f"guide_x_{j}", inputs["k_bx"], [zero, zero, zero, sign * half_a, zero]))
+            rows.append((f"guide_x_{j}", inputs["k_bx"], {3: sign * half_a}))
         for j, sign in ((1, -1.0), (2, 1.0), (3, -1.0), (4, 1.0)):
-            rows.append((f"guide_z_{j}", inputs["k_bz"], [zero, zero, zero, zero, sign * half_a]))
+            rows.append((f"guide_z_{j}", inputs["k_bz"], {4: sign * half_a}))
     else:
         half_L = L / 2.0
         rows = [
             # locked motor (ground) to the stage point at x = -/+ L/2 (eq. 34)
-            ("screw_1", inputs["k_e1"], [one, -half_L]),
-            ("screw_2", inputs["k_e2"], [one, half_L]),
+            ("screw_1", inputs["k_e1"], {0: 1.0, 1: -half_L}),
+            ("screw_2", inputs["k_e2"], {0: 1.0, 1: half_L}),
         ]
         for j, sign in ((1, 1.0), (2, -1.0), (3, 1.0), (4, -1.0)):
-            rows.append((f"guide_x_{j}", inputs["k_bx"], [zero, sign * half_a]))
-    names = tuple(r[0] for r in rows)
-    stiffness = np.stack([np.broadcast_to(r[1], shape) for r in rows], axis=-1)
-    gradient = np.stack([np.stack(r[2], axis=-1) for r in rows], axis=-2)
-    assert gradient.shape[-1] == len(dofs)
-    return SpringLayout(names=names, stiffness=stiffness, gradient=gradient)
+            rows.append((f"guide_x_{j}", inputs["k_bx"], {1: sign * half_a}))
+    return SpringLayout(names=tuple(r[0] for r in rows), n_dof=len(dofs),
+                        springs=tuple((r[1], r[2]) for r in rows), batch_shape=batch_shape)
 
 
 def mass_matrix(inputs: Mapping[str, np.ndarray], model: str = "paper") -> np.ndarray:
-    """Mass matrix, shape ``(*batch, n, n)``: eq. 14 (``paper``) or diag(D, J_gz) (``two_dof``, eq. 35)."""
+    """Mass matrix, shape ``(*batch, n, n)``: eq. 14 (``paper``) or diag(D, J_gz) (``two_dof``, eq. 35).
+
+    Like :func:`stiffness_matrix`, a batch-first view of batch-last storage.
+    """
+    diag = mass_diagonal(inputs, model)
+    n = len(diag)
+    M = np.zeros((n, n) + np.shape(inputs["L"]))
+    for i, d in enumerate(diag):
+        M[i, i] = d
+    return np.moveaxis(M, (0, 1), (-2, -1))
+
+
+def mass_diagonal(inputs: Mapping[str, np.ndarray], model: str = "paper") -> list[np.ndarray]:
+    """The diagonal of :func:`mass_matrix`, one array per DOF (broadcast scalars kept lean)."""
     check_model(model)
     if model == "paper":
         diag = [inputs["m_y1"], inputs["m_y2"], inputs["m_s"], inputs["J_gz"], inputs["J_gx"]]
     else:
         diag = [inputs["m_y1"] + inputs["m_y2"] + inputs["m_s"], inputs["J_gz"]]
-    d = np.stack(diag, axis=-1)
-    n = d.shape[-1]
-    M = np.zeros(d.shape + (n,))
-    idx = np.arange(n)
-    M[..., idx, idx] = d
-    return M
+    return [lean(d) for d in diag]
 
 
 def stiffness_matrix(layout: SpringLayout) -> np.ndarray:
-    """K = sum_s k_s b_s b_s^T (the Hessian of eq. 10's strain energy), shape ``(*batch, n, n)``."""
-    g = layout.gradient
-    k = layout.stiffness
-    n = g.shape[-1]
-    K = np.zeros(g.shape[:-2] + (n, n))
-    # accumulate spring by spring over its non-zero stretch entries only (most springs act on
-    # one DOF), which is several times faster than a batched dense product for sweeps
-    for s in range(g.shape[-2]):
-        gs = g[..., s, :]
-        nz = [i for i in range(n) if np.any(gs[..., i] != 0.0)]
-        for i in nz:
-            kgi = k[..., s] * gs[..., i]
-            for j in nz:
-                K[..., i, j] += kgi * gs[..., j]
-    return K
+    """K = sum_s k_s b_s b_s^T (the Hessian of eq. 10's strain energy), shape ``(*batch, n, n)``.
+
+    Accumulated spring by spring over its non-zero stretch entries only, into batch-last
+    storage (one contiguous vector per entry), so a sweep of 10^4 points assembles in well
+    under a millisecond. The result is a view of that storage with the batch axes first;
+    :func:`~.modal.solve_eigen` takes it back without copying.
+    """
+    n = layout.n_dof
+    K = np.zeros((n, n) + layout.batch_shape)
+    for k, coef in layout.springs:
+        items = sorted(coef.items())
+        for pos, (i, gi) in enumerate(items):
+            kgi = k * gi
+            for j, gj in items[pos:]:
+                K[i, j] += kgi * gj
+    for i in range(n):
+        for j in range(i):
+            K[i, j] = K[j, i]
+    return np.moveaxis(K, (0, 1), (-2, -1))
 
 
 def system_matrices(params: RigParameters, *, model: str = "paper",

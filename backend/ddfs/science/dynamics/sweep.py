@@ -1,14 +1,15 @@
 """Vectorised parameter sweeps with modes tracked across the grid by MAC.
 
-All grid points are assembled and solved at once (:func:`~.modal.solve_eigen` on the
+All grid points are assembled and solved at once (:func:`~.modal.solve_model` on the
 whole batch). Sorting by frequency swaps curves wherever two modes cross or come close;
 tracking instead follows each mode's *shape*: at every step the modes of a point are
 matched to those of its predecessor by the permutation that maximises the summed MAC.
 The MAC is taken on the mass-weighted shapes v = M^1/2 phi, so that translations (m) and
 rotations (rad) are compared on the common scale of kinetic energy.
 
-On a 2-D grid the first column is tracked along axis 0, then every row is tracked along
-axis 1 from its first point, all rows at once.
+On a 2-D grid the first column is tracked along axis 0, then every row along axis 1 from
+its first point. The MACs of all neighbouring pairs are computed at once; only the
+composition of the local matches walks the grid, and only where a mode changes place.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..rig import RigParameters, RigValidationError, check_field_values
-from .modal import classify_modes, solve_eigen
-from .model import check_model, mass_matrix, model_inputs, rigid_body_vectors, spring_layout, stiffness_matrix
+from .modal import MODE_NAMES, mode_codes, solve_model
+from .model import check_model, model_inputs
 
 __all__ = ["SweepResult", "sweep", "track_modes"]
 
@@ -116,19 +117,95 @@ def _best_permutation(macs: np.ndarray) -> np.ndarray:
     return out
 
 
-def _step(ref_w: np.ndarray, cur_w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Match the modes of ``cur`` (B, n_dof, n) to ``ref`` by MAC; return perm, signs, matched MAC."""
-    dots = np.swapaxes(ref_w, -1, -2) @ cur_w  # weighted shapes are unit vectors
-    macs = dots**2
-    perm = _best_permutation(macs)
-    idx = np.arange(perm.shape[0])[:, None]
-    matched_dot = dots[idx, np.arange(perm.shape[1])[None, :], perm]
-    sign = np.where(matched_dot < 0, -1.0, 1.0)
-    return perm, sign, matched_dot**2
+def _local_matches(prev: np.ndarray, cur: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Match the sorted modes of neighbouring points by MAC, all pairs at once.
+
+    Parameters
+    ----------
+    prev, cur : numpy.ndarray
+        Shape ``(n_dof, n, *pairs)``, batch last: mass-weighted shapes (unit columns) of the
+        two points of every neighbouring pair.
+
+    Returns
+    -------
+    match : numpy.ndarray
+        Shape ``(*pairs, n)``: sorted mode s of ``prev`` continues as sorted mode match[s] of ``cur``.
+    sign : numpy.ndarray
+        Shape ``(*pairs, n)``: the sign of that continuation's dot product.
+    mac : numpy.ndarray
+        Shape ``(*pairs, n)``: its MAC.
+
+    Notes
+    -----
+    Most neighbours keep the sorted order: when every mode's MAC with the same sorted mode
+    of the neighbour exceeds 0.5, the identity is the optimal match (see
+    :func:`_best_permutation`), and only those diagonal MACs are computed. The full MAC
+    matrix is formed only at the remaining pairs.
+    """
+    n = prev.shape[1]
+    diag = prev[0] * cur[0]
+    for j in range(1, prev.shape[0]):
+        diag += prev[j] * cur[j]
+    diag = np.moveaxis(diag, 0, -1)  # (*pairs, n)
+    mac = diag * diag
+    match = np.broadcast_to(np.arange(n), mac.shape)
+    hard = ~np.all(mac > 0.5, axis=-1)
+    if np.any(hard):
+        at = np.nonzero(hard)
+        p = np.moveaxis(prev[(slice(None), slice(None)) + at], -1, 0)  # (H, n_dof, n)
+        c = np.moveaxis(cur[(slice(None), slice(None)) + at], -1, 0)
+        dots = np.swapaxes(p, -1, -2) @ c
+        m = _best_permutation(dots**2)
+        match = match.copy()
+        match[at] = m
+        diag = diag.copy()
+        diag[at] = np.take_along_axis(dots, m[..., None], axis=-1)[..., 0]
+        mac = diag * diag
+    return match, np.where(diag < 0, -1.0, 1.0), mac
+
+
+def _chain(match: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """Compose local matches along axis 0: perm[0] = start, perm[i] = match[i - 1][perm[i - 1]].
+
+    ``match`` has shape (steps, ..., n) and ``start`` (..., n). Only steps where some mode
+    changes place cost a composition; most steps of a fine grid keep the order.
+    """
+    n = match.shape[-1]
+    moves = np.any(match != np.arange(n), axis=tuple(range(1, match.ndim)))
+    perm = np.empty((match.shape[0] + 1,) + start.shape, dtype=match.dtype)
+    perm[0] = cur = start
+    for i in range(match.shape[0]):
+        if moves[i]:
+            cur = np.take_along_axis(match[i], cur, axis=-1)
+        perm[i + 1] = cur
+    return perm
+
+
+def _follow(match: np.ndarray, sign: np.ndarray, mac: np.ndarray, start_perm: np.ndarray,
+            start_sign: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tracked permutation, signs and matched MACs along axis 0 from local matches."""
+    if np.all(match == np.arange(match.shape[-1])) and np.all(start_perm == np.arange(match.shape[-1])):
+        perm = np.broadcast_to(start_perm, (match.shape[0] + 1,) + match.shape[1:])
+        step_sign, step_mac = sign, mac  # nothing changes place: no composition needed
+    else:
+        perm = _chain(match, np.broadcast_to(start_perm, match.shape[1:]))
+        step_sign = np.take_along_axis(sign, perm[:-1], axis=-1)
+        step_mac = np.take_along_axis(mac, perm[:-1], axis=-1)
+    signs = np.empty((match.shape[0] + 1,) + match.shape[1:])
+    signs[0] = start_sign
+    np.cumprod(step_sign, axis=0, out=signs[1:])
+    signs[1:] *= start_sign
+    return np.broadcast_to(perm, signs.shape), signs, step_mac
 
 
 def track_modes(weighted: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tracking permutation for a 1-D or 2-D grid of mass-weighted shapes.
+
+    At every pair of neighbouring points the sorted modes are matched by the permutation that
+    maximises the summed MAC; the tracked order follows by composing these local matches
+    from the first point (along axis 0 for the first column of a 2-D grid, then along axis 1
+    for every row). Matching a point to its predecessor's tracked order, as a sequential
+    walk would, gives the same permutations, since MAC rows are only reordered.
 
     Parameters
     ----------
@@ -146,34 +223,27 @@ def track_modes(weighted: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     """
     grid = weighted.shape[:-2]
     n = weighted.shape[-1]
-    perm = np.empty(grid + (n,), dtype=int)
-    sign = np.ones(grid + (n,))
-    mac_min = np.ones(n)
-
-    def apply(w, p, s):
-        return np.take_along_axis(w, p[..., None, :], axis=-1) * s[..., None, :]
-
-    first = tuple([0] * len(grid))
-    perm[first] = np.arange(n)
-    # along axis 0 (for a 2-D grid: column 0)
-    col = weighted[(slice(None),) + (0,) * (len(grid) - 1)]  # (n0, n_dof, n)
-    tracked_prev = col[0][None]
-    for i in range(1, grid[0]):
-        p, s, m = _step(tracked_prev, col[i][None])
-        idx = (i,) + (0,) * (len(grid) - 1)
-        perm[idx], sign[idx] = p[0], s[0]
-        mac_min = np.minimum(mac_min, m[0])
-        tracked_prev = apply(col[i][None], p, s)
-    if len(grid) == 2:
-        tracked_prev = apply(weighted[:, 0], perm[:, 0], sign[:, 0])  # (n0, n_dof, n)
-        for j in range(1, grid[1]):
-            p, s, m = _step(tracked_prev, weighted[:, j])
-            perm[:, j], sign[:, j] = p, s
-            mac_min = np.minimum(mac_min, m.min(axis=0))
-            tracked_prev = apply(weighted[:, j], p, s)
-    elif len(grid) != 1:
+    if len(grid) not in (1, 2):
         raise ValueError(f"tracking needs a 1-D or 2-D grid, got grid shape {grid}")
-    return perm, sign, mac_min
+    wt = np.moveaxis(weighted, (-2, -1), (0, 1))  # batch last: a view of the solver's storage
+    first = wt[(slice(None), slice(None), slice(None)) + (0,) * (len(grid) - 1)]  # axis 0 (column 0)
+    mac_min = np.ones(n)
+    identity, plus = np.arange(n), np.ones(n)
+    if grid[0] > 1:
+        m, s, c = _local_matches(first[..., :-1], first[..., 1:])
+        perm0, sign0, step_mac = _follow(m, s, c, identity, plus)
+        mac_min = np.minimum(mac_min, step_mac.min(axis=0))
+    else:
+        perm0, sign0 = identity[None], plus[None]
+    if len(grid) == 1:
+        return perm0, sign0, mac_min
+    if grid[1] == 1:
+        return perm0[:, None], sign0[:, None], mac_min
+    m, s, c = _local_matches(wt[..., :-1], wt[..., 1:])  # (G0, G1 - 1, n)
+    perm, sign, step_mac = _follow(np.swapaxes(m, 0, 1), np.swapaxes(s, 0, 1), np.swapaxes(c, 0, 1),
+                                   perm0, sign0)
+    mac_min = np.minimum(mac_min, step_mac.min(axis=(0, 1)))
+    return np.swapaxes(perm, 0, 1), np.swapaxes(sign, 0, 1), mac_min
 
 
 def sweep(params: RigParameters, grid: Mapping[str, Sequence[float]], *, model: str = "paper") -> SweepResult:
@@ -220,15 +290,27 @@ def sweep(params: RigParameters, grid: Mapping[str, Sequence[float]], *, model: 
     if np.any(bad):
         raise RigValidationError([{"field": "X_g", "message": f"|X_g| must be <= L/2 at every grid point; "
                                    f"{int(np.sum(bad))} points violate it"}])
-    inputs = model_inputs(params, overrides)
-    M = mass_matrix(inputs, model)
-    K = stiffness_matrix(spring_layout(inputs, model))
-    sol = solve_eigen(M, K, rigid_body_vectors(model) if model == "paper" else None)
+    # signs are fixed by continuity along the grid (track_modes), from the first point's
+    # convention: the DOF with the largest kinetic-energy share positive, as in modes()
+    sol, _ = solve_model(model_inputs(params, overrides), model, normalise_signs=False)
     perm, sign, mac_min = track_modes(sol.weighted)
-    freqs = np.take_along_axis(sol.frequencies_hz, perm, axis=-1)
-    shapes = np.take_along_axis(sol.shapes, perm[..., None, :], axis=-1) * sign[..., None, :]
-    names_grid = np.take_along_axis(classify_modes(sol, model), perm, axis=-1)
     first = (0,) * len(names)
+    w0 = sol.weighted[first]
+    sign = sign * np.where(w0[np.argmax(np.abs(w0), axis=0), np.arange(w0.shape[1])] < 0, -1.0, 1.0)
+    codes = mode_codes(sol, model)
+    freqs = sol.frequencies_hz
+    shapes = sol.shapes
+    if np.any(perm != np.arange(perm.shape[-1])):  # some mode changes place somewhere
+        freqs = np.take_along_axis(freqs, perm, axis=-1)
+        shapes = np.take_along_axis(shapes, perm[..., None, :], axis=-1)
+        shapes *= sign[..., None, :]
+        codes = np.take_along_axis(codes, perm, axis=-1)
+    else:
+        # in place, in the solver's (mode, DOF, *grid) storage where every mode is one
+        # contiguous block (the solution is this function's own)
+        storage = np.moveaxis(shapes, (-1, -2), (0, 1))
+        storage *= np.moveaxis(sign, -1, 0)[:, None]
+    names_grid = np.asarray(MODE_NAMES, dtype=object)[codes]
     return SweepResult(model=model, dofs=dofs, parameters=names, values=values, frequencies_hz=freqs,
                        shapes=shapes, names=[str(x) for x in names_grid[first]], names_grid=names_grid,
                        tracking_mac_min=mac_min)

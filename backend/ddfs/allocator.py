@@ -1,0 +1,50 @@
+"""Allocator settings for DDFS Lab's long-running processes (server, workers, job processes).
+
+Why: numpy takes its large temporaries from the C library's malloc. With glibc's defaults,
+freed memory at the top of the heap goes back to the kernel as soon as a few MB are free, and
+blocks above the (dynamic) mmap threshold are fresh mappings; either way the next request
+touches new pages and pays one page fault per 4 kB. A 100 x 100 parameter sweep allocates and
+frees about 7 MB of temporaries, which on the development machine meant some 1,600 faults
+and 10.5 ms instead of 8 ms (``bench/bench_sweep.py`` prints both).
+
+:func:`keep_freed_memory` raises the two thresholds once, at start-up, so that a process keeps
+up to :data:`TRIM_THRESHOLD_BYTES` of freed heap for its next request. Blocks above
+:data:`MMAP_THRESHOLD_BYTES` are still mapped and unmapped on their own, so a large upload's
+buffers are returned to the system when it is done. Only the server's own processes call it
+(``ddfs serve``, ``ddfs worker`` and the job processes); importing ddfs changes nothing.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import sys
+
+__all__ = ["TRIM_THRESHOLD_BYTES", "MMAP_THRESHOLD_BYTES", "keep_freed_memory"]
+
+#: Free heap kept by the process instead of being trimmed back to the kernel.
+TRIM_THRESHOLD_BYTES = 64 * 1024 * 1024
+#: Blocks at least this large are mapped on their own (and returned on free).
+MMAP_THRESHOLD_BYTES = 4 * 1024 * 1024
+
+# glibc's mallopt() parameter numbers (malloc.h)
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_THRESHOLD = -3
+
+
+def keep_freed_memory() -> bool:
+    """Set glibc's trim and mmap thresholds (see the module docstring).
+
+    Returns
+    -------
+    bool
+        True when both were set; False on a C library without ``mallopt`` (macOS) or one
+        that ignores it (musl returns 0), where nothing changes.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)) and bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES))
