@@ -18,6 +18,7 @@ is accurate to a few ulps of the largest eigenvalue; small batches use ``numpy.l
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Mapping
 
@@ -64,7 +65,8 @@ class EigenSolution:
     omega2 : numpy.ndarray
         Shape ``(*batch, n)``, eigenvalues omega^2 in (rad/s)^2, ascending.
     shapes : numpy.ndarray
-        Shape ``(*batch, n, n)``, mass-normalised shapes phi (columns), phi^T M phi = I.
+        Shape ``(*batch, n, n)``, mass-normalised shapes phi (columns), phi^T M phi = I
+        (a cached property).
     weighted : numpy.ndarray
         Shape ``(*batch, n, n)``, standard-form eigenvectors v = M^1/2 phi (orthonormal);
         v**2 are the kinetic-energy shares per DOF.
@@ -73,9 +75,14 @@ class EigenSolution:
     """
 
     omega2: np.ndarray
-    shapes: np.ndarray
     weighted: np.ndarray
     mass_diagonal: np.ndarray
+
+    @functools.cached_property
+    def shapes(self) -> np.ndarray:
+        """Shape ``(*batch, n, n)``: phi = M^-1/2 v, derived on first use (a sweep forms its
+        own tracked copy instead)."""
+        return self.weighted / np.sqrt(self.mass_diagonal)[..., :, None]
 
     @property
     def frequencies_hz(self) -> np.ndarray:
@@ -204,7 +211,6 @@ def _finish(red: np.ndarray, sqrt_m: np.ndarray, u: np.ndarray | None, Q: np.nda
         for j in range(1, n):
             dominant = np.where(np.abs(V[:, j]) > np.abs(dominant), V[:, j], dominant)
         V *= np.where(dominant < 0, -1.0, 1.0)[:, None, :]
-    phi = V / sqrt_m  # mass-normalised shapes M^-1/2 v
 
     def batch_first(x):  # (mode, [DOF,] B) -> (*batch, [DOF,] mode): a view, no copy
         x = x.reshape(x.shape[:-1] + batch)
@@ -214,7 +220,6 @@ def _finish(red: np.ndarray, sqrt_m: np.ndarray, u: np.ndarray | None, Q: np.nda
 
     return EigenSolution(
         omega2=batch_first(lam),
-        shapes=batch_first(phi),
         weighted=batch_first(V),
         mass_diagonal=np.moveaxis(np.broadcast_to(sqrt_m**2, (n, B)).reshape((n,) + batch), 0, -1),
     )
@@ -332,10 +337,11 @@ def mode_codes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
     # batch-last views of the solver's storage, one (n_modes, *batch) block per DOF
     v = np.moveaxis(sol.weighted, (-2, -1), (0, 1))
     if model == "paper":
-        phi = np.moveaxis(sol.shapes, (-2, -1), (0, 1))
-        c2 = 0.5 * (phi[0] + phi[1])
+        inv_sqrt_m = 1.0 / np.sqrt(np.moveaxis(sol.mass_diagonal, -1, 0))  # (n_dof, *batch)
+        phi0, phi1 = v[0] * inv_sqrt_m[0], v[1] * inv_sqrt_m[1]  # the nuts' shape components
+        c2 = 0.5 * (phi0 + phi1)
         c2 *= c2
-        d2 = 0.5 * (phi[1] - phi[0])
+        d2 = 0.5 * (phi1 - phi0)
         d2 *= d2
         nuts = v[0] * v[0] + v[1] * v[1]
         cd = c2 + d2

@@ -299,16 +299,18 @@ def sweep(params: RigParameters, grid: Mapping[str, Sequence[float]], *, model: 
     sign = sign * np.where(w0[np.argmax(np.abs(w0), axis=0), np.arange(w0.shape[1])] < 0, -1.0, 1.0)
     codes = mode_codes(sol, model)
     freqs = sol.frequencies_hz
-    shapes = sol.shapes
+    # the shapes phi = M^-1/2 v, formed once, in place of the solution's weighted shapes v,
+    # which are no longer needed (this function owns them): (mode, DOF, *grid) storage, where
+    # every mode is one contiguous block
+    shapes = sol.weighted
+    storage = np.moveaxis(shapes, (-1, -2), (0, 1))
+    storage /= np.sqrt(np.moveaxis(sol.mass_diagonal, -1, 0))[None]
     if np.any(perm != np.arange(perm.shape[-1])):  # some mode changes place somewhere
         freqs = np.take_along_axis(freqs, perm, axis=-1)
         shapes = np.take_along_axis(shapes, perm[..., None, :], axis=-1)
         shapes *= sign[..., None, :]
         codes = np.take_along_axis(codes, perm, axis=-1)
     else:
-        # in place, in the solver's (mode, DOF, *grid) storage where every mode is one
-        # contiguous block (the solution is this function's own)
-        storage = np.moveaxis(shapes, (-1, -2), (0, 1))
         storage *= np.moveaxis(sign, -1, 0)[:, None]
     names_grid = np.asarray(MODE_NAMES, dtype=object)[codes]
     return SweepResult(model=model, dofs=dofs, parameters=names, values=values, frequencies_hz=freqs,
