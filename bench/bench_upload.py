@@ -5,7 +5,11 @@ Goal: the whole upload takes at most 2x the bare parse; the server's peak memory
 4x the file size. The server is a real ``ddfs serve`` process (uvicorn) on a fresh database;
 its peak resident memory is read from /proc (VmHWM) after the upload, minus its size at rest.
 
-    python bench/bench_upload.py [--mb 100] [--database sqlite|postgresql] [--repeat 3]
+    python bench/bench_upload.py [--mb 100] [--database sqlite|postgresql] [--repeat 3] [--client httpx|curl|both]
+
+Every upload sends new bytes (the last digit of the file changes), since identical bytes are
+stored once and would skip the store. Two clients are timed: httpx, as a lab script in
+Python uploads, and curl, which sends faster, so that its time is mostly the server's.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -91,7 +96,13 @@ def main() -> int:
     ap.add_argument("--mb", type=float, default=100.0)
     ap.add_argument("--database", choices=["sqlite", "postgresql"], default="sqlite")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--client", choices=["httpx", "curl", "both"], default="both")
+    ap.add_argument("--pause", type=float, default=3.0, help="seconds between uploads")
     args = ap.parse_args()
+    clients = ["httpx", "curl"] if args.client == "both" else [args.client]
+    if "curl" in clients and shutil.which("curl") is None:
+        print("curl is not installed: timing httpx only")
+        clients = ["httpx"]
 
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
@@ -120,30 +131,54 @@ def main() -> int:
                 except httpx.HTTPError:
                     time.sleep(0.1)
             rest = vm(server.pid, "VmRSS")
-            upload_times = []
+            upload_times: dict[str, list[float]] = {c: [] for c in clients}
             meta = json.dumps({"inputs": ["u1", "u2"], "outputs": [f"y{i}" for i in range(1, N_CHANNELS - 1)]})
+            fields = {"kind": "sweep_sine", "meta": meta}
+            n_upload = 0
             with httpx.Client(timeout=600) as client:
                 for i in range(args.repeat):
-                    with csv.open("rb") as f:
-                        t0 = time.perf_counter()
-                        r = client.post(base + "/api/v1/datasets", data={"kind": "sweep_sine", "meta": meta, "name": f"bench {i}"},
-                                        files={"file": ("sweep.csv", f, "text/csv")})
-                        upload_times.append(time.perf_counter() - t0)
-                    if r.status_code != 201:
-                        print(r.status_code, r.text[:500])
-                        return 1
+                    for who in clients:
+                        if n_upload:  # new bytes each time: identical bytes are stored once
+                            with csv.open("r+b") as f:
+                                f.seek(-2, os.SEEK_END)
+                                f.write(str(n_upload % 10).encode())
+                        n_upload += 1
+                        name = f"bench {who} {i}"
+                        # one upload at a time, after the server's background work on the last
+                        # (the SQLite WAL checkpoint runs every 2 s) is done
+                        time.sleep(args.pause)
+                        if who == "httpx":
+                            with csv.open("rb") as f:
+                                t0 = time.perf_counter()
+                                r = client.post(base + "/api/v1/datasets", data=dict(fields, name=name),
+                                                files={"file": ("sweep.csv", f, "text/csv")})
+                                upload_times[who].append(time.perf_counter() - t0)
+                            status, body = r.status_code, r.text
+                        else:
+                            # no "Expect: 100-continue": curl would wait a second for the go-ahead
+                            cmd = ["curl", "-s", "-H", "Expect:", "-o", str(tmp / "reply.json"), "-w", "%{http_code}",
+                                   "-F", f"file=@{csv};type=text/csv", "-F", f"name={name}"]
+                            for k, v in fields.items():
+                                cmd += ["--form-string", f"{k}={v}"]
+                            t0 = time.perf_counter()
+                            out = subprocess.run(cmd + [base + "/api/v1/datasets"], capture_output=True, text=True)
+                            upload_times[who].append(time.perf_counter() - t0)
+                            status, body = int(out.stdout or 0), (tmp / "reply.json").read_text()
+                        if status != 201:
+                            print(status, body[:500])
+                            return 1
             peak = vm(server.pid, "VmHWM")
         finally:
             server.terminate()
             server.wait(timeout=30)
             drop()
 
-    upload = min(upload_times)
-    ratio = upload / parse
     mem_ratio = (peak - rest) / size
     print(f"pandas.read_csv alone : {parse:.2f} s (best of {args.repeat})")
-    print(f"upload through the API: {upload:.2f} s (best of {args.repeat}; all: {', '.join(f'{t:.2f}' for t in upload_times)}) on {args.database}")
-    print(f"ratio upload/parse    : {ratio:.2f}  (goal <= 2.0)")
+    for who, times in upload_times.items():
+        upload = min(times)
+        print(f"upload through the API with {who:5s}: {upload:.2f} s (best of {args.repeat}; all: "
+              f"{', '.join(f'{t:.2f}' for t in times)}) on {args.database}; ratio upload/parse {upload / parse:.2f} (goal <= 2.0)")
     print(f"server peak memory    : {(peak - rest) / 1e6:.0f} MB above rest = {mem_ratio:.2f}x the file (goal < 4)")
     return 0
 

@@ -61,3 +61,42 @@ def test_wal_is_checkpointed_in_the_background_not_by_writers(tmp_path):
     WalCheckpointer(engine).checkpoint()
     assert (tmp_path / "w.db").stat().st_size > 4_000_000  # copied into the database file
     engine.dispose()
+
+
+@pytest.mark.postgres
+@pytest.mark.parametrize("fresh_db_url", ["postgresql"], indirect=True)
+def test_blob_chunks_are_stored_without_postgres_compression(fresh_db_url):
+    # pglz on 4 MiB chunks made a 100 MB upload take 4 s (migration 0003)
+    engine = make_engine(fresh_db_url)
+    try:
+        upgrade(engine)
+        with engine.connect() as conn:
+            storage = conn.exec_driver_sql(
+                "SELECT attstorage FROM pg_attribute WHERE attrelid = 'blob_chunks'::regclass AND attname = 'data'").scalar()
+        assert storage == "e"  # EXTERNAL
+        downgrade(engine, "0002")
+        with engine.connect() as conn:
+            assert conn.exec_driver_sql(
+                "SELECT attstorage FROM pg_attribute WHERE attrelid = 'blob_chunks'::regclass AND attname = 'data'").scalar() == "x"
+    finally:
+        engine.dispose()
+
+
+def test_new_sqlite_files_use_16_kib_pages_and_old_ones_keep_theirs(tmp_path):
+    import sqlite3
+
+    from ddfs.storage.database import SQLITE_PAGE_BYTES
+
+    engine = make_engine(f"sqlite:///{tmp_path / 'new.db'}")
+    upgrade(engine)
+    with engine.connect() as conn:
+        assert conn.exec_driver_sql("PRAGMA page_size").scalar() == SQLITE_PAGE_BYTES
+    engine.dispose()
+    old = tmp_path / "old.db"
+    with sqlite3.connect(old) as c:  # a file made with the default 4 KiB pages
+        c.execute("CREATE TABLE t (x)")
+    engine = make_engine(f"sqlite:///{old}")
+    upgrade(engine)
+    with engine.connect() as conn:
+        assert conn.exec_driver_sql("PRAGMA page_size").scalar() == 4096
+    engine.dispose()

@@ -138,6 +138,12 @@ def upload(
     return store_spooled(session=session, spooled=spooled, filename=filename, kind=kind, **options)
 
 
+def _parse_and_encode(path: Path, **options: Any):
+    parsed = parse_file(path, **options)
+    _check_channels(parsed.measurement)
+    return parsed, repo.encode_channels(parsed.measurement)
+
+
 def store_spooled(
     *,
     session: Session,
@@ -160,17 +166,17 @@ def store_spooled(
         _check_lengths(filename=filename, name=name)
         if spooled.size == 0:
             raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
-        # Parse on a second thread while this one streams the original bytes into the store:
-        # both spend their time outside the GIL (pandas' tokenizer, sqlite/psycopg I/O). If the
-        # file is bad, the caller's transaction rolls the stored bytes back with everything else.
+        # Parse, then encode and hash the channels, on a second thread while this one streams
+        # the original bytes into the store: both spend their time outside the GIL (pandas'
+        # tokenizer, zstd, sqlite/psycopg I/O). If the file is bad, the caller's transaction
+        # rolls the stored bytes back with everything else.
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="parse") as pool:
-            parsing = pool.submit(parse_file, spooled.path, filename=filename, kind=kind, meta=meta or {})
+            parsing = pool.submit(_parse_and_encode, spooled.path, filename=filename, kind=kind, meta=meta or {})
             try:
                 with spooled.path.open("rb") as original:
                     blobs.put_file(session, original, sha256=spooled.sha256, size=spooled.size, codec="raw")
             finally:
-                parsed = parsing.result()  # re-raises the parser's IngestError
-        _check_channels(parsed.measurement)
+                parsed, encoded = parsing.result()  # re-raises the parser's IngestError
         return repo.create(
             session,
             kind=kind,
@@ -186,6 +192,7 @@ def store_spooled(
             tags=tags,
             source_ids=source_ids,
             source_job_id=source_job_id,
+            encoded=encoded,
         )
     finally:
         spooled.path.unlink(missing_ok=True)

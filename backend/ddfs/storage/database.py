@@ -25,6 +25,10 @@ def for_writing(session: Session) -> Session:
     return session
 
 
+#: SQLite page size of new database files.
+SQLITE_PAGE_BYTES = 16384
+
+
 def make_engine(url: str, **kwargs) -> Engine:
     """Create an engine for ``url`` with the per-dialect settings the store relies on."""
     if url.startswith("sqlite"):
@@ -41,6 +45,10 @@ def make_engine(url: str, **kwargs) -> Engine:
             # own and break SAVEPOINTs); SQLAlchemy emits BEGIN below.
             dbapi_conn.isolation_level = None
             cur = dbapi_conn.cursor()
+            # 16 KiB pages for a new file (ignored for an existing one): originals and channel
+            # arrays live in overflow-page chains, and 4 KiB pages made storing a 100 MB upload
+            # take twice as long (0.17 s against 0.09 s). Must precede the switch to WAL.
+            cur.execute(f"PRAGMA page_size={SQLITE_PAGE_BYTES}")
             cur.execute("PRAGMA journal_mode=WAL")
             cur.execute("PRAGMA foreign_keys=ON")
             cur.execute("PRAGMA synchronous=NORMAL")

@@ -28,6 +28,28 @@ class DatasetFilter:
     created_before: datetime | None = None  # exclusive
 
 
+@dataclass(frozen=True)
+class EncodedChannel:
+    """One channel ready for the store: its encoded array, that array's digest and range."""
+
+    payload: bytes
+    sha256: str
+    minimum: float | None
+    maximum: float | None
+
+
+def encode_channels(measurement: Measurement) -> list[EncodedChannel]:
+    """Encode and hash every channel (CPU work, no database: an upload does it on the thread
+    that parsed the file while the original's bytes stream into the store)."""
+    out = []
+    for channel in measurement.channels:
+        payload = arrays.encode(channel.values)
+        finite = channel.values[np.isfinite(channel.values)]
+        out.append(EncodedChannel(payload, blobs.sha256_of(payload),
+                                  float(finite.min()) if finite.size else None, float(finite.max()) if finite.size else None))
+    return out
+
+
 def _meta_float(meta: dict[str, Any], key: str) -> float | None:
     value = meta.get(key)
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
@@ -49,9 +71,11 @@ def create(
     tags: Sequence[str] = (),
     source_ids: Sequence[int] = (),
     source_job_id: int | None = None,
+    encoded: Sequence[EncodedChannel] | None = None,
 ) -> Dataset:
     """Store the original bytes (once per sha256; a Path is streamed in chunks and needs its
-    sha256), each channel's encoded array and the row."""
+    sha256), each channel's encoded array (``encoded``, or :func:`encode_channels` of the
+    measurement) and the row."""
     if isinstance(original, Path):
         if original_sha256 is None:
             raise ValueError("a file original needs its sha256")
@@ -78,18 +102,20 @@ def create(
         x_g=_meta_float(meta, "X_g"),
         source_job_id=source_job_id,
     )
-    for position, channel in enumerate(measurement.channels):
-        payload = arrays.encode(channel.values)
-        finite = channel.values[np.isfinite(channel.values)]
+    if encoded is None:
+        encoded = encode_channels(measurement)
+    if len(encoded) != len(measurement.channels):
+        raise ValueError(f"{len(encoded)} encoded channels for {len(measurement.channels)} channels")
+    for position, (channel, enc) in enumerate(zip(measurement.channels, encoded)):
         ds.channels.append(
             DatasetChannel(
                 position=position,
                 name=channel.name,
                 unit=channel.unit,
                 length=channel.length,
-                minimum=float(finite.min()) if finite.size else None,
-                maximum=float(finite.max()) if finite.size else None,
-                blob_sha256=blobs.put(session, payload, codec=arrays.CODEC),
+                minimum=enc.minimum,
+                maximum=enc.maximum,
+                blob_sha256=blobs.put(session, enc.payload, codec=arrays.CODEC, sha256=enc.sha256),
             )
         )
     ds.tags = [DatasetTag(tag=t) for t in sorted(set(tags))]
