@@ -155,8 +155,7 @@ def main() -> int:
                                 upload_times[who].append(time.perf_counter() - t0)
                             status, body = r.status_code, r.text
                         else:
-                            # no "Expect: 100-continue": curl would wait a second for the go-ahead
-                            cmd = ["curl", "-s", "-H", "Expect:", "-o", str(tmp / "reply.json"), "-w", "%{http_code}",
+                            cmd = ["curl", "-s", "-o", str(tmp / "reply.json"), "-w", "%{http_code}",
                                    "-F", f"file=@{csv};type=text/csv", "-F", f"name={name}"]
                             for k, v in fields.items():
                                 cmd += ["--form-string", f"{k}={v}"]

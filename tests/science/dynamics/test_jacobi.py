@@ -75,3 +75,23 @@ def test_sweep_signs_follow_the_convention_at_the_first_point():
     res = sweep(p, {"Z_g": Z, "X_g": X})
     ref = modes(p, Z_g=Z[0], X_g=X[0])
     np.testing.assert_allclose(res.shapes[0, 0], ref.shapes, atol=1e-9 * np.abs(ref.shapes).max())
+
+
+@pytest.mark.parametrize("model", ["paper", "two_dof"])
+@pytest.mark.parametrize("field,lo,hi", [("k_e1", 1e7, 8e7), ("m_y1", 3.0, 30.0), ("L", 0.5, 1.2), ("a", 0.3, 0.7),
+                                         ("k_bx", 1e8, 1e9), ("Z_g", 0.0, 0.3), ("X_g", -0.2, 0.2)])
+@pytest.mark.parametrize("num", [7, JACOBI_MIN_BATCH + 13])
+def test_any_one_field_sweep_equals_the_point_solutions(model, field, lo, hi, num):
+    # L and a enter the inertias through eq. 22 when they are unset: masses then vary per point
+    p = rig(J_gz=None, J_gx=None, X_g=0.05, Z_g=0.1)
+    values = np.linspace(lo, hi, num)
+    res = sweep(p, {field: values}, model=model)
+    for i in (0, num // 2, num - 1):
+        ref = modes(p.with_changes(**{field: float(values[i])}), model=model)
+        got = np.sort(res.frequencies_hz[i])
+        elastic = ref.frequencies_hz > 1e-6 * ref.frequencies_hz.max()
+        np.testing.assert_allclose(got[elastic], ref.frequencies_hz[elastic], rtol=DYN_FREQ_RTOL)
+        for r in range(len(ref.frequencies_hz)):  # shapes equal up to sign, matched by frequency
+            k = int(np.argmin(np.abs(res.frequencies_hz[i] - ref.frequencies_hz[r])))
+            s, e = res.shapes[i, :, k], ref.shapes[:, r]
+            assert min(np.abs(s - e).max(), np.abs(s + e).max()) <= 1e-7 * np.abs(e).max()
