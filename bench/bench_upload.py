@@ -7,14 +7,15 @@ its peak resident memory is read from /proc (VmHWM) after the upload, minus its 
 
     python bench/bench_upload.py [--mb 100] [--database sqlite|postgresql] [--repeat 3] [--client httpx|curl|both]
 
-Every upload sends new bytes (the last digit of the file changes), since identical bytes are
-stored once and would skip the store. Two clients are timed: httpx, as a lab script in
+Every upload sends new bytes (the table under a comment line naming the upload), since
+identical bytes are stored once and would skip the store. Two clients are timed: httpx, as a lab script in
 Python uploads, and curl, which sends faster, so that its time is mostly the server's.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import shutil
@@ -134,21 +135,27 @@ def main() -> int:
             upload_times: dict[str, list[float]] = {c: [] for c in clients}
             meta = json.dumps({"inputs": ["u1", "u2"], "outputs": [f"y{i}" for i in range(1, N_CHANNELS - 1)]})
             fields = {"kind": "sweep_sine", "meta": meta}
-            n_upload = 0
+            n_upload, sent = 0, set()
+            sending = tmp / "upload.csv"
             with httpx.Client(timeout=600) as client:
                 for i in range(args.repeat):
                     for who in clients:
-                        if n_upload:  # new bytes each time: identical bytes are stored once
-                            with csv.open("r+b") as f:
-                                f.seek(-2, os.SEEK_END)
-                                f.write(str(n_upload % 10).encode())
+                        # new bytes each time (identical bytes are stored once): the same table
+                        # under a comment line naming the upload, which the CSV reader skips
+                        with csv.open("rb") as src, sending.open("wb") as dst:
+                            dst.write(f"# bench upload {n_upload}\n".encode())
+                            shutil.copyfileobj(src, dst, 1 << 20)
+                        digest = hashlib.sha256(sending.read_bytes()).hexdigest()
+                        if digest in sent:
+                            raise SystemExit("bench_upload: would send the same bytes twice")
+                        sent.add(digest)
                         n_upload += 1
                         name = f"bench {who} {i}"
                         # one upload at a time, after the server's background work on the last
                         # (the SQLite WAL checkpoint runs every 2 s) is done
                         time.sleep(args.pause)
                         if who == "httpx":
-                            with csv.open("rb") as f:
+                            with sending.open("rb") as f:
                                 t0 = time.perf_counter()
                                 r = client.post(base + "/api/v1/datasets", data=dict(fields, name=name),
                                                 files={"file": ("sweep.csv", f, "text/csv")})
@@ -156,7 +163,7 @@ def main() -> int:
                             status, body = r.status_code, r.text
                         else:
                             cmd = ["curl", "-s", "-o", str(tmp / "reply.json"), "-w", "%{http_code}",
-                                   "-F", f"file=@{csv};type=text/csv", "-F", f"name={name}"]
+                                   "-F", f"file=@{sending};filename=sweep.csv;type=text/csv", "-F", f"name={name}"]
                             for k, v in fields.items():
                                 cmd += ["--form-string", f"{k}={v}"]
                             t0 = time.perf_counter()

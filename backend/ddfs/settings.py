@@ -32,7 +32,7 @@ class Settings(BaseSettings):
     job_backend: str = Field(default="auto", description="'inprocess', 'procrastinate', or 'auto' (procrastinate on PostgreSQL).")
     heartbeat_s: float = Field(default=5.0, gt=0, description="Worker heartbeat period; a job is stalled after 4 missed beats.")
     log_level: str = Field(default="info")
-    keep_freed_memory: bool = Field(default=True, description="Server processes keep up to 64 MiB of freed memory for the next request instead of returning it to the OS (glibc; see ddfs.allocator).")
+    keep_freed_memory: bool = Field(default=True, description="Server processes keep up to 4 x 16 MiB of freed memory for the next request instead of returning it to the OS (glibc; see ddfs.allocator).")
 
     @field_validator("database_url")
     @classmethod

@@ -95,3 +95,13 @@ def test_any_one_field_sweep_equals_the_point_solutions(model, field, lo, hi, nu
             k = int(np.argmin(np.abs(res.frequencies_hz[i] - ref.frequencies_hz[r])))
             s, e = res.shapes[i, :, k], ref.shapes[:, r]
             assert min(np.abs(s - e).max(), np.abs(s + e).max()) <= 1e-7 * np.abs(e).max()
+
+
+@pytest.mark.parametrize("model", ["paper", "two_dof"])
+def test_an_empty_batch_gives_empty_results(model):
+    inputs = model_inputs(rig(), {"Z_g": np.zeros(0)})
+    sol, _ = solve_model(inputs, model)
+    n = 5 if model == "paper" else 2
+    assert sol.omega2.shape == (0, n) and sol.shapes.shape == (0, n, n)
+    M, K = system_matrices(rig(), model=model, overrides={"Z_g": np.zeros(0)})
+    assert solve_eigen(M, K).omega2.shape == (0, n)

@@ -116,7 +116,7 @@ def lean(x: np.ndarray) -> np.ndarray:
     the broadcast view keeps the assembly of K to the few quantities that really vary.
     """
     x = np.asarray(x)
-    if x.ndim and not any(x.strides):
+    if x.ndim and x.size and not any(x.strides):
         return x.reshape(-1)[:1].reshape(())
     return x
 
