@@ -138,10 +138,6 @@ def upload(
     return store_spooled(session=session, spooled=spooled, filename=filename, kind=kind, **options)
 
 
-def _parse_and_encode(path: Path, **options: Any):
-    parsed = parse_file(path, **options)
-    _check_channels(parsed.measurement)
-    return parsed, repo.encode_channels(parsed.measurement)
 
 
 def store_spooled(
@@ -166,17 +162,24 @@ def store_spooled(
         _check_lengths(filename=filename, name=name)
         if spooled.size == 0:
             raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
-        # Parse, then encode and hash the channels, on a second thread while this one streams
-        # the original bytes into the store: both spend their time outside the GIL (pandas'
-        # tokenizer, zstd, sqlite/psycopg I/O). If the file is bad, the caller's transaction
-        # rolls the stored bytes back with everything else.
-        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="parse") as pool:
-            parsing = pool.submit(_parse_and_encode, spooled.path, filename=filename, kind=kind, meta=meta or {})
+        # Parse on a second thread while this one streams the original bytes into the store,
+        # then encode and hash the channels on two threads (whichever of the two is free):
+        # all of it runs mostly outside the GIL (pandas' tokenizer, zstd, hashlib, sqlite/psycopg
+        # I/O). If the file is bad, the caller's transaction rolls the stored bytes back with
+        # everything else.
+        with ThreadPoolExecutor(max_workers=2, thread_name_prefix="ingest") as pool:
+            def parse_then_encode():
+                parsed = parse_file(spooled.path, filename=filename, kind=kind, meta=meta or {})
+                _check_channels(parsed.measurement)
+                return parsed, [pool.submit(repo.encode_channel, c.values) for c in parsed.measurement.channels]
+
+            parsing = pool.submit(parse_then_encode)
             try:
                 with spooled.path.open("rb") as original:
                     blobs.put_file(session, original, sha256=spooled.sha256, size=spooled.size, codec="raw")
             finally:
-                parsed, encoded = parsing.result()  # re-raises the parser's IngestError
+                parsed, encoding = parsing.result()  # re-raises the parser's IngestError
+            encoded = [f.result() for f in encoding]
         return repo.create(
             session,
             kind=kind,

@@ -38,16 +38,17 @@ class EncodedChannel:
     maximum: float | None
 
 
+def encode_channel(values: np.ndarray) -> EncodedChannel:
+    """Encode and hash one channel's array (CPU work, no database; safe on any thread)."""
+    payload = arrays.encode(values)
+    finite = values[np.isfinite(values)]
+    return EncodedChannel(payload, blobs.sha256_of(payload),
+                          float(finite.min()) if finite.size else None, float(finite.max()) if finite.size else None)
+
+
 def encode_channels(measurement: Measurement) -> list[EncodedChannel]:
-    """Encode and hash every channel (CPU work, no database: an upload does it on the thread
-    that parsed the file while the original's bytes stream into the store)."""
-    out = []
-    for channel in measurement.channels:
-        payload = arrays.encode(channel.values)
-        finite = channel.values[np.isfinite(channel.values)]
-        out.append(EncodedChannel(payload, blobs.sha256_of(payload),
-                                  float(finite.min()) if finite.size else None, float(finite.max()) if finite.size else None))
-    return out
+    """:func:`encode_channel` of every channel, in order."""
+    return [encode_channel(c.values) for c in measurement.channels]
 
 
 def _meta_float(meta: dict[str, Any], key: str) -> float | None:
