@@ -74,10 +74,13 @@ def jacobi_eigh(A: np.ndarray, *, overwrite_a: bool = False) -> tuple[np.ndarray
     v = list(V)
     for j in range(n):
         v[j][j] = 1.0
-    scale = np.einsum("ijb,ijb->b", A, A)
+    # squared Frobenius norm, from the lower triangle (the upper one is never read)
+    scale = sum(a[i][i] ** 2 for i in range(n)) + 2.0 * sum(a[i][j] ** 2 for i in range(n) for j in range(i))
     limit = OFF_DIAGONAL_RTOL**2 * scale  # per matrix, on the sum over i > j of a_ij^2
     pair_limit = limit / (n * (n - 1))
-    dd, two, r, t, c, s, tmp, tmp2 = (np.empty(B) for _ in range(8))
+    # scratch vectors: A's unused upper triangle when it may be overwritten, else new ones
+    spare = [A[i, j] for i in range(n) for j in range(i + 1, n)] if overwrite_a else []
+    dd, two, r, t, c, s, tmp, tmp2 = (spare.pop() if spare else np.empty(B) for _ in range(8))
     vtmp, vtmp2 = np.empty((n, B)), np.empty((n, B))
     mul, add, sub = np.multiply, np.add, np.subtract
     with np.errstate(over="ignore", invalid="ignore", under="ignore"):

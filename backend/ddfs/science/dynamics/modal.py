@@ -332,42 +332,48 @@ def classify_modes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
 
 
 def mode_codes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
-    """:func:`classify_modes` as indices into :data:`MODE_NAMES`, shape ``(*batch, n)``."""
+    """:func:`classify_modes` as indices into :data:`MODE_NAMES`, shape ``(*batch, n)``, int8.
+
+    Mode by mode, on one contiguous vector per DOF: for a sweep this keeps the temporaries
+    to a few batch-sized vectors instead of a dozen (mode x batch) blocks.
+    """
     check_model(model)
-    # batch-last views of the solver's storage, one (n_modes, *batch) block per DOF
-    v = np.moveaxis(sol.weighted, (-2, -1), (0, 1))
-    if model == "paper":
-        inv_sqrt_m = 1.0 / np.sqrt(np.moveaxis(sol.mass_diagonal, -1, 0))  # (n_dof, *batch)
-        phi0, phi1 = v[0] * inv_sqrt_m[0], v[1] * inv_sqrt_m[1]  # the nuts' shape components
-        c2 = 0.5 * (phi0 + phi1)
-        c2 *= c2
-        d2 = 0.5 * (phi1 - phi0)
-        d2 *= d2
-        nuts = v[0] * v[0] + v[1] * v[1]
-        cd = c2 + d2
-        nuts /= np.where(cd > 0, cd, 1.0)
-        nut_common, nut_diff = nuts * c2, nuts * d2
-        s_y, s_gz, s_gx = v[2] * v[2], v[3] * v[3], v[4] * v[4]
-    else:
-        nut_common = nut_diff = np.zeros(v.shape[1:])
-        s_y, s_gz = v[0] * v[0], v[1] * v[1]
-        s_gx = np.zeros_like(s_y)
-    A = s_y + nut_common
-    T = s_gz + nut_diff
-    P = s_gx
+    v = np.moveaxis(sol.weighted, (-2, -1), (1, 0))  # (mode, DOF, *batch): the solver's storage
     omega2 = np.moveaxis(sol.omega2, -1, 0)
     lam_max = np.max(np.abs(omega2), axis=0)
-    rigid = omega2 <= RIGID_EIGENVALUE_RATIO * lam_max
-    coupled = T >= COUPLED_SHARE
-    pitch = (P >= A) & (P >= T)
-    code = {name: i for i, name in enumerate(MODE_NAMES)}
-    codes = np.select(
-        [rigid, pitch & coupled, pitch, (A >= T) & coupled, A >= T, s_gz >= nut_diff],
-        [code["axial"], code["pitch and torsion"], code["pitch"], code["axial and torsion"], code["axial"],
-         code["low-order torsion"]],
-        default=code["high-order torsion"],
-    )
-    return np.moveaxis(codes, 0, -1)
+    code = {name: np.int8(i) for i, name in enumerate(MODE_NAMES)}
+    out = np.empty(v.shape[:1] + v.shape[2:], dtype=np.int8)
+    if model == "paper":
+        inv_sqrt_m = 1.0 / np.sqrt(np.moveaxis(sol.mass_diagonal, -1, 0)[:2])  # the nuts' (2, *batch)
+    for r in range(v.shape[0]):
+        w = v[r]
+        if model == "paper":
+            phi0, phi1 = w[0] * inv_sqrt_m[0], w[1] * inv_sqrt_m[1]  # the nuts' shape components
+            c2 = phi0 + phi1
+            c2 *= c2
+            d2 = phi1 - phi0
+            d2 *= d2
+            cd = c2 + d2
+            nuts = w[0] * w[0] + w[1] * w[1]
+            nuts /= np.where(cd > 0, cd, 1.0)
+            A = w[2] * w[2] + nuts * c2   # y share + common nut share
+            nut_diff = nuts * d2
+            s_gz = w[3] * w[3]
+            P = w[4] * w[4]
+        else:
+            A, s_gz = w[0] * w[0], w[1] * w[1]
+            nut_diff = P = np.zeros_like(A)
+        T = s_gz + nut_diff
+        coupled = T >= COUPLED_SHARE
+        pitch = (P >= A) & (P >= T)
+        out[r] = np.select(
+            [omega2[r] <= RIGID_EIGENVALUE_RATIO * lam_max, pitch & coupled, pitch, (A >= T) & coupled, A >= T,
+             s_gz >= nut_diff],
+            [code["axial"], code["pitch and torsion"], code["pitch"], code["axial and torsion"], code["axial"],
+             code["low-order torsion"]],
+            default=code["high-order torsion"],
+        )
+    return np.moveaxis(out, 0, -1)
 
 
 @dataclass(frozen=True)
