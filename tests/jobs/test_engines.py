@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import signal
 import time
+from pathlib import Path
 
 import httpx
 import pytest
@@ -93,6 +94,50 @@ def test_sqlite_serve_killed_mid_job_finishes_it_after_restart(tmp_path):
     with running(server):
         done = _wait_status(server.base, job["id"])
         assert done["attempts"] == 2 and _executions(log, job["id"]) == 2 and done["result"]["slept_s"] == 3.0
+
+
+def _children(pid: int) -> set[int]:
+    """Processes whose parent is ``pid`` (from /proc)."""
+    out = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.add(int(stat.parent.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_job_processes_end_with_the_server_even_when_only_the_server_is_signalled(tmp_path, sig):
+    # Supervisors often signal the main process only; a job process left behind would hold
+    # its memory (and, on SIGTERM mid-job, the job) forever.
+    url = f"sqlite:///{tmp_path / 'ddfs.db'}"
+    server = Server(url, tmp_path)
+    try:
+        job = _submit(server.base, "test_slow", params={"seconds": 30.0, "steps": 300})
+        _wait_computing(server.base, job["id"])
+        pool = {p for p in _children(server.proc.pid) if "spawn_main" in Path(f"/proc/{p}/cmdline").read_text()}
+        assert pool
+        server.proc.send_signal(sig)  # the server's pid only, not its process group
+        server.proc.wait(timeout=30)
+        wait_for(lambda: not any(_alive(p) for p in pool), timeout=15, what="the job processes to exit")
+    finally:
+        server.stop(signal.SIGKILL)
+    server = Server(url, tmp_path)  # the cut-off job is taken again
+    try:
+        wait_for(lambda: _job(server.base, job["id"])["attempts"] == 2, timeout=JOB_TIMEOUT_S, what="the job's second attempt")
+    finally:
+        server.stop(signal.SIGKILL)
 
 
 # --- distributed: PostgreSQL, procrastinate workers ------------------------------------------

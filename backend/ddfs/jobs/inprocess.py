@@ -13,6 +13,7 @@ import multiprocessing
 import os
 import socket
 import threading
+import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
@@ -27,8 +28,22 @@ log = logging.getLogger("ddfs.jobs")
 _child_factory = None
 
 
-def _child_init(database_url: str, keep_memory: bool) -> None:
+#: How often a job process checks that the server that started it is still alive, s.
+ORPHAN_CHECK_S = 1.0
+
+
+def _exit_when_orphaned(parent_pid: int) -> None:
+    # A server killed hard (SIGKILL, the OOM killer) cannot stop its pool, and a spawned
+    # worker blocked on its task queue would wait forever: it holds both ends of the queue's
+    # pipe, so it never sees end-of-file. Its job, if any, is run again by the next server.
+    while os.getppid() == parent_pid:
+        time.sleep(ORPHAN_CHECK_S)
+    os._exit(1)
+
+
+def _child_init(database_url: str, keep_memory: bool, parent_pid: int) -> None:
     global _child_factory
+    threading.Thread(target=_exit_when_orphaned, args=(parent_pid,), name="ddfs-orphan-check", daemon=True).start()
     if keep_memory:
         keep_freed_memory()
     _child_factory = make_session_factory(make_engine(database_url))
@@ -38,6 +53,22 @@ def _child_run(job_id: int, worker_id: str, heartbeat_s: float) -> str:
     from ddfs.jobs.runner import execute_job
 
     return execute_job(_child_factory, job_id, worker_id=worker_id, heartbeat_s=heartbeat_s).status
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Cancel what is queued and end the pool's processes, running jobs included.
+
+    ``shutdown(wait=False)`` alone leaves a busy worker running after the server has gone;
+    Python 3.14 has ``terminate_workers()``, before it the processes are the pool's private
+    ``_processes``.
+    """
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    for p in processes:
+        p.join(timeout=5)
 
 
 class InProcessEngine:
@@ -63,7 +94,7 @@ class InProcessEngine:
         # spawn, not fork: the server has threads (and an event loop) that must not be copied.
         ctx = multiprocessing.get_context("spawn")
         return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_child_init,
-                                   initargs=(self.database_url, self.keep_freed_memory))
+                                   initargs=(self.database_url, self.keep_freed_memory, os.getpid()))
 
     def start(self) -> None:
         self._pool = self._new_pool()
@@ -75,12 +106,18 @@ class InProcessEngine:
         self._wake.set()
 
     def stop(self) -> None:
+        """Stop dispatching and end the job processes now.
+
+        A job still running is cut off: its heartbeat stops, and the next server runs it
+        again (the jobs table, not the pool, is what is durable). Waiting for it instead could
+        hold a restart for as long as the longest job.
+        """
         self._stop.set()
         self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout=10)
         if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
+            _terminate(self._pool)
 
     def _loop(self) -> None:
         while not self._stop.is_set():
@@ -109,7 +146,7 @@ class InProcessEngine:
                 # A child died hard (OOM killer, SIGKILL): the pool is unusable. Start a new
                 # one; the dead child's job has a stale heartbeat and is claimed again.
                 log.warning("job worker process died; starting a new pool")
-                self._pool.shutdown(wait=False, cancel_futures=True)
+                _terminate(self._pool)
                 self._pool = self._new_pool()
                 self._inflight.clear()
                 return

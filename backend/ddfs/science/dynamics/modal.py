@@ -195,6 +195,7 @@ def _finish(red: np.ndarray, sqrt_m: np.ndarray, u: np.ndarray | None, Q: np.nda
     n = sqrt_m.shape[0]
     B = red.shape[-1]
     lam_r, V_r = _eigh_batch_last(red)
+    del red  # destroyed by the solver; its memory can take V below
     # mode-major storage (mode, DOF, batch): the elastic modes are one contiguous block
     V = np.empty((n, n, B))
     if u is not None:
