@@ -133,9 +133,18 @@ def test_job_processes_end_with_the_server_even_when_only_the_server_is_signalle
         wait_for(lambda: not any(_alive(p) for p in pool), timeout=15, what="the job processes to exit")
     finally:
         server.stop(signal.SIGKILL)
-    server = Server(url, tmp_path)  # the cut-off job is taken again
+    engine = make_engine(url)
+    with engine.connect() as conn:
+        status, attempts = conn.execute(text("SELECT status, attempts FROM jobs WHERE id = :i"), {"i": job["id"]}).one()
+    engine.dispose()
+    # a clean stop queues the job again without counting the attempt; a hard kill leaves it
+    # running with a stopped heartbeat, to be taken again as stalled
+    assert (status, attempts) == (("queued", 0) if sig == signal.SIGTERM else ("running", 1))
+    server = Server(url, tmp_path)
     try:
-        wait_for(lambda: _job(server.base, job["id"])["attempts"] == 2, timeout=JOB_TIMEOUT_S, what="the job's second attempt")
+        wanted = 1 if sig == signal.SIGTERM else 2
+        wait_for(lambda: _job(server.base, job["id"])["attempts"] == wanted, timeout=JOB_TIMEOUT_S, what="the job taken again")
+        assert _job(server.base, job["id"])["status"] == "running"
     finally:
         server.stop(signal.SIGKILL)
 

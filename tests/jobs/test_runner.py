@@ -89,6 +89,25 @@ def test_a_job_whose_worker_keeps_dying_fails_after_the_attempt_limit(factory):
         s.commit()
 
 
+def test_jobs_a_stopping_server_cut_off_are_queued_again_without_using_an_attempt(factory):
+    running, cancelled, elsewhere = _submit(factory)[0], _submit(factory)[0], _submit(factory)[0]
+    with factory() as s:
+        for job_id in (running, cancelled, elsewhere):
+            repo.claim(s, job_id, worker_id="server-a" if job_id != elsewhere else "server-b", stale_after_s=60)
+        repo.cancel(s, repo.get(s, cancelled))
+        assert repo.release(s, [running, cancelled, elsewhere], worker_id="server-a") == 2
+        s.commit()
+    with factory() as s:
+        jobs = {j: repo.get(s, j) for j in (running, cancelled, elsewhere)}
+        assert (jobs[running].status, jobs[running].attempts, jobs[running].worker_id) == ("queued", 0, None)
+        assert jobs[cancelled].status == "cancelled"
+        assert (jobs[elsewhere].status, jobs[elsewhere].attempts) == ("running", 1)  # not this server's
+    # the next run of the released job is its first attempt
+    assert execute_job(factory, running, worker_id="server-c", heartbeat_s=None).status == "succeeded"
+    with factory() as s:
+        assert repo.get(s, running).attempts == 1
+
+
 def test_nan_in_a_result_reaches_the_api_as_null(client, db):
     import tests.jobs.slow_kind  # noqa: F401  (registers test_nan)
 

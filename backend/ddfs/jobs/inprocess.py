@@ -108,9 +108,10 @@ class InProcessEngine:
     def stop(self) -> None:
         """Stop dispatching and end the job processes now.
 
-        A job still running is cut off: its heartbeat stops, and the next server runs it
-        again (the jobs table, not the pool, is what is durable). Waiting for it instead could
-        hold a restart for as long as the longest job.
+        A job still running is cut off and queued again, its attempt not counted: the next
+        server runs it from the start (the jobs table, not the pool, is what is durable).
+        Waiting for it instead could hold a restart for as long as the longest job. Should
+        the database be unreachable here, the job is taken again as stalled (one attempt).
         """
         self._stop.set()
         self._wake.set()
@@ -118,6 +119,14 @@ class InProcessEngine:
             self._thread.join(timeout=10)
         if self._pool is not None:
             _terminate(self._pool)
+        if self._inflight:
+            try:
+                with session_scope(self.factory, write=True) as s:
+                    repo.release(s, list(self._inflight), worker_id=self.worker_id)
+            except DBAPIError as exc:
+                log.warning("could not queue the cut-off jobs again (%s); they will be taken as stalled",
+                            str(exc).splitlines()[0])
+            self._inflight.clear()
 
     def _loop(self) -> None:
         while not self._stop.is_set():

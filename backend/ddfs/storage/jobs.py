@@ -141,6 +141,26 @@ def cancel(session: Session, job: Job) -> None:
     session.flush()
 
 
+def release(session: Session, job_ids: Sequence[int], *, worker_id: str) -> int:
+    """Give back jobs that ``worker_id`` cut off on purpose (a server stopping): queued again,
+    the attempt not counted, or cancelled when that was asked. Returns how many."""
+    if not job_ids:
+        return 0
+    mine = (Job.id.in_(list(job_ids)), Job.status == "running", Job.worker_id == worker_id)
+    n = session.execute(
+        update(Job).where(*mine, Job.cancel_requested.is_(True))
+        .values(status="cancelled", finished_at=utcnow(), message="cancelled (its server stopped)")
+        .execution_options(synchronize_session=False)
+    ).rowcount
+    n += session.execute(
+        update(Job).where(*mine, Job.cancel_requested.is_(False))
+        .values(status="queued", attempts=Job.attempts - 1, worker_id=None,
+                message="queued again: the server stopped while it ran")
+        .execution_options(synchronize_session=False)
+    ).rowcount
+    return n
+
+
 def queued_ids(session: Session, *, limit: int, exclude: Sequence[int] = ()) -> list[int]:
     stmt = select(Job.id).where(Job.status == "queued", Job.cancel_requested.is_(False))
     if exclude:
