@@ -66,8 +66,10 @@ class Server:
 
 
 class Worker:
-    def __init__(self, database_url: str, data_dir: Path, **extra: str):
-        self.proc = subprocess.Popen([sys.executable, "-m", "ddfs.cli", "worker"], env=ddfs_env(database_url, data_dir, **extra), cwd=REPO)
+    def __init__(self, database_url: str, data_dir: Path, *, log_path: Path | None = None, **extra: str):
+        self._log = log_path.open("w") if log_path is not None else None
+        self.proc = subprocess.Popen([sys.executable, "-m", "ddfs.cli", "worker"], env=ddfs_env(database_url, data_dir, **extra), cwd=REPO,
+                                     stderr=self._log)
 
     def kill(self) -> None:
         if self.proc.poll() is None:

@@ -153,6 +153,24 @@ def test_job_processes_end_with_the_server_even_when_only_the_server_is_signalle
 
 @pytest.mark.postgres
 @pytest.mark.parametrize("fresh_db_url", ["postgresql"], indirect=True)
+def test_a_stopping_worker_finishes_its_job_and_does_not_queue_it_again(fresh_db_url, tmp_path):
+    _migrate(fresh_db_url)
+    log = tmp_path / "worker.log"
+    server = Server(fresh_db_url, tmp_path)
+    worker = Worker(fresh_db_url, tmp_path, log_path=log)
+    with running(server):
+        job = _submit(server.base, "test_slow", params={"seconds": 4.0, "steps": 40})
+        _wait_computing(server.base, job["id"])
+        worker.proc.send_signal(signal.SIGTERM)
+        worker.proc.wait(timeout=60)
+        done = _job(server.base, job["id"])
+        assert (done["status"], done["attempts"]) == ("succeeded", 1)
+        # its own stalled-task reaper had taken the task it was finishing for a dead worker's
+        assert "goes back to the queue" not in log.read_text()
+
+
+@pytest.mark.postgres
+@pytest.mark.parametrize("fresh_db_url", ["postgresql"], indirect=True)
 def test_workers_share_the_queue_and_never_run_a_job_twice(fresh_db_url, tmp_path):
     _migrate(fresh_db_url)
     log = tmp_path / "exec.log"

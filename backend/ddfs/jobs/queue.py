@@ -63,9 +63,16 @@ def _settle_abandoned(factory, stale_after_s: float) -> None:
         repo.settle_abandoned(s, stale_after_s=stale_after_s)
 
 
-async def _reap_stalled(app, *, factory, period_s: float, stalled_after_s: float) -> None:
-    while True:
-        await asyncio.sleep(period_s)
+async def _reap_stalled(app, *, factory, period_s: float, stalled_after_s: float, stop: asyncio.Event) -> None:
+    # Ends as soon as the worker is asked to stop: while procrastinate waits for the running
+    # task to finish, that task's heartbeat is no longer renewed, and the reaper took this very
+    # worker's task for a dead worker's and queued it again.
+    while not stop.is_set():
+        try:
+            await asyncio.wait_for(stop.wait(), timeout=period_s)
+            return
+        except asyncio.TimeoutError:
+            pass
         try:
             await asyncio.to_thread(_settle_abandoned, factory, stalled_after_s)
             for job in await app.job_manager.get_stalled_jobs(seconds_since_heartbeat=stalled_after_s):
@@ -75,13 +82,14 @@ async def _reap_stalled(app, *, factory, period_s: float, stalled_after_s: float
             log.warning("stalled-task reaper: %s", str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
 
 
-async def _run_once(database_url: str, *, factory, concurrency: int, heartbeat_s: float) -> None:
+async def _run_once(database_url: str, *, factory, concurrency: int, heartbeat_s: float, stop: asyncio.Event) -> None:
     from ddfs.jobs.runner import stall_after_s
 
     app = build_app(database_url, factory=factory, heartbeat_s=heartbeat_s)
     stalled_after = stall_after_s(heartbeat_s)
     async with app.open_async():
-        reaper = asyncio.create_task(_reap_stalled(app, factory=factory, period_s=heartbeat_s, stalled_after_s=stalled_after))
+        reaper = asyncio.create_task(_reap_stalled(app, factory=factory, period_s=heartbeat_s, stalled_after_s=stalled_after,
+                                                   stop=stop))
         try:
             await app.run_worker_async(
                 queues=[QUEUE], concurrency=concurrency, install_signal_handlers=False,
@@ -134,7 +142,8 @@ def run_worker(database_url: str, *, concurrency: int = 1, heartbeat_s: float = 
         for sig in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(sig, stop.set)
         while not stop.is_set():
-            worker = asyncio.create_task(_run_once(database_url, factory=factory, concurrency=concurrency, heartbeat_s=heartbeat_s))
+            worker = asyncio.create_task(_run_once(database_url, factory=factory, concurrency=concurrency, heartbeat_s=heartbeat_s,
+                                                   stop=stop))
             stopper = asyncio.create_task(stop.wait())
             done, _ = await asyncio.wait({worker, stopper}, return_when=asyncio.FIRST_COMPLETED)
             if stopper in done:
