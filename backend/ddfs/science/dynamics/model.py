@@ -179,15 +179,23 @@ class SpringLayout:
         def flat(x):
             return x if np.ndim(x) == 0 else np.reshape(x, -1)
 
+        def is_zero(x):  # a basis entry or stretch that is exactly 0 at every point
+            return np.ndim(x) == 0 and x == 0
+
         red = np.zeros((k, k, B))
         fixed = np.zeros((k, k))
         for stiffness, coef in self.springs:
             ks = flat(stiffness)
             terms = [(T[j], flat(b)) for j, b in coef.items()]  # T[j]: (k,) or (k, B)
-            c = [sum(Tj[i] * b for Tj, b in terms) for i in range(k)]  # stretch per unit x_i
+            # stretch per unit x_i; a shared basis is mostly zeros (the identity, for K itself)
+            c = [sum((Tj[i] * b for Tj, b in terms if not is_zero(Tj[i])), 0.0) for i in range(k)]
             for i in range(k):
+                if is_zero(c[i]):
+                    continue
                 kci = ks * c[i]
                 for j in range(i + 1):
+                    if is_zero(c[j]):
+                        continue
                     term = kci * c[j]
                     if np.ndim(term) == 0:
                         fixed[i, j] += term
@@ -282,22 +290,13 @@ def mass_diagonal(inputs: Mapping[str, np.ndarray], model: str = "paper") -> lis
 def stiffness_matrix(layout: SpringLayout) -> np.ndarray:
     """K = sum_s k_s b_s b_s^T (the Hessian of eq. 10's strain energy), shape ``(*batch, n, n)``.
 
-    Accumulated spring by spring over its non-zero stretch entries only, into batch-last
-    storage (one contiguous vector per entry), so a sweep of 10^4 points assembles in well
-    under a millisecond. The result is a view of that storage with the batch axes first;
+    :meth:`SpringLayout.reduced_stiffness` in the identity basis: accumulated spring by
+    spring over the non-zero stretch entries only, into batch-last storage (one contiguous
+    vector per entry). The result is a view of that storage with the batch axes first;
     :func:`~.modal.solve_eigen` takes it back without copying.
     """
     n = layout.n_dof
-    K = np.zeros((n, n) + layout.batch_shape)
-    for k, coef in layout.springs:
-        items = sorted(coef.items())
-        for pos, (i, gi) in enumerate(items):
-            kgi = k * gi
-            for j, gj in items[pos:]:
-                K[i, j] += kgi * gj
-    for i in range(n):
-        for j in range(i):
-            K[i, j] = K[j, i]
+    K = layout.reduced_stiffness(np.eye(n)).reshape((n, n) + layout.batch_shape)
     return np.moveaxis(K, (0, 1), (-2, -1))
 
 
