@@ -150,6 +150,28 @@ def _apply_basis(T: np.ndarray, V: np.ndarray, out: np.ndarray) -> None:
         np.einsum("nkb,mkb->mnb", T, V, optimize=True, out=out)
 
 
+def _mass_columns(m: np.ndarray) -> np.ndarray:
+    """The mass diagonal, batch last (n, B), checked positive; one column when the whole batch
+    shares it (sweeps of geometry or stiffness), so one basis serves every point."""
+    if np.any(m <= 0):
+        raise ValueError(f"masses and inertias (the mass matrix diagonal) must be > 0, got min {m.min()!r}")
+    if m.shape[1] > 1 and np.all(m == m[:, :1]):
+        return m[:, :1]
+    return m
+
+
+def dominant_signs(V: np.ndarray) -> np.ndarray:
+    """The sign convention of the modes: +1 or -1 per mode, making the component of largest
+    kinetic-energy share positive. V is mode-major, (mode, DOF, B); returns (mode, B).
+
+    A running maximum over the few DOFs (argmax along the short strided axis is slow); ties
+    go to the first DOF."""
+    dominant = V[:, 0].copy()
+    for j in range(1, V.shape[1]):
+        dominant = np.where(np.abs(V[:, j]) > np.abs(dominant), V[:, j], dominant)
+    return np.where(dominant < 0, -1.0, 1.0)
+
+
 def _standard_basis(m: np.ndarray, rigid: np.ndarray | None):
     """The reduced standard coordinates x of K phi = omega^2 M phi, for M = diag(m).
 
@@ -162,8 +184,6 @@ def _standard_basis(m: np.ndarray, rigid: np.ndarray | None):
 
     Returns
     -------
-    sqrt_m : numpy.ndarray
-        Shape like m.
     u : numpy.ndarray or None
         Shape like m: the unit rigid-body vector in standard form, M^1/2 r / |M^1/2 r|.
     Q : numpy.ndarray
@@ -185,14 +205,14 @@ def _standard_basis(m: np.ndarray, rigid: np.ndarray | None):
         Q = np.broadcast_to(np.eye(n)[:, :, None], (n, n, m.shape[1]))
     T = Q / sqrt_m[:, None, :]
     if m.shape[1] == 1:
-        return sqrt_m, u, Q[:, :, 0], T[:, :, 0]
-    return sqrt_m, u, Q, T
+        return u, Q[:, :, 0], T[:, :, 0]
+    return u, Q, T
 
 
-def _finish(red: np.ndarray, sqrt_m: np.ndarray, u: np.ndarray | None, Q: np.ndarray,
+def _finish(red: np.ndarray, m: np.ndarray, u: np.ndarray | None, Q: np.ndarray,
             batch: tuple[int, ...], normalise_signs: bool = True) -> EigenSolution:
     """Solve the reduced standard problem ``red`` (k, k, B) and map the modes back to q."""
-    n = sqrt_m.shape[0]
+    n = m.shape[0]
     B = red.shape[-1]
     lam_r, V_r = _eigh_batch_last(red)
     del red  # destroyed by the solver; its memory can take V below
@@ -205,13 +225,8 @@ def _finish(red: np.ndarray, sqrt_m: np.ndarray, u: np.ndarray | None, Q: np.nda
     else:
         lam = lam_r
         _apply_basis(Q, V_r, V)
-    # sign: the DOF holding the largest kinetic-energy share is positive (a running maximum
-    # over the few DOFs: argmax along the short strided axis is slow)
     if normalise_signs:
-        dominant = V[:, 0].copy()
-        for j in range(1, n):
-            dominant = np.where(np.abs(V[:, j]) > np.abs(dominant), V[:, j], dominant)
-        V *= np.where(dominant < 0, -1.0, 1.0)[:, None, :]
+        V *= dominant_signs(V)[:, None, :]
 
     def batch_first(x):  # (mode, [DOF,] B) -> (*batch, [DOF,] mode): a view, no copy
         x = x.reshape(x.shape[:-1] + batch)
@@ -222,7 +237,7 @@ def _finish(red: np.ndarray, sqrt_m: np.ndarray, u: np.ndarray | None, Q: np.nda
     return EigenSolution(
         omega2=batch_first(lam),
         weighted=batch_first(V),
-        mass_diagonal=np.moveaxis(np.broadcast_to(sqrt_m**2, (n, B)).reshape((n,) + batch), 0, -1),
+        mass_diagonal=np.moveaxis(np.broadcast_to(m, (n, B)).reshape((n,) + batch), 0, -1),
     )
 
 
@@ -257,13 +272,9 @@ def solve_eigen(M: np.ndarray, K: np.ndarray, rigid: np.ndarray | None = None) -
     Kt = np.moveaxis(K, (-2, -1), (0, 1)).reshape(n, n, B)
     if any(np.any(Mt[i, j]) for i in range(n) for j in range(n) if i != j):
         raise ValueError("solve_eigen needs a diagonal mass matrix (both DDFS models have one)")
-    m = np.array([Mt[i, i] for i in range(n)]).reshape(n, B)
-    if np.any(m <= 0):
-        raise ValueError(f"mass matrix diagonal must be > 0, got min {m.min()!r}")
-    if B > 1 and np.all(m == m[:, :1]):
-        m = m[:, :1]
-    sqrt_m, u, Q, T = _standard_basis(m, rigid)
-    return _finish(_congruence(T, Kt), sqrt_m, u, Q, batch)
+    m = _mass_columns(np.array([Mt[i, i] for i in range(n)]).reshape(n, B))
+    u, Q, T = _standard_basis(m, rigid)
+    return _finish(_congruence(T, Kt), m, u, Q, batch)
 
 
 def solve_model(inputs: Mapping[str, np.ndarray], model: str = "paper", *,
@@ -292,15 +303,9 @@ def solve_model(inputs: Mapping[str, np.ndarray], model: str = "paper", *,
     layout = spring_layout(inputs, model)
     batch = layout.batch_shape
     B = int(np.prod(batch, dtype=int))
-    masses = mass_diagonal(inputs, model)
-    if all(np.ndim(x) == 0 for x in masses):
-        m = np.array([float(x) for x in masses])[:, None]
-    else:
-        m = np.stack([np.broadcast_to(x, batch).reshape(B) for x in masses])
-    if np.any(m <= 0):
-        raise ValueError(f"masses and inertias must be > 0, got min {m.min()!r}")
-    sqrt_m, u, Q, T = _standard_basis(m, rigid_body_vectors(model) if model == "paper" else None)
-    return _finish(layout.reduced_stiffness(T), sqrt_m, u, Q, batch, normalise_signs), layout
+    m = _mass_columns(np.stack([np.broadcast_to(x, batch).reshape(B) for x in mass_diagonal(inputs, model)]))
+    u, Q, T = _standard_basis(m, rigid_body_vectors(model) if model == "paper" else None)
+    return _finish(layout.reduced_stiffness(T), m, u, Q, batch, normalise_signs), layout
 
 
 def classify_modes(sol: EigenSolution, model: str = "paper") -> np.ndarray:

@@ -22,7 +22,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..rig import RigParameters, RigValidationError, check_field_values
-from .modal import MODE_NAMES, mode_codes, solve_model
+from .modal import MODE_NAMES, dominant_signs, mode_codes, solve_model
 from .model import check_model, model_inputs
 
 __all__ = ["SweepResult", "sweep", "track_modes"]
@@ -295,8 +295,7 @@ def sweep(params: RigParameters, grid: Mapping[str, Sequence[float]], *, model: 
     sol, _ = solve_model(model_inputs(params, overrides), model, normalise_signs=False)
     perm, sign, mac_min = track_modes(sol.weighted)
     first = (0,) * len(names)
-    w0 = sol.weighted[first]
-    sign = sign * np.where(w0[np.argmax(np.abs(w0), axis=0), np.arange(w0.shape[1])] < 0, -1.0, 1.0)
+    sign = sign * dominant_signs(sol.weighted[first].T[:, :, None])[:, 0]  # (DOF, mode) -> mode-major
     codes = mode_codes(sol, model)
     freqs = sol.frequencies_hz
     # the shapes phi = M^-1/2 v, formed once, in place of the solution's weighted shapes v,

@@ -27,8 +27,8 @@ import numpy as np
 from scipy.optimize import least_squares, linear_sum_assignment
 
 from ..dynamics.kinematics import location_vector
-from ..dynamics.modal import classify_modes, solve_eigen
-from ..dynamics.model import mass_matrix, model_inputs, rigid_body_vectors, spring_layout, stiffness_matrix, check_model
+from ..dynamics.modal import classify_modes, solve_model
+from ..dynamics.model import check_model, model_inputs
 from ..rig import RigParameters
 
 __all__ = ["FITTABLE", "TargetMode", "Target", "UpdateResult", "update_model"]
@@ -161,9 +161,7 @@ class _Problem:
     def solve(self, values: np.ndarray):
         overrides = {"Z_g": self.Z, "X_g": self.X}
         overrides.update({n: np.full(self.Z.shape, v) for n, v in zip(self.names, values)})
-        inputs = model_inputs(self.params, overrides)
-        sol = solve_eigen(mass_matrix(inputs, self.model), stiffness_matrix(spring_layout(inputs, self.model)),
-                          rigid_body_vectors(self.model) if self.model == "paper" else None)
+        sol, _ = solve_model(model_inputs(self.params, overrides), self.model)
         return sol.frequencies_hz, classify_modes(sol, self.model), sol.shapes, sol.omega2
 
     def pair(self, c: int, freqs, names, shapes, omega2) -> tuple[list[int], str]:
