@@ -43,8 +43,8 @@ def keep_freed_memory() -> bool:
     Returns
     -------
     bool
-        True when both were set; False on a C library without ``mallopt`` (macOS) or one
-        that ignores it (musl returns 0), where nothing changes.
+        True when all three were set; False on a C library without ``mallopt`` (macOS) or
+        one that ignores it (musl returns 0), where nothing changes.
     """
     if not sys.platform.startswith("linux"):
         return False

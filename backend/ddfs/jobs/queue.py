@@ -67,7 +67,7 @@ async def _reap_stalled(app, *, factory, period_s: float, stalled_after_s: float
     # Ends as soon as the worker is asked to stop: while procrastinate waits for the running
     # task to finish, that task's heartbeat is no longer renewed, and the reaper took this very
     # worker's task for a dead worker's and queued it again.
-    while not stop.is_set():
+    while True:
         try:
             await asyncio.wait_for(stop.wait(), timeout=period_s)
             return

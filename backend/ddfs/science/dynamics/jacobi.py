@@ -59,11 +59,11 @@ def jacobi_eigh(A: np.ndarray, *, overwrite_a: bool = False) -> tuple[np.ndarray
         If A is not a batch of square matrices.
     """
     A = np.asarray(A, dtype=float)
-    if overwrite_a and not (A.flags.writeable and all(A[i, j].flags.c_contiguous for i in range(len(A)) for j in range(len(A)))):
-        overwrite_a = False  # a view it cannot rotate in place
     if A.ndim != 3 or A.shape[0] != A.shape[1]:
         raise ValueError(f"jacobi_eigh needs shape (n, n, B), got {A.shape}")
     n, _, B = A.shape
+    # entries are rotated in place only if each is a writeable contiguous vector
+    overwrite_a = overwrite_a and A.flags.writeable and A.strides[2] == A.itemsize
     # a[i][j] is a[j][i]: one vector per unordered pair. v[j] is the (n, B) block of
     # eigenvector column j, so a column rotation is three whole-block operations.
     a = [[None] * n for _ in range(n)]
@@ -77,7 +77,7 @@ def jacobi_eigh(A: np.ndarray, *, overwrite_a: bool = False) -> tuple[np.ndarray
     # squared Frobenius norm, from the lower triangle (the upper one is never read)
     scale = sum(a[i][i] ** 2 for i in range(n)) + 2.0 * sum(a[i][j] ** 2 for i in range(n) for j in range(i))
     limit = OFF_DIAGONAL_RTOL**2 * scale  # per matrix, on the sum over i > j of a_ij^2
-    pair_limit = limit / (n * (n - 1))
+    pair_limit = limit / max(n * (n - 1), 1)
     # scratch vectors: A's unused upper triangle when it may be overwritten, else new ones
     spare = [A[i, j] for i in range(n) for j in range(i + 1, n)] if overwrite_a else []
     dd, two, r, t, c, s, tmp, tmp2 = (spare.pop() if spare else np.empty(B) for _ in range(8))
