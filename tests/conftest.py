@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import os
 import uuid
-from pathlib import Path
 from typing import Iterator
 
 import pytest
@@ -25,9 +24,6 @@ from ddfs.settings import Settings
 from ddfs.storage.database import make_engine
 from ddfs.storage.migrate import upgrade
 
-REPO = Path(__file__).resolve().parents[1]
-SHARED = Path(os.environ.get("DDFS_SHARED_DIR", REPO.parent / "shared"))
-REAL_DATA = SHARED / "data" / "real"
 POSTGRES_ADMIN_URL = os.environ.get("DDFS_TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/postgres")
 
 

@@ -1,24 +1,19 @@
-"""The public real files in shared/data/real/ import as their README describes."""
+"""The public real files in tests/data/real/ import as their README describes."""
 
 from __future__ import annotations
-
-import pathlib
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from ddfs.ingest import IngestError, parse_file
+from tests.real_data import real_file
 from tests.tolerances import UFF_ASCII_VS_BINARY_RTOL, UNIT_CONVERSION_RTOL
 
-REAL = pathlib.Path(__file__).resolve().parents[3] / "shared" / "data" / "real"
-if not REAL.exists():
-    REAL = pathlib.Path("/work/shared/data/real")
-pytestmark = pytest.mark.skipif(not REAL.exists(), reason="shared real data not present")
 
 
 def _parse(rel: str, kind: str, meta: dict | None = None):
-    path = REAL / rel
+    path = real_file(rel)
     return parse_file(path, filename=path.name, kind=kind, meta=meta)
 
 
@@ -71,14 +66,14 @@ def test_friction_test_data_1() -> None:
     assert m.channel("force").length == 433
     np.testing.assert_array_equal(m["normal"], 100.0)
     np.testing.assert_array_equal(m["axis"], 1.0)
-    raw = pd.read_csv(REAL / "friction/test_data_1.csv")
+    raw = pd.read_csv(real_file("friction/test_data_1.csv"))
     np.testing.assert_array_equal(m["velocity"], raw["Velocity"].to_numpy())
 
 
 def test_friction_test_data_2_units_converted_from_the_header() -> None:
     parsed = _parse("friction/test_data_2.txt", "friction", {"columns": {"Friction": "force"}, "axis": "y2"})
     m = parsed.measurement
-    raw = pd.read_csv(REAL / "friction/test_data_2.txt", sep="\t")
+    raw = pd.read_csv(real_file("friction/test_data_2.txt"), sep="\t")
     assert m.channel("time").length == 42_579 == len(raw)
     assert (m.channel("position").unit, m.channel("force").unit, m.channel("normal").unit) == ("m", "N", "N")
     np.testing.assert_allclose(m["position"], raw["Position [mm]"].to_numpy() * 1e-3, rtol=UNIT_CONVERSION_RTOL)
@@ -95,5 +90,5 @@ def test_beam_frf_text_files(point: int) -> None:
     m = parsed.measurement
     assert parsed.format == "frf_text"
     np.testing.assert_array_equal(m["frequency"], np.arange(1001.0))
-    expected = np.array([complex(line) for line in (REAL / rel).read_text().split()])
+    expected = np.array([complex(line) for line in real_file(rel).read_text().split()])
     np.testing.assert_array_equal(m.complex(f"H1{point}"), expected)

@@ -13,7 +13,7 @@ from scipy import signal
 from ddfs.jobs.runner import execute_job
 from ddfs.science.dynamics import modes, paper_preset
 from ddfs.science.friction_model import StribeckParameters, friction_force
-from tests.conftest import REAL_DATA
+from tests.real_data import real_file, real_files
 from tests.tolerances import JOB_FIT_RESIDUAL, JOB_FRF_RTOL, JOB_MODAL_FREQ_RTOL, JOB_FRICTION_RTOL, JOB_MASS_RTOL, JOB_UPDATE_RTOL
 
 
@@ -63,7 +63,7 @@ def test_frf_estimate_recovers_a_known_filter_and_stores_an_frf_dataset(client, 
 
 
 def _beam_frf_files():
-    return sorted((REAL_DATA / "beam-frf").glob("meas_point_*.txt"))
+    return real_files("beam-frf", "meas_point_*.txt")
 
 
 def test_modal_extract_on_the_real_beam_frfs(client, db):
@@ -104,7 +104,7 @@ def test_friction_fit_on_steady_state_points(client, db):
 
 
 def test_friction_fit_on_the_real_test_file(client, db):
-    content = (REAL_DATA / "friction" / "test_data_1.csv").read_bytes()
+    content = real_file("friction/test_data_1.csv").read_bytes()
     ds = _upload(client, content, "friction", filename="test_data_1.csv",
                  meta=json.dumps({"axis": "y1", "columns": {"Time": "time", "Velocity": "velocity", "Friction": "force"}}))
     job = _run(client, db, "friction_fit", dataset_ids=[ds["id"]], params={"raw_runs": "auto"})

@@ -3,7 +3,6 @@ points, plateau extraction, identifiability warnings, the real friction files, b
 
 import csv
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +14,7 @@ from ddfs.science.identification.friction import (
     fit_friction_axes,
     velocity_from_position,
 )
+from tests.real_data import real_file
 from tests.tolerances import (
     FRICTION_CI_COVERAGE_MIN,
     FRICTION_COULOMB_STATIC_RTOL,
@@ -27,7 +27,6 @@ from tests.tolerances import (
     FRICTION_VISCOUS_RTOL,
 )
 
-REAL = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "real" / "friction"
 MM_PER_MIN = 1e-3 / 60.0
 # Paper Table 1, axis y1 and y2, converted to SI (v_s in mm/min -> m/s).
 TABLE1_Y1 = StribeckParameters(F_C=30.2017, F_S=117.7352, v_s=73.2533 * MM_PER_MIN, F_v=0.0052)
@@ -213,7 +212,7 @@ def read_columns(path, delimiter):
 
 
 def test_real_file_1_sinusoidal_sweep():
-    header, data = read_columns(REAL / "test_data_1.csv", ",")
+    header, data = read_columns(real_file("friction/test_data_1.csv"), ",")
     assert header == ["Time", "Velocity", "Normal", "Friction"] and data.shape == (433, 4)
     # Velocity sweeps +-1.5 (m/s taken as SI); friction lags each reversal (pre-sliding), which
     # the fit drops (force against the motion) or down-weights (robust loss).
@@ -229,7 +228,7 @@ def test_real_file_1_sinusoidal_sweep():
 
 
 def test_real_file_2_tribometer_from_position():
-    header, data = read_columns(REAL / "test_data_2.txt", "\t")
+    header, data = read_columns(real_file("friction/test_data_2.txt"), "\t")
     assert header[2] == "Position [mm]" and data.shape == (42579, 4)
     t, position, friction = data[:, 0], data[:, 2] * 1e-3, data[:, 3] * 1e-6
     velocity = velocity_from_position(t, position)

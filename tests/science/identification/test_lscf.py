@@ -2,7 +2,6 @@
 
 import json
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +16,7 @@ from ddfs.science.identification.lscf import (
 )
 from ddfs.science.identification.modal_extract import ModalExtractError, extract_modes
 from ddfs.science.synthesis import ModalModel, modal_model_from_mk, synthesize_frf
+from tests.real_data import real_file
 from tests.tolerances import (
     BEAM_FREQUENCY_RTOL,
     BEAM_VS_SDYPY_FREQUENCY_RTOL,
@@ -26,7 +26,6 @@ from tests.tolerances import (
     MODAL_SHAPE_MAC_MIN,
 )
 
-BEAM_DIR = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "real" / "beam-frf"
 BEAM_NOMINAL_HZ = [52, 142, 279, 460, 687, 959]
 CLOSE_MODES_HZ = np.array([18.0, 47.0, 48.88, 95.0, 140.0])  # modes 2 and 3 are 4 % apart
 CLOSE_DAMPING = np.array([0.02, 0.01, 0.015, 0.02, 0.025])
@@ -44,7 +43,7 @@ def _close_modes_model() -> tuple[ModalModel, np.ndarray, np.ndarray]:
 
 
 def _beam():
-    frf = np.array([[complex(line) for line in (BEAM_DIR / f"meas_point_{i}.txt").read_text().split()] for i in (1, 2, 3)])
+    frf = np.array([[complex(line) for line in real_file(f"beam-frf/meas_point_{i}.txt").read_text().split()] for i in (1, 2, 3)])
     return np.arange(frf.shape[1], dtype=float), frf
 
 
