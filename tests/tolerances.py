@@ -90,3 +90,9 @@ VB_STIFFNESS_RTOL = 0.02  # issue 6: model updating returns the generating stiff
 # Mode-shape drawing: corner displacements are one 3x5 matrix product of mass-normalised
 # shapes of order 0.1-1; a few ulp of that, in m per unit modal coordinate.
 PAGES_GEOMETRY_ABS = 1e-14
+
+# --- model against bench (modal_compare, held-out prediction, the paper reproduced) ---------
+COMPARE_EXACT_RTOL = 1e-9        # the true rig against its own exact modes: round-off only
+COMPARE_PREDICTION_RTOL = 1e-6   # held-out error of the true model structure updated on noise-free modes
+COMPARE_PAPER_CELL_RTOL = 1e-12  # `ddfs paper`'s printed cells are the stored data, digit for digit
+COMPARE_TREND_INTERP_RTOL = 1e-4  # linear interpolation of a 50-point trend curve between its grid points

@@ -1,0 +1,319 @@
+"""The paper reproduced table by table: its printed numbers beside what DDFS Lab computes.
+
+For a rig (the paper preset, or any reading of Table 1), each printed cell of Tables 3 and 4
+and each Fig. 10-12 end point quoted in section 3.2 gets the computed value and the relative
+difference (computed - printed) / printed. The printed values come from
+:mod:`ddfs.science.paper` (never typed again here); the computed ones from the dynamics core.
+
+Tables 5-7 (pitch, synchronous errors, controllers) need the closed-loop simulator; a caller
+that has one passes its numbers in (:func:`reproduce_paper`'s ``simulated``), otherwise their
+cells carry the printed values only and say why.
+
+:func:`zg0_prediction` adds what the paper does not report: the model updated on Table 4's
+*measured* frequencies at Z_g = 0 only, asked for the measured 300 mm end points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from .. import paper
+from ..dynamics.mac import mac
+from ..dynamics.modal import modes
+from ..dynamics.sweep import sweep
+from ..identification.updating import Target, TargetMode, update_model
+from ..rig import RigParameters
+
+__all__ = ["Cell", "TableReproduction", "PaperReproduction", "reproduce_paper", "zg0_prediction",
+           "ZG0_UPDATE_PARAMETERS", "FIGURE_Z_G_M", "table_cells"]
+
+#: Section 3.2's Z_g range of Figs. 10-12, m.
+FIGURE_Z_G_M = (0.0, 0.3)
+#: Points of the Z_g sweep that tracks the figure modes from 0 to 300 mm.
+_TREND_POINTS = 61
+#: Table 3 rows of the two modes whose Z_g trend section 3.2 quotes.
+_FIGURE_ROWS = {"axial and torsion": "w_3", "pitch and torsion": "w_5"}
+#: What the Z_g = 0 update fits: the four stiffnesses. Masses and inertias stay as the preset
+#: has them (see :func:`zg0_prediction` for why J_gx cannot be fitted from Z_g = 0 alone).
+ZG0_UPDATE_PARAMETERS = ("k_e1", "k_e2", "k_bx", "k_bz")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One printed number beside its computed counterpart."""
+
+    table: str
+    row: str
+    column: str
+    unit: str
+    printed: float
+    computed: float | None
+    note: str = ""
+
+    @property
+    def relative_difference(self) -> float | None:
+        """(computed - printed) / printed; None when not computed or the printed value is 0."""
+        if self.computed is None or self.printed == 0:
+            return None
+        return (self.computed - self.printed) / self.printed
+
+    def to_dict(self) -> dict:
+        return {**self.__dict__, "relative_difference": self.relative_difference}
+
+
+@dataclass(frozen=True)
+class TableReproduction:
+    """One table for one rig: its cells and one sentence on what matches and why."""
+
+    table: str
+    rig: str
+    cells: list[Cell]
+    summary: str
+
+    @property
+    def max_abs_difference(self) -> float | None:
+        d = [abs(c.relative_difference) for c in self.cells if c.relative_difference is not None]
+        return max(d) if d else None
+
+    def to_dict(self) -> dict:
+        return {"table": self.table, "rig": self.rig, "cells": [c.to_dict() for c in self.cells],
+                "summary": self.summary, "max_abs_difference": self.max_abs_difference}
+
+
+@dataclass(frozen=True)
+class PaperReproduction:
+    """Every table for every rig, plus the Z_g = 0 prediction per rig."""
+
+    rigs: list[dict]
+    tables: list[TableReproduction]
+    predictions: list[dict] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return {"rigs": self.rigs, "tables": [t.to_dict() for t in self.tables], "predictions": self.predictions}
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.1f} %"
+
+
+def _shape_vector(res, j: int) -> np.ndarray:
+    return np.array([res.modes[j].shape[d] for d in res.dofs])
+
+
+def _table3(rig_name: str, params: RigParameters) -> TableReproduction:
+    res = modes(params, Z_g=0.0, X_g=0.0)
+    cells = []
+    macs = []
+    for j, row in enumerate(paper.TABLE3):
+        cells.append(Cell("Table 3", row["row"], "Natural frequency", "Hz", row["frequency_hz"],
+                          float(res.frequencies_hz[j]), f"model mode {j + 1} by frequency order, named {res.modes[j].name!r}"))
+        # MAC on the printed vector as printed (m and rad mixed, as Table 3 mixes them)
+        m = float(mac(np.array(row["vector"], dtype=float), _shape_vector(res, j))[0, 0])
+        macs.append(m)
+        cells.append(Cell("Table 3", row["row"], "Vector: MAC with the printed vector (printed: 1)", "", 1.0, m,
+                          f"printed {row['vector']}; the model's name is {res.modes[j].name!r}, the paper's {row['name']!r}"))
+    f_cells = [c for c in cells if c.column == "Natural frequency" and c.relative_difference is not None]
+    worst_f = max(abs(c.relative_difference) for c in f_cells)
+    names = sum(res.modes[j].name == row["name"] for j, row in enumerate(paper.TABLE3))
+    summary = (f"Frequencies within {_pct(worst_f)} of the printed ones; printed vectors matched with MAC "
+               f"{min(macs[1:]):.2f}-{max(macs[1:]):.2f} on the elastic modes and {names} of 5 names agree. "
+               "The printed rigid mode [1, 1, 0, 0, 0] cannot be reached (eq. 15's null vector is "
+               "[1, 1, 1, 0, 0]), and at Z_g = 0 eq. 15 decouples pitch, so the printed 0.42 torsion share "
+               "of w_5 is out of any parameter set's reach.")
+    return TableReproduction("Table 3", rig_name, cells, summary)
+
+
+def _table4(rig_name: str, params: RigParameters) -> TableReproduction:
+    res = modes(params, Z_g=0.0, X_g=0.0)
+    by_hz = {r["frequency_hz"]: j for j, r in enumerate(paper.TABLE3)}
+    cells = []
+    for row in paper.TABLE4:
+        j = by_hz[row["predicted_hz"]]  # the Table 3 row Table 4 repeats, same order
+        f = float(res.frequencies_hz[j])
+        err = abs(f - row["measured_hz"]) / row["measured_hz"]
+        cells.append(Cell("Table 4", row["row"], "Prediction natural frequency", "Hz", row["predicted_hz"], f))
+        cells.append(Cell("Table 4", row["row"], "Relative error", "1", row["printed_error"], err,
+                          f"|model - {row['measured_hz']} Hz| / {row['measured_hz']} Hz (measured, Table 4)"))
+    errs = [c.computed for c in cells if c.column == "Relative error"]
+    worst = max(abs(c.relative_difference) for c in cells if c.column == "Prediction natural frequency")
+    summary = (f"Predictions within {_pct(worst)} of the printed ones, so the errors against the measured "
+               f"frequencies come out {_pct(min(errs))}-{_pct(max(errs))} against the printed 6.3-13.0 %: "
+               "Table 4 repeats Table 3 and divides by the measured value, and so do we.")
+    return TableReproduction("Table 4", rig_name, cells, summary)
+
+
+def _figure_modes(params: RigParameters) -> dict[str, np.ndarray]:
+    """Frequency at Z_g 0 and 300 mm (X_g = 0) of the modes section 3.2 follows, tracked by MAC."""
+    grid = np.linspace(*FIGURE_Z_G_M, _TREND_POINTS)
+    sw = sweep(params.with_changes(X_g=0.0), {"Z_g": grid})
+    rows = [r["row"] for r in paper.TABLE3]
+    # tracking starts from the sorted order at Z_g = 0, where Table 3's rows are defined
+    return {mode: sw.frequencies_hz[[0, -1], rows.index(row)] for mode, row in _FIGURE_ROWS.items()}
+
+
+def _figures(rig_name: str, params: RigParameters) -> TableReproduction:
+    ends = _figure_modes(params)
+    cells = []
+    for t in paper.FIGURE_TRENDS:
+        f0, f1 = ends[t["mode"]]
+        for z, printed, computed in zip(t["Z_g_m"], t["frequency_hz"], (f0, f1)):
+            what = "model" if t["source"] == "model" else "measured (computed: the model against it)"
+            cells.append(Cell("Figs. 10-12", f"{t['mode']}, {t['source']}", f"Z_g = {1e3 * z:.0f} mm", "Hz", printed,
+                              float(computed), f"{t['figure']}, {what}"))
+    model_cells = [c for c in cells if c.row.endswith("model")]
+    worst = max(abs(c.relative_difference) for c in model_cells)
+    changes = {m: (e[1] - e[0]) / e[0] for m, e in ends.items()}
+    summary = (f"The model end points lie within {_pct(worst)} of the printed ones (axial and torsion changes "
+               f"{_pct(changes['axial and torsion'])} from 0 to 300 mm, printed -16.1 %; pitch and torsion "
+               f"{_pct(changes['pitch and torsion'])}, printed +16.5 %). Z_g enters eq. 15 only through "
+               "y' = y + Z_g theta_gx, so the product of the non-zero frequencies cannot change with Z_g; the "
+               "printed end points change it by -2.3 %, which bounds how close any parameter set comes.")
+    return TableReproduction("Figs. 10-12", rig_name, cells, summary)
+
+
+def table_cells(table: str, rows: Sequence[Mapping], columns: Sequence[tuple[str, str, str]],
+                computed: Mapping[tuple[str, str], float] | None, note: str) -> list[Cell]:
+    """Cells of a printed table (rows of :mod:`ddfs.science.paper`) with computed values where given.
+
+    ``columns`` are (key in the row, column title, unit); ``computed`` maps (row label, key) to
+    a value in the printed unit.
+    """
+    cells = []
+    for row in rows:
+        label = str(row["row"]) if "Z_g_mm" not in row else f"{row['l2_minus_l1']}, Z_g = {row['Z_g_mm']} mm"
+        for key, title, unit in columns:
+            value = (computed or {}).get((label, key))
+            cells.append(Cell(table, label, title, unit, float(row[key]), None if value is None else float(value), note))
+    return cells
+
+
+_SIMULATED_TABLES = (
+    ("Table 5", paper.TABLE5, (("simulated_deg", "Maximum simulation theta_gx", "deg"),
+                               ("measured_deg", "Maximum experiment theta_gx", "deg"))),
+    ("Table 6", paper.TABLE6, (("proposed_um", "Proposed DCG model", "um"), ("two_dof_um", "Normal 2-DOF model", "um"),
+                               ("experiment_um", "Experimental results", "um"))),
+    ("Table 7", paper.TABLE7, (("nccsmc_um", "NCCSMC", "um"), ("ccsmc_um", "Dynamic model-based CCSMC", "um"))),
+)
+
+
+def reproduce_paper(rigs: Sequence[tuple[str, RigParameters]], *,
+                    simulated: Mapping[str, Callable[[RigParameters], Mapping[tuple[str, str], float]]] | None = None,
+                    predict: bool = True) -> PaperReproduction:
+    """Tables 3, 4, the Fig. 10-12 end points (and 5-7 where ``simulated`` gives them) per rig.
+
+    Parameters
+    ----------
+    rigs : sequence of (name, RigParameters)
+        The readings of the paper rig to show side by side.
+    simulated : mapping of table name to callable, optional
+        ``{"Table 5": f}`` where ``f(params)`` returns ``{(row label, column key): value}`` in
+        the printed unit; tables without one keep their printed values only.
+    predict : bool
+        Add :func:`zg0_prediction` per rig.
+
+    Returns
+    -------
+    PaperReproduction
+    """
+    if not rigs:
+        raise ValueError("give at least one rig to reproduce the paper with")
+    tables, predictions = [], []
+    for name, params in rigs:
+        tables += [_table3(name, params), _table4(name, params), _figures(name, params)]
+        for table, rows, columns in _SIMULATED_TABLES:
+            fn = (simulated or {}).get(table)
+            if fn is None:
+                cells = table_cells(table, rows, columns, None, "not computed")
+                summary = (f"{table} needs closed-loop simulations of the stage under its controllers; no "
+                           "simulator was available to this run, so only the printed values are shown.")
+            else:
+                cells = table_cells(table, rows, columns, fn(params), "simulated")
+                worst = max((abs(c.relative_difference) for c in cells if c.relative_difference is not None), default=None)
+                summary = f"Simulated cells within {_pct(worst)} of the printed ones."
+            tables.append(TableReproduction(table, name, cells, summary))
+        if predict:
+            predictions.append({"rig": name, **zg0_prediction(params)})
+    return PaperReproduction(rigs=[{"name": n, "parameters": p.to_dict()} for n, p in rigs], tables=tables,
+                             predictions=predictions)
+
+
+def _measured_end(mode: str) -> tuple[float, float]:
+    row = next(t for t in paper.FIGURE_TRENDS if t["mode"] == mode and t["source"] == "experiment")
+    return row["frequency_hz"]
+
+
+def _model_end(mode: str) -> tuple[float, float]:
+    row = next(t for t in paper.FIGURE_TRENDS if t["mode"] == mode and t["source"] == "model")
+    return row["frequency_hz"]
+
+
+def zg0_prediction(params: RigParameters, *, n_starts: int = 8, seed: int = 0) -> dict:
+    """Update on Table 4's measured frequencies at Z_g = 0 only; predict the measured 300 mm end points.
+
+    The four stiffnesses (:data:`ZG0_UPDATE_PARAMETERS`) are fitted, by frequency order (Table 4
+    has no shapes), to 51.7, 136.2, 284.4 and 302.2 Hz, within a factor 10 of ``params``. The
+    updated model is then swept to Z_g = 300 mm (X_g = 0) and its axial-and-torsion and
+    pitch-and-torsion modes are compared with the measured 112.9 and 361.7 Hz, beside the
+    paper model's own error there (|123.7 - 112.9| / 112.9 and |397.9 - 361.7| / 361.7).
+
+    What Z_g = 0 leaves undetermined: there K_5j = 0 for j != 5 (eq. 15), so the pitch mode is
+    sqrt(a^2 k_bz / J_gx) / 2 pi and only k_bz / J_gx is seen. Z_g then adds 2 Z_g^2 k_e to
+    K_55 and couples pitch to the screws, so how fast the pitch mode rises with Z_g depends on
+    J_gx itself. J_gx is therefore held at ``params``' value (with the masses and J_gz), and
+    the effect of that choice is measured: ``j_gx_span`` repeats the fit with J_gx halved and
+    doubled (k_bz follows, the Z_g = 0 frequencies do not move) and reports the 300 mm
+    predictions.
+
+    Returns
+    -------
+    dict
+        ``{"fitted", "initial", "zg0_errors", "points", "undetermined", "j_gx_span",
+        "unidentifiable"}``; ``points`` per mode: measured, predicted, paper model, the two errors.
+    """
+    measured = [r["measured_hz"] for r in paper.TABLE4]
+    target = Target(modes=tuple(TargetMode(f) for f in (0.0, *measured)), Z_g=0.0, X_g=0.0, label="Table 4 measured")
+
+    def fit(start: RigParameters):
+        bounds = {n: (getattr(start, n) / 10.0, getattr(start, n) * 10.0) for n in ZG0_UPDATE_PARAMETERS}
+        return update_model(start, [target], parameters=ZG0_UPDATE_PARAMETERS, bounds=bounds, n_starts=n_starts,
+                            rng=np.random.default_rng(seed))
+
+    def predict(rig: RigParameters) -> dict[str, float]:
+        return {mode: float(ends[1]) for mode, ends in _figure_modes(rig).items()}
+
+    up = fit(params)
+    predicted = predict(up.updated)
+    points = []
+    for mode in _FIGURE_ROWS:
+        meas = _measured_end(mode)[1]
+        model = _model_end(mode)[1]
+        points.append({"mode": mode, "Z_g_m": FIGURE_Z_G_M[1], "measured_hz": meas, "predicted_hz": predicted[mode],
+                       "prediction_error": abs(predicted[mode] - meas) / meas, "paper_model_hz": model,
+                       "paper_model_error": abs(model - meas) / meas})
+    span = []
+    for factor in (0.5, 2.0):
+        alt = fit(params.with_changes(J_gx=params.J_gx_effective * factor, k_bz=params.k_bz * factor))
+        span.append({"J_gx": params.J_gx_effective * factor, "k_bz": alt.parameters["k_bz"],
+                     "zg0_max_error": max(r["relative_error"] for r in alt.after if r["relative_error"] is not None),
+                     "predicted_hz": predict(alt.updated)})
+    return {
+        "fitted": up.parameters, "initial": up.initial,
+        "zg0_errors": [{"measured_hz": r["measured_hz"], "model_hz": r["model_hz"], "relative_error": r["relative_error"]}
+                       for r in up.after if r["relative_error"] is not None],
+        "points": points,
+        "undetermined": [  # fixed by the physics of eq. 15 at Z_g = 0, not by this fit's Jacobian
+            {"parameter": "J_gx", "value": params.J_gx_effective, "unit": "kg m^2",
+             "how": "held at the rig's value: at Z_g = 0 only k_bz / J_gx is seen (pitch decouples, eq. 15)"},
+            {"parameter": "J_gz, m_y1, m_y2, m_s", "value": None, "unit": "",
+             "how": "held at the rig's values: four frequencies fit the four stiffnesses, the masses scale with them"},
+        ],
+        "j_gx_span": span,
+        # four frequencies, four stiffnesses: other exact fits exist (other assignments of the
+        # measured frequencies to mode types); each predicts its own 300 mm end points
+        "alternatives": [{"parameters": a["parameters"], "cost": a["cost"],
+                          "predicted_hz": predict(params.with_changes(**a["parameters"]))} for a in up.alternatives],
+        "unidentifiable": up.unidentifiable,
+    }

@@ -1,0 +1,140 @@
+"""modal_compare's science: pairing, errors, trends and held-out prediction against truth."""
+
+import numpy as np
+import pytest
+
+from ddfs.science.comparison import (MeasuredConfiguration, MeasuredMode, ModelCase, compare_modes, pair_modes,
+                                     predict_held_out, trend_curves)
+from ddfs.science.dynamics import location_vector, modes, sweep
+from tests.science.dynamics.rigs import rig
+from tests.tolerances import COMPARE_EXACT_RTOL, COMPARE_PREDICTION_RTOL, COMPARE_TREND_INTERP_RTOL
+
+SENSORS = ("c1.y", "c2.y", "c3.y", "c4.y", "c1.z", "c2.z", "c3.z", "c4.z", "c1.x")
+TRUTH = rig()
+#: A built machine: one screw 25 % stiffer, the guides 20 % softer laterally.
+PERTURBED = TRUTH.with_changes(k_e1=TRUTH.k_e1 * 1.25, k_bx=TRUTH.k_bx * 0.8)
+
+
+def measured(params, z, x, *, shapes=True, order=None, flip=()):
+    """The exact elastic modes of ``params`` at (z, x) as a measurement would list them."""
+    res = modes(params, Z_g=z, X_g=x)
+    out = []
+    for j, f in enumerate(res.frequencies_hz):
+        if f == 0.0:
+            continue
+        shape = None
+        if shapes:
+            sign = -1.0 if len(out) in flip else 1.0
+            shape = {loc: sign * 3.7 * float(location_vector(params, loc, X_g=x, Z_g=z) @ res.shapes[:, j]) for loc in SENSORS}
+        out.append(MeasuredMode(float(f), shape))
+    if order is not None:
+        out = [out[i] for i in order]
+    return MeasuredConfiguration(z, x, tuple(out))
+
+
+def campaign(params, **kw):
+    return [measured(params, z, x, **kw) for z in (0.0, 0.15, 0.3) for x in (0.0, params.L / 4, params.L / 2)]
+
+
+@pytest.mark.parametrize("shapes", [True, False])
+def test_true_rig_has_zero_error_and_perturbed_rig_the_expected_one(shapes):
+    configs = campaign(TRUTH, shapes=shapes)
+    out = compare_modes([ModelCase(TRUTH, "paper", "truth"), ModelCase(PERTURBED, "paper", "perturbed")], configs,
+                        trend_points=None)
+    by = {(s["model"], s["revision"]): s for s in out.summary}
+    assert by[("paper", "truth")]["max_error"] < COMPARE_EXACT_RTOL
+    assert by[("paper", "truth")]["n"] == 4 * len(configs)
+    # the expected error of the perturbed model: its own frequencies against the truth's, mode by mode
+    expected = []
+    for cfg in configs:
+        f_true = np.sort([m.frequency_hz for m in cfg.modes])
+        f_pert = modes(PERTURBED, Z_g=cfg.Z_g, X_g=cfg.X_g).frequencies_hz[1:]
+        expected.append(np.abs(f_pert - f_true) / f_true)
+    if shapes:  # by MAC the pairs may differ from frequency order only where modes cross
+        assert by[("paper", "perturbed")]["max_error"] >= np.max(expected) - COMPARE_EXACT_RTOL
+    else:
+        assert by[("paper", "perturbed")]["max_error"] == pytest.approx(np.max(expected), rel=COMPARE_EXACT_RTOL)
+        assert by[("paper", "perturbed")]["mean_error"] == pytest.approx(np.mean(expected), rel=COMPARE_EXACT_RTOL)
+    assert {p["method"] for p in out.pairings} == {"mac" if shapes else "order"}
+
+
+def test_mac_pairing_survives_swapped_order_and_sign_flips():
+    z, x = 0.15, TRUTH.L / 4
+    plain, _ = pair_modes(PERTURBED, measured(TRUTH, z, x))
+    shuffled_cfg = measured(TRUTH, z, x, order=[2, 0, 3, 1], flip=(0, 3))
+    shuffled, res = pair_modes(PERTURBED, shuffled_cfg)
+    assert plain.method == shuffled.method == "mac"
+    by_freq = lambda cfg, p: {round(m.frequency_hz, 9): (p.model_index[i], p.mac[i]) for i, m in enumerate(cfg.modes)}  # noqa: E731
+    a, b = by_freq(measured(TRUTH, z, x), plain), by_freq(shuffled_cfg, shuffled)
+    assert a.keys() == b.keys()
+    for f in a:
+        assert a[f][0] == b[f][0]
+        assert a[f][1] == pytest.approx(b[f][1], abs=1e-12)
+    # against its own model every pair is the same shape: MAC 1
+    own, _ = pair_modes(TRUTH, shuffled_cfg)
+    assert min(own.mac) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_mac_pairing_follows_shapes_where_frequency_order_would_not():
+    """Measured modes of a rig whose two highest modes changed places: the shapes say so."""
+    z, x = 0.0, 0.0
+    cfg = measured(TRUTH, z, x)
+    res = modes(TRUTH, Z_g=z, X_g=x)
+    # give the 3rd and 4th elastic modes each other's frequencies: by order they pair crosswise
+    f = [m.frequency_hz for m in cfg.modes]
+    swapped = MeasuredConfiguration(z, x, (cfg.modes[0], cfg.modes[1],
+                                           MeasuredMode(f[3] * 0.999, cfg.modes[2].shape),
+                                           MeasuredMode(f[2] * 1.001, cfg.modes[3].shape)))
+    pairing, _ = pair_modes(TRUTH, swapped)
+    assert pairing.model_index[2] == 3 and pairing.model_index[3] == 4  # shape of mode 3 -> model mode 3
+    order, _ = pair_modes(TRUTH, MeasuredConfiguration(z, x, tuple(MeasuredMode(m.frequency_hz) for m in swapped.modes)))
+    assert order.method == "order" and order.model_index[2] == 4
+
+
+def test_held_out_prediction_is_near_zero_for_the_true_structure():
+    configs = campaign(TRUTH)
+    fit_on = [(0.0, 0.0), (0.15, TRUTH.L / 4), (0.3, TRUTH.L / 2)]
+    pred = predict_held_out(ModelCase(PERTURBED, "paper", 1), configs, fit_on, n_starts=4, rng=np.random.default_rng(1))
+    after = {s["fitted"]: s for s in pred.summary if s["stage"] == "after"}
+    before = {s["fitted"]: s for s in pred.summary if s["stage"] == "before"}
+    assert after[True]["max_error"] < COMPARE_PREDICTION_RTOL
+    assert after[False]["max_error"] < COMPARE_PREDICTION_RTOL
+    assert after[False]["n"] == 4 * 6 and after[True]["n"] == 4 * 3
+    assert before[False]["max_error"] > 0.01  # the perturbation was visible before updating
+    for name in ("k_e1", "k_bx"):
+        assert pred.parameters[name] == pytest.approx(getattr(TRUTH, name), rel=1e-4)
+
+
+def test_held_out_prediction_rejects_unknown_or_complete_fit_sets():
+    configs = campaign(TRUTH, shapes=False)[:2]
+    with pytest.raises(ValueError, match="not among the measured"):
+        predict_held_out(ModelCase(TRUTH), configs, [(0.07, 0.0)])
+    with pytest.raises(ValueError, match="nothing is left to predict"):
+        predict_held_out(ModelCase(TRUTH), configs, [c.key for c in configs])
+
+
+def test_trend_curves_follow_the_tracked_sweep_and_carry_the_measured_points():
+    configs = campaign(TRUTH, shapes=False)
+    out = compare_modes([ModelCase(PERTURBED, "paper", 2)], configs, trend_points=50)
+    z_curves = [t for t in out.trends if t.axis == "Z_g" and t.fixed == {"X_g": 0.0}]
+    assert len(z_curves) == 4  # the four elastic modes, rigid mode left out
+    ref = sweep(PERTURBED.with_changes(X_g=0.0), {"Z_g": np.linspace(0.0, 0.3, 50)})
+    for t in z_curves:
+        assert np.allclose(t.frequency_hz, ref.frequencies_hz[:, t.mode], rtol=1e-12)
+        assert len(t.measured) == 3  # Z_g = 0, 0.15, 0.3 at X_g = 0
+        for p in t.measured:
+            assert p["model_hz"] == pytest.approx(np.interp(p["Z_g"], t.values_m, t.frequency_hz), rel=COMPARE_TREND_INTERP_RTOL)
+    assert {t.axis for t in out.trends} == {"Z_g", "X_g"}
+    assert len(out.trends) == 4 * 3 * 2
+
+
+def test_two_dof_model_pairs_its_two_modes_and_leaves_the_rest_unpaired():
+    configs = campaign(TRUTH, shapes=False)[:1]
+    out = compare_modes([ModelCase(TRUTH, "two_dof", 1)], configs, trend_points=None)
+    assert out.summary[0]["n"] == 2 and out.summary[0]["unpaired"] == 2
+
+
+def test_duplicate_configurations_are_refused():
+    cfg = measured(TRUTH, 0.0, 0.0, shapes=False)
+    with pytest.raises(ValueError, match="given twice"):
+        compare_modes([ModelCase(TRUTH)], [cfg, cfg])
