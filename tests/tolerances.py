@@ -96,3 +96,4 @@ COMPARE_EXACT_RTOL = 1e-9        # the true rig against its own exact modes: rou
 COMPARE_PREDICTION_RTOL = 1e-6   # held-out error of the true model structure updated on noise-free modes
 COMPARE_PAPER_CELL_RTOL = 1e-12  # `ddfs paper`'s printed cells are the stored data, digit for digit
 COMPARE_TREND_INTERP_RTOL = 1e-4  # linear interpolation of a 50-point trend curve between its grid points
+COMPARE_HAMMER_RTOL = 0.01  # error of a perturbed model against hammer-identified modes vs against the true modes (identification error ~0.5 %, twice)

@@ -59,6 +59,8 @@ class JobContext:
     rig_revision: int | None
     report: Callable[[float, str], None]
     job_results: dict[int, dict[str, Any]] = field(default_factory=dict)
+    # further revisions of the rig, by number, for kinds that compare revisions
+    rig_revisions: dict[int, RigParameters] = field(default_factory=dict)
 
     def progress(self, fraction: float, message: str = "") -> None:
         """Report progress (0..1); raises JobCancelled when the user cancelled the job."""

@@ -33,6 +33,9 @@ class JobKind:
     # Name of a params field listing earlier job ids whose results this kind reads
     # (model updating from modal_extract results); the runner loads them into the context.
     job_inputs: str | None = None
+    # Name of a params field listing further revisions of the job's rig to load (comparisons
+    # of a model before and after updating); the runner puts them in ``ctx.rig_revisions``.
+    rig_revisions: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -92,6 +92,20 @@ def _load_inputs(session: Session, job: Job) -> tuple[list[InputDataset], RigPar
     return inputs, rig
 
 
+def _load_rig_revisions(session: Session, job: Job, numbers) -> dict[int, RigParameters]:
+    """Further revisions of the job's rig that a kind compares (``JobKind.rig_revisions``)."""
+    out = {}
+    for number in numbers or ():
+        rev = rig_repo.get_revision(session, job.rig_id, number) if job.rig_id is not None else None
+        if rev is None:
+            raise JobInputError(f"rig {job.rig_id} has no revision {number}")
+        try:
+            out[number] = RigParameters.from_dict(rev.parameters)
+        except RigValidationError as exc:
+            raise JobInputError(f"rig {job.rig_id} revision {number} is not valid: {exc}") from None
+    return out
+
+
 def _load_job_results(session: Session, job_ids) -> dict[int, dict]:
     results = {}
     for jid in job_ids or ():
@@ -188,7 +202,8 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
             inputs, rig = _load_inputs(s, job)
             ctx = JobContext(job_id=job.id, kind=job.kind, params=params, datasets=inputs, rig=rig,
                              rig_id=job.rig_id, rig_revision=job.rig_revision, report=report,
-                             job_results=_load_job_results(s, getattr(params, kind.job_inputs) if kind.job_inputs else ()))
+                             job_results=_load_job_results(s, getattr(params, kind.job_inputs) if kind.job_inputs else ()),
+                             rig_revisions=_load_rig_revisions(s, job, getattr(params, kind.rig_revisions) if kind.rig_revisions else ()))
             provenance = {"job_id": job.id, "kind": job.kind, "rig_id": job.rig_id, "rig_revision": job.rig_revision,
                           "dataset_ids": list(job.dataset_ids), "code_version": __version__}
             return kind, ctx, provenance

@@ -5,6 +5,7 @@ from ddfs.jobs.kinds import (  # noqa: F401  (registration on import)
     friction_fit,
     mass_identify,
     modal_analysis,
+    modal_compare,
     modal_extract,
     model_update,
 )

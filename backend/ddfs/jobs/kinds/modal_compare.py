@@ -1,0 +1,236 @@
+"""``modal_compare``: the model's natural frequencies against a measurement campaign, per
+centre-of-gravity configuration (Table 4's layout, Figs. 10-12's trends), optionally several
+rig revisions and both models, with the error of predictions at configurations held out of
+a model update (``fit_on``).
+
+Measured modes come from ``modal_table`` datasets, from ``frf``/``hammer``/``sweep_sine``
+datasets (extracted here with the ``modal_extract`` parameters in ``extract``), and from
+earlier ``modal_extract`` results (``modal_extract_job_ids``). Each dataset's configuration is
+its ``meta.Z_g``/``meta.X_g`` (the rig's value where the meta has none, which the result notes);
+modes of several sources at one configuration are merged (the same mode when within
+``merge_rtol``; the first source's shape is kept, since shapes of different hits are scaled
+differently).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from pydantic import Field
+
+from ddfs.jobs.context import InputDataset, JobContext, JobInputError, JobOutput
+from ddfs.jobs.kinds import frf_estimate as frf_job
+from ddfs.jobs.kinds import modal_extract as extract_job
+from ddfs.jobs.kinds.model_update import _location, _real_shape
+from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.science.comparison import MeasuredConfiguration, MeasuredMode, ModelCase, compare_modes, same_configuration
+from ddfs.science.comparison.modal import DEFAULT_TREND_POINTS
+from ddfs.science.dynamics import MODELS, frf
+from ddfs.science.identification.updating import FITTABLE
+from ddfs.science.jsonable import jsonable
+from ddfs.science.rig import RigParameters
+
+#: Lines per FRF overlay (measured, coherence, each model): enough to draw 2 % damped peaks
+#: between 20 and 450 Hz, small enough that nine overlays stay a few hundred kB.
+FRF_OVERLAY_LINES = 400
+#: At most this many FRF overlays (one per configuration first): keeps the result below 1 MB.
+MAX_FRF_OVERLAYS = 12
+
+
+class Configuration(Params):
+    Z_g: float = Field(description="Centre-of-gravity height, m.")
+    X_g: float = Field(description="Centre-of-gravity offset along x, m.")
+
+
+class ModalCompareParams(Params):
+    models: list[str] = Field(["paper", "two_dof"], min_length=1, description="Models to compare: paper (5-DOF), two_dof (eq. 34-35).")
+    revisions: list[int] = Field(default_factory=list, description="Further revisions of the rig to compare beside the job's (e.g. before and after updating).")
+    modal_extract_job_ids: list[int] = Field(default_factory=list, description="Earlier modal_extract jobs whose modes are measured modes.")
+    extract: extract_job.ModalExtractParams = Field(default_factory=lambda: extract_job.ModalExtractParams(f_min=20.0, f_max=450.0),
+                                                    description="How FRF and time-record datasets are turned into modes here.")
+    merge_rtol: float = Field(0.01, gt=0, lt=0.5, description="Modes of several sources at one configuration closer than this (relative) are one mode.")
+    trend_points: int = Field(DEFAULT_TREND_POINTS, ge=0, le=2000, description="Points per axis of the model trend curves (0: none).")
+    fit_on: list[Configuration] = Field(default_factory=list, description="Configurations to update the model on; the others are predicted.")
+    update_parameters: list[str] = Field(["k_e1", "k_e2", "k_bx", "k_bz"], description=f"Fields model updating fits, from: {', '.join(FITTABLE)}.")
+    n_starts: int = Field(8, ge=1, le=100, description="Local fits of model updating from different starts.")
+    seed: int = Field(0, description="Seed of the random starting values.")
+    bound_factor: float = Field(10.0, gt=1, description="Updated parameters stay within [start/f, start*f].")
+
+
+def _config_of(ds: InputDataset, rig: RigParameters, notes: list[str]) -> tuple[float, float]:
+    out = []
+    for key in ("Z_g", "X_g"):
+        value = ds.meta.get(key)
+        if value is None:
+            value = getattr(rig, key)
+            notes.append(f"dataset {ds.id} ({ds.name}) has no meta.{key}: the rig's {key} = {value} m was used")
+        out.append(float(value))
+    return out[0], out[1]
+
+
+def _modes_of_result(result: dict, source: str) -> list[MeasuredMode]:
+    """A modal_extract result's modes; shapes on corner accelerometer channels (``acc_c1_z``)
+    become signed real amplitudes at model locations (``c1.z``) for MAC pairing."""
+    return [MeasuredMode(float(m["frequency_hz"]), _real_shape(m.get("shape") or {}), m.get("damping_ratio"), source)
+            for m in result.get("modes", [])]
+
+
+def _modal_table_modes(ds: InputDataset, rig: RigParameters, notes: list[str]) -> dict[tuple[float, float], list[MeasuredMode]]:
+    """Modes of a modal_table per configuration: its Z_g/X_g columns, else its meta, else the rig's."""
+    m = ds.measurement
+    n = m.channel("frequency").length
+    columns = [m[key] if key in m else None for key in ("Z_g", "X_g")]
+    if any(c is None for c in columns):
+        z, x = _config_of(ds, rig, notes)
+        columns = [np.full(n, z) if columns[0] is None else columns[0], np.full(n, x) if columns[1] is None else columns[1]]
+    out: dict[tuple[float, float], list[MeasuredMode]] = {}
+    for f, zg, xg in zip(m["frequency"], *columns):
+        out.setdefault((float(zg), float(xg)), []).append(MeasuredMode(float(f), None, None, f"dataset {ds.id}"))
+    return out
+
+
+def _overlay(ds: InputDataset, est, cfg: tuple[float, float], cases: list[ModelCase], modes: list[MeasuredMode],
+             band: tuple[float, float]) -> dict | None:
+    """Measured FRF at the hit's own response channel (else the first mapped one) beside each
+    model's FRF between the same points, accelerance, with the identified modes."""
+    hit = ds.meta.get("hit")
+    if not hit:
+        return None
+    dofs = ds.meta.get("response_dofs") or {}
+    locations = {o: dofs.get(o) or _location(o) for o in est.output_names}
+    mapped = [o for o, loc in locations.items() if loc]
+    if not mapped:
+        return None
+    out_ch = next((o for o in mapped if locations[o] == hit), mapped[0])
+    k = est.output_names.index(out_ch)
+    f = est.frequency_hz
+    band_idx = np.nonzero((f >= band[0]) & (f <= band[1]))[0]
+    if band_idx.size < 2:
+        return None
+    idx = band_idx[:: max(1, band_idx.size // FRF_OVERLAY_LINES)]
+    H = est.H[k, 0, idx]
+    fl = f[idx]
+    models = []
+    for case in cases:
+        try:
+            Hm = frf(case.params, input=hit, output=locations[out_ch], frequency_hz=fl, quantity="accelerance",
+                     model=case.model, Z_g=cfg[0], X_g=cfg[1])
+        except ValueError:
+            continue
+        models.append({"model": case.model, "revision": case.revision, "re": Hm.real.tolist(), "im": Hm.imag.tolist()})
+    return {"dataset_id": ds.id, "dataset_name": ds.name, "Z_g": cfg[0], "X_g": cfg[1], "input": hit,
+            "output": locations[out_ch], "channel": out_ch, "quantity": "accelerance", "unit": "m/(N s^2)",
+            "frequency_hz": fl.tolist(), "measured_re": H.real.tolist(), "measured_im": H.imag.tolist(),
+            "coherence": est.coherence[k, 0, idx].tolist(), "models": models,
+            "modes_hz": sorted(m.frequency_hz for m in modes)}
+
+
+def _merge(found: list[MeasuredMode], new: list[MeasuredMode], rtol: float) -> None:
+    for m in new:
+        if m.frequency_hz > 0 and not any(abs(m.frequency_hz - g.frequency_hz) <= rtol * g.frequency_hz for g in found):
+            found.append(m)
+
+
+def run(ctx: JobContext) -> JobOutput:
+    p: ModalCompareParams = ctx.params
+    unknown = [m for m in p.models if m not in MODELS]
+    if unknown:
+        raise JobInputError(f"unknown model(s) {', '.join(unknown)}; models are {', '.join(MODELS)}")
+    bad = [n for n in p.update_parameters if n not in FITTABLE]
+    if bad:
+        raise JobInputError(f"cannot fit {', '.join(bad)}; fittable parameters are {', '.join(FITTABLE)}")
+    missing = [r for r in p.revisions if r not in ctx.rig_revisions]
+    if missing:
+        raise JobInputError(f"rig {ctx.rig_id} has no revision(s) {', '.join(map(str, missing))}")
+    rigs = {ctx.rig_revision: ctx.rig, **{r: ctx.rig_revisions[r] for r in p.revisions}}
+    cases = [ModelCase(params, model, rev) for rev, params in rigs.items() for model in p.models]
+    notes: list[str] = []
+    per_config: dict[tuple[float, float], list[MeasuredMode]] = {}
+    sources: dict[tuple[float, float], list[dict]] = {}
+
+    def add(cfg, modes, source):
+        key = next((k for k in per_config if same_configuration(k, cfg)), cfg)
+        _merge(per_config.setdefault(key, []), modes, p.merge_rtol)
+        sources.setdefault(key, []).append(source)
+
+    overlays_in: list[tuple[InputDataset, object, tuple[float, float], list[MeasuredMode]]] = []
+    records = [d for d in ctx.datasets if d.kind != "modal_table"]
+    for k, ds in enumerate(ctx.datasets):
+        if ds.kind == "modal_table":
+            for cfg, modes in _modal_table_modes(ds, ctx.rig, notes).items():
+                add(cfg, modes, {"dataset_id": ds.id, "kind": ds.kind})
+            continue
+        cfg = _config_of(ds, ctx.rig, notes)
+        sub = replace(ctx, datasets=[ds], params=p.extract)
+        ctx.progress(0.6 * (k + 1) / max(1, len(records)), f"modes of dataset {ds.id}")
+        try:
+            extracted = extract_job.run(sub).result
+        except JobInputError as exc:
+            raise JobInputError(f"dataset {ds.id} ({ds.name}): {exc}") from None
+        modes = _modes_of_result(extracted, f"dataset {ds.id}")
+        if not modes:
+            notes.append(f"dataset {ds.id} ({ds.name}): no modes found between {p.extract.f_min} and {p.extract.f_max} Hz")
+        add(cfg, modes, {"dataset_id": ds.id, "kind": ds.kind, "n_modes": len(modes)})
+        if ds.kind == "hammer":
+            est, _ = frf_job.estimate_hammer(replace(sub, params=p.extract.frf), p.extract.frf)
+            overlays_in.append((ds, est, cfg, modes))
+    for jid, result in ctx.job_results.items():
+        if "modes" not in result:
+            raise JobInputError(f"job {jid} is not a modal_extract result (it has no modes)")
+        if result.get("Z_g") is None or result.get("X_g") is None:
+            notes.append(f"modal_extract job {jid} has no Z_g/X_g: the rig's configuration was used")
+        cfg = tuple(float(getattr(ctx.rig, key) if result.get(key) is None else result[key]) for key in ("Z_g", "X_g"))
+        add(cfg, _modes_of_result(result, f"job {jid}"), {"job_id": jid, "kind": "modal_extract"})
+    configs = [MeasuredConfiguration(z, x, tuple(sorted(modes, key=lambda m: m.frequency_hz)), f"Z_g={z:g} m X_g={x:g} m")
+               for (z, x), modes in sorted(per_config.items()) if modes]
+    if not configs:
+        raise JobInputError("no measured modes: give modal_table, frf or hammer datasets, or modal_extract_job_ids")
+    for (z, x), modes in sorted(per_config.items()):
+        # MAC pairing needs a shape on every mode; one shapeless source turns the whole
+        # configuration to pairing by order, which the result says
+        if modes and any(m.shape for m in modes) and not all(m.shape for m in modes):
+            notes.append(f"Z_g={z:g} m X_g={x:g} m: some modes have no shape, so this configuration is paired by frequency order")
+    fit_on = [(c.Z_g, c.X_g) for c in p.fit_on]
+    ctx.progress(0.7, f"{len(configs)} configuration(s), {len(cases)} model case(s)")
+    # inertias left out of the rig come from eq. 22: bound around those values
+    start = {n: getattr(ctx.rig, n) if getattr(ctx.rig, n) is not None else getattr(ctx.rig, f"{n}_effective")
+             for n in p.update_parameters}
+    bounds = {n: (v / p.bound_factor, v * p.bound_factor) for n, v in start.items()}
+    try:
+        out = compare_modes(cases, configs, trend_points=p.trend_points or None, fit_on=fit_on or None,
+                            update_parameters=p.update_parameters, update_bounds=bounds, n_starts=p.n_starts,
+                            rng=np.random.default_rng(p.seed))
+    except ValueError as exc:
+        raise JobInputError(str(exc)) from None
+    ctx.progress(0.9, "FRF overlays")
+    overlays = []
+    for ds, est, cfg, modes in sorted(overlays_in, key=lambda o: (o[2], o[0].meta.get("hit") != "c1.y")):
+        if len(overlays) >= MAX_FRF_OVERLAYS:
+            break
+        ov = _overlay(ds, est, cfg, cases, modes, (p.extract.f_min, p.extract.f_max))
+        if ov is not None:
+            overlays.append(ov)
+    result = out.to_dict()
+    result.update({
+        "cases": [{"model": c.model, "revision": c.revision} for c in cases],
+        "configurations": [{"Z_g": c.Z_g, "X_g": c.X_g, "n_modes": len(c.modes), "sources": sources[c.key]} for c in configs],
+        "frf_overlays": overlays, "notes": notes, "rig_id": ctx.rig_id,
+    })
+    first = next((s for s in out.summary if s["model"] == "paper" and s["revision"] == ctx.rig_revision), out.summary[0])
+    message = (f"{len(configs)} configuration(s); {first['model']} r{first['revision']}: max error "
+               f"{100 * (first['max_error'] or 0):.1f} %, mean {100 * (first['mean_error'] or 0):.1f} %")
+    if out.prediction is not None:
+        held = next((s for s in out.prediction.summary if s["stage"] == "after" and s["fitted"] is False), None)
+        if held and held["max_error"] is not None:
+            message += f"; held-out after updating: max {100 * held['max_error']:.1f} %"
+    return JobOutput(result=jsonable(result), message=message)
+
+
+register(JobKind(
+    name="modal_compare", title="Model against bench: natural frequencies",
+    description="Model modes (both models, several revisions) paired with measured modes by MAC or frequency order at every "
+                "configuration, Table 4's errors, Z_g/X_g trends, FRF overlays and the error of predictions at held-out configurations.",
+    params=ModalCompareParams, run=run, input_kinds=("modal_table", "frf", "hammer", "sweep_sine"), needs_rig=True,
+    job_inputs="modal_extract_job_ids", rig_revisions="revisions",
+))

@@ -1,0 +1,118 @@
+"""modal_compare end to end: a virtual-bench hammer campaign of a known rig uploaded through the
+API, compared with the true rig, a perturbed revision of it, and a model updated on part of it."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ddfs.ingest.writers import write_measurement
+from ddfs.jobs.runner import execute_job
+from ddfs.science.dynamics import modes
+from ddfs.science.virtual_bench import hammer_test
+from ddfs.science.virtual_bench.record import jsonable
+from tests.science.dynamics.rigs import rig
+from tests.tolerances import COMPARE_HAMMER_RTOL, MODAL_HAMMER_FREQUENCY_RTOL
+
+TRUTH = rig()
+CONFIGS = ((0.0, 0.0), (0.15, TRUTH.L / 4), (0.3, TRUTH.L / 2))
+PERTURB = {"k_e1": TRUTH.k_e1 * 1.25, "k_bx": TRUTH.k_bx * 0.8}
+
+
+@pytest.fixture(scope="module")
+def hammer_files(tmp_path_factory):
+    """UFF files of c1.y and c1.z impacts at three configurations (written once per module)."""
+    out = tmp_path_factory.mktemp("hammer")
+    rng = np.random.default_rng(17)
+    files = []
+    for z, x in CONFIGS:
+        for hit in ("c1.y", "c1.z"):
+            rec = hammer_test(TRUTH, rng, hit=hit, Z_g=z, X_g=x, double_hit=False, pulse_duration_s=1.5e-3)
+            path = out / f"{rec.name}.uff"
+            write_measurement(rec.measurement, path, "uff")
+            files.append((path, jsonable(rec.meta)))
+    return files
+
+
+def _run(client, db, body) -> dict:
+    r = client.post("/api/v1/jobs", json=body)
+    assert r.status_code == 202, r.text
+    execute_job(db[1], r.json()["id"], worker_id="test", heartbeat_s=None)
+    job = client.get(f"/api/v1/jobs/{r.json()['id']}").json()
+    assert job["status"] == "succeeded", job["error"] or job
+    return job
+
+
+def _campaign(client, hammer_files):
+    rig_out = client.post("/api/v1/rigs", json={"name": "bench truth", "parameters": TRUTH.to_dict()}).json()
+    ids = []
+    for path, meta in hammer_files:
+        r = client.post("/api/v1/datasets", data={"kind": "hammer", "rig_id": rig_out["id"], "meta": json.dumps(meta)},
+                        files={"file": (path.name, path.read_bytes())})
+        assert r.status_code == 201, r.text
+        ids.append(r.json()["id"])
+    r = client.patch(f"/api/v1/rigs/{rig_out['id']}", json={"parameters": {**TRUTH.to_dict(), **PERTURB}})
+    assert r.status_code == 200, r.text
+    return rig_out["id"], ids
+
+
+EXTRACT = {"f_min": 20.0, "f_max": 450.0, "frf": {"block_length_s": 1.0}}
+
+
+def test_true_revision_matches_and_perturbed_revision_misses_by_the_expected_error(client, db, hammer_files):
+    rig_id, ids = _campaign(client, hammer_files)
+    job = _run(client, db, {"kind": "modal_compare", "rig_id": rig_id, "dataset_ids": ids,
+                            "params": {"revisions": [1], "extract": EXTRACT, "trend_points": 50}})
+    res = job["result"]
+    assert job["rig_revision"] == 2
+    summary = {(s["model"], s["revision"]): s for s in res["summary"]}
+    truth_rows = [r for r in res["rows"] if r["model"] == "paper" and r["revision"] == 1]
+    assert len(truth_rows) >= 3 * len(CONFIGS)  # the pitch and both torsion modes at least, per configuration
+    assert summary[("paper", 1)]["max_error"] < MODAL_HAMMER_FREQUENCY_RTOL
+    # the perturbed revision: its error at each measured mode is its own model's departure from the truth
+    perturbed = TRUTH.with_changes(**PERTURB)
+    for row in (r for r in res["rows"] if r["model"] == "paper" and r["revision"] == 2):
+        f_true = next(t["model_hz"] for t in truth_rows if t["Z_g"] == row["Z_g"] and t["X_g"] == row["X_g"] and t["mode"] == row["mode"])
+        f_pert = modes(perturbed, Z_g=row["Z_g"], X_g=row["X_g"]).frequencies_hz
+        assert np.min(np.abs(f_pert - row["model_hz"])) < 1e-9 * row["model_hz"]
+        assert row["relative_error"] == pytest.approx(abs(row["model_hz"] - f_true) / f_true, abs=COMPARE_HAMMER_RTOL)
+    assert summary[("paper", 2)]["max_error"] > 0.03
+    assert {p["method"] for p in res["pairings"] if p["model"] == "paper"} == {"mac"}
+    assert {("two_dof", 1), ("two_dof", 2)} <= set(summary)
+    assert {t["axis"] for t in res["trends"]} == {"Z_g", "X_g"}
+    assert len(res["frf_overlays"]) == len(hammer_files)  # one per impact record: the driving point
+    assert {(o["input"], o["output"]) for o in res["frf_overlays"]} == {("c1.y", "c1.y"), ("c1.z", "c1.z")}
+    ov = res["frf_overlays"][0]
+    assert len(ov["models"]) == 4 and ov["unit"] == "m/(N s^2)"
+    assert len(ov["measured_re"]) == len(ov["frequency_hz"]) == len(ov["models"][0]["re"])
+
+
+def test_held_out_prediction_of_the_true_structure_is_near_zero(client, db, hammer_files):
+    rig_id, ids = _campaign(client, hammer_files)
+    job = _run(client, db, {"kind": "modal_compare", "rig_id": rig_id, "dataset_ids": ids, "params": {
+        "models": ["paper"], "extract": EXTRACT, "trend_points": 0, "n_starts": 4,
+        "fit_on": [{"Z_g": z, "X_g": x} for z, x in CONFIGS[:2]]}})
+    pred = job["result"]["prediction"]
+    after = {s["fitted"]: s for s in pred["summary"] if s["stage"] == "after"}
+    before = {s["fitted"]: s for s in pred["summary"] if s["stage"] == "before"}
+    assert before[False]["max_error"] > 0.03
+    assert after[True]["max_error"] < MODAL_HAMMER_FREQUENCY_RTOL
+    assert after[False]["max_error"] < MODAL_HAMMER_FREQUENCY_RTOL  # held out: the 300 mm configuration
+    assert pred["fit_on"] == [{"Z_g": z, "X_g": x} for z, x in CONFIGS[:2]]
+
+
+def test_bad_inputs_fail_with_a_reason(client, db, hammer_files):
+    rig_id, ids = _campaign(client, hammer_files)
+    r = client.post("/api/v1/jobs", json={"kind": "modal_compare", "rig_id": rig_id, "dataset_ids": ids[:1],
+                                          "params": {"revisions": [9], "extract": EXTRACT}})
+    assert r.status_code == 202
+    execute_job(db[1], r.json()["id"], worker_id="test", heartbeat_s=None)
+    job = client.get(f"/api/v1/jobs/{r.json()['id']}").json()
+    assert job["status"] == "failed" and "no revision 9" in job["error"]
+    r = client.post("/api/v1/jobs", json={"kind": "modal_compare", "rig_id": rig_id, "dataset_ids": ids,
+                                          "params": {"fit_on": [{"Z_g": 0.07, "X_g": 0.0}], "extract": EXTRACT, "trend_points": 0}})
+    execute_job(db[1], r.json()["id"], worker_id="test", heartbeat_s=None)
+    job = client.get(f"/api/v1/jobs/{r.json()['id']}").json()
+    assert job["status"] == "failed" and "not among the measured" in job["error"]
