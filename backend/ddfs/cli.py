@@ -150,6 +150,23 @@ def cmd_demo(args, settings: Settings) -> int:
     return 0
 
 
+def cmd_paper(args, settings: Settings) -> int:
+    """The paper's printed tables beside what DDFS Lab computes for the paper rig."""
+    import json as _json
+
+    from ddfs.science.jsonable import jsonable
+    from ddfs.services import paper
+
+    rep = paper.reproduction()
+    if args.format == "json":
+        print(_json.dumps(jsonable(rep.to_dict()), indent=1))
+    elif args.format == "csv":
+        sys.stdout.write(paper.as_csv(rep))
+    else:
+        print(paper.as_text(rep))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ddfs", description="DDFS Lab: dual-driving feed system test-bench data and analyses.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -183,6 +200,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--queue-only", action="store_true", help="only queue the jobs (a running server or worker executes them)")
     p.add_argument("--seed", type=int, default=20240601, help="seed of the generated campaign")
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("paper", help="the paper's Tables 3-7 and Fig. 10-12 end points beside what DDFS Lab computes for its rig")
+    p.add_argument("--format", choices=("text", "json", "csv"), default="text")
+    p.set_defaults(func=cmd_paper)
 
     p = sub.add_parser("restore", help="load an export into an empty database (any supported kind)")
     p.add_argument("archive")

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["PrintedValue", "TABLE1", "TABLE2", "TABLE3", "TABLE4", "TABLE5", "TABLE6", "TABLE7",
+__all__ = ["PrintedValue", "TABLE1", "TABLE2", "TABLE3", "TABLE4", "TABLE5", "TABLE5_VARIATION", "TABLE6", "TABLE7",
            "FIGURE_TRENDS", "printed", "as_dicts"]
 
 
@@ -96,6 +96,14 @@ TABLE5: tuple[dict, ...] = tuple(
         ("0", 150, 2.07e-3, 2.2e-3, 0.059), ("0", 300, 4.35e-3, 5.1e-3, 0.147), ("0.25L", 150, 2.44e-3, 2.6e-3, 0.062),
         ("0.25L", 300, 4.67e-3, 5.4e-3, 0.135), ("L", 150, 2.56e-3, 2.7e-3, 0.052), ("L", 300, 5.07e-3, 5.9e-3, 0.141),
     ))
+)
+
+#: Table 5's last two rows: the largest change of the maximum pitch error (degrees as printed).
+#: "by displacement" is the L row minus the 0 row at Z_g = 0 (at 300 mm the same difference is
+#: 0.72e-3 / 0.80e-3, larger than printed); "by height" is the 300 mm row minus the 0 mm row at L.
+TABLE5_VARIATION: tuple[dict, ...] = (
+    {"row": "Maximum variation by displacement in x-axis", "simulated_deg": 0.52e-3, "measured_deg": 0.59e-3, "printed_error": 0.119},
+    {"row": "Maximum variation by height of center of gravity in z-axis", "simulated_deg": 3.49e-3, "measured_deg": 4.21e-3, "printed_error": 0.171},
 )
 
 #: Table 6: synchronous error (um as printed) at three stage positions.

@@ -18,6 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Mapping, Sequence
 
+import decimal
+
 import numpy as np
 
 from .. import paper
@@ -174,28 +176,85 @@ def _figures(rig_name: str, params: RigParameters) -> TableReproduction:
     return TableReproduction("Figs. 10-12", rig_name, cells, summary)
 
 
+def _label(row: Mapping) -> str:
+    return str(row["row"]) if "Z_g_mm" not in row else f"{row['l2_minus_l1']}, Z_g = {row['Z_g_mm']} mm"
+
+
 def table_cells(table: str, rows: Sequence[Mapping], columns: Sequence[tuple[str, str, str]],
                 computed: Mapping[tuple[str, str], float] | None, note: str) -> list[Cell]:
     """Cells of a printed table (rows of :mod:`ddfs.science.paper`) with computed values where given.
 
     ``columns`` are (key in the row, column title, unit); ``computed`` maps (row label, key) to
-    a value in the printed unit.
+    a value in the printed unit; cells without one carry ``note``.
     """
     cells = []
     for row in rows:
-        label = str(row["row"]) if "Z_g_mm" not in row else f"{row['l2_minus_l1']}, Z_g = {row['Z_g_mm']} mm"
+        label = _label(row)
         for key, title, unit in columns:
             value = (computed or {}).get((label, key))
-            cells.append(Cell(table, label, title, unit, float(row[key]), None if value is None else float(value), note))
+            cells.append(Cell(table, label, title, unit, float(row[key]), None if value is None else float(value),
+                              note if value is None else computed.get((label, key, "note"), "")))
     return cells
 
 
+def half_unit(x: float) -> float:
+    """Half a unit in the last printed digit of ``x`` (0.05 for 3.7, 5e-6 for 1.06e-3)."""
+    exponent = decimal.Decimal(repr(float(x))).normalize().as_tuple().exponent
+    return 0.5 * 10.0 ** int(exponent)
+
+
+def error_interval(value: float, reference: float) -> tuple[float, float]:
+    """The range of |value - reference| / reference over the values the printed digits round
+    from (each within half a unit of its last digit): a printed error outside it cannot come
+    from these printed numbers."""
+    dv, dr = half_unit(value), half_unit(reference)
+    corners = [abs(v - r) / r for v in (value - dv, value + dv) for r in (reference - dr, reference + dr)]
+    lo = 0.0 if (value - dv) <= (reference + dr) and (value + dv) >= (reference - dr) else min(corners)
+    return lo, max(corners)
+
+
+def _printed_errors(rows: Sequence[Mapping], pairs: Sequence[tuple[str, str, str]]) -> dict:
+    """Each printed relative error recomputed from the printed values it compares,
+    |value - reference| / reference: (error key, value key, reference key), with a note on
+    whether the printed error is within what the rounding of those values allows."""
+    out = {}
+    for row in rows:
+        for err, value, ref in pairs:
+            out[(_label(row), err)] = abs(row[value] - row[ref]) / row[ref]
+            lo, hi = error_interval(row[value], row[ref])
+            printed, tol = row[err], half_unit(row[err])
+            fits = lo - tol <= printed <= hi + tol
+            out[(_label(row), err, "note")] = (
+                f"recomputed from the printed {row[value]:g} and {row[ref]:g}; their rounding allows "
+                f"{100 * lo:.1f}-{100 * hi:.1f} %" + ("" if fits else f": the printed {100 * printed:.1f} % is outside"))
+            out[(_label(row), err, "consistent")] = fits
+    return out
+
+
+def _table5_variation() -> dict:
+    """Table 5's two "maximum variation" rows recomputed from its nine printed rows."""
+    rows = {(r["l2_minus_l1"], r["Z_g_mm"]): r for r in paper.TABLE5}
+    out = {}
+    for key in ("simulated_deg", "measured_deg"):
+        by_x = rows[("L", 0)][key] - rows[("0", 0)][key]
+        by_z = max(rows[(x, 300)][key] - rows[(x, 0)][key] for x in ("0", "0.25L", "L"))
+        out[(paper.TABLE5_VARIATION[0]["row"], key)] = by_x
+        out[(paper.TABLE5_VARIATION[0]["row"], key, "note")] = "row L minus row 0 at Z_g = 0, from the printed rows"
+        out[(paper.TABLE5_VARIATION[1]["row"], key)] = by_z
+        out[(paper.TABLE5_VARIATION[1]["row"], key, "note")] = "largest (300 mm minus 0 mm) over the three x positions, from the printed rows"
+    return out
+
+
+_T5 = (("simulated_deg", "Maximum simulation theta_gx", "deg"), ("measured_deg", "Maximum experiment theta_gx", "deg"),
+       ("printed_error", "Relative error", "1"))
+#: Tables 5-7: printed columns, and the printed errors that can be recomputed from printed values.
 _SIMULATED_TABLES = (
-    ("Table 5", paper.TABLE5, (("simulated_deg", "Maximum simulation theta_gx", "deg"),
-                               ("measured_deg", "Maximum experiment theta_gx", "deg"))),
-    ("Table 6", paper.TABLE6, (("proposed_um", "Proposed DCG model", "um"), ("two_dof_um", "Normal 2-DOF model", "um"),
-                               ("experiment_um", "Experimental results", "um"))),
-    ("Table 7", paper.TABLE7, (("nccsmc_um", "NCCSMC", "um"), ("ccsmc_um", "Dynamic model-based CCSMC", "um"))),
+    ("Table 5", paper.TABLE5 + paper.TABLE5_VARIATION, _T5, (("printed_error", "simulated_deg", "measured_deg"),)),
+    ("Table 6", paper.TABLE6, (("experiment_um", "Experimental results", "um"), ("proposed_um", "Proposed DCG model", "um"),
+                               ("proposed_error", "Relative error (proposed)", "1"), ("two_dof_um", "Normal 2-DOF model", "um"),
+                               ("two_dof_error", "Relative error (2-DOF)", "1")),
+     (("proposed_error", "proposed_um", "experiment_um"), ("two_dof_error", "two_dof_um", "experiment_um"))),
+    ("Table 7", paper.TABLE7, (("nccsmc_um", "NCCSMC", "um"), ("ccsmc_um", "Dynamic model-based CCSMC", "um")), ()),
 )
 
 
@@ -223,14 +282,26 @@ def reproduce_paper(rigs: Sequence[tuple[str, RigParameters]], *,
     tables, predictions = [], []
     for name, params in rigs:
         tables += [_table3(name, params), _table4(name, params), _figures(name, params)]
-        for table, rows, columns in _SIMULATED_TABLES:
+        for table, rows, columns, errors in _SIMULATED_TABLES:
             fn = (simulated or {}).get(table)
+            computed = _printed_errors(rows, errors)
+            if table == "Table 5":
+                computed.update(_table5_variation())
+            outside = [k[0] + ", " + k[1] for k, v in computed.items() if len(k) == 3 and k[2] == "consistent" and not v]
+            consistency = ("" if not errors else
+                           "Every printed relative error lies within what the rounding of its printed values allows. "
+                           if not outside else
+                           f"{len(outside)} printed relative error(s) lie outside what the rounding of their printed "
+                           f"values allows ({'; '.join(outside)}). ")
             if fn is None:
-                cells = table_cells(table, rows, columns, None, "not computed")
-                summary = (f"{table} needs closed-loop simulations of the stage under its controllers; no "
-                           "simulator was available to this run, so only the printed values are shown.")
+                cells = table_cells(table, rows, columns, computed, "not computed: needs a closed-loop simulation")
+                summary = (consistency + f"The model columns of {table} need closed-loop simulations of the stage "
+                           "under the paper's controllers, which this run did not have, so they show the printed "
+                           "values only" + (", and the two maximum-variation rows are recomputed from the nine printed "
+                                            "rows (the x row is the Z_g = 0 difference; at 300 mm it would be "
+                                            "0.72e-3 / 0.80e-3)." if table == "Table 5" else "."))
             else:
-                cells = table_cells(table, rows, columns, fn(params), "simulated")
+                cells = table_cells(table, rows, columns, {**computed, **fn(params)}, "not simulated")
                 worst = max((abs(c.relative_difference) for c in cells if c.relative_difference is not None), default=None)
                 summary = f"Simulated cells within {_pct(worst)} of the printed ones."
             tables.append(TableReproduction(table, name, cells, summary))

@@ -1,0 +1,99 @@
+"""``ddfs paper``: the paper's printed tables beside DDFS Lab's numbers, checked cell by cell."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from ddfs.science import paper
+from ddfs.science.dynamics import modes
+from ddfs.services.paper import paper_rigs
+from tests.tolerances import COMPARE_PAPER_CELL_RTOL
+
+
+def _ddfs_paper(fmt: str) -> str:
+    r = subprocess.run([sys.executable, "-m", "ddfs.cli", "paper", "--format", fmt], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    return r.stdout
+
+
+@pytest.fixture(scope="module")
+def output():
+    return json.loads(_ddfs_paper("json"))
+
+
+def _printed_rows():
+    """Every printed cell the command must show: (table, row label, column key, value)."""
+    cells = [("Table 3", r["row"], "Natural frequency", r["frequency_hz"]) for r in paper.TABLE3]
+    cells += [("Table 4", r["row"], "Prediction natural frequency", r["predicted_hz"]) for r in paper.TABLE4]
+    cells += [("Table 4", r["row"], "Relative error", r["printed_error"]) for r in paper.TABLE4]
+    cells += [("Figs. 10-12", f"{t['mode']}, {t['source']}", f"Z_g = {1e3 * z:.0f} mm", f)
+              for t in paper.FIGURE_TRENDS for z, f in zip(t["Z_g_m"], t["frequency_hz"])]
+    for r in paper.TABLE5:
+        label = f"{r['l2_minus_l1']}, Z_g = {r['Z_g_mm']} mm"
+        cells += [("Table 5", label, "Maximum simulation theta_gx", r["simulated_deg"]),
+                  ("Table 5", label, "Maximum experiment theta_gx", r["measured_deg"]), ("Table 5", label, "Relative error", r["printed_error"])]
+    for r in paper.TABLE5_VARIATION:
+        cells += [("Table 5", r["row"], "Maximum simulation theta_gx", r["simulated_deg"]),
+                  ("Table 5", r["row"], "Maximum experiment theta_gx", r["measured_deg"]), ("Table 5", r["row"], "Relative error", r["printed_error"])]
+    for r in paper.TABLE6:
+        cells += [("Table 6", r["row"], "Experimental results", r["experiment_um"]), ("Table 6", r["row"], "Proposed DCG model", r["proposed_um"]),
+                  ("Table 6", r["row"], "Relative error (proposed)", r["proposed_error"]),
+                  ("Table 6", r["row"], "Normal 2-DOF model", r["two_dof_um"]), ("Table 6", r["row"], "Relative error (2-DOF)", r["two_dof_error"])]
+    for r in paper.TABLE7:
+        cells += [("Table 7", r["row"], "NCCSMC", r["nccsmc_um"]), ("Table 7", r["row"], "Dynamic model-based CCSMC", r["ccsmc_um"])]
+    return cells
+
+
+def test_every_printed_cell_is_shown_with_the_papers_value_for_every_rig(output):
+    rigs = [name for name, _ in paper_rigs()]
+    assert [r["name"] for r in output["rigs"]] == rigs
+    for rig in rigs:
+        shown = {(t["table"], c["row"], c["column"]): c for t in output["tables"] if t["rig"] == rig for c in t["cells"]}
+        for table, row, column, value in _printed_rows():
+            cell = shown[(table, row, column)]
+            assert cell["printed"] == value, (rig, table, row, column)
+            if cell["computed"] is not None and value != 0:
+                assert cell["relative_difference"] == pytest.approx((cell["computed"] - value) / value, rel=COMPARE_PAPER_CELL_RTOL)
+        for t in output["tables"]:
+            if t["rig"] == rig:
+                assert t["summary"].endswith(".")
+
+
+def test_computed_cells_are_the_models_numbers(output):
+    for name, params in paper_rigs():
+        res = modes(params, Z_g=0.0, X_g=0.0)
+        t3 = next(t for t in output["tables"] if t["table"] == "Table 3" and t["rig"] == name)
+        freqs = [c["computed"] for c in t3["cells"] if c["column"] == "Natural frequency"]
+        assert freqs == pytest.approx(res.frequencies_hz.tolist(), rel=COMPARE_PAPER_CELL_RTOL, abs=1e-9)
+        t4 = next(t for t in output["tables"] if t["table"] == "Table 4" and t["rig"] == name)
+        for row in paper.TABLE4:
+            f = next(c["computed"] for c in t4["cells"] if c["row"] == row["row"] and c["column"] == "Prediction natural frequency")
+            err = next(c["computed"] for c in t4["cells"] if c["row"] == row["row"] and c["column"] == "Relative error")
+            assert err == pytest.approx(abs(f - row["measured_hz"]) / row["measured_hz"], rel=COMPARE_PAPER_CELL_RTOL)
+        # printed errors recomputed from printed values: Table 4's 6.3 % is |48.4 - 51.7| / 51.7
+        t5 = next(t for t in output["tables"] if t["table"] == "Table 5" and t["rig"] == name)
+        first = next(c for c in t5["cells"] if c["row"] == "0, Z_g = 0 mm" and c["column"] == "Relative error")
+        assert first["computed"] == pytest.approx(abs(1.06e-3 - 1.1e-3) / 1.1e-3, rel=COMPARE_PAPER_CELL_RTOL)
+
+
+def test_zg0_prediction_is_reported_beside_the_papers_own_error(output):
+    for p in output["predictions"]:
+        by = {pt["mode"]: pt for pt in p["points"]}
+        assert by["axial and torsion"]["measured_hz"] == 112.9 and by["pitch and torsion"]["measured_hz"] == 361.7
+        assert round(100 * by["axial and torsion"]["paper_model_error"], 1) == 9.6
+        assert round(100 * by["pitch and torsion"]["paper_model_error"], 1) == 10.0
+        assert any(u["parameter"] == "J_gx" for u in p["undetermined"])
+
+
+def test_text_and_csv_forms():
+    text = _ddfs_paper("text")
+    for title in ("Table 3", "Table 4", "Figs. 10-12", "Table 5", "Table 6", "Table 7", "Not in the paper"):
+        assert title in text
+    assert "error 9.6 %" in text and "error 10.0 %" in text
+    lines = _ddfs_paper("csv").splitlines()
+    assert lines[0] == "table,rig,row,column,unit,printed,computed,relative_difference,note"
+    assert len(lines) - 1 == len(paper_rigs()) * len(_printed_rows()) + len(paper_rigs()) * 5  # + Table 3's MAC cells
