@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from ddfs.jobs.kinds.modal_analysis import Table3Row
 from ddfs.science.dynamics import frf, modes, paper_preset
 
 
@@ -21,7 +22,9 @@ def test_modes_match_the_science_core_and_carry_table3(client, rig):
     # The preset beside Table 3 and Table 4: its errors against the measurements are the paper's.
     rows = {r["row"]: r for r in body["table3"]}
     assert rows["w_2"]["model_hz"] == pytest.approx(48.4, rel=1e-6) and rows["w_2"]["table4_measured_hz"] == 51.7
-    assert rows["w_2"]["model_error_percent"] == pytest.approx(100 * abs(48.4 - 51.7) / 51.7, rel=1e-4)
+    # One shape with the modal_analysis result's table3: errors are fractions (the views show %).
+    assert rows["w_2"]["model_error_vs_measured"] == pytest.approx(abs(48.4 - 51.7) / 51.7, rel=1e-4)
+    assert rows["w_2"] == Table3Row.model_validate(rows["w_2"]).model_dump(mode="json")
     assert set(body["modes"][1]["shape"]) == {"y1", "y2", "y", "theta_gz", "theta_gx"}
 
 

@@ -182,4 +182,29 @@ def test_modal_analysis_job_runs_to_success(page, server, screenshots):
     page.wait_for_selector('#job-state[data-status="succeeded"]', timeout=JOB_TIMEOUT_MS)
     page.wait_for_selector("#job-result table", timeout=DRAW_TIMEOUT_MS)
     assert "Hz" in page.locator("#job-result table").first.inner_text()
+    # the server-built bar chart of the frequencies and the Table 3 comparison, drawn by views.js
+    page.wait_for_selector('[data-view="figure-frequencies"].js-plotly-plot .barlayer .trace', timeout=DRAW_TIMEOUT_MS, state="attached")
+    assert page.locator('[data-view="figure-frequencies"] .g-ytitle').text_content() == "natural frequency (Hz)"
+    assert "51.7" in page.inner_text('[data-view="table-table3"]')
     shot(page, screenshots, "job-result")
+
+
+def test_friction_result_draws_both_sides_of_an_asymmetric_fit(page, server, screenshots):
+    from ddfs.science.friction_model import StribeckParameters, friction_force
+
+    speeds = np.geomspace(2e-4, 0.2, 30)
+    pos, neg = StribeckParameters(F_C=30.0, F_S=110.0, v_s=1.5e-3, F_v=100.0), StribeckParameters(F_C=22.0, F_S=80.0, v_s=1.5e-3, F_v=100.0)
+    v = np.concatenate([speeds, -speeds])
+    f = np.concatenate([friction_force(speeds, pos), friction_force(-speeds, neg)])
+    ds = upload(server, "friction.csv", "axis,velocity,force\n" + "\n".join(f"1,{a:.8g},{b:.8g}" for a, b in zip(v, f)) + "\n", "friction")
+    job = httpx.post(f"{server}/api/v1/jobs", json={"kind": "friction_fit", "dataset_ids": [ds["id"]], "params": {"asymmetric": True}}).json()
+    page.goto(f"/jobs/{job['id']}")
+    page.wait_for_selector('#job-state[data-status="succeeded"]', timeout=JOB_TIMEOUT_MS)
+    plot = '[data-view="figure-fit"].js-plotly-plot'
+    page.wait_for_selector(f"{plot} .scatterlayer .trace", timeout=DRAW_TIMEOUT_MS, state="attached")
+    names = page.evaluate(f"() => document.querySelector('{plot}').data.map((t) => t.name)")
+    assert {"points fitted, y1", "fitted eq. 20, y1 positive", "fitted eq. 20, y1 negative"} <= set(names)
+    assert page.locator(f"{plot} .g-xtitle").text_content() == "velocity (m/s)"
+    assert "y1 negative" in page.inner_text('[data-view="table-parameters"]')
+    assert page.locator(f"{plot} .modebar-btn[data-title='Download plot as SVG']").count() == 1
+    shot(page, screenshots, "job-friction")

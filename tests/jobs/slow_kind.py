@@ -13,12 +13,18 @@ from pydantic import Field
 
 from ddfs.jobs.context import JobContext, JobOutput
 from ddfs.jobs.registry import REGISTRY, JobKind, Params, register
+from ddfs.jobs.results import Result, unit
 
 
 class SlowParams(Params):
     seconds: float = Field(1.0, ge=0, le=120)
     steps: int = Field(10, ge=1, le=1000)
     log_path: str | None = None
+
+
+class SlowResult(Result):
+    slept_s: float = Field(json_schema_extra=unit("s"))
+    pid: int
 
 
 def run(ctx: JobContext) -> JobOutput:
@@ -33,11 +39,17 @@ def run(ctx: JobContext) -> JobOutput:
 
 
 if "test_slow" not in REGISTRY:
-    register(JobKind(name="test_slow", title="Slow test job", description="Sleeps; for fault tests.", params=SlowParams, run=run))
+    register(JobKind(name="test_slow", title="Slow test job", description="Sleeps; for fault tests.", params=SlowParams,
+                     result=SlowResult, run=run, views=("summary",)))
 
 
 class NanParams(Params):
     pass
+
+
+class NanResult(Result):
+    undefined: float | None
+    values: list[float | None]
 
 
 def run_nan(ctx: JobContext) -> JobOutput:
@@ -46,4 +58,19 @@ def run_nan(ctx: JobContext) -> JobOutput:
 
 
 if "test_nan" not in REGISTRY:
-    register(JobKind(name="test_nan", title="NaN test job", description="Returns NaN; for the JSON test.", params=NanParams, run=run_nan))
+    register(JobKind(name="test_nan", title="NaN test job", description="Returns NaN; for the JSON test.", params=NanParams,
+                     result=NanResult, run=run_nan, views=("summary",)))
+
+
+class BadResultParams(Params):
+    pass
+
+
+def run_bad_result(ctx: JobContext) -> JobOutput:
+    # A kind whose code disagrees with its own result model: the runner must refuse to store it.
+    return JobOutput(result={"slept_s": "a while", "pid": 1, "surprise": True})
+
+
+if "test_bad_result" not in REGISTRY:
+    register(JobKind(name="test_bad_result", title="Bad result test job", description="Returns a result its model rejects.",
+                     params=BadResultParams, result=SlowResult, run=run_bad_result, views=("summary",)))

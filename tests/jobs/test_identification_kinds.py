@@ -103,6 +103,31 @@ def test_friction_fit_on_steady_state_points(client, db):
         assert fit["stderr"]["F_C"] > 0
 
 
+def test_friction_figures_draw_both_sides_of_an_asymmetric_fit_over_the_points_it_used(client, db):
+    # Friction logged with the opposite sign (invert_force), different on each side.
+    positive, negative = StribeckParameters(F_C=30.0, F_S=110.0, v_s=1.5e-3, F_v=100.0), StribeckParameters(F_C=22.0, F_S=80.0, v_s=1.5e-3, F_v=100.0)
+    speeds = np.geomspace(2e-4, 0.2, 30)
+    v = np.concatenate([speeds, -speeds])
+    f = np.concatenate([friction_force(speeds, positive), friction_force(-speeds, negative)])
+    ds = _upload(client, _csv({"axis": np.ones(v.size), "velocity": v, "force": -f}), "friction")
+    job = _run(client, db, "friction_fit", dataset_ids=[ds["id"]], params={"asymmetric": True, "invert_force": True})
+    fit = job["result"]["axes"]["y1"]
+    assert fit["F_C"] == pytest.approx(positive.F_C, rel=JOB_FRICTION_RTOL)
+    assert fit["negative"]["F_C"] == pytest.approx(negative.F_C, rel=JOB_FRICTION_RTOL)
+    views = client.get(f"/api/v1/jobs/{job['id']}/figures").json()
+    traces = {t["name"]: t for t in views["figures"][0]["figure"]["data"]}
+    # The points drawn are the result's (force sign as fitted), not the raw dataset.
+    assert traces["points fitted, y1"]["y"] == job["result"]["points"]["force"]
+    assert min(traces["points fitted, y1"]["y"]) < 0 < max(traces["points fitted, y1"]["y"])
+    pos, neg = traces["fitted eq. 20, y1 positive"], traces["fitted eq. 20, y1 negative"]
+    assert min(pos["x"]) > 0 and max(neg["x"]) < 0
+    # Each side is eq. 20 with its own parameters: the curves differ by the fitted F_C at speed.
+    assert neg["y"][0] == pytest.approx(-friction_force(np.array([-neg["x"][0]]), negative)[0], rel=JOB_FRICTION_RTOL)
+    assert views["figures"][0]["figure"]["layout"]["xaxis"]["title"]["text"] == "velocity (m/s)"
+    rows = {(r["axis"], r["parameter"]): r for r in views["tables"][0]["rows"]}
+    assert rows[("y1 negative", "F_C")]["value"] == fit["negative"]["F_C"] and rows[("y1 positive", "F_v")]["unit"] == "N s/m"
+
+
 def test_friction_fit_on_the_real_test_file(client, db):
     content = real_file("friction/test_data_1.csv").read_bytes()
     ds = _upload(client, content, "friction", filename="test_data_1.csv",

@@ -112,3 +112,31 @@ class ChannelData(BaseModel):
     index: dict[str, list[int]] | None = Field(default=None, description="Sample index of every returned point, when decimated.")
     x: dict[str, list[float | None]] | None = Field(default=None, description="Values of the x channel at the returned points.")
     x_channel: str | None = None
+
+
+class JobOutBase(BaseModel):
+    """A job as the API sends it; ``result`` is typed by the job's kind (see ``JobOut``)."""
+
+    id: int
+    kind: str
+    status: str = Field(description="queued, running, succeeded, failed or cancelled.")
+    progress: float | None = Field(description="0 to 1.")
+    message: str | None
+    result: Any = None
+    result_unchecked: dict[str, Any] | None = Field(
+        None, description="A stored result that does not match its kind's current result model (written by an older "
+        "version); null otherwise. The pages do not draw it.")
+    result_problem: str | None = Field(None, description="Why result_unchecked is set.")
+    error: str | None
+    traceback: str | None
+    rig_id: int | None
+    rig_revision: int | None
+    dataset_ids: list[int]
+    output_dataset_ids: list[int]
+    params: dict[str, Any]
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    attempts: int
+    cancel_requested: bool
+    code_version: str | None

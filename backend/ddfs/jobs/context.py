@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from pydantic import BaseModel
+
 from ddfs.science.measurement import Measurement
 from ddfs.science.rig import RigParameters
 
@@ -43,7 +45,9 @@ class NewDataset:
 
 @dataclass(frozen=True)
 class JobOutput:
-    result: dict[str, Any]
+    # The kind's result model, or a dict of its fields; the runner validates either against
+    # the kind's ``result`` model before storing.
+    result: BaseModel | dict[str, Any]
     datasets: tuple[NewDataset, ...] = ()
     message: str = ""
 

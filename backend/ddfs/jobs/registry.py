@@ -1,16 +1,23 @@
 """The registry of job kinds.
 
-A kind declares what it consumes (dataset kinds, whether it needs a rig), its parameters as a
-Pydantic model (validated at submission, its JSON Schema drives the dashboard's forms) and
-the function that does the work. Kinds live in ``ddfs.jobs.kinds``, one module each.
+A kind is one declaration: what it consumes (dataset kinds, whether it needs a rig), its
+parameters as a Pydantic model (validated at submission; its JSON Schema drives the
+dashboard's forms), its result as a Pydantic model (validated by the runner before storing;
+served typed by the API), the function that does the work, and its views: modules of
+``ddfs.pages.figures`` that turn the typed result into figures and tables. Kinds live in
+``ddfs.jobs.kinds``, one module each (CONTRIBUTING.md, "Adding a job kind").
 """
 
 from __future__ import annotations
 
+import importlib
+import os
 from dataclasses import dataclass
 from typing import Any, Callable
 
 from pydantic import BaseModel, ConfigDict
+
+from ddfs.jobs.results import Result
 
 
 class Params(BaseModel):
@@ -21,11 +28,21 @@ class Params(BaseModel):
 
 @dataclass(frozen=True)
 class JobKind:
+    """One analysis.
+
+    ``views`` name modules of ``ddfs.pages.figures`` (``"friction_fit"``), or a dotted module
+    path for a lab's own view (``"mylab.views.thing"``); each module has
+    ``build(job) -> Views``. They are named, not imported, because the pages sit above the jobs
+    in the one-way architecture; ``tests/jobs/test_kind_declarations.py`` resolves every name.
+    """
+
     name: str
     title: str
     description: str
     params: type[Params]
+    result: type[Result]
     run: Callable[..., Any]
+    views: tuple[str, ...]
     input_kinds: tuple[str, ...] = ()
     needs_rig: bool = False
     min_datasets: int = 0
@@ -47,6 +64,8 @@ class JobKind:
             "min_datasets": self.min_datasets,
             "max_datasets": self.max_datasets,
             "params_schema": self.params.model_json_schema(),
+            "result_schema": self.result.model_json_schema(),
+            "views": list(self.views),
         }
 
 
@@ -56,6 +75,10 @@ REGISTRY: dict[str, JobKind] = {}
 def register(kind: JobKind) -> JobKind:
     if kind.name in REGISTRY:
         raise ValueError(f"job kind {kind.name!r} is registered twice")
+    if not (isinstance(kind.result, type) and issubclass(kind.result, Result)):
+        raise TypeError(f"job kind {kind.name!r}: result must be a subclass of ddfs.jobs.results.Result")
+    if not kind.views:
+        raise ValueError(f"job kind {kind.name!r} declares no view (at least one module of ddfs.pages.figures)")
     REGISTRY[kind.name] = kind
     return kind
 
@@ -66,10 +89,7 @@ def kinds() -> dict[str, JobKind]:
     ``DDFS_JOB_PLUGINS`` names further modules (comma-separated) that register a lab's own
     kinds; the server and every worker import them the same way.
     """
-    import importlib
-    import os
-
-    from ddfs.jobs import kinds as _  # noqa: F401  (registration happens on import)
+    from ddfs.jobs import kinds as _  # noqa: F401  (registration happens on import; ddfs.jobs.kinds imports this module)
 
     for module in filter(None, (m.strip() for m in os.environ.get("DDFS_JOB_PLUGINS", "").split(","))):
         importlib.import_module(module)

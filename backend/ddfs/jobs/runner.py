@@ -13,6 +13,7 @@ import time
 import traceback as tb
 from dataclasses import dataclass
 
+from pydantic import BaseModel
 from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -20,6 +21,7 @@ from ddfs import __version__
 from ddfs.ingest import measurement_to_csv
 from ddfs.jobs.context import InputDataset, JobCancelled, JobContext, JobInputError, JobOutput
 from ddfs.jobs.registry import kinds
+from ddfs.jobs.results import validate_result
 from ddfs.science.jsonable import jsonable
 from ddfs.science.rig import RigParameters, RigValidationError
 from ddfs.storage import datasets as dataset_repo
@@ -213,6 +215,11 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
     try:
         kind, ctx, provenance = _retry_db(load, what=f"loading the inputs of job {job_id}")
         output: JobOutput = kind.run(ctx)
+        # Plain JSON only (NaN/inf, an undefined coherence at 0 Hz say, become null, as the API
+        # must send them), then the kind's own result model: a result that does not match it
+        # is a bug in the kind, recorded on the job and never stored.
+        raw = output.result.model_dump(mode="json") if isinstance(output.result, BaseModel) else dict(output.result)
+        result = validate_result(kind.result, kind.name, jsonable(raw)).model_dump(mode="json")
     except JobLost:
         return RunOutcome(job_id, "lost")
     except JobCancelled:
@@ -232,9 +239,6 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
         if beat is not None:
             beat.stop_event.set()
 
-    # Plain JSON only: NaN/inf (an undefined coherence at 0 Hz, say) become null, as the API
-    # must send them.
-    result = jsonable(dict(output.result))
     result["provenance"] = provenance
 
     def write(s: Session) -> bool:

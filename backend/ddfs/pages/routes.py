@@ -19,9 +19,12 @@ from sqlalchemy.orm import Session
 from ddfs import __version__
 from ddfs.ingest import KINDS
 from ddfs.pages import figures
+from ddfs.pages.figures.spec import Views
+from ddfs.pages.figures.table3 import table3_table
 from ddfs.pages.theme import COLOURS, css_variables
 from ddfs.science.rig import parameter_schema
 from ddfs.services import datasets as dataset_service
+from ddfs.services import dynamics as dynamics_service
 from ddfs.services import rigs as rig_service
 from ddfs.services.errors import NotFound
 from ddfs.storage import datasets as dataset_repo
@@ -117,6 +120,16 @@ def rig_mode_shape(
         return JSONResponse({"title": "Invalid input", "status": 422, "detail": str(exc)}, status_code=422, media_type="application/problem+json")
     fig["layout"]["meta"]["rig_revision"] = revision
     return fig
+
+
+@router.get("/rigs/{rig_id}/table3.json")
+def rig_table3(rig_id: PageId, session: PageSession):
+    """The rig's Table 3 comparison as a server-built table (the same view as modal_analysis's)."""
+    try:
+        rows = dynamics_service.rig_table3(session=session, rig_id=rig_id)
+    except NotFound as exc:
+        return JSONResponse({"title": "Not found", "status": 404, "detail": exc.detail}, status_code=404, media_type="application/problem+json")
+    return Views(tables=[table3_table(rows)]).model_dump(mode="json")
 
 
 @router.get("/datasets", response_class=HTMLResponse)

@@ -8,8 +8,9 @@ from typing import Any
 import numpy as np
 from sqlalchemy.orm import Session
 
+from ddfs.jobs.kinds.modal_analysis import Table3Row, table3_rows
 from ddfs.science import paper
-from ddfs.science.dynamics import MODELS, QUANTITIES, frf, modes, sweep, table3_comparison
+from ddfs.science.dynamics import MODELS, QUANTITIES, frf, modes, sweep
 from ddfs.science.rig import RigValidationError
 from ddfs.services import rigs as rig_service
 from ddfs.services.errors import Invalid
@@ -42,15 +43,15 @@ def rig_modes(*, session: Session, rig_id: int, model: str, Z_g: float | None, X
     # The paper's printed Table 3 beside every modes table (data, not our numbers), and this
     # rig's modes in Table 3's configuration (Z_g = X_g = 0) against Table 3 and Table 4.
     result["paper_table3"] = [dict(row) for row in paper.TABLE3]
-    if model == "paper":
-        result["table3"] = [
-            {"row": r["row"], "paper_name": r["paper_name"], "paper_hz": r["paper_hz"], "model_name": r["model_name"],
-             "model_hz": r["model_hz"], "table4_measured_hz": r["table4_measured_hz"],
-             "model_error_percent": None if r["model_error_vs_measured"] is None else 100 * r["model_error_vs_measured"],
-             "paper_error_percent": None if r["paper_error_vs_measured"] is None else 100 * r["paper_error_vs_measured"]}
-            for r in table3_comparison(params)
-        ]
+    if model == "paper":  # the same typed rows as a modal_analysis result's table3
+        result["table3"] = [row.model_dump(mode="json") for row in _science(lambda: table3_rows(params))]
     return result
+
+
+def rig_table3(*, session: Session, rig_id: int, revision: int | None = None) -> list[Table3Row]:
+    """The rig's model at Table 3's configuration beside Table 3 and Table 4 (typed rows)."""
+    params, _ = rig_service.parameters_of(session=session, rig_id=rig_id, revision=revision)
+    return _science(lambda: table3_rows(params))
 
 
 def rig_sweep(

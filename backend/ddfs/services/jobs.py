@@ -9,6 +9,7 @@ from sqlalchemy.orm import Session
 
 from ddfs import __version__
 from ddfs.jobs.registry import kinds
+from ddfs.jobs.results import Result
 from ddfs.services.errors import Conflict, Invalid, NotFound
 from ddfs.storage import datasets as dataset_repo
 from ddfs.storage import jobs as repo
@@ -62,10 +63,28 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
     return job
 
 
+def typed_result(job: Job) -> tuple[Result | None, str | None]:
+    """The stored result as its kind's result model, or (None, why) when there is none or it
+    no longer matches (a row written by an older version, or a kind no longer registered)."""
+    if job.result is None:
+        return None, None
+    spec = kinds().get(job.kind)
+    if spec is None:
+        return None, f"job kind {job.kind!r} is not registered on this server"
+    try:
+        return spec.result.model_validate(job.result), None
+    except ValidationError as exc:
+        return None, f"the stored result does not match the current {spec.result.__name__} ({exc.error_count()} field(s)); it was written by an older version"
+
+
 def job_out(job: Job) -> dict[str, Any]:
+    """The job as the API sends it (``JobOut``): ``result`` typed by the kind's model, and a
+    stored result that does not match that model under ``result_unchecked`` with the reason."""
+    result, problem = typed_result(job)
     return {
         "id": job.id, "kind": job.kind, "status": job.status, "progress": job.progress, "message": job.message,
-        "result": job.result, "error": job.error, "traceback": job.traceback, "rig_id": job.rig_id, "rig_revision": job.rig_revision,
+        "result": result.model_dump(mode="json") if result is not None else None,
+        "result_unchecked": job.result if problem else None, "result_problem": problem, "error": job.error, "traceback": job.traceback, "rig_id": job.rig_id, "rig_revision": job.rig_revision,
         "dataset_ids": list(job.dataset_ids or []), "output_dataset_ids": list(job.output_dataset_ids or []), "params": job.params,
         "created_at": job.created_at, "started_at": job.started_at, "finished_at": job.finished_at, "attempts": job.attempts,
         "cancel_requested": job.cancel_requested, "code_version": job.code_version,

@@ -1,9 +1,9 @@
 // Job page: live status over server-sent events (GET /api/v1/jobs/{id}/events), then the
-// result drawn by the renderer registered for the job's kind (results/index.js).
+// result: the figures and tables its kind's views built on the server, drawn by views.js.
 
 import { api, el, showError } from "./api.js";
 import { badge, engineMissing, showEngineMissing, TERMINAL, when } from "./jobs_common.js";
-import { renderResult } from "./results/index.js";
+import { renderViews } from "./views.js";
 
 const { id } = JSON.parse(document.getElementById("job-data").textContent);
 const POLL_MS = 2000;
@@ -45,7 +45,9 @@ function show(job) {
     rendered = true;
     const card = document.getElementById("result-card");
     card.hidden = false;
-    renderResult(document.getElementById("job-result"), job).catch((err) => {
+    const box = document.getElementById("job-result");
+    box.replaceChildren();
+    api(`jobs/${job.id}/figures`).then((views) => renderViews(box, views, { name: `job-${job.id}` })).catch((err) => {
       document.getElementById("job-result").append(el("p", { class: "error" }, `Cannot show the result: ${err.text || err.message || err}`));
     });
   }

@@ -10,14 +10,10 @@ const REFRESH_MS = 3000;
 let kinds = [];
 let current = null;
 
-/** The unit of a parameter: schema "unit" (or "x-unit"), else an SI unit named after a comma in its
- * description ("Centre-of-gravity height, m (...)"); null when it names none. */
-const UNIT_IN_TEXT = /(?:,|\bin)\s*(m\/s\^2|m\/s|N s\/m|N\/m|kg m\^2|Hz|rad\/s|rad|deg|kg|N|m|s)(?![\w/^])/;
+/** The unit of a parameter, as its schema declares it ("unit", from json_schema_extra on the
+ * server); null when the parameter is not a quantity. */
 export function unitOf(prop) {
-  if (prop.unit !== undefined) return prop.unit;
-  if (prop["x-unit"] !== undefined) return prop["x-unit"];
-  const m = UNIT_IN_TEXT.exec(prop.description || "");
-  return m ? m[1] : null;
+  return prop.unit ?? null;
 }
 
 /** JSON Schema type, looking through the anyOf [{type: T}, {type: "null"}] pydantic writes for optionals. */

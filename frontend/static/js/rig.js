@@ -4,6 +4,7 @@
 import { api, ApiError, el, showError } from "./api.js";
 import { fmt, renderTable } from "./tables.js";
 import { axis, axisTitle, colour, config, layout, MODEL_MEANING, whenPlotly } from "./theme.js";
+import { renderViews } from "./views.js";
 
 const rig = JSON.parse(document.getElementById("rig-data").textContent);
 const MODEL_LABEL = { paper: "paper 5-DOF DCG model", two_dof: "normal 2-DOF model" };
@@ -133,12 +134,13 @@ async function loadModes() {
       { key: "name", label: "Name" },
       { key: "frequency_hz", label: "Frequency", unit: "Hz", num: true, format: (v) => fmt(v, 4) },
     ], modes, { csvName: `rig-${rig.id}-modes-${q.model}` })];
-    if (Array.isArray(res.table3) && res.table3.length) {
-      const cols = Object.keys(res.table3[0]).map((k) => ({ key: k, label: k.replace(/_hz$/, ""), unit: k.endsWith("_hz") ? "Hz" : k.endsWith("_percent") || k.endsWith("_pct") ? "%" : undefined, num: typeof res.table3[0][k] === "number" }));
-      // Table 3's configuration (Z_g = X_g = 0) with Table 4's measurements; wide, so it scrolls.
-      blocks.push(el("h3", {}, "Against the paper's Table 3"), el("div", { class: "scroll-x" }, renderTable(cols, res.table3, { csvName: `rig-${rig.id}-table3` })));
-    }
     box.replaceChildren(...blocks);
+    if (q.model === "paper") {
+      // The Table 3 comparison, built on the server as in a modal_analysis result (one shape, one table).
+      const table3 = el("div", { id: "table3" });
+      box.append(table3);
+      await renderViews(table3, await api(`/rigs/${rig.id}/table3.json`), { name: `rig-${rig.id}` });
+    }
     stat.textContent = `${MODEL_LABEL[q.model]}, rig revision ${res.rig_revision ?? rig.revision}`;
   } catch (err) {
     const missing = err instanceof ApiError && err.status === 404 && /Not found/i.test(err.title) && !/rig/i.test(err.detail);

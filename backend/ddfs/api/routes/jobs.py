@@ -2,19 +2,21 @@ from __future__ import annotations
 
 import asyncio
 import json
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal, Union
 
 from fastapi import APIRouter, Header, Query, Request
 from fastapi.responses import StreamingResponse
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_model
 from starlette.concurrency import run_in_threadpool
 
 from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.idempotency import replay_or_run
-from ddfs.api.schemas import MAX_DB_ID, DbId, IdPath, Page
+from ddfs.api.schemas import MAX_DB_ID, DbId, IdPath, JobOutBase, Page
 from ddfs.jobs.registry import kinds
+from ddfs.pages.figures import ViewJob, Views, views_of
 from ddfs.science.jsonable import jsonable
 from ddfs.services import jobs as service
+from ddfs.services.errors import Conflict
 from ddfs.storage import jobs as repo
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -31,6 +33,24 @@ class JobSubmit(BaseModel):
     params: dict[str, Any] = Field(default_factory=dict)
 
 
+def _job_out_model():
+    """``JobOut``: one model per registered kind, ``result`` typed by the kind's result model,
+    told apart by ``kind`` (a discriminated union; a kind no longer registered is plain)."""
+    variants = [Annotated[create_model(f"JobOut_{name}", __base__=JobOutBase, kind=(Literal[name], ...),  # type: ignore[call-overload]
+                                       result=(spec.result | None, None)), Tag(name)] for name, spec in kinds().items()]
+    other = Annotated[create_model("JobOut_unregistered", __base__=JobOutBase), Tag("unregistered")]
+    known = set(kinds())
+
+    def tag(value: Any) -> str:
+        name = value.get("kind") if isinstance(value, dict) else getattr(value, "kind", None)
+        return name if name in known else "unregistered"
+
+    return Annotated[Union[tuple(variants + [other])], Discriminator(tag)]  # noqa: UP007 (a runtime-built union)
+
+
+JobOut = _job_out_model()
+
+
 def _encode(job) -> dict:
     # jsonable: datetimes to ISO text, and any NaN in a stored result to null (strict JSON).
     return jsonable(service.job_out(job))
@@ -38,11 +58,12 @@ def _encode(job) -> dict:
 
 @router.get("/kinds")
 def job_kinds() -> list[dict]:
-    """Every job kind with its input dataset kinds and its parameters' JSON Schema (SI units)."""
+    """Every job kind with its input dataset kinds, its parameters' and its result's JSON Schema
+    (SI units; a quantity's unit is the schema field ``unit``) and the names of its views."""
     return [k.to_dict() for k in kinds().values()]
 
 
-@router.post("", status_code=202)
+@router.post("", status_code=202, response_model=JobOut)
 def submit_job(body: JobSubmit, request: Request, session: SessionDep, settings: SettingsDep,
                idempotency_key: Annotated[str | None, Header(max_length=200)] = None):
     def run():
@@ -58,7 +79,7 @@ def submit_job(body: JobSubmit, request: Request, session: SessionDep, settings:
     return response
 
 
-@router.get("", response_model=Page[dict])
+@router.get("", response_model=Page[JobOut])
 def list_jobs(session: SessionDep, status: str | None = None, kind: str | None = None, rig_id: int | None = Query(None, ge=1, le=MAX_DB_ID),
               limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0, le=MAX_DB_ID)):
     if status is not None and status not in repo.STATUSES:
@@ -69,14 +90,29 @@ def list_jobs(session: SessionDep, status: str | None = None, kind: str | None =
     return {"items": [_encode(j) for j in rows], "total": total, "limit": limit, "offset": offset}
 
 
-@router.get("/{job_id}")
+@router.get("/{job_id}", response_model=JobOut)
 def get_job(job_id: IdPath, session: SessionDep):
     return _encode(service.get(session=session, job_id=job_id))
 
 
-@router.post("/{job_id}/cancel")
+@router.post("/{job_id}/cancel", response_model=JobOut)
 def cancel_job(job_id: IdPath, session: SessionDep):
     return _encode(service.cancel(session=session, job_id=job_id))
+
+
+@router.get("/{job_id}/figures", response_model=Views)
+def job_figures(job_id: IdPath, session: SessionDep):
+    """The job's figures (Plotly JSON, units in the axis titles) and tables (units per column),
+    built on the server by the views its kind declares; the dashboard draws them as they are."""
+    job = service.get(session=session, job_id=job_id)
+    if job.status != "succeeded":
+        raise Conflict(f"job {job_id} is {job.status}; figures are drawn from a succeeded job's result")
+    result, problem = service.typed_result(job)
+    if result is None:
+        raise Conflict(f"job {job_id} has no result to draw: {problem}")
+    view = ViewJob(id=job.id, kind=job.kind, params=dict(job.params or {}), result=result, rig_id=job.rig_id,
+                   dataset_ids=tuple(job.dataset_ids or ()), output_dataset_ids=tuple(job.output_dataset_ids or ()))
+    return views_of(kinds()[job.kind], view)
 
 
 @router.post("/{job_id}/apply")

@@ -1,11 +1,9 @@
-"""Job kinds, one module each; importing this package registers them all."""
+"""Job kinds, one module each; importing this package imports every module in it, and each
+registers its kind (a new kind is a new module here, nothing else to edit)."""
 
-from ddfs.jobs.kinds import (  # noqa: F401  (registration on import)
-    frf_estimate,
-    friction_fit,
-    mass_identify,
-    modal_analysis,
-    modal_compare,
-    modal_extract,
-    model_update,
-)
+import importlib
+import pkgutil
+
+for _module in pkgutil.iter_modules(__path__):
+    if not _module.name.startswith("_"):
+        importlib.import_module(f"{__name__}.{_module.name}")

@@ -11,6 +11,7 @@ from pydantic import Field
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput, NewDataset
 from ddfs.jobs.kinds._inputs import response_channels, sweep_channels
 from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.identification.frf_estimate import frf_from_spectra
 from ddfs.science.identification.hammer import process_hammer_records
 from ddfs.science.identification.spectra import SegmentSpectra, segment_spectra
@@ -20,15 +21,40 @@ from ddfs.science.measurement import Measurement
 class FrfEstimateParams(Params):
     estimator: Literal["H1", "H2", "Hv"] = Field("H1", description="H1 (noise on the output), H2 (noise on the input) or Hv.")
     window: str = Field("hann", description="Welch window (scipy.signal.get_window name); sweep-sine only.")
-    segment_s: float = Field(1.0, gt=0, description="Welch segment length, s; sweep-sine only.")
+    segment_s: float = Field(1.0, gt=0, description="Welch segment length; sweep-sine only.", json_schema_extra=unit("s"))
     overlap: float = Field(0.5, ge=0, lt=1, description="Welch segment overlap, fraction of a segment.")
     inputs: list[str] | None = Field(None, description="Excitation channels (default: the dataset's meta.inputs; 'force' for hammer).")
     outputs: list[str] | None = Field(None, description="Response channels (default: meta.outputs, else every other channel).")
-    block_length_s: float = Field(1.0, gt=0, description="Impact: length of the block analysed after each hit, s.")
-    pre_trigger_s: float = Field(0.005, ge=0, description="Impact: time kept before the trigger, s.")
-    force_window_s: float = Field(0.01, gt=0, description="Impact: force window length after the trigger, s.")
-    exponential_tau_s: float | None = Field(None, gt=0, description="Impact: exponential window time constant, s (none when omitted).")
+    block_length_s: float = Field(1.0, gt=0, description="Impact: length of the block analysed after each hit.", json_schema_extra=unit("s"))
+    pre_trigger_s: float = Field(0.005, ge=0, description="Impact: time kept before the trigger.", json_schema_extra=unit("s"))
+    force_window_s: float = Field(0.01, gt=0, description="Impact: force window length after the trigger.", json_schema_extra=unit("s"))
+    exponential_tau_s: float | None = Field(None, gt=0, description="Impact: exponential window time constant (none when omitted).", json_schema_extra=unit("s"))
     double_hit_fraction: float = Field(0.05, gt=0, lt=1, description="Impact: a second pulse above this fraction of the peak rejects the hit.")
+
+
+class HitOut(ResultPart):
+    """One detected hammer hit, accepted or not (and why)."""
+
+    record_index: int
+    trigger_time_s: float = Field(json_schema_extra=unit("s"))
+    peak_force_n: float = Field(json_schema_extra=unit("N"))
+    accepted: bool
+    reason: str
+
+
+class FrfEstimateResult(Result):
+    """Summary of the estimate; the FRFs themselves are the new ``frf`` dataset (output_dataset_ids)."""
+
+    estimator: Literal["H1", "H2", "Hv"]
+    n_averages: int = Field(description="Segments (sweep) or accepted hits (impact) averaged.")
+    inputs: list[str]
+    outputs: list[str]
+    frequency_range_hz: tuple[float, float] = Field(json_schema_extra=unit("Hz"))
+    n_lines: int = Field(description="Frequency lines of the FRFs.")
+    mean_coherence: dict[str, float | None] = Field(description="Mean multiple coherence per response channel.", json_schema_extra=unit(""))
+    hits: list[HitOut] | None = Field(None, description="Impact only: every detected hit.")
+    n_accepted: int | None = Field(None, description="Impact only: hits averaged.")
+    window_tau_s: float | None = Field(None, description="Impact only: exponential window time constant.", json_schema_extra=unit("s"))
 
 
 def estimate_sweep(ctx: JobContext, p: FrfEstimateParams):
@@ -124,5 +150,6 @@ def run(ctx: JobContext) -> JobOutput:
 register(JobKind(
     name="frf_estimate", title="FRF estimation",
     description="H1/H2/Hv FRFs with coherence from sweep-sine runs (Welch, several inputs solved jointly) or impact records; stored as an frf dataset.",
-    params=FrfEstimateParams, run=run, input_kinds=("sweep_sine", "hammer"), min_datasets=1,
+    params=FrfEstimateParams, result=FrfEstimateResult, run=run, views=("frf_estimate",),
+    input_kinds=("sweep_sine", "hammer"), min_datasets=1,
 ))

@@ -10,6 +10,7 @@ from pydantic import Field
 
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput
 from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.identification.friction import extract_plateaus, fit_friction_axes, velocity_from_position
 
 MAX_PLOT_POINTS = 5000
@@ -30,6 +31,68 @@ class FrictionFitParams(Params):
     plateau_rel_tolerance: float = Field(0.05, gt=0, lt=1, description="Raw runs: relative velocity spread accepted within a plateau.")
     plateau_force_rel_tolerance: float = Field(0.02, gt=0, lt=1, description="Raw runs: relative force drift accepted once settled.")
     plateau_min_samples: int = Field(20, ge=3, description="Raw runs: fewest samples in a plateau.")
+
+
+class StribeckValues(ResultPart):
+    """One number per eq. 20 parameter (a standard error; None when fixed or undetermined)."""
+
+    F_C: float | None = Field(None, json_schema_extra=unit("N"))
+    F_S: float | None = Field(None, json_schema_extra=unit("N"))
+    v_s: float | None = Field(None, json_schema_extra=unit("m/s"))
+    delta: float | None = Field(None, json_schema_extra=unit(""))
+    F_v: float | None = Field(None, json_schema_extra=unit("N s/m"))
+
+
+class StribeckIntervals(ResultPart):
+    """95 % interval (low, high) per eq. 20 parameter; None when fixed or undetermined."""
+
+    F_C: tuple[float, float] | None = Field(None, json_schema_extra=unit("N"))
+    F_S: tuple[float, float] | None = Field(None, json_schema_extra=unit("N"))
+    v_s: tuple[float, float] | None = Field(None, json_schema_extra=unit("m/s"))
+    delta: tuple[float, float] | None = Field(None, json_schema_extra=unit(""))
+    F_v: tuple[float, float] | None = Field(None, json_schema_extra=unit("N s/m"))
+
+
+class FrictionSide(ResultPart):
+    """Eq. 20 fitted to one velocity sign (or both, for a symmetric fit)."""
+
+    F_C: float = Field(description="Coulomb force.", json_schema_extra=unit("N"))
+    F_S: float = Field(description="Static (breakaway) force.", json_schema_extra=unit("N"))
+    v_s: float = Field(description="Stribeck velocity.", json_schema_extra=unit("m/s"))
+    delta: float = Field(description="Stribeck exponent.", json_schema_extra=unit(""))
+    F_v: float = Field(description="Viscous coefficient.", json_schema_extra=unit("N s/m"))
+    rmse: float = Field(description="Root-mean-square residual of the force.", json_schema_extra=unit("N"))
+    stderr: StribeckValues
+    ci95: StribeckIntervals
+    n_points: int
+    speed_range: tuple[float, float] = Field(description="Smallest and largest |v| fitted.", json_schema_extra=unit("m/s"))
+    direction: Literal["both", "positive", "negative"]
+    loss: str
+    fixed: list[str] = Field(description="Parameters held at their given value.")
+    warnings: list[str]
+
+
+class FrictionAxis(FrictionSide):
+    """One axis: the top-level values are the positive-velocity (or the symmetric) set;
+    ``negative`` is the negative-velocity set of an asymmetric fit (magnitudes, against the motion)."""
+
+    asymmetric: bool
+    negative: FrictionSide | None = None
+
+
+class FrictionPoints(ResultPart):
+    """The (velocity, force) points the fit used, after invert_force and plateau extraction
+    (every n-th when there are more than MAX_PLOT_POINTS)."""
+
+    axis: list[float] = Field(description="1.0 for y1, 2.0 for y2.")
+    velocity: list[float] = Field(json_schema_extra=unit("m/s"))
+    force: list[float] = Field(json_schema_extra=unit("N"))
+
+
+class FrictionFitResult(Result):
+    axes: dict[Literal["y1", "y2"], FrictionAxis]
+    points: FrictionPoints
+    notes: list[str]
 
 
 def _points(ctx: JobContext, p: FrictionFitParams):
@@ -83,5 +146,5 @@ def run(ctx: JobContext) -> JobOutput:
 register(JobKind(
     name="friction_fit", title="Friction identification",
     description="Eq. 20 per axis (F_C, F_S, v_s, delta, F_v) by robust bounded least squares, with standard errors and 95 % intervals.",
-    params=FrictionFitParams, run=run, input_kinds=("friction",), min_datasets=1,
+    params=FrictionFitParams, result=FrictionFitResult, run=run, views=("friction_fit",), input_kinds=("friction",), min_datasets=1,
 ))

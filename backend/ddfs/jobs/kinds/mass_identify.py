@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from pydantic import Field
 
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput
 from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.identification.mass import identify_mass
 
 
@@ -15,6 +18,55 @@ class MassIdentifyParams(Params):
         None, description="Friction per axis {y1: {F_C, F_S, v_s, delta, F_v}, y2: ...} (N, N, m/s, -, N s/m): "
         "a friction_fit job's result 'axes', or omitted to use the rig's friction.")
     fit_offset: bool = Field(False, description="Also fit a constant force offset per axis (N).")
+
+
+class AxisMassOut(ResultPart):
+    """Eq. 21 on one axis."""
+
+    mass: float = Field(json_schema_extra=unit("kg"))
+    stderr: float | None = Field(json_schema_extra=unit("kg"))
+    stderr_between_phases: float | None = Field(description="From the spread of the per-phase masses.", json_schema_extra=unit("kg"))
+    ci95: tuple[float | None, float | None] = Field(json_schema_extra=unit("kg"))
+    offset: float = Field(description="Fitted constant force offset (0 unless fit_offset).", json_schema_extra=unit("N"))
+    rmse: float = Field(json_schema_extra=unit("N"))
+    n_samples: int
+    n_phases: int
+    phase_masses: list[float] = Field(json_schema_extra=unit("kg"))
+
+
+class AxisMasses(ResultPart):
+    """One mass per drive (None for an axis not identified)."""
+
+    m_y1: float | None = Field(None, json_schema_extra=unit("kg"))
+    m_y2: float | None = Field(None, json_schema_extra=unit("kg"))
+
+
+class AxisMassIntervals(ResultPart):
+    m_y1: tuple[float | None, float | None] | None = Field(None, json_schema_extra=unit("kg"))
+    m_y2: tuple[float | None, float | None] | None = Field(None, json_schema_extra=unit("kg"))
+
+
+class AxisCounts(ResultPart):
+    y1: int | None = None
+    y2: int | None = None
+
+
+class AxisForces(ResultPart):
+    y1: float | None = Field(None, json_schema_extra=unit("N"))
+    y2: float | None = Field(None, json_schema_extra=unit("N"))
+
+
+class MassIdentifyResult(Result):
+    m_y1: float | None = Field(json_schema_extra=unit("kg"))
+    m_y2: float | None = Field(json_schema_extra=unit("kg"))
+    stderr: AxisMasses
+    ci95: AxisMassIntervals
+    n_samples: AxisCounts
+    rmse: AxisForces
+    axes: dict[Literal["y1", "y2"], AxisMassOut]
+    warnings: list[str]
+    implied_nut_mass: AxisMasses | None = Field(None, description="Identified mass minus the stage share (the rig's m_y1, m_y2 of eq. 14).")
+    stage_share: AxisMasses | None = Field(None, description="Share of the stage mass each drive carries, m_s l2 / L and m_s l1 / L.")
 
 
 def run(ctx: JobContext) -> JobOutput:
@@ -56,5 +108,5 @@ def run(ctx: JobContext) -> JobOutput:
 register(JobKind(
     name="mass_identify", title="Equivalent mass identification",
     description="m_y1, m_y2 (kg) by least squares over the constant-acceleration phases: force minus friction = m a (eq. 21).",
-    params=MassIdentifyParams, run=run, input_kinds=("accel_run",), min_datasets=1,
+    params=MassIdentifyParams, result=MassIdentifyResult, run=run, views=("mass_identify",), input_kinds=("accel_run",), min_datasets=1,
 ))

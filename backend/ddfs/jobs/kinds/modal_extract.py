@@ -13,19 +13,20 @@ from ddfs.jobs.context import JobContext, JobInputError, JobOutput
 from ddfs.jobs.kinds import frf_estimate as frf_job
 from ddfs.jobs.kinds._inputs import frf_matrix, same_grid
 from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.identification.lscf import StabilityCriteria
 from ddfs.science.identification.modal_extract import extract_modes
 
 
 class ModalExtractParams(Params):
-    f_min: float = Field(1.0, ge=0, description="Lower end of the band, Hz.")
-    f_max: float = Field(500.0, gt=0, description="Upper end of the band, Hz.")
+    f_min: float = Field(1.0, ge=0, description="Lower end of the band.", json_schema_extra=unit("Hz"))
+    f_max: float = Field(500.0, gt=0, description="Upper end of the band.", json_schema_extra=unit("Hz"))
     max_order: int = Field(40, ge=2, le=200, description="Highest LSCF model order.")
     method: Literal["lscf", "peak"] = Field("lscf", description="lscf (stabilisation diagram + LSFD) or peak (half-power damping).")
     n_modes: int | None = Field(None, ge=1, le=100, description="Report this many modes (the most stable).")
     frf_kind: Literal["receptance", "mobility", "accelerance"] | None = Field(
         None, description="What the FRFs are (for the residual terms); from the dataset's meta.quantity, else accelerance.")
-    window_tau_s: float | None = Field(None, gt=0, description="Exponential window of the data, s, to correct the damping (from the dataset when omitted).")
+    window_tau_s: float | None = Field(None, gt=0, description="Exponential window of the data, to correct the damping (from the dataset when omitted).", json_schema_extra=unit("s"))
     frequency_tol: float = Field(0.01, gt=0, description="Stability: relative frequency change between orders.")
     damping_tol: float = Field(0.05, gt=0, description="Stability: relative damping change between orders.")
     mac_min: float = Field(0.98, gt=0, le=1, description="Stability: least MAC between orders.")
@@ -34,6 +35,72 @@ class ModalExtractParams(Params):
 
 
 FIT_MAX_LINES = 2000
+
+
+class ExtractedModeOut(ResultPart):
+    frequency_hz: float = Field(json_schema_extra=unit("Hz"))
+    damping_ratio: float = Field(json_schema_extra=unit(""))
+    shape: dict[str, tuple[float, float]] = Field(description="Complex shape (re, im) per channel, largest component 1.")
+    mpc: float = Field(description="Modal phase collinearity (1: a real, normal mode).", json_schema_extra=unit(""))
+
+
+class PoleOut(ResultPart):
+    frequency_hz: float = Field(json_schema_extra=unit("Hz"))
+    damping_ratio: float = Field(json_schema_extra=unit(""))
+    stable_frequency: bool
+    stable_damping: bool
+    stable_shape: bool
+
+
+class OrderOut(ResultPart):
+    order: int = Field(description="LSCF model order (denominator degree).")
+    poles: list[PoleOut]
+
+
+class SelectedPole(ResultPart):
+    order: int | None = Field(description="Model order the pole was taken from (None for peak picking).")
+    frequency_hz: float = Field(json_schema_extra=unit("Hz"))
+    damping_ratio: float = Field(json_schema_extra=unit(""))
+
+
+class StabilityCriteriaOut(ResultPart):
+    frequency_tol: float = Field(json_schema_extra=unit(""))
+    damping_tol: float = Field(json_schema_extra=unit(""))
+    mac_min: float = Field(json_schema_extra=unit(""))
+    max_damping: float = Field(json_schema_extra=unit(""))
+    cluster_distance: float = Field(json_schema_extra=unit(""))
+    min_cluster_fraction: float = Field(json_schema_extra=unit(""))
+
+
+class StabilisationOut(ResultPart):
+    method: Literal["lscf", "peak"]
+    f_min_hz: float = Field(json_schema_extra=unit("Hz"))
+    f_max_hz: float = Field(json_schema_extra=unit("Hz"))
+    window_tau_s: float | None = Field(json_schema_extra=unit("s"))
+    criteria: StabilityCriteriaOut | None = None
+    orders: list[OrderOut] = Field(description="Poles per model order (empty for peak picking).")
+    selected: list[SelectedPole]
+
+
+class FrfFitOut(ResultPart):
+    """Measured and fitted FRF of the strongest channel over the band (in the FRF's own unit)."""
+
+    channel: str
+    frequency_hz: list[float] = Field(json_schema_extra=unit("Hz"))
+    measured_re: list[float]
+    measured_im: list[float]
+    fitted_re: list[float]
+    fitted_im: list[float]
+
+
+class ModalExtractResult(Result):
+    modes: list[ExtractedModeOut]
+    stabilisation: StabilisationOut
+    frf_fit: FrfFitOut | None = None
+    window_tau_s: float | None = Field(description="Exponential window the damping was corrected for.", json_schema_extra=unit("s"))
+    frf_kind: Literal["receptance", "mobility", "accelerance"]
+    Z_g: float | None = Field(None, description="Centre-of-gravity height of the measured configuration.", json_schema_extra=unit("m"))
+    X_g: float | None = Field(None, description="Centre-of-gravity offset of the measured configuration.", json_schema_extra=unit("m"))
 
 
 def _frf_fit(f, H, names, fit_f, fit_H) -> dict:
@@ -98,5 +165,6 @@ def run(ctx: JobContext) -> JobOutput:
 register(JobKind(
     name="modal_extract", title="Modal parameter extraction",
     description="Natural frequencies (Hz), damping ratios and shapes by LSCF (stabilisation diagram, LSFD residues) or peak picking.",
-    params=ModalExtractParams, run=run, input_kinds=("frf", "hammer", "sweep_sine"), min_datasets=1,
+    params=ModalExtractParams, result=ModalExtractResult, run=run, views=("modal_extract",),
+    input_kinds=("frf", "hammer", "sweep_sine"), min_datasets=1,
 ))

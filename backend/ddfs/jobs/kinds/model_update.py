@@ -10,18 +10,19 @@ from pydantic import Field
 
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput
 from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.identification.updating import FITTABLE, Target, TargetMode, update_model
 
 
 class TargetModeIn(Params):
-    frequency_hz: float = Field(ge=0, description="Measured natural frequency, Hz.")
+    frequency_hz: float = Field(ge=0, description="Measured natural frequency.", json_schema_extra=unit("Hz"))
     name: str | None = Field(None, description="Mode name in the paper's words, for pairing by name.")
     shape: dict[str, float] | None = Field(None, description="Real shape at DOFs or corner directions (c1.z ...), for MAC pairing.")
 
 
 class TargetIn(Params):
-    Z_g: float | None = Field(None, description="Centre-of-gravity height of this configuration, m.")
-    X_g: float | None = Field(None, description="Centre-of-gravity offset along x of this configuration, m.")
+    Z_g: float | None = Field(None, description="Centre-of-gravity height of this configuration.", json_schema_extra=unit("m"))
+    X_g: float | None = Field(None, description="Centre-of-gravity offset along x of this configuration.", json_schema_extra=unit("m"))
     modes: list[TargetModeIn] = Field(min_length=1)
     label: str | None = None
 
@@ -53,6 +54,62 @@ class ModelUpdateParams(Params):
     n_starts: int = Field(12, ge=1, le=200, description="Local fits from different starting values.")
     seed: int = Field(0, description="Seed of the random starting values (reproducible results).")
     bound_factor: float = Field(10.0, gt=1, description="Each parameter is bounded to [start/f, start*f].")
+
+
+class PairedConfiguration(ResultPart):
+    label: str | None
+    Z_g: float = Field(json_schema_extra=unit("m"))
+    X_g: float = Field(json_schema_extra=unit("m"))
+
+
+class PairedMode(ResultPart):
+    """A measured mode and the model mode it was paired with."""
+
+    configuration: PairedConfiguration
+    mode: int = Field(description="0-based index of the model mode.")
+    name: str | None = Field(description="The measured mode's name, when given.")
+    model_name: str
+    model_hz: float = Field(json_schema_extra=unit("Hz"))
+    measured_hz: float = Field(json_schema_extra=unit("Hz"))
+    relative_error: float | None = Field(description="|model - measured| / measured (None at 0 Hz).", json_schema_extra=unit(""))
+
+
+class ParameterUncertainty(ResultPart):
+    stderr: float | None = Field(description="Standard error, in the parameter's SI unit.")
+    relative_per_percent: float | None = Field(description="Relative change caused by a 1 % frequency error.", json_schema_extra=unit(""))
+
+
+class Unidentifiable(ResultPart):
+    parameter: str
+    reason: str
+
+
+class Alternative(ResultPart):
+    parameters: dict[str, float]
+    cost: float = Field(json_schema_extra=unit(""))
+    name_agreement: int = Field(description="Measured modes whose name matches the paired model mode.")
+
+
+class TargetOut(ResultPart):
+    label: str | None
+    Z_g: float | None = Field(json_schema_extra=unit("m"))
+    X_g: float | None = Field(json_schema_extra=unit("m"))
+    frequencies_hz: list[float] = Field(json_schema_extra=unit("Hz"))
+
+
+class ModelUpdateResult(Result):
+    parameters: dict[str, float] = Field(description="Fitted values, SI (units as in the rig parameter schema).")
+    initial: dict[str, float] = Field(description="Starting values, SI.")
+    updated: dict = Field(description="The whole rig parameter set with the fitted values (applied by POST /jobs/{id}/apply).")
+    before: list[PairedMode]
+    after: list[PairedMode]
+    uncertainty: dict[str, ParameterUncertainty]
+    unidentifiable: list[Unidentifiable]
+    cost: float = Field(description="0.5 * sum of squared relative residuals.", json_schema_extra=unit(""))
+    alternatives: list[Alternative]
+    pairing: list[str] = Field(description="Pairing method per configuration (mac, name, order).")
+    n_starts: int
+    targets: list[TargetOut]
 
 
 def _from_modal_tables(ctx: JobContext) -> list[Target]:
@@ -104,5 +161,6 @@ def run(ctx: JobContext) -> JobOutput:
 register(JobKind(
     name="model_update", title="Model updating",
     description="Bounded least squares in log-parameter space, several starts: fit rig parameters so model frequencies match measured ones.",
-    params=ModelUpdateParams, run=run, input_kinds=("modal_table",), needs_rig=True, job_inputs="modal_extract_job_ids",
+    params=ModelUpdateParams, result=ModelUpdateResult, run=run, views=("model_update",),
+    input_kinds=("modal_table",), needs_rig=True, job_inputs="modal_extract_job_ids",
 ))

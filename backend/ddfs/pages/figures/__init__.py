@@ -1,0 +1,36 @@
+"""Figures and tables built on the server, one module per job kind or per view.
+
+A job kind names its views (``JobKind.views``); :func:`views_of` imports each named module and
+concatenates what their ``build(job)`` returns. :mod:`.mode_shape` is the rig page's animated
+3-D mode view, :mod:`.spec` the shapes and helpers every view uses, :mod:`.summary` a view of
+any result's plain fields.
+"""
+
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
+from ddfs.jobs.registry import JobKind
+from ddfs.pages.figures.mode_shape import DISPLAY_AMPLITUDE, ModeShapeGeometry, mode_shape_figure, mode_shape_geometry
+from ddfs.pages.figures.spec import ViewJob, Views
+
+__all__ = ["DISPLAY_AMPLITUDE", "ModeShapeGeometry", "mode_shape_figure", "mode_shape_geometry", "view_module", "views_of",
+           "ViewJob", "Views"]
+
+
+def view_module(name: str) -> ModuleType:
+    """The module of a view name: ``"friction_fit"`` is ``ddfs.pages.figures.friction_fit``; a
+    dotted name is a lab's own module. It must define ``build(job) -> Views``."""
+    module = importlib.import_module(name if "." in name else f"{__name__}.{name}")
+    if not callable(getattr(module, "build", None)):
+        raise TypeError(f"view module {module.__name__} has no build(job) function")
+    return module
+
+
+def views_of(kind: JobKind, job: ViewJob) -> Views:
+    """Everything the kind's views build for ``job``, in the order the kind names them."""
+    out = Views()
+    for name in kind.views:
+        out = out + view_module(name).build(job)
+    return out

@@ -1,0 +1,105 @@
+"""What a view returns: figures (Plotly JSON) and tables with units, built on the server.
+
+``GET /api/v1/jobs/{id}/figures`` sends a :class:`Views`; the one renderer in the browser
+(``frontend/static/js/views.js``) draws it: Plotly for the figures (with the export buttons and
+the house axis style), tables with units in the headers and a CSV download. The browser
+computes nothing: every number on the page comes from here.
+
+A view module (one per kind or per view, in this package) has ``build(job: ViewJob) -> Views``.
+The helpers below keep units in one place: :func:`axis` and :func:`column` read the unit a
+result model declares for a field (``json_schema_extra={"unit": ...}``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from pydantic import BaseModel, Field
+
+from ddfs.jobs.results import Result, unit_of
+from ddfs.pages.theme import COLOURS
+
+
+class Column(BaseModel):
+    key: str
+    label: str
+    unit: str | None = Field(None, description="Shown in the header; '' is dimensionless ('–'), None is not a quantity.")
+    digits: int | None = Field(None, description="Significant digits shown (the CSV keeps the exact value).")
+
+
+class Table(BaseModel):
+    id: str
+    title: str
+    columns: list[Column]
+    rows: list[dict[str, Any]]
+    note: str | None = None
+
+
+class Figure(BaseModel):
+    id: str
+    title: str
+    figure: dict[str, Any] = Field(description="Plotly figure JSON: {data, layout}; axis titles carry their units.")
+    note: str | None = None
+
+
+class Link(BaseModel):
+    href: str
+    text: str
+
+
+class Views(BaseModel):
+    """What a job's views built: drawn in this order (notes, links, tables, figures)."""
+
+    figures: list[Figure] = Field(default_factory=list)
+    tables: list[Table] = Field(default_factory=list)
+    notes: list[str] = Field(default_factory=list, description="Warnings and remarks of the analysis, shown as text.")
+    links: list[Link] = Field(default_factory=list)
+
+    def __add__(self, other: "Views") -> "Views":
+        return Views(figures=self.figures + other.figures, tables=self.tables + other.tables,
+                     notes=self.notes + other.notes, links=self.links + other.links)
+
+
+@dataclass(frozen=True)
+class ViewJob:
+    """A succeeded job as the views see it: the result typed by its kind's model."""
+
+    id: int
+    kind: str
+    params: dict[str, Any]
+    result: Result
+    rig_id: int | None
+    dataset_ids: tuple[int, ...]
+    output_dataset_ids: tuple[int, ...]
+
+
+def with_unit(name: str, unit: str | None) -> str:
+    """``"force (N)"``; ``"delta (–)"`` for a dimensionless quantity."""
+    return name if unit is None else f"{name} ({unit or '–'})"
+
+
+def axis(name: str, unit: str | None = None, *, model: type[BaseModel] | None = None, field: str | None = None, **extra: Any) -> dict[str, Any]:
+    """A Plotly axis whose title carries the unit, given or read from ``model.field``."""
+    if model is not None:
+        unit = unit_of(model, field or name)
+    return {"title": {"text": with_unit(name, unit)}, **extra}
+
+
+def column(key: str, label: str | None = None, *, model: type[BaseModel] | None = None, unit: str | None = None,
+           digits: int | None = None) -> Column:
+    """A table column; its unit is read from ``model`` (the field ``key``) when given."""
+    if model is not None:
+        unit = unit_of(model, key)
+    return Column(key=key, label=label or key, unit=unit, digits=digits)
+
+
+def colour(meaning: str) -> str:
+    """The house colour of a meaning (``measured``, ``model`` ...), as in the CSS."""
+    return COLOURS[meaning]
+
+
+def figure(id: str, title: str, data: list[dict[str, Any]], *, x: dict[str, Any], y: dict[str, Any], height: int = 420,
+           note: str | None = None, **layout: Any) -> Figure:
+    """A 2-D figure: the traces and the two axes (built with :func:`axis`)."""
+    return Figure(id=id, title=title, note=note, figure={"data": data, "layout": {"height": height, "xaxis": x, "yaxis": y, **layout}})
