@@ -87,6 +87,8 @@ def test_true_revision_matches_and_perturbed_revision_misses_by_the_expected_err
     ov = res["frf_overlays"][0]
     assert len(ov["models"]) == 4 and ov["unit"] == "m/(N s^2)"
     assert len(ov["measured_re"]) == len(ov["frequency_hz"]) == len(ov["models"][0]["re"])
+    views = client.get(f"/api/v1/jobs/{job['id']}/figures").json()
+    assert {"trend-Z_g", "trend-X_g", "frf-0"} <= {f["id"] for f in views["figures"]} and views["tables"][0]["id"] == "summary"
 
 
 def test_held_out_prediction_of_the_true_structure_is_near_zero(client, db, hammer_files):
@@ -101,6 +103,8 @@ def test_held_out_prediction_of_the_true_structure_is_near_zero(client, db, hamm
     assert after[True]["max_error"] < MODAL_HAMMER_FREQUENCY_RTOL
     assert after[False]["max_error"] < MODAL_HAMMER_FREQUENCY_RTOL  # held out: the 300 mm configuration
     assert pred["fit_on"] == [{"Z_g": z, "X_g": x} for z, x in CONFIGS[:2]]
+    tables = {t["id"] for t in client.get(f"/api/v1/jobs/{job['id']}/figures").json()["tables"]}
+    assert {"prediction-summary", "prediction-rows"} <= tables
 
 
 def test_bad_inputs_fail_with_a_reason(client, db, hammer_files):

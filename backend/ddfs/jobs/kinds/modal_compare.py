@@ -15,6 +15,7 @@ differently).
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
@@ -24,6 +25,7 @@ from ddfs.jobs.kinds import frf_estimate as frf_job
 from ddfs.jobs.kinds import modal_extract as extract_job
 from ddfs.jobs.kinds.model_update import _location, _real_shape
 from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.comparison import MeasuredConfiguration, MeasuredMode, ModelCase, compare_modes, same_configuration
 from ddfs.science.comparison.modal import DEFAULT_TREND_POINTS
 from ddfs.science.dynamics import MODELS, frf
@@ -56,6 +58,125 @@ class ModalCompareParams(Params):
     n_starts: int = Field(8, ge=1, le=100, description="Local fits of model updating from different starts.")
     seed: int = Field(0, description="Seed of the random starting values.")
     bound_factor: float = Field(10.0, gt=1, description="Updated parameters stay within [start/f, start*f].")
+
+
+Revision = int | str | None
+
+
+class ComparisonRowOut(ResultPart):
+    """One measured mode beside its model mode (Table 4's layout plus the configuration)."""
+
+    mode: int
+    name: str | None
+    Z_g: float = Field(json_schema_extra=unit("m"))
+    X_g: float = Field(json_schema_extra=unit("m"))
+    model: str
+    revision: Revision
+    model_hz: float | None = Field(json_schema_extra=unit("Hz"))
+    measured_hz: float = Field(json_schema_extra=unit("Hz"))
+    relative_error: float | None = Field(description="|model - measured| / measured.", json_schema_extra=unit(""))
+    mac: float | None = Field(json_schema_extra=unit(""))
+    fitted: bool | None = Field(None, description="Prediction rows: the configuration was fitted on (else held out).")
+
+
+class ErrorSummary(ResultPart):
+    model: str
+    revision: Revision
+    n: int
+    max_error: float | None = Field(json_schema_extra=unit(""))
+    mean_error: float | None = Field(json_schema_extra=unit(""))
+    unpaired: int
+    fitted: bool | None = None
+    stage: str | None = Field(None, description="Prediction summaries: before or after updating.")
+
+
+class TrendPoint(ResultPart):
+    Z_g: float = Field(json_schema_extra=unit("m"))
+    X_g: float = Field(json_schema_extra=unit("m"))
+    measured_hz: float = Field(json_schema_extra=unit("Hz"))
+    model_hz: float | None = Field(json_schema_extra=unit("Hz"))
+    mode: int = Field(description="Model mode the measured point was paired with.")
+
+
+class TrendOut(ResultPart):
+    """A tracked model mode over Z_g or X_g (the other fixed), with the measured points on it."""
+
+    model: str
+    revision: Revision
+    axis: Literal["Z_g", "X_g"]
+    fixed: dict[str, float] = Field(json_schema_extra=unit("m"))
+    mode: int
+    name: str
+    values_m: list[float] = Field(json_schema_extra=unit("m"))
+    frequency_hz: list[float] = Field(json_schema_extra=unit("Hz"))
+    tracking_mac_min: float = Field(json_schema_extra=unit(""))
+    measured: list[TrendPoint]
+
+
+class PredictionOut(ResultPart):
+    """Model updated on ``fit_on``, errors at the configurations held out."""
+
+    fit_on: list[dict[str, float]] = Field(description="{Z_g, X_g} of each configuration fitted on.", json_schema_extra=unit("m"))
+    parameters: dict[str, float]
+    initial: dict[str, float]
+    rows: list[ComparisonRowOut]
+    before: list[ComparisonRowOut]
+    summary: list[ErrorSummary]
+    unidentifiable: list[dict[str, Any]]
+    alternatives: list[dict[str, Any]]
+    updated: dict[str, Any] = Field(description="The updated rig parameters.")
+
+
+class OverlayModel(ResultPart):
+    model: str
+    revision: Revision
+    re: list[float]
+    im: list[float]
+
+
+class FrfOverlay(ResultPart):
+    """A measured FRF beside each model's between the same points."""
+
+    dataset_id: int
+    dataset_name: str
+    Z_g: float = Field(json_schema_extra=unit("m"))
+    X_g: float = Field(json_schema_extra=unit("m"))
+    input: str
+    output: str
+    channel: str
+    quantity: str
+    unit: str
+    frequency_hz: list[float] = Field(json_schema_extra=unit("Hz"))
+    measured_re: list[float]
+    measured_im: list[float]
+    coherence: list[float | None] = Field(json_schema_extra=unit(""))
+    models: list[OverlayModel]
+    modes_hz: list[float] = Field(json_schema_extra=unit("Hz"))
+
+
+class CaseOut(ResultPart):
+    model: str
+    revision: Revision
+
+
+class ConfigurationOut(ResultPart):
+    Z_g: float = Field(json_schema_extra=unit("m"))
+    X_g: float = Field(json_schema_extra=unit("m"))
+    n_modes: int
+    sources: list[dict[str, Any]]
+
+
+class ModalCompareResult(Result):
+    rows: list[ComparisonRowOut]
+    summary: list[ErrorSummary]
+    pairings: list[dict[str, Any]] = Field(description="Per configuration and model case: the pairing method, MACs and indices.")
+    trends: list[TrendOut]
+    prediction: PredictionOut | None
+    cases: list[CaseOut]
+    configurations: list[ConfigurationOut]
+    frf_overlays: list[FrfOverlay]
+    notes: list[str]
+    rig_id: int | None
 
 
 def _config_of(ds: InputDataset, rig: RigParameters, notes: list[str]) -> tuple[float, float]:
@@ -231,6 +352,6 @@ register(JobKind(
     name="modal_compare", title="Model against bench: natural frequencies",
     description="Model modes (both models, several revisions) paired with measured modes by MAC or frequency order at every "
                 "configuration, Table 4's errors, Z_g/X_g trends, FRF overlays and the error of predictions at held-out configurations.",
-    params=ModalCompareParams, run=run, input_kinds=("modal_table", "frf", "hammer", "sweep_sine"), needs_rig=True,
+    params=ModalCompareParams, result=ModalCompareResult, run=run, views=("modal_compare",), input_kinds=("modal_table", "frf", "hammer", "sweep_sine"), needs_rig=True,
     job_inputs="modal_extract_job_ids", rig_revisions="revisions",
 ))
