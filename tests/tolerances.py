@@ -97,3 +97,10 @@ COMPARE_PREDICTION_RTOL = 1e-6   # held-out error of the true model structure up
 COMPARE_PAPER_CELL_RTOL = 1e-12  # `ddfs paper`'s printed cells are the stored data, digit for digit
 COMPARE_TREND_INTERP_RTOL = 1e-4  # linear interpolation of a 50-point trend curve between its grid points
 COMPARE_HAMMER_RTOL = 0.01  # error of a perturbed model against hammer-identified modes vs against the true modes (identification error ~0.5 %, twice)
+
+# --- closed-loop control (simulation of section 4) -------------------------------------
+CONTROL_ORACLE_RTOL = 1e-9      # compiled loop vs the plain-NumPy per-step twin (issue 16), relative to max |value|
+CONTROL_ENERGY_RTOL = 1e-6      # undamped, unforced, frictionless plant over 1 s (issue 16)
+CONTROL_LTI_RTOL = 1e-6         # linear plant + linear controller vs scipy.signal's closed loop (issue 16)
+CONTROL_ALLOCATION_RTOL = 1e-12  # an achievable five-coordinate U is allocated exactly
+CONTROL_CHATTER_RATIO = 10.0    # sign() gives at least this many times tanh's current RMS above 1 kHz

@@ -1,0 +1,278 @@
+"""One closed-loop run: plant rig, design rig, controller, trajectory -> time series and metrics.
+
+Errors are measured where the paper measures them: the tracking error of axis i is the true
+(noise-free) grating-scale position s_i minus y_ref,i, the synchronous error is s_2 - s_1
+(Table 6-7, Fig. 18-21), the pitch error is theta_gx (Table 5). "avg" is the mean absolute
+value (Tables 6-7), "max" the largest absolute value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+from ..dynamics import default_corners, point_matrix
+from ..rig import RigParameters
+from .controllers import CONTROLLERS, ControllerError, default_gains, design
+from .kernel import closed_loop, triplets
+from .law import SWITCHING, ControlLaw
+from .plant import SENSORS, Plant, build_plant
+from .trajectory import Trajectory
+
+__all__ = ["SimulationResult", "DivergenceError", "simulate", "run", "closed_loop_matrix", "spectral_radius",
+           "high_frequency_rms", "METRICS"]
+
+#: Metric names of :meth:`SimulationResult.metrics`, all in m or rad.
+METRICS = ("tracking_max_y1", "tracking_max_y2", "tracking_avg_y1", "tracking_avg_y2", "sync_max", "sync_avg",
+           "pitch_max")
+
+#: Bounds on the state beyond which a run counts as diverged: |q| (m, rad), |q'| (m/s, rad/s), |i| (A).
+_LIMITS = (10.0, 1e3, 1e6)
+
+
+class DivergenceError(ValueError):
+    """The closed loop diverged; the message names the step and, where it can, the gain."""
+
+    def __init__(self, message: str, *, step: int, time_s: float, gain: str | None):
+        super().__init__(message)
+        self.step, self.time_s, self.gain = step, time_s, gain
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Time series of one run (all SI), shape (n,) unless stated.
+
+    Attributes
+    ----------
+    time : s
+    reference : (2, n) y1_ref, y2_ref, m
+    state : (n_state, n) plant state x = [q, q', (i)] at the start of each step
+    scales : (2, n) true stage positions at the two screw lines, m
+    force : (2, n) force demanded of each drive, N
+    current : (2, n) motor currents, A (the command for an ideal current loop)
+    sliding : (n_s, n) sliding variables S of an SMC (m/s or rad/s); (0, n) otherwise
+    """
+
+    plant: Plant
+    law: ControlLaw
+    trajectory: Trajectory
+    time: np.ndarray
+    reference: np.ndarray
+    state: np.ndarray
+    scales: np.ndarray
+    force: np.ndarray
+    current: np.ndarray
+    sliding: np.ndarray
+    info: dict = field(default_factory=dict)
+
+    @property
+    def q(self) -> np.ndarray:
+        """(n_dof, n) generalised coordinates of the plant, m and rad."""
+        return self.state[: self.plant.n_dof]
+
+    @property
+    def tracking_error(self) -> np.ndarray:
+        """(2, n) s_i - y_ref,i, m."""
+        return self.scales - self.reference
+
+    @property
+    def sync_error(self) -> np.ndarray:
+        """s_2 - s_1, m."""
+        return self.scales[1] - self.scales[0]
+
+    @property
+    def theta_gx(self) -> np.ndarray:
+        """Pitch, rad (0 for the 2-DOF plant)."""
+        dofs = self.plant.dofs
+        return self.q[dofs.index("theta_gx")] if "theta_gx" in dofs else np.zeros_like(self.time)
+
+    @property
+    def theta_gz(self) -> np.ndarray:
+        return self.q[self.plant.dofs.index("theta_gz")]
+
+    @property
+    def stage_y(self) -> np.ndarray:
+        return self.q[self.plant.dofs.index("y")]
+
+    @property
+    def axes(self) -> np.ndarray:
+        """(2, n) axis positions y1, y2 (the nuts for ``paper``, the screw points for ``two_dof``)."""
+        return self.plant.axis_input.T @ self.q
+
+    def corners(self, corners: Mapping | None = None) -> dict[str, np.ndarray]:
+        """Corner displacements (3, n) (u_x, u_y, u_z) of the stage corners (eq. 8-9), m."""
+        rig = self.plant.rig
+        corner_map = dict(corners) if corners is not None else default_corners(rig)
+        return {name: point_matrix(rig, p, model=self.plant.model) @ self.q for name, p in corner_map.items()}
+
+    def metrics(self) -> dict[str, float]:
+        e = np.abs(self.tracking_error)
+        s = np.abs(self.sync_error)
+        return {"tracking_max_y1": float(e[0].max()), "tracking_max_y2": float(e[1].max()),
+                "tracking_avg_y1": float(e[0].mean()), "tracking_avg_y2": float(e[1].mean()),
+                "sync_max": float(s.max()), "sync_avg": float(s.mean()),
+                "pitch_max": float(np.abs(self.theta_gx).max())}
+
+    def channels(self) -> dict[str, np.ndarray]:
+        """The run as ``sync_error`` dataset channels (SI): time, y1_ref, y1, y2_ref, y2, theta_gx, ..."""
+        return {"time": self.time, "y1_ref": self.reference[0], "y1": self.scales[0], "y2_ref": self.reference[1],
+                "y2": self.scales[1], "theta_gx": self.theta_gx, "theta_gz": self.theta_gz, "y": self.stage_y,
+                "current_y1": self.current[0], "current_y2": self.current[1],
+                "force_y1": self.force[0], "force_y2": self.force[1]}
+
+
+def _initial_state(plant: Plant, r0: np.ndarray) -> np.ndarray:
+    """At rest with encoders and scales on the start of the reference (least squares)."""
+    target = np.array([r0[0], r0[1], r0[0], r0[1]])
+    q0 = np.linalg.lstsq(plant.sensor_matrix[:4], target, rcond=None)[0]
+    x0 = np.zeros(plant.n_state)
+    x0[: plant.n_dof] = q0
+    return x0
+
+
+def _limits(plant: Plant) -> np.ndarray:
+    n = plant.n_dof
+    lim = np.empty(plant.n_state)
+    lim[:n], lim[n: 2 * n], lim[2 * n:] = _LIMITS
+    return lim
+
+
+def loop_arguments(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng=None, initial_state=None):
+    """Everything the compiled loop takes, and its empty time-major output buffers (X, F, I, S)."""
+    for name, dt in (("controller", law.dt), ("trajectory", trajectory.dt)):
+        if abs(dt - plant.dt) > 1e-12 * plant.dt:
+            raise ValueError(f"the {name}'s period {dt!r} s differs from the plant's control period {plant.dt!r} s")
+    R = trajectory.stacked()
+    n = trajectory.n_steps
+    c = np.ascontiguousarray
+    x0 = _initial_state(plant, R[:, 0]) if initial_state is None else np.array(initial_state, dtype=float)
+    if x0.shape != (plant.n_state,):
+        raise ValueError(f"initial_state must have shape ({plant.n_state},), got {x0.shape}")
+    xi0 = law.initial_state(plant.state_sensor_matrix @ x0, R[:, 0])
+    i_lim = np.full(2, np.inf if plant.current_limit_a is None else plant.current_limit_a)
+    fr = plant.friction if plant.friction is not None else np.zeros((0, 6))
+    frh = law.friction_hat if law.friction_hat is not None else np.zeros((0, 6))
+    args = (*loop_matrices(plant, law), plant.n_state, law.n_state, c(fr), c(plant.sensors.steps(plant.rig)),
+            c(plant.sensors.noise(n, rng).T), _limits(plant), c(law.Gs), c(law.phi), SWITCHING[law.switching],
+            c(frh), c(R.T), 1.0 / plant.force_per_amp, i_lim, x0, c(xi0))
+    buffers = (np.zeros((n, plant.n_state)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, law.n_sliding)))
+    return args, buffers
+
+
+def loop_matrices(plant: Plant, law: ControlLaw) -> tuple:
+    """The loop's four sparse matrices (kernel docstring) as 12 triplet arrays."""
+    P = np.hstack([plant.Ad, plant.Bd])
+    O = np.vstack([plant.state_sensor_matrix, plant.axis_velocity_matrix])
+    Ls = np.hstack([law.Cs, law.Ds, law.Dsr])
+    Lc = np.vstack([np.hstack([law.Cc, law.Dz, law.Dr]), np.hstack([law.Cf, law.Df, law.Dfr]),
+                    np.hstack([law.Ac, law.Bz, law.Br])])
+    return tuple(a for m in (P, O, Ls, Lc) for a in triplets(m))
+
+
+def closed_loop_matrix(plant: Plant, law: ControlLaw) -> np.ndarray:
+    """The discrete closed loop linearised about rest, state [x; xi].
+
+    Friction, quantisation and the current limit are left out; tanh(S / phi) is replaced by
+    its slope S / phi (sign() has no slope and is left out as well).
+    """
+    amp = np.diag(1.0 / plant.force_per_amp)
+    Cz = plant.state_sensor_matrix
+    Gs = law.Gs / law.phi if law.switching == "tanh" else np.zeros_like(law.Gs)
+    Fx = (law.Dz + Gs @ law.Ds) @ Cz
+    Fxi = law.Cc + Gs @ law.Cs
+    Bu = plant.Bd[:, :2] @ amp
+    top = np.hstack([plant.Ad + Bu @ Fx, Bu @ Fxi])
+    bottom = np.hstack([law.Bz @ Cz, law.Ac])
+    return np.vstack([top, bottom])
+
+
+def spectral_radius(plant: Plant, law: ControlLaw) -> float:
+    """Largest |eigenvalue| of :func:`closed_loop_matrix` (< 1: the linearised loop is stable)."""
+    return float(np.max(np.abs(np.linalg.eigvals(closed_loop_matrix(plant, law)))))
+
+
+def _blame(plant: Plant, law: ControlLaw, design_rig: RigParameters, gains: Mapping | None) -> tuple[str | None, str]:
+    """Name the gain that makes the linearised loop unstable, if one does."""
+    rho = spectral_radius(plant, law)
+    if rho <= 1.0 + 1e-9:
+        return None, f"the linearised loop is stable (spectral radius {rho:.6f}); friction or saturation drove it away"
+    given = {k: v for k, v in (gains or {}).items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    defaults = default_gains(law.name, design_rig)
+    for name in given:
+        trial = dict(given)
+        trial[name] = defaults[name]
+        if spectral_radius(plant, design(law.name, design_rig, {**(gains or {}), **trial}, dt=plant.dt)) <= 1.0 + 1e-9:
+            return name, (f"gain {name} = {given[name]!r} makes the closed loop unstable (spectral radius {rho:.3f}); "
+                          f"the default {defaults[name]:.6g} is stable")
+    names = ", ".join(f"{k} = {v!r}" for k, v in given.items()) or "the default gains"
+    return (next(iter(given)) if given else None), f"the closed loop is unstable with {names} (spectral radius {rho:.3f})"
+
+
+def simulate(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng: np.random.Generator | None = None,
+             design_rig: RigParameters | None = None, gains: Mapping | None = None,
+             initial_state: np.ndarray | None = None) -> SimulationResult:
+    """Run ``law`` on ``plant`` along ``trajectory`` (one step per control period).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator, optional
+        Needed when the plant's sensors have noise.
+    design_rig, gains : optional
+        Only used to name the offending gain when the loop diverges.
+    initial_state : numpy.ndarray, optional
+        Plant state x at t = 0 (shape (n_state,)); default at rest on the reference's start.
+
+    Raises
+    ------
+    ValueError
+        Control periods of plant, law and trajectory that differ.
+    DivergenceError
+        The state left its bounds or became non-finite.
+    """
+    args, (X, F, I, S) = loop_arguments(plant, law, trajectory, rng=rng, initial_state=initial_state)
+    n = trajectory.n_steps
+    done = closed_loop()(*args, X, F, I, S)
+    X, F, I, S = X.T, F.T, I.T, S.T
+    if done < n:
+        t = done * plant.dt
+        gain, why = _blame(plant, law, design_rig, gains) if design_rig is not None else (None, "")
+        raise DivergenceError(f"the {law.name} loop diverged at t = {t:.4f} s (step {done}): {why}".rstrip(": "),
+                              step=done, time_s=t, gain=gain)
+    nd = plant.n_dof
+    q = X[:nd]
+    current = X[2 * nd:] if plant.has_current_state else I
+    scales = plant.sensor_matrix[2:4] @ q
+    return SimulationResult(plant=plant, law=law, trajectory=trajectory, time=trajectory.time, reference=trajectory.position.copy(),
+                            state=X, scales=scales, force=F, current=current, sliding=S,
+                            info={"sensors": list(SENSORS)})
+
+
+def run(plant_rig: RigParameters, *, controller: str = "ccsmc", design_rig: RigParameters | None = None,
+        gains: Mapping | None = None, trajectory: Trajectory, model: str = "paper", rng=None,
+        plant_options: Mapping | None = None) -> SimulationResult:
+    """Build plant and controller and simulate: the one-call entry point of the jobs.
+
+    ``design_rig`` defaults to the plant rig (no mismatch); ``plant_options`` are keyword
+    arguments of :func:`~.plant.build_plant` (friction, current loop, sensors ...).
+    """
+    if controller not in CONTROLLERS:
+        raise ControllerError(f"unknown controller {controller!r}; choose one of {list(CONTROLLERS)}")
+    design_rig = design_rig or plant_rig
+    plant = build_plant(plant_rig, model=model, dt=trajectory.dt, **dict(plant_options or {}))
+    law = design(controller, design_rig, gains, dt=trajectory.dt)
+    return simulate(plant, law, trajectory, rng=rng, design_rig=design_rig, gains=gains)
+
+
+def high_frequency_rms(signal: np.ndarray, dt: float, cutoff_hz: float) -> float:
+    """RMS of the part of ``signal`` above ``cutoff_hz`` (ideal high-pass on the periodogram), same unit.
+
+    Measures chattering: a sign() switching term toggles the current at the control rate,
+    putting its energy near the Nyquist frequency; tanh with a boundary layer does not.
+    """
+    x = np.asarray(signal, dtype=float)
+    spectrum = np.fft.rfft(x - x.mean())
+    freq = np.fft.rfftfreq(x.size, dt)
+    spectrum[freq <= cutoff_hz] = 0.0
+    return float(np.sqrt(np.mean(np.fft.irfft(spectrum, n=x.size) ** 2)))

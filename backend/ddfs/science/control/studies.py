@@ -1,0 +1,154 @@
+"""Grid studies of the closed loop: many independent runs in parallel, in the layout of the paper's tables.
+
+Runs share nothing but read-only rigs, so they go to a thread pool: the compiled loop
+releases the GIL (:mod:`.kernel`), and numpy/scipy release it in the set-up's linear algebra.
+Threads rather than processes also work inside a job process that is itself a pool worker,
+and pay the loop's compile (or cache load) once.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..rig import RigParameters
+from .simulation import run
+from .trajectory import point_to_point
+
+__all__ = ["run_parallel", "available_cores", "PitchGrid", "pitch_grid", "table5_rows", "relative_error",
+           "error_statistics"]
+
+Progress = Callable[[int, int], None]
+
+
+def available_cores() -> int:
+    """Cores this process may run on."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+def run_parallel(tasks: Sequence[Callable[[], object]], *, workers: int | None = None,
+                 progress: Progress | None = None) -> list:
+    """Call every task on ``workers`` threads (default: the available cores); results in task order.
+
+    ``progress(done, total)`` is called from the calling thread after each task finishes.
+    The first task that raises stops the study (the others are cancelled) and its error is raised.
+    """
+    workers = workers or available_cores()
+    results: list = [None] * len(tasks)
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(task): i for i, task in enumerate(tasks)}
+        done = 0
+        try:
+            for fut in as_completed(futures):
+                results[futures[fut]] = fut.result()
+                done += 1
+                if progress is not None:
+                    progress(done, len(tasks))
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
+    return results
+
+
+@dataclass(frozen=True)
+class PitchGrid:
+    """Maximum pitch error over an X_g x Z_g grid (Table 5's quantity), rad.
+
+    Attributes
+    ----------
+    X_g, Z_g : numpy.ndarray
+        Grid axes, m, shapes (n_x,), (n_z,).
+    pitch_max : numpy.ndarray
+        Shape (n_x, n_z), rad.
+    sync_max : numpy.ndarray
+        Shape (n_x, n_z), m: the synchronous error of the same runs.
+    """
+
+    X_g: np.ndarray
+    Z_g: np.ndarray
+    pitch_max: np.ndarray
+    sync_max: np.ndarray
+
+
+def pitch_grid(rig: RigParameters, X_g: Sequence[float], Z_g: Sequence[float], *, speed: float = 0.1,
+               acceleration: float = 1.0, distance_m: float = 0.2, duration_s: float | None = None,
+               controller: str = "pid", gains: Mapping | None = None, plant_changes: Mapping | None = None,
+               design_changes: Mapping | None = None, model: str = "paper", dt: float = 1e-4, plant_options: Mapping | None = None,
+               workers: int | None = None, progress: Progress | None = None) -> PitchGrid:
+    """Simulate a trapezoidal move (Table 5: 100 mm/s, 1 m/s^2) at every (X_g, Z_g) of the grid.
+
+    Plant and design rig both take each grid point's X_g and Z_g; ``plant_changes`` and
+    ``design_changes`` (rig fields) then apply to one side only (a model mismatch).
+    """
+    xs, zs = np.asarray(X_g, dtype=float), np.asarray(Z_g, dtype=float)
+    traj = point_to_point(distance_m=distance_m, v_max=speed, a_max=acceleration, dt=dt, duration_s=duration_s)
+
+    def task(x: float, z: float):
+        nominal = rig.with_changes(X_g=x, Z_g=z)
+        plant_rig = nominal.with_changes(**plant_changes) if plant_changes else nominal
+        design_rig = nominal.with_changes(**design_changes) if design_changes else nominal
+        res = run(plant_rig, controller=controller, design_rig=design_rig, gains=gains,
+                  trajectory=traj, model=model, plant_options=plant_options)
+        m = res.metrics()
+        return m["pitch_max"], m["sync_max"]
+
+    tasks = [lambda x=x, z=z: task(x, z) for x in xs for z in zs]
+    out = np.array(run_parallel(tasks, workers=workers, progress=progress)).reshape(xs.size, zs.size, 2)
+    return PitchGrid(X_g=xs, Z_g=zs, pitch_max=out[..., 0], sync_max=out[..., 1])
+
+
+def relative_error(model: float | None, measured: float | None) -> float | None:
+    """|model - measured| / measured, as the paper's tables print it (None without a measurement)."""
+    if model is None or measured is None or measured == 0:
+        return None
+    return abs(model - measured) / abs(measured)
+
+
+def table5_rows(grid: PitchGrid, L: float, measured: Mapping[tuple[float, float], float] | None = None) -> list[dict]:
+    """Table 5's layout: one row per (X_g, Z_g), then the two "maximum variation" rows.
+
+    Rows carry ``l2_minus_l1_over_L`` (= 2 X_g / L), ``X_g``, ``Z_g`` (m), ``simulated`` and
+    ``measured`` maximum pitch (rad) and their relative error. The variation rows give, for the
+    x displacement, the largest (max - min over X_g) at any Z_g, and for the height the largest
+    (max - min over Z_g) at any X_g. (The paper's printed 0.52e-3 deg for the x displacement is
+    the Z_g = 0 row's variation; its Z_g = 300 mm row varies by 0.72e-3 deg. We take the
+    largest, as the row's name says.)
+    """
+    measured = dict(measured or {})
+    rows = []
+    meas_grid = np.full(grid.pitch_max.shape, np.nan)
+    for i, x in enumerate(grid.X_g):
+        for j, z in enumerate(grid.Z_g):
+            m = measured.get((float(x), float(z)))
+            if m is not None:
+                meas_grid[i, j] = m
+            sim = float(grid.pitch_max[i, j])
+            rows.append({"row": "point", "l2_minus_l1_over_L": float(2 * x / L), "X_g": float(x), "Z_g": float(z),
+                         "simulated": sim, "measured": m, "relative_error": relative_error(sim, m)})
+
+    def variation(a: np.ndarray, axis: int) -> float | None:
+        spread = np.nanmax(a, axis=axis) - np.nanmin(a, axis=axis) if a.shape[axis] > 1 else np.array([np.nan])
+        spread = spread[np.isfinite(spread)]
+        return float(spread.max()) if spread.size else None
+
+    for name, axis in (("maximum variation by displacement in x", 0), ("maximum variation by height of centre of gravity", 1)):
+        sim = variation(grid.pitch_max, axis)
+        with np.errstate(invalid="ignore"):
+            meas = variation(meas_grid, axis) if np.isfinite(meas_grid).any() else None
+        rows.append({"row": name, "l2_minus_l1_over_L": None, "X_g": None, "Z_g": None, "simulated": sim,
+                     "measured": meas, "relative_error": relative_error(sim, meas)})
+    return rows
+
+
+def error_statistics(error: np.ndarray) -> dict[str, float]:
+    """``max`` and ``avg`` (mean absolute value, Tables 6-7) of an error signal, same unit."""
+    a = np.abs(np.asarray(error, dtype=float))
+    return {"max": float(a.max()), "avg": float(a.mean())}

@@ -1,0 +1,204 @@
+"""Closed-loop simulation (issue 16): the compiled loop against its NumPy twin, energy,
+scipy.signal's closed loop, the paper's controller comparison and trends, bad input."""
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from ddfs.science import control
+from ddfs.science.control import controllers as ctl
+from ddfs.science.control.plant import SensorModel
+from ddfs.science.control.trajectory import Trajectory
+from tests.science.control.oracle import reference_run
+from tests.tolerances import (CONTROL_ALLOCATION_RTOL, CONTROL_CHATTER_RATIO, CONTROL_ENERGY_RTOL, CONTROL_LTI_RTOL,
+                              CONTROL_ORACLE_RTOL)
+
+DT = control.CONTROL_PERIOD_S
+
+
+def _close(a, b, rtol):
+    scale = max(float(np.max(np.abs(b))), 1e-300)
+    return float(np.max(np.abs(a - b))) / scale <= rtol, float(np.max(np.abs(a - b))) / scale
+
+
+@pytest.mark.parametrize("name", list(control.CONTROLLERS))
+def test_compiled_loop_equals_the_numpy_twin(rig, name):
+    plant_rig = rig.with_changes(X_g=0.1, Z_g=0.15)
+    # everything the loop does: friction, a first-order current loop with a limit, quantised noisy sensors
+    plant = control.build_plant(plant_rig, current_time_constant_s=2e-4, current_limit_a=30.0,
+                                sensors=SensorModel(quantise=True, noise_std=(1e-8, 1e-8, 5e-8, 5e-8, 1e-7)))
+    law = control.design(name, rig.with_changes(X_g=0.05, Z_g=0.1), dt=DT)
+    traj = control.sinusoid(duration_s=0.4)
+    res = control.simulate(plant, law, traj, rng=np.random.default_rng(7))
+    X, F, I, S, done = reference_run(plant, law, traj, rng=np.random.default_rng(7))
+    assert done == traj.n_steps
+    for got, want in ((res.q, X[: plant.n_dof]), (res.force, F), (res.state, X), (res.sliding, S)):
+        if want.size:
+            ok, err = _close(got, want, CONTROL_ORACLE_RTOL)
+            assert ok, err
+
+
+def test_undamped_unforced_frictionless_plant_conserves_energy(rig):
+    plant = control.build_plant(rig.with_changes(Z_g=0.2, X_g=0.1), friction=False, damping=False)
+    off = control.design("pid", rig, {"K_v": 0.0, "K_i": 0.0, "K_p": 0.0, "K_a": 0.0}, dt=DT)
+    n = int(round(1.0 / DT))
+    zeros = np.zeros((2, n))
+    traj = Trajectory("rest", DT, zeros, zeros, zeros, zeros, {})
+    x0 = np.zeros(plant.n_state)
+    x0[: plant.n_dof] = [2e-6, -1e-6, 0.5e-6, 3e-6, -2e-6]  # every mode excited
+    x0[plant.n_dof: 2 * plant.n_dof] = [1e-3, 2e-3, -1e-3, 1e-3, 4e-3]
+    res = control.simulate(plant, off, traj, initial_state=x0)
+    energy = plant.energy(res.state)
+    assert np.all(res.force == 0.0)
+    drift = np.max(np.abs(energy - energy[0])) / energy[0]
+    assert drift <= CONTROL_ENERGY_RTOL, drift
+
+
+def _pid_closed_loop(plant, gains, masses, dt):
+    """The P-PI cascade and the plant interconnected by hand: w = [x, enc_prev, v, integ], input r (8)."""
+    nx = plant.n_state
+    sysd = scipy.signal.cont2discrete((plant.A, plant.B[:, :2], np.eye(nx), np.zeros((nx, 2))), dt, method="zoh")
+    Ad, Bu = sysd[0], sysd[1]
+    Cz = plant.state_sensor_matrix
+    enc, scale = Cz[0:2], Cz[2:4]
+    a = np.exp(-2 * np.pi * gains["velocity_filter_hz"] * dt)
+    m = np.diag(masses)
+    g = np.diag(1.0 / plant.force_per_amp)
+    Kp, Kv, Ki, Ka = gains["K_p"], gains["K_v"], gains["K_i"], gains["K_a"]
+    n = nx + 6
+    # v_k = a v + (1 - a)/dt (enc x - p);  e_v = v_ref + Kp (y_ref - s x) - v_k;  I_k = I + dt e_v
+    V_w = np.zeros((2, n)); V_w[:, :nx] = (1 - a) / dt * enc; V_w[:, nx:nx + 2] = -(1 - a) / dt * np.eye(2)
+    V_w[:, nx + 2:nx + 4] = a * np.eye(2)
+    E_w = -Kp * np.hstack([scale, np.zeros((2, 6))]) - V_w
+    E_r = np.zeros((2, 8)); E_r[:, 2:4] = np.eye(2); E_r[:, 0:2] = Kp * np.eye(2)
+    I_w = dt * E_w.copy(); I_w[:, nx + 4:] += np.eye(2)
+    I_r = dt * E_r
+    F_w = m @ (Kv * E_w + Ki * I_w)
+    F_r = m @ (Kv * E_r + Ki * I_r); F_r[:, 4:6] += Ka * m
+    A = np.zeros((n, n)); B = np.zeros((n, 8))
+    A[:nx] = np.hstack([Ad, np.zeros((nx, 6))]) + Bu @ g @ F_w
+    B[:nx] = Bu @ g @ F_r
+    A[nx:nx + 2, :nx] = enc
+    A[nx + 2:nx + 4], A[nx + 4:] = V_w, I_w
+    B[nx + 4:] = I_r
+    return A, B
+
+
+def test_linear_plant_under_linear_control_equals_scipy_closed_loop(rig):
+    plant = control.build_plant(rig.with_changes(X_g=0.2, Z_g=0.1), friction=False)
+    law = control.design("pid", rig, dt=DT)
+    traj = control.point_to_point(distance_m=0.05, v_max=0.1, a_max=1.0, jerk=50.0, dwell_s=0.05)
+    res = control.simulate(plant, law, traj)
+    A, B = _pid_closed_loop(plant, law.gains, np.asarray(law.notes["axis_masses_kg"]), DT)
+    w0 = np.zeros(A.shape[0])
+    _, y, _ = scipy.signal.dlsim((A, B, np.eye(A.shape[0]), np.zeros((A.shape[0], 8)), DT), traj.stacked().T, x0=w0)
+    ok, err = _close(res.q, y.T[: plant.n_dof], CONTROL_LTI_RTOL)
+    assert ok, err
+
+
+def test_allocation_is_exact_for_what_two_drives_can_do(rig):
+    r = rig.with_changes(X_g=0.13, Z_g=0.25)
+    M, _ = control.plant.plant_matrices(r)[:2]
+    T, b = ctl.rigid_map(r), ctl._nut_input()
+    A = ctl.allocation(M, T, b)
+    f = np.random.default_rng(1).standard_normal((2, 6)) * 100
+    assert np.allclose(A @ (b @ f), f, rtol=CONTROL_ALLOCATION_RTOL, atol=0)
+    # at Z_g = 0 the two forces set y and theta_gz exactly: T^T b f = T^T U on those rows
+    r0 = rig.with_changes(X_g=0.13, Z_g=0.0)
+    T0 = ctl.rigid_map(r0)
+    A0 = ctl.allocation(control.plant.plant_matrices(r0)[0], T0, b)
+    U = np.random.default_rng(2).standard_normal(5)
+    assert np.allclose((T0.T @ b @ (A0 @ U))[:2], (T0.T @ U)[:2], rtol=1e-12)
+
+
+def test_ccsmc_beats_nccsmc_on_the_paper_sinusoid(rig):
+    traj = control.sinusoid()
+    for xg in (0.0, rig.L / 8):
+        r = rig.with_changes(X_g=xg)
+        out = {}
+        for name in ("nccsmc", "ccsmc"):
+            plant = control.build_plant(r)
+            law = control.design(name, r, dt=DT)
+            assert control.spectral_radius(plant, law) < 1.0
+            res = control.simulate(plant, law, traj)
+            out[name] = res.metrics()
+            assert all(np.isfinite(v) for v in out[name].values())
+            # the sliding variable stays inside the boundary layer after the first 10 ms
+            assert np.max(np.abs(res.sliding[:, 100:]) / law.phi[:, None]) < 1.0
+        assert out["ccsmc"]["sync_max"] < out["nccsmc"]["sync_max"], out
+
+
+def test_tanh_boundary_layer_chatters_less_than_sign(rig):
+    traj = control.sinusoid(duration_s=1.0)
+    for sensors in (SensorModel(), SensorModel(quantise=True)):
+        hf = {}
+        for switching in ("tanh", "sign"):
+            res = control.run(rig, controller="ccsmc", gains={"switching": switching}, trajectory=traj,
+                              plant_options={"sensors": sensors})
+            hf[switching] = control.high_frequency_rms(res.current[0], DT, 1000.0)
+        assert hf["sign"] > CONTROL_CHATTER_RATIO * hf["tanh"], (sensors, hf)
+
+
+def test_synchronous_error_grows_from_the_middle_to_the_side(rig):
+    # Fig. 18 / Table 6: parallel uncoupled control, stage at (l2 - l1) / L = 0, 0.25, 1
+    traj = control.sinusoid()
+    sync = [control.run(rig.with_changes(X_g=rig.L * p / 2), controller="pid", trajectory=traj).metrics()["sync_max"]
+            for p in (0.0, 0.25, 1.0)]
+    assert sync[0] < sync[1] < sync[2], sync
+
+
+def test_pitch_error_grows_with_the_height_of_the_centre_of_gravity(rig):
+    # Table 5: 100 mm/s and 1 m/s^2
+    traj = control.point_to_point(distance_m=0.2, v_max=0.1, a_max=1.0)
+    pitch = [control.run(rig.with_changes(Z_g=z), controller="pid", trajectory=traj).metrics()["pitch_max"]
+             for z in (0.0, 0.15, 0.3)]
+    assert pitch[0] < pitch[1] < pitch[2], pitch
+
+
+def test_the_2dof_plant_runs_every_controller(rig):
+    traj = control.sinusoid(duration_s=1.0)
+    for name in control.CONTROLLERS:
+        res = control.run(rig.with_changes(X_g=0.1), controller=name, trajectory=traj, model="two_dof")
+        assert np.all(np.isfinite(res.q)) and res.metrics()["pitch_max"] == 0.0
+
+
+def test_unstable_gain_is_detected_and_named(rig):
+    with pytest.raises(control.DivergenceError, match="K_v") as err:
+        control.run(rig, controller="pid", gains={"K_v": 3e4}, trajectory=control.sinusoid(duration_s=0.5))
+    assert err.value.gain == "K_v" and err.value.step > 0
+
+
+def test_bad_input_is_refused_with_a_message_naming_it(rig):
+    traj = control.sinusoid(duration_s=0.1)
+    with pytest.raises(control.ControllerError, match="unknown controller 'lqr'"):
+        control.run(rig, controller="lqr", trajectory=traj)
+    with pytest.raises(control.ControllerError, match="unknown gain 'K_x'"):
+        control.design("pid", rig, {"K_x": 1.0}, dt=DT)
+    with pytest.raises(control.ControllerError, match="lambda"):
+        control.design("ccsmc", rig, {"lambda": -1.0}, dt=DT)
+    with pytest.raises(control.ControllerError, match="switching"):
+        control.design("ccsmc", rig, {"switching": "relay"}, dt=DT)
+    plant = control.build_plant(rig)
+    with pytest.raises(ValueError, match="control period"):
+        control.simulate(plant, control.design("pid", rig, dt=2 * DT), control.sinusoid(duration_s=0.1, dt=2 * DT))
+    with pytest.raises(control.TrajectoryError, match="strictly increasing"):
+        control.from_arrays(np.array([0.0, 1.0, 1.0, 2.0]), np.zeros(4), np.zeros(4))
+    with pytest.raises(control.PlantError, match="motors"):
+        control.build_plant(rig.with_changes(motors=None))
+
+
+def test_trajectories_reach_their_targets():
+    s = control.sinusoid()
+    assert np.isclose(s.position.max(), 0.2, rtol=1e-6) and np.isclose(s.velocity.max(), 0.1, rtol=1e-6)
+    for jerk in (None, 20.0):
+        p = control.point_to_point(distance_m=0.2, v_max=0.1, a_max=1.0, jerk=jerk)
+        assert np.isclose(p.position[0, -1], 0.2, rtol=1e-12)
+        assert p.velocity.max() <= 0.1 * (1 + 1e-3) and np.abs(p.acceleration).max() <= 1.0 * (1 + 1e-2)
+        # the stored velocity is the derivative of the stored position (to O(a dt), m/s)
+        assert np.allclose(np.diff(p.position[0]) / p.dt, (p.velocity[0, 1:] + p.velocity[0, :-1]) / 2,
+                           atol=1e-4 if jerk is None else 1e-6)
+    short = control.point_to_point(distance_m=0.002, v_max=0.5, a_max=1.0)
+    assert np.isclose(short.position[0, -1], 0.002) and short.velocity.max() < 0.5
+    t = np.linspace(0, 1, 1001)
+    f = control.from_arrays(t, 0.01 * t**2, 0.01 * t**2)
+    assert np.allclose(f.acceleration[:, 5:-5], 0.02, rtol=1e-6)
