@@ -16,7 +16,7 @@ at the first state that is not finite or leaves the bounds ``limit`` and returns
 numba compiles it on first use into a cache directory (:func:`configure_cache`; the jobs put it
 in the data folder), so a fresh process loads the machine code instead of compiling it again.
 The loop holds no Python objects and releases the GIL, so studies run it on several threads.
-Matrices are passed as sparse triplets: the control laws and sensor maps are mostly zeros
+Matrices are passed as compressed sparse rows: the control laws and sensor maps are mostly zeros
 (a velocity filter touches one coordinate), which makes a step 2-3x fewer multiplications.
 """
 
@@ -37,11 +37,11 @@ _cache_dir: str | None = None
 _compile_seconds: float | None = None
 
 
-def loop(p_row, p_col, p_val, o_row, o_col, o_val, s_row, s_col, s_val, c_row, c_col, c_val,
+def loop(p_ptr, p_col, p_val, o_ptr, o_col, o_val, s_ptr, s_col, s_val, c_ptr, c_col, c_val,
          n_x, n_xi, fr, qstep, noise, limit, Gs, phi, sw_mode, frh, R, amp_per_newton, i_limit, x0, xi0, X, F, I, S):
     """Run the loop in place (module docstring). Returns the number of steps completed.
 
-    The four matrices are sparse triplets (row, col, value), with the vectors they act on:
+    The four matrices are compressed sparse rows (row pointer, column, value), acting on:
 
     - p: plant  [x_next]               = P [x; i_cmd; F_f]            (Ad, Bd)
     - o: sensors [z; v_axis]          = O x                          (Cz, Cv)
@@ -68,12 +68,11 @@ def loop(p_row, p_col, p_val, o_row, o_col, o_val, s_row, s_col, s_val, c_row, c
             if not (abs(x[j]) <= limit[j]):  # also catches NaN
                 return k
         # 1. sensors (and the axis velocities the friction needs)
-        for i in range(n_z):
-            sens[i] = noise[k, i]
-        sens[n_z] = 0.0
-        sens[n_z + 1] = 0.0
-        for t in range(o_val.shape[0]):
-            sens[o_row[t]] += o_val[t] * x[o_col[t]]
+        for i in range(n_z + 2):
+            acc = noise[k, i] if i < n_z else 0.0
+            for t in range(o_ptr[i], o_ptr[i + 1]):
+                acc += o_val[t] * x[o_col[t]]
+            sens[i] = acc
         for i in range(n_z):
             zi = sens[i]
             if qstep[i] > 0.0:
@@ -83,13 +82,15 @@ def loop(p_row, p_col, p_val, o_row, o_col, o_val, s_row, s_col, s_val, c_row, c
             law_in[n_xi + n_z + j] = R[k, j]
         # 2. control law
         for i in range(n_s):
-            s[i] = 0.0
-        for t in range(s_val.shape[0]):
-            s[s_row[t]] += s_val[t] * law_in[s_col[t]]
+            acc = 0.0
+            for t in range(s_ptr[i], s_ptr[i + 1]):
+                acc += s_val[t] * law_in[s_col[t]]
+            s[i] = acc
         for i in range(4 + n_xi):
-            law_out[i] = 0.0
-        for t in range(c_val.shape[0]):
-            law_out[c_row[t]] += c_val[t] * law_in[c_col[t]]
+            acc = 0.0
+            for t in range(c_ptr[i], c_ptr[i + 1]):
+                acc += c_val[t] * law_in[c_col[t]]
+            law_out[i] = acc
         for i in range(n_s):
             S[k, i] = s[i]
             if sw_mode == 1:
@@ -129,18 +130,25 @@ def loop(p_row, p_col, p_val, o_row, o_col, o_val, s_row, s_col, s_val, c_row, c
             x_in[n_x + 2 + i] = ff
         for j in range(n_x):
             x_in[j] = x[j]
-            x_next[j] = 0.0
-        for t in range(p_val.shape[0]):
-            x_next[p_row[t]] += p_val[t] * x_in[p_col[t]]
-        for j in range(n_x):
-            x[j] = x_next[j]
+        for i in range(n_x):
+            acc = 0.0
+            for t in range(p_ptr[i], p_ptr[i + 1]):
+                acc += p_val[t] * x_in[p_col[t]]
+            x[i] = acc
     return n_steps
 
 
 def triplets(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(row, col, value) of the non-zero entries of ``A``, row-major (int64, int64, float64)."""
+    """Compressed sparse rows of ``A``: row pointer (n_rows + 1), columns and values of the non-zeros.
+
+    Each output row then accumulates in a register: rows are independent chains the processor
+    overlaps, where scattered ``out[row] += ...`` updates would wait on each other in memory.
+    """
+    A = np.asarray(A, dtype=np.float64)
     rows, cols = np.nonzero(A)
-    return rows.astype(np.int64), cols.astype(np.int64), np.ascontiguousarray(A[rows, cols], dtype=np.float64)
+    ptr = np.zeros(A.shape[0] + 1, dtype=np.int64)
+    np.add.at(ptr, rows + 1, 1)
+    return np.cumsum(ptr), cols.astype(np.int64), np.ascontiguousarray(A[rows, cols])
 
 
 def configure_cache(path: str | os.PathLike | None) -> None:
@@ -178,8 +186,10 @@ def compile_time_s() -> float | None:
 
 
 def _warm_up(fn) -> None:
-    """Compile for the argument types every simulation uses (float64 C arrays, int64 indices)."""
+    """Compile for the argument types every simulation uses, on a consistent 2-state toy loop."""
     z = lambda *s: np.zeros(s)  # noqa: E731
-    t = triplets(np.eye(2))
-    fn(*t, *t, *t, *t, 2, 1, z(0, 6), z(5), z(1, 5), np.ones(2), z(2, 1), np.ones(1), 1, z(0, 6), z(1, 8),
-       np.ones(2), np.ones(2), z(2), z(1), z(1, 2), z(1, 2), z(1, 2), z(1, 1))
+    n_x, n_z, n_xi, n_s, n_r = 2, 5, 1, 1, 8
+    P, O = triplets(np.ones((n_x, n_x + 4)) * 0.1), triplets(np.ones((n_z + 2, n_x)))
+    Ls, Lc = triplets(np.ones((n_s, n_xi + n_z + n_r))), triplets(np.ones((4 + n_xi, n_xi + n_z + n_r)) * 0.0)
+    fn(*P, *O, *Ls, *Lc, n_x, n_xi, z(0, 6), z(n_z), z(1, n_z), np.ones(n_x), z(2, n_s), np.ones(n_s), 1, z(0, 6),
+       z(1, n_r), np.ones(2), np.ones(2), z(n_x), z(n_xi), z(1, n_x), z(1, 2), z(1, 2), z(1, n_s))

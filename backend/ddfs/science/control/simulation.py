@@ -162,7 +162,7 @@ def loop_arguments(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng
 
 
 def loop_matrices(plant: Plant, law: ControlLaw) -> tuple:
-    """The loop's four sparse matrices (kernel docstring) as 12 triplet arrays."""
+    """The loop's four sparse matrices (kernel docstring), each as row pointer, columns, values."""
     P = np.hstack([plant.Ad, plant.Bd])
     O = np.vstack([plant.state_sensor_matrix, plant.axis_velocity_matrix])
     Ls = np.hstack([law.Cs, law.Ds, law.Dsr])
