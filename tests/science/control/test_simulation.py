@@ -1,6 +1,8 @@
 """Closed-loop simulation (issue 16): the compiled loop against its NumPy twin, energy,
 scipy.signal's closed loop, the paper's controller comparison and trends, bad input."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.signal
@@ -184,7 +186,7 @@ def test_bad_input_is_refused_with_a_message_naming_it(rig):
     with pytest.raises(control.TrajectoryError, match="strictly increasing"):
         control.from_arrays(np.array([0.0, 1.0, 1.0, 2.0]), np.zeros(4), np.zeros(4))
     with pytest.raises(control.PlantError, match="motors"):
-        control.build_plant(rig.with_changes(motors=None))
+        control.build_plant(dataclasses.replace(rig, motors=None))
 
 
 def test_trajectories_reach_their_targets():

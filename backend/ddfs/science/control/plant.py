@@ -296,8 +296,8 @@ def build_plant(rig: RigParameters, *, model: str = "paper", dt: float = CONTROL
         raise PlantError(f"current_time_constant_s must be >= 0 s, got {current_time_constant_s!r}")
     if current_limit_a is not None and not (np.isfinite(current_limit_a) and current_limit_a > 0):
         raise PlantError(f"current_limit_a must be > 0 A, got {current_limit_a!r}")
-    M, K, b, S = plant_matrices(rig, model)
     force_per_amp, motor_damping, amplifier = _drive_constants(rig)
+    M, K, b, S = plant_matrices(rig, model)
     C = _damping_matrix(rig, M, K) + b @ np.diag(motor_damping) @ b.T if damping else np.zeros_like(M)
     fr = None
     if friction:
