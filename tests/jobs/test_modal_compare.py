@@ -21,19 +21,23 @@ CONFIGS = ((0.0, 0.0), (0.15, TRUTH.L / 4), (0.3, TRUTH.L / 2))
 PERTURB = {"k_e1": TRUTH.k_e1 * 1.25, "k_bx": TRUTH.k_bx * 0.8}
 
 
-@pytest.fixture(scope="module")
-def hammer_files(tmp_path_factory):
-    """UFF files of c1.y and c1.z impacts at three configurations (written once per module)."""
-    out = tmp_path_factory.mktemp("hammer")
-    rng = np.random.default_rng(17)
+def hammer_uff_files(rig, configs, out, seed: int) -> list[tuple]:
+    """(path, meta) of UFF files of c1.y and c1.z impacts of ``rig`` at each (Z_g, X_g)."""
+    rng = np.random.default_rng(seed)
     files = []
-    for z, x in CONFIGS:
+    for z, x in configs:
         for hit in ("c1.y", "c1.z"):
-            rec = hammer_test(TRUTH, rng, hit=hit, Z_g=z, X_g=x, double_hit=False, pulse_duration_s=1.5e-3)
+            rec = hammer_test(rig, rng, hit=hit, Z_g=z, X_g=x, double_hit=False, pulse_duration_s=1.5e-3)
             path = out / f"{rec.name}.uff"
             write_measurement(rec.measurement, path, "uff")
             files.append((path, jsonable(rec.meta)))
     return files
+
+
+@pytest.fixture(scope="module")
+def hammer_files(tmp_path_factory):
+    """The three configurations' impact files (written once per module)."""
+    return hammer_uff_files(TRUTH, CONFIGS, tmp_path_factory.mktemp("hammer"), seed=17)
 
 
 def _run(client, db, body) -> dict:
@@ -88,7 +92,9 @@ def test_true_revision_matches_and_perturbed_revision_misses_by_the_expected_err
     assert len(ov["models"]) == 4 and ov["unit"] == "m/(N s^2)"
     assert len(ov["measured_re"]) == len(ov["frequency_hz"]) == len(ov["models"][0]["re"])
     views = client.get(f"/api/v1/jobs/{job['id']}/figures").json()
-    assert {"trend-Z_g", "trend-X_g", "frf-0"} <= {f["id"] for f in views["figures"]} and views["tables"][0]["id"] == "summary"
+    figures = {f["id"] for f in views["figures"]}
+    assert {"trend_Z_g_X_g_0", "trend_X_g_Z_g_300", f"frf_{ids[0]}", "mac_0_0"} <= figures
+    assert views["tables"][0]["id"] == "summary" and {"table4_paper_1", "table4_two_dof_2"} <= {t["id"] for t in views["tables"]}
 
 
 def test_held_out_prediction_of_the_true_structure_is_near_zero(client, db, hammer_files):
@@ -104,7 +110,7 @@ def test_held_out_prediction_of_the_true_structure_is_near_zero(client, db, hamm
     assert after[False]["max_error"] < MODAL_HAMMER_FREQUENCY_RTOL  # held out: the 300 mm configuration
     assert pred["fit_on"] == [{"Z_g": z, "X_g": x} for z, x in CONFIGS[:2]]
     tables = {t["id"] for t in client.get(f"/api/v1/jobs/{job['id']}/figures").json()["tables"]}
-    assert {"prediction-summary", "prediction-rows"} <= tables
+    assert {"prediction_summary", "prediction_rows", "prediction_parameters"} <= tables
 
 
 def test_bad_inputs_fail_with_a_reason(client, db, hammer_files):

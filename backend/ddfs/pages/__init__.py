@@ -58,5 +58,8 @@ def install(app: FastAPI) -> None:
     def plotly_js() -> FileResponse:
         return FileResponse(bundle, media_type="text/javascript", headers={"Cache-Control": PLOTLY_CACHE})
 
+    from ddfs.pages.comparison_routes import router as comparison_router
+
     app.include_router(router)
+    app.include_router(comparison_router)
     app.mount("/static", StaticFiles(directory=str(FRONTEND / "static")), name="static")

@@ -13,10 +13,9 @@ from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.idempotency import replay_or_run
 from ddfs.api.schemas import MAX_DB_ID, DbId, IdPath, JobOutBase, Page
 from ddfs.jobs.registry import kinds
-from ddfs.pages.figures import ViewJob, Views, views_of
+from ddfs.pages.figures import Views, job_views
 from ddfs.science.jsonable import jsonable
 from ddfs.services import jobs as service
-from ddfs.services.errors import Conflict
 from ddfs.storage import jobs as repo
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -104,15 +103,7 @@ def cancel_job(job_id: IdPath, session: SessionDep):
 def job_figures(job_id: IdPath, session: SessionDep):
     """The job's figures (Plotly JSON, units in the axis titles) and tables (units per column),
     built on the server by the views its kind declares; the dashboard draws them as they are."""
-    job = service.get(session=session, job_id=job_id)
-    if job.status != "succeeded":
-        raise Conflict(f"job {job_id} is {job.status}; figures are drawn from a succeeded job's result")
-    result, problem = service.typed_result(job)
-    if result is None:
-        raise Conflict(f"job {job_id} has no result to draw: {problem}")
-    view = ViewJob(id=job.id, kind=job.kind, params=dict(job.params or {}), result=result, rig_id=job.rig_id,
-                   dataset_ids=tuple(job.dataset_ids or ()), output_dataset_ids=tuple(job.output_dataset_ids or ()))
-    return views_of(kinds()[job.kind], view)
+    return job_views(session=session, job_id=job_id)
 
 
 @router.post("/{job_id}/apply")

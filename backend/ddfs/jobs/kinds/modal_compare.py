@@ -154,6 +154,24 @@ class FrfOverlay(ResultPart):
     modes_hz: list[float] = Field(json_schema_extra=unit("Hz"))
 
 
+class PairingOut(ResultPart):
+    """How the measured modes of one configuration were paired with one model case's modes."""
+
+    Z_g: float = Field(json_schema_extra=unit("m"))
+    X_g: float = Field(json_schema_extra=unit("m"))
+    model: str
+    revision: Revision
+    measured_hz: list[float] = Field(json_schema_extra=unit("Hz"))
+    model_hz: list[float] = Field(json_schema_extra=unit("Hz"))
+    model_names: list[str]
+    method: Literal["mac", "order"]
+    model_index: list[int | None] = Field(description="Per measured mode: the paired model mode (0-based, rigid mode included).")
+    mac: list[float | None] = Field(json_schema_extra=unit(""))
+    mac_matrix: list[list[float]] | None = Field(description="Measured (rows) against elastic model modes (columns).", json_schema_extra=unit(""))
+    measured_rows: list[int] = Field(description="Measured mode of each mac_matrix row.")
+    model_columns: list[int] = Field(description="Model mode of each mac_matrix column.")
+
+
 class CaseOut(ResultPart):
     model: str
     revision: Revision
@@ -169,7 +187,7 @@ class ConfigurationOut(ResultPart):
 class ModalCompareResult(Result):
     rows: list[ComparisonRowOut]
     summary: list[ErrorSummary]
-    pairings: list[dict[str, Any]] = Field(description="Per configuration and model case: the pairing method, MACs and indices.")
+    pairings: list[PairingOut] = Field(description="Per configuration and model case: the pairing method, MACs and indices.")
     trends: list[TrendOut]
     prediction: PredictionOut | None
     cases: list[CaseOut]

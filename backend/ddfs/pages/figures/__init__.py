@@ -11,12 +11,16 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-from ddfs.jobs.registry import JobKind
+from sqlalchemy.orm import Session
+
+from ddfs.jobs.registry import JobKind, kinds
 from ddfs.pages.figures.mode_shape import DISPLAY_AMPLITUDE, ModeShapeGeometry, mode_shape_figure, mode_shape_geometry
 from ddfs.pages.figures.spec import ViewJob, Views
+from ddfs.services import jobs as job_service
+from ddfs.services.errors import Conflict
 
 __all__ = ["DISPLAY_AMPLITUDE", "ModeShapeGeometry", "mode_shape_figure", "mode_shape_geometry", "view_module", "views_of",
-           "ViewJob", "Views"]
+           "job_views", "ViewJob", "Views"]
 
 
 def view_module(name: str) -> ModuleType:
@@ -34,3 +38,24 @@ def views_of(kind: JobKind, job: ViewJob) -> Views:
     for name in kind.views:
         out = out + view_module(name).build(job)
     return out
+
+
+def job_views(*, session: Session, job_id: int) -> Views:
+    """The views of a stored job (the figures endpoint, the job reports and the campaign page).
+
+    Raises
+    ------
+    NotFound
+        No such job.
+    Conflict
+        The job has not succeeded, or its stored result no longer matches its kind's model.
+    """
+    job = job_service.get(session=session, job_id=job_id)
+    if job.status != "succeeded":
+        raise Conflict(f"job {job_id} is {job.status}; figures are drawn from a succeeded job's result")
+    result, problem = job_service.typed_result(job)
+    if result is None:
+        raise Conflict(f"job {job_id} has no result to draw: {problem}")
+    view = ViewJob(id=job.id, kind=job.kind, params=dict(job.params or {}), result=result, rig_id=job.rig_id,
+                   dataset_ids=tuple(job.dataset_ids or ()), output_dataset_ids=tuple(job.output_dataset_ids or ()))
+    return views_of(kinds()[job.kind], view)

@@ -1,0 +1,121 @@
+"""Pages that put the model beside the bench: the paper reproduced, a rig's campaign, and the
+exports of any view (one self-contained HTML report, its tables as CSV).
+
+The views themselves are built on the server (``ddfs.pages.figures``) and drawn in the browser by
+the one renderer (``frontend/static/js/views.js``); the exports write the same views to files.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Request
+from fastapi import Path as PathParam
+from fastapi.responses import HTMLResponse, JSONResponse, Response
+
+from ddfs.pages.figures import job_views
+from ddfs.pages.figures import paper as paper_view
+from ddfs.pages.report import report_html, table_csv
+from ddfs.pages.routes import PageSession, _not_found, _render
+from ddfs.services import campaign as campaign_service
+from ddfs.services import paper as paper_service
+from ddfs.services.errors import Conflict, NotFound
+from ddfs.storage.models import MAX_DB_ID
+
+PageId = Annotated[int, PathParam(ge=1, le=MAX_DB_ID)]
+
+router = APIRouter(include_in_schema=False)
+
+
+def _problem(status: int, title: str, detail: str) -> JSONResponse:
+    return JSONResponse({"title": title, "status": status, "detail": detail}, status_code=status, media_type="application/problem+json")
+
+
+def _download(body: str, filename: str, media_type: str) -> Response:
+    return Response(body, media_type=media_type, headers={"Content-Disposition": f'attachment; filename="{filename}"'})
+
+
+def _paper_views() -> dict:
+    return paper_view.paper_views(paper_service.reproduction(), paper_service.paper_rigs()).model_dump(mode="json")
+
+
+@router.get("/paper", response_class=HTMLResponse)
+def paper_page(request: Request):
+    return _render(request, "paper.html", title="The paper, reproduced", rigs=[name for name, _ in paper_service.paper_rigs()])
+
+
+@router.get("/paper/views.json")
+def paper_views():
+    return _paper_views()
+
+
+@router.get("/paper/report.html")
+def paper_report():
+    html = report_html(_paper_views(), title="The paper, reproduced table by table",
+                       subtitle="Printed Tables 3-7 and Fig. 10-12 end points beside DDFS Lab's numbers for the paper rig.")
+    return _download(html, "ddfs-paper-reproduced.html", "text/html; charset=utf-8")
+
+
+@router.get("/paper.csv")
+def paper_csv():
+    return _download(paper_service.as_csv(paper_service.reproduction()), "ddfs-paper-reproduced.csv", "text/csv; charset=utf-8")
+
+
+@router.get("/rigs/{rig_id}/campaign", response_class=HTMLResponse)
+def campaign_page(request: Request, rig_id: PageId, session: PageSession):
+    try:
+        c = campaign_service.campaign_of(session=session, rig_id=rig_id)
+    except NotFound as exc:
+        return _not_found(request, exc.detail)
+    return _render(request, "campaign.html", title=f"Campaign of {c['rig']['name']}", c=c)
+
+
+@router.get("/rigs/{rig_id}/campaign/report.html")
+def campaign_report(rig_id: PageId, session: PageSession):
+    try:
+        c = campaign_service.campaign_of(session=session, rig_id=rig_id)
+    except NotFound as exc:
+        return _problem(404, "Not found", exc.detail)
+    views = {"figures": [], "tables": [], "notes": []}
+    for cmp in c["comparisons"]:
+        if cmp["latest_succeeded_job"] is None:
+            views["notes"].append(f"{cmp['title']}: no comparison has run" + ("" if cmp["available"] else " (not available here)") + ".")
+            continue
+        v = job_views(session=session, job_id=cmp["latest_succeeded_job"]).model_dump(mode="json")
+        for key in ("figures", "tables", "notes"):
+            views[key] += v.get(key, [])
+    html = report_html(views, title=f"Campaign of {c['rig']['name']}: model against bench",
+                       subtitle=f"Rig {c['rig']['id']} at revision {c['rig']['revision']}.",
+                       links=[(f"job {cmp['latest_succeeded_job']}", f"/jobs/{cmp['latest_succeeded_job']}")
+                              for cmp in c["comparisons"] if cmp["latest_succeeded_job"]])
+    return _download(html, f"ddfs-rig-{rig_id}-campaign.html", "text/html; charset=utf-8")
+
+
+def _views_or_problem(session, job_id: int):
+    try:
+        return job_views(session=session, job_id=job_id).model_dump(mode="json"), None
+    except NotFound as exc:
+        return None, _problem(404, "Not found", exc.detail)
+    except Conflict as exc:
+        return None, _problem(409, "Conflict", exc.detail)
+
+
+@router.get("/jobs/{job_id}/report.html")
+def job_report(job_id: PageId, session: PageSession):
+    views, problem = _views_or_problem(session, job_id)
+    if problem is not None:
+        return problem
+    html = report_html(views, title=f"DDFS Lab job {job_id}", links=[(f"job {job_id}", f"/jobs/{job_id}")]
+                       + [(link["text"], link["href"]) for link in views.get("links", [])])
+    return _download(html, f"ddfs-job-{job_id}.html", "text/html; charset=utf-8")
+
+
+@router.get("/jobs/{job_id}/tables/{table_id}.csv")
+def job_table_csv(job_id: PageId, table_id: str, session: PageSession):
+    views, problem = _views_or_problem(session, job_id)
+    if problem is not None:
+        return problem
+    table = next((t for t in views.get("tables", []) if t["id"] == table_id), None)
+    if table is None:
+        return _problem(404, "Not found", f"job {job_id} has no table {table_id!r}; it has {', '.join(t['id'] for t in views.get('tables', []))}")
+    return _download(table_csv(table), f"ddfs-job-{job_id}-{table_id}.csv", "text/csv; charset=utf-8")

@@ -1,0 +1,87 @@
+"""The paper page's views: every printed table beside what DDFS Lab computes for each reading of
+the paper rig, Figs. 10-12 redrawn from the model with the printed end points, and the Z_g = 0
+update's prediction of the measured 300 mm end points (not in the paper)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ddfs.pages.figures.spec import Column, Figure, Table, Views, axis, colour, figure
+from ddfs.science import paper
+from ddfs.science.comparison.paper_tables import FIGURE_Z_G_M, PaperReproduction
+from ddfs.science.dynamics import sweep
+
+_DASHES = ("solid", "dash", "dot", "dashdot")
+_POINTS = 121
+
+
+def _slug(text: str) -> str:
+    return "".join(ch if ch.isalnum() else "_" for ch in text.lower()).strip("_")
+
+
+def cell_tables(rep: PaperReproduction) -> list[Table]:
+    out = []
+    for t in rep.tables:
+        out.append(Table(id=f"{_slug(t.table)}_{_slug(t.rig)}", title=f"{t.table}: {t.rig}", note=t.summary, columns=[
+            Column(key="row", label="Row"), Column(key="column", label="Column"), Column(key="unit", label="Unit"),
+            Column(key="printed", label="Printed", digits=5), Column(key="computed", label="DDFS Lab", digits=6),
+            Column(key="difference", label="Relative difference", unit="%", digits=3), Column(key="note", label="How")],
+            rows=[{"row": c.row, "column": c.column, "unit": c.unit or "–", "printed": c.printed, "computed": c.computed,
+                   "difference": None if c.relative_difference is None else 100 * c.relative_difference, "note": c.note}
+                  for c in t.cells]))
+    return out
+
+
+def prediction_tables(rep: PaperReproduction) -> list[Table]:
+    out = []
+    for p in rep.predictions:
+        rows = [{"mode": pt["mode"], "measured": pt["measured_hz"], "predicted": pt["predicted_hz"],
+                 "prediction_error": 100 * pt["prediction_error"], "paper_model": pt["paper_model_hz"],
+                 "paper_error": 100 * pt["paper_model_error"]} for pt in p["points"]]
+        out.append(Table(id=f"zg0_prediction_{_slug(p['rig'])}", title=f"Not in the paper: updated at Z_g = 0 only, predicting 300 mm ({p['rig']})",
+                         columns=[Column(key="mode", label="Mode"), Column(key="measured", label="Measured at 300 mm", unit="Hz", digits=4),
+                                  Column(key="predicted", label="Predicted", unit="Hz", digits=4),
+                                  Column(key="prediction_error", label="Prediction error", unit="%", digits=3),
+                                  Column(key="paper_model", label="Paper's model", unit="Hz", digits=4),
+                                  Column(key="paper_error", label="Paper's model error", unit="%", digits=3)],
+                         rows=rows,
+                         note="Stiffnesses fitted to Table 4's measured 51.7, 136.2, 284.4 and 302.2 Hz at Z_g = 0 ("
+                              + ", ".join(f"{k} = {v:.4g} N/m" for k, v in p["fitted"].items()) + "). "
+                              + " ".join(f"{u['parameter']}: {u['how']}." for u in p["undetermined"])
+                              + " With J_gx halved or doubled (k_bz following) the Z_g = 0 fit is as exact and the 300 mm "
+                              "pitch-and-torsion prediction becomes " + " or ".join(
+                                  f"{a['predicted_hz']['pitch and torsion']:.1f} Hz" for a in p["j_gx_span"]) + "."))
+    return out
+
+
+def trend_figure(rep: PaperReproduction, rigs) -> Figure:
+    """Figs. 10-12 redrawn: each reading's four elastic modes over Z_g 0-300 mm (X_g = 0), the
+    printed model and measured end points, and Table 4's measured frequencies at Z_g = 0."""
+    grid = np.linspace(*FIGURE_Z_G_M, _POINTS)
+    traces = []
+    for k, (name, params) in enumerate(rigs):
+        sw = sweep(params.with_changes(X_g=0.0), {"Z_g": grid})
+        for r in range(1, sw.frequencies_hz.shape[-1]):
+            traces.append({"type": "scatter", "mode": "lines", "name": name, "legendgroup": name, "showlegend": r == 1,
+                           "x": (1e3 * grid).round(3).tolist(), "y": np.round(sw.frequencies_hz[:, r], 3).tolist(),
+                           "line": {"color": colour("model"), "dash": _DASHES[k % len(_DASHES)], "width": 1.8},
+                           "hovertemplate": f"{sw.names[r]}: %{{y:.1f}} Hz at %{{x:.0f}} mm<extra>{name}</extra>"})
+    for source, meaning, symbol in (("model", "model", "diamond"), ("experiment", "measured", "circle")):
+        pts = [(z, f, t["mode"]) for t in paper.FIGURE_TRENDS if t["source"] == source for z, f in zip(t["Z_g_m"], t["frequency_hz"])]
+        traces.append({"type": "scatter", "mode": "markers", "name": f"printed {source} end points (section 3.2)",
+                       "x": [1e3 * z for z, _, _ in pts], "y": [f for _, f, _ in pts], "text": [m for _, _, m in pts],
+                       "marker": {"color": colour(meaning), "symbol": symbol, "size": 11, "line": {"width": 1, "color": "#222"}},
+                       "hovertemplate": "%{text}: %{y} Hz at %{x} mm<extra></extra>"})
+    traces.append({"type": "scatter", "mode": "markers", "name": "Table 4 measured (Z_g = 0)",
+                   "x": [0.0] * len(paper.TABLE4), "y": [r["measured_hz"] for r in paper.TABLE4],
+                   "marker": {"color": colour("measured"), "symbol": "circle-open", "size": 9}})
+    return figure("figs_10_12", "Figs. 10-12: natural frequencies against the centre-of-gravity height", traces, height=480,
+                  x=axis("centre-of-gravity height Z_g", "mm"), y=axis("natural frequency", "Hz"),
+                  note="Lines: the model of each reading of the paper rig (X_g = 0); markers: the end points the paper's "
+                       "text quotes and Table 4's measurements.")
+
+
+def paper_views(rep: PaperReproduction, rigs) -> Views:
+    return Views(figures=[trend_figure(rep, rigs)], tables=prediction_tables(rep) + cell_tables(rep),
+                 notes=[f"{len(rigs)} reading(s) of the paper rig: " + "; ".join(n for n, _ in rigs) + ". Printed numbers come from "
+                        "ddfs.science.paper (table and row); computed numbers from the dynamics core."])

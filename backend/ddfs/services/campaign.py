@@ -1,0 +1,70 @@
+"""A rig's measurement campaign in one place: its datasets by kind and configuration, the
+latest model-against-bench comparison of each kind, and the comparisons that can be started
+from what was uploaded."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from ddfs.jobs.registry import kinds
+from ddfs.services import rigs as rig_service
+from ddfs.storage import datasets as dataset_repo
+from ddfs.storage import jobs as job_repo
+
+__all__ = ["COMPARISONS", "campaign_of", "MAX_DATASETS"]
+
+#: Comparison kinds the campaign view gathers, with the dataset kinds each one reads. A kind
+#: that is not registered (the simulation jobs before they exist) is listed as unavailable.
+COMPARISONS: dict[str, tuple[str, ...]] = {
+    "modal_compare": ("hammer", "frf", "modal_table"),
+    "sync_compare": ("sync_error",),
+    "pitch_study": ("pitch_error",),
+    "controller_compare": (),
+}
+#: Datasets of one rig the view lists (a campaign of a few hundred runs fits).
+MAX_DATASETS = 2000
+
+
+def _configuration(ds) -> tuple[float | None, float | None]:
+    meta = ds.meta or {}
+    return meta.get("Z_g"), meta.get("X_g")
+
+
+def campaign_of(*, session: Session, rig_id: int) -> dict[str, Any]:
+    """Everything the campaign page shows first, without computing anything.
+
+    Returns
+    -------
+    dict
+        ``{"rig", "datasets": {kind: [{"id", "name", "Z_g", "X_g"}]}, "configurations":
+        [{"Z_g", "X_g", "n"}], "comparisons": [{"kind", "title", "available", "latest_job",
+        "latest_succeeded_job", "dataset_ids", "default_params"}]}``; Z_g, X_g in m.
+    """
+    rig = rig_service.rig_out(rig_service.get(session=session, rig_id=rig_id))
+    rows, _ = dataset_repo.list_page(session, dataset_repo.DatasetFilter(rig_id=rig_id), limit=MAX_DATASETS, offset=0)
+    by_kind: dict[str, list[dict[str, Any]]] = {}
+    configs: dict[tuple[float, float], int] = {}
+    for ds in sorted(rows, key=lambda d: d.id):
+        z, x = _configuration(ds)
+        by_kind.setdefault(ds.kind, []).append({"id": ds.id, "name": ds.name, "Z_g": z, "X_g": x})
+        if ds.kind in COMPARISONS["modal_compare"] and z is not None and x is not None:
+            configs[(float(z), float(x))] = configs.get((float(z), float(x)), 0) + 1
+    registered = kinds()
+    comparisons = []
+    for name, inputs in COMPARISONS.items():
+        kind = registered.get(name)
+        latest, _ = job_repo.list_page(session, job_repo.JobFilter(kind=name, rig_id=rig_id), limit=1, offset=0)
+        done, _ = job_repo.list_page(session, job_repo.JobFilter(kind=name, rig_id=rig_id, status="succeeded"), limit=1, offset=0)
+        ids = [d["id"] for k in inputs for d in by_kind.get(k, [])]
+        comparisons.append({
+            "kind": name, "title": kind.title if kind else name, "available": kind is not None,
+            "latest_job": {"id": latest[0].id, "status": latest[0].status} if latest else None,
+            "latest_succeeded_job": done[0].id if done else None,
+            "dataset_ids": ids, "input_kinds": list(inputs),
+            "startable": kind is not None and (bool(ids) or not inputs),
+        })
+    return {"rig": rig, "datasets": by_kind,
+            "configurations": [{"Z_g": z, "X_g": x, "n": n} for (z, x), n in sorted(configs.items())],
+            "comparisons": comparisons}

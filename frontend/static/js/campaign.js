@@ -1,0 +1,56 @@
+// Campaign page: the latest comparison of each kind, drawn from its job's server-built views
+// (views.js), and the forms that start a new comparison on the rig's datasets.
+
+import { api, el } from "./api.js";
+import { TERMINAL } from "./jobs_common.js";
+import { renderViews } from "./views.js";
+
+const data = JSON.parse(document.getElementById("campaign-data").textContent);
+const POLL_MS = 1500;
+
+async function draw(section, jobId) {
+  const box = section.querySelector(".views");
+  box.replaceChildren();
+  box.dataset.job = String(jobId);
+  const views = await api(`jobs/${jobId}/figures`);
+  await renderViews(box, views, { name: `job-${jobId}` });
+  box.dataset.state = "drawn";
+  if (!performance.getEntriesByName("ddfs:first-plot").length) performance.mark("ddfs:first-plot");
+}
+
+async function follow(section, jobId) {
+  const status = section.querySelector(".status");
+  for (;;) {
+    const job = await api(`jobs/${jobId}`);
+    status.replaceChildren(el("a", { href: `/jobs/${jobId}` }, `job ${jobId}`), `: ${job.status}${job.message ? ` (${job.message})` : ""}`);
+    if (job.status === "succeeded") return draw(section, jobId);
+    if (TERMINAL.has(job.status)) { status.append(el("span", { class: "error" }, ` ${job.error || ""}`)); return; }
+    await new Promise((r) => setTimeout(r, POLL_MS));
+  }
+}
+
+function paramsOf(form) {
+  if (form.dataset.kind !== "modal_compare") return {};
+  const fitOn = [...form.querySelectorAll("input[name=fit_on]:checked")].map((box) => {
+    const [z, x] = box.value.split(",").map(Number);
+    return { Z_g: z, X_g: x };
+  });
+  const all = form.querySelectorAll("input[name=fit_on]").length;
+  return fitOn.length && fitOn.length < all ? { fit_on: fitOn } : {};
+}
+
+for (const section of document.querySelectorAll("section.comparison")) {
+  const cmp = data.comparisons.find((c) => c.kind === section.dataset.kind);
+  const box = section.querySelector(".views");
+  if (box && box.dataset.job) draw(section, Number(box.dataset.job)).catch((err) => box.append(el("p", { class: "error" }, err.text || String(err))));
+  const form = section.querySelector("form.start-form");
+  if (!form) continue;
+  form.addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    const status = section.querySelector(".status");
+    try {
+      const job = await api("jobs", { method: "POST", body: { kind: cmp.kind, rig_id: data.rig_id, dataset_ids: cmp.dataset_ids, params: paramsOf(form) } });
+      await follow(section, job.id);
+    } catch (err) { status.textContent = err.text || String(err); }
+  });
+}
