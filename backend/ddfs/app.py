@@ -55,6 +55,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         description="Measurements, identification and model comparison for dual-driving feed systems "
         "driven by the centre of gravity. All quantities in SI units.",
         lifespan=lifespan,
+        # /docs and /redoc are the pages' own (ddfs.pages.api_docs): FastAPI's load from a CDN.
+        docs_url=None, redoc_url=None,
     )
     app.state.settings = settings
     app.state.engine = engine

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import logging
+import socket
 import sys
 from pathlib import Path
 
@@ -27,17 +29,49 @@ def cmd_migrate(args, settings: Settings) -> int:
     return 0
 
 
+def bind_listener(host: str, port: int) -> socket.socket:
+    """The server's listening socket, bound before anything else starts.
+
+    Raises
+    ------
+    SystemExit
+        With a message that names the address and what to do when it cannot be had (a port in
+        use, a privileged port, an unknown host), instead of a traceback after the banner.
+    """
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except socket.gaierror as exc:
+        raise SystemExit(f"ddfs serve: cannot use --host {host}: {exc.strerror}") from exc
+    family, kind, proto, _, address = infos[0]
+    sock = socket.socket(family, kind, proto)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn does: no wait after a restart
+    try:
+        sock.bind(address)
+    except OSError as exc:
+        sock.close()
+        if exc.errno == errno.EADDRINUSE:
+            raise SystemExit(f"ddfs serve: port {port} on {host} is already in use (another ddfs serve?). "
+                             f"Stop that server or start this one on another port: ddfs serve --port {port + 1}") from exc
+        if exc.errno == errno.EACCES:
+            raise SystemExit(f"ddfs serve: port {port} needs privileges here; use a port above 1023: ddfs serve --port 8000") from exc
+        raise SystemExit(f"ddfs serve: cannot listen on {host}:{port}: {exc.strerror}") from exc
+    return sock
+
+
 def cmd_serve(args, settings: Settings) -> int:
     import uvicorn
 
     from ddfs.app import create_app
     from ddfs.storage.migrate import upgrade
 
+    # The port first: a busy one is said before migrations run and before the banner promises it.
+    listener = bind_listener(args.host, args.port)
     upgrade(_engine(settings))  # start-up step, never at import
     if settings.keep_freed_memory:
         keep_freed_memory()
     print(f"DDFS Lab on http://{args.host}:{args.port}  (database: {settings.database_url.split('@')[-1]})", flush=True)
-    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level=settings.log_level)
+    config = uvicorn.Config(create_app(settings), host=args.host, port=args.port, log_level=settings.log_level)
+    uvicorn.Server(config).run(sockets=[listener])
     return 0
 
 
@@ -215,6 +249,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     settings = get_settings()
     logging.basicConfig(level=settings.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
+    # Alembic announces each of its autogenerate plugins at INFO on every start (seven lines
+    # that say nothing about this database); its migration lines stay.
+    logging.getLogger("alembic.runtime.plugins").setLevel(max(logging.WARNING, logging.getLogger().level))
     return args.func(args, settings)
 
 

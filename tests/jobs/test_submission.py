@@ -74,3 +74,47 @@ def test_events_stream_ends_for_a_finished_job(client, rig):
         text = "".join(r.iter_text())
     assert "event: update" in text and "event: end" in text and '"cancelled"' in text
     assert client.get("/api/v1/jobs/424242/events").status_code == 404
+
+
+def test_idempotency_key_with_another_body_is_422_naming_the_difference(client, rig):
+    h = {"Idempotency-Key": "nightly-8"}
+    first = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"], "params": {"Z_g": 0.15}}, headers=h)
+    assert first.status_code == 202
+    other = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"], "params": {"Z_g": 0.30}}, headers=h)
+    assert other.status_code == 422 and other.headers["content-type"].startswith("application/problem+json")
+    assert "nightly-8" in other.json()["detail"] and "params.Z_g" in other.json()["detail"]
+    assert [e["field"] for e in other.json()["errors"]] == ["params.Z_g"]
+    kind = client.post("/api/v1/jobs", json={"kind": "frf_estimate", "dataset_ids": []}, headers=h)
+    assert kind.status_code == 422 and "kind" in {e["field"] for e in kind.json()["errors"]}
+    # The same request spelled with its defaults is the same request.
+    same = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"],
+                                             "params": {**first.json()["params"]}}, headers=h)
+    assert same.status_code == 202 and same.json()["id"] == first.json()["id"]
+    assert client.get("/api/v1/jobs").json()["total"] == 1
+
+
+def test_a_replay_shows_the_jobs_current_state(client, rig):
+    h = {"Idempotency-Key": "nightly-9"}
+    job = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"]}, headers=h).json()
+    assert job["status"] == "queued"
+    client.post(f"/api/v1/jobs/{job['id']}/cancel")
+    again = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"]}, headers=h)
+    assert again.headers["Idempotent-Replayed"] == "true"
+    assert again.json()["id"] == job["id"] and again.json()["status"] == "cancelled"
+
+
+def test_a_job_takes_its_datasets_rig_when_they_share_one(client, rig):
+    other = client.post("/api/v1/rigs/presets/paper", params={"name": "second rig"}).json()
+    points = b"axis,velocity,force\ny1,0.01,40\ny1,-0.01,-40\n"
+
+    def friction(rig_id):
+        data = {"kind": "friction"} | ({"rig_id": str(rig_id)} if rig_id else {})
+        return client.post("/api/v1/datasets", data=data, files={"file": ("f.csv", points)}).json()["id"]
+
+    a, b, c, loose = friction(rig["id"]), friction(rig["id"]), friction(other["id"]), friction(None)
+    same = client.post("/api/v1/jobs", json={"kind": "friction_fit", "dataset_ids": [a, b]}).json()
+    assert same["rig_id"] == rig["id"] and same["rig_revision"] == 1
+    assert client.post("/api/v1/jobs", json={"kind": "friction_fit", "dataset_ids": [a, c]}).json()["rig_id"] is None
+    assert client.post("/api/v1/jobs", json={"kind": "friction_fit", "dataset_ids": [a, loose]}).json()["rig_id"] is None
+    named = client.post("/api/v1/jobs", json={"kind": "friction_fit", "rig_id": other["id"], "dataset_ids": [a]}).json()
+    assert named["rig_id"] == other["id"]  # a rig the request names wins

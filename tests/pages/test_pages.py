@@ -68,8 +68,8 @@ def test_rig_page(client, rig):
     assert PLOTLY_URL in r.text and "cdn" not in r.text.lower()
 
 
-def test_missing_rig_and_dataset_are_html_404s(client):
-    for url in ("/rigs/999999", "/datasets/999999"):
+def test_missing_rig_dataset_and_job_are_html_404s(client):
+    for url in ("/rigs/999999", "/datasets/999999", "/jobs/999999"):
         r = client.get(url)
         assert r.status_code == 404 and r.headers["content-type"].startswith("text/html")
         assert title(r.text) == "Not found · DDFS Lab"
@@ -97,8 +97,10 @@ def test_dataset_page(client, dataset):
 def test_jobs_pages(client):
     r = client.get("/jobs")
     assert r.status_code == 200 and title(r.text) == "Jobs · DDFS Lab"
-    r = client.get("/jobs/12")
-    assert r.status_code == 200 and title(r.text) == "Job 12 · DDFS Lab"
+    rig = client.post("/api/v1/rigs/presets/paper").json()
+    job = client.post("/api/v1/jobs", json={"kind": "modal_analysis", "rig_id": rig["id"]}).json()
+    r = client.get(f"/jobs/{job['id']}")
+    assert r.status_code == 200 and title(r.text) == f"Job {job['id']} · DDFS Lab"
 
 
 def test_static_modules_and_plotly_are_served_locally(client):

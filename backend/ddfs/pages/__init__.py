@@ -1,8 +1,10 @@
 """Server-rendered pages (Jinja2 templates and static files in ``frontend/``).
 
 :func:`install` adds the page routes, the static files under ``/static`` and the Plotly.js
-bundle under ``/vendor/plotly.min.js``. Plotly.js is served from the installed ``plotly``
-Python package: the lab network has no internet, so no page ever loads a CDN.
+bundle under ``/vendor/plotly.min.js``, and the API documentation pages ``/docs`` and ``/redoc``
+(:mod:`ddfs.pages.api_docs`). Plotly.js is served from the installed ``plotly`` Python package,
+Swagger UI and ReDoc from ``frontend/static/vendor``: the lab network has no internet, so no page
+ever loads a CDN.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ def plotly_js_version(path: Path) -> str:
 
 def install(app: FastAPI) -> None:
     """Mount the page routes and static files on ``app``."""
+    from ddfs.pages import api_docs
     from ddfs.pages.routes import FRONTEND, router, templates
 
     bundle = plotly_bundle_path()
@@ -62,4 +65,5 @@ def install(app: FastAPI) -> None:
 
     app.include_router(router)
     app.include_router(comparison_router)
+    app.include_router(api_docs.router)
     app.mount("/static", StaticFiles(directory=str(FRONTEND / "static")), name="static")

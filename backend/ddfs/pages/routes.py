@@ -25,6 +25,7 @@ from ddfs.pages.theme import COLOURS, css_variables
 from ddfs.science.rig import parameter_schema
 from ddfs.services import datasets as dataset_service
 from ddfs.services import dynamics as dynamics_service
+from ddfs.services import jobs as job_service
 from ddfs.services import rigs as rig_service
 from ddfs.services.errors import NotFound
 from ddfs.storage import datasets as dataset_repo
@@ -160,7 +161,13 @@ def jobs_page(request: Request, session: PageSession):
 
 
 @router.get("/jobs/{job_id}", response_class=HTMLResponse)
-def job_page(request: Request, job_id: PageId):
-    # The job itself is read by the page from GET /api/v1/jobs/{id}: the job engine owns it.
+def job_page(request: Request, job_id: PageId, session: PageSession):
+    # The job itself is read by the page from GET /api/v1/jobs/{id} (the job engine owns it and
+    # it changes while the page is open); here only whether it exists, so that a wrong id is a
+    # 404 as on every other page.
+    try:
+        job_service.get(session=session, job_id=job_id)
+    except NotFound as exc:
+        return _not_found(request, exc.detail)
     return _render(request, "job.html", title=f"Job {job_id}", job_id=job_id)
 

@@ -38,6 +38,7 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
                       errors=[{"field": "dataset_ids", "message": "too few datasets"}])
     if spec.max_datasets is not None and len(ids) > spec.max_datasets:
         raise Invalid(f"{kind} takes at most {spec.max_datasets} dataset(s); got {len(ids)}", errors=[{"field": "dataset_ids", "message": "too many datasets"}])
+    dataset_rigs = set()
     for ds_id in ids:
         ds = dataset_repo.get(session, ds_id)
         if ds is None:
@@ -45,7 +46,10 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
         if ds.kind not in spec.input_kinds:
             raise Invalid(f"dataset {ds_id} is of kind {ds.kind!r}; {kind} takes {', '.join(spec.input_kinds) or 'no datasets'}",
                           errors=[{"field": "dataset_ids", "message": f"dataset {ds_id} has the wrong kind"}])
+        dataset_rigs.add(ds.rig_id)
 
+    if rig_id is None:
+        rig_id = rig_of_datasets(dataset_rigs)
     revision = None
     if rig_id is not None:
         rig = rig_repo.get(session, rig_id)
@@ -75,6 +79,38 @@ def typed_result(job: Job) -> tuple[Result | None, str | None]:
         return spec.result.model_validate(job.result), None
     except ValidationError as exc:
         return None, f"the stored result does not match the current {spec.result.__name__} ({exc.error_count()} field(s)); it was written by an older version"
+
+
+def rig_of_datasets(rig_ids: set[int | None]) -> int | None:
+    """The rig a job runs on when the request names none: its datasets' rig, when they all
+    belong to the same one (a job started from the datasets page has no rig field to fill)."""
+    return next(iter(rig_ids)) if len(rig_ids) == 1 else None
+
+
+def request_differences(job: Job, *, kind: str, rig_id: int | None, dataset_ids: Sequence[int], params: dict[str, Any]) -> list[str]:
+    """The request fields in which a submission differs from the one that created ``job``.
+
+    Parameters are compared after validation (defaults filled in), so ``{}`` and the spelled-out
+    defaults are the same request; a request without ``rig_id`` matches the rig the job took.
+    """
+    differ = []
+    if kind != job.kind:
+        differ.append("kind")
+    if rig_id is not None and rig_id != job.rig_id:
+        differ.append("rig_id")
+    if list(dict.fromkeys(dataset_ids)) != list(job.dataset_ids or []):
+        differ.append("dataset_ids")
+    spec = kinds().get(kind)
+    try:
+        clean = spec.params.model_validate(params).model_dump(mode="json") if spec else params
+    except ValidationError:
+        clean = params
+    if "kind" not in differ:
+        differ += [f"params.{name}" for name in sorted(set(clean) | set(job.params or {}))
+                   if clean.get(name) != (job.params or {}).get(name)]
+    elif clean != job.params:
+        differ.append("params")
+    return differ
 
 
 def job_out(job: Job) -> dict[str, Any]:

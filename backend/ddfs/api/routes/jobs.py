@@ -70,7 +70,17 @@ def submit_job(body: JobSubmit, request: Request, session: SessionDep, settings:
                              params=body.params, backend=settings.effective_job_backend)
         return _encode(job)
 
-    response = replay_or_run(session=session, scope="jobs.submit", key=idempotency_key, status_code=202, run=run)
+    def differences(first: dict) -> list[str]:
+        job = repo.get(session, first["id"])
+        return [] if job is None else service.request_differences(job, kind=body.kind, rig_id=body.rig_id,
+                                                                  dataset_ids=body.dataset_ids, params=body.params)
+
+    def current(first: dict) -> dict | None:
+        job = repo.get(session, first["id"])
+        return None if job is None else _encode(job)
+
+    response = replay_or_run(session=session, scope="jobs.submit", key=idempotency_key, status_code=202, run=run,
+                             differences=differences, current=current)
     session.commit()  # before the engine is woken, so that it sees the row
     engine = getattr(request.app.state, "job_engine", None)
     if engine is not None:
