@@ -14,6 +14,11 @@ import numpy as np
 def minmax_indices(values: np.ndarray, max_points: int) -> np.ndarray:
     """Indices (sorted, unique) of at most ``max_points`` samples that keep the envelope.
 
+    The record is cut into ``(max_points - 2) // 2`` buckets that cover it whole: when the
+    length does not divide evenly, the first ``n % n_buckets`` buckets are one sample wider
+    (never a short tail bucket, whose two picks would draw its samples as one straight line).
+    The first and the last sample are always kept, so the drawn range is the record's.
+
     Parameters
     ----------
     values : ndarray, shape (n,)
@@ -31,21 +36,17 @@ def minmax_indices(values: np.ndarray, max_points: int) -> np.ndarray:
     n = values.shape[0]
     if n <= max_points:
         return np.arange(n, dtype=np.int64)
-    # One bucket is kept back for the tail that does not fill a whole bucket, so the result
-    # never exceeds max_points; equal-size buckets let argmin/argmax run as one reduction.
-    n_buckets = max(1, (max_points - 2) // 2)
-    width = n // n_buckets
-    body = values[: width * n_buckets].reshape(n_buckets, width)
-    if np.isnan(body).any():
+    n_buckets = (max_points - 2) // 2  # two picks each, plus the first and the last sample
+    width, wider = divmod(n, n_buckets)
+    if np.isnan(values).any():
         # NaNs must not win a bucket: replace them by a value that is neither min nor max.
-        body = np.where(np.isnan(body), np.nanmedian(body) if not np.isnan(body).all() else 0.0, body)
-    base = np.arange(n_buckets, dtype=np.int64) * width
-    picks = [base + np.argmin(body, axis=1), base + np.argmax(body, axis=1)]
-    start = width * n_buckets
-    if start < n:
-        tail = values[start:]
-        if np.isnan(tail).all():
-            picks.append(np.array([start], dtype=np.int64))
-        else:
-            picks.append(start + np.array([np.nanargmin(tail), np.nanargmax(tail)], dtype=np.int64))
+        values = np.where(np.isnan(values), np.nanmedian(values) if not np.isnan(values).all() else 0.0, values)
+    picks = [np.array([0, n - 1], dtype=np.int64)]
+    # Two runs of equal-width buckets (width + 1, then width) let argmin/argmax run as two reductions.
+    for offset, count, w in ((0, wider, width + 1), (wider * (width + 1), n_buckets - wider, width)):
+        if count == 0:
+            continue
+        body = values[offset: offset + count * w].reshape(count, w)
+        base = offset + np.arange(count, dtype=np.int64) * w
+        picks += [base + np.argmin(body, axis=1), base + np.argmax(body, axis=1)]
     return np.unique(np.concatenate(picks))
