@@ -52,6 +52,10 @@ def test_non_ascii_header_frf_imports() -> None:
     m = parsed.measurement
     assert m.channel("frequency").length == 6 and len(m.complex_names()) == 1
     np.testing.assert_allclose(np.diff(m["frequency"]), 0.195313, rtol=1e-12)
+    # Its header is Latin-1 (byte 0xB2 is "²"): the unit reads as written, not as "m/s\ufffd".
+    name = m.complex_names()[0]
+    assert m.channel(f"{name}_re").unit == "(1/N)*(m/s²)"
+    assert parsed.meta["uff"]["records"][0]["ordinate_unit"] == "(1/N)*(m/s²)"
 
 
 def test_geometry_only_uff_says_there_is_no_function_data() -> None:

@@ -74,6 +74,32 @@ def _read_sets(path: pathlib.Path) -> tuple[list[int], list[dict]]:
     return types, list(sets)
 
 
+def _latin1_headers(path: pathlib.Path, sets: list[dict]) -> list[dict]:
+    """Header texts pyuff could not decode, read again as Latin-1 (ISO 8859-1).
+
+    pyuff decodes headers as UTF-8 with ``errors="replace"``, so the Latin-1 bytes many
+    commercial exports write (``m/s\xb2`` for m/s², ``\xb0C``) arrive as U+FFFD. Each such field
+    is looked up in the file's bytes read as Latin-1, with one character where pyuff put each
+    U+FFFD; a field not found that way keeps pyuff's text.
+    """
+    bad = {key for d in sets for key, value in d.items() if isinstance(value, str) and "\ufffd" in value}
+    if not bad:
+        return sets
+    text = path.read_bytes().decode("latin-1")  # every byte is one character: no error possible
+    fixed = []
+    for d in sets:
+        d = dict(d)
+        for key in bad & d.keys():
+            value = d[key]
+            if isinstance(value, str) and "\ufffd" in value:
+                pattern = "".join("[\x80-\xff]" if c == "\ufffd" else re.escape(c) for c in value)
+                match = re.search(pattern, text)
+                if match is not None:
+                    d[key] = match.group(0)
+        fixed.append(d)
+    return fixed
+
+
 def _is_binary_58b(path: pathlib.Path) -> bool:
     with path.open("rb") as fh:
         return re.search(rb"^\s*58b\b", fh.read(4096), re.MULTILINE) is not None
@@ -118,6 +144,7 @@ def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
                     f"nor a copy repaired with pyuff.fix_58b ({type(exc2).__name__}: {exc2})",
                 ) from None
         warnings.append("the UFF 58b file has a malformed record end; it was read from a copy repaired with pyuff.fix_58b")
+    sets = _latin1_headers(path, sets)
     if not sets:
         present = ", ".join(str(t) for t in dict.fromkeys(types)) or "none"
         raise IngestError(
