@@ -7,6 +7,7 @@
 // dataset (DELETE /api/v1/datasets/{id}); nothing else can have used it yet.
 
 import { api, el, uploadWithProgress } from "./api.js";
+import { channelsCell } from "./channel_list.js";
 import { fmt, renderTable } from "./tables.js";
 
 const PAGE = 25;
@@ -166,7 +167,7 @@ async function loadTable() {
         { key: "kind", label: "Kind", format: (v) => el("span", { class: "kind" }, v) },
         { key: "format", label: "Format" },
         { key: "n_samples", label: "Samples", num: true },
-        { key: "channels", label: "Channels", value: (r) => r.channels.map((c) => c.name).join(" "), format: (v) => v },
+        { key: "channels", label: "Channels", value: (r) => r.channels.map((c) => c.name).join(" "), format: (v, r) => channelsCell(r.channels) },
         { key: "Z_g", label: "Z_g", unit: "m", num: true, value: (r) => r.meta.Z_g },
         { key: "X_g", label: "X_g", unit: "m", num: true, value: (r) => r.meta.X_g },
         { key: "rig_id", label: "Rig", format: (v) => (v == null ? "–" : el("a", { href: `/rigs/${v}` }, `rig ${v}`)) },

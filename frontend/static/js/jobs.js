@@ -2,7 +2,8 @@
 // filtered history of jobs.
 
 import { api, ApiError, el, showError } from "./api.js";
-import { engineMissing, jobsTable, showEngineMissing, TERMINAL } from "./jobs_common.js";
+import { engineMissing, jobsTable, showEngineMissing, TERMINAL, when } from "./jobs_common.js";
+import { renderTable } from "./tables.js";
 
 const rigs = JSON.parse(document.getElementById("rigs-data").textContent);
 const PAGE = 25;
@@ -34,7 +35,7 @@ function paramInput(name, prop, required) {
   const id = `param-${name}`;
   const unit = unitOf(prop);
   const t = typeOf(prop);
-  const label = `${labelOf(name, prop)}${unit ? ` (${unit})` : ""}`;
+  const label = labelOf(name, prop); // the unit is shown once, beside the input
   const placeholder = prop.default === null ? "default" : undefined;
   let input;
   const choices = prop.enum || t.enum;
@@ -62,7 +63,7 @@ function paramInput(name, prop, required) {
 const PICKER_LIMIT = 200; // datasets listed per input kind in a job form
 
 async function datasetPicker(kind) {
-  const box = el("fieldset", {}, el("legend", {}, `Input datasets (${kind.input_kinds.join(", ")})`));
+  const box = el("fieldset", { class: "dataset-picker" }, el("legend", {}, `Input datasets (${kind.input_kinds.join(", ")})`));
   const items = [];
   let total = 0;
   for (const k of kind.input_kinds) {
@@ -76,14 +77,48 @@ async function datasetPicker(kind) {
   if (total > items.length) box.append(el("p", { class: "hint" }, `Showing the newest ${items.length} of ${total}; filter or tag datasets on the Datasets page to find older ones.`));
   const range = kind.max_datasets == null ? `at least ${kind.min_datasets}` : kind.min_datasets === kind.max_datasets ? `exactly ${kind.min_datasets}` : `${kind.min_datasets} to ${kind.max_datasets}`;
   box.append(el("p", { class: "hint" }, `Pick ${range}.`));
-  if (!items.length) box.append(el("p", { class: "muted" }, `No ${kind.input_kinds.join(" or ")} datasets yet: upload one on the `, el("a", { href: "/datasets#upload" }, "Datasets page"), "."));
-  const single = kind.max_datasets === 1;
-  for (const d of items) {
-    box.append(el("label", { class: "pick" }, el("input", { type: single ? "radio" : "checkbox", name: "dataset_ids", value: d.id }),
-      ` #${d.id} ${d.name} `, el("span", { class: "kind" }, d.kind), d.meta.Z_g !== undefined ? ` Z_g = ${d.meta.Z_g} m` : ""));
+  if (!items.length) {
+    box.append(el("p", { class: "muted" }, `No ${kind.input_kinds.join(" or ")} datasets yet: upload one on the `, el("a", { href: "/datasets#upload" }, "Datasets page"), "."));
+    return box;
   }
+  const single = kind.max_datasets === 1;
+  const filter = el("input", { type: "search", id: "dataset-filter", placeholder: "name, id, kind, tag, Z_g…", autocomplete: "off", "aria-controls": "dataset-pick-table" });
+  box.append(el("label", { class: "picker-filter", for: "dataset-filter" }, "Filter ", filter));
+  const table = renderTable([
+    { key: "pick", label: "Use", value: () => undefined,
+      format: (_, d) => el("input", { type: single ? "radio" : "checkbox", name: "dataset_ids", value: d.id, "aria-label": `use dataset ${d.id} ${d.name}` }) },
+    { key: "id", label: "Id", num: true },
+    { key: "name", label: "Name", format: (v, d) => el("a", { href: `/datasets/${d.id}`, target: "_blank" }, v) },
+    { key: "kind", label: "Kind", format: (v) => el("span", { class: "kind" }, v) },
+    { key: "Z_g", label: "Z_g", unit: "m", num: true, value: (d) => d.meta.Z_g },
+    { key: "X_g", label: "X_g", unit: "m", num: true, value: (d) => d.meta.X_g },
+    { key: "rig_id", label: "Rig", value: (d) => d.rig_id, format: (v) => (v == null ? "–" : `rig ${v}`) },
+    { key: "created_at", label: "Created (UTC)", format: when },
+  ], items, { csvName: "job-inputs" });
+  table.classList.add("pick-table");
+  table.querySelector("table").id = "dataset-pick-table";
+  const rows = [...table.querySelectorAll("tbody tr")];
+  rows.forEach((row, i) => { row.dataset.search = [items[i].id, items[i].name, items[i].kind, ...items[i].tags, items[i].meta.Z_g, items[i].meta.X_g].join(" ").toLowerCase(); });
+  filter.addEventListener("input", () => {
+    const words = filter.value.toLowerCase().split(/\s+/).filter(Boolean);
+    // A checked dataset stays visible: hiding it would hide what the job will run on.
+    for (const row of rows) row.hidden = !row.querySelector("input").checked && !words.every((w) => row.dataset.search.includes(w));
+  });
+  table.addEventListener("change", () => followDatasetsRig(items));
+  box.append(table);
   box.append(el("small", { id: "param-dataset_ids-error", class: "field-error", role: "alert" }));
   return box;
+}
+
+/** When every picked dataset belongs to one rig, the rig field follows it (the server does the
+ * same for kinds without a rig field). */
+function followDatasetsRig(items) {
+  const sel = document.getElementById("param-rig_id");
+  if (!sel) return;
+  const picked = [...document.querySelectorAll('input[name="dataset_ids"]:checked')].map((i) => items.find((d) => d.id === Number(i.value)));
+  const rigIds = [...new Set(picked.map((d) => d.rig_id))];
+  const only = rigIds.length === 1 ? rigIds[0] : null;
+  if (only != null && [...sel.options].some((o) => Number(o.value) === only)) sel.value = String(only);
 }
 
 async function selectKind(name) {
