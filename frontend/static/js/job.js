@@ -14,7 +14,11 @@ function links(ids, what) {
   return ids.map((d, i) => [i ? ", " : "", el("a", { href: `/datasets/${d}` }, `${what} ${d}`)]).flat();
 }
 
-function show(job) {
+let known = {};
+function show(update) {
+  // Every message is merged into what the page knows: a message that carries only some fields
+  // (a status) never blanks the kind, rig, inputs or parameters shown.
+  const job = known = { ...known, ...update };
   document.getElementById("job-kind").textContent = job.kind;
   const state = document.getElementById("job-state");
   state.textContent = job.status; state.dataset.status = job.status;
@@ -58,9 +62,11 @@ function follow() {
   if (!window.EventSource) return poll();
   const source = new EventSource(`/api/v1/jobs/${id}/events`);
   source.addEventListener("update", (e) => show(JSON.parse(e.data)));
-  source.addEventListener("end", async (e) => {
+  source.addEventListener("end", async () => {
     source.close();
-    try { show(e.data ? JSON.parse(e.data) : await api(`jobs/${id}`)); } catch { show(await api(`jobs/${id}`)); }
+    // "end" carries only the final status: read the whole job once more (its result, outputs
+    // and finish time are written with that status), so the page is the job as it ended.
+    try { show(await api(`jobs/${id}`)); } catch (err) { showError(document.getElementById("job-error"), err); }
   });
   source.onerror = () => {
     // The stream closed (server restart, proxy timeout): fall back to polling until terminal.
