@@ -5,6 +5,7 @@
 // so a 2.4 M-sample record stays fluid and no response grows past a few hundred kB.
 
 import { api, el, showError } from "./api.js";
+import { EDITED, readMeta } from "./meta_fields.js";
 import { axis, axisTitle, colour, config, layout, plotText, whenPlotly } from "./theme.js";
 
 const info = JSON.parse(document.getElementById("dataset-data").textContent);
@@ -22,26 +23,33 @@ const MAX_DEFAULT_CHANNELS = 8;
 
 // ---------- metadata ----------
 const metaForm = document.getElementById("meta-form");
+// Everything in meta besides the four fields above, as JSON (a key removed here is deleted).
+const otherBox = metaForm.elements.other_meta;
+let otherMeta = Object.fromEntries(Object.entries(info.meta || {}).filter(([k]) => !EDITED.includes(k)));
+otherBox.value = JSON.stringify(otherMeta, null, 1);
 metaForm.addEventListener("submit", async (e) => {
   e.preventDefault();
   const err = document.getElementById("meta-error");
   const stat = document.getElementById("meta-status");
   err.hidden = true;
   const f = metaForm.elements;
-  const meta = {};
-  for (const key of ["Z_g", "X_g"]) {
-    // A number field the browser cannot read (a decimal comma, "15 mm") reads as "": say so
-    // rather than send null, which would delete the stored value.
-    if (f[key].validity.badInput) { showError(err, new Error(`${key} must be a number in metres`)); f[key].focus(); return; }
-    const raw = f[key].value.trim();
-    meta[key] = raw === "" ? null : Number(raw);
-  }
+  let meta;
+  try {
+    meta = readMeta(metaForm, { clearing: true }); // an emptied field deletes the stored value
+    const other = otherBox.value.trim() === "" ? {} : JSON.parse(otherBox.value);
+    if (other === null || typeof other !== "object" || Array.isArray(other)) throw new Error("Other metadata must be a JSON object");
+    for (const k of Object.keys(otherMeta)) if (!(k in other)) meta[k] = null;
+    for (const [k, v] of Object.entries(other)) if (!EDITED.includes(k)) meta[k] = v;
+  } catch (ex) { showError(err, ex instanceof SyntaxError ? new Error(`Other metadata is not JSON: ${ex.message}`) : ex); return; }
   const body = { name: f.name.value.trim(), tags: f.tags.value.split(",").map((t) => t.trim()).filter(Boolean), meta };
   stat.textContent = "saving…"; stat.className = "status";
   try {
     const ds = await api(`datasets/${info.id}`, { method: "PATCH", body });
     document.getElementById("ds-name").textContent = ds.name;
     document.title = `Dataset ${ds.name} · DDFS Lab`;
+    info.meta = ds.meta;
+    otherMeta = Object.fromEntries(Object.entries(ds.meta || {}).filter(([k]) => !EDITED.includes(k)));
+    otherBox.value = JSON.stringify(otherMeta, null, 1);
     stat.textContent = "saved"; stat.className = "status ok";
   } catch (ex) {
     stat.textContent = "";

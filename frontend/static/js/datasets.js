@@ -8,6 +8,8 @@
 
 import { api, el, uploadWithProgress } from "./api.js";
 import { channelsCell } from "./channel_list.js";
+import { proposeKind } from "./kind_proposal.js";
+import { clearMeta, metaFields, readMeta } from "./meta_fields.js";
 import { fmt, renderTable } from "./tables.js";
 
 const PAGE = 25;
@@ -22,7 +24,7 @@ const kindSelect = document.getElementById("upload-kind");
 
 function showKindHint() {
   const k = kinds[kindSelect.value];
-  if (!k) return;
+  if (!k) { document.getElementById("kind-hint").textContent = "The kind is proposed from each file (UFF function type, CSV or TDMS columns); you confirm it before the upload."; return; }
   const cols = k.required.map((c) => `${c} (${k.columns[c].unit || "–"})`).join(", ");
   document.getElementById("kind-hint").textContent = `${k.description} Required columns: ${cols}${k.extra_channels ? `; plus ${k.extra_channels}` : ""}.`;
 }
@@ -41,14 +43,8 @@ drop.addEventListener("drop", (e) => {
 input.addEventListener("change", () => { uploadAll([...input.files]); input.value = ""; });
 
 function formFields() {
-  const meta = {};
-  for (const [key, id] of [["Z_g", "upload-zg"], ["X_g", "upload-xg"]]) {
-    const field = document.getElementById(id);
-    // An entry the browser cannot read as a number would silently vanish: refuse the upload.
-    if (field.validity.badInput) throw new Error(`${key} must be a number in metres`);
-    const v = field.value.trim();
-    if (v !== "") meta[key] = Number(v);
-  }
+  const form = document.getElementById("upload-form");
+  const meta = readMeta(form); // throws, naming the field, on a number the browser cannot read
   return { kind: kindSelect.value, rig_id: document.getElementById("upload-rig").value, tags: document.getElementById("upload-tags").value.trim(), meta };
 }
 
@@ -60,20 +56,56 @@ async function uploadAll(files) {
     list.prepend(el("li", { class: "error", role: "alert" }, err.message));
     return;
   }
+  // Z_g, X_g, inputs and outputs belong to these files: the next drop is another configuration.
+  clearMeta(document.getElementById("upload-form"));
   // One at a time: the server parses each file fully; parallel uploads would only compete for it.
-  for (const file of files) await uploadOne(file, fields);
+  for (const file of files) {
+    if (fields.kind) await uploadOne(file, fields, newItem(file, fields.kind));
+    else await confirmKind(file, fields);
+  }
   loadTable();
 }
 
 function sizeText(n) { return n >= 1048576 ? `${(n / 1048576).toFixed(1)} MiB` : n >= 1024 ? `${(n / 1024).toFixed(1)} KiB` : `${n} B`; }
 
-async function uploadOne(file, fields) {
-  const bar = el("progress", { max: "1", value: "0", "aria-label": `Upload progress of ${file.name}` });
-  const state = el("span", { class: "status" }, "uploading…");
-  const body = el("div", { class: "body" }, bar);
+function newItem(file, kindText) {
+  const state = el("span", { class: "status" }, "");
   const item = el("li", { class: "upload-item", "data-state": "uploading", "data-file": file.name },
-    el("div", { class: "head" }, el("span", { class: "name" }, file.name), el("span", { class: "muted" }, `${sizeText(file.size)} · ${fields.kind}`), state), body);
+    el("div", { class: "head" }, el("span", { class: "name" }, file.name), el("span", { class: "muted kind-note" }, `${sizeText(file.size)} · ${kindText}`), state),
+    el("div", { class: "body" }));
   list.prepend(item);
+  return item;
+}
+
+/** The kind proposed from the file, shown with its reason; the upload waits for the user. */
+async function confirmKind(file, fields) {
+  const item = newItem(file, "kind to confirm");
+  item.dataset.state = "confirm";
+  const proposal = await proposeKind(file, kinds).catch((err) => ({ kind: null, reason: `the file could not be read here (${err.message})` }));
+  const select = el("select", { class: "confirm-kind", "aria-label": `kind of ${file.name}` },
+    el("option", { value: "" }, "— choose —"),
+    Object.keys(kinds).map((k) => el("option", { value: k, selected: k === proposal.kind }, k)));
+  const go = el("button", { type: "button", class: "btn btn-primary", disabled: !proposal.kind }, "Upload");
+  const drop = el("button", { type: "button", class: "btn btn-quiet" }, "Remove");
+  select.addEventListener("change", () => { go.disabled = !select.value; });
+  item.dataset.proposed = proposal.kind || "";
+  item.querySelector(".body").replaceChildren(el("div", { class: "confirm row" },
+    el("label", {}, "Kind", select),
+    el("p", { class: "hint proposal" }, proposal.kind ? `Proposed from ${proposal.reason}. Confirm or choose another kind.` : `No kind proposed: ${proposal.reason}. Choose one.`),
+    go, drop));
+  await new Promise((resolve) => {
+    go.addEventListener("click", () => { item.querySelector(".kind-note").textContent = `${sizeText(file.size)} · ${select.value}`; uploadOne(file, { ...fields, kind: select.value }, item).then(resolve); });
+    drop.addEventListener("click", () => { item.remove(); resolve(); });
+  });
+}
+
+async function uploadOne(file, fields, item) {
+  item.dataset.state = "uploading";
+  const bar = el("progress", { max: "1", value: "0", "aria-label": `Upload progress of ${file.name}` });
+  const state = item.querySelector(".head .status");
+  state.textContent = "uploading…";
+  const body = item.querySelector(".body");
+  body.replaceChildren(bar);
   const form = new FormData();
   form.append("file", file, file.name);
   form.append("kind", fields.kind);
@@ -97,6 +129,22 @@ async function uploadOne(file, fields) {
   }
 }
 
+/** Z_g, X_g, inputs and outputs of a just-uploaded dataset, saved through PATCH: the place to act
+ * on a "meta.inputs not given" warning before keeping the file. */
+function metaEditor(ds) {
+  const fields = metaFields(ds.meta, ds.channels, `pv-${ds.id}`);
+  const status = el("span", { class: "status" });
+  const save = el("button", { type: "button", class: "btn" }, "Save metadata");
+  save.addEventListener("click", async () => {
+    try {
+      const updated = await api(`datasets/${ds.id}`, { method: "PATCH", body: { meta: readMeta(fields, { clearing: true }) } });
+      ds.meta = updated.meta;
+      status.textContent = "saved"; status.className = "status ok";
+    } catch (err) { status.textContent = err.text || err.message; status.className = "status error"; }
+  });
+  return el("div", { class: "meta-editor" }, el("h3", {}, "Configuration"), fields, el("div", { class: "row" }, save, status));
+}
+
 async function preview(ds, item, state) {
   const box = el("div", { class: "preview" });
   const channelTable = renderTable([
@@ -115,6 +163,7 @@ async function preview(ds, item, state) {
     box.append(el("p", { class: "error" }, `Could not read the first rows: ${err.text || err}`));
   }
   if (ds.warnings.length) box.append(el("ul", { class: "warnings" }, ds.warnings.map((w) => el("li", {}, w))));
+  box.append(metaEditor(ds));
   const keep = el("button", { type: "button", class: "btn btn-primary" }, "Keep");
   const discard = el("button", { type: "button", class: "btn btn-danger" }, "Discard");
   keep.addEventListener("click", () => {
