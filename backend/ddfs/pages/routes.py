@@ -24,6 +24,7 @@ from ddfs.pages.figures.table3 import table3_table
 from ddfs.pages.theme import COLOURS, css_variables
 from ddfs.science.rig import parameter_schema
 from ddfs.services import datasets as dataset_service
+from ddfs.services.derived_channels import derived_for
 from ddfs.services import dynamics as dynamics_service
 from ddfs.services import jobs as job_service
 from ddfs.services import rigs as rig_service
@@ -148,7 +149,9 @@ def dataset_page(request: Request, dataset_id: PageId, session: PageSession):
         return _not_found(request, exc.detail)
     rig = rig_repo.get(session, ds["rig_id"]) if ds["rig_id"] is not None else None
     spec = KINDS.get(ds["kind"])
+    derived = derived_for(ds["kind"], {c["name"] for c in ds["channels"]})
     return _render(request, "dataset.html", title=f"Dataset {ds['name']}", ds=ds,
+                   derived=[d.to_dict() for d in derived.values()],
                    rig={"id": rig.id, "name": rig.name} if rig else None,
                    abscissa=spec.abscissa if spec else None,
                    kind_description=spec.description if spec else "")

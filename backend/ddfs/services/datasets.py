@@ -17,6 +17,7 @@ from sqlalchemy.orm import Session
 from ddfs.ingest import KINDS, IngestError, measurement_to_csv, parse_file
 from ddfs.ingest.validate import is_finite_number
 from ddfs.science.decimation import minmax_indices
+from ddfs.services.derived_channels import derived_for
 from ddfs.services.errors import Conflict, Invalid, NotFound, TooLarge
 from ddfs.storage import blobs
 from ddfs.storage import datasets as repo
@@ -301,8 +302,10 @@ def channel_data(
 ) -> dict[str, Any]:
     """Channel values over a range, min/max-decimated to ``max_points`` per channel."""
     ds = get(session=session, dataset_id=dataset_id)
-    known = [c.name for c in ds.channels]
-    wanted = _channel_names(channels, known) if channels else known
+    stored = [c.name for c in ds.channels]
+    derived = derived_for(ds.kind, set(stored))
+    known = stored + list(derived)
+    wanted = _channel_names(channels, known) if channels else stored
     missing = [c for c in wanted if c not in known]
     if missing:
         raise Invalid(f"unknown channel(s) {', '.join(missing)}; the channels are: {', '.join(known)}")
@@ -317,7 +320,11 @@ def channel_data(
     if lo < 0 or hi > n or lo > hi:
         raise Invalid(f"start/stop must satisfy 0 <= start <= stop <= {n}, got start={lo}, stop={hi}")
     to_load = list(dict.fromkeys(wanted + ([x_channel] if x_channel else [])))
-    values = repo.load_channels(session, ds, to_load)
+    sources = [s for name in to_load if name in derived for s in derived[name].sources]
+    values = repo.load_channels(session, ds, list(dict.fromkeys([n for n in to_load if n not in derived] + sources)))
+    for name in to_load:
+        if name in derived:
+            values[name] = derived[name].compute(values)
     if (x_min is not None or x_max is not None):
         if x_channel is None:
             raise Invalid("x_min/x_max need x (the channel they refer to, e.g. x=time)")
@@ -327,7 +334,7 @@ def channel_data(
         if x_max is not None:
             hi = min(hi, int(np.searchsorted(xs, x_max, side="right")))
         hi = max(hi, lo)
-    units = {c.name: c.unit for c in ds.channels if c.name in to_load}
+    units = {c.name: c.unit for c in ds.channels if c.name in to_load} | {n: d.unit for n, d in derived.items() if n in to_load}
     decimated = (hi - lo) > limit
     out: dict[str, Any] = {
         "dataset_id": ds.id, "start": lo, "stop": hi, "decimated": decimated, "units": units,

@@ -10,6 +10,10 @@ import { axis, axisTitle, colour, config, layout, plotText, whenPlotly } from ".
 
 const info = JSON.parse(document.getElementById("dataset-data").textContent);
 const units = Object.fromEntries(info.channels.map((c) => [c.name, c.unit]));
+// Channels the server derives for this kind (sync_error: y2 - y1 and the tracking errors).
+for (const d of info.derived || []) units[d.name] = d.unit;
+// Small SI quantities drawn in micro-units: errors of a few um read as "3.2 um", not "3.2e-6 m".
+const MICRO = { m: "µm", rad: "µrad" };
 const plotBox = document.getElementById("plot");
 const status = document.getElementById("plot-status");
 const hint = document.getElementById("plot-hint");
@@ -70,11 +74,18 @@ function uniformTime() {
   return info.abscissa === "time" && info.sample_rate && units.time !== undefined;
 }
 
-async function timeSeries(Plotly) {
+/** (factor, unit) a channel is drawn in: its SI unit, or micro-units for the names in ``micro``. */
+function displayUnit(name, micro) {
+  const unit = units[name];
+  return micro.has(name) && MICRO[unit] ? [1e6, MICRO[unit]] : [1, unit];
+}
+
+async function timeSeries(Plotly, { first = [], micro = new Set() } = {}) {
   const xName = info.abscissa && units[info.abscissa] !== undefined ? info.abscissa : null;
-  const ys = info.channels.map((c) => c.name).filter((n) => n !== xName);
+  const stored = info.channels.map((c) => c.name).filter((n) => n !== xName);
+  const ys = [...first, ...stored.filter((n) => !first.includes(n))];
   if (!ys.length) { done("No channels to plot."); return; }
-  const shown = new Set(ys.slice(0, MAX_DEFAULT_CHANNELS));
+  const shown = new Set(first.length ? first : ys.slice(0, MAX_DEFAULT_CHANNELS));
   const t0 = xName ? info.channels.find((c) => c.name === xName).minimum : 0;
   let controller = null;
   let range = null;
@@ -83,7 +94,7 @@ async function timeSeries(Plotly) {
   for (const n of ys) {
     const box = el("input", { type: "checkbox", checked: shown.has(n), value: n });
     box.addEventListener("change", () => { box.checked ? shown.add(n) : shown.delete(n); draw(); });
-    controls.append(el("label", {}, box, `${n} (${units[n] || "–"})`));
+    controls.append(el("label", {}, box, `${n} (${displayUnit(n, micro)[1] || "–"})`));
   }
 
   async function fetchRange() {
@@ -132,9 +143,11 @@ async function timeSeries(Plotly) {
     channels.forEach((name, i) => {
       const key = i === 0 ? "yaxis" : `yaxis${i + 1}`;
       const top = 1 - i * (h + gap);
-      lay[key] = axis(axisTitle(name, units[name]), { domain: [Math.max(0, top - h), top], anchor: "x", title: { text: axisTitle(name, units[name]), standoff: 4, font: { size: 11 } } });
-      traces.push({ type: "scatter", mode: "lines", name: plotText(name), x: xsOf(data, name), y: data.channels[name], yaxis: i === 0 ? "y" : `y${i + 1}`,
-        line: { color: colour("measured"), width: 1 }, hovertemplate: `${plotText(name)}: %{y:.5g} ${plotText(units[name] || "")}<extra></extra>` });
+      const [factor, unit] = displayUnit(name, micro);
+      const yv = factor === 1 ? data.channels[name] : data.channels[name].map((v) => (v === null ? null : v * factor));
+      lay[key] = axis(axisTitle(name, unit), { domain: [Math.max(0, top - h), top], anchor: "x", title: { text: axisTitle(name, unit), standoff: 4, font: { size: 11 } } });
+      traces.push({ type: "scatter", mode: "lines", name: plotText(name), x: xsOf(data, name), y: yv, yaxis: i === 0 ? "y" : `y${i + 1}`,
+        line: { color: colour("measured"), width: 1 }, hovertemplate: `${plotText(name)}: %{y:.5g} ${plotText(unit || "")}<extra></extra>` });
     });
     plotBox.style.minHeight = "0";
     await Plotly.react(plotBox, traces, lay, config(`dataset-${info.id}`));
@@ -237,6 +250,29 @@ async function friction(Plotly) {
   hint.textContent = "Friction force against velocity. Fit the Stribeck model (eq. 20) with a friction_fit job.";
 }
 
+/** Synchronous-error runs: y2 - y1 and the tracking errors y_i - y_i,ref in um first (the four
+ * positions drawn alone are four near-identical ramps), the stored channels behind the boxes. */
+async function syncError(Plotly) {
+  const derived = (info.derived || []).map((d) => d.name);
+  await timeSeries(Plotly, { first: derived, micro: new Set(derived) });
+  hint.textContent = "Synchronous error y2 - y1 and tracking errors y_i - y_i,ref, computed on the server from every sample, in µm. " + hint.textContent;
+}
+
+/** Pitch-error runs: theta_gx against time (above) and against the stage position (below). */
+async function pitchError(Plotly) {
+  await timeSeries(Plotly, { first: ["theta_gx", "position"].filter((n) => units[n] !== undefined), micro: new Set(["theta_gx"]) });
+  if (units.theta_gx === undefined || units.position === undefined) return;
+  const box = el("div", { id: "plot-position", class: "plot", "aria-label": "theta_gx against position" });
+  plotBox.after(box);
+  // x=position returns the position at exactly the samples kept for theta_gx: the pairs are true.
+  const data = await api(`datasets/${info.id}/data`, { query: { channels: "theta_gx", x: "position", max_points: SCATTER_POINTS } });
+  const [factor, unit] = displayUnit("theta_gx", new Set(["theta_gx"]));
+  const trace = { type: "scatter", mode: "markers", name: "theta_gx", x: data.x.theta_gx, y: data.channels.theta_gx.map((v) => (v === null ? null : v * factor)),
+    marker: { color: colour("measured"), size: 3 }, hovertemplate: `position %{x:.5g} ${plotText(units.position)}: %{y:.4g} ${unit}<extra></extra>` };
+  await Plotly.newPlot(box, [trace], layout({ height: 360, xaxis: axis(axisTitle("position", units.position)), yaxis: axis(axisTitle("theta_gx", unit)) }), config(`dataset-${info.id}-pitch-position`));
+  box.dataset.drawn = "1";
+}
+
 async function modalTable(Plotly) {
   const data = await api(`datasets/${info.id}/data`, { query: { channels: "mode,frequency" } });
   const trace = { type: "scatter", mode: "markers", name: "measured", x: data.channels.mode, y: data.channels.frequency, marker: { color: colour("measured"), size: 8 } };
@@ -259,6 +295,8 @@ async function main() {
     if (info.kind === "frf") await bode(Plotly);
     else if (info.kind === "friction") await friction(Plotly);
     else if (info.kind === "modal_table" && units.mode !== undefined) await modalTable(Plotly);
+    else if (info.kind === "sync_error" && (info.derived || []).length) await syncError(Plotly);
+    else if (info.kind === "pitch_error") await pitchError(Plotly);
     else await timeSeries(Plotly);
   } catch (err) {
     done("");
