@@ -97,3 +97,18 @@ def test_text_and_csv_forms():
     lines = _ddfs_paper("csv").splitlines()
     assert lines[0] == "table,rig,row,column,unit,printed,computed,relative_difference,note"
     assert len(lines) - 1 == len(paper_rigs()) * len(_printed_rows()) + len(paper_rigs()) * 5  # + Table 3's MAC cells
+
+
+def test_tables_5_to_7_are_simulated_with_the_closed_loop_core(output):
+    for t in output["tables"]:
+        if t["table"] not in ("Table 5", "Table 6", "Table 7"):
+            continue
+        model_cells = [c for c in t["cells"] if c["column"] in ("Maximum simulation theta_gx", "Proposed DCG model", "Normal 2-DOF model",
+                                                                 "NCCSMC", "Dynamic model-based CCSMC")]
+        assert model_cells and all(c["computed"] is not None for c in model_cells), t["table"]
+        if t["table"] == "Table 5":
+            # eq. 3: the drive forces pitch the stage only through Z_g, so the model's pitch error is 0 there
+            at_zero = [c["computed"] for c in model_cells if c["row"].endswith("Z_g = 0 mm")]
+            assert at_zero and max(at_zero) == 0.0
+            raised = {c["row"]: c["computed"] for c in model_cells if "Z_g = 300 mm" in c["row"] or "Z_g = 150 mm" in c["row"]}
+            assert all(raised[f"{x}, Z_g = 300 mm"] > raised[f"{x}, Z_g = 150 mm"] > 0 for x in ("0", "0.25L", "L"))

@@ -11,6 +11,7 @@ import csv
 import functools
 import io
 
+from ddfs.science.comparison.paper_simulated import SIMULATED
 from ddfs.science.comparison.paper_tables import PaperReproduction, reproduce_paper
 from ddfs.science.dynamics import paper_preset
 
@@ -24,7 +25,7 @@ def paper_rigs() -> list[tuple[str, object]]:
 
 @functools.lru_cache(maxsize=1)
 def reproduction() -> PaperReproduction:
-    return reproduce_paper(paper_rigs())
+    return reproduce_paper(paper_rigs(), simulated=SIMULATED)
 
 
 def _num(x, digits=4) -> str:

@@ -268,8 +268,9 @@ def reproduce_paper(rigs: Sequence[tuple[str, RigParameters]], *,
     rigs : sequence of (name, RigParameters)
         The readings of the paper rig to show side by side.
     simulated : mapping of table name to callable, optional
-        ``{"Table 5": f}`` where ``f(params)`` returns ``{(row label, column key): value}`` in
-        the printed unit; tables without one keep their printed values only.
+        ``{"Table 5": f}`` where ``f(params)`` returns ``({(row label, column key): value}, sentence)``
+        with values in the printed unit (:mod:`.paper_simulated`); tables without one keep their
+        printed values only.
     predict : bool
         Add :func:`zg0_prediction` per rig.
 
@@ -301,9 +302,9 @@ def reproduce_paper(rigs: Sequence[tuple[str, RigParameters]], *,
                                             "rows (the x row is the Z_g = 0 difference; at 300 mm it would be "
                                             "0.72e-3 / 0.80e-3)." if table == "Table 5" else "."))
             else:
-                cells = table_cells(table, rows, columns, {**computed, **fn(params)}, "not simulated")
-                worst = max((abs(c.relative_difference) for c in cells if c.relative_difference is not None), default=None)
-                summary = f"Simulated cells within {_pct(worst)} of the printed ones."
+                values, sentence = fn(params)
+                cells = table_cells(table, rows, columns, {**computed, **values}, "not simulated")
+                summary = consistency + sentence
             tables.append(TableReproduction(table, name, cells, summary))
         if predict:
             predictions.append({"rig": name, **zg0_prediction(params)})
