@@ -104,6 +104,9 @@ def main() -> int:
         base, proc = start_server(data_dir)
         try:
             report = httpx.get(f"{base}/jobs/{job_id}/report.html", timeout=120).content
+            t = time.perf_counter()
+            views = httpx.get(f"{base}/api/v1/jobs/{job_id}/figures", timeout=120)
+            views_s = time.perf_counter() - t
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
                 measure(browser, f"{base}/jobs/{job_id}")  # warm the server
@@ -115,10 +118,12 @@ def main() -> int:
     fp = float(np.median([r["first_plot_s"] for r in campaign]))
     fb = float(np.median([r["first_plot_s"] for r in job_page]))
     largest = max((r["largest_json"] for r in campaign + job_page), key=lambda s: s[1])
-    print(f"campaign page, first plot (cold cache): median {fp:.3f} s of {args.repeat} "
-          f"(runs {', '.join(f'{r['first_plot_s']:.3f}' for r in campaign)}); goal <= {GOAL_FIRST_PLOT_S} s")
+    runs = ", ".join(f"{r['first_plot_s']:.3f}" for r in campaign)
+    print(f"campaign page, comparison drawn (all its plots; cold cache): median {fp:.3f} s of {args.repeat} "
+          f"(runs {runs}); goal for the first plot <= {GOAL_FIRST_PLOT_S} s")
     print(f"job page of the same comparison (baseline): median {fb:.3f} s; ratio campaign/job page {fp / fb:.2f}")
     print(f"largest JSON response: {largest[1]:,} bytes ({largest[0].replace(base, '')}); goal <= {GOAL_JSON_BYTES:,}")
+    print(f"the comparison's views (GET /api/v1/jobs/{job_id}/figures): {len(views.content):,} bytes in {views_s:.3f} s")
     print(f"exported HTML report: {len(report):,} bytes; goal <= {GOAL_REPORT_BYTES:,}")
     errors = [e for r in campaign + job_page for e in r["errors"]]
     print(f"console errors: {len(errors)}" + (f" e.g. {errors[0]}" if errors else ""))

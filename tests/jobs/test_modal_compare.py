@@ -86,8 +86,8 @@ def test_true_revision_matches_and_perturbed_revision_misses_by_the_expected_err
     assert {p["method"] for p in res["pairings"] if p["model"] == "paper"} == {"mac"}
     assert {("two_dof", 1), ("two_dof", 2)} <= set(summary)
     assert {t["axis"] for t in res["trends"]} == {"Z_g", "X_g"}
-    assert len(res["frf_overlays"]) == len(hammer_files)  # one per impact record: the driving point
-    assert {(o["input"], o["output"]) for o in res["frf_overlays"]} == {("c1.y", "c1.y"), ("c1.z", "c1.z")}
+    assert len(res["frf_overlays"]) == len(CONFIGS)  # one per configuration: the y hit's driving point
+    assert {(o["input"], o["output"]) for o in res["frf_overlays"]} == {("c1.y", "c1.y")}
     ov = res["frf_overlays"][0]
     assert len(ov["models"]) == 4 and ov["unit"] == "m/(N s^2)"
     assert len(ov["measured_re"]) == len(ov["frequency_hz"]) == len(ov["models"][0]["re"])

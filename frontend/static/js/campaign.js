@@ -15,7 +15,7 @@ async function draw(section, jobId) {
   const views = await api(`jobs/${jobId}/figures`);
   await renderViews(box, views, { name: `job-${jobId}` });
   box.dataset.state = "drawn";
-  if (!performance.getEntriesByName("ddfs:first-plot").length) performance.mark("ddfs:first-plot");
+  if (!performance.getEntriesByName("ddfs:views-drawn").length) performance.mark("ddfs:views-drawn");
 }
 
 async function follow(section, jobId) {

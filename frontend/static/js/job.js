@@ -51,8 +51,7 @@ function show(update) {
     card.hidden = false;
     const box = document.getElementById("job-result");
     box.replaceChildren();
-    api(`jobs/${job.id}/figures`).then((views) => renderViews(box, views, { name: `job-${job.id}` }))
-      .then(() => { if (!performance.getEntriesByName("ddfs:first-plot").length) performance.mark("ddfs:first-plot"); }).catch((err) => {
+    api(`jobs/${job.id}/figures`).then((views) => renderViews(box, views, { name: `job-${job.id}` })).catch((err) => {
       document.getElementById("job-result").append(el("p", { class: "error" }, `Cannot show the result: ${err.text || err.message || err}`));
     });
   }

@@ -35,5 +35,7 @@ export async function renderViews(container, views, { name = "result" } = {}) {
     const plot = el("div", { class: "plot", dataset: { view: `figure-${fig.id}` } });
     container.append(el("div", { class: "result-block" }, el("h3", {}, fig.title), plot, fig.note ? el("p", { class: "muted" }, fig.note) : null));
     await Plotly.newPlot(plot, fig.figure.data, styled(fig.figure.layout || {}), config(`${name}-${fig.id}`));
+    // the page's first drawn plot, for the page benchmarks (bench/bench_campaign.py)
+    if (!performance.getEntriesByName("ddfs:first-plot").length) performance.mark("ddfs:first-plot");
   }
 }

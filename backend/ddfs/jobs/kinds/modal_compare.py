@@ -33,11 +33,12 @@ from ddfs.science.identification.updating import FITTABLE
 from ddfs.science.jsonable import jsonable
 from ddfs.science.rig import RigParameters
 
-#: Lines per FRF overlay (measured, coherence, each model): enough to draw 2 % damped peaks
-#: between 20 and 450 Hz, small enough that nine overlays stay a few hundred kB.
-FRF_OVERLAY_LINES = 400
-#: At most this many FRF overlays (one per configuration first): keeps the result below 1 MB.
-MAX_FRF_OVERLAYS = 12
+#: Lines per FRF overlay (measured, coherence, each model): about 1.4 Hz apart between 20 and
+#: 450 Hz, five or more lines in the half-power band of a 2 % damped mode above 35 Hz.
+FRF_OVERLAY_LINES = 300
+#: Significant digits of the overlay arrays, which are drawn and never computed on: a
+#: millionth of the value, far below the 1 % noise of a measured FRF, and half the JSON.
+FRF_OVERLAY_DIGITS = 6
 
 
 class Configuration(Params):
@@ -250,6 +251,10 @@ def _overlay(ds: InputDataset, est, cfg: tuple[float, float], cases: list[ModelC
     idx = band_idx[:: max(1, band_idx.size // FRF_OVERLAY_LINES)]
     H = est.H[k, 0, idx]
     fl = f[idx]
+
+    def digits(values) -> list[float]:
+        return [float(f"{v:.{FRF_OVERLAY_DIGITS}g}") for v in values]
+
     models = []
     for case in cases:
         try:
@@ -257,11 +262,11 @@ def _overlay(ds: InputDataset, est, cfg: tuple[float, float], cases: list[ModelC
                      model=case.model, Z_g=cfg[0], X_g=cfg[1])
         except ValueError:
             continue
-        models.append({"model": case.model, "revision": case.revision, "re": Hm.real.tolist(), "im": Hm.imag.tolist()})
+        models.append({"model": case.model, "revision": case.revision, "re": digits(Hm.real), "im": digits(Hm.imag)})
     return {"dataset_id": ds.id, "dataset_name": ds.name, "Z_g": cfg[0], "X_g": cfg[1], "input": hit,
             "output": locations[out_ch], "channel": out_ch, "quantity": "accelerance", "unit": "m/(N s^2)",
-            "frequency_hz": fl.tolist(), "measured_re": H.real.tolist(), "measured_im": H.imag.tolist(),
-            "coherence": est.coherence[k, 0, idx].tolist(), "models": models,
+            "frequency_hz": fl.tolist(), "measured_re": digits(H.real), "measured_im": digits(H.imag),
+            "coherence": digits(est.coherence[k, 0, idx]), "models": models,
             "modes_hz": sorted(m.frequency_hz for m in modes)}
 
 
@@ -343,13 +348,16 @@ def run(ctx: JobContext) -> JobOutput:
     except ValueError as exc:
         raise JobInputError(str(exc)) from None
     ctx.progress(0.9, "FRF overlays")
-    overlays = []
-    for ds, est, cfg, modes in sorted(overlays_in, key=lambda o: (o[2], o[0].meta.get("hit") != "c1.y")):
-        if len(overlays) >= MAX_FRF_OVERLAYS:
-            break
+    # one overlay per configuration, the first impact record's (a y hit where there is one),
+    # which keeps the result of a 9-configuration campaign well below 1 MB
+    overlays, drawn = [], set()
+    for ds, est, cfg, modes in sorted(overlays_in, key=lambda o: (o[2], o[0].meta.get("hit") != "c1.y", o[0].id)):
+        if cfg in drawn:
+            continue
         ov = _overlay(ds, est, cfg, cases, modes, (p.extract.f_min, p.extract.f_max))
         if ov is not None:
             overlays.append(ov)
+            drawn.add(cfg)
     result = out.to_dict()
     result.update({
         "cases": [{"model": c.model, "revision": c.revision} for c in cases],
