@@ -138,3 +138,19 @@ def test_duplicate_configurations_are_refused():
     cfg = measured(TRUTH, 0.0, 0.0, shapes=False)
     with pytest.raises(ValueError, match="given twice"):
         compare_modes([ModelCase(TRUTH)], [cfg, cfg])
+
+
+def test_modes_alike_at_the_sensors_are_told_apart_by_frequency():
+    """x-direction corner sensors see only the yaw (u_x = -y theta_gz): every mode with some yaw
+    has MAC 1 with every other there. The frequency term then pairs each measured mode with the
+    model mode near it, not with one a decade away."""
+    z, x = 0.15, TRUTH.L / 2
+    res = modes(TRUTH, Z_g=z, X_g=x)
+    sensors = ("c1.x", "c3.x")
+    picked = [4]  # the highest mode alone: by MAC alone any model mode would do
+    cfg = MeasuredConfiguration(z, x, tuple(
+        MeasuredMode(1.02 * float(res.frequencies_hz[j]),
+                     {s: float(location_vector(TRUTH, s, X_g=x, Z_g=z) @ res.shapes[:, j]) for s in sensors}) for j in picked))
+    pairing, _ = pair_modes(TRUTH, cfg)
+    assert pairing.method == "mac" and pairing.model_index == picked
+    assert min(pairing.mac_matrix[0]) > 0.99  # the shapes alone could not tell
