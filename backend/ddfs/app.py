@@ -11,6 +11,7 @@ import logging
 from contextlib import asynccontextmanager
 
 from fastapi import APIRouter, FastAPI
+from sqlalchemy.engine import Engine
 
 from ddfs import __version__
 from ddfs.api import problems
@@ -18,14 +19,18 @@ from ddfs.api.routes import datasets, health, jobs, rigs
 from ddfs.api.upload_limit import UploadLimitMiddleware
 from ddfs import pages
 from ddfs.settings import Settings, get_settings
+from ddfs.jobs.inprocess import InProcessEngine
 from ddfs.storage.database import WalCheckpointer, make_engine, make_session_factory
 
 log = logging.getLogger("ddfs")
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
+def create_app(settings: Settings | None = None, *, engine: Engine | None = None) -> FastAPI:
+    """The application; ``engine`` is the process's one engine when the caller has built it
+    already (``ddfs serve`` migrates through it first), else it is built here."""
     settings = settings or get_settings()
-    engine = make_engine(settings.database_url)
+    engine = engine if engine is not None else make_engine(settings.database_url)
+    session_factory = make_session_factory(engine)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
@@ -33,9 +38,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # take the jobs (SQLite, or DDFS_JOB_BACKEND=inprocess), and only if asked for workers.
         job_engine = None
         if settings.effective_job_backend == "inprocess" and settings.job_workers > 0:
-            from ddfs.jobs.inprocess import InProcessEngine
-
-            job_engine = InProcessEngine(settings.database_url, workers=settings.job_workers, heartbeat_s=settings.heartbeat_s,
+            job_engine = InProcessEngine(settings.database_url, factory=session_factory, workers=settings.job_workers, heartbeat_s=settings.heartbeat_s,
                                          keep_freed_memory=settings.keep_freed_memory)
             job_engine.start()
         app.state.job_engine = job_engine
@@ -60,7 +63,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.engine = engine
-    app.state.session_factory = make_session_factory(engine)
+    app.state.session_factory = session_factory
 
     api = APIRouter(prefix="/api/v1")
     api.include_router(health.router)

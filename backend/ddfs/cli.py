@@ -66,11 +66,12 @@ def cmd_serve(args, settings: Settings) -> int:
 
     # The port first: a busy one is said before migrations run and before the banner promises it.
     listener = bind_listener(args.host, args.port)
-    upgrade(_engine(settings))  # start-up step, never at import
+    engine = _engine(settings)  # the one engine of the server process: migrations, requests, job dispatch
+    upgrade(engine)  # start-up step, never at import
     if settings.keep_freed_memory:
         keep_freed_memory()
     print(f"DDFS Lab on http://{args.host}:{args.port}  (database: {settings.database_url.split('@')[-1]})", flush=True)
-    config = uvicorn.Config(create_app(settings), host=args.host, port=args.port, log_level=settings.log_level)
+    config = uvicorn.Config(create_app(settings, engine=engine), host=args.host, port=args.port, log_level=settings.log_level)
     uvicorn.Server(config).run(sockets=[listener])
     return 0
 
@@ -89,14 +90,11 @@ def cmd_import(args, settings: Settings) -> int:
     """Bulk import through the same ingestion path as the upload endpoint."""
     import hashlib
 
-    from sqlalchemy import select
-
     from ddfs.ingest import IngestError
     from ddfs.services import datasets as service
     from ddfs.services.errors import ServiceError
     from ddfs.storage.database import make_session_factory, session_scope
     from ddfs.storage.migrate import upgrade
-    from ddfs.storage.models import Dataset
 
     try:
         meta = service.parse_meta(args.meta)
@@ -112,7 +110,7 @@ def cmd_import(args, settings: Settings) -> int:
         sha = hashlib.sha256(path.read_bytes()).hexdigest()
         try:
             with session_scope(factory, write=True) as session:
-                existing = session.scalar(select(Dataset.id).where(Dataset.sha256 == sha, Dataset.kind == args.kind))
+                existing = service.id_with_content(session=session, sha256=sha, kind=args.kind)
                 if existing is not None:
                     print(f"skip  {path}: already stored as dataset {existing}")
                     skipped += 1
@@ -163,11 +161,12 @@ def cmd_worker(args, settings: Settings) -> int:
 
     # A worker never migrates the shared database (that is `ddfs migrate` or `ddfs serve`);
     # it waits until the database is reachable and at the migration this code expects.
-    wait_for_schema(settings.database_url, retry_s=settings.heartbeat_s)
+    engine = _engine(settings)  # the one engine of this worker process
+    wait_for_schema(engine, retry_s=settings.heartbeat_s)
     if settings.keep_freed_memory:
         keep_freed_memory()
     print(f"DDFS Lab worker on {settings.database_url.split('@')[-1]} (concurrency {args.concurrency})", flush=True)
-    run_worker(settings.database_url, concurrency=args.concurrency, heartbeat_s=settings.heartbeat_s)
+    run_worker(settings.database_url, engine, concurrency=args.concurrency, heartbeat_s=settings.heartbeat_s)
     return 0
 
 

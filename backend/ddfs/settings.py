@@ -31,6 +31,8 @@ class Settings(BaseSettings):
     job_workers: int = Field(default=1, ge=0, description="Worker processes `ddfs serve` runs for jobs on the embedded default.")
     job_backend: str = Field(default="auto", description="'inprocess', 'procrastinate', or 'auto' (procrastinate on PostgreSQL).")
     heartbeat_s: float = Field(default=5.0, gt=0, description="Worker heartbeat period; a job is stalled after 4 missed beats.")
+    job_plugins: str = Field(default="", description="Comma-separated modules that register a lab's own job kinds (and views); "
+                             "the server and every worker import them.")
     log_level: str = Field(default="info")
     keep_freed_memory: bool = Field(default=True, description="Server processes keep up to 4 x 16 MiB of freed memory for the next request instead of returning it to the OS (glibc; see ddfs.allocator).")
 
@@ -59,6 +61,10 @@ class Settings(BaseSettings):
     @property
     def max_upload_bytes(self) -> int:
         return int(self.max_upload_mb * 1024 * 1024)
+
+    @property
+    def job_plugin_modules(self) -> list[str]:
+        return [m.strip() for m in self.job_plugins.split(",") if m.strip()]
 
     @property
     def effective_job_backend(self) -> str:

@@ -187,4 +187,7 @@ def test_model_update_from_a_modal_table_and_apply(client, db):
     applied = client.post(f"/api/v1/jobs/{job['id']}/apply").json()
     assert applied["revision"] == 2
     assert client.get(f"/api/v1/rigs/{rig['id']}").json()["parameters"]["k_e1"] == pytest.approx(fitted["k_e1"])
-    assert client.post(f"/api/v1/jobs/{job['id']}/apply").status_code in (200, 409)
+    # Applying the same result again changes nothing: the same revision, no new one.
+    again = client.post(f"/api/v1/jobs/{job['id']}/apply")
+    assert again.status_code == 200 and again.json()["revision"] == 2
+    assert len(client.get(f"/api/v1/rigs/{rig['id']}/revisions").json()) == 2

@@ -8,7 +8,7 @@ from fastapi import Depends, Request
 from sqlalchemy.orm import Session
 
 from ddfs.settings import Settings
-from ddfs.storage.database import session_scope
+from ddfs.services.store import session_scope
 
 
 def get_app_settings(request: Request) -> Settings:

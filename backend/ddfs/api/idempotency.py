@@ -16,24 +16,24 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from fastapi.responses import JSONResponse
-from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from ddfs.services.errors import Invalid
-from ddfs.storage.models import IdempotencyRecord
+from ddfs.services.store import remember_response, replayed_response
 
 REPLAYED = {"Idempotent-Replayed": "true"}
 
 
-def _replay(previous: IdempotencyRecord, key: str, differences: Callable[[dict], list[str]] | None,
+def _replay(previous: tuple[int, Any], key: str, differences: Callable[[dict], list[str]] | None,
             current: Callable[[dict], dict | None] | None) -> JSONResponse:
-    differ = differences(previous.body) if differences else []
+    status_code, first_body = previous
+    differ = differences(first_body) if differences else []
     if differ:
         raise Invalid(f"Idempotency-Key {key!r} was first used with another request: {', '.join(differ)} differ. "
                       "Use a new key for a new request.",
                       errors=[{"field": name, "message": "differs from the first request with this Idempotency-Key"} for name in differ])
-    body = (current(previous.body) if current else None) or previous.body
-    return JSONResponse(body, status_code=previous.status_code, headers=REPLAYED)
+    body = (current(first_body) if current else None) or first_body
+    return JSONResponse(body, status_code=status_code, headers=REPLAYED)
 
 
 def replay_or_run(*, session: Session, scope: str, key: str | None, status_code: int, run: Callable[[], dict[str, Any]],
@@ -52,17 +52,14 @@ def replay_or_run(*, session: Session, scope: str, key: str | None, status_code:
     """
     if not key:
         return JSONResponse(run(), status_code=status_code)
-    previous = session.get(IdempotencyRecord, (key, scope))
+    previous = replayed_response(session, key=key, scope=scope)
     if previous is not None:
         return _replay(previous, key, differences, current)
     body = run()
-    try:
-        with session.begin_nested():
-            session.add(IdempotencyRecord(key=key, scope=scope, status_code=status_code, body=body))
-    except IntegrityError:
-        session.rollback()
-        previous = session.get(IdempotencyRecord, (key, scope))
-        if previous is not None:
-            return _replay(previous, key, differences, current)
-        raise
+    if not remember_response(session, key=key, scope=scope, status_code=status_code, body=body):
+        # a concurrent request with this key stored its response first
+        previous = replayed_response(session, key=key, scope=scope)
+        if previous is None:
+            raise RuntimeError(f"Idempotency-Key {key!r} collided but no stored response was found")
+        return _replay(previous, key, differences, current)
     return JSONResponse(body, status_code=status_code)

@@ -8,7 +8,7 @@ from typing import Annotated, Any, Generic, TypeVar
 from fastapi import Path
 from pydantic import BaseModel, ConfigDict, Field
 
-from ddfs.storage.models import MAX_DB_ID
+from ddfs.services.store import MAX_DB_ID
 
 T = TypeVar("T")
 

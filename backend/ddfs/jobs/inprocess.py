@@ -20,6 +20,7 @@ from concurrent.futures.process import BrokenProcessPool
 from sqlalchemy.exc import DBAPIError
 
 from ddfs.allocator import keep_freed_memory
+from ddfs.jobs.runner import execute_job, stall_after_s
 from ddfs.storage import jobs as repo
 from ddfs.storage.database import make_engine, make_session_factory, session_scope
 
@@ -50,8 +51,6 @@ def _child_init(database_url: str, keep_memory: bool, parent_pid: int) -> None:
 
 
 def _child_run(job_id: int, worker_id: str, heartbeat_s: float) -> str:
-    from ddfs.jobs.runner import execute_job
-
     return execute_job(_child_factory, job_id, worker_id=worker_id, heartbeat_s=heartbeat_s).status
 
 
@@ -72,17 +71,17 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
 
 
 class InProcessEngine:
-    def __init__(self, database_url: str, *, workers: int, heartbeat_s: float, poll_s: float = 0.5,
+    def __init__(self, database_url: str, *, factory, workers: int, heartbeat_s: float, poll_s: float = 0.5,
                  keep_freed_memory: bool = False):
-        from ddfs.jobs.runner import stall_after_s
-
+        """``factory``: the server's session factory (its one engine) for the dispatcher;
+        ``database_url`` is for the job processes, which build their own."""
         self.database_url = database_url
         self.keep_freed_memory = keep_freed_memory  # in the job processes (ddfs.allocator)
         self.workers = max(1, workers)
         self.heartbeat_s = heartbeat_s
         self.stale_after_s = stall_after_s(heartbeat_s)
         self.poll_s = poll_s
-        self.factory = make_session_factory(make_engine(database_url))
+        self.factory = factory
         self.worker_id = f"{socket.gethostname()}:{os.getpid()}:serve"
         self._wake = threading.Event()
         self._stop = threading.Event()

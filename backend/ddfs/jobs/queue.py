@@ -15,11 +15,16 @@ import logging
 import os
 import signal
 import socket
+import time
 
 from sqlalchemy.engine import make_url
 
 log = logging.getLogger("ddfs.jobs")
 
+from ddfs.jobs.runner import execute_job, stall_after_s
+from ddfs.storage import jobs as repo
+from ddfs.storage.database import make_session_factory, session_scope
+from ddfs.storage.migrate import current_revision, head_revision
 from ddfs.storage.queue import QUEUE, TASK_NAME
 
 
@@ -34,9 +39,7 @@ def libpq_conninfo(database_url: str) -> str:
 
 
 def build_app(database_url: str, *, factory, heartbeat_s: float):
-    import procrastinate
-
-    from ddfs.jobs.runner import execute_job
+    import procrastinate  # only a worker needs the task engine; the server may run without it
 
     app = procrastinate.App(connector=procrastinate.PsycopgConnector(conninfo=libpq_conninfo(database_url)))
     worker_id = f"{socket.gethostname()}:{os.getpid()}:worker"
@@ -56,9 +59,6 @@ def build_app(database_url: str, *, factory, heartbeat_s: float):
 
 
 def _settle_abandoned(factory, stale_after_s: float) -> None:
-    from ddfs.storage import jobs as repo
-    from ddfs.storage.database import session_scope
-
     with session_scope(factory, write=True) as s:
         repo.settle_abandoned(s, stale_after_s=stale_after_s)
 
@@ -83,8 +83,6 @@ async def _reap_stalled(app, *, factory, period_s: float, stalled_after_s: float
 
 
 async def _run_once(database_url: str, *, factory, concurrency: int, heartbeat_s: float, stop: asyncio.Event) -> None:
-    from ddfs.jobs.runner import stall_after_s
-
     app = build_app(database_url, factory=factory, heartbeat_s=heartbeat_s)
     stalled_after = stall_after_s(heartbeat_s)
     async with app.open_async():
@@ -99,41 +97,29 @@ async def _run_once(database_url: str, *, factory, concurrency: int, heartbeat_s
             reaper.cancel()
 
 
-def wait_for_schema(database_url: str, *, retry_s: float) -> None:
+def wait_for_schema(engine, *, retry_s: float) -> None:
     """Block until the database answers and is migrated to this code's head revision."""
-    import time
-
-    from ddfs.storage.database import make_engine
-    from ddfs.storage.migrate import current_revision, head_revision
-
     head = head_revision()
-    engine = make_engine(database_url)
     said = None
-    try:
-        while True:
-            try:
-                current = current_revision(engine)
-                if current == head:
-                    return
-                why = f"the database is at migration {current}, this worker needs {head} (run `ddfs migrate`)"
-            except Exception as exc:  # unreachable: wait, as during any outage
-                why = f"the database is not reachable ({str(exc).splitlines()[0]})"
-            if why != said:
-                log.warning("worker waiting: %s", why)
-                said = why
-            time.sleep(retry_s)
-    finally:
-        engine.dispose()
+    while True:
+        try:
+            current = current_revision(engine)
+            if current == head:
+                return
+            why = f"the database is at migration {current}, this worker needs {head} (run `ddfs migrate`)"
+        except Exception as exc:  # unreachable: wait, as during any outage
+            why = f"the database is not reachable ({str(exc).splitlines()[0]})"
+        if why != said:
+            log.warning("worker waiting: %s", why)
+            said = why
+        time.sleep(retry_s)
 
 
-def run_worker(database_url: str, *, concurrency: int = 1, heartbeat_s: float = 5.0) -> None:
+def run_worker(database_url: str, engine, *, concurrency: int = 1, heartbeat_s: float = 5.0) -> None:
     """``ddfs worker``: run until SIGTERM/SIGINT; reconnect when the database goes away.
 
     One engine serves the process across reconnects (its pool pre-pings, so connections that
     died with the database are replaced)."""
-    from ddfs.storage.database import make_engine, make_session_factory
-
-    engine = make_engine(database_url)
     factory = make_session_factory(engine)
 
     async def main() -> None:

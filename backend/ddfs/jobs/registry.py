@@ -11,13 +11,13 @@ served typed by the API), the function that does the work, and its views: module
 from __future__ import annotations
 
 import importlib
-import os
 from dataclasses import dataclass
 from typing import Any, Callable
 
 from pydantic import BaseModel, ConfigDict
 
 from ddfs.jobs.results import Result
+from ddfs.settings import get_settings
 
 
 class Params(BaseModel):
@@ -86,11 +86,11 @@ def register(kind: JobKind) -> JobKind:
 def kinds() -> dict[str, JobKind]:
     """All kinds, after importing the modules that register them.
 
-    ``DDFS_JOB_PLUGINS`` names further modules (comma-separated) that register a lab's own
-    kinds; the server and every worker import them the same way.
+    The setting ``job_plugins`` (``DDFS_JOB_PLUGINS``) names further modules (comma-separated)
+    that register a lab's own kinds; the server and every worker import them the same way.
     """
     from ddfs.jobs import kinds as _  # noqa: F401  (registration happens on import; ddfs.jobs.kinds imports this module)
 
-    for module in filter(None, (m.strip() for m in os.environ.get("DDFS_JOB_PLUGINS", "").split(","))):
+    for module in get_settings().job_plugin_modules:
         importlib.import_module(module)
     return REGISTRY

@@ -9,6 +9,7 @@ ever loads a CDN.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from fastapi import FastAPI
@@ -37,8 +38,6 @@ def plotly_bundle_path() -> Path:
 
 def plotly_js_version(path: Path) -> str:
     """The version in a Plotly.js bundle's banner comment (``* plotly.js ... v4.1.1``)."""
-    import re
-
     head = path.read_text(encoding="utf-8", errors="replace")[:400]
     match = re.search(r"plotly\.js.*?v(\d+\.\d+\.\d+)", head)
     if match is None:

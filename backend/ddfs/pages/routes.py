@@ -12,7 +12,7 @@ from typing import Annotated, Any, Iterator
 
 from fastapi import APIRouter, Depends, Query, Request
 from fastapi import Path as PathParam
-from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.responses import HTMLResponse
 from fastapi.templating import Jinja2Templates
 from sqlalchemy.orm import Session
 
@@ -28,10 +28,8 @@ from ddfs.services.derived_channels import derived_for
 from ddfs.services import dynamics as dynamics_service
 from ddfs.services import jobs as job_service
 from ddfs.services import rigs as rig_service
-from ddfs.services.errors import NotFound
-from ddfs.storage import datasets as dataset_repo
-from ddfs.storage import rigs as rig_repo
-from ddfs.storage.models import MAX_DB_ID
+from ddfs.services.errors import Invalid, NotFound
+from ddfs.services.store import MAX_DB_ID
 
 PageId = Annotated[int, PathParam(ge=1, le=MAX_DB_ID)]
 
@@ -68,8 +66,8 @@ def _not_found(request: Request, detail: str) -> HTMLResponse:
 
 @router.get("/", response_class=HTMLResponse)
 def overview(request: Request, session: PageSession):
-    rigs, n_rigs = rig_repo.list_page(session, limit=50, offset=0)
-    datasets, n_datasets = dataset_repo.list_page(session, dataset_repo.DatasetFilter(), limit=RECENT, offset=0)
+    rigs, n_rigs = rig_service.list_page(session=session, limit=50, offset=0)
+    datasets, n_datasets = dataset_service.list_page(session=session, limit=RECENT, offset=0)
     return _render(
         request, "overview.html", title="Overview",
         rigs=[rig_service.rig_out(r) for r in rigs], n_rigs=n_rigs,
@@ -98,7 +96,7 @@ def rig_page(request: Request, rig_id: PageId, session: PageSession):
     except NotFound as exc:
         return _not_found(request, exc.detail)
     nested = {k: v for k, v in rig["parameters"].items() if isinstance(v, (dict, list))}
-    n_datasets = rig_repo.dataset_count(session, rig_id)
+    n_datasets = rig_service.dataset_count(session=session, rig_id=rig_id)
     return _render(request, "rig.html", title=f"Rig {rig['name']}", rig=rig, rows=_parameter_rows(rig["parameters"]),
                    nested=nested, n_datasets=n_datasets)
 
@@ -112,14 +110,13 @@ def rig_mode_shape(
     Z_g: float | None = Query(None, description="m"),
     X_g: float | None = Query(None, description="m"),
 ):
-    """The animated mode-shape figure of one mode (Plotly JSON) for the rig page."""
+    """The animated mode-shape figure of one mode (Plotly JSON) for the rig page. Errors are
+    problems (NotFound, Invalid) answered by the application's one problem handler."""
+    params, revision = rig_service.parameters_of(session=session, rig_id=rig_id)
     try:
-        params, revision = rig_service.parameters_of(session=session, rig_id=rig_id)
         fig = figures.mode_shape_figure(params, mode_index=mode, model=model, X_g=X_g, Z_g=Z_g)
-    except NotFound as exc:
-        return JSONResponse({"title": "Not found", "status": 404, "detail": exc.detail}, status_code=404, media_type="application/problem+json")
     except ValueError as exc:
-        return JSONResponse({"title": "Invalid input", "status": 422, "detail": str(exc)}, status_code=422, media_type="application/problem+json")
+        raise Invalid(str(exc)) from None
     fig["layout"]["meta"]["rig_revision"] = revision
     return fig
 
@@ -127,16 +124,13 @@ def rig_mode_shape(
 @router.get("/rigs/{rig_id}/table3.json")
 def rig_table3(rig_id: PageId, session: PageSession):
     """The rig's Table 3 comparison as a server-built table (the same view as modal_analysis's)."""
-    try:
-        rows = dynamics_service.rig_table3(session=session, rig_id=rig_id)
-    except NotFound as exc:
-        return JSONResponse({"title": "Not found", "status": 404, "detail": exc.detail}, status_code=404, media_type="application/problem+json")
+    rows = dynamics_service.rig_table3(session=session, rig_id=rig_id)
     return Views(tables=[table3_table(rows)]).model_dump(mode="json")
 
 
 @router.get("/datasets", response_class=HTMLResponse)
 def datasets_page(request: Request, session: PageSession):
-    rigs, _ = rig_repo.list_page(session, limit=500, offset=0)
+    rigs, _ = rig_service.list_page(session=session, limit=500, offset=0)
     return _render(request, "datasets.html", title="Datasets", kinds=[k.to_dict() for k in KINDS.values()],
                    rigs=[{"id": r.id, "name": r.name} for r in rigs])
 
@@ -147,7 +141,7 @@ def dataset_page(request: Request, dataset_id: PageId, session: PageSession):
         ds = dataset_service.dataset_out(dataset_service.get(session=session, dataset_id=dataset_id))
     except NotFound as exc:
         return _not_found(request, exc.detail)
-    rig = rig_repo.get(session, ds["rig_id"]) if ds["rig_id"] is not None else None
+    rig = rig_service.find(session=session, rig_id=ds["rig_id"]) if ds["rig_id"] is not None else None
     spec = KINDS.get(ds["kind"])
     derived = derived_for(ds["kind"], {c["name"] for c in ds["channels"]})
     return _render(request, "dataset.html", title=f"Dataset {ds['name']}", ds=ds,
@@ -159,7 +153,7 @@ def dataset_page(request: Request, dataset_id: PageId, session: PageSession):
 
 @router.get("/jobs", response_class=HTMLResponse)
 def jobs_page(request: Request, session: PageSession):
-    rigs, _ = rig_repo.list_page(session, limit=500, offset=0)
+    rigs, _ = rig_service.list_page(session=session, limit=500, offset=0)
     return _render(request, "jobs.html", title="Jobs", rigs=[{"id": r.id, "name": r.name} for r in rigs])
 
 

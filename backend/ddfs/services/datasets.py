@@ -9,7 +9,7 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, BinaryIO, Sequence
+from typing import Any, BinaryIO, Iterator, Sequence
 
 import numpy as np
 from sqlalchemy.orm import Session
@@ -19,6 +19,7 @@ from ddfs.ingest.validate import is_finite_number
 from ddfs.science.decimation import minmax_indices
 from ddfs.services.derived_channels import derived_for
 from ddfs.services.errors import Conflict, Invalid, NotFound, TooLarge
+from ddfs.services.rigs import merge_patch
 from ddfs.storage import blobs
 from ddfs.storage import datasets as repo
 from ddfs.storage import rigs as rig_repo
@@ -202,6 +203,23 @@ def store_spooled(
         spooled.path.unlink(missing_ok=True)
 
 
+def id_with_content(*, session: Session, sha256: str, kind: str) -> int | None:
+    """A stored dataset of ``kind`` with these original bytes (``ddfs import`` skips it)."""
+    return repo.id_with_content(session, sha256=sha256, kind=kind)
+
+
+def list_page(*, session: Session, limit: int, offset: int, **filters: Any) -> tuple[list[Dataset], int]:
+    """A page of datasets; ``filters`` are the fields of :class:`ddfs.storage.datasets.DatasetFilter`."""
+    return repo.list_page(session, repo.DatasetFilter(**filters), limit=limit, offset=offset)
+
+
+def original_chunks(factory, sha256: str) -> Iterator[bytes]:
+    """The stored original bytes, chunk by chunk, from a session of their own (a streamed
+    response outlives the request's session)."""
+    with factory() as s:
+        yield from blobs.iter_bytes(s, sha256)
+
+
 def get(*, session: Session, dataset_id: int) -> Dataset:
     ds = repo.get(session, dataset_id)
     if ds is None:
@@ -237,7 +255,6 @@ def dataset_out(ds: Dataset) -> dict[str, Any]:
 def patch(
     *, session: Session, dataset_id: int, name: str | None, tags: list[str] | None, meta: dict[str, Any] | None, rig_id: int | None, rig_id_set: bool
 ) -> Dataset:
-    from ddfs.services.rigs import merge_patch
 
     ds = get(session=session, dataset_id=dataset_id)
     if name is not None:

@@ -29,10 +29,11 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
 
 from ddfs.ingest.writers import write_measurement
+from ddfs.jobs.registry import kinds
+from ddfs.jobs.runner import execute_job
 from ddfs.science.rig import RigParameters
 from ddfs.science.virtual_bench import BenchRecord, CampaignPlan, campaign
 from ddfs.science.virtual_bench.record import jsonable
@@ -40,9 +41,10 @@ from ddfs.services import datasets as dataset_service
 from ddfs.services import jobs as job_service
 from ddfs.services import rigs as rig_service
 from ddfs.settings import Settings
+from ddfs.storage import datasets as dataset_repo
+from ddfs.storage import jobs as job_repo
 from ddfs.storage import rigs as rig_repo
 from ddfs.storage.database import session_scope
-from ddfs.storage.models import Dataset, DatasetTag, Job
 
 __all__ = ["DEMO_TAG", "DEMO_RIG_NAME", "DEMO_SEED", "FORMAT_OF_KIND", "DemoSummary", "run_demo", "jobs_for"]
 
@@ -84,8 +86,7 @@ def _demo_rig(session: Session) -> tuple[int, bool]:
 
 
 def _existing_dataset(session: Session, rig_id: int, name: str) -> int | None:
-    return session.scalar(select(Dataset.id).join(DatasetTag, DatasetTag.dataset_id == Dataset.id)
-                          .where(Dataset.rig_id == rig_id, Dataset.name == name, DatasetTag.tag == DEMO_TAG))
+    return dataset_repo.id_tagged(session, rig_id=rig_id, name=name, tag=DEMO_TAG)
 
 
 def _write(record: BenchRecord, directory: Path) -> Path:
@@ -115,24 +116,22 @@ def jobs_for(kind: str, meta: dict[str, Any]) -> list[tuple[str, dict[str, Any]]
 
 def _find_or_submit(session: Session, *, kind: str, rig_id: int, dataset_ids: list[int], params: dict[str, Any],
                     backend: str) -> tuple[int, bool]:
-    from ddfs.jobs.registry import kinds
 
     clean = kinds()[kind].params.model_validate(params).model_dump(mode="json")
-    for job in session.scalars(select(Job).where(Job.kind == kind, Job.rig_id == rig_id)):
-        if list(job.dataset_ids or []) == dataset_ids and job.params == clean:
-            return job.id, False
+    existing = job_repo.id_of_same(session, kind=kind, rig_id=rig_id, dataset_ids=dataset_ids, params=clean)
+    if existing is not None:
+        return existing, False
     job = job_service.submit(session=session, kind=kind, rig_id=rig_id, dataset_ids=dataset_ids, params=params, backend=backend)
     return job.id, True
 
 
 def _run(factory: sessionmaker[Session], job_ids: list[int], say: Callable[[str], None]) -> dict[int, str]:
-    from ddfs.jobs.runner import execute_job
 
     out = {}
     for k, jid in enumerate(job_ids):
         outcome = execute_job(factory, jid, worker_id="ddfs-demo", heartbeat_s=None)
         with session_scope(factory, write=True) as s:
-            job = s.get(Job, jid)
+            job = job_repo.get(s, jid)
             out[jid] = job.status
             say(f"  job {k + 1}/{len(job_ids)}: {job.kind} #{jid} {job.status}"
                 + ("" if outcome.status in ("succeeded", "skipped") else f" ({outcome.status})")
@@ -149,7 +148,7 @@ def _targets(factory: sessionmaker[Session], modal_jobs: list[tuple[int, float, 
     per_config: dict[tuple[float, float], list[dict[str, Any]]] = {}
     with session_scope(factory, write=True) as s:
         for jid, z, x, dofs in modal_jobs:
-            job = s.get(Job, jid)
+            job = job_repo.get(s, jid)
             if job is None or job.status != "succeeded":
                 continue
             found = per_config.setdefault((z, x), [])

@@ -10,10 +10,12 @@ from sqlalchemy.orm import Session
 from ddfs import __version__
 from ddfs.jobs.registry import kinds
 from ddfs.jobs.results import Result
+from ddfs.services import rigs as rig_service
 from ddfs.services.errors import Conflict, Invalid, NotFound
 from ddfs.storage import datasets as dataset_repo
 from ddfs.storage import jobs as repo
 from ddfs.storage import rigs as rig_repo
+from ddfs.storage.queue import defer_in_transaction
 from ddfs.storage.models import Job
 
 
@@ -61,8 +63,6 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
 
     job = repo.create(session, kind=kind, params=clean, dataset_ids=ids, rig_id=rig_id, rig_revision=revision, code_version=__version__)
     if backend == "procrastinate":
-        from ddfs.storage.queue import defer_in_transaction
-
         defer_in_transaction(session, job.id)
     return job
 
@@ -127,6 +127,20 @@ def job_out(job: Job) -> dict[str, Any]:
     }
 
 
+STATUSES, TERMINAL = repo.STATUSES, repo.TERMINAL
+
+
+def list_page(*, session: Session, status: str | None, kind: str | None, rig_id: int | None, limit: int, offset: int) -> tuple[list[Job], int]:
+    if status is not None and status not in STATUSES:
+        raise Invalid(f"status must be one of {', '.join(STATUSES)}, got {status!r}")
+    return repo.list_page(session, repo.JobFilter(status=status, kind=kind, rig_id=rig_id), limit=limit, offset=offset)
+
+
+def find(*, session: Session, job_id: int) -> Job | None:
+    """The job, or None (for the event stream, which polls)."""
+    return repo.get(session, job_id)
+
+
 def get(*, session: Session, job_id: int) -> Job:
     job = repo.get(session, job_id)
     if job is None:
@@ -145,8 +159,6 @@ def cancel(*, session: Session, job_id: int) -> Job:
 def apply_model_update(*, session: Session, job_id: int, note: str = "") -> tuple[Job, int]:
     """Make a succeeded ``model_update`` job's fitted parameters a new revision of its rig
     (never an overwrite: the revision the job started from stays as it was)."""
-    from ddfs.services import rigs as rig_service
-
     job = get(session=session, job_id=job_id)
     if job.kind != "model_update":
         raise Invalid(f"job {job_id} is a {job.kind} job; only model_update results can be applied to a rig")

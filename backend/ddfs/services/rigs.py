@@ -6,6 +6,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
+from ddfs.science.dynamics import paper_preset
 from ddfs.science.rig import RigParameters
 from ddfs.services.errors import Conflict, NotFound
 from ddfs.storage import rigs as repo
@@ -41,6 +42,19 @@ def rig_out(rig: Rig) -> dict[str, Any]:
         "created_at": rig.created_at,
         "updated_at": rig.updated_at,
     }
+
+
+def list_page(*, session: Session, limit: int, offset: int) -> tuple[list[Rig], int]:
+    return repo.list_page(session, limit=limit, offset=offset)
+
+
+def dataset_count(*, session: Session, rig_id: int) -> int:
+    """Datasets recorded on the rig."""
+    return repo.dataset_count(session, rig_id)
+
+
+def find(*, session: Session, rig_id: int) -> Rig | None:
+    return repo.get(session, rig_id)
 
 
 def get(*, session: Session, rig_id: int) -> Rig:
@@ -96,7 +110,6 @@ def delete(*, session: Session, rig_id: int) -> None:
 
 def create_paper_preset(*, session: Session, name: str | None = None) -> Rig:
     """The paper's rig (Tables 1-2, stiffness fitted to Table 3), under a free name."""
-    from ddfs.science.dynamics import paper_preset
 
     base = name or "Paper rig (Tables 1-3)"
     candidate, n = base, 1

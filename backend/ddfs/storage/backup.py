@@ -23,9 +23,11 @@ from typing import Any, Callable
 
 from sqlalchemy import DateTime, Integer, LargeBinary, func, insert, select, text
 from sqlalchemy.engine import Engine
+from sqlalchemy.orm import Session
 
 from ddfs.storage.migrate import current_revision
-from ddfs.storage.models import Base
+from ddfs.storage.models import Base, Job
+from ddfs.storage.queue import defer_in_transaction
 
 FORMAT_VERSION = 1
 
@@ -138,11 +140,6 @@ def restore_database(engine: Engine, path: Path, *, progress: Callable[[str], No
 def _requeue_unfinished(conn) -> None:
     """Jobs that were queued or running in the backup get a task on this server's queue (the
     task engine's own tables are not part of a backup)."""
-    from sqlalchemy.orm import Session
-
-    from ddfs.storage.queue import defer_in_transaction
-    from ddfs.storage.models import Job
-
     session = Session(bind=conn)
     ids = session.scalars(select(Job.id).where(Job.status.in_(("queued", "running")))).all()
     session.execute(text("UPDATE jobs SET status = 'queued', worker_id = NULL WHERE status = 'running'"))

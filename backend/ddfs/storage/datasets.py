@@ -152,6 +152,17 @@ def _filtered(stmt, f: DatasetFilter):
     return stmt
 
 
+def id_with_content(session: Session, *, sha256: str, kind: str) -> int | None:
+    """The id of a dataset of ``kind`` whose original file has this digest, or None."""
+    return session.scalar(select(Dataset.id).where(Dataset.sha256 == sha256, Dataset.kind == kind))
+
+
+def id_tagged(session: Session, *, rig_id: int, name: str, tag: str) -> int | None:
+    """The id of the rig's dataset named ``name`` carrying ``tag``, or None."""
+    return session.scalar(select(Dataset.id).join(DatasetTag, DatasetTag.dataset_id == Dataset.id)
+                          .where(Dataset.rig_id == rig_id, Dataset.name == name, DatasetTag.tag == tag))
+
+
 def list_page(session: Session, f: DatasetFilter, *, limit: int, offset: int) -> tuple[list[Dataset], int]:
     total = session.scalar(_filtered(select(func.count()).select_from(Dataset), f)) or 0
     stmt = (

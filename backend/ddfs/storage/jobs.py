@@ -43,6 +43,14 @@ def get(session: Session, job_id: int) -> Job | None:
     return session.get(Job, job_id)
 
 
+def id_of_same(session: Session, *, kind: str, rig_id: int | None, dataset_ids: Sequence[int], params: dict[str, Any]) -> int | None:
+    """The id of a job of ``kind`` on the rig with exactly these inputs and parameters, or None."""
+    for job in session.scalars(select(Job).where(Job.kind == kind, Job.rig_id == rig_id)):
+        if list(job.dataset_ids or []) == list(dataset_ids) and job.params == params:
+            return job.id
+    return None
+
+
 def list_page(session: Session, f: JobFilter, *, limit: int, offset: int) -> tuple[list[Job], int]:
     def filtered(stmt):
         if f.status:

@@ -17,9 +17,7 @@ from ddfs.api.streamed_upload import UploadFormError, receive_upload
 from ddfs.ingest import KINDS
 from ddfs.services import datasets as service
 from ddfs.services.errors import Invalid
-from ddfs.storage.database import session_scope
-from ddfs.storage import blobs
-from ddfs.storage import datasets as repo
+from ddfs.services.store import session_scope
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
 
@@ -127,9 +125,9 @@ def list_datasets(
     limit: int = Query(50, ge=1, le=500),
     offset: int = Query(0, ge=0, le=MAX_DB_ID),
 ):
-    f = repo.DatasetFilter(kind=kind, rig_id=rig_id, tag=tag, z_g=Z_g, x_g=X_g, name_contains=q,
-                           created_after=_instant(created_after, end_of_day=False), created_before=_instant(created_before, end_of_day=True))
-    rows, total = repo.list_page(session, f, limit=limit, offset=offset)
+    rows, total = service.list_page(session=session, limit=limit, offset=offset, kind=kind, rig_id=rig_id, tag=tag, z_g=Z_g, x_g=X_g,
+                                    name_contains=q, created_after=_instant(created_after, end_of_day=False),
+                                    created_before=_instant(created_before, end_of_day=True))
     return {"items": [service.dataset_out(d) for d in rows], "total": total, "limit": limit, "offset": offset}
 
 
@@ -175,16 +173,10 @@ def dataset_data(
 def dataset_file(dataset_id: IdPath, request: Request, session: SessionDep):
     """The original bytes, as uploaded, streamed chunk by chunk."""
     ds = service.original_file(session=session, dataset_id=dataset_id)
-    factory = request.app.state.session_factory
     sha = ds.sha256
-
-    def chunks():
-        # Its own session: the request's closes when the handler returns, before the body is sent.
-        with factory() as s:
-            yield from blobs.iter_bytes(s, sha)
-
+    # Its own session: the request's closes when the handler returns, before the body is sent.
     return StreamingResponse(
-        chunks(), media_type="application/octet-stream",
+        service.original_chunks(request.app.state.session_factory, sha), media_type="application/octet-stream",
         headers={"Content-Disposition": attachment(ds.original_filename), "X-Content-SHA256": sha,
                  "Content-Length": str(ds.size)},
     )

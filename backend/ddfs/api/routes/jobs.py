@@ -16,7 +16,7 @@ from ddfs.jobs.registry import kinds
 from ddfs.pages.figures import Views, job_views
 from ddfs.science.jsonable import jsonable
 from ddfs.services import jobs as service
-from ddfs.storage import jobs as repo
+from ddfs.services.errors import Conflict, NotFound
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
@@ -71,12 +71,12 @@ def submit_job(body: JobSubmit, request: Request, session: SessionDep, settings:
         return _encode(job)
 
     def differences(first: dict) -> list[str]:
-        job = repo.get(session, first["id"])
+        job = service.find(session=session, job_id=first["id"])
         return [] if job is None else service.request_differences(job, kind=body.kind, rig_id=body.rig_id,
                                                                   dataset_ids=body.dataset_ids, params=body.params)
 
     def current(first: dict) -> dict | None:
-        job = repo.get(session, first["id"])
+        job = service.find(session=session, job_id=first["id"])
         return None if job is None else _encode(job)
 
     response = replay_or_run(session=session, scope="jobs.submit", key=idempotency_key, status_code=202, run=run,
@@ -91,11 +91,7 @@ def submit_job(body: JobSubmit, request: Request, session: SessionDep, settings:
 @router.get("", response_model=Page[JobOut])
 def list_jobs(session: SessionDep, status: str | None = None, kind: str | None = None, rig_id: int | None = Query(None, ge=1, le=MAX_DB_ID),
               limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0, le=MAX_DB_ID)):
-    if status is not None and status not in repo.STATUSES:
-        from ddfs.services.errors import Invalid
-
-        raise Invalid(f"status must be one of {', '.join(repo.STATUSES)}, got {status!r}")
-    rows, total = repo.list_page(session, repo.JobFilter(status=status, kind=kind, rig_id=rig_id), limit=limit, offset=offset)
+    rows, total = service.list_page(session=session, status=status, kind=kind, rig_id=rig_id, limit=limit, offset=offset)
     return {"items": [_encode(j) for j in rows], "total": total, "limit": limit, "offset": offset}
 
 
@@ -130,13 +126,11 @@ async def job_events(job_id: IdPath, request: Request):
 
     def fetch():
         with factory() as s:
-            job = repo.get(s, job_id)
+            job = service.find(session=s, job_id=job_id)
             return None if job is None else _encode(job)
 
     first = await run_in_threadpool(fetch)
     if first is None:
-        from ddfs.services.errors import NotFound
-
         raise NotFound(f"no job with id {job_id}")
 
     async def stream():
@@ -145,7 +139,7 @@ async def job_events(job_id: IdPath, request: Request):
             if current != last:
                 yield f"event: update\ndata: {json.dumps(current)}\n\n"
                 last = current
-            if current["status"] in repo.TERMINAL:
+            if current["status"] in service.TERMINAL:
                 yield f"event: end\ndata: {json.dumps({'status': current['status']})}\n\n"
                 return
             if await request.is_disconnected() or waited > EVENT_MAX_S:

@@ -6,6 +6,7 @@ from fastapi.responses import JSONResponse
 from ddfs.api.deps import SessionDep
 from ddfs.api.schemas import MAX_DB_ID, IdPath, Page, RigCreate, RigOut, RigPatch, RigRevisionOut
 from ddfs.science.rig import parameter_schema
+from ddfs.services.errors import Invalid
 from ddfs.services import dynamics
 from ddfs.services import rigs as service
 
@@ -32,9 +33,7 @@ def create_paper_rig(session: SessionDep, name: str | None = Query(default=None,
 
 @router.get("", response_model=Page[RigOut])
 def list_rigs(session: SessionDep, limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0, le=MAX_DB_ID)):
-    from ddfs.storage import rigs as repo
-
-    rows, total = repo.list_page(session, limit=limit, offset=offset)
+    rows, total = service.list_page(session=session, limit=limit, offset=offset)
     return {"items": [service.rig_out(r) for r in rows], "total": total, "limit": limit, "offset": offset}
 
 
@@ -99,8 +98,6 @@ def rig_mode_sweep(
     axes = [(param, start, stop, num)]
     if param2 is not None:
         if start2 is None or stop2 is None:
-            from ddfs.services.errors import Invalid
-
             raise Invalid("param2 needs start2 and stop2")
         axes.append((param2, start2, stop2, num2))
     # Plain JSON already (lists of floats and strings): returned as is, because FastAPI's

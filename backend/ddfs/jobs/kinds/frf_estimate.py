@@ -12,10 +12,10 @@ from ddfs.jobs.context import JobContext, JobInputError, JobOutput, NewDataset
 from ddfs.jobs.kinds._inputs import response_channels, sweep_channels
 from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
-from ddfs.science.identification.frf_estimate import frf_from_spectra
+from ddfs.science.identification.frf_estimate import frf_channel_name, frf_from_spectra
 from ddfs.science.identification.hammer import process_hammer_records
 from ddfs.science.identification.spectra import SegmentSpectra, segment_spectra
-from ddfs.science.measurement import Measurement
+from ddfs.science.measurement import Channel, Measurement
 
 
 class FrfEstimateParams(Params):
@@ -108,9 +108,6 @@ def quantity_of(m: Measurement, outputs) -> str | None:
 
 def _with_units(m: Measurement, source: Measurement, est) -> Measurement:
     """Give the FRF channels the unit response/excitation (the estimate knows only numbers)."""
-    from ddfs.science.identification.frf_estimate import frf_channel_name
-    from ddfs.science.measurement import Channel
-
     units = {}
     for o in est.output_names:
         for i in est.input_names:
