@@ -1,4 +1,5 @@
-"""Small builders shared by the API tests."""
+"""The one set of helpers the API, job and round-trip tests share: build a CSV, upload it,
+run a job to its end through the real runner."""
 
 from __future__ import annotations
 
@@ -7,7 +8,16 @@ import io
 import numpy as np
 from sqlalchemy import func, select
 
+from ddfs.jobs.runner import execute_job
 from ddfs.storage.models import Blob, Dataset, DatasetChannel
+
+
+def csv_bytes(columns: dict[str, np.ndarray], header: list[str] | None = None) -> bytes:
+    """Columns as CSV with a header row (the column names, or ``header``), full precision."""
+    buf = io.StringIO()
+    buf.write(",".join(header or columns) + "\n")
+    np.savetxt(buf, np.column_stack(list(columns.values())), delimiter=",", fmt="%.17g")
+    return buf.getvalue().encode()
 
 
 def sweep_csv(n: int = 2000, fs: float = 1000.0, seed: int = 0) -> tuple[bytes, dict[str, np.ndarray]]:
@@ -28,6 +38,24 @@ def sweep_csv(n: int = 2000, fs: float = 1000.0, seed: int = 0) -> tuple[bytes, 
 def upload(client, content: bytes, *, filename="run.csv", kind="sweep_sine", **form):
     data = {"kind": kind, **{k: v for k, v in form.items() if v is not None}}
     return client.post("/api/v1/datasets", data=data, files={"file": (filename, content, "application/octet-stream")})
+
+
+def upload_ok(client, content: bytes, *, kind: str, filename: str = "data.csv", **form) -> dict:
+    """Upload and expect 201; the stored dataset."""
+    r = upload(client, content, filename=filename, kind=kind, **form)
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def run_job(client, factory, kind: str, *, dataset_ids=(), rig_id: int | None = None, params: dict | None = None) -> dict:
+    """Submit a job through the API, run it with the real runner in this process, expect
+    success; the job as the API returns it."""
+    r = client.post("/api/v1/jobs", json={"kind": kind, "dataset_ids": list(dataset_ids), "rig_id": rig_id, "params": params or {}})
+    assert r.status_code == 202, r.text
+    execute_job(factory, r.json()["id"], worker_id="test", heartbeat_s=None)
+    job = client.get(f"/api/v1/jobs/{r.json()['id']}").json()
+    assert job["status"] == "succeeded", job["error"] or job
+    return job
 
 
 def store_counts(session) -> dict[str, int]:

@@ -3,40 +3,17 @@ submit through the API, run with the real runner, read the result through the AP
 
 from __future__ import annotations
 
-import io
 import json
 
 import numpy as np
 import pytest
 from scipy import signal
 
-from ddfs.jobs.runner import execute_job
 from ddfs.science.dynamics import modes, paper_preset
 from ddfs.science.friction_model import StribeckParameters, friction_force
+from tests.api.helpers import csv_bytes, run_job, upload_ok
 from tests.real_data import real_file, real_files
 from tests.tolerances import JOB_FIT_RESIDUAL, JOB_FRF_RTOL, JOB_MODAL_FREQ_RTOL, JOB_FRICTION_RTOL, JOB_MASS_RTOL, JOB_UPDATE_RTOL
-
-
-def _csv(columns: dict[str, np.ndarray], header: list[str] | None = None) -> bytes:
-    buf = io.StringIO()
-    buf.write(",".join(header or columns) + "\n")
-    np.savetxt(buf, np.column_stack(list(columns.values())), delimiter=",", fmt="%.17g")
-    return buf.getvalue().encode()
-
-
-def _upload(client, content: bytes, kind: str, filename="data.csv", **form) -> dict:
-    r = client.post("/api/v1/datasets", data={"kind": kind, **form}, files={"file": (filename, content)})
-    assert r.status_code == 201, r.text
-    return r.json()
-
-
-def _run(client, db, kind: str, *, dataset_ids=(), rig_id=None, params=None) -> dict:
-    r = client.post("/api/v1/jobs", json={"kind": kind, "dataset_ids": list(dataset_ids), "rig_id": rig_id, "params": params or {}})
-    assert r.status_code == 202, r.text
-    execute_job(db[1], r.json()["id"], worker_id="test", heartbeat_s=None)
-    job = client.get(f"/api/v1/jobs/{r.json()['id']}").json()
-    assert job["status"] == "succeeded", job["error"] or job
-    return job
 
 
 def test_frf_estimate_recovers_a_known_filter_and_stores_an_frf_dataset(client, db):
@@ -45,9 +22,9 @@ def test_frf_estimate_recovers_a_known_filter_and_stores_an_frf_dataset(client, 
     u = rng.normal(size=n)
     b, a = signal.butter(2, [40, 120], btype="band", fs=fs)
     y = signal.lfilter(b, a, u)
-    sweep = _upload(client, _csv({"time": np.arange(n) / fs, "u": u, "y": y}), "sweep_sine",
+    sweep = upload_ok(client, csv_bytes({"time": np.arange(n) / fs, "u": u, "y": y}), kind="sweep_sine",
                     meta=json.dumps({"inputs": ["u"], "outputs": ["y"], "Z_g": 0.15}))
-    job = _run(client, db, "frf_estimate", dataset_ids=[sweep["id"]], params={"segment_s": 1.0})
+    job = run_job(client, db[1], "frf_estimate", dataset_ids=[sweep["id"]], params={"segment_s": 1.0})
     assert job["result"]["n_averages"] > 50 and job["output_dataset_ids"]
     frf = client.get(f"/api/v1/datasets/{job['output_dataset_ids'][0]}").json()
     assert frf["kind"] == "frf" and frf["source_ids"] == [sweep["id"]] and frf["source_job_id"] == job["id"]
@@ -70,8 +47,8 @@ def test_modal_extract_on_the_real_beam_frfs(client, db):
     ids = []
     for path in _beam_frf_files():
         meta = {"frequency_step": 1.0, "frequency_start": 0.0, "channel": path.stem, "quantity": "accelerance"}
-        ids.append(_upload(client, path.read_bytes(), "frf", filename=path.name, meta=json.dumps(meta))["id"])
-    job = _run(client, db, "modal_extract", dataset_ids=ids, params={"f_min": 20, "f_max": 1000, "max_order": 60})
+        ids.append(upload_ok(client, path.read_bytes(), kind="frf", filename=path.name, meta=json.dumps(meta))["id"])
+    job = run_job(client, db[1], "modal_extract", dataset_ids=ids, params={"f_min": 20, "f_max": 1000, "max_order": 60})
     found = np.array([m["frequency_hz"] for m in job["result"]["modes"]])
     for expected in (52, 142, 279, 460, 687, 959):
         assert np.min(np.abs(found - expected)) / expected < JOB_MODAL_FREQ_RTOL, (expected, found)
@@ -92,9 +69,9 @@ def test_friction_fit_on_steady_state_points(client, db):
     for code, (name, p) in enumerate(truth.items(), start=1):
         f = friction_force(v, p)
         cols["axis"].append(np.full(v.size, code)), cols["velocity"].append(v), cols["force"].append(f * (1 + 0.01 * rng.normal(size=v.size)))
-    ds = _upload(client, _csv({k: np.concatenate(c) for k, c in cols.items()}), "friction")
+    ds = upload_ok(client, csv_bytes({k: np.concatenate(c) for k, c in cols.items()}), kind="friction")
     # The noise above is proportional to the force: say so, and the points are weighted by 1/|F|.
-    job = _run(client, db, "friction_fit", dataset_ids=[ds["id"]], params={"noise": "proportional"})
+    job = run_job(client, db[1], "friction_fit", dataset_ids=[ds["id"]], params={"noise": "proportional"})
     for name, p in truth.items():
         fit = job["result"]["axes"][name]
         assert fit["F_C"] == pytest.approx(p.F_C, rel=JOB_FRICTION_RTOL)
@@ -109,8 +86,8 @@ def test_friction_figures_draw_both_sides_of_an_asymmetric_fit_over_the_points_i
     speeds = np.geomspace(2e-4, 0.2, 30)
     v = np.concatenate([speeds, -speeds])
     f = np.concatenate([friction_force(speeds, positive), friction_force(-speeds, negative)])
-    ds = _upload(client, _csv({"axis": np.ones(v.size), "velocity": v, "force": -f}), "friction")
-    job = _run(client, db, "friction_fit", dataset_ids=[ds["id"]], params={"asymmetric": True, "invert_force": True})
+    ds = upload_ok(client, csv_bytes({"axis": np.ones(v.size), "velocity": v, "force": -f}), kind="friction")
+    job = run_job(client, db[1], "friction_fit", dataset_ids=[ds["id"]], params={"asymmetric": True, "invert_force": True})
     fit = job["result"]["axes"]["y1"]
     assert fit["F_C"] == pytest.approx(positive.F_C, rel=JOB_FRICTION_RTOL)
     assert fit["negative"]["F_C"] == pytest.approx(negative.F_C, rel=JOB_FRICTION_RTOL)
@@ -130,9 +107,9 @@ def test_friction_figures_draw_both_sides_of_an_asymmetric_fit_over_the_points_i
 
 def test_friction_fit_on_the_real_test_file(client, db):
     content = real_file("friction/test_data_1.csv").read_bytes()
-    ds = _upload(client, content, "friction", filename="test_data_1.csv",
+    ds = upload_ok(client, content, kind="friction", filename="test_data_1.csv",
                  meta=json.dumps({"axis": "y1", "columns": {"Time": "time", "Velocity": "velocity", "Friction": "force"}}))
-    job = _run(client, db, "friction_fit", dataset_ids=[ds["id"]], params={"raw_runs": "auto"})
+    job = run_job(client, db[1], "friction_fit", dataset_ids=[ds["id"]], params={"raw_runs": "auto"})
     assert "every sample" in " ".join(job["result"]["notes"])
     fit = job["result"]["axes"]["y1"]
     assert fit["F_C"] > 0 and np.isfinite(fit["rmse"])
@@ -158,14 +135,14 @@ def test_mass_identify_with_rig_friction(client, db):
         force = m * a + friction_force(v, p)
         rows.append(np.column_stack([t, np.full(t.size, code), a + rng.normal(0, 0.02, t.size), v, force + rng.normal(0, 0.1, t.size)]))
     data = np.vstack(rows)
-    content = _csv({"time": data[:, 0], "axis": data[:, 1], "acceleration": data[:, 2], "velocity": data[:, 3], "force": data[:, 4]})
+    content = csv_bytes({"time": data[:, 0], "axis": data[:, 1], "acceleration": data[:, 2], "velocity": data[:, 3], "force": data[:, 4]})
     # Two axes share time stamps: store one dataset per axis.
     ids = []
     for code in (1, 2):
         d = data[data[:, 1] == code]
-        ids.append(_upload(client, _csv({"time": d[:, 0], "axis": d[:, 1], "acceleration": d[:, 2], "velocity": d[:, 3], "force": d[:, 4]}), "accel_run")["id"])
+        ids.append(upload_ok(client, csv_bytes({"time": d[:, 0], "axis": d[:, 1], "acceleration": d[:, 2], "velocity": d[:, 3], "force": d[:, 4]}), kind="accel_run")["id"])
     del content
-    job = _run(client, db, "mass_identify", dataset_ids=ids, rig_id=rig["id"])
+    job = run_job(client, db[1], "mass_identify", dataset_ids=ids, rig_id=rig["id"])
     assert job["result"]["m_y1"] == pytest.approx(7.53, rel=JOB_MASS_RTOL)
     assert job["result"]["m_y2"] == pytest.approx(7.61, rel=JOB_MASS_RTOL)
 
@@ -179,8 +156,8 @@ def test_model_update_from_a_modal_table_and_apply(client, db):
         for mode in modes(truth, Z_g=z).modes[1:]:
             rows.append((mode.index, mode.frequency_hz, z, 0.0))
     rows = np.array(rows)
-    table = _upload(client, _csv({"mode": rows[:, 0], "frequency": rows[:, 1], "Z_g": rows[:, 2], "X_g": rows[:, 3]}), "modal_table")
-    job = _run(client, db, "model_update", dataset_ids=[table["id"]], rig_id=rig["id"], params={"n_starts": 12})
+    table = upload_ok(client, csv_bytes({"mode": rows[:, 0], "frequency": rows[:, 1], "Z_g": rows[:, 2], "X_g": rows[:, 3]}), kind="modal_table")
+    job = run_job(client, db[1], "model_update", dataset_ids=[table["id"]], rig_id=rig["id"], params={"n_starts": 12})
     fitted = job["result"]["parameters"]
     for name in ("k_e1", "k_e2", "k_bx", "k_bz"):
         assert fitted[name] == pytest.approx(getattr(truth, name), rel=JOB_UPDATE_RTOL), name

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 from ddfs.ingest.writers import write_measurement
-from ddfs.jobs.runner import execute_job
 from ddfs.science.dynamics import modes
 from ddfs.science.virtual_bench import hammer_test
 from ddfs.science.virtual_bench.record import jsonable
+from ddfs.jobs.runner import execute_job
+from tests.api.helpers import run_job
 from tests.science.dynamics.rigs import rig
 from tests.tolerances import COMPARE_HAMMER_RTOL, MODAL_HAMMER_FREQUENCY_RTOL
 
@@ -40,15 +41,6 @@ def hammer_files(tmp_path_factory):
     return hammer_uff_files(TRUTH, CONFIGS, tmp_path_factory.mktemp("hammer"), seed=17)
 
 
-def _run(client, db, body) -> dict:
-    r = client.post("/api/v1/jobs", json=body)
-    assert r.status_code == 202, r.text
-    execute_job(db[1], r.json()["id"], worker_id="test", heartbeat_s=None)
-    job = client.get(f"/api/v1/jobs/{r.json()['id']}").json()
-    assert job["status"] == "succeeded", job["error"] or job
-    return job
-
-
 def _campaign(client, hammer_files):
     rig_out = client.post("/api/v1/rigs", json={"name": "bench truth", "parameters": TRUTH.to_dict()}).json()
     ids = []
@@ -67,7 +59,7 @@ EXTRACT = {"f_min": 20.0, "f_max": 450.0, "frf": {"block_length_s": 1.0}}
 
 def test_true_revision_matches_and_perturbed_revision_misses_by_the_expected_error(client, db, hammer_files):
     rig_id, ids = _campaign(client, hammer_files)
-    job = _run(client, db, {"kind": "modal_compare", "rig_id": rig_id, "dataset_ids": ids,
+    job = run_job(client, db[1], **{"kind": "modal_compare", "rig_id": rig_id, "dataset_ids": ids,
                             "params": {"revisions": [1], "extract": EXTRACT, "trend_points": 50}})
     res = job["result"]
     assert job["rig_revision"] == 2
@@ -99,7 +91,7 @@ def test_true_revision_matches_and_perturbed_revision_misses_by_the_expected_err
 
 def test_held_out_prediction_of_the_true_structure_is_near_zero(client, db, hammer_files):
     rig_id, ids = _campaign(client, hammer_files)
-    job = _run(client, db, {"kind": "modal_compare", "rig_id": rig_id, "dataset_ids": ids, "params": {
+    job = run_job(client, db[1], **{"kind": "modal_compare", "rig_id": rig_id, "dataset_ids": ids, "params": {
         "models": ["paper"], "extract": EXTRACT, "trend_points": 0, "n_starts": 4,
         "fit_on": [{"Z_g": z, "X_g": x} for z, x in CONFIGS[:2]]}})
     pred = job["result"]["prediction"]

@@ -9,39 +9,25 @@ import numpy as np
 import pytest
 
 from ddfs.ingest.writers import write_measurement
-from ddfs.jobs.runner import execute_job
 from ddfs.science.dynamics import modes, paper_preset
 from ddfs.science.friction_model import StribeckParameters
 from ddfs.science.measurement import Measurement
 from ddfs.science.virtual_bench import BenchRecord, accel_run, friction_points, hammer_test
+from tests.api.helpers import run_job, upload_ok
 from tests.tolerances import (VB_DAMPING_RTOL, VB_FREQUENCY_RTOL, VB_FRICTION_CS_RTOL, VB_FRICTION_VISCOUS_RTOL, VB_MASS_RTOL,
                               VB_STIFFNESS_RTOL)
 
 
 def _upload(client, tmp_path, record: BenchRecord, fmt: str, rig_id: int) -> int:
     path = write_measurement(record.measurement, tmp_path / f"{record.name}.{fmt}")
-    r = client.post("/api/v1/datasets", data={"kind": record.kind, "rig_id": str(rig_id), "name": record.name,
-                                              "meta": json.dumps(record.meta)},
-                    files={"file": (path.name, path.read_bytes(), "application/octet-stream")})
-    assert r.status_code == 201, r.text
-    return r.json()["id"]
-
-
-def _run_job(client, db, kind: str, rig_id: int, dataset_ids: list[int], params: dict) -> dict:
-    r = client.post("/api/v1/jobs", json={"kind": kind, "rig_id": rig_id, "dataset_ids": dataset_ids, "params": params})
-    assert r.status_code == 202, r.text
-    job_id = r.json()["id"]
-    _, factory = db
-    execute_job(factory, job_id, worker_id="vb-test", heartbeat_s=None)
-    job = client.get(f"/api/v1/jobs/{job_id}").json()
-    assert job["status"] == "succeeded", job.get("error")
-    return job["result"]
+    return upload_ok(client, path.read_bytes(), kind=record.kind, filename=path.name, rig_id=str(rig_id), name=record.name,
+                     meta=json.dumps(record.meta))["id"]
 
 
 @pytest.fixture
 def paper_rig_id(client) -> int:
     r = client.post("/api/v1/rigs/presets/paper", json={})
-    assert r.status_code in (200, 201), r.text
+    assert r.status_code == 201, r.text
     return r.json()["id"]
 
 
@@ -50,7 +36,7 @@ def test_hammer_modes_within_issue4_goals(client, db, tmp_path, paper_rig_id, hi
     rig = paper_preset()
     record = hammer_test(rig, np.random.default_rng(21), hit=hit, Z_g=0.15, X_g=0.2, double_hit=True)
     ds = _upload(client, tmp_path, record, "uff", paper_rig_id)
-    result = _run_job(client, db, "modal_extract", paper_rig_id, [ds], {"f_min": 20.0, "f_max": 450.0, "frf": {"block_length_s": 1.0}})
+    result = run_job(client, db[1], "modal_extract", rig_id=paper_rig_id, dataset_ids=[ds], params={"f_min": 20.0, "f_max": 450.0, "frf": {"block_length_s": 1.0}})["result"]
     found = [(m["frequency_hz"], m["damping_ratio"]) for m in result["modes"]]
     # a y hit sees every elastic mode at Z_g > 0; a z hit sees the pitch-dominated ones
     expected = record.truth["modes"][1:] if hit == "c1.y" else record.truth["modes"][3:]
@@ -66,7 +52,7 @@ def test_friction_fit_within_issue4_goals(client, db, tmp_path, paper_rig_id):
              "y2": StribeckParameters(F_C=25.0, F_S=50.0, v_s=4e-3, F_v=150.0)}
     record = friction_points(paper_preset(), np.random.default_rng(22), friction=truth, noise_percent=1.0)
     ds = _upload(client, tmp_path, record, "csv", paper_rig_id)
-    result = _run_job(client, db, "friction_fit", paper_rig_id, [ds], {})
+    result = run_job(client, db[1], "friction_fit", rig_id=paper_rig_id, dataset_ids=[ds], params={})["result"]
     for ax, p in truth.items():
         got = result["axes"][ax]
         assert abs(got["F_C"] - p.F_C) / p.F_C < VB_FRICTION_CS_RTOL
@@ -77,7 +63,7 @@ def test_friction_fit_within_issue4_goals(client, db, tmp_path, paper_rig_id):
 def test_mass_identify_recovers_the_equivalent_masses(client, db, tmp_path, paper_rig_id):
     record = accel_run(paper_preset(), np.random.default_rng(23))
     ds = _upload(client, tmp_path, record, "csv", paper_rig_id)
-    result = _run_job(client, db, "mass_identify", paper_rig_id, [ds], {})
+    result = run_job(client, db[1], "mass_identify", rig_id=paper_rig_id, dataset_ids=[ds], params={})["result"]
     for name, m in record.truth["masses"].items():
         assert abs(result[name] - m) / m < VB_MASS_RTOL
 
@@ -98,6 +84,6 @@ def test_model_update_returns_the_generating_stiffness(client, tmp_path, db):
     table = BenchRecord(name="modal_table", kind="modal_table",
                         measurement=Measurement.from_arrays(rows, units={"frequency": "Hz", "Z_g": "m", "X_g": "m"}))
     ds = _upload(client, tmp_path, table, "csv", rig_id)
-    result = _run_job(client, db, "model_update", rig_id, [ds], {"n_starts": 6})
+    result = run_job(client, db[1], "model_update", rig_id=rig_id, dataset_ids=[ds], params={"n_starts": 6})["result"]
     for name in ("k_e1", "k_e2", "k_bx", "k_bz"):
         assert abs(result["parameters"][name] - getattr(truth, name)) / getattr(truth, name) < VB_STIFFNESS_RTOL

@@ -26,14 +26,8 @@ import numpy as np
 from scipy import stats
 
 from ddfs.science.friction_model import StribeckParameters, friction_force
-from ddfs.science.identification.friction import (
-    FrictionAxesFit,
-    FrictionFit,
-    _check_time,
-    _vectors,
-    axis_masks,
-    find_constant_segments,
-)
+from ddfs.science.identification.friction import FrictionAxesFit, FrictionFit, axis_masks, find_constant_segments
+from ddfs.science.identification.friction.arguments import check_time, vectors
 
 __all__ = ["AxisMass", "MassFit", "identify_mass"]
 
@@ -205,7 +199,7 @@ def identify_mass(
     -------
     MassFit
     """
-    arrays = _vectors(time=time, axis=axis, acceleration=acceleration, velocity=velocity, force=force)
+    arrays = vectors(time=time, axis=axis, acceleration=acceleration, velocity=velocity, force=force)
     for name, value in (("min_acceleration_fraction", min_acceleration_fraction),
                         ("min_speed_fraction", min_speed_fraction)):
         if not 0.0 <= value < 1.0:
@@ -215,7 +209,7 @@ def identify_mass(
     warnings: list[str] = []
     for name, mask in masks.items():
         t, a, v, f = (arrays[k][mask] for k in ("time", "acceleration", "velocity", "force"))
-        _check_time(t)
+        check_time(t)
         friction_of = _friction_of_axis(friction, name)
         peak = float(np.max(np.abs(np.asarray(
             [np.median(a[s:e]) for s, e in find_constant_segments(
