@@ -20,7 +20,7 @@ from ddfs.pages.routes import PageSession, _not_found, _render
 from ddfs.services import campaign as campaign_service
 from ddfs.services import paper as paper_service
 from ddfs.services.errors import Conflict, NotFound
-from ddfs.storage.models import MAX_DB_ID
+from ddfs.services.store import MAX_DB_ID
 
 PageId = Annotated[int, PathParam(ge=1, le=MAX_DB_ID)]
 
