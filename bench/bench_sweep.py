@@ -31,7 +31,8 @@ import numpy as np
 import scipy.linalg
 
 from ddfs.allocator import keep_freed_memory
-from ddfs.science.dynamics import paper_preset, sweep, system_matrices
+from ddfs.science.dynamics import sweep, system_matrices
+from ddfs.science.presets import paper_preset
 
 
 def _best_of(fn, repeat):

@@ -17,7 +17,8 @@ import time
 import numpy as np
 import scipy.signal
 
-from ddfs.science.dynamics import paper_preset, system_matrices
+from ddfs.science.dynamics import system_matrices
+from ddfs.science.presets import paper_preset
 from ddfs.science.identification.friction import fit_friction_axes
 from ddfs.science.identification.hammer import process_hammer_records
 from ddfs.science.identification.mass import identify_mass

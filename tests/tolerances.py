@@ -50,6 +50,13 @@ FRICTION_CI_COVERAGE_MIN = 0.85  # share of 40 draws whose 95 % interval holds t
 UPDATE_STIFFNESS_RTOL = 0.02     # issue 4: recover stiffness within 2 % from noise-free frequencies
 UPDATE_FREQ_RTOL = 1e-6          # fitted model frequencies vs noise-free targets
 
+# --- the paper presets and the Z_g identities (issue 15) -------------------------------
+PRESET_TABLE3_RTOL = 0.01        # issue 15: the preset reproduces Table 3's frequencies within 1 %
+PRESET_FIGURE_END_RTOL = 0.01    # issue 15: and the model end points of Figs. 10-12 within 1 %
+PRESET_SHAPE_MAC_MIN = 0.9       # issue 15: Table 3's clear printed vectors at MAC >= 0.9
+ZG_IDENTITY_RTOL = 1e-10         # product / sum identities of eq. 14-15 for random rigs: round-off only
+READING_EQUAL_RTOL = 1e-15       # rotor inertia + lead vs the same reflected mass typed in: one multiplication
+
 # --- job kinds end to end (upload -> job -> result) -------------------------------------
 JOB_FRF_RTOL = 0.05            # H1 of a band-pass filter, 60 averages of white noise
 JOB_MODAL_FREQ_RTOL = 0.01     # beam modes vs the README's nominal values (52, 142, ... Hz)

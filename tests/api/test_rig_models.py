@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from ddfs.jobs.kinds.modal_analysis import Table3Row
-from ddfs.science.dynamics import frf, modes, paper_preset
+from ddfs.science.dynamics import frf, modes
+from ddfs.science.presets import paper_preset
+from tests.tolerances import PRESET_SHAPE_MAC_MIN
 
 
 @pytest.fixture
@@ -26,6 +28,10 @@ def test_modes_match_the_science_core_and_carry_table3(client, rig):
     assert rows["w_2"]["model_error_vs_measured"] == pytest.approx(abs(48.4 - 51.7) / 51.7, rel=1e-4)
     assert rows["w_2"] == Table3Row.model_validate(rows["w_2"]).model_dump(mode="json")
     assert set(body["modes"][1]["shape"]) == {"y1", "y2", "y", "theta_gz", "theta_gx"}
+    # shapes beside the frequencies: Table 3's printed vector, the model's, and their MAC
+    assert rows["w_2"]["paper_vector"] == [1, -1, 0, -0.55, 0]
+    assert rows["w_4"]["mac"] >= PRESET_SHAPE_MAC_MIN and rows["w_4"]["shape_clear"] is True
+    assert len(rows["w_4"]["model_shape_scaled"]) == 5 and rows["w_3"]["frequency_error"] < 0.01
 
 
 def test_modes_follow_the_revision(client, rig):

@@ -2,7 +2,7 @@
 
 import pytest
 
-from ddfs.science.dynamics import paper_preset
+from ddfs.science.presets import paper_preset
 
 
 @pytest.fixture
@@ -84,6 +84,29 @@ def test_paper_preset_endpoint(client):
     assert r.status_code == 201, r.text
     assert r.json()["parameters"]["m_s"] == pytest.approx(510.0)
     assert client.post("/api/v1/rigs/presets/paper").status_code == 201  # a second copy gets its own name
+    params = r.json()["parameters"]
+    assert params["drive_inertia"] == "rotor_and_lead" and params["m_r1"] is None
+
+
+def test_old_reading_preset_endpoint_and_unknown_preset(client):
+    r = client.post("/api/v1/rigs/presets/paper_nut_mass")
+    assert r.status_code == 201, r.text
+    assert r.json()["parameters"]["drive_inertia"] == "nut_only" and r.json()["parameters"]["J_gz"] == 78.0
+    r = client.post("/api/v1/rigs/presets/flywheel")
+    assert r.status_code == 404 and "paper_nut_mass" in r.json()["detail"]
+    assert r.headers["content-type"].startswith("application/problem+json")
+
+
+def test_a_rig_stored_before_drive_inertia_existed_loads_with_the_old_reading(client):
+    old = paper_preset().to_dict()
+    for key in ("drive_inertia", "m_r1", "m_r2"):
+        old.pop(key)
+    r = client.post("/api/v1/rigs", json={"name": "stored before issue 15", "parameters": old})
+    assert r.status_code == 201, r.text
+    assert r.json()["parameters"]["drive_inertia"] == "nut_only"
+    bad = dict(old, drive_inertia="reflected_mass")
+    r = client.post("/api/v1/rigs", json={"name": "missing m_r", "parameters": bad})
+    assert r.status_code == 422 and {e["field"] for e in r.json()["errors"]} >= {"m_r1", "m_r2"}
 
 
 def test_parameter_schema_has_units(client):

@@ -185,7 +185,8 @@ def test_modal_analysis_job_runs_to_success(page, server, screenshots):
     # the server-built bar chart of the frequencies and the Table 3 comparison, drawn by views.js
     page.wait_for_selector('[data-view="figure-frequencies"].js-plotly-plot .barlayer .trace', timeout=DRAW_TIMEOUT_MS, state="attached")
     assert page.locator('[data-view="figure-frequencies"] .g-ytitle').text_content() == "natural frequency (Hz)"
-    assert "51.7" in page.inner_text('[data-view="table-table3"]')
+    table3 = page.inner_text('[data-view="table-table3"]')
+    assert "51.7" in table3 and "0.994" in table3  # Table 4's measurement and the MAC of w_4
     shot(page, screenshots, "job-result")
 
 

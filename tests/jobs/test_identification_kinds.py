@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from ddfs.science.dynamics import modes, paper_preset
+from ddfs.science.dynamics import modes
+from ddfs.science.presets import paper_preset
 from ddfs.science.friction_model import StribeckParameters, friction_force
 from tests.api.helpers import csv_bytes, run_job, upload_ok
 from tests.real_data import real_file, real_files
@@ -152,15 +153,19 @@ def test_model_update_from_a_modal_table_and_apply(client, db):
     rig = client.post("/api/v1/rigs", json={"name": "detuned", "parameters": {
         **truth.to_dict(), "k_e1": truth.k_e1 * 1.5, "k_e2": truth.k_e2 * 0.7, "k_bx": truth.k_bx * 1.3, "k_bz": truth.k_bz * 0.8}}).json()
     rows = []
+    # The preset's screws are equal: at X_g = 0 alone the frequencies depend on k_e1 - k_e2 only
+    # to second order (1 % frequency error -> ~1500 % in k_e1, k_e2); X_g = L/4 breaks the symmetry.
     for z in (0.0, 0.15, 0.3):
-        for mode in modes(truth, Z_g=z).modes[1:]:
-            rows.append((mode.index, mode.frequency_hz, z, 0.0))
+        for x in (0.0, truth.L / 4):
+            for mode in modes(truth, Z_g=z, X_g=x).modes[1:]:
+                rows.append((mode.index, mode.frequency_hz, z, x))
     rows = np.array(rows)
     table = upload_ok(client, csv_bytes({"mode": rows[:, 0], "frequency": rows[:, 1], "Z_g": rows[:, 2], "X_g": rows[:, 3]}), kind="modal_table")
     job = run_job(client, db[1], "model_update", dataset_ids=[table["id"]], rig_id=rig["id"], params={"n_starts": 12})
     fitted = job["result"]["parameters"]
     for name in ("k_e1", "k_e2", "k_bx", "k_bz"):
         assert fitted[name] == pytest.approx(getattr(truth, name), rel=JOB_UPDATE_RTOL), name
+    assert job["result"]["unidentifiable"] == [] and job["result"]["weakly_determined"] == []
     applied = client.post(f"/api/v1/jobs/{job['id']}/apply").json()
     assert applied["revision"] == 2
     assert client.get(f"/api/v1/rigs/{rig['id']}").json()["parameters"]["k_e1"] == pytest.approx(fitted["k_e1"])

@@ -13,7 +13,8 @@ import pytest
 from ddfs.pages import PLOTLY_URL, plotly_bundle_path
 from ddfs.pages.figures import DISPLAY_AMPLITUDE, mode_shape_figure, mode_shape_geometry
 from ddfs.pages.theme import COLOURS, css_variables
-from ddfs.science.dynamics import modes, paper_preset
+from ddfs.science.dynamics import modes
+from ddfs.science.presets import paper_preset
 from tests.api.helpers import sweep_csv, upload
 from tests.tolerances import PAGES_GEOMETRY_ABS
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ddfs.science.dynamics import frf, modes, paper_preset
+from ddfs.science.dynamics import frf, modes
+from ddfs.science.presets import paper_preset
 from ddfs.science.friction_model import friction_force
 from ddfs.science.identification.frf_estimate import estimate_frf
 from ddfs.science.virtual_bench import (ModalSimulator, accel_run, equivalent_masses, friction_plateau_run, friction_points,

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from ddfs.ingest.writers import write_measurement
-from ddfs.science.dynamics import modes, paper_preset
+from ddfs.science.dynamics import modes
+from ddfs.science.presets import paper_preset
 from ddfs.science.friction_model import StribeckParameters
 from ddfs.science.measurement import Measurement
 from ddfs.science.virtual_bench import BenchRecord, accel_run, friction_points, hammer_test

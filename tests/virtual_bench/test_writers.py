@@ -7,7 +7,8 @@ import pytest
 
 from ddfs.ingest import parse_file
 from ddfs.ingest.writers import write_measurement, write_uff
-from ddfs.science.dynamics import frf, paper_preset
+from ddfs.science.dynamics import frf
+from ddfs.science.presets import paper_preset
 from ddfs.science.measurement import Measurement
 from ddfs.science.virtual_bench import accel_run, friction_points, hammer_test, sync_error_run
 from tests.tolerances import VB_WRITER_RTOL

@@ -83,7 +83,7 @@ def _parameter_rows(values: dict[str, Any]) -> list[dict[str, Any]]:
     """
     rows = []
     for field in parameter_schema():
-        if "." in field["name"]:
+        if "." in field["name"] or field.get("choices"):  # nested, or a reading (shown with the nested)
             continue
         rows.append({**field, "value": values.get(field["name"], field["default"])})
     return rows
@@ -95,7 +95,7 @@ def rig_page(request: Request, rig_id: PageId, session: PageSession):
         rig = rig_service.rig_out(rig_service.get(session=session, rig_id=rig_id))
     except NotFound as exc:
         return _not_found(request, exc.detail)
-    nested = {k: v for k, v in rig["parameters"].items() if isinstance(v, (dict, list))}
+    nested = {k: v for k, v in rig["parameters"].items() if isinstance(v, (dict, list, str))}
     n_datasets = rig_service.dataset_count(session=session, rig_id=rig_id)
     return _render(request, "rig.html", title=f"Rig {rig['name']}", rig=rig, rows=_parameter_rows(rig["parameters"]),
                    nested=nested, n_datasets=n_datasets)

@@ -25,9 +25,45 @@ __all__ = [
     "parameter_schema",
     "MODEL_FIELDS",
     "check_field_values",
+    "DRIVE_INERTIA_READINGS",
+    "reflected_rotor_mass",
 ]
 
 AXES = ("y1", "y2")
+
+#: How a rig describes the drive inertia on the nut DOFs y1, y2 (field ``drive_inertia``):
+#:
+#: ``"nut_only"``
+#:     M11 = m_y1, M22 = m_y2 (eq. 14 with Table 1's 7.5 kg nut masses): the reading used
+#:     before issue 15, and the meaning of a stored rig that has no ``drive_inertia`` field.
+#: ``"reflected_mass"``
+#:     M11 = m_y1 + m_r1, M22 = m_y2 + m_r2 with the reflected drive masses given in kg.
+#: ``"rotor_and_lead"``
+#:     as ``"reflected_mass"`` with m_ri = J_i (2 pi / lead)^2 from the rotor inertia
+#:     ``motors.<axis>.J`` (Table 2) and the screw ``lead`` (Table 1's r_g).
+#:
+#: The reflected readings take y1, y2 as the motor-side coordinates of eq. 1 and 10 (the
+#: screw spring runs between y_i and the stage's nut point, eq. 5): the rotor, turning by
+#: 2 pi y_i / lead, stores the kinetic energy 1/2 J (2 pi / lead)^2 y_i'^2 on that DOF.
+DRIVE_INERTIA_READINGS: tuple[str, ...] = ("nut_only", "reflected_mass", "rotor_and_lead")
+
+
+def reflected_rotor_mass(J: float, lead: float) -> float:
+    """Rotor inertia reflected through the screw onto the linear DOF: J (2 pi / lead)^2.
+
+    Parameters
+    ----------
+    J : float
+        Rotor inertia, kg m^2 (Table 2).
+    lead : float
+        Screw lead, m per revolution (Table 1's r_g).
+
+    Returns
+    -------
+    float
+        Equivalent linear mass, kg (0.000167 kg m^2 with a 5 mm lead: 263.7 kg).
+    """
+    return J * (2.0 * math.pi / lead) ** 2
 
 
 class RigValidationError(ValueError):
@@ -66,6 +102,8 @@ _TOP_FIELDS: tuple[_FieldSpec, ...] = (
     _FieldSpec("m_y1", "kg", "equivalent mass of axis y1 (nut, table share), eq. 14", True, "mass", "positive"),
     _FieldSpec("m_y2", "kg", "equivalent mass of axis y2, eq. 14", True, "mass", "positive"),
     _FieldSpec("m_s", "kg", "mass of the sliding stage, eq. 14", True, "mass", "positive"),
+    _FieldSpec("m_r1", "kg", "drive inertia reflected onto y1, J_1 (2 pi / lead)^2, added to m_y1 in eq. 14; only with drive_inertia = 'reflected_mass'", False, "mass", "nonnegative_or_none"),
+    _FieldSpec("m_r2", "kg", "drive inertia reflected onto y2, added to m_y2 in eq. 14; only with drive_inertia = 'reflected_mass'", False, "mass", "nonnegative_or_none"),
     _FieldSpec("J_gz", "kg m^2", "yaw inertia of the stage about z; eq. 22 when omitted", False, "mass", "positive_or_none"),
     _FieldSpec("J_gx", "kg m^2", "pitch inertia of the stage about x; eq. 22 when omitted", False, "mass", "positive_or_none"),
     _FieldSpec("k_e1", "N/m", "equivalent axial stiffness of screw drive 1 (eq. 1, 19)", True, "stiffness", "positive"),
@@ -96,11 +134,12 @@ _MOTOR_FIELDS: tuple[_FieldSpec, ...] = (
 
 #: Numeric rig fields that enter M and K and can therefore be swept or fitted.
 MODEL_FIELDS: tuple[str, ...] = (
-    "m_y1", "m_y2", "m_s", "J_gz", "J_gx", "k_e1", "k_e2", "k_bx", "k_bz", "L", "a", "X_g", "Z_g",
+    "m_y1", "m_y2", "m_s", "m_r1", "m_r2", "J_gz", "J_gx", "k_e1", "k_e2", "k_bx", "k_bz", "L", "a", "X_g", "Z_g",
 )
 
 _TOP_BY_NAME = {f.name: f for f in _TOP_FIELDS}
 _NESTED = ("friction", "motors", "damping")
+_CHOICE_FIELDS = ("drive_inertia",)
 
 
 def parameter_schema() -> list[dict]:
@@ -118,6 +157,10 @@ def parameter_schema() -> list[dict]:
          "group": f.group, "default": f.default}
         for f in _TOP_FIELDS
     ]
+    out.insert(3, {"name": "drive_inertia", "unit": "", "group": "mass", "required": False, "default": "nut_only",
+                   "choices": list(DRIVE_INERTIA_READINGS),
+                   "description": "what the nut DOFs y1, y2 carry: 'nut_only' (m_y only, the old reading), "
+                                  "'reflected_mass' (m_y + m_r given), 'rotor_and_lead' (m_y + motors.J (2 pi / lead)^2)"})
     for f in _FRICTION_FIELDS:
         out.append({"name": f"friction.<axis>.{f.name}", "unit": f.unit, "description": f.description,
                     "required": False, "group": "friction", "default": f.default})
@@ -145,7 +188,7 @@ def parameter_schema() -> list[dict]:
 def _number(value: Any, name: str, kind: str, unit: str, errors: list[dict]) -> float | None:
     """Check one scalar; append an error and return None when it is bad."""
     if value is None:
-        if kind == "positive_or_none":
+        if kind in ("positive_or_none", "nonnegative_or_none"):
             return None
         errors.append({"field": name, "message": "must be a number, got None"})
         return None
@@ -160,7 +203,7 @@ def _number(value: Any, name: str, kind: str, unit: str, errors: list[dict]) -> 
     if kind in ("positive", "positive_or_none") and not x > 0:
         errors.append({"field": name, "message": f"must be > 0{u}, got {x!r}"})
         return None
-    if kind == "nonnegative" and x < 0:
+    if kind in ("nonnegative", "nonnegative_or_none") and x < 0:
         errors.append({"field": name, "message": f"must be >= 0{u}, got {x!r}"})
         return None
     return x
@@ -193,6 +236,8 @@ def check_field_values(name: str, values: Any) -> list[dict]:
         errors.append({"field": name, "message": "values must be finite"})
     elif spec.kind in ("positive", "positive_or_none") and np.any(arr <= 0):
         errors.append({"field": name, "message": f"values must be > 0 {spec.unit}, got min {arr.min()!r}"})
+    elif spec.kind == "nonnegative_or_none" and np.any(arr < 0):
+        errors.append({"field": name, "message": f"values must be >= 0 {spec.unit}, got min {arr.min()!r}"})
     return errors
 
 
@@ -375,6 +420,9 @@ class RigParameters:
     a: float
     J_gz: float | None = None
     J_gx: float | None = None
+    drive_inertia: str = "nut_only"
+    m_r1: float | None = None
+    m_r2: float | None = None
     lead: float | None = None
     X_g: float = 0.0
     Z_g: float = 0.0
@@ -408,6 +456,30 @@ class RigParameters:
         """The pitch inertia the model uses: the given J_gx, else eq. 22 (kg m^2)."""
         return self.J_gx if self.J_gx is not None else self.J_gx_eq22
 
+    def reflected_mass(self, axis: str) -> float:
+        """The drive mass the model adds to nut DOF ``axis`` ("y1" or "y2"), kg.
+
+        0 for ``drive_inertia = "nut_only"``; m_r1 / m_r2 for ``"reflected_mass"``;
+        motors.<axis>.J (2 pi / lead)^2 for ``"rotor_and_lead"`` (see :data:`DRIVE_INERTIA_READINGS`).
+        """
+        if axis not in AXES:
+            raise ValueError(f"axis must be one of {list(AXES)}, got {axis!r}")
+        if self.drive_inertia == "reflected_mass":
+            return float(self.m_r1 if axis == "y1" else self.m_r2)
+        if self.drive_inertia == "rotor_and_lead":
+            return reflected_rotor_mass(self.motors[axis].J, self.lead)
+        return 0.0
+
+    @property
+    def m_r1_effective(self) -> float:
+        """Drive mass on y1 that the model uses (kg): :meth:`reflected_mass` of "y1"."""
+        return self.reflected_mass("y1")
+
+    @property
+    def m_r2_effective(self) -> float:
+        """Drive mass on y2 that the model uses (kg): :meth:`reflected_mass` of "y2"."""
+        return self.reflected_mass("y2")
+
     @property
     def l1(self) -> float:
         """Lever arm of screw 1 about the centre of gravity, L/2 - X_g (m), eq. 5."""
@@ -432,7 +504,7 @@ class RigParameters:
         if not isinstance(data, Mapping):
             raise RigValidationError([{"field": "", "message": f"must be an object, got {type(data).__name__}"}])
         errors: list[dict] = []
-        known = set(_TOP_BY_NAME) | set(_NESTED)
+        known = set(_TOP_BY_NAME) | set(_NESTED) | set(_CHOICE_FIELDS)
         for key in data:
             if key not in known:
                 errors.append({"field": str(key), "message": f"unknown field; expected one of {sorted(known)}"})
@@ -447,7 +519,7 @@ class RigParameters:
                     values[spec.name] = None
                 continue
             v = _number(data[spec.name], spec.name, spec.kind, spec.unit, errors)
-            if v is not None or spec.kind == "positive_or_none":
+            if v is not None or spec.kind in ("positive_or_none", "nonnegative_or_none"):
                 values[spec.name] = v
         L, X_g = values.get("L"), values.get("X_g")
         if L is not None and X_g is not None and abs(X_g) > L / 2.0:
@@ -455,6 +527,7 @@ class RigParameters:
         values["friction"] = _parse_per_axis(_plain(data.get("friction")), "friction", _FRICTION_FIELDS, FrictionParameters, errors)
         values["motors"] = _parse_per_axis(_plain(data.get("motors")), "motors", _MOTOR_FIELDS, MotorParameters, errors)
         values["damping"] = _parse_damping(data.get("damping"), errors)
+        values["drive_inertia"] = _check_drive_inertia(data.get("drive_inertia"), values, errors)
         if errors:
             raise RigValidationError(errors)
         return cls(**values)
@@ -480,6 +553,33 @@ class RigParameters:
 
     def __hash__(self) -> int:  # nested dicts are not hashable; hash the scalar fields
         return hash(tuple(getattr(self, n) for n in MODEL_FIELDS))
+
+
+def _check_drive_inertia(reading: Any, values: Mapping[str, Any], errors: list[dict]) -> str:
+    """Validate the ``drive_inertia`` reading against the fields it needs; return it.
+
+    Absent or None means ``"nut_only"``, so rigs stored before the field existed keep the
+    reading they were made with.
+    """
+    if reading is None:
+        reading = "nut_only"
+    if reading not in DRIVE_INERTIA_READINGS:
+        errors.append({"field": "drive_inertia", "message": f"must be one of {list(DRIVE_INERTIA_READINGS)}, got {reading!r}"})
+        return "nut_only"
+    given = [n for n in ("m_r1", "m_r2") if values.get(n) is not None]
+    if reading == "reflected_mass":
+        for n in ("m_r1", "m_r2"):
+            if n not in given:
+                errors.append({"field": n, "message": "is required (kg) with drive_inertia = 'reflected_mass'"})
+    else:
+        for n in given:
+            errors.append({"field": n, "message": f"is only used with drive_inertia = 'reflected_mass', but drive_inertia is {reading!r}"})
+    if reading == "rotor_and_lead":
+        if values.get("lead") is None:
+            errors.append({"field": "lead", "message": "is required (m) with drive_inertia = 'rotor_and_lead'"})
+        if values.get("motors") is None:
+            errors.append({"field": "motors", "message": "motors.<axis>.J (kg m^2) are required with drive_inertia = 'rotor_and_lead'"})
+    return reading
 
 
 def _plain(group: Any) -> Any:

@@ -6,7 +6,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
-from ddfs.science.dynamics import paper_preset
+from ddfs.science.presets import PRESETS
 from ddfs.science.rig import RigParameters
 from ddfs.services.errors import Conflict, NotFound
 from ddfs.storage import rigs as repo
@@ -108,10 +108,23 @@ def delete(*, session: Session, rig_id: int) -> None:
     repo.delete(session, rig)
 
 
-def create_paper_preset(*, session: Session, name: str | None = None) -> Rig:
-    """The paper's rig (Tables 1-2, stiffness fitted to Table 3), under a free name."""
+_PRESET_NAMES = {"paper": "Paper rig (Tables 1-3)", "paper_nut_mass": "Paper rig, nut masses only (old reading)"}
 
-    base = name or "Paper rig (Tables 1-3)"
+
+def create_preset(*, session: Session, preset: str = "paper", name: str | None = None) -> Rig:
+    """A named preset of :data:`ddfs.science.presets.PRESETS` as a new rig, under a free name.
+
+    Raises
+    ------
+    NotFound
+        For a preset name that does not exist.
+    Conflict
+        When ``name`` is given and taken.
+    """
+    if preset not in PRESETS:
+        raise NotFound(f"no preset {preset!r}; presets are {sorted(PRESETS)}")
+    make, summary = PRESETS[preset]
+    base = name or _PRESET_NAMES.get(preset, preset)
     candidate, n = base, 1
     while repo.get_by_name(session, candidate) is not None:
         if name:
@@ -121,7 +134,12 @@ def create_paper_preset(*, session: Session, name: str | None = None) -> Rig:
     return create(
         session=session,
         name=candidate,
-        parameters=paper_preset().to_dict(),
-        description="Preset from the paper: Table 1 and 2 values in SI; stiffnesses fitted to Table 3 (see docs/paper-notes.md).",
-        note="paper preset",
+        parameters=make().to_dict(),
+        description=f"Preset {preset!r} from the paper: {summary} (see docs/paper-notes.md).",
+        note=f"{preset} preset",
     )
+
+
+def create_paper_preset(*, session: Session, name: str | None = None) -> Rig:
+    """The paper's rig (the default ``paper`` preset: reflected rotor inertia), under a free name."""
+    return create_preset(session=session, preset="paper", name=name)

@@ -1,10 +1,12 @@
 import json
 
+import numpy as np
 import pytest
 
-from ddfs.science.rig import RigParameters, RigValidationError, parameter_schema
+from ddfs.science.dynamics import modes, system_matrices
+from ddfs.science.rig import RigParameters, RigValidationError, parameter_schema, reflected_rotor_mass
 from tests.science.dynamics.rigs import BASE, rig
-from tests.tolerances import DYN_MATRIX_RTOL
+from tests.tolerances import DYN_FREQ_RTOL, DYN_MATRIX_RTOL, READING_EQUAL_RTOL
 
 
 def _errors(data):
@@ -70,3 +72,43 @@ def test_schema_lists_every_field_with_units():
         assert name in schema
     assert schema["k_bz"]["unit"] == "N/m" and schema["k_bz"]["required"]
     assert schema["Z_g"]["default"] == 0.0 and not schema["J_gz"]["required"]
+
+
+def test_stored_rigs_without_a_drive_inertia_field_keep_the_old_reading():
+    old = rig()
+    assert old.drive_inertia == "nut_only" and old.m_r1_effective == old.m_r2_effective == 0.0
+    assert RigParameters.from_dict(old.to_dict()) == old
+
+
+def test_rotor_inertia_and_lead_describe_the_same_rig_as_the_reflected_mass():
+    motors = {ax: {"J": J, "B": 2e-4, "k_t": 1.37, "k_a": 8.0} for ax, J in (("y1", 1.67e-4), ("y2", 1.65e-4))}
+    by_rotor = rig(drive_inertia="rotor_and_lead", lead=5e-3, motors=motors)
+    m_r = {ax: reflected_rotor_mass(m["J"], 5e-3) for ax, m in motors.items()}
+    by_mass = rig(drive_inertia="reflected_mass", m_r1=m_r["y1"], m_r2=m_r["y2"], lead=5e-3, motors=motors)
+    assert by_rotor.m_r1_effective == pytest.approx(263.7, abs=0.05)
+    for model in ("paper", "two_dof"):
+        for a, b in zip(system_matrices(by_rotor, model=model), system_matrices(by_mass, model=model)):
+            np.testing.assert_allclose(a, b, rtol=READING_EQUAL_RTOL, atol=0.0)
+    np.testing.assert_allclose(modes(by_rotor, Z_g=0.1).frequencies_hz, modes(by_mass, Z_g=0.1).frequencies_hz,
+                               rtol=DYN_FREQ_RTOL)
+    M, _ = system_matrices(by_mass)
+    assert M[0, 0] == pytest.approx(7.53 + m_r["y1"]) and M[1, 1] == pytest.approx(7.61 + m_r["y2"])
+    for p in (by_rotor, by_mass):
+        assert RigParameters.from_dict(json.loads(json.dumps(p.to_dict()))) == p
+
+
+def test_drive_inertia_reading_is_checked_against_its_fields():
+    with pytest.raises(RigValidationError) as e:
+        rig(drive_inertia="reflected_mass", m_r1=200.0)
+    assert [x["field"] for x in e.value.errors] == ["m_r2"]
+    with pytest.raises(RigValidationError) as e:
+        rig(drive_inertia="rotor_and_lead")
+    assert {x["field"] for x in e.value.errors} == {"lead", "motors"}
+    with pytest.raises(RigValidationError) as e:
+        rig(m_r1=200.0)
+    assert "only used with drive_inertia = 'reflected_mass'" in e.value.errors[0]["message"]
+    with pytest.raises(RigValidationError) as e:
+        rig(drive_inertia="flywheel")
+    assert e.value.errors[0]["field"] == "drive_inertia"
+    with pytest.raises(RigValidationError):
+        rig(drive_inertia="reflected_mass", m_r1=-1.0, m_r2=1.0)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ddfs.science.dynamics import location_vector, modes
-from ddfs.science.identification.updating import Target, TargetMode, update_model
+from ddfs.science.identification.updating import UNIDENTIFIABLE_RATIO, WEAK_PER_PERCENT, Target, TargetMode, update_model
 from ddfs.science.rig import RigParameters
 from tests.tolerances import UPDATE_FREQ_RTOL, UPDATE_STIFFNESS_RTOL
 
@@ -87,3 +87,49 @@ def test_argument_errors():
         update_model(true, [Target(modes=(TargetMode(0.0),))])
     with pytest.raises(ValueError, match="frequency_hz"):
         TargetMode(-3.0)
+
+
+def test_reports_weakly_determined_parameters_not_only_null_directions():
+    # Z_g = 0 and 0.01 m: the pitch frequency moves by (0.01)^2 (k_e1 + k_e2) / J_gx only, so
+    # k_bz and J_gx are determined in principle but barely (issue 15's example)
+    true = RigParameters.from_dict(TRUE)
+    targets = [Target(modes=tuple(TargetMode(m.frequency_hz) for m in modes(true, Z_g=z).modes[1:]), Z_g=z, X_g=0.0)
+               for z in (0.0, 0.01)]
+    result = update_model(true.with_changes(k_bz=2e8), targets, parameters=("k_bz", "J_gx"), n_starts=2)
+    assert result.unidentifiable == []  # no exact null direction ...
+    weak = {w["parameter"]: w for w in result.weakly_determined}
+    assert set(weak) == {"k_bz", "J_gx"}  # ... but both are weak
+    for w in weak.values():
+        assert w["relative_per_percent"] > WEAK_PER_PERCENT
+        assert set(w["direction"]) == {"k_bz", "J_gx"}
+        assert w["singular_value_ratio"] < 1e-3
+    assert result.identifiability["singular_value_ratios"][-1] > UNIDENTIFIABLE_RATIO
+    json.dumps(result.to_dict())
+
+
+def test_a_well_determined_pair_is_not_flagged():
+    # k_e1 and k_bx from Z_g = 0 and 0.15 m: yaw, axial and torsion modes all depend on them
+    true = RigParameters.from_dict(TRUE)
+    targets = [Target(modes=tuple(TargetMode(m.frequency_hz) for m in modes(true, Z_g=z).modes[1:]), Z_g=z, X_g=0.0)
+               for z in (0.0, 0.15)]
+    result = update_model(true.with_changes(k_e1=2e7, k_bx=4e8), targets, parameters=("k_e1", "k_bx"), n_starts=2)
+    assert result.unidentifiable == [] and result.weakly_determined == []
+    for name in ("k_e1", "k_bx"):
+        assert result.uncertainty[name]["relative_per_percent"] < WEAK_PER_PERCENT
+        assert result.parameters[name] == pytest.approx(getattr(true, name), rel=UPDATE_STIFFNESS_RTOL)
+
+
+def test_ties_and_shape_residuals():
+    true = RigParameters.from_dict(dict(TRUE, k_e2=TRUE["k_e1"]))
+    res = modes(true, Z_g=0.1)
+    shape = {d: res.modes[3].shape[d] for d in res.dofs}
+    target = Target(modes=tuple(TargetMode(m.frequency_hz, None, shape if m.index == 3 else None)
+                                for m in res.modes[1:]), Z_g=0.1, X_g=0.0, pairing="order")
+    result = update_model(true.with_changes(k_e1=2e7, k_e2=2e7), [target], parameters=("k_e1", "k_bx", "k_bz"),
+                          ties={"k_e2": "k_e1"}, shape_weight=0.1, n_starts=2)
+    assert result.updated.k_e2 == result.updated.k_e1 == pytest.approx(true.k_e1, rel=UPDATE_STIFFNESS_RTOL)
+    assert result.shapes[0]["mac"] == pytest.approx(1.0, abs=1e-9)
+    with pytest.raises(ValueError, match="cannot tie"):
+        update_model(true, [target], parameters=("k_e1",), ties={"k_e2": "k_bx"})
+    with pytest.raises(ValueError, match="pairing"):
+        Target(modes=(TargetMode(10.0),), pairing="nearest")

@@ -1,6 +1,6 @@
 from __future__ import annotations
 
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Path, Query, Response
 from fastapi.responses import JSONResponse
 
 from ddfs.api.deps import SessionDep
@@ -25,10 +25,13 @@ def create_rig(body: RigCreate, session: SessionDep):
     return service.rig_out(rig)
 
 
-@router.post("/presets/paper", status_code=201, response_model=RigOut)
-def create_paper_rig(session: SessionDep, name: str | None = Query(default=None, max_length=200)):
-    """The rig of the paper (Tables 1-2 in SI, stiffness fitted to Table 3)."""
-    return service.rig_out(service.create_paper_preset(session=session, name=name))
+@router.post("/presets/{preset}", status_code=201, response_model=RigOut)
+def create_preset_rig(session: SessionDep, preset: str = Path(max_length=100),
+                      name: str | None = Query(default=None, max_length=200)):
+    """A rig from the paper: ``paper`` (Tables 1-2 in SI with the rotor inertia reflected onto
+    the nut DOFs; stiffnesses and inertias fitted to Table 3 and Figs. 10-12) or
+    ``paper_nut_mass`` (the older reading: nut masses alone, stiffnesses fitted to Table 3)."""
+    return service.rig_out(service.create_preset(session=session, preset=preset, name=name))
 
 
 @router.get("", response_model=Page[RigOut])

@@ -9,7 +9,8 @@ from pydantic import Field
 from ddfs.jobs.context import JobContext, JobOutput
 from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
-from ddfs.science.dynamics import modes, table3_comparison
+from ddfs.science.dynamics import modes
+from ddfs.science.presets import table3_comparison
 from ddfs.science.rig import RigParameters
 
 
@@ -47,6 +48,10 @@ class Table3Row(ResultPart):
     model_name: str
     model_hz: float = Field(description="This rig's model at Z_g = X_g = 0.", json_schema_extra=unit("Hz"))
     model_shape_scaled: list[float] = Field(description="This rig's shape scaled as Table 3 prints its vectors.")
+    frequency_error: float | None = Field(description="|model - Table 3| / Table 3, a fraction (None at 0 Hz).", json_schema_extra=unit(""))
+    mac: float = Field(description="MAC of Table 3's printed vector with this rig's shape, over the five DOFs.", json_schema_extra=unit(""))
+    shape_clear: bool = Field(description="Whether the 5-DOF model can produce the printed vector at Z_g = 0.")
+    shape_note: str = Field(description="Why the printed vector can or cannot be held against the model.")
     table4_row: str | None = Field(description="Table 4 row whose predicted frequency is this row's.")
     table4_measured_hz: float | None = Field(description="Frequency measured on the paper's rig (Table 4).", json_schema_extra=unit("Hz"))
     model_error_vs_measured: float | None = Field(description="|model - measured| / measured, a fraction.", json_schema_extra=unit(""))

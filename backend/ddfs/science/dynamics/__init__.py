@@ -1,5 +1,6 @@
 """The dynamics core: the paper's 5-DOF DCG model and the normal 2-DOF model, modal analysis,
-MAC, corner kinematics, model FRFs, vectorised sweeps with MAC tracking, and the paper rig."""
+MAC, corner kinematics, model FRFs, vectorised sweeps with MAC tracking. The paper rig
+presets sit above this package, in :mod:`ddfs.science.presets`."""
 
 from .frf import DEFAULT_DAMPING_RATIO, QUANTITIES, frf
 from .kinematics import corner_displacements, default_corners, location_vector, point_matrix
@@ -7,7 +8,6 @@ from .mac import mac
 from .modal import MODE_NAMES, EigenSolution, ModalResult, Mode, classify_modes, modes, solve_eigen
 from .model import (DOFS, MODELS, SpringLayout, mass_matrix, model_inputs, spring_layout, stiffness_matrix,
                     stiffness_matrix_eq15, system_matrices)
-from .preset import paper_preset, paper_preset_fit, paper_preset_provenance, table3_comparison
 from .sweep import SweepResult, sweep, track_modes
 
 __all__ = [
@@ -17,6 +17,5 @@ __all__ = [
     "MODE_NAMES", "EigenSolution", "ModalResult", "Mode", "classify_modes", "modes", "solve_eigen",
     "DOFS", "MODELS", "SpringLayout", "mass_matrix", "model_inputs", "spring_layout", "stiffness_matrix",
     "stiffness_matrix_eq15", "system_matrices",
-    "paper_preset", "paper_preset_fit", "paper_preset_provenance", "table3_comparison",
     "SweepResult", "sweep", "track_modes",
 ]

@@ -320,9 +320,12 @@ def classify_modes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
     - omega^2 ~ 0: ``axial`` (the rigid-body translation);
     - P largest: ``pitch`` (``pitch and torsion`` when T >= COUPLED_SHARE);
     - A >= T: ``axial`` (``axial and torsion`` when T >= COUPLED_SHARE);
-    - otherwise a torsion mode: ``low-order torsion`` when the stage yaw carries more energy
-      than the nuts' differential motion (the nuts follow the yawing stage), else
-      ``high-order torsion`` (the nuts twist against the stage on the screw springs).
+    - otherwise a torsion mode: ``low-order torsion`` when the nuts' differential motion
+      y2 - y1 has the sign of the stage yaw theta_gz (the nuts follow the yawing stage), else
+      ``high-order torsion`` (the nuts twist against the stage on the screw springs). The
+      sign, not the energy split, decides: with the rotor inertia reflected onto the nut DOFs
+      (263.7 kg against a 13 kg m^2 stage) the nuts carry most of the kinetic energy in both
+      torsion modes.
 
     Parameters
     ----------
@@ -374,7 +377,7 @@ def mode_codes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
         pitch = (P >= A) & (P >= T)
         out[r] = np.select(
             [omega2[r] <= RIGID_EIGENVALUE_RATIO * lam_max, pitch & coupled, pitch, (A >= T) & coupled, A >= T,
-             s_gz >= nut_diff],
+             w[3] * (phi1 - phi0) >= 0.0 if model == "paper" else s_gz >= nut_diff],
             [code["axial"], code["pitch and torsion"], code["pitch"], code["axial and torsion"], code["axial"],
              code["low-order torsion"]],
             default=code["high-order torsion"],

@@ -87,7 +87,9 @@ def model_inputs(params: RigParameters, overrides: Mapping[str, np.ndarray] | No
     dict of str to numpy.ndarray
         ``m_y1 ... Z_g`` broadcast to the batch shape. ``J_gz``/``J_gx`` are the rig's values,
         or eq. 22 evaluated with the (possibly overridden) masses, L and a when the rig
-        leaves them unset and they are not overridden.
+        leaves them unset and they are not overridden. ``m_r1``/``m_r2`` are the drive masses
+        reflected onto the nut DOFs under the rig's ``drive_inertia`` reading
+        (:meth:`RigParameters.reflected_mass`; 0 for the ``"nut_only"`` reading).
     """
     overrides = dict(overrides or {})
     for name in overrides:
@@ -97,6 +99,8 @@ def model_inputs(params: RigParameters, overrides: Mapping[str, np.ndarray] | No
     for name in MODEL_FIELDS:
         if name in overrides:
             vals[name] = np.asarray(overrides[name], dtype=float)
+        elif name in ("m_r1", "m_r2"):
+            vals[name] = np.asarray(params.reflected_mass("y" + name[-1]), dtype=float)
         elif name not in ("J_gz", "J_gx"):
             vals[name] = np.asarray(getattr(params, name), dtype=float)
     total = vals["m_y1"] + vals["m_y2"] + vals["m_s"]
@@ -267,6 +271,9 @@ def spring_layout(inputs: Mapping[str, np.ndarray], model: str = "paper") -> Spr
 def mass_matrix(inputs: Mapping[str, np.ndarray], model: str = "paper") -> np.ndarray:
     """Mass matrix, shape ``(*batch, n, n)``: eq. 14 (``paper``) or diag(D, J_gz) (``two_dof``, eq. 35).
 
+    In the paper model the nut DOFs carry m_yi + m_ri, the reflected drive mass of the rig's
+    ``drive_inertia`` reading (0 in the ``"nut_only"`` reading, which is eq. 14 as printed).
+
     Like :func:`stiffness_matrix`, a batch-first view of batch-last storage.
     """
     diag = mass_diagonal(inputs, model)
@@ -281,8 +288,11 @@ def mass_diagonal(inputs: Mapping[str, np.ndarray], model: str = "paper") -> lis
     """The diagonal of :func:`mass_matrix`, one array per DOF (broadcast scalars kept lean)."""
     check_model(model)
     if model == "paper":
-        diag = [inputs["m_y1"], inputs["m_y2"], inputs["m_s"], inputs["J_gz"], inputs["J_gx"]]
+        diag = [inputs["m_y1"] + inputs["m_r1"], inputs["m_y2"] + inputs["m_r2"], inputs["m_s"],
+                inputs["J_gz"], inputs["J_gx"]]
     else:
+        # eq. 35's D = m_y1 + m_y2 + m_s: the 2-DOF model locks the motors (ground), so the
+        # rotors do not move with the stage and add nothing.
         diag = [inputs["m_y1"] + inputs["m_y2"] + inputs["m_s"], inputs["J_gz"]]
     return [lean(d) for d in diag]
 

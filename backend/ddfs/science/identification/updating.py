@@ -14,8 +14,20 @@ Pairing of measured with model modes, re-done at every evaluation:
 2. else by name when every measured mode is named and the model has a mode of each name;
 3. else by order of frequency among the elastic modes.
 
+A target may fix the pairing (``Target.pairing``), e.g. "order" when a paper's printed mode
+names or shapes are known not to match the model's energy-based names.
+
 A measured 0 Hz mode is paired with the rigid-body mode and kept out of the residuals (a
 relative error of a zero frequency is undefined).
+
+With ``shape_weight`` > 0 every measured mode that carries a shape adds the residual
+``shape_weight * (1 - MAC)`` against its paired model mode, so printed or measured shapes
+take part in the fit and not only in the pairing.
+
+Identifiability is reported at two levels: ``unidentifiable`` for exact null directions of
+the Jacobian (singular value ratio below :data:`UNIDENTIFIABLE_RATIO`), and
+``weakly_determined`` for parameters that move by more than :data:`WEAK_PER_PERCENT` (10 %)
+when every frequency moves by 1 % (see :func:`identifiability`).
 """
 
 from __future__ import annotations
@@ -31,14 +43,27 @@ from ..dynamics.modal import classify_modes, solve_model
 from ..dynamics.model import check_model, model_inputs
 from ..rig import RigParameters
 
-__all__ = ["FITTABLE", "TargetMode", "Target", "UpdateResult", "update_model"]
+__all__ = ["FITTABLE", "TargetMode", "Target", "UpdateResult", "update_model", "identifiability",
+           "UNIDENTIFIABLE_RATIO", "WEAK_PER_PERCENT", "PAIRINGS"]
 
 #: Rig fields that model updating may adjust (positive physical quantities).
-FITTABLE = ("m_y1", "m_y2", "m_s", "J_gz", "J_gx", "k_e1", "k_e2", "k_bx", "k_bz")
+FITTABLE = ("m_y1", "m_y2", "m_s", "m_r1", "m_r2", "J_gz", "J_gx", "k_e1", "k_e2", "k_bx", "k_bz")
 
 #: Singular values of the log-space Jacobian below this fraction of the largest mark a
-#: parameter combination the data cannot determine.
+#: parameter combination the data cannot determine at all (an exact null direction, up to
+#: the finite-difference noise of the Jacobian).
 UNIDENTIFIABLE_RATIO = 1e-6
+
+#: A parameter is *weakly determined* when a 1 % error in every measured frequency moves it
+#: by more than this fraction (10 %). Why 10 %: a stiffness or mass that sets one frequency
+#: on its own moves by 2 % per 1 % (f ~ sqrt(k / m)), so 10 % is five times what a
+#: well-posed fit amplifies; and frequencies from a hammer test on a machine are rarely
+#: better than 1 % (Table 4's model errors are 6-13 %), so such a parameter's fitted value
+#: is mostly the measurement error. An exact null direction gives infinity.
+WEAK_PER_PERCENT = 0.10
+
+#: How a target's measured modes may be paired with model modes (None: automatic).
+PAIRINGS = ("mac", "name", "order")
 
 #: Two solutions differ when some parameter differs by more than this in log (about 1 %).
 _DISTINCT_LOG = 0.01
@@ -74,12 +99,18 @@ class Target:
     Z_g: float | None = None
     X_g: float | None = None
     label: str | None = None
+    pairing: str | None = None
+
+    def __post_init__(self):
+        if self.pairing is not None and self.pairing not in PAIRINGS:
+            raise ValueError(f"pairing must be one of {list(PAIRINGS)} or None, got {self.pairing!r}")
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Target":
         modes = tuple(m if isinstance(m, TargetMode) else TargetMode(
             float(m["frequency_hz"]), m.get("name"), m.get("shape")) for m in data["modes"])
-        return cls(modes=modes, Z_g=data.get("Z_g"), X_g=data.get("X_g"), label=data.get("label"))
+        return cls(modes=modes, Z_g=data.get("Z_g"), X_g=data.get("X_g"), label=data.get("label"),
+                   pairing=data.get("pairing"))
 
 
 @dataclass(frozen=True)
@@ -104,8 +135,18 @@ class UpdateResult:
         change of the parameter caused by a 1 % error in the frequencies, from (J^T J)^-1).
     unidentifiable : list of dict
         ``{"parameter", "reason"}`` for parameters the data cannot determine.
+    weakly_determined : list of dict
+        Parameters the frequencies determine only weakly (:func:`identifiability`).
+    identifiability : dict
+        The numbers behind both lists: singular value ratios, their directions, per-percent
+        sensitivities and the thresholds.
     cost : float
-        0.5 * sum of squared relative residuals at the solution.
+        0.5 * sum of squared residuals at the solution (relative frequency errors, plus
+        ``shape_weight * (1 - MAC)`` terms when shapes are fitted).
+    shapes : list of dict
+        ``{"configuration", "mode", "mac"}`` for every measured mode with a shape, at the solution.
+    ties : dict of str to str
+        Fields set equal to a fitted parameter (e.g. ``{"k_e2": "k_e1"}``).
     alternatives : list of dict
         Other distinct solutions found by the starts with a cost as low (within 1e-6
         relative + 1e-12): when not empty the frequencies alone do not pin the parameters.
@@ -125,22 +166,30 @@ class UpdateResult:
     alternatives: list[dict] = field(default_factory=list)
     pairing: list[str] = field(default_factory=list)
     n_starts: int = 1
+    weakly_determined: list[dict] = field(default_factory=list)
+    identifiability: dict = field(default_factory=dict)
+    shapes: list[dict] = field(default_factory=list)
+    ties: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {
             "parameters": dict(self.parameters), "initial": dict(self.initial),
             "updated": self.updated.to_dict(), "before": self.before, "after": self.after,
             "uncertainty": self.uncertainty, "unidentifiable": self.unidentifiable,
+            "weakly_determined": self.weakly_determined, "identifiability": self.identifiability,
             "cost": self.cost, "alternatives": self.alternatives, "pairing": list(self.pairing),
-            "n_starts": self.n_starts,
+            "n_starts": self.n_starts, "shapes": self.shapes, "ties": dict(self.ties),
         }
 
 
 class _Problem:
     """Model frequencies and pairing for all configurations at once."""
 
-    def __init__(self, params: RigParameters, targets: Sequence[Target], names: Sequence[str], model: str):
+    def __init__(self, params: RigParameters, targets: Sequence[Target], names: Sequence[str], model: str,
+                 ties: Mapping[str, str] | None = None, shape_weight: float = 0.0):
         self.params, self.targets, self.names, self.model = params, list(targets), list(names), model
+        self.ties = dict(ties or {})
+        self.shape_weight = float(shape_weight)
         self.dofs = check_model(model)
         self.Z = np.array([params.Z_g if t.Z_g is None else float(t.Z_g) for t in targets])
         self.X = np.array([params.X_g if t.X_g is None else float(t.X_g) for t in targets])
@@ -161,6 +210,7 @@ class _Problem:
     def solve(self, values: np.ndarray):
         overrides = {"Z_g": self.Z, "X_g": self.X}
         overrides.update({n: np.full(self.Z.shape, v) for n, v in zip(self.names, values)})
+        overrides.update({tied: overrides[source] for tied, source in self.ties.items()})
         sol, _ = solve_model(model_inputs(self.params, overrides), self.model)
         return sol.frequencies_hz, classify_modes(sol, self.model), sol.shapes, sol.omega2
 
@@ -178,7 +228,14 @@ class _Problem:
         if len(el_t) > len(elastic):
             raise ValueError(f"configuration {c} has {len(el_t)} elastic measured modes but the model has only {len(elastic)}")
         rows = self.shape_rows[c]
-        if el_t and all(rows[i] is not None for i in el_t):
+        forced = target.pairing
+        if forced == "order":
+            for i, j in zip(sorted(el_t, key=lambda i: meas[i]), elastic):
+                out[i] = j
+            return out, "order"
+        if forced == "mac" and not all(rows[i] is not None for i in el_t):
+            raise ValueError(f"configuration {c}: pairing 'mac' needs a shape on every elastic measured mode")
+        if el_t and all(rows[i] is not None for i in el_t) and forced in (None, "mac"):
             S = np.zeros((len(el_t), len(elastic)))
             for a, i in enumerate(el_t):
                 B, v = rows[i]
@@ -209,9 +266,18 @@ class _Problem:
             out[i] = j
         return out, "order"
 
+    def shape_mac(self, c: int, i: int, shape: np.ndarray) -> float:
+        """MAC of measured mode i of configuration c with a model shape (over its locations)."""
+        B, v = self.shape_rows[c][i]
+        model_vals = B @ shape
+        den = float((v @ v) * (model_vals @ model_vals))
+        return float((v @ model_vals) ** 2 / den) if den > 0 else 0.0
+
     def evaluate(self, values: np.ndarray):
+        """Residuals (frequencies first, then shape terms), the pairing table, the methods
+        and the MAC of every measured mode that has a shape."""
         freqs, names, shapes, omega2 = self.solve(values)
-        res, tables, methods = [], [], []
+        res, shape_res, tables, methods, macs = [], [], [], [], []
         for c, target in enumerate(self.targets):
             idx, method = self.pair(c, freqs[c], names[c], shapes[c], omega2[c])
             methods.append(method)
@@ -225,7 +291,13 @@ class _Problem:
                     "model_hz": fm, "measured_hz": f,
                     "relative_error": abs(fm - f) / f if f > 0 else None,
                 })
-        return np.array(res), tables, methods
+                if self.shape_rows[c][i] is not None:
+                    value = self.shape_mac(c, i, shapes[c][:, j])
+                    macs.append({"configuration": target.label, "mode": i, "mac": value})
+                    if self.shape_weight > 0:
+                        shape_res.append(self.shape_weight * (1.0 - value))
+        self.n_frequency_residuals = len(res)
+        return np.array(res + shape_res), tables, methods, macs
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         return self.evaluate(np.exp(x))[0]
@@ -239,7 +311,8 @@ def update_model(params: RigParameters, targets: Sequence[Target], *,
                  parameters: Sequence[str] = ("k_e1", "k_e2", "k_bx", "k_bz"),
                  bounds: Mapping[str, tuple[float, float]] | None = None,
                  n_starts: int = 12, rng: np.random.Generator | None = None,
-                 model: str = "paper") -> UpdateResult:
+                 model: str = "paper", ties: Mapping[str, str] | None = None,
+                 shape_weight: float = 0.0) -> UpdateResult:
     """Fit ``parameters`` of ``params`` to measured natural frequencies.
 
     Parameters
@@ -258,6 +331,12 @@ def update_model(params: RigParameters, targets: Sequence[Target], *,
     rng : numpy.random.Generator, optional
         Source of the random starts; default ``numpy.random.default_rng(0)`` (reproducible).
     model : {"paper", "two_dof"}
+    ties : mapping of str to str, optional
+        Fields that take the value of a fitted parameter, ``{"k_e2": "k_e1"}`` for one screw
+        stiffness on both drives (eq. 15 has a single k_e).
+    shape_weight : float
+        Weight of the ``1 - MAC`` residual of each measured mode that has a shape (0: shapes
+        only pair modes). 0.1 makes a MAC shortfall of 0.1 cost as much as a 1 % frequency error.
 
     Returns
     -------
@@ -273,6 +352,14 @@ def update_model(params: RigParameters, targets: Sequence[Target], *,
             raise ValueError(f"cannot fit {n!r}; fittable fields are {list(FITTABLE)}")
     if len(set(names)) != len(names):
         raise ValueError(f"parameters must be distinct, got {names}")
+    ties = dict(ties or {})
+    for tied, source in ties.items():
+        if tied not in FITTABLE or tied in names:
+            raise ValueError(f"cannot tie {tied!r}: it must be a fittable field that is not itself fitted")
+        if source not in names:
+            raise ValueError(f"cannot tie {tied!r} to {source!r}: {source!r} is not among the fitted parameters {names}")
+    if not (np.isfinite(shape_weight) and shape_weight >= 0):
+        raise ValueError(f"shape_weight must be finite and >= 0, got {shape_weight!r}")
     targets = [t if isinstance(t, Target) else Target.from_dict(t) for t in targets]
     if not targets or not any(m.frequency_hz > 0 for t in targets for m in t.modes):
         raise ValueError("targets must hold at least one measured mode with frequency > 0 Hz")
@@ -283,14 +370,13 @@ def update_model(params: RigParameters, targets: Sequence[Target], *,
         if abs(xg) > params.L / 2:
             raise ValueError(f"target {t.label!r}: |X_g| must be <= L/2 = {params.L / 2!r} m, got {xg!r}")
     rng = np.random.default_rng(0) if rng is None else rng
-    p0 = np.array([params.J_gz_effective if n == "J_gz" else params.J_gx_effective if n == "J_gx"
-                   else float(getattr(params, n)) for n in names])
+    p0 = np.array([_current_value(params, n) for n in names])
     lo = np.array([(bounds or {}).get(n, (v / DEFAULT_BOUND_FACTOR, v * DEFAULT_BOUND_FACTOR))[0] for n, v in zip(names, p0)], dtype=float)
     hi = np.array([(bounds or {}).get(n, (v / DEFAULT_BOUND_FACTOR, v * DEFAULT_BOUND_FACTOR))[1] for n, v in zip(names, p0)], dtype=float)
     if np.any(lo <= 0) or np.any(hi <= lo):
         raise ValueError(f"bounds must satisfy 0 < low < high, got {dict(zip(names, zip(lo, hi)))}")
     x_lo, x_hi = np.log(lo), np.log(hi)
-    problem = _Problem(params, targets, names, model)
+    problem = _Problem(params, targets, names, model, ties=ties, shape_weight=shape_weight)
 
     # Plain log-uniform starts. (Screening random points by their cost before the local fits
     # was tried and is worse: the frequency-only cost has one basin per assignment of model to
@@ -301,7 +387,7 @@ def update_model(params: RigParameters, targets: Sequence[Target], *,
     for x0 in starts:
         r = least_squares(problem.residuals, x0, bounds=(x_lo, x_hi), method="trf",
                           x_scale=1.0, xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)
-        _, table, _ = problem.evaluate(np.exp(r.x))
+        _, table, _, _ = problem.evaluate(np.exp(r.x))
         runs.append((float(r.cost), r, _name_agreement(table)))
     best_cost = min(c for c, _, _ in runs)
     tol = 1e-12 + 1e-6 * best_cost
@@ -316,45 +402,121 @@ def update_model(params: RigParameters, targets: Sequence[Target], *,
                                      "name_agreement": agree})
     r = chosen[1]
     fitted = np.exp(r.x)
-    _, before, _ = problem.evaluate(p0)
-    resid, after, methods = problem.evaluate(fitted)
+    _, before, _, _ = problem.evaluate(p0)
+    resid, after, methods, macs = problem.evaluate(fitted)
+    n_freq = problem.n_frequency_residuals
 
-    J = np.asarray(r.jac, dtype=float)
-    m, n = J.shape
-    uncertainty: dict[str, dict] = {}
-    unidentifiable: list[dict] = []
-    U, s, Vt = np.linalg.svd(J, full_matrices=False) if m else (None, np.zeros(0), np.zeros((0, n)))
-    s_full = np.zeros(n)
-    s_full[: len(s)] = s
-    smax = s_full.max() if s_full.size else 0.0
-    weak = [k for k in range(n) if smax == 0 or s_full[k] <= UNIDENTIFIABLE_RATIO * smax]
-    if m < n:
-        for name in names:
-            unidentifiable.append({"parameter": name, "reason": f"only {m} measured frequencies for {n} parameters"})
-    else:
-        flagged = set()
-        for k in weak:
-            comp = np.abs(Vt[k]) if k < Vt.shape[0] else np.zeros(n)
-            involved = [names[i] for i in range(n) if comp[i] > 0.3]
-            for name in involved:
-                if name not in flagged:
-                    flagged.add(name)
-                    reason = ("the frequencies do not depend on it" if len(involved) == 1
-                              else f"only a combination of {involved} is determined by the frequencies")
-                    unidentifiable.append({"parameter": name, "reason": reason})
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv_s2 = np.where(s_full > UNIDENTIFIABLE_RATIO * smax, 1.0 / np.where(s_full > 0, s_full, 1.0) ** 2, np.inf)
-    cov_unit = (Vt.T * inv_s2) @ Vt if Vt.shape[0] == n else np.full((n, n), np.inf)
-    dof = m - n
+    # Identifiability from the frequency rows of the Jacobian: what the frequencies determine.
+    J = np.asarray(r.jac, dtype=float)[:n_freq]
+    report = identifiability(J, names)
+    unidentifiable = report.pop("unidentifiable")
+    weakly = report.pop("weakly_determined")
+    dof = n_freq - len(names)
     s2 = 2.0 * float(r.cost) / dof if dof > 0 else None
+    uncertainty: dict[str, dict] = {}
     for i, name in enumerate(names):
-        var_log = cov_unit[i, i] if np.isfinite(cov_unit[i, i]) else np.inf
-        rel_pp = float(0.01 * np.sqrt(var_log)) if np.isfinite(var_log) else None
+        var_log = report["variance_log"][i]
+        rel_pp = report["relative_per_percent"][name]
         stderr = float(fitted[i] * np.sqrt(s2 * var_log)) if (s2 is not None and np.isfinite(var_log)) else None
         uncertainty[name] = {"stderr": stderr, "relative_per_percent": rel_pp}
-    updated = params.with_changes(**{n_: float(v) for n_, v in zip(names, fitted)})
+    del report["variance_log"]
+    changes = {n_: float(v) for n_, v in zip(names, fitted)}
+    changes.update({tied: changes[source] for tied, source in ties.items()})
+    updated = params.with_changes(**changes)
     return UpdateResult(
         parameters=dict(zip(names, fitted.tolist())), initial=dict(zip(names, p0.tolist())), updated=updated,
         before=before, after=after, uncertainty=uncertainty, unidentifiable=unidentifiable,
         cost=float(0.5 * np.sum(resid**2)), alternatives=alternatives, pairing=methods, n_starts=len(starts),
+        weakly_determined=weakly, identifiability=report, shapes=macs, ties=ties,
     )
+
+
+def _current_value(params: RigParameters, name: str) -> float:
+    """The value of a fittable field that the model uses (eq. 22 inertias, reflected masses)."""
+    if name == "J_gz":
+        return params.J_gz_effective
+    if name == "J_gx":
+        return params.J_gx_effective
+    if name in ("m_r1", "m_r2"):
+        return params.reflected_mass("y" + name[-1])
+    return float(getattr(params, name))
+
+
+def identifiability(jacobian: np.ndarray, names: Sequence[str], *,
+                    null_ratio: float = UNIDENTIFIABLE_RATIO, weak_per_percent: float = WEAK_PER_PERCENT) -> dict:
+    """How well relative frequency residuals determine log-parameters.
+
+    Parameters
+    ----------
+    jacobian : numpy.ndarray
+        Shape (m, n): d ((f_model - f_measured) / f_measured)_i / d ln(p_j).
+    names : sequence of str
+        The n parameter names.
+    null_ratio : float
+        Singular values below ``null_ratio * s_max`` are exact null directions.
+    weak_per_percent : float
+        Threshold on ``relative_per_percent``.
+
+    Returns
+    -------
+    dict
+        ``unidentifiable``: ``{"parameter", "reason"}`` per parameter in a null direction (or
+        all of them when m < n). ``weakly_determined``: ``{"parameter", "relative_per_percent",
+        "singular_value_ratio", "direction", "reason"}`` per parameter that moves by more than
+        ``weak_per_percent`` (relative) when the frequencies have independent 1 % errors:
+        relative_per_percent_j = 0.01 sqrt([(J^T J)^-1]_jj), the standard deviation of ln p_j
+        for residual errors of standard deviation 0.01; ``direction`` is the singular vector
+        that contributes most to that variance (components above 0.3 in magnitude, unit
+        length). Also ``singular_value_ratios`` (s_k / s_max, largest first),
+        ``relative_per_percent`` per parameter (None for a null direction), ``variance_log``
+        (per parameter, for unit residual variance; inf in a null direction), and the thresholds.
+    """
+    J = np.asarray(jacobian, dtype=float)
+    names = list(names)
+    m, n = J.shape
+    out: dict = {"unidentifiable": [], "weakly_determined": [], "null_ratio": null_ratio,
+                 "weak_per_percent": weak_per_percent}
+    if m < n or n == 0:
+        out["unidentifiable"] = [{"parameter": name, "reason": f"only {m} measured frequencies for {n} parameters"}
+                                 for name in names]
+        out.update(singular_value_ratios=[], relative_per_percent={name: None for name in names},
+                   variance_log=[np.inf] * n)
+        return out
+    _, s, Vt = np.linalg.svd(J, full_matrices=False)
+    smax = float(s.max()) if s.size else 0.0
+    ratios = s / smax if smax > 0 else np.zeros_like(s)
+    null = [k for k in range(n) if smax == 0 or ratios[k] <= null_ratio]
+    flagged: set[str] = set()
+    for k in null:
+        involved = [names[i] for i in range(n) if abs(Vt[k, i]) > 0.3]
+        for name in involved:
+            if name not in flagged:
+                flagged.add(name)
+                reason = ("the frequencies do not depend on it" if len(involved) == 1
+                          else f"only a combination of {involved} is determined by the frequencies")
+                out["unidentifiable"].append({"parameter": name, "reason": reason})
+    keep = ratios > null_ratio
+    inv_s2 = np.where(keep, 1.0 / np.where(s > 0, s, 1.0) ** 2, np.inf)
+    contrib = Vt**2 * inv_s2[:, None]  # (k, j): direction k's share of var(ln p_j)
+    with np.errstate(invalid="ignore"):
+        var_log = np.where(np.any(~keep[:, None] & (np.abs(Vt) > 0.3), axis=0), np.inf,
+                           np.sum(np.where(keep[:, None], contrib, 0.0), axis=0))
+    rel = {name: (float(0.01 * np.sqrt(var_log[j])) if np.isfinite(var_log[j]) else None)
+           for j, name in enumerate(names)}
+    for j, name in enumerate(names):
+        if name in flagged or rel[name] is None or rel[name] <= weak_per_percent:
+            continue
+        k = int(np.argmax(np.where(keep, contrib[:, j], -1.0)))
+        direction = {names[i]: float(Vt[k, i]) for i in range(n) if abs(Vt[k, i]) > 0.3}
+        out["weakly_determined"].append({
+            "parameter": name, "relative_per_percent": rel[name], "singular_value_ratio": float(ratios[k]),
+            "direction": direction,
+            "reason": (f"a 1 % error in the frequencies moves it by {100 * rel[name]:.0f} % "
+                       f"(threshold {100 * weak_per_percent:.0f} %); the data determine mainly "
+                       + ("other parameters" if len(direction) < 2 else
+                          f"the combination {sorted(direction)} poorly (singular value ratio {ratios[k]:.1e})")),
+        })
+    out["singular_value_ratios"] = ratios.tolist()
+    out["relative_per_percent"] = rel
+    out["variance_log"] = var_log.tolist()
+    return out

@@ -1,0 +1,112 @@
+"""A rig's modes beside the paper's Table 3 / Table 4 and the Z_g trend of Figs. 10-12.
+
+Shapes are compared by MAC over the five DOFs in Table 3's printed mixed units (m for y1, y2,
+y; rad for the angles), the only units the paper gives for its vectors.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import paper
+from ..dynamics.mac import mac
+from ..dynamics.modal import modes
+from ..dynamics.model import DOFS
+from ..rig import RigParameters
+
+__all__ = ["TABLE3_SHAPE_USE", "printed_shape", "table3_comparison", "zg_trend_comparison"]
+
+#: Which of Table 3's printed vectors a model can be held to, and why (``fit``: used as a
+#: shape target by the preset fit; ``clear``: a vector the 5-DOF model can produce at Z_g = 0).
+TABLE3_SHAPE_USE: dict[str, dict] = {
+    "w_1": {"clear": False, "fit": False,
+            "reason": "the rigid-body mode of eq. 15 is [1, 1, 1, 0, 0] (nuts and stage together), "
+                      "not the printed [1, 1, 0, 0, 0], which stretches both screws"},
+    "w_2": {"clear": False, "fit": False,
+            "reason": "theta_gz / y1 = -0.55 rad/m needs 1 - m_y w^2 / k_e = 0.55 l (row y1 of (K - w^2 M) phi = 0 "
+                      "at 48.4 Hz): k_e = 3.2e7 N/m with the reflected 271 kg nut DOF (9e5 N/m with 7.5 kg), "
+                      "while the axial mode and the Z_g trend need about 1.1e8 N/m; reported, not fitted"},
+    "w_3": {"clear": False, "fit": False,
+            "reason": "nuts and stage move the same way (0.35, 0.35, 1): no elastic mode of a free stage can, "
+                      "since it must be mass-orthogonal to the rigid translation (sum of m_i y_i = 0)"},
+    "w_4": {"clear": True, "fit": True,
+            "reason": "yaw with the nuts following slightly (0.03, 0.03, 0, 1, 0): the high-order torsion mode"},
+    "w_5": {"clear": False, "fit": False,
+            "reason": "at Z_g = 0 pitch is exactly decoupled (every K_5j, j != 5, is proportional to Z_g), so no "
+                      "parameter set gives 0.42 rad of yaw in it; the MAC is at most 1 / (1 + 0.42^2) = 0.850"},
+}
+
+
+def printed_shape(row: dict) -> dict[str, float]:
+    """A Table 3 row's vector as a {DOF name: amplitude} mapping (printed mixed units)."""
+    return {dof: float(v) for dof, v in zip(DOFS["paper"], row["vector"])}
+
+
+def table3_comparison(params: RigParameters | None = None) -> list[dict]:
+    """A rig's modes (the default preset's when omitted) at Z_g = X_g = 0 beside Table 3 and Table 4.
+
+    Rows pair Table 3 row i with the rig's i-th mode by frequency order, as the preset fit does.
+
+    Returns
+    -------
+    list of dict
+        ``{"row", "paper_name", "paper_hz", "paper_vector", "model_name", "model_hz",
+        "frequency_error", "mac", "shape_clear", "shape_note", "model_shape_scaled",
+        "table4_row", "table4_measured_hz", "model_error_vs_measured", "paper_error_vs_measured"}``.
+        ``frequency_error`` is |model - paper| / paper (None at 0 Hz); ``mac`` is the MAC of
+        the printed vector with the model shape over the five DOFs; ``model_shape_scaled`` is
+        the shape scaled to a largest component of 1, as Table 3 prints its vectors.
+    """
+    if params is None:
+        from .paper_rig import paper_preset
+
+        params = paper_preset()
+    res = modes(params, Z_g=0.0, X_g=0.0)
+    measured = {r["predicted_hz"]: r for r in paper.TABLE4}
+    rows = []
+    for row, mode in zip(paper.TABLE3, res.modes):
+        shape = np.array([mode.shape[d] for d in res.dofs])
+        scaled = shape / shape[np.argmax(np.abs(shape))]
+        t4 = measured.get(row["frequency_hz"])
+        use = TABLE3_SHAPE_USE[row["row"]]
+        rows.append({
+            "row": row["row"], "paper_name": row["name"], "paper_hz": row["frequency_hz"],
+            "paper_vector": list(row["vector"]), "model_name": mode.name, "model_hz": mode.frequency_hz,
+            "frequency_error": abs(mode.frequency_hz - row["frequency_hz"]) / row["frequency_hz"] if row["frequency_hz"] else None,
+            "mac": float(mac(np.asarray(row["vector"], dtype=float), shape)[0, 0]),
+            "shape_clear": use["clear"], "shape_note": use["reason"],
+            "model_shape_scaled": scaled.tolist(),
+            "table4_row": t4["row"] if t4 else None,
+            "table4_measured_hz": t4["measured_hz"] if t4 else None,
+            "model_error_vs_measured": abs(mode.frequency_hz - t4["measured_hz"]) / t4["measured_hz"] if t4 else None,
+            "paper_error_vs_measured": t4["printed_error"] if t4 else None,
+        })
+    return rows
+
+
+def zg_trend_comparison(params: RigParameters | None = None) -> list[dict]:
+    """The rig's two Z_g-dependent modes at Z_g = 0 and 300 mm beside Figs. 10-12's end points.
+
+    The axial-and-torsion and pitch-and-torsion modes are Table 3's w_3 and w_5, taken by
+    frequency order (the 3rd and 5th mode) at both heights, X_g = 0.
+
+    Returns
+    -------
+    list of dict
+        One row per printed end point of :data:`ddfs.science.paper.FIGURE_TRENDS`:
+        ``{"figure", "mode", "source", "Z_g_m", "paper_hz", "model_hz", "error"}``, error
+        |model - paper| / paper. Rows with source "experiment" compare the model with the
+        measured end points (the paper's own model misses them by 8-14 %).
+    """
+    if params is None:
+        from .paper_rig import paper_preset
+
+        params = paper_preset()
+    index = {"axial and torsion": 2, "pitch and torsion": 4}
+    rows = []
+    for trend in paper.FIGURE_TRENDS:
+        for z, f in zip(trend["Z_g_m"], trend["frequency_hz"]):
+            model_hz = float(modes(params, Z_g=z, X_g=0.0).frequencies_hz[index[trend["mode"]]])
+            rows.append({"figure": trend["figure"], "mode": trend["mode"], "source": trend["source"], "Z_g_m": z,
+                         "paper_hz": f, "model_hz": model_hz, "error": abs(model_hz - f) / f})
+    return rows
