@@ -28,7 +28,8 @@ import scipy.linalg
 from scipy.optimize import linear_sum_assignment
 
 from ddfs.science.comparison import MeasuredConfiguration, MeasuredMode, ModelCase, compare_modes, pair_modes
-from ddfs.science.dynamics import location_vector, modes, paper_preset, system_matrices
+from ddfs.science.dynamics import location_vector, modes, system_matrices
+from ddfs.science.presets import paper_preset
 from ddfs.science.virtual_bench import configurations
 
 GOAL_S = 0.5

@@ -13,14 +13,15 @@ import io
 
 from ddfs.science.comparison.paper_simulated import SIMULATED
 from ddfs.science.comparison.paper_tables import PaperReproduction, reproduce_paper
-from ddfs.science.dynamics import paper_preset
+from ddfs.science.presets import paper_preset, paper_preset_nut_mass
 
 __all__ = ["paper_rigs", "reproduction", "as_text", "as_csv"]
 
 
 def paper_rigs() -> list[tuple[str, object]]:
     """The readings of the paper rig shown side by side, (name, RigParameters)."""
-    return [("paper preset (stiffnesses fitted to Table 3)", paper_preset())]
+    return [("paper preset (reflected rotor inertia; fitted to Table 3 and Figs. 10-12)", paper_preset()),
+            ("paper_nut_mass preset (nut masses only; stiffnesses fitted to Table 3)", paper_preset_nut_mass())]
 
 
 @functools.lru_cache(maxsize=1)

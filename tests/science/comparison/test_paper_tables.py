@@ -4,7 +4,8 @@ import pytest
 
 from ddfs.science import paper
 from ddfs.science.comparison.paper_tables import reproduce_paper, zg0_prediction
-from ddfs.science.dynamics import modes, paper_preset
+from ddfs.science.dynamics import modes
+from ddfs.science.presets import paper_preset, paper_preset_nut_mass
 from tests.tolerances import COMPARE_PAPER_CELL_RTOL
 
 
@@ -37,7 +38,8 @@ def test_computed_cells_are_the_models(reproduction):
 
 
 def test_zg0_prediction_fits_zg0_exactly_and_reports_the_papers_own_error():
-    out = zg0_prediction(paper_preset(), n_starts=4)
+    # the nut-mass reading has 7.5 kg nuts: four stiffnesses can place any four frequencies
+    out = zg0_prediction(paper_preset_nut_mass(), n_starts=4)
     assert max(e["relative_error"] for e in out["zg0_errors"]) < 1e-9
     by = {p["mode"]: p for p in out["points"]}
     assert by["axial and torsion"]["paper_model_error"] == pytest.approx(abs(123.7 - 112.9) / 112.9)
@@ -48,3 +50,14 @@ def test_zg0_prediction_fits_zg0_exactly_and_reports_the_papers_own_error():
         assert alt["zg0_max_error"] < 1e-9
     assert out["j_gx_span"][0]["predicted_hz"]["pitch and torsion"] != pytest.approx(
         out["j_gx_span"][1]["predicted_hz"]["pitch and torsion"], rel=1e-3)
+
+
+def test_zg0_prediction_with_the_reflected_rotor_reading():
+    # With 271 kg on each nut DOF and equal screws, the axial and both torsion modes share
+    # k_e: the four stiffnesses reach Table 4's measured Z_g = 0 frequencies within 1.3 %, not
+    # exactly; J_gx still cannot be seen at Z_g = 0 (halving or doubling it fits as well).
+    out = zg0_prediction(paper_preset(), n_starts=4)
+    worst = max(e["relative_error"] for e in out["zg0_errors"])
+    assert 1e-3 < worst < 0.013
+    for alt in out["j_gx_span"]:
+        assert alt["zg0_max_error"] == pytest.approx(worst, rel=1e-6)

@@ -496,11 +496,9 @@ def identifiability(jacobian: np.ndarray, names: Sequence[str], *,
                           else f"only a combination of {involved} is determined by the frequencies")
                 out["unidentifiable"].append({"parameter": name, "reason": reason})
     keep = ratios > null_ratio
-    inv_s2 = np.where(keep, 1.0 / np.where(s > 0, s, 1.0) ** 2, np.inf)
-    contrib = Vt**2 * inv_s2[:, None]  # (k, j): direction k's share of var(ln p_j)
-    with np.errstate(invalid="ignore"):
-        var_log = np.where(np.any(~keep[:, None] & (np.abs(Vt) > 0.3), axis=0), np.inf,
-                           np.sum(np.where(keep[:, None], contrib, 0.0), axis=0))
+    inv_s2 = np.where(keep, 1.0 / np.where(keep, s, 1.0) ** 2, 0.0)
+    contrib = Vt**2 * inv_s2[:, None]  # (k, j): direction k's share of var(ln p_j); 0 for null directions
+    var_log = np.where(np.any(~keep[:, None] & (np.abs(Vt) > 0.3), axis=0), np.inf, np.sum(contrib, axis=0))
     rel = {name: (float(0.01 * np.sqrt(var_log[j])) if np.isfinite(var_log[j]) else None)
            for j, name in enumerate(names)}
     for j, name in enumerate(names):
