@@ -39,7 +39,7 @@ from ddfs.science import control  # noqa: E402
 from ddfs.science.control.law import SWITCHING  # noqa: E402
 from ddfs.science.control.simulation import _initial_state, loop_arguments  # noqa: E402
 from ddfs.science.control.studies import pitch_grid  # noqa: E402
-from ddfs.science.dynamics import paper_preset  # noqa: E402
+from ddfs.science.presets import paper_preset  # noqa: E402
 from tests.science.control.oracle import _friction, reference_run  # noqa: E402
 
 
