@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from ddfs.jobs.runner import execute_job
 from ddfs.science.dynamics import modes
 from ddfs.science.presets import paper_preset
 from ddfs.science.friction_model import StribeckParameters, friction_force
@@ -131,7 +132,10 @@ def test_mass_identify_with_rig_friction(client, db):
         a[(t >= t0 + 0.75) & (t < t0 + 1.25)] = -2.0 * sign
     v = np.cumsum(a) / fs
     rows = []
-    for code, m in ((1, 7.53), (2, 7.61)):
+    # eq. 21 sees the reflected rotor, the nut and the stage share at the test's X_g = 0.1 m
+    preset = paper_preset()
+    tested = preset.drive_masses(0.1)
+    for code, m in ((1, tested["y1"]), (2, tested["y2"])):
         p = StribeckParameters(**fr)
         force = m * a + friction_force(v, p)
         rows.append(np.column_stack([t, np.full(t.size, code), a + rng.normal(0, 0.02, t.size), v, force + rng.normal(0, 0.1, t.size)]))
@@ -141,11 +145,24 @@ def test_mass_identify_with_rig_friction(client, db):
     ids = []
     for code in (1, 2):
         d = data[data[:, 1] == code]
-        ids.append(upload_ok(client, csv_bytes({"time": d[:, 0], "axis": d[:, 1], "acceleration": d[:, 2], "velocity": d[:, 3], "force": d[:, 4]}), kind="accel_run")["id"])
+        ids.append(upload_ok(client, csv_bytes({"time": d[:, 0], "axis": d[:, 1], "acceleration": d[:, 2], "velocity": d[:, 3], "force": d[:, 4]}),
+                             kind="accel_run", meta=json.dumps({"X_g": 0.1}))["id"])
     del content
     job = run_job(client, db[1], "mass_identify", dataset_ids=ids, rig_id=rig["id"])
-    assert job["result"]["m_y1"] == pytest.approx(7.53, rel=JOB_MASS_RTOL)
-    assert job["result"]["m_y2"] == pytest.approx(7.61, rel=JOB_MASS_RTOL)
+    result = job["result"]
+    assert result["m_y1"] == pytest.approx(tested["y1"], rel=JOB_MASS_RTOL)
+    assert result["m_y2"] == pytest.approx(tested["y2"], rel=JOB_MASS_RTOL)
+    assert result["X_g"] == 0.1 and result["X_g_source"] == "datasets"
+    assert result["reflected_drive_mass"]["m_y1"] == pytest.approx(263.7, abs=0.05)
+    for name, nut in (("m_y1", 7.53), ("m_y2", 7.61)):
+        assert abs(result["implied_nut_mass"][name] - nut) < JOB_MASS_RTOL * tested["y" + name[-1]]
+    # datasets at two centre-of-gravity settings cannot share one stage share
+    other = upload_ok(client, csv_bytes({"time": d[:, 0], "axis": d[:, 1], "acceleration": d[:, 2], "velocity": d[:, 3], "force": d[:, 4]}),
+                      kind="accel_run", filename="other.csv", meta=json.dumps({"X_g": -0.1}))["id"]
+    r = client.post("/api/v1/jobs", json={"kind": "mass_identify", "dataset_ids": [ids[0], other], "rig_id": rig["id"], "params": {}})
+    execute_job(db[1], r.json()["id"], worker_id="test", heartbeat_s=None)
+    failed = client.get(f"/api/v1/jobs/{r.json()['id']}").json()
+    assert failed["status"] == "failed" and "different X_g" in failed["error"]
 
 
 def test_model_update_from_a_modal_table_and_apply(client, db):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ddfs.science.dynamics import frf, modes
-from ddfs.science.presets import paper_preset
+from ddfs.science.presets import paper_preset, paper_preset_nut_mass
 from ddfs.science.friction_model import friction_force
 from ddfs.science.identification.frf_estimate import estimate_frf
 from ddfs.science.virtual_bench import (ModalSimulator, accel_run, equivalent_masses, friction_plateau_run, friction_points,
@@ -90,7 +90,12 @@ def test_accel_run_is_eq21():
         sel = m["axis"] == k + 1.0
         inertia = m["force"][sel] - friction_force(m["velocity"][sel], truth[ax])
         np.testing.assert_allclose(inertia, masses[ax] * m["acceleration"][sel], rtol=VB_EXACT_RTOL, atol=1e-9)
-    assert masses["y1"] + masses["y2"] == pytest.approx(p.total_mass, rel=VB_EXACT_RTOL)
+    # what the drives accelerate together: the whole moving mass plus both reflected rotors
+    reflected = p.reflected_mass("y1") + p.reflected_mass("y2")
+    assert reflected == pytest.approx(263.7 + 260.6, abs=0.1)
+    assert masses["y1"] + masses["y2"] == pytest.approx(p.total_mass + reflected, rel=VB_EXACT_RTOL)
+    old = paper_preset_nut_mass()  # the nut-only reading reflects nothing
+    assert sum(equivalent_masses(old).values()) == pytest.approx(old.total_mass, rel=VB_EXACT_RTOL)
 
 
 def test_hammer_double_hit_is_there_and_reported(rig):

@@ -62,11 +62,16 @@ def test_friction_fit_within_issue4_goals(client, db, tmp_path, paper_rig_id):
 
 
 def test_mass_identify_recovers_the_equivalent_masses(client, db, tmp_path, paper_rig_id):
-    record = accel_run(paper_preset(), np.random.default_rng(23))
+    # the slide off centre in the test, the stored rig at X_g = 0: the job takes the test's X_g
+    tested = paper_preset().with_changes(X_g=0.2)
+    record = accel_run(tested, np.random.default_rng(23))
     ds = _upload(client, tmp_path, record, "csv", paper_rig_id)
     result = run_job(client, db[1], "mass_identify", rig_id=paper_rig_id, dataset_ids=[ds], params={})["result"]
     for name, m in record.truth["masses"].items():
         assert abs(result[name] - m) / m < VB_MASS_RTOL
+        # eq. 21's error on ~650 kg, carried over to the nut mass
+        assert abs(result["implied_nut_mass"][name] - getattr(tested, name)) < VB_MASS_RTOL * m
+    assert result["X_g_source"] == "datasets" and result["X_g"] == pytest.approx(0.2)
 
 
 def test_model_update_returns_the_generating_stiffness(client, tmp_path, db):

@@ -480,6 +480,28 @@ class RigParameters:
         """Drive mass on y2 that the model uses (kg): :meth:`reflected_mass` of "y2"."""
         return self.reflected_mass("y2")
 
+    def stage_shares(self, X_g: float | None = None) -> dict[str, float]:
+        """Share of the stage mass each drive accelerates when both move together, kg.
+
+        A rigid stage accelerated without yaw needs F1 + F2 = m_s a and F1 l1 = F2 l2 about
+        the centre of gravity, so drive 1 carries m_s l2 / L and drive 2 m_s l1 / L (each
+        m_s / 2 at X_g = 0). ``X_g`` (m) replaces the rig's, e.g. by the X_g of a test.
+        """
+        x = self.X_g if X_g is None else float(X_g)
+        l1, l2 = self.L / 2.0 - x, self.L / 2.0 + x
+        return {"y1": self.m_s * l2 / self.L, "y2": self.m_s * l1 / self.L}
+
+    def drive_masses(self, X_g: float | None = None) -> dict[str, float]:
+        """Mass each drive accelerates when both move together (the m of eq. 21), kg.
+
+        m_eqi = m_ri + m_yi + stage share (:meth:`stage_shares`): the reflected drive mass of
+        the rig's ``drive_inertia`` reading (0 in ``"nut_only"``), the nut-side mass and the
+        drive's share of the stage, with the force taken at the motor (2 pi T_M / lead, eq. 34).
+        """
+        share = self.stage_shares(X_g)
+        return {"y1": self.reflected_mass("y1") + self.m_y1 + share["y1"],
+                "y2": self.reflected_mass("y2") + self.m_y2 + share["y2"]}
+
     @property
     def l1(self) -> float:
         """Lever arm of screw 1 about the centre of gravity, L/2 - X_g (m), eq. 5."""

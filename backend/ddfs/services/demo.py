@@ -143,8 +143,8 @@ def _targets(factory: sessionmaker[Session], modal_jobs: list[tuple[int, float, 
     """Measured modes per configuration, merged over the y- and z-hit extractions (a y hit does
     not see the pitch modes at Z_g = 0, a z hit sees little else), each with its corner shape
     (real part of the shape normalised to its largest component), so that model updating pairs
-    modes by MAC: at X_g = 0 the corners barely see the high-order torsion mode (the nut of
-    drive 2 moves, the stage hardly does), and pairing by order would then be wrong."""
+    modes by MAC: a mode that one hit direction barely excites (at Z_g = 0 a y hit does not see
+    pitch) is then not paired with its neighbour in frequency, as pairing by order would do."""
     per_config: dict[tuple[float, float], list[dict[str, Any]]] = {}
     with session_scope(factory, write=True) as s:
         for jid, z, x, dofs in modal_jobs:

@@ -7,7 +7,9 @@ import pytest
 
 from ddfs.science.friction_model import StribeckParameters
 from ddfs.science.identification.friction import fit_friction_axes
-from ddfs.science.identification.mass import identify_mass
+from ddfs.science.identification.mass import identify_mass, implied_nut_masses
+from ddfs.science.presets import paper_preset
+from ddfs.science.virtual_bench import accel_run
 from tests.tolerances import MASS_RTOL
 
 MM_PER_MIN = 1e-3 / 60.0
@@ -59,6 +61,30 @@ def test_mass_recovered_with_rig_friction_dict():
         low, high = detail.ci95
         assert low <= MASSES[name] <= high
         assert out["n_samples"][name] > 0 and out["rmse"][name] > 0
+
+
+def test_implied_nut_mass_takes_the_reflected_rotor_and_the_x_g_of_the_test():
+    # the paper preset (rotor inertia reflected onto the nut DOFs) tested with the slide off centre
+    tested = paper_preset().with_changes(X_g=0.2)
+    record = accel_run(tested, np.random.default_rng(4))
+    m = record.measurement
+    fit = identify_mass(m["time"], m["axis"], m["acceleration"], m["velocity"], m["force"],
+                        friction={ax: p.to_dict() for ax, p in tested.friction.items()}).to_dict()
+    equivalent = tested.drive_masses()
+    assert equivalent["y1"] == pytest.approx(263.7 + 7.53 + 510.0 * 0.6 / 0.8, abs=0.1)
+    for axis in ("y1", "y2"):
+        assert fit[f"m_{axis}"] == pytest.approx(equivalent[axis], rel=MASS_RTOL)
+    rig = paper_preset()  # the stored rig sits at X_g = 0; the test's X_g is 0.2 m
+    implied = implied_nut_masses(fit, stage_share=rig.stage_shares(0.2),
+                                 reflected={ax: rig.reflected_mass(ax) for ax in ("y1", "y2")})
+    for axis, nut in (("y1", 7.53), ("y2", 7.61)):
+        # the error is that of m_eq (2 % of ~650 kg), carried over to the 7.5 kg nut
+        assert abs(implied[f"m_{axis}"] - nut) < MASS_RTOL * equivalent[axis]
+    # with the rig's X_g instead of the test's, the stage share is off by m_s X_g / L = 127.5 kg
+    wrong = implied_nut_masses(fit, stage_share=rig.stage_shares(), reflected={"y1": rig.reflected_mass("y1"), "y2": 0.0})
+    assert abs(wrong["m_y1"] - 7.53) > 100.0
+    assert implied_nut_masses({"m_y1": None, "m_y2": 300.0}, stage_share={"y1": 1.0, "y2": 1.0},
+                              reflected={"y1": 0.0, "y2": 0.0}) == {"m_y1": None, "m_y2": 299.0}
 
 
 def test_mass_with_fitted_friction_and_offset():

@@ -10,7 +10,7 @@ from pydantic import Field
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput
 from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
-from ddfs.science.identification.mass import identify_mass
+from ddfs.science.identification.mass import identify_mass, implied_nut_masses
 
 
 class MassIdentifyParams(Params):
@@ -65,8 +65,11 @@ class MassIdentifyResult(Result):
     rmse: AxisForces
     axes: dict[Literal["y1", "y2"], AxisMassOut]
     warnings: list[str]
-    implied_nut_mass: AxisMasses | None = Field(None, description="Identified mass minus the stage share (the rig's m_y1, m_y2 of eq. 14).")
-    stage_share: AxisMasses | None = Field(None, description="Share of the stage mass each drive carries, m_s l2 / L and m_s l1 / L.")
+    implied_nut_mass: AxisMasses | None = Field(None, description="Identified mass minus the reflected drive mass and the stage share (the rig's m_y1, m_y2 of eq. 14).")
+    stage_share: AxisMasses | None = Field(None, description="Share of the stage mass each drive carries at the test's X_g, m_s l2 / L and m_s l1 / L.")
+    reflected_drive_mass: AxisMasses | None = Field(None, description="The rig's reflected drive mass per axis, J (2 pi / lead)^2 (0 in the nut-only reading).")
+    X_g: float | None = Field(None, description="Centre-of-gravity offset the stage share was taken at.", json_schema_extra=unit("m"))
+    X_g_source: Literal["datasets", "rig"] | None = Field(None, description="Where X_g came from: the accel_run datasets' meta, or the rig when they carry none.")
 
 
 def run(ctx: JobContext) -> JobOutput:
@@ -95,13 +98,21 @@ def run(ctx: JobContext) -> JobOutput:
                         friction=friction, axes=present, fit_offset=p.fit_offset)
     result = fit.to_dict()
     if ctx.rig is not None:
-        # Eq. 21 identifies the mass each drive accelerates, stage share included; the rig's
-        # m_y1/m_y2 (eq. 14) are the nut-side masses alone. The stage splits over the screws
-        # by lever arm: m_eq1 = m_y1 + m_s l2 / L, m_eq2 = m_y2 + m_s l1 / L (docs/paper-notes.md).
+        # Eq. 21 identifies the mass each drive accelerates: the reflected drive mass, the
+        # nut-side mass and the stage share at the X_g of the test (docs/paper-notes.md,
+        # "Equivalent masses"); the rig's m_y1/m_y2 (eq. 14) are the nut-side masses alone.
         r = ctx.rig
-        share = {"m_y1": r.m_s * r.l2 / r.L, "m_y2": r.m_s * r.l1 / r.L}
-        result["implied_nut_mass"] = {k: (result[k] - share[k]) if result.get(k) is not None else None for k in share}
-        result["stage_share"] = share
+        tested = {float(ds.meta["X_g"]) for ds in ctx.datasets if ds.meta.get("X_g") is not None}
+        if len(tested) > 1:
+            raise JobInputError(f"the accel_run datasets were taken at different X_g ({sorted(tested)} m); "
+                                "identify each centre-of-gravity setting in its own job")
+        x_g, source = (tested.pop(), "datasets") if tested else (r.X_g, "rig")
+        share = r.stage_shares(x_g)
+        reflected = {axis: r.reflected_mass(axis) for axis in ("y1", "y2")}
+        result["implied_nut_mass"] = implied_nut_masses(result, stage_share=share, reflected=reflected)
+        result["stage_share"] = {f"m_{axis}": v for axis, v in share.items()}
+        result["reflected_drive_mass"] = {f"m_{axis}": v for axis, v in reflected.items()}
+        result["X_g"], result["X_g_source"] = x_g, source
     return JobOutput(result=result, message=", ".join(present))
 
 

@@ -84,6 +84,31 @@ class Unidentifiable(ResultPart):
     reason: str
 
 
+class WeakParameter(ResultPart):
+    """A parameter the frequencies determine only weakly (more than 10 % per 1 % frequency error)."""
+
+    parameter: str
+    relative_per_percent: float = Field(description="Relative change caused by a 1 % error in every frequency.", json_schema_extra=unit(""))
+    singular_value_ratio: float = Field(description="s_k / s_max of the Jacobian direction that carries most of it.", json_schema_extra=unit(""))
+    direction: dict[str, float] = Field(description="That singular direction's large components (log-parameters).")
+    reason: str
+
+
+class Identifiability(ResultPart):
+    """The numbers behind unidentifiable and weakly_determined (frequency rows of the log-space Jacobian)."""
+
+    null_ratio: float = Field(description="Singular value ratio below which a direction counts as exactly undetermined.", json_schema_extra=unit(""))
+    weak_per_percent: float = Field(description="Threshold on relative_per_percent for weakly determined.", json_schema_extra=unit(""))
+    singular_value_ratios: list[float] = Field(description="s_k / s_max, largest first.", json_schema_extra=unit(""))
+    relative_per_percent: dict[str, float | None] = Field(description="Per parameter (None in a null direction).", json_schema_extra=unit(""))
+
+
+class ShapeMac(ResultPart):
+    configuration: str | None
+    mode: int = Field(description="0-based index of the measured mode in its configuration.")
+    mac: float = Field(description="MAC of the measured shape with the paired model shape.", json_schema_extra=unit(""))
+
+
 class Alternative(ResultPart):
     parameters: dict[str, float]
     cost: float = Field(json_schema_extra=unit(""))
@@ -105,6 +130,10 @@ class ModelUpdateResult(Result):
     after: list[PairedMode]
     uncertainty: dict[str, ParameterUncertainty]
     unidentifiable: list[Unidentifiable]
+    weakly_determined: list[WeakParameter] = Field(default_factory=list)
+    identifiability: Identifiability | None = None
+    shapes: list[ShapeMac] = Field(default_factory=list, description="MAC of every measured mode that has a shape.")
+    ties: dict[str, str] = Field(default_factory=dict, description="Fields set equal to a fitted parameter.")
     cost: float = Field(description="0.5 * sum of squared relative residuals.", json_schema_extra=unit(""))
     alternatives: list[Alternative]
     pairing: list[str] = Field(description="Pairing method per configuration (mac, name, order).")

@@ -29,7 +29,7 @@ from ddfs.science.friction_model import StribeckParameters, friction_force
 from ddfs.science.identification.friction import FrictionAxesFit, FrictionFit, axis_masks, find_constant_segments
 from ddfs.science.identification.friction.arguments import check_time, vectors
 
-__all__ = ["AxisMass", "MassFit", "identify_mass"]
+__all__ = ["AxisMass", "MassFit", "identify_mass", "implied_nut_masses"]
 
 FrictionSource = FrictionAxesFit | Mapping[str, Any]
 
@@ -104,6 +104,34 @@ class MassFit:
         out["axes"] = details
         out["warnings"] = list(self.warnings)
         return out
+
+
+def implied_nut_masses(equivalent: Mapping[str, float | None], *, stage_share: Mapping[str, float],
+                       reflected: Mapping[str, float]) -> dict[str, float | None]:
+    """Nut-side masses m_yi (eq. 14) implied by eq. 21's equivalent masses, kg.
+
+    Eq. 21 measures m_eqi = m_ri + m_yi + stage share (:meth:`RigParameters.drive_masses`), so
+    m_yi = m_eqi - m_ri - share_i.
+
+    Parameters
+    ----------
+    equivalent : mapping
+        ``{"m_y1": kg or None, "m_y2": ...}`` as :meth:`MassFit.to_dict` gives them.
+    stage_share : mapping
+        ``{"y1": kg, "y2": kg}`` at the X_g of the test (:meth:`RigParameters.stage_shares`).
+    reflected : mapping
+        ``{"y1": kg, "y2": kg}``: the reflected drive mass of each axis (0 in the nut-only reading).
+
+    Returns
+    -------
+    dict
+        ``{"m_y1": kg or None, "m_y2": kg or None}``.
+    """
+    out: dict[str, float | None] = {}
+    for axis in ("y1", "y2"):
+        m = equivalent.get(f"m_{axis}")
+        out[f"m_{axis}"] = None if m is None else float(m) - float(reflected[axis]) - float(stage_share[axis])
+    return out
 
 
 def _friction_of_axis(friction: FrictionSource, name: str) -> Callable[[np.ndarray], np.ndarray]:

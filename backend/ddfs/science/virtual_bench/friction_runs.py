@@ -34,11 +34,11 @@ def friction_truth(params: RigParameters, friction: Mapping[str, StribeckParamet
 def equivalent_masses(params: RigParameters) -> dict[str, float]:
     """Mass each drive accelerates when both move together (the m of eq. 21), kg.
 
-    A rigid stage accelerated without yaw needs F1 + F2 = m_s a and F1 l1 = F2 l2 about the
-    centre of gravity, so drive 1 carries m_y1 + m_s l2 / L and drive 2 m_y2 + m_s l1 / L
-    (each m_s / 2 at X_g = 0).
+    :meth:`RigParameters.drive_masses` at the rig's X_g: the reflected drive mass (the rotor,
+    J (2 pi / lead)^2, in the reflected readings), m_yi and the drive's share of the stage,
+    m_s l2 / L for drive 1 and m_s l1 / L for drive 2.
     """
-    return {"y1": params.m_y1 + params.m_s * params.l2 / params.L, "y2": params.m_y2 + params.m_s * params.l1 / params.L}
+    return params.drive_masses()
 
 
 def _check_speeds(v_min: float, v_max: float) -> None:

@@ -52,7 +52,7 @@ def accel_run(params: RigParameters, rng: np.random.Generator, *, friction=None,
     """Constant-acceleration cycles for mass identification (kind ``accel_run``, eq. 21).
 
     Each axis makes, for each acceleration level, a forward and a backward trapezoidal move;
-    its measured drive force is ``m a + F_f(v)`` with the equivalent mass of
+    its measured drive force (at the motor, 2 pi T_M / lead) is ``m a + F_f(v)`` with the equivalent mass of
     :func:`~.friction_runs.equivalent_masses` (both drives move together, the stage is rigid at
     these low frequencies) and the Stribeck friction of eq. 20, plus noise of
     ``force_noise_percent`` % of the peak inertial force. Acceleration and velocity carry white
@@ -91,10 +91,12 @@ def accel_run(params: RigParameters, rng: np.random.Generator, *, friction=None,
          "velocity": v + rng.standard_normal(v.size) * velocity_noise, "force": force},
         units={"time": "s", "axis": "", "acceleration": "m/s^2", "velocity": "m/s", "force": "N"},
         sample_rate=sample_rate_hz, meta={"synthetic": True})
+    # the X_g of the test travels with the record: eq. 21's stage share depends on it
     meta = {"accelerations": list(accelerations), "v_max": v_max, "distance_m": distance_m,
-            "force_noise_percent": force_noise_percent}
+            "force_noise_percent": force_noise_percent, "X_g": params.X_g}
     truth = {"masses": {"m_y1": masses["y1"], "m_y2": masses["y2"]},
-             "mass_model": "m_yi + m_s l_j / L: the share of the stage each drive accelerates without yaw",
+             "mass_model": "m_ri + m_yi + m_s l_j / L: reflected drive mass, nut-side mass and the share of the stage each drive accelerates without yaw",
+             "reflected_drive_mass": {"m_y1": params.reflected_mass("y1"), "m_y2": params.reflected_mass("y2")},
              "friction": {ax: p.to_dict() for ax, p in truth_f.items()}, "rig": params.to_dict()}
     return BenchRecord(name=name, kind="accel_run", measurement=m, meta=meta, truth=truth)
 

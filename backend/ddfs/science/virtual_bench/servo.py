@@ -93,7 +93,7 @@ def sync_error_run(params: RigParameters, rng: np.random.Generator, *, X_g: floa
     gains = {ax: {"K_p": w_v / 8.0, "K_v": masses[ax] * w_v, "K_i": masses[ax] * w_v**2 / 4.0} for ax in AXES}
     fr = friction_truth(rig, friction) if with_friction else None
     # explicit friction is stable when its smoothed slope F/v_eps keeps dt * slope / m_nut < 1
-    m_nut = min(rig.m_y1, rig.m_y2)
+    m_nut = min(rig.m_y1 + rig.reflected_mass("y1"), rig.m_y2 + rig.reflected_mass("y2"))  # the DOF masses
     v_eps = max(5e-4, 2.0 * max(p.F_S for p in fr.values()) * dt / m_nut) if fr else None
 
     S = np.vstack([scale_vector(rig, "y1"), scale_vector(rig, "y2")])
