@@ -40,7 +40,7 @@ GOAL_REPORT_BYTES = 5_000_000
 def build_store(data_dir: Path) -> tuple[int, int, float]:
     """Rig, 18 hammer records and one modal_compare job in a fresh SQLite store: (rig id, job id, job seconds)."""
     from ddfs.jobs.runner import execute_job
-    from ddfs.science.dynamics import paper_preset
+    from ddfs.science.presets import paper_preset
     from ddfs.science.virtual_bench import configurations, hammer_test
     from ddfs.science.virtual_bench.record import jsonable
     from ddfs.services import jobs as job_service
