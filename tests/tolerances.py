@@ -111,3 +111,11 @@ CONTROL_ENERGY_RTOL = 1e-6      # undamped, unforced, frictionless plant over 1 
 CONTROL_LTI_RTOL = 1e-6         # linear plant + linear controller vs scipy.signal's closed loop (issue 16)
 CONTROL_ALLOCATION_RTOL = 1e-12  # an achievable five-coordinate U is allocated exactly
 CONTROL_CHATTER_RATIO = 10.0    # sign() gives at least this many times tanh's current RMS above 1 kHz
+
+# --- identification on real records (issue 12) ------------------------------------------
+IDENT_FREQUENCY_RTOL = 0.005         # issue 12: modes reported within 0.5 % in frequency ...
+IDENT_FREQUENCY_RTOL_DAMPED = 0.01   # ... 1 % for modes damped above IDENT_DAMPED_ABOVE
+IDENT_DAMPED_ABOVE = 0.03
+IDENT_DAMPING_RTOL = 0.30            # issue 12: damping within 30 %
+IDENT_FOUND_FRACTION_MIN = 0.9       # issue 12: at least 90 % of the modes, with only the band given
+HAMMER_VS_PLAIN_H1_RTOL = 1e-3       # issue 12: hammer H1 = plain H1 of the same samples on a clean force record

@@ -15,6 +15,7 @@ from ddfs.science.presets import paper_preset
 from ddfs.science.friction_model import StribeckParameters, friction_force
 from tests.api.helpers import csv_bytes, run_job, upload_ok
 from tests.real_data import real_file, real_files
+from tests.science.identification.identification_cases import early_impact_record
 from tests.tolerances import JOB_FIT_RESIDUAL, JOB_FRF_RTOL, JOB_MODAL_FREQ_RTOL, JOB_FRICTION_RTOL, JOB_MASS_RTOL, JOB_UPDATE_RTOL
 
 
@@ -190,3 +191,37 @@ def test_model_update_from_a_modal_table_and_apply(client, db):
     again = client.post(f"/api/v1/jobs/{job['id']}/apply")
     assert again.status_code == 200 and again.json()["revision"] == 2
     assert len(client.get(f"/api/v1/rigs/{rig['id']}/revisions").json()) == 2
+
+
+def test_modal_extract_on_picked_poles_is_a_new_job_with_lineage(client, db):
+    """Issue 12: the automatic selection's diagram, then LSFD on exactly the poles picked on it."""
+    ids = []
+    for path in _beam_frf_files():
+        meta = {"frequency_step": 1.0, "frequency_start": 0.0, "channel": path.stem, "quantity": "accelerance"}
+        ids.append(upload_ok(client, path.read_bytes(), kind="frf", filename=path.name, meta=json.dumps(meta))["id"])
+    auto = run_job(client, db[1], "modal_extract", dataset_ids=ids, params={"f_min": 20, "f_max": 1000})
+    result = auto["result"]
+    assert result["max_order"] >= 48 and result["stabilisation"]["selection"] == "automatic"
+    assert isinstance(result["warnings"], list) and len(result["auto_mac"]) == len(result["modes"])
+    assert all({"mpd_deg", "frequency_std_hz", "damping_std", "n_stable_orders"} <= set(m) for m in result["modes"])
+    picks = [{"frequency_hz": c["frequency_hz"], "damping_ratio": c["damping_ratio"]}
+             for c in result["stabilisation"]["columns"] if c["selected"]][:3]
+    picked = run_job(client, db[1], "modal_extract", dataset_ids=ids,
+                  params={"f_min": 20, "f_max": 1000, "poles": picks, "from_job_id": auto["id"]})
+    assert picked["params"]["from_job_id"] == auto["id"] and picked["result"]["from_job_id"] == auto["id"]
+    assert picked["result"]["stabilisation"]["selection"] == "picked"
+    np.testing.assert_allclose([m["frequency_hz"] for m in picked["result"]["modes"]], [p["frequency_hz"] for p in picks], rtol=1e-12)
+    r = client.post("/api/v1/jobs", json={"kind": "modal_extract", "dataset_ids": ids,
+                                          "params": {"f_min": 20, "f_max": 1000, "poles": [{"frequency_hz": 50, "damping_ratio": 1.5}]}})
+    assert r.status_code == 422 and r.headers["content-type"].startswith("application/problem+json")
+
+
+def test_frf_estimate_takes_an_impact_at_the_first_samples_with_the_defaults(client, db):
+    rec = early_impact_record(np.random.default_rng(2), sample_rate_hz=20_000.0, hit_sample=5).record
+    m = rec.to_measurement()
+    ds = upload_ok(client, csv_bytes({name: m[name] for name in m.names}, [f"{n} [{m.channel(n).unit}]" if m.channel(n).unit else n for n in m.names]),
+                   kind="hammer", meta=json.dumps({"outputs": list(rec.response_names)}))
+    job = run_job(client, db[1], "frf_estimate", dataset_ids=[ds["id"]])
+    hit = job["result"]["hits"][0]
+    assert job["result"]["n_accepted"] == 1 and hit["accepted"] and hit["pre_trigger_s"] < 5e-4
+    assert "offset_source" in hit and hit["force_offset_n"] == 0.0

@@ -158,11 +158,15 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
         name, unit = _split_unit(cell)
         names.append(name or f"column_{j + 1}")
         units.append(unit)
+    # Numbers in the first row mean there is no header at all (checked before duplicates: a
+    # header-less export repeats values, which would read as "duplicate column").
+    if all(_is_number(n, ".") or _is_number(n, ",") for n in names):
+        raise IngestError("Missing header", f"the first row ({header_line.strip()[:80]!r}) is numbers; a header row with column names "
+                          "(and units in brackets, e.g. 'frequency [Hz]') is required. A header-less FRF is read in the text FRF format: "
+                          "one complex value per line, e.g. (1.5-0.2j), in a .txt file with kind 'frf' and meta.frequency_step (Hz)")
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise IngestError("Duplicate column", f"column name(s) {', '.join(map(repr, dupes))} appear more than once in the header")
-    if all(_is_number(n, ".") for n in names):
-        raise IngestError("Missing header", f"the first row ({header_line.strip()[:80]!r}) is numbers; a header row with column names is required")
     i += 1
     data_rows = [ln for ln in lines[i:] if ln.strip()]
     first = next(csv.reader([data_rows[0]], delimiter=delimiter)) if data_rows else []

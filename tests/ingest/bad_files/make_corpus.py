@@ -39,6 +39,9 @@ def build() -> None:
     text("blank_lines_only.csv", "\n\n  \n", "hammer", 422, "empty")
     text("header_only.csv", "time,force,acc\n", "hammer", 422, "no data rows")
     text("header_is_numbers.csv", "0,1,2\n1,2,3\n", "hammer", 422, "header row")
+    # A header-less FRF export (frequency, re, im) whose first row repeats a value: "missing header",
+    # not "duplicate column" (issue 12), with the documented header-less FRF format named.
+    text("frf_header_less.csv", "0,0.5,0.5\n1,0.4,0.6\n2,0.3,0.7\n", "frf", 422, "text FRF format")
     text("missing_force.csv", "time,velocity,Fz\n0,0.01,3\n0.1,0.01,3\n", "friction", 422,
          "columns 'axis', 'force' are required for kind 'friction' (or give meta.axis")
     text("missing_force_axis_given.csv", "time,velocity,Fz\n0,0.01,3\n0.1,0.01,3\n", "friction", 422,

@@ -90,7 +90,7 @@ def test_truncated_block_and_bad_parameters():
     model = _rig_like_5dof()
     rec = _record(model, seed=5, n_hits=2, duration_s=3.0, first_hit_s=0.1, hit_interval_s=2.5)
     result = process_hammer_records([rec.to_measurement()], force_channel="force", response_channels=["acc0"], block_length_s=BLOCK_S)
-    assert [h.reason for h in result.hits] == ["", "record ends before the block"]
+    assert result.hits[0].reason == "" and result.hits[1].reason.startswith("record ends before the block")
     with pytest.raises(HammerError, match="exponential_tau_s"):
         process_hammer_records([rec.to_measurement()], force_channel="force", response_channels=["acc0"],
                                block_length_s=BLOCK_S, exponential_tau_s=-1.0)

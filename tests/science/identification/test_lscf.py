@@ -6,14 +6,10 @@ import warnings
 import numpy as np
 import pytest
 
-from ddfs.science.identification.lscf import (
-    LscfError,
-    StabilityCriteria,
-    lsfd,
-    mac,
-    mpc,
-    remove_exponential_window,
-)
+from ddfs.science.dynamics.mac import mac
+from ddfs.science.identification.lscf import LscfError, lsfd, remove_exponential_window
+from ddfs.science.identification.mode_indicators import mpc
+from ddfs.science.identification.pole_selection import StabilityCriteria
 from ddfs.science.identification.modal_extract import ModalExtractError, extract_modes
 from ddfs.science.synthesis import ModalModel, modal_model_from_mk, synthesize_frf
 from tests.real_data import real_file
@@ -47,6 +43,11 @@ def _beam():
     return np.arange(frf.shape[1], dtype=float), frf
 
 
+def _nearest(found_hz, targets_hz) -> np.ndarray:
+    """Index of the found frequency nearest each target."""
+    return np.array([int(np.argmin(np.abs(np.asarray(found_hz) - t))) for t in targets_hz])
+
+
 @pytest.mark.parametrize("kind", ["receptance", "accelerance"])
 def test_round_trip_5dof_with_two_modes_4_percent_apart(kind):
     model, _, _ = _close_modes_model()
@@ -60,12 +61,13 @@ def test_round_trip_5dof_with_two_modes_4_percent_apart(kind):
     np.testing.assert_allclose(result.damping_ratios, CLOSE_DAMPING, rtol=MODAL_NOISE_FREE_DAMPING_RTOL)
     for mode, r in zip(result.modes, range(5)):
         shape = np.array([mode.shape[n] for n in names])
-        assert mac(shape, model.mode_shapes[:, r]) > MODAL_SHAPE_MAC_MIN
+        assert mac(shape, model.mode_shapes[:, r])[0, 0] > MODAL_SHAPE_MAC_MIN
         assert mode.mpc > MODAL_MPC_REAL_MIN
     d = result.to_dict()
     json.dumps(d)
-    assert set(d) == {"modes", "stabilisation"}
-    assert set(d["modes"][0]) == {"frequency_hz", "damping_ratio", "shape", "mpc"}
+    assert set(d) == {"modes", "stabilisation", "warnings", "auto_mac", "max_order"}
+    assert set(d["modes"][0]) == {"frequency_hz", "damping_ratio", "shape", "mpc", "mpd_deg", "frequency_std_hz",
+                                  "damping_std", "n_stable_orders"}
     stab = d["stabilisation"]
     assert stab["orders"][0]["order"] == 2 and stab["orders"][-1]["order"] == 40
     assert {"frequency_hz", "damping_ratio", "stable_frequency", "stable_damping", "stable_shape"} == set(stab["orders"][-1]["poles"][0])
@@ -100,7 +102,10 @@ def test_exponential_window_correction_is_exact_pole_shift():
 def test_real_beam_frfs():
     f, H = _beam()
     result = extract_modes(f, H, f_min=20, f_max=1000, max_order=60, channel_names=["p1", "p2", "p3"])
-    np.testing.assert_allclose(result.frequencies_hz, BEAM_NOMINAL_HZ, rtol=BEAM_FREQUENCY_RTOL)
+    # The six modes of the README, and a weak seventh column at 901 Hz that is stable over most orders.
+    nominal = _nearest(result.frequencies_hz, BEAM_NOMINAL_HZ)
+    np.testing.assert_allclose(result.frequencies_hz[nominal], BEAM_NOMINAL_HZ, rtol=BEAM_FREQUENCY_RTOL)
+    assert len(result.modes) <= len(BEAM_NOMINAL_HZ) + 1
     assert np.all((result.damping_ratios > 0) & (result.damping_ratios < 0.01))
     assert all(m.mpc > 0.95 for m in result.modes)
 
@@ -114,7 +119,8 @@ def test_beam_frequencies_agree_with_sdypy_ema():
         warnings.simplefilter("ignore")
         oracle.get_poles(show_progress=False)
         oracle.select_closest_poles(BEAM_NOMINAL_HZ)
-    np.testing.assert_allclose(ours.frequencies_hz, oracle.nat_freq, rtol=BEAM_VS_SDYPY_FREQUENCY_RTOL)
+    nominal = _nearest(ours.frequencies_hz, BEAM_NOMINAL_HZ)
+    np.testing.assert_allclose(ours.frequencies_hz[nominal], oracle.nat_freq, rtol=BEAM_VS_SDYPY_FREQUENCY_RTOL)
 
 
 def test_n_modes_keeps_the_most_stable_and_metrics():
@@ -123,7 +129,7 @@ def test_n_modes_keeps_the_most_stable_and_metrics():
     assert len(result.modes) == 3
     assert mpc(np.array([1.0, -2.0, 0.5])) == pytest.approx(1.0)
     assert mpc(np.array([1.0, 1j])) == pytest.approx(0.0)
-    assert mac(np.array([1.0, 2.0]), np.array([2.0, 4.0])) == pytest.approx(1.0)
+    assert mac(np.array([1.0, 2.0]), np.array([2.0, 4.0]))[0, 0] == pytest.approx(1.0)
 
 
 def test_validation_names_the_value():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ddfs.science.identification.lscf import mac
+from ddfs.science.dynamics.mac import mac
 from ddfs.science.identification.modal_extract import extract_modes
 from ddfs.science.identification.peak_picking import PeakPickingError, pick_peaks
 from ddfs.science.synthesis import modal_model_from_mk, synthesize_frf
@@ -33,7 +33,7 @@ def test_half_power_damping_on_exact_receptance():
     np.testing.assert_allclose(damping[:3], model.damping_ratios[:3], rtol=MODAL_PEAK_DAMPING_RTOL)
     assert np.all(damping[3:] > model.damping_ratios[3:])
     for r, p in enumerate(peaks[:3]):  # the overlapping pair's FRF columns mix both shapes
-        assert mac(p.shape, model.mode_shapes[:, r]) > MODAL_SHAPE_MAC_MIN
+        assert mac(p.shape, model.mode_shapes[:, r])[0, 0] > MODAL_SHAPE_MAC_MIN
 
 
 def test_peak_method_through_extract_modes_on_beam():

@@ -25,8 +25,11 @@ class FrfEstimateParams(Params):
     overlap: float = Field(0.5, ge=0, lt=1, description="Welch segment overlap, fraction of a segment.")
     inputs: list[str] | None = Field(None, description="Excitation channels (default: the dataset's meta.inputs; 'force' for hammer).")
     outputs: list[str] | None = Field(None, description="Response channels (default: meta.outputs, else every other channel).")
-    block_length_s: float = Field(1.0, gt=0, description="Impact: length of the block analysed after each hit.", json_schema_extra=unit("s"))
-    pre_trigger_s: float = Field(0.005, ge=0, description="Impact: time kept before the trigger.", json_schema_extra=unit("s"))
+    block_length_s: float | None = Field(None, gt=0, description=(
+        "Impact: length of the block analysed for each hit. Default: from the pre-trigger to the next hit or the end of the record."),
+        json_schema_extra=unit("s"))
+    pre_trigger_s: float = Field(0.005, ge=0, description="Impact: longest time kept before the trigger (a record with less keeps what it has).",
+                                 json_schema_extra=unit("s"))
     force_window_s: float = Field(0.01, gt=0, description="Impact: force window length after the trigger.", json_schema_extra=unit("s"))
     exponential_tau_s: float | None = Field(None, gt=0, description="Impact: exponential window time constant (none when omitted).", json_schema_extra=unit("s"))
     double_hit_fraction: float = Field(0.05, gt=0, lt=1, description="Impact: a second pulse above this fraction of the peak rejects the hit.")
@@ -40,6 +43,10 @@ class HitOut(ResultPart):
     peak_force_n: float = Field(json_schema_extra=unit("N"))
     accepted: bool
     reason: str
+    pre_trigger_s: float = Field(description="Pre-trigger used for this hit (what the record had, up to the setting).", json_schema_extra=unit("s"))
+    force_offset_n: float = Field(description="Offset subtracted from the force.", json_schema_extra=unit("N"))
+    offset_source: str = Field(description="How the offset was found: samples before the pulse onset, or zero and why.")
+    force_windowed: bool = Field(description="The acquisition had already windowed the force: not windowed again.")
 
 
 class FrfEstimateResult(Result):

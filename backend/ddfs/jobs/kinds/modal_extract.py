@@ -14,22 +14,49 @@ from ddfs.jobs.kinds import frf_estimate as frf_job
 from ddfs.jobs.kinds._inputs import frf_matrix, same_grid
 from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
-from ddfs.science.identification.lscf import StabilityCriteria
-from ddfs.science.identification.modal_extract import extract_modes
+from ddfs.science.identification.modal_extract import extract_modes, pole_from_frequency_damping
+from ddfs.science.identification.pole_selection import StabilityCriteria
+
+_DEFAULTS = StabilityCriteria()
+
+
+class PickedPole(Params):
+    """One pole chosen on the stabilisation diagram."""
+
+    frequency_hz: float = Field(gt=0, description="Natural frequency.", json_schema_extra=unit("Hz"))
+    damping_ratio: float = Field(gt=0, lt=1, description="Damping ratio (fraction of critical), as the diagram shows it (window-corrected).",
+                                 json_schema_extra=unit(""))
 
 
 class ModalExtractParams(Params):
     f_min: float = Field(1.0, ge=0, description="Lower end of the band.", json_schema_extra=unit("Hz"))
     f_max: float = Field(500.0, gt=0, description="Upper end of the band.", json_schema_extra=unit("Hz"))
-    max_order: int = Field(40, ge=2, le=200, description="Highest LSCF model order.")
+    max_order: int | None = Field(None, ge=2, le=200, description=(
+        "Highest LSCF model order. Default: the diagram grows (32, 48, 64, 96, 128, 160, as far as the band's lines allow) "
+        "until the selected modes stop changing, so a wide band at fine resolution gets the order it needs."))
     method: Literal["lscf", "peak"] = Field("lscf", description="lscf (stabilisation diagram + LSFD) or peak (half-power damping).")
-    n_modes: int | None = Field(None, ge=1, le=100, description="Report this many modes (the most stable).")
+    n_modes: int | None = Field(None, ge=1, le=100, description="Report at most this many modes (the columns stable at most orders).")
     frf_kind: Literal["receptance", "mobility", "accelerance"] | None = Field(
         None, description="What the FRFs are (for the residual terms); from the dataset's meta.quantity, else accelerance.")
     window_tau_s: float | None = Field(None, gt=0, description="Exponential window of the data, to correct the damping (from the dataset when omitted).", json_schema_extra=unit("s"))
-    frequency_tol: float = Field(0.01, gt=0, description="Stability: relative frequency change between orders.")
-    damping_tol: float = Field(0.05, gt=0, description="Stability: relative damping change between orders.")
-    mac_min: float = Field(0.98, gt=0, le=1, description="Stability: least MAC between orders.")
+    frequency_tol: float = Field(_DEFAULTS.frequency_tol, gt=0, description="Stability: relative frequency change between orders (default 1 %, as PolyMAX and modalsd).",
+                                 json_schema_extra=unit(""))
+    damping_tol: float = Field(_DEFAULTS.damping_tol, gt=0, description="Stability: relative damping change between orders (default 5 %, as PolyMAX and modalsd).",
+                               json_schema_extra=unit(""))
+    mac_min: float = Field(_DEFAULTS.mac_min, gt=0, le=1, description="Stability: least MAC between the shapes of consecutive orders (default 0.98).",
+                           json_schema_extra=unit(""))
+    max_damping: float = Field(_DEFAULTS.max_damping, gt=0, lt=1, description=(
+        "Poles damped more than this ratio are not physical modes (default 0.2); raise it for heavily damped structures."), json_schema_extra=unit(""))
+    cluster_distance: float = Field(_DEFAULTS.cluster_distance, gt=0, le=0.2, description=(
+        "Width of a column of the diagram: relative frequency distance of poles grouped as one mode (default 1 %)."), json_schema_extra=unit(""))
+    min_cluster_fraction: float = Field(_DEFAULTS.min_cluster_fraction, gt=0, le=1, description=(
+        "A column is a mode when it has a pole stable in frequency at this fraction of the orders from where it first "
+        "appears to the highest order (default 0.5): true modes persist, noise poles come and go."), json_schema_extra=unit(""))
+    min_stable_orders: int = Field(_DEFAULTS.min_stable_orders, ge=1, le=100, description=(
+        "... and is fully stable (frequency, damping and shape) at this many orders at least (default 3)."))
+    poles: list[PickedPole] | None = Field(None, min_length=1, max_length=100, description=(
+        "Poles picked on the stabilisation diagram: LSFD runs on exactly these instead of the automatic selection."))
+    from_job_id: int | None = Field(None, ge=1, description="The modal_extract job whose diagram the poles were picked on (lineage).")
     frf: frf_job.FrfEstimateParams = Field(default_factory=frf_job.FrfEstimateParams,
                                             description="How to estimate FRFs first when the inputs are sweep-sine or impact records.")
 
@@ -42,6 +69,11 @@ class ExtractedModeOut(ResultPart):
     damping_ratio: float = Field(json_schema_extra=unit(""))
     shape: dict[str, tuple[float, float]] = Field(description="Complex shape (re, im) per channel, largest component 1.")
     mpc: float = Field(description="Modal phase collinearity (1: a real, normal mode).", json_schema_extra=unit(""))
+    mpd_deg: float = Field(description="Mean phase deviation of the shape (0: a real, normal mode).", json_schema_extra=unit("deg"))
+    frequency_std_hz: float | None = Field(description="Spread (standard deviation) of the frequency over the stable orders of its column.",
+                                           json_schema_extra=unit("Hz"))
+    damping_std: float | None = Field(description="Spread of the damping ratio over the stable orders of its column.", json_schema_extra=unit(""))
+    n_stable_orders: int = Field(description="Orders at which the mode's column is fully stable (0 without a column).")
 
 
 class PoleOut(ResultPart):
@@ -70,6 +102,21 @@ class StabilityCriteriaOut(ResultPart):
     max_damping: float = Field(json_schema_extra=unit(""))
     cluster_distance: float = Field(json_schema_extra=unit(""))
     min_cluster_fraction: float = Field(json_schema_extra=unit(""))
+    min_stable_orders: int
+
+
+class ColumnOut(ResultPart):
+    """A column of the diagram: poles stable in frequency over several orders at one frequency."""
+
+    frequency_hz: float = Field(json_schema_extra=unit("Hz"))
+    damping_ratio: float = Field(json_schema_extra=unit(""))
+    frequency_std_hz: float = Field(json_schema_extra=unit("Hz"))
+    damping_std: float = Field(json_schema_extra=unit(""))
+    n_orders: int = Field(description="Orders holding a pole of the column stable in frequency.")
+    n_full_orders: int = Field(description="Orders holding a fully stable pole of the column.")
+    span_orders: int = Field(description="Orders from the column's first appearance to the highest order.")
+    order: int = Field(description="Order at which the column is drawn as selected.")
+    selected: bool
 
 
 class StabilisationOut(ResultPart):
@@ -79,7 +126,10 @@ class StabilisationOut(ResultPart):
     window_tau_s: float | None = Field(json_schema_extra=unit("s"))
     criteria: StabilityCriteriaOut | None = None
     orders: list[OrderOut] = Field(description="Poles per model order (empty for peak picking).")
+    columns: list[ColumnOut] = Field(default_factory=list, description="Every column of stable poles, kept or not.")
     selected: list[SelectedPole]
+    selection: Literal["automatic", "picked", "peaks"] = Field(description="How the modes were chosen.")
+    warnings: list[str] = Field(default_factory=list)
 
 
 class FrfFitOut(ResultPart):
@@ -99,6 +149,11 @@ class ModalExtractResult(Result):
     frf_fit: FrfFitOut | None = None
     window_tau_s: float | None = Field(description="Exponential window the damping was corrected for.", json_schema_extra=unit("s"))
     frf_kind: Literal["receptance", "mobility", "accelerance"]
+    warnings: list[str] = Field(description="Why modes the data seem to hold were not reported, limits met; empty when all is clear.")
+    auto_mac: list[list[float]] = Field(description="MAC between the reported modes' shapes (1 on the diagonal).", json_schema_extra=unit(""))
+    max_order: int | None = Field(description="Highest LSCF model order of the diagram (None for peak picking).")
+    channels: list[str] = Field(description="FRF channels the shapes are given on.")
+    from_job_id: int | None = Field(None, description="The modal_extract job whose diagram the poles were picked on.")
     Z_g: float | None = Field(None, description="Centre-of-gravity height of the measured configuration.", json_schema_extra=unit("m"))
     X_g: float | None = Field(None, description="Centre-of-gravity offset of the measured configuration.", json_schema_extra=unit("m"))
 
@@ -147,19 +202,27 @@ def run(ctx: JobContext) -> JobOutput:
         tau = tau or extra.get("window_tau_s")
         quantity = quantity or frf_job.quantity_of(sub.datasets[0].measurement, est.output_names)
     ctx.progress(0.3, "poles over model orders")
-    criteria = StabilityCriteria(frequency_tol=p.frequency_tol, damping_tol=p.damping_tol, mac_min=p.mac_min)
+    criteria = StabilityCriteria(frequency_tol=p.frequency_tol, damping_tol=p.damping_tol, mac_min=p.mac_min, max_damping=p.max_damping,
+                                 cluster_distance=p.cluster_distance, min_cluster_fraction=p.min_cluster_fraction,
+                                 min_stable_orders=p.min_stable_orders)
     quantity = quantity if quantity in ("receptance", "mobility", "accelerance") else "accelerance"
+    picked = None
+    if p.poles is not None:
+        picked = pole_from_frequency_damping([q.frequency_hz for q in p.poles], [q.damping_ratio for q in p.poles])
     ex = extract_modes(f, H, f_min=p.f_min, f_max=min(p.f_max, float(f[-1])), max_order=p.max_order, method=p.method, n_modes=p.n_modes,
-                       channel_names=names, window_tau_s=tau, stability=criteria, frf_kind=quantity)
+                       channel_names=names, window_tau_s=tau, stability=criteria, frf_kind=quantity, poles=picked)
     result = ex.to_dict()
     if ex.fit_frf is not None:
         result["frf_fit"] = _frf_fit(f, H, names, ex.fit_frequency_hz, ex.fit_frf)
     result["window_tau_s"] = tau
     result["frf_kind"] = quantity
+    result["channels"] = names
+    result["from_job_id"] = p.from_job_id
     for key in ("Z_g", "X_g"):
         if key in ctx.datasets[0].meta:
             result[key] = ctx.datasets[0].meta[key]
-    return JobOutput(result=result, message=f"{len(result['modes'])} modes")
+    message = f"{len(result['modes'])} modes" + (f" ({len(ex.warnings)} warnings)" if ex.warnings else "")
+    return JobOutput(result=result, message=message)
 
 
 register(JobKind(

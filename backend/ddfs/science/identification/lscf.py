@@ -1,4 +1,7 @@
-"""Least-squares complex-frequency (LSCF, PolyMAX-type) poles, stabilisation diagram, LSFD residues.
+"""Least-squares complex-frequency (LSCF, PolyMAX-type) poles over model orders, and LSFD residues.
+
+The stabilisation diagram built from these poles and the selection of modes on it are in
+:mod:`ddfs.science.identification.pole_selection`.
 
 Pole estimation (Guillaume et al. 2003, "A poly-reference implementation of the least-squares
 complex frequency-domain estimator"; Peeters et al. 2004, "The PolyMAX frequency-domain method"),
@@ -14,7 +17,8 @@ the denominator alone::
     R = Re(X^H X),  S_o = Re(X^H Y_o),  T_o = Re(Y_o^H Y_o),  M = sum_o (T_o - S_o^T R^-1 S_o),
 
 ``X[k, j] = z_k^j`` and ``Y_o[k, j] = -H_o(w_k) z_k^j``. These are Toeplitz, built from moments
-``sum_k c_k z_k^m``, so every model order reuses one set of sums. With ``alpha_n = 1``,
+``sum_k c_k z_k^m``, so every model order reuses one set of sums (and one Cholesky factor, see
+:class:`LscfEstimator`). With ``alpha_n = 1``,
 ``alpha[:n] = -M[:n, :n]^-1 M[:n, n]``; the poles are the roots ``z_r`` of ``D`` mapped to the
 continuous-time plane by ``s_r = ln(z_r) / dt``. Frequency and damping follow from
 ``s = -zeta w_n + j w_n sqrt(1 - zeta^2)``: ``f_n = |s| / (2 pi)``, ``zeta = -Re(s) / |s|``.
@@ -26,12 +30,11 @@ shapes come from an LSFD fit with the selected poles fixed (:func:`lsfd`).
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Any, Literal
+from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
-import scipy.cluster.hierarchy
-import scipy.spatial.distance
+import scipy.linalg
 
 FrfKind = Literal["receptance", "mobility", "accelerance"]
 _POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
@@ -64,153 +67,6 @@ def remove_exponential_window(poles: np.ndarray, tau_s: float | None) -> np.ndar
     return poles + 1.0 / tau_s
 
 
-def mac(a: np.ndarray, b: np.ndarray) -> float:
-    """Modal assurance criterion ``|a^H b|^2 / ((a^H a)(b^H b))`` of two shape vectors."""
-    a = np.asarray(a, dtype=np.complex128).ravel()
-    b = np.asarray(b, dtype=np.complex128).ravel()
-    denominator = np.vdot(a, a).real * np.vdot(b, b).real
-    return float(np.abs(np.vdot(a, b)) ** 2 / denominator) if denominator > 0 else 0.0
-
-
-def mpc(shape: np.ndarray) -> float:
-    """Modal phase collinearity: 1 for a real (normal) mode, 0 for a circular one.
-
-    ``MPC = |sum phi_i^2|^2 / (sum |phi_i|^2)^2``, equal to the eigenvalue form
-    ``((l1 - l2) / (l1 + l2))^2`` of the real/imaginary scatter matrix (Pappa et al. 1993).
-    """
-    phi = np.asarray(shape, dtype=np.complex128).ravel()
-    total = np.sum(np.abs(phi) ** 2)
-    return float(np.abs(np.sum(phi**2)) ** 2 / total**2) if total > 0 else 0.0
-
-
-@dataclass(frozen=True)
-class StabilityCriteria:
-    """Thresholds of the stabilisation diagram and of the automatic pole selection.
-
-    Attributes
-    ----------
-    frequency_tol : float
-        Relative frequency change from the previous order for a pole to be stable in frequency.
-    damping_tol : float
-        Relative damping change for stability in damping.
-    mac_min : float
-        Minimum MAC with the previous order's pole for stability in shape.
-    max_damping : float
-        Poles with a damping ratio outside ``(0, max_damping)`` are never stable (not physical).
-    cluster_distance : float
-        Clustering threshold on ``|f_i - f_j| / min(f_i, f_j) + (1 - MAC_ij)``.
-    min_cluster_fraction : float
-        A cluster of fully stable poles is a mode when it holds poles from at least this fraction
-        of the orders evaluated.
-    """
-
-    frequency_tol: float = 0.01
-    damping_tol: float = 0.05
-    mac_min: float = 0.98
-    max_damping: float = 0.2
-    cluster_distance: float = 0.01
-    min_cluster_fraction: float = 0.3
-
-    def __post_init__(self) -> None:
-        for name in ("frequency_tol", "damping_tol", "max_damping", "cluster_distance"):
-            if not getattr(self, name) > 0:
-                raise LscfError(f"{name} must be > 0, got {getattr(self, name)}")
-        if not 0 <= self.mac_min <= 1:
-            raise LscfError(f"mac_min must be in [0, 1], got {self.mac_min}")
-        if not 0 < self.min_cluster_fraction <= 1:
-            raise LscfError(f"min_cluster_fraction must be in (0, 1], got {self.min_cluster_fraction}")
-
-    def to_dict(self) -> dict[str, float]:
-        return asdict(self)
-
-
-@dataclass(frozen=True)
-class OrderPoles:
-    """Poles of one model order (upper half plane, stable, inside the band).
-
-    Attributes
-    ----------
-    order : int
-        Denominator degree.
-    poles : numpy.ndarray
-        Complex, shape ``(n_p,)``, rad/s, window-corrected when a window tau was given.
-    shapes : numpy.ndarray
-        Complex, shape ``(n_frf, n_p)``: z-domain residues, for MAC only.
-    stable_frequency, stable_damping, stable_shape : numpy.ndarray
-        Bool, shape ``(n_p,)``, against the nearest pole of the previous order.
-    """
-
-    order: int
-    poles: np.ndarray
-    shapes: np.ndarray
-    stable_frequency: np.ndarray
-    stable_damping: np.ndarray
-    stable_shape: np.ndarray
-
-    @property
-    def stable(self) -> np.ndarray:
-        return self.stable_frequency & self.stable_damping & self.stable_shape
-
-
-@dataclass(frozen=True)
-class StabilisationDiagram:
-    """All orders' poles with their stability flags, and the poles selected as modes.
-
-    Attributes
-    ----------
-    orders : tuple of OrderPoles
-    criteria : StabilityCriteria
-    selected : tuple of (int, int)
-        ``(index into orders, index into that order's poles)`` of each selected mode, by frequency.
-    f_min_hz, f_max_hz : float
-    window_tau_s : float or None
-    """
-
-    orders: tuple[OrderPoles, ...]
-    criteria: StabilityCriteria
-    selected: tuple[tuple[int, int], ...]
-    f_min_hz: float
-    f_max_hz: float
-    window_tau_s: float | None
-
-    def selected_poles(self) -> np.ndarray:
-        return np.array([self.orders[i].poles[j] for i, j in self.selected], dtype=np.complex128)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Data to draw the diagram: per order every pole with frequency, damping and flags."""
-        orders = []
-        for op in self.orders:
-            f, z = pole_frequency_damping(op.poles)
-            orders.append(
-                {
-                    "order": op.order,
-                    "poles": [
-                        {
-                            "frequency_hz": float(f[k]),
-                            "damping_ratio": float(z[k]),
-                            "stable_frequency": bool(op.stable_frequency[k]),
-                            "stable_damping": bool(op.stable_damping[k]),
-                            "stable_shape": bool(op.stable_shape[k]),
-                        }
-                        for k in range(op.poles.shape[0])
-                    ],
-                }
-            )
-        selected = []
-        for i, j in self.selected:
-            f, z = pole_frequency_damping(self.orders[i].poles[j : j + 1])
-            selected.append({"order": self.orders[i].order, "frequency_hz": float(f[0]), "damping_ratio": float(z[0])})
-        return {
-            "method": "lscf",
-            "f_min_hz": self.f_min_hz,
-            "f_max_hz": self.f_max_hz,
-            "window_tau_s": self.window_tau_s,
-            "criteria": self.criteria.to_dict(),
-            "orders": orders,
-            "selected": selected,
-        }
-
-
 def _band(frequency_hz: np.ndarray, frf: np.ndarray, f_min: float, f_max: float) -> tuple[np.ndarray, np.ndarray]:
     frequency_hz = np.asarray(frequency_hz, dtype=np.float64)
     frf = np.asarray(frf, dtype=np.complex128)
@@ -222,6 +78,140 @@ def _band(frequency_hz: np.ndarray, frf: np.ndarray, f_min: float, f_max: float)
     if np.count_nonzero(keep) < 4:
         raise LscfError(f"fewer than 4 finite FRF lines in [{f_min}, {f_max}] Hz")
     return frequency_hz[keep], frf[:, keep]
+
+
+@dataclass(frozen=True)
+class OrderEstimate:
+    """LSCF poles of one model order.
+
+    Attributes
+    ----------
+    order : int
+        Denominator degree (at most ``order / 2`` modes).
+    poles : numpy.ndarray
+        Complex, shape ``(n_p,)``, rad/s: upper half plane, stable, inside the band, by frequency,
+        window-corrected when a window tau was given.
+    shapes : numpy.ndarray
+        Complex, shape ``(n_frf, n_p)``: z-domain residues ``N_o(z_r) / D'(z_r)``, for MAC only.
+    """
+
+    order: int
+    poles: np.ndarray
+    shapes: np.ndarray
+
+
+class LscfEstimator:
+    """The reduced normal equations of the band, built once, solved for any order up to ``max_order``.
+
+    With ``R = L L^T`` (Cholesky) and ``W_o = L^-1 S_o``, ``S_o^T R^-1 S_o = W_o^T W_o``. The Cholesky
+    factor of a leading block of ``R`` is the leading block of ``L``, and ``L^-1`` acting on the first
+    ``m`` rows only needs those rows, so the order-``n`` system (``m = n + 1``) is::
+
+        M_n = T[:m, :m] - sum_o W_o[:m, :m]^T W_o[:m, :m]
+
+    and the sum over the first ``m`` rows grows by two rows per order: all orders cost about what
+    one costs with per-order solves. ``R`` loses positive definiteness at orders the band cannot
+    carry (a narrow band at a high order); :attr:`max_order` is then lowered to the highest order
+    whose block is positive definite and :attr:`order_limit_reason` says so.
+
+    Parameters
+    ----------
+    frequency_hz : array_like
+        Shape ``(n_f,)``, Hz.
+    frf : array_like
+        Complex, shape ``(n_frf, n_f)``: all FRFs sharing the poles.
+    f_min, f_max : float
+        Band fitted, Hz.
+    max_order : int
+        Highest denominator degree that will be asked for.
+    window_tau_s : float, optional
+        Exponential-window time constant to correct the poles for (s).
+    """
+
+    def __init__(self, frequency_hz, frf, *, f_min: float, f_max: float, max_order: int, window_tau_s: float | None = None):
+        if max_order < 2:
+            raise LscfError(f"need max_order >= 2, got {max_order}")
+        f, H = _band(frequency_hz, frf, f_min, f_max)
+        if 2 * f.shape[0] < max_order + 1:
+            raise LscfError(f"max_order {max_order} is too high for {f.shape[0]} frequency lines in the band")
+        self.f_min, self.f_max, self.window_tau_s = float(f_min), float(f_max), window_tau_s
+        self.n_lines = int(f.shape[0])
+        self.dt = 1.0 / (2.0 * f_max)
+        z = np.exp(1j * 2 * np.pi * f * self.dt)
+        n = max_order
+        lags = np.arange(-n, n + 1)
+        basis = z[:, None] ** lags[None, :]  # (n_f, 2n+1), basis[k, m + n] = z_k^m
+        r_moments = basis.sum(axis=0).real  # R[i, j] = Re sum z^(j - i)
+        s_moments = -(H @ basis).real  # (n_frf, 2n+1), S_o[i, j] = -Re sum H_o z^(j - i)
+        t_moments = ((np.abs(H) ** 2).sum(axis=0) @ basis).real  # summed over FRFs
+        idx = np.arange(n + 1)
+        lag_matrix = idx[None, :] - idx[:, None] + n  # (i, j) -> index of lag j - i
+        R = r_moments[lag_matrix]
+        S = s_moments[:, lag_matrix]  # (n_frf, n+1, n+1)
+        L, info = scipy.linalg.lapack.dpotrf(R, lower=1)
+        self.order_limit_reason = ""
+        if info > 0:
+            # The leading (info - 1) block is positive definite: orders up to info - 2 are solvable.
+            usable = info - 2
+            usable -= usable % 2
+            if usable < 2:
+                raise LscfError(f"the band [{f_min}, {f_max}] Hz is too narrow for any LSCF order (normal equations singular)")
+            self.order_limit_reason = (f"orders above {usable} are not solvable on the band [{f_min:g}, {f_max:g}] Hz "
+                                       f"(normal equations not positive definite); the diagram stops at {usable}")
+            n = usable
+            L, S = L[: n + 1, : n + 1], S[:, : n + 1, : n + 1]
+        self.max_order = n
+        self._L = np.tril(L[: n + 1, : n + 1])
+        W = scipy.linalg.solve_triangular(self._L, S.transpose(1, 0, 2).reshape(n + 1, -1), lower=True)
+        self._W = W.reshape(n + 1, S.shape[0], n + 1).transpose(1, 0, 2)  # (n_frf, n+1, n+1)
+        self._T = t_moments[lag_matrix][: n + 1, : n + 1]
+        self._cache: dict[int, OrderEstimate] = {}
+        # Running sum_o W_o[:m, :]^T W_o[:m, :] for m = order + 1, kept per even order.
+        self._gram: dict[int, np.ndarray] = {}
+        running = np.zeros((n + 1, n + 1))
+        for row in range(n + 1):
+            block = self._W[:, row, :]  # (n_frf, n+1)
+            running += block.T @ block
+            if row % 2 == 0 and row >= 2:  # m = row + 1 rows summed: order = row
+                self._gram[row] = running[: row + 1, : row + 1].copy()
+
+    def orders(self, min_order: int = 2, max_order: int | None = None) -> list[OrderEstimate]:
+        """Poles of every even order from ``min_order`` to ``max_order`` (default :attr:`max_order`)."""
+        top = self.max_order if max_order is None else min(max_order, self.max_order)
+        if min_order < 2 or min_order > top:
+            raise LscfError(f"need 2 <= min_order <= max_order, got {min_order}, {top}")
+        return [self.order(n) for n in range(min_order + (min_order % 2), top + 1, 2)]
+
+    def order(self, order: int) -> OrderEstimate:
+        """Poles and z-domain residues of one even order (cached)."""
+        if order in self._cache:
+            return self._cache[order]
+        if order % 2 or not 2 <= order <= self.max_order:
+            raise LscfError(f"order must be even in [2, {self.max_order}], got {order}")
+        m = order + 1
+        M = self._T[:m, :m] - self._gram[order]
+        alpha = np.empty(m)
+        alpha[order] = 1.0
+        alpha[:order] = np.linalg.solve(M[:order, :order], -M[:order, order])
+        # Numerators beta_o = -R^-1 S_o alpha = -L^-T (W_o alpha), on the leading block.
+        w_alpha = self._W[:, :m, :m] @ alpha  # (n_frf, m)
+        beta = -scipy.linalg.solve_triangular(self._L[:m, :m], w_alpha.T, lower=True, trans="T").T
+        roots = np.roots(alpha[::-1]).astype(np.complex128)
+        s = remove_exponential_window(np.log(roots) / self.dt, self.window_tau_s)
+        fn, _ = pole_frequency_damping(s)
+        keep = (s.imag > 0) & (s.real < 0) & (fn >= self.f_min) & (fn <= self.f_max)
+        roots, s = roots[keep], s[keep]
+        by_frequency = np.argsort(s.imag)
+        roots, s = roots[by_frequency], s[by_frequency]
+        if roots.size:
+            d_prime = np.polyval(np.polyder(alpha[::-1]), roots)
+            numer = np.array([np.polyval(b[::-1], roots) for b in beta])
+            shapes = numer / d_prime[None, :]
+        else:
+            shapes = np.zeros((beta.shape[0], 0), dtype=np.complex128)
+        estimate = OrderEstimate(order, s, shapes)
+        self._cache[order] = estimate
+        return estimate
 
 
 def lscf_orders(
@@ -257,119 +247,8 @@ def lscf_orders(
     """
     if max_order < 2 or min_order < 2 or min_order > max_order:
         raise LscfError(f"need 2 <= min_order <= max_order, got {min_order}, {max_order}")
-    f, H = _band(frequency_hz, frf, f_min, f_max)
-    if 2 * f.shape[0] < max_order + 1:
-        raise LscfError(f"max_order {max_order} is too high for {f.shape[0]} frequency lines in the band")
-    dt = 1.0 / (2.0 * f_max)
-    z = np.exp(1j * 2 * np.pi * f * dt)
-    n = max_order
-    lags = np.arange(-n, n + 1)
-    basis = z[:, None] ** lags[None, :]  # (n_f, 2n+1), basis[k, m + n] = z_k^m
-    r_moments = basis.sum(axis=0).real  # R[i, j] = Re sum z^(j - i)
-    s_moments = -(H @ basis).real  # (n_frf, 2n+1), S_o[i, j] = -Re sum H_o z^(j - i)
-    t_moments = ((np.abs(H) ** 2).sum(axis=0) @ basis).real  # summed over FRFs
-    idx = np.arange(n + 1)
-    lag_matrix = idx[None, :] - idx[:, None] + n  # (i, j) -> index of lag j - i
-    R_full = r_moments[lag_matrix]
-    S_full = s_moments[:, lag_matrix]  # (n_frf, n+1, n+1)
-    T_full = t_moments[lag_matrix]
-
-    results = []
-    for order in range(min_order + (min_order % 2), max_order + 1, 2):
-        m = order + 1
-        R = R_full[:m, :m]
-        S = S_full[:, :m, :m]
-        R_inv_S = np.linalg.solve(R, S.transpose(1, 0, 2).reshape(m, -1)).reshape(m, S.shape[0], m).transpose(1, 0, 2)
-        M = T_full[:m, :m] - np.einsum("oji,ojk->ik", S, R_inv_S)
-        alpha = np.empty(m)
-        alpha[order] = 1.0
-        alpha[:order] = np.linalg.solve(M[:order, :order], -M[:order, order])
-        beta = -np.einsum("oij,j->oi", R_inv_S, alpha)  # numerators, (n_frf, m)
-        roots = np.roots(alpha[::-1])
-        s = np.log(roots.astype(np.complex128)) / dt
-        s = remove_exponential_window(s, window_tau_s)
-        fn, zeta = pole_frequency_damping(s)
-        keep = (s.imag > 0) & (s.real < 0) & (fn >= f_min) & (fn <= f_max)
-        roots, s = roots[keep], s[keep]
-        order_sort = np.argsort(s.imag)
-        roots, s = roots[order_sort], s[order_sort]
-        d_prime = np.polyval(np.polyder(alpha[::-1]), roots)
-        numer = np.array([np.polyval(b[::-1], roots) for b in beta]) if roots.size else np.zeros((beta.shape[0], 0))
-        shapes = numer / d_prime[None, :] if roots.size else numer.astype(np.complex128)
-        results.append((order, s, shapes))
-    return results
-
-
-def stabilisation_diagram(
-    orders: list[tuple[int, np.ndarray, np.ndarray]],
-    *,
-    criteria: StabilityCriteria,
-    f_min: float,
-    f_max: float,
-    n_modes: int | None = None,
-    window_tau_s: float | None = None,
-) -> StabilisationDiagram:
-    """Stability flags per pole and automatic selection of the physical poles by clustering.
-
-    A pole is stable in frequency / damping / shape when the nearest-frequency pole of the previous
-    order lies within ``criteria.frequency_tol`` / ``damping_tol`` / ``mac_min``. Poles stable in all
-    three with a damping ratio in ``(0, max_damping)`` are clustered (average linkage on
-    ``|df| / f + 1 - MAC``); clusters spanning at least ``min_cluster_fraction`` of the orders are
-    modes, represented by the member of median frequency. With ``n_modes`` the most populated
-    clusters are kept (fewer if fewer clusters qualify).
-    """
-    entries: list[OrderPoles] = []
-    previous: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-    for order, poles, shapes in orders:
-        fn, zeta = pole_frequency_damping(poles)
-        n_p = poles.shape[0]
-        sf = np.zeros(n_p, dtype=bool)
-        sd = np.zeros(n_p, dtype=bool)
-        ss = np.zeros(n_p, dtype=bool)
-        if previous is not None and previous[0].size:
-            pf, pz, pshapes = previous
-            for k in range(n_p):
-                j = int(np.argmin(np.abs(pf - fn[k])))
-                sf[k] = abs(fn[k] - pf[j]) <= criteria.frequency_tol * pf[j]
-                sd[k] = pz[j] > 0 and abs(zeta[k] - pz[j]) <= criteria.damping_tol * pz[j]
-                ss[k] = mac(shapes[:, k], pshapes[:, j]) >= criteria.mac_min
-        physical = (zeta > 0) & (zeta < criteria.max_damping)
-        entries.append(OrderPoles(order, poles, shapes, sf & physical, sd & physical, ss & physical))
-        previous = (fn, zeta, shapes)
-
-    candidates = [(i, k) for i, op in enumerate(entries) for k in np.flatnonzero(op.stable)]
-    selected: list[tuple[int, int]] = []
-    if candidates:
-        freq = np.array([pole_frequency_damping(entries[i].poles[k : k + 1])[0][0] for i, k in candidates])
-        if len(candidates) == 1:
-            labels = np.array([1])
-        else:
-            n_c = len(candidates)
-            dist = np.zeros((n_c, n_c))
-            for a in range(n_c):
-                ia, ka = candidates[a]
-                for b in range(a + 1, n_c):
-                    ib, kb = candidates[b]
-                    d = abs(freq[a] - freq[b]) / min(freq[a], freq[b])
-                    if d < 10 * criteria.cluster_distance:  # MAC only matters for near poles
-                        d += 1.0 - mac(entries[ia].shapes[:, ka], entries[ib].shapes[:, kb])
-                    dist[a, b] = dist[b, a] = d
-            tree = scipy.cluster.hierarchy.linkage(scipy.spatial.distance.squareform(dist, checks=False), "average")
-            labels = scipy.cluster.hierarchy.fcluster(tree, criteria.cluster_distance, criterion="distance")
-        clusters = []
-        for label in np.unique(labels):
-            members = np.flatnonzero(labels == label)
-            n_orders = len({candidates[m][0] for m in members})
-            if n_orders >= criteria.min_cluster_fraction * len(entries):
-                ranked = members[np.argsort(freq[members])]
-                clusters.append((n_orders, candidates[ranked[(ranked.size - 1) // 2]]))
-        clusters.sort(key=lambda c: -c[0])
-        if n_modes is not None:
-            clusters = clusters[:n_modes]
-        chosen = [c[1] for c in clusters]
-        chosen.sort(key=lambda ik: entries[ik[0]].poles[ik[1]].imag)
-        selected = [(int(i), int(k)) for i, k in chosen]
-    return StabilisationDiagram(tuple(entries), criteria, tuple(selected), float(f_min), float(f_max), window_tau_s)
+    estimator = LscfEstimator(frequency_hz, frf, f_min=f_min, f_max=f_max, max_order=max_order, window_tau_s=window_tau_s)
+    return [(e.order, e.poles, e.shapes) for e in estimator.orders(min_order)]
 
 
 @dataclass(frozen=True)

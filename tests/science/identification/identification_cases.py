@@ -1,0 +1,186 @@
+"""Realistic synthetic identification cases with a known answer (issue 12), shared by the tests
+and by ``bench/bench_identification.py`` (which measures them before and after a change).
+
+Each case reproduces one way the identification failed on real records from other labs:
+
+* :func:`roving_hammer_frfs`: a roving-hammer set, receptance at 1 Hz lines, four modes of
+  unequal strength with 2-4 % damping in the kHz range and one broad (6 %) mode, 1 % noise;
+* :func:`wide_band_frfs`: three lightly damped modes of unequal strength over a band 15 times
+  as wide as its lower edge, 1 Hz lines;
+* :func:`early_impact_record`: a 1 s impact record at tens of kHz whose hit comes within the
+  first 20 samples (a triggered acquisition with a short pre-trigger);
+* :func:`heavily_damped_frf`, :func:`out_of_band_frf`: records with no identifiable mode in
+  the band, which must give a reason instead of an empty result.
+
+Every function takes a ``numpy.random.Generator`` and returns the truth beside the data.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ddfs.science.synthesis import ModalModel, synthesize_frf, synthesize_hammer_record
+
+
+@dataclass(frozen=True)
+class FrfCase:
+    """FRFs with the modes that made them.
+
+    Attributes
+    ----------
+    name : str
+    frequency_hz : numpy.ndarray
+        Shape ``(n_f,)``, Hz.
+    H : numpy.ndarray
+        Complex, shape ``(n_frf, n_f)``.
+    kind : str
+        receptance, mobility or accelerance.
+    f_min, f_max : float
+        The band a user would give, Hz.
+    truth : ModalModel
+        The modes inside the band (frequencies, damping, shapes on the FRF points).
+    """
+
+    name: str
+    frequency_hz: np.ndarray
+    H: np.ndarray
+    kind: str
+    f_min: float
+    f_max: float
+    truth: ModalModel
+
+
+def _noisy(H: np.ndarray, rng: np.random.Generator, percent: float, floor_percent: float | None = None) -> np.ndarray:
+    """Measured-FRF noise: ``percent`` of the local magnitude (the H1 random error, which scales with
+    ``|H|``) plus a floor of ``floor_percent`` (default a tenth of ``percent``) of each FRF's RMS
+    magnitude (sensor noise, which buries weak modes)."""
+    rms = np.sqrt(np.mean(np.abs(H) ** 2, axis=-1, keepdims=True))
+
+    def unit():
+        return (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) / np.sqrt(2)
+
+    floor = 0.1 * percent if floor_percent is None else floor_percent
+    return H + np.abs(H) * unit() * (percent / 100.0) + rms * unit() * (floor / 100.0)
+
+
+def roving_hammer_frfs(rng: np.random.Generator, *, noise_percent: float = 1.0) -> FrfCase:
+    """Roving-hammer receptances on 12 points, 1 Hz lines, modes 2-4 % damped between 1 and 3.3 kHz.
+
+    The modes have unequal strength (modal mass ratio up to 10) and one of them is broad (6 %);
+    an out-of-band mode below and one above the band leave residual terms, as on a real part.
+    """
+    f_hz = np.array([600.0, 1069.0, 1950.0, 2300.0, 2610.0, 3300.0, 4700.0])
+    zeta = np.array([0.02, 0.025, 0.03, 0.06, 0.02, 0.04, 0.03])
+    strength = np.array([1.0, 1.0, 0.6, 0.5, 0.3, 0.15, 1.0])  # participation relative to mode 1
+    n_points = 12
+    x = np.linspace(0.05, 0.95, n_points)
+    shapes = np.stack([np.sin((r + 1) * np.pi * x) + 0.1 * rng.standard_normal(n_points) for r in range(f_hz.size)], axis=1)
+    shapes *= np.sqrt(strength)[None, :]
+    model = ModalModel(f_hz, zeta, shapes)
+    f = np.arange(0.0, 5001.0, 1.0)
+    H = synthesize_frf(model, f, inputs=[2], kind="receptance")[:, 0, :]
+    inside = (f_hz > 800) & (f_hz < 4000)
+    truth = ModalModel(f_hz[inside], zeta[inside], shapes[:, inside])
+    return FrfCase("roving hammer, receptance, 2-6 % damping", f, _noisy(H, rng, noise_percent), "receptance", 800.0, 4000.0, truth)
+
+
+def wide_band_frfs(rng: np.random.Generator, *, noise_percent: float = 0.5) -> FrfCase:
+    """Three lightly damped modes (0.2-0.3 %) of unequal strength (50:1) in a 100-1500 Hz band, 1 Hz lines."""
+    f_hz = np.array([110.0, 700.0, 1450.0])
+    zeta = np.array([0.003, 0.002, 0.002])
+    shapes = np.array([[1.0, 0.2, 0.02], [0.6, -0.15, 0.03]])
+    model = ModalModel(f_hz, zeta, shapes)
+    f = np.arange(0.0, 2001.0, 1.0)
+    H = synthesize_frf(model, f, inputs=[0], kind="accelerance")[:, 0, :]
+    return FrfCase("three modes over a band 15x its lower edge", f, _noisy(H, rng, 0.0, noise_percent), "accelerance", 100.0, 1500.0, model)
+
+
+def heavily_damped_frf(rng: np.random.Generator) -> FrfCase:
+    """One resonance at 300 Hz with 35 % damping (a rubber mount): no lightly damped mode in the band."""
+    model = ModalModel(np.array([300.0]), np.array([0.35]), np.array([[1.0], [0.7]]))
+    f = np.arange(0.0, 1001.0, 1.0)
+    H = synthesize_frf(model, f, inputs=[0], kind="accelerance")[:, 0, :]
+    empty = ModalModel(np.zeros(0), np.zeros(0), np.zeros((2, 0)))  # no mode to report: a reason instead
+    return FrfCase("only resonance 35 % damped", f, _noisy(H, rng, 0.5), "accelerance", 20.0, 1000.0, empty)
+
+
+def out_of_band_frf(rng: np.random.Generator) -> FrfCase:
+    """The only resonance (1200 Hz) lies above the 20-800 Hz band given: the band shows its flank."""
+    model = ModalModel(np.array([1200.0]), np.array([0.01]), np.array([[1.0], [0.5]]))
+    f = np.arange(0.0, 2001.0, 1.0)
+    H = synthesize_frf(model, f, inputs=[0], kind="accelerance")[:, 0, :]
+    empty = ModalModel(np.zeros(0), np.zeros(0), np.zeros((2, 0)))
+    return FrfCase("only resonance above the band", f, _noisy(H, rng, 0.5), "accelerance", 20.0, 800.0, empty)
+
+
+@dataclass(frozen=True)
+class ImpactCase:
+    """A raw impact record and the structure that made it."""
+
+    name: str
+    record: object  # ddfs.science.synthesis.HammerRecord
+    model: ModalModel
+    f_min: float
+    f_max: float
+
+
+def impact_model() -> ModalModel:
+    """Three modes between 400 Hz and 2.6 kHz, 1-2 % damped, seen by two accelerometers."""
+    return ModalModel(np.array([420.0, 1310.0, 2580.0]), np.array([0.02, 0.012, 0.015]),
+                      np.array([[1.0, 0.6, 0.4], [0.5, -0.9, 0.7]]) * 1e-1)
+
+
+def early_impact_record(rng: np.random.Generator, *, sample_rate_hz: float = 51_200.0, hit_sample: int = 10,
+                        noise_percent: float = 0.0, force_windowed: bool = False, force_offset_n: float = 0.0) -> ImpactCase:
+    """1 s record at ``sample_rate_hz`` with one 0.3 ms hit starting at sample ``hit_sample``.
+
+    ``force_windowed`` zeroes the force after the pulse exactly, as an acquisition's force window
+    does; ``force_offset_n`` adds a constant (an uncompensated charge amplifier) to the force.
+    """
+    model = impact_model()
+    duration_s = 1.0
+    start = hit_sample / sample_rate_hz
+    rec = synthesize_hammer_record(model, sample_rate_hz=sample_rate_hz, duration_s=duration_s, input_dof=0,
+                                   output_dofs=[0, 1], rng=rng, n_hits=1, first_hit_s=start, pulse_duration_s=3e-4,
+                                   amplitude_n=200.0, amplitude_spread=0.0, noise_percent=noise_percent)
+    force = rec.force_n + force_offset_n
+    if force_windowed:
+        end = int(np.ceil((start + 3e-4) * sample_rate_hz)) + 2
+        force = force.copy()
+        force[end:] = 0.0
+    rec = type(rec)(rec.sample_rate_hz, force, rec.responses, rec.hit_times_s, rec.hit_amplitudes_n, rec.force_name, rec.response_names)
+    label = f"hit at sample {hit_sample} of a 1 s record at {sample_rate_hz / 1e3:g} kHz"
+    if force_windowed:
+        label += ", force windowed by the acquisition"
+    return ImpactCase(label, rec, model, 200.0, 3000.0)
+
+
+def plain_h1(force: np.ndarray, responses: np.ndarray) -> np.ndarray:
+    """``conj(F) Y / |F|^2`` of one block, no window, no offset removal: the reference H1.
+
+    Shapes: ``force (n_t,)``, ``responses (n_out, n_t)`` -> ``(n_out, n_t // 2 + 1)``.
+    """
+    F = np.fft.rfft(force)
+    Y = np.fft.rfft(responses, axis=-1)
+    return np.conj(F)[None, :] * Y / (np.abs(F) ** 2)[None, :]
+
+
+def frequency_matches(found_hz: np.ndarray, found_zeta: np.ndarray, truth: ModalModel, *,
+                      frequency_rtol: float, frequency_rtol_damped: float, damped_above: float,
+                      damping_rtol: float) -> np.ndarray:
+    """Per true mode: was it found within the issue-12 tolerances (bool, shape ``(n_true,)``)?
+
+    A true mode is matched by the nearest found frequency; it counts when that frequency is within
+    ``frequency_rtol`` (``frequency_rtol_damped`` for modes damped above ``damped_above``) and the
+    damping ratio within ``damping_rtol`` of the truth.
+    """
+    hits = np.zeros(truth.natural_frequencies_hz.shape[0], dtype=bool)
+    for r, (fr, zr) in enumerate(zip(truth.natural_frequencies_hz, truth.damping_ratios)):
+        if found_hz.size == 0:
+            continue
+        k = int(np.argmin(np.abs(found_hz - fr)))
+        tol = frequency_rtol_damped if zr > damped_above else frequency_rtol
+        hits[r] = abs(found_hz[k] - fr) <= tol * fr and abs(found_zeta[k] - zr) <= damping_rtol * zr
+    return hits

@@ -1,0 +1,198 @@
+"""Issue 12: identification on records as engineers bring them (synthetic cases with a known answer
+for each failure met on real files, plus the real beam FRFs)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ddfs.science.dynamics.mac import mac
+from ddfs.science.identification import lscf
+from ddfs.science.identification.hammer import process_hammer_records
+from ddfs.science.identification.mode_indicators import mpc, mpd
+from ddfs.science.identification.modal_extract import ModalExtractError, extract_modes, pole_from_frequency_damping
+from ddfs.science.identification.pole_selection import StabilityCriteria
+from ddfs.science.synthesis import ModalModel
+from tests.science.identification import identification_cases as cases
+from tests.science.identification.test_hammer import _record, _rig_like_5dof
+from tests.science.identification.test_lscf import BEAM_NOMINAL_HZ, _beam
+from tests.tolerances import (
+    BEAM_FREQUENCY_RTOL,
+    HAMMER_VS_PLAIN_H1_RTOL,
+    IDENT_DAMPED_ABOVE,
+    IDENT_DAMPING_RTOL,
+    IDENT_FOUND_FRACTION_MIN,
+    IDENT_FREQUENCY_RTOL,
+    IDENT_FREQUENCY_RTOL_DAMPED,
+)
+
+GOAL = dict(frequency_rtol=IDENT_FREQUENCY_RTOL, frequency_rtol_damped=IDENT_FREQUENCY_RTOL_DAMPED,
+            damped_above=IDENT_DAMPED_ABOVE, damping_rtol=IDENT_DAMPING_RTOL)
+
+
+def _beam_case() -> cases.FrfCase:
+    """The real beam with the expert's reading as truth: at order 60, the pole nearest each peak."""
+    f, H = _beam()
+    poles = lscf.lscf_orders(f, H, f_min=20, f_max=1000, max_order=60)[-1][1]
+    fn, zeta = lscf.pole_frequency_damping(poles)
+    pick = [int(np.argmin(np.abs(fn - p))) for p in BEAM_NOMINAL_HZ]
+    np.testing.assert_allclose(fn[pick], BEAM_NOMINAL_HZ, rtol=BEAM_FREQUENCY_RTOL)
+    return cases.FrfCase("beam", f, H, "accelerance", 20.0, 1000.0, ModalModel(fn[pick], zeta[pick], np.zeros((3, 6))))
+
+
+def test_goal_ninety_percent_of_modes_with_only_the_band_given():
+    rng = np.random.default_rng(12)
+    found = total = 0
+    for case in (cases.roving_hammer_frfs(rng), cases.wide_band_frfs(rng), _beam_case()):
+        ex = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind)
+        hits = cases.frequency_matches(ex.frequencies_hz, ex.damping_ratios, case.truth, **GOAL)
+        found, total = found + hits.sum(), total + hits.size
+        # Frequencies of every true mode are found in each case, whatever its damping estimate.
+        nearest = [np.min(np.abs(ex.frequencies_hz - fr)) / fr for fr in case.truth.natural_frequencies_hz]
+        assert max(nearest) < IDENT_FREQUENCY_RTOL_DAMPED, (case.name, ex.frequencies_hz)
+    assert found / total >= IDENT_FOUND_FRACTION_MIN, (found, total)
+
+
+def test_default_order_follows_the_band():
+    """Three modes over a band 15x its lower edge (the weak one needs order 80 with a fixed 30 % rule on
+    main): the default order grows past the first step until the selection stops changing."""
+    case = cases.wide_band_frfs(np.random.default_rng(12))
+    auto = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max)
+    assert auto.max_order > 32
+    np.testing.assert_allclose(auto.frequencies_hz, case.truth.natural_frequencies_hz, rtol=IDENT_FREQUENCY_RTOL)
+
+
+def test_roving_set_reports_spread_indicators_and_auto_mac():
+    case = cases.roving_hammer_frfs(np.random.default_rng(12))
+    ex = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind="receptance")
+    assert len(ex.modes) == case.truth.natural_frequencies_hz.size
+    for mode, r in zip(ex.modes, range(len(ex.modes))):
+        assert mode.n_stable_orders >= StabilityCriteria().min_stable_orders
+        assert 0 <= mode.frequency_std_hz < IDENT_FREQUENCY_RTOL * mode.frequency_hz
+        assert mode.damping_std is not None
+        # Real truth shapes: the strong modes come out real; the weakest (3.3 kHz, a hundredth of the
+        # first in receptance) carries the noise, and MPC/MPD show it.
+        assert (mode.mpc > 0.95 and mode.mpd < 5) if r < 2 else mode.mpc > 0.5
+        shape = np.array(list(mode.shape.values()))
+        assert mac(shape, case.truth.mode_shapes[:, r])[0, 0] > (0.95 if r < 4 else 0.8)
+    np.testing.assert_allclose(np.diag(ex.auto_mac), 1.0)
+    assert np.max(ex.auto_mac - np.eye(5)) < 0.1  # distinct modes
+    assert ex.auto_mac.shape == (5, 5)
+    d = ex.to_dict()
+    assert d["auto_mac"] and d["stabilisation"]["columns"] and d["stabilisation"]["selection"] == "automatic"
+
+
+def test_no_silent_empty_result():
+    rng = np.random.default_rng(5)
+    damped = cases.heavily_damped_frf(rng)
+    ex = extract_modes(damped.frequency_hz, damped.H, f_min=damped.f_min, f_max=damped.f_max)
+    assert not ex.modes and any("damped beyond max_damping" in w and "300" in w for w in ex.warnings), ex.warnings
+    # Raising max_damping, as the warning says, keeps it.
+    kept = extract_modes(damped.frequency_hz, damped.H, f_min=damped.f_min, f_max=damped.f_max,
+                         stability=StabilityCriteria(max_damping=0.5, damping_tol=0.1))
+    assert kept.modes and abs(kept.frequencies_hz[0] - 300) < 0.05 * 300
+
+    outside = cases.out_of_band_frf(rng)
+    ex = extract_modes(outside.frequency_hz, outside.H, f_min=outside.f_min, f_max=outside.f_max)
+    assert not ex.modes and any("outside the band" in w and "1200" in w for w in ex.warnings), ex.warnings
+    peak = extract_modes(outside.frequency_hz, outside.H, f_min=outside.f_min, f_max=outside.f_max, method="peak",
+                         min_prominence_db=40)
+    assert not peak.modes and any("min_prominence_db" in w for w in peak.warnings)
+    assert ex.to_dict()["warnings"] == list(ex.warnings)
+
+
+def test_cluster_rule_rejections_are_named():
+    case = cases.roving_hammer_frfs(np.random.default_rng(12))
+    strict = StabilityCriteria(min_stable_orders=60)
+    ex = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind="receptance",
+                       max_order=64, stability=strict)
+    assert not ex.modes
+    rule = [w for w in ex.warnings if "cluster rule" in w]
+    assert rule and "1069" in rule[0] and "min_stable_orders = 60" in rule[0] and "pick poles" in rule[0]
+
+
+def test_picked_poles_are_the_modes():
+    case = cases.roving_hammer_frfs(np.random.default_rng(12))
+    picks = pole_from_frequency_damping([1069.0, 2300.0], [0.025, 0.06])
+    ex = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind="receptance", poles=picks)
+    np.testing.assert_allclose(ex.frequencies_hz, [1069.0, 2300.0], rtol=1e-12)
+    np.testing.assert_allclose(ex.damping_ratios, [0.025, 0.06], rtol=1e-12)
+    assert ex.modes[0].n_stable_orders > 0 and ex.modes[0].frequency_std_hz is not None  # on a column
+    assert ex.stabilisation.to_dict()["selection"] == "picked" and ex.fit_frf is not None
+    with pytest.raises(ModalExtractError, match="inside"):
+        extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, poles=pole_from_frequency_damping([5000.0], [0.02]))
+
+
+def test_mode_indicators():
+    assert mpd(np.array([1.0, -2.0, 0.5])) == pytest.approx(0.0, abs=1e-12)
+    assert mpd(np.array([1.0, -2.0, 0.5]) * np.exp(0.7j)) == pytest.approx(0.0, abs=1e-9)  # a rotated real mode
+    assert mpd(np.array([1.0, 1.0j])) == pytest.approx(45.0)  # two equal components 90 degrees apart
+    assert mpc(np.array([1.0, 1.0j])) == pytest.approx(0.0)
+    # One MAC kernel: the identification module no longer has its own.
+    assert not hasattr(lscf, "mac")
+    assert mac(np.array([1.0, 2.0]), np.array([[2.0, 1.0], [4.0, 0.0]])).shape == (1, 2)
+
+
+# --- impact records ---------------------------------------------------------------------
+
+
+def _hammer(case, **kw):
+    rec = case.record
+    return process_hammer_records([rec.to_measurement()], force_channel="force", response_channels=list(rec.response_names), **kw)
+
+
+def _vs_plain_h1(case, result, force_offset_n=0.0):
+    rec = case.record
+    hit = result.hits[0]
+    first = int(round((hit.trigger_time_s - hit.pre_trigger_s) * rec.sample_rate_hz))
+    n = int(round(result.block_length_s * rec.sample_rate_hz))
+    force = rec.force_n[first:first + n] - force_offset_n
+    ref = cases.plain_h1(force, rec.responses[:, first:first + n])
+    f = np.fft.rfftfreq(n, 1 / rec.sample_rate_hz)
+    band = (f >= case.f_min) & (f <= case.f_max)
+    return np.max(np.abs(result.frf.H[:, 0, band] - ref[:, band]) / np.abs(ref[:, band]))
+
+
+@pytest.mark.parametrize("fs, hit_sample", [(20_000.0, 3), (51_200.0, 10), (60_000.0, 19), (51_200.0, 0)])
+def test_impact_in_the_first_samples_is_processed_with_the_defaults(fs, hit_sample):
+    case = cases.early_impact_record(np.random.default_rng(hit_sample), sample_rate_hz=fs, hit_sample=hit_sample)
+    result = _hammer(case)
+    hit = result.hits[0]
+    assert result.n_accepted == 1 and result.block_adaptive
+    assert hit.pre_trigger_s <= 20 / fs and result.block_length_s > 0.99
+    # A noise-free force is exactly zero after the pulse, as an acquisition's force window leaves it.
+    assert hit.force_offset_n == 0.0 and hit.force_windowed
+    assert _vs_plain_h1(case, result) < HAMMER_VS_PLAIN_H1_RTOL
+
+
+def test_offset_comes_from_before_the_onset_only():
+    """An uncompensated offset with a short pre-trigger: the mean must not take in the rising edge."""
+    case = cases.early_impact_record(np.random.default_rng(3), hit_sample=40, force_offset_n=0.8)
+    result = _hammer(case)
+    hit = result.hits[0]
+    assert hit.force_offset_n == pytest.approx(0.8, rel=1e-9) and "samples before the pulse onset" in hit.offset_source
+    assert _vs_plain_h1(case, result, force_offset_n=0.8) < HAMMER_VS_PLAIN_H1_RTOL
+
+
+def test_force_windowed_record_is_not_windowed_twice():
+    case = cases.early_impact_record(np.random.default_rng(4), hit_sample=10, force_windowed=True)
+    result = _hammer(case, force_window_s=1e-4)  # shorter than the pulse: applying it would cut the pulse
+    hit = result.hits[0]
+    assert hit.force_windowed and "windowed by the acquisition" in hit.offset_source
+    assert _vs_plain_h1(case, result) < HAMMER_VS_PLAIN_H1_RTOL
+    assert result.to_dict()["hits"][0]["force_windowed"] is True
+
+
+def test_adaptive_blocks_keep_double_hits_and_overloads_with_reasons():
+    model = _rig_like_5dof()
+    rec = _record(model, seed=3, double_hit=(1, 0.004, 0.4))
+    clean_peak = np.abs(_record(model, seed=4, noise_percent=0.0).responses[2]).max()
+    clipped = _record(model, seed=4, clip_levels={"acc2": 0.5 * clean_peak})
+    result = process_hammer_records([rec.to_measurement(), clipped.to_measurement()], force_channel="force",
+                                    response_channels=list(rec.response_names))
+    first = [h for h in result.hits if h.record_index == 0]
+    assert [h.accepted for h in first] == [True, False, False, True, True, True]
+    assert first[1].reason.startswith("double hit") and "force window" in first[2].reason
+    assert all(not h.accepted and h.reason.startswith("overload: acc2") for h in result.hits if h.record_index == 1)
+    # Five hits spaced 2.48 s: every block runs to the next hit's pre-trigger.
+    assert result.block_length_s == pytest.approx(2.48, abs=0.01) and result.frf.n_averages == 4
