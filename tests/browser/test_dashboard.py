@@ -209,3 +209,31 @@ def test_friction_result_draws_both_sides_of_an_asymmetric_fit(page, server, scr
     assert "y1 negative" in page.inner_text('[data-view="table-parameters"]')
     assert page.locator(f"{plot} .modebar-btn[data-title='Download plot as SVG']").count() == 1
     shot(page, screenshots, "job-friction")
+
+
+def test_modal_extract_diagram_picks_poles_into_a_new_job(page, server, screenshots):
+    """Issue 12: the diagram's poles are clicked, then LSFD runs on exactly those as a new job."""
+    ds = upload(server, "sdof-picking.csv", frf_csv(), "frf")
+    r = httpx.post(f"{server}/api/v1/jobs", json={"kind": "modal_extract", "dataset_ids": [ds["id"]],
+                                                  "params": {"f_min": 5, "f_max": 90, "max_order": 24}}, timeout=30)
+    assert r.status_code == 202, r.text
+    first = r.json()["id"]
+    page.goto(f"/jobs/{first}")
+    page.wait_for_selector('#job-state[data-status="succeeded"]', timeout=JOB_TIMEOUT_MS)
+    page.wait_for_selector("#pole-picking", timeout=DRAW_TIMEOUT_MS)
+    # Plotly's own click event on the first pole of the diagram (what a mouse click on it emits).
+    page.evaluate("""() => { const gd = [...document.querySelectorAll('#job-result .js-plotly-plot')]
+            .find((g) => g.data.some((d) => d.customdata && d.customdata.length));
+        const t = gd.data.find((d) => d.customdata && d.customdata.length);
+        gd.emit('plotly_click', { points: [{ x: t.x[0], y: t.y[0], customdata: t.customdata[0] }] }); }""")
+    page.wait_for_selector("#picked-poles li", timeout=DRAW_TIMEOUT_MS)
+    shot(page, screenshots, "modal-extract-picking")
+    page.click("#run-picked")
+    page.wait_for_url(lambda url: url.rstrip("/").split("/")[-1] not in ("", str(first)), timeout=DRAW_TIMEOUT_MS)
+    page.wait_for_selector('#job-state[data-status="succeeded"]', timeout=JOB_TIMEOUT_MS)
+    page.wait_for_selector(f'#job-result a[href="/jobs/{first}"]', timeout=DRAW_TIMEOUT_MS)
+    new_id = int(page.url.rstrip("/").split("/")[-1])
+    job = httpx.get(f"{server}/api/v1/jobs/{new_id}", timeout=30).json()
+    assert job["params"]["from_job_id"] == first and len(job["params"]["poles"]) == 1
+    assert job["result"]["stabilisation"]["selection"] == "picked"
+    shot(page, screenshots, "modal-extract-picked")

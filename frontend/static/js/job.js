@@ -3,6 +3,7 @@
 
 import { api, el, showError } from "./api.js";
 import { badge, engineMissing, showEngineMissing, TERMINAL, when } from "./jobs_common.js";
+import { attachPolePicking } from "./pole_picking.js";
 import { renderViews } from "./views.js";
 
 const { id } = JSON.parse(document.getElementById("job-data").textContent);
@@ -51,7 +52,10 @@ function show(update) {
     card.hidden = false;
     const box = document.getElementById("job-result");
     box.replaceChildren();
-    api(`jobs/${job.id}/figures`).then((views) => renderViews(box, views, { name: `job-${job.id}` })).catch((err) => {
+    api(`jobs/${job.id}/figures`).then(async (views) => {
+      await renderViews(box, views, { name: `job-${job.id}` });
+      if (job.kind === "modal_extract") attachPolePicking(box, job);
+    }).catch((err) => {
       document.getElementById("job-result").append(el("p", { class: "error" }, `Cannot show the result: ${err.text || err.message || err}`));
     });
   }

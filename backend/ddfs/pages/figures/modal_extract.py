@@ -1,5 +1,10 @@
-"""``modal_extract`` view: identified modes, the stabilisation diagram (poles per model order,
-stable ones marked, the selected modes as lines) and the measured against the fitted FRF."""
+"""``modal_extract`` view: the warnings (why modes may be missing), the identified modes with their
+spread over the stable orders, MPC and MPD, the auto-MAC of the modes, the stabilisation diagram
+(poles per model order, fully stable ones marked, the selected modes as lines; every pole carries
+its damping ratio so the page can pick it) and the measured against the fitted FRF.
+
+The click-to-pick interaction on the diagram is UI and lives in ``frontend/static/js/pole_picking.js``:
+it reads the poles' frequency, order and damping from the figure data built here."""
 
 from __future__ import annotations
 
@@ -7,19 +12,21 @@ import numpy as np
 
 from ddfs.jobs.kinds.modal_extract import ExtractedModeOut, ModalExtractResult, PoleOut
 from ddfs.pages.figures import summary
-from ddfs.pages.figures.spec import Table, ViewJob, Views, axis, colour, column, figure
+from ddfs.pages.figures.spec import Link, Table, ViewJob, Views, axis, colour, column, figure
 
 
 def _stabilisation(r: ModalExtractResult):
     stable, other = [], []
     for o in r.stabilisation.orders:
         for p in o.poles:
-            (stable if p.stable_frequency and p.stable_damping and p.stable_shape else other).append((p.frequency_hz, o.order))
+            (stable if p.stable_frequency and p.stable_damping and p.stable_shape else other).append((p.frequency_hz, o.order, p.damping_ratio))
     if not stable and not other:
         return None
+    # customdata: the damping ratio of each pole, what a pick on the page sends back with the frequency.
     traces = [{"type": "scatter", "mode": "markers", "name": f"{name} poles", "x": [p[0] for p in pts], "y": [p[1] for p in pts],
-               "marker": {"color": colour(c), "symbol": sym, "size": 6}, "hovertemplate": "%{x:.2f} Hz, order %{y}<extra></extra>"}
-              for name, pts, c, sym in (("stable", stable, "measured", "circle"), ("not stable", other, "neutral", "x")) if pts]
+               "customdata": [p[2] for p in pts], "marker": {"color": colour(c), "symbol": sym, "size": 6},
+               "hovertemplate": "%{x:.2f} Hz, order %{y}, damping ratio %{customdata:.4f}<extra></extra>"}
+              for name, pts, c, sym in (("fully stable", stable, "measured", "circle"), ("not stable", other, "neutral", "x")) if pts]
     lines = [{"type": "line", "xref": "x", "yref": "paper", "x0": m.frequency_hz, "x1": m.frequency_hz, "y0": 0, "y1": 1,
               "line": {"color": colour("selected"), "width": 2}} for m in r.modes]
     traces.append({"type": "scatter", "mode": "lines", "name": "selected modes", "x": [None], "y": [None],
@@ -42,13 +49,34 @@ def _frf_fit(r: ModalExtractResult):
                   y=axis(f"|H| of {fit.channel}", f"dB re 1 {r.frf_kind} unit"))
 
 
+def _percent(value: float | None) -> float | None:
+    return None if value is None else 100 * value
+
+
+def _auto_mac(r: ModalExtractResult) -> Table | None:
+    if len(r.auto_mac) < 2:
+        return None
+    n = len(r.auto_mac)
+    return Table(id="auto_mac", title="Auto-MAC of the modes (a large off-diagonal value: two poles for one mode, or a spurious one)",
+                 columns=[column("mode", "Mode")] + [column(f"m{j + 1}", f"Mode {j + 1}", unit="", digits=3) for j in range(n)],
+                 rows=[{"mode": i + 1, **{f"m{j + 1}": v for j, v in enumerate(row)}} for i, row in enumerate(r.auto_mac)])
+
+
 def build(job: ViewJob) -> Views:
     r: ModalExtractResult = job.result
-    modes = Table(id="modes", title=f"Identified modes ({r.stabilisation.method})",
-                  columns=[column("mode", "Mode"), column("frequency_hz", "Frequency", model=ExtractedModeOut, digits=5),
-                           column("damping_percent", "Damping ratio", unit="%", digits=3), column("mpc", "MPC", model=ExtractedModeOut, digits=3)],
-                  rows=[{"mode": k + 1, "frequency_hz": m.frequency_hz, "damping_percent": 100 * m.damping_ratio, "mpc": m.mpc}
-                        for k, m in enumerate(r.modes)])
-    tables = [modes, summary.fields_table(r, id="summary", title="Extraction")]
+    modes = Table(id="modes", title=f"Identified modes ({r.stabilisation.method}, {r.stabilisation.selection} selection)",
+                  columns=[column("mode", "Mode"), column("frequency_hz", "Frequency", model=ExtractedModeOut, digits=6),
+                           column("frequency_std_hz", "Frequency spread", model=ExtractedModeOut, digits=2),
+                           column("damping_percent", "Damping ratio", unit="%", digits=3),
+                           column("damping_std_percent", "Damping spread", unit="%", digits=2),
+                           column("n_stable_orders", "Stable orders", model=ExtractedModeOut),
+                           column("mpc", "MPC", model=ExtractedModeOut, digits=3), column("mpd_deg", "MPD", model=ExtractedModeOut, digits=2)],
+                  rows=[{"mode": k + 1, "frequency_hz": m.frequency_hz, "frequency_std_hz": m.frequency_std_hz,
+                         "damping_percent": 100 * m.damping_ratio, "damping_std_percent": _percent(m.damping_std),
+                         "n_stable_orders": m.n_stable_orders, "mpc": m.mpc, "mpd_deg": m.mpd_deg}
+                        for k, m in enumerate(r.modes)],
+                  note="Spreads are standard deviations over the stable orders of each mode's column of the diagram.")
+    tables = [modes, _auto_mac(r), summary.fields_table(r, id="summary", title="Extraction")]
     figures = [f for f in (_stabilisation(r), _frf_fit(r)) if f]
-    return Views(figures=figures, tables=[t for t in tables if t])
+    links = [Link(href=f"/jobs/{r.from_job_id}", text=f"poles picked on the diagram of job {r.from_job_id}")] if r.from_job_id else []
+    return Views(figures=figures, tables=[t for t in tables if t], notes=list(r.warnings), links=links)
