@@ -196,3 +196,16 @@ def test_adaptive_blocks_keep_double_hits_and_overloads_with_reasons():
     assert all(not h.accepted and h.reason.startswith("overload: acc2") for h in result.hits if h.record_index == 1)
     # Five hits spaced 2.48 s: every block runs to the next hit's pre-trigger.
     assert result.block_length_s == pytest.approx(2.48, abs=0.01) and result.frf.n_averages == 4
+
+
+def test_noise_columns_of_a_too_high_order_are_dropped_with_a_reason():
+    """At order 160 on a white noise floor, noise poles form stable columns; their own term in the
+    modal model is no larger than the misfit, and they are dropped, by name."""
+    case = cases.wide_band_frfs(np.random.default_rng(12))
+    ex = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, max_order=160)
+    np.testing.assert_allclose(ex.frequencies_hz, case.truth.natural_frequencies_hz, rtol=IDENT_FREQUENCY_RTOL)
+    dropped = [w for w in ex.warnings if "were dropped" in w]
+    assert dropped and "min_contribution = 2" in dropped[0]
+    kept = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, max_order=160,
+                         stability=StabilityCriteria(min_contribution=0))
+    assert len(kept.modes) > 3  # what the test removed

@@ -54,6 +54,9 @@ class ModalExtractParams(Params):
         "appears to the highest order (default 0.5): true modes persist, noise poles come and go."), json_schema_extra=unit(""))
     min_stable_orders: int = Field(_DEFAULTS.min_stable_orders, ge=1, le=100, description=(
         "... and is fully stable (frequency, damping and shape) at this many orders at least (default 3)."))
+    min_contribution: float = Field(_DEFAULTS.min_contribution, ge=0, le=1000, description=(
+        "A selected mode is kept when its own term in the LSFD model peaks at this many times the model's median misfit "
+        "(default 2): a stable column of noise poles contributes no more than the noise. 0 keeps every column."))
     poles: list[PickedPole] | None = Field(None, min_length=1, max_length=100, description=(
         "Poles picked on the stabilisation diagram: LSFD runs on exactly these instead of the automatic selection."))
     from_job_id: int | None = Field(None, ge=1, description="The modal_extract job whose diagram the poles were picked on (lineage).")
@@ -103,6 +106,7 @@ class StabilityCriteriaOut(ResultPart):
     cluster_distance: float = Field(json_schema_extra=unit(""))
     min_cluster_fraction: float = Field(json_schema_extra=unit(""))
     min_stable_orders: int
+    min_contribution: float = Field(json_schema_extra=unit(""))
 
 
 class ColumnOut(ResultPart):
@@ -204,7 +208,7 @@ def run(ctx: JobContext) -> JobOutput:
     ctx.progress(0.3, "poles over model orders")
     criteria = StabilityCriteria(frequency_tol=p.frequency_tol, damping_tol=p.damping_tol, mac_min=p.mac_min, max_damping=p.max_damping,
                                  cluster_distance=p.cluster_distance, min_cluster_fraction=p.min_cluster_fraction,
-                                 min_stable_orders=p.min_stable_orders)
+                                 min_stable_orders=p.min_stable_orders, min_contribution=p.min_contribution)
     quantity = quantity if quantity in ("receptance", "mobility", "accelerance") else "accelerance"
     picked = None
     if p.poles is not None:

@@ -37,7 +37,7 @@ import numpy as np
 import scipy.linalg
 
 FrfKind = Literal["receptance", "mobility", "accelerance"]
-_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
+FRF_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
 
 
 class LscfError(ValueError):
@@ -309,14 +309,14 @@ def lsfd(
     -------
     LsfdFit
     """
-    if kind not in _POWER:
-        raise LscfError(f"kind must be one of {tuple(_POWER)}, got {kind!r}")
+    if kind not in FRF_POWER:
+        raise LscfError(f"kind must be one of {tuple(FRF_POWER)}, got {kind!r}")
     f, H = _band(frequency_hz, frf, f_min, f_max)
     f_pos = f > 0
     f, H = f[f_pos], H[:, f_pos]  # the residual terms are singular at 0 Hz
     poles = np.asarray(poles, dtype=np.complex128).ravel()
     jw = 1j * 2 * np.pi * f
-    factor = jw ** _POWER[kind]
+    factor = jw ** FRF_POWER[kind]
     columns = []
     for s in poles:
         a = 1.0 / (jw - s)

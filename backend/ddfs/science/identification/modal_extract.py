@@ -8,7 +8,9 @@ from hammer FRFs; this is where they come from.
 
 Model order. Without ``max_order`` the diagram grows (orders 32, 48, 64, 96, 128, 160, up to what
 the band's lines and the normal equations carry) until the selected set stops changing between
-two steps: a wide band at fine resolution needs more poles than a narrow one, and a fixed order
+two steps (same modes, frequencies within ``frequency_tol``, damping within twice ``damping_tol``);
+modes whose own term in the LSFD model is lost in its misfit are dropped at each step (noise
+poles, which high orders make stable; ``min_contribution``): a wide band at fine resolution needs more poles than a narrow one, and a fixed order
 missed clear modes there. With ``max_order`` the diagram is built to that order only.
 
 Poles picked by the user (``poles``) replace the automatic selection: LSFD runs on exactly those,
@@ -32,8 +34,10 @@ import numpy as np
 
 from ddfs.science.dynamics.mac import mac
 from ddfs.science.identification.lscf import (
+    FRF_POWER,
     FrfKind,
     LscfEstimator,
+    LsfdFit,
     lsfd,
     pole_frequency_damping,
     remove_exponential_window,
@@ -183,36 +187,87 @@ def pole_from_frequency_damping(frequency_hz, damping_ratio) -> np.ndarray:
 
 
 def _same_selection(a: np.ndarray, b: np.ndarray, criteria: StabilityCriteria) -> bool:
-    """Two sets of selected poles agree: as many, each frequency within ``frequency_tol`` of the other's.
-
-    Damping is not compared: a weak mode's damping keeps creeping down with the order while noise
-    poles, which a too high order makes stable, would be taken for modes.
-    """
+    """Two sets of selected poles agree: as many, frequencies within ``frequency_tol``, damping
+    ratios within twice ``damping_tol`` (a weak mode's damping creeps down with the order, step
+    after step, until the model carries it; between consecutive orders it stays within tolerance)."""
     if a.shape != b.shape:
         return False
-    fa, _ = pole_frequency_damping(a)
-    fb, _ = pole_frequency_damping(b)
-    fa, fb = np.sort(fa), np.sort(fb)
-    return bool(np.all(np.abs(fa - fb) <= criteria.frequency_tol * np.minimum(fa, fb)))
+    a, b = a[np.argsort(np.abs(a))], b[np.argsort(np.abs(b))]
+    fa, za = pole_frequency_damping(a)
+    fb, zb = pole_frequency_damping(b)
+    return bool(np.all(np.abs(fa - fb) <= criteria.frequency_tol * np.minimum(fa, fb))
+                and np.all(np.abs(za - zb) <= 2 * criteria.damping_tol * np.minimum(za, zb)))
 
 
-def _auto_diagram(estimator: LscfEstimator, criteria: StabilityCriteria, common: dict[str, Any]) -> tuple[StabilisationDiagram, list[str]]:
-    """Grow the diagram through AUTO_ORDERS until the selection stops changing."""
-    steps = [n for n in AUTO_ORDERS if n < estimator.max_order] + [min(AUTO_ORDERS[-1], estimator.max_order)]
-    steps = sorted(set(steps))
+@dataclass(frozen=True)
+class _Selection:
+    """The modes of one diagram after the contribution test, with their LSFD fit."""
+
+    diagram: StabilisationDiagram
+    poles: np.ndarray  # window-corrected, rad/s
+    fit: LsfdFit | None
+    notes: tuple[str, ...]
+
+
+def _fit_selection(f, frf, diagram: StabilisationDiagram, kind: FrfKind, window_tau_s: float | None) -> _Selection:
+    """LSFD on the diagram's modes; automatic ones whose term is lost in the misfit are dropped."""
+    corrected = diagram.selected_poles()
+    shift = 1.0 / window_tau_s if window_tau_s is not None else 0.0
+    if not corrected.size:
+        return _Selection(diagram, corrected, None, ())
+    # LSFD fits the data as measured: with the window's pole shift put back.
+    fit = lsfd(f, frf, corrected - shift, f_min=diagram.f_min_hz, f_max=diagram.f_max_hz, kind=kind)
+    if diagram.picked is not None or diagram.criteria.min_contribution == 0:
+        return _Selection(diagram, corrected, fit, ())
+    ratio = modal_contribution(f, frf, fit, corrected - shift, kind)
+    keep = ratio >= diagram.criteria.min_contribution
+    if keep.all():
+        return _Selection(diagram, corrected, fit, ())
+    fn, _ = pole_frequency_damping(corrected[~keep])
+    note = (f"stable columns at {', '.join(f'{v:.4g}' for v in fn)} Hz were dropped: their term in the modal model peaks at "
+            f"{', '.join(f'{v:.2g}' for v in ratio[~keep])} times the model's median misfit, below min_contribution = "
+            f"{diagram.criteria.min_contribution:g} (poles fitted to noise); lower it or pick poles to keep them")
+    kept = corrected[keep]
+    fit = lsfd(f, frf, kept - shift, f_min=diagram.f_min_hz, f_max=diagram.f_max_hz, kind=kind) if kept.size else None
+    return _Selection(diagram, kept, fit, (note,))
+
+
+def modal_contribution(f, frf, fit: LsfdFit, poles: np.ndarray, kind: FrfKind) -> np.ndarray:
+    """Peak over the band of each mode's own LSFD term, in units of the model's median misfit.
+
+    Both are 2-norms over the FRFs at each line: ``max_w ||C_r(w)|| / median_w ||H(w) - H_fit(w)||``
+    with ``C_r = (jw)^p (A_r / (jw - s_r) + A_r* / (jw - s_r*))``. Shape ``(n_modes,)``.
+    """
+    band = (f >= fit.frequency_hz[0]) & (f <= fit.frequency_hz[-1]) & np.all(np.isfinite(frf), axis=0)
+    misfit = float(np.median(np.linalg.norm(frf[:, band] - fit.reconstruction, axis=0)))
+    jw = 2j * np.pi * fit.frequency_hz
+    factor = jw ** FRF_POWER[kind]
+    peaks = np.empty(poles.shape[0])
+    for r, s in enumerate(poles):
+        A = fit.residues[:, r][:, None]
+        term = factor[None, :] * (A / (jw - s) + np.conj(A) / (jw - np.conj(s)))
+        peaks[r] = np.linalg.norm(term, axis=0).max()
+    return peaks / misfit if misfit > 0 else np.full(poles.shape[0], np.inf)
+
+
+def _auto_selection(f, frf, estimator: LscfEstimator, criteria: StabilityCriteria, common: dict[str, Any],
+                    kind: FrfKind) -> tuple[_Selection, list[str]]:
+    """Grow the diagram through AUTO_ORDERS until the selected modes stop changing."""
+    steps = sorted(set([n for n in AUTO_ORDERS if n < estimator.max_order] + [min(AUTO_ORDERS[-1], estimator.max_order)]))
     notes: list[str] = []
-    diagram = previous = None
+    selection = previous = None
     for n in steps:
         diagram = stabilisation_diagram(estimator.orders(2, n), criteria=criteria, **common)
-        if previous is not None and _same_selection(diagram.selected_poles(), previous.selected_poles(), criteria):
-            return diagram, notes
-        previous = diagram
+        selection = _fit_selection(f, frf, diagram, kind, common["window_tau_s"])
+        if previous is not None and _same_selection(selection.poles, previous.poles, criteria):
+            return selection, notes
+        previous = selection
     if len(steps) > 1:
         notes.append(f"the selection still changed at the highest order tried ({steps[-1]}); check the diagram "
                      "or set max_order")
     if estimator.order_limit_reason:
         notes.append(estimator.order_limit_reason)
-    return diagram, notes
+    return selection, notes
 
 
 def _out_of_band(f: np.ndarray, frf: np.ndarray, f_min: float, f_max: float) -> list[str]:
@@ -338,19 +393,16 @@ def extract_modes(
     estimator = LscfEstimator(f, frf, f_min=f_min, f_max=f_max, max_order=cap, window_tau_s=window_tau_s)
     common = dict(f_min=f_min, f_max=f_max, n_modes=n_modes, window_tau_s=window_tau_s, picked=picked)
     if max_order is None:
-        diagram, notes = _auto_diagram(estimator, criteria, common)
+        selection, notes = _auto_selection(f, frf, estimator, criteria, common, frf_kind)
     else:
         diagram = stabilisation_diagram(estimator.orders(), criteria=criteria, **common)
+        selection = _fit_selection(f, frf, diagram, frf_kind, window_tau_s)
         notes = [estimator.order_limit_reason] if estimator.order_limit_reason else []
-    corrected = diagram.selected_poles()
-    warnings = list(diagram.warnings) + notes
+    diagram, corrected, fit = selection.diagram, selection.poles, selection.fit
+    warnings = list(diagram.warnings) + list(selection.notes) + notes
     modes = []
-    fit = None
     auto_mac = np.zeros((0, 0))
     if corrected.size:
-        # LSFD fits the data as measured: with the window's pole shift put back.
-        measured = corrected - (1.0 / window_tau_s if window_tau_s is not None else 0.0)
-        fit = lsfd(f, frf, measured, f_min=f_min, f_max=f_max, kind=frf_kind)
         fn, zeta = pole_frequency_damping(corrected)
         for r in range(corrected.shape[0]):
             shape = fit.residues[:, r]
@@ -359,7 +411,7 @@ def extract_modes(
                 float(fn[r]), float(zeta[r]), _normalised_shape(shape, names), mpc(shape), mpd(shape),
                 column.frequency_std_hz if column is not None else None,
                 column.damping_std if column is not None else None,
-                column.n_orders if column is not None else 0,
+                column.n_full_orders if column is not None else 0,
             ))
         auto_mac = mac(fit.residues, fit.residues)
     else:

@@ -9,16 +9,19 @@ three is *fully stable* (the "s" of the Testlab legend).
 
 Automatic selection finds the diagram's stable columns:
 
-1. the fully stable poles are grouped by frequency (average linkage on ``|f_i - f_j| / min(f_i, f_j)``,
+1. the physical poles stable in frequency are grouped by frequency (average linkage on ``|f_i - f_j| / min(f_i, f_j)``,
    cut at ``cluster_distance``): a group is a column;
-2. a column is a mode when it holds fully stable poles from at least ``min_stable_orders`` orders
-   and from at least ``min_cluster_fraction`` of the orders from its first stable order to the
-   highest order. A true mode, once the model order can carry it, stays stable at every higher
+2. a column is a mode when it is fully stable at ``min_stable_orders`` orders at least and holds
+   poles stable in frequency in at least ``min_cluster_fraction`` of the orders from its first
+   appearance to the highest order. A true mode, once the model order can carry it, stays stable at every higher
    order; a noise pole is stable at a few scattered orders. Counting from the column's first
    order (not from order 2) keeps a weak mode that needs a high order to appear;
 3. each mode's frequency and damping are the medians over the column's fully stable poles of its
    upper half of orders (at low orders a weak mode's damping converges from above); their spread
-   (standard deviation) is reported with them.
+   (standard deviation) is reported with them;
+4. :func:`ddfs.science.identification.modal_extract.extract_modes` then drops a mode whose own term
+   in the LSFD model peaks below ``min_contribution`` times the model's median misfit (a stable
+   column of noise poles, which high orders produce on white noise), and says so.
 
 Nothing is ever dropped silently: every column that was stable somewhere but not kept, every
 heavily damped or out-of-band resonance, and an empty result all produce a sentence in
@@ -58,10 +61,14 @@ class StabilityCriteria:
         Width of a column: relative frequency distance (average linkage) up to which fully stable
         poles are one column.
     min_cluster_fraction : float
-        A column is a mode when it holds fully stable poles in at least this fraction of the orders
-        from its first stable order to the highest order (default 0.5: stable at every other order).
+        A column is a mode when it holds poles stable in frequency in at least this fraction of the
+        orders from its first appearance to the highest order (default 0.5: every other order).
     min_stable_orders : int
-        ... and in at least this many orders (default 5: a column, not a coincidence).
+        ... and fully stable at this many orders at least (default 3: a column, not a coincidence).
+    min_contribution : float
+        A selected mode is kept when the peak of its own term in the LSFD model is at least this
+        many times the median misfit of the model over the band (default 2): a pole fitted to
+        noise contributes no more than the noise it was fitted to.
     """
 
     frequency_tol: float = 0.01
@@ -71,6 +78,7 @@ class StabilityCriteria:
     cluster_distance: float = 0.01
     min_cluster_fraction: float = 0.5
     min_stable_orders: int = 3
+    min_contribution: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("frequency_tol", "damping_tol", "max_damping", "cluster_distance"):
@@ -80,6 +88,8 @@ class StabilityCriteria:
             raise LscfError(f"mac_min must be in [0, 1], got {self.mac_min}")
         if not 0 < self.min_cluster_fraction <= 1:
             raise LscfError(f"min_cluster_fraction must be in (0, 1], got {self.min_cluster_fraction}")
+        if self.min_contribution < 0:
+            raise LscfError(f"min_contribution must be >= 0, got {self.min_contribution}")
         if self.min_stable_orders < 1:
             raise LscfError(f"min_stable_orders must be >= 1, got {self.min_stable_orders}")
 
