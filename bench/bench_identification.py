@@ -6,7 +6,9 @@ the share of true modes reported within 0.5 % in frequency (1 % above 3 % dampin
 damping, and whether an empty result came with a reason. For the impact records: whether the
 defaults process the hit at all, and the largest relative difference, over the band where the
 force spectrum is within 40 dB of its peak, between the hammer H1 and a plain ``conj(F) Y / |F|^2``
-of the same samples.
+of the same samples (less the true force offset where the record has one). The last record has a
+2 ms pulse, a 0.8 N offset and settings tuned so that main accepts it: main's pre-trigger mean
+took in the pulse's rising edge.
 
 The real beam FRFs (``tests/data/real/beam-frf``) have no printed truth; the reference is the
 expert's reading of their diagram: the poles nearest the six resonance peaks at order 60.
@@ -73,10 +75,10 @@ def _frf_row(case: cases.FrfCase) -> tuple[int, int, bool]:
     return int(hits.sum()), int(hits.size), silent
 
 
-def _impact_row(case: cases.ImpactCase) -> tuple[bool, float]:
+def _impact_row(case: cases.ImpactCase, force_offset_n: float = 0.0, **kwargs) -> tuple[bool, float]:
     rec = case.record
-    kwargs = {}
-    if inspect.signature(hammer.process_hammer_records).parameters["block_length_s"].default is inspect.Parameter.empty:
+    if "block_length_s" not in kwargs and \
+            inspect.signature(hammer.process_hammer_records).parameters["block_length_s"].default is inspect.Parameter.empty:
         kwargs["block_length_s"] = 1.0  # the job's default on main
     try:
         res = hammer.process_hammer_records([rec.to_measurement()], force_channel="force",
@@ -90,14 +92,15 @@ def _impact_row(case: cases.ImpactCase) -> tuple[bool, float]:
     pre = getattr(hit, "pre_trigger_s", res.pre_trigger_s)  # main has no per-hit pre-trigger
     first = int(round(hit.trigger_time_s * rec.sample_rate_hz)) - int(round(pre * rec.sample_rate_hz))
     first = max(first, 0)
-    ref = cases.plain_h1(rec.force_n[first:first + n], rec.responses[:, first:first + n])
+    ref = cases.plain_h1(rec.force_n[first:first + n] - force_offset_n, rec.responses[:, first:first + n])
     ours = res.frf.H[:, 0, :]
     F = np.abs(np.fft.rfft(rec.force_n[first:first + n]))
     f = np.fft.rfftfreq(n, 1 / rec.sample_rate_hz)
     band = (F > F.max() * 10 ** (-FORCE_BAND_DB / 20)) & (f >= case.f_min) & (f <= case.f_max)
-    err = float(np.max(np.abs(ours[:, band] - ref[:, band]) / np.abs(ref[:, band])))
+    rel = np.abs(ours[:, band] - ref[:, band]) / np.abs(ref[:, band])
+    err = float(np.max(rel))
     print(f"- {case.name}: processed ({res.n_accepted} hit), block {res.block_length_s:.4f} s, "
-          f"max |H1 - plain H1| / |plain H1| = {err:.2e} over {case.f_min:g}-{case.f_max:g} Hz")
+          f"|H1 - plain H1| / |plain H1| max {err:.2e}, median {np.median(rel):.2e} over {case.f_min:g}-{case.f_max:g} Hz")
     return True, err
 
 
@@ -117,6 +120,9 @@ def main() -> None:
                  cases.early_impact_record(np.random.default_rng(3), sample_rate_hz=51_200.0, hit_sample=60),
                  cases.early_impact_record(np.random.default_rng(4), sample_rate_hz=51_200.0, hit_sample=10, force_windowed=True)):
         _impact_row(case)
+    print("Impact record with the settings tuned so that main accepts it (block 0.99 s, pre-trigger 0.8 ms):")
+    case = cases.early_impact_record(np.random.default_rng(3), hit_sample=40, force_offset_n=0.8, pulse_duration_s=2e-3)
+    _impact_row(case, block_length_s=0.99, pre_trigger_s=0.0008, force_offset_n=0.8)
     print(f"  goal: processed with the defaults, H1 = plain H1 to {1e-3:g} on a clean force record")
 
 

@@ -133,8 +133,9 @@ def impact_model() -> ModalModel:
 
 
 def early_impact_record(rng: np.random.Generator, *, sample_rate_hz: float = 51_200.0, hit_sample: int = 10,
-                        noise_percent: float = 0.0, force_windowed: bool = False, force_offset_n: float = 0.0) -> ImpactCase:
-    """1 s record at ``sample_rate_hz`` with one 0.3 ms hit starting at sample ``hit_sample``.
+                        noise_percent: float = 0.0, force_windowed: bool = False, force_offset_n: float = 0.0,
+                        pulse_duration_s: float = 3e-4) -> ImpactCase:
+    """1 s record at ``sample_rate_hz`` with one hit (0.3 ms by default) starting at sample ``hit_sample``.
 
     ``force_windowed`` zeroes the force after the pulse exactly, as an acquisition's force window
     does; ``force_offset_n`` adds a constant (an uncompensated charge amplifier) to the force.
@@ -143,11 +144,11 @@ def early_impact_record(rng: np.random.Generator, *, sample_rate_hz: float = 51_
     duration_s = 1.0
     start = hit_sample / sample_rate_hz
     rec = synthesize_hammer_record(model, sample_rate_hz=sample_rate_hz, duration_s=duration_s, input_dof=0,
-                                   output_dofs=[0, 1], rng=rng, n_hits=1, first_hit_s=start, pulse_duration_s=3e-4,
+                                   output_dofs=[0, 1], rng=rng, n_hits=1, first_hit_s=start, pulse_duration_s=pulse_duration_s,
                                    amplitude_n=200.0, amplitude_spread=0.0, noise_percent=noise_percent)
     force = rec.force_n + force_offset_n
     if force_windowed:
-        end = int(np.ceil((start + 3e-4) * sample_rate_hz)) + 2
+        end = int(np.ceil((start + pulse_duration_s) * sample_rate_hz)) + 2
         force = force.copy()
         force[end:] = 0.0
     rec = type(rec)(rec.sample_rate_hz, force, rec.responses, rec.hit_times_s, rec.hit_amplitudes_n, rec.force_name, rec.response_names)

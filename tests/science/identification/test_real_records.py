@@ -209,3 +209,13 @@ def test_noise_columns_of_a_too_high_order_are_dropped_with_a_reason():
     kept = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, max_order=160,
                          stability=StabilityCriteria(min_contribution=0))
     assert len(kept.modes) > 3  # what the test removed
+
+
+def test_short_pre_trigger_offset_leaves_out_the_rising_edge():
+    """The issue's bias: a 2 ms pulse, a 0.8 N offset and a pre-trigger that ends on the pulse's rising
+    edge. The offset comes from the samples before the onset only, so nothing of the impulse is removed."""
+    case = cases.early_impact_record(np.random.default_rng(3), hit_sample=40, force_offset_n=0.8, pulse_duration_s=2e-3)
+    result = _hammer(case, block_length_s=0.99, pre_trigger_s=0.0008)
+    hit = result.hits[0]
+    assert hit.force_offset_n == pytest.approx(0.8, rel=1e-9)
+    assert _vs_plain_h1(case, result, force_offset_n=0.8) < HAMMER_VS_PLAIN_H1_RTOL
