@@ -17,7 +17,8 @@ from ddfs.storage.database import make_engine, make_session_factory, session_sco
 from ddfs.storage.migrate import upgrade
 from ddfs.storage.models import Job
 
-BUILT_IN = {"frf_estimate", "friction_fit", "mass_identify", "modal_analysis", "modal_compare", "modal_extract", "model_update"}
+BUILT_IN = {"frf_estimate", "friction_fit", "mass_identify", "modal_analysis", "modal_compare", "modal_extract", "model_update",
+            "simulate", "sync_compare", "pitch_study", "controller_compare"}
 
 
 def _quantities(schema: dict) -> dict[str, str]:
@@ -81,4 +82,4 @@ def test_every_stored_result_of_the_demo_validates_and_draws(tmp_path):
             assert views.figures or views.tables, job.kind
             seen.add(job.kind)
     engine.dispose()
-    assert BUILT_IN - {"modal_compare"} <= seen  # the demo runs every kind but the comparison
+    assert BUILT_IN - {"modal_compare", "simulate"} <= seen  # the demo runs every kind but these two

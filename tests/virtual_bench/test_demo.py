@@ -32,7 +32,8 @@ def test_demo_populates_and_reruns_without_duplicates(tmp_path):
         n_jobs = s.scalar(select(func.count()).select_from(Job))
         kinds = set(s.scalars(select(Job.kind)))
         tagged = s.scalar(select(func.count()).select_from(DatasetTag).where(DatasetTag.tag == DEMO_TAG))
-    assert {"frf_estimate", "modal_extract", "friction_fit", "mass_identify", "modal_analysis", "model_update"} <= kinds
+    assert {"frf_estimate", "modal_extract", "friction_fit", "mass_identify", "modal_analysis", "model_update",
+            "sync_compare", "pitch_study", "controller_compare"} <= kinds
     assert tagged == first.datasets_created
 
     second = run_demo(settings=settings, factory=factory, plan=_PLAN, z_values=(0.15,), say=lines.append)

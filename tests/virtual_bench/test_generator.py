@@ -119,4 +119,4 @@ def test_sync_error_run_is_stable_and_tracks():
     r = sync_error_run(paper_preset(), np.random.default_rng(7), X_g=0.2, duration_s=1.0)
     m = r.measurement
     assert np.max(np.abs(m["y1"] - m["y1_ref"])) < 1e-3
-    assert r.truth["sync_error_rms"] > 0 and r.meta["controller"] == "parallel uncoupled P-PI"
+    assert r.truth["sync_error_rms"] > 0 and r.meta["controller"] == "pid"

@@ -16,8 +16,8 @@ submitted after the other jobs have run, with the measured modes of every config
 its targets; with ``run_jobs=False`` it is left out and the summary says so.
 
 Files are written under ``<DDFS_DATA_DIR>/demo/``, each with ``<stem>.truth.json`` beside it.
-Pitch-error and synchronous-error runs are uploaded but have no analysis job yet (their
-comparison belongs to the simulation issue).
+The closed-loop runs (pitch_error, sync_error: simulated on the truth rig) are compared with the
+model by ``sync_compare`` and ``pitch_study``, and ``controller_compare`` simulates Table 7.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from ddfs.storage import jobs as job_repo
 from ddfs.storage import rigs as rig_repo
 from ddfs.storage.database import session_scope
 
-__all__ = ["DEMO_TAG", "DEMO_RIG_NAME", "DEMO_SEED", "FORMAT_OF_KIND", "DemoSummary", "run_demo", "jobs_for"]
+__all__ = ["DEMO_TAG", "DEMO_RIG_NAME", "DEMO_SEED", "FORMAT_OF_KIND", "DemoSummary", "run_demo", "jobs_for", "closed_loop_jobs"]
 
 DEMO_TAG = "demo"
 DEMO_RIG_NAME = "Paper rig (demo)"
@@ -112,6 +112,20 @@ def jobs_for(kind: str, meta: dict[str, Any]) -> list[tuple[str, dict[str, Any]]
     if kind == "accel_run":
         return [("mass_identify", {})]
     return []
+
+
+def closed_loop_jobs(uploaded: list[tuple[int, BenchRecord]]) -> list[tuple[str, dict[str, Any], list[int]]]:
+    """(job kind, params, dataset ids) of the closed-loop comparisons over the whole campaign."""
+    sync = [i for i, r in uploaded if r.kind == "sync_error"]
+    pitch = [(i, r) for i, r in uploaded if r.kind == "pitch_error"]
+    jobs: list[tuple[str, dict[str, Any], list[int]]] = [("controller_compare", {}, [])]
+    if sync:
+        jobs.append(("sync_compare", {}, sync))
+    if pitch:
+        grid = {"X_g_values": sorted({float(r.meta["X_g"]) for _, r in pitch}),
+                "Z_g_values": sorted({float(r.meta["Z_g"]) for _, r in pitch})}
+        jobs.append(("pitch_study", grid, [i for i, _ in pitch]))
+    return jobs
 
 
 def _find_or_submit(session: Session, *, kind: str, rig_id: int, dataset_ids: list[int], params: dict[str, Any],
@@ -234,6 +248,11 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
         configs = sorted({(float(r.meta["Z_g"]), float(r.meta["X_g"])) for _, r in uploaded if r.kind == "hammer"})
         for z, x in configs:  # the model's modes at every tested configuration, to compare with
             jid, new = _find_or_submit(s, kind="modal_analysis", rig_id=rig_id, dataset_ids=[], params={"Z_g": z, "X_g": x}, backend=backend)
+            job_ids.append(jid)
+            summary.jobs_created += new
+            summary.jobs_found += not new
+        for kind, p, ids in closed_loop_jobs(uploaded):
+            jid, new = _find_or_submit(s, kind=kind, rig_id=rig_id, dataset_ids=ids, params=p, backend=backend)
             job_ids.append(jid)
             summary.jobs_created += new
             summary.jobs_found += not new

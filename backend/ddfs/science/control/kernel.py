@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-__all__ = ["closed_loop", "configure_cache", "compile_time_s", "loop", "triplets"]
+__all__ = ["closed_loop", "configure_cache", "compile_time_s", "loop", "compressed_rows"]
 
 _lock = threading.Lock()
 _compiled = None
@@ -138,7 +138,7 @@ def loop(p_ptr, p_col, p_val, o_ptr, o_col, o_val, s_ptr, s_col, s_val, c_ptr, c
     return n_steps
 
 
-def triplets(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def compressed_rows(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Compressed sparse rows of ``A``: row pointer (n_rows + 1), columns and values of the non-zeros.
 
     Each output row then accumulates in a register: rows are independent chains the processor
@@ -189,7 +189,7 @@ def _warm_up(fn) -> None:
     """Compile for the argument types every simulation uses, on a consistent 2-state toy loop."""
     z = lambda *s: np.zeros(s)  # noqa: E731
     n_x, n_z, n_xi, n_s, n_r = 2, 5, 1, 1, 8
-    P, O = triplets(np.ones((n_x, n_x + 4)) * 0.1), triplets(np.ones((n_z + 2, n_x)))
-    Ls, Lc = triplets(np.ones((n_s, n_xi + n_z + n_r))), triplets(np.ones((4 + n_xi, n_xi + n_z + n_r)) * 0.0)
+    P, O = compressed_rows(np.ones((n_x, n_x + 4)) * 0.1), compressed_rows(np.ones((n_z + 2, n_x)))
+    Ls, Lc = compressed_rows(np.ones((n_s, n_xi + n_z + n_r))), compressed_rows(np.ones((4 + n_xi, n_xi + n_z + n_r)) * 0.0)
     fn(*P, *O, *Ls, *Lc, n_x, n_xi, z(0, 6), z(n_z), z(1, n_z), np.ones(n_x), z(2, n_s), np.ones(n_s), 1, z(0, 6),
        z(1, n_r), np.ones(2), np.ones(2), z(n_x), z(n_xi), z(1, n_x), z(1, 2), z(1, 2), z(1, n_s))

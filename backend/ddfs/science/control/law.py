@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Affine", "LawBuilder", "ControlLaw", "SWITCHING"]
+__all__ = ["Affine", "LawBuilder", "ControlLaw", "SWITCHING", "stack"]
 
 #: Switching functions of the sliding-mode term, by code passed to the loop.
 SWITCHING = {"none": 0, "tanh": 1, "sign": 2}
@@ -66,6 +66,7 @@ class Affine:
 
 
 def stack(*parts: Affine) -> Affine:
+    """The rows of ``parts`` one under the other."""
     return Affine(np.vstack([p.X for p in parts]), np.vstack([p.Z for p in parts]), np.vstack([p.R for p in parts]))
 
 

@@ -36,8 +36,6 @@ noise are options of :class:`SensorModel`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping
-
 import numpy as np
 import scipy.linalg
 
@@ -47,7 +45,7 @@ from ..dynamics.model import check_model, mass_matrix, model_inputs, spring_layo
 from ..rig import AXES, RigParameters
 
 __all__ = [
-    "CONTROL_PERIOD_S", "SENSORS", "GRATING_RESOLUTION_M", "ENCODER_BITS", "DEFAULT_V_EPS",
+    "CONTROL_PERIOD_S", "SENSORS", "GRATING_RESOLUTION_M", "ENCODER_BITS", "DEFAULT_V_EPS", "PlantError",
     "SensorModel", "Plant", "build_plant", "plant_matrices", "friction_regularisation",
 ]
 
@@ -334,7 +332,3 @@ def build_plant(rig: RigParameters, *, model: str = "paper", dt: float = CONTROL
                  current_time_constant_s=tau, current_limit_a=current_limit_a, friction=fr, A=A, B=B,
                  Ad=E[:n_x, :n_x], Bd=E[:n_x, n_x:], sensors=sensors or SensorModel())
 
-
-def rig_with(rig: RigParameters, changes: Mapping | None) -> RigParameters:
-    """``rig`` with top-level field overrides (``{"Z_g": 0.3, "m_s": 600}``), validated."""
-    return rig.with_changes(**dict(changes)) if changes else rig

@@ -16,7 +16,7 @@ import numpy as np
 from ..dynamics import default_corners, point_matrix
 from ..rig import RigParameters
 from .controllers import CONTROLLERS, ControllerError, default_gains, design
-from .kernel import closed_loop, triplets
+from .kernel import closed_loop, compressed_rows
 from .law import SWITCHING, ControlLaw
 from .plant import SENSORS, Plant, build_plant
 from .trajectory import Trajectory
@@ -168,7 +168,7 @@ def loop_matrices(plant: Plant, law: ControlLaw) -> tuple:
     Ls = np.hstack([law.Cs, law.Ds, law.Dsr])
     Lc = np.vstack([np.hstack([law.Cc, law.Dz, law.Dr]), np.hstack([law.Cf, law.Df, law.Dfr]),
                     np.hstack([law.Ac, law.Bz, law.Br])])
-    return tuple(a for m in (P, O, Ls, Lc) for a in triplets(m))
+    return tuple(a for m in (P, O, Ls, Lc) for a in compressed_rows(m))
 
 
 def closed_loop_matrix(plant: Plant, law: ControlLaw) -> np.ndarray:

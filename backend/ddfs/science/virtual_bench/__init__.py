@@ -4,8 +4,8 @@ Every generator takes a :class:`~ddfs.science.rig.RigParameters` and a
 ``numpy.random.Generator`` and returns a :class:`BenchRecord` (measurement, dataset kind,
 metadata and the truth that generated it). Linear responses are simulated exactly through the
 5-DOF model (modal superposition, exact first-order-hold discretisation, :mod:`.linear`);
-friction follows eq. 20, masses eq. 21; the synchronous-error runs close two parallel P-PI
-loops around the model (:mod:`.servo`), a stand-in until the CCSMC simulation exists.
+friction follows eq. 20, masses eq. 21; the synchronous-error and pitch runs are closed-loop
+simulations of :mod:`ddfs.science.control` with the truth rig as the plant (:mod:`.servo`, :mod:`.motion`).
 """
 
 from .campaign import CampaignPlan, campaign, configurations

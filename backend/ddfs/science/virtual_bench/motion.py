@@ -1,4 +1,4 @@
-"""Moves with acceleration: constant-acceleration runs (eq. 21) and pitch-error runs (eq. 3, 16)."""
+"""Moves with acceleration: constant-acceleration runs (eq. 21) and closed-loop pitch-error runs (eq. 3, 16)."""
 
 from __future__ import annotations
 
@@ -6,12 +6,14 @@ from typing import Sequence
 
 import numpy as np
 
+from .. import control
 from ..friction_model import friction_force
 from ..measurement import Measurement
 from ..rig import RigParameters
 from .friction_runs import AXES, equivalent_masses, friction_truth
 from .linear import ModalSimulator
 from .record import BenchRecord, quantise
+from .servo import record_every
 
 __all__ = ["trapezoid_profile", "accel_run", "pitch_error_run", "quasi_static_pitch_per_acceleration"]
 
@@ -118,36 +120,37 @@ def quasi_static_pitch_per_acceleration(params: RigParameters) -> float:
 
 
 def pitch_error_run(params: RigParameters, rng: np.random.Generator, *, Z_g: float | None = None,
-                    X_g: float | None = None, distance_m: float = 0.3, v_max: float = 0.25, acceleration: float = 2.0,
+                    X_g: float | None = None, distance_m: float = 0.2, v_max: float = 0.1, acceleration: float = 1.0,
                     sample_rate_hz: float = 2000.0, angle_noise_rad: float = 5e-8, position_resolution_m: float = 1e-9,
-                    name: str | None = None) -> BenchRecord:
-    """A laser-interferometer pitch run (kind ``pitch_error``): theta_gx during a move (eq. 3, 16).
+                    controller: str = "pid", name: str | None = None) -> BenchRecord:
+    """A laser-interferometer pitch run (kind ``pitch_error``): theta_gx during a closed-loop move.
 
-    Both drives push their nuts with the forces that give the whole stage the trapezoidal
-    acceleration profile (F_i = m_i a, :func:`~.friction_runs.equivalent_masses`; friction is
-    taken as compensated by the drives). The drive forces act in the plane of the screw axes,
-    Z_g below the centre of gravity, so the stage pitches; theta_gx and the stage position y are
-    simulated exactly through the 5-DOF model (:class:`~.linear.ModalSimulator`), then the
-    interferometer's noise (rad) and position resolution (m) are applied.
+    The truth rig is the plant of :mod:`ddfs.science.control` (friction, drives) under
+    ``controller`` (designed on it) along a trapezoidal move at Table 5's 100 mm/s and 1 m/s^2.
+    The drive forces act in the plane of the screw axes, Z_g below the centre of gravity, so the
+    stage pitches (eq. 3, 16). The interferometer's noise (rad) and position resolution (m) are
+    applied to the recorded theta_gx and stage y; the recording rate divides the 10 kHz loop.
 
     Returns
     -------
     BenchRecord
         Channels ``time, position, theta_gx``; ``truth`` holds the quasi-static pitch per unit
-        acceleration and the peak |theta_gx|.
+        acceleration and the peak |theta_gx| of the noise-free run.
     """
     rig = params.with_changes(Z_g=params.Z_g if Z_g is None else Z_g, X_g=params.X_g if X_g is None else X_g)
-    a, _, _ = trapezoid_profile(distance_m, v_max, acceleration, sample_rate_hz, dwell_s=0.2)
-    masses = equivalent_masses(rig)
-    sim = ModalSimulator.build(rig, sample_rate_hz)
-    y, theta = sim.simulate({"y1": masses["y1"] * a, "y2": masses["y2"] * a}, [("y", "displacement"), ("theta_gx", "displacement")])
-    t = np.arange(a.size) / sample_rate_hz
+    step = record_every(sample_rate_hz)
+    traj = control.point_to_point(distance_m=distance_m, v_max=v_max, a_max=acceleration, dwell_s=0.2)
+    res = control.run(rig, controller=controller, trajectory=traj)
+    keep = slice(None, None, step)
+    theta = res.theta_gx[keep]
     m = Measurement.from_arrays(
-        {"time": t, "position": quantise(y, position_resolution_m), "theta_gx": theta + rng.standard_normal(a.size) * angle_noise_rad},
+        {"time": res.time[keep], "position": quantise(res.stage_y[keep], position_resolution_m),
+         "theta_gx": theta + rng.standard_normal(theta.size) * angle_noise_rad},
         units={"time": "s", "position": "m", "theta_gx": "rad"}, sample_rate=sample_rate_hz, meta={"synthetic": True})
     meta = {"Z_g": rig.Z_g, "X_g": rig.X_g, "acceleration": acceleration, "v_max": v_max, "distance_m": distance_m,
-            "instrument": "laser interferometer (virtual)", "angle_noise_rad": angle_noise_rad}
+            "controller": controller, "instrument": "laser interferometer (virtual)", "angle_noise_rad": angle_noise_rad}
     truth = {"theta_gx_per_acceleration": quasi_static_pitch_per_acceleration(rig),
-             "theta_gx_peak": float(np.max(np.abs(theta))), "acceleration": acceleration, "rig": rig.to_dict()}
+             "theta_gx_peak": float(np.max(np.abs(res.theta_gx))), "acceleration": acceleration,
+             "controller": {"name": controller, "gains": res.law.gains}, "rig": rig.to_dict()}
     stem = name or f"pitch_zg{rig.Z_g * 1e3:.0f}_xg{rig.X_g * 1e3:.0f}"
     return BenchRecord(name=stem, kind="pitch_error", measurement=m, meta=meta, truth=truth)

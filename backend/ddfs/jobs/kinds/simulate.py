@@ -1,0 +1,76 @@
+"""``simulate``: one closed-loop run of the stage (section 4): tracking, synchronous and pitch errors.
+
+The run is stored as a ``sync_error`` dataset (grating scales y1, y2 against their references,
+plus theta_gx, theta_gz, the stage y, currents and forces) with the job as its lineage.
+"""
+
+from __future__ import annotations
+
+from pydantic import Field, model_validator
+
+from ddfs.jobs.context import JobContext, JobOutput, NewDataset
+from ddfs.jobs.kinds import _simulation as sim
+from ddfs.jobs.registry import JobKind, register
+from ddfs.jobs.results import Result, unit
+from ddfs.science.measurement import Measurement
+
+UNITS = {"time": "s", "y1_ref": "m", "y1": "m", "y2_ref": "m", "y2": "m", "theta_gx": "rad", "theta_gz": "rad", "y": "m",
+         "current_y1": "A", "current_y2": "A", "force_y1": "N", "force_y2": "N"}
+
+
+class SimulateParams(sim.LoopParams):
+    controller: sim.ControllerName = Field("ccsmc", description="pid, master_slave, cross_coupled, nccsmc or ccsmc.")
+    trajectory: sim.TrajectoryParams = Field(default_factory=sim.SinusoidParams,
+                                             description="Default: the paper's sinusoid, 200 mm peak at 100 mm/s.")
+    duration_s: float | None = Field(None, gt=0, le=60.0, description="Default: one sinusoid period, or the whole move.",
+                                     json_schema_extra=unit("s"))
+
+    @model_validator(mode="after")
+    def _gains(self):
+        sim.check_gains(self.controller, self.gains)
+        return self
+
+
+class SimulateResult(Result):
+    controller: str
+    model: str
+    gains: dict[str, float | str]
+    X_g: float = Field(json_schema_extra=unit("m"))
+    Z_g: float = Field(json_schema_extra=unit("m"))
+    plant_overrides: dict[str, float]
+    design_overrides: dict[str, float]
+    duration_s: float = Field(json_schema_extra=unit("s"))
+    dt_s: float = Field(json_schema_extra=unit("s"))
+    spectral_radius: float = Field(description="Of the linearised closed loop (< 1: stable).", json_schema_extra=unit(""))
+    friction_v_eps: float | None = Field(description="Width of the tanh regularisation of sign(v).", json_schema_extra=unit("m/s"))
+    metrics: sim.Metrics
+    series: sim.Series
+
+
+def run(ctx: JobContext) -> JobOutput:
+    p: SimulateParams = ctx.params
+    plant_rig, design_rig = sim.rigs(ctx.rig, p)
+    traj = sim.build_trajectory(p.trajectory, p.dt_s, p.duration_s)
+    sim.loop_ready()
+    ctx.progress(0.1, f"{p.controller}: {traj.n_steps} control periods")
+    res = sim.simulate(plant_rig, design_rig, p, p.controller, traj, p.gains)
+    info = sim.run_info(res)
+    result = SimulateResult(controller=p.controller, model=p.model, gains=info["gains"], X_g=plant_rig.X_g, Z_g=plant_rig.Z_g,
+                            plant_overrides=p.plant or {}, design_overrides=p.design or {},
+                            duration_s=traj.n_steps * traj.dt, dt_s=traj.dt, spectral_radius=info["spectral_radius"],
+                            friction_v_eps=info["friction_v_eps"], metrics=sim.Metrics(**res.metrics()), series=sim.series(res))
+    meta = {"X_g": plant_rig.X_g, "Z_g": plant_rig.Z_g, "controller": p.controller, "synthetic": True,
+            "simulation": {"job_id": ctx.job_id, "model": p.model, "gains": info["gains"], "trajectory": traj.description}}
+    m = Measurement.from_arrays(res.channels(), units=UNITS, sample_rate=1.0 / traj.dt)
+    out = NewDataset(kind="sync_error", name=f"simulated {p.controller} X_g={plant_rig.X_g:g} Z_g={plant_rig.Z_g:g}",
+                     measurement=m, meta=meta, source_ids=tuple(d.id for d in ctx.datasets), tags=("simulated",),
+                     filename=f"simulate-job-{ctx.job_id}.csv")
+    return JobOutput(result=result, datasets=(out,), message=f"sync max {res.metrics()['sync_max'] * 1e6:.2f} um")
+
+
+register(JobKind(
+    name="simulate", title="Closed-loop simulation",
+    description="One run of the stage under a controller (eq. 16, 20-35): tracking, synchronous (y2 - y1) and pitch errors, "
+                "stored as a sync_error dataset. Gains: " + sim.gain_help(),
+    params=SimulateParams, result=SimulateResult, run=run, views=("simulate",), needs_rig=True,
+))

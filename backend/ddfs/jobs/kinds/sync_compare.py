@@ -1,0 +1,110 @@
+"""``sync_compare``: measured synchronous errors against the 5-DOF and the normal 2-DOF model (Table 6).
+
+Each ``sync_error`` dataset is simulated at its own X_g (``meta.X_g``) on its own reference
+(``y1_ref``, ``y2_ref``), under the controller its ``meta.controller`` names (or the job's), with
+the plant as the paper's 5-DOF model and as the 2-DOF model of eq. 34-35; the measured error is
+the dataset's y2 - y1.
+"""
+
+from __future__ import annotations
+
+from pydantic import Field, model_validator
+
+from ddfs.jobs.context import JobContext, JobInputError, JobOutput
+from ddfs.jobs.kinds import _simulation as sim
+from ddfs.jobs.registry import JobKind, register
+from ddfs.jobs.results import Result, ResultPart, unit
+from ddfs.science import control
+from ddfs.science.control.controllers import CONTROLLERS
+from ddfs.science.control.studies import error_statistics, relative_error, run_parallel
+
+MODELS = ("paper", "two_dof")
+
+
+class SyncCompareParams(sim.LoopParams):
+    controller: sim.ControllerName | None = Field(
+        None, description="Controller of the simulations; default: the one the dataset's meta.controller names, else pid "
+                          "(the paper's parallel uncoupled control of Table 6).")
+
+    @model_validator(mode="after")
+    def _gains(self):
+        if self.controller is not None:
+            sim.check_gains(self.controller, self.gains)
+        return self
+
+
+class SyncRow(ResultPart):
+    """One line of Table 6: a statistic of one configuration, measured and simulated by both models."""
+
+    dataset_id: int
+    X_g: float = Field(json_schema_extra=unit("m"))
+    l2_minus_l1_over_L: float = Field(json_schema_extra=unit(""))
+    statistic: str = Field(description="max or avg (mean absolute value)")
+    measured: float = Field(json_schema_extra=unit("m"))
+    paper: float = Field(description="Simulated with the 5-DOF model.", json_schema_extra=unit("m"))
+    paper_error: float | None = Field(json_schema_extra=unit(""))
+    two_dof: float = Field(description="Simulated with the normal 2-DOF model.", json_schema_extra=unit("m"))
+    two_dof_error: float | None = Field(json_schema_extra=unit(""))
+
+
+class SyncCompareResult(Result):
+    controller_by_dataset: dict[str, str]
+    rows: list[SyncRow]
+    series: dict[str, dict[str, sim.Series]] = Field(description="Per dataset id, per model.")
+
+
+def _controller(p: SyncCompareParams, meta: dict) -> str:
+    if p.controller is not None:
+        return p.controller
+    named = str(meta.get("controller") or "").strip().lower()
+    return named if named in CONTROLLERS else "pid"
+
+
+def run(ctx: JobContext) -> JobOutput:
+    p: SyncCompareParams = ctx.params
+    sim.loop_ready()
+    cases = []
+    for ds in ctx.datasets:
+        missing = [c for c in ("time", "y1_ref", "y1", "y2_ref", "y2") if c not in ds.measurement]
+        if missing:
+            raise JobInputError(f"dataset {ds.id} ({ds.name}) has no {', '.join(missing)} channel(s); sync_compare needs "
+                                "time, y1_ref, y1, y2_ref, y2")
+        x_g = ds.meta.get("X_g")
+        if not isinstance(x_g, (int, float)) or isinstance(x_g, bool):
+            raise JobInputError(f"dataset {ds.id} ({ds.name}) has no numeric meta.X_g: the configuration to simulate")
+        m = ds.measurement
+        with sim.science_errors():
+            traj = control.from_arrays(m["time"], m["y1_ref"], m["y2_ref"], dt=p.dt_s, name=ds.name)
+        plant_rig, design_rig = sim.rigs(ctx.rig, p, X_g=float(x_g))
+        controller = _controller(p, ds.meta)
+        gains = p.gains if p.controller is not None else None
+        for model in MODELS:
+            cases.append((ds, float(x_g), controller, model,
+                          lambda pr=plant_rig, dr=design_rig, c=controller, t=traj, g=gains, mo=model:
+                          sim.simulate(pr, dr, p.model_copy(update={"model": mo}), c, t, g)))
+    results = run_parallel([c[-1] for c in cases], progress=lambda d, n: ctx.progress(d / n, f"{d} of {n} simulations"))
+    rows, series, used = [], {}, {}
+    L = ctx.rig.L
+    for k in range(0, len(cases), len(MODELS)):
+        ds, x_g, controller, _, _ = cases[k]
+        sims = dict(zip(MODELS, results[k:k + len(MODELS)]))
+        measured = error_statistics(ds.measurement["y2"] - ds.measurement["y1"])
+        simulated = {model: error_statistics(res.sync_error) for model, res in sims.items()}
+        used[str(ds.id)] = controller
+        series[str(ds.id)] = {model: sim.series(res, 600) for model, res in sims.items()}
+        for stat in ("max", "avg"):
+            rows.append(SyncRow(dataset_id=ds.id, X_g=x_g, l2_minus_l1_over_L=2 * x_g / L, statistic=stat,
+                                measured=measured[stat], paper=simulated["paper"][stat],
+                                paper_error=relative_error(simulated["paper"][stat], measured[stat]),
+                                two_dof=simulated["two_dof"][stat],
+                                two_dof_error=relative_error(simulated["two_dof"][stat], measured[stat])))
+    return JobOutput(result=SyncCompareResult(controller_by_dataset=used, rows=rows, series=series))
+
+
+register(JobKind(
+    name="sync_compare", title="Synchronous error: model vs measurement (Table 6)",
+    description="Simulates each sync_error dataset at its X_g on its own reference with the 5-DOF and the normal 2-DOF "
+                "model and reports Table 6's layout: measured, each model, relative error, for max and avg.",
+    params=SyncCompareParams, result=SyncCompareResult, run=run, views=("sync_compare",), input_kinds=("sync_error",),
+    needs_rig=True, min_datasets=1,
+))
