@@ -135,14 +135,14 @@ def table5_rows(grid: PitchGrid, L: float, measured: Mapping[tuple[float, float]
                          "simulated": sim, "measured": m, "relative_error": relative_error(sim, m)})
 
     def variation(a: np.ndarray, axis: int) -> float | None:
-        spread = np.nanmax(a, axis=axis) - np.nanmin(a, axis=axis) if a.shape[axis] > 1 else np.array([np.nan])
-        spread = spread[np.isfinite(spread)]
-        return float(spread.max()) if spread.size else None
+        """Largest max - min along ``axis`` over the slices with at least two known values."""
+        slices = np.moveaxis(a, axis, 0).T  # one row per slice along the other axis
+        spreads = [np.ptp(row[np.isfinite(row)]) for row in slices if np.isfinite(row).sum() >= 2]
+        return float(max(spreads)) if spreads else None
 
     for name, axis in (("maximum variation by displacement in x", 0), ("maximum variation by height of centre of gravity", 1)):
         sim = variation(grid.pitch_max, axis)
-        with np.errstate(invalid="ignore"):
-            meas = variation(meas_grid, axis) if np.isfinite(meas_grid).any() else None
+        meas = variation(meas_grid, axis)
         rows.append({"row": name, "l2_minus_l1_over_L": None, "X_g": None, "Z_g": None, "simulated": sim,
                      "measured": meas, "relative_error": relative_error(sim, meas)})
     return rows
