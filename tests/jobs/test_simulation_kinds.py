@@ -134,3 +134,17 @@ def test_bad_input_is_refused_or_fails_with_the_reason_and_stores_nothing(client
     job = _run(client, db, "sync_compare", rig["id"], {}, dataset_ids=[ds["id"]], status="failed")
     assert "meta.X_g" in job["error"]
 
+
+
+def test_simulate_follows_the_reference_of_a_recorded_run(client, db, tmp_path):
+    rig = _rig(client)
+    from ddfs.science.rig import RigParameters
+    truth = RigParameters.from_dict(rig["parameters"])
+    run = sync_error_run(truth, np.random.default_rng(4), X_g=0.1, duration_s=1.0, scale_noise_m=0.0)
+    ds_id = _upload_record(client, rig["id"], run, tmp_path)
+    job = _run(client, db, "simulate", rig["id"], {"controller": "pid"}, dataset_ids=[ds_id])
+    assert job["result"]["X_g"] == 0.1 and job["result"]["duration_s"] == pytest.approx(1.0, abs=2e-4)
+    # the same closed loop on the same reference: the recorded synchronous error is reproduced
+    assert abs(job["result"]["metrics"]["sync_max"] - run.truth["metrics"]["sync_max"]) < 1.5e-7
+    pitch = _upload_record(client, rig["id"], pitch_error_run(truth, np.random.default_rng(5)), tmp_path)
+    assert _submit(client, "simulate", rig["id"], {}, [pitch]).status_code == 422  # not a reference

@@ -1,17 +1,20 @@
 """``simulate``: one closed-loop run of the stage (section 4): tracking, synchronous and pitch errors.
 
-The run is stored as a ``sync_error`` dataset (grating scales y1, y2 against their references,
-plus theta_gx, theta_gz, the stage y, currents and forces) with the job as its lineage.
+The reference is the trajectory parameter, or the ``y1_ref``, ``y2_ref`` of one ``sync_error``
+dataset given as input (then X_g defaults to the dataset's ``meta.X_g``). The run is stored as
+a ``sync_error`` dataset (grating scales y1, y2 against their references, plus theta_gx,
+theta_gz, the stage y, currents and forces) with the job (and the input dataset) as its lineage.
 """
 
 from __future__ import annotations
 
 from pydantic import Field, model_validator
 
-from ddfs.jobs.context import JobContext, JobOutput, NewDataset
+from ddfs.jobs.context import JobContext, JobInputError, JobOutput, NewDataset
 from ddfs.jobs.kinds import _simulation as sim
 from ddfs.jobs.registry import JobKind, register
 from ddfs.jobs.results import Result, unit
+from ddfs.science import control
 from ddfs.science.measurement import Measurement
 
 UNITS = {"time": "s", "y1_ref": "m", "y1": "m", "y2_ref": "m", "y2": "m", "theta_gx": "rad", "theta_gz": "rad", "y": "m",
@@ -49,8 +52,22 @@ class SimulateResult(Result):
 
 def run(ctx: JobContext) -> JobOutput:
     p: SimulateParams = ctx.params
-    plant_rig, design_rig = sim.rigs(ctx.rig, p)
-    traj = sim.build_trajectory(p.trajectory, p.dt_s, p.duration_s)
+    x_g = None
+    if ctx.datasets:  # the reference of a recorded run
+        ds = ctx.datasets[0]
+        missing = [c for c in ("time", "y1_ref", "y2_ref") if c not in ds.measurement]
+        if missing:
+            raise JobInputError(f"dataset {ds.id} ({ds.name}) has no {', '.join(missing)} channel(s) for a reference")
+        m = ds.measurement
+        with sim.science_errors():
+            traj = control.from_arrays(m["time"], m["y1_ref"], m["y2_ref"], dt=p.dt_s, name=ds.name)
+        if p.duration_s is not None:
+            traj = traj.truncated(int(round(p.duration_s / p.dt_s)))
+        meta_x = ds.meta.get("X_g")
+        x_g = float(meta_x) if p.X_g is None and isinstance(meta_x, (int, float)) and not isinstance(meta_x, bool) else None
+    else:
+        traj = sim.build_trajectory(p.trajectory, p.dt_s, p.duration_s)
+    plant_rig, design_rig = sim.rigs(ctx.rig, p, X_g=x_g)
     sim.loop_ready()
     ctx.progress(0.1, f"{p.controller}: {traj.n_steps} control periods")
     res = sim.simulate(plant_rig, design_rig, p, p.controller, traj, p.gains)
@@ -73,4 +90,5 @@ register(JobKind(
     description="One run of the stage under a controller (eq. 16, 20-35): tracking, synchronous (y2 - y1) and pitch errors, "
                 "stored as a sync_error dataset. Gains: " + sim.gain_help(),
     params=SimulateParams, result=SimulateResult, run=run, views=("simulate",), needs_rig=True,
+    input_kinds=("sync_error",), min_datasets=0, max_datasets=1,
 ))
