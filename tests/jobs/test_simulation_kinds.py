@@ -14,11 +14,12 @@ from ddfs.jobs.runner import execute_job
 from ddfs.science.virtual_bench import pitch_error_run, sync_error_run
 from ddfs.science.virtual_bench.record import jsonable
 from tests.api.helpers import store_counts
+from tests.science.control.rigs import closed_loop_rig
 
 
 def _rig(client) -> dict:
-    r = client.post("/api/v1/rigs/presets/paper")
-    assert r.status_code in (200, 201), r.text
+    r = client.post("/api/v1/rigs", json={"name": "paper rig, reflected rotor", "parameters": closed_loop_rig().to_dict()})
+    assert r.status_code == 201, r.text
     return r.json()
 
 
