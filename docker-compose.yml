@@ -8,6 +8,11 @@ x-ddfs-env: &ddfs-env
   DDFS_MAX_UPLOAD_MB: "512"
   DDFS_JOB_BACKEND: procrastinate
   DDFS_LOG_LEVEL: info
+  # Served on 0.0.0.0, so access control is on (ddfs serve refuses otherwise): create the
+  # first admin with `docker compose exec api ddfs user add NAME --role admin`, and list the
+  # names users type into the browser (the Host header is checked against them).
+  DDFS_AUTH: "on"
+  DDFS_ALLOWED_HOSTS: localhost,127.0.0.1,::1
 
 services:
   db:

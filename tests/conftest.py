@@ -24,6 +24,8 @@ from ddfs.settings import Settings
 from ddfs.storage.database import make_engine
 from ddfs.storage.migrate import upgrade
 
+#: Host names the in-process test client uses, beside the loopback defaults.
+TEST_HOSTS = "localhost,127.0.0.1,::1,testserver"
 POSTGRES_ADMIN_URL = os.environ.get("DDFS_TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/postgres")
 
 
@@ -93,8 +95,9 @@ def session(db):
 @pytest.fixture
 def settings(migrated_db, tmp_path) -> Settings:
     url, _ = migrated_db
-    # No job engine inside the test app: job tests start real servers and workers.
-    return Settings(database_url=url, data_dir=tmp_path / "data", max_upload_mb=8, job_workers=0)
+    # No job engine inside the test app: job tests start real servers and workers. The test
+    # client sends Host: testserver, which a real server does not accept by default.
+    return Settings(database_url=url, data_dir=tmp_path / "data", max_upload_mb=8, job_workers=0, allowed_hosts=TEST_HOSTS)
 
 
 @pytest.fixture

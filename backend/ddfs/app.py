@@ -10,13 +10,15 @@ from __future__ import annotations
 import logging
 from contextlib import asynccontextmanager
 
-from fastapi import APIRouter, FastAPI
+from fastapi import APIRouter, Depends, FastAPI
 from sqlalchemy.engine import Engine
 
 from ddfs import __version__
-from ddfs.api import problems
+from ddfs.api import access, problems
+from ddfs.api.routes import access as access_routes
 from ddfs.api.routes import datasets, health, jobs, rigs
 from ddfs.api.upload_limit import UploadLimitMiddleware
+from ddfs.api.web_security import WebSecurityMiddleware
 from ddfs import pages
 from ddfs.settings import Settings, get_settings
 from ddfs.jobs.inprocess import InProcessEngine
@@ -66,13 +68,19 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
     app.state.session_factory = session_factory
 
     api = APIRouter(prefix="/api/v1")
-    api.include_router(health.router)
-    api.include_router(rigs.router)
-    api.include_router(datasets.router)
-    api.include_router(jobs.router)
+    api.include_router(health.router)  # public: liveness for load balancers and compose
+    api.include_router(access_routes.router)  # each route declares its own requirement
+    # The data: reads need a viewer, changes an engineer with a write credential, deletions
+    # an admin (ddfs.api.access.METHOD_POLICY).
+    for router in (rigs.router, datasets.router, jobs.router):
+        api.include_router(router, dependencies=[access.by_method])
     app.include_router(api)
-    pages.install(app)
+    pages.install(app, dependencies=[Depends(access.page_principal)])
 
     problems.install(app)
+    access.install(app)
     app.add_middleware(UploadLimitMiddleware, max_bytes=settings.max_upload_bytes)
+    # Outermost: a request from a foreign host or origin is refused before anything else runs.
+    app.add_middleware(WebSecurityMiddleware, allowed_hosts=settings.allowed_host_names,
+                       style_hashes=pages.plotly_inline_style_hashes())
     return app

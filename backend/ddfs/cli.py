@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from ddfs.allocator import keep_freed_memory
-from ddfs.settings import Settings, get_settings
+from ddfs.settings import Settings, UnsafeBinding, check_binding, get_settings, is_loopback
 
 
 def _engine(settings: Settings):
@@ -64,6 +64,14 @@ def cmd_serve(args, settings: Settings) -> int:
     from ddfs.app import create_app
     from ddfs.storage.migrate import upgrade
 
+    try:
+        check_binding(settings, args.host)
+    except UnsafeBinding as exc:
+        print(f"ddfs serve: {exc}", file=sys.stderr)
+        return 2
+    if not is_loopback(args.host) and args.host not in ("0.0.0.0", "::") and "*" not in settings.allowed_host_names:
+        # The address asked for is a name clients will use.
+        settings = settings.model_copy(update={"allowed_hosts": f"{settings.allowed_hosts},{args.host}"})
     # The port first: a busy one is said before migrations run and before the banner promises it.
     listener = bind_listener(args.host, args.port)
     engine = _engine(settings)  # the one engine of the server process: migrations, requests, job dispatch
@@ -152,6 +160,76 @@ def cmd_restore(args, settings: Settings) -> int:
     return 0
 
 
+def _password() -> str:
+    import getpass
+    import os
+
+    password = os.environ.get("DDFS_PASSWORD")
+    if password is not None:
+        return password
+    if not sys.stdin.isatty():
+        raise SystemExit("ddfs user add: set DDFS_PASSWORD, or run it in a terminal to be asked")
+    first = getpass.getpass("password: ")
+    if getpass.getpass("again: ") != first:
+        raise SystemExit("ddfs user add: the two passwords differ")
+    return first
+
+
+def _access(settings: Settings, action):
+    """Run ``action(session)`` in one write transaction; a refused request is a message, exit 1."""
+    from ddfs.services.errors import ServiceError
+    from ddfs.storage.database import make_session_factory, session_scope
+    from ddfs.storage.migrate import upgrade
+
+    engine = _engine(settings)
+    upgrade(engine)
+    try:
+        with session_scope(make_session_factory(engine), write=True) as session:
+            return action(session)
+    except ServiceError as exc:
+        raise SystemExit(f"ddfs: {exc.detail}") from None
+    finally:
+        engine.dispose()
+
+
+def cmd_user_add(args, settings: Settings) -> int:
+    from ddfs.services import access
+
+    password = _password()
+    user = _access(settings, lambda s: access.add_user(session=s, name=args.name, role=args.role, password=password))
+    print(f"user {user.name} ({user.role}) added with id {user.id}")
+    return 0
+
+
+def cmd_user_list(args, settings: Settings) -> int:
+    from ddfs.services import access
+
+    for u in _access(settings, lambda s: access.list_users(session=s)):
+        print(f"{u.id}\t{u.name}\t{u.role}")
+    return 0
+
+
+def cmd_token_create(args, settings: Settings) -> int:
+    from ddfs.services import access
+
+    def create(session):
+        token, secret = access.create_token(session=session, user_name=args.user, scope=args.scope, label=args.label)
+        return token.id, secret
+
+    token_id, secret = _access(settings, create)
+    print(f"token {token_id} for {args.user} (scope {args.scope}); it is shown once, keep it now:")
+    print(secret)  # alone on the last line, for scripts: TOKEN=$(ddfs token create ... | tail -1)
+    return 0
+
+
+def cmd_token_revoke(args, settings: Settings) -> int:
+    from ddfs.services import access
+
+    _access(settings, lambda s: access.revoke_token(session=s, token_id=args.id))
+    print(f"token {args.id} revoked")
+    return 0
+
+
 def cmd_worker(args, settings: Settings) -> int:
     """A procrastinate worker on the shared PostgreSQL."""
     if settings.is_sqlite:
@@ -208,6 +286,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
     p.set_defaults(func=cmd_serve)
+
+    p = sub.add_parser("user", help="manage the users who may sign in (DDFS_AUTH=on)")
+    user_sub = p.add_subparsers(dest="user_command", required=True)
+    q = user_sub.add_parser("add", help="add a user; the password comes from DDFS_PASSWORD or is asked for")
+    q.add_argument("name")
+    q.add_argument("--role", required=True, choices=["viewer", "engineer", "admin"])
+    q.set_defaults(func=cmd_user_add)
+    q = user_sub.add_parser("list", help="list the users")
+    q.set_defaults(func=cmd_user_list)
+
+    p = sub.add_parser("token", help="API tokens for scripts (Authorization: Bearer)")
+    token_sub = p.add_subparsers(dest="token_command", required=True)
+    q = token_sub.add_parser("create", help="a new token acting as USER, printed alone on the last line")
+    q.add_argument("user")
+    q.add_argument("--scope", required=True, choices=["read", "write"])
+    q.add_argument("--label", default="")
+    q.set_defaults(func=cmd_token_create)
+    q = token_sub.add_parser("revoke", help="revoke a token by its id")
+    q.add_argument("id", type=int)
+    q.set_defaults(func=cmd_token_revoke)
 
     p = sub.add_parser("worker", help="take jobs from the shared PostgreSQL (procrastinate worker)")
     p.add_argument("--concurrency", type=int, default=1, help="jobs run at once by this process")

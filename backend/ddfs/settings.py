@@ -6,8 +6,10 @@ Read them through :func:`get_settings` (cached) so that tests can build their ow
 
 from __future__ import annotations
 
+import ipaddress
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -34,6 +36,9 @@ class Settings(BaseSettings):
     job_plugins: str = Field(default="", description="Comma-separated modules that register a lab's own job kinds (and views); "
                              "the server and every worker import them.")
     log_level: str = Field(default="info")
+    auth: Literal["on", "off"] = Field(default="off", description="Access control: 'on' (users, sessions, API tokens) or 'off', allowed only while serving on loopback.")
+    allowed_hosts: str = Field(default="localhost,127.0.0.1,::1", description="Comma-separated host names the Host header may carry ('*': any, when a proxy checks it).")
+    session_hours: float = Field(default=12.0, gt=0, le=24 * 90, description="Lifetime of a browser session after signing in, hours.")
     keep_freed_memory: bool = Field(default=True, description="Server processes keep up to 4 x 16 MiB of freed memory for the next request instead of returning it to the OS (glibc; see ddfs.allocator).")
 
     @field_validator("database_url")
@@ -67,10 +72,43 @@ class Settings(BaseSettings):
         return [m.strip() for m in self.job_plugins.split(",") if m.strip()]
 
     @property
+    def allowed_host_names(self) -> list[str]:
+        return [h.strip().lower().strip("[]") for h in self.allowed_hosts.split(",") if h.strip()]
+
+    @property
     def effective_job_backend(self) -> str:
         if self.job_backend != "auto":
             return self.job_backend
         return "inprocess" if self.is_sqlite else "procrastinate"
+
+
+LOOPBACK_NAMES = frozenset({"localhost", "localhost.localdomain", "ip6-localhost"})
+
+
+def is_loopback(host: str) -> bool:
+    """Whether binding ``host`` keeps the server reachable from this machine only."""
+    host = host.strip().strip("[]").lower()
+    if host in LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+class UnsafeBinding(RuntimeError):
+    """Serving a non-loopback address without access control."""
+
+
+def check_binding(settings: Settings, host: str) -> None:
+    """Refuse to serve other machines with access control off (anyone reaching the port could
+    then delete every dataset)."""
+    if settings.auth != "on" and not is_loopback(host):
+        raise UnsafeBinding(
+            f"refusing to serve {host} without access control: anyone who reaches the port could change or delete "
+            "the data. Set DDFS_AUTH=on, create an admin with `ddfs user add NAME --role admin`, and list the "
+            "server's names in DDFS_ALLOWED_HOSTS; or serve on 127.0.0.1 only."
+        )
 
 
 @lru_cache

@@ -15,6 +15,7 @@ from schemathesis.checks import not_a_server_error
 from ddfs.settings import Settings
 from ddfs.storage.database import make_engine
 from ddfs.storage.migrate import upgrade
+from tests.conftest import TEST_HOSTS
 
 EXAMPLES_PER_OPERATION = 40  # random runs of 40 found the last 500 (an offset past int64)
 
@@ -28,7 +29,7 @@ def fuzz_schema(tmp_path_factory):
     folder = tmp_path_factory.mktemp("fuzz")
     url = f"sqlite:///{folder / 'fuzz.db'}"
     upgrade(make_engine(url))
-    app = create_app(Settings(database_url=url, data_dir=folder / "data", job_workers=0, max_upload_mb=1))
+    app = create_app(Settings(database_url=url, data_dir=folder / "data", job_workers=0, max_upload_mb=1, allowed_hosts=TEST_HOSTS))
     with TestClient(app) as client:  # something for the generated requests to find
         client.post("/api/v1/rigs/presets/paper")
         client.post("/api/v1/datasets", data={"kind": "friction"}, files={"file": ("f.csv", b"axis,velocity,force\ny1,0.01,40\n")})

@@ -49,11 +49,12 @@ def wait_until_healthy(url: str, proc: subprocess.Popen, timeout_s: float) -> No
     raise RuntimeError(f"ddfs serve did not answer {url}/api/v1/health within {timeout_s} s")
 
 
-def start_server(data_dir: Path) -> tuple[str, subprocess.Popen]:
-    """``python -m ddfs.cli serve`` on a free port with its own SQLite file under ``data_dir``."""
+def start_server(data_dir: Path, env: dict[str, str] | None = None) -> tuple[str, subprocess.Popen]:
+    """``python -m ddfs.cli serve`` on a free port with its own SQLite file under ``data_dir``
+    (``env``: more settings, e.g. ``DDFS_AUTH``)."""
     port = free_port()
     env = {**os.environ, "DDFS_DATABASE_URL": f"sqlite:///{data_dir / 'ddfs.db'}", "DDFS_DATA_DIR": str(data_dir),
-           "DDFS_LOG_LEVEL": "warning"}
+           "DDFS_LOG_LEVEL": "warning", **(env or {})}
     log = open(data_dir / "serve.log", "w")
     proc = subprocess.Popen([sys.executable, "-m", "ddfs.cli", "serve", "--port", str(port)], env=env,
                             stdout=log, stderr=subprocess.STDOUT, cwd=str(REPO))

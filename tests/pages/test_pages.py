@@ -119,8 +119,10 @@ def test_static_modules_and_plotly_are_served_locally(client):
 
 
 def test_colours_are_defined_once_and_reach_the_pages(client):
-    r = client.get("/")
-    assert css_variables() in r.text
+    # The pages link the colours as a stylesheet (the CSP forbids an inline <style>).
+    assert 'href="/theme.css"' in client.get("/").text
+    r = client.get("/theme.css")
+    assert r.headers["content-type"].startswith("text/css") and css_variables() in r.text
     for meaning in ("measured", "model", "model2"):
         assert f"--c-{meaning}: {COLOURS[meaning]};" in r.text
     css = (FRONTEND / "static" / "css" / "app.css").read_text()

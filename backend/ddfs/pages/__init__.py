@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Sequence
 
 from fastapi import FastAPI
-from fastapi.responses import FileResponse
+from fastapi.params import Depends
+from fastapi.responses import FileResponse, Response
 from fastapi.staticfiles import StaticFiles
 
 PLOTLY_URL = "/vendor/plotly.min.js"
+THEME_URL = "/theme.css"
 # Pages that draw only 2-D scatter and bar traces load Plotly's "basic" bundle (1.2 MB instead
 # of 4.8 MB: the first plot of a cold visit waits for the browser to parse it). It is vendored
 # from the npm package plotly.js-basic-dist-min at the version the plotly package ships, which
@@ -45,10 +48,33 @@ def plotly_js_version(path: Path) -> str:
     return match.group(1)
 
 
-def install(app: FastAPI) -> None:
-    """Mount the page routes and static files on ``app``."""
+def plotly_inline_style_hashes() -> tuple[str, ...]:
+    """CSP hashes (``'sha256-...'``) of the stylesheets the Plotly bundles insert as text.
+
+    The full bundle carries MapLibre's CSS as a JS string literal and inserts it as a <style>
+    element; its hash is computed from the installed bundle, so it follows plotly upgrades.
+    """
+    import base64
+    import hashlib
+    import re
+
+    hashes = []
+    for path in (plotly_bundle_path(), PLOTLY_BASIC):
+        text = path.read_text(encoding="utf-8")
+        for match in re.finditer(r'createElement\("style"\);\w+\.id="[0-9a-f]+",\w+\.textContent=\'((?:[^\'\\]|\\.)*)\'', text):
+            css = match.group(1)
+            if "\\" in css:  # an escape would change the text the browser hashes; not in 7.x
+                raise RuntimeError(f"{path.name}: an inserted stylesheet holds escapes; compute its CSP hash by hand")
+            hashes.append("'sha256-" + base64.b64encode(hashlib.sha256(css.encode()).digest()).decode() + "'")
+    return tuple(dict.fromkeys(hashes))
+
+
+def install(app: FastAPI, *, dependencies: Sequence[Depends] = ()) -> None:
+    """Mount the page routes and static files on ``app``; ``dependencies`` guard the pages
+    that show data (the sign-in page, the theme and static files are public)."""
     from ddfs.pages import api_docs
-    from ddfs.pages.routes import FRONTEND, router, templates
+    from ddfs.pages.routes import FRONTEND, public_router, router, templates
+    from ddfs.pages.theme import css_variables
 
     bundle = plotly_bundle_path()
     import plotly
@@ -60,9 +86,17 @@ def install(app: FastAPI) -> None:
     def plotly_js() -> FileResponse:
         return FileResponse(bundle, media_type="text/javascript", headers={"Cache-Control": PLOTLY_CACHE})
 
+    theme_css = f":root {{ {css_variables()} }}\n"
+
+    # The colours as a stylesheet rather than an inline <style>, which the CSP forbids.
+    @app.get(THEME_URL, include_in_schema=False)
+    def theme_stylesheet() -> Response:
+        return Response(theme_css, media_type="text/css", headers={"Cache-Control": "no-cache"})
+
     from ddfs.pages.comparison_routes import router as comparison_router
 
-    app.include_router(router)
-    app.include_router(comparison_router)
-    app.include_router(api_docs.router)
+    app.include_router(public_router)
+    app.include_router(api_docs.router)  # the API's documentation: its shape, no data
+    app.include_router(router, dependencies=list(dependencies))
+    app.include_router(comparison_router, dependencies=list(dependencies))
     app.mount("/static", StaticFiles(directory=str(FRONTEND / "static")), name="static")

@@ -21,7 +21,7 @@ from ddfs.ingest import KINDS
 from ddfs.pages import figures
 from ddfs.pages.figures.spec import Views
 from ddfs.pages.figures.table3 import table3_table
-from ddfs.pages.theme import COLOURS, css_variables
+from ddfs.pages.theme import COLOURS
 from ddfs.science.rig import parameter_schema
 from ddfs.services import datasets as dataset_service
 from ddfs.services.derived_channels import derived_for
@@ -38,9 +38,11 @@ TEMPLATES = FRONTEND / "templates"
 RECENT = 8
 
 templates = Jinja2Templates(directory=str(TEMPLATES))
-templates.env.globals.update(version=__version__, theme_css=css_variables(), colours=dict(COLOURS))
+templates.env.globals.update(version=__version__, colours=dict(COLOURS))
 
 router = APIRouter(include_in_schema=False)
+#: Pages anyone may open: the sign-in page (the data pages are guarded where they are mounted).
+public_router = APIRouter(include_in_schema=False)
 
 
 def _session(request: Request) -> Iterator[Session]:
@@ -168,3 +170,16 @@ def job_page(request: Request, job_id: PageId, session: PageSession):
         return _not_found(request, exc.detail)
     return _render(request, "job.html", title=f"Job {job_id}", job_id=job_id)
 
+
+
+@public_router.get("/login", response_class=HTMLResponse)
+def login_page(request: Request, next: str = Query("/", max_length=2000)):
+    # Only a path on this server: "//host" or "https://..." would make the page an open redirect.
+    target = next if next.startswith("/") and not next.startswith("//") and "\\" not in next else "/"
+    return _render(request, "login.html", title="Sign in", next_path=target)
+
+
+@router.get("/tokens", response_class=HTMLResponse)
+def tokens_page(request: Request):
+    # The tokens are listed and created by the page through /api/v1/tokens.
+    return _render(request, "tokens.html", title="API tokens", section="tokens")

@@ -36,3 +36,19 @@ class Invalid(ServiceError):
 class TooLarge(ServiceError):
     status = 413
     title = "Upload too large"
+
+
+class Unauthorized(ServiceError):
+    """No valid credentials: RFC 6750 asks for the challenge naming the scheme."""
+
+    status = 401
+    title = "Not signed in"
+
+    def __init__(self, detail: str, *, error: str | None = None):
+        challenge = 'Bearer realm="ddfs"' + (f', error="{error}"' if error else "")
+        super().__init__(detail, headers={"WWW-Authenticate": challenge})
+
+
+class Forbidden(ServiceError):
+    status = 403
+    title = "Forbidden"

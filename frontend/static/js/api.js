@@ -16,6 +16,14 @@ async function problemOf(response) {
   try { return await response.json(); } catch { return { title: response.statusText || `HTTP ${response.status}` }; }
 }
 
+// A change made with the session cookie carries the session's CSRF token, which the server set
+// in a cookie only pages of this origin can read (double submit; see ddfs.api.access).
+const SAFE = new Set(["GET", "HEAD", "OPTIONS"]);
+export function csrfToken() {
+  const match = document.cookie.match(/(?:^|;\s*)ddfs_csrf=([^;]+)/);
+  return match ? decodeURIComponent(match[1]) : "";
+}
+
 export async function api(path, { method = "GET", body, query, signal } = {}) {
   let url = path.startsWith("/") ? path : `/api/v1/${path}`;
   if (query) {
@@ -29,6 +37,7 @@ export async function api(path, { method = "GET", body, query, signal } = {}) {
     if (qs) url += (url.includes("?") ? "&" : "?") + qs;
   }
   const init = { method, signal, headers: { Accept: "application/json" } };
+  if (!SAFE.has(method) && csrfToken()) init.headers["X-CSRF-Token"] = csrfToken();
   if (body !== undefined) { init.body = JSON.stringify(body); init.headers["Content-Type"] = "application/json"; }
   let response;
   try { response = await fetch(url, init); }
@@ -45,6 +54,7 @@ export function uploadWithProgress(url, formData, onProgress) {
     xhr.open("POST", url);
     xhr.responseType = "json";
     xhr.setRequestHeader("Accept", "application/json");
+    if (csrfToken()) xhr.setRequestHeader("X-CSRF-Token", csrfToken());
     xhr.upload.addEventListener("progress", (e) => { if (e.lengthComputable) onProgress(e.loaded / e.total); });
     xhr.addEventListener("load", () => {
       const body = xhr.response || {};

@@ -1,0 +1,120 @@
+"""Access control in a real Chromium: sign in, the pages under the CSP, a token made on the
+Tokens page, the CSRF header sent by the pages' own scripts, and a page of another origin
+refused when it tries to change something."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+
+import httpx
+import pytest
+
+from tests.browser.conftest import REPO, VIEWPORT, start_server, stop_server
+
+pytestmark = pytest.mark.browser
+PASSWORD = "a long lab password"
+
+
+@pytest.fixture(scope="module")
+def auth_server(tmp_path_factory):
+    data_dir = tmp_path_factory.mktemp("ddfs-auth")
+    env = {**os.environ, "DDFS_DATABASE_URL": f"sqlite:///{data_dir / 'ddfs.db'}", "DDFS_DATA_DIR": str(data_dir),
+           "DDFS_PASSWORD": PASSWORD}
+    subprocess.run([sys.executable, "-m", "ddfs.cli", "user", "add", "erin", "--role", "engineer"], env=env, cwd=REPO,
+                   check=True, capture_output=True, timeout=120)
+    url, proc = start_server(data_dir, env={"DDFS_AUTH": "on"})
+    try:
+        yield url
+    finally:
+        stop_server(proc)
+
+
+def watch(pg) -> list[str]:
+    problems: list[str] = []
+    pg.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+    pg.on("pageerror", lambda e: problems.append(f"uncaught: {e}"))
+    return problems
+
+
+def test_sign_in_pages_token_and_csrf(browser, auth_server, screenshots):
+    context = browser.new_context(viewport=VIEWPORT, base_url=auth_server)
+    pg = context.new_page()
+    problems = watch(pg)
+    try:
+        pg.goto("/jobs")
+        assert re.search(r"/login\?next=/jobs$", pg.url)
+        pg.fill("input[name=name]", "erin")
+        pg.fill("input[name=password]", "wrong password")
+        pg.click("#login-submit")
+        pg.wait_for_selector("#login-error:not([hidden])")
+        assert "wrong user name or password" in pg.inner_text("#login-error")
+        problems.remove(next(p for p in problems if "401" in p))  # the refused sign-in, on purpose
+        pg.fill("input[name=password]", PASSWORD)
+        pg.click("#login-submit")
+        pg.wait_for_url(re.compile(r"^http://[^/]+/jobs$"))
+        assert "erin (engineer)" in pg.inner_text("header")
+
+        pg.goto("/tokens")
+        pg.fill("input[name=label]", "nightly import")
+        pg.select_option("select[name=scope]", "write")
+        pg.click("#token-submit")
+        pg.wait_for_selector("#token-created:not([hidden])")
+        secret = pg.inner_text("#token-secret").strip()
+        pg.wait_for_selector("#tokens-table tbody tr")
+        assert "nightly import" in pg.inner_text("#tokens-table")
+        pg.screenshot(path=str(screenshots / "tokens.png"), full_page=True)
+
+        # The token works for a script; the pages then show what it made.
+        api = httpx.Client(base_url=f"{auth_server}/api/v1", headers={"Authorization": f"Bearer {secret}"}, timeout=30)
+        rig = api.post("/rigs/presets/paper").json()
+        csv = "time [s],u1 [V],y1 [m]\n" + "".join(f"{i / 1000},{(i % 7) / 7},{(i % 5) * 1e-6}\n" for i in range(500))
+        ds = api.post("/datasets", data={"kind": "sweep_sine", "meta": '{"inputs": ["u1"], "outputs": ["y1"]}'},
+                      files={"file": ("run.csv", csv.encode())}).json()
+        for path in ("/", "/datasets", f"/datasets/{ds['id']}", f"/rigs/{rig['id']}", "/jobs", "/tokens"):
+            pg.goto(path)
+            pg.wait_for_load_state("networkidle")
+        pg.goto(f"/datasets/{ds['id']}")
+        pg.wait_for_selector(".js-plotly-plot")
+
+        # The pages' own API client sends the CSRF token; without it the same call is refused.
+        status = pg.evaluate("""async () => {
+            const { api } = await import('/static/js/api.js');
+            const rig = await api('rigs/presets/paper', { method: 'POST', query: { name: 'from the page' } });
+            const bare = await fetch('/api/v1/rigs/presets/paper?name=bare', { method: 'POST' });
+            return [rig.name, bare.status];
+        }""")
+        assert status == ["from the page", 403]
+        problems[:] = [p for p in problems if "403" not in p]  # the bare call, refused on purpose
+        pg.click("#sign-out")
+        pg.wait_for_url(re.compile(r"^http://[^/]+/login$"))
+        assert httpx.get(f"{auth_server}/api/v1/rigs", timeout=30).status_code == 401
+    finally:
+        context.close()
+    assert not problems, problems
+
+
+def test_a_page_of_another_origin_cannot_write(browser, server):
+    """A malicious site's page (served here by Playwright as http://attacker.test, without any
+    CSP) fires a body-less POST and a form post at the lab server running with auth off: both
+    are refused by their Origin, and nothing is created. (Chromium may also block the fetch on
+    its own, as a public page reaching a loopback address; the form post it lets through.)"""
+    target = f"{server}/api/v1/rigs/presets/paper?name=forged"
+    html = f"""<!doctype html><form id=f method=post action="{target}"></form>
+<script>fetch("{target}", {{method: "POST", mode: "no-cors"}}).finally(() => document.title = "sent")</script>"""
+    context = browser.new_context(viewport=VIEWPORT)
+    context.route("http://attacker.test/**", lambda route: route.fulfill(status=200, content_type="text/html", body=html))
+    pg = context.new_page()
+    try:
+        pg.goto("http://attacker.test/")
+        pg.wait_for_function("document.title === 'sent'")
+        with pg.expect_navigation() as nav:
+            pg.evaluate("document.getElementById('f').submit()")
+        response = nav.value
+        assert response.status == 403 and "another origin" in response.text()
+    finally:
+        context.close()
+    names = [r["name"] for r in httpx.get(f"{server}/api/v1/rigs", params={"limit": 500}, timeout=30).json()["items"]]
+    assert "forged" not in names
