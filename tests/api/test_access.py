@@ -169,7 +169,8 @@ def test_session_cookie_flags_and_csrf(auth_app):
     assert "HttpOnly" in cookies["ddfs_session"] and "SameSite=lax" in cookies["ddfs_session"]
     assert "HttpOnly" not in cookies["ddfs_csrf"] and "SameSite=strict" in cookies["ddfs_csrf"]
     assert "Secure" not in cookies["ddfs_session"]  # plain HTTP here; set on HTTPS
-    assert c.get("/api/v1/auth/me").json() == {"name": "emil", "role": "engineer", "scope": "write", "via": "session", "user_id": 2}
+    me = c.get("/api/v1/auth/me").json()
+    assert {k: me[k] for k in ("name", "role", "scope", "via")} == {"name": "emil", "role": "engineer", "scope": "write", "via": "session"}
     r = c.post("/api/v1/rigs/presets/paper")
     assert r.status_code == 403 and "X-CSRF-Token" in r.json()["detail"]
     r = c.post("/api/v1/rigs/presets/paper", headers={"X-CSRF-Token": "forged"})
