@@ -242,5 +242,6 @@ def test_templates_have_no_inline_script_or_style():
 
     for template in (FRONTEND / "templates").glob("*.html"):
         text = template.read_text()
-        assert not re.search(r"<script(?![^>]*\bsrc=)[^>]*>", text), f"{template.name} has an inline script"
+        # A JSON data block (type="application/json") is never run, and CSP does not govern it.
+        assert not re.search(r"<script(?![^>]*\b(src=|type=\"application/json\"))[^>]*>", text), f"{template.name} has an inline script"
         assert not re.search(r"<style|\sstyle=", text), f"{template.name} has an inline style"
