@@ -45,7 +45,7 @@ def upload(server: str, name: str, text: str, kind: str, **form) -> dict:
 
 
 def paper_rig(server: str) -> dict:
-    r = httpx.post(f"{server}/api/v1/rigs/presets/paper")
+    r = httpx.post(f"{server}/api/v1/rigs/presets/paper", timeout=60)  # the first one fits the preset: seconds on a loaded machine
     assert r.status_code == 201, r.text
     return r.json()
 
