@@ -17,9 +17,11 @@ from ddfs import __version__
 from ddfs.api import access, problems
 from ddfs.api.routes import access as access_routes
 from ddfs.api.routes import datasets, health, jobs, rigs
+from ddfs.api.json_limits import JsonDepthMiddleware
 from ddfs.api.upload_limit import UploadLimitMiddleware
 from ddfs.api.web_security import WebSecurityMiddleware
 from ddfs import pages
+from ddfs.services import spool
 from ddfs.settings import Settings, get_settings
 from ddfs.jobs.inprocess import InProcessEngine
 from ddfs.storage.database import WalCheckpointer, make_engine, make_session_factory
@@ -36,6 +38,8 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
+        # Uploads cut off by a crash left their spool files behind; their owners are gone.
+        spool.sweep(settings.data_dir / "tmp")
         # The embedded job engine runs inside the server only where no distributed workers
         # take the jobs (SQLite, or DDFS_JOB_BACKEND=inprocess), and only if asked for workers.
         job_engine = None
@@ -79,6 +83,7 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
 
     problems.install(app)
     access.install(app)
+    app.add_middleware(JsonDepthMiddleware, max_depth=settings.max_json_depth)
     app.add_middleware(UploadLimitMiddleware, max_bytes=settings.max_upload_bytes)
     # Outermost: a request from a foreign host or origin is refused before anything else runs.
     app.add_middleware(WebSecurityMiddleware, allowed_hosts=settings.allowed_host_names,

@@ -105,7 +105,7 @@ def cmd_import(args, settings: Settings) -> int:
     from ddfs.storage.migrate import upgrade
 
     try:
-        meta = service.parse_meta(args.meta)
+        meta = service.parse_meta(args.meta, max_depth=settings.max_json_depth)
         tags = service.parse_tags(args.tags)
     except ServiceError as exc:
         print(f"ddfs import: {exc.detail}", file=sys.stderr)
@@ -127,6 +127,7 @@ def cmd_import(args, settings: Settings) -> int:
                     ds = service.upload(
                         session=session, stream=stream, filename=path.name, kind=args.kind, rig_id=args.rig,
                         tmp_dir=settings.data_dir / "tmp", max_bytes=settings.max_upload_bytes, tags=tags, meta=meta,
+                        limits=settings.ingest_limits, isolation=settings.isolation,
                     )
                 print(f"ok    {path}: dataset {ds.id} ({ds.format}, {len(ds.channels)} channels, {ds.n_samples} samples)")
                 ok += 1
@@ -152,7 +153,8 @@ def cmd_restore(args, settings: Settings) -> int:
     engine = _engine(settings)
     upgrade(engine)
     try:
-        counts = restore_database(engine, Path(args.archive), progress=lambda m: print(m, file=sys.stderr))
+        counts = restore_database(engine, Path(args.archive), progress=lambda m: print(m, file=sys.stderr),
+                                  max_entry_bytes=int(settings.max_decoded_mb * 2**20))
     except RestoreError as exc:
         print(f"ddfs restore: {exc}", file=sys.stderr)
         return 1

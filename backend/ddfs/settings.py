@@ -39,6 +39,15 @@ class Settings(BaseSettings):
     auth: Literal["on", "off"] = Field(default="off", description="Access control: 'on' (users, sessions, API tokens) or 'off', allowed only while serving on loopback.")
     allowed_hosts: str = Field(default="localhost,127.0.0.1,::1", description="Comma-separated host names the Host header may carry ('*': any, when a proxy checks it).")
     session_hours: float = Field(default=12.0, gt=0, le=24 * 90, description="Lifetime of a browser session after signing in, hours.")
+    max_channels: int = Field(default=256, ge=1, description="Channels (columns, variables) one dataset may have.")
+    max_samples_per_channel: int = Field(default=50_000_000, ge=1, description="Samples one channel may have.")
+    max_samples_total: int = Field(default=100_000_000, ge=1, description="Samples one dataset may have over all its channels.")
+    max_header_kb: float = Field(default=1024, gt=0, description="Size of a text file's header block (comments, header row, units row), KiB.")
+    max_decoded_mb: float = Field(default=1024, gt=0, description="Data a binary file (HDF5/MAT, TDMS) may declare or decompress to, MiB; also each entry of a `ddfs restore` zip.")
+    max_json_depth: int = Field(default=32, ge=2, le=500, description="Nesting depth of `meta`, job params and any JSON request body.")
+    parse_isolation: bool = Field(default=True, description="Parse uploads in a child process bounded by parse_memory_mb and parse_timeout_s.")
+    parse_memory_mb: float = Field(default=4096, gt=0, description="Memory a parse may take (address space beyond the child's start), MiB.")
+    parse_timeout_s: float = Field(default=120, gt=0, description="Time a parse may take, s.")
     keep_freed_memory: bool = Field(default=True, description="Server processes keep up to 4 x 16 MiB of freed memory for the next request instead of returning it to the OS (glibc; see ddfs.allocator).")
 
     @field_validator("database_url")
@@ -70,6 +79,23 @@ class Settings(BaseSettings):
     @property
     def job_plugin_modules(self) -> list[str]:
         return [m.strip() for m in self.job_plugins.split(",") if m.strip()]
+
+    @property
+    def ingest_limits(self):
+        from ddfs.ingest.limits import IngestLimits
+
+        return IngestLimits(
+            max_channels=self.max_channels, max_samples_per_channel=self.max_samples_per_channel,
+            max_samples_total=self.max_samples_total, max_header_bytes=int(self.max_header_kb * 1024),
+            max_decoded_bytes=int(self.max_decoded_mb * 2**20), max_json_depth=self.max_json_depth,
+        )
+
+    @property
+    def isolation(self):
+        """The bounds of a parse, or None when uploads are parsed in the server's process."""
+        from ddfs.ingest.isolated import Isolation
+
+        return Isolation(memory_bytes=int(self.parse_memory_mb * 2**20), timeout_s=self.parse_timeout_s) if self.parse_isolation else None
 
     @property
     def allowed_host_names(self) -> list[str]:

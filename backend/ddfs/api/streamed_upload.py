@@ -21,6 +21,7 @@ from fastapi import HTTPException, Request
 from python_multipart.multipart import MultipartParser, parse_options_header
 
 from ddfs.services.datasets import Spooled
+from ddfs.services import spool
 
 BLOCK_BYTES = 1 << 20
 MAX_FIELD_BYTES = 1 << 20
@@ -84,7 +85,7 @@ class _Receiver:
             self._is_file = True
             self.result.filename = options[b"filename"].decode("utf-8", "replace") or "upload"
             self.tmp_dir.mkdir(parents=True, exist_ok=True)
-            fd, name = tempfile.mkstemp(dir=self.tmp_dir, prefix="upload-")
+            fd, name = tempfile.mkstemp(dir=self.tmp_dir, prefix=spool.prefix())
             self._out, self._path = os.fdopen(fd, "wb"), Path(name)
 
     def on_part_data(self, data: bytes, start: int, end: int) -> None:
@@ -154,5 +155,8 @@ async def receive_upload(request: Request, *, file_field: str, tmp_dir: Path, ma
         receiver.abort()
         if type(exc).__module__.startswith("python_multipart"):
             raise UploadFormError(f"the multipart body is malformed ({exc})") from None
+        raise
+    except BaseException:  # a cancelled request (the client went away) leaves no spool file
+        receiver.abort()
         raise
     return receiver.result

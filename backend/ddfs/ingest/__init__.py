@@ -19,15 +19,17 @@ from .detect import detect_format
 from .errors import IngestError
 from .export import measurement_to_csv
 from .kinds import KINDS, ColumnSpec, KindSpec
+from .limits import DEFAULT_LIMITS, IngestLimits
 from .validate import build_dataset, check_meta, kind_spec
 
 __all__ = [
-    "KINDS", "ColumnSpec", "IngestError", "KindSpec", "ParsedDataset", "measurement_to_csv", "parse_file",
+    "KINDS", "ColumnSpec", "IngestError", "IngestLimits", "KindSpec", "ParsedDataset", "measurement_to_csv", "parse_file",
 ]
 
 
 def parse_file(
-    path: pathlib.Path, *, filename: str, kind: str, meta: Mapping[str, Any] | None = None
+    path: pathlib.Path, *, filename: str, kind: str, meta: Mapping[str, Any] | None = None,
+    limits: IngestLimits = DEFAULT_LIMITS,
 ) -> ParsedDataset:
     """Read one uploaded file as a dataset of ``kind``.
 
@@ -44,6 +46,9 @@ def parse_file(
         Caller's metadata: ``columns`` (file name -> standard name), ``axis``, ``inputs``,
         ``outputs``, ``group`` (TDMS), ``frequency_start``/``frequency_step``/``channel``
         (text FRFs), ``encoding`` (CSV), ``Z_g``/``X_g`` (m), ...
+    limits : IngestLimits, optional
+        What the file may cost; each importer checks what the file declares against it
+        before reading the data.
 
     Returns
     -------
@@ -62,7 +67,7 @@ def parse_file(
     if fmt == "csv":
         from .csv_format import read_csv
 
-        raw = read_csv(path, kind=spec, meta=meta)
+        raw = read_csv(path, kind=spec, meta=meta, limits=limits)
     elif fmt == "frf_text":
         from .text_frf import read_frf_text
 
@@ -70,7 +75,7 @@ def parse_file(
     elif fmt == "tdms":
         from .tdms_format import read_tdms
 
-        raw, hint = read_tdms(path, kind=spec, meta=meta)
+        raw, hint = read_tdms(path, kind=spec, meta=meta, limits=limits)
     elif fmt == "uff":
         from .uff_format import read_uff
 
@@ -78,9 +83,10 @@ def parse_file(
     elif fmt == "mat5":
         from .mat_format import read_mat5
 
-        raw = read_mat5(path, kind=spec, meta=meta)
+        raw = read_mat5(path, kind=spec, meta=meta, limits=limits)
     else:
         from .mat_format import read_mat73
 
-        raw = read_mat73(path, kind=spec, meta=meta)
+        raw = read_mat73(path, kind=spec, meta=meta, limits=limits)
+    limits.check_samples([len(v) for v in raw.columns.values()])
     return build_dataset(raw, spec, meta, sample_rate_hint=hint)

@@ -1,7 +1,8 @@
 """Delimited text (CSV, semicolon, tab) -> RawTable.
 
 Fast path: the header block (comment lines, the header row, an optional units row) is read
-and sniffed in Python from the first 64 KiB; the body goes to pandas' C parser with every
+and sniffed in Python from the first ``limits.max_header_bytes`` (1 MiB by default: a header
+of thousands of columns fits, and its column count is checked before any data is parsed); the body goes to pandas' C parser with every
 numeric column typed float64, reading from a binary handle positioned after the header, so
 there is no per-cell Python. Only when that parse fails, or leaves NaN that may come from a
 short row, does the slow diagnosis walk the file row by row to name the line and column.
@@ -25,11 +26,11 @@ import pandas as pd
 
 from .errors import IngestError
 from .kinds import AXIS_KINDS, KindSpec
+from .limits import DEFAULT_LIMITS, IngestLimits
 from .table import RawTable
 from .units import parse_unit
 from .validate import resolve_names
 
-_HEAD_BYTES = 1 << 16
 _HEADER_UNIT = re.compile(r"^(?P<name>.*?)\s*(?:\[(?P<b>[^\]]*)\]|\((?P<p>[^()]*(?:\([^()]*\)[^()]*)*)\))\s*$")
 _DECIMAL_COMMA = re.compile(r"^[+-]?\d+,\d+(?:[eE][+-]?\d+)?$")
 _CHUNK = 1 << 20
@@ -115,10 +116,10 @@ def _sniff_delimiter(line: str) -> str:
     return best if counts[best] else ","
 
 
-def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> RawTable:
+def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], limits: IngestLimits = DEFAULT_LIMITS) -> RawTable:
     """Read a delimited text file; see the module docstring for the rules."""
     with path.open("rb") as fh:
-        head = fh.read(_HEAD_BYTES)
+        head = fh.read(limits.max_header_bytes)
         at_eof = not fh.read(1)
     if not head.strip():
         raise IngestError("Empty file", "the file is empty")
@@ -136,7 +137,10 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
     # Split on "\n" only (as pandas does), keeping the ends so byte offsets can be rebuilt.
     lines = _LINES.findall(text)
     if not at_eof and lines:
-        lines = lines[:-1]  # may be cut by the 64 KiB window
+        lines = lines[:-1]  # may be cut by the window
+    if not at_eof and not any(ln.strip() and not ln.lstrip().startswith("#") for ln in lines):
+        raise IngestError("Header too large", f"no header row ends within the first {limits.max_header_bytes // 1024} KiB "
+                          "(DDFS_MAX_HEADER_KB); the comment lines and the header row must fit in it", status=413)
     comments: list[str] = []
     i = 0
     while i < len(lines) and (not lines[i].strip() or lines[i].lstrip().startswith("#")):
@@ -153,6 +157,7 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
     header = next(csv.reader([header_line], delimiter=delimiter))
     if header and header[-1].strip() == "" and len(header) > 1:
         header = header[:-1]  # trailing delimiter
+    limits.check_channels(len(header), what=f"the header row ({header[0][:20]!r}, ...)")
     names, units = [], []
     for j, cell in enumerate(header):
         name, unit = _split_unit(cell)
@@ -192,8 +197,11 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
                 if delimiter in (";", "\t") and any(_DECIMAL_COMMA.match(c.strip())
                                                      for row in csv.reader(data_rows[:20], delimiter=delimiter) for c in row):
                     decimal = ","
+    if not data_rows and not at_eof:
+        raise IngestError("Header too large", f"the header block and the first data row do not fit in the first "
+                          f"{limits.max_header_bytes // 1024} KiB (DDFS_MAX_HEADER_KB)", status=413)
     if not data_rows:
-        raise IngestError("No data", f"the file has a header ({', '.join(names)}) but no data rows")
+        raise IngestError("No data", f"the file has a header ({', '.join(names[:20])}) but no data rows")
     data_start = bom + len("".join(lines[:i]).encode(encoding))
     first_line_no = i + 1  # 1-based line number of the first data line (blank lines counted)
 

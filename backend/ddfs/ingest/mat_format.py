@@ -17,6 +17,7 @@ import numpy as np
 
 from .errors import IngestError
 from .kinds import KindSpec
+from .limits import DEFAULT_LIMITS, IngestLimits
 from .table import RawTable
 
 _NUMERIC_V73 = {"double", "single", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "logical"}
@@ -85,11 +86,30 @@ class _Collector:
         return RawTable(self.fmt, self.columns, units, meta, self.warnings)
 
 
-def read_mat5(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> RawTable:
+# Bytes per element in the worst case (complex double), for sizes declared by class name only.
+_WORST_ITEM_BYTES = 16
+
+
+def _check_mat5_declared(path: pathlib.Path, limits: IngestLimits) -> None:
+    """Variable count and declared sizes from the variable headers (``whosmat`` reads only the
+    headers), before ``loadmat`` inflates or allocates anything."""
+    import scipy.io
+
+    try:
+        listing = scipy.io.whosmat(str(path))
+    except Exception:  # noqa: BLE001 - loadmat below names what is wrong with the file
+        return
+    limits.check_channels(len(listing), what=f"the .mat file ({len(listing)} variables)")
+    declared = sum(float(np.prod(shape, dtype=np.float64)) for _, shape, _ in listing) * _WORST_ITEM_BYTES
+    limits.check_decoded(declared, what="the .mat file")
+
+
+def read_mat5(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], limits: IngestLimits = DEFAULT_LIMITS) -> RawTable:
     """Read a v4/v5/v7 .mat with scipy.io.loadmat."""
     import scipy.io
     from scipy.io.matlab import MatlabFunction, MatlabObject, MatlabOpaque
 
+    _check_mat5_declared(path, limits)
     try:
         # struct_as_record=True keeps objects distinguishable (MatlabObject) from structs.
         data = scipy.io.loadmat(str(path), squeeze_me=True, struct_as_record=True, chars_as_strings=True)
@@ -136,11 +156,16 @@ def read_mat5(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) ->
     return out.table()
 
 
-def read_mat73(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> RawTable:
-    """Read a v7.3 (HDF5) .mat with h5py; arrays are transposed back from HDF5's row-major order."""
+def read_mat73(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], limits: IngestLimits = DEFAULT_LIMITS) -> RawTable:
+    """Read a v7.3 (HDF5) .mat with h5py; arrays are transposed back from HDF5's row-major order.
+
+    Every dataset's declared size (shape x item size, which is also what its compressed chunks
+    inflate to) is checked against ``limits`` before it is read, and so is the running total.
+    """
     import h5py
 
     out = _Collector("mat73")
+    declared_total = 0.0
     try:
         fh = h5py.File(str(path), "r")
     except Exception as exc:
@@ -177,6 +202,9 @@ def read_mat73(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -
             raise _refuse(name, f"of MATLAB class {kind_!r}", "mat73")
         if obj.attrs.get("MATLAB_empty", 0):
             return
+        nonlocal declared_total
+        declared_total += float(np.prod(obj.shape, dtype=np.float64)) * obj.dtype.itemsize
+        limits.check_decoded(declared_total, what=f"the .mat file (up to variable {name!r})")
         value = obj[()]
         if value.dtype.names and {"real", "imag"} <= set(value.dtype.names):
             value = value["real"] + 1j * value["imag"]
@@ -185,6 +213,7 @@ def read_mat73(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -
 
     try:
         with fh:
+            limits.check_channels(len(fh), what=f"the .mat file ({len(fh)} variables)")
             for name, obj in fh.items():
                 if name.startswith("#"):
                     continue  # '#refs#' / '#subsystem#' hold the targets of cells and objects

@@ -14,18 +14,33 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import IngestError
+from .limits import DEFAULT_LIMITS, IngestLimits
 from .kinds import KindSpec
 from .table import RawTable, jsonable
 from .validate import resolve_names
 
 
-def read_tdms(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> tuple[RawTable, float | None]:
+def _check_declared(path: pathlib.Path, limits: IngestLimits) -> None:
+    """Channel count and lengths from the segments' metadata, before any data is read."""
+    from nptdms import TdmsFile
+
+    try:
+        metadata = TdmsFile.read_metadata(str(path))
+        lengths = [len(c) for g in metadata.groups() for c in g.channels()]
+    except Exception:  # noqa: BLE001 - the full read below names what is wrong with the file
+        return
+    limits.check_samples(lengths, what="the TDMS file")
+    limits.check_decoded(8.0 * sum(lengths), what="the TDMS file")
+
+
+def read_tdms(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], limits: IngestLimits = DEFAULT_LIMITS) -> tuple[RawTable, float | None]:
     """Read one TDMS group; returns the table and the sample rate from ``wf_increment`` (Hz) or None."""
     from nptdms import TdmsFile
 
     with path.open("rb") as fh:
         if fh.read(4) != b"TDSm":
             raise IngestError("Corrupt TDMS", "the file does not start with the TDMS lead-in 'TDSm'")
+    _check_declared(path, limits)
     import logging
 
     class _Complaints(logging.Handler):

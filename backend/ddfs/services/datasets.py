@@ -14,9 +14,12 @@ from typing import Any, BinaryIO, Iterator, Sequence
 import numpy as np
 from sqlalchemy.orm import Session
 
-from ddfs.ingest import KINDS, IngestError, measurement_to_csv, parse_file
+from ddfs.ingest import KINDS, IngestError, IngestLimits, ParsedDataset, measurement_to_csv, parse_file
+from ddfs.ingest.isolated import Isolation, parse_file_isolated
+from ddfs.ingest.limits import DEFAULT_LIMITS, check_json_depth
 from ddfs.ingest.validate import is_finite_number
 from ddfs.science.decimation import minmax_indices
+from ddfs.services import spool as spool_files
 from ddfs.services.derived_channels import derived_for
 from ddfs.services.errors import Conflict, Invalid, NotFound, TooLarge
 from ddfs.services.rigs import merge_patch
@@ -42,7 +45,7 @@ class Spooled:
 def spool(stream: BinaryIO, *, tmp_dir: Path, max_bytes: int) -> Spooled:
     """Copy ``stream`` to a named temporary file, hashing as it goes and stopping at ``max_bytes``."""
     tmp_dir.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=tmp_dir, prefix="upload-")
+    fd, name = tempfile.mkstemp(dir=tmp_dir, prefix=spool_files.prefix())
     digest, size = hashlib.sha256(), 0
     try:
         with os.fdopen(fd, "wb") as out:
@@ -58,9 +61,10 @@ def spool(stream: BinaryIO, *, tmp_dir: Path, max_bytes: int) -> Spooled:
     return Spooled(Path(name), digest.hexdigest(), size)
 
 
-def parse_meta(raw: str | None) -> dict[str, Any]:
+def parse_meta(raw: str | None, *, max_depth: int = DEFAULT_LIMITS.max_json_depth) -> dict[str, Any]:
     if raw is None or raw.strip() == "":
         return {}
+    check_json_depth(raw, limit=max_depth, what="meta")  # before json.loads, which recurses
     try:
         meta = json.loads(raw)
     except json.JSONDecodeError as exc:
@@ -142,6 +146,35 @@ def upload(
 
 
 
+@dataclass(frozen=True)
+class PreparedUpload:
+    """An upload parsed and its channels encoded: everything but the database work."""
+
+    parsed: ParsedDataset
+    encoded: list
+
+
+def prepare_upload(
+    *, spooled: Spooled, filename: str, kind: str, meta: dict[str, Any] | None = None,
+    limits: IngestLimits = DEFAULT_LIMITS, isolation: Isolation | None = None,
+) -> PreparedUpload:
+    """Parse a spooled upload and encode its channels, touching no database (so no write lock
+    is held meanwhile). With ``isolation`` the parse runs in a child process bounded in
+    memory and time (:mod:`ddfs.ingest.isolated`); a bad file raises here."""
+    _check_kind(kind)
+    if spooled.size == 0:
+        raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
+    if isolation is not None:
+        parsed = parse_file_isolated(spooled.path, filename=filename, kind=kind, meta=meta or {}, limits=limits, isolation=isolation)
+    else:
+        parsed = parse_file(spooled.path, filename=filename, kind=kind, meta=meta or {}, limits=limits)
+    _check_channels(parsed.measurement)
+    # zstd and hashlib release the GIL: two threads encode two channels at once.
+    with ThreadPoolExecutor(max_workers=2, thread_name_prefix="encode") as pool:
+        encoded = list(pool.map(repo.encode_channel, (c.values for c in parsed.measurement.channels)))
+    return PreparedUpload(parsed, encoded)
+
+
 def store_spooled(
     *,
     session: Session,
@@ -154,34 +187,22 @@ def store_spooled(
     meta: dict[str, Any] | None = None,
     source_ids: Sequence[int] = (),
     source_job_id: int | None = None,
+    limits: IngestLimits = DEFAULT_LIMITS,
+    isolation: Isolation | None = None,
+    prepared: PreparedUpload | None = None,
 ) -> Dataset:
-    """Parse and store an upload already on disk, then delete the spool file. Raises before
-    anything is written when the file is bad, and the caller's transaction makes the store
-    all-or-nothing."""
+    """Store an upload already on disk (parsing it first unless ``prepared`` is given), then
+    delete the spool file. Raises before anything is written when the file is bad, and the
+    caller's transaction makes the store all-or-nothing."""
     try:
         _check_kind(kind)
         _check_rig(session, rig_id)
         _check_lengths(filename=filename, name=name)
-        if spooled.size == 0:
-            raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
-        # Parse on a second thread while this one streams the original bytes into the store,
-        # then encode and hash the channels on two threads (whichever of the two is free):
-        # all of it runs mostly outside the GIL (pandas' tokenizer, zstd, hashlib, sqlite/psycopg
-        # I/O). If the file is bad, the caller's transaction rolls the stored bytes back with
-        # everything else.
-        with ThreadPoolExecutor(max_workers=2, thread_name_prefix="ingest") as pool:
-            def parse_then_encode():
-                parsed = parse_file(spooled.path, filename=filename, kind=kind, meta=meta or {})
-                _check_channels(parsed.measurement)
-                return parsed, [pool.submit(repo.encode_channel, c.values) for c in parsed.measurement.channels]
-
-            parsing = pool.submit(parse_then_encode)
-            try:
-                with spooled.path.open("rb") as original:
-                    blobs.put_file(session, original, sha256=spooled.sha256, size=spooled.size, codec="raw")
-            finally:
-                parsed, encoding = parsing.result()  # re-raises the parser's IngestError
-            encoded = [f.result() for f in encoding]
+        if prepared is None:
+            prepared = prepare_upload(spooled=spooled, filename=filename, kind=kind, meta=meta, limits=limits, isolation=isolation)
+        parsed = prepared.parsed
+        with spooled.path.open("rb") as original:
+            blobs.put_file(session, original, sha256=spooled.sha256, size=spooled.size, codec="raw")
         return repo.create(
             session,
             kind=kind,
@@ -197,7 +218,7 @@ def store_spooled(
             tags=tags,
             source_ids=source_ids,
             source_job_id=source_job_id,
-            encoded=encoded,
+            encoded=prepared.encoded,
         )
     finally:
         spooled.path.unlink(missing_ok=True)
@@ -282,6 +303,12 @@ def delete(*, session: Session, dataset_id: int) -> None:
     derived = repo.derived_ids(session, dataset_id)
     if derived:
         raise Conflict(f"dataset {dataset_id} is the source of dataset(s) {', '.join(map(str, derived))}; delete those first")
+    from ddfs.storage import jobs as job_repo
+
+    used_by = job_repo.using_dataset(session, dataset_id)
+    if used_by:
+        raise Conflict(f"dataset {dataset_id} is an input of job(s) {', '.join(map(str, used_by[:20]))}, whose results "
+                       "depend on it; it is kept")
     repo.delete(session, ds)
 
 

@@ -23,6 +23,7 @@ from typing import Any, Callable
 
 from sqlalchemy import DateTime, Integer, LargeBinary, func, insert, select, text
 from sqlalchemy.engine import Engine
+from sqlalchemy.exc import ArgumentError, StatementError
 from sqlalchemy.orm import Session
 
 from ddfs.storage.migrate import current_revision
@@ -85,9 +86,45 @@ class RestoreError(RuntimeError):
     pass
 
 
-def restore_database(engine: Engine, path: Path, *, progress: Callable[[str], None] = lambda _: None, batch: int = 500) -> dict[str, int]:
-    """Load a backup into an empty database that is migrated to the backup's revision."""
+#: Longest row document (one line of a ``tables/*.jsonl`` entry); binary values are entries of
+#: their own, so a row is a few kB (a job result at most a few MB).
+MAX_ROW_BYTES = 64 * 2**20
+
+
+def _check_entries(zf: zipfile.ZipFile, *, max_entry_bytes: int) -> None:
+    """Refuse, before reading any, an archive whose entries declare more than the limit.
+
+    zipfile stops inflating an entry at its declared size (and then checks the CRC), so the
+    declared sizes bound what the restore can be made to decompress.
+    """
+    for info in zf.infolist():
+        if info.file_size > max_entry_bytes:
+            raise RestoreError(f"entry {info.filename!r} declares {info.file_size / 2**20:.0f} MiB; at most "
+                               f"{max_entry_bytes / 2**20:.0f} MiB per entry are accepted (DDFS_MAX_DECODED_MB)")
+
+
+def restore_database(engine: Engine, path: Path, *, progress: Callable[[str], None] = lambda _: None, batch: int = 500,
+                     max_entry_bytes: int = 2**30) -> dict[str, int]:
+    """Load a backup into an empty database that is migrated to the backup's revision.
+
+    Every problem with the archive (not a zip, an entry over ``max_entry_bytes``, a row over
+    :data:`MAX_ROW_BYTES`, bad JSON) is a :class:`RestoreError` and nothing is restored.
+    """
+    try:
+        return _restore(engine, path, progress=progress, batch=batch, max_entry_bytes=max_entry_bytes)
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError) as exc:
+        raise RestoreError(f"{path} is not a readable zip archive: {exc}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise RestoreError(f"{path} holds a row that is not valid JSON: {exc}") from None
+    except KeyError as exc:
+        raise RestoreError(f"{path} names an entry it does not hold ({exc}): not a complete DDFS Lab export") from None
+    except (StatementError, ArgumentError) as exc:
+        raise RestoreError(f"{path} holds rows that do not fit this database's tables: {str(exc).splitlines()[0]}") from None
+
+
+def _restore(engine: Engine, path: Path, *, progress: Callable[[str], None], batch: int, max_entry_bytes: int) -> dict[str, int]:
     with zipfile.ZipFile(path) as zf:
+        _check_entries(zf, max_entry_bytes=max_entry_bytes)
         try:
             manifest = json.loads(zf.read("manifest.json"))
         except KeyError:
@@ -114,8 +151,12 @@ def restore_database(engine: Engine, path: Path, *, progress: Callable[[str], No
                 rows: list[dict[str, Any]] = []
                 n = 0
                 with zf.open(name) as f:
-                    for line in f:
+                    while line := f.readline(MAX_ROW_BYTES + 1):
+                        if len(line) > MAX_ROW_BYTES:
+                            raise RestoreError(f"a row of {name} is longer than {MAX_ROW_BYTES // 2**20} MiB: not a DDFS Lab export")
                         doc = json.loads(line)
+                        if not isinstance(doc, dict):
+                            raise RestoreError(f"a line of {name} is not a JSON object: not a DDFS Lab export")
                         for key, value in doc.items():
                             if isinstance(value, dict) and "$binary" in value and len(value) == 1:
                                 doc[key] = zf.read(value["$binary"])

@@ -14,7 +14,7 @@ from typing import Any, Sequence
 from sqlalchemy import func, or_, select, update
 from sqlalchemy.orm import Session
 
-from ddfs.storage.models import Job, utcnow
+from ddfs.storage.models import Job, JobInput, utcnow
 
 TERMINAL = ("succeeded", "failed", "cancelled")
 # A job whose worker died this many times (an analysis that kills its process) is failed
@@ -36,7 +36,14 @@ def create(
     job = Job(kind=kind, status="queued", params=params, dataset_ids=list(dataset_ids), rig_id=rig_id, rig_revision=rig_revision, code_version=code_version)
     session.add(job)
     session.flush()
+    session.add_all(JobInput(job_id=job.id, position=i, dataset_id=d) for i, d in enumerate(dataset_ids))
+    session.flush()
     return job
+
+
+def using_dataset(session: Session, dataset_id: int) -> list[int]:
+    """Ids of the jobs that ran (or will run) on ``dataset_id``."""
+    return list(session.scalars(select(JobInput.job_id).where(JobInput.dataset_id == dataset_id).distinct().order_by(JobInput.job_id)))
 
 
 def get(session: Session, job_id: int) -> Job | None:

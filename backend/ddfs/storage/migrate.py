@@ -24,11 +24,30 @@ def alembic_config(database_url: str) -> Config:
 
 
 def upgrade(engine: Engine, revision: str = "head") -> None:
-    """Bring the database behind ``engine`` to ``revision``; a no-op when it is there already."""
+    """Bring the database behind ``engine`` to ``revision``; a no-op when it is there already.
+
+    On SQLite the migrations run with foreign keys off (SQLite rebuilds a table to change it,
+    and dropping a parent with them on would cascade into its children), then every
+    reference is checked before the transaction commits.
+    """
     cfg = alembic_config(engine.url.render_as_string(hide_password=False))
-    with engine.begin() as conn:
-        cfg.attributes["connection"] = conn
-        command.upgrade(cfg, revision)
+    with engine.connect() as conn:
+        sqlite = conn.dialect.name == "sqlite"
+        if sqlite:
+            # On the raw connection: it is in autocommit mode, and the pragma is a no-op
+            # inside a transaction.
+            conn.connection.driver_connection.execute("PRAGMA foreign_keys=OFF")
+        try:
+            with conn.begin():
+                cfg.attributes["connection"] = conn
+                command.upgrade(cfg, revision)
+                if sqlite:
+                    broken = conn.exec_driver_sql("PRAGMA foreign_key_check").fetchall()
+                    if broken:
+                        raise RuntimeError(f"migration left {len(broken)} broken reference(s), first: {tuple(broken[0])}")
+        finally:
+            if sqlite:
+                conn.connection.driver_connection.execute("PRAGMA foreign_keys=ON")
 
 
 def downgrade(engine: Engine, revision: str) -> None:

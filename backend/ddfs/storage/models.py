@@ -52,8 +52,13 @@ class BlobChunk(Base):
     data: Mapped[bytes] = mapped_column(LargeBinary)
 
 
+#: Table option: SQLite never hands out the id of a deleted row again (migration 0005).
+NEVER_REUSE_IDS = {"sqlite_autoincrement": True}
+
+
 class Rig(Base):
     __tablename__ = "rigs"
+    __table_args__ = NEVER_REUSE_IDS
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     name: Mapped[str] = mapped_column(String(200), unique=True)
@@ -71,7 +76,7 @@ class RigRevision(Base):
     """Every parameter change is a new revision; jobs record the one they used."""
 
     __tablename__ = "rig_revisions"
-    __table_args__ = (UniqueConstraint("rig_id", "revision", name="uq_rig_revision"),)
+    __table_args__ = (UniqueConstraint("rig_id", "revision", name="uq_rig_revision"), NEVER_REUSE_IDS)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     rig_id: Mapped[int] = mapped_column(ForeignKey("rigs.id", ondelete="CASCADE"), index=True)
@@ -85,7 +90,7 @@ class RigRevision(Base):
 
 class Dataset(Base):
     __tablename__ = "datasets"
-    __table_args__ = (Index("ix_datasets_kind_created", "kind", "created_at"),)
+    __table_args__ = (Index("ix_datasets_kind_created", "kind", "created_at"), NEVER_REUSE_IDS)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     kind: Mapped[str] = mapped_column(String(32), index=True)
@@ -116,7 +121,7 @@ class Dataset(Base):
 
 class DatasetChannel(Base):
     __tablename__ = "dataset_channels"
-    __table_args__ = (UniqueConstraint("dataset_id", "name", name="uq_channel_name"),)
+    __table_args__ = (UniqueConstraint("dataset_id", "name", name="uq_channel_name"), NEVER_REUSE_IDS)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     dataset_id: Mapped[int] = mapped_column(ForeignKey("datasets.id", ondelete="CASCADE"), index=True)
@@ -169,7 +174,7 @@ class Job(Base):
     """
 
     __tablename__ = "jobs"
-    __table_args__ = (Index("ix_jobs_status_created", "status", "created_at"),)
+    __table_args__ = (Index("ix_jobs_status_created", "status", "created_at"), NEVER_REUSE_IDS)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     kind: Mapped[str] = mapped_column(String(64), index=True)
@@ -194,11 +199,22 @@ class Job(Base):
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
 
 
+class JobInput(Base):
+    """The datasets a job was asked to run on, as real references (``Job.dataset_ids`` keeps
+    the same list, in order, for the API): a dataset a job used cannot be deleted under it."""
+
+    __tablename__ = "job_inputs"
+
+    job_id: Mapped[int] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    position: Mapped[int] = mapped_column(Integer, primary_key=True)
+    dataset_id: Mapped[int] = mapped_column(ForeignKey("datasets.id", ondelete="RESTRICT"), index=True)
+
+
 class User(Base):
     """A person who may sign in: a role (viewer < engineer < admin) and an argon2 password hash."""
 
     __tablename__ = "users"
-    __table_args__ = {"sqlite_autoincrement": True}  # a deleted user's id never returns
+    __table_args__ = NEVER_REUSE_IDS
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     name: Mapped[str] = mapped_column(String(100), unique=True)
@@ -215,7 +231,7 @@ class ApiToken(Base):
     """
 
     __tablename__ = "api_tokens"
-    __table_args__ = {"sqlite_autoincrement": True}  # a revoked token's id never names another
+    __table_args__ = NEVER_REUSE_IDS
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     user_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="CASCADE"), index=True)

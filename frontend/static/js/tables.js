@@ -13,9 +13,15 @@ export function fmt(v, digits = 4) {
   return String(v);
 }
 
-function csvCell(text) {
-  const s = String(text ?? "");
-  return /[",\n]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
+// A cell a spreadsheet would run as a formula gets a leading ' (OWASP's CSV-injection rule, as
+// ddfs.ingest.export does for the server's CSV); plain numbers such as -1.5 stay numbers.
+const FORMULA_START = /^[=+\-@\t\r]/;
+const PLAIN_NUMBER = /^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$/;
+
+export function csvCell(text) {
+  let s = String(text ?? "");
+  if (FORMULA_START.test(s) && !PLAIN_NUMBER.test(s)) s = `'${s}`;
+  return /[",\n\r]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
 }
 
 /** CSV of a rendered table; cells may carry the exact value in data-value (not the rounded text). */

@@ -139,6 +139,20 @@ def build() -> None:
     raw = uff_full.read_bytes()
     case("truncated_tail.uff", "hammer", 422, "truncated").write_bytes(raw[: len(raw) * 3 // 4])
     uff_full.unlink()
+    # --- hostile: small files with a large cost (issue 14); refused before the work -------
+    wide = ",".join(f"c{j}" for j in range(20_000))
+    text("wide_20000_columns.csv", f"{wide}\n" + ",".join("1" for _ in range(20_000)) + "\n", "sweep_sine", 422,
+         "has 20000 channels; at most 256 are accepted (DDFS_MAX_CHANNELS)")
+    write_mat5(case("many_variables.mat", "hammer", 422, "the .mat file (300 variables) has 300 channels"),
+               {f"v{j}": float(j) for j in range(300)})
+    # A chunked, gzip-compressed HDF5 dataset that was never written: a few kB on disk,
+    # 2 GiB of fill values once read.
+    path = case("declared_2gib_v73.mat", "hammer", 413, "declares 2048 MiB of data; at most 1024 MiB are accepted (DDFS_MAX_DECODED_MB)")
+    with h5py.File(path, "w", userblock_size=512) as fh:
+        ds = fh.create_dataset("acc", shape=(1, 2**28), dtype="f8", chunks=(1, 2**20), compression="gzip")
+        ds.attrs["MATLAB_class"] = np.bytes_("double")
+    with open(path, "r+b") as fh:
+        fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, HDF5 schema 1.00 .".ljust(116, b" "))
     (HERE / "expected.json").write_text(json.dumps(CASES, indent=1) + "\n", encoding="utf-8")
 
 

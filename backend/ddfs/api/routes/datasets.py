@@ -94,19 +94,31 @@ async def upload_dataset(
         received.discard()
         raise
 
-    def store():
+    filename = received.filename or "upload"
+
+    def prepare():
+        # Parsed before the write transaction opens: a slow or hostile file never holds the
+        # store's write lock (SQLite has one for the whole database).
+        meta = service.parse_meta(form.meta, max_depth=settings.max_json_depth)
+        return meta, service.prepare_upload(spooled=received.file, filename=filename, kind=form.kind, meta=meta,
+                                            limits=settings.ingest_limits, isolation=settings.isolation)
+
+    def store(meta, prepared):
         with session_scope(request.app.state.session_factory, write=True) as session:
             def run():
                 ds = service.store_spooled(
-                    session=session, spooled=received.file, filename=received.filename or "upload", kind=form.kind,
-                    rig_id=form.rig_id, name=form.name, tags=service.parse_tags(form.tags), meta=service.parse_meta(form.meta),
+                    session=session, spooled=received.file, filename=filename, kind=form.kind,
+                    rig_id=form.rig_id, name=form.name, tags=service.parse_tags(form.tags), meta=meta, prepared=prepared,
                 )
                 return DatasetOut.model_validate(service.dataset_out(ds)).model_dump(mode="json")
 
             return replay_or_run(session=session, scope="datasets.upload", key=idempotency_key, status_code=201, run=run)
 
     try:
-        return await run_in_threadpool(store)
+        meta, prepared = await run_in_threadpool(prepare)
+        if await request.is_disconnected():  # nobody is waiting for the answer: store nothing
+            return Response(status_code=499)
+        return await run_in_threadpool(store, meta, prepared)
     finally:
         received.discard()
 

@@ -1,0 +1,106 @@
+"""Hostile input is bounded (issue 14): each limit refuses before the work with a 413/422 that
+names it, nothing is stored, spool files never stay behind, exported CSV cannot run formulas,
+and ids are never handed out twice."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ddfs.services import spool
+from tests.api.helpers import store_counts, sweep_csv, upload
+
+META = json.dumps({"inputs": ["u1"], "outputs": ["y1", "y2"]})
+
+
+def deep(levels: int) -> dict:
+    value: dict = {}
+    for _ in range(levels - 1):
+        value = {"a": value}
+    return value
+
+
+@pytest.mark.parametrize("levels", [300, 100_000])
+def test_meta_nested_deep_is_422_on_upload_patch_and_job(client, session, levels):
+    raw = json.dumps(deep(levels)) if levels < 900 else '{"a":' * (levels - 1) + "{}" + "}" * (levels - 1)
+    r = upload(client, sweep_csv(n=100)[0], meta=raw)
+    assert r.status_code == 422 and "DDFS_MAX_JSON_DEPTH" in r.json()["detail"], r.text
+    assert store_counts(session)["datasets"] == 0
+    ds = upload(client, sweep_csv(n=100)[0], meta=META).json()
+    body = '{"meta": ' + raw + "}"
+    r = client.patch(f"/api/v1/datasets/{ds['id']}", content=body, headers={"Content-Type": "application/json"})
+    assert r.status_code == 422 and f"nested {levels + 1} levels deep" in r.json()["detail"]
+    job = '{"kind": "frf_estimate", "dataset_ids": [' + str(ds["id"]) + '], "params": ' + raw + "}"
+    r = client.post("/api/v1/jobs", content=job, headers={"Content-Type": "application/json"})
+    assert r.status_code == 422 and "DDFS_MAX_JSON_DEPTH" in r.json()["detail"]
+
+
+def test_meta_at_the_limit_is_accepted(client):
+    r = upload(client, sweep_csv(n=100)[0], meta=json.dumps({"inputs": ["u1"], "outputs": ["y1"], "note": deep(30)}))
+    assert r.status_code == 201, r.text
+
+
+def test_wide_csv_is_refused_by_its_header(client, session):
+    header = ",".join(f"c{j}" for j in range(20_000))
+    r = upload(client, (header + "\n" + ",".join("1" for _ in range(20_000)) + "\n").encode())
+    assert r.status_code == 422
+    assert r.json()["detail"].endswith("has 20000 channels; at most 256 are accepted (DDFS_MAX_CHANNELS)")
+    assert store_counts(session) == {"datasets": 0, "channels": 0, "blobs": 0}
+
+
+def test_csv_header_larger_than_the_window(app, client, settings):
+    app.state.settings = settings.model_copy(update={"max_header_kb": 4})
+    r = upload(client, ("# " + "x" * 5000 + "\ntime,u1\n0,1\n").encode())
+    assert r.status_code == 413 and "DDFS_MAX_HEADER_KB" in r.json()["detail"]
+
+
+def test_samples_limit(app, client, settings):
+    app.state.settings = settings.model_copy(update={"max_samples_per_channel": 1000})
+    r = upload(client, sweep_csv(n=2000)[0], meta=META)
+    assert r.status_code == 413 and "DDFS_MAX_SAMPLES_PER_CHANNEL" in r.json()["detail"]
+
+
+def test_failed_upload_leaves_no_spool_file_and_dead_owners_are_swept(client, settings):
+    tmp = settings.data_dir / "tmp"
+    assert upload(client, b"time,u1\n0,1\n0,2\n", meta=META).status_code == 422
+    assert upload(client, sweep_csv(n=100)[0], meta=META).status_code == 201
+    assert not list(tmp.glob("upload-*"))
+    # What a SIGKILLed server leaves: files of a process that is gone, and one of a live one.
+    dead = tmp / "upload-999999999-abc"
+    dead.write_bytes(b"x" * 1000)
+    legacy = tmp / "upload-old1234"
+    legacy.write_bytes(b"y")
+    live = tmp / f"{spool.prefix()}busy"
+    live.write_bytes(b"z")
+    assert spool.sweep(tmp) == (2, 1001)
+    assert not dead.exists() and not legacy.exists() and live.exists()
+
+
+def test_csv_export_neutralises_formulas(client):
+    csv = "time [s],=HYPERLINK(\"http://x\") [V],+cmd,@sum,-2+3\n0,1,2,3,4\n0.001,-1.5,2,3,4\n"
+    ds = upload(client, csv.encode(), meta=json.dumps({"inputs": ["+cmd"], "outputs": ["@sum"]})).json()
+    out = client.get(f"/api/v1/datasets/{ds['id']}/csv").text.splitlines()
+    assert out[0] == "time [s],\"'=HYPERLINK(\"\"http://x\"\") [V]\",'+cmd,'@sum,'-2+3"
+    assert out[2].split(",")[1] == "-1.5"  # a number stays a number
+
+
+def test_ids_are_never_reused(client):
+    first = upload(client, sweep_csv(n=100, seed=1)[0], meta=META).json()
+    assert client.delete(f"/api/v1/datasets/{first['id']}").status_code == 204
+    second = upload(client, sweep_csv(n=100, seed=2)[0], meta=META).json()
+    assert second["id"] > first["id"]
+    rig = client.post("/api/v1/rigs/presets/paper").json()
+    assert client.delete(f"/api/v1/rigs/{rig['id']}").status_code == 204
+    assert client.post("/api/v1/rigs/presets/paper").json()["id"] > rig["id"]
+
+
+def test_a_jobs_inputs_are_real_references(client, session):
+    from ddfs.storage.models import JobInput
+
+    ds = upload(client, sweep_csv(n=400)[0], meta=META).json()
+    job = client.post("/api/v1/jobs", json={"kind": "frf_estimate", "dataset_ids": [ds["id"]], "params": {"segment_s": 0.1}}).json()
+    assert session.get(JobInput, (job["id"], 0)).dataset_id == ds["id"]
+    r = client.delete(f"/api/v1/datasets/{ds['id']}")
+    assert r.status_code == 409 and f"input of job(s) {job['id']}" in r.json()["detail"]
+    assert client.get(f"/api/v1/datasets/{ds['id']}").status_code == 200
