@@ -40,6 +40,12 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
     async def lifespan(app: FastAPI):
         # Uploads cut off by a crash left their spool files behind; their owners are gone.
         spool.sweep(settings.data_dir / "tmp")
+        if settings.parse_isolation:
+            import threading
+
+            from ddfs.ingest.isolated import warm_up
+
+            threading.Thread(target=warm_up, name="parse-fork-server", daemon=True).start()
         # The embedded job engine runs inside the server only where no distributed workers
         # take the jobs (SQLite, or DDFS_JOB_BACKEND=inprocess), and only if asked for workers.
         job_engine = None

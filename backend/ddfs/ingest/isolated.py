@@ -49,6 +49,15 @@ def _ctx():
     return _context
 
 
+def warm_up() -> None:
+    """Start the fork server now (it imports the importers once: seconds on a cold machine),
+    so that the first upload does not wait for it."""
+    _ctx()
+    from multiprocessing import forkserver
+
+    forkserver.ensure_running()
+
+
 def _vm_bytes() -> int:
     with open("/proc/self/statm") as fh:
         return int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")

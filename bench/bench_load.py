@@ -1,0 +1,187 @@
+"""Load benchmark (issue 14): a team reading and uploading at once, on loopback, bounded.
+
+A real ``ddfs serve`` on a fresh database (SQLite or PostgreSQL) holding a rig, a sweep-sine
+dataset and a job. The load generator (this process, asyncio + httpx) shares the machine's
+cores with the server, as it would on a 2-core lab box. Printed per endpoint:
+
+1. 50 clients at 2 requests/s each (100 req/s offered) for ``--seconds``, cycling through the
+   dataset list, one dataset's metadata, its decimated data and a job's status: errors, p50, p99;
+2. the highest sustained rate: offered rates stepped up until p99 passes 100 ms or a request
+   fails; the last rate that held is printed;
+3. a single client's GET of a job and of a dataset, one after the other: p50;
+4. 10 concurrent 10 MB uploads, each checked by its sha256 in the store, while 20 clients keep
+   reading at 2 req/s: the uploads' times and the reads' p99 (goal: under 250 ms).
+
+    python bench/bench_load.py [--database sqlite|postgresql] [--seconds 15]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import hashlib
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_upload import database_url, free_port  # noqa: E402
+
+READ_GOAL_P99_S = 0.100
+UPLOAD_READ_GOAL_P99_S = 0.250
+
+
+def sweep_csv(n: int, seed: int) -> bytes:
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / 1000.0
+    block = np.column_stack([t, np.sin(2 * np.pi * 5 * t), rng.normal(0, 1e-6, n), rng.normal(0, 1e-6, n)])
+    lines = "\n".join(",".join(f"{v:.9g}" for v in row) for row in block)
+    return f"# seed {seed}\ntime [s],u1 [V],y1 [m],y2 [m]\n{lines}\n".encode()
+
+
+def start_server(url: str, data_dir: Path) -> tuple[str, subprocess.Popen]:
+    port = free_port()
+    env = dict(os.environ, DDFS_DATABASE_URL=url, DDFS_DATA_DIR=str(data_dir), DDFS_LOG_LEVEL="warning", DDFS_JOB_WORKERS="0")
+    proc = subprocess.Popen([sys.executable, "-m", "ddfs.cli", "serve", "--port", str(port)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"{base}/api/v1/health", timeout=2).status_code == 200:
+                return base, proc
+        except httpx.HTTPError:
+            time.sleep(0.2)
+    proc.kill()
+    raise RuntimeError("ddfs serve did not start")
+
+
+def percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else float("nan")
+
+
+async def paced_clients(client: httpx.AsyncClient, paths: dict[str, str], *, clients: int, rate_each: float, seconds: float):
+    """``clients`` loops, each sending ``rate_each`` requests/s (next path in turn) for ``seconds``."""
+    samples: dict[str, list[float]] = {name: [] for name in paths}
+    errors: dict[str, int] = {name: 0 for name in paths}
+    names = list(paths)
+    period = 1.0 / rate_each
+    stop = time.monotonic() + seconds
+
+    async def one(k: int) -> None:
+        await asyncio.sleep(period * k / clients)  # spread the clients over one period
+        i = k
+        next_at = time.monotonic()
+        while next_at < stop:
+            name = names[i % len(names)]
+            i += 1
+            t0 = time.perf_counter()
+            try:
+                r = await client.get(paths[name])
+                ok = r.status_code == 200
+            except httpx.HTTPError:
+                ok = False
+            samples[name].append(time.perf_counter() - t0)
+            errors[name] += not ok
+            next_at += period
+            await asyncio.sleep(max(0.0, next_at - time.monotonic()))
+
+    await asyncio.gather(*(one(k) for k in range(clients)))
+    return samples, errors
+
+
+def report(title: str, samples: dict[str, list[float]], errors: dict[str, int], seconds: float) -> tuple[float, int]:
+    print(title)
+    every = [v for s in samples.values() for v in s]
+    for name, s in samples.items():
+        print(f"  {name:<16} n={len(s):5d} errors={errors[name]:3d} p50={percentile(s, 50) * 1e3:7.1f} ms p99={percentile(s, 99) * 1e3:7.1f} ms")
+    p99 = percentile(every, 99)
+    total_errors = sum(errors.values())
+    print(f"  {'all':<16} n={len(every):5d} errors={total_errors:3d} rate={len(every) / seconds:6.1f} req/s p99={p99 * 1e3:7.1f} ms")
+    return p99, total_errors
+
+
+async def run(base: str, seconds: float) -> None:
+    limits = httpx.Limits(max_connections=200, max_keepalive_connections=200)
+    async with httpx.AsyncClient(base_url=base, timeout=30, limits=limits) as client:
+        rig = (await client.post("/api/v1/rigs/presets/paper")).json()
+        ds = (await client.post("/api/v1/datasets", data={"kind": "sweep_sine", "rig_id": str(rig["id"]),
+                                                           "meta": '{"inputs": ["u1"], "outputs": ["y1", "y2"]}'},
+                                files={"file": ("run.csv", sweep_csv(20_000, 0))})).json()
+        job = (await client.post("/api/v1/jobs", json={"kind": "frf_estimate", "dataset_ids": [ds["id"]],
+                                                       "params": {"segment_s": 1.0}})).json()
+        paths = {"list": "/api/v1/datasets?limit=50", "metadata": f"/api/v1/datasets/{ds['id']}",
+                 "data": f"/api/v1/datasets/{ds['id']}/data?max_points=2000", "job": f"/api/v1/jobs/{job['id']}"}
+
+        samples, errors = await paced_clients(client, paths, clients=50, rate_each=2.0, seconds=seconds)
+        p99, n_err = report(f"1. 50 clients x 2 req/s for {seconds:g} s (goal: 0 errors, p99 < 100 ms)", samples, errors, seconds)
+        print(f"   -> {'met' if n_err == 0 and p99 < READ_GOAL_P99_S else 'NOT met'}")
+
+        held = None
+        for offered in (50, 100, 150, 200, 300, 400):
+            s, e = await paced_clients(client, paths, clients=offered // 2, rate_each=2.0, seconds=max(5.0, seconds / 3))
+            every = [v for x in s.values() for v in x]
+            ok = sum(e.values()) == 0 and percentile(every, 99) < READ_GOAL_P99_S
+            achieved = len(every) / max(5.0, seconds / 3)
+            print(f"2. offered {offered:3d} req/s: achieved {achieved:6.1f} req/s, p99 {percentile(every, 99) * 1e3:7.1f} ms, errors {sum(e.values())}")
+            if not ok:
+                break
+            held = achieved
+        print(f"   -> highest sustained rate with p99 < 100 ms and no error: {held if held is None else f'{held:.0f}'} req/s")
+
+        for name in ("job", "metadata"):
+            times = []
+            for _ in range(200):
+                t0 = time.perf_counter()
+                (await client.get(paths[name])).raise_for_status()
+                times.append(time.perf_counter() - t0)
+            print(f"3. single GET {name:<9} p50 {percentile(times, 50) * 1e3:6.2f} ms (goal < 3 ms), p99 {percentile(times, 99) * 1e3:6.2f} ms")
+
+        bodies = [sweep_csv(200_000, seed) for seed in range(1, 11)]  # ~10 MB each
+        digests = [hashlib.sha256(b).hexdigest() for b in bodies]
+
+        async def upload(i: int) -> tuple[float, bool]:
+            t0 = time.perf_counter()
+            r = await client.post("/api/v1/datasets", data={"kind": "sweep_sine", "meta": '{"inputs": ["u1"], "outputs": ["y1"]}'},
+                                  files={"file": (f"big{i}.csv", bodies[i])}, timeout=300)
+            ok = r.status_code == 201 and r.json()["sha256"] == digests[i]
+            if ok:  # the stored original is the one sent
+                stored = await client.get(f"/api/v1/datasets/{r.json()['id']}/file", timeout=300)
+                ok = hashlib.sha256(stored.content).hexdigest() == digests[i]
+            return time.perf_counter() - t0, ok
+
+        readers = asyncio.create_task(paced_clients(client, paths, clients=20, rate_each=2.0, seconds=seconds))
+        uploads = await asyncio.gather(*(upload(i) for i in range(10)))
+        s, e = await readers
+        every = [v for x in s.values() for v in x]
+        print(f"4. 10 concurrent uploads of {len(bodies[0]) / 1e6:.1f} MB: {sum(ok for _, ok in uploads)}/10 stored with the right sha256, "
+              f"slowest {max(t for t, _ in uploads):.1f} s; reads meanwhile: n={len(every)}, errors={sum(e.values())}, "
+              f"p99 {percentile(every, 99) * 1e3:.0f} ms (goal < 250 ms)")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--database", choices=["sqlite", "postgresql"], default="sqlite")
+    ap.add_argument("--seconds", type=float, default=15.0)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="ddfs-load-") as tmp:
+        url, drop = database_url(args.database, Path(tmp))
+        base, proc = start_server(url, Path(tmp))
+        print(f"ddfs serve on {args.database}, {os.cpu_count()} cores shared with the load generator")
+        try:
+            asyncio.run(run(base, args.seconds))
+        finally:
+            proc.terminate()
+            proc.wait(timeout=30)
+            drop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
