@@ -63,9 +63,12 @@ def _vm_bytes() -> int:
         return int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def _child(conn, path: str, filename: str, kind: str, meta: Mapping[str, Any], limits: IngestLimits, memory_bytes: int) -> None:
+def _child(conn, path: str, filename: str, kind: str, meta: Mapping[str, Any], limits: IngestLimits, memory_bytes: int,
+           cpu_s: float) -> None:
     # Address space, not resident memory: what a bomb asks for is refused at the allocation.
     resource.setrlimit(resource.RLIMIT_AS, (_vm_bytes() + memory_bytes,) * 2)
+    # CPU time too: a child whose server died (and so stopped watching the clock) still ends.
+    resource.setrlimit(resource.RLIMIT_CPU, (int(cpu_s) + 1, int(cpu_s) + 2))
     from ddfs.ingest import parse_file
 
     try:
@@ -91,7 +94,7 @@ def parse_file_isolated(
     :class:`IngestError` (413 or 422) when the child runs out of memory or time or dies."""
     ctx = _ctx()
     receive, send = ctx.Pipe(duplex=False)
-    child = ctx.Process(target=_child, args=(send, str(path), filename, kind, dict(meta or {}), limits, isolation.memory_bytes),
+    child = ctx.Process(target=_child, args=(send, str(path), filename, kind, dict(meta or {}), limits, isolation.memory_bytes, isolation.timeout_s),
                         daemon=True, name="ddfs-parse")
     child.start()
     send.close()
