@@ -26,7 +26,7 @@ from sqlalchemy.exc import OperationalError
 from ddfs.services import access
 from ddfs.services.access import LOCAL, Principal
 from ddfs.services.errors import Forbidden, Unauthorized
-from ddfs.storage.database import session_scope
+from ddfs.services.store import session_scope
 
 log = logging.getLogger("ddfs.access")
 
