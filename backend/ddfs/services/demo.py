@@ -18,6 +18,12 @@ its targets; with ``run_jobs=False`` it is left out and the summary says so.
 Files are written under ``<DDFS_DATA_DIR>/demo/``, each with ``<stem>.truth.json`` beside it.
 The closed-loop runs (pitch_error, sync_error: simulated on the truth rig) are compared with the
 model by ``sync_compare`` and ``pitch_study``, and ``controller_compare`` simulates Table 7.
+
+The campaign is generated from a hidden truth, the preset as built
+(:mod:`ddfs.science.virtual_bench.built_machine`: unequal screws, other guide stiffnesses,
+asymmetric friction, workpiece inertia growing with Z_g), written to ``truth_rig.json``; a
+``modal_compare`` job then shows the model missing the bench, and the error of its predictions
+at the raised configurations after updating at Z_g = 0.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ from ddfs.jobs.registry import kinds
 from ddfs.jobs.runner import execute_job
 from ddfs.science.rig import RigParameters
 from ddfs.science.virtual_bench import BenchRecord, CampaignPlan, campaign
+from ddfs.science.virtual_bench.built_machine import built_machine
 from ddfs.science.virtual_bench.record import jsonable
 from ddfs.services import datasets as dataset_service
 from ddfs.services import jobs as job_service
@@ -182,6 +189,22 @@ def _targets(factory: sessionmaker[Session], modal_jobs: list[tuple[int, float, 
     return out
 
 
+def _modal_compare(factory: sessionmaker[Session], rig_id: int, modal_jobs: list[tuple[int, float, float, dict[str, str]]],
+                   backend: str, summary: DemoSummary) -> int | None:
+    """The campaign against both models, updated on the Z_g = 0 configurations and judged at the
+    raised ones (the prediction the model never saw), from the hammer modal_extract results."""
+    with session_scope(factory, write=True) as s:
+        done = [jid for jid, *_ in modal_jobs if (job := job_repo.get(s, jid)) is not None and job.status == "succeeded"]
+        if not done:
+            return None
+        fit_on = sorted({(z, x) for jid, z, x, _ in modal_jobs if jid in done and z == 0.0})
+        params = {"modal_extract_job_ids": done, "fit_on": [{"Z_g": z, "X_g": x} for z, x in fit_on], "n_starts": 4}
+        jid, new = _find_or_submit(s, kind="modal_compare", rig_id=rig_id, dataset_ids=[], params=params, backend=backend)
+        summary.jobs_created += new
+        summary.jobs_found += not new
+    return jid
+
+
 def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bool = True, seed: int = DEMO_SEED,
              plan: CampaignPlan | None = None, z_values=None, say: Callable[[str], None] = print) -> DemoSummary:
     """Create (or find) the demo rig, campaign datasets and jobs; run the jobs unless ``run_jobs`` is False.
@@ -212,7 +235,12 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
     say(f"demo rig #{rig_id} ({'created' if created else 'found'}): {DEMO_RIG_NAME}")
 
     kwargs = {} if z_values is None else {"z_values": tuple(z_values)}
-    records = list(campaign(params, np.random.default_rng(seed), plan=plan or CampaignPlan.demo(), **kwargs))
+    # The campaign comes from a hidden "truth" that differs from the preset the way a built
+    # machine differs from its model (virtual_bench.built_machine), so the comparisons show
+    # a real discrepancy; truth_rig.json beside the files says what it is.
+    truth = built_machine(params)
+    (directory / "truth_rig.json").write_text(json.dumps(jsonable(truth.to_dict()), indent=1))
+    records = list(campaign(truth.built, np.random.default_rng(seed), plan=plan or CampaignPlan.demo(), rig_at=truth.at, **kwargs))
     say(f"generated {len(records)} virtual-bench records in {time.monotonic() - started:.1f} s")
     uploaded: list[tuple[int, BenchRecord]] = []
     for k, record in enumerate(records):
@@ -268,6 +296,9 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
                 summary.jobs_created += new
                 summary.jobs_found += not new
             status.update(_run(factory, [jid], say))
+        compare = _modal_compare(factory, rig_id, modal_jobs, backend, summary)
+        if compare is not None:
+            status.update(_run(factory, [compare], say))
         for st in status.values():
             summary.job_status[st] = summary.job_status.get(st, 0) + 1
     else:
