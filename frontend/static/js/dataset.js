@@ -21,7 +21,6 @@ const hint = document.getElementById("plot-hint");
 // looks the same as one per pixel and halves the response.
 const POINTS = Math.max(800, Math.min(4000, Math.round(plotBox.clientWidth || 1200)));
 const SCATTER_POINTS = 8000;
-const FRF_FULL_LIMIT = 50000;
 const JSON_BUDGET_BYTES = 900_000; // issue 7: no page response over 1 MB
 const MAX_DEFAULT_CHANNELS = 8;
 
@@ -177,43 +176,137 @@ function frfPairs() {
   return [...names].filter((n) => n.endsWith("_re") && names.has(`${n.slice(0, -3)}_im`)).map((n) => n.slice(0, -3));
 }
 
+// Colour per response channel, dash per excitation: 10 x 4 traces stay told apart.
+const TRACE_COLOURS = ["#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9", "#7f3c8d", "#3d5a1e", "#a6761d", "#444444"];
+const TRACE_DASHES = ["solid", "dash", "dot", "dashdot"];
+const DEFAULT_FRF_TRACES = 8;
+
+/** "<output>__<input>" (the naming of frf_estimate and the importers), else the pair name alone. */
+function splitPair(p) {
+  const at = p.lastIndexOf("__");
+  return at > 0 ? [p.slice(0, at), p.slice(at + 2)] : [p, ""];
+}
+
+/** Channels over the whole line range, every line (no decimation: re and im must stay paired),
+ * in as many requests as keep each response under the page budget (about 20 bytes a number). */
+async function wholeChannels(names) {
+  const n = info.n_samples;
+  const numbers = Math.floor(JSON_BUDGET_BYTES / 20);
+  const perRequest = Math.max(1, Math.floor(numbers / n)); // channels of n lines in one response
+  const lines = perRequest > 1 ? n : Math.max(2, numbers); // a very long FRF: windows of lines
+  const out = {};
+  for (let i = 0; i < names.length; i += perRequest) {
+    const group = names.slice(i, i + perRequest);
+    for (let start = 0; start < n; start += lines) {
+      const stop = Math.min(n, start + lines);
+      const data = await api(`datasets/${info.id}/data`, { query: { channels: group, start, stop, max_points: Math.max(4, stop - start) } });
+      for (const name of group) (out[name] ||= []).push(...data.channels[name]);
+    }
+  }
+  return out;
+}
+
+/** The FRF viewer: magnitude (dB re 1 of the FRF's own unit), coherence under it where it exists,
+ * phase, over every frequency line. A picker chooses responses x excitations of one quantity
+ * (traces of different units never share an axis); the legend sits outside the plot. */
 async function bode(Plotly) {
   const pairs = frfPairs();
-  const coherence = info.channels.map((c) => c.name).filter((n) => /coh/i.test(n));
   if (!pairs.length) return timeSeries(Plotly);
-  // Magnitude and phase need re and im at the same frequencies: fetch undecimated (FRFs are
-  // short; very long ones are cut to the first FRF_FULL_LIMIT lines and the page says so).
-  const wanted = [...pairs.flatMap((p) => [`${p}_re`, `${p}_im`]), ...coherence];
-  // The frequency comes once, as a channel, and the line count keeps the response under the
-  // page budget (about 20 bytes per JSON number).
-  const n = Math.min(info.n_samples, FRF_FULL_LIMIT, Math.floor(JSON_BUDGET_BYTES / (20 * (wanted.length + 1))));
-  const data = await api(`datasets/${info.id}/data`, { query: { channels: ["frequency", ...wanted], start: 0, stop: n, max_points: Math.max(4, n) } });
-  const f = data.channels.frequency;
-  const rows = coherence.length ? 3 : 2;
-  const domains = rows === 3 ? [[0.5, 1], [0.22, 0.46], [0, 0.16]] : [[0.42, 1], [0, 0.36]];
-  const traces = [];
-  const greys = [colour("measured"), colour("axis_y2"), colour("neutral")];
-  pairs.forEach((p, k) => {
-    const re = data.channels[`${p}_re`], im = data.channels[`${p}_im`];
-    const mag = re.map((r, i) => (r === null || im[i] === null ? null : 20 * Math.log10(Math.hypot(r, im[i]))));
-    const ph = re.map((r, i) => (r === null || im[i] === null ? null : (Math.atan2(im[i], r) * 180) / Math.PI));
-    const c = greys[k % greys.length];
-    traces.push({ type: "scatter", mode: "lines", name: `|${plotText(p)}|`, x: f, y: mag, line: { color: c, width: 1.3 }, legendgroup: p });
-    traces.push({ type: "scatter", mode: "lines", name: `∠${p}`, x: f, y: ph, yaxis: "y2", line: { color: c, width: 1 }, legendgroup: p, showlegend: false });
-  });
-  coherence.forEach((name) => traces.push({ type: "scatter", mode: "lines", name, x: f, y: data.channels[name], yaxis: "y3", line: { color: colour("neutral"), width: 1 } }));
-  const unit = units[`${pairs[0]}_re`] || "–";
-  const lay = layout({
-    height: 620, hovermode: "x unified",
-    xaxis: axis(axisTitle("frequency", "Hz"), { anchor: rows === 3 ? "y3" : "y2" }),
-    yaxis: axis(unit === "–" ? "magnitude (dB)" : `magnitude (dB re 1 ${unit})`, { domain: domains[0] }),
-    yaxis2: axis("phase (deg)", { domain: domains[1], anchor: "x", range: [-180, 180], dtick: 90 }),
-  });
-  if (rows === 3) lay.yaxis3 = axis("coherence (–)", { domain: domains[2], anchor: "x", range: [0, 1.05] });
-  await Plotly.newPlot(plotBox, traces, lay, config(`dataset-${info.id}-bode`));
-  markDrawn();
-  done(info.n_samples > n ? `first ${n} of ${info.n_samples} lines` : `${n} frequency lines`);
-  hint.textContent = "Bode plot: magnitude in dB, phase in degrees" + (coherence.length ? ", coherence underneath." : ".");
+  const quantities = [...new Set(pairs.map((p) => units[`${p}_re`] || ""))];
+  const controls = document.getElementById("plot-controls");
+  const state = { unit: quantities[0], picked: new Set(), log: true };
+  const byUnit = (u) => pairs.filter((p) => (units[`${p}_re`] || "") === u);
+  const outputsOf = (list) => [...new Set(list.map((p) => splitPair(p)[0]))];
+  const inputsOf = (list) => [...new Set(list.map((p) => splitPair(p)[1]))];
+  const cache = {};
+
+  function defaults() {
+    const list = byUnit(state.unit);
+    const firstInput = inputsOf(list)[0];
+    state.picked = new Set(list.filter((p) => splitPair(p)[1] === firstInput).slice(0, DEFAULT_FRF_TRACES));
+  }
+
+  function picker() {
+    const list = byUnit(state.unit);
+    const outs = outputsOf(list), ins = inputsOf(list);
+    const box = el("div", { class: "frf-picker" });
+    if (quantities.length > 1) {
+      const q = el("select", { id: "frf-quantity", "aria-label": "FRF quantity (unit)" }, quantities.map((u) => el("option", { value: u, selected: u === state.unit }, u || "–")));
+      q.addEventListener("change", () => { state.unit = q.value; defaults(); picker(); draw(); });
+      box.append(el("label", {}, "Quantity ", q));
+    }
+    const table = el("table", { class: "frf-grid", id: "frf-grid" },
+      el("thead", {}, el("tr", {}, el("th", {}, "response \\ excitation"), ins.map((i) => el("th", { class: "mono" }, i || "–")))),
+      el("tbody", {}, outs.map((o, oi) => el("tr", {}, el("th", { class: "mono", scope: "row" }, el("span", { class: "swatch", "data-colour": TRACE_COLOURS[oi % TRACE_COLOURS.length] }), o),
+        ins.map((i) => {
+          const p = list.find((x) => splitPair(x)[0] === o && splitPair(x)[1] === i);
+          if (!p) return el("td", {}, "");
+          const c = el("input", { type: "checkbox", checked: state.picked.has(p), "data-pair": p, "aria-label": `${o} / ${i}` });
+          c.addEventListener("change", () => { c.checked ? state.picked.add(p) : state.picked.delete(p); draw(); });
+          return el("td", {}, c);
+        })))));
+    const scale = el("button", { type: "button", class: "btn", id: "frf-scale", "aria-pressed": String(state.log) }, state.log ? "Frequency: log" : "Frequency: linear");
+    scale.addEventListener("click", () => {
+      state.log = !state.log;
+      scale.textContent = state.log ? "Frequency: log" : "Frequency: linear";
+      scale.setAttribute("aria-pressed", String(state.log));
+      whenPlotly().then((P) => P.relayout(plotBox, { "xaxis.type": state.log ? "log" : "linear" }));
+    });
+    box.append(el("details", { class: "frf-channels", open: outs.length * ins.length <= 24 },
+      el("summary", {}, `${list.length} FRFs (${outs.length} responses x ${ins.length} excitations): pick the traces`), table), scale);
+    controls.replaceChildren(box);
+    for (const sw of box.querySelectorAll(".swatch")) sw.style.background = sw.dataset.colour; // set from JS: no inline style in HTML
+  }
+
+  async function draw() {
+    const list = byUnit(state.unit).filter((p) => state.picked.has(p));
+    const outs = outputsOf(byUnit(state.unit)), ins = inputsOf(byUnit(state.unit));
+    const coh = [...new Set(list.map((p) => `${splitPair(p)[0]}__coh`))].filter((c) => units[c] !== undefined);
+    const generic = info.channels.map((c) => c.name).filter((n) => /coh/i.test(n) && !n.includes("__"));
+    const coherence = coh.length ? coh : generic;
+    const wanted = ["frequency", ...list.flatMap((p) => [`${p}_re`, `${p}_im`]), ...coherence].filter((n) => !(n in cache));
+    status.textContent = "loading…";
+    Object.assign(cache, await wholeChannels(wanted));
+    const f = cache.frequency;
+    const rows = coherence.length ? 3 : 2;
+    const domains = rows === 3 ? [[0.5, 1], [0.32, 0.46], [0, 0.28]] : [[0.42, 1], [0, 0.36]];
+    const traces = [];
+    for (const p of list) {
+      const [o, i] = splitPair(p);
+      const line = { color: TRACE_COLOURS[outs.indexOf(o) % TRACE_COLOURS.length], dash: TRACE_DASHES[ins.indexOf(i) % TRACE_DASHES.length], width: 1.3 };
+      const re = cache[`${p}_re`], im = cache[`${p}_im`];
+      const mag = re.map((r, k) => (r === null || im[k] === null ? null : 20 * Math.log10(Math.hypot(r, im[k]))));
+      const ph = re.map((r, k) => (r === null || im[k] === null ? null : (Math.atan2(im[k], r) * 180) / Math.PI));
+      traces.push({ type: "scatter", mode: "lines", name: plotText(i ? `${o} / ${i}` : o), x: f, y: mag, line, legendgroup: p, hovertemplate: `%{x:.4g} Hz: %{y:.1f} dB<extra>${plotText(p)}</extra>` });
+      traces.push({ type: "scatter", mode: "lines", name: `∠${plotText(p)}`, x: f, y: ph, yaxis: rows === 3 ? "y3" : "y2", line: { ...line, width: 1 }, legendgroup: p, showlegend: false });
+    }
+    for (const c of coherence) {
+      const o = c.replace(/__coh$/, "");
+      traces.push({ type: "scatter", mode: "lines", name: plotText(`coherence ${o}`), x: f, y: cache[c], yaxis: "y2",
+        line: { color: outs.includes(o) ? TRACE_COLOURS[outs.indexOf(o) % TRACE_COLOURS.length] : colour("neutral"), width: 1 }, legendgroup: `coh-${o}`, showlegend: false });
+    }
+    const ref = state.unit ? `dB re 1 ${state.unit}` : "dB"; // an FRF file without units says so
+    const quantity = info.meta?.quantity ? `${info.meta.quantity} ` : "";
+    const lay = layout({
+      height: 660, hovermode: "x unified", showlegend: true,
+      legend: { orientation: "v", x: 1.02, xanchor: "left", y: 1, yanchor: "top", font: { size: 11 } },
+      margin: { l: 80, r: 20, t: 20, b: 50 },
+      xaxis: axis(axisTitle("frequency", "Hz"), { type: state.log ? "log" : "linear", anchor: rows === 3 ? "y3" : "y2" }),
+      yaxis: axis(plotText(`${quantity}|H| (${ref})`), { domain: domains[0] }),
+    });
+    if (rows === 3) {
+      lay.yaxis2 = axis("coherence (–)", { domain: domains[1], anchor: "x", range: [0, 1.05] });
+      lay.yaxis3 = axis("phase (deg)", { domain: domains[2], anchor: "x", range: [-180, 180], dtick: 90 });
+    } else lay.yaxis2 = axis("phase (deg)", { domain: domains[1], anchor: "x", range: [-180, 180], dtick: 90 });
+    await Plotly.react(plotBox, traces, lay, config(`dataset-${info.id}-frf`));
+    markDrawn();
+    done(`${list.length} of ${pairs.length} FRFs, every one of ${info.n_samples} frequency lines`);
+    hint.textContent = `Magnitude in ${ref}` + (coherence.length ? ", coherence under it" : "") + ", phase in degrees. Colour: response; dash: excitation. Pick traces above.";
+  }
+
+  defaults();
+  picker();
+  await draw();
 }
 
 async function friction(Plotly) {
