@@ -26,6 +26,13 @@ COLOURS = MappingProxyType({
 MODEL_MEANING = MappingProxyType({"paper": "model", "two_dof": "model2"})
 
 
+# Colours of many traces of one kind (an FRF viewer's responses), in order: the Okabe-Ito set, then
+# four darker ones. Plots that draw more combine them with dashes (the FRF viewer: one per excitation).
+TRACE_COLOURS = ("#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9", "#7f3c8d", "#3d5a1e", "#a6761d", "#444444")
+
+
 def css_variables() -> str:
-    """``:root`` declarations for every colour, e.g. ``--c-measured: #0072b2;``."""
-    return " ".join(f"--c-{name.replace('_', '-')}: {value};" for name, value in COLOURS.items())
+    """``:root`` declarations for every colour, e.g. ``--c-measured: #0072b2;``, and the trace
+    palette as ``--c-trace-0`` ... ``--c-trace-9``."""
+    named = [f"--c-{name.replace('_', '-')}: {value};" for name, value in COLOURS.items()]
+    return " ".join(named + [f"--c-trace-{k}: {value};" for k, value in enumerate(TRACE_COLOURS)])

@@ -177,7 +177,8 @@ function frfPairs() {
 }
 
 // Colour per response channel, dash per excitation: 10 x 4 traces stay told apart.
-const TRACE_COLOURS = ["#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9", "#7f3c8d", "#3d5a1e", "#a6761d", "#444444"];
+// The palette is pages/theme.py's TRACE_COLOURS, read from the page's CSS variables.
+const TRACE_COLOURS = Array.from({ length: 10 }, (_, k) => colour(`trace_${k}`));
 const TRACE_DASHES = ["solid", "dash", "dot", "dashdot"];
 const DEFAULT_FRF_TRACES = 8;
 
