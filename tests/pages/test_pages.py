@@ -179,3 +179,12 @@ def test_the_basic_plotly_bundle_matches_the_full_one(client):
     assert plotly_js_version(PLOTLY_BASIC) == plotly_js_version(plotly_bundle_path())
     page = client.get("/datasets")
     assert page.status_code == 200
+
+
+def test_accepted_formats_are_listed_from_the_format_registry(client):
+    from ddfs.ingest import ACCEPTED, FORMATS
+
+    assert all(f.title in ACCEPTED for f in FORMATS) and ACCEPTED.count("MATLAB") == 1
+    assert ACCEPTED in client.get("/datasets").text
+    spec = client.get("/openapi.json").json()["paths"]["/api/v1/datasets"]["post"]["requestBody"]["content"]
+    assert ACCEPTED in spec["multipart/form-data"]["schema"]["properties"]["file"]["description"]

@@ -15,15 +15,16 @@ import pathlib
 from typing import Any, Mapping
 
 from .dataset import ParsedDataset
-from .detect import detect_format
 from .errors import IngestError
 from .export import measurement_to_csv
+from .formats import ACCEPTED, FORMATS, FileFormat, detect_format
 from .kinds import KINDS, ColumnSpec, KindSpec
 from .limits import DEFAULT_LIMITS, IngestLimits
 from .validate import build_dataset, check_meta, kind_spec
 
 __all__ = [
-    "KINDS", "ColumnSpec", "IngestError", "IngestLimits", "KindSpec", "ParsedDataset", "measurement_to_csv", "parse_file",
+    "ACCEPTED", "FORMATS", "KINDS", "ColumnSpec", "FileFormat", "IngestError", "IngestLimits", "KindSpec", "ParsedDataset",
+    "detect_format", "measurement_to_csv", "parse_file",
 ]
 
 
@@ -39,7 +40,7 @@ def parse_file(
         Where the bytes are (the caller's temporary or stored copy).
     filename : str
         The name the user gave the file; its extension selects the format (confirmed by
-        the file's magic bytes).
+        the file's magic bytes; see :data:`FORMATS`).
     kind : str
         One of :data:`KINDS`.
     meta : mapping, optional
@@ -62,31 +63,6 @@ def parse_file(
     spec = kind_spec(kind)
     meta = check_meta(spec, meta)
     path = pathlib.Path(path)
-    fmt = detect_format(path, filename)
-    hint = None
-    if fmt == "csv":
-        from .csv_format import read_csv
-
-        raw = read_csv(path, kind=spec, meta=meta, limits=limits)
-    elif fmt == "frf_text":
-        from .text_frf import read_frf_text
-
-        raw = read_frf_text(path, kind=spec, meta=meta, filename=filename)
-    elif fmt == "tdms":
-        from .tdms_format import read_tdms
-
-        raw, hint = read_tdms(path, kind=spec, meta=meta, limits=limits)
-    elif fmt == "uff":
-        from .uff_format import read_uff
-
-        raw, hint = read_uff(path, kind=spec, meta=meta)
-    elif fmt == "mat5":
-        from .mat_format import read_mat5
-
-        raw = read_mat5(path, kind=spec, meta=meta, limits=limits)
-    else:
-        from .mat_format import read_mat73
-
-        raw = read_mat73(path, kind=spec, meta=meta, limits=limits)
+    raw, hint = detect_format(path, filename).read(path, kind=spec, meta=meta, filename=filename, limits=limits)
     limits.check_samples([len(v) for v in raw.columns.values()])
     return build_dataset(raw, spec, meta, sample_rate_hint=hint)

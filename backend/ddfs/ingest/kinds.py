@@ -10,6 +10,9 @@ to case (``Time`` for ``time``) is taken as that column.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
+
+from . import kind_rules
 
 
 @dataclass(frozen=True)
@@ -58,6 +61,9 @@ class KindSpec:
         What the channels beyond the standard ones are (``""`` when none are expected).
     meta_keys : dict of str to str
         Metadata keys the kind reads, with their meaning.
+    rules : callable or None
+        The kind's own checks beyond its columns (:mod:`ddfs.ingest.kind_rules`):
+        ``(arrays, extra channel names, meta, warnings) -> further channels that must be finite``.
     """
 
     name: str
@@ -68,6 +74,7 @@ class KindSpec:
     abscissa: str | None
     extra_channels: str = ""
     meta_keys: dict[str, str] | None = None
+    rules: Callable[..., list[str]] | None = None
 
     @property
     def required(self) -> tuple[str, ...]:
@@ -123,6 +130,7 @@ KINDS: dict[str, KindSpec] = {
         abscissa="time",
         extra_channels="excitation and response channels (at least one)",
         meta_keys={"inputs": "excitation channel names", "outputs": "response channel names"},
+        rules=kind_rules.sweep_sine,
     ),
     "hammer": KindSpec(
         name="hammer",
@@ -133,6 +141,7 @@ KINDS: dict[str, KindSpec] = {
         abscissa="time",
         extra_channels="response channels (at least one)",
         meta_keys={"response_dofs": "channel -> corner/direction"},
+        rules=kind_rules.hammer,
     ),
     "accel_run": KindSpec(
         name="accel_run",
@@ -153,6 +162,7 @@ KINDS: dict[str, KindSpec] = {
         extra_channels="<ch>_re and <ch>_im pairs (at least one), other real channels such as coherence",
         meta_keys={"frequency_start": "Hz, text FRF files (default 0)",
                    "frequency_step": "Hz, text FRF files (required)", "channel": "FRF name, text FRF files"},
+        rules=kind_rules.frf,
     ),
     "modal_table": KindSpec(
         name="modal_table",
@@ -164,6 +174,7 @@ KINDS: dict[str, KindSpec] = {
                       ("X_g", "m", "centre of gravity offset along x")),
         abscissa=None,
         extra_channels="kept as recorded",
+        rules=kind_rules.modal_table,
     ),
     "pitch_error": KindSpec(
         name="pitch_error",
@@ -174,6 +185,7 @@ KINDS: dict[str, KindSpec] = {
         abscissa="time",
         extra_channels="kept as recorded",
         meta_keys={"Z_g": "m", "X_g": "m"},
+        rules=kind_rules.pitch_error,
     ),
     "sync_error": KindSpec(
         name="sync_error",
@@ -185,6 +197,7 @@ KINDS: dict[str, KindSpec] = {
         abscissa="time",
         extra_channels="kept as recorded",
         meta_keys={"X_g": "m", "controller": "controller name (e.g. CCSMC, NCCSMC)"},
+        rules=kind_rules.sync_error,
     ),
 }
 

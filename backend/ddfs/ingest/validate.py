@@ -16,6 +16,7 @@ from ddfs.science.measurement import Channel, Measurement
 
 from .dataset import ParsedDataset
 from .errors import IngestError
+from .kind_rules import bad_meta, str_list
 from .kinds import AXIS_KINDS, KINDS, KindSpec
 from .table import RawTable, jsonable
 from .units import known_spellings, parse_unit
@@ -35,21 +36,6 @@ def kind_spec(kind: Any) -> KindSpec:
     return KINDS[kind]
 
 
-def _bad_meta(detail: str) -> IngestError:
-    return IngestError("Bad metadata", detail)
-
-
-def _str_list(meta: Mapping[str, Any], key: str) -> list[str] | None:
-    value = meta.get(key)
-    if value is None:
-        return None
-    if isinstance(value, str):
-        return [value]
-    if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
-        return list(value)
-    raise _bad_meta(f"meta.{key} must be a channel name or a list of channel names, got {value!r}")
-
-
 def is_finite_number(value: Any) -> bool:
     """A JSON number that is a finite float (not a bool, not NaN/inf, not a 400-digit integer)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -65,9 +51,9 @@ def _finite_number(meta: Mapping[str, Any], key: str, *, positive: bool = False)
     if value is None:
         return None
     if not is_finite_number(value):
-        raise _bad_meta(f"meta.{key} must be a finite number, got {str(value)[:40]!r}")
+        raise bad_meta(f"meta.{key} must be a finite number, got {str(value)[:40]!r}")
     if positive and value <= 0:
-        raise _bad_meta(f"meta.{key} must be positive, got {value!r}")
+        raise bad_meta(f"meta.{key} must be positive, got {value!r}")
     return float(value)
 
 
@@ -76,27 +62,27 @@ def check_meta(kind: KindSpec, meta: Any) -> dict[str, Any]:
     if meta is None:
         return {}
     if not isinstance(meta, Mapping):
-        raise _bad_meta(f"meta must be a JSON object, got {type(meta).__name__}")
+        raise bad_meta(f"meta must be a JSON object, got {type(meta).__name__}")
     meta = dict(meta)
     columns = meta.get("columns")
     if columns is not None and not (
         isinstance(columns, Mapping) and all(isinstance(k, str) and isinstance(v, str) for k, v in columns.items())
     ):
-        raise _bad_meta(f"meta.columns must map file column names to channel names (strings), got {columns!r}")
+        raise bad_meta(f"meta.columns must map file column names to channel names (strings), got {columns!r}")
     for key in ("group", "channel", "controller", "encoding", "unit"):
         if meta.get(key) is not None and not isinstance(meta[key], str):
-            raise _bad_meta(f"meta.{key} must be a string, got {meta[key]!r}")
+            raise bad_meta(f"meta.{key} must be a string, got {meta[key]!r}")
     axis = meta.get("axis")
     if axis is not None and str(axis).strip().lower() not in _AXIS_TEXT:
-        raise _bad_meta(f"meta.axis must be 'y1' or 'y2' (or 1 / 2), got {axis!r}")
+        raise bad_meta(f"meta.axis must be 'y1' or 'y2' (or 1 / 2), got {axis!r}")
     for key in ("Z_g", "X_g", "frequency_start"):
         _finite_number(meta, key)
     _finite_number(meta, "frequency_step", positive=True)
     for key in ("inputs", "outputs"):
-        _str_list(meta, key)
+        str_list(meta, key)
     dofs = meta.get("response_dofs")
     if dofs is not None and not (isinstance(dofs, Mapping) and all(isinstance(k, str) for k in dofs)):
-        raise _bad_meta(f"meta.response_dofs must map channel names to corner/direction, got {dofs!r}")
+        raise bad_meta(f"meta.response_dofs must map channel names to corner/direction, got {dofs!r}")
     return meta
 
 
@@ -283,54 +269,11 @@ def uniform_rate(time: np.ndarray, warnings: list[str]) -> float | None:
     return None
 
 
-def _kind_rules(kind: KindSpec, arrays: dict[str, np.ndarray], layout: tuple[str, ...], meta: dict, warnings: list[str]) -> list[str]:
-    """Kind-specific checks; returns extra channel names that must be finite."""
-    names = list(arrays)
-    extra = [n for n in names if n not in kind.columns]
-    required: list[str] = []
-    if kind.name == "sweep_sine":
-        if not extra:
-            raise IngestError("Missing column", f"kind 'sweep_sine' needs excitation and response channels besides 'time'; columns found: {', '.join(names)}")
-        for key in ("inputs", "outputs"):
-            listed = _str_list(meta, key)
-            if listed is None:
-                warnings.append(f"meta.{key} not given: name the {'excitation' if key == 'inputs' else 'response'} channels before FRF estimation")
-                continue
-            missing = [c for c in listed if c not in arrays]
-            if missing:
-                raise IngestError("Unknown channel", f"meta.{key} names {', '.join(map(repr, missing))}, not in the file; channels: {', '.join(names)}")
-            required += listed
-    elif kind.name == "hammer":
-        if not extra:
-            raise IngestError("Missing column", f"kind 'hammer' needs at least one response channel besides 'time' and 'force'; columns found: {', '.join(names)}")
-        dofs = meta.get("response_dofs") or {}
-        missing = [c for c in dofs if c not in arrays]
-        if missing:
-            raise IngestError("Unknown channel", f"meta.response_dofs names {', '.join(map(repr, missing))}, not in the file; channels: {', '.join(names)}")
-    elif kind.name == "frf":
-        pairs = [n[:-3] for n in names if n.endswith("_re") and f"{n[:-3]}_im" in arrays]
-        lonely = [n for n in names if (n.endswith("_re") and f"{n[:-3]}_im" not in arrays) or (n.endswith("_im") and f"{n[:-3]}_re" not in arrays)]
-        if lonely:
-            raise IngestError("Missing column", f"FRF channels come in <ch>_re/<ch>_im pairs; {', '.join(map(repr, lonely))} has no partner; columns found: {', '.join(names)}")
-        if not pairs:
-            raise IngestError("Missing column", f"kind 'frf' needs at least one <ch>_re/<ch>_im pair besides 'frequency'; columns found: {', '.join(names)}")
-        if (arrays["frequency"] < 0).any():
-            raise IngestError("Negative frequency", f"frequency must be >= 0 Hz, got {float(arrays['frequency'].min())!r}")
-        required += [f"{p}_{s}" for p in pairs for s in ("re", "im")]
-    elif kind.name == "modal_table":
-        mode = arrays["mode"]
-        if not np.all(np.isfinite(mode)) or not np.all(mode == np.round(mode)) or (mode < 1).any():
-            raise IngestError("Bad mode number", "column 'mode' must hold whole numbers 1, 2, ...")
-        if (arrays["frequency"] <= 0).any():
-            raise IngestError("Bad frequency", "natural frequencies must be > 0 Hz")
-        if "damping" in arrays and (arrays["damping"] < 0).any():
-            raise IngestError("Bad damping", "damping ratios must be >= 0")
-    if kind.name in ("pitch_error", "sync_error"):
-        keys = ("Z_g", "X_g") if kind.name == "pitch_error" else ("X_g",)
-        absent = [k for k in keys if k not in meta]
-        if absent:
-            warnings.append(f"meta.{' and meta.'.join(absent)} not given (m): needed to compare with the model")
-    return required
+def _kind_rules(kind: KindSpec, arrays: dict[str, np.ndarray], meta: dict, warnings: list[str]) -> list[str]:
+    """The kind's own checks (``KindSpec.rules``); returns extra channel names that must be finite."""
+    if kind.rules is None:
+        return []
+    return kind.rules(arrays, [n for n in arrays if n not in kind.columns], meta, warnings)
 
 
 def build_dataset(raw: RawTable, kind: KindSpec, meta: dict[str, Any], *, sample_rate_hint: float | None = None) -> ParsedDataset:
@@ -361,7 +304,7 @@ def build_dataset(raw: RawTable, kind: KindSpec, meta: dict[str, Any], *, sample
         present.add("axis")
     layout = _choose_layout(kind, present, file_names, meta)
     required = list(layout) + [c for c in kind.optional if c in present and kind.name == "modal_table" and c != "damping"]
-    required += _kind_rules(kind, arrays, layout, meta, warnings)
+    required += _kind_rules(kind, arrays, meta, warnings)
     abscissa = kind.abscissa or ("time" if "time" in layout else None)
     if abscissa and abscissa not in required:
         required.append(abscissa)

@@ -17,7 +17,7 @@ from fastapi.templating import Jinja2Templates
 from sqlalchemy.orm import Session
 
 from ddfs import __version__
-from ddfs.ingest import KINDS
+from ddfs.ingest import ACCEPTED, KINDS
 from ddfs.pages import figures
 from ddfs.pages.figures.spec import Views
 from ddfs.pages.figures.table3 import table3_table
@@ -38,7 +38,7 @@ TEMPLATES = FRONTEND / "templates"
 RECENT = 8
 
 templates = Jinja2Templates(directory=str(TEMPLATES))
-templates.env.globals.update(version=__version__, colours=dict(COLOURS))
+templates.env.globals.update(version=__version__, colours=dict(COLOURS), accepted_formats=ACCEPTED)
 
 router = APIRouter(include_in_schema=False)
 #: Pages anyone may open: the sign-in page (the data pages are guarded where they are mounted).

@@ -14,7 +14,7 @@ from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.idempotency import replay_or_run
 from ddfs.api.schemas import MAX_DB_ID, ChannelData, DatasetOut, DatasetPatch, DbId, IdPath, Page
 from ddfs.api.streamed_upload import UploadFormError, receive_upload
-from ddfs.ingest import KINDS
+from ddfs.ingest import ACCEPTED, KINDS
 from ddfs.services import datasets as service
 from ddfs.services.errors import Invalid
 from ddfs.services.store import session_scope
@@ -63,7 +63,7 @@ UPLOAD_OPENAPI = {
             "type": "object", "required": ["file", "kind"],
             "properties": {
                 "file": {"type": "string", "format": "binary",
-                         "description": "The measurement file (CSV, TDMS, UFF 58/58b, MATLAB .mat, FRF text)."},
+                         "description": f"The measurement file: {ACCEPTED}; the format is detected from the content."},
                 **UploadForm.model_json_schema()["properties"],
             },
         }}},
