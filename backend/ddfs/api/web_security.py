@@ -47,10 +47,23 @@ CSP_SOURCES: dict[str, tuple[str, ...]] = {
 }
 
 
-def content_security_policy(*, style_hashes: tuple[str, ...] = ()) -> str:
+#: Pages whose vendored library cannot live under :data:`CSP_SOURCES`, with the directives
+#: they replace. ReDoc (styled-components) writes its stylesheets as inline ``<style>`` text
+#: that changes with every version and page, so no hash can admit it, and runs its search
+#: index in a ``blob:`` worker. The page draws nothing but this server's own OpenAPI document
+#: and scripts stay ``'self'`` only, so inline *styles* there cannot carry injected content.
+#: (A hash in a directive would make browsers ignore ``'unsafe-inline'``: none is added.)
+PAGE_CSP_OVERRIDES: dict[str, dict[str, tuple[str, ...]]] = {
+    "/redoc": {"style-src-elem": ("'self'", "'unsafe-inline'"), "worker-src": ("'self'", "blob:")},
+}
+
+
+def content_security_policy(*, style_hashes: tuple[str, ...] = (), path: str | None = None) -> str:
     """The policy of :data:`CSP_SOURCES`, with ``style_hashes`` (``'sha256-...'``) admitted as
-    stylesheets the pages' libraries insert."""
+    stylesheets the pages' libraries insert, or the page's own overrides
+    (:data:`PAGE_CSP_OVERRIDES`) where ``path`` has them."""
     sources = dict(CSP_SOURCES, **{"style-src-elem": (*CSP_SOURCES["style-src-elem"], *style_hashes)})
+    sources.update(PAGE_CSP_OVERRIDES.get(path or "", {}))
     return "; ".join(f"{directive} {' '.join(values)}" for directive, values in sources.items())
 
 
@@ -82,6 +95,10 @@ class WebSecurityMiddleware:
     def __init__(self, app: ASGIApp, *, allowed_hosts: list[str], style_hashes: tuple[str, ...] = ()) -> None:
         self.app = app
         self.headers = ((b"content-security-policy", content_security_policy(style_hashes=style_hashes).encode()), *COMMON_HEADERS)
+        self.page_headers = {
+            path: ((b"content-security-policy", content_security_policy(style_hashes=style_hashes, path=path).encode()), *COMMON_HEADERS)
+            for path in PAGE_CSP_OVERRIDES
+        }
         self.any_host = "*" in allowed_hosts
         self.allowed_hosts = frozenset(h.lower() for h in allowed_hosts)
 
@@ -92,7 +109,8 @@ class WebSecurityMiddleware:
         await send({"type": "http.response.body", "body": body})
 
     def _headers(self, scope: Scope) -> list[tuple[bytes, bytes]]:
-        return [*self.headers, HSTS] if scope.get("scheme") == "https" else list(self.headers)
+        headers = self.page_headers.get(scope.get("path", ""), self.headers)
+        return [*headers, HSTS] if scope.get("scheme") == "https" else list(headers)
 
     def _foreign_origin(self, scope: Scope, headers: dict[bytes, bytes]) -> str | None:
         """Why a state-changing request comes from another site's page, or None."""
