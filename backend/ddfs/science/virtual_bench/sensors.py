@@ -17,14 +17,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control.plant import ENCODER_BITS, GRATING_RESOLUTION_M
 from ..dynamics import point_matrix
 from ..rig import RigParameters
 
 __all__ = ["GRATING_RESOLUTION_M", "ENCODER_BITS", "encoder_resolution", "scale_vector", "accelerometer_channels",
            "CORNERS", "DIRECTIONS"]
 
-GRATING_RESOLUTION_M = 1e-7  # 0.1 um (paper, section 4.3)
-ENCODER_BITS = 20
+# GRATING_RESOLUTION_M and ENCODER_BITS are the closed-loop plant's: the bench's sensors and
+# the simulated feedback quantise alike.
 _ENCODER_FALLBACK_M = 5e-9
 CORNERS = ("c1", "c2", "c3", "c4")
 DIRECTIONS = ("x", "y", "z")
