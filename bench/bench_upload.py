@@ -1,8 +1,10 @@
-"""Upload benchmark (issue 2): a 100 MB, 8-channel sweep-sine CSV through the API into the
-store, against a bare ``pandas.read_csv`` of the same file, in one run.
+"""Upload benchmark (issues 2 and 14): a 100 MB, 8-channel sweep-sine CSV through the API into
+the store, against a bare ``pandas.read_csv`` of the same file, in one run.
 
-Goal: the whole upload takes at most 2x the bare parse; the server's peak memory stays under
-4x the file size. The server is a real ``ddfs serve`` process (uvicorn) on a fresh database;
+Goal (issue 14, with the parse isolated in a child process bounded in memory and time): the
+whole upload takes at most 3.5x the bare parse; the server's peak memory stays under 4x the
+file size. (Issue 2 asked for 2x, below the work a store that keeps the originals must do on
+2 cores.) The server is a real ``ddfs serve`` process (uvicorn) on a fresh database;
 its peak resident memory is read from /proc (VmHWM) after the upload, minus its size at rest.
 
     python bench/bench_upload.py [--mb 100] [--database sqlite|postgresql] [--repeat 3] [--client httpx|curl|both]
@@ -33,6 +35,8 @@ import pandas as pd
 
 FS = 10_000.0
 N_CHANNELS = 8
+#: Upload time over the bare parse (issue 14).
+GOAL_RATIO = 3.5
 
 
 def write_csv(path: Path, target_mb: float, seed: int = 0) -> int:
@@ -184,7 +188,7 @@ def main() -> int:
     for who, times in upload_times.items():
         upload = min(times)
         print(f"upload through the API with {who:5s}: {upload:.2f} s (best of {args.repeat}; all: "
-              f"{', '.join(f'{t:.2f}' for t in times)}) on {args.database}; ratio upload/parse {upload / parse:.2f} (goal <= 2.0)")
+              f"{', '.join(f'{t:.2f}' for t in times)}) on {args.database}; ratio upload/parse {upload / parse:.2f} (goal <= {GOAL_RATIO})")
     print(f"server peak memory    : {(peak - rest) / 1e6:.0f} MB above rest = {mem_ratio:.2f}x the file (goal < 4)")
     return 0
 
