@@ -10,7 +10,10 @@ import numpy as np
 import pytest
 
 from ddfs.ingest.writers import write_measurement
+from ddfs.jobs.registry import kinds
 from ddfs.jobs.runner import execute_job
+from ddfs.pages.figures import ViewJob, views_of
+from ddfs.science import paper
 from ddfs.science.virtual_bench import pitch_error_run, sync_error_run
 from ddfs.science.virtual_bench.record import jsonable
 from tests.api.helpers import store_counts
@@ -35,6 +38,25 @@ def _run(client, db, kind, rig_id, params=None, dataset_ids=(), status="succeede
     job = client.get(f"/api/v1/jobs/{r.json()['id']}").json()
     assert job["status"] == status, job["error"] or job
     return job
+
+
+def _views(client, job_id) -> dict:
+    r = client.get(f"/api/v1/jobs/{job_id}/figures")
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+def _by_id(items) -> dict:
+    return {x["id"]: x for x in items}
+
+
+def _axis_titles(fig) -> tuple[str, str]:
+    layout = fig["figure"]["layout"]
+    return layout["xaxis"]["title"]["text"], layout["yaxis"]["title"]["text"]
+
+
+def _rel(model, measured):
+    return abs(model - measured) / measured
 
 
 def _upload_record(client, rig_id, record, tmp_path) -> int:
@@ -72,8 +94,21 @@ def test_controller_compare_reports_table7_and_ccsmc_synchronises_better(client,
     assert set(rows) == {"nccsmc", "ccsmc"}
     assert rows["ccsmc"]["sync_max"] < rows["nccsmc"]["sync_max"]
     assert rows["ccsmc"]["tracking_avg"] < rows["nccsmc"]["tracking_avg"]
-    tables = {t["id"] for t in client.get(f"/api/v1/jobs/{job['id']}/figures").json()["tables"]}
-    assert tables == {"table7", "paper_table7"}
+    views = _views(client, job["id"])
+    tables = _by_id(views["tables"])
+    assert set(tables) == {"table7", "paper_table7", "controllers"}
+    # Table 7's layout: a row per error, a column per controller in um, the ratio computed
+    t7 = {r["row"]: r for r in tables["table7"]["rows"]}
+    assert list(t7) == [r["row"] for r in paper.TABLE7]
+    for key, name in (("tracking_max", "max tracking error"), ("sync_max", "max synchronous error"),
+                      ("tracking_avg", "avg tracking error"), ("sync_avg", "avg synchronous error")):
+        for c in ("nccsmc", "ccsmc"):
+            assert t7[name][c] == pytest.approx(1e6 * rows[c][key], rel=1e-12)
+        assert t7[name]["ratio"] == pytest.approx(t7[name]["ccsmc"] / t7[name]["nccsmc"], rel=1e-12)
+    assert {c["unit"] for c in tables["table7"]["columns"] if c["key"] in ("nccsmc", "ccsmc")} == {"um"}
+    figs = _by_id(views["figures"])
+    assert _axis_titles(figs["sync"]) == ("time (s)", "synchronous error y2 - y1 (um)")
+    assert [t["name"] for t in figs["sync"]["figure"]["data"]] == ["NCCSMC", "CCSMC"]
 
 
 def test_pitch_study_grid_with_a_measured_run_in_table5_layout(client, db, tmp_path):
@@ -94,6 +129,35 @@ def test_pitch_study_grid_with_a_measured_run_in_table5_layout(client, db, tmp_p
     # the measured run was made by the same closed loop on the same rig: the study reproduces it
     assert match["Z_g"] == 0.3 and match["X_g"] == 0.0 and match["relative_error"] < 1e-6
     assert variation[1]["simulated"] == pytest.approx(pitch[:, 2].max() - pitch[:, 0].min(), rel=0.5)
+    assert res["measured_points"] == [{"dataset_id": ds_id, "name": measured.name, "X_g": 0.0, "Z_g": 0.3,
+                                       "l2_minus_l1_over_L": 0.0, "measured": pytest.approx(match["measured"], rel=1e-12)}]
+    views = _views(client, job["id"])
+    tables = _by_id(views["tables"])
+    assert set(tables) == {"table5", "paper_table5"}  # the printed table beside the paper machine
+    t5 = tables["table5"]["rows"]
+    assert len(t5) == 8 and [r["row"] for r in t5[:6]] == ["0", "0", "0", "0.5L", "0.5L", "0.5L"]
+    for shown, row in zip(t5[:6], points):
+        assert shown["Z_g_mm"] == pytest.approx(1e3 * row["Z_g"]) and shown["simulated_deg"] == pytest.approx(np.degrees(row["simulated"]))
+    (shown,) = [r for r in t5 if r["measured_deg"] is not None and r["Z_g_mm"] is not None]
+    assert shown["error_percent"] == pytest.approx(100 * _rel(shown["simulated_deg"], shown["measured_deg"]), rel=1e-9)
+    by_x = np.degrees(pitch).max(axis=0) - np.degrees(pitch).min(axis=0)  # over X_g at each Z_g
+    by_z = np.degrees(pitch).max(axis=1) - np.degrees(pitch).min(axis=1)  # over Z_g at each X_g
+    assert t5[6]["simulated_deg"] == pytest.approx(by_x.max()) and t5[7]["simulated_deg"] == pytest.approx(by_z.max())
+    assert t5[6]["measured_deg"] is None  # one measured run varies over nothing
+    fig = _by_id(views["figures"])["fig16"]
+    assert _axis_titles(fig) == ("centre-of-gravity height Z_g (mm)", "maximum pitch error theta_gx (deg)")
+    traces = {t["name"]: t for t in fig["figure"]["data"]}
+    assert {"simulated, X_g = 0 mm, (l2 - l1)/L = 0", "simulated, X_g = 200 mm, (l2 - l1)/L = 0.5",
+            "measured, X_g = 0 mm, (l2 - l1)/L = 0"} <= set(traces)
+    assert not any(n.startswith("measured, X_g = 200") for n in traces)  # measured points at their own X_g only
+    assert traces["measured, X_g = 0 mm, (l2 - l1)/L = 0"]["x"] == [300.0]
+    assert traces["simulated, X_g = 200 mm, (l2 - l1)/L = 0.5"]["y"] == pytest.approx(np.degrees(pitch[1]).tolist())
+    assert views["links"] == [{"href": f"/datasets/{ds_id}", "text": f"pitch_error dataset {ds_id} ({measured.name}): Z_g 300 mm, X_g 0 mm"}]
+    # another machine (a longer cross beam) is not the paper's: no printed table beside it
+    other = views_of(kinds()["pitch_study"], ViewJob(id=job["id"], kind="pitch_study", params={}, rig_id=rig["id"],
+                                                     result=kinds()["pitch_study"].result.model_validate(res), dataset_ids=(ds_id,),
+                                                     output_dataset_ids=(), rig=truth.with_changes(L=1.2)))
+    assert [t.id for t in other.tables] == ["table5"]
 
 
 def test_sync_compare_reproduces_closed_loop_runs_of_its_own_rig(client, db, tmp_path):
@@ -112,7 +176,27 @@ def test_sync_compare_reproduces_closed_loop_runs_of_its_own_rig(client, db, tmp
     far = [r for r in rows if r["X_g"] > 0 and r["statistic"] == "max"][0]
     near = [r for r in rows if r["X_g"] == 0 and r["statistic"] == "max"][0]
     assert far["paper"] > near["paper"]  # Fig. 18: the error grows towards the side
-    assert client.get(f"/api/v1/jobs/{job['id']}/figures").status_code == 200
+    views = _views(client, job["id"])
+    tables = _by_id(views["tables"])
+    assert set(tables) == {"table6", "paper_table6"}
+    t6 = tables["table6"]["rows"]
+    assert [(r["dataset_id"], r["statistic"]) for r in t6] == [(i, s) for i in ids for s in ("Max", "Avg")]
+    for shown in t6:
+        row = next(r for r in rows if r["dataset_id"] == shown["dataset_id"] and r["statistic"].capitalize() == shown["statistic"])
+        assert shown["measured_um"] == pytest.approx(1e6 * row["measured"]) and shown["two_dof_um"] == pytest.approx(1e6 * row["two_dof"])
+        assert shown["paper_percent"] == pytest.approx(100 * _rel(shown["paper_um"], shown["measured_um"]), rel=1e-9)
+        assert shown["two_dof_percent"] == pytest.approx(100 * _rel(shown["two_dof_um"], shown["measured_um"]), rel=1e-9)
+    assert {c["unit"] for c in tables["table6"]["columns"] if c["key"].endswith("_um")} == {"um"}
+    figs = _by_id(views["figures"])
+    assert list(figs) == [f"fig18_{i}" for i in ids]
+    for i in ids:
+        fig = figs[f"fig18_{i}"]
+        assert _axis_titles(fig) == ("time (s)", "synchronous error y2 - y1 (um)")
+        traces = {t["name"]: t for t in fig["figure"]["data"]}
+        assert set(traces) == {"measured", "5-DOF model simulated", "2-DOF model simulated"}
+        peak = next(r for r in t6 if r["dataset_id"] == i and r["statistic"] == "Max")["measured_um"]
+        assert np.max(np.abs(traces["measured"]["y"])) == pytest.approx(peak)  # the decimation keeps the extremes
+    assert [link["href"] for link in views["links"]] == [f"/datasets/{i}" for i in ids]
 
 
 def test_bad_input_is_refused_or_fails_with_the_reason_and_stores_nothing(client, db):

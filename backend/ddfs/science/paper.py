@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = ["PrintedValue", "TABLE1", "TABLE2", "TABLE3", "TABLE4", "TABLE5", "TABLE5_VARIATION", "TABLE6", "TABLE7",
-           "FIGURE_TRENDS", "printed", "as_dicts"]
+           "FIGURE_TRENDS", "printed", "as_dicts", "is_paper_machine"]
 
 
 @dataclass(frozen=True)
@@ -145,3 +145,23 @@ def printed(table: str, row: str, column: str = "Value") -> PrintedValue:
 def as_dicts(values) -> list[dict]:
     """JSON form of a table."""
     return [v.to_dict() if isinstance(v, PrintedValue) else {k: (list(x) if isinstance(x, tuple) else x) for k, x in v.items()} for v in values]
+
+
+#: Relative tolerance of :func:`is_paper_machine` on the geometry (a rig typed in from the paper
+#: to three digits is the paper's machine; another bench differs by far more).
+PAPER_GEOMETRY_RTOL = 1e-3
+
+
+def is_paper_machine(params) -> bool:
+    """Whether a rig has the paper bench's geometry: Table 1's L, a and screw lead r_g.
+
+    The printed Tables 5-7 were measured on that machine, so the views show them beside a
+    rig's results only then. Stiffnesses, masses and friction are left out on purpose: model
+    updating and identification change them, and the machine stays the same.
+    """
+    for row in ("L", "a", "r_g"):
+        field = "lead" if row == "r_g" else row
+        value, expected = getattr(params, field, None), printed("Table 1", row).si_value
+        if value is None or abs(value - expected) > PAPER_GEOMETRY_RTOL * expected:
+            return False
+    return True

@@ -187,6 +187,18 @@ def series(res: control.SimulationResult, max_points: int = SERIES_POINTS) -> Se
     return Series(time=res.time[idx].tolist(), **{k: v[idx].tolist() for k, v in signals.items()})
 
 
+class SyncTrace(ResultPart):
+    """A measured synchronous error y2 - y1 min/max-decimated for drawing beside the simulated ones."""
+
+    time: list[float] = Field(json_schema_extra=unit("s"))
+    sync: list[float] = Field(json_schema_extra=unit("m"))
+
+
+def sync_trace(time: np.ndarray, sync: np.ndarray, max_points: int) -> SyncTrace:
+    idx = minmax_indices(np.asarray(sync, dtype=float), max(max_points, 4))
+    return SyncTrace(time=np.asarray(time, dtype=float)[idx].tolist(), sync=np.asarray(sync, dtype=float)[idx].tolist())
+
+
 def run_info(res: control.SimulationResult) -> dict[str, Any]:
     """What a result says about how a run was made."""
     fr = res.plant.friction

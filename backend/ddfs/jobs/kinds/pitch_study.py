@@ -47,6 +47,17 @@ class Table5Row(ResultPart):
     relative_error: float | None = Field(json_schema_extra=unit(""))
 
 
+class PitchMeasurement(ResultPart):
+    """One pitch_error dataset: its configuration and its max |theta_gx| (Table 5's "experiment")."""
+
+    dataset_id: int
+    name: str
+    X_g: float = Field(json_schema_extra=unit("m"))
+    Z_g: float = Field(json_schema_extra=unit("m"))
+    l2_minus_l1_over_L: float = Field(json_schema_extra=unit(""))
+    measured: float = Field(description="max |theta_gx| of the run", json_schema_extra=unit("rad"))
+
+
 class PitchStudyResult(Result):
     controller: str
     X_g: list[float] = Field(json_schema_extra=unit("m"))
@@ -54,6 +65,7 @@ class PitchStudyResult(Result):
     pitch_max: list[list[float]] = Field(description="[X_g index][Z_g index]", json_schema_extra=unit("rad"))
     sync_max: list[list[float]] = Field(description="[X_g index][Z_g index]", json_schema_extra=unit("m"))
     rows: list[Table5Row]
+    measured_points: list[PitchMeasurement] = Field(default_factory=list, description="Each pitch_error dataset on its own (Fig. 16's markers).")
     speed: float = Field(json_schema_extra=unit("m/s"))
     acceleration: float = Field(json_schema_extra=unit("m/s^2"))
 
@@ -64,7 +76,7 @@ def run(ctx: JobContext) -> JobOutput:
         raise JobInputError("a pitch study needs a rig (rig_id)")
     xs = list(p.X_g_values) if p.X_g_values is not None else [0.0, ctx.rig.L / 8, ctx.rig.L / 2]
     zs = list(p.Z_g_values)
-    measured = {}
+    measured, points = {}, []
     for ds in ctx.datasets:
         if "theta_gx" not in ds.measurement:
             raise JobInputError(f"dataset {ds.id} ({ds.name}) has no theta_gx channel")
@@ -75,7 +87,9 @@ def run(ctx: JobContext) -> JobOutput:
         xs += [x] if not np.any(np.isclose(xs, x, rtol=0, atol=1e-9)) else []
         zs += [z] if not np.any(np.isclose(zs, z, rtol=0, atol=1e-9)) else []
         key = (min(xs, key=lambda v: abs(v - x)), min(zs, key=lambda v: abs(v - z)))
-        measured[key] = max(measured.get(key, 0.0), float(np.max(np.abs(ds.measurement["theta_gx"]))))
+        peak = float(np.max(np.abs(ds.measurement["theta_gx"])))
+        measured[key] = max(measured.get(key, 0.0), peak)
+        points.append(PitchMeasurement(dataset_id=ds.id, name=ds.name, X_g=x, Z_g=z, l2_minus_l1_over_L=2 * x / ctx.rig.L, measured=peak))
     xs, zs = sorted(xs), sorted(zs)
     sim.loop_ready()
     with sim.science_errors():
@@ -87,7 +101,7 @@ def run(ctx: JobContext) -> JobOutput:
                           progress=lambda d, n: ctx.progress(d / n, f"{d} of {n} configurations"))
     rows = [Table5Row(**r) for r in table5_rows(grid, ctx.rig.L, measured)]
     return JobOutput(result=PitchStudyResult(controller=p.controller, X_g=xs, Z_g=zs, pitch_max=grid.pitch_max.tolist(),
-                                             sync_max=grid.sync_max.tolist(), rows=rows, speed=p.speed,
+                                             sync_max=grid.sync_max.tolist(), rows=rows, measured_points=points, speed=p.speed,
                                              acceleration=p.acceleration))
 
 

@@ -19,6 +19,10 @@ from ddfs.science.control.controllers import CONTROLLERS
 from ddfs.science.control.studies import error_statistics, relative_error, run_parallel
 
 MODELS = ("paper", "two_dof")
+#: Points per drawn trace (each model's and the measured one): Fig. 18's oscillation over a
+#: period is a few hundred features, and three configurations x three traces stay far below
+#: the 1 MB a view may send.
+SERIES_POINTS = 600
 
 
 class SyncCompareParams(sim.LoopParams):
@@ -51,6 +55,7 @@ class SyncCompareResult(Result):
     controller_by_dataset: dict[str, str]
     rows: list[SyncRow]
     series: dict[str, dict[str, sim.Series]] = Field(description="Per dataset id, per model.")
+    measured: dict[str, sim.SyncTrace] = Field(default_factory=dict, description="Per dataset id: its y2 - y1 (Fig. 18's measured trace).")
 
 
 def _controller(p: SyncCompareParams, meta: dict) -> str:
@@ -83,22 +88,24 @@ def run(ctx: JobContext) -> JobOutput:
                           lambda pr=plant_rig, dr=design_rig, c=controller, t=traj, g=gains, mo=model:
                           sim.simulate(pr, dr, p.model_copy(update={"model": mo}), c, t, g)))
     results = run_parallel([c[-1] for c in cases], progress=lambda d, n: ctx.progress(d / n, f"{d} of {n} simulations"))
-    rows, series, used = [], {}, {}
+    rows, series, used, traces = [], {}, {}, {}
     L = ctx.rig.L
     for k in range(0, len(cases), len(MODELS)):
         ds, x_g, controller, _, _ = cases[k]
         sims = dict(zip(MODELS, results[k:k + len(MODELS)]))
-        measured = error_statistics(ds.measurement["y2"] - ds.measurement["y1"])
+        sync = ds.measurement["y2"] - ds.measurement["y1"]
+        measured = error_statistics(sync)
+        traces[str(ds.id)] = sim.sync_trace(ds.measurement["time"], sync, SERIES_POINTS)
         simulated = {model: error_statistics(res.sync_error) for model, res in sims.items()}
         used[str(ds.id)] = controller
-        series[str(ds.id)] = {model: sim.series(res, 600) for model, res in sims.items()}
+        series[str(ds.id)] = {model: sim.series(res, SERIES_POINTS) for model, res in sims.items()}
         for stat in ("max", "avg"):
             rows.append(SyncRow(dataset_id=ds.id, X_g=x_g, l2_minus_l1_over_L=2 * x_g / L, statistic=stat,
                                 measured=measured[stat], paper=simulated["paper"][stat],
                                 paper_error=relative_error(simulated["paper"][stat], measured[stat]),
                                 two_dof=simulated["two_dof"][stat],
                                 two_dof_error=relative_error(simulated["two_dof"][stat], measured[stat])))
-    return JobOutput(result=SyncCompareResult(controller_by_dataset=used, rows=rows, series=series))
+    return JobOutput(result=SyncCompareResult(controller_by_dataset=used, rows=rows, series=series, measured=traces))
 
 
 register(JobKind(

@@ -17,7 +17,8 @@ from ddfs.jobs.registry import JobKind, kinds
 from ddfs.pages.figures.mode_shape import DISPLAY_AMPLITUDE, ModeShapeGeometry, mode_shape_figure, mode_shape_geometry
 from ddfs.pages.figures.spec import ViewJob, Views
 from ddfs.services import jobs as job_service
-from ddfs.services.errors import Conflict
+from ddfs.services import rigs as rig_service
+from ddfs.services.errors import Conflict, NotFound
 
 __all__ = ["DISPLAY_AMPLITUDE", "ModeShapeGeometry", "mode_shape_figure", "mode_shape_geometry", "view_module", "views_of",
            "job_views", "ViewJob", "Views"]
@@ -56,6 +57,12 @@ def job_views(*, session: Session, job_id: int) -> Views:
     result, problem = job_service.typed_result(job)
     if result is None:
         raise Conflict(f"job {job_id} has no result to draw: {problem}")
+    rig = None
+    if job.rig_id is not None:
+        try:
+            rig, _ = rig_service.parameters_of(session=session, rig_id=job.rig_id, revision=job.rig_revision)
+        except NotFound:  # the revision is gone; the views do without it
+            rig = None
     view = ViewJob(id=job.id, kind=job.kind, params=dict(job.params or {}), result=result, rig_id=job.rig_id,
-                   dataset_ids=tuple(job.dataset_ids or ()), output_dataset_ids=tuple(job.output_dataset_ids or ()))
+                   dataset_ids=tuple(job.dataset_ids or ()), output_dataset_ids=tuple(job.output_dataset_ids or ()), rig=rig)
     return views_of(kinds()[job.kind], view)

@@ -1,33 +1,66 @@
-"""``controller_compare`` view: Table 7's layout for the simulated controllers, the printed Table 7
-beside it, and the synchronous error of each controller against time."""
+"""``controller_compare`` views: Table 7's layout (rows: maximum and average tracking and
+synchronous errors; a column per controller, in um), the runs' other figures per controller,
+the synchronous error of each controller against time, and the printed Table 7 beside them
+when the rig is the paper's machine."""
 
 from __future__ import annotations
 
-from ddfs.jobs.kinds._simulation import Series
 from ddfs.jobs.kinds.controller_compare import ControllerCompareResult, ControllerRow
-from ddfs.pages.figures.spec import Column, Table, ViewJob, Views, axis, colour, column, figure
+from ddfs.pages.figures.spec import Column, Table, ViewJob, Views, axis, colour, column, figure, in_um
 from ddfs.science import paper
 
 PALETTE = ("measured", "model", "model2", "selected", "axis_y2")
+#: Table 7's rows: (result field, the paper's row name).
+TABLE7_ROWS = (("tracking_max", "max tracking error"), ("sync_max", "max synchronous error"),
+               ("tracking_avg", "avg tracking error"), ("sync_avg", "avg synchronous error"))
+#: The ratio column is drawn when both of Table 7's controllers ran.
+RATIO = ("ccsmc", "nccsmc")
 
 
 def paper_table7() -> Table:
-    return Table(id="paper_table7", title="Table 7 as printed (experiment, sinusoidal trajectory)",
+    rows = [{**r, "ratio": r["ccsmc_um"] / r["nccsmc_um"]} for r in paper.TABLE7]
+    return Table(id="paper_table7", title="Table 7 as printed (the paper's bench, sinusoidal trajectory)",
                  columns=[Column(key="row", label="Error"), Column(key="nccsmc_um", label="NCCSMC", unit="um"),
-                          Column(key="ccsmc_um", label="CCSMC", unit="um")],
-                 rows=[dict(r) for r in paper.TABLE7])
+                          Column(key="ccsmc_um", label="Dynamic model-based CCSMC", unit="um"),
+                          Column(key="ratio", label="CCSMC / NCCSMC", unit="", digits=3)],
+                 rows=rows, note="Printed data, not computed here (the ratio is computed from the printed numbers).")
+
+
+def table7(r: ControllerCompareResult) -> Table:
+    by = {row.controller: row for row in r.rows}
+    rows = []
+    for key, name in TABLE7_ROWS:
+        row = {"row": name, **{c: in_um(getattr(x, key)) for c, x in by.items()}}
+        if all(c in by for c in RATIO):
+            row["ratio"] = getattr(by[RATIO[0]], key) / getattr(by[RATIO[1]], key)
+        rows.append(row)
+    columns = [Column(key="row", label="Error")] + [Column(key=c, label=c.upper(), unit="um", digits=4) for c in by]
+    if all(c in by for c in RATIO):
+        columns.append(Column(key="ratio", label="CCSMC / NCCSMC", unit="", digits=3))
+    return Table(id="table7", title=f"Simulated, Table 7's layout (X_g = {1e3 * r.X_g:.0f} mm, Z_g = {1e3 * r.Z_g:.0f} mm)",
+                 rows=rows, columns=columns,
+                 note="Max tracking: the worse axis; avg tracking: the mean of both axes' mean absolute errors; avg is the mean "
+                      "absolute value over the run.")
+
+
+def details(r: ControllerCompareResult) -> Table:
+    return Table(id="controllers", title="Each controller's run", rows=[
+        {"controller": row.controller, "pitch_max": row.pitch_max, "spectral_radius": row.spectral_radius,
+         "gains": ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in row.gains.items())} for row in r.rows],
+        columns=[Column(key="controller", label="Controller"), column("pitch_max", "Max pitch", model=ControllerRow, digits=4),
+                 column("spectral_radius", "Spectral radius of the linearised loop", model=ControllerRow, digits=6),
+                 Column(key="gains", label="Gains (SI)")])
 
 
 def build(job: ViewJob) -> Views:
     r: ControllerCompareResult = job.result
-    rows = [row.model_dump(exclude={"gains"}) for row in r.rows]
-    table = Table(id="table7", title=f"Simulated, Table 7's layout (X_g = {r.X_g:.4g} m, Z_g = {r.Z_g:.4g} m)", rows=rows,
-                  columns=[Column(key="controller", label="Controller")] + [
-                      column(k, label, model=ControllerRow, digits=4) for k, label in (
-                          ("tracking_max", "Max tracking"), ("sync_max", "Max synchronous"), ("tracking_avg", "Avg tracking"),
-                          ("sync_avg", "Avg synchronous"), ("pitch_max", "Max pitch"), ("spectral_radius", "Spectral radius"))],
-                  note="Tracking max: the worse axis; tracking avg: the mean of both axes' mean absolute errors.")
-    traces = [{"type": "scatter", "mode": "lines", "name": name, "x": s.time, "y": s.sync,
+    traces = [{"type": "scatter", "mode": "lines", "name": name.upper(), "x": s.time, "y": in_um(s.sync),
                "line": {"color": colour(PALETTE[i % len(PALETTE)]), "width": 1.2}} for i, (name, s) in enumerate(r.series.items())]
-    fig = figure("sync", "Synchronous error y2 - y1", traces, x=axis("time", model=Series), y=axis("y2 - y1", model=Series, field="sync"))
-    return Views(figures=[fig], tables=[table, paper_table7()])
+    tracking = [{"type": "scatter", "mode": "lines", "name": f"{name.upper()} {axis_name}", "x": s.time, "y": in_um(getattr(s, key)),
+                 "line": {"color": colour(PALETTE[i % len(PALETTE)]), "width": 1.2, "dash": "solid" if axis_name == "y1" else "dot"}}
+                for i, (name, s) in enumerate(r.series.items()) for axis_name, key in (("y1", "tracking_y1"), ("y2", "tracking_y2"))]
+    sync = figure("sync", "Synchronous error y2 - y1 per controller (Fig. 20-21)", traces, x=axis("time", "s"),
+                  y=axis("synchronous error y2 - y1", "um"))
+    track = figure("tracking", "Tracking error per axis and controller", tracking, x=axis("time", "s"), y=axis("tracking error", "um"))
+    printed = job.rig is not None and paper.is_paper_machine(job.rig)
+    return Views(figures=[sync, track], tables=[table7(r)] + ([paper_table7()] if printed else []) + [details(r)])

@@ -8,14 +8,13 @@ from __future__ import annotations
 import numpy as np
 
 from ddfs.jobs.kinds.modal_compare import ComparisonRowOut, ModalCompareResult
-from ddfs.pages.figures.spec import Column, Figure, Table, ViewJob, Views, axis, colour, figure
+from ddfs.pages.figures.spec import MODEL_TITLE, Column, Figure, Table, ViewJob, Views, axis, colour, figure
 from ddfs.pages.theme import MODEL_MEANING
 
 #: Significant digits of the numbers drawn (the stored result keeps them all): 5 digits are
 #: 0.01 Hz at 300 Hz, well below what a plot resolves, and halve the JSON a page receives.
 PLOT_DIGITS = 5
 _DASHES = ("solid", "dash", "dot", "dashdot", "longdash")
-_MODEL_TITLE = {"paper": "5-DOF model", "two_dof": "2-DOF model"}
 
 
 def _r(values) -> list:
@@ -23,7 +22,7 @@ def _r(values) -> list:
 
 
 def case_label(model: str, revision) -> str:
-    return f"{_MODEL_TITLE.get(model, model)}, rev. {revision}"
+    return f"{MODEL_TITLE.get(model, model)}, rev. {revision}"
 
 
 def _dash(r: ModalCompareResult, revision) -> str:

@@ -72,6 +72,28 @@ class ViewJob:
     rig_id: int | None
     dataset_ids: tuple[int, ...]
     output_dataset_ids: tuple[int, ...]
+    #: The rig revision the job ran on (None: no rig, or it was deleted). The views read its
+    #: geometry, e.g. to show a printed table of the paper only beside the paper's machine.
+    rig: Any = None
+
+
+#: Legend and column names of the models (the API's identifiers are ``paper`` and ``two_dof``).
+MODEL_TITLE = {"paper": "5-DOF model", "two_dof": "2-DOF model"}
+#: Tracking and synchronous errors are micrometres: drawn and tabulated in um, as Tables 6-7 print them.
+UM_PER_M = 1e6
+
+
+def in_um(values):
+    """Metres to micrometres, for a number, None or a list of them."""
+    if values is None:
+        return None
+    if isinstance(values, (list, tuple)):
+        return [None if v is None else UM_PER_M * v for v in values]
+    return UM_PER_M * values
+
+
+def percent(fraction: float | None) -> float | None:
+    return None if fraction is None else 100 * fraction
 
 
 def with_unit(name: str, unit: str | None) -> str:
