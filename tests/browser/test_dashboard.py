@@ -153,7 +153,7 @@ def test_overview_and_rig_page(page, server, screenshots):
     assert "48.4" in page.inner_text("#modes-table")  # the preset's low-order torsion, Hz
     page.get_by_role("heading", name="Against the paper's Table 3").wait_for(timeout=DRAW_TIMEOUT_MS)
     assert "51.7" in page.inner_text("#modes-table")  # Table 4's measured low-order torsion, Hz
-    page.wait_for_selector(f"#sweep-zg{PLOT_TRACE}", timeout=DRAW_TIMEOUT_MS, state="attached")  # a flat line has an empty box
+    page.wait_for_selector(f'[data-view="figure-sweep_Z_g"]{PLOT_TRACE}', timeout=DRAW_TIMEOUT_MS, state="attached")  # a flat line has an empty box
     # change one parameter: a new revision, and the diff names it
     k = rig["parameters"]["k_e1"]
     page.fill("#p-k_e1", str(k * 1.1))

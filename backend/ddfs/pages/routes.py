@@ -20,6 +20,7 @@ from ddfs import __version__
 from ddfs.ingest import ACCEPTED, KINDS
 from ddfs.pages import figures
 from ddfs.pages.figures.spec import Views
+from ddfs.pages.figures.rig_sweeps import sweep_views
 from ddfs.pages.figures.table3 import table3_table
 from ddfs.pages.theme import COLOURS
 from ddfs.science.rig import parameter_schema
@@ -27,6 +28,7 @@ from ddfs.services import datasets as dataset_service
 from ddfs.services.derived_channels import derived_for
 from ddfs.services import dynamics as dynamics_service
 from ddfs.services import jobs as job_service
+from ddfs.services import rig_sweeps as sweep_service
 from ddfs.services import rigs as rig_service
 from ddfs.services.errors import Invalid, NotFound
 from ddfs.services.store import MAX_DB_ID
@@ -128,6 +130,13 @@ def rig_table3(rig_id: PageId, session: PageSession):
     """The rig's Table 3 comparison as a server-built table (the same view as modal_analysis's)."""
     rows = dynamics_service.rig_table3(session=session, rig_id=rig_id)
     return Views(tables=[table3_table(rows)]).model_dump(mode="json")
+
+
+@router.get("/rigs/{rig_id}/sweeps.json")
+def rig_sweeps(rig_id: PageId, session: PageSession):
+    """Natural frequencies against Z_g (a group per X_g) and against X_g (a group per Z_g), both
+    models, with the rig's measured modes, as server-built views (drawn by views.js)."""
+    return sweep_views(sweep_service.rig_sweeps(session=session, rig_id=rig_id)).model_dump(mode="json")
 
 
 @router.get("/datasets", response_class=HTMLResponse)

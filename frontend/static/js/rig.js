@@ -1,16 +1,13 @@
 // Rig page: parameter form (PATCH makes a new revision), revision diff, modes table with the
-// animated mode shape, and the frequency sweeps over Z_g and X_g for both models.
+// animated mode shape, and the frequency sweeps over Z_g and X_g for both models (server-built views).
 
 import { api, ApiError, el, showError } from "./api.js";
 import { fmt, renderTable } from "./tables.js";
-import { axis, axisTitle, colour, config, layout, MODEL_MEANING, whenPlotly } from "./theme.js";
+import { config, whenPlotly } from "./theme.js";
 import { renderViews } from "./views.js";
 
 const rig = JSON.parse(document.getElementById("rig-data").textContent);
 const MODEL_LABEL = { paper: "paper 5-DOF DCG model", two_dof: "normal 2-DOF model" };
-const SWEEP_POINTS = 31;
-const Z_G_RANGE = [0, 0.3];            // m: the paper's workpiece heights, 0 to 300 mm (Figs. 10-12)
-const X_G_SHARE = 0.4;                 // sweep X_g over +/- 0.4 L (|X_g| <= L/2 is the model's limit)
 
 // ---------- parameters ----------
 const form = document.getElementById("rig-form");
@@ -169,60 +166,21 @@ pick.addEventListener("change", drawModeShape);
 modesForm.addEventListener("submit", (e) => { e.preventDefault(); loadModes(); });
 
 // ---------- sweeps ----------
-function sweepSeries(res, param) {
-  const x = res.values?.[param] ?? res.values ?? res[param];
-  return { x, modes: (res.modes || []).filter((m) => m.frequency_hz.some((f) => f > 0)) };
-}
-
-async function measuredPoints() {
-  // Measured natural frequencies of this rig (modal_table datasets) against their Z_g.
-  try {
-    const page = await api("datasets", { query: { kind: "modal_table", rig_id: rig.id, limit: 20 } });
-    const pts = { x: [], y: [] };
-    for (const ds of page.items) {
-      const names = ds.channels.map((c) => c.name);
-      const data = await api(`datasets/${ds.id}/data`, { query: { channels: ["frequency", ...(names.includes("Z_g") ? ["Z_g"] : [])].join(",") } });
-      data.channels.frequency.forEach((f, i) => {
-        const z = data.channels.Z_g ? data.channels.Z_g[i] : ds.meta.Z_g;
-        if (z !== undefined && z !== null && f !== null) { pts.x.push(z); pts.y.push(f); }
-      });
-    }
-    return pts;
-  } catch { return { x: [], y: [] }; }
-}
-
-async function sweepPlot(param, range, boxId) {
-  const box = document.getElementById(boxId);
-  const Plotly = await whenPlotly();
-  const traces = [];
-  for (const model of ["paper", "two_dof"]) {
-    const res = await api(`rigs/${rig.id}/modes/sweep`, { query: { param, start: range[0], stop: range[1], num: SWEEP_POINTS, model } });
-    const { x, modes } = sweepSeries(res, param);
-    const c = colour(MODEL_MEANING[model]);
-    modes.forEach((m, k) => traces.push({ type: "scatter", mode: "lines", x, y: m.frequency_hz, name: MODEL_LABEL[model], legendgroup: model, showlegend: k === 0,
-      line: { color: c, width: 2, dash: model === "paper" ? "solid" : "dash" }, hovertemplate: `${m.name}: %{y:.1f} Hz at ${param} = %{x:.3f} m<extra>${model}</extra>` }));
-  }
-  if (param === "Z_g") {
-    const pts = await measuredPoints();
-    if (pts.x.length) traces.push({ type: "scatter", mode: "markers", x: pts.x, y: pts.y, name: "measured", marker: { color: colour("measured"), size: 7 } });
-  }
-  await Plotly.newPlot(box, traces, layout({ height: 400, title: { text: `Natural frequencies against ${param}`, font: { size: 13 } }, margin: { l: 70, r: 20, t: 60, b: 50 },
-    xaxis: axis(axisTitle(param, "m")), yaxis: axis(axisTitle("natural frequency", "Hz"), { rangemode: "tozero" }) }), config(`rig-${rig.id}-sweep-${param}`));
-}
-
+// Built on the server (ddfs/pages/figures/rig_sweeps.py): both models over Z_g and X_g, a group
+// per value of the other coordinate, each measured mode only in the group of its own.
 async function loadSweeps() {
   const stat = document.getElementById("sweeps-status");
+  const box = document.getElementById("sweep-views");
   stat.textContent = "computing…";
-  const L = Number(rig.parameters.L);
   try {
-    await sweepPlot("Z_g", Z_G_RANGE, "sweep-zg");
-    await sweepPlot("X_g", [-X_G_SHARE * L, X_G_SHARE * L], "sweep-xg");
-    stat.textContent = `${SWEEP_POINTS} points per sweep, modes tracked by MAC`;
+    const views = await api(`/rigs/${rig.id}/sweeps.json`);
+    box.replaceChildren();
+    await renderViews(box, views, { name: `rig-${rig.id}-sweep` });
+    box.dataset.state = "drawn";
+    stat.textContent = `rig revision ${rig.revision}, modes tracked by MAC`;
   } catch (err) {
-    const missing = err instanceof ApiError && err.status === 404 && !/rig/i.test(err.detail);
     stat.textContent = "";
-    const msg = missing ? "The sweep API is not available on this server yet (GET /api/v1/rigs/{id}/modes/sweep)." : `Sweep: ${err.text || err.message || err}`;
-    for (const id of ["sweep-zg", "sweep-xg"]) { const box = document.getElementById(id); box.classList.add("plot-empty"); box.replaceChildren(el("p", { class: missing ? "muted" : "error" }, msg)); }
+    box.replaceChildren(el("p", { class: "error" }, `Sweep: ${err.text || err.message || err}`));
   }
 }
 
