@@ -1,7 +1,9 @@
 """Campaign-view benchmark (issue 17): a rig's campaign page, with the modal_compare of a 9-configuration
-hammer campaign (trend curves of 200 points per axis), draws its first plot in headless Chromium
-within 1.5 s of navigation with a cold cache; the largest JSON the view receives stays under 1 MB;
-the exported HTML report of the comparison stays under 5 MB.
+hammer campaign (trend curves of 200 points per axis) and the closed-loop overlays (pitch_study
+over the 9 pitch_error runs: Table 5 / Fig. 16; sync_compare over 3 sync_error runs: Fig. 18 /
+Table 6; controller_compare: Table 7), draws its first plot in headless Chromium within 1.5 s of
+navigation with a cold cache; the largest JSON the view receives stays under 1 MB; the exported
+HTML reports (the comparison's, and the whole campaign's) stay under 5 MB.
 
 Baseline in the same run: the job page of the same modal_compare job (the same views drawn by the
 same renderer, without the campaign page's own first paint); the ratio says what the campaign
@@ -38,12 +40,14 @@ GOAL_REPORT_BYTES = 5_000_000
 
 
 def build_store(data_dir: Path) -> tuple[int, int, float]:
-    """Rig, 18 hammer records and one modal_compare job in a fresh SQLite store: (rig id, job id, job seconds)."""
+    """Rig, 18 hammer records, 9 pitch and 3 synchronous-error runs, and the four comparison jobs in a
+    fresh SQLite store: (rig id, modal_compare job id, {kind: job seconds})."""
     from ddfs.jobs.runner import execute_job
     from ddfs.science.presets import paper_preset
-    from ddfs.science.virtual_bench import configurations, hammer_test
+    from ddfs.science.virtual_bench import configurations, hammer_test, pitch_error_run, sync_error_run
     from ddfs.science.virtual_bench.record import jsonable
     from ddfs.services import jobs as job_service
+    from ddfs.services.demo import closed_loop_jobs
     from ddfs.services import rigs as rig_service
     from ddfs.storage import datasets as repo
     from ddfs.storage.database import make_engine, make_session_factory, session_scope
@@ -55,7 +59,7 @@ def build_store(data_dir: Path) -> tuple[int, int, float]:
     upgrade(engine)
     factory = make_session_factory(engine)
     rng = np.random.default_rng(5)
-    ids = []
+    ids, closed_loop = [], []
     with session_scope(factory, write=True) as s:
         rig_id = rig_service.create_paper_preset(session=s, name="bench rig").id
         for z, x in configurations(truth):
@@ -65,17 +69,29 @@ def build_store(data_dir: Path) -> tuple[int, int, float]:
                                  original=b"bench_campaign.py virtual-bench record", original_sha256=None,
                                  measurement=rec.measurement, meta=jsonable(rec.meta), rig_id=rig_id)
                 ids.append(ds.id)
+        runs = [pitch_error_run(truth, rng, Z_g=z, X_g=x) for z, x in configurations(truth)]
+        runs += [sync_error_run(truth, rng, X_g=x, Z_g=0.0, duration_s=3.0) for x in sorted({x for _, x in configurations(truth)})]
+        for rec in runs:
+            ds = repo.create(s, kind=rec.kind, name=rec.name, fmt="bench", original_filename=f"{rec.name}.txt",
+                             original=b"bench_campaign.py virtual-bench record", original_sha256=None,
+                             measurement=rec.measurement, meta=jsonable(rec.meta), rig_id=rig_id)
+            closed_loop.append((ds.id, rec))
         job = job_service.submit(session=s, kind="modal_compare", rig_id=rig_id, dataset_ids=ids, backend="inprocess",
                                  params={"fit_on": [{"Z_g": 0.0, "X_g": x} for _, x in configurations(truth)[:3]]})
-        job_id = job.id
-    t = time.perf_counter()
-    execute_job(factory, job_id, worker_id="bench", heartbeat_s=None)
-    seconds = time.perf_counter() - t
+        jobs = {"modal_compare": job.id}
+        for kind, params, dataset_ids in closed_loop_jobs(closed_loop):  # the demo's own comparisons
+            jobs[kind] = job_service.submit(session=s, kind=kind, rig_id=rig_id, dataset_ids=dataset_ids, backend="inprocess",
+                                            params=params).id
+    seconds = {}
+    for kind, job_id in jobs.items():
+        t = time.perf_counter()
+        execute_job(factory, job_id, worker_id="bench", heartbeat_s=None)
+        seconds[kind] = time.perf_counter() - t
     engine.dispose()
-    return rig_id, job_id, seconds
+    return rig_id, jobs["modal_compare"], seconds
 
 
-def measure(browser, url: str) -> dict:
+def measure(browser, url: str, all_views: bool = False) -> dict:
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     sizes: list[tuple[str, int]] = []
@@ -85,8 +101,23 @@ def measure(browser, url: str) -> dict:
     page.goto(url)
     page.wait_for_function("() => performance.getEntriesByName('ddfs:first-plot').length > 0", timeout=120_000)
     first = page.evaluate("() => performance.getEntriesByName('ddfs:first-plot')[0].startTime") / 1000
+    # where the time to the first plot goes: the page, the Plotly bundle, the views' JSON
+    timing = page.evaluate("""() => {
+      const nav = performance.getEntriesByType('navigation')[0];
+      const res = performance.getEntriesByType('resource');
+      const end = (re) => Math.max(0, ...res.filter((r) => re.test(r.name)).map((r) => r.responseEnd));
+      const first = (re) => Math.min(...res.filter((r) => re.test(r.name)).map((r) => r.responseEnd));
+      return {dom: nav.domContentLoadedEventEnd, plotly: end(/plotly/), first_views: first(/figures/), last_views: end(/figures/),
+              views_requests: 1000 * res.filter((r) => /figures/.test(r.name)).length};
+    }""")
+    everything = None
+    if all_views:  # the campaign page: every comparison's views drawn
+        page.wait_for_function("() => [...document.querySelectorAll('.views[data-job]')].filter(v => v.dataset.job)"
+                               ".every(v => v.dataset.state === 'drawn')", timeout=120_000)
+        everything = page.evaluate("() => performance.now()") / 1000
     context.close()
-    return {"first_plot_s": first, "largest_json": max(sizes, key=lambda s: s[1]) if sizes else ("", 0), "errors": errors}
+    return {"first_plot_s": first, "all_s": everything, "timing": {k: v / 1000 for k, v in timing.items()}, "largest_json": max(sizes, key=lambda s: s[1]) if sizes else ("", 0),
+            "errors": errors}
 
 
 def main() -> int:
@@ -100,17 +131,19 @@ def main() -> int:
         data_dir = Path(tmp)
         t = time.perf_counter()
         rig_id, job_id, job_s = build_store(data_dir)
-        print(f"18 hammer records and the modal_compare job in {time.perf_counter() - t:.1f} s (the job itself {job_s:.2f} s)")
+        print(f"18 hammer, 9 pitch and 3 sync records and the four comparison jobs in {time.perf_counter() - t:.1f} s (jobs: "
+              + ", ".join(f"{k} {v:.2f} s" for k, v in job_s.items()) + ")")
         base, proc = start_server(data_dir)
         try:
             report = httpx.get(f"{base}/jobs/{job_id}/report.html", timeout=120).content
+            campaign_report = httpx.get(f"{base}/rigs/{rig_id}/campaign/report.html", timeout=120).content
             t = time.perf_counter()
             views = httpx.get(f"{base}/api/v1/jobs/{job_id}/figures", timeout=120)
             views_s = time.perf_counter() - t
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
                 measure(browser, f"{base}/jobs/{job_id}")  # warm the server
-                campaign = [measure(browser, f"{base}/rigs/{rig_id}/campaign") for _ in range(args.repeat)]
+                campaign = [measure(browser, f"{base}/rigs/{rig_id}/campaign", all_views=True) for _ in range(args.repeat)]
                 job_page = [measure(browser, f"{base}/jobs/{job_id}") for _ in range(args.repeat)]
                 browser.close()
         finally:
@@ -119,15 +152,20 @@ def main() -> int:
     fb = float(np.median([r["first_plot_s"] for r in job_page]))
     largest = max((r["largest_json"] for r in campaign + job_page), key=lambda s: s[1])
     runs = ", ".join(f"{r['first_plot_s']:.3f}" for r in campaign)
-    print(f"campaign page, comparison drawn (all its plots; cold cache): median {fp:.3f} s of {args.repeat} "
+    print(f"campaign page, first plot drawn (cold cache): median {fp:.3f} s of {args.repeat} "
           f"(runs {runs}); goal for the first plot <= {GOAL_FIRST_PLOT_S} s")
+    t = {k: float(np.median([r["timing"][k] for r in campaign])) for k in campaign[0]["timing"]}
+    print(f"  of which (median, from navigation): page loaded {t['dom']:.3f} s, Plotly bundle in {t['plotly']:.3f} s, "
+          f"first views JSON in {t['first_views']:.3f} s, last in {t['last_views']:.3f} s")
+    print(f"campaign page, all four comparisons drawn: median {float(np.median([r['all_s'] for r in campaign])):.3f} s")
     print(f"job page of the same comparison (baseline): median {fb:.3f} s; ratio campaign/job page {fp / fb:.2f}")
     print(f"largest JSON response: {largest[1]:,} bytes ({largest[0].replace(base, '')}); goal <= {GOAL_JSON_BYTES:,}")
     print(f"the comparison's views (GET /api/v1/jobs/{job_id}/figures): {len(views.content):,} bytes in {views_s:.3f} s")
-    print(f"exported HTML report: {len(report):,} bytes; goal <= {GOAL_REPORT_BYTES:,}")
+    print(f"exported HTML report of the modal comparison: {len(report):,} bytes; of the whole campaign (4 comparisons): "
+          f"{len(campaign_report):,} bytes; goal <= {GOAL_REPORT_BYTES:,}")
     errors = [e for r in campaign + job_page for e in r["errors"]]
     print(f"console errors: {len(errors)}" + (f" e.g. {errors[0]}" if errors else ""))
-    ok = fp <= GOAL_FIRST_PLOT_S and largest[1] <= GOAL_JSON_BYTES and len(report) <= GOAL_REPORT_BYTES and not errors
+    ok = fp <= GOAL_FIRST_PLOT_S and largest[1] <= GOAL_JSON_BYTES and max(len(report), len(campaign_report)) <= GOAL_REPORT_BYTES and not errors
     print("goals met" if ok else "GOALS NOT MET")
     return 0 if ok else 1
 
