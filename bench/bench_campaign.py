@@ -107,7 +107,7 @@ def measure(browser, url: str, all_views: bool = False) -> dict:
       const res = performance.getEntriesByType('resource');
       const end = (re) => Math.max(0, ...res.filter((r) => re.test(r.name)).map((r) => r.responseEnd));
       const first = (re) => Math.min(...res.filter((r) => re.test(r.name)).map((r) => r.responseEnd));
-      return {dom: nav.domContentLoadedEventEnd, plotly: end(/plotly/), first_views: first(/figures/), last_views: end(/figures/),
+      return {html: nav.responseEnd, dom: nav.domContentLoadedEventEnd, plotly: end(/plotly/), first_views: first(/figures/), last_views: end(/figures/),
               views_requests: 1000 * res.filter((r) => /figures/.test(r.name)).length};
     }""")
     everything = None
@@ -155,7 +155,7 @@ def main() -> int:
     print(f"campaign page, first plot drawn (cold cache): median {fp:.3f} s of {args.repeat} "
           f"(runs {runs}); goal for the first plot <= {GOAL_FIRST_PLOT_S} s")
     t = {k: float(np.median([r["timing"][k] for r in campaign])) for k in campaign[0]["timing"]}
-    print(f"  of which (median, from navigation): page loaded {t['dom']:.3f} s, Plotly bundle in {t['plotly']:.3f} s, "
+    print(f"  of which (median, from navigation): HTML in {t['html']:.3f} s, page loaded {t['dom']:.3f} s, Plotly bundle in {t['plotly']:.3f} s, "
           f"first views JSON in {t['first_views']:.3f} s, last in {t['last_views']:.3f} s")
     print(f"campaign page, all four comparisons drawn: median {float(np.median([r['all_s'] for r in campaign])):.3f} s")
     print(f"job page of the same comparison (baseline): median {fb:.3f} s; ratio campaign/job page {fp / fb:.2f}")

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from ddfs.jobs.runner import execute_job
+from ddfs.pages.figures.spec import drawn
 from ddfs.science.dynamics import modes
 from ddfs.science.rig import RigParameters
 from tests.jobs.test_modal_compare import hammer_uff_files
@@ -99,3 +100,10 @@ def test_sweeps_of_a_rig_without_measurements_and_of_a_missing_rig(client):
     assert any("No measured modes" in n for n in views["notes"])
     r = client.get("/rigs/999999/sweeps.json")
     assert r.status_code == 404 and "999999" in r.text
+
+
+def test_drawn_numbers_are_the_nearest_doubles_to_five_significant_digits():
+    rng = np.random.default_rng(0)
+    values = np.concatenate([rng.standard_normal(2000) * 10.0 ** rng.integers(-12, 12, 2000), [0.0, 1.0, -1e-300, 123456.5, 9.99995]])
+    assert drawn(values) == [float(f"{v:.5g}") for v in values]
+    assert drawn([None, float("nan"), 2.5]) == [None, None, 2.5]

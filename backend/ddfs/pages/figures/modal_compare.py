@@ -8,17 +8,12 @@ from __future__ import annotations
 import numpy as np
 
 from ddfs.jobs.kinds.modal_compare import ComparisonRowOut, ModalCompareResult
-from ddfs.pages.figures.spec import MODEL_TITLE, Column, Figure, Table, ViewJob, Views, axis, colour, figure
+from ddfs.pages.figures.spec import MODEL_TITLE, Column, Figure, Table, ViewJob, Views, axis, colour, drawn, figure
 from ddfs.pages.theme import MODEL_MEANING
 
-#: Significant digits of the numbers drawn (the stored result keeps them all): 5 digits are
-#: 0.01 Hz at 300 Hz, well below what a plot resolves, and halve the JSON a page receives.
-PLOT_DIGITS = 5
 _DASHES = ("solid", "dash", "dot", "dashdot", "longdash")
 
 
-def _r(values) -> list:
-    return [None if v is None else float(f"{v:.{PLOT_DIGITS}g}") for v in values]
 
 
 def case_label(model: str, revision) -> str:
@@ -42,7 +37,7 @@ def _trend_figures(r: ModalCompareResult) -> list[Figure]:
             group = case_label(t.model, t.revision)
             traces.append({
                 "type": "scatter", "mode": "lines", "name": group, "legendgroup": group, "showlegend": group not in seen,
-                "x": _r(1e3 * np.asarray(t.values_m)), "y": _r(t.frequency_hz),
+                "x": drawn(1e3 * np.asarray(t.values_m)), "y": drawn(t.frequency_hz),
                 "line": {"color": colour(MODEL_MEANING.get(t.model, "model")), "dash": _dash(r, t.revision), "width": 1.8},
                 "hovertemplate": f"{t.name}<br>{ax} %{{x:.1f}} mm: %{{y:.2f}} Hz<extra>{group}</extra>"})
             seen.add(group)
@@ -51,7 +46,7 @@ def _trend_figures(r: ModalCompareResult) -> list[Figure]:
                and abs(getattr(p, other) - value) < 1e-9]
         xs = [1e3 * getattr(p, ax) for p in pts for f in p.measured_hz if f > 0]
         ys = [f for p in pts for f in p.measured_hz if f > 0]
-        traces.append({"type": "scatter", "mode": "markers", "name": "measured", "x": _r(xs), "y": _r(ys),
+        traces.append({"type": "scatter", "mode": "markers", "name": "measured", "x": drawn(xs), "y": drawn(ys),
                        "marker": {"color": colour("measured"), "size": 9, "symbol": "circle"},
                        "hovertemplate": f"{ax} %{{x:.1f}} mm: %{{y:.2f}} Hz<extra>measured</extra>"})
         what = "height Z_g" if ax == "Z_g" else "offset X_g"
@@ -155,7 +150,7 @@ def _prediction(r: ModalCompareResult) -> tuple[list[Table], list[Figure]]:
         for fitted, symbol in ((True, "circle"), (False, "diamond-open")):
             sel = [x for x in rows if x.fitted is fitted and x.model_hz is not None]
             traces.append({"type": "scatter", "mode": "markers", "name": f"{stage}, {'fitted' if fitted else 'held out'}",
-                           "x": _r([x.measured_hz for x in sel]), "y": _r([x.model_hz for x in sel]),
+                           "x": drawn([x.measured_hz for x in sel]), "y": drawn([x.model_hz for x in sel]),
                            "marker": {"color": colour(meaning), "symbol": symbol, "size": 9}})
     fig = figure("prediction", "Model against measured frequency, fitted and held-out configurations", traces,
                  x=axis("measured frequency", model=ComparisonRowOut, field="measured_hz"), y=axis("model frequency", model=ComparisonRowOut, field="model_hz"))
@@ -170,24 +165,24 @@ def _frf_figures(r: ModalCompareResult) -> list[Figure]:
         tiny = np.finfo(float).tiny
 
         def db(h):
-            return _r(20 * np.log10(np.maximum(np.abs(h), tiny)))
+            return drawn(20 * np.log10(np.maximum(np.abs(h), tiny)))
 
         def phase(h):
-            return _r(np.degrees(np.angle(h)))
+            return drawn(np.degrees(np.angle(h)))
 
-        traces = [{"type": "scatter", "mode": "lines", "name": "measured", "legendgroup": "measured", "x": _r(f), "y": db(H),
+        traces = [{"type": "scatter", "mode": "lines", "name": "measured", "legendgroup": "measured", "x": drawn(f), "y": db(H),
                    "line": {"color": colour("measured"), "width": 1.3}},
                   {"type": "scatter", "mode": "lines", "name": "measured", "legendgroup": "measured", "showlegend": False,
-                   "x": _r(f), "y": phase(H), "yaxis": "y2", "line": {"color": colour("measured"), "width": 1.3}},
-                  {"type": "scatter", "mode": "lines", "name": "coherence", "x": _r(f), "y": _r(ov.coherence), "yaxis": "y3",
+                   "x": drawn(f), "y": phase(H), "yaxis": "y2", "line": {"color": colour("measured"), "width": 1.3}},
+                  {"type": "scatter", "mode": "lines", "name": "coherence", "x": drawn(f), "y": drawn(ov.coherence), "yaxis": "y3",
                    "line": {"color": colour("neutral"), "width": 1}}]
         for m in ov.models:
             Hm = np.asarray(m.re) + 1j * np.asarray(m.im)
             group = case_label(m.model, m.revision)
             style = {"color": colour(MODEL_MEANING.get(m.model, "model")), "width": 1.6, "dash": _dash(r, m.revision)}
-            traces.append({"type": "scatter", "mode": "lines", "name": group, "legendgroup": group, "x": _r(f), "y": db(Hm), "line": style})
+            traces.append({"type": "scatter", "mode": "lines", "name": group, "legendgroup": group, "x": drawn(f), "y": db(Hm), "line": style})
             traces.append({"type": "scatter", "mode": "lines", "name": group, "legendgroup": group, "showlegend": False,
-                           "x": _r(f), "y": phase(Hm), "yaxis": "y2", "line": style})
+                           "x": drawn(f), "y": phase(Hm), "yaxis": "y2", "line": style})
         shapes = [{"type": "line", "xref": "x", "yref": "paper", "x0": fm, "x1": fm, "y0": 0, "y1": 1,
                    "line": {"color": colour("selected"), "width": 1, "dash": "dot"}} for fm in ov.modes_hz]
         traces.append({"type": "scatter", "mode": "lines", "name": "identified modes", "x": [None], "y": [None],

@@ -6,18 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ddfs.pages.figures.spec import MODEL_TITLE, Figure, Views, axis, colour, figure
+from ddfs.pages.figures.spec import MODEL_TITLE, Figure, Views, axis, colour, drawn, figure
 from ddfs.pages.theme import MODEL_MEANING
 from ddfs.services.rig_sweeps import SWEEP_POINTS, RigSweeps, SweepGroup
 
 _DASHES = ("solid", "dash", "dot", "dashdot", "longdash", "longdashdot")
 _SYMBOLS = ("circle", "square", "diamond", "triangle-up", "cross", "star")
-#: Digits of the drawn numbers: 0.01 Hz at 300 Hz, far finer than a plot shows.
-PLOT_DIGITS = 5
-
-
-def _r(values) -> list[float]:
-    return [float(f"{v:.{PLOT_DIGITS}g}") for v in values]
 
 
 def _group_label(g: SweepGroup) -> str:
@@ -29,19 +23,19 @@ def _traces(g: SweepGroup, k: int) -> list[dict]:
     label = _group_label(g)
     traces = []
     for model, res in g.sweeps.items():
-        x = _r(1e3 * res.values[g.axis])
+        x = drawn(1e3 * res.values[g.axis])
         freqs = res.frequencies_hz
         top = float(np.max(freqs)) if freqs.size else 0.0
         elastic = [r for r in range(freqs.shape[-1]) if np.max(freqs[:, r]) > 1e-6 * top]  # not the rigid-body mode
         for j, r in enumerate(elastic):
             traces.append({"type": "scatter", "mode": "lines", "name": f"{MODEL_TITLE[model]}, {label}", "legendgroup": group,
-                           "legendgrouptitle": {"text": label}, "showlegend": j == 0, "x": x, "y": _r(freqs[:, r]),
+                           "legendgrouptitle": {"text": label}, "showlegend": j == 0, "x": x, "y": drawn(freqs[:, r]),
                            "line": {"color": colour(MODEL_MEANING[model]), "dash": _DASHES[k % len(_DASHES)], "width": 1.8},
                            "hovertemplate": f"{res.names[r]}: %{{y:.1f}} Hz at {g.axis} = %{{x:.0f}} mm<extra>{MODEL_TITLE[model]}, {label}</extra>"})
     if g.measured:
         traces.append({"type": "scatter", "mode": "markers", "name": f"measured, {label}", "legendgroup": group,
                        "legendgrouptitle": {"text": label},
-                       "x": _r([1e3 * getattr(p, g.axis) for p in g.measured]), "y": _r([p.frequency_hz for p in g.measured]),
+                       "x": drawn([1e3 * getattr(p, g.axis) for p in g.measured]), "y": drawn([p.frequency_hz for p in g.measured]),
                        "customdata": [[round(1e3 * getattr(p, g.other), 3), ", ".join(p.sources)] for p in g.measured],
                        "marker": {"color": colour("measured"), "symbol": _SYMBOLS[k % len(_SYMBOLS)], "size": 8},
                        "hovertemplate": f"%{{y:.1f}} Hz at {g.axis} = %{{x:.0f}} mm, {g.other} = %{{customdata[0]}} mm"

@@ -15,6 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import math
+
+import numpy as np
 from pydantic import BaseModel, Field
 
 from ddfs.jobs.results import Result, unit_of
@@ -90,6 +93,36 @@ def in_um(values):
     if isinstance(values, (list, tuple)):
         return [None if v is None else UM_PER_M * v for v in values]
     return UM_PER_M * values
+
+
+#: Significant digits of the numbers a figure draws (the stored result keeps them all): 5 digits
+#: are 0.01 Hz at 300 Hz, well below what a plot resolves, and halve the JSON a page receives.
+PLOT_DIGITS = 5
+
+
+def drawn(values, digits: int = PLOT_DIGITS) -> list:
+    """``values`` rounded to ``digits`` significant digits for drawing (None and NaN become None).
+
+    Vectorised: each value is scaled by an exact power of ten, rounded to an integer and scaled
+    back, which gives the same double as ``float(f"{v:.{digits}g}")`` (the nearest double to the
+    rounded decimal; a value within an ulp of a decimal tie may round the other way) at a
+    fraction of the cost on the FRF overlays' arrays.
+    """
+    a = np.array([np.nan if v is None else v for v in values], dtype=float) if not isinstance(values, np.ndarray) else values.astype(float)
+    out = np.full(a.shape, np.nan)
+    ok = np.isfinite(a) & (a != 0)
+    exp = digits - 1 - np.floor(np.log10(np.abs(a[ok])))
+    up, down = exp >= 0, exp < 0
+    v = a[ok]
+    r = np.empty_like(v)
+    r[up] = np.round(v[up] * 10.0 ** exp[up]) / 10.0 ** exp[up]
+    r[down] = np.round(v[down] / 10.0 ** -exp[down]) * 10.0 ** -exp[down]
+    out[ok] = r
+    out[a == 0] = 0.0
+    values_out = out.tolist()
+    if not np.all(np.isfinite(out)):
+        values_out = [x if math.isfinite(x) else None for x in values_out]
+    return values_out
 
 
 def percent(fraction: float | None) -> float | None:
