@@ -106,7 +106,7 @@ def test_campaign_page_overlays_pitch_and_synchronous_errors(page, bench, screen
         assert set(_titles(fig)) == {"time (s)", "synchronous error y2 - y1 (um)"}
         assert fig.locator(".scatterlayer .trace").count() == 3
     table6 = sync.locator('[data-view="table-table6"]').inner_text()
-    for header in ("Experimental results (um)", "5-DOF model (proposed DCG) (um)", "2-DOF model (normal) (um)", "Relative error (%)", "Max", "Avg"):
+    for header in ("Experimental results (um)", "5-DOF DCG model (um)", "normal 2-DOF model (um)", "Relative error (%)", "Max", "Avg"):
         assert header in table6
     assert {a.get_attribute("href") for a in sync.locator(".views a[href^='/datasets/']").all()} == {f"/datasets/{i}" for i in bench["sync"]}
 

@@ -23,13 +23,14 @@ def table6(r: SyncCompareResult) -> Table:
                      "controller": r.controller_by_dataset.get(str(row.dataset_id)), "statistic": row.statistic.capitalize(),
                      "measured_um": in_um(row.measured), "paper_um": in_um(row.paper), "paper_percent": percent(row.paper_error),
                      "two_dof_um": in_um(row.two_dof), "two_dof_percent": percent(row.two_dof_error)})
-    return Table(id="table6", title="Synchronous error y2 - y1, Table 6's layout", rows=rows, columns=[
+    controllers = ", ".join(sorted(set(r.controller_by_dataset.values())))
+    return Table(id="table6", title=f"Synchronous error y2 - y1, Table 6's layout ({controllers})", rows=rows, columns=[
         Column(key="position", label="Position of the stage"), Column(key="dataset_id", label="Dataset"),
-        Column(key="controller", label="Controller"), Column(key="statistic", label="Statistic"),
+        Column(key="statistic", label="Statistic"),
         Column(key="measured_um", label="Experimental results", unit="um", digits=3),
-        Column(key="paper_um", label=f"{MODEL_TITLE['paper']} (proposed DCG)", unit="um", digits=3),
+        Column(key="paper_um", label="5-DOF DCG model", unit="um", digits=3),
         Column(key="paper_percent", label="Relative error", unit="%", digits=3),
-        Column(key="two_dof_um", label=f"{MODEL_TITLE['two_dof']} (normal)", unit="um", digits=3),
+        Column(key="two_dof_um", label="normal 2-DOF model", unit="um", digits=3),
         Column(key="two_dof_percent", label="Relative error", unit="%", digits=3)],
         note="Relative error = |model - measured| / measured, as the paper prints it; Avg is the mean absolute value "
              "over the run.")
