@@ -64,3 +64,15 @@ def store_counts(session) -> dict[str, int]:
         "channels": session.scalar(select(func.count()).select_from(DatasetChannel)),
         "blobs": session.scalar(select(func.count()).select_from(Blob)),
     }
+
+
+def accel_cycles(fs: float = 2000.0, duration_s: float = 6.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Trapezoidal velocity cycles of an accel_run: +-2 m/s^2 phases of 0.5 s with cruise between.
+    Returns time (s), acceleration (m/s^2) and velocity (m/s)."""
+    t = np.arange(0, duration_s, 1 / fs)
+    a = np.zeros_like(t)
+    for k, t0 in enumerate(np.arange(0.2, duration_s, 1.5)):
+        sign = 1 if k % 2 == 0 else -1
+        a[(t >= t0) & (t < t0 + 0.5)] = 2.0 * sign
+        a[(t >= t0 + 0.75) & (t < t0 + 1.25)] = -2.0 * sign
+    return t, a, np.cumsum(a) / fs

@@ -13,7 +13,7 @@ from ddfs.jobs.runner import execute_job
 from ddfs.science.dynamics import modes
 from ddfs.science.presets import paper_preset
 from ddfs.science.friction_model import StribeckParameters, friction_force
-from tests.api.helpers import csv_bytes, run_job, upload_ok
+from tests.api.helpers import accel_cycles, csv_bytes, run_job, upload_ok
 from tests.real_data import real_file, real_files
 from tests.science.identification.identification_cases import early_impact_record
 from tests.tolerances import JOB_FIT_RESIDUAL, JOB_FRF_RTOL, JOB_MODAL_FREQ_RTOL, JOB_FRICTION_RTOL, JOB_MASS_RTOL, JOB_UPDATE_RTOL
@@ -105,7 +105,9 @@ def test_friction_figures_draw_both_sides_of_an_asymmetric_fit_over_the_points_i
     assert neg["y"][0] == pytest.approx(-friction_force(np.array([-neg["x"][0]]), negative)[0], rel=JOB_FRICTION_RTOL)
     assert views["figures"][0]["figure"]["layout"]["xaxis"]["title"]["text"] == "velocity (m/s)"
     rows = {(r["axis"], r["parameter"]): r for r in views["tables"][0]["rows"]}
-    assert rows[("y1 negative", "F_C")]["value"] == fit["negative"]["F_C"] and rows[("y1 positive", "F_v")]["unit"] == "N s/m"
+    # cells rounded on the server keep the exact value beside the text (the CSV takes the value)
+    assert rows[("y1 negative", "F_C")]["value"]["value"] == fit["negative"]["F_C"] and rows[("y1 positive", "F_v")]["unit"] == "N s/m"
+    assert rows[("y1 negative", "F_C")]["value"]["text"].startswith("22.0000 ± ")
 
 
 def test_friction_fit_on_the_real_test_file(client, db):
@@ -123,15 +125,7 @@ def test_mass_identify_with_rig_friction(client, db):
     fr = {"F_C": 30.2, "F_S": 117.7, "v_s": 1.22e-3, "F_v": 0.0052, "delta": 2.0}
     client.patch(f"/api/v1/rigs/{rig['id']}", json={"parameters": {"friction": {"y1": fr, "y2": fr}}})
     rng = np.random.default_rng(5)
-    fs = 2000.0
-    t = np.arange(0, 6.0, 1 / fs)
-    # Trapezoidal velocity: +-2 m/s^2 phases, 0.5 s each, cruise between.
-    a = np.zeros_like(t)
-    for k, t0 in enumerate(np.arange(0.2, 6.0, 1.5)):
-        sign = 1 if k % 2 == 0 else -1
-        a[(t >= t0) & (t < t0 + 0.5)] = 2.0 * sign
-        a[(t >= t0 + 0.75) & (t < t0 + 1.25)] = -2.0 * sign
-    v = np.cumsum(a) / fs
+    t, a, v = accel_cycles()  # +-2 m/s^2 phases, 0.5 s each, cruise between
     rows = []
     # eq. 21 sees the reflected rotor, the nut and the stage share at the test's X_g = 0.1 m
     preset = paper_preset()

@@ -59,6 +59,8 @@ def _cell(value: Any, digits: int | None) -> tuple[str, bool]:
     """Text of a table cell and whether it is a number (right-aligned)."""
     if value is None:
         return "–", False
+    if isinstance(value, Mapping) and "text" in value:  # a cell rounded by ddfs.pages.figures.numbers
+        return str(value["text"]), isinstance(value.get("value"), (int, float))
     if isinstance(value, bool):
         return ("yes" if value else "no"), False
     if isinstance(value, (int, float)):
@@ -91,6 +93,11 @@ def table_html(table: Mapping[str, Any]) -> str:
     return "\n".join(out)
 
 
+def _exact(value: Any) -> Any:
+    """The exact value of a cell (a rounded cell keeps it beside its text)."""
+    return value.get("value") if isinstance(value, Mapping) and "text" in value else value
+
+
 def table_csv(table: Mapping[str, Any]) -> str:
     """One view table as CSV: a header row with units, exact values (no rounding)."""
     buf = io.StringIO()
@@ -98,7 +105,7 @@ def table_csv(table: Mapping[str, Any]) -> str:
     cols = table["columns"]
     w.writerow([_header(c) for c in cols])
     for row in table["rows"]:
-        values = [row.get(c["key"]) for c in cols]
+        values = [_exact(row.get(c["key"])) for c in cols]
         w.writerow(["" if v is None else repr(v) if isinstance(v, float) else v for v in values])
     return buf.getvalue()
 

@@ -36,10 +36,13 @@ __all__ = [
     "friction_force_jacobian",
     "friction_magnitude",
     "friction_magnitude_jacobian",
+    "PARAMETER_UNITS",
 ]
 
 #: Order of the parameters in every Jacobian column and parameter vector of this package.
 PARAMETER_NAMES: tuple[str, ...] = ("F_C", "F_S", "v_s", "delta", "F_v")
+#: SI unit of each parameter, as messages write it ("" for the dimensionless exponent).
+PARAMETER_UNITS: dict[str, str] = {"F_C": "N", "F_S": "N", "v_s": "m/s", "delta": "", "F_v": "N s/m"}
 
 
 @dataclass(frozen=True)

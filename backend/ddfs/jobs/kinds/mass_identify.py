@@ -13,11 +13,21 @@ from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.identification.mass import identify_mass, implied_nut_masses
 
 
+MAX_PLOT_POINTS = 2000  # per axis
+
+
 class MassIdentifyParams(Params):
     friction: dict | None = Field(
         None, description="Friction per axis {y1: {F_C, F_S, v_s, delta, F_v}, y2: ...} (N, N, m/s, -, N s/m): "
         "a friction_fit job's result 'axes', or omitted to use the rig's friction.")
     fit_offset: bool = Field(False, description="Also fit a constant force offset per axis (N).")
+
+
+class MassPoints(ResultPart):
+    """The samples eq. 21 was fitted to (every n-th when there are more than MAX_PLOT_POINTS)."""
+
+    acceleration: list[float] = Field(json_schema_extra=unit("m/s^2"))
+    net_force: list[float] = Field(description="Drive force minus friction, F - F_fric(v).", json_schema_extra=unit("N"))
 
 
 class AxisMassOut(ResultPart):
@@ -32,6 +42,7 @@ class AxisMassOut(ResultPart):
     n_samples: int
     n_phases: int
     phase_masses: list[float] = Field(json_schema_extra=unit("kg"))
+    points: MassPoints | None = Field(None, description="The samples fitted (absent in results stored before they were kept).")
 
 
 class AxisMasses(ResultPart):
@@ -97,6 +108,9 @@ def run(ctx: JobContext) -> JobOutput:
     fit = identify_mass(arrays["time"], arrays["axis"], arrays["acceleration"], arrays["velocity"], arrays["force"],
                         friction=friction, axes=present, fit_offset=p.fit_offset)
     result = fit.to_dict()
+    for name, axis_fit in fit.axes.items():
+        step = max(1, axis_fit.acceleration.size // MAX_PLOT_POINTS)
+        result["axes"][name]["points"] = {"acceleration": axis_fit.acceleration[::step].tolist(), "net_force": axis_fit.net_force[::step].tolist()}
     if ctx.rig is not None:
         # Eq. 21 identifies the mass each drive accelerates: the reflected drive mass, the
         # nut-side mass and the stage share at the X_g of the test (docs/paper-notes.md,

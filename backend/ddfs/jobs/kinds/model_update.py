@@ -66,7 +66,8 @@ class PairedMode(ResultPart):
     """A measured mode and the model mode it was paired with."""
 
     configuration: PairedConfiguration
-    mode: int = Field(description="0-based index of the model mode.")
+    mode: int = Field(description="0-based index of the measured mode in its configuration (as the target lists them).")
+    model_mode: int | None = Field(None, description="0-based index of the paired model mode, in order of model frequency.")
     name: str | None = Field(description="The measured mode's name, when given.")
     model_name: str
     model_hz: float = Field(json_schema_extra=unit("Hz"))

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ddfs.jobs.kinds.friction_fit import FrictionFitResult, FrictionPoints, FrictionSide
+from ddfs.pages.figures.numbers import cell, interval, significant, uncertain
 from ddfs.pages.figures.spec import Column, Table, ViewJob, Views, axis, colour, figure
 from ddfs.science.friction_model import PARAMETER_NAMES, StribeckParameters, friction_force
 
@@ -60,16 +61,57 @@ def _parameter_table(r: FrictionFitResult) -> Table:
     for name, fit in r.axes.items():
         for label, side, _ in _sides(name, fit):
             for p in PARAMETER_NAMES:
-                ci = getattr(side.ci95, p)
+                value, stderr, ci = getattr(side, p), getattr(side.stderr, p), getattr(side.ci95, p)
+                fixed = p in side.fixed
                 rows.append({"axis": label, "parameter": p, "unit": FrictionSide.model_fields[p].json_schema_extra["unit"] or "–",
-                             "value": getattr(side, p), "stderr": getattr(side.stderr, p),
-                             "lo": ci[0] if ci else None, "hi": ci[1] if ci else None, "fixed": "fixed" if p in side.fixed else ""})
-            rows.append({"axis": label, "parameter": "rmse", "unit": "N", "value": side.rmse, "stderr": None, "lo": None, "hi": None,
-                         "fixed": f"{side.n_points} points"})
+                             "value": cell(value, significant(value) if fixed else uncertain(value, stderr)),
+                             "ci95": interval(*ci, uncertainty=stderr) if ci else "–",
+                             "note": "fixed" if fixed else _flag(p, side)})
+            rows.append({"axis": label, "parameter": "rmse", "unit": "N", "value": cell(side.rmse, significant(side.rmse, 3)), "ci95": "–",
+                         "note": f"{side.n_points} points, |v| {significant(side.speed_range[0], 3)} to {significant(side.speed_range[1], 3)} m/s"})
     return Table(id="parameters", title="Fitted Stribeck parameters (eq. 20)", rows=rows, columns=[
         Column(key="axis", label="Axis"), Column(key="parameter", label="Parameter"), Column(key="unit", label="Unit"),
-        Column(key="value", label="Value", digits=5), Column(key="stderr", label="Std. error", digits=3),
-        Column(key="lo", label="95 % low", digits=5), Column(key="hi", label="95 % high", digits=5), Column(key="fixed", label="Note")])
+        Column(key="value", label="Value ± std. error"), Column(key="ci95", label="95 % interval"), Column(key="note", label="Note")],
+        note="Values rounded to their standard error, in the unit of their row.")
+
+
+def _flag(p: str, side: FrictionSide) -> str:
+    """'not determined' when a warning of the fit names the parameter."""
+    return "not determined (see the warning above)" if any(w.startswith(f"{p} ") for w in side.warnings) else ""
+
+
+def _y_range(traces: list[dict]) -> list[float]:
+    """A force range that shows the friction: the fitted curves and the bulk of the points
+    (a few outlying samples do not squash the curve into a line)."""
+    curves = [abs(y) for t in traces if t["mode"] == "lines" for y in t["y"] if y is not None]
+    points = np.abs(np.concatenate([np.asarray(t["y"], dtype=float) for t in traces if t["mode"] == "markers"] or [np.zeros(1)]))
+    top = max(max(curves, default=0.0), float(np.percentile(points, 99)) if points.size else 0.0, 1e-9)
+    return [-1.12 * top, 1.12 * top] if any(y < 0 for t in traces for y in t["y"] if y is not None) else [0.0, 1.12 * top]
+
+
+def _speed_figure(r: FrictionFitResult, axis_code: np.ndarray, v_all: np.ndarray, f_all: np.ndarray):
+    """|friction| against |v| on a logarithmic speed axis, one curve per parameter set: the
+    Stribeck dip near v_s (a hundredth of the top speed) is visible there."""
+    traces = []
+    for name, fit in r.axes.items():
+        sel = axis_code == AXIS_CODES[name]
+        v, f = v_all[sel], f_all[sel]
+        for label, side, sign in _sides(name, fit):
+            on = v * sign > 0 if sign else v != 0
+            if not np.any(on):
+                continue
+            speed = np.abs(v[on])
+            traces.append({"type": "scatter", "mode": "markers", "name": f"points fitted, {label}", "x": speed.tolist(),
+                           "y": np.abs(f[on]).tolist(), "marker": {"size": 7, "color": colour(POINT_COLOUR[name]),
+                                                                   "symbol": "circle" if sign >= 0 else "circle-open"}})
+            grid = np.geomspace(float(speed.min()) * 0.5, float(speed.max()) * 1.05, CURVE_POINTS)
+            traces.append({"type": "scatter", "mode": "lines", "name": f"fitted eq. 20, {label}", "x": grid.tolist(),
+                           "y": np.abs(friction_force(grid if sign >= 0 else -grid, _parameters(side))).tolist(),
+                           "line": {"color": colour(CURVE_COLOUR[name]), "width": 2.5, "dash": "dash" if sign < 0 else "solid"}})
+    return figure("stribeck", "Friction magnitude against speed (logarithmic speed)", traces, height=420,
+                  x=axis("speed |v|", model=FrictionPoints, field="velocity", type="log"),
+                  y=axis("friction force |F|", model=FrictionPoints, field="force", range=_y_range(traces)),
+                  note="Each direction of motion on its own (hollow points: negative velocity); the Stribeck dip sits near v_s.")
 
 
 def build(job: ViewJob) -> Views:
@@ -81,10 +123,10 @@ def build(job: ViewJob) -> Views:
         sel = axis_code == AXIS_CODES[name]
         v, f = v_all[sel], f_all[sel]
         traces.append({"type": "scatter", "mode": "markers", "name": f"points fitted, {name}", "x": v.tolist(), "y": f.tolist(),
-                       "marker": {"size": 5, "opacity": 0.6, "color": colour(POINT_COLOUR[name])}})
+                       "marker": {"size": 7, "opacity": 0.8, "color": colour(POINT_COLOUR[name])}})
         traces += _curves(name, fit, v)
     fig = figure("fit", "Friction force against velocity", traces, height=460,
-                 x=axis("velocity", model=FrictionPoints), y=axis("friction force", model=FrictionPoints, field="force"),
+                 x=axis("velocity", model=FrictionPoints), y=axis("friction force", model=FrictionPoints, field="force", range=_y_range(traces)),
                  note="The points are the ones the fit used (plateau means of raw runs, sign as after invert_force).")
     notes = list(r.notes) + [f"{label}: {w}" for name, fit in r.axes.items() for label, side, _ in _sides(name, fit) for w in side.warnings]
-    return Views(figures=[fig], tables=[_parameter_table(r)], notes=notes)
+    return Views(figures=[fig, _speed_figure(r, axis_code, v_all, f_all)], tables=[_parameter_table(r)], notes=notes)

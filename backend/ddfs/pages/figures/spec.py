@@ -13,7 +13,7 @@ result model declares for a field (``json_schema_extra={"unit": ...}``).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import math
 
@@ -37,6 +37,7 @@ class Table(BaseModel):
     columns: list[Column]
     rows: list[dict[str, Any]]
     note: str | None = None
+    collapsed: bool = Field(False, description="Drawn folded under its title (a long table below a plot that sums it up).")
 
 
 class Figure(BaseModel):
@@ -51,17 +52,30 @@ class Link(BaseModel):
     text: str
 
 
+class Action(BaseModel):
+    """A button that calls the API (``method`` on ``href``, with the page's CSRF token) and then
+    shows ``done``, whose ``{name}`` placeholders are filled from the JSON answer."""
+
+    id: str
+    label: str
+    method: Literal["POST"] = "POST"
+    href: str = Field(description="The API call, e.g. /api/v1/jobs/60/apply.")
+    description: str | None = None
+    done: Link = Field(description="Shown after success: href and text may hold {field} of the answer.")
+
+
 class Views(BaseModel):
-    """What a job's views built: drawn in this order (notes, links, tables, figures)."""
+    """What a job's views built: drawn in this order (notes, links, actions, tables, figures)."""
 
     figures: list[Figure] = Field(default_factory=list)
     tables: list[Table] = Field(default_factory=list)
     notes: list[str] = Field(default_factory=list, description="Warnings and remarks of the analysis, shown as text.")
     links: list[Link] = Field(default_factory=list)
+    actions: list[Action] = Field(default_factory=list, description="Buttons of the job page (not in the offline report).")
 
     def __add__(self, other: "Views") -> "Views":
         return Views(figures=self.figures + other.figures, tables=self.tables + other.tables,
-                     notes=self.notes + other.notes, links=self.links + other.links)
+                     notes=self.notes + other.notes, links=self.links + other.links, actions=self.actions + other.actions)
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ so the spread of the per-phase estimates, ``stderr_between_phases``, is also giv
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -54,6 +54,11 @@ class AxisMass:
     n_samples, n_phases : int
     phase_masses : tuple of float, kg
         Mass from each phase alone.
+    acceleration : numpy.ndarray, m/s^2, shape (n_samples,)
+        The samples the fit used, in time order.
+    net_force : numpy.ndarray, N, shape (n_samples,)
+        Their drive force minus friction, ``F - F_fric(v)``: the left side of ``F - F_fric = m a
+        (+ offset)``, what a plot of the fit draws against ``acceleration``.
     """
 
     mass: float
@@ -65,6 +70,8 @@ class AxisMass:
     n_samples: int
     n_phases: int
     phase_masses: tuple[float, ...]
+    acceleration: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    net_force: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         def number(x: float) -> float | None:
@@ -280,6 +287,6 @@ def identify_mass(
             ci95=(mass - t_value * spread, mass + t_value * spread),
             offset=float(coef[1]) if fit_offset else 0.0,
             rmse=float(np.sqrt(np.mean(residual**2))), n_samples=int(index.size),
-            n_phases=len(phases), phase_masses=tuple(phase_masses),
+            n_phases=len(phases), phase_masses=tuple(phase_masses), acceleration=a[index], net_force=net,
         )
     return MassFit(axes=results, warnings=tuple(warnings))

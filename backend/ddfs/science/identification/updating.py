@@ -126,9 +126,10 @@ class UpdateResult:
     updated : RigParameters
         The rig with the fitted values (a new object; the input is untouched).
     before, after : list of dict
-        ``{"configuration", "mode", "name", "model_name", "model_hz", "measured_hz",
-        "relative_error"}`` per paired measured mode; relative error |model - measured| /
-        measured (None for 0 Hz).
+        ``{"configuration", "mode", "model_mode", "name", "model_name", "model_hz", "measured_hz",
+        "relative_error"}`` per paired measured mode (``mode``: 0-based index of the measured
+        mode in its target; ``model_mode``: of the model mode it is paired with, in order of
+        frequency); relative error |model - measured| / measured (None for 0 Hz).
     uncertainty : dict
         Per parameter: ``stderr`` (SI, from the Jacobian and the residual variance; None when
         there are no more residuals than parameters) and ``relative_per_percent`` (relative
@@ -287,7 +288,7 @@ class _Problem:
                     res.append((fm - f) / f)
                 tables.append({
                     "configuration": {"label": target.label, "Z_g": float(self.Z[c]), "X_g": float(self.X[c])},
-                    "mode": i, "name": target.modes[i].name, "model_name": str(names[c, j]),
+                    "mode": i, "model_mode": int(j), "name": target.modes[i].name, "model_name": str(names[c, j]),
                     "model_hz": fm, "measured_hz": f,
                     "relative_error": abs(fm - f) / f if f > 0 else None,
                 })
@@ -493,7 +494,7 @@ def identifiability(jacobian: np.ndarray, names: Sequence[str], *,
             if name not in flagged:
                 flagged.add(name)
                 reason = ("the frequencies do not depend on it" if len(involved) == 1
-                          else f"only a combination of {involved} is determined by the frequencies")
+                          else f"only a combination of {', '.join(involved)} is determined by the frequencies")
                 out["unidentifiable"].append({"parameter": name, "reason": reason})
     keep = ratios > null_ratio
     inv_s2 = np.where(keep, 1.0 / np.where(keep, s, 1.0) ** 2, 0.0)
@@ -512,7 +513,7 @@ def identifiability(jacobian: np.ndarray, names: Sequence[str], *,
             "reason": (f"a 1 % error in the frequencies moves it by {100 * rel[name]:.0f} % "
                        f"(threshold {100 * weak_per_percent:.0f} %); the data determine mainly "
                        + ("other parameters" if len(direction) < 2 else
-                          f"the combination {sorted(direction)} poorly (singular value ratio {ratios[k]:.1e})")),
+                          f"the combination of {', '.join(sorted(direction))} poorly (singular value ratio {ratios[k]:.1e})")),
         })
     out["singular_value_ratios"] = ratios.tolist()
     out["relative_per_percent"] = rel

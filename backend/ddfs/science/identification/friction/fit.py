@@ -9,7 +9,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 from scipy import optimize, stats
 
-from ddfs.science.friction_model import PARAMETER_NAMES, StribeckParameters, friction_magnitude, friction_magnitude_jacobian
+from ddfs.science.friction_model import PARAMETER_NAMES, PARAMETER_UNITS, StribeckParameters, friction_magnitude, friction_magnitude_jacobian
 
 from .arguments import robust_sigma, vectors
 from .model import AXIS_NAMES, FrictionAxesFit, FrictionFit
@@ -181,10 +181,20 @@ def _fit_side(
             np.isfinite(b) and abs(theta[i] - b) <= 1e-9 * (1.0 + abs(b)) for b in (lower[i], upper[i])
         )
         if at_bound:
-            warnings.append(f"{name} = {value:.3g} sits on its bound: its standard error is not valid")
+            lo, hi = ci95.get(name, (np.nan, np.nan))
+            unit = PARAMETER_UNITS[name]
+            if np.isfinite(lo) and np.isfinite(hi) and hi - lo > abs(value):
+                # F_v at 0 with an interval of +-2 N s/m: the data bound it from above only.
+                warnings.append(
+                    f"{name} sits on its bound ({value:.2g} {unit}) and its 95 % interval, {lo:.2g} to {hi:.2g} {unit}, "
+                    f"is wider than its value: the data do not determine it (read it as at most {max(abs(lo), abs(hi)):.2g} {unit})"
+                )
+            else:
+                warnings.append(f"{name} sits on its bound ({value:.3g} {unit}): its standard error is not valid")
         elif np.isfinite(stderr[name]) and stderr[name] > _MAX_RELATIVE_STDERR * abs(value):
             warnings.append(
-                f"{name} is not determined by the data (stderr {stderr[name]:.3g} vs value {value:.3g})"
+                f"{name} is not determined by the data (standard error {stderr[name]:.2g} {PARAMETER_UNITS[name]} "
+                f"against a value of {value:.2g} {PARAMETER_UNITS[name]})"
             )
     return FrictionFit(
         parameters=fitted, stderr=stderr, ci95=ci95, rmse=rmse, n_points=n,
