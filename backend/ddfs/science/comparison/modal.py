@@ -8,7 +8,7 @@ Pairing of measured with model modes (one configuration at a time):
    locations (corner directions ``"c1.z"`` or DOFs). The model shapes are mapped onto the
    same locations by the rigid-stage corner kinematics (eq. 5, 8, 9,
    :func:`~ddfs.science.dynamics.kinematics.location_vector`) and the one-to-one assignment
-   with the largest summed MAC, less :data:`FREQUENCY_WEIGHT` times the log-frequency
+   with the largest summed MAC, less :data:`~ddfs.science.dynamics.mac.FREQUENCY_WEIGHT` times the log-frequency
    distance of each pair, is taken. MAC is blind to the sign and the scaling of a shape, and
    the assignment to the order in which the modes are listed.
 2. **by frequency order** otherwise: the i-th measured elastic mode with the i-th elastic
@@ -25,10 +25,9 @@ from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from ..dynamics.kinematics import location_vector
-from ..dynamics.mac import mac
+from ..dynamics.mac import mac, pair_by_mac
 from ..dynamics.modal import ModalResult, modes
 from ..dynamics.model import check_model
 from ..dynamics.sweep import sweep
@@ -47,14 +46,6 @@ CONFIGURATION_TOL_M = 1e-6
 
 #: Points per axis of the trend curves (Figs. 10-12 are smooth curves over 0-300 mm).
 DEFAULT_TREND_POINTS = 200
-
-#: Weight of the frequency distance |ln(f_model / f_measured)| against the MAC in the
-#: assignment. Corner sensors see the stage only: two yaw-dominated modes (the stage yawing
-#: with the nuts, and the nuts twisting against it) can look alike there (MAC 0.99 both, on
-#: the paper rig at X_g = L/2) while lying a decade apart. At 0.25 per e-fold, a factor 2 in
-#: frequency costs 0.17 of MAC: shapes still decide between modes within tens of per cent of
-#: each other, and a decade costs 0.58, more than any MAC can make up.
-FREQUENCY_WEIGHT = 0.25
 
 
 @dataclass(frozen=True)
@@ -240,8 +231,7 @@ def pair_modes(params: RigParameters, cfg: MeasuredConfiguration, *, model: str 
         S[a] = mac(v, B @ res.shapes[:, elastic])[0]
     f_meas = np.array([cfg.modes[i].frequency_hz for i in meas])
     f_model = res.frequencies_hz[elastic]
-    distance = np.abs(np.log(f_model[None, :] / f_meas[:, None]))
-    ri, ci = linear_sum_assignment(-(S - FREQUENCY_WEIGHT * distance))
+    ri, ci = pair_by_mac(S, f_meas, f_model)
     for a, b in zip(ri, ci):
         index[meas[a]] = elastic[b]
         macs[meas[a]] = float(S[a, b])

@@ -3,8 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
-__all__ = ["mac"]
+__all__ = ["FREQUENCY_WEIGHT", "mac", "pair_by_mac"]
+
+#: Weight of the frequency distance |ln(f_model / f_measured)| against the MAC in
+#: :func:`pair_by_mac`. Corner sensors see the stage only: two yaw-dominated modes (the stage
+#: yawing with the nuts, and the nuts twisting against it) can look alike there (MAC 0.99 both, on
+#: the paper rig at X_g = L/2) while lying a decade apart. At 0.25 per e-fold, a factor 2 in
+#: frequency costs 0.17 of MAC: shapes still decide between modes within tens of per cent of
+#: each other, and a decade costs 0.58, more than any MAC can make up.
+FREQUENCY_WEIGHT = 0.25
 
 
 def mac(phi_a, phi_b) -> np.ndarray:
@@ -41,3 +50,24 @@ def mac(phi_a, phi_b) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         out = np.where(denom > 0, cross / np.where(denom > 0, denom, 1.0), 0.0)
     return np.clip(out, 0.0, 1.0)
+
+
+def pair_by_mac(S, f_measured, f_model, *, frequency_weight: float = FREQUENCY_WEIGHT) -> tuple[np.ndarray, np.ndarray]:
+    """One-to-one pairing of measured with model modes: the assignment with the largest summed
+    ``MAC - frequency_weight |ln(f_model / f_measured)|`` (model updating and the modal comparison
+    pair the same way).
+
+    Parameters
+    ----------
+    S : array_like
+        MAC matrix, shape ``(n_measured, n_model)``.
+    f_measured, f_model : array_like, Hz
+        Shapes ``(n_measured,)`` and ``(n_model,)``, all > 0.
+
+    Returns
+    -------
+    rows, cols : numpy.ndarray
+        Paired indices, as :func:`scipy.optimize.linear_sum_assignment` gives them.
+    """
+    distance = np.abs(np.log(np.asarray(f_model, dtype=float)[None, :] / np.asarray(f_measured, dtype=float)[:, None]))
+    return linear_sum_assignment(-(np.asarray(S, dtype=float) - frequency_weight * distance))
