@@ -51,13 +51,15 @@ VALID = _valid_files(FOLDER)
 
 def _parse(filename: str, kind: str, data: bytes, meta: dict) -> None:
     path = FOLDER / f"case-{filename}"
+    arrays = FOLDER / "case.arrays"
     path.write_bytes(data)
     try:
-        parse_file_isolated(path, filename=filename, kind=kind, meta=meta, limits=FUZZ_LIMITS, isolation=FUZZ_ISOLATION)
+        parse_file_isolated(path, filename=filename, kind=kind, meta=meta, limits=FUZZ_LIMITS, isolation=FUZZ_ISOLATION, arrays_path=arrays)
     except IngestError as exc:
         assert exc.status in (413, 415, 422) and exc.title and exc.detail
     finally:
         path.unlink(missing_ok=True)
+        arrays.unlink(missing_ok=True)
 
 
 def test_the_valid_files_parse():

@@ -6,6 +6,10 @@ and the importers then need a copy under a name. This reader feeds python-multip
 streaming parser from the request body, buffers the file part in 1 MiB blocks, and writes and
 hashes each block on a worker thread, so the file is written once, named, with its sha256
 known when the body ends. Small form fields are kept in memory with a size limit.
+
+``on_file(path, filename, fields)`` is called (on the worker thread) once the file's first
+block is on disk, with the form fields received before it: the upload route starts the parse
+child there, which then reads the file while the rest of it arrives.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import anyio
 from fastapi import HTTPException, Request
@@ -43,8 +48,9 @@ class ReceivedUpload:
 
 
 class _Receiver:
-    def __init__(self, *, file_field: str, tmp_dir: Path, max_bytes: int):
+    def __init__(self, *, file_field: str, tmp_dir: Path, max_bytes: int, on_file: Callable[[Path, str, dict], None] | None = None):
         self.file_field, self.tmp_dir, self.max_bytes = file_field, tmp_dir, max_bytes
+        self._on_file = on_file
         self.result = ReceivedUpload()
         self._header_field = bytearray()
         self._header_value = bytearray()
@@ -115,6 +121,10 @@ class _Receiver:
         for block in blocks:
             self._digest.update(block)
             self._out.write(block)
+        self._out.flush()  # a reader of the file (the parse child) sees every byte received
+        if self._on_file is not None and blocks:
+            on_file, self._on_file = self._on_file, None
+            on_file(self._path, self.result.filename, dict(self.result.fields))
 
     def close(self) -> None:
         if self._out is not None:
@@ -130,11 +140,12 @@ class _Receiver:
             self._path.unlink(missing_ok=True)
 
 
-async def receive_upload(request: Request, *, file_field: str, tmp_dir: Path, max_bytes: int) -> ReceivedUpload:
+async def receive_upload(request: Request, *, file_field: str, tmp_dir: Path, max_bytes: int,
+                         on_file: Callable[[Path, str, dict], None] | None = None) -> ReceivedUpload:
     content_type, options = parse_options_header(request.headers.get("content-type", ""))
     if content_type != b"multipart/form-data" or b"boundary" not in options:
         raise UploadFormError("the upload must be multipart/form-data with a boundary")
-    receiver = _Receiver(file_field=file_field, tmp_dir=tmp_dir, max_bytes=max_bytes)
+    receiver = _Receiver(file_field=file_field, tmp_dir=tmp_dir, max_bytes=max_bytes, on_file=on_file)
     parser = MultipartParser(options[b"boundary"], {
         "on_part_begin": receiver.on_part_begin, "on_part_data": receiver.on_part_data, "on_part_end": receiver.on_part_end,
         "on_header_field": receiver.on_header_field, "on_header_value": receiver.on_header_value,

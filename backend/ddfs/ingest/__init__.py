@@ -17,14 +17,15 @@ from typing import Any, Mapping
 from .dataset import ParsedDataset
 from .errors import IngestError
 from .export import measurement_to_csv
-from .formats import ACCEPTED, FORMATS, FileFormat, detect_format
+from .formats import ACCEPTED, FORMATS, HEAD_BYTES, FileFormat, detect_format, detect_format_of
 from .kinds import KINDS, ColumnSpec, KindSpec
 from .limits import DEFAULT_LIMITS, IngestLimits
+from .received import ReceivedFile
 from .validate import build_dataset, check_meta, kind_spec
 
 __all__ = [
     "ACCEPTED", "FORMATS", "KINDS", "ColumnSpec", "FileFormat", "IngestError", "IngestLimits", "KindSpec", "ParsedDataset",
-    "detect_format", "measurement_to_csv", "parse_file",
+    "ReceivedFile", "checked_request", "detect_format", "measurement_to_csv", "parse_file", "parse_received",
 ]
 
 
@@ -60,9 +61,30 @@ def parse_file(
     IngestError
         For every problem with the file or the metadata (never another exception for bad input).
     """
-    spec = kind_spec(kind)
-    meta = check_meta(spec, meta)
+    spec, meta = checked_request(kind, meta)
     path = pathlib.Path(path)
     raw, hint = detect_format(path, filename).read(path, kind=spec, meta=meta, filename=filename, limits=limits)
+    limits.check_samples([len(v) for v in raw.columns.values()])
+    return build_dataset(raw, spec, meta, sample_rate_hint=hint)
+
+
+def checked_request(kind: Any, meta: Any) -> tuple[KindSpec, dict[str, Any]]:
+    """The kind's spec and the caller's metadata, checked (an IngestError when either is bad)."""
+    spec = kind_spec(kind)
+    return spec, check_meta(spec, meta)
+
+
+def parse_received(received: ReceivedFile, *, filename: str, limits: IngestLimits = DEFAULT_LIMITS) -> ParsedDataset:
+    """:func:`parse_file` of an upload still arriving (see :mod:`ddfs.ingest.received`): a
+    format whose reader streams (CSV) reads it as it comes, the others once it is whole. The
+    request is taken from ``received``, which must check it with :func:`checked_request`."""
+    fmt = detect_format_of(received.head(HEAD_BYTES)[0], filename)
+    if fmt.streams:
+        raw, hint = fmt.read(received.path, kind=None, meta={}, filename=filename, limits=limits, received=received)
+        spec, meta = received.request()
+    else:
+        spec, meta = received.request()
+        received.wait_complete()
+        raw, hint = fmt.read(received.path, kind=spec, meta=meta, filename=filename, limits=limits)
     limits.check_samples([len(v) for v in raw.columns.values()])
     return build_dataset(raw, spec, meta, sample_rate_hint=hint)

@@ -27,6 +27,7 @@ import pandas as pd
 from .errors import IngestError
 from .kinds import AXIS_KINDS, KindSpec
 from .limits import DEFAULT_LIMITS, IngestLimits
+from .received import ReceivedFile
 from .table import RawTable
 from .units import parse_unit
 from .validate import resolve_names
@@ -116,11 +117,48 @@ def _sniff_delimiter(line: str) -> str:
     return best if counts[best] else ","
 
 
-def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], limits: IngestLimits = DEFAULT_LIMITS) -> RawTable:
-    """Read a delimited text file; see the module docstring for the rules."""
-    with path.open("rb") as fh:
-        head = fh.read(limits.max_header_bytes)
-        at_eof = not fh.read(1)
+def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], limits: IngestLimits = DEFAULT_LIMITS,
+             received: ReceivedFile | None = None) -> RawTable:
+    """Read a delimited text file; see the module docstring for the rules.
+
+    With ``received`` (a parse child reading an upload while it arrives) ``kind`` and ``meta``
+    are not used: the body is tokenized as it streams in, under the request's hint, and read
+    again from the whole file only when the final request reads it differently (another
+    encoding, a text axis column) or when a failure might come from the hint."""
+    if received is None:
+        return _read(path, kind, meta, limits)[0]
+    hint = received.hint() or (None, {})
+    try:
+        table, plan = _read(path, *hint, limits, received=received)
+    except IngestError:
+        if received.request() == hint:
+            raise  # the request it was read under: the failure stands
+        table = plan = None
+    final = received.request()
+    if table is not None and _plan(received.head(limits.max_header_bytes)[0], list(table.columns), *final) == plan:
+        return table
+    received.wait_complete()
+    return _read(path, *final, limits)[0]
+
+
+def _plan(head: bytes, names: list[str], kind: KindSpec | None, meta: Mapping[str, Any]) -> tuple[str, int, tuple[str, ...]]:
+    """How the request reads the body: (encoding, BOM length, the axis columns read as text).
+    ``kind`` None (not known yet) reads every column as a number."""
+    encoding, bom = _encoding_of(head, meta)
+    if kind is None:
+        return encoding, bom, ()
+    mapped = resolve_names(names, kind, meta)
+    return encoding, bom, tuple(n for n in names if mapped[n] == "axis" and kind.name in AXIS_KINDS)
+
+
+def _read(path: pathlib.Path, kind: KindSpec | None, meta: Mapping[str, Any], limits: IngestLimits,
+          received: ReceivedFile | None = None) -> tuple[RawTable, tuple]:
+    if received is not None:
+        head, at_eof = received.head(limits.max_header_bytes)
+    else:
+        with path.open("rb") as fh:
+            head = fh.read(limits.max_header_bytes)
+            at_eof = not fh.read(1)
     if not head.strip():
         raise IngestError("Empty file", "the file is empty")
     encoding, bom = _encoding_of(head, meta)
@@ -205,8 +243,11 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], lim
     data_start = bom + len("".join(lines[:i]).encode(encoding))
     first_line_no = i + 1  # 1-based line number of the first data line (blank lines counted)
 
-    mapped = resolve_names(names, kind, meta)
-    text_cols = [n for n in names if mapped[n] == "axis" and kind.name in AXIS_KINDS]
+    plan = _plan(head, names, kind, meta)
+    text_cols = list(plan[2])
+    if received is not None and encoding != "utf-8":
+        received.wait_complete()  # pandas decodes other encodings from the file's start only
+        received = None
     dtypes: dict[str, Any] = {n: np.float64 for n in names}
     for n in text_cols:
         dtypes[n] = str
@@ -217,19 +258,22 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], lim
     meta_out: dict[str, Any] = {"csv": {"delimiter": delimiter, "decimal": decimal, "encoding": encoding + ("-sig" if bom and encoding == "utf-8" else ""), "units_row": units_row}}
     if comments:
         meta_out["csv"]["comments"] = comments
-    ctx = _Context(path, encoding, data_start, first_line_no, delimiter, decimal, names, text_cols)
-    # Reading by path (not from an open handle) keeps pandas on its fastest I/O route;
-    # skiprows counts raw lines, blank ones included, exactly as ``lines`` does.
+    ctx = _Context(path, encoding, data_start, first_line_no, delimiter, decimal, names, text_cols, received)
+    # A whole file is read by path (pandas' fastest I/O route; skiprows counts raw lines, blank
+    # ones included, exactly as ``lines`` does); a file still arriving from where its data starts.
+    options = dict(sep=delimiter, header=None, names=names, dtype=dtypes, decimal=decimal, engine="c", index_col=False,
+                   skip_blank_lines=True)
     try:
         with warnings.catch_warnings():
             # pandas only warns when rows hold more fields than the header names, and drops
             # the extra ones: here that is an error, never silent data loss.
             warnings.simplefilter("error", pd.errors.ParserWarning)
-            frame = pd.read_csv(
-                path, sep=delimiter, header=None, names=names, dtype=dtypes, decimal=decimal, skiprows=i,
-                engine="c", index_col=False, encoding="utf-16" if encoding.startswith("utf-16") and bom else encoding,
-                skip_blank_lines=True,
-            )
+            if received is not None:
+                with received.stream(data_start) as body:
+                    frame = pd.read_csv(body, encoding=encoding, **options)
+            else:
+                frame = pd.read_csv(path, skiprows=i, encoding="utf-16" if encoding.startswith("utf-16") and bom else encoding,
+                                    **options)
     except pd.errors.ParserWarning as exc:
         raise IngestError("Ragged rows", f"data rows hold more fields than the header has columns ({len(names)}: "
                           f"{', '.join(names[:20])}); name every column in the header ({str(exc).splitlines()[0]})") from None
@@ -244,19 +288,21 @@ def read_csv(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], lim
         problem = ctx.diagnose(ragged_only=True)
         if problem:
             raise problem
-    return RawTable("csv", columns, dict(zip(names, units)), meta_out, [], locate)
+    return RawTable("csv", columns, dict(zip(names, units)), meta_out, [], locate), plan
 
 
 class _Context:
     """What the slow diagnosis needs to re-walk the body."""
 
-    def __init__(self, path, encoding, start, first_line_no, delimiter, decimal, names, text_cols):
+    def __init__(self, path, encoding, start, first_line_no, delimiter, decimal, names, text_cols, received=None):
         self.path, self.encoding, self.start = path, encoding, start
         self.first_line_no, self.delimiter, self.decimal = first_line_no, delimiter, decimal
-        self.names, self.text_cols = names, set(text_cols)
+        self.names, self.text_cols, self.received = names, set(text_cols), received
 
     def diagnose(self, *, ragged_only: bool = False) -> IngestError | None:
         """The first ragged row or non-numeric cell (or encoding error) as an IngestError."""
+        if self.received is not None:
+            self.received.wait_complete()  # the walk reads the whole file
         problem = _encoding_error(self.path, self.encoding, self.start)
         if problem:
             return problem

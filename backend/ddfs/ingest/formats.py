@@ -77,12 +77,17 @@ class FileFormat:
     gives_sample_rate: bool = False
     # The reader takes ``limits=`` (ddfs.ingest.limits.IngestLimits) and enforces them while reading.
     wants_limits: bool = True
+    # The reader takes ``received=`` (ddfs.ingest.received.ReceivedFile) and reads the file
+    # while it arrives; the others are called once the whole file is there.
+    streams: bool = False
 
-    def read(self, path: pathlib.Path, *, kind: Any, meta: Mapping[str, Any], filename: str, limits: Any) -> tuple[Any, float | None]:
+    def read(self, path: pathlib.Path, *, kind: Any, meta: Mapping[str, Any], filename: str, limits: Any,
+             received: Any = None) -> tuple[Any, float | None]:
         """(raw table, sample-rate hint or None)."""
         module, function = self.reader.split(":")
         read = getattr(importlib.import_module(f"{__package__}.{module}"), function)
-        extra = {**({"filename": filename} if self.wants_filename else {}), **({"limits": limits} if self.wants_limits else {})}
+        extra = {**({"filename": filename} if self.wants_filename else {}), **({"limits": limits} if self.wants_limits else {}),
+                 **({"received": received} if received is not None else {})}
         out = read(path, kind=kind, meta=meta, **extra)
         return out if self.gives_sample_rate else (out, None)
 
@@ -103,7 +108,7 @@ FORMATS: tuple[FileFormat, ...] = (
                lambda ext, head: ext == ".txt" and bool(_COMPLEX_LINE.match(_first_line(head))), "text_frf:read_frf_text",
                binary=False, wants_filename=True, wants_limits=False),
     FileFormat("csv", "CSV/TSV/TXT (delimited text)", TEXT_EXTENSIONS, lambda ext, head: ext in TEXT_EXTENSIONS,
-               "csv_format:read_csv", binary=False),
+               "csv_format:read_csv", binary=False, streams=True),
 )
 BY_NAME: dict[str, FileFormat] = {f.name: f for f in FORMATS}
 
@@ -136,9 +141,17 @@ def detect_format(path: pathlib.Path, filename: str) -> FileFormat:
     IngestError
         415 when the extension or content is of a format not accepted; 422 for an empty file.
     """
-    ext = pathlib.PurePath(filename).suffix.lower()
     with path.open("rb") as fh:
-        head = fh.read(1024)
+        return detect_format_of(fh.read(HEAD_BYTES), filename)
+
+
+#: What detection looks at: the first bytes of the file.
+HEAD_BYTES = 1024
+
+
+def detect_format_of(head: bytes, filename: str) -> FileFormat:
+    """:func:`detect_format` from the file's first :data:`HEAD_BYTES` bytes."""
+    ext = pathlib.PurePath(filename).suffix.lower()
     if not head:
         raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
     for magic, what in _KNOWN_OTHERS.items():

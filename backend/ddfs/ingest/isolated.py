@@ -5,24 +5,38 @@ crafted file can make one allocate without bound, spin, or crash outright (the i
 fuzz test found a MAT v5 file on which ``scipy.io.loadmat`` segfaults). Run in the server's
 process, any of these takes the server down. Here the parse runs in a process forked from a
 small preloaded server process (``forkserver``: no threads or database connections are
-inherited), with ``RLIMIT_AS`` bounding its memory and a wall-clock deadline its time. The
-parent receives the parsed dataset, or turns the child's end into an :class:`IngestError`.
+inherited), with ``RLIMIT_AS`` bounding its memory, ``RLIMIT_CPU`` its processor time, and a
+wall-clock deadline (counted from the end of the upload) its time. The parent turns the
+child's end into an :class:`IngestError`.
+
+The child is started when an upload's first bytes reach the spool file and reads the file as
+it arrives (:mod:`ddfs.ingest.received`), so that the parse overlaps the receiving. It does
+not send the parsed arrays back: copying 50 MB of arrays through a pipe cost the parent more
+than the parse itself. It applies the caller's ``encode`` to each channel (the store's codec:
+shuffle, zstd and sha256, on two threads) and writes the payloads to a file the parent named;
+the parent receives an outline (names, units, lengths, meta, warnings) and, per channel, the
+encoder's result with its payload replaced by a :class:`FileSpan` of that file.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
 import pathlib
 import resource
 import signal
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Callable, Iterator, Mapping
+
+import numpy as np
 
 from .dataset import ParsedDataset
 from .errors import IngestError
 from .limits import DEFAULT_LIMITS, IngestLimits
+from .received import ReceivedFile, ServerGone
 
 #: Modules the fork server imports once, so that each child starts with them loaded.
 PRELOAD = ["ddfs.ingest", "ddfs.ingest.csv_format", "ddfs.ingest.mat_format", "ddfs.ingest.tdms_format",
@@ -63,16 +77,100 @@ def _vm_bytes() -> int:
         return int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def _child(conn, path: str, filename: str, kind: str, meta: Mapping[str, Any], limits: IngestLimits, memory_bytes: int,
-           cpu_s: float) -> None:
+@dataclass(frozen=True)
+class FileSpan:
+    """``size`` bytes at ``offset`` of the file at ``path``: a payload the child wrote."""
+
+    path: str
+    offset: int
+    size: int
+
+    def chunks(self, chunk_bytes: int) -> Iterator[bytes]:
+        with open(self.path, "rb") as fh:
+            fh.seek(self.offset)
+            left = self.size
+            while left > 0:
+                chunk = fh.read(min(chunk_bytes, left))
+                if not chunk:
+                    raise OSError(f"{self.path} ends {left} bytes short of a payload")
+                left -= len(chunk)
+                yield chunk
+
+
+@dataclass(frozen=True)
+class ChannelOutline:
+    name: str
+    unit: str
+    length: int
+
+
+@dataclass(frozen=True)
+class MeasurementOutline:
+    """A :class:`~ddfs.science.measurement.Measurement` without its values."""
+
+    channels: tuple[ChannelOutline, ...]
+    sample_rate: float | None
+
+
+@dataclass(frozen=True)
+class ParsedOutline:
+    """A :class:`~ddfs.ingest.dataset.ParsedDataset` without its arrays (what the store needs
+    beside the encoded channels)."""
+
+    format: str
+    measurement: MeasurementOutline
+    meta: dict[str, Any]
+    warnings: list[str]
+
+    @classmethod
+    def of(cls, parsed: ParsedDataset) -> "ParsedOutline":
+        m = parsed.measurement
+        return cls(parsed.format, MeasurementOutline(tuple(ChannelOutline(c.name, c.unit, c.length) for c in m.channels), m.sample_rate),
+                   parsed.meta, parsed.warnings)
+
+
+@dataclass(frozen=True)
+class RawPayload:
+    """The default encoding: the channel's float64 bytes."""
+
+    payload: bytes
+
+
+def raw_float64(values: np.ndarray) -> RawPayload:
+    return RawPayload(np.ascontiguousarray(values, dtype="<f8").tobytes())
+
+
+#: Above this many samples in all, the child encodes two channels at a time (the codec
+#: releases the GIL); below it, threads cost more address space than they save.
+THREADED_SAMPLES = 1_000_000
+
+
+def _encode_into(measurement, encode: Callable, arrays_path: str) -> list:
+    channels = measurement.channels
+    threads = 2 if sum(c.length for c in channels) > THREADED_SAMPLES else 1
+    out = []
+    with open(arrays_path, "wb") as fh, ThreadPoolExecutor(max_workers=threads, thread_name_prefix="encode") as pool:
+        for encoded in pool.map(encode, (c.values for c in channels)):
+            offset = fh.tell()
+            fh.write(encoded.payload)
+            out.append(dataclasses.replace(encoded, payload=FileSpan(arrays_path, offset, len(encoded.payload))))
+    return out
+
+
+def _child(control, conn, path: str, filename: str, limits: IngestLimits, memory_bytes: int, cpu_s: float,
+           encode: Callable, arrays_path: str) -> None:
     # Address space, not resident memory: what a bomb asks for is refused at the allocation.
     resource.setrlimit(resource.RLIMIT_AS, (_vm_bytes() + memory_bytes,) * 2)
     # CPU time too: a child whose server died (and so stopped watching the clock) still ends.
     resource.setrlimit(resource.RLIMIT_CPU, (int(cpu_s) + 1, int(cpu_s) + 2))
-    from ddfs.ingest import parse_file
+    from ddfs.ingest import checked_request, parse_received
 
+    received = ReceivedFile(pathlib.Path(path), control, check=checked_request)
     try:
-        result: Any = parse_file(pathlib.Path(path), filename=filename, kind=kind, meta=meta, limits=limits)
+        parsed = parse_received(received, filename=filename, limits=limits)
+        result: Any = ("ok", ParsedOutline.of(parsed), _encode_into(parsed.measurement, encode, arrays_path))
+    except ServerGone:
+        return
     except IngestError as exc:
         result = ("error", exc.title, exc.detail, exc.status)
     except MemoryError:
@@ -83,48 +181,109 @@ def _child(conn, path: str, filename: str, kind: str, meta: Mapping[str, Any], l
         conn.send(result)
     except MemoryError:
         conn.send(("memory",))
+    except (BrokenPipeError, OSError):
+        return
     conn.close()
+
+
+@dataclass(frozen=True)
+class IsolatedParse:
+    """What a parse child hands back: the outline, and per channel the encoder's result whose
+    payload is a :class:`FileSpan` of the arrays file."""
+
+    outline: ParsedOutline
+    encoded: list
+
+
+class ParseChild:
+    """A parse of the file at ``path`` in a child process, started now, while the file may
+    still be arriving. Tell it the request as far as known (:meth:`hint`), then the final size
+    and request (:meth:`complete`), and take the :meth:`result`; :meth:`close` always (it ends
+    the child if it still runs). ``encode`` must be picklable (a module-level function) and
+    return a dataclass with a ``payload`` bytes field."""
+
+    def __init__(self, path: pathlib.Path, *, filename: str, arrays_path: pathlib.Path, limits: IngestLimits = DEFAULT_LIMITS,
+                 isolation: Isolation = Isolation(), encode: Callable = raw_float64):
+        ctx = _ctx()
+        self.filename, self.isolation = filename, isolation
+        control_r, self._control = ctx.Pipe(duplex=False)
+        self._results, results_w = ctx.Pipe(duplex=False)
+        self._child = ctx.Process(
+            target=_child, daemon=True, name="ddfs-parse",
+            args=(control_r, results_w, str(path), filename, limits, isolation.memory_bytes, isolation.timeout_s, encode, str(arrays_path)))
+        self._child.start()
+        control_r.close()
+        results_w.close()
+        self._deadline: float | None = None
+
+    def _send(self, msg) -> None:
+        try:
+            self._control.send(msg)
+        except (BrokenPipeError, OSError):
+            pass  # the child has ended: result() says how
+
+    def hint(self, kind: Any, meta: Mapping[str, Any] | None) -> None:
+        self._send(("hint", kind, dict(meta or {})))
+
+    def complete(self, size: int, kind: Any, meta: Mapping[str, Any] | None) -> None:
+        """The whole file is on disk (``size`` bytes) and this is the request; the time limit starts."""
+        self._deadline = time.monotonic() + self.isolation.timeout_s
+        self._send(("complete", size))
+        self._send(("request", kind, dict(meta or {})))
+
+    def result(self) -> IsolatedParse:
+        """The parse's outcome, or an :class:`IngestError` (413 or 422) when the file is bad or
+        the child ran out of memory or time or died."""
+        if self._deadline is None:
+            raise RuntimeError("complete() first")
+        filename, isolation, child = self.filename, self.isolation, self._child
+        result = None
+        try:
+            while result is None:
+                left = self._deadline - time.monotonic()
+                if left <= 0:
+                    raise IngestError("Parse took too long", f"parsing {filename!r} took longer than {isolation.timeout_s:g} s "
+                                      "(DDFS_PARSE_TIMEOUT_S); the file is too large or malformed", status=422)
+                if self._results.poll(min(left, 0.5)):
+                    try:
+                        result = self._results.recv()
+                    except EOFError:
+                        result = ("died",)
+                elif not child.is_alive() and not self._results.poll(0):
+                    result = ("died",)
+        finally:
+            self.close()
+        if result[0] == "ok":
+            return IsolatedParse(result[1], result[2])
+        if result[0] == "error":
+            raise IngestError(result[1], result[2], status=result[3])
+        if result[0] == "memory" or child.exitcode == -signal.SIGKILL:
+            raise IngestError("Parse needs too much memory", f"parsing {filename!r} needs more than "
+                              f"{isolation.memory_bytes / 2**20:.0f} MiB (DDFS_PARSE_MEMORY_MB)", status=413)
+        code = child.exitcode
+        how = f"signal {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit status {code}"
+        raise IngestError("Parser crashed", f"the importer for {filename!r} crashed on this file ({how}); the file is malformed", status=422)
+
+    def close(self) -> None:
+        """End the child (if it still runs) and release the pipes; safe to call twice."""
+        if self._child.is_alive():
+            self._child.kill()
+        self._child.join(5)
+        self._control.close()
+        self._results.close()
 
 
 def parse_file_isolated(
     path: pathlib.Path, *, filename: str, kind: str, meta: Mapping[str, Any] | None = None,
-    limits: IngestLimits = DEFAULT_LIMITS, isolation: Isolation = Isolation(),
-) -> ParsedDataset:
-    """:func:`ddfs.ingest.parse_file` in a child process; same arguments and result, and an
-    :class:`IngestError` (413 or 422) when the child runs out of memory or time or dies."""
-    ctx = _ctx()
-    receive, send = ctx.Pipe(duplex=False)
-    child = ctx.Process(target=_child, args=(send, str(path), filename, kind, dict(meta or {}), limits, isolation.memory_bytes, isolation.timeout_s),
-                        daemon=True, name="ddfs-parse")
-    child.start()
-    send.close()
-    deadline = time.monotonic() + isolation.timeout_s
+    arrays_path: pathlib.Path, limits: IngestLimits = DEFAULT_LIMITS, isolation: Isolation = Isolation(),
+    encode: Callable = raw_float64,
+) -> IsolatedParse:
+    """:func:`ddfs.ingest.parse_file` of a whole file in a child process (see :class:`ParseChild`);
+    the payloads go to ``arrays_path``, which the caller removes."""
+    path = pathlib.Path(path)
+    child = ParseChild(path, filename=filename, arrays_path=arrays_path, limits=limits, isolation=isolation, encode=encode)
     try:
-        result = None
-        while result is None:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise IngestError("Parse took too long", f"parsing {filename!r} took longer than {isolation.timeout_s:g} s "
-                                  "(DDFS_PARSE_TIMEOUT_S); the file is too large or malformed", status=422)
-            if receive.poll(min(left, 0.5)):
-                try:
-                    result = receive.recv()
-                except EOFError:
-                    result = ("died",)
-            elif not child.is_alive() and not receive.poll(0):
-                result = ("died",)
+        child.complete(path.stat().st_size, kind, meta)
+        return child.result()
     finally:
-        if child.is_alive():
-            child.kill()
-        child.join(5)
-        receive.close()
-    if isinstance(result, ParsedDataset):
-        return result
-    if result[0] == "error":
-        raise IngestError(result[1], result[2], status=result[3])
-    if result[0] == "memory" or child.exitcode == -signal.SIGKILL:
-        raise IngestError("Parse needs too much memory", f"parsing {filename!r} needs more than "
-                          f"{isolation.memory_bytes / 2**20:.0f} MiB (DDFS_PARSE_MEMORY_MB)", status=413)
-    code = child.exitcode
-    how = f"signal {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit status {code}"
-    raise IngestError("Parser crashed", f"the importer for {filename!r} crashed on this file ({how}); the file is malformed", status=422)
+        child.close()

@@ -15,7 +15,7 @@ import numpy as np
 from sqlalchemy.orm import Session
 
 from ddfs.ingest import KINDS, IngestError, IngestLimits, ParsedDataset, measurement_to_csv, parse_file
-from ddfs.ingest.isolated import Isolation, parse_file_isolated
+from ddfs.ingest.isolated import Isolation, ParseChild, ParsedOutline
 from ddfs.ingest.limits import DEFAULT_LIMITS, check_json_depth
 from ddfs.ingest.validate import is_finite_number
 from ddfs.science.decimation import minmax_indices
@@ -148,31 +148,75 @@ def upload(
 
 @dataclass(frozen=True)
 class PreparedUpload:
-    """An upload parsed and its channels encoded: everything but the database work."""
+    """An upload parsed and its channels encoded: everything but the database work. From a
+    parse child, ``parsed`` is an outline and the payloads sit in the child's arrays file."""
 
-    parsed: ParsedDataset
+    parsed: ParsedDataset | ParsedOutline
     encoded: list
+
+
+class PendingParse:
+    """An upload being parsed in a child process (bounded in memory and time) while it is
+    still received into the spool file at ``path``: started at its first bytes, told the
+    request as the form fields arrive, finished with :meth:`finish`. :meth:`close` ends the
+    child and removes its arrays file (named after this process, so a crash leaves it to
+    :func:`ddfs.services.spool.sweep`); call it once the upload is stored or refused."""
+
+    def __init__(self, path: Path, *, filename: str, tmp_dir: Path, limits: IngestLimits, isolation: Isolation):
+        fd, name = tempfile.mkstemp(dir=tmp_dir, prefix=spool_files.prefix(), suffix=".arrays")
+        os.close(fd)
+        self._arrays = Path(name)
+        self.filename = filename
+        try:
+            self._child = ParseChild(path, filename=filename, arrays_path=self._arrays, limits=limits, isolation=isolation,
+                                     encode=repo.encode_channel)
+        except BaseException:
+            self._arrays.unlink(missing_ok=True)
+            raise
+
+    def hint(self, *, kind: str | None, meta: dict[str, Any] | None) -> None:
+        """The request as known so far (the fields sent before the file)."""
+        self._child.hint(kind, meta)
+
+    def finish(self, *, spooled: Spooled, kind: str, meta: dict[str, Any] | None) -> PreparedUpload:
+        """The whole file is spooled: wait for the parse; a bad file raises here."""
+        _check_kind(kind)
+        if spooled.size == 0:
+            raise IngestError("Empty file", f"{self.filename!r} is empty (0 bytes)")
+        self._child.complete(spooled.size, kind, meta or {})
+        result = self._child.result()
+        _check_channels(result.outline.measurement)
+        return PreparedUpload(result.outline, result.encoded)
+
+    def close(self) -> None:
+        self._child.close()
+        self._arrays.unlink(missing_ok=True)
 
 
 def prepare_upload(
     *, spooled: Spooled, filename: str, kind: str, meta: dict[str, Any] | None = None,
-    limits: IngestLimits = DEFAULT_LIMITS, isolation: Isolation | None = None,
-) -> PreparedUpload:
-    """Parse a spooled upload and encode its channels, touching no database (so no write lock
-    is held meanwhile). With ``isolation`` the parse runs in a child process bounded in
-    memory and time (:mod:`ddfs.ingest.isolated`); a bad file raises here."""
+    limits: IngestLimits = DEFAULT_LIMITS, isolation: Isolation | None = None, tmp_dir: Path | None = None,
+) -> tuple[PreparedUpload, PendingParse | None]:
+    """Parse a whole spooled upload and encode its channels, touching no database (so no write
+    lock is held meanwhile); a bad file raises here. With ``isolation`` the parse runs in a
+    child process bounded in memory and time, returned so that the caller closes it once the
+    upload is stored (its payloads are in the child's file until then)."""
     _check_kind(kind)
     if spooled.size == 0:
         raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
     if isolation is not None:
-        parsed = parse_file_isolated(spooled.path, filename=filename, kind=kind, meta=meta or {}, limits=limits, isolation=isolation)
-    else:
-        parsed = parse_file(spooled.path, filename=filename, kind=kind, meta=meta or {}, limits=limits)
+        pending = PendingParse(spooled.path, filename=filename, tmp_dir=tmp_dir or spooled.path.parent, limits=limits, isolation=isolation)
+        try:
+            return pending.finish(spooled=spooled, kind=kind, meta=meta), pending
+        except BaseException:
+            pending.close()
+            raise
+    parsed = parse_file(spooled.path, filename=filename, kind=kind, meta=meta or {}, limits=limits)
     _check_channels(parsed.measurement)
     # zstd and hashlib release the GIL: two threads encode two channels at once.
     with ThreadPoolExecutor(max_workers=2, thread_name_prefix="encode") as pool:
         encoded = list(pool.map(repo.encode_channel, (c.values for c in parsed.measurement.channels)))
-    return PreparedUpload(parsed, encoded)
+    return PreparedUpload(parsed, encoded), None
 
 
 def store_spooled(
@@ -194,12 +238,13 @@ def store_spooled(
     """Store an upload already on disk (parsing it first unless ``prepared`` is given), then
     delete the spool file. Raises before anything is written when the file is bad, and the
     caller's transaction makes the store all-or-nothing."""
+    pending = None
     try:
         _check_kind(kind)
         _check_rig(session, rig_id)
         _check_lengths(filename=filename, name=name)
         if prepared is None:
-            prepared = prepare_upload(spooled=spooled, filename=filename, kind=kind, meta=meta, limits=limits, isolation=isolation)
+            prepared, pending = prepare_upload(spooled=spooled, filename=filename, kind=kind, meta=meta, limits=limits, isolation=isolation)
         parsed = prepared.parsed
         with spooled.path.open("rb") as original:
             blobs.put_file(session, original, sha256=spooled.sha256, size=spooled.size, codec="raw")
@@ -221,6 +266,8 @@ def store_spooled(
             encoded=prepared.encoded,
         )
     finally:
+        if pending is not None:
+            pending.close()
         spooled.path.unlink(missing_ok=True)
 
 

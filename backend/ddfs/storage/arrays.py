@@ -9,8 +9,15 @@ an order of magnitude faster than zlib, which matters for the upload budget (iss
 
 from __future__ import annotations
 
+import hashlib
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
 import numpy as np
 import zstandard
+
+if TYPE_CHECKING:
+    from ddfs.ingest.isolated import FileSpan
 
 CODEC = "f64le-shuffle-zstd1"
 _ITEM = 8
@@ -29,3 +36,23 @@ def decode(payload: bytes, codec: str = CODEC) -> np.ndarray:
         raise ValueError(f"unknown array codec {codec!r}; this build reads {CODEC!r}")
     raw = np.frombuffer(zstandard.ZstdDecompressor().decompress(payload), dtype=np.uint8)
     return raw.reshape(_ITEM, -1).T.copy().view("<f8").ravel()
+
+
+@dataclass(frozen=True)
+class EncodedChannel:
+    """One channel ready for the store: its encoded array (the bytes, or where a parse child
+    wrote them), that array's digest and range."""
+
+    payload: "bytes | FileSpan"
+    sha256: str
+    minimum: float | None
+    maximum: float | None
+
+
+def encode_channel(values: np.ndarray) -> EncodedChannel:
+    """Encode and hash one channel's array (CPU work, no database; safe on any thread, and
+    light to import in a parse child)."""
+    payload = encode(values)
+    finite = values[np.isfinite(values)]
+    return EncodedChannel(payload, hashlib.sha256(payload).hexdigest(),
+                          float(finite.min()) if finite.size else None, float(finite.max()) if finite.size else None)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import hashlib
-from typing import BinaryIO, Iterator
+from typing import BinaryIO, Iterable, Iterator
 
 from sqlalchemy import delete, exists, insert, select, union_all, update
 from sqlalchemy.orm import Session
@@ -58,8 +58,13 @@ def put(session: Session, data: bytes, *, codec: str, sha256: str | None = None)
 
 def put_file(session: Session, stream: BinaryIO, *, sha256: str, size: int, codec: str) -> str:
     """Store the bytes of an open file whose digest is already known, chunk by chunk."""
+    return put_chunks(session, iter(lambda: stream.read(CHUNK_BYTES), b""), sha256=sha256, size=size, codec=codec)
+
+
+def put_chunks(session: Session, chunks: Iterable[bytes], *, sha256: str, size: int, codec: str) -> str:
+    """Store bytes given as chunks of at most :data:`CHUNK_BYTES`, whose digest is already known."""
     if not blob_exists(session, sha256):
-        _insert(session, sha256, size, codec, iter(lambda: stream.read(CHUNK_BYTES), b""))
+        _insert(session, sha256, size, codec, iter(chunks))
     return sha256
 
 

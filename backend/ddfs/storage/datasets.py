@@ -11,8 +11,10 @@ import numpy as np
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
+from ddfs.ingest.isolated import MeasurementOutline
 from ddfs.science.measurement import Measurement
 from ddfs.storage import arrays, blobs
+from ddfs.storage.arrays import EncodedChannel, encode_channel
 from ddfs.storage.models import Dataset, DatasetChannel, DatasetSource, DatasetTag
 
 
@@ -28,27 +30,15 @@ class DatasetFilter:
     created_before: datetime | None = None  # exclusive
 
 
-@dataclass(frozen=True)
-class EncodedChannel:
-    """One channel ready for the store: its encoded array, that array's digest and range."""
-
-    payload: bytes
-    sha256: str
-    minimum: float | None
-    maximum: float | None
-
-
-def encode_channel(values: np.ndarray) -> EncodedChannel:
-    """Encode and hash one channel's array (CPU work, no database; safe on any thread)."""
-    payload = arrays.encode(values)
-    finite = values[np.isfinite(values)]
-    return EncodedChannel(payload, blobs.sha256_of(payload),
-                          float(finite.min()) if finite.size else None, float(finite.max()) if finite.size else None)
-
-
 def encode_channels(measurement: Measurement) -> list[EncodedChannel]:
     """:func:`encode_channel` of every channel, in order."""
     return [encode_channel(c.values) for c in measurement.channels]
+
+
+def _put_payload(session: Session, enc: EncodedChannel) -> str:
+    if isinstance(enc.payload, bytes):
+        return blobs.put(session, enc.payload, codec=arrays.CODEC, sha256=enc.sha256)
+    return blobs.put_chunks(session, enc.payload.chunks(blobs.CHUNK_BYTES), sha256=enc.sha256, size=enc.payload.size, codec=arrays.CODEC)
 
 
 def _meta_float(meta: dict[str, Any], key: str) -> float | None:
@@ -65,7 +55,7 @@ def create(
     original_filename: str,
     original: bytes | Path,
     original_sha256: str | None,
-    measurement: Measurement,
+    measurement: Measurement | MeasurementOutline,
     meta: dict[str, Any],
     warnings: Sequence[str] = (),
     rig_id: int | None = None,
@@ -116,7 +106,7 @@ def create(
                 length=channel.length,
                 minimum=enc.minimum,
                 maximum=enc.maximum,
-                blob_sha256=blobs.put(session, enc.payload, codec=arrays.CODEC, sha256=enc.sha256),
+                blob_sha256=_put_payload(session, enc),
             )
         )
     ds.tags = [DatasetTag(tag=t) for t in sorted(set(tags))]

@@ -14,7 +14,7 @@ from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.idempotency import replay_or_run
 from ddfs.api.schemas import MAX_DB_ID, ChannelData, DatasetOut, DatasetPatch, DbId, IdPath, Page
 from ddfs.api.streamed_upload import UploadFormError, receive_upload
-from ddfs.ingest import ACCEPTED, KINDS
+from ddfs.ingest import ACCEPTED, KINDS, IngestError
 from ddfs.services import datasets as service
 from ddfs.services.errors import Invalid
 from ddfs.services.store import session_scope
@@ -78,49 +78,70 @@ async def upload_dataset(
     idempotency_key: Annotated[str | None, Header(max_length=200)] = None,
 ):
     """Upload one measurement file as multipart/form-data (``file``, ``kind``, and optional
-    ``rig_id``, ``name``, ``tags``, ``meta``). The file streams to disk as it arrives."""
-    try:
-        received = await receive_upload(request, file_field="file", tmp_dir=settings.data_dir / "tmp", max_bytes=settings.max_upload_bytes)
-    except UploadFormError as exc:
-        raise Invalid(str(exc)) from None
+    ``rig_id``, ``name``, ``tags``, ``meta``). The file streams to disk as it arrives, and
+    (with the parse isolated, the default) a child process parses it meanwhile."""
+    parsing: list[service.PendingParse] = []
+
+    def start_parse(path, filename, fields):  # on a worker thread, at the file's first block
+        if settings.isolation is None:
+            return
+        pending = service.PendingParse(path, filename=filename, tmp_dir=settings.data_dir / "tmp", limits=settings.ingest_limits,
+                                       isolation=settings.isolation)
+        parsing.append(pending)
+        try:
+            meta = service.parse_meta(fields.get("meta"), max_depth=settings.max_json_depth)
+        except (Invalid, IngestError):
+            meta = None  # refused once the body is in
+        pending.hint(kind=fields.get("kind"), meta=meta)
+
     try:
         try:
-            form = UploadForm.model_validate(received.fields)
-        except ValidationError as exc:
-            raise RequestValidationError(exc.errors()) from None
-        if received.file is None:
-            raise RequestValidationError([{"loc": ("file",), "msg": "Field required", "type": "missing"}])
-    except BaseException:
-        received.discard()
-        raise
+            received = await receive_upload(request, file_field="file", tmp_dir=settings.data_dir / "tmp",
+                                            max_bytes=settings.max_upload_bytes, on_file=start_parse)
+        except UploadFormError as exc:
+            raise Invalid(str(exc)) from None
+        try:
+            try:
+                form = UploadForm.model_validate(received.fields)
+            except ValidationError as exc:
+                raise RequestValidationError(exc.errors()) from None
+            if received.file is None:
+                raise RequestValidationError([{"loc": ("file",), "msg": "Field required", "type": "missing"}])
+        except BaseException:
+            received.discard()
+            raise
+        filename = received.filename or "upload"
 
-    filename = received.filename or "upload"
+        def prepare():
+            # Parsed before the write transaction opens: a slow or hostile file never holds the
+            # store's write lock (SQLite has one for the whole database).
+            meta = service.parse_meta(form.meta, max_depth=settings.max_json_depth)
+            if parsing:
+                return meta, parsing[0].finish(spooled=received.file, kind=form.kind, meta=meta)
+            return meta, service.prepare_upload(spooled=received.file, filename=filename, kind=form.kind, meta=meta,
+                                                limits=settings.ingest_limits, isolation=None)[0]
 
-    def prepare():
-        # Parsed before the write transaction opens: a slow or hostile file never holds the
-        # store's write lock (SQLite has one for the whole database).
-        meta = service.parse_meta(form.meta, max_depth=settings.max_json_depth)
-        return meta, service.prepare_upload(spooled=received.file, filename=filename, kind=form.kind, meta=meta,
-                                            limits=settings.ingest_limits, isolation=settings.isolation)
+        def store(meta, prepared):
+            with session_scope(request.app.state.session_factory, write=True) as session:
+                def run():
+                    ds = service.store_spooled(
+                        session=session, spooled=received.file, filename=filename, kind=form.kind,
+                        rig_id=form.rig_id, name=form.name, tags=service.parse_tags(form.tags), meta=meta, prepared=prepared,
+                    )
+                    return DatasetOut.model_validate(service.dataset_out(ds)).model_dump(mode="json")
 
-    def store(meta, prepared):
-        with session_scope(request.app.state.session_factory, write=True) as session:
-            def run():
-                ds = service.store_spooled(
-                    session=session, spooled=received.file, filename=filename, kind=form.kind,
-                    rig_id=form.rig_id, name=form.name, tags=service.parse_tags(form.tags), meta=meta, prepared=prepared,
-                )
-                return DatasetOut.model_validate(service.dataset_out(ds)).model_dump(mode="json")
+                return replay_or_run(session=session, scope="datasets.upload", key=idempotency_key, status_code=201, run=run)
 
-            return replay_or_run(session=session, scope="datasets.upload", key=idempotency_key, status_code=201, run=run)
-
-    try:
-        meta, prepared = await run_in_threadpool(prepare)
-        if await request.is_disconnected():  # nobody is waiting for the answer: store nothing
-            return Response(status_code=499)
-        return await run_in_threadpool(store, meta, prepared)
+        try:
+            meta, prepared = await run_in_threadpool(prepare)
+            if await request.is_disconnected():  # nobody is waiting for the answer: store nothing
+                return Response(status_code=499)
+            return await run_in_threadpool(store, meta, prepared)
+        finally:
+            received.discard()
     finally:
-        received.discard()
+        for pending in parsing:
+            pending.close()
 
 
 @router.get("", response_model=Page[DatasetOut])
