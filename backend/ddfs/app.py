@@ -43,9 +43,9 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
         if settings.parse_isolation:
             import threading
 
-            from ddfs.ingest.isolated import warm_up
+            from ddfs.services.datasets import warm_up_parsing
 
-            threading.Thread(target=warm_up, name="parse-fork-server", daemon=True).start()
+            threading.Thread(target=warm_up_parsing, name="parse-fork-server", daemon=True).start()
         # The embedded job engine runs inside the server only where no distributed workers
         # take the jobs (SQLite, or DDFS_JOB_BACKEND=inprocess), and only if asked for workers.
         job_engine = None

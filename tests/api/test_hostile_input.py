@@ -104,3 +104,26 @@ def test_a_jobs_inputs_are_real_references(client, session):
     r = client.delete(f"/api/v1/datasets/{ds['id']}")
     assert r.status_code == 409 and f"input of job(s) {job['id']}" in r.json()["detail"]
     assert client.get(f"/api/v1/datasets/{ds['id']}").status_code == 200
+
+
+def test_fields_sent_after_the_file_are_applied(client, session):
+    # curl sends the form in command-line order, often the file first: the parse child then
+    # starts without the request and checks it when the body ends (here a friction file, whose
+    # text axis column the child can read only once it knows the kind).
+    friction = b"Axis,v [mm/s],Friction [N]\n" + b"y1,5,10\ny2,5,11\n2,10,12\n1.0,10,9\n" * 500
+    boundary = "b0undary"
+    parts = [(f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="f.csv"\r\n'
+              "Content-Type: text/csv\r\n\r\n").encode() + friction + b"\r\n"]
+    for name, value in {"kind": "friction", "meta": json.dumps({"columns": {"v": "velocity", "Friction": "force"}})}.items():
+        parts.append(f'--{boundary}\r\nContent-Disposition: form-data; name="{name}"\r\n\r\n{value}\r\n'.encode())
+    body = b"".join(parts) + f"--{boundary}--\r\n".encode()
+    r = client.post("/api/v1/datasets", content=(body[i:i + 8192] for i in range(0, len(body), 8192)),
+                    headers={"Content-Type": f"multipart/form-data; boundary={boundary}"})
+    assert r.status_code == 201, r.text
+    assert [c["name"] for c in r.json()["channels"]] == ["axis", "velocity", "force"]
+    data = client.get(f"/api/v1/datasets/{r.json()['id']}/data", params={"channels": "axis", "max_points": 10**6}).json()
+    assert data["channels"]["axis"][:4] == [1.0, 2.0, 2.0, 1.0]
+    bad = body.replace(b'name="kind"\r\n\r\nfriction', b'name="kind"\r\n\r\nnot_a_kind')
+    r = client.post("/api/v1/datasets", content=bad, headers={"Content-Type": f"multipart/form-data; boundary={boundary}"})
+    assert r.status_code == 422 and "not_a_kind" in r.text
+    assert store_counts(session)["datasets"] == 1

@@ -55,18 +55,19 @@ class Isolation:
 _context = None
 
 
-def _ctx():
+def _ctx(preload: tuple[str, ...] = ()):
     global _context
     if _context is None:
         _context = multiprocessing.get_context("forkserver")
-        _context.set_forkserver_preload(PRELOAD)
+        _context.set_forkserver_preload(PRELOAD + list(preload))
     return _context
 
 
-def warm_up() -> None:
-    """Start the fork server now (it imports the importers once: seconds on a cold machine),
-    so that the first upload does not wait for it."""
-    _ctx()
+def warm_up(encode: Callable | None = None) -> None:
+    """Start the fork server now (it imports the importers once, and the module of the
+    ``encode`` the parses will use: seconds on a cold machine), so that the first upload does
+    not wait for it, nor each child for its encoder's import."""
+    _ctx((encode.__module__,) if encode is not None else ())
     from multiprocessing import forkserver
 
     forkserver.ensure_running()

@@ -15,7 +15,7 @@ import numpy as np
 from sqlalchemy.orm import Session
 
 from ddfs.ingest import KINDS, IngestError, IngestLimits, ParsedDataset, measurement_to_csv, parse_file
-from ddfs.ingest.isolated import Isolation, ParseChild, ParsedOutline
+from ddfs.ingest.isolated import Isolation, ParseChild, ParsedOutline, warm_up
 from ddfs.ingest.limits import DEFAULT_LIMITS, check_json_depth
 from ddfs.ingest.validate import is_finite_number
 from ddfs.science.decimation import minmax_indices
@@ -153,6 +153,11 @@ class PreparedUpload:
 
     parsed: ParsedDataset | ParsedOutline
     encoded: list
+
+
+def warm_up_parsing() -> None:
+    """Start the parse children's fork server (see :func:`ddfs.ingest.isolated.warm_up`)."""
+    warm_up(encode=repo.encode_channel)
 
 
 class PendingParse:
