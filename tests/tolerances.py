@@ -111,6 +111,8 @@ CONTROL_ENERGY_RTOL = 1e-6      # undamped, unforced, frictionless plant over 1 
 CONTROL_LTI_RTOL = 1e-6         # linear plant + linear controller vs scipy.signal's closed loop (issue 16)
 CONTROL_ALLOCATION_RTOL = 1e-12  # an achievable five-coordinate U is allocated exactly
 CONTROL_CHATTER_RATIO = 10.0    # sign() gives at least this many times tanh's current RMS above 1 kHz
+CONTROL_SIMD_ULP = 2.0          # the compiled loop's vectorised tanh / exp against numpy's, in units in the last place
+CONTROL_SIMD_MATVEC_RTOL = 1e-14  # its matrix-vector product against numpy's (another summation order)
 
 # --- identification on real records (issue 12) ------------------------------------------
 IDENT_FREQUENCY_RTOL = 0.005         # issue 12: modes reported within 0.5 % in frequency ...

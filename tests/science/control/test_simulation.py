@@ -40,6 +40,24 @@ def test_compiled_loop_equals_the_numpy_twin(rig, name):
             assert ok, err
 
 
+@pytest.mark.parametrize("switching", ["sign", "none"])
+def test_compiled_loop_equals_the_numpy_twin_on_its_other_branches(rig, switching):
+    # a Stribeck exponent other than 2 (the loop's pow branch), sign() or no switching term, the
+    # 2-DOF plant without current states (padded lanes), a trapezoid that stops (friction at rest)
+    friction = {a: {**f, "delta": 1.5} for a, f in rig.to_dict()["friction"].items()}
+    plant_rig = rig.with_changes(X_g=0.1, friction=friction)
+    traj = control.point_to_point(distance_m=0.01, v_max=0.1, a_max=1.0, dwell_s=0.05)
+    for model, name in (("paper", "ccsmc"), ("two_dof", "nccsmc")):
+        plant = control.build_plant(plant_rig, model=model)
+        law = control.design(name, rig, {"switching": switching}, dt=DT)
+        res = control.simulate(plant, law, traj)
+        X, F, I, S, done = reference_run(plant, law, traj)
+        assert done == traj.n_steps
+        for got, want in ((res.state, X), (res.force, F), (res.sliding, S)):
+            ok, err = _close(got, want, CONTROL_ORACLE_RTOL)
+            assert ok, (model, err)
+
+
 def test_undamped_unforced_frictionless_plant_conserves_energy(rig):
     plant = control.build_plant(rig.with_changes(Z_g=0.2, X_g=0.1), friction=False, damping=False)
     off = control.design("pid", rig, {"K_v": 0.0, "K_i": 0.0, "K_p": 0.0, "K_a": 0.0}, dt=DT)

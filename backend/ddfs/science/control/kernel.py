@@ -9,27 +9,64 @@ Per step k (shapes in :class:`~.plant.Plant` and :class:`~.law.ControlLaw`):
 4. plant: x <- Ad x + Bd [i_cmd; F_f(Cv x)], with the regularised Stribeck friction
    F_f(v) = tanh(v / v_eps) (F_C + (F_S - F_C) exp(-|v / v_s|^delta)) + F_v v  (eq. 20).
 
-Every per-step array (reference R, noise, outputs) is time-major, shape (n_steps, k), so that
-one step reads and writes contiguous memory. The loop stops
-at the first state that is not finite or leaves the bounds ``limit`` and returns that step.
+Everything constant is prepared once by :func:`pack`: Ad and Bd are the exact zero-order-hold
+discretisation of the plant (matrix exponential, :func:`~.plant.build_plant`), and the control
+law's eleven matrices are stacked into one. A step is then three small dense matrix-vector
+products (:func:`~.simd.matvec`: sensors 8 x 12, law 24 x 23, plant 12 x 16), twelve tanh and
+four exp side by side in vector lanes, and a handful of scalar operations; nothing is
+allocated in the loop. The sizes are fixed (the largest plant and controller, zero-padded), so
+that every loop has a constant trip count and LLVM unrolls and vectorises it.
+
+All the working vectors and per-run constants live in one array ``w`` at the fixed offsets
+below: LLVM then sees every load and store as a constant offset from one pointer, proves that
+they do not overlap, and may reorder them (with one array per vector it must assume that each
+store could change every later load).
+
+The outputs are time-major, shape (n_steps, k), so that one step writes contiguous memory; the
+reference and the noise are read as the trajectory keeps them, shape (k, n_steps) (k streams
+the processor prefetches, and no transposed copy of them). The loop stops at the first state
+that is not finite or leaves the bounds ``limit`` and returns that step.
 
 numba compiles it on first use into a cache directory (:func:`configure_cache`; the jobs put it
 in the data folder), so a fresh process loads the machine code instead of compiling it again.
 The loop holds no Python objects and releases the GIL, so studies run it on several threads.
-Matrices are passed as compressed sparse rows: the control laws and sensor maps are mostly zeros
-(a velocity filter touches one coordinate), which makes a step 2-3x fewer multiplications.
 """
 
 from __future__ import annotations
 
-import math
 import os
 import threading
 import time
 
 import numpy as np
 
-__all__ = ["closed_loop", "configure_cache", "compile_time_s", "loop", "compressed_rows"]
+from .law import SWITCHING
+from .simd import EXP_NEG_ZERO, exp_neg, matvec, tanh, tanh_needs_exp, tanh_without_exp
+
+__all__ = ["closed_loop", "configure_cache", "compile_time_s", "loop", "pack", "outputs", "NX", "NXI", "NS"]
+
+# Sizes: the largest plant (5 DOF, first-order current loops), controller state and sliding
+# vector (ccsmc); smaller ones are zero-padded.
+NX, NZ, NV, NXI, NR, NS = 12, 5, 2, 10, 8, 5
+N_LAW_OUT, N_LAW_IN, N_SENS, N_PLANT_IN = 24, NXI + NR + NZ, 8, NX + 4
+N_TANH = 12  # S / phi (5), plant friction (2), friction compensation (2), spare (3)
+
+# Working vectors in w. The law reads [xi; r; z] = w[W_XI:W_XI + 23] and writes
+# [S; -; F_lin; v_hat; -; xi_next] = w[0:24] in place; the sensors write [z; v_axis] = w[W_Z:W_Z + 8];
+# the plant reads [x; F_f; i_cmd] = w[W_X:W_X + 16] and writes x in place.
+W_S, W_F, W_VH, W_XI, W_R, W_Z, W_V = 0, 8, 10, 14, 24, 32, 37
+W_T = 40            # tanh lanes
+W_X, W_FF, W_U = 52, 64, 66
+W_FR = 68           # friction forces of the four friction lanes: plant y1, y2, compensation y1, y2
+W_VF = 72           # their velocities
+# Per-run constants in w.
+P_INV = 76          # 1 / scale of each tanh lane: 1 / phi (5), 1 / v_eps (4), 1 (3)
+P_FC, P_FS, P_INV_VS, P_DELTA, P_FV = 88, 92, 96, 100, 104  # eq. 20 per friction lane (1 / v_s)
+P_GS = 108          # Gs, 2 x NS, row-major
+P_AMP, P_ILIM = 118, 120
+P_LIMIT = 122       # |x| bounds, NX
+P_Q = 134           # quantisation steps, NZ
+W_SIZE = 139
 
 _lock = threading.Lock()
 _compiled = None
@@ -37,118 +74,168 @@ _cache_dir: str | None = None
 _compile_seconds: float | None = None
 
 
-def loop(p_ptr, p_col, p_val, o_ptr, o_col, o_val, s_ptr, s_col, s_val, c_ptr, c_col, c_val,
-         n_x, n_xi, fr, qstep, noise, limit, Gs, phi, sw_mode, frh, R, amp_per_newton, i_limit, x0, xi0, X, F, I, S):
-    """Run the loop in place (module docstring). Returns the number of steps completed.
-
-    The four matrices are compressed sparse rows (row pointer, column, value), acting on:
-
-    - p: plant  [x_next]               = P [x; i_cmd; F_f]            (Ad, Bd)
-    - o: sensors [z; v_axis]          = O x                          (Cz, Cv)
-    - s: sliding S                     = Ls [xi; z; r]                (Cs, Ds, Dsr)
-    - c: control [F_lin; v_hat; xi_next] = Lc [xi; z; r]             (Cc Dz Dr, Cf Df Dfr, Ac Bz Br)
-    """
-    n_s = Gs.shape[1]
-    n_z = qstep.shape[0]
-    n_r = R.shape[1]
+def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F, I, S):
+    """Run the loop (module docstring) from the packed arguments of :func:`pack`, writing the
+    time-major outputs X (n, NX), F (n, 2), I (n, 2), S (n, n_s). Returns the number of steps
+    completed, or -1 if an argument does not have the packed shape."""
     n_steps = X.shape[0]
-    has_fr = fr.shape[0] == 2
-    has_frh = frh.shape[0] == 2
-    x = x0.copy()
-    x_in = np.zeros(n_x + 4)            # [x; i_cmd; F_f]
-    x_next = np.empty(n_x)
-    sens = np.empty(n_z + 2)           # [z; v_axis]
-    law_in = np.zeros(n_xi + n_z + n_r)  # [xi; z; r]
-    law_in[:n_xi] = xi0
-    law_out = np.empty(4 + n_xi)       # [F_lin; v_hat; xi_next]
-    s = np.empty(n_s)
+    if (PT.shape != (N_PLANT_IN, NX) or OT.shape != (NX, N_SENS) or LT.shape != (N_LAW_IN, N_LAW_OUT)
+            or w0.shape[0] != W_SIZE or R.shape[0] != NR or R.shape[1] < n_steps or noise.shape[0] != NZ
+            or (has_noise and noise.shape[1] < n_steps) or X.shape[1] != NX or F.shape[0] < n_steps
+            or I.shape[0] < n_steps or S.shape[0] < n_steps or F.shape[1] != 2 or I.shape[1] != 2
+            or S.shape[1] < n_s or n_s > NS):
+        return -1
+    w = w0.copy()
     for k in range(n_steps):
-        for j in range(n_x):
-            X[k, j] = x[j]
-            if not (abs(x[j]) <= limit[j]):  # also catches NaN
-                return k
-        # 1. sensors (and the axis velocities the friction needs)
-        for i in range(n_z + 2):
-            acc = noise[k, i] if i < n_z else 0.0
-            for t in range(o_ptr[i], o_ptr[i + 1]):
-                acc += o_val[t] * x[o_col[t]]
-            sens[i] = acc
-        for i in range(n_z):
-            zi = sens[i]
-            if qstep[i] > 0.0:
-                zi = math.floor(zi / qstep[i] + 0.5) * qstep[i]
-            law_in[n_xi + i] = zi
-        for j in range(n_r):
-            law_in[n_xi + n_z + j] = R[k, j]
-        # 2. control law
-        for i in range(n_s):
-            acc = 0.0
-            for t in range(s_ptr[i], s_ptr[i + 1]):
-                acc += s_val[t] * law_in[s_col[t]]
-            s[i] = acc
-        for i in range(4 + n_xi):
-            acc = 0.0
-            for t in range(c_ptr[i], c_ptr[i + 1]):
-                acc += c_val[t] * law_in[c_col[t]]
-            law_out[i] = acc
-        for i in range(n_s):
-            S[k, i] = s[i]
-            if sw_mode == 1:
-                s[i] = math.tanh(s[i] / phi[i])
-            elif sw_mode == 2:
-                s[i] = 1.0 if s[i] > 0.0 else (-1.0 if s[i] < 0.0 else 0.0)
-            else:
-                s[i] = 0.0
+        bad = False
+        for j in range(NX):
+            X[k, j] = w[W_X + j]
+            bad |= not (abs(w[W_X + j]) <= w[P_LIMIT + j])  # also catches NaN
+        if bad:
+            return k
+        # 1. sensors and the axis velocities the friction needs (three partial sums: x arrives at once)
+        matvec(w, W_Z, OT, w, W_X, N_SENS, NX, 3)
+        if has_noise:
+            for i in range(NZ):
+                w[W_Z + i] += noise[i, k]
+        if has_q:
+            for i in range(NZ):
+                q = w[P_Q + i]
+                w[W_Z + i] = np.floor(w[W_Z + i] / q + 0.5) * q if q > 0.0 else w[W_Z + i]
+        # 2. control law: xi and r are known early, z comes last in the sum
+        for j in range(NR):
+            w[W_R + j] = R[j, k]
+        matvec(w, 0, LT, w, W_XI, N_LAW_OUT, N_LAW_IN, 1)
+        for i in range(NS):
+            w[W_T + i] = w[W_S + i]
+        w[W_VF], w[W_VF + 1], w[W_VF + 2], w[W_VF + 3] = w[W_V], w[W_V + 1], w[W_VH], w[W_VH + 1]
+        for i in range(4):
+            w[W_T + NS + i] = w[W_VF + i]
+        # tanh's exponential only when a lane needs it: the sliding variables stay well inside
+        # the boundary layer and a moving axis saturates its friction's tanh
+        need_exp = False
+        for i in range(N_TANH):
+            w[W_T + i] *= w[P_INV + i]
+            need_exp |= tanh_needs_exp(w[W_T + i])
+        if need_exp:
+            for i in range(N_TANH):
+                w[W_T + i] = tanh(w[W_T + i])
+        else:
+            for i in range(N_TANH):
+                w[W_T + i] = tanh_without_exp(w[W_T + i])
+        if sw_mode == 2:
+            for i in range(NS):
+                s = w[W_S + i]
+                w[W_T + i] = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+        elif sw_mode == 0:
+            for i in range(NS):
+                w[W_T + i] = 0.0
+        for i in range(4):
+            w[W_FR + i] = abs(w[W_VF + i]) * w[P_INV_VS + i]
+        if delta2:  # the usual Gaussian Stribeck curve, without a call to pow
+            for i in range(4):
+                w[W_FR + i] = w[W_FR + i] * w[W_FR + i]
+        else:
+            for i in range(4):
+                w[W_FR + i] = w[W_FR + i] ** w[P_DELTA + i]
+        need_exp = False
+        for i in range(4):
+            need_exp |= w[W_FR + i] <= EXP_NEG_ZERO
+        if need_exp:  # an axis near standstill: e^-p of eq. 20's Stribeck term
+            for i in range(4):
+                w[W_FR + i] = exp_neg(w[W_FR + i])
+        else:
+            for i in range(4):
+                w[W_FR + i] = 0.0
+        for i in range(4):
+            w[W_FR + i] = (w[W_T + NS + i] * (w[P_FC + i] + (w[P_FS + i] - w[P_FC + i]) * w[W_FR + i])
+                           + w[P_FV + i] * w[W_VF + i])
+        # 3. drives
         for i in range(2):
-            f = law_out[i]
-            for j in range(n_s):
-                f += Gs[i, j] * s[j]
-            if has_frh:
-                v = law_out[2 + i]
-                p = abs(v) / frh[i, 2]
-                p = p * p if frh[i, 3] == 2.0 else p ** frh[i, 3]
-                f += math.tanh(v / frh[i, 5]) * (frh[i, 0] + (frh[i, 1] - frh[i, 0]) * math.exp(-p)) + frh[i, 4] * v
-            F[k, i] = f
-            # 3. drive
-            cmd = f * amp_per_newton[i]
-            if cmd > i_limit[i]:
-                cmd = i_limit[i]
-            elif cmd < -i_limit[i]:
-                cmd = -i_limit[i]
-            I[k, i] = cmd
-            x_in[n_x + i] = cmd
-        for i in range(n_xi):
-            law_in[i] = law_out[4 + i]
-        # 4. plant
+            f = w[W_F + i]
+            for j in range(NS):
+                f += w[P_GS + NS * i + j] * w[W_T + j]
+            f += w[W_FR + 2 + i]
+            w[W_F + i] = f
+            w[W_U + i] = min(max(f * w[P_AMP + i], -w[P_ILIM + i]), w[P_ILIM + i])
+        w[W_FF], w[W_FF + 1] = w[W_FR], w[W_FR + 1]
+        # 4. plant: the currents come last in the sum
         for i in range(2):
-            ff = 0.0
-            if has_fr:
-                v = sens[n_z + i]
-                p = abs(v) / fr[i, 2]
-                p = p * p if fr[i, 3] == 2.0 else p ** fr[i, 3]
-                ff = math.tanh(v / fr[i, 5]) * (fr[i, 0] + (fr[i, 1] - fr[i, 0]) * math.exp(-p)) + fr[i, 4] * v
-            x_in[n_x + 2 + i] = ff
-        for j in range(n_x):
-            x_in[j] = x[j]
-        for i in range(n_x):
-            acc = 0.0
-            for t in range(p_ptr[i], p_ptr[i + 1]):
-                acc += p_val[t] * x_in[p_col[t]]
-            x[i] = acc
+            F[k, i] = w[W_F + i]
+            I[k, i] = w[W_U + i]
+        for i in range(n_s):
+            S[k, i] = w[W_S + i]
+        matvec(w, W_X, PT, w, W_X, NX, N_PLANT_IN, 1)
     return n_steps
 
 
-def compressed_rows(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Compressed sparse rows of ``A``: row pointer (n_rows + 1), columns and values of the non-zeros.
+def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi0: np.ndarray, limit: np.ndarray) -> tuple:
+    """The loop's arguments before the outputs: matrices and constants in the kernel's layout.
 
-    Each output row then accumulates in a register: rows are independent chains the processor
-    overlaps, where scattered ``out[row] += ...`` updates would wait on each other in memory.
+    Parameters
+    ----------
+    plant : Plant
+    law : ControlLaw
+    R : numpy.ndarray
+        Reference, shape (8, n) (:data:`~.trajectory.REFERENCE_ROWS`).
+    noise : numpy.ndarray or None
+        Sensor noise, shape (5, n); None: none.
+    x0, xi0 : numpy.ndarray
+        Initial plant and controller states.
+    limit : numpy.ndarray
+        Bounds on |x|, shape (n_state,).
     """
-    A = np.asarray(A, dtype=np.float64)
-    rows, cols = np.nonzero(A)
-    ptr = np.zeros(A.shape[0] + 1, dtype=np.int64)
-    np.add.at(ptr, rows + 1, 1)
-    return np.cumsum(ptr), cols.astype(np.int64), np.ascontiguousarray(A[rows, cols])
+    nx, nxi, ns = plant.n_state, law.n_state, law.n_sliding
+    if nx > NX or nxi > NXI or ns > NS:
+        raise ValueError(f"the compiled loop takes at most {NX} plant states, {NXI} controller states and {NS} sliding "
+                         f"variables, got {nx}, {nxi}, {ns}")
+    PT = np.zeros((N_PLANT_IN, NX))
+    PT[:nx, :nx] = plant.Ad.T
+    PT[NX: NX + 2, :nx] = plant.Bd[:, 2:4].T  # friction
+    PT[NX + 2:, :nx] = plant.Bd[:, :2].T      # currents
+    OT = np.zeros((NX, N_SENS))
+    OT[:nx, :NZ] = plant.state_sensor_matrix.T
+    OT[:nx, NZ: NZ + NV] = plant.axis_velocity_matrix.T
+    LT = np.zeros((N_LAW_IN, N_LAW_OUT))
+    for out, (X_, Z_, R_) in ((W_S, (law.Cs, law.Ds, law.Dsr)), (W_F, (law.Cc, law.Dz, law.Dr)),
+                              (W_VH, (law.Cf, law.Df, law.Dfr)), (W_XI, (law.Ac, law.Bz, law.Br))):
+        rows = slice(out, out + X_.shape[0])
+        LT[:nxi, rows] = X_.T
+        LT[NXI: NXI + NR, rows] = R_.T
+        LT[NXI + NR:, rows] = Z_.T
+    w = np.zeros(W_SIZE)
+    w[W_X: W_X + nx] = x0
+    w[W_XI: W_XI + nxi] = xi0
+    div = np.ones(N_TANH)
+    div[:ns] = law.phi
+    fr = np.zeros((4, 6))
+    fr[:, 2] = fr[:, 3] = fr[:, 5] = 1.0  # no friction: zero forces with harmless widths
+    if plant.friction is not None:
+        fr[:2] = plant.friction
+    if law.friction_hat is not None:
+        fr[2:] = law.friction_hat
+    div[NS: NS + 4] = fr[:, 5]
+    w[P_INV: P_INV + N_TANH] = 1.0 / div
+    for offset, col in ((P_FC, 0), (P_FS, 1), (P_DELTA, 3), (P_FV, 4)):
+        w[offset: offset + 4] = fr[:, col]
+    w[P_INV_VS: P_INV_VS + 4] = 1.0 / fr[:, 2]
+    Gs = np.zeros((2, NS))
+    Gs[:, :ns] = law.Gs
+    w[P_GS: P_GS + 2 * NS] = Gs.ravel()
+    w[P_AMP: P_AMP + 2] = 1.0 / plant.force_per_amp
+    w[P_ILIM: P_ILIM + 2] = np.inf if plant.current_limit_a is None else plant.current_limit_a
+    w[P_LIMIT: P_LIMIT + NX] = np.inf
+    w[P_LIMIT: P_LIMIT + nx] = limit
+    steps = plant.sensors.steps(plant.rig)
+    w[P_Q: P_Q + NZ] = steps
+    has_noise = noise is not None
+    return (PT, OT, LT, w, np.ascontiguousarray(R), np.ascontiguousarray(noise) if has_noise else np.zeros((NZ, 1)), has_noise, bool(np.any(steps > 0)),
+            bool(np.all(fr[:, 3] == 2.0)), SWITCHING[law.switching], ns)
+
+
+def outputs(n_steps: int, n_sliding: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Empty time-major output buffers X (n, NX), F (n, 2), I (n, 2), S (n, n_sliding)."""
+    return np.empty((n_steps, NX)), np.empty((n_steps, 2)), np.empty((n_steps, 2)), np.empty((n_steps, n_sliding))
 
 
 def configure_cache(path: str | os.PathLike | None) -> None:
@@ -173,7 +260,8 @@ def closed_loop():
                     os.makedirs(_cache_dir, exist_ok=True)
                     numba.config.CACHE_DIR = _cache_dir
                 t0 = time.perf_counter()
-                fn = numba.njit(cache=True, nogil=True, error_model="numpy")(loop)
+                # contract: a * b + c as one fused multiply-add (one rounding instead of two)
+                fn = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})(loop)
                 _warm_up(fn)
                 _compile_seconds = time.perf_counter() - t0
                 _compiled = fn
@@ -186,10 +274,7 @@ def compile_time_s() -> float | None:
 
 
 def _warm_up(fn) -> None:
-    """Compile for the argument types every simulation uses, on a consistent 2-state toy loop."""
-    z = lambda *s: np.zeros(s)  # noqa: E731
-    n_x, n_z, n_xi, n_s, n_r = 2, 5, 1, 1, 8
-    P, O = compressed_rows(np.ones((n_x, n_x + 4)) * 0.1), compressed_rows(np.ones((n_z + 2, n_x)))
-    Ls, Lc = compressed_rows(np.ones((n_s, n_xi + n_z + n_r))), compressed_rows(np.ones((4 + n_xi, n_xi + n_z + n_r)) * 0.0)
-    fn(*P, *O, *Ls, *Lc, n_x, n_xi, z(0, 6), z(n_z), z(1, n_z), np.ones(n_x), z(2, n_s), np.ones(n_s), 1, z(0, 6),
-       z(1, n_r), np.ones(2), np.ones(2), z(n_x), z(n_xi), z(1, n_x), z(1, 2), z(1, 2), z(1, n_s))
+    """Compile for the argument types every simulation uses (a 0-step run of the packed shapes)."""
+    z = np.zeros
+    fn(z((N_PLANT_IN, NX)), z((NX, N_SENS)), z((N_LAW_IN, N_LAW_OUT)), z(W_SIZE), z((NR, 0)), z((NZ, 1)), False, False,
+       True, 1, 0, *outputs(0, 0))

@@ -16,8 +16,8 @@ import numpy as np
 from ..dynamics import default_corners, point_matrix
 from ..rig import RigParameters
 from .controllers import CONTROLLERS, ControllerError, default_gains, design
-from .kernel import closed_loop, compressed_rows
-from .law import SWITCHING, ControlLaw
+from .kernel import closed_loop, outputs, pack
+from .law import ControlLaw
 from .plant import SENSORS, Plant, build_plant
 from .trajectory import Trajectory
 
@@ -140,35 +140,19 @@ def _limits(plant: Plant) -> np.ndarray:
 
 
 def loop_arguments(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng=None, initial_state=None):
-    """Everything the compiled loop takes, and its empty time-major output buffers (X, F, I, S)."""
+    """Everything the compiled loop takes (:func:`.kernel.pack`), and its empty time-major output
+    buffers (X, F, I, S)."""
     for name, dt in (("controller", law.dt), ("trajectory", trajectory.dt)):
         if abs(dt - plant.dt) > 1e-12 * plant.dt:
             raise ValueError(f"the {name}'s period {dt!r} s differs from the plant's control period {plant.dt!r} s")
     R = trajectory.stacked()
-    n = trajectory.n_steps
-    c = np.ascontiguousarray
     x0 = _initial_state(plant, R[:, 0]) if initial_state is None else np.array(initial_state, dtype=float)
     if x0.shape != (plant.n_state,):
         raise ValueError(f"initial_state must have shape ({plant.n_state},), got {x0.shape}")
     xi0 = law.initial_state(plant.state_sensor_matrix @ x0, R[:, 0])
-    i_lim = np.full(2, np.inf if plant.current_limit_a is None else plant.current_limit_a)
-    fr = plant.friction if plant.friction is not None else np.zeros((0, 6))
-    frh = law.friction_hat if law.friction_hat is not None else np.zeros((0, 6))
-    args = (*loop_matrices(plant, law), plant.n_state, law.n_state, c(fr), c(plant.sensors.steps(plant.rig)),
-            c(plant.sensors.noise(n, rng).T), _limits(plant), c(law.Gs), c(law.phi), SWITCHING[law.switching],
-            c(frh), c(R.T), 1.0 / plant.force_per_amp, i_lim, x0, c(xi0))
-    buffers = (np.zeros((n, plant.n_state)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, law.n_sliding)))
-    return args, buffers
-
-
-def loop_matrices(plant: Plant, law: ControlLaw) -> tuple:
-    """The loop's four sparse matrices (kernel docstring), each as row pointer, columns, values."""
-    P = np.hstack([plant.Ad, plant.Bd])
-    O = np.vstack([plant.state_sensor_matrix, plant.axis_velocity_matrix])
-    Ls = np.hstack([law.Cs, law.Ds, law.Dsr])
-    Lc = np.vstack([np.hstack([law.Cc, law.Dz, law.Dr]), np.hstack([law.Cf, law.Df, law.Dfr]),
-                    np.hstack([law.Ac, law.Bz, law.Br])])
-    return tuple(a for m in (P, O, Ls, Lc) for a in compressed_rows(m))
+    noise = plant.sensors.noise(trajectory.n_steps, rng) if any(plant.sensors.noise_std) else None
+    args = pack(plant, law, R, noise, x0, xi0, _limits(plant))
+    return args, outputs(trajectory.n_steps, law.n_sliding)
 
 
 def closed_loop_matrix(plant: Plant, law: ControlLaw) -> np.ndarray:
@@ -234,16 +218,20 @@ def simulate(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng: np.r
     args, (X, F, I, S) = loop_arguments(plant, law, trajectory, rng=rng, initial_state=initial_state)
     n = trajectory.n_steps
     done = closed_loop()(*args, X, F, I, S)
-    X, F, I, S = X.T, F.T, I.T, S.T
+    if done < 0:
+        raise ValueError("the compiled loop refused its arguments (a packing error)")
+    rows = X
+    X, F, I, S = X[:, : plant.n_state].T, F.T, I.T, S.T
     if done < n:
         t = done * plant.dt
         gain, why = _blame(plant, law, design_rig, gains) if design_rig is not None else (None, "")
         raise DivergenceError(f"the {law.name} loop diverged at t = {t:.4f} s (step {done}): {why}".rstrip(": "),
                               step=done, time_s=t, gain=gain)
     nd = plant.n_dof
-    q = X[:nd]
     current = X[2 * nd:] if plant.has_current_state else I
-    scales = plant.sensor_matrix[2:4] @ q
+    # on the time-major rows, and with einsum's own loop: BLAS would start its thread pool for this
+    # thin product, and its threads contend with the runs of a study on the other cores
+    scales = np.einsum("ij,nj->in", plant.sensor_matrix[2:4], rows[:, :nd])
     return SimulationResult(plant=plant, law=law, trajectory=trajectory, time=trajectory.time, reference=trajectory.position.copy(),
                             state=X, scales=scales, force=F, current=current, sliding=S,
                             info={"sensors": list(SENSORS)})

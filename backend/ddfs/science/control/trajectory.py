@@ -17,6 +17,7 @@ Every trajectory carries position, velocity, acceleration and jerk of both axes 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.interpolate
@@ -63,8 +64,15 @@ class Trajectory:
         return np.arange(self.n_steps) * self.dt
 
     def stacked(self) -> np.ndarray:
-        """Shape (8, n): rows :data:`REFERENCE_ROWS`."""
-        return np.vstack([self.position, self.velocity, self.acceleration, self.jerk])
+        """Shape (8, n): rows :data:`REFERENCE_ROWS` (built once per trajectory, read-only: the
+        runs of a grid study share one trajectory)."""
+        return self._stacked
+
+    @cached_property
+    def _stacked(self) -> np.ndarray:
+        out = np.vstack([self.position, self.velocity, self.acceleration, self.jerk])
+        out.setflags(write=False)
+        return out
 
     def truncated(self, n_steps: int) -> "Trajectory":
         """The first ``n_steps`` samples, or the trajectory held at its end for longer runs."""
