@@ -34,7 +34,8 @@ def test_compiled_loop_equals_the_numpy_twin(rig, name):
     res = control.simulate(plant, law, traj, rng=np.random.default_rng(7))
     X, F, I, S, done = reference_run(plant, law, traj, rng=np.random.default_rng(7))
     assert done == traj.n_steps
-    for got, want in ((res.q, X[: plant.n_dof]), (res.force, F), (res.state, X), (res.sliding, S)):
+    scales = plant.sensor_matrix[2:4] @ X[: plant.n_dof]  # noise-free: what the errors are measured on
+    for got, want in ((res.q, X[: plant.n_dof]), (res.force, F), (res.state, X), (res.sliding, S), (res.scales, scales)):
         if want.size:
             ok, err = _close(got, want, CONTROL_ORACLE_RTOL)
             assert ok, err

@@ -45,10 +45,9 @@ from typing import Callable, Mapping
 import numpy as np
 import scipy.linalg
 
-from ..dynamics import system_matrices
 from ..rig import AXES, RigParameters
 from .law import ControlLaw, LawBuilder, stack
-from .plant import plant_matrices
+from .plant import plant_matrices, system_matrices
 
 __all__ = [
     "CONTROLLERS", "GainSpec", "ControllerSpec", "ControllerError", "design", "default_gains",

@@ -74,16 +74,17 @@ _cache_dir: str | None = None
 _compile_seconds: float | None = None
 
 
-def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F, I, S):
+def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F, I, S, Y):
     """Run the loop (module docstring) from the packed arguments of :func:`pack`, writing the
-    time-major outputs X (n, NX), F (n, 2), I (n, 2), S (n, n_s). Returns the number of steps
-    completed, or -1 if an argument does not have the packed shape."""
+    time-major outputs X (n, NX), F (n, 2), I (n, 2), S (n, n_s) and the true grating-scale
+    readings Y (n, 2) (before noise and quantisation: what the errors are measured on). Returns
+    the number of steps completed, or -1 if an argument does not have the packed shape."""
     n_steps = X.shape[0]
     if (PT.shape != (N_PLANT_IN, NX) or OT.shape != (NX, N_SENS) or LT.shape != (N_LAW_IN, N_LAW_OUT)
             or w0.shape[0] != W_SIZE or R.shape[0] != NR or R.shape[1] < n_steps or noise.shape[0] != NZ
             or (has_noise and noise.shape[1] < n_steps) or X.shape[1] != NX or F.shape[0] < n_steps
             or I.shape[0] < n_steps or S.shape[0] < n_steps or F.shape[1] != 2 or I.shape[1] != 2
-            or S.shape[1] < n_s or n_s > NS):
+            or S.shape[1] < n_s or n_s > NS or Y.shape[0] < n_steps or Y.shape[1] != 2):
         return -1
     w = w0.copy()
     for k in range(n_steps):
@@ -95,6 +96,7 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F,
             return k
         # 1. sensors and the axis velocities the friction needs (three partial sums: x arrives at once)
         matvec(w, W_Z, OT, w, W_X, N_SENS, NX, 3)
+        Y[k, 0], Y[k, 1] = w[W_Z + 2], w[W_Z + 3]
         if has_noise:
             for i in range(NZ):
                 w[W_Z + i] += noise[i, k]
@@ -233,9 +235,10 @@ def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi
             bool(np.all(fr[:, 3] == 2.0)), SWITCHING[law.switching], ns)
 
 
-def outputs(n_steps: int, n_sliding: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Empty time-major output buffers X (n, NX), F (n, 2), I (n, 2), S (n, n_sliding)."""
-    return np.empty((n_steps, NX)), np.empty((n_steps, 2)), np.empty((n_steps, 2)), np.empty((n_steps, n_sliding))
+def outputs(n_steps: int, n_sliding: int) -> tuple[np.ndarray, ...]:
+    """Empty time-major output buffers X (n, NX), F (n, 2), I (n, 2), S (n, n_sliding), Y (n, 2)."""
+    return (np.empty((n_steps, NX)), np.empty((n_steps, 2)), np.empty((n_steps, 2)), np.empty((n_steps, n_sliding)),
+            np.empty((n_steps, 2)))
 
 
 def configure_cache(path: str | os.PathLike | None) -> None:

@@ -36,17 +36,20 @@ noise are options of :class:`SensorModel`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
+
 import numpy as np
 import scipy.linalg
 
-from ..dynamics import location_vector, point_matrix, system_matrices
+from .. import dynamics
+from ..dynamics import location_vector, point_matrix
 from ..dynamics.frf import modal_damping_coefficients
 from ..dynamics.model import check_model, mass_matrix, model_inputs, spring_layout
 from ..rig import AXES, RigParameters
 
 __all__ = [
     "CONTROL_PERIOD_S", "SENSORS", "GRATING_RESOLUTION_M", "ENCODER_BITS", "DEFAULT_V_EPS", "PlantError",
-    "SensorModel", "Plant", "build_plant", "plant_matrices", "friction_regularisation",
+    "SensorModel", "Plant", "build_plant", "plant_matrices", "friction_regularisation", "system_matrices",
 ]
 
 #: The paper's control period: the Beckhoff card and the current loop cycle at 0.1 ms (10 kHz).
@@ -206,6 +209,20 @@ class Plant:
         n = self.n_dof
         q, v = x[:n], x[n: 2 * n]
         return 0.5 * np.einsum("i...,ij,j...->...", v, self.M, v) + 0.5 * np.einsum("i...,ij,j...->...", q, self.K, q)
+
+
+@lru_cache(maxsize=256)
+def system_matrices(rig: RigParameters, model: str = "paper") -> tuple[np.ndarray, np.ndarray]:
+    """The dynamics core's M and K of ``rig`` (read-only), computed once per rig and model.
+
+    One simulation asks for them three times (the plant, the controller design and its default
+    gains), and a grid study's set-up runs under the GIL, so it is what the study's threads
+    wait on.
+    """
+    M, K = dynamics.system_matrices(rig, model=model)
+    for a in (M, K):
+        a.setflags(write=False)
+    return M, K
 
 
 def _drive_constants(rig: RigParameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

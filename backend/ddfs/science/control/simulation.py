@@ -15,6 +15,7 @@ import numpy as np
 
 from ..dynamics import default_corners, point_matrix
 from ..rig import RigParameters
+from .blas import single_threaded_blas
 from .controllers import CONTROLLERS, ControllerError, default_gains, design
 from .kernel import closed_loop, outputs, pack
 from .law import ControlLaw
@@ -141,7 +142,7 @@ def _limits(plant: Plant) -> np.ndarray:
 
 def loop_arguments(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng=None, initial_state=None):
     """Everything the compiled loop takes (:func:`.kernel.pack`), and its empty time-major output
-    buffers (X, F, I, S)."""
+    buffers (X, F, I, S, Y)."""
     for name, dt in (("controller", law.dt), ("trajectory", trajectory.dt)):
         if abs(dt - plant.dt) > 1e-12 * plant.dt:
             raise ValueError(f"the {name}'s period {dt!r} s differs from the plant's control period {plant.dt!r} s")
@@ -215,12 +216,11 @@ def simulate(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng: np.r
     DivergenceError
         The state left its bounds or became non-finite.
     """
-    args, (X, F, I, S) = loop_arguments(plant, law, trajectory, rng=rng, initial_state=initial_state)
+    args, (X, F, I, S, Y) = loop_arguments(plant, law, trajectory, rng=rng, initial_state=initial_state)
     n = trajectory.n_steps
-    done = closed_loop()(*args, X, F, I, S)
+    done = closed_loop()(*args, X, F, I, S, Y)
     if done < 0:
         raise ValueError("the compiled loop refused its arguments (a packing error)")
-    rows = X
     X, F, I, S = X[:, : plant.n_state].T, F.T, I.T, S.T
     if done < n:
         t = done * plant.dt
@@ -229,11 +229,8 @@ def simulate(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng: np.r
                               step=done, time_s=t, gain=gain)
     nd = plant.n_dof
     current = X[2 * nd:] if plant.has_current_state else I
-    # on the time-major rows, and with einsum's own loop: BLAS would start its thread pool for this
-    # thin product, and its threads contend with the runs of a study on the other cores
-    scales = np.einsum("ij,nj->in", plant.sensor_matrix[2:4], rows[:, :nd])
     return SimulationResult(plant=plant, law=law, trajectory=trajectory, time=trajectory.time, reference=trajectory.position.copy(),
-                            state=X, scales=scales, force=F, current=current, sliding=S,
+                            state=X, scales=Y.T, force=F, current=current, sliding=S,
                             info={"sensors": list(SENSORS)})
 
 
@@ -248,9 +245,10 @@ def run(plant_rig: RigParameters, *, controller: str = "ccsmc", design_rig: RigP
     if controller not in CONTROLLERS:
         raise ControllerError(f"unknown controller {controller!r}; choose one of {list(CONTROLLERS)}")
     design_rig = design_rig or plant_rig
-    plant = build_plant(plant_rig, model=model, dt=trajectory.dt, **dict(plant_options or {}))
-    law = design(controller, design_rig, gains, dt=trajectory.dt)
-    return simulate(plant, law, trajectory, rng=rng, design_rig=design_rig, gains=gains)
+    with single_threaded_blas():
+        plant = build_plant(plant_rig, model=model, dt=trajectory.dt, **dict(plant_options or {}))
+        law = design(controller, design_rig, gains, dt=trajectory.dt)
+        return simulate(plant, law, trajectory, rng=rng, design_rig=design_rig, gains=gains)
 
 
 def high_frequency_rms(signal: np.ndarray, dt: float, cutoff_hz: float) -> float:

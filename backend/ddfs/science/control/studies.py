@@ -1,7 +1,8 @@
 """Grid studies of the closed loop: many independent runs in parallel, in the layout of the paper's tables.
 
 Runs share nothing but read-only rigs, so they go to a thread pool: the compiled loop
-releases the GIL (:mod:`.kernel`), and numpy/scipy release it in the set-up's linear algebra.
+releases the GIL (:mod:`.kernel`), and numpy/scipy release it in the set-up's linear algebra,
+which runs on one BLAS thread meanwhile (:mod:`.blas`: parallel over runs, not inside them).
 Threads rather than processes also work inside a job process that is itself a pool worker,
 and pay the loop's compile (or cache load) once.
 """
@@ -16,6 +17,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from ..rig import RigParameters
+from .blas import single_threaded_blas
 from .simulation import run
 from .trajectory import point_to_point
 
@@ -42,7 +44,7 @@ def run_parallel(tasks: Sequence[Callable[[], object]], *, workers: int | None =
     """
     workers = workers or available_cores()
     results: list = [None] * len(tasks)
-    with ThreadPoolExecutor(max_workers=workers) as pool:
+    with single_threaded_blas(), ThreadPoolExecutor(max_workers=workers) as pool:
         futures = {pool.submit(task): i for i, task in enumerate(tasks)}
         done = 0
         try:
