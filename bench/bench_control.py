@@ -17,7 +17,8 @@ Run: ``python bench/bench_control.py`` from the repository root. One run, printe
 3. The JIT compile: a fresh process with an empty numba cache (cold) and a fresh process that
    finds the cache (warm), as ``ddfs serve``/``ddfs worker`` job processes do.
 
-The machine is shared; timings are the best of a few repeats.
+The machine is shared; timings are the best of a few repeats, and the load average is printed
+before and after (under load the figures are upper bounds).
 """
 
 from __future__ import annotations
@@ -91,7 +92,16 @@ def compile_times() -> tuple[float, float]:
     return times[0], times[1]
 
 
+def _load() -> str:
+    return "load average " + " ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def _goal(met: bool) -> str:
+    return "met" if met else "NOT met"
+
+
 def main() -> None:
+    print(f"{os.cpu_count()} cores, {_load()}")
     rig = paper_preset()
     traj = control.sinusoid(duration_s=10.0)
     n = traj.n_steps
@@ -111,13 +121,15 @@ def main() -> None:
         loop(*args)
         t_loop = min(t_loop, time.perf_counter() - t0)
     print(f"\n10 s at 10 kHz ({n} periods), ccsmc, 5-DOF plant with friction and first-order current loops")
-    print(f"  compiled loop alone          {t_loop * 1e3:9.1f} ms   ({10.0 / t_loop:,.0f}x real time)")
+    print(f"  compiled loop alone          {t_loop * 1e3:9.1f} ms   ({10.0 / t_loop:,.0f}x real time, "
+          f"{t_loop / n * 1e9:.0f} ns per period); goal < 10 ms: {_goal(t_loop < 0.010)}")
     print(f"  compiled simulate (set-up)   {t_sim * 1e3:9.1f} ms")
     t_np, ref = _best(lambda: reference_run(plant, law, traj), 1)
     X = ref[0]
     err = np.max(np.abs(res.state - X)) / np.max(np.abs(X))
     print(f"  NumPy per-step reference     {t_np * 1e3:9.1f} ms   ratio {t_np / t_loop:,.0f}x (loop), "
-          f"{t_np / t_sim:,.0f}x (simulate); max relative difference {err:.1e}")
+          f"{t_np / t_sim:,.0f}x (simulate); max relative difference {err:.1e}; goal >= 150x: "
+          f"{_goal(t_np / t_loop >= 150)} (loop), {_goal(t_np / t_sim >= 150)} (simulate)")
     n_ivp = n // 10
     t_ivp, X_ivp = _best(lambda: solve_ivp_run(plant, law, traj, n_ivp), 1)
     t_ivp_10 = t_ivp * n / n_ivp
@@ -130,8 +142,9 @@ def main() -> None:
     t_grid, grid = _best(lambda: pitch_grid(rig, xs, zs, duration_s=2.0, workers=2), 2)
     t_grid1, _ = _best(lambda: pitch_grid(rig, xs, zs, duration_s=2.0, workers=1), 1)
     print(f"\n10 x 10 X_g x Z_g pitch study, 2 s runs (2e6 periods): {t_grid:.2f} s wall on 2 threads "
-          f"({t_grid1:.2f} s on 1, speed-up {t_grid1 / t_grid:.2f}); goal < 2 s")
+          f"({t_grid1:.2f} s on 1, speed-up {t_grid1 / t_grid:.2f}); goal < 2 s: {_goal(t_grid < 2.0)}")
     print(f"  max pitch {np.degrees(grid.pitch_max.max()):.2e} deg at Z_g = 0.3 m")
+    print(f"\n{_load()}")
 
 
 def _loop_args(plant, law, traj):

@@ -34,6 +34,7 @@ The loop holds no Python objects and releases the GIL, so studies run it on seve
 
 from __future__ import annotations
 
+import hashlib
 import os
 import threading
 import time
@@ -260,8 +261,11 @@ def closed_loop():
                 import numba
 
                 if _cache_dir is not None:
-                    os.makedirs(_cache_dir, exist_ok=True)
-                    numba.config.CACHE_DIR = _cache_dir
+                    # numba checks only this file's time stamp; the folder names the sources the
+                    # machine code comes from, so that a changed simd.py is compiled afresh
+                    folder = os.path.join(_cache_dir, f"loop-{_source_digest()}")
+                    os.makedirs(folder, exist_ok=True)
+                    numba.config.CACHE_DIR = folder
                 t0 = time.perf_counter()
                 # contract: a * b + c as one fused multiply-add (one rounding instead of two)
                 fn = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})(loop)
@@ -269,6 +273,16 @@ def closed_loop():
                 _compile_seconds = time.perf_counter() - t0
                 _compiled = fn
     return _compiled
+
+
+def _source_digest() -> str:
+    from . import simd
+
+    digest = hashlib.sha256()
+    for module in (__file__, simd.__file__):
+        with open(module, "rb") as f:
+            digest.update(f.read())
+    return digest.hexdigest()[:16]
 
 
 def compile_time_s() -> float | None:
