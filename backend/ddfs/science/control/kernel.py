@@ -89,10 +89,12 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F,
         return -1
     w = w0.copy()
     for k in range(n_steps):
-        bad = False
+        # flags are summed as integers: a boolean 'or' becomes a chain of early exits LLVM cannot vectorise
+        bad = 0
         for j in range(NX):
             X[k, j] = w[W_X + j]
-            bad |= not (abs(w[W_X + j]) <= w[P_LIMIT + j])  # also catches NaN
+        for j in range(NX):
+            bad += 0 if abs(w[W_X + j]) <= w[P_LIMIT + j] else 1  # also catches NaN
         if bad:
             return k
         # 1. sensors and the axis velocities the friction needs (three partial sums: x arrives at once)
@@ -116,10 +118,11 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F,
             w[W_T + NS + i] = w[W_VF + i]
         # tanh's exponential only when a lane needs it: the sliding variables stay well inside
         # the boundary layer and a moving axis saturates its friction's tanh
-        need_exp = False
         for i in range(N_TANH):
             w[W_T + i] *= w[P_INV + i]
-            need_exp |= tanh_needs_exp(w[W_T + i])
+        need_exp = 0
+        for i in range(N_TANH):
+            need_exp += 1 if tanh_needs_exp(w[W_T + i]) else 0
         if need_exp:
             for i in range(N_TANH):
                 w[W_T + i] = tanh(w[W_T + i])
@@ -141,9 +144,9 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F,
         else:
             for i in range(4):
                 w[W_FR + i] = w[W_FR + i] ** w[P_DELTA + i]
-        need_exp = False
+        need_exp = 0
         for i in range(4):
-            need_exp |= w[W_FR + i] <= EXP_NEG_ZERO
+            need_exp += 1 if w[W_FR + i] <= EXP_NEG_ZERO else 0
         if need_exp:  # an axis near standstill: e^-p of eq. 20's Stribeck term
             for i in range(4):
                 w[W_FR + i] = exp_neg(w[W_FR + i])
