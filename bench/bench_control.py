@@ -44,12 +44,12 @@ from ddfs.science.presets import paper_preset  # noqa: E402
 from tests.science.control.oracle import _friction, reference_run  # noqa: E402
 
 
-def _best(fn, repeat):
+def _best(fn, repeat, clock=time.perf_counter):
     best, out = np.inf, None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, out
 
 
@@ -114,22 +114,31 @@ def main() -> None:
     t_sim, res = _best(lambda: control.simulate(plant, law, traj), 5)
     loop = control.closed_loop()
     fresh = _loop_args(plant, law, traj)
-    t_loop = np.inf
+    t_loop = c_loop = np.inf
     for _ in range(5):  # the loop alone: arguments built outside the timed call
         args = fresh()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         loop(*args)
-        t_loop = min(t_loop, time.perf_counter() - t0)
+        t_loop, c_loop = min(t_loop, time.perf_counter() - t0), min(c_loop, time.thread_time() - c0)
+    # on a shared machine a 10 s run is preempted; short runs measure the cost of a period itself
+    short = control.sinusoid(duration_s=0.5)
+    short_args = _loop_args(plant, law, short)()
+    t_short, _ = _best(lambda: loop(*short_args), 40)
     print(f"\n10 s at 10 kHz ({n} periods), ccsmc, 5-DOF plant with friction and first-order current loops")
     print(f"  compiled loop alone          {t_loop * 1e3:9.1f} ms   ({10.0 / t_loop:,.0f}x real time, "
           f"{t_loop / n * 1e9:.0f} ns per period); goal < 10 ms: {_goal(t_loop < 0.010)}")
+    print(f"    its CPU time                {c_loop * 1e3:9.1f} ms   (the thread's own time: without the time it waited for a core)")
+    print(f"    best of 40 0.5 s runs       {t_short / short.n_steps * 1e9:9.0f} ns per period, i.e. "
+          f"{t_short / short.n_steps * n * 1e3:.1f} ms for 10 s (outputs written to memory already mapped)")
     print(f"  compiled simulate (set-up)   {t_sim * 1e3:9.1f} ms")
+    c_np, _ = _best(lambda: reference_run(plant, law, traj), 1, time.thread_time)
     t_np, ref = _best(lambda: reference_run(plant, law, traj), 1)
     X = ref[0]
     err = np.max(np.abs(res.state - X)) / np.max(np.abs(X))
     print(f"  NumPy per-step reference     {t_np * 1e3:9.1f} ms   ratio {t_np / t_loop:,.0f}x (loop), "
           f"{t_np / t_sim:,.0f}x (simulate); max relative difference {err:.1e}; goal >= 150x: "
           f"{_goal(t_np / t_loop >= 150)} (loop), {_goal(t_np / t_sim >= 150)} (simulate)")
+    print(f"    on CPU time                 {c_np * 1e3:9.1f} ms   ratio {c_np / c_loop:,.0f}x (loop)")
     n_ivp = n // 10
     t_ivp, X_ivp = _best(lambda: solve_ivp_run(plant, law, traj, n_ivp), 1)
     t_ivp_10 = t_ivp * n / n_ivp
@@ -140,7 +149,7 @@ def main() -> None:
     xs = np.linspace(-rig.L / 2, rig.L / 2, 10)
     zs = np.linspace(0.0, 0.3, 10)
     t_grid, grid = _best(lambda: pitch_grid(rig, xs, zs, duration_s=2.0, workers=2), 2)
-    t_grid1, _ = _best(lambda: pitch_grid(rig, xs, zs, duration_s=2.0, workers=1), 1)
+    t_grid1, _ = _best(lambda: pitch_grid(rig, xs, zs, duration_s=2.0, workers=1), 2)
     print(f"\n10 x 10 X_g x Z_g pitch study, 2 s runs (2e6 periods): {t_grid:.2f} s wall on 2 threads "
           f"({t_grid1:.2f} s on 1, speed-up {t_grid1 / t_grid:.2f}); goal < 2 s: {_goal(t_grid < 2.0)}")
     print(f"  max pitch {np.degrees(grid.pitch_max.max()):.2e} deg at Z_g = 0.3 m")
