@@ -31,16 +31,19 @@ def single_threaded_blas():
     with _lock:
         if _users == 0:
             if _controller is None:  # finds the BLAS libraries loaded by then (numpy's, scipy's)
-                from threadpoolctl import ThreadpoolController
-
-                _controller = ThreadpoolController()
-            _limiter = _controller.limit(limits=1, user_api="blas")
+                try:
+                    from threadpoolctl import ThreadpoolController
+                except ImportError:  # an environment installed before the dependency: run unlimited
+                    _controller = False
+                else:
+                    _controller = ThreadpoolController()
+            _limiter = _controller.limit(limits=1, user_api="blas") if _controller else None
         _users += 1
     try:
         yield
     finally:
         with _lock:
             _users -= 1
-            if _users == 0:
+            if _users == 0 and _limiter is not None:
                 _limiter.restore_original_limits()
                 _limiter = None
