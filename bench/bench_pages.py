@@ -1,6 +1,6 @@
 """Dataset-page benchmark (issue 7): in headless Chromium, the page of a 2.4 M-sample, 8-channel
 record draws its first plot within 1.5 s of navigation, and no JSON response of the page exceeds
-1 MB.
+1 MB; issue 13: at most 1.3 times the cost of a short record's page, and the short page faster.
 
 Baseline in the same run: the page of a 4,000-sample record with the same channels (the cost of
 the page itself, Plotly.js included); the ratio says what the record length adds.
@@ -8,8 +8,9 @@ the page itself, Plotly.js included); the ratio says what the record length adds
 The records are written straight into a fresh SQLite store through the storage repository (a
 2.4 M-row upload would time the CSV parser, which bench_upload.py measures), then a real
 ``ddfs serve`` serves them. "First plot" is the ``ddfs:first-plot`` performance mark the page
-sets after Plotly has drawn, relative to navigation start; a zoom (refetch of the visible range)
-is timed too.
+sets after Plotly has drawn, relative to navigation start; a coarse zoom (served from the stored
+overviews) and a fine one (from the raw samples) are timed too, and a profile of the cold visit
+(server time of the HTML, requests, Plotly.js load) says where the short page's time goes.
 
     python bench/bench_pages.py [--samples 2400000] [--repeat 3]
 """
@@ -35,7 +36,9 @@ FS = 10_000.0
 N_CHANNELS = 8
 GOAL_FIRST_PLOT_S = 1.5
 GOAL_JSON_BYTES = 1_000_000
+GOAL_RATIO = 1.3
 BASELINE_SAMPLES = 4_000
+PLOT = '#dataset-views [data-view="figure-time"]'
 
 
 def store_record(data_dir: Path, n: int, name: str, seed: int) -> int:
@@ -72,7 +75,7 @@ def measure(browser, base: str, ds_id: int, n: int) -> dict:
     errors: list[str] = []
 
     def on_response(r):
-        if "json" in (r.headers.get("content-type") or ""):
+        if any(t in (r.headers.get("content-type") or "") for t in ("json", "html")):  # the page embeds its first figures
             sizes.append((r.url.split("?")[0].replace(base, ""), len(r.body())))
 
     page.on("response", on_response)
@@ -84,19 +87,36 @@ def measure(browser, base: str, ds_id: int, n: int) -> dict:
 
     started = time.perf_counter()
     first_plot = first_plot_after_navigation()  # cold: a new browser profile, Plotly.js not cached
+    profile = page_profile(page)
     wall = time.perf_counter() - started
     warm = first_plot_after_navigation()  # warm: the same profile again, Plotly.js from the HTTP cache
-    traces = page.locator(".js-plotly-plot .scatterlayer .trace").count()
-    t0 = time.perf_counter()
-    with page.expect_response(lambda r: "/data?" in r.url and "start=" in r.url):
-        # zoom to 1 % of the record, starting at 40 %
-        duration = n / FS
-        page.evaluate("(r) => Plotly.relayout(document.getElementById('plot'), {'xaxis.range': r})", [0.4 * duration, 0.41 * duration])
-    page.wait_for_function("() => document.getElementById('plot-status').textContent.includes('in view') && !document.getElementById('plot-status').textContent.includes('loading')")
-    zoom = time.perf_counter() - t0
+    traces = page.locator(f"{PLOT} .scatterlayer .trace").count()
+    duration = n / FS
+    zooms = {}
+    # a coarse zoom (20 % of the record: read from the overviews) and a fine one (1 %: raw samples)
+    for name, (a, b) in {"coarse": (0.4, 0.6), "fine": (0.4, 0.41)}.items():
+        t0 = time.perf_counter()
+        with page.expect_response(lambda r: "/figures?" in r.url and "x_min=" in r.url):
+            page.evaluate("([s, r]) => Plotly.relayout(document.querySelector(s), {'xaxis.range': r})", [PLOT, [a * duration, b * duration]])
+        page.wait_for_function("(s) => { const t = document.querySelector(s + ' + p').textContent; return t.includes('in view') && !t.includes('loading'); }",
+                               arg=PLOT)
+        zooms[name] = time.perf_counter() - t0
     context.close()
-    return {"first_plot_s": first_plot, "warm_first_plot_s": warm, "wall_s": wall, "zoom_s": zoom, "traces": traces,
-            "largest_json": max(sizes, key=lambda s: s[1]) if sizes else ("", 0), "errors": errors}
+    return {"first_plot_s": first_plot, "warm_first_plot_s": warm, "wall_s": wall, "zoom_s": zooms["fine"], "coarse_zoom_s": zooms["coarse"],
+            "traces": traces, "largest_json": max(sizes, key=lambda s: s[1]) if sizes else ("", 0), "errors": errors, "profile": profile}
+
+
+def page_profile(page) -> dict:
+    """Where a first visit's time goes: the HTML (server time to its first byte, its size), the
+    requests until the first plot, the Plotly.js download, and the first plot itself."""
+    return page.evaluate("""() => {
+        const nav = performance.getEntriesByType('navigation')[0];
+        const plot = performance.getEntriesByName('ddfs:first-plot')[0].startTime;
+        const res = performance.getEntriesByType('resource').filter((e) => e.startTime < plot);
+        const plotly = res.find((e) => e.name.includes('plotly'));
+        return {html_ttfb_ms: nav.responseStart - nav.requestStart, html_bytes: nav.encodedBodySize, dom_ready_ms: nav.domContentLoadedEventEnd,
+                requests: res.length + 1, plotly_loaded_ms: plotly ? plotly.responseEnd : null, first_plot_ms: plot};
+    }""")
 
 
 def main() -> int:
@@ -133,15 +153,21 @@ def main() -> int:
     big_runs = ", ".join(f"{r['first_plot_s']:.3f}" for r in runs["big"])
     print(f"first plot (cold cache), {args.samples:,}-sample record: median {fp_big:.3f} s of {args.repeat} "
           f"(runs: {big_runs}); goal <= {GOAL_FIRST_PLOT_S} s")
-    print(f"first plot, {BASELINE_SAMPLES:,}-sample baseline: median {fp_base:.3f} s; ratio big/baseline {fp_big / fp_base:.2f}")
+    print(f"first plot, {BASELINE_SAMPLES:,}-sample baseline: median {fp_base:.3f} s; ratio big/baseline {fp_big / fp_base:.2f} (goal <= {GOAL_RATIO})")
     print(f"first plot with Plotly.js cached (second visit): big {median('warm_first_plot_s', 'big'):.3f} s, "
           f"baseline {median('warm_first_plot_s', 'baseline'):.3f} s")
-    print(f"zoom refetch + redraw, big record: median {median('zoom_s', 'big'):.3f} s; baseline {median('zoom_s', 'baseline'):.3f} s")
+    print(f"zoom refetch + redraw, big record: coarse (20 %, overviews) median {median('coarse_zoom_s', 'big'):.3f} s, "
+          f"fine (1 %, raw samples) {median('zoom_s', 'big'):.3f} s; baseline {median('zoom_s', 'baseline'):.3f} s")
+    for which in ("baseline", "big"):
+        p = runs[which][len(runs[which]) // 2]["profile"]
+        print(f"cold visit, {which}: HTML {p['html_bytes']:,} bytes, server time to first byte {p['html_ttfb_ms']:.0f} ms; "
+              f"DOM ready {p['dom_ready_ms']:.0f} ms; Plotly.js loaded {p['plotly_loaded_ms'] or 0:.0f} ms; "
+              f"{p['requests']} requests before the first plot at {p['first_plot_ms']:.0f} ms")
     print(f"traces drawn: {runs['big'][0]['traces']} (expected {N_CHANNELS})")
-    print(f"largest JSON response: {largest[1]:,} bytes ({largest[0]}); goal <= {GOAL_JSON_BYTES:,}")
+    print(f"largest JSON or HTML response: {largest[1]:,} bytes ({largest[0]}); goal <= {GOAL_JSON_BYTES:,}")
     errors = [e for rs in runs.values() for r in rs for e in r["errors"]]
     print(f"console errors: {len(errors)}" + (f" e.g. {errors[0]}" if errors else ""))
-    ok = fp_big <= GOAL_FIRST_PLOT_S and largest[1] <= GOAL_JSON_BYTES and not errors
+    ok = fp_big <= GOAL_FIRST_PLOT_S and fp_big / fp_base <= GOAL_RATIO and largest[1] <= GOAL_JSON_BYTES and not errors
     print("goals met" if ok else "GOALS NOT MET")
     return 0 if ok else 1
 

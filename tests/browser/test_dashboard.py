@@ -119,10 +119,11 @@ def test_dataset_page_draws_channels_and_refetches_on_zoom(page, server, screens
     titles = page.locator(".js-plotly-plot .g-ytitle, .js-plotly-plot .g-y2title").all_text_contents()
     assert "force (N)" in titles and "accel (m/s^2)" in titles
     assert page.locator(".js-plotly-plot .g-xtitle").text_content() == "time (s)"
-    with page.expect_response(lambda r: "/data?" in r.url and "start=" in r.url) as zoomed:
-        page.evaluate("() => Plotly.relayout(document.getElementById('plot'), {'xaxis.range': [1.0, 1.5]})")
+    plot = '#dataset-views [data-view="figure-time"]'
+    with page.expect_response(lambda r: "/figures?" in r.url and "x_min=" in r.url) as zoomed:
+        page.evaluate("(s) => Plotly.relayout(document.querySelector(s), {'xaxis.range': [1.0, 1.5]})", plot)
     assert zoomed.value.ok
-    page.wait_for_function("() => document.getElementById('plot-status').textContent.includes('all shown')", timeout=DRAW_TIMEOUT_MS)
+    page.wait_for_function("(s) => document.querySelector(s + ' + p').textContent.includes('all shown')", arg=plot, timeout=DRAW_TIMEOUT_MS)
     shot(page, screenshots, "dataset")  # docs/screenshot-dataset.png is a copy of this one, taken by hand
     # the metadata form saves through PATCH
     page.fill("#meta-form input[name=name]", "renamed sweep")

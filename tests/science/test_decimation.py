@@ -56,3 +56,55 @@ def test_nans_never_win_a_bucket_and_short_records_are_whole():
     np.testing.assert_array_equal(minmax_indices(values[:400], 500), np.arange(400))
     with pytest.raises(ValueError, match="at least 4"):
         minmax_indices(values, 3)
+
+
+# ---------- the stored overview (a min/max pyramid) ----------
+
+from ddfs.science.decimation import OVERVIEW_BASE_WIDTH, build_overview, decimate, from_overview  # noqa: E402
+
+# (n, start, stop, max_points): whole records of lengths that divide into no level, and zooms
+# whose edges fall inside buckets.
+OVERVIEW_CASES = [(2_400_001, 0, 2_400_001, 1400), (100_003, 0, 100_003, 1000), (100_003, 17_001, 83_333, 800),
+                  (1_000_000, 999_000 - 64 * 700, 999_999, 1400), (65_537, 1, 65_536, 300)]
+
+
+def _display_edges(d, n):
+    """The display buckets of a decimation read from the overview: ``bucket_width`` apart from ``start``."""
+    edges = np.arange(d.start, d.stop, d.bucket_width)
+    return np.append(edges, min(d.stop, n))
+
+
+@pytest.mark.parametrize("n, start, stop, max_points", OVERVIEW_CASES)
+def test_the_overview_envelope_is_the_raw_envelope_per_bucket(n, start, stop, max_points):
+    rng = np.random.default_rng(n + start)
+    values = np.cumsum(rng.standard_normal(n))
+    values[rng.integers(0, n, 40)] = np.nan  # dropouts never win a bucket
+    d = from_overview(build_overview(values), start, stop, max_points)
+    assert d is not None and d.index.size <= max_points and np.all(np.diff(d.index) > 0)
+    assert d.start <= start and d.stop >= stop and d.start > start - d.bucket_width and d.stop < stop + d.bucket_width
+    np.testing.assert_array_equal(d.values, values[d.index])  # the values are the samples' own
+    assert d.index[0] == d.start and d.index[-1] == d.stop - 1  # the range to its last sample
+    kept = dict(zip(d.index.tolist(), d.values.tolist()))
+    edges = _display_edges(d, n)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        bucket = values[lo:hi]
+        assert lo + int(np.nanargmin(bucket)) in kept and lo + int(np.nanargmax(bucket)) in kept
+        inside = [v for i, v in kept.items() if lo <= i < hi]
+        assert min(inside) == np.nanmin(bucket) and max(inside) == np.nanmax(bucket)
+
+
+def test_a_whole_record_from_the_overview_keeps_its_last_sample():
+    n = 2_400_001
+    values = np.zeros(n)
+    values[-2], values[-1] = 7.0, -3.0  # an event in the record's last samples
+    d = from_overview(build_overview(values), 0, n, 1400)
+    assert d.index[-1] == n - 1 and d.values[-1] == -3.0 and n - 2 in d.index
+
+
+def test_fine_zooms_and_short_ranges_are_left_to_the_raw_samples():
+    overview = build_overview(np.arange(200_000.0))
+    assert from_overview(overview, 1000, 1000 + OVERVIEW_BASE_WIDTH * 600, 1400) is None  # finer than a level
+    assert from_overview(overview, 0, 1400, 1400) is None  # every sample fits
+    raw = decimate(np.arange(200_000.0), 1000, 2000, 1400)
+    np.testing.assert_array_equal(raw.index, np.arange(1000, 2000))
+    assert raw.bucket_width == 0

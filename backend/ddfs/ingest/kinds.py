@@ -64,6 +64,10 @@ class KindSpec:
     rules : callable or None
         The kind's own checks beyond its columns (:mod:`ddfs.ingest.kind_rules`):
         ``(arrays, extra channel names, meta, warnings) -> further channels that must be finite``.
+    views : tuple of str
+        The dataset page's figures, as modules of ``ddfs.pages.figures.datasets`` (each has
+        ``build(data, request) -> Views``), drawn in this order: named here, as a job kind names
+        its views, so a new kind's plots are one module and one word.
     """
 
     name: str
@@ -75,6 +79,7 @@ class KindSpec:
     extra_channels: str = ""
     meta_keys: dict[str, str] | None = None
     rules: Callable[..., list[str]] | None = None
+    views: tuple[str, ...] = ("time_series",)
 
     @property
     def required(self) -> tuple[str, ...]:
@@ -92,6 +97,7 @@ class KindSpec:
             "abscissa": self.abscissa,
             "extra_channels": self.extra_channels,
             "meta_keys": dict(self.meta_keys or {}),
+            "views": list(self.views),
         }
 
 
@@ -120,6 +126,7 @@ KINDS: dict[str, KindSpec] = {
         abscissa=None,  # "time" when the run layout is used; checked in validate
         extra_channels="kept as recorded",
         meta_keys={"axis": "'y1' or 'y2' for a file without an axis column"},
+        views=("friction",),
     ),
     "sweep_sine": KindSpec(
         name="sweep_sine",
@@ -163,6 +170,7 @@ KINDS: dict[str, KindSpec] = {
         meta_keys={"frequency_start": "Hz, text FRF files (default 0)",
                    "frequency_step": "Hz, text FRF files (required)", "channel": "FRF name, text FRF files"},
         rules=kind_rules.frf,
+        views=("frf",),
     ),
     "modal_table": KindSpec(
         name="modal_table",
@@ -175,6 +183,7 @@ KINDS: dict[str, KindSpec] = {
         abscissa=None,
         extra_channels="kept as recorded",
         rules=kind_rules.modal_table,
+        views=("modal_table",),
     ),
     "pitch_error": KindSpec(
         name="pitch_error",
@@ -186,6 +195,7 @@ KINDS: dict[str, KindSpec] = {
         extra_channels="kept as recorded",
         meta_keys={"Z_g": "m", "X_g": "m"},
         rules=kind_rules.pitch_error,
+        views=("pitch_error",),
     ),
     "sync_error": KindSpec(
         name="sync_error",
@@ -198,6 +208,7 @@ KINDS: dict[str, KindSpec] = {
         extra_channels="kept as recorded",
         meta_keys={"X_g": "m", "controller": "controller name (e.g. CCSMC, NCCSMC)"},
         rules=kind_rules.sync_error,
+        views=("sync_error",),
     ),
 }
 

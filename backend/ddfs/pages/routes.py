@@ -19,13 +19,13 @@ from sqlalchemy.orm import Session
 from ddfs import __version__
 from ddfs.ingest import ACCEPTED, KINDS
 from ddfs.pages import figures
+from ddfs.pages.figures.datasets import ViewRequest, dataset_views
 from ddfs.pages.figures.spec import Views
 from ddfs.pages.figures.rig_sweeps import sweep_views
 from ddfs.pages.figures.table3 import table3_table
 from ddfs.pages.theme import COLOURS
 from ddfs.science.rig import parameter_schema
 from ddfs.services import datasets as dataset_service
-from ddfs.services.derived_channels import derived_for
 from ddfs.services import dynamics as dynamics_service
 from ddfs.services import jobs as job_service
 from ddfs.services import rig_sweeps as sweep_service
@@ -154,11 +154,12 @@ def dataset_page(request: Request, dataset_id: PageId, session: PageSession):
         return _not_found(request, exc.detail)
     rig = rig_service.find(session=session, rig_id=ds["rig_id"]) if ds["rig_id"] is not None else None
     spec = KINDS.get(ds["kind"])
-    derived = derived_for(ds["kind"], {c["name"] for c in ds["channels"]})
+    # The first figures travel with the page (no second round trip before the first plot);
+    # zooms and picks ask GET /api/v1/datasets/{id}/figures again.
+    views = dataset_views(session=session, dataset_id=dataset_id, request=ViewRequest())
     return _render(request, "dataset.html", title=f"Dataset {ds['name']}", ds=ds,
-                   derived=[d.to_dict() for d in derived.values()],
+                   views=views.model_dump(mode="json", exclude_none=True),
                    rig={"id": rig.id, "name": rig.name} if rig else None,
-                   abscissa=spec.abscissa if spec else None,
                    kind_description=spec.description if spec else "")
 
 

@@ -18,7 +18,7 @@ from ddfs.ingest import KINDS, IngestError, IngestLimits, ParsedDataset, measure
 from ddfs.ingest.isolated import Isolation, ParseChild, ParsedOutline, warm_up
 from ddfs.ingest.limits import DEFAULT_LIMITS, check_json_depth
 from ddfs.ingest.validate import is_finite_number
-from ddfs.science.decimation import minmax_indices
+from ddfs.science.decimation import Decimated, decimate, from_overview, minmax_indices
 from ddfs.services import spool as spool_files
 from ddfs.services.derived_channels import derived_for
 from ddfs.services.errors import Conflict, Invalid, NotFound, TooLarge
@@ -384,6 +384,36 @@ def _channel_names(values: Sequence[str], known: Sequence[str]) -> list[str]:
     return names
 
 
+def series(*, session: Session, ds: Dataset, names: Sequence[str], start: int, stop: int, max_points: int) -> dict[str, Decimated]:
+    """The named channels (stored or derived) over ``[start, stop)``, min/max-decimated to
+    ``max_points`` each: read from a channel's stored overview when one of its levels is fine
+    enough (a whole record or a coarse zoom), else from the decoded raw samples."""
+    derived = derived_for(ds.kind, {c.name for c in ds.channels})
+    stored = [n for n in names if n not in derived]
+    out: dict[str, Decimated] = {}
+    for name, overview in repo.load_overviews(session, ds, stored).items():
+        picked = from_overview(overview, start, stop, max_points)
+        if picked is not None:
+            out[name] = picked
+    rest = [n for n in names if n not in out]
+    raw = list(dict.fromkeys([n for n in rest if n not in derived] + [s for n in rest if n in derived for s in derived[n].sources]))
+    values = repo.load_channels(session, ds, raw) if raw else {}
+    for name in rest:
+        array = derived[name].compute(values) if name in derived else values[name]
+        out[name] = decimate(array, start, stop, max_points)
+    return {n: out[n] for n in names}
+
+
+def check_channels(ds: Dataset, names: Sequence[str]) -> list[str]:
+    """``names`` split (:func:`_channel_names`) and checked against the stored and derived channels."""
+    known = [c.name for c in ds.channels] + list(derived_for(ds.kind, {c.name for c in ds.channels}))
+    wanted = _channel_names(names, known)
+    missing = [c for c in wanted if c not in known]
+    if missing:
+        raise Invalid(f"unknown channel(s) {', '.join(missing)}; the channels are: {', '.join(known)}")
+    return wanted
+
+
 def channel_data(
     *,
     session: Session,
@@ -415,6 +445,8 @@ def channel_data(
     hi = n if stop is None else stop
     if lo < 0 or hi > n or lo > hi:
         raise Invalid(f"start/stop must satisfy 0 <= start <= stop <= {n}, got start={lo}, stop={hi}")
+    if x_channel is None and x_min is None and x_max is None:
+        return _by_index(session=session, ds=ds, wanted=wanted, derived=derived, lo=lo, hi=hi, limit=limit)
     to_load = list(dict.fromkeys(wanted + ([x_channel] if x_channel else [])))
     sources = [s for name in to_load if name in derived for s in derived[name].sources]
     values = repo.load_channels(session, ds, list(dict.fromkeys([n for n in to_load if n not in derived] + sources)))
@@ -447,6 +479,20 @@ def channel_data(
             xs = values[x_channel][lo:hi]
             out["x"][name] = _json_floats(xs[idx] if idx is not None else xs)
     return out
+
+
+def _by_index(*, session: Session, ds: Dataset, wanted: list[str], derived: dict, lo: int, hi: int, limit: int) -> dict[str, Any]:
+    """:func:`channel_data` of a range of sample indices, through :func:`series` (overviews)."""
+    picked = series(session=session, ds=ds, names=wanted, start=lo, stop=hi, max_points=limit)
+    units = {c.name: c.unit for c in ds.channels if c.name in wanted} | {n: d.unit for n, d in derived.items() if n in wanted}
+    decimated = any(d.bucket_width for d in picked.values())
+    return {
+        "dataset_id": ds.id, "decimated": decimated, "units": units, "x": None, "x_channel": None,
+        # an overview widens the range to its bucket edges: the answer says the range it covers
+        "start": min((d.start for d in picked.values()), default=lo), "stop": max((d.stop for d in picked.values()), default=hi),
+        "channels": {n: _json_floats(d.values) for n, d in picked.items()},
+        "index": {n: d.index.tolist() for n, d in picked.items()} if decimated else None,
+    }
 
 
 def original_file(*, session: Session, dataset_id: int) -> Dataset:

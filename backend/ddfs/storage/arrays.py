@@ -16,6 +16,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import zstandard
 
+from ddfs.science.decimation import OVERVIEW_MIN_SAMPLES, build_overview
+from ddfs.storage import overviews
+
 if TYPE_CHECKING:
     from ddfs.ingest.isolated import FileSpan
 
@@ -47,12 +50,17 @@ class EncodedChannel:
     sha256: str
     minimum: float | None
     maximum: float | None
+    #: The encoded min/max overview of a long channel (storage/overviews.py), None for a short one.
+    overview: bytes | None = None
+    overview_sha256: str | None = None
 
 
 def encode_channel(values: np.ndarray) -> EncodedChannel:
-    """Encode and hash one channel's array (CPU work, no database; safe on any thread, and
-    light to import in a parse child)."""
+    """Encode and hash one channel's array and its overview (CPU work, no database; safe on any
+    thread, and light to import in a parse child)."""
     payload = encode(values)
     finite = values[np.isfinite(values)]
+    overview = overviews.encode(build_overview(values)) if values.shape[0] >= OVERVIEW_MIN_SAMPLES else None
     return EncodedChannel(payload, hashlib.sha256(payload).hexdigest(),
-                          float(finite.min()) if finite.size else None, float(finite.max()) if finite.size else None)
+                          float(finite.min()) if finite.size else None, float(finite.max()) if finite.size else None,
+                          overview, hashlib.sha256(overview).hexdigest() if overview is not None else None)

@@ -93,13 +93,14 @@ def read_many(session: Session, shas: set[str]) -> dict[str, tuple[str, bytes]]:
 
 
 def delete_unreferenced(session: Session, candidates: set[str]) -> int:
-    """Delete those of ``candidates`` that no dataset or channel references any more."""
+    """Delete those of ``candidates`` that no dataset, channel or channel overview references any more."""
     if not candidates:
         return 0
     session.flush()
     referenced = union_all(
         select(Dataset.sha256.label("sha")).where(Dataset.sha256.in_(candidates)),
         select(DatasetChannel.blob_sha256.label("sha")).where(DatasetChannel.blob_sha256.in_(candidates)),
+        select(DatasetChannel.overview_sha256.label("sha")).where(DatasetChannel.overview_sha256.in_(candidates)),
     ).subquery()
     still_used = set(session.scalars(select(referenced.c.sha)))
     orphans = candidates - still_used

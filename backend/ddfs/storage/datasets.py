@@ -12,8 +12,9 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
 from ddfs.ingest.isolated import MeasurementOutline
+from ddfs.science.decimation import Overview
 from ddfs.science.measurement import Measurement
-from ddfs.storage import arrays, blobs
+from ddfs.storage import arrays, blobs, overviews
 from ddfs.storage.arrays import EncodedChannel, encode_channel
 from ddfs.storage.models import Dataset, DatasetChannel, DatasetSource, DatasetTag
 
@@ -107,6 +108,8 @@ def create(
                 minimum=enc.minimum,
                 maximum=enc.maximum,
                 blob_sha256=_put_payload(session, enc),
+                overview_sha256=(blobs.put(session, enc.overview, codec=overviews.CODEC, sha256=enc.overview_sha256)
+                                 if enc.overview is not None else None),
             )
         )
     ds.tags = [DatasetTag(tag=t) for t in sorted(set(tags))]
@@ -182,6 +185,15 @@ def load_channels(session: Session, ds: Dataset, names: Sequence[str] | None = N
     return out
 
 
+def load_overviews(session: Session, ds: Dataset, names: Sequence[str]) -> dict[str, Overview]:
+    """The stored overviews of those of the named channels that have one."""
+    by_name = {c.name: c for c in ds.channels}
+    shas = {by_name[n].overview_sha256 for n in names if by_name[n].overview_sha256}
+    payloads = blobs.read_many(session, shas) if shas else {}
+    return {n: overviews.decode(payloads[by_name[n].overview_sha256][1], payloads[by_name[n].overview_sha256][0])
+            for n in names if by_name[n].overview_sha256}
+
+
 def load_measurement(session: Session, ds: Dataset) -> Measurement:
     values = load_channels(session, ds)
     units = {c.name: c.unit for c in ds.channels}
@@ -195,7 +207,7 @@ def set_tags(session: Session, ds: Dataset, tags: Sequence[str]) -> None:
 
 def delete(session: Session, ds: Dataset) -> None:
     """Delete the dataset and any blob that only it referenced."""
-    candidates = {ds.sha256, *(c.blob_sha256 for c in ds.channels)}
+    candidates = {ds.sha256, *(c.blob_sha256 for c in ds.channels), *(c.overview_sha256 for c in ds.channels if c.overview_sha256)}
     session.delete(ds)
     session.flush()
     blobs.delete_unreferenced(session, candidates)

@@ -132,6 +132,8 @@ class DatasetChannel(Base):
     minimum: Mapped[float | None] = mapped_column(Float, nullable=True)
     maximum: Mapped[float | None] = mapped_column(Float, nullable=True)
     blob_sha256: Mapped[str] = mapped_column(ForeignKey("blobs.sha256", ondelete="RESTRICT"), index=True)
+    #: The channel's min/max overview (storage/overviews.py); None for short channels.
+    overview_sha256: Mapped[str | None] = mapped_column(ForeignKey("blobs.sha256", ondelete="RESTRICT"), index=True, nullable=True)
 
     dataset: Mapped[Dataset] = relationship(back_populates="channels")
 

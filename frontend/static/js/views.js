@@ -1,7 +1,10 @@
-// The one renderer of server-built views: GET /api/v1/jobs/{id}/figures (and the rig page's
-// Table 3) send {figures, tables, notes, links, actions}; this draws them as they are. Figures get the
-// house style and the PNG/SVG export buttons, tables their units in the headers and a CSV
-// download. Every number comes from the server (ddfs/pages/figures/): nothing is computed here.
+// The one renderer of server-built views: GET /api/v1/jobs/{id}/figures, GET
+// /api/v1/datasets/{id}/figures (and the rig page's Table 3) send {figures, tables, notes, links,
+// actions}; this draws them as they are. Figures get the house style and the PNG/SVG export
+// buttons, tables their units in the headers and a CSV download. Every number comes from the
+// server (ddfs/pages/figures/): nothing is computed here. A figure with `refetch` is interactive,
+// and what is interactive is UI only: a zoom or a pick asks the server for the figure again (the
+// visible range as x_min/x_max, the picked channels), and the answer replaces it.
 
 import { api, el } from "./api.js";
 import { fmt, renderTable } from "./tables.js";
@@ -54,6 +57,87 @@ function styled(figLayout) {
   return out;
 }
 
+/** The picker of a refetched figure: checkboxes, or a rows x columns grid (an FRF's responses
+ * x excitations) when the choices name their row and column. */
+function pickerNode(fig, picked, onChange) {
+  const choices = fig.refetch.choices || [];
+  if (!choices.length) return null;
+  const box = (c) => {
+    const input = el("input", { type: "checkbox", checked: c.shown, value: c.value, "data-pair": c.value, "aria-label": c.label });
+    input.addEventListener("change", () => { input.checked ? picked.add(c.value) : picked.delete(c.value); onChange(); });
+    return input;
+  };
+  if (!choices.some((c) => c.row != null)) {
+    return el("div", { class: "plot-controls", dataset: { picker: fig.id } }, choices.map((c) => el("label", {}, box(c), c.label)));
+  }
+  const rows = [...new Set(choices.map((c) => c.row))], cols = [...new Set(choices.map((c) => c.column))];
+  const table = el("table", { class: "frf-grid", dataset: { picker: fig.id } },
+    el("thead", {}, el("tr", {}, el("th", {}, "response \\ excitation"), cols.map((c) => el("th", { class: "mono" }, c)))),
+    el("tbody", {}, rows.map((r) => el("tr", {}, el("th", { class: "mono", scope: "row" }, r),
+      cols.map((c) => { const choice = choices.find((x) => x.row === r && x.column === c); return el("td", {}, choice ? box(choice) : ""); })))));
+  return el("details", { class: "frf-channels", open: choices.length <= 24 },
+    el("summary", {}, `${choices.length} traces (${rows.length} responses x ${cols.length} excitations): pick the traces`), table);
+}
+
+/** Draw one figure, wired for its zoom, picker and log toggle when it declares `refetch`. */
+async function drawFigure(Plotly, container, fig, name) {
+  const plot = el("div", { class: "plot", dataset: { view: `figure-${fig.id}` } });
+  const note = el("p", { class: "muted", role: "status", "aria-live": "polite" }, fig.note || "");
+  const block = el("div", { class: "result-block" }, el("h3", {}, fig.title));
+  container.append(block);
+  const draw = (f) => Plotly.react(plot, f.figure.data, styled(f.figure.layout || {}), config(`${name}-${fig.id}`));
+  const r = fig.refetch;
+  if (r) {
+    const state = { range: null, picked: new Set((r.choices || []).filter((c) => c.shown).map((c) => c.value)), controller: null, timer: null };
+    const refetch = async () => {
+      note.textContent = "loading…";
+      state.controller?.abort();
+      state.controller = new AbortController();
+      const query = { channels: r.choices?.length ? [...state.picked] : undefined,
+        x_min: state.range?.[0], x_max: state.range?.[1] };
+      if (r.choices?.length && !state.picked.size) { note.textContent = "Pick at least one trace."; return; }
+      try {
+        const views = await api(r.url, { query, signal: state.controller.signal });
+        const next = views.figures.find((f) => f.id === fig.id);
+        await draw(next);
+        note.textContent = next.note || "";
+      } catch (err) { if (err.name !== "AbortError") note.textContent = err.text || String(err); }
+    };
+    const picker = pickerNode(fig, state.picked, refetch);
+    if (picker) block.append(picker);
+    if (r.log_x_toggle) {
+      const log = () => (fig.figure.layout.xaxis || {}).type === "log";
+      const button = el("button", { type: "button", class: "btn", dataset: { scale: fig.id }, "aria-pressed": String(log()) }, log() ? "Frequency: log" : "Frequency: linear");
+      button.addEventListener("click", () => {
+        const next = plot.layout.xaxis.type === "log" ? "linear" : "log";
+        button.textContent = next === "log" ? "Frequency: log" : "Frequency: linear";
+        button.setAttribute("aria-pressed", String(next === "log"));
+        Plotly.relayout(plot, { "xaxis.type": next });
+      });
+      block.append(button);
+    }
+    block.append(plot, note);
+    await draw(fig);
+    if (r.zoom) {
+      plot.on("plotly_relayout", (ev) => {
+        let next;
+        if (ev["xaxis.autorange"]) next = null;
+        else if (ev["xaxis.range[0]"] !== undefined) next = [Number(ev["xaxis.range[0]"]), Number(ev["xaxis.range[1]"])];
+        else if (Array.isArray(ev["xaxis.range"])) next = ev["xaxis.range"].map(Number);
+        else return;
+        state.range = next;
+        clearTimeout(state.timer);
+        state.timer = setTimeout(refetch, 120);
+      });
+    }
+  } else {
+    block.append(plot, note);
+    await draw(fig);
+  }
+  // the page's first drawn plot, for the page benchmarks (bench/bench_pages.py, bench_campaign.py)
+  if (!performance.getEntriesByName("ddfs:first-plot").length) performance.mark("ddfs:first-plot");
+}
+
 /** Draw `views` into `container`; `name` prefixes the export and CSV file names. */
 export async function renderViews(container, views, { name = "result" } = {}) {
   for (const note of views.notes || []) container.append(el("p", { class: "notice" }, note));
@@ -62,11 +146,5 @@ export async function renderViews(container, views, { name = "result" } = {}) {
   for (const table of views.tables || []) container.append(tableNode(table, name));
   if (!(views.figures || []).length) return;
   const Plotly = await whenPlotly();
-  for (const fig of views.figures) {
-    const plot = el("div", { class: "plot", dataset: { view: `figure-${fig.id}` } });
-    container.append(el("div", { class: "result-block" }, el("h3", {}, fig.title), plot, fig.note ? el("p", { class: "muted" }, fig.note) : null));
-    await Plotly.newPlot(plot, fig.figure.data, styled(fig.figure.layout || {}), config(`${name}-${fig.id}`));
-    // the page's first drawn plot, for the page benchmarks (bench/bench_campaign.py)
-    if (!performance.getEntriesByName("ddfs:first-plot").length) performance.mark("ddfs:first-plot");
-  }
+  for (const fig of views.figures) await drawFigure(Plotly, container, fig, name);
 }

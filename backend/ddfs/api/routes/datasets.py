@@ -15,6 +15,9 @@ from ddfs.api.idempotency import replay_or_run
 from ddfs.api.schemas import MAX_DB_ID, ChannelData, DatasetOut, DatasetPatch, DbId, IdPath, Page
 from ddfs.api.streamed_upload import UploadFormError, receive_upload
 from ddfs.ingest import ACCEPTED, KINDS, IngestError
+from ddfs.pages.figures.datasets import ViewRequest, dataset_views
+from ddfs.pages.figures.datasets.request import DEFAULT_POINTS, MAX_POINTS, MIN_POINTS
+from ddfs.pages.figures.spec import Views
 from ddfs.services import datasets as service
 from ddfs.services.errors import Invalid
 from ddfs.services.store import session_scope
@@ -200,6 +203,23 @@ def dataset_data(
         session=session, dataset_id=dataset_id, channels=channels, start=start, stop=stop,
         x_channel=x, x_min=x_min, x_max=x_max, max_points=max_points,
     )
+
+
+@router.get("/{dataset_id}/figures", response_model=Views)
+def dataset_figures(
+    dataset_id: IdPath,
+    session: SessionDep,
+    view: str | None = Query(default=None, max_length=100, description="One figure's id (a zoom or a pick redraws it); all figures when omitted."),
+    channels: list[str] | None = Query(default=None, description="The channels (FRF: the pairs) that figure draws; its defaults when omitted."),
+    x_min: float | None = Query(default=None, description="Visible range of the figure's x axis, in its SI unit (s, or Hz)."),
+    x_max: float | None = None,
+    max_points: int = Query(default=DEFAULT_POINTS, ge=MIN_POINTS, le=MAX_POINTS, description="Points per channel of a time plot (min/max-decimated)."),
+):
+    """The dataset's figures (Plotly JSON; numbers as typed arrays, units in every axis title),
+    built on the server by the views its kind declares (``GET /datasets/kinds``: ``views``)."""
+    request = ViewRequest(view=view, channels=tuple(channels) if channels is not None else None, x_min=x_min, x_max=x_max,
+                          max_points=max_points)
+    return dataset_views(session=session, dataset_id=dataset_id, request=request)
 
 
 @router.get("/{dataset_id}/file")

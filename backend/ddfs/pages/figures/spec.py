@@ -12,10 +12,10 @@ result model declares for a field (``json_schema_extra={"unit": ...}``).
 
 from __future__ import annotations
 
+import base64
+import math
 from dataclasses import dataclass
 from typing import Any, Literal
-
-import math
 
 import numpy as np
 from pydantic import BaseModel, Field
@@ -40,11 +40,33 @@ class Table(BaseModel):
     collapsed: bool = Field(False, description="Drawn folded under its title (a long table below a plot that sums it up).")
 
 
+class Choice(BaseModel):
+    """One checkbox of a figure's picker: the checked values are sent back as ``channels``."""
+
+    value: str
+    label: str
+    shown: bool
+    row: str | None = Field(None, description="Grid pickers: the row (an FRF's response).")
+    column: str | None = Field(None, description="Grid pickers: the column (an FRF's excitation).")
+
+
+class Refetch(BaseModel):
+    """How the renderer asks the server for a figure again: on a zoom (the visible x range as
+    ``x_min``/``x_max``, in the x axis's SI unit) and when the picker changes. The browser only
+    sends the request; the server builds the new figure."""
+
+    url: str = Field(description="GET this URL (it answers a Views with this one figure).")
+    zoom: bool = False
+    choices: list[Choice] = Field(default_factory=list)
+    log_x_toggle: bool = Field(False, description="Offer a log/linear toggle of the x axis (drawing only).")
+
+
 class Figure(BaseModel):
     id: str
     title: str
     figure: dict[str, Any] = Field(description="Plotly figure JSON: {data, layout}; axis titles carry their units.")
     note: str | None = None
+    refetch: Refetch | None = Field(None, description="Interactive figures: how to rebuild them for a zoom or a pick.")
 
 
 class Link(BaseModel):
@@ -172,3 +194,10 @@ def figure(id: str, title: str, data: list[dict[str, Any]], *, x: dict[str, Any]
            note: str | None = None, **layout: Any) -> Figure:
     """A 2-D figure: the traces and the two axes (built with :func:`axis`)."""
     return Figure(id=id, title=title, note=note, figure={"data": data, "layout": {"height": height, "xaxis": x, "yaxis": y, **layout}})
+
+
+def packed(values: Any) -> dict[str, str]:
+    """A float64 array as Plotly's typed-array spec (``{dtype, bdata}``, base64 of the little-endian
+    bytes): a third of the JSON text of the numbers, exact, and decoded by Plotly without parsing
+    a number; NaN draws a gap."""
+    return {"dtype": "f8", "bdata": base64.b64encode(np.ascontiguousarray(values, dtype="<f8").tobytes()).decode()}
