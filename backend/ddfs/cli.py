@@ -11,16 +11,19 @@ import sys
 from pathlib import Path
 
 from ddfs.allocator import keep_freed_memory
+from ddfs.services.errors import ServiceError
 from ddfs.settings import Settings, UnsafeBinding, check_binding, get_settings, is_loopback
 
 
 def _engine(settings: Settings):
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.storage.database import make_engine
 
     return make_engine(settings.database_url)
 
 
 def cmd_migrate(args, settings: Settings) -> int:
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.storage.migrate import current_revision, upgrade
 
     engine = _engine(settings)
@@ -59,8 +62,10 @@ def bind_listener(host: str, port: int) -> socket.socket:
 
 
 def cmd_serve(args, settings: Settings) -> int:
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     import uvicorn
 
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.app import create_app
     from ddfs.storage.migrate import upgrade
 
@@ -98,9 +103,9 @@ def cmd_import(args, settings: Settings) -> int:
     """Bulk import through the same ingestion path as the upload endpoint."""
     import hashlib
 
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.ingest import IngestError
     from ddfs.services import datasets as service
-    from ddfs.services.errors import ServiceError
     from ddfs.storage.database import make_session_factory, session_scope
     from ddfs.storage.migrate import upgrade
 
@@ -139,6 +144,7 @@ def cmd_import(args, settings: Settings) -> int:
 
 
 def cmd_export(args, settings: Settings) -> int:
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.storage.backup import export_database
 
     counts = export_database(_engine(settings), Path(args.output), progress=lambda m: print(m, file=sys.stderr))
@@ -147,6 +153,7 @@ def cmd_export(args, settings: Settings) -> int:
 
 
 def cmd_restore(args, settings: Settings) -> int:
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.storage.backup import RestoreError, restore_database
     from ddfs.storage.migrate import upgrade
 
@@ -179,7 +186,7 @@ def _password() -> str:
 
 def _access(settings: Settings, action):
     """Run ``action(session)`` in one write transaction; a refused request is a message, exit 1."""
-    from ddfs.services.errors import ServiceError
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.storage.database import make_session_factory, session_scope
     from ddfs.storage.migrate import upgrade
 
@@ -195,6 +202,7 @@ def _access(settings: Settings, action):
 
 
 def cmd_user_add(args, settings: Settings) -> int:
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.services import access
 
     password = _password()
@@ -204,6 +212,7 @@ def cmd_user_add(args, settings: Settings) -> int:
 
 
 def cmd_user_list(args, settings: Settings) -> int:
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.services import access
 
     for u in _access(settings, lambda s: access.list_users(session=s)):
@@ -212,6 +221,7 @@ def cmd_user_list(args, settings: Settings) -> int:
 
 
 def cmd_token_create(args, settings: Settings) -> int:
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.services import access
 
     def create(session):
@@ -225,6 +235,7 @@ def cmd_token_create(args, settings: Settings) -> int:
 
 
 def cmd_token_revoke(args, settings: Settings) -> int:
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.services import access
 
     _access(settings, lambda s: access.revoke_token(session=s, token_id=args.id))
@@ -237,6 +248,7 @@ def cmd_worker(args, settings: Settings) -> int:
     if settings.is_sqlite:
         print("ddfs worker needs PostgreSQL (DDFS_DATABASE_URL=postgresql://...); on SQLite, `ddfs serve` runs the jobs itself", file=sys.stderr)
         return 2
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.jobs.queue import run_worker, wait_for_schema
 
     # A worker never migrates the shared database (that is `ddfs migrate` or `ddfs serve`);
@@ -252,6 +264,7 @@ def cmd_worker(args, settings: Settings) -> int:
 
 def cmd_demo(args, settings: Settings) -> int:
     """Paper rig + virtual-bench campaign + every identification job (see ddfs.services.demo)."""
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.services.demo import run_demo
     from ddfs.storage.database import make_session_factory
     from ddfs.storage.migrate import upgrade
@@ -267,6 +280,7 @@ def cmd_paper(args, settings: Settings) -> int:
     """The paper's printed tables beside what DDFS Lab computes for the paper rig."""
     import json as _json
 
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.science.jsonable import jsonable
     from ddfs.services import paper
 

@@ -82,6 +82,7 @@ class Settings(BaseSettings):
 
     @property
     def ingest_limits(self):
+        # imported here, not at the top: ddfs.ingest loads pandas and numpy, and every command reads the settings first
         from ddfs.ingest.limits import IngestLimits
 
         return IngestLimits(
@@ -93,7 +94,7 @@ class Settings(BaseSettings):
     @property
     def isolation(self):
         """The bounds of a parse, or None when uploads are parsed in the server's process."""
-        from ddfs.ingest.isolated import Isolation
+        from ddfs.ingest.isolated import Isolation  # as above: not at import of the settings
 
         return Isolation(memory_bytes=int(self.parse_memory_mb * 2**20), timeout_s=self.parse_timeout_s) if self.parse_isolation else None
 

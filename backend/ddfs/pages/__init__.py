@@ -18,6 +18,11 @@ from fastapi.params import Depends
 from fastapi.responses import FileResponse, Response
 from fastapi.staticfiles import StaticFiles
 
+from ddfs.pages import api_docs
+from ddfs.pages.comparison_routes import router as comparison_router
+from ddfs.pages.routes import FRONTEND, public_router, router, templates
+from ddfs.pages.theme import css_variables
+
 PLOTLY_URL = "/vendor/plotly.min.js"
 THEME_URL = "/theme.css"
 # Pages that draw only 2-D scatter and bar traces load Plotly's "basic" bundle (1.2 MB instead
@@ -72,10 +77,6 @@ def plotly_inline_style_hashes() -> tuple[str, ...]:
 def install(app: FastAPI, *, dependencies: Sequence[Depends] = ()) -> None:
     """Mount the page routes and static files on ``app``; ``dependencies`` guard the pages
     that show data (the sign-in page, the theme and static files are public)."""
-    from ddfs.pages import api_docs
-    from ddfs.pages.routes import FRONTEND, public_router, router, templates
-    from ddfs.pages.theme import css_variables
-
     bundle = plotly_bundle_path()
     import plotly
 
@@ -92,8 +93,6 @@ def install(app: FastAPI, *, dependencies: Sequence[Depends] = ()) -> None:
     @app.get(THEME_URL, include_in_schema=False)
     def theme_stylesheet() -> Response:
         return Response(theme_css, media_type="text/css", headers={"Cache-Control": "no-cache"})
-
-    from ddfs.pages.comparison_routes import router as comparison_router
 
     app.include_router(public_router)
     app.include_router(api_docs.router)  # the API's documentation: its shape, no data

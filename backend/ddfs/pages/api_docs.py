@@ -11,6 +11,8 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 from fastapi.responses import HTMLResponse
 
+from ddfs.pages.routes import templates
+
 # The vendored versions (frontend/static/vendor/README.md); the asset URLs carry them so that a
 # browser never keeps an old bundle after an update. A test checks them against the files.
 SWAGGER_UI_VERSION = "5.35.0"
@@ -20,8 +22,6 @@ router = APIRouter(include_in_schema=False)
 
 
 def _page(request: Request, viewer: str, title: str) -> HTMLResponse:
-    from ddfs.pages.routes import templates
-
     return templates.TemplateResponse(request, "api_docs.html", {
         "title": title, "viewer": viewer, "openapi_url": request.app.openapi_url,
         "swagger_ui_version": SWAGGER_UI_VERSION, "redoc_version": REDOC_VERSION,

@@ -25,6 +25,7 @@ from ddfs.services.errors import Conflict, Invalid, NotFound, TooLarge
 from ddfs.services.rigs import merge_patch
 from ddfs.storage import blobs
 from ddfs.storage import datasets as repo
+from ddfs.storage import jobs as job_repo
 from ddfs.storage import rigs as rig_repo
 from ddfs.storage.models import Dataset
 
@@ -355,8 +356,6 @@ def delete(*, session: Session, dataset_id: int) -> None:
     derived = repo.derived_ids(session, dataset_id)
     if derived:
         raise Conflict(f"dataset {dataset_id} is the source of dataset(s) {', '.join(map(str, derived))}; delete those first")
-    from ddfs.storage import jobs as job_repo
-
     used_by = job_repo.using_dataset(session, dataset_id)
     if used_by:
         raise Conflict(f"dataset {dataset_id} is an input of job(s) {', '.join(map(str, used_by[:20]))}, whose results "

@@ -9,7 +9,7 @@ Two readings of the paper's eq. 14 are kept (docs/paper-notes.md, section 5):
     lead), on top of Table 1's m_y1, m_y2. One screw stiffness k_e (eq. 15 has one), k_bx,
     k_bz, J_gz and J_gx are fitted by :func:`~ddfs.science.identification.updating.update_model`
     to Table 3's four frequencies at Z_g = 0, its one printed vector that the model can
-    reproduce (w_4, see :data:`~.comparison.TABLE3_SHAPE_USE`), and the model end points of
+    reproduce (w_4, see :data:`~.table3_shapes.TABLE3_SHAPE_USE`), and the model end points of
     Figs. 10-12 at Z_g = 300 mm (text of section 3.2: 147.5 -> 123.7 Hz, 341.6 -> 397.9 Hz,
     48.4 and 317.2 Hz constant).
 
@@ -31,6 +31,7 @@ import numpy as np
 from .. import paper
 from ..identification.updating import Target, TargetMode, UpdateResult, update_model
 from ..rig import RigParameters, reflected_rotor_mass
+from .table3_shapes import TABLE3_SHAPE_USE, printed_shape
 
 __all__ = ["PRESETS", "preset", "paper_preset", "paper_preset_fit", "paper_preset_nut_mass",
            "paper_preset_nut_mass_fit", "paper_preset_provenance", "ZG_END_M"]
@@ -83,8 +84,6 @@ def _base_rig(drive_inertia: str) -> RigParameters:
 def _table3_target(with_shapes: bool) -> Target:
     """Table 3 at Z_g = X_g = 0, paired by frequency order (Table 3 lists its modes in order;
     its names do not follow the model's energy shares, docs/paper-notes.md section 12)."""
-    from .comparison import TABLE3_SHAPE_USE, printed_shape
-
     modes = []
     for row in paper.TABLE3:
         use = with_shapes and TABLE3_SHAPE_USE[row["row"]]["fit"]
