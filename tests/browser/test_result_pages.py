@@ -254,3 +254,18 @@ def test_table3_labels_what_it_compares_and_gives_errors_in_percent(page, server
     w4 = next(line for line in text.splitlines() if line.startswith("w_4"))
     assert "high-order torsion" in w4 and "Pitch (its name)" in w4 and "284.4" in w4
     assert not FLOAT_DUMP.search(text)
+
+
+# ---------- tables without server-rounded cells ----------
+
+def test_the_page_formatter_writes_large_and_small_numbers_as_numbers_py_does(page):
+    """A plain number cell (tables of views not rounded on the server, the page's own tables) is
+    written with the same engineering exponent as ddfs.pages.figures.numbers: a stiffness of
+    1.1126e8 N/m is 111.3e6, never 111260000."""
+    from ddfs.pages.figures.numbers import significant
+
+    page.goto("/jobs")
+    values = [111256022.4, 293702980.5, 0.0012212, 30.204, 1.4863e-21, -0.000052, 2597]
+    shown = page.evaluate("async (values) => { const { fmt } = await import('/static/js/tables.js');"
+                          " return values.map((v) => fmt(v, 4)); }", values)
+    assert shown == [significant(v, 4) for v in values]
