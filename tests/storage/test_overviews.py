@@ -94,3 +94,33 @@ def test_migration_0006_builds_the_overviews_of_channels_stored_before_it(fresh_
             assert s.scalar(select(func.count()).select_from(DatasetChannel).where(DatasetChannel.overview_sha256.is_(None))) == 0
     finally:
         engine.dispose()
+
+
+def test_a_fine_zoom_decodes_only_the_frames_of_its_range(session, monkeypatch):
+    from ddfs.storage import arrays
+
+    m = _record(N_LONG, seed=4)
+    ds = _store(session, m, "frames")
+    raw = m.channel("y").values
+    decoded = []
+    real = arrays.decode_frames
+    monkeypatch.setattr(arrays, "decode_frames", lambda data: decoded.append(len(data)) or real(data))
+    for start, stop in ((100_000, 110_000), (arrays.FRAME_SAMPLES - 3, arrays.FRAME_SAMPLES + 3), (N_LONG - 7, N_LONG)):
+        got = repo.load_channel_range(session, ds, ["y"], start, stop)["y"]
+        np.testing.assert_array_equal(got, raw[start:stop])
+    y = next(c for c in ds.channels if c.name == "y")
+    whole = session.get(Blob, y.blob_sha256).size
+    assert decoded[0] < whole / 3 and decoded[2] < whole / 3  # one frame of the four
+    assert decoded[1] < 0.6 * whole  # a range across a frame edge: the two frames beside it
+
+
+def test_blobs_of_the_one_frame_codec_still_decode(session):
+    import zstandard
+
+    from ddfs.storage import arrays, blobs
+
+    values = np.random.default_rng(5).standard_normal(70_001)
+    payload = zstandard.ZstdCompressor(level=1).compress(values.astype("<f8").view(np.uint8).reshape(-1, 8).T.copy().data)
+    sha = blobs.put(session, payload, codec=arrays.CODEC_WHOLE)
+    np.testing.assert_array_equal(arrays.decode(blobs.read(session, sha), arrays.CODEC_WHOLE), values)
+    np.testing.assert_array_equal(arrays.decode_range(blobs.read(session, sha), arrays.CODEC_WHOLE, 5, 9), values[5:9])

@@ -396,10 +396,12 @@ def series(*, session: Session, ds: Dataset, names: Sequence[str], start: int, s
             out[name] = picked
     rest = [n for n in names if n not in out]
     raw = list(dict.fromkeys([n for n in rest if n not in derived] + [s for n in rest if n in derived for s in derived[n].sources]))
-    values = repo.load_channels(session, ds, raw) if raw else {}
+    # only the samples of the range, from the frames that hold them
+    values = repo.load_channel_range(session, ds, raw, start, stop) if raw else {}
     for name in rest:
         array = derived[name].compute(values) if name in derived else values[name]
-        out[name] = decimate(array, start, stop, max_points)
+        picked = decimate(array, 0, stop - start, max_points)
+        out[name] = Decimated(start, stop, picked.index + start, picked.values, picked.bucket_width)
     return {n: out[n] for n in names}
 
 

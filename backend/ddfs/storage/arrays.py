@@ -5,11 +5,17 @@ Shuffling the bytes first (all first bytes, then all second bytes, ...) puts the
 sign/exponent bytes together, which compress well; zstd at level 1 does that at about 1 GB/s,
 an order of magnitude faster than zlib, which matters for the upload budget (issue 2: upload
 <= 2x a bare CSV parse). Nothing is pickled: the payload is plain little-endian float64.
+
+The array is cut into frames of :data:`FRAME_SAMPLES` samples, each shuffled and compressed on
+its own, behind a small index of their compressed sizes: a fine zoom into a long record
+(:func:`decode_range`) decompresses the frames it covers, not the whole channel. Blobs of the
+earlier one-frame codec (:data:`CODEC_WHOLE`) still decode.
 """
 
 from __future__ import annotations
 
 import hashlib
+import struct
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -22,23 +28,87 @@ from ddfs.storage import overviews
 if TYPE_CHECKING:
     from ddfs.ingest.isolated import FileSpan
 
-CODEC = "f64le-shuffle-zstd1"
+CODEC = "f64le-shuffle-zstd1-frames"
+CODEC_WHOLE = "f64le-shuffle-zstd1"
+FRAME_SAMPLES = 1 << 16
 _ITEM = 8
+_HEAD = struct.Struct("<QII")  # samples, samples per frame, frames
+#: Bytes that always hold the header and the frame index (a billion samples need 122 KiB).
+HEAD_BYTES_MAX = 1 << 18
+
+
+def _shuffle(raw: np.ndarray) -> bytes:
+    return raw.view(np.uint8).reshape(-1, _ITEM).T.copy().data
+
+
+def _unshuffle(data: bytes) -> np.ndarray:
+    return np.frombuffer(data, dtype=np.uint8).reshape(_ITEM, -1).T.copy().view("<f8").ravel()
 
 
 def encode(values: np.ndarray) -> bytes:
-    """Compress a 1-D float64 array."""
-    raw = np.ascontiguousarray(values, dtype="<f8")
-    shuffled = raw.view(np.uint8).reshape(-1, _ITEM).T.copy()
-    return zstandard.ZstdCompressor(level=1).compress(shuffled.data)
+    """Compress a 1-D float64 array, frame by frame."""
+    raw = np.ascontiguousarray(values, dtype="<f8").ravel()
+    compressor = zstandard.ZstdCompressor(level=1)
+    frames = [compressor.compress(_shuffle(raw[i:i + FRAME_SAMPLES])) for i in range(0, raw.shape[0], FRAME_SAMPLES)]
+    index = np.array([len(f) for f in frames], dtype="<u8").tobytes()
+    return b"".join([_HEAD.pack(raw.shape[0], FRAME_SAMPLES, len(frames)), index, *frames])
+
+
+def _frames(payload: bytes) -> tuple[int, int, np.ndarray, int]:
+    n, per_frame, count = _HEAD.unpack_from(payload)
+    sizes = np.frombuffer(payload, dtype="<u8", count=count, offset=_HEAD.size).astype(np.int64)
+    return n, per_frame, sizes, _HEAD.size + 8 * count
+
+
+def frame_span(head: bytes, start: int, stop: int) -> tuple[int, int, int, int]:
+    """Where samples ``[start, stop)`` lie in a payload whose first bytes are ``head`` (the header
+    and frame index; the first 4 MiB chunk always holds them): the byte range of the frames that
+    hold them, and the sample range those frames cover."""
+    n, per_frame, sizes, body = _frames(head)
+    start, stop = max(0, min(start, n)), max(0, min(stop, n))
+    first, last = start // per_frame, max(start, stop - 1) // per_frame
+    offsets = body + np.concatenate(([0], np.cumsum(sizes)))
+    return int(offsets[first]), int(offsets[min(last + 1, len(sizes))]), first * per_frame, min(n, (last + 1) * per_frame)
+
+
+def decode_frames(data: bytes) -> np.ndarray:
+    """The samples of consecutive whole frames (the bytes :func:`frame_span` names)."""
+    decompressor = zstandard.ZstdDecompressor()
+    parts, at = [], 0
+    while at < len(data):
+        reader = decompressor.decompressobj()
+        chunk = reader.decompress(data[at:])
+        parts.append(_unshuffle(chunk))
+        at = len(data) - len(reader.unused_data)
+    return np.concatenate(parts) if len(parts) > 1 else (parts[0] if parts else np.empty(0))
+
+
+def decode_range(payload: bytes, codec: str, start: int, stop: int) -> np.ndarray:
+    """``values[start:stop]`` of an encoded array, decompressing only the frames that hold it."""
+    if codec == CODEC_WHOLE:
+        return decode(payload, codec)[start:stop]
+    if codec != CODEC:
+        raise ValueError(f"unknown array codec {codec!r}; this build reads {CODEC!r} and {CODEC_WHOLE!r}")
+    n, per_frame, sizes, body = _frames(payload)
+    start, stop = max(0, start), min(n, stop)
+    if stop <= start:
+        return np.empty(0)
+    first, last = start // per_frame, (stop - 1) // per_frame
+    offsets = body + np.concatenate(([0], np.cumsum(sizes)))
+    decompressor = zstandard.ZstdDecompressor()
+    parts = [_unshuffle(decompressor.decompress(payload[offsets[k]:offsets[k + 1]])) for k in range(first, last + 1)]
+    values = np.concatenate(parts) if len(parts) > 1 else parts[0]
+    return values[start - first * per_frame: stop - first * per_frame]
 
 
 def decode(payload: bytes, codec: str = CODEC) -> np.ndarray:
     """Inverse of :func:`encode`; refuses codecs it does not know rather than guessing."""
+    if codec == CODEC_WHOLE:
+        return _unshuffle(zstandard.ZstdDecompressor().decompress(payload))
     if codec != CODEC:
-        raise ValueError(f"unknown array codec {codec!r}; this build reads {CODEC!r}")
-    raw = np.frombuffer(zstandard.ZstdDecompressor().decompress(payload), dtype=np.uint8)
-    return raw.reshape(_ITEM, -1).T.copy().view("<f8").ravel()
+        raise ValueError(f"unknown array codec {codec!r}; this build reads {CODEC!r} and {CODEC_WHOLE!r}")
+    n = _HEAD.unpack_from(payload)[0]
+    return decode_range(payload, codec, 0, n) if n else np.empty(0)
 
 
 @dataclass(frozen=True)

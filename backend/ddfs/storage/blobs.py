@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 from typing import BinaryIO, Iterable, Iterator
 
-from sqlalchemy import delete, exists, insert, select, union_all, update
+from sqlalchemy import delete, exists, func, insert, select, union_all, update
 from sqlalchemy.orm import Session
 
 from ddfs.storage.models import Blob, BlobChunk, Dataset, DatasetChannel
@@ -90,6 +90,24 @@ def read_many(session: Session, shas: set[str]) -> dict[str, tuple[str, bytes]]:
     for sha, data in session.execute(select(BlobChunk.sha256, BlobChunk.data).where(BlobChunk.sha256.in_(shas)).order_by(BlobChunk.sha256, BlobChunk.seq)):
         parts[sha].append(data)
     return {s: (codecs[s], b"".join(p)) for s, p in parts.items()}
+
+
+def read_range(session: Session, sha256: str, start: int, stop: int) -> bytes:
+    """Bytes ``[start, stop)`` of a blob, fetching only the chunk rows that hold them."""
+    sizes = session.execute(select(BlobChunk.seq, func.length(BlobChunk.data)).where(BlobChunk.sha256 == sha256).order_by(BlobChunk.seq)).all()
+    offsets = [0]
+    for _, size in sizes:
+        offsets.append(offsets[-1] + size)
+    seqs = [seq for (seq, _), lo, hi in zip(sizes, offsets[:-1], offsets[1:]) if lo < stop and hi > start]
+    if not seqs:
+        return b""
+    data = b"".join(session.scalars(select(BlobChunk.data).where(BlobChunk.sha256 == sha256, BlobChunk.seq.in_(seqs)).order_by(BlobChunk.seq)))
+    base = offsets[seqs[0]]
+    return data[start - base: stop - base]
+
+
+def codec_of(session: Session, sha256: str) -> str | None:
+    return session.scalar(select(Blob.codec).where(Blob.sha256 == sha256))
 
 
 def delete_unreferenced(session: Session, candidates: set[str]) -> int:

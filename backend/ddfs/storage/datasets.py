@@ -185,6 +185,23 @@ def load_channels(session: Session, ds: Dataset, names: Sequence[str] | None = N
     return out
 
 
+def load_channel_range(session: Session, ds: Dataset, names: Sequence[str], start: int, stop: int) -> dict[str, np.ndarray]:
+    """Samples ``[start, stop)`` of the named channels, reading and decompressing only the
+    frames (and blob chunks) that hold them (a fine zoom into a long record)."""
+    by_name = {c.name: c for c in ds.channels}
+    out = {}
+    for n in names:
+        sha = by_name[n].blob_sha256
+        codec = blobs.codec_of(session, sha)
+        if codec != arrays.CODEC:  # a blob of the one-frame codec: the whole array
+            out[n] = arrays.decode(blobs.read(session, sha), codec)[start:stop]
+            continue
+        lo, hi, first, _ = arrays.frame_span(blobs.read_range(session, sha, 0, arrays.HEAD_BYTES_MAX), start, stop)
+        values = arrays.decode_frames(blobs.read_range(session, sha, lo, hi))
+        out[n] = values[start - first: stop - first]
+    return out
+
+
 def load_overviews(session: Session, ds: Dataset, names: Sequence[str]) -> dict[str, Overview]:
     """The stored overviews of those of the named channels that have one."""
     by_name = {c.name: c for c in ds.channels}
