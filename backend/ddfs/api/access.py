@@ -22,6 +22,7 @@ from fastapi import Depends, FastAPI, Request
 from fastapi.responses import RedirectResponse
 from fastapi.security import APIKeyCookie, HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.exc import OperationalError
+from starlette.concurrency import run_in_threadpool
 
 from ddfs.services import access
 from ddfs.services.access import LOCAL, Principal
@@ -76,7 +77,12 @@ def _from_cookie(request: Request, cookie: str) -> Principal:
     return principal
 
 
-def current_principal(
+# The dependencies below are async so that the common case (auth off, or a check of a
+# principal already found) costs no thread-pool hop; a credential's database lookup runs in
+# the pool (see ddfs.api.deps).
+
+
+async def current_principal(
     request: Request,
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
     cookie: Annotated[str | None, Depends(_cookie)],
@@ -85,9 +91,9 @@ def current_principal(
     if not auth_on(request):
         principal = LOCAL
     elif bearer is not None:
-        principal = _from_token(request, bearer.credentials)
+        principal = await run_in_threadpool(_from_token, request, bearer.credentials)
     elif cookie:
-        principal = _from_cookie(request, cookie)
+        principal = await run_in_threadpool(_from_cookie, request, cookie)
     else:
         raise Unauthorized("sign in at /login, or send Authorization: Bearer <token> (ddfs token create)")
     request.state.principal = principal
@@ -100,7 +106,7 @@ CurrentPrincipal = Annotated[Principal, Depends(current_principal)]
 def requires(role: str, scope: str):
     """A dependency that lets in only principals with at least ``role`` and ``scope``."""
 
-    def check(principal: CurrentPrincipal) -> Principal:
+    async def check(principal: CurrentPrincipal) -> Principal:
         access.require(principal, role=role, scope=scope)
         return principal
 
@@ -108,7 +114,7 @@ def requires(role: str, scope: str):
     return check
 
 
-def _by_method(request: Request, principal: CurrentPrincipal) -> Principal:
+async def _by_method(request: Request, principal: CurrentPrincipal) -> Principal:
     role, scope = METHOD_POLICY.get(request.method, ("admin", "write"))
     access.require(principal, role=role, scope=scope)
     return principal
@@ -128,7 +134,7 @@ class SignInRequired(Exception):
         self.next_path = next_path
 
 
-def page_principal(request: Request, cookie: Annotated[str | None, Depends(_cookie)]) -> Principal:
+async def page_principal(request: Request, cookie: Annotated[str | None, Depends(_cookie)]) -> Principal:
     """The pages' dependency: like :func:`current_principal` but a missing or ended session
     redirects to ``/login?next=...`` instead of answering 401."""
     if not auth_on(request):
@@ -137,7 +143,7 @@ def page_principal(request: Request, cookie: Annotated[str | None, Depends(_cook
         try:
             if not cookie:
                 raise Unauthorized("no session")
-            principal = _from_cookie(request, cookie)
+            principal = await run_in_threadpool(_from_cookie, request, cookie)
         except Unauthorized:
             target = request.url.path + (f"?{request.url.query}" if request.url.query else "")
             raise SignInRequired(target) from None

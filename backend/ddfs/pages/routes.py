@@ -149,7 +149,7 @@ def datasets_page(request: Request, session: PageSession):
 @router.get("/datasets/{dataset_id}", response_class=HTMLResponse)
 def dataset_page(request: Request, dataset_id: PageId, session: PageSession):
     try:
-        ds = dataset_service.dataset_out(dataset_service.get(session=session, dataset_id=dataset_id))
+        ds = dataset_service.dataset_out(dataset_service.read(session=session, dataset_id=dataset_id))
     except NotFound as exc:
         return _not_found(request, exc.detail)
     rig = rig_service.find(session=session, rig_id=ds["rig_id"]) if ds["rig_id"] is not None else None

@@ -282,9 +282,10 @@ def id_with_content(*, session: Session, sha256: str, kind: str) -> int | None:
     return repo.id_with_content(session, sha256=sha256, kind=kind)
 
 
-def list_page(*, session: Session, limit: int, offset: int, **filters: Any) -> tuple[list[Dataset], int]:
-    """A page of datasets; ``filters`` are the fields of :class:`ddfs.storage.datasets.DatasetFilter`."""
-    return repo.list_page(session, repo.DatasetFilter(**filters), limit=limit, offset=offset)
+def list_page(*, session: Session, limit: int, offset: int, **filters: Any) -> tuple[list[repo.DatasetRecord], int]:
+    """A page of datasets, read for display (:func:`dataset_out`); ``filters`` are the fields
+    of :class:`ddfs.storage.datasets.DatasetFilter`."""
+    return repo.list_records(session, repo.DatasetFilter(**filters), limit=limit, offset=offset)
 
 
 def original_chunks(factory, sha256: str) -> Iterator[bytes]:
@@ -301,7 +302,15 @@ def get(*, session: Session, dataset_id: int) -> Dataset:
     return ds
 
 
-def dataset_out(ds: Dataset) -> dict[str, Any]:
+def read(*, session: Session, dataset_id: int) -> repo.DatasetRecord:
+    """The dataset as read for display (:func:`dataset_out`), without the ORM's cost."""
+    found = repo.record(session, dataset_id)
+    if found is None:
+        raise NotFound(f"no dataset with id {dataset_id}")
+    return found
+
+
+def dataset_out(ds: Dataset | repo.DatasetRecord) -> dict[str, Any]:
     return {
         "id": ds.id,
         "kind": ds.kind,

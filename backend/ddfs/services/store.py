@@ -9,11 +9,11 @@ from typing import Any
 from sqlalchemy.engine import Engine
 
 from ddfs.storage import idempotency as idempotency_repo
-from ddfs.storage.database import ping, session_scope
+from ddfs.storage.database import for_writing, ping, session_scope
 from ddfs.storage.migrate import current_revision
 from ddfs.storage.models import MAX_DB_ID
 
-__all__ = ["MAX_DB_ID", "session_scope", "database_health", "replayed_response", "remember_response"]
+__all__ = ["MAX_DB_ID", "for_writing", "session_scope", "database_health", "replayed_response", "remember_response"]
 
 
 def database_health(engine: Engine) -> dict[str, Any]:

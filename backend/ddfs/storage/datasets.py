@@ -125,6 +125,53 @@ def get(session: Session, dataset_id: int) -> Dataset | None:
     )
 
 
+@dataclass(frozen=True)
+class DatasetRecord:
+    """A dataset as read for display: its row's columns as attributes (``record.name``) and its
+    channels, tags and sources, with the attribute names of :class:`Dataset`'s relationships.
+
+    Read with Core statements, not the ORM: no identity map, no instance state, no lazy loaders.
+    For one dataset that is 0.5 ms instead of 1.5 ms, most of a metadata GET (issue 14)."""
+
+    row: Any
+    channels: list[Any]
+    tags: list[Any]
+    sources: list[Any]
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.row, name)
+
+
+_CHANNEL_COLUMNS = (DatasetChannel.dataset_id, DatasetChannel.name, DatasetChannel.unit, DatasetChannel.length,
+                    DatasetChannel.minimum, DatasetChannel.maximum)
+
+
+def records(session: Session, ids: Sequence[int]) -> list[DatasetRecord]:
+    """The datasets ``ids`` as records, in the order given (missing ids are left out): four
+    statements, whatever the number of ids."""
+    if not ids:
+        return []
+    conn = session.connection()
+    rows = {r.id: r for r in conn.execute(select(Dataset.__table__).where(Dataset.id.in_(ids)))}
+    children: dict[str, dict[int, list[Any]]] = {"channels": {}, "tags": {}, "sources": {}}
+    for name, stmt in (
+        ("channels", select(*_CHANNEL_COLUMNS).where(DatasetChannel.dataset_id.in_(ids)).order_by(DatasetChannel.dataset_id, DatasetChannel.position)),
+        ("tags", select(DatasetTag.dataset_id, DatasetTag.tag).where(DatasetTag.dataset_id.in_(ids)).order_by(DatasetTag.dataset_id, DatasetTag.tag)),
+        ("sources", select(DatasetSource.dataset_id, DatasetSource.source_id).where(DatasetSource.dataset_id.in_(ids))
+         .order_by(DatasetSource.dataset_id, DatasetSource.source_id)),
+    ):
+        by_id = children[name]
+        for r in conn.execute(stmt):
+            by_id.setdefault(r.dataset_id, []).append(r)
+    return [DatasetRecord(rows[i], children["channels"].get(i, []), children["tags"].get(i, []), children["sources"].get(i, []))
+            for i in ids if i in rows]
+
+
+def record(session: Session, dataset_id: int) -> DatasetRecord | None:
+    found = records(session, [dataset_id])
+    return found[0] if found else None
+
+
 def _filtered(stmt, f: DatasetFilter):
     if f.kind:
         stmt = stmt.where(Dataset.kind == f.kind)
@@ -156,17 +203,23 @@ def id_tagged(session: Session, *, rig_id: int, name: str, tag: str) -> int | No
                           .where(Dataset.rig_id == rig_id, Dataset.name == name, DatasetTag.tag == tag))
 
 
+def _page_stmt(f: DatasetFilter, columns, *, limit: int, offset: int):
+    # Newest first, id as the tie-break, so pages are stable while rows are added.
+    return _filtered(select(*columns), f).order_by(Dataset.created_at.desc(), Dataset.id.desc()).limit(limit).offset(offset)
+
+
 def list_page(session: Session, f: DatasetFilter, *, limit: int, offset: int) -> tuple[list[Dataset], int]:
     total = session.scalar(_filtered(select(func.count()).select_from(Dataset), f)) or 0
-    stmt = (
-        _filtered(select(Dataset), f)
-        .options(selectinload(Dataset.channels), selectinload(Dataset.tags), selectinload(Dataset.sources))
-        # Newest first, id as the tie-break, so pages are stable while rows are added.
-        .order_by(Dataset.created_at.desc(), Dataset.id.desc())
-        .limit(limit)
-        .offset(offset)
-    )
+    stmt = _page_stmt(f, [Dataset], limit=limit, offset=offset).options(
+        selectinload(Dataset.channels), selectinload(Dataset.tags), selectinload(Dataset.sources))
     return list(session.scalars(stmt).all()), total
+
+
+def list_records(session: Session, f: DatasetFilter, *, limit: int, offset: int) -> tuple[list[DatasetRecord], int]:
+    """:func:`list_page` as records (:class:`DatasetRecord`), for display."""
+    total = session.scalar(_filtered(select(func.count()).select_from(Dataset), f)) or 0
+    ids = list(session.scalars(_page_stmt(f, [Dataset.id], limit=limit, offset=offset)))
+    return records(session, ids), total
 
 
 def derived_ids(session: Session, dataset_id: int) -> list[int]:

@@ -169,7 +169,7 @@ def list_datasets(
 
 @router.get("/{dataset_id}", response_model=DatasetOut)
 def get_dataset(dataset_id: IdPath, session: SessionDep):
-    return service.dataset_out(service.get(session=session, dataset_id=dataset_id))
+    return service.dataset_out(service.read(session=session, dataset_id=dataset_id))
 
 
 @router.patch("/{dataset_id}", response_model=DatasetOut)
