@@ -8,7 +8,8 @@ database behind one's back.
 from __future__ import annotations
 
 import logging
-from contextlib import asynccontextmanager
+from contextlib import asynccontextmanager, contextmanager
+from typing import Iterator
 
 from fastapi import APIRouter, Depends, FastAPI
 from sqlalchemy.engine import Engine
@@ -22,46 +23,66 @@ from ddfs.api.upload_limit import UploadLimitMiddleware
 from ddfs.api.web_security import WebSecurityMiddleware
 from ddfs import pages
 from ddfs.services import spool
+from ddfs.services.sign_in_limit import SignInLimiter
 from ddfs.settings import Settings, get_settings
-from ddfs.jobs.inprocess import InProcessEngine
+from ddfs.jobs.inprocess import InProcessEngine, RemoteWake
 from ddfs.storage.database import WalCheckpointer, make_engine, make_session_factory
 
 log = logging.getLogger("ddfs")
 
 
-def create_app(settings: Settings | None = None, *, engine: Engine | None = None) -> FastAPI:
+@contextmanager
+def background_work(settings: Settings, engine: Engine, *, wake_address: str | None = None) -> Iterator[InProcessEngine | None]:
+    """What runs once per server, however many HTTP processes it has: the sweep of spool files
+    left by a crash, the embedded job engine (its one dispatcher) and the SQLite checkpointer.
+    Yields the job engine, or None where none runs here."""
+    # Uploads cut off by a crash left their spool files behind; their owners are gone.
+    spool.sweep(settings.data_dir / "tmp")
+    job_engine = None
+    if settings.runs_jobs_in_server:
+        job_engine = InProcessEngine(settings.database_url, factory=make_session_factory(engine), workers=settings.job_workers,
+                                     heartbeat_s=settings.heartbeat_s, keep_freed_memory=settings.keep_freed_memory,
+                                     wake_address=wake_address)
+        job_engine.start()
+    checkpointer = WalCheckpointer(engine).start() if settings.is_sqlite else None
+    try:
+        yield job_engine
+    finally:
+        if job_engine is not None:
+            job_engine.stop()
+        if checkpointer is not None:
+            checkpointer.stop()
+
+
+def create_app(settings: Settings | None = None, *, engine: Engine | None = None, background: bool = True,
+               job_wake: RemoteWake | None = None) -> FastAPI:
     """The application; ``engine`` is the process's one engine when the caller has built it
-    already (``ddfs serve`` migrates through it first), else it is built here."""
+    already (``ddfs serve`` migrates through it first), else it is built here.
+
+    With ``background`` off the app is one of several HTTP processes of a server (``ddfs serve
+    --workers N``): the server's own process runs :func:`background_work` once, and a job
+    queued here wakes its dispatcher through ``job_wake``. Else the app runs that work itself."""
     settings = settings or get_settings()
     engine = engine if engine is not None else make_engine(settings.database_url)
     session_factory = make_session_factory(engine)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        # Uploads cut off by a crash left their spool files behind; their owners are gone.
-        spool.sweep(settings.data_dir / "tmp")
         if settings.parse_isolation:
             import threading
 
             from ddfs.services.datasets import warm_up_parsing
 
             threading.Thread(target=warm_up_parsing, name="parse-fork-server", daemon=True).start()
-        # The embedded job engine runs inside the server only where no distributed workers
-        # take the jobs (SQLite, or DDFS_JOB_BACKEND=inprocess), and only if asked for workers.
-        job_engine = None
-        if settings.effective_job_backend == "inprocess" and settings.job_workers > 0:
-            job_engine = InProcessEngine(settings.database_url, factory=session_factory, workers=settings.job_workers, heartbeat_s=settings.heartbeat_s,
-                                         keep_freed_memory=settings.keep_freed_memory)
-            job_engine.start()
-        app.state.job_engine = job_engine
-        checkpointer = WalCheckpointer(engine).start() if settings.is_sqlite else None
         try:
-            yield
+            if not background:
+                app.state.job_engine = job_wake
+                yield
+            else:
+                with background_work(settings, engine) as job_engine:
+                    app.state.job_engine = job_engine
+                    yield
         finally:
-            if job_engine is not None:
-                job_engine.stop()
-            if checkpointer is not None:
-                checkpointer.stop()
             engine.dispose()
 
     app = FastAPI(
@@ -76,6 +97,9 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
     app.state.settings = settings
     app.state.engine = engine
     app.state.session_factory = session_factory
+    app.state.sign_in_limiter = SignInLimiter(max_failures_per_name=settings.sign_in_failures_per_name,
+                                              max_failures_per_address=settings.sign_in_failures_per_address,
+                                              window_s=settings.sign_in_window_min * 60)
 
     api = APIRouter(prefix="/api/v1")
     api.include_router(health.router)  # public: liveness for load balancers and compose

@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 import errno
 import json
-import logging
 import socket
 import sys
 from pathlib import Path
 
 from ddfs.allocator import keep_freed_memory
+from ddfs.logs import configure_logging
 from ddfs.services.errors import ServiceError
 from ddfs.settings import Settings, UnsafeBinding, check_binding, get_settings, is_loopback
 
@@ -67,6 +67,7 @@ def cmd_serve(args, settings: Settings) -> int:
 
     # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.app import create_app
+    from ddfs.serve import serve_workers, worker_count
     from ddfs.storage.migrate import upgrade
 
     try:
@@ -79,11 +80,16 @@ def cmd_serve(args, settings: Settings) -> int:
         settings = settings.model_copy(update={"allowed_hosts": f"{settings.allowed_hosts},{args.host}"})
     # The port first: a busy one is said before migrations run and before the banner promises it.
     listener = bind_listener(args.host, args.port)
-    engine = _engine(settings)  # the one engine of the server process: migrations, requests, job dispatch
-    upgrade(engine)  # start-up step, never at import
+    workers = worker_count(args.workers if args.workers is not None else settings.serve_workers)
+    engine = _engine(settings)  # the server process's engine: migrations, job dispatch (and requests with one process)
+    upgrade(engine)  # start-up step, never at import, once before any worker starts
     if settings.keep_freed_memory:
         keep_freed_memory()
-    print(f"DDFS Lab on http://{args.host}:{args.port}  (database: {settings.database_url.split('@')[-1]})", flush=True)
+    print(f"DDFS Lab on http://{args.host}:{args.port}  (database: {settings.database_url.split('@')[-1]}, "
+          f"{workers} HTTP process{'es' if workers > 1 else ''})", flush=True)
+    if workers > 1:
+        serve_workers(settings, engine, listener, workers=workers)
+        return 0
     config = uvicorn.Config(create_app(settings, engine=engine), host=args.host, port=args.port, log_level=settings.log_level)
     uvicorn.Server(config).run(sockets=[listener])
     return 0
@@ -301,6 +307,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("serve", help="migrate the database to head, then serve the API and the pages")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="HTTP processes (default DDFS_SERVE_WORKERS, 0: one per core); one of them would run everything itself")
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("user", help="manage the users who may sign in (DDFS_AUTH=on)")
@@ -361,10 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     settings = get_settings()
-    logging.basicConfig(level=settings.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
-    # Alembic announces each of its autogenerate plugins at INFO on every start (seven lines
-    # that say nothing about this database); its migration lines stay.
-    logging.getLogger("alembic.runtime.plugins").setLevel(max(logging.WARNING, logging.getLogger().level))
+    configure_logging(settings.log_level)
     return args.func(args, settings)
 
 

@@ -31,6 +31,8 @@ class Settings(BaseSettings):
     database_url: str = Field(default="", description="SQLAlchemy URL; default sqlite:///<data dir>/ddfs.db.")
     max_upload_mb: float = Field(default=512, gt=0, description="Largest accepted upload, in MiB; enforced while streaming.")
     job_workers: int = Field(default=1, ge=0, description="Worker processes `ddfs serve` runs for jobs on the embedded default.")
+    serve_workers: int = Field(default=0, ge=0, le=64, description="HTTP processes of `ddfs serve` (0: one per core); "
+                               "the job dispatcher, migrations and checkpoints stay in one process whatever their number.")
     job_backend: str = Field(default="auto", description="'inprocess', 'procrastinate', or 'auto' (procrastinate on PostgreSQL).")
     heartbeat_s: float = Field(default=5.0, gt=0, description="Worker heartbeat period; a job is stalled after 4 missed beats.")
     job_plugins: str = Field(default="", description="Comma-separated modules that register a lab's own job kinds (and views); "
@@ -38,6 +40,9 @@ class Settings(BaseSettings):
     log_level: str = Field(default="info")
     auth: Literal["on", "off"] = Field(default="off", description="Access control: 'on' (users, sessions, API tokens) or 'off', allowed only while serving on loopback.")
     allowed_hosts: str = Field(default="localhost,127.0.0.1,::1", description="Comma-separated host names the Host header may carry ('*': any, when a proxy checks it).")
+    sign_in_failures_per_name: int = Field(default=10, ge=1, description="Failed sign-ins one user name may have within sign_in_window_min before it is refused (429).")
+    sign_in_failures_per_address: int = Field(default=30, ge=1, description="Failed sign-ins one client address may have within sign_in_window_min before it is refused (429).")
+    sign_in_window_min: float = Field(default=15, gt=0, description="Window of the sign-in limits, minutes (counted from a key's first failure).")
     session_hours: float = Field(default=12.0, gt=0, le=24 * 90, description="Lifetime of a browser session after signing in, hours.")
     max_channels: int = Field(default=256, ge=1, description="Channels (columns, variables) one dataset may have.")
     max_samples_per_channel: int = Field(default=50_000_000, ge=1, description="Samples one channel may have.")
@@ -107,6 +112,13 @@ class Settings(BaseSettings):
         if self.job_backend != "auto":
             return self.job_backend
         return "inprocess" if self.is_sqlite else "procrastinate"
+
+    @property
+    def runs_jobs_in_server(self) -> bool:
+        """Whether ``ddfs serve`` runs the jobs itself (the embedded engine): only where no
+        distributed workers take them (SQLite, or DDFS_JOB_BACKEND=inprocess), and only if
+        asked for job workers."""
+        return self.effective_job_backend == "inprocess" and self.job_workers > 0
 
 
 LOOPBACK_NAMES = frozenset({"localhost", "localhost.localdomain", "ip6-localhost"})

@@ -195,6 +195,48 @@ def test_wrong_password_and_unknown_user_say_the_same(anon):
     assert a.status_code == b.status_code == 401 and a.json()["detail"] == b.json()["detail"]
 
 
+def test_sign_in_failures_are_limited_per_name_and_per_address(auth_app, anon):
+    from ddfs.services.sign_in_limit import SignInLimiter
+
+    auth_app.state.sign_in_limiter = SignInLimiter(max_failures_per_name=3, max_failures_per_address=5, window_s=900)
+    login = lambda name, password: anon.post("/api/v1/auth/login", json={"name": name, "password": password})  # noqa: E731
+    assert [login("emil", "wrong password").status_code for _ in range(3)] == [401] * 3
+    refused = login("emil", PASSWORD)  # the right password too, once the name's budget is spent
+    assert refused.status_code == 429 and 1 <= int(refused.headers["retry-after"]) <= 900
+    assert refused.headers["content-type"].startswith("application/problem+json") and "user name" in refused.json()["detail"]
+    assert login("EMIL ", "wrong password").status_code == 429  # the same name, however spelt
+    # Another name from the same address still may, until the address's budget is spent.
+    assert login("ada", PASSWORD).status_code == 200
+    assert login("vera", "wrong password").status_code == 401
+    assert login("nobody", "wrong password").status_code == 401
+    after = login("ada", PASSWORD)
+    assert after.status_code == 429 and "client address" in after.json()["detail"]
+
+
+def test_sign_in_limiter_forgets_after_its_window_and_stays_bounded():
+    from ddfs.services.sign_in_limit import SignInLimiter, TooManySignIns
+
+    now = [0.0]
+    limiter = SignInLimiter(max_failures_per_name=2, max_failures_per_address=100, window_s=60, max_keys=50, clock=lambda: now[0])
+    limiter.failed(name="emil", address="10.0.0.1")
+    limiter.failed(name="emil", address="10.0.0.1")
+    with pytest.raises(TooManySignIns) as refused:
+        limiter.check(name="emil", address="10.0.0.1")
+    assert refused.value.headers["Retry-After"] == "60"
+    now[0] = 59.5
+    with pytest.raises(TooManySignIns):
+        limiter.check(name="emil", address="10.0.0.1")
+    now[0] = 60.0  # the window that began with the first failure is over
+    limiter.check(name="emil", address="10.0.0.1")
+    limiter.failed(name="emil", address="10.0.0.1")
+    limiter.succeeded(name="emil")  # a success clears the name
+    limiter.failed(name="emil", address="10.0.0.1")
+    limiter.check(name="emil", address="10.0.0.1")
+    for i in range(1000):  # a flood of names and addresses
+        limiter.failed(name=f"user{i}", address=f"10.1.{i // 256}.{i % 256}")
+    assert len(limiter) == 50
+
+
 def test_pages_send_to_login_and_back(anon):
     r = anon.get("/datasets?kind=friction", follow_redirects=False)
     assert r.status_code == 303 and r.headers["location"] == "/login?next=/datasets%3Fkind%3Dfriction"

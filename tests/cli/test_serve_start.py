@@ -8,13 +8,14 @@ import subprocess
 import sys
 import time
 import urllib.request
+from pathlib import Path
 
-SERVE_TIMEOUT_S = 60
+SERVE_TIMEOUT_S = 120  # two HTTP processes import the app at once, on 2 loaded cores
 
 
 def _serve(port: int, data_dir, **env) -> subprocess.Popen:
     env = dict(os.environ, DDFS_DATABASE_URL=f"sqlite:///{data_dir / 'ddfs.db'}", DDFS_DATA_DIR=str(data_dir),
-               DDFS_JOB_WORKERS="0", **env)
+               DDFS_JOB_WORKERS="0", DDFS_SERVE_WORKERS="2", **env)
     return subprocess.Popen([sys.executable, "-m", "ddfs.cli", "serve", "--port", str(port)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -54,5 +55,7 @@ def test_a_start_has_no_alembic_plugin_lines_and_answers(tmp_path):
         out, err = proc.communicate(timeout=SERVE_TIMEOUT_S)
     log = out + err
     assert "alembic.runtime.plugins" not in log, log
-    assert "Running upgrade" in log  # the migrations themselves are still reported
+    # The migrations themselves are still reported, each once, before the two HTTP processes start.
+    migrations = list((Path(__file__).resolve().parents[2] / "migrations" / "versions").glob("0*.py"))
+    assert log.count("Running upgrade") == len(migrations), log
     assert f"DDFS Lab on http://127.0.0.1:{port}" in out

@@ -14,7 +14,7 @@ from pathlib import Path
 import httpx
 
 REPO = Path(__file__).resolve().parents[2]
-STARTUP_TIMEOUT_S = 60.0
+STARTUP_TIMEOUT_S = 120.0  # two HTTP processes import the app at once, on 2 loaded cores
 
 
 def free_port() -> int:
@@ -27,7 +27,7 @@ def ddfs_env(database_url: str, data_dir: Path, **extra: str) -> dict[str, str]:
     env = dict(os.environ)
     env.update(
         DDFS_DATABASE_URL=database_url, DDFS_DATA_DIR=str(data_dir), DDFS_JOB_PLUGINS="tests.jobs.slow_kind",
-        DDFS_HEARTBEAT_S="0.5", DDFS_LOG_LEVEL="warning", PYTHONPATH=str(REPO) + os.pathsep + env.get("PYTHONPATH", ""),
+        DDFS_HEARTBEAT_S="0.5", DDFS_LOG_LEVEL="warning", DDFS_SERVE_WORKERS="2", PYTHONPATH=str(REPO) + os.pathsep + env.get("PYTHONPATH", ""),
     )
     env.update(extra)
     return env
@@ -46,8 +46,10 @@ def wait_healthy(base: str, timeout: float = STARTUP_TIMEOUT_S) -> None:
 
 
 class Server:
-    def __init__(self, database_url: str, data_dir: Path, **extra: str):
-        self.port = free_port()
+    """``ddfs serve`` with two HTTP processes (DDFS_SERVE_WORKERS, whatever the machine's cores)."""
+
+    def __init__(self, database_url: str, data_dir: Path, *, port: int | None = None, **extra: str):
+        self.port = port or free_port()
         self.base = f"http://127.0.0.1:{self.port}"
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "ddfs.cli", "serve", "--port", str(self.port)], env=ddfs_env(database_url, data_dir, **extra), cwd=REPO,

@@ -12,14 +12,15 @@ import logging
 import multiprocessing
 import os
 import socket
+import sys
 import threading
-import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
 from sqlalchemy.exc import DBAPIError
 
 from ddfs.allocator import keep_freed_memory
+from ddfs.lifetime import exit_with_parent
 from ddfs.jobs.runner import execute_job, stall_after_s
 from ddfs.storage import jobs as repo
 from ddfs.storage.database import make_engine, make_session_factory, session_scope
@@ -29,22 +30,12 @@ log = logging.getLogger("ddfs.jobs")
 _child_factory = None
 
 
-#: How often a job process checks that the server that started it is still alive, s.
-ORPHAN_CHECK_S = 1.0
-
-
-def _exit_when_orphaned(parent_pid: int) -> None:
-    # A server killed hard (SIGKILL, the OOM killer) cannot stop its pool, and a spawned
-    # worker blocked on its task queue would wait forever: it holds both ends of the queue's
-    # pipe, so it never sees end-of-file. Its job, if any, is run again by the next server.
-    while os.getppid() == parent_pid:
-        time.sleep(ORPHAN_CHECK_S)
-    os._exit(1)
-
-
 def _child_init(database_url: str, keep_memory: bool, parent_pid: int) -> None:
     global _child_factory
-    threading.Thread(target=_exit_when_orphaned, args=(parent_pid,), name="ddfs-orphan-check", daemon=True).start()
+    # Polled, not PR_SET_PDEATHSIG: the pool starts its processes from the dispatcher's and
+    # the pool's own threads, whose end is not the server's. A job cut off so is run again by
+    # the next server (its heartbeat stops).
+    exit_with_parent(parent_pid)
     if keep_memory:
         keep_freed_memory()
     _child_factory = make_session_factory(make_engine(database_url))
@@ -70,11 +61,34 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
         p.join(timeout=5)
 
 
+def wake_address(server_pid: int) -> str | None:
+    """Where the engine of server ``server_pid`` hears that a job was queued by one of the
+    server's HTTP processes: a Linux abstract socket (no file to clean up), else None (the
+    dispatcher then finds the job at its next poll)."""
+    return f"\0ddfs-jobs-{server_pid}" if sys.platform.startswith("linux") else None
+
+
+class RemoteWake:
+    """:meth:`InProcessEngine.notify` from another process of the same server."""
+
+    def __init__(self, address: str):
+        self.address = address
+        self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        self._sock.setblocking(False)
+
+    def notify(self) -> None:
+        try:
+            self._sock.sendto(b"!", self.address)
+        except OSError:  # not listening (stopping) or its buffer full: it polls anyway
+            pass
+
+
 class InProcessEngine:
     def __init__(self, database_url: str, *, factory, workers: int, heartbeat_s: float, poll_s: float = 0.5,
-                 keep_freed_memory: bool = False):
+                 keep_freed_memory: bool = False, wake_address: str | None = None):
         """``factory``: the server's session factory (its one engine) for the dispatcher;
-        ``database_url`` is for the job processes, which build their own."""
+        ``database_url`` is for the job processes, which build their own; at ``wake_address``
+        (:func:`wake_address`) the server's HTTP processes say a job was queued."""
         self.database_url = database_url
         self.keep_freed_memory = keep_freed_memory  # in the job processes (ddfs.allocator)
         self.workers = max(1, workers)
@@ -88,6 +102,8 @@ class InProcessEngine:
         self._inflight: dict[int, Future] = {}
         self._pool: ProcessPoolExecutor | None = None
         self._thread: threading.Thread | None = None
+        self.wake_address = wake_address
+        self._listener: threading.Thread | None = None
 
     def _new_pool(self) -> ProcessPoolExecutor:
         # spawn, not fork: the server has threads (and an event loop) that must not be copied.
@@ -99,6 +115,21 @@ class InProcessEngine:
         self._pool = self._new_pool()
         self._thread = threading.Thread(target=self._loop, name="ddfs-dispatcher", daemon=True)
         self._thread.start()
+        if self.wake_address is not None:
+            sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+            sock.bind(self.wake_address)
+            sock.settimeout(self.poll_s)  # so that the listener sees a stop
+            self._listener = threading.Thread(target=self._listen, args=(sock,), name="ddfs-job-wake", daemon=True)
+            self._listener.start()
+
+    def _listen(self, sock: socket.socket) -> None:
+        with sock:
+            while not self._stop.is_set():
+                try:
+                    sock.recv(16)
+                except TimeoutError:
+                    continue
+                self._wake.set()
 
     def notify(self) -> None:
         """A job was queued: look now rather than at the next poll."""
@@ -116,6 +147,8 @@ class InProcessEngine:
         self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout=10)
+        if self._listener is not None:
+            self._listener.join(timeout=10)
         if self._pool is not None:
             _terminate(self._pool)
         if self._inflight:

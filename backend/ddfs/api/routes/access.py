@@ -12,7 +12,7 @@ from ddfs.api.access import CSRF_COOKIE, SESSION_COOKIE, Admin, Viewer, Writer
 from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.schemas import IdPath
 from ddfs.services import access as service
-from ddfs.services.errors import Forbidden
+from ddfs.services.errors import Forbidden, Unauthorized
 
 router = APIRouter(tags=["access"])
 
@@ -70,8 +70,17 @@ class UserOut(BaseModel):
 @router.post("/auth/login", response_model=PrincipalOut)
 def login(body: Login, request: Request, response: Response, session: SessionDep, settings: SettingsDep):
     """Check a name and password; on success set the session cookie (HttpOnly, SameSite=Lax,
-    Secure on HTTPS) and the CSRF cookie the pages echo in ``X-CSRF-Token``."""
-    user = service.authenticate(session=session, name=body.name, password=body.password)
+    Secure on HTTPS) and the CSRF cookie the pages echo in ``X-CSRF-Token``. Failed attempts
+    are limited per name and per client address (429 with ``Retry-After``)."""
+    limiter = request.app.state.sign_in_limiter
+    address = request.client.host if request.client else ""
+    limiter.check(name=body.name, address=address)
+    try:
+        user = service.authenticate(session=session, name=body.name, password=body.password)
+    except Unauthorized:
+        limiter.failed(name=body.name, address=address)
+        raise
+    limiter.succeeded(name=body.name)
     new = service.start_session(session=session, user=user, lifetime_s=settings.session_hours * 3600)
     secure = request.url.scheme == "https"
     max_age = int(settings.session_hours * 3600)
