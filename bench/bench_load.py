@@ -12,7 +12,7 @@ cores with the server, as it would on a 2-core lab box. Printed per endpoint:
 4. 10 concurrent 10 MB uploads, each checked by its sha256 in the store, while 20 clients keep
    reading at 2 req/s: the uploads' times and the reads' p99 (goal: under 250 ms).
 
-    python bench/bench_load.py [--database sqlite|postgresql] [--seconds 15]
+    python bench/bench_load.py [--database sqlite|postgresql] [--seconds 15] [--workers N]
 """
 
 from __future__ import annotations
@@ -45,13 +45,14 @@ def sweep_csv(n: int, seed: int) -> bytes:
     return f"# seed {seed}\ntime [s],u1 [V],y1 [m],y2 [m]\n{lines}\n".encode()
 
 
-def start_server(url: str, data_dir: Path) -> tuple[str, subprocess.Popen]:
+def start_server(url: str, data_dir: Path, workers: int) -> tuple[str, subprocess.Popen]:
     port = free_port()
-    env = dict(os.environ, DDFS_DATABASE_URL=url, DDFS_DATA_DIR=str(data_dir), DDFS_LOG_LEVEL="warning", DDFS_JOB_WORKERS="0")
+    env = dict(os.environ, DDFS_DATABASE_URL=url, DDFS_DATA_DIR=str(data_dir), DDFS_LOG_LEVEL="warning", DDFS_JOB_WORKERS="0",
+               DDFS_SERVE_WORKERS=str(workers))
     proc = subprocess.Popen([sys.executable, "-m", "ddfs.cli", "serve", "--port", str(port)], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     base = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 180
     while time.monotonic() < deadline:
         try:
             if httpx.get(f"{base}/api/v1/health", timeout=2).status_code == 200:
@@ -169,13 +170,16 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--database", choices=["sqlite", "postgresql"], default="sqlite")
     ap.add_argument("--seconds", type=float, default=15.0)
+    ap.add_argument("--workers", type=int, default=0, help="HTTP processes of ddfs serve (0: its default, one per core)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="ddfs-load-") as tmp:
         url, drop = database_url(args.database, Path(tmp))
-        base, proc = start_server(url, Path(tmp))
-        print(f"ddfs serve on {args.database}, {os.cpu_count()} cores shared with the load generator")
+        base, proc = start_server(url, Path(tmp), args.workers)
+        print(f"ddfs serve on {args.database} with {args.workers or 'one per core'} HTTP process(es), "
+              f"{os.cpu_count()} cores shared with the load generator; load average {os.getloadavg()[0]:.1f} at start")
         try:
             asyncio.run(run(base, args.seconds))
+            print(f"load average {os.getloadavg()[0]:.1f} at the end (figures under load are upper bounds)")
         finally:
             proc.terminate()
             proc.wait(timeout=30)
