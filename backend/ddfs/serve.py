@@ -24,7 +24,6 @@ processes by their orphan check; the next server takes their jobs as stalled.
 
 from __future__ import annotations
 
-import functools
 import os
 import socket
 
@@ -53,18 +52,30 @@ def worker_count(asked: int) -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def worker_app(settings_json: str, job_wake_address: str | None, server_pid: int):
-    """The app of one HTTP worker process (an uvicorn factory, called in the worker): the
-    server's own settings, none of the once-per-server work."""
-    from ddfs.app import create_app
-    from ddfs.jobs.inprocess import RemoteWake
+class WorkerApp:
+    """The app factory of one HTTP worker process (uvicorn calls it in the worker): the
+    server's own settings, none of the once-per-server work.
 
-    exit_with_parent(server_pid, immediately=True)
-    settings = Settings.model_validate_json(settings_json)
-    configure_logging(settings.log_level)
-    if settings.keep_freed_memory:
-        keep_freed_memory()
-    return create_app(settings, background=False, job_wake=RemoteWake(job_wake_address) if job_wake_address else None)
+    It reaches the worker pickled; unpickling it, the first thing the new process does, ties
+    the worker's life to the server's, before the app's imports (a minute on a loaded 2-core
+    machine, during which a SIGKILLed server would otherwise leave the worker running)."""
+
+    def __init__(self, settings_json: str, job_wake_address: str | None, server_pid: int):
+        self.settings_json, self.job_wake_address, self.server_pid = settings_json, job_wake_address, server_pid
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        exit_with_parent(self.server_pid, immediately=True)
+
+    def __call__(self):
+        from ddfs.app import create_app
+        from ddfs.jobs.inprocess import RemoteWake
+
+        settings = Settings.model_validate_json(self.settings_json)
+        configure_logging(settings.log_level)
+        if settings.keep_freed_memory:
+            keep_freed_memory()
+        return create_app(settings, background=False, job_wake=RemoteWake(self.job_wake_address) if self.job_wake_address else None)
 
 
 def serve_workers(settings: Settings, engine, listener: socket.socket, *, workers: int) -> None:
@@ -79,7 +90,7 @@ def serve_workers(settings: Settings, engine, listener: socket.socket, *, worker
 
     address = wake_address(os.getpid()) if settings.runs_jobs_in_server else None
     host, port = listener.getsockname()[:2]
-    app_factory = functools.partial(worker_app, settings.model_dump_json(), address, os.getpid())
+    app_factory = WorkerApp(settings.model_dump_json(), address, os.getpid())
     config = uvicorn.Config(app_factory, factory=True, host=host, port=port, workers=workers, log_level=settings.log_level,
                             timeout_worker_healthcheck=HEALTHCHECK_TIMEOUT_S)
     try:
