@@ -8,6 +8,7 @@ database behind one's back.
 from __future__ import annotations
 
 import logging
+import threading
 from contextlib import asynccontextmanager, contextmanager
 from typing import Iterator
 
@@ -23,6 +24,7 @@ from ddfs.api.upload_limit import UploadLimitMiddleware
 from ddfs.api.web_security import WebSecurityMiddleware
 from ddfs import pages
 from ddfs.services import spool
+from ddfs.services.datasets import warm_up_parsing
 from ddfs.services.sign_in_limit import SignInLimiter
 from ddfs.settings import Settings, get_settings
 from ddfs.jobs.inprocess import InProcessEngine, RemoteWake
@@ -69,10 +71,6 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         if settings.parse_isolation:
-            import threading
-
-            from ddfs.services.datasets import warm_up_parsing
-
             threading.Thread(target=warm_up_parsing, name="parse-fork-server", daemon=True).start()
         try:
             if not background:

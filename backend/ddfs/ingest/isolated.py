@@ -33,6 +33,7 @@ from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
 
+from . import checked_request, parse_received  # the package is whole before any importer reaches here
 from .dataset import ParsedDataset
 from .errors import IngestError
 from .limits import DEFAULT_LIMITS, IngestLimits
@@ -164,8 +165,6 @@ def _child(control, conn, path: str, filename: str, limits: IngestLimits, memory
     resource.setrlimit(resource.RLIMIT_AS, (_vm_bytes() + memory_bytes,) * 2)
     # CPU time too: a child whose server died (and so stopped watching the clock) still ends.
     resource.setrlimit(resource.RLIMIT_CPU, (int(cpu_s) + 1, int(cpu_s) + 2))
-    from ddfs.ingest import checked_request, parse_received
-
     received = ReceivedFile(pathlib.Path(path), control, check=checked_request)
     try:
         parsed = parse_received(received, filename=filename, limits=limits)
