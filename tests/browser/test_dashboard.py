@@ -124,7 +124,7 @@ def test_dataset_page_draws_channels_and_refetches_on_zoom(page, server, screens
         page.evaluate("(s) => Plotly.relayout(document.querySelector(s), {'xaxis.range': [1.0, 1.5]})", plot)
     assert zoomed.value.ok
     page.wait_for_function("(s) => document.querySelector(s + ' + p').textContent.includes('all shown')", arg=plot, timeout=DRAW_TIMEOUT_MS)
-    shot(page, screenshots, "dataset")  # docs/screenshot-dataset.png is a copy of this one, taken by hand
+    shot(page, screenshots, "dataset")  # docs/screenshot-dataset.png: a demo sync_error run page, taken by hand from `ddfs demo`
     # the metadata form saves through PATCH
     page.fill("#meta-form input[name=name]", "renamed sweep")
     page.click("#meta-form button[type=submit]")
