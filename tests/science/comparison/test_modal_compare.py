@@ -6,6 +6,7 @@ import pytest
 from ddfs.science.comparison import (MeasuredConfiguration, MeasuredMode, ModelCase, compare_modes, pair_modes,
                                      predict_held_out, trend_curves)
 from ddfs.science.dynamics import location_vector, modes, sweep
+from ddfs.science.dynamics.mac import COMPARISON_MAX_RATIO
 from tests.science.dynamics.rigs import rig
 from tests.tolerances import COMPARE_EXACT_RTOL, COMPARE_PREDICTION_RTOL, COMPARE_TREND_INTERP_RTOL
 
@@ -154,3 +155,27 @@ def test_modes_alike_at_the_sensors_are_told_apart_by_frequency():
     pairing, _ = pair_modes(TRUTH, cfg)
     assert pairing.method == "mac" and pairing.model_index == picked
     assert min(pairing.mac_matrix[0]) > 0.99  # the shapes alone could not tell
+
+
+def test_a_look_alike_far_away_does_not_outscore_the_mode_near_in_frequency():
+    """The demo's corner at Z_g = 300 mm, X_g = 400 mm: a measured mode whose shape matches a
+    model mode 3.75x away (MAC 0.99) pairs with the model mode near it in frequency instead; a
+    measured mode with no model mode within COMPARISON_MAX_RATIO is left unpaired."""
+    z, x = 0.3, TRUTH.L / 2
+    res = modes(TRUTH, Z_g=z, X_g=x)
+    elastic = [j for j, f in enumerate(res.frequencies_hz) if f > 0]
+    near, far = elastic[1], elastic[-1]
+    assert res.frequencies_hz[far] > 2.2 * res.frequencies_hz[near]
+
+    def shape_of(j):
+        return {s: float(location_vector(TRUTH, s, X_g=x, Z_g=z) @ res.shapes[:, j]) for s in SENSORS}
+
+    decoy = MeasuredMode(1.05 * float(res.frequencies_hz[near]), shape_of(far))
+    lonely = MeasuredMode(5.0 * float(res.frequencies_hz[far]), shape_of(far))
+    pairing, _ = pair_modes(TRUTH, MeasuredConfiguration(z, x, (decoy, lonely)))
+    assert pairing.method == "mac"
+    paired, unpaired = pairing.model_index
+    assert paired != far and unpaired is None
+    assert 1 / COMPARISON_MAX_RATIO <= res.frequencies_hz[paired] / decoy.frequency_hz <= COMPARISON_MAX_RATIO
+    rows = compare_modes([ModelCase(TRUTH)], [MeasuredConfiguration(z, x, (decoy, lonely))]).rows
+    assert [r.model_hz is None for r in rows] == [False, True]

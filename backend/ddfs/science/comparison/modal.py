@@ -9,8 +9,10 @@ Pairing of measured with model modes (one configuration at a time):
    same locations by the rigid-stage corner kinematics (eq. 5, 8, 9,
    :func:`~ddfs.science.dynamics.kinematics.location_vector`) and the one-to-one assignment
    with the largest summed MAC, less :data:`~ddfs.science.dynamics.mac.FREQUENCY_WEIGHT` times the log-frequency
-   distance of each pair, is taken. MAC is blind to the sign and the scaling of a shape, and
-   the assignment to the order in which the modes are listed.
+   distance of each pair, is taken, among pairs whose frequencies lie within a factor
+   :data:`~ddfs.science.dynamics.mac.COMPARISON_MAX_RATIO` of each other; a measured mode with
+   no model mode inside that window is reported unpaired. MAC is blind to the sign and the
+   scaling of a shape, and the assignment to the order in which the modes are listed.
 2. **by frequency order** otherwise: the i-th measured elastic mode with the i-th elastic
    model mode.
 
@@ -27,7 +29,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..dynamics.kinematics import location_vector
-from ..dynamics.mac import mac, pair_by_mac
+from ..dynamics.mac import COMPARISON_MAX_RATIO, mac, pair_by_mac
 from ..dynamics.modal import ModalResult, modes
 from ..dynamics.model import check_model
 from ..dynamics.sweep import sweep
@@ -231,7 +233,7 @@ def pair_modes(params: RigParameters, cfg: MeasuredConfiguration, *, model: str 
         S[a] = mac(v, B @ res.shapes[:, elastic])[0]
     f_meas = np.array([cfg.modes[i].frequency_hz for i in meas])
     f_model = res.frequencies_hz[elastic]
-    ri, ci = pair_by_mac(S, f_meas, f_model)
+    ri, ci = pair_by_mac(S, f_meas, f_model, max_ratio=COMPARISON_MAX_RATIO)
     for a, b in zip(ri, ci):
         index[meas[a]] = elastic[b]
         macs[meas[a]] = float(S[a, b])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-__all__ = ["FREQUENCY_WEIGHT", "mac", "pair_by_mac"]
+__all__ = ["FREQUENCY_WEIGHT", "COMPARISON_MAX_RATIO", "mac", "pair_by_mac"]
 
 #: Weight of the frequency distance |ln(f_model / f_measured)| against the MAC in
 #: :func:`pair_by_mac`. Corner sensors see the stage only: two yaw-dominated modes (the stage
@@ -14,6 +14,14 @@ __all__ = ["FREQUENCY_WEIGHT", "mac", "pair_by_mac"]
 #: frequency costs 0.17 of MAC: shapes still decide between modes within tens of per cent of
 #: each other, and a decade costs 0.58, more than any MAC can make up.
 FREQUENCY_WEIGHT = 0.25
+
+#: Widest frequency ratio at which the modal comparison still calls a model mode the prediction of
+#: a measured one. The weight above is soft: a decoy 3.75x away with MAC 0.99 (the demo's corner
+#: accelerometers at Z_g = 300 mm, X_g = 400 mm, where the extraction found 3 of 4 modes) still
+#: outscored the model mode 8 % away. A model that misses a mode by a factor 2 has not predicted it;
+#: such a measured mode pairs within the window or is reported unpaired. Model updating does not
+#: use it: while the parameters move, a mode leaving the window would leave the cost.
+COMPARISON_MAX_RATIO = 2.0
 
 
 def mac(phi_a, phi_b) -> np.ndarray:
@@ -52,7 +60,8 @@ def mac(phi_a, phi_b) -> np.ndarray:
     return np.clip(out, 0.0, 1.0)
 
 
-def pair_by_mac(S, f_measured, f_model, *, frequency_weight: float = FREQUENCY_WEIGHT) -> tuple[np.ndarray, np.ndarray]:
+def pair_by_mac(S, f_measured, f_model, *, frequency_weight: float = FREQUENCY_WEIGHT,
+                max_ratio: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """One-to-one pairing of measured with model modes: the assignment with the largest summed
     ``MAC - frequency_weight |ln(f_model / f_measured)|`` (model updating and the modal comparison
     pair the same way).
@@ -63,11 +72,23 @@ def pair_by_mac(S, f_measured, f_model, *, frequency_weight: float = FREQUENCY_W
         MAC matrix, shape ``(n_measured, n_model)``.
     f_measured, f_model : array_like, Hz
         Shapes ``(n_measured,)`` and ``(n_model,)``, all > 0.
+    max_ratio : float, optional
+        Pair only modes whose frequencies differ by at most this factor (e.g.
+        :data:`COMPARISON_MAX_RATIO`); a measured mode with no partner inside it is left out of
+        the returned pairs. None: every mode that can be paired is.
 
     Returns
     -------
     rows, cols : numpy.ndarray
-        Paired indices, as :func:`scipy.optimize.linear_sum_assignment` gives them.
+        Paired indices, as :func:`scipy.optimize.linear_sum_assignment` gives them (less the
+        pairs outside ``max_ratio``).
     """
     distance = np.abs(np.log(np.asarray(f_model, dtype=float)[None, :] / np.asarray(f_measured, dtype=float)[:, None]))
-    return linear_sum_assignment(-(np.asarray(S, dtype=float) - frequency_weight * distance))
+    score = np.asarray(S, dtype=float) - frequency_weight * distance
+    if max_ratio is None:
+        return linear_sum_assignment(-score)
+    allowed = distance <= np.log(max_ratio)
+    # Pairs outside the window cost more than any set of allowed ones can, then are dropped.
+    rows, cols = linear_sum_assignment(-np.where(allowed, score, score - 1e3 * (1 + score.size)))
+    keep = allowed[rows, cols]
+    return rows[keep], cols[keep]
