@@ -5,7 +5,11 @@ Goal (issue 14, with the parse isolated in a child process bounded in memory and
 whole upload takes at most 3.5x the bare parse; the server's peak memory stays under 4x the
 file size. (Issue 2 asked for 2x, below the work a store that keeps the originals must do on
 2 cores.) The server is a real ``ddfs serve`` process (uvicorn) on a fresh database;
-its peak resident memory is read from /proc (VmHWM) after the upload, minus its size at rest.
+its peak resident memory is read from /proc (VmHWM) after the upload, minus its size at rest,
+for each of its processes (the supervisor and its HTTP workers, the job pool, the parse fork
+server, which are processes of their own since ``ddfs serve --workers``), and the largest of
+those is printed. A parse child has exited when the upload is answered: its memory is bounded by
+``DDFS_PARSE_MEMORY_MB``, not measured here.
 
     python bench/bench_upload.py [--mb 100] [--database sqlite|postgresql] [--repeat 3] [--client httpx|curl|both]
 
@@ -79,6 +83,31 @@ def vm(pid: int, key: str) -> int:
     raise KeyError(key)
 
 
+def process_tree(pid: int) -> list[int]:
+    """``pid`` and all its descendants alive now (from /proc/<pid>/task/*/children)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        for task in Path(f"/proc/{p}/task").glob("*"):
+            try:
+                todo += [int(c) for c in (task / "children").read_text().split()]
+            except OSError:
+                pass
+    return out
+
+
+def vm_tree(pid: int, key: str) -> dict[int, int]:
+    """``vm(p, key)`` for every process of the tree rooted at ``pid`` that is still there."""
+    out = {}
+    for p in process_tree(pid):
+        try:
+            out[p] = vm(p, key)
+        except (OSError, KeyError):
+            pass
+    return out
+
+
 def database_url(kind: str, tmp: Path) -> tuple[str, callable]:
     if kind == "sqlite":
         return f"sqlite:///{tmp / 'bench.db'}", lambda: None
@@ -135,7 +164,7 @@ def main() -> int:
                         break
                 except httpx.HTTPError:
                     time.sleep(0.1)
-            rest = vm(server.pid, "VmRSS")
+            rest = vm_tree(server.pid, "VmRSS")
             upload_times: dict[str, list[float]] = {c: [] for c in clients}
             meta = json.dumps({"inputs": ["u1", "u2"], "outputs": [f"y{i}" for i in range(1, N_CHANNELS - 1)]})
             fields = {"kind": "sweep_sine", "meta": meta}
@@ -177,19 +206,21 @@ def main() -> int:
                         if status != 201:
                             print(status, body[:500])
                             return 1
-            peak = vm(server.pid, "VmHWM")
+            peak = vm_tree(server.pid, "VmHWM")
         finally:
             server.terminate()
             server.wait(timeout=30)
             drop()
 
-    mem_ratio = (peak - rest) / size
+    # a process started after the rest reading (a parse child) counts from nothing
+    growth = max(v - rest.get(p, 0) for p, v in peak.items())
+    mem_ratio = growth / size
     print(f"pandas.read_csv alone : {parse:.2f} s (best of {args.repeat})")
     for who, times in upload_times.items():
         upload = min(times)
         print(f"upload through the API with {who:5s}: {upload:.2f} s (best of {args.repeat}; all: "
               f"{', '.join(f'{t:.2f}' for t in times)}) on {args.database}; ratio upload/parse {upload / parse:.2f} (goal <= {GOAL_RATIO})")
-    print(f"server peak memory    : {(peak - rest) / 1e6:.0f} MB above rest = {mem_ratio:.2f}x the file (goal < 4)")
+    print(f"server peak memory    : {growth / 1e6:.0f} MB above rest in its largest process = {mem_ratio:.2f}x the file (goal < 4)")
     return 0
 
 
