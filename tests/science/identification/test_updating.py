@@ -133,3 +133,19 @@ def test_ties_and_shape_residuals():
         update_model(true, [target], parameters=("k_e1",), ties={"k_e2": "k_bx"})
     with pytest.raises(ValueError, match="pairing"):
         Target(modes=(TargetMode(10.0),), pairing="nearest")
+
+
+def test_a_look_alike_several_times_away_does_not_steal_a_measured_mode():
+    """The demo's corner at Z_g = 300 mm, X_g = 400 mm: one configuration's second measured mode
+    carries the shape of the model's highest mode (a look-alike several times away at the corner
+    sensors). Pairing inside COMPARISON_MAX_RATIO first keeps it with the mode near it in
+    frequency, and the update still recovers the stiffnesses."""
+    true = RigParameters.from_dict(TRUE)
+    targets = _targets(true, shapes=True)
+    last = targets[-1]
+    ms = list(last.modes)
+    assert ms[-1].frequency_hz > 2.2 * ms[1].frequency_hz
+    ms[1] = TargetMode(ms[1].frequency_hz, None, ms[-1].shape)
+    targets[-1] = Target(modes=tuple(ms[:-1]), Z_g=last.Z_g, X_g=last.X_g, label=last.label)
+    result = update_model(_start(true), targets, n_starts=3, rng=np.random.default_rng(4))
+    _check_recovered(result, true)

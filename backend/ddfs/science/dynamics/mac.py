@@ -19,8 +19,9 @@ FREQUENCY_WEIGHT = 0.25
 #: a measured one. The weight above is soft: a decoy 3.75x away with MAC 0.99 (the demo's corner
 #: accelerometers at Z_g = 300 mm, X_g = 400 mm, where the extraction found 3 of 4 modes) still
 #: outscored the model mode 8 % away. A model that misses a mode by a factor 2 has not predicted it;
-#: such a measured mode pairs within the window or is reported unpaired. Model updating does not
-#: use it: while the parameters move, a mode leaving the window would leave the cost.
+#: such a measured mode pairs within the window or is reported unpaired. Model updating pairs
+#: inside the window first too, but keeps every measured mode paired: a mode that could leave
+#: the cost would let the optimiser gain by pushing modes away.
 COMPARISON_MAX_RATIO = 2.0
 
 
@@ -61,7 +62,7 @@ def mac(phi_a, phi_b) -> np.ndarray:
 
 
 def pair_by_mac(S, f_measured, f_model, *, frequency_weight: float = FREQUENCY_WEIGHT,
-                max_ratio: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+                max_ratio: float | None = None, drop_outside: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """One-to-one pairing of measured with model modes: the assignment with the largest summed
     ``MAC - frequency_weight |ln(f_model / f_measured)|`` (model updating and the modal comparison
     pair the same way).
@@ -73,9 +74,12 @@ def pair_by_mac(S, f_measured, f_model, *, frequency_weight: float = FREQUENCY_W
     f_measured, f_model : array_like, Hz
         Shapes ``(n_measured,)`` and ``(n_model,)``, all > 0.
     max_ratio : float, optional
-        Pair only modes whose frequencies differ by at most this factor (e.g.
-        :data:`COMPARISON_MAX_RATIO`); a measured mode with no partner inside it is left out of
-        the returned pairs. None: every mode that can be paired is.
+        Pair modes whose frequencies differ by at most this factor (e.g.
+        :data:`COMPARISON_MAX_RATIO`) before any pair outside it. None: no window.
+    drop_outside : bool
+        With ``max_ratio``: leave a measured mode with no partner inside the window out of the
+        returned pairs (the comparison reports it unpaired). False: pair it all the same
+        (model updating, whose residual needs every measured mode).
 
     Returns
     -------
@@ -90,5 +94,7 @@ def pair_by_mac(S, f_measured, f_model, *, frequency_weight: float = FREQUENCY_W
     allowed = distance <= np.log(max_ratio)
     # Pairs outside the window cost more than any set of allowed ones can, then are dropped.
     rows, cols = linear_sum_assignment(-np.where(allowed, score, score - 1e3 * (1 + score.size)))
+    if not drop_outside:
+        return rows, cols
     keep = allowed[rows, cols]
     return rows[keep], cols[keep]

@@ -39,7 +39,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..dynamics.kinematics import location_vector
-from ..dynamics.mac import pair_by_mac
+from ..dynamics.mac import COMPARISON_MAX_RATIO, pair_by_mac
 from ..dynamics.modal import classify_modes, solve_model
 from ..dynamics.model import check_model, model_inputs
 from ..rig import RigParameters
@@ -245,9 +245,10 @@ class _Problem:
                 num = (v @ model_vals) ** 2
                 den = (v @ v) * np.sum(model_vals**2, axis=0)
                 S[a] = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
-            # MAC with the frequency distance (as the modal comparison pairs): corner sensors
-            # cannot tell the two torsion modes apart, a decade in frequency can.
-            ri, ci = pair_by_mac(S, meas[el_t], freqs[elastic])
+            # MAC with the frequency distance, inside the comparison's window first (as the
+            # modal comparison pairs): corner sensors cannot tell the two torsion modes apart,
+            # and a look-alike several times away is not the mode measured.
+            ri, ci = pair_by_mac(S, meas[el_t], freqs[elastic], max_ratio=COMPARISON_MAX_RATIO, drop_outside=False)
             for a, b in zip(ri, ci):
                 out[el_t[a]] = elastic[b]
             return out, "mac"
