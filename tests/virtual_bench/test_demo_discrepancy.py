@@ -35,6 +35,9 @@ def test_demo_comparison_shows_the_discrepancy_and_the_held_out_error(tmp_path):
         result = job.result
     paper = next(x for x in result["summary"] if x["model"] == "paper")
     assert paper["n"] >= 3 * 6 and paper["max_error"] > 0.05  # the preset misses the built machine by several per cent
+    assert paper["max_error"] < 0.5  # ... by per cent, not by a mode paired with a look-alike a factor 3 away
+    # the job was given the hammer records: one measured FRF over the models' per configuration
+    assert {(o["Z_g"], o["X_g"]) for o in result["frf_overlays"]} == {(c["Z_g"], c["X_g"]) for c in result["configurations"]}
     pred = {(x["stage"], x["fitted"]): x for x in result["prediction"]["summary"]}
     # updating at Z_g = 0 closes the gap there (down to the identification error) ...
     assert pred[("after", True)]["max_error"] < 2 * MODAL_HAMMER_FREQUENCY_RTOL < pred[("before", True)]["max_error"]

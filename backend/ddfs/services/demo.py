@@ -192,14 +192,17 @@ def _targets(factory: sessionmaker[Session], modal_jobs: list[tuple[int, float, 
 def _modal_compare(factory: sessionmaker[Session], rig_id: int, modal_jobs: list[tuple[int, float, float, dict[str, str]]],
                    backend: str, summary: DemoSummary) -> int | None:
     """The campaign against both models, updated on the Z_g = 0 configurations and judged at the
-    raised ones (the prediction the model never saw), from the hammer modal_extract results."""
+    raised ones (the prediction the model never saw), from the hammer records whose modal_extract
+    succeeded: given the records (not the extract results), the job also draws each
+    configuration's measured FRF over the models'."""
     with session_scope(factory, write=True) as s:
-        done = [jid for jid, *_ in modal_jobs if (job := job_repo.get(s, jid)) is not None and job.status == "succeeded"]
+        done = {jid: job for jid, *_ in modal_jobs if (job := job_repo.get(s, jid)) is not None and job.status == "succeeded"}
         if not done:
             return None
+        records = sorted({ds for job in done.values() for ds in job.dataset_ids})
         fit_on = sorted({(z, x) for jid, z, x, _ in modal_jobs if jid in done and z == 0.0})
-        params = {"modal_extract_job_ids": done, "fit_on": [{"Z_g": z, "X_g": x} for z, x in fit_on], "n_starts": 4}
-        jid, new = _find_or_submit(s, kind="modal_compare", rig_id=rig_id, dataset_ids=[], params=params, backend=backend)
+        params = {"fit_on": [{"Z_g": z, "X_g": x} for z, x in fit_on], "n_starts": 4}
+        jid, new = _find_or_submit(s, kind="modal_compare", rig_id=rig_id, dataset_ids=records, params=params, backend=backend)
         summary.jobs_created += new
         summary.jobs_found += not new
     return jid
