@@ -12,7 +12,7 @@ import numpy as np
 
 from ddfs.jobs.kinds.modal_extract import ExtractedModeOut, ModalExtractResult, PoleOut
 from ddfs.pages.figures import summary
-from ddfs.pages.figures.spec import Link, Table, ViewJob, Views, axis, colour, column, figure
+from ddfs.pages.figures.spec import Link, Table, ViewJob, Views, axis, colour, column, figure, in_percent
 
 
 def _stabilisation(r: ModalExtractResult):
@@ -49,10 +49,6 @@ def _frf_fit(r: ModalExtractResult):
                   y=axis(f"|H| of {fit.channel}", f"dB re 1 {r.frf_kind} unit"))
 
 
-def _percent(value: float | None) -> float | None:
-    return None if value is None else 100 * value
-
-
 def _auto_mac(r: ModalExtractResult) -> Table | None:
     if len(r.auto_mac) < 2:
         return None
@@ -72,7 +68,7 @@ def build(job: ViewJob) -> Views:
                            column("n_stable_orders", "Stable orders", model=ExtractedModeOut),
                            column("mpc", "MPC", model=ExtractedModeOut, digits=3), column("mpd_deg", "MPD", model=ExtractedModeOut, digits=2)],
                   rows=[{"mode": k + 1, "frequency_hz": m.frequency_hz, "frequency_std_hz": m.frequency_std_hz,
-                         "damping_percent": 100 * m.damping_ratio, "damping_std_percent": _percent(m.damping_std),
+                         "damping_percent": 100 * m.damping_ratio, "damping_std_percent": in_percent(m.damping_std),
                          "n_stable_orders": m.n_stable_orders, "mpc": m.mpc, "mpd_deg": m.mpd_deg}
                         for k, m in enumerate(r.modes)],
                   note="Spreads are standard deviations over the stable orders of each mode's column of the diagram.")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 from ddfs.jobs.kinds.pitch_study import PitchStudyResult
-from ddfs.pages.figures.spec import Column, Figure, Link, Table, ViewJob, Views, axis, colour, figure, percent
+from ddfs.pages.figures.spec import Column, Figure, Link, Table, ViewJob, Views, axis, colour, figure, in_percent
 from ddfs.science import paper
 
 _DASHES = ("solid", "dash", "dot", "dashdot", "longdash")
@@ -37,7 +37,7 @@ def table5(r: PitchStudyResult) -> Table:
         rows.append({"row": _position(row.l2_minus_l1_over_L) if point else row.row,
                      "l2_minus_l1_over_L": row.l2_minus_l1_over_L, "X_g_mm": None if row.X_g is None else 1e3 * row.X_g,
                      "Z_g_mm": None if row.Z_g is None else 1e3 * row.Z_g, "simulated_deg": _deg(row.simulated),
-                     "measured_deg": _deg(row.measured), "error_percent": percent(row.relative_error)})
+                     "measured_deg": _deg(row.measured), "error_percent": in_percent(row.relative_error)})
     return Table(id="table5", title=f"Maximum pitch error, Table 5's layout ({r.controller}, {1e3 * r.speed:g} mm/s, {r.acceleration:g} m/s^2)",
                  rows=rows, columns=[
                      Column(key="row", label="Displacement in x-axis (l2 - l1)"),

@@ -161,7 +161,8 @@ def drawn(values, digits: int = PLOT_DIGITS) -> list:
     return values_out
 
 
-def percent(fraction: float | None) -> float | None:
+def in_percent(fraction: float | None) -> float | None:
+    """A fraction as a number in % (None stays None); :func:`.numbers.percent` makes the table cell."""
     return None if fraction is None else 100 * fraction
 
 

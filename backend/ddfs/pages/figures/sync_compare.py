@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from ddfs.jobs.kinds.sync_compare import MODELS, SyncCompareResult
 from ddfs.pages.figures.spec import (MODEL_TITLE, Column, Link, Table, ViewJob, Views, axis, colour, figure, in_um,
-                                     percent)
+                                     in_percent)
 from ddfs.pages.theme import MODEL_MEANING
 from ddfs.science import paper
 
@@ -21,8 +21,8 @@ def table6(r: SyncCompareResult) -> Table:
     for row in sorted(r.rows, key=lambda x: (x.X_g, x.dataset_id, x.statistic != "max")):
         rows.append({"position": _where(row.l2_minus_l1_over_L, row.X_g), "dataset_id": row.dataset_id,
                      "controller": r.controller_by_dataset.get(str(row.dataset_id)), "statistic": row.statistic.capitalize(),
-                     "measured_um": in_um(row.measured), "paper_um": in_um(row.paper), "paper_percent": percent(row.paper_error),
-                     "two_dof_um": in_um(row.two_dof), "two_dof_percent": percent(row.two_dof_error)})
+                     "measured_um": in_um(row.measured), "paper_um": in_um(row.paper), "paper_percent": in_percent(row.paper_error),
+                     "two_dof_um": in_um(row.two_dof), "two_dof_percent": in_percent(row.two_dof_error)})
     controllers = ", ".join(sorted(set(r.controller_by_dataset.values())))
     return Table(id="table6", title=f"Synchronous error y2 - y1, Table 6's layout ({controllers})", rows=rows, columns=[
         Column(key="position", label="Position of the stage"), Column(key="dataset_id", label="Dataset"),

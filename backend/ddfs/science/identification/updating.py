@@ -39,7 +39,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..dynamics.kinematics import location_vector
-from ..dynamics.mac import COMPARISON_MAX_RATIO, pair_by_mac
+from ..dynamics.mac import COMPARISON_MAX_RATIO, mac, pair_by_mac
 from ..dynamics.modal import classify_modes, solve_model
 from ..dynamics.model import check_model, model_inputs
 from ..rig import RigParameters
@@ -241,10 +241,7 @@ class _Problem:
             S = np.zeros((len(el_t), len(elastic)))
             for a, i in enumerate(el_t):
                 B, v = rows[i]
-                model_vals = B @ shapes[:, elastic]
-                num = (v @ model_vals) ** 2
-                den = (v @ v) * np.sum(model_vals**2, axis=0)
-                S[a] = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+                S[a] = mac(v, B @ shapes[:, elastic])[0]
             # MAC with the frequency distance, inside the comparison's window first (as the
             # modal comparison pairs): corner sensors cannot tell the two torsion modes apart,
             # and a look-alike several times away is not the mode measured.
@@ -274,9 +271,7 @@ class _Problem:
     def shape_mac(self, c: int, i: int, shape: np.ndarray) -> float:
         """MAC of measured mode i of configuration c with a model shape (over its locations)."""
         B, v = self.shape_rows[c][i]
-        model_vals = B @ shape
-        den = float((v @ v) * (model_vals @ model_vals))
-        return float((v @ model_vals) ** 2 / den) if den > 0 else 0.0
+        return float(mac(v, B @ shape)[0, 0])
 
     def evaluate(self, values: np.ndarray):
         """Residuals (frequencies first, then shape terms), the pairing table, the methods
