@@ -106,13 +106,12 @@ def _iter_files(paths: list[str]):
 
 
 def cmd_import(args, settings: Settings) -> int:
-    """Bulk import through the same ingestion path as the upload endpoint."""
-    import hashlib
-
+    """Bulk import through the same ingestion path as the upload endpoint: each file is parsed
+    before its write transaction opens (:func:`ddfs.services.datasets.import_file`)."""
     # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.ingest import IngestError
     from ddfs.services import datasets as service
-    from ddfs.storage.database import make_session_factory, session_scope
+    from ddfs.storage.database import make_session_factory
     from ddfs.storage.migrate import upgrade
 
     try:
@@ -126,25 +125,21 @@ def cmd_import(args, settings: Settings) -> int:
     factory = make_session_factory(engine)
     ok = skipped = failed = 0
     for path in _iter_files(args.paths):
-        sha = hashlib.sha256(path.read_bytes()).hexdigest()
         try:
-            with session_scope(factory, write=True) as session:
-                existing = service.id_with_content(session=session, sha256=sha, kind=args.kind)
-                if existing is not None:
-                    print(f"skip  {path}: already stored as dataset {existing}")
-                    skipped += 1
-                    continue
-                with path.open("rb") as stream:
-                    ds = service.upload(
-                        session=session, stream=stream, filename=path.name, kind=args.kind, rig_id=args.rig,
-                        tmp_dir=settings.data_dir / "tmp", max_bytes=settings.max_upload_bytes, tags=tags, meta=meta,
-                        limits=settings.ingest_limits, isolation=settings.isolation,
-                    )
-                print(f"ok    {path}: dataset {ds.id} ({ds.format}, {len(ds.channels)} channels, {ds.n_samples} samples)")
-                ok += 1
+            ds, existing = service.import_file(
+                factory=factory, path=path, kind=args.kind, rig_id=args.rig, tmp_dir=settings.data_dir / "tmp",
+                max_bytes=settings.max_upload_bytes, tags=tags, meta=meta, limits=settings.ingest_limits, isolation=settings.isolation,
+            )
         except (IngestError, ServiceError) as exc:
             print(f"error {path}: {getattr(exc, 'title', 'Error')}: {exc.detail}", file=sys.stderr)
             failed += 1
+            continue
+        if ds is None:
+            print(f"skip  {path}: already stored as dataset {existing}")
+            skipped += 1
+        else:
+            print(f"ok    {path}: dataset {ds.id} ({ds.format}, {len(ds.channels)} channels, {ds.n_samples} samples)")
+            ok += 1
     print(f"{ok} imported, {skipped} skipped, {failed} failed")
     return 1 if failed else 0
 

@@ -27,6 +27,7 @@ from ddfs.storage import blobs
 from ddfs.storage import datasets as repo
 from ddfs.storage import jobs as job_repo
 from ddfs.storage import rigs as rig_repo
+from ddfs.storage.database import session_scope
 from ddfs.storage.models import Dataset
 
 COPY_CHUNK = 1 << 20
@@ -128,6 +129,46 @@ def _check_rig(session: Session, rig_id: int | None) -> None:
         raise Invalid(f"rig_id {rig_id} does not exist")
 
 
+def import_file(
+    *,
+    factory,
+    path: Path,
+    kind: str,
+    tmp_dir: Path,
+    max_bytes: int,
+    limits: IngestLimits = DEFAULT_LIMITS,
+    isolation: Isolation | None = None,
+    **options: Any,
+) -> tuple[Dataset | None, int | None]:
+    """Store one local file as an upload is stored (``ddfs import``): copied to a spool file and
+    hashed on the way, parsed and encoded with no transaction open (in a parse child with
+    ``isolation``), then stored in one short write transaction, so that a slow parse never
+    holds the store's write lock (SQLite has one for the whole database). Returns
+    ``(dataset, None)``, or ``(None, id)`` when a dataset of ``kind`` already holds these bytes
+    (then nothing is parsed). ``options`` are :func:`store_spooled`'s (``rig_id``, ``tags``, ``meta``, ...)."""
+    _check_kind(kind)
+    with path.open("rb") as stream:
+        spooled = spool(stream, tmp_dir=tmp_dir, max_bytes=max_bytes)
+    pending = None
+    try:
+        with session_scope(factory) as session:
+            existing = repo.id_with_content(session, sha256=spooled.sha256, kind=kind)
+        if existing is not None:
+            return None, existing
+        prepared, pending = prepare_upload(spooled=spooled, filename=path.name, kind=kind, meta=options.get("meta"),
+                                           limits=limits, isolation=isolation, tmp_dir=tmp_dir)
+        with session_scope(factory, write=True) as session:
+            existing = repo.id_with_content(session, sha256=spooled.sha256, kind=kind)  # stored meanwhile by another importer
+            if existing is not None:
+                return None, existing
+            return store_spooled(session=session, spooled=spooled, filename=path.name, kind=kind, limits=limits,
+                                 prepared=prepared, **options), None
+    finally:
+        if pending is not None:
+            pending.close()
+        spooled.path.unlink(missing_ok=True)
+
+
 def upload(
     *,
     session: Session,
@@ -138,7 +179,8 @@ def upload(
     max_bytes: int,
     **options: Any,
 ) -> Dataset:
-    """Parse and store one file read from ``stream`` (the command line's and the jobs' way in;
+    """Parse and store one file read from ``stream`` inside the caller's transaction (the demo's
+    way in: small generated files; ``ddfs import`` parses first with :func:`import_file`, and
     the API receives straight into a spool file and calls :func:`store_spooled`)."""
     _check_kind(kind)
     spooled = spool(stream, tmp_dir=tmp_dir, max_bytes=max_bytes)
