@@ -12,7 +12,9 @@ cores with the server, as it would on a 2-core lab box. Printed per endpoint:
 4. 10 concurrent 10 MB uploads, each checked by its sha256 in the store, while 20 clients keep
    reading at 2 req/s: the uploads' times and the reads' p99 (goal: under 250 ms).
 
-    python bench/bench_load.py [--database sqlite|postgresql] [--seconds 15] [--workers N]
+    python bench/bench_load.py [--database sqlite|postgresql] [--seconds 15] [--workers N] [--stage 4 ...]
+
+``--stage`` runs only the stages named (repeatable; all by default).
 """
 
 from __future__ import annotations
@@ -108,7 +110,7 @@ def report(title: str, samples: dict[str, list[float]], errors: dict[str, int], 
     return p99, total_errors
 
 
-async def run(base: str, seconds: float) -> None:
+async def run(base: str, seconds: float, stages: set[int]) -> None:
     limits = httpx.Limits(max_connections=200, max_keepalive_connections=200)
     async with httpx.AsyncClient(base_url=base, timeout=30, limits=limits) as client:
         rig = (await client.post("/api/v1/rigs/presets/paper")).json()
@@ -120,50 +122,64 @@ async def run(base: str, seconds: float) -> None:
         paths = {"list": "/api/v1/datasets?limit=50", "metadata": f"/api/v1/datasets/{ds['id']}",
                  "data": f"/api/v1/datasets/{ds['id']}/data?max_points=2000", "job": f"/api/v1/jobs/{job['id']}"}
 
-        samples, errors = await paced_clients(client, paths, clients=50, rate_each=2.0, seconds=seconds)
-        p99, n_err = report(f"1. 50 clients x 2 req/s for {seconds:g} s (goal: 0 errors, p99 < 100 ms)", samples, errors, seconds)
-        print(f"   -> {'met' if n_err == 0 and p99 < READ_GOAL_P99_S else 'NOT met'}")
+        if 1 in stages:
+            samples, errors = await paced_clients(client, paths, clients=50, rate_each=2.0, seconds=seconds)
+            p99, n_err = report(f"1. 50 clients x 2 req/s for {seconds:g} s (goal: 0 errors, p99 < 100 ms)", samples, errors, seconds)
+            print(f"   -> {'met' if n_err == 0 and p99 < READ_GOAL_P99_S else 'NOT met'}")
+        if 2 in stages:
+            await highest_rate(client, paths, seconds)
+        if 3 in stages:
+            await single_gets(client, paths)
+        if 4 in stages:
+            await uploads_while_reading(client, paths, seconds)
 
-        held = None
-        for offered in (50, 100, 150, 200, 300, 400):
-            s, e = await paced_clients(client, paths, clients=offered // 2, rate_each=2.0, seconds=max(5.0, seconds / 3))
-            every = [v for x in s.values() for v in x]
-            ok = sum(e.values()) == 0 and percentile(every, 99) < READ_GOAL_P99_S
-            achieved = len(every) / max(5.0, seconds / 3)
-            print(f"2. offered {offered:3d} req/s: achieved {achieved:6.1f} req/s, p99 {percentile(every, 99) * 1e3:7.1f} ms, errors {sum(e.values())}")
-            if not ok:
-                break
-            held = achieved
-        print(f"   -> highest sustained rate with p99 < 100 ms and no error: {held if held is None else f'{held:.0f}'} req/s")
 
-        for name in ("job", "metadata"):
-            times = []
-            for _ in range(200):
-                t0 = time.perf_counter()
-                (await client.get(paths[name])).raise_for_status()
-                times.append(time.perf_counter() - t0)
-            print(f"3. single GET {name:<9} p50 {percentile(times, 50) * 1e3:6.2f} ms (goal < 3 ms), p99 {percentile(times, 99) * 1e3:6.2f} ms")
-
-        bodies = [sweep_csv(200_000, seed) for seed in range(1, 11)]  # ~10 MB each
-        digests = [hashlib.sha256(b).hexdigest() for b in bodies]
-
-        async def upload(i: int) -> tuple[float, bool]:
-            t0 = time.perf_counter()
-            r = await client.post("/api/v1/datasets", data={"kind": "sweep_sine", "meta": '{"inputs": ["u1"], "outputs": ["y1"]}'},
-                                  files={"file": (f"big{i}.csv", bodies[i])}, timeout=300)
-            ok = r.status_code == 201 and r.json()["sha256"] == digests[i]
-            if ok:  # the stored original is the one sent
-                stored = await client.get(f"/api/v1/datasets/{r.json()['id']}/file", timeout=300)
-                ok = hashlib.sha256(stored.content).hexdigest() == digests[i]
-            return time.perf_counter() - t0, ok
-
-        readers = asyncio.create_task(paced_clients(client, paths, clients=20, rate_each=2.0, seconds=seconds))
-        uploads = await asyncio.gather(*(upload(i) for i in range(10)))
-        s, e = await readers
+async def highest_rate(client: httpx.AsyncClient, paths: dict[str, str], seconds: float) -> None:
+    held = None
+    for offered in (50, 100, 150, 200, 300, 400):
+        s, e = await paced_clients(client, paths, clients=offered // 2, rate_each=2.0, seconds=max(5.0, seconds / 3))
         every = [v for x in s.values() for v in x]
-        print(f"4. 10 concurrent uploads of {len(bodies[0]) / 1e6:.1f} MB: {sum(ok for _, ok in uploads)}/10 stored with the right sha256, "
-              f"slowest {max(t for t, _ in uploads):.1f} s; reads meanwhile: n={len(every)}, errors={sum(e.values())}, "
-              f"p99 {percentile(every, 99) * 1e3:.0f} ms (goal < 250 ms)")
+        ok = sum(e.values()) == 0 and percentile(every, 99) < READ_GOAL_P99_S
+        achieved = len(every) / max(5.0, seconds / 3)
+        print(f"2. offered {offered:3d} req/s: achieved {achieved:6.1f} req/s, p99 {percentile(every, 99) * 1e3:7.1f} ms, errors {sum(e.values())}")
+        if not ok:
+            break
+        held = achieved
+    print(f"   -> highest sustained rate with p99 < 100 ms and no error: {held if held is None else f'{held:.0f}'} req/s")
+
+
+async def single_gets(client: httpx.AsyncClient, paths: dict[str, str]) -> None:
+    for name in ("job", "metadata"):
+        times = []
+        for _ in range(200):
+            t0 = time.perf_counter()
+            (await client.get(paths[name])).raise_for_status()
+            times.append(time.perf_counter() - t0)
+        print(f"3. single GET {name:<9} p50 {percentile(times, 50) * 1e3:6.2f} ms (goal < 3 ms), p99 {percentile(times, 99) * 1e3:6.2f} ms")
+
+
+async def uploads_while_reading(client: httpx.AsyncClient, paths: dict[str, str], seconds: float) -> None:
+    bodies = [sweep_csv(200_000, seed) for seed in range(1, 11)]  # ~10 MB each
+    digests = [hashlib.sha256(b).hexdigest() for b in bodies]
+
+    async def upload(i: int) -> tuple[float, bool]:
+        t0 = time.perf_counter()
+        r = await client.post("/api/v1/datasets", data={"kind": "sweep_sine", "meta": '{"inputs": ["u1"], "outputs": ["y1"]}'},
+                              files={"file": (f"big{i}.csv", bodies[i])}, timeout=300)
+        ok = r.status_code == 201 and r.json()["sha256"] == digests[i]
+        if ok:  # the stored original is the one sent
+            stored = await client.get(f"/api/v1/datasets/{r.json()['id']}/file", timeout=300)
+            ok = hashlib.sha256(stored.content).hexdigest() == digests[i]
+        return time.perf_counter() - t0, ok
+
+    readers = asyncio.create_task(paced_clients(client, paths, clients=20, rate_each=2.0, seconds=seconds))
+    uploads = await asyncio.gather(*(upload(i) for i in range(10)))
+    s, e = await readers
+    every = [v for x in s.values() for v in x]
+    report("4. reads while 10 uploads run, per endpoint", s, e, seconds)
+    print(f"4. 10 concurrent uploads of {len(bodies[0]) / 1e6:.1f} MB: {sum(ok for _, ok in uploads)}/10 stored with the right sha256, "
+          f"slowest {max(t for t, _ in uploads):.1f} s; reads meanwhile: n={len(every)}, errors={sum(e.values())}, "
+          f"p99 {percentile(every, 99) * 1e3:.0f} ms (goal < 250 ms)")
 
 
 def main() -> int:
@@ -171,6 +187,7 @@ def main() -> int:
     ap.add_argument("--database", choices=["sqlite", "postgresql"], default="sqlite")
     ap.add_argument("--seconds", type=float, default=15.0)
     ap.add_argument("--workers", type=int, default=0, help="HTTP processes of ddfs serve (0: its default, one per core)")
+    ap.add_argument("--stage", type=int, action="append", choices=[1, 2, 3, 4], help="run only this stage (repeatable; all by default)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="ddfs-load-") as tmp:
         url, drop = database_url(args.database, Path(tmp))
@@ -178,7 +195,7 @@ def main() -> int:
         print(f"ddfs serve on {args.database} with {args.workers or 'one per core'} HTTP process(es), "
               f"{os.cpu_count()} cores shared with the load generator; load average {os.getloadavg()[0]:.1f} at start")
         try:
-            asyncio.run(run(base, args.seconds))
+            asyncio.run(run(base, args.seconds, set(args.stage or (1, 2, 3, 4))))
             print(f"load average {os.getloadavg()[0]:.1f} at the end (figures under load are upper bounds)")
         finally:
             proc.terminate()

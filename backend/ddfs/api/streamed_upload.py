@@ -63,7 +63,7 @@ class _Receiver:
         self._path: Path | None = None
         self._digest = hashlib.sha256()
         self._size = 0
-        self._blocks: list[bytes] = []
+        self._blocks: list[bytearray] = []
 
     # python-multipart callbacks (synchronous, in the event loop: they only move bytes around)
     def on_part_begin(self) -> None:
@@ -99,9 +99,11 @@ class _Receiver:
             self._size += end - start
             if self._size > self.max_bytes:
                 raise HTTPException(413, f"the file is larger than the limit of {self.max_bytes / 2**20:g} MiB (DDFS_MAX_UPLOAD_MB)")
-            self._pending += data[start:end]
+            # One copy of each byte into the block (a slice of ``data`` would be a second);
+            # the block itself is handed on, not copied again.
+            self._pending += memoryview(data)[start:end]
             if len(self._pending) >= BLOCK_BYTES:
-                self._blocks.append(bytes(self._pending))
+                self._blocks.append(self._pending)
                 self._pending = bytearray()
         else:
             self._value += data[start:end]
@@ -110,7 +112,7 @@ class _Receiver:
 
     def on_part_end(self) -> None:
         if self._is_file:
-            self._blocks.append(bytes(self._pending))
+            self._blocks.append(self._pending)
             self._pending = bytearray()
         elif self._name is not None:
             self.result.fields[self._name] = self._value.decode("utf-8", "replace")

@@ -26,7 +26,9 @@ import os
 import pathlib
 import resource
 import signal
+import sys
 import time
+import types
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Mapping
@@ -56,11 +58,30 @@ class Isolation:
 _context = None
 
 
+def _main_imports() -> list[str]:
+    """The modules that running this process's main module again imports.
+
+    multiprocessing starts every child by running the parent's main module again (as
+    ``__mp_main__``): ``ddfs.cli`` under ``python -m ddfs.cli``, the console script (which
+    imports ``ddfs.cli``) under ``ddfs serve``, in the server and in each of its HTTP workers.
+    Not preloaded in the fork server, those imports cost every parse child 0.3-0.5 CPU s
+    before it read a byte (a third of a 104 MB upload's parse). Preloaded, the child finds
+    them imported and only runs the main module's own lines. They are the modules of what the
+    main module holds at its top level; the main module itself is not preloaded (``runpy``
+    warns when a module it runs is imported already)."""
+    main = sys.modules.get("__main__")
+    own = getattr(getattr(main, "__spec__", None), "name", None)
+    held = (v.__name__ if isinstance(v, types.ModuleType) else getattr(v, "__module__", None)
+            for v in (vars(main) if main is not None else {}).values())
+    # Only names of modules this process has imported: the fork server imports each again.
+    return sorted({n for n in held if isinstance(n, str) and n in sys.modules and not n.startswith("_") and n not in ("builtins", own)})
+
+
 def _ctx(preload: tuple[str, ...] = ()):
     global _context
     if _context is None:
         _context = multiprocessing.get_context("forkserver")
-        _context.set_forkserver_preload(PRELOAD + list(preload))
+        _context.set_forkserver_preload(PRELOAD + list(preload) + _main_imports())
     return _context
 
 

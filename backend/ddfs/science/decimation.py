@@ -98,8 +98,10 @@ def _bucket_extrema(values: np.ndarray, width: int) -> tuple[np.ndarray, np.ndar
     """Indices of the minimum and maximum of each ``width``-sample bucket (NaNs never win)."""
     n = values.shape[0]
     n_full = n // width
-    lows = np.where(np.isnan(values), np.inf, values)
-    highs = np.where(np.isnan(values), -np.inf, values)
+    # Two masked copies only when there is a NaN: a measured record rarely has one, and the
+    # copies were half the cost of building an overview.
+    nan = np.isnan(values)
+    lows, highs = (np.where(nan, np.inf, values), np.where(nan, -np.inf, values)) if nan.any() else (values, values)
     starts = np.arange(-(-n // width), dtype=np.int64) * width
     imin = np.empty(starts.shape[0], dtype=np.int64)
     imax = np.empty(starts.shape[0], dtype=np.int64)

@@ -62,7 +62,7 @@ def _frames(payload: bytes) -> tuple[int, int, np.ndarray, int]:
 
 def frame_span(head: bytes, start: int, stop: int) -> tuple[int, int, int, int]:
     """Where samples ``[start, stop)`` lie in a payload whose first bytes are ``head`` (the header
-    and frame index; the first 4 MiB chunk always holds them): the byte range of the frames that
+    and frame index; the first chunk always holds them): the byte range of the frames that
     hold them, and the sample range those frames cover."""
     n, per_frame, sizes, body = _frames(head)
     start, stop = max(0, min(start, n)), max(0, min(stop, n))
@@ -129,8 +129,18 @@ def encode_channel(values: np.ndarray) -> EncodedChannel:
     """Encode and hash one channel's array and its overview (CPU work, no database; safe on any
     thread, and light to import in a parse child)."""
     payload = encode(values)
-    finite = values[np.isfinite(values)]
+    minimum, maximum = finite_range(values)
     overview = overviews.encode(build_overview(values)) if values.shape[0] >= OVERVIEW_MIN_SAMPLES else None
-    return EncodedChannel(payload, hashlib.sha256(payload).hexdigest(),
-                          float(finite.min()) if finite.size else None, float(finite.max()) if finite.size else None,
+    return EncodedChannel(payload, hashlib.sha256(payload).hexdigest(), minimum, maximum,
                           overview, hashlib.sha256(overview).hexdigest() if overview is not None else None)
+
+
+def finite_range(values: np.ndarray) -> tuple[float | None, float | None]:
+    """The smallest and largest finite value (None, None when there is none)."""
+    if values.size == 0:
+        return None, None
+    low, high = float(values.min()), float(values.max())
+    if np.isfinite(low) and np.isfinite(high):  # no NaN or infinity: no masked copy needed
+        return low, high
+    finite = values[np.isfinite(values)]
+    return (float(finite.min()), float(finite.max())) if finite.size else (None, None)

@@ -10,7 +10,11 @@ from sqlalchemy.orm import Session
 
 from ddfs.storage.models import Blob, BlobChunk, Dataset, DatasetChannel
 
-CHUNK_BYTES = 4 * 1024 * 1024
+#: Bytes per chunk row. 1 MiB rather than 4: a chunk stays below the server's mmap threshold
+#: (ddfs.allocator), so its buffers (the read from the spool file, SQLite's record) reuse the
+#: heap instead of faulting in fresh pages; storing a 104 MB original took 0.28 CPU s in 1 MiB
+#: chunks against 0.47-0.51 in 4 MiB ones.
+CHUNK_BYTES = 1024 * 1024
 
 
 def sha256_of(data: bytes | memoryview) -> str:
