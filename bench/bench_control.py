@@ -130,6 +130,9 @@ def main() -> None:
     print(f"    its CPU time                {c_loop * 1e3:9.1f} ms   (the thread's own time: without the time it waited for a core)")
     print(f"    best of 40 0.5 s runs       {t_short / short.n_steps * 1e9:9.0f} ns per period, i.e. "
           f"{t_short / short.n_steps * n * 1e3:.1f} ms for 10 s (outputs written to memory already mapped)")
+    t_plain, t_slp = _slp_off_against_on(loop, short_args)
+    print(f"    numba's default (LLVM's SLP vectoriser off) {t_plain / short.n_steps * 1e9:.0f} ns per period against "
+          f"{t_slp / short.n_steps * 1e9:.0f} ns with it (alternated 0.5 s runs): {1 - t_slp / t_plain:.0%} less")
     print(f"  compiled simulate (set-up)   {t_sim * 1e3:9.1f} ms")
     c_np, _ = _best(lambda: reference_run(plant, law, traj), 1, time.thread_time)
     t_np, ref = _best(lambda: reference_run(plant, law, traj), 1)
@@ -154,6 +157,25 @@ def main() -> None:
           f"({t_grid1:.2f} s on 1, speed-up {t_grid1 / t_grid:.2f}); goal < 2 s: {_goal(t_grid < 2.0)}")
     print(f"  max pitch {np.degrees(grid.pitch_max.max()):.2e} deg at Z_g = 0.3 m")
     print(f"\n{_load()}")
+
+
+def _slp_off_against_on(loop, args, repeat=40):
+    """Best times of the shipped loop and of the same source compiled as numba compiles by
+    default (SLP vectoriser off), run alternately so that both see the same machine."""
+    import numba
+
+    from ddfs.science.control import kernel
+
+    plain = numba.njit(nogil=True, error_model="numpy", fastmath={"contract"})(kernel.loop)
+    plain(*args)
+    best_plain = best_slp = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        plain(*args)
+        t1 = time.perf_counter()
+        loop(*args)
+        best_plain, best_slp = min(best_plain, t1 - t0), min(best_slp, time.perf_counter() - t1)
+    return best_plain, best_slp
 
 
 def _loop_args(plant, law, traj):

@@ -223,3 +223,15 @@ def test_trajectories_reach_their_targets():
     t = np.linspace(0, 1, 1001)
     f = control.from_arrays(t, 0.01 * t**2, 0.01 * t**2)
     assert np.allclose(f.acceleration[:, 5:-5], 0.02, rtol=1e-6)
+
+
+def test_runs_use_the_typing_the_warm_up_compiled(rig):
+    """closed_loop() compiles (with the SLP vectoriser) the one typing real runs call: a run whose
+    arguments typed otherwise (e.g. a writable reference) would compile again, silently without
+    the compile settings, and pay the compile in every process."""
+    loop = control.closed_loop()
+    before = list(loop.signatures)
+    plant = control.build_plant(rig)
+    for name in ("ccsmc", "pid"):
+        control.simulate(plant, control.design(name, rig, dt=DT), control.sinusoid(duration_s=0.01))
+    assert len(before) == 1 and list(loop.signatures) == before

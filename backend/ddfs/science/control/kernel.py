@@ -27,7 +27,7 @@ reference and the noise are read as the trajectory keeps them, shape (k, n_steps
 the processor prefetches, and no transposed copy of them). The loop stops at the first state
 that is not finite or leaves the bounds ``limit`` and returns that step.
 
-numba compiles it on first use into a cache directory (:func:`configure_cache`; the jobs put it
+numba compiles it on first use, with LLVM's SLP vectoriser on (see :func:`closed_loop`), into a cache directory (:func:`configure_cache`; the jobs put it
 in the data folder), so a fresh process loads the machine code instead of compiling it again.
 The loop holds no Python objects and releases the GIL, so studies run it on several threads.
 """
@@ -235,7 +235,7 @@ def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi
     steps = plant.sensors.steps(plant.rig)
     w[P_Q: P_Q + NZ] = steps
     has_noise = noise is not None
-    return (PT, OT, LT, w, np.ascontiguousarray(R), np.ascontiguousarray(noise) if has_noise else np.zeros((NZ, 1)), has_noise, bool(np.any(steps > 0)),
+    return (PT, OT, LT, w, _read_only(np.ascontiguousarray(R)), np.ascontiguousarray(noise) if has_noise else np.zeros((NZ, 1)), has_noise, bool(np.any(steps > 0)),
             bool(np.all(fr[:, 3] == 2.0)), SWITCHING[law.switching], ns)
 
 
@@ -272,7 +272,16 @@ def closed_loop():
                 t0 = time.perf_counter()
                 # contract: a * b + c as one fused multiply-add (one rounding instead of two)
                 fn = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})(loop)
-                _warm_up(fn)
+                # LLVM's SLP vectoriser, which numba leaves off by default (its pass builder reads the
+                # setting when it compiles): it packs the step's short scalar runs (the four friction
+                # lanes, the two drives, the output rows) into vector instructions, 12-18 % less time
+                # per period across the controllers, the same results to the bit (bench_control.py)
+                slp = numba.config.SLP_VECTORIZE
+                numba.config.SLP_VECTORIZE = 1
+                try:
+                    _warm_up(fn)
+                finally:
+                    numba.config.SLP_VECTORIZE = slp
                 _compile_seconds = time.perf_counter() - t0
                 _compiled = fn
     return _compiled
@@ -293,8 +302,18 @@ def compile_time_s() -> float | None:
     return _compile_seconds
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only view: the reference is always passed read-only (trajectories share theirs),
+    since numba types writable and read-only arrays apart and compiles once per typing."""
+    view = a.view()
+    view.setflags(write=False)
+    return view
+
+
 def _warm_up(fn) -> None:
-    """Compile for the argument types every simulation uses (a 0-step run of the packed shapes)."""
+    """Compile for the argument types every simulation uses (a 0-step run of the packed shapes):
+    the one typing real runs call, so that none of them compiles again (without the settings
+    of :func:`closed_loop`)."""
     z = np.zeros
-    fn(z((N_PLANT_IN, NX)), z((NX, N_SENS)), z((N_LAW_IN, N_LAW_OUT)), z(W_SIZE), z((NR, 0)), z((NZ, 1)), False, False,
-       True, 1, 0, *outputs(0, 0))
+    fn(z((N_PLANT_IN, NX)), z((NX, N_SENS)), z((N_LAW_IN, N_LAW_OUT)), z(W_SIZE), _read_only(z((NR, 0))), z((NZ, 1)),
+       False, False, True, 1, 0, *outputs(0, 0))
