@@ -12,9 +12,13 @@ cores with the server, as it would on a 2-core lab box. Printed per endpoint:
 4. 10 concurrent 10 MB uploads, each checked by its sha256 in the store, while 20 clients keep
    reading at 2 req/s: the uploads' times and the reads' p99 (goal: under 250 ms).
 
-    python bench/bench_load.py [--database sqlite|postgresql] [--seconds 15] [--workers N] [--stage 4 ...]
+    python bench/bench_load.py [--database sqlite|postgresql] [--seconds 15] [--workers N] [--stage 4 ...] [--settle 20]
 
-``--stage`` runs only the stages named (repeatable; all by default).
+``--stage`` runs only the stages named (repeatable; all by default). A run waits ``--settle``
+seconds after the server answers before its first stage: a just-started server is still
+warming up (each HTTP process starts its parse fork server, which imports the importers), and
+reads timed in those seconds measured that start as well (20 readers, no upload, load 5-6:
+p50 0.40-0.76 s in the first 10 s, 0.11-0.32 s after 20 s).
 """
 
 from __future__ import annotations
@@ -172,9 +176,22 @@ async def uploads_while_reading(client: httpx.AsyncClient, paths: dict[str, str]
             ok = hashlib.sha256(stored.content).hexdigest() == digests[i]
         return time.perf_counter() - t0, ok
 
+    lags: list[float] = []
+
+    async def loop_lag() -> None:  # how late this process's own event loop wakes (the client's share of a read's time)
+        stop = time.monotonic() + seconds
+        while time.monotonic() < stop:
+            t0 = time.perf_counter()
+            await asyncio.sleep(0.01)
+            lags.append(time.perf_counter() - t0 - 0.01)
+
+    lagging = asyncio.create_task(loop_lag())
     readers = asyncio.create_task(paced_clients(client, paths, clients=20, rate_each=2.0, seconds=seconds))
     uploads = await asyncio.gather(*(upload(i) for i in range(10)))
     s, e = await readers
+    await lagging
+    print(f"4. the load generator's event loop woke late by p50 {percentile(lags, 50) * 1e3:.0f} ms, p99 {percentile(lags, 99) * 1e3:.0f} ms, "
+          f"max {max(lags) * 1e3:.0f} ms")
     every = [v for x in s.values() for v in x]
     report("4. reads while 10 uploads run, per endpoint", s, e, seconds)
     print(f"4. 10 concurrent uploads of {len(bodies[0]) / 1e6:.1f} MB: {sum(ok for _, ok in uploads)}/10 stored with the right sha256, "
@@ -188,6 +205,7 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=15.0)
     ap.add_argument("--workers", type=int, default=0, help="HTTP processes of ddfs serve (0: its default, one per core)")
     ap.add_argument("--stage", type=int, action="append", choices=[1, 2, 3, 4], help="run only this stage (repeatable; all by default)")
+    ap.add_argument("--settle", type=float, default=20.0, help="seconds to wait after the server answers, before the first stage")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="ddfs-load-") as tmp:
         url, drop = database_url(args.database, Path(tmp))
@@ -195,6 +213,7 @@ def main() -> int:
         print(f"ddfs serve on {args.database} with {args.workers or 'one per core'} HTTP process(es), "
               f"{os.cpu_count()} cores shared with the load generator; load average {os.getloadavg()[0]:.1f} at start")
         try:
+            time.sleep(args.settle)
             asyncio.run(run(base, args.seconds, set(args.stage or (1, 2, 3, 4))))
             print(f"load average {os.getloadavg()[0]:.1f} at the end (figures under load are upper bounds)")
         finally:

@@ -53,6 +53,7 @@ class Settings(BaseSettings):
     parse_isolation: bool = Field(default=True, description="Parse uploads in a child process bounded by parse_memory_mb and parse_timeout_s.")
     parse_memory_mb: float = Field(default=4096, gt=0, description="Memory a parse may take (address space beyond the child's start), MiB.")
     parse_timeout_s: float = Field(default=120, gt=0, description="Time a parse may take, s.")
+    parse_concurrency: int = Field(default=1, ge=1, description="Parse children one server process (each HTTP process) runs at once; an upload beyond them is parsed once received and a slot is free.")
     keep_freed_memory: bool = Field(default=True, description="Server processes keep up to 4 x 16 MiB of freed memory for the next request instead of returning it to the OS (glibc; see ddfs.allocator).")
 
     @field_validator("database_url")
@@ -101,7 +102,8 @@ class Settings(BaseSettings):
         """The bounds of a parse, or None when uploads are parsed in the server's process."""
         from ddfs.ingest.isolated import Isolation  # as above: not at import of the settings
 
-        return Isolation(memory_bytes=int(self.parse_memory_mb * 2**20), timeout_s=self.parse_timeout_s) if self.parse_isolation else None
+        return Isolation(memory_bytes=int(self.parse_memory_mb * 2**20), timeout_s=self.parse_timeout_s,
+                         concurrent=self.parse_concurrency) if self.parse_isolation else None
 
     @property
     def allowed_host_names(self) -> list[str]:

@@ -27,6 +27,7 @@ import pathlib
 import resource
 import signal
 import sys
+import threading
 import time
 import types
 from concurrent.futures import ThreadPoolExecutor
@@ -49,10 +50,27 @@ PRELOAD = ["ddfs.ingest", "ddfs.ingest.csv_format", "ddfs.ingest.mat_format", "d
 @dataclass(frozen=True)
 class Isolation:
     """Bounds of one parse: ``memory_bytes`` of address space beyond the child's start, and
-    ``timeout_s`` of wall-clock time."""
+    ``timeout_s`` of wall-clock time; and of all parses: at most ``concurrent`` children of one
+    server process at once (see :func:`parse_slots`)."""
 
     memory_bytes: int = 4 << 30
     timeout_s: float = 120.0
+    concurrent: int = 1
+
+
+_slots: dict[int, threading.BoundedSemaphore] = {}
+_slots_lock = threading.Lock()
+
+
+def parse_slots(isolation: Isolation) -> threading.BoundedSemaphore:
+    """The process's parse slots: a parse child runs only while it holds one.
+
+    Without them ten uploads at once started ten children, each encoding on two threads, on a
+    2-core machine, and each allowed ``memory_bytes``: ten times the memory limit for whoever
+    opens ten uploads (40 GiB by default, on a 24 GiB machine). Bounded, the children of a
+    process take at most ``concurrent`` cores and ``concurrent`` times the limit."""
+    with _slots_lock:
+        return _slots.setdefault(isolation.concurrent, threading.BoundedSemaphore(isolation.concurrent))
 
 
 _context = None

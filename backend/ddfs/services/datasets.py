@@ -15,7 +15,7 @@ import numpy as np
 from sqlalchemy.orm import Session
 
 from ddfs.ingest import KINDS, IngestError, IngestLimits, ParsedDataset, measurement_to_csv, parse_file
-from ddfs.ingest.isolated import Isolation, ParseChild, ParsedOutline, warm_up
+from ddfs.ingest.isolated import Isolation, ParseChild, ParsedOutline, parse_slots, warm_up
 from ddfs.ingest.limits import DEFAULT_LIMITS, check_json_depth
 from ddfs.ingest.validate import is_finite_number
 from ddfs.science.decimation import Decimated, decimate, from_overview, minmax_indices
@@ -208,36 +208,65 @@ class PendingParse:
     still received into the spool file at ``path``: started at its first bytes, told the
     request as the form fields arrive, finished with :meth:`finish`. :meth:`close` ends the
     child and removes its arrays file (named after this process, so a crash leaves it to
-    :func:`ddfs.services.spool.sweep`); call it once the upload is stored or refused."""
+    :func:`ddfs.services.spool.sweep`); call it once the upload is stored or refused.
+
+    The child runs only while it holds one of the process's parse slots
+    (:func:`ddfs.ingest.isolated.parse_slots`). When every slot is taken as the file begins,
+    the parse starts once the file is whole and a slot is free (:meth:`finish` waits for one
+    up to the parse's time limit: a 503 after it)."""
 
     def __init__(self, path: Path, *, filename: str, tmp_dir: Path, limits: IngestLimits, isolation: Isolation):
         fd, name = tempfile.mkstemp(dir=tmp_dir, prefix=spool_files.prefix(), suffix=".arrays")
         os.close(fd)
         self._arrays = Path(name)
-        self.filename = filename
+        self.filename, self._path, self._limits, self._isolation = filename, path, limits, isolation
+        self._slots = parse_slots(isolation)
+        self._slot = self._slots.acquire(blocking=False)
+        self._child: ParseChild | None = None
         try:
-            self._child = ParseChild(path, filename=filename, arrays_path=self._arrays, limits=limits, isolation=isolation,
-                                     encode=repo.encode_channel)
+            if self._slot:
+                self._child = self._start()
         except BaseException:
-            self._arrays.unlink(missing_ok=True)
+            self.close()
             raise
+
+    def _start(self) -> ParseChild:
+        return ParseChild(self._path, filename=self.filename, arrays_path=self._arrays, limits=self._limits, isolation=self._isolation,
+                          encode=repo.encode_channel)
 
     def hint(self, *, kind: str | None, meta: dict[str, Any] | None) -> None:
         """The request as known so far (the fields sent before the file)."""
-        self._child.hint(kind, meta)
+        if self._child is not None:
+            self._child.hint(kind, meta)
 
     def finish(self, *, spooled: Spooled, kind: str, meta: dict[str, Any] | None) -> PreparedUpload:
         """The whole file is spooled: wait for the parse; a bad file raises here."""
         _check_kind(kind)
         if spooled.size == 0:
             raise IngestError("Empty file", f"{self.filename!r} is empty (0 bytes)")
+        if self._child is None:
+            self._slot = self._slots.acquire(timeout=self._isolation.timeout_s)
+            if not self._slot:
+                raise IngestError("Server busy", f"no parse slot came free within {self._isolation.timeout_s:g} s "
+                                  "(DDFS_PARSE_CONCURRENCY parses at once per server process); send the file again later", status=503)
+            self._child = self._start()
         self._child.complete(spooled.size, kind, meta or {})
-        result = self._child.result()
+        try:
+            result = self._child.result()
+        finally:
+            self._release()  # the child has ended: the next parse may start while this upload is stored
         _check_channels(result.outline.measurement)
         return PreparedUpload(result.outline, result.encoded)
 
+    def _release(self) -> None:
+        if self._slot:
+            self._slot = False
+            self._slots.release()
+
     def close(self) -> None:
-        self._child.close()
+        if self._child is not None:
+            self._child.close()
+        self._release()
         self._arrays.unlink(missing_ok=True)
 
 
