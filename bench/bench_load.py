@@ -8,17 +8,22 @@ cores with the server, as it would on a 2-core lab box. Printed per endpoint:
    dataset list, one dataset's metadata, its decimated data and a job's status: errors, p50, p99;
 2. the highest sustained rate: offered rates stepped up until p99 passes 100 ms or a request
    fails; the last rate that held is printed;
-3. a single client's GET of a job and of a dataset, one after the other: p50;
+3. a single client's GET of a job and of a dataset, one after the other, from two clients: a
+   lean keep-alive ``http.client`` connection (the goal, < 3 ms p50, is judged on what it sees)
+   and httpx (what the README's script uses), each with its own CPU per request, beside the
+   server's own CPU per request (its processes', and on PostgreSQL the database backends',
+   read from /proc: figures that a loaded machine inflates far less than wall times);
 4. 10 concurrent 10 MB uploads, each checked by its sha256 in the store, while 20 clients keep
    reading at 2 req/s: the uploads' times and the reads' p99 (goal: under 250 ms).
 
-    python bench/bench_load.py [--database sqlite|postgresql] [--seconds 15] [--workers N] [--stage 4 ...] [--settle 20]
+    python bench/bench_load.py [--database sqlite|postgresql] [--seconds 15] [--workers N] [--stage 4 ...] [--settle 0]
 
-``--stage`` runs only the stages named (repeatable; all by default). A run waits ``--settle``
-seconds after the server answers before its first stage: a just-started server is still
-warming up (each HTTP process starts its parse fork server, which imports the importers), and
-reads timed in those seconds measured that start as well (20 readers, no upload, load 5-6:
-p50 0.40-0.76 s in the first 10 s, 0.11-0.32 s after 20 s).
+``--stage`` runs only the stages named (repeatable; all by default). The first health answer
+comes from the first HTTP process ready while the others may still be starting; a run begins
+once the server's processes are idle, sending nothing before (each HTTP process warms itself
+up before it serves: its parse fork server's imports, its database pool; reads timed while
+they ran measured that start as well: 20 readers, no upload, load 5-6, p50 0.40-0.76 s in the
+first 10 s, 0.11-0.32 s after 20 s). ``--settle`` waits that many seconds more.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import hashlib
+import http.client
 import os
 import subprocess
 import sys
@@ -41,6 +47,7 @@ from bench_upload import database_url, free_port  # noqa: E402
 
 READ_GOAL_P99_S = 0.100
 UPLOAD_READ_GOAL_P99_S = 0.250
+SINGLE_GET_GOAL_P50_S = 0.003
 
 
 def sweep_csv(n: int, seed: int) -> bytes:
@@ -114,7 +121,122 @@ def report(title: str, samples: dict[str, list[float]], errors: dict[str, int], 
     return p99, total_errors
 
 
-async def run(base: str, seconds: float, stages: set[int]) -> None:
+SINGLE_GETS = 300
+
+
+class ServerCpu:
+    """CPU seconds used so far by ``ddfs serve``'s processes (the supervisor, its HTTP workers
+    and their children) and, on PostgreSQL, by the database's backends serving them."""
+
+    def __init__(self, pid: int, database: str | None):
+        self.pid, self.database = pid, database
+
+    @staticmethod
+    def _stat(pid: int) -> list[str] | None:
+        try:
+            return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            return None
+
+    def _tree(self) -> list[int]:
+        parents = {}
+        for entry in Path("/proc").glob("[0-9]*"):
+            fields = self._stat(int(entry.name))
+            if fields is not None:
+                parents.setdefault(int(fields[1]), []).append(int(entry.name))
+        out, todo = [], [self.pid]
+        while todo:
+            pid = todo.pop()
+            out.append(pid)
+            todo += parents.get(pid, [])
+        return out
+
+    def _backends(self) -> list[int]:
+        if self.database is None:
+            return []
+        import psycopg
+
+        with psycopg.connect("postgresql://postgres@127.0.0.1:5432/postgres", autocommit=True) as c:
+            return [r[0] for r in c.execute("SELECT pid FROM pg_stat_activity WHERE datname = %s", (self.database,))]
+
+    @classmethod
+    def _cpu(cls, pids: list[int]) -> float:
+        ticks = os.sysconf("SC_CLK_TCK")
+        return sum(int(f[11]) + int(f[12]) for f in map(cls._stat, pids) if f is not None) / ticks
+
+    def read(self) -> tuple[float, float]:
+        """(server processes, database backends) CPU seconds."""
+        return self._cpu(self._tree()), self._cpu(self._backends())
+
+
+#: CPU seconds per second under which the server's processes count as idle.
+IDLE_CPU = 0.05
+
+
+def wait_until_idle(server: ServerCpu, timeout_s: float = 300.0) -> float:
+    """Seconds until the server's processes are idle. The first health answer comes from the
+    first HTTP process ready; the others may still be starting (imports, warm-up), and the
+    measurement would then begin on a server still starting. Nothing is requested meanwhile:
+    what a server does before it serves is its own start-up's."""
+    t0 = time.monotonic()
+    last = server.read()[0]
+    while time.monotonic() - t0 < timeout_s:
+        time.sleep(1.0)
+        now = server.read()[0]
+        if now - last < IDLE_CPU:
+            break
+        last = now
+    return time.monotonic() - t0
+
+
+async def httpx_gets(client: httpx.AsyncClient, path: str) -> tuple[list[float], float]:
+    """SINGLE_GETS GETs of ``path`` one after the other with httpx: their times and the
+    client's CPU seconds per request."""
+    times = []
+    c0 = time.thread_time()
+    for _ in range(SINGLE_GETS):
+        t0 = time.perf_counter()
+        (await client.get(path)).raise_for_status()
+        times.append(time.perf_counter() - t0)
+    return times, (time.thread_time() - c0) / SINGLE_GETS
+
+
+def lean_gets(base: str, path: str, server: ServerCpu) -> tuple[list[float], float, tuple[float, float]]:
+    """The same with one keep-alive ``http.client`` connection, plus the server's CPU seconds
+    per request (its processes', the database backends')."""
+    host, port = base.removeprefix("http://").split(":")
+    conn = http.client.HTTPConnection(host, int(port), timeout=30)
+    conn.request("GET", path)  # the connection opened, as a script's first request does
+    conn.getresponse().read()
+    times = []
+    before = server.read()
+    c0 = time.thread_time()
+    for _ in range(SINGLE_GETS):
+        t0 = time.perf_counter()
+        conn.request("GET", path)
+        r = conn.getresponse()
+        r.read()
+        times.append(time.perf_counter() - t0)
+        if r.status != 200:
+            raise RuntimeError(f"GET {path}: {r.status}")
+    client_cpu = (time.thread_time() - c0) / SINGLE_GETS
+    after = server.read()
+    conn.close()
+    return times, client_cpu, tuple((a - b) / SINGLE_GETS for a, b in zip(after, before))
+
+
+def print_single_gets(name: str, by_httpx: tuple[list[float], float], lean: tuple[list[float], float, tuple[float, float]]) -> None:
+    (hx_times, hx_cpu), (times, cpu, (server_cpu, db_cpu)) = by_httpx, lean
+    p50 = percentile(times, 50)
+    db = f" + {db_cpu * 1e3:.2f} ms in PostgreSQL's backends" if db_cpu else ""
+    print(f"3. single GET {name:<9} http.client p50 {p50 * 1e3:6.2f} ms, p99 {percentile(times, 99) * 1e3:6.2f} ms "
+          f"(goal < 3 ms p50, judged on this client: {'met' if p50 < SINGLE_GET_GOAL_P50_S else 'NOT met'}); "
+          f"httpx p50 {percentile(hx_times, 50) * 1e3:6.2f} ms, p99 {percentile(hx_times, 99) * 1e3:6.2f} ms")
+    print(f"   CPU per GET: server {server_cpu * 1e3:.2f} ms (its processes){db}; "
+          f"client {cpu * 1e3:.2f} ms (http.client), {hx_cpu * 1e3:.2f} ms (httpx)")
+
+
+async def run(base: str, seconds: float, stages: set[int], server: ServerCpu) -> None:
     limits = httpx.Limits(max_connections=200, max_keepalive_connections=200)
     async with httpx.AsyncClient(base_url=base, timeout=30, limits=limits) as client:
         rig = (await client.post("/api/v1/rigs/presets/paper")).json()
@@ -133,7 +255,7 @@ async def run(base: str, seconds: float, stages: set[int]) -> None:
         if 2 in stages:
             await highest_rate(client, paths, seconds)
         if 3 in stages:
-            await single_gets(client, paths)
+            await single_gets(client, paths, base, server)
         if 4 in stages:
             await uploads_while_reading(client, paths, seconds)
 
@@ -152,14 +274,9 @@ async def highest_rate(client: httpx.AsyncClient, paths: dict[str, str], seconds
     print(f"   -> highest sustained rate with p99 < 100 ms and no error: {held if held is None else f'{held:.0f}'} req/s")
 
 
-async def single_gets(client: httpx.AsyncClient, paths: dict[str, str]) -> None:
+async def single_gets(client: httpx.AsyncClient, paths: dict[str, str], base: str, server: ServerCpu) -> None:
     for name in ("job", "metadata"):
-        times = []
-        for _ in range(200):
-            t0 = time.perf_counter()
-            (await client.get(paths[name])).raise_for_status()
-            times.append(time.perf_counter() - t0)
-        print(f"3. single GET {name:<9} p50 {percentile(times, 50) * 1e3:6.2f} ms (goal < 3 ms), p99 {percentile(times, 99) * 1e3:6.2f} ms")
+        print_single_gets(name, await httpx_gets(client, paths[name]), lean_gets(base, paths[name], server))
 
 
 async def uploads_while_reading(client: httpx.AsyncClient, paths: dict[str, str], seconds: float) -> None:
@@ -205,16 +322,19 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=15.0)
     ap.add_argument("--workers", type=int, default=0, help="HTTP processes of ddfs serve (0: its default, one per core)")
     ap.add_argument("--stage", type=int, action="append", choices=[1, 2, 3, 4], help="run only this stage (repeatable; all by default)")
-    ap.add_argument("--settle", type=float, default=20.0, help="seconds to wait after the server answers, before the first stage")
+    ap.add_argument("--settle", type=float, default=0.0, help="seconds to wait, once the server's processes are idle, before the first stage")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="ddfs-load-") as tmp:
         url, drop = database_url(args.database, Path(tmp))
         base, proc = start_server(url, Path(tmp), args.workers)
+        server = ServerCpu(proc.pid, url.rsplit("/", 1)[1] if args.database == "postgresql" else None)
+        started_s = wait_until_idle(server)
         print(f"ddfs serve on {args.database} with {args.workers or 'one per core'} HTTP process(es), "
-              f"{os.cpu_count()} cores shared with the load generator; load average {os.getloadavg()[0]:.1f} at start")
+              f"{os.cpu_count()} cores shared with the load generator; load average {os.getloadavg()[0]:.1f} at start; "
+              f"the server's processes idle {started_s:.0f} s after its first health answer (all started)")
         try:
             time.sleep(args.settle)
-            asyncio.run(run(base, args.seconds, set(args.stage or (1, 2, 3, 4))))
+            asyncio.run(run(base, args.seconds, set(args.stage or (1, 2, 3, 4)), server))
             print(f"load average {os.getloadavg()[0]:.1f} at the end (figures under load are upper bounds)")
         finally:
             proc.terminate()

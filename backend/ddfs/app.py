@@ -12,8 +12,10 @@ import threading
 from contextlib import asynccontextmanager, contextmanager
 from typing import Iterator
 
-from fastapi import APIRouter, Depends, FastAPI
+from fastapi import Depends, FastAPI
 from sqlalchemy.engine import Engine
+from sqlalchemy.orm import Session, sessionmaker
+from starlette.concurrency import run_in_threadpool
 
 from ddfs import __version__
 from ddfs.api import access, problems
@@ -26,11 +28,14 @@ from ddfs import pages
 from ddfs.services import spool
 from ddfs.services.datasets import warm_up_parsing
 from ddfs.services.sign_in_limit import SignInLimiter
+from ddfs.services.warm_up import read_paths as warm_reads
 from ddfs.settings import Settings, get_settings
 from ddfs.jobs.inprocess import InProcessEngine, RemoteWake
-from ddfs.storage.database import WalCheckpointer, make_engine, make_session_factory
+from ddfs.storage.database import WalCheckpointer, fill_pool, make_engine, make_session_factory
 
 log = logging.getLogger("ddfs")
+
+API_PREFIX = "/api/v1"
 
 
 @contextmanager
@@ -56,21 +61,41 @@ def background_work(settings: Settings, engine: Engine, *, wake_address: str | N
             checkpointer.stop()
 
 
+def warm_up(settings: Settings, engine: Engine, session_factory: sessionmaker[Session]) -> None:
+    """What a server process does before it takes requests, so that its first clients do not
+    pay for it: the parse fork server's imports (a core for seconds on this 2-core machine),
+    and the database pool's connections opened, each having run the routes' reads once
+    (:mod:`ddfs.services.warm_up`)."""
+    if settings.parse_isolation:
+        warm_up_parsing(wait=True)
+
+    def read_paths(connection) -> None:
+        with session_factory(bind=connection) as session:
+            warm_reads(session=session)
+
+    opened = fill_pool(engine, read_paths)
+    log.debug("warmed up: parse fork server, %d database connection(s)", opened)
+
+
 def create_app(settings: Settings | None = None, *, engine: Engine | None = None, background: bool = True,
-               job_wake: RemoteWake | None = None) -> FastAPI:
+               job_wake: RemoteWake | None = None, warm: bool = False) -> FastAPI:
     """The application; ``engine`` is the process's one engine when the caller has built it
     already (``ddfs serve`` migrates through it first), else it is built here.
 
     With ``background`` off the app is one of several HTTP processes of a server (``ddfs serve
     --workers N``): the server's own process runs :func:`background_work` once, and a job
-    queued here wakes its dispatcher through ``job_wake``. Else the app runs that work itself."""
+    queued here wakes its dispatcher through ``job_wake``. Else the app runs that work itself.
+    With ``warm`` (``ddfs serve``) the app starts serving only after :func:`warm_up`; else the
+    parse fork server starts beside the first requests."""
     settings = settings or get_settings()
     engine = engine if engine is not None else make_engine(settings.database_url)
     session_factory = make_session_factory(engine)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        if settings.parse_isolation:
+        if warm:
+            await run_in_threadpool(warm_up, settings, engine, session_factory)
+        elif settings.parse_isolation:
             threading.Thread(target=warm_up_parsing, name="parse-fork-server", daemon=True).start()
         try:
             if not background:
@@ -99,14 +124,16 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
                                               max_failures_per_address=settings.sign_in_failures_per_address,
                                               window_s=settings.sign_in_window_min * 60)
 
-    api = APIRouter(prefix="/api/v1")
-    api.include_router(health.router)  # public: liveness for load balancers and compose
-    api.include_router(access_routes.router)  # each route declares its own requirement
+    # Each router is included in the app itself, not through an /api/v1 router: FastAPI
+    # matches an included router's routes once to choose it and again to handle the request,
+    # so every level of nesting scanned the routes before the one asked for once more (0.7 ms
+    # of a GET's CPU with the nesting, 0.05 ms without; issue 14).
+    app.include_router(health.router, prefix=API_PREFIX)  # public: liveness for load balancers and compose
+    app.include_router(access_routes.router, prefix=API_PREFIX)  # each route declares its own requirement
     # The data: reads need a viewer, changes an engineer with a write credential, deletions
     # an admin (ddfs.api.access.METHOD_POLICY).
     for router in (rigs.router, datasets.router, jobs.router):
-        api.include_router(router, dependencies=[access.by_method])
-    app.include_router(api)
+        app.include_router(router, prefix=API_PREFIX, dependencies=[access.by_method])
     pages.install(app, dependencies=[Depends(access.page_principal)])
 
     problems.install(app)

@@ -90,7 +90,7 @@ def cmd_serve(args, settings: Settings) -> int:
     if workers > 1:
         serve_workers(settings, engine, listener, workers=workers)
         return 0
-    config = uvicorn.Config(create_app(settings, engine=engine), host=args.host, port=args.port, log_level=settings.log_level)
+    config = uvicorn.Config(create_app(settings, engine=engine, warm=True), host=args.host, port=args.port, log_level=settings.log_level)
     uvicorn.Server(config).run(sockets=[listener])
     return 0
 

@@ -75,7 +75,8 @@ class WorkerApp:
         configure_logging(settings.log_level)
         if settings.keep_freed_memory:
             keep_freed_memory()
-        return create_app(settings, background=False, job_wake=RemoteWake(self.job_wake_address) if self.job_wake_address else None)
+        return create_app(settings, background=False, job_wake=RemoteWake(self.job_wake_address) if self.job_wake_address else None,
+                          warm=True)
 
 
 def serve_workers(settings: Settings, engine, listener: socket.socket, *, workers: int) -> None:

@@ -8,7 +8,7 @@ hop (two for a generator: enter and exit) cost more than the database read of a 
 
 from __future__ import annotations
 
-from typing import Annotated, AsyncIterator
+from typing import Annotated, AsyncIterator, Callable, TypeVar
 
 from fastapi import Depends, Request
 from sqlalchemy.orm import Session
@@ -18,6 +18,7 @@ from ddfs.settings import Settings
 from ddfs.services.store import for_writing
 
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
+T = TypeVar("T")
 
 
 async def get_app_settings(request: Request) -> Settings:
@@ -45,6 +46,23 @@ async def get_session(request: Request) -> AsyncIterator[Session]:
         raise
     finally:
         session.close()
+
+
+async def read_in_thread(session: Session, read: Callable[[], T]) -> T:
+    """``read()`` (it reads through ``session``) run in the thread pool, with the session's
+    transaction ended there too, for an ``async def`` read route.
+
+    A plain ``def`` route costs two thread-pool hops, one for the handler and one for FastAPI's
+    validation of its response, and the read transaction would then end in the event loop
+    (a round trip to PostgreSQL that every other request of the process waits for). One hop
+    was 0.1-0.2 ms of a GET's CPU and more of its wall time under load (issue 14)."""
+
+    def run() -> T:
+        out = read()
+        session.commit()  # the dependency's own commit then finds nothing to do
+        return out
+
+    return await run_in_threadpool(run)
 
 
 # scope="function": the session commits when the handler returns, before the response is

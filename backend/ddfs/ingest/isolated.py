@@ -103,14 +103,24 @@ def _ctx(preload: tuple[str, ...] = ()):
     return _context
 
 
-def warm_up(encode: Callable | None = None) -> None:
+def _nothing() -> None:
+    pass
+
+
+def warm_up(encode: Callable | None = None, *, wait: bool = False) -> None:
     """Start the fork server now (it imports the importers once, and the module of the
     ``encode`` the parses will use: seconds on a cold machine), so that the first upload does
-    not wait for it, nor each child for its encoder's import."""
-    _ctx((encode.__module__,) if encode is not None else ())
+    not wait for it, nor each child for its encoder's import. With ``wait``, return only once
+    those imports are done (a server about to take requests: else they take a core's worth of
+    its first seconds)."""
+    context = _ctx((encode.__module__,) if encode is not None else ())
     from multiprocessing import forkserver
 
     forkserver.ensure_running()
+    if wait:  # the fork server forks its first child only after its imports
+        child = context.Process(target=_nothing, name="ddfs-parse-warm-up")
+        child.start()
+        child.join()
 
 
 def _vm_bytes() -> int:

@@ -3,6 +3,7 @@ bytes, datetimes, nested containers): used for job results, dataset metadata and
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -10,6 +11,13 @@ import numpy as np
 
 def jsonable(value: Any) -> Any:
     """``value`` with numpy scalars/arrays, bytes and datetimes made JSON-serialisable."""
+    # The plain types first, by exact type: most values are, and the isinstance chain below
+    # (numpy's abstract types included) cost 10 us a value, a third of a job GET's encoding.
+    kind = type(value)
+    if kind is str or kind is int or kind is bool or value is None:
+        return value
+    if kind is float:
+        return value if math.isfinite(value) else None
     if isinstance(value, dict):
         return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

@@ -198,9 +198,9 @@ class PreparedUpload:
     encoded: list
 
 
-def warm_up_parsing() -> None:
+def warm_up_parsing(*, wait: bool = False) -> None:
     """Start the parse children's fork server (see :func:`ddfs.ingest.isolated.warm_up`)."""
-    warm_up(encode=repo.encode_channel)
+    warm_up(encode=repo.encode_channel, wait=wait)
 
 
 class PendingParse:

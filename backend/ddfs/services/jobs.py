@@ -148,6 +148,14 @@ def get(*, session: Session, job_id: int) -> Job:
     return job
 
 
+def read(*, session: Session, job_id: int) -> Any:
+    """The job as read for display (:func:`job_out`), without the ORM's cost."""
+    job = repo.read(session, job_id)
+    if job is None:
+        raise NotFound(f"no job with id {job_id}")
+    return job
+
+
 def cancel(*, session: Session, job_id: int) -> Job:
     job = get(session=session, job_id=job_id)
     if job.status in repo.TERMINAL:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from datetime import datetime
 
-from sqlalchemy import delete, select, update
+from sqlalchemy import bindparam, delete, select, update
 from sqlalchemy.orm import Session, joinedload
 
 from ddfs.storage.models import ApiToken, BrowserSession, User
@@ -36,8 +36,14 @@ def add_token(session: Session, *, user_id: int, token_sha256: str, prefix: str,
     return token
 
 
+# The lookups of every authenticated request, built once: building an ORM select with its
+# joined load cost more CPU than running it.
+_TOKEN_BY_HASH = select(ApiToken).options(joinedload(ApiToken.user)).where(ApiToken.token_sha256 == bindparam("digest"))
+_SESSION_BY_HASH = select(BrowserSession).options(joinedload(BrowserSession.user)).where(BrowserSession.cookie_sha256 == bindparam("digest"))
+
+
 def token_by_hash(session: Session, token_sha256: str) -> ApiToken | None:
-    return session.scalar(select(ApiToken).options(joinedload(ApiToken.user)).where(ApiToken.token_sha256 == token_sha256))
+    return session.scalar(_TOKEN_BY_HASH, {"digest": token_sha256})
 
 
 def token_by_id(session: Session, token_id: int) -> ApiToken | None:
@@ -61,7 +67,7 @@ def add_browser_session(session: Session, *, cookie_sha256: str, csrf_sha256: st
 
 
 def browser_session(session: Session, cookie_sha256: str) -> BrowserSession | None:
-    return session.scalar(select(BrowserSession).options(joinedload(BrowserSession.user)).where(BrowserSession.cookie_sha256 == cookie_sha256))
+    return session.scalar(_SESSION_BY_HASH, {"digest": cookie_sha256})
 
 
 def end_browser_session(session: Session, cookie_sha256: str) -> None:

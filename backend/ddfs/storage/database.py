@@ -8,10 +8,10 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 from sqlalchemy import create_engine, event, text
-from sqlalchemy.engine import Engine
+from sqlalchemy.engine import Connection, Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 
@@ -23,6 +23,17 @@ def for_writing(session: Session) -> Session:
     """Declare, before its first statement, that ``session`` will write."""
     session.connection(execution_options={WRITE_OPTION: True})
     return session
+
+
+def one_statement_read(session: Session) -> Connection:
+    """The connection on which ``session`` runs a read of one statement (atomic on its own).
+
+    On PostgreSQL a session that has not begun yet then runs it in autocommit: no ``BEGIN``
+    and ``COMMIT``, two round trips that cost more of a job GET than the read itself (0.7 of
+    1.5 ms of CPU). SQLite's transaction costs nothing like it and keeps its ``BEGIN`` hook."""
+    if session.in_transaction() or session.get_bind().dialect.name == "sqlite":
+        return session.connection()
+    return session.connection(execution_options={"isolation_level": "AUTOCOMMIT"})
 
 
 #: SQLite page size of new database files.
@@ -64,8 +75,10 @@ def make_engine(url: str, **kwargs) -> Engine:
             # A transaction that will write takes the write lock up front (IMMEDIATE), so that
             # it waits on the busy timeout behind another writer; a deferred one that reads
             # first and writes later fails at once if someone committed in between.
+            # Sent on the driver's connection: through exec_driver_sql it cost 0.05 ms of every
+            # request's CPU (a statement's whole execution path, for four bytes).
             write = conn.get_execution_options().get(WRITE_OPTION)
-            conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
+            conn.connection.dbapi_connection.execute("BEGIN IMMEDIATE" if write else "BEGIN")
 
         return engine
     kwargs.setdefault("pool_pre_ping", True)
@@ -127,6 +140,28 @@ def session_scope(factory: sessionmaker[Session], *, write: bool = False) -> Ite
         raise
     finally:
         session.close()
+
+
+def fill_pool(engine: Engine, warm: Callable[[Connection], None]) -> int:
+    """Open the pool's connections now (all it keeps, at once) and run ``warm`` on each, for
+    a server about to take requests. Returns how many were opened.
+
+    A pool opens its connections as requests first ask for them: on PostgreSQL each one is a
+    new backend process whose first statements on each table also load its catalog caches,
+    and the 50 clients of ``bench/bench_load.py`` all asking at once, in each HTTP process,
+    made the first seconds' p99 2.1 s against 66 ms a run later (issue 14)."""
+    size = engine.pool.size() if hasattr(engine.pool, "size") else 1
+    connections: list[Connection] = []
+    try:
+        for _ in range(size):
+            connections.append(engine.connect())
+        for connection in connections:
+            warm(connection)
+            connection.rollback()
+    finally:
+        for connection in connections:
+            connection.close()
+    return len(connections)
 
 
 def ping(engine: Engine) -> None:

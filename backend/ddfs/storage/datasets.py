@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-from sqlalchemy import func, select
+from sqlalchemy import bindparam, func, select
 from sqlalchemy.orm import Session, selectinload
 
 from ddfs.ingest.isolated import MeasurementOutline
@@ -146,22 +146,36 @@ _CHANNEL_COLUMNS = (DatasetChannel.dataset_id, DatasetChannel.name, DatasetChann
                     DatasetChannel.minimum, DatasetChannel.maximum)
 
 
+def _record_statements(matches) -> tuple[Any, dict[str, Any]]:
+    """The four statements of :func:`records`, their rows chosen by ``matches(id_column)``.
+
+    Built once at import: building a ``select()`` (coercing every column and operator) cost
+    more than executing it, 3 of a metadata GET's 4 ms of CPU (issue 14)."""
+    return select(Dataset.__table__).where(matches(Dataset.id)), {
+        "channels": select(*_CHANNEL_COLUMNS).where(matches(DatasetChannel.dataset_id)).order_by(DatasetChannel.dataset_id, DatasetChannel.position),
+        "tags": select(DatasetTag.dataset_id, DatasetTag.tag).where(matches(DatasetTag.dataset_id)).order_by(DatasetTag.dataset_id, DatasetTag.tag),
+        "sources": select(DatasetSource.dataset_id, DatasetSource.source_id).where(matches(DatasetSource.dataset_id))
+        .order_by(DatasetSource.dataset_id, DatasetSource.source_id),
+    }
+
+
+# One id compares with ``=``: an expanding IN is rendered anew at every execution.
+_ONE = _record_statements(lambda column: column == bindparam("ids"))
+_MANY = _record_statements(lambda column: column.in_(bindparam("ids", expanding=True)))
+
+
 def records(session: Session, ids: Sequence[int]) -> list[DatasetRecord]:
     """The datasets ``ids`` as records, in the order given (missing ids are left out): four
     statements, whatever the number of ids."""
     if not ids:
         return []
     conn = session.connection()
-    rows = {r.id: r for r in conn.execute(select(Dataset.__table__).where(Dataset.id.in_(ids)))}
-    children: dict[str, dict[int, list[Any]]] = {"channels": {}, "tags": {}, "sources": {}}
-    for name, stmt in (
-        ("channels", select(*_CHANNEL_COLUMNS).where(DatasetChannel.dataset_id.in_(ids)).order_by(DatasetChannel.dataset_id, DatasetChannel.position)),
-        ("tags", select(DatasetTag.dataset_id, DatasetTag.tag).where(DatasetTag.dataset_id.in_(ids)).order_by(DatasetTag.dataset_id, DatasetTag.tag)),
-        ("sources", select(DatasetSource.dataset_id, DatasetSource.source_id).where(DatasetSource.dataset_id.in_(ids))
-         .order_by(DatasetSource.dataset_id, DatasetSource.source_id)),
-    ):
-        by_id = children[name]
-        for r in conn.execute(stmt):
+    (row_stmt, child_stmts), bound = (_ONE, ids[0]) if len(ids) == 1 else (_MANY, list(ids))
+    rows = {r.id: r for r in conn.execute(row_stmt, {"ids": bound})}
+    children: dict[str, dict[int, list[Any]]] = {}
+    for name, stmt in child_stmts.items():
+        by_id = children[name] = {}
+        for r in conn.execute(stmt, {"ids": bound}):
             by_id.setdefault(r.dataset_id, []).append(r)
     return [DatasetRecord(rows[i], children["channels"].get(i, []), children["tags"].get(i, []), children["sources"].get(i, []))
             for i in ids if i in rows]

@@ -11,9 +11,10 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any, Sequence
 
-from sqlalchemy import func, or_, select, update
+from sqlalchemy import bindparam, func, or_, select, update
 from sqlalchemy.orm import Session
 
+from ddfs.storage.database import one_statement_read
 from ddfs.storage.models import Job, JobInput, utcnow
 
 TERMINAL = ("succeeded", "failed", "cancelled")
@@ -48,6 +49,17 @@ def using_dataset(session: Session, dataset_id: int) -> list[int]:
 
 def get(session: Session, job_id: int) -> Job | None:
     return session.get(Job, job_id)
+
+
+# Built once: building the statement cost as much as running it (see storage.datasets.records).
+_READ = select(Job.__table__).where(Job.id == bindparam("job_id"))
+
+
+def read(session: Session, job_id: int) -> Any | None:
+    """The job's row for display, with :class:`Job`'s column names as attributes; read with a
+    Core statement, without the ORM's identity map and instance state (0.6 instead of 1.0 ms
+    of CPU for one job, most of a GET; issue 14). Not for changing the job: see :func:`get`."""
+    return one_statement_read(session).execute(_READ, {"job_id": job_id}).one_or_none()
 
 
 def id_of_same(session: Session, *, kind: str, rig_id: int | None, dataset_ids: Sequence[int], params: dict[str, Any]) -> int | None:

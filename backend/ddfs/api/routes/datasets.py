@@ -10,7 +10,7 @@ from fastapi.responses import StreamingResponse
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from starlette.concurrency import run_in_threadpool
 
-from ddfs.api.deps import SessionDep, SettingsDep
+from ddfs.api.deps import SessionDep, SettingsDep, read_in_thread
 from ddfs.api.idempotency import replay_or_run
 from ddfs.api.schemas import MAX_DB_ID, ChannelData, DatasetOut, DatasetPatch, DbId, IdPath, Page
 from ddfs.api.streamed_upload import UploadFormError, receive_upload
@@ -148,7 +148,7 @@ async def upload_dataset(
 
 
 @router.get("", response_model=Page[DatasetOut])
-def list_datasets(
+async def list_datasets(
     session: SessionDep,
     kind: str | None = None,
     rig_id: int | None = Query(default=None, ge=1, le=MAX_DB_ID),
@@ -161,15 +161,18 @@ def list_datasets(
     limit: int = Query(50, ge=1, le=500),
     offset: int = Query(0, ge=0, le=MAX_DB_ID),
 ):
-    rows, total = service.list_page(session=session, limit=limit, offset=offset, kind=kind, rig_id=rig_id, tag=tag, z_g=Z_g, x_g=X_g,
-                                    name_contains=q, created_after=_instant(created_after, end_of_day=False),
-                                    created_before=_instant(created_before, end_of_day=True))
-    return {"items": [service.dataset_out(d) for d in rows], "total": total, "limit": limit, "offset": offset}
+    def read():
+        rows, total = service.list_page(session=session, limit=limit, offset=offset, kind=kind, rig_id=rig_id, tag=tag, z_g=Z_g, x_g=X_g,
+                                        name_contains=q, created_after=_instant(created_after, end_of_day=False),
+                                        created_before=_instant(created_before, end_of_day=True))
+        return {"items": [service.dataset_out(d) for d in rows], "total": total, "limit": limit, "offset": offset}
+
+    return await read_in_thread(session, read)
 
 
 @router.get("/{dataset_id}", response_model=DatasetOut)
-def get_dataset(dataset_id: IdPath, session: SessionDep):
-    return service.dataset_out(service.read(session=session, dataset_id=dataset_id))
+async def get_dataset(dataset_id: IdPath, session: SessionDep):
+    return await read_in_thread(session, lambda: service.dataset_out(service.read(session=session, dataset_id=dataset_id)))
 
 
 @router.patch("/{dataset_id}", response_model=DatasetOut)

@@ -9,7 +9,7 @@ from fastapi.responses import StreamingResponse
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_model
 from starlette.concurrency import run_in_threadpool
 
-from ddfs.api.deps import SessionDep, SettingsDep
+from ddfs.api.deps import SessionDep, SettingsDep, read_in_thread
 from ddfs.api.idempotency import replay_or_run
 from ddfs.api.schemas import MAX_DB_ID, DbId, IdPath, JobOutBase, Page
 from ddfs.jobs.registry import kinds
@@ -96,8 +96,8 @@ def list_jobs(session: SessionDep, status: str | None = None, kind: str | None =
 
 
 @router.get("/{job_id}", response_model=JobOut)
-def get_job(job_id: IdPath, session: SessionDep):
-    return _encode(service.get(session=session, job_id=job_id))
+async def get_job(job_id: IdPath, session: SessionDep):
+    return await read_in_thread(session, lambda: _encode(service.read(session=session, job_id=job_id)))
 
 
 @router.post("/{job_id}/cancel", response_model=JobOut)
