@@ -61,13 +61,17 @@ def test_sqlite_serve_runs_jobs_in_its_pool_and_after_a_restart(tmp_path):
         job = _submit(server.base, "modal_analysis", rig_id=rig["id"], params={"Z_g": 0.3})
         done = _wait_status(server.base, job["id"])
         assert len(done["result"]["modes"]) == 5 and done["attempts"] == 1
-        # The API keeps answering while a job computes in the pool.
-        slow = _submit(server.base, "test_slow", params={"seconds": 2.0, "steps": 20})
-        _wait_status(server.base, slow["id"], ("running",))
-        t0 = time.monotonic()
-        assert httpx.get(server.base + "/api/v1/health", timeout=5).status_code == 200
-        assert time.monotonic() - t0 < 1.0
-        _wait_status(server.base, slow["id"])
+        # The API keeps answering while a job computes in the pool: asked during the
+        # computation (the job far from done before the answers and after them), it answers.
+        # No timing assertion: the order of the answers is what the wait is about.
+        slow = _submit(server.base, "test_slow", params={"seconds": 120.0, "steps": 1000})
+        _wait_computing(server.base, slow["id"])
+        assert httpx.get(server.base + "/api/v1/health", timeout=30).status_code == 200
+        assert httpx.get(server.base + "/api/v1/datasets", timeout=30).status_code == 200
+        during = _job(server.base, slow["id"])
+        assert during["status"] == "running" and during["progress"] < 1
+        assert httpx.post(f"{server.base}/api/v1/jobs/{slow['id']}/cancel", timeout=30).status_code == 200
+        _wait_status(server.base, slow["id"], ("cancelled",))
 
     # Jobs queued while no server runs are taken by the next start.
     log = tmp_path / "exec.log"
