@@ -13,6 +13,10 @@ those is printed. A parse child has exited when the upload is answered: its memo
 
     python bench/bench_upload.py [--mb 100] [--database sqlite|postgresql] [--repeat 3] [--client httpx|curl|both]
 
+The server's CPU seconds per upload are printed by role (from /proc: the HTTP workers' event
+loops and their other threads, the parse children, the supervisor) beside ``pandas.read_csv``'s
+own CPU, which inflate less than wall times on a shared machine.
+
 Every upload sends new bytes (the table under a comment line naming the upload), since
 identical bytes are stored once and would skip the store. Two clients are timed: httpx, as a lab script in
 Python uploads, and curl, which sends faster, so that its time is mostly the server's.
@@ -108,6 +112,37 @@ def vm_tree(pid: int, key: str) -> dict[int, int]:
     return out
 
 
+TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def _cpu_fields(stat_path: Path) -> tuple[int, int]:
+    """(utime + stime, cutime + cstime) in clock ticks, from a /proc stat file."""
+    text = stat_path.read_text()
+    f = text[text.rindex(")") + 2:].split()
+    return int(f[11]) + int(f[12]), int(f[13]) + int(f[14])
+
+
+def cpu_by_role(pid: int) -> dict[str, float]:
+    """CPU seconds so far of the server tree rooted at ``pid``, by role: the supervisor, each HTTP
+    worker's event loop (its main thread) and its other threads (hashing and writing the spool,
+    the store), and the parse children (reaped by their fork server, so counted as its children)."""
+    out = dict.fromkeys(("supervisor", "event loop", "worker threads", "parse children"), 0.0)
+    for p in process_tree(pid):
+        try:
+            cmd = Path(f"/proc/{p}/cmdline").read_bytes()
+            own, reaped = _cpu_fields(Path(f"/proc/{p}/stat"))
+            if p == pid:
+                out["supervisor"] += own / TICKS
+            elif b"multiprocessing.forkserver" in cmd:
+                out["parse children"] += (own + reaped) / TICKS  # the fork server itself does next to nothing
+            elif b"multiprocessing.spawn" in cmd:
+                for task in Path(f"/proc/{p}/task").iterdir():
+                    out["event loop" if int(task.name) == p else "worker threads"] += _cpu_fields(task / "stat")[0] / TICKS
+        except OSError:
+            pass
+    return out
+
+
 def database_url(kind: str, tmp: Path) -> tuple[str, callable]:
     if kind == "sqlite":
         return f"sqlite:///{tmp / 'bench.db'}", lambda: None
@@ -145,11 +180,12 @@ def main() -> int:
         size = csv.stat().st_size
         print(f"file: {size / 1e6:.1f} MB, {rows} rows x {N_CHANNELS + 1} columns")
 
-        parse_times = []
+        parse_times, parse_cpu = [], []
         for _ in range(args.repeat):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             pd.read_csv(csv)
             parse_times.append(time.perf_counter() - t0)
+            parse_cpu.append(time.process_time() - c0)
         parse = min(parse_times)
 
         url, drop = database_url(args.database, tmp)
@@ -166,6 +202,7 @@ def main() -> int:
                     time.sleep(0.1)
             rest = vm_tree(server.pid, "VmRSS")
             upload_times: dict[str, list[float]] = {c: [] for c in clients}
+            upload_cpu: dict[str, list[dict[str, float]]] = {c: [] for c in clients}
             meta = json.dumps({"inputs": ["u1", "u2"], "outputs": [f"y{i}" for i in range(1, N_CHANNELS - 1)]})
             fields = {"kind": "sweep_sine", "meta": meta}
             n_upload, sent = 0, set()
@@ -187,6 +224,7 @@ def main() -> int:
                         # one upload at a time, after the server's background work on the last
                         # (the SQLite WAL checkpoint runs every 2 s) is done
                         time.sleep(args.pause)
+                        cpu_before = cpu_by_role(server.pid)
                         if who == "httpx":
                             with sending.open("rb") as f:
                                 t0 = time.perf_counter()
@@ -206,6 +244,9 @@ def main() -> int:
                         if status != 201:
                             print(status, body[:500])
                             return 1
+                        time.sleep(0.3)  # the fork server reaps the parse child
+                        cpu_after = cpu_by_role(server.pid)
+                        upload_cpu[who].append({k: cpu_after[k] - cpu_before[k] for k in cpu_after})
             peak = vm_tree(server.pid, "VmHWM")
         finally:
             server.terminate()
@@ -220,6 +261,11 @@ def main() -> int:
         upload = min(times)
         print(f"upload through the API with {who:5s}: {upload:.2f} s (best of {args.repeat}; all: "
               f"{', '.join(f'{t:.2f}' for t in times)}) on {args.database}; ratio upload/parse {upload / parse:.2f} (goal <= {GOAL_RATIO})")
+    print(f"pandas.read_csv CPU   : {min(parse_cpu):.2f} s (its threads; best of {args.repeat})")
+    for who, runs in upload_cpu.items():
+        best = min(runs, key=lambda r: sum(r.values()))
+        print(f"server CPU per upload with {who:5s} (the least of {len(runs)}): "
+              + ", ".join(f"{k} {v:.2f} s" for k, v in best.items()) + f"; all {sum(best.values()):.2f} s = {sum(best.values()) / min(parse_cpu):.2f}x pandas' CPU")
     print(f"server peak memory    : {growth / 1e6:.0f} MB above rest in its largest process = {mem_ratio:.2f}x the file (goal < 4)")
     return 0
 
