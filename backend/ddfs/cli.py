@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ddfs.allocator import keep_freed_memory
 from ddfs.logs import configure_logging
+from ddfs.science import computed_once
 from ddfs.services.errors import ServiceError
 from ddfs.settings import Settings, UnsafeBinding, check_binding, get_settings, is_loopback
 
@@ -365,6 +366,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     settings = get_settings()
     configure_logging(settings.log_level)
+    computed_once.configure(settings.computed_dir)
     return args.func(args, settings)
 
 

@@ -79,6 +79,11 @@ class Settings(BaseSettings):
         return self.database_url.startswith("sqlite")
 
     @property
+    def computed_dir(self) -> Path:
+        """Where results computed once per installation are kept (:mod:`ddfs.science.computed_once`)."""
+        return self.data_dir / "computed"
+
+    @property
     def max_upload_bytes(self) -> int:
         return int(self.max_upload_mb * 1024 * 1024)
 

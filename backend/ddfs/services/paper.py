@@ -2,17 +2,18 @@
 what DDFS Lab computes, for each reading of the paper rig (see docs/paper-notes.md).
 
 Shared by ``ddfs paper`` and the paper page. The computation takes seconds (the Z_g = 0
-update runs several fits), so it is done once per process and kept.
+update runs several fits), so it is done once per installation and kept
+(:mod:`ddfs.science.computed_once`).
 """
 
 from __future__ import annotations
 
 import csv
-import functools
 import io
 
 from ddfs.science.comparison.paper_simulated import SIMULATED
 from ddfs.science.comparison.paper_tables import PaperReproduction, reproduce_paper
+from ddfs.science.computed_once import computed_once
 from ddfs.science.presets import paper_preset, paper_preset_nut_mass
 
 __all__ = ["paper_rigs", "reproduction", "as_text", "as_csv"]
@@ -24,7 +25,7 @@ def paper_rigs() -> list[tuple[str, object]]:
             ("paper_nut_mass preset (nut masses only; stiffnesses fitted to Table 3)", paper_preset_nut_mass())]
 
 
-@functools.lru_cache(maxsize=1)
+@computed_once("paper-reproduction")
 def reproduction() -> PaperReproduction:
     return reproduce_paper(paper_rigs(), simulated=SIMULATED)
 

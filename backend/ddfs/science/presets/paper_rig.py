@@ -18,17 +18,18 @@ Two readings of the paper's eq. 14 are kept (docs/paper-notes.md, section 5):
     four stiffnesses fitted to Table 3's frequencies only. It reproduces Table 3 exactly but
     not the Z_g trend of Figs. 10-12, and its 317.2 Hz mode is local to one nut.
 
-Both fits run at first use and are cached.
+Both fits run at first use and are kept (:mod:`ddfs.science.computed_once`: per process, and per
+installation once a folder is configured).
 """
 
 from __future__ import annotations
 
-import functools
 from typing import Callable
 
 import numpy as np
 
 from .. import paper
+from ..computed_once import computed_once
 from ..identification.updating import Target, TargetMode, UpdateResult, update_model
 from ..rig import RigParameters, reflected_rotor_mass
 from .table3_shapes import TABLE3_SHAPE_USE, printed_shape
@@ -107,7 +108,7 @@ def _figures_end_target() -> Target:
                   label="Figs. 10-12, Z_g = 300 mm", pairing="order")
 
 
-@functools.lru_cache(maxsize=1)
+@computed_once("paper-preset-fit")
 def paper_preset_fit() -> UpdateResult:
     """The fit behind :func:`paper_preset` (cached :class:`UpdateResult`).
 
@@ -124,7 +125,7 @@ def paper_preset_fit() -> UpdateResult:
                         ties={"k_e2": "k_e1"}, shape_weight=_SHAPE_WEIGHT)
 
 
-@functools.lru_cache(maxsize=1)
+@computed_once("paper-preset-nut-mass-fit")
 def paper_preset_nut_mass_fit() -> UpdateResult:
     """The fit behind :func:`paper_preset_nut_mass`: four stiffnesses to Table 3's frequencies."""
     names = ("k_e1", "k_e2", "k_bx", "k_bz")
