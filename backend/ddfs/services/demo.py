@@ -248,20 +248,23 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
     uploaded: list[tuple[int, BenchRecord]] = []
     for k, record in enumerate(records):
         path = _write(record, directory)
-        with session_scope(factory, write=True) as s:
+        with session_scope(factory) as s:
             found = _existing_dataset(s, rig_id, record.name)
-            if found is None:
-                with path.open("rb") as stream:
-                    ds = dataset_service.upload(
-                        session=s, stream=stream, filename=path.name, kind=record.kind, tmp_dir=Path(settings.data_dir) / "tmp",
-                        max_bytes=settings.max_upload_bytes, rig_id=rig_id, name=record.name,
-                        tags=[DEMO_TAG, f"demo:{record.kind}"], meta=jsonable(record.meta))
-                found = ds.id
-                summary.datasets_created += 1
-                state = "uploaded"
-            else:
-                summary.datasets_found += 1
-                state = "exists"
+        if found is None:
+            # as `ddfs import` stores a file: parsed with no transaction open, so a server
+            # sharing the database is not held up by the demo's parses (in this process: the
+            # files are the demo's own, not a stranger's)
+            ds, existing = dataset_service.import_file(
+                factory=factory, path=path, kind=record.kind, tmp_dir=Path(settings.data_dir) / "tmp",
+                max_bytes=settings.max_upload_bytes, rig_id=rig_id, name=record.name,
+                tags=[DEMO_TAG, f"demo:{record.kind}"], meta=jsonable(record.meta))
+            found = ds.id if ds is not None else existing
+            summary.datasets_created += ds is not None
+            summary.datasets_found += ds is None
+            state = "uploaded" if ds is not None else "exists"
+        else:
+            summary.datasets_found += 1
+            state = "exists"
         uploaded.append((found, record))
         say(f"[{k + 1}/{len(records)}] {state:8s} {path.name} -> dataset {found}")
 
