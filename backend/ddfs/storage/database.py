@@ -31,7 +31,10 @@ def one_statement_read(session: Session) -> Connection:
     On PostgreSQL a session that has not begun yet then runs it in autocommit: no ``BEGIN``
     and ``COMMIT``, two round trips that cost more of a job GET than the read itself (0.7 of
     1.5 ms of CPU). SQLite's transaction costs nothing like it and keeps its ``BEGIN`` hook."""
-    if session.in_transaction() or session.get_bind().dialect.name == "sqlite":
+    bind = session.get_bind()
+    # a session bound to a connection joins that connection's transaction (the tests' rolled-back
+    # one, or a caller's): its isolation level cannot change, and its snapshot is the one to read
+    if session.in_transaction() or bind.dialect.name == "sqlite" or isinstance(bind, Connection):
         return session.connection()
     return session.connection(execution_options={"isolation_level": "AUTOCOMMIT"})
 
