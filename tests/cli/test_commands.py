@@ -63,14 +63,16 @@ def test_export_from_sqlite_restore_elsewhere(tmp_path, target, request):
     content, cols = sweep_csv(n=500)
     from ddfs.services import datasets as dsvc
     from ddfs.services import rigs as rsvc
-    import io
 
     with factory.begin() as s:
         rig = rsvc.create_paper_preset(session=s)
         rsvc.patch(session=s, rig_id=rig.id, name=None, description=None, parameters={"Z_g": 0.3}, note="raised")
-        ds = dsvc.upload(session=s, stream=io.BytesIO(content), filename="s.csv", kind="sweep_sine", tmp_dir=tmp_path / "tmp",
-                         max_bytes=10**8, rig_id=rig.id, tags=["t1"], meta={"inputs": ["u1"], "outputs": ["y1"]})
-        ds_id, rig_id = ds.id, rig.id
+        rig_id = rig.id
+    (tmp_path / "s.csv").write_bytes(content)
+    (tmp_path / "tmp").mkdir(exist_ok=True)
+    ds, _ = dsvc.import_file(factory=factory, path=tmp_path / "s.csv", kind="sweep_sine", tmp_dir=tmp_path / "tmp",
+                             max_bytes=10**8, rig_id=rig_id, tags=["t1"], meta={"inputs": ["u1"], "outputs": ["y1"]})
+    ds_id = ds.id
     engine.dispose()
     backup = tmp_path / "backup.zip"
     ddfs("export", str(backup), url=source_url, data_dir=tmp_path)

@@ -169,26 +169,6 @@ def import_file(
         spooled.path.unlink(missing_ok=True)
 
 
-def upload(
-    *,
-    session: Session,
-    stream: BinaryIO,
-    filename: str,
-    kind: str,
-    tmp_dir: Path,
-    max_bytes: int,
-    **options: Any,
-) -> Dataset:
-    """Parse and store one file read from ``stream`` inside the caller's transaction (the demo's
-    way in: small generated files; ``ddfs import`` parses first with :func:`import_file`, and
-    the API receives straight into a spool file and calls :func:`store_spooled`)."""
-    _check_kind(kind)
-    spooled = spool(stream, tmp_dir=tmp_dir, max_bytes=max_bytes)
-    return store_spooled(session=session, spooled=spooled, filename=filename, kind=kind, **options)
-
-
-
-
 @dataclass(frozen=True)
 class PreparedUpload:
     """An upload parsed and its channels encoded: everything but the database work. From a
