@@ -27,7 +27,7 @@ import threading
 from pathlib import Path
 from typing import Callable, TypeVar
 
-__all__ = ["computed_once", "configure", "folder", "source_digest"]
+__all__ = ["computed_once", "configure", "source_digest"]
 
 T = TypeVar("T")
 
@@ -38,10 +38,6 @@ def configure(path: str | os.PathLike | None) -> None:
     """Where stored values are kept (None: in memory only, the default)."""
     global _folder
     _folder = None if path is None else Path(path)
-
-
-def folder() -> Path | None:
-    return _folder
 
 
 @functools.lru_cache(maxsize=1)
