@@ -74,3 +74,26 @@ def test_matvec_equals_numpy_in_every_form():
         np.testing.assert_allclose(got, want, rtol=CONTROL_SIMD_MATVEC_RTOL, atol=CONTROL_SIMD_MATVEC_RTOL * np.abs(want).max())
     np.testing.assert_array_equal(out[32:], 0.0)
     np.testing.assert_array_equal(w[12:], w_in[12:])
+
+
+_gather_scaled = simd.gather((5, 0, 1, 2, 9, 9, 3, 4), scale=10)
+_gather_plain = simd.gather((3, 2, 1, 0))
+
+
+@numba.njit
+def _gathers(v, out):
+    _gather_scaled(out, 4, v)
+    _gather_plain(v, 0, v)  # in place: reads v[0:4] before it writes them
+
+
+def test_gather_takes_scattered_lanes_in_vectors_of_four():
+    v = np.random.default_rng(6).standard_normal(18)
+    v_in, out = v.copy(), np.zeros(12)
+    _gathers(v, out)
+    idx = [5, 0, 1, 2, 9, 9, 3, 4]
+    np.testing.assert_array_equal(out[4:], v_in[idx] * v_in[10:18])  # one rounding, as a scalar product
+    np.testing.assert_array_equal(out[:4], 0.0)
+    np.testing.assert_array_equal(v[:4], v_in[[3, 2, 1, 0]])
+    np.testing.assert_array_equal(v[4:], v_in[4:])
+    with pytest.raises(ValueError, match="multiple of 4"):
+        simd.gather((0, 1, 2))

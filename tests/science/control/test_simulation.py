@@ -9,6 +9,7 @@ import scipy.signal
 
 from ddfs.science import control
 from ddfs.science.control import controllers as ctl
+from ddfs.science.control import kernel, simd
 from ddfs.science.control.plant import SensorModel
 from ddfs.science.control.trajectory import Trajectory
 from tests.science.control.oracle import reference_run
@@ -223,6 +224,26 @@ def test_trajectories_reach_their_targets():
     t = np.linspace(0, 1, 1001)
     f = control.from_arrays(t, 0.01 * t**2, 0.01 * t**2)
     assert np.allclose(f.acceleration[:, 5:-5], 0.02, rtol=1e-6)
+
+
+def test_stribeck_term_is_skipped_only_where_it_rounds_away(rig):
+    """The loop skips e^-p of eq. 20 when every friction lane is beyond its reach p_max: there the
+    term is below a quarter of the spacing of doubles at F_C, so F_C + (F_S - F_C) e^-p is F_C to
+    the bit (with or without a fused multiply-add); a little inside it, the term still counts. The
+    reach is capped where the loop's own e^-p becomes 0 (p > 708, :func:`~.simd.exp_neg`)."""
+    table = rig.friction
+    F_C = np.array([table[a].F_C for a in ("y1", "y2")] + [5.0, 0.0, 30.0])
+    F_S = np.array([table[a].F_S for a in ("y1", "y2")] + [5.0, 2.0, 20.0])  # no Stribeck term; F_C = 0; F_S < F_C
+    reach = kernel._stribeck_reach(F_C, F_S)
+    assert reach[2] < 0 and reach[3] == simd.EXP_NEG_ZERO
+    for fc, fs, p in zip(F_C, F_S, reach):
+        if p < 0 or p == simd.EXP_NEG_ZERO:  # none, or where the loop's e^-p itself is 0 beyond (F_C = 0)
+            continue
+        beyond = np.linspace(p, p + 50.0, 200)
+        assert np.all(np.abs(fs - fc) * np.exp(-beyond) <= np.spacing(abs(fc)) / 4 * (1 + 1e-12))
+        assert np.all(fc + (fs - fc) * np.exp(-beyond) == fc)
+        if p < simd.EXP_NEG_ZERO:
+            assert fc + (fs - fc) * np.exp(-(p - 2.0)) != fc
 
 
 def test_runs_use_the_typing_the_warm_up_compiled(rig):

@@ -12,7 +12,7 @@ Per step k (shapes in :class:`~.plant.Plant` and :class:`~.law.ControlLaw`):
 Everything constant is prepared once by :func:`pack`: Ad and Bd are the exact zero-order-hold
 discretisation of the plant (matrix exponential, :func:`~.plant.build_plant`), and the control
 law's eleven matrices are stacked into one. A step is then three small dense matrix-vector
-products (:func:`~.simd.matvec`: sensors 8 x 12, law 24 x 23, plant 12 x 16), twelve tanh and
+products (:func:`~.simd.matvec`: sensors 8 x 7, law 24 x 23, plant 12 x 16), twelve tanh and
 four exp side by side in vector lanes, and a handful of scalar operations; nothing is
 allocated in the loop. The sizes are fixed (the largest plant and controller, zero-padded), so
 that every loop has a constant trip count and LLVM unrolls and vectorises it.
@@ -20,7 +20,15 @@ that every loop has a constant trip count and LLVM unrolls and vectorises it.
 All the working vectors and per-run constants live in one array ``w`` at the fixed offsets
 below: LLVM then sees every load and store as a constant offset from one pointer, proves that
 they do not overlap, and may reorder them (with one array per vector it must assume that each
-store could change every later load).
+store could change every later load). Values go from one stage to the next through ``w``, so a
+stage stores vectors as wide as the next one loads them (:func:`~.simd.gather` fills the tanh
+lanes): the processor forwards a load from one earlier store, but a vector load of lanes stored
+one by one waits until those stores have reached the cache (about 9 % of a period when the
+tanh lanes were copied lane by lane).
+
+The exponentials are skipped where they cannot change a bit: tanh's below |x| = 0.625 and
+beyond 22 (:func:`~.simd.tanh_without_exp`), the Stribeck term's where every friction lane is
+past the p at which F_C + (F_S - F_C) e^-p rounds to F_C (:func:`_stribeck_reach`).
 
 The outputs are time-major, shape (n_steps, k), so that one step writes contiguous memory; the
 reference and the noise are read as the trajectory keeps them, shape (k, n_steps) (k streams
@@ -39,10 +47,11 @@ import os
 import threading
 import time
 
+import numba
 import numpy as np
 
 from .law import SWITCHING
-from .simd import EXP_NEG_ZERO, exp_neg, matvec, tanh, tanh_needs_exp, tanh_without_exp
+from .simd import EXP_NEG_ZERO, exp_neg, gather, matvec, tanh, tanh_needs_exp, tanh_without_exp
 
 __all__ = ["closed_loop", "configure_cache", "compile_time_s", "loop", "pack", "outputs", "NX", "NXI", "NS"]
 
@@ -50,6 +59,7 @@ __all__ = ["closed_loop", "configure_cache", "compile_time_s", "loop", "pack", "
 # vector (ccsmc); smaller ones are zero-padded.
 NX, NZ, NV, NXI, NR, NS = 12, 5, 2, 10, 8, 5
 N_LAW_OUT, N_LAW_IN, N_SENS, N_PLANT_IN = 24, NXI + NR + NZ, 8, NX + 4
+N_SENS_IN = 7  # sensors and axis velocities read x[0:7] only: the q (at most 5) and the axes' q' (the next 2)
 N_TANH = 12  # S / phi (5), plant friction (2), friction compensation (2), spare (3)
 
 # Working vectors in w. The law reads [xi; r; z] = w[W_XI:W_XI + 23] and writes
@@ -61,18 +71,35 @@ W_X, W_FF, W_U = 52, 64, 66
 W_FR = 68           # friction forces of the four friction lanes: plant y1, y2, compensation y1, y2
 W_VF = 72           # their velocities
 # Per-run constants in w.
-P_INV = 76          # 1 / scale of each tanh lane: 1 / phi (5), 1 / v_eps (4), 1 (3)
+P_INV = 76          # 1 / scale of each tanh lane: 1 / phi (4), 1 / v_eps (4), 1 / phi (1), 1 (3)
 P_FC, P_FS, P_INV_VS, P_DELTA, P_FV = 88, 92, 96, 100, 104  # eq. 20 per friction lane (1 / v_s)
 P_GS = 108          # Gs, 2 x NS, row-major
 P_AMP, P_ILIM = 118, 120
 P_LIMIT = 122       # |x| bounds, NX
 P_Q = 134           # quantisation steps, NZ
-W_SIZE = 139
+P_PMAX = 139        # per friction lane: p beyond which e^-p no longer changes F_C + (F_S - F_C) e^-p
+W_SIZE = 143
+
+# The tanh lanes: S[0:4], the four friction lanes (plant y1, y2, compensation y1, y2: one
+# aligned vector of four, read as one by the friction terms), S[4], and three spare lanes that
+# read the law's zero rows S[5:8].
+T_F, T_S4 = 4, 8
+S_LANES = (0, 1, 2, 3, T_S4)
+_FRICTION_VELOCITIES = (W_V, W_V + 1, W_VH, W_VH + 1)
+_tanh_lanes = gather((W_S, W_S + 1, W_S + 2, W_S + 3) + _FRICTION_VELOCITIES + (W_S + 4, W_S + 5, W_S + 6, W_S + 7),
+                     scale=P_INV)
+_friction_velocities = gather(_FRICTION_VELOCITIES)
 
 _lock = threading.Lock()
 _compiled = None
 _cache_dir: str | None = None
 _compile_seconds: float | None = None
+
+
+@numba.njit(inline="always")
+def _s_lane(i):
+    """The tanh lane of sliding variable i (:data:`S_LANES`)."""
+    return i if i < 4 else T_S4
 
 
 def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F, I, S, Y):
@@ -98,7 +125,7 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F,
         if bad:
             return k
         # 1. sensors and the axis velocities the friction needs (three partial sums: x arrives at once)
-        matvec(w, W_Z, OT, w, W_X, N_SENS, NX, 3)
+        matvec(w, W_Z, OT, w, W_X, N_SENS, N_SENS_IN, 3)
         Y[k, 0], Y[k, 1] = w[W_Z + 2], w[W_Z + 3]
         if has_noise:
             for i in range(NZ):
@@ -111,15 +138,10 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F,
         for j in range(NR):
             w[W_R + j] = R[j, k]
         matvec(w, 0, LT, w, W_XI, N_LAW_OUT, N_LAW_IN, 1)
-        for i in range(NS):
-            w[W_T + i] = w[W_S + i]
-        w[W_VF], w[W_VF + 1], w[W_VF + 2], w[W_VF + 3] = w[W_V], w[W_V + 1], w[W_VH], w[W_VH + 1]
-        for i in range(4):
-            w[W_T + NS + i] = w[W_VF + i]
+        _tanh_lanes(w, W_T, w)
+        _friction_velocities(w, W_VF, w)
         # tanh's exponential only when a lane needs it: the sliding variables stay well inside
         # the boundary layer and a moving axis saturates its friction's tanh
-        for i in range(N_TANH):
-            w[W_T + i] *= w[P_INV + i]
         need_exp = 0
         for i in range(N_TANH):
             need_exp += 1 if tanh_needs_exp(w[W_T + i]) else 0
@@ -132,10 +154,10 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F,
         if sw_mode == 2:
             for i in range(NS):
                 s = w[W_S + i]
-                w[W_T + i] = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+                w[W_T + _s_lane(i)] = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
         elif sw_mode == 0:
             for i in range(NS):
-                w[W_T + i] = 0.0
+                w[W_T + _s_lane(i)] = 0.0
         for i in range(4):
             w[W_FR + i] = abs(w[W_VF + i]) * w[P_INV_VS + i]
         if delta2:  # the usual Gaussian Stribeck curve, without a call to pow
@@ -146,7 +168,7 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F,
                 w[W_FR + i] = w[W_FR + i] ** w[P_DELTA + i]
         need_exp = 0
         for i in range(4):
-            need_exp += 1 if w[W_FR + i] <= EXP_NEG_ZERO else 0
+            need_exp += 1 if w[W_FR + i] <= w[P_PMAX + i] else 0
         if need_exp:  # an axis near standstill: e^-p of eq. 20's Stribeck term
             for i in range(4):
                 w[W_FR + i] = exp_neg(w[W_FR + i])
@@ -154,13 +176,13 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F,
             for i in range(4):
                 w[W_FR + i] = 0.0
         for i in range(4):
-            w[W_FR + i] = (w[W_T + NS + i] * (w[P_FC + i] + (w[P_FS + i] - w[P_FC + i]) * w[W_FR + i])
+            w[W_FR + i] = (w[W_T + T_F + i] * (w[P_FC + i] + (w[P_FS + i] - w[P_FC + i]) * w[W_FR + i])
                            + w[P_FV + i] * w[W_VF + i])
         # 3. drives
         for i in range(2):
             f = w[W_F + i]
             for j in range(NS):
-                f += w[P_GS + NS * i + j] * w[W_T + j]
+                f += w[P_GS + NS * i + j] * w[W_T + _s_lane(j)]
             f += w[W_FR + 2 + i]
             w[W_F + i] = f
             w[W_U + i] = min(max(f * w[P_AMP + i], -w[P_ILIM + i]), w[P_ILIM + i])
@@ -202,6 +224,9 @@ def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi
     OT = np.zeros((NX, N_SENS))
     OT[:nx, :NZ] = plant.state_sensor_matrix.T
     OT[:nx, NZ: NZ + NV] = plant.axis_velocity_matrix.T
+    if np.any(OT[N_SENS_IN:]):
+        raise ValueError(f"the compiled loop's sensors read the first {N_SENS_IN} plant states only; this plant's "
+                         f"sensors read states {sorted(set(np.nonzero(OT)[0].tolist()))}")
     LT = np.zeros((N_LAW_IN, N_LAW_OUT))
     for out, (X_, Z_, R_) in ((W_S, (law.Cs, law.Ds, law.Dsr)), (W_F, (law.Cc, law.Dz, law.Dr)),
                               (W_VH, (law.Cf, law.Df, law.Dfr)), (W_XI, (law.Ac, law.Bz, law.Br))):
@@ -213,18 +238,19 @@ def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi
     w[W_X: W_X + nx] = x0
     w[W_XI: W_XI + nxi] = xi0
     div = np.ones(N_TANH)
-    div[:ns] = law.phi
+    div[list(S_LANES[:ns])] = law.phi
     fr = np.zeros((4, 6))
     fr[:, 2] = fr[:, 3] = fr[:, 5] = 1.0  # no friction: zero forces with harmless widths
     if plant.friction is not None:
         fr[:2] = plant.friction
     if law.friction_hat is not None:
         fr[2:] = law.friction_hat
-    div[NS: NS + 4] = fr[:, 5]
+    div[T_F: T_F + 4] = fr[:, 5]
     w[P_INV: P_INV + N_TANH] = 1.0 / div
     for offset, col in ((P_FC, 0), (P_FS, 1), (P_DELTA, 3), (P_FV, 4)):
         w[offset: offset + 4] = fr[:, col]
     w[P_INV_VS: P_INV_VS + 4] = 1.0 / fr[:, 2]
+    w[P_PMAX: P_PMAX + 4] = _stribeck_reach(fr[:, 0], fr[:, 1])
     Gs = np.zeros((2, NS))
     Gs[:, :ns] = law.Gs
     w[P_GS: P_GS + 2 * NS] = Gs.ravel()
@@ -237,6 +263,20 @@ def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi
     has_noise = noise is not None
     return (PT, OT, LT, w, _read_only(np.ascontiguousarray(R)), np.ascontiguousarray(noise) if has_noise else np.zeros((NZ, 1)), has_noise, bool(np.any(steps > 0)),
             bool(np.all(fr[:, 3] == 2.0)), SWITCHING[law.switching], ns)
+
+
+def _stribeck_reach(F_C: np.ndarray, F_S: np.ndarray) -> np.ndarray:
+    """Per friction lane, a p beyond which F_C + (F_S - F_C) e^-p rounds to F_C (eq. 20).
+
+    Beyond it |F_S - F_C| e^-p is below a quarter of the spacing of doubles at F_C, so the
+    Stribeck term is lost to rounding, with or without a fused multiply-add, and the loop skips
+    the exponential without changing a bit: a moving axis is then past its Stribeck velocity
+    already at a few v_s (p about 39 on the paper rig). At most 708, beyond which the loop's
+    e^-p is 0 anyway (:func:`~.simd.exp_neg`; the reach where F_C = 0); -1 where F_S = F_C (no
+    Stribeck term at all)."""
+    d = np.abs(F_S - F_C)
+    reach = np.log(4.0 * np.where(d > 0.0, d, 1.0)) - np.log(np.spacing(np.abs(F_C)))
+    return np.where(d > 0.0, np.minimum(reach, EXP_NEG_ZERO), -1.0)
 
 
 def outputs(n_steps: int, n_sliding: int) -> tuple[np.ndarray, ...]:
@@ -274,8 +314,9 @@ def closed_loop():
                 fn = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})(loop)
                 # LLVM's SLP vectoriser, which numba leaves off by default (its pass builder reads the
                 # setting when it compiles): it packs the step's short scalar runs (the four friction
-                # lanes, the two drives, the output rows) into vector instructions, 12-18 % less time
-                # per period across the controllers, the same results to the bit (bench_control.py)
+                # lanes, the two drives, the output rows) into vector instructions: 5-6 % less time
+                # per period of ccsmc (bench_control.py, 16 Dec 2026: 92 -> 86-88 ns), the same
+                # results to the bit
                 slp = numba.config.SLP_VECTORIZE
                 numba.config.SLP_VECTORIZE = 1
                 try:

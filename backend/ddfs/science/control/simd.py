@@ -1,6 +1,6 @@
 """Vector building blocks of the compiled loop (:mod:`.kernel`): a small dense matrix-vector
-product emitted as LLVM vector code, and tanh and exp written without calls so that LLVM
-vectorises them across lanes.
+product and a gather of scattered lanes emitted as LLVM vector code, and tanh and exp written
+without calls so that LLVM vectorises them across lanes.
 
 Why not plain numba loops: numba cannot tell LLVM that two arrays do not overlap, so a loop
 that stores into one array and loads from another stays scalar (every store might change the
@@ -23,7 +23,7 @@ from llvmlite import ir
 from numba.core import types
 from numba.core.extending import intrinsic
 
-__all__ = ["matvec", "exp", "exp_neg", "tanh", "tanh_without_exp", "tanh_needs_exp", "pow2", "EXP_NEG_ZERO"]
+__all__ = ["matvec", "gather", "exp", "exp_neg", "tanh", "tanh_without_exp", "tanh_needs_exp", "pow2", "EXP_NEG_ZERO"]
 
 #: Widest vector chunk of :func:`matvec` (doubles); outputs are split into chunks of 8 and 4.
 _CHUNKS = (8, 4)
@@ -63,9 +63,6 @@ def matvec(typingctx, out, out0, M, v, v0, n_out, n_in, chains):
             widths.append((start, w))
             start += w
 
-        def vptr(base, offset, w):
-            return builder.bitcast(builder.gep(base, [ir.Constant(_I64, offset)]), ir.VectorType(ir.DoubleType(), w).as_pointer())
-
         xs = [builder.load(builder.gep(a_v.data, [ir.Constant(_I64, i0 + j)])) for j in range(ni)]
         acc = {}
         for j in range(ni):
@@ -73,7 +70,7 @@ def matvec(typingctx, out, out0, M, v, v0, n_out, n_in, chains):
                 vt = ir.VectorType(ir.DoubleType(), w)
                 b = builder.insert_element(ir.Constant(vt, ir.Undefined), xs[j], ir.Constant(_I32, 0))
                 b = builder.shuffle_vector(b, ir.Constant(vt, ir.Undefined), ir.Constant(ir.VectorType(_I32, w), [0] * w))
-                col = builder.load(vptr(a_M.data, j * no + start, w), align=8)
+                col = builder.load(_vptr(builder, a_M.data, j * no + start, w), align=8)
                 key = (start, j % nc)
                 if key not in acc:
                     acc[key] = builder.fmul(col, b)
@@ -84,10 +81,54 @@ def matvec(typingctx, out, out0, M, v, v0, n_out, n_in, chains):
             total = acc[(start, 0)]
             for c in range(1, nc):
                 total = builder.fadd(total, acc[(start, c)])
-            builder.store(total, vptr(a_out.data, o0 + start, w), align=8)
+            builder.store(total, _vptr(builder, a_out.data, o0 + start, w), align=8)
         return context.get_dummy_value()
 
     return sig, codegen
+
+
+def gather(indices: tuple[int, ...], scale: int | None = None):
+    """An intrinsic ``g(out, out0, v)`` (out0 literal): ``out[out0 + i] = v[indices[i]]``, times
+    ``v[scale + i]`` when ``scale`` is given, for i < len(indices) (a multiple of 4).
+
+    It writes vectors of four: a later loop over ``out`` that LLVM vectorises by four then
+    loads each vector from one store, which the processor forwards; from four scalar stores
+    it cannot, and the load waits until they have reached the cache. Every load precedes
+    every store, so ``out`` may be ``v``.
+    """
+    n = len(indices)
+    if n % 4 or n == 0:
+        raise ValueError(f"gather takes a multiple of 4 indices, got {n}")
+
+    @intrinsic
+    def g(typingctx, out, out0, v):
+        o0 = _literal(out0)
+        if o0 is None:
+            return None
+
+        def codegen(context, builder, signature, args):
+            a_out, a_v = (context.make_array(signature.args[i])(context, builder, args[i]) for i in (0, 2))
+            vt = ir.VectorType(ir.DoubleType(), 4)
+            lanes = [builder.load(builder.gep(a_v.data, [ir.Constant(_I64, j)])) for j in indices]
+            factors = [None if scale is None else builder.load(_vptr(builder, a_v.data, scale + c, 4), align=8)
+                       for c in range(0, n, 4)]
+            for c in range(0, n, 4):
+                vec = ir.Constant(vt, ir.Undefined)
+                for lane in range(4):
+                    vec = builder.insert_element(vec, lanes[c + lane], ir.Constant(_I32, lane))
+                if factors[c // 4] is not None:
+                    vec = builder.fmul(vec, factors[c // 4])
+                builder.store(vec, _vptr(builder, a_out.data, o0 + c, 4), align=8)
+            return context.get_dummy_value()
+
+        return types.void(out, out0, v), codegen
+
+    return g
+
+
+def _vptr(builder, base, offset, w):
+    """Pointer to the vector of ``w`` doubles at ``base + offset``."""
+    return builder.bitcast(builder.gep(base, [ir.Constant(_I64, offset)]), ir.VectorType(ir.DoubleType(), w).as_pointer())
 
 
 @intrinsic
