@@ -48,12 +48,13 @@ def wait_healthy(base: str, timeout: float = STARTUP_TIMEOUT_S) -> None:
 class Server:
     """``ddfs serve`` with two HTTP processes (DDFS_SERVE_WORKERS, whatever the machine's cores)."""
 
-    def __init__(self, database_url: str, data_dir: Path, *, port: int | None = None, **extra: str):
+    def __init__(self, database_url: str, data_dir: Path, *, port: int | None = None, log_path: Path | None = None, **extra: str):
         self.port = port or free_port()
         self.base = f"http://127.0.0.1:{self.port}"
+        self._log = log_path.open("w") if log_path is not None else None
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "ddfs.cli", "serve", "--port", str(self.port)], env=ddfs_env(database_url, data_dir, **extra), cwd=REPO,
-            start_new_session=True,
+            start_new_session=True, stderr=self._log,
         )
         wait_healthy(self.base)
 

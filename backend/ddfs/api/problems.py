@@ -14,6 +14,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from sqlalchemy.exc import DBAPIError, OperationalError
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.requests import ClientDisconnect
 
 from ddfs.ingest import IngestError
 from ddfs.science.rig import RigValidationError
@@ -87,6 +88,13 @@ def install(app: FastAPI) -> None:
             return problem(503, "Database unavailable", "the database connection was lost; retry shortly", headers={"Retry-After": str(RETRY_AFTER_S)})
         log.exception("database error")
         return problem(500, "Internal error", "a database error occurred; it has been logged")
+
+    @app.exception_handler(ClientDisconnect)
+    async def _gone(request: Request, _: ClientDisconnect):
+        # The client closed the connection before its body was in (an upload cancelled, a
+        # network cut): nothing was stored and nobody reads the answer; not a server error.
+        log.info("client went away during %s %s", request.method, request.url.path)
+        return problem(499, "Client closed the request", "the connection closed before the request body was received")
 
     @app.exception_handler(Exception)
     async def _unexpected(_: Request, exc: Exception):

@@ -7,6 +7,13 @@ streaming parser from the request body, buffers the file part in 1 MiB blocks, a
 hashes each block on a worker thread, so the file is written once, named, with its sha256
 known when the body ends. Small form fields are kept in memory with a size limit.
 
+The event loop does not wait for a block's write: it hands the full blocks to the thread and
+goes on receiving and framing the body while they are hashed and written, and waits only
+when the thread still holds the previous hand-over (so at most two hand-overs are in memory).
+Waiting for each write, as it first did, put the sha256 (about 1 GB/s with SHA-NI) and the
+write in series with the receive: 0.25-0.33 s for a 104 MB body, against 0.08-0.11 s for
+draining the same body and discarding it.
+
 ``on_file(path, filename, fields)`` is called (on the worker thread) once the file's first
 block is on disk, with the form fields received before it: the upload route starts the parse
 child there, which then reads the file while the rest of it arrives.
@@ -14,6 +21,7 @@ child there, which then reads the file while the rest of it arrives.
 
 from __future__ import annotations
 
+import asyncio
 import hashlib
 import os
 import tempfile
@@ -29,6 +37,8 @@ from ddfs.services.datasets import Spooled
 from ddfs.services import spool
 
 BLOCK_BYTES = 1 << 20
+#: Full blocks the event loop frames ahead of the writing thread before it waits for it.
+BLOCKS_AHEAD = 8
 MAX_FIELD_BYTES = 1 << 20
 
 
@@ -117,9 +127,13 @@ class _Receiver:
         elif self._name is not None:
             self.result.fields[self._name] = self._value.decode("utf-8", "replace")
 
-    # file I/O, on a worker thread
-    def write_blocks(self) -> None:
+    def take_blocks(self) -> list[bytearray]:
+        """The full blocks framed so far, handed on (event loop side)."""
         blocks, self._blocks = self._blocks, []
+        return blocks
+
+    # file I/O, on a worker thread
+    def write_blocks(self, blocks: list[bytearray]) -> None:
         for block in blocks:
             self._digest.update(block)
             self._out.write(block)
@@ -153,23 +167,33 @@ async def receive_upload(request: Request, *, file_field: str, tmp_dir: Path, ma
         "on_header_field": receiver.on_header_field, "on_header_value": receiver.on_header_value,
         "on_header_end": receiver.on_header_end, "on_headers_finished": receiver.on_headers_finished,
     })
+    writing: asyncio.Future | None = None  # the hand-over the worker thread holds, if any
     try:
         async for chunk in request.stream():
             parser.write(chunk)
             if receiver._blocks:
-                await anyio.to_thread.run_sync(receiver.write_blocks)
+                if writing is not None and (writing.done() or len(receiver._blocks) >= BLOCKS_AHEAD):
+                    await writing  # raises that write's error, if any
+                    writing = None
+                if writing is None:
+                    # A task of its own, outside the request's cancel scope: once started, a
+                    # write always finishes, and the file is closed only after it.
+                    writing = asyncio.ensure_future(anyio.to_thread.run_sync(receiver.write_blocks, receiver.take_blocks()))
         parser.finalize()
-        await anyio.to_thread.run_sync(receiver.write_blocks)
+        if writing is not None:
+            await writing
+            writing = None
+        await anyio.to_thread.run_sync(receiver.write_blocks, receiver.take_blocks())
         receiver.close()
-    except (UploadFormError, HTTPException):
-        receiver.abort()
-        raise
-    except Exception as exc:  # python-multipart's errors on a malformed body
-        receiver.abort()
-        if type(exc).__module__.startswith("python_multipart"):
+    except BaseException as exc:
+        if writing is not None:
+            with anyio.CancelScope(shield=True):  # a cancelled request still waits for the thread
+                await asyncio.wait([writing])
+            if not writing.cancelled():
+                writing.exception()  # retrieved: the error that ends the upload is ``exc``
+        receiver.abort()  # a cancelled request (the client went away) leaves no spool file
+        if isinstance(exc, Exception) and not isinstance(exc, (UploadFormError, HTTPException)) \
+                and type(exc).__module__.startswith("python_multipart"):  # a malformed body
             raise UploadFormError(f"the multipart body is malformed ({exc})") from None
-        raise
-    except BaseException:  # a cancelled request (the client went away) leaves no spool file
-        receiver.abort()
         raise
     return receiver.result
