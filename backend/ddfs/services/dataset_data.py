@@ -143,4 +143,4 @@ class DatasetData:
 
 def dataset_data(*, session: Session, dataset_id: int) -> DatasetData:
     """The dataset's :class:`DatasetData` (NotFound when there is none)."""
-    return DatasetData(session, dataset_service.get(session=session, dataset_id=dataset_id))
+    return DatasetData(session, dataset_service.with_channels(session=session, dataset_id=dataset_id))

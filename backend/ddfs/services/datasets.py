@@ -353,6 +353,14 @@ def get(*, session: Session, dataset_id: int) -> Dataset:
     return ds
 
 
+def with_channels(*, session: Session, dataset_id: int) -> Dataset:
+    """:func:`get` for a read of the dataset's data: its channels loaded, not its tags and sources."""
+    ds = repo.get_with_channels(session, dataset_id)
+    if ds is None:
+        raise NotFound(f"no dataset with id {dataset_id}")
+    return ds
+
+
 def read(*, session: Session, dataset_id: int) -> repo.DatasetRecord:
     """The dataset as read for display (:func:`dataset_out`), without the ORM's cost."""
     found = repo.record(session, dataset_id)
@@ -488,7 +496,7 @@ def channel_data(
     max_points: int | None,
 ) -> dict[str, Any]:
     """Channel values over a range, min/max-decimated to ``max_points`` per channel."""
-    ds = get(session=session, dataset_id=dataset_id)
+    ds = with_channels(session=session, dataset_id=dataset_id)
     stored = [c.name for c in ds.channels]
     derived = derived_for(ds.kind, set(stored))
     known = stored + list(derived)

@@ -88,12 +88,25 @@ def read(session: Session, sha256: str) -> bytes:
 
 
 def read_many(session: Session, shas: set[str]) -> dict[str, tuple[str, bytes]]:
-    """``{sha: (codec, bytes)}`` for small blobs (channel arrays), in one query."""
-    codecs = dict(session.execute(select(Blob.sha256, Blob.codec).where(Blob.sha256.in_(shas))).all())
-    parts: dict[str, list[bytes]] = {s: [] for s in codecs}
-    for sha, data in session.execute(select(BlobChunk.sha256, BlobChunk.data).where(BlobChunk.sha256.in_(shas)).order_by(BlobChunk.sha256, BlobChunk.seq)):
-        parts[sha].append(data)
-    return {s: (codecs[s], b"".join(p)) for s, p in parts.items()}
+    """``{sha: (codec, bytes)}`` for small blobs (channel arrays), in one query (each query is a
+    round trip to PostgreSQL, which costs more than the read of a small blob)."""
+    parts: dict[str, tuple[str, list[bytes]]] = {}
+    # an outer join: a blob of no bytes has no chunk row
+    rows = session.execute(select(Blob.sha256, Blob.codec, BlobChunk.data).outerjoin(BlobChunk, BlobChunk.sha256 == Blob.sha256)
+                           .where(Blob.sha256.in_(shas)).order_by(Blob.sha256, BlobChunk.seq))
+    for sha, codec, data in rows:
+        chunks = parts.setdefault(sha, (codec, []))[1]
+        if data is not None:
+            chunks.append(data)
+    return {s: (codec, b"".join(chunks)) for s, (codec, chunks) in parts.items()}
+
+
+def read_heads(session: Session, shas: set[str]) -> dict[str, tuple[str, int, bytes]]:
+    """``{sha: (codec, n_chunks, first chunk's bytes)}`` of the blobs, in one query: the first
+    chunk is the whole of a blob of one chunk, and holds an array blob's frame index."""
+    rows = session.execute(select(Blob.sha256, Blob.codec, Blob.n_chunks, BlobChunk.data)
+                           .outerjoin(BlobChunk, (BlobChunk.sha256 == Blob.sha256) & (BlobChunk.seq == 0)).where(Blob.sha256.in_(shas)))
+    return {sha: (codec, n, data or b"") for sha, codec, n, data in rows}
 
 
 def read_range(session: Session, sha256: str, start: int, stop: int) -> bytes:
@@ -108,10 +121,6 @@ def read_range(session: Session, sha256: str, start: int, stop: int) -> bytes:
     data = b"".join(session.scalars(select(BlobChunk.data).where(BlobChunk.sha256 == sha256, BlobChunk.seq.in_(seqs)).order_by(BlobChunk.seq)))
     base = offsets[seqs[0]]
     return data[start - base: stop - base]
-
-
-def codec_of(session: Session, sha256: str) -> str | None:
-    return session.scalar(select(Blob.codec).where(Blob.sha256 == sha256))
 
 
 def delete_unreferenced(session: Session, candidates: set[str]) -> int:

@@ -125,6 +125,12 @@ def get(session: Session, dataset_id: int) -> Dataset | None:
     )
 
 
+def get_with_channels(session: Session, dataset_id: int) -> Dataset | None:
+    """The dataset with its channels loaded, not its tags and sources (loaded if touched):
+    what a read of its data needs, in two queries instead of four."""
+    return session.get(Dataset, dataset_id, options=[selectinload(Dataset.channels)])
+
+
 @dataclass(frozen=True)
 class DatasetRecord:
     """A dataset as read for display: its row's columns as attributes (``record.name``) and its
@@ -254,18 +260,26 @@ def load_channels(session: Session, ds: Dataset, names: Sequence[str] | None = N
 
 def load_channel_range(session: Session, ds: Dataset, names: Sequence[str], start: int, stop: int) -> dict[str, np.ndarray]:
     """Samples ``[start, stop)`` of the named channels, reading and decompressing only the
-    frames (and blob chunks) that hold them (a fine zoom into a long record)."""
+    frames (and blob chunks) that hold them (a fine zoom into a long record).
+
+    The first chunk of every channel's blob comes in one query: it is the whole blob of a
+    channel up to about 130,000 samples (one chunk), and else holds its frame index. One
+    query per channel for its codec, the index and the frames made a decimated read of four
+    such channels 26 round trips to PostgreSQL (issue 14)."""
     by_name = {c.name: c for c in ds.channels}
+    heads = blobs.read_heads(session, {by_name[n].blob_sha256 for n in names})
     out = {}
     for n in names:
         sha = by_name[n].blob_sha256
-        codec = blobs.codec_of(session, sha)
-        if codec != arrays.CODEC:  # a blob of the one-frame codec: the whole array
+        codec, n_chunks, head = heads[sha]
+        if n_chunks <= 1:  # the whole blob
+            out[n] = arrays.decode_range(head, codec, start, stop)
+        elif codec != arrays.CODEC:  # a blob of the one-frame codec: the whole array
             out[n] = arrays.decode(blobs.read(session, sha), codec)[start:stop]
-            continue
-        lo, hi, first, _ = arrays.frame_span(blobs.read_range(session, sha, 0, arrays.HEAD_BYTES_MAX), start, stop)
-        values = arrays.decode_frames(blobs.read_range(session, sha, lo, hi))
-        out[n] = values[start - first: stop - first]
+        else:
+            lo, hi, first, _ = arrays.frame_span(head, start, stop)
+            values = arrays.decode_frames(blobs.read_range(session, sha, lo, hi))
+            out[n] = values[start - first: stop - first]
     return out
 
 

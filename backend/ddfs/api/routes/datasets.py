@@ -191,7 +191,7 @@ def delete_dataset(dataset_id: IdPath, session: SessionDep):
 
 
 @router.get("/{dataset_id}/data", response_model=ChannelData, response_model_exclude_none=True)
-def dataset_data(
+async def dataset_data(
     dataset_id: IdPath,
     session: SessionDep,
     channels: list[str] | None = Query(default=None, description="Channel names, as repeated parameters or comma-separated; all when omitted."),
@@ -202,10 +202,10 @@ def dataset_data(
     x_max: float | None = None,
     max_points: int | None = Query(default=None, description=f"Points per channel, min/max-decimated beyond it (default {service.MAX_POINTS_DEFAULT})."),
 ):
-    return service.channel_data(
+    return await read_in_thread(session, lambda: service.channel_data(
         session=session, dataset_id=dataset_id, channels=channels, start=start, stop=stop,
         x_channel=x, x_min=x_min, x_max=x_max, max_points=max_points,
-    )
+    ))
 
 
 @router.get("/{dataset_id}/figures", response_model=Views)

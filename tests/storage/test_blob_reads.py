@@ -1,0 +1,48 @@
+"""The blob reads that serve a channel's data in one query (issue 14: each query is a round trip
+to PostgreSQL), against the bytes stored: blobs of several chunks, of one, and of none."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ddfs.science.measurement import Measurement
+from ddfs.storage import blobs
+from ddfs.storage import datasets as repo
+
+
+def _stored(session) -> dict[str, bytes]:
+    rng = np.random.default_rng(7)
+    contents = {"several": rng.bytes(2 * blobs.CHUNK_BYTES + 123), "one": rng.bytes(1000), "none": b""}
+    return {blobs.put(session, data, codec=f"test-{name}"): data for name, data in contents.items()}
+
+
+def test_read_many_gives_each_blob_whole_with_its_codec(session):
+    stored = _stored(session)
+    got = blobs.read_many(session, set(stored))
+    assert {sha: data for sha, (_, data) in got.items()} == stored
+    assert {codec for codec, _ in got.values()} == {"test-several", "test-one", "test-none"}
+
+
+def test_read_heads_gives_the_first_chunk_and_the_chunk_count(session):
+    stored = _stored(session)
+    heads = blobs.read_heads(session, set(stored) | {"0" * 64})  # an unknown digest is left out
+    assert set(heads) == set(stored)
+    for sha, data in stored.items():
+        _, n_chunks, head = heads[sha]
+        assert n_chunks == -(-len(data) // blobs.CHUNK_BYTES)
+        assert head == data[:blobs.CHUNK_BYTES]
+
+
+def test_a_range_of_short_and_long_channels_is_the_raw_slice(session):
+    rng = np.random.default_rng(8)
+    short, long = rng.standard_normal(20_000), np.cumsum(rng.standard_normal(300_001))  # one chunk; several
+    m = Measurement.from_arrays({"short": np.concatenate([short, np.zeros(280_001)]), "long": long}, units={"short": "m", "long": "m"},
+                                sample_rate=1000.0)
+    ds = repo.create(session, kind="sweep_sine", name="ranges", fmt="test", original_filename="ranges.txt", original=b"ranges",
+                     original_sha256=None, measurement=m, meta={})
+    heads = blobs.read_heads(session, {c.blob_sha256 for c in ds.channels})
+    assert sorted(heads[c.blob_sha256][1] > 1 for c in ds.channels) == [False, True]  # both paths taken
+    for start, stop in ((0, 20_000), (19_990, 20_010), (250_000, 300_001)):
+        got = repo.load_channel_range(session, ds, ["short", "long"], start, stop)
+        np.testing.assert_array_equal(got["short"], m.channel("short").values[start:stop])
+        np.testing.assert_array_equal(got["long"], long[start:stop])
