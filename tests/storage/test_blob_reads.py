@@ -4,6 +4,7 @@ to PostgreSQL), against the bytes stored: blobs of several chunks, of one, and o
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from ddfs.science.measurement import Measurement
 from ddfs.storage import blobs
@@ -46,3 +47,33 @@ def test_a_range_of_short_and_long_channels_is_the_raw_slice(session):
         got = repo.load_channel_range(session, ds, ["short", "long"], start, stop)
         np.testing.assert_array_equal(got["short"], m.channel("short").values[start:stop])
         np.testing.assert_array_equal(got["long"], long[start:stop])
+
+
+BYTEA_OID = 17
+
+
+def test_chunk_bytes_come_from_postgresql_in_binary_form(session):
+    """In text form a bytea value comes hex-encoded: twice its bytes, encoded and decoded."""
+    from sqlalchemy import event
+
+    stored = _stored(session)
+    if session.get_bind().dialect.name != "postgresql":
+        pytest.skip("PostgreSQL's result format")
+    formats: list[int] = []
+    engine = session.get_bind().engine
+
+    def record(conn, cursor, statement, parameters, context, executemany):
+        bytea = [i for i, column in enumerate(cursor.description or ()) if column.type_code == BYTEA_OID]
+        formats.extend(cursor.pgresult.fformat(i) for i in bytea)
+
+    event.listen(engine, "after_cursor_execute", record)
+    try:
+        assert {sha: data for sha, (_, data) in blobs.read_many(session, set(stored)).items()} == stored
+        assert {sha: head for sha, (_, _, head) in blobs.read_heads(session, set(stored)).items()} == \
+            {sha: data[:blobs.CHUNK_BYTES] for sha, data in stored.items()}
+        several = next(sha for sha, data in stored.items() if len(data) > blobs.CHUNK_BYTES)
+        assert blobs.read(session, several) == stored[several]
+        assert blobs.read_range(session, several, 10, blobs.CHUNK_BYTES + 10) == stored[several][10:blobs.CHUNK_BYTES + 10]
+    finally:
+        event.remove(engine, "after_cursor_execute", record)
+    assert formats and set(formats) == {1}  # 1: binary

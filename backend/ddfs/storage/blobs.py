@@ -8,6 +8,7 @@ from typing import BinaryIO, Iterable, Iterator
 from sqlalchemy import delete, exists, func, insert, select, union_all, update
 from sqlalchemy.orm import Session
 
+from ddfs.storage.database import BINARY_RESULTS
 from ddfs.storage.models import Blob, BlobChunk, Dataset, DatasetChannel
 
 #: Bytes per chunk row. 1 MiB rather than 4: a chunk stays below the server's mmap threshold
@@ -15,6 +16,9 @@ from ddfs.storage.models import Blob, BlobChunk, Dataset, DatasetChannel
 #: heap instead of faulting in fresh pages; storing a 104 MB original took 0.28 CPU s in 1 MiB
 #: chunks against 0.47-0.51 in 4 MiB ones.
 CHUNK_BYTES = 1024 * 1024
+
+#: Options of every statement that reads chunk bytes (:data:`ddfs.storage.database.BINARY_RESULTS`).
+_BYTES = {BINARY_RESULTS: True}
 
 
 def sha256_of(data: bytes | memoryview) -> str:
@@ -80,7 +84,7 @@ def iter_bytes(session: Session, sha256: str) -> Iterator[bytes]:
     """The blob's chunks in order, one query each, so a large file streams out."""
     n = session.scalar(select(Blob.n_chunks).where(Blob.sha256 == sha256)) or 0
     for seq in range(n):
-        yield session.scalar(select(BlobChunk.data).where(BlobChunk.sha256 == sha256, BlobChunk.seq == seq))
+        yield session.scalar(select(BlobChunk.data).where(BlobChunk.sha256 == sha256, BlobChunk.seq == seq).execution_options(**_BYTES))
 
 
 def read(session: Session, sha256: str) -> bytes:
@@ -93,7 +97,7 @@ def read_many(session: Session, shas: set[str]) -> dict[str, tuple[str, bytes]]:
     parts: dict[str, tuple[str, list[bytes]]] = {}
     # an outer join: a blob of no bytes has no chunk row
     rows = session.execute(select(Blob.sha256, Blob.codec, BlobChunk.data).outerjoin(BlobChunk, BlobChunk.sha256 == Blob.sha256)
-                           .where(Blob.sha256.in_(shas)).order_by(Blob.sha256, BlobChunk.seq))
+                           .where(Blob.sha256.in_(shas)).order_by(Blob.sha256, BlobChunk.seq).execution_options(**_BYTES))
     for sha, codec, data in rows:
         chunks = parts.setdefault(sha, (codec, []))[1]
         if data is not None:
@@ -105,7 +109,8 @@ def read_heads(session: Session, shas: set[str]) -> dict[str, tuple[str, int, by
     """``{sha: (codec, n_chunks, first chunk's bytes)}`` of the blobs, in one query: the first
     chunk is the whole of a blob of one chunk, and holds an array blob's frame index."""
     rows = session.execute(select(Blob.sha256, Blob.codec, Blob.n_chunks, BlobChunk.data)
-                           .outerjoin(BlobChunk, (BlobChunk.sha256 == Blob.sha256) & (BlobChunk.seq == 0)).where(Blob.sha256.in_(shas)))
+                           .outerjoin(BlobChunk, (BlobChunk.sha256 == Blob.sha256) & (BlobChunk.seq == 0)).where(Blob.sha256.in_(shas))
+                           .execution_options(**_BYTES))
     return {sha: (codec, n, data or b"") for sha, codec, n, data in rows}
 
 
@@ -118,7 +123,8 @@ def read_range(session: Session, sha256: str, start: int, stop: int) -> bytes:
     seqs = [seq for (seq, _), lo, hi in zip(sizes, offsets[:-1], offsets[1:]) if lo < stop and hi > start]
     if not seqs:
         return b""
-    data = b"".join(session.scalars(select(BlobChunk.data).where(BlobChunk.sha256 == sha256, BlobChunk.seq.in_(seqs)).order_by(BlobChunk.seq)))
+    data = b"".join(session.scalars(select(BlobChunk.data).where(BlobChunk.sha256 == sha256, BlobChunk.seq.in_(seqs))
+                                    .order_by(BlobChunk.seq).execution_options(**_BYTES)))
     base = offsets[seqs[0]]
     return data[start - base: stop - base]
 

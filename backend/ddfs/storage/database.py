@@ -39,6 +39,13 @@ def one_statement_read(session: Session) -> Connection:
     return session.connection(execution_options={"isolation_level": "AUTOCOMMIT"})
 
 
+#: Execution option of a statement whose results PostgreSQL sends in binary form: in text form
+#: a ``bytea`` value comes hex-encoded, twice its size, encoded by the backend and decoded here
+#: (a 10 MB original read in 1 MiB chunks: 25 ms of client CPU in text, 8 ms in binary, and
+#: 30 -> 10 ms in the backend). Other databases ignore it.
+BINARY_RESULTS = "ddfs_binary_results"
+
+
 #: SQLite page size of new database files.
 SQLITE_PAGE_BYTES = 16384
 
@@ -85,7 +92,17 @@ def make_engine(url: str, **kwargs) -> Engine:
 
         return engine
     kwargs.setdefault("pool_pre_ping", True)
-    return create_engine(url, **kwargs)
+    engine = create_engine(url, **kwargs)
+    if engine.dialect.driver == "psycopg":
+        from psycopg.pq import Format
+
+        @event.listens_for(engine, "before_cursor_execute")
+        def _binary_results(conn, cursor, statement, parameters, context, executemany) -> None:
+            # SQLAlchemy opens a cursor per statement, so the format is this statement's alone.
+            if context.execution_options.get(BINARY_RESULTS):
+                cursor.format = Format.BINARY
+
+    return engine
 
 
 def make_session_factory(engine: Engine) -> sessionmaker[Session]:
