@@ -108,3 +108,16 @@ def test_fine_zooms_and_short_ranges_are_left_to_the_raw_samples():
     raw = decimate(np.arange(200_000.0), 1000, 2000, 1400)
     np.testing.assert_array_equal(raw.index, np.arange(1000, 2000))
     assert raw.bucket_width == 0
+
+
+def test_overview_may_serve_says_exactly_when_the_overview_serves():
+    """A short range skips reading the overview: only where from_overview would decline it."""
+    from ddfs.science.decimation import overview_may_serve
+
+    n = 500_000
+    overview = build_overview(np.cumsum(np.random.default_rng(3).standard_normal(n)))
+    for start, stop, max_points in [(0, 20_000, 2000), (0, 63_935, 2000), (0, 63_936, 2000), (0, 63_999, 2000), (1, 1400, 1400),
+                                    (0, 1401, 1400), (1000, 1000 + OVERVIEW_BASE_WIDTH * 600, 1400), (0, n, 1400), (17, 300_017, 4),
+                                    (0, 260, 4), (0, 256, 4)]:
+        served = from_overview(overview, start, stop, max_points) is not None
+        assert overview_may_serve(start, stop, max_points) == served, (start, stop, max_points)

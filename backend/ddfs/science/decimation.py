@@ -172,6 +172,13 @@ class Decimated:
     bucket_width: int
 
 
+def overview_may_serve(start: int, stop: int, max_points: int) -> bool:
+    """Whether an overview of :func:`build_overview` can serve :func:`from_overview` for
+    ``[start, stop)``: not when even its finest level (:data:`OVERVIEW_BASE_WIDTH` samples a
+    bucket) is too coarse, so that a short range need not read the overview at all."""
+    return stop - start > max_points and (stop - start) / OVERVIEW_BASE_WIDTH >= (max_points - 2) // 2
+
+
 def from_overview(overview: Overview, start: int, stop: int, max_points: int) -> Decimated | None:
     """Min/max decimation of ``[start, stop)`` read from the overview, or None when even its
     finest level is too coarse for ``max_points`` (a fine zoom: decimate the raw samples).

@@ -18,7 +18,7 @@ from ddfs.ingest import KINDS, IngestError, IngestLimits, ParsedDataset, measure
 from ddfs.ingest.isolated import Isolation, ParseChild, ParsedOutline, parse_slots, warm_up
 from ddfs.ingest.limits import DEFAULT_LIMITS, check_json_depth
 from ddfs.ingest.validate import is_finite_number
-from ddfs.science.decimation import Decimated, decimate, from_overview, minmax_indices
+from ddfs.science.decimation import Decimated, decimate, from_overview, minmax_indices, overview_may_serve
 from ddfs.services import spool as spool_files
 from ddfs.services.derived_channels import derived_for
 from ddfs.services.errors import Conflict, Invalid, NotFound, TooLarge
@@ -458,7 +458,7 @@ def series(*, session: Session, ds: Dataset, names: Sequence[str], start: int, s
     derived = derived_for(ds.kind, {c.name for c in ds.channels})
     stored = [n for n in names if n not in derived]
     out: dict[str, Decimated] = {}
-    for name, overview in repo.load_overviews(session, ds, stored).items():
+    for name, overview in (repo.load_overviews(session, ds, stored) if overview_may_serve(start, stop, max_points) else {}).items():
         picked = from_overview(overview, start, stop, max_points)
         if picked is not None:
             out[name] = picked
