@@ -5,9 +5,11 @@ same bytes sent whole are stored with their own sha256, values intact."""
 
 from __future__ import annotations
 
+import asyncio
 import hashlib
 import json
 import socket
+import time
 
 import httpx
 import numpy as np
@@ -71,3 +73,41 @@ def test_a_client_gone_mid_body_leaves_nothing_and_a_whole_body_is_stored_intact
         assert not data["decimated"]
         np.testing.assert_array_equal(np.asarray(data["channels"]["y2"]), columns["y2"])
         assert not list(spool.glob("upload-*"))
+
+
+def test_a_cancelled_request_waits_for_the_write_it_handed_over(tmp_path):
+    """asyncio cancels the task that a cancelled task awaits: unshielded, the write task was
+    cancelled with the request while its thread went on, and the spool file was closed and
+    removed under it (then ``on_file`` started a parse child for a file gone). The request is
+    cancelled while the loop waits for a slow write; the file must outlive the thread's work,
+    and be gone once the request has ended."""
+    from starlette.requests import Request
+
+    from ddfs.api.streamed_upload import receive_upload
+
+    head = (f'--{BOUNDARY}\r\nContent-Disposition: form-data; name="file"; filename="a.csv"\r\n\r\n').encode()
+    body = head + b"x" * (3 * BLOCKS_AHEAD * BLOCK_BYTES) + f"\r\n--{BOUNDARY}--\r\n".encode()
+    seen: list[bool] = []
+
+    def on_file(path, filename, fields):  # the route starts its parse child here
+        time.sleep(0.5)  # a slow child start, or a slow disk
+        seen.append(path.exists())
+
+    async def main():
+        chunks = [body[i:i + (1 << 16)] for i in range(0, len(body), 1 << 16)]
+
+        async def receive():
+            await asyncio.sleep(0)
+            return {"type": "http.request", "body": chunks.pop(0), "more_body": bool(chunks)} if chunks else {"type": "http.disconnect"}
+
+        scope = {"type": "http", "method": "POST", "path": "/", "headers": [(b"content-type", f"multipart/form-data; boundary={BOUNDARY}".encode())]}
+        task = asyncio.ensure_future(receive_upload(Request(scope, receive), file_field="file", tmp_dir=tmp_path, max_bytes=1 << 30,
+                                                    on_file=on_file))
+        await asyncio.sleep(0.2)  # the loop has framed BLOCKS_AHEAD blocks and waits for the first write
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task
+
+    asyncio.run(main())
+    assert seen == [True]  # the thread's work was done before the upload was aborted
+    assert not list(tmp_path.iterdir())

@@ -15,8 +15,9 @@ write in series with the receive: 0.25-0.33 s for a 104 MB body, against 0.08-0.
 draining the same body and discarding it.
 
 ``on_file(path, filename, fields)`` is called (on the worker thread) once the file's first
-block is on disk, with the form fields received before it: the upload route starts the parse
-child there, which then reads the file while the rest of it arrives.
+block is on disk, with the form fields received so far (those before the file; as the loop
+frames ahead of the thread, perhaps some after it): the upload route starts the parse child
+there, which then reads the file while the rest of it arrives.
 """
 
 from __future__ import annotations
@@ -173,7 +174,9 @@ async def receive_upload(request: Request, *, file_field: str, tmp_dir: Path, ma
             parser.write(chunk)
             if receiver._blocks:
                 if writing is not None and (writing.done() or len(receiver._blocks) >= BLOCKS_AHEAD):
-                    await writing  # raises that write's error, if any
+                    # shielded: asyncio cancels the task a cancelled task awaits, which would
+                    # leave its thread writing (and calling on_file) after the abort below
+                    await asyncio.shield(writing)  # raises that write's error, if any
                     writing = None
                 if writing is None:
                     # A task of its own, outside the request's cancel scope: once started, a
@@ -181,7 +184,7 @@ async def receive_upload(request: Request, *, file_field: str, tmp_dir: Path, ma
                     writing = asyncio.ensure_future(anyio.to_thread.run_sync(receiver.write_blocks, receiver.take_blocks()))
         parser.finalize()
         if writing is not None:
-            await writing
+            await asyncio.shield(writing)
             writing = None
         await anyio.to_thread.run_sync(receiver.write_blocks, receiver.take_blocks())
         receiver.close()
