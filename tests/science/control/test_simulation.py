@@ -3,6 +3,7 @@ scipy.signal's closed loop, the paper's controller comparison and trends, bad in
 
 import dataclasses
 
+import numba
 import numpy as np
 import pytest
 import scipy.signal
@@ -256,3 +257,21 @@ def test_runs_use_the_typing_the_warm_up_compiled(rig):
     for name in ("ccsmc", "pid"):
         control.simulate(plant, control.design(name, rig, dt=DT), control.sinusoid(duration_s=0.01))
     assert len(before) == 1 and list(loop.signatures) == before
+
+
+def test_stribeck_reach_rounds_away_at_a_power_of_two_coulomb_force():
+    """Just beyond the reach, with F_C a power of two and F_S below it (there the gap of doubles
+    below F_C is half the spacing above, so a quarter of the spacing is exactly the rounding
+    point): the loop's own e^-p (simd.exp_neg) still leaves F_C + (F_S - F_C) e^-p at F_C, fused
+    (one rounding of the exact value) or not. With a quarter-spacing reach, 16 N and
+    15.978678576792989 N gave 16 - 2^-48 at the first doubles beyond it."""
+    from fractions import Fraction
+
+    exp_neg = numba.njit(error_model="numpy", fastmath={"contract"})(lambda p: simd.exp_neg(p))
+    for fc, fs in ((16.0, 15.978678576792989), (16.0, 15.9852485220739), (1.0, 0.9987120274823761)):
+        p = float(kernel._stribeck_reach(np.array([fc]), np.array([fs]))[0])
+        for _ in range(16):
+            p = float(np.nextafter(p, np.inf))
+            e = exp_neg(p)
+            assert float(Fraction(fc) + Fraction(fs - fc) * Fraction(e)) == fc
+            assert fc + (fs - fc) * e == fc

@@ -268,14 +268,17 @@ def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi
 def _stribeck_reach(F_C: np.ndarray, F_S: np.ndarray) -> np.ndarray:
     """Per friction lane, a p beyond which F_C + (F_S - F_C) e^-p rounds to F_C (eq. 20).
 
-    Beyond it |F_S - F_C| e^-p is below a quarter of the spacing of doubles at F_C, so the
+    Beyond it |F_S - F_C| e^-p is below an eighth of the spacing of doubles at F_C, so the
     Stribeck term is lost to rounding, with or without a fused multiply-add, and the loop skips
     the exponential without changing a bit: a moving axis is then past its Stribeck velocity
-    already at a few v_s (p about 39 on the paper rig). At most 708, beyond which the loop's
+    already at a few v_s (p about 40 on the paper rig). At most 708, beyond which the loop's
     e^-p is 0 anyway (:func:`~.simd.exp_neg`; the reach where F_C = 0); -1 where F_S = F_C (no
     Stribeck term at all)."""
     d = np.abs(F_S - F_C)
-    reach = np.log(4.0 * np.where(d > 0.0, d, 1.0)) - np.log(np.spacing(np.abs(F_C)))
+    # an eighth, not a quarter: the logarithms' rounding and the loop's e^-p (2 ulp) put the
+    # term up to a few ulp above the bound just beyond the reach, and a quarter of the spacing
+    # is exactly where F_C - term rounds down when F_C is a power of two (the gap below is half)
+    reach = np.log(8.0 * np.where(d > 0.0, d, 1.0)) - np.log(np.spacing(np.abs(F_C)))
     return np.where(d > 0.0, np.minimum(reach, EXP_NEG_ZERO), -1.0)
 
 
