@@ -110,3 +110,39 @@ def test_export_from_sqlite_restore_elsewhere(tmp_path, target, request):
     finally:
         if cleanup:
             cleanup()
+
+
+@pytest.mark.postgres
+def test_export_from_postgresql_streams_its_blobs_and_restores_identical(tmp_path):
+    """The export reads each table from a server-side cursor, with bytea in binary form (a
+    plain cursor held the whole blob_chunks table client-side, hex-encoded). Originals of
+    several chunks, exported from PostgreSQL and restored into SQLite, come back byte for
+    byte; the restored database exports the same table entries."""
+    import zipfile
+
+    from tests.conftest import _create_pg_database, _drop_pg_database
+
+    source_url, admin = _create_pg_database("ddfs_export")
+    try:
+        ddfs("migrate", url=source_url, data_dir=tmp_path)
+        engine = make_engine(source_url)
+        originals = [os.urandom(blobs.CHUNK_BYTES * 3 + 12345 * i) for i in range(3)]
+        with make_session_factory(engine).begin() as s:
+            shas = [blobs.put(s, data, codec="raw") for data in originals]
+        engine.dispose()
+        first = tmp_path / "from-pg.zip"
+        ddfs("export", str(first), url=source_url, data_dir=tmp_path)
+    finally:
+        _drop_pg_database(admin, source_url)
+    target_url = f"sqlite:///{tmp_path / 'target.db'}"
+    ddfs("restore", str(first), url=target_url, data_dir=tmp_path)
+    engine = make_engine(target_url)
+    with make_session_factory(engine)() as s:
+        assert [blobs.read(s, sha) for sha in shas] == originals
+    engine.dispose()
+    second = tmp_path / "from-sqlite.zip"
+    ddfs("export", str(second), url=target_url, data_dir=tmp_path)
+    with zipfile.ZipFile(first) as a, zipfile.ZipFile(second) as b:
+        entries = [n for n in a.namelist() if n != "manifest.json"]
+        assert entries == [n for n in b.namelist() if n != "manifest.json"]
+        assert all(a.read(n) == b.read(n) for n in entries)

@@ -26,11 +26,14 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.exc import ArgumentError, StatementError
 from sqlalchemy.orm import Session
 
+from ddfs.storage.database import BINARY_RESULTS
 from ddfs.storage.migrate import current_revision
 from ddfs.storage.models import Base, Job
 from ddfs.storage.queue import defer_in_transaction
 
 FORMAT_VERSION = 1
+#: Rows an export fetches at a time: a blob chunk row holds up to 1 MiB.
+EXPORT_ROWS_PER_FETCH = 16
 
 
 def _tables():
@@ -51,7 +54,13 @@ def export_database(engine: Engine, path: Path, *, progress: Callable[[str], Non
             # A zip takes one entry at a time: rows go to a spool file while the binary
             # entries they point at are written, then the rows become their own entry.
             with tempfile.TemporaryFile() as out:
-                for row in conn.execute(select(table).order_by(*order)).mappings():
+                # Streamed from a server-side cursor, a few rows at a time, and bytes in binary
+                # form: psycopg's default cursor holds a whole result client-side, and a bytea
+                # in text form is hex, twice its size (200 MB of blobs took 511 MB peak RSS to
+                # export from PostgreSQL; the blobs of a campaign would not fit in memory).
+                rows = conn.execute(select(table).order_by(*order).execution_options(
+                    stream_results=True, yield_per=EXPORT_ROWS_PER_FETCH, **({BINARY_RESULTS: True} if binary_cols else {})))
+                for row in rows.mappings():
                     doc: dict[str, Any] = {}
                     for key, value in row.items():
                         if key in binary_cols:
