@@ -195,8 +195,7 @@ async def receive_upload(request: Request, *, file_field: str, tmp_dir: Path, ma
             if not writing.cancelled():
                 writing.exception()  # retrieved: the error that ends the upload is ``exc``
         receiver.abort()  # a cancelled request (the client went away) leaves no spool file
-        if isinstance(exc, Exception) and not isinstance(exc, (UploadFormError, HTTPException)) \
-                and type(exc).__module__.startswith("python_multipart"):  # a malformed body
+        if type(exc).__module__.startswith("python_multipart"):  # a malformed body
             raise UploadFormError(f"the multipart body is malformed ({exc})") from None
         raise
     return receiver.result
