@@ -35,6 +35,15 @@ def sweep_csv(n: int = 2000, fs: float = 1000.0, seed: int = 0) -> tuple[bytes, 
     return buf.getvalue().encode(), cols
 
 
+def multipart_around(boundary: str, fields: dict[str, str], *, filename: str = "run.csv") -> tuple[bytes, bytes]:
+    """A multipart upload body's bytes before a CSV file's content (the ``fields``, then the
+    file part's headers) and after it, for tests that send a body piece by piece."""
+    head = b"".join(f'--{boundary}\r\nContent-Disposition: form-data; name="{k}"\r\n\r\n{v}\r\n'.encode() for k, v in fields.items())
+    head += (f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="{filename}"\r\n'
+             "Content-Type: text/csv\r\n\r\n").encode()
+    return head, f"\r\n--{boundary}--\r\n".encode()
+
+
 def upload(client, content: bytes, *, filename="run.csv", kind="sweep_sine", **form):
     data = {"kind": kind, **{k: v for k, v in form.items() if v is not None}}
     return client.post("/api/v1/datasets", data=data, files={"file": (filename, content, "application/octet-stream")})

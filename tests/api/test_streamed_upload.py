@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from ddfs.api.streamed_upload import BLOCK_BYTES, BLOCKS_AHEAD
-from tests.api.helpers import sweep_csv
+from tests.api.helpers import multipart_around, sweep_csv
 from tests.jobs.procs import Server, running, wait_for
 
 pytestmark = pytest.mark.slow
@@ -24,21 +24,12 @@ META = json.dumps({"inputs": ["u1"], "outputs": ["y1", "y2"]})
 BOUNDARY = "streamb0undary"
 
 
-def _body(csv: bytes) -> tuple[bytes, bytes]:
-    """The multipart body up to the file's bytes, and its end."""
-    fields = b"".join(f'--{BOUNDARY}\r\nContent-Disposition: form-data; name="{k}"\r\n\r\n{v}\r\n'.encode()
-                      for k, v in {"kind": "sweep_sine", "meta": META}.items())
-    head = fields + (f'--{BOUNDARY}\r\nContent-Disposition: form-data; name="file"; filename="run.csv"\r\n'
-                     "Content-Type: text/csv\r\n\r\n").encode()
-    return head, f"\r\n--{BOUNDARY}--\r\n".encode()
-
-
 def test_a_client_gone_mid_body_leaves_nothing_and_a_whole_body_is_stored_intact(tmp_path):
     log = tmp_path / "serve.log"
     csv, columns = sweep_csv(n=250_000)
     # More blocks than the loop may frame ahead of the writing thread: several hand-overs.
     assert len(csv) > 2 * BLOCKS_AHEAD * BLOCK_BYTES
-    head, tail = _body(csv)
+    head, tail = multipart_around(BOUNDARY, {"kind": "sweep_sine", "meta": META})
     server = Server(f"sqlite:///{tmp_path / 'ddfs.db'}", tmp_path, log_path=log, DDFS_LOG_LEVEL="info")
     spool = tmp_path / "tmp"
     with running(server):
@@ -85,8 +76,8 @@ def test_a_cancelled_request_waits_for_the_write_it_handed_over(tmp_path):
 
     from ddfs.api.streamed_upload import receive_upload
 
-    head = (f'--{BOUNDARY}\r\nContent-Disposition: form-data; name="file"; filename="a.csv"\r\n\r\n').encode()
-    body = head + b"x" * (3 * BLOCKS_AHEAD * BLOCK_BYTES) + f"\r\n--{BOUNDARY}--\r\n".encode()
+    head, tail = multipart_around(BOUNDARY, {}, filename="a.csv")
+    body = head + b"x" * (3 * BLOCKS_AHEAD * BLOCK_BYTES) + tail
     seen: list[bool] = []
 
     def on_file(path, filename, fields):  # the route starts its parse child here

@@ -12,7 +12,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.api.helpers import sweep_csv
+from tests.api.helpers import multipart_around, sweep_csv
 from tests.jobs.procs import Server, running, wait_for
 
 pytestmark = pytest.mark.slow
@@ -65,16 +65,13 @@ def test_serve_killed_mid_upload_leaves_nothing(tmp_path):
     url = f"sqlite:///{tmp_path / 'ddfs.db'}"
     csv = sweep_csv(n=60_000)[0]
     boundary = "killb0undary"
-    fields = b"".join(f'--{boundary}\r\nContent-Disposition: form-data; name="{k}"\r\n\r\n{v}\r\n'.encode()
-                      for k, v in {"kind": "sweep_sine", "meta": META}.items())
-    file_head = (f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="run.csv"\r\n'
-                 "Content-Type: text/csv\r\n\r\n").encode()
-    length = len(fields) + len(file_head) + len(csv) + len(f"\r\n--{boundary}--\r\n")
+    head, tail = multipart_around(boundary, {"kind": "sweep_sine", "meta": META})
+    length = len(head) + len(csv) + len(tail)
     server = Server(url, tmp_path)
     try:
         sock = socket.create_connection(("127.0.0.1", server.port))
         sock.sendall(f"POST /api/v1/datasets HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: multipart/form-data; boundary={boundary}\r\n"
-                     f"Content-Length: {length}\r\n\r\n".encode() + fields + file_head + csv[: len(csv) // 2])
+                     f"Content-Length: {length}\r\n\r\n".encode() + head + csv[: len(csv) // 2])
         spool = tmp_path / "tmp"
         # The parse child runs (a grandchild: the fork server's child) and the spool file exists.
         wait_for(lambda: any(spool.glob("upload-*")) and _parse_children(server.proc.pid), timeout=60,

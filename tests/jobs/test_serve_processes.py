@@ -12,6 +12,7 @@ from pathlib import Path
 import httpx
 import pytest
 
+from tests.api.helpers import multipart_around
 from tests.jobs.procs import Server, running, wait_for
 from tests.jobs.test_engines import _alive, _children
 
@@ -72,10 +73,8 @@ def test_one_job_dispatcher_whatever_the_number_of_http_processes(tmp_path):
 
 def _multipart_upload(boundary: str, rows: int, sent: list[int]):
     """A multipart body sent slowly (one block of rows at a time), counting the bytes out."""
-    head = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"kind\"\r\n\r\nsweep_sine\r\n"
-            f"--{boundary}\r\nContent-Disposition: form-data; name=\"meta\"\r\n\r\n{{\"inputs\": [\"u1\"], \"outputs\": [\"y1\"]}}\r\n"
-            f"--{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"cut.csv\"\r\n"
-            "Content-Type: text/csv\r\n\r\ntime [s],u1 [V],y1 [m]\n").encode()
+    head, tail = multipart_around(boundary, {"kind": "sweep_sine", "meta": '{"inputs": ["u1"], "outputs": ["y1"]}'}, filename="cut.csv")
+    head += b"time [s],u1 [V],y1 [m]\n"
     yield head
     sent[0] += len(head)
     block = 10_000
@@ -84,7 +83,7 @@ def _multipart_upload(boundary: str, rows: int, sent: list[int]):
         yield chunk
         sent[0] += len(chunk)
         threading.Event().wait(0.05)
-    yield f"\r\n--{boundary}--\r\n".encode()
+    yield tail
 
 
 def test_a_server_killed_mid_upload_stores_nothing_and_its_spool_is_swept(tmp_path):
