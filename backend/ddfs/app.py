@@ -129,7 +129,7 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
     # Each router is included in the app itself, not through an /api/v1 router: FastAPI
     # matches an included router's routes once to choose it and again to handle the request,
     # so every level of nesting scanned the routes before the one asked for once more (0.7 ms
-    # of a GET's CPU with the nesting, 0.05 ms without; issue 14).
+    # of a GET's CPU with the nesting, 0.05 ms without; bench/bench_load.py).
     app.include_router(health.router, prefix=API_PREFIX)  # public: liveness for load balancers and compose
     app.include_router(access_routes.router, prefix=API_PREFIX)  # each route declares its own requirement
     # The data: reads need a viewer, changes an engineer with a write credential, deletions

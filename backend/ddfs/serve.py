@@ -1,10 +1,10 @@
 """``ddfs serve`` with several HTTP processes and one of everything else.
 
 Python runs one request's Python code at a time per process (the GIL), so one process serves
-about one core's worth of requests (issue 14: ~100 req/s and p99 over a second under 50
-clients). ``ddfs serve`` therefore starts as many HTTP worker processes as there are cores,
-sharing the one listening socket (the kernel hands each new connection to one of them), and
-keeps in its own process what must exist once per server:
+about one core's worth of requests (~100 req/s, and p99 over a second under the 50 clients of
+bench/bench_load.py). ``ddfs serve`` therefore starts as many HTTP worker processes as there
+are cores, sharing the one listening socket (the kernel hands each new connection to one of
+them), and keeps in its own process what must exist once per server:
 
 * the migrations, run before any worker starts;
 * the sweep of spool files left by a crash (a worker's own in-flight files are never touched:

@@ -55,7 +55,7 @@ async def read_in_thread(session: Session, read: Callable[[], T]) -> T:
     A plain ``def`` route costs two thread-pool hops, one for the handler and one for FastAPI's
     validation of its response, and the read transaction would then end in the event loop
     (a round trip to PostgreSQL that every other request of the process waits for). One hop
-    was 0.1-0.2 ms of a GET's CPU and more of its wall time under load (issue 14)."""
+    was 0.1-0.2 ms of a GET's CPU and more of its wall time under load (bench/bench_load.py)."""
 
     def run() -> T:
         out = read()

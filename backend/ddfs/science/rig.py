@@ -34,8 +34,8 @@ AXES = ("y1", "y2")
 #: How a rig describes the drive inertia on the nut DOFs y1, y2 (field ``drive_inertia``):
 #:
 #: ``"nut_only"``
-#:     M11 = m_y1, M22 = m_y2 (eq. 14 with Table 1's 7.5 kg nut masses): the reading used
-#:     before issue 15, and the meaning of a stored rig that has no ``drive_inertia`` field.
+#:     M11 = m_y1, M22 = m_y2 (eq. 14 with Table 1's 7.5 kg nut masses): the first
+#:     preset's reading (nut masses alone), and the meaning of a stored rig that has no ``drive_inertia`` field.
 #: ``"reflected_mass"``
 #:     M11 = m_y1 + m_r1, M22 = m_y2 + m_r2 with the reflected drive masses given in kg.
 #: ``"rotor_and_lead"``

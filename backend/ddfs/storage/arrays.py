@@ -3,8 +3,9 @@
 Measured signals are noisy, so general-purpose compressors gain little on raw float64 bytes.
 Shuffling the bytes first (all first bytes, then all second bytes, ...) puts the slowly varying
 sign/exponent bytes together, which compress well; zstd at level 1 does that at about 1 GB/s,
-an order of magnitude faster than zlib, which matters for the upload budget (issue 2: upload
-<= 2x a bare CSV parse). Nothing is pickled: the payload is plain little-endian float64.
+an order of magnitude faster than zlib, which matters for the upload budget (an upload
+should cost at most twice a bare CSV parse, bench/bench_upload.py). Nothing is pickled: the
+payload is plain little-endian float64.
 
 The array is cut into frames of :data:`FRAME_SAMPLES` samples, each shuffled and compressed on
 its own, behind a small index of their compressed sizes: a fine zoom into a long record

@@ -169,7 +169,7 @@ def fill_pool(engine: Engine, warm: Callable[[Connection], None]) -> int:
     A pool opens its connections as requests first ask for them: on PostgreSQL each one is a
     new backend process whose first statements on each table also load its catalog caches,
     and the 50 clients of ``bench/bench_load.py`` all asking at once, in each HTTP process,
-    made the first seconds' p99 2.1 s against 66 ms a run later (issue 14)."""
+    made the first seconds' p99 2.1 s against 66 ms a run later."""
     size = engine.pool.size() if hasattr(engine.pool, "size") else 1
     connections: list[Connection] = []
     try:

@@ -137,7 +137,7 @@ class DatasetRecord:
     channels, tags and sources, with the attribute names of :class:`Dataset`'s relationships.
 
     Read with Core statements, not the ORM: no identity map, no instance state, no lazy loaders.
-    For one dataset that is 0.5 ms instead of 1.5 ms, most of a metadata GET (issue 14)."""
+    For one dataset that is 0.5 ms instead of 1.5 ms, most of a metadata GET (bench/bench_load.py)."""
 
     row: Any
     channels: list[Any]
@@ -156,7 +156,7 @@ def _record_statements(matches) -> tuple[Any, dict[str, Any]]:
     """The four statements of :func:`records`, their rows chosen by ``matches(id_column)``.
 
     Built once at import: building a ``select()`` (coercing every column and operator) cost
-    more than executing it, 3 of a metadata GET's 4 ms of CPU (issue 14)."""
+    more than executing it, 3 of a metadata GET's 4 ms of CPU (bench/bench_load.py)."""
     return select(Dataset.__table__).where(matches(Dataset.id)), {
         "channels": select(*_CHANNEL_COLUMNS).where(matches(DatasetChannel.dataset_id)).order_by(DatasetChannel.dataset_id, DatasetChannel.position),
         "tags": select(DatasetTag.dataset_id, DatasetTag.tag).where(matches(DatasetTag.dataset_id)).order_by(DatasetTag.dataset_id, DatasetTag.tag),
@@ -265,7 +265,7 @@ def load_channel_range(session: Session, ds: Dataset, names: Sequence[str], star
     The first chunk of every channel's blob comes in one query: it is the whole blob of a
     channel up to about 130,000 samples (one chunk), and else holds its frame index. One
     query per channel for its codec, the index and the frames made a decimated read of four
-    such channels 26 round trips to PostgreSQL (issue 14)."""
+    such channels 26 round trips to PostgreSQL, where each costs more than the read itself."""
     by_name = {c.name: c for c in ds.channels}
     heads = blobs.read_heads(session, {by_name[n].blob_sha256 for n in names})
     out = {}

@@ -58,7 +58,7 @@ _READ = select(Job.__table__).where(Job.id == bindparam("job_id"))
 def read(session: Session, job_id: int) -> Any | None:
     """The job's row for display, with :class:`Job`'s column names as attributes; read with a
     Core statement, without the ORM's identity map and instance state (0.6 instead of 1.0 ms
-    of CPU for one job, most of a GET; issue 14). Not for changing the job: see :func:`get`."""
+    of CPU for one job, most of a GET; bench/bench_load.py). Not for changing the job: see :func:`get`."""
     return one_statement_read(session).execute(_READ, {"job_id": job_id}).one_or_none()
 
 

@@ -1,4 +1,6 @@
-"""The five controllers of issue 16, designed on a *design rig* (which may differ from the plant).
+"""The five controllers of the closed-loop simulation (the paper's CCSMC and NCCSMC of section 4,
+and the PID, master-slave and cross-coupled baselines), designed on a *design rig* (which may
+differ from the plant).
 
 Measurements (:data:`.plant.SENSORS`): encoders e_i (the axis DOFs y1, y2), grating scales s_i
 (stage along y at screw line i), optionally an interferometer for theta_gx. Velocities are

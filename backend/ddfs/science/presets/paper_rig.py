@@ -13,7 +13,7 @@ Two readings of the paper's eq. 14 are kept (docs/paper-notes.md, section 5):
     Figs. 10-12 at Z_g = 300 mm (text of section 3.2: 147.5 -> 123.7 Hz, 341.6 -> 397.9 Hz,
     48.4 and 317.2 Hz constant).
 
-``paper_nut_mass`` -- the reading used before issue 15
+``paper_nut_mass`` -- the first preset's reading (nut masses alone)
     Table 1's 7.5 kg nut masses alone on the nut DOFs, Table 1's J_gz = 78 and J_gx = 51 kg m^2,
     four stiffnesses fitted to Table 3's frequencies only. It reproduces Table 3 exactly but
     not the Z_g trend of Figs. 10-12, and its 317.2 Hz mode is local to one nut.
@@ -43,7 +43,7 @@ ZG_END_M = 0.3
 #: Seed of the random starts of both fits (fixed: the presets must not change between runs).
 _SEED = 20240
 
-# -- the reading used before issue 15 -----------------------------------------------------
+# -- the nut-mass reading (the first preset) ----------------------------------------------
 #: Stiffness that starts the nut-mass fit (N/m) and its search box.
 _START_STIFFNESS = 1e7
 _STIFFNESS_BOUNDS = (1e5, 1e10)
@@ -142,7 +142,7 @@ def paper_preset() -> RigParameters:
 
 
 def paper_preset_nut_mass() -> RigParameters:
-    """The paper rig in the reading used before issue 15 (nut masses alone; module docstring)."""
+    """The paper rig in the first preset's reading (nut masses alone; module docstring)."""
     return paper_preset_nut_mass_fit().updated
 
 
@@ -150,7 +150,7 @@ def paper_preset_nut_mass() -> RigParameters:
 PRESETS: dict[str, tuple[Callable[[], RigParameters], str]] = {
     "paper": (paper_preset, "Tables 1-2 with the rotor inertia reflected onto the nut DOFs, J (2 pi / lead)^2; "
                             "k_e, k_bx, k_bz, J_gz, J_gx fitted to Table 3 and Figs. 10-12"),
-    "paper_nut_mass": (paper_preset_nut_mass, "the reading before issue 15: Table 1's nut masses alone, "
+    "paper_nut_mass": (paper_preset_nut_mass, "the first preset's reading: Table 1's nut masses alone, "
                                               "four stiffnesses fitted to Table 3's frequencies"),
 }
 

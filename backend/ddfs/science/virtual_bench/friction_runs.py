@@ -51,8 +51,9 @@ def friction_points(params: RigParameters, rng: np.random.Generator, *, friction
                     noise_percent: float = 1.0, both_directions: bool = True, name: str = "friction_points") -> BenchRecord:
     """Steady-state friction points (kind ``friction``, layout ``axis, velocity, force``).
 
-    Velocities are log-spaced over [v_min, v_max] m/s (default 0.2 mm/s to 0.25 m/s, issue 4's
-    range: slower than the paper's 5 mm/s so the Stribeck dip is seen), in both directions.
+    Velocities are log-spaced over [v_min, v_max] m/s (default 0.2 mm/s to 0.25 m/s, the
+    range the friction fit's accuracy goals are stated on: slower than the paper's 5 mm/s, so that
+    the Stribeck dip is seen), in both directions.
     Each force is eq. 20 plus Gaussian noise of ``noise_percent`` % of that point's force.
     """
     _check_speeds(v_min, v_max)
