@@ -50,6 +50,7 @@ class Settings(BaseSettings):
     max_header_kb: float = Field(default=1024, gt=0, description="Size of a text file's header block (comments, header row, units row), KiB.")
     max_decoded_mb: float = Field(default=1024, gt=0, description="Data a binary file (HDF5/MAT, TDMS) may declare or decompress to, MiB; also each entry of a `ddfs restore` zip.")
     max_json_depth: int = Field(default=32, ge=2, le=500, description="Nesting depth of `meta`, job params and any JSON request body.")
+    max_meta_kb: float = Field(default=256, gt=0, description="Size of a dataset's `meta` as JSON (the file's own metadata and the caller's), KiB.")
     parse_isolation: bool = Field(default=True, description="Parse uploads in a child process bounded by parse_memory_mb and parse_timeout_s.")
     parse_memory_mb: float = Field(default=4096, gt=0, description="Memory a parse may take (address space beyond the child's start), MiB.")
     parse_timeout_s: float = Field(default=120, gt=0, description="Time a parse may take, s.")
@@ -100,6 +101,7 @@ class Settings(BaseSettings):
             max_channels=self.max_channels, max_samples_per_channel=self.max_samples_per_channel,
             max_samples_total=self.max_samples_total, max_header_bytes=int(self.max_header_kb * 1024),
             max_decoded_bytes=int(self.max_decoded_mb * 2**20), max_json_depth=self.max_json_depth,
+            max_meta_bytes=int(self.max_meta_kb * 1024),
         )
 
     @property

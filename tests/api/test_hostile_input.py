@@ -41,6 +41,22 @@ def test_meta_at_the_limit_is_accepted(client):
     assert r.status_code == 201, r.text
 
 
+def test_meta_has_a_size_limit_on_upload_and_patch(app, client, settings, session):
+    app.state.settings = settings.model_copy(update={"max_meta_kb": 4})
+    big = json.dumps({"inputs": ["u1"], "outputs": ["y1"], "note": "n" * 5000})
+    r = upload(client, sweep_csv(n=100)[0], meta=big)
+    assert r.status_code == 413 and "DDFS_MAX_META_KB" in r.json()["detail"], r.text
+    assert store_counts(session)["datasets"] == 0
+    ds = upload(client, sweep_csv(n=100)[0], meta=META).json()
+    r = client.patch(f"/api/v1/datasets/{ds['id']}", json={"meta": {"note": "n" * 3000}})
+    assert r.status_code == 200, r.text
+    # each change alone is small; the meta they make together is not
+    r = client.patch(f"/api/v1/datasets/{ds['id']}", json={"meta": {"more": "m" * 3000}})
+    assert r.status_code == 413 and "meta with this change is 6 KiB" in r.json()["detail"]
+    stored = client.get(f"/api/v1/datasets/{ds['id']}").json()["meta"]
+    assert stored["note"] == "n" * 3000 and "more" not in stored
+
+
 def test_wide_csv_is_refused_by_its_header(client, session):
     header = ",".join(f"c{j}" for j in range(20_000))
     r = upload(client, (header + "\n" + ",".join("1" for _ in range(20_000)) + "\n").encode())

@@ -64,8 +64,7 @@ def parse_file(
     spec, meta = checked_request(kind, meta)
     path = pathlib.Path(path)
     raw, hint = detect_format(path, filename).read(path, kind=spec, meta=meta, filename=filename, limits=limits)
-    limits.check_samples([len(v) for v in raw.columns.values()])
-    return build_dataset(raw, spec, meta, sample_rate_hint=hint)
+    return _built(raw, spec, meta, hint, limits)
 
 
 def checked_request(kind: Any, meta: Any) -> tuple[KindSpec, dict[str, Any]]:
@@ -86,5 +85,13 @@ def parse_received(received: ReceivedFile, *, filename: str, limits: IngestLimit
         spec, meta = received.request()
         received.wait_complete()
         raw, hint = fmt.read(received.path, kind=spec, meta=meta, filename=filename, limits=limits)
+    return _built(raw, spec, meta, hint, limits)
+
+
+def _built(raw, spec: KindSpec, meta: dict[str, Any], hint: float | None, limits: IngestLimits) -> ParsedDataset:
+    """The dataset of a file read, its sizes checked: samples, and ``meta`` as it will be stored
+    (the caller's merged with the file's)."""
     limits.check_samples([len(v) for v in raw.columns.values()])
-    return build_dataset(raw, spec, meta, sample_rate_hint=hint)
+    parsed = build_dataset(raw, spec, meta, sample_rate_hint=hint)
+    limits.check_meta(parsed.meta)
+    return parsed

@@ -10,8 +10,10 @@ the settings' defaults.
 
 from __future__ import annotations
 
+import json
 import re
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -36,6 +38,10 @@ class IngestLimits:
         Bytes a binary container (HDF5/MAT v7.3, MAT v5, TDMS) may declare or inflate to.
     max_json_depth : int
         Nesting depth of a JSON document sent with the file (``meta``) or in a request body.
+    max_meta_bytes : int
+        Bytes of a dataset's ``meta`` as JSON (what the file says about itself merged with
+        the caller's): metadata, not data. Every list of datasets carries it, and a backup
+        row holds it whole.
     """
 
     max_channels: int = 256
@@ -44,6 +50,7 @@ class IngestLimits:
     max_header_bytes: int = 1 << 20
     max_decoded_bytes: int = 1 << 30
     max_json_depth: int = 32
+    max_meta_bytes: int = 256 << 10
 
     def check_channels(self, n: int, *, what: str = "the file") -> None:
         if n > self.max_channels:
@@ -68,21 +75,28 @@ class IngestLimits:
                               f"{self.max_decoded_bytes / 2**20:.0f} MiB are accepted (DDFS_MAX_DECODED_MB)", status=413)
 
 
+    def check_text(self, n_chars: float, *, what: str) -> None:
+        """Text a file declares (a MATLAB ``char`` array, a TDMS property) that would go to
+        ``meta``: ``n_chars`` characters are at least as many bytes of JSON."""
+        if n_chars > self.max_meta_bytes:
+            raise IngestError("Metadata too large", f"{what} declares {n_chars:.0f} characters of text; a dataset's meta may hold "
+                              f"at most {self.max_meta_bytes // 1024} KiB (DDFS_MAX_META_KB)", status=413)
+
+    def check_meta(self, meta: Any, *, what: str = "the dataset's meta") -> None:
+        """``meta`` (JSON-serialisable) against :attr:`max_meta_bytes`, as stored."""
+        size = meta_bytes(meta)
+        if size > self.max_meta_bytes:
+            raise IngestError("Metadata too large", f"{what} is {size / 1024:.0f} KiB as JSON; at most {self.max_meta_bytes // 1024} "
+                              "KiB are accepted (DDFS_MAX_META_KB): meta is for what describes a run, data belongs in channels",
+                              status=413)
+
+
 DEFAULT_LIMITS = IngestLimits()
 
 
-def json_depth(value: object) -> int:
-    """Nesting depth of a parsed JSON value (a scalar is 0, ``[]`` is 1), without recursion."""
-    depth, stack = 0, [(value, 1)]
-    while stack:
-        node, level = stack.pop()
-        if isinstance(node, dict):
-            depth = max(depth, level)
-            stack.extend((v, level + 1) for v in node.values())
-        elif isinstance(node, list):
-            depth = max(depth, level)
-            stack.extend((v, level + 1) for v in node)
-    return depth
+def meta_bytes(meta: Any) -> int:
+    """Size of ``meta`` as the store's JSON column holds it (UTF-8, compact)."""
+    return len(json.dumps(meta, ensure_ascii=False, separators=(",", ":"), default=str).encode("utf-8", "surrogatepass"))
 
 
 _STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)

@@ -11,6 +11,8 @@ classes are refused: they hold no plain numbers, and loading them safely is not 
 from __future__ import annotations
 
 import pathlib
+import struct
+import zlib
 from typing import Any, Mapping
 
 import numpy as np
@@ -90,18 +92,79 @@ class _Collector:
 _WORST_ITEM_BYTES = 16
 
 
+#: MAT v5 data types of a top-level element (the MAT-File Format, Table 1-1).
+_MI_MATRIX, _MI_COMPRESSED = 14, 15
+
+
+def _mat5_element_bytes(path: pathlib.Path) -> float | None:
+    """Bytes the top-level elements of a MAT v5 file declare once inflated, struct fields and
+    all: each variable is one element whose tag gives its size, and a compressed one
+    (``miCOMPRESSED``) starts with the tag of the element it inflates to, so only its first 8
+    inflated bytes are needed. None for a v4 file (no header, no compression)."""
+    with path.open("rb") as fh:
+        header = fh.read(128)
+        order = {b"IM": "<", b"MI": ">"}.get(header[126:128]) if len(header) == 128 else None
+        if order is None:
+            return None
+        size = path.stat().st_size
+        total = 0.0
+        while (tag := fh.read(8)):
+            if len(tag) < 8:
+                raise _corrupt_mat5("a variable's tag is cut short")
+            mtype, nbytes = struct.unpack(order + "II", tag)
+            if mtype >> 16:  # a small data element: its bytes sit in the tag itself
+                continue
+            start = fh.tell()
+            if start + nbytes > size:
+                raise _corrupt_mat5(f"an element at byte {start - 8} declares {nbytes} bytes beyond the end of the file")
+            if mtype == _MI_COMPRESSED:
+                inner = _inflated_head(fh, nbytes, 8)
+                if len(inner) < 8:
+                    raise _corrupt_mat5(f"the compressed variable at byte {start - 8} does not inflate to a tag")
+                total += 8 + struct.unpack(order + "II", inner)[1]
+            else:
+                total += 8 + nbytes
+            fh.seek(start + nbytes + (-nbytes % 8 if mtype != _MI_COMPRESSED else 0))
+    return total
+
+
+def _inflated_head(fh, n_compressed: int, n: int) -> bytes:
+    """The first ``n`` bytes the next ``n_compressed`` bytes of ``fh`` inflate to (zlib)."""
+    inflater, out, left = zlib.decompressobj(), b"", n_compressed
+    try:
+        while len(out) < n and left > 0:
+            chunk = fh.read(min(left, 4096))
+            if not chunk:
+                break
+            left -= len(chunk)
+            out += inflater.decompress(chunk, n - len(out))
+            while len(out) < n and inflater.unconsumed_tail:
+                out += inflater.decompress(inflater.unconsumed_tail, n - len(out))
+    except zlib.error as exc:
+        raise _corrupt_mat5(f"a compressed variable does not inflate ({exc})") from None
+    return out
+
+
+def _corrupt_mat5(why: str) -> IngestError:
+    return IngestError("Corrupt MAT file", f"the .mat file's variable headers cannot be read ({why}), so its declared size "
+                       "cannot be checked; it is not read")
+
+
 def _check_mat5_declared(path: pathlib.Path, limits: IngestLimits) -> None:
-    """Variable count and declared sizes from the variable headers (``whosmat`` reads only the
-    headers), before ``loadmat`` inflates or allocates anything."""
+    """Variable count, text and declared sizes from the variable headers (``whosmat`` reads only
+    the headers) and the elements' tags, before ``loadmat`` inflates or allocates anything. A
+    file whose headers cannot be read is refused here: without them nothing bounds the read."""
     import scipy.io
 
     try:
-        listing = scipy.io.whosmat(str(path))
-    except Exception:  # noqa: BLE001 - loadmat below names what is wrong with the file
-        return
+        listing = scipy.io.whosmat(str(path), chars_as_strings=False)  # a char's shape counts its characters
+    except Exception as exc:  # noqa: BLE001 - any failure to read the headers is a corrupt file
+        raise _corrupt_mat5(f"{type(exc).__name__}: {exc}") from None
     limits.check_channels(len(listing), what=f"the .mat file ({len(listing)} variables)")
     declared = sum(float(np.prod(shape, dtype=np.float64)) for _, shape, _ in listing) * _WORST_ITEM_BYTES
-    limits.check_decoded(declared, what="the .mat file")
+    limits.check_decoded(max(declared, _mat5_element_bytes(path) or 0.0), what="the .mat file")
+    chars = sum(float(np.prod(shape, dtype=np.float64)) for _, shape, cls in listing if cls == "char")
+    limits.check_text(chars, what="the .mat file's char variables")
 
 
 def read_mat5(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], limits: IngestLimits = DEFAULT_LIMITS) -> RawTable:
@@ -175,6 +238,16 @@ def read_mat73(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], l
         c = obj.attrs.get("MATLAB_class", b"")
         return c.decode() if isinstance(c, bytes) else str(c)
 
+    text_chars = 0.0
+
+    def text(name: str, ds) -> str:
+        """A char dataset's text, its declared length (and the file's running total of text,
+        all of which goes to ``meta``) checked before a byte of it is read."""
+        nonlocal text_chars
+        text_chars += float(np.prod(ds.shape, dtype=np.float64))
+        limits.check_text(text_chars, what=f"the .mat file (up to variable {name!r})")
+        return _char(ds)
+
     def visit(name: str, obj, top: bool) -> None:
         kind_ = cls(obj)
         if "MATLAB_object_decode" in obj.attrs:
@@ -182,9 +255,12 @@ def read_mat73(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], l
         if isinstance(obj, h5py.Group):
             if kind_ not in ("struct", ""):
                 raise _refuse(name, f"of MATLAB class {kind_!r}", "mat73")
+            limits.check_channels(len(obj), what=f"struct {name!r} of the .mat file ({len(obj)} fields)")
             if name == "units":
                 for field, ds in obj.items():
-                    out.units[field] = _char(ds)
+                    if not isinstance(ds, h5py.Dataset) or cls(ds) != "char":
+                        raise _refuse(f"units.{field}", "not text (units must be a struct of char fields)", "mat73")
+                    out.units[field] = text(f"units.{field}", ds)
                 return
             if not top:
                 raise _refuse(name, "a nested struct", "mat73")
@@ -196,7 +272,7 @@ def read_mat73(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], l
         if kind_ == "function_handle":
             raise _refuse(name, "a function handle", "mat73")
         if kind_ == "char":
-            out.text[name] = _char(obj)
+            out.text[name] = text(name, obj)
             return
         if kind_ and kind_ not in _NUMERIC_V73:
             raise _refuse(name, f"of MATLAB class {kind_!r}", "mat73")

@@ -21,16 +21,24 @@ from .validate import resolve_names
 
 
 def _check_declared(path: pathlib.Path, limits: IngestLimits) -> None:
-    """Channel count and lengths from the segments' metadata, before any data is read."""
+    """Channel count and lengths, and the text of the properties (which go to ``meta``), from
+    the segments' metadata, before any data is read. A file whose metadata cannot be read is
+    refused here: without it nothing bounds the full read."""
     from nptdms import TdmsFile
 
     try:
         metadata = TdmsFile.read_metadata(str(path))
-        lengths = [len(c) for g in metadata.groups() for c in g.channels()]
-    except Exception:  # noqa: BLE001 - the full read below names what is wrong with the file
-        return
+        groups = metadata.groups()
+        channels = [c for g in groups for c in g.channels()]
+        lengths = [len(c) for c in channels]
+        holders = [metadata, *groups, *channels]
+        text = sum(len(str(k)) + len(str(v)) for h in holders for k, v in h.properties.items())
+    except Exception as exc:  # noqa: BLE001 - any failure to read the metadata is a corrupt file
+        raise IngestError("Corrupt TDMS", f"npTDMS could not read the file's metadata ({type(exc).__name__}: {exc}), so its "
+                          "declared size cannot be checked; it is not read") from None
     limits.check_samples(lengths, what="the TDMS file")
     limits.check_decoded(8.0 * sum(lengths), what="the TDMS file")
+    limits.check_text(text, what="the TDMS file's properties")
 
 
 def read_tdms(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], limits: IngestLimits = DEFAULT_LIMITS) -> tuple[RawTable, float | None]:

@@ -395,9 +395,9 @@ def dataset_out(ds: Dataset | repo.DatasetRecord) -> dict[str, Any]:
 
 
 def patch(
-    *, session: Session, dataset_id: int, name: str | None, tags: list[str] | None, meta: dict[str, Any] | None, rig_id: int | None, rig_id_set: bool
+    *, session: Session, dataset_id: int, name: str | None, tags: list[str] | None, meta: dict[str, Any] | None, rig_id: int | None,
+    rig_id_set: bool, limits: IngestLimits = DEFAULT_LIMITS,
 ) -> Dataset:
-
     ds = get(session=session, dataset_id=dataset_id)
     if name is not None:
         ds.name = name
@@ -405,6 +405,7 @@ def patch(
         repo.set_tags(session, ds, parse_tags(tags))
     if meta is not None:
         merged = merge_patch(ds.meta or {}, meta)
+        limits.check_meta(merged, what="meta with this change")
         for key in ("Z_g", "X_g"):
             value = merged.get(key)
             if value is not None and not is_finite_number(value):

@@ -111,7 +111,7 @@ def build() -> None:
     obj = MatlabObject(np.array([(1.0,)], dtype=[("gain", "O")]), "Sensor")
     write_mat5(case("object.mat", "hammer", 422, "an object of class 'Sensor'"), {"time": t, "sensor": obj})
     write_mat5(case("ragged.mat", "hammer", 422, "same length"), {"time": t, "force": np.ones(5), "acc": np.ones(8)})
-    case("corrupt.mat", "hammer", 422, "scipy.io.loadmat could not read the file").write_bytes(b"MATLAB 5.0 MAT-file".ljust(128, b" ") + bytes(range(200)))
+    case("corrupt.mat", "hammer", 422, "variable headers cannot be read").write_bytes(b"MATLAB 5.0 MAT-file".ljust(128, b" ") + bytes(range(200)))
     path = case("cell_v73.mat", "hammer", 422, "cell array (object references)")
     with h5py.File(path, "w", userblock_size=512) as fh:
         target = fh.create_group("#refs#").create_dataset("a", data=np.ones((1, 8)))

@@ -176,10 +176,10 @@ async def get_dataset(dataset_id: IdPath, session: SessionDep):
 
 
 @router.patch("/{dataset_id}", response_model=DatasetOut)
-def patch_dataset(dataset_id: IdPath, body: DatasetPatch, session: SessionDep):
+def patch_dataset(dataset_id: IdPath, body: DatasetPatch, session: SessionDep, settings: SettingsDep):
     ds = service.patch(
         session=session, dataset_id=dataset_id, name=body.name, tags=body.tags, meta=body.meta,
-        rig_id=body.rig_id, rig_id_set="rig_id" in body.model_fields_set,
+        rig_id=body.rig_id, rig_id_set="rig_id" in body.model_fields_set, limits=settings.ingest_limits,
     )
     return service.dataset_out(ds)
 
