@@ -53,6 +53,10 @@ class JobKind:
     # Name of a params field listing further revisions of the job's rig to load (comparisons
     # of a model before and after updating); the runner puts them in ``ctx.rig_revisions``.
     rig_revisions: str | None = None
+    # The input datasets are the measured side of a comparison with the model: one that a job
+    # made (a simulation, an FRF estimate: a job anywhere in its lineage), or that a job named
+    # by ``job_inputs`` read, is refused at submission with the dataset and the job named.
+    measured_inputs: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -63,6 +67,7 @@ class JobKind:
             "needs_rig": self.needs_rig,
             "min_datasets": self.min_datasets,
             "max_datasets": self.max_datasets,
+            "measured_inputs": self.measured_inputs,
             "params_schema": self.params.model_json_schema(),
             "result_schema": self.result.model_json_schema(),
             "views": list(self.views),

@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session
 from ddfs import __version__
 from ddfs.jobs.registry import kinds
 from ddfs.jobs.results import Result
+from ddfs.services import lineage
 from ddfs.services import rigs as rig_service
 from ddfs.services.errors import Conflict, Invalid, NotFound
 from ddfs.storage import datasets as dataset_repo
@@ -49,6 +50,9 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
             raise Invalid(f"dataset {ds_id} is of kind {ds.kind!r}; {kind} takes {', '.join(spec.input_kinds) or 'no datasets'}",
                           errors=[{"field": "dataset_ids", "message": f"dataset {ds_id} has the wrong kind"}])
         dataset_rigs.add(ds.rig_id)
+    if spec.measured_inputs:
+        lineage.refuse_as_measured(session=session, kind=kind, dataset_ids=ids,
+                                   job_ids=clean.get(spec.job_inputs) or [] if spec.job_inputs else [])
 
     if rig_id is None:
         rig_id = rig_of_datasets(dataset_rigs)

@@ -379,5 +379,5 @@ register(JobKind(
     description="Model modes (both models, several revisions) paired with measured modes by MAC or frequency order at every "
                 "configuration, Table 4's errors, Z_g/X_g trends, FRF overlays and the error of predictions at held-out configurations.",
     params=ModalCompareParams, result=ModalCompareResult, run=run, views=("modal_compare",), input_kinds=("modal_table", "frf", "hammer", "sweep_sine"), needs_rig=True,
-    job_inputs="modal_extract_job_ids", rig_revisions="revisions",
+    job_inputs="modal_extract_job_ids", rig_revisions="revisions", measured_inputs=True,
 ))

@@ -110,5 +110,5 @@ register(JobKind(
     description="Maximum pitch error theta_gx of a trapezoidal move at every X_g x Z_g grid point (parallel over the cores), "
                 "beside measured pitch_error datasets, in Table 5's layout with its two maximum-variation rows.",
     params=PitchStudyParams, result=PitchStudyResult, run=run, views=("pitch_study",), input_kinds=("pitch_error",),
-    needs_rig=True, min_datasets=0,
+    needs_rig=True, min_datasets=0, measured_inputs=True,
 ))

@@ -113,5 +113,5 @@ register(JobKind(
     description="Simulates each sync_error dataset at its X_g on its own reference with the 5-DOF and the normal 2-DOF "
                 "model and reports Table 6's layout: measured, each model, relative error, for max and avg.",
     params=SyncCompareParams, result=SyncCompareResult, run=run, views=("sync_compare",), input_kinds=("sync_error",),
-    needs_rig=True, min_datasets=1,
+    needs_rig=True, min_datasets=1, measured_inputs=True,
 ))
