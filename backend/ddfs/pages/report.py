@@ -17,15 +17,14 @@ Views are the plain-JSON shape the pages draw: ``{"figures": [{"id", "title", "f
 
 from __future__ import annotations
 
-import csv
 import datetime as _dt
 import html
-import io
 import json
 from pathlib import Path
 from typing import Any, Mapping
 
 from ddfs import __version__
+from ddfs.ingest.csv_writer import rows_csv
 
 __all__ = ["report_html", "table_html", "table_csv", "PLOTLY_BASIC"]
 
@@ -99,15 +98,10 @@ def _exact(value: Any) -> Any:
 
 
 def table_csv(table: Mapping[str, Any]) -> str:
-    """One view table as CSV: a header row with units, exact values (no rounding)."""
-    buf = io.StringIO()
-    w = csv.writer(buf)
+    """One view table as CSV (the product's one writer, :mod:`ddfs.ingest.csv_writer`): a header
+    row with units, exact values (no rounding), text cells neutralised."""
     cols = table["columns"]
-    w.writerow([_header(c) for c in cols])
-    for row in table["rows"]:
-        values = [_exact(row.get(c["key"])) for c in cols]
-        w.writerow(["" if v is None else repr(v) if isinstance(v, float) else v for v in values])
-    return buf.getvalue()
+    return rows_csv([_header(c) for c in cols], ([_exact(row.get(c["key"])) for c in cols] for row in table["rows"]))
 
 
 def _script_json(value: Any) -> str:

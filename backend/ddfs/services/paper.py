@@ -8,9 +8,7 @@ update runs several fits), so it is done once per installation and kept
 
 from __future__ import annotations
 
-import csv
-import io
-
+from ddfs.ingest.csv_writer import rows_csv
 from ddfs.science.comparison.paper_simulated import SIMULATED
 from ddfs.science.comparison.paper_tables import PaperReproduction, reproduce_paper
 from ddfs.science.computed_once import computed_once
@@ -38,14 +36,9 @@ def _num(x, digits=4) -> str:
 
 def as_csv(rep: PaperReproduction) -> str:
     """One line per cell: table, rig, row, column, unit, printed, computed, relative difference."""
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["table", "rig", "row", "column", "unit", "printed", "computed", "relative_difference", "note"])
-    for t in rep.tables:
-        for c in t.cells:
-            w.writerow([t.table, t.rig, c.row, c.column, c.unit, repr(c.printed), "" if c.computed is None else repr(c.computed),
-                        "" if c.relative_difference is None else repr(c.relative_difference), c.note])
-    return buf.getvalue()
+    return rows_csv(["table", "rig", "row", "column", "unit", "printed", "computed", "relative_difference", "note"],
+                    ([t.table, t.rig, c.row, c.column, c.unit, c.printed, c.computed, c.relative_difference, c.note]
+                     for t in rep.tables for c in t.cells))
 
 
 def as_text(rep: PaperReproduction) -> str:

@@ -20,8 +20,8 @@ export function fmt(v, digits = 4) {
 }
 
 // A cell a spreadsheet would run as a formula gets a leading ' (OWASP's CSV-injection rule, as
-// ddfs.ingest.export does for the server's CSV); plain numbers such as -1.5 stay numbers.
-const FORMULA_START = /^[=+\-@\t\r]/;
+// ddfs.ingest.csv_writer does for every CSV the server sends); plain numbers such as -1.5 stay numbers.
+const FORMULA_START = /^[=+\-@\t\r\n]/;
 const PLAIN_NUMBER = /^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$/;
 
 export function csvCell(text) {
