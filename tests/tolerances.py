@@ -57,6 +57,11 @@ PRESET_SHAPE_MAC_MIN = 0.9       # issue 15: Table 3's clear printed vectors at 
 ZG_IDENTITY_RTOL = 1e-10         # product / sum identities of eq. 14-15 for random rigs: round-off only
 READING_EQUAL_RTOL = 1e-15       # rotor inertia + lead vs the same reflected mass typed in: one multiplication
 
+# --- mode identity and the Z_g = 0 prediction (issue 25) ---------------------------------
+ZG0_PREDICTION_GOAL = 0.015      # issue 25: from Table 4's Z_g = 0 frequencies alone, 300 mm within 1.5 % of 112.9 / 361.7 Hz
+IDENTITY_RECOVERY_RTOL = 1e-6    # noise-free synthetic campaign: the chosen hypothesis's fit and prediction against the truth
+TORSION_SHIFT_RTOL = 1e-4        # the torsion modes' move from 0 to 300 mm at X_g = 0 (unequal nut DOFs only)
+
 # --- job kinds end to end (upload -> job -> result) -------------------------------------
 JOB_FRF_RTOL = 0.05            # H1 of a band-pass filter, 60 averages of white noise
 JOB_MODAL_FREQ_RTOL = 0.01     # beam modes vs the README's nominal values (52, 142, ... Hz)

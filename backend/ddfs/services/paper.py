@@ -54,21 +54,56 @@ def as_text(rep: PaperReproduction) -> str:
             lines.append(f"  {c.row:{width}}  {c.column:{cwidth}}  {_num(c.printed):>10}  {_num(c.computed, 6):>10}  {diff:>9}  {c.unit}")
         lines += ["", f"  {t.summary}", ""]
     for p in rep.predictions:
-        lines += [f"Not in the paper -- {p['rig']}: updated on Table 4's measured frequencies at Z_g = 0 only, "
-                  "predicting the measured 300 mm end points", ""]
-        lines.append("  fitted: " + ", ".join(f"{k} = {v:.4g} N/m" for k, v in p["fitted"].items()))
-        for pt in p["points"]:
-            lines.append(f"  {pt['mode']:18s} measured {pt['measured_hz']:.1f} Hz: predicted {pt['predicted_hz']:.1f} Hz "
-                         f"(error {100 * pt['prediction_error']:.1f} %), the paper's model {pt['paper_model_hz']:.1f} Hz "
-                         f"(error {100 * pt['paper_model_error']:.1f} %)")
-        for u in p["undetermined"]:
-            value = "" if u["value"] is None else f" = {u['value']:.4g} {u['unit']}"
-            lines.append(f"  undetermined by Z_g = 0: {u['parameter']}{value}: {u['how']}")
-        for alt in p["j_gx_span"]:
-            lines.append(f"    with J_gx = {alt['J_gx']:.4g} kg m^2 (k_bz = {alt['k_bz']:.4g} N/m, Z_g = 0 still matched to "
-                         f"{100 * alt['zg0_max_error']:.1g} %): " + ", ".join(f"{m} {f:.1f} Hz" for m, f in alt["predicted_hz"].items()))
-        if p.get("alternatives"):
-            lines.append(f"  {len(p['alternatives'])} other exact fit(s) of the four stiffnesses predict: " + "; ".join(
-                ", ".join(f"{m} {f:.1f} Hz" for m, f in a["predicted_hz"].items()) for a in p["alternatives"]))
-        lines.append("")
+        lines += prediction_lines(p)
     return "\n".join(lines)
+
+
+def _hz(x) -> str:
+    return "-" if x is None else f"{x:.1f} Hz"
+
+
+def _unit_of(name: str) -> str:
+    return "kg m^2" if name.startswith("J_") else "N/m"
+
+
+def prediction_lines(p: dict) -> list[str]:
+    """The Z_g = 0 update's prediction of the 300 mm end points (not in the paper), as text lines."""
+    fitted = p["fitted"]
+    lines = [f"Not in the paper -- {p['rig']}: updated on Table 4's measured frequencies at Z_g = 0 only, "
+             "predicting the measured 300 mm end points", ""]
+    lines.append("  fitted (what Z_g = 0 identifies): " + f"k_e1 = k_e2 = {fitted['k_e1']:.4g} N/m, " + ", ".join(
+        f"{k} = {v:.4g} {_unit_of(k)}" for k, v in fitted.items() if k not in ("k_e1", "k_e2")))
+    lines.append("  identities of the measured frequencies: " + ", ".join(
+        f"{i['measured_hz']} Hz {i['role']}" for i in p["identities"]))
+    choice = p["choice"]
+    lines.append(f"    chosen among {choice['exact']} exact fits of {choice['tried']} assignments by {choice['reason']}")
+    lines.append("  at Z_g = 300 mm (X_g = 0), each mode by its identity (pitch: the largest pitch share):")
+    for pt in p["points"]:
+        head = f"    {pt['mode']:18s} ({pt['name']}, pitch share {pt['pitch_share']:.3f})"
+        if pt["measured_hz"] is None:
+            lines.append(f"{head}: predicted {_hz(pt['predicted_hz'])} (not measured)")
+        else:
+            lines.append(f"{head}: measured {_hz(pt['measured_hz'])}, predicted {_hz(pt['predicted_hz'])} "
+                         f"(error {100 * pt['prediction_error']:.1f} %), the paper's model {_hz(pt['paper_model_hz'])} "
+                         f"(error {100 * pt['paper_model_error']:.1f} %)")
+    for u in p["undetermined"]:
+        value = "" if u["value"] is None else f" = {u['value']:.4g} {u['unit']}".rstrip()
+        lines.append(f"  undetermined by Z_g = 0: {u['parameter']}{value}: {u['how']}")
+    measured_modes = [pt["mode"] for pt in p["points"] if pt["measured_hz"] is not None]
+    lines.append("  J_gx sensitivity, d ln f / d ln J_gx at 300 mm: " + ", ".join(
+        f"{m} {p['j_gx_elasticity'][m]:+.3f}" for m in measured_modes))
+    for alt in p["j_gx_span"]:
+        lines.append(f"    J_gx {alt['label']} = {alt['J_gx']:.4g} kg m^2 (k_bz = {alt['k_bz']:.4g} N/m, Z_g = 0 still matched to "
+                     f"{100 * alt['zg0_max_error']:.1g} %): " + ", ".join(f"{m} {_hz(alt['predicted_hz'][m])}" for m in measured_modes))
+    if p.get("implied_J_gx") is not None:
+        lines.append(f"  the measured rise of the sum of f^2 from 0 to 300 mm implies J_gx = {p['implied_J_gx']:.4g} kg m^2 with "
+                     "these screws (identity of eq. 15: the sum of omega^2 rises by Z_g^2 (k_e1 + k_e2) / J_gx)")
+    lines.append(f"  every exact fit ({len(p['alternatives'])}), with its own 300 mm prediction:")
+    for alt in p["alternatives"]:
+        ids = ", ".join(f"{i['measured_hz']} {i['role']}" for i in alt["identities"])
+        ratio = "-" if alt["product_ratio"] is None else f"{alt['product_ratio']:.3f}"
+        implied = "-" if alt["implied_J_gx"] is None else f"{alt['implied_J_gx']:.3g} kg m^2"
+        lines.append(f"    {'[chosen] ' if alt['chosen'] else ''}{ids}: product ratio {ratio}, implied J_gx {implied}; "
+                     "300 mm: " + ", ".join(f"{m} {_hz(alt['predicted_hz'][m])} ({100 * e:.1f} %)" for m, e in alt["errors"].items()))
+    lines.append("")
+    return lines

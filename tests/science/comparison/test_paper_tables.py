@@ -1,12 +1,13 @@
 """The paper reproduced: printed cells are the stored data, computed cells the model's."""
 
+import numpy as np
 import pytest
 
 from ddfs.science import paper
 from ddfs.science.comparison.paper_tables import reproduce_paper, zg0_prediction
 from ddfs.science.dynamics import modes
-from ddfs.science.presets import paper_preset, paper_preset_nut_mass
-from tests.tolerances import COMPARE_PAPER_CELL_RTOL
+from ddfs.science.presets import paper_preset
+from tests.tolerances import COMPARE_PAPER_CELL_RTOL, IDENTITY_RECOVERY_RTOL, TORSION_SHIFT_RTOL, ZG0_PREDICTION_GOAL
 
 
 @pytest.fixture(scope="module")
@@ -37,27 +38,57 @@ def test_computed_cells_are_the_models(reproduction):
             assert c.relative_difference == pytest.approx((c.computed - c.printed) / c.printed, rel=COMPARE_PAPER_CELL_RTOL)
 
 
-def test_zg0_prediction_fits_zg0_exactly_and_reports_the_papers_own_error():
-    # the nut-mass reading has 7.5 kg nuts: four stiffnesses can place any four frequencies
-    out = zg0_prediction(paper_preset_nut_mass(), n_starts=4)
-    assert max(e["relative_error"] for e in out["zg0_errors"]) < 1e-9
-    by = {p["mode"]: p for p in out["points"]}
+@pytest.fixture(scope="module")
+def prediction():
+    return zg0_prediction(paper_preset())
+
+
+def test_zg0_prediction_meets_the_goal_from_the_measured_zg0_frequencies(prediction):
+    # issue 25: 300 mm predicted within 1.5 % of the measured 112.9 and 361.7 Hz, where the paper's
+    # own model is 9.6 % and 10.0 % off
+    by = {p["mode"]: p for p in prediction["points"]}
+    assert by["axial and torsion"]["measured_hz"] == 112.9 and by["pitch and torsion"]["measured_hz"] == 361.7
+    for mode in ("axial and torsion", "pitch and torsion"):
+        assert by[mode]["prediction_error"] < ZG0_PREDICTION_GOAL
     assert by["axial and torsion"]["paper_model_error"] == pytest.approx(abs(123.7 - 112.9) / 112.9)
     assert by["pitch and torsion"]["paper_model_error"] == pytest.approx(abs(397.9 - 361.7) / 361.7)
-    # J_gx is not seen at Z_g = 0: the fits with J_gx halved and doubled match Z_g = 0 as well,
-    # and predict other 300 mm pitch frequencies
-    for alt in out["j_gx_span"]:
-        assert alt["zg0_max_error"] < 1e-9
-    assert out["j_gx_span"][0]["predicted_hz"]["pitch and torsion"] != pytest.approx(
-        out["j_gx_span"][1]["predicted_hz"]["pitch and torsion"], rel=1e-3)
+    # every point is the mode of its identity: pitch carries the largest pitch share
+    assert by["pitch and torsion"]["role"] == "pitch"
+    assert by["pitch and torsion"]["pitch_share"] == max(p["pitch_share"] for p in prediction["points"])
+    assert max(e["relative_error"] for e in prediction["zg0_errors"]) < IDENTITY_RECOVERY_RTOL
+    # what Z_g = 0 identifies is fitted: one screw stiffness, k_bx, k_bz and J_gz; J_gx is held
+    assert set(prediction["fitted"]) == {"k_e1", "k_e2", "k_bx", "k_bz", "J_gz"}
+    assert prediction["fitted"]["k_e1"] == prediction["fitted"]["k_e2"]
 
 
-def test_zg0_prediction_with_the_reflected_rotor_reading():
-    # With 271 kg on each nut DOF and equal screws, the axial and both torsion modes share
-    # k_e: the four stiffnesses reach Table 4's measured Z_g = 0 frequencies within 1.3 %, not
-    # exactly; J_gx still cannot be seen at Z_g = 0 (halving or doubling it fits as well).
-    out = zg0_prediction(paper_preset(), n_starts=4)
-    worst = max(e["relative_error"] for e in out["zg0_errors"])
-    assert 1e-3 < worst < 0.013
-    for alt in out["j_gx_span"]:
-        assert alt["zg0_max_error"] == pytest.approx(worst, rel=1e-6)
+def test_the_product_test_makes_302_hz_the_pitch_mode(prediction):
+    ids = {i["role"]: i["measured_hz"] for i in prediction["identities"]}
+    assert ids == {"low-order torsion": 51.7, "axial": 136.2, "high-order torsion": 284.4, "pitch": 302.2}
+    chosen = [a for a in prediction["alternatives"] if a["chosen"]]
+    assert len(chosen) == 1
+    # the torsion modes barely move with Z_g at X_g = 0, so the test is the printed numbers' own product
+    assert chosen[0]["product_ratio"] == pytest.approx(112.9 * 361.7 / (136.2 * 302.2), rel=TORSION_SHIFT_RTOL)
+    other = next(a for a in prediction["alternatives"] if {i["role"]: i["measured_hz"] for i in a["identities"]}["pitch"] == 284.4
+                 and {i["role"]: i["measured_hz"] for i in a["identities"]}["axial"] == 136.2)
+    assert other["product_ratio"] == pytest.approx(112.9 * 361.7 / (136.2 * 284.4), rel=TORSION_SHIFT_RTOL)
+    # every exact alternative carries its own 300 mm prediction; each fits Z_g = 0 exactly
+    assert len(prediction["alternatives"]) == prediction["choice"]["exact"] >= 2
+    for a in prediction["alternatives"]:
+        assert a["zg0_rms_error"] < IDENTITY_RECOVERY_RTOL
+        assert set(a["predicted_hz"]) >= {"axial and torsion", "pitch and torsion"}
+
+
+def test_j_gx_is_held_and_its_sensitivity_shown(prediction):
+    assert any(u["parameter"] == "J_gx" and u["value"] == paper_preset().J_gx_effective for u in prediction["undetermined"])
+    span = {a["label"]: a for a in prediction["j_gx_span"]}
+    assert set(span) == {"halved", "doubled", "eq. 22"}
+    for a in span.values():  # J_gx is not seen at Z_g = 0: the fit stays exact ...
+        assert a["zg0_max_error"] < IDENTITY_RECOVERY_RTOL
+    # ... while the 300 mm pitch moves: a lighter pitch inertia lets Z_g stiffen pitch more (identity 2)
+    assert span["halved"]["predicted_hz"]["pitch and torsion"] > span["doubled"]["predicted_hz"]["pitch and torsion"]
+    assert prediction["j_gx_elasticity"]["pitch and torsion"] < 0
+    # the sum identity with the fitted screws: Z_g^2 (k_e1 + k_e2) / J_gx = 4 pi^2 (rise of the sum of f^2)
+    k = prediction["fitted"]
+    rise = (112.9**2 + 361.7**2) - (136.2**2 + 302.2**2)
+    assert prediction["implied_J_gx"] == pytest.approx(0.3**2 * (k["k_e1"] + k["k_e2"]) / (4 * np.pi**2 * rise),
+                                                       rel=TORSION_SHIFT_RTOL)

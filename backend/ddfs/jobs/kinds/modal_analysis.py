@@ -26,6 +26,9 @@ class ModeOut(ResultPart):
     index: int = Field(description="0-based, in order of frequency.")
     frequency_hz: float = Field(json_schema_extra=unit("Hz"))
     name: str = Field(description="Mode name in the paper's words, from the kinetic energy shares.")
+    role: str = Field(description="The mode's identity at this configuration (rigid, axial, low-order torsion, high-order "
+                                  "torsion, pitch), assigned one to one by the kinetic energy shares: pitch is the mode with "
+                                  "the largest pitch share.")
     shape: dict[str, float] = Field(description="Mass-normalised shape per DOF (m or rad per sqrt(kg)).")
     energy_share: dict[str, float] = Field(description="Share of the kinetic energy per DOF.", json_schema_extra=unit(""))
     strain_share: dict[str, float] = Field(description="Share of the strain energy per spring group.", json_schema_extra=unit(""))

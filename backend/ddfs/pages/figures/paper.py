@@ -33,24 +33,54 @@ def cell_tables(rep: PaperReproduction) -> list[Table]:
 
 
 def prediction_tables(rep: PaperReproduction) -> list[Table]:
+    """Per reading: the 300 mm prediction per mode (its identity and pitch share first), then every
+    exact assignment of Table 4's measured frequencies to mode identities with its own prediction."""
     out = []
     for p in rep.predictions:
-        rows = [{"mode": pt["mode"], "measured": pt["measured_hz"], "predicted": pt["predicted_hz"],
-                 "prediction_error": 100 * pt["prediction_error"], "paper_model": pt["paper_model_hz"],
-                 "paper_error": 100 * pt["paper_model_error"]} for pt in p["points"]]
-        out.append(Table(id=f"zg0_prediction_{_slug(p['rig'])}", title=f"Not in the paper: updated at Z_g = 0 only, predicting 300 mm ({p['rig']})",
-                         columns=[Column(key="mode", label="Mode"), Column(key="measured", label="Measured at 300 mm", unit="Hz", digits=4),
-                                  Column(key="predicted", label="Predicted", unit="Hz", digits=4),
-                                  Column(key="prediction_error", label="Prediction error", unit="%", digits=3),
-                                  Column(key="paper_model", label="Paper's model", unit="Hz", digits=4),
-                                  Column(key="paper_error", label="Paper's model error", unit="%", digits=3)],
-                         rows=rows,
-                         note="Stiffnesses fitted to Table 4's measured 51.7, 136.2, 284.4 and 302.2 Hz at Z_g = 0 ("
-                              + ", ".join(f"{k} = {v:.4g} N/m" for k, v in p["fitted"].items()) + "). "
-                              + " ".join(f"{u['parameter']}: {u['how']}." for u in p["undetermined"])
-                              + " With J_gx halved or doubled (k_bz following) the Z_g = 0 fit is as exact and the 300 mm "
-                              "pitch-and-torsion prediction becomes " + " or ".join(
-                                  f"{a['predicted_hz']['pitch and torsion']:.1f} Hz" for a in p["j_gx_span"]) + "."))
+        rows = [{"mode": pt["mode"], "name": pt["name"], "pitch_share": pt["pitch_share"], "measured": pt["measured_hz"],
+                 "predicted": pt["predicted_hz"],
+                 "prediction_error": None if pt["prediction_error"] is None else 100 * pt["prediction_error"],
+                 "paper_model": pt["paper_model_hz"],
+                 "paper_error": None if pt["paper_model_error"] is None else 100 * pt["paper_model_error"]} for pt in p["points"]]
+        fitted = p["fitted"]
+        span = "; ".join(f"{a['label']} ({a['J_gx']:.3g} kg m^2): " + ", ".join(
+            f"{m} {f:.1f} Hz" for m, f in a["predicted_hz"].items() if m in ("axial and torsion", "pitch and torsion"))
+            for a in p["j_gx_span"])
+        implied = ("" if p.get("implied_J_gx") is None else
+                   f" The measured rise of the sum of f^2 from 0 to 300 mm implies J_gx = {p['implied_J_gx']:.3g} kg m^2 with these screws.")
+        out.append(Table(
+            id=f"zg0_prediction_{_slug(p['rig'])}",
+            title=f"Not in the paper: updated at Z_g = 0 only, predicting 300 mm ({p['rig']})",
+            columns=[Column(key="mode", label="Mode"), Column(key="name", label="Model's name at 300 mm"),
+                     Column(key="pitch_share", label="Pitch share", unit="", digits=3),
+                     Column(key="measured", label="Measured at 300 mm", unit="Hz", digits=4),
+                     Column(key="predicted", label="Predicted", unit="Hz", digits=4),
+                     Column(key="prediction_error", label="Prediction error", unit="%", digits=3),
+                     Column(key="paper_model", label="Paper's model", unit="Hz", digits=4),
+                     Column(key="paper_error", label="Paper's model error", unit="%", digits=3)],
+            rows=rows,
+            note=("Fitted to Table 4's measured 51.7, 136.2, 284.4 and 302.2 Hz at Z_g = 0, what Z_g = 0 identifies: "
+                  f"k_e1 = k_e2 = {fitted['k_e1']:.4g} N/m, k_bx = {fitted['k_bx']:.4g} N/m, k_bz = {fitted['k_bz']:.4g} N/m, "
+                  f"J_gz = {fitted['J_gz']:.4g} kg m^2. Identities: "
+                  + ", ".join(f"{i['measured_hz']} Hz {i['role']}" for i in p["identities"])
+                  + f", chosen among {p['choice']['exact']} exact fits by {p['choice']['reason']}. "
+                  + " ".join(f"{u['parameter']}: {u['how']}." for u in p["undetermined"])
+                  + f" J_gx {span}." + implied)))
+        out.append(Table(
+            id=f"zg0_alternatives_{_slug(p['rig'])}",
+            title=f"Every exact fit of Table 4's Z_g = 0 frequencies, with its own 300 mm prediction ({p['rig']})",
+            collapsed=True,
+            columns=[Column(key="chosen", label="Chosen"), Column(key="identities", label="Identities (Hz)"),
+                     Column(key="product_ratio", label="Product test (1: consistent)", unit="", digits=4),
+                     Column(key="implied_J_gx", label="Implied J_gx", unit="kg m^2", digits=3),
+                     Column(key="axial", label="Axial at 300 mm", unit="Hz", digits=4),
+                     Column(key="pitch", label="Pitch at 300 mm", unit="Hz", digits=4)],
+            rows=[{"chosen": "yes" if a["chosen"] else "", "identities": ", ".join(f"{i['measured_hz']} {i['role']}" for i in a["identities"]),
+                   "product_ratio": a["product_ratio"], "implied_J_gx": a["implied_J_gx"],
+                   "axial": a["predicted_hz"]["axial and torsion"], "pitch": a["predicted_hz"]["pitch and torsion"]}
+                  for a in p["alternatives"]],
+            note="The product of the non-zero natural frequencies does not depend on Z_g (eq. 15); the product test compares "
+                 "the measured 112.9 x 361.7 Hz at 300 mm with what each fit gives those two modes' identities at Z_g = 0."))
     return out
 
 

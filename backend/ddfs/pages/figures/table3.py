@@ -36,7 +36,8 @@ def table3_table(rows: list[Table3Row], *, id: str = "table3") -> Table:
                "table4_measured_hz": cell(r.table4_measured_hz),
                "model_error_percent": percent(r.model_error_vs_measured), "paper_error_percent": percent(r.paper_error_vs_measured)}
               for r in rows],
-        note="Table 3 rows pair with this rig's modes by frequency order, and with Table 4's rows by the predicted frequency "
+        note="Table 3 rows pair with this rig's mode of the identity the paper's name gives them (pitch: the mode with the "
+             "largest pitch share, wherever it lies in frequency), and with Table 4's rows by the predicted frequency "
              "Table 4 repeats from Table 3 (Table 4 calls the 317.2 Hz mode \"Pitch\", Table 3 \"high-order torsion\"). Table 4 "
              "measured the paper's rig, not this one. Errors are |a - b| / b in %. MAC over the five DOFs in Table 3's mixed "
              "units; only w_4's printed vector is one the 5-DOF model can produce at Z_g = 0 (docs/paper-notes.md, section 6).")

@@ -38,6 +38,9 @@ __all__ = [
     "solve_model",
     "classify_modes",
     "mode_codes",
+    "mode_roles",
+    "role_of_name",
+    "MODE_ROLES",
     "modes",
 ]
 
@@ -45,6 +48,10 @@ __all__ = [
 MODE_NAMES: tuple[str, ...] = (
     "axial", "axial and torsion", "low-order torsion", "high-order torsion", "pitch", "pitch and torsion",
 )
+
+#: The identities a mode can have (:func:`mode_roles`): one of each per configuration of the
+#: 5-DOF model (the rigid-body translation, the axial mode, the two torsion modes, pitch).
+MODE_ROLES: tuple[str, ...] = ("rigid", "axial", "low-order torsion", "high-order torsion", "pitch")
 
 #: Kinetic-energy share of the torsion family above which an axial or pitch mode is called
 #: "... and torsion". 5 % is where a coupled motion is visible in a measured corner shape.
@@ -309,23 +316,30 @@ def solve_model(inputs: Mapping[str, np.ndarray], model: str = "paper", *,
 
 
 def classify_modes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
-    """Name each mode in the paper's words from its kinetic-energy shares.
+    """Name each mode in the paper's words by its identity, taken from the kinetic-energy shares.
 
-    The kinetic energy of mode r splits over the DOFs as v_jr^2 (they sum to 1). The nuts'
-    share is split into a common part (y1 + y2, pushing the stage along y) and a differential
-    part (y2 - y1, twisting it) in proportion to the squared common and differential
-    amplitudes. Then, with A = y share + common nut share, T = theta_gz share + differential
-    nut share and P = theta_gx share:
+    A mode's identity is a *role* assigned one-to-one over the modes of one configuration, not
+    a label each mode gets on its own and not a place in the order of frequency: at every
+    configuration exactly one mode is the pitch mode, the one with the largest pitch share,
+    wherever it lies in frequency (:func:`mode_roles`). The kinetic energy of mode r splits
+    over the DOFs as v_jr^2 (they sum to 1); the nuts' share is split into a common part
+    (y1 + y2, pushing the stage along y) and a differential part (y2 - y1, twisting it) in
+    proportion to the squared common and differential amplitudes. With A = y share + common
+    nut share, T = theta_gz share + differential nut share and P = theta_gx share:
 
-    - omega^2 ~ 0: ``axial`` (the rigid-body translation);
-    - P largest: ``pitch`` (``pitch and torsion`` when T >= COUPLED_SHARE);
-    - A >= T: ``axial`` (``axial and torsion`` when T >= COUPLED_SHARE);
-    - otherwise a torsion mode: ``low-order torsion`` when the nuts' differential motion
-      y2 - y1 has the sign of the stage yaw theta_gz (the nuts follow the yawing stage), else
-      ``high-order torsion`` (the nuts twist against the stage on the screw springs). The
-      sign, not the energy split, decides: with the rotor inertia reflected onto the nut DOFs
-      (263.7 kg against a 13 kg m^2 stage) the nuts carry most of the kinetic energy in both
-      torsion modes.
+    - omega^2 ~ 0: ``axial`` (the rigid-body translation, role ``rigid``);
+    - the elastic mode with the largest P: ``pitch`` (``pitch and torsion`` when T >= COUPLED_SHARE);
+    - of the others, the one with the largest A: ``axial`` (``axial and torsion`` when
+      T >= COUPLED_SHARE);
+    - the remaining two are the torsion modes: ``low-order torsion`` is the one whose nuts'
+      differential motion y2 - y1 goes most with the stage yaw theta_gz (the nuts follow the
+      yawing stage), ``high-order torsion`` the other (the nuts twist against the stage on the
+      screw springs). The phase, not the energy split, decides: with the rotor inertia reflected
+      onto the nut DOFs (263.7 kg against a 13 kg m^2 stage) the nuts carry most of the kinetic
+      energy of both torsion modes.
+
+    The ``two_dof`` model has an axial mode (largest A) and one torsion mode, named
+    ``low-order torsion``.
 
     Parameters
     ----------
@@ -340,49 +354,97 @@ def classify_modes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
     return np.asarray(MODE_NAMES, dtype=object)[mode_codes(sol, model)]
 
 
-def mode_codes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
-    """:func:`classify_modes` as indices into :data:`MODE_NAMES`, shape ``(*batch, n)``, int8.
-
-    Mode by mode, on one contiguous vector per DOF: for a sweep this keeps the temporaries
-    to a few batch-sized vectors instead of a dozen (mode x batch) blocks.
-    """
-    check_model(model)
+def _shares(sol: EigenSolution, model: str) -> dict[str, np.ndarray]:
+    """Per mode, batch last (mode, *batch): the axial share A, the torsion share T, the pitch
+    share P, and the phase score of the nuts' differential motion against the stage yaw, in
+    [-1, 1] (+1: the nuts follow the yaw exactly; 0 for the 2-DOF model, which has no nuts)."""
     v = np.moveaxis(sol.weighted, (-2, -1), (1, 0))  # (mode, DOF, *batch): the solver's storage
-    omega2 = np.moveaxis(sol.omega2, -1, 0)
-    lam_max = np.max(np.abs(omega2), axis=0)
-    code = {name: np.int8(i) for i, name in enumerate(MODE_NAMES)}
-    out = np.empty(v.shape[:1] + v.shape[2:], dtype=np.int8)
     if model == "paper":
         inv_sqrt_m = 1.0 / np.sqrt(np.moveaxis(sol.mass_diagonal, -1, 0)[:2])  # the nuts' (2, *batch)
-    for r in range(v.shape[0]):
-        w = v[r]
-        if model == "paper":
-            phi0, phi1 = w[0] * inv_sqrt_m[0], w[1] * inv_sqrt_m[1]  # the nuts' shape components
-            c2 = phi0 + phi1
-            c2 *= c2
-            d2 = phi1 - phi0
-            d2 *= d2
-            cd = c2 + d2
-            nuts = w[0] * w[0] + w[1] * w[1]
-            nuts /= np.where(cd > 0, cd, 1.0)
-            A = w[2] * w[2] + nuts * c2   # y share + common nut share
-            nut_diff = nuts * d2
-            s_gz = w[3] * w[3]
-            P = w[4] * w[4]
-        else:
-            A, s_gz = w[0] * w[0], w[1] * w[1]
-            nut_diff = P = np.zeros_like(A)
-        T = s_gz + nut_diff
-        coupled = T >= COUPLED_SHARE
-        pitch = (P >= A) & (P >= T)
-        out[r] = np.select(
-            [omega2[r] <= RIGID_EIGENVALUE_RATIO * lam_max, pitch & coupled, pitch, (A >= T) & coupled, A >= T,
-             w[3] * (phi1 - phi0) >= 0.0 if model == "paper" else s_gz >= nut_diff],
-            [code["axial"], code["pitch and torsion"], code["pitch"], code["axial and torsion"], code["axial"],
-             code["low-order torsion"]],
-            default=code["high-order torsion"],
-        )
-    return np.moveaxis(out, 0, -1)
+        phi0, phi1 = v[:, 0] * inv_sqrt_m[0], v[:, 1] * inv_sqrt_m[1]  # the nuts' shape components
+        c2 = (phi0 + phi1) ** 2
+        d2 = (phi1 - phi0) ** 2
+        cd = c2 + d2
+        nuts = (v[:, 0] ** 2 + v[:, 1] ** 2) / np.where(cd > 0, cd, 1.0)
+        A = v[:, 2] ** 2 + nuts * c2   # y share + common nut share
+        nut_diff = nuts * d2
+        T = v[:, 3] ** 2 + nut_diff
+        P = v[:, 4] ** 2
+        # the differential nut amplitude on the kinetic-energy scale, signed: 2 a b / (a^2 + b^2)
+        # is the cosine-like agreement of the stage yaw a with it
+        diff = np.sqrt(nut_diff) * np.sign(phi1 - phi0)
+        both = v[:, 3] ** 2 + nut_diff
+        phase = 2.0 * v[:, 3] * diff / np.where(both > 0, both, 1.0)
+    else:
+        A, T = v[:, 0] ** 2, v[:, 1] ** 2
+        P = phase = np.zeros_like(A)
+    return {"A": A, "T": T, "P": P, "phase": phase}
+
+
+def _take_best(score: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """One-hot (mode, *batch) of the free mode with the largest score at every point (none
+    where no mode is free); ties go to the lower mode."""
+    masked = np.where(free, score, -np.inf)
+    best = np.argmax(masked, axis=0)
+    pick = np.arange(score.shape[0]).reshape((-1,) + (1,) * (score.ndim - 1)) == best[None]
+    return pick & free
+
+
+def mode_roles(sol: EigenSolution, model: str = "paper") -> np.ndarray:
+    """The identity of each mode as an index into :data:`MODE_ROLES`, shape ``(*batch, n)``, int8.
+
+    Assigned one-to-one at every configuration (see :func:`classify_modes`): the rigid-body
+    mode(s) by their zero eigenvalue, then pitch (largest theta_gx share), then axial (largest
+    axial share), then, of the torsion modes left, the low-order one (the nuts' differential
+    motion most in phase with the yaw) and the high-order one(s).
+    """
+    return np.moveaxis(_identify(sol, model)[0], 0, -1)
+
+
+def mode_codes(sol: EigenSolution, model: str = "paper") -> np.ndarray:
+    """:func:`classify_modes` as indices into :data:`MODE_NAMES`, shape ``(*batch, n)``, int8."""
+    return np.moveaxis(_identify(sol, model)[1], 0, -1)
+
+
+def _identify(sol: EigenSolution, model: str) -> tuple[np.ndarray, np.ndarray]:
+    """Role and name codes, mode first (mode, *batch), from one evaluation of the shares."""
+    check_model(model)
+    sh = _shares(sol, model)
+    omega2 = np.moveaxis(sol.omega2, -1, 0)
+    lam_max = np.max(np.abs(omega2), axis=0)
+    role = {name: np.int8(i) for i, name in enumerate(MODE_ROLES)}
+    roles = np.full(omega2.shape, role["high-order torsion"], dtype=np.int8)
+    rigid = omega2 <= RIGID_EIGENVALUE_RATIO * lam_max
+    roles[rigid] = role["rigid"]
+    free = ~rigid
+    order = (("pitch", sh["P"]), ("axial", sh["A"]), ("low-order torsion", sh["phase"]))
+    if model != "paper":
+        order = (("axial", sh["A"]), ("low-order torsion", sh["T"]))
+    for name, score in order:
+        pick = _take_best(score, free)
+        roles[pick] = role[name]
+        free &= ~pick
+    coupled = sh["T"] >= COUPLED_SHARE
+    code = {name: np.int8(i) for i, name in enumerate(MODE_NAMES)}
+    names = np.select(
+        [roles == role["rigid"], (roles == role["pitch"]) & coupled, roles == role["pitch"],
+         (roles == role["axial"]) & coupled, roles == role["axial"], roles == role["low-order torsion"]],
+        [code["axial"], code["pitch and torsion"], code["pitch"], code["axial and torsion"], code["axial"],
+         code["low-order torsion"]],
+        default=code["high-order torsion"]).astype(np.int8)
+    return roles, names
+
+
+def role_of_name(name: str, frequency_hz: float | None = None) -> str:
+    """The role (:data:`MODE_ROLES`) a mode name of the paper's words stands for: ``"pitch and
+    torsion"`` is the pitch mode, ``"axial and torsion"`` the axial one, and ``"axial"`` at 0 Hz
+    the rigid-body mode."""
+    if name not in MODE_NAMES:
+        raise ValueError(f"unknown mode name {name!r}; the names are {list(MODE_NAMES)}")
+    base = name.replace(" and torsion", "")
+    if base == "axial" and frequency_hz is not None and frequency_hz == 0.0:
+        return "rigid"
+    return base
 
 
 @dataclass(frozen=True)
@@ -396,6 +458,8 @@ class Mode:
     frequency_hz : float
     name : str
         One of :data:`MODE_NAMES`.
+    role : str
+        One of :data:`MODE_ROLES`: the mode's identity at this configuration (:func:`mode_roles`).
     shape : dict of str to float
         Mass-normalised shape per DOF (m/sqrt(kg) for translations, rad/sqrt(kg m^2) for angles).
     energy_share : dict of str to float
@@ -411,9 +475,10 @@ class Mode:
     shape: dict[str, float]
     energy_share: dict[str, float]
     strain_share: dict[str, float]
+    role: str = ""
 
     def to_dict(self) -> dict:
-        return {"index": self.index, "frequency_hz": self.frequency_hz, "name": self.name,
+        return {"index": self.index, "frequency_hz": self.frequency_hz, "name": self.name, "role": self.role,
                 "shape": dict(self.shape), "energy_share": dict(self.energy_share),
                 "strain_share": dict(self.strain_share)}
 
@@ -445,6 +510,14 @@ class ModalResult:
     @property
     def names(self) -> list[str]:
         return [m.name for m in self.modes]
+
+    def by_role(self, role: str) -> Mode:
+        """The mode whose identity is ``role`` (:data:`MODE_ROLES`); each role is held by one mode
+        of the 5-DOF model (the 2-DOF model has only an axial and a low-order torsion mode)."""
+        found = [m for m in self.modes if m.role == role]
+        if not found:
+            raise ValueError(f"no {role!r} mode in the {self.model} model (roles: {[m.role for m in self.modes]})")
+        return found[0]
 
     def to_dict(self) -> dict:
         return {"model": self.model, "dofs": list(self.dofs), "configuration": dict(self.configuration),
@@ -486,7 +559,9 @@ def modes(params: RigParameters, *, model: str = "paper", Z_g: float | None = No
     if abs(xg) > params.L / 2:
         raise ValueError(f"|X_g| must be <= L/2 = {params.L / 2!r} m, got {xg!r}")
     sol, layout = solve_model(model_inputs(params, overrides), model)
-    names = classify_modes(sol, model)
+    role_codes, name_codes = _identify(sol, model)
+    names = np.asarray(MODE_NAMES, dtype=object)[name_codes]
+    roles = np.asarray(MODE_ROLES, dtype=object)[role_codes]
     freqs = sol.frequencies_hz
     strain = layout.strain_energy(sol.shapes)
     groups = _strain_groups(layout.names)
@@ -496,7 +571,7 @@ def modes(params: RigParameters, *, model: str = "paper", Z_g: float | None = No
         strain_share = {} if names[r] == "axial" and sol.omega2[r] == 0.0 else {
             g: float(strain[idx, r].sum() / total) for g, idx in groups.items()} if total > 0 else {}
         out.append(Mode(
-            index=r, frequency_hz=float(freqs[r]), name=str(names[r]),
+            index=r, frequency_hz=float(freqs[r]), name=str(names[r]), role=str(roles[r]),
             shape={dof: float(sol.shapes[j, r]) for j, dof in enumerate(dofs)},
             energy_share={dof: float(sol.weighted[j, r] ** 2) for j, dof in enumerate(dofs)},
             strain_share=strain_share,

@@ -15,7 +15,12 @@ Pairing of measured with model modes, re-done at every evaluation:
 3. else by order of frequency among the elastic modes.
 
 A target may fix the pairing (``Target.pairing``), e.g. "order" when a paper's printed mode
-names or shapes are known not to match the model's energy-based names.
+names or shapes are known not to match the model's energy-based names, or "role": each
+measured mode names the identity it is taken to have (``"pitch"``, ``"axial"``, a torsion
+mode, or a paper name such as ``"pitch and torsion"``) and is paired with the model mode of
+that identity (:func:`~ddfs.science.dynamics.modal.mode_roles`: pitch is the mode with the
+largest pitch share, wherever it lies in frequency). Which identity each measured frequency
+has is then a hypothesis; :mod:`.mode_identity` tries them all.
 
 A measured 0 Hz mode is paired with the rigid-body mode and kept out of the residuals (a
 relative error of a zero frequency is undefined).
@@ -40,12 +45,12 @@ from scipy.optimize import least_squares
 
 from ..dynamics.kinematics import location_vector
 from ..dynamics.mac import COMPARISON_MAX_RATIO, mac, pair_by_mac
-from ..dynamics.modal import classify_modes, solve_model
+from ..dynamics.modal import MODE_NAMES, MODE_ROLES, classify_modes, mode_roles, role_of_name, solve_model
 from ..dynamics.model import check_model, model_inputs
 from ..rig import RigParameters
 
 __all__ = ["FITTABLE", "TargetMode", "Target", "UpdateResult", "update_model", "identifiability",
-           "UNIDENTIFIABLE_RATIO", "WEAK_PER_PERCENT", "PAIRINGS"]
+           "UNIDENTIFIABLE_RATIO", "WEAK_PER_PERCENT", "PAIRINGS", "MACHINE_TOOL_BOUNDS", "target_role"]
 
 #: Rig fields that model updating may adjust (positive physical quantities).
 FITTABLE = ("m_y1", "m_y2", "m_s", "m_r1", "m_r2", "J_gz", "J_gx", "k_e1", "k_e2", "k_bx", "k_bz")
@@ -64,7 +69,26 @@ UNIDENTIFIABLE_RATIO = 1e-6
 WEAK_PER_PERCENT = 0.10
 
 #: How a target's measured modes may be paired with model modes (None: automatic).
-PAIRINGS = ("mac", "name", "order")
+PAIRINGS = ("mac", "name", "order", "role")
+
+#: A search box of physically plausible values for a machine-tool feed drive: screw drives and
+#: profile-rail blocks between 1e6 and 1e10 N/m (a soft belt-like drive to a very stiff
+#: preloaded rail), stage inertias from 1 to 300 kg m^2 (a tenth of eq. 22's 8.86 kg m^2 for the
+#: paper's stage up to six times Table 1's printed 51 kg m^2).
+MACHINE_TOOL_BOUNDS: dict[str, tuple[float, float]] = {
+    "k_e1": (1e6, 1e10), "k_e2": (1e6, 1e10), "k_bx": (1e6, 1e10), "k_bz": (1e6, 1e10),
+    "J_gz": (1.0, 300.0), "J_gx": (1.0, 300.0)}
+
+
+def target_role(mode: "TargetMode") -> str:
+    """The identity (:data:`~ddfs.science.dynamics.modal.MODE_ROLES`) a measured mode is taken to
+    have under ``pairing="role"``: its name, a role or one of the paper's mode names."""
+    if mode.name in MODE_NAMES:  # "axial" at 0 Hz is the rigid-body mode
+        return role_of_name(mode.name, mode.frequency_hz)
+    if mode.name in MODE_ROLES:
+        return mode.name
+    raise ValueError(f"pairing 'role' needs every measured mode named by a role {list(MODE_ROLES)} or a mode name "
+                     f"{list(MODE_NAMES)}, got {mode.name!r} at {mode.frequency_hz!r} Hz")
 
 #: Two solutions differ when some parameter differs by more than this in log (about 1 %).
 _DISTINCT_LOG = 0.01
@@ -214,9 +238,9 @@ class _Problem:
         overrides.update({n: np.full(self.Z.shape, v) for n, v in zip(self.names, values)})
         overrides.update({tied: overrides[source] for tied, source in self.ties.items()})
         sol, _ = solve_model(model_inputs(self.params, overrides), self.model)
-        return sol.frequencies_hz, classify_modes(sol, self.model), sol.shapes, sol.omega2
+        return sol.frequencies_hz, classify_modes(sol, self.model), sol.shapes, sol.omega2, mode_roles(sol, self.model)
 
-    def pair(self, c: int, freqs, names, shapes, omega2) -> tuple[list[int], str]:
+    def pair(self, c: int, freqs, names, shapes, omega2, roles) -> tuple[list[int], str]:
         """Model mode index for each measured mode of configuration c, and the method used."""
         target = self.targets[c]
         rigid = [j for j in range(len(freqs)) if omega2[j] == 0.0 or freqs[j] < 1e-6 * freqs.max()]
@@ -231,6 +255,8 @@ class _Problem:
             raise ValueError(f"configuration {c} has {len(el_t)} elastic measured modes but the model has only {len(elastic)}")
         rows = self.shape_rows[c]
         forced = target.pairing
+        if forced == "role":
+            return self._pair_by_role(c, roles), "role"
         if forced == "order":
             for i, j in zip(sorted(el_t, key=lambda i: meas[i]), elastic):
                 out[i] = j
@@ -268,6 +294,21 @@ class _Problem:
             out[i] = j
         return out, "order"
 
+    def _pair_by_role(self, c: int, roles: np.ndarray) -> list[int]:
+        """Each measured mode with the model mode of its named identity (one mode per identity;
+        an unnamed 0 Hz mode is the rigid-body mode)."""
+        wanted = ["rigid" if m.name is None and m.frequency_hz == 0.0 else target_role(m) for m in self.targets[c].modes]
+        doubled = sorted({r for r in wanted if wanted.count(r) > 1})
+        if doubled:
+            raise ValueError(f"configuration {c}: pairing 'role' names {doubled} for more than one measured mode")
+        have = [MODE_ROLES[k] for k in roles]
+        out = [-1] * len(wanted)
+        for i, role in enumerate(wanted):
+            if role not in have:
+                raise ValueError(f"configuration {c}: the {self.model} model has no {role!r} mode (it has {have})")
+            out[i] = have.index(role)
+        return out
+
     def shape_mac(self, c: int, i: int, shape: np.ndarray) -> float:
         """MAC of measured mode i of configuration c with a model shape (over its locations)."""
         B, v = self.shape_rows[c][i]
@@ -276,10 +317,10 @@ class _Problem:
     def evaluate(self, values: np.ndarray):
         """Residuals (frequencies first, then shape terms), the pairing table, the methods
         and the MAC of every measured mode that has a shape."""
-        freqs, names, shapes, omega2 = self.solve(values)
+        freqs, names, shapes, omega2, roles = self.solve(values)
         res, shape_res, tables, methods, macs = [], [], [], [], []
         for c, target in enumerate(self.targets):
-            idx, method = self.pair(c, freqs[c], names[c], shapes[c], omega2[c])
+            idx, method = self.pair(c, freqs[c], names[c], shapes[c], omega2[c], roles[c])
             methods.append(method)
             for i, j in enumerate(idx):
                 fm, f = float(freqs[c, j]), float(self.measured[c][i])

@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import paper
 from ..dynamics.mac import mac
-from ..dynamics.modal import modes
+from ..dynamics.modal import modes, role_of_name
 from ..rig import RigParameters
 from .paper_rig import paper_preset
 from .table3_shapes import TABLE3_SHAPE_USE, printed_shape
@@ -20,7 +20,9 @@ __all__ = ["TABLE3_SHAPE_USE", "printed_shape", "table3_comparison", "zg_trend_c
 def table3_comparison(params: RigParameters | None = None) -> list[dict]:
     """A rig's modes (the default preset's when omitted) at Z_g = X_g = 0 beside Table 3 and Table 4.
 
-    Rows pair Table 3 row i with the rig's i-th mode by frequency order, as the preset fit does.
+    Rows pair each Table 3 row with the rig's mode of the identity the paper's name gives it
+    (w_5's "pitch and torsion" is the mode with the largest pitch share, wherever it lies in
+    frequency; :func:`~ddfs.science.dynamics.modal.role_of_name`).
 
     Returns
     -------
@@ -37,7 +39,8 @@ def table3_comparison(params: RigParameters | None = None) -> list[dict]:
     res = modes(params, Z_g=0.0, X_g=0.0)
     measured = {r["predicted_hz"]: r for r in paper.TABLE4}
     rows = []
-    for row, mode in zip(paper.TABLE3, res.modes):
+    for row in paper.TABLE3:
+        mode = res.by_role(role_of_name(row["name"], row["frequency_hz"]))
         shape = np.array([mode.shape[d] for d in res.dofs])
         scaled = shape / shape[np.argmax(np.abs(shape))]
         t4 = measured.get(row["frequency_hz"])
@@ -60,8 +63,8 @@ def table3_comparison(params: RigParameters | None = None) -> list[dict]:
 def zg_trend_comparison(params: RigParameters | None = None) -> list[dict]:
     """The rig's two Z_g-dependent modes at Z_g = 0 and 300 mm beside Figs. 10-12's end points.
 
-    The axial-and-torsion and pitch-and-torsion modes are Table 3's w_3 and w_5, taken by
-    frequency order (the 3rd and 5th mode) at both heights, X_g = 0.
+    The axial-and-torsion and pitch-and-torsion modes are the rig's axial and pitch modes, each
+    taken by its identity at each height (X_g = 0), not by its place in frequency.
 
     Returns
     -------
@@ -73,11 +76,10 @@ def zg_trend_comparison(params: RigParameters | None = None) -> list[dict]:
     """
     if params is None:
         params = paper_preset()
-    index = {"axial and torsion": 2, "pitch and torsion": 4}
     rows = []
     for trend in paper.FIGURE_TRENDS:
         for z, f in zip(trend["Z_g_m"], trend["frequency_hz"]):
-            model_hz = float(modes(params, Z_g=z, X_g=0.0).frequencies_hz[index[trend["mode"]]])
+            model_hz = float(modes(params, Z_g=z, X_g=0.0).by_role(role_of_name(trend["mode"])).frequency_hz)
             rows.append({"figure": trend["figure"], "mode": trend["mode"], "source": trend["source"], "Z_g_m": z,
                          "paper_hz": f, "model_hz": model_hz, "error": abs(model_hz - f) / f})
     return rows

@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import paper
 from ..computed_once import computed_once
-from ..identification.updating import Target, TargetMode, UpdateResult, update_model
+from ..identification.updating import MACHINE_TOOL_BOUNDS, Target, TargetMode, UpdateResult, update_model
 from ..rig import RigParameters, reflected_rotor_mass
 from .table3_shapes import TABLE3_SHAPE_USE, printed_shape
 
@@ -53,8 +53,7 @@ _N_STARTS_NUT_MASS = 16
 #: Fitted fields and their search boxes: stiffnesses of machine-tool screw drives and
 #: profile-rail blocks (1e6 .. 1e10 N/m); stage inertias from a tenth of eq. 22 up to
 #: well above Table 1's printed values (1 .. 300 kg m^2).
-_REFLECTED_BOUNDS = {"k_e1": (1e6, 1e10), "k_bx": (1e6, 1e10), "k_bz": (1e6, 1e10),
-                     "J_gz": (1.0, 300.0), "J_gx": (1.0, 300.0)}
+_REFLECTED_BOUNDS = {name: MACHINE_TOOL_BOUNDS[name] for name in ("k_e1", "k_bx", "k_bz", "J_gz", "J_gx")}
 _N_STARTS_REFLECTED = 12
 #: Weight of the 1 - MAC residual of Table 3's usable printed vector: a MAC shortfall of 0.1
 #: costs as much as a 1 % frequency error.
@@ -83,13 +82,14 @@ def _base_rig(drive_inertia: str) -> RigParameters:
 
 
 def _table3_target(with_shapes: bool) -> Target:
-    """Table 3 at Z_g = X_g = 0, paired by frequency order (Table 3 lists its modes in order;
-    its names do not follow the model's energy shares, docs/paper-notes.md section 12)."""
+    """Table 3 at Z_g = X_g = 0, each row paired with the model's mode of the identity the paper's
+    name gives it (w_5's "pitch and torsion" is the pitch mode, w_3's "axial and torsion" the
+    axial one; docs/paper-notes.md, section 12)."""
     modes = []
     for row in paper.TABLE3:
         use = with_shapes and TABLE3_SHAPE_USE[row["row"]]["fit"]
         modes.append(TargetMode(row["frequency_hz"], row["name"], printed_shape(row) if use else None))
-    return Target(modes=tuple(modes), Z_g=0.0, X_g=0.0, label="Table 3", pairing="order")
+    return Target(modes=tuple(modes), Z_g=0.0, X_g=0.0, label="Table 3", pairing="role")
 
 
 def _figures_end_target() -> Target:
@@ -105,7 +105,7 @@ def _figures_end_target() -> Target:
              trend["pitch and torsion"])
     names = [r["name"] for r in paper.TABLE3]
     return Target(modes=tuple(TargetMode(f, n) for f, n in zip(freqs, names)), Z_g=ZG_END_M, X_g=0.0,
-                  label="Figs. 10-12, Z_g = 300 mm", pairing="order")
+                  label="Figs. 10-12, Z_g = 300 mm", pairing="role")
 
 
 @computed_once("paper-preset-fit")
