@@ -79,6 +79,14 @@ UFF_HEADER_INCREMENT_RTOL = 5e-6
 # Unit conversion (mm -> m, uN -> N, ...) is one float multiplication: a few ulp.
 UNIT_CONVERSION_RTOL = 1e-15
 
+# --- exports (UFF, MAT, Parquet read back by the peers' readers) -------------------------
+# pyuff writes a complex double UFF 58 record in ASCII as E20.11: 12 significant digits, half
+# a unit in the 12th digit relative; the binary 58b, MAT, Parquet and Arrow forms are exact.
+UFF58_ASCII_RTOL = 5e-12
+# Dataset 55 (mode shapes, frequency, damping) and 15 (node coordinates) are E13.5 only: 6
+# significant digits, half a unit in the 6th.
+UFF55_RTOL = 5e-6
+
 # --- virtual bench (generator physics, writers, round trips) ----------------------------
 # First-order-hold sampling of a mode multiplies its FRF by about sinc^2(f / fs): the
 # simulator's transfer function is within (pi f / fs)^2 / 3 of the model FRF; this factor

@@ -33,6 +33,11 @@ from ddfs.storage.models import Dataset
 COPY_CHUNK = 1 << 20
 MAX_POINTS_DEFAULT = 10_000
 MAX_POINTS_LIMIT = 1_000_000
+#: ``max_points=0``: every sample of the range, not decimated.
+FULL_RESOLUTION = 0
+#: Values a full-resolution JSON answer may hold (channels x samples): 4 M values are ~80 MB
+#: of JSON; a longer record goes out as Parquet or Arrow (GET /datasets/{id}/parquet).
+FULL_RESOLUTION_LIMIT = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -508,14 +513,17 @@ def channel_data(
     if x_channel is not None and x_channel not in known:
         raise Invalid(f"unknown x channel {x_channel!r}; the channels are: {', '.join(known)}")
     limit = MAX_POINTS_DEFAULT if max_points is None else max_points
-    if not 4 <= limit <= MAX_POINTS_LIMIT:
-        raise Invalid(f"max_points must be between 4 and {MAX_POINTS_LIMIT}, got {limit}")
+    if limit != FULL_RESOLUTION and not 4 <= limit <= MAX_POINTS_LIMIT:
+        raise Invalid(f"max_points must be between 4 and {MAX_POINTS_LIMIT}, or 0 for every sample, got {limit}")
     n = ds.n_samples
     lo = 0 if start is None else start
     hi = n if stop is None else stop
     if lo < 0 or hi > n or lo > hi:
         raise Invalid(f"start/stop must satisfy 0 <= start <= stop <= {n}, got start={lo}, stop={hi}")
+    full = limit == FULL_RESOLUTION
     if x_channel is None and x_min is None and x_max is None:
+        if full:
+            limit = _full_resolution(ds.id, lo, hi, len(wanted))
         return _by_index(session=session, ds=ds, wanted=wanted, derived=derived, lo=lo, hi=hi, limit=limit)
     to_load = list(dict.fromkeys(wanted + ([x_channel] if x_channel else [])))
     sources = [s for name in to_load if name in derived for s in derived[name].sources]
@@ -532,6 +540,8 @@ def channel_data(
         if x_max is not None:
             hi = min(hi, int(np.searchsorted(xs, x_max, side="right")))
         hi = max(hi, lo)
+    if full:
+        limit = _full_resolution(ds.id, lo, hi, len(wanted))
     units = {c.name: c.unit for c in ds.channels if c.name in to_load} | {n: d.unit for n, d in derived.items() if n in to_load}
     decimated = (hi - lo) > limit
     out: dict[str, Any] = {
@@ -549,6 +559,17 @@ def channel_data(
             xs = values[x_channel][lo:hi]
             out["x"][name] = _json_floats(xs[idx] if idx is not None else xs)
     return out
+
+
+def _full_resolution(dataset_id: int, lo: int, hi: int, n_channels: int) -> int:
+    """The ``max_points`` that keeps every sample of ``[lo, hi)``, or Invalid when the JSON
+    answer would hold more than :data:`FULL_RESOLUTION_LIMIT` values."""
+    values = (hi - lo) * n_channels
+    if values > FULL_RESOLUTION_LIMIT:
+        raise Invalid(f"every sample of {n_channels} channel(s) over {hi - lo} samples is {values} values, more than the "
+                      f"{FULL_RESOLUTION_LIMIT} a JSON answer holds; take a narrower range, fewer channels, or the whole "
+                      f"record as Parquet (GET /api/v1/datasets/{dataset_id}/parquet)")
+    return max(hi - lo, 4)
 
 
 def _by_index(*, session: Session, ds: Dataset, wanted: list[str], derived: dict, lo: int, hi: int, limit: int) -> dict[str, Any]:

@@ -190,22 +190,35 @@ def delete_dataset(dataset_id: IdPath, session: SessionDep):
     return Response(status_code=204)
 
 
-@router.get("/{dataset_id}/data", response_model=ChannelData, response_model_exclude_none=True)
+DATA_RESPONSES = {200: {"headers": {"X-Decimated": {
+    "description": "'false' when every sample of the range is in the answer; else 'true; max_points=N': each channel was "
+                   "min/max-decimated to N points (the body's index gives each point's sample)", "schema": {"type": "string"}}}}}
+
+
+@router.get("/{dataset_id}/data", response_model=ChannelData, response_model_exclude_none=True, responses=DATA_RESPONSES)
 async def dataset_data(
     dataset_id: IdPath,
     session: SessionDep,
+    response: Response,
     channels: list[str] | None = Query(default=None, description="Channel names, as repeated parameters or comma-separated; all when omitted."),
     start: int | None = Query(default=None, description="First sample index (0-based)."),
     stop: int | None = Query(default=None, description="One past the last sample index."),
     x: str | None = Query(default=None, description="The x channel (e.g. time) for x_min/x_max and returned x values."),
     x_min: float | None = None,
     x_max: float | None = None,
-    max_points: int | None = Query(default=None, description=f"Points per channel, min/max-decimated beyond it (default {service.MAX_POINTS_DEFAULT})."),
+    max_points: int | None = Query(default=None, description=(
+        f"Points per channel, min/max-decimated beyond it (default {service.MAX_POINTS_DEFAULT}); 0: every sample of the range, "
+        f"not decimated (up to {service.FULL_RESOLUTION_LIMIT} values in all; a whole long record comes as Parquet from .../parquet)")),
 ):
-    return await read_in_thread(session, lambda: service.channel_data(
+    """Channel values over a range. A decimated answer says so: ``decimated`` in the body and the
+    ``X-Decimated`` header; ``max_points=0`` asks for every sample."""
+    data = await read_in_thread(session, lambda: service.channel_data(
         session=session, dataset_id=dataset_id, channels=channels, start=start, stop=stop,
         x_channel=x, x_min=x_min, x_max=x_max, max_points=max_points,
     ))
+    limit = service.MAX_POINTS_DEFAULT if max_points is None else max_points
+    response.headers["X-Decimated"] = f"true; max_points={limit}" if data["decimated"] else "false"
+    return data
 
 
 @router.get("/{dataset_id}/figures", response_model=Views)
