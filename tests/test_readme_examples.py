@@ -22,6 +22,7 @@ from tests.browser.conftest import start_server, stop_server
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 README_URL = "http://127.0.0.1:8000/api/v1"
+README_SERVER = "http://127.0.0.1:8000"  # the Python example's client takes the server, not the API's prefix
 # The demo at one centre-of-gravity height with short records: the README's files are among them.
 SHORT_DEMO = CampaignPlan(sweep_duration_s=4.0, sync_duration_s=0.5)
 EXAMPLE_TIMEOUT_S = 240
@@ -31,9 +32,9 @@ def _blocks(language: str) -> list[str]:
     return re.findall(rf"```{language}\n(.*?)```", README.read_text(), flags=re.S)
 
 
-def _api_example(language: str) -> str:
-    found = [b for b in _blocks(language) if README_URL in b]
-    assert len(found) == 1, f"one {language} block of the README calls {README_URL}"
+def _api_example(language: str, url: str = README_URL) -> str:
+    found = [b for b in _blocks(language) if url in b]
+    assert len(found) == 1, f"one {language} block of the README calls {url}"
     return found[0]
 
 
@@ -76,6 +77,6 @@ def test_the_shell_example_runs_on_the_demo_database(demo_server):
 
 def test_the_python_example_runs_on_the_demo_database(demo_server):
     folder, api = demo_server
-    out = _run([sys.executable, "-c", _api_example("python").replace(README_URL, api)], folder)
+    out = _run([sys.executable, "-c", _api_example("python", README_SERVER).replace(README_SERVER, api.removesuffix("/api/v1"))], folder)
     status, force, unit = out.split()
     assert status == "succeeded" and float(force) > 0 and unit == "N"
