@@ -114,7 +114,8 @@ def campaign_zip(factory: sessionmaker[Session], *, rig_id: int, tables_of: Tabl
             meta = ds.meta or {}
             files: list[str] = []
             stem = f"{ds.id}-{exports.file_stem(ds.name)}"
-            if ds.source_job_id is None:
+            has_original = ds.source_job_id is None and ds.sha256 is not None  # a job's output has no original file
+            if has_original:
                 name = f"measured/{ds.id}-{exports.file_stem(ds.original_filename)}"
                 yield from entry(name, blobs.iter_bytes(session, ds.sha256))
                 files.append(name)
@@ -132,7 +133,7 @@ def campaign_zip(factory: sessionmaker[Session], *, rig_id: int, tables_of: Tabl
             if meta.get("Z_g") is not None or meta.get("X_g") is not None:
                 configurations.setdefault((meta.get("Z_g"), meta.get("X_g")), []).append(ds.id)
             datasets.append({"id": ds.id, "kind": ds.kind, "name": ds.name, "format": ds.format, "original_filename": ds.original_filename,
-                             "sha256": ds.sha256 if ds.source_job_id is None else None, "size": ds.size if ds.source_job_id is None else None,
+                             "sha256": ds.sha256 if has_original else None, "size": ds.size if has_original else None,
                              "sample_rate": ds.sample_rate, "n_samples": ds.n_samples, "Z_g": meta.get("Z_g"), "X_g": meta.get("X_g"),
                              "meta": meta, "tags": [t.tag for t in ds.tags], "channels": [{"name": c.name, "unit": c.unit, "length": c.length}
                                                                                        for c in ds.channels],
