@@ -123,6 +123,7 @@ CONTROL_ORACLE_RTOL = 1e-9      # compiled loop vs the plain-NumPy per-step twin
 CONTROL_ENERGY_RTOL = 1e-6      # undamped, unforced, frictionless plant over 1 s (issue 16)
 CONTROL_LTI_RTOL = 1e-6         # linear plant + linear controller vs scipy.signal's closed loop (issue 16)
 CONTROL_ALLOCATION_RTOL = 1e-12  # an achievable five-coordinate U is allocated exactly
+CONTROL_ALLOCATION_GOAL_RTOL = 1e-9  # issue 25: the centre-of-gravity split's force sum against m_total a at Z_g = 300 mm
 CONTROL_CHATTER_RATIO = 10.0    # sign() gives at least this many times tanh's current RMS above 1 kHz
 CONTROL_SIMD_ULP = 2.0          # the compiled loop's vectorised tanh / exp against numpy's, in units in the last place
 CONTROL_SIMD_MATVEC_RTOL = 1e-14  # its matrix-vector product against numpy's (another summation order)

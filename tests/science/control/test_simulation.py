@@ -14,7 +14,7 @@ from ddfs.science.control import kernel, simd
 from ddfs.science.control.plant import SensorModel
 from ddfs.science.control.trajectory import Trajectory
 from tests.science.control.oracle import reference_run
-from tests.tolerances import (CONTROL_ALLOCATION_RTOL, CONTROL_CHATTER_RATIO, CONTROL_ENERGY_RTOL, CONTROL_LTI_RTOL,
+from tests.tolerances import (CONTROL_ALLOCATION_GOAL_RTOL, CONTROL_ALLOCATION_RTOL, CONTROL_CHATTER_RATIO, CONTROL_ENERGY_RTOL, CONTROL_LTI_RTOL,
                               CONTROL_ORACLE_RTOL)
 
 DT = control.CONTROL_PERIOD_S
@@ -119,19 +119,55 @@ def test_linear_plant_under_linear_control_equals_scipy_closed_loop(rig):
     assert ok, err
 
 
-def test_allocation_is_exact_for_what_two_drives_can_do(rig):
+@pytest.mark.parametrize("method", ctl.ALLOCATIONS)
+def test_allocation_is_exact_for_what_two_drives_can_do(rig, method):
     r = rig.with_changes(X_g=0.13, Z_g=0.25)
     M, _ = control.plant.plant_matrices(r)[:2]
     T, b = ctl.rigid_map(r), ctl._nut_input()
-    A = ctl.allocation(M, T, b)
+    A = ctl.allocation(M, T, b, method)
     f = np.random.default_rng(1).standard_normal((2, 6)) * 100
     assert np.allclose(A @ (b @ f), f, rtol=CONTROL_ALLOCATION_RTOL, atol=0)
     # at Z_g = 0 the two forces set y and theta_gz exactly: T^T b f = T^T U on those rows
     r0 = rig.with_changes(X_g=0.13, Z_g=0.0)
     T0 = ctl.rigid_map(r0)
-    A0 = ctl.allocation(control.plant.plant_matrices(r0)[0], T0, b)
+    A0 = ctl.allocation(control.plant.plant_matrices(r0)[0], T0, b, method)
     U = np.random.default_rng(2).standard_normal(5)
-    assert np.allclose((T0.T @ b @ (A0 @ U))[:2], (T0.T @ U)[:2], rtol=1e-12)
+    assert np.allclose((T0.T @ b @ (A0 @ U))[:2], (T0.T @ U)[:2], rtol=CONTROL_ALLOCATION_RTOL)
+
+
+@pytest.mark.parametrize("X_g", [0.0, 0.13, 0.4])
+def test_driving_at_the_centre_of_gravity_delivers_the_rigid_feed_force(rig, X_g):
+    # oracle: Newton for the rigid stage, with the moving mass counted from the rig's fields (nuts,
+    # the rotors reflected through the screw, J (2 pi / lead)^2, and the stage) and the yaw moment
+    # of the nut masses about the centre of gravity (the stage's own is zero there)
+    r = rig.with_changes(X_g=X_g, Z_g=0.3)
+    reflected = [r.motors[a].J * (2 * np.pi / r.lead) ** 2 for a in ("y1", "y2")]
+    m1, m2 = r.m_y1 + reflected[0], r.m_y2 + reflected[1]
+    m_total = m1 + m2 + r.m_s
+    l1, l2 = r.L / 2 - X_g, r.L / 2 + X_g
+    a = 1.0  # m/s^2, Table 5's acceleration
+    M, _ = control.plant.plant_matrices(r)[:2]
+    T, b = ctl.rigid_map(r), ctl._nut_input()
+    U = M @ T @ np.array([a, 0.0, 0.0])  # what the rigid acceleration needs, five coordinates
+    f = ctl.allocation(M, T, b) @ U
+    assert f.sum() == pytest.approx(m_total * a, rel=CONTROL_ALLOCATION_GOAL_RTOL)
+    assert f[1] * l2 - f[0] * l1 == pytest.approx((m2 * l2 - m1 * l1) * a, rel=CONTROL_ALLOCATION_GOAL_RTOL,
+                                                  abs=CONTROL_ALLOCATION_GOAL_RTOL * m_total * r.L)
+    assert ctl.axis_masses(r).sum() == pytest.approx(m_total, rel=CONTROL_ALLOCATION_GOAL_RTOL)
+    # the least-squares split, kept as a named option, trades feed force for a pitch torque two
+    # collinear drives cannot set: less than the stage needs at Z_g > 0
+    ls = ctl.allocation(M, T, b, "least_squares") @ U
+    assert ls.sum() < 0.7 * m_total * a
+
+
+def test_the_allocation_is_a_controller_option(rig):
+    r = rig.with_changes(X_g=0.1, Z_g=0.3)
+    for name in ("pid", "master_slave", "cross_coupled", "ccsmc"):
+        assert control.default_gains(name, r)["allocation"] == "centre_of_gravity"
+        law = control.design(name, r, {"allocation": "least_squares"}, dt=DT)
+        assert law.gains["allocation"] == "least_squares"
+    with pytest.raises(control.ControllerError, match="allocation"):
+        control.design("ccsmc", r, {"allocation": "pseudo_inverse"}, dt=DT)
 
 
 def test_ccsmc_beats_nccsmc_on_the_paper_sinusoid(rig):

@@ -53,7 +53,7 @@ from .plant import plant_matrices, system_matrices
 
 __all__ = [
     "CONTROLLERS", "GainSpec", "ControllerSpec", "ControllerError", "design", "default_gains",
-    "rigid_map", "allocation", "axis_masses", "static_deflection", "measured_coordinates", "design_bandwidth",
+    "rigid_map", "allocation", "ALLOCATIONS", "axis_masses", "static_deflection", "measured_coordinates", "design_bandwidth",
 ]
 
 # reference rows (trajectory.REFERENCE_ROWS): y1 y2 v1 v2 a1 a2 j1 j2
@@ -78,41 +78,60 @@ def rigid_map(rig: RigParameters) -> np.ndarray:
     return np.array([[1.0, -l1, Z], [1.0, l2, Z], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
 
 
-def allocation(M: np.ndarray, T: np.ndarray, b: np.ndarray) -> np.ndarray:
+#: How a five-coordinate generalised force is split over the two drives (:func:`allocation`), the
+#: first the default.
+ALLOCATIONS = ("centre_of_gravity", "least_squares")
+
+
+def allocation(M: np.ndarray, T: np.ndarray, b: np.ndarray, method: str = "centre_of_gravity") -> np.ndarray:
     """The 2 x 5 matrix A that maps a five-coordinate generalised force U onto the two motor forces.
 
-    Two forces cannot realise an arbitrary U. A is the least-squares allocation through the
-    force input matrix in the stiff-screw reduction q = T r: the motor forces f give the
-    generalised forces T^T b f on r = [y, theta_gz, theta_gx] (eq. 16's F_e1, F_e2, T_gz and
-    T_gx, with T_gz = F_e2 l2 - F_e1 l1 and T_gx = (F_e1 + F_e2) Z_g), U gives T^T U, and
+    Two forces cannot realise an arbitrary U. In the stiff-screw reduction q = T r, r = [y,
+    theta_gz, theta_gx], the motor forces f give the generalised forces T^T b f on r: eq. 16's
+    F_e1 + F_e2, T_gz = F_e2 l2 - F_e1 l1 and T_gx = (F_e1 + F_e2) Z_g. The y and theta_gx rows
+    both see f_1 + f_2: two drives on collinear screws cannot set the pitch torque apart from the
+    feed force (section 2.1: the pitch errors "cannot be compensated by adjusting the driving
+    forces of dual axis").
 
-        f = argmin || T^T (b f - U) ||^2_W,   W = (T^T M T)^-1,
+    ``"centre_of_gravity"`` (the default) drives at the centre of gravity: f meets the y and
+    theta_gz rows of T^T U exactly, f = (T^T b)[:2]^-1 T[:, :2]^T U, so the rigid stage gets the
+    feed force and the yaw torque it needs and pitch is left to the structure (the guides' k_bz
+    take the torque (F_e1 + F_e2) Z_g). A rigid acceleration a along y gets f_1 + f_2 = m a with m
+    the whole moving mass, at every Z_g.
 
-    i.e. the achieved acceleration of the stiff assembly is the demanded one as closely as
-    possible in the kinetic-energy norm (W makes N and N m rows comparable). The y and
-    theta_gx rows both see f_1 + f_2, so a pitch demand can only be traded against the feed
-    force: pitch is not independently controllable by the two drives (section 4.1.1).
-    A U that the drives can realise exactly (U = b f) is returned exactly.
+    ``"least_squares"`` (kept for comparison) takes f = argmin || T^T (b f - U) ||^2_W,
+    W = (T^T M T)^-1, the achieved acceleration of the stiff assembly as close to the demanded one
+    as possible in the kinetic-energy norm. At Z_g = 0 it is the same split; at Z_g > 0 it trades
+    feed force against a pitch torque the drives cannot control, and on the paper rig delivers
+    22.7 % (Z_g = 150 mm) and 37.8 % (300 mm) less feed force than the rigid acceleration needs,
+    at every X_g.
+
+    Both return a U that the drives can realise exactly (U = b f) exactly.
 
     Returns
     -------
     numpy.ndarray
         Shape (2, n).
     """
-    W = np.linalg.inv(T.T @ M @ T)
     Br = T.T @ b
-    return np.linalg.solve(Br.T @ W @ Br, Br.T @ W @ T.T)
+    if method == "centre_of_gravity":
+        return np.linalg.solve(Br[:2], T[:, :2].T)
+    if method == "least_squares":
+        W = np.linalg.inv(T.T @ M @ T)
+        return np.linalg.solve(Br.T @ W @ Br, Br.T @ W @ T.T)
+    raise ControllerError(f"allocation must be one of {list(ALLOCATIONS)}, got {method!r}")
 
 
-def axis_masses(rig: RigParameters) -> np.ndarray:
+def axis_masses(rig: RigParameters, method: str = "centre_of_gravity") -> np.ndarray:
     """Mass (kg) each drive accelerates when the stiff stage translates along y, shape (2,).
 
     The allocation of M T [1, 0, 0] on the design rig's 5-DOF model: the nuts' own masses and
-    the share of the stage at the centre of gravity (m_s l2 / L and m_s l1 / L at Z_g = 0).
+    the share of the stage at the centre of gravity (m_s l2 / L and m_s l1 / L); with the
+    centre-of-gravity allocation they sum to the whole moving mass at every Z_g.
     """
     M, _ = system_matrices(rig)
     T = rigid_map(rig)
-    return allocation(M, T, _nut_input()) @ (M @ T[:, 0])
+    return allocation(M, T, _nut_input(), method) @ (M @ T[:, 0])
 
 
 def _nut_input() -> np.ndarray:
@@ -249,7 +268,7 @@ def _cascade(b: LawBuilder, g: dict, m: np.ndarray, y_ref, v_ref, s, v_enc, extr
 
 
 def _pid(rig, g, dt, *, variant: str) -> ControlLaw:
-    m = axis_masses(rig)
+    m = axis_masses(rig, g["allocation"])
     states = {"enc_prev": 2, "enc_v": 2, "integ": 2}
     if variant == "master_slave":
         states = {"enc_prev": 2, "enc_v": 2, "master_prev": 1, "master_v": 1, "integ": 2}
@@ -303,7 +322,7 @@ def _friction_table(rig: RigParameters, v_eps: float) -> np.ndarray | None:
 def _ccsmc(rig, g, dt) -> ControlLaw:
     M, K = system_matrices(rig)
     T, bn = rigid_map(rig), _nut_input()
-    A = allocation(M, T, bn)
+    A = allocation(M, T, bn, g["allocation"])
     Q = static_deflection(M, K, bn, A, T)
     L = rig.L
     Rr = np.array([[rig.l2 / L, rig.l1 / L], [-1.0 / L, 1.0 / L], [0.0, 0.0]])  # axis refs -> [y, theta_gz, theta_gx]
@@ -322,7 +341,7 @@ def _ccsmc(rig, g, dt) -> ControlLaw:
                         M=M, K=K, A=A, lengths=(1.0, 1.0, 1.0, L / 2.0, rig.a / 2.0), switching=g["switching"],
                         friction_hat=fr, axis_rows=(0, 1) if fr is not None else None,
                         names=("y1", "y2", "y", "theta_gz", "theta_gx"))
-    return b.build("ccsmc", g, force, **extra, notes={"allocation": A.tolist(), "static_deflection": Q.tolist()})
+    return b.build("ccsmc", g, force, **extra, notes={"allocation_matrix": A.tolist(), "static_deflection": Q.tolist()})
 
 
 def _nccsmc(rig, g, dt) -> ControlLaw:
@@ -341,7 +360,7 @@ def _nccsmc(rig, g, dt) -> ControlLaw:
     b = LawBuilder({"c_prev": 2, "c_v": 2}, dt)
     force, extra = _smc(b, g, P=P, R_pos=R_pos, R_vel=R_vel, R_acc=R_acc, M=M2, K=K2, A=A, lengths=(1.0, L / 2.0),
                         switching=g["switching"], names=("y", "theta_gz"), P_vel=P_vel)
-    return b.build("nccsmc", g, force, **extra, notes={"allocation": A.tolist()})
+    return b.build("nccsmc", g, force, **extra, notes={"allocation_matrix": A.tolist()})
 
 
 @dataclass(frozen=True)
@@ -357,19 +376,21 @@ class ControllerSpec:
 
 
 _SMC_OPTIONS = {"switching": ("tanh", "sign", "none")}
+_ALLOCATION_OPTIONS = {"allocation": ALLOCATIONS}
 _FRICTION_V_EPS = GainSpec("friction_v_eps", "m/s", "width of tanh(v / v_eps) in the friction compensation",
                            lambda w1: 1e-3, 1e-9)
 
 CONTROLLERS: dict[str, ControllerSpec] = {
     s.name: s for s in (
-        ControllerSpec("pid", "parallel uncoupled P-PI", _PID_GAINS, lambda r, g, dt: _pid(r, g, dt, variant="pid")),
+        ControllerSpec("pid", "parallel uncoupled P-PI", _PID_GAINS, lambda r, g, dt: _pid(r, g, dt, variant="pid"),
+                       _ALLOCATION_OPTIONS),
         ControllerSpec("master_slave", "master-slave P-PI (y2 follows y1's scale)", _PID_GAINS,
-                       lambda r, g, dt: _pid(r, g, dt, variant="master_slave")),
+                       lambda r, g, dt: _pid(r, g, dt, variant="master_slave"), _ALLOCATION_OPTIONS),
         ControllerSpec("cross_coupled", "cross-coupled P-PI", _PID_GAINS + (_CC_GAIN,),
-                       lambda r, g, dt: _pid(r, g, dt, variant="cross_coupled")),
+                       lambda r, g, dt: _pid(r, g, dt, variant="cross_coupled"), _ALLOCATION_OPTIONS),
         ControllerSpec("nccsmc", "cross-coupled SMC on the normal 2-DOF model", _SMC_GAINS, _nccsmc, _SMC_OPTIONS),
         ControllerSpec("ccsmc", "dynamic-model-based CCSMC (eq. 23-29)", _SMC_GAINS + (_FRICTION_V_EPS,), _ccsmc,
-                       {**_SMC_OPTIONS, "theta_gx_source": ("model", "interferometer"),
+                       {**_SMC_OPTIONS, **_ALLOCATION_OPTIONS, "theta_gx_source": ("model", "interferometer"),
                         "friction_compensation": ("on", "off")}),
     )
 }
