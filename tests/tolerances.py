@@ -42,7 +42,13 @@ FRICTION_PLATEAU_FORCE_RTOL = 0.01  # plateau mean force vs the model at the pla
 FRICTION_PLATEAU_VELOCITY_RTOL = 0.01  # plateau mean velocity vs the commanded one
 FRICTION_DERIVATIVE_RTOL = 1e-9  # local-polynomial derivative of a quadratic is exact
 FRICTION_REAL_ROBUST_SCALE_FRACTION = 0.05  # real data: robust residual scale / force level
+FRICTION_EXACT_RTOL = 1e-12  # a statistic of the fit (rmse) recomputed from its parameters: summation order only
+# The real sweep test_data_1.csv above 0.8 m/s is a straight line to 2e-5 N; eq. 20 fitted to all of
+# it (pre-sliding loops at the reversals included) lies within 0.72 % of that line there
+FRICTION_REAL_COULOMB_LINE_RTOL = 0.01
 MASS_RTOL = 0.02  # mass from noisy constant-acceleration cycles with friction removed
+MASS_IDENTITY_RTOL = 1e-12  # eq. 14's m_eq = m_r + m_y + share rearranged: round-off of ~650 kg sums only
+MASS_OFFSET_STDERRS = 4.0  # a fitted constant force within this many standard errors (residual scale / sqrt(n)) of the truth
 
 FRICTION_CI_COVERAGE_MIN = 0.85  # share of 40 draws whose 95 % interval holds the truth
 
@@ -54,6 +60,7 @@ UPDATE_FREQ_RTOL = 1e-6          # fitted model frequencies vs noise-free target
 PRESET_TABLE3_RTOL = 0.01        # issue 15: the preset reproduces Table 3's frequencies within 1 %
 PRESET_FIGURE_END_RTOL = 0.01    # issue 15: and the model end points of Figs. 10-12 within 1 %
 PRESET_SHAPE_MAC_MIN = 0.9       # issue 15: Table 3's clear printed vectors at MAC >= 0.9
+PRESET_FIT_ABOVE_FLOOR = 0.02    # the preset fit's rms over the closed-form floor of the Z_g identity: the w_4 MAC term costs 0.6 %
 ZG_IDENTITY_RTOL = 1e-10         # product / sum identities of eq. 14-15 for random rigs: round-off only
 READING_EQUAL_RTOL = 1e-15       # rotor inertia + lead vs the same reflected mass typed in: one multiplication
 
@@ -105,6 +112,9 @@ VB_FRICTION_CS_RTOL = 0.05  # F_C, F_S (issue 4/6 goal)
 VB_FRICTION_VISCOUS_RTOL = 0.10  # F_v (issue 4/6 goal)
 VB_MASS_RTOL = 0.02  # = MASS_RTOL of the identification section: eq. 21 masses from noisy cycles
 VB_STIFFNESS_RTOL = 0.02  # issue 6: model updating returns the generating stiffness
+# A grating-scale reading of the simulated stage (m): half the 0.1 um step, five sigma of the
+# 0.02 um scale noise, and the error's change over the control step a 5 kHz record skips (0.13 um)
+VB_SCALE_READING_ATOL = 0.05e-6 + 5 * 0.02e-6 + 0.15e-6
 
 # --- pages (figures for the dashboard) -------------------------------------------------
 # Mode-shape drawing: corner displacements are one 3x5 matrix product of mass-normalised
@@ -127,6 +137,7 @@ CONTROL_ALLOCATION_GOAL_RTOL = 1e-9  # issue 25: the centre-of-gravity split's f
 CONTROL_CHATTER_RATIO = 10.0    # sign() gives at least this many times tanh's current RMS above 1 kHz
 CONTROL_SIMD_ULP = 2.0          # the compiled loop's vectorised tanh / exp against numpy's, in units in the last place
 CONTROL_SIMD_MATVEC_RTOL = 1e-14  # its matrix-vector product against numpy's (another summation order)
+CONTROL_REACH_RTOL = 1e-12      # the Stribeck skip's reach against its definition: two logarithms' rounding, times p ~ 40
 
 # --- identification on real records (issue 12) ------------------------------------------
 IDENT_FREQUENCY_RTOL = 0.005         # issue 12: modes reported within 0.5 % in frequency ...

@@ -37,8 +37,12 @@ def test_meta_nested_deep_is_422_on_upload_patch_and_job(client, session, levels
 
 
 def test_meta_at_the_limit_is_accepted(client):
-    r = upload(client, sweep_csv(n=100)[0], meta=json.dumps({"inputs": ["u1"], "outputs": ["y1"], "note": deep(30)}))
+    meta = {"inputs": ["u1"], "outputs": ["y1"], "note": deep(30)}
+    r = upload(client, sweep_csv(n=100)[0], meta=json.dumps(meta))
     assert r.status_code == 201, r.text
+    # stored whole: every level of the nesting comes back (not truncated, not flattened)
+    stored = client.get(f"/api/v1/datasets/{r.json()['id']}").json()["meta"]
+    assert stored["note"] == deep(30) and {k: stored[k] for k in meta} == meta
 
 
 def test_meta_has_a_size_limit_on_upload_and_patch(app, client, settings, session):

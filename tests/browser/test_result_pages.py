@@ -55,9 +55,12 @@ def submit(api: httpx.Client, **body) -> int:
 
 
 def wait_done(api: httpx.Client, job_id: int) -> None:
-    """Until the job has ended (polled through the API); it must have succeeded."""
+    """Until the job has ended (polled through the API, for at most JOB_TIMEOUT_MS); it must
+    have succeeded."""
     import time
+    deadline = time.monotonic() + JOB_TIMEOUT_MS / 1000
     while (job := api.get(f"/jobs/{job_id}").json())["status"] in ("queued", "running"):
+        assert time.monotonic() < deadline, f"job {job_id} still {job['status']} after {JOB_TIMEOUT_MS / 1000:.0f} s: {job}"
         time.sleep(0.5)
     assert job["status"] == "succeeded", job
 

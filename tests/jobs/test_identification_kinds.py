@@ -16,7 +16,8 @@ from ddfs.science.friction_model import StribeckParameters, friction_force
 from tests.api.helpers import accel_cycles, csv_bytes, run_job, upload_ok
 from tests.real_data import real_file, real_files
 from tests.science.identification.identification_cases import early_impact_record
-from tests.tolerances import JOB_FIT_RESIDUAL, JOB_FRF_RTOL, JOB_MODAL_FREQ_RTOL, JOB_FRICTION_RTOL, JOB_MASS_RTOL, JOB_UPDATE_RTOL
+from tests.tolerances import (FRICTION_EXACT_RTOL, FRICTION_REAL_COULOMB_LINE_RTOL, JOB_FIT_RESIDUAL, JOB_FRF_RTOL, JOB_FRICTION_RTOL,
+                              JOB_MASS_RTOL, JOB_MODAL_FREQ_RTOL, JOB_UPDATE_RTOL, MASS_IDENTITY_RTOL)
 
 
 def test_frf_estimate_recovers_a_known_filter_and_stores_an_frf_dataset(client, db):
@@ -117,7 +118,22 @@ def test_friction_fit_on_the_real_test_file(client, db):
     job = run_job(client, db[1], "friction_fit", dataset_ids=[ds["id"]], params={"raw_runs": "auto"})
     assert "every sample" in " ".join(job["result"]["notes"])
     fit = job["result"]["axes"]["y1"]
-    assert fit["F_C"] > 0 and np.isfinite(fit["rmse"])
+    p = StribeckParameters(**{k: fit[k] for k in ("F_C", "F_S", "v_s", "delta", "F_v")})
+    data = np.loadtxt(real_file("friction/test_data_1.csv"), delimiter=",", skiprows=1)
+    v, force = data[:, 1], data[:, 3]
+    # The fit used every sample moving with the force along the motion (eq. 20 holds there);
+    # its rmse is theirs, computed here from the fitted parameters
+    used = (v != 0) & (np.sign(v) == np.sign(force))
+    assert fit["n_points"] == used.sum() == 415
+    residual = np.abs(force[used]) - friction_force(np.abs(v[used]), p)
+    assert fit["rmse"] == pytest.approx(np.sqrt(np.mean(residual**2)), rel=FRICTION_EXACT_RTOL)
+    # Above 0.8 m/s the fitted Stribeck term is gone (< 1e-3 of F_C) and the file is a straight
+    # line, F_C + F_v |v|: eq. 20 fitted to all samples lies on the line a plain least squares
+    # draws through those alone
+    fast = np.abs(v) > 0.8
+    assert (p.F_S - p.F_C) * np.exp(-((0.8 / p.v_s) ** p.delta)) < 1e-3 * p.F_C
+    line = np.polyval(np.polyfit(np.abs(v[fast]), np.abs(force[fast]), 1), np.abs(v[fast]))
+    np.testing.assert_allclose(friction_force(np.abs(v[fast]), p), line, rtol=FRICTION_REAL_COULOMB_LINE_RTOL)
 
 
 def test_mass_identify_with_rig_friction(client, db):
@@ -149,8 +165,10 @@ def test_mass_identify_with_rig_friction(client, db):
     assert result["m_y2"] == pytest.approx(tested["y2"], rel=JOB_MASS_RTOL)
     assert result["X_g"] == 0.1 and result["X_g_source"] == "datasets"
     assert result["reflected_drive_mass"]["m_y1"] == pytest.approx(263.7, abs=0.05)
-    for name, nut in (("m_y1", 7.53), ("m_y2", 7.61)):
-        assert abs(result["implied_nut_mass"][name] - nut) < JOB_MASS_RTOL * tested["y" + name[-1]]
+    for name, nut in (("m_y1", 7.53), ("m_y2", 7.61)):  # Table 1's nut masses
+        # m_eq = m_r + m_y + share at the datasets' X_g (eq. 14, 21): the nut's error is m_eq's, kg for kg
+        axis = "y" + name[-1]
+        assert result["implied_nut_mass"][name] - nut == pytest.approx(result[name] - tested[axis], abs=MASS_IDENTITY_RTOL * tested[axis])
     # datasets at two centre-of-gravity settings cannot share one stage share
     other = upload_ok(client, csv_bytes({"time": d[:, 0], "axis": d[:, 1], "acceleration": d[:, 2], "velocity": d[:, 3], "force": d[:, 4]}),
                       kind="accel_run", filename="other.csv", meta=json.dumps({"X_g": -0.1}))["id"]

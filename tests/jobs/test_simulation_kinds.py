@@ -128,7 +128,11 @@ def test_pitch_study_grid_with_a_measured_run_in_table5_layout(client, db, tmp_p
     (match,) = [r for r in points if r["measured"] is not None]
     # the measured run was made by the same closed loop on the same rig: the study reproduces it
     assert match["Z_g"] == 0.3 and match["X_g"] == 0.0 and match["relative_error"] < 1e-6
-    assert variation[1]["simulated"] == pytest.approx(pitch[:, 2].max() - pitch[:, 0].min(), rel=0.5)
+    # Table 5's variation rows: the largest (max - min over X_g) at any one Z_g, and the largest
+    # (max - min over Z_g) at any one X_g; the same subtractions of the same numbers: exact
+    assert [r["row"] for r in variation] == ["maximum variation by displacement in x", "maximum variation by height of centre of gravity"]
+    assert variation[0]["simulated"] == max(pitch[:, j].max() - pitch[:, j].min() for j in range(3))
+    assert variation[1]["simulated"] == max(pitch[i].max() - pitch[i].min() for i in range(2))
     assert res["measured_points"] == [{"dataset_id": ds_id, "name": measured.name, "X_g": 0.0, "Z_g": 0.3,
                                        "l2_minus_l1_over_L": 0.0, "measured": pytest.approx(match["measured"], rel=1e-12)}]
     views = _views(client, job["id"])

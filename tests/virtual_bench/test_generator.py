@@ -12,7 +12,8 @@ from ddfs.science.identification.frf_estimate import estimate_frf
 from ddfs.science.virtual_bench import (ModalSimulator, accel_run, equivalent_masses, friction_plateau_run, friction_points,
                                         friction_truth, hammer_test, pitch_error_run, sweep_sine_run, sync_error_run)
 from ddfs.science.virtual_bench.sensors import GRATING_RESOLUTION_M
-from tests.tolerances import VB_EXACT_RTOL, VB_FOH_BOUND_FACTOR, VB_SIM_VS_SAMPLED_FRF_MAX_RTOL, VB_SIM_VS_SAMPLED_FRF_MEDIAN_RTOL
+from tests.tolerances import (VB_EXACT_RTOL, VB_FOH_BOUND_FACTOR, VB_SCALE_READING_ATOL, VB_SIM_VS_SAMPLED_FRF_MAX_RTOL,
+                              VB_SIM_VS_SAMPLED_FRF_MEDIAN_RTOL)
 
 
 @pytest.fixture(scope="module")
@@ -118,5 +119,10 @@ def test_pitch_grows_with_the_height_of_the_centre_of_gravity():
 def test_sync_error_run_is_stable_and_tracks():
     r = sync_error_run(paper_preset(), np.random.default_rng(7), X_g=0.2, duration_s=1.0)
     m = r.measurement
-    assert np.max(np.abs(m["y1"] - m["y1_ref"])) < 1e-3
+    # the record's scales are the simulated stage read through the 0.1 um grating with 0.02 um of
+    # noise, every second control step: their tracking error is the closed loop's own (24 um at
+    # the peak, on a smooth maximum), within one reading
+    for axis in ("y1", "y2"):
+        recorded = np.max(np.abs(m[axis] - m[f"{axis}_ref"]))
+        assert recorded == pytest.approx(r.truth["metrics"][f"tracking_max_{axis}"], abs=VB_SCALE_READING_ATOL)
     assert r.truth["sync_error_rms"] > 0 and r.meta["controller"] == "pid"

@@ -14,8 +14,8 @@ from ddfs.science.control import kernel, simd
 from ddfs.science.control.plant import SensorModel
 from ddfs.science.control.trajectory import Trajectory
 from tests.science.control.oracle import reference_run
-from tests.tolerances import (CONTROL_ALLOCATION_GOAL_RTOL, CONTROL_ALLOCATION_RTOL, CONTROL_CHATTER_RATIO, CONTROL_ENERGY_RTOL, CONTROL_LTI_RTOL,
-                              CONTROL_ORACLE_RTOL)
+from tests.tolerances import (CONTROL_ALLOCATION_GOAL_RTOL, CONTROL_ALLOCATION_RTOL, CONTROL_CHATTER_RATIO, CONTROL_ENERGY_RTOL,
+                              CONTROL_LTI_RTOL, CONTROL_ORACLE_RTOL, CONTROL_REACH_RTOL)
 
 DT = control.CONTROL_PERIOD_S
 
@@ -265,7 +265,7 @@ def test_trajectories_reach_their_targets():
 
 def test_stribeck_term_is_skipped_only_where_it_rounds_away(rig):
     """The loop skips e^-p of eq. 20 when every friction lane is beyond its reach p_max: there the
-    term is below a quarter of the spacing of doubles at F_C, so F_C + (F_S - F_C) e^-p is F_C to
+    term is below an eighth of the spacing of doubles at F_C, so F_C + (F_S - F_C) e^-p is F_C to
     the bit (with or without a fused multiply-add); a little inside it, the term still counts. The
     reach is capped where the loop's own e^-p becomes 0 (p > 708, :func:`~.simd.exp_neg`)."""
     table = rig.friction
@@ -276,8 +276,11 @@ def test_stribeck_term_is_skipped_only_where_it_rounds_away(rig):
     for fc, fs, p in zip(F_C, F_S, reach):
         if p < 0 or p == simd.EXP_NEG_ZERO:  # none, or where the loop's e^-p itself is 0 beyond (F_C = 0)
             continue
+        # at the reach the term is an eighth of the spacing (to the rounding of two logarithms),
+        # not a quarter: a quarter is the rounding point below a power of two
+        assert abs(fs - fc) * np.exp(-p) == pytest.approx(np.spacing(abs(fc)) / 8, rel=CONTROL_REACH_RTOL)
         beyond = np.linspace(p, p + 50.0, 200)
-        assert np.all(np.abs(fs - fc) * np.exp(-beyond) <= np.spacing(abs(fc)) / 4 * (1 + 1e-12))
+        assert np.all(np.abs(fs - fc) * np.exp(-beyond) <= np.spacing(abs(fc)) / 8 * (1 + CONTROL_REACH_RTOL))
         assert np.all(fc + (fs - fc) * np.exp(-beyond) == fc)
         if p < simd.EXP_NEG_ZERO:
             assert fc + (fs - fc) * np.exp(-(p - 2.0)) != fc

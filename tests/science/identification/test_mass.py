@@ -10,7 +10,7 @@ from ddfs.science.identification.friction import fit_friction_axes
 from ddfs.science.identification.mass import identify_mass, implied_nut_masses
 from ddfs.science.presets import paper_preset
 from ddfs.science.virtual_bench import accel_run
-from tests.tolerances import MASS_RTOL
+from tests.tolerances import MASS_IDENTITY_RTOL, MASS_OFFSET_STDERRS, MASS_RTOL
 
 MM_PER_MIN = 1e-3 / 60.0
 FRICTION = {
@@ -77,9 +77,10 @@ def test_implied_nut_mass_takes_the_reflected_rotor_and_the_x_g_of_the_test():
     rig = paper_preset()  # the stored rig sits at X_g = 0; the test's X_g is 0.2 m
     implied = implied_nut_masses(fit, stage_share=rig.stage_shares(0.2),
                                  reflected={ax: rig.reflected_mass(ax) for ax in ("y1", "y2")})
-    for axis, nut in (("y1", 7.53), ("y2", 7.61)):
-        # the error is that of m_eq (2 % of ~650 kg), carried over to the 7.5 kg nut
-        assert abs(implied[f"m_{axis}"] - nut) < MASS_RTOL * equivalent[axis]
+    for axis, nut in (("y1", 7.53), ("y2", 7.61)):  # Table 1's nut masses
+        # m_eq = m_r + m_y + share (eq. 14, 21): the nut's error is m_eq's error, kg for kg, and
+        # nothing else (a wrong share, reflected mass or sign would add to it)
+        assert implied[f"m_{axis}"] - nut == pytest.approx(fit[f"m_{axis}"] - equivalent[axis], abs=MASS_IDENTITY_RTOL * equivalent[axis])
     # with the rig's X_g instead of the test's, the stage share is off by m_s X_g / L = 127.5 kg
     wrong = implied_nut_masses(fit, stage_share=rig.stage_shares(), reflected={"y1": rig.reflected_mass("y1"), "y2": 0.0})
     assert abs(wrong["m_y1"] - 7.53) > 100.0
@@ -98,8 +99,12 @@ def test_mass_with_fitted_friction_and_offset():
     friction = fit_friction_axes(pts_axis, np.concatenate((vel, vel)), pts_force)
     fit = identify_mass(t, axis, a, v, f + 5.0, friction=friction, fit_offset=True)
     for name in ("y1", "y2"):
-        assert fit.axes[name].mass == pytest.approx(MASSES[name], rel=MASS_RTOL)
-        assert fit.axes[name].offset == pytest.approx(5.0, abs=2.0)
+        axis_fit = fit.axes[name]
+        assert axis_fit.mass == pytest.approx(MASSES[name], rel=MASS_RTOL)
+        # the offset of a least squares line through balanced +-a phases: its standard error
+        # is the residual scale over sqrt(n) (0.024 N on y1, 0.13 N on y2 here)
+        offset_stderr = axis_fit.rmse / np.sqrt(axis_fit.n_samples)
+        assert axis_fit.offset == pytest.approx(5.0, abs=MASS_OFFSET_STDERRS * offset_stderr)
 
 
 def test_ignoring_friction_shows_in_the_phase_spread():

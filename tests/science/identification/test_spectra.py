@@ -50,9 +50,20 @@ def test_cross_and_auto_spectra_match_scipy(kwargs):
 
 
 def test_one_fft_per_channel_per_segment():
+    """Entry [c, s] is the FFT of channel c's segment s (samples s * step ... + nperseg), mean
+    removed and Hann-windowed: computed here segment by segment with numpy's FFT."""
     x = _records(n=1000)
     spec = segment_spectra(x, FS, nperseg=100, noverlap=50)
-    assert spec.spectra.shape == (3, (1000 - 100) // 50 + 1, 51)
+    n_segments = (1000 - 100) // 50 + 1
+    assert spec.spectra.shape == (3, n_segments, 51)
+    window = scipy.signal.get_window("hann", 100)
+    for c in range(3):
+        for s in range(n_segments):
+            segment = x[c, 50 * s: 50 * s + 100]
+            oracle = np.fft.rfft(window * (segment - segment.mean()))
+            np.testing.assert_allclose(spec.spectra[c, s], oracle, rtol=SPECTRA_MATCH_SCIPY_RTOL,
+                                       atol=SPECTRA_MATCH_SCIPY_RTOL * np.abs(oracle).max())
+    assert spec.scale == 1.0 / (FS * np.sum(window**2))  # density scaling, as scipy's csd
 
 
 def test_sine_power_is_half_amplitude_squared():

@@ -12,7 +12,8 @@ from ddfs.science.presets import (PRESETS, TABLE3_SHAPE_USE, paper_preset, paper
                                   paper_preset_nut_mass_fit, paper_preset_provenance, preset, table3_comparison,
                                   zg_trend_comparison)
 from ddfs.science.rig import reflected_rotor_mass
-from tests.tolerances import (PRESET_FIGURE_END_RTOL, PRESET_SHAPE_MAC_MIN, PRESET_TABLE3_RTOL, UPDATE_FREQ_RTOL)
+from tests.tolerances import (PRESET_FIGURE_END_RTOL, PRESET_FIT_ABOVE_FLOOR, PRESET_SHAPE_MAC_MIN, PRESET_TABLE3_RTOL,
+                              UPDATE_FREQ_RTOL)
 
 
 def test_preset_reproduces_table3_within_one_percent():
@@ -73,7 +74,17 @@ def test_fit_residual_is_the_floor_the_zg_identities_allow():
     end = {t["mode"]: t["frequency_hz"] for t in paper.FIGURE_TRENDS if t["source"] == "model"}
     change = end["axial and torsion"][1] * end["pitch and torsion"][1] / (t3["w_3"] * t3["w_5"]) - 1.0
     assert change == pytest.approx(-0.023, abs=5e-4)
-    assert 0.003 < rms < 0.005
+    # The floor, in closed form: the model keeps f_3 f_5 at 0 and 300 mm, so with relative
+    # errors -y at Z_g = 0 and +z at 300 mm on both modes, (1 - y) = s (1 + z), s = sqrt(1 + change);
+    # the least sum of squares 2 y^2 + 2 z^2 on that line is at z = s (1 - s) / (1 + s^2). The other
+    # four frequencies (48.4 and 317.2 Hz at both heights) can be met: over all eight rows
+    s = np.sqrt(1.0 + change)
+    z = s * (1.0 - s) / (1.0 + s**2)
+    y = 1.0 - s - s * z
+    floor = np.sqrt((2 * y**2 + 2 * z**2) / errors.size)
+    assert errors.size == 8 and floor == pytest.approx(0.0041, abs=1e-4)
+    # no parameter set beats the floor; the fit reaches it but for the w_4 shape term's share
+    assert floor * (1 - UPDATE_FREQ_RTOL) <= rms <= floor * (1 + PRESET_FIT_ABOVE_FLOOR)
 
 
 def test_old_reading_stays_available_as_a_named_preset():
