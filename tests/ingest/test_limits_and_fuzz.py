@@ -45,13 +45,21 @@ def _valid_files(folder: pathlib.Path) -> dict[str, tuple[str, bytes, dict]]:
     return out
 
 
-FOLDER = pathlib.Path(tempfile.mkdtemp(prefix="ddfs-fuzz-"))
-VALID = _valid_files(FOLDER)
+# Written by the real writers into a folder that is gone once their bytes are read: the
+# parametrisation needs them at collection, before any fixture exists.
+with tempfile.TemporaryDirectory(prefix="ddfs-fuzz-") as _written:
+    VALID = _valid_files(pathlib.Path(_written))
 
 
-def _parse(filename: str, kind: str, data: bytes, meta: dict) -> None:
-    path = FOLDER / f"case-{filename}"
-    arrays = FOLDER / "case.arrays"
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory) -> pathlib.Path:
+    """Where each example's file is written for the parse child (removed after each)."""
+    return tmp_path_factory.mktemp("fuzz")
+
+
+def _parse(folder: pathlib.Path, filename: str, kind: str, data: bytes, meta: dict) -> None:
+    path = folder / f"case-{filename}"
+    arrays = folder / "case.arrays"
     path.write_bytes(data)
     try:
         parse_file_isolated(path, filename=filename, kind=kind, meta=meta, limits=FUZZ_LIMITS, isolation=FUZZ_ISOLATION, arrays_path=arrays)
@@ -62,9 +70,9 @@ def _parse(filename: str, kind: str, data: bytes, meta: dict) -> None:
         arrays.unlink(missing_ok=True)
 
 
-def test_the_valid_files_parse():
+def test_the_valid_files_parse(tmp_path):
     for filename, (kind, data, meta) in VALID.items():
-        path = FOLDER / filename
+        path = tmp_path / filename
         path.write_bytes(data)
         assert parse_file(path, filename=filename, kind=kind, meta=meta, limits=FUZZ_LIMITS).measurement.channels
 
@@ -72,7 +80,7 @@ def test_the_valid_files_parse():
 @pytest.mark.parametrize("filename", sorted(VALID))
 @settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
 @given(data=st.data())
-def test_mutated_files_give_a_4xx_or_a_dataset(filename, data):
+def test_mutated_files_give_a_4xx_or_a_dataset(folder, filename, data):
     kind, original, meta = VALID[filename]
     raw = bytearray(original)
     for _ in range(data.draw(st.integers(1, 8), label="mutations")):
@@ -86,14 +94,14 @@ def test_mutated_files_give_a_4xx_or_a_dataset(filename, data):
             raw[at:at] = data.draw(st.binary(min_size=1, max_size=64), label="bytes")
         elif op == "repeat" and raw:
             raw[at:at] = raw[at:at + 256] * data.draw(st.integers(2, 50), label="times")
-    _parse(filename, kind, bytes(raw), meta)
+    _parse(folder, filename, kind, bytes(raw), meta)
 
 
 @pytest.mark.parametrize("filename", ["x.csv", "x.tdms", "x.uff", "x.mat", "x.txt"])
 @settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
 @given(data=st.binary(max_size=4096))
-def test_random_bytes_give_a_4xx(filename, data):
-    _parse(filename, "frf" if filename.endswith(".txt") else "hammer", data, {"frequency_step": 1.0} if filename.endswith(".txt") else {})
+def test_random_bytes_give_a_4xx(folder, filename, data):
+    _parse(folder, filename, "frf" if filename.endswith(".txt") else "hammer", data, {"frequency_step": 1.0} if filename.endswith(".txt") else {})
 
 
 def test_tdms_declared_lengths_are_checked_before_reading(tmp_path):

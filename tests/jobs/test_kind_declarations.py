@@ -16,6 +16,7 @@ from ddfs.settings import Settings
 from ddfs.storage.database import make_engine, make_session_factory, session_scope
 from ddfs.storage.migrate import upgrade
 from ddfs.storage.models import Job
+from tests.jobs import fault_kinds
 
 BUILT_IN = {"frf_estimate", "friction_fit", "mass_identify", "modal_analysis", "modal_compare", "modal_extract", "model_update",
             "simulate", "sync_compare", "pitch_study", "controller_compare"}
@@ -41,7 +42,7 @@ def test_every_kind_declares_a_result_model_and_views_that_resolve(name):
 
 def test_the_kinds_endpoint_publishes_result_schemas_with_units(client):
     body = {k["name"]: k for k in client.get("/api/v1/jobs/kinds").json()}
-    assert BUILT_IN <= set(body)
+    assert set(body) == BUILT_IN  # and no kind another test registered (tests/jobs/fault_kinds.py)
     modal = _quantities(body["modal_analysis"]["result_schema"])
     assert modal["ModeOut.frequency_hz"] == "Hz" and modal["Table3Row.model_hz"] == "Hz"
     friction = _quantities(body["friction_fit"]["result_schema"])
@@ -53,9 +54,14 @@ def test_the_kinds_endpoint_publishes_result_schemas_with_units(client):
     assert {"JobOut_friction_fit", "FrictionFitResult", "Views"} <= set(schemas)
 
 
-def test_a_result_that_does_not_match_its_model_fails_the_job_and_is_not_stored(client, db):
-    import tests.jobs.slow_kind  # noqa: F401  (registers test_bad_result)
+def test_the_fault_kinds_are_registered_for_one_block_only(client):
+    names = {kind.name for kind in fault_kinds.FAULT_KINDS}
+    with fault_kinds.registered():
+        assert names <= {k["name"] for k in client.get("/api/v1/jobs/kinds").json()}
+    assert not names & {k["name"] for k in client.get("/api/v1/jobs/kinds").json()} and not names & set(kinds())
 
+
+def test_a_result_that_does_not_match_its_model_fails_the_job_and_is_not_stored(test_kinds, client, db):
     job = client.post("/api/v1/jobs", json={"kind": "test_bad_result"}).json()
     assert execute_job(db[1], job["id"], worker_id="t", heartbeat_s=None).status == "failed"
     body = client.get(f"/api/v1/jobs/{job['id']}").json()

@@ -108,9 +108,7 @@ def test_jobs_a_stopping_server_cut_off_are_queued_again_without_using_an_attemp
         assert repo.get(s, running).attempts == 1
 
 
-def test_nan_in_a_result_reaches_the_api_as_null(client, db):
-    import tests.jobs.slow_kind  # noqa: F401  (registers test_nan)
-
+def test_nan_in_a_result_reaches_the_api_as_null(test_kinds, client, db):
     job = client.post("/api/v1/jobs", json={"kind": "test_nan"}).json()
     assert execute_job(db[1], job["id"], worker_id="t", heartbeat_s=None).status == "succeeded"
     r = client.get(f"/api/v1/jobs/{job['id']}")

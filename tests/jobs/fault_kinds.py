@@ -1,0 +1,100 @@
+"""Job kinds for the fault tests: ``test_slow`` takes as long as it is told, reports progress,
+and appends one line per execution to a log file so the tests can count executions;
+``test_nan`` returns NaN; ``test_bad_result`` returns a result its own model rejects.
+
+Importing this module registers nothing. Servers and workers load them as a plugin
+(``DDFS_JOB_PLUGINS=tests.jobs.slow_kind``); a test in this process takes the fixture
+``test_kinds`` (tests/jobs/conftest.py), which registers them for that test alone, so that no
+other test sees them in the registry, the kinds endpoint or the OpenAPI document.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from contextlib import contextmanager
+from typing import Iterator
+
+from pydantic import Field
+
+from ddfs.jobs.context import JobContext, JobOutput
+from ddfs.jobs.registry import REGISTRY, JobKind, Params, register
+from ddfs.jobs.results import Result, unit
+
+
+class SlowParams(Params):
+    seconds: float = Field(1.0, ge=0, le=120)
+    steps: int = Field(10, ge=1, le=1000)
+    log_path: str | None = None
+
+
+class SlowResult(Result):
+    slept_s: float = Field(json_schema_extra=unit("s"))
+    pid: int
+
+
+def run(ctx: JobContext) -> JobOutput:
+    p: SlowParams = ctx.params
+    if p.log_path:
+        with open(p.log_path, "a") as f:
+            f.write(f"start {ctx.job_id} {os.getpid()}\n")
+    for i in range(p.steps):
+        time.sleep(p.seconds / p.steps)
+        ctx.progress((i + 1) / p.steps, f"step {i + 1} of {p.steps}")
+    return JobOutput(result={"slept_s": p.seconds, "pid": os.getpid()})
+
+
+SLOW = JobKind(name="test_slow", title="Slow test job", description="Sleeps; for fault tests.", params=SlowParams,
+               result=SlowResult, run=run, views=("summary",))
+
+
+class NanParams(Params):
+    pass
+
+
+class NanResult(Result):
+    undefined: float | None
+    values: list[float | None]
+
+
+def run_nan(ctx: JobContext) -> JobOutput:
+    # An analysis may leave a value undefined (coherence at 0 Hz): NaN must reach the API as null.
+    return JobOutput(result={"undefined": float("nan"), "values": [1.0, float("inf")]})
+
+
+NAN = JobKind(name="test_nan", title="NaN test job", description="Returns NaN; for the JSON test.", params=NanParams,
+              result=NanResult, run=run_nan, views=("summary",))
+
+
+class BadResultParams(Params):
+    pass
+
+
+def run_bad_result(ctx: JobContext) -> JobOutput:
+    # A kind whose code disagrees with its own result model: the runner must refuse to store it.
+    return JobOutput(result={"slept_s": "a while", "pid": 1, "surprise": True})
+
+
+BAD_RESULT = JobKind(name="test_bad_result", title="Bad result test job", description="Returns a result its model rejects.",
+                     params=BadResultParams, result=SlowResult, run=run_bad_result, views=("summary",))
+
+FAULT_KINDS = (SLOW, NAN, BAD_RESULT)
+
+
+def register_all() -> list[JobKind]:
+    """Register the kinds not registered yet; returns those it registered."""
+    added = [kind for kind in FAULT_KINDS if kind.name not in REGISTRY]
+    for kind in added:
+        register(kind)
+    return added
+
+
+@contextmanager
+def registered() -> Iterator[None]:
+    """The fault kinds registered in this process for the block, and removed after it."""
+    added = register_all()
+    try:
+        yield
+    finally:
+        for kind in added:
+            REGISTRY.pop(kind.name, None)
