@@ -29,7 +29,6 @@ from ddfs.services import spool
 from ddfs.services.datasets import warm_up_parsing
 from ddfs.services.sign_in_limit import SignInLimiter
 from ddfs.services.warm_up import read_paths as warm_reads
-from ddfs.science import computed_once
 from ddfs.settings import Settings, get_settings
 from ddfs.jobs.inprocess import InProcessEngine, RemoteWake
 from ddfs.storage.database import WalCheckpointer, fill_pool, make_engine, make_session_factory
@@ -89,7 +88,6 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
     With ``warm`` (``ddfs serve``) the app starts serving only after :func:`warm_up`; else the
     parse fork server starts beside the first requests."""
     settings = settings or get_settings()
-    computed_once.configure(settings.computed_dir)  # the paper presets' fits, once per installation
     engine = engine if engine is not None else make_engine(settings.database_url)
     session_factory = make_session_factory(engine)
 

@@ -11,7 +11,6 @@ from pathlib import Path
 
 from ddfs.allocator import keep_freed_memory
 from ddfs.logs import configure_logging
-from ddfs.science import computed_once
 from ddfs.services.errors import ServiceError
 from ddfs.settings import Settings, UnsafeBinding, check_binding, get_settings, is_loopback
 
@@ -286,7 +285,7 @@ def cmd_paper(args, settings: Settings) -> int:
     from ddfs.science.jsonable import jsonable
     from ddfs.services import paper
 
-    rep = paper.reproduction()
+    rep = paper.reproduction(computed_dir=settings.computed_dir)
     if args.format == "json":
         print(_json.dumps(jsonable(rep.to_dict()), indent=1))
     elif args.format == "csv":
@@ -366,7 +365,6 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     settings = get_settings()
     configure_logging(settings.log_level)
-    computed_once.configure(settings.computed_dir)
     return args.func(args, settings)
 
 

@@ -81,7 +81,7 @@ class Settings(BaseSettings):
 
     @property
     def computed_dir(self) -> Path:
-        """Where results computed once per installation are kept (:mod:`ddfs.science.computed_once`)."""
+        """Where results computed once per installation are kept (:mod:`ddfs.storage.computed`)."""
         return self.data_dir / "computed"
 
     @property

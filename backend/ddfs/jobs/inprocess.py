@@ -22,8 +22,6 @@ from sqlalchemy.exc import DBAPIError
 from ddfs.allocator import keep_freed_memory
 from ddfs.lifetime import exit_with_parent
 from ddfs.jobs.runner import execute_job, stall_after_s
-from ddfs.science import computed_once
-from ddfs.settings import get_settings
 from ddfs.storage import jobs as repo
 from ddfs.storage.database import make_engine, make_session_factory, session_scope
 
@@ -40,7 +38,6 @@ def _child_init(database_url: str, keep_memory: bool, parent_pid: int) -> None:
     exit_with_parent(parent_pid)
     if keep_memory:
         keep_freed_memory()
-    computed_once.configure(get_settings().computed_dir)
     _child_factory = make_session_factory(make_engine(database_url))
 
 

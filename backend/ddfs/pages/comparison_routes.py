@@ -35,30 +35,37 @@ def _download(body: str, filename: str, media_type: str) -> Response:
     return Response(body, media_type=media_type, headers={"Content-Disposition": f'attachment; filename="{filename}"'})
 
 
-def _paper_views() -> dict:
-    return paper_view.paper_views(paper_service.reproduction(), paper_service.paper_rigs()).model_dump(mode="json")
+def _computed_dir(request: Request):
+    return request.app.state.settings.computed_dir
+
+
+def _paper_views(request: Request) -> dict:
+    computed_dir = _computed_dir(request)
+    return paper_view.paper_views(paper_service.reproduction(computed_dir=computed_dir),
+                                  paper_service.paper_rigs(computed_dir=computed_dir)).model_dump(mode="json")
 
 
 @router.get("/paper", response_class=HTMLResponse)
 def paper_page(request: Request):
-    return _render(request, "paper.html", title="The paper, reproduced", rigs=[name for name, _ in paper_service.paper_rigs()])
+    rigs = [name for name, _ in paper_service.paper_rigs(computed_dir=_computed_dir(request))]
+    return _render(request, "paper.html", title="The paper, reproduced", rigs=rigs)
 
 
 @router.get("/paper/views.json")
-def paper_views():
-    return _paper_views()
+def paper_views(request: Request):
+    return _paper_views(request)
 
 
 @router.get("/paper/report.html")
-def paper_report():
-    html = report_html(_paper_views(), title="The paper, reproduced table by table",
+def paper_report(request: Request):
+    html = report_html(_paper_views(request), title="The paper, reproduced table by table",
                        subtitle="Printed Tables 3-7 and Fig. 10-12 end points beside DDFS Lab's numbers for the paper rig.")
     return _download(html, "ddfs-paper-reproduced.html", "text/html; charset=utf-8")
 
 
 @router.get("/paper.csv")
-def paper_csv():
-    return _download(paper_service.as_csv(paper_service.reproduction()), "ddfs-paper-reproduced.csv", "text/csv; charset=utf-8")
+def paper_csv(request: Request):
+    return _download(paper_service.as_csv(paper_service.reproduction(computed_dir=_computed_dir(request))), "ddfs-paper-reproduced.csv", "text/csv; charset=utf-8")
 
 
 @router.get("/rigs/{rig_id}/campaign", response_class=HTMLResponse)

@@ -85,11 +85,11 @@ class DemoSummary:
         return dict(self.__dict__)
 
 
-def _demo_rig(session: Session) -> tuple[int, bool]:
+def _demo_rig(session: Session, settings: Settings) -> tuple[int, bool]:
     rig = rig_repo.get_by_name(session, DEMO_RIG_NAME)
     if rig is not None:
         return rig.id, False
-    return rig_service.create_paper_preset(session=session, name=DEMO_RIG_NAME).id, True
+    return rig_service.create_paper_preset(session=session, name=DEMO_RIG_NAME, computed_dir=settings.computed_dir).id, True
 
 
 def _existing_dataset(session: Session, rig_id: int, name: str) -> int | None:
@@ -232,7 +232,7 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
     directory = Path(settings.data_dir) / "demo"
     directory.mkdir(parents=True, exist_ok=True)
     with session_scope(factory, write=True) as s:
-        rig_id, created = _demo_rig(s)
+        rig_id, created = _demo_rig(s, settings)
         params = RigParameters.from_dict(rig_service.parameters_of(session=s, rig_id=rig_id)[0].to_dict())
     summary = DemoSummary(rig_id=rig_id, directory=str(directory))
     say(f"demo rig #{rig_id} ({'created' if created else 'found'}): {DEMO_RIG_NAME}")

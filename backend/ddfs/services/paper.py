@@ -2,30 +2,40 @@
 what DDFS Lab computes, for each reading of the paper rig (see docs/paper-notes.md).
 
 Shared by ``ddfs paper`` and the paper page. The computation takes seconds (the Z_g = 0
-update runs several fits), so it is done once per installation and kept
-(:mod:`ddfs.science.computed_once`).
+update runs several fits), so it is done once per installation and kept in the data folder
+(:mod:`ddfs.storage.computed`).
 """
 
 from __future__ import annotations
 
+import os
+
 from ddfs.ingest.csv_writer import rows_csv
 from ddfs.science.comparison.paper_simulated import SIMULATED
 from ddfs.science.comparison.paper_tables import PaperReproduction, reproduce_paper
-from ddfs.science.computed_once import computed_once
-from ddfs.science.presets import paper_preset, paper_preset_nut_mass
+from ddfs.services.rigs import preset_parameters
+from ddfs.storage.computed import stored
 
 __all__ = ["paper_rigs", "reproduction", "as_text", "as_csv"]
 
 
-def paper_rigs() -> list[tuple[str, object]]:
-    """The readings of the paper rig shown side by side, (name, RigParameters)."""
-    return [("paper preset (reflected rotor inertia; fitted to Table 3 and Figs. 10-12)", paper_preset()),
-            ("paper_nut_mass preset (nut masses only; stiffnesses fitted to Table 3)", paper_preset_nut_mass())]
+def paper_rigs(*, computed_dir: str | os.PathLike | None = None) -> list[tuple[str, object]]:
+    """The readings of the paper rig shown side by side, (name, RigParameters); their fits kept
+    in ``computed_dir`` (:func:`~ddfs.services.rigs.preset_parameters`)."""
+    return [("paper preset (reflected rotor inertia; fitted to Table 3 and Figs. 10-12)",
+             preset_parameters("paper", computed_dir=computed_dir)),
+            ("paper_nut_mass preset (nut masses only; stiffnesses fitted to Table 3)",
+             preset_parameters("paper_nut_mass", computed_dir=computed_dir))]
 
 
-@computed_once("paper-reproduction")
-def reproduction() -> PaperReproduction:
-    return reproduce_paper(paper_rigs(), simulated=SIMULATED)
+def reproduction(*, computed_dir: str | os.PathLike | None = None) -> PaperReproduction:
+    """The paper reproduced for :func:`paper_rigs`, computed once per process and, with
+    ``computed_dir``, once per installation."""
+
+    def compute() -> PaperReproduction:
+        return reproduce_paper(paper_rigs(computed_dir=computed_dir), simulated=SIMULATED)
+
+    return stored("paper-reproduction", compute, expected=PaperReproduction, folder=computed_dir)
 
 
 def _num(x, digits=4) -> str:

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 from sqlalchemy.orm import Session
 
-from ddfs.science.presets import PRESETS
+from ddfs.science.identification.updating import UpdateResult
+from ddfs.science.presets import PRESET_FITS, PRESETS
 from ddfs.science.rig import RigParameters
 from ddfs.services.errors import Conflict, NotFound
 from ddfs.storage import rigs as repo
+from ddfs.storage.computed import stored
 from ddfs.storage.models import Rig
 
 
@@ -111,8 +114,18 @@ def delete(*, session: Session, rig_id: int) -> None:
 _PRESET_NAMES = {"paper": "Paper rig (Tables 1-3)", "paper_nut_mass": "Paper rig, nut masses only (old reading)"}
 
 
-def create_preset(*, session: Session, preset: str = "paper", name: str | None = None) -> Rig:
-    """A named preset of :data:`ddfs.science.presets.PRESETS` as a new rig, under a free name.
+def preset_parameters(preset: str, *, computed_dir: str | os.PathLike | None) -> RigParameters:
+    """The rig of a preset of :data:`ddfs.science.presets.PRESETS` (a key of ``PRESET_FITS``):
+    its fit computed once per process and, with ``computed_dir``, once per installation
+    (:func:`ddfs.storage.computed.stored`)."""
+    fit = stored(f"preset-fit-{preset}", PRESET_FITS[preset], expected=UpdateResult, folder=computed_dir)
+    return fit.updated
+
+
+def create_preset(*, session: Session, preset: str = "paper", name: str | None = None,
+                  computed_dir: str | os.PathLike | None = None) -> Rig:
+    """A named preset of :data:`ddfs.science.presets.PRESETS` as a new rig, under a free name
+    (its fit kept in ``computed_dir``: :func:`preset_parameters`).
 
     Raises
     ------
@@ -123,7 +136,7 @@ def create_preset(*, session: Session, preset: str = "paper", name: str | None =
     """
     if preset not in PRESETS:
         raise NotFound(f"no preset {preset!r}; presets are {sorted(PRESETS)}")
-    make, summary = PRESETS[preset]
+    summary = PRESETS[preset][1]
     base = name or _PRESET_NAMES.get(preset, preset)
     candidate, n = base, 1
     while repo.get_by_name(session, candidate) is not None:
@@ -134,12 +147,12 @@ def create_preset(*, session: Session, preset: str = "paper", name: str | None =
     return create(
         session=session,
         name=candidate,
-        parameters=make().to_dict(),
+        parameters=preset_parameters(preset, computed_dir=computed_dir).to_dict(),
         description=f"Preset {preset!r} from the paper: {summary} (see docs/paper-notes.md).",
         note=f"{preset} preset",
     )
 
 
-def create_paper_preset(*, session: Session, name: str | None = None) -> Rig:
+def create_paper_preset(*, session: Session, name: str | None = None, computed_dir: str | os.PathLike | None = None) -> Rig:
     """The paper's rig (the default ``paper`` preset: reflected rotor inertia), under a free name."""
-    return create_preset(session=session, preset="paper", name=name)
+    return create_preset(session=session, preset="paper", name=name, computed_dir=computed_dir)

@@ -3,7 +3,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Path, Query, Response
 from fastapi.responses import JSONResponse
 
-from ddfs.api.deps import SessionDep
+from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.schemas import MAX_DB_ID, IdPath, Page, RigCreate, RigOut, RigPatch, RigRevisionOut
 from ddfs.science.rig import parameter_schema
 from ddfs.services.errors import Invalid
@@ -26,12 +26,13 @@ def create_rig(body: RigCreate, session: SessionDep):
 
 
 @router.post("/presets/{preset}", status_code=201, response_model=RigOut)
-def create_preset_rig(session: SessionDep, preset: str = Path(max_length=100),
+def create_preset_rig(session: SessionDep, settings: SettingsDep, preset: str = Path(max_length=100),
                       name: str | None = Query(default=None, max_length=200)):
     """A rig from the paper: ``paper`` (Tables 1-2 in SI with the rotor inertia reflected onto
     the nut DOFs; stiffnesses and inertias fitted to Table 3 and Figs. 10-12) or
     ``paper_nut_mass`` (the older reading: nut masses alone, stiffnesses fitted to Table 3)."""
-    return service.rig_out(service.create_preset(session=session, preset=preset, name=name))
+    return service.rig_out(service.create_preset(session=session, preset=preset, name=name,
+                                                 computed_dir=settings.computed_dir))
 
 
 @router.get("", response_model=Page[RigOut])

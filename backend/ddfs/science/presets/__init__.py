@@ -16,10 +16,10 @@ See docs/paper-notes.md, section 5.
 """
 
 from .comparison import TABLE3_SHAPE_USE, table3_comparison, zg_trend_comparison
-from .paper_rig import (PRESETS, paper_preset, paper_preset_fit, paper_preset_nut_mass, paper_preset_nut_mass_fit,
-                        paper_preset_provenance, preset)
+from .paper_rig import (PRESET_FITS, PRESETS, paper_preset, paper_preset_fit, paper_preset_nut_mass,
+                        paper_preset_nut_mass_fit, paper_preset_provenance, preset)
 
 __all__ = [
-    "PRESETS", "preset", "paper_preset", "paper_preset_fit", "paper_preset_nut_mass", "paper_preset_nut_mass_fit",
+    "PRESETS", "PRESET_FITS", "preset", "paper_preset", "paper_preset_fit", "paper_preset_nut_mass", "paper_preset_nut_mass_fit",
     "paper_preset_provenance", "table3_comparison", "zg_trend_comparison", "TABLE3_SHAPE_USE",
 ]

@@ -18,23 +18,24 @@ Two readings of the paper's eq. 14 are kept (docs/paper-notes.md, section 5):
     four stiffnesses fitted to Table 3's frequencies only. It reproduces Table 3 exactly but
     not the Z_g trend of Figs. 10-12, and its 317.2 Hz mode is local to one nut.
 
-Both fits run at first use and are kept (:mod:`ddfs.science.computed_once`: per process, and per
-installation once a folder is configured).
+Both fits run at first use and are kept for the process (``functools.cache``); the server and
+the CLI keep them per installation too (:mod:`ddfs.storage.computed`, through
+:data:`PRESET_FITS`).
 """
 
 from __future__ import annotations
 
+import functools
 from typing import Callable
 
 import numpy as np
 
 from .. import paper
-from ..computed_once import computed_once
 from ..identification.updating import MACHINE_TOOL_BOUNDS, Target, TargetMode, UpdateResult, update_model
 from ..rig import RigParameters, reflected_rotor_mass
 from .table3_shapes import TABLE3_SHAPE_USE, printed_shape
 
-__all__ = ["PRESETS", "preset", "paper_preset", "paper_preset_fit", "paper_preset_nut_mass",
+__all__ = ["PRESETS", "PRESET_FITS", "preset", "paper_preset", "paper_preset_fit", "paper_preset_nut_mass",
            "paper_preset_nut_mass_fit", "paper_preset_provenance", "ZG_END_M"]
 
 #: Highest centre of gravity of Figs. 10-12 (m): "changed from 0 to 300 mm" (section 3.2).
@@ -108,7 +109,7 @@ def _figures_end_target() -> Target:
                   label="Figs. 10-12, Z_g = 300 mm", pairing="role")
 
 
-@computed_once("paper-preset-fit")
+@functools.cache
 def paper_preset_fit() -> UpdateResult:
     """The fit behind :func:`paper_preset` (cached :class:`UpdateResult`).
 
@@ -125,7 +126,7 @@ def paper_preset_fit() -> UpdateResult:
                         ties={"k_e2": "k_e1"}, shape_weight=_SHAPE_WEIGHT)
 
 
-@computed_once("paper-preset-nut-mass-fit")
+@functools.cache
 def paper_preset_nut_mass_fit() -> UpdateResult:
     """The fit behind :func:`paper_preset_nut_mass`: four stiffnesses to Table 3's frequencies."""
     names = ("k_e1", "k_e2", "k_bx", "k_bz")
@@ -145,6 +146,9 @@ def paper_preset_nut_mass() -> RigParameters:
     """The paper rig in the first preset's reading (nut masses alone; module docstring)."""
     return paper_preset_nut_mass_fit().updated
 
+
+#: The fit behind each preset of :data:`PRESETS` (the preset is its ``updated`` rig).
+PRESET_FITS: dict[str, Callable[[], UpdateResult]] = {"paper": paper_preset_fit, "paper_nut_mass": paper_preset_nut_mass_fit}
 
 #: Named presets: name -> (function, one-line description).
 PRESETS: dict[str, tuple[Callable[[], RigParameters], str]] = {
