@@ -32,3 +32,17 @@ def real_files(folder: str, pattern: str) -> list[Path]:
     if not found:
         raise FileNotFoundError(f"no real test file {pattern!r} in {REAL_DATA / folder} (see its README.md)")
     return found
+
+
+PEER_DATA = Path(__file__).resolve().parent / "data" / "peer"
+
+
+def peer_files(suite: str, pattern: str = "*") -> list[Path]:
+    """The test files of a peer library kept in ``tests/data/peer/<suite>/`` (``pyuff``,
+    ``nptdms``, ``lvm``; origin and licence in ``tests/data/peer/README.md``), licences and
+    notes left out; at least one, or an error."""
+    found = sorted(p for p in (PEER_DATA / suite).glob(pattern)
+                   if p.is_file() and not p.name.startswith(("LICENSE", "COPYING")) and p.suffix != ".md")
+    if not found:
+        raise FileNotFoundError(f"no peer test file {pattern!r} in {PEER_DATA / suite} (see tests/data/peer/README.md)")
+    return found

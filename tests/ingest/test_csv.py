@@ -53,7 +53,7 @@ def test_units_row_and_parenthesised_units(tmp_path) -> None:
     m = parsed.measurement
     np.testing.assert_allclose(m["position"], [1e-3, 2e-3], rtol=UNIT_CONVERSION_RTOL)
     np.testing.assert_allclose(m["theta_gx"], [2e-6, 4e-6], rtol=UNIT_CONVERSION_RTOL)
-    assert parsed.meta["csv"]["units_row"] is True
+    assert parsed.meta["import_settings"]["settings"]["units_row"] is True
     assert parsed.meta["original_units"] == {"position": "mm", "theta_gx": "urad"}
     assert m.channel("temp").unit == "degC" and any("degC" in w for w in parsed.warnings)
     assert parsed.meta["Z_g"] == 0.1
@@ -68,12 +68,25 @@ def test_boms_are_decoded(tmp_path, encoding, bom) -> None:
     assert m.names == ["time", "y1_ref", "y1", "y2_ref", "y2"]
 
 
-def test_meta_encoding_reads_legacy_files(tmp_path) -> None:
+def test_legacy_encodings_are_detected_or_given(tmp_path) -> None:
     path = _write(tmp_path, "a.csv", "time [s],position [µm],theta_gx\n0,1,2\n1,1,2\n".encode("cp1252"))
+    parsed = parse_file(path, filename="a.csv", kind="pitch_error")  # not UTF-8: Windows-1252
+    assert parsed.meta["import_settings"]["settings"]["encoding"] == "cp1252"
+    assert "encoding" in parsed.meta["import_settings"]["detected"]
+    assert parsed.measurement["position"][0] == pytest.approx(1e-6, rel=UNIT_CONVERSION_RTOL)
+    for given in ({"meta": {"encoding": "cp1252"}}, {"settings": {"encoding": "cp1252"}}):
+        record = parse_file(path, filename="a.csv", kind="pitch_error", **given).meta["import_settings"]
+        assert record["settings"]["encoding"] == "cp1252" and "encoding" in record["given"]
     with pytest.raises(IngestError, match="offset 19"):
-        parse_file(path, filename="a.csv", kind="pitch_error")
-    m = parse_file(path, filename="a.csv", kind="pitch_error", meta={"encoding": "cp1252"}).measurement
-    assert m["position"][0] == pytest.approx(1e-6, rel=UNIT_CONVERSION_RTOL)
+        parse_file(path, filename="a.csv", kind="pitch_error", settings={"encoding": "utf-8"})
+
+
+def test_a_bad_byte_beyond_the_head_is_named_by_its_offset(tmp_path) -> None:
+    body = b"time,force,acc\n" + b"".join(b"%d,1,2\n" % k for k in range(300_000))
+    path = _write(tmp_path, "a.csv", body + b"300000,1,\xb5\n")
+    assert len(body) > (1 << 20)  # beyond the head the encoding is chosen from
+    with pytest.raises(IngestError, match=f"offset {len(body) + 9} is not valid UTF-8"):
+        parse_file(path, filename="a.csv", kind="hammer")
 
 
 def test_comment_lines_blank_lines_and_trailing_delimiters(tmp_path) -> None:

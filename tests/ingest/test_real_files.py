@@ -61,7 +61,7 @@ def test_non_ascii_header_frf_imports() -> None:
 def test_geometry_only_uff_says_there_is_no_function_data() -> None:
     with pytest.raises(IngestError) as info:
         _parse("uff/artemis-geometry-export.uff", "frf")
-    assert info.value.status == 422 and "no dataset 58" in info.value.detail and "15, 82, 2412" in info.value.detail
+    assert info.value.status == 422 and "no dataset 58" in info.value.detail and "15 (nodes), 82 (trace lines), 2412 (elements)" in info.value.detail
 
 
 def test_friction_test_data_1() -> None:

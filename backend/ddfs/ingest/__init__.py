@@ -19,19 +19,22 @@ from .errors import IngestError
 from .export import measurement_to_csv
 from .formats import ACCEPTED, FORMATS, HEAD_BYTES, FileFormat, detect_format, detect_format_of
 from .kinds import KINDS, ColumnSpec, KindSpec
+from .layout import lay_out, relevant_settings
 from .limits import DEFAULT_LIMITS, IngestLimits
 from .received import ReceivedFile
+from .settings import ImportSettings, from_request
+from .table import RawTable
 from .validate import build_dataset, check_meta, kind_spec
 
 __all__ = [
-    "ACCEPTED", "FORMATS", "KINDS", "ColumnSpec", "FileFormat", "IngestError", "IngestLimits", "KindSpec", "ParsedDataset",
-    "ReceivedFile", "checked_request", "detect_format", "measurement_to_csv", "parse_file", "parse_received",
+    "ACCEPTED", "FORMATS", "KINDS", "ColumnSpec", "FileFormat", "ImportSettings", "IngestError", "IngestLimits", "KindSpec",
+    "ParsedDataset", "ReceivedFile", "checked_request", "detect_format", "measurement_to_csv", "parse_file", "parse_received",
 ]
 
 
 def parse_file(
     path: pathlib.Path, *, filename: str, kind: str, meta: Mapping[str, Any] | None = None,
-    limits: IngestLimits = DEFAULT_LIMITS,
+    settings: Mapping[str, Any] | ImportSettings | None = None, limits: IngestLimits = DEFAULT_LIMITS,
 ) -> ParsedDataset:
     """Read one uploaded file as a dataset of ``kind``.
 
@@ -46,8 +49,11 @@ def parse_file(
         One of :data:`KINDS`.
     meta : mapping, optional
         Caller's metadata: ``columns`` (file name -> standard name), ``axis``, ``inputs``,
-        ``outputs``, ``group`` (TDMS), ``frequency_start``/``frequency_step``/``channel``
-        (text FRFs), ``encoding`` (CSV), ``Z_g``/``X_g`` (m), ...
+        ``outputs``, ``channel`` (text FRFs), ``Z_g``/``X_g`` (m), ...
+    settings : mapping or ImportSettings, optional
+        The import settings given (:mod:`ddfs.ingest.settings`); the others are detected. The
+        older metadata keys ``encoding``, ``group``, ``frequency_step`` and ``frequency_start``
+        are taken as settings too.
     limits : IngestLimits, optional
         What the file may cost; each importer checks what the file declares against it
         before reading the data.
@@ -55,22 +61,27 @@ def parse_file(
     Returns
     -------
     ParsedDataset
+        Its ``meta["import_settings"]`` says how the file was read: the format, every setting
+        that decided it, and which of them were detected.
 
     Raises
     ------
     IngestError
         For every problem with the file or the metadata (never another exception for bad input).
     """
-    spec, meta = checked_request(kind, meta)
+    spec, meta, given = checked_request(kind, meta, settings)
     path = pathlib.Path(path)
-    raw, hint = detect_format(path, filename).read(path, kind=spec, meta=meta, filename=filename, limits=limits)
-    return _built(raw, spec, meta, hint, limits)
+    fmt = detect_format(path, filename)
+    raw = fmt.read(path, kind=spec, meta=meta, settings=given, filename=filename, limits=limits)
+    return _finish(fmt, raw, spec, meta, given, limits)
 
 
-def checked_request(kind: Any, meta: Any) -> tuple[KindSpec, dict[str, Any]]:
-    """The kind's spec and the caller's metadata, checked (an IngestError when either is bad)."""
+def checked_request(kind: Any, meta: Any, settings: Any = None) -> tuple[KindSpec, dict[str, Any], ImportSettings]:
+    """The kind's spec, the caller's metadata and the import settings, checked (an
+    IngestError when any is bad)."""
     spec = kind_spec(kind)
-    return spec, check_meta(spec, meta)
+    meta = check_meta(spec, meta)
+    return spec, meta, from_request(settings, meta)
 
 
 def parse_received(received: ReceivedFile, *, filename: str, limits: IngestLimits = DEFAULT_LIMITS) -> ParsedDataset:
@@ -79,19 +90,32 @@ def parse_received(received: ReceivedFile, *, filename: str, limits: IngestLimit
     request is taken from ``received``, which must check it with :func:`checked_request`."""
     fmt = detect_format_of(received.head(HEAD_BYTES)[0], filename)
     if fmt.streams:
-        raw, hint = fmt.read(received.path, kind=None, meta={}, filename=filename, limits=limits, received=received)
-        spec, meta = received.request()
+        raw = fmt.read(received.path, kind=None, meta={}, settings=ImportSettings(), filename=filename, limits=limits,
+                       received=received)
+        spec, meta, given = received.request()
     else:
-        spec, meta = received.request()
+        spec, meta, given = received.request()
         received.wait_complete()
-        raw, hint = fmt.read(received.path, kind=spec, meta=meta, filename=filename, limits=limits)
-    return _built(raw, spec, meta, hint, limits)
+        raw = fmt.read(received.path, kind=spec, meta=meta, settings=given, filename=filename, limits=limits)
+    return _finish(fmt, raw, spec, meta, given, limits)
 
 
-def _built(raw, spec: KindSpec, meta: dict[str, Any], hint: float | None, limits: IngestLimits) -> ParsedDataset:
-    """The dataset of a file read, its sizes checked: samples, and ``meta`` as it will be stored
-    (the caller's merged with the file's)."""
+def _finish(fmt: FileFormat, raw: RawTable, spec: KindSpec, meta: dict[str, Any], given: ImportSettings,
+            limits: IngestLimits) -> ParsedDataset:
+    """The layout step and the shared checks, and the record of how the file was read."""
     limits.check_samples([len(v) for v in raw.columns.values()])
-    parsed = build_dataset(raw, spec, meta, sample_rate_hint=hint)
-    limits.check_meta(parsed.meta)
+    laid = lay_out(raw, given.over(raw.settings), spec, meta)
+    parsed = build_dataset(laid.table, spec, meta, sample_rate_hint=laid.sample_rate_hint)
+    parsed.meta["import_settings"] = import_record(fmt, laid.table, spec)
+    limits.check_meta(parsed.meta)  # as it will be stored: the caller's merged with the file's
     return parsed
+
+
+def import_record(fmt: FileFormat, table: RawTable, spec: KindSpec) -> dict[str, Any]:
+    """How a file was read, as the dataset keeps it and the upload answers it: the format,
+    the settings that decided it, the ones detected and the ones given."""
+    names = relevant_settings(fmt.settings, spec)
+    values = table.settings.to_dict()
+    return {"format": fmt.name, "settings": {n: values[n] for n in names},
+            "detected": [n for n in names if n in table.detected or not table.settings.is_given(n)],
+            "given": [n for n in names if table.settings.is_given(n)]}

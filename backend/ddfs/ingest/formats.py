@@ -61,10 +61,13 @@ class FileFormat:
         ``(extension, first 1024 bytes) -> bool``: this format claims the file.
     reader : str
         ``"module:function"`` in ``ddfs.ingest``; called as ``function(path, kind=, meta=)``
-        (plus ``filename=`` when ``wants_filename``) and returning a raw table, or
-        ``(raw table, sample-rate hint in Hz)`` when ``gives_sample_rate``.
+        (plus ``filename=`` when ``wants_filename``, ``settings=`` when the format has
+        ``settings``) and returning a raw table (:class:`~ddfs.ingest.table.RawTable`).
     binary : bool
         Tried before the refusals and the text formats.
+    settings : tuple of str
+        The import settings the reader itself resolves (:mod:`ddfs.ingest.settings`; the
+        layout settings apply to every format).
     """
 
     name: str
@@ -74,22 +77,21 @@ class FileFormat:
     reader: str
     binary: bool = True
     wants_filename: bool = False
-    gives_sample_rate: bool = False
     # The reader takes ``limits=`` (ddfs.ingest.limits.IngestLimits) and enforces them while reading.
     wants_limits: bool = True
     # The reader takes ``received=`` (ddfs.ingest.received.ReceivedFile) and reads the file
     # while it arrives; the others are called once the whole file is there.
     streams: bool = False
+    settings: tuple[str, ...] = ()
 
-    def read(self, path: pathlib.Path, *, kind: Any, meta: Mapping[str, Any], filename: str, limits: Any,
-             received: Any = None) -> tuple[Any, float | None]:
-        """(raw table, sample-rate hint or None)."""
+    def read(self, path: pathlib.Path, *, kind: Any, meta: Mapping[str, Any], settings: Any, filename: str, limits: Any,
+             received: Any = None) -> Any:
+        """The raw table."""
         module, function = self.reader.split(":")
         read = getattr(importlib.import_module(f"{__package__}.{module}"), function)
         extra = {**({"filename": filename} if self.wants_filename else {}), **({"limits": limits} if self.wants_limits else {}),
-                 **({"received": received} if received is not None else {})}
-        out = read(path, kind=kind, meta=meta, **extra)
-        return out if self.gives_sample_rate else (out, None)
+                 **({"received": received} if received is not None else {}), **({"settings": settings} if self.settings else {})}
+        return read(path, kind=kind, meta=meta, **extra)
 
 
 TEXT_EXTENSIONS = (".csv", ".tsv", ".txt", ".dat", ".asc", "")
@@ -97,18 +99,19 @@ TEXT_EXTENSIONS = (".csv", ".tsv", ".txt", ".dat", ".asc", "")
 #: In the order detection tries them.
 FORMATS: tuple[FileFormat, ...] = (
     FileFormat("tdms", "TDMS", (".tdms",), lambda ext, head: ext == ".tdms" or head.startswith(TDMS_LEAD_IN),
-               "tdms_format:read_tdms", gives_sample_rate=True),
+               "tdms_format:read_tdms", settings=("group",)),
     FileFormat("mat73", "MATLAB .mat (v5, v7.3)", (".mat",), lambda ext, head: _is_mat(ext, head) and _is_hdf5_mat(head),
                "mat_format:read_mat73"),
     FileFormat("mat5", "MATLAB .mat (v5, v7.3)", (".mat",), _is_mat, "mat_format:read_mat5"),
     FileFormat("uff", "UFF 58/58b (.uff, .unv)", (".uff", ".unv", ".uf"),
                lambda ext, head: ext in (".uff", ".unv", ".uf") or bool(_UFF_START.match(head)), "uff_format:read_uff",
-               gives_sample_rate=True, wants_limits=False),
+               wants_limits=False),
     FileFormat("frf_text", "text FRF (.txt, complex numbers)", (".txt",),
                lambda ext, head: ext == ".txt" and bool(_COMPLEX_LINE.match(_first_line(head))), "text_frf:read_frf_text",
-               binary=False, wants_filename=True, wants_limits=False),
+               binary=False, wants_filename=True, wants_limits=False, settings=("frequency_start", "frequency_step")),
     FileFormat("csv", "CSV/TSV/TXT (delimited text)", TEXT_EXTENSIONS, lambda ext, head: ext in TEXT_EXTENSIONS,
-               "csv_format:read_csv", binary=False, streams=True),
+               "csv_format:read_csv", binary=False, streams=True,
+               settings=("encoding", "delimiter", "decimal", "skip_lines", "comment_prefix", "header", "units_row")),
 )
 BY_NAME: dict[str, FileFormat] = {f.name: f for f in FORMATS}
 

@@ -44,7 +44,7 @@ from .received import ReceivedFile, ServerGone
 
 #: Modules the fork server imports once, so that each child starts with them loaded.
 PRELOAD = ["ddfs.ingest", "ddfs.ingest.csv_format", "ddfs.ingest.mat_format", "ddfs.ingest.tdms_format",
-           "ddfs.ingest.uff_format", "ddfs.ingest.text_frf", "scipy.io", "h5py", "nptdms", "pyuff"]
+           "ddfs.ingest.uff_format", "ddfs.ingest.text_frf", "ddfs.ingest.text_plan", "scipy.io", "h5py", "nptdms", "pyuff"]
 
 
 @dataclass(frozen=True)
@@ -271,14 +271,14 @@ class ParseChild:
         except (BrokenPipeError, OSError):
             pass  # the child has ended: result() says how
 
-    def hint(self, kind: Any, meta: Mapping[str, Any] | None) -> None:
-        self._send(("hint", kind, dict(meta or {})))
+    def hint(self, kind: Any, meta: Mapping[str, Any] | None, settings: Any = None) -> None:
+        self._send(("hint", kind, dict(meta or {}), settings))
 
-    def complete(self, size: int, kind: Any, meta: Mapping[str, Any] | None) -> None:
+    def complete(self, size: int, kind: Any, meta: Mapping[str, Any] | None, settings: Any = None) -> None:
         """The whole file is on disk (``size`` bytes) and this is the request; the time limit starts."""
         self._deadline = time.monotonic() + self.isolation.timeout_s
         self._send(("complete", size))
-        self._send(("request", kind, dict(meta or {})))
+        self._send(("request", kind, dict(meta or {}), settings))
 
     def result(self) -> IsolatedParse:
         """The parse's outcome, or an :class:`IngestError` (413 or 422) when the file is bad or
@@ -323,7 +323,7 @@ class ParseChild:
 
 
 def parse_file_isolated(
-    path: pathlib.Path, *, filename: str, kind: str, meta: Mapping[str, Any] | None = None,
+    path: pathlib.Path, *, filename: str, kind: str, meta: Mapping[str, Any] | None = None, settings: Any = None,
     arrays_path: pathlib.Path, limits: IngestLimits = DEFAULT_LIMITS, isolation: Isolation = Isolation(),
     encode: Callable = raw_float64,
 ) -> IsolatedParse:
@@ -332,7 +332,7 @@ def parse_file_isolated(
     path = pathlib.Path(path)
     child = ParseChild(path, filename=filename, arrays_path=arrays_path, limits=limits, isolation=isolation, encode=encode)
     try:
-        child.complete(path.stat().st_size, kind, meta)
+        child.complete(path.stat().st_size, kind, meta, settings)
         return child.result()
     finally:
         child.close()

@@ -8,12 +8,12 @@ instead of reporting end-of-file, until the server says how large the file is: b
 the file's size are final (the server only appends).
 
 The form fields may come after the file (curl sends them in command-line order), so the
-request (kind and meta) is known for certain only at the end of the body. The server passes
+request (kind, meta and import settings) is known for certain only at the end of the body. The server passes
 what it has when the file starts as a *hint*; a reader that depends on the request reads
 under the hint and checks it against the final request (:meth:`ReceivedFile.request`).
 
-Messages from the server, on a one-way connection: ``("hint", kind, meta)``,
-``("complete", size)`` and ``("request", kind, meta)``. The server's end closing (it died or
+Messages from the server, on a one-way connection: ``("hint", kind, meta, settings)``,
+``("complete", size)`` and ``("request", kind, meta, settings)``. The server's end closing (it died or
 gave up) ends the child.
 """
 
@@ -38,22 +38,23 @@ class ServerGone(Exception):
 class ReceivedFile:
     """The spool file at ``path`` and the server's messages on ``conn``."""
 
-    def __init__(self, path: pathlib.Path, conn, *, check: Callable[[Any, Any], tuple[Any, dict]]) -> None:
+    def __init__(self, path: pathlib.Path, conn, *, check: Callable[[Any, Any, Any], tuple[Any, dict, Any]]) -> None:
         self.path = pathlib.Path(path)
         self._conn = conn
-        self._check = check  # (kind, meta) as sent -> (KindSpec, checked meta), or an IngestError
+        # (kind, meta, settings) as sent -> (KindSpec, checked meta, ImportSettings), or an IngestError
+        self._check = check
         self.size: int | None = None  # known once the body is complete
-        self._hint: tuple[Any, dict] | None = None
-        self._request: tuple[Any, dict] | None = None
+        self._hint: tuple[Any, dict, Any] | None = None
+        self._request: tuple[Any, dict, Any] | None = None
 
     # -- messages -----------------------------------------------------------------------
     def _take(self, msg) -> None:
         if msg[0] == "hint":
-            self._hint = (msg[1], msg[2])
+            self._hint = tuple(msg[1:4])
         elif msg[0] == "complete":
             self.size = msg[1]
         elif msg[0] == "request":
-            self._request = (msg[1], msg[2])
+            self._request = tuple(msg[1:4])
 
     def _wait(self, timeout: float | None) -> None:
         """Take every pending message; wait up to ``timeout`` (None: forever) for the first."""
@@ -65,8 +66,8 @@ class ReceivedFile:
         except (EOFError, OSError):
             raise ServerGone() from None
 
-    def hint(self) -> tuple[Any, dict] | None:
-        """(kind spec, meta) as far as the server knew them when the file began, checked; None
+    def hint(self) -> tuple[Any, dict, Any] | None:
+        """(kind spec, meta, settings) as far as the server knew them when the file began, checked; None
         when it knew none or they do not pass the checks (the final request will say why)."""
         self._wait(0)
         sent = self._request or self._hint
@@ -77,8 +78,8 @@ class ReceivedFile:
         except IngestError:
             return None
 
-    def request(self) -> tuple[Any, dict]:
-        """The final (kind spec, meta), checked, waiting for the end of the body if need be."""
+    def request(self) -> tuple[Any, dict, Any]:
+        """The final (kind spec, meta, settings), checked, waiting for the end of the body if need be."""
         while self._request is None:
             self._wait(None)
         return self._check(*self._request)

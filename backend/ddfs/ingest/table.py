@@ -14,6 +14,8 @@ import numpy as np
 
 from ddfs.science.jsonable import jsonable  # noqa: F401  (re-exported for the readers)
 
+from .settings import ImportSettings
+
 
 def _sample_location(index: int) -> str:
     return f"sample {index}"
@@ -38,6 +40,19 @@ class RawTable:
         Things the reader noticed and the user should know.
     locate : callable
         Row index -> location phrase for messages ("line 57", "sample 55").
+    settings : ImportSettings
+        How the file was read: the request's settings with what the reader detected.
+    detected : tuple of str
+        The settings the reader detected (not given).
+    time_step, time_start : float or None
+        s, from the format's own header (TDMS ``wf_increment`` and ``wf_start_offset``, UFF's
+        abscissa, LVM's ``Delta_X`` and ``X0``): the clock a time channel is built from where the
+        file holds none (:mod:`ddfs.ingest.layout`).
+    clock_error : str or None
+        Why the format's clock gives no time channel (channels that start at different times):
+        an error when the layout step would build the time from it.
+    renamed : dict of str to str
+        Columns the layout step renamed: file name -> new name.
     """
 
     format: str
@@ -46,6 +61,12 @@ class RawTable:
     meta: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     locate: Callable[[int], str] = _sample_location
+    settings: ImportSettings = field(default_factory=ImportSettings)
+    detected: tuple[str, ...] = ()
+    time_step: float | None = None
+    time_start: float | None = None
+    clock_error: str | None = None
+    renamed: dict[str, str] = field(default_factory=dict)
 
     @property
     def length(self) -> int:

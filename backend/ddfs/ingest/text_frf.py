@@ -2,9 +2,9 @@
 
 This is how the beam FRFs in ``data/real/beam-frf/`` are stored (0..1000 Hz at 1 Hz). The
 file carries no frequency axis, so the route is documented and explicit: kind ``frf``, a
-``.txt`` extension, ``meta["frequency_step"]`` (Hz, required), ``meta["frequency_start"]``
-(Hz, default 0), ``meta["channel"]`` (FRF name; default: the file name's stem) and
-optionally ``meta["unit"]``. Literals are parsed with :class:`complex` (no eval).
+``.txt`` extension, the ``frequency_step`` setting (Hz, required; or ``meta["frequency_step"]``),
+``frequency_start`` (Hz, default 0), ``meta["channel"]`` (FRF name; default: the file name's stem)
+and optionally ``meta["unit"]``. Literals are parsed with :class:`complex` (no eval).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import numpy as np
 
 from .errors import IngestError
 from .kinds import KindSpec
+from .settings import ImportSettings
 from .table import RawTable
 
 
@@ -25,18 +26,19 @@ def _stem_name(filename: str) -> str:
     return re.sub(r"[^A-Za-z0-9_]+", "_", stem).strip("_") or "H"
 
 
-def read_frf_text(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], filename: str) -> RawTable:
+def read_frf_text(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], filename: str,
+                  settings: ImportSettings = ImportSettings()) -> RawTable:
     """Read complex literals, one per line, into ``frequency`` + ``<channel>_re/_im``."""
     if kind.name != "frf":
         raise IngestError("Wrong kind for file", f"a text file of complex values is an FRF; upload it with kind 'frf', not {kind.name!r}")
-    step = meta.get("frequency_step")
+    step = settings.frequency_step if settings.is_given("frequency_step") else None
     if step is None:
         raise IngestError(
             "Missing metadata",
-            "a text FRF file has no frequency axis: give meta.frequency_step (Hz, e.g. 1.0) and optionally "
-            "meta.frequency_start (Hz, default 0) and meta.channel (the FRF name)",
+            "a text FRF file has no frequency axis: give the frequency step (Hz, e.g. 1.0; the frequency_step setting, or "
+            "meta.frequency_step) and optionally the frequency start (Hz, default 0) and meta.channel (the FRF name)",
         )
-    start = float(meta.get("frequency_start", 0.0))
+    start = settings.frequency_start if settings.is_given("frequency_start") and settings.frequency_start is not None else 0.0
     name = meta.get("channel") or _stem_name(filename)
     warnings: list[str] = []
     if not meta.get("channel"):
@@ -62,4 +64,5 @@ def read_frf_text(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]
     columns = {"frequency": frequency, f"{name}_re": z.real.copy(), f"{name}_im": z.imag.copy()}
     units = {"frequency": "Hz", f"{name}_re": unit, f"{name}_im": unit}
     file_meta = {"frf_text": {"lines": len(z), "frequency_start": start, "frequency_step": float(step), "channel": name}}
-    return RawTable("frf_text", columns, units, file_meta, warnings, lambda i: f"value {i + 1}")
+    return RawTable("frf_text", columns, units, file_meta, warnings, lambda i: f"value {i + 1}",
+                    settings=settings.with_detected(frequency_start=start), detected=settings.detected(("frequency_start",)))

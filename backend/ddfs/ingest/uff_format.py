@@ -1,10 +1,13 @@
 """Universal File Format dataset 58 / 58b (pyuff) -> RawTable.
 
-Time records (function type 1) give ``time`` + one channel per record, named from the
-response DOF (``rsp_ent_name`` such as ``"1+Z"``, else node and direction, else the id
-line). FRFs (function type 4) give ``frequency`` + ``<name>_re`` / ``<name>_im``. Other
-function types (PSD, coherence, ...) are refused with the type named: no dataset kind
-holds them, and an auto-spectrum is not an FRF.
+Time records (function type 1) give one channel per record, named from the response DOF
+(``rsp_ent_name`` such as ``"1+Z"``, else node and direction, else the id line), and the clock
+of their abscissa (the layout step builds ``time`` from it); a time record of complex values
+gives ``<name>_re`` / ``<name>_im``, with a warning. FRFs (function type 4) give ``frequency`` +
+``<name>_re`` / ``<name>_im``. Other function types (PSD, coherence, ...) are refused with the
+type named: no dataset kind holds them, and an auto-spectrum is not an FRF. Records of other
+dataset types beside the 58s (nodes, trace lines, units, modal results) are named in the
+warnings, since they are not imported.
 
 Binary 58b files whose records end in a misplaced ``-1`` line (as many commercial exports
 do) are first read as they are; if pyuff fails, a temporary copy repaired by
@@ -45,6 +48,7 @@ _TIME_ABSCISSA = 17  # abscissa specific data type "time"
 
 
 _RECORD_58 = re.compile(rb"(?m)^[ \t]*-1[ \t]*\r?\n[ \t]*58b?\b")
+_RECORD_58_TEXT = re.compile(r"(?m)^[ \t]*-1[ \t]*\r?\n[ \t]*58b?\b")
 
 
 def _quiet(fn, *args):
@@ -53,6 +57,12 @@ def _quiet(fn, *args):
     with contextlib.redirect_stdout(sink), _warnings.catch_warnings():
         _warnings.simplefilter("ignore")
         return fn(*args)
+
+
+#: What the dataset types a measurement file carries beside its 58s hold.
+DATASET_TYPES = {15: "nodes", 18: "coordinate systems", 55: "data at nodes (e.g. mode shapes)", 58: "function at nodal DOF",
+                 82: "trace lines", 151: "header", 164: "units", 2411: "nodes", 2412: "elements", 2414: "analysis data at nodes",
+                 1858: "qualifiers of dataset 58", 2420: "coordinate systems"}
 
 
 def _read_sets(path: pathlib.Path) -> tuple[list[int], list[dict]]:
@@ -74,26 +84,34 @@ def _read_sets(path: pathlib.Path) -> tuple[list[int], list[dict]]:
     return types, list(sets)
 
 
+#: Lines of a dataset 58 record's header: the ``-1`` and ``58`` lines, then records 1 to 11.
+_HEADER_LINES = 13
+
+
 def _latin1_headers(path: pathlib.Path, sets: list[dict]) -> list[dict]:
     """Header texts pyuff could not decode, read again as Latin-1 (ISO 8859-1).
 
     pyuff decodes headers as UTF-8 with ``errors="replace"``, so the Latin-1 bytes many
     commercial exports write (``m/s\xb2`` for m/s², ``\xb0C``) arrive as U+FFFD. Each such field
-    is looked up in the file's bytes read as Latin-1, with one character where pyuff put each
-    U+FFFD; a field not found that way keeps pyuff's text.
+    is looked up in its own record's header lines read as Latin-1 (the k-th dataset 58 of the
+    file for the k-th record), with one character where pyuff put each U+FFFD: two records
+    ``Lager Ä`` and ``Lager Ö`` keep their own letters. A field not found that way keeps
+    pyuff's text.
     """
-    bad = {key for d in sets for key, value in d.items() if isinstance(value, str) and "\ufffd" in value}
-    if not bad:
+    if not any(isinstance(v, str) and "\ufffd" in v for d in sets for v in d.values()):
         return sets
     text = path.read_bytes().decode("latin-1")  # every byte is one character: no error possible
+    starts = [m.start() for m in _RECORD_58_TEXT.finditer(text)]
     fixed = []
-    for d in sets:
+    for k, d in enumerate(sets):
         d = dict(d)
-        for key in bad & d.keys():
-            value = d[key]
+        header = ""
+        if k < len(starts):
+            header = "".join(text[starts[k]: starts[k] + 100 * _HEADER_LINES].splitlines(keepends=True)[:_HEADER_LINES])
+        for key, value in d.items():
             if isinstance(value, str) and "\ufffd" in value:
                 pattern = "".join("[\x80-\xff]" if c == "\ufffd" else re.escape(c) for c in value)
-                match = re.search(pattern, text)
+                match = re.search(pattern, header)
                 if match is not None:
                     d[key] = match.group(0)
         fixed.append(d)
@@ -119,8 +137,8 @@ def _unit(text: str) -> str:
     return "" if text.upper() == "NONE" else text.replace(",", "_")
 
 
-def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> tuple[RawTable, float | None]:
-    """Read the dataset-58 records of a UFF file; returns the table and the sample rate (Hz) or None."""
+def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> RawTable:
+    """Read the dataset-58 records of a UFF file, with the clock of a time record's abscissa."""
     warnings: list[str] = []
     binary = _is_binary_58b(path)
     try:
@@ -146,12 +164,17 @@ def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
         warnings.append("the UFF 58b file has a malformed record end; it was read from a copy repaired with pyuff.fix_58b")
     sets = _latin1_headers(path, sets)
     if not sets:
-        present = ", ".join(str(t) for t in dict.fromkeys(types)) or "none"
+        present = ", ".join(f"{t} ({DATASET_TYPES.get(t, 'not read here')})" for t in dict.fromkeys(types)) or "none"
         raise IngestError(
             "No function data",
             f"the UFF file holds no dataset 58 (function at nodal DOF) records, so there is no measured data; "
-            f"dataset types present: {present} (15/2411 nodes, 82 trace lines, 2412 elements are geometry)",
+            f"dataset types present: {present}",
         )
+    others = sorted({t for t in types if t != 58})
+    if others:
+        warnings.append("the UFF file also holds records of dataset type(s) "
+                        + ", ".join(f"{t} ({DATASET_TYPES.get(t, 'not read here')})" for t in others)
+                        + "; only its dataset 58 records (functions) are imported")
     func_types = sorted({int(s.get("func_type", -1)) for s in sets})
     if len(func_types) > 1:
         raise IngestError("Mixed UFF records", "records of several function types in one file: "
@@ -195,8 +218,14 @@ def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
         if count > 1:
             warnings.append(f"UFF record {k + 1} repeats DOF {base!r}; its channel is named {name!r}")
         unit = _unit(s.get("ordinate_axis_units_lab", ""))
-        if is_time:
-            columns[name] = np.real(data).astype(np.float64)
+        if is_time and np.iscomplexobj(data):
+            z = data.astype(np.complex128)
+            columns[f"{name}_re"], columns[f"{name}_im"] = z.real.copy(), z.imag.copy()
+            units[f"{name}_re"] = units[f"{name}_im"] = unit
+            warnings.append(f"UFF record {k + 1} ({name!r}) is a time response of complex values (ordinate data type "
+                            f"{s.get('ord_data_type')}); stored as two channels, {name}_re and {name}_im")
+        elif is_time:
+            columns[name] = np.asarray(data, dtype=np.float64)
             units[name] = unit
         else:
             z = data.astype(np.complex128)
@@ -209,16 +238,16 @@ def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
         })
     assert abscissa is not None
     first = sets[0]
-    rate = None
+    step = start = None
     if is_time:
         inc = float(first.get("abscissa_inc", 0.0))
         if int(first.get("abscissa_spacing", 0)) == 1 and inc > 0:
-            # Rebuild from min + k*inc: pyuff's x is that already, but ASCII and binary
-            # files then give bit-identical time channels.
-            abscissa = float(first.get("abscissa_min", 0.0)) + inc * np.arange(len(abscissa), dtype=np.float64)
-            rate = 1.0 / inc
-        columns = {"time": abscissa, **columns}
-        units = {"time": "s", **units}
+            # The layout step builds the time as min + k*inc: pyuff's x is that already, but
+            # ASCII and binary files then give bit-identical time channels.
+            step, start = inc, float(first.get("abscissa_min", 0.0))
+        else:
+            columns = {"time": abscissa, **columns}
+            units = {"time": "s", **units}
     else:
         columns = {"frequency": abscissa, **columns}
         units = {"frequency": "Hz", **units}
@@ -227,4 +256,4 @@ def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
         "dofs": [r["channel"] for r in records],
     }
     fmt = "uff58b" if binary else "uff58"
-    return RawTable(fmt, columns, units, file_meta, warnings), rate
+    return RawTable(fmt, columns, units, file_meta, warnings, time_step=step, time_start=start)

@@ -196,6 +196,10 @@ def _choose_layout(kind: KindSpec, present: set[str], found: list[str], meta: Ma
     hint = ""
     if "axis" in missing and kind.name in AXIS_KINDS:
         hint = " (or give meta.axis = 'y1' or 'y2' for a single-axis file)"
+    elif missing == ["time"]:
+        hint = " (choose the column that holds the time, or give the sample rate in the import settings)"
+    elif missing == ["frequency"]:
+        hint = " (choose the column that holds the frequency, or give the frequency step in the import settings)"
     alternatives = ""
     if len(kind.layouts) > 1:
         alternatives = "; accepted column sets: " + " | ".join(",".join(layout) for layout in kind.layouts)
@@ -336,7 +340,8 @@ def build_dataset(raw: RawTable, kind: KindSpec, meta: dict[str, Any], *, sample
         merged[key] = jsonable(value)
     merged["kind"] = kind.name
     merged["source_format"] = raw.format
-    renamed = {src: dst for src, dst in names.items() if src != dst}
+    origin = {now: file_name for file_name, now in raw.renamed.items()}
+    renamed = {origin.get(src, src): dst for src, dst in names.items() if origin.get(src, src) != dst}
     if renamed:
         merged["column_map"] = renamed
     if original:

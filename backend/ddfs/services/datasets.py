@@ -161,7 +161,7 @@ def import_file(
         if existing is not None:
             return None, existing
         prepared, pending = prepare_upload(spooled=spooled, filename=path.name, kind=kind, meta=options.get("meta"),
-                                           limits=limits, isolation=isolation, tmp_dir=tmp_dir)
+                                           settings=options.get("settings"), limits=limits, isolation=isolation, tmp_dir=tmp_dir)
         with session_scope(factory, write=True) as session:
             existing = repo.id_with_content(session, sha256=spooled.sha256, kind=kind)  # stored meanwhile by another importer
             if existing is not None:
@@ -219,12 +219,13 @@ class PendingParse:
         return ParseChild(self._path, filename=self.filename, arrays_path=self._arrays, limits=self._limits, isolation=self._isolation,
                           encode=repo.encode_channel)
 
-    def hint(self, *, kind: str | None, meta: dict[str, Any] | None) -> None:
+    def hint(self, *, kind: str | None, meta: dict[str, Any] | None, settings: dict[str, Any] | None = None) -> None:
         """The request as known so far (the fields sent before the file)."""
         if self._child is not None:
-            self._child.hint(kind, meta)
+            self._child.hint(kind, meta, settings)
 
-    def finish(self, *, spooled: Spooled, kind: str, meta: dict[str, Any] | None) -> PreparedUpload:
+    def finish(self, *, spooled: Spooled, kind: str, meta: dict[str, Any] | None,
+               settings: dict[str, Any] | None = None) -> PreparedUpload:
         """The whole file is spooled: wait for the parse; a bad file raises here."""
         _check_kind(kind)
         if spooled.size == 0:
@@ -235,7 +236,7 @@ class PendingParse:
                 raise IngestError("Server busy", f"no parse slot came free within {self._isolation.timeout_s:g} s "
                                   "(DDFS_PARSE_CONCURRENCY parses at once per server process); send the file again later", status=503)
             self._child = self._start()
-        self._child.complete(spooled.size, kind, meta or {})
+        self._child.complete(spooled.size, kind, meta or {}, settings)
         try:
             result = self._child.result()
         finally:
@@ -256,7 +257,7 @@ class PendingParse:
 
 
 def prepare_upload(
-    *, spooled: Spooled, filename: str, kind: str, meta: dict[str, Any] | None = None,
+    *, spooled: Spooled, filename: str, kind: str, meta: dict[str, Any] | None = None, settings: dict[str, Any] | None = None,
     limits: IngestLimits = DEFAULT_LIMITS, isolation: Isolation | None = None, tmp_dir: Path | None = None,
 ) -> tuple[PreparedUpload, PendingParse | None]:
     """Parse a whole spooled upload and encode its channels, touching no database (so no write
@@ -269,11 +270,11 @@ def prepare_upload(
     if isolation is not None:
         pending = PendingParse(spooled.path, filename=filename, tmp_dir=tmp_dir or spooled.path.parent, limits=limits, isolation=isolation)
         try:
-            return pending.finish(spooled=spooled, kind=kind, meta=meta), pending
+            return pending.finish(spooled=spooled, kind=kind, meta=meta, settings=settings), pending
         except BaseException:
             pending.close()
             raise
-    parsed = parse_file(spooled.path, filename=filename, kind=kind, meta=meta or {}, limits=limits)
+    parsed = parse_file(spooled.path, filename=filename, kind=kind, meta=meta or {}, settings=settings, limits=limits)
     _check_channels(parsed.measurement)
     # zstd and hashlib release the GIL: two threads encode two channels at once.
     with ThreadPoolExecutor(max_workers=2, thread_name_prefix="encode") as pool:
@@ -291,6 +292,7 @@ def store_spooled(
     name: str | None = None,
     tags: Sequence[str] = (),
     meta: dict[str, Any] | None = None,
+    settings: dict[str, Any] | None = None,
     source_ids: Sequence[int] = (),
     source_job_id: int | None = None,
     limits: IngestLimits = DEFAULT_LIMITS,
@@ -306,7 +308,8 @@ def store_spooled(
         _check_rig(session, rig_id)
         _check_lengths(filename=filename, name=name)
         if prepared is None:
-            prepared, pending = prepare_upload(spooled=spooled, filename=filename, kind=kind, meta=meta, limits=limits, isolation=isolation)
+            prepared, pending = prepare_upload(spooled=spooled, filename=filename, kind=kind, meta=meta, settings=settings,
+                                               limits=limits, isolation=isolation)
         parsed = prepared.parsed
         with spooled.path.open("rb") as original:
             blobs.put_file(session, original, sha256=spooled.sha256, size=spooled.size, codec="raw")

@@ -38,10 +38,6 @@ def build() -> None:
     case("empty.csv", "hammer", 422, "empty").write_bytes(b"")
     text("blank_lines_only.csv", "\n\n  \n", "hammer", 422, "empty")
     text("header_only.csv", "time,force,acc\n", "hammer", 422, "no data rows")
-    text("header_is_numbers.csv", "0,1,2\n1,2,3\n", "hammer", 422, "header row")
-    # A header-less FRF export (frequency, re, im) whose first row repeats a value: "missing header",
-    # not "duplicate column" (issue 12), with the documented header-less FRF format named.
-    text("frf_header_less.csv", "0,0.5,0.5\n1,0.4,0.6\n2,0.3,0.7\n", "frf", 422, "text FRF format")
     text("missing_force.csv", "time,velocity,Fz\n0,0.01,3\n0.1,0.01,3\n", "friction", 422,
          "columns 'axis', 'force' are required for kind 'friction' (or give meta.axis")
     text("missing_force_axis_given.csv", "time,velocity,Fz\n0,0.01,3\n0.1,0.01,3\n", "friction", 422,
@@ -67,11 +63,11 @@ def build() -> None:
     text("frf_lonely_re.csv", "frequency,H11_re,H12_re,H12_im\n1,1,1,1\n2,1,1,1\n", "frf", 422, "'H11_re' has no partner")
     text("frf_frequency_not_increasing.csv", "frequency,H_re,H_im\n1,1,1\n3,1,1\n2,1,1\n", "frf", 422, "frequency must increase strictly")
     text("modal_bad_mode.csv", "mode,frequency\n1,48.4\n1.5,147.5\n", "modal_table", 422, "whole numbers")
-    text("duplicate_header.csv", "time,force,force\n0,1,2\n", "hammer", 422, "'force' appear more than once")
     # --- encodings -------------------------------------------------------------------
-    case("latin1.csv", "pitch_error", 422, "at offset 19 is not valid UTF-8").write_bytes(
+    # Not UTF-8 is read as Windows-1252 unless an encoding is given: here UTF-8 is.
+    case("latin1.csv", "pitch_error", 422, "at offset 19 is not valid UTF-8", {"encoding": "utf-8"}).write_bytes(
         "time [s],position [\u00b5m],theta_gx\n0,1,2\n".encode("latin-1"))
-    case("utf16_no_bom.csv", "hammer", 422, "UTF-16 without a BOM").write_bytes("time,force,acc\n0,1,2\n".encode("utf-16-le"))
+    case("nul_bytes.csv", "hammer", 422, "NUL characters").write_bytes(b"time,force,acc\n0,1,2\n0.001,\x00\x00,2\n")
     # --- formats not accepted --------------------------------------------------------
     case("spreadsheet.xlsx", "hammer", 415, "export the sheet as CSV").write_bytes(b"PK\x03\x04" + bytes(60))
     case("data.parquet", "hammer", 415, "extension '.parquet'").write_bytes(b"PAR1" + bytes(40))
@@ -83,9 +79,9 @@ def build() -> None:
     case("truncated.tdms", "hammer", 422, "TDMS file: it is empty, truncated or corrupt").write_bytes(raw[: len(raw) // 2])
     case("garbage_after_leadin.tdms", "hammer", 422, "TDMS file: it is empty, truncated or corrupt").write_bytes(b"TDSm" + bytes(range(256)) * 4)
     text("not_tdms.tdms", "time,force\n0,1\n", "hammer", 422, "lead-in 'TDSm'")
-    write_tdms(case("two_groups.tdms", "hammer", 422, "choose one with meta.group"),
+    write_tdms(case("two_groups.tdms", "hammer", 422, "choose one with the group setting"),
                {"run1": {"force": (np.ones(8), {})}, "run2": {"force": (np.ones(8), {})}})
-    write_tdms(case("unknown_group.tdms", "hammer", 422, "meta.group 'run9' is not in the file; groups: run1", {"group": "run9"}),
+    write_tdms(case("unknown_group.tdms", "hammer", 422, "'run9' (meta.group or the group setting) is not in the file; groups: run1", {"group": "run9"}),
                {"run1": {"force": (np.ones(8), {})}})
     write_tdms(case("ragged_channels.tdms", "hammer", 422, "same length"),
                {"run": {"force": (np.ones(8), {"wf_increment": 1e-3}), "acc": (np.ones(5), {"wf_increment": 1e-3})}})
@@ -122,7 +118,7 @@ def build() -> None:
     with open(path, "r+b") as fh:
         fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, HDF5 schema 1.00 .".ljust(116, b" "))
     # --- text FRF --------------------------------------------------------------------
-    text("frf_no_step.txt", "(1+2j)\n(3-1j)\n", "frf", 422, "give meta.frequency_step")
+    text("frf_no_step.txt", "(1+2j)\n(3-1j)\n", "frf", 422, "give the frequency step")
     text("frf_bad_literal.txt", "(1+2j)\n(3-1j)\n__import__('os')\n", "frf", 422, "line 3", {"frequency_step": 1.0})
     text("frf_text_wrong_kind.txt", "(1+2j)\n(3-1j)\n", "hammer", 422, "upload it with kind 'frf'")
     # --- found in review: once accepted with data lost, or a crash ----------------------
