@@ -86,6 +86,8 @@ def test_client_against_a_real_server(fresh_db_url, tmp_path, monkeypatch):
         assert data.decimated is False
         for name, values in data.channels.items():
             np.testing.assert_array_equal(arrays[name], np.array(values, dtype=float))
+        by_parquet = lab.channels(frf_id, ["frequency"], wire="parquet")
+        assert list(by_parquet) == ["frequency"] and np.array_equal(by_parquet["frequency"], arrays["frequency"])
         frame = lab.dataframe(frf_id, channels=["frequency", f"{result.outputs[0]}__force_re"])
         assert isinstance(frame, pd.DataFrame) and list(frame.columns) == ["frequency", f"{result.outputs[0]}__force_re"]
         assert frame.attrs["units"]["frequency"] == "Hz" and frame.attrs["units"][f"{result.outputs[0]}__force_re"] == "m/s^2/N"

@@ -3,9 +3,9 @@
 Responses are read into the models generated from the server's OpenAPI document
 (:mod:`ddfs.client.models`); the calls are declared once in :data:`CALLS` (method, path and the
 parameters sent), which ``tests/client/test_schemas.py`` checks against the same document.
-Channels come as Parquet at full resolution and are handed out as NumPy arrays or a pandas
-DataFrame. A 503 (or 429) answer is retried after its ``Retry-After``; uploads and job
-submissions carry an ``Idempotency-Key``, so a retried request never stores twice.
+Channels come at full resolution as an Arrow IPC stream (or Parquet) and are handed out as
+NumPy arrays or a pandas DataFrame. A 503 (or 429) answer is retried after its ``Retry-After``;
+uploads and job submissions carry an ``Idempotency-Key``, so a retried request never stores twice.
 """
 
 from __future__ import annotations
@@ -55,6 +55,7 @@ CALLS: dict[str, Call] = {
     "dataset": Call("GET", "/api/v1/datasets/{dataset_id}"),
     "data": Call("GET", "/api/v1/datasets/{dataset_id}/data", ("channels", "start", "stop", "max_points")),
     "parquet": Call("GET", "/api/v1/datasets/{dataset_id}/parquet", ("channels",)),
+    "arrow": Call("GET", "/api/v1/datasets/{dataset_id}/arrow", ("channels",)),
     "dataset_uff": Call("GET", "/api/v1/datasets/{dataset_id}/uff", ("binary",)),
     "dataset_mat": Call("GET", "/api/v1/datasets/{dataset_id}/mat", ("version",)),
     "job_kinds": Call("GET", "/api/v1/jobs/kinds"),
@@ -261,20 +262,28 @@ class Client:
         params = {"channels": list(channels) if channels else None, "start": start, "stop": stop, "max_points": max_points}
         return models.ChannelData.model_validate(self._json("data", path_args={"dataset_id": dataset_id}, params=params))
 
-    def table(self, dataset_id: int, channels: Sequence[str] | None = None):
+    def table(self, dataset_id: int, channels: Sequence[str] | None = None, *, wire: str = "arrow"):
         """The channels at full resolution as a ``pyarrow.Table`` (units in each field's
-        metadata, the dataset's facts in the schema's ``ddfs`` key)."""
+        metadata, the dataset's facts in the schema's ``ddfs`` key), sent as an Arrow IPC
+        stream (``wire="arrow"``: read without decoding, the arrays are the answer's bytes) or
+        as Parquet (``wire="parquet"``)."""
         import pyarrow as pa
+
+        if wire not in ("arrow", "parquet"):
+            raise ValueError(f"wire must be 'arrow' or 'parquet', got {wire!r}")
+        response = self._request(wire, path_args={"dataset_id": dataset_id}, params={"channels": list(channels) if channels else None})
+        buffer = pa.py_buffer(response.content)
+        if wire == "arrow":
+            return pa.ipc.open_stream(buffer).read_all()
         import pyarrow.parquet as pq
 
-        response = self._request("parquet", path_args={"dataset_id": dataset_id},
-                                 params={"channels": list(channels) if channels else None})
-        return pq.read_table(pa.py_buffer(response.content))
+        return pq.read_table(buffer)
 
-    def channels(self, dataset_id: int, channels: Sequence[str] | None = None) -> dict[str, np.ndarray]:
+    def channels(self, dataset_id: int, channels: Sequence[str] | None = None, *, wire: str = "arrow") -> dict[str, np.ndarray]:
         """``{name: float64 array}`` of the channels at full resolution (NaN where a channel is
-        shorter than the longest)."""
-        table = self.table(dataset_id, channels)
+        shorter than the longest; the arrays are read-only views of the answer, as pyarrow
+        gives them: ``.copy()`` one to change it)."""
+        table = self.table(dataset_id, channels, wire=wire)
         return {name: table.column(name).to_numpy() for name in table.column_names}
 
     def units(self, dataset_id: int) -> dict[str, str]:
