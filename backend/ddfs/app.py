@@ -49,7 +49,7 @@ def background_work(settings: Settings, engine: Engine, *, wake_address: str | N
     if settings.runs_jobs_in_server:
         job_engine = InProcessEngine(settings.database_url, factory=make_session_factory(engine), workers=settings.job_workers,
                                      heartbeat_s=settings.heartbeat_s, keep_freed_memory=settings.keep_freed_memory,
-                                     wake_address=wake_address)
+                                     wake_address=wake_address, busy_timeout_s=settings.sqlite_busy_timeout_s)
         job_engine.start()
     checkpointer = WalCheckpointer(engine).start() if settings.is_sqlite else None
     try:
@@ -88,7 +88,7 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
     With ``warm`` (``ddfs serve``) the app starts serving only after :func:`warm_up`; else the
     parse fork server starts beside the first requests."""
     settings = settings or get_settings()
-    engine = engine if engine is not None else make_engine(settings.database_url)
+    engine = engine if engine is not None else make_engine(settings.database_url, busy_timeout_s=settings.sqlite_busy_timeout_s)
     session_factory = make_session_factory(engine)
 
     @asynccontextmanager

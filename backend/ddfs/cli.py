@@ -19,7 +19,7 @@ def _engine(settings: Settings):
     # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.storage.database import make_engine
 
-    return make_engine(settings.database_url)
+    return make_engine(settings.database_url, busy_timeout_s=settings.sqlite_busy_timeout_s)
 
 
 def cmd_migrate(args, settings: Settings) -> int:

@@ -30,6 +30,8 @@ class Settings(BaseSettings):
     data_dir: Path = Field(default=Path("./data"), description="Folder for the SQLite file and temporary uploads.")
     database_url: str = Field(default="", description="SQLAlchemy URL; default sqlite:///<data dir>/ddfs.db.")
     max_upload_mb: float = Field(default=512, gt=0, description="Largest accepted upload, in MiB; enforced while streaming.")
+    sqlite_busy_timeout_s: float = Field(default=30.0, gt=0, le=600, description="How long a write waits for SQLite's write lock "
+                                         "before it is refused as busy (503 with Retry-After).")
     job_workers: int = Field(default=1, ge=0, description="Worker processes `ddfs serve` runs for jobs on the embedded default.")
     serve_workers: int = Field(default=0, ge=0, le=64, description="HTTP processes of `ddfs serve` (0: one per core); "
                                "the job dispatcher, migrations and checkpoints stay in one process whatever their number.")

@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 from sqlalchemy import func, select
 
+from ddfs.ingest import measurement_to_csv
+from ddfs.science.measurement import Measurement
 from ddfs.storage.database import make_engine, make_session_factory
 from ddfs.storage import datasets as repo
 from ddfs.storage import blobs
@@ -73,6 +75,11 @@ def test_export_from_sqlite_restore_elsewhere(tmp_path, target, request):
     ds, _ = dsvc.import_file(factory=factory, path=tmp_path / "s.csv", kind="sweep_sine", tmp_dir=tmp_path / "tmp",
                              max_bytes=10**8, rig_id=rig_id, tags=["t1"], meta={"inputs": ["u1"], "outputs": ["y1"]})
     ds_id = ds.id
+    # a dataset a job made: its channels and no original file
+    made = Measurement.from_arrays({"time": cols["time"], "y1": cols["y1"] * 2}, units={"time": "s", "y1": "m"})
+    with factory.begin() as s:
+        made_id = repo.create(s, kind="sweep_sine", name="made by a job", fmt="derived", original_filename="job.csv", original=None,
+                              original_sha256=None, measurement=made, meta={"inputs": ["time"], "outputs": ["y1"]}).id
     engine.dispose()
     backup = tmp_path / "backup.zip"
     ddfs("export", str(backup), url=source_url, data_dir=tmp_path)
@@ -96,6 +103,9 @@ def test_export_from_sqlite_restore_elsewhere(tmp_path, target, request):
             assert [t.tag for t in ds.tags] == ["t1"]
             np.testing.assert_array_equal(repo.load_channels(s, ds, ["y1"])["y1"], cols["y1"])
             assert blobs.read(s, ds.sha256) == content
+            assert repo.get(s, made_id).sha256 is None
+        assert b"".join(dsvc.csv_chunks(make_session_factory(engine), made_id)) == measurement_to_csv(made)
+        with make_session_factory(engine)() as s:
             # New rows after a restore get fresh ids (sequences moved past the restored ones).
             from ddfs.services import rigs as rsvc
 

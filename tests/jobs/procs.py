@@ -33,6 +33,23 @@ def ddfs_env(database_url: str, data_dir: Path, **extra: str) -> dict[str, str]:
     return env
 
 
+PASSWORD = "a long enough password"
+
+
+def admin_token(database_url: str, data_dir: Path, name: str = "ada") -> str:
+    """Migrate, add admin ``name`` (password :data:`PASSWORD`) and return a write token of
+    theirs, through the real CLI (for servers run with ``DDFS_AUTH=on``)."""
+    env = ddfs_env(database_url, data_dir, DDFS_PASSWORD=PASSWORD)
+
+    def cli(*args: str) -> str:
+        return subprocess.run([sys.executable, "-m", "ddfs.cli", *args], env=env, cwd=REPO, check=True, capture_output=True,
+                              text=True).stdout
+
+    cli("migrate")
+    cli("user", "add", name, "--role", "admin")
+    return cli("token", "create", name, "--scope", "write").strip().splitlines()[-1]
+
+
 def wait_healthy(base: str, timeout: float = STARTUP_TIMEOUT_S) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

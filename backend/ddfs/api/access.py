@@ -58,10 +58,12 @@ def _from_token(request: Request, secret: str) -> Principal:
     with factory() as s:
         principal, stale = access.principal_for_token(session=s, secret=secret)
     if stale:
+        # Bookkeeping, not the request's work: skipped rather than waited for while another
+        # writer holds SQLite's lock (a read would otherwise wait the busy timeout, then fail).
         try:
-            with session_scope(factory, write=True) as s:
+            with session_scope(factory, write=True, wait=False) as s:
                 access.touch_token(session=s, token_id=principal.token_id)
-        except OperationalError as exc:  # a busy SQLite writer: the next use records it
+        except OperationalError as exc:  # busy: the next use records it
             log.info("token %s last-used time not recorded: %s", principal.token_id, exc.orig)
     return principal
 

@@ -80,8 +80,9 @@ class DatasetOut(BaseModel):
     name: str
     format: str
     original_filename: str
-    size: int = Field(description="Size of the original file, bytes.")
-    sha256: str
+    size: int | None = Field(description="Size of the original file, bytes; null for a dataset a job made, which has no "
+                             "original file (its /file and /csv are the CSV written from its channels).")
+    sha256: str | None = Field(description="SHA-256 of the original file; null when it has none (see size).")
     channels: list[ChannelOut]
     sample_rate: float | None = Field(description="Samples per second (Hz), for uniformly sampled records.")
     n_samples: int

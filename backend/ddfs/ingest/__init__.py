@@ -16,7 +16,7 @@ from typing import Any, Mapping
 
 from .dataset import ParsedDataset
 from .errors import IngestError
-from .export import measurement_to_csv
+from .export import csv_header, measurement_to_csv
 from .formats import ACCEPTED, FORMATS, HEAD_BYTES, FileFormat, detect_format, detect_format_of
 from .kinds import KINDS, ColumnSpec, KindSpec
 from .layout import lay_out, relevant_settings
@@ -28,7 +28,8 @@ from .validate import build_dataset, check_meta, kind_spec
 
 __all__ = [
     "ACCEPTED", "FORMATS", "KINDS", "ColumnSpec", "FileFormat", "ImportSettings", "IngestError", "IngestLimits", "KindSpec",
-    "ParsedDataset", "ReceivedFile", "checked_request", "detect_format", "measurement_to_csv", "parse_file", "parse_received",
+    "ParsedDataset", "ReceivedFile", "checked_request", "csv_header", "detect_format", "measurement_to_csv", "parse_file",
+    "parse_received",
 ]
 
 

@@ -16,12 +16,12 @@ from __future__ import annotations
 import csv
 import io
 import re
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
 import pandas as pd
 
-__all__ = ["FORMULA_START", "neutralise_formula", "rows_csv", "columns_csv"]
+__all__ = ["FORMULA_START", "column_blocks_csv", "columns_csv", "neutralise_formula", "rows_csv"]
 
 #: What spreadsheets read as the start of a formula (OWASP, "CSV Injection").
 FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n")
@@ -61,13 +61,26 @@ def rows_csv(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
 
 def columns_csv(header: Sequence[str], columns: Sequence[np.ndarray]) -> bytes:
     """Numeric columns of one length (a dataset's channels), as UTF-8 bytes; only the header
-    is text. Written by pandas, whose float formatting is ``repr``'s and many times faster than
-    a row loop for millions of values."""
-    lengths = {len(c) for c in columns}
-    if len(lengths) > 1:
-        raise ValueError(f"columns differ in length, cannot write one CSV table: {sorted(lengths)}")
+    is text (:func:`column_blocks_csv` of one block)."""
+    return b"".join(column_blocks_csv(header, [columns]))
+
+
+def column_blocks_csv(header: Sequence[str], blocks: Iterable[Sequence[np.ndarray]]) -> Iterator[bytes]:
+    """Numeric columns whose rows come a block at a time (each block one array per column, all
+    of one length), as UTF-8 bytes: the header, then each block's rows, so that the text of a
+    long record is never whole in memory. Written by pandas, whose float formatting is
+    ``repr``'s and many times faster than a row loop for millions of values; the bytes are the
+    same however the rows are split into blocks."""
     names = [neutralise_formula(str(h)) for h in header]
-    frame = pd.DataFrame({j: np.asarray(c) for j, c in enumerate(columns)}, copy=False)
-    buffer = io.StringIO()
-    frame.to_csv(buffer, index=False, header=names, lineterminator=LINE_END)
-    return buffer.getvalue().encode("utf-8")
+    first = True
+    for columns in blocks:
+        lengths = {len(c) for c in columns}
+        if len(lengths) > 1:
+            raise ValueError(f"columns differ in length, cannot write one CSV table: {sorted(lengths)}")
+        frame = pd.DataFrame({j: np.asarray(c) for j, c in enumerate(columns)}, copy=False)
+        buffer = io.StringIO()
+        frame.to_csv(buffer, index=False, header=names if first else False, lineterminator=LINE_END)
+        first = False
+        yield buffer.getvalue().encode("utf-8")
+    if first:  # no rows: the header alone
+        yield rows_csv(header, []).encode("utf-8")

@@ -7,6 +7,8 @@ the product's one CSV writer (:mod:`ddfs.ingest.csv_writer`: shortest round-trip
 
 from __future__ import annotations
 
+from typing import Iterable
+
 from ddfs.science.measurement import Measurement
 
 from .csv_writer import columns_csv
@@ -23,5 +25,11 @@ def measurement_to_csv(measurement: Measurement) -> bytes:
     lengths = {c.name: c.length for c in measurement.channels}
     if len(set(lengths.values())) > 1:
         raise ValueError(f"channels differ in length, cannot write one CSV table: {lengths}")
-    header = [f"{c.name} [{c.unit}]" if c.unit else c.name for c in measurement.channels]
-    return columns_csv(header, [c.values for c in measurement.channels])
+    return columns_csv(csv_header(measurement.channels), [c.values for c in measurement.channels])
+
+
+def csv_header(channels: Iterable) -> list[str]:
+    """The CSV header cells of ``channels`` (anything with ``name`` and ``unit``: a
+    measurement's channels or a stored dataset's): ``name [unit]``, or ``name`` when
+    dimensionless."""
+    return [f"{c.name} [{c.unit}]" if c.unit else c.name for c in channels]

@@ -39,7 +39,8 @@ class NewDataset:
     meta: dict[str, Any] = field(default_factory=dict)
     source_ids: tuple[int, ...] = ()
     tags: tuple[str, ...] = ()
-    # The stored "original file" of a derived dataset is its CSV rendering.
+    # The name its CSV is downloaded under (GET /datasets/{id}/file): a dataset a job makes is
+    # stored as its channels alone, with no original file.
     filename: str = "derived.csv"
 
 

@@ -23,14 +23,14 @@ from ddfs.allocator import keep_freed_memory
 from ddfs.lifetime import exit_with_parent
 from ddfs.jobs.runner import execute_job, stall_after_s
 from ddfs.storage import jobs as repo
-from ddfs.storage.database import make_engine, make_session_factory, session_scope
+from ddfs.storage.database import SQLITE_BUSY_TIMEOUT_S, make_engine, make_session_factory, session_scope
 
 log = logging.getLogger("ddfs.jobs")
 
 _child_factory = None
 
 
-def _child_init(database_url: str, keep_memory: bool, parent_pid: int) -> None:
+def _child_init(database_url: str, busy_timeout_s: float, keep_memory: bool, parent_pid: int) -> None:
     global _child_factory
     # Polled, not PR_SET_PDEATHSIG: the pool starts its processes from the dispatcher's and
     # the pool's own threads, whose end is not the server's. A job cut off so is run again by
@@ -38,7 +38,7 @@ def _child_init(database_url: str, keep_memory: bool, parent_pid: int) -> None:
     exit_with_parent(parent_pid)
     if keep_memory:
         keep_freed_memory()
-    _child_factory = make_session_factory(make_engine(database_url))
+    _child_factory = make_session_factory(make_engine(database_url, busy_timeout_s=busy_timeout_s))
 
 
 def _child_run(job_id: int, worker_id: str, heartbeat_s: float) -> str:
@@ -85,11 +85,13 @@ class RemoteWake:
 
 class InProcessEngine:
     def __init__(self, database_url: str, *, factory, workers: int, heartbeat_s: float, poll_s: float = 0.5,
-                 keep_freed_memory: bool = False, wake_address: str | None = None):
+                 keep_freed_memory: bool = False, wake_address: str | None = None,
+                 busy_timeout_s: float = SQLITE_BUSY_TIMEOUT_S):
         """``factory``: the server's session factory (its one engine) for the dispatcher;
         ``database_url`` is for the job processes, which build their own; at ``wake_address``
         (:func:`wake_address`) the server's HTTP processes say a job was queued."""
         self.database_url = database_url
+        self.busy_timeout_s = busy_timeout_s  # the job processes' wait for SQLite's write lock
         self.keep_freed_memory = keep_freed_memory  # in the job processes (ddfs.allocator)
         self.workers = max(1, workers)
         self.heartbeat_s = heartbeat_s
@@ -109,7 +111,7 @@ class InProcessEngine:
         # spawn, not fork: the server has threads (and an event loop) that must not be copied.
         ctx = multiprocessing.get_context("spawn")
         return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_child_init,
-                                   initargs=(self.database_url, self.keep_freed_memory, os.getpid()))
+                                   initargs=(self.database_url, self.busy_timeout_s, self.keep_freed_memory, os.getpid()))
 
     def start(self) -> None:
         self._pool = self._new_pool()

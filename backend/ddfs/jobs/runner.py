@@ -18,7 +18,6 @@ from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import Session, sessionmaker
 
 from ddfs import __version__
-from ddfs.ingest import measurement_to_csv
 from ddfs.jobs.context import InputDataset, JobCancelled, JobContext, JobInputError, JobOutput
 from ddfs.jobs.registry import kinds
 from ddfs.jobs.results import validate_result
@@ -27,7 +26,6 @@ from ddfs.science.rig import RigParameters, RigValidationError
 from ddfs.storage import datasets as dataset_repo
 from ddfs.storage import jobs as repo
 from ddfs.storage import rigs as rig_repo
-from ddfs.storage.blobs import sha256_of
 from ddfs.storage.database import session_scope
 from ddfs.storage.models import Job
 
@@ -220,6 +218,11 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
         # is a bug in the kind, recorded on the job and never stored.
         raw = output.result.model_dump(mode="json") if isinstance(output.result, BaseModel) else dict(output.result)
         result = validate_result(kind.result, kind.name, jsonable(raw)).model_dump(mode="json")
+        # The outputs are encoded (compressed, hashed, their overviews built) before the write
+        # transaction opens, and stored as their channels alone: no CSV text of them, which cost
+        # more than the simulation it came from (3.2 s for a 10 s run's 1.2 M values), with the
+        # store's write lock held. The transaction only copies bytes in.
+        encoded = [dataset_repo.encode_channels(nd.measurement) for nd in output.datasets]
     except JobLost:
         return RunOutcome(job_id, "lost")
     except JobCancelled:
@@ -243,12 +246,12 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
 
     def write(s: Session) -> bool:
         new_ids = []
-        for nd in output.datasets:
-            csv = measurement_to_csv(nd.measurement)
+        for nd, channels in zip(output.datasets, encoded):
             ds = dataset_repo.create(
-                s, kind=nd.kind, name=nd.name, fmt="derived", original_filename=nd.filename, original=csv,
-                original_sha256=sha256_of(csv), measurement=nd.measurement, meta=dict(nd.meta), rig_id=provenance["rig_id"],
+                s, kind=nd.kind, name=nd.name, fmt="derived", original_filename=nd.filename, original=None,
+                original_sha256=None, measurement=nd.measurement, meta=dict(nd.meta), rig_id=provenance["rig_id"],
                 tags=nd.tags, source_ids=nd.source_ids or tuple(provenance["dataset_ids"]), source_job_id=job_id,
+                encoded=channels,
             )
             new_ids.append(ds.id)
         if new_ids:

@@ -6,22 +6,33 @@ writer and ``ON DELETE`` rules hold as they do on PostgreSQL.
 
 from __future__ import annotations
 
+import sqlite3
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator
 
 from sqlalchemy import create_engine, event, text
 from sqlalchemy.engine import Connection, Engine
+from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import Session, sessionmaker
 
 
 # Execution option marking a session that will write (see the SQLite "begin" hook below).
 WRITE_OPTION = "ddfs_write"
+#: Its value for a write that is given up, rather than waited for, while another writer holds
+#: SQLite's lock (a bookkeeping write such as an API token's last-used time).
+WRITE_IF_FREE = "if_free"
+
+#: How long a write waits for SQLite's write lock before it fails as busy (the API answers 503).
+SQLITE_BUSY_TIMEOUT_S = 30.0
 
 
-def for_writing(session: Session) -> Session:
-    """Declare, before its first statement, that ``session`` will write."""
-    session.connection(execution_options={WRITE_OPTION: True})
+def for_writing(session: Session, *, wait: bool = True) -> Session:
+    """Declare, before its first statement, that ``session`` will write.
+
+    ``wait=False``: on SQLite, fail at once (``OperationalError``, database is locked) when
+    another connection holds the write lock, instead of waiting up to the busy timeout."""
+    session.connection(execution_options={WRITE_OPTION: True if wait else WRITE_IF_FREE})
     return session
 
 
@@ -50,15 +61,17 @@ BINARY_RESULTS = "ddfs_binary_results"
 SQLITE_PAGE_BYTES = 16384
 
 
-def make_engine(url: str, **kwargs) -> Engine:
-    """Create an engine for ``url`` with the per-dialect settings the store relies on."""
+def make_engine(url: str, *, busy_timeout_s: float = SQLITE_BUSY_TIMEOUT_S, **kwargs) -> Engine:
+    """Create an engine for ``url`` with the per-dialect settings the store relies on
+    (``busy_timeout_s``: SQLite's wait for the write lock)."""
     if url.startswith("sqlite"):
         path = url.split("///", 1)[-1]
         if path and path != ":memory:":
             Path(path).parent.mkdir(parents=True, exist_ok=True)
         # The API serves requests from a thread pool: one connection per thread is safe with
         # check_same_thread off because a Session never crosses threads.
-        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30}, **kwargs)
+        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": busy_timeout_s}, **kwargs)
+        busy_ms = int(busy_timeout_s * 1000)
 
         @event.listens_for(engine, "connect")
         def _sqlite_pragmas(dbapi_conn, _record) -> None:
@@ -88,7 +101,21 @@ def make_engine(url: str, **kwargs) -> Engine:
             # Sent on the driver's connection: through exec_driver_sql it cost 0.05 ms of every
             # request's CPU (a statement's whole execution path, for four bytes).
             write = conn.get_execution_options().get(WRITE_OPTION)
-            conn.connection.dbapi_connection.execute("BEGIN IMMEDIATE" if write else "BEGIN")
+            driver = conn.connection.dbapi_connection
+            try:
+                if write == WRITE_IF_FREE:
+                    driver.execute("PRAGMA busy_timeout = 0")
+                    try:
+                        driver.execute("BEGIN IMMEDIATE")
+                    finally:
+                        driver.execute(f"PRAGMA busy_timeout = {busy_ms}")
+                else:
+                    driver.execute("BEGIN IMMEDIATE" if write else "BEGIN")
+            except sqlite3.Error as exc:
+                # SQLAlchemy does not wrap what a "begin" hook raises: a busy database reached
+                # the API as a raw sqlite3.OperationalError, a 500 instead of the 503 of an
+                # OperationalError (and uncaught where a busy write is to be skipped).
+                raise DBAPIError.instance("BEGIN", None, exc, sqlite3.Error) from None
 
         return engine
     kwargs.setdefault("pool_pre_ping", True)
@@ -147,12 +174,13 @@ class WalCheckpointer:
 
 
 @contextmanager
-def session_scope(factory: sessionmaker[Session], *, write: bool = False) -> Iterator[Session]:
-    """One unit of work: commit on success, roll back on any error."""
+def session_scope(factory: sessionmaker[Session], *, write: bool = False, wait: bool = True) -> Iterator[Session]:
+    """One unit of work: commit on success, roll back on any error (``wait``: see
+    :func:`for_writing`)."""
     session = factory()
     try:
         if write:
-            for_writing(session)
+            for_writing(session, wait=wait)
         yield session
         session.commit()
     except BaseException:

@@ -54,7 +54,7 @@ def create(
     name: str,
     fmt: str,
     original_filename: str,
-    original: bytes | Path,
+    original: bytes | Path | None,
     original_sha256: str | None,
     measurement: Measurement | MeasurementOutline,
     meta: dict[str, Any],
@@ -66,9 +66,12 @@ def create(
     encoded: Sequence[EncodedChannel] | None = None,
 ) -> Dataset:
     """Store the original bytes (once per sha256; a Path is streamed in chunks and needs its
-    sha256), each channel's encoded array (``encoded``, or :func:`encode_channels` of the
-    measurement) and the row."""
-    if isinstance(original, Path):
+    sha256; None for a dataset that has none, one a job made), each channel's encoded array
+    (``encoded``, or :func:`encode_channels` of the measurement) and the row."""
+    size: int | None
+    if original is None:
+        sha, size = None, None
+    elif isinstance(original, Path):
         if original_sha256 is None:
             raise ValueError("a file original needs its sha256")
         size = original.stat().st_size
@@ -305,7 +308,9 @@ def set_tags(session: Session, ds: Dataset, tags: Sequence[str]) -> None:
 
 def delete(session: Session, ds: Dataset) -> None:
     """Delete the dataset and any blob that only it referenced."""
-    candidates = {ds.sha256, *(c.blob_sha256 for c in ds.channels), *(c.overview_sha256 for c in ds.channels if c.overview_sha256)}
+    candidates = {*(c.blob_sha256 for c in ds.channels), *(c.overview_sha256 for c in ds.channels if c.overview_sha256)}
+    if ds.sha256 is not None:
+        candidates.add(ds.sha256)
     session.delete(ds)
     session.flush()
     blobs.delete_unreferenced(session, candidates)

@@ -98,8 +98,10 @@ class Dataset(Base):
     name: Mapped[str] = mapped_column(String(300))
     format: Mapped[str] = mapped_column(String(32))
     original_filename: Mapped[str] = mapped_column(String(500))
-    sha256: Mapped[str] = mapped_column(ForeignKey("blobs.sha256", ondelete="RESTRICT"), index=True)
-    size: Mapped[int] = mapped_column(BigInteger)
+    #: The original file's blob and size; None for a dataset a job made (it has only its
+    #: channels, and its CSV is written from them when asked for).
+    sha256: Mapped[str | None] = mapped_column(ForeignKey("blobs.sha256", ondelete="RESTRICT"), index=True, nullable=True)
+    size: Mapped[int | None] = mapped_column(BigInteger, nullable=True)
     sample_rate: Mapped[float | None] = mapped_column(Float, nullable=True)
     n_samples: Mapped[int] = mapped_column(BigInteger, default=0)
     meta: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)

@@ -240,20 +240,27 @@ def dataset_figures(
 
 @router.get("/{dataset_id}/file")
 def dataset_file(dataset_id: IdPath, request: Request, session: SessionDep):
-    """The original bytes, as uploaded, streamed chunk by chunk."""
+    """The original bytes, as uploaded, streamed chunk by chunk; for a dataset a job made (no
+    original file: ``sha256`` null) its CSV, as ``.../csv`` gives it."""
     ds = service.original_file(session=session, dataset_id=dataset_id)
-    sha = ds.sha256
+    factory = request.app.state.session_factory
+    if ds.sha256 is None:
+        return _csv_response(factory, ds.id, ds.original_filename)
     # Its own session: the request's closes when the handler returns, before the body is sent.
     return StreamingResponse(
-        service.original_chunks(request.app.state.session_factory, sha), media_type="application/octet-stream",
-        headers={"Content-Disposition": attachment(ds.original_filename), "X-Content-SHA256": sha,
+        service.original_chunks(factory, ds.sha256), media_type="application/octet-stream",
+        headers={"Content-Disposition": attachment(ds.original_filename), "X-Content-SHA256": ds.sha256,
                  "Content-Length": str(ds.size)},
     )
 
 
 @router.get("/{dataset_id}/csv")
-def dataset_csv(dataset_id: IdPath, session: SessionDep):
-    """The parsed channels as CSV with ``name [unit]`` headers (SI)."""
-    ds, data = service.csv_export(session=session, dataset_id=dataset_id)
-    stem = ds.original_filename.rsplit(".", 1)[0]
-    return Response(data, media_type="text/csv", headers={"Content-Disposition": attachment(f"{stem}.csv")})
+def dataset_csv(dataset_id: IdPath, request: Request, session: SessionDep):
+    """The parsed channels as CSV with ``name [unit]`` headers (SI), written as it is sent."""
+    ds = service.csv_file(session=session, dataset_id=dataset_id)
+    return _csv_response(request.app.state.session_factory, ds.id, ds.original_filename.rsplit(".", 1)[0] + ".csv")
+
+
+def _csv_response(factory, dataset_id: int, filename: str) -> StreamingResponse:
+    return StreamingResponse(service.csv_chunks(factory, dataset_id), media_type="text/csv",
+                             headers={"Content-Disposition": attachment(filename)})
