@@ -44,108 +44,96 @@ def _starting_points(speed: np.ndarray, y: np.ndarray, delta: float) -> list[np.
     return [np.array([f_c, f_s, np.log(v_s), delta, f_v]) for v_s in candidates]
 
 
-def _fit_side(
-    speed: np.ndarray,
-    y: np.ndarray,
-    sigma: np.ndarray,
-    *,
-    direction: str,
-    fixed: Mapping[str, float],
-    delta_start: float,
-    loss: str,
-    f_scale: float | None,
-    notes: list[str],
-) -> FrictionFit:
-    """Fit ``g(u)`` to ``y = sign(v) F`` (both as magnitudes) for one data set."""
-    names = PARAMETER_NAMES
-    free = [i for i, name in enumerate(names) if name not in fixed]
-    p = len(free)
-    n = speed.shape[0]
-    if n < p:
-        raise ValueError(
-            f"{n} points ({direction} velocities) cannot determine {p} free friction parameters"
-        )
-    u_min, u_max = float(speed.min()), float(speed.max())
-    # Upper bounds keep an ill-posed fit from wandering to absurd values: no friction component
-    # is allowed to exceed ten times the largest force measured.
-    force_cap = 10.0 * max(float(np.max(np.abs(y))), np.finfo(float).tiny)
-    lower = np.array([0.0, 0.0, np.log(u_min * 1e-3), _DELTA_BOUNDS[0], 0.0])
-    upper = np.array(
-        [force_cap, force_cap, np.log(u_max * 1e2), _DELTA_BOUNDS[1], force_cap / u_max]
-    )
+class _SideProblem:
+    """Eq. 20 on one side's points as the bounded least squares :func:`_fit_side` solves.
 
-    def full(theta_free: np.ndarray, template: np.ndarray) -> np.ndarray:
-        theta = template.copy()
-        theta[free] = theta_free
+    The unknowns are ``theta = (F_C, F_S, ln v_s, delta, F_v)`` (``free`` indexes those fitted;
+    the others keep their ``template`` values). Residuals are ``(y - g(u)) / sigma``, plus a
+    vanishing ridge towards the data's own reading (the first start) that decides the directions
+    the data leave flat (e.g. F_C vs F_S vs F_v when all runs share one speed), so an ill-posed
+    fit stays at plain values instead of drifting to the bounds. Its weight makes a deviation of
+    a whole force level cost as much as residuals of 1e-4 of the force level: the bias on
+    identifiable parameters is of order 1e-8 relative.
+    """
+
+    def __init__(self, speed: np.ndarray, y: np.ndarray, sigma: np.ndarray, *, free: list[int], template: np.ndarray) -> None:
+        self.speed, self.y, self.sigma, self.free, self.template = speed, y, sigma, free, template
+        n = speed.shape[0]
+        u_max = float(speed.max())
+        # Upper bounds keep an ill-posed fit from wandering to absurd values: no friction component
+        # is allowed to exceed ten times the largest force measured.
+        force_cap = 10.0 * max(float(np.max(np.abs(y))), np.finfo(float).tiny)
+        self.lower = np.array([0.0, 0.0, np.log(float(speed.min()) * 1e-3), _DELTA_BOUNDS[0], 0.0])
+        self.upper = np.array([force_cap, force_cap, np.log(u_max * 1e2), _DELTA_BOUNDS[1], force_cap / u_max])
+        self.level = float(np.median(np.abs(y / sigma)))
+        ridge_scale = np.array([np.max(np.abs(y)), np.max(np.abs(y)), 1.0, 1.0, np.max(np.abs(y)) / u_max])
+        self.ridge_weight = 1e-4 * np.sqrt(n) * self.level / ridge_scale[free]
+        self.prior = template[free]
+
+    def full(self, theta_free: np.ndarray) -> np.ndarray:
+        theta = self.template.copy()
+        theta[self.free] = theta_free
         return theta
 
+    @staticmethod
     def params(theta: np.ndarray) -> StribeckParameters:
-        return StribeckParameters(
-            F_C=theta[0], F_S=theta[1], v_s=np.exp(theta[2]), delta=theta[3], F_v=theta[4]
-        )
+        return StribeckParameters(F_C=theta[0], F_S=theta[1], v_s=np.exp(theta[2]), delta=theta[3], F_v=theta[4])
 
-    def residual(theta: np.ndarray) -> np.ndarray:
-        return (y - friction_magnitude(speed, params(theta))) / sigma
+    def residual(self, theta: np.ndarray) -> np.ndarray:
+        return (self.y - friction_magnitude(self.speed, self.params(theta))) / self.sigma
 
-    def jacobian(theta: np.ndarray) -> np.ndarray:
-        jac = friction_magnitude_jacobian(speed, params(theta))
+    def jacobian(self, theta: np.ndarray) -> np.ndarray:
+        jac = friction_magnitude_jacobian(self.speed, self.params(theta))
         jac[:, 2] *= np.exp(theta[2])  # d/d ln v_s
-        return -jac / sigma[:, None]
+        return -jac / self.sigma[:, None]
 
+    def objective(self, x: np.ndarray) -> np.ndarray:
+        return np.concatenate((self.residual(self.full(x)), self.ridge_weight * (x - self.prior)))
+
+    def objective_jac(self, x: np.ndarray) -> np.ndarray:
+        return np.vstack((self.jacobian(self.full(x))[:, self.free], np.diag(self.ridge_weight)))
+
+    def solve(self, x0: np.ndarray, **options: Any) -> optimize.OptimizeResult:
+        lower, upper = self.lower[self.free], self.upper[self.free]
+        x0 = np.clip(x0, lower, upper)
+        x0 = np.where(x0 == lower, lower + 1e-9 * (1.0 + np.abs(lower)), x0)
+        x0 = np.where(x0 == upper, upper - 1e-9 * (1.0 + np.abs(upper)), x0)
+        return optimize.least_squares(self.objective, x0, jac=self.objective_jac, bounds=(lower, upper),
+                                      x_scale="jac", method="trf", **options)
+
+
+def _starts(speed: np.ndarray, y: np.ndarray, delta_start: float, fixed: Mapping[str, float]) -> list[np.ndarray]:
+    """:func:`_starting_points` with the fixed parameters at their values."""
     starts = _starting_points(speed, y, delta_start)
     for start in starts:
-        for i, name in enumerate(names):
+        for i, name in enumerate(PARAMETER_NAMES):
             if name in fixed:
                 start[i] = np.log(fixed[name]) if name == "v_s" else fixed[name]
-    template = starts[0].copy()
-    # A vanishing ridge towards the data's own reading (the first start) decides the directions
-    # the data leave flat (e.g. F_C vs F_S vs F_v when all runs share one speed), so an ill-posed
-    # fit stays at plain values instead of drifting to the bounds. Its weight makes a deviation of
-    # a whole force level cost as much as residuals of 1e-4 of the force level: the bias on
-    # identifiable parameters is of order 1e-8 relative.
-    level = float(np.median(np.abs(y / sigma)))
-    ridge_scale = np.array([np.max(np.abs(y)), np.max(np.abs(y)), 1.0, 1.0, np.max(np.abs(y)) / u_max])
-    ridge_weight = 1e-4 * np.sqrt(n) * level / ridge_scale[free]
-    prior = template[free]
+    return starts
 
-    def objective(x: np.ndarray) -> np.ndarray:
-        return np.concatenate((residual(full(x, template)), ridge_weight * (x - prior)))
 
-    def objective_jac(x: np.ndarray) -> np.ndarray:
-        return np.vstack((jacobian(full(x, template))[:, free], np.diag(ridge_weight)))
-
-    def solve(x0: np.ndarray, **options: Any) -> optimize.OptimizeResult:
-        x0 = np.clip(x0, lower[free], upper[free])
-        x0 = np.where(x0 == lower[free], lower[free] + 1e-9 * (1.0 + np.abs(lower[free])), x0)
-        x0 = np.where(x0 == upper[free], upper[free] - 1e-9 * (1.0 + np.abs(upper[free])), x0)
-        return optimize.least_squares(
-            objective, x0, jac=objective_jac, bounds=(lower[free], upper[free]),
-            x_scale="jac", method="trf", **options,
-        )
-
+def _best_of_starts(problem: _SideProblem, starts: list[np.ndarray], *, loss: str,
+                    f_scale: float | None) -> tuple[optimize.OptimizeResult, float | None]:
+    """The least-cost plain least squares over the starts, then (a robust ``loss``) refined
+    from it with ``f_scale`` (default: the robust scale of its residuals)."""
     result = None
     for start in starts:
-        trial = solve(start[free])
+        trial = problem.solve(start[problem.free])
         if result is None or trial.cost < result.cost:
             result = trial
     if loss != "linear":
         if f_scale is None:
-            f_scale = max(robust_sigma(result.fun[:n]), 1e-12 * max(1.0, level))
-        result = solve(result.x, loss=loss, f_scale=f_scale)
-    theta = full(result.x, template)
-    fitted = params(theta)
-    r = residual(theta)
-    jac = jacobian(theta)[:, free]
-    warnings = list(notes)
+            n = problem.speed.shape[0]
+            f_scale = max(robust_sigma(result.fun[:n]), 1e-12 * max(1.0, problem.level))
+        result = problem.solve(result.x, loss=loss, f_scale=f_scale)
+    return result, f_scale
 
-    # ---- covariance of the free parameters (theta space), then in natural units
-    dof = n - p
-    cov_free, notes_cov = free_covariance(jac, r, loss=loss, f_scale=f_scale, free_names=[names[i] for i in free])
-    warnings += notes_cov
-    covariance, stderr, ci95 = parameter_errors(cov_free, free=free, theta=theta, fixed=fixed, dof=dof)
 
-    # ---- what the velocities present can and cannot say
-    rmse = float(np.sqrt(np.mean((y - friction_magnitude(speed, fitted)) ** 2)))
+def _sampling_warnings(speed: np.ndarray, fitted: StribeckParameters, rmse: float, *, p: int,
+                       fixed: Mapping[str, float]) -> list[str]:
+    """What the velocities present can and cannot say about the fitted parameters."""
+    n, u_min, u_max = speed.shape[0], float(speed.min()), float(speed.max())
+    warnings = []
     if n < 3 * p:
         warnings.append(f"only {n} points for {p} free parameters: intervals are rough")
     levels = np.unique(np.round(np.log(speed) / np.log(1.01)))
@@ -174,11 +162,19 @@ def _fit_side(
         )
     if fitted.F_S < fitted.F_C:
         warnings.append("F_S < F_C: the data show no Stribeck dip (friction rises from rest)")
-    for i in free:
-        name = names[i]
+    return warnings
+
+
+def _determinacy_warnings(problem: _SideProblem, theta: np.ndarray, fitted: StribeckParameters,
+                          stderr: Mapping[str, float], ci95: Mapping[str, tuple[float, float]]) -> list[str]:
+    """Free parameters that sit on a bound, or whose standard error exceeds
+    :data:`_MAX_RELATIVE_STDERR` of their value."""
+    warnings = []
+    for i in problem.free:
+        name = PARAMETER_NAMES[i]
         value = getattr(fitted, name)
         at_bound = any(
-            np.isfinite(b) and abs(theta[i] - b) <= 1e-9 * (1.0 + abs(b)) for b in (lower[i], upper[i])
+            np.isfinite(b) and abs(theta[i] - b) <= 1e-9 * (1.0 + abs(b)) for b in (problem.lower[i], problem.upper[i])
         )
         if at_bound:
             lo, hi = ci95.get(name, (np.nan, np.nan))
@@ -196,11 +192,50 @@ def _fit_side(
                 f"{name} is not determined by the data (standard error {stderr[name]:.2g} {PARAMETER_UNITS[name]} "
                 f"against a value of {value:.2g} {PARAMETER_UNITS[name]})"
             )
+    return warnings
+
+
+def _fit_side(
+    speed: np.ndarray,
+    y: np.ndarray,
+    sigma: np.ndarray,
+    *,
+    direction: str,
+    fixed: Mapping[str, float],
+    delta_start: float,
+    loss: str,
+    f_scale: float | None,
+    notes: list[str],
+) -> FrictionFit:
+    """Fit ``g(u)`` to ``y = sign(v) F`` (both as magnitudes) for one data set: the problem
+    (:class:`_SideProblem`), the best of several starts (:func:`_best_of_starts`), the
+    covariance of the free parameters, and what the data cannot determine."""
+    free = [i for i, name in enumerate(PARAMETER_NAMES) if name not in fixed]
+    p = len(free)
+    n = speed.shape[0]
+    if n < p:
+        raise ValueError(
+            f"{n} points ({direction} velocities) cannot determine {p} free friction parameters"
+        )
+    starts = _starts(speed, y, delta_start, fixed)
+    problem = _SideProblem(speed, y, sigma, free=free, template=starts[0].copy())
+    result, f_scale = _best_of_starts(problem, starts, loss=loss, f_scale=f_scale)
+    theta = problem.full(result.x)
+    fitted = problem.params(theta)
+    r = problem.residual(theta)
+    jac = problem.jacobian(theta)[:, free]
+
+    # covariance of the free parameters (theta space), then in natural units
+    cov_free, notes_cov = free_covariance(jac, r, loss=loss, f_scale=f_scale, free_names=[PARAMETER_NAMES[i] for i in free])
+    covariance, stderr, ci95 = parameter_errors(cov_free, free=free, theta=theta, fixed=fixed, dof=n - p)
+    rmse = float(np.sqrt(np.mean((y - friction_magnitude(speed, fitted)) ** 2)))
+    warnings = (list(notes) + notes_cov + _sampling_warnings(speed, fitted, rmse, p=p, fixed=fixed)
+                + _determinacy_warnings(problem, theta, fitted, stderr, ci95))
     return FrictionFit(
         parameters=fitted, stderr=stderr, ci95=ci95, rmse=rmse, n_points=n,
-        speed_min=u_min, speed_max=u_max, direction=direction, loss=loss,
+        speed_min=float(speed.min()), speed_max=float(speed.max()), direction=direction, loss=loss,
         f_scale=float(f_scale) if f_scale is not None else float("nan"),
-        fixed=tuple(name for name in names if name in fixed), warnings=tuple(warnings),
+        fixed=tuple(name for name in PARAMETER_NAMES if name in fixed), warnings=tuple(warnings),
         covariance=covariance,
     )
 
