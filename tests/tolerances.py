@@ -60,7 +60,7 @@ UPDATE_FREQ_RTOL = 1e-6          # fitted model frequencies vs noise-free target
 PRESET_TABLE3_RTOL = 0.01        # issue 15: the preset reproduces Table 3's frequencies within 1 %
 PRESET_FIGURE_END_RTOL = 0.01    # issue 15: and the model end points of Figs. 10-12 within 1 %
 PRESET_SHAPE_MAC_MIN = 0.9       # issue 15: Table 3's clear printed vectors at MAC >= 0.9
-PRESET_FIT_ABOVE_FLOOR = 0.02    # the preset fit's rms over the closed-form floor of the Z_g identity: the w_4 MAC term costs 0.6 %
+PRESET_FIT_ABOVE_FLOOR = 1e-3    # the preset fit's rms above the closed-form floor of the f_3 f_5 identity (2e-5 seen: the w_4 MAC term)
 ZG_IDENTITY_RTOL = 1e-10         # product / sum identities of eq. 14-15 for random rigs: round-off only
 READING_EQUAL_RTOL = 1e-15       # rotor inertia + lead vs the same reflected mass typed in: one multiplication
 

@@ -83,7 +83,7 @@ def test_fit_residual_is_the_floor_the_zg_identities_allow():
     y = 1.0 - s - s * z
     floor = np.sqrt((2 * y**2 + 2 * z**2) / errors.size)
     assert errors.size == 8 and floor == pytest.approx(0.0041, abs=1e-4)
-    # no parameter set beats the floor; the fit reaches it but for the w_4 shape term's share
+    # no parameter set beats the floor; the fit reaches it (to 2e-5: the w_4 shape term's share)
     assert floor * (1 - UPDATE_FREQ_RTOL) <= rms <= floor * (1 + PRESET_FIT_ABOVE_FLOOR)
 
 

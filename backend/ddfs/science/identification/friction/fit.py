@@ -389,61 +389,26 @@ def fit_friction(
     v, f = arrays["velocity"], arrays["force"]
     if v.shape[0] == 0:
         raise ValueError("no friction points given")
-    if loss not in LOSSES:
-        raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
-    if f_scale is not None and not f_scale > 0.0:
-        raise ValueError(f"f_scale must be > 0, got {f_scale!r}")
-    fixed = dict(fixed or {})
-    unknown = sorted(set(fixed) - set(PARAMETER_NAMES))
-    if unknown:
-        raise ValueError(f"fixed names unknown parameters {unknown}; known: {PARAMETER_NAMES}")
-    if isinstance(delta, str):
-        if delta != "free":
-            raise ValueError(f"delta must be a number or 'free', got {delta!r}")
-        if "delta" in fixed:
-            raise ValueError("delta='free' contradicts fixed['delta']")
-        delta_start = 2.0
-    else:
-        delta = float(delta)
-        if not _DELTA_BOUNDS[0] <= delta <= _DELTA_BOUNDS[1]:
-            raise ValueError(f"delta must lie in {_DELTA_BOUNDS} or be 'free', got {delta!r}")
-        fixed.setdefault("delta", delta)
-        delta_start = fixed["delta"]
-    StribeckParameters(**{**dict(F_C=0.0, F_S=0.0, v_s=1.0, delta=2.0, F_v=0.0), **fixed})
-    if sigma is None:
-        s = np.ones_like(v)
-    else:
-        s = vectors(velocity=v, sigma=sigma)["sigma"]
-        if np.any(s <= 0.0):
-            raise ValueError("sigma must be > 0 everywhere")
+    fixed, delta_start = _checked_options(delta=delta, loss=loss, f_scale=f_scale, fixed=fixed, min_speed_ratio=min_speed_ratio)
+    s = np.ones_like(v) if sigma is None else _checked_sigma(v, sigma)
+    v, f, s, notes = _sliding_points(v, f, s)
+    return _fit_directions(v, f, s, notes, asymmetric=asymmetric, fixed=fixed, delta_start=delta_start, loss=loss,
+                           f_scale=f_scale, min_speed_ratio=min_speed_ratio)
 
-    moving = v != 0.0
-    notes: list[str] = []
-    if not np.all(moving):
-        notes.append(f"{int(np.count_nonzero(~moving))} zero-velocity points dropped (eq. 20 needs v != 0)")
-    if not np.any(moving):
-        raise ValueError("all velocities are zero: friction cannot be identified")
-    v, f, s = v[moving], f[moving], s[moving]
-    # Sliding friction opposes the motion: with F_C, F_S, F_v >= 0, eq. 20 cannot produce a force
-    # of the other sign. Such points are pre-sliding just after a reversal (or a sign error).
-    aiding = v * f <= 0.0
-    if np.count_nonzero(aiding) > 0.5 * v.shape[0]:
-        raise ValueError(
-            f"{int(np.count_nonzero(aiding))} of {v.shape[0]} points have force and velocity of "
-            "opposite sign: the force channel's sign convention is probably reversed"
-        )
-    if np.any(aiding):
-        notes.append(
-            f"{int(np.count_nonzero(aiding))} points with force not of the velocity's sign dropped "
-            "(pre-sliding after a reversal: outside eq. 20)"
-        )
-        v, f, s = v[~aiding], f[~aiding], s[~aiding]
-    if not min_speed_ratio >= 1.0:
-        raise ValueError(f"min_speed_ratio must be >= 1, got {min_speed_ratio!r}")
-    kwargs = dict(
-        fixed=fixed, delta_start=delta_start, loss=loss, f_scale=f_scale,
-        min_speed_ratio=min_speed_ratio,
-    )
+
+def _checked_sigma(v: np.ndarray, sigma: Any) -> np.ndarray:
+    """The per-point standard deviations as an array of ``v``'s shape, all > 0."""
+    s = vectors(velocity=v, sigma=sigma)["sigma"]
+    if np.any(s <= 0.0):
+        raise ValueError("sigma must be > 0 everywhere")
+    return s
+
+
+def _fit_directions(v: np.ndarray, f: np.ndarray, s: np.ndarray, notes: list[str], *, asymmetric: bool,
+                    **kwargs: Any) -> FrictionFit:
+    """Eq. 20 fitted to both directions at once (``asymmetric=False``: ``|v|`` and the force
+    along the motion), or to ``v > 0`` and ``v < 0`` apart, the negative side's fit kept as
+    ``negative``; a direction with no points is said so in the warnings."""
 
     def side(mask: np.ndarray, direction: str, extra: list[str]) -> FrictionFit:
         return _fit_side_or_level(
@@ -468,6 +433,63 @@ def fit_friction(
     fit_positive = side(positive, "positive", list(notes))
     fit_negative = side(negative, "negative", [])
     return FrictionFit(**{**fit_positive.__dict__, "negative": fit_negative})
+
+
+def _checked_options(*, delta: float | str, loss: str, f_scale: float | None, fixed: Mapping[str, float] | None,
+                     min_speed_ratio: float) -> tuple[dict[str, float], float]:
+    """:func:`fit_friction`'s options checked: the parameters held (``delta`` among them unless
+    it is ``"free"``) and the exponent the fit starts from."""
+    if loss not in LOSSES:
+        raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+    if f_scale is not None and not f_scale > 0.0:
+        raise ValueError(f"f_scale must be > 0, got {f_scale!r}")
+    if not min_speed_ratio >= 1.0:
+        raise ValueError(f"min_speed_ratio must be >= 1, got {min_speed_ratio!r}")
+    fixed = dict(fixed or {})
+    unknown = sorted(set(fixed) - set(PARAMETER_NAMES))
+    if unknown:
+        raise ValueError(f"fixed names unknown parameters {unknown}; known: {PARAMETER_NAMES}")
+    if isinstance(delta, str):
+        if delta != "free":
+            raise ValueError(f"delta must be a number or 'free', got {delta!r}")
+        if "delta" in fixed:
+            raise ValueError("delta='free' contradicts fixed['delta']")
+        delta_start = 2.0
+    else:
+        delta = float(delta)
+        if not _DELTA_BOUNDS[0] <= delta <= _DELTA_BOUNDS[1]:
+            raise ValueError(f"delta must lie in {_DELTA_BOUNDS} or be 'free', got {delta!r}")
+        fixed.setdefault("delta", delta)
+        delta_start = fixed["delta"]
+    StribeckParameters(**{**dict(F_C=0.0, F_S=0.0, v_s=1.0, delta=2.0, F_v=0.0), **fixed})
+    return fixed, delta_start
+
+
+def _sliding_points(v: np.ndarray, f: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """The points eq. 20 describes, and notes on those dropped: zero velocity (eq. 20 needs
+    v != 0) and force against the motion (pre-sliding just after a reversal)."""
+    moving = v != 0.0
+    notes: list[str] = []
+    if not np.all(moving):
+        notes.append(f"{int(np.count_nonzero(~moving))} zero-velocity points dropped (eq. 20 needs v != 0)")
+    if not np.any(moving):
+        raise ValueError("all velocities are zero: friction cannot be identified")
+    v, f, s = v[moving], f[moving], s[moving]
+    # Sliding friction opposes the motion: with F_C, F_S, F_v >= 0, eq. 20 cannot produce a force
+    # of the other sign. Such points are pre-sliding just after a reversal (or a sign error).
+    aiding = v * f <= 0.0
+    if np.count_nonzero(aiding) > 0.5 * v.shape[0]:
+        raise ValueError(
+            f"{int(np.count_nonzero(aiding))} of {v.shape[0]} points have force and velocity of "
+            "opposite sign: the force channel's sign convention is probably reversed"
+        )
+    if np.any(aiding):
+        notes.append(
+            f"{int(np.count_nonzero(aiding))} points with force not of the velocity's sign dropped "
+            "(pre-sliding after a reversal: outside eq. 20)"
+        )
+        v, f, s = v[~aiding], f[~aiding], s[~aiding]
+    return v, f, s, notes
 
 
 def axis_masks(axis: np.ndarray, names: Sequence[str]) -> dict[str, np.ndarray]:
