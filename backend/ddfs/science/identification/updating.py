@@ -385,6 +385,39 @@ def update_model(params: RigParameters, targets: Sequence[Target], *,
         Among the starts with the lowest cost, the one whose model mode names agree best with
         the measured names is kept; the others are listed in ``alternatives``.
     """
+    names, ties, targets = _checked_inputs(params, targets, parameters=parameters, ties=ties, shape_weight=shape_weight,
+                                           n_starts=n_starts)
+    p0, x_lo, x_hi = _log_bounds(params, names, bounds)
+    problem = _Problem(params, targets, names, model, ties=ties, shape_weight=shape_weight)
+    rng = np.random.default_rng(0) if rng is None else rng
+    # Plain log-uniform starts. (Screening random points by their cost before the local fits
+    # was tried and is worse: the frequency-only cost has one basin per assignment of model to
+    # measured modes, and points near a wrong assignment often score best.)
+    starts = [np.clip(np.log(p0), x_lo, x_hi)]
+    starts += list(rng.uniform(x_lo, x_hi, size=(n_starts - 1, len(names))))
+    r, alternatives = _best_of_starts(problem, starts, names, bounds=(x_lo, x_hi))
+    fitted = np.exp(r.x)
+    _, before, _, _ = problem.evaluate(p0)
+    resid, after, methods, macs = problem.evaluate(fitted)
+    report, uncertainty = _uncertainty(r, fitted, names, n_freq=problem.n_frequency_residuals)
+    unidentifiable = report.pop("unidentifiable")
+    weakly = report.pop("weakly_determined")
+    changes = {n_: float(v) for n_, v in zip(names, fitted)}
+    changes.update({tied: changes[source] for tied, source in ties.items()})
+    updated = params.with_changes(**changes)
+    return UpdateResult(
+        parameters=dict(zip(names, fitted.tolist())), initial=dict(zip(names, p0.tolist())), updated=updated,
+        before=before, after=after, uncertainty=uncertainty, unidentifiable=unidentifiable,
+        cost=float(0.5 * np.sum(resid**2)), alternatives=alternatives, pairing=methods, n_starts=len(starts),
+        weakly_determined=weakly, identifiability=report, shapes=macs, ties=ties,
+    )
+
+
+def _checked_inputs(params: RigParameters, targets: Sequence[Target], *, parameters: Sequence[str],
+                    ties: Mapping[str, str] | None, shape_weight: float,
+                    n_starts: int) -> tuple[list[str], dict[str, str], list[Target]]:
+    """:func:`update_model`'s arguments checked, with messages that name the values: the
+    fitted fields, the ties and the targets (dicts read as :class:`Target`)."""
     names = list(parameters)
     if not names:
         raise ValueError("parameters must name at least one field to fit")
@@ -410,23 +443,29 @@ def update_model(params: RigParameters, targets: Sequence[Target], *,
         xg = params.X_g if t.X_g is None else t.X_g
         if abs(xg) > params.L / 2:
             raise ValueError(f"target {t.label!r}: |X_g| must be <= L/2 = {params.L / 2!r} m, got {xg!r}")
-    rng = np.random.default_rng(0) if rng is None else rng
+    return names, ties, targets
+
+
+def _log_bounds(params: RigParameters, names: list[str],
+                bounds: Mapping[str, tuple[float, float]] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The starting values of ``names`` and the logarithms of their bounds (default a factor
+    :data:`DEFAULT_BOUND_FACTOR` either side of the start)."""
     p0 = np.array([_current_value(params, n) for n in names])
     lo = np.array([(bounds or {}).get(n, (v / DEFAULT_BOUND_FACTOR, v * DEFAULT_BOUND_FACTOR))[0] for n, v in zip(names, p0)], dtype=float)
     hi = np.array([(bounds or {}).get(n, (v / DEFAULT_BOUND_FACTOR, v * DEFAULT_BOUND_FACTOR))[1] for n, v in zip(names, p0)], dtype=float)
     if np.any(lo <= 0) or np.any(hi <= lo):
         raise ValueError(f"bounds must satisfy 0 < low < high, got {dict(zip(names, zip(lo, hi)))}")
-    x_lo, x_hi = np.log(lo), np.log(hi)
-    problem = _Problem(params, targets, names, model, ties=ties, shape_weight=shape_weight)
+    return p0, np.log(lo), np.log(hi)
 
-    # Plain log-uniform starts. (Screening random points by their cost before the local fits
-    # was tried and is worse: the frequency-only cost has one basin per assignment of model to
-    # measured modes, and points near a wrong assignment often score best.)
-    starts = [np.clip(np.log(p0), x_lo, x_hi)]
-    starts += list(rng.uniform(x_lo, x_hi, size=(n_starts - 1, len(names))))
+
+def _best_of_starts(problem: _Problem, starts: list[np.ndarray], names: list[str], *,
+                    bounds: tuple[np.ndarray, np.ndarray]) -> tuple[Any, list[dict]]:
+    """One bounded local fit (in log parameters) from each start; of the runs whose cost ties
+    the lowest, the one whose model mode names agree best with the measured names, and the
+    distinct others as alternatives (parameters, cost, name agreement)."""
     runs = []
     for x0 in starts:
-        r = least_squares(problem.residuals, x0, bounds=(x_lo, x_hi), method="trf",
+        r = least_squares(problem.residuals, x0, bounds=bounds, method="trf",
                           x_scale=1.0, xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)
         _, table, _, _ = problem.evaluate(np.exp(r.x))
         runs.append((float(r.cost), r, _name_agreement(table)))
@@ -435,23 +474,20 @@ def update_model(params: RigParameters, targets: Sequence[Target], *,
     tied = [run for run in runs if run[0] <= best_cost + max(tol, 1e-3 * best_cost)]
     tied.sort(key=lambda run: (-run[2], run[0]))
     chosen = tied[0]
-    alternatives = []
+    alternatives: list[dict] = []
     for cost, r, agree in sorted(runs, key=lambda run: run[0]):
         if cost <= best_cost + max(tol, 1e-3 * best_cost) and np.max(np.abs(r.x - chosen[1].x)) > _DISTINCT_LOG:
             if all(np.max(np.abs(r.x - np.log([a["parameters"][n] for n in names]))) > _DISTINCT_LOG for a in alternatives):
                 alternatives.append({"parameters": dict(zip(names, np.exp(r.x).tolist())), "cost": cost,
                                      "name_agreement": agree})
-    r = chosen[1]
-    fitted = np.exp(r.x)
-    _, before, _, _ = problem.evaluate(p0)
-    resid, after, methods, macs = problem.evaluate(fitted)
-    n_freq = problem.n_frequency_residuals
+    return chosen[1], alternatives
 
-    # Identifiability from the frequency rows of the Jacobian: what the frequencies determine.
+
+def _uncertainty(r: Any, fitted: np.ndarray, names: list[str], *, n_freq: int) -> tuple[dict, dict[str, dict]]:
+    """Identifiability from the frequency rows of the fit's Jacobian (what the frequencies
+    determine) and each parameter's standard error, scaled by the residual variance."""
     J = np.asarray(r.jac, dtype=float)[:n_freq]
     report = identifiability(J, names)
-    unidentifiable = report.pop("unidentifiable")
-    weakly = report.pop("weakly_determined")
     dof = n_freq - len(names)
     s2 = 2.0 * float(r.cost) / dof if dof > 0 else None
     uncertainty: dict[str, dict] = {}
@@ -461,15 +497,7 @@ def update_model(params: RigParameters, targets: Sequence[Target], *,
         stderr = float(fitted[i] * np.sqrt(s2 * var_log)) if (s2 is not None and np.isfinite(var_log)) else None
         uncertainty[name] = {"stderr": stderr, "relative_per_percent": rel_pp}
     del report["variance_log"]
-    changes = {n_: float(v) for n_, v in zip(names, fitted)}
-    changes.update({tied: changes[source] for tied, source in ties.items()})
-    updated = params.with_changes(**changes)
-    return UpdateResult(
-        parameters=dict(zip(names, fitted.tolist())), initial=dict(zip(names, p0.tolist())), updated=updated,
-        before=before, after=after, uncertainty=uncertainty, unidentifiable=unidentifiable,
-        cost=float(0.5 * np.sum(resid**2)), alternatives=alternatives, pairing=methods, n_starts=len(starts),
-        weakly_determined=weakly, identifiability=report, shapes=macs, ties=ties,
-    )
+    return report, uncertainty
 
 
 def _current_value(params: RigParameters, name: str) -> float:
