@@ -141,6 +141,36 @@ def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
     """Read the dataset-58 records of a UFF file, with the clock of a time record's abscissa."""
     warnings: list[str] = []
     binary = _is_binary_58b(path)
+    sets = _function_records(path, binary=binary, warnings=warnings)
+    ftype, is_time = _function_type(sets, kind)
+    fname = FUNCTION_TYPES.get(ftype, "unknown")
+    columns, units, records, abscissa = _record_channels(sets, is_time=is_time, warnings=warnings)
+    first = sets[0]
+    step = start = None
+    if is_time:
+        inc = float(first.get("abscissa_inc", 0.0))
+        if int(first.get("abscissa_spacing", 0)) == 1 and inc > 0:
+            # The layout step builds the time as min + k*inc: pyuff's x is that already, but
+            # ASCII and binary files then give bit-identical time channels.
+            step, start = inc, float(first.get("abscissa_min", 0.0))
+        else:
+            columns = {"time": abscissa, **columns}
+            units = {"time": "s", **units}
+    else:
+        columns = {"frequency": abscissa, **columns}
+        units = {"frequency": "Hz", **units}
+    file_meta = {
+        "uff": {"binary": binary, "function_type": ftype, "function": fname, "records": jsonable(records)},
+        "dofs": [r["channel"] for r in records],
+    }
+    fmt = "uff58b" if binary else "uff58"
+    return RawTable(fmt, columns, units, file_meta, warnings, time_step=step, time_start=start)
+
+
+def _function_records(path: pathlib.Path, *, binary: bool, warnings: list[str]) -> list[dict[str, Any]]:
+    """The file's dataset 58 records as pyuff reads them (headers pyuff could not decode read
+    again as Latin-1); a binary 58b file pyuff cannot read is read from a copy repaired with
+    ``pyuff.fix_58b``, and records of other dataset types are named, in ``warnings``."""
     try:
         types, sets = _read_sets(path)
     except Exception as exc:  # pyuff raises anything from ValueError to IndexError on bad bytes
@@ -175,6 +205,12 @@ def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
         warnings.append("the UFF file also holds records of dataset type(s) "
                         + ", ".join(f"{t} ({DATASET_TYPES.get(t, 'not read here')})" for t in others)
                         + "; only its dataset 58 records (functions) are imported")
+    return sets
+
+
+def _function_type(sets: list[dict[str, Any]], kind: KindSpec) -> tuple[int, bool]:
+    """The records' one function type, and whether they are time responses; refused unless
+    ``kind`` takes them (an FRF kind takes type 4, a time kind time responses)."""
     func_types = sorted({int(s.get("func_type", -1)) for s in sets})
     if len(func_types) > 1:
         raise IngestError("Mixed UFF records", "records of several function types in one file: "
@@ -189,7 +225,14 @@ def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
     if not is_time and not (ftype == 4 and kind.name == "frf"):
         need = "function type 4 (frequency response function)" if kind.name == "frf" else "function type 1 (time response)"
         raise IngestError("Wrong function type", f"the UFF records have function type {ftype} ({fname}); kind {kind.name!r} needs {need}")
+    return ftype, is_time
 
+
+def _record_channels(sets: list[dict[str, Any]], *, is_time: bool,
+                     warnings: list[str]) -> tuple[dict[str, np.ndarray], dict[str, str], list[dict[str, Any]], np.ndarray]:
+    """One channel per record (an FRF's, or a complex time record's, as ``_re`` and ``_im``),
+    named by its response (and reference) DOF, with its unit; the records' identification;
+    their one abscissa."""
     records: list[dict[str, Any]] = []
     columns: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
@@ -237,23 +280,4 @@ def read_uff(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any]) -> 
             "ref_dir": s.get("ref_dir"), "ordinate_label": s.get("ordinate_axis_lab"), "ordinate_unit": s.get("ordinate_axis_units_lab"),
         })
     assert abscissa is not None
-    first = sets[0]
-    step = start = None
-    if is_time:
-        inc = float(first.get("abscissa_inc", 0.0))
-        if int(first.get("abscissa_spacing", 0)) == 1 and inc > 0:
-            # The layout step builds the time as min + k*inc: pyuff's x is that already, but
-            # ASCII and binary files then give bit-identical time channels.
-            step, start = inc, float(first.get("abscissa_min", 0.0))
-        else:
-            columns = {"time": abscissa, **columns}
-            units = {"time": "s", **units}
-    else:
-        columns = {"frequency": abscissa, **columns}
-        units = {"frequency": "Hz", **units}
-    file_meta = {
-        "uff": {"binary": binary, "function_type": ftype, "function": fname, "records": jsonable(records)},
-        "dofs": [r["channel"] for r in records],
-    }
-    fmt = "uff58b" if binary else "uff58"
-    return RawTable(fmt, columns, units, file_meta, warnings, time_step=step, time_start=start)
+    return columns, units, records, abscissa
