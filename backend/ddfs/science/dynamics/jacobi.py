@@ -57,6 +57,11 @@ def jacobi_eigh(A: np.ndarray, *, overwrite_a: bool = False) -> tuple[np.ndarray
     ------
     ValueError
         If A is not a batch of square matrices.
+
+    Long because one rotation is a few dozen in-place vector operations on buffers that pass
+    from one pair to the next (the old a_kp vector becomes the next scratch ``tmp``): split into
+    functions, each (p, q) pair would pay a Python call and hand back its buffers, on the sweep's
+    inner loop (10 pairs a sweep for n = 5, batches of thousands of matrices at a time).
     """
     A = np.asarray(A, dtype=float)
     if A.ndim != 3 or A.shape[0] != A.shape[1]:
