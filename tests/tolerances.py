@@ -4,6 +4,16 @@ Each section belongs to one area; add a constant here rather than a literal in a
 Goals quoted from the issues are marked with the issue that set them.
 """
 
+# --- round-off and printed digits (any area) ----------------------------------------------
+# A closed form or identity recomputed in the test from the same inputs: round-off of a few
+# dozen operations, twelve orders below a wrong formula, a factor 2 or a sign.
+ROUND_OFF_RTOL = 1e-12
+FEW_ULP_RTOL = 1e-14             # one or two operations apart (a product, a sum of two terms)
+# A value the paper prints, to half a unit of its last printed digit.
+PRINTED_1DP_ABS = 0.05
+PRINTED_2DP_ABS = 0.005
+PRINTED_3DP_ABS = 5e-4
+
 # --- dynamics (model, modes, sweeps) ---------------------------------------------------
 DYN_MATRIX_RTOL = 1e-12          # layout-derived K vs eq. 15, symmetry, M-orthonormality (relative to max |entry|)
 DYN_FREQ_RTOL = 1e-9             # frequencies vs closed forms / per-point solution / scipy (issue 3: 1e-9)
@@ -20,6 +30,8 @@ FRF_BIASED_MIN_RATIO = 0.15  # the biased estimator is off by at least this frac
 COHERENCE_NOISE_FREE_ATOL = 2e-3  # noise-free FIR system: coherence 1 up to Hann leakage of its memory
 SYNTHESIS_EXACT_RTOL = 1e-9  # closed forms against each other (same maths, rounding only)
 SYNTHESIS_NUMERIC_RTOL = 2e-3  # closed-form pulse response against fine-grid numerical convolution
+SYNTHESIS_MASS_LINE_RTOL = 1e-4  # a free body's accelerance far below its first elastic mode is 1 / m_total, to about (f / f_1)^2
+SYNTHESIS_NOISE_LEVEL_RTOL = 0.05  # the added noise's sample RMS against its setting over 10 240 samples: 1 / sqrt(2 n) = 0.7 %, seven sigma
 MODAL_NOISE_FREE_FREQUENCY_RTOL = 1e-4  # LSCF on exact synthesised FRFs
 MODAL_NOISE_FREE_DAMPING_RTOL = 1e-3
 MODAL_HAMMER_FREQUENCY_RTOL = 0.005  # issue 4 goal: 5-hit hammer records, 2 % damping, 1 % noise
@@ -38,8 +50,10 @@ FRICTION_VISCOUS_RTOL = 0.10  # F_v (issue 4), with a realistic F_v
 FRICTION_STRIBECK_VELOCITY_RTOL = 0.10  # v_s: not an issue goal, checked as well
 FRICTION_DELTA_RTOL = 0.10  # free delta recovered
 FRICTION_MODEL_JACOBIAN_RTOL = 1e-6  # analytic vs central-difference Jacobian
+FRICTION_AT_REST_RTOL = 1e-9  # eq. 20 at v = 1e-12 m/s is F_S to the viscous term's F_v v / F_S ~ 1e-12, and the Stribeck term's (v / v_s)^delta
 FRICTION_PLATEAU_FORCE_RTOL = 0.01  # plateau mean force vs the model at the plateau velocity
 FRICTION_PLATEAU_VELOCITY_RTOL = 0.01  # plateau mean velocity vs the commanded one
+FRICTION_DRIFTING_PLATEAU_VELOCITY_RTOL = 0.1  # a hand-moved stroke's plateau speed, which drifts by 25 % within the stroke
 FRICTION_DERIVATIVE_RTOL = 1e-9  # local-polynomial derivative of a quadratic is exact
 FRICTION_REAL_ROBUST_SCALE_FRACTION = 0.05  # real data: robust residual scale / force level
 FRICTION_EXACT_RTOL = 1e-12  # a statistic of the fit (rmse) recomputed from its parameters: summation order only

@@ -6,7 +6,7 @@ import pytest
 from ddfs.jobs.kinds.modal_analysis import Table3Row
 from ddfs.science.dynamics import frf, modes
 from ddfs.science.presets import paper_preset
-from tests.tolerances import PRESET_SHAPE_MAC_MIN
+from tests.tolerances import PRESET_SHAPE_MAC_MIN, ROUND_OFF_RTOL
 
 
 @pytest.fixture
@@ -69,7 +69,7 @@ def test_bad_sweeps_are_422(client, rig, params, needle):
 def test_frf_matches_the_science_core(client, rig):
     body = client.get(f"/api/v1/rigs/{rig['id']}/frf", params={"input": "y1", "output": "y2", "f_min": 10, "f_max": 400, "num": 50}).json()
     h = frf(paper_preset(), input="y1", output="y2", frequency_hz=np.linspace(10, 400, 50))
-    np.testing.assert_allclose(np.array(body["re"]) + 1j * np.array(body["im"]), h, rtol=1e-12)
+    np.testing.assert_allclose(np.array(body["re"]) + 1j * np.array(body["im"]), h, rtol=ROUND_OFF_RTOL)
     assert body["unit"] == "m/N"
     bad = client.get(f"/api/v1/rigs/{rig['id']}/frf", params={"output": "nowhere"})
     assert bad.status_code == 422

@@ -16,8 +16,9 @@ from ddfs.science.friction_model import StribeckParameters, friction_force
 from tests.api.helpers import accel_cycles, csv_bytes, run_job, upload_ok
 from tests.real_data import real_file, real_files
 from tests.science.identification.identification_cases import early_impact_record
-from tests.tolerances import (FRICTION_EXACT_RTOL, FRICTION_REAL_COULOMB_LINE_RTOL, JOB_FIT_RESIDUAL, JOB_FRF_RTOL, JOB_FRICTION_RTOL,
-                              JOB_MASS_RTOL, JOB_MODAL_FREQ_RTOL, JOB_UPDATE_RTOL, MASS_IDENTITY_RTOL)
+from tests.tolerances import (FRICTION_EXACT_RTOL, FRICTION_REAL_COULOMB_LINE_RTOL, JOB_FIT_RESIDUAL, JOB_FRF_RTOL,
+                              JOB_FRICTION_RTOL, JOB_MASS_RTOL, JOB_MODAL_FREQ_RTOL, JOB_UPDATE_RTOL,
+                              MASS_IDENTITY_RTOL, PRINTED_1DP_ABS, ROUND_OFF_RTOL)
 
 
 def test_frf_estimate_recovers_a_known_filter_and_stores_an_frf_dataset(client, db):
@@ -164,7 +165,7 @@ def test_mass_identify_with_rig_friction(client, db):
     assert result["m_y1"] == pytest.approx(tested["y1"], rel=JOB_MASS_RTOL)
     assert result["m_y2"] == pytest.approx(tested["y2"], rel=JOB_MASS_RTOL)
     assert result["X_g"] == 0.1 and result["X_g_source"] == "datasets"
-    assert result["reflected_drive_mass"]["m_y1"] == pytest.approx(263.7, abs=0.05)
+    assert result["reflected_drive_mass"]["m_y1"] == pytest.approx(263.7, abs=PRINTED_1DP_ABS)
     for name, nut in (("m_y1", 7.53), ("m_y2", 7.61)):  # Table 1's nut masses
         # m_eq = m_r + m_y + share at the datasets' X_g (eq. 14, 21): the nut's error is m_eq's, kg for kg
         axis = "y" + name[-1]
@@ -222,7 +223,7 @@ def test_modal_extract_on_picked_poles_is_a_new_job_with_lineage(client, db):
                   params={"f_min": 20, "f_max": 1000, "poles": picks, "from_job_id": auto["id"]})
     assert picked["params"]["from_job_id"] == auto["id"] and picked["result"]["from_job_id"] == auto["id"]
     assert picked["result"]["stabilisation"]["selection"] == "picked"
-    np.testing.assert_allclose([m["frequency_hz"] for m in picked["result"]["modes"]], [p["frequency_hz"] for p in picks], rtol=1e-12)
+    np.testing.assert_allclose([m["frequency_hz"] for m in picked["result"]["modes"]], [p["frequency_hz"] for p in picks], rtol=ROUND_OFF_RTOL)
     r = client.post("/api/v1/jobs", json={"kind": "modal_extract", "dataset_ids": ids,
                                           "params": {"f_min": 20, "f_max": 1000, "poles": [{"frequency_hz": 50, "damping_ratio": 1.5}]}})
     assert r.status_code == 422 and r.headers["content-type"].startswith("application/problem+json")

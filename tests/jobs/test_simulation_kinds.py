@@ -18,6 +18,7 @@ from ddfs.science.virtual_bench import pitch_error_run, sync_error_run
 from ddfs.science.virtual_bench.record import jsonable
 from tests.api.helpers import store_counts
 from tests.science.control.rigs import closed_loop_rig
+from tests.tolerances import ROUND_OFF_RTOL
 
 
 def _rig(client) -> dict:
@@ -82,7 +83,7 @@ def test_simulate_stores_its_run_as_a_sync_error_dataset_with_lineage(client, db
     data = client.get(f"/api/v1/datasets/{ds_id}/data", params={"max_points": 20000}).json()["channels"]
     assert {"y1_ref", "y1", "y2_ref", "y2", "theta_gx"} <= set(data)
     sync = np.array(data["y2"]) - np.array(data["y1"])
-    assert np.max(np.abs(sync)) == pytest.approx(res["metrics"]["sync_max"], rel=1e-9)
+    assert np.max(np.abs(sync)) == pytest.approx(res["metrics"]["sync_max"], rel=ROUND_OFF_RTOL)
     views = client.get(f"/api/v1/jobs/{job['id']}/figures").json()
     assert {f["id"] for f in views["figures"]} == {"errors", "pitch"} and views["tables"]
 
@@ -103,8 +104,8 @@ def test_controller_compare_reports_table7_and_ccsmc_synchronises_better(client,
     for key, name in (("tracking_max", "max tracking error"), ("sync_max", "max synchronous error"),
                       ("tracking_avg", "avg tracking error"), ("sync_avg", "avg synchronous error")):
         for c in ("nccsmc", "ccsmc"):
-            assert t7[name][c] == pytest.approx(1e6 * rows[c][key], rel=1e-12)
-        assert t7[name]["ratio"] == pytest.approx(t7[name]["ccsmc"] / t7[name]["nccsmc"], rel=1e-12)
+            assert t7[name][c] == pytest.approx(1e6 * rows[c][key], rel=ROUND_OFF_RTOL)
+        assert t7[name]["ratio"] == pytest.approx(t7[name]["ccsmc"] / t7[name]["nccsmc"], rel=ROUND_OFF_RTOL)
     assert {c["unit"] for c in tables["table7"]["columns"] if c["key"] in ("nccsmc", "ccsmc")} == {"um"}
     figs = _by_id(views["figures"])
     assert _axis_titles(figs["sync"]) == ("time (s)", "synchronous error y2 - y1 (um)")
@@ -134,7 +135,7 @@ def test_pitch_study_grid_with_a_measured_run_in_table5_layout(client, db, tmp_p
     assert variation[0]["simulated"] == max(pitch[:, j].max() - pitch[:, j].min() for j in range(3))
     assert variation[1]["simulated"] == max(pitch[i].max() - pitch[i].min() for i in range(2))
     assert res["measured_points"] == [{"dataset_id": ds_id, "name": measured.name, "X_g": 0.0, "Z_g": 0.3,
-                                       "l2_minus_l1_over_L": 0.0, "measured": pytest.approx(match["measured"], rel=1e-12)}]
+                                       "l2_minus_l1_over_L": 0.0, "measured": pytest.approx(match["measured"], rel=ROUND_OFF_RTOL)}]
     views = _views(client, job["id"])
     tables = _by_id(views["tables"])
     assert set(tables) == {"table5", "paper_table5"}  # the printed table beside the paper machine
@@ -143,7 +144,7 @@ def test_pitch_study_grid_with_a_measured_run_in_table5_layout(client, db, tmp_p
     for shown, row in zip(t5[:6], points):
         assert shown["Z_g_mm"] == pytest.approx(1e3 * row["Z_g"]) and shown["simulated_deg"] == pytest.approx(np.degrees(row["simulated"]))
     (shown,) = [r for r in t5 if r["measured_deg"] is not None and r["Z_g_mm"] is not None]
-    assert shown["error_percent"] == pytest.approx(100 * _rel(shown["simulated_deg"], shown["measured_deg"]), rel=1e-9)
+    assert shown["error_percent"] == pytest.approx(100 * _rel(shown["simulated_deg"], shown["measured_deg"]), rel=ROUND_OFF_RTOL)
     by_x = np.degrees(pitch).max(axis=0) - np.degrees(pitch).min(axis=0)  # over X_g at each Z_g
     by_z = np.degrees(pitch).max(axis=1) - np.degrees(pitch).min(axis=1)  # over Z_g at each X_g
     assert t5[6]["simulated_deg"] == pytest.approx(by_x.max()) and t5[7]["simulated_deg"] == pytest.approx(by_z.max())
@@ -188,8 +189,8 @@ def test_sync_compare_reproduces_closed_loop_runs_of_its_own_rig(client, db, tmp
     for shown in t6:
         row = next(r for r in rows if r["dataset_id"] == shown["dataset_id"] and r["statistic"].capitalize() == shown["statistic"])
         assert shown["measured_um"] == pytest.approx(1e6 * row["measured"]) and shown["two_dof_um"] == pytest.approx(1e6 * row["two_dof"])
-        assert shown["paper_percent"] == pytest.approx(100 * _rel(shown["paper_um"], shown["measured_um"]), rel=1e-9)
-        assert shown["two_dof_percent"] == pytest.approx(100 * _rel(shown["two_dof_um"], shown["measured_um"]), rel=1e-9)
+        assert shown["paper_percent"] == pytest.approx(100 * _rel(shown["paper_um"], shown["measured_um"]), rel=ROUND_OFF_RTOL)
+        assert shown["two_dof_percent"] == pytest.approx(100 * _rel(shown["two_dof_um"], shown["measured_um"]), rel=ROUND_OFF_RTOL)
     assert {c["unit"] for c in tables["table6"]["columns"] if c["key"].endswith("_um")} == {"um"}
     figs = _by_id(views["figures"])
     assert list(figs) == [f"fig18_{i}" for i in ids]

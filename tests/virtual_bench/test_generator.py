@@ -12,8 +12,8 @@ from ddfs.science.identification.frf_estimate import estimate_frf
 from ddfs.science.virtual_bench import (ModalSimulator, accel_run, equivalent_masses, friction_plateau_run, friction_points,
                                         friction_truth, hammer_test, pitch_error_run, sweep_sine_run, sync_error_run)
 from ddfs.science.virtual_bench.sensors import GRATING_RESOLUTION_M
-from tests.tolerances import (VB_EXACT_RTOL, VB_FOH_BOUND_FACTOR, VB_SCALE_READING_ATOL, VB_SIM_VS_SAMPLED_FRF_MAX_RTOL,
-                              VB_SIM_VS_SAMPLED_FRF_MEDIAN_RTOL)
+from tests.tolerances import (PRINTED_1DP_ABS, VB_EXACT_RTOL, VB_FOH_BOUND_FACTOR, VB_SCALE_READING_ATOL,
+                              VB_SIM_VS_SAMPLED_FRF_MAX_RTOL, VB_SIM_VS_SAMPLED_FRF_MEDIAN_RTOL)
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +93,7 @@ def test_accel_run_is_eq21():
         np.testing.assert_allclose(inertia, masses[ax] * m["acceleration"][sel], rtol=VB_EXACT_RTOL, atol=1e-9)
     # what the drives accelerate together: the whole moving mass plus both reflected rotors
     reflected = p.reflected_mass("y1") + p.reflected_mass("y2")
-    assert reflected == pytest.approx(263.7 + 260.6, abs=0.1)
+    assert reflected == pytest.approx(263.7 + 260.6, abs=2 * PRINTED_1DP_ABS)
     assert masses["y1"] + masses["y2"] == pytest.approx(p.total_mass + reflected, rel=VB_EXACT_RTOL)
     old = paper_preset_nut_mass()  # the nut-only reading reflects nothing
     assert sum(equivalent_masses(old).values()) == pytest.approx(old.total_mass, rel=VB_EXACT_RTOL)

@@ -14,8 +14,9 @@ from ddfs.science.control import kernel, simd
 from ddfs.science.control.plant import SensorModel
 from ddfs.science.control.trajectory import Trajectory
 from tests.science.control.oracle import reference_run
-from tests.tolerances import (CONTROL_ALLOCATION_GOAL_RTOL, CONTROL_ALLOCATION_RTOL, CONTROL_CHATTER_RATIO, CONTROL_ENERGY_RTOL,
-                              CONTROL_LTI_RTOL, CONTROL_ORACLE_RTOL, CONTROL_REACH_RTOL)
+from tests.tolerances import (CONTROL_ALLOCATION_GOAL_RTOL, CONTROL_ALLOCATION_RTOL, CONTROL_CHATTER_RATIO,
+                              CONTROL_ENERGY_RTOL, CONTROL_LTI_RTOL, CONTROL_ORACLE_RTOL, CONTROL_REACH_RTOL,
+                              ROUND_OFF_RTOL)
 
 DT = control.CONTROL_PERIOD_S
 
@@ -251,7 +252,7 @@ def test_trajectories_reach_their_targets():
     assert np.isclose(s.position.max(), 0.2, rtol=1e-6) and np.isclose(s.velocity.max(), 0.1, rtol=1e-6)
     for jerk in (None, 20.0):
         p = control.point_to_point(distance_m=0.2, v_max=0.1, a_max=1.0, jerk=jerk)
-        assert np.isclose(p.position[0, -1], 0.2, rtol=1e-12)
+        assert np.isclose(p.position[0, -1], 0.2, rtol=ROUND_OFF_RTOL)
         assert p.velocity.max() <= 0.1 * (1 + 1e-3) and np.abs(p.acceleration).max() <= 1.0 * (1 + 1e-2)
         # the stored velocity is the derivative of the stored position (to O(a dt), m/s)
         assert np.allclose(np.diff(p.position[0]) / p.dt, (p.velocity[0, 1:] + p.velocity[0, :-1]) / 2,

@@ -3,7 +3,7 @@ import pytest
 
 from ddfs.science.dynamics import frf, modes, system_matrices
 from tests.science.dynamics.rigs import rig
-from tests.tolerances import DYN_FRF_PEAK_REL_HZ, DYN_FRF_RTOL
+from tests.tolerances import DYN_FRF_PEAK_REL_HZ, DYN_FRF_RTOL, ROUND_OFF_RTOL
 
 F = np.linspace(1.0, 600.0, 400)
 
@@ -53,9 +53,9 @@ def test_peak_at_natural_frequency_and_quantities():
     f = np.arange(fn * 0.9, fn * 1.1, 0.01)
     H = frf(p, input="y1", output="y1", frequency_hz=f)
     w = 2 * np.pi * f
-    np.testing.assert_allclose(frf(p, input="y1", output="y1", frequency_hz=f, quantity="mobility"), 1j * w * H, rtol=1e-12)
+    np.testing.assert_allclose(frf(p, input="y1", output="y1", frequency_hz=f, quantity="mobility"), 1j * w * H, rtol=ROUND_OFF_RTOL)
     np.testing.assert_allclose(frf(p, input="y1", output="y1", frequency_hz=f, quantity="accelerance"), -(w**2) * H,
-                               rtol=1e-12)
+                               rtol=ROUND_OFF_RTOL)
 
 
 def test_frf_argument_errors():

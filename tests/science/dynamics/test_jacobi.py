@@ -8,7 +8,7 @@ from ddfs.science.dynamics.jacobi import jacobi_eigh
 from ddfs.science.dynamics.modal import JACOBI_MIN_BATCH, solve_eigen, solve_model
 from ddfs.science.dynamics.model import model_inputs, rigid_body_vectors
 from tests.science.dynamics.rigs import rig
-from tests.tolerances import DYN_FREQ_RTOL, DYN_MATRIX_RTOL
+from tests.tolerances import DYN_FREQ_RTOL, DYN_MATRIX_RTOL, DYN_SHAPE_ATOL
 
 
 def _batch_last(A):
@@ -52,7 +52,7 @@ def test_solve_model_equals_solve_eigen_with_varying_masses():
     M, K = system_matrices(p, overrides={"m_s": m_s})
     b = solve_eigen(M, K, rigid_body_vectors("paper"))
     np.testing.assert_allclose(a.frequencies_hz[:, 1:], b.frequencies_hz[:, 1:], rtol=DYN_FREQ_RTOL)
-    np.testing.assert_allclose(np.abs(a.shapes), np.abs(b.shapes), atol=1e-9 * np.abs(b.shapes).max())
+    np.testing.assert_allclose(np.abs(a.shapes), np.abs(b.shapes), atol=DYN_SHAPE_ATOL * np.abs(b.shapes).max())
     for i in (0, 137, len(m_s) - 1):
         ref = modes(p.with_changes(m_s=float(m_s[i])))
         np.testing.assert_allclose(a.frequencies_hz[i, 1:], ref.frequencies_hz[1:], rtol=DYN_FREQ_RTOL)
@@ -74,7 +74,7 @@ def test_sweep_signs_follow_the_convention_at_the_first_point():
     X = np.linspace(-0.3, 0.3, 20)
     res = sweep(p, {"Z_g": Z, "X_g": X})
     ref = modes(p, Z_g=Z[0], X_g=X[0])
-    np.testing.assert_allclose(res.shapes[0, 0], ref.shapes, atol=1e-9 * np.abs(ref.shapes).max())
+    np.testing.assert_allclose(res.shapes[0, 0], ref.shapes, atol=DYN_SHAPE_ATOL * np.abs(ref.shapes).max())
 
 
 @pytest.mark.parametrize("model", ["paper", "two_dof"])

@@ -3,6 +3,7 @@ import pytest
 
 from ddfs.science.dynamics import corner_displacements, location_vector, point_matrix
 from tests.science.dynamics.rigs import rig
+from tests.tolerances import ROUND_OFF_RTOL
 
 
 def test_nut_attachment_points_follow_eq5():
@@ -11,8 +12,8 @@ def test_nut_attachment_points_follow_eq5():
     # attachment of screw 1 at x = -L/2 about the geometric centre, in the screw plane z = 0
     u1 = point_matrix(p, (-p.L / 2, 0.0, 0.0)) @ q
     u2 = point_matrix(p, (p.L / 2, 0.0, 0.0)) @ q
-    assert u1[1] == pytest.approx(q[2] - p.l1 * q[3] + p.Z_g * q[4], rel=1e-12)
-    assert u2[1] == pytest.approx(q[2] + p.l2 * q[3] + p.Z_g * q[4], rel=1e-12)
+    assert u1[1] == pytest.approx(q[2] - p.l1 * q[3] + p.Z_g * q[4], rel=ROUND_OFF_RTOL)
+    assert u2[1] == pytest.approx(q[2] + p.l2 * q[3] + p.Z_g * q[4], rel=ROUND_OFF_RTOL)
 
 
 def test_corner_displacements_from_yaw_and_pitch_eq8_9():

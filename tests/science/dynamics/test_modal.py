@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 
 from ddfs.science.dynamics import mac, modes, system_matrices
 from tests.science.dynamics.rigs import rig
-from tests.tolerances import DYN_FREQ_RTOL, DYN_MATRIX_RTOL, DYN_RIGID_HZ_RTOL, DYN_SHAPE_ATOL
+from tests.tolerances import DYN_FREQ_RTOL, DYN_MATRIX_RTOL, DYN_RIGID_HZ_RTOL, DYN_SHAPE_ATOL, ROUND_OFF_RTOL
 
 TWO_PI = 2 * np.pi
 
@@ -89,13 +89,13 @@ def test_names_follow_physics_not_order():
     axial = [m for m in sym.modes if m.name == "axial" and m.frequency_hz > 0]
     assert len(axial) == 1 and np.sign(axial[0].shape["y1"]) == np.sign(axial[0].shape["y2"])
     for m in sym.modes:
-        assert sum(m.energy_share.values()) == pytest.approx(1.0, abs=1e-12)
+        assert sum(m.energy_share.values()) == pytest.approx(1.0, abs=ROUND_OFF_RTOL)
 
 
 def test_modes_override_centre_of_gravity():
     p = rig()
     np.testing.assert_allclose(modes(p, Z_g=0.2, X_g=0.1).frequencies_hz,
-                               modes(p.with_changes(Z_g=0.2, X_g=0.1)).frequencies_hz, rtol=1e-13)
+                               modes(p.with_changes(Z_g=0.2, X_g=0.1)).frequencies_hz, rtol=ROUND_OFF_RTOL)
     with pytest.raises(ValueError, match="X_g"):
         modes(p, X_g=0.5)
     with pytest.raises(ValueError, match="model"):
@@ -122,10 +122,10 @@ def test_mac_properties():
     rng = np.random.default_rng(1)
     a = rng.standard_normal((6, 3)) + 1j * rng.standard_normal((6, 3))
     m = mac(a, a * (2 - 3j))
-    np.testing.assert_allclose(np.diag(m), 1.0, rtol=1e-12)
+    np.testing.assert_allclose(np.diag(m), 1.0, rtol=DYN_MATRIX_RTOL)
     assert mac(np.array([1.0, 0, 0]), np.array([0.0, 1, 0]))[0, 0] == 0.0
     assert mac(a, rng.standard_normal((6, 5))).shape == (3, 5)
     q, _ = np.linalg.qr(rng.standard_normal((4, 4)))
-    np.testing.assert_allclose(mac(q, q), np.eye(4), atol=1e-12)
+    np.testing.assert_allclose(mac(q, q), np.eye(4), atol=ROUND_OFF_RTOL)
     with pytest.raises(ValueError, match="points"):
         mac(np.ones(3), np.ones(4))

@@ -6,7 +6,7 @@ import pytest
 from ddfs.science.dynamics import modes, system_matrices
 from ddfs.science.rig import RigParameters, RigValidationError, parameter_schema, reflected_rotor_mass
 from tests.science.dynamics.rigs import BASE, rig
-from tests.tolerances import DYN_FREQ_RTOL, DYN_MATRIX_RTOL, READING_EQUAL_RTOL
+from tests.tolerances import DYN_FREQ_RTOL, DYN_MATRIX_RTOL, PRINTED_1DP_ABS, READING_EQUAL_RTOL
 
 
 def _errors(data):
@@ -56,7 +56,7 @@ def test_inertias_fall_back_to_eq22():
     total = 7.53 + 7.61 + 510.0
     assert p.J_gz_effective == pytest.approx(total * 0.8**2 / 12, rel=DYN_MATRIX_RTOL)
     assert p.J_gx_effective == pytest.approx(total * 0.45**2 / 12, rel=DYN_MATRIX_RTOL)
-    assert p.J_gz_effective == pytest.approx(28.0, abs=0.5)  # the paper's Table 1 prints 78
+    assert p.J_gz_effective == pytest.approx(28.0, abs=PRINTED_1DP_ABS)  # the paper's Table 1 prints 78
     assert rig().J_gz_effective == 78.0
 
 
@@ -85,7 +85,7 @@ def test_rotor_inertia_and_lead_describe_the_same_rig_as_the_reflected_mass():
     by_rotor = rig(drive_inertia="rotor_and_lead", lead=5e-3, motors=motors)
     m_r = {ax: reflected_rotor_mass(m["J"], 5e-3) for ax, m in motors.items()}
     by_mass = rig(drive_inertia="reflected_mass", m_r1=m_r["y1"], m_r2=m_r["y2"], lead=5e-3, motors=motors)
-    assert by_rotor.m_r1_effective == pytest.approx(263.7, abs=0.05)
+    assert by_rotor.m_r1_effective == pytest.approx(263.7, abs=PRINTED_1DP_ABS)
     for model in ("paper", "two_dof"):
         for a, b in zip(system_matrices(by_rotor, model=model), system_matrices(by_mass, model=model)):
             np.testing.assert_allclose(a, b, rtol=READING_EQUAL_RTOL, atol=0.0)

@@ -15,17 +15,11 @@ from ddfs.science.identification.friction import (
     velocity_from_position,
 )
 from tests.real_data import real_file
-from tests.tolerances import (
-    FRICTION_CI_COVERAGE_MIN,
-    FRICTION_COULOMB_STATIC_RTOL,
-    FRICTION_DELTA_RTOL,
-    FRICTION_DERIVATIVE_RTOL,
-    FRICTION_PLATEAU_FORCE_RTOL,
-    FRICTION_PLATEAU_VELOCITY_RTOL,
-    FRICTION_REAL_ROBUST_SCALE_FRACTION,
-    FRICTION_STRIBECK_VELOCITY_RTOL,
-    FRICTION_VISCOUS_RTOL,
-)
+from tests.tolerances import (FRICTION_CI_COVERAGE_MIN, FRICTION_COULOMB_STATIC_RTOL, FRICTION_DELTA_RTOL,
+                              FRICTION_DERIVATIVE_RTOL, FRICTION_DRIFTING_PLATEAU_VELOCITY_RTOL,
+                              FRICTION_PLATEAU_FORCE_RTOL, FRICTION_PLATEAU_VELOCITY_RTOL,
+                              FRICTION_REAL_ROBUST_SCALE_FRACTION, FRICTION_STRIBECK_VELOCITY_RTOL,
+                              FRICTION_VISCOUS_RTOL)
 
 MM_PER_MIN = 1e-3 / 60.0
 # Paper Table 1, axis y1 and y2, converted to SI (v_s in mm/min -> m/s).
@@ -104,7 +98,7 @@ def test_asymmetric_fit_separates_directions():
     assert out["asymmetric"] is True
     assert out["F_C"] == pytest.approx(fit.parameters.F_C)
     assert out["negative"]["F_C"] == pytest.approx(fit.negative.parameters.F_C)
-    np.testing.assert_allclose(fit.force(-speed), neg.force(-speed), rtol=0.05)
+    np.testing.assert_allclose(fit.force(-speed), neg.force(-speed), rtol=FRICTION_COULOMB_STATIC_RTOL)
 
 
 def test_asymmetric_fit_without_negative_velocities_warns():
@@ -242,7 +236,7 @@ def test_real_file_2_tribometer_from_position():
     # defaults are for servo-held constant velocity and reject these strokes as ramps).
     plateaus = extract_plateaus(t, velocity, drive_force, rel_tolerance=0.6, force_rel_tolerance=0.1)
     assert len(plateaus) >= 20 and np.any(plateaus.velocity > 0) and np.any(plateaus.velocity < 0)
-    np.testing.assert_allclose(np.abs(plateaus.velocity), 2.5e-4, rtol=0.1)
+    np.testing.assert_allclose(np.abs(plateaus.velocity), 2.5e-4, rtol=FRICTION_DRIFTING_PLATEAU_VELOCITY_RTOL)
     fit = fit_friction(plateaus.velocity, plateaus.force, asymmetric=True)
     # One speed only: the fit reduces to Coulomb levels per direction and says so.
     for side in (fit, fit.negative):

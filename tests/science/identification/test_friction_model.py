@@ -9,7 +9,7 @@ from ddfs.science.friction_model import (
     friction_force,
     friction_force_jacobian,
 )
-from tests.tolerances import FRICTION_MODEL_JACOBIAN_RTOL
+from tests.tolerances import FEW_ULP_RTOL, FRICTION_AT_REST_RTOL, FRICTION_MODEL_JACOBIAN_RTOL
 
 PARAMS = StribeckParameters(F_C=30.2017, F_S=117.7352, v_s=73.2533e-3 / 60.0, delta=1.7, F_v=120.0)
 
@@ -18,11 +18,11 @@ def test_closed_form_values():
     v_s = PARAMS.v_s
     # At v = v_s the Stribeck term is exp(-1) whatever delta is.
     expected = PARAMS.F_C + (PARAMS.F_S - PARAMS.F_C) * np.exp(-1.0) + PARAMS.F_v * v_s
-    assert friction_force(v_s, PARAMS) == pytest.approx(expected, rel=1e-14)
+    assert friction_force(v_s, PARAMS) == pytest.approx(expected, rel=FEW_ULP_RTOL)
     # Far above v_s: Coulomb plus viscous.
-    assert friction_force(1.0, PARAMS) == pytest.approx(PARAMS.F_C + PARAMS.F_v, rel=1e-14)
+    assert friction_force(1.0, PARAMS) == pytest.approx(PARAMS.F_C + PARAMS.F_v, rel=FEW_ULP_RTOL)
     # Approaching rest: static friction; at rest eq. 20 is undefined and the map returns 0.
-    assert friction_force(1e-12, PARAMS) == pytest.approx(PARAMS.F_S, rel=1e-9)
+    assert friction_force(1e-12, PARAMS) == pytest.approx(PARAMS.F_S, rel=FRICTION_AT_REST_RTOL)
     assert friction_force(0.0, PARAMS) == 0.0
 
 

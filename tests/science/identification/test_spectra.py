@@ -12,7 +12,7 @@ from ddfs.science.identification.spectra import (
     paired_cross_spectra,
     segment_spectra,
 )
-from tests.tolerances import SPECTRA_MATCH_SCIPY_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, SPECTRA_MATCH_SCIPY_RTOL
 
 FS = 1000.0
 
@@ -44,9 +44,9 @@ def test_cross_and_auto_spectra_match_scipy(kwargs):
         np.testing.assert_allclose(g_auto[i], p_ii, rtol=SPECTRA_MATCH_SCIPY_RTOL)
         for j in range(3):
             _, p_ij = scipy.signal.csd(x[i], x[j], FS, **kwargs)
-            np.testing.assert_allclose(g[i, j], p_ij, rtol=SPECTRA_MATCH_SCIPY_RTOL, atol=1e-12 * np.abs(p_ij).max())
+            np.testing.assert_allclose(g[i, j], p_ij, rtol=SPECTRA_MATCH_SCIPY_RTOL, atol=ROUND_OFF_RTOL * np.abs(p_ij).max())
         _, p_0i = scipy.signal.csd(x[0], x[i], FS, **kwargs)
-        np.testing.assert_allclose(g_paired[0, i], p_0i, rtol=SPECTRA_MATCH_SCIPY_RTOL, atol=1e-12 * np.abs(p_0i).max())
+        np.testing.assert_allclose(g_paired[0, i], p_0i, rtol=SPECTRA_MATCH_SCIPY_RTOL, atol=ROUND_OFF_RTOL * np.abs(p_0i).max())
 
 
 def test_one_fft_per_channel_per_segment():
@@ -81,7 +81,7 @@ def test_concatenate_pools_segments():
     b = segment_spectra(x[:, 2000:], FS, nperseg=200, noverlap=0)
     whole = segment_spectra(x, FS, nperseg=200, noverlap=0)
     pooled = SegmentSpectra.concatenate([a, b])
-    np.testing.assert_allclose(auto_spectra(pooled), auto_spectra(whole), rtol=1e-12)
+    np.testing.assert_allclose(auto_spectra(pooled), auto_spectra(whole), rtol=ROUND_OFF_RTOL)
 
 
 @pytest.mark.parametrize(

@@ -12,7 +12,8 @@ from ddfs.science.synthesis import (
     synthesize_frf,
     synthesize_hammer_record,
 )
-from tests.tolerances import SYNTHESIS_EXACT_RTOL, SYNTHESIS_NUMERIC_RTOL
+from tests.tolerances import (SYNTHESIS_EXACT_RTOL, SYNTHESIS_MASS_LINE_RTOL, SYNTHESIS_NOISE_LEVEL_RTOL,
+                              SYNTHESIS_NUMERIC_RTOL)
 
 
 def _chain(free: bool = False):
@@ -54,7 +55,7 @@ def test_rigid_body_mode_detected_and_accelerance_finite():
     assert np.all(np.isfinite(acc))
     # Far below the first elastic mode a free body responds as its total mass: a = F / m_total.
     low = synthesize_frf(model, np.array([0.01]), kind="accelerance", outputs=[0], inputs=[0])
-    assert low[0, 0, 0].real == pytest.approx(1 / np.trace(M), rel=1e-4)
+    assert low[0, 0, 0].real == pytest.approx(1 / np.trace(M), rel=SYNTHESIS_MASS_LINE_RTOL)
 
 
 @pytest.mark.parametrize("free", [False, True])
@@ -102,7 +103,7 @@ def test_hammer_record_hits_noise_and_clipping():
         n_hits=2, first_hit_s=0.1, noise_percent=0.0,
     )
     ratio = np.std(noisy.responses[0] - clean.responses[0]) / np.sqrt(np.mean(clean.responses[0] ** 2))
-    assert ratio == pytest.approx(0.01, rel=0.05)
+    assert ratio == pytest.approx(0.01, rel=SYNTHESIS_NOISE_LEVEL_RTOL)
 
 
 def test_bad_arguments():

@@ -8,7 +8,7 @@ import pytest
 from ddfs.science.dynamics import location_vector, modes
 from ddfs.science.identification.updating import UNIDENTIFIABLE_RATIO, WEAK_PER_PERCENT, Target, TargetMode, update_model
 from ddfs.science.rig import RigParameters
-from tests.tolerances import UPDATE_FREQ_RTOL, UPDATE_STIFFNESS_RTOL
+from tests.tolerances import DYN_SHAPE_ATOL, UPDATE_FREQ_RTOL, UPDATE_STIFFNESS_RTOL
 
 TRUE = dict(m_y1=7.53, m_y2=7.61, m_s=510.0, J_gz=78.0, J_gx=51.0, k_e1=3.1e7, k_e2=2.6e7,
             k_bx=3.0e8, k_bz=1.5e8, L=0.8, a=0.45)
@@ -74,7 +74,7 @@ def test_reports_what_the_data_cannot_determine():
     result = update_model(true.with_changes(k_bz=2e8), [target], parameters=("k_bz", "J_gx"), n_starts=2)
     flagged = {u["parameter"] for u in result.unidentifiable}
     assert flagged == {"k_bz", "J_gx"}
-    assert result.parameters["k_bz"] / result.parameters["J_gx"] == pytest.approx(true.k_bz / true.J_gx, rel=1e-6)
+    assert result.parameters["k_bz"] / result.parameters["J_gx"] == pytest.approx(true.k_bz / true.J_gx, rel=UPDATE_FREQ_RTOL)
     json.dumps(result.to_dict())
 
 
@@ -128,7 +128,7 @@ def test_ties_and_shape_residuals():
     result = update_model(true.with_changes(k_e1=2e7, k_e2=2e7), [target], parameters=("k_e1", "k_bx", "k_bz"),
                           ties={"k_e2": "k_e1"}, shape_weight=0.1, n_starts=2)
     assert result.updated.k_e2 == result.updated.k_e1 == pytest.approx(true.k_e1, rel=UPDATE_STIFFNESS_RTOL)
-    assert result.shapes[0]["mac"] == pytest.approx(1.0, abs=1e-9)
+    assert result.shapes[0]["mac"] == pytest.approx(1.0, abs=DYN_SHAPE_ATOL)
     with pytest.raises(ValueError, match="cannot tie"):
         update_model(true, [target], parameters=("k_e1",), ties={"k_e2": "k_bx"})
     with pytest.raises(ValueError, match="pairing"):

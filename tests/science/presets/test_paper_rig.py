@@ -13,7 +13,7 @@ from ddfs.science.presets import (PRESETS, TABLE3_SHAPE_USE, paper_preset, paper
                                   zg_trend_comparison)
 from ddfs.science.rig import reflected_rotor_mass
 from tests.tolerances import (PRESET_FIGURE_END_RTOL, PRESET_FIT_ABOVE_FLOOR, PRESET_SHAPE_MAC_MIN, PRESET_TABLE3_RTOL,
-                              UPDATE_FREQ_RTOL)
+                              PRINTED_1DP_ABS, PRINTED_2DP_ABS, PRINTED_3DP_ABS, ROUND_OFF_RTOL, UPDATE_FREQ_RTOL)
 
 
 def test_preset_reproduces_table3_within_one_percent():
@@ -42,7 +42,7 @@ def test_preset_matches_table3s_clear_printed_vectors():
     for row in clear:
         assert rows[row]["mac"] >= PRESET_SHAPE_MAC_MIN, rows[row]
     # w_5 cannot come from eq. 15 at Z_g = 0 (pitch is decoupled): the preset reaches the bound
-    assert rows["w_5"]["mac"] == pytest.approx(1.0 / (1.0 + 0.42**2), rel=1e-9)
+    assert rows["w_5"]["mac"] == pytest.approx(1.0 / (1.0 + 0.42**2), rel=ROUND_OFF_RTOL)
     # the torsion modes have the paper's names, in the paper's order
     assert [rows[r]["model_name"] for r in ("w_2", "w_4")] == ["low-order torsion", "high-order torsion"]
 
@@ -51,8 +51,8 @@ def test_preset_values_and_provenance():
     p = paper_preset()
     assert (p.m_y1, p.m_y2, p.m_s, p.L, p.a) == (7.53, 7.61, 510.0, 0.8, 0.45)
     assert p.drive_inertia == "rotor_and_lead" and p.lead == pytest.approx(5e-3)
-    assert p.m_r1_effective == pytest.approx(reflected_rotor_mass(0.000167, 5e-3)) == pytest.approx(263.7, abs=0.05)
-    assert p.m_r2_effective == pytest.approx(260.6, abs=0.05)
+    assert p.m_r1_effective == pytest.approx(reflected_rotor_mass(0.000167, 5e-3)) == pytest.approx(263.7, abs=PRINTED_1DP_ABS)
+    assert p.m_r2_effective == pytest.approx(260.6, abs=PRINTED_1DP_ABS)
     assert p.k_e1 == p.k_e2  # eq. 15's single k_e
     prov = paper_preset_provenance()
     json.dumps(prov)
@@ -60,7 +60,7 @@ def test_preset_values_and_provenance():
     assert prov["m_r1"]["provenance"] == "derived" and "Table 2" in prov["m_r1"]["source"]
     for f in ("k_e1", "k_e2", "k_bx", "k_bz", "J_gz", "J_gx"):
         assert prov[f]["provenance"] == "fitted" and "Figs. 10-12" in prov[f]["source"], f
-    assert prov["J_gz"]["printed"] == "78.0 kg m^2" and prov["J_gz"]["eq22_value"] == pytest.approx(28.01, abs=0.01)
+    assert prov["J_gz"]["printed"] == "78.0 kg m^2" and prov["J_gz"]["eq22_value"] == pytest.approx(28.01, abs=PRINTED_2DP_ABS)
     assert prov["_fit"]["unidentifiable"] == [] and prov["_fit"]["weakly_determined"] == []
 
 
@@ -73,7 +73,7 @@ def test_fit_residual_is_the_floor_the_zg_identities_allow():
     t3 = {r["row"]: r["frequency_hz"] for r in paper.TABLE3}
     end = {t["mode"]: t["frequency_hz"] for t in paper.FIGURE_TRENDS if t["source"] == "model"}
     change = end["axial and torsion"][1] * end["pitch and torsion"][1] / (t3["w_3"] * t3["w_5"]) - 1.0
-    assert change == pytest.approx(-0.023, abs=5e-4)
+    assert change == pytest.approx(-0.023, abs=PRINTED_3DP_ABS)
     # The floor, in closed form: the model keeps f_3 f_5 at 0 and 300 mm, so with relative
     # errors -y at Z_g = 0 and +z at 300 mm on both modes, (1 - y) = s (1 + z), s = sqrt(1 + change);
     # the least sum of squares 2 y^2 + 2 z^2 on that line is at z = s (1 - s) / (1 + s^2). The other
