@@ -21,12 +21,12 @@ from ddfs import __version__
 from ddfs.api import access, problems
 from ddfs.api.routes import access as access_routes
 from ddfs.api.routes import datasets, exports, health, jobs, rigs
-from ddfs.api.json_limits import JsonDepthMiddleware
-from ddfs.api.upload_limit import UploadLimitMiddleware
+from ddfs.api.request_body import BodyLimitMiddleware
 from ddfs.api.web_security import WebSecurityMiddleware
 from ddfs import pages
 from ddfs.services import spool
 from ddfs.services.datasets import warm_up_parsing
+from ddfs.services.password_work import PasswordWork
 from ddfs.services.sign_in_limit import SignInLimiter
 from ddfs.services.warm_up import read_paths as warm_reads
 from ddfs.settings import Settings, get_settings
@@ -120,9 +120,10 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
     app.state.settings = settings
     app.state.engine = engine
     app.state.session_factory = session_factory
-    app.state.sign_in_limiter = SignInLimiter(max_failures_per_name=settings.sign_in_failures_per_name,
+    app.state.sign_in_limiter = SignInLimiter(free_failures=settings.sign_in_free_failures,
                                               max_failures_per_address=settings.sign_in_failures_per_address,
                                               window_s=settings.sign_in_window_min * 60)
+    app.state.password_work = PasswordWork()
 
     # Each router is included in the app itself, not through an /api/v1 router: FastAPI
     # matches an included router's routes once to choose it and again to handle the request,
@@ -138,8 +139,8 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
 
     problems.install(app)
     access.install(app)
-    app.add_middleware(JsonDepthMiddleware, max_depth=settings.max_json_depth)
-    app.add_middleware(UploadLimitMiddleware, max_bytes=settings.max_upload_bytes)
+    # Every body is counted as it streams in, against its route's limit (ddfs.api.request_body).
+    app.add_middleware(BodyLimitMiddleware, default_limit=settings.max_json_bytes)
     # Outermost: a request from a foreign host or origin is refused before anything else runs.
     app.add_middleware(WebSecurityMiddleware, allowed_hosts=settings.allowed_host_names,
                        style_hashes=pages.plotly_inline_style_hashes())

@@ -32,6 +32,7 @@ class Settings(BaseSettings):
     max_upload_mb: float = Field(default=512, gt=0, description="Largest accepted upload, in MiB; enforced while streaming.")
     sqlite_busy_timeout_s: float = Field(default=30.0, gt=0, le=600, description="How long a write waits for SQLite's write lock "
                                          "before it is refused as busy (503 with Retry-After).")
+    max_json_kb: float = Field(default=64, gt=0, description="Largest JSON request body (every write but an upload), KiB; enforced while it streams in.")
     job_workers: int = Field(default=1, ge=0, description="Worker processes `ddfs serve` runs for jobs on the embedded default.")
     serve_workers: int = Field(default=0, ge=0, le=64, description="HTTP processes of `ddfs serve` (0: one per core); "
                                "the job dispatcher, migrations and checkpoints stay in one process whatever their number.")
@@ -42,8 +43,9 @@ class Settings(BaseSettings):
     log_level: str = Field(default="info")
     auth: Literal["on", "off"] = Field(default="off", description="Access control: 'on' (users, sessions, API tokens) or 'off', allowed only while serving on loopback.")
     allowed_hosts: str = Field(default="localhost,127.0.0.1,::1", description="Comma-separated host names the Host header may carry ('*': any, when a proxy checks it).")
-    sign_in_failures_per_name: int = Field(default=10, ge=1, description="Failed sign-ins one user name may have within sign_in_window_min before it is refused (429).")
-    sign_in_failures_per_address: int = Field(default=30, ge=1, description="Failed sign-ins one client address may have within sign_in_window_min before it is refused (429).")
+    sign_in_free_failures: int = Field(default=5, ge=1, description="Failed sign-ins a user name may have from one client address before each further attempt waits (1 s, doubling with each failure, up to sign_in_window_min; 429 meanwhile).")
+    sign_in_failures_per_name: int | None = Field(default=None, description="Replaced by sign_in_free_failures (failures are counted per name and address); refused when set.")
+    sign_in_failures_per_address: int = Field(default=30, ge=1, description="Failed sign-ins one client address may have within sign_in_window_min, whatever the names, before it is refused (429).")
     sign_in_window_min: float = Field(default=15, gt=0, description="Window of the sign-in limits, minutes (counted from a key's first failure).")
     session_hours: float = Field(default=12.0, gt=0, le=24 * 90, description="Lifetime of a browser session after signing in, hours.")
     max_channels: int = Field(default=256, ge=1, description="Channels (columns, variables) one dataset may have.")
@@ -71,6 +73,16 @@ class Settings(BaseSettings):
             raise ValueError(f"job_backend must be auto, inprocess or procrastinate, got {v!r}")
         return v
 
+    @field_validator("sign_in_failures_per_name")
+    @classmethod
+    def _renamed(cls, v: int | None) -> None:
+        if v is not None:
+            # Counting per name let a stranger lock any account: a bound of that kind is gone,
+            # and a value meant for it must not be taken silently for the new one.
+            raise ValueError("DDFS_SIGN_IN_FAILURES_PER_NAME is no longer read: failed sign-ins are counted per name and client "
+                             "address; set DDFS_SIGN_IN_FREE_FAILURES (failures before each attempt waits) instead")
+        return None
+
     @model_validator(mode="after")
     def _default_url(self) -> "Settings":
         if not self.database_url:
@@ -89,6 +101,10 @@ class Settings(BaseSettings):
     @property
     def max_upload_bytes(self) -> int:
         return int(self.max_upload_mb * 1024 * 1024)
+
+    @property
+    def max_json_bytes(self) -> int:
+        return int(self.max_json_kb * 1024)
 
     @property
     def job_plugin_modules(self) -> list[str]:

@@ -98,6 +98,21 @@ def test_no_route_ships_unprotected(auth_app, anon):
     assert {"/api/v1/datasets", "/api/v1/jobs", "/api/v1/rigs", "/", "/tokens"} <= seen
 
 
+def test_every_route_that_takes_a_body_bounds_it_and_authenticates_first(auth_app):
+    """A route taking POST, PUT, PATCH or DELETE is a BoundedRoute: its body has its route's
+    limit and is read after the sender is authenticated; only the sign-in is public."""
+    from ddfs.api.request_body import BoundedRoute, body_kind
+
+    kinds = {}
+    for route in iter_route_contexts(auth_app.routes):
+        if set(getattr(route, "methods", None) or ()) & {"POST", "PUT", "PATCH", "DELETE"}:
+            original = getattr(route, "original_route", route)
+            assert isinstance(original, BoundedRoute), route.path
+            kinds[route.path] = body_kind(route.endpoint)
+    assert kinds.pop("/api/v1/auth/login") == "sign_in" and kinds.pop("/api/v1/datasets") == "upload"
+    assert set(kinds.values()) == {"json"}
+
+
 def test_openapi_declares_the_schemes(anon):
     doc = anon.get("/openapi.json").json()
     schemes = doc["components"]["securitySchemes"]
@@ -195,16 +210,23 @@ def test_wrong_password_and_unknown_user_say_the_same(anon):
     assert a.status_code == b.status_code == 401 and a.json()["detail"] == b.json()["detail"]
 
 
-def test_sign_in_failures_are_limited_per_name_and_per_address(auth_app, anon):
+def test_sign_in_failures_back_off_per_name_and_address_and_are_limited_per_address(auth_app, anon):
     from ddfs.services.sign_in_limit import SignInLimiter
 
-    auth_app.state.sign_in_limiter = SignInLimiter(max_failures_per_name=3, max_failures_per_address=5, window_s=900)
-    login = lambda name, password: anon.post("/api/v1/auth/login", json={"name": name, "password": password})  # noqa: E731
+    now = [1000.0]
+    auth_app.state.sign_in_limiter = SignInLimiter(free_failures=3, max_failures_per_address=6, window_s=900, clock=lambda: now[0])
+    login = lambda name, password, **kw: anon.post("/api/v1/auth/login", json={"name": name, "password": password}, **kw)  # noqa: E731
     assert [login("emil", "wrong password").status_code for _ in range(3)] == [401] * 3
-    refused = login("emil", PASSWORD)  # the right password too, once the name's budget is spent
-    assert refused.status_code == 429 and 1 <= int(refused.headers["retry-after"]) <= 900
+    refused = login("emil", PASSWORD)  # the right password too, while the pair waits
+    assert refused.status_code == 429 and refused.headers["retry-after"] == "1"
     assert refused.headers["content-type"].startswith("application/problem+json") and "user name" in refused.json()["detail"]
     assert login("EMIL ", "wrong password").status_code == 429  # the same name, however spelt
+    now[0] += 1.0
+    assert login("emil", "wrong password").status_code == 401  # the wait over, one more try: the next wait doubles
+    assert login("emil", PASSWORD).headers.get("retry-after") == "2"
+    # Not a lock on the account: its owner, at another address, signs in meanwhile.
+    other = TestClient(auth_app, raise_server_exceptions=False, client=("10.9.8.7", 50000))
+    assert other.post("/api/v1/auth/login", json={"name": "emil", "password": PASSWORD}).status_code == 200
     # Another name from the same address still may, until the address's budget is spent.
     assert login("ada", PASSWORD).status_code == 200
     assert login("vera", "wrong password").status_code == 401
@@ -213,24 +235,31 @@ def test_sign_in_failures_are_limited_per_name_and_per_address(auth_app, anon):
     assert after.status_code == 429 and "client address" in after.json()["detail"]
 
 
-def test_sign_in_limiter_forgets_after_its_window_and_stays_bounded():
+def test_sign_in_limiter_backs_off_forgets_after_its_window_and_stays_bounded():
     from ddfs.services.sign_in_limit import SignInLimiter, TooManySignIns
 
     now = [0.0]
-    limiter = SignInLimiter(max_failures_per_name=2, max_failures_per_address=100, window_s=60, max_keys=50, clock=lambda: now[0])
+    limiter = SignInLimiter(free_failures=2, max_failures_per_address=100, window_s=60, max_keys=50, clock=lambda: now[0])
+    assert [limiter.backoff_s(n) for n in range(10)] == [0, 0, 1, 2, 4, 8, 16, 32, 60, 60]
     limiter.failed(name="emil", address="10.0.0.1")
+    limiter.check(name="emil", address="10.0.0.1")  # a free failure
     limiter.failed(name="emil", address="10.0.0.1")
     with pytest.raises(TooManySignIns) as refused:
         limiter.check(name="emil", address="10.0.0.1")
-    assert refused.value.headers["Retry-After"] == "60"
-    now[0] = 59.5
-    with pytest.raises(TooManySignIns):
+    assert refused.value.headers["Retry-After"] == "1"
+    limiter.check(name="emil", address="10.0.0.2")  # the same name from elsewhere: not held up
+    now[0] = 1.0
+    limiter.check(name="emil", address="10.0.0.1")
+    for _ in range(6):
+        limiter.failed(name="emil", address="10.0.0.1")
+    with pytest.raises(TooManySignIns) as refused:
         limiter.check(name="emil", address="10.0.0.1")
-    now[0] = 60.0  # the window that began with the first failure is over
+    assert refused.value.headers["Retry-After"] == "60"  # doubled up to the window
+    now[0] = 61.0  # a window without a failure: the pair is forgotten
     limiter.check(name="emil", address="10.0.0.1")
     limiter.failed(name="emil", address="10.0.0.1")
-    limiter.succeeded(name="emil")  # a success clears the name
     limiter.failed(name="emil", address="10.0.0.1")
+    limiter.succeeded(name="emil", address="10.0.0.1")  # a success clears the pair
     limiter.check(name="emil", address="10.0.0.1")
     for i in range(1000):  # a flood of names and addresses
         limiter.failed(name=f"user{i}", address=f"10.1.{i // 256}.{i % 256}")

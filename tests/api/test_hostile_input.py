@@ -22,18 +22,39 @@ def deep(levels: int) -> dict:
 
 
 @pytest.mark.parametrize("levels", [300, 100_000])
-def test_meta_nested_deep_is_422_on_upload_patch_and_job(client, session, levels):
+def test_meta_nested_deep_is_refused_on_upload_patch_and_job(client, session, settings, levels):
     raw = json.dumps(deep(levels)) if levels < 900 else '{"a":' * (levels - 1) + "{}" + "}" * (levels - 1)
     r = upload(client, sweep_csv(n=100)[0], meta=raw)
     assert r.status_code == 422 and "DDFS_MAX_JSON_DEPTH" in r.json()["detail"], r.text
     assert store_counts(session)["datasets"] == 0
     ds = upload(client, sweep_csv(n=100)[0], meta=META).json()
     body = '{"meta": ' + raw + "}"
+    # A JSON body's size is bounded before its nesting is looked at: 100,000 levels are 600 kB.
+    small = len(body) <= settings.max_json_bytes
     r = client.patch(f"/api/v1/datasets/{ds['id']}", content=body, headers={"Content-Type": "application/json"})
-    assert r.status_code == 422 and f"nested {levels + 1} levels deep" in r.json()["detail"]
+    assert (r.status_code, small) in ((422, True), (413, False)), r.text
+    assert f"nested {levels + 1} levels deep" in r.json()["detail"] if small else "DDFS_MAX_JSON_KB" in r.json()["detail"]
     job = '{"kind": "frf_estimate", "dataset_ids": [' + str(ds["id"]) + '], "params": ' + raw + "}"
     r = client.post("/api/v1/jobs", content=job, headers={"Content-Type": "application/json"})
-    assert r.status_code == 422 and "DDFS_MAX_JSON_DEPTH" in r.json()["detail"]
+    assert r.status_code == (422 if small else 413) and ("DDFS_MAX_JSON_DEPTH" if small else "DDFS_MAX_JSON_KB") in r.json()["detail"]
+
+
+def test_the_depth_check_reads_the_body_whatever_its_content_types_claim(client):
+    ds = upload(client, sweep_csv(n=100)[0], meta=META).json()
+    body = '{"meta": ' + json.dumps(deep(300)) + "}"
+    # FastAPI parses the body as JSON by the first Content-Type; a check that read the last
+    # (text/plain) let it through to a RecursionError.
+    for headers in ([("Content-Type", "application/json"), ("Content-Type", "text/plain")], [("Content-Type", "text/plain")], []):
+        r = client.patch(f"/api/v1/datasets/{ds['id']}", content=body, headers=headers)
+        assert r.status_code == 422 and "nested 301 levels deep" in r.json()["detail"], (headers, r.text)
+
+
+def test_a_multipart_upload_without_its_file_is_422(client, session):
+    r = client.post("/api/v1/datasets", data={"kind": "friction"}, files={"other": ("x.csv", b"a,b\n1,2\n")})
+    assert r.status_code == 422 and "file" in r.json()["detail"], r.text
+    r = client.post("/api/v1/datasets", data={"kind": "friction"}, files={"file": (None, b"not a file part")})
+    assert r.status_code == 422, r.text
+    assert store_counts(session)["datasets"] == 0
 
 
 def test_meta_at_the_limit_is_accepted(client):

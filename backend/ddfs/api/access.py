@@ -84,22 +84,34 @@ def _from_cookie(request: Request, cookie: str) -> Principal:
 # the pool (see ddfs.api.deps).
 
 
-async def current_principal(
-    request: Request,
-    bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
-    cookie: Annotated[str | None, Depends(_cookie)],
-) -> Principal:
-    """The one this request acts for, or 401 with ``WWW-Authenticate: Bearer``."""
+async def authenticate(request: Request) -> Principal:
+    """The one this request acts for (found once per request), or 401 with
+    ``WWW-Authenticate: Bearer``. A route that takes a body calls it before reading the body
+    (:class:`ddfs.api.request_body.BoundedRoute`), the dependencies find it done."""
+    known = getattr(request.state, "principal", None)
+    if known is not None:
+        return known
     if not auth_on(request):
         principal = LOCAL
-    elif bearer is not None:
+    elif (bearer := await _bearer(request)) is not None:
         principal = await run_in_threadpool(_from_token, request, bearer.credentials)
-    elif cookie:
+    elif cookie := await _cookie(request):
         principal = await run_in_threadpool(_from_cookie, request, cookie)
     else:
         raise Unauthorized("sign in at /login, or send Authorization: Bearer <token> (ddfs token create)")
     request.state.principal = principal
     return principal
+
+
+async def current_principal(
+    request: Request,
+    bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+    cookie: Annotated[str | None, Depends(_cookie)],
+) -> Principal:
+    """The one this request acts for, or 401 with ``WWW-Authenticate: Bearer``. (``bearer``
+    and ``cookie`` declare the two schemes in the OpenAPI document; :func:`authenticate`
+    reads the same headers.)"""
+    return await authenticate(request)
 
 
 CurrentPrincipal = Annotated[Principal, Depends(current_principal)]

@@ -135,6 +135,8 @@ class _Receiver:
 
     # file I/O, on a worker thread
     def write_blocks(self, blocks: list[bytearray]) -> None:
+        if self._out is None:  # no file part (yet, or at all): nothing to write
+            return
         for block in blocks:
             self._digest.update(block)
             self._out.write(block)

@@ -103,18 +103,41 @@ def list_users(*, session: Session) -> list[User]:
     return repo.list_users(session)
 
 
-def authenticate(*, session: Session, name: str, password: str) -> User:
-    """The user with this name and password, or :class:`Unauthorized` (one message for both)."""
+@dataclass(frozen=True)
+class PasswordRecord:
+    """What a sign-in needs of a user, read in a short transaction so that the slow password
+    check (:func:`password_matches`) holds no database connection. An unknown name gets the
+    dummy hash: a wrong name then costs as long as a wrong password."""
+
+    user_id: int | None
+    name: str
+    role: str
+    password_hash: str
+
+
+def password_record(*, session: Session, name: str) -> PasswordRecord:
     user = repo.user_by_name(session, name)
-    try:
-        _hasher.verify(user.password_hash if user else _DUMMY_HASH, password)
-    except (VerificationError, InvalidHashError):
-        user = None
     if user is None:
-        raise Unauthorized("wrong user name or password", error="invalid_token")
-    if _hasher.check_needs_rehash(user.password_hash):  # parameters were raised since it was set
-        user.password_hash = _hasher.hash(password)
-    return user
+        return PasswordRecord(None, name, "", _DUMMY_HASH)
+    return PasswordRecord(user.id, user.name, user.role, user.password_hash)
+
+
+def password_matches(record: PasswordRecord, password: str) -> bool:
+    """The argon2 check (about 0.25 CPU s): no session, no lock; true only for a real user."""
+    try:
+        _hasher.verify(record.password_hash, password)
+    except (VerificationError, InvalidHashError):
+        return False
+    return record.user_id is not None
+
+
+def rehashed(record: PasswordRecord, password: str) -> str | None:
+    """A new hash of a right password when the hashing parameters were raised since it was set."""
+    return _hasher.hash(password) if _hasher.check_needs_rehash(record.password_hash) else None
+
+
+def wrong_password() -> Unauthorized:
+    return Unauthorized("wrong user name or password", error="invalid_token")
 
 
 def _user(session: Session, name: str) -> User:
@@ -180,11 +203,14 @@ class NewSession:
     expires_at: datetime
 
 
-def start_session(*, session: Session, user: User, lifetime_s: float) -> NewSession:
+def start_session(*, session: Session, user_id: int, lifetime_s: float, new_password_hash: str | None = None) -> NewSession:
+    """A browser session for a user whose password was just checked (and its rehash stored)."""
     cookie, csrf = secrets.token_urlsafe(32), secrets.token_urlsafe(32)
     expires = _now() + timedelta(seconds=lifetime_s)
+    if new_password_hash is not None:
+        repo.set_password_hash(session, user_id, new_password_hash)
     repo.end_expired_sessions(session, now=_now())
-    repo.add_browser_session(session, cookie_sha256=digest(cookie), csrf_sha256=digest(csrf), user_id=user.id, expires_at=expires)
+    repo.add_browser_session(session, cookie_sha256=digest(cookie), csrf_sha256=digest(csrf), user_id=user_id, expires_at=expires)
     return NewSession(cookie=cookie, csrf=csrf, expires_at=expires)
 
 

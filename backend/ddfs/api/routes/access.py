@@ -6,15 +6,18 @@ from datetime import datetime
 from typing import Literal
 
 from fastapi import APIRouter, Request, Response
+from starlette.concurrency import run_in_threadpool
 from pydantic import BaseModel, ConfigDict, Field
 
 from ddfs.api.access import CSRF_COOKIE, SESSION_COOKIE, Admin, Viewer, Writer
 from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.schemas import IdPath
+from ddfs.api.request_body import BoundedRoute, body_limit
 from ddfs.services import access as service
-from ddfs.services.errors import Forbidden, Unauthorized
+from ddfs.services.errors import Forbidden
+from ddfs.services.store import session_scope
 
-router = APIRouter(tags=["access"])
+router = APIRouter(tags=["access"], route_class=BoundedRoute)
 
 
 class Login(BaseModel):
@@ -68,27 +71,49 @@ class UserOut(BaseModel):
 
 
 @router.post("/auth/login", response_model=PrincipalOut)
-def login(body: Login, request: Request, response: Response, session: SessionDep, settings: SettingsDep):
+@body_limit("sign_in")
+async def login(body: Login, request: Request, response: Response, settings: SettingsDep):
     """Check a name and password; on success set the session cookie (HttpOnly, SameSite=Lax,
     Secure on HTTPS) and the CSRF cookie the pages echo in ``X-CSRF-Token``. Failed attempts
-    are limited per name and per client address (429 with ``Retry-After``)."""
+    back off per name and client address, and are limited per address (429 with
+    ``Retry-After``); a burst beyond what the server checks in time is a 503 with ``Retry-After``.
+
+    The user is read in one short transaction and the session written in another; the
+    password check between them (argon2, about 0.25 CPU s) holds no database connection."""
     limiter = request.app.state.sign_in_limiter
     address = request.client.host if request.client else ""
     limiter.check(name=body.name, address=address)
-    try:
-        user = service.authenticate(session=session, name=body.name, password=body.password)
-    except Unauthorized:
+    factory = request.app.state.session_factory
+
+    def read() -> service.PasswordRecord:
+        with session_scope(factory) as session:
+            return service.password_record(session=session, name=body.name)
+
+    def check() -> tuple[bool, str | None]:
+        if not service.password_matches(record, body.password):
+            return False, None
+        return True, service.rehashed(record, body.password)  # a second argon2 run only if the parameters were raised
+
+    record = await run_in_threadpool(read)
+    right, rehash = await request.app.state.password_work.run(check)
+    if not right:
         limiter.failed(name=body.name, address=address)
-        raise
-    limiter.succeeded(name=body.name)
-    new = service.start_session(session=session, user=user, lifetime_s=settings.session_hours * 3600)
+        raise service.wrong_password()
+    limiter.succeeded(name=body.name, address=address)
+
+    def write() -> service.NewSession:
+        with session_scope(factory, write=True) as session:
+            return service.start_session(session=session, user_id=record.user_id, lifetime_s=settings.session_hours * 3600,
+                                         new_password_hash=rehash)
+
+    new = await run_in_threadpool(write)
     secure = request.url.scheme == "https"
     max_age = int(settings.session_hours * 3600)
     response.set_cookie(SESSION_COOKIE, new.cookie, max_age=max_age, httponly=True, samesite="lax", secure=secure, path="/")
     # Readable by the pages' scripts (that is its purpose); another origin can neither read it
     # nor, being Strict, have it sent.
     response.set_cookie(CSRF_COOKIE, new.csrf, max_age=max_age, httponly=False, samesite="strict", secure=secure, path="/")
-    return {"name": user.name, "role": user.role, "scope": "write", "via": "session", "user_id": user.id}
+    return {"name": record.name, "role": record.role, "scope": "write", "via": "session", "user_id": record.user_id}
 
 
 @router.post("/auth/logout", status_code=204)

@@ -14,6 +14,7 @@ from ddfs.api.deps import SessionDep, SettingsDep, read_in_thread
 from ddfs.api.idempotency import replay_or_run
 from ddfs.api.schemas import MAX_DB_ID, ChannelData, DatasetOut, DatasetPatch, DbId, IdPath, Page
 from ddfs.api.streamed_upload import UploadFormError, receive_upload
+from ddfs.api.request_body import BoundedRoute, body_limit
 from ddfs.ingest import ACCEPTED, KINDS, IngestError
 from ddfs.pages.figures.datasets import ViewRequest, dataset_views
 from ddfs.pages.figures.datasets.request import DEFAULT_POINTS, MAX_POINTS, MIN_POINTS
@@ -22,7 +23,7 @@ from ddfs.services import datasets as service
 from ddfs.services.errors import Invalid
 from ddfs.services.store import session_scope
 
-router = APIRouter(prefix="/datasets", tags=["datasets"])
+router = APIRouter(prefix="/datasets", tags=["datasets"], route_class=BoundedRoute)
 
 
 def _instant(value: date | datetime | None, *, end_of_day: bool) -> datetime | None:
@@ -75,6 +76,7 @@ UPLOAD_OPENAPI = {
 
 
 @router.post("", status_code=201, response_model=DatasetOut, openapi_extra=UPLOAD_OPENAPI)
+@body_limit("upload")
 async def upload_dataset(
     request: Request,
     settings: SettingsDep,
@@ -104,12 +106,12 @@ async def upload_dataset(
         except UploadFormError as exc:
             raise Invalid(str(exc)) from None
         try:
+            if received.file is None:
+                raise RequestValidationError([{"loc": ("file",), "msg": "Field required (a part with a filename)", "type": "missing"}])
             try:
                 form = UploadForm.model_validate(received.fields)
             except ValidationError as exc:
                 raise RequestValidationError(exc.errors()) from None
-            if received.file is None:
-                raise RequestValidationError([{"loc": ("file",), "msg": "Field required", "type": "missing"}])
         except BaseException:
             received.discard()
             raise

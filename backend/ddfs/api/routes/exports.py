@@ -11,6 +11,7 @@ from fastapi.responses import StreamingResponse
 from starlette.background import BackgroundTask
 
 from ddfs.api.deps import SessionDep, SettingsDep, read_in_thread
+from ddfs.api.request_body import BoundedRoute
 from ddfs.api.routes.datasets import attachment
 from ddfs.api.schemas import IdPath
 from ddfs.export import columnar
@@ -20,7 +21,7 @@ from ddfs.services import campaign_export
 from ddfs.services import exports as service
 from ddfs.services.errors import Conflict, NotFound
 
-router = APIRouter(tags=["exports"])
+router = APIRouter(tags=["exports"], route_class=BoundedRoute)
 
 _PROBLEM = {"content": {"application/problem+json": {"schema": {"type": "object"}}}}
 _ERRORS: dict[int | str, dict[str, Any]] = {

@@ -5,9 +5,10 @@ from fastapi.responses import JSONResponse
 
 from ddfs import __version__
 from ddfs.api.schemas import Health
+from ddfs.api.request_body import BoundedRoute
 from ddfs.services.store import database_health
 
-router = APIRouter(tags=["health"])
+router = APIRouter(tags=["health"], route_class=BoundedRoute)
 
 
 @router.get("/health", response_model=Health)

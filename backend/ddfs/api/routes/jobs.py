@@ -12,13 +12,14 @@ from starlette.concurrency import run_in_threadpool
 from ddfs.api.deps import SessionDep, SettingsDep, read_in_thread
 from ddfs.api.idempotency import replay_or_run
 from ddfs.api.schemas import MAX_DB_ID, DbId, IdPath, JobOutBase, Page
+from ddfs.api.request_body import BoundedRoute
 from ddfs.jobs.registry import kinds
 from ddfs.pages.figures import Views, job_views
 from ddfs.science.jsonable import jsonable
 from ddfs.services import jobs as service
 from ddfs.services.errors import Conflict, NotFound
 
-router = APIRouter(prefix="/jobs", tags=["jobs"])
+router = APIRouter(prefix="/jobs", tags=["jobs"], route_class=BoundedRoute)
 
 EVENT_POLL_S = 0.5
 EVENT_MAX_S = 3600.0

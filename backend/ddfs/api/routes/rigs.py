@@ -5,12 +5,13 @@ from fastapi.responses import JSONResponse
 
 from ddfs.api.deps import SessionDep, SettingsDep
 from ddfs.api.schemas import MAX_DB_ID, IdPath, Page, RigCreate, RigOut, RigPatch, RigRevisionOut
+from ddfs.api.request_body import BoundedRoute
 from ddfs.science.rig import parameter_schema
 from ddfs.services.errors import Invalid
 from ddfs.services import dynamics
 from ddfs.services import rigs as service
 
-router = APIRouter(prefix="/rigs", tags=["rigs"])
+router = APIRouter(prefix="/rigs", tags=["rigs"], route_class=BoundedRoute)
 
 
 @router.get("/parameters")
