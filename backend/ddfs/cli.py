@@ -146,23 +146,28 @@ def cmd_import(args, settings: Settings) -> int:
 
 def cmd_export(args, settings: Settings) -> int:
     # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
-    from ddfs.storage.backup import export_database
+    from ddfs.storage.backup import BackupLimits, ExportError, export_database
 
-    counts = export_database(_engine(settings), Path(args.output), progress=lambda m: print(m, file=sys.stderr))
+    try:
+        counts = export_database(_engine(settings), Path(args.output), progress=lambda m: print(m, file=sys.stderr),
+                                 limits=BackupLimits.from_settings(settings))
+    except ExportError as exc:
+        print(f"ddfs export: {exc}; nothing written", file=sys.stderr)
+        return 1
     print(f"wrote {args.output}: {json.dumps(counts)}")
     return 0
 
 
 def cmd_restore(args, settings: Settings) -> int:
     # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
-    from ddfs.storage.backup import RestoreError, restore_database
+    from ddfs.storage.backup import BackupLimits, RestoreError, restore_database
     from ddfs.storage.migrate import upgrade
 
     engine = _engine(settings)
     upgrade(engine)
     try:
         counts = restore_database(engine, Path(args.archive), progress=lambda m: print(m, file=sys.stderr),
-                                  max_entry_bytes=int(settings.max_decoded_mb * 2**20))
+                                  limits=BackupLimits.from_settings(settings))
     except RestoreError as exc:
         print(f"ddfs restore: {exc}", file=sys.stderr)
         return 1

@@ -115,7 +115,7 @@ def test_tdms_declared_lengths_are_checked_before_reading(tmp_path):
 def test_restore_refuses_an_entry_over_its_limit(tmp_path):
     from sqlalchemy import create_engine
 
-    from ddfs.storage.backup import RestoreError, restore_database
+    from ddfs.storage.backup import BackupLimits, RestoreError, restore_database
 
     bomb = tmp_path / "bomb.zip"
     with zipfile.ZipFile(bomb, "w", compression=zipfile.ZIP_DEFLATED) as zf:
@@ -123,7 +123,7 @@ def test_restore_refuses_an_entry_over_its_limit(tmp_path):
         zf.writestr("tables/datasets.jsonl", b"\0" * (4 << 20))  # 4 MiB of zeros in a few kB
     assert bomb.stat().st_size < 20_000
     with pytest.raises(RestoreError, match=r"declares 4 MiB; at most 1 MiB per entry are accepted \(DDFS_MAX_DECODED_MB\)"):
-        restore_database(create_engine("sqlite://"), bomb, max_entry_bytes=1 << 20)
+        restore_database(create_engine("sqlite://"), bomb, limits=BackupLimits(max_entry_bytes=1 << 20))
     not_zip = tmp_path / "not.zip"
     not_zip.write_bytes(b"PK\x03\x04" + b"\xff" * 100)
     with pytest.raises(RestoreError, match="not a readable zip"):

@@ -2,10 +2,21 @@
 
 Layout of the archive::
 
-    manifest.json             format version, source dialect, migration revision, row counts
-    tables/<table>.jsonl      one JSON object per row, in primary-key order
+    manifest.json             format version, source dialect, migration revision, row counts,
+                              and the entries that hold each table's rows
+    tables/<table>.jsonl      one JSON object per row, in primary-key order; a table whose rows
+    tables/<table>.<k>.jsonl  pass the entry limit goes on in further parts (k = 1, 2, ...)
     binary/<table>/<n>        the value of a binary column (blobs can be hundreds of MB, so
                               they never pass through JSON/base64)
+
+What an export writes, a restore with the same limits reads (:class:`BackupLimits`): each
+entry at most ``max_entry_bytes`` (a table's rows are split into parts before they pass it),
+each row at most :data:`MAX_ROW_BYTES`, all entries together at most ``max_total_bytes``. An
+export that cannot keep to them is refused, naming the row, instead of writing a backup that
+will not restore. A restore also refuses an archive whose entries declare more than
+:data:`MAX_INFLATION` times its own size (an export is stored, not compressed), a binary entry
+named by two rows (one entry of 256 MiB named by 8 chunk rows turned a 262 kB zip into a
+2 GiB database), and any blob whose chunks do not hash to its sha256.
 
 Rows are written and restored through SQLAlchemy Core with the models' column types, so a
 SQLite backup restores into PostgreSQL and back.
@@ -13,10 +24,12 @@ SQLite backup restores into PostgreSQL and back.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 import tempfile
 import zipfile
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable
@@ -28,20 +41,71 @@ from sqlalchemy.orm import Session
 
 from ddfs.storage.database import BINARY_RESULTS
 from ddfs.storage.migrate import current_revision
-from ddfs.storage.models import Base, Job
+from ddfs.storage.models import Base, Blob, BlobChunk, Job
 from ddfs.storage.queue import defer_in_transaction
 
-FORMAT_VERSION = 1
+#: 2: a table's rows may be split over several entries, listed in the manifest ("parts").
+FORMAT_VERSION = 2
+READABLE_FORMATS = (1, 2)
 #: Rows an export fetches at a time: a blob chunk row holds up to 1 MiB.
 EXPORT_ROWS_PER_FETCH = 16
+#: Longest row document (one line of a ``tables/*.jsonl`` entry); binary values are entries of
+#: their own, so a row is a few kB (a dataset's ``meta`` at most DDFS_MAX_META_KB, a job's
+#: result a few MB).
+MAX_ROW_BYTES = 64 * 2**20
+#: What a restore's entries may declare, together, per byte of the archive. An export stores
+#: its entries uncompressed (about 1x); a zip re-packed with deflate shrinks JSON rows 5-10x.
+MAX_INFLATION = 32
+
+
+@dataclass(frozen=True)
+class BackupLimits:
+    """The bounds an export keeps to and a restore enforces (``DDFS_MAX_DECODED_MB`` per entry,
+    ``DDFS_MAX_RESTORE_GB`` in all)."""
+
+    max_entry_bytes: int = 2**30
+    max_total_bytes: int = 256 * 2**30
+
+    @classmethod
+    def from_settings(cls, settings) -> "BackupLimits":
+        return cls(max_entry_bytes=int(settings.max_decoded_mb * 2**20), max_total_bytes=int(settings.max_restore_gb * 2**30))
+
+
+class ExportError(RuntimeError):
+    pass
 
 
 def _tables():
     return list(Base.metadata.sorted_tables)  # parents before children
 
 
-def export_database(engine: Engine, path: Path, *, progress: Callable[[str], None] = lambda _: None) -> dict[str, int]:
+def _row_name(table, row) -> str:
+    return f"{table.name} " + ", ".join(f"{c.name}={row[c.name]!r}" for c in table.primary_key.columns)
+
+
+def export_database(engine: Engine, path: Path, *, progress: Callable[[str], None] = lambda _: None,
+                    limits: BackupLimits = BackupLimits()) -> dict[str, int]:
+    """Write the whole database to ``path`` as an archive that :func:`restore_database` with the
+    same ``limits`` accepts, or raise :class:`ExportError` (and leave no file) if it cannot be."""
+    try:
+        return _export(engine, path, progress=progress, limits=limits)
+    except BaseException:
+        path.unlink(missing_ok=True)
+        raise
+
+
+def _export(engine: Engine, path: Path, *, progress: Callable[[str], None], limits: BackupLimits) -> dict[str, int]:
     counts: dict[str, int] = {}
+    parts: dict[str, list[str]] = {}
+    total = 0
+
+    def count(n_bytes: int, what: str) -> None:
+        nonlocal total
+        total += n_bytes
+        if total > limits.max_total_bytes:
+            raise ExportError(f"the export passes {limits.max_total_bytes / 2**30:g} GiB at {what}: a restore would refuse it "
+                              "(DDFS_MAX_RESTORE_GB; raise it where the export is restored as well)")
+
     # One snapshot for every table: on PostgreSQL a REPEATABLE READ transaction, so rows
     # added while the export runs cannot appear without the blobs they point at.
     options = {"isolation_level": "REPEATABLE READ"} if engine.dialect.name == "postgresql" else {}
@@ -51,9 +115,23 @@ def export_database(engine: Engine, path: Path, *, progress: Callable[[str], Non
             binary_cols = [c.name for c in table.columns if isinstance(c.type, LargeBinary)]
             order = list(table.primary_key.columns)
             n = 0
+            names = parts[table.name] = []
             # A zip takes one entry at a time: rows go to a spool file while the binary
-            # entries they point at are written, then the rows become their own entry.
-            with tempfile.TemporaryFile() as out:
+            # entries they point at are written, then the rows become their own entry; a
+            # spool that would pass the entry limit is written out as a part first.
+            out = tempfile.TemporaryFile()
+
+            def flush() -> None:
+                nonlocal out
+                out.seek(0)
+                name = f"tables/{table.name}.jsonl" if not names else f"tables/{table.name}.{len(names)}.jsonl"
+                with zf.open(name, "w", force_zip64=True) as entry:
+                    shutil.copyfileobj(out, entry)
+                names.append(name)
+                out.close()
+                out = tempfile.TemporaryFile()
+
+            try:
                 # Streamed from a server-side cursor, a few rows at a time, and bytes in binary
                 # form: psycopg's default cursor holds a whole result client-side, and a bytea
                 # in text form is hex, twice its size (200 MB of blobs took 511 MB peak RSS to
@@ -64,7 +142,12 @@ def export_database(engine: Engine, path: Path, *, progress: Callable[[str], Non
                     doc: dict[str, Any] = {}
                     for key, value in row.items():
                         if key in binary_cols:
+                            if len(value) > limits.max_entry_bytes:
+                                raise ExportError(f"{_row_name(table, row)}: its {key} of {len(value) / 2**20:.1f} MiB is over the "
+                                                  f"limit of {limits.max_entry_bytes / 2**20:g} MiB per entry a restore accepts "
+                                                  "(DDFS_MAX_DECODED_MB)")
                             entry = f"binary/{table.name}/{n}.{key}"
+                            count(len(value), entry)
                             with zf.open(entry, "w", force_zip64=True) as bout:
                                 bout.write(value)
                             doc[key] = {"$binary": entry}
@@ -73,21 +156,32 @@ def export_database(engine: Engine, path: Path, *, progress: Callable[[str], Non
                             doc[key] = (value if value.tzinfo else value.replace(tzinfo=timezone.utc)).isoformat()
                         else:
                             doc[key] = value
-                    out.write(json.dumps(doc, separators=(",", ":")).encode() + b"\n")
+                    line = json.dumps(doc, separators=(",", ":")).encode() + b"\n"
+                    if len(line) > min(MAX_ROW_BYTES, limits.max_entry_bytes):
+                        raise ExportError(f"{_row_name(table, row)} is {len(line) / 2**20:.1f} MiB as JSON; a restore accepts rows "
+                                          f"of at most {min(MAX_ROW_BYTES, limits.max_entry_bytes) / 2**20:g} MiB "
+                                          f"(DDFS_MAX_DECODED_MB, and never over {MAX_ROW_BYTES // 2**20} MiB)")
+                    if out.tell() + len(line) > limits.max_entry_bytes:
+                        flush()
+                    count(len(line), f"a row of {table.name}")
+                    out.write(line)
                     n += 1
-                out.seek(0)
-                with zf.open(f"tables/{table.name}.jsonl", "w", force_zip64=True) as entry:
-                    shutil.copyfileobj(out, entry)
+                flush()
+            finally:
+                out.close()
             counts[table.name] = n
-            progress(f"{table.name}: {n} rows")
+            progress(f"{table.name}: {n} rows" + (f" in {len(names)} parts" if len(names) > 1 else ""))
         manifest = {
             "format": FORMAT_VERSION,
             "source_dialect": engine.dialect.name,
             "migration": current_revision(engine),
             "exported_at": datetime.now().astimezone().isoformat(),
             "counts": counts,
+            "parts": parts,
         }
-        zf.writestr("manifest.json", json.dumps(manifest, indent=2))
+        document = json.dumps(manifest, indent=2).encode()
+        count(len(document), "the manifest")
+        zf.writestr("manifest.json", document)
     return counts
 
 
@@ -95,32 +189,95 @@ class RestoreError(RuntimeError):
     pass
 
 
-#: Longest row document (one line of a ``tables/*.jsonl`` entry); binary values are entries of
-#: their own, so a row is a few kB (a job result at most a few MB).
-MAX_ROW_BYTES = 64 * 2**20
-
-
-def _check_entries(zf: zipfile.ZipFile, *, max_entry_bytes: int) -> None:
-    """Refuse, before reading any, an archive whose entries declare more than the limit.
+def _check_entries(zf: zipfile.ZipFile, archive_bytes: int, limits: BackupLimits) -> None:
+    """Refuse, before reading any, an archive whose entries declare more than the limits.
 
     zipfile stops inflating an entry at its declared size (and then checks the CRC), so the
-    declared sizes bound what the restore can be made to decompress.
+    declared sizes bound what the restore can be made to decompress; and since no entry may
+    be read twice (:class:`_Entries`), their sum bounds what it writes.
     """
+    total = 0
     for info in zf.infolist():
-        if info.file_size > max_entry_bytes:
+        if info.file_size > limits.max_entry_bytes:
             raise RestoreError(f"entry {info.filename!r} declares {info.file_size / 2**20:.0f} MiB; at most "
-                               f"{max_entry_bytes / 2**20:.0f} MiB per entry are accepted (DDFS_MAX_DECODED_MB)")
+                               f"{limits.max_entry_bytes / 2**20:.0f} MiB per entry are accepted (DDFS_MAX_DECODED_MB)")
+        total += info.file_size
+    if total > limits.max_total_bytes:
+        raise RestoreError(f"the entries declare {total / 2**30:.2f} GiB in all; at most {limits.max_total_bytes / 2**30:g} GiB "
+                           "are restored (DDFS_MAX_RESTORE_GB)")
+    if total > MAX_INFLATION * max(archive_bytes, 2**20):
+        raise RestoreError(f"the entries declare {total / 2**20:.0f} MiB in an archive of {archive_bytes / 2**20:.1f} MiB, more "
+                           f"than {MAX_INFLATION} times its size: not a DDFS Lab export (which stores its entries uncompressed)")
+
+
+class _Entries:
+    """The archive's binary entries, each handed out once: an entry named by two rows would
+    let a small archive write its bytes many times over."""
+
+    def __init__(self, zf: zipfile.ZipFile):
+        self.zf, self.used = zf, set()
+
+    def read(self, name: str, *, where: str) -> bytes:
+        if not isinstance(name, str) or not name.startswith("binary/"):
+            raise RestoreError(f"{where} names {name!r}, not a binary entry: not a DDFS Lab export")
+        if name in self.used:
+            raise RestoreError(f"{where} names the entry {name!r} that another row named already: not a DDFS Lab export "
+                               "(each binary value is an entry of its own)")
+        self.used.add(name)
+        return self.zf.read(name)
+
+
+class _ChunkCheck:
+    """Each blob's chunks, as they are restored in (sha256, seq) order, hashed and measured
+    against its row: a chunk altered, lost or added is refused."""
+
+    def __init__(self, conn):
+        self.expected = {sha: (size, n) for sha, size, n in conn.execute(select(Blob.sha256, Blob.size, Blob.n_chunks))}
+        self.done: set[str] = set()
+        self.sha: str | None = None
+
+    def _close(self) -> None:
+        if self.sha is None:
+            return
+        size, n = self.expected[self.sha]
+        if (self.hasher.hexdigest(), self.size, self.seq + 1) != (self.sha, size, n):
+            raise RestoreError(f"blob {self.sha}: its {self.seq + 1} chunks of {self.size} bytes hash to {self.hasher.hexdigest()}, "
+                               f"not to the blob's sha256 ({n} chunks of {size} bytes expected): the archive is damaged")
+        self.done.add(self.sha)
+        self.sha = None
+
+    def add(self, doc: dict[str, Any]) -> None:
+        sha, seq, data = doc.get("sha256"), doc.get("seq"), doc.get("data")
+        if not isinstance(data, bytes) or not isinstance(seq, int) or sha not in self.expected:
+            raise RestoreError(f"a blob chunk row ({sha!r}, {seq!r}) does not belong to a restored blob: not a DDFS Lab export")
+        if sha != self.sha:
+            self._close()
+            if sha in self.done:
+                raise RestoreError(f"blob {sha}: its chunks are not in order: not a DDFS Lab export")
+            self.sha, self.hasher, self.size, self.seq = sha, hashlib.sha256(), 0, -1
+        if seq != self.seq + 1:
+            raise RestoreError(f"blob {sha}: chunk {seq} follows chunk {self.seq}: the archive is damaged")
+        self.hasher.update(data)
+        self.size += len(data)
+        self.seq = seq
+
+    def finish(self) -> None:
+        self._close()
+        missing = [sha for sha, (_, n) in self.expected.items() if n and sha not in self.done]
+        if missing:
+            raise RestoreError(f"{len(missing)} blobs have no chunks in the archive (first: {missing[0]}): the archive is damaged")
 
 
 def restore_database(engine: Engine, path: Path, *, progress: Callable[[str], None] = lambda _: None, batch: int = 500,
-                     max_entry_bytes: int = 2**30) -> dict[str, int]:
+                     limits: BackupLimits = BackupLimits()) -> dict[str, int]:
     """Load a backup into an empty database that is migrated to the backup's revision.
 
-    Every problem with the archive (not a zip, an entry over ``max_entry_bytes``, a row over
-    :data:`MAX_ROW_BYTES`, bad JSON) is a :class:`RestoreError` and nothing is restored.
+    Every problem with the archive (not a zip, entries over ``limits``, a row over
+    :data:`MAX_ROW_BYTES`, bad JSON, a binary entry named twice, a blob whose chunks do not
+    hash to it) is a :class:`RestoreError` and nothing is restored.
     """
     try:
-        return _restore(engine, path, progress=progress, batch=batch, max_entry_bytes=max_entry_bytes)
+        return _restore(engine, path, progress=progress, batch=batch, limits=limits)
     except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError) as exc:
         raise RestoreError(f"{path} is not a readable zip archive: {exc}") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
@@ -131,21 +288,35 @@ def restore_database(engine: Engine, path: Path, *, progress: Callable[[str], No
         raise RestoreError(f"{path} holds rows that do not fit this database's tables: {str(exc).splitlines()[0]}") from None
 
 
-def _restore(engine: Engine, path: Path, *, progress: Callable[[str], None], batch: int, max_entry_bytes: int) -> dict[str, int]:
+def _parts(manifest: dict[str, Any], table: str, zf: zipfile.ZipFile) -> list[str]:
+    if manifest["format"] == 1:
+        name = f"tables/{table}.jsonl"
+        return [name] if name in zf.namelist() else []
+    names = manifest.get("parts", {}).get(table, [])
+    if not isinstance(names, list) or not all(isinstance(n, str) and n.startswith(f"tables/{table}.") for n in names) \
+            or len(set(names)) != len(names):
+        raise RestoreError(f"the manifest's parts of {table} are not a list of its own entries: not a DDFS Lab export")
+    return names
+
+
+def _restore(engine: Engine, path: Path, *, progress: Callable[[str], None], batch: int, limits: BackupLimits) -> dict[str, int]:
     with zipfile.ZipFile(path) as zf:
-        _check_entries(zf, max_entry_bytes=max_entry_bytes)
+        _check_entries(zf, path.stat().st_size, limits)
         try:
             manifest = json.loads(zf.read("manifest.json"))
         except KeyError:
             raise RestoreError(f"{path} is not a DDFS Lab backup (no manifest.json)") from None
-        if manifest.get("format") != FORMAT_VERSION:
-            raise RestoreError(f"backup format {manifest.get('format')} is not supported (this build reads {FORMAT_VERSION})")
+        if not isinstance(manifest, dict) or manifest.get("format") not in READABLE_FORMATS:
+            found = manifest.get("format") if isinstance(manifest, dict) else None
+            raise RestoreError(f"backup format {found} is not supported (this build reads "
+                               f"{', '.join(map(str, READABLE_FORMATS))})")
         target_rev = current_revision(engine)
         if manifest.get("migration") != target_rev:
             raise RestoreError(
                 f"the backup is at migration {manifest.get('migration')}, the target database at {target_rev}; "
                 "run `ddfs migrate` on a database of the same version"
             )
+        entries = _Entries(zf)
         counts: dict[str, int] = {}
         with engine.begin() as conn:
             for table in _tables():
@@ -153,32 +324,34 @@ def _restore(engine: Engine, path: Path, *, progress: Callable[[str], None], bat
                     raise RestoreError(f"the target database is not empty (table {table.name} has rows); restore into an empty one")
             for table in _tables():
                 dt_cols = {c.name for c in table.columns if isinstance(c.type, DateTime)}
-                name = f"tables/{table.name}.jsonl"
-                if name not in zf.namelist():
-                    counts[table.name] = 0
-                    continue
+                chunks = _ChunkCheck(conn) if table is BlobChunk.__table__ else None
                 rows: list[dict[str, Any]] = []
                 n = 0
-                with zf.open(name) as f:
-                    while line := f.readline(MAX_ROW_BYTES + 1):
-                        if len(line) > MAX_ROW_BYTES:
-                            raise RestoreError(f"a row of {name} is longer than {MAX_ROW_BYTES // 2**20} MiB: not a DDFS Lab export")
-                        doc = json.loads(line)
-                        if not isinstance(doc, dict):
-                            raise RestoreError(f"a line of {name} is not a JSON object: not a DDFS Lab export")
-                        for key, value in doc.items():
-                            if isinstance(value, dict) and "$binary" in value and len(value) == 1:
-                                doc[key] = zf.read(value["$binary"])
-                            elif key in dt_cols and isinstance(value, str):
-                                doc[key] = datetime.fromisoformat(value)
-                        rows.append(doc)
-                        n += 1
-                        # Binary rows can be large: flush them one by one.
-                        if len(rows) >= batch or any(isinstance(v, bytes) for v in doc.values()):
-                            conn.execute(insert(table), rows)
-                            rows = []
+                for name in _parts(manifest, table.name, zf):
+                    with zf.open(name) as f:
+                        while line := f.readline(MAX_ROW_BYTES + 1):
+                            if len(line) > MAX_ROW_BYTES:
+                                raise RestoreError(f"a row of {name} is longer than {MAX_ROW_BYTES // 2**20} MiB: not a DDFS Lab export")
+                            doc = json.loads(line)
+                            if not isinstance(doc, dict):
+                                raise RestoreError(f"a line of {name} is not a JSON object: not a DDFS Lab export")
+                            for key, value in doc.items():
+                                if isinstance(value, dict) and "$binary" in value and len(value) == 1:
+                                    doc[key] = entries.read(value["$binary"], where=f"row {n + 1} of {table.name}")
+                                elif key in dt_cols and isinstance(value, str):
+                                    doc[key] = datetime.fromisoformat(value)
+                            if chunks is not None:
+                                chunks.add(doc)
+                            rows.append(doc)
+                            n += 1
+                            # Binary rows can be large: flush them one by one.
+                            if len(rows) >= batch or any(isinstance(v, bytes) for v in doc.values()):
+                                conn.execute(insert(table), rows)
+                                rows = []
                 if rows:
                     conn.execute(insert(table), rows)
+                if chunks is not None:
+                    chunks.finish()
                 counts[table.name] = n
                 progress(f"{table.name}: {n} rows")
             if engine.dialect.name == "postgresql":
