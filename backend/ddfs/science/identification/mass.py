@@ -246,47 +246,62 @@ def identify_mass(
         t, a, v, f = (arrays[k][mask] for k in ("time", "acceleration", "velocity", "force"))
         check_time(t)
         friction_of = _friction_of_axis(friction, name)
-        peak = float(np.max(np.abs(np.asarray(
-            [np.median(a[s:e]) for s, e in find_constant_segments(
-                a, window=window, rel_tolerance=rel_tolerance, min_samples=min_samples)] or [0.0]
-        ))))
-        phases = _phases(
-            a, v, window=window, rel_tolerance=rel_tolerance, min_samples=min_samples,
-            min_acceleration=max(min_acceleration_fraction * peak, np.finfo(float).tiny),
-            min_speed=min_speed_fraction * float(np.max(np.abs(v))),
-        )
+        phases = _axis_phases(a, v, window=window, rel_tolerance=rel_tolerance, min_samples=min_samples,
+                              min_acceleration_fraction=min_acceleration_fraction, min_speed_fraction=min_speed_fraction)
         if not phases:
             raise ValueError(f"no constant-acceleration phase found for axis {name!r}")
-        index = np.concatenate(phases)
-        net = f[index] - friction_of(v[index])
-        design = a[index, None] if not fit_offset else np.column_stack((a[index], np.ones(index.size)))
-        coef, *_ = np.linalg.lstsq(design, net, rcond=None)
-        residual = net - design @ coef
-        dof = index.size - design.shape[1]
-        if dof <= 0:
-            raise ValueError(f"axis {name!r}: {index.size} samples cannot fit {design.shape[1]} unknowns")
-        cov = np.linalg.inv(design.T @ design) * float(residual @ residual) / dof
-        stderr = float(np.sqrt(cov[0, 0]))
-        phase_masses = []
-        for phase in phases:
-            phase_net = f[phase] - friction_of(v[phase]) - (coef[1] if fit_offset else 0.0)
-            phase_masses.append(float(np.dot(a[phase], phase_net) / np.dot(a[phase], a[phase])))
-        between = (
-            float(np.std(phase_masses, ddof=1) / np.sqrt(len(phase_masses)))
-            if len(phase_masses) > 1 else float("nan")
-        )
-        spread = max(stderr, between) if np.isfinite(between) else stderr
-        t_value = float(stats.t.ppf(0.975, max(len(phases) - 1, 1) if np.isfinite(between) and between > stderr else dof))
-        mass = float(coef[0])
-        if mass <= 0.0:
-            warnings.append(f"axis {name}: identified mass {mass:.3g} kg is not positive; check force sign and friction")
-        if len(phases) < 2:
-            warnings.append(f"axis {name}: a single constant-acceleration phase; no between-phase check")
-        results[name] = AxisMass(
-            mass=mass, stderr=stderr, stderr_between_phases=between,
-            ci95=(mass - t_value * spread, mass + t_value * spread),
-            offset=float(coef[1]) if fit_offset else 0.0,
-            rmse=float(np.sqrt(np.mean(residual**2))), n_samples=int(index.size),
-            n_phases=len(phases), phase_masses=tuple(phase_masses), acceleration=a[index], net_force=net,
-        )
+        results[name] = _axis_mass(name, a, v, f, phases, friction_of=friction_of, fit_offset=fit_offset, warnings=warnings)
     return MassFit(axes=results, warnings=tuple(warnings))
+
+
+def _axis_phases(a: np.ndarray, v: np.ndarray, *, window: int, rel_tolerance: float, min_samples: int,
+                 min_acceleration_fraction: float, min_speed_fraction: float) -> list[np.ndarray]:
+    """The sample indices of one axis's constant-acceleration phases (:func:`_phases`), the
+    thresholds scaled by the axis's largest phase level and its largest speed."""
+    peak = float(np.max(np.abs(np.asarray(
+        [np.median(a[s:e]) for s, e in find_constant_segments(
+            a, window=window, rel_tolerance=rel_tolerance, min_samples=min_samples)] or [0.0]
+    ))))
+    return _phases(
+        a, v, window=window, rel_tolerance=rel_tolerance, min_samples=min_samples,
+        min_acceleration=max(min_acceleration_fraction * peak, np.finfo(float).tiny),
+        min_speed=min_speed_fraction * float(np.max(np.abs(v))),
+    )
+
+
+def _axis_mass(name: str, a: np.ndarray, v: np.ndarray, f: np.ndarray, phases: list[np.ndarray], *,
+               friction_of: Callable[[np.ndarray], np.ndarray], fit_offset: bool, warnings: list[str]) -> AxisMass:
+    """Eq. 21 on one axis: ``m a (+ offset) = F - F_f(v)`` by least squares over the phases'
+    samples, its standard error, each phase's own mass and the spread between them."""
+    index = np.concatenate(phases)
+    net = f[index] - friction_of(v[index])
+    design = a[index, None] if not fit_offset else np.column_stack((a[index], np.ones(index.size)))
+    coef, *_ = np.linalg.lstsq(design, net, rcond=None)
+    residual = net - design @ coef
+    dof = index.size - design.shape[1]
+    if dof <= 0:
+        raise ValueError(f"axis {name!r}: {index.size} samples cannot fit {design.shape[1]} unknowns")
+    cov = np.linalg.inv(design.T @ design) * float(residual @ residual) / dof
+    stderr = float(np.sqrt(cov[0, 0]))
+    phase_masses = []
+    for phase in phases:
+        phase_net = f[phase] - friction_of(v[phase]) - (coef[1] if fit_offset else 0.0)
+        phase_masses.append(float(np.dot(a[phase], phase_net) / np.dot(a[phase], a[phase])))
+    between = (
+        float(np.std(phase_masses, ddof=1) / np.sqrt(len(phase_masses)))
+        if len(phase_masses) > 1 else float("nan")
+    )
+    spread = max(stderr, between) if np.isfinite(between) else stderr
+    t_value = float(stats.t.ppf(0.975, max(len(phases) - 1, 1) if np.isfinite(between) and between > stderr else dof))
+    mass = float(coef[0])
+    if mass <= 0.0:
+        warnings.append(f"axis {name}: identified mass {mass:.3g} kg is not positive; check force sign and friction")
+    if len(phases) < 2:
+        warnings.append(f"axis {name}: a single constant-acceleration phase; no between-phase check")
+    return AxisMass(
+        mass=mass, stderr=stderr, stderr_between_phases=between,
+        ci95=(mass - t_value * spread, mass + t_value * spread),
+        offset=float(coef[1]) if fit_offset else 0.0,
+        rmse=float(np.sqrt(np.mean(residual**2))), n_samples=int(index.size),
+        n_phases=len(phases), phase_masses=tuple(phase_masses), acceleration=a[index], net_force=net,
+    )
