@@ -368,6 +368,41 @@ def synthesize_hammer_record(
     -------
     HammerRecord
     """
+    _check_record_options(sample_rate_hz=sample_rate_hz, duration_s=duration_s, n_hits=n_hits,
+                          amplitude_spread=amplitude_spread, noise_percent=noise_percent)
+    pulses = _pulses(duration_s=duration_s, n_hits=n_hits, first_hit_s=first_hit_s, hit_interval_s=hit_interval_s,
+                     amplitude_n=amplitude_n, amplitude_spread=amplitude_spread, double_hit=double_hit, rng=rng)
+    names = tuple(response_names) if response_names is not None else tuple(f"acc{d}" for d in output_dofs)
+    if len(names) != len(output_dofs):
+        raise SynthesisError(f"{len(names)} response names for {len(output_dofs)} output DOFs")
+    channels = _hammer_channels(model, pulses, n_t=int(round(duration_s * sample_rate_hz)), sample_rate_hz=sample_rate_hz,
+                                pulse_duration_s=pulse_duration_s, input_dof=input_dof, output_dofs=output_dofs, kind=kind,
+                                noise_percent=noise_percent, rng=rng)
+    _clip(channels, (force_name,) + names, clip_levels or {})
+    order = np.argsort([p[0] for p in pulses])
+    return HammerRecord(
+        sample_rate_hz=float(sample_rate_hz),
+        force_n=channels[0],
+        responses=channels[1:],
+        hit_times_s=np.array([pulses[i][0] for i in order]),
+        hit_amplitudes_n=np.array([pulses[i][1] for i in order]),
+        force_name=force_name,
+        response_names=names,
+    )
+
+
+def _clip(channels: np.ndarray, names: tuple[str, ...], levels: dict[str, float]) -> None:
+    """Each named channel clipped in place to ``+-level`` (an overloaded amplifier)."""
+    for name, level in levels.items():
+        if name not in names:
+            raise SynthesisError(f"clip level for unknown channel {name!r}; channels are {names}")
+        k = names.index(name)
+        channels[k] = np.clip(channels[k], -level, level)
+
+
+def _check_record_options(*, sample_rate_hz: float, duration_s: float, n_hits: int, amplitude_spread: float,
+                          noise_percent: float) -> None:
+    """:func:`synthesize_hammer_record`'s options checked, with messages that name the values."""
     if sample_rate_hz <= 0 or duration_s <= 0:
         raise SynthesisError(f"sample rate and duration must be > 0, got {sample_rate_hz} Hz, {duration_s} s")
     if n_hits < 1:
@@ -376,6 +411,13 @@ def synthesize_hammer_record(
         raise SynthesisError(f"amplitude_spread must be in [0, 1), got {amplitude_spread}")
     if noise_percent < 0:
         raise SynthesisError(f"noise_percent must be >= 0, got {noise_percent}")
+
+
+def _pulses(*, duration_s: float, n_hits: int, first_hit_s: float, hit_interval_s: float | None, amplitude_n: float,
+            amplitude_spread: float, double_hit: tuple[int, float, float] | None,
+            rng: np.random.Generator) -> list[tuple[float, float]]:
+    """``(start s, peak N)`` of each half-sine pulse: the hits evenly spaced, their peaks drawn
+    from ``amplitude_n * (1 +- amplitude_spread)``, and a bounce after one hit if asked."""
     interval = (duration_s - first_hit_s) / n_hits if hit_interval_s is None else hit_interval_s
     starts = first_hit_s + interval * np.arange(n_hits)
     if starts[-1] >= duration_s:
@@ -387,11 +429,14 @@ def synthesize_hammer_record(
         if not 0 <= hit_index < n_hits:
             raise SynthesisError(f"double_hit index {hit_index} outside 0..{n_hits - 1}")
         pulses.append((starts[hit_index] + delay_s, amplitudes[hit_index] * relative))
-    names = tuple(response_names) if response_names is not None else tuple(f"acc{d}" for d in output_dofs)
-    if len(names) != len(output_dofs):
-        raise SynthesisError(f"{len(names)} response names for {len(output_dofs)} output DOFs")
+    return pulses
 
-    n_t = int(round(duration_s * sample_rate_hz))
+
+def _hammer_channels(model: ModalModel, pulses: list[tuple[float, float]], *, n_t: int, sample_rate_hz: float,
+                     pulse_duration_s: float, input_dof: int, output_dofs: Sequence[int], kind: str, noise_percent: float,
+                     rng: np.random.Generator) -> np.ndarray:
+    """The force (row 0) and the exact modal responses to the pulses (eq. 17-18), each with white
+    Gaussian noise of ``noise_percent`` of its noise-free RMS; shape ``(1 + n_outputs, n_t)``."""
     t = np.arange(n_t) / sample_rate_hz
     force = np.zeros(n_t)
     responses = np.zeros((len(output_dofs), n_t))
@@ -404,20 +449,4 @@ def synthesize_hammer_record(
         )
     channels = np.vstack([force[np.newaxis, :], responses])
     rms = np.sqrt(np.mean(channels**2, axis=1, keepdims=True))
-    channels = channels + rng.standard_normal(channels.shape) * rms * (noise_percent / 100.0)
-    all_names = (force_name,) + names
-    for name, level in (clip_levels or {}).items():
-        if name not in all_names:
-            raise SynthesisError(f"clip level for unknown channel {name!r}; channels are {all_names}")
-        k = all_names.index(name)
-        channels[k] = np.clip(channels[k], -level, level)
-    order = np.argsort([p[0] for p in pulses])
-    return HammerRecord(
-        sample_rate_hz=float(sample_rate_hz),
-        force_n=channels[0],
-        responses=channels[1:],
-        hit_times_s=np.array([pulses[i][0] for i in order]),
-        hit_amplitudes_n=np.array([pulses[i][1] for i in order]),
-        force_name=force_name,
-        response_names=names,
-    )
+    return channels + rng.standard_normal(channels.shape) * rms * (noise_percent / 100.0)
