@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import scipy.signal
 
@@ -95,6 +97,27 @@ def sweep_sine_run(params: RigParameters, rng: np.random.Generator, *, excitatio
     sensors += [(ch, loc, "acceleration") for ch, loc in acc.items()]
     clean = sim.simulate(commands, [(loc, q) for _, loc, q in sensors])
 
+    arrays, units, enc_step = _measured_channels(rig, t, commands, sensors, clean, rng, noise_percent=noise_percent,
+                                                 input_noise_percent=input_noise_percent)
+    inputs = [f"force_{ax}" for ax in commands]
+    outputs = [ch for ch, _, _ in sensors]
+    meta = {"Z_g": rig.Z_g, "X_g": rig.X_g, "inputs": inputs, "outputs": outputs, "excitation": excitation,
+            "signal": "random" if excitation == "mimo" else "log chirp", "f_start_hz": f_start_hz, "f_stop_hz": f_stop_hz,
+            "response_dofs": {ch: loc for ch, loc in acc.items()},
+            "sensors": {"encoder_resolution_m": enc_step, "grating_resolution_m": GRATING_RESOLUTION_M,
+                        "noise_percent": noise_percent, "input_noise_percent": input_noise_percent}}
+    truth = {"rig": rig.to_dict(), **modal_truth(rig), "simulation": "modal superposition, exact first-order-hold discretisation"}
+    measurement = Measurement.from_arrays(arrays, units=units, sample_rate=sample_rate_hz, meta={"synthetic": True})
+    stem = name or f"sweep_{excitation}_zg{rig.Z_g * 1e3:.0f}_xg{rig.X_g * 1e3:.0f}"
+    return BenchRecord(name=stem, kind="sweep_sine", measurement=measurement, meta=meta, truth=truth)
+
+
+def _measured_channels(rig: RigParameters, t: np.ndarray, commands: dict[str, np.ndarray], sensors: list[tuple[str, Any, str]],
+                       clean: list[np.ndarray], rng: np.random.Generator, *, noise_percent: float,
+                       input_noise_percent: float) -> tuple[dict[str, np.ndarray], dict[str, str], float]:
+    """What the bench records: the force commands with input noise (and the motor currents they
+    take, F = 2 pi k_t i / lead), each sensor's clean response with noise, the encoders and
+    grating scales quantised; the channels, their units and the encoder step (m)."""
     arrays: dict[str, np.ndarray] = {"time": t}
     units = {"time": "s"}
     has_current = rig.motors is not None and rig.lead is not None
@@ -115,14 +138,4 @@ def sweep_sine_run(params: RigParameters, rng: np.random.Generator, *, excitatio
             noisy = quantise(noisy, GRATING_RESOLUTION_M)
         arrays[ch] = noisy
         units[ch] = "m" if q == "displacement" else "m/s^2"
-    inputs = [f"force_{ax}" for ax in commands]
-    outputs = [ch for ch, _, _ in sensors]
-    meta = {"Z_g": rig.Z_g, "X_g": rig.X_g, "inputs": inputs, "outputs": outputs, "excitation": excitation,
-            "signal": "random" if excitation == "mimo" else "log chirp", "f_start_hz": f_start_hz, "f_stop_hz": f_stop_hz,
-            "response_dofs": {ch: loc for ch, loc in acc.items()},
-            "sensors": {"encoder_resolution_m": enc_step, "grating_resolution_m": GRATING_RESOLUTION_M,
-                        "noise_percent": noise_percent, "input_noise_percent": input_noise_percent}}
-    truth = {"rig": rig.to_dict(), **modal_truth(rig), "simulation": "modal superposition, exact first-order-hold discretisation"}
-    measurement = Measurement.from_arrays(arrays, units=units, sample_rate=sample_rate_hz, meta={"synthetic": True})
-    stem = name or f"sweep_{excitation}_zg{rig.Z_g * 1e3:.0f}_xg{rig.X_g * 1e3:.0f}"
-    return BenchRecord(name=stem, kind="sweep_sine", measurement=measurement, meta=meta, truth=truth)
+    return arrays, units, enc_step
