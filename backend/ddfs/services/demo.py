@@ -84,6 +84,13 @@ class DemoSummary:
     def to_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
 
+    def job(self, found: tuple[int, bool]) -> int:
+        """Count a job of :func:`_find_or_submit` (``(id, new)``) as created or found; its id."""
+        job_id, new = found
+        self.jobs_created += new
+        self.jobs_found += not new
+        return job_id
+
 
 def _demo_rig(session: Session, settings: Settings) -> tuple[int, bool]:
     rig = rig_repo.get_by_name(session, DEMO_RIG_NAME)
@@ -202,9 +209,7 @@ def _modal_compare(factory: sessionmaker[Session], rig_id: int, modal_jobs: list
         records = sorted({ds for job in done.values() for ds in job.dataset_ids})
         fit_on = sorted({(z, x) for jid, z, x, _ in modal_jobs if jid in done and z == 0.0})
         params = {"fit_on": [{"Z_g": z, "X_g": x} for z, x in fit_on], "n_starts": 4}
-        jid, new = _find_or_submit(s, kind="modal_compare", rig_id=rig_id, dataset_ids=records, params=params, backend=backend)
-        summary.jobs_created += new
-        summary.jobs_found += not new
+        jid = summary.job(_find_or_submit(s, kind="modal_compare", rig_id=rig_id, dataset_ids=records, params=params, backend=backend))
     return jid
 
 
@@ -245,6 +250,24 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
     (directory / "truth_rig.json").write_text(json.dumps(jsonable(truth.to_dict()), indent=1))
     records = list(campaign(truth.built, np.random.default_rng(seed), plan=plan or CampaignPlan.demo(), rig_at=truth.at, **kwargs))
     say(f"generated {len(records)} virtual-bench records in {time.monotonic() - started:.1f} s")
+    uploaded = _store_records(factory, settings, rig_id, records, directory, summary, say)
+    job_ids, modal_jobs = _submit_jobs(factory, rig_id, uploaded, backend, summary)
+    say(f"{summary.jobs_created} job(s) submitted, {summary.jobs_found} found from an earlier run")
+
+    if run_jobs:
+        _run_jobs(factory, rig_id, job_ids, modal_jobs, backend, summary, say)
+    else:
+        summary.notes.append("jobs queued only; model_update is submitted by a run that executes the jobs (it needs their modes)")
+    summary.elapsed_s = time.monotonic() - started
+    say(f"demo done in {summary.elapsed_s:.1f} s: {summary.datasets_created} dataset(s) uploaded, {summary.datasets_found} found; "
+        f"jobs {json.dumps(summary.job_status) if summary.job_status else 'queued'}")
+    return summary
+
+
+def _store_records(factory: sessionmaker[Session], settings: Settings, rig_id: int, records: list[BenchRecord], directory: Path,
+                   summary: DemoSummary, say: Callable[[str], None]) -> list[tuple[int, BenchRecord]]:
+    """Each record written as a file in ``directory`` and stored as a dataset of the rig,
+    unless a dataset of its name is there already; ``(dataset id, record)`` of each."""
     uploaded: list[tuple[int, BenchRecord]] = []
     for k, record in enumerate(records):
         path = _write(record, directory)
@@ -267,49 +290,45 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
             state = "exists"
         uploaded.append((found, record))
         say(f"[{k + 1}/{len(records)}] {state:8s} {path.name} -> dataset {found}")
+    return uploaded
 
+
+def _submit_jobs(factory: sessionmaker[Session], rig_id: int, uploaded: list[tuple[int, BenchRecord]], backend: str,
+                 summary: DemoSummary) -> tuple[list[int], list[tuple[int, float, float, dict[str, str]]]]:
+    """The jobs of each stored record, the model's modes at every tested configuration and the
+    closed-loop comparisons, submitted unless found; their ids, and each hammer record's
+    modal_extract job with its (Z_g, X_g) and response DOFs."""
     job_ids: list[int] = []
     modal_jobs: list[tuple[int, float, float, dict[str, str]]] = []
     with session_scope(factory, write=True) as s:
         for ds_id, record in uploaded:
             for kind, p in jobs_for(record.kind, record.meta):
-                jid, new = _find_or_submit(s, kind=kind, rig_id=rig_id, dataset_ids=[ds_id], params=p, backend=backend)
+                jid = summary.job(_find_or_submit(s, kind=kind, rig_id=rig_id, dataset_ids=[ds_id], params=p, backend=backend))
                 job_ids.append(jid)
-                summary.jobs_created += new
-                summary.jobs_found += not new
                 if kind == "modal_extract" and record.kind == "hammer":
                     modal_jobs.append((jid, float(record.meta["Z_g"]), float(record.meta["X_g"]), dict(record.meta["response_dofs"])))
         configs = sorted({(float(r.meta["Z_g"]), float(r.meta["X_g"])) for _, r in uploaded if r.kind == "hammer"})
         for z, x in configs:  # the model's modes at every tested configuration, to compare with
-            jid, new = _find_or_submit(s, kind="modal_analysis", rig_id=rig_id, dataset_ids=[], params={"Z_g": z, "X_g": x}, backend=backend)
-            job_ids.append(jid)
-            summary.jobs_created += new
-            summary.jobs_found += not new
+            job_ids.append(summary.job(_find_or_submit(s, kind="modal_analysis", rig_id=rig_id, dataset_ids=[],
+                                                       params={"Z_g": z, "X_g": x}, backend=backend)))
         for kind, p, ids in closed_loop_jobs(uploaded):
-            jid, new = _find_or_submit(s, kind=kind, rig_id=rig_id, dataset_ids=ids, params=p, backend=backend)
-            job_ids.append(jid)
-            summary.jobs_created += new
-            summary.jobs_found += not new
-    say(f"{summary.jobs_created} job(s) submitted, {summary.jobs_found} found from an earlier run")
+            job_ids.append(summary.job(_find_or_submit(s, kind=kind, rig_id=rig_id, dataset_ids=ids, params=p, backend=backend)))
+    return job_ids, modal_jobs
 
-    if run_jobs:
-        status = _run(factory, job_ids, say)
-        targets = _targets(factory, modal_jobs)
-        if targets:
-            with session_scope(factory, write=True) as s:
-                jid, new = _find_or_submit(s, kind="model_update", rig_id=rig_id, dataset_ids=[],
-                                           params={"targets": targets, "n_starts": 4}, backend=backend)
-                summary.jobs_created += new
-                summary.jobs_found += not new
-            status.update(_run(factory, [jid], say))
-        compare = _modal_compare(factory, rig_id, modal_jobs, backend, summary)
-        if compare is not None:
-            status.update(_run(factory, [compare], say))
-        for st in status.values():
-            summary.job_status[st] = summary.job_status.get(st, 0) + 1
-    else:
-        summary.notes.append("jobs queued only; model_update is submitted by a run that executes the jobs (it needs their modes)")
-    summary.elapsed_s = time.monotonic() - started
-    say(f"demo done in {summary.elapsed_s:.1f} s: {summary.datasets_created} dataset(s) uploaded, {summary.datasets_found} found; "
-        f"jobs {json.dumps(summary.job_status) if summary.job_status else 'queued'}")
-    return summary
+
+def _run_jobs(factory: sessionmaker[Session], rig_id: int, job_ids: list[int], modal_jobs: list[tuple[int, float, float, dict[str, str]]],
+              backend: str, summary: DemoSummary, say: Callable[[str], None]) -> None:
+    """Run the submitted jobs, then model_update on the modes they found and modal_compare;
+    the jobs' final states counted in ``summary.job_status``."""
+    status = _run(factory, job_ids, say)
+    targets = _targets(factory, modal_jobs)
+    if targets:
+        with session_scope(factory, write=True) as s:
+            jid = summary.job(_find_or_submit(s, kind="model_update", rig_id=rig_id, dataset_ids=[],
+                                              params={"targets": targets, "n_starts": 4}, backend=backend))
+        status.update(_run(factory, [jid], say))
+    compare = _modal_compare(factory, rig_id, modal_jobs, backend, summary)
+    if compare is not None:
+        status.update(_run(factory, [compare], say))
+    for st in status.values():
+        summary.job_status[st] = summary.job_status.get(st, 0) + 1
