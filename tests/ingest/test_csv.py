@@ -9,7 +9,7 @@ import pytest
 
 from ddfs.ingest import KINDS, IngestError, measurement_to_csv, parse_file
 from ddfs.science.measurement import Measurement
-from tests.tolerances import UNIT_CONVERSION_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, UNIT_CONVERSION_RTOL
 
 
 def _write(tmp_path: pathlib.Path, name: str, data: bytes | str) -> pathlib.Path:
@@ -34,8 +34,8 @@ def test_delimiters_are_sniffed(tmp_path, sep) -> None:
     parsed = parse_file(_write(tmp_path, "a.csv", body), filename="a.csv", kind="hammer")
     assert parsed.format == "csv" and parsed.measurement.names == ["time", "force", "acc"]
     np.testing.assert_array_equal(parsed.measurement["acc"], np.arange(5.0))
-    assert parsed.measurement.sample_rate == pytest.approx(1000.0, rel=1e-12)
-    assert parsed.meta["sample_interval"] == pytest.approx(1e-3, rel=1e-12)
+    assert parsed.measurement.sample_rate == pytest.approx(1000.0, rel=ROUND_OFF_RTOL)
+    assert parsed.meta["sample_interval"] == pytest.approx(1e-3, rel=ROUND_OFF_RTOL)
 
 
 def test_semicolon_with_decimal_comma(tmp_path) -> None:
@@ -158,7 +158,7 @@ def test_export_round_trip_is_exact(tmp_path) -> None:
     for c in source.channels:
         np.testing.assert_array_equal(back[c.name], c.values)
         assert back.channel(c.name).unit == c.unit
-    assert back.sample_rate == pytest.approx(2048.0, rel=1e-12)
+    assert back.sample_rate == pytest.approx(2048.0, rel=ROUND_OFF_RTOL)
 
 
 def test_review_cases_read_right(tmp_path):

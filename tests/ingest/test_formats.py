@@ -7,7 +7,7 @@ import pytest
 
 from ddfs.ingest import IngestError, parse_file
 from tests.ingest.writers import uff58_frf_record, uff58_time_record, write_mat5, write_mat73, write_tdms, write_uff
-from tests.tolerances import UFF_HEADER_INCREMENT_RTOL, UNIT_CONVERSION_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, UFF_HEADER_INCREMENT_RTOL, UNIT_CONVERSION_RTOL
 
 N = 512
 DT = 1.0 / 2048.0
@@ -29,8 +29,8 @@ def test_tdms_time_synthesised_from_wf_increment(tmp_path, signals) -> None:
     parsed = parse_file(path, filename="run.tdms", kind="sweep_sine", meta={"inputs": ["force"], "outputs": ["acc"]})
     m = parsed.measurement
     assert parsed.format == "tdms" and m.names == ["time", "force", "acc"]
-    assert m.sample_rate == pytest.approx(1.0 / DT, rel=1e-12)
-    np.testing.assert_allclose(m["time"], signals["time"], rtol=1e-12, atol=0)
+    assert m.sample_rate == pytest.approx(1.0 / DT, rel=ROUND_OFF_RTOL)
+    np.testing.assert_allclose(m["time"], signals["time"], rtol=ROUND_OFF_RTOL, atol=0)
     np.testing.assert_allclose(m["force"], signals["force"] * 1e3, rtol=UNIT_CONVERSION_RTOL)
     np.testing.assert_array_equal(m["acc"], signals["acc"])
     assert parsed.meta["tdms"]["group"] == "sweep" and parsed.meta["original_units"] == {"force": "kN"}
@@ -71,7 +71,7 @@ def test_uff58_frf(tmp_path, binary) -> None:
     write_uff(path, [uff58_frf_record(3, 1, f, h, binary=binary), uff58_frf_record(4, 1, f, 2 * h, binary=binary)])
     m = parse_file(path, filename="h.uff", kind="frf").measurement
     assert m.names == ["frequency", "3+Z/1+Z_re", "3+Z/1+Z_im", "4+Z/1+Z_re", "4+Z/1+Z_im"]
-    np.testing.assert_allclose(m["frequency"], f, rtol=1e-12)
+    np.testing.assert_allclose(m["frequency"], f, rtol=ROUND_OFF_RTOL)
     np.testing.assert_allclose(m.complex("4+Z/1+Z"), 2 * h, rtol=1e-10)
 
 
@@ -105,7 +105,7 @@ def test_mat73_via_h5py(tmp_path, signals) -> None:
     parsed = parse_file(path, filename="b.mat", kind="hammer")
     assert parsed.format == "mat73"
     np.testing.assert_array_equal(parsed.measurement["acc"], signals["acc"])
-    assert parsed.measurement.sample_rate == pytest.approx(1.0 / DT, rel=1e-12)
+    assert parsed.measurement.sample_rate == pytest.approx(1.0 / DT, rel=ROUND_OFF_RTOL)
     assert parsed.meta["mat"]["text"] == {"rig": "bench 1"}
     write_mat73(path, {"frequency": np.arange(4.0), "H": np.arange(4.0) * (1 - 1j)})
     m = parse_file(path, filename="b.mat", kind="frf").measurement

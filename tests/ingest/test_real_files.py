@@ -8,7 +8,7 @@ import pytest
 
 from ddfs.ingest import IngestError, parse_file
 from tests.real_data import real_file
-from tests.tolerances import UFF_ASCII_VS_BINARY_RTOL, UNIT_CONVERSION_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, UFF_ASCII_VS_BINARY_RTOL, UNIT_CONVERSION_RTOL
 
 
 
@@ -25,7 +25,7 @@ def test_sample_uff58_ascii_and_binary_give_the_same_record() -> None:
         m = parsed.measurement
         assert m.names == ["time", "Mic 01"] and m.channel("Mic 01").unit == "Pa"
         assert m.channel("Mic 01").length == 79_292
-        assert parsed.meta["sample_interval"] == pytest.approx(1.52588e-5, rel=1e-12)
+        assert parsed.meta["sample_interval"] == pytest.approx(1.52588e-5, rel=ROUND_OFF_RTOL)
     np.testing.assert_array_equal(a.measurement["time"], b.measurement["time"])
     np.testing.assert_allclose(a.measurement["Mic 01"], b.measurement["Mic 01"], rtol=UFF_ASCII_VS_BINARY_RTOL, atol=0)
 
@@ -36,7 +36,7 @@ def test_mpstd_binary58b_with_malformed_header() -> None:
     assert parsed.format == "uff58b"
     assert m.names == ["time", "1+Z", "2+Z", "3+Z", "1+Z#2"]
     assert all(m.channel(n).unit == "m/s^2" and m.channel(n).length == 222_400 for n in m.names[1:])
-    assert m.sample_rate == pytest.approx(1.0 / 3.125e-4, rel=1e-12)
+    assert m.sample_rate == pytest.approx(1.0 / 3.125e-4, rel=ROUND_OFF_RTOL)
     assert any("repeats DOF '1+Z'" in w for w in parsed.warnings)
     assert all(np.isfinite(m[n]).all() and np.abs(m[n]).max() < 10.0 for n in m.names[1:])
 
@@ -51,7 +51,7 @@ def test_non_ascii_header_frf_imports() -> None:
     parsed = _parse("uff/non_ascii_header.uff", "frf")
     m = parsed.measurement
     assert m.channel("frequency").length == 6 and len(m.complex_names()) == 1
-    np.testing.assert_allclose(np.diff(m["frequency"]), 0.195313, rtol=1e-12)
+    np.testing.assert_allclose(np.diff(m["frequency"]), 0.195313, rtol=ROUND_OFF_RTOL)
     # Its header is Latin-1 (byte 0xB2 is "²"): the unit reads as written, not as "m/s\ufffd".
     name = m.complex_names()[0]
     assert m.channel(f"{name}_re").unit == "(1/N)*(m/s²)"

@@ -11,6 +11,7 @@ import pytest
 
 from ddfs.ingest import parse_file
 from tests.ingest.writers import _UFF58_COMMON, uff58_time_record, write_uff
+from tests.tolerances import ROUND_OFF_RTOL
 
 
 def _complex_time_record(values: np.ndarray, dt: float) -> dict:
@@ -31,7 +32,7 @@ def test_a_complex_time_record_is_stored_as_two_channels_with_a_warning(tmp_path
     m = parsed.measurement
     np.testing.assert_array_equal(m["acc_re"], theirs.real)
     np.testing.assert_array_equal(m["acc_im"], theirs.imag)
-    assert m.sample_rate == pytest.approx(1000.0, rel=1e-12)
+    assert m.sample_rate == pytest.approx(1000.0, rel=ROUND_OFF_RTOL)
     assert any("complex values" in w and "acc_re and acc_im" in w for w in parsed.warnings)
 
 
