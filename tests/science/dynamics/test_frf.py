@@ -36,7 +36,7 @@ def test_rayleigh_modal_sum_equals_direct_solution():
     C = 2.0 * M + 2e-5 * K
     w = 2 * np.pi * F
     direct = np.array([np.linalg.solve(K - wi**2 * M + 1j * wi * C, np.eye(5)[0])[3] for wi in w])
-    np.testing.assert_allclose(frf(p, input="y1", output="theta_gz", frequency_hz=F), direct, rtol=1e-8)
+    np.testing.assert_allclose(frf(p, input="y1", output="theta_gz", frequency_hz=F), direct, rtol=DYN_FRF_RTOL)
 
 
 def test_peak_at_natural_frequency_and_quantities():

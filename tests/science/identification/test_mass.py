@@ -10,7 +10,7 @@ from ddfs.science.identification.friction import fit_friction_axes
 from ddfs.science.identification.mass import identify_mass, implied_nut_masses
 from ddfs.science.presets import paper_preset
 from ddfs.science.virtual_bench import accel_run
-from tests.tolerances import MASS_IDENTITY_RTOL, MASS_OFFSET_STDERRS, MASS_RTOL
+from tests.tolerances import MASS_IDENTITY_RTOL, MASS_OFFSET_STDERRS, MASS_RTOL, PRINTED_1DP_ABS
 
 MM_PER_MIN = 1e-3 / 60.0
 FRICTION = {
@@ -71,7 +71,7 @@ def test_implied_nut_mass_takes_the_reflected_rotor_and_the_x_g_of_the_test():
     fit = identify_mass(m["time"], m["axis"], m["acceleration"], m["velocity"], m["force"],
                         friction={ax: p.to_dict() for ax, p in tested.friction.items()}).to_dict()
     equivalent = tested.drive_masses()
-    assert equivalent["y1"] == pytest.approx(263.7 + 7.53 + 510.0 * 0.6 / 0.8, abs=0.1)
+    assert equivalent["y1"] == pytest.approx(263.7 + 7.53 + 510.0 * 0.6 / 0.8, abs=2 * PRINTED_1DP_ABS)
     for axis in ("y1", "y2"):
         assert fit[f"m_{axis}"] == pytest.approx(equivalent[axis], rel=MASS_RTOL)
     rig = paper_preset()  # the stored rig sits at X_g = 0; the test's X_g is 0.2 m
