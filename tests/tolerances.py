@@ -139,6 +139,7 @@ PAGES_GEOMETRY_ABS = 1e-14
 COMPARE_EXACT_RTOL = 1e-9        # the true rig against its own exact modes: round-off only
 COMPARE_PREDICTION_RTOL = 1e-6   # held-out error of the true model structure updated on noise-free modes
 COMPARE_PAPER_CELL_RTOL = 1e-12  # `ddfs paper`'s printed cells are the stored data, digit for digit
+CALIBRATION_RECOVERY_RTOL = 1e-2  # issue 25: Tables 5-7 calibrations recover the sources of a synthetic campaign (bounded fits on exact targets)
 COMPARE_TREND_INTERP_RTOL = 1e-4  # linear interpolation of a 50-point trend curve between its grid points
 COMPARE_HAMMER_RTOL = 0.01  # error of a perturbed model against hammer-identified modes vs against the true modes (identification error ~0.5 %, twice)
 
@@ -147,6 +148,7 @@ CONTROL_ORACLE_RTOL = 1e-9      # compiled loop vs the plain-NumPy per-step twin
 CONTROL_ENERGY_RTOL = 1e-6      # undamped, unforced, frictionless plant over 1 s (issue 16)
 CONTROL_LTI_RTOL = 1e-6         # linear plant + linear controller vs scipy.signal's closed loop (issue 16)
 CONTROL_ALLOCATION_RTOL = 1e-12  # an achievable five-coordinate U is allocated exactly
+CONTROL_STATIC_RTOL = 1e-6     # a closed loop at rest after a 16 s dwell (slowest pole ~0.9 s: e^-18) against its static equilibrium
 CONTROL_ALLOCATION_GOAL_RTOL = 1e-9  # issue 25: the centre-of-gravity split's force sum against m_total a at Z_g = 300 mm
 CONTROL_CHATTER_RATIO = 10.0    # sign() gives at least this many times tanh's current RMS above 1 kHz
 CONTROL_SIMD_ULP = 2.0          # the compiled loop's vectorised tanh / exp against numpy's, in units in the last place

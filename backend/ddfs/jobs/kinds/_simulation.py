@@ -204,4 +204,4 @@ def run_info(res: control.SimulationResult) -> dict[str, Any]:
     fr = res.plant.friction
     return {"controller": res.law.name, "gains": res.law.gains, "model": res.plant.model,
             "spectral_radius": control.spectral_radius(res.plant, res.law),
-            "friction_v_eps": None if fr is None else float(fr[0, 5])}
+            "friction_v_eps": None if fr is None else float(fr.v_eps[0])}

@@ -16,7 +16,7 @@ from ddfs.jobs.registry import JobKind, register
 from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science import control
 from ddfs.science.control.controllers import CONTROLLERS
-from ddfs.science.control.studies import error_statistics, relative_error, run_parallel
+from ddfs.science.control.studies import error_statistics, fixed_gains, relative_error, run_parallel
 
 MODELS = ("paper", "two_dof")
 #: Points per drawn trace (each model's and the measured one): Fig. 18's oscillation over a
@@ -82,7 +82,10 @@ def run(ctx: JobContext) -> JobOutput:
             traj = control.from_arrays(m["time"], m["y1_ref"], m["y2_ref"], dt=p.dt_s, name=ds.name)
         plant_rig, design_rig = sim.rigs(ctx.rig, p, X_g=float(x_g))
         controller = _controller(p, ds.meta)
-        gains = p.gains if p.controller is not None else None
+        # the same gains at every X_g, as the bench's controller keeps them (set at the design point)
+        with sim.science_errors():
+            gains = fixed_gains(controller, ctx.rig.with_changes(**(p.design or {})),
+                                p.gains if p.controller is not None else None)
         for model in MODELS:
             cases.append((ds, float(x_g), controller, model,
                           lambda pr=plant_rig, dr=design_rig, c=controller, t=traj, g=gains, mo=model:

@@ -49,7 +49,7 @@ import scipy.linalg
 
 from ..rig import AXES, RigParameters
 from .law import ControlLaw, LawBuilder, stack
-from .plant import plant_matrices, system_matrices
+from .plant import FrictionTable, plant_matrices, system_matrices
 
 __all__ = [
     "CONTROLLERS", "GainSpec", "ControllerSpec", "ControllerError", "design", "default_gains",
@@ -307,7 +307,7 @@ def _smc(b: LawBuilder, g: dict, *, P, R_pos, R_vel, R_acc, M, K, A, lengths, sw
                        friction_hat=friction_hat, sliding_names=names)
 
 
-def _friction_table(rig: RigParameters, v_eps: float) -> np.ndarray | None:
+def _friction_table(rig: RigParameters, v_eps: float) -> FrictionTable | None:
     """The design rig's per-axis resisting force model: eq. 20 plus the motor's viscous B
     reflected through the screw, B (2 pi / lead)^2 (the drive has to supply both)."""
     if rig.friction is None:
@@ -315,8 +315,7 @@ def _friction_table(rig: RigParameters, v_eps: float) -> np.ndarray | None:
     reflected = [0.0, 0.0]
     if rig.motors is not None and rig.lead is not None:
         reflected = [rig.motors[a].B * (2.0 * np.pi / rig.lead) ** 2 for a in AXES]
-    return np.array([[rig.friction[a].F_C, rig.friction[a].F_S, rig.friction[a].v_s, rig.friction[a].delta,
-                      rig.friction[a].F_v + reflected[i], v_eps] for i, a in enumerate(AXES)])
+    return FrictionTable.of(rig, v_eps, extra_viscous=reflected)
 
 
 def _ccsmc(rig, g, dt) -> ControlLaw:

@@ -2,9 +2,13 @@
 
 Per step k (shapes in :class:`~.plant.Plant` and :class:`~.law.ControlLaw`):
 
-1. sensors: z = quantise(Cz x + noise_k)   (round to each sensor's step where it is > 0)
-2. control: F = Cc xi + Dz z + Dr r_k + Gs sw(S / phi) + F_hat(v_hat),
-   S = Cs xi + Ds z + Dsr r_k, v_hat = Cf xi + Df z + Dfr r_k; xi <- Ac xi + Bz z + Br r_k
+1. sensors: z = quantise(Cz x + e(x) + noise_k)   (round to each sensor's step where it is > 0), e the
+   bench's error sources (:mod:`.error_sources`: a lead error on each encoder, the guideway's pitch on
+   the interferometer), when a run has them
+2. control: F = Cc xi + Dz z' + Dr r_k + Gs sw(S / phi) + F_hat(v_hat),
+   S = Cs xi + Ds z' + Dsr r_k, v_hat = Cf xi + Df z' + Dfr r_k; xi <- Ac xi + Bz z' + Br r_k, with
+   z' = S_fb z the readings the controller uses (the scale channels carry the encoders when the
+   position loop is closed on them; :func:`pack` folds S_fb into the law's matrices)
 3. drive: i_cmd = F / (2 pi k_t / lead), clipped to the current limit
 4. plant: x <- Ad x + Bd [i_cmd; F_f(Cv x)], with the regularised Stribeck friction
    F_f(v) = tanh(v / v_eps) (F_C + (F_S - F_C) exp(-|v / v_s|^delta)) + F_v v  (eq. 20).
@@ -43,9 +47,11 @@ The loop holds no Python objects and releases the GIL, so studies run it on seve
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import threading
 import time
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -53,7 +59,8 @@ import numpy as np
 from .law import SWITCHING
 from .simd import EXP_NEG_ZERO, exp_neg, gather, matvec, tanh, tanh_needs_exp, tanh_without_exp
 
-__all__ = ["closed_loop", "configure_cache", "compile_time_s", "loop", "pack", "outputs", "NX", "NXI", "NS"]
+__all__ = ["closed_loop", "configure_cache", "compile_time_s", "loop", "pack", "outputs", "LoopArguments", "NX", "NXI",
+           "NS"]
 
 # Sizes: the largest plant (5 DOF, first-order current loops), controller state and sliding
 # vector (ccsmc); smaller ones are zero-padded.
@@ -78,7 +85,10 @@ P_AMP, P_ILIM = 118, 120
 P_LIMIT = 122       # |x| bounds, NX
 P_Q = 134           # quantisation steps, NZ
 P_PMAX = 139        # per friction lane: p beyond which e^-p no longer changes F_C + (F_S - F_C) e^-p
-W_SIZE = 143
+P_ERR = 143         # the sensor error lanes (encoder y1, encoder y2, interferometer), 5 each:
+                    # offset, slope, amplitude, wavenumber, phase of e(p) = a + c p + A sin(k p + phase)
+N_ERR = 3
+W_SIZE = P_ERR + 5 * N_ERR
 
 # The tanh lanes: S[0:4], the four friction lanes (plant y1, y2, compensation y1, y2: one
 # aligned vector of four, read as one by the friction terms), S[4], and three spare lanes that
@@ -102,7 +112,7 @@ def _s_lane(i):
     return i if i < 4 else T_S4
 
 
-def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F, I, S, Y):
+def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, has_err, delta2, sw_mode, n_s, X, F, I, S, Y):
     """Run the loop (module docstring) from the packed arguments of :func:`pack`, writing the
     time-major outputs X (n, NX), F (n, 2), I (n, 2), S (n, n_s) and the true grating-scale
     readings Y (n, 2) (before noise and quantisation: what the errors are measured on). Returns
@@ -127,6 +137,12 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F,
         # 1. sensors and the axis velocities the friction needs (three partial sums: x arrives at once)
         matvec(w, W_Z, OT, w, W_X, N_SENS, N_SENS_IN, 3)
         Y[k, 0], Y[k, 1] = w[W_Z + 2], w[W_Z + 3]
+        if has_err:  # each encoder reads its nut less the screw's lead error there; the interferometer adds the rails' pitch
+            p_stage = 0.5 * (w[W_Z + 2] + w[W_Z + 3])
+            for j in range(N_ERR):
+                p = w[W_Z + j] if j < 2 else p_stage
+                o = P_ERR + 5 * j
+                w[W_Z + (j if j < 2 else 4)] += w[o] + w[o + 1] * p + w[o + 2] * math.sin(w[o + 3] * p + w[o + 4])
         if has_noise:
             for i in range(NZ):
                 w[W_Z + i] += noise[i, k]
@@ -197,7 +213,25 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, delta2, sw_mode, n_s, X, F,
     return n_steps
 
 
-def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi0: np.ndarray, limit: np.ndarray) -> tuple:
+class LoopArguments(NamedTuple):
+    """The compiled loop's arguments before its output buffers, in :func:`loop`'s order."""
+
+    plant_matrix: np.ndarray     # PT: [x; F_f; i_cmd] -> x, (N_PLANT_IN, NX)
+    sensor_matrix: np.ndarray    # OT: x -> [z; v_axis], (NX, N_SENS)
+    law_matrix: np.ndarray       # LT: [xi; r; z] -> [S; F_lin; v_hat; xi_next], (N_LAW_IN, N_LAW_OUT)
+    work: np.ndarray             # w0: the working vectors and per-run constants, (W_SIZE,)
+    reference: np.ndarray        # R: (NR, n), read-only
+    noise: np.ndarray            # (NZ, n), or (NZ, 1) of zeros without noise
+    has_noise: bool
+    quantised: bool
+    sensor_errors: bool          # lead errors or a guideway pitch
+    gaussian_stribeck: bool      # delta = 2 on every friction lane: the loop squares instead of calling pow
+    switching: int               # law.SWITCHING
+    n_sliding: int
+
+
+def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi0: np.ndarray,
+         limit: np.ndarray) -> LoopArguments:
     """The loop's arguments before the outputs: matrices and constants in the kernel's layout.
 
     Parameters
@@ -227,30 +261,31 @@ def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi
     if np.any(OT[N_SENS_IN:]):
         raise ValueError(f"the compiled loop's sensors read the first {N_SENS_IN} plant states only; this plant's "
                          f"sensors read states {sorted(set(np.nonzero(OT)[0].tolist()))}")
+    feedback = plant.errors.feedback_map()  # the readings the law uses, S_fb z
     LT = np.zeros((N_LAW_IN, N_LAW_OUT))
     for out, (X_, Z_, R_) in ((W_S, (law.Cs, law.Ds, law.Dsr)), (W_F, (law.Cc, law.Dz, law.Dr)),
                               (W_VH, (law.Cf, law.Df, law.Dfr)), (W_XI, (law.Ac, law.Bz, law.Br))):
         rows = slice(out, out + X_.shape[0])
         LT[:nxi, rows] = X_.T
         LT[NXI: NXI + NR, rows] = R_.T
-        LT[NXI + NR:, rows] = Z_.T
+        LT[NXI + NR:, rows] = (Z_ @ feedback).T
     w = np.zeros(W_SIZE)
     w[W_X: W_X + nx] = x0
     w[W_XI: W_XI + nxi] = xi0
     div = np.ones(N_TANH)
     div[list(S_LANES[:ns])] = law.phi
-    fr = np.zeros((4, 6))
-    fr[:, 2] = fr[:, 3] = fr[:, 5] = 1.0  # no friction: zero forces with harmless widths
-    if plant.friction is not None:
-        fr[:2] = plant.friction
-    if law.friction_hat is not None:
-        fr[2:] = law.friction_hat
-    div[T_F: T_F + 4] = fr[:, 5]
+    # the four friction lanes: plant y1, y2, compensation y1, y2; no friction: zero forces with harmless
+    # widths, and delta = 2, so that a law without compensation does not send the plant's lanes through pow
+    lanes = [plant.friction, law.friction_hat]
+    none = {"F_C": 0.0, "F_S": 0.0, "v_s": 1.0, "delta": 2.0, "F_v": 0.0, "v_eps": 1.0}
+    col = {name: np.concatenate([np.full(2, default) if t is None else getattr(t, name) for t in lanes])
+           for name, default in none.items()}
+    div[T_F: T_F + 4] = col["v_eps"]
     w[P_INV: P_INV + N_TANH] = 1.0 / div
-    for offset, col in ((P_FC, 0), (P_FS, 1), (P_DELTA, 3), (P_FV, 4)):
-        w[offset: offset + 4] = fr[:, col]
-    w[P_INV_VS: P_INV_VS + 4] = 1.0 / fr[:, 2]
-    w[P_PMAX: P_PMAX + 4] = _stribeck_reach(fr[:, 0], fr[:, 1])
+    for offset, name in ((P_FC, "F_C"), (P_FS, "F_S"), (P_DELTA, "delta"), (P_FV, "F_v")):
+        w[offset: offset + 4] = col[name]
+    w[P_INV_VS: P_INV_VS + 4] = 1.0 / col["v_s"]
+    w[P_PMAX: P_PMAX + 4] = _stribeck_reach(col["F_C"], col["F_S"])
     Gs = np.zeros((2, NS))
     Gs[:, :ns] = law.Gs
     w[P_GS: P_GS + 2 * NS] = Gs.ravel()
@@ -260,9 +295,13 @@ def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi
     w[P_LIMIT: P_LIMIT + nx] = limit
     steps = plant.sensors.steps(plant.rig)
     w[P_Q: P_Q + NZ] = steps
+    has_err = plant.errors.sensor_errors_active
+    if has_err:
+        w[P_ERR: P_ERR + 5 * N_ERR] = plant.errors.sensor_lanes(plant.rig.lead).ravel()
     has_noise = noise is not None
-    return (PT, OT, LT, w, _read_only(np.ascontiguousarray(R)), np.ascontiguousarray(noise) if has_noise else np.zeros((NZ, 1)), has_noise, bool(np.any(steps > 0)),
-            bool(np.all(fr[:, 3] == 2.0)), SWITCHING[law.switching], ns)
+    return LoopArguments(PT, OT, LT, w, _read_only(np.ascontiguousarray(R)),
+                         np.ascontiguousarray(noise) if has_noise else np.zeros((NZ, 1)), has_noise,
+                         bool(np.any(steps > 0)), has_err, bool(np.all(col["delta"] == 2.0)), SWITCHING[law.switching], ns)
 
 
 def _stribeck_reach(F_C: np.ndarray, F_S: np.ndarray) -> np.ndarray:
@@ -360,4 +399,4 @@ def _warm_up(fn) -> None:
     of :func:`closed_loop`)."""
     z = np.zeros
     fn(z((N_PLANT_IN, NX)), z((NX, N_SENS)), z((N_LAW_IN, N_LAW_OUT)), z(W_SIZE), _read_only(z((NR, 0))), z((NZ, 1)),
-       False, False, True, 1, 0, *outputs(0, 0))
+       False, False, False, True, 1, 0, *outputs(0, 0))

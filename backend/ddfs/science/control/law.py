@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .plant import FrictionTable
+
 __all__ = ["Affine", "LawBuilder", "ControlLaw", "SWITCHING", "stack"]
 
 #: Switching functions of the sliding-mode term, by code passed to the loop.
@@ -92,7 +94,7 @@ class ControlLaw:
     Cf: np.ndarray
     Df: np.ndarray
     Dfr: np.ndarray
-    friction_hat: np.ndarray | None
+    friction_hat: FrictionTable | None  # the controller's model of the friction (eq. 26's F)
     init_Z: np.ndarray
     init_R: np.ndarray
     state_names: tuple[str, ...] = ()
@@ -212,6 +214,6 @@ class LawBuilder:
         return ControlLaw(name=name, gains=dict(gains), dt=self.dt, Ac=Ac, Bz=Bz, Br=Br, Cc=force.X, Dz=force.Z,
                           Dr=force.R, Cs=sliding.X, Ds=sliding.Z, Dsr=sliding.R, Gs=Gs, phi=phi, switching=switching,
                           Cf=fv.X, Df=fv.Z, Dfr=fv.R,
-                          friction_hat=None if friction_hat is None else np.asarray(friction_hat, dtype=float),
+                          friction_hat=friction_hat,
                           init_Z=init_Z, init_R=init_R, state_names=names, sliding_names=tuple(sliding_names),
                           notes=dict(notes or {}))

@@ -46,10 +46,12 @@ from ..dynamics import location_vector, point_matrix
 from ..dynamics.frf import modal_damping_coefficients
 from ..dynamics.model import check_model, mass_matrix, model_inputs, spring_layout
 from ..rig import AXES, RigParameters
+from .error_sources import NO_ERRORS, ErrorSources
 
 __all__ = [
     "CONTROL_PERIOD_S", "SENSORS", "GRATING_RESOLUTION_M", "ENCODER_BITS", "DEFAULT_V_EPS", "PlantError",
-    "SensorModel", "Plant", "build_plant", "plant_matrices", "friction_regularisation", "system_matrices",
+    "SensorModel", "Plant", "FrictionTable", "build_plant", "plant_matrices", "friction_regularisation",
+    "system_matrices",
 ]
 
 #: The paper's control period: the Beckhoff card and the current loop cycle at 0.1 ms (10 kHz).
@@ -60,8 +62,36 @@ GRATING_RESOLUTION_M = 1e-7  # 0.1 um (section 4.1.2)
 ENCODER_BITS = 20
 #: Requested width of the tanh regularisation of sign(v), m/s (raised to the stability bound).
 DEFAULT_V_EPS = 1e-4
-#: Friction parameter columns of :attr:`Plant.friction` (the kernel's layout).
-FRICTION_COLUMNS = ("F_C", "F_S", "v_s", "delta", "F_v", "v_eps")
+
+
+@dataclass(frozen=True)
+class FrictionTable:
+    """Each axis's friction as the loop evaluates it, eq. 20 with sign(v) regularised:
+
+        F_f(v) = tanh(v / v_eps) (F_C + (F_S - F_C) exp(-|v / v_s|^delta)) + F_v v.
+
+    Every field has shape (2,): axis y1, axis y2 (N, N, m/s, -, N s/m, m/s).
+    """
+
+    F_C: np.ndarray
+    F_S: np.ndarray
+    v_s: np.ndarray
+    delta: np.ndarray
+    F_v: np.ndarray
+    v_eps: np.ndarray
+
+    def __post_init__(self):
+        for name in ("F_C", "F_S", "v_s", "delta", "F_v", "v_eps"):
+            a = np.array(getattr(self, name), dtype=float).reshape(2)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    @classmethod
+    def of(cls, rig: RigParameters, v_eps: float, extra_viscous=(0.0, 0.0)) -> "FrictionTable":
+        """The rig's eq. 20 per axis, with ``extra_viscous`` (N s/m) added to F_v."""
+        f = [rig.friction[a] for a in AXES]
+        return cls(F_C=[x.F_C for x in f], F_S=[x.F_S for x in f], v_s=[x.v_s for x in f], delta=[x.delta for x in f],
+                   F_v=[x.F_v + e for x, e in zip(f, extra_viscous)], v_eps=[v_eps, v_eps])
 
 
 class PlantError(ValueError):
@@ -149,13 +179,15 @@ class Plant:
     current_time_constant_s : float
         0 for an ideal current loop.
     current_limit_a : float or None
-    friction : numpy.ndarray or None
-        Shape (2, 6): per axis F_C, F_S, v_s, delta, F_v, v_eps (:data:`FRICTION_COLUMNS`).
+    friction : FrictionTable or None
     A, B : numpy.ndarray
         Continuous state matrices, state x = [q, q', (i)], inputs [i_cmd (2), friction (2)].
     Ad, Bd : numpy.ndarray
         Their exact zero-order-hold discretisation over dt.
     sensors : SensorModel
+    errors : ErrorSources
+        The bench's error sources the sensors see (lead errors on the encoders, the guideway's
+        pitch on the interferometer) and where the controllers' position feedback comes from.
     """
 
     rig: RigParameters
@@ -171,12 +203,13 @@ class Plant:
     amplifier_gain: np.ndarray
     current_time_constant_s: float
     current_limit_a: float | None
-    friction: np.ndarray | None
+    friction: FrictionTable | None
     A: np.ndarray
     B: np.ndarray
     Ad: np.ndarray
     Bd: np.ndarray
     sensors: SensorModel = field(default_factory=SensorModel)
+    errors: ErrorSources = NO_ERRORS
 
     @property
     def n_dof(self) -> int:
@@ -203,6 +236,17 @@ class Plant:
         out = np.zeros((2, self.n_state))
         out[:, self.n_dof: 2 * self.n_dof] = self.axis_input.T
         return out
+
+    def readings(self, x: np.ndarray) -> np.ndarray:
+        """The controllers' readings of states ``x`` (shape (n_state, ...)) before noise and
+        quantisation: the sensors with the error sources, through the feedback map."""
+        z = self.state_sensor_matrix @ x
+        if self.errors.sensor_errors_active:
+            lanes = self.errors.sensor_lanes(self.rig.lead)
+            where = (z[0], z[1], 0.5 * (z[2] + z[3]))
+            for channel, p, (a, c, A, k, phase) in zip((0, 1, 4), where, lanes):
+                z[channel] = z[channel] + a + c * p + A * np.sin(k * p + phase)
+        return self.errors.feedback_map() @ z
 
     def energy(self, x: np.ndarray) -> np.ndarray:
         """Mechanical energy 0.5 q'^T M q' + 0.5 q^T K q of states ``x`` (shape (n_state, ...)), J."""
@@ -278,7 +322,7 @@ def _damping_matrix(rig: RigParameters, M: np.ndarray, K: np.ndarray) -> np.ndar
 def build_plant(rig: RigParameters, *, model: str = "paper", dt: float = CONTROL_PERIOD_S, friction: bool = True,
                 v_eps: float = DEFAULT_V_EPS, current_time_constant_s: float = 0.0,
                 current_limit_a: float | None = None, damping: bool = True,
-                sensors: SensorModel | None = None) -> Plant:
+                sensors: SensorModel | None = None, errors: ErrorSources | None = None) -> Plant:
     """Build and discretise the plant of ``rig`` (module docstring).
 
     Parameters
@@ -300,6 +344,10 @@ def build_plant(rig: RigParameters, *, model: str = "paper", dt: float = CONTROL
     damping : bool
         False drops both the structural and the motor damping (an undamped plant).
     sensors : SensorModel, optional
+    errors : ErrorSources, optional
+        Lead errors, guideway pitch and the feedback source (:mod:`.error_sources`; none by
+        default). Its design-model part is not the plant's: :func:`~.simulation.run` applies it
+        to the design rig.
 
     Returns
     -------
@@ -320,8 +368,7 @@ def build_plant(rig: RigParameters, *, model: str = "paper", dt: float = CONTROL
             raise PlantError("the plant rig has no friction parameters (friction.y1, friction.y2); pass friction=False")
         axis_mass = min(float(b[:, i] @ M @ b[:, i]) for i in range(2)) if model == "paper" else float(M[0, 0]) / 2.0
         eps = friction_regularisation(max(rig.friction[a].F_S for a in AXES), axis_mass, dt, v_eps)
-        fr = np.array([[rig.friction[a].F_C, rig.friction[a].F_S, rig.friction[a].v_s, rig.friction[a].delta,
-                        rig.friction[a].F_v, eps] for a in AXES])
+        fr = FrictionTable.of(rig, eps)
     n = M.shape[0]
     Minv = np.linalg.inv(M)
     tau = float(current_time_constant_s)
@@ -347,5 +394,5 @@ def build_plant(rig: RigParameters, *, model: str = "paper", dt: float = CONTROL
     return Plant(rig=rig, model=model, dofs=check_model(model), dt=float(dt), M=M, K=K, C=C, axis_input=b,
                  sensor_matrix=S, force_per_amp=force_per_amp, amplifier_gain=amplifier,
                  current_time_constant_s=tau, current_limit_a=current_limit_a, friction=fr, A=A, B=B,
-                 Ad=E[:n_x, :n_x], Bd=E[:n_x, n_x:], sensors=sensors or SensorModel())
+                 Ad=E[:n_x, :n_x], Bd=E[:n_x, n_x:], sensors=sensors or SensorModel(), errors=errors or NO_ERRORS)
 

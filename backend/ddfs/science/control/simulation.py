@@ -17,6 +17,7 @@ from ..dynamics import default_corners, point_matrix
 from ..rig import RigParameters
 from .blas import single_threaded_blas
 from .controllers import CONTROLLERS, ControllerError, default_gains, design
+from .error_sources import NO_ERRORS, ErrorSources
 from .kernel import closed_loop, outputs, pack
 from .law import ControlLaw
 from .plant import SENSORS, Plant, build_plant
@@ -84,10 +85,18 @@ class SimulationResult:
         return self.scales[1] - self.scales[0]
 
     @property
-    def theta_gx(self) -> np.ndarray:
-        """Pitch, rad (0 for the 2-DOF plant)."""
+    def theta_gx_dynamic(self) -> np.ndarray:
+        """The model's pitch Delta theta_gx of eq. 33, rad (0 for the 2-DOF plant)."""
         dofs = self.plant.dofs
         return self.q[dofs.index("theta_gx")] if "theta_gx" in dofs else np.zeros_like(self.time)
+
+    @property
+    def theta_gx(self) -> np.ndarray:
+        """The pitch an interferometer sees, theta_gx^0(y) + Delta theta_gx (eq. 33), rad: the
+        dynamic pitch plus the guideway's own angle where the stage is (none by default)."""
+        pitch = self.theta_gx_dynamic
+        guide = self.plant.errors.guideway_pitch
+        return pitch + guide.at(0.5 * (self.scales[0] + self.scales[1])) if guide.active else pitch
 
     @property
     def theta_gz(self) -> np.ndarray:
@@ -150,7 +159,7 @@ def loop_arguments(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng
     x0 = _initial_state(plant, R[:, 0]) if initial_state is None else np.array(initial_state, dtype=float)
     if x0.shape != (plant.n_state,):
         raise ValueError(f"initial_state must have shape ({plant.n_state},), got {x0.shape}")
-    xi0 = law.initial_state(plant.state_sensor_matrix @ x0, R[:, 0])
+    xi0 = law.initial_state(plant.readings(x0), R[:, 0])
     noise = plant.sensors.noise(trajectory.n_steps, rng) if any(plant.sensors.noise_std) else None
     args = pack(plant, law, R, noise, x0, xi0, _limits(plant))
     return args, outputs(trajectory.n_steps, law.n_sliding)
@@ -163,7 +172,7 @@ def closed_loop_matrix(plant: Plant, law: ControlLaw) -> np.ndarray:
     its slope S / phi (sign() has no slope and is left out as well).
     """
     amp = np.diag(1.0 / plant.force_per_amp)
-    Cz = plant.state_sensor_matrix
+    Cz = plant.errors.feedback_map() @ plant.state_sensor_matrix  # the readings the law uses
     Gs = law.Gs / law.phi if law.switching == "tanh" else np.zeros_like(law.Gs)
     Fx = (law.Dz + Gs @ law.Ds) @ Cz
     Fxi = law.Cc + Gs @ law.Cs
@@ -236,17 +245,21 @@ def simulate(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng: np.r
 
 def run(plant_rig: RigParameters, *, controller: str = "ccsmc", design_rig: RigParameters | None = None,
         gains: Mapping | None = None, trajectory: Trajectory, model: str = "paper", rng=None,
-        plant_options: Mapping | None = None) -> SimulationResult:
+        plant_options: Mapping | None = None, errors: ErrorSources | None = None) -> SimulationResult:
     """Build plant and controller and simulate: the one-call entry point of the jobs.
 
     ``design_rig`` defaults to the plant rig (no mismatch); ``plant_options`` are keyword
-    arguments of :func:`~.plant.build_plant` (friction, current loop, sensors ...).
+    arguments of :func:`~.plant.build_plant` (friction, current loop, sensors ...); ``errors``
+    the bench's error sources (:mod:`.error_sources`): the plant's sensors see its lead errors and
+    guideway pitch, the controller its feedback source, and the design rig is put off from the
+    plant's by its design-model fractions.
     """
     if controller not in CONTROLLERS:
         raise ControllerError(f"unknown controller {controller!r}; choose one of {list(CONTROLLERS)}")
-    design_rig = design_rig or plant_rig
+    errors = errors or NO_ERRORS
+    design_rig = errors.design_rig(design_rig or plant_rig)
     with single_threaded_blas():
-        plant = build_plant(plant_rig, model=model, dt=trajectory.dt, **dict(plant_options or {}))
+        plant = build_plant(plant_rig, model=model, dt=trajectory.dt, errors=errors, **dict(plant_options or {}))
         law = design(controller, design_rig, gains, dt=trajectory.dt)
         return simulate(plant, law, trajectory, rng=rng, design_rig=design_rig, gains=gains)
 

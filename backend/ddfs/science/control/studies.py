@@ -18,11 +18,25 @@ import numpy as np
 
 from ..rig import RigParameters
 from .blas import single_threaded_blas
+from .controllers import default_gains
+from .error_sources import ErrorSources
 from .simulation import run
 from .trajectory import point_to_point
 
 __all__ = ["run_parallel", "available_cores", "PitchGrid", "pitch_grid", "table5_rows", "relative_error",
-           "error_statistics"]
+           "error_statistics", "fixed_gains", "GAIN_DESIGN_POINT"]
+
+#: Where a study's gains are set when none are given: the stage at its design point, the
+#: centre of gravity in the middle (X_g = 0) and no workpiece (Z_g = 0). A real controller is
+#: commissioned once and keeps its gains while the slide moves along x and workpieces change;
+#: the model-based parts (CCSMC's M, K, F and the allocation) still follow the configuration.
+GAIN_DESIGN_POINT = {"X_g": 0.0, "Z_g": 0.0}
+
+
+def fixed_gains(controller: str, rig: RigParameters, gains: Mapping | None = None) -> dict:
+    """The gains and options every configuration of a study runs with: ``controller``'s defaults
+    on ``rig`` at :data:`GAIN_DESIGN_POINT`, then ``gains`` over them."""
+    return {**default_gains(controller, rig.with_changes(**GAIN_DESIGN_POINT)), **dict(gains or {})}
 
 Progress = Callable[[int, int], None]
 
@@ -84,21 +98,26 @@ def pitch_grid(rig: RigParameters, X_g: Sequence[float], Z_g: Sequence[float], *
                acceleration: float = 1.0, distance_m: float = 0.2, duration_s: float | None = None,
                controller: str = "pid", gains: Mapping | None = None, plant_changes: Mapping | None = None,
                design_changes: Mapping | None = None, model: str = "paper", dt: float = 1e-4, plant_options: Mapping | None = None,
+               errors: ErrorSources | None = None, gains_per_configuration: bool = False,
                workers: int | None = None, progress: Progress | None = None) -> PitchGrid:
     """Simulate a trapezoidal move (Table 5: 100 mm/s, 1 m/s^2) at every (X_g, Z_g) of the grid.
 
     Plant and design rig both take each grid point's X_g and Z_g; ``plant_changes`` and
-    ``design_changes`` (rig fields) then apply to one side only (a model mismatch).
+    ``design_changes`` (rig fields) then apply to one side only (a model mismatch). Every point
+    runs with the same gains (:func:`fixed_gains`) unless ``gains_per_configuration``, which
+    takes each point's own defaults (fractions of that configuration's lowest mode).
     """
     xs, zs = np.asarray(X_g, dtype=float), np.asarray(Z_g, dtype=float)
     traj = point_to_point(distance_m=distance_m, v_max=speed, a_max=acceleration, dt=dt, duration_s=duration_s)
+    if not gains_per_configuration:
+        gains = fixed_gains(controller, rig.with_changes(**design_changes) if design_changes else rig, gains)
 
     def task(x: float, z: float):
         nominal = rig.with_changes(X_g=x, Z_g=z)
         plant_rig = nominal.with_changes(**plant_changes) if plant_changes else nominal
         design_rig = nominal.with_changes(**design_changes) if design_changes else nominal
         res = run(plant_rig, controller=controller, design_rig=design_rig, gains=gains,
-                  trajectory=traj, model=model, plant_options=plant_options)
+                  trajectory=traj, model=model, plant_options=plant_options, errors=errors)
         m = res.metrics()
         return m["pitch_max"], m["sync_max"]
 

@@ -80,7 +80,7 @@ def sync_error_run(params: RigParameters, rng: np.random.Generator, *, X_g: floa
     truth = {"controller": {"name": controller, "gains": res.law.gains, "control_period_s": res.plant.dt,
                             "design_rig": "the truth rig"},
              "friction": None if not with_friction else {a: p.to_dict() for a, p in rig.friction.items()},
-             "friction_smoothing_v_eps": None if res.plant.friction is None else float(res.plant.friction[0, 5]),
+             "friction_smoothing_v_eps": None if res.plant.friction is None else float(res.plant.friction.v_eps[0]),
              "sync_error_rms": float(np.sqrt(np.mean(res.sync_error**2))), "sync_error_peak": metrics["sync_max"],
              "metrics": metrics, "rig": rig.to_dict()}
     stem = name or f"sync_xg{rig.X_g * 1e3:.0f}_zg{rig.Z_g * 1e3:.0f}"
