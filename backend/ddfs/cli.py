@@ -290,6 +290,15 @@ def cmd_paper(args, settings: Settings) -> int:
     from ddfs.science.jsonable import jsonable
     from ddfs.services import paper
 
+    if args.calibration:
+        cals = paper.calibration(computed_dir=settings.computed_dir)
+        if args.format == "json":
+            print(_json.dumps(jsonable([c.to_dict() for c in cals]), indent=1))
+        elif args.format == "csv":
+            sys.stdout.write(paper.calibration_csv(cals))
+        else:
+            print("\n".join(paper.calibration_lines(cals)))
+        return 0
     rep = paper.reproduction(computed_dir=settings.computed_dir)
     if args.format == "json":
         print(_json.dumps(jsonable(rep.to_dict()), indent=1))
@@ -358,6 +367,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("paper", help="the paper's Tables 3-7 and Fig. 10-12 end points beside what DDFS Lab computes for its rig")
     p.add_argument("--format", choices=("text", "json", "csv"), default="text")
+    p.add_argument("--calibration", action="store_true",
+                   help="instead: the error sources (lead errors, guideway pitch, friction model) fitted to the printed "
+                        "Tables 5-7, with every cell before and after (a calibration, not a reproduction)")
     p.set_defaults(func=cmd_paper)
 
     p = sub.add_parser("restore", help="load an export into an empty database (any supported kind)")

@@ -74,10 +74,18 @@ def test_computed_cells_are_the_models_numbers(output):
             f = next(c["computed"] for c in t4["cells"] if c["row"] == row["row"] and c["column"] == "Prediction natural frequency")
             err = next(c["computed"] for c in t4["cells"] if c["row"] == row["row"] and c["column"] == "Relative error")
             assert err == pytest.approx(abs(f - row["measured_hz"]) / row["measured_hz"], rel=COMPARE_PAPER_CELL_RTOL)
-        # printed errors recomputed from printed values: Table 4's 6.3 % is |48.4 - 51.7| / 51.7
+        # printed errors recomputed from printed values sit in a column of their own (no model in
+        # them); the computed column holds the simulation's own error against the printed measurement
         t5 = next(t for t in output["tables"] if t["table"] == "Table 5" and t["rig"] == name)
         first = next(c for c in t5["cells"] if c["row"] == "0, Z_g = 0 mm" and c["column"] == "Relative error")
-        assert first["computed"] == pytest.approx(abs(1.06e-3 - 1.1e-3) / 1.1e-3, rel=COMPARE_PAPER_CELL_RTOL)
+        assert first["recomputed"] == pytest.approx(abs(1.06e-3 - 1.1e-3) / 1.1e-3, rel=COMPARE_PAPER_CELL_RTOL)
+        simulated = next(c["computed"] for c in t5["cells"] if c["row"] == "0, Z_g = 0 mm" and c["column"] == "Maximum simulation theta_gx")
+        assert first["computed"] == pytest.approx(abs(simulated - 1.1e-3) / 1.1e-3, rel=COMPARE_PAPER_CELL_RTOL)
+        t6 = next(t for t in output["tables"] if t["table"] == "Table 6" and t["rig"] == name)
+        for c in t6["cells"]:
+            if c["column"] == "Proposed DCG model":
+                assert c["ratio"] == pytest.approx(c["computed"] / c["printed"], rel=COMPARE_PAPER_CELL_RTOL)
+                assert c["recomputed"] is None
 
 
 def test_zg0_prediction_is_reported_beside_the_papers_own_error(output):
@@ -95,7 +103,7 @@ def test_text_and_csv_forms():
         assert title in text
     assert "error 9.6 %" in text and "error 10.0 %" in text
     lines = _ddfs_paper("csv").splitlines()
-    assert lines[0] == "table,rig,row,column,unit,printed,computed,relative_difference,note"
+    assert lines[0] == "table,rig,row,column,unit,printed,computed,relative_difference,ratio,recomputed_from_printed,note"
     assert len(lines) - 1 == len(paper_rigs()) * len(_printed_rows()) + len(paper_rigs()) * 5  # + Table 3's MAC cells
 
 
@@ -112,3 +120,26 @@ def test_tables_5_to_7_are_simulated_with_the_closed_loop_core(output):
             assert at_zero and max(at_zero) == 0.0
             raised = {c["row"]: c["computed"] for c in model_cells if "Z_g = 300 mm" in c["row"] or "Z_g = 150 mm" in c["row"]}
             assert all(raised[f"{x}, Z_g = 300 mm"] > raised[f"{x}, Z_g = 150 mm"] > 0 for x in ("0", "0.25L", "L"))
+
+
+def test_tables_5_to_7_say_they_are_not_reproduced_and_why(output):
+    for t in output["tables"]:
+        if t["table"] in ("Table 5", "Table 6", "Table 7"):
+            assert t["summary"].startswith("Not reproduced.") or "Not reproduced." in t["summary"], t["table"]
+            assert "gives no gains" not in t["summary"] and "which it does not give" not in t["summary"]
+    t5 = next(t for t in output["tables"] if t["table"] == "Table 5")
+    assert "18.5 urad" in t5["summary"]  # the printed 1.06e-3 deg at Z_g = 0, the guideway's angle
+
+
+def test_the_calibration_reports_its_fitted_sources_and_every_cell_before_and_after():
+    cals = json.loads(subprocess.run([sys.executable, "-m", "ddfs.cli", "paper", "--calibration", "--format", "json"],
+                                     capture_output=True, text=True, timeout=600, check=True).stdout)
+    by = {c["table"]: c for c in cals}
+    assert set(by) == {"Table 5", "Table 6", "Table 7"}
+    assert set(by["Table 5"]["sources"]) == {"guideway_urad", "k_bz_lower_by"}
+    assert set(by["Table 6"]["sources"]) == {"lead_difference_um_per_m", "periodic_um"}
+    assert set(by["Table 7"]["sources"]) == {"design_friction"}
+    assert [c["printed"] for c in by["Table 5"]["cells"]] == [r["measured_deg"] for r in paper.TABLE5]
+    assert [c["printed"] for c in by["Table 6"]["cells"]] == [r["experiment_um"] for r in paper.TABLE6]
+    for cal in cals:
+        assert cal["summary"].endswith(".") and all(c["before"] is not None and c["after"] is not None for c in cal["cells"])

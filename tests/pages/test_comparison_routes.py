@@ -14,6 +14,15 @@ def test_paper_page_views_and_exports(client):
     views = client.get("/paper/views.json").json()
     assert views["figures"][0]["id"] == "figs_10_12"
     assert {t["id"].split("_")[0] for t in views["tables"]} >= {"table", "figs", "zg0"}
+    # Tables 5-7 are simulated, not reproduced: their ratio and the cells recomputed from printed
+    # values have columns of their own; Tables 3-4 have neither
+    for t in views["tables"]:
+        keys = {c["key"] for c in t["columns"]}
+        if t["id"].startswith(("table_5", "table_6", "table_7")):
+            assert {"ratio", "recomputed"} <= keys and "not a reproduction" in t["title"], t["id"]
+        elif t["id"].startswith(("table_3", "table_4")):
+            assert not {"ratio", "recomputed"} & keys, t["id"]
+    assert "reproduced" not in page.text.split("<h1>", 1)[1].split("</h1>", 1)[0]
     rows = list(csv.reader(io.StringIO(client.get("/paper.csv").text)))
     assert rows[0][:3] == ["table", "rig", "row"] and {r[0] for r in rows[1:]} == {
         "Table 3", "Table 4", "Figs. 10-12", "Table 5", "Table 6", "Table 7"}

@@ -1,4 +1,4 @@
-"""Pages that put the model beside the bench: the paper reproduced, a rig's campaign, and the
+"""Pages that put the model beside the bench: the paper beside DDFS Lab, a rig's campaign, and the
 exports of any view (one self-contained HTML report, its tables as CSV).
 
 The views themselves are built on the server (``ddfs.pages.figures``) and drawn in the browser by
@@ -48,7 +48,7 @@ def _paper_views(request: Request) -> dict:
 @router.get("/paper", response_class=HTMLResponse)
 def paper_page(request: Request):
     rigs = [name for name, _ in paper_service.paper_rigs(computed_dir=_computed_dir(request))]
-    return _render(request, "paper.html", title="The paper, reproduced", rigs=rigs)
+    return _render(request, "paper.html", title="The paper beside DDFS Lab", rigs=rigs)
 
 
 @router.get("/paper/views.json")
@@ -58,7 +58,7 @@ def paper_views(request: Request):
 
 @router.get("/paper/report.html")
 def paper_report(request: Request):
-    html = report_html(_paper_views(request), title="The paper, reproduced table by table",
+    html = report_html(_paper_views(request), title="The paper beside DDFS Lab, table by table",
                        subtitle="Printed Tables 3-7 and Fig. 10-12 end points beside DDFS Lab's numbers for the paper rig.")
     return _download(html, "ddfs-paper-reproduced.html", "text/html; charset=utf-8")
 

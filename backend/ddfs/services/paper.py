@@ -1,5 +1,7 @@
-"""The paper reproduced for its rig: printed Tables 3-7 and the Fig. 10-12 end points beside
-what DDFS Lab computes, for each reading of the paper rig (see docs/paper-notes.md).
+"""The paper beside DDFS Lab for its rig: printed Tables 3-7 and the Fig. 10-12 end points beside
+what DDFS Lab computes, for each reading of the paper rig (see docs/paper-notes.md). Tables 3-4
+and the figures' end points are reproduced; Tables 5-7 are simulated beside the printed values,
+which the model does not reach (section 14 of the notes says why).
 
 Shared by ``ddfs paper`` and the paper page. The computation takes seconds (the Z_g = 0
 update runs several fits), so it is done once per installation and kept in the data folder
@@ -11,12 +13,13 @@ from __future__ import annotations
 import os
 
 from ddfs.ingest.csv_writer import rows_csv
+from ddfs.science.comparison.paper_calibration import Calibration, calibrate
 from ddfs.science.comparison.paper_simulated import SIMULATED
 from ddfs.science.comparison.paper_tables import PaperReproduction, reproduce_paper
 from ddfs.services.rigs import preset_parameters
 from ddfs.storage.computed import stored
 
-__all__ = ["paper_rigs", "reproduction", "as_text", "as_csv"]
+__all__ = ["paper_rigs", "reproduction", "as_text", "as_csv", "calibration", "calibration_lines", "calibration_csv"]
 
 
 def paper_rigs(*, computed_dir: str | os.PathLike | None = None) -> list[tuple[str, object]]:
@@ -38,6 +41,40 @@ def reproduction(*, computed_dir: str | os.PathLike | None = None) -> PaperRepro
     return stored("paper-reproduction", compute, expected=PaperReproduction, folder=computed_dir)
 
 
+def calibration(*, computed_dir: str | os.PathLike | None = None) -> list[Calibration]:
+    """Tables 5-7 calibrated on the paper preset (:mod:`ddfs.science.comparison.paper_calibration`),
+    computed once like :func:`reproduction`."""
+
+    def compute() -> list[Calibration]:
+        return calibrate(paper_rigs(computed_dir=computed_dir)[0][1])
+
+    return stored("paper-calibration", compute, expected=list, folder=computed_dir)
+
+
+def calibration_csv(cals: list[Calibration]) -> str:
+    """One line per calibrated cell: table, row, column, unit, printed, before, after, and the
+    table's fitted sources."""
+    return rows_csv(["table", "row", "column", "unit", "printed", "before", "after", "sources"],
+                    ([c.table, x["row"], x["column"], x["unit"], x["printed"], x["before"], x["after"],
+                      "; ".join(f"{k} = {v}" for k, v in c.sources.items())] for c in cals for x in c.cells))
+
+
+def calibration_lines(cals: list[Calibration]) -> list[str]:
+    """The calibration as text: per table its fitted sources, then every cell before and after."""
+    lines = ["Not a reproduction -- the paper preset calibrated: error sources fitted to the printed Tables 5-7", ""]
+    for c in cals:
+        lines.append(f"{c.table}: fitted " + ", ".join(
+            f"{k} = {', '.join(f'{x:.4g}' for x in v) if isinstance(v, list) else f'{v:.4g}'}"
+            f" ({'plausible' if c.within_plausible[k] else 'NOT plausible'})" for k, v in c.sources.items()))
+        width = max(len(x["row"]) for x in c.cells)
+        lines.append(f"  {'row':{width}}  {'column':14}  {'printed':>10}  {'before':>10}  {'after':>10}  unit")
+        for x in c.cells:
+            lines.append(f"  {x['row']:{width}}  {x['column']:14}  {_num(x['printed']):>10}  {_num(x['before']):>10}  "
+                         f"{_num(x['after']):>10}  {x['unit']}")
+        lines += ["", f"  {c.summary}", ""]
+    return lines
+
+
 def _num(x, digits=4) -> str:
     if x is None:
         return "-"
@@ -45,23 +82,31 @@ def _num(x, digits=4) -> str:
 
 
 def as_csv(rep: PaperReproduction) -> str:
-    """One line per cell: table, rig, row, column, unit, printed, computed, relative difference."""
-    return rows_csv(["table", "rig", "row", "column", "unit", "printed", "computed", "relative_difference", "note"],
-                    ([t.table, t.rig, c.row, c.column, c.unit, c.printed, c.computed, c.relative_difference, c.note]
-                     for t in rep.tables for c in t.cells))
+    """One line per cell: table, rig, row, column, unit, printed, computed (DDFS Lab's model or
+    simulation), relative difference, ratio computed / printed, the cell recomputed from other
+    printed values (no model in it), note."""
+    return rows_csv(["table", "rig", "row", "column", "unit", "printed", "computed", "relative_difference", "ratio",
+                     "recomputed_from_printed", "note"],
+                    ([t.table, t.rig, c.row, c.column, c.unit, c.printed, c.computed, c.relative_difference, c.ratio,
+                      c.recomputed, c.note] for t in rep.tables for c in t.cells))
 
 
 def as_text(rep: PaperReproduction) -> str:
-    """The reproduction as plain text tables, one block per table and rig, then the prediction."""
+    """The paper beside DDFS Lab as plain text tables, one block per table and rig, then the
+    prediction. Tables 5-7 carry the ratio DDFS Lab / printed and, in a column of their own, the
+    cells recomputed from other printed values."""
     lines = []
     for t in rep.tables:
         lines += [f"{t.table} -- {t.rig}", ""]
         width = max(len(c.row) for c in t.cells)
         cwidth = max(len(c.column) for c in t.cells)
-        lines.append(f"  {'row':{width}}  {'column':{cwidth}}  {'printed':>10}  {'computed':>10}  {'rel. diff':>9}  unit")
+        simulated = t.table in SIMULATED
+        extra = f"  {'ratio':>8}  {'recomputed from printed':>23}" if simulated else ""
+        lines.append(f"  {'row':{width}}  {'column':{cwidth}}  {'printed':>10}  {'DDFS Lab':>10}  {'rel. diff':>9}{extra}  unit")
         for c in t.cells:
             diff = "-" if c.relative_difference is None else f"{100 * c.relative_difference:+.2f} %"
-            lines.append(f"  {c.row:{width}}  {c.column:{cwidth}}  {_num(c.printed):>10}  {_num(c.computed, 6):>10}  {diff:>9}  {c.unit}")
+            more = f"  {_num(c.ratio, 3):>8}  {_num(c.recomputed, 4):>23}" if simulated else ""
+            lines.append(f"  {c.row:{width}}  {c.column:{cwidth}}  {_num(c.printed):>10}  {_num(c.computed, 6):>10}  {diff:>9}{more}  {c.unit}")
         lines += ["", f"  {t.summary}", ""]
     for p in rep.predictions:
         lines += prediction_lines(p)

@@ -19,16 +19,30 @@ def _slug(text: str) -> str:
     return "".join(ch if ch.isalnum() else "_" for ch in text.lower()).strip("_")
 
 
+#: Tables whose DDFS Lab cells are simulated, not reproduced: shown with the ratio to the printed
+#: value and the cells recomputed from other printed values in a column of their own.
+SIMULATED_TABLES = ("Table 5", "Table 6", "Table 7")
+
+
 def cell_tables(rep: PaperReproduction) -> list[Table]:
     out = []
     for t in rep.tables:
-        out.append(Table(id=f"{_slug(t.table)}_{_slug(t.rig)}", title=f"{t.table}: {t.rig}", note=t.summary, columns=[
-            Column(key="row", label="Row"), Column(key="column", label="Column"), Column(key="unit", label="Unit"),
-            Column(key="printed", label="Printed", digits=5), Column(key="computed", label="DDFS Lab", digits=6),
-            Column(key="difference", label="Relative difference", unit="%", digits=3), Column(key="note", label="How")],
-            rows=[{"row": c.row, "column": c.column, "unit": c.unit or "–", "printed": c.printed, "computed": c.computed,
-                   "difference": None if c.relative_difference is None else 100 * c.relative_difference, "note": c.note}
-                  for c in t.cells]))
+        simulated = t.table in SIMULATED_TABLES
+        columns = [Column(key="row", label="Row"), Column(key="column", label="Column"), Column(key="unit", label="Unit"),
+                   Column(key="printed", label="Printed", digits=5),
+                   Column(key="computed", label="DDFS Lab, simulated" if simulated else "DDFS Lab", digits=6),
+                   Column(key="difference", label="Relative difference", unit="%", digits=3)]
+        if simulated:
+            columns += [Column(key="ratio", label="Ratio DDFS Lab / printed", unit="", digits=3),
+                        Column(key="recomputed", label="Recomputed from printed values (printed ratio)", digits=4)]
+        title = f"{t.table} beside a simulation (not a reproduction): {t.rig}" if simulated else f"{t.table}: {t.rig}"
+        out.append(Table(id=f"{_slug(t.table)}_{_slug(t.rig)}", title=title, note=t.summary,
+                         columns=columns + [Column(key="note", label="How")],
+                         rows=[{"row": c.row, "column": c.column, "unit": c.unit or "–", "printed": c.printed,
+                                "computed": c.computed,
+                                "difference": None if c.relative_difference is None else 100 * c.relative_difference,
+                                **({"ratio": c.ratio, "recomputed": c.recomputed} if simulated else {}), "note": c.note}
+                               for c in t.cells]))
     return out
 
 

@@ -55,6 +55,10 @@ class Cell:
     printed: float
     computed: float | None
     note: str = ""
+    #: The same cell recomputed from *other printed values* (a printed relative error from the two
+    #: printed numbers it compares, Table 5's variation rows from its nine rows): a check of the
+    #: paper's arithmetic, with no model in it, and so never in the ``computed`` column.
+    recomputed: float | None = None
 
     @property
     def relative_difference(self) -> float | None:
@@ -63,8 +67,16 @@ class Cell:
             return None
         return (self.computed - self.printed) / self.printed
 
+    @property
+    def ratio(self) -> float | None:
+        """computed / printed (how many times the printed value DDFS Lab's is); None when not
+        computed or the printed value is 0."""
+        if self.computed is None or self.printed == 0:
+            return None
+        return self.computed / self.printed
+
     def to_dict(self) -> dict:
-        return {**self.__dict__, "relative_difference": self.relative_difference}
+        return {**self.__dict__, "relative_difference": self.relative_difference, "ratio": self.ratio}
 
 
 @dataclass(frozen=True)
@@ -194,15 +206,21 @@ def table_cells(table: str, rows: Sequence[Mapping], columns: Sequence[tuple[str
     """Cells of a printed table (rows of :mod:`ddfs.science.paper`) with computed values where given.
 
     ``columns`` are (key in the row, column title, unit); ``computed`` maps (row label, key) to
-    a value in the printed unit; cells without one carry ``note``.
+    a value in the printed unit, (row label, key, "note") to how it was found, and (row label,
+    key, "recomputed") to the cell recomputed from other printed values (its "recomputed_note"
+    says from which); cells with neither carry ``note``.
     """
     cells = []
+    computed = computed or {}
     for row in rows:
         label = _label(row)
         for key, title, unit in columns:
-            value = (computed or {}).get((label, key))
+            value, again = computed.get((label, key)), computed.get((label, key, "recomputed"))
+            how = [computed[(label, key, n)] for n in ("note", "recomputed_note") if (label, key, n) in computed]
+            if value is None:
+                how.append(note)
             cells.append(Cell(table, label, title, unit, float(row[key]), None if value is None else float(value),
-                              note if value is None else computed.get((label, key, "note"), "")))
+                              "; ".join(how), recomputed=None if again is None else float(again)))
     return cells
 
 
@@ -229,14 +247,27 @@ def _printed_errors(rows: Sequence[Mapping], pairs: Sequence[tuple[str, str, str
     out = {}
     for row in rows:
         for err, value, ref in pairs:
-            out[(_label(row), err)] = abs(row[value] - row[ref]) / row[ref]
+            out[(_label(row), err, "recomputed")] = abs(row[value] - row[ref]) / row[ref]
             lo, hi = error_interval(row[value], row[ref])
             printed, tol = row[err], half_unit(row[err])
             fits = lo - tol <= printed <= hi + tol
-            out[(_label(row), err, "note")] = (
+            out[(_label(row), err, "recomputed_note")] = (
                 f"recomputed from the printed {row[value]:g} and {row[ref]:g}; their rounding allows "
                 f"{100 * lo:.1f}-{100 * hi:.1f} %" + ("" if fits else f": the printed {100 * printed:.1f} % is outside"))
             out[(_label(row), err, "consistent")] = fits
+    return out
+
+
+def _simulated_errors(rows: Sequence[Mapping], pairs: Sequence[tuple[str, str, str]], values: Mapping) -> dict:
+    """The relative error of each simulated cell against the printed measurement it stands for,
+    |simulated - measured| / measured: the DDFS Lab counterpart of the paper's error column."""
+    out = {}
+    for row in rows:
+        for err, value, ref in pairs:
+            sim = values.get((_label(row), value))
+            if sim is not None and row[ref]:
+                out[(_label(row), err)] = abs(sim - row[ref]) / row[ref]
+                out[(_label(row), err, "note")] = f"|DDFS Lab's simulated - printed measured {row[ref]:g}| / {row[ref]:g}"
     return out
 
 
@@ -247,10 +278,11 @@ def _table5_variation() -> dict:
     for key in ("simulated_deg", "measured_deg"):
         by_x = rows[("L", 0)][key] - rows[("0", 0)][key]
         by_z = max(rows[(x, 300)][key] - rows[(x, 0)][key] for x in ("0", "0.25L", "L"))
-        out[(paper.TABLE5_VARIATION[0]["row"], key)] = by_x
-        out[(paper.TABLE5_VARIATION[0]["row"], key, "note")] = "row L minus row 0 at Z_g = 0, from the printed rows"
-        out[(paper.TABLE5_VARIATION[1]["row"], key)] = by_z
-        out[(paper.TABLE5_VARIATION[1]["row"], key, "note")] = "largest (300 mm minus 0 mm) over the three x positions, from the printed rows"
+        out[(paper.TABLE5_VARIATION[0]["row"], key, "recomputed")] = by_x
+        out[(paper.TABLE5_VARIATION[0]["row"], key, "recomputed_note")] = "row L minus row 0 at Z_g = 0, from the printed rows"
+        out[(paper.TABLE5_VARIATION[1]["row"], key, "recomputed")] = by_z
+        out[(paper.TABLE5_VARIATION[1]["row"], key, "recomputed_note")] = ("largest (300 mm minus 0 mm) over the three x "
+                                                                         "positions, from the printed rows")
     return out
 
 
@@ -312,7 +344,8 @@ def reproduce_paper(rigs: Sequence[tuple[str, RigParameters]], *,
                                             "0.72e-3 / 0.80e-3)." if table == "Table 5" else "."))
             else:
                 values, sentence = fn(params)
-                cells = table_cells(table, rows, columns, {**computed, **values}, "not simulated")
+                cells = table_cells(table, rows, columns, {**computed, **values, **_simulated_errors(rows, errors, values)},
+                                    "not simulated")
                 summary = consistency + sentence
             tables.append(TableReproduction(table, name, cells, summary))
         if predict:

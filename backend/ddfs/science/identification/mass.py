@@ -6,7 +6,10 @@ screw spring force ``k_e (y_i - y_si)``) minus the friction, divided by the acce
 
     F_i - F_fric(v_i) = m_i a_i,
 
-with ``F_fric`` the signed friction of eq. 20 (:mod:`ddfs.science.friction_model`). Dividing single
+with ``F_fric`` the signed friction of eq. 20 (:mod:`ddfs.science.friction_model`). This departs from
+eq. 21 as printed: the screw spring's force accelerates the stage's share only (about 255 kg per axis
+on the paper rig, reflected reading), the force at the motor (from its current) also the rotor and the
+nut (about 526 kg); the datasets carry the latter (docs/paper-notes.md, "Equivalent masses"). Dividing single
 samples, as eq. 21 is written, amplifies noise wherever ``a`` is small; here ``m`` is the least-squares
 solution over all samples of the constant-acceleration phases, ``m = sum(a (F - F_fric)) / sum(a^2)``.
 Samples near a velocity reversal are excluded: friction jumps there and eq. 20 is undefined at
