@@ -16,12 +16,12 @@ from .kernel import closed_loop, compile_time_s, configure_cache
 from .law import ControlLaw
 from .plant import CONTROL_PERIOD_S, SENSORS, Plant, PlantError, SensorModel, build_plant
 from .simulation import (METRICS, DivergenceError, SimulationResult, high_frequency_rms, run, simulate,
-                         spectral_radius)
+                         simulate_metrics, spectral_radius)
 from .trajectory import Trajectory, TrajectoryError, from_arrays, point_to_point, sinusoid
 
 __all__ = [
     "CONTROLLERS", "CONTROL_PERIOD_S", "ControlLaw", "ControllerError", "DivergenceError", "METRICS", "Plant",
     "PlantError", "SENSORS", "SensorModel", "SimulationResult", "Trajectory", "TrajectoryError", "build_plant",
     "closed_loop", "compile_time_s", "configure_cache", "default_gains", "design", "from_arrays",
-    "high_frequency_rms", "point_to_point", "run", "simulate", "sinusoid", "spectral_radius",
+    "high_frequency_rms", "point_to_point", "run", "simulate", "simulate_metrics", "sinusoid", "spectral_radius",
 ]

@@ -112,17 +112,20 @@ def _s_lane(i):
     return i if i < 4 else T_S4
 
 
-def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, has_err, delta2, sw_mode, n_s, X, F, I, S, Y):
+def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, has_err, delta2, sw_mode, n_s, X, F, I, S, Y, w_end):
     """Run the loop (module docstring) from the packed arguments of :func:`pack`, writing the
     time-major outputs X (n, NX), F (n, 2), I (n, 2), S (n, n_s) and the true grating-scale
-    readings Y (n, 2) (before noise and quantisation: what the errors are measured on). Returns
-    the number of steps completed, or -1 if an argument does not have the packed shape."""
+    readings Y (n, 2) (before noise and quantisation: what the errors are measured on), and the
+    working vector where it stopped into w_end (W_SIZE,): passed as the next call's w0 (with the
+    next steps of R and noise) it continues the run exactly, so a run may go in pieces into short
+    buffers (:func:`~.simulation.simulate_metrics`). Returns the number of steps completed, or -1
+    if an argument does not have the packed shape."""
     n_steps = X.shape[0]
     if (PT.shape != (N_PLANT_IN, NX) or OT.shape != (NX, N_SENS) or LT.shape != (N_LAW_IN, N_LAW_OUT)
             or w0.shape[0] != W_SIZE or R.shape[0] != NR or R.shape[1] < n_steps or noise.shape[0] != NZ
             or (has_noise and noise.shape[1] < n_steps) or X.shape[1] != NX or F.shape[0] < n_steps
             or I.shape[0] < n_steps or S.shape[0] < n_steps or F.shape[1] != 2 or I.shape[1] != 2
-            or S.shape[1] < n_s or n_s > NS or Y.shape[0] < n_steps or Y.shape[1] != 2):
+            or S.shape[1] < n_s or n_s > NS or Y.shape[0] < n_steps or Y.shape[1] != 2 or w_end.shape[0] != W_SIZE):
         return -1
     w = w0.copy()
     for k in range(n_steps):
@@ -133,6 +136,8 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, has_err, delta2, sw_mode, n
         for j in range(NX):
             bad += 0 if abs(w[W_X + j]) <= w[P_LIMIT + j] else 1  # also catches NaN
         if bad:
+            for j in range(W_SIZE):
+                w_end[j] = w[j]
             return k
         # 1. sensors and the axis velocities the friction needs (three partial sums: x arrives at once)
         matvec(w, W_Z, OT, w, W_X, N_SENS, N_SENS_IN, 3)
@@ -210,6 +215,8 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, has_err, delta2, sw_mode, n
         for i in range(n_s):
             S[k, i] = w[W_S + i]
         matvec(w, W_X, PT, w, W_X, NX, N_PLANT_IN, 1)
+    for j in range(W_SIZE):
+        w_end[j] = w[j]
     return n_steps
 
 
@@ -322,9 +329,10 @@ def _stribeck_reach(F_C: np.ndarray, F_S: np.ndarray) -> np.ndarray:
 
 
 def outputs(n_steps: int, n_sliding: int) -> tuple[np.ndarray, ...]:
-    """Empty time-major output buffers X (n, NX), F (n, 2), I (n, 2), S (n, n_sliding), Y (n, 2)."""
+    """Empty time-major output buffers X (n, NX), F (n, 2), I (n, 2), S (n, n_sliding), Y (n, 2),
+    and the working vector at the end, w_end (W_SIZE,)."""
     return (np.empty((n_steps, NX)), np.empty((n_steps, 2)), np.empty((n_steps, 2)), np.empty((n_steps, n_sliding)),
-            np.empty((n_steps, 2)))
+            np.empty((n_steps, 2)), np.empty(W_SIZE))
 
 
 def configure_cache(path: str | os.PathLike | None) -> None:

@@ -4,6 +4,11 @@ Errors are measured where the paper measures them: the tracking error of axis i 
 (noise-free) grating-scale position s_i minus y_ref,i, the synchronous error is s_2 - s_1
 (Table 6-7, Fig. 18-21), the pitch error is theta_gx (Table 5). "avg" is the mean absolute
 value (Tables 6-7), "max" the largest absolute value.
+
+The metrics are summed over pieces of :data:`METRICS_CHUNK` steps (each piece's sum by numpy,
+the pieces' sums one after another), in a full-output run as in :func:`simulate_metrics`, which
+runs the loop piece by piece into buffers of that length and keeps no full-rate output: the two
+give the same metrics to the bit.
 """
 
 from __future__ import annotations
@@ -18,17 +23,21 @@ from ..rig import RigParameters
 from .blas import single_threaded_blas
 from .controllers import CONTROLLERS, ControllerError, default_gains, design
 from .error_sources import NO_ERRORS, ErrorSources
-from .kernel import closed_loop, outputs, pack
+from .kernel import _read_only, closed_loop, outputs, pack
 from .law import ControlLaw
 from .plant import SENSORS, Plant, build_plant
 from .trajectory import Trajectory
 
-__all__ = ["SimulationResult", "DivergenceError", "simulate", "run", "closed_loop_matrix", "spectral_radius",
-           "high_frequency_rms", "METRICS"]
+__all__ = ["SimulationResult", "DivergenceError", "simulate", "simulate_metrics", "run", "closed_loop_matrix",
+           "spectral_radius", "high_frequency_rms", "METRICS", "METRICS_CHUNK"]
 
 #: Metric names of :meth:`SimulationResult.metrics`, all in m or rad.
 METRICS = ("tracking_max_y1", "tracking_max_y2", "tracking_avg_y1", "tracking_avg_y2", "sync_max", "sync_avg",
            "pitch_max")
+
+#: Steps per piece of the metrics' sums and of a metrics-only run (0.8 s at 10 kHz; the buffers
+#: of a piece, 8192 x 19 doubles, stay in the second-level cache).
+METRICS_CHUNK = 8192
 
 #: Bounds on the state beyond which a run counts as diverged: |q| (m, rad), |q'| (m/s, rad/s), |i| (A).
 _LIMITS = (10.0, 1e3, 1e6)
@@ -118,12 +127,13 @@ class SimulationResult:
         return {name: point_matrix(rig, p, model=self.plant.model) @ self.q for name, p in corner_map.items()}
 
     def metrics(self) -> dict[str, float]:
-        e = np.abs(self.tracking_error)
-        s = np.abs(self.sync_error)
-        return {"tracking_max_y1": float(e[0].max()), "tracking_max_y2": float(e[1].max()),
-                "tracking_avg_y1": float(e[0].mean()), "tracking_avg_y2": float(e[1].mean()),
-                "sync_max": float(s.max()), "sync_avg": float(s.mean()),
-                "pitch_max": float(np.abs(self.theta_gx).max())}
+        """:data:`METRICS`, summed piece by piece (module docstring)."""
+        acc = _Metrics()
+        pitch = self.theta_gx
+        for k0 in range(0, self.time.size, METRICS_CHUNK):
+            piece = slice(k0, k0 + METRICS_CHUNK)
+            acc.add(self.scales[:, piece], self.reference[:, piece], pitch[piece])
+        return acc.result()
 
     def channels(self) -> dict[str, np.ndarray]:
         """The run as ``sync_error`` dataset channels (SI): time, y1_ref, y1, y2_ref, y2, theta_gx, ..."""
@@ -131,6 +141,30 @@ class SimulationResult:
                 "y2": self.scales[1], "theta_gx": self.theta_gx, "theta_gz": self.theta_gz, "y": self.stage_y,
                 "current_y1": self.current[0], "current_y2": self.current[1],
                 "force_y1": self.force[0], "force_y2": self.force[1]}
+
+
+class _Metrics:
+    """Running maxima and sums of the errors (module docstring), fed one piece at a time."""
+
+    def __init__(self):
+        self.n = 0
+        self.max = np.zeros(4)   # |e_1|, |e_2|, |s_2 - s_1|, |theta_gx|
+        self.sum = [0.0, 0.0, 0.0]  # |e_1|, |e_2|, |s_2 - s_1|
+
+    def add(self, scales: np.ndarray, reference: np.ndarray, pitch: np.ndarray) -> None:
+        """``scales``, ``reference`` (2, m) and ``pitch`` (m,) of the piece's steps."""
+        parts = (np.abs(scales[0] - reference[0]), np.abs(scales[1] - reference[1]), np.abs(scales[1] - scales[0]))
+        for i, a in enumerate(parts):
+            self.max[i] = max(self.max[i], a.max())
+            self.sum[i] += float(a.sum())
+        self.max[3] = max(self.max[3], np.abs(pitch).max())
+        self.n += pitch.size
+
+    def result(self) -> dict[str, float]:
+        m, s, n = self.max, self.sum, self.n
+        return {"tracking_max_y1": float(m[0]), "tracking_max_y2": float(m[1]),
+                "tracking_avg_y1": s[0] / n, "tracking_avg_y2": s[1] / n,
+                "sync_max": float(m[2]), "sync_avg": s[2] / n, "pitch_max": float(m[3])}
 
 
 def _initial_state(plant: Plant, r0: np.ndarray) -> np.ndarray:
@@ -149,9 +183,10 @@ def _limits(plant: Plant) -> np.ndarray:
     return lim
 
 
-def loop_arguments(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng=None, initial_state=None):
+def loop_arguments(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng=None, initial_state=None,
+                   allocate: bool = True):
     """Everything the compiled loop takes (:func:`.kernel.pack`), and its empty time-major output
-    buffers (X, F, I, S, Y)."""
+    buffers (X, F, I, S, Y, w_end) for the whole run (None without ``allocate``)."""
     for name, dt in (("controller", law.dt), ("trajectory", trajectory.dt)):
         if abs(dt - plant.dt) > 1e-12 * plant.dt:
             raise ValueError(f"the {name}'s period {dt!r} s differs from the plant's control period {plant.dt!r} s")
@@ -162,7 +197,7 @@ def loop_arguments(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng
     xi0 = law.initial_state(plant.readings(x0), R[:, 0])
     noise = plant.sensors.noise(trajectory.n_steps, rng) if any(plant.sensors.noise_std) else None
     args = pack(plant, law, R, noise, x0, xi0, _limits(plant))
-    return args, outputs(trajectory.n_steps, law.n_sliding)
+    return args, (outputs(trajectory.n_steps, law.n_sliding) if allocate else None)
 
 
 def closed_loop_matrix(plant: Plant, law: ControlLaw) -> np.ndarray:
@@ -225,22 +260,58 @@ def simulate(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng: np.r
     DivergenceError
         The state left its bounds or became non-finite.
     """
-    args, (X, F, I, S, Y) = loop_arguments(plant, law, trajectory, rng=rng, initial_state=initial_state)
+    args, (X, F, I, S, Y, w_end) = loop_arguments(plant, law, trajectory, rng=rng, initial_state=initial_state)
     n = trajectory.n_steps
-    done = closed_loop()(*args, X, F, I, S, Y)
-    if done < 0:
-        raise ValueError("the compiled loop refused its arguments (a packing error)")
+    done = closed_loop()(*args, X, F, I, S, Y, w_end)
+    _check_done(done, n, plant, law, design_rig, gains)
     X, F, I, S = X[:, : plant.n_state].T, F.T, I.T, S.T
-    if done < n:
-        t = done * plant.dt
-        gain, why = _blame(plant, law, design_rig, gains) if design_rig is not None else (None, "")
-        raise DivergenceError(f"the {law.name} loop diverged at t = {t:.4f} s (step {done}): {why}".rstrip(": "),
-                              step=done, time_s=t, gain=gain)
     nd = plant.n_dof
     current = X[2 * nd:] if plant.has_current_state else I
     return SimulationResult(plant=plant, law=law, trajectory=trajectory, time=trajectory.time, reference=trajectory.position.copy(),
                             state=X, scales=Y.T, force=F, current=current, sliding=S,
                             info={"sensors": list(SENSORS)})
+
+
+def _check_done(done: int, n: int, plant: Plant, law: ControlLaw, design_rig, gains) -> None:
+    """Raise what a loop that completed ``done`` of ``n`` steps means."""
+    if done < 0:
+        raise ValueError("the compiled loop refused its arguments (a packing error)")
+    if done < n:
+        t = done * plant.dt
+        gain, why = _blame(plant, law, design_rig, gains) if design_rig is not None else (None, "")
+        raise DivergenceError(f"the {law.name} loop diverged at t = {t:.4f} s (step {done}): {why}".rstrip(": "),
+                              step=done, time_s=t, gain=gain)
+
+
+def simulate_metrics(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng: np.random.Generator | None = None,
+                     design_rig: RigParameters | None = None, gains: Mapping | None = None,
+                     initial_state: np.ndarray | None = None) -> dict[str, float]:
+    """``simulate(...).metrics()`` to the bit, without full-rate outputs: the loop runs
+    :data:`METRICS_CHUNK` steps at a time into buffers of that length, each piece continuing
+    from the working vector the last one ended with, and the metrics take each piece as it
+    comes (module docstring). For studies and tuning, which need the numbers and not the traces.
+    Arguments and errors as :func:`simulate`."""
+    args, _ = loop_arguments(plant, law, trajectory, rng=rng, initial_state=initial_state, allocate=False)
+    n, loop = trajectory.n_steps, closed_loop()
+    X, F, I, S, Y, w_end = outputs(min(n, METRICS_CHUNK), law.n_sliding)
+    guide = plant.errors.guideway_pitch
+    pitch_row = plant.dofs.index("theta_gx") if "theta_gx" in plant.dofs else None
+    reference = trajectory.position
+    acc, work = _Metrics(), args.work
+    for k0 in range(0, n, METRICS_CHUNK):
+        m = min(METRICS_CHUNK, n - k0)
+        piece = args._replace(work=work, reference=_read_only(np.ascontiguousarray(args.reference[:, k0:k0 + m])),
+                              noise=np.ascontiguousarray(args.noise[:, k0:k0 + m]) if args.has_noise else args.noise)
+        done = loop(*piece, X[:m], F[:m], I[:m], S[:m], Y[:m], w_end)
+        if done != m:  # refused (-1), or diverged at step k0 + done of the run
+            _check_done(done if done < 0 else k0 + done, n, plant, law, design_rig, gains)
+        scales = Y[:m].T
+        pitch = X[:m, pitch_row] if pitch_row is not None else np.zeros(m)
+        if guide.active:
+            pitch = pitch + guide.at(0.5 * (scales[0] + scales[1]))
+        acc.add(scales, reference[:, k0:k0 + m], pitch)
+        work = w_end.copy()
+    return acc.result()
 
 
 def run(plant_rig: RigParameters, *, controller: str = "ccsmc", design_rig: RigParameters | None = None,
