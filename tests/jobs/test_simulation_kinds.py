@@ -13,7 +13,9 @@ from ddfs.ingest.writers import write_measurement
 from ddfs.jobs.registry import kinds
 from ddfs.jobs.runner import execute_job
 from ddfs.pages.figures import ViewJob, views_of
-from ddfs.science import paper
+from ddfs.science import control, paper
+from ddfs.science.control.error_sources import ErrorSources, GuidewayPitch, LeadError
+from ddfs.science.rig import RigParameters
 from ddfs.science.virtual_bench import pitch_error_run, sync_error_run
 from ddfs.science.virtual_bench.record import jsonable
 from tests.api.helpers import store_counts
@@ -202,6 +204,30 @@ def test_sync_compare_reproduces_closed_loop_runs_of_its_own_rig(client, db, tmp
         peak = next(r for r in t6 if r["dataset_id"] == i and r["statistic"] == "Max")["measured_um"]
         assert np.max(np.abs(traces["measured"]["y"])) == pytest.approx(peak)  # the decimation keeps the extremes
     assert [link["href"] for link in views["links"]] == [f"/datasets/{i}" for i in ids]
+
+
+def test_simulate_runs_with_the_benchs_error_sources_as_the_science_core_does(client, db):
+    # issue 25: lead errors under encoder feedback, the rails' pitch and a friction model off, as job parameters
+    rig = _rig(client)
+    params = {"controller": "pid", "duration_s": 0.5, "X_g": 0.1, "Z_g": 0.15,
+              "error_sources": {"lead_y1": {"cumulative_um_per_m": 40.0, "periodic_um": 2.0}, "lead_y2": {"cumulative_um_per_m": -20.0},
+                                "feedback": "encoders", "guideway_pitch": {"offset_urad": 18.5, "slope_urad_per_m": 30.0},
+                                "design_friction_y1": 0.3, "design_friction_y2": -0.3}}
+    job = _run(client, db, "simulate", rig["id"], params)
+    errors = ErrorSources(lead=(LeadError(cumulative_um_per_m=40.0, periodic_um=2.0), LeadError(cumulative_um_per_m=-20.0)),
+                          feedback="encoders", guideway_pitch=GuidewayPitch(offset_urad=18.5, slope_urad_per_m=30.0),
+                          design_friction=(0.3, -0.3))
+    base = RigParameters.from_dict(rig["parameters"]).with_changes(X_g=0.1, Z_g=0.15)
+    res = control.run(base, controller="pid", trajectory=control.sinusoid(duration_s=0.5), errors=errors,
+                      rng=np.random.default_rng(0), plant_options={"sensors": control.SensorModel()})
+    assert job["result"]["metrics"] == res.metrics()  # the same run: the same numbers, to the bit
+    assert job["result"]["metrics"]["pitch_max"] >= 18.5e-6  # the rails' angle is in what the interferometer sees
+    clean = _run(client, db, "simulate", rig["id"], {k: v for k, v in params.items() if k != "error_sources"})
+    assert clean["result"]["metrics"] != job["result"]["metrics"]  # the sources are in the run
+    for bad, word in (({"feedback": "tachometer"}, "feedback"), ({"design_friction_y1": -1.0}, "design_friction_y1"),
+                      ({"lead_y1": {"wavelength_m": 0.0}}, "wavelength_m")):
+        r = _submit(client, "simulate", rig["id"], {"error_sources": bad})
+        assert r.status_code == 422 and word in r.text, r.text
 
 
 def test_bad_input_is_refused_or_fails_with_the_reason_and_stores_nothing(client, db):

@@ -18,6 +18,7 @@ from ddfs.jobs.registry import Params
 from ddfs.jobs.results import ResultPart, unit
 from ddfs.science import control
 from ddfs.science.control.controllers import CONTROLLERS
+from ddfs.science.control.error_sources import ErrorSources, GuidewayPitch, LeadError
 from ddfs.science.decimation import minmax_indices
 from ddfs.science.rig import MODEL_FIELDS, RigParameters, RigValidationError
 from ddfs.settings import get_settings
@@ -67,6 +68,49 @@ class NoiseParams(Params):
                                    noise_std=(self.encoder_m, self.encoder_m, self.scale_m, self.scale_m, self.theta_gx_rad))
 
 
+class LeadErrorParams(Params):
+    """Travel deviation of one screw, e(p) = c p + A sin(2 pi p / lambda + phase) (ISO 3408-3)."""
+
+    cumulative_um_per_m: float = Field(0.0, ge=-1000.0, le=1000.0, description="c: deviation per metre of travel.",
+                                       json_schema_extra=unit("um/m"))
+    periodic_um: float = Field(0.0, ge=-100.0, le=100.0, description="A: amplitude of the periodic deviation.",
+                               json_schema_extra=unit("um"))
+    wavelength_m: float | None = Field(None, gt=0, le=10.0, description="lambda (default: the screw's lead, one turn).",
+                                       json_schema_extra=unit("m"))
+    phase_rad: float = Field(0.0, ge=-10.0, le=10.0, json_schema_extra=unit("rad"))
+
+
+class GuidewayPitchParams(Params):
+    """The rails' own pitch theta_gx^0(y) = a + c y + A sin(2 pi y / lambda + phase) (eq. 33), seen by the interferometer."""
+
+    offset_urad: float = Field(0.0, ge=-1e4, le=1e4, json_schema_extra=unit("urad"))
+    slope_urad_per_m: float = Field(0.0, ge=-1e4, le=1e4, json_schema_extra=unit("urad/m"))
+    periodic_urad: float = Field(0.0, ge=-1e4, le=1e4, json_schema_extra=unit("urad"))
+    wavelength_m: float = Field(0.1, gt=0, le=10.0, json_schema_extra=unit("m"))
+    phase_rad: float = Field(0.0, ge=-10.0, le=10.0, json_schema_extra=unit("rad"))
+
+
+class ErrorSourceParams(Params):
+    """Error sources the bench has and the model lacks (docs/paper-notes.md, section 17); all zero by default."""
+
+    lead_y1: LeadErrorParams = Field(default_factory=LeadErrorParams)
+    lead_y2: LeadErrorParams = Field(default_factory=LeadErrorParams)
+    feedback: Literal["scales", "encoders"] = Field("scales", description="Where the position loops are closed.")
+    guideway_pitch: GuidewayPitchParams = Field(default_factory=GuidewayPitchParams)
+    design_friction_y1: float = Field(0.0, gt=-1.0, le=10.0, description="Fraction by which the controller's friction "
+                                      "model (F_C, F_S, F_v) of axis y1 is off from the plant's (+0.3: 30 % too high).",
+                                      json_schema_extra=unit("1"))
+    design_friction_y2: float = Field(0.0, gt=-1.0, le=10.0, json_schema_extra=unit("1"))
+    design_stiffness: float = Field(0.0, gt=-1.0, le=10.0, description="Fraction by which the controller's k_e1, k_e2, "
+                                    "k_bx, k_bz are off from the plant's.", json_schema_extra=unit("1"))
+
+    def sources(self) -> ErrorSources:
+        return ErrorSources(lead=tuple(LeadError(**e.model_dump()) for e in (self.lead_y1, self.lead_y2)),
+                            feedback=self.feedback, guideway_pitch=GuidewayPitch(**self.guideway_pitch.model_dump()),
+                            design_friction=(self.design_friction_y1, self.design_friction_y2),
+                            design_stiffness=self.design_stiffness)
+
+
 class LoopParams(Params):
     """Plant, controller and sampling of a closed-loop run."""
 
@@ -86,6 +130,7 @@ class LoopParams(Params):
     current_time_constant_s: float = Field(0.0, ge=0, le=0.01, description="First-order current loop (0: ideal).",
                                            json_schema_extra=unit("s"))
     noise: NoiseParams = Field(default_factory=NoiseParams)
+    error_sources: ErrorSourceParams = Field(default_factory=ErrorSourceParams)
 
     @field_validator("plant", "design")
     @classmethod
@@ -144,7 +189,7 @@ def simulate(plant_rig: RigParameters, design_rig: RigParameters, p: LoopParams,
     """One run with the job's plant options; errors become a failed job."""
     with science_errors():
         return control.run(plant_rig, controller=controller, design_rig=design_rig, gains=gains, trajectory=trajectory,
-                           model=p.model, rng=np.random.default_rng(p.noise.seed),
+                           model=p.model, rng=np.random.default_rng(p.noise.seed), errors=p.error_sources.sources(),
                            plant_options={"friction": p.friction, "current_time_constant_s": p.current_time_constant_s,
                                           "sensors": p.noise.sensor_model()})
 

@@ -96,6 +96,7 @@ def run(ctx: JobContext) -> JobOutput:
         grid = pitch_grid(ctx.rig, xs, zs, speed=p.speed, acceleration=p.acceleration, distance_m=p.distance_m,
                           duration_s=p.duration_s, controller=p.controller, gains=p.gains,
                           plant_changes=p.plant, design_changes=p.design, model=p.model, dt=p.dt_s,
+                          errors=p.error_sources.sources(),
                           plant_options={"friction": p.friction, "current_time_constant_s": p.current_time_constant_s,
                                          "sensors": p.noise.sensor_model()},
                           progress=lambda d, n: ctx.progress(d / n, f"{d} of {n} configurations"))
