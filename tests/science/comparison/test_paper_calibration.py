@@ -12,7 +12,7 @@ from ddfs.science.comparison.paper_calibration import (
 from ddfs.science.control.error_sources import ErrorSources, GuidewayPitch
 from ddfs.science.control.studies import fixed_gains
 from ddfs.science.presets import paper_preset
-from tests.tolerances import CALIBRATION_RECOVERY_RTOL, COMPARE_PAPER_CELL_RTOL
+from tests.tolerances import CALIBRATION_RECOVERY_RTOL, COMPARE_PAPER_CELL_RTOL, ROUND_OFF_RTOL
 
 X_OF = {"0": 0.0, "0.25L": 0.125, "L": 0.5}
 
@@ -27,7 +27,7 @@ def test_the_rails_angles_are_what_the_slide_sees_between_them(rig):
     truth = (25e-6, -5e-6)
     xs = [0.0, 0.125, 0.5]
     seen = [truth[0] * (0.5 + x) + truth[1] * (0.5 - x) for x in xs]
-    assert guideway_angles(rig, xs, seen) == pytest.approx(truth, rel=1e-12)
+    assert guideway_angles(rig, xs, seen) == pytest.approx(truth, rel=ROUND_OFF_RTOL)
 
 
 def test_table5_calibration_recovers_the_rails_and_its_cells_are_runs(rig):

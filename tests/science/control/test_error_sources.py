@@ -12,6 +12,7 @@ import pytest
 from ddfs.science import control
 from ddfs.science.control.error_sources import ErrorSources, GuidewayPitch, LeadError
 from ddfs.science.control.plant import SensorModel
+from ddfs.science.comparison.paper_tables import half_unit
 from ddfs.science.control.studies import GAIN_DESIGN_POINT, fixed_gains, pitch_grid
 from tests.science.control.oracle import reference_run
 from tests.tolerances import CONTROL_ORACLE_RTOL, CONTROL_STATIC_RTOL
@@ -98,7 +99,7 @@ def test_guideway_pitch_is_what_the_interferometer_adds_at_zero_height(rig):
     y_end = 0.5 * (res.scales[0, -1] + res.scales[1, -1])
     assert res.metrics()["pitch_max"] == pytest.approx(1e-6 * (18.5 + 30.0 * y_end), rel=CONTROL_STATIC_RTOL)
     # Table 5's 1.06e-3 deg at Z_g = 0 is an angle of 18.5 urad
-    assert np.degrees(18.5e-6) == pytest.approx(1.06e-3, rel=0.01)
+    assert abs(np.degrees(18.5e-6) - 1.06e-3) <= half_unit(1.06e-3)  # within the rounding of the printed digits
 
 
 def test_a_design_model_off_from_the_plant_changes_ccsmc_and_not_the_plant(rig):
