@@ -21,6 +21,7 @@ from ddfs import __version__
 from ddfs.api import access, problems
 from ddfs.api.routes import access as access_routes
 from ddfs.api.routes import datasets, exports, health, jobs, rigs
+from ddfs.api.event_streams import EventStreams
 from ddfs.api.request_body import BodyLimitMiddleware
 from ddfs.api.web_security import WebSecurityMiddleware
 from ddfs import pages
@@ -124,6 +125,7 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
                                               max_failures_per_address=settings.sign_in_failures_per_address,
                                               window_s=settings.sign_in_window_min * 60)
     app.state.password_work = PasswordWork()
+    app.state.event_streams = EventStreams(max_per_principal=settings.max_streams_per_principal, poll_s=jobs.EVENT_POLL_S)
 
     # Each router is included in the app itself, not through an /api/v1 router: FastAPI
     # matches an included router's routes once to choose it and again to handle the request,
@@ -140,7 +142,7 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
     problems.install(app)
     access.install(app)
     # Every body is counted as it streams in, against its route's limit (ddfs.api.request_body).
-    app.add_middleware(BodyLimitMiddleware, default_limit=settings.max_json_bytes)
+    app.add_middleware(BodyLimitMiddleware, default_limit=settings.max_json_bytes, idle_timeout_s=settings.body_idle_timeout_s)
     # Outermost: a request from a foreign host or origin is refused before anything else runs.
     app.add_middleware(WebSecurityMiddleware, allowed_hosts=settings.allowed_host_names,
                        style_hashes=pages.plotly_inline_style_hashes())

@@ -87,13 +87,14 @@ def serve_workers(settings: Settings, engine, listener: socket.socket, *, worker
     from uvicorn.supervisors import Multiprocess
 
     from ddfs.app import background_work
+    from ddfs.http_limits import configure, uvicorn_options
     from ddfs.jobs.inprocess import wake_address
 
     address = wake_address(os.getpid()) if settings.runs_jobs_in_server else None
     host, port = listener.getsockname()[:2]
     app_factory = WorkerApp(settings.model_dump_json(), address, os.getpid())
-    config = uvicorn.Config(app_factory, factory=True, host=host, port=port, workers=workers, log_level=settings.log_level,
-                            timeout_worker_healthcheck=HEALTHCHECK_TIMEOUT_S)
+    config = configure(uvicorn.Config(app_factory, factory=True, host=host, port=port, workers=workers, log_level=settings.log_level,
+                                      timeout_worker_healthcheck=HEALTHCHECK_TIMEOUT_S, **uvicorn_options(settings)), settings)
     try:
         with background_work(settings, engine, wake_address=address):
             Multiprocess(config, sockets=[listener]).run()

@@ -45,15 +45,19 @@ def _signed_in(base: str, name: str) -> httpx.Client:
     return client
 
 
-@pytest.fixture(scope="module")
-def served(tmp_path_factory):
-    data_dir = tmp_path_factory.mktemp("served-limits")
+def start_served(data_dir, **settings: str) -> Server:
+    """``ddfs serve`` with auth on, on its own SQLite file, with an engineer (erin) and a viewer (vic)."""
     url = f"sqlite:///{data_dir / 'ddfs.db'}"
     env = ddfs_env(url, data_dir, DDFS_PASSWORD=PASSWORD)
     for name, role in (("erin", "engineer"), ("vic", "viewer")):
         subprocess.run([sys.executable, "-m", "ddfs.cli", "user", "add", name, "--role", role], env=env, cwd=REPO,
                        check=True, capture_output=True, timeout=120)
-    server = Server(url, data_dir, log_path=data_dir / "server.log", DDFS_AUTH="on", DDFS_JOB_WORKERS="1")
+    return Server(url, data_dir, log_path=data_dir / "server.log", DDFS_AUTH="on", **settings)
+
+
+@pytest.fixture(scope="module")
+def served(tmp_path_factory):
+    server = start_served(tmp_path_factory.mktemp("served-limits"), DDFS_JOB_WORKERS="1")
     engineer = _signed_in(server.base, "erin")
     try:
         yield Served(server, engineer)

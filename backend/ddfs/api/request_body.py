@@ -22,6 +22,7 @@ bound was the 512 MiB upload limit: a 250 MiB body to the public sign-in took 41
 
 from __future__ import annotations
 
+import asyncio
 import json
 from typing import Any, Callable, Coroutine, TypeVar
 
@@ -68,15 +69,30 @@ def limit_of(kind: str, settings: Settings) -> int:
     return SIGN_IN_BODY_BYTES if kind == "sign_in" else settings.max_json_bytes
 
 
-class BodyTooLarge(HTTPException):
+class BodyRefused(HTTPException):
     """Raised from ``receive`` or before it; FastAPI re-raises HTTPExceptions from reading a
-    body as they are, so the problem handler answers 413. The connection is closed after the
+    body as they are, so the problem handler answers. The connection is closed after the
     answer: the rest of the body is never read."""
+
+    title = "Request body refused"
+
+    def __init__(self, status: int, detail: str):
+        super().__init__(status, detail, headers={"Connection": "close"})
+
+
+class BodyTooLarge(BodyRefused):
+    title = "Request body too large"
 
     def __init__(self, limit: int, kind: str):
         size = f"{limit / 2**20:g} MiB" if limit >= 2**20 else f"{limit / 1024:g} KiB"
-        super().__init__(413, f"the request body is larger than the limit of {size} for this route ({SETTING[kind]})",
-                         headers={"Connection": "close"})
+        super().__init__(413, f"the request body is larger than the limit of {size} for this route ({SETTING[kind]})")
+
+
+class BodyTooSlow(BodyRefused):
+    title = "Request body too slow"
+
+    def __init__(self, idle_s: float):
+        super().__init__(408, f"no part of the request body arrived for {idle_s:g} s (DDFS_BODY_IDLE_TIMEOUT_S)")
 
 
 def _declared_length(scope: Scope) -> int | None:
@@ -89,27 +105,39 @@ def _declared_length(scope: Scope) -> int | None:
 class BodyLimitMiddleware:
     """Counts the body bytes each ``receive`` hands on against the limit the route set in the
     scope (:data:`LIMIT_KEY`; the JSON limit until a route has set one) and raises
-    :class:`BodyTooLarge` past it."""
+    :class:`BodyTooLarge` past it; and :class:`BodyTooSlow` when, the body not yet complete,
+    no part of it arrives for ``idle_timeout_s`` (a later ``receive``, waiting for the client
+    to go away, waits as long as it needs)."""
 
-    def __init__(self, app: ASGIApp, *, default_limit: int) -> None:
+    def __init__(self, app: ASGIApp, *, default_limit: int, idle_timeout_s: float) -> None:
         self.app = app
         self.default_limit = default_limit
+        self.idle_timeout_s = idle_timeout_s
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
         received = 0
+        complete = False
         started = False
 
         async def limited_receive() -> Message:
-            nonlocal received
+            nonlocal received, complete
             limit, kind = scope.get(LIMIT_KEY, (self.default_limit, "json"))
-            message = await receive()
+            if complete:
+                return await receive()
+            try:
+                message = await asyncio.wait_for(receive(), self.idle_timeout_s)
+            except asyncio.TimeoutError:
+                raise BodyTooSlow(self.idle_timeout_s) from None
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
                 if received > limit:
                     raise BodyTooLarge(limit, kind)
+                complete = not message.get("more_body", False)
+            else:
+                complete = True
             return message
 
         async def tracking_send(message: Message) -> None:
@@ -120,11 +148,11 @@ class BodyLimitMiddleware:
 
         try:
             await self.app(scope, limited_receive, tracking_send)
-        except BodyTooLarge as exc:  # raised where no handler turned it into an answer
+        except BodyRefused as exc:  # raised where no handler turned it into an answer
             if started:
                 raise
-            body = json.dumps({"type": "about:blank", "title": "Request body too large", "status": 413, "detail": exc.detail}).encode()
-            await send({"type": "http.response.start", "status": 413,
+            body = json.dumps({"type": "about:blank", "title": exc.title, "status": exc.status_code, "detail": exc.detail}).encode()
+            await send({"type": "http.response.start", "status": exc.status_code,
                         "headers": [(b"content-type", b"application/problem+json"), (b"content-length", str(len(body)).encode()),
                                     (b"connection", b"close")]})
             await send({"type": "http.response.body", "body": body})

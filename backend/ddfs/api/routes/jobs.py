@@ -7,9 +7,10 @@ from typing import Annotated, Any, Literal, Union
 from fastapi import APIRouter, Header, Query, Request
 from fastapi.responses import StreamingResponse
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_model
-from starlette.concurrency import run_in_threadpool
+from starlette.background import BackgroundTask
 
 from ddfs.api.deps import SessionDep, SettingsDep, read_in_thread
+from ddfs.api.event_streams import EventStreams
 from ddfs.api.idempotency import replay_or_run
 from ddfs.api.schemas import MAX_DB_ID, DbId, IdPath, JobOutBase, Page
 from ddfs.api.request_body import BoundedRoute
@@ -122,31 +123,44 @@ def apply_job(job_id: IdPath, session: SessionDep):
 
 @router.get("/{job_id}/events")
 async def job_events(job_id: IdPath, request: Request):
-    """Server-sent events: ``update`` with the job on every change, ``end`` at a terminal status."""
-    factory = request.app.state.session_factory
+    """Server-sent events: ``update`` with the job on every change, ``end`` at a terminal status.
 
-    def fetch():
-        with factory() as s:
-            job = service.find(session=s, job_id=job_id)
-            return None if job is None else _encode(job)
-
-    first = await run_in_threadpool(fetch)
-    if first is None:
-        raise NotFound(f"no job with id {job_id}")
+    At most ``DDFS_MAX_STREAMS_PER_PRINCIPAL`` streams per user or token per HTTP process
+    (429 with ``Retry-After`` beyond; the job page then polls), and the streams of one job
+    share one read of it per poll (:class:`ddfs.api.event_streams.JobWatch`)."""
+    streams: EventStreams = request.app.state.event_streams
+    slot = streams.take(request.state.principal)  # before any work: 429 costs nothing
+    try:
+        first = await streams.watch.current(job_id, fetch=lambda: _fetch_event_job(request, job_id))
+        if first is None:
+            raise NotFound(f"no job with id {job_id}")
+    except BaseException:
+        slot.release()
+        raise
 
     async def stream():
-        last, current, waited = None, first, 0.0
-        while True:
-            if current != last:
-                yield f"event: update\ndata: {json.dumps(current)}\n\n"
-                last = current
-            if current["status"] in service.TERMINAL:
-                yield f"event: end\ndata: {json.dumps({'status': current['status']})}\n\n"
-                return
-            if await request.is_disconnected() or waited > EVENT_MAX_S:
-                return
-            await asyncio.sleep(EVENT_POLL_S)
-            waited += EVENT_POLL_S
-            current = await run_in_threadpool(fetch) or current
+        try:
+            last, current, waited = None, first, 0.0
+            while True:
+                if current != last:
+                    yield f"event: update\ndata: {json.dumps(current)}\n\n"
+                    last = current
+                if current["status"] in service.TERMINAL:
+                    yield f"event: end\ndata: {json.dumps({'status': current['status']})}\n\n"
+                    return
+                if await request.is_disconnected() or waited > EVENT_MAX_S:
+                    return
+                await asyncio.sleep(EVENT_POLL_S)
+                waited += EVENT_POLL_S
+                current = await streams.watch.current(job_id, fetch=lambda: _fetch_event_job(request, job_id)) or current
+        finally:
+            slot.release()
 
-    return StreamingResponse(stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+    return StreamingResponse(stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
+                             background=BackgroundTask(slot.release))
+
+
+def _fetch_event_job(request: Request, job_id: int) -> dict | None:
+    with request.app.state.session_factory() as s:
+        job = service.find(session=s, job_id=job_id)
+        return None if job is None else _encode(job)
