@@ -77,3 +77,18 @@ def test_chunk_bytes_come_from_postgresql_in_binary_form(session):
     finally:
         event.remove(engine, "after_cursor_execute", record)
     assert formats and set(formats) == {1}  # 1: binary
+
+
+def test_decoded_channels_are_kept_read_only_by_digest_within_their_bound():
+    kept = repo.DecodedChannels(max_bytes=4 * 8000)
+    arrays = {f"{i:064x}": np.full(1000, float(i)) for i in range(6)}  # 8000 bytes each
+    for sha, values in arrays.items():
+        assert kept.put(sha, values) is values
+    assert kept.size <= kept.max_bytes and kept.get(f"{0:064x}") is None  # the least recently used went first
+    newest = kept.get(f"{5:064x}")
+    np.testing.assert_array_equal(newest, np.full(1000, 5.0))
+    with pytest.raises(ValueError):  # a caller writing into a kept array raises instead of corrupting it
+        newest[0] = 1.0
+    too_big = np.zeros(kept.max_bytes // 4 // 8 + 1)
+    kept.put("f" * 64, too_big)  # above a quarter of the bound: handed back, not kept
+    assert kept.get("f" * 64) is None

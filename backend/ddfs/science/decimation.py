@@ -44,15 +44,23 @@ def minmax_indices(values: np.ndarray, max_points: int) -> np.ndarray:
     # keeps its first sample).
     nan = np.isnan(values)
     lows, highs = (np.where(nan, np.inf, values), np.where(nan, -np.inf, values)) if nan.any() else (values, values)
-    picks = [np.array([0, n - 1], dtype=np.int64)]
+    picks = [np.zeros(1, dtype=np.int64)]
     # Two runs of equal-width buckets (width + 1, then width) let argmin/argmax run as two reductions.
     for offset, count, w in ((0, wider, width + 1), (wider * (width + 1), n_buckets - wider, width)):
         if count == 0:
             continue
         span = slice(offset, offset + count * w)
         base = offset + np.arange(count, dtype=np.int64) * w
-        picks += [base + np.argmin(lows[span].reshape(count, w), axis=1), base + np.argmax(highs[span].reshape(count, w), axis=1)]
-    return np.unique(np.concatenate(picks))
+        low, high = base + np.argmin(lows[span].reshape(count, w), axis=1), base + np.argmax(highs[span].reshape(count, w), axis=1)
+        # each bucket's two picks in the order they occur: the buckets follow one another, so
+        # the whole sequence is sorted without a sort
+        picks.append(np.column_stack((np.minimum(low, high), np.maximum(low, high))).ravel())
+    picks.append(np.array([n - 1], dtype=np.int64))
+    index = np.concatenate(picks)
+    keep = np.empty(index.shape[0], dtype=bool)
+    keep[0] = True
+    np.not_equal(index[1:], index[:-1], out=keep[1:])  # a bucket whose minimum is its maximum, the ends
+    return index[keep]
 
 
 # ---------- overview: a min/max pyramid built once, when a channel is stored ----------

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -261,22 +263,67 @@ def load_channels(session: Session, ds: Dataset, names: Sequence[str] | None = N
     return out
 
 
+class DecodedChannels:
+    """Decoded channel arrays of one-chunk blobs (up to about 130,000 samples), kept per
+    process by their blob's sha256 up to ``max_bytes`` (least recently used dropped first).
+
+    A blob's bytes never change (its key is their digest), so a kept array is never stale;
+    the dataset and channel rows that name the blob are read each time all the same. A
+    dashboard's plots read the same few channels over and over: decompressing and
+    unshuffling them was most of a decimated read (the issue's data endpoint p50 21.6 ms).
+    The arrays are read-only: a caller that wrote into one would raise, not corrupt it."""
+
+    def __init__(self, max_bytes: int):
+        self.max_bytes, self.size = max_bytes, 0
+        self._arrays: OrderedDict[str, np.ndarray] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, sha: str) -> np.ndarray | None:
+        with self._lock:
+            values = self._arrays.get(sha)
+            if values is not None:
+                self._arrays.move_to_end(sha)
+            return values
+
+    def put(self, sha: str, values: np.ndarray) -> np.ndarray:
+        values.setflags(write=False)
+        if values.nbytes > self.max_bytes // 4:
+            return values
+        with self._lock:
+            if sha not in self._arrays:
+                self._arrays[sha] = values
+                self.size += values.nbytes
+            while self.size > self.max_bytes:
+                self.size -= self._arrays.popitem(last=False)[1].nbytes
+        return values
+
+
+#: 64 MiB per process: the channels of a few hundred plotted records.
+DECODED = DecodedChannels(64 * 2**20)
+
+
 def load_channel_range(session: Session, ds: Dataset, names: Sequence[str], start: int, stop: int) -> dict[str, np.ndarray]:
     """Samples ``[start, stop)`` of the named channels, reading and decompressing only the
-    frames (and blob chunks) that hold them (a fine zoom into a long record).
+    frames (and blob chunks) that hold them (a fine zoom into a long record); a channel of
+    one chunk is decoded whole once and then kept (:data:`DECODED`).
 
     The first chunk of every channel's blob comes in one query: it is the whole blob of a
     channel up to about 130,000 samples (one chunk), and else holds its frame index. One
     query per channel for its codec, the index and the frames made a decimated read of four
     such channels 26 round trips to PostgreSQL, where each costs more than the read itself."""
     by_name = {c.name: c for c in ds.channels}
-    heads = blobs.read_heads(session, {by_name[n].blob_sha256 for n in names})
     out = {}
     for n in names:
+        kept = DECODED.get(by_name[n].blob_sha256)
+        if kept is not None:
+            out[n] = kept[start:stop]
+    rest = [n for n in names if n not in out]
+    heads = blobs.read_heads(session, {by_name[n].blob_sha256 for n in rest}) if rest else {}
+    for n in rest:
         sha = by_name[n].blob_sha256
         codec, n_chunks, head = heads[sha]
         if n_chunks <= 1:  # the whole blob
-            out[n] = arrays.decode_range(head, codec, start, stop)
+            out[n] = DECODED.put(sha, arrays.decode(head, codec))[start:stop]
         elif codec != arrays.CODEC:  # a blob of the one-frame codec: the whole array
             out[n] = arrays.decode(blobs.read(session, sha), codec)[start:stop]
         else:
