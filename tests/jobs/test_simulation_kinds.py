@@ -53,6 +53,11 @@ def _by_id(items) -> dict:
     return {x["id"]: x for x in items}
 
 
+def _values(rows) -> list[dict]:
+    """A view table's rows with each cell's exact value (the page shows the cell's text)."""
+    return [{k: v["value"] if isinstance(v, dict) and "text" in v else v for k, v in r.items()} for r in rows]
+
+
 def _axis_titles(fig) -> tuple[str, str]:
     layout = fig["figure"]["layout"]
     return layout["xaxis"]["title"]["text"], layout["yaxis"]["title"]["text"]
@@ -100,17 +105,17 @@ def test_controller_compare_reports_table7_and_ccsmc_synchronises_better(client,
     views = _views(client, job["id"])
     tables = _by_id(views["tables"])
     assert set(tables) == {"table7", "paper_table7", "controllers"}
-    # Table 7's layout: a row per error, a column per controller in um, the ratio computed
-    t7 = {r["row"]: r for r in tables["table7"]["rows"]}
+    # Table 7's layout: a row per error, a column per controller in µm, the ratio computed
+    t7 = {r["row"]: r for r in _values(tables["table7"]["rows"])}
     assert list(t7) == [r["row"] for r in paper.TABLE7]
     for key, name in (("tracking_max", "max tracking error"), ("sync_max", "max synchronous error"),
                       ("tracking_avg", "avg tracking error"), ("sync_avg", "avg synchronous error")):
         for c in ("nccsmc", "ccsmc"):
             assert t7[name][c] == pytest.approx(1e6 * rows[c][key], rel=ROUND_OFF_RTOL)
         assert t7[name]["ratio"] == pytest.approx(t7[name]["ccsmc"] / t7[name]["nccsmc"], rel=ROUND_OFF_RTOL)
-    assert {c["unit"] for c in tables["table7"]["columns"] if c["key"] in ("nccsmc", "ccsmc")} == {"um"}
+    assert {c["unit"] for c in tables["table7"]["columns"] if c["key"] in ("nccsmc", "ccsmc")} == {"µm"}
     figs = _by_id(views["figures"])
-    assert _axis_titles(figs["sync"]) == ("time (s)", "synchronous error y2 - y1 (um)")
+    assert _axis_titles(figs["sync"]) == ("time (s)", "synchronous error y2 - y1 (µm)")
     assert [t["name"] for t in figs["sync"]["figure"]["data"]] == ["NCCSMC", "CCSMC"]
 
 
@@ -141,7 +146,7 @@ def test_pitch_study_grid_with_a_measured_run_in_table5_layout(client, db, tmp_p
     views = _views(client, job["id"])
     tables = _by_id(views["tables"])
     assert set(tables) == {"table5", "paper_table5"}  # the printed table beside the paper machine
-    t5 = tables["table5"]["rows"]
+    t5 = _values(tables["table5"]["rows"])
     assert len(t5) == 8 and [r["row"] for r in t5[:6]] == ["0", "0", "0", "0.5L", "0.5L", "0.5L"]
     for shown, row in zip(t5[:6], points):
         assert shown["Z_g_mm"] == pytest.approx(1e3 * row["Z_g"]) and shown["simulated_deg"] == pytest.approx(np.degrees(row["simulated"]))
@@ -186,19 +191,19 @@ def test_sync_compare_reproduces_closed_loop_runs_of_its_own_rig(client, db, tmp
     views = _views(client, job["id"])
     tables = _by_id(views["tables"])
     assert set(tables) == {"table6", "paper_table6"}
-    t6 = tables["table6"]["rows"]
+    t6 = _values(tables["table6"]["rows"])
     assert [(r["dataset_id"], r["statistic"]) for r in t6] == [(i, s) for i in ids for s in ("Max", "Avg")]
     for shown in t6:
         row = next(r for r in rows if r["dataset_id"] == shown["dataset_id"] and r["statistic"].capitalize() == shown["statistic"])
         assert shown["measured_um"] == pytest.approx(1e6 * row["measured"]) and shown["two_dof_um"] == pytest.approx(1e6 * row["two_dof"])
         assert shown["paper_percent"] == pytest.approx(100 * _rel(shown["paper_um"], shown["measured_um"]), rel=ROUND_OFF_RTOL)
         assert shown["two_dof_percent"] == pytest.approx(100 * _rel(shown["two_dof_um"], shown["measured_um"]), rel=ROUND_OFF_RTOL)
-    assert {c["unit"] for c in tables["table6"]["columns"] if c["key"].endswith("_um")} == {"um"}
+    assert {c["unit"] for c in tables["table6"]["columns"] if c["key"].endswith("_um")} == {"µm"}
     figs = _by_id(views["figures"])
     assert list(figs) == [f"fig18_{i}" for i in ids]
     for i in ids:
         fig = figs[f"fig18_{i}"]
-        assert _axis_titles(fig) == ("time (s)", "synchronous error y2 - y1 (um)")
+        assert _axis_titles(fig) == ("time (s)", "synchronous error y2 - y1 (µm)")
         traces = {t["name"]: t for t in fig["figure"]["data"]}
         assert set(traces) == {"measured", "5-DOF model simulated", "2-DOF model simulated"}
         peak = next(r for r in t6 if r["dataset_id"] == i and r["statistic"] == "Max")["measured_um"]

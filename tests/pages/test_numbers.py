@@ -9,7 +9,11 @@ import io
 
 import pytest
 
-from ddfs.pages.figures.numbers import cell, interval, percent, significant, uncertain
+import numpy as np
+
+from ddfs.pages.figures.numbers import cell, interval, percent, scaled, significant, table_cell, uncertain
+from ddfs.pages.figures.spec import FOLD_AFTER, SUMMARY_ROWS, Column, Table
+from ddfs.pages.figures.units import DEG, MM, PERCENT, UM, decibels, phase_deg
 from ddfs.pages.report import table_csv, table_html
 
 
@@ -52,3 +56,35 @@ def test_report_shows_the_text_and_its_csv_keeps_the_exact_value():
     assert "526.16 ± 0.23" in table_html(table)
     rows = list(csv.reader(io.StringIO(table_csv(table))))
     assert rows == [["Mass (kg)"], [repr(exact)]]
+
+
+def test_a_table_sends_every_number_as_the_text_the_page_shows():
+    table = Table(id="t", title="T", columns=[Column(key="id", label="Dataset"), Column(key="f", label="f", unit="Hz", digits=4),
+                                              Column(key="n", label="Count", unit=""), Column(key="ok", label="Fitted"),
+                                              Column(key="xs", label="Values", digits=3), Column(key="name", label="Name")],
+                  rows=[{"id": 123456, "f": 1234567.0, "n": 1234567, "ok": True, "xs": [1.23456, None, 2], "name": "y1",
+                         "hidden": 0.123456789}])
+    (row,) = table.rows
+    # an id is written whole; a quantity (even an integer one) as the server rounds it, 1.235e6
+    assert row["id"] == {"value": 123456, "text": "123456"}
+    assert row["f"] == {"value": 1234567.0, "text": "1.235e6"} and row["n"]["text"] == "1.235e6"
+    assert row["ok"] == {"value": True, "text": "yes"} and row["xs"] == {"value": [1.23456, None, 2], "text": "1.23, –, 2"}
+    assert row["name"] == "y1" and row["hidden"] == 0.123456789  # not a column: left as it is
+    assert table.summary_rows is None
+    # a cell already rounded by its view is kept, and a re-validation changes nothing
+    again = Table.model_validate(table.model_dump(mode="json"))
+    assert again.rows == [{**row, "hidden": 0.123456789}]
+    long = Table(id="l", title="L", columns=[Column(key="i", label="i")], rows=[{"i": i} for i in range(FOLD_AFTER + 1)])
+    assert long.summary_rows == SUMMARY_ROWS
+    assert table_cell(2.5, digits=2) == {"value": 2.5, "text": "2.5"} and table_cell(None) is None
+
+
+def test_units_scale_in_one_place_and_decibels_leave_a_gap_at_zero():
+    assert MM(0.15) == pytest.approx(150.0) and MM.unit == "mm" and UM.unit == "µm" and PERCENT(0.25) == pytest.approx(25.0)
+    assert MM([0.1, None]) == [pytest.approx(100.0), None] and MM(None) is None
+    assert DEG(np.pi) == pytest.approx(180.0)
+    assert scaled(0.15, MM) == "150 mm" and scaled(2.5e-6, UM) == "2.5 µm"
+    h = np.array([1.0, 10.0j, 0.0, 1e-3])
+    db = decibels(h)
+    assert db[:2].tolist() == [0.0, 20.0] and np.isnan(db[2]) and db[3] == pytest.approx(-60.0)
+    assert phase_deg(np.array([1j, -1.0])).tolist() == [90.0, 180.0]

@@ -234,6 +234,7 @@ class Figure(ApiModel):
     figure: dict[str, Any] = Field(description='Plotly figure JSON: {data, layout}; axis titles carry their units.')
     note: str | None = None
     refetch: Refetch | None = Field(default=None, description='Interactive figures: how to rebuild them for a zoom or a pick.')
+    fold: str | None = Field(default=None, description="Figures of one fold are drawn under this heading, folded (drawn when unfolded): detail below the figures that answer the page's question.")
 
 
 class FrfEstimateResult(ApiModel):
@@ -1068,12 +1069,15 @@ class SyncTrace(ApiModel):
 
 
 class Table(ApiModel):
+    'A table of a view. Its numbers are sent as cells (``{"value", "text"}``, see\n:func:`.numbers.table_cell`): the page shows the server\'s text and never rounds.'
     id: str
     title: str
     columns: list[Column]
     rows: list[dict[str, Any]]
     note: str | None = None
     collapsed: bool = Field(default=False, description='Drawn folded under its title (a long table below a plot that sums it up).')
+    summary_rows: int | None = Field(default=None, description='Rows shown until the table is unfolded (the first ones; the view puts the rows that sum it up first). None: all.')
+    summary: str | None = Field(default=None, description='One line that sums the table up, shown beside its folded title.')
 
 
 class Table3Row(ApiModel):
@@ -1192,7 +1196,8 @@ class ValidationError(ApiModel):
 
 
 class Views(ApiModel):
-    """What a job's views built: drawn in this order (notes, links, actions, tables, figures)."""
+    """What a job's views built, drawn picture first: notes, the figures, actions, tables, the
+    folded figures, links."""
     figures: list[Figure] | None = None
     tables: list[Table] | None = None
     notes: list[str] | None = Field(default=None, description='Warnings and remarks of the analysis, shown as text.')

@@ -25,6 +25,7 @@ from typing import Any, Mapping
 
 from ddfs import __version__
 from ddfs.ingest.csv_writer import rows_csv
+from ddfs.pages.figures.numbers import table_cell
 
 __all__ = ["report_html", "table_html", "table_csv", "PLOTLY_BASIC"]
 
@@ -58,15 +59,13 @@ def _cell(value: Any, digits: int | None) -> tuple[str, bool]:
     """Text of a table cell and whether it is a number (right-aligned)."""
     if value is None:
         return "–", False
-    if isinstance(value, Mapping) and "text" in value:  # a cell rounded by ddfs.pages.figures.numbers
-        return str(value["text"]), isinstance(value.get("value"), (int, float))
-    if isinstance(value, bool):
-        return ("yes" if value else "no"), False
-    if isinstance(value, (int, float)):
-        return (f"{value:.{digits}g}" if digits and isinstance(value, float) else f"{value:g}" if isinstance(value, float) else str(value)), True
-    if isinstance(value, (list, tuple)):
-        return ", ".join(_cell(v, digits)[0] for v in value), False
-    return str(value), False
+    # a view's table sends its numbers as cells already; a table of another origin is rounded
+    # here by the same rule (ddfs.pages.figures.numbers)
+    shown = table_cell(value, digits=digits)
+    if isinstance(shown, Mapping) and "text" in shown:
+        exact = shown.get("value")
+        return str(shown["text"]), isinstance(exact, (int, float)) and not isinstance(exact, bool)
+    return str(shown), False
 
 
 def _header(column: Mapping[str, Any]) -> str:

@@ -2,19 +2,11 @@
 
 import { el } from "./api.js";
 
-export function fmt(v, digits = 4) {
+/** A raw value as text, not rounded: numbers are rounded on the server only
+ * (ddfs/pages/figures/numbers.py), which sends every number of a view as {value, text}; what
+ * reaches this is an API value shown as stored (an id, a count, a coordinate in m). */
+export function fmt(v) {
   if (v === null || v === undefined || v === "") return "–";
-  if (typeof v === "number") {
-    if (!Number.isFinite(v)) return String(v);
-    if (Number.isInteger(v) && Math.abs(v) < 1e7) return String(v);
-    const rounded = Number(v.toPrecision(digits));
-    // Outside 0.01 <= |v| < 1e5 an engineering exponent, as the server's numbers.py writes it:
-    // a stiffness reads 111.3e6, not 111260000.
-    const e = rounded === 0 ? 0 : Math.floor(Math.log10(Math.abs(rounded)));
-    if (e >= -2 && e < 5) return rounded.toString();
-    const e3 = 3 * Math.floor(e / 3);
-    return `${Number((rounded / 10 ** e3).toPrecision(digits))}e${e3}`;
-  }
   if (typeof v === "object") return JSON.stringify(v);
   return String(v);
 }

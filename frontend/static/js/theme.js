@@ -37,7 +37,9 @@ export function layout(extra = {}) {
     paper_bgcolor: "#ffffff", plot_bgcolor: "#ffffff",
     margin: { l: 70, r: 20, t: 30, b: 50 },
     hovermode: "closest",
-    legend: { orientation: "h", y: 1.08, x: 0 },
+    // above the plot, growing upwards (the top margin expands): a legend of two rows is never
+    // drawn over the traces
+    legend: { orientation: "h", x: 0, y: 1.02, yanchor: "bottom" },
     xaxis: { ...axisStyle }, yaxis: { ...axisStyle },
     ...extra,
   };

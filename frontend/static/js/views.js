@@ -7,25 +7,60 @@
 // visible range as x_min/x_max, the picked channels), and the answer replaces it.
 
 import { api, el } from "./api.js";
-import { fmt, renderTable } from "./tables.js";
+import { renderTable } from "./tables.js";
 import { axis, config, layout, whenPlotly } from "./theme.js";
 
 // A cell the server rounded (ddfs/pages/figures/numbers.py) is {value, text}: the text is shown,
-// the exact value goes to the CSV.
+// the exact value goes to the CSV. Every number of a view's table arrives so: nothing is rounded here.
 const isCell = (v) => v !== null && typeof v === "object" && "text" in v;
+/** Links shown as a list; more are folded under "Sources (n)". */
+const LINKS_SHOWN = 4;
 
+// A number inside a text (a note, a cell of words): kept on one line, never broken at its "e-".
+const NUMBER = /[-+]?\(?\d[\d.,]*(?: ± [\d.]+\)?)?(?:e[-+]?\d+)?/g;
+export function unbroken(text) {
+  const s = String(text);
+  const out = [];
+  let at = 0;
+  for (const m of s.matchAll(NUMBER)) {
+    if (!/e[-+]|\d-/.test(m[0]) && !m[0].includes(" ± ")) continue;  // only tokens a browser would break
+    out.push(s.slice(at, m.index), el("span", { class: "nobr" }, m[0]));
+    at = m.index + m[0].length;
+  }
+  out.push(s.slice(at));
+  return out.filter((x) => x !== "");
+}
+
+/** A table of a view: its title, then its summary rows with the rest one click away ("Show all"),
+ * or folded whole under its title (`collapsed`). The
+ * CSV download holds every row, exact. */
 function tableNode(table, name) {
   const columns = table.columns.map((c) => ({ key: c.key, label: c.label, unit: c.unit ?? undefined,
-    num: table.rows.some((r) => typeof r[c.key] === "number" || (isCell(r[c.key]) && typeof r[c.key].value === "number")),
+    num: table.rows.some((r) => isCell(r[c.key]) && typeof r[c.key].value === "number"),
     value: (r) => (isCell(r[c.key]) ? r[c.key].value : r[c.key]),
-    format: (v, r) => (isCell(r[c.key]) ? r[c.key].text : fmt(v, c.digits || undefined)) }));
-  const body = [el("div", { class: "scroll-x" }, renderTable(columns, table.rows, { csvName: `${name}-${table.id}` })),
-    table.note ? el("p", { class: "muted" }, table.note) : null];
+    format: (v, r) => (isCell(r[c.key]) ? r[c.key].text : v == null ? "–" : unbroken(v)) }));
+  const rendered = renderTable(columns, table.rows, { csvName: `${name}-${table.id}` });
+  const rows = [...rendered.querySelectorAll("tbody tr")];
+  const shown = table.summary_rows ?? rows.length;
+  const body = [el("div", { class: "scroll-x" }, rendered)];
+  if (shown < rows.length) {
+    rows.slice(shown).forEach((r) => { r.hidden = true; r.dataset.folded = "1"; });
+    const more = el("button", { type: "button", class: "btn btn-quiet show-rows", "aria-expanded": "false" }, `Show all ${rows.length} rows`);
+    more.addEventListener("click", () => {
+      const open = more.getAttribute("aria-expanded") !== "true";
+      rows.slice(shown).forEach((r) => { r.hidden = !open; });
+      more.setAttribute("aria-expanded", String(open));
+      more.textContent = open ? `Show the first ${shown} rows` : `Show all ${rows.length} rows`;
+    });
+    body.push(el("p", { class: "table-more" }, more, el("span", { class: "muted" }, ` ${rows.length - shown} more in the table and its CSV`)));
+  }
+  if (table.note) body.push(el("p", { class: "muted" }, unbroken(table.note)));
+  const summary = table.summary ? el("span", { class: "muted" }, ` · ${table.summary}`) : null;
   if (table.collapsed) {
     return el("details", { class: "result-block", dataset: { view: `table-${table.id}` } },
-      el("summary", {}, el("h3", { class: "inline" }, `${table.title} (${table.rows.length} rows)`)), ...body);
+      el("summary", {}, el("h3", { class: "inline" }, table.title), el("span", { class: "muted" }, ` (${table.rows.length} rows)`), summary), ...body);
   }
-  return el("div", { class: "result-block", dataset: { view: `table-${table.id}` } }, el("h3", {}, table.title), ...body);
+  return el("div", { class: "result-block", dataset: { view: `table-${table.id}` } }, el("h3", {}, table.title, summary), ...body);
 }
 
 /** A button that calls the API (CSRF as every form: api() adds the token) and then links to what it made. */
@@ -138,13 +173,55 @@ async function drawFigure(Plotly, container, fig, name) {
   if (!performance.getEntriesByName("ddfs:first-plot").length) performance.mark("ddfs:first-plot");
 }
 
-/** Draw `views` into `container`; `name` prefixes the export and CSV file names. */
-export async function renderViews(container, views, { name = "result" } = {}) {
-  for (const note of views.notes || []) container.append(el("p", { class: "notice" }, note));
-  for (const link of views.links || []) container.append(el("p", {}, el("a", { href: link.href }, link.text)));
-  for (const action of views.actions || []) container.append(actionNode(action));
-  for (const table of views.tables || []) container.append(tableNode(table, name));
-  if (!(views.figures || []).length) return;
+/** Figures of one `fold` drawn under one folded heading, drawn when it is first opened (a
+ * campaign's MAC matrices or FRF overlays: one click away, not twenty plots tall). */
+function foldNode(Plotly, title, figures, name) {
+  const box = el("div", {});
+  const details = el("details", { class: "result-block figure-fold", dataset: { fold: title } },
+    el("summary", {}, el("h3", { class: "inline" }, title), el("span", { class: "muted" }, ` (${figures.length} figure${figures.length === 1 ? "" : "s"})`)), box);
+  let drawn = false;
+  details.addEventListener("toggle", async () => {
+    if (!details.open || drawn) return;
+    drawn = true;
+    for (const fig of figures) await drawFigure(Plotly, box, fig, name);
+    details.dataset.state = "drawn";
+  });
+  return details;
+}
+
+/** Draw `views` into `container`; `name` prefixes the export and CSV file names.
+ *
+ * The picture first: the figures, then the warnings, then the tables (each folded to its summary
+ * rows; `foldTables` folds them all under one line, where a page sums several views up), then the figures the
+ * view folded (`fold`), then the sources; a button that calls the API (an action) stands right
+ * under the figures (not on a `readOnly` page: a viewer's). */
+export async function renderViews(container, views, { name = "result", foldTables = false, readOnly = false } = {}) {
+  const notes = (views.notes || []).map((note) => el("p", { class: "notice" }, unbroken(note)));
+  const figures = views.figures || [];
+  const lead = figures.filter((f) => !f.fold);
+  const folds = new Map();
+  for (const f of figures.filter((x) => x.fold)) folds.set(f.fold, [...(folds.get(f.fold) || []), f]);
+  const list = views.tables || [];
+  const tables = foldTables && list.length
+    ? el("details", { class: "result-block view-tables", dataset: { view: "tables" } },
+      el("summary", {}, el("h3", { class: "inline" }, `The numbers: ${list.length} table${list.length === 1 ? "" : "s"}`),
+        el("span", { class: "muted" }, ` (${list.map((t) => t.title).join("; ")})`)),
+      list.map((t) => tableNode(t, name)))
+    : el("div", { class: "view-tables" }, list.map((t) => tableNode(t, name)));
+  const tail = el("div", { class: "view-tail" });
+  const links = views.links || [];
+  if (links.length > LINKS_SHOWN) {
+    tail.append(el("details", { class: "result-block sources" }, el("summary", {}, `Sources (${links.length})`),
+      el("ul", { class: "links-list" }, links.map((link) => el("li", {}, el("a", { href: link.href }, link.text))))));
+  } else {
+    for (const link of links) tail.append(el("p", {}, el("a", { href: link.href }, link.text)));
+  }
+  const leadBox = el("div", { class: "view-figures" });
+  // the picture first; the analysis' warnings under it (above it when there is no figure)
+  container.append(...(lead.length ? [leadBox, ...notes] : [...notes, leadBox]), ...(readOnly ? [] : views.actions || []).map(actionNode), tables);
+  if (!figures.length) { container.append(tail); return; }
   const Plotly = await whenPlotly();
-  for (const fig of views.figures) await drawFigure(Plotly, container, fig, name);
+  for (const fig of lead) await drawFigure(Plotly, leadBox, fig, name);
+  for (const [title, group] of folds) container.append(foldNode(Plotly, title, group, name));
+  container.append(tail);
 }

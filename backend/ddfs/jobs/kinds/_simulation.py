@@ -57,7 +57,7 @@ TrajectoryParams = Annotated[Union[SinusoidParams, MoveParams], Field(discrimina
 
 
 class NoiseParams(Params):
-    quantise: bool = Field(False, description="Encoders at lead / 2^20, grating scales at 0.1 um.")
+    quantise: bool = Field(False, description="Encoders at lead / 2^20, grating scales at 0.1 µm.")
     encoder_m: float = Field(0.0, ge=0, le=1e-3, description="White noise on the encoders.", json_schema_extra=unit("m"))
     scale_m: float = Field(0.0, ge=0, le=1e-3, description="White noise on the grating scales.", json_schema_extra=unit("m"))
     theta_gx_rad: float = Field(0.0, ge=0, le=1e-2, description="White noise on the interferometer.", json_schema_extra=unit("rad"))

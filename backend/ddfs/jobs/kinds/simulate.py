@@ -82,7 +82,7 @@ def run(ctx: JobContext) -> JobOutput:
     out = NewDataset(kind="sync_error", name=f"simulated {p.controller} X_g={plant_rig.X_g:g} Z_g={plant_rig.Z_g:g}",
                      measurement=m, meta=meta, source_ids=tuple(d.id for d in ctx.datasets), tags=("simulated",),
                      filename=f"simulate-job-{ctx.job_id}.csv")
-    return JobOutput(result=result, datasets=(out,), message=f"sync max {res.metrics()['sync_max'] * 1e6:.2f} um")
+    return JobOutput(result=result, datasets=(out,), message=f"sync max {res.metrics()['sync_max'] * 1e6:.2f} µm")
 
 
 register(JobKind(

@@ -4,6 +4,7 @@ comparison; the animated mode shapes are on the rig page."""
 from __future__ import annotations
 
 from ddfs.jobs.kinds.modal_analysis import ModalAnalysisResult, ModeOut
+from ddfs.pages.figures.numbers import significant
 from ddfs.pages.figures.spec import Link, Table, ViewJob, Views, axis, colour, column, figure
 from ddfs.pages.figures.table3 import table3_table
 from ddfs.pages.theme import MODEL_MEANING
@@ -11,7 +12,7 @@ from ddfs.pages.theme import MODEL_MEANING
 
 def build(job: ViewJob) -> Views:
     r: ModalAnalysisResult = job.result
-    where = f"{r.model} model, Z_g = {r.configuration.Z_g:.4g} m, X_g = {r.configuration.X_g:.4g} m"
+    where = f"{r.model} model, Z_g = {significant(r.configuration.Z_g)} m, X_g = {significant(r.configuration.X_g)} m"
     modes = Table(id="modes", title=f"Modes ({where})",
                   columns=[column("mode", "Mode"), column("name", "Name"), column("frequency_hz", "Frequency", model=ModeOut, digits=4)],
                   rows=[{"mode": m.index + 1, "name": m.name, "frequency_hz": m.frequency_hz} for m in r.modes])

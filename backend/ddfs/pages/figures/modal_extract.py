@@ -12,7 +12,9 @@ import numpy as np
 
 from ddfs.jobs.kinds.modal_extract import ExtractedModeOut, ModalExtractResult, PoleOut
 from ddfs.pages.figures import summary
-from ddfs.pages.figures.spec import Link, Table, ViewJob, Views, axis, colour, column, figure, in_percent
+from ddfs.pages.figures.spec import Link, Table, ViewJob, Views, axis, colour, column, drawn, figure
+from ddfs.pages.figures.units import PERCENT, decibels
+from ddfs.services.dynamics import UNITS as FRF_UNITS
 
 
 def _stabilisation(r: ModalExtractResult):
@@ -39,14 +41,15 @@ def _frf_fit(r: ModalExtractResult):
     fit = r.frf_fit
     if fit is None:
         return None
-    db = {name: (20 * np.log10(np.maximum(np.hypot(re, im), np.finfo(float).tiny))).tolist()
+    db = {name: drawn(decibels(np.asarray(re) + 1j * np.asarray(im)))
           for name, re, im in (("measured", fit.measured_re, fit.measured_im), ("fitted", fit.fitted_re, fit.fitted_im))}
     traces = [{"type": "scatter", "mode": "lines", "name": "measured", "x": fit.frequency_hz, "y": db["measured"],
                "line": {"color": colour("measured"), "width": 1.3}},
               {"type": "scatter", "mode": "lines", "name": "fitted modes", "x": fit.frequency_hz, "y": db["fitted"],
                "line": {"color": colour("model"), "width": 2, "dash": "dash"}}]
+    unit = FRF_UNITS.get(r.frf_kind or "")
     return figure("frf_fit", f"FRF fit, channel {fit.channel}", traces, height=400, x=axis("frequency", "Hz"),
-                  y=axis(f"|H| of {fit.channel}", f"dB re 1 {r.frf_kind} unit"))
+                  y=axis(f"|H| of {fit.channel}" + (f" ({r.frf_kind})" if r.frf_kind else ""), f"dB re 1 {unit}" if unit else "dB"))
 
 
 def _auto_mac(r: ModalExtractResult) -> Table | None:
@@ -63,12 +66,12 @@ def build(job: ViewJob) -> Views:
     modes = Table(id="modes", title=f"Identified modes ({r.stabilisation.method}, {r.stabilisation.selection} selection)",
                   columns=[column("mode", "Mode"), column("frequency_hz", "Frequency", model=ExtractedModeOut, digits=6),
                            column("frequency_std_hz", "Frequency spread", model=ExtractedModeOut, digits=2),
-                           column("damping_percent", "Damping ratio", unit="%", digits=3),
-                           column("damping_std_percent", "Damping spread", unit="%", digits=2),
+                           column("damping_percent", "Damping ratio", unit=PERCENT.unit, digits=3),
+                           column("damping_std_percent", "Damping spread", unit=PERCENT.unit, digits=2),
                            column("n_stable_orders", "Stable orders", model=ExtractedModeOut),
                            column("mpc", "MPC", model=ExtractedModeOut, digits=3), column("mpd_deg", "MPD", model=ExtractedModeOut, digits=2)],
                   rows=[{"mode": k + 1, "frequency_hz": m.frequency_hz, "frequency_std_hz": m.frequency_std_hz,
-                         "damping_percent": 100 * m.damping_ratio, "damping_std_percent": in_percent(m.damping_std),
+                         "damping_percent": PERCENT(m.damping_ratio), "damping_std_percent": PERCENT(m.damping_std),
                          "n_stable_orders": m.n_stable_orders, "mpc": m.mpc, "mpd_deg": m.mpd_deg}
                         for k, m in enumerate(r.modes)],
                   note="Spreads are standard deviations over the stable orders of each mode's column of the diagram.")

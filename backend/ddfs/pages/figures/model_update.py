@@ -14,6 +14,7 @@ import math
 from ddfs.jobs.kinds.model_update import ModelUpdateResult, PairedMode
 from ddfs.pages.figures.numbers import cell, percent, significant, uncertain
 from ddfs.pages.figures.spec import Action, Column, Figure, Link, Table, ViewJob, Views, axis, colour, figure
+from ddfs.pages.figures.units import PERCENT
 from ddfs.science.rig import parameter_schema
 
 PANEL_COLUMNS = 3
@@ -110,14 +111,14 @@ def parameters_table(r: ModelUpdateResult) -> Table:
         start = r.initial.get(name)
         u = r.uncertainty.get(name)
         stderr = u.stderr if u is not None else None
-        change = None if not start else 100 * (fitted - start) / start
+        change = None if not start else PERCENT((fitted - start) / start)
         rows.append({"parameter": name, "unit": units.get(name, "") or "–", "before": cell(start),
                      "after": cell(fitted, uncertain(fitted, stderr)), "change": None if change is None else cell(change, significant(change, 3)),
                      "determined": _determination(r, name)})
     return Table(id="parameters", title="Parameters before -> after updating", rows=rows, columns=[
         Column(key="parameter", label="Parameter"), Column(key="unit", label="Unit"),
         Column(key="before", label="Before (the rig's revision)"), Column(key="after", label="After (± std. error)"),
-        Column(key="change", label="Change", unit="%"), Column(key="determined", label="Determined by the frequencies?")],
+        Column(key="change", label="Change", unit=PERCENT.unit), Column(key="determined", label="Determined by the frequencies?")],
         note="Values in the unit of their row (SI). A parameter the frequencies do not determine keeps whatever value the "
              "optimiser left it at; do not read it as measured.")
 
@@ -154,7 +155,7 @@ def per_configuration_figure(r: ModelUpdateResult) -> Figure:
             y = [m.measured_hz if key == "measured" else m.model_hz for _, m in pts]
             hover = [f"measured mode {number}: {significant(m.measured_hz)} Hz" if key == "measured" else
                      f"model mode {_model_mode(m)}: {significant(m.model_hz)} Hz, "
-                     f"error {significant(100 * _signed_error(m.model_hz, m.measured_hz), 3)} %" for number, m in pts]
+                     f"error {significant(PERCENT(_signed_error(m.model_hz, m.measured_hz)), 3)} %" for number, m in pts]
             traces.append({"type": "scatter", "mode": "markers", "name": name, "legendgroup": key, "showlegend": k == 0,
                            "x": [number for number, _ in pts], "y": y, "text": hover, "hovertemplate": "%{text}<extra>" + label + "</extra>",
                            "xaxis": f"x{suffix}", "yaxis": f"y{suffix}",
@@ -195,7 +196,7 @@ def build(job: ViewJob) -> Views:
     notes = []
     before, after = _worst(r.before), _worst(r.after)
     if before is not None and after is not None:
-        notes.append(f"Largest frequency error {significant(100 * before, 3)} % before updating, {significant(100 * after, 3)} % after "
+        notes.append(f"Largest frequency error {significant(PERCENT(before), 3)} % before updating, {significant(PERCENT(after), 3)} % after "
                      f"(cost {significant(r.cost, 3)} after {r.n_starts} starts).")
         if after > before:
             notes.append("The updated model misses some measured mode by more than the starting model did: check the pairing "

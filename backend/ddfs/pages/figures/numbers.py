@@ -10,7 +10,8 @@ reports and their CSVs agree:
   round up to two digits of the next decade) and the value to the same decimal place, with the
   exponent written once: ``(111.26 ± 0.52)e6``;
 - :func:`cell` is a table cell carrying both: the text shown and the exact value the CSV keeps
-  (``frontend/static/js/views.js`` and :mod:`ddfs.pages.report` draw it).
+  (``frontend/static/js/views.js`` and :mod:`ddfs.pages.report` draw it); :func:`table_cell` is
+  what a view's table makes of any value it is given, so that the browser never rounds a number.
 
 Exponents are engineering ones (multiples of 3) outside 0.01 <= |x| < 1e5, so a stiffness reads
 ``111.26e6`` (N/m) and a Stribeck velocity ``1.224e-3`` (m/s).
@@ -21,7 +22,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["DIGITS", "MAX_DIGITS", "cell", "interval", "percent", "significant", "uncertain"]
+from ddfs.pages.figures.units import PERCENT, Scale
+
+__all__ = ["DIGITS", "MAX_DIGITS", "cell", "interval", "percent", "scaled", "significant", "table_cell", "uncertain"]
 
 #: Significant digits of a value shown without an uncertainty.
 DIGITS = 4
@@ -135,7 +138,35 @@ def percent(fraction: Any, *, digits: int = 3) -> dict[str, Any] | None:
     to the printed value is not 1.76e-5 % off in any sense that matters); None stays None."""
     if not _finite(fraction):
         return None if fraction is None else cell(fraction)
-    value = 100 * float(fraction)
+    value = PERCENT(float(fraction))
     if value != 0 and abs(value) < PERCENT_FLOOR:
         return cell(value, f"{'-' if value < 0 else ''}< {PERCENT_FLOOR}")
     return cell(value, significant(value, digits))
+
+
+def scaled(value: Any, scale: Scale, digits: int = DIGITS) -> str:
+    """An SI value as text in a page's unit: ``scaled(0.15, MM)`` is ``150 mm``."""
+    return f"{significant(scale(value), digits)} {scale.unit}"
+
+
+def _is_cell(value: Any) -> bool:
+    return isinstance(value, dict) and "text" in value
+
+
+def table_cell(value: Any, *, digits: int | None = None, quantity: bool = True) -> Any:
+    """Any value of a table row as the page shows it: a number becomes a :func:`cell` with
+    ``digits`` significant digits (an integer of a column that is not a quantity, an id or a
+    count, is written whole), a yes/no a cell of its words, a list of numbers one cell of their
+    texts; a string, None and a cell stay as they are."""
+    if value is None or isinstance(value, str) or _is_cell(value):
+        return value
+    if isinstance(value, bool):
+        return cell(value, "yes" if value else "no")
+    if isinstance(value, int) and not quantity:
+        return cell(value, str(value))
+    if isinstance(value, (int, float)):
+        return cell(value, significant(value, digits or DIGITS))
+    if isinstance(value, (list, tuple)):
+        texts = [table_cell(v, digits=digits, quantity=quantity) for v in value]
+        return cell(list(value), ", ".join("–" if t is None else t["text"] if _is_cell(t) else str(t) for t in texts))
+    return value

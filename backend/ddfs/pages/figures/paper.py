@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ddfs.pages.figures.spec import Column, Figure, Table, Views, axis, colour, figure
+from ddfs.pages.figures.units import MM, PERCENT
 from ddfs.science import paper
 from ddfs.science.comparison.paper_tables import FIGURE_Z_G_M, PaperReproduction
 from ddfs.science.dynamics import sweep
@@ -31,7 +32,7 @@ def cell_tables(rep: PaperReproduction) -> list[Table]:
         columns = [Column(key="row", label="Row"), Column(key="column", label="Column"), Column(key="unit", label="Unit"),
                    Column(key="printed", label="Printed", digits=5),
                    Column(key="computed", label="DDFS Lab, simulated" if simulated else "DDFS Lab", digits=6),
-                   Column(key="difference", label="Relative difference", unit="%", digits=3)]
+                   Column(key="difference", label="Relative difference", unit=PERCENT.unit, digits=3)]
         if simulated:
             columns += [Column(key="ratio", label="Ratio DDFS Lab / printed", unit="", digits=3),
                         Column(key="recomputed", label="Recomputed from printed values (printed ratio)", digits=4)]
@@ -40,7 +41,7 @@ def cell_tables(rep: PaperReproduction) -> list[Table]:
                          columns=columns + [Column(key="note", label="How")],
                          rows=[{"row": c.row, "column": c.column, "unit": c.unit or "–", "printed": c.printed,
                                 "computed": c.computed,
-                                "difference": None if c.relative_difference is None else 100 * c.relative_difference,
+                                "difference": PERCENT(c.relative_difference),
                                 **({"ratio": c.ratio, "recomputed": c.recomputed} if simulated else {}), "note": c.note}
                                for c in t.cells]))
     return out
@@ -53,9 +54,9 @@ def prediction_tables(rep: PaperReproduction) -> list[Table]:
     for p in rep.predictions:
         rows = [{"mode": pt["mode"], "name": pt["name"], "pitch_share": pt["pitch_share"], "measured": pt["measured_hz"],
                  "predicted": pt["predicted_hz"],
-                 "prediction_error": None if pt["prediction_error"] is None else 100 * pt["prediction_error"],
+                 "prediction_error": PERCENT(pt["prediction_error"]),
                  "paper_model": pt["paper_model_hz"],
-                 "paper_error": None if pt["paper_model_error"] is None else 100 * pt["paper_model_error"]} for pt in p["points"]]
+                 "paper_error": PERCENT(pt["paper_model_error"])} for pt in p["points"]]
         fitted = p["fitted"]
         span = "; ".join(f"{a['label']} ({a['J_gx']:.3g} kg m^2): " + ", ".join(
             f"{m} {f:.1f} Hz" for m, f in a["predicted_hz"].items() if m in ("axial and torsion", "pitch and torsion"))
@@ -69,9 +70,9 @@ def prediction_tables(rep: PaperReproduction) -> list[Table]:
                      Column(key="pitch_share", label="Pitch share", unit="", digits=3),
                      Column(key="measured", label="Measured at 300 mm", unit="Hz", digits=4),
                      Column(key="predicted", label="Predicted", unit="Hz", digits=4),
-                     Column(key="prediction_error", label="Prediction error", unit="%", digits=3),
+                     Column(key="prediction_error", label="Prediction error", unit=PERCENT.unit, digits=3),
                      Column(key="paper_model", label="Paper's model", unit="Hz", digits=4),
-                     Column(key="paper_error", label="Paper's model error", unit="%", digits=3)],
+                     Column(key="paper_error", label="Paper's model error", unit=PERCENT.unit, digits=3)],
             rows=rows,
             note=("Fitted to Table 4's measured 51.7, 136.2, 284.4 and 302.2 Hz at Z_g = 0, what Z_g = 0 identifies: "
                   f"k_e1 = k_e2 = {fitted['k_e1']:.4g} N/m, k_bx = {fitted['k_bx']:.4g} N/m, k_bz = {fitted['k_bz']:.4g} N/m, "
@@ -107,20 +108,20 @@ def trend_figure(rep: PaperReproduction, rigs) -> Figure:
         sw = sweep(params.with_changes(X_g=0.0), {"Z_g": grid})
         for r in range(1, sw.frequencies_hz.shape[-1]):
             traces.append({"type": "scatter", "mode": "lines", "name": name, "legendgroup": name, "showlegend": r == 1,
-                           "x": (1e3 * grid).round(3).tolist(), "y": np.round(sw.frequencies_hz[:, r], 3).tolist(),
+                           "x": MM(grid).round(3).tolist(), "y": np.round(sw.frequencies_hz[:, r], 3).tolist(),
                            "line": {"color": colour("model"), "dash": _DASHES[k % len(_DASHES)], "width": 1.8},
                            "hovertemplate": f"{sw.names[r]}: %{{y:.1f}} Hz at %{{x:.0f}} mm<extra>{name}</extra>"})
     for source, meaning, symbol in (("model", "model", "diamond"), ("experiment", "measured", "circle")):
         pts = [(z, f, t["mode"]) for t in paper.FIGURE_TRENDS if t["source"] == source for z, f in zip(t["Z_g_m"], t["frequency_hz"])]
         traces.append({"type": "scatter", "mode": "markers", "name": f"printed {source} end points (section 3.2)",
-                       "x": [1e3 * z for z, _, _ in pts], "y": [f for _, f, _ in pts], "text": [m for _, _, m in pts],
+                       "x": [MM(z) for z, _, _ in pts], "y": [f for _, f, _ in pts], "text": [m for _, _, m in pts],
                        "marker": {"color": colour(meaning), "symbol": symbol, "size": 11, "line": {"width": 1, "color": "#222"}},
                        "hovertemplate": "%{text}: %{y} Hz at %{x} mm<extra></extra>"})
     traces.append({"type": "scatter", "mode": "markers", "name": "Table 4 measured (Z_g = 0)",
                    "x": [0.0] * len(paper.TABLE4), "y": [r["measured_hz"] for r in paper.TABLE4],
                    "marker": {"color": colour("measured"), "symbol": "circle-open", "size": 9}})
     return figure("figs_10_12", "Figs. 10-12: natural frequencies against the centre-of-gravity height", traces, height=480,
-                  x=axis("centre-of-gravity height Z_g", "mm"), y=axis("natural frequency", "Hz"),
+                  x=axis("centre-of-gravity height Z_g", MM.unit), y=axis("natural frequency", "Hz"),
                   note="Lines: the model of each reading of the paper rig (X_g = 0); markers: the end points the paper's "
                        "text quotes and Table 4's measurements.")
 

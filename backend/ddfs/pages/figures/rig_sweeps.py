@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ddfs.pages.figures.numbers import scaled
 from ddfs.pages.figures.spec import MODEL_TITLE, Figure, Views, axis, colour, drawn, figure
+from ddfs.pages.figures.units import MM
 from ddfs.pages.theme import MODEL_MEANING
 from ddfs.services.rig_sweeps import SWEEP_POINTS, RigSweeps, SweepGroup
 
@@ -15,7 +17,7 @@ _SYMBOLS = ("circle", "square", "diamond", "triangle-up", "cross", "star")
 
 
 def _group_label(g: SweepGroup) -> str:
-    return f"{g.other} = {1e3 * g.fixed:.0f} mm" + (" (the rig's)" if g.is_rig_value else "")
+    return f"{g.other} = {scaled(g.fixed, MM)}" + (" (the rig's)" if g.is_rig_value else "")
 
 
 def _traces(g: SweepGroup, k: int) -> list[dict]:
@@ -23,7 +25,7 @@ def _traces(g: SweepGroup, k: int) -> list[dict]:
     label = _group_label(g)
     traces = []
     for model, res in g.sweeps.items():
-        x = drawn(1e3 * res.values[g.axis])
+        x = drawn(MM(res.values[g.axis]))
         freqs = res.frequencies_hz
         top = float(np.max(freqs)) if freqs.size else 0.0
         elastic = [r for r in range(freqs.shape[-1]) if np.max(freqs[:, r]) > 1e-6 * top]  # not the rigid-body mode
@@ -35,8 +37,8 @@ def _traces(g: SweepGroup, k: int) -> list[dict]:
     if g.measured:
         traces.append({"type": "scatter", "mode": "markers", "name": f"measured, {label}", "legendgroup": group,
                        "legendgrouptitle": {"text": label},
-                       "x": drawn([1e3 * getattr(p, g.axis) for p in g.measured]), "y": drawn([p.frequency_hz for p in g.measured]),
-                       "customdata": [[round(1e3 * getattr(p, g.other), 3), ", ".join(p.sources)] for p in g.measured],
+                       "x": drawn([MM(getattr(p, g.axis)) for p in g.measured]), "y": drawn([p.frequency_hz for p in g.measured]),
+                       "customdata": [[round(MM(getattr(p, g.other)), 3), ", ".join(p.sources)] for p in g.measured],
                        "marker": {"color": colour("measured"), "symbol": _SYMBOLS[k % len(_SYMBOLS)], "size": 8},
                        "hovertemplate": f"%{{y:.1f}} Hz at {g.axis} = %{{x:.0f}} mm, {g.other} = %{{customdata[0]}} mm"
                                         "<br>from %{customdata[1]}<extra>measured</extra>"})
@@ -49,7 +51,7 @@ def _figure(s: RigSweeps, ax: str) -> Figure:
     traces = [t for k, g in enumerate(groups) for t in _traces(g, k)]
     what = "height Z_g" if ax == "Z_g" else "offset X_g"
     return figure(f"sweep_{ax}", f"Natural frequencies against the centre-of-gravity {what}, one group per {other}", traces,
-                  x=axis(f"centre-of-gravity {ax}", "mm"), y=axis("natural frequency", "Hz", rangemode="tozero"), height=460,
+                  x=axis(f"centre-of-gravity {ax}", MM.unit), y=axis("natural frequency", "Hz", rangemode="tozero"), height=460,
                   legend={"orientation": "v", "x": 1.02, "y": 1, "groupclick": "togglegroup"},
                   note=f"Lines: both models' modes tracked by MAC ({SWEEP_POINTS} points); markers: measured modes at that {other} "
                        "only. Click a legend entry to hide or show its group.")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ddfs.jobs.kinds._simulation import Metrics, Series
 from ddfs.jobs.kinds.simulate import SimulateResult
+from ddfs.pages.figures.numbers import significant
 from ddfs.pages.figures.spec import Column, Link, Table, ViewJob, Views, axis, colour, figure
 from ddfs.jobs.results import unit_of
 
@@ -32,12 +33,12 @@ def metrics_table(m: Metrics, table_id: str = "metrics", title: str = "Errors of
 
 def build(job: ViewJob) -> Views:
     r: SimulateResult = job.result
-    where = f" ({r.controller}, {r.model} model, X_g = {r.X_g:.4g} m, Z_g = {r.Z_g:.4g} m)"
+    where = f" ({r.controller}, {r.model} model, X_g = {significant(r.X_g)} m, Z_g = {significant(r.Z_g)} m)"
     setup = Table(id="setup", title="Run", columns=[Column(key="item", label="Item"), Column(key="value", label="Value")], rows=[
         {"item": "controller", "value": r.controller}, {"item": "plant model", "value": r.model},
-        {"item": "gains", "value": ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in r.gains.items())},
-        {"item": "spectral radius of the linearised loop", "value": f"{r.spectral_radius:.6f}"},
-        {"item": "duration (s) / control period (s)", "value": f"{r.duration_s:.4g} / {r.dt_s:.3g}"},
+        {"item": "gains", "value": ", ".join(f"{k} = {significant(v)}" for k, v in r.gains.items())},
+        {"item": "spectral radius of the linearised loop", "value": significant(r.spectral_radius, 6)},
+        {"item": "duration (s) / control period (s)", "value": f"{significant(r.duration_s)} / {significant(r.dt_s, 3)}"},
         {"item": "plant overrides", "value": str(r.plant_overrides or "none")},
         {"item": "design overrides", "value": str(r.design_overrides or "none")}])
     links = [Link(href=f"/datasets/{i}", text="The full time series (sync_error dataset)") for i in job.output_dataset_ids]

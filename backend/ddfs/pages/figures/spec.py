@@ -18,9 +18,11 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, model_validator
 
 from ddfs.jobs.results import Result, unit_of
+from ddfs.pages.figures.numbers import table_cell
+from ddfs.pages.figures.units import PERCENT, UM
 from ddfs.pages.theme import COLOURS
 
 
@@ -31,13 +33,34 @@ class Column(BaseModel):
     digits: int | None = Field(None, description="Significant digits shown (the CSV keeps the exact value).")
 
 
+#: A table longer than this is shown folded to its first SUMMARY_ROWS rows (the rest one click
+#: away, and all of them in its CSV) unless its view says which rows sum it up.
+FOLD_AFTER = 10
+SUMMARY_ROWS = 5
+
+
 class Table(BaseModel):
+    """A table of a view. Its numbers are sent as cells (``{"value", "text"}``, see
+    :func:`.numbers.table_cell`): the page shows the server's text and never rounds."""
+
     id: str
     title: str
     columns: list[Column]
     rows: list[dict[str, Any]]
     note: str | None = None
     collapsed: bool = Field(False, description="Drawn folded under its title (a long table below a plot that sums it up).")
+    summary_rows: int | None = Field(None, ge=0, description="Rows shown until the table is unfolded (the first ones; "
+                                     "the view puts the rows that sum it up first). None: all.")
+    summary: str | None = Field(None, description="One line that sums the table up, shown beside its folded title.")
+
+    @model_validator(mode="after")
+    def _shown(self) -> "Table":
+        columns = {c.key: c for c in self.columns}
+        self.rows = [{k: table_cell(v, digits=columns[k].digits, quantity=columns[k].unit is not None) if k in columns else v
+                      for k, v in row.items()} for row in self.rows]
+        if self.summary_rows is None and len(self.rows) > FOLD_AFTER:
+            self.summary_rows = SUMMARY_ROWS
+        return self
 
 
 class Choice(BaseModel):
@@ -67,6 +90,8 @@ class Figure(BaseModel):
     figure: dict[str, Any] = Field(description="Plotly figure JSON: {data, layout}; axis titles carry their units.")
     note: str | None = None
     refetch: Refetch | None = Field(None, description="Interactive figures: how to rebuild them for a zoom or a pick.")
+    fold: str | None = Field(None, description="Figures of one fold are drawn under this heading, folded (drawn when "
+                             "unfolded): detail below the figures that answer the page's question.")
 
 
 class Link(BaseModel):
@@ -87,7 +112,8 @@ class Action(BaseModel):
 
 
 class Views(BaseModel):
-    """What a job's views built: drawn in this order (notes, links, actions, tables, figures)."""
+    """What a job's views built, drawn picture first: notes, the figures, actions, tables, the
+    folded figures, links."""
 
     figures: list[Figure] = Field(default_factory=list)
     tables: list[Table] = Field(default_factory=list)
@@ -118,17 +144,8 @@ class ViewJob:
 
 #: Legend and column names of the models (the API's identifiers are ``paper`` and ``two_dof``).
 MODEL_TITLE = {"paper": "5-DOF model", "two_dof": "2-DOF model"}
-#: Tracking and synchronous errors are micrometres: drawn and tabulated in um, as Tables 6-7 print them.
-UM_PER_M = 1e6
-
-
-def in_um(values):
-    """Metres to micrometres, for a number, None or a list of them."""
-    if values is None:
-        return None
-    if isinstance(values, (list, tuple)):
-        return [None if v is None else UM_PER_M * v for v in values]
-    return UM_PER_M * values
+#: Metres to micrometres (tracking and synchronous errors), for a number, None or a list of them.
+in_um = UM
 
 
 #: Significant digits of the numbers a figure draws (the stored result keeps them all): 5 digits
@@ -161,9 +178,8 @@ def drawn(values, digits: int = PLOT_DIGITS) -> list:
     return values_out
 
 
-def in_percent(fraction: float | None) -> float | None:
-    """A fraction as a number in % (None stays None); :func:`.numbers.percent` makes the table cell."""
-    return None if fraction is None else 100 * fraction
+#: A fraction as a number in % (None stays None); :func:`.numbers.percent` makes the table cell.
+in_percent = PERCENT
 
 
 def with_unit(name: str, unit: str | None) -> str:
@@ -192,9 +208,10 @@ def colour(meaning: str) -> str:
 
 
 def figure(id: str, title: str, data: list[dict[str, Any]], *, x: dict[str, Any], y: dict[str, Any], height: int = 420,
-           note: str | None = None, **layout: Any) -> Figure:
+           note: str | None = None, fold: str | None = None, **layout: Any) -> Figure:
     """A 2-D figure: the traces and the two axes (built with :func:`axis`)."""
-    return Figure(id=id, title=title, note=note, figure={"data": data, "layout": {"height": height, "xaxis": x, "yaxis": y, **layout}})
+    return Figure(id=id, title=title, note=note, fold=fold,
+                  figure={"data": data, "layout": {"height": height, "xaxis": x, "yaxis": y, **layout}})
 
 
 def packed(values: Any) -> dict[str, str]:

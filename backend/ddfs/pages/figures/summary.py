@@ -9,10 +9,13 @@ from typing import Any, Iterable
 from pydantic import BaseModel
 
 from ddfs.jobs.results import Result, unit_of
+from ddfs.pages.figures.numbers import table_cell
 from ddfs.pages.figures.spec import Column, Table, ViewJob, Views, column
 
 # Written by the runner on every result; shown on the job page's facts, not as a result.
 RUNNER_FIELDS = ("provenance", "output_dataset_ids")
+#: Significant digits of a plain field's value.
+VALUE_DIGITS = 6
 
 
 def _scalar(value: Any) -> bool:
@@ -27,13 +30,13 @@ def fields_table(model: BaseModel, *, id: str, title: str, skip: Iterable[str] =
         if name in skip or name in RUNNER_FIELDS:
             continue
         if isinstance(value, (list, tuple)) and len(value) <= 12 and all(_scalar(v) for v in value):
-            value = ", ".join("–" if v is None else f"{v:.6g}" if isinstance(v, float) else str(v) for v in value)
+            value = table_cell(list(value), digits=VALUE_DIGITS)
         elif not _scalar(value):
             continue
         rows.append({"quantity": name, "value": value, "unit": unit_of(type(model), name)})
     if not rows:
         return None
-    return Table(id=id, title=title, columns=[Column(key="quantity", label="Quantity"), Column(key="value", label="Value", digits=6),
+    return Table(id=id, title=title, columns=[Column(key="quantity", label="Quantity"), Column(key="value", label="Value", digits=VALUE_DIGITS),
                                               Column(key="unit", label="Unit")], rows=rows)
 
 

@@ -9,11 +9,11 @@ told apart. The first excitation's first eight responses are drawn by default.
 
 from __future__ import annotations
 
-import numpy as np
 
 from ddfs.pages.figures.datasets import time_series
 from ddfs.pages.figures.datasets.request import ViewRequest
 from ddfs.pages.figures.spec import Choice, Figure, Refetch, Views, colour, packed
+from ddfs.pages.figures.units import decibels, phase_deg
 from ddfs.pages.theme import TRACE_COLOURS
 from ddfs.services.dataset_data import DatasetData
 from ddfs.services.errors import Invalid
@@ -55,11 +55,9 @@ def _figure(data: DatasetData, request: ViewRequest, figure_id: str, unit: str, 
         o, i = split_pair(p)
         line = {"color": TRACE_COLOURS[outs.index(o) % len(TRACE_COLOURS)], "dash": DASHES[ins.index(i) % len(DASHES)], "width": 1.3}
         h = values[f"{p}_re"] + 1j * values[f"{p}_im"]
-        with np.errstate(divide="ignore"):
-            magnitude_db = 20 * np.log10(np.abs(h))
-        traces.append({"type": "scatter", "mode": "lines", "name": f"{o} / {i}" if i else o, "x": packed(f), "y": packed(magnitude_db),
+        traces.append({"type": "scatter", "mode": "lines", "name": f"{o} / {i}" if i else o, "x": packed(f), "y": packed(decibels(h)),
                        "line": line, "legendgroup": p, "hovertemplate": f"%{{x:.4g}} Hz: %{{y:.1f}} dB<extra>{p}</extra>"})
-        traces.append({"type": "scatter", "mode": "lines", "name": f"∠{p}", "x": packed(f), "y": packed(np.degrees(np.angle(h))),
+        traces.append({"type": "scatter", "mode": "lines", "name": f"∠{p}", "x": packed(f), "y": packed(phase_deg(h)),
                        "yaxis": phase_axis, "line": {**line, "width": 1}, "legendgroup": p, "showlegend": False,
                        "hovertemplate": f"%{{x:.4g}} Hz: %{{y:.1f}} deg<extra>{p}</extra>"})
     for c in coherence:

@@ -1,5 +1,5 @@
 """Synchronous-error runs: the synchronous error y2 - y1 and the tracking errors y_i - y_i,ref
-in um first (derived on the server from every sample, before decimation; the four positions
+in µm first (derived on the server from every sample, before decimation; the four positions
 drawn alone are four near-identical ramps), the stored channels behind the picker."""
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ from ddfs.pages.figures.datasets.request import ViewRequest
 from ddfs.pages.figures.spec import Choice, Figure, Refetch, Views, colour, packed, with_unit
 from ddfs.services.dataset_data import DatasetData
 
-#: Small SI quantities drawn in micro-units: errors of a few um read as "3.2 um", not "3.2e-6 m".
+#: Small SI quantities drawn in micro-units: errors of a few µm read as "3.2 µm", not "3.2e-6 m".
 MICRO = {"m": "µm", "rad": "µrad"}
 MAX_DEFAULT_CHANNELS = 8
 PANEL_HEIGHT, PANEL_GAP = 150, 0.035
