@@ -35,7 +35,7 @@ def test_paper_page_views_and_exports(client):
 def test_campaign_page_of_a_rig_and_its_errors(client):
     rig = client.post("/api/v1/rigs/presets/paper").json()
     page = client.get(f"/rigs/{rig['id']}/campaign")
-    assert page.status_code == 200 and "No datasets belong to this rig yet" in page.text
+    assert page.status_code == 200 and "No measured datasets belong to this rig yet" in page.text
     assert "modal_compare" in page.text
     assert client.get("/rigs/999999/campaign").status_code == 404
     report = client.get(f"/rigs/{rig['id']}/campaign/report.html")

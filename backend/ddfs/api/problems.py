@@ -17,6 +17,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.requests import ClientDisconnect
 
 from ddfs.ingest import IngestError
+from ddfs.pages.routes import not_found_page
 from ddfs.science.rig import RigValidationError
 from ddfs.services.errors import ServiceError
 
@@ -48,6 +49,11 @@ def _field(loc: tuple[Any, ...]) -> str:
     return ".".join(parts) or "request"
 
 
+def _wants_page(request: Request) -> bool:
+    """A browser navigating to a page (not a script, not the API) is shown an HTML page."""
+    return not request.url.path.startswith("/api/") and "text/html" in request.headers.get("accept", "")
+
+
 def install(app: FastAPI) -> None:
     @app.exception_handler(ServiceError)
     async def _service(_: Request, exc: ServiceError):
@@ -69,7 +75,9 @@ def install(app: FastAPI) -> None:
         return problem(422, "Invalid request", detail, errors=errors)
 
     @app.exception_handler(StarletteHTTPException)
-    async def _http(_: Request, exc: StarletteHTTPException):
+    async def _http(request: Request, exc: StarletteHTTPException):
+        if exc.status_code == 404 and _wants_page(request):
+            return not_found_page(request, f"There is no page at {request.url.path}")
         title = {404: "Not found", 405: "Method not allowed", 408: "Request body too slow", 413: "Request body too large"}.get(exc.status_code, "Error")
         return problem(exc.status_code, title, str(exc.detail), headers=getattr(exc, "headers", None))
 

@@ -22,12 +22,14 @@ from ddfs.pages import figures
 from ddfs.pages.figures.datasets import ViewRequest, dataset_views
 from ddfs.pages.figures.spec import Views
 from ddfs.pages.figures.rig_sweeps import sweep_views
+from ddfs.pages.figures.rig_tables import modes_views, revision_diff_views
 from ddfs.pages.figures.table3 import table3_table
 from ddfs.pages.theme import COLOURS
 from ddfs.science.rig import parameter_schema
 from ddfs.services import datasets as dataset_service
 from ddfs.services import dynamics as dynamics_service
 from ddfs.services import jobs as job_service
+from ddfs.services import lineage
 from ddfs.services import rig_sweeps as sweep_service
 from ddfs.services import rigs as rig_service
 from ddfs.services.errors import Invalid, NotFound
@@ -60,12 +62,25 @@ def _session(request: Request) -> Iterator[Session]:
 PageSession = Annotated[Session, Depends(_session)]
 
 
+def can_write(request: Request) -> bool:
+    """Whether the one the page is for may change things (upload, start jobs, edit rigs): a
+    viewer's page shows no write control, rather than one that is refused when pressed."""
+    principal = getattr(request.state, "principal", None)
+    return principal is not None and principal.can(role="engineer", scope="write")
+
+
 def _render(request: Request, template: str, *, title: str, status_code: int = 200, **context: Any) -> HTMLResponse:
-    return templates.TemplateResponse(request, template, {"title": title, **context}, status_code=status_code)
+    return templates.TemplateResponse(request, template, {"title": title, "can_write": can_write(request), **context},
+                                      status_code=status_code)
 
 
 def _not_found(request: Request, detail: str) -> HTMLResponse:
     return _render(request, "not_found.html", title="Not found", detail=detail, status_code=404)
+
+
+def not_found_page(request: Request, detail: str) -> HTMLResponse:
+    """The HTML 404 page a browser gets for an unknown route (a script gets the problem JSON)."""
+    return _not_found(request, detail)
 
 
 @router.get("/", response_class=HTMLResponse)
@@ -125,6 +140,29 @@ def rig_mode_shape(
     return fig
 
 
+@router.get("/rigs/{rig_id}/modes.json")
+def rig_modes_views(
+    rig_id: PageId,
+    session: PageSession,
+    model: str = Query("paper", max_length=20),
+    Z_g: float | None = Query(None, description="m"),
+    X_g: float | None = Query(None, description="m"),
+):
+    """The model's modes at a configuration as a server-built table (and Table 3's comparison
+    under the 5-DOF model's), for the rig page."""
+    result = dynamics_service.rig_modes(session=session, rig_id=rig_id, model=model, Z_g=Z_g, X_g=X_g, revision=None)
+    where = result["configuration"]
+    return modes_views(result, model=model, Z_g=where["Z_g"], X_g=where["X_g"]).model_dump(mode="json")
+
+
+@router.get("/rigs/{rig_id}/revisions/diff.json")
+def rig_revision_diff(rig_id: PageId, session: PageSession, a: int = Query(ge=1, le=MAX_DB_ID), b: int = Query(ge=1, le=MAX_DB_ID)):
+    """What changed between two revisions of a rig, with the change in %, as a server-built table."""
+    revs = {n: rig_service.revision_of(session=session, rig_id=rig_id, revision=n) for n in (a, b)}
+    units = {f["name"]: f["unit"] for f in parameter_schema()}
+    return revision_diff_views(revs[a], revs[b], units=units).model_dump(mode="json")
+
+
 @router.get("/rigs/{rig_id}/table3.json")
 def rig_table3(rig_id: PageId, session: PageSession):
     """The rig's Table 3 comparison as a server-built table (the same view as modal_analysis's)."""
@@ -157,7 +195,9 @@ def dataset_page(request: Request, dataset_id: PageId, session: PageSession):
     # The first figures travel with the page (no second round trip before the first plot);
     # zooms and picks ask GET /api/v1/datasets/{id}/figures again.
     views = dataset_views(session=session, dataset_id=dataset_id, request=ViewRequest())
+    made = lineage.derivations(session=session, dataset_ids=[dataset_id]).get(dataset_id)
     return _render(request, "dataset.html", title=f"Dataset {ds['name']}", ds=ds,
+                   derived=None if made is None else {"job_id": made.job_id, "text": lineage.derived_text(made)},
                    views=views.model_dump(mode="json", exclude_none=True),
                    rig={"id": rig.id, "name": rig.name} if rig else None,
                    kind_description=spec.description if spec else "")

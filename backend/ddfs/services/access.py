@@ -228,8 +228,21 @@ def end_session(*, session: Session, cookie: str) -> None:
     repo.end_browser_session(session, digest(cookie))
 
 
+def _a(word: str) -> str:
+    return f"an {word}" if word[:1] in "aeiou" else f"a {word}"
+
+
 def require(principal: Principal, *, role: str, scope: str) -> None:
-    if not principal.can(role=role, scope=scope):
-        if scope == "write" and principal.scope != "write":
-            raise Forbidden(f"this needs a write token; {principal.name!r} is acting with a read token")
-        raise Forbidden(f"this needs the {role} role; {principal.name!r} is a {principal.role}")
+    """Raise :class:`Forbidden` naming what ``principal`` lacks, in the words of how it came in:
+    a person signed in has a role (a viewer signed in holds no token), a script a token."""
+    if principal.can(role=role, scope=scope):
+        return
+    lacks_role = role_rank(principal.role) < role_rank(role)
+    if principal.via == "session":
+        raise Forbidden(f"{principal.name!r} is signed in as {_a(principal.role)}; this needs the {role} role "
+                        "(an admin can give it)")
+    needs = [f"the {role} role"] if lacks_role else []
+    if scope == "write" and principal.scope != "write":
+        needs.append("a write token")
+    raise Forbidden(f"this needs {' and '.join(needs)}; the token acts for {principal.name!r} ({_a(principal.role)}) "
+                    f"with the {principal.scope} scope")

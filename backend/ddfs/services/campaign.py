@@ -9,6 +9,7 @@ from typing import Any
 from sqlalchemy.orm import Session
 
 from ddfs.jobs.registry import kinds
+from ddfs.services import lineage
 from ddfs.services import rigs as rig_service
 from ddfs.storage import datasets as dataset_repo
 from ddfs.storage import jobs as job_repo
@@ -35,19 +36,30 @@ def _configuration(ds) -> tuple[float | None, float | None]:
 def campaign_of(*, session: Session, rig_id: int) -> dict[str, Any]:
     """Everything the campaign page shows first, without computing anything.
 
+    Datasets that a job made (a simulation's run, an FRF estimate) are listed apart under
+    ``derived``, with the job named, and are not offered to the comparisons as measurements.
+
     Returns
     -------
     dict
-        ``{"rig", "datasets": {kind: [{"id", "name", "Z_g", "X_g"}]}, "configurations":
-        [{"Z_g", "X_g", "n"}], "comparisons": [{"kind", "title", "available", "latest_job",
-        "latest_succeeded_job", "dataset_ids", "default_params"}]}``; Z_g, X_g in m.
+        ``{"rig", "datasets": {kind: [{"id", "name", "Z_g", "X_g"}]}, "derived": [{"id", "name",
+        "kind", "job_id", "made"}], "configurations": [{"Z_g", "X_g", "n"}], "comparisons":
+        [{"kind", "title", "available", "latest_job", "latest_succeeded_job", "dataset_ids",
+        "input_kinds", "startable"}]}``; Z_g, X_g in m.
     """
     rig = rig_service.rig_out(rig_service.get(session=session, rig_id=rig_id))
     rows, _ = dataset_repo.list_page(session, dataset_repo.DatasetFilter(rig_id=rig_id), limit=MAX_DATASETS, offset=0)
+    made = lineage.derivations(session=session, dataset_ids=[d.id for d in rows])
     by_kind: dict[str, list[dict[str, Any]]] = {}
+    derived: list[dict[str, Any]] = []
     configs: dict[tuple[float, float], int] = {}
     for ds in sorted(rows, key=lambda d: d.id):
         z, x = _configuration(ds)
+        if ds.id in made:
+            d = made[ds.id]
+            derived.append({"id": ds.id, "name": ds.name, "kind": ds.kind, "Z_g": z, "X_g": x, "job_id": d.job_id,
+                            "made": lineage.derived_text(d)})
+            continue
         by_kind.setdefault(ds.kind, []).append({"id": ds.id, "name": ds.name, "Z_g": z, "X_g": x})
         if ds.kind in COMPARISONS["modal_compare"] and z is not None and x is not None:
             configs[(float(z), float(x))] = configs.get((float(z), float(x)), 0) + 1
@@ -65,6 +77,6 @@ def campaign_of(*, session: Session, rig_id: int) -> dict[str, Any]:
             "dataset_ids": ids, "input_kinds": list(inputs),
             "startable": kind is not None and (bool(ids) or not inputs),
         })
-    return {"rig": rig, "datasets": by_kind,
+    return {"rig": rig, "datasets": by_kind, "derived": derived,
             "configurations": [{"Z_g": z, "X_g": x, "n": n} for (z, x), n in sorted(configs.items())],
             "comparisons": comparisons}

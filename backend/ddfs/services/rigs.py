@@ -77,6 +77,15 @@ def parameters_of(*, session: Session, rig_id: int, revision: int | None = None)
     return RigParameters.from_dict(rev.parameters), number
 
 
+def revision_of(*, session: Session, rig_id: int, revision: int) -> dict[str, Any]:
+    """``{"revision", "parameters", "note", "created_at"}`` of one revision of a rig."""
+    get(session=session, rig_id=rig_id)
+    rev = repo.get_revision(session, rig_id, revision)
+    if rev is None:
+        raise NotFound(f"rig {rig_id} has no revision {revision}")
+    return {"revision": rev.revision, "parameters": rev.parameters, "note": rev.note, "created_at": rev.created_at}
+
+
 def create(*, session: Session, name: str, parameters: dict[str, Any], description: str = "", note: str = "") -> Rig:
     clean = validated(parameters)
     if repo.get_by_name(session, name) is not None:

@@ -1,5 +1,7 @@
 // Campaign page: the latest comparison of each kind, drawn from its job's server-built views
-// (views.js), and the forms that start a new comparison on the rig's datasets.
+// (views.js) picture first, its tables folded (the page sums several jobs up; each job's own
+// page has them unfolded to their summary rows), and the forms that start a new comparison on
+// the rig's measured datasets (the derived ones are never offered).
 
 import { api, el } from "./api.js";
 import { TERMINAL } from "./jobs_common.js";
@@ -13,9 +15,10 @@ async function draw(section, jobId) {
   box.replaceChildren();
   box.dataset.job = String(jobId);
   const views = await api(`jobs/${jobId}/figures`);
-  await renderViews(box, views, { name: `job-${jobId}` });
+  await renderViews(box, views, { name: `job-${jobId}`, foldTables: true });
   box.dataset.state = "drawn";
-  if (!performance.getEntriesByName("ddfs:views-drawn").length) performance.mark("ddfs:views-drawn");
+  if (!performance.getEntriesByName("ddfs:views-drawn").length && [...document.querySelectorAll(".views[data-job]")]
+    .every((b) => !b.dataset.job || b.dataset.state === "drawn")) performance.mark("ddfs:views-drawn");
 }
 
 async function follow(section, jobId) {
@@ -29,14 +32,15 @@ async function follow(section, jobId) {
   }
 }
 
-function paramsOf(form) {
+/** The parameters the form sets: for modal_compare, exactly the configurations ticked (all of
+ * them fit on all; none is no update). */
+export function paramsOf(form) {
   if (form.dataset.kind !== "modal_compare") return {};
   const fitOn = [...form.querySelectorAll("input[name=fit_on]:checked")].map((box) => {
     const [z, x] = box.value.split(",").map(Number);
     return { Z_g: z, X_g: x };
   });
-  const all = form.querySelectorAll("input[name=fit_on]").length;
-  return fitOn.length && fitOn.length < all ? { fit_on: fitOn } : {};
+  return { fit_on: fitOn };
 }
 
 for (const section of document.querySelectorAll("section.comparison")) {

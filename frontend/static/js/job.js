@@ -6,7 +6,7 @@ import { badge, engineMissing, showEngineMissing, TERMINAL, when } from "./jobs_
 import { attachPolePicking } from "./pole_picking.js";
 import { renderViews } from "./views.js";
 
-const { id } = JSON.parse(document.getElementById("job-data").textContent);
+const { id, can_write: canWrite } = JSON.parse(document.getElementById("job-data").textContent);
 const POLL_MS = 2000;
 let rendered = false;
 
@@ -29,7 +29,7 @@ function show(update) {
   bar.querySelector(".bar").style.width = `${pct}%`;
   document.getElementById("job-message").textContent = job.message || "";
   const cancel = document.getElementById("job-cancel");
-  cancel.hidden = TERMINAL.has(job.status);
+  cancel.hidden = !canWrite || TERMINAL.has(job.status);
   if (job.error) showError(document.getElementById("job-error"), { message: typeof job.error === "string" ? job.error : JSON.stringify(job.error) });
   const facts = document.getElementById("job-facts");
   const row = (k, v) => [el("dt", {}, k), el("dd", {}, v)];
@@ -53,8 +53,9 @@ function show(update) {
     const box = document.getElementById("job-result");
     box.replaceChildren();
     api(`jobs/${job.id}/figures`).then(async (views) => {
-      await renderViews(box, views, { name: `job-${job.id}` });
-      if (job.kind === "modal_extract") attachPolePicking(box, job);
+      await renderViews(box, views, { name: `job-${job.id}`, readOnly: !canWrite });
+      box.dataset.state = "drawn";
+      if (job.kind === "modal_extract" && canWrite) attachPolePicking(box, job);
     }).catch((err) => {
       document.getElementById("job-result").append(el("p", { class: "error" }, `Cannot show the result: ${err.text || err.message || err}`));
     });

@@ -1,7 +1,7 @@
 // Shared by the overview, the jobs list and the job page.
 
 import { ApiError, el } from "./api.js";
-import { fmt, renderTable } from "./tables.js";
+import { renderTable } from "./tables.js";
 
 export const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
 
@@ -24,14 +24,24 @@ export function when(iso) {
   return Number.isNaN(d.getTime()) ? iso : d.toISOString().slice(0, 16).replace("T", " ");
 }
 
-export function jobsTable(items, { csvName = "jobs", empty = "No jobs yet." } = {}) {
+/** Links to a job's input datasets: the first few, then how many more (the job page lists all). */
+const INPUTS_SHOWN = 3;
+function inputsCell(ids, job) {
+  if (!ids || !ids.length) return "–";
+  const links = ids.slice(0, INPUTS_SHOWN).map((d, i) => [i ? ", " : "", el("a", { href: `/datasets/${d}` }, `#${d}`)]).flat();
+  return ids.length > INPUTS_SHOWN ? [...links, " ", el("a", { href: `/jobs/${job.id}`, class: "muted" }, `+${ids.length - INPUTS_SHOWN} more`)] : links;
+}
+
+/** The jobs as a table; `compact` (a half-width card) leaves out the progress and rig columns. */
+export function jobsTable(items, { csvName = "jobs", empty = "No jobs yet.", compact = false } = {}) {
   return renderTable([
     { key: "id", label: "Job", format: (v) => el("a", { href: `/jobs/${v}` }, `#${v}`) },
     { key: "kind", label: "Kind", format: (v) => el("span", { class: "kind" }, v) },
     { key: "status", label: "Status", format: (v) => badge(v) },
-    { key: "progress", label: "Progress", unit: "%", num: true, value: (r) => (r.progress ?? 0) * 100, format: (v) => fmt(Math.round(v)) },
-    { key: "rig_id", label: "Rig", format: (v) => (v == null ? "–" : el("a", { href: `/rigs/${v}` }, `rig ${v}`)) },
-    { key: "dataset_ids", label: "Inputs", format: (v) => (v && v.length ? v.map((d, i) => [i ? ", " : "", el("a", { href: `/datasets/${d}` }, `#${d}`)]).flat() : "–") },
-    { key: "created_at", label: "Created (UTC)", format: when },
+    ...(compact ? [] : [
+      { key: "progress", label: "Progress", unit: "%", num: true, value: (r) => Math.round((r.progress ?? 0) * 100) },
+      { key: "rig_id", label: "Rig", format: (v) => (v == null ? "–" : el("a", { href: `/rigs/${v}` }, `rig ${v}`)) }]),
+    { key: "dataset_ids", label: "Inputs", value: (r) => (r.dataset_ids || []).join(" "), format: (_, r) => inputsCell(r.dataset_ids, r) },
+    { key: "created_at", label: "Created (UTC)", format: (v) => el("span", { class: "nobr" }, when(v)) },
   ], items, { csvName, empty });
 }

@@ -1,18 +1,55 @@
-// Rig page: parameter form (PATCH makes a new revision), revision diff, modes table with the
-// animated mode shape, and the frequency sweeps over Z_g and X_g for both models (server-built views).
+// Rig page: the frequency sweeps over Z_g and X_g for both models, the modes table (with Table
+// 3's comparison) and the animated mode shape, the parameter form (PATCH makes a new revision),
+// the rename form and the revision diff. Every figure and table is built on the server (views);
+// this draws them and sends the forms.
 
 import { api, ApiError, el, showError } from "./api.js";
-import { fmt, renderTable } from "./tables.js";
-import { config, whenPlotly } from "./theme.js";
+import { renderTable } from "./tables.js";
+import { config } from "./theme.js";
 import { renderViews } from "./views.js";
 
 const rig = JSON.parse(document.getElementById("rig-data").textContent);
-const MODEL_LABEL = { paper: "paper 5-DOF DCG model", two_dof: "normal 2-DOF model" };
+const MODEL_LABEL = { paper: "5-DOF DCG model of the paper", two_dof: "normal 2-DOF model" };
+
+// ---------- the full Plotly bundle, for the 3-D mode shape only ----------
+// The page draws its first plots with the basic bundle (a quarter of the size); the full one is
+// asked for once they are drawn, so that it does not hold up the first plot of a cold visit.
+let fullPlotly = null;
+function whenFullPlotly() {
+  if (fullPlotly) return fullPlotly;
+  fullPlotly = new Promise((resolve, reject) => {
+    const script = el("script", { src: rig.plotly_full });
+    script.addEventListener("load", () => resolve(window.Plotly));
+    script.addEventListener("error", () => reject(new Error(`Plotly.js did not load from ${rig.plotly_full}`)));
+    document.head.append(script);
+  });
+  return fullPlotly;
+}
+
+// ---------- rename ----------
+const renameForm = document.getElementById("rename-form");
+renameForm?.addEventListener("submit", async (e) => {
+  e.preventDefault();
+  const stat = document.getElementById("rename-status");
+  const errBox = document.getElementById("rename-error");
+  errBox.hidden = true;
+  const name = renameForm.elements.name.value.trim();
+  if (!name) { stat.textContent = "a rig needs a name"; return; }
+  stat.textContent = "renaming…"; stat.className = "status";
+  try {
+    const out = await api(`rigs/${rig.id}`, { method: "PATCH", body: { name } });
+    document.getElementById("rig-name").textContent = out.name;
+    document.title = `Rig ${out.name} · DDFS Lab`;
+    stat.textContent = "renamed"; stat.className = "status ok";
+  } catch (err) { stat.textContent = ""; showError(errBox, err); }
+});
 
 // ---------- parameters ----------
 const form = document.getElementById("rig-form");
+const canWrite = Boolean(document.getElementById("rig-note"));
 form.addEventListener("submit", async (e) => {
   e.preventDefault();
+  if (!canWrite) return;
   const errBox = document.getElementById("rig-error");
   const stat = document.getElementById("rig-status");
   errBox.hidden = true;
@@ -59,19 +96,10 @@ function fieldError(name, message) {
 }
 
 // ---------- revisions ----------
-let revisions = [];
-function flatten(obj, prefix = "", out = {}) {
-  for (const [k, v] of Object.entries(obj || {})) {
-    const key = prefix ? `${prefix}.${k}` : k;
-    if (v && typeof v === "object" && !Array.isArray(v)) flatten(v, key, out); else out[key] = v;
-  }
-  return out;
-}
-
 async function loadRevisions() {
   const box = document.getElementById("revisions");
   try {
-    revisions = await api(`rigs/${rig.id}/revisions`);
+    const revisions = await api(`rigs/${rig.id}/revisions`);
     box.replaceChildren(renderTable([
       { key: "revision", label: "Revision", num: true },
       { key: "created_at", label: "Saved (UTC)", format: (v) => v.slice(0, 16).replace("T", " ") },
@@ -85,26 +113,16 @@ async function loadRevisions() {
   } catch (err) { box.replaceChildren(el("p", { class: "error" }, err.text || String(err))); }
 }
 
-const schemaUnits = {};
-document.querySelectorAll(".param").forEach((p) => { schemaUnits[p.dataset.name] = p.querySelector(".unit").textContent; });
-
-function showDiff() {
+/** What changed between the two picked revisions, with the change in %: a table the server built. */
+async function showDiff() {
   const box = document.getElementById("rev-diff");
-  const ra = revisions.find((r) => String(r.revision) === document.getElementById("rev-a").value);
-  const rb = revisions.find((r) => String(r.revision) === document.getElementById("rev-b").value);
-  if (!ra || !rb) return;
-  if (ra === rb) { box.replaceChildren(el("p", { class: "muted" }, "Pick two different revisions to see what changed.")); return; }
-  const fa = flatten(ra.parameters), fb = flatten(rb.parameters);
-  const keys = [...new Set([...Object.keys(fa), ...Object.keys(fb)])].filter((k) => JSON.stringify(fa[k]) !== JSON.stringify(fb[k])).sort();
-  const rows = keys.map((k) => ({ name: k, unit: schemaUnits[k] ?? "", a: fa[k], b: fb[k],
-    change: typeof fa[k] === "number" && typeof fb[k] === "number" && fa[k] !== 0 ? (100 * (fb[k] - fa[k])) / Math.abs(fa[k]) : null }));
-  box.replaceChildren(renderTable([
-    { key: "name", label: "Parameter", format: (v) => el("span", { class: "mono" }, v) },
-    { key: "unit", label: "Unit", format: (v) => v || "–" },
-    { key: "a", label: `Revision ${ra.revision}`, num: true },
-    { key: "b", label: `Revision ${rb.revision}`, num: true },
-    { key: "change", label: "Change", unit: "%", num: true, format: (v) => (v === null ? "–" : `${v > 0 ? "+" : ""}${fmt(v, 3)}`) },
-  ], rows, { csvName: `rig-${rig.id}-diff-${ra.revision}-${rb.revision}`, empty: "The parameters of these revisions are identical." }));
+  const a = document.getElementById("rev-a").value, b = document.getElementById("rev-b").value;
+  if (!a || !b) return;
+  try {
+    const views = await api(`/rigs/${rig.id}/revisions/diff.json`, { query: { a, b } });
+    box.replaceChildren();
+    await renderViews(box, views, { name: `rig-${rig.id}-diff-${a}-${b}` });
+  } catch (err) { box.replaceChildren(el("p", { class: "error" }, err.text || String(err))); }
 }
 document.getElementById("rev-a").addEventListener("change", showDiff);
 document.getElementById("rev-b").addEventListener("change", showDiff);
@@ -122,48 +140,37 @@ async function loadModes() {
   const stat = document.getElementById("modes-status");
   const q = modesQuery();
   box.replaceChildren(el("p", { class: "muted loading" }, "Computing modes…"));
-  let modes = null;
+  let rows = null;
   try {
-    const res = await api(`rigs/${rig.id}/modes`, { query: q });
-    modes = res.modes;
-    const blocks = [renderTable([
-      { key: "index", label: "Mode", num: true, value: (r) => r.index + 1 },
-      { key: "name", label: "Name" },
-      { key: "frequency_hz", label: "Frequency", unit: "Hz", num: true, format: (v) => fmt(v, 4) },
-    ], modes, { csvName: `rig-${rig.id}-modes-${q.model}` })];
-    box.replaceChildren(...blocks);
-    if (q.model === "paper") {
-      // The Table 3 comparison, built on the server as in a modal_analysis result (one shape, one table).
-      const table3 = el("div", { id: "table3" });
-      box.append(table3);
-      await renderViews(table3, await api(`/rigs/${rig.id}/table3.json`), { name: `rig-${rig.id}` });
-    }
-    stat.textContent = `${MODEL_LABEL[q.model]}, rig revision ${res.rig_revision ?? rig.revision}`;
+    const views = await api(`/rigs/${rig.id}/modes.json`, { query: q });
+    box.replaceChildren();
+    await renderViews(box, views, { name: `rig-${rig.id}-modes-${q.model}` });
+    rows = views.tables.find((t) => t.id === "modes").rows;
+    stat.textContent = MODEL_LABEL[q.model];
   } catch (err) {
-    const missing = err instanceof ApiError && err.status === 404 && /Not found/i.test(err.title) && !/rig/i.test(err.detail);
-    box.replaceChildren(el("p", { class: missing ? "muted" : "error" },
-      missing ? "The modes table is not available on this server yet (GET /api/v1/rigs/{id}/modes)." : err.text || String(err)));
+    box.replaceChildren(el("p", { class: "error" }, err.text || String(err)));
   }
-  const n = modes ? modes.length : q.model === "two_dof" ? 2 : 5;
+  // the picker's labels are the table's cells as the server wrote them
+  const n = rows ? rows.length : q.model === "two_dof" ? 2 : 5;
   const previous = pick.value;
   pick.replaceChildren(...Array.from({ length: n }, (_, i) => el("option", { value: i },
-    modes ? `${i + 1}: ${modes[i].name}, ${fmt(modes[i].frequency_hz, 4)} Hz` : `mode ${i + 1}`)));
-  const firstElastic = modes ? Math.max(0, modes.findIndex((m) => m.frequency_hz > 0)) : Math.min(1, n - 1);
+    rows ? `${i + 1}: ${rows[i].name}, ${rows[i].frequency_hz.text} Hz` : `mode ${i + 1}`)));
+  const firstElastic = rows ? Math.max(0, rows.findIndex((r) => r.frequency_hz.value > 0)) : Math.min(1, n - 1);
   pick.value = previous && Number(previous) < n ? previous : String(firstElastic);
-  drawModeShape();
+  return drawModeShape;
 }
 
 async function drawModeShape() {
   const box = document.getElementById("mode-shape");
   try {
-    const [Plotly, fig] = await Promise.all([whenPlotly(), api(`/rigs/${rig.id}/mode-shape.json`, { query: { ...modesQuery(), mode: pick.value } })]);
+    const [Plotly, fig] = await Promise.all([whenFullPlotly(), api(`/rigs/${rig.id}/mode-shape.json`, { query: { ...modesQuery(), mode: pick.value } })]);
     Plotly.purge(box);
     await Plotly.newPlot(box, fig.data, { ...fig.layout, height: 520, paper_bgcolor: "#fff" }, config(`rig-${rig.id}-mode-${Number(pick.value) + 1}`));
     await Plotly.addFrames(box, fig.frames);
   } catch (err) { box.replaceChildren(el("p", { class: "error" }, `Mode shape: ${err.text || err.message || err}`)); }
 }
 pick.addEventListener("change", drawModeShape);
-modesForm.addEventListener("submit", (e) => { e.preventDefault(); loadModes(); });
+modesForm.addEventListener("submit", async (e) => { e.preventDefault(); (await loadModes())(); });
 
 // ---------- sweeps ----------
 // Built on the server (ddfs/pages/figures/rig_sweeps.py): both models over Z_g and X_g, a group
@@ -184,6 +191,6 @@ async function loadSweeps() {
   }
 }
 
+// The sweeps and the modes table first (basic bundle); the 3-D mode shape once they are drawn.
+Promise.all([loadSweeps(), loadModes()]).then(([, draw]) => draw());
 loadRevisions();
-loadModes();
-loadSweeps();
