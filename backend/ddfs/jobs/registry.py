@@ -14,7 +14,7 @@ import importlib
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, ValidationError
 
 from ddfs.jobs.results import Result
 from ddfs.settings import get_settings
@@ -58,6 +58,15 @@ class JobKind:
     # by ``job_inputs`` read, is refused at submission with the dataset and the job named.
     measured_inputs: bool = False
 
+    def defaults(self) -> dict[str, Any] | None:
+        """The parameters a job of this kind runs with when none is given (the JSON Schema
+        leaves out defaults made by a factory, e.g. modal_compare's ``extract``); None when the
+        kind has required parameters."""
+        try:
+            return self.params().model_dump(mode="json")
+        except ValidationError:
+            return None
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "name": self.name,
@@ -69,6 +78,7 @@ class JobKind:
             "max_datasets": self.max_datasets,
             "measured_inputs": self.measured_inputs,
             "params_schema": self.params.model_json_schema(),
+            "params_defaults": self.defaults(),
             "result_schema": self.result.model_json_schema(),
             "views": list(self.views),
         }

@@ -1,8 +1,10 @@
-// Jobs page: one form per job kind, generated from its params schema (JSON Schema), and the
-// filtered history of jobs.
+// Jobs page: one form per job kind, generated from its params schema (JSON Schema: every
+// parameter, nested ones as sub-forms, see schema_form.js), what will be sent shown before it is
+// sent, JSON as the expert's fallback; and the filtered history of jobs.
 
 import { api, ApiError, el, showError } from "./api.js";
 import { engineMissing, jobsTable, showEngineMissing, TERMINAL, when } from "./jobs_common.js";
+import { paramsForm } from "./schema_form.js";
 import { renderTable } from "./tables.js";
 
 const rigs = JSON.parse(document.getElementById("rigs-data").textContent);
@@ -10,55 +12,7 @@ const PAGE = 25;
 const REFRESH_MS = 3000;
 let kinds = [];
 let current = null;
-
-/** The unit of a parameter, as its schema declares it ("unit", from json_schema_extra on the
- * server); null when the parameter is not a quantity. */
-export function unitOf(prop) {
-  return prop.unit ?? null;
-}
-
-/** JSON Schema type, looking through the anyOf [{type: T}, {type: "null"}] pydantic writes for optionals. */
-function typeOf(prop) {
-  if (prop.type) return { type: prop.type, nullable: false, items: prop.items };
-  const alts = (prop.anyOf || prop.oneOf || []).filter((a) => a.type !== "null");
-  const nullable = (prop.anyOf || prop.oneOf || []).some((a) => a.type === "null");
-  return alts.length ? { type: alts[0].type, nullable, items: alts[0].items, enum: alts[0].enum } : { type: "string", nullable };
-}
-
-function labelOf(name, prop) {
-  // pydantic's automatic title ("Z G" for Z_g) says less than the name itself
-  const auto = prop.title && prop.title.toLowerCase() === name.replace(/_/g, " ").toLowerCase();
-  return !prop.title || auto ? name : prop.title;
-}
-
-function paramInput(name, prop, required) {
-  const id = `param-${name}`;
-  const unit = unitOf(prop);
-  const t = typeOf(prop);
-  const label = labelOf(name, prop); // the unit is shown once, beside the input
-  const placeholder = prop.default === null ? "default" : undefined;
-  let input;
-  const choices = prop.enum || t.enum;
-  if (Array.isArray(choices)) {
-    input = el("select", { id, name }, choices.map((v) => el("option", { value: v, selected: v === prop.default }, String(v))));
-  } else if (t.type === "boolean") {
-    input = el("input", { id, name, type: "checkbox", checked: Boolean(prop.default) });
-  } else if (t.type === "number" || t.type === "integer") {
-    input = el("input", { id, name, type: "number", step: t.type === "integer" ? "1" : "any", inputmode: "decimal",
-      value: prop.default ?? "", min: prop.minimum, max: prop.maximum, required, placeholder });
-  } else if (t.type === "array") {
-    input = el("input", { id, name, value: Array.isArray(prop.default) ? prop.default.join(", ") : "", placeholder: "comma-separated", "data-array": t.items?.type || "string" });
-  } else {
-    input = el("input", { id, name, value: prop.default ?? "", required, placeholder });
-  }
-  input.dataset.type = t.type || "string";
-  input.setAttribute("aria-describedby", `${id}-help ${id}-error`);
-  return el("div", { class: "param", "data-name": name },
-    el("label", { for: id }, el("span", { class: "mono" }, label), required ? el("abbr", { title: "required" }, "*") : null),
-    input, el("span", { class: "unit" }, unit || ""),
-    el("small", { id: `${id}-help`, class: "muted" }, prop.description || ""),
-    el("small", { id: `${id}-error`, class: "field-error", role: "alert" }));
-}
+let form = null;  // the current kind's parameters form
 
 const PICKER_LIMIT = 200; // datasets listed per input kind in a job form
 
@@ -86,9 +40,13 @@ async function datasetPicker(kind) {
   box.append(el("label", { class: "picker-filter", for: "dataset-filter" }, "Filter ", filter));
   const table = renderTable([
     { key: "pick", label: "Use", value: () => undefined,
-      format: (_, d) => el("input", { type: single ? "radio" : "checkbox", name: "dataset_ids", value: d.id, "aria-label": `use dataset ${d.id} ${d.name}` }) },
+      // a comparison with the model takes measurements only: a dataset a job made is not offered
+      format: (_, d) => (kind.measured_inputs && d.source_job_id != null
+        ? el("span", { class: "muted", title: `made by job ${d.source_job_id}: not a measurement` }, "–")
+        : el("input", { type: single ? "radio" : "checkbox", name: "dataset_ids", value: d.id, "aria-label": `use dataset ${d.id} ${d.name}` })) },
     { key: "id", label: "Id", num: true },
-    { key: "name", label: "Name", format: (v, d) => el("a", { href: `/datasets/${d.id}`, target: "_blank" }, v) },
+    { key: "name", label: "Name", format: (v, d) => [el("a", { href: `/datasets/${d.id}`, target: "_blank" }, v),
+      d.source_job_id == null ? null : [" ", el("span", { class: "badge derived", title: `made by job ${d.source_job_id}` }, "derived")]] },
     { key: "kind", label: "Kind", format: (v) => el("span", { class: "kind" }, v) },
     { key: "Z_g", label: "Z_g", unit: "m", num: true, value: (d) => d.meta.Z_g },
     { key: "X_g", label: "X_g", unit: "m", num: true, value: (d) => d.meta.X_g },
@@ -98,11 +56,14 @@ async function datasetPicker(kind) {
   table.classList.add("pick-table");
   table.querySelector("table").id = "dataset-pick-table";
   const rows = [...table.querySelectorAll("tbody tr")];
+  if (kind.measured_inputs && items.some((d) => d.source_job_id != null)) {
+    box.append(el("p", { class: "hint" }, "Datasets marked derived were made by jobs (simulations, estimates): this comparison takes measurements only."));
+  }
   rows.forEach((row, i) => { row.dataset.search = [items[i].id, items[i].name, items[i].kind, ...items[i].tags, items[i].meta.Z_g, items[i].meta.X_g].join(" ").toLowerCase(); });
   filter.addEventListener("input", () => {
     const words = filter.value.toLowerCase().split(/\s+/).filter(Boolean);
     // A checked dataset stays visible: hiding it would hide what the job will run on.
-    for (const row of rows) row.hidden = !row.querySelector("input").checked && !words.every((w) => row.dataset.search.includes(w));
+    for (const row of rows) row.hidden = !row.querySelector("input")?.checked && !words.every((w) => row.dataset.search.includes(w));
   });
   table.addEventListener("change", () => followDatasetsRig(items));
   box.append(table);
@@ -124,8 +85,7 @@ function followDatasetsRig(items) {
 async function selectKind(name) {
   current = kinds.find((k) => k.name === name);
   document.querySelectorAll("#job-kinds button").forEach((b) => b.setAttribute("aria-pressed", String(b.dataset.kind === name)));
-  const form = document.getElementById("job-form");
-  form.hidden = false;
+  document.getElementById("job-form").hidden = false;
   document.getElementById("job-error").hidden = true;
   document.getElementById("job-description").textContent = current.description || "";
   const rigBox = document.getElementById("job-rig");
@@ -139,49 +99,72 @@ async function selectKind(name) {
   dsBox.replaceChildren();
   if (current.input_kinds && current.input_kinds.length && (current.max_datasets ?? 1) > 0) dsBox.append(await datasetPicker(current));
   const params = document.getElementById("job-params");
-  params.replaceChildren(el("legend", {}, "Parameters"));
-  const schema = current.params_schema || {};
-  const required = new Set(schema.required || []);
-  const props = Object.entries(schema.properties || {});
-  if (!props.length) params.append(el("p", { class: "muted" }, "This job has no parameters."));
-  for (const [pname, prop] of props) params.append(paramInput(pname, prop, required.has(pname)));
+  form = paramsForm(current.params_schema || {}, current.params_defaults);
+  params.replaceChildren(el("legend", {}, "Parameters"),
+    form.empty ? el("p", { class: "muted" }, "This job has no parameters.") : el("p", { class: "hint" },
+      "Every parameter, at its default: change what you need; what differs from the defaults is sent."), form.node);
+  const raw = document.getElementById("job-raw");
+  raw.checked = false;
+  document.getElementById("job-raw-json").hidden = true;
+  params.hidden = false;
+  showPreview();
 }
 
-function collect(form) {
+/** The request body the form makes; throws an Error naming a field that cannot be read. */
+function collect() {
+  const formNode = document.getElementById("job-form");
   const body = { kind: current.name, dataset_ids: [], params: {} };
-  const rigSel = form.elements.rig_id;
+  const rigSel = formNode.elements.rig_id;
   if (rigSel && rigSel.value) body.rig_id = Number(rigSel.value);
-  form.querySelectorAll('input[name="dataset_ids"]:checked').forEach((i) => body.dataset_ids.push(Number(i.value)));
-  for (const input of document.getElementById("job-params").querySelectorAll("input, select")) {
-    const t = input.dataset.type;
-    if (t === "boolean") { body.params[input.name] = input.checked; continue; }
-    const raw = input.value.trim();
-    if (raw === "") continue;  // the server applies the schema default
-    if (t === "number" || t === "integer") body.params[input.name] = Number(raw);
-    else if (t === "array") body.params[input.name] = raw.split(",").map((s) => s.trim()).filter(Boolean).map((s) => (input.dataset.array === "number" || input.dataset.array === "integer" ? Number(s) : s));
-    else body.params[input.name] = raw;
+  formNode.querySelectorAll('input[name="dataset_ids"]:checked').forEach((i) => body.dataset_ids.push(Number(i.value)));
+  if (document.getElementById("job-raw").checked) {
+    const text = document.getElementById("job-raw-json").value.trim();
+    let parsed;
+    try { parsed = text ? JSON.parse(text) : {}; } catch (err) { throw new Error(`the parameters are not JSON: ${err.message}`); }
+    if (parsed === null || typeof parsed !== "object" || Array.isArray(parsed)) throw new Error("the parameters must be a JSON object");
+    body.params = parsed;
+  } else {
+    body.params = form.read();
   }
   return body;
 }
 
+/** What will be sent, shown as it is edited. */
+function showPreview() {
+  const pre = document.getElementById("job-preview");
+  try { pre.textContent = JSON.stringify(collect(), null, 1); pre.classList.remove("error"); }
+  catch (err) { pre.textContent = err.message; pre.classList.add("error"); }
+}
+document.getElementById("job-form").addEventListener("input", showPreview);
+document.getElementById("job-form").addEventListener("change", showPreview);
+document.getElementById("job-raw").addEventListener("change", (e) => {
+  const area = document.getElementById("job-raw-json");
+  if (e.target.checked) {
+    try { area.value = JSON.stringify(form.read(), null, 1); } catch { area.value = "{}"; }
+  }
+  area.hidden = !e.target.checked;
+  document.getElementById("job-params").hidden = e.target.checked;
+  showPreview();
+});
+
 document.getElementById("job-form").addEventListener("submit", async (e) => {
   e.preventDefault();
-  const form = e.currentTarget;
   const errBox = document.getElementById("job-error");
   errBox.hidden = true;
-  form.querySelectorAll(".field-error").forEach((n) => { n.textContent = ""; });
+  e.currentTarget.querySelectorAll(".field-error").forEach((n) => { n.textContent = ""; });
   const submit = document.getElementById("job-submit");
   submit.disabled = true;
   document.getElementById("job-status").textContent = "submitting…";
   try {
-    const job = await api("jobs", { method: "POST", body: collect(form) });
+    const job = await api("jobs", { method: "POST", body: collect() });
     window.location.href = `/jobs/${job.id}`;
   } catch (err) {
     submit.disabled = false;
     document.getElementById("job-status").textContent = "";
     if (err instanceof ApiError) for (const x of err.errors) {
+      // "params.trajectory.distance_m": the slot of that field in its sub-form
       const field = String(x.field).replace(/^(body\.)?(params\.)?/, "");
-      const slot = document.getElementById(`param-${field}-error`);
+      const slot = document.querySelector(`[data-path="${CSS.escape(field)}"] > .field-error`) || document.getElementById(`param-${field}-error`);
       if (slot) slot.textContent = x.message;
     }
     showError(errBox, err);
