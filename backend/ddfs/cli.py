@@ -316,17 +316,21 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("serve", help="migrate the database to head, then serve the API and the pages")
-    p.add_argument("--host", default="127.0.0.1")
-    p.add_argument("--port", type=int, default=8000)
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to listen on (default 127.0.0.1, this machine only; 0.0.0.0 for every interface needs DDFS_AUTH=on)")
+    p.add_argument("--port", type=int, default=8000, help="TCP port (default 8000)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="HTTP processes (default DDFS_SERVE_WORKERS, 0: one per core); one of them would run everything itself")
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("user", help="manage the users who may sign in (DDFS_AUTH=on)")
     user_sub = p.add_subparsers(dest="user_command", required=True)
-    q = user_sub.add_parser("add", help="add a user; the password comes from DDFS_PASSWORD or is asked for")
-    q.add_argument("name")
-    q.add_argument("--role", required=True, choices=["viewer", "engineer", "admin"])
+    q = user_sub.add_parser("add", help="add a user; the password comes from DDFS_PASSWORD or is asked for (at a terminal)",
+                            description="Add a user who may sign in. The password is read from the environment variable "
+                                        "DDFS_PASSWORD when it is set (scripts, no terminal), else asked for twice at the terminal.")
+    q.add_argument("name", help="the name the user signs in with")
+    q.add_argument("--role", required=True, choices=["viewer", "engineer", "admin"],
+                   help="viewer: reads; engineer: also uploads, edits and runs jobs; admin: also deletes and manages users")
     q.set_defaults(func=cmd_user_add)
     q = user_sub.add_parser("list", help="list the users")
     q.set_defaults(func=cmd_user_list)
@@ -334,12 +338,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("token", help="API tokens for scripts (Authorization: Bearer)")
     token_sub = p.add_subparsers(dest="token_command", required=True)
     q = token_sub.add_parser("create", help="a new token acting as USER, printed alone on the last line")
-    q.add_argument("user")
-    q.add_argument("--scope", required=True, choices=["read", "write"])
-    q.add_argument("--label", default="")
+    q.add_argument("user", help="the user the token acts as")
+    q.add_argument("--scope", required=True, choices=["read", "write"], help="read: GET only; write: also changes (not for a viewer)")
+    q.add_argument("--label", default="", help="what the token is for, shown in the token list (e.g. nightly)")
     q.set_defaults(func=cmd_token_create)
     q = token_sub.add_parser("revoke", help="revoke a token by its id")
-    q.add_argument("id", type=int)
+    q.add_argument("id", type=int, help="the token's id (ddfs token create prints it; the Tokens page lists them)")
     q.set_defaults(func=cmd_token_revoke)
 
     p = sub.add_parser("worker", help="take jobs from the shared PostgreSQL (procrastinate worker)")
@@ -347,11 +351,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_worker)
 
     p = sub.add_parser("migrate", help="bring the database to a migration revision (head by default)")
-    p.add_argument("revision", nargs="?", default="head")
+    p.add_argument("revision", nargs="?", default="head", help="Alembic revision id (default head, the newest)")
     p.set_defaults(func=cmd_migrate)
 
     p = sub.add_parser("import", help="import files or folders of measurement files")
-    p.add_argument("paths", nargs="+")
+    p.add_argument("paths", nargs="+", help="files, or folders whose files are all imported")
     p.add_argument("--kind", required=True, help="dataset kind (friction, sweep_sine, hammer, ...)")
     p.add_argument("--rig", type=int, default=None, help="rig id")
     p.add_argument("--meta", default=None, help="JSON object applied to every file, e.g. '{\"Z_g\": 0.15}'")
@@ -359,7 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_import)
 
     p = sub.add_parser("export", help="write the whole database, with its files, to one zip")
-    p.add_argument("output")
+    p.add_argument("output", help="the zip file to write")
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("demo", help="create the paper rig, upload a virtual-bench campaign and run every identification job on it")
@@ -368,14 +372,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("paper", help="the paper's Tables 3-7 and Fig. 10-12 end points beside what DDFS Lab computes for its rig")
-    p.add_argument("--format", choices=("text", "json", "csv"), default="text")
+    p.add_argument("--format", choices=("text", "json", "csv"), default="text", help="how the tables are printed (default text)")
     p.add_argument("--calibration", action="store_true",
                    help="instead: the error sources (lead errors, guideway pitch, friction model) fitted to the printed "
                         "Tables 5-7, with every cell before and after (a calibration, not a reproduction)")
     p.set_defaults(func=cmd_paper)
 
     p = sub.add_parser("restore", help="load an export into an empty database (any supported kind)")
-    p.add_argument("archive")
+    p.add_argument("archive", help="a zip written by ddfs export")
     p.set_defaults(func=cmd_restore)
     return parser
 
