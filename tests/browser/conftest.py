@@ -25,7 +25,8 @@ REPO = Path(__file__).resolve().parents[2]
 SCREENSHOTS = REPO / "test-output" / "screenshots"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync", "--no-first-run"]
-SERVER_START_TIMEOUT_S = 60.0
+# generous: a server starting beside other test runs on two shared cores took over 60 s
+SERVER_START_TIMEOUT_S = 180.0
 VIEWPORT = {"width": 1440, "height": 900}
 
 
@@ -65,6 +66,25 @@ def start_server(data_dir: Path, env: dict[str, str] | None = None) -> tuple[str
         stop_server(proc)
         raise RuntimeError(f"{(data_dir / 'serve.log').read_text()}")
     return url, proc
+
+
+def start_auth_server(data_dir: Path, users: dict[str, str], password: str) -> tuple[str, subprocess.Popen]:
+    """:func:`start_server` with ``DDFS_AUTH=on`` and ``users`` ({name: role}) added first by
+    ``ddfs user add``, each with ``password``."""
+    env = {**os.environ, "DDFS_DATABASE_URL": f"sqlite:///{data_dir / 'ddfs.db'}", "DDFS_DATA_DIR": str(data_dir),
+           "DDFS_PASSWORD": password}
+    for name, role in users.items():
+        subprocess.run([sys.executable, "-m", "ddfs.cli", "user", "add", name, "--role", role], env=env, cwd=REPO,
+                       check=True, capture_output=True, timeout=120)
+    return start_server(data_dir, env={"DDFS_AUTH": "on"})
+
+
+def unfold(page, scope: str = "body", timeout_ms: float = 60_000) -> None:
+    """Open every folded part under ``scope`` (tables, table groups, folded figures) and wait
+    until the folded figures are drawn (they are drawn when first opened)."""
+    page.evaluate("(s) => document.querySelectorAll(s + ' details:not([open])').forEach((d) => { d.open = true; })", scope)
+    page.wait_for_function("(s) => [...document.querySelectorAll(s + ' details.figure-fold')].every((d) => d.dataset.state === 'drawn')",
+                           arg=scope, timeout=timeout_ms)
 
 
 def stop_server(proc: subprocess.Popen) -> None:

@@ -4,15 +4,12 @@ refused when it tries to change something."""
 
 from __future__ import annotations
 
-import os
 import re
-import subprocess
-import sys
 
 import httpx
 import pytest
 
-from tests.browser.conftest import REPO, VIEWPORT, start_server, stop_server
+from tests.browser.conftest import VIEWPORT, start_auth_server, stop_server
 
 pytestmark = pytest.mark.browser
 PASSWORD = "a long lab password"
@@ -20,12 +17,7 @@ PASSWORD = "a long lab password"
 
 @pytest.fixture(scope="module")
 def auth_server(tmp_path_factory):
-    data_dir = tmp_path_factory.mktemp("ddfs-auth")
-    env = {**os.environ, "DDFS_DATABASE_URL": f"sqlite:///{data_dir / 'ddfs.db'}", "DDFS_DATA_DIR": str(data_dir),
-           "DDFS_PASSWORD": PASSWORD}
-    subprocess.run([sys.executable, "-m", "ddfs.cli", "user", "add", "erin", "--role", "engineer"], env=env, cwd=REPO,
-                   check=True, capture_output=True, timeout=120)
-    url, proc = start_server(data_dir, env={"DDFS_AUTH": "on"})
+    url, proc = start_auth_server(tmp_path_factory.mktemp("ddfs-auth"), {"erin": "engineer"}, PASSWORD)
     try:
         yield url
     finally:

@@ -15,6 +15,7 @@ import pytest
 from ddfs.ingest.writers import write_measurement
 from ddfs.science.virtual_bench import pitch_error_run, sync_error_run
 from ddfs.science.virtual_bench.record import jsonable
+from tests.browser.conftest import unfold
 from tests.browser.test_dashboard import DRAW_TIMEOUT_MS, PLOT_TRACE, shot
 from tests.science.control.rigs import closed_loop_rig
 
@@ -85,6 +86,7 @@ def test_campaign_page_overlays_pitch_and_synchronous_errors(page, bench, screen
         head = _section(page, kind).locator(".card-head a").first
         assert head.get_attribute("href") == f"/jobs/{bench['jobs'][kind]}"
 
+    unfold(page, "section.comparison")  # the tables, the printed tables and the other positions' Fig. 18 are folded
     pitch = _section(page, "pitch_study")
     fig16 = pitch.locator('[data-view="figure-fig16"]')
     names = fig16.locator(".legendtext").all_text_contents()
@@ -103,19 +105,19 @@ def test_campaign_page_overlays_pitch_and_synchronous_errors(page, bench, screen
     for ds_id in bench["sync"]:
         fig = sync.locator(f'[data-view="figure-fig18_{ds_id}"]')
         assert set(fig.locator(".legendtext").all_text_contents()) == {"measured", "5-DOF model simulated", "2-DOF model simulated"}
-        assert set(_titles(fig)) == {"time (s)", "synchronous error y2 - y1 (um)"}
+        assert set(_titles(fig)) == {"time (s)", "synchronous error y2 - y1 (µm)"}
         assert fig.locator(".scatterlayer .trace").count() == 3
     table6 = sync.locator('[data-view="table-table6"]').inner_text()
-    for header in ("Experimental results (um)", "5-DOF DCG model (um)", "normal 2-DOF model (um)", "Relative error (%)", "Max", "Avg"):
+    for header in ("Experimental results (µm)", "5-DOF DCG model (µm)", "Normal 2-DOF model (µm)", "Relative error (%)", "Max", "Avg"):
         assert header in table6
     assert {a.get_attribute("href") for a in sync.locator(".views a[href^='/datasets/']").all()} == {f"/datasets/{i}" for i in bench["sync"]}
 
     ctl = _section(page, "controller_compare")
     table7 = ctl.locator('[data-view="table-table7"]').inner_text()
-    assert "NCCSMC (um)" in table7 and "CCSMC (um)" in table7 and "max synchronous error" in table7
+    assert "NCCSMC (µm)" in table7 and "CCSMC (µm)" in table7 and "max synchronous error" in table7
     fig = ctl.locator('[data-view="figure-sync"]')
     assert set(fig.locator(".legendtext").all_text_contents()) == {"NCCSMC", "CCSMC"}
-    assert set(_titles(fig)) == {"time (s)", "synchronous error y2 - y1 (um)"}
+    assert set(_titles(fig)) == {"time (s)", "synchronous error y2 - y1 (µm)"}
     shot(page, screenshots, "campaign-closed-loop")
 
 
@@ -135,7 +137,7 @@ def test_the_exported_campaign_report_draws_the_overlays_offline(browser, server
     assert n == 1 + len(bench["sync"]) + 2 and pg.locator(".js-plotly-plot").count() == n  # Fig. 16, Fig. 18 each, Table 7's two
     assert pg.locator(PLOT_TRACE).count() > n
     titles = pg.locator(".g-ytitle").all_text_contents()
-    assert "maximum pitch error theta_gx (deg)" in titles and "synchronous error y2 - y1 (um)" in titles
+    assert "maximum pitch error theta_gx (deg)" in titles and "synchronous error y2 - y1 (µm)" in titles
     text = pg.locator("body").inner_text()
     assert "Table 6's layout" in text and "Table 5's layout" in text and "Table 7's layout" in text
     context.close()

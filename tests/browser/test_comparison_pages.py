@@ -11,6 +11,7 @@ import time
 import httpx
 import pytest
 
+from tests.browser.conftest import unfold
 from tests.browser.test_dashboard import DRAW_TIMEOUT_MS, PLOT_TRACE, shot
 from tests.jobs.test_modal_compare import hammer_uff_files
 from tests.science.dynamics.rigs import rig as make_rig
@@ -53,6 +54,11 @@ def test_campaign_page_draws_the_comparison_with_names_and_units(page, campaign,
     page.goto(f"/rigs/{campaign['rig_id']}/campaign")
     views = page.locator('section.comparison[data-kind="modal_compare"] .views')
     page.wait_for_selector('section.comparison[data-kind="modal_compare"] .views[data-state="drawn"]', timeout=DRAW_TIMEOUT_MS * 3)
+    # the page opens with the frequencies over Z_g per X_g; the trends, MAC matrices, FRF overlays and tables are folded
+    lead = views.locator('[data-view="figure-frequencies_Z_g"]')
+    assert {"centre-of-gravity height Z_g (mm)", "natural frequency (Hz)"} <= set(lead.locator(".g-xtitle, .g-ytitle").all_text_contents())
+    assert views.locator('[data-view^="figure-trend_Z_g"]').count() == 0
+    unfold(page, 'section.comparison[data-kind="modal_compare"]')
     trend = views.locator('[data-view^="figure-trend_Z_g"]').first
     names = trend.locator(".legendtext").all_text_contents()
     assert "measured" in names and any(n.startswith("5-DOF model") for n in names) and any(n.startswith("2-DOF model") for n in names)

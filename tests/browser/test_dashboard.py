@@ -148,13 +148,14 @@ def test_overview_and_rig_page(page, server, screenshots):
     assert page.title() == "Overview · DDFS Lab"
     page.get_by_role("link", name=rig["name"]).first.wait_for()
     shot(page, screenshots, "overview")
-    page.goto(f"/rigs/{rig['id']}")
-    page.wait_for_selector("#mode-shape.js-plotly-plot .gl-container", state="attached", timeout=DRAW_TIMEOUT_MS)
+    page.goto(f"/rigs/{rig['id']}", wait_until="domcontentloaded")
+    # the sweeps and the modes table first; the 3-D mode shape once they are drawn (its full Plotly bundle is asked for then)
+    page.wait_for_selector(f'[data-view="figure-sweep_Z_g"]{PLOT_TRACE}', timeout=DRAW_TIMEOUT_MS, state="attached")  # a flat line has an empty box
     page.wait_for_selector("#modes-table table", timeout=DRAW_TIMEOUT_MS)
+    page.wait_for_selector("#mode-shape.js-plotly-plot .gl-container", state="attached", timeout=3 * DRAW_TIMEOUT_MS)
     assert "48.4" in page.inner_text("#modes-table")  # the preset's low-order torsion, Hz
     page.get_by_role("heading", name="Against the paper's Table 3").wait_for(timeout=DRAW_TIMEOUT_MS)
     assert "51.7" in page.inner_text("#modes-table")  # Table 4's measured low-order torsion, Hz
-    page.wait_for_selector(f'[data-view="figure-sweep_Z_g"]{PLOT_TRACE}', timeout=DRAW_TIMEOUT_MS, state="attached")  # a flat line has an empty box
     # change one parameter: a new revision, and the diff names it
     k = rig["parameters"]["k_e1"]
     page.fill("#p-k_e1", str(k * 1.1))
@@ -207,7 +208,10 @@ def test_friction_result_draws_both_sides_of_an_asymmetric_fit(page, server, scr
     names = page.evaluate(f"() => document.querySelector('{plot}').data.map((t) => t.name)")
     assert {"points fitted, y1", "fitted eq. 20, y1 positive", "fitted eq. 20, y1 negative"} <= set(names)
     assert page.locator(f"{plot} .g-xtitle").text_content() == "velocity (m/s)"
-    assert "y1 negative" in page.inner_text('[data-view="table-parameters"]')
+    table = page.locator('[data-view="table-parameters"]')
+    assert "y1 positive" in table.inner_text()  # the summary rows; the negative side is one click away
+    table.locator("button.show-rows").click()
+    assert "y1 negative" in table.inner_text()
     assert page.locator(f"{plot} .modebar-btn[data-title='Download plot as SVG']").count() == 1
     shot(page, screenshots, "job-friction")
 

@@ -261,14 +261,20 @@ def test_table3_labels_what_it_compares_and_gives_errors_in_percent(page, server
 
 # ---------- tables without server-rounded cells ----------
 
-def test_the_page_formatter_writes_large_and_small_numbers_as_numbers_py_does(page):
-    """A plain number cell (tables of views not rounded on the server, the page's own tables) is
-    written with the same engineering exponent as ddfs.pages.figures.numbers: a stiffness of
-    1.1126e8 N/m is 111.3e6, never 111260000."""
+def test_the_page_prints_the_text_the_server_sends_for_each_number(page):
+    """The browser never rounds: a view's table sends each number as a cell {value, text} made by
+    ddfs.pages.figures.numbers, and the page prints the text (a stiffness of 1.1126e8 N/m is
+    111.3e6, never 111260000 nor the 1e7 threshold of a second formatter), while the CSV keeps
+    the exact value."""
     from ddfs.pages.figures.numbers import significant
+    from ddfs.pages.figures.spec import Column, Table, Views
 
+    values = [111256022.4, 293702980.5, 1234567, 0.0012212, 30.204, 1.4863e-21, -0.000052, 2597]
+    views = Views(tables=[Table(id="numbers", title="numbers", columns=[Column(key="x", label="x", unit="N/m", digits=4)],
+                                rows=[{"x": v} for v in values])]).model_dump(mode="json")
     page.goto("/jobs")
-    values = [111256022.4, 293702980.5, 0.0012212, 30.204, 1.4863e-21, -0.000052, 2597]
-    shown = page.evaluate("async (values) => { const { fmt } = await import('/static/js/tables.js');"
-                          " return values.map((v) => fmt(v, 4)); }", values)
-    assert shown == [significant(v, 4) for v in values]
+    shown = page.evaluate("""async (views) => { const { renderViews } = await import('/static/js/views.js');
+        const box = document.createElement('div'); document.body.append(box); await renderViews(box, views);
+        return [...box.querySelectorAll('[data-view="table-numbers"] tbody td')].map((td) => [td.textContent, td.dataset.value]); }""", views)
+    assert [text for text, _ in shown] == [significant(v, 4) for v in values]
+    assert [float(exact) for _, exact in shown] == values

@@ -271,7 +271,7 @@ function listWidget(c, path, initial, required) {
 
 function rowsWidget(c, path, initial, defs, required) {
   const editor = rowsEditor(path, Array.isArray(initial) ? initial : [], (value, i) =>
-    objectWidget(c.items, [...path, String(i)], value || {}, defs, { legend: false }), { addLabel: `Add ${c.items.title || "an item"}` });
+    objectWidget(c.items, [...path, String(i)], value || {}, defs, { legend: false }), { addLabel: "Add a row" });
   const read = () => {
     const out = [];
     for (const { w } of editor.rows) {
