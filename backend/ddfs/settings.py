@@ -37,6 +37,11 @@ class Settings(BaseSettings):
     serve_workers: int = Field(default=0, ge=0, le=64, description="HTTP processes of `ddfs serve` (0: one per core); "
                                "the job dispatcher, migrations and checkpoints stay in one process whatever their number.")
     job_backend: str = Field(default="auto", description="'inprocess', 'procrastinate', or 'auto' (procrastinate on PostgreSQL).")
+    job_time_limit_max_s: float = Field(default=3600.0, gt=0, description="Ceiling of every job's time limit, s: a job's "
+                                        "time_limit_s parameter above it is refused (422); each kind's default is at most this.")
+    job_max_values: float = Field(default=50e6, gt=0, description="Ceiling of a job's cost estimate at submission: the "
+                                  "values it would compute (a simulation: control periods x runs x outputs, 8 bytes each); "
+                                  "a submission above it is refused (422) naming the parameters that set it.")
     heartbeat_s: float = Field(default=5.0, gt=0, description="Worker heartbeat period; a job is stalled after 4 missed beats.")
     job_plugins: str = Field(default="", description="Comma-separated modules that register a lab's own job kinds (and views); "
                              "the server and every worker import them.")

@@ -1,6 +1,8 @@
 """Job kinds for the fault tests: ``test_slow`` takes as long as it is told, reports progress,
 and appends one line per execution to a log file so the tests can count executions;
-``test_nan`` returns NaN; ``test_bad_result`` returns a result its own model rejects.
+``test_nan`` returns NaN; ``test_bad_result`` returns a result its own model rejects;
+``test_broken`` has a bug (a numpy broadcasting ValueError); ``test_refused`` is refused by
+the science (its named InvalidInput).
 
 Importing this module registers nothing. Servers and workers load them as a plugin
 (``DDFS_JOB_PLUGINS=tests.jobs.slow_kind``); a test in this process takes the fixture
@@ -15,11 +17,13 @@ import time
 from contextlib import contextmanager
 from typing import Iterator
 
+import numpy as np
 from pydantic import Field
 
 from ddfs.jobs.context import JobContext, JobOutput
 from ddfs.jobs.registry import REGISTRY, JobKind, Params, register
 from ddfs.jobs.results import Result, unit
+from ddfs.science.errors import InvalidInput
 
 
 class SlowParams(Params):
@@ -30,7 +34,8 @@ class SlowParams(Params):
 
 class SlowResult(Result):
     slept_s: float = Field(json_schema_extra=unit("s"))
-    pid: int
+    pid: int = Field(description="The process that ran the job (forked from its worker by the engines).")
+    worker_pid: int = Field(description="Its parent: the worker that claimed and supervised it.")
 
 
 def run(ctx: JobContext) -> JobOutput:
@@ -41,7 +46,7 @@ def run(ctx: JobContext) -> JobOutput:
     for i in range(p.steps):
         time.sleep(p.seconds / p.steps)
         ctx.progress((i + 1) / p.steps, f"step {i + 1} of {p.steps}")
-    return JobOutput(result={"slept_s": p.seconds, "pid": os.getpid()})
+    return JobOutput(result={"slept_s": p.seconds, "pid": os.getpid(), "worker_pid": os.getppid()})
 
 
 SLOW = JobKind(name="test_slow", title="Slow test job", description="Sleeps; for fault tests.", params=SlowParams,
@@ -72,13 +77,28 @@ class BadResultParams(Params):
 
 def run_bad_result(ctx: JobContext) -> JobOutput:
     # A kind whose code disagrees with its own result model: the runner must refuse to store it.
-    return JobOutput(result={"slept_s": "a while", "pid": 1, "surprise": True})
+    return JobOutput(result={"slept_s": "a while", "pid": 1, "worker_pid": 1, "surprise": True})
 
 
 BAD_RESULT = JobKind(name="test_bad_result", title="Bad result test job", description="Returns a result its model rejects.",
                      params=BadResultParams, result=SlowResult, run=run_bad_result, views=("summary",))
 
-FAULT_KINDS = (SLOW, NAN, BAD_RESULT)
+def run_broken(ctx: JobContext) -> JobOutput:
+    # A bug inside a kind: numpy's broadcasting error is a ValueError, and not the user's fault.
+    return JobOutput(result={"slept_s": float((np.ones(2) + np.ones(3)).sum()), "pid": os.getpid(), "worker_pid": os.getppid()})
+
+
+def run_refused(ctx: JobContext) -> JobOutput:
+    # The science core refusing its input on purpose.
+    raise InvalidInput("distance_m must be > 0, got -1.0")
+
+
+BROKEN = JobKind(name="test_broken", title="Broken test job", description="Has a bug (a broadcasting error).",
+                 params=BadResultParams, result=SlowResult, run=run_broken, views=("summary",))
+REFUSED = JobKind(name="test_refused", title="Refused test job", description="Its science refuses the input.",
+                  params=BadResultParams, result=SlowResult, run=run_refused, views=("summary",))
+
+FAULT_KINDS = (SLOW, NAN, BAD_RESULT, BROKEN, REFUSED)
 
 
 def register_all() -> list[JobKind]:

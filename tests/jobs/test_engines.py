@@ -190,8 +190,8 @@ def test_workers_share_the_queue_and_never_run_a_job_twice(fresh_db_url, tmp_pat
             assert done["attempts"] == 1
             if done["kind"] == "test_slow":
                 assert _executions(log, j) == 1
-                pids.add(done["result"]["pid"])
-        assert len(pids) == 2  # both workers took jobs
+                pids.add(done["result"]["worker_pid"])
+        assert len(pids) == 2  # both workers took jobs (each job in a process forked from its worker)
 
 
 @pytest.mark.postgres

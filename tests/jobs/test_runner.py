@@ -114,3 +114,19 @@ def test_nan_in_a_result_reaches_the_api_as_null(test_kinds, client, db):
     r = client.get(f"/api/v1/jobs/{job['id']}")
     assert r.status_code == 200 and r.json()["result"]["undefined"] is None and r.json()["result"]["values"] == [1.0, None]
     assert client.get("/api/v1/jobs").status_code == 200
+
+
+def test_only_the_sciences_refusal_is_bad_input_and_a_bug_is_an_internal_error_logged_with_its_traceback(test_kinds, client, db,
+                                                                                                       caplog):
+    refused = client.post("/api/v1/jobs", json={"kind": "test_refused"}).json()
+    assert execute_job(db[1], refused["id"], worker_id="t", heartbeat_s=None).status == "failed"
+    body = client.get(f"/api/v1/jobs/{refused['id']}").json()
+    assert body["error"] == "InvalidInput: distance_m must be > 0, got -1.0" and body["traceback"] is None
+    assert "internal error" not in caplog.text
+
+    broken = client.post("/api/v1/jobs", json={"kind": "test_broken"}).json()
+    assert execute_job(db[1], broken["id"], worker_id="t", heartbeat_s=None).status == "failed"
+    body = client.get(f"/api/v1/jobs/{broken['id']}").json()
+    assert body["error"].startswith("internal error: ValueError: operands could not be broadcast"), body["error"]
+    assert "Traceback" in body["traceback"] and "run_broken" in body["traceback"]
+    assert f"job {broken['id']} failed with an internal error" in caplog.text and "run_broken" in caplog.text

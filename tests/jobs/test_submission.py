@@ -118,3 +118,33 @@ def test_a_job_takes_its_datasets_rig_when_they_share_one(client, rig):
     assert client.post("/api/v1/jobs", json={"kind": "friction_fit", "dataset_ids": [a, loose]}).json()["rig_id"] is None
     named = client.post("/api/v1/jobs", json={"kind": "friction_fit", "rig_id": other["id"], "dataset_ids": [a]}).json()
     assert named["rig_id"] == other["id"]  # a rig the request names wins
+
+
+@pytest.mark.parametrize(
+    "params, fields, words",
+    [
+        # the probe's 1e-9 s control period failed at run time asking 447 GiB
+        ({"dt_s": 1e-9}, {"params.dt_s"}, "greater than or equal to 0.000001"),
+        # 60 s at 10 us: 6 M periods x 12 outputs = 72 M values, above the default ceiling of 50 M
+        ({"duration_s": 60.0, "dt_s": 1e-5}, {"params.duration_s", "params.dt_s"}, "7.2e+07 values"),
+        # a move at 1 um/s: 2e5 s of simulated time, refused before it is built
+        ({"trajectory": {"kind": "trapezoid", "v_max": 1e-6}}, {"params.trajectory"}, "control periods"),
+        ({"time_limit_s": 1e6}, {"params.time_limit_s"}, "above this server's ceiling of 3600 s"),
+    ],
+)
+def test_a_job_beyond_the_servers_ceilings_is_refused_naming_the_parameter(client, params, fields, words):
+    rig = client.post("/api/v1/rigs/presets/paper").json()
+    r = client.post("/api/v1/jobs", json={"kind": "simulate", "rig_id": rig["id"], "params": params})
+    assert r.status_code == 422, r.text
+    assert fields <= {e["field"] for e in r.json()["errors"]} and words in r.json()["detail"], r.json()
+    assert client.get("/api/v1/jobs").json()["total"] == 0
+
+
+def test_the_30_s_simulation_at_10_us_and_a_raised_time_limit_are_accepted(client):
+    rig = client.post("/api/v1/rigs/presets/paper").json()
+    r = client.post("/api/v1/jobs", json={"kind": "simulate", "rig_id": rig["id"],
+                                          "params": {"duration_s": 30.0, "dt_s": 1e-5, "time_limit_s": 1800}})
+    assert r.status_code == 202, r.text
+    assert r.json()["params"]["time_limit_s"] == 1800
+    kinds = {k["name"]: k for k in client.get("/api/v1/jobs/kinds").json()}
+    assert kinds["simulate"]["time_limit_s"] == 900 and "time_limit_s" in kinds["simulate"]["params_schema"]["properties"]

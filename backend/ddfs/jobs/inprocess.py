@@ -28,10 +28,11 @@ from ddfs.storage.database import SQLITE_BUSY_TIMEOUT_S, make_engine, make_sessi
 log = logging.getLogger("ddfs.jobs")
 
 _child_factory = None
+_child_engine_args: tuple[str, float] | None = None
 
 
 def _child_init(database_url: str, busy_timeout_s: float, keep_memory: bool, parent_pid: int) -> None:
-    global _child_factory
+    global _child_factory, _child_engine_args
     # Polled, not PR_SET_PDEATHSIG: the pool starts its processes from the dispatcher's and
     # the pool's own threads, whose end is not the server's. A job cut off so is run again by
     # the next server (its heartbeat stops).
@@ -39,10 +40,18 @@ def _child_init(database_url: str, busy_timeout_s: float, keep_memory: bool, par
     if keep_memory:
         keep_freed_memory()
     _child_factory = make_session_factory(make_engine(database_url, busy_timeout_s=busy_timeout_s))
+    _child_engine_args = (database_url, busy_timeout_s)
+
+
+def _job_factory():
+    """The sessions of a job's own process (forked from this one: it must not share its
+    connections)."""
+    url, busy_timeout_s = _child_engine_args
+    return make_session_factory(make_engine(url, busy_timeout_s=busy_timeout_s))
 
 
 def _child_run(job_id: int, worker_id: str, heartbeat_s: float) -> str:
-    return execute_job(_child_factory, job_id, worker_id=worker_id, heartbeat_s=heartbeat_s).status
+    return execute_job(_child_factory, job_id, worker_id=worker_id, heartbeat_s=heartbeat_s, job_factory=_job_factory).status
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:

@@ -23,7 +23,7 @@ log = logging.getLogger("ddfs.jobs")
 
 from ddfs.jobs.runner import execute_job, stall_after_s
 from ddfs.storage import jobs as repo
-from ddfs.storage.database import make_session_factory, session_scope
+from ddfs.storage.database import make_engine, make_session_factory, session_scope
 from ddfs.storage.migrate import current_revision, head_revision
 from ddfs.storage.queue import QUEUE, TASK_NAME
 
@@ -48,9 +48,12 @@ def build_app(database_url: str, *, factory, heartbeat_s: float):
     # runner's own retries, or the job still owned by a worker whose death the reaper noticed
     # before the job's heartbeat went stale. Failures of the analysis itself are recorded on
     # the job row by the runner and end the task normally.
+    def job_factory():  # the sessions of a job's own process (forked from the worker: its own connections)
+        return make_session_factory(make_engine(database_url))
+
     @app.task(name=TASK_NAME, queue=QUEUE, retry=procrastinate.RetryStrategy(max_attempts=30, wait=heartbeat_s))
     def run_job(job_id: int) -> str:
-        outcome = execute_job(factory, job_id, worker_id=worker_id, heartbeat_s=heartbeat_s)
+        outcome = execute_job(factory, job_id, worker_id=worker_id, heartbeat_s=heartbeat_s, job_factory=job_factory)
         if outcome.status == "busy":
             raise JobBusy(f"job {job_id} is still owned by another worker")
         return outcome.status
@@ -136,8 +139,10 @@ def run_worker(database_url: str, engine, *, concurrency: int = 1, heartbeat_s: 
                 worker.cancel()
                 try:
                     await worker
-                except (asyncio.CancelledError, Exception):
+                except asyncio.CancelledError:
                     pass
+                except Exception:  # stopping anyway; but what went wrong is said, not swallowed
+                    log.exception("the worker failed while it was stopping")
                 break
             stopper.cancel()
             exc = worker.exception() if not worker.cancelled() else None

@@ -11,12 +11,12 @@ served typed by the API), the function that does the work, and its views: module
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
-from ddfs.jobs.results import Result
+from ddfs.jobs.results import Result, unit
 from ddfs.settings import get_settings
 
 
@@ -24,6 +24,23 @@ class Params(BaseModel):
     """Base of every kind's parameters: unknown fields are an error, not silently ignored."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+#: A job's time limit when neither its kind nor its ``time_limit_s`` parameter says otherwise, s.
+DEFAULT_TIME_LIMIT_S = 900.0
+#: The parameter every kind takes to change its time limit (up to ``DDFS_JOB_TIME_LIMIT_MAX_S``).
+TIME_LIMIT_PARAM = "time_limit_s"
+
+
+@dataclass(frozen=True)
+class Cost:
+    """What a job would compute, estimated from its parameters at submission: ``values``
+    computed (control periods x runs x outputs for a simulation), and the parameters that set
+    it, which a refusal names."""
+
+    values: float
+    parameters: tuple[str, ...]
+    what: str
 
 
 @dataclass(frozen=True)
@@ -57,6 +74,12 @@ class JobKind:
     # made (a simulation, an FRF estimate: a job anywhere in its lineage), or that a job named
     # by ``job_inputs`` read, is refused at submission with the dataset and the job named.
     measured_inputs: bool = False
+    # The job's process is ended after this long, s (its parameter ``time_limit_s`` raises or
+    # lowers it, up to the administrator's ceiling ``DDFS_JOB_TIME_LIMIT_MAX_S``).
+    time_limit_s: float = DEFAULT_TIME_LIMIT_S
+    # The estimate of what a job of this kind computes (:class:`Cost`), checked at submission
+    # against the administrator's ceiling ``DDFS_JOB_MAX_VALUES``; None: nothing to bound.
+    cost: Callable[[Any], Cost] | None = None
 
     def defaults(self) -> dict[str, Any] | None:
         """The parameters a job of this kind runs with when none is given (the JSON Schema
@@ -77,6 +100,7 @@ class JobKind:
             "min_datasets": self.min_datasets,
             "max_datasets": self.max_datasets,
             "measured_inputs": self.measured_inputs,
+            "time_limit_s": self.time_limit_s,
             "params_schema": self.params.model_json_schema(),
             "params_defaults": self.defaults(),
             "result_schema": self.result.model_json_schema(),
@@ -94,8 +118,18 @@ def register(kind: JobKind) -> JobKind:
         raise TypeError(f"job kind {kind.name!r}: result must be a subclass of ddfs.jobs.results.Result")
     if not kind.views:
         raise ValueError(f"job kind {kind.name!r} declares no view (at least one module of ddfs.pages.figures)")
+    if TIME_LIMIT_PARAM not in kind.params.model_fields:
+        kind = replace(kind, params=_with_time_limit(kind.params, kind.time_limit_s))
     REGISTRY[kind.name] = kind
     return kind
+
+
+def _with_time_limit(params: type[Params], default_s: float) -> type[Params]:
+    """``params`` with the ``time_limit_s`` parameter every kind takes (the job form shows it)."""
+    field = Field(None, gt=0, description=f"Stop the job after this long (default {default_s:g} s; at most the server's "
+                  "ceiling, DDFS_JOB_TIME_LIMIT_MAX_S).", json_schema_extra=unit("s"))
+    return create_model(params.__name__, __base__=params, __module__=params.__module__,
+                        **{TIME_LIMIT_PARAM: (float | None, field)})
 
 
 def kinds() -> dict[str, JobKind]:

@@ -3,15 +3,20 @@
 The same function runs in the in-process pool of ``ddfs serve`` and in ``ddfs worker``
 processes. It takes ids only and opens its own sessions (STYLE.md): nothing from a request
 crosses into a job.
+
+A job never holds the store: it is claimed in one short write transaction, reads its inputs
+in one short read transaction, computes with no transaction open, and writes its result and
+its outputs in one short write transaction at the end. On SQLite (one writer at a time, for
+the whole database) anything longer made every other write wait, then fail.
 """
 
 from __future__ import annotations
 
 import logging
-import threading
 import time
 import traceback as tb
 from dataclasses import dataclass
+from typing import Callable
 
 from pydantic import BaseModel
 from sqlalchemy.exc import DBAPIError
@@ -19,8 +24,9 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from ddfs import __version__
 from ddfs.jobs.context import InputDataset, JobCancelled, JobContext, JobInputError, JobOutput
-from ddfs.jobs.registry import kinds
+from ddfs.jobs.registry import DEFAULT_TIME_LIMIT_S, TIME_LIMIT_PARAM, kinds
 from ddfs.jobs.results import validate_result
+from ddfs.science.errors import InvalidInput
 from ddfs.science.jsonable import jsonable
 from ddfs.science.rig import RigParameters, RigValidationError
 from ddfs.storage import datasets as dataset_repo
@@ -28,6 +34,7 @@ from ddfs.storage import jobs as repo
 from ddfs.storage import rigs as rig_repo
 from ddfs.storage.database import session_scope
 from ddfs.storage.models import Job
+from ddfs.settings import get_settings
 
 log = logging.getLogger("ddfs.jobs")
 
@@ -48,29 +55,10 @@ class RunOutcome:
     status: str  # succeeded | failed | cancelled | skipped | busy | lost
 
 
-def _one_line(exc: BaseException) -> str:
+def one_line(exc: BaseException) -> str:
+    """The exception's type and the first line of its message."""
     text = str(exc).strip().splitlines()
     return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
-
-
-class _Heartbeat(threading.Thread):
-    """Keeps ``heartbeat_at`` fresh from its own session while the job computes."""
-
-    def __init__(self, factory: sessionmaker[Session], job_id: int, worker_id: str, attempt: int, period_s: float):
-        super().__init__(daemon=True, name=f"heartbeat-{job_id}")
-        self.factory, self.job_id, self.worker_id, self.attempt, self.period_s = factory, job_id, worker_id, attempt, period_s
-        self.stop_event = threading.Event()
-        self.lost = False
-        self.cancel = False
-
-    def run(self) -> None:
-        while not self.stop_event.wait(self.period_s):
-            try:
-                with session_scope(self.factory, write=True) as s:
-                    owned, cancel = repo.heartbeat(s, self.job_id, worker_id=self.worker_id, attempt=self.attempt)
-                self.lost, self.cancel = not owned, cancel
-            except DBAPIError as exc:  # database away for a moment: keep computing, beat later
-                log.warning("heartbeat of job %s failed: %s", self.job_id, _one_line(exc))
 
 
 def _load_inputs(session: Session, job: Job) -> tuple[list[InputDataset], RigParameters | None]:
@@ -126,14 +114,14 @@ def _retry_db(fn, *, what: str):
             return fn()
         except DBAPIError as exc:
             if time.monotonic() > deadline:
-                log.error("%s: giving up: %s", what, _one_line(exc))
+                log.error("%s: giving up: %s", what, one_line(exc))
                 raise
-            log.warning("%s failed (%s); retrying", what, _one_line(exc))
+            log.warning("%s failed (%s); retrying", what, one_line(exc))
             time.sleep(delay)
             delay = min(delay * 2, 5.0)
 
 
-def _store_outcome(factory: sessionmaker[Session], job_id: int, worker_id: str, attempt: int, write) -> bool:
+def store_outcome(factory: sessionmaker[Session], job_id: int, worker_id: str, attempt: int, write) -> bool:
     """Run ``write(session)`` in one transaction (retried through an outage); False when the
     job was taken over by another worker and nothing was written."""
 
@@ -155,63 +143,122 @@ def stall_after_s(heartbeat_s: float | None) -> float:
     return STALL_HEARTBEATS * (heartbeat_s or 5.0)
 
 
-def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, heartbeat_s: float | None = 5.0) -> RunOutcome:
-    """Claim and run job ``job_id``. Safe to call for a job that is finished (``skipped``) or
-    that another worker owns (``busy``): it then does nothing and says so."""
+@dataclass(frozen=True)
+class Claim:
+    """A job this worker owns: the attempt its writes are conditional on, and its time limit."""
+
+    job_id: int
+    worker_id: str
+    attempt: int
+    time_limit_s: float
+
+
+def time_limit_of(kind, params: dict | None, *, ceiling_s: float) -> float:
+    """The job's time limit, s: its ``time_limit_s`` parameter, else its kind's default, and
+    never more than the administrator's ceiling (``DDFS_JOB_TIME_LIMIT_MAX_S``)."""
+    asked = (params or {}).get(TIME_LIMIT_PARAM)
+    default = kind.time_limit_s if kind is not None else DEFAULT_TIME_LIMIT_S
+    return min(float(asked) if asked else default, ceiling_s)
+
+
+def claim_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, heartbeat_s: float | None) -> Claim | RunOutcome:
+    """Take job ``job_id`` in one short transaction. A job that is finished (``skipped``) or
+    that another worker owns (``busy``) is not claimed: the outcome says which."""
     stale_after = stall_after_s(heartbeat_s)
     with session_scope(factory, write=True) as s:
         attempt = repo.claim(s, job_id, worker_id=worker_id, stale_after_s=stale_after)
-    if attempt is None:
-        with session_scope(factory, write=True) as s:
-            repo.settle_abandoned(s, stale_after_s=stale_after)
-            job = repo.get(s, job_id)
-            # Running with a fresh heartbeat: its owner may be alive, or may have died an
-            # instant ago; the caller should ask again once the heartbeat is stale.
-            busy = job is not None and job.status == "running"
-        return RunOutcome(job_id, "busy" if busy else "skipped")
+        job = repo.get(s, job_id) if attempt is not None else None
+        if job is not None:
+            limit = time_limit_of(kinds().get(job.kind), job.params, ceiling_s=get_settings().job_time_limit_max_s)
+            return Claim(job_id, worker_id, attempt, limit)
+    with session_scope(factory, write=True) as s:
+        repo.settle_abandoned(s, stale_after_s=stale_after)
+        job = repo.get(s, job_id)
+        # Running with a fresh heartbeat: its owner may be alive, or may have died an
+        # instant ago; the caller should ask again once the heartbeat is stale.
+        busy = job is not None and job.status == "running"
+    return RunOutcome(job_id, "busy" if busy else "skipped")
 
-    beat = _Heartbeat(factory, job_id, worker_id, attempt, heartbeat_s) if heartbeat_s else None
-    last_report = [0.0]
 
-    def report(fraction: float, message: str) -> None:
-        if beat is not None and beat.lost:
-            raise JobLost()
+class ProgressThrottle:
+    """Which progress reports to pass on: at most one every :data:`PROGRESS_MIN_INTERVAL_S`,
+    and always the last (fraction 1)."""
+
+    def __init__(self):
+        self.passed_at_s = -float("inf")
+
+    def due(self, fraction: float) -> bool:
         now = time.monotonic()
-        if now - last_report[0] < PROGRESS_MIN_INTERVAL_S and fraction < 1.0:
-            cancel = beat.cancel if beat is not None else False
-        else:
-            last_report[0] = now
-            try:
-                with session_scope(factory, write=True) as s:
-                    owned, cancel = repo.set_progress(s, job_id, worker_id=worker_id, attempt=attempt, progress=fraction, message=message)
-                if not owned:
-                    raise JobLost()
-            except DBAPIError as exc:
-                log.warning("progress of job %s not stored: %s", job_id, _one_line(exc))
-                cancel = beat.cancel if beat is not None else False
+        if now - self.passed_at_s < PROGRESS_MIN_INTERVAL_S and fraction < 1.0:
+            return False
+        self.passed_at_s = now
+        return True
+
+
+class ProgressWriter:
+    """``ctx.progress`` of a job run in the process that claimed it (no supervisor): each
+    report the throttle passes is written in its own short transaction, which also refreshes
+    the heartbeat and reads a cancel request."""
+
+    def __init__(self, factory: sessionmaker[Session], claim: Claim):
+        self.factory, self.claim, self.throttle = factory, claim, ProgressThrottle()
+
+    def __call__(self, fraction: float, message: str) -> None:
+        if not self.throttle.due(fraction):
+            return
+        c = self.claim
+        try:
+            with session_scope(self.factory, write=True) as s:
+                owned, cancel = repo.set_progress(s, c.job_id, worker_id=c.worker_id, attempt=c.attempt, progress=fraction,
+                                                  message=message)
+        except DBAPIError as exc:  # database away or busy for a moment: keep computing
+            log.warning("progress of job %s not stored: %s", c.job_id, one_line(exc))
+            return
+        if not owned:
+            raise JobLost()
         if cancel:
             raise JobCancelled()
 
-    def load():
-        with session_scope(factory) as s:
-            job = repo.get(s, job_id)
-            kind = kinds().get(job.kind)
-            if kind is None:
-                raise JobInputError(f"unknown job kind {job.kind!r}")
-            params = kind.params.model_validate(job.params)
-            inputs, rig = _load_inputs(s, job)
-            ctx = JobContext(job_id=job.id, kind=job.kind, params=params, datasets=inputs, rig=rig,
-                             rig_id=job.rig_id, rig_revision=job.rig_revision, report=report,
-                             job_results=_load_job_results(s, getattr(params, kind.job_inputs) if kind.job_inputs else ()),
-                             rig_revisions=_load_rig_revisions(s, job, getattr(params, kind.rig_revisions) if kind.rig_revisions else ()))
-            provenance = {"job_id": job.id, "kind": job.kind, "rig_id": job.rig_id, "rig_revision": job.rig_revision,
-                          "dataset_ids": list(job.dataset_ids), "code_version": __version__}
-            return kind, ctx, provenance
 
-    if beat is not None:
-        beat.start()
+def _load(factory: sessionmaker[Session], claim: Claim, report) -> tuple:
+    """The job's kind, context and provenance, read in one short read-only transaction."""
+    with session_scope(factory) as s:
+        job = repo.get(s, claim.job_id)
+        kind = kinds().get(job.kind)
+        if kind is None:
+            raise JobInputError(f"unknown job kind {job.kind!r}")
+        params = kind.params.model_validate(job.params)
+        inputs, rig = _load_inputs(s, job)
+        ctx = JobContext(job_id=job.id, kind=job.kind, params=params, datasets=inputs, rig=rig,
+                         rig_id=job.rig_id, rig_revision=job.rig_revision, report=report,
+                         job_results=_load_job_results(s, getattr(params, kind.job_inputs) if kind.job_inputs else ()),
+                         rig_revisions=_load_rig_revisions(s, job, getattr(params, kind.rig_revisions) if kind.rig_revisions else ()))
+        provenance = {"job_id": job.id, "kind": job.kind, "rig_id": job.rig_id, "rig_revision": job.rig_revision,
+                      "dataset_ids": list(job.dataset_ids), "code_version": __version__}
+        return kind, ctx, provenance
+
+
+def is_bad_input(exc: BaseException) -> bool:
+    """The errors that mean the job's input cannot be analysed (the user's to fix), not a bug:
+    the job context's :class:`JobInputError` and the science core's :class:`InvalidInput`,
+    both raised on purpose with a message naming the value. Any other exception (a
+    ``ValueError`` from a broadcasting bug included) is an internal error."""
+    return isinstance(exc, (JobInputError, InvalidInput))
+
+
+def run_claimed(factory: sessionmaker[Session], claim: Claim, *, report) -> RunOutcome:
+    """Run a claimed job here: read its inputs in one short read transaction, compute with no
+    transaction open, and write its result and its output datasets (their channels, encoded
+    before the transaction opens) in one short transaction at the end. ``report(fraction,
+    message)`` is ``ctx.progress``."""
+    c = claim
+
+    def finish(**outcome) -> bool:
+        return store_outcome(factory, c.job_id, c.worker_id, c.attempt,
+                              lambda s: repo.finish(s, c.job_id, worker_id=c.worker_id, attempt=c.attempt, **outcome))
+
     try:
-        kind, ctx, provenance = _retry_db(load, what=f"loading the inputs of job {job_id}")
+        kind, ctx, provenance = _retry_db(lambda: _load(factory, claim, report), what=f"loading the inputs of job {c.job_id}")
         output: JobOutput = kind.run(ctx)
         # Plain JSON only (NaN/inf, an undefined coherence at 0 Hz say, become null, as the API
         # must send them), then the kind's own result model: a result that does not match it
@@ -224,23 +271,18 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
         # store's write lock held. The transaction only copies bytes in.
         encoded = [dataset_repo.encode_channels(nd.measurement) for nd in output.datasets]
     except JobLost:
-        return RunOutcome(job_id, "lost")
+        return RunOutcome(c.job_id, "lost")
     except JobCancelled:
-        ok = _store_outcome(factory, job_id, worker_id, attempt,
-                            lambda s: repo.finish(s, job_id, worker_id=worker_id, attempt=attempt, status="cancelled", message="cancelled by request"))
-        return RunOutcome(job_id, "cancelled" if ok else "lost")
+        ok = finish(status="cancelled", message="cancelled by request")
+        return RunOutcome(c.job_id, "cancelled" if ok else "lost")
     except Exception as exc:  # noqa: BLE001 - every failure is recorded on the job, none crashes the worker
-        user_error = isinstance(exc, (JobInputError, ValueError))
-        reason = str(exc) if isinstance(exc, JobInputError) else _one_line(exc)
-        trace = None if isinstance(exc, JobInputError) else tb.format_exc()
-        if not user_error:
-            log.exception("job %s failed", job_id)
-        ok = _store_outcome(factory, job_id, worker_id, attempt,
-                            lambda s: repo.finish(s, job_id, worker_id=worker_id, attempt=attempt, status="failed", error=reason, traceback=trace, message=reason))
-        return RunOutcome(job_id, "failed" if ok else "lost")
-    finally:
-        if beat is not None:
-            beat.stop_event.set()
+        if is_bad_input(exc):  # the message is for the user; the science's names its type
+            reason, trace = (str(exc) if isinstance(exc, JobInputError) else one_line(exc)), None
+        else:
+            log.exception("job %s failed with an internal error", c.job_id)
+            reason, trace = f"internal error: {one_line(exc)}", tb.format_exc()
+        ok = finish(status="failed", error=reason, traceback=trace, message=reason)
+        return RunOutcome(c.job_id, "failed" if ok else "lost")
 
     result["provenance"] = provenance
 
@@ -250,13 +292,36 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
             ds = dataset_repo.create(
                 s, kind=nd.kind, name=nd.name, fmt="derived", original_filename=nd.filename, original=None,
                 original_sha256=None, measurement=nd.measurement, meta=dict(nd.meta), rig_id=provenance["rig_id"],
-                tags=nd.tags, source_ids=nd.source_ids or tuple(provenance["dataset_ids"]), source_job_id=job_id,
+                tags=nd.tags, source_ids=nd.source_ids or tuple(provenance["dataset_ids"]), source_job_id=c.job_id,
                 encoded=channels,
             )
             new_ids.append(ds.id)
         if new_ids:
             result["output_dataset_ids"] = new_ids
-        return repo.finish(s, job_id, worker_id=worker_id, attempt=attempt, status="succeeded", result=result,
+        return repo.finish(s, c.job_id, worker_id=c.worker_id, attempt=c.attempt, status="succeeded", result=result,
                            output_dataset_ids=new_ids, message=output.message or "done")
 
-    return RunOutcome(job_id, "succeeded" if _store_outcome(factory, job_id, worker_id, attempt, write) else "lost")
+    ok = store_outcome(factory, c.job_id, c.worker_id, c.attempt, write)
+    return RunOutcome(c.job_id, "succeeded" if ok else "lost")
+
+
+def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, heartbeat_s: float | None = 5.0,
+                job_factory: Callable[[], sessionmaker[Session]] | None = None) -> RunOutcome:
+    """Claim and run job ``job_id``. Safe to call for a job that is finished (``skipped``) or
+    that another worker owns (``busy``): it then does nothing and says so.
+
+    With ``job_factory`` (the engines: the in-process pool, ``ddfs worker``) the job runs in a
+    process of its own, forked from this one, which opens its sessions with ``job_factory()``;
+    this process supervises it (:mod:`ddfs.jobs.supervisor`): the heartbeat every
+    ``heartbeat_s``, progress, a cancel within :data:`~ddfs.jobs.supervisor.CANCEL_POLL_S`
+    and the time limit, by ending the job's process. Without it (tests, ``ddfs demo``) the job
+    runs here, and its progress reports are what see a cancel.
+    """
+    claim = claim_job(factory, job_id, worker_id=worker_id, heartbeat_s=heartbeat_s)
+    if isinstance(claim, RunOutcome):
+        return claim
+    if job_factory is None:
+        return run_claimed(factory, claim, report=ProgressWriter(factory, claim))
+    from ddfs.jobs.supervisor import supervise
+
+    return supervise(factory, claim, heartbeat_s=heartbeat_s or 5.0, job_factory=job_factory)

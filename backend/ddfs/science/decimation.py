@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ddfs.science.errors import InvalidInput
+
 
 def minmax_indices(values: np.ndarray, max_points: int) -> np.ndarray:
     """Indices (sorted, unique) of at most ``max_points`` samples that keep the envelope.
@@ -34,7 +36,7 @@ def minmax_indices(values: np.ndarray, max_points: int) -> np.ndarray:
         All indices when ``n <= max_points``.
     """
     if max_points < 4:
-        raise ValueError(f"max_points must be at least 4, got {max_points}")
+        raise InvalidInput(f"max_points must be at least 4, got {max_points}")
     n = values.shape[0]
     if n <= max_points:
         return np.arange(n, dtype=np.int64)
@@ -197,7 +199,7 @@ def from_overview(overview: Overview, start: int, stop: int, max_points: int) ->
     sample: the same envelope :func:`minmax_indices` draws from the raw record.
     """
     if max_points < 4:
-        raise ValueError(f"max_points must be at least 4, got {max_points}")
+        raise InvalidInput(f"max_points must be at least 4, got {max_points}")
     n_buckets = (max_points - 2) // 2
     usable = [lv for lv in overview.levels if (stop - start) / lv.width >= n_buckets]
     if stop - start <= max_points or not usable:

@@ -29,6 +29,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ddfs.science.errors import InvalidInput
+
 __all__ = [
     "PARAMETER_NAMES",
     "StribeckParameters",
@@ -75,16 +77,16 @@ class StribeckParameters:
         for name in PARAMETER_NAMES:
             value = float(getattr(self, name))
             if not np.isfinite(value):
-                raise ValueError(f"friction parameter {name} must be finite, got {value!r}")
+                raise InvalidInput(f"friction parameter {name} must be finite, got {value!r}")
             object.__setattr__(self, name, value)
         if self.F_C < 0.0:
-            raise ValueError(f"Coulomb friction F_C must be >= 0 N, got {self.F_C!r}")
+            raise InvalidInput(f"Coulomb friction F_C must be >= 0 N, got {self.F_C!r}")
         if self.F_S < 0.0:
-            raise ValueError(f"static friction F_S must be >= 0 N, got {self.F_S!r}")
+            raise InvalidInput(f"static friction F_S must be >= 0 N, got {self.F_S!r}")
         if self.v_s <= 0.0:
-            raise ValueError(f"Stribeck velocity v_s must be > 0 m/s, got {self.v_s!r}")
+            raise InvalidInput(f"Stribeck velocity v_s must be > 0 m/s, got {self.v_s!r}")
         if self.delta <= 0.0:
-            raise ValueError(f"Stribeck exponent delta must be > 0, got {self.delta!r}")
+            raise InvalidInput(f"Stribeck exponent delta must be > 0, got {self.delta!r}")
 
     def as_array(self) -> np.ndarray:
         """The parameters as a float64 vector in :data:`PARAMETER_NAMES` order, shape (5,)."""
@@ -95,7 +97,7 @@ class StribeckParameters:
         """Inverse of :meth:`as_array`."""
         values = np.asarray(values, dtype=np.float64)
         if values.shape != (len(PARAMETER_NAMES),):
-            raise ValueError(f"expected {len(PARAMETER_NAMES)} parameters, got shape {values.shape}")
+            raise InvalidInput(f"expected {len(PARAMETER_NAMES)} parameters, got shape {values.shape}")
         return cls(**dict(zip(PARAMETER_NAMES, (float(v) for v in values))))
 
     @classmethod
@@ -104,7 +106,7 @@ class StribeckParameters:
         since Table 1 of the paper gives none). Extra keys (``rmse``, ``stderr``...) are ignored."""
         missing = [name for name in ("F_C", "F_S", "v_s", "F_v") if name not in data]
         if missing:
-            raise ValueError(f"friction parameters lack {missing}; got keys {sorted(data)}")
+            raise InvalidInput(f"friction parameters lack {missing}; got keys {sorted(data)}")
         delta = data.get("delta", 2.0)
         return cls(
             F_C=data["F_C"], F_S=data["F_S"], v_s=data["v_s"],
@@ -123,7 +125,7 @@ class StribeckParameters:
 def _as_velocity(velocity: Any) -> np.ndarray:
     v = np.asarray(velocity, dtype=np.float64)
     if not np.all(np.isfinite(v)):
-        raise ValueError("velocity contains NaN or infinite values")
+        raise InvalidInput("velocity contains NaN or infinite values")
     return v
 
 
@@ -143,7 +145,7 @@ def friction_magnitude(speed: Any, params: StribeckParameters) -> np.ndarray:
     """
     u = _as_velocity(speed)
     if np.any(u < 0.0):
-        raise ValueError("speed must be >= 0; pass signed velocities to friction_force")
+        raise InvalidInput("speed must be >= 0; pass signed velocities to friction_force")
     stribeck = np.exp(-((u / params.v_s) ** params.delta))
     return params.F_C + (params.F_S - params.F_C) * stribeck + params.F_v * u
 
@@ -165,7 +167,7 @@ def friction_magnitude_jacobian(speed: Any, params: StribeckParameters) -> np.nd
     """
     u = _as_velocity(speed)
     if np.any(u < 0.0):
-        raise ValueError("speed must be >= 0; pass signed velocities to friction_force_jacobian")
+        raise InvalidInput("speed must be >= 0; pass signed velocities to friction_force_jacobian")
     x = u / params.v_s
     x_delta = x**params.delta
     stribeck = np.exp(-x_delta)

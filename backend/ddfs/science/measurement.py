@@ -13,6 +13,8 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
+from ddfs.science.errors import InvalidInput
+
 
 @dataclass(frozen=True)
 class Channel:
@@ -35,7 +37,7 @@ class Channel:
     def __post_init__(self) -> None:
         values = np.asarray(self.values, dtype=np.float64)
         if values.ndim != 1:
-            raise ValueError(f"channel {self.name!r} must be 1-D, got shape {values.shape}")
+            raise InvalidInput(f"channel {self.name!r} must be 1-D, got shape {values.shape}")
         object.__setattr__(self, "values", values)
 
     @property
@@ -66,7 +68,7 @@ class Measurement:
         names = [c.name for c in self.channels]
         dupes = sorted({n for n in names if names.count(n) > 1})
         if dupes:
-            raise ValueError(f"duplicate channel names: {', '.join(dupes)}")
+            raise InvalidInput(f"duplicate channel names: {', '.join(dupes)}")
 
     @classmethod
     def from_arrays(

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ddfs.science.errors import InvalidInput
+
 __all__ = ["PrintedValue", "TABLE1", "TABLE2", "TABLE3", "TABLE4", "TABLE5", "TABLE5_VARIATION", "TABLE6", "TABLE7",
            "FIGURE_TRENDS", "printed", "as_dicts", "is_paper_machine"]
 
@@ -139,7 +141,7 @@ def printed(table: str, row: str, column: str = "Value") -> PrintedValue:
     for v in TABLE1 + TABLE2:
         if v.table == table and v.row == row and (v.column == column or table == "Table 1"):
             return v
-    raise ValueError(f"no printed value {table!r} row {row!r} column {column!r}")
+    raise InvalidInput(f"no printed value {table!r} row {row!r} column {column!r}")
 
 
 def as_dicts(values) -> list[dict]:

@@ -16,6 +16,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ddfs.science.errors import InvalidInput
+
 __all__ = [
     "RigValidationError",
     "FrictionParameters",
@@ -66,7 +68,7 @@ def reflected_rotor_mass(J: float, lead: float) -> float:
     return J * (2.0 * math.pi / lead) ** 2
 
 
-class RigValidationError(ValueError):
+class RigValidationError(InvalidInput):
     """Raised when rig parameters are invalid.
 
     Attributes
@@ -463,7 +465,7 @@ class RigParameters:
         motors.<axis>.J (2 pi / lead)^2 for ``"rotor_and_lead"`` (see :data:`DRIVE_INERTIA_READINGS`).
         """
         if axis not in AXES:
-            raise ValueError(f"axis must be one of {list(AXES)}, got {axis!r}")
+            raise InvalidInput(f"axis must be one of {list(AXES)}, got {axis!r}")
         if self.drive_inertia == "reflected_mass":
             return float(self.m_r1 if axis == "y1" else self.m_r2)
         if self.drive_inertia == "rotor_and_lead":

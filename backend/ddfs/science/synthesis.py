@@ -24,6 +24,7 @@ from typing import Any, Literal, Sequence
 import numpy as np
 import scipy.linalg
 
+from ddfs.science.errors import InvalidInput
 from ddfs.science.measurement import Measurement
 
 ResponseKind = Literal["receptance", "mobility", "accelerance"]
@@ -31,7 +32,7 @@ _POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
 RIGID_BODY_TOL_RAD_S = 1e-6
 
 
-class SynthesisError(ValueError):
+class SynthesisError(InvalidInput):
     """Invalid arguments for synthesis."""
 
 

@@ -8,7 +8,7 @@ from pydantic import ValidationError
 from sqlalchemy.orm import Session
 
 from ddfs import __version__
-from ddfs.jobs.registry import kinds
+from ddfs.jobs.registry import TIME_LIMIT_PARAM, kinds
 from ddfs.jobs.results import Result
 from ddfs.services import lineage
 from ddfs.services import rigs as rig_service
@@ -18,13 +18,17 @@ from ddfs.storage import jobs as repo
 from ddfs.storage import rigs as rig_repo
 from ddfs.storage.queue import defer_in_transaction
 from ddfs.storage.models import Job
+from ddfs.settings import Settings, get_settings
 
 
 def _params_errors(exc: ValidationError) -> list[dict[str, str]]:
     return [{"field": "params." + ".".join(str(p) for p in e["loc"]) if e["loc"] else "params", "message": e["msg"]} for e in exc.errors()]
 
 
-def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequence[int], params: dict[str, Any], backend: str) -> Job:
+def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequence[int], params: dict[str, Any], backend: str,
+           settings: Settings | None = None) -> Job:
+    """Validate and queue a job (in the session's transaction); ``settings`` holds the
+    administrator's ceilings (default: :func:`get_settings`)."""
     registry = kinds()
     spec = registry.get(kind)
     if spec is None:
@@ -34,6 +38,8 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
     except ValidationError as exc:
         errors = _params_errors(exc)
         raise Invalid("; ".join(f"{e['field']}: {e['message']}" for e in errors), errors=errors) from None
+
+    _refuse_beyond_ceilings(spec, clean, settings or get_settings())
 
     ids = list(dict.fromkeys(dataset_ids))
     if len(ids) < spec.min_datasets:
@@ -69,6 +75,25 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
     if backend == "procrastinate":
         defer_in_transaction(session, job.id)
     return job
+
+
+def _refuse_beyond_ceilings(spec, params: dict[str, Any], settings: Settings) -> None:
+    """422 for a job asking more than the administrator allows: a time limit above
+    ``DDFS_JOB_TIME_LIMIT_MAX_S``, or a cost estimate above ``DDFS_JOB_MAX_VALUES`` (naming the
+    parameters that set it), before anything is stored."""
+    asked = params.get(TIME_LIMIT_PARAM)
+    if asked is not None and asked > settings.job_time_limit_max_s:
+        field = f"params.{TIME_LIMIT_PARAM}"
+        raise Invalid(f"{field}: {asked:g} s is above this server's ceiling of {settings.job_time_limit_max_s:g} s "
+                      "(DDFS_JOB_TIME_LIMIT_MAX_S)", errors=[{"field": field, "message": "above the server's ceiling"}])
+    if spec.cost is None:
+        return
+    cost = spec.cost(spec.params.model_validate(params))
+    if cost.values > settings.job_max_values:
+        fields = [f"params.{name}" for name in cost.parameters]
+        raise Invalid(f"{', '.join(fields)}: this {spec.name} job would compute {cost.what} = {cost.values:.3g} values, above "
+                      f"this server's ceiling of {settings.job_max_values:.3g} (DDFS_JOB_MAX_VALUES); make it shorter or coarser",
+                      errors=[{"field": f, "message": "the job's cost is above the server's ceiling"} for f in fields])
 
 
 def typed_result(job: Job) -> tuple[Result | None, str | None]:

@@ -118,6 +118,15 @@ def heartbeat(session: Session, job_id: int, *, worker_id: str, attempt: int) ->
     return result.rowcount == 1, cancel
 
 
+def owned_and_cancel(session: Session, job_id: int, *, worker_id: str, attempt: int) -> tuple[bool, bool]:
+    """(still owned, cancel requested), read without writing: what a job's supervisor looks at
+    between heartbeats."""
+    row = session.execute(select(Job.status, Job.worker_id, Job.attempts, Job.cancel_requested).where(Job.id == job_id)).one_or_none()
+    if row is None:
+        return False, False
+    return (row.status == "running" and row.worker_id == worker_id and row.attempts == attempt), bool(row.cancel_requested)
+
+
 def set_progress(session: Session, job_id: int, *, worker_id: str, attempt: int, progress: float, message: str) -> tuple[bool, bool]:
     result = session.execute(
         update(Job)
@@ -157,7 +166,8 @@ def finish(
 
 
 def cancel(session: Session, job: Job) -> None:
-    """Cancel a queued job at once; ask a running one to stop at its next progress report."""
+    """Cancel a queued job at once; ask a running one to stop (its supervisor ends its process
+    within a second; a job run without one stops at its next progress report)."""
     if job.status == "queued":
         job.status = "cancelled"
         job.cancel_requested = True

@@ -69,7 +69,7 @@ def submit_job(body: JobSubmit, request: Request, session: SessionDep, settings:
                idempotency_key: Annotated[str | None, Header(max_length=200)] = None):
     def run():
         job = service.submit(session=session, kind=body.kind, rig_id=body.rig_id, dataset_ids=body.dataset_ids,
-                             params=body.params, backend=settings.effective_job_backend)
+                             params=body.params, backend=settings.effective_job_backend, settings=settings)
         return _encode(job)
 
     def differences(first: dict) -> list[str]:

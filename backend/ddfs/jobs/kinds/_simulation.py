@@ -14,7 +14,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from ddfs.jobs.context import JobInputError
-from ddfs.jobs.registry import Params
+from ddfs.jobs.registry import Cost, Params
 from ddfs.jobs.results import ResultPart, unit
 from ddfs.science import control
 from ddfs.science.control.controllers import CONTROLLERS
@@ -29,6 +29,11 @@ assert set(ControllerName.__args__) == set(CONTROLLERS)  # one list of controlle
 #: Rig fields a plant or design override may change (the model's numbers and the screw lead).
 OVERRIDABLE = tuple(MODEL_FIELDS) + ("lead",)
 SERIES_POINTS = 2000
+#: The shortest control period a run takes, s: a hundredth of the paper's 0.1 ms. Below it a
+#: run is refused at submission (1e-9 s failed at run time asking 447 GiB).
+MIN_DT_S = 1e-6
+#: Values a closed-loop run computes per control period: the channels of its record.
+RUN_OUTPUTS = 12
 
 
 class SinusoidParams(Params):
@@ -124,8 +129,8 @@ class LoopParams(Params):
     plant: dict[str, float] | None = Field(
         None, description=f"Rig fields changed in the plant only (mismatch: the controller keeps the design rig): {list(OVERRIDABLE)}, SI.")
     design: dict[str, float] | None = Field(None, description="Rig fields changed in the design rig only, SI.")
-    dt_s: float = Field(control.CONTROL_PERIOD_S, gt=0, le=control.CONTROL_PERIOD_S,
-                        description="Control period (at most the paper's 0.1 ms).", json_schema_extra=unit("s"))
+    dt_s: float = Field(control.CONTROL_PERIOD_S, ge=MIN_DT_S, le=control.CONTROL_PERIOD_S,
+                        description="Control period (at most the paper's 0.1 ms, at least 1 us).", json_schema_extra=unit("s"))
     friction: bool = Field(True, description="Stribeck friction of eq. 20 on both axes.")
     current_time_constant_s: float = Field(0.0, ge=0, le=0.01, description="First-order current loop (0: ideal).",
                                            json_schema_extra=unit("s"))
@@ -139,6 +144,27 @@ class LoopParams(Params):
             if key not in OVERRIDABLE:
                 raise ValueError(f"{key!r} is not a rig field that can be changed; choose from {list(OVERRIDABLE)}")
         return value
+
+
+def run_duration_s(trajectory: SinusoidParams | MoveParams, duration_s: float | None) -> float:
+    """The simulated time of one run, s: ``duration_s``, else the trajectory's own length, one
+    period 2 pi A / (A omega) of the sinusoid, or a move's dwell, ramps, cruise and dwell (an
+    upper bound when the move is too short to reach v_max), computed without building it."""
+    if duration_s is not None:
+        return duration_s
+    t = trajectory
+    if isinstance(t, SinusoidParams):
+        return 2.0 * np.pi * t.amplitude_m / t.peak_velocity
+    ramp_s = t.v_max / t.a_max + (t.a_max / t.jerk if t.kind == "s_curve" and t.jerk else 0.0)
+    return 2.0 * t.dwell_s + 2.0 * ramp_s + t.distance_m / t.v_max
+
+
+def run_cost(dt_s: float, *, runs: int, trajectory: SinusoidParams | MoveParams, duration_s: float | None,
+             parameters: tuple[str, ...]) -> Cost:
+    """The cost of ``runs`` closed-loop runs: control periods x runs x :data:`RUN_OUTPUTS`."""
+    periods = run_duration_s(trajectory, duration_s) / dt_s
+    return Cost(values=periods * runs * RUN_OUTPUTS, parameters=parameters,
+                what=f"{periods:.3g} control periods x {runs} run(s) x {RUN_OUTPUTS} outputs")
 
 
 def check_gains(controller: str, gains: dict | None) -> None:

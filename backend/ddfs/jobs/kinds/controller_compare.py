@@ -77,4 +77,6 @@ register(JobKind(
     description="The same trajectory under several controllers (default NCCSMC vs CCSMC): maximum and average tracking and "
                 "synchronous errors, Table 7's layout, beside the paper's numbers.",
     params=ControllerCompareParams, result=ControllerCompareResult, run=run, views=("controller_compare",), needs_rig=True,
+    cost=lambda p: sim.run_cost(p.dt_s, runs=len(p.controllers), trajectory=p.trajectory, duration_s=p.duration_s,
+                                parameters=("controllers", "duration_s", "dt_s", "trajectory")),
 ))

@@ -106,10 +106,18 @@ def run(ctx: JobContext) -> JobOutput:
                                              acceleration=p.acceleration))
 
 
+def _cost(p: PitchStudyParams):
+    """Every grid point is a run of the move (the default X_g grid has Table 5's three points)."""
+    move = sim.MoveParams(distance_m=p.distance_m, v_max=p.speed, a_max=p.acceleration)
+    runs = len(p.X_g_values or (0.0, 0.0, 0.0)) * len(p.Z_g_values)
+    return sim.run_cost(p.dt_s, runs=runs, trajectory=move, duration_s=p.duration_s,
+                        parameters=("X_g_values", "Z_g_values", "duration_s", "dt_s", "distance_m", "speed"))
+
+
 register(JobKind(
     name="pitch_study", title="Pitch error over X_g and Z_g (Table 5)",
     description="Maximum pitch error theta_gx of a trapezoidal move at every X_g x Z_g grid point (parallel over the cores), "
                 "beside measured pitch_error datasets, in Table 5's layout with its two maximum-variation rows.",
     params=PitchStudyParams, result=PitchStudyResult, run=run, views=("pitch_study",), input_kinds=("pitch_error",),
-    needs_rig=True, min_datasets=0, measured_inputs=True,
+    needs_rig=True, min_datasets=0, measured_inputs=True, cost=_cost,
 ))

@@ -91,4 +91,6 @@ register(JobKind(
                 "stored as a sync_error dataset. Gains: " + sim.gain_help(),
     params=SimulateParams, result=SimulateResult, run=run, views=("simulate",), needs_rig=True,
     input_kinds=("sync_error",), min_datasets=0, max_datasets=1,
+    cost=lambda p: sim.run_cost(p.dt_s, runs=1, trajectory=p.trajectory, duration_s=p.duration_s,
+                                parameters=("duration_s", "dt_s", "trajectory")),
 ))

@@ -33,6 +33,7 @@ from ..dynamics.mac import COMPARISON_MAX_RATIO, mac, pair_by_mac
 from ..dynamics.modal import ModalResult, modes
 from ..dynamics.model import check_model
 from ..dynamics.sweep import sweep
+from ..errors import InvalidInput
 from ..identification.updating import Target, TargetMode, update_model
 from ..rig import RigParameters
 
@@ -73,7 +74,7 @@ class MeasuredMode:
 
     def __post_init__(self):
         if not (np.isfinite(self.frequency_hz) and self.frequency_hz >= 0):
-            raise ValueError(f"frequency_hz must be finite and >= 0 Hz, got {self.frequency_hz!r}")
+            raise InvalidInput(f"frequency_hz must be finite and >= 0 Hz, got {self.frequency_hz!r}")
 
 
 @dataclass(frozen=True)
@@ -297,7 +298,7 @@ def trend_curves(case: ModelCase, configs: Sequence[MeasuredConfiguration],
     list of TrendCurve
     """
     if n_points < 2:
-        raise ValueError(f"n_points must be >= 2, got {n_points!r}")
+        raise InvalidInput(f"n_points must be >= 2, got {n_points!r}")
     zs = [c.Z_g for c in configs]
     xs = [c.X_g for c in configs]
     mine = [r for r in rows if r.model == case.model and r.revision == case.revision and r.model_hz is not None]
@@ -412,17 +413,17 @@ def predict_held_out(case: ModelCase, configs: Sequence[MeasuredConfiguration], 
         A ``fit_on`` configuration that is not measured, or nothing left to predict.
     """
     if case.model != "paper":
-        raise ValueError(f"held-out prediction updates the 5-DOF 'paper' model, got model {case.model!r}")
+        raise InvalidInput(f"held-out prediction updates the 5-DOF 'paper' model, got model {case.model!r}")
     keys = [c.key for c in configs]
     for f in fit_on:
         if not any(same_configuration(tuple(map(float, f)), k) for k in keys):
-            raise ValueError(f"fit_on configuration Z_g={f[0]!r} m, X_g={f[1]!r} m is not among the measured "
+            raise InvalidInput(f"fit_on configuration Z_g={f[0]!r} m, X_g={f[1]!r} m is not among the measured "
                              f"configurations {[{'Z_g': z, 'X_g': x} for z, x in keys]}")
     is_fit = [any(same_configuration(tuple(map(float, f)), k) for f in fit_on) for k in keys]
     if all(is_fit):
-        raise ValueError("fit_on names every measured configuration: nothing is left to predict")
+        raise InvalidInput("fit_on names every measured configuration: nothing is left to predict")
     if not any(is_fit):
-        raise ValueError("fit_on must name at least one measured configuration")
+        raise InvalidInput("fit_on must name at least one measured configuration")
     fit_cfgs = [c for c, f in zip(configs, is_fit) if f]
     up = update_model(case.params, [_target(c) for c in fit_cfgs], parameters=parameters, bounds=bounds,
                       n_starts=n_starts, rng=rng if rng is not None else np.random.default_rng(0))
@@ -491,13 +492,13 @@ def compare_modes(cases: Sequence[ModelCase], configs: Sequence[MeasuredConfigur
     ModalComparison
     """
     if not cases:
-        raise ValueError("give at least one model case to compare")
+        raise InvalidInput("give at least one model case to compare")
     if not configs:
-        raise ValueError("give at least one measured configuration")
+        raise InvalidInput("give at least one measured configuration")
     for a in range(len(configs)):
         for b in range(a):
             if same_configuration(configs[a].key, configs[b].key):
-                raise ValueError(f"configuration Z_g={configs[a].Z_g} m, X_g={configs[a].X_g} m is given twice; merge its modes")
+                raise InvalidInput(f"configuration Z_g={configs[a].Z_g} m, X_g={configs[a].X_g} m is given twice; merge its modes")
     rows: list[ComparisonRow] = []
     pairings: list[dict] = []
     for case in cases:
@@ -512,7 +513,7 @@ def compare_modes(cases: Sequence[ModelCase], configs: Sequence[MeasuredConfigur
     if fit_on:
         paper_cases = [c for c in cases if c.model == "paper"]
         if not paper_cases:
-            raise ValueError("fit_on needs a 'paper' model case to update")
+            raise InvalidInput("fit_on needs a 'paper' model case to update")
         prediction = predict_held_out(paper_cases[0], configs, fit_on, parameters=update_parameters,
                                       bounds=update_bounds, n_starts=n_starts, rng=rng, corners=corners)
     return ModalComparison(rows=rows, summary=error_summary(rows), pairings=pairings, trends=trends, prediction=prediction)

@@ -34,6 +34,7 @@ from .. import paper
 from ..control import point_to_point, run, sinusoid
 from ..control.error_sources import ErrorSources, GuidewayPitch, LeadError
 from ..control.studies import fixed_gains
+from ..errors import InvalidInput
 from ..rig import RigParameters
 
 __all__ = ["PLAUSIBLE", "Calibration", "calibrate_table5", "calibrate_table6", "calibrate_table7", "calibrate"]
@@ -115,7 +116,7 @@ def calibrate_table5(params: RigParameters, rows: Sequence[Mapping] = paper.TABL
             dynamic = np.max(np.abs(before.theta_gx_dynamic)) * _DEG
             lower_by.append((r[key] - np.degrees(_seen(theta, x))) / dynamic)
     if not lower_by:
-        raise ValueError("Table 5's calibration needs rows at Z_g > 0 as well as at Z_g = 0")
+        raise InvalidInput("Table 5's calibration needs rows at Z_g > 0 as well as at Z_g = 0")
     sources = {"guideway_urad": [1e6 * theta[0], 1e6 * theta[1]], "k_bz_lower_by": [float(min(lower_by)), float(max(lower_by))]}
     within = {"guideway_urad": all(_plausible("guideway_urad", t) for t in sources["guideway_urad"]),
               "k_bz_lower_by": _plausible("k_bz_lower_by", sources["k_bz_lower_by"][1])}

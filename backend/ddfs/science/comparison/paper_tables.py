@@ -25,6 +25,7 @@ import numpy as np
 from .. import paper
 from ..dynamics.mac import mac
 from ..dynamics.modal import modes, role_of_name
+from ..errors import InvalidInput
 from ..identification.mode_identity import refit, study_identities
 from ..identification.updating import MACHINE_TOOL_BOUNDS
 from ..rig import RigParameters
@@ -320,7 +321,7 @@ def reproduce_paper(rigs: Sequence[tuple[str, RigParameters]], *,
     PaperReproduction
     """
     if not rigs:
-        raise ValueError("give at least one rig to reproduce the paper with")
+        raise InvalidInput("give at least one rig to reproduce the paper with")
     tables, predictions = [], []
     for name, params in rigs:
         tables += [_table3(name, params), _table4(name, params), _figures(name, params)]

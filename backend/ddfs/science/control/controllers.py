@@ -47,6 +47,7 @@ from typing import Callable, Mapping
 import numpy as np
 import scipy.linalg
 
+from ..errors import InvalidInput
 from ..rig import AXES, RigParameters
 from .law import ControlLaw, LawBuilder, stack
 from .plant import FrictionTable, plant_matrices, system_matrices
@@ -60,7 +61,7 @@ __all__ = [
 _POS, _VEL, _ACC, _JERK = (0, 1), (2, 3), (4, 5), (6, 7)
 
 
-class ControllerError(ValueError):
+class ControllerError(InvalidInput):
     """Unknown controller or gain, or a gain value out of range; the message names it."""
 
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InvalidInput
 from ..rig import AXES, RigParameters
 
 __all__ = ["FEEDBACK", "LeadError", "GuidewayPitch", "ErrorSources", "NO_ERRORS"]
@@ -42,7 +43,7 @@ _UM, _URAD = 1e-6, 1e-6
 def _finite(name: str, value: float) -> float:
     v = float(value)
     if not np.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        raise InvalidInput(f"{name} must be finite, got {value!r}")
     return v
 
 
@@ -72,7 +73,7 @@ class LeadError:
         for name in ("cumulative_um_per_m", "periodic_um", "phase_rad"):
             object.__setattr__(self, name, _finite(name, getattr(self, name)))
         if self.wavelength_m is not None and not (np.isfinite(self.wavelength_m) and self.wavelength_m > 0):
-            raise ValueError(f"wavelength_m must be > 0 m, got {self.wavelength_m!r}")
+            raise InvalidInput(f"wavelength_m must be > 0 m, got {self.wavelength_m!r}")
 
     @property
     def active(self) -> bool:
@@ -115,7 +116,7 @@ class GuidewayPitch:
         for name in ("offset_urad", "slope_urad_per_m", "periodic_urad", "phase_rad"):
             object.__setattr__(self, name, _finite(name, getattr(self, name)))
         if not (np.isfinite(self.wavelength_m) and self.wavelength_m > 0):
-            raise ValueError(f"wavelength_m must be > 0 m, got {self.wavelength_m!r}")
+            raise InvalidInput(f"wavelength_m must be > 0 m, got {self.wavelength_m!r}")
 
     @property
     def active(self) -> bool:
@@ -159,19 +160,19 @@ class ErrorSources:
 
     def __post_init__(self):
         if len(self.lead) != 2 or not all(isinstance(e, LeadError) for e in self.lead):
-            raise ValueError("lead must be two LeadError, one per screw (y1, y2)")
+            raise InvalidInput("lead must be two LeadError, one per screw (y1, y2)")
         object.__setattr__(self, "lead", tuple(self.lead))
         if self.feedback not in FEEDBACK:
-            raise ValueError(f"feedback must be one of {list(FEEDBACK)}, got {self.feedback!r}")
+            raise InvalidInput(f"feedback must be one of {list(FEEDBACK)}, got {self.feedback!r}")
         if len(self.design_friction) != 2:
-            raise ValueError(f"design_friction must be two fractions (y1, y2), got {self.design_friction!r}")
+            raise InvalidInput(f"design_friction must be two fractions (y1, y2), got {self.design_friction!r}")
         fr = tuple(_finite("design_friction", f) for f in self.design_friction)
         if min(fr) <= -1.0:
-            raise ValueError(f"design_friction must be > -1 (a friction of the same sign), got {fr}")
+            raise InvalidInput(f"design_friction must be > -1 (a friction of the same sign), got {fr}")
         object.__setattr__(self, "design_friction", fr)
         k = _finite("design_stiffness", self.design_stiffness)
         if k <= -1.0:
-            raise ValueError(f"design_stiffness must be > -1 (a positive stiffness), got {k}")
+            raise InvalidInput(f"design_stiffness must be > -1 (a positive stiffness), got {k}")
         object.__setattr__(self, "design_stiffness", k)
 
     @property

@@ -56,6 +56,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from ..errors import InvalidInput
 from .law import SWITCHING
 from .simd import EXP_NEG_ZERO, exp_neg, gather, matvec, tanh, tanh_needs_exp, tanh_without_exp
 
@@ -256,7 +257,7 @@ def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi
     """
     nx, nxi, ns = plant.n_state, law.n_state, law.n_sliding
     if nx > NX or nxi > NXI or ns > NS:
-        raise ValueError(f"the compiled loop takes at most {NX} plant states, {NXI} controller states and {NS} sliding "
+        raise InvalidInput(f"the compiled loop takes at most {NX} plant states, {NXI} controller states and {NS} sliding "
                          f"variables, got {nx}, {nxi}, {ns}")
     PT = np.zeros((N_PLANT_IN, NX))
     PT[:nx, :nx] = plant.Ad.T
@@ -266,7 +267,7 @@ def pack(plant, law, R: np.ndarray, noise: np.ndarray | None, x0: np.ndarray, xi
     OT[:nx, :NZ] = plant.state_sensor_matrix.T
     OT[:nx, NZ: NZ + NV] = plant.axis_velocity_matrix.T
     if np.any(OT[N_SENS_IN:]):
-        raise ValueError(f"the compiled loop's sensors read the first {N_SENS_IN} plant states only; this plant's "
+        raise InvalidInput(f"the compiled loop's sensors read the first {N_SENS_IN} plant states only; this plant's "
                          f"sensors read states {sorted(set(np.nonzero(OT)[0].tolist()))}")
     feedback = plant.errors.feedback_map()  # the readings the law uses, S_fb z
     LT = np.zeros((N_LAW_IN, N_LAW_OUT))

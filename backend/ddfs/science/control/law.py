@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InvalidInput
 from .plant import FrictionTable
 
 __all__ = ["Affine", "LawBuilder", "ControlLaw", "SWITCHING", "stack"]
@@ -191,10 +192,10 @@ class LawBuilder:
               switching: str = "none", friction_velocity: Affine | None = None, friction_hat=None,
               sliding_names: tuple[str, ...] = (), notes: dict | None = None) -> ControlLaw:
         if switching not in SWITCHING:
-            raise ValueError(f"switching must be one of {list(SWITCHING)}, got {switching!r}")
+            raise InvalidInput(f"switching must be one of {list(SWITCHING)}, got {switching!r}")
         missing = [b for b in self.slices if b not in self._next]
         if missing:
-            raise ValueError(f"state blocks without an update: {missing}")
+            raise InvalidInput(f"state blocks without an update: {missing}")
         n = self.n_xi
         Ac, Bz, Br = np.zeros((n, n)), np.zeros((n, self.n_z)), np.zeros((n, self.n_r))
         init_Z, init_R = np.zeros((n, self.n_z)), np.zeros((n, self.n_r))
@@ -203,7 +204,7 @@ class LawBuilder:
             Ac[sl], Bz[sl], Br[sl] = expr.X, expr.Z, expr.R
             if block in self._init:
                 if np.any(self._init[block].X):
-                    raise ValueError(f"state block {block!r} must be primed from z and r only")
+                    raise InvalidInput(f"state block {block!r} must be primed from z and r only")
                 init_Z[sl], init_R[sl] = self._init[block].Z, self._init[block].R
         sliding = sliding if sliding is not None else self.zero(0)
         ns = sliding.n_rows

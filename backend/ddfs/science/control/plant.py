@@ -45,6 +45,7 @@ from .. import dynamics
 from ..dynamics import location_vector, point_matrix
 from ..dynamics.frf import modal_damping_coefficients
 from ..dynamics.model import check_model, mass_matrix, model_inputs, spring_layout
+from ..errors import InvalidInput
 from ..rig import AXES, RigParameters
 from .error_sources import NO_ERRORS, ErrorSources
 
@@ -94,7 +95,7 @@ class FrictionTable:
                    F_v=[x.F_v + e for x, e in zip(f, extra_viscous)], v_eps=[v_eps, v_eps])
 
 
-class PlantError(ValueError):
+class PlantError(InvalidInput):
     """A plant that cannot be built from the given rig (names the missing or bad field)."""
 
 
@@ -117,7 +118,7 @@ class SensorModel:
     def __post_init__(self):
         std = tuple(float(s) for s in self.noise_std)
         if len(std) != len(SENSORS) or not all(np.isfinite(s) and s >= 0 for s in std):
-            raise ValueError(f"noise_std must be {len(SENSORS)} values >= 0 for {list(SENSORS)}, got {self.noise_std!r}")
+            raise InvalidInput(f"noise_std must be {len(SENSORS)} values >= 0 for {list(SENSORS)}, got {self.noise_std!r}")
         object.__setattr__(self, "noise_std", std)
 
     def steps(self, rig: RigParameters) -> np.ndarray:
@@ -133,7 +134,7 @@ class SensorModel:
         if not np.any(std > 0):
             return np.zeros((len(SENSORS), n_steps))
         if rng is None:
-            raise ValueError("sensor noise needs a numpy.random.Generator (rng)")
+            raise InvalidInput("sensor noise needs a numpy.random.Generator (rng)")
         return rng.standard_normal((len(SENSORS), n_steps)) * std[:, None]
 
 

@@ -23,6 +23,8 @@ from llvmlite import ir
 from numba.core import types
 from numba.core.extending import intrinsic
 
+from ddfs.science.errors import InvalidInput
+
 __all__ = ["matvec", "gather", "exp", "exp_neg", "tanh", "tanh_without_exp", "tanh_needs_exp", "pow2", "EXP_NEG_ZERO"]
 
 #: Widest vector chunk of :func:`matvec` (doubles); outputs are split into chunks of 8 and 4.
@@ -98,7 +100,7 @@ def gather(indices: tuple[int, ...], scale: int | None = None):
     """
     n = len(indices)
     if n % 4 or n == 0:
-        raise ValueError(f"gather takes a multiple of 4 indices, got {n}")
+        raise InvalidInput(f"gather takes a multiple of 4 indices, got {n}")
 
     @intrinsic
     def g(typingctx, out, out0, v):

@@ -19,6 +19,7 @@ from typing import Mapping
 import numpy as np
 
 from ..dynamics import default_corners, point_matrix
+from ..errors import InvalidInput
 from ..rig import RigParameters
 from .blas import single_threaded_blas
 from .controllers import CONTROLLERS, ControllerError, default_gains, design
@@ -43,7 +44,7 @@ METRICS_CHUNK = 8192
 _LIMITS = (10.0, 1e3, 1e6)
 
 
-class DivergenceError(ValueError):
+class DivergenceError(InvalidInput):
     """The closed loop diverged; the message names the step and, where it can, the gain."""
 
     def __init__(self, message: str, *, step: int, time_s: float, gain: str | None):
@@ -189,11 +190,11 @@ def loop_arguments(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng
     buffers (X, F, I, S, Y, w_end) for the whole run (None without ``allocate``)."""
     for name, dt in (("controller", law.dt), ("trajectory", trajectory.dt)):
         if abs(dt - plant.dt) > 1e-12 * plant.dt:
-            raise ValueError(f"the {name}'s period {dt!r} s differs from the plant's control period {plant.dt!r} s")
+            raise InvalidInput(f"the {name}'s period {dt!r} s differs from the plant's control period {plant.dt!r} s")
     R = trajectory.stacked()
     x0 = _initial_state(plant, R[:, 0]) if initial_state is None else np.array(initial_state, dtype=float)
     if x0.shape != (plant.n_state,):
-        raise ValueError(f"initial_state must have shape ({plant.n_state},), got {x0.shape}")
+        raise InvalidInput(f"initial_state must have shape ({plant.n_state},), got {x0.shape}")
     xi0 = law.initial_state(plant.readings(x0), R[:, 0])
     noise = plant.sensors.noise(trajectory.n_steps, rng) if any(plant.sensors.noise_std) else None
     args = pack(plant, law, R, noise, x0, xi0, _limits(plant))
@@ -275,7 +276,7 @@ def simulate(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng: np.r
 def _check_done(done: int, n: int, plant: Plant, law: ControlLaw, design_rig, gains) -> None:
     """Raise what a loop that completed ``done`` of ``n`` steps means."""
     if done < 0:
-        raise ValueError("the compiled loop refused its arguments (a packing error)")
+        raise InvalidInput("the compiled loop refused its arguments (a packing error)")
     if done < n:
         t = done * plant.dt
         gain, why = _blame(plant, law, design_rig, gains) if design_rig is not None else (None, "")

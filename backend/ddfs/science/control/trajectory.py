@@ -22,13 +22,15 @@ from functools import cached_property
 import numpy as np
 import scipy.interpolate
 
+from ddfs.science.errors import InvalidInput
+
 __all__ = ["Trajectory", "TrajectoryError", "sinusoid", "point_to_point", "from_arrays", "REFERENCE_ROWS"]
 
 #: Rows of :meth:`Trajectory.stacked`.
 REFERENCE_ROWS = ("y1", "y2", "v1", "v2", "a1", "a2", "j1", "j2")
 
 
-class TrajectoryError(ValueError):
+class TrajectoryError(InvalidInput):
     """A trajectory that cannot be built; the message names the bad value."""
 
 

@@ -21,6 +21,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from ..errors import InvalidInput
 from ..rig import RigParameters
 from .kinematics import location_vector
 from .modal import modes as _modes
@@ -87,10 +88,10 @@ def frf(params: RigParameters, *, input: str, output: str, frequency_hz,
         of a model with an undamped rigid-body mode (unbounded there).
     """
     if quantity not in QUANTITIES:
-        raise ValueError(f"quantity must be one of {list(QUANTITIES)}, got {quantity!r}")
+        raise InvalidInput(f"quantity must be one of {list(QUANTITIES)}, got {quantity!r}")
     f = np.asarray(frequency_hz, dtype=float)
     if f.ndim != 1 or not np.all(np.isfinite(f)) or np.any(f < 0):
-        raise ValueError(f"frequency_hz must be a 1-D array of finite values >= 0 Hz, got shape {f.shape}")
+        raise InvalidInput(f"frequency_hz must be a 1-D array of finite values >= 0 Hz, got shape {f.shape}")
     res = _modes(params, model=model, Z_g=Z_g, X_g=X_g)
     cfg = res.configuration
     b_in = location_vector(params, input, model=model, corners=corners, X_g=cfg["X_g"], Z_g=cfg["Z_g"])
@@ -103,7 +104,7 @@ def frf(params: RigParameters, *, input: str, output: str, frequency_hz,
     den = omega_r[None, :] ** 2 - w**2 + 1j * w * c[None, :]
     singular = (den == 0)
     if quantity != "accelerance" and np.any(singular & (participation[None, :] != 0)):
-        raise ValueError(
+        raise InvalidInput(
             f"{quantity} is unbounded at 0 Hz: the {model} model has an undamped rigid-body mode; "
             "start frequency_hz above 0 or use accelerance")
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ddfs.science.errors import InvalidInput
+
 __all__ = ["OFF_DIAGONAL_RTOL", "MAX_SWEEPS", "jacobi_eigh"]
 
 #: Iteration stops when the off-diagonal Frobenius norm of every matrix is below this
@@ -65,7 +67,7 @@ def jacobi_eigh(A: np.ndarray, *, overwrite_a: bool = False) -> tuple[np.ndarray
     """
     A = np.asarray(A, dtype=float)
     if A.ndim != 3 or A.shape[0] != A.shape[1]:
-        raise ValueError(f"jacobi_eigh needs shape (n, n, B), got {A.shape}")
+        raise InvalidInput(f"jacobi_eigh needs shape (n, n, B), got {A.shape}")
     n, _, B = A.shape
     # entries are rotated in place only if each is a writeable contiguous vector
     overwrite_a = overwrite_a and A.flags.writeable and A.strides[2] == A.itemsize

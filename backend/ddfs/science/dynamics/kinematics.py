@@ -28,6 +28,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from ..errors import InvalidInput
 from ..rig import RigParameters
 from .model import check_model
 
@@ -109,7 +110,7 @@ def location_vector(params: RigParameters, location: str, *, model: str = "paper
     name, _, direction = location.partition(".")
     direction = direction or "y"
     if name not in corner_map or direction not in DIRECTIONS:
-        raise ValueError(
+        raise InvalidInput(
             f"unknown location {location!r}: use a DOF {list(dofs)} or a corner "
             f"{sorted(corner_map)} with a direction, e.g. 'c1.z'")
     T = point_matrix(params, corner_map[name], model=model, X_g=X_g, Z_g=Z_g)
@@ -134,6 +135,6 @@ def corner_displacements(params: RigParameters, q, *, model: str = "paper",
     q = np.asarray(q)
     dofs = check_model(model)
     if q.shape[0] != len(dofs):
-        raise ValueError(f"q must have {len(dofs)} rows ({list(dofs)}), got shape {q.shape}")
+        raise InvalidInput(f"q must have {len(dofs)} rows ({list(dofs)}), got shape {q.shape}")
     corner_map = dict(corners) if corners is not None else default_corners(params)
     return {name: point_matrix(params, p, model=model, X_g=X_g, Z_g=Z_g) @ q for name, p in corner_map.items()}

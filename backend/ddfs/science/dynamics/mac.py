@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from ddfs.science.errors import InvalidInput
+
 __all__ = ["FREQUENCY_WEIGHT", "COMPARISON_MAX_RATIO", "mac", "pair_by_mac"]
 
 #: Weight of the frequency distance |ln(f_model / f_measured)| against the MAC in
@@ -51,7 +53,7 @@ def mac(phi_a, phi_b) -> np.ndarray:
     if b.ndim == 1:
         b = b[:, None]
     if a.shape[-2] != b.shape[-2]:
-        raise ValueError(f"phi_a and phi_b must have the same number of points (rows), got {a.shape[-2]} and {b.shape[-2]}")
+        raise InvalidInput(f"phi_a and phi_b must have the same number of points (rows), got {a.shape[-2]} and {b.shape[-2]}")
     cross = np.abs(np.swapaxes(a.conj(), -1, -2) @ b) ** 2
     na = np.sum(np.abs(a) ** 2, axis=-2)
     nb = np.sum(np.abs(b) ** 2, axis=-2)

@@ -24,6 +24,7 @@ from typing import Mapping
 
 import numpy as np
 
+from ..errors import InvalidInput
 from ..rig import RigParameters
 from .jacobi import jacobi_eigh
 from .model import SpringLayout, check_model, mass_diagonal, model_inputs, rigid_body_vectors, spring_layout
@@ -161,7 +162,7 @@ def _mass_columns(m: np.ndarray) -> np.ndarray:
     """The mass diagonal, batch last (n, B), checked positive; one column when the whole batch
     shares it (sweeps of geometry or stiffness), so one basis serves every point."""
     if np.any(m <= 0):
-        raise ValueError(f"masses and inertias (the mass matrix diagonal) must be > 0, got min {m.min()!r}")
+        raise InvalidInput(f"masses and inertias (the mass matrix diagonal) must be > 0, got min {m.min()!r}")
     if m.shape[1] > 1 and np.all(m == m[:, :1]):
         return m[:, :1]
     return m
@@ -278,7 +279,7 @@ def solve_eigen(M: np.ndarray, K: np.ndarray, rigid: np.ndarray | None = None) -
     Mt = np.moveaxis(M, (-2, -1), (0, 1)).reshape(n, n, B)
     Kt = np.moveaxis(K, (-2, -1), (0, 1)).reshape(n, n, B)
     if any(np.any(Mt[i, j]) for i in range(n) for j in range(n) if i != j):
-        raise ValueError("solve_eigen needs a diagonal mass matrix (both DDFS models have one)")
+        raise InvalidInput("solve_eigen needs a diagonal mass matrix (both DDFS models have one)")
     m = _mass_columns(np.array([Mt[i, i] for i in range(n)]).reshape(n, B))
     u, Q, T = _standard_basis(m, rigid)
     return _finish(_congruence(T, Kt), m, u, Q, batch)
@@ -440,7 +441,7 @@ def role_of_name(name: str, frequency_hz: float | None = None) -> str:
     torsion"`` is the pitch mode, ``"axial and torsion"`` the axial one, and ``"axial"`` at 0 Hz
     the rigid-body mode."""
     if name not in MODE_NAMES:
-        raise ValueError(f"unknown mode name {name!r}; the names are {list(MODE_NAMES)}")
+        raise InvalidInput(f"unknown mode name {name!r}; the names are {list(MODE_NAMES)}")
     base = name.replace(" and torsion", "")
     if base == "axial" and frequency_hz is not None and frequency_hz == 0.0:
         return "rigid"
@@ -516,7 +517,7 @@ class ModalResult:
         of the 5-DOF model (the 2-DOF model has only an axial and a low-order torsion mode)."""
         found = [m for m in self.modes if m.role == role]
         if not found:
-            raise ValueError(f"no {role!r} mode in the {self.model} model (roles: {[m.role for m in self.modes]})")
+            raise InvalidInput(f"no {role!r} mode in the {self.model} model (roles: {[m.role for m in self.modes]})")
         return found[0]
 
     def to_dict(self) -> dict:
@@ -553,11 +554,11 @@ def modes(params: RigParameters, *, model: str = "paper", Z_g: float | None = No
         if value is not None:
             v = float(value)
             if not np.isfinite(v):
-                raise ValueError(f"{name} must be finite, got {value!r}")
+                raise InvalidInput(f"{name} must be finite, got {value!r}")
             overrides[name] = v
     xg = overrides.get("X_g", params.X_g)
     if abs(xg) > params.L / 2:
-        raise ValueError(f"|X_g| must be <= L/2 = {params.L / 2!r} m, got {xg!r}")
+        raise InvalidInput(f"|X_g| must be <= L/2 = {params.L / 2!r} m, got {xg!r}")
     sol, layout = solve_model(model_inputs(params, overrides), model)
     role_codes, name_codes = _identify(sol, model)
     names = np.asarray(MODE_NAMES, dtype=object)[name_codes]

@@ -38,6 +38,7 @@ from typing import Mapping
 
 import numpy as np
 
+from ..errors import InvalidInput
 from ..rig import MODEL_FIELDS, RigParameters
 
 __all__ = [
@@ -68,7 +69,7 @@ def check_model(model: str) -> tuple[str, ...]:
     try:
         return DOFS[model]
     except KeyError:
-        raise ValueError(f"model must be one of {list(MODELS)}, got {model!r}") from None
+        raise InvalidInput(f"model must be one of {list(MODELS)}, got {model!r}") from None
 
 
 def model_inputs(params: RigParameters, overrides: Mapping[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
@@ -94,7 +95,7 @@ def model_inputs(params: RigParameters, overrides: Mapping[str, np.ndarray] | No
     overrides = dict(overrides or {})
     for name in overrides:
         if name not in MODEL_FIELDS:
-            raise ValueError(f"cannot override {name!r}; model fields are {list(MODEL_FIELDS)}")
+            raise InvalidInput(f"cannot override {name!r}; model fields are {list(MODEL_FIELDS)}")
     vals: dict[str, np.ndarray] = {}
     for name in MODEL_FIELDS:
         if name in overrides:
@@ -353,7 +354,7 @@ def stiffness_matrix_eq15(params: RigParameters, *, symmetric: bool = True,
         Shape (5, 5).
     """
     if params.k_e1 != params.k_e2:
-        raise ValueError(f"eq. 15 has one k_e; got k_e1={params.k_e1!r} != k_e2={params.k_e2!r}")
+        raise InvalidInput(f"eq. 15 has one k_e; got k_e1={params.k_e1!r} != k_e2={params.k_e2!r}")
     k, kbx, kbz, a = params.k_e1, params.k_bx, params.k_bz, params.a
     Xg = params.X_g if X_g is None else X_g
     Z = params.Z_g if Z_g is None else Z_g

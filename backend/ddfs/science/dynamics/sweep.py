@@ -21,6 +21,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from ..errors import InvalidInput
 from ..rig import RigParameters, RigValidationError, check_field_values
 from .modal import MODE_NAMES, dominant_signs, mode_codes, solve_model
 from .model import check_model, model_inputs
@@ -224,7 +225,7 @@ def track_modes(weighted: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     grid = weighted.shape[:-2]
     n = weighted.shape[-1]
     if len(grid) not in (1, 2):
-        raise ValueError(f"tracking needs a 1-D or 2-D grid, got grid shape {grid}")
+        raise InvalidInput(f"tracking needs a 1-D or 2-D grid, got grid shape {grid}")
     wt = np.moveaxis(weighted, (-2, -1), (0, 1))  # batch last: a view of the solver's storage
     first = wt[(slice(None), slice(None), slice(None)) + (0,) * (len(grid) - 1)]  # axis 0 (column 0)
     mac_min = np.ones(n)
@@ -269,7 +270,7 @@ def sweep(params: RigParameters, grid: Mapping[str, Sequence[float]], *, model: 
     """
     dofs = check_model(model)
     if not 1 <= len(grid) <= 2:
-        raise ValueError(f"grid must hold 1 or 2 parameters, got {list(grid)}")
+        raise InvalidInput(f"grid must hold 1 or 2 parameters, got {list(grid)}")
     names = tuple(grid)
     values = {}
     errors: list[dict] = []

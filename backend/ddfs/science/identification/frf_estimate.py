@@ -42,6 +42,7 @@ from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 
+from ddfs.science.errors import InvalidInput
 from ddfs.science.identification.spectra import (
     DetrendSpec,
     SegmentSpectra,
@@ -58,7 +59,7 @@ FREQUENCY_CHANNEL = "frequency"
 SEPARATOR = "__"
 
 
-class FrfEstimateError(ValueError):
+class FrfEstimateError(InvalidInput):
     """Invalid arguments for FRF estimation or FRF channel parsing."""
 
 

@@ -47,12 +47,13 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import scipy.fft
 
+from ddfs.science.errors import InvalidInput
 from ddfs.science.identification.frf_estimate import Estimator, FrfEstimate, frf_from_spectra
 from ddfs.science.identification.spectra import SegmentSpectra
 from ddfs.science.measurement import Measurement
 
 
-class HammerError(ValueError):
+class HammerError(InvalidInput):
     """Invalid arguments or records for impact-test processing."""
 
 

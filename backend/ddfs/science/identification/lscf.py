@@ -36,11 +36,13 @@ from typing import Literal
 import numpy as np
 import scipy.linalg
 
+from ddfs.science.errors import InvalidInput
+
 FrfKind = Literal["receptance", "mobility", "accelerance"]
 FRF_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
 
 
-class LscfError(ValueError):
+class LscfError(InvalidInput):
     """Invalid arguments for LSCF, stabilisation or LSFD."""
 
 

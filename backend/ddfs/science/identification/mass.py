@@ -28,6 +28,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 from scipy import stats
 
+from ddfs.science.errors import InvalidInput
 from ddfs.science.friction_model import StribeckParameters, friction_force
 from ddfs.science.identification.friction import FrictionAxesFit, FrictionFit, axis_masks, find_constant_segments
 from ddfs.science.identification.friction.arguments import check_time, vectors
@@ -149,11 +150,11 @@ def _friction_of_axis(friction: FrictionSource, name: str) -> Callable[[np.ndarr
     if isinstance(friction, FrictionAxesFit):
         friction = friction.axes
     if not isinstance(friction, Mapping):
-        raise ValueError(
+        raise InvalidInput(
             f"friction must be a FrictionAxesFit or a mapping axis -> parameters, got {type(friction).__name__}"
         )
     if name not in friction:
-        raise ValueError(f"friction parameters lack axis {name!r}; got {sorted(friction)}")
+        raise InvalidInput(f"friction parameters lack axis {name!r}; got {sorted(friction)}")
     entry = friction[name]
     if isinstance(entry, FrictionFit):
         return entry.force
@@ -165,7 +166,7 @@ def _friction_of_axis(friction: FrictionSource, name: str) -> Callable[[np.ndarr
             negative = StribeckParameters.from_dict(entry["negative"])
             return lambda v: np.where(v < 0.0, friction_force(v, negative), friction_force(v, positive))
         return lambda v: friction_force(v, positive)
-    raise ValueError(f"friction[{name!r}] has unsupported type {type(entry).__name__}")
+    raise InvalidInput(f"friction[{name!r}] has unsupported type {type(entry).__name__}")
 
 
 def _phases(
@@ -241,7 +242,7 @@ def identify_mass(
     for name, value in (("min_acceleration_fraction", min_acceleration_fraction),
                         ("min_speed_fraction", min_speed_fraction)):
         if not 0.0 <= value < 1.0:
-            raise ValueError(f"{name} must lie in [0, 1), got {value!r}")
+            raise InvalidInput(f"{name} must lie in [0, 1), got {value!r}")
     masks = axis_masks(arrays["axis"], axes)
     results: dict[str, AxisMass] = {}
     warnings: list[str] = []
@@ -252,7 +253,7 @@ def identify_mass(
         phases = _axis_phases(a, v, window=window, rel_tolerance=rel_tolerance, min_samples=min_samples,
                               min_acceleration_fraction=min_acceleration_fraction, min_speed_fraction=min_speed_fraction)
         if not phases:
-            raise ValueError(f"no constant-acceleration phase found for axis {name!r}")
+            raise InvalidInput(f"no constant-acceleration phase found for axis {name!r}")
         results[name] = _axis_mass(name, a, v, f, phases, friction_of=friction_of, fit_offset=fit_offset, warnings=warnings)
     return MassFit(axes=results, warnings=tuple(warnings))
 
@@ -283,7 +284,7 @@ def _axis_mass(name: str, a: np.ndarray, v: np.ndarray, f: np.ndarray, phases: l
     residual = net - design @ coef
     dof = index.size - design.shape[1]
     if dof <= 0:
-        raise ValueError(f"axis {name!r}: {index.size} samples cannot fit {design.shape[1]} unknowns")
+        raise InvalidInput(f"axis {name!r}: {index.size} samples cannot fit {design.shape[1]} unknowns")
     cov = np.linalg.inv(design.T @ design) * float(residual @ residual) / dof
     stderr = float(np.sqrt(cov[0, 0]))
     phase_masses = []

@@ -33,6 +33,7 @@ from typing import Any, Literal, Sequence
 import numpy as np
 
 from ddfs.science.dynamics.mac import mac
+from ddfs.science.errors import InvalidInput
 from ddfs.science.identification.lscf import (
     FRF_POWER,
     FrfKind,
@@ -51,7 +52,7 @@ from ddfs.science.identification.pole_selection import StabilisationDiagram, Sta
 AUTO_ORDERS = (32, 48, 64, 96, 128, 160)
 
 
-class ModalExtractError(ValueError):
+class ModalExtractError(InvalidInput):
     """Invalid arguments for modal extraction."""
 
 

@@ -40,6 +40,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..dynamics.modal import MODE_ROLES, modes
+from ..errors import InvalidInput
 from ..rig import RigParameters
 from .updating import Target, TargetMode, UpdateResult, target_role, update_model
 
@@ -169,7 +170,7 @@ def identity_hypotheses(params: RigParameters, frequencies_hz: Sequence[float], 
     freqs = [float(f) for f in frequencies_hz]
     elastic = [r for r in MODE_ROLES if r != "rigid"]
     if not freqs or len(freqs) > len(elastic) or min(freqs) <= 0:
-        raise ValueError(f"give 1 to {len(elastic)} measured elastic frequencies > 0 Hz, got {freqs}")
+        raise InvalidInput(f"give 1 to {len(elastic)} measured elastic frequencies > 0 Hz, got {freqs}")
     exact, tried = [], 0
     for roles in itertools.permutations(elastic, len(freqs)):
         if not _torsion_in_order(freqs, roles):
@@ -258,14 +259,14 @@ def study_identities(params: RigParameters, frequencies_hz: Sequence[float], *, 
     found, tried = identity_hypotheses(params, freqs, Z_g=Z_g, X_g=X_g, parameters=parameters, ties=ties,
                                        bounds=bounds, n_starts=n_starts, seed=seed)
     if not found:
-        raise ValueError(f"no assignment of {freqs} Hz to the model's mode identities is fitted exactly by "
+        raise InvalidInput(f"no assignment of {freqs} Hz to the model's mode identities is fitted exactly by "
                          f"{list(parameters)} ({tried} tried)")
     sec = None
     if second is not None:
         sec = {"Z_g": float(second["Z_g"]), "X_g": float(second.get("X_g", X_g)),
                "modes": {target_role(TargetMode(float(f), name)): float(f) for name, f in second["modes"].items()}}
         if abs(sec["X_g"] - X_g) > 1e-9:
-            raise ValueError(f"the second height must be measured at the same X_g ({X_g} m), got {sec['X_g']} m")
+            raise InvalidInput(f"the second height must be measured at the same X_g ({X_g} m), got {sec['X_g']} m")
     tests = []
     for h in found:
         entry = {"prior_distance": prior_distance(h, freqs, params, Z_g=Z_g, X_g=X_g),

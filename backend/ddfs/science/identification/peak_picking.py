@@ -19,8 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
+from ddfs.science.errors import InvalidInput
 
-class PeakPickingError(ValueError):
+
+class PeakPickingError(InvalidInput):
     """Invalid arguments for peak picking."""
 
 

@@ -27,10 +27,12 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
+from ddfs.science.errors import InvalidInput
+
 DetrendSpec = Literal["constant", "linear"] | Callable[[np.ndarray], np.ndarray] | bool | None
 
 
-class SpectraError(ValueError):
+class SpectraError(InvalidInput):
     """Invalid arguments for spectral estimation."""
 
 

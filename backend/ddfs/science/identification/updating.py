@@ -47,6 +47,7 @@ from ..dynamics.kinematics import location_vector
 from ..dynamics.mac import COMPARISON_MAX_RATIO, mac, pair_by_mac
 from ..dynamics.modal import MODE_NAMES, MODE_ROLES, classify_modes, mode_roles, role_of_name, solve_model
 from ..dynamics.model import check_model, model_inputs
+from ..errors import InvalidInput
 from ..rig import RigParameters
 
 __all__ = ["FITTABLE", "TargetMode", "Target", "UpdateResult", "update_model", "identifiability",
@@ -87,7 +88,7 @@ def target_role(mode: "TargetMode") -> str:
         return role_of_name(mode.name, mode.frequency_hz)
     if mode.name in MODE_ROLES:
         return mode.name
-    raise ValueError(f"pairing 'role' needs every measured mode named by a role {list(MODE_ROLES)} or a mode name "
+    raise InvalidInput(f"pairing 'role' needs every measured mode named by a role {list(MODE_ROLES)} or a mode name "
                      f"{list(MODE_NAMES)}, got {mode.name!r} at {mode.frequency_hz!r} Hz")
 
 #: Two solutions differ when some parameter differs by more than this in log (about 1 %).
@@ -113,7 +114,7 @@ class TargetMode:
 
     def __post_init__(self):
         if not (np.isfinite(self.frequency_hz) and self.frequency_hz >= 0):
-            raise ValueError(f"frequency_hz must be finite and >= 0 Hz, got {self.frequency_hz!r}")
+            raise InvalidInput(f"frequency_hz must be finite and >= 0 Hz, got {self.frequency_hz!r}")
 
 
 @dataclass(frozen=True)
@@ -128,7 +129,7 @@ class Target:
 
     def __post_init__(self):
         if self.pairing is not None and self.pairing not in PAIRINGS:
-            raise ValueError(f"pairing must be one of {list(PAIRINGS)} or None, got {self.pairing!r}")
+            raise InvalidInput(f"pairing must be one of {list(PAIRINGS)} or None, got {self.pairing!r}")
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Target":
@@ -252,7 +253,7 @@ class _Problem:
         for i, j in zip(zero_t, rigid):
             out[i] = j
         if len(el_t) > len(elastic):
-            raise ValueError(f"configuration {c} has {len(el_t)} elastic measured modes but the model has only {len(elastic)}")
+            raise InvalidInput(f"configuration {c} has {len(el_t)} elastic measured modes but the model has only {len(elastic)}")
         rows = self.shape_rows[c]
         forced = target.pairing
         if forced == "role":
@@ -262,7 +263,7 @@ class _Problem:
                 out[i] = j
             return out, "order"
         if forced == "mac" and not all(rows[i] is not None for i in el_t):
-            raise ValueError(f"configuration {c}: pairing 'mac' needs a shape on every elastic measured mode")
+            raise InvalidInput(f"configuration {c}: pairing 'mac' needs a shape on every elastic measured mode")
         if el_t and all(rows[i] is not None for i in el_t) and forced in (None, "mac"):
             S = np.zeros((len(el_t), len(elastic)))
             for a, i in enumerate(el_t):
@@ -300,12 +301,12 @@ class _Problem:
         wanted = ["rigid" if m.name is None and m.frequency_hz == 0.0 else target_role(m) for m in self.targets[c].modes]
         doubled = sorted({r for r in wanted if wanted.count(r) > 1})
         if doubled:
-            raise ValueError(f"configuration {c}: pairing 'role' names {doubled} for more than one measured mode")
+            raise InvalidInput(f"configuration {c}: pairing 'role' names {doubled} for more than one measured mode")
         have = [MODE_ROLES[k] for k in roles]
         out = [-1] * len(wanted)
         for i, role in enumerate(wanted):
             if role not in have:
-                raise ValueError(f"configuration {c}: the {self.model} model has no {role!r} mode (it has {have})")
+                raise InvalidInput(f"configuration {c}: the {self.model} model has no {role!r} mode (it has {have})")
             out[i] = have.index(role)
         return out
 
@@ -420,29 +421,29 @@ def _checked_inputs(params: RigParameters, targets: Sequence[Target], *, paramet
     fitted fields, the ties and the targets (dicts read as :class:`Target`)."""
     names = list(parameters)
     if not names:
-        raise ValueError("parameters must name at least one field to fit")
+        raise InvalidInput("parameters must name at least one field to fit")
     for n in names:
         if n not in FITTABLE:
-            raise ValueError(f"cannot fit {n!r}; fittable fields are {list(FITTABLE)}")
+            raise InvalidInput(f"cannot fit {n!r}; fittable fields are {list(FITTABLE)}")
     if len(set(names)) != len(names):
-        raise ValueError(f"parameters must be distinct, got {names}")
+        raise InvalidInput(f"parameters must be distinct, got {names}")
     ties = dict(ties or {})
     for tied, source in ties.items():
         if tied not in FITTABLE or tied in names:
-            raise ValueError(f"cannot tie {tied!r}: it must be a fittable field that is not itself fitted")
+            raise InvalidInput(f"cannot tie {tied!r}: it must be a fittable field that is not itself fitted")
         if source not in names:
-            raise ValueError(f"cannot tie {tied!r} to {source!r}: {source!r} is not among the fitted parameters {names}")
+            raise InvalidInput(f"cannot tie {tied!r} to {source!r}: {source!r} is not among the fitted parameters {names}")
     if not (np.isfinite(shape_weight) and shape_weight >= 0):
-        raise ValueError(f"shape_weight must be finite and >= 0, got {shape_weight!r}")
+        raise InvalidInput(f"shape_weight must be finite and >= 0, got {shape_weight!r}")
     targets = [t if isinstance(t, Target) else Target.from_dict(t) for t in targets]
     if not targets or not any(m.frequency_hz > 0 for t in targets for m in t.modes):
-        raise ValueError("targets must hold at least one measured mode with frequency > 0 Hz")
+        raise InvalidInput("targets must hold at least one measured mode with frequency > 0 Hz")
     if n_starts < 1:
-        raise ValueError(f"n_starts must be >= 1, got {n_starts!r}")
+        raise InvalidInput(f"n_starts must be >= 1, got {n_starts!r}")
     for t in targets:
         xg = params.X_g if t.X_g is None else t.X_g
         if abs(xg) > params.L / 2:
-            raise ValueError(f"target {t.label!r}: |X_g| must be <= L/2 = {params.L / 2!r} m, got {xg!r}")
+            raise InvalidInput(f"target {t.label!r}: |X_g| must be <= L/2 = {params.L / 2!r} m, got {xg!r}")
     return names, ties, targets
 
 
@@ -454,7 +455,7 @@ def _log_bounds(params: RigParameters, names: list[str],
     lo = np.array([(bounds or {}).get(n, (v / DEFAULT_BOUND_FACTOR, v * DEFAULT_BOUND_FACTOR))[0] for n, v in zip(names, p0)], dtype=float)
     hi = np.array([(bounds or {}).get(n, (v / DEFAULT_BOUND_FACTOR, v * DEFAULT_BOUND_FACTOR))[1] for n, v in zip(names, p0)], dtype=float)
     if np.any(lo <= 0) or np.any(hi <= lo):
-        raise ValueError(f"bounds must satisfy 0 < low < high, got {dict(zip(names, zip(lo, hi)))}")
+        raise InvalidInput(f"bounds must satisfy 0 < low < high, got {dict(zip(names, zip(lo, hi)))}")
     return p0, np.log(lo), np.log(hi)
 
 

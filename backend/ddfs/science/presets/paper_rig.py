@@ -31,6 +31,7 @@ from typing import Callable
 import numpy as np
 
 from .. import paper
+from ..errors import InvalidInput
 from ..identification.updating import MACHINE_TOOL_BOUNDS, Target, TargetMode, UpdateResult, update_model
 from ..rig import RigParameters, reflected_rotor_mass
 from .table3_shapes import TABLE3_SHAPE_USE, printed_shape
@@ -164,7 +165,7 @@ def preset(name: str) -> RigParameters:
     try:
         return PRESETS[name][0]()
     except KeyError:
-        raise ValueError(f"unknown preset {name!r}; presets are {list(PRESETS)}") from None
+        raise InvalidInput(f"unknown preset {name!r}; presets are {list(PRESETS)}") from None
 
 
 def paper_preset_provenance(name: str = "paper") -> dict:
@@ -178,7 +179,7 @@ def paper_preset_provenance(name: str = "paper") -> dict:
         entry with the fit's cost, residuals, MACs, identifiability and alternatives.
     """
     if name not in PRESETS:
-        raise ValueError(f"unknown preset {name!r}; presets are {list(PRESETS)}")
+        raise InvalidInput(f"unknown preset {name!r}; presets are {list(PRESETS)}")
     reflected = name == "paper"
     rig = preset(name)
     fit = paper_preset_fit() if reflected else paper_preset_nut_mass_fit()

@@ -6,6 +6,7 @@ from typing import Mapping
 
 import numpy as np
 
+from ..errors import InvalidInput
 from ..friction_model import StribeckParameters, friction_force
 from ..measurement import Measurement
 from ..rig import RigParameters
@@ -24,10 +25,10 @@ def friction_truth(params: RigParameters, friction: Mapping[str, StribeckParamet
     if friction is not None:
         missing = [a for a in AXES if a not in friction]
         if missing:
-            raise ValueError(f"friction must give both axes {list(AXES)}; missing {missing}")
+            raise InvalidInput(f"friction must give both axes {list(AXES)}; missing {missing}")
         return {a: friction[a] if isinstance(friction[a], StribeckParameters) else StribeckParameters.from_dict(friction[a]) for a in AXES}
     if params.friction is None:
-        raise ValueError("the rig has no friction parameters; pass friction={'y1': ..., 'y2': ...}")
+        raise InvalidInput("the rig has no friction parameters; pass friction={'y1': ..., 'y2': ...}")
     return {a: StribeckParameters.from_dict(params.friction[a].to_dict()) for a in AXES}
 
 
@@ -43,7 +44,7 @@ def equivalent_masses(params: RigParameters) -> dict[str, float]:
 
 def _check_speeds(v_min: float, v_max: float) -> None:
     if not 0 < v_min < v_max:
-        raise ValueError(f"need 0 < v_min ({v_min!r}) < v_max ({v_max!r}) m/s")
+        raise InvalidInput(f"need 0 < v_min ({v_min!r}) < v_max ({v_max!r}) m/s")
 
 
 def friction_points(params: RigParameters, rng: np.random.Generator, *, friction=None,
@@ -58,7 +59,7 @@ def friction_points(params: RigParameters, rng: np.random.Generator, *, friction
     """
     _check_speeds(v_min, v_max)
     if n_per_direction < 2:
-        raise ValueError(f"n_per_direction must be >= 2, got {n_per_direction!r}")
+        raise InvalidInput(f"n_per_direction must be >= 2, got {n_per_direction!r}")
     truth = friction_truth(params, friction)
     speeds = np.geomspace(v_min, v_max, n_per_direction)
     v = np.concatenate([speeds, -speeds]) if both_directions else speeds
@@ -94,9 +95,9 @@ def friction_plateau_run(params: RigParameters, rng: np.random.Generator, *, fri
         speeds = np.concatenate([[5e-4, 1e-3, 2e-3], np.geomspace(PAPER_MIN_SPEED, PAPER_MAX_SPEED, 9)])
     speeds = np.asarray(speeds, dtype=float)
     if speeds.ndim != 1 or speeds.size < 1 or np.any(speeds <= 0):
-        raise ValueError(f"speeds must be positive m/s values, got {speeds!r}")
+        raise InvalidInput(f"speeds must be positive m/s values, got {speeds!r}")
     if sample_rate_hz <= 0 or hold_s <= 0 or travel_m <= 0 or acceleration <= 0:
-        raise ValueError("sample_rate_hz, hold_s, travel_m and acceleration must be > 0")
+        raise InvalidInput("sample_rate_hz, hold_s, travel_m and acceleration must be > 0")
     dt = 1.0 / sample_rate_hz
     masses = equivalent_masses(params)
     pieces_v, pieces_a, pieces_axis = [], [], []

@@ -6,6 +6,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..errors import InvalidInput
 from ..rig import RigParameters
 from ..synthesis import ModalModel, synthesize_hammer_record
 from .linear import ModalSimulator
@@ -48,9 +49,9 @@ def hammer_test(params: RigParameters, rng: np.random.Generator, *, hit: str = "
         the hit that bounced, or None.
     """
     if n_hits < 1:
-        raise ValueError(f"n_hits must be >= 1, got {n_hits!r}")
+        raise InvalidInput(f"n_hits must be >= 1, got {n_hits!r}")
     if not 0 <= double_hit_probability <= 1:
-        raise ValueError(f"double_hit_probability must be in [0, 1], got {double_hit_probability!r}")
+        raise InvalidInput(f"double_hit_probability must be in [0, 1], got {double_hit_probability!r}")
     rig = params.with_changes(Z_g=params.Z_g if Z_g is None else Z_g, X_g=params.X_g if X_g is None else X_g)
     sim = ModalSimulator.build(rig, sample_rate_hz)
     acc = accelerometer_channels(accelerometer_directions)

@@ -29,6 +29,7 @@ import scipy.signal
 
 from ..dynamics import location_vector, modes
 from ..dynamics.frf import modal_damping_coefficients
+from ..errors import InvalidInput
 from ..rig import RigParameters
 
 __all__ = ["ModalSimulator", "QUANTITY_ROWS"]
@@ -64,13 +65,13 @@ class ModalSimulator:
     def build(cls, params: RigParameters, sample_rate_hz: float) -> "ModalSimulator":
         """Modes of ``params`` at its own ``Z_g``/``X_g`` (use ``params.with_changes`` to move them)."""
         if not (np.isfinite(sample_rate_hz) and sample_rate_hz > 0):
-            raise ValueError(f"sample_rate_hz must be > 0, got {sample_rate_hz!r}")
+            raise InvalidInput(f"sample_rate_hz must be > 0, got {sample_rate_hz!r}")
         res = modes(params)
         omega = 2.0 * np.pi * np.asarray(res.frequencies_hz, dtype=float)
         omega[0] = 0.0 if res.frequencies_hz[0] == 0.0 else omega[0]
         nyquist = np.pi * sample_rate_hz
         if omega.max() >= nyquist:
-            raise ValueError(f"sample_rate_hz {sample_rate_hz!r} is below twice the highest natural frequency "
+            raise InvalidInput(f"sample_rate_hz {sample_rate_hz!r} is below twice the highest natural frequency "
                              f"({omega.max() / 2 / np.pi:.1f} Hz)")
         return cls(params=params, sample_rate_hz=float(sample_rate_hz), omega_r=omega,
                    c_r=modal_damping_coefficients(params, omega), shapes=np.asarray(res.shapes, dtype=float))
@@ -92,7 +93,7 @@ class ModalSimulator:
             return location_vector(p, location, X_g=p.X_g, Z_g=p.Z_g)
         b = np.asarray(location, dtype=float)
         if b.shape != (self.shapes.shape[0],):
-            raise ValueError(f"a location vector must have shape ({self.shapes.shape[0]},), got {b.shape}")
+            raise InvalidInput(f"a location vector must have shape ({self.shapes.shape[0]},), got {b.shape}")
         return b
 
     def _mode_filters(self, r: int) -> tuple[np.ndarray, np.ndarray]:
@@ -124,17 +125,17 @@ class ModalSimulator:
             Shape (n_out, n_t).
         """
         if not forces:
-            raise ValueError("forces must name at least one input location")
+            raise InvalidInput("forces must name at least one input location")
         arrays = [np.asarray(f, dtype=float) for f in forces.values()]
         n_t = arrays[0].shape[0]
         if any(a.shape != (n_t,) for a in arrays):
-            raise ValueError(f"every force must be 1-D of one length, got {[a.shape for a in arrays]}")
+            raise InvalidInput(f"every force must be 1-D of one length, got {[a.shape for a in arrays]}")
         b_in = np.array([self.location(np.asarray(k) if isinstance(k, tuple) else k) for k in forces])
         modal_force = (b_in @ self.shapes).T @ np.vstack(arrays)  # (n_modes, n_t)
         rows = []
         for loc, quantity in outputs:
             if quantity not in QUANTITY_ROWS:
-                raise ValueError(f"quantity must be one of {list(QUANTITY_ROWS)}, got {quantity!r}")
+                raise InvalidInput(f"quantity must be one of {list(QUANTITY_ROWS)}, got {quantity!r}")
             rows.append((self.location(loc) @ self.shapes, QUANTITY_ROWS[quantity]))
         out = np.zeros((len(rows), n_t))
         for r in range(self.shapes.shape[1]):

@@ -7,6 +7,7 @@ from typing import Sequence
 import numpy as np
 
 from .. import control
+from ..errors import InvalidInput
 from ..friction_model import friction_force
 from ..measurement import Measurement
 from ..rig import RigParameters
@@ -31,7 +32,7 @@ def trapezoid_profile(distance_m: float, v_max: float, acceleration: float, samp
         m/s^2, m/s, m; shape (n,).
     """
     if not (distance_m > 0 and v_max > 0 and acceleration > 0 and sample_rate_hz > 0):
-        raise ValueError(f"distance_m, v_max, acceleration and sample_rate_hz must be > 0, got "
+        raise InvalidInput(f"distance_m, v_max, acceleration and sample_rate_hz must be > 0, got "
                          f"{distance_m!r}, {v_max!r}, {acceleration!r}, {sample_rate_hz!r}")
     dt = 1.0 / sample_rate_hz
     v_peak = min(v_max, np.sqrt(distance_m * acceleration))
@@ -69,7 +70,7 @@ def accel_run(params: RigParameters, rng: np.random.Generator, *, friction=None,
     truth_f = friction_truth(params, friction)
     masses = equivalent_masses(params)
     if not accelerations or any(a <= 0 for a in accelerations):
-        raise ValueError(f"accelerations must be positive m/s^2 values, got {accelerations!r}")
+        raise InvalidInput(f"accelerations must be positive m/s^2 values, got {accelerations!r}")
     pieces = {k: [] for k in ("axis", "a", "v")}
     for k, ax in enumerate(AXES):
         for level in accelerations:

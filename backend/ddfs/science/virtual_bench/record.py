@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InvalidInput
 from ..jsonable import jsonable
 
 from ..dynamics import modes
@@ -74,7 +75,7 @@ def modal_truth(params: RigParameters) -> dict[str, Any]:
 def add_noise(values: np.ndarray, percent: float, rng: np.random.Generator) -> np.ndarray:
     """Additive white Gaussian noise with a standard deviation of ``percent`` of the RMS of ``values``."""
     if percent < 0:
-        raise ValueError(f"noise percent must be >= 0, got {percent!r}")
+        raise InvalidInput(f"noise percent must be >= 0, got {percent!r}")
     values = np.asarray(values, dtype=float)
     rms = float(np.sqrt(np.mean(values**2))) if values.size else 0.0
     return values + rng.standard_normal(values.shape) * rms * percent / 100.0
@@ -83,5 +84,5 @@ def add_noise(values: np.ndarray, percent: float, rng: np.random.Generator) -> n
 def quantise(values: np.ndarray, step: float) -> np.ndarray:
     """Round to the sensor's resolution ``step`` (e.g. 1e-7 m for a 0.1 um grating scale)."""
     if not step > 0:
-        raise ValueError(f"quantisation step must be > 0, got {step!r}")
+        raise InvalidInput(f"quantisation step must be > 0, got {step!r}")
     return np.round(np.asarray(values, dtype=float) / step) * step

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..control.plant import ENCODER_BITS, GRATING_RESOLUTION_M
 from ..dynamics import point_matrix
+from ..errors import InvalidInput
 from ..rig import RigParameters
 
 __all__ = ["GRATING_RESOLUTION_M", "ENCODER_BITS", "encoder_resolution", "scale_vector", "accelerometer_channels",
@@ -39,7 +40,7 @@ def encoder_resolution(params: RigParameters) -> float:
 def scale_vector(params: RigParameters, axis: str) -> np.ndarray:
     """b (shape (5,)) with b . q = stage y at the grating scale of ``axis`` (``"y1"`` or ``"y2"``)."""
     if axis not in ("y1", "y2"):
-        raise ValueError(f"axis must be 'y1' or 'y2', got {axis!r}")
+        raise InvalidInput(f"axis must be 'y1' or 'y2', got {axis!r}")
     x = -params.L / 2.0 if axis == "y1" else params.L / 2.0
     return point_matrix(params, (x, 0.0, 0.0))[1]
 
@@ -48,5 +49,5 @@ def accelerometer_channels(directions=DIRECTIONS) -> dict[str, str]:
     """Channel name -> corner location (``"acc_c1_z"`` -> ``"c1.z"``)."""
     for d in directions:
         if d not in DIRECTIONS:
-            raise ValueError(f"direction must be one of {DIRECTIONS}, got {d!r}")
+            raise InvalidInput(f"direction must be one of {DIRECTIONS}, got {d!r}")
     return {f"acc_{c}_{d}": f"{c}.{d}" for c in CORNERS for d in directions}

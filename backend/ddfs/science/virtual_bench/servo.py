@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import control
+from ..errors import InvalidInput
 from ..measurement import Measurement
 from ..rig import RigParameters
 from .record import BenchRecord
@@ -28,7 +29,7 @@ def record_every(sample_rate_hz: float, dt: float = control.CONTROL_PERIOD_S) ->
     """How many control periods make one recorded sample (the recording rate divides 10 kHz)."""
     step = int(round(1.0 / (sample_rate_hz * dt)))
     if step < 1 or abs(step * sample_rate_hz * dt - 1.0) > 1e-9:
-        raise ValueError(f"sample_rate_hz must divide the control rate {1.0 / dt:g} Hz, got {sample_rate_hz!r}")
+        raise InvalidInput(f"sample_rate_hz must divide the control rate {1.0 / dt:g} Hz, got {sample_rate_hz!r}")
     return step
 
 

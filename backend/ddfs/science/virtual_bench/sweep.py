@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import scipy.signal
 
+from ..errors import InvalidInput
 from ..measurement import Measurement
 from ..rig import RigParameters
 from .linear import ModalSimulator
@@ -77,11 +78,11 @@ def sweep_sine_run(params: RigParameters, rng: np.random.Generator, *, excitatio
         ``meta.inputs`` are the excited force channels, ``meta.outputs`` every response.
     """
     if excitation not in EXCITATIONS:
-        raise ValueError(f"excitation must be one of {list(EXCITATIONS)}, got {excitation!r}")
+        raise InvalidInput(f"excitation must be one of {list(EXCITATIONS)}, got {excitation!r}")
     if not 0 < f_start_hz < f_stop_hz < sample_rate_hz / 2:
-        raise ValueError(f"need 0 < f_start_hz ({f_start_hz!r}) < f_stop_hz ({f_stop_hz!r}) < sample_rate_hz / 2")
+        raise InvalidInput(f"need 0 < f_start_hz ({f_start_hz!r}) < f_stop_hz ({f_stop_hz!r}) < sample_rate_hz / 2")
     if duration_s <= 0 or force_amplitude_n <= 0:
-        raise ValueError(f"duration_s ({duration_s!r}) and force_amplitude_n ({force_amplitude_n!r}) must be > 0")
+        raise InvalidInput(f"duration_s ({duration_s!r}) and force_amplitude_n ({force_amplitude_n!r}) must be > 0")
     rig = params.with_changes(Z_g=params.Z_g if Z_g is None else Z_g, X_g=params.X_g if X_g is None else X_g)
     sim = ModalSimulator.build(rig, sample_rate_hz)
     n = int(round(duration_s * sample_rate_hz))

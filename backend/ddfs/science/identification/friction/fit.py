@@ -9,6 +9,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 from scipy import optimize, stats
 
+from ...errors import InvalidInput
 from ddfs.science.friction_model import PARAMETER_NAMES, PARAMETER_UNITS, StribeckParameters, friction_magnitude, friction_magnitude_jacobian
 
 from .arguments import robust_sigma, vectors
@@ -214,7 +215,7 @@ def _fit_side(
     p = len(free)
     n = speed.shape[0]
     if n < p:
-        raise ValueError(
+        raise InvalidInput(
             f"{n} points ({direction} velocities) cannot determine {p} free friction parameters"
         )
     starts = _starts(speed, y, delta_start, fixed)
@@ -388,7 +389,7 @@ def fit_friction(
     arrays = vectors(velocity=velocity, force=force)
     v, f = arrays["velocity"], arrays["force"]
     if v.shape[0] == 0:
-        raise ValueError("no friction points given")
+        raise InvalidInput("no friction points given")
     fixed, delta_start = _checked_options(delta=delta, loss=loss, f_scale=f_scale, fixed=fixed, min_speed_ratio=min_speed_ratio)
     s = np.ones_like(v) if sigma is None else _checked_sigma(v, sigma)
     v, f, s, notes = _sliding_points(v, f, s)
@@ -400,7 +401,7 @@ def _checked_sigma(v: np.ndarray, sigma: Any) -> np.ndarray:
     """The per-point standard deviations as an array of ``v``'s shape, all > 0."""
     s = vectors(velocity=v, sigma=sigma)["sigma"]
     if np.any(s <= 0.0):
-        raise ValueError("sigma must be > 0 everywhere")
+        raise InvalidInput("sigma must be > 0 everywhere")
     return s
 
 
@@ -440,25 +441,25 @@ def _checked_options(*, delta: float | str, loss: str, f_scale: float | None, fi
     """:func:`fit_friction`'s options checked: the parameters held (``delta`` among them unless
     it is ``"free"``) and the exponent the fit starts from."""
     if loss not in LOSSES:
-        raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+        raise InvalidInput(f"loss must be one of {LOSSES}, got {loss!r}")
     if f_scale is not None and not f_scale > 0.0:
-        raise ValueError(f"f_scale must be > 0, got {f_scale!r}")
+        raise InvalidInput(f"f_scale must be > 0, got {f_scale!r}")
     if not min_speed_ratio >= 1.0:
-        raise ValueError(f"min_speed_ratio must be >= 1, got {min_speed_ratio!r}")
+        raise InvalidInput(f"min_speed_ratio must be >= 1, got {min_speed_ratio!r}")
     fixed = dict(fixed or {})
     unknown = sorted(set(fixed) - set(PARAMETER_NAMES))
     if unknown:
-        raise ValueError(f"fixed names unknown parameters {unknown}; known: {PARAMETER_NAMES}")
+        raise InvalidInput(f"fixed names unknown parameters {unknown}; known: {PARAMETER_NAMES}")
     if isinstance(delta, str):
         if delta != "free":
-            raise ValueError(f"delta must be a number or 'free', got {delta!r}")
+            raise InvalidInput(f"delta must be a number or 'free', got {delta!r}")
         if "delta" in fixed:
-            raise ValueError("delta='free' contradicts fixed['delta']")
+            raise InvalidInput("delta='free' contradicts fixed['delta']")
         delta_start = 2.0
     else:
         delta = float(delta)
         if not _DELTA_BOUNDS[0] <= delta <= _DELTA_BOUNDS[1]:
-            raise ValueError(f"delta must lie in {_DELTA_BOUNDS} or be 'free', got {delta!r}")
+            raise InvalidInput(f"delta must lie in {_DELTA_BOUNDS} or be 'free', got {delta!r}")
         fixed.setdefault("delta", delta)
         delta_start = fixed["delta"]
     StribeckParameters(**{**dict(F_C=0.0, F_S=0.0, v_s=1.0, delta=2.0, F_v=0.0), **fixed})
@@ -473,13 +474,13 @@ def _sliding_points(v: np.ndarray, f: np.ndarray, s: np.ndarray) -> tuple[np.nda
     if not np.all(moving):
         notes.append(f"{int(np.count_nonzero(~moving))} zero-velocity points dropped (eq. 20 needs v != 0)")
     if not np.any(moving):
-        raise ValueError("all velocities are zero: friction cannot be identified")
+        raise InvalidInput("all velocities are zero: friction cannot be identified")
     v, f, s = v[moving], f[moving], s[moving]
     # Sliding friction opposes the motion: with F_C, F_S, F_v >= 0, eq. 20 cannot produce a force
     # of the other sign. Such points are pre-sliding just after a reversal (or a sign error).
     aiding = v * f <= 0.0
     if np.count_nonzero(aiding) > 0.5 * v.shape[0]:
-        raise ValueError(
+        raise InvalidInput(
             f"{int(np.count_nonzero(aiding))} of {v.shape[0]} points have force and velocity of "
             "opposite sign: the force channel's sign convention is probably reversed"
         )
@@ -503,15 +504,15 @@ def axis_masks(axis: np.ndarray, names: Sequence[str]) -> dict[str, np.ndarray]:
     codes = np.unique(axis)
     unknown = [float(c) for c in codes if float(c) not in AXIS_NAMES]
     if unknown:
-        raise ValueError(f"axis channel holds codes {unknown}; expected 1.0 (y1) or 2.0 (y2)")
+        raise InvalidInput(f"axis channel holds codes {unknown}; expected 1.0 (y1) or 2.0 (y2)")
     by_name = {name: code for code, name in AXIS_NAMES.items()}
     masks = {}
     for name in names:
         if name not in by_name:
-            raise ValueError(f"unknown axis {name!r}; known: {sorted(by_name)}")
+            raise InvalidInput(f"unknown axis {name!r}; known: {sorted(by_name)}")
         mask = axis == by_name[name]
         if not np.any(mask):
-            raise ValueError(f"no data for axis {name!r} (axis code {by_name[name]})")
+            raise InvalidInput(f"no data for axis {name!r} (axis code {by_name[name]})")
         masks[name] = mask
     return masks
 

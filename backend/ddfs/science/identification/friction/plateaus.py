@@ -9,9 +9,8 @@ from typing import Any
 import numpy as np
 from scipy import ndimage, signal
 
+from ...errors import InvalidInput
 from .arguments import check_time, odd_window, robust_sigma, vector, vectors
-
-
 
 
 def velocity_from_position(
@@ -46,7 +45,7 @@ def velocity_from_position(
     n = t.shape[0]
     window = odd_window("window", window, n)
     if not 1 <= int(polyorder) <= window - 2:
-        raise ValueError(f"polyorder must be in [1, window - 2] = [1, {window - 2}], got {polyorder!r}")
+        raise InvalidInput(f"polyorder must be in [1, window - 2] = [1, {window - 2}], got {polyorder!r}")
     polyorder = int(polyorder)
     steps = np.diff(t)
     dt = float(np.median(steps))
@@ -113,13 +112,13 @@ def find_constant_segments(
     n = x.shape[0]
     window = odd_window("window", window, n)
     if rel_tolerance < 0.0:
-        raise ValueError(f"rel_tolerance must be >= 0, got {rel_tolerance!r}")
+        raise InvalidInput(f"rel_tolerance must be >= 0, got {rel_tolerance!r}")
     if int(min_samples) < 1:
-        raise ValueError(f"min_samples must be >= 1, got {min_samples!r}")
+        raise InvalidInput(f"min_samples must be >= 1, got {min_samples!r}")
     if abs_tolerance is None:
         abs_tolerance = 3.0 * robust_sigma(np.diff(x)) / np.sqrt(2.0)
     elif abs_tolerance < 0.0:
-        raise ValueError(f"abs_tolerance must be >= 0, got {abs_tolerance!r}")
+        raise InvalidInput(f"abs_tolerance must be >= 0, got {abs_tolerance!r}")
     smooth = ndimage.median_filter(x, size=window, mode="nearest")
     spread = ndimage.maximum_filter1d(smooth, window, mode="nearest") - ndimage.minimum_filter1d(
         smooth, window, mode="nearest"
@@ -263,7 +262,7 @@ def extract_plateaus(
     t, v, f = arrays["time"], arrays["velocity"], arrays["force"]
     check_time(t)
     if min_speed < 0.0:
-        raise ValueError(f"min_speed must be >= 0 m/s, got {min_speed!r}")
+        raise InvalidInput(f"min_speed must be >= 0 m/s, got {min_speed!r}")
     if abs_tolerance is None:
         abs_tolerance = 3.0 * robust_sigma(np.diff(v)) / np.sqrt(2.0)
     segments = find_constant_segments(

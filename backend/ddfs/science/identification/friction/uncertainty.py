@@ -9,6 +9,7 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy import stats
 
+from ddfs.science.errors import InvalidInput
 from ddfs.science.friction_model import PARAMETER_NAMES
 
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
@@ -28,7 +29,7 @@ def loss_value(z: np.ndarray, loss: str) -> np.ndarray:
         return np.log1p(z)
     if loss == "arctan":
         return np.arctan(z)
-    raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+    raise InvalidInput(f"loss must be one of {LOSSES}, got {loss!r}")
 
 
 def loss_derivatives(z: np.ndarray, loss: str) -> tuple[np.ndarray, np.ndarray]:
@@ -46,7 +47,7 @@ def loss_derivatives(z: np.ndarray, loss: str) -> tuple[np.ndarray, np.ndarray]:
         return 1.0 / (1.0 + z), -1.0 / (1.0 + z) ** 2
     if loss == "arctan":
         return 1.0 / (1.0 + z**2), -2.0 * z / (1.0 + z**2) ** 2
-    raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+    raise InvalidInput(f"loss must be one of {LOSSES}, got {loss!r}")
 
 
 def free_covariance(jac: np.ndarray, r: np.ndarray, *, loss: str, f_scale: float | None,
