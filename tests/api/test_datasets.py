@@ -85,6 +85,23 @@ def test_identical_bytes_are_stored_once(client, session):
     assert after["blobs"] == before["blobs"]  # original and channel arrays all shared
 
 
+def test_an_upload_that_refuses_a_duplicate_names_the_stored_dataset_and_stores_nothing(client, session):
+    content, _ = sweep_csv()
+    a = upload(client, content, meta=META, name="first run").json()
+    before = store_counts(session)
+    r = upload(client, content, meta=META, duplicate="refuse")
+    assert r.status_code == 409, r.text
+    assert f"dataset {a['id']} (first run, sweep_sine)" in r.json()["detail"]
+    assert [e["dataset_id"] for e in r.json()["errors"]] == [a["id"]]
+    assert store_counts(session) == before
+    # another file is stored as asked; the same file, confirmed, is stored again
+    other, _ = sweep_csv(n=500)
+    assert upload(client, other, meta=META, duplicate="refuse").status_code == 201
+    again = upload(client, content, meta=META, duplicate="store")
+    assert again.status_code == 201 and again.json()["sha256"] == a["sha256"] and again.json()["id"] != a["id"]
+    assert upload(client, content, duplicate="sometimes").status_code == 422
+
+
 def test_delete_removes_orphaned_blobs_only(client, session):
     content, _ = sweep_csv()
     a = upload(client, content, meta=META).json()

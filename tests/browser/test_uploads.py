@@ -74,6 +74,27 @@ def test_the_user_can_override_the_proposal_or_remove_the_file(page, server):
     assert http.get(f"{server}/api/v1/datasets", params={"q": "never.csv"}).json()["total"] == 0
 
 
+def test_a_file_already_stored_is_named_with_a_link_and_stored_again_only_when_confirmed(page, server):
+    content = b"time,force,acc\n0,0,0\n0.001,7,1\n0.002,2,5\n0.003,1,4\n"
+    first = http.post(f"{server}/api/v1/datasets", data={"kind": "hammer", "name": "stored-hit"},
+                      files={"file": ("stored-hit.csv", content, "text/csv")}).json()
+    page.expected_statuses = {409}  # the first try is refused on purpose: nothing is stored before the person says so
+    page.goto("/datasets")
+    page.select_option("#upload-kind", "hammer")
+    _drop(page, "same-hit.csv", content)
+    item = page.locator('.upload-item[data-file="same-hit.csv"][data-state="duplicate"]')
+    item.wait_for(timeout=WAIT_MS)
+    note = item.locator(".duplicate-note")
+    assert f"dataset {first['id']} (stored-hit, hammer)" in note.inner_text()
+    assert note.locator("a").get_attribute("href") == f"/datasets/{first['id']}"
+    same = {"params": {"q": "same-hit.csv"}}
+    assert http.get(f"{server}/api/v1/datasets", **same).json()["total"] == 0
+    item.get_by_role("button", name="Upload it again").click()
+    page.locator('.upload-item[data-file="same-hit.csv"] .preview').wait_for(timeout=WAIT_MS)
+    again = http.get(f"{server}/api/v1/datasets", **same).json()["items"]
+    assert len(again) == 1 and again[0]["sha256"] == first["sha256"] and again[0]["id"] != first["id"]
+
+
 def test_configuration_fields_apply_to_one_drop_and_meta_is_edited_in_the_preview(page, server):
     page.goto("/datasets")
     page.select_option("#upload-kind", "sweep_sine")

@@ -337,6 +337,18 @@ def store_spooled(
         spooled.path.unlink(missing_ok=True)
 
 
+def refuse_if_stored(*, session: Session, sha256: str) -> None:
+    """Conflict (409) naming every stored dataset whose original file has these bytes: an upload
+    sent with ``duplicate=refuse`` (the browser's first try) stores nothing then, and the person
+    is shown the datasets and asked whether to store the file again."""
+    same = repo.with_content(session, sha256=sha256)
+    if same:
+        names = ", ".join(f"dataset {i} ({name}, {kind})" for i, name, kind in same)
+        raise Conflict(f"this file is already stored as {names}; send duplicate=store to store it again",
+                       errors=[{"field": "file", "message": "already stored", "dataset_id": i, "name": name, "kind": kind}
+                               for i, name, kind in same])
+
+
 def id_with_content(*, session: Session, sha256: str, kind: str) -> int | None:
     """A stored dataset of ``kind`` with these original bytes (``ddfs import`` skips it)."""
     return repo.id_with_content(session, sha256=sha256, kind=kind)

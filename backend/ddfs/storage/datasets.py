@@ -222,6 +222,12 @@ def id_with_content(session: Session, *, sha256: str, kind: str) -> int | None:
     return session.scalar(select(Dataset.id).where(Dataset.sha256 == sha256, Dataset.kind == kind))
 
 
+def with_content(session: Session, *, sha256: str) -> list[tuple[int, str, str]]:
+    """``(id, name, kind)`` of every dataset whose original file has this digest, oldest first."""
+    return [tuple(r) for r in session.execute(select(Dataset.id, Dataset.name, Dataset.kind)
+                                              .where(Dataset.sha256 == sha256).order_by(Dataset.id))]
+
+
 def id_tagged(session: Session, *, rig_id: int, name: str, tag: str) -> int | None:
     """The id of the rig's dataset named ``name`` carrying ``tag``, or None."""
     return session.scalar(select(Dataset.id).join(DatasetTag, DatasetTag.dataset_id == Dataset.id)

@@ -112,6 +112,8 @@ async function uploadOne(file, fields, item) {
   if (fields.rig_id) form.append("rig_id", fields.rig_id);
   if (fields.tags) form.append("tags", fields.tags);
   if (Object.keys(fields.meta).length) form.append("meta", JSON.stringify(fields.meta));
+  // First try: refused (nothing stored) when these bytes are stored already, so the person is told and asked.
+  form.append("duplicate", fields.duplicate || "refuse");
   try {
     const ds = await uploadWithProgress("/api/v1/datasets", form, (f) => {
       bar.value = f;
@@ -123,10 +125,25 @@ async function uploadOne(file, fields, item) {
     state.textContent = `parsed as ${ds.format}: ${ds.channels.length} channels, ${ds.n_samples} samples`;
     body.replaceChildren(await preview(ds, item, state));
   } catch (err) {
+    const same = err.status === 409 ? err.errors.filter((e) => e.dataset_id) : [];
+    if (same.length) { askDuplicate(file, fields, item, same); return; }
     item.dataset.state = "rejected";
     state.textContent = "rejected";
     body.replaceChildren(el("p", { class: "error", role: "alert" }, err.text || String(err)));
   }
+}
+
+/** The file's bytes are stored already (the same sha256): say where, and store it again only if asked. */
+function askDuplicate(file, fields, item, same) {
+  item.dataset.state = "duplicate";
+  item.querySelector(".head .status").textContent = "already stored";
+  const links = same.map((d, i) => [i ? ", " : "", el("a", { href: `/datasets/${d.dataset_id}` }, `dataset ${d.dataset_id}`), ` (${d.name}, ${d.kind})`]);
+  const again = el("button", { type: "button", class: "btn btn-primary upload-again" }, "Upload it again");
+  const drop = el("button", { type: "button", class: "btn btn-quiet" }, "Remove");
+  again.addEventListener("click", () => uploadOne(file, { ...fields, duplicate: "store" }, item).then(loadTable));
+  drop.addEventListener("click", () => item.remove());
+  item.querySelector(".body").replaceChildren(el("div", { class: "notice duplicate-note", role: "status" },
+    el("p", {}, "This file is already stored as ", links, ". Nothing was stored."), again, drop));
 }
 
 /** Z_g, X_g, inputs and outputs of a just-uploaded dataset, saved through PATCH: the place to act

@@ -1,7 +1,7 @@
 from __future__ import annotations
 
 from datetime import date, datetime, time, timedelta, timezone
-from typing import Annotated
+from typing import Annotated, Literal
 from urllib.parse import quote
 
 from fastapi import APIRouter, Header, Query, Request, Response
@@ -58,6 +58,9 @@ class UploadForm(BaseModel):
     name: str | None = Field(None, max_length=300)
     tags: str | None = Field(None, description="Comma-separated, or a JSON list.")
     meta: str | None = Field(None, description="A JSON object: Z_g, X_g (m), columns, inputs, outputs, ...")
+    duplicate: Literal["store", "refuse"] = Field(
+        "store", description="What to do when a dataset already holds these bytes (the same sha256): store the file again "
+                             "(the default), or refuse: 409 naming the stored datasets, nothing stored.")
 
 
 UPLOAD_OPENAPI = {
@@ -118,6 +121,9 @@ async def upload_dataset(
         filename = received.filename or "upload"
 
         def prepare():
+            if form.duplicate == "refuse":
+                with session_scope(request.app.state.session_factory) as session:
+                    service.refuse_if_stored(session=session, sha256=received.file.sha256)
             # Parsed before the write transaction opens: a slow or hostile file never holds the
             # store's write lock (SQLite has one for the whole database).
             meta = service.parse_meta(form.meta, max_depth=settings.max_json_depth)
