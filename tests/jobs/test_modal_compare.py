@@ -118,3 +118,19 @@ def test_bad_inputs_fail_with_a_reason(client, db, hammer_files):
     execute_job(db[1], r.json()["id"], worker_id="test", heartbeat_s=None)
     job = client.get(f"/api/v1/jobs/{r.json()['id']}").json()
     assert job["status"] == "failed" and "not among the measured" in job["error"]
+
+
+def test_each_measured_frequency_carries_its_spread_from_the_extraction(client, db, hammer_files):
+    """The uncertainty the pages draw as an error bar: each row's measured_std_hz is the spread
+    over the stable orders that modal_extract reported for that very mode (read here through
+    modal_extract_job_ids, so the two are the same extraction)."""
+    rig_id, ids = _campaign(client, hammer_files)
+    extract = run_job(client, db[1], kind="modal_extract", rig_id=rig_id, dataset_ids=ids[:1], params=EXTRACT)
+    spread = {m["frequency_hz"]: m["frequency_std_hz"] for m in extract["result"]["modes"]}
+    assert spread and all(s is not None and s >= 0 for s in spread.values())
+    job = run_job(client, db[1], kind="modal_compare", rig_id=rig_id,
+                  params={"models": ["paper"], "modal_extract_job_ids": [extract["id"]], "trend_points": 0})
+    rows = job["result"]["rows"]
+    assert rows and {r["measured_hz"] for r in rows} <= set(spread)
+    for r in rows:
+        assert r["measured_std_hz"] == spread[r["measured_hz"]]

@@ -142,6 +142,7 @@ class ComparisonRowOut(ApiModel):
     relative_error: float | None = Field(description='|model - measured| / measured.', json_schema_extra={'unit': ''})
     mac: float | None = Field(json_schema_extra={'unit': ''})
     fitted: bool | None = Field(default=None, description='Prediction rows: the configuration was fitted on (else held out).')
+    measured_std_hz: float | None = Field(default=None, description="Spread (standard deviation) of the measured frequency over the stable orders of its column of the stabilisation diagram; None for a modal_table's mode.", json_schema_extra={'unit': 'Hz'})
 
 
 class Configuration(ApiModel):

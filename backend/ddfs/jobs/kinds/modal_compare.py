@@ -78,6 +78,9 @@ class ComparisonRowOut(ResultPart):
     relative_error: float | None = Field(description="|model - measured| / measured.", json_schema_extra=unit(""))
     mac: float | None = Field(json_schema_extra=unit(""))
     fitted: bool | None = Field(None, description="Prediction rows: the configuration was fitted on (else held out).")
+    measured_std_hz: float | None = Field(None, description="Spread (standard deviation) of the measured frequency over the stable "
+                                          "orders of its column of the stabilisation diagram; None for a modal_table's mode.",
+                                          json_schema_extra=unit("Hz"))
 
 
 class ErrorSummary(ResultPart):
@@ -216,6 +219,19 @@ def _modes_of_result(result: dict, source: str) -> list[MeasuredMode]:
             for m in result.get("modes", [])]
 
 
+def _spreads(result: dict) -> dict[float, float]:
+    """A modal_extract result's frequency spread per mode, by its frequency (the rows of the
+    comparison carry the measured frequency exactly as it was extracted)."""
+    return {float(m["frequency_hz"]): float(m["frequency_std_hz"]) for m in result.get("modes", []) if m.get("frequency_std_hz") is not None}
+
+
+def _with_spreads(result: dict, spreads: dict[float, float]) -> None:
+    """Each comparison row's ``measured_std_hz`` (the uncertainty the pages draw as an error bar)."""
+    pred = result.get("prediction") or {}
+    for row in [*result.get("rows", []), *pred.get("rows", []), *pred.get("before", [])]:
+        row["measured_std_hz"] = spreads.get(row["measured_hz"])
+
+
 def _modal_table_modes(ds: InputDataset, rig: RigParameters, notes: list[str]) -> dict[tuple[float, float], list[MeasuredMode]]:
     """Modes of a modal_table per configuration: its Z_g/X_g columns, else its meta, else the rig's."""
     m = ds.measurement
@@ -292,6 +308,7 @@ def run(ctx: JobContext) -> JobOutput:
     notes: list[str] = []
     per_config: dict[tuple[float, float], list[MeasuredMode]] = {}
     sources: dict[tuple[float, float], list[dict]] = {}
+    spreads: dict[float, float] = {}
 
     def add(cfg, modes, source):
         key = next((k for k in per_config if same_configuration(k, cfg)), cfg)
@@ -313,6 +330,7 @@ def run(ctx: JobContext) -> JobOutput:
         except JobInputError as exc:
             raise JobInputError(f"dataset {ds.id} ({ds.name}): {exc}") from None
         modes = _modes_of_result(extracted, f"dataset {ds.id}")
+        spreads.update(_spreads(extracted))
         if not modes:
             notes.append(f"dataset {ds.id} ({ds.name}): no modes found between {p.extract.f_min} and {p.extract.f_max} Hz")
         add(cfg, modes, {"dataset_id": ds.id, "kind": ds.kind, "n_modes": len(modes)})
@@ -326,6 +344,7 @@ def run(ctx: JobContext) -> JobOutput:
             notes.append(f"modal_extract job {jid} has no Z_g/X_g: the rig's configuration was used")
         cfg = tuple(float(getattr(ctx.rig, key) if result.get(key) is None else result[key]) for key in ("Z_g", "X_g"))
         add(cfg, _modes_of_result(result, f"job {jid}"), {"job_id": jid, "kind": "modal_extract"})
+        spreads.update(_spreads(result))
     configs = [MeasuredConfiguration(z, x, tuple(sorted(modes, key=lambda m: m.frequency_hz)), f"Z_g={z:g} m X_g={x:g} m")
                for (z, x), modes in sorted(per_config.items()) if modes]
     if not configs:
@@ -359,6 +378,7 @@ def run(ctx: JobContext) -> JobOutput:
             overlays.append(ov)
             drawn.add(cfg)
     result = out.to_dict()
+    _with_spreads(result, spreads)
     result.update({
         "cases": [{"model": c.model, "revision": c.revision} for c in cases],
         "configurations": [{"Z_g": c.Z_g, "X_g": c.X_g, "n_modes": len(c.modes), "sources": sources[c.key]} for c in configs],

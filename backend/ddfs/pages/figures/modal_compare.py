@@ -57,8 +57,9 @@ def _is_fitted(r: ModalCompareResult, z: float, x: float) -> bool | None:
 
 def frequency_figure(r: ModalCompareResult) -> Figure | None:
     """Natural frequency against Z_g, one group (dash, marker) per X_g: the primary case's model
-    modes tracked along Z_g, and the measured modes of every configuration as markers, filled
-    where a model update was fitted on the configuration, open where it was held out."""
+    modes tracked along Z_g, and the measured modes of every configuration as markers with their
+    uncertainty, filled where a model update was fitted on the configuration, open where it was
+    held out."""
     case = _primary(r)
     if case is None:
         return None
@@ -84,10 +85,14 @@ def frequency_figure(r: ModalCompareResult) -> Figure | None:
             traces.append({"type": "scatter", "mode": "markers", "name": f"{label}, {where}", "legendgroup": group,
                            "x": drawn([MM(row.Z_g) for row in sel]), "y": drawn([row.measured_hz for row in sel]),
                            "text": [f"mode {row.mode} ({row.name or 'unpaired'})" for row in sel],
+                           # the frequency's spread over the stable orders of its diagram column
+                           "error_y": {"type": "data", "array": drawn([row.measured_std_hz or 0.0 for row in sel]), "visible": True,
+                                       "thickness": 1.2, "width": 4, "color": colour("measured")},
                            "marker": {"color": colour("measured"), "size": 9, "symbol": symbol if fitted is not False else f"{symbol}-open",
                                       "line": {"width": 2, "color": colour("measured")}},
                            "hovertemplate": f"%{{text}}<br>Z_g %{{x:.0f}} mm: %{{y:.2f}} Hz<extra>{label}, {where}</extra>"})
-    note = ("Lines: the model's modes tracked by MAC along Z_g at each X_g; markers: the measured modes. "
+    note = ("Lines: the model's modes tracked by MAC along Z_g at each X_g; markers: the measured modes, with the spread of "
+            "each frequency over the stable orders of the stabilisation diagram as its error bar. "
             + ("Filled markers: configurations the model update was fitted on; open: held out (predicted). "
                if r.prediction is not None else "")
             + "Click a legend entry to hide or show an X_g group.")
