@@ -166,6 +166,7 @@ HAMMER_VS_PLAIN_H1_RTOL = 1e-3       # issue 12: hammer H1 = plain H1 of the sam
 
 # --- served limits (a real ddfs serve probed as a hostile client would) -----------------
 SIGN_IN_BODY_MEMORY_MB = 50      # issue 26: a 250 MiB body to the sign-in grows the server's memory by less than this
+UNIT_SCALING_RTOL = 1e-15  # a value written in uN or mm, times its unit's factor: one rounding of the product
 
 # --- a server no job can knock over (acceptance bounds of the safe-server issue) ----------
 JOB_ADDED_WRITE_DELAY_S = 1.0  # a PATCH, sign-in or upload while a long job runs: at most this slower than with none

@@ -20,7 +20,7 @@ from starlette.concurrency import run_in_threadpool
 from ddfs import __version__
 from ddfs.api import access, problems
 from ddfs.api.routes import access as access_routes
-from ddfs.api.routes import datasets, exports, health, jobs, rigs
+from ddfs.api.routes import datasets, exports, health, imports, jobs, rigs
 from ddfs.api.event_streams import EventStreams
 from ddfs.api.request_body import BodyLimitMiddleware
 from ddfs.api.web_security import WebSecurityMiddleware
@@ -135,7 +135,7 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
     app.include_router(access_routes.router, prefix=API_PREFIX)  # each route declares its own requirement
     # The data: reads need a viewer, changes an engineer with a write credential, deletions
     # an admin (ddfs.api.access.METHOD_POLICY).
-    for router in (rigs.router, datasets.router, jobs.router, exports.router):
+    for router in (rigs.router, datasets.router, imports.router, jobs.router, exports.router):
         app.include_router(router, prefix=API_PREFIX, dependencies=[access.by_method])
     pages.install(app, dependencies=[Depends(access.page_principal)])
 

@@ -116,21 +116,30 @@ def cmd_import(args, settings: Settings) -> int:
     from ddfs.storage.database import make_session_factory
     from ddfs.storage.migrate import upgrade
 
-    try:
-        meta = service.parse_meta(args.meta, max_depth=settings.max_json_depth)
-        tags = service.parse_tags(args.tags)
-    except ServiceError as exc:
-        print(f"ddfs import: {exc.detail}", file=sys.stderr)
-        return 2
+    from ddfs.services import imports
+
     engine = _engine(settings)
     upgrade(engine)
     factory = make_session_factory(engine)
+    try:
+        meta = service.parse_meta(args.meta, max_depth=settings.max_json_depth)
+        tags = service.parse_tags(args.tags)
+        given = imports.request_settings(factory, recipe=args.recipe,
+                                         settings=imports.parse_settings(args.settings, max_depth=settings.max_json_depth))
+    except (ServiceError, IngestError) as exc:
+        print(f"ddfs import: {exc.detail}", file=sys.stderr)
+        return 2
+    kind = args.kind or given.kind
+    if kind is None:
+        print("ddfs import: give --kind (the recipe names no kind)" if args.recipe else "ddfs import: give --kind", file=sys.stderr)
+        return 2
     ok = skipped = failed = 0
     for path in _iter_files(args.paths):
         try:
             ds, existing = service.import_file(
-                factory=factory, path=path, kind=args.kind, rig_id=args.rig, tmp_dir=settings.data_dir / "tmp",
-                max_bytes=settings.max_upload_bytes, tags=tags, meta=meta, limits=settings.ingest_limits, isolation=settings.isolation,
+                factory=factory, path=path, kind=kind, rig_id=args.rig, tmp_dir=settings.data_dir / "tmp",
+                max_bytes=settings.max_upload_bytes, tags=tags, meta=meta, settings=given.settings, import_recipe=given.recipe,
+                limits=settings.ingest_limits, isolation=settings.isolation,
             )
         except (IngestError, ServiceError) as exc:
             print(f"error {path}: {getattr(exc, 'title', 'Error')}: {exc.detail}", file=sys.stderr)
@@ -144,6 +153,61 @@ def cmd_import(args, settings: Settings) -> int:
             ok += 1
     print(f"{ok} imported, {skipped} skipped, {failed} failed")
     return 1 if failed else 0
+
+
+def _recipes(settings: Settings):
+    # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
+    from ddfs.services import imports
+    from ddfs.storage.database import make_session_factory, session_scope
+    from ddfs.storage.migrate import upgrade
+
+    engine = _engine(settings)
+    upgrade(engine)
+    return imports, make_session_factory(engine), session_scope
+
+
+def cmd_recipe_list(args, settings: Settings) -> int:
+    imports, factory, session_scope = _recipes(settings)
+    with session_scope(factory) as session:
+        rows, total = imports.list_recipes(session=session, limit=500, offset=0)
+        for r in rows:
+            print(f"{r.id:>4}  {r.name}  (kind {r.kind or '-'}, revision {r.current_revision})")
+    print(f"{total} recipe(s)")
+    return 0
+
+
+def cmd_recipe_show(args, settings: Settings) -> int:
+    imports, factory, session_scope = _recipes(settings)
+    try:
+        with session_scope(factory) as session:
+            print(json.dumps(imports.recipe_out(imports.recipe_named(session=session, name=args.name)), default=str, indent=1))
+    except ServiceError as exc:
+        print(f"ddfs recipe: {exc.detail}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_recipe_save(args, settings: Settings) -> int:
+    from ddfs.ingest import IngestError
+
+    imports, factory, session_scope = _recipes(settings)
+    try:
+        given = imports.parse_settings(args.settings, max_depth=settings.max_json_depth) or {}
+        with session_scope(factory, write=True) as session:
+            try:
+                found = imports.recipe_named(session=session, name=args.name)
+            except ServiceError:
+                found = None
+            if found is None:
+                recipe = imports.create_recipe(session=session, name=args.name, settings=given, kind=args.kind, note=args.note)
+            else:
+                recipe = imports.patch_recipe(session=session, recipe_id=found.id, settings=given, note=args.note,
+                                              kind=args.kind, kind_set=args.kind is not None)
+            print(f"recipe {recipe.id} {recipe.name!r}: revision {recipe.current_revision}")
+    except (ServiceError, IngestError) as exc:
+        print(f"ddfs recipe: {exc.detail}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def cmd_export(args, settings: Settings) -> int:
@@ -311,6 +375,34 @@ def cmd_paper(args, settings: Settings) -> int:
     return 0
 
 
+def _add_import_commands(sub) -> None:
+    """``ddfs import`` and ``ddfs recipe``: files through the upload path, and the import recipes."""
+    p = sub.add_parser("import", help="import files or folders of measurement files")
+    p.add_argument("paths", nargs="+", help="files, or folders whose files are all imported")
+    p.add_argument("--kind", default=None, help="dataset kind (friction, sweep_sine, hammer, ...); the recipe's when omitted")
+    p.add_argument("--rig", type=int, default=None, help="rig id")
+    p.add_argument("--meta", default=None, help="JSON object applied to every file, e.g. '{\"Z_g\": 0.15}'")
+    p.add_argument("--tags", default=None, help="comma-separated tags")
+    p.add_argument("--recipe", default=None, help="an import recipe's name: its settings read every file")
+    p.add_argument("--settings", default=None, help="JSON object of import settings (over the recipe's), e.g. '{\"skip_lines\": 10}'; "
+                   "the others are detected from each file")
+    p.set_defaults(func=cmd_import)
+
+    p = sub.add_parser("recipe", help="list, show or save import recipes (named import settings)")
+    recipe = p.add_subparsers(dest="recipe_command", required=True)
+    q = recipe.add_parser("list", help="the recipes with their kind and revision")
+    q.set_defaults(func=cmd_recipe_list)
+    q = recipe.add_parser("show", help="a recipe's settings, as JSON")
+    q.add_argument("name", help="the recipe's name (or id)")
+    q.set_defaults(func=cmd_recipe_show)
+    q = recipe.add_parser("save", help="save settings under a name (a new revision if the name exists)")
+    q.add_argument("name", help="the recipe's name")
+    q.add_argument("--settings", required=True, help="JSON object of import settings")
+    q.add_argument("--kind", default=None, help="the dataset kind its files are")
+    q.add_argument("--note", default="", help="why (stored with the revision)")
+    q.set_defaults(func=cmd_recipe_save)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ddfs", description="DDFS Lab: dual-driving feed system test-bench data and analyses.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -354,13 +446,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("revision", nargs="?", default="head", help="Alembic revision id (default head, the newest)")
     p.set_defaults(func=cmd_migrate)
 
-    p = sub.add_parser("import", help="import files or folders of measurement files")
-    p.add_argument("paths", nargs="+", help="files, or folders whose files are all imported")
-    p.add_argument("--kind", required=True, help="dataset kind (friction, sweep_sine, hammer, ...)")
-    p.add_argument("--rig", type=int, default=None, help="rig id")
-    p.add_argument("--meta", default=None, help="JSON object applied to every file, e.g. '{\"Z_g\": 0.15}'")
-    p.add_argument("--tags", default=None, help="comma-separated tags")
-    p.set_defaults(func=cmd_import)
+    _add_import_commands(sub)
 
     p = sub.add_parser("export", help="write the whole database, with its files, to one zip")
     p.add_argument("output", help="the zip file to write")

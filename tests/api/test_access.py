@@ -110,6 +110,7 @@ def test_every_route_that_takes_a_body_bounds_it_and_authenticates_first(auth_ap
             assert isinstance(original, BoundedRoute), route.path
             kinds[route.path] = body_kind(route.endpoint)
     assert kinds.pop("/api/v1/auth/login") == "sign_in" and kinds.pop("/api/v1/datasets") == "upload"
+    assert kinds.pop("/api/v1/datasets/proposal") == "upload"  # a file's head, for the import step
     assert set(kinds.values()) == {"json"}
 
 

@@ -107,8 +107,7 @@ def decimal_comma_hammer() -> Export:
     text = "Zeit [s];Kraft [N];Beschleunigung [m/s²]\n" + body
     values = np.loadtxt(body.replace(",", ".").splitlines(), delimiter=";")
     return Export("Messung_Hammer_03.csv", text.encode("cp1252"), "hammer",
-                  {"time": values[:, 0], "force": values[:, 1], "Beschleunigung": values[:, 2]}, rename={1: "force"},
-                  sample_rate=fs)
+                  {"time": values[:, 0], "force": values[:, 1], "Beschleunigung": values[:, 2]}, sample_rate=fs)
 
 
 def crlf_across_the_head() -> Export:

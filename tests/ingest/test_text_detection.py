@@ -23,8 +23,7 @@ def _write(tmp_path, name: str, data: bytes | str):
 
 @pytest.mark.parametrize("export", EXPORTS, ids=[e.name for e in EXPORTS])
 def test_an_export_is_read_as_written_from_the_file_and_its_kind(tmp_path, export) -> None:
-    meta = {"columns": {"Kraft": "force"}} if export.rename else {}  # the one name a user changes
-    parsed = parse_file(_write(tmp_path, export.name, export.content), filename=export.name, kind=export.kind, meta=meta)
+    parsed = parse_file(_write(tmp_path, export.name, export.content), filename=export.name, kind=export.kind)
     m = parsed.measurement
     assert m.names == list(export.si)
     for name, values in export.si.items():
@@ -45,9 +44,8 @@ def test_the_detected_settings_are_those_of_each_export(tmp_path) -> None:
         "sweep_crlf.csv": {"delimiter": ",", "decimal": "."},
     }
     for export in EXPORTS:
-        meta = {"columns": {"Kraft": "force"}} if export.rename else {}
-        settings = parse_file(_write(tmp_path, export.name, export.content), filename=export.name, kind=export.kind,
-                              meta=meta).meta["import_settings"]["settings"]
+        settings = parse_file(_write(tmp_path, export.name, export.content), filename=export.name,
+                              kind=export.kind).meta["import_settings"]["settings"]
         assert {k: settings[k] for k in expected[export.name]} == expected[export.name], export.name
 
 

@@ -89,6 +89,8 @@ class DatasetOut(BaseModel):
     meta: dict[str, Any]
     tags: list[str]
     warnings: list[str]
+    import_settings: dict[str, Any] | None = Field(
+        None, description="How the file was read: format, settings (every one that decided the import), detected, given.")
     source_ids: list[int] = Field(description="Datasets this one was derived from (lineage).")
     source_job_id: int | None = None
     created_at: datetime

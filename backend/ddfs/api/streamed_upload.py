@@ -28,10 +28,12 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Callable, TypeVar
 
 import anyio
 from fastapi import HTTPException, Request
+from fastapi.exceptions import RequestValidationError
+from pydantic import BaseModel, ValidationError
 from python_multipart.multipart import MultipartParser, parse_options_header
 
 from ddfs.services.datasets import Spooled
@@ -41,6 +43,9 @@ BLOCK_BYTES = 1 << 20
 #: Full blocks the event loop frames ahead of the writing thread before it waits for it.
 BLOCKS_AHEAD = 8
 MAX_FIELD_BYTES = 1 << 20
+
+
+BaseModelT = TypeVar("BaseModelT", bound=BaseModel)
 
 
 class UploadFormError(Exception):
@@ -56,6 +61,15 @@ class ReceivedUpload:
     def discard(self) -> None:
         if self.file is not None:
             self.file.path.unlink(missing_ok=True)
+
+    def form(self, model: type[BaseModelT]) -> BaseModelT:
+        """The form's fields as ``model``, with the file present: else a 422 naming each field."""
+        if self.file is None:
+            raise RequestValidationError([{"loc": ("file",), "msg": "Field required (a part with a filename)", "type": "missing"}])
+        try:
+            return model.model_validate(self.fields)
+        except ValidationError as exc:
+            raise RequestValidationError(exc.errors()) from None
 
 
 class _Receiver:

@@ -1,6 +1,6 @@
 """Ingest: files on disk -> :class:`ddfs.science.measurement.Measurement`.
 
-Knows file formats (CSV, TDMS, UFF 58/58b, MATLAB v5/v7.3, text FRFs), the dataset kinds
+Knows file formats (CSV and text exports, TDMS, UFF 58/58b, LVM, MATLAB v5/v7.3, text FRFs), the dataset kinds
 and their column rules; not the database or the web. Entry point::
 
     parsed = parse_file(path, filename="run3.csv", kind="friction", meta={"columns": {"Friction": "force"}})
@@ -115,7 +115,7 @@ def _finish(fmt: FileFormat, raw: RawTable, spec: KindSpec, meta: dict[str, Any]
 def import_record(fmt: FileFormat, table: RawTable, spec: KindSpec) -> dict[str, Any]:
     """How a file was read, as the dataset keeps it and the upload answers it: the format,
     the settings that decided it, the ones detected and the ones given."""
-    names = relevant_settings(fmt.settings, spec)
+    names = relevant_settings(fmt.settings, spec, table.settings)
     values = table.settings.to_dict()
     return {"format": fmt.name, "settings": {n: values[n] for n in names},
             "detected": [n for n in names if n in table.detected or not table.settings.is_given(n)],

@@ -68,6 +68,8 @@ class FileFormat:
     settings : tuple of str
         The import settings the reader itself resolves (:mod:`ddfs.ingest.settings`; the
         layout settings apply to every format).
+    kind : str or None
+        The one dataset kind the format can hold, if it holds only one (the proposal's kind).
     """
 
     name: str
@@ -83,6 +85,7 @@ class FileFormat:
     # while it arrives; the others are called once the whole file is there.
     streams: bool = False
     settings: tuple[str, ...] = ()
+    kind: str | None = None
 
     def read(self, path: pathlib.Path, *, kind: Any, meta: Mapping[str, Any], settings: Any, filename: str, limits: Any,
              received: Any = None) -> Any:
@@ -106,9 +109,13 @@ FORMATS: tuple[FileFormat, ...] = (
     FileFormat("uff", "UFF 58/58b (.uff, .unv)", (".uff", ".unv", ".uf"),
                lambda ext, head: ext in (".uff", ".unv", ".uf") or bool(_UFF_START.match(head)), "uff_format:read_uff",
                wants_limits=False),
+    FileFormat("lvm", "NI LabVIEW Measurement (.lvm)", (".lvm",),
+               lambda ext, head: ext == ".lvm" or _first_line(head).startswith(b"LabVIEW Measurement"), "lvm_format:read_lvm",
+               binary=False, settings=("encoding",)),
     FileFormat("frf_text", "text FRF (.txt, complex numbers)", (".txt",),
                lambda ext, head: ext == ".txt" and bool(_COMPLEX_LINE.match(_first_line(head))), "text_frf:read_frf_text",
-               binary=False, wants_filename=True, wants_limits=False, settings=("frequency_start", "frequency_step")),
+               binary=False, wants_filename=True, wants_limits=False, settings=("frequency_start", "frequency_step"),
+               kind="frf"),
     FileFormat("csv", "CSV/TSV/TXT (delimited text)", TEXT_EXTENSIONS, lambda ext, head: ext in TEXT_EXTENSIONS,
                "csv_format:read_csv", binary=False, streams=True,
                settings=("encoding", "delimiter", "decimal", "skip_lines", "comment_prefix", "header", "units_row")),

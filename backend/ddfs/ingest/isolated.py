@@ -44,7 +44,7 @@ from .received import ReceivedFile, ServerGone
 
 #: Modules the fork server imports once, so that each child starts with them loaded.
 PRELOAD = ["ddfs.ingest", "ddfs.ingest.csv_format", "ddfs.ingest.mat_format", "ddfs.ingest.tdms_format",
-           "ddfs.ingest.uff_format", "ddfs.ingest.text_frf", "ddfs.ingest.text_plan", "scipy.io", "h5py", "nptdms", "pyuff"]
+           "ddfs.ingest.uff_format", "ddfs.ingest.text_frf", "ddfs.ingest.text_plan", "ddfs.ingest.lvm_format", "scipy.io", "h5py", "nptdms", "pyuff", "lvm_read"]
 
 
 @dataclass(frozen=True)

@@ -27,11 +27,16 @@ class ColumnSpec:
         SI unit the channel is stored in (``""`` dimensionless).
     description : str
         What the column holds.
+    aliases : tuple of str
+        Lower-case names other labs' files give the column (a friction rig's ``Friction`` is
+        the friction kind's ``force``); the layout step takes a column so named as this one when
+        no column has the standard name.
     """
 
     name: str
     unit: str
     description: str
+    aliases: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, str]:
         return {"name": self.name, "unit": self.unit, "description": self.description}
@@ -101,8 +106,8 @@ class KindSpec:
         }
 
 
-def _cols(*specs: tuple[str, str, str]) -> dict[str, ColumnSpec]:
-    return {name: ColumnSpec(name, unit, text) for name, unit, text in specs}
+def _cols(*specs: tuple) -> dict[str, ColumnSpec]:
+    return {spec[0]: ColumnSpec(*spec) for spec in specs}
 
 
 _TIME = ("time", "s", "sample time")
@@ -121,8 +126,10 @@ KINDS: dict[str, KindSpec] = {
             ("time", "axis", "position", "force"),
         ),
         optional=("normal",),
-        columns=_cols(_TIME, _AXIS, _VELOCITY, ("position", "m", "axis position (velocity to be derived)"),
-                      _FORCE, ("normal", "N", "normal load")),
+        columns=_cols(_TIME, _AXIS, (*_VELOCITY, ("speed", "vel", "sliding velocity", "geschwindigkeit")),
+                      ("position", "m", "axis position (velocity to be derived)", ("pos",)),
+                      (*_FORCE, ("friction", "friction force", "reibkraft", "reibung")),
+                      ("normal", "N", "normal load", ("normal force", "normal load", "normalkraft"))),
         abscissa=None,  # "time" when the run layout is used; checked in validate
         extra_channels="kept as recorded",
         meta_keys={"axis": "'y1' or 'y2' for a file without an axis column"},

@@ -8,7 +8,11 @@ function below, each taking the given setting instead of detecting it):
 2. ``time_column``: which column is the time (renamed ``time``), detected from its name (``t``,
    ``Time``, ``Zeit``, ``Timestamp``...) or its unit (s, ms); or, when none is, ``sample_rate``
    and ``time_start`` to build one (detected from the format's own clock: TDMS ``wf_increment``,
-   UFF's abscissa, LVM's ``Delta_X``);
+   UFF's abscissa, LVM's ``Delta_X``); a standard column no column is named as goes to the column
+   named by one of its aliases (a friction rig's ``Friction`` is ``force``), else, if required, to
+   the one column in its unit (an impact record's excitation in newtons is the hammer's ``force``);
+   and a kind with a drive axis gets an ``axis`` channel from the ``axis`` setting when the file
+   has no axis column (y1 unless given, said in the warnings);
 3. for FRFs, ``frf_layout`` (Re/Im or magnitude/phase pairs, found from names such as ``Re``,
    ``Imag``, ``H11 Mag``, ``Phase [deg]``), ``magnitude`` (linear or dB), ``phase_unit`` (deg or
    rad, from the unit, else from the values: a phase beyond pi is in degrees), and a frequency grid
@@ -45,7 +49,7 @@ _PART_OF = {"re": "re", "real": "re", "im": "im", "imag": "im", "imaginary": "im
 _PAIRS = {"re_im": ("re", "im"), "mag_phase": ("mag", "phase")}
 
 LAYOUT_SETTINGS = ("columns", "time_column", "sample_rate", "time_start", "frf_layout", "magnitude", "phase_unit",
-                   "frequency_start", "frequency_step")
+                   "frequency_start", "frequency_step", "axis")
 
 
 @dataclass(frozen=True)
@@ -68,14 +72,17 @@ def _rename(table: RawTable, names: list[str], units: list[str]) -> RawTable:
     return replace(table, columns=columns, units=dict(zip(names, units)), renamed=renamed)
 
 
-def relevant_settings(format_settings: tuple[str, ...], kind: KindSpec) -> tuple[str, ...]:
-    """The settings that decide an import of ``kind`` from a format that reads ``format_settings``."""
+def relevant_settings(format_settings: tuple[str, ...], kind: KindSpec, settings: ImportSettings | None = None) -> tuple[str, ...]:
+    """The settings that decide an import of ``kind`` from a format that reads ``format_settings``
+    (with the import's ``settings``: ``axis`` only where the file has no axis column)."""
     if kind.name == "frf":
         own = ("columns", "frf_layout", "magnitude", "phase_unit", "frequency_start", "frequency_step")
     elif _wants_time(kind):
         own = ("columns", "time_column", "sample_rate", "time_start")
     else:
         own = ("columns",)
+    if "axis" in kind.columns and (settings is None or settings.axis is not None or settings.is_given("axis")):
+        own = (*own, "axis")
     return tuple(dict.fromkeys([*format_settings, *own]))
 
 
@@ -154,7 +161,78 @@ def apply_time(table: RawTable, settings: ImportSettings, kind: KindSpec, meta: 
     return Laid(built, 1.0 / step), settings
 
 
-# -- step 3: FRF layout ----------------------------------------------------------------------
+# -- step 3: the other standard columns, by their name or unit; the drive axis ---------------------
+#: The number each drive axis is stored as (CONTRIBUTING: 1.0 for y1, 2.0 for y2).
+AXIS_CODES = {"y1": 1.0, "y2": 2.0}
+_AXIS_WORDS = {"y1": "y1", "1": "y1", "1.0": "y1", "y2": "y2", "2": "y2", "2.0": "y2"}
+
+
+def standard_names(names: list[str], units: list[str], kind: KindSpec, meta: Mapping[str, Any], *,
+                   by_unit: bool = True) -> list[str]:
+    """The names with each standard column of the kind that no column is named as given to the
+    column named by one of its aliases (a friction rig's ``Friction`` is the friction kind's
+    ``force``), else, for a required column, to the one column in its SI unit when exactly one
+    is: a triggered impact record's excitation in newtons is the hammer's force. Optional columns
+    are never guessed by their unit (a friction run's second force column is not its normal
+    force). ``by_unit=False``: by name and alias only."""
+    mapped = _mapped_by_meta(meta)
+    out = list(names)
+    present = {n.lower() for n in names} | set(mapped.values())
+    required = {c for layout in kind.layouts for c in layout}
+    for column, spec in kind.columns.items():
+        if column in ("time", "axis") or column.lower() in present:
+            continue
+        free = [j for j, n in enumerate(out) if n not in mapped and n.lower() not in kind.columns]
+        named = [j for j in free if _bare(out[j]) in spec.aliases]
+        units_match = [j for j in free if spec.unit and units[j] and (conv := parse_unit(units[j])) is not None
+                       and conv.si_unit == spec.unit]
+        chosen = named if named else (units_match if by_unit and column in required else [])
+        if len(chosen) == 1:
+            out[chosen[0]] = column
+            present.add(column)
+    return out
+
+
+def _bare(name: str) -> str:
+    """A column name without its unit in brackets, lower case: ``Friction [uN]`` -> ``friction``."""
+    return re.sub(r"\s*[\[(].*?[\])]\s*$", "", name).strip().lower()
+
+
+def apply_roles(table: RawTable, settings: ImportSettings, kind: KindSpec, meta: Mapping[str, Any]) -> tuple[RawTable, ImportSettings]:
+    if settings.is_given("columns"):
+        return table, settings
+    names, units = list(table.columns), [table.units.get(n, "") for n in table.columns]
+    standard = standard_names(names, units, kind, meta)
+    if standard == names:
+        return table, settings
+    return _rename(table, standard, units), replace(settings, columns=tuple(ColumnSetting(n, u) for n, u in zip(standard, units)))
+
+
+def has_axis_column(names: list[str], meta: Mapping[str, Any]) -> bool:
+    return any(n.lower() == "axis" for n in names) or "axis" in _mapped_by_meta(meta).values()
+
+
+def apply_axis(table: RawTable, settings: ImportSettings, kind: KindSpec, meta: Mapping[str, Any]) -> tuple[RawTable, ImportSettings]:
+    """An ``axis`` channel for a file of a kind with a drive axis that has no axis column: every
+    row on the ``axis`` setting (given), else ``meta.axis``, else y1, said in the warnings."""
+    if "axis" not in kind.columns or has_axis_column(list(table.columns), meta):
+        return table, settings.with_detected(axis=None)
+    warnings = list(table.warnings)
+    if settings.is_given("axis") and settings.axis is not None:
+        axis = settings.axis
+    elif meta.get("axis") is not None and str(meta["axis"]).strip().lower() in _AXIS_WORDS:
+        axis = _AXIS_WORDS[str(meta["axis"]).strip().lower()]
+    else:
+        axis = "y1"
+        warnings.append("the file has no axis column: every row is taken as axis y1 (set the axis setting for a y2 run)")
+    settings = settings.with_detected(axis=axis)
+    if not table.columns:
+        return table, settings
+    column = np.full(table.length, AXIS_CODES[axis])
+    return replace(table, columns={**table.columns, "axis": column}, units={**table.units, "axis": ""}, warnings=warnings), settings
+
+
+# -- step 4: FRF layout ----------------------------------------------------------------------
 def frf_part(name: str) -> tuple[str, str] | None:
     """(channel, part) of an FRF column name: ``H11_re`` -> (H11, re), ``Re(H11)`` -> (H11, re),
     ``Imag`` -> ("", im), ``H1 Phase`` -> (H1, phase); None for another name."""
@@ -292,6 +370,8 @@ def lay_out(table: RawTable, settings: ImportSettings, kind: KindSpec, meta: Map
         settings = settings.with_detected(time_column=None, sample_rate=None, time_start=None)
         laid = Laid(table, None)
     else:
+        table, settings = apply_roles(table, settings, kind, meta)
+        table, settings = apply_axis(table, settings, kind, meta)
         laid, settings = apply_time(table, settings, kind, meta)
     detected = tuple(dict.fromkeys([*table.detected, *settings.detected(LAYOUT_SETTINGS)]))
     return Laid(replace(laid.table, settings=settings, detected=detected), laid.sample_rate_hint)

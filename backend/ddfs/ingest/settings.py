@@ -17,7 +17,9 @@ Which settings a format uses:
   ``time_start`` (s) to build one, and for FRFs ``frf_layout`` (``re_im``: ``<ch>_re``/``<ch>_im``
   pairs, or ``mag_phase``: ``<ch>_mag``/``<ch>_phase`` pairs), ``magnitude`` (``linear`` or ``db``,
   20 log10 of the linear value), ``phase_unit`` (``deg`` or ``rad``), and ``frequency_start`` /
-  ``frequency_step`` (Hz) for a frequency grid when no column holds the frequency;
+  ``frequency_step`` (Hz) for a frequency grid when no column holds the frequency, and for the
+  kinds with a drive axis (friction) ``axis`` (``y1`` or ``y2``): the axis of every row of a file
+  that has no axis column;
 - TDMS: ``group``.
 """
 
@@ -35,6 +37,7 @@ DELIMITERS = {",": "comma", ";": "semicolon", "\t": "tab", "|": "vertical bar", 
 FRF_LAYOUTS = ("re_im", "mag_phase")
 MAGNITUDES = ("linear", "db")
 PHASE_UNITS = ("deg", "rad")
+AXES = ("y1", "y2")
 MAX_COLUMN_NAME = 200
 MAX_SKIP_LINES = 100_000
 
@@ -78,6 +81,7 @@ class ImportSettings:
     frequency_start: float | None = None
     frequency_step: float | None = None
     group: str | None = None
+    axis: str | None = None
     given: frozenset[str] = field(default_factory=frozenset)
 
     # -- JSON -------------------------------------------------------------------------------
@@ -241,6 +245,7 @@ _CHECKS = {
     "frequency_start": _optional(_number),
     "frequency_step": _optional(lambda v, w: _number(v, w, positive=True)),
     "group": _optional(lambda v, w: _text(v, w, longest=500)),
+    "axis": _optional(_choice(AXES)),
 }
 
 #: Settings the caller's metadata gave before there were import settings, and their names here.

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import codecs
 import csv
+import itertools
 import re
 from collections import Counter
 from dataclasses import dataclass
@@ -33,7 +34,6 @@ from .units import looks_like_unit, parse_unit
 _HEADER_UNIT = re.compile(r"^(?P<name>.*?)\s*(?:\[(?P<b>[^\]]*)\]|\((?P<p>[^()]*(?:\([^()]*\)[^()]*)*)\))\s*$")
 _NUMBER = re.compile(r"^[+-]?(?:\d+(?:[.,]\d*)?|[.,]\d+)(?:[eE][+-]?\d+)?$|^[+-]?(?:nan|inf|infinity)$", re.IGNORECASE)
 _DECIMAL_COMMA = re.compile(r"^[+-]?\d*,\d+(?:[eE][+-]?\d+)?$")
-_LINES = re.compile(r"[^\n]*\n|[^\n]+$")
 #: Delimiters in the order a tie is broken: tab and semicolon before comma, since a decimal comma
 #: splits a semicolon-separated line into more comma fields.
 _DELIMITER_ORDER = ("\t", ";", ",", "|", " ")
@@ -176,20 +176,25 @@ def check_line_ends(text: str, at_eof: bool) -> None:
     """A carriage return that ends no line (not followed by LF) is an old Mac line end. A CR
     as the very last character of a window that is not the whole file may be followed by its
     LF just beyond the window: that is the window's edge, not the file's line end."""
-    lone = re.search(r"\r(?!\n)", text)
-    if lone is None or (not at_eof and lone.start() == len(text) - 1):
+    edge = 0 if at_eof or not text.endswith("\r") else 1
+    if text.count("\r") - edge == text.count("\r\n"):  # counted in C: the usual case costs no regex
         return
+    lone = re.search(r"\r(?!\n)", text)
     line = text.count("\n", 0, lone.start()) + 1
     raise IngestError("Unsupported line ends", f"line {line} ends with a carriage return (CR) alone, as old Mac software "
                       "does; save the file with LF or CRLF line ends")
 
 
 # -- step 3: lines -------------------------------------------------------------------------
-def head_lines(text: str, at_eof: bool) -> list[str]:
-    """The head's complete lines, with their ends (split on LF only, as pandas does)."""
-    lines = _LINES.findall(text)
-    if not at_eof and lines:
-        lines = lines[:-1]  # may be cut by the window
+def head_lines(text: str, at_eof: bool, first: int | None = None) -> list[str]:
+    """The head's complete lines, with their ends (split on LF only, as pandas does); with
+    ``first``, only the first ones (up to that many) when the text holds more."""
+    parts = text.split("\n") if first is None else text.split("\n", first)
+    if first is not None and len(parts) == first + 1:
+        return [part + "\n" for part in parts[:-1]]
+    lines = [part + "\n" for part in parts[:-1]]
+    if at_eof and parts[-1]:
+        lines.append(parts[-1])  # a last line without its line end; in a window, the part cut by its edge is left out
     return lines
 
 
@@ -214,17 +219,41 @@ def _comment(line: str, prefix: str) -> bool:
 
 
 # -- step 4: the delimiter -----------------------------------------------------------------
-def _tail(lines: Sequence[str], start: int = 0) -> list[str]:
-    body = [ln for ln in lines[start:] if not _blank(ln) and not any(_comment(ln, p) for p in _COMMENT_PREFIXES)]
-    return body[-TAIL_LINES:]
+def _is_comment(line: str) -> bool:
+    return line.lstrip().startswith(_COMMENT_PREFIXES)
 
 
-def choose_delimiter(lines: Sequence[str], given: ImportSettings) -> str:
-    """The delimiter that splits the most of the last lines into the same number (>1) of
-    fields; on a tie, tab, then semicolon, comma, vertical bar, spaces."""
+def tail_lines(text: str, at_eof: bool) -> list[str]:
+    """The last :data:`TAIL_LINES` complete lines of the text that are neither blank nor
+    comments, found from its end without splitting the whole of it."""
+    window = 4096
+    while True:
+        part = text[-window:]
+        lines = head_lines(part, at_eof)
+        if window < len(text) and lines:
+            lines = lines[1:]  # the first may be cut by the window
+        found = _tail(lines)
+        if len(found) == TAIL_LINES or window >= len(text):
+            return found
+        window *= 4
+
+
+def _tail(lines: Sequence[str]) -> list[str]:
+    """The last :data:`TAIL_LINES` lines that are neither blank nor comments (read from the end)."""
+    out: list[str] = []
+    for ln in reversed(lines):
+        if ln.strip() and not _is_comment(ln):
+            out.append(ln)
+            if len(out) == TAIL_LINES:
+                break
+    return out[::-1]
+
+
+def choose_delimiter(tail: Sequence[str], given: ImportSettings) -> str:
+    """The delimiter that splits the most of the last lines (``tail``) into the same number (>1)
+    of fields; on a tie, tab, then semicolon, comma, vertical bar, spaces."""
     if given.is_given("delimiter"):
         return given.delimiter
-    tail = _tail(lines)
     best, best_score = ",", (0, 0)
     for d in _DELIMITER_ORDER:
         counts = Counter(len(split_fields(ln, d)) for ln in tail)
@@ -245,13 +274,13 @@ class _Block:
     trailing: bool                 # every data row ends with a delimiter (an empty last field that is no column)
 
 
-def data_block(lines: Sequence[str], delimiter: str) -> _Block:
+def data_block(tail: Sequence[str], delimiter: str) -> _Block:
     """Width and numeric columns of the data, from the file's last rows: those of the most
     common field count that run on to the end of the head, each with a number in it (a header
     or units row above them ends the run). A column is numeric when every cell of it there is
     a number or empty: a column of ``y1``/``y2`` labels is not, nor one with a bad cell (whose
     line the parse then names)."""
-    rows = [split_fields(ln, delimiter) for ln in _tail(lines)]
+    rows = [split_fields(ln, delimiter) for ln in tail]
     if not rows:
         raise IngestError("Empty file", "the file holds no data rows (only blank or comment lines)")
     fields = Counter(len(r) for r in rows).most_common(1)[0][0]
@@ -284,11 +313,13 @@ def first_data_line(lines: Sequence[str], delimiter: str, block: _Block, prefix:
     the :data:`DATA_RUN` non-blank lines after it data rows too (a bad cell or a short row in
     the data is the parse's to report, with its line). A header-like line just after it moves
     the start below that header (a row of numbers in a preamble, above the real header)."""
-    candidates = [i for i in range(start, len(lines)) if not _blank(lines[i]) and not _comment(lines[i], prefix)]
-    for k, i in enumerate(candidates):
+    def rows_from(i: int):
+        return (j for j in range(i, len(lines)) if lines[j].strip() and not _comment(lines[j], prefix))
+
+    for i in rows_from(start):
         if not is_data_row(lines[i], delimiter, block):
             continue
-        after = candidates[k + 1: k + 1 + DATA_RUN]
+        after = list(itertools.islice(rows_from(i + 1), DATA_RUN))
         if 2 * sum(is_data_row(lines[j], delimiter, block) for j in after) < len(after):
             continue
         header_below = next((m for m, j in enumerate(after) if _header_like(_cells(lines[j], delimiter, prefix, block.width))), None)
@@ -517,21 +548,40 @@ def plan_text(head: bytes, at_eof: bool, given: ImportSettings, kind: KindSpec |
     """
     if not head.strip():
         raise IngestError("Empty file", "the file is empty")
+    return plan_lines(head, at_eof, given, kind, limits)[0]
+
+
+#: Lines from the top of a head that the plan looks at first (a larger preamble makes it look at all).
+FIRST_LINES = 4000
+
+
+def plan_lines(head: bytes, at_eof: bool, given: ImportSettings, kind: KindSpec | None,
+               limits: IngestLimits = DEFAULT_LIMITS) -> tuple[TextPlan, list[str]]:
+    """:func:`plan_text`, and the lines of the head it looked at (from the top)."""
+    if not head.strip():
+        raise IngestError("Empty file", "the file is empty")
     encoding, bom = choose_encoding(head, given)
     text = decode_head(head, encoding, bom, at_eof)
     check_line_ends(text, at_eof)
-    lines = head_lines(text, at_eof)
-    if not any(not _blank(ln) and not any(_comment(ln, p) for p in _COMMENT_PREFIXES) for ln in lines):
+    tail = tail_lines(text, at_eof)
+    if not tail:
         if not at_eof:
             raise IngestError("Header too large", f"no data row starts within the first {limits.max_header_bytes // 1024} KiB "
                               "(DDFS_MAX_HEADER_KB); the preamble, the header row and the first data rows must fit in it", status=413)
         raise IngestError("Empty file", "the file holds no header or data row (only blank or comment lines)")
-    delimiter = choose_delimiter(lines, given)
-    block = data_block(lines, delimiter)
+    delimiter = choose_delimiter(tail, given)
+    block = data_block(tail, delimiter)
     if not any(block.numeric):
-        raise IngestError("No data", f"the file holds no data rows: none of its lines is numbers ({lines[-1].strip()[:60]!r})")
-    limits.check_channels(block.width, what=f"the data rows ({lines[-1].strip()[:20]!r}, ...)")
-    layout, prefix = find_layout(lines, delimiter, block, given)
+        raise IngestError("No data", f"the file holds no data rows: none of its lines is numbers ({tail[-1].strip()[:60]!r})")
+    limits.check_channels(block.width, what=f"the data rows ({tail[-1].strip()[:20]!r}, ...)")
+    lines = head_lines(text, at_eof, FIRST_LINES)
+    try:
+        layout, prefix = find_layout(lines, delimiter, block, given)
+    except IngestError:
+        if len(lines) < FIRST_LINES:
+            raise
+        lines = head_lines(text, at_eof)  # a preamble of thousands of lines
+        layout, prefix = find_layout(lines, delimiter, block, given)
     decimal = choose_decimal(lines, layout.data_line, delimiter, given)
     names, units, numbered = column_names(lines, layout, delimiter, prefix, block, kind, given)
     if layout.header_line is not None and '"' in lines[layout.header_line] and lines[layout.header_line].count('"') % 2:
@@ -543,12 +593,13 @@ def plan_text(head: bytes, at_eof: bool, given: ImportSettings, kind: KindSpec |
                                    decimal=decimal, skip_lines=layout.skip_lines, comment_prefix=prefix,
                                    header=layout.header_line is not None, units_row=layout.units_line is not None, columns=columns)
     data_offset = bom + len("".join(lines[: layout.data_line]).encode(encoding))
-    return TextPlan(
+    plan = TextPlan(
         encoding=encoding, bom=bom, delimiter=delimiter, decimal=decimal, skip_lines=layout.skip_lines, comment_prefix=prefix,
         header=layout.header_line is not None, units_row=layout.units_line is not None, names=tuple(names), units=tuple(units),
         data_line=layout.data_line, data_offset=data_offset, trailing_delimiter=block.trailing, comments=comments,
         numbered=tuple(numbered), settings=settings, detected=given.detected(TEXT_SETTINGS),
     )
+    return plan, lines
 
 
 def preview_rows(head: bytes, plan: TextPlan, at_eof: bool, rows: int = PREVIEW_ROWS) -> list[list[str]]:

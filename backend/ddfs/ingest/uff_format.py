@@ -217,12 +217,13 @@ def _function_type(sets: list[dict[str, Any]], kind: KindSpec) -> tuple[int, boo
                           + ", ".join(f"{t} ({FUNCTION_TYPES.get(t, 'unknown')})" for t in func_types))
     ftype = func_types[0]
     is_time = ftype == 1 or (ftype == 0 and int(sets[0].get("abscissa_spec_data_type", 0)) == _TIME_ABSCISSA)
-    wants_time = any("time" in layout for layout in kind.layouts)
+    # kind None: the records as the file holds them (the import step's columns before a kind is chosen)
+    wants_time = is_time if kind is None else any("time" in layout for layout in kind.layouts)
     fname = FUNCTION_TYPES.get(ftype, "unknown")
-    if is_time and not wants_time:
+    if kind is not None and is_time and not wants_time:
         raise IngestError("Wrong function type", f"the UFF records are time responses (function type {ftype}); kind {kind.name!r} needs "
                           + ("function type 4 (frequency response function)" if kind.name == "frf" else "a table, not a time record"))
-    if not is_time and not (ftype == 4 and kind.name == "frf"):
+    elif kind is not None and not is_time and not (ftype == 4 and kind.name == "frf"):
         need = "function type 4 (frequency response function)" if kind.name == "frf" else "function type 1 (time response)"
         raise IngestError("Wrong function type", f"the UFF records have function type {ftype} ({fname}); kind {kind.name!r} needs {need}")
     return ftype, is_time

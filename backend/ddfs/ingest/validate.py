@@ -110,7 +110,7 @@ def resolve_names(file_names: list[str], kind: KindSpec, meta: Mapping[str, Any]
         if dst in seen:
             raise IngestError(
                 "Duplicate column",
-                f"columns {seen[dst]!r} and {src!r} both become channel {dst!r}; rename one with meta.columns",
+                f"columns {seen[dst]!r} and {src!r} both become channel {dst!r}; rename one in the import settings' columns",
             )
         seen[dst] = src
     return out
@@ -195,7 +195,7 @@ def _choose_layout(kind: KindSpec, present: set[str], found: list[str], meta: Ma
     missing = [c for c in best if c not in present]
     hint = ""
     if "axis" in missing and kind.name in AXIS_KINDS:
-        hint = " (or give meta.axis = 'y1' or 'y2' for a single-axis file)"
+        hint = " (or set the axis setting, y1 or y2, for a single-axis file)"
     elif missing == ["time"]:
         hint = " (choose the column that holds the time, or give the sample rate in the import settings)"
     elif missing == ["frequency"]:
@@ -208,7 +208,8 @@ def _choose_layout(kind: KindSpec, present: set[str], found: list[str], meta: Ma
         "Missing column",
         f"{which} {', '.join(repr(m) for m in missing)} {'is' if len(missing) == 1 else 'are'} required for kind "
         f"{kind.name!r}{hint}; columns found: {', '.join(found) if found else '(none)'}{alternatives}. "
-        "Map other names with meta.columns, e.g. {\"Fz\": \"force\"}",
+        "Name the column that holds it in the import settings' columns (the import step's column names), "
+        "or map file names with meta.columns, e.g. {\"Fz\": \"force\"}",
     )
 
 

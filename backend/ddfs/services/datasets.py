@@ -299,10 +299,12 @@ def store_spooled(
     limits: IngestLimits = DEFAULT_LIMITS,
     isolation: Isolation | None = None,
     prepared: PreparedUpload | None = None,
+    import_recipe: dict[str, Any] | None = None,
 ) -> Dataset:
     """Store an upload already on disk (parsing it first unless ``prepared`` is given), then
     delete the spool file. Raises before anything is written when the file is bad, and the
-    caller's transaction makes the store all-or-nothing."""
+    caller's transaction makes the store all-or-nothing. ``import_recipe`` (id, name, revision)
+    is recorded in the dataset's ``meta.import_settings``."""
     pending = None
     try:
         _check_kind(kind)
@@ -312,6 +314,9 @@ def store_spooled(
             prepared, pending = prepare_upload(spooled=spooled, filename=filename, kind=kind, meta=meta, settings=settings,
                                                limits=limits, isolation=isolation)
         parsed = prepared.parsed
+        stored_meta = parsed.meta
+        if import_recipe is not None:
+            stored_meta = {**parsed.meta, "import_settings": {**parsed.meta.get("import_settings", {}), "recipe": import_recipe}}
         with spooled.path.open("rb") as original:
             blobs.put_file(session, original, sha256=spooled.sha256, size=spooled.size, codec="raw")
         return repo.create(
@@ -323,7 +328,7 @@ def store_spooled(
             original=spooled.path,
             original_sha256=spooled.sha256,
             measurement=parsed.measurement,
-            meta=parsed.meta,
+            meta=stored_meta,
             warnings=parsed.warnings,
             rig_id=rig_id,
             tags=tags,
@@ -406,6 +411,7 @@ def dataset_out(ds: Dataset | repo.DatasetRecord) -> dict[str, Any]:
         "sample_rate": ds.sample_rate,
         "n_samples": ds.n_samples,
         "meta": ds.meta or {},
+        "import_settings": (ds.meta or {}).get("import_settings"),
         "tags": [t.tag for t in ds.tags],
         "warnings": list(ds.warnings or []),
         "source_ids": [s.source_id for s in ds.sources],

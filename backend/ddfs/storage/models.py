@@ -88,6 +88,43 @@ class RigRevision(Base):
     rig: Mapped[Rig] = relationship(back_populates="revisions")
 
 
+class ImportRecipe(Base):
+    """Named import settings (one per instrument or lab export), applied again to every file it
+    reads; like a rig, every change of its settings is a new revision."""
+
+    __tablename__ = "import_recipes"
+    __table_args__ = NEVER_REUSE_IDS
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    description: Mapped[str] = mapped_column(Text, default="")
+    kind: Mapped[str | None] = mapped_column(String(32), nullable=True)  # the dataset kind its files are, if one
+    current_revision: Mapped[int] = mapped_column(Integer, default=1)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, onupdate=utcnow)
+
+    revisions: Mapped[list["ImportRecipeRevision"]] = relationship(
+        back_populates="recipe", order_by="ImportRecipeRevision.revision", cascade="all, delete-orphan", passive_deletes=True
+    )
+
+
+class ImportRecipeRevision(Base):
+    """The settings of a recipe at one revision (the given ones: ``ImportSettings.given_dict``);
+    a dataset imported with it records the revision."""
+
+    __tablename__ = "import_recipe_revisions"
+    __table_args__ = (UniqueConstraint("recipe_id", "revision", name="uq_import_recipe_revision"), NEVER_REUSE_IDS)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    recipe_id: Mapped[int] = mapped_column(ForeignKey("import_recipes.id", ondelete="CASCADE"), index=True)
+    revision: Mapped[int] = mapped_column(Integer)
+    settings: Mapped[dict[str, Any]] = mapped_column(JSON)
+    note: Mapped[str] = mapped_column(Text, default="")
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+    recipe: Mapped[ImportRecipe] = relationship(back_populates="revisions")
+
+
 class Dataset(Base):
     __tablename__ = "datasets"
     __table_args__ = (Index("ix_datasets_kind_created", "kind", "created_at"), NEVER_REUSE_IDS)

@@ -7,6 +7,7 @@ from typing import Any
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
+from ddfs.storage import revisions
 from ddfs.storage.models import Dataset, Rig, RigRevision
 
 
@@ -35,10 +36,7 @@ def list_page(session: Session, *, limit: int, offset: int) -> tuple[list[Rig], 
 
 
 def current_revision(rig: Rig) -> RigRevision:
-    for rev in rig.revisions:
-        if rev.revision == rig.current_revision:
-            return rev
-    raise LookupError(f"rig {rig.id} has no revision {rig.current_revision}")
+    return revisions.current(rig)
 
 
 def get_revision(session: Session, rig_id: int, revision: int) -> RigRevision | None:
@@ -47,12 +45,7 @@ def get_revision(session: Session, rig_id: int, revision: int) -> RigRevision | 
 
 def add_revision(session: Session, rig: Rig, *, parameters: dict[str, Any], note: str = "") -> RigRevision:
     """Append a revision; never rewrites an old one."""
-    number = max(r.revision for r in rig.revisions) + 1
-    rev = RigRevision(revision=number, parameters=parameters, note=note)
-    rig.revisions.append(rev)
-    rig.current_revision = number
-    session.flush()
-    return rev
+    return revisions.append(session, rig, RigRevision(parameters=parameters, note=note))
 
 
 def dataset_count(session: Session, rig_id: int) -> int:

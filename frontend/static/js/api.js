@@ -47,6 +47,17 @@ export async function api(path, { method = "GET", body, query, signal } = {}) {
   return response.json();
 }
 
+/** POST a multipart form (FormData) and read the JSON answer, as api() does. */
+export async function postForm(path, formData) {
+  const headers = { Accept: "application/json" };
+  if (csrfToken()) headers["X-CSRF-Token"] = csrfToken();
+  let response;
+  try { response = await fetch(`/api/v1/${path}`, { method: "POST", body: formData, headers }); }
+  catch (err) { throw new ApiError(0, { title: "Server unreachable", detail: String(err.message || err) }); }
+  if (!response.ok) throw new ApiError(response.status, await problemOf(response));
+  return response.json();
+}
+
 /** Upload one file with progress (fetch has no upload progress; XMLHttpRequest has). */
 export function uploadWithProgress(url, formData, onProgress) {
   return new Promise((resolve, reject) => {

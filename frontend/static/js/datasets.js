@@ -81,7 +81,7 @@ function newItem(file, kindText) {
 async function confirmKind(file, fields) {
   const item = newItem(file, "kind to confirm");
   item.dataset.state = "confirm";
-  const proposal = await proposeKind(file, kinds).catch((err) => ({ kind: null, reason: `the file could not be read here (${err.message})` }));
+  const proposal = await proposeKind(file).catch((err) => ({ kind: null, reason: `the server could not read it (${err.text || err.message})` }));
   const select = el("select", { class: "confirm-kind", "aria-label": `kind of ${file.name}` },
     el("option", { value: "" }, "— choose —"),
     Object.keys(kinds).map((k) => el("option", { value: k, selected: k === proposal.kind }, k)));

@@ -39,7 +39,7 @@ def build() -> None:
     text("blank_lines_only.csv", "\n\n  \n", "hammer", 422, "empty")
     text("header_only.csv", "time,force,acc\n", "hammer", 422, "no data rows")
     text("missing_force.csv", "time,velocity,Fz\n0,0.01,3\n0.1,0.01,3\n", "friction", 422,
-         "columns 'axis', 'force' are required for kind 'friction' (or give meta.axis")
+         "column 'force' is required for kind 'friction'; columns found: time, velocity, Fz, axis")
     text("missing_force_axis_given.csv", "time,velocity,Fz\n0,0.01,3\n0.1,0.01,3\n", "friction", 422,
          "columns found: time, velocity, Fz", {"axis": "y1"})
     text("non_numeric.csv", "time,force,acc\n0,1,2\n0.001,1,abc\n0.002,1,2\n", "hammer", 422,

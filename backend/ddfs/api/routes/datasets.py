@@ -5,9 +5,8 @@ from typing import Annotated, Literal
 from urllib.parse import quote
 
 from fastapi import APIRouter, Header, Query, Request, Response
-from fastapi.exceptions import RequestValidationError
 from fastapi.responses import StreamingResponse
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 from starlette.concurrency import run_in_threadpool
 
 from ddfs.api.deps import SessionDep, SettingsDep, read_in_thread
@@ -20,6 +19,7 @@ from ddfs.pages.figures.datasets import ViewRequest, dataset_views
 from ddfs.pages.figures.datasets.request import DEFAULT_POINTS, MAX_POINTS, MIN_POINTS
 from ddfs.pages.figures.spec import Views
 from ddfs.services import datasets as service
+from ddfs.services import imports
 from ddfs.services.errors import Invalid
 from ddfs.services.store import session_scope
 
@@ -61,6 +61,11 @@ class UploadForm(BaseModel):
     duplicate: Literal["store", "refuse"] = Field(
         "store", description="What to do when a dataset already holds these bytes (the same sha256): store the file again "
                              "(the default), or refuse: 409 naming the stored datasets, nothing stored.")
+    settings: str | None = Field(None, description="A JSON object of import settings (delimiter, skip_lines, columns, "
+                                 "time_column, sample_rate, frf_layout, ...; POST /datasets/proposal shows them all); "
+                                 "those not given are detected, and the answer's import_settings says which.")
+    recipe: str | None = Field(None, max_length=200, description="An import recipe's name (GET /recipes): its settings, "
+                               "with those of the settings field over them.")
 
 
 UPLOAD_OPENAPI = {
@@ -86,8 +91,10 @@ async def upload_dataset(
     idempotency_key: Annotated[str | None, Header(max_length=200)] = None,
 ):
     """Upload one measurement file as multipart/form-data (``file``, ``kind``, and optional
-    ``rig_id``, ``name``, ``tags``, ``meta``). The file streams to disk as it arrives, and
-    (with the parse isolated, the default) a child process parses it meanwhile."""
+    ``rig_id``, ``name``, ``tags``, ``meta``, ``settings``, ``recipe``). The file streams to disk as it arrives,
+    and (with the parse isolated, the default) a child process parses it meanwhile. Import
+    settings not given are detected (``POST /datasets/proposal`` shows the proposal first); the
+    answer's ``import_settings`` says how the file was read and which settings were detected."""
     parsing: list[service.PendingParse] = []
 
     def start_parse(path, filename, fields):  # on a worker thread, at the file's first block
@@ -98,9 +105,11 @@ async def upload_dataset(
         parsing.append(pending)
         try:
             meta = service.parse_meta(fields.get("meta"), max_depth=settings.max_json_depth)
+            given = imports.parse_settings(fields.get("settings"), max_depth=settings.max_json_depth)
+            given = imports.request_settings(request.app.state.session_factory, recipe=fields.get("recipe"), settings=given).settings
         except (Invalid, IngestError):
-            meta = None  # refused once the body is in
-        pending.hint(kind=fields.get("kind"), meta=meta)
+            meta = given = None  # refused once the body is in
+        pending.hint(kind=fields.get("kind"), meta=meta, settings=given)
 
     try:
         try:
@@ -109,12 +118,7 @@ async def upload_dataset(
         except UploadFormError as exc:
             raise Invalid(str(exc)) from None
         try:
-            if received.file is None:
-                raise RequestValidationError([{"loc": ("file",), "msg": "Field required (a part with a filename)", "type": "missing"}])
-            try:
-                form = UploadForm.model_validate(received.fields)
-            except ValidationError as exc:
-                raise RequestValidationError(exc.errors()) from None
+            form = received.form(UploadForm)
         except BaseException:
             received.discard()
             raise
@@ -127,27 +131,30 @@ async def upload_dataset(
             # Parsed before the write transaction opens: a slow or hostile file never holds the
             # store's write lock (SQLite has one for the whole database).
             meta = service.parse_meta(form.meta, max_depth=settings.max_json_depth)
+            given = imports.request_settings(request.app.state.session_factory, recipe=form.recipe,
+                                             settings=imports.parse_settings(form.settings, max_depth=settings.max_json_depth))
             if parsing:
-                return meta, parsing[0].finish(spooled=received.file, kind=form.kind, meta=meta)
-            return meta, service.prepare_upload(spooled=received.file, filename=filename, kind=form.kind, meta=meta,
-                                                limits=settings.ingest_limits, isolation=None)[0]
+                return meta, given, parsing[0].finish(spooled=received.file, kind=form.kind, meta=meta, settings=given.settings)
+            return meta, given, service.prepare_upload(spooled=received.file, filename=filename, kind=form.kind, meta=meta,
+                                                       settings=given.settings, limits=settings.ingest_limits, isolation=None)[0]
 
-        def store(meta, prepared):
+        def store(meta, given, prepared):
             with session_scope(request.app.state.session_factory, write=True) as session:
                 def run():
                     ds = service.store_spooled(
                         session=session, spooled=received.file, filename=filename, kind=form.kind,
                         rig_id=form.rig_id, name=form.name, tags=service.parse_tags(form.tags), meta=meta, prepared=prepared,
+                        import_recipe=given.recipe,
                     )
                     return DatasetOut.model_validate(service.dataset_out(ds)).model_dump(mode="json")
 
                 return replay_or_run(session=session, scope="datasets.upload", key=idempotency_key, status_code=201, run=run)
 
         try:
-            meta, prepared = await run_in_threadpool(prepare)
+            meta, given, prepared = await run_in_threadpool(prepare)
             if await request.is_disconnected():  # nobody is waiting for the answer: store nothing
                 return Response(status_code=499)
-            return await run_in_threadpool(store, meta, prepared)
+            return await run_in_threadpool(store, meta, given, prepared)
         finally:
             received.discard()
     finally:

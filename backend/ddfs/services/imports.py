@@ -1,0 +1,144 @@
+"""Import use cases the upload page, the API and ``ddfs import`` share: the settings of a
+request (a form field of JSON, a recipe named), the proposal for a file's first bytes (the
+import step's preview), and import recipes (named settings, versioned like a rig)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from ddfs.ingest import KINDS, IngestError, IngestLimits
+from ddfs.ingest.limits import DEFAULT_LIMITS, check_json_depth
+from ddfs.ingest.proposal import Proposal, propose
+from ddfs.ingest.settings import ImportSettings
+from ddfs.services.errors import Conflict, Invalid, NotFound
+from ddfs.storage import recipes as recipe_repo
+from ddfs.storage.database import session_scope
+from ddfs.storage.models import MAX_DB_ID, ImportRecipe
+
+#: The most a preview request may send: a binary file this small is previewed whole.
+PROPOSAL_MAX_BYTES = 16 << 20
+
+
+def parse_settings(raw: str | None, *, max_depth: int = DEFAULT_LIMITS.max_json_depth) -> dict[str, Any] | None:
+    """The ``settings`` form field: a JSON object of import settings (checked here, so that a
+    bad one is a 422 naming the setting before any file is read), or None when not sent."""
+    if raw is None or raw.strip() == "":
+        return None
+    check_json_depth(raw, limit=max_depth, what="settings")
+    try:
+        value = json.loads(raw)
+    except json.JSONDecodeError as exc:
+        raise Invalid(f"settings must be a JSON object; it is not valid JSON ({exc.msg} at character {exc.pos})") from None
+    return ImportSettings.from_dict(value).given_dict()
+
+
+def proposal(*, path: Path, size: int | None, filename: str, kind: str | None, settings: dict[str, Any] | None,
+             meta: dict[str, Any] | None, limits: IngestLimits = DEFAULT_LIMITS) -> Proposal:
+    """The proposal for the file whose first bytes are at ``path`` (``size``: the whole file's,
+    when the client sent only its head)."""
+    sent = path.stat().st_size
+    if sent == 0:
+        raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
+    with path.open("rb") as fh:
+        head = fh.read(PROPOSAL_MAX_BYTES)
+    complete = (size is None or size <= sent) and len(head) == sent
+    return propose(head, filename=filename, complete=complete, kind=kind, settings=settings, meta=meta, limits=limits)
+
+
+# -- recipes ---------------------------------------------------------------------------------
+def _checked_kind(kind: str | None) -> str | None:
+    if kind is not None and kind not in KINDS:
+        raise Invalid(f"unknown dataset kind {kind!r}; the kinds are: {', '.join(sorted(KINDS))}")
+    return kind
+
+
+def _checked_settings(settings: Any) -> dict[str, Any]:
+    """A recipe's settings in their JSON form, every one valid (a 422 naming the first that is not)."""
+    return ImportSettings.from_dict(settings, what="settings").given_dict()
+
+
+def recipe_out(recipe: ImportRecipe) -> dict[str, Any]:
+    current = recipe_repo.current_revision(recipe)
+    return {"id": recipe.id, "name": recipe.name, "description": recipe.description, "kind": recipe.kind,
+            "revision": recipe.current_revision, "settings": current.settings, "created_at": recipe.created_at,
+            "updated_at": recipe.updated_at}
+
+
+def create_recipe(*, session: Session, name: str, settings: Any, kind: str | None = None, description: str = "",
+                  note: str = "") -> ImportRecipe:
+    clean = _checked_settings(settings)
+    if recipe_repo.get_by_name(session, name) is not None:
+        raise Conflict(f"a recipe named {name!r} exists already")
+    return recipe_repo.create(session, name=name, settings=clean, kind=_checked_kind(kind), description=description, note=note)
+
+
+def list_recipes(*, session: Session, limit: int, offset: int) -> tuple[list[ImportRecipe], int]:
+    return recipe_repo.list_page(session, limit=limit, offset=offset)
+
+
+def get_recipe(*, session: Session, recipe_id: int) -> ImportRecipe:
+    recipe = recipe_repo.get(session, recipe_id)
+    if recipe is None:
+        raise NotFound(f"no recipe with id {recipe_id}")
+    return recipe
+
+
+def recipe_named(*, session: Session, name: str) -> ImportRecipe:
+    """The recipe of this name (or, for a number, this id): what a form field or ``--recipe`` names."""
+    recipe = recipe_repo.get_by_name(session, name)
+    if recipe is None and name.isdigit() and int(name) <= MAX_DB_ID:
+        recipe = recipe_repo.get(session, int(name))
+    if recipe is None:
+        raise Invalid(f"no import recipe named {name!r}; GET /api/v1/recipes lists them")
+    return recipe
+
+
+def patch_recipe(*, session: Session, recipe_id: int, name: str | None = None, description: str | None = None,
+                 kind: str | None = None, kind_set: bool = False, settings: Any = None, note: str = "") -> ImportRecipe:
+    """Change a recipe; new settings (the whole set, replacing the old) are a new revision."""
+    recipe = get_recipe(session=session, recipe_id=recipe_id)
+    if name is not None and name != recipe.name:
+        if recipe_repo.get_by_name(session, name) is not None:
+            raise Conflict(f"a recipe named {name!r} exists already")
+        recipe.name = name
+    if description is not None:
+        recipe.description = description
+    if kind_set:
+        recipe.kind = _checked_kind(kind)
+    if settings is not None:
+        clean = _checked_settings(settings)
+        if clean != recipe_repo.current_revision(recipe).settings:
+            recipe_repo.add_revision(session, recipe, settings=clean, note=note or "settings changed")
+    session.flush()
+    return recipe
+
+
+def delete_recipe(*, session: Session, recipe_id: int) -> None:
+    recipe_repo.delete(session, get_recipe(session=session, recipe_id=recipe_id))
+
+
+@dataclass(frozen=True)
+class RequestSettings:
+    """The import settings of one request: a recipe's (if named) with the request's own over
+    them, and the recipe as the dataset records it."""
+
+    settings: dict[str, Any] | None
+    recipe: dict[str, Any] | None = None
+    kind: str | None = None
+
+
+def request_settings(factory, *, recipe: str | None, settings: dict[str, Any] | None) -> RequestSettings:
+    """Resolve a request's ``recipe`` (a name) and ``settings`` (already checked by
+    :func:`parse_settings`) in a short read of its own."""
+    if not recipe:
+        return RequestSettings(settings)
+    with session_scope(factory) as session:
+        found = recipe_named(session=session, name=recipe)
+        current = recipe_repo.current_revision(found)
+        merged = {**current.settings, **(settings or {})}
+        return RequestSettings(merged, {"id": found.id, "name": found.name, "revision": found.current_revision}, found.kind)
