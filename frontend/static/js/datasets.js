@@ -1,14 +1,18 @@
 // Datasets page: drag-and-drop upload with a progress bar and a preview per file, and the
 // filtered, paged table of stored datasets.
 //
-// Preview design: the server is the only parser (CSV dialects, TDMS, UFF, MATLAB...), so a file
-// is uploaded and stored first; its preview then shows what the server parsed (format,
-// channels, units, lengths, first rows, warnings) with Keep or Discard. Discard deletes the
-// dataset (DELETE /api/v1/datasets/{id}); nothing else can have used it yet.
+// The server is the only parser (CSV dialects, text exports, TDMS, UFF, LVM, MATLAB...). A file
+// dropped with the kind left to "propose from each file" first gets its import step
+// (import_step.js): the server's proposal for its first MiB, every import setting a field, the
+// first lines beside what would be stored; the user confirms or changes it, then uploads. A file
+// dropped with a kind chosen is uploaded as the server proposes it. Once stored, its preview
+// shows what the server parsed (format, channels, units, lengths, first rows, warnings) with
+// Keep or Discard. Discard deletes the dataset (DELETE /api/v1/datasets/{id}); nothing else can
+// have used it yet.
 
 import { api, el, uploadWithProgress } from "./api.js";
 import { channelsCell } from "./channel_list.js";
-import { proposeKind } from "./kind_proposal.js";
+import { importStep } from "./import_step.js";
 import { clearMeta, metaFields, readMeta } from "./meta_fields.js";
 import { fmt, renderTable } from "./tables.js";
 
@@ -21,10 +25,26 @@ const drop = document.getElementById("dropzone");
 const input = document.getElementById("upload-input");
 const list = document.getElementById("upload-list");
 const kindSelect = document.getElementById("upload-kind");
+const recipeSelect = document.getElementById("upload-recipe");
+
+/** The recipes in the upload form's select (after a save too); a recipe's kind is proposed with it. */
+async function loadRecipes() {
+  try {
+    const { items } = await api("recipes", { query: { limit: 500 } });
+    const chosen = recipeSelect.value;
+    recipeSelect.replaceChildren(el("option", { value: "" }, "— none —"),
+      ...items.map((r) => el("option", { value: r.name, selected: r.name === chosen, title: r.description || null },
+        `${r.name}${r.kind ? ` (${r.kind})` : ""}, rev. ${r.revision}`)));
+  } catch (err) {
+    recipeSelect.title = `recipes could not be loaded: ${err.text || err.message}`;
+  }
+}
+document.addEventListener("recipes-changed", loadRecipes);
+loadRecipes();
 
 function showKindHint() {
   const k = kinds[kindSelect.value];
-  if (!k) { document.getElementById("kind-hint").textContent = "The kind is proposed from each file (UFF function type, CSV or TDMS columns); you confirm it before the upload."; return; }
+  if (!k) { document.getElementById("kind-hint").textContent = "The kind and the import settings are proposed from each file (UFF function type, the columns of a CSV, TDMS or LVM file); you see the file and what will be stored, and confirm or change them before the upload."; return; }
   const cols = k.required.map((c) => `${c} (${k.columns[c].unit || "–"})`).join(", ");
   document.getElementById("kind-hint").textContent = `${k.description} Required columns: ${cols}${k.extra_channels ? `; plus ${k.extra_channels}` : ""}.`;
 }
@@ -45,7 +65,8 @@ input.addEventListener("change", () => { uploadAll([...input.files]); input.valu
 function formFields() {
   const form = document.getElementById("upload-form");
   const meta = readMeta(form); // throws, naming the field, on a number the browser cannot read
-  return { kind: kindSelect.value, rig_id: document.getElementById("upload-rig").value, tags: document.getElementById("upload-tags").value.trim(), meta };
+  return { kind: kindSelect.value, rig_id: document.getElementById("upload-rig").value, tags: document.getElementById("upload-tags").value.trim(),
+    recipe: recipeSelect.value, meta };
 }
 
 async function uploadAll(files) {
@@ -59,9 +80,12 @@ async function uploadAll(files) {
   // Z_g, X_g, inputs and outputs belong to these files: the next drop is another configuration.
   clearMeta(document.getElementById("upload-form"));
   // One at a time: the server parses each file fully; parallel uploads would only compete for it.
-  for (const file of files) {
+  const t0 = performance.now();
+  // Each file's import step asks for its proposal at once; the uploads then go one at a time.
+  const steps = files.map((file) => (fields.kind ? null : stepFor(file, fields, t0)));
+  for (const [i, file] of files.entries()) {
     if (fields.kind) await uploadOne(file, fields, newItem(file, fields.kind));
-    else await confirmKind(file, fields);
+    else await steps[i];
   }
   loadTable();
 }
@@ -77,25 +101,17 @@ function newItem(file, kindText) {
   return item;
 }
 
-/** The kind proposed from the file, shown with its reason; the upload waits for the user. */
-async function confirmKind(file, fields) {
-  const item = newItem(file, "kind to confirm");
-  item.dataset.state = "confirm";
-  const proposal = await proposeKind(file).catch((err) => ({ kind: null, reason: `the server could not read it (${err.text || err.message})` }));
-  const select = el("select", { class: "confirm-kind", "aria-label": `kind of ${file.name}` },
-    el("option", { value: "" }, "— choose —"),
-    Object.keys(kinds).map((k) => el("option", { value: k, selected: k === proposal.kind }, k)));
-  const go = el("button", { type: "button", class: "btn btn-primary", disabled: !proposal.kind }, "Upload");
-  const drop = el("button", { type: "button", class: "btn btn-quiet" }, "Remove");
-  select.addEventListener("change", () => { go.disabled = !select.value; });
-  item.dataset.proposed = proposal.kind || "";
-  item.querySelector(".body").replaceChildren(el("div", { class: "confirm row" },
-    el("label", {}, "Kind", select),
-    el("p", { class: "hint proposal" }, proposal.kind ? `Proposed from ${proposal.reason}. Confirm or choose another kind.` : `No kind proposed: ${proposal.reason}. Choose one.`),
-    go, drop));
-  await new Promise((resolve) => {
-    go.addEventListener("click", () => { item.querySelector(".kind-note").textContent = `${sizeText(file.size)} · ${select.value}`; uploadOne(file, { ...fields, kind: select.value }, item).then(resolve); });
-    drop.addEventListener("click", () => { item.remove(); resolve(); });
+/** The file's import step (import_step.js); the upload waits for the user. */
+function stepFor(file, fields, t0) {
+  const item = newItem(file, "import settings to confirm");
+  item.dataset.state = "proposing";
+  return importStep({
+    file, item, kinds, recipe: fields.recipe, t0,
+    upload: (chosen) => {
+      item.querySelector(".kind-note").textContent = `${sizeText(file.size)} · ${chosen.kind}`;
+      return uploadOne(file, { ...fields, ...chosen }, item);
+    },
+    remove: () => item.remove(),
   });
 }
 
@@ -114,6 +130,8 @@ async function uploadOne(file, fields, item) {
   if (Object.keys(fields.meta).length) form.append("meta", JSON.stringify(fields.meta));
   // First try: refused (nothing stored) when these bytes are stored already, so the person is told and asked.
   form.append("duplicate", fields.duplicate || "refuse");
+  if (fields.recipe) form.append("recipe", fields.recipe);
+  if (fields.settings && Object.keys(fields.settings).length) form.append("settings", JSON.stringify(fields.settings));
   try {
     const ds = await uploadWithProgress("/api/v1/datasets", form, (f) => {
       bar.value = f;

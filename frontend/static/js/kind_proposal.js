@@ -10,19 +10,15 @@ export const PREVIEW_BYTES = 1 << 20;
 const WHOLE_BINARY_BYTES = 16 << 20;
 const BINARY = /\.(tdms|uff|unv|uf|mat)$/i;
 
-/** The server's proposal for ``file`` under the kind and the settings chosen so far. */
-export async function fetchProposal(file, { kind = "", settings = null } = {}) {
+/** The server's proposal for ``file`` under the kind, the recipe and the settings chosen so far. */
+export async function fetchProposal(file, { kind = "", settings = null, recipe = "" } = {}) {
   const whole = BINARY.test(file.name) && file.size <= WHOLE_BINARY_BYTES;
   const form = new FormData();
   form.append("file", whole ? file : file.slice(0, PREVIEW_BYTES), file.name);
   form.append("size", String(file.size));
   if (kind) form.append("kind", kind);
+  if (recipe) form.append("recipe", recipe);
   if (settings && Object.keys(settings).length) form.append("settings", JSON.stringify(settings));
   return postForm("datasets/proposal", form);
 }
 
-/** The kind proposed for ``file``, with its reason, and the proposal it came with. */
-export async function proposeKind(file) {
-  const proposal = await fetchProposal(file);
-  return { kind: proposal.kind, reason: proposal.kind_reason, proposal };
-}
