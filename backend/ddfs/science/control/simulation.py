@@ -21,7 +21,7 @@ import numpy as np
 from ..dynamics import default_corners, point_matrix
 from ..errors import InvalidInput
 from ..rig import RigParameters
-from .blas import single_threaded_blas
+from ..blas import single_threaded_blas
 from .controllers import CONTROLLERS, ControllerError, default_gains, design
 from .error_sources import NO_ERRORS, ErrorSources
 from .kernel import _read_only, closed_loop, outputs, pack

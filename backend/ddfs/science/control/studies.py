@@ -2,7 +2,7 @@
 
 Runs share nothing but read-only rigs, so they go to a thread pool: the compiled loop
 releases the GIL (:mod:`.kernel`), and numpy/scipy release it in the set-up's linear algebra,
-which runs on one BLAS thread meanwhile (:mod:`.blas`: parallel over runs, not inside them).
+which runs on one BLAS thread meanwhile (:mod:`ddfs.science.blas`: parallel over runs, not inside them).
 Threads rather than processes also work inside a job process that is itself a pool worker,
 and pay the loop's compile (or cache load) once.
 """
@@ -17,7 +17,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from ..rig import RigParameters
-from .blas import single_threaded_blas
+from ..blas import single_threaded_blas
 from .controllers import default_gains
 from .error_sources import ErrorSources
 from .simulation import run

@@ -1,11 +1,13 @@
-"""One BLAS thread while closed-loop simulations are set up and run.
+"""One BLAS thread while closed-loop simulations, or the identification's many small solves, run.
 
 A simulation's set-up makes many small BLAS and LAPACK calls (the plant's matrix exponential,
 eigenproblems, least squares on matrices of at most 16 x 16). A multi-threaded OpenBLAS wakes
 its worker threads for them and lets them spin afterwards: on a busy machine each call then
 waits for a thread to be scheduled (a 16 x 16 expm took 10-30 ms instead of 20 us), and in a
 grid study the spinning workers take the cores from the other simulations. Studies are
-parallel over runs instead (:mod:`.studies`).
+parallel over runs instead (:mod:`ddfs.science.control.studies`). The modal extraction is the
+same kind of work (eighty 160 x 160 solves and eigenproblems per diagram, hundreds of small least
+squares): on a loaded two-core host a 160 x 160 solve took 21 ms with two threads, 0.5 ms with one.
 
 The limit is process-wide (BLAS has no per-thread setting), so it is counted: the first of
 nested or concurrent users sets it, the last restores the previous limits.
