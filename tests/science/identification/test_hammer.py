@@ -5,6 +5,7 @@ import pytest
 
 from ddfs.science.identification.hammer import HammerError, process_hammer_records
 from ddfs.science.identification.modal_extract import extract_modes
+from ddfs.science.identification.spectra import SAMPLE_RATE_RTOL, SpectraError, common_sample_rate
 from ddfs.science.synthesis import modal_model_from_mk, synthesize_frf, synthesize_hammer_record
 from tests.tolerances import FRF_NOISY_RTOL, MODAL_HAMMER_DAMPING_RTOL, MODAL_HAMMER_FREQUENCY_RTOL
 
@@ -97,3 +98,27 @@ def test_truncated_block_and_bad_parameters():
     with pytest.raises(HammerError, match="exceeds the block"):
         process_hammer_records([rec.to_measurement()], force_channel="force", response_channels=["acc0"],
                                block_length_s=0.01)
+
+
+def test_one_rate_within_the_named_tolerance_only():
+    assert common_sample_rate([25599.999999999476, 25600.000000000204]) == 25599.999999999476
+    assert common_sample_rate([1000.0, 1000.0 * (1 + 0.5 * SAMPLE_RATE_RTOL)]) == 1000.0
+    with pytest.raises(SpectraError, match="1000.0 Hz.*1000.000002 Hz"):
+        common_sample_rate([1000.0, 1000.0 * (1 + 2 * SAMPLE_RATE_RTOL)])
+    with pytest.raises(SpectraError, match="no sample rate"):
+        common_sample_rate([1000.0, None])
+
+
+def test_records_whose_rates_differ_at_the_14th_digit_are_averaged():
+    """Rates derived from time stamps (25599.999999999476 and 25600.000000000204 Hz) are one rate; a
+    real mismatch is refused with both rates named."""
+    model = _rig_like_5dof()
+    base = _record(model, seed=1, n_hits=2, duration_s=5.0).to_measurement()
+    other = _record(model, seed=2, n_hits=2, duration_s=5.0).to_measurement()
+    fs = base.sample_rate
+    near = [type(base)(channels=m.channels, sample_rate=fs * (1 + d), meta=m.meta) for m, d in ((base, -2.05e-14), (other, 0.8e-14))]
+    result = process_hammer_records(near, force_channel="force", response_channels=["acc0"], block_length_s=BLOCK_S)
+    assert result.frf.n_averages == 4 and result.sample_rate_hz == near[0].sample_rate
+    far = type(base)(channels=other.channels, sample_rate=fs * 0.98, meta=other.meta)
+    with pytest.raises(HammerError, match=f"{fs!r} Hz.*{fs * 0.98!r} Hz"):
+        process_hammer_records([base, far], force_channel="force", response_channels=["acc0"], block_length_s=BLOCK_S)

@@ -14,7 +14,7 @@ from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.identification.frf_estimate import frf_channel_name, frf_from_spectra
 from ddfs.science.identification.hammer import process_hammer_records
-from ddfs.science.identification.spectra import SegmentSpectra, segment_spectra
+from ddfs.science.identification.spectra import SegmentSpectra, SpectraError, common_sample_rate, segment_spectra
 from ddfs.science.measurement import Channel, Measurement
 
 
@@ -64,17 +64,26 @@ class FrfEstimateResult(Result):
     window_tau_s: float | None = Field(None, description="Impact only: exponential window time constant.", json_schema_extra=unit("s"))
 
 
+def _sweep_rate(ctx: JobContext) -> float:
+    """The datasets' one sample rate (equal to 1e-9 relative is one rate; each keeps its own stored rate)."""
+    for ds in ctx.datasets:
+        if not ds.measurement.sample_rate:
+            raise JobInputError(f"dataset {ds.id} is not uniformly sampled; the Welch estimate needs a sample rate")
+    try:
+        return common_sample_rate([ds.measurement.sample_rate for ds in ctx.datasets], what="datasets")
+    except SpectraError as exc:
+        raise JobInputError(str(exc)) from None
+
+
 def estimate_sweep(ctx: JobContext, p: FrfEstimateParams):
     ins = outs = None
     parts_in, parts_out = [], []
+    fs = _sweep_rate(ctx)
     for ds in ctx.datasets:
         i, o = sweep_channels(ds, p.inputs, p.outputs)
         if ins is not None and (i != ins or o != outs):
             raise JobInputError(f"dataset {ds.id} has other excitation/response channels than the first; estimate them separately")
         ins, outs = i, o
-        fs = ds.measurement.sample_rate
-        if not fs:
-            raise JobInputError(f"dataset {ds.id} is not uniformly sampled; the Welch estimate needs a sample rate")
         nperseg = int(round(p.segment_s * fs))
         if nperseg > ds.measurement.channel(i[0]).length:
             raise JobInputError(f"segment_s = {p.segment_s} s is longer than dataset {ds.id} ({ds.measurement.channel(i[0]).length / fs:.3g} s)")

@@ -36,12 +36,14 @@ A hit is rejected, with the reason kept in its :class:`HitReport`, when
 * its block does not fit (fixed ``block_length_s``) or is too short (adaptive block).
 
 The FRF is averaged over all accepted hits of all records (one FFT per channel per hit) with the
-estimator of :func:`ddfs.science.identification.frf_estimate.frf_from_spectra`.
+estimator of :func:`ddfs.science.identification.frf_estimate.frf_from_spectra`. The records share
+one sample rate; rates equal to 1e-9 relative are one (a rate derived from time stamps carries
+their rounding), a real mismatch is refused naming both.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -49,7 +51,7 @@ import scipy.fft
 
 from ddfs.science.errors import InvalidInput
 from ddfs.science.identification.frf_estimate import Estimator, FrfEstimate, frf_from_spectra
-from ddfs.science.identification.spectra import SegmentSpectra
+from ddfs.science.identification.spectra import SegmentSpectra, SpectraError, common_sample_rate
 from ddfs.science.measurement import Measurement
 
 
@@ -195,6 +197,74 @@ def _overload(values: np.ndarray, full_scale: float | None, clip_samples: int) -
     return count if count >= clip_samples else 0
 
 
+@dataclass(frozen=True)
+class HammerSettings:
+    """The processing settings of :func:`process_hammer_records` (its parameters), checked."""
+
+    block_length_s: float | None = None
+    pre_trigger_s: float = 0.005
+    force_window_s: float = 0.01
+    exponential_tau_s: float | None = None
+    trigger_fraction: float = 0.1
+    trigger_level_n: float | None = None
+    double_hit_fraction: float = 0.05
+    overload_levels: Mapping[str, float] = field(default_factory=dict)
+    clip_samples: int = 3
+    estimator: Estimator = "H1"
+
+    def __post_init__(self) -> None:
+        if (self.block_length_s is not None and self.block_length_s <= 0) or self.pre_trigger_s < 0 or self.force_window_s <= 0:
+            raise HammerError(
+                f"block_length_s ({self.block_length_s}) and force_window_s ({self.force_window_s}) must be > 0, "
+                f"pre_trigger_s ({self.pre_trigger_s}) >= 0"
+            )
+        if self.block_length_s is not None and self.pre_trigger_s + self.force_window_s > self.block_length_s:
+            raise HammerError(f"pre_trigger_s + force_window_s ({self.pre_trigger_s + self.force_window_s} s) exceeds the block")
+        if self.exponential_tau_s is not None and self.exponential_tau_s <= 0:
+            raise HammerError(f"exponential_tau_s must be > 0 s, got {self.exponential_tau_s}")
+        if not 0 < self.trigger_fraction < 1:
+            raise HammerError(f"trigger_fraction must be in (0, 1), got {self.trigger_fraction}")
+        if not 0 < self.double_hit_fraction < 1:
+            raise HammerError(f"double_hit_fraction must be in (0, 1), got {self.double_hit_fraction}")
+        if self.clip_samples < 2:
+            raise HammerError(f"clip_samples must be >= 2, got {self.clip_samples}")
+
+    @property
+    def adaptive(self) -> bool:
+        return self.block_length_s is None
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """The settings in samples at the records' one rate.
+
+    Attributes
+    ----------
+    fs : float
+        Sample rate, Hz.
+    n_block : int or None
+        Fixed block length (None: adaptive, set from the hits).
+    n_pre, n_force_window : int
+        Longest pre-trigger; force window after the trigger.
+    n_separation : int
+        A crossing this soon after a hit's is that hit's bounce, not a new hit: the force window
+        (adaptive blocks) or the block.
+    """
+
+    fs: float
+    n_block: int | None
+    n_pre: int
+    n_force_window: int
+    n_separation: int
+
+    @classmethod
+    def of(cls, settings: HammerSettings, fs: float) -> "Sampling":
+        n_block = None if settings.adaptive else int(round(settings.block_length_s * fs))
+        n_force_window = int(round(settings.force_window_s * fs))
+        return cls(fs, n_block, int(round(settings.pre_trigger_s * fs)), n_force_window,
+                   n_force_window if n_block is None else n_block)
+
+
 @dataclass
 class _Hit:
     """A hit while it is being processed (block limits in samples of its record)."""
@@ -208,6 +278,10 @@ class _Hit:
     offset: float = 0.0
     offset_source: str = ""
     windowed: bool = False
+
+    def report(self, fs: float) -> HitReport:
+        return HitReport(self.record, self.start / fs, self.peak, not self.reason, self.reason, (self.start - self.first) / fs,
+                         self.offset, self.offset_source, self.windowed)
 
 
 def _onset(detrended: np.ndarray, start: int, peak: float, noise: float) -> int:
@@ -234,6 +308,135 @@ def _second_impact(force: np.ndarray, start: int, stop: int, last: int, peak: fl
     return ""
 
 
+def records_rate(records: Sequence[Measurement]) -> float:
+    """The records' one sample rate (:func:`~.spectra.common_sample_rate`: equal to 1e-9 is one rate)."""
+    try:
+        return common_sample_rate([r.sample_rate for r in records])
+    except SpectraError as exc:
+        raise HammerError(str(exc)) from None
+
+
+def detect_hits(k: int, detrended: np.ndarray, settings: HammerSettings, sampling: Sampling) -> tuple[list[tuple[int, int, float]], list[HitReport]]:
+    """Rising crossings of the trigger level in record ``k``'s baseline-corrected force: the hits
+    ``(start, stop, peak)`` and the crossings ignored as a hit's own bounce."""
+    level = settings.trigger_level_n if settings.trigger_level_n is not None else settings.trigger_fraction * np.abs(detrended).max()
+    if level <= 0:
+        raise HammerError(f"record {k}: trigger level {level} N is not positive (no force?)")
+    hits: list[tuple[int, int, float]] = []
+    ignored: list[HitReport] = []
+    for start, stop in _pulses(np.abs(detrended) > level):
+        peak = float(np.abs(detrended[start:stop]).max())
+        if hits and start < hits[-1][0] + sampling.n_separation:
+            owner = hits[-1][0]
+            where = "force window" if settings.adaptive else "block"
+            ignored.append(HitReport(k, start / sampling.fs, peak, False,
+                                     f"inside the {where} of the hit at {owner / sampling.fs:.6g} s (double hit)"))
+            continue
+        hits.append((start, stop, peak))
+    return hits, ignored
+
+
+def _block_end(h: int, hits: list[tuple[int, int, float]], first: int, n_t: int, sampling: Sampling) -> int:
+    """Where hit ``h``'s block ends: the fixed length, or (adaptive) the next hit's pre-trigger or the record's end."""
+    if sampling.n_block is not None:
+        return first + sampling.n_block
+    start = hits[h][0]
+    if h + 1 < len(hits):
+        following = hits[h + 1][0]
+        return max(following - min(sampling.n_pre, following - start), start + 1)
+    return n_t
+
+
+def _set_force_offset(hit: _Hit, raw: np.ndarray, detrended: np.ndarray, noise: float) -> None:
+    """The force offset: zero for a force the acquisition windowed, else the mean of the samples
+    before the pulse onset (less ONSET_GUARD_SAMPLES), zero when there are none."""
+    nonzero = np.flatnonzero(raw[hit.start : hit.last] != 0.0)
+    tail_zeros = (hit.last - hit.start) - (int(nonzero[-1]) + 1 if nonzero.size else 0)
+    hit.windowed = tail_zeros > (hit.last - hit.start) // 2
+    clean = _onset(detrended, hit.start, hit.peak, noise) - ONSET_GUARD_SAMPLES - hit.first
+    if hit.windowed:
+        hit.offset, hit.offset_source = 0.0, "zero: the force was windowed by the acquisition (exact zeros after the pulse)"
+    elif clean >= 1:
+        hit.offset = float(raw[hit.first : hit.first + clean].mean())
+        hit.offset_source = f"mean of the {clean} samples before the pulse onset"
+    else:
+        hit.offset_source = "zero: no samples before the pulse onset"
+
+
+def place_blocks(k: int, raw: np.ndarray, settings: HammerSettings, sampling: Sampling) -> tuple[list[_Hit], list[HitReport]]:
+    """Record ``k``'s hits with their blocks, double-hit reasons and force offsets, and the crossings ignored."""
+    detrended = raw - np.median(raw)
+    found, ignored = detect_hits(k, detrended, settings, sampling)
+    noise = 1.4826 * float(np.median(np.abs(detrended - np.median(detrended))))
+    hits = []
+    for h, (start, stop, peak) in enumerate(found):
+        first = start - min(sampling.n_pre, start)
+        hit = _Hit(k, start, peak, first, _block_end(h, found, first, raw.shape[0], sampling))
+        if hit.last > raw.shape[0]:
+            hit.reason = (f"record ends before the block ({(raw.shape[0] - first) / sampling.fs:.4g} s left, "
+                          f"block {sampling.n_block / sampling.fs:.4g} s)")
+        else:
+            hit.reason = _second_impact(detrended, start, stop, hit.last, peak, settings.double_hit_fraction, sampling.fs)
+        _set_force_offset(hit, raw, detrended, noise)
+        hits.append(hit)
+    return hits, ignored
+
+
+def common_block(hits: list[_Hit], sampling: Sampling) -> int:
+    """The block every accepted hit shares: the fixed one, or (adaptive) the shortest room of the
+    hits still accepted, after rejecting those with less than MIN_BLOCK_FRACTION of the longest."""
+    if sampling.n_block is not None:
+        return sampling.n_block
+    candidates = [h for h in hits if not h.reason]
+    if not candidates:
+        return 0
+    longest = max(h.last - h.first for h in candidates)
+    for h in candidates:
+        if h.last - h.first < MIN_BLOCK_FRACTION * longest:
+            h.reason = (f"only {(h.last - h.first) / sampling.fs:.4g} s to the next hit or the record end, less than half "
+                        f"of the longest ({longest / sampling.fs:.4g} s); set block_length_s to keep it")
+    return min(h.last - h.first for h in candidates if not h.reason)
+
+
+def reject_overloads(hits: list[_Hit], data_of: list[np.ndarray], channels: Sequence[str], settings: HammerSettings,
+                     n_block: int) -> None:
+    """Cut every accepted hit's block to ``n_block`` samples and reject it when a channel is at full scale there."""
+    for h in hits:
+        if h.reason:
+            continue
+        h.last = h.first + n_block
+        for name, values in zip(channels, data_of[h.record]):
+            n_clip = _overload(values[h.first : h.last], settings.overload_levels.get(name), settings.clip_samples)
+            if n_clip:
+                h.reason = f"overload: {name} at full scale on {n_clip} samples"
+                break
+
+
+def windowed_blocks(accepted: list[_Hit], data_of: list[np.ndarray], n_block: int, settings: HammerSettings,
+                    sampling: Sampling) -> np.ndarray:
+    """Each accepted hit's block, force offset removed and force window applied (unless the
+    acquisition windowed it), then the exponential window on every channel: ``(n_channels, n_hits, n_block)``."""
+    window = (np.ones(n_block) if settings.exponential_tau_s is None
+              else np.exp(-np.arange(n_block) / (sampling.fs * settings.exponential_tau_s)))
+    blocks = []
+    for h in accepted:
+        block = data_of[h.record][:, h.first : h.last].copy()
+        force = block[0] - h.offset
+        if not h.windowed:
+            force[(h.start - h.first) + sampling.n_force_window :] = 0.0
+        block[0] = force * window
+        block[1:] *= window
+        blocks.append(block)
+    return np.stack(blocks, axis=1)
+
+
+def hit_spectra(blocks: np.ndarray, fs: float) -> SegmentSpectra:
+    """One FFT per channel per hit, density-scaled for a rectangular window (as scipy's csd would;
+    the scale cancels in every FRF)."""
+    n_block = blocks.shape[-1]
+    return SegmentSpectra(scipy.fft.rfftfreq(n_block, 1.0 / fs), scipy.fft.rfft(blocks, axis=-1), 1.0 / (fs * n_block), True, n_block)
+
+
 def process_hammer_records(
     records: Sequence[Measurement],
     *,
@@ -250,12 +453,15 @@ def process_hammer_records(
     clip_samples: int = 3,
     estimator: Estimator = "H1",
 ) -> HammerResult:
-    """FRFs from one or several impact records.
+    """FRFs from one or several impact records: hits detected (:func:`place_blocks`), blocks
+    shared (:func:`common_block`), overloads rejected (:func:`reject_overloads`), windows applied
+    (:func:`windowed_blocks`), one FFT per channel per hit (:func:`hit_spectra`), averaged.
 
     Parameters
     ----------
     records : sequence of Measurement
-        Uniformly sampled records, one sample rate for all, holding the force and response channels.
+        Uniformly sampled records, one sample rate for all (equal to 1e-9 relative), holding the
+        force and response channels.
     force_channel : str
         Hammer force (N).
     response_channels : sequence of str
@@ -288,144 +494,30 @@ def process_hammer_records(
         raise HammerError("no records given")
     if not response_channels:
         raise HammerError("need at least one response channel")
-    if (block_length_s is not None and block_length_s <= 0) or pre_trigger_s < 0 or force_window_s <= 0:
-        raise HammerError(
-            f"block_length_s ({block_length_s}) and force_window_s ({force_window_s}) must be > 0, "
-            f"pre_trigger_s ({pre_trigger_s}) >= 0"
-        )
-    if block_length_s is not None and pre_trigger_s + force_window_s > block_length_s:
-        raise HammerError(f"pre_trigger_s + force_window_s ({pre_trigger_s + force_window_s} s) exceeds the block")
-    if exponential_tau_s is not None and exponential_tau_s <= 0:
-        raise HammerError(f"exponential_tau_s must be > 0 s, got {exponential_tau_s}")
-    if not 0 < trigger_fraction < 1:
-        raise HammerError(f"trigger_fraction must be in (0, 1), got {trigger_fraction}")
-    if not 0 < double_hit_fraction < 1:
-        raise HammerError(f"double_hit_fraction must be in (0, 1), got {double_hit_fraction}")
-    if clip_samples < 2:
-        raise HammerError(f"clip_samples must be >= 2, got {clip_samples}")
-    rates = {r.sample_rate for r in records}
-    if None in rates or len(rates) != 1:
-        raise HammerError(f"all records need one sample rate, got {sorted(map(str, rates))}")
-    fs = float(rates.pop())
-    overload_levels = dict(overload_levels or {})
+    settings = HammerSettings(block_length_s, pre_trigger_s, force_window_s, exponential_tau_s, trigger_fraction, trigger_level_n,
+                              double_hit_fraction, dict(overload_levels or {}), clip_samples, estimator)
     channels = [force_channel, *response_channels]
-    for name in overload_levels:
+    for name in settings.overload_levels:
         if name not in channels:
             raise HammerError(f"overload level given for {name!r}, which is not a processed channel")
-
-    adaptive = block_length_s is None
-    n_block = None if adaptive else int(round(block_length_s * fs))
-    n_pre = int(round(pre_trigger_s * fs))
-    n_force_window = int(round(force_window_s * fs))
-    # A crossing this soon after a hit's is that hit's bounce, not a new hit.
-    n_separation = n_force_window if adaptive else n_block
-
+    sampling = Sampling.of(settings, records_rate(records))
+    data_of = [np.vstack([record[name] for name in channels]) for record in records]
     hits: list[_Hit] = []
     ignored: list[HitReport] = []
-    data_of: list[np.ndarray] = []
-    for k, record in enumerate(records):
-        data = np.vstack([record[name] for name in channels])
-        data_of.append(data)
-        raw = data[0]
-        detrended = raw - np.median(raw)
-        level = trigger_level_n if trigger_level_n is not None else trigger_fraction * np.abs(detrended).max()
-        if level <= 0:
-            raise HammerError(f"record {k}: trigger level {level} N is not positive (no force?)")
-        noise = 1.4826 * float(np.median(np.abs(detrended - np.median(detrended))))
-        record_hits: list[tuple[int, int, float]] = []
-        for start, stop in _pulses(np.abs(detrended) > level):
-            peak = float(np.abs(detrended[start:stop]).max())
-            if record_hits and start < record_hits[-1][0] + n_separation:
-                owner = record_hits[-1][0]
-                where = "force window" if adaptive else "block"
-                ignored.append(HitReport(k, start / fs, peak, False, f"inside the {where} of the hit at {owner / fs:.6g} s (double hit)"))
-                continue
-            record_hits.append((start, stop, peak))
-        n_t = raw.shape[0]
-        for h, (start, stop, peak) in enumerate(record_hits):
-            first = start - min(n_pre, start)
-            if adaptive:
-                if h + 1 < len(record_hits):
-                    following = record_hits[h + 1][0]
-                    last = max(following - min(n_pre, following - start), start + 1)
-                else:
-                    last = n_t
-            else:
-                last = first + n_block
-            hit = _Hit(k, start, peak, first, last)
-            if not adaptive and last > n_t:
-                hit.reason = f"record ends before the block ({(n_t - first) / fs:.4g} s left, block {n_block / fs:.4g} s)"
-            else:
-                hit.reason = _second_impact(detrended, start, stop, last, peak, double_hit_fraction, fs)
-            # Force already windowed by the acquisition: exact zeros from after the pulse to the block end.
-            nonzero = np.flatnonzero(raw[start:last] != 0.0)
-            tail_zeros = (last - start) - (int(nonzero[-1]) + 1 if nonzero.size else 0)
-            hit.windowed = tail_zeros > (last - start) // 2
-            onset = _onset(detrended, start, peak, noise)
-            clean = onset - ONSET_GUARD_SAMPLES - first
-            if hit.windowed:
-                hit.offset, hit.offset_source = 0.0, "zero: the force was windowed by the acquisition (exact zeros after the pulse)"
-            elif clean >= 1:
-                hit.offset = float(raw[first : first + clean].mean())
-                hit.offset_source = f"mean of the {clean} samples before the pulse onset"
-            else:
-                hit.offset_source = "zero: no samples before the pulse onset"
-            hits.append(hit)
-
-    candidates = [h for h in hits if not h.reason]
-    if adaptive and candidates:
-        longest = max(h.last - h.first for h in candidates)
-        for h in candidates:
-            if h.last - h.first < MIN_BLOCK_FRACTION * longest:
-                h.reason = (f"only {(h.last - h.first) / fs:.4g} s to the next hit or the record end, less than half "
-                            f"of the longest ({longest / fs:.4g} s); set block_length_s to keep it")
-        n_block = min(h.last - h.first for h in candidates if not h.reason)
-    for h in hits:
-        if h.reason:
-            continue
-        h.last = h.first + n_block
-        for name, values in zip(channels, data_of[h.record]):
-            n_clip = _overload(values[h.first : h.last], overload_levels.get(name), clip_samples)
-            if n_clip:
-                h.reason = f"overload: {name} at full scale on {n_clip} samples"
-                break
-
+    for k, data in enumerate(data_of):
+        found, skipped = place_blocks(k, data[0], settings, sampling)
+        hits += found
+        ignored += skipped
+    n_block = common_block(hits, sampling)
+    reject_overloads(hits, data_of, channels, settings, n_block)
     accepted = [h for h in hits if not h.reason]
-    reports = ignored + [HitReport(h.record, h.start / fs, h.peak, not h.reason, h.reason, (h.start - h.first) / fs,
-                                   h.offset, h.offset_source, h.windowed) for h in hits]
-    reports.sort(key=lambda r: (r.record_index, r.trigger_time_s))
+    reports = sorted(ignored + [h.report(sampling.fs) for h in hits], key=lambda r: (r.record_index, r.trigger_time_s))
     if not accepted:
         reasons = "; ".join(f"{r.trigger_time_s:.4g} s: {r.reason}" for r in reports) or "no hit crossed the trigger level"
         raise HammerError(f"no accepted hit ({reasons})")
-
-    window = np.ones(n_block) if exponential_tau_s is None else np.exp(-np.arange(n_block) / (fs * exponential_tau_s))
-    blocks = []
-    for h in accepted:
-        block = data_of[h.record][:, h.first : h.last].copy()
-        force = block[0] - h.offset
-        if not h.windowed:
-            force[(h.start - h.first) + n_force_window :] = 0.0
-        block[0] = force * window
-        block[1:] *= window
-        blocks.append(block)
-
-    spectra = scipy.fft.rfft(np.stack(blocks, axis=1), axis=-1)  # (n_channels, n_hits, n_f)
-    # Density scaling of a rectangular window, as scipy's csd would use (cancels in every FRF).
-    segments = SegmentSpectra(scipy.fft.rfftfreq(n_block, 1.0 / fs), spectra, 1.0 / (fs * n_block), True, n_block)
-    frf = frf_from_spectra(
-        segments.select([0]),
-        segments.select(slice(1, None)),
-        estimator=estimator,
-        input_names=[force_channel],
-        output_names=list(response_channels),
-    )
-    return HammerResult(
-        frf=frf,
-        hits=tuple(reports),
-        sample_rate_hz=fs,
-        pre_trigger_s=n_pre / fs,
-        block_length_s=n_block / fs,
-        force_window_s=n_force_window / fs,
-        exponential_tau_s=exponential_tau_s,
-        block_adaptive=adaptive,
-    )
+    segments = hit_spectra(windowed_blocks(accepted, data_of, n_block, settings, sampling), sampling.fs)
+    frf = frf_from_spectra(segments.select([0]), segments.select(slice(1, None)), estimator=estimator,
+                           input_names=[force_channel], output_names=list(response_channels))
+    return HammerResult(frf=frf, hits=tuple(reports), sample_rate_hz=sampling.fs, pre_trigger_s=sampling.n_pre / sampling.fs,
+                        block_length_s=n_block / sampling.fs, force_window_s=sampling.n_force_window / sampling.fs,
+                        exponential_tau_s=exponential_tau_s, block_adaptive=settings.adaptive)

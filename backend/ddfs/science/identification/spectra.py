@@ -21,7 +21,7 @@ Conventions (identical to ``scipy.signal.csd`` so the numbers agree to rounding)
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Literal
+from typing import Callable, Literal, Sequence
 
 import numpy as np
 import scipy.fft
@@ -34,6 +34,36 @@ DetrendSpec = Literal["constant", "linear"] | Callable[[np.ndarray], np.ndarray]
 
 class SpectraError(InvalidInput):
     """Invalid arguments for spectral estimation."""
+
+
+#: Sample rates equal to this (relative) are one rate. A rate derived from a record's time stamps
+#: carries their rounding: five hits recorded at 25.6 kHz came out 25599.999999999476 and
+#: 25600.000000000204 Hz (2.9e-14 apart). A clock that differs by 1e-9 drifts by one sample in
+#: 1e9 samples, 11 hours at 25.6 kHz: far below a line of any FRF. A real mismatch (a record at
+#: 25.6 kHz beside one at 25 kHz) is still refused.
+SAMPLE_RATE_RTOL = 1e-9
+
+
+def common_sample_rate(rates: Sequence[float | None], *, what: str = "records") -> float:
+    """The one sample rate (Hz) of several records: the first record's, when every other equals it
+    to :data:`SAMPLE_RATE_RTOL` (each record keeps its own stored rate; the spectra use this one).
+
+    Raises
+    ------
+    SpectraError
+        A record without a sample rate, or two rates that differ by more, naming both.
+    """
+    if not rates:
+        raise SpectraError(f"no {what} given")
+    missing = [k for k, r in enumerate(rates) if r is None or not np.isfinite(r) or r <= 0]
+    if missing:
+        raise SpectraError(f"{what} {', '.join(map(str, missing))} have no sample rate; all {what} need one sample rate")
+    first = float(rates[0])
+    for k, rate in enumerate(rates[1:], start=1):
+        if abs(float(rate) - first) > SAMPLE_RATE_RTOL * first:
+            raise SpectraError(f"all {what} need one sample rate: {what[:-1]} 0 is sampled at {first!r} Hz, {what[:-1]} {k} "
+                               f"at {float(rate)!r} Hz ({abs(float(rate) / first - 1):.2g} apart, more than {SAMPLE_RATE_RTOL:g})")
+    return first
 
 
 @dataclass(frozen=True)
