@@ -10,13 +10,24 @@ Each case reproduces one way the identification failed on real records from othe
 * :func:`early_impact_record`: a 1 s impact record at tens of kHz whose hit comes within the
   first 20 samples (a triggered acquisition with a short pre-trigger);
 * :func:`heavily_damped_frf`, :func:`out_of_band_frf`: records with no identifiable mode in
-  the band, which must give a reason instead of an empty result.
+  the band, which must give a reason instead of an empty result;
+
+and each way the selection reported modes that were not there, or missed ones that were (issue 24):
+
+* :func:`dominant_mode_frfs`: a roving set whose dominant mode is loaded differently at each
+  point (its frequency spread over 0.6 %) under 2 % H1 noise, which breeds neighbouring poles;
+* :func:`weak_beside_strong_frfs`: a weak, lightly damped mode on the flank of a strong one;
+* :func:`five_hit_records`: five single-hit records whose time-stamp sample rates differ at the
+  14th digit, three modes and one above 3 kHz, averaged into FRFs with coherence;
+* :func:`low_coherence_frfs`: FRFs with regions where noise dominates (coherence low) below and
+  above the excited band, analysed with or without a band given.
 
 Every function takes a ``numpy.random.Generator`` and returns the truth beside the data.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -185,3 +196,147 @@ def frequency_matches(found_hz: np.ndarray, found_zeta: np.ndarray, truth: Modal
         tol = frequency_rtol_damped if zr > damped_above else frequency_rtol
         hits[r] = abs(found_hz[k] - fr) <= tol * fr and abs(found_zeta[k] - zr) <= damping_rtol * zr
     return hits
+
+
+def dominant_mode_frfs(rng: np.random.Generator) -> FrfCase:
+    """A roving set (10 points, accelerance, 1 Hz lines) whose dominant mode (1069 Hz, 2.5 %) is
+    shifted by the roving mass at each point by up to +-0.3 %, beside two weaker modes, under 2 %
+    H1 noise (a few averages) and a floor: the common-denominator fit splits the dominant resonance
+    over neighbouring poles at high orders. The truth is the unloaded structure."""
+    f_hz = np.array([1069.0, 1950.0, 2610.0])
+    zeta = np.array([0.025, 0.03, 0.02])
+    n_points = 10
+    x = np.linspace(0.05, 0.95, n_points)
+    shapes = np.stack([np.sin((r + 1) * np.pi * x) for r in range(f_hz.size)], axis=1) * np.sqrt([1.0, 0.4, 0.25])[None, :]
+    f = np.arange(0.0, 4001.0, 1.0)
+    H = np.zeros((n_points, f.size), dtype=np.complex128)
+    for o in range(n_points):
+        loaded = f_hz * np.r_[1 + 0.003 * np.sin(2.1 * o + 0.4), 1.0, 1.0]
+        H[o] = synthesize_frf(ModalModel(loaded, zeta, shapes), f, outputs=[o], inputs=[3], kind="accelerance")[0, 0, :]
+    truth = ModalModel(f_hz, zeta, shapes)
+    return FrfCase("dominant mode loaded at each roving point, 2 % H1 noise", f, _noisy(H, rng, 2.0, 0.2), "accelerance",
+                   800.0, 3000.0, truth)
+
+
+def weak_beside_strong_frfs(rng: np.random.Generator) -> FrfCase:
+    """A strong mode (500 Hz, 1 %) with a weak one on its flank (532 Hz, 0.5 %: at its resonance
+    a quarter of the strong one's flank there), a third mode at 700 Hz; 4 points, accelerance,
+    0.5 Hz lines, 0.5 % noise: the weak mode shows as a bump of the summed FRF, not a peak."""
+    f_hz = np.array([500.0, 532.0, 700.0])
+    zeta = np.array([0.01, 0.005, 0.015])
+    shapes = np.array([[1.0, 0.25, 0.5], [0.8, -0.2, -0.4], [0.5, 0.22, 0.7], [0.3, -0.25, -0.6]])
+    shapes[:, 1] *= 1 / np.sqrt(3)
+    model = ModalModel(f_hz, zeta, shapes)
+    f = np.arange(0.0, 1000.5, 0.5)
+    H = synthesize_frf(model, f, inputs=[0], kind="accelerance")[:, 0, :]
+    return FrfCase("weak mode on a strong one's flank", f, _noisy(H, rng, 0.5, 0.05), "accelerance", 300.0, 900.0, model)
+
+
+@dataclass(frozen=True)
+class HitsCase:
+    """Impact records of one structure and the modes in the band analysed."""
+
+    name: str
+    records: tuple  # Measurement
+    truth: ModalModel
+    f_min: float
+    f_max: float
+
+
+def five_hit_records(rng: np.random.Generator, *, rate_offsets: tuple[float, ...] = (-2.05e-14, 0.8e-14, 0.0, 1.2e-14, -0.4e-14)) -> HitsCase:
+    """Five single-hit records at 25.6 kHz (0.25 ms pulses, 1 % sensor noise, two accelerometers),
+    each stored with the sample rate its time stamps give: 25600 (1 + offset) Hz, the offsets at the
+    14th digit as real exports have them. Four modes between 420 Hz and 3.04 kHz; band 50-4000 Hz."""
+    model = ModalModel(np.array([420.0, 1310.0, 2580.0, 3035.0]), np.array([0.02, 0.012, 0.015, 0.01]),
+                       np.array([[1.0, 0.6, 0.4, 0.35], [0.5, -0.9, 0.7, -0.5]]) * 1e-1)
+    fs = 25_600.0
+    records = []
+    for offset in rate_offsets:
+        rec = synthesize_hammer_record(model, sample_rate_hz=fs, duration_s=0.5, input_dof=0, output_dofs=[0, 1], rng=rng,
+                                       n_hits=1, first_hit_s=0.01, pulse_duration_s=2.5e-4, amplitude_n=150.0,
+                                       amplitude_spread=0.2, noise_percent=1.0)
+        m = rec.to_measurement()
+        records.append(type(m)(channels=m.channels, sample_rate=fs * (1 + offset), meta=m.meta))
+    return HitsCase("five hits, rates differing at the 14th digit", tuple(records), model, 50.0, 4000.0)
+
+
+@dataclass(frozen=True)
+class CoherentFrfCase:
+    """FRFs with their coherence and averages, and the modes that made them."""
+
+    name: str
+    frequency_hz: np.ndarray
+    H: np.ndarray
+    coherence: np.ndarray
+    n_averages: int
+    truth: ModalModel
+    f_min: float
+    f_max: float
+
+
+def low_coherence_frfs(rng: np.random.Generator) -> CoherentFrfCase:
+    """A band-limited random excitation (80-400 Hz) of three modes (120, 210, 330 Hz, 2 %), 3
+    velocity sensors (mobility FRFs), 1 % sensor noise, Welch H1 over 20 segments of 1 s: outside 80-400 Hz the
+    response is noise and the coherence low, where a fit of the whole band breeds poles. The band a
+    user gives (20-600 Hz) reaches into both regions."""
+    from ddfs.science.identification.frf_estimate import estimate_frf
+    from ddfs.science.synthesis import impulse_response
+
+    model = ModalModel(np.array([120.0, 210.0, 330.0]), np.array([0.02, 0.02, 0.02]),
+                       np.array([[1.0, 0.7, 0.5], [0.6, -0.8, 0.4], [0.3, 0.5, -0.9]]))
+    fs, n_seg = 2048.0, 2048
+    n = 21 * n_seg // 2 + n_seg
+    spectrum = np.fft.rfft(rng.standard_normal(n + 4096))
+    fr = np.fft.rfftfreq(n + 4096, 1 / fs)
+    spectrum[(fr < 80) | (fr > 400)] = 0.0
+    force = np.fft.irfft(spectrum, n + 4096)
+    force *= 100.0 / force.std()
+    h = impulse_response(model, np.arange(4096) / fs, inputs=[0], outputs=[0, 1, 2], kind="velocity")[:, 0, :]
+    response = np.stack([np.convolve(force, h[o] / fs)[4096 : 4096 + n] for o in range(3)])
+    force = force[4096 : 4096 + n]
+    response += rng.standard_normal(response.shape) * response.std(axis=1, keepdims=True) * 0.01
+    est = estimate_frf(force, response, fs, nperseg=n_seg, noverlap=n_seg // 2)
+    coherence = est.multiple_coherence
+    return CoherentFrfCase("excited 80-400 Hz, low coherence outside", est.frequency_hz, est.H[:, 0, :], coherence,
+                           est.n_averages, model, 20.0, 600.0)
+
+
+def hits_frfs(case: HitsCase):
+    """The five hits' FRF (H1 over the hits) as the product computes it, with the default settings."""
+    from ddfs.science.identification.hammer import process_hammer_records
+
+    return process_hammer_records(list(case.records), force_channel="force", response_channels=["acc0", "acc1"]).frf
+
+
+#: The real beam's modes as a peer implementation reads them: the README's six resonance peaks and
+#: a seventh, weaker one at 901 Hz (a 4 dB step of the third FRF between 900 and 902 Hz).
+BEAM_PEAKS_HZ = (52, 142, 279, 460, 687, 901, 959)
+
+
+def beam_frfs() -> tuple[np.ndarray, np.ndarray]:
+    """The real free-free beam accelerances (``tests/data/real/beam-frf``): 0-1000 Hz at 1 Hz, 3 FRFs."""
+    from tests.real_data import real_file
+
+    frf = np.array([[complex(line) for line in real_file(f"beam-frf/meas_point_{i}.txt").read_text().split()] for i in (1, 2, 3)])
+    return np.arange(frf.shape[1], dtype=float), frf
+
+
+@functools.lru_cache(maxsize=1)
+def beam_case() -> FrfCase:
+    """The real beam with a truth the product did not compute: sdypy-EMA's LSCF (orders up to 60)
+    and its ``select_closest_poles`` at :data:`BEAM_PEAKS_HZ` (the peer's pole nearest each peak). Its damping of the 901 Hz mode (0.054 %) fits the FRFs in that mode's
+    window six times worse than the 0.11 % the product reports (``test_real_records``); the modes'
+    half-power bands (0.05-2 Hz) are at or below the 1 Hz line spacing, so damping is the loosest
+    number here."""
+    import warnings
+
+    from sdypy import EMA
+
+    f, H = beam_frfs()
+    peer = EMA.Model(frf=H, freq=f, lower=20, upper=1000, pol_order_high=60, frf_form="accelerance")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        peer.get_poles(show_progress=False)
+        peer.select_closest_poles(list(BEAM_PEAKS_HZ))
+    truth = ModalModel(np.asarray(peer.nat_freq, dtype=float), np.asarray(peer.nat_xi, dtype=float), np.zeros((3, len(BEAM_PEAKS_HZ))))
+    return FrfCase("real beam FRFs (3 points, accelerance), sdypy-EMA's reading", f, H, "accelerance", 20.0, 1000.0, truth)

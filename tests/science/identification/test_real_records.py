@@ -1,5 +1,5 @@
-"""Issue 12: identification on records as engineers bring them (synthetic cases with a known answer
-for each failure met on real files, plus the real beam FRFs)."""
+"""Identification on records as engineers bring them (synthetic cases with a known answer
+for each failure met on real files, plus the real beam FRFs, whose truth is sdypy-EMA's reading)."""
 
 from __future__ import annotations
 
@@ -11,13 +11,12 @@ from ddfs.science.identification import lscf
 from ddfs.science.identification.hammer import process_hammer_records
 from ddfs.science.identification.mode_indicators import mpc, mpd
 from ddfs.science.identification.modal_extract import ModalExtractError, extract_modes, pole_from_frequency_damping
+from ddfs.science.identification.mode_confirmation import ConfirmationCriteria
 from ddfs.science.identification.pole_selection import StabilityCriteria
 from ddfs.science.synthesis import ModalModel
 from tests.science.identification import identification_cases as cases
 from tests.science.identification.test_hammer import _record, _rig_like_5dof
-from tests.science.identification.test_lscf import BEAM_NOMINAL_HZ, _beam
 from tests.tolerances import (
-    BEAM_FREQUENCY_RTOL,
     HAMMER_VS_PLAIN_H1_RTOL,
     IDENT_DAMPED_ABOVE,
     IDENT_DAMPING_RTOL,
@@ -30,20 +29,10 @@ GOAL = dict(frequency_rtol=IDENT_FREQUENCY_RTOL, frequency_rtol_damped=IDENT_FRE
             damped_above=IDENT_DAMPED_ABOVE, damping_rtol=IDENT_DAMPING_RTOL)
 
 
-def _beam_case() -> cases.FrfCase:
-    """The real beam with the expert's reading as truth: at order 60, the pole nearest each peak."""
-    f, H = _beam()
-    poles = lscf.lscf_orders(f, H, f_min=20, f_max=1000, max_order=60)[-1][1]
-    fn, zeta = lscf.pole_frequency_damping(poles)
-    pick = [int(np.argmin(np.abs(fn - p))) for p in BEAM_NOMINAL_HZ]
-    np.testing.assert_allclose(fn[pick], BEAM_NOMINAL_HZ, rtol=BEAM_FREQUENCY_RTOL)
-    return cases.FrfCase("beam", f, H, "accelerance", 20.0, 1000.0, ModalModel(fn[pick], zeta[pick], np.zeros((3, 6))))
-
-
 def test_goal_ninety_percent_of_modes_with_only_the_band_given():
     rng = np.random.default_rng(12)
     found = total = 0
-    for case in (cases.roving_hammer_frfs(rng), cases.wide_band_frfs(rng), _beam_case()):
+    for case in (cases.roving_hammer_frfs(rng), cases.wide_band_frfs(rng), cases.beam_case()):
         ex = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind)
         hits = cases.frequency_matches(ex.frequencies_hz, ex.damping_ratios, case.truth, **GOAL)
         found, total = found + hits.sum(), total + hits.size
@@ -198,17 +187,27 @@ def test_adaptive_blocks_keep_double_hits_and_overloads_with_reasons():
     assert result.block_length_s == pytest.approx(2.48, abs=0.01) and result.frf.n_averages == 4
 
 
-def test_noise_columns_of_a_too_high_order_are_dropped_with_a_reason():
-    """At order 160 on a white noise floor, noise poles form stable columns; their own term in the
-    modal model is no larger than the misfit, and they are dropped, by name."""
+def test_noise_columns_of_a_too_high_order_are_candidates_with_a_reason():
+    """At order 160 on a white noise floor, noise poles form stable columns. The data do not confirm
+    them (each explains a few lines' worth of noise power, far below min_contribution); they are listed
+    as candidates, each with its reason, and the warnings count them. Without the data's tests
+    (every threshold 0, no refinement) they were reported as modes."""
     case = cases.wide_band_frfs(np.random.default_rng(12))
     ex = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, max_order=160)
     np.testing.assert_allclose(ex.frequencies_hz, case.truth.natural_frequencies_hz, rtol=IDENT_FREQUENCY_RTOL)
-    dropped = [w for w in ex.warnings if "were dropped" in w]
-    assert dropped and "min_contribution = 2" in dropped[0]
-    kept = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, max_order=160,
-                         stability=StabilityCriteria(min_contribution=0))
-    assert len(kept.modes) > 3  # what the test removed
+    rejected = [c for c in ex.candidates if c.verdict == "rejected"]
+    assert len(rejected) >= 5
+    for c in rejected:
+        assert c.reasons and c.quality is not None
+        if c.quality.contribution < ConfirmationCriteria().min_contribution:
+            assert "min_contribution = 20" in c.reasons[0]
+    assert max(c.quality.contribution for c in rejected) < 0.75 * ConfirmationCriteria().min_contribution  # a margin, not a tie
+    assert min(m.quality.contribution for m in ex.modes) > 5 * ConfirmationCriteria().min_contribution
+    assert any(f"{len([c for c in ex.candidates if c.verdict in ('rejected', 'merged')])} stable column(s) not confirmed" in w
+               for w in ex.warnings)
+    blind = ConfirmationCriteria(min_contribution=0, min_share=0, min_peak_db=0, min_coherence=0, merge_half_widths=0, refine=False)
+    kept = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, max_order=160, confirmation=blind)
+    assert len(kept.modes) > len(ex.modes) + 5  # what the tests removed
 
 
 def test_short_pre_trigger_offset_leaves_out_the_rising_edge():

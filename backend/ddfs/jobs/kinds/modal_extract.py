@@ -15,9 +15,11 @@ from ddfs.jobs.kinds._inputs import frf_matrix, same_grid
 from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.identification.modal_extract import extract_modes, pole_from_frequency_damping
+from ddfs.science.identification.mode_confirmation import ConfirmationCriteria
 from ddfs.science.identification.pole_selection import StabilityCriteria
 
 _DEFAULTS = StabilityCriteria()
+_CONFIRM = ConfirmationCriteria()
 
 
 class PickedPole(Params):
@@ -29,13 +31,16 @@ class PickedPole(Params):
 
 
 class ModalExtractParams(Params):
-    f_min: float = Field(1.0, ge=0, description="Lower end of the band.", json_schema_extra=unit("Hz"))
-    f_max: float = Field(500.0, gt=0, description="Upper end of the band.", json_schema_extra=unit("Hz"))
+    f_min: float | None = Field(None, ge=0, description=(
+        "Lower end of the band. Default: from the data (the first line whose coherence reaches min_coherence, "
+        "or the first line above 0 Hz when the coherence says nothing)."), json_schema_extra=unit("Hz"))
+    f_max: float | None = Field(None, gt=0, description="Upper end of the band. Default: from the data, as f_min.",
+                                json_schema_extra=unit("Hz"))
     max_order: int | None = Field(None, ge=2, le=200, description=(
         "Highest LSCF model order. Default: the diagram grows (32, 48, 64, 96, 128, 160, as far as the band's lines allow) "
-        "until the selected modes stop changing, so a wide band at fine resolution gets the order it needs."))
+        "until the accepted modes stop changing, so a wide band at fine resolution gets the order it needs."))
     method: Literal["lscf", "peak"] = Field("lscf", description="lscf (stabilisation diagram + LSFD) or peak (half-power damping).")
-    n_modes: int | None = Field(None, ge=1, le=100, description="Report at most this many modes (the columns stable at most orders).")
+    n_modes: int | None = Field(None, ge=1, le=100, description="Report at most this many modes (those that explain the most of the FRFs).")
     frf_kind: Literal["receptance", "mobility", "accelerance"] | None = Field(
         None, description="What the FRFs are (for the residual terms); from the dataset's meta.quantity, else accelerance.")
     window_tau_s: float | None = Field(None, gt=0, description="Exponential window of the data, to correct the damping (from the dataset when omitted).", json_schema_extra=unit("s"))
@@ -50,13 +55,22 @@ class ModalExtractParams(Params):
     cluster_distance: float = Field(_DEFAULTS.cluster_distance, gt=0, le=0.2, description=(
         "Width of a column of the diagram: relative frequency distance of poles grouped as one mode (default 1 %)."), json_schema_extra=unit(""))
     min_cluster_fraction: float = Field(_DEFAULTS.min_cluster_fraction, gt=0, le=1, description=(
-        "A column is a mode when it has a pole stable in frequency at this fraction of the orders from where it first "
+        "A column is a candidate when it has a pole stable in frequency at this fraction of the orders from where it first "
         "appears to the highest order (default 0.5): true modes persist, noise poles come and go."), json_schema_extra=unit(""))
     min_stable_orders: int = Field(_DEFAULTS.min_stable_orders, ge=1, le=100, description=(
-        "... and is fully stable (frequency, damping and shape) at this many orders at least (default 3)."))
-    min_contribution: float = Field(_DEFAULTS.min_contribution, ge=0, le=1000, description=(
-        "A selected mode is kept when its own term in the LSFD model peaks at this many times the model's median misfit "
-        "(default 2): a stable column of noise poles contributes no more than the noise. 0 keeps every column."))
+        "... and at this many orders at least (default 3)."))
+    min_contribution: float = Field(_CONFIRM.min_contribution, ge=0, le=1e6, description=(
+        "A candidate is a mode when it explains at least this many frequency lines' worth of noise power near its resonance "
+        "(default 20; a pole fitted to noise explains about one). 0 switches the test off."), json_schema_extra=unit(""))
+    min_share: float = Field(_CONFIRM.min_share, ge=0, le=1, description=(
+        "... and, without a peak of the summed FRF in its half-power band, holds at least this share of it there (default 0.05)."),
+        json_schema_extra=unit(""))
+    min_coherence: float = Field(_CONFIRM.min_coherence, ge=0, le=1, description=(
+        "... and the coherence at the mode reaches this where it is informative (more than one average; default 0.5). "
+        "Also the level that sets the default band."), json_schema_extra=unit(""))
+    merge_half_widths: float = Field(_CONFIRM.merge_half_widths, ge=0, le=100, description=(
+        "A weaker candidate this many half-power half-widths of a stronger one, shaped alike and without a peak of its own, "
+        "is the same resonance split over two poles and is merged into it (default 1.5; 0 never merges)."), json_schema_extra=unit(""))
     poles: list[PickedPole] | None = Field(None, min_length=1, max_length=100, description=(
         "Poles picked on the stabilisation diagram: LSFD runs on exactly these instead of the automatic selection."))
     from_job_id: int | None = Field(None, ge=1, description="The modal_extract job whose diagram the poles were picked on (lineage).")
@@ -65,6 +79,25 @@ class ModalExtractParams(Params):
 
 
 FIT_MAX_LINES = 2000
+
+
+class ModeQualityOut(ResultPart):
+    """The quality record of a mode or candidate (science.identification.mode_confirmation.ModeQuality)."""
+
+    n_stable_orders: int = Field(description="Orders at which its column is fully stable.")
+    n_orders: int = Field(description="Orders at which its column holds a pole stable in frequency.")
+    span_orders: int = Field(description="Orders from the column's first appearance to the highest order.")
+    frequency_std_hz: float | None = Field(json_schema_extra=unit("Hz"))
+    damping_std: float | None = Field(json_schema_extra=unit(""))
+    mpc: float = Field(json_schema_extra=unit(""))
+    mpd_deg: float | None = Field(description="None with one channel (one component has no phase scatter).", json_schema_extra=unit("deg"))
+    contribution: float | None = Field(description="Energy it explains near its resonance, in frequency lines' worth of noise power.",
+                                       json_schema_extra=unit(""))
+    share: float | None = Field(description="Its share of the summed FRF in its half-power band.", json_schema_extra=unit(""))
+    indicator_peak_db: float | None = Field(description="Prominence of the summed FRF's peak in its half-power band (None: no peak).",
+                                            json_schema_extra=unit("dB"))
+    indicator_peak_hz: float | None = Field(json_schema_extra=unit("Hz"))
+    coherence: float | None = Field(description="Coherence at the mode (None where it says nothing).", json_schema_extra=unit(""))
 
 
 class ExtractedModeOut(ResultPart):
@@ -77,6 +110,16 @@ class ExtractedModeOut(ResultPart):
                                            json_schema_extra=unit("Hz"))
     damping_std: float | None = Field(description="Spread of the damping ratio over the stable orders of its column.", json_schema_extra=unit(""))
     n_stable_orders: int = Field(description="Orders at which the mode's column is fully stable (0 without a column).")
+    quality: ModeQualityOut | None = Field(None, description="What the diagram and the data say of it (None for peak picking).")
+    verdict: Literal["accepted", "picked", "rejected", "merged", "not stable", "beyond n_modes", "peak"] = Field(
+        "accepted", description="accepted / picked / peak: a mode; otherwise why the candidate is not one.")
+    reasons: list[str] = Field(default_factory=list, description="The tests it failed, with their figures.")
+
+
+class BandOut(ResultPart):
+    f_min_hz: float = Field(json_schema_extra=unit("Hz"))
+    f_max_hz: float = Field(json_schema_extra=unit("Hz"))
+    source: str = Field(description="Where the band came from: given, or the data's.")
 
 
 class PoleOut(ResultPart):
@@ -106,7 +149,6 @@ class StabilityCriteriaOut(ResultPart):
     cluster_distance: float = Field(json_schema_extra=unit(""))
     min_cluster_fraction: float = Field(json_schema_extra=unit(""))
     min_stable_orders: int
-    min_contribution: float = Field(json_schema_extra=unit(""))
 
 
 class ColumnOut(ResultPart):
@@ -148,13 +190,19 @@ class FrfFitOut(ResultPart):
 
 
 class ModalExtractResult(Result):
-    modes: list[ExtractedModeOut]
+    modes: list[ExtractedModeOut] = Field(description="The modes the data confirm (or the picked poles): what is measured.")
+    candidates: list[ExtractedModeOut] = Field(default_factory=list, description=(
+        "Stable columns that are not modes, each with its verdict and reasons (LSCF only)."))
+    band: BandOut | None = None
+    coherence_informative: bool = Field(False, description="Whether the coherence said something (more than one average) and was used.")
+    converged: bool | None = Field(None, description="Whether the automatic order growth found the same modes at two steps (None with max_order).")
     stabilisation: StabilisationOut
     frf_fit: FrfFitOut | None = None
     window_tau_s: float | None = Field(description="Exponential window the damping was corrected for.", json_schema_extra=unit("s"))
     frf_kind: Literal["receptance", "mobility", "accelerance"]
     warnings: list[str] = Field(description="Why modes the data seem to hold were not reported, limits met; empty when all is clear.")
-    auto_mac: list[list[float]] = Field(description="MAC between the reported modes' shapes (1 on the diagonal).", json_schema_extra=unit(""))
+    auto_mac: list[list[float]] = Field(description="MAC between the reported modes' shapes (1 on the diagonal); empty with one channel.",
+                                        json_schema_extra=unit(""))
     max_order: int | None = Field(description="Highest LSCF model order of the diagram (None for peak picking).")
     channels: list[str] = Field(description="FRF channels the shapes are given on.")
     from_job_id: int | None = Field(None, description="The modal_extract job whose diagram the poles were picked on.")
@@ -174,27 +222,47 @@ def _frf_fit(f, H, names, fit_f, fit_H) -> dict:
             "fitted_re": fitted.real.tolist(), "fitted_im": fitted.imag.tolist()}
 
 
+def _frf_datasets(ctx: JobContext, p: ModalExtractParams) -> tuple:
+    """FRFs, names, window, quantity and (coherence, averages) of ``frf`` datasets (the coherence from
+    their ``<out>__<in>__coh`` channels where every FRF has one, the averages from their meta)."""
+    parts = [frf_matrix(d) for d in ctx.datasets]
+    f = same_grid([pt[0] for pt in parts])
+    H = np.vstack([pt[1] for pt in parts])
+    names = [n if len(parts) == 1 else f"{d.id}:{n}" for d, pt in zip(ctx.datasets, parts) for n in pt[2]]
+    tau = p.window_tau_s
+    if tau is None:
+        taus = {d.meta.get("window_tau_s") for d in ctx.datasets}
+        if len(taus) > 1:
+            raise JobInputError("the FRF datasets were made with different exponential windows; extract them separately")
+        tau = taus.pop()
+    quantities = {d.meta.get("quantity") for d in ctx.datasets} - {None}
+    if p.frf_kind is None and len(quantities) > 1:
+        raise JobInputError(f"the FRF datasets mix {', '.join(sorted(quantities))}; extract them separately")
+    quantity = p.frf_kind or (quantities.pop() if quantities else None)
+    coherence = None
+    if all(f"{n}__coh" in d.measurement for d, pt in zip(ctx.datasets, parts) for n in pt[2]):
+        coherence = np.vstack([d.measurement[f"{n}__coh"] for d, pt in zip(ctx.datasets, parts) for n in pt[2]])
+    averages = {d.meta.get("n_averages") for d in ctx.datasets}
+    n_averages = min(averages) if None not in averages else None
+    return f, H, names, tau, quantity, coherence, n_averages
+
+
+def _criteria(p: ModalExtractParams) -> tuple[StabilityCriteria, ConfirmationCriteria]:
+    stability = StabilityCriteria(frequency_tol=p.frequency_tol, damping_tol=p.damping_tol, mac_min=p.mac_min, max_damping=p.max_damping,
+                                  cluster_distance=p.cluster_distance, min_cluster_fraction=p.min_cluster_fraction,
+                                  min_stable_orders=p.min_stable_orders)
+    confirmation = ConfirmationCriteria(min_contribution=p.min_contribution, min_share=p.min_share, min_coherence=p.min_coherence,
+                                        merge_half_widths=p.merge_half_widths)
+    return stability, confirmation
+
+
 def run(ctx: JobContext) -> JobOutput:
     p: ModalExtractParams = ctx.params
-    if p.f_max <= p.f_min:
+    if p.f_min is not None and p.f_max is not None and p.f_max <= p.f_min:
         raise JobInputError(f"f_max ({p.f_max} Hz) must exceed f_min ({p.f_min} Hz)")
     kinds = {d.kind for d in ctx.datasets}
-    tau = p.window_tau_s
-    quantity = p.frf_kind
     if kinds == {"frf"}:
-        parts = [frf_matrix(d) for d in ctx.datasets]
-        f = same_grid([pt[0] for pt in parts])
-        H = np.vstack([pt[1] for pt in parts])
-        names = [n if len(parts) == 1 else f"{d.id}:{n}" for d, pt in zip(ctx.datasets, parts) for n in pt[2]]
-        if tau is None:
-            taus = {d.meta.get("window_tau_s") for d in ctx.datasets}
-            if len(taus) > 1:
-                raise JobInputError("the FRF datasets were made with different exponential windows; extract them separately")
-            tau = taus.pop()
-        quantities = {d.meta.get("quantity") for d in ctx.datasets} - {None}
-        if quantity is None and len(quantities) > 1:
-            raise JobInputError(f"the FRF datasets mix {', '.join(sorted(quantities))}; extract them separately")
-        quantity = quantity or (quantities.pop() if quantities else None)
+        f, H, names, tau, quantity, coherence, n_averages = _frf_datasets(ctx, p)
     elif "frf" in kinds:
         raise JobInputError("mix of frf datasets and time records; extract them separately")
     else:
@@ -203,18 +271,19 @@ def run(ctx: JobContext) -> JobOutput:
         f = est.frequency_hz
         H = est.H.reshape(-1, f.size)
         names = [o if len(est.input_names) == 1 else f"{o}__{i}" for o in est.output_names for i in est.input_names]
-        tau = tau or extra.get("window_tau_s")
-        quantity = quantity or frf_job.quantity_of(sub.datasets[0].measurement, est.output_names)
+        tau = p.window_tau_s or extra.get("window_tau_s")
+        quantity = p.frf_kind or frf_job.quantity_of(sub.datasets[0].measurement, est.output_names)
+        coherence, n_averages = est.coherence.reshape(-1, f.size), est.n_averages
     ctx.progress(0.3, "poles over model orders")
-    criteria = StabilityCriteria(frequency_tol=p.frequency_tol, damping_tol=p.damping_tol, mac_min=p.mac_min, max_damping=p.max_damping,
-                                 cluster_distance=p.cluster_distance, min_cluster_fraction=p.min_cluster_fraction,
-                                 min_stable_orders=p.min_stable_orders, min_contribution=p.min_contribution)
+    stability, confirmation = _criteria(p)
     quantity = quantity if quantity in ("receptance", "mobility", "accelerance") else "accelerance"
     picked = None
     if p.poles is not None:
         picked = pole_from_frequency_damping([q.frequency_hz for q in p.poles], [q.damping_ratio for q in p.poles])
-    ex = extract_modes(f, H, f_min=p.f_min, f_max=min(p.f_max, float(f[-1])), max_order=p.max_order, method=p.method, n_modes=p.n_modes,
-                       channel_names=names, window_tau_s=tau, stability=criteria, frf_kind=quantity, poles=picked)
+    f_max = None if p.f_max is None else min(p.f_max, float(f[-1]))
+    ex = extract_modes(f, H, f_min=p.f_min, f_max=f_max, max_order=p.max_order, method=p.method, n_modes=p.n_modes,
+                       channel_names=names, window_tau_s=tau, stability=stability, confirmation=confirmation, frf_kind=quantity,
+                       poles=picked, coherence=coherence, n_averages=n_averages)
     result = ex.to_dict()
     if ex.fit_frf is not None:
         result["frf_fit"] = _frf_fit(f, H, names, ex.fit_frequency_hz, ex.fit_frf)
@@ -225,7 +294,8 @@ def run(ctx: JobContext) -> JobOutput:
     for key in ("Z_g", "X_g"):
         if key in ctx.datasets[0].meta:
             result[key] = ctx.datasets[0].meta[key]
-    message = f"{len(result['modes'])} modes" + (f" ({len(ex.warnings)} warnings)" if ex.warnings else "")
+    message = (f"{len(result['modes'])} modes" + (f", {len(ex.candidates)} candidates not confirmed" if ex.candidates else "")
+               + (f" ({len(ex.warnings)} warnings)" if ex.warnings else ""))
     return JobOutput(result=result, message=message)
 
 

@@ -82,6 +82,32 @@ def _band(frequency_hz: np.ndarray, frf: np.ndarray, f_min: float, f_max: float)
     return frequency_hz[keep], frf[:, keep]
 
 
+#: Frequency lines per block of the moment sums: bounds the (lines x lags) basis in memory
+#: (2048 x 321 complex: 10 MB at order 160) for FRFs of any length.
+MOMENT_BLOCK_LINES = 2048
+
+
+def _moments(normalised_frequency: np.ndarray, H: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Toeplitz moments of the reduced normal equations for lags ``-n ... n``.
+
+    With ``z_k = exp(j 2 pi f_k dt)``: ``R[i, j] = Re sum_k z_k^(j - i)``,
+    ``S_o[i, j] = -Re sum_k H_o(w_k) z_k^(j - i)`` and ``T[i, j] = Re sum_k sum_o |H_o|^2 z_k^(j - i)``,
+    returned indexed by lag ``m + n``; summed block by block of :data:`MOMENT_BLOCK_LINES` lines.
+    """
+    lags = np.arange(-n, n + 1)
+    r = np.zeros(2 * n + 1, dtype=np.complex128)
+    s = np.zeros((H.shape[0], 2 * n + 1), dtype=np.complex128)
+    t = np.zeros(2 * n + 1, dtype=np.complex128)
+    power = (np.abs(H) ** 2).sum(axis=0)
+    for start in range(0, normalised_frequency.shape[0], MOMENT_BLOCK_LINES):
+        block = slice(start, start + MOMENT_BLOCK_LINES)
+        basis = np.exp(1j * 2 * np.pi * normalised_frequency[block, None] * lags[None, :])  # z_k^m
+        r += basis.sum(axis=0)
+        s += H[:, block] @ basis
+        t += power[block] @ basis
+    return r.real, -s.real, t.real
+
+
 @dataclass(frozen=True)
 class OrderEstimate:
     """LSCF poles of one model order.
@@ -102,6 +128,37 @@ class OrderEstimate:
     shapes: np.ndarray
 
 
+#: Largest condition number of the normal equations' ``R`` at which an order is solved. A band
+#: ``[f_min, f_max]`` fills only part of the unit circle (``f_min / f_max`` of it is empty), and
+#: ``R`` then has about ``(1 - f_min / f_max) (n + 1)`` eigenvalues of weight; the others fall by
+#: decades per order (300-900 Hz: 5.6e-16 of the largest at order 34, where the Cholesky factor
+#: still exists, and whether it existed at 34 or at 36 depended on the size of the matrix it was
+#: computed in). Orders past the bound are rounding more than data; 1e12 leaves four digits.
+NORMAL_EQUATIONS_COND_MAX = 1e12
+
+
+def _determined_order(R: np.ndarray) -> int:
+    """The highest even order ``m`` whose leading block ``R[:m+1, :m+1]`` has a condition number
+    within :data:`NORMAL_EQUATIONS_COND_MAX` (bisection: the condition grows with the block)."""
+    def conditioned(m: int) -> bool:
+        eig = np.linalg.eigvalsh(R[: m + 1, : m + 1])
+        return bool(eig[0] > 0 and eig[-1] <= NORMAL_EQUATIONS_COND_MAX * eig[0])
+
+    top = (R.shape[0] - 1) // 2 * 2
+    if conditioned(top):
+        return top
+    lo, hi = 0, top  # conditioned(lo) (a 1 x 1 block), not conditioned(hi)
+    while hi - lo > 2:
+        mid = (lo + hi) // 4 * 2
+        if mid <= lo:
+            mid = lo + 2
+        if conditioned(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
 class LscfEstimator:
     """The reduced normal equations of the band, built once, solved for any order up to ``max_order``.
 
@@ -112,9 +169,10 @@ class LscfEstimator:
         M_n = T[:m, :m] - sum_o W_o[:m, :m]^T W_o[:m, :m]
 
     and the sum over the first ``m`` rows grows by two rows per order: all orders cost about what
-    one costs with per-order solves. ``R`` loses positive definiteness at orders the band cannot
-    carry (a narrow band at a high order); :attr:`max_order` is then lowered to the highest order
-    whose block is positive definite and :attr:`order_limit_reason` says so.
+    one costs with per-order solves. ``R`` loses rank at orders the band cannot carry (a band far
+    from 0 Hz, a narrow band at a high order); :attr:`max_order` is then lowered to the highest
+    order whose block is well conditioned (:data:`NORMAL_EQUATIONS_COND_MAX`) and
+    :attr:`order_limit_reason` says so.
 
     Parameters
     ----------
@@ -139,29 +197,25 @@ class LscfEstimator:
         self.f_min, self.f_max, self.window_tau_s = float(f_min), float(f_max), window_tau_s
         self.n_lines = int(f.shape[0])
         self.dt = 1.0 / (2.0 * f_max)
-        z = np.exp(1j * 2 * np.pi * f * self.dt)
         n = max_order
-        lags = np.arange(-n, n + 1)
-        basis = z[:, None] ** lags[None, :]  # (n_f, 2n+1), basis[k, m + n] = z_k^m
-        r_moments = basis.sum(axis=0).real  # R[i, j] = Re sum z^(j - i)
-        s_moments = -(H @ basis).real  # (n_frf, 2n+1), S_o[i, j] = -Re sum H_o z^(j - i)
-        t_moments = ((np.abs(H) ** 2).sum(axis=0) @ basis).real  # summed over FRFs
+        r_moments, s_moments, t_moments = _moments(f * self.dt, H, n)
         idx = np.arange(n + 1)
         lag_matrix = idx[None, :] - idx[:, None] + n  # (i, j) -> index of lag j - i
         R = r_moments[lag_matrix]
         S = s_moments[:, lag_matrix]  # (n_frf, n+1, n+1)
-        L, info = scipy.linalg.lapack.dpotrf(R, lower=1)
         self.order_limit_reason = ""
-        if info > 0:
-            # The leading (info - 1) block is positive definite: orders up to info - 2 are solvable.
-            usable = info - 2
-            usable -= usable % 2
+        usable = _determined_order(R)
+        if usable < n:
             if usable < 2:
                 raise LscfError(f"the band [{f_min}, {f_max}] Hz is too narrow for any LSCF order (normal equations singular)")
-            self.order_limit_reason = (f"orders above {usable} are not solvable on the band [{f_min:g}, {f_max:g}] Hz "
-                                       f"(normal equations not positive definite); the diagram stops at {usable}")
+            self.order_limit_reason = (f"orders above {usable} are not determined by the band [{f_min:g}, {f_max:g}] Hz "
+                                       f"(the condition number of their normal equations exceeds {NORMAL_EQUATIONS_COND_MAX:.0e}); "
+                                       f"the diagram stops at {usable}")
             n = usable
-            L, S = L[: n + 1, : n + 1], S[:, : n + 1, : n + 1]
+            R, S = R[: n + 1, : n + 1], S[:, : n + 1, : n + 1]
+        L, info = scipy.linalg.lapack.dpotrf(R, lower=1)
+        if info > 0:
+            raise LscfError(f"the normal equations of the band [{f_min:g}, {f_max:g}] Hz are not positive definite at order {n}")
         self.max_order = n
         self._L = np.tril(L[: n + 1, : n + 1])
         W = scipy.linalg.solve_triangular(self._L, S.transpose(1, 0, 2).reshape(n + 1, -1), lower=True)
@@ -277,22 +331,16 @@ class LsfdFit:
     frequency_hz: np.ndarray
 
 
-def lsfd(
-    frequency_hz: np.ndarray,
-    frf: np.ndarray,
-    poles: np.ndarray,
-    *,
-    f_min: float,
-    f_max: float,
-    kind: FrfKind = "accelerance",
-    lower_residual: bool = True,
-    upper_residual: bool = True,
-) -> LsfdFit:
-    """Least-squares frequency-domain residues with the poles fixed.
+class LsfdProblem:
+    """The LSFD basis of a set of poles on a band, to fit with all of them or any subset.
 
-    Fits, per FRF, ``H(w) = (jw)^p [sum_r A_r / (jw - s_r) + A_r* / (jw - s_r*) + LR / (jw)^2 + UR]``
-    with ``p`` = 0, 1, 2 for receptance, mobility, accelerance: one real linear least-squares
-    problem shared by all FRFs (columns scaled to unit norm for conditioning).
+    Per FRF, ``H(w) = (jw)^p [sum_r A_r / (jw - s_r) + A_r* / (jw - s_r*) + LR / (jw)^2 + UR]`` with
+    ``p`` = 0, 1, 2 for receptance, mobility, accelerance: one real linear least-squares problem
+    shared by all FRFs (columns scaled to unit norm for conditioning). Pole ``r`` owns columns
+    ``2r`` and ``2r + 1`` (``(jw)^p (a + b)`` and ``(jw)^p j (a - b)`` with ``a = 1 / (jw - s)``,
+    ``b = 1 / (jw - s*)``, whose real coefficients are ``Re A`` and ``Im A``); the residual terms
+    follow. Leaving a pole out of a fit (:meth:`fit` with ``use``) is how
+    :mod:`ddfs.science.identification.mode_confirmation` asks what a mode explains.
 
     Parameters
     ----------
@@ -306,42 +354,82 @@ def lsfd(
     kind : {'receptance', 'mobility', 'accelerance'}
     lower_residual, upper_residual : bool
         Include the out-of-band terms.
+    """
+
+    def __init__(self, frequency_hz, frf, poles, *, f_min: float, f_max: float, kind: FrfKind = "accelerance",
+                 lower_residual: bool = True, upper_residual: bool = True):
+        if kind not in FRF_POWER:
+            raise LscfError(f"kind must be one of {tuple(FRF_POWER)}, got {kind!r}")
+        f, H = _band(frequency_hz, frf, f_min, f_max)
+        f_pos = f > 0
+        self.frequency_hz, self.H = f[f_pos], H[:, f_pos]  # the residual terms are singular at 0 Hz
+        self.poles = np.asarray(poles, dtype=np.complex128).ravel()
+        self.kind = kind
+        self.lower_residual, self.upper_residual = lower_residual, upper_residual
+        jw = 1j * 2 * np.pi * self.frequency_hz
+        factor = jw ** FRF_POWER[kind]
+        columns = []
+        for s in self.poles:
+            a = 1.0 / (jw - s)
+            b = 1.0 / (jw - np.conj(s))
+            columns.append((a + b) * factor)  # real part of A
+            columns.append(1j * (a - b) * factor)  # imaginary part of A
+        if lower_residual:
+            columns.append(factor / jw**2)
+        if upper_residual:
+            columns.append(factor)
+        self.basis = np.column_stack(columns) if columns else np.zeros((self.frequency_hz.shape[0], 0), dtype=np.complex128)
+
+    def fit(self, use: np.ndarray | None = None) -> LsfdFit:
+        """Residues of the poles in ``use`` (a boolean mask over :attr:`poles`; all by default)."""
+        n_m = self.poles.shape[0]
+        use = np.ones(n_m, dtype=bool) if use is None else np.asarray(use, dtype=bool)
+        kept = np.flatnonzero(use)
+        cols = np.concatenate([np.ravel(np.column_stack([2 * kept, 2 * kept + 1])),
+                               np.arange(2 * n_m, self.basis.shape[1])]).astype(int)
+        basis = self.basis[:, cols]
+        n_unknowns = basis.shape[1]
+        if 2 * self.frequency_hz.shape[0] < n_unknowns:
+            raise LscfError(f"{self.frequency_hz.shape[0]} lines cannot determine {n_unknowns} LSFD unknowns")
+        system = np.vstack([basis.real, basis.imag])
+        norms = np.linalg.norm(system, axis=0)
+        norms[norms == 0] = 1.0
+        rhs = np.vstack([self.H.real.T, self.H.imag.T])
+        coef, *_ = np.linalg.lstsq(system / norms, rhs, rcond=None)
+        coef = coef / norms[:, None]  # (n_unknowns, n_frf)
+        k = kept.shape[0]
+        residues = (coef[0 : 2 * k : 2] + 1j * coef[1 : 2 * k : 2]).T
+        row = 2 * k
+        lower = coef[row] if self.lower_residual else np.zeros(self.H.shape[0])
+        row += int(self.lower_residual)
+        upper = coef[row] if self.upper_residual else np.zeros(self.H.shape[0])
+        return LsfdFit(residues, lower, upper, (basis @ coef).T, self.frequency_hz)
+
+    def term(self, r: int, residue: np.ndarray) -> np.ndarray:
+        """Pole ``r``'s own term ``(jw)^p (A / (jw - s) + A* / (jw - s*))`` for residues ``A``
+        (shape ``(n_frf,)``) on the band: shape ``(n_frf, n_f)``."""
+        residue = np.asarray(residue, dtype=np.complex128)
+        return (self.basis[:, 2 * r][None, :] * residue.real[:, None]
+                + self.basis[:, 2 * r + 1][None, :] * residue.imag[:, None])
+
+
+def lsfd(
+    frequency_hz: np.ndarray,
+    frf: np.ndarray,
+    poles: np.ndarray,
+    *,
+    f_min: float,
+    f_max: float,
+    kind: FrfKind = "accelerance",
+    lower_residual: bool = True,
+    upper_residual: bool = True,
+) -> LsfdFit:
+    """Least-squares frequency-domain residues with the poles fixed: :class:`LsfdProblem` with all
+    poles (the parameters are its own).
 
     Returns
     -------
     LsfdFit
     """
-    if kind not in FRF_POWER:
-        raise LscfError(f"kind must be one of {tuple(FRF_POWER)}, got {kind!r}")
-    f, H = _band(frequency_hz, frf, f_min, f_max)
-    f_pos = f > 0
-    f, H = f[f_pos], H[:, f_pos]  # the residual terms are singular at 0 Hz
-    poles = np.asarray(poles, dtype=np.complex128).ravel()
-    jw = 1j * 2 * np.pi * f
-    factor = jw ** FRF_POWER[kind]
-    columns = []
-    for s in poles:
-        a = 1.0 / (jw - s)
-        b = 1.0 / (jw - np.conj(s))
-        columns.append((a + b) * factor)  # real part of A
-        columns.append(1j * (a - b) * factor)  # imaginary part of A
-    if lower_residual:
-        columns.append(factor / jw**2)
-    if upper_residual:
-        columns.append(factor)
-    basis = np.column_stack(columns)
-    n_unknowns = basis.shape[1]
-    if 2 * f.shape[0] < n_unknowns:
-        raise LscfError(f"{f.shape[0]} lines cannot determine {n_unknowns} LSFD unknowns")
-    system = np.vstack([basis.real, basis.imag])
-    norms = np.linalg.norm(system, axis=0)
-    rhs = np.vstack([H.real.T, H.imag.T])
-    coef, *_ = np.linalg.lstsq(system / norms, rhs, rcond=None)
-    coef = coef / norms[:, None]  # (n_unknowns, n_frf)
-    n_m = poles.shape[0]
-    residues = (coef[0 : 2 * n_m : 2] + 1j * coef[1 : 2 * n_m : 2]).T
-    k = 2 * n_m
-    lower = coef[k] if lower_residual else np.zeros(H.shape[0])
-    k += int(lower_residual)
-    upper = coef[k] if upper_residual else np.zeros(H.shape[0])
-    return LsfdFit(residues, lower, upper, (basis @ coef).T, f)
+    return LsfdProblem(frequency_hz, frf, poles, f_min=f_min, f_max=f_max, kind=kind, lower_residual=lower_residual,
+                       upper_residual=upper_residual).fit()

@@ -37,8 +37,9 @@ def mpd(shape: np.ndarray) -> float:
 
         MPD = sum_i |phi_i| delta_i / sum_i |phi_i|
 
-    (Reynders et al. 2012, eq. 5, which writes the same angle as an arccos). 0 for a real mode,
-    at most 90 degrees.
+    (Reynders et al. 2012, eq. 5, which writes the same angle as an arccos). 0 for a real mode
+    and for a single component (one point always lies on a line through the origin), at most
+    90 degrees.
 
     Parameters
     ----------
@@ -50,9 +51,25 @@ def mpd(shape: np.ndarray) -> float:
     if not magnitude.sum() > 0:
         return 0.0
     points = np.column_stack([phi.real, phi.imag])
-    _, _, vt = np.linalg.svd(points, full_matrices=False)
+    # Full V: with a single component the reduced SVD has one row only, the component's own
+    # direction, which read as the normal put every one-channel shape at 90 degrees.
+    _, _, vt = np.linalg.svd(points, full_matrices=True)
     normal = vt[-1]
     nonzero = magnitude > 0
     sine = np.abs(points[nonzero] @ normal) / magnitude[nonzero]
     angles = np.degrees(np.arcsin(np.clip(sine, 0.0, 1.0)))
     return float(np.sum(magnitude[nonzero] * angles) / magnitude.sum())
+
+
+def summed_frf_power(frf: np.ndarray) -> np.ndarray:
+    """The summed-FRF mode indicator ``P(f) = sum_o |H_o(f)|^2`` (shape ``(n_f,)``).
+
+    For one reference it is the square of the first singular value of the CMIF (the FRF column's
+    norm); a mode shows in it as a peak, or, beside a stronger one, as a share of it.
+
+    Parameters
+    ----------
+    frf : array_like
+        Complex, shape ``(n_frf, n_f)``.
+    """
+    return np.sum(np.abs(np.asarray(frf, dtype=np.complex128)) ** 2, axis=0)

@@ -11,17 +11,22 @@ Automatic selection finds the diagram's stable columns:
 
 1. the physical poles stable in frequency are grouped by frequency (average linkage on ``|f_i - f_j| / min(f_i, f_j)``,
    cut at ``cluster_distance``): a group is a column;
-2. a column is a mode when it is fully stable at ``min_stable_orders`` orders at least and holds
-   poles stable in frequency in at least ``min_cluster_fraction`` of the orders from its first
-   appearance to the highest order. A true mode, once the model order can carry it, stays stable at every higher
-   order; a noise pole is stable at a few scattered orders. Counting from the column's first
-   order (not from order 2) keeps a weak mode that needs a high order to appear;
-3. each mode's frequency and damping are the medians over the column's fully stable poles of its
+2. a column is *stable* when it holds poles stable in frequency at ``min_stable_orders`` orders
+   at least and in at least ``min_cluster_fraction`` of the orders from its first appearance to the
+   highest order. A true mode, once the model order can carry it, stays at every higher order; a
+   noise pole comes and goes. Counting from the column's first order (not from order 2) keeps a
+   weak mode that needs a high order to appear. Stability in damping and shape (the count of fully
+   stable orders) is reported, not required: a weak mode's damping estimate wobbles by more than
+   ``damping_tol`` between orders, so that count flipped between 2 and 3 with the last digits of
+   the linear algebra (on the suite's weak mode beside a strong one), and whether the data confirm
+   a column is decided on the data, with margins, by the confirmation below;
+3. each column's frequency and damping are the medians over its fully stable poles of its
    upper half of orders (at low orders a weak mode's damping converges from above); their spread
-   (standard deviation) is reported with them;
-4. :func:`ddfs.science.identification.modal_extract.extract_modes` then drops a mode whose own term
-   in the LSFD model peaks below ``min_contribution`` times the model's median misfit (a stable
-   column of noise poles, which high orders produce on white noise), and says so.
+   (standard deviation) is reported with them.
+
+A stable column is a *candidate*: :mod:`ddfs.science.identification.mode_confirmation` then asks
+the measured FRFs whether they confirm it as a mode (what it explains above the noise, its share of
+the mode indicator, the coherence there, a stronger neighbour it is part of).
 
 Nothing is ever dropped silently: every column that was stable somewhere but not kept, every
 heavily damped or out-of-band resonance, and an empty result all produce a sentence in
@@ -61,14 +66,10 @@ class StabilityCriteria:
         Width of a column: relative frequency distance (average linkage) up to which fully stable
         poles are one column.
     min_cluster_fraction : float
-        A column is a mode when it holds poles stable in frequency in at least this fraction of the
-        orders from its first appearance to the highest order (default 0.5: every other order).
+        A column is stable when it holds poles stable in frequency in at least this fraction of the
+        orders from its first appearance to the highest order (default 0.5: every other order) ...
     min_stable_orders : int
-        ... and fully stable at this many orders at least (default 3: a column, not a coincidence).
-    min_contribution : float
-        A selected mode is kept when the peak of its own term in the LSFD model is at least this
-        many times the median misfit of the model over the band (default 2): a pole fitted to
-        noise contributes no more than the noise it was fitted to.
+        ... and at this many orders at least (default 3: a column, not a coincidence).
     """
 
     frequency_tol: float = 0.01
@@ -78,7 +79,6 @@ class StabilityCriteria:
     cluster_distance: float = 0.01
     min_cluster_fraction: float = 0.5
     min_stable_orders: int = 3
-    min_contribution: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("frequency_tol", "damping_tol", "max_damping", "cluster_distance"):
@@ -88,8 +88,6 @@ class StabilityCriteria:
             raise LscfError(f"mac_min must be in [0, 1], got {self.mac_min}")
         if not 0 < self.min_cluster_fraction <= 1:
             raise LscfError(f"min_cluster_fraction must be in (0, 1], got {self.min_cluster_fraction}")
-        if self.min_contribution < 0:
-            raise LscfError(f"min_contribution must be >= 0, got {self.min_contribution}")
         if self.min_stable_orders < 1:
             raise LscfError(f"min_stable_orders must be >= 1, got {self.min_stable_orders}")
 
@@ -176,7 +174,15 @@ class StabilisationDiagram:
     columns : tuple of Column
         Every column of fully stable poles, kept or not, by frequency.
     selected : tuple of int
-        Indices into ``columns`` of the modes, by frequency (empty when poles were picked by hand).
+        Indices into ``columns`` of the stable columns (the candidates of
+        :mod:`~ddfs.science.identification.mode_confirmation`), by frequency; empty when poles were
+        picked by hand.
+    near_misses : tuple of int
+        Indices into ``columns`` of the columns that pass one of the two cluster rules and fail
+        the other (named in ``warnings``).
+    heavily_damped : tuple of (float, float)
+        Resonances (Hz, damping ratio) stable in frequency over several orders but damped beyond
+        ``max_damping`` (:meth:`damped_warning`).
     picked : numpy.ndarray or None
         Complex poles (rad/s, window-corrected) given by the user instead of the automatic selection.
     warnings : tuple of str
@@ -194,6 +200,17 @@ class StabilisationDiagram:
     f_max_hz: float
     window_tau_s: float | None
     picked: np.ndarray | None = None
+    near_misses: tuple[int, ...] = ()
+    heavily_damped: tuple[tuple[float, float], ...] = ()
+
+    def damped_warning(self, modes_hz: Sequence[float]) -> str:
+        """A sentence naming the resonances damped beyond ``max_damping`` that no mode stands for ('' when none)."""
+        lone = [(f, z) for f, z in self.heavily_damped if not any(abs(m - f) <= 0.05 * f for m in modes_hz)]
+        if not lone:
+            return ""
+        return ("the resonances at " + ", ".join(f"{f:.4g} Hz ({z * 100:.0f} % damping)" for f, z in lone)
+                + f" are damped beyond max_damping = {self.criteria.max_damping:g}: not reported as modes; raise "
+                "max_damping to keep them")
 
     def selected_poles(self) -> np.ndarray:
         """The modes' poles (rad/s, window-corrected): the picked ones, else the selected columns'."""
@@ -333,9 +350,8 @@ def _columns(entries: Sequence[OrderPoles], criteria: StabilityCriteria) -> list
     return columns
 
 
-def _is_mode(column: Column, criteria: StabilityCriteria) -> bool:
-    return (column.n_full_orders >= criteria.min_stable_orders
-            and column.n_orders >= criteria.min_cluster_fraction * column.span_orders)
+def _is_stable(column: Column, criteria: StabilityCriteria) -> bool:
+    return column.n_orders >= criteria.min_stable_orders and column.n_orders >= criteria.min_cluster_fraction * column.span_orders
 
 
 def _hz(values: Sequence[float]) -> str:
@@ -403,29 +419,24 @@ def stabilisation_diagram(
     entries = stability_flags(orders, criteria)
     columns = _columns(entries, criteria)
     warnings: list[str] = []
-    modes = [k for k, c in enumerate(columns) if _is_mode(c, criteria)]
+    modes = [k for k, c in enumerate(columns) if _is_stable(c, criteria)]
     # Near misses: columns that pass one of the two rules and fail the other (a column failing
     # both is a scatter of noise poles, not worth a sentence).
-    rejected = [c for c in columns if not _is_mode(c, criteria) and c.n_full_orders >= 2
-                and (c.n_full_orders >= criteria.min_stable_orders or c.n_orders >= criteria.min_cluster_fraction * c.span_orders)]
+    near = [k for k, c in enumerate(columns) if not _is_stable(c, criteria) and c.n_orders >= 2
+            and (c.n_orders >= criteria.min_stable_orders or c.n_orders >= criteria.min_cluster_fraction * c.span_orders)]
+    rejected = [columns[k] for k in near]
     if rejected:
         warnings.append(
-            f"stable columns at {_hz([c.frequency_hz for c in rejected])} (fully stable at "
-            f"{', '.join(f'{c.n_full_orders}' for c in rejected)} orders, present at "
-            f"{', '.join(f'{c.n_orders} of {c.span_orders}' for c in rejected)}) were rejected by the "
+            f"columns at {_hz([c.frequency_hz for c in rejected])} (present at "
+            f"{', '.join(f'{c.n_orders} of {c.span_orders}' for c in rejected)} orders) were rejected by the "
             f"cluster rule (min_stable_orders = {criteria.min_stable_orders}, min_cluster_fraction = "
             f"{criteria.min_cluster_fraction:g}); lower them, raise max_order, or pick poles")
     if n_modes is not None and len(modes) > n_modes:
         modes = sorted(sorted(modes, key=lambda k: -columns[k].n_orders)[:n_modes])
     elif n_modes is not None and len(modes) < n_modes and picked is None:
         warnings.append(f"n_modes = {n_modes} asked for, but only {len(modes)} columns qualify as modes")
+    damped = tuple(_heavily_damped(entries, criteria))
     if picked is None and not modes:
-        damped = _heavily_damped(entries, criteria)
-        if damped:
-            warnings.append(
-                "the resonances at " + ", ".join(f"{f:.4g} Hz ({z * 100:.0f} % damping)" for f, z in damped)
-                + f" are damped beyond max_damping = {criteria.max_damping:g}: not reported as modes; raise "
-                "max_damping to keep them")
         if not any(c.n_full_orders for c in columns):
             warnings.append(
                 f"no pole is stable in frequency ({criteria.frequency_tol:g}), damping ({criteria.damping_tol:g}) and shape "
@@ -433,4 +444,4 @@ def stabilisation_diagram(
                 "in the band")
     return StabilisationDiagram(tuple(entries), criteria, tuple(columns), tuple(modes) if picked is None else (),
                                 tuple(warnings), float(f_min), float(f_max), window_tau_s,
-                                None if picked is None else np.asarray(picked, dtype=np.complex128))
+                                None if picked is None else np.asarray(picked, dtype=np.complex128), tuple(near), damped)

@@ -1,0 +1,550 @@
+"""Whether the measured FRFs confirm a stable column of the stabilisation diagram as a mode.
+
+A column stable over a span of orders (:mod:`.pole_selection`) is a *candidate*. High model
+orders make stable columns of noise poles, of smooth structure at a band edge and of a strong
+resonance split over several poles; on real impact tests they outnumbered the modes an expert
+keeps (20 where an expert keeps 5). The automated-EMA literature (Magalhães, Cunha & Caetano 2009;
+Reynders, Houbrechts & De Roeck 2012; the PolyMAX autoselection) keeps a cluster of poles only when
+more than the diagram speaks for it. Here the FRFs must confirm each candidate, by tests whose
+figures for modes and for spurious columns lie an order of magnitude apart (the suite's cases:
+see :class:`ConfirmationCriteria`):
+
+1. **contribution**: the energy the candidate explains, in units of the noise power of one
+   frequency line. On the candidate's window (:func:`~.local_lsfd.window_lines`) the local LSFD
+   (:mod:`.local_lsfd`: the candidates that reach the window and a smooth background) is fitted
+   with it and without it; the misfit's increase is divided by the noise power per line the fit
+   with it leaves. A pole fitted to noise gets one complex residue per FRF, which explains one
+   line's noise power on average (for one FRF an exponential variable of mean 1: P(> 20) = 2e-9);
+   a smooth contribution the background can take over explains little more; a mode explains the
+   energy of its resonance.
+2. **indicator**: within its half-power band (``f (1 -/+ zeta)``, at least one line either side)
+   the summed FRF (:func:`~.mode_indicators.summed_frf_power`) has a peak, or the mode's own term
+   holds a share of it: a weak mode on a strong one's flank shows no peak but owns part of the FRF
+   at its resonance; a pole on a flank or a band edge owns a few per cent.
+3. **coherence**: where the coherence says something (more than one average), the coherence at the
+   mode (weighted by ``|H|^2`` over the FRFs and its half-power band) reaches ``min_coherence``.
+4. **one resonance, one mode**: a weaker candidate within ``merge_half_widths`` half-power
+   half-widths of a stronger one, shaped alike (MAC of the residues at least ``merge_mac``) and
+   without an indicator peak of its own (nearer to it than to the stronger one), is the stronger
+   resonance split over two poles (a noise
+   floor, leakage or a roving mass breeds them). It is merged into the stronger one and listed.
+
+5. **located**: refined on its window (:mod:`.pole_refinement`: the mode, its neighbours that reach
+   the window held, a smooth background), the best resonance lies within one half-power half-width
+   and a factor 3 in damping of the candidate's pole. A mode's does (the diagram's pole is an
+   estimate of it); a pole fitted to noise or to smooth structure runs to the bound.
+
+Candidates that are merged are left out before the tests 1-3 are made again on the others. The
+accepted poles are refined once more, among the modes only (:func:`_located`), twice over; the
+local fits on them give each mode's quality record, and an LSFD over the band its shape and the
+modal model drawn over the FRFs. Every candidate that is not a mode is listed with its reasons;
+nothing is kept or dropped silently.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Literal, Sequence
+
+import numpy as np
+
+from ddfs.science.dynamics.mac import mac
+from ddfs.science.identification.local_lsfd import line_spacing, local_fit, pole_term, reaching, window_lines
+from ddfs.science.identification.lscf import FrfKind, LscfError, LsfdFit, LsfdProblem, pole_frequency_damping
+from ddfs.science.identification.mode_indicators import mpc, mpd, summed_frf_power
+from ddfs.science.identification.pole_refinement import Refinement, refine_pole
+from ddfs.science.identification.pole_selection import Column, StabilisationDiagram
+
+#: Power of the noise floor assumed where the fit leaves nothing (noise-free synthetic FRFs),
+#: relative to the FRFs' own power in the window: keeps every ratio finite.
+NOISE_FLOOR_RELATIVE = 1e-24
+#: Reach of the two minima a peak of the indicator is measured from, in half-power half-widths
+#: (three lines at least).
+PEAK_BASE_HALF_WIDTHS = 3.0
+
+Verdict = Literal["accepted", "picked", "rejected", "merged", "not stable", "beyond n_modes"]
+
+
+@dataclass(frozen=True)
+class ConfirmationCriteria:
+    """What the data must show for a candidate to be a mode (module docstring).
+
+    The figures quoted are the suite's cases (``tests/science/identification``: three synthetic
+    sets with noise, the real beam FRFs, the demo's sweeps).
+
+    Attributes
+    ----------
+    min_contribution : float
+        Least energy the mode explains, in lines' worth of noise power (default 20). Modes gave
+        75 (a weak mode of the real beam) to 6e7; noise and edge poles -11 to 4.4.
+    min_share : float
+        Least share of the summed FRF in its half-power band (RMS ratio of the mode's term to the
+        measured FRFs), unless it has a peak there (default 0.05). Modes 0.10-1.0; poles on flanks
+        0.003-0.03.
+    min_peak_db : float
+        Prominence of a peak of the summed FRF that counts as the mode's own (default 3 dB; noise
+        ripple on a resonance flank is a few tenths).
+    min_coherence : float
+        Least coherence at the mode where it is informative (default 0.5: the input explains at
+        least half of the response power there).
+    merge_half_widths : float
+        A weaker candidate this many half-power half-widths of a stronger one from it, or nearer,
+        may be the same resonance (default 1.5; split poles lay 0.65-1.4 apart, the suite's two
+        modes 4 % apart 4 half-widths).
+    merge_mac : float
+        ... when its residues' MAC with the stronger one's is at least this (default 0.5).
+    refine : bool
+        Refine the accepted poles on the data (:mod:`.pole_refinement`).
+    """
+
+    min_contribution: float = 20.0
+    min_share: float = 0.05
+    min_peak_db: float = 3.0
+    min_coherence: float = 0.5
+    merge_half_widths: float = 1.5
+    merge_mac: float = 0.5
+    refine: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("min_contribution", "min_share", "min_peak_db", "min_coherence", "merge_half_widths"):
+            if not getattr(self, name) >= 0:
+                raise LscfError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("min_coherence", "merge_mac", "min_share"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise LscfError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class ModeQuality:
+    """What the diagram and the data say of one mode or candidate.
+
+    Attributes
+    ----------
+    n_stable_orders, n_orders, span_orders : int
+        Orders at which its column is fully stable, holds a pole stable in frequency, and spans
+        (0 without a column: a picked pole off every column).
+    frequency_std_hz, damping_std : float or None
+        Spread over the column's stable orders.
+    mpc : float
+        Modal phase collinearity of its residues (1: a real mode).
+    mpd_deg : float or None
+        Mean phase deviation, degrees; None with one FRF (one component has no phase scatter).
+    contribution : float or None
+        Energy it explains in its window, in lines' worth of noise power.
+    share : float or None
+        Its share of the summed FRF in its half-power band.
+    indicator_peak_db : float or None
+        Prominence of the summed FRF's peak in its half-power band, dB; None: no peak there.
+    indicator_peak_hz : float or None
+        Where that peak is, Hz.
+    coherence : float or None
+        Coherence at the mode; None where it says nothing (no coherence, or one average).
+    """
+
+    n_stable_orders: int = 0
+    n_orders: int = 0
+    span_orders: int = 0
+    frequency_std_hz: float | None = None
+    damping_std: float | None = None
+    mpc: float = 0.0
+    mpd_deg: float | None = None
+    contribution: float | None = None
+    share: float | None = None
+    indicator_peak_db: float | None = None
+    indicator_peak_hz: float | None = None
+    coherence: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: (None if v is None else (int(v) if isinstance(v, (int, np.integer)) else float(v)))
+                for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A column of the diagram (or a picked pole) judged against the data.
+
+    Attributes
+    ----------
+    frequency_hz, damping_ratio : float
+        Of the mode (refined when accepted), window-corrected.
+    pole : complex
+        rad/s, window-corrected.
+    residue : numpy.ndarray
+        Complex, shape ``(n_frf,)``: LSFD residues (of the last fit it took part in).
+    quality : ModeQuality
+    verdict : str
+        ``accepted`` / ``picked`` (a mode), or why not: ``rejected``, ``merged``, ``not stable``,
+        ``beyond n_modes``.
+    reasons : tuple of str
+        Sentences naming the failed tests and their figures (empty for an accepted mode).
+    """
+
+    frequency_hz: float
+    damping_ratio: float
+    pole: complex
+    residue: np.ndarray
+    quality: ModeQuality
+    verdict: Verdict
+    reasons: tuple[str, ...] = ()
+
+    @property
+    def is_mode(self) -> bool:
+        return self.verdict in ("accepted", "picked")
+
+
+@dataclass(frozen=True)
+class Confirmation:
+    """Modes and candidates of one diagram.
+
+    Attributes
+    ----------
+    modes : tuple of Candidate
+        Accepted (or picked) modes by frequency.
+    candidates : tuple of Candidate
+        Everything else that was stable somewhere, by frequency, each with its reasons.
+    fit : LsfdFit or None
+        LSFD of the modes over the band (their residues in ``modes`` order), None without modes;
+        the modes' own residues (``Candidate.residue``) are those of their local fits.
+    notes : tuple of str
+    promising : tuple of float
+        Frequencies (Hz) of columns the data would confirm but the diagram does not call stable
+        (yet): a higher order may make them modes.
+    """
+
+    modes: tuple[Candidate, ...]
+    candidates: tuple[Candidate, ...]
+    fit: LsfdFit | None
+    notes: tuple[str, ...] = ()
+    promising: tuple[float, ...] = ()
+
+    def poles(self) -> np.ndarray:
+        """The modes' poles, rad/s, window-corrected."""
+        return np.array([m.pole for m in self.modes], dtype=np.complex128)
+
+
+@dataclass
+class _Data:
+    """The band's lines, the measured FRFs on them and their coherence, for the tests."""
+
+    f: np.ndarray
+    H: np.ndarray
+    coherence: np.ndarray | None  # (n_frf, n_f) on the band's lines, None when not informative
+    kind: FrfKind
+    df: float = field(init=False)
+    power: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.df = line_spacing(self.f)
+        self.power = summed_frf_power(self.H)
+
+    @classmethod
+    def on_band(cls, frequency_hz, frf, f_min: float, f_max: float, coherence, kind: FrfKind) -> "_Data":
+        f = np.asarray(frequency_hz, dtype=np.float64)
+        band = (f >= f_min) & (f <= f_max) & (f > 0) & np.all(np.isfinite(frf), axis=0)
+        return cls(f[band], np.asarray(frf)[:, band], None if coherence is None else np.asarray(coherence, dtype=float)[:, band], kind)
+
+    def half_band(self, f_r: float, zeta: float) -> np.ndarray:
+        return np.abs(self.f - f_r) <= max(zeta * f_r, self.df)
+
+
+def _indicator_peak(data: _Data, f_r: float, zeta: float) -> tuple[float | None, float | None]:
+    """The largest local maximum of the summed FRF in the half-power band: its prominence (dB,
+    over the higher of the minima either side within :data:`PEAK_BASE_HALF_WIDTHS`) and its
+    frequency (Hz); ``(None, None)`` when there is none."""
+    f, power = data.f, data.power
+    idx = np.flatnonzero(data.half_band(f_r, zeta))
+    idx = idx[(idx > 0) & (idx < f.shape[0] - 1)]
+    peaks = idx[(power[idx] > power[idx - 1]) & (power[idx] >= power[idx + 1])]
+    if not peaks.size:
+        return None, None
+    k = int(peaks[np.argmax(power[peaks])])
+    reach = max(PEAK_BASE_HALF_WIDTHS * zeta * f_r, 3 * data.df)
+    left = power[(f >= f[k] - reach) & (f <= f[k])].min()
+    right = power[(f >= f[k]) & (f <= f[k] + reach)].min()
+    base = max(left, right)
+    return (float(10 * np.log10(power[k] / base)) if base > 0 else float("inf")), float(f[k])
+
+
+def _coherence_at(data: _Data, band: np.ndarray) -> float | None:
+    if data.coherence is None:
+        return None
+    weight = np.abs(data.H[:, band]) ** 2
+    total = float(weight.sum())
+    return float(np.sum(data.coherence[:, band] * weight) / total) if total > 0 else None
+
+
+def _quality(data: _Data, poles: np.ndarray, use: np.ndarray, r: int, column: Column | None, *,
+             tails: bool = False) -> tuple[ModeQuality, np.ndarray]:
+    """The quality record of pole ``r`` (as measured) among the poles in ``use``, and its residues
+    (of the local fit with the others that reach its window; with ``tails``, among modes, also
+    those whose tails bend there)."""
+    fn, zeta = (float(v[0]) for v in pole_frequency_damping(poles[r : r + 1]))
+    window = window_lines(data.f, fn, zeta)
+    near = use & reaching(data.f[window], poles, tails=tails)
+    near[r] = True
+    local = np.flatnonzero(near)
+    with_it = local_fit(data.f[window], data.H[:, window], poles[local], data.kind)
+    without = local_fit(data.f[window], data.H[:, window], poles[local[local != r]], data.kind)
+    floor = NOISE_FLOOR_RELATIVE * float(np.mean(data.power[window]))
+    noise = max(with_it.noise_power, floor, np.finfo(float).tiny)
+    residue = with_it.residues[:, int(np.flatnonzero(local == r)[0])]
+    band = data.half_band(fn, zeta)
+    measured = float(np.sum(data.power[band]))
+    own = pole_term(data.f[band], complex(poles[r]), residue, data.kind)
+    share = float(np.sqrt(np.sum(np.abs(own) ** 2) / measured)) if measured > 0 else 0.0
+    peak_db, peak_hz = _indicator_peak(data, fn, zeta)
+    return ModeQuality(
+        n_stable_orders=column.n_full_orders if column else 0, n_orders=column.n_orders if column else 0,
+        span_orders=column.span_orders if column else 0,
+        frequency_std_hz=column.frequency_std_hz if column else None, damping_std=column.damping_std if column else None,
+        mpc=mpc(residue), mpd_deg=mpd(residue) if residue.shape[0] > 1 else None,
+        contribution=float(np.sum(without.misfit_power) - np.sum(with_it.misfit_power)) / noise, share=share,
+        indicator_peak_db=peak_db, indicator_peak_hz=peak_hz, coherence=_coherence_at(data, band),
+    ), residue
+
+
+def _judge(data: _Data, poles: np.ndarray, columns: list[Column | None], use: np.ndarray, *,
+           tails: bool = False) -> tuple[list[ModeQuality], np.ndarray]:
+    """Every test on each pole in ``use`` (poles as measured: half-power bands and windows as the
+    data show the resonances)."""
+    qualities: list[ModeQuality] = [ModeQuality()] * poles.shape[0]
+    residues = np.zeros((data.H.shape[0], poles.shape[0]), dtype=np.complex128)
+    for r in np.flatnonzero(use):
+        qualities[r], residues[:, r] = _quality(data, poles, use, int(r), columns[r], tails=tails)
+    return qualities, residues
+
+
+def _failures(q: ModeQuality, criteria: ConfirmationCriteria) -> list[str]:
+    """Sentences for the tests 1-3 a candidate fails (empty: confirmed)."""
+    out = []
+    if q.contribution is not None and q.contribution < criteria.min_contribution:
+        out.append(f"it explains {q.contribution:.3g} lines' worth of noise power, below min_contribution = "
+                   f"{criteria.min_contribution:g}: a pole fitted to noise or to what other terms describe")
+    peak = q.indicator_peak_db is not None and q.indicator_peak_db >= criteria.min_peak_db
+    if not peak and q.share is not None and q.share < criteria.min_share:
+        out.append(f"the summed FRF has no peak in its half-power band and it holds {100 * q.share:.2g} % of it there, "
+                   f"below min_share = {100 * criteria.min_share:g} %")
+    if q.coherence is not None and q.coherence < criteria.min_coherence:
+        out.append(f"the coherence at the mode is {q.coherence:.2f}, below min_coherence = {criteria.min_coherence:g}")
+    return out
+
+
+def _own_peak(q: ModeQuality, f_own: float, f_other: float, criteria: ConfirmationCriteria) -> bool:
+    """The candidate has a peak of the indicator, nearer to it than to the other candidate."""
+    return (q.indicator_peak_db is not None and q.indicator_peak_db >= criteria.min_peak_db
+            and abs(q.indicator_peak_hz - f_own) < abs(q.indicator_peak_hz - f_other))
+
+
+def _merge_into(i: int, j: int, f: np.ndarray, z: np.ndarray, residues: np.ndarray, qualities: Sequence[ModeQuality],
+                criteria: ConfirmationCriteria) -> str:
+    """A sentence when weaker candidate ``j`` is stronger candidate ``i``'s resonance split over two poles, else ''."""
+    half = z[i] * f[i]
+    apart = abs(f[j] - f[i]) / half if half > 0 else np.inf
+    shape = float(mac(residues[:, i], residues[:, j])[0, 0])
+    if apart <= criteria.merge_half_widths and shape >= criteria.merge_mac and not _own_peak(qualities[j], f[j], f[i], criteria):
+        return (f"part of the stronger resonance at {f[i]:.4g} Hz ({apart:.2f} of its half-power half-widths away, "
+                f"MAC {shape:.2f}, no peak of its own): one mode split over two poles")
+    return ""
+
+
+def _candidate(column: Column | None, pole: complex, residue: np.ndarray, quality: ModeQuality, verdict: Verdict,
+               reasons: Sequence[str] = ()) -> Candidate:
+    fn, zeta = pole_frequency_damping(np.array([pole]))
+    return Candidate(float(fn[0]), float(zeta[0]), complex(pole), residue, quality, verdict, tuple(reasons))
+
+
+def _merged(poles: np.ndarray, qualities: list[ModeQuality], residues: np.ndarray, criteria: ConfirmationCriteria) -> dict[int, str]:
+    """Candidates that are a stronger one's resonance split over two poles, strongest first."""
+    fn, zeta = pole_frequency_damping(poles)
+    merged: dict[int, str] = {}
+    kept: list[int] = []
+    for j in np.argsort([-q.contribution for q in qualities], kind="stable"):
+        why = next((w for i in kept if (w := _merge_into(i, int(j), fn, zeta, residues, qualities, criteria))), "")
+        if why:
+            merged[int(j)] = why
+        else:
+            kept.append(int(j))
+    return merged
+
+
+def _located(data: _Data, poles: np.ndarray, r: int, use: np.ndarray, max_damping: float, *, modes: bool = False) -> Refinement:
+    """Pole ``r`` refined on its window (:mod:`.pole_refinement`).
+
+    A candidate (the test of whether the data locate it) is refined with the poles in ``use`` held
+    whose half-power band reaches its window widened by one of its own half-power half-widths either
+    side: a mode just outside the window bends the flank the window holds (the virtual bench's
+    372.6 Hz mode beside one at 328.8 Hz, 2 % each, ran to the bound without it), while a mode
+    farther away leaves a tail the background takes up. A mode (its final value) is refined on the data less every other mode's
+    term and the residual terms of the band's LSFD of the modes in ``use``: the other modes' tails
+    exactly as the modal model has them (the local background takes up what that model leaves).
+    """
+    fn, zeta = (float(v[0]) for v in pole_frequency_damping(poles[r : r + 1]))
+    window = window_lines(data.f, fn, zeta)
+    if not modes:
+        held = use.copy()
+        held[r] = False
+        others = poles[held]
+        half = max(zeta * fn, line_spacing(data.f))
+        others = others[reaching(np.array([data.f[window][0] - half, data.f[window][-1] + half]), others)]
+        return refine_pole(data.f[window], data.H[:, window], complex(poles[r]), others, kind=data.kind, max_damping=max_damping)
+    problem = LsfdProblem(data.f, data.H, poles[use], f_min=float(data.f[0]), f_max=float(data.f[-1]), kind=data.kind)
+    fit = problem.fit()
+    k = int(np.count_nonzero(use[:r]))
+    others_terms = fit.reconstruction[:, window] - problem.term(k, fit.residues[:, k])[:, window]
+    return refine_pole(data.f[window], data.H[:, window] - others_terms, complex(poles[r]), np.zeros(0, complex),
+                       kind=data.kind, max_damping=max_damping)
+
+
+#: Sweeps of the refinement over the modes. The first starts each window from the diagram's pole
+#: and holds the neighbours where the diagram put them; the second starts from the refined poles,
+#: so neither the window's lines nor the held neighbours depend on where the diagram's median fell
+#: (which the last digits of the linear algebra move: after one sweep a weak mode's refined
+#: frequency still followed its start by 1e-5).
+REFINEMENT_SWEEPS = 2
+
+
+def _refine_all(data: _Data, poles: np.ndarray, order: Sequence[int], max_damping: float, *, modes: bool,
+                sweeps: int = REFINEMENT_SWEEPS) -> tuple[np.ndarray, dict[int, Refinement]]:
+    """The poles of ``order`` (strongest first) refined one after the other, each with the others
+    of ``order`` held at their latest value, ``sweeps`` times; a pole the data do not locate keeps
+    its diagram value (its first sweep's verdict is the one reported). ``modes``: the poles are the
+    accepted modes (neighbours' tails held, see :func:`~.local_lsfd.reaching`); else candidates,
+    whose test this is."""
+    start = poles.copy()
+    poles = poles.copy()
+    use = np.zeros(poles.shape[0], dtype=bool)
+    use[list(order)] = True
+    results: dict[int, Refinement] = {}
+    for sweep in range(sweeps):
+        for r in order:
+            if sweep and results[r].bounded:
+                continue
+            result = _located(data, poles, r, use, max_damping, modes=modes)
+            if sweep == 0 or not result.bounded:
+                poles[r] = result.pole if result.refined else (poles[r] if sweep else start[r])
+            results.setdefault(r, result)
+    return poles, results
+
+
+def _unlocated(refinement: Refinement) -> str:
+    return (f"the data do not locate it: {refinement.note.replace(': the diagram', ', so the diagram')}"
+            if refinement.bounded else "")
+
+
+def _unstable_candidates(data: _Data, diagram: StabilisationDiagram, shift: float, modes: np.ndarray,
+                         criteria: ConfirmationCriteria) -> tuple[list[Candidate], list[float]]:
+    """The near misses of the cluster rule (named in the diagram's warnings) as candidates, each
+    tested against the data with the modes (as measured) that reach its window; and the frequencies
+    of those the data would confirm (a column the diagram may yet make stable at a higher order)."""
+    out, promising = [], []
+    for k in diagram.near_misses:
+        c = diagram.columns[k]
+        poles = np.concatenate([[c.pole - shift], modes])
+        everyone = np.ones(poles.shape[0], dtype=bool)
+        q, residue = _quality(data, poles, everyone, 0, c)
+        reasons = [f"its column is present at {c.n_orders} of the {c.span_orders} orders since it appeared "
+                   f"(min_stable_orders = {diagram.criteria.min_stable_orders}, min_cluster_fraction = "
+                   f"{diagram.criteria.min_cluster_fraction:g})"]
+        failed = _failures(q, criteria)
+        if not failed and criteria.refine:
+            failed = [w for w in [_unlocated(_located(data, poles, 0, everyone, diagram.criteria.max_damping))] if w]  # its test
+        if failed:
+            reasons += failed
+        else:
+            reasons.append("the data would confirm it: pick it, or lower min_stable_orders or min_cluster_fraction")
+            promising.append(c.frequency_hz)
+        out.append(_candidate(c, c.pole, residue, q, "not stable", reasons))
+    return out, promising
+
+
+def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: StabilisationDiagram, *, kind: FrfKind,
+                  criteria: ConfirmationCriteria, coherence: np.ndarray | None = None, n_modes: int | None = None) -> Confirmation:
+    """The modes the FRFs confirm among the diagram's stable columns (or the user's picked poles).
+
+    Parameters
+    ----------
+    frequency_hz : numpy.ndarray
+        Shape ``(n_f,)``, Hz.
+    frf : numpy.ndarray
+        Complex, shape ``(n_frf, n_f)``.
+    diagram : StabilisationDiagram
+        Its ``selected`` columns are the candidates (its ``picked`` poles, when given, the modes).
+    kind : {'receptance', 'mobility', 'accelerance'}
+    criteria : ConfirmationCriteria
+    coherence : numpy.ndarray, optional
+        Shape ``(n_frf, n_f)``: each FRF's coherence, only where it is informative (more than one
+        average); None otherwise.
+    n_modes : int, optional
+        Keep at most this many accepted modes, those that explain the most.
+
+    Returns
+    -------
+    Confirmation
+    """
+    shift = 1.0 / diagram.window_tau_s if diagram.window_tau_s is not None else 0.0  # the data show the window's damping
+    picked = diagram.picked is not None
+    columns: list[Column | None] = ([diagram.column_of(p) for p in diagram.picked] if picked
+                                    else [diagram.columns[k] for k in diagram.selected])
+    corrected = diagram.picked if picked else np.array([c.pole for c in columns], dtype=np.complex128)
+    data = _Data.on_band(frequency_hz, frf, diagram.f_min_hz, diagram.f_max_hz, coherence, kind)
+    if not corrected.size:
+        unstable, promising = ([], []) if picked else _unstable_candidates(data, diagram, shift, np.zeros(0, complex), criteria)
+        return Confirmation((), tuple(unstable), None, promising=tuple(promising))
+    measured = corrected - shift
+    use = np.ones(corrected.shape[0], dtype=bool)
+    qualities, residues = _judge(data, measured, columns, use)
+    if picked:
+        modes = [_candidate(c, p, residues[:, r], qualities[r], "picked", _failures(qualities[r], criteria))
+                 for r, (c, p) in enumerate(zip(columns, corrected))]
+        notes = [f"the picked pole at {m.frequency_hz:.4g} Hz is not confirmed by the data: {'; '.join(m.reasons)}"
+                 for m in modes if m.reasons]
+        return Confirmation(tuple(modes), (), _band_fit(data, measured, diagram), tuple(notes))
+
+    merged = _merged(measured, qualities, residues, criteria)
+    out = [_candidate(columns[j], corrected[j], residues[:, j], qualities[j], "merged", (why,)) for j, why in merged.items()]
+    use = np.array([r not in merged for r in range(corrected.shape[0])])
+    if merged:
+        qualities, residues = _judge(data, measured, columns, use)
+    passed = []
+    for r in np.flatnonzero(use):
+        failed = _failures(qualities[r], criteria)
+        if failed:
+            out.append(_candidate(columns[r], corrected[r], residues[:, r], qualities[r], "rejected", failed))
+        else:
+            passed.append(int(r))
+    passed.sort(key=lambda r: -qualities[r].contribution)
+    poles, notes = measured.copy(), []
+    if criteria.refine and passed:
+        _, located = _refine_all(data, measured, passed, diagram.criteria.max_damping, modes=False, sweeps=1)
+        lost = [r for r in passed if located[r].bounded]
+        out += [_candidate(columns[r], corrected[r], residues[:, r], qualities[r], "rejected", (_unlocated(located[r]),)) for r in lost]
+        passed = [r for r in passed if r not in lost]
+        poles, located = _refine_all(data, measured, passed, diagram.criteria.max_damping, modes=True)
+        notes = [f"{pole_frequency_damping(measured[r:r + 1])[0][0]:.4g} Hz: {located[r].note}" for r in passed if located[r].note]
+    if n_modes is not None and len(passed) > n_modes:
+        out += [_candidate(columns[r], corrected[r], residues[:, r], qualities[r], "beyond n_modes",
+                           (f"n_modes = {n_modes} keeps the {n_modes} that explain the most",)) for r in passed[n_modes:]]
+        passed = passed[:n_modes]
+    accepted = poles[passed]
+    unstable, promising = _unstable_candidates(data, diagram, shift, accepted, criteria)
+    candidates = tuple(sorted(out + unstable, key=lambda c: c.frequency_hz))
+    if not passed:
+        return Confirmation((), candidates, None, promising=tuple(promising))
+    kept = [columns[r] for r in passed]
+    final_q, _ = _judge(data, accepted, kept, np.ones(len(passed), dtype=bool), tails=True)
+    order = np.argsort(np.abs(accepted), kind="stable")  # by natural frequency
+    fit = _band_fit(data, accepted[order], diagram)
+    # The shapes are the band's LSFD residues, the modal model drawn over the FRFs; a local fit's
+    # background takes part of a lightly damped mode's residue with it (real beam: MPC 0.9 instead of 0.99).
+    final_q = [replace(final_q[k], mpc=mpc(fit.residues[:, i]), mpd_deg=mpd(fit.residues[:, i]) if fit.residues.shape[0] > 1 else None)
+               for i, k in enumerate(order)]
+    modes = tuple(_candidate(kept[k], accepted[k] + shift, fit.residues[:, i], final_q[i], "accepted") for i, k in enumerate(order))
+    return Confirmation(modes, candidates, fit, tuple(notes), tuple(promising))
+
+
+def _band_fit(data: _Data, poles: np.ndarray, diagram: StabilisationDiagram) -> LsfdFit:
+    """The modal model over the whole band (LSFD with residual terms), to draw over the FRFs."""
+    return LsfdProblem(data.f, data.H, poles, f_min=diagram.f_min_hz, f_max=diagram.f_max_hz, kind=data.kind).fit()

@@ -1,0 +1,107 @@
+"""An accepted mode's pole refined against the measured FRFs around its resonance.
+
+A column's pole is the median over its stable orders (:mod:`.pole_selection`): the damping of a
+weak mode converges from above as the order grows, so it depended on where the diagram stopped
+(0.34 % at order 64 against 0.25 % at 160 for a 0.2 % mode ten times weaker than the FRF around
+it), and a resonance split over two poles left the stronger one off centre. The refinement fits
+the data in the mode's window (:func:`~.local_lsfd.window_lines`) with the local LSFD of
+:mod:`.local_lsfd` (the mode, the other modes whose half-power bands reach the window, a smooth
+background), the other poles held: their residues and the background are solved linearly for every
+trial pole (variable projection, Golub & Pereyra 1973), the mode's frequency and damping by scipy's
+bounded least squares. Under white noise in the window that is the maximum-likelihood pole, and it
+no longer depends on the model order the pole came from. The frequency may move by one half-power
+half-width (or one line) and the damping by a factor :data:`DAMPING_FACTOR`; a refinement that ends
+on a bound keeps the diagram's pole, and says why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+
+from ddfs.science.identification.local_lsfd import line_spacing, local_system
+from ddfs.science.identification.lscf import FrfKind, pole_frequency_damping
+
+#: The refined damping stays within this factor of the diagram's.
+DAMPING_FACTOR = 3.0
+
+
+def pole_from_frequency_damping(frequency_hz, damping_ratio) -> np.ndarray:
+    """Continuous-time poles ``-zeta w + j w sqrt(1 - zeta^2)`` (rad/s) of natural frequencies (Hz)."""
+    w = 2 * np.pi * np.asarray(frequency_hz, dtype=np.float64)
+    z = np.asarray(damping_ratio, dtype=np.float64)
+    return -z * w + 1j * w * np.sqrt(1 - z**2)
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """The refined pole (rad/s, as measured: no window correction) and, when it was kept unchanged, why.
+
+    ``bounded``: the best pole in the window lay on the refinement's bounds: the data do not locate
+    a resonance near the diagram's pole (a mode's lies within one half-power half-width of it).
+    """
+
+    pole: complex
+    refined: bool
+    note: str = ""
+    bounded: bool = False
+
+
+def refine_pole(frequency_hz: np.ndarray, H: np.ndarray, pole: complex, others: np.ndarray, *, kind: FrfKind,
+                max_damping: float) -> Refinement:
+    """Refine one pole on its window (module docstring).
+
+    Parameters
+    ----------
+    frequency_hz : numpy.ndarray
+        Shape ``(n_w,)``, Hz: the window's lines.
+    H : numpy.ndarray
+        Complex, shape ``(n_frf, n_w)``: the measured FRFs there.
+    pole : complex
+        Starting pole, rad/s, upper half plane, as measured.
+    others : numpy.ndarray
+        Complex: the other poles that reach the window, held.
+    kind : {'receptance', 'mobility', 'accelerance'}
+    max_damping : float
+        Upper bound of the damping ratio.
+
+    Returns
+    -------
+    Refinement
+    """
+    f0, z0 = (float(v[0]) for v in pole_frequency_damping(np.array([pole])))
+    if frequency_hz.shape[0] < 4 or not 0 < z0 < max_damping:
+        return Refinement(complex(pole), False, "too few lines or an unphysical damping to refine")
+    reach = max(z0 * f0, line_spacing(frequency_hz))
+    rhs = np.vstack([H.real.T, H.imag.T])  # (2 n_w, n_frf)
+    scale = float(np.sqrt(np.mean(rhs**2)))
+    if not scale > 0:
+        return Refinement(complex(pole), False, "no data in the window to refine on")
+    rhs = rhs / scale
+    others = np.atleast_1d(np.asarray(others, dtype=np.complex128))
+
+    def trial(x: np.ndarray) -> complex:
+        return complex(pole_from_frequency_damping(f0 + x[0] * reach, z0 * np.exp(x[1])))
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        system = local_system(frequency_hz, np.concatenate([[trial(x)], others]), kind)
+        system = system / np.linalg.norm(system, axis=0)
+        coef, *_ = np.linalg.lstsq(system, rhs, rcond=None)
+        return (rhs - system @ coef).ravel()
+
+    lower = np.array([-1.0, -np.log(DAMPING_FACTOR)])
+    upper = np.array([1.0, min(np.log(DAMPING_FACTOR), np.log(max_damping / z0))])
+    start = np.zeros(2)
+    solution = scipy.optimize.least_squares(residual, start, bounds=(lower, upper), method="trf", x_scale=np.array([0.1, 0.1]),
+                                            xtol=1e-10, ftol=1e-12, gtol=1e-12, max_nfev=200)
+    span = upper - lower
+    if np.any(solution.x - lower < 1e-6 * span) or np.any(upper - solution.x < 1e-6 * span):
+        f1, z1 = f0 + solution.x[0] * reach, z0 * np.exp(solution.x[1])
+        return Refinement(complex(pole), False, f"the best resonance in its window lies on the refinement's bound ({f1:.4g} Hz, "
+                          f"damping {100 * z1:.3g} % against {f0:.4g} Hz, {100 * z0:.3g} %; the bounds are one half-power "
+                          f"half-width and a factor {DAMPING_FACTOR:g} in damping): the diagram's pole is kept", bounded=True)
+    if not solution.cost <= 0.5 * float(np.sum(residual(start) ** 2)):
+        return Refinement(complex(pole), False, "the refinement did not improve the fit: the diagram's pole is kept")
+    return Refinement(trial(solution.x), True)

@@ -1,0 +1,115 @@
+"""Automatic mode selection that reports only what the data confirm, the same on every machine (issue 24).
+
+Each synthetic case reproduces a failure met on real impact tests (identification_cases); the truth
+is the modal model that made the data. Every true mode must be found within the goal's tolerances
+and no reported mode may be one the truth does not hold.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ddfs.science.identification.hammer import HammerError, process_hammer_records
+from ddfs.science.identification.modal_extract import extract_modes
+from ddfs.science.identification.mode_indicators import mpd
+from tests.science.identification import identification_cases as cases
+from tests.tolerances import (
+    IDENT_DAMPED_ABOVE,
+    IDENT_DAMPING_RTOL,
+    IDENT_FREQUENCY_RTOL,
+    IDENT_FREQUENCY_RTOL_DAMPED,
+    SELECTION_PERTURBED_DAMPING_RTOL,
+    SELECTION_PERTURBED_FREQUENCY_RTOL,
+)
+
+GOAL = dict(frequency_rtol=IDENT_FREQUENCY_RTOL, frequency_rtol_damped=IDENT_FREQUENCY_RTOL_DAMPED,
+            damped_above=IDENT_DAMPED_ABOVE, damping_rtol=IDENT_DAMPING_RTOL)
+#: Relative size of the perturbation the selection must not notice (the issue's figure).
+PERTURBATION = 1e-12
+
+
+def _spurious(found_hz: np.ndarray, truth_hz: np.ndarray) -> list[float]:
+    """Reported frequencies farther than the goal's widest tolerance from every true mode."""
+    return [float(f) for f in found_hz if np.min(np.abs(truth_hz - f) / truth_hz) > IDENT_FREQUENCY_RTOL_DAMPED]
+
+
+def _frf_cases():
+    rng = lambda: np.random.default_rng(12)  # noqa: E731 - one seed per case, as the other tests
+    return [cases.roving_hammer_frfs(rng()), cases.wide_band_frfs(rng()), cases.dominant_mode_frfs(rng()),
+            cases.weak_beside_strong_frfs(rng())]
+
+
+@pytest.mark.parametrize("case", _frf_cases(), ids=lambda c: c.name)
+def test_every_true_mode_and_nothing_else(case):
+    ex = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind)
+    hits = cases.frequency_matches(ex.frequencies_hz, ex.damping_ratios, case.truth, **GOAL)
+    assert hits.all(), (ex.frequencies_hz, ex.damping_ratios, case.truth.natural_frequencies_hz)
+    assert not _spurious(ex.frequencies_hz, case.truth.natural_frequencies_hz), ex.frequencies_hz
+    assert all(m.verdict == "accepted" and m.quality.contribution is not None for m in ex.modes)
+    assert all(c.verdict != "accepted" and c.reasons for c in ex.candidates)  # nothing dropped silently
+
+
+def _same_modes(a, b):
+    assert a.frequencies_hz.shape == b.frequencies_hz.shape, (a.frequencies_hz, b.frequencies_hz)
+    np.testing.assert_allclose(a.frequencies_hz, b.frequencies_hz, rtol=SELECTION_PERTURBED_FREQUENCY_RTOL)
+    np.testing.assert_allclose(a.damping_ratios, b.damping_ratios, rtol=SELECTION_PERTURBED_DAMPING_RTOL)
+
+
+@pytest.mark.parametrize("max_order", [None, 160])
+def test_the_same_modes_under_last_digit_perturbations(max_order):
+    """The data changed by 1e-12 relative (what another CPU's BLAS does to the last digits) give the
+    same modes: no decision is met to the last digits. At order 160 on the wide band, a noise column
+    at 102.2 Hz had a contribution of 1.8 against a threshold of 2 on one BLAS and 2.01 on another."""
+    rng = np.random.default_rng(7)
+    for case in _frf_cases()[1:] if max_order else _frf_cases():
+        ex = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind, max_order=max_order)
+        for _ in range(2):
+            bump = 1 + PERTURBATION * (rng.standard_normal(case.H.shape) + 1j * rng.standard_normal(case.H.shape))
+            again = extract_modes(case.frequency_hz, case.H * bump, f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind,
+                                  max_order=max_order)
+            _same_modes(ex, again)
+
+
+def test_low_coherence_regions_give_no_modes_and_set_the_default_band():
+    case = cases.low_coherence_frfs(np.random.default_rng(12))
+    truth = case.truth.natural_frequencies_hz
+    given = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind="mobility",
+                          coherence=case.coherence, n_averages=case.n_averages)
+    assert cases.frequency_matches(given.frequencies_hz, given.damping_ratios, case.truth, **GOAL).all(), given.frequencies_hz
+    assert not _spurious(given.frequencies_hz, truth), given.frequencies_hz
+    auto = extract_modes(case.frequency_hz, case.H, frf_kind="mobility", coherence=case.coherence, n_averages=case.n_averages)
+    # The excitation is band-limited to 80-400 Hz: the band from the coherence lies inside the band
+    # the response carries, and holds every mode.
+    assert 20.0 < auto.f_min_hz < truth.min() and truth.max() < auto.f_max_hz < 600.0
+    assert "coherence" in auto.band_source and auto.to_dict()["band"]["source"] == auto.band_source
+    assert cases.frequency_matches(auto.frequencies_hz, auto.damping_ratios, case.truth, **GOAL).all(), auto.frequencies_hz
+    assert not _spurious(auto.frequencies_hz, truth), auto.frequencies_hz
+
+
+def test_hits_whose_rates_differ_at_the_14th_digit_are_one_rate():
+    case = cases.five_hit_records(np.random.default_rng(12))
+    rates = [r.sample_rate for r in case.records]
+    assert len(set(rates)) > 1  # as exported: not equal as floats
+    frf = cases.hits_frfs(case)
+    assert frf.n_averages == 5
+    ex = extract_modes(frf.frequency_hz, frf.H[:, 0, :], f_min=case.f_min, f_max=case.f_max, coherence=frf.multiple_coherence,
+                       n_averages=frf.n_averages)
+    assert cases.frequency_matches(ex.frequencies_hz, ex.damping_ratios, case.truth, **GOAL).all(), ex.frequencies_hz
+    assert not _spurious(ex.frequencies_hz, case.truth.natural_frequencies_hz), ex.frequencies_hz
+    # A real mismatch (25.6 kHz beside 25.0 kHz) is still refused, with both rates named.
+    other = type(case.records[1])(channels=case.records[1].channels, sample_rate=25_000.0, meta=case.records[1].meta)
+    with pytest.raises(HammerError, match=r"25600\.0 Hz.*25000\.0 Hz"):
+        process_hammer_records([case.records[2], other], force_channel="force", response_channels=["acc0", "acc1"])
+
+
+def test_one_channel_and_one_average_say_so():
+    case = cases.wide_band_frfs(np.random.default_rng(12))
+    one = extract_modes(case.frequency_hz, case.H[0], f_min=case.f_min, f_max=case.f_max)
+    assert one.modes and all(m.mpd == 0.0 and m.quality.mpd_deg is None for m in one.modes)
+    assert one.auto_mac.shape == (0, 0) and one.to_dict()["auto_mac"] == []
+    assert mpd(np.array([0.3 + 0.4j])) == 0.0  # one component has no phase scatter
+    ones = np.ones(case.H.shape)
+    single = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, coherence=ones, n_averages=1)
+    assert not single.coherence_informative and any("one average" in w for w in single.warnings)
+    assert all(m.quality.coherence is None for m in single.modes)
