@@ -75,6 +75,12 @@ class AxisMasses(ApiModel):
     m_y2: float | None = Field(default=None, json_schema_extra={'unit': 'kg'})
 
 
+class BandOut(ApiModel):
+    f_min_hz: float = Field(json_schema_extra={'unit': 'Hz'})
+    f_max_hz: float = Field(json_schema_extra={'unit': 'Hz'})
+    source: str = Field(description="Where the band came from: given, or the data's.")
+
+
 class CaseOut(ApiModel):
     model: str
     revision: int | str | None
@@ -227,6 +233,9 @@ class ExtractedModeOut(ApiModel):
     frequency_std_hz: float | None = Field(description='Spread (standard deviation) of the frequency over the stable orders of its column.', json_schema_extra={'unit': 'Hz'})
     damping_std: float | None = Field(description='Spread of the damping ratio over the stable orders of its column.', json_schema_extra={'unit': ''})
     n_stable_orders: int = Field(description="Orders at which the mode's column is fully stable (0 without a column).")
+    quality: ModeQualityOut | None = Field(default=None, description='What the diagram and the data say of it (None for peak picking).')
+    verdict: Literal['accepted', 'picked', 'rejected', 'merged', 'not stable', 'beyond n_modes', 'peak'] = Field(default='accepted', description='accepted / picked / peak: a mode; otherwise why the candidate is not one.')
+    reasons: list[str] | None = Field(default=None, description='The tests it failed, with their figures.')
 
 
 class Figure(ApiModel):
@@ -279,6 +288,7 @@ class FrfOverlay(ApiModel):
     measured_re: list[float]
     measured_im: list[float]
     coherence: list[float | None] = Field(json_schema_extra={'unit': ''})
+    coherence_informative: bool = Field(default=True, description='False when the FRF comes from one hit: its coherence is exactly 1 whatever the noise, and says nothing.')
     models: list[OverlayModel]
     modes_hz: list[float] = Field(json_schema_extra={'unit': 'Hz'})
 
@@ -738,13 +748,17 @@ class ModalCompareResult(ApiModel):
 class ModalExtractResult(ApiModel):
     provenance: Provenance | None = None
     output_dataset_ids: list[int] | None = None
-    modes: list[ExtractedModeOut]
+    modes: list[ExtractedModeOut] = Field(description='The modes the data confirm (or the picked poles): what is measured.')
+    candidates: list[ExtractedModeOut] | None = Field(default=None, description='Stable columns that are not modes, each with its verdict and reasons (LSCF only).')
+    band: BandOut | None = None
+    coherence_informative: bool = Field(default=False, description='Whether the coherence said something (more than one average) and was used.')
+    converged: bool | None = Field(default=None, description='Whether the automatic order growth found the same modes at two steps (None with max_order).')
     stabilisation: StabilisationOut
     frf_fit: FrfFitOut | None = None
     window_tau_s: float | None = Field(description='Exponential window the damping was corrected for.', json_schema_extra={'unit': 's'})
     frf_kind: Literal['receptance', 'mobility', 'accelerance']
     warnings: list[str] = Field(description='Why modes the data seem to hold were not reported, limits met; empty when all is clear.')
-    auto_mac: list[list[float]] = Field(description="MAC between the reported modes' shapes (1 on the diagonal).", json_schema_extra={'unit': ''})
+    auto_mac: list[list[float]] = Field(description="MAC between the reported modes' shapes (1 on the diagonal); empty with one channel.", json_schema_extra={'unit': ''})
     max_order: int | None = Field(description='Highest LSCF model order of the diagram (None for peak picking).')
     channels: list[str] = Field(description='FRF channels the shapes are given on.')
     from_job_id: int | None = Field(default=None, description='The modal_extract job whose diagram the poles were picked on.')
@@ -761,6 +775,22 @@ class ModeOut(ApiModel):
     shape: dict[str, float] = Field(description='Mass-normalised shape per DOF (m or rad per sqrt(kg)).')
     energy_share: dict[str, float] = Field(description='Share of the kinetic energy per DOF.', json_schema_extra={'unit': ''})
     strain_share: dict[str, float] = Field(description='Share of the strain energy per spring group.', json_schema_extra={'unit': ''})
+
+
+class ModeQualityOut(ApiModel):
+    """The quality record of a mode or candidate (science.identification.mode_confirmation.ModeQuality)."""
+    n_stable_orders: int = Field(description='Orders at which its column is fully stable.')
+    n_orders: int = Field(description='Orders at which its column holds a pole stable in frequency.')
+    span_orders: int = Field(description="Orders from the column's first appearance to the highest order.")
+    frequency_std_hz: float | None = Field(json_schema_extra={'unit': 'Hz'})
+    damping_std: float | None = Field(json_schema_extra={'unit': ''})
+    mpc: float = Field(json_schema_extra={'unit': ''})
+    mpd_deg: float | None = Field(description='None with one channel (one component has no phase scatter).', json_schema_extra={'unit': 'deg'})
+    contribution: float | None = Field(description="Energy it explains near its resonance, in frequency lines' worth of noise power.", json_schema_extra={'unit': ''})
+    share: float | None = Field(description='Its share of the summed FRF in its half-power band.', json_schema_extra={'unit': ''})
+    indicator_peak_db: float | None = Field(description="Prominence of the summed FRF's peak in its half-power band (None: no peak).", json_schema_extra={'unit': 'dB'})
+    indicator_peak_hz: float | None = Field(json_schema_extra={'unit': 'Hz'})
+    coherence: float | None = Field(description='Coherence at the mode (None where it says nothing).', json_schema_extra={'unit': ''})
 
 
 class ModelUpdateResult(ApiModel):
@@ -850,6 +880,7 @@ class PairingOut(ApiModel):
     mac_matrix: list[list[float]] | None = Field(description='Measured (rows) against elastic model modes (columns).', json_schema_extra={'unit': ''})
     measured_rows: list[int] = Field(description='Measured mode of each mac_matrix row.')
     model_columns: list[int] = Field(description='Model mode of each mac_matrix column.')
+    refused: list[RefusedPairOut] | None = Field(default=None, description='Measured modes left unpaired: no model mode within the frequency window reaches the MAC floor (0.5); the best one inside the window, if any.')
 
 
 class ParameterUncertainty(ApiModel):
@@ -928,6 +959,15 @@ class Refetch(ApiModel):
     zoom: bool = Field(default=False)
     choices: list[Choice] | None = None
     log_x_toggle: bool = Field(default=False, description='Offer a log/linear toggle of the x axis (drawing only).')
+
+
+class RefusedPairOut(ApiModel):
+    """A measured mode the comparison would not pair, and its best model mode."""
+    mode: int = Field(description="Measured mode (0-based in the configuration's list).")
+    measured_hz: float = Field(json_schema_extra={'unit': 'Hz'})
+    model_index: int | None = Field(description='Best model mode inside the frequency window (None: the window holds none).')
+    model_hz: float | None = Field(json_schema_extra={'unit': 'Hz'})
+    mac: float | None = Field(json_schema_extra={'unit': ''})
 
 
 class RigCreate(ApiModel):
@@ -1020,7 +1060,6 @@ class StabilityCriteriaOut(ApiModel):
     cluster_distance: float = Field(json_schema_extra={'unit': ''})
     min_cluster_fraction: float = Field(json_schema_extra={'unit': ''})
     min_stable_orders: int
-    min_contribution: float = Field(json_schema_extra={'unit': ''})
 
 
 class StribeckIntervals(ApiModel):
@@ -1255,5 +1294,5 @@ RESULT_MODELS: dict[str, type[ApiModel]] = {
 """The result model of each job kind."""
 
 
-for _model in (Action, Alternative, AxisCounts, AxisForces, AxisMassIntervals, AxisMassOut, AxisMasses, CaseOut, ChannelData, ChannelOut, Choice, Column, ColumnOut, ComparisonRowOut, Configuration, ConfigurationOut, ControllerCompareResult, ControllerRow, DatasetOut, DatasetPatch, ErrorSummary, ExtractedModeOut, Figure, FrfEstimateResult, FrfFitOut, FrfOverlay, FrictionAxis, FrictionFitResult, FrictionPoints, FrictionSide, HTTPValidationError, Health, HitOut, Identifiability, JobOut_controller_compare, JobOut_frf_estimate, JobOut_friction_fit, JobOut_mass_identify, JobOut_modal_analysis, JobOut_modal_compare, JobOut_modal_extract, JobOut_model_update, JobOut_pitch_study, JobOut_simulate, JobOut_sync_compare, JobOut_unregistered, JobSubmit, Link, Login, MassIdentifyResult, MassPoints, Metrics, ModalAnalysisResult, ModalCompareResult, ModalExtractResult, ModeOut, ModelUpdateResult, OrderOut, OverlayModel, JobPage, DatasetOutPage, RigOutPage, PairedConfiguration, PairedMode, PairingOut, ParameterUncertainty, PitchMeasurement, PitchStudyResult, PoleOut, PredictionOut, PrincipalOut, Provenance, Refetch, RigCreate, RigOut, RigPatch, RigRevisionOut, SelectedPole, Series, ShapeMac, SimulateResult, StabilisationOut, StabilityCriteriaOut, StribeckIntervals, StribeckValues, SyncCompareResult, SyncRow, SyncTrace, Table, Table3Row, Table5Row, TargetOut, TokenCreate, TokenCreated, TokenOut, TrendOut, TrendPoint, Unidentifiable, UserCreate, UserOut, ValidationError, Views, WeakParameter):
+for _model in (Action, Alternative, AxisCounts, AxisForces, AxisMassIntervals, AxisMassOut, AxisMasses, BandOut, CaseOut, ChannelData, ChannelOut, Choice, Column, ColumnOut, ComparisonRowOut, Configuration, ConfigurationOut, ControllerCompareResult, ControllerRow, DatasetOut, DatasetPatch, ErrorSummary, ExtractedModeOut, Figure, FrfEstimateResult, FrfFitOut, FrfOverlay, FrictionAxis, FrictionFitResult, FrictionPoints, FrictionSide, HTTPValidationError, Health, HitOut, Identifiability, JobOut_controller_compare, JobOut_frf_estimate, JobOut_friction_fit, JobOut_mass_identify, JobOut_modal_analysis, JobOut_modal_compare, JobOut_modal_extract, JobOut_model_update, JobOut_pitch_study, JobOut_simulate, JobOut_sync_compare, JobOut_unregistered, JobSubmit, Link, Login, MassIdentifyResult, MassPoints, Metrics, ModalAnalysisResult, ModalCompareResult, ModalExtractResult, ModeOut, ModeQualityOut, ModelUpdateResult, OrderOut, OverlayModel, JobPage, DatasetOutPage, RigOutPage, PairedConfiguration, PairedMode, PairingOut, ParameterUncertainty, PitchMeasurement, PitchStudyResult, PoleOut, PredictionOut, PrincipalOut, Provenance, Refetch, RefusedPairOut, RigCreate, RigOut, RigPatch, RigRevisionOut, SelectedPole, Series, ShapeMac, SimulateResult, StabilisationOut, StabilityCriteriaOut, StribeckIntervals, StribeckValues, SyncCompareResult, SyncRow, SyncTrace, Table, Table3Row, Table5Row, TargetOut, TokenCreate, TokenCreated, TokenOut, TrendOut, TrendPoint, Unidentifiable, UserCreate, UserOut, ValidationError, Views, WeakParameter):
     _model.model_rebuild()
