@@ -222,9 +222,22 @@ def _frf_fit(f, H, names, fit_f, fit_H) -> dict:
             "fitted_re": fitted.real.tolist(), "fitted_im": fitted.imag.tolist()}
 
 
+def _coherence_channel(m, frf_name: str) -> str | None:
+    """The coherence that says how much of ``frf_name``'s output the inputs explain: the output's
+    multiple coherence (``<out>__coh``), else the pair's ordinary one (``<out>__<in>__coh``). With
+    several inputs the ordinary coherence of one pair is low wherever the other inputs drive the
+    output, however clean the data."""
+    output = frf_name.split("__")[0]
+    for name in (f"{output}__coh", f"{frf_name}__coh"):
+        if name in m:
+            return name
+    return None
+
+
 def _frf_datasets(ctx: JobContext, p: ModalExtractParams) -> tuple:
     """FRFs, names, window, quantity and (coherence, averages) of ``frf`` datasets (the coherence from
-    their ``<out>__<in>__coh`` channels where every FRF has one, the averages from their meta)."""
+    their coherence channels where every FRF has one, :func:`_coherence_channel`; the averages from
+    their meta)."""
     parts = [frf_matrix(d) for d in ctx.datasets]
     f = same_grid([pt[0] for pt in parts])
     H = np.vstack([pt[1] for pt in parts])
@@ -240,8 +253,9 @@ def _frf_datasets(ctx: JobContext, p: ModalExtractParams) -> tuple:
         raise JobInputError(f"the FRF datasets mix {', '.join(sorted(quantities))}; extract them separately")
     quantity = p.frf_kind or (quantities.pop() if quantities else None)
     coherence = None
-    if all(f"{n}__coh" in d.measurement for d, pt in zip(ctx.datasets, parts) for n in pt[2]):
-        coherence = np.vstack([d.measurement[f"{n}__coh"] for d, pt in zip(ctx.datasets, parts) for n in pt[2]])
+    channels = [(d.measurement, _coherence_channel(d.measurement, n)) for d, pt in zip(ctx.datasets, parts) for n in pt[2]]
+    if all(name is not None for _, name in channels):
+        coherence = np.vstack([m[name] for m, name in channels])
     averages = {d.meta.get("n_averages") for d in ctx.datasets}
     n_averages = min(averages) if None not in averages else None
     return f, H, names, tau, quantity, coherence, n_averages
@@ -273,7 +287,9 @@ def run(ctx: JobContext) -> JobOutput:
         names = [o if len(est.input_names) == 1 else f"{o}__{i}" for o in est.output_names for i in est.input_names]
         tau = p.window_tau_s or extra.get("window_tau_s")
         quantity = p.frf_kind or frf_job.quantity_of(sub.datasets[0].measurement, est.output_names)
-        coherence, n_averages = est.coherence.reshape(-1, f.size), est.n_averages
+        # Each output's multiple coherence for every FRF of that output (see _coherence_channel)
+        coherence = np.repeat(est.multiple_coherence[:, None, :], len(est.input_names), axis=1).reshape(-1, f.size)
+        n_averages = est.n_averages
     ctx.progress(0.3, "poles over model orders")
     stability, confirmation = _criteria(p)
     quantity = quantity if quantity in ("receptance", "mobility", "accelerance") else "accelerance"

@@ -18,8 +18,8 @@ see :class:`ConfirmationCriteria`):
    a smooth contribution the background can take over explains little more; a mode explains the
    energy of its resonance.
 2. **indicator**: within its half-power band (``f (1 -/+ zeta)``, at least one line either side)
-   the summed FRF (:func:`~.mode_indicators.summed_frf_power`) has a peak, or the mode's own term
-   holds a share of it: a weak mode on a strong one's flank shows no peak but owns part of the FRF
+   the summed FRF (:func:`~.mode_indicators.summed_frf_power`) has a peak of its own (no other
+   candidate nearer to it), or the mode's own term holds a share of it: a weak mode on a strong one's flank shows no peak but owns part of the FRF
    at its resonance; a pole on a flank or a band edge owns a few per cent.
 3. **coherence**: where the coherence says something (more than one average), the coherence at the
    mode (weighted by ``|H|^2`` over the FRFs and its half-power band) reaches ``min_coherence``.
@@ -268,6 +268,13 @@ def _indicator_peak(data: _Data, f_r: float, zeta: float) -> tuple[float | None,
     return (float(10 * np.log10(power[k] / base)) if base > 0 else float("inf")), float(f[k])
 
 
+def _nearest_pole(poles: np.ndarray, use: np.ndarray, r: int, frequency_hz: float) -> int:
+    """Which of the poles in ``use`` (and ``r``) lies nearest ``frequency_hz`` in natural frequency."""
+    candidates = np.flatnonzero(use | (np.arange(poles.shape[0]) == r))
+    fn, _ = pole_frequency_damping(poles[candidates])
+    return int(candidates[int(np.argmin(np.abs(fn - frequency_hz)))])
+
+
 def _coherence_at(data: _Data, band: np.ndarray) -> float | None:
     if data.coherence is None:
         return None
@@ -296,6 +303,10 @@ def _quality(data: _Data, poles: np.ndarray, use: np.ndarray, r: int, column: Co
     own = pole_term(data.f[band], complex(poles[r]), residue, data.kind)
     share = float(np.sqrt(np.sum(np.abs(own) ** 2) / measured)) if measured > 0 else 0.0
     peak_db, peak_hz = _indicator_peak(data, fn, zeta)
+    if peak_hz is not None and _nearest_pole(poles, use, r, peak_hz) != r:
+        # A wide half-power band can hold a neighbour's peak (the demo's 9.5 %-damped pole at 297.5 Hz
+        # held the 308.7 Hz mode's, 19 dB): a peak is a pole's own only when no other pole is nearer.
+        peak_db = peak_hz = None
     return ModeQuality(
         n_stable_orders=column.n_full_orders if column else 0, n_orders=column.n_orders if column else 0,
         span_orders=column.span_orders if column else 0,
