@@ -200,6 +200,7 @@ class DatasetOut(ApiModel):
     meta: dict[str, Any]
     tags: list[str]
     warnings: list[str]
+    import_settings: dict[str, Any] | None = Field(default=None, description='How the file was read: format, settings (every one that decided the import), detected, given.')
     source_ids: list[int] = Field(description='Datasets this one was derived from (lineage).')
     source_job_id: int | None = None
     created_at: datetime
@@ -288,7 +289,6 @@ class FrfOverlay(ApiModel):
     measured_re: list[float]
     measured_im: list[float]
     coherence: list[float | None] = Field(json_schema_extra={'unit': ''})
-    coherence_informative: bool = Field(default=True, description='False when the FRF comes from one hit: its coherence is exactly 1 whatever the noise, and says nothing.')
     models: list[OverlayModel]
     modes_hz: list[float] = Field(json_schema_extra={'unit': 'Hz'})
 
@@ -378,6 +378,35 @@ class Identifiability(ApiModel):
     weak_per_percent: float = Field(description='Threshold on relative_per_percent for weakly determined.', json_schema_extra={'unit': ''})
     singular_value_ratios: list[float] = Field(description='s_k / s_max, largest first.', json_schema_extra={'unit': ''})
     relative_per_percent: dict[str, float | None] = Field(description='Per parameter (None in a null direction).', json_schema_extra={'unit': ''})
+
+
+class ImportProblem(ApiModel):
+    title: str
+    detail: str = Field(description='Names the line and column, or the setting, at fault.')
+    status: int
+
+
+class ImportProposal(ApiModel):
+    """What an upload with these settings would make of the file, from its first bytes."""
+    format: str
+    format_title: str
+    kind: str | None = Field(description='The kind asked for, or the one proposed; null when none fits.')
+    kind_reason: str = Field(description="Why that kind: 'chosen', or what in the file proposes it.")
+    settings: dict[str, Any] = Field(description="Every import setting that decides this import (see the upload's settings field).")
+    detected: list[str] = Field(description='The settings detected from the file.')
+    given: list[str] = Field(description='The settings given in the request.')
+    lines: list[str] = Field(description='The first lines of a text file, as text.')
+    skip_lines: int | None = None
+    header_line: int | None = Field(default=None, description='1-based line number of the header, if any.')
+    data_line: int | None = Field(default=None, description='1-based line number of the first data row.')
+    columns: list[ProposedColumn] = Field(description='The stored channels, in order.')
+    rows: list[list[float | str | None]] = Field(description='Their first values (SI), one list per row.')
+    rows_text: list[list[str]] = Field(description='The same values as the pages show them.')
+    sample_rate: float | None = Field(default=None, description='Hz, when the rows are a uniformly sampled record.')
+    warnings: list[str]
+    problem: ImportProblem | None = Field(default=None, description='Why these settings give no dataset of the kind (then no rows).')
+    complete: bool = Field(description='Whether the bytes sent were the whole file.')
+    recipe: dict[str, Any] | None = Field(default=None, description='The recipe applied (id, name, revision), if one was named.')
 
 
 class JobOut_controller_compare(ApiModel):
@@ -840,6 +869,13 @@ class DatasetOutPage(ApiModel):
     offset: int
 
 
+class RecipeOutPage(ApiModel):
+    items: list[RecipeOut]
+    total: int
+    limit: int
+    offset: int
+
+
 class RigOutPage(ApiModel):
     items: list[RigOut]
     total: int
@@ -880,7 +916,6 @@ class PairingOut(ApiModel):
     mac_matrix: list[list[float]] | None = Field(description='Measured (rows) against elastic model modes (columns).', json_schema_extra={'unit': ''})
     measured_rows: list[int] = Field(description='Measured mode of each mac_matrix row.')
     model_columns: list[int] = Field(description='Model mode of each mac_matrix column.')
-    refused: list[RefusedPairOut] | None = Field(default=None, description='Measured modes left unpaired: no model mode within the frequency window reaches the MAC floor (0.5); the best one inside the window, if any.')
 
 
 class ParameterUncertainty(ApiModel):
@@ -941,6 +976,12 @@ class PrincipalOut(ApiModel):
     user_id: int | None = None
 
 
+class ProposedColumn(ApiModel):
+    name: str = Field(description='The channel it becomes.')
+    unit: str = Field(description='Its SI unit.')
+    source: str = Field(description='The column as the file names it.')
+
+
 class Provenance(ApiModel):
     """Added by the runner to every stored result: what produced it."""
     job_id: int
@@ -951,6 +992,40 @@ class Provenance(ApiModel):
     code_version: str
 
 
+class RecipeCreate(ApiModel):
+    name: str
+    description: str = Field(default='')
+    kind: str | None = Field(default=None, description='The dataset kind its files are (GET /datasets/kinds), if one.')
+    settings: dict[str, Any] = Field(description='The import settings it gives (those of POST /datasets/proposal); the others are detected from each file.')
+    note: str = Field(default='')
+
+
+class RecipeOut(ApiModel):
+    id: int
+    name: str
+    description: str
+    kind: str | None
+    revision: int
+    settings: dict[str, Any]
+    created_at: datetime
+    updated_at: datetime
+
+
+class RecipePatch(ApiModel):
+    name: str | None = None
+    description: str | None = None
+    kind: str | None = None
+    settings: dict[str, Any] | None = Field(default=None, description='The whole new set of settings: a new revision when they differ.')
+    note: str = Field(default='', description='Why the settings changed; stored with the new revision.')
+
+
+class RecipeRevisionOut(ApiModel):
+    revision: int
+    settings: dict[str, Any]
+    note: str
+    created_at: datetime
+
+
 class Refetch(ApiModel):
     """How the renderer asks the server for a figure again: on a zoom (the visible x range as
     ``x_min``/``x_max``, in the x axis's SI unit) and when the picker changes. The browser only
@@ -959,15 +1034,6 @@ class Refetch(ApiModel):
     zoom: bool = Field(default=False)
     choices: list[Choice] | None = None
     log_x_toggle: bool = Field(default=False, description='Offer a log/linear toggle of the x axis (drawing only).')
-
-
-class RefusedPairOut(ApiModel):
-    """A measured mode the comparison would not pair, and its best model mode."""
-    mode: int = Field(description="Measured mode (0-based in the configuration's list).")
-    measured_hz: float = Field(json_schema_extra={'unit': 'Hz'})
-    model_index: int | None = Field(description='Best model mode inside the frequency window (None: the window holds none).')
-    model_hz: float | None = Field(json_schema_extra={'unit': 'Hz'})
-    mac: float | None = Field(json_schema_extra={'unit': ''})
 
 
 class RigCreate(ApiModel):
@@ -1294,5 +1360,5 @@ RESULT_MODELS: dict[str, type[ApiModel]] = {
 """The result model of each job kind."""
 
 
-for _model in (Action, Alternative, AxisCounts, AxisForces, AxisMassIntervals, AxisMassOut, AxisMasses, BandOut, CaseOut, ChannelData, ChannelOut, Choice, Column, ColumnOut, ComparisonRowOut, Configuration, ConfigurationOut, ControllerCompareResult, ControllerRow, DatasetOut, DatasetPatch, ErrorSummary, ExtractedModeOut, Figure, FrfEstimateResult, FrfFitOut, FrfOverlay, FrictionAxis, FrictionFitResult, FrictionPoints, FrictionSide, HTTPValidationError, Health, HitOut, Identifiability, JobOut_controller_compare, JobOut_frf_estimate, JobOut_friction_fit, JobOut_mass_identify, JobOut_modal_analysis, JobOut_modal_compare, JobOut_modal_extract, JobOut_model_update, JobOut_pitch_study, JobOut_simulate, JobOut_sync_compare, JobOut_unregistered, JobSubmit, Link, Login, MassIdentifyResult, MassPoints, Metrics, ModalAnalysisResult, ModalCompareResult, ModalExtractResult, ModeOut, ModeQualityOut, ModelUpdateResult, OrderOut, OverlayModel, JobPage, DatasetOutPage, RigOutPage, PairedConfiguration, PairedMode, PairingOut, ParameterUncertainty, PitchMeasurement, PitchStudyResult, PoleOut, PredictionOut, PrincipalOut, Provenance, Refetch, RefusedPairOut, RigCreate, RigOut, RigPatch, RigRevisionOut, SelectedPole, Series, ShapeMac, SimulateResult, StabilisationOut, StabilityCriteriaOut, StribeckIntervals, StribeckValues, SyncCompareResult, SyncRow, SyncTrace, Table, Table3Row, Table5Row, TargetOut, TokenCreate, TokenCreated, TokenOut, TrendOut, TrendPoint, Unidentifiable, UserCreate, UserOut, ValidationError, Views, WeakParameter):
+for _model in (Action, Alternative, AxisCounts, AxisForces, AxisMassIntervals, AxisMassOut, AxisMasses, BandOut, CaseOut, ChannelData, ChannelOut, Choice, Column, ColumnOut, ComparisonRowOut, Configuration, ConfigurationOut, ControllerCompareResult, ControllerRow, DatasetOut, DatasetPatch, ErrorSummary, ExtractedModeOut, Figure, FrfEstimateResult, FrfFitOut, FrfOverlay, FrictionAxis, FrictionFitResult, FrictionPoints, FrictionSide, HTTPValidationError, Health, HitOut, Identifiability, ImportProblem, ImportProposal, JobOut_controller_compare, JobOut_frf_estimate, JobOut_friction_fit, JobOut_mass_identify, JobOut_modal_analysis, JobOut_modal_compare, JobOut_modal_extract, JobOut_model_update, JobOut_pitch_study, JobOut_simulate, JobOut_sync_compare, JobOut_unregistered, JobSubmit, Link, Login, MassIdentifyResult, MassPoints, Metrics, ModalAnalysisResult, ModalCompareResult, ModalExtractResult, ModeOut, ModeQualityOut, ModelUpdateResult, OrderOut, OverlayModel, JobPage, DatasetOutPage, RecipeOutPage, RigOutPage, PairedConfiguration, PairedMode, PairingOut, ParameterUncertainty, PitchMeasurement, PitchStudyResult, PoleOut, PredictionOut, PrincipalOut, ProposedColumn, Provenance, RecipeCreate, RecipeOut, RecipePatch, RecipeRevisionOut, Refetch, RigCreate, RigOut, RigPatch, RigRevisionOut, SelectedPole, Series, ShapeMac, SimulateResult, StabilisationOut, StabilityCriteriaOut, StribeckIntervals, StribeckValues, SyncCompareResult, SyncRow, SyncTrace, Table, Table3Row, Table5Row, TargetOut, TokenCreate, TokenCreated, TokenOut, TrendOut, TrendPoint, Unidentifiable, UserCreate, UserOut, ValidationError, Views, WeakParameter):
     _model.model_rebuild()
