@@ -1,4 +1,4 @@
-// Manual pole picking on a modal_extract job's stabilisation diagram (issue 12). UI only: the
+// Manual pole picking on a modal_extract job's stabilisation diagram. UI only: the
 // diagram, with every pole's frequency (x), order (y) and damping ratio (customdata), is built on
 // the server (pages/figures/modal_extract.py) and drawn by views.js. A click on a pole adds it to
 // the list (a second click removes it); the button runs modal_extract again on the same datasets
