@@ -72,9 +72,14 @@ def test_a_body_that_stalls_is_a_408(server):
         sock.sendall(b"POST /api/v1/auth/login HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
                      b"Content-Length: 200\r\n\r\n" + b'{"name": "erin", ')
         sock.settimeout(CLOSE_WAIT_S)
-        answer = sock.recv(65536)
-        assert answer.startswith(b"HTTP/1.1 408") and b"DDFS_BODY_IDLE_TIMEOUT_S" in answer, answer[:300]
-        assert _closed_by_server(sock)
+        # The headers and the body of the answer may come in separate segments: read to the close.
+        answer = b""
+        try:
+            while chunk := sock.recv(65536):
+                answer += chunk
+        except ConnectionResetError:
+            pass
+        assert answer.startswith(b"HTTP/1.1 408") and b"DDFS_BODY_IDLE_TIMEOUT_S" in answer, answer[:600]
 
 
 def _open_stream(server: Server, client: httpx.Client, job_id: int) -> tuple[socket.socket, bytes]:

@@ -4,6 +4,7 @@ live until its job ends, and the datasets list of many-channel FRFs."""
 from __future__ import annotations
 
 import os
+import re
 from contextlib import contextmanager
 
 import httpx
@@ -126,7 +127,8 @@ def test_a_job_page_watched_live_keeps_every_fact_after_the_job_ends(browser, id
         page.wait_for_timeout(500)  # the "end" event comes after the last update
         facts = page.inner_text("#job-facts")
         assert f"rig {rig['id']} at revision 1" in facts and f"dataset {ds['id']}" in facts
-        assert f"{len(job['params'])} parameters" in facts and "0 parameters" not in facts
+        # "0 parameters" only as a whole number: a kind with 10 parameters prints "10 parameters".
+        assert f"{len(job['params'])} parameters" in facts and not re.search(r"(?<!\d)0 parameters", facts)
         assert page.inner_text("#job-kind") == "friction_fit"
     finally:
         context.close()
