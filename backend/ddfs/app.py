@@ -26,7 +26,7 @@ from ddfs.api.request_body import BodyLimitMiddleware
 from ddfs.api.web_security import WebSecurityMiddleware
 from ddfs import pages
 from ddfs.services import spool
-from ddfs.services.datasets import warm_up_parsing
+from ddfs.services.upload_parsing import warm_up_parsing
 from ddfs.services.password_work import PasswordWork
 from ddfs.services.sign_in_limit import SignInLimiter
 from ddfs.services.warm_up import read_paths as warm_reads

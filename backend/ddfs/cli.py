@@ -109,10 +109,11 @@ def _iter_files(paths: list[str]):
 
 def cmd_import(args, settings: Settings) -> int:
     """Bulk import through the same ingestion path as the upload endpoint: each file is parsed
-    before its write transaction opens (:func:`ddfs.services.datasets.import_file`)."""
+    before its write transaction opens (:func:`ddfs.services.uploads.import_file`)."""
     # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.ingest import IngestError
-    from ddfs.services import datasets as service
+    from ddfs.services import uploads
+    from ddfs.services.form_fields import parse_meta, parse_tags
     from ddfs.storage.database import make_session_factory
     from ddfs.storage.migrate import upgrade
 
@@ -122,8 +123,8 @@ def cmd_import(args, settings: Settings) -> int:
     upgrade(engine)
     factory = make_session_factory(engine)
     try:
-        meta = service.parse_meta(args.meta, max_depth=settings.max_json_depth)
-        tags = service.parse_tags(args.tags)
+        meta = parse_meta(args.meta, max_depth=settings.max_json_depth)
+        tags = parse_tags(args.tags)
         given = imports.request_settings(factory, recipe=args.recipe,
                                          settings=imports.parse_settings(args.settings, max_depth=settings.max_json_depth))
     except (ServiceError, IngestError) as exc:
@@ -136,7 +137,7 @@ def cmd_import(args, settings: Settings) -> int:
     ok = skipped = failed = 0
     for path in _iter_files(args.paths):
         try:
-            ds, existing = service.import_file(
+            ds, existing = uploads.import_file(
                 factory=factory, path=path, kind=kind, rig_id=args.rig, tmp_dir=settings.data_dir / "tmp",
                 max_bytes=settings.max_upload_bytes, tags=tags, meta=meta, settings=given.settings, import_recipe=given.recipe,
                 limits=settings.ingest_limits, isolation=settings.isolation,

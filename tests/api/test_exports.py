@@ -267,7 +267,7 @@ def test_a_job_that_has_no_uff_form_or_has_not_succeeded(client, db):
 
 
 def test_long_channel_as_parquet_and_the_full_resolution_limit(client, monkeypatch):
-    from ddfs.services import datasets as dataset_service
+    from ddfs.services import channel_data
 
     n = 100_000
     t = np.arange(n) / 1e4
@@ -277,7 +277,7 @@ def test_long_channel_as_parquet_and_the_full_resolution_limit(client, monkeypat
     assert table.num_rows == n and len(table.to_batches()) >= 1
     np.testing.assert_array_equal(table["u"].to_numpy(), np.array(_full(client, ds["id"])["u"]))
     # a JSON answer of every sample is bounded; the error names the route that has no bound
-    monkeypatch.setattr(dataset_service, "FULL_RESOLUTION_LIMIT", n)
+    monkeypatch.setattr(channel_data, "FULL_RESOLUTION_LIMIT", n)
     r = client.get(f"/api/v1/datasets/{ds['id']}/data", params={"max_points": 0, "channels": ["u", "y"]})
     assert r.status_code == 422 and f"/api/v1/datasets/{ds['id']}/parquet" in r.json()["detail"]
     assert client.get(f"/api/v1/datasets/{ds['id']}/data", params={"max_points": 0, "channels": "u"}).status_code == 200

@@ -44,7 +44,7 @@ def _row_counts(url: str) -> dict[str, int]:
 def source(tmp_path):
     """A database at the limits: eight datasets whose meta is each just under DDFS_MAX_META_KB,
     and originals of several 1 MiB chunks."""
-    from ddfs.services import datasets as dsvc
+    from ddfs.services import uploads
 
     url = f"sqlite:///{tmp_path / 'source.db'}"
     ddfs("migrate", url=url, data_dir=tmp_path)
@@ -56,7 +56,7 @@ def source(tmp_path):
         path.write_bytes(sweep_csv(n=200, seed=i)[0])
         # the caller's notes fill the meta up to a few kB short of the limit (the file's own meta is merged in)
         notes = "n" * (META_KB * 1024 - 4096)
-        ds, _ = dsvc.import_file(factory=factory, path=path, kind="sweep_sine", tmp_dir=tmp_path / "tmp", max_bytes=10**8,
+        ds, _ = uploads.import_file(factory=factory, path=path, kind="sweep_sine", tmp_dir=tmp_path / "tmp", max_bytes=10**8,
                                  meta={"inputs": ["u1"], "outputs": ["y1"], "notes": notes})
         assert ds is not None
     with factory.begin() as s:

@@ -63,7 +63,7 @@ def test_export_from_sqlite_restore_elsewhere(tmp_path, target, request):
     engine = make_engine(source_url)
     factory = make_session_factory(engine)
     content, cols = sweep_csv(n=500)
-    from ddfs.services import datasets as dsvc
+    from ddfs.services import downloads, uploads
     from ddfs.services import rigs as rsvc
 
     with factory.begin() as s:
@@ -72,7 +72,7 @@ def test_export_from_sqlite_restore_elsewhere(tmp_path, target, request):
         rig_id = rig.id
     (tmp_path / "s.csv").write_bytes(content)
     (tmp_path / "tmp").mkdir(exist_ok=True)
-    ds, _ = dsvc.import_file(factory=factory, path=tmp_path / "s.csv", kind="sweep_sine", tmp_dir=tmp_path / "tmp",
+    ds, _ = uploads.import_file(factory=factory, path=tmp_path / "s.csv", kind="sweep_sine", tmp_dir=tmp_path / "tmp",
                              max_bytes=10**8, rig_id=rig_id, tags=["t1"], meta={"inputs": ["u1"], "outputs": ["y1"]})
     ds_id = ds.id
     # a dataset a job made: its channels and no original file
@@ -104,7 +104,7 @@ def test_export_from_sqlite_restore_elsewhere(tmp_path, target, request):
             np.testing.assert_array_equal(repo.load_channels(s, ds, ["y1"])["y1"], cols["y1"])
             assert blobs.read(s, ds.sha256) == content
             assert repo.get(s, made_id).sha256 is None
-        assert b"".join(dsvc.csv_chunks(make_session_factory(engine), made_id)) == measurement_to_csv(made)
+        assert b"".join(downloads.csv_chunks(make_session_factory(engine), made_id)) == measurement_to_csv(made)
         with make_session_factory(engine)() as s:
             # New rows after a restore get fresh ids (sequences moved past the restored ones).
             from ddfs.services import rigs as rsvc

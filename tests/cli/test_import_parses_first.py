@@ -13,7 +13,7 @@ from sqlalchemy import func, select
 
 from ddfs import cli
 from ddfs.ingest import isolated
-from ddfs.services import datasets as service
+from ddfs.services import upload_parsing as service
 from ddfs.settings import get_settings
 from ddfs.storage.database import make_engine, make_session_factory
 from ddfs.storage.models import Dataset

@@ -50,7 +50,8 @@ def test_a_parse_beyond_the_slots_starts_once_the_file_is_whole_and_a_slot_is_fr
     """With one parse slot, a second upload arriving while the first is parsed starts no child
     at its first bytes; it is parsed once received, after the first parse gave its slot back."""
     from ddfs.ingest import DEFAULT_LIMITS
-    from ddfs.services import datasets as service
+    from ddfs.services.spool import Spooled
+    from ddfs.services.upload_parsing import PendingParse
     from tests.api.helpers import sweep_csv
 
     isolation = isolated.Isolation(memory_bytes=1 << 30, timeout_s=60.0, concurrent=1)
@@ -58,9 +59,9 @@ def test_a_parse_beyond_the_slots_starts_once_the_file_is_whole_and_a_slot_is_fr
     for i in range(2):
         path = tmp_path / f"upload-{i}"
         path.write_bytes(sweep_csv(n=300, seed=i)[0])
-        files.append(service.Spooled(path, "-", path.stat().st_size))
-    first = service.PendingParse(files[0].path, filename="a.csv", tmp_dir=tmp_path, limits=DEFAULT_LIMITS, isolation=isolation)
-    second = service.PendingParse(files[1].path, filename="b.csv", tmp_dir=tmp_path, limits=DEFAULT_LIMITS, isolation=isolation)
+        files.append(Spooled(path, "-", path.stat().st_size))
+    first = PendingParse(files[0].path, filename="a.csv", tmp_dir=tmp_path, limits=DEFAULT_LIMITS, isolation=isolation)
+    second = PendingParse(files[1].path, filename="b.csv", tmp_dir=tmp_path, limits=DEFAULT_LIMITS, isolation=isolation)
     try:
         assert first._child is not None and second._child is None  # every slot taken: no second child yet
         meta = {"inputs": ["u1"], "outputs": ["y1", "y2"]}

@@ -17,7 +17,7 @@ from ddfs.jobs.registry import kinds
 from ddfs.jobs.runner import execute_job
 from ddfs.science.rig import RigParameters
 from ddfs.science.measurement import Measurement
-from ddfs.services import datasets as dataset_service
+from ddfs.services import downloads
 from ddfs.storage import datasets as dataset_repo
 from ddfs.storage.arrays import encode_channel
 from ddfs.storage.models import Blob, Dataset
@@ -73,7 +73,7 @@ def test_a_simulated_run_is_stored_as_its_channels_with_no_csv_original(client, 
 def test_a_long_record_is_written_as_csv_block_by_block_with_the_same_text(client, session):
     # longer than one read block (two codec frames), with values that test the formatting:
     # NaN (an empty cell), infinities, numbers from 1e-300 to 1e300, negative zero
-    n = dataset_service.CSV_READ_ROWS + 12_345
+    n = downloads.CSV_READ_ROWS + 12_345
     rng = np.random.default_rng(7)
     u = rng.normal(size=n) * 10.0 ** rng.integers(-300, 300, size=n)
     z = rng.normal(size=n)

@@ -11,7 +11,7 @@ from sqlalchemy import func, select
 
 from ddfs.science.decimation import OVERVIEW_MIN_SAMPLES
 from ddfs.science.measurement import Measurement
-from ddfs.services import datasets as service
+from ddfs.services import channel_data as service
 from ddfs.storage import datasets as repo
 from ddfs.storage.database import make_engine, make_session_factory, session_scope
 from ddfs.storage.migrate import downgrade, upgrade

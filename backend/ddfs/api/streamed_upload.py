@@ -36,8 +36,8 @@ from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ValidationError
 from python_multipart.multipart import MultipartParser, parse_options_header
 
-from ddfs.services.datasets import Spooled
 from ddfs.services import spool
+from ddfs.services.spool import Spooled
 
 BLOCK_BYTES = 1 << 20
 #: Full blocks the event loop frames ahead of the writing thread before it waits for it.

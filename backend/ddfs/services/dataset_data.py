@@ -17,6 +17,7 @@ from sqlalchemy.orm import Session
 
 from ddfs.ingest import KINDS
 from ddfs.science.decimation import Decimated, minmax_indices
+from ddfs.services import channel_data
 from ddfs.services import datasets as dataset_service
 from ddfs.services.derived_channels import derived_for
 from ddfs.services.errors import Invalid
@@ -82,7 +83,7 @@ class DatasetData:
 
     def check(self, names: Sequence[str]) -> list[str]:
         """``names`` checked against the channels (a 422 naming the unknown ones)."""
-        return dataset_service.check_channels(self.ds, names)
+        return channel_data.check_channels(self.ds, names)
 
     # ---------- reads ----------
     def raw(self, names: Sequence[str]) -> dict[str, np.ndarray]:
@@ -97,8 +98,8 @@ class DatasetData:
         return {n: self._raw[n] for n in names}
 
     def series(self, names: Sequence[str], start: int, stop: int, max_points: int) -> dict[str, Decimated]:
-        """:func:`ddfs.services.datasets.series`: decimated over ``[start, stop)``, from the overviews where they suffice."""
-        return dataset_service.series(session=self.session, ds=self.ds, names=names, start=start, stop=stop, max_points=max_points)
+        """:func:`ddfs.services.channel_data.series`: decimated over ``[start, stop)``, from the overviews where they suffice."""
+        return channel_data.series(session=self.session, ds=self.ds, names=names, start=start, stop=stop, max_points=max_points)
 
     def x_of(self, decimated: Decimated) -> np.ndarray:
         """The abscissa (SI) at the samples ``decimated`` kept: the sample index for a record

@@ -44,7 +44,7 @@ from ddfs.science.rig import RigParameters
 from ddfs.science.virtual_bench import BenchRecord, CampaignPlan, campaign
 from ddfs.science.virtual_bench.built_machine import built_machine
 from ddfs.science.virtual_bench.record import jsonable
-from ddfs.services import datasets as dataset_service
+from ddfs.services import uploads
 from ddfs.services import jobs as job_service
 from ddfs.services import rigs as rig_service
 from ddfs.settings import Settings
@@ -277,7 +277,7 @@ def _store_records(factory: sessionmaker[Session], settings: Settings, rig_id: i
             # as `ddfs import` stores a file: parsed with no transaction open, so a server
             # sharing the database is not held up by the demo's parses (in this process: the
             # files are the demo's own, not a stranger's)
-            ds, existing = dataset_service.import_file(
+            ds, existing = uploads.import_file(
                 factory=factory, path=path, kind=record.kind, tmp_dir=Path(settings.data_dir) / "tmp",
                 max_bytes=settings.max_upload_bytes, rig_id=rig_id, name=record.name,
                 tags=[DEMO_TAG, f"demo:{record.kind}"], meta=jsonable(record.meta))

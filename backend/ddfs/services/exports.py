@@ -28,7 +28,8 @@ from ddfs.science.measurement import Measurement
 from ddfs.services import jobs as job_service
 from ddfs.services import rigs as rig_service
 from ddfs.services import spool as spool_files
-from ddfs.services.datasets import check_channels, with_channels
+from ddfs.services.channel_data import check_channels
+from ddfs.services.datasets import with_channels
 from ddfs.services.errors import Conflict, Invalid, NotFound
 from ddfs.storage import datasets as repo
 from ddfs.storage.models import Dataset, Job

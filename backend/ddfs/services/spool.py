@@ -8,14 +8,21 @@ which makes the sweep safe beside another server or a ``ddfs import`` sharing th
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
 import re
+import tempfile
+from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
+
+from ddfs.services.errors import TooLarge
 
 log = logging.getLogger("ddfs.spool")
 
 PREFIX = "upload-"
+COPY_CHUNK = 1 << 20
 _OWNED = re.compile(r"^upload-(\d+)-")
 
 
@@ -55,3 +62,31 @@ def sweep(tmp_dir: Path) -> tuple[int, int]:
     if removed:
         log.warning("removed %d spool file(s) (%.1f MiB) left by processes that ended", removed, freed / 2**20)
     return removed, freed
+
+
+@dataclass(frozen=True)
+class Spooled:
+    """An upload copied to a named file on disk (the importers want a path), with its digest."""
+
+    path: Path
+    sha256: str
+    size: int
+
+
+def spool(stream: BinaryIO, *, tmp_dir: Path, max_bytes: int) -> Spooled:
+    """Copy ``stream`` to a named temporary file, hashing as it goes and stopping at ``max_bytes``."""
+    tmp_dir.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=tmp_dir, prefix=prefix())
+    digest, size = hashlib.sha256(), 0
+    try:
+        with os.fdopen(fd, "wb") as out:
+            while chunk := stream.read(COPY_CHUNK):
+                size += len(chunk)
+                if size > max_bytes:
+                    raise TooLarge(f"the file is larger than the limit of {max_bytes / 2**20:g} MiB (DDFS_MAX_UPLOAD_MB)")
+                digest.update(chunk)
+                out.write(chunk)
+    except BaseException:
+        os.unlink(name)
+        raise
+    return Spooled(Path(name), digest.hexdigest(), size)

@@ -18,8 +18,10 @@ from ddfs.ingest import ACCEPTED, KINDS, IngestError
 from ddfs.pages.figures.datasets import ViewRequest, dataset_views
 from ddfs.pages.figures.datasets.request import DEFAULT_POINTS, MAX_POINTS, MIN_POINTS
 from ddfs.pages.figures.spec import Views
+from ddfs.services import channel_data, downloads, imports, uploads
 from ddfs.services import datasets as service
-from ddfs.services import imports
+from ddfs.services.form_fields import parse_meta, parse_tags
+from ddfs.services.upload_parsing import PendingParse, prepare_upload
 from ddfs.services.errors import Invalid
 from ddfs.services.store import session_scope
 
@@ -95,16 +97,16 @@ async def upload_dataset(
     and (with the parse isolated, the default) a child process parses it meanwhile. Import
     settings not given are detected (``POST /datasets/proposal`` shows the proposal first); the
     answer's ``import_settings`` says how the file was read and which settings were detected."""
-    parsing: list[service.PendingParse] = []
+    parsing: list[PendingParse] = []
 
     def start_parse(path, filename, fields):  # on a worker thread, at the file's first block
         if settings.isolation is None:
             return
-        pending = service.PendingParse(path, filename=filename, tmp_dir=settings.data_dir / "tmp", limits=settings.ingest_limits,
+        pending = PendingParse(path, filename=filename, tmp_dir=settings.data_dir / "tmp", limits=settings.ingest_limits,
                                        isolation=settings.isolation)
         parsing.append(pending)
         try:
-            meta = service.parse_meta(fields.get("meta"), max_depth=settings.max_json_depth)
+            meta = parse_meta(fields.get("meta"), max_depth=settings.max_json_depth)
             given = imports.parse_settings(fields.get("settings"), max_depth=settings.max_json_depth)
             given = imports.request_settings(request.app.state.session_factory, recipe=fields.get("recipe"), settings=given).settings
         except (Invalid, IngestError):
@@ -127,23 +129,23 @@ async def upload_dataset(
         def prepare():
             if form.duplicate == "refuse":
                 with session_scope(request.app.state.session_factory) as session:
-                    service.refuse_if_stored(session=session, sha256=received.file.sha256)
+                    uploads.refuse_if_stored(session=session, sha256=received.file.sha256)
             # Parsed before the write transaction opens: a slow or hostile file never holds the
             # store's write lock (SQLite has one for the whole database).
-            meta = service.parse_meta(form.meta, max_depth=settings.max_json_depth)
+            meta = parse_meta(form.meta, max_depth=settings.max_json_depth)
             given = imports.request_settings(request.app.state.session_factory, recipe=form.recipe,
                                              settings=imports.parse_settings(form.settings, max_depth=settings.max_json_depth))
             if parsing:
                 return meta, given, parsing[0].finish(spooled=received.file, kind=form.kind, meta=meta, settings=given.settings)
-            return meta, given, service.prepare_upload(spooled=received.file, filename=filename, kind=form.kind, meta=meta,
+            return meta, given, prepare_upload(spooled=received.file, filename=filename, kind=form.kind, meta=meta,
                                                        settings=given.settings, limits=settings.ingest_limits, isolation=None)[0]
 
         def store(meta, given, prepared):
             with session_scope(request.app.state.session_factory, write=True) as session:
                 def run():
-                    ds = service.store_spooled(
+                    ds = uploads.store_spooled(
                         session=session, spooled=received.file, filename=filename, kind=form.kind,
-                        rig_id=form.rig_id, name=form.name, tags=service.parse_tags(form.tags), meta=meta, prepared=prepared,
+                        rig_id=form.rig_id, name=form.name, tags=parse_tags(form.tags), meta=meta, prepared=prepared,
                         import_recipe=given.recipe,
                     )
                     return DatasetOut.model_validate(service.dataset_out(ds)).model_dump(mode="json")
@@ -222,16 +224,16 @@ async def dataset_data(
     x_min: float | None = None,
     x_max: float | None = None,
     max_points: int | None = Query(default=None, description=(
-        f"Points per channel, min/max-decimated beyond it (default {service.MAX_POINTS_DEFAULT}); 0: every sample of the range, "
-        f"not decimated (up to {service.FULL_RESOLUTION_LIMIT} values in all; a whole long record comes as Parquet from .../parquet)")),
+        f"Points per channel, min/max-decimated beyond it (default {channel_data.MAX_POINTS_DEFAULT}); 0: every sample of the range, "
+        f"not decimated (up to {channel_data.FULL_RESOLUTION_LIMIT} values in all; a whole long record comes as Parquet from .../parquet)")),
 ):
     """Channel values over a range. A decimated answer says so: ``decimated`` in the body and the
     ``X-Decimated`` header; ``max_points=0`` asks for every sample."""
-    data = await read_in_thread(session, lambda: service.channel_data(
+    data = await read_in_thread(session, lambda: channel_data.channel_data(
         session=session, dataset_id=dataset_id, channels=channels, start=start, stop=stop,
         x_channel=x, x_min=x_min, x_max=x_max, max_points=max_points,
     ))
-    limit = service.MAX_POINTS_DEFAULT if max_points is None else max_points
+    limit = channel_data.MAX_POINTS_DEFAULT if max_points is None else max_points
     response.headers["X-Decimated"] = f"true; max_points={limit}" if data["decimated"] else "false"
     return data
 
@@ -257,13 +259,13 @@ def dataset_figures(
 def dataset_file(dataset_id: IdPath, request: Request, session: SessionDep):
     """The original bytes, as uploaded, streamed chunk by chunk; for a dataset a job made (no
     original file: ``sha256`` null) its CSV, as ``.../csv`` gives it."""
-    ds = service.original_file(session=session, dataset_id=dataset_id)
+    ds = downloads.original_file(session=session, dataset_id=dataset_id)
     factory = request.app.state.session_factory
     if ds.sha256 is None:
         return _csv_response(factory, ds.id, ds.original_filename)
     # Its own session: the request's closes when the handler returns, before the body is sent.
     return StreamingResponse(
-        service.original_chunks(factory, ds.sha256), media_type="application/octet-stream",
+        downloads.original_chunks(factory, ds.sha256), media_type="application/octet-stream",
         headers={"Content-Disposition": attachment(ds.original_filename), "X-Content-SHA256": ds.sha256,
                  "Content-Length": str(ds.size)},
     )
@@ -272,10 +274,10 @@ def dataset_file(dataset_id: IdPath, request: Request, session: SessionDep):
 @router.get("/{dataset_id}/csv")
 def dataset_csv(dataset_id: IdPath, request: Request, session: SessionDep):
     """The parsed channels as CSV with ``name [unit]`` headers (SI), written as it is sent."""
-    ds = service.csv_file(session=session, dataset_id=dataset_id)
+    ds = downloads.csv_file(session=session, dataset_id=dataset_id)
     return _csv_response(request.app.state.session_factory, ds.id, ds.original_filename.rsplit(".", 1)[0] + ".csv")
 
 
 def _csv_response(factory, dataset_id: int, filename: str) -> StreamingResponse:
-    return StreamingResponse(service.csv_chunks(factory, dataset_id), media_type="text/csv",
+    return StreamingResponse(downloads.csv_chunks(factory, dataset_id), media_type="text/csv",
                              headers={"Content-Disposition": attachment(filename)})
