@@ -101,7 +101,7 @@ def main() -> int:
         server = Server(url, Path(tmp), DDFS_SERVE_WORKERS="1")
         try:
             rig = httpx.post(server.base + "/api/v1/rigs/presets/paper", timeout=60).json()
-            end_to_end(server.base, rig["id"], 1.0)  # the pool's first job loads the compiled loop
+            end_to_end(server.base, rig["id"], 1.0)  # the HTTP path's first use (the pool loaded the loop at its start)
             failed = False
             for duration in args.durations:
                 runs = [end_to_end(server.base, rig["id"], duration) for _ in range(args.repeat)]

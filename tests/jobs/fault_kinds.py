@@ -2,7 +2,8 @@
 and appends one line per execution to a log file so the tests can count executions;
 ``test_nan`` returns NaN; ``test_bad_result`` returns a result its own model rejects;
 ``test_broken`` has a bug (a numpy broadcasting ValueError); ``test_refused`` is refused by
-the science (its named InvalidInput).
+the science (its named InvalidInput); ``test_prepared`` says in which process its kind's
+``prepare`` ran.
 
 Importing this module registers nothing. Servers and workers load them as a plugin
 (``DDFS_JOB_PLUGINS=tests.jobs.slow_kind``); a test in this process takes the fixture
@@ -98,7 +99,31 @@ BROKEN = JobKind(name="test_broken", title="Broken test job", description="Has a
 REFUSED = JobKind(name="test_refused", title="Refused test job", description="Its science refuses the input.",
                   params=BadResultParams, result=SlowResult, run=run_refused, views=("summary",))
 
-FAULT_KINDS = (SLOW, NAN, BAD_RESULT, BROKEN, REFUSED)
+#: The process in which ``test_prepared``'s prepare ran (None: not in this one), and how often.
+PREPARED: dict[str, int | None] = {"pid": None, "calls": 0}
+
+
+def prepare() -> None:
+    PREPARED["pid"] = os.getpid()
+    PREPARED["calls"] += 1
+
+
+class PreparedResult(Result):
+    pid: int = Field(description="The process that ran the job.")
+    worker_pid: int = Field(description="Its parent, the worker.")
+    prepared_pid: int | None = Field(description="The process whose state says the kind's prepare ran (inherited by fork).")
+    prepare_calls: int = Field(description="How often prepare ran there.")
+
+
+def run_prepared(ctx: JobContext) -> JobOutput:
+    return JobOutput(result={"pid": os.getpid(), "worker_pid": os.getppid(), "prepared_pid": PREPARED["pid"],
+                             "prepare_calls": PREPARED["calls"]})
+
+
+PREPARED_KIND = JobKind(name="test_prepared", title="Prepared test job", description="Says where its prepare ran.",
+                        params=BadResultParams, result=PreparedResult, run=run_prepared, views=("summary",), prepare=prepare)
+
+FAULT_KINDS = (SLOW, NAN, BAD_RESULT, BROKEN, REFUSED, PREPARED_KIND)
 
 
 def register_all() -> list[JobKind]:

@@ -100,6 +100,21 @@ def test_sqlite_serve_killed_mid_job_finishes_it_after_restart(tmp_path):
         assert done["attempts"] == 2 and _executions(log, job["id"]) == 2 and done["result"]["slept_s"] == 3.0
 
 
+def _assert_prepared_once_in_the_worker(base: str) -> None:
+    """Each job of a kind with ``prepare`` finds it done, once, in its worker, before the fork."""
+    for _ in range(3):
+        done = _wait_status(base, _submit(base, "test_prepared")["id"])
+        r = done["result"]
+        assert r["pid"] != r["worker_pid"]  # a process of its own, forked from the worker
+        assert (r["prepared_pid"], r["prepare_calls"]) == (r["worker_pid"], 1)
+
+
+def test_the_pool_prepares_each_kind_once_before_it_forks_the_jobs(tmp_path):
+    server = Server(f"sqlite:///{tmp_path / 'ddfs.db'}", tmp_path)
+    with running(server):
+        _assert_prepared_once_in_the_worker(server.base)
+
+
 def _children(pid: int) -> set[int]:
     """Processes whose parent is ``pid`` (from /proc)."""
     out = set()
@@ -171,6 +186,16 @@ def test_a_stopping_worker_finishes_its_job_and_does_not_queue_it_again(fresh_db
         assert (done["status"], done["attempts"]) == ("succeeded", 1)
         # its own stalled-task reaper had taken the task it was finishing for a dead worker's
         assert "goes back to the queue" not in log.read_text()
+
+
+@pytest.mark.postgres
+@pytest.mark.parametrize("fresh_db_url", ["postgresql"], indirect=True)
+def test_a_worker_prepares_each_kind_once_before_it_forks_the_jobs(fresh_db_url, tmp_path):
+    _migrate(fresh_db_url)
+    server = Server(fresh_db_url, tmp_path)
+    worker = Worker(fresh_db_url, tmp_path)
+    with running(server, worker):
+        _assert_prepared_once_in_the_worker(server.base)
 
 
 @pytest.mark.postgres

@@ -21,6 +21,7 @@ from sqlalchemy.exc import DBAPIError
 
 from ddfs.allocator import keep_freed_memory
 from ddfs.lifetime import exit_with_parent
+from ddfs.jobs.registry import prepare_kinds
 from ddfs.jobs.runner import execute_job, stall_after_s
 from ddfs.storage import jobs as repo
 from ddfs.storage.database import SQLITE_BUSY_TIMEOUT_S, make_engine, make_session_factory, session_scope
@@ -41,6 +42,14 @@ def _child_init(database_url: str, busy_timeout_s: float, keep_memory: bool, par
         keep_freed_memory()
     _child_factory = make_session_factory(make_engine(database_url, busy_timeout_s=busy_timeout_s))
     _child_engine_args = (database_url, busy_timeout_s)
+    # Once here, before any job's process is forked from this one: each inherits it.
+    prepare_kinds()
+
+
+def _child_ready() -> int:
+    """Nothing: submitted once per worker when the pool is made, so that the pool starts its
+    processes (and prepares the kinds in them) then, not at the first job."""
+    return os.getpid()
 
 
 def _job_factory():
@@ -119,8 +128,11 @@ class InProcessEngine:
     def _new_pool(self) -> ProcessPoolExecutor:
         # spawn, not fork: the server has threads (and an event loop) that must not be copied.
         ctx = multiprocessing.get_context("spawn")
-        return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_child_init,
+        pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_child_init,
                                    initargs=(self.database_url, self.busy_timeout_s, self.keep_freed_memory, os.getpid()))
+        for _ in range(self.workers):  # its processes start (and prepare the kinds) now, not at the first job
+            pool.submit(_child_ready)
+        return pool
 
     def start(self) -> None:
         self._pool = self._new_pool()

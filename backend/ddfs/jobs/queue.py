@@ -21,6 +21,7 @@ from sqlalchemy.engine import make_url
 
 log = logging.getLogger("ddfs.jobs")
 
+from ddfs.jobs.registry import prepare_kinds
 from ddfs.jobs.runner import execute_job, stall_after_s
 from ddfs.storage import jobs as repo
 from ddfs.storage.database import make_engine, make_session_factory, session_scope
@@ -124,6 +125,8 @@ def run_worker(database_url: str, engine, *, concurrency: int = 1, heartbeat_s: 
     One engine serves the process across reconnects (its pool pre-pings, so connections that
     died with the database are replaced)."""
     factory = make_session_factory(engine)
+    # Once here, before any job's process is forked from this one: each inherits it.
+    prepare_kinds()
 
     async def main() -> None:
         stop = asyncio.Event()

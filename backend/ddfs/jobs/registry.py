@@ -11,6 +11,7 @@ served typed by the API), the function that does the work, and its views: module
 from __future__ import annotations
 
 import importlib
+import logging
 from dataclasses import dataclass, replace
 from typing import Any, Callable
 
@@ -18,6 +19,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
 from ddfs.jobs.results import Result, unit
 from ddfs.settings import get_settings
+
+log = logging.getLogger("ddfs.jobs")
 
 
 class Params(BaseModel):
@@ -80,6 +83,11 @@ class JobKind:
     # The estimate of what a job of this kind computes (:class:`Cost`), checked at submission
     # against the administrator's ceiling ``DDFS_JOB_MAX_VALUES``; None: nothing to bound.
     cost: Callable[[Any], Cost] | None = None
+    # Work every job of this kind needs done once per process before it starts (loading
+    # compiled code, importing heavy modules); the worker calls it once at its start, before it
+    # forks any job's process, so that each job inherits the result instead of redoing it
+    # (:func:`prepare_kinds`). It takes no arguments and must be safe to call more than once.
+    prepare: Callable[[], None] | None = None
 
     def defaults(self) -> dict[str, Any] | None:
         """The parameters a job of this kind runs with when none is given (the JSON Schema
@@ -130,6 +138,26 @@ def _with_time_limit(params: type[Params], default_s: float) -> type[Params]:
                   "ceiling, DDFS_JOB_TIME_LIMIT_MAX_S).", json_schema_extra=unit("s"))
     return create_model(params.__name__, __base__=params, __module__=params.__module__,
                         **{TIME_LIMIT_PARAM: (float | None, field)})
+
+
+def prepare_kinds() -> None:
+    """Call every registered kind's ``prepare`` once in this process: a worker (the in-process
+    pool's process, ``ddfs worker``) does it at its start, before it forks the processes of its
+    jobs, which then inherit what it loaded. The simulation kinds' closed loop, loaded from
+    numba's cache, took 0.85 s in every job's process before (``bench/bench_simulate_job.py``).
+
+    A kind whose ``prepare`` fails is logged and left to do that work in its jobs (where the
+    failure, if it recurs, is recorded on the job): it must not stop the worker's other kinds.
+    """
+    done: set[int] = set()
+    for kind in kinds().values():
+        if kind.prepare is None or id(kind.prepare) in done:
+            continue
+        done.add(id(kind.prepare))
+        try:
+            kind.prepare()
+        except Exception:  # noqa: BLE001 - see the docstring
+            log.exception("job kind %s: its prepare() failed; its jobs will do that work themselves", kind.name)
 
 
 def kinds() -> dict[str, JobKind]:

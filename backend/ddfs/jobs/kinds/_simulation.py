@@ -205,7 +205,11 @@ def rigs(base: RigParameters | None, p: LoopParams, *, X_g: float | None = None,
 
 
 def loop_ready() -> None:
-    """The compiled loop in the data folder's cache, so a job process loads it instead of compiling."""
+    """The compiled loop, from the data folder's cache (compiled into it the first time).
+
+    The closed-loop kinds' ``prepare``: a worker calls it once before it forks its jobs, which
+    then inherit the loaded loop; the kinds call it again in their run (then a no-op), so that
+    a job run where nothing prepared it (``ddfs demo``, tests) loads it itself."""
     control.configure_cache(get_settings().data_dir / "numba-cache")
     control.closed_loop()
 

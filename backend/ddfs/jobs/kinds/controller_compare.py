@@ -79,4 +79,5 @@ register(JobKind(
     params=ControllerCompareParams, result=ControllerCompareResult, run=run, views=("controller_compare",), needs_rig=True,
     cost=lambda p: sim.run_cost(p.dt_s, runs=len(p.controllers), trajectory=p.trajectory, duration_s=p.duration_s,
                                 parameters=("controllers", "duration_s", "dt_s", "trajectory")),
+    prepare=sim.loop_ready,
 ))

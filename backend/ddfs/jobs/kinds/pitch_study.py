@@ -120,4 +120,5 @@ register(JobKind(
                 "beside measured pitch_error datasets, in Table 5's layout with its two maximum-variation rows.",
     params=PitchStudyParams, result=PitchStudyResult, run=run, views=("pitch_study",), input_kinds=("pitch_error",),
     needs_rig=True, min_datasets=0, measured_inputs=True, cost=_cost,
+    prepare=sim.loop_ready,
 ))

@@ -93,4 +93,5 @@ register(JobKind(
     input_kinds=("sync_error",), min_datasets=0, max_datasets=1,
     cost=lambda p: sim.run_cost(p.dt_s, runs=1, trajectory=p.trajectory, duration_s=p.duration_s,
                                 parameters=("duration_s", "dt_s", "trajectory")),
+    prepare=sim.loop_ready,
 ))

@@ -117,4 +117,5 @@ register(JobKind(
                 "model and reports Table 6's layout: measured, each model, relative error, for max and avg.",
     params=SyncCompareParams, result=SyncCompareResult, run=run, views=("sync_compare",), input_kinds=("sync_error",),
     needs_rig=True, min_datasets=1, measured_inputs=True,
+    prepare=sim.loop_ready,
 ))
