@@ -68,8 +68,8 @@ def test_a_run_in_pieces_continues_exactly_from_where_the_last_piece_ended(rig):
     half = n // 2
     first, second = outputs(half, law.n_sliding), outputs(n - half, law.n_sliding)
     assert loop(*args._replace(reference=_read_only(np.ascontiguousarray(args.reference[:, :half]))), *first) == half
-    cont = args._replace(work=first[-1], reference=_read_only(np.ascontiguousarray(args.reference[:, half:])))
+    cont = args._replace(work=first.work_end, reference=_read_only(np.ascontiguousarray(args.reference[:, half:])))
     assert loop(*cont, *second) == n - half
-    for i in range(5):  # X, F, I, S, Y
-        assert np.array_equal(np.concatenate([first[i], second[i]]), whole[i])
-    assert np.array_equal(second[-1], whole[-1])
+    for name in ("state", "force", "current", "sliding", "scales"):
+        assert np.array_equal(np.concatenate([getattr(first, name), getattr(second, name)]), getattr(whole, name))
+    assert np.array_equal(second.work_end, whole.work_end)

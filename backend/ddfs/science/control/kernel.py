@@ -60,8 +60,8 @@ from ..errors import InvalidInput
 from .law import SWITCHING
 from .simd import EXP_NEG_ZERO, exp_neg, gather, matvec, tanh, tanh_needs_exp, tanh_without_exp
 
-__all__ = ["closed_loop", "configure_cache", "compile_time_s", "loop", "pack", "outputs", "LoopArguments", "NX", "NXI",
-           "NS"]
+__all__ = ["closed_loop", "configure_cache", "compile_time_s", "loop", "pack", "outputs", "run", "LoopArguments",
+           "LoopOutputs", "NX", "NXI", "NS"]
 
 # Sizes: the largest plant (5 DOF, first-order current loops), controller state and sliding
 # vector (ccsmc); smaller ones are zero-padded.
@@ -107,7 +107,10 @@ _cache_dir: str | None = None
 _compile_seconds: float | None = None
 
 
-@numba.njit(inline="always")
+_inline = numba.njit(inline="always", error_model="numpy", fastmath={"contract"})
+
+
+@_inline
 def _s_lane(i):
     """The tanh lane of sliding variable i (:data:`S_LANES`)."""
     return i if i < 4 else T_S4
@@ -120,105 +123,164 @@ def loop(PT, OT, LT, w0, R, noise, has_noise, has_q, has_err, delta2, sw_mode, n
     working vector where it stopped into w_end (W_SIZE,): passed as the next call's w0 (with the
     next steps of R and noise) it continues the run exactly, so a run may go in pieces into short
     buffers (:func:`~.simulation.simulate_metrics`). Returns the number of steps completed, or -1
-    if an argument does not have the packed shape."""
+    if an argument does not have the packed shape.
+
+    The outputs after the packed arguments are :class:`LoopOutputs` (:func:`outputs`), and
+    :func:`run` calls the loop with both. Each stage of a step is its own function, inlined into
+    the loop by numba (``inline="always"``: one body, compiled with the loop's settings)."""
     n_steps = X.shape[0]
-    if (PT.shape != (N_PLANT_IN, NX) or OT.shape != (NX, N_SENS) or LT.shape != (N_LAW_IN, N_LAW_OUT)
-            or w0.shape[0] != W_SIZE or R.shape[0] != NR or R.shape[1] < n_steps or noise.shape[0] != NZ
-            or (has_noise and noise.shape[1] < n_steps) or X.shape[1] != NX or F.shape[0] < n_steps
-            or I.shape[0] < n_steps or S.shape[0] < n_steps or F.shape[1] != 2 or I.shape[1] != 2
-            or S.shape[1] < n_s or n_s > NS or Y.shape[0] < n_steps or Y.shape[1] != 2 or w_end.shape[0] != W_SIZE):
+    if not _packed_shapes(PT, OT, LT, w0, R, noise, has_noise, n_s, X, F, I, S, Y, w_end):
         return -1
     w = w0.copy()
     for k in range(n_steps):
-        # flags are summed as integers: a boolean 'or' becomes a chain of early exits LLVM cannot vectorise
-        bad = 0
-        for j in range(NX):
-            X[k, j] = w[W_X + j]
-        for j in range(NX):
-            bad += 0 if abs(w[W_X + j]) <= w[P_LIMIT + j] else 1  # also catches NaN
-        if bad:
-            for j in range(W_SIZE):
-                w_end[j] = w[j]
+        if _record_state(w, X, k):
+            _copy_work(w, w_end)
             return k
-        # 1. sensors and the axis velocities the friction needs (three partial sums: x arrives at once)
-        matvec(w, W_Z, OT, w, W_X, N_SENS, N_SENS_IN, 3)
-        Y[k, 0], Y[k, 1] = w[W_Z + 2], w[W_Z + 3]
-        if has_err:  # each encoder reads its nut less the screw's lead error there; the interferometer adds the rails' pitch
-            p_stage = 0.5 * (w[W_Z + 2] + w[W_Z + 3])
-            for j in range(N_ERR):
-                p = w[W_Z + j] if j < 2 else p_stage
-                o = P_ERR + 5 * j
-                w[W_Z + (j if j < 2 else 4)] += w[o] + w[o + 1] * p + w[o + 2] * math.sin(w[o + 3] * p + w[o + 4])
-        if has_noise:
-            for i in range(NZ):
-                w[W_Z + i] += noise[i, k]
-        if has_q:
-            for i in range(NZ):
-                q = w[P_Q + i]
-                w[W_Z + i] = np.floor(w[W_Z + i] / q + 0.5) * q if q > 0.0 else w[W_Z + i]
-        # 2. control law: xi and r are known early, z comes last in the sum
-        for j in range(NR):
-            w[W_R + j] = R[j, k]
-        matvec(w, 0, LT, w, W_XI, N_LAW_OUT, N_LAW_IN, 1)
-        _tanh_lanes(w, W_T, w)
-        _friction_velocities(w, W_VF, w)
-        # tanh's exponential only when a lane needs it: the sliding variables stay well inside
-        # the boundary layer and a moving axis saturates its friction's tanh
-        need_exp = 0
-        for i in range(N_TANH):
-            need_exp += 1 if tanh_needs_exp(w[W_T + i]) else 0
-        if need_exp:
-            for i in range(N_TANH):
-                w[W_T + i] = tanh(w[W_T + i])
-        else:
-            for i in range(N_TANH):
-                w[W_T + i] = tanh_without_exp(w[W_T + i])
-        if sw_mode == 2:
-            for i in range(NS):
-                s = w[W_S + i]
-                w[W_T + _s_lane(i)] = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
-        elif sw_mode == 0:
-            for i in range(NS):
-                w[W_T + _s_lane(i)] = 0.0
-        for i in range(4):
-            w[W_FR + i] = abs(w[W_VF + i]) * w[P_INV_VS + i]
-        if delta2:  # the usual Gaussian Stribeck curve, without a call to pow
-            for i in range(4):
-                w[W_FR + i] = w[W_FR + i] * w[W_FR + i]
-        else:
-            for i in range(4):
-                w[W_FR + i] = w[W_FR + i] ** w[P_DELTA + i]
-        need_exp = 0
-        for i in range(4):
-            need_exp += 1 if w[W_FR + i] <= w[P_PMAX + i] else 0
-        if need_exp:  # an axis near standstill: e^-p of eq. 20's Stribeck term
-            for i in range(4):
-                w[W_FR + i] = exp_neg(w[W_FR + i])
-        else:
-            for i in range(4):
-                w[W_FR + i] = 0.0
-        for i in range(4):
-            w[W_FR + i] = (w[W_T + T_F + i] * (w[P_FC + i] + (w[P_FS + i] - w[P_FC + i]) * w[W_FR + i])
-                           + w[P_FV + i] * w[W_VF + i])
-        # 3. drives
-        for i in range(2):
-            f = w[W_F + i]
-            for j in range(NS):
-                f += w[P_GS + NS * i + j] * w[W_T + _s_lane(j)]
-            f += w[W_FR + 2 + i]
-            w[W_F + i] = f
-            w[W_U + i] = min(max(f * w[P_AMP + i], -w[P_ILIM + i]), w[P_ILIM + i])
-        w[W_FF], w[W_FF + 1] = w[W_FR], w[W_FR + 1]
+        _sensors(w, OT, noise, k, has_noise, has_q, has_err, Y)
+        _control_law(w, LT, R, k)
+        _switching(w, sw_mode)
+        _friction_forces(w, delta2)
+        _drives(w)
+        _record_drives(w, F, I, S, k, n_s)
         # 4. plant: the currents come last in the sum
-        for i in range(2):
-            F[k, i] = w[W_F + i]
-            I[k, i] = w[W_U + i]
-        for i in range(n_s):
-            S[k, i] = w[W_S + i]
         matvec(w, W_X, PT, w, W_X, NX, N_PLANT_IN, 1)
+    _copy_work(w, w_end)
+    return n_steps
+
+
+@_inline
+def _packed_shapes(PT, OT, LT, w0, R, noise, has_noise, n_s, X, F, I, S, Y, w_end):
+    """Whether the arguments have the shapes :func:`pack` and :func:`outputs` give them."""
+    n_steps = X.shape[0]
+    return not (PT.shape != (N_PLANT_IN, NX) or OT.shape != (NX, N_SENS) or LT.shape != (N_LAW_IN, N_LAW_OUT)
+                or w0.shape[0] != W_SIZE or R.shape[0] != NR or R.shape[1] < n_steps or noise.shape[0] != NZ
+                or (has_noise and noise.shape[1] < n_steps) or X.shape[1] != NX or F.shape[0] < n_steps
+                or I.shape[0] < n_steps or S.shape[0] < n_steps or F.shape[1] != 2 or I.shape[1] != 2
+                or S.shape[1] < n_s or n_s > NS or Y.shape[0] < n_steps or Y.shape[1] != 2
+                or w_end.shape[0] != W_SIZE)
+
+
+@_inline
+def _copy_work(w, w_end):
     for j in range(W_SIZE):
         w_end[j] = w[j]
-    return n_steps
+
+
+@_inline
+def _record_state(w, X, k):
+    """Write the plant state x into row k of X; nonzero when x is not finite or leaves its bounds."""
+    # flags are summed as integers: a boolean 'or' becomes a chain of early exits LLVM cannot vectorise
+    bad = 0
+    for j in range(NX):
+        X[k, j] = w[W_X + j]
+    for j in range(NX):
+        bad += 0 if abs(w[W_X + j]) <= w[P_LIMIT + j] else 1  # also catches NaN
+    return bad
+
+
+@_inline
+def _sensors(w, OT, noise, k, has_noise, has_q, has_err, Y):
+    """1. The readings z and the axis velocities the friction needs, into w[W_Z:W_Z + 8]; the true
+    grating-scale readings into row k of Y."""
+    # three partial sums: x arrives at once
+    matvec(w, W_Z, OT, w, W_X, N_SENS, N_SENS_IN, 3)
+    Y[k, 0], Y[k, 1] = w[W_Z + 2], w[W_Z + 3]
+    if has_err:  # each encoder reads its nut less the screw's lead error there; the interferometer adds the rails' pitch
+        p_stage = 0.5 * (w[W_Z + 2] + w[W_Z + 3])
+        for j in range(N_ERR):
+            p = w[W_Z + j] if j < 2 else p_stage
+            o = P_ERR + 5 * j
+            w[W_Z + (j if j < 2 else 4)] += w[o] + w[o + 1] * p + w[o + 2] * math.sin(w[o + 3] * p + w[o + 4])
+    if has_noise:
+        for i in range(NZ):
+            w[W_Z + i] += noise[i, k]
+    if has_q:
+        for i in range(NZ):
+            q = w[P_Q + i]
+            w[W_Z + i] = np.floor(w[W_Z + i] / q + 0.5) * q if q > 0.0 else w[W_Z + i]
+
+
+@_inline
+def _control_law(w, LT, R, k):
+    """2. The law's matrices on [xi; r_k; z] (xi and r are known early, z comes last in the sum),
+    then tanh of the sliding variables and of the four friction lanes' velocities."""
+    for j in range(NR):
+        w[W_R + j] = R[j, k]
+    matvec(w, 0, LT, w, W_XI, N_LAW_OUT, N_LAW_IN, 1)
+    _tanh_lanes(w, W_T, w)
+    _friction_velocities(w, W_VF, w)
+    # tanh's exponential only when a lane needs it: the sliding variables stay well inside
+    # the boundary layer and a moving axis saturates its friction's tanh
+    need_exp = 0
+    for i in range(N_TANH):
+        need_exp += 1 if tanh_needs_exp(w[W_T + i]) else 0
+    if need_exp:
+        for i in range(N_TANH):
+            w[W_T + i] = tanh(w[W_T + i])
+    else:
+        for i in range(N_TANH):
+            w[W_T + i] = tanh_without_exp(w[W_T + i])
+
+
+@_inline
+def _switching(w, sw_mode):
+    """The switching function of the sliding lanes: tanh(S / phi) as computed (1), sign(S) (2) or none (0)."""
+    if sw_mode == 2:
+        for i in range(NS):
+            s = w[W_S + i]
+            w[W_T + _s_lane(i)] = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+    elif sw_mode == 0:
+        for i in range(NS):
+            w[W_T + _s_lane(i)] = 0.0
+
+
+@_inline
+def _friction_forces(w, delta2):
+    """Eq. 20 on the four friction lanes (plant y1, y2, compensation y1, y2) into w[W_FR:W_FR + 4]."""
+    for i in range(4):
+        w[W_FR + i] = abs(w[W_VF + i]) * w[P_INV_VS + i]
+    if delta2:  # the usual Gaussian Stribeck curve, without a call to pow
+        for i in range(4):
+            w[W_FR + i] = w[W_FR + i] * w[W_FR + i]
+    else:
+        for i in range(4):
+            w[W_FR + i] = w[W_FR + i] ** w[P_DELTA + i]
+    need_exp = 0
+    for i in range(4):
+        need_exp += 1 if w[W_FR + i] <= w[P_PMAX + i] else 0
+    if need_exp:  # an axis near standstill: e^-p of eq. 20's Stribeck term
+        for i in range(4):
+            w[W_FR + i] = exp_neg(w[W_FR + i])
+    else:
+        for i in range(4):
+            w[W_FR + i] = 0.0
+    for i in range(4):
+        w[W_FR + i] = (w[W_T + T_F + i] * (w[P_FC + i] + (w[P_FS + i] - w[P_FC + i]) * w[W_FR + i])
+                       + w[P_FV + i] * w[W_VF + i])
+
+
+@_inline
+def _drives(w):
+    """3. The drive forces F = F_lin + Gs sw + F_hat, the commanded currents clipped to the limit,
+    and the plant's friction forces beside them in the plant's input [x; F_f; i_cmd]."""
+    for i in range(2):
+        f = w[W_F + i]
+        for j in range(NS):
+            f += w[P_GS + NS * i + j] * w[W_T + _s_lane(j)]
+        f += w[W_FR + 2 + i]
+        w[W_F + i] = f
+        w[W_U + i] = min(max(f * w[P_AMP + i], -w[P_ILIM + i]), w[P_ILIM + i])
+    w[W_FF], w[W_FF + 1] = w[W_FR], w[W_FR + 1]
+
+
+@_inline
+def _record_drives(w, F, I, S, k, n_s):
+    """Row k of the forces, currents and sliding variables."""
+    for i in range(2):
+        F[k, i] = w[W_F + i]
+        I[k, i] = w[W_U + i]
+    for i in range(n_s):
+        S[k, i] = w[W_S + i]
 
 
 class LoopArguments(NamedTuple):
@@ -329,11 +391,32 @@ def _stribeck_reach(F_C: np.ndarray, F_S: np.ndarray) -> np.ndarray:
     return np.where(d > 0.0, np.minimum(reach, EXP_NEG_ZERO), -1.0)
 
 
-def outputs(n_steps: int, n_sliding: int) -> tuple[np.ndarray, ...]:
-    """Empty time-major output buffers X (n, NX), F (n, 2), I (n, 2), S (n, n_sliding), Y (n, 2),
-    and the working vector at the end, w_end (W_SIZE,)."""
-    return (np.empty((n_steps, NX)), np.empty((n_steps, 2)), np.empty((n_steps, 2)), np.empty((n_steps, n_sliding)),
-            np.empty((n_steps, 2)), np.empty(W_SIZE))
+class LoopOutputs(NamedTuple):
+    """The compiled loop's output buffers, in :func:`loop`'s order after :class:`LoopArguments`;
+    time-major, n rows (the run's steps, or a piece of them)."""
+
+    state: np.ndarray            # X: plant state x at each step, (n, NX) (the first n_state columns used)
+    force: np.ndarray            # F: drive forces, (n, 2), N
+    current: np.ndarray          # I: commanded (clipped) drive currents, (n, 2), A
+    sliding: np.ndarray          # S: the sliding variables, (n, n_sliding)
+    scales: np.ndarray           # Y: true grating-scale readings y1, y2 (before noise and quantisation), (n, 2), m
+    work_end: np.ndarray         # w_end: the working vector where the loop stopped, (W_SIZE,)
+
+    def head(self, n_steps: int) -> LoopOutputs:
+        """The first ``n_steps`` rows of each buffer (views), and the same ``work_end``."""
+        return LoopOutputs(*(a[:n_steps] for a in self[:-1]), self.work_end)
+
+
+def outputs(n_steps: int, n_sliding: int) -> LoopOutputs:
+    """Empty output buffers for a run of ``n_steps`` (:class:`LoopOutputs`)."""
+    return LoopOutputs(np.empty((n_steps, NX)), np.empty((n_steps, 2)), np.empty((n_steps, 2)),
+                       np.empty((n_steps, n_sliding)), np.empty((n_steps, 2)), np.empty(W_SIZE))
+
+
+def run(args: LoopArguments, out: LoopOutputs) -> int:
+    """The compiled :func:`loop` on ``args`` into ``out``: the number of steps completed (fewer
+    than the buffers' rows where the state left its bounds), or -1 for a packing error."""
+    return closed_loop()(*args, *out)
 
 
 def configure_cache(path: str | os.PathLike | None) -> None:

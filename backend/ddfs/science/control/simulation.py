@@ -24,7 +24,8 @@ from ..rig import RigParameters
 from ..blas import single_threaded_blas
 from .controllers import CONTROLLERS, ControllerError, default_gains, design
 from .error_sources import NO_ERRORS, ErrorSources
-from .kernel import _read_only, closed_loop, outputs, pack
+from .kernel import LoopArguments, LoopOutputs, _read_only, outputs, pack
+from .kernel import run as run_loop
 from .law import ControlLaw
 from .plant import SENSORS, Plant, build_plant
 from .trajectory import Trajectory
@@ -185,9 +186,9 @@ def _limits(plant: Plant) -> np.ndarray:
 
 
 def loop_arguments(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng=None, initial_state=None,
-                   allocate: bool = True):
+                   allocate: bool = True) -> tuple[LoopArguments, LoopOutputs | None]:
     """Everything the compiled loop takes (:func:`.kernel.pack`), and its empty time-major output
-    buffers (X, F, I, S, Y, w_end) for the whole run (None without ``allocate``)."""
+    buffers for the whole run (:class:`~.kernel.LoopOutputs`; None without ``allocate``)."""
     for name, dt in (("controller", law.dt), ("trajectory", trajectory.dt)):
         if abs(dt - plant.dt) > 1e-12 * plant.dt:
             raise InvalidInput(f"the {name}'s period {dt!r} s differs from the plant's control period {plant.dt!r} s")
@@ -261,15 +262,12 @@ def simulate(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng: np.r
     DivergenceError
         The state left its bounds or became non-finite.
     """
-    args, (X, F, I, S, Y, w_end) = loop_arguments(plant, law, trajectory, rng=rng, initial_state=initial_state)
-    n = trajectory.n_steps
-    done = closed_loop()(*args, X, F, I, S, Y, w_end)
-    _check_done(done, n, plant, law, design_rig, gains)
-    X, F, I, S = X[:, : plant.n_state].T, F.T, I.T, S.T
-    nd = plant.n_dof
-    current = X[2 * nd:] if plant.has_current_state else I
+    args, out = loop_arguments(plant, law, trajectory, rng=rng, initial_state=initial_state)
+    _check_done(run_loop(args, out), trajectory.n_steps, plant, law, design_rig, gains)
+    state = out.state[:, : plant.n_state].T
+    current = state[2 * plant.n_dof:] if plant.has_current_state else out.current.T
     return SimulationResult(plant=plant, law=law, trajectory=trajectory, time=trajectory.time, reference=trajectory.position.copy(),
-                            state=X, scales=Y.T, force=F, current=current, sliding=S,
+                            state=state, scales=out.scales.T, force=out.force.T, current=current, sliding=out.sliding.T,
                             info={"sensors": list(SENSORS)})
 
 
@@ -293,8 +291,8 @@ def simulate_metrics(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, r
     comes (module docstring). For studies and tuning, which need the numbers and not the traces.
     Arguments and errors as :func:`simulate`."""
     args, _ = loop_arguments(plant, law, trajectory, rng=rng, initial_state=initial_state, allocate=False)
-    n, loop = trajectory.n_steps, closed_loop()
-    X, F, I, S, Y, w_end = outputs(min(n, METRICS_CHUNK), law.n_sliding)
+    n = trajectory.n_steps
+    buffers = outputs(min(n, METRICS_CHUNK), law.n_sliding)
     guide = plant.errors.guideway_pitch
     pitch_row = plant.dofs.index("theta_gx") if "theta_gx" in plant.dofs else None
     reference = trajectory.position
@@ -303,15 +301,16 @@ def simulate_metrics(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, r
         m = min(METRICS_CHUNK, n - k0)
         piece = args._replace(work=work, reference=_read_only(np.ascontiguousarray(args.reference[:, k0:k0 + m])),
                               noise=np.ascontiguousarray(args.noise[:, k0:k0 + m]) if args.has_noise else args.noise)
-        done = loop(*piece, X[:m], F[:m], I[:m], S[:m], Y[:m], w_end)
+        out = buffers.head(m)
+        done = run_loop(piece, out)
         if done != m:  # refused (-1), or diverged at step k0 + done of the run
             _check_done(done if done < 0 else k0 + done, n, plant, law, design_rig, gains)
-        scales = Y[:m].T
-        pitch = X[:m, pitch_row] if pitch_row is not None else np.zeros(m)
+        scales = out.scales.T
+        pitch = out.state[:, pitch_row] if pitch_row is not None else np.zeros(m)
         if guide.active:
             pitch = pitch + guide.at(0.5 * (scales[0] + scales[1]))
         acc.add(scales, reference[:, k0:k0 + m], pitch)
-        work = w_end.copy()
+        work = out.work_end.copy()
     return acc.result()
 
 
