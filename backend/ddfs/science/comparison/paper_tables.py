@@ -417,40 +417,8 @@ def zg0_prediction(params: RigParameters, *, n_starts: int = 1, seed: int = 0) -
                              ties=ZG0_TIES, bounds=bounds, n_starts=n_starts, seed=seed)
     best = study.best
     up = best.fit
-    predicted = _prediction(up.updated)
-    paper_names = {role: mode for mode, role in _FIGURE_ROLES.items()}
-    points = []
-    for role, pred in predicted.items():
-        mode = paper_names.get(role, role)
-        meas = _measured_end(mode)[1] if mode in _FIGURE_ROLES else None
-        model = _model_end(mode)[1] if mode in _FIGURE_ROLES else None
-        points.append({"mode": mode, "role": role, "name": pred["name"], "pitch_share": pred["pitch_share"],
-                       "Z_g_m": FIGURE_Z_G_M[1], "measured_hz": meas, "predicted_hz": pred["frequency_hz"],
-                       "prediction_error": None if meas is None else abs(pred["frequency_hz"] - meas) / meas,
-                       "paper_model_hz": model,
-                       "paper_model_error": None if meas is None else abs(model - meas) / meas})
-    held = params.J_gx_effective
-    span = []
-    for label, J in (("halved", 0.5 * held), ("doubled", 2.0 * held), ("eq. 22", params.J_gx_eq22)):
-        start = up.updated.with_changes(J_gx=J, k_bz=up.updated.k_bz * J / held)
-        alt = refit(best, start, measured, Z_g=0.0, X_g=0.0, parameters=ZG0_UPDATE_PARAMETERS, ties=ZG0_TIES,
-                    bounds={**bounds, "k_bz": (bounds["k_bz"][0] * J / held, bounds["k_bz"][1] * J / held)})
-        pred = _prediction(alt.fit.updated)
-        span.append({"label": label, "J_gx": float(J), "k_bz": alt.fit.parameters["k_bz"], "zg0_max_error": alt.rms,
-                     "predicted_hz": {paper_names.get(r, r): v["frequency_hz"] for r, v in pred.items()},
-                     "pitch_share": {paper_names.get(r, r): v["pitch_share"] for r, v in pred.items()}})
+    span = _j_gx_span(params, best, measured, bounds)
     halved, doubled = span[0]["predicted_hz"], span[1]["predicted_hz"]
-    elasticity = {m: float(np.log(doubled[m] / halved[m]) / np.log(4.0)) for m in halved}
-    alternatives = []
-    for i, (h, test) in enumerate(zip(study.hypotheses, study.tests)):
-        pred = _prediction(h.fit.updated)
-        alternatives.append({
-            "chosen": i == study.chosen, "identities": [{"measured_hz": f, "role": r} for f, r in zip(measured, h.roles)],
-            "parameters": h.fit.parameters, "zg0_rms_error": h.rms, **test,
-            "predicted_hz": {paper_names.get(r, r): v["frequency_hz"] for r, v in pred.items()},
-            "pitch_share": {paper_names.get(r, r): v["pitch_share"] for r, v in pred.items()},
-            "errors": {m: abs(pred[r]["frequency_hz"] - _measured_end(m)[1]) / _measured_end(m)[1]
-                       for m, r in _FIGURE_ROLES.items()}})
     fitted = dict(up.parameters)
     fitted["k_e2"] = fitted["k_e1"]
     return {
@@ -458,22 +426,83 @@ def zg0_prediction(params: RigParameters, *, n_starts: int = 1, seed: int = 0) -
         "identities": [{"measured_hz": f, "role": r} for f, r in zip(measured, best.roles)],
         "zg0_errors": [{"measured_hz": r["measured_hz"], "model_hz": r["model_hz"], "relative_error": r["relative_error"]}
                        for r in up.after if r["relative_error"] is not None],
-        "points": points,
+        "points": _end_points(_prediction(up.updated)),
         "choice": {"reason": study.reason, "second": study.second, "tried": study.tried,
                    "exact": len(study.hypotheses)},
-        "alternatives": alternatives,
-        "undetermined": [  # fixed by the physics of eq. 15 at Z_g = 0, not by this fit's Jacobian
-            {"parameter": "J_gx", "value": held, "unit": "kg m^2",
-             "how": "held at the rig's value: at Z_g = 0 only k_bz / J_gx is seen (pitch decouples, eq. 15); "
-                    "j_gx_span repeats the fit with it halved, doubled and at eq. 22's value"},
-            {"parameter": "k_e2 apart from k_e1", "value": None, "unit": "",
-             "how": f"tied to k_e1: screws 10 % apart move no Z_g = 0 frequency by more than "
-                    f"{100 * _screw_difference(up.updated):.2g} %, so four frequencies cannot tell k_e1 from k_e2 at X_g = 0"},
-            {"parameter": "m_y1, m_y2, m_s, m_r1, m_r2", "value": None, "unit": "",
-             "how": "held at the rig's values: the frequencies fix stiffness to mass ratios only"},
-        ],
+        "alternatives": _alternatives(study, measured),
+        "undetermined": _zg0_undetermined(params.J_gx_effective, up.updated),
         "j_gx_span": span,
-        "j_gx_elasticity": elasticity,
+        "j_gx_elasticity": {m: float(np.log(doubled[m] / halved[m]) / np.log(4.0)) for m in halved},
         "implied_J_gx": study.tests[study.chosen]["implied_J_gx"],
         "unidentifiable": up.unidentifiable,
     }
+
+
+_PAPER_NAMES = {role: mode for mode, role in _FIGURE_ROLES.items()}  # the model's role -> the paper's mode name
+
+
+def _by_paper_name(predicted: dict) -> dict:
+    """``{"predicted_hz", "pitch_share"}`` of a :func:`_prediction`, each keyed by the paper's mode
+    name where the mode has one (its role otherwise)."""
+    return {"predicted_hz": {_PAPER_NAMES.get(r, r): v["frequency_hz"] for r, v in predicted.items()},
+            "pitch_share": {_PAPER_NAMES.get(r, r): v["pitch_share"] for r, v in predicted.items()}}
+
+
+def _end_points(predicted: dict) -> list[dict]:
+    """Each elastic mode's prediction at the 300 mm end point (:func:`zg0_prediction`'s ``points``),
+    beside the measured frequency of Figs. 11-12 and the paper model's where they give one."""
+    points = []
+    for role, pred in predicted.items():
+        mode = _PAPER_NAMES.get(role, role)
+        meas = _measured_end(mode)[1] if mode in _FIGURE_ROLES else None
+        model = _model_end(mode)[1] if mode in _FIGURE_ROLES else None
+        points.append({"mode": mode, "role": role, "name": pred["name"], "pitch_share": pred["pitch_share"],
+                       "Z_g_m": FIGURE_Z_G_M[1], "measured_hz": meas, "predicted_hz": pred["frequency_hz"],
+                       "prediction_error": None if meas is None else abs(pred["frequency_hz"] - meas) / meas,
+                       "paper_model_hz": model,
+                       "paper_model_error": None if meas is None else abs(model - meas) / meas})
+    return points
+
+
+def _j_gx_span(params: RigParameters, best, measured: list[float], bounds: dict) -> list[dict]:
+    """The Z_g = 0 fit repeated with J_gx halved, doubled and at eq. 22's value (k_bz and its
+    bounds scaled with it, so that k_bz / J_gx starts where the fit put it), and each one's
+    300 mm prediction: what the J_gx that Z_g = 0 cannot see does to the prediction."""
+    held, updated = params.J_gx_effective, best.fit.updated
+    span = []
+    for label, J in (("halved", 0.5 * held), ("doubled", 2.0 * held), ("eq. 22", params.J_gx_eq22)):
+        start = updated.with_changes(J_gx=J, k_bz=updated.k_bz * J / held)
+        alt = refit(best, start, measured, Z_g=0.0, X_g=0.0, parameters=ZG0_UPDATE_PARAMETERS, ties=ZG0_TIES,
+                    bounds={**bounds, "k_bz": (bounds["k_bz"][0] * J / held, bounds["k_bz"][1] * J / held)})
+        span.append({"label": label, "J_gx": float(J), "k_bz": alt.fit.parameters["k_bz"], "zg0_max_error": alt.rms,
+                     **_by_paper_name(_prediction(alt.fit.updated))})
+    return span
+
+
+def _alternatives(study, measured: list[float]) -> list[dict]:
+    """Every exact assignment of the measured frequencies to the model's identities, with its fit,
+    its product test and its own 300 mm prediction and errors against Figs. 11-12."""
+    alternatives = []
+    for i, (h, test) in enumerate(zip(study.hypotheses, study.tests)):
+        pred = _prediction(h.fit.updated)
+        alternatives.append({
+            "chosen": i == study.chosen, "identities": [{"measured_hz": f, "role": r} for f, r in zip(measured, h.roles)],
+            "parameters": h.fit.parameters, "zg0_rms_error": h.rms, **test, **_by_paper_name(pred),
+            "errors": {m: abs(pred[r]["frequency_hz"] - _measured_end(m)[1]) / _measured_end(m)[1]
+                       for m, r in _FIGURE_ROLES.items()}})
+    return alternatives
+
+
+def _zg0_undetermined(J_gx_held: float, updated: RigParameters) -> list[dict]:
+    """What the Z_g = 0 fit leaves where it was, and why: fixed by the physics of eq. 15 at
+    Z_g = 0, not by this fit's Jacobian."""
+    return [
+        {"parameter": "J_gx", "value": J_gx_held, "unit": "kg m^2",
+         "how": "held at the rig's value: at Z_g = 0 only k_bz / J_gx is seen (pitch decouples, eq. 15); "
+                "j_gx_span repeats the fit with it halved, doubled and at eq. 22's value"},
+        {"parameter": "k_e2 apart from k_e1", "value": None, "unit": "",
+         "how": f"tied to k_e1: screws 10 % apart move no Z_g = 0 frequency by more than "
+                f"{100 * _screw_difference(updated):.2g} %, so four frequencies cannot tell k_e1 from k_e2 at X_g = 0"},
+        {"parameter": "m_y1, m_y2, m_s, m_r1, m_r2", "value": None, "unit": "",
+         "how": "held at the rig's values: the frequencies fix stiffness to mass ratios only"},
+    ]
