@@ -187,61 +187,83 @@ def segment_spectra(
     -------
     SegmentSpectra
     """
-    x = np.asarray(x, dtype=np.float64)
-    if x.ndim == 1:
-        x = x[np.newaxis, :]
-    if x.ndim != 2:
-        raise SpectraError(f"x must be (n_channels, n_samples) or (n_samples,), got shape {x.shape}")
+    x = _records(x)
     if not np.isfinite(fs) or fs <= 0:
         raise SpectraError(f"fs must be a positive sample rate in Hz, got {fs!r}")
-    n_samples = x.shape[1]
-    if isinstance(window, (str, tuple)):
-        nperseg = 256 if nperseg is None else int(nperseg)
-        if nperseg < 1:
-            raise SpectraError(f"nperseg must be a positive integer, got {nperseg}")
-        if nperseg > n_samples:
-            raise SpectraError(f"nperseg={nperseg} exceeds the record length of {n_samples} samples")
-        win = scipy.signal.get_window(window, nperseg)
-    else:
-        win = np.asarray(window, dtype=np.float64)
-        if win.ndim != 1:
-            raise SpectraError(f"window array must be 1-D, got shape {win.shape}")
-        nperseg = win.shape[0] if nperseg is None else int(nperseg)
-        if nperseg != win.shape[0]:
-            raise SpectraError(f"nperseg={nperseg} does not equal the window length {win.shape[0]}")
-        if nperseg > n_samples:
-            raise SpectraError(f"window length {nperseg} exceeds the record length of {n_samples} samples")
+    win = _segment_window(window, nperseg, x.shape[1])
+    nperseg = win.shape[0]
     nfft = nperseg if nfft is None else int(nfft)
     if nfft < nperseg:
         raise SpectraError(f"nfft={nfft} must be >= nperseg={nperseg}")
     noverlap = nperseg // 2 if noverlap is None else int(noverlap)
     if not 0 <= noverlap < nperseg:
         raise SpectraError(f"noverlap={noverlap} must be in [0, nperseg={nperseg})")
-    if scaling == "density":
-        scale = 1.0 / (fs * float(np.sum(win * win)))
-    elif scaling == "spectrum":
-        scale = 1.0 / float(np.sum(win)) ** 2
-    else:
-        raise SpectraError(f"scaling must be 'density' or 'spectrum', got {scaling!r}")
+    scale = _spectral_scale(win, fs, scaling)
     if block_channels < 1:
         raise SpectraError(f"block_channels must be >= 1, got {block_channels}")
+    return SegmentSpectra(
+        frequency_hz=scipy.fft.rfftfreq(nfft, d=1.0 / fs),
+        spectra=_transform_segments(x, win, nperseg - noverlap, nfft, detrend, block_channels),
+        scale=scale,
+        onesided=True,
+        nfft=nfft,
+    )
 
-    step = nperseg - noverlap
-    n_segments = (n_samples - nperseg) // step + 1
-    n_f = nfft // 2 + 1
-    out = np.empty((x.shape[0], n_segments, n_f), dtype=np.complex128)
+
+def _records(x) -> np.ndarray:
+    """``x`` as float64 records of shape ``(n_channels, n_samples)`` (one channel from 1-D)."""
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[np.newaxis, :]
+    if x.ndim != 2:
+        raise SpectraError(f"x must be (n_channels, n_samples) or (n_samples,), got shape {x.shape}")
+    return x
+
+
+def _segment_window(window: str | tuple | np.ndarray, nperseg: int | None, n_samples: int) -> np.ndarray:
+    """The window samples, one segment long (:func:`segment_spectra`'s ``window`` and ``nperseg``),
+    checked against the record length."""
+    if isinstance(window, (str, tuple)):
+        nperseg = 256 if nperseg is None else int(nperseg)
+        if nperseg < 1:
+            raise SpectraError(f"nperseg must be a positive integer, got {nperseg}")
+        if nperseg > n_samples:
+            raise SpectraError(f"nperseg={nperseg} exceeds the record length of {n_samples} samples")
+        return scipy.signal.get_window(window, nperseg)
+    win = np.asarray(window, dtype=np.float64)
+    if win.ndim != 1:
+        raise SpectraError(f"window array must be 1-D, got shape {win.shape}")
+    nperseg = win.shape[0] if nperseg is None else int(nperseg)
+    if nperseg != win.shape[0]:
+        raise SpectraError(f"nperseg={nperseg} does not equal the window length {win.shape[0]}")
+    if nperseg > n_samples:
+        raise SpectraError(f"window length {nperseg} exceeds the record length of {n_samples} samples")
+    return win
+
+
+def _spectral_scale(win: np.ndarray, fs: float, scaling: str) -> float:
+    """``1 / (fs sum(w^2))`` for a density (units^2/Hz), ``1 / sum(w)^2`` for a spectrum (units^2)."""
+    if scaling == "density":
+        return 1.0 / (fs * float(np.sum(win * win)))
+    if scaling == "spectrum":
+        return 1.0 / float(np.sum(win)) ** 2
+    raise SpectraError(f"scaling must be 'density' or 'spectrum', got {scaling!r}")
+
+
+def _transform_segments(x: np.ndarray, win: np.ndarray, step: int, nfft: int, detrend: DetrendSpec,
+                        block_channels: int) -> np.ndarray:
+    """The rfft of each detrended, windowed segment of each channel, shape
+    ``(n_channels, n_segments, nfft // 2 + 1)``; segment s starts at sample s * step and
+    ``block_channels`` channels are transformed per call."""
+    nperseg = win.shape[0]
+    n_segments = (x.shape[1] - nperseg) // step + 1
+    out = np.empty((x.shape[0], n_segments, nfft // 2 + 1), dtype=np.complex128)
     for start in range(0, x.shape[0], block_channels):
         block = x[start : start + block_channels]
         segments = np.lib.stride_tricks.sliding_window_view(block, nperseg, axis=-1)[:, ::step, :]
         segments = _detrend_segments(segments, detrend) * win
         out[start : start + block_channels] = scipy.fft.rfft(segments, n=nfft, axis=-1)
-    return SegmentSpectra(
-        frequency_hz=scipy.fft.rfftfreq(nfft, d=1.0 / fs),
-        spectra=out,
-        scale=scale,
-        onesided=True,
-        nfft=nfft,
-    )
+    return out
 
 
 def cross_spectra(a: SegmentSpectra, b: SegmentSpectra) -> np.ndarray:
