@@ -97,80 +97,16 @@ def export_database(engine: Engine, path: Path, *, progress: Callable[[str], Non
 def _export(engine: Engine, path: Path, *, progress: Callable[[str], None], limits: BackupLimits) -> dict[str, int]:
     counts: dict[str, int] = {}
     parts: dict[str, list[str]] = {}
-    total = 0
-
-    def count(n_bytes: int, what: str) -> None:
-        nonlocal total
-        total += n_bytes
-        if total > limits.max_total_bytes:
-            raise ExportError(f"the export passes {limits.max_total_bytes / 2**30:g} GiB at {what}: a restore would refuse it "
-                              "(DDFS_MAX_RESTORE_GB; raise it where the export is restored as well)")
-
+    budget = _Budget(limits.max_total_bytes)
     # One snapshot for every table: on PostgreSQL a REPEATABLE READ transaction, so rows
     # added while the export runs cannot appear without the blobs they point at.
     options = {"isolation_level": "REPEATABLE READ"} if engine.dialect.name == "postgresql" else {}
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf, \
             engine.connect().execution_options(**options) as conn, conn.begin():
         for table in _tables():
-            binary_cols = [c.name for c in table.columns if isinstance(c.type, LargeBinary)]
-            order = list(table.primary_key.columns)
-            n = 0
-            names = parts[table.name] = []
-            # A zip takes one entry at a time: rows go to a spool file while the binary
-            # entries they point at are written, then the rows become their own entry; a
-            # spool that would pass the entry limit is written out as a part first.
-            out = tempfile.TemporaryFile()
-
-            def flush() -> None:
-                nonlocal out
-                out.seek(0)
-                name = f"tables/{table.name}.jsonl" if not names else f"tables/{table.name}.{len(names)}.jsonl"
-                with zf.open(name, "w", force_zip64=True) as entry:
-                    shutil.copyfileobj(out, entry)
-                names.append(name)
-                out.close()
-                out = tempfile.TemporaryFile()
-
-            try:
-                # Streamed from a server-side cursor, a few rows at a time, and bytes in binary
-                # form: psycopg's default cursor holds a whole result client-side, and a bytea
-                # in text form is hex, twice its size (200 MB of blobs took 511 MB peak RSS to
-                # export from PostgreSQL; the blobs of a campaign would not fit in memory).
-                rows = conn.execute(select(table).order_by(*order).execution_options(
-                    stream_results=True, yield_per=EXPORT_ROWS_PER_FETCH, **({BINARY_RESULTS: True} if binary_cols else {})))
-                for row in rows.mappings():
-                    doc: dict[str, Any] = {}
-                    for key, value in row.items():
-                        if key in binary_cols:
-                            if len(value) > limits.max_entry_bytes:
-                                raise ExportError(f"{_row_name(table, row)}: its {key} of {len(value) / 2**20:.1f} MiB is over the "
-                                                  f"limit of {limits.max_entry_bytes / 2**20:g} MiB per entry a restore accepts "
-                                                  "(DDFS_MAX_DECODED_MB)")
-                            entry = f"binary/{table.name}/{n}.{key}"
-                            count(len(value), entry)
-                            with zf.open(entry, "w", force_zip64=True) as bout:
-                                bout.write(value)
-                            doc[key] = {"$binary": entry}
-                        elif isinstance(value, datetime):
-                            # SQLite hands back naive times; they were stored as UTC.
-                            doc[key] = (value if value.tzinfo else value.replace(tzinfo=timezone.utc)).isoformat()
-                        else:
-                            doc[key] = value
-                    line = json.dumps(doc, separators=(",", ":")).encode() + b"\n"
-                    if len(line) > min(MAX_ROW_BYTES, limits.max_entry_bytes):
-                        raise ExportError(f"{_row_name(table, row)} is {len(line) / 2**20:.1f} MiB as JSON; a restore accepts rows "
-                                          f"of at most {min(MAX_ROW_BYTES, limits.max_entry_bytes) / 2**20:g} MiB "
-                                          f"(DDFS_MAX_DECODED_MB, and never over {MAX_ROW_BYTES // 2**20} MiB)")
-                    if out.tell() + len(line) > limits.max_entry_bytes:
-                        flush()
-                    count(len(line), f"a row of {table.name}")
-                    out.write(line)
-                    n += 1
-                flush()
-            finally:
-                out.close()
-            counts[table.name] = n
-            progress(f"{table.name}: {n} rows" + (f" in {len(names)} parts" if len(names) > 1 else ""))
+            counts[table.name], names = _export_table(zf, conn, table, limits, budget)
+            parts[table.name] = names
+            progress(f"{table.name}: {counts[table.name]} rows" + (f" in {len(names)} parts" if len(names) > 1 else ""))
         manifest = {
             "format": FORMAT_VERSION,
             "source_dialect": engine.dialect.name,
@@ -180,9 +116,105 @@ def _export(engine: Engine, path: Path, *, progress: Callable[[str], None], limi
             "parts": parts,
         }
         document = json.dumps(manifest, indent=2).encode()
-        count(len(document), "the manifest")
+        budget.count(len(document), "the manifest")
         zf.writestr("manifest.json", document)
     return counts
+
+
+class _Budget:
+    """The bytes an export has written so far, against the total a restore accepts."""
+
+    def __init__(self, max_total_bytes: int):
+        self.max_total_bytes = max_total_bytes
+        self.total = 0
+
+    def count(self, n_bytes: int, what: str) -> None:
+        self.total += n_bytes
+        if self.total > self.max_total_bytes:
+            raise ExportError(f"the export passes {self.max_total_bytes / 2**30:g} GiB at {what}: a restore would refuse it "
+                              "(DDFS_MAX_RESTORE_GB; raise it where the export is restored as well)")
+
+
+class _RowEntries:
+    """A table's rows as zip entries of at most ``max_entry_bytes``: ``tables/<table>.jsonl``, then
+    ``tables/<table>.<k>.jsonl``. A zip takes one entry at a time, so the rows go to a spool file
+    while the binary entries they point at are written, and the spool becomes an entry when the
+    next row would pass the limit, and at the end."""
+
+    def __init__(self, zf: zipfile.ZipFile, table_name: str, max_entry_bytes: int):
+        self.zf, self.table_name, self.max_entry_bytes = zf, table_name, max_entry_bytes
+        self.names: list[str] = []
+        self.spool = tempfile.TemporaryFile()
+
+    def write(self, line: bytes) -> None:
+        if self.spool.tell() + len(line) > self.max_entry_bytes:
+            self.flush()
+        self.spool.write(line)
+
+    def flush(self) -> None:
+        self.spool.seek(0)
+        name = f"tables/{self.table_name}.jsonl" if not self.names else f"tables/{self.table_name}.{len(self.names)}.jsonl"
+        with self.zf.open(name, "w", force_zip64=True) as entry:
+            shutil.copyfileobj(self.spool, entry)
+        self.names.append(name)
+        self.spool.close()
+        self.spool = tempfile.TemporaryFile()
+
+    def close(self) -> None:
+        self.spool.close()
+
+
+def _export_table(zf: zipfile.ZipFile, conn, table, limits: BackupLimits, budget: _Budget) -> tuple[int, list[str]]:
+    """Write one table's rows (and their binary entries) into the archive: the number of rows
+    and the names of the entries that hold them."""
+    binary_cols = [c.name for c in table.columns if isinstance(c.type, LargeBinary)]
+    entries = _RowEntries(zf, table.name, limits.max_entry_bytes)
+    n = 0
+    try:
+        # Streamed from a server-side cursor, a few rows at a time, and bytes in binary
+        # form: psycopg's default cursor holds a whole result client-side, and a bytea
+        # in text form is hex, twice its size (200 MB of blobs took 511 MB peak RSS to
+        # export from PostgreSQL; the blobs of a campaign would not fit in memory).
+        rows = conn.execute(select(table).order_by(*table.primary_key.columns).execution_options(
+            stream_results=True, yield_per=EXPORT_ROWS_PER_FETCH, **({BINARY_RESULTS: True} if binary_cols else {})))
+        for row in rows.mappings():
+            line = _row_line(zf, table, row, n, binary_cols, limits, budget)
+            budget.count(len(line), f"a row of {table.name}")
+            entries.write(line)
+            n += 1
+        entries.flush()
+    finally:
+        entries.close()
+    return n, entries.names
+
+
+def _row_line(zf: zipfile.ZipFile, table, row, n: int, binary_cols: list[str], limits: BackupLimits,
+              budget: _Budget) -> bytes:
+    """Row ``n`` of ``table`` as one JSON line: each binary value written to its own entry
+    ``binary/<table>/<n>.<column>`` and named in the line, times in UTC ISO 8601."""
+    doc: dict[str, Any] = {}
+    for key, value in row.items():
+        if key in binary_cols:
+            if len(value) > limits.max_entry_bytes:
+                raise ExportError(f"{_row_name(table, row)}: its {key} of {len(value) / 2**20:.1f} MiB is over the "
+                                  f"limit of {limits.max_entry_bytes / 2**20:g} MiB per entry a restore accepts "
+                                  "(DDFS_MAX_DECODED_MB)")
+            entry = f"binary/{table.name}/{n}.{key}"
+            budget.count(len(value), entry)
+            with zf.open(entry, "w", force_zip64=True) as bout:
+                bout.write(value)
+            doc[key] = {"$binary": entry}
+        elif isinstance(value, datetime):
+            # SQLite hands back naive times; they were stored as UTC.
+            doc[key] = (value if value.tzinfo else value.replace(tzinfo=timezone.utc)).isoformat()
+        else:
+            doc[key] = value
+    line = json.dumps(doc, separators=(",", ":")).encode() + b"\n"
+    if len(line) > min(MAX_ROW_BYTES, limits.max_entry_bytes):
+        raise ExportError(f"{_row_name(table, row)} is {len(line) / 2**20:.1f} MiB as JSON; a restore accepts rows "
+                          f"of at most {min(MAX_ROW_BYTES, limits.max_entry_bytes) / 2**20:g} MiB "
+                          f"(DDFS_MAX_DECODED_MB, and never over {MAX_ROW_BYTES // 2**20} MiB)")
+    return line
 
 
 class RestoreError(RuntimeError):
