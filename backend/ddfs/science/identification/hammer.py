@@ -430,6 +430,30 @@ def windowed_blocks(accepted: list[_Hit], data_of: list[np.ndarray], n_block: in
     return np.stack(blocks, axis=1)
 
 
+def place_all_blocks(data_of: list[np.ndarray], settings: HammerSettings,
+                     sampling: Sampling) -> tuple[list[_Hit], list[HitReport]]:
+    """Every record's hits with their blocks (:func:`place_blocks` on each record's force, row 0
+    of ``data_of[k]``), and the crossings that were not taken as hits."""
+    hits: list[_Hit] = []
+    ignored: list[HitReport] = []
+    for k, data in enumerate(data_of):
+        found, skipped = place_blocks(k, data[0], settings, sampling)
+        hits += found
+        ignored += skipped
+    return hits, ignored
+
+
+def accepted_hits(hits: list[_Hit], ignored: list[HitReport], sampling: Sampling) -> tuple[list[_Hit], list[HitReport]]:
+    """The hits nothing rejected, and the report of every hit and ignored crossing in record and
+    time order; refused, naming each hit's reason, when no hit is accepted."""
+    accepted = [h for h in hits if not h.reason]
+    reports = sorted(ignored + [h.report(sampling.fs) for h in hits], key=lambda r: (r.record_index, r.trigger_time_s))
+    if not accepted:
+        reasons = "; ".join(f"{r.trigger_time_s:.4g} s: {r.reason}" for r in reports) or "no hit crossed the trigger level"
+        raise HammerError(f"no accepted hit ({reasons})")
+    return accepted, reports
+
+
 def hit_spectra(blocks: np.ndarray, fs: float) -> SegmentSpectra:
     """One FFT per channel per hit, density-scaled for a rectangular window (as scipy's csd would;
     the scale cancels in every FRF)."""
@@ -453,8 +477,8 @@ def process_hammer_records(
     clip_samples: int = 3,
     estimator: Estimator = "H1",
 ) -> HammerResult:
-    """FRFs from one or several impact records: hits detected (:func:`place_blocks`), blocks
-    shared (:func:`common_block`), overloads rejected (:func:`reject_overloads`), windows applied
+    """FRFs from one or several impact records: hits detected (:func:`place_all_blocks`), blocks
+    shared (:func:`common_block`), overloads rejected (:func:`reject_overloads`, :func:`accepted_hits`), windows applied
     (:func:`windowed_blocks`), one FFT per channel per hit (:func:`hit_spectra`), averaged.
 
     Parameters
@@ -502,19 +526,10 @@ def process_hammer_records(
             raise HammerError(f"overload level given for {name!r}, which is not a processed channel")
     sampling = Sampling.of(settings, records_rate(records))
     data_of = [np.vstack([record[name] for name in channels]) for record in records]
-    hits: list[_Hit] = []
-    ignored: list[HitReport] = []
-    for k, data in enumerate(data_of):
-        found, skipped = place_blocks(k, data[0], settings, sampling)
-        hits += found
-        ignored += skipped
+    hits, ignored = place_all_blocks(data_of, settings, sampling)
     n_block = common_block(hits, sampling)
     reject_overloads(hits, data_of, channels, settings, n_block)
-    accepted = [h for h in hits if not h.reason]
-    reports = sorted(ignored + [h.report(sampling.fs) for h in hits], key=lambda r: (r.record_index, r.trigger_time_s))
-    if not accepted:
-        reasons = "; ".join(f"{r.trigger_time_s:.4g} s: {r.reason}" for r in reports) or "no hit crossed the trigger level"
-        raise HammerError(f"no accepted hit ({reasons})")
+    accepted, reports = accepted_hits(hits, ignored, sampling)
     segments = hit_spectra(windowed_blocks(accepted, data_of, n_block, settings, sampling), sampling.fs)
     frf = frf_from_spectra(segments.select([0]), segments.select(slice(1, None)), estimator=estimator,
                            input_names=[force_channel], output_names=list(response_channels))
