@@ -134,3 +134,14 @@ def test_each_measured_frequency_carries_its_spread_from_the_extraction(client, 
     assert rows and {r["measured_hz"] for r in rows} <= set(spread)
     for r in rows:
         assert r["measured_std_hz"] == spread[r["measured_hz"]]
+    # the extraction's candidates are not measured modes: none of them is compared
+    candidates = {c["frequency_hz"] for c in extract["result"]["candidates"]}
+    assert not candidates & {r["measured_hz"] for r in rows}
+    # a floor no identified shape reaches: nothing is paired, and the job says so (not "max error 0.0 %")
+    strict = run_job(client, db[1], kind="modal_compare", rig_id=rig_id,
+                     params={"models": ["paper"], "modal_extract_job_ids": [extract["id"]], "trend_points": 0, "mac_floor": 1.0})
+    summary = strict["result"]["summary"][0]
+    assert summary["n"] == 0 and summary["max_error"] is None and summary["unpaired"] == len(rows)
+    assert "no measured mode paired" in strict["message"] and "max error" not in strict["message"]
+    assert all(r["model_hz"] is None and "below the floor 1" in r["unpaired_reason"] for r in strict["result"]["rows"])
+    assert any("unpaired" in n for n in strict["result"]["notes"])

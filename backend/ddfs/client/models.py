@@ -149,6 +149,7 @@ class ComparisonRowOut(ApiModel):
     mac: float | None = Field(json_schema_extra={'unit': ''})
     fitted: bool | None = Field(default=None, description='Prediction rows: the configuration was fitted on (else held out).')
     measured_std_hz: float | None = Field(default=None, description="Spread (standard deviation) of the measured frequency over the stable orders of its column of the stabilisation diagram; None for a modal_table's mode.", json_schema_extra={'unit': 'Hz'})
+    unpaired_reason: str | None = Field(default=None, description='Why the measured mode has no model mode (None when paired).')
 
 
 class Configuration(ApiModel):
@@ -916,6 +917,8 @@ class PairingOut(ApiModel):
     mac_matrix: list[list[float]] | None = Field(description='Measured (rows) against elastic model modes (columns).', json_schema_extra={'unit': ''})
     measured_rows: list[int] = Field(description='Measured mode of each mac_matrix row.')
     model_columns: list[int] = Field(description='Model mode of each mac_matrix column.')
+    mac_floor: float | None = Field(default=None, description='Least MAC of a pair (None: paired by order).', json_schema_extra={'unit': ''})
+    unpaired_reasons: list[str | None] | None = Field(default=None, description='Per measured mode: why it is unpaired (None when paired).')
 
 
 class ParameterUncertainty(ApiModel):

@@ -38,6 +38,7 @@ import numpy as np
 from sqlalchemy.orm import Session, sessionmaker
 
 from ddfs.ingest.writers import write_measurement
+from ddfs.jobs.kinds.modal_extract import measured_modes
 from ddfs.jobs.registry import kinds
 from ddfs.jobs.runner import execute_job
 from ddfs.science.rig import RigParameters
@@ -180,7 +181,7 @@ def _targets(factory: sessionmaker[Session], modal_jobs: list[tuple[int, float, 
             if job is None or job.status != "succeeded":
                 continue
             found = per_config.setdefault((z, x), [])
-            for mode in job.result.get("modes", []):
+            for mode in measured_modes(job.result):
                 f = float(mode["frequency_hz"])
                 if any(abs(f - g["frequency_hz"]) <= _SAME_MODE_RTOL * g["frequency_hz"] for g in found):
                     continue

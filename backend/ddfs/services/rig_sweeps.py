@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from sqlalchemy.orm import Session
 
+from ddfs.jobs.kinds.modal_extract import measured_modes
 from ddfs.science.comparison import CONFIGURATION_TOL_M, same_configuration
 from ddfs.science.dynamics import SweepResult, sweep
 from ddfs.science.rig import RigParameters
@@ -116,7 +117,7 @@ def measured_points(*, session: Session, rig_id: int, params: RigParameters, not
                 value = getattr(params, key)
                 guessed.add(f"job {job.id}")
             cfg.append(float(value))
-        for mode in result.get("modes", []):
+        for mode in measured_modes(result):
             _add(points, cfg[0], cfg[1], float(mode["frequency_hz"]), f"job {job.id}")
     if guessed:
         notes.append(f"{', '.join(sorted(guessed))} record no Z_g/X_g: drawn at the rig's configuration")

@@ -6,7 +6,7 @@ import pytest
 from ddfs.science.comparison import (MeasuredConfiguration, MeasuredMode, ModelCase, compare_modes, pair_modes,
                                      predict_held_out, trend_curves)
 from ddfs.science.dynamics import location_vector, modes, sweep
-from ddfs.science.dynamics.mac import COMPARISON_MAX_RATIO
+from ddfs.science.dynamics.mac import COMPARISON_MAC_FLOOR, COMPARISON_MAX_RATIO
 from tests.science.dynamics.rigs import rig
 from tests.tolerances import COMPARE_EXACT_RTOL, COMPARE_PREDICTION_RTOL, COMPARE_TREND_INTERP_RTOL
 
@@ -179,3 +179,77 @@ def test_a_look_alike_far_away_does_not_outscore_the_mode_near_in_frequency():
     assert 1 / COMPARISON_MAX_RATIO <= res.frequencies_hz[paired] / decoy.frequency_hz <= COMPARISON_MAX_RATIO
     rows = compare_modes([ModelCase(TRUTH)], [MeasuredConfiguration(z, x, (decoy, lonely))]).rows
     assert [r.model_hz is None for r in rows] == [False, True]
+
+
+def _sensor_columns(z, x):
+    """The model's elastic shapes at SENSORS (columns) and the modes, at (z, x)."""
+    res = modes(TRUTH, Z_g=z, X_g=x)
+    B = np.array([location_vector(TRUTH, s, X_g=x, Z_g=z) for s in SENSORS])
+    elastic = [j for j, f in enumerate(res.frequencies_hz) if f > 0]
+    return res, elastic, B @ res.shapes[:, elastic]
+
+
+def _shape_with_mac(z, x, k, target_mac):
+    """A shape at SENSORS whose MAC with elastic model mode k is exactly ``target_mac``: cos(t) of
+    that mode's shape plus sin(t) of a direction orthogonal to every elastic model shape. Its MAC
+    with any other model mode is target_mac times that mode's MAC with mode k, so never larger."""
+    res, elastic, U = _sensor_columns(z, x)
+    u = U[:, k] / np.linalg.norm(U[:, k])
+    q, _ = np.linalg.qr(U)
+    w = np.random.default_rng(3).standard_normal(len(SENSORS))
+    w -= q @ (q.T @ w)
+    w /= np.linalg.norm(w)
+    t = np.arccos(np.sqrt(target_mac))
+    v = np.cos(t) * u + np.sin(t) * w
+    return res, elastic, dict(zip(SENSORS, v.tolist()))
+
+
+@pytest.mark.parametrize("target_mac", [COMPARISON_MAC_FLOOR + 0.1, COMPARISON_MAC_FLOOR - 0.1])
+def test_a_pair_below_the_mac_floor_is_refused_and_reported_unpaired(target_mac):
+    """A measured mode at a model mode's frequency whose shape has MAC 0.6 with it pairs; at MAC
+    0.4 (every model mode lower still) it is unpaired, and the reason names the best MAC and the
+    floor. Without the floor the same mode pairs: the floor alone refused it."""
+    z, x = 0.15, TRUTH.L / 4
+    res, elastic, shape = _shape_with_mac(z, x, 1, target_mac)
+    f = float(res.frequencies_hz[elastic[1]])
+    cfg = MeasuredConfiguration(z, x, (MeasuredMode(f, shape),))
+    pairing, _ = pair_modes(TRUTH, cfg)
+    assert pairing.method == "mac" and pairing.mac_floor == COMPARISON_MAC_FLOOR
+    assert max(pairing.mac_matrix[0]) == pytest.approx(target_mac, abs=COMPARE_EXACT_RTOL)
+    rows = compare_modes([ModelCase(TRUTH)], [cfg], trend_points=None)
+    if target_mac >= COMPARISON_MAC_FLOOR:
+        assert pairing.model_index == [elastic[1]] and pairing.unpaired_reasons == [None]
+        assert rows.summary[0]["n"] == 1 and rows.rows[0].unpaired_reason is None
+        return
+    assert pairing.model_index == [None] and pairing.mac == [None]
+    reason = pairing.unpaired_reasons[0]
+    assert f"best MAC {target_mac:.3f}" in reason and f"floor {COMPARISON_MAC_FLOOR:g}" in reason
+    assert rows.summary[0]["n"] == 0 and rows.summary[0]["unpaired"] == 1 and rows.summary[0]["max_error"] is None
+    assert rows.rows[0].model_hz is None and rows.rows[0].unpaired_reason == reason
+    no_floor, _ = pair_modes(TRUTH, cfg, mac_floor=None)
+    assert no_floor.model_index == [elastic[1]]
+
+
+def test_beside_a_mode_below_the_floor_the_one_with_the_model_shape_still_pairs():
+    """Two measured modes 1 % apart, one with the 3rd elastic model shape, one at MAC 0.2 with it
+    (lower still with the others): the first pairs at MAC 1, the second is unpaired, and only it."""
+    z, x = 0.0, 0.0
+    res, elastic, _ = _sensor_columns(z, x)
+    good = measured(TRUTH, z, x).modes[2]  # the exact shape of the 3rd elastic mode
+    _, _, bad_shape = _shape_with_mac(z, x, 2, 0.2)
+    bad = MeasuredMode(1.01 * good.frequency_hz, bad_shape)
+    pairing, _ = pair_modes(TRUTH, MeasuredConfiguration(z, x, (good, bad)))
+    assert pairing.model_index[0] == elastic[2] and pairing.mac[0] == pytest.approx(1.0, abs=COMPARE_EXACT_RTOL)
+    assert pairing.model_index[1] is None and "below the floor" in pairing.unpaired_reasons[1]
+
+
+def test_mac_floor_outside_zero_to_one_is_refused():
+    with pytest.raises(ValueError, match="mac_floor"):
+        pair_modes(TRUTH, measured(TRUTH, 0.0, 0.0), mac_floor=1.5)
+
+
+def test_frequency_order_pairing_says_why_the_rest_is_unpaired():
+    pairing, _ = pair_modes(TRUTH, measured(TRUTH, 0.0, 0.0, shapes=False), model="two_dof")
+    assert pairing.method == "order" and pairing.mac_floor is None
+    assert pairing.unpaired_reasons[:2] == [None, None]
+    assert all("2 elastic modes" in r for r in pairing.unpaired_reasons[2:])

@@ -2,6 +2,8 @@ import numpy as np
 import pytest
 
 from ddfs.science.dynamics import corner_displacements, location_vector, point_matrix
+from ddfs.science.dynamics.kinematics import is_location
+from ddfs.science.dynamics.model import check_model
 from tests.science.dynamics.rigs import rig
 from tests.tolerances import ROUND_OFF_RTOL
 
@@ -35,3 +37,19 @@ def test_location_vectors():
     np.testing.assert_array_equal(location_vector(p, "c1"), location_vector(p, "c1.y"))
     with pytest.raises(ValueError, match="unknown location"):
         location_vector(p, "c9.q")
+
+
+@pytest.mark.parametrize("model", ["paper", "two_dof"])
+def test_is_location_says_what_location_vector_maps(model):
+    """is_location is True exactly where location_vector returns a row (else it raises)."""
+    params = rig()
+    names = ["y", "y1", "y2", "theta_gz", "theta_gx", "z", "c1", "c3.z", "c2.x", "c4.q", "c5.y", "", "."]
+    names += list(check_model("paper"))
+    for name in names:
+        known = is_location(params, name, model=model)
+        try:
+            location_vector(params, name, model=model)
+            mapped = True
+        except ValueError:
+            mapped = False
+        assert known == mapped, name

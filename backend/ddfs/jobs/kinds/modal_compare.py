@@ -9,12 +9,18 @@ earlier ``modal_extract`` results (``modal_extract_job_ids``). Each dataset's co
 its ``meta.Z_g``/``meta.X_g`` (the rig's value where the meta has none, which the result notes);
 modes of several sources at one configuration are merged (the same mode when within
 ``merge_rtol``; the first source's shape is kept, since shapes of different hits are scaled
-differently).
+differently). Only a modal_extract's measured modes count (accepted or picked); its candidates
+stay on its own page. Where shapes exist, a pair below ``mac_floor`` is refused and the measured
+mode reported unpaired, with the reason.
+
+``run`` gathers (:func:`_gather`), calls the science (:func:`_compare`, which is
+:func:`~ddfs.science.comparison.compare_modes`), draws the FRF overlays (:func:`_overlays`)
+and composes the result and its message.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -27,8 +33,12 @@ from ddfs.jobs.kinds.model_update import _location, _real_shape
 from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.comparison import MeasuredConfiguration, MeasuredMode, ModelCase, compare_modes, same_configuration
-from ddfs.science.comparison.modal import DEFAULT_TREND_POINTS
+from ddfs.science.comparison.modal import DEFAULT_TREND_POINTS, ModalComparison, merge_modes
 from ddfs.science.dynamics import MODELS, frf
+from ddfs.science.dynamics.kinematics import is_location
+from ddfs.science.dynamics.mac import COMPARISON_MAC_FLOOR
+from ddfs.science.errors import InvalidInput
+from ddfs.science.identification.frf_estimate import FrfEstimate
 from ddfs.science.identification.updating import FITTABLE
 from ddfs.science.jsonable import jsonable
 from ddfs.science.rig import RigParameters
@@ -53,6 +63,9 @@ class ModalCompareParams(Params):
     extract: extract_job.ModalExtractParams = Field(default_factory=lambda: extract_job.ModalExtractParams(f_min=20.0, f_max=450.0),
                                                     description="How FRF and time-record datasets are turned into modes here.")
     merge_rtol: float = Field(0.01, gt=0, lt=0.5, description="Modes of several sources at one configuration closer than this (relative) are one mode.")
+    mac_floor: float = Field(COMPARISON_MAC_FLOOR, ge=0, le=1, description=(
+        "Where shapes exist, a measured mode pairs only with a model mode whose MAC reaches this; otherwise it is unpaired "
+        "(default 0.5: below it the model shape describes less of the measured one than it leaves out)."), json_schema_extra=unit(""))
     trend_points: int = Field(DEFAULT_TREND_POINTS, ge=0, le=2000, description="Points per axis of the model trend curves (0: none).")
     fit_on: list[Configuration] = Field(default_factory=list, description="Configurations to update the model on; the others are predicted.")
     update_parameters: list[str] = Field(["k_e1", "k_e2", "k_bx", "k_bz"], description=f"Fields model updating fits, from: {', '.join(FITTABLE)}.")
@@ -81,6 +94,7 @@ class ComparisonRowOut(ResultPart):
     measured_std_hz: float | None = Field(None, description="Spread (standard deviation) of the measured frequency over the stable "
                                           "orders of its column of the stabilisation diagram; None for a modal_table's mode.",
                                           json_schema_extra=unit("Hz"))
+    unpaired_reason: str | None = Field(None, description="Why the measured mode has no model mode (None when paired).")
 
 
 class ErrorSummary(ResultPart):
@@ -174,6 +188,8 @@ class PairingOut(ResultPart):
     mac_matrix: list[list[float]] | None = Field(description="Measured (rows) against elastic model modes (columns).", json_schema_extra=unit(""))
     measured_rows: list[int] = Field(description="Measured mode of each mac_matrix row.")
     model_columns: list[int] = Field(description="Model mode of each mac_matrix column.")
+    mac_floor: float | None = Field(None, description="Least MAC of a pair (None: paired by order).", json_schema_extra=unit(""))
+    unpaired_reasons: list[str | None] = Field(default_factory=list, description="Per measured mode: why it is unpaired (None when paired).")
 
 
 class CaseOut(ResultPart):
@@ -213,16 +229,18 @@ def _config_of(ds: InputDataset, rig: RigParameters, notes: list[str]) -> tuple[
 
 
 def _modes_of_result(result: dict, source: str) -> list[MeasuredMode]:
-    """A modal_extract result's modes; shapes on corner accelerometer channels (``acc_c1_z``)
-    become signed real amplitudes at model locations (``c1.z``) for MAC pairing."""
+    """A modal_extract result's measured modes (:func:`~ddfs.jobs.kinds.modal_extract.measured_modes`:
+    the accepted or picked ones, never its candidates); shapes on corner accelerometer channels
+    (``acc_c1_z``) become signed real amplitudes at model locations (``c1.z``) for MAC pairing."""
     return [MeasuredMode(float(m["frequency_hz"]), _real_shape(m.get("shape") or {}), m.get("damping_ratio"), source)
-            for m in result.get("modes", [])]
+            for m in extract_job.measured_modes(result)]
 
 
 def _spreads(result: dict) -> dict[float, float]:
-    """A modal_extract result's frequency spread per mode, by its frequency (the rows of the
-    comparison carry the measured frequency exactly as it was extracted)."""
-    return {float(m["frequency_hz"]): float(m["frequency_std_hz"]) for m in result.get("modes", []) if m.get("frequency_std_hz") is not None}
+    """A modal_extract result's frequency spread per measured mode, by its frequency (the rows of
+    the comparison carry the measured frequency exactly as it was extracted)."""
+    return {float(m["frequency_hz"]): float(m["frequency_std_hz"]) for m in extract_job.measured_modes(result)
+            if m.get("frequency_std_hz") is not None}
 
 
 def _with_spreads(result: dict, spreads: dict[float, float]) -> None:
@@ -246,10 +264,134 @@ def _modal_table_modes(ds: InputDataset, rig: RigParameters, notes: list[str]) -
     return out
 
 
-def _overlay(ds: InputDataset, est, cfg: tuple[float, float], cases: list[ModelCase], modes: list[MeasuredMode],
-             band: tuple[float, float]) -> dict | None:
+@dataclass(frozen=True)
+class _OverlayInput:
+    """An impact record whose FRF may be drawn over the models' at its configuration."""
+
+    dataset: InputDataset
+    estimate: FrfEstimate
+    configuration: tuple[float, float]
+    modes: list[MeasuredMode]
+
+
+@dataclass
+class _Measured:
+    """What the inputs measured: modes per configuration (several sources merged), where each
+    configuration's modes came from, each extracted frequency's spread, the impact records to
+    overlay, and the notes met on the way."""
+
+    merge_rtol: float
+    per_config: dict[tuple[float, float], list[MeasuredMode]] = field(default_factory=dict)
+    sources: dict[tuple[float, float], list[dict]] = field(default_factory=dict)
+    spreads: dict[float, float] = field(default_factory=dict)
+    overlays: list[_OverlayInput] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def add(self, cfg: tuple[float, float], modes: list[MeasuredMode], source: dict) -> tuple[float, float]:
+        key = next((k for k in self.per_config if same_configuration(k, cfg)), cfg)
+        self.per_config[key] = merge_modes(self.per_config.get(key, []), modes, self.merge_rtol)
+        self.sources.setdefault(key, []).append(source)
+        return key
+
+    def configurations(self) -> list[MeasuredConfiguration]:
+        return [MeasuredConfiguration(z, x, tuple(sorted(modes, key=lambda m: m.frequency_hz)), f"Z_g={z:g} m X_g={x:g} m")
+                for (z, x), modes in sorted(self.per_config.items()) if modes]
+
+
+def _model_cases(ctx: JobContext, p: ModalCompareParams) -> list[ModelCase]:
+    """The model cases to compare (every model of the job's revision and of ``revisions``), after
+    checking the names the parameters give."""
+    unknown = [m for m in p.models if m not in MODELS]
+    if unknown:
+        raise JobInputError(f"unknown model(s) {', '.join(unknown)}; models are {', '.join(MODELS)}")
+    bad = [n for n in p.update_parameters if n not in FITTABLE]
+    if bad:
+        raise JobInputError(f"cannot fit {', '.join(bad)}; fittable parameters are {', '.join(FITTABLE)}")
+    missing = [r for r in p.revisions if r not in ctx.rig_revisions]
+    if missing:
+        raise JobInputError(f"rig {ctx.rig_id} has no revision(s) {', '.join(map(str, missing))}")
+    rigs = {ctx.rig_revision: ctx.rig, **{r: ctx.rig_revisions[r] for r in p.revisions}}
+    return [ModelCase(params, model, rev) for rev, params in rigs.items() for model in p.models]
+
+
+def _gather_record(ctx: JobContext, p: ModalCompareParams, ds: InputDataset, measured: _Measured) -> None:
+    """The modes of one frf/hammer/sweep_sine dataset, extracted as a modal_extract job would
+    with ``p.extract`` (its accepted modes; candidates are not measured modes)."""
+    cfg = _config_of(ds, ctx.rig, measured.notes)
+    sub = replace(ctx, datasets=[ds], params=p.extract)
+    try:
+        extracted = extract_job.run(sub).result
+    except JobInputError as exc:
+        raise JobInputError(f"dataset {ds.id} ({ds.name}): {exc}") from None
+    modes = _modes_of_result(extracted, f"dataset {ds.id}")
+    measured.spreads.update(_spreads(extracted))
+    if not modes:
+        measured.notes.append(f"dataset {ds.id} ({ds.name}): no modes found between {p.extract.f_min} and {p.extract.f_max} Hz")
+    key = measured.add(cfg, modes, {"dataset_id": ds.id, "kind": ds.kind, "n_modes": len(modes)})
+    if ds.kind == "hammer":
+        est, _ = frf_job.estimate_hammer(replace(sub, params=p.extract.frf), p.extract.frf)
+        measured.overlays.append(_OverlayInput(ds, est, key, modes))
+
+
+def _gather_job(ctx: JobContext, jid: int, result: dict, measured: _Measured) -> None:
+    """The measured modes of an earlier modal_extract job, at its configuration."""
+    if "modes" not in result:
+        raise JobInputError(f"job {jid} is not a modal_extract result (it has no modes)")
+    if result.get("Z_g") is None or result.get("X_g") is None:
+        measured.notes.append(f"modal_extract job {jid} has no Z_g/X_g: the rig's configuration was used")
+    cfg = tuple(float(getattr(ctx.rig, key) if result.get(key) is None else result[key]) for key in ("Z_g", "X_g"))
+    measured.add(cfg, _modes_of_result(result, f"job {jid}"), {"job_id": jid, "kind": "modal_extract"})
+    measured.spreads.update(_spreads(result))
+
+
+def _gather(ctx: JobContext, p: ModalCompareParams) -> _Measured:
+    """Every input's measured modes, by configuration (see the module docstring)."""
+    measured = _Measured(p.merge_rtol)
+    n_records = sum(d.kind != "modal_table" for d in ctx.datasets)
+    done = 0
+    for ds in ctx.datasets:
+        if ds.kind == "modal_table":
+            for cfg, modes in _modal_table_modes(ds, ctx.rig, measured.notes).items():
+                measured.add(cfg, modes, {"dataset_id": ds.id, "kind": ds.kind})
+            continue
+        done += 1
+        ctx.progress(0.6 * done / max(1, n_records), f"modes of dataset {ds.id}")
+        _gather_record(ctx, p, ds, measured)
+    for jid, result in ctx.job_results.items():
+        _gather_job(ctx, jid, result, measured)
+    for (z, x), modes in sorted(measured.per_config.items()):
+        # MAC pairing needs a shape on every mode; one shapeless source turns the whole
+        # configuration to pairing by order, which the result says
+        if modes and any(m.shape for m in modes) and not all(m.shape for m in modes):
+            measured.notes.append(f"Z_g={z:g} m X_g={x:g} m: some modes have no shape, so this configuration is paired by frequency order")
+    return measured
+
+
+def _compare(ctx: JobContext, p: ModalCompareParams, cases: list[ModelCase], configs: list[MeasuredConfiguration]) -> ModalComparison:
+    """The science: :func:`~ddfs.science.comparison.compare_modes` with the job's settings; the
+    updated parameters are bounded around the rig's values (inertias left out of the rig
+    around eq. 22's)."""
+    start = {n: getattr(ctx.rig, n) if getattr(ctx.rig, n) is not None else getattr(ctx.rig, f"{n}_effective")
+             for n in p.update_parameters}
+    bounds = {n: (v / p.bound_factor, v * p.bound_factor) for n, v in start.items()}
+    fit_on = [(c.Z_g, c.X_g) for c in p.fit_on]
+    try:
+        return compare_modes(cases, configs, trend_points=p.trend_points or None, fit_on=fit_on or None,
+                             update_parameters=p.update_parameters, update_bounds=bounds, n_starts=p.n_starts,
+                             rng=np.random.default_rng(p.seed), mac_floor=p.mac_floor)
+    except InvalidInput as exc:
+        raise JobInputError(str(exc)) from None
+
+
+def _digits(values) -> list[float]:
+    return [float(f"{v:.{FRF_OVERLAY_DIGITS}g}") for v in values]
+
+
+def _overlay(item: _OverlayInput, cases: list[ModelCase], band: tuple[float, float], notes: list[str]) -> dict | None:
     """Measured FRF at the hit's own response channel (else the first mapped one) beside each
-    model's FRF between the same points, accelerance, with the identified modes."""
+    model's FRF between the same points, accelerance, with the identified modes. A model that
+    has no such point (a DOF the 2-DOF model lacks) is left out of the overlay with a note."""
+    ds, est, cfg = item.dataset, item.estimate, item.configuration
     hit = ds.meta.get("hit")
     if not hit:
         return None
@@ -267,131 +409,85 @@ def _overlay(ds: InputDataset, est, cfg: tuple[float, float], cases: list[ModelC
     idx = band_idx[:: max(1, band_idx.size // FRF_OVERLAY_LINES)]
     H = est.H[k, 0, idx]
     fl = f[idx]
-
-    def digits(values) -> list[float]:
-        return [float(f"{v:.{FRF_OVERLAY_DIGITS}g}") for v in values]
-
     models = []
     for case in cases:
-        try:
-            Hm = frf(case.params, input=hit, output=locations[out_ch], frequency_hz=fl, quantity="accelerance",
-                     model=case.model, Z_g=cfg[0], X_g=cfg[1])
-        except ValueError:
+        points = [loc for loc in (hit, locations[out_ch]) if not is_location(case.params, loc, model=case.model)]
+        if points:
+            notes.append(f"FRF overlay of dataset {ds.id}: the {case.label} model has no point {', '.join(points)}; not drawn")
             continue
-        models.append({"model": case.model, "revision": case.revision, "re": digits(Hm.real), "im": digits(Hm.imag)})
+        Hm = frf(case.params, input=hit, output=locations[out_ch], frequency_hz=fl, quantity="accelerance",
+                 model=case.model, Z_g=cfg[0], X_g=cfg[1])
+        models.append({"model": case.model, "revision": case.revision, "re": _digits(Hm.real), "im": _digits(Hm.imag)})
     return {"dataset_id": ds.id, "dataset_name": ds.name, "Z_g": cfg[0], "X_g": cfg[1], "input": hit,
             "output": locations[out_ch], "channel": out_ch, "quantity": "accelerance", "unit": "m/(N s^2)",
-            "frequency_hz": fl.tolist(), "measured_re": digits(H.real), "measured_im": digits(H.imag),
-            "coherence": digits(est.coherence[k, 0, idx]), "models": models,
-            "modes_hz": sorted(m.frequency_hz for m in modes)}
+            "frequency_hz": fl.tolist(), "measured_re": _digits(H.real), "measured_im": _digits(H.imag),
+            "coherence": _digits(est.coherence[k, 0, idx]), "models": models,
+            "modes_hz": sorted(m.frequency_hz for m in item.modes)}
 
 
-def _merge(found: list[MeasuredMode], new: list[MeasuredMode], rtol: float) -> None:
-    for m in new:
-        if m.frequency_hz > 0 and not any(abs(m.frequency_hz - g.frequency_hz) <= rtol * g.frequency_hz for g in found):
-            found.append(m)
-
-
-def run(ctx: JobContext) -> JobOutput:
-    p: ModalCompareParams = ctx.params
-    unknown = [m for m in p.models if m not in MODELS]
-    if unknown:
-        raise JobInputError(f"unknown model(s) {', '.join(unknown)}; models are {', '.join(MODELS)}")
-    bad = [n for n in p.update_parameters if n not in FITTABLE]
-    if bad:
-        raise JobInputError(f"cannot fit {', '.join(bad)}; fittable parameters are {', '.join(FITTABLE)}")
-    missing = [r for r in p.revisions if r not in ctx.rig_revisions]
-    if missing:
-        raise JobInputError(f"rig {ctx.rig_id} has no revision(s) {', '.join(map(str, missing))}")
-    rigs = {ctx.rig_revision: ctx.rig, **{r: ctx.rig_revisions[r] for r in p.revisions}}
-    cases = [ModelCase(params, model, rev) for rev, params in rigs.items() for model in p.models]
-    notes: list[str] = []
-    per_config: dict[tuple[float, float], list[MeasuredMode]] = {}
-    sources: dict[tuple[float, float], list[dict]] = {}
-    spreads: dict[float, float] = {}
-
-    def add(cfg, modes, source):
-        key = next((k for k in per_config if same_configuration(k, cfg)), cfg)
-        _merge(per_config.setdefault(key, []), modes, p.merge_rtol)
-        sources.setdefault(key, []).append(source)
-
-    overlays_in: list[tuple[InputDataset, object, tuple[float, float], list[MeasuredMode]]] = []
-    records = [d for d in ctx.datasets if d.kind != "modal_table"]
-    for k, ds in enumerate(ctx.datasets):
-        if ds.kind == "modal_table":
-            for cfg, modes in _modal_table_modes(ds, ctx.rig, notes).items():
-                add(cfg, modes, {"dataset_id": ds.id, "kind": ds.kind})
-            continue
-        cfg = _config_of(ds, ctx.rig, notes)
-        sub = replace(ctx, datasets=[ds], params=p.extract)
-        ctx.progress(0.6 * (k + 1) / max(1, len(records)), f"modes of dataset {ds.id}")
-        try:
-            extracted = extract_job.run(sub).result
-        except JobInputError as exc:
-            raise JobInputError(f"dataset {ds.id} ({ds.name}): {exc}") from None
-        modes = _modes_of_result(extracted, f"dataset {ds.id}")
-        spreads.update(_spreads(extracted))
-        if not modes:
-            notes.append(f"dataset {ds.id} ({ds.name}): no modes found between {p.extract.f_min} and {p.extract.f_max} Hz")
-        add(cfg, modes, {"dataset_id": ds.id, "kind": ds.kind, "n_modes": len(modes)})
-        if ds.kind == "hammer":
-            est, _ = frf_job.estimate_hammer(replace(sub, params=p.extract.frf), p.extract.frf)
-            overlays_in.append((ds, est, cfg, modes))
-    for jid, result in ctx.job_results.items():
-        if "modes" not in result:
-            raise JobInputError(f"job {jid} is not a modal_extract result (it has no modes)")
-        if result.get("Z_g") is None or result.get("X_g") is None:
-            notes.append(f"modal_extract job {jid} has no Z_g/X_g: the rig's configuration was used")
-        cfg = tuple(float(getattr(ctx.rig, key) if result.get(key) is None else result[key]) for key in ("Z_g", "X_g"))
-        add(cfg, _modes_of_result(result, f"job {jid}"), {"job_id": jid, "kind": "modal_extract"})
-        spreads.update(_spreads(result))
-    configs = [MeasuredConfiguration(z, x, tuple(sorted(modes, key=lambda m: m.frequency_hz)), f"Z_g={z:g} m X_g={x:g} m")
-               for (z, x), modes in sorted(per_config.items()) if modes]
-    if not configs:
-        raise JobInputError("no measured modes: give modal_table, frf or hammer datasets, or modal_extract_job_ids")
-    for (z, x), modes in sorted(per_config.items()):
-        # MAC pairing needs a shape on every mode; one shapeless source turns the whole
-        # configuration to pairing by order, which the result says
-        if modes and any(m.shape for m in modes) and not all(m.shape for m in modes):
-            notes.append(f"Z_g={z:g} m X_g={x:g} m: some modes have no shape, so this configuration is paired by frequency order")
-    fit_on = [(c.Z_g, c.X_g) for c in p.fit_on]
-    ctx.progress(0.7, f"{len(configs)} configuration(s), {len(cases)} model case(s)")
-    # inertias left out of the rig come from eq. 22: bound around those values
-    start = {n: getattr(ctx.rig, n) if getattr(ctx.rig, n) is not None else getattr(ctx.rig, f"{n}_effective")
-             for n in p.update_parameters}
-    bounds = {n: (v / p.bound_factor, v * p.bound_factor) for n, v in start.items()}
-    try:
-        out = compare_modes(cases, configs, trend_points=p.trend_points or None, fit_on=fit_on or None,
-                            update_parameters=p.update_parameters, update_bounds=bounds, n_starts=p.n_starts,
-                            rng=np.random.default_rng(p.seed))
-    except ValueError as exc:
-        raise JobInputError(str(exc)) from None
-    ctx.progress(0.9, "FRF overlays")
-    # one overlay per configuration, the first impact record's (a y hit where there is one),
-    # which keeps the result of a 9-configuration campaign well below 1 MB
+def _overlays(measured: _Measured, cases: list[ModelCase], band: tuple[float, float]) -> list[dict]:
+    """One overlay per configuration, the first impact record's (a y hit where there is one),
+    which keeps the result of a 9-configuration campaign well below 1 MB."""
     overlays, drawn = [], set()
-    for ds, est, cfg, modes in sorted(overlays_in, key=lambda o: (o[2], o[0].meta.get("hit") != "c1.y", o[0].id)):
-        if cfg in drawn:
+    order = sorted(measured.overlays, key=lambda o: (o.configuration, o.dataset.meta.get("hit") != "c1.y", o.dataset.id))
+    for item in order:
+        if item.configuration in drawn:
             continue
-        ov = _overlay(ds, est, cfg, cases, modes, (p.extract.f_min, p.extract.f_max))
+        ov = _overlay(item, cases, band, measured.notes)
         if ov is not None:
             overlays.append(ov)
-            drawn.add(cfg)
-    result = out.to_dict()
-    _with_spreads(result, spreads)
-    result.update({
-        "cases": [{"model": c.model, "revision": c.revision} for c in cases],
-        "configurations": [{"Z_g": c.Z_g, "X_g": c.X_g, "n_modes": len(c.modes), "sources": sources[c.key]} for c in configs],
-        "frf_overlays": overlays, "notes": notes, "rig_id": ctx.rig_id,
-    })
+            drawn.add(item.configuration)
+    return overlays
+
+
+def _unpaired_notes(out: ModalComparison) -> list[str]:
+    """One note per model case whose pairing left measured modes out, with the reasons."""
+    by_case: dict[tuple, list[str]] = {}
+    for r in out.rows:
+        if r.model_hz is None:
+            by_case.setdefault((r.model, r.revision), []).append(
+                f"{r.measured_hz:.1f} Hz at Z_g={r.Z_g:g} m X_g={r.X_g:g} m ({r.unpaired_reason})")
+    return [f"{model} r{revision}: {len(items)} measured mode(s) unpaired: " + "; ".join(items)
+            for (model, revision), items in by_case.items()]
+
+
+def _message(ctx: JobContext, out: ModalComparison, n_configs: int) -> str:
+    """The job's one line: the 5-DOF model's errors at the job's revision (else the first case's),
+    saying so when nothing was paired, and the held-out error after updating."""
     first = next((s for s in out.summary if s["model"] == "paper" and s["revision"] == ctx.rig_revision), out.summary[0])
-    message = (f"{len(configs)} configuration(s); {first['model']} r{first['revision']}: max error "
-               f"{100 * (first['max_error'] or 0):.1f} %, mean {100 * (first['mean_error'] or 0):.1f} %")
+    head = f"{n_configs} configuration(s); {first['model']} r{first['revision']}: "
+    if first["max_error"] is None:
+        message = head + f"no measured mode paired ({first['unpaired']} unpaired)"
+    else:
+        message = head + f"max error {100 * first['max_error']:.1f} %, mean {100 * first['mean_error']:.1f} %"
+        if first["unpaired"]:
+            message += f", {first['unpaired']} unpaired"
     if out.prediction is not None:
         held = next((s for s in out.prediction.summary if s["stage"] == "after" and s["fitted"] is False), None)
         if held and held["max_error"] is not None:
             message += f"; held-out after updating: max {100 * held['max_error']:.1f} %"
-    return JobOutput(result=jsonable(result), message=message)
+    return message
+
+
+def run(ctx: JobContext) -> JobOutput:
+    p: ModalCompareParams = ctx.params
+    cases = _model_cases(ctx, p)
+    measured = _gather(ctx, p)
+    configs = measured.configurations()
+    if not configs:
+        raise JobInputError("no measured modes: give modal_table, frf or hammer datasets, or modal_extract_job_ids")
+    ctx.progress(0.7, f"{len(configs)} configuration(s), {len(cases)} model case(s)")
+    out = _compare(ctx, p, cases, configs)
+    ctx.progress(0.9, "FRF overlays")
+    overlays = _overlays(measured, cases, (p.extract.f_min, p.extract.f_max))
+    result = out.to_dict()
+    _with_spreads(result, measured.spreads)
+    result.update({
+        "cases": [{"model": c.model, "revision": c.revision} for c in cases],
+        "configurations": [{"Z_g": c.Z_g, "X_g": c.X_g, "n_modes": len(c.modes), "sources": measured.sources[c.key]} for c in configs],
+        "frf_overlays": overlays, "notes": measured.notes + _unpaired_notes(out), "rig_id": ctx.rig_id,
+    })
+    return JobOutput(result=jsonable(result), message=_message(ctx, out, len(configs)))
 
 
 register(JobKind(

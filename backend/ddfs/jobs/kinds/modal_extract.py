@@ -210,6 +210,18 @@ class ModalExtractResult(Result):
     X_g: float | None = Field(None, description="Centre-of-gravity offset of the measured configuration.", json_schema_extra=unit("m"))
 
 
+#: Verdicts of a reported mode (what is measured); every other verdict is a candidate's.
+MODE_VERDICTS = ("accepted", "picked", "peak")
+
+
+def measured_modes(result: dict) -> list[dict]:
+    """The modes of a stored modal_extract (or modal_analysis) result that count as measured:
+    its ``modes`` whose verdict is one of :data:`MODE_VERDICTS` (a result stored before verdicts
+    existed has accepted modes only). Candidates, which the data did not confirm, are never
+    measured: they stay on the job's own page."""
+    return [m for m in result.get("modes", []) if m.get("verdict", "accepted") in MODE_VERDICTS]
+
+
 def _frf_fit(f, H, names, fit_f, fit_H) -> dict:
     """The measured and the fitted FRF of the strongest channel over the band, for the page."""
     k = int(np.argmax(np.abs(fit_H).max(axis=1)))

@@ -9,6 +9,7 @@ import numpy as np
 from pydantic import Field
 
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput
+from ddfs.jobs.kinds.modal_extract import measured_modes
 from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.identification.updating import FITTABLE, Target, TargetMode, update_model
@@ -162,7 +163,7 @@ def _from_jobs(ctx: JobContext) -> list[Target]:
     for jid, result in ctx.job_results.items():
         # Shapes on corner accelerometers let the pairing use MAC: a missed or extra mode
         # then does not shift every pair above it.
-        modes = tuple(TargetMode(float(mo["frequency_hz"]), None, _real_shape(mo.get("shape") or {})) for mo in result.get("modes", []))
+        modes = tuple(TargetMode(float(mo["frequency_hz"]), None, _real_shape(mo.get("shape") or {})) for mo in measured_modes(result))
         if not modes:
             raise JobInputError(f"modal_extract job {jid} found no modes")
         targets.append(Target(modes=modes, Z_g=result.get("Z_g"), X_g=result.get("X_g"), label=f"job {jid}"))

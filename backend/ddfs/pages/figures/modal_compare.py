@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ddfs.jobs.kinds.modal_compare import ComparisonRowOut, ModalCompareResult
-from ddfs.pages.figures.numbers import percent, scaled
+from ddfs.pages.figures.numbers import percent, scaled, significant
 from ddfs.pages.figures.spec import MODEL_TITLE, Column, Figure, Table, ViewJob, Views, axis, colour, drawn, figure
 from ddfs.pages.figures.units import MM, PERCENT, decibels, phase_deg
 from ddfs.pages.theme import MODEL_MEANING
@@ -181,8 +181,18 @@ def _trend_figures(r: ModalCompareResult) -> list[Figure]:
     return figures
 
 
+def _mode_name(row: ComparisonRowOut) -> str | None:
+    """The model mode's name, or why the measured mode is unpaired."""
+    if row.model_hz is not None:
+        return row.name
+    return f"unpaired: {row.unpaired_reason}" if row.unpaired_reason else "unpaired"
+
+
 def _table4(r: ModalCompareResult) -> list[Table]:
     tables = []
+    floors = sorted({p.mac_floor for p in r.pairings if p.mac_floor is not None})
+    floor = (f" Paired by MAC where shapes exist, only at a MAC of {significant(floors[0])} or more: a measured mode below it "
+             "is unpaired, with the reason." if len(floors) == 1 else "")
     for case in r.cases:
         rows = [x for x in r.rows if x.model == case.model and x.revision == case.revision]
         tables.append(Table(id=f"table4_{case.model}_{case.revision}", title=f"Table 4 layout: {case_label(case.model, case.revision)}",
@@ -192,11 +202,11 @@ def _table4(r: ModalCompareResult) -> list[Table]:
                                      Column(key="measured_hz", label="Experiment natural frequency", unit="Hz", digits=5),
                                      Column(key="error_percent", label="Relative error", unit=PERCENT.unit, digits=3),
                                      Column(key="mac", label="MAC", unit="", digits=3)],
-                            rows=[{"Z_g_mm": MM(x.Z_g), "X_g_mm": MM(x.X_g), "mode": x.mode, "name": x.name, "model_hz": x.model_hz,
+                            rows=[{"Z_g_mm": MM(x.Z_g), "X_g_mm": MM(x.X_g), "mode": x.mode, "name": _mode_name(x), "model_hz": x.model_hz,
                                    "measured_hz": x.measured_hz,
                                    "error_percent": PERCENT(x.relative_error), "mac": x.mac}
                                   for x in rows],
-                            note="Relative error = |model - measured| / measured, as in the paper's Table 4."))
+                            note="Relative error = |model - measured| / measured, as in the paper's Table 4." + floor))
     return tables
 
 

@@ -10,9 +10,12 @@ Pairing of measured with model modes (one configuration at a time):
    :func:`~ddfs.science.dynamics.kinematics.location_vector`) and the one-to-one assignment
    with the largest summed MAC, less :data:`~ddfs.science.dynamics.mac.FREQUENCY_WEIGHT` times the log-frequency
    distance of each pair, is taken, among pairs whose frequencies lie within a factor
-   :data:`~ddfs.science.dynamics.mac.COMPARISON_MAX_RATIO` of each other; a measured mode with
-   no model mode inside that window is reported unpaired. MAC is blind to the sign and the
-   scaling of a shape, and the assignment to the order in which the modes are listed.
+   :data:`~ddfs.science.dynamics.mac.COMPARISON_MAX_RATIO` of each other and whose MAC reaches
+   the floor :data:`~ddfs.science.dynamics.mac.COMPARISON_MAC_FLOOR` (0.5: below it the model
+   shape describes less of the measured one than it leaves out; the constant says why that value);
+   a measured mode with no model mode inside that window is reported unpaired, with the reason.
+   MAC is blind to the sign and the scaling of a shape, and the assignment to the order in which
+   the modes are listed.
 2. **by frequency order** otherwise: the i-th measured elastic mode with the i-th elastic
    model mode.
 
@@ -29,7 +32,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..dynamics.kinematics import location_vector
-from ..dynamics.mac import COMPARISON_MAX_RATIO, mac, pair_by_mac
+from ..dynamics.mac import COMPARISON_MAC_FLOOR, COMPARISON_MAX_RATIO, mac, pair_by_mac
 from ..dynamics.modal import ModalResult, modes
 from ..dynamics.model import check_model
 from ..dynamics.sweep import sweep
@@ -40,7 +43,7 @@ from ..rig import RigParameters
 __all__ = [
     "MeasuredMode", "MeasuredConfiguration", "ModelCase", "Pairing", "ComparisonRow", "TrendCurve",
     "Prediction", "ModalComparison", "pair_modes", "compare_modes", "trend_curves", "predict_held_out",
-    "error_summary", "same_configuration", "CONFIGURATION_TOL_M", "DEFAULT_TREND_POINTS",
+    "error_summary", "same_configuration", "merge_modes", "CONFIGURATION_TOL_M", "DEFAULT_TREND_POINTS",
 ]
 
 #: Two configurations are the same when Z_g and X_g agree to this (m): well below any
@@ -123,6 +126,10 @@ class Pairing:
         Measured mode index of each mac_matrix row.
     model_columns : list of int
         Model mode index of each mac_matrix column.
+    mac_floor : float or None
+        The least MAC of a pair (None: pairing by order, or no floor).
+    unpaired_reasons : list of str or None
+        Per measured mode, why it is unpaired (None where it is paired, and for a 0 Hz mode).
     """
 
     method: str
@@ -131,6 +138,8 @@ class Pairing:
     mac_matrix: list[list[float]] | None
     measured_rows: list[int]
     model_columns: list[int]
+    mac_floor: float | None = None
+    unpaired_reasons: list[str | None] = field(default_factory=list)
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -151,6 +160,7 @@ class ComparisonRow:
     relative_error: float | None
     mac: float | None
     fitted: bool | None = None
+    unpaired_reason: str | None = None
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -200,7 +210,8 @@ def _shape_rows(params: RigParameters, cfg: MeasuredConfiguration, model: str, i
 
 
 def pair_modes(params: RigParameters, cfg: MeasuredConfiguration, *, model: str = "paper",
-               result: ModalResult | None = None, corners=None) -> tuple[Pairing, ModalResult]:
+               result: ModalResult | None = None, corners=None,
+               mac_floor: float | None = COMPARISON_MAC_FLOOR) -> tuple[Pairing, ModalResult]:
     """Pair the measured modes of one configuration with the model's (see module docstring).
 
     Parameters
@@ -212,12 +223,17 @@ def pair_modes(params: RigParameters, cfg: MeasuredConfiguration, *, model: str 
         The model's modes at ``cfg``'s Z_g and X_g, when already solved.
     corners : mapping, optional
         Sensor positions (m about the geometric centre), default the stage corners.
+    mac_floor : float or None
+        Least MAC of a pair where shapes exist (default :data:`COMPARISON_MAC_FLOOR`); a measured
+        mode whose model modes in the frequency window all fall below it is unpaired. None: no floor.
 
     Returns
     -------
     Pairing, ModalResult
     """
     check_model(model)
+    if mac_floor is not None and not 0.0 <= mac_floor <= 1.0:
+        raise InvalidInput(f"mac_floor must lie in [0, 1], got {mac_floor!r}")
     res = result if result is not None else modes(params, model=model, Z_g=cfg.Z_g, X_g=cfg.X_g)
     elastic = _elastic_model_modes(res)
     meas = [i for i in sorted(range(len(cfg.modes)), key=lambda i: cfg.modes[i].frequency_hz)
@@ -228,17 +244,48 @@ def pair_modes(params: RigParameters, cfg: MeasuredConfiguration, *, model: str 
     if rows is None:
         for i, j in zip(meas, elastic):
             index[i] = j
-        return Pairing("order", index, macs, None, meas, elastic), res
+        reasons = [None if i not in meas or index[i] is not None
+                   else f"the {model} model has {len(elastic)} elastic modes, fewer than the measured ones" for i in range(len(cfg.modes))]
+        return Pairing("order", index, macs, None, meas, elastic, None, reasons), res
     S = np.zeros((len(meas), len(elastic)))
     for a, (B, v) in enumerate(rows):
         S[a] = mac(v, B @ res.shapes[:, elastic])[0]
     f_meas = np.array([cfg.modes[i].frequency_hz for i in meas])
     f_model = res.frequencies_hz[elastic]
-    ri, ci = pair_by_mac(S, f_meas, f_model, max_ratio=COMPARISON_MAX_RATIO)
+    ri, ci = pair_by_mac(S, f_meas, f_model, max_ratio=COMPARISON_MAX_RATIO, min_mac=mac_floor)
     for a, b in zip(ri, ci):
         index[meas[a]] = elastic[b]
         macs[meas[a]] = float(S[a, b])
-    return Pairing("mac", index, macs, S.tolist(), meas, elastic), res
+    reasons: list[str | None] = [None] * len(cfg.modes)
+    for a, i in enumerate(meas):
+        if index[i] is None:
+            reasons[i] = _unpaired_reason(S[a], f_meas[a], f_model, [res.names[j] for j in elastic], mac_floor)
+    return Pairing("mac", index, macs, S.tolist(), meas, elastic, mac_floor, reasons), res
+
+
+def _unpaired_reason(macs: np.ndarray, f_measured: float, f_model: np.ndarray, names: Sequence[str],
+                     mac_floor: float | None) -> str:
+    """Why a measured mode (MACs ``macs`` against the elastic model modes) was left unpaired."""
+    ratio = np.maximum(f_model / f_measured, f_measured / f_model)
+    window = np.nonzero(ratio <= COMPARISON_MAX_RATIO)[0]
+    if window.size == 0:
+        return f"no model mode within a factor {COMPARISON_MAX_RATIO:g} in frequency"
+    best = int(window[np.argmax(macs[window])])
+    if mac_floor is not None and macs[best] < mac_floor:
+        return (f"best MAC {macs[best]:.3f} ({names[best]}, {f_model[best]:.1f} Hz) is below the floor {mac_floor:g}: "
+                "no model mode has its shape")
+    return "the model modes that match it are paired with measured modes that match them better"
+
+
+def merge_modes(found: Sequence[MeasuredMode], new: Sequence[MeasuredMode], rtol: float) -> list[MeasuredMode]:
+    """``found`` and those of ``new`` that are not already in it (a mode within ``rtol``, relative,
+    of one found is the same mode); 0 Hz modes of ``new`` are left out. The first source's mode
+    (and shape) is kept, since shapes of different hits are scaled differently."""
+    out = list(found)
+    for m in new:
+        if m.frequency_hz > 0 and not any(abs(m.frequency_hz - g.frequency_hz) <= rtol * g.frequency_hz for g in out):
+            out.append(m)
+    return out
 
 
 def _rows(case: ModelCase, cfg: MeasuredConfiguration, pairing: Pairing, res: ModalResult,
@@ -252,7 +299,8 @@ def _rows(case: ModelCase, cfg: MeasuredConfiguration, pairing: Pairing, res: Mo
         out.append(ComparisonRow(
             mode=order[i], name=None if j is None else res.modes[j].name, Z_g=float(cfg.Z_g), X_g=float(cfg.X_g),
             model=case.model, revision=case.revision, model_hz=fm, measured_hz=float(f),
-            relative_error=None if fm is None else abs(fm - f) / f, mac=pairing.mac[i], fitted=fitted))
+            relative_error=None if fm is None else abs(fm - f) / f, mac=pairing.mac[i], fitted=fitted,
+            unpaired_reason=pairing.unpaired_reasons[i] if pairing.unpaired_reasons else None))
     return out
 
 
@@ -384,7 +432,8 @@ def _target(cfg: MeasuredConfiguration) -> Target:
 def predict_held_out(case: ModelCase, configs: Sequence[MeasuredConfiguration], fit_on: Sequence[tuple[float, float]], *,
                      parameters: Sequence[str] = ("k_e1", "k_e2", "k_bx", "k_bz"),
                      bounds: Mapping[str, tuple[float, float]] | None = None, n_starts: int = 8,
-                     rng: np.random.Generator | None = None, corners=None) -> Prediction:
+                     rng: np.random.Generator | None = None, corners=None,
+                     mac_floor: float | None = COMPARISON_MAC_FLOOR) -> Prediction:
     """Update the model on the configurations ``fit_on`` and report its error at the others.
 
     Model updating is :func:`~ddfs.science.identification.updating.update_model` (bounded
@@ -401,7 +450,9 @@ def predict_held_out(case: ModelCase, configs: Sequence[MeasuredConfiguration], 
         Configurations to fit on, m; each must be one of ``configs`` and at least one of
         ``configs`` must be left out.
     parameters, bounds, n_starts, rng
-        Passed to ``update_model``.
+        Passed to ``update_model`` (which pairs without a MAC floor).
+    mac_floor : float or None
+        Least MAC of a pair in the judged rows (:func:`pair_modes`).
 
     Returns
     -------
@@ -431,7 +482,7 @@ def predict_held_out(case: ModelCase, configs: Sequence[MeasuredConfiguration], 
     rows, before = [], []
     for cfg, fitted in zip(configs, is_fit):
         for target_case, out in ((after_case, rows), (case, before)):
-            pairing, res = pair_modes(target_case.params, cfg, model=case.model, corners=corners)
+            pairing, res = pair_modes(target_case.params, cfg, model=case.model, corners=corners, mac_floor=mac_floor)
             out.extend(_rows(target_case, cfg, pairing, res, fitted=fitted))
     key = lambda r: (r.model, r.revision, r.fitted)  # noqa: E731
     summary = ([{**s, "stage": "after"} for s in error_summary(rows, key)]
@@ -472,7 +523,8 @@ def compare_modes(cases: Sequence[ModelCase], configs: Sequence[MeasuredConfigur
                   trend_points: int | None = DEFAULT_TREND_POINTS, fit_on: Sequence[tuple[float, float]] | None = None,
                   update_parameters: Sequence[str] = ("k_e1", "k_e2", "k_bx", "k_bz"),
                   update_bounds: Mapping[str, tuple[float, float]] | None = None, n_starts: int = 8,
-                  rng: np.random.Generator | None = None, corners=None) -> ModalComparison:
+                  rng: np.random.Generator | None = None, corners=None,
+                  mac_floor: float | None = COMPARISON_MAC_FLOOR) -> ModalComparison:
     """Compare each model case with the measured modes of every configuration.
 
     Parameters
@@ -486,6 +538,8 @@ def compare_modes(cases: Sequence[ModelCase], configs: Sequence[MeasuredConfigur
     fit_on : sequence of (Z_g, X_g), optional
         When given, the first ``paper`` case is updated on these configurations and judged at
         the others (:func:`predict_held_out`).
+    mac_floor : float or None
+        Least MAC of a pair where shapes exist (:data:`COMPARISON_MAC_FLOOR`; :func:`pair_modes`).
 
     Returns
     -------
@@ -503,7 +557,7 @@ def compare_modes(cases: Sequence[ModelCase], configs: Sequence[MeasuredConfigur
     pairings: list[dict] = []
     for case in cases:
         for cfg in configs:
-            pairing, res = pair_modes(case.params, cfg, model=case.model, corners=corners)
+            pairing, res = pair_modes(case.params, cfg, model=case.model, corners=corners, mac_floor=mac_floor)
             pairings.append({"Z_g": cfg.Z_g, "X_g": cfg.X_g, "model": case.model, "revision": case.revision,
                              "measured_hz": [m.frequency_hz for m in cfg.modes],
                              "model_hz": res.frequencies_hz.tolist(), "model_names": res.names, **pairing.to_dict()})
@@ -515,5 +569,5 @@ def compare_modes(cases: Sequence[ModelCase], configs: Sequence[MeasuredConfigur
         if not paper_cases:
             raise InvalidInput("fit_on needs a 'paper' model case to update")
         prediction = predict_held_out(paper_cases[0], configs, fit_on, parameters=update_parameters,
-                                      bounds=update_bounds, n_starts=n_starts, rng=rng, corners=corners)
+                                      bounds=update_bounds, n_starts=n_starts, rng=rng, corners=corners, mac_floor=mac_floor)
     return ModalComparison(rows=rows, summary=error_summary(rows), pairings=pairings, trends=trends, prediction=prediction)

@@ -32,7 +32,7 @@ from ..errors import InvalidInput
 from ..rig import RigParameters
 from .model import check_model
 
-__all__ = ["DIRECTIONS", "default_corners", "point_matrix", "location_vector", "corner_displacements"]
+__all__ = ["DIRECTIONS", "default_corners", "point_matrix", "is_location", "location_vector", "corner_displacements"]
 
 DIRECTIONS = ("x", "y", "z")
 
@@ -107,14 +107,26 @@ def location_vector(params: RigParameters, location: str, *, model: str = "paper
         hL = params.L / 2.0
         return np.array([1.0, -hL if location == "y1" else hL])
     corner_map = dict(corners) if corners is not None else default_corners(params)
-    name, _, direction = location.partition(".")
-    direction = direction or "y"
-    if name not in corner_map or direction not in DIRECTIONS:
+    if not is_location(params, location, model=model, corners=corner_map):
         raise InvalidInput(
             f"unknown location {location!r}: use a DOF {list(dofs)} or a corner "
             f"{sorted(corner_map)} with a direction, e.g. 'c1.z'")
+    name, _, direction = location.partition(".")
     T = point_matrix(params, corner_map[name], model=model, X_g=X_g, Z_g=Z_g)
-    return T[DIRECTIONS.index(direction)]
+    return T[DIRECTIONS.index(direction or "y")]
+
+
+def is_location(params: RigParameters, location: str, *, model: str = "paper",
+                corners: Mapping[str, Sequence[float]] | None = None) -> bool:
+    """Whether ``location`` is a point of ``model`` that :func:`location_vector` can map: one of
+    its DOFs (``y1``/``y2`` in ``two_dof`` too), or a corner of ``corners`` (default the stage's)
+    with a direction x, y or z (none: y)."""
+    dofs = check_model(model)
+    if location in dofs or (model == "two_dof" and location in ("y1", "y2")):
+        return True
+    corner_map = corners if corners is not None else default_corners(params)
+    name, _, direction = location.partition(".")
+    return name in corner_map and (direction or "y") in DIRECTIONS
 
 
 def corner_displacements(params: RigParameters, q, *, model: str = "paper",
