@@ -15,7 +15,8 @@ from ddfs.ingest import KINDS, IngestError, IngestLimits
 from ddfs.ingest.limits import DEFAULT_LIMITS, check_json_depth
 from ddfs.ingest.proposal import Proposal, propose
 from ddfs.ingest.settings import ImportSettings
-from ddfs.services.errors import Conflict, Invalid, NotFound
+from ddfs.services.errors import Invalid
+from ddfs.services.named_records import existing, free_name, rename_and_describe
 from ddfs.storage import recipes as recipe_repo
 from ddfs.storage.database import session_scope
 from ddfs.storage.models import MAX_DB_ID, ImportRecipe
@@ -72,9 +73,8 @@ def recipe_out(recipe: ImportRecipe) -> dict[str, Any]:
 def create_recipe(*, session: Session, name: str, settings: Any, kind: str | None = None, description: str = "",
                   note: str = "") -> ImportRecipe:
     clean = _checked_settings(settings)
-    if recipe_repo.get_by_name(session, name) is not None:
-        raise Conflict(f"a recipe named {name!r} exists already")
-    return recipe_repo.create(session, name=name, settings=clean, kind=_checked_kind(kind), description=description, note=note)
+    return recipe_repo.create(session, name=free_name(session, recipe_repo.records, name, what="recipe"), settings=clean,
+                              kind=_checked_kind(kind), description=description, note=note)
 
 
 def list_recipes(*, session: Session, limit: int, offset: int) -> tuple[list[ImportRecipe], int]:
@@ -82,10 +82,12 @@ def list_recipes(*, session: Session, limit: int, offset: int) -> tuple[list[Imp
 
 
 def get_recipe(*, session: Session, recipe_id: int) -> ImportRecipe:
-    recipe = recipe_repo.get(session, recipe_id)
-    if recipe is None:
-        raise NotFound(f"no recipe with id {recipe_id}")
-    return recipe
+    return existing(session, recipe_repo.records, recipe_id, what="recipe")
+
+
+def recipe_history(*, session: Session, recipe_id: int) -> list[dict[str, Any]]:
+    """Every revision of the recipe, newest first."""
+    return recipe_repo.history(get_recipe(session=session, recipe_id=recipe_id))
 
 
 def recipe_named(*, session: Session, name: str) -> ImportRecipe:
@@ -101,13 +103,8 @@ def recipe_named(*, session: Session, name: str) -> ImportRecipe:
 def patch_recipe(*, session: Session, recipe_id: int, name: str | None = None, description: str | None = None,
                  kind: str | None = None, kind_set: bool = False, settings: Any = None, note: str = "") -> ImportRecipe:
     """Change a recipe; new settings (the whole set, replacing the old) are a new revision."""
-    recipe = get_recipe(session=session, recipe_id=recipe_id)
-    if name is not None and name != recipe.name:
-        if recipe_repo.get_by_name(session, name) is not None:
-            raise Conflict(f"a recipe named {name!r} exists already")
-        recipe.name = name
-    if description is not None:
-        recipe.description = description
+    recipe = rename_and_describe(session, recipe_repo.records, get_recipe(session=session, recipe_id=recipe_id), name=name,
+                                 description=description, what="recipe")
     if kind_set:
         recipe.kind = _checked_kind(kind)
     if settings is not None:

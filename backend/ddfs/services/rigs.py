@@ -11,6 +11,7 @@ from ddfs.science.identification.updating import UpdateResult
 from ddfs.science.presets import PRESET_FITS, PRESETS
 from ddfs.science.rig import RigParameters
 from ddfs.services.errors import Conflict, NotFound
+from ddfs.services.named_records import existing, free_name, rename_and_describe
 from ddfs.storage import rigs as repo
 from ddfs.storage.computed import stored
 from ddfs.storage.models import Rig
@@ -61,10 +62,12 @@ def find(*, session: Session, rig_id: int) -> Rig | None:
 
 
 def get(*, session: Session, rig_id: int) -> Rig:
-    rig = repo.get(session, rig_id)
-    if rig is None:
-        raise NotFound(f"no rig with id {rig_id}")
-    return rig
+    return existing(session, repo.records, rig_id, what="rig")
+
+
+def history(*, session: Session, rig_id: int) -> list[dict[str, Any]]:
+    """Every revision of the rig, newest first."""
+    return repo.history(get(session=session, rig_id=rig_id))
 
 
 def parameters_of(*, session: Session, rig_id: int, revision: int | None = None) -> tuple[RigParameters, int]:
@@ -88,21 +91,15 @@ def revision_of(*, session: Session, rig_id: int, revision: int) -> dict[str, An
 
 def create(*, session: Session, name: str, parameters: dict[str, Any], description: str = "", note: str = "") -> Rig:
     clean = validated(parameters)
-    if repo.get_by_name(session, name) is not None:
-        raise Conflict(f"a rig named {name!r} exists already")
-    return repo.create(session, name=name, parameters=clean, description=description, note=note)
+    return repo.create(session, name=free_name(session, repo.records, name, what="rig"), parameters=clean,
+                       description=description, note=note)
 
 
 def patch(
     *, session: Session, rig_id: int, name: str | None, description: str | None, parameters: dict[str, Any] | None, note: str
 ) -> Rig:
-    rig = get(session=session, rig_id=rig_id)
-    if name is not None and name != rig.name:
-        if repo.get_by_name(session, name) is not None:
-            raise Conflict(f"a rig named {name!r} exists already")
-        rig.name = name
-    if description is not None:
-        rig.description = description
+    rig = rename_and_describe(session, repo.records, get(session=session, rig_id=rig_id), name=name,
+                              description=description, what="rig")
     if parameters:
         current = repo.current_revision(rig).parameters
         merged = validated(merge_patch(current, parameters))

@@ -56,71 +56,74 @@ class BlobChunk(Base):
 NEVER_REUSE_IDS = {"sqlite_autoincrement": True}
 
 
-class Rig(Base):
+class NamedRecord:
+    """The columns of a named record whose content changes only as a new revision (a rig's
+    parameters, an import recipe's settings: :class:`RevisionOf` rows, read and written through
+    :mod:`ddfs.storage.revisions`). ``sort_order`` keeps each table's columns in the order the
+    migrations made them: these before and after the record's own."""
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, sort_order=-3)
+    name: Mapped[str] = mapped_column(String(200), unique=True, sort_order=-2)
+    description: Mapped[str] = mapped_column(Text, default="", sort_order=-1)
+    current_revision: Mapped[int] = mapped_column(Integer, default=1, sort_order=1)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, sort_order=2)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, onupdate=utcnow, sort_order=3)
+
+
+class RevisionOf:
+    """The columns of one revision of a :class:`NamedRecord`, beside the owner's key (declared
+    first by each table) and its content (after ``revision``)."""
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, sort_order=-3)
+    revision: Mapped[int] = mapped_column(Integer, sort_order=-1)
+    note: Mapped[str] = mapped_column(Text, default="", sort_order=1)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, sort_order=2)
+
+
+class Rig(NamedRecord, Base):
     __tablename__ = "rigs"
     __table_args__ = NEVER_REUSE_IDS
-
-    id: Mapped[int] = mapped_column(Integer, primary_key=True)
-    name: Mapped[str] = mapped_column(String(200), unique=True)
-    description: Mapped[str] = mapped_column(Text, default="")
-    current_revision: Mapped[int] = mapped_column(Integer, default=1)
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
-    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, onupdate=utcnow)
 
     revisions: Mapped[list["RigRevision"]] = relationship(
         back_populates="rig", order_by="RigRevision.revision", cascade="all, delete-orphan", passive_deletes=True
     )
 
 
-class RigRevision(Base):
+class RigRevision(RevisionOf, Base):
     """Every parameter change is a new revision; jobs record the one they used."""
 
     __tablename__ = "rig_revisions"
     __table_args__ = (UniqueConstraint("rig_id", "revision", name="uq_rig_revision"), NEVER_REUSE_IDS)
 
-    id: Mapped[int] = mapped_column(Integer, primary_key=True)
-    rig_id: Mapped[int] = mapped_column(ForeignKey("rigs.id", ondelete="CASCADE"), index=True)
-    revision: Mapped[int] = mapped_column(Integer)
+    rig_id: Mapped[int] = mapped_column(ForeignKey("rigs.id", ondelete="CASCADE"), index=True, sort_order=-2)
     parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
-    note: Mapped[str] = mapped_column(Text, default="")
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
     rig: Mapped[Rig] = relationship(back_populates="revisions")
 
 
-class ImportRecipe(Base):
+class ImportRecipe(NamedRecord, Base):
     """Named import settings (one per instrument or lab export), applied again to every file it
     reads; like a rig, every change of its settings is a new revision."""
 
     __tablename__ = "import_recipes"
     __table_args__ = NEVER_REUSE_IDS
 
-    id: Mapped[int] = mapped_column(Integer, primary_key=True)
-    name: Mapped[str] = mapped_column(String(200), unique=True)
-    description: Mapped[str] = mapped_column(Text, default="")
     kind: Mapped[str | None] = mapped_column(String(32), nullable=True)  # the dataset kind its files are, if one
-    current_revision: Mapped[int] = mapped_column(Integer, default=1)
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
-    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, onupdate=utcnow)
 
     revisions: Mapped[list["ImportRecipeRevision"]] = relationship(
         back_populates="recipe", order_by="ImportRecipeRevision.revision", cascade="all, delete-orphan", passive_deletes=True
     )
 
 
-class ImportRecipeRevision(Base):
+class ImportRecipeRevision(RevisionOf, Base):
     """The settings of a recipe at one revision (the given ones: ``ImportSettings.given_dict``);
     a dataset imported with it records the revision."""
 
     __tablename__ = "import_recipe_revisions"
     __table_args__ = (UniqueConstraint("recipe_id", "revision", name="uq_import_recipe_revision"), NEVER_REUSE_IDS)
 
-    id: Mapped[int] = mapped_column(Integer, primary_key=True)
-    recipe_id: Mapped[int] = mapped_column(ForeignKey("import_recipes.id", ondelete="CASCADE"), index=True)
-    revision: Mapped[int] = mapped_column(Integer)
+    recipe_id: Mapped[int] = mapped_column(ForeignKey("import_recipes.id", ondelete="CASCADE"), index=True, sort_order=-2)
     settings: Mapped[dict[str, Any]] = mapped_column(JSON)
-    note: Mapped[str] = mapped_column(Text, default="")
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
     recipe: Mapped[ImportRecipe] = relationship(back_populates="revisions")
 

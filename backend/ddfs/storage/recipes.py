@@ -1,49 +1,26 @@
-"""Import recipe repository: recipes and their settings' revisions."""
+"""Import recipe repository: recipes and their settings' revisions (:class:`~ddfs.storage.revisions.NamedRevisions`)."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from sqlalchemy import func, select
-from sqlalchemy.orm import Session, selectinload
+from sqlalchemy.orm import Session
 
-from ddfs.storage import revisions
 from ddfs.storage.models import ImportRecipe, ImportRecipeRevision
+from ddfs.storage.revisions import NamedRevisions
+
+records: NamedRevisions[ImportRecipe, ImportRecipeRevision] = NamedRevisions(
+    ImportRecipe, ImportRecipeRevision, content="settings", owner_key="recipe_id", list_order="name")
+
+get, get_by_name, list_page, get_revision = records.get, records.get_by_name, records.list_page, records.get_revision
+current_revision, delete, history = records.current_revision, records.delete, records.history
 
 
 def create(session: Session, *, name: str, settings: dict[str, Any], kind: str | None = None, description: str = "",
            note: str = "") -> ImportRecipe:
-    recipe = ImportRecipe(name=name, description=description, kind=kind, current_revision=1)
-    recipe.revisions.append(ImportRecipeRevision(revision=1, settings=settings, note=note or "created"))
-    session.add(recipe)
-    session.flush()
-    return recipe
-
-
-def get(session: Session, recipe_id: int) -> ImportRecipe | None:
-    return session.get(ImportRecipe, recipe_id, options=[selectinload(ImportRecipe.revisions)])
-
-
-def get_by_name(session: Session, name: str) -> ImportRecipe | None:
-    return session.scalar(select(ImportRecipe).options(selectinload(ImportRecipe.revisions)).where(ImportRecipe.name == name))
-
-
-def list_page(session: Session, *, limit: int, offset: int) -> tuple[list[ImportRecipe], int]:
-    total = session.scalar(select(func.count()).select_from(ImportRecipe)) or 0
-    rows = session.scalars(select(ImportRecipe).options(selectinload(ImportRecipe.revisions))
-                           .order_by(ImportRecipe.name).limit(limit).offset(offset)).all()
-    return list(rows), total
-
-
-def current_revision(recipe: ImportRecipe) -> ImportRecipeRevision:
-    return revisions.current(recipe)
+    return records.create(session, name=name, content=settings, description=description, note=note, kind=kind)
 
 
 def add_revision(session: Session, recipe: ImportRecipe, *, settings: dict[str, Any], note: str = "") -> ImportRecipeRevision:
     """Append a revision; never rewrites an old one."""
-    return revisions.append(session, recipe, ImportRecipeRevision(settings=settings, note=note))
-
-
-def delete(session: Session, recipe: ImportRecipe) -> None:
-    session.delete(recipe)
-    session.flush()
+    return records.add_revision(session, recipe, content=settings, note=note)

@@ -110,6 +110,4 @@ def delete_recipe(recipe_id: IdPath, session: SessionDep):
 
 @router.get("/recipes/{recipe_id}/revisions", response_model=list[RecipeRevisionOut])
 def recipe_revisions(recipe_id: IdPath, session: SessionDep):
-    recipe = service.get_recipe(session=session, recipe_id=recipe_id)
-    return [{"revision": r.revision, "settings": r.settings, "note": r.note, "created_at": r.created_at}
-            for r in sorted(recipe.revisions, key=lambda r: r.revision, reverse=True)]
+    return service.recipe_history(session=session, recipe_id=recipe_id)

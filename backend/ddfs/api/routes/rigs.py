@@ -63,11 +63,7 @@ def delete_rig(rig_id: IdPath, session: SessionDep):
 
 @router.get("/{rig_id}/revisions", response_model=list[RigRevisionOut])
 def rig_revisions(rig_id: IdPath, session: SessionDep):
-    rig = service.get(session=session, rig_id=rig_id)
-    return [
-        {"revision": r.revision, "parameters": r.parameters, "note": r.note, "created_at": r.created_at}
-        for r in sorted(rig.revisions, key=lambda r: r.revision, reverse=True)
-    ]
+    return service.history(session=session, rig_id=rig_id)
 
 
 @router.get("/{rig_id}/modes")
