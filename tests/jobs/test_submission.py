@@ -1,6 +1,11 @@
 """Submitting, listing and cancelling jobs through the API (no engine running)."""
 
+import json
+
+import numpy as np
 import pytest
+
+from tests.api.helpers import sweep_csv, upload_ok
 
 
 @pytest.fixture
@@ -148,3 +153,74 @@ def test_the_30_s_simulation_at_10_us_and_a_raised_time_limit_are_accepted(clien
     assert r.json()["params"]["time_limit_s"] == 1800
     kinds = {k["name"]: k for k in client.get("/api/v1/jobs/kinds").json()}
     assert kinds["simulate"]["time_limit_s"] == 900 and "time_limit_s" in kinds["simulate"]["params_schema"]["properties"]
+
+
+def _reference_csv(span_s: float) -> bytes:
+    """A sync_error record of 5 samples whose time axis covers ``span_s``: a few bytes that ask
+    for ``span_s / dt_s`` control periods."""
+    t = np.linspace(0.0, span_s, 5)
+    rows = "\n".join(f"{v:.9g},0,0,0,0" for v in t)
+    return f"time [s],y1_ref [m],y1 [m],y2_ref [m],y2 [m]\n{rows}\n".encode()
+
+
+@pytest.mark.parametrize("kind", ["sync_compare", "simulate"])
+def test_a_closed_loop_job_on_a_long_reference_is_refused_naming_the_dataset_and_dt(client, kind):
+    rig = client.post("/api/v1/rigs/presets/paper").json()
+    long = upload_ok(client, _reference_csv(2000.0), kind="sync_error", filename="long.csv", rig_id=str(rig["id"]),
+                     meta=json.dumps({"X_g": 0.0}))
+    short = upload_ok(client, _reference_csv(1.0), kind="sync_error", filename="short.csv", rig_id=str(rig["id"]),
+                      meta=json.dumps({"X_g": 0.0}))
+    # 2000 s at the default 0.1 ms: 2e7 periods x 12 outputs (x 2 models for sync_compare), above 5e7
+    r = client.post("/api/v1/jobs", json={"kind": kind, "rig_id": rig["id"], "dataset_ids": [long["id"]], "params": {}})
+    assert r.status_code == 422, r.text
+    assert {"dataset_ids", "params.dt_s"} <= {e["field"] for e in r.json()["errors"]}
+    assert "over 1 reference(s)" in r.json()["detail"] and "DDFS_JOB_MAX_VALUES" in r.json()["detail"]
+    assert client.get("/api/v1/jobs").json()["total"] == 0
+    # the same job on a 1 s reference is well below it; simulate's duration_s shortens the long one
+    ok = client.post("/api/v1/jobs", json={"kind": kind, "rig_id": rig["id"], "dataset_ids": [short["id"]], "params": {}})
+    assert ok.status_code == 202, ok.text
+    if kind == "simulate":
+        cut = client.post("/api/v1/jobs", json={"kind": kind, "rig_id": rig["id"], "dataset_ids": [long["id"]],
+                                                "params": {"duration_s": 10.0}})
+        assert cut.status_code == 202, cut.text
+
+
+@pytest.mark.parametrize("kind, prefix", [("frf_estimate", ""), ("modal_extract", "frf.")])
+def test_a_welch_estimate_of_too_many_segments_is_refused_naming_segment_and_overlap(client, kind, prefix):
+    content, _ = sweep_csv(n=20000, fs=1000.0)
+    ds = upload_ok(client, content, kind="sweep_sine", meta=json.dumps({"inputs": ["u1"], "outputs": ["y1", "y2"]}))
+
+    def frf_params(**frf):
+        return {"frf": frf} if prefix else frf
+
+    # 10 s segments moved one sample at a time: 10,001 segments x 5,001 lines x 4 channels, complex
+    r = client.post("/api/v1/jobs", json={"kind": kind, "dataset_ids": [ds["id"]],
+                                          "params": frf_params(segment_s=10.0, overlap=0.9999)})
+    assert r.status_code == 422, r.text
+    assert {f"params.{prefix}segment_s", f"params.{prefix}overlap", "dataset_ids"} <= {e["field"] for e in r.json()["errors"]}
+    assert "Welch segments" in r.json()["detail"]
+    assert client.get("/api/v1/jobs").json()["total"] == 0
+    ok = client.post("/api/v1/jobs", json={"kind": kind, "dataset_ids": [ds["id"]], "params": frf_params(segment_s=1.0, overlap=0.5)})
+    assert ok.status_code == 202, ok.text
+
+
+@pytest.mark.parametrize(
+    "kind, params, field",
+    [
+        ("frf_estimate", {"segment_s": 1e-9}, "params.segment_s"),
+        ("frf_estimate", {"segment_s": 1e9}, "params.segment_s"),
+        ("frf_estimate", {"block_length_s": 1e9}, "params.block_length_s"),
+        ("frf_estimate", {"force_window_s": 1e-12}, "params.force_window_s"),
+        ("frf_estimate", {"pre_trigger_s": 1e9}, "params.pre_trigger_s"),
+        ("frf_estimate", {"exponential_tau_s": 1e9}, "params.exponential_tau_s"),
+        ("modal_extract", {"window_tau_s": 1e9}, "params.window_tau_s"),
+        ("modal_extract", {"frf": {"segment_s": 1e-9}}, "params.frf.segment_s"),
+        ("model_update", {"targets": [{"modes": [{"frequency_hz": 10.0}]}] * 101}, "params.targets"),
+        ("modal_compare", {"fit_on": [{"Z_g": 0.0, "X_g": 0.0}] * 101}, "params.fit_on"),
+        ("modal_compare", {"models": ["paper"] * 3}, "params.models"),
+    ],
+)
+def test_every_time_and_list_parameter_is_bounded_in_its_schema(client, kind, params, field):
+    r = client.post("/api/v1/jobs", json={"kind": kind, "params": params})
+    assert r.status_code == 422, r.text
+    assert field in {e["field"] for e in r.json()["errors"]}, r.json()

@@ -13,7 +13,7 @@ from __future__ import annotations
 import importlib
 import logging
 from dataclasses import dataclass, replace
-from typing import Any, Callable
+from typing import Any, Callable, Mapping, Sequence
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
@@ -44,6 +44,30 @@ class Cost:
     values: float
     parameters: tuple[str, ...]
     what: str
+
+
+@dataclass(frozen=True)
+class InputSize:
+    """An input dataset as a submission sees it, before any of its data is read: its kind, its
+    samples, its sample rate (None when not uniform), each channel's stored range, and its
+    configuration (``meta.X_g``, ``meta.Z_g``; None when it says none)."""
+
+    id: int
+    kind: str
+    n_samples: int
+    sample_rate: float | None
+    ranges: Mapping[str, tuple[float | None, float | None]]
+    x_g: float | None = None
+    z_g: float | None = None
+
+    def span(self, channel: str) -> float | None:
+        """Largest minus smallest value of ``channel`` (a time channel's: the record's length)."""
+        low, high = self.ranges.get(channel, (None, None))
+        return None if low is None or high is None else high - low
+
+    @property
+    def n_channels(self) -> int:
+        return len(self.ranges)
 
 
 @dataclass(frozen=True)
@@ -82,12 +106,21 @@ class JobKind:
     time_limit_s: float = DEFAULT_TIME_LIMIT_S
     # The estimate of what a job of this kind computes (:class:`Cost`), checked at submission
     # against the administrator's ceiling ``DDFS_JOB_MAX_VALUES``; None: nothing to bound.
-    cost: Callable[[Any], Cost] | None = None
+    cost: Callable[..., Cost] | None = None
+    # The estimate depends on the input datasets as well (a reference's length, a Welch
+    # estimate's segments): ``cost(params, inputs)`` with one :class:`InputSize` per dataset.
+    cost_reads_inputs: bool = False
     # Work every job of this kind needs done once per process before it starts (loading
     # compiled code, importing heavy modules); the worker calls it once at its start, before it
     # forks any job's process, so that each job inherits the result instead of redoing it
     # (:func:`prepare_kinds`). It takes no arguments and must be safe to call more than once.
     prepare: Callable[[], None] | None = None
+
+    def estimate(self, params: Params, inputs: Sequence[InputSize]) -> Cost | None:
+        """The job's :class:`Cost`, or None when the kind declares none."""
+        if self.cost is None:
+            return None
+        return self.cost(params, tuple(inputs)) if self.cost_reads_inputs else self.cost(params)
 
     def defaults(self) -> dict[str, Any] | None:
         """The parameters a job of this kind runs with when none is given (the JSON Schema

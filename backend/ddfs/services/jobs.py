@@ -8,7 +8,7 @@ from pydantic import ValidationError
 from sqlalchemy.orm import Session
 
 from ddfs import __version__
-from ddfs.jobs.registry import TIME_LIMIT_PARAM, kinds
+from ddfs.jobs.registry import TIME_LIMIT_PARAM, InputSize, kinds
 from ddfs.jobs.results import Result
 from ddfs.services import lineage
 from ddfs.services import rigs as rig_service
@@ -39,7 +39,8 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
         errors = _params_errors(exc)
         raise Invalid("; ".join(f"{e['field']}: {e['message']}" for e in errors), errors=errors) from None
 
-    _refuse_beyond_ceilings(spec, clean, settings or get_settings())
+    settings = settings or get_settings()
+    _refuse_beyond_time_ceiling(clean, settings)
 
     ids = list(dict.fromkeys(dataset_ids))
     if len(ids) < spec.min_datasets:
@@ -48,6 +49,7 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
     if spec.max_datasets is not None and len(ids) > spec.max_datasets:
         raise Invalid(f"{kind} takes at most {spec.max_datasets} dataset(s); got {len(ids)}", errors=[{"field": "dataset_ids", "message": "too many datasets"}])
     dataset_rigs = set()
+    sizes = []
     for ds_id in ids:
         ds = dataset_repo.get(session, ds_id)
         if ds is None:
@@ -56,6 +58,10 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
             raise Invalid(f"dataset {ds_id} is of kind {ds.kind!r}; {kind} takes {', '.join(spec.input_kinds) or 'no datasets'}",
                           errors=[{"field": "dataset_ids", "message": f"dataset {ds_id} has the wrong kind"}])
         dataset_rigs.add(ds.rig_id)
+        if spec.cost_reads_inputs:
+            sizes.append(InputSize(id=ds.id, kind=ds.kind, n_samples=ds.n_samples, sample_rate=ds.sample_rate,
+                                   ranges={c.name: (c.minimum, c.maximum) for c in ds.channels}, x_g=ds.x_g, z_g=ds.z_g))
+    _refuse_beyond_cost_ceiling(spec, clean, sizes, settings)
     if spec.measured_inputs:
         lineage.refuse_as_measured(session=session, kind=kind, dataset_ids=ids,
                                    job_ids=clean.get(spec.job_inputs) or [] if spec.job_inputs else [])
@@ -77,23 +83,25 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
     return job
 
 
-def _refuse_beyond_ceilings(spec, params: dict[str, Any], settings: Settings) -> None:
-    """422 for a job asking more than the administrator allows: a time limit above
-    ``DDFS_JOB_TIME_LIMIT_MAX_S``, or a cost estimate above ``DDFS_JOB_MAX_VALUES`` (naming the
-    parameters that set it), before anything is stored."""
+def _refuse_beyond_time_ceiling(params: dict[str, Any], settings: Settings) -> None:
+    """422 for a time limit above ``DDFS_JOB_TIME_LIMIT_MAX_S``, before anything is stored."""
     asked = params.get(TIME_LIMIT_PARAM)
     if asked is not None and asked > settings.job_time_limit_max_s:
         field = f"params.{TIME_LIMIT_PARAM}"
         raise Invalid(f"{field}: {asked:g} s is above this server's ceiling of {settings.job_time_limit_max_s:g} s "
                       "(DDFS_JOB_TIME_LIMIT_MAX_S)", errors=[{"field": field, "message": "above the server's ceiling"}])
-    if spec.cost is None:
+
+
+def _refuse_beyond_cost_ceiling(spec, params: dict[str, Any], inputs: Sequence[InputSize], settings: Settings) -> None:
+    """422 for a cost estimate above ``DDFS_JOB_MAX_VALUES``, naming the parameters that set it
+    (and ``dataset_ids`` when the inputs' sizes do), before anything is stored."""
+    cost = spec.estimate(spec.params.model_validate(params), inputs)
+    if cost is None or cost.values <= settings.job_max_values:
         return
-    cost = spec.cost(spec.params.model_validate(params))
-    if cost.values > settings.job_max_values:
-        fields = [f"params.{name}" for name in cost.parameters]
-        raise Invalid(f"{', '.join(fields)}: this {spec.name} job would compute {cost.what} = {cost.values:.3g} values, above "
-                      f"this server's ceiling of {settings.job_max_values:.3g} (DDFS_JOB_MAX_VALUES); make it shorter or coarser",
-                      errors=[{"field": f, "message": "the job's cost is above the server's ceiling"} for f in fields])
+    fields = [name if name == "dataset_ids" else f"params.{name}" for name in cost.parameters]
+    raise Invalid(f"{', '.join(fields)}: this {spec.name} job would compute {cost.what} = {cost.values:.3g} values, above "
+                  f"this server's ceiling of {settings.job_max_values:.3g} (DDFS_JOB_MAX_VALUES); make it shorter or coarser",
+                  errors=[{"field": f, "message": "the job's cost is above the server's ceiling"} for f in fields])
 
 
 def typed_result(job: Job) -> tuple[Result | None, str | None]:

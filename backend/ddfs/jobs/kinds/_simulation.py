@@ -8,13 +8,13 @@ never a retry, never NaN metrics).
 from __future__ import annotations
 
 from contextlib import contextmanager
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal, Sequence, Union
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from ddfs.jobs.context import JobInputError
-from ddfs.jobs.registry import Cost, Params
+from ddfs.jobs.registry import Cost, InputSize, Params
 from ddfs.jobs.results import ResultPart, unit
 from ddfs.science import control
 from ddfs.science.control.controllers import CONTROLLERS
@@ -165,6 +165,23 @@ def run_cost(dt_s: float, *, runs: int, trajectory: SinusoidParams | MoveParams,
     periods = run_duration_s(trajectory, duration_s) / dt_s
     return Cost(values=periods * runs * RUN_OUTPUTS, parameters=parameters,
                 what=f"{periods:.3g} control periods x {runs} run(s) x {RUN_OUTPUTS} outputs")
+
+
+def reference_cost(dt_s: float, inputs: Sequence[InputSize], *, runs_per_dataset: int, duration_s: float | None,
+                   parameters: tuple[str, ...]) -> Cost:
+    """The cost of closed-loop runs on the datasets' own references (their ``time`` channel's
+    length, or ``duration_s`` when shorter, resampled at ``dt_s``): control periods x runs x
+    :data:`RUN_OUTPUTS`, summed over the datasets. A dataset without a time range adds nothing
+    (its job fails saying it has no reference)."""
+    periods = 0.0
+    for ds in inputs:
+        span = ds.span("time")
+        if span is not None:
+            periods += (span if duration_s is None else min(span, duration_s)) / dt_s
+    runs = runs_per_dataset * len(inputs)
+    return Cost(values=periods * runs_per_dataset * RUN_OUTPUTS, parameters=parameters + ("dataset_ids",),
+                what=f"{periods:.3g} control periods over {len(inputs)} reference(s) x {runs_per_dataset} run(s) each "
+                     f"({runs} in all) x {RUN_OUTPUTS} outputs")
 
 
 def check_gains(controller: str, gains: dict | None) -> None:

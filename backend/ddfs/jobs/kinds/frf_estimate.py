@@ -3,14 +3,14 @@ records (hit detection, force and exponential windows); stored as a new ``frf`` 
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, Sequence
 
 import numpy as np
 from pydantic import Field
 
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput, NewDataset
 from ddfs.jobs.kinds._inputs import response_channels, sweep_channels
-from ddfs.jobs.registry import JobKind, Params, register
+from ddfs.jobs.registry import Cost, InputSize, JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.identification.frf_estimate import frf_channel_name, frf_from_spectra
 from ddfs.science.identification.hammer import process_hammer_records
@@ -18,20 +18,26 @@ from ddfs.science.identification.spectra import SegmentSpectra, SpectraError, co
 from ddfs.science.measurement import Channel, Measurement
 
 
+#: The bounds of every time an FRF estimate's parameters name, s: a microsecond (the shortest
+#: control period, a sample at 1 MHz) to an hour (longer than any record the upload limits let in).
+MIN_TIME_S, MAX_TIME_S = 1e-6, 3600.0
+
+
 class FrfEstimateParams(Params):
     estimator: Literal["H1", "H2", "Hv"] = Field("H1", description="H1 (noise on the output), H2 (noise on the input) or Hv.")
     window: str = Field("hann", description="Welch window (scipy.signal.get_window name); sweep-sine only.")
-    segment_s: float = Field(1.0, gt=0, description="Welch segment length; sweep-sine only.", json_schema_extra=unit("s"))
+    segment_s: float = Field(1.0, ge=MIN_TIME_S, le=MAX_TIME_S, description="Welch segment length; sweep-sine only.",
+                             json_schema_extra=unit("s"))
     overlap: float = Field(0.5, ge=0, lt=1, description="Welch segment overlap, fraction of a segment.")
     inputs: list[str] | None = Field(None, description="Excitation channels (default: the dataset's meta.inputs; 'force' for hammer).")
     outputs: list[str] | None = Field(None, description="Response channels (default: meta.outputs, else every other channel).")
-    block_length_s: float | None = Field(None, gt=0, description=(
+    block_length_s: float | None = Field(None, ge=MIN_TIME_S, le=MAX_TIME_S, description=(
         "Impact: length of the block analysed for each hit. Default: from the pre-trigger to the next hit or the end of the record."),
         json_schema_extra=unit("s"))
-    pre_trigger_s: float = Field(0.005, ge=0, description="Impact: longest time kept before the trigger (a record with less keeps what it has).",
+    pre_trigger_s: float = Field(0.005, ge=0, le=MAX_TIME_S, description="Impact: longest time kept before the trigger (a record with less keeps what it has).",
                                  json_schema_extra=unit("s"))
-    force_window_s: float = Field(0.01, gt=0, description="Impact: force window length after the trigger.", json_schema_extra=unit("s"))
-    exponential_tau_s: float | None = Field(None, gt=0, description="Impact: exponential window time constant (none when omitted).", json_schema_extra=unit("s"))
+    force_window_s: float = Field(0.01, ge=MIN_TIME_S, le=MAX_TIME_S, description="Impact: force window length after the trigger.", json_schema_extra=unit("s"))
+    exponential_tau_s: float | None = Field(None, ge=MIN_TIME_S, le=MAX_TIME_S, description="Impact: exponential window time constant (none when omitted).", json_schema_extra=unit("s"))
     double_hit_fraction: float = Field(0.05, gt=0, lt=1, description="Impact: a second pulse above this fraction of the peak rejects the hit.")
 
 
@@ -75,6 +81,30 @@ def _sweep_rate(ctx: JobContext) -> float:
         raise JobInputError(str(exc)) from None
 
 
+#: The fewest samples a Welch segment holds (fewer is no spectrum: 1 sample has no frequency line but 0 Hz).
+MIN_SEGMENT_SAMPLES = 4
+
+
+def welch_cost(p: FrfEstimateParams, inputs: Sequence[InputSize], *, prefix: str = "") -> Cost:
+    """What the Welch estimate of the sweep-sine inputs keeps: one FFT per channel per segment
+    (``SegmentSpectra``, complex: 2 values a line), segments x (segment / 2 + 1) lines x
+    channels, summed over the datasets (every channel counted, an upper bound). ``prefix``
+    names where ``p`` sits in the kind's parameters (``"frf."`` in modal_extract's)."""
+    values, segments = 0.0, 0
+    for ds in inputs:
+        if ds.kind != "sweep_sine" or not ds.sample_rate:
+            continue
+        nperseg = int(round(p.segment_s * ds.sample_rate))
+        if not MIN_SEGMENT_SAMPLES <= nperseg <= ds.n_samples:
+            continue  # refused with its reason when the job runs
+        step = max(nperseg - int(round(p.overlap * nperseg)), 1)
+        n = (ds.n_samples - nperseg) // step + 1
+        segments += n
+        values += 2.0 * n * (nperseg // 2 + 1) * max(ds.n_channels - 1, 1)
+    return Cost(values=values, parameters=(f"{prefix}segment_s", f"{prefix}overlap", "dataset_ids"),
+                what=f"{segments} Welch segments of {p.segment_s:g} s at {p.overlap:g} overlap, one FFT per channel each")
+
+
 def estimate_sweep(ctx: JobContext, p: FrfEstimateParams):
     ins = outs = None
     parts_in, parts_out = [], []
@@ -85,6 +115,9 @@ def estimate_sweep(ctx: JobContext, p: FrfEstimateParams):
             raise JobInputError(f"dataset {ds.id} has other excitation/response channels than the first; estimate them separately")
         ins, outs = i, o
         nperseg = int(round(p.segment_s * fs))
+        if nperseg < MIN_SEGMENT_SAMPLES:
+            raise JobInputError(f"segment_s = {p.segment_s} s holds {nperseg} samples at {fs:g} Hz; a Welch segment needs at "
+                                f"least {MIN_SEGMENT_SAMPLES}")
         if nperseg > ds.measurement.channel(i[0]).length:
             raise JobInputError(f"segment_s = {p.segment_s} s is longer than dataset {ds.id} ({ds.measurement.channel(i[0]).length / fs:.3g} s)")
         welch = dict(window=p.window, nperseg=nperseg, noverlap=int(round(p.overlap * nperseg)))
@@ -165,4 +198,5 @@ register(JobKind(
     description="H1/H2/Hv FRFs with coherence from sweep-sine runs (Welch, several inputs solved jointly) or impact records; stored as an frf dataset.",
     params=FrfEstimateParams, result=FrfEstimateResult, run=run, views=("frf_estimate",),
     input_kinds=("sweep_sine", "hammer"), min_datasets=1,
+    cost=lambda p, inputs: welch_cost(p, inputs), cost_reads_inputs=True,
 ))

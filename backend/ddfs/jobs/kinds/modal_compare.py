@@ -57,9 +57,9 @@ class Configuration(Params):
 
 
 class ModalCompareParams(Params):
-    models: list[str] = Field(["paper", "two_dof"], min_length=1, description="Models to compare: paper (5-DOF), two_dof (eq. 34-35).")
-    revisions: list[int] = Field(default_factory=list, description="Further revisions of the rig to compare beside the job's (e.g. before and after updating).")
-    modal_extract_job_ids: list[int] = Field(default_factory=list, description="Earlier modal_extract jobs whose modes are measured modes.")
+    models: list[str] = Field(["paper", "two_dof"], min_length=1, max_length=len(MODELS), description="Models to compare: paper (5-DOF), two_dof (eq. 34-35).")
+    revisions: list[int] = Field(default_factory=list, max_length=20, description="Further revisions of the rig to compare beside the job's (e.g. before and after updating).")
+    modal_extract_job_ids: list[int] = Field(default_factory=list, max_length=100, description="Earlier modal_extract jobs whose modes are measured modes.")
     extract: extract_job.ModalExtractParams = Field(default_factory=lambda: extract_job.ModalExtractParams(f_min=20.0, f_max=450.0),
                                                     description="How FRF and time-record datasets are turned into modes here.")
     merge_rtol: float = Field(0.01, gt=0, lt=0.5, description="Modes of several sources at one configuration closer than this (relative) are one mode.")
@@ -67,7 +67,7 @@ class ModalCompareParams(Params):
         "Where shapes exist, a measured mode pairs only with a model mode whose MAC reaches this; otherwise it is unpaired "
         "(default 0.5: below it the model shape describes less of the measured one than it leaves out)."), json_schema_extra=unit(""))
     trend_points: int = Field(DEFAULT_TREND_POINTS, ge=0, le=2000, description="Points per axis of the model trend curves (0: none).")
-    fit_on: list[Configuration] = Field(default_factory=list, description="Configurations to update the model on; the others are predicted.")
+    fit_on: list[Configuration] = Field(default_factory=list, max_length=100, description="Configurations to update the model on; the others are predicted.")
     update_parameters: list[str] = Field(["k_e1", "k_e2", "k_bx", "k_bz"], description=f"Fields model updating fits, from: {', '.join(FITTABLE)}.")
     n_starts: int = Field(8, ge=1, le=100, description="Local fits of model updating from different starts.")
     seed: int = Field(0, description="Seed of the random starting values.")
@@ -496,4 +496,5 @@ register(JobKind(
                 "configuration, Table 4's errors, Z_g/X_g trends, FRF overlays and the error of predictions at held-out configurations.",
     params=ModalCompareParams, result=ModalCompareResult, run=run, views=("modal_compare",), input_kinds=("modal_table", "frf", "hammer", "sweep_sine"), needs_rig=True,
     job_inputs="modal_extract_job_ids", rig_revisions="revisions", measured_inputs=True,
+    cost=lambda p, inputs: frf_job.welch_cost(p.extract.frf, inputs, prefix="extract.frf."), cost_reads_inputs=True,
 ))

@@ -43,7 +43,7 @@ class ModalExtractParams(Params):
     n_modes: int | None = Field(None, ge=1, le=100, description="Report at most this many modes (those that explain the most of the FRFs).")
     frf_kind: Literal["receptance", "mobility", "accelerance"] | None = Field(
         None, description="What the FRFs are (for the residual terms); from the dataset's meta.quantity, else accelerance.")
-    window_tau_s: float | None = Field(None, gt=0, description="Exponential window of the data, to correct the damping (from the dataset when omitted).", json_schema_extra=unit("s"))
+    window_tau_s: float | None = Field(None, ge=frf_job.MIN_TIME_S, le=frf_job.MAX_TIME_S, description="Exponential window of the data, to correct the damping (from the dataset when omitted).", json_schema_extra=unit("s"))
     frequency_tol: float = Field(_DEFAULTS.frequency_tol, gt=0, description="Stability: relative frequency change between orders (default 1 %, as PolyMAX and modalsd).",
                                  json_schema_extra=unit(""))
     damping_tol: float = Field(_DEFAULTS.damping_tol, gt=0, description="Stability: relative damping change between orders (default 5 %, as PolyMAX and modalsd).",
@@ -332,4 +332,5 @@ register(JobKind(
     description="Natural frequencies (Hz), damping ratios and shapes by LSCF (stabilisation diagram, LSFD residues) or peak picking.",
     params=ModalExtractParams, result=ModalExtractResult, run=run, views=("modal_extract",),
     input_kinds=("frf", "hammer", "sweep_sine"), min_datasets=1,
+    cost=lambda p, inputs: frf_job.welch_cost(p.frf, inputs, prefix="frf."), cost_reads_inputs=True,
 ))

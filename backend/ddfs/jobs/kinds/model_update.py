@@ -24,7 +24,7 @@ class TargetModeIn(Params):
 class TargetIn(Params):
     Z_g: float | None = Field(None, description="Centre-of-gravity height of this configuration.", json_schema_extra=unit("m"))
     X_g: float | None = Field(None, description="Centre-of-gravity offset along x of this configuration.", json_schema_extra=unit("m"))
-    modes: list[TargetModeIn] = Field(min_length=1)
+    modes: list[TargetModeIn] = Field(min_length=1, max_length=100)
     label: str | None = None
 
 
@@ -50,8 +50,8 @@ def _real_shape(shape: dict[str, list[float]]) -> dict[str, float] | None:
 
 class ModelUpdateParams(Params):
     parameters: list[str] = Field(["k_e1", "k_e2", "k_bx", "k_bz"], description=f"Rig fields to fit, from: {', '.join(FITTABLE)}.")
-    modal_extract_job_ids: list[int] = Field(default_factory=list, description="modal_extract jobs whose modes are measured targets.")
-    targets: list[TargetIn] = Field(default_factory=list, description="Measured modes typed in, per configuration.")
+    modal_extract_job_ids: list[int] = Field(default_factory=list, max_length=100, description="modal_extract jobs whose modes are measured targets.")
+    targets: list[TargetIn] = Field(default_factory=list, max_length=100, description="Measured modes typed in, per configuration.")
     n_starts: int = Field(12, ge=1, le=200, description="Local fits from different starting values.")
     seed: int = Field(0, description="Seed of the random starting values (reproducible results).")
     bound_factor: float = Field(10.0, gt=1, description="Each parameter is bounded to [start/f, start*f].")

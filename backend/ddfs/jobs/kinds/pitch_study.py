@@ -106,12 +106,27 @@ def run(ctx: JobContext) -> JobOutput:
                                              acceleration=p.acceleration))
 
 
-def _cost(p: PitchStudyParams):
-    """Every grid point is a run of the move (the default X_g grid has Table 5's three points)."""
+def _grid_size(given: list[float] | None, default_points: int, added: list[float | None]) -> int:
+    """Points on one axis of the grid: the given values (or the default's count) and each
+    dataset's value not on them (:func:`run` merges values 1e-9 apart; a default's points
+    depend on the rig, so a dataset's value counts as new unless it is 0 or given)."""
+    points = list(given) if given is not None else [0.0]
+    extra = default_points - len(points) if given is None else 0
+    for v in added:
+        if v is not None and not np.any(np.isclose(points, v, rtol=0, atol=1e-9)):
+            points.append(v)
+    return len(points) + extra
+
+
+def _cost(p: PitchStudyParams, inputs):
+    """Every grid point is a run of the move (the default X_g grid has Table 5's three points,
+    and each pitch_error dataset adds its X_g and Z_g when they are not on it)."""
     move = sim.MoveParams(distance_m=p.distance_m, v_max=p.speed, a_max=p.acceleration)
-    runs = len(p.X_g_values or (0.0, 0.0, 0.0)) * len(p.Z_g_values)
+    runs = _grid_size(p.X_g_values, 3, [d.x_g for d in inputs]) * _grid_size(p.Z_g_values, len(p.Z_g_values),
+                                                                          [d.z_g for d in inputs])
     return sim.run_cost(p.dt_s, runs=runs, trajectory=move, duration_s=p.duration_s,
-                        parameters=("X_g_values", "Z_g_values", "duration_s", "dt_s", "distance_m", "speed"))
+                        parameters=("X_g_values", "Z_g_values", "duration_s", "dt_s", "distance_m", "speed")
+                        + (("dataset_ids",) if inputs else ()))
 
 
 register(JobKind(
@@ -119,6 +134,6 @@ register(JobKind(
     description="Maximum pitch error theta_gx of a trapezoidal move at every X_g x Z_g grid point (parallel over the cores), "
                 "beside measured pitch_error datasets, in Table 5's layout with its two maximum-variation rows.",
     params=PitchStudyParams, result=PitchStudyResult, run=run, views=("pitch_study",), input_kinds=("pitch_error",),
-    needs_rig=True, min_datasets=0, measured_inputs=True, cost=_cost,
+    needs_rig=True, min_datasets=0, measured_inputs=True, cost=_cost, cost_reads_inputs=True,
     prepare=sim.loop_ready,
 ))

@@ -91,7 +91,10 @@ register(JobKind(
                 "stored as a sync_error dataset. Gains: " + sim.gain_help(),
     params=SimulateParams, result=SimulateResult, run=run, views=("simulate",), needs_rig=True,
     input_kinds=("sync_error",), min_datasets=0, max_datasets=1,
-    cost=lambda p: sim.run_cost(p.dt_s, runs=1, trajectory=p.trajectory, duration_s=p.duration_s,
-                                parameters=("duration_s", "dt_s", "trajectory")),
+    cost=lambda p, inputs: (
+        sim.reference_cost(p.dt_s, inputs, runs_per_dataset=1, duration_s=p.duration_s, parameters=("duration_s", "dt_s"))
+        if inputs else sim.run_cost(p.dt_s, runs=1, trajectory=p.trajectory, duration_s=p.duration_s,
+                                    parameters=("duration_s", "dt_s", "trajectory"))),
+    cost_reads_inputs=True,
     prepare=sim.loop_ready,
 ))

@@ -117,5 +117,8 @@ register(JobKind(
                 "model and reports Table 6's layout: measured, each model, relative error, for max and avg.",
     params=SyncCompareParams, result=SyncCompareResult, run=run, views=("sync_compare",), input_kinds=("sync_error",),
     needs_rig=True, min_datasets=1, measured_inputs=True,
+    cost=lambda p, inputs: sim.reference_cost(p.dt_s, inputs, runs_per_dataset=len(MODELS), duration_s=None,
+                                              parameters=("dt_s",)),
+    cost_reads_inputs=True,
     prepare=sim.loop_ready,
 ))
