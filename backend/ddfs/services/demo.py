@@ -7,7 +7,11 @@ jobs by (kind, rig, dataset ids, params). A second run finds them and creates no
 
 Jobs: ``ddfs demo`` submits them through :func:`ddfs.services.jobs.submit` (queued in the
 same transaction, deferred to procrastinate on PostgreSQL) and then, by default, runs each one
-itself with :func:`ddfs.jobs.runner.execute_job`. That is safe beside a running ``ddfs serve``
+itself the way a worker does (:func:`ddfs.jobs.runner.execute_job` with a ``job_factory``):
+the kinds prepared once here, each job in a process forked from this one, supervised with its
+heartbeat, its time limit and a cancel that ends it. Before, the jobs ran in this process with
+no heartbeat but their progress reports, so a running server could take a simulation that
+reported none for 20 s (four of its missed heartbeats) for abandoned, and run it again. That is safe beside a running ``ddfs serve``
 or ``ddfs worker``: a job is claimed atomically, so whoever comes second gets "skipped" or
 "busy" and does nothing. Running them here means the dashboard is populated when the command
 returns, whether or not a server is up; ``run_jobs=False`` only queues them (the serving
@@ -29,6 +33,8 @@ at the raised configurations after updating at Z_g = 0.
 from __future__ import annotations
 
 import json
+import os
+import socket
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,7 +45,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from ddfs.ingest.writers import write_measurement
 from ddfs.jobs.kinds.modal_extract import measured_modes
-from ddfs.jobs.registry import kinds
+from ddfs.jobs.registry import kinds, prepare_kinds
 from ddfs.jobs.runner import execute_job
 from ddfs.science.rig import RigParameters
 from ddfs.science.virtual_bench import BenchRecord, CampaignPlan, campaign
@@ -52,7 +58,7 @@ from ddfs.settings import Settings
 from ddfs.storage import datasets as dataset_repo
 from ddfs.storage import jobs as job_repo
 from ddfs.storage import rigs as rig_repo
-from ddfs.storage.database import session_scope
+from ddfs.storage.database import make_engine, make_session_factory, session_scope
 
 __all__ = ["DEMO_TAG", "DEMO_RIG_NAME", "DEMO_SEED", "FORMAT_OF_KIND", "DemoSummary", "run_demo", "jobs_for", "closed_loop_jobs"]
 
@@ -154,11 +160,18 @@ def _find_or_submit(session: Session, *, kind: str, rig_id: int, dataset_ids: li
     return job.id, True
 
 
-def _run(factory: sessionmaker[Session], job_ids: list[int], say: Callable[[str], None]) -> dict[int, str]:
+def _run(factory: sessionmaker[Session], settings: Settings, job_ids: list[int], say: Callable[[str], None]) -> dict[int, str]:
+    """Run the jobs one after the other as a worker does: each in a process forked from this one
+    (the kinds prepared here first), with its heartbeat, its time limit and a cancel that ends it."""
+    prepare_kinds()  # once per process: a no-op after the first call's work is done
+
+    def job_factory() -> sessionmaker[Session]:
+        return make_session_factory(make_engine(settings.database_url, busy_timeout_s=settings.sqlite_busy_timeout_s))
 
     out = {}
     for k, jid in enumerate(job_ids):
-        outcome = execute_job(factory, jid, worker_id="ddfs-demo", heartbeat_s=None)
+        outcome = execute_job(factory, jid, worker_id=f"{socket.gethostname()}:{os.getpid()}:demo", heartbeat_s=settings.heartbeat_s,
+                              job_factory=job_factory)
         with session_scope(factory, write=True) as s:
             job = job_repo.get(s, jid)
             out[jid] = job.status
@@ -256,7 +269,7 @@ def run_demo(*, settings: Settings, factory: sessionmaker[Session], run_jobs: bo
     say(f"{summary.jobs_created} job(s) submitted, {summary.jobs_found} found from an earlier run")
 
     if run_jobs:
-        _run_jobs(factory, rig_id, job_ids, modal_jobs, backend, summary, say)
+        _run_jobs(factory, settings, rig_id, job_ids, modal_jobs, backend, summary, say)
     else:
         summary.notes.append("jobs queued only; model_update is submitted by a run that executes the jobs (it needs their modes)")
     summary.elapsed_s = time.monotonic() - started
@@ -317,19 +330,19 @@ def _submit_jobs(factory: sessionmaker[Session], rig_id: int, uploaded: list[tup
     return job_ids, modal_jobs
 
 
-def _run_jobs(factory: sessionmaker[Session], rig_id: int, job_ids: list[int], modal_jobs: list[tuple[int, float, float, dict[str, str]]],
+def _run_jobs(factory: sessionmaker[Session], settings: Settings, rig_id: int, job_ids: list[int], modal_jobs: list[tuple[int, float, float, dict[str, str]]],
               backend: str, summary: DemoSummary, say: Callable[[str], None]) -> None:
     """Run the submitted jobs, then model_update on the modes they found and modal_compare;
     the jobs' final states counted in ``summary.job_status``."""
-    status = _run(factory, job_ids, say)
+    status = _run(factory, settings, job_ids, say)
     targets = _targets(factory, modal_jobs)
     if targets:
         with session_scope(factory, write=True) as s:
             jid = summary.job(_find_or_submit(s, kind="model_update", rig_id=rig_id, dataset_ids=[],
                                               params={"targets": targets, "n_starts": 4}, backend=backend))
-        status.update(_run(factory, [jid], say))
+        status.update(_run(factory, settings, [jid], say))
     compare = _modal_compare(factory, rig_id, modal_jobs, backend, summary)
     if compare is not None:
-        status.update(_run(factory, [compare], say))
+        status.update(_run(factory, settings, [compare], say))
     for st in status.values():
         summary.job_status[st] = summary.job_status.get(st, 0) + 1
