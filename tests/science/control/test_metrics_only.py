@@ -8,7 +8,7 @@ import pytest
 from ddfs.science import control
 from ddfs.science.control.error_sources import ErrorSources, GuidewayPitch, LeadError
 from ddfs.science.control.plant import SensorModel
-from ddfs.science.control.simulation import METRICS_CHUNK
+from ddfs.science.control.simulation import DRIVE_METRICS, METRICS_CHUNK
 from tests.tolerances import CONTROL_METRICS_SUM_RTOL
 
 DT = control.CONTROL_PERIOD_S
@@ -73,3 +73,24 @@ def test_a_run_in_pieces_continues_exactly_from_where_the_last_piece_ended(rig):
     for name in ("state", "force", "current", "sliding", "scales"):
         assert np.array_equal(np.concatenate([getattr(first, name), getattr(second, name)]), getattr(whole, name))
     assert np.array_equal(second.work_end, whole.work_end)
+
+
+@pytest.mark.parametrize("name", ["pid", "ccsmc"])
+def test_the_drive_metrics_agree_to_the_bit_and_with_the_traces(rig, name):
+    # issue 28's tuner bounds the current a drive is asked for and keeps the SMC inside its layer
+    r = rig.with_changes(X_g=0.1, Z_g=0.15)
+    plant = control.build_plant(r, current_time_constant_s=2e-4, current_limit_a=0.05)
+    law = control.design(name, r, dt=DT)
+    full = control.simulate(plant, law, TRAJ)
+    only = control.simulate_metrics(plant, law, TRAJ, drives=True)
+    assert list(only) == list(control.METRICS) + list(DRIVE_METRICS)
+    assert only == full.metrics(drives=True)
+    demanded = np.abs(full.force) / plant.force_per_amp[:, None]
+    assert [only["current_peak_y1"], only["current_peak_y2"]] == demanded.max(axis=1).tolist()
+    assert only["current_peak_y1"] > 0.05  # the limit clips the command, not the demand
+    command = full.command
+    assert np.abs(command).max() <= 0.05
+    for i, key in enumerate(("current_rms_y1", "current_rms_y2")):
+        assert only[key] == pytest.approx(np.sqrt(np.mean(command[i] ** 2)), rel=CONTROL_METRICS_SUM_RTOL)
+    ratio = (np.abs(full.sliding) / law.phi[:, None]).max() if name == "ccsmc" else 0.0
+    assert only["sliding_ratio_max"] == ratio

@@ -31,11 +31,17 @@ from .plant import SENSORS, Plant, build_plant
 from .trajectory import Trajectory
 
 __all__ = ["SimulationResult", "DivergenceError", "simulate", "simulate_metrics", "run", "closed_loop_matrix",
-           "spectral_radius", "high_frequency_rms", "METRICS", "METRICS_CHUNK"]
+           "spectral_radius", "high_frequency_rms", "METRICS", "DRIVE_METRICS", "METRICS_CHUNK"]
 
 #: Metric names of :meth:`SimulationResult.metrics`, all in m or rad.
 METRICS = ("tracking_max_y1", "tracking_max_y2", "tracking_avg_y1", "tracking_avg_y2", "sync_max", "sync_avg",
            "pitch_max")
+
+#: What the drives and the sliding layer did (``drives=True``): the largest current each drive was
+#: asked for, |F_i| / (2 pi k_t / lead) before the current limit clips it (A); the RMS of the
+#: current command after the limit (A); the largest |S_j| / phi_j of an SMC with tanh switching
+#: (1: the sliding variables left the boundary layer of eq. 28; 0 for the other laws).
+DRIVE_METRICS = ("current_peak_y1", "current_peak_y2", "current_rms_y1", "current_rms_y2", "sliding_ratio_max")
 
 #: Steps per piece of the metrics' sums and of a metrics-only run (0.8 s at 10 kHz; the buffers
 #: of a piece, 8192 x 19 doubles, stay in the second-level cache).
@@ -79,6 +85,12 @@ class SimulationResult:
     current: np.ndarray
     sliding: np.ndarray
     info: dict = field(default_factory=dict)
+    #: (2, n) current command after the limit, A (``current`` unless a current loop lags it)
+    command: np.ndarray | None = None
+
+    @property
+    def _command(self) -> np.ndarray:
+        return self.current if self.command is None else self.command
 
     @property
     def q(self) -> np.ndarray:
@@ -128,14 +140,18 @@ class SimulationResult:
         corner_map = dict(corners) if corners is not None else default_corners(rig)
         return {name: point_matrix(rig, p, model=self.plant.model) @ self.q for name, p in corner_map.items()}
 
-    def metrics(self) -> dict[str, float]:
-        """:data:`METRICS`, summed piece by piece (module docstring)."""
+    def metrics(self, *, drives: bool = False) -> dict[str, float]:
+        """:data:`METRICS` (and :data:`DRIVE_METRICS` with ``drives``), summed piece by piece
+        (module docstring)."""
         acc = _Metrics()
+        drive = _DriveMetrics(self.plant, self.law) if drives else None
         pitch = self.theta_gx
         for k0 in range(0, self.time.size, METRICS_CHUNK):
             piece = slice(k0, k0 + METRICS_CHUNK)
             acc.add(self.scales[:, piece], self.reference[:, piece], pitch[piece])
-        return acc.result()
+            if drive is not None:
+                drive.add(self.force[:, piece].T, self._command[:, piece].T, self.sliding[:, piece].T)
+        return {**acc.result(), **(drive.result() if drive is not None else {})}
 
     def channels(self) -> dict[str, np.ndarray]:
         """The run as ``sync_error`` dataset channels (SI): time, y1_ref, y1, y2_ref, y2, theta_gx, ..."""
@@ -167,6 +183,33 @@ class _Metrics:
         return {"tracking_max_y1": float(m[0]), "tracking_max_y2": float(m[1]),
                 "tracking_avg_y1": s[0] / n, "tracking_avg_y2": s[1] / n,
                 "sync_max": float(m[2]), "sync_avg": s[2] / n, "pitch_max": float(m[3])}
+
+
+class _DriveMetrics:
+    """Running maxima and sums of :data:`DRIVE_METRICS`, fed one piece at a time (time-major)."""
+
+    def __init__(self, plant: Plant, law: ControlLaw):
+        self.per_amp = 1.0 / plant.force_per_amp
+        self.inv_phi = 1.0 / np.asarray(law.phi, dtype=float) if law.switching == "tanh" else None
+        self.n = 0
+        self.peak = np.zeros(2)
+        self.square = [0.0, 0.0]
+        self.sliding = 0.0
+
+    def add(self, force: np.ndarray, command: np.ndarray, sliding: np.ndarray) -> None:
+        """``force`` (m, 2) demanded, ``command`` (m, 2) after the limit, ``sliding`` (m, n_s)."""
+        for i in range(2):
+            self.peak[i] = max(self.peak[i], float(np.abs(force[:, i]).max()) * self.per_amp[i])
+            c = np.ascontiguousarray(command[:, i])  # the same layout in both modes: the same sum to the bit
+            self.square[i] += float(np.sum(c * c))
+        if self.inv_phi is not None and sliding.shape[1]:
+            self.sliding = max(self.sliding, float((np.abs(sliding) * self.inv_phi).max()))
+        self.n += force.shape[0]
+
+    def result(self) -> dict[str, float]:
+        return {"current_peak_y1": float(self.peak[0]), "current_peak_y2": float(self.peak[1]),
+                "current_rms_y1": float(np.sqrt(self.square[0] / self.n)),
+                "current_rms_y2": float(np.sqrt(self.square[1] / self.n)), "sliding_ratio_max": self.sliding}
 
 
 def _initial_state(plant: Plant, r0: np.ndarray) -> np.ndarray:
@@ -268,7 +311,7 @@ def simulate(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng: np.r
     current = state[2 * plant.n_dof:] if plant.has_current_state else out.current.T
     return SimulationResult(plant=plant, law=law, trajectory=trajectory, time=trajectory.time, reference=trajectory.position.copy(),
                             state=state, scales=out.scales.T, force=out.force.T, current=current, sliding=out.sliding.T,
-                            info={"sensors": list(SENSORS)})
+                            info={"sensors": list(SENSORS)}, command=out.current.T)
 
 
 def _check_done(done: int, n: int, plant: Plant, law: ControlLaw, design_rig, gains) -> None:
@@ -284,12 +327,12 @@ def _check_done(done: int, n: int, plant: Plant, law: ControlLaw, design_rig, ga
 
 def simulate_metrics(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, rng: np.random.Generator | None = None,
                      design_rig: RigParameters | None = None, gains: Mapping | None = None,
-                     initial_state: np.ndarray | None = None) -> dict[str, float]:
-    """``simulate(...).metrics()`` to the bit, without full-rate outputs: the loop runs
+                     initial_state: np.ndarray | None = None, drives: bool = False) -> dict[str, float]:
+    """``simulate(...).metrics(drives=drives)`` to the bit, without full-rate outputs: the loop runs
     :data:`METRICS_CHUNK` steps at a time into buffers of that length, each piece continuing
     from the working vector the last one ended with, and the metrics take each piece as it
     comes (module docstring). For studies and tuning, which need the numbers and not the traces.
-    Arguments and errors as :func:`simulate`."""
+    Arguments and errors as :func:`simulate`; ``drives`` adds :data:`DRIVE_METRICS`."""
     args, _ = loop_arguments(plant, law, trajectory, rng=rng, initial_state=initial_state, allocate=False)
     n = trajectory.n_steps
     buffers = outputs(min(n, METRICS_CHUNK), law.n_sliding)
@@ -297,6 +340,7 @@ def simulate_metrics(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, r
     pitch_row = plant.dofs.index("theta_gx") if "theta_gx" in plant.dofs else None
     reference = trajectory.position
     acc, work = _Metrics(), args.work
+    drive = _DriveMetrics(plant, law) if drives else None
     for k0 in range(0, n, METRICS_CHUNK):
         m = min(METRICS_CHUNK, n - k0)
         piece = args._replace(work=work, reference=_read_only(np.ascontiguousarray(args.reference[:, k0:k0 + m])),
@@ -310,8 +354,10 @@ def simulate_metrics(plant: Plant, law: ControlLaw, trajectory: Trajectory, *, r
         if guide.active:
             pitch = pitch + guide.at(0.5 * (scales[0] + scales[1]))
         acc.add(scales, reference[:, k0:k0 + m], pitch)
+        if drive is not None:
+            drive.add(out.force, out.current, out.sliding)
         work = out.work_end.copy()
-    return acc.result()
+    return {**acc.result(), **(drive.result() if drive is not None else {})}
 
 
 def run(plant_rig: RigParameters, *, controller: str = "ccsmc", design_rig: RigParameters | None = None,
