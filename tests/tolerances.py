@@ -155,6 +155,7 @@ CONTROL_SIMD_ULP = 2.0          # the compiled loop's vectorised tanh / exp agai
 CONTROL_SIMD_MATVEC_RTOL = 1e-14  # its matrix-vector product against numpy's (another summation order)
 CONTROL_REACH_RTOL = 1e-12      # the Stribeck skip's reach against its definition: two logarithms' rounding, times p ~ 40
 CONTROL_METRICS_SUM_RTOL = 1e-12  # issue 28: metrics summed in pieces of 8192 steps against numpy's pairwise mean of the whole trace (1e5 terms, ~1e-16 each)
+TUNE_OPTIMUM_RTOL = 0.01        # issue 28: the tuner's gain against the optimum the transfer function gives (the issue's 1 %)
 
 # --- identification on real records (issue 12) ------------------------------------------
 IDENT_FREQUENCY_RTOL = 0.005         # issue 12: modes reported within 0.5 % in frequency ...
