@@ -19,7 +19,7 @@ from ddfs.storage.models import Job
 from tests.jobs import fault_kinds
 
 BUILT_IN = {"frf_estimate", "friction_fit", "mass_identify", "modal_analysis", "modal_compare", "modal_extract", "model_update",
-            "simulate", "sync_compare", "pitch_study", "controller_compare"}
+            "simulate", "sync_compare", "pitch_study", "controller_compare", "controller_tune"}
 
 
 def _quantities(schema: dict) -> dict[str, str]:
@@ -88,4 +88,4 @@ def test_every_stored_result_of_the_demo_validates_and_draws(tmp_path):
             assert views.figures or views.tables, job.kind
             seen.add(job.kind)
     engine.dispose()
-    assert BUILT_IN - {"modal_compare", "simulate"} <= seen  # the demo runs every kind but these two
+    assert BUILT_IN - {"modal_compare", "simulate", "controller_tune"} <= seen  # the demo runs every kind but these three

@@ -152,6 +152,26 @@ class ComparisonRowOut(ApiModel):
     unpaired_reason: str | None = Field(default=None, description='Why the measured mode has no model mode (None when paired).')
 
 
+class ConfigMetrics(ApiModel):
+    """A configuration's run under one gain set; None: not simulated (unstable) or diverged."""
+    sync_max: float | None = Field(json_schema_extra={'unit': 'm'})
+    tracking_max: float | None = Field(description='The worse axis.', json_schema_extra={'unit': 'm'})
+    current_peak: float | None = Field(description='Largest current either drive was asked for.', json_schema_extra={'unit': 'A'})
+    current_rms: float | None = Field(description="RMS of both drives' current commands.", json_schema_extra={'unit': 'A'})
+    sliding_ratio: float | None = Field(description='max |S| / phi (SMC with tanh; 0 otherwise).', json_schema_extra={'unit': ''})
+    decay_rate: float | None = Field(description='-ln(spectral radius) / dt of the linearised loop.', json_schema_extra={'unit': '1/s'})
+    ran: bool
+    active: list[str] = Field(description='Constraints violated here: tracking, current, stability, sliding_layer.')
+    violations: dict[str, float | None] = Field(description='Relative violation of each active constraint.')
+
+
+class ConfigRow(ApiModel):
+    X_g: float = Field(json_schema_extra={'unit': 'm'})
+    Z_g: float = Field(json_schema_extra={'unit': 'm'})
+    default: ConfigMetrics
+    tuned: ConfigMetrics
+
+
 class Configuration(ApiModel):
     X_g: float = Field(json_schema_extra={'unit': 'm'})
     Z_g: float = Field(json_schema_extra={'unit': 'm'})
@@ -162,6 +182,13 @@ class ConfigurationOut(ApiModel):
     X_g: float = Field(json_schema_extra={'unit': 'm'})
     n_modes: int
     sources: list[dict[str, Any]]
+
+
+class Constraints(ApiModel):
+    tracking_limit_m: float = Field(json_schema_extra={'unit': 'm'})
+    current_limit_a: float = Field(json_schema_extra={'unit': 'A'})
+    min_decay_rate: float = Field(json_schema_extra={'unit': '1/s'})
+    sliding_limit: float = Field(json_schema_extra={'unit': ''})
 
 
 class ControllerCompareResult(ApiModel):
@@ -184,6 +211,31 @@ class ControllerRow(ApiModel):
     pitch_max: float = Field(json_schema_extra={'unit': 'rad'})
     spectral_radius: float = Field(json_schema_extra={'unit': ''})
     gains: dict[str, float | str]
+
+
+class ControllerTuneResult(ApiModel):
+    provenance: Provenance | None = None
+    output_dataset_ids: list[int] | None = None
+    controller: str
+    objective: Literal['sync_max', 'tracking_max']
+    model: str
+    dt_s: float = Field(json_schema_extra={'unit': 's'})
+    duration_s: float = Field(json_schema_extra={'unit': 's'})
+    trajectory: dict[str, Any]
+    gains: list[GainOut]
+    tuned_gains: dict[str, float | str] = Field(description="The whole gain set to run with (simulate's params.gains).")
+    default_gains: dict[str, float | str]
+    improvement: float | None = Field(description='Default worst-case objective / tuned.', json_schema_extra={'unit': ''})
+    default_worst: Worst
+    tuned_worst: Worst
+    configurations: list[ConfigRow]
+    constraints: Constraints
+    pareto: list[ParetoFront]
+    population: list[PopulationPoint]
+    sensitivity: list[SensitivityRow]
+    design_model: DesignModelOut
+    export: GainExport
+    optimiser: Optimiser
 
 
 class DatasetOut(ApiModel):
@@ -215,6 +267,11 @@ class DatasetPatch(ApiModel):
     rig_id: int | None = None
 
 
+class DesignModelOut(ApiModel):
+    plant: Literal['rig', 'design_model'] = Field(description='What the gains were tuned against.')
+    values: list[ModelValue]
+
+
 class ErrorSummary(ApiModel):
     model: str
     revision: int | str | None
@@ -224,6 +281,15 @@ class ErrorSummary(ApiModel):
     unpaired: int
     fitted: bool | None = None
     stage: str | None = Field(default=None, description='Prediction summaries: before or after updating.')
+
+
+class ExportRow(ApiModel):
+    """One line of the gain export (docs/controller-tuning.md)."""
+    parameter: str
+    value: float | str
+    unit: str
+    group: Literal['gain', 'option', 'sampling', 'limit', 'design_model']
+    description: str
 
 
 class ExtractedModeOut(ApiModel):
@@ -349,6 +415,23 @@ class FrictionSide(ApiModel):
     warnings: list[str]
 
 
+class GainExport(ApiModel):
+    controller: str
+    dt_s: float = Field(json_schema_extra={'unit': 's'})
+    parameters: list[ExportRow]
+
+
+class GainOut(ApiModel):
+    name: str
+    value: float | str = Field(description="The tuned value (in ``unit``), or the option's choice.")
+    default: float | str
+    unit: str
+    tuned: bool
+    lower: float | None = Field(default=None, description='Search range, low end (tuned gains).')
+    upper: float | None = Field(default=None, description='Search range, high end (tuned gains).')
+    description: str
+
+
 class HTTPValidationError(ApiModel):
     detail: list[ValidationError] | None = None
 
@@ -417,6 +500,30 @@ class JobOut_controller_compare(ApiModel):
     progress: float | None = Field(description='0 to 1.')
     message: str | None
     result: ControllerCompareResult | None = None
+    result_unchecked: dict[str, Any] | None = Field(default=None, description="A stored result that does not match its kind's current result model (written by an older version); null otherwise. The pages do not draw it.")
+    result_problem: str | None = Field(default=None, description='Why result_unchecked is set.')
+    error: str | None
+    traceback: str | None
+    rig_id: int | None
+    rig_revision: int | None
+    dataset_ids: list[int]
+    output_dataset_ids: list[int]
+    params: dict[str, Any]
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    attempts: int
+    cancel_requested: bool
+    code_version: str | None
+
+
+class JobOut_controller_tune(ApiModel):
+    id: int
+    kind: Literal['controller_tune']
+    status: str = Field(description='queued, running, succeeded, failed or cancelled.')
+    progress: float | None = Field(description='0 to 1.')
+    message: str | None
+    result: ControllerTuneResult | None = None
     result_unchecked: dict[str, Any] | None = Field(default=None, description="A stored result that does not match its kind's current result model (written by an older version); null otherwise. The pages do not draw it.")
     result_problem: str | None = Field(default=None, description='Why result_unchecked is set.')
     error: str | None
@@ -844,6 +951,27 @@ class ModelUpdateResult(ApiModel):
     targets: list[TargetOut]
 
 
+class ModelValue(ApiModel):
+    """One number of the design model and where it came from."""
+    parameter: str
+    value: float
+    unit: str = Field(description="The value's SI unit ('' dimensionless).")
+    source: str
+    stderr: float | None = Field(default=None, description="Standard error, in the value's unit, where the source gives one.")
+
+
+class Optimiser(ApiModel):
+    method: str
+    seed: int
+    popsize: int
+    maxiter: int
+    generations: int
+    gain_sets: int = Field(description='Gain sets evaluated (the default, the population, the sensitivity).')
+    runs: int = Field(description='Closed-loop runs (gain sets x configurations).')
+    converged: bool
+    message: str
+
+
 class OrderOut(ApiModel):
     order: int = Field(description='LSCF model order (denominator degree).')
     poles: list[PoleOut]
@@ -926,6 +1054,19 @@ class ParameterUncertainty(ApiModel):
     relative_per_percent: float | None = Field(description='Relative change caused by a 1 % frequency error.', json_schema_extra={'unit': ''})
 
 
+class ParetoFront(ApiModel):
+    against: Literal['tracking_max', 'current_rms']
+    unit: str
+    points: list[ParetoPoint] = Field(description='Feasible gain sets no other feasible set beats on both.')
+
+
+class ParetoPoint(ApiModel):
+    index: int
+    sync_max: float = Field(json_schema_extra={'unit': 'm'})
+    other: float = Field(description='tracking_max (m) or current_rms (A), as the front says.')
+    gains: dict[str, float]
+
+
 class PitchMeasurement(ApiModel):
     'One pitch_error dataset: its configuration and its max |theta_gx| (Table 5\'s "experiment").'
     dataset_id: int
@@ -956,6 +1097,15 @@ class PoleOut(ApiModel):
     stable_frequency: bool
     stable_damping: bool
     stable_shape: bool
+
+
+class PopulationPoint(ApiModel):
+    """One evaluated gain set's worst cases (the Pareto figures' cloud)."""
+    index: int = Field(description='Order of evaluation (0: the first after the default gains).')
+    sync_max: float | None = Field(json_schema_extra={'unit': 'm'})
+    tracking_max: float | None = Field(json_schema_extra={'unit': 'm'})
+    current_rms: float | None = Field(json_schema_extra={'unit': 'A'})
+    feasible: bool
 
 
 class PredictionOut(ApiModel):
@@ -1073,6 +1223,17 @@ class SelectedPole(ApiModel):
     order: int | None = Field(description='Model order the pole was taken from (None for peak picking).')
     frequency_hz: float = Field(json_schema_extra={'unit': 'Hz'})
     damping_ratio: float = Field(json_schema_extra={'unit': ''})
+
+
+class SensitivityRow(ApiModel):
+    gain: str
+    value: float = Field(description="The tuned value, in the gain's unit.")
+    unit: str
+    step: float = Field(description='Central-difference step in ln g.', json_schema_extra={'unit': ''})
+    objective_minus: float | None = Field(description='Objective at g e^-step (None: infeasible).', json_schema_extra={'unit': 'm'})
+    objective_plus: float | None = Field(description='Objective at g e^+step.', json_schema_extra={'unit': 'm'})
+    derivative: float | None = Field(description='d objective / d ln g.', json_schema_extra={'unit': 'm'})
+    feasible: bool
 
 
 class Series(ApiModel):
@@ -1323,7 +1484,16 @@ class WeakParameter(ApiModel):
     reason: str
 
 
-JOB_KINDS = ('controller_compare', 'frf_estimate', 'friction_fit', 'mass_identify', 'modal_analysis', 'modal_compare', 'modal_extract', 'model_update', 'pitch_study', 'simulate', 'sync_compare',)
+class Worst(ApiModel):
+    """Worst cases over the envelope."""
+    sync_max: float | None = Field(json_schema_extra={'unit': 'm'})
+    tracking_max: float | None = Field(json_schema_extra={'unit': 'm'})
+    current_peak: float | None = Field(json_schema_extra={'unit': 'A'})
+    current_rms: float | None = Field(json_schema_extra={'unit': 'A'})
+    feasible: bool
+
+
+JOB_KINDS = ('controller_compare', 'controller_tune', 'frf_estimate', 'friction_fit', 'mass_identify', 'modal_analysis', 'modal_compare', 'modal_extract', 'model_update', 'pitch_study', 'simulate', 'sync_compare',)
 
 
 def _job_tag(value: Any) -> str:
@@ -1333,6 +1503,7 @@ def _job_tag(value: Any) -> str:
 
 JobOut = Annotated[Union[
     Annotated[JobOut_controller_compare, Tag('controller_compare')],
+    Annotated[JobOut_controller_tune, Tag('controller_tune')],
     Annotated[JobOut_frf_estimate, Tag('frf_estimate')],
     Annotated[JobOut_friction_fit, Tag('friction_fit')],
     Annotated[JobOut_mass_identify, Tag('mass_identify')],
@@ -1349,6 +1520,7 @@ JobOut = Annotated[Union[
 
 RESULT_MODELS: dict[str, type[ApiModel]] = {
     'controller_compare': ControllerCompareResult,
+    'controller_tune': ControllerTuneResult,
     'frf_estimate': FrfEstimateResult,
     'friction_fit': FrictionFitResult,
     'mass_identify': MassIdentifyResult,
@@ -1363,5 +1535,5 @@ RESULT_MODELS: dict[str, type[ApiModel]] = {
 """The result model of each job kind."""
 
 
-for _model in (Action, Alternative, AxisCounts, AxisForces, AxisMassIntervals, AxisMassOut, AxisMasses, BandOut, CaseOut, ChannelData, ChannelOut, Choice, Column, ColumnOut, ComparisonRowOut, Configuration, ConfigurationOut, ControllerCompareResult, ControllerRow, DatasetOut, DatasetPatch, ErrorSummary, ExtractedModeOut, Figure, FrfEstimateResult, FrfFitOut, FrfOverlay, FrictionAxis, FrictionFitResult, FrictionPoints, FrictionSide, HTTPValidationError, Health, HitOut, Identifiability, ImportProblem, ImportProposal, JobOut_controller_compare, JobOut_frf_estimate, JobOut_friction_fit, JobOut_mass_identify, JobOut_modal_analysis, JobOut_modal_compare, JobOut_modal_extract, JobOut_model_update, JobOut_pitch_study, JobOut_simulate, JobOut_sync_compare, JobOut_unregistered, JobSubmit, Link, Login, MassIdentifyResult, MassPoints, Metrics, ModalAnalysisResult, ModalCompareResult, ModalExtractResult, ModeOut, ModeQualityOut, ModelUpdateResult, OrderOut, OverlayModel, JobPage, DatasetOutPage, RecipeOutPage, RigOutPage, PairedConfiguration, PairedMode, PairingOut, ParameterUncertainty, PitchMeasurement, PitchStudyResult, PoleOut, PredictionOut, PrincipalOut, ProposedColumn, Provenance, RecipeCreate, RecipeOut, RecipePatch, RecipeRevisionOut, Refetch, RigCreate, RigOut, RigPatch, RigRevisionOut, SelectedPole, Series, ShapeMac, SimulateResult, StabilisationOut, StabilityCriteriaOut, StribeckIntervals, StribeckValues, SyncCompareResult, SyncRow, SyncTrace, Table, Table3Row, Table5Row, TargetOut, TokenCreate, TokenCreated, TokenOut, TrendOut, TrendPoint, Unidentifiable, UserCreate, UserOut, ValidationError, Views, WeakParameter):
+for _model in (Action, Alternative, AxisCounts, AxisForces, AxisMassIntervals, AxisMassOut, AxisMasses, BandOut, CaseOut, ChannelData, ChannelOut, Choice, Column, ColumnOut, ComparisonRowOut, ConfigMetrics, ConfigRow, Configuration, ConfigurationOut, Constraints, ControllerCompareResult, ControllerRow, ControllerTuneResult, DatasetOut, DatasetPatch, DesignModelOut, ErrorSummary, ExportRow, ExtractedModeOut, Figure, FrfEstimateResult, FrfFitOut, FrfOverlay, FrictionAxis, FrictionFitResult, FrictionPoints, FrictionSide, GainExport, GainOut, HTTPValidationError, Health, HitOut, Identifiability, ImportProblem, ImportProposal, JobOut_controller_compare, JobOut_controller_tune, JobOut_frf_estimate, JobOut_friction_fit, JobOut_mass_identify, JobOut_modal_analysis, JobOut_modal_compare, JobOut_modal_extract, JobOut_model_update, JobOut_pitch_study, JobOut_simulate, JobOut_sync_compare, JobOut_unregistered, JobSubmit, Link, Login, MassIdentifyResult, MassPoints, Metrics, ModalAnalysisResult, ModalCompareResult, ModalExtractResult, ModeOut, ModeQualityOut, ModelUpdateResult, ModelValue, Optimiser, OrderOut, OverlayModel, JobPage, DatasetOutPage, RecipeOutPage, RigOutPage, PairedConfiguration, PairedMode, PairingOut, ParameterUncertainty, ParetoFront, ParetoPoint, PitchMeasurement, PitchStudyResult, PoleOut, PopulationPoint, PredictionOut, PrincipalOut, ProposedColumn, Provenance, RecipeCreate, RecipeOut, RecipePatch, RecipeRevisionOut, Refetch, RigCreate, RigOut, RigPatch, RigRevisionOut, SelectedPole, SensitivityRow, Series, ShapeMac, SimulateResult, StabilisationOut, StabilityCriteriaOut, StribeckIntervals, StribeckValues, SyncCompareResult, SyncRow, SyncTrace, Table, Table3Row, Table5Row, TargetOut, TokenCreate, TokenCreated, TokenOut, TrendOut, TrendPoint, Unidentifiable, UserCreate, UserOut, ValidationError, Views, WeakParameter, Worst):
     _model.model_rebuild()

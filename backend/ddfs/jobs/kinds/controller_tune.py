@@ -1,0 +1,466 @@
+"""``controller_tune``: the gains of a controller tuned over an envelope of centre-of-gravity
+configurations (issue 28), on a design model built from the bench's identification.
+
+Science: :mod:`ddfs.science.control.tuning` (differential evolution on metrics-only closed-loop
+runs) and :mod:`ddfs.science.control.design_model` (the design rig from a rig revision, a
+``friction_fit`` and a ``mass_identify`` result, with the provenance of every number).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import Field, ValidationError, model_validator
+
+from ddfs.jobs.context import JobContext, JobInputError, JobOutput
+from ddfs.jobs.kinds import _simulation as sim
+from ddfs.jobs.kinds.friction_fit import FrictionFitResult
+from ddfs.jobs.kinds.mass_identify import MassIdentifyResult
+from ddfs.jobs.registry import Cost, JobKind, Params, register
+from ddfs.jobs.results import Result, ResultPart, unit
+from ddfs.science.control.controllers import CONTROLLERS
+from ddfs.science.control.design_model import DesignModel, DesignModelError, design_model
+from ddfs.science.control.simulation import METRICS_CHUNK
+from ddfs.science.control.studies import available_cores, fixed_gains
+from ddfs.science.control.tuning import (COMMAND_RANGE_V, OBJECTIVES, TuneError, TuneProblem, TuneResult,
+                                         current_limit_of, pareto_front, tune)
+from ddfs.science.identification.mass import implied_nut_masses
+from ddfs.science.rig import RigParameters
+
+#: Evaluated gain sets drawn in the population cloud at most (every front point is kept).
+MAX_POPULATION_POINTS = 3000
+
+
+def _numeric_gains(controller: str) -> list[str]:
+    return [g.name for g in CONTROLLERS[controller].gains]
+
+
+class DesignModelParams(Params):
+    """The controller's design model from the bench's identification (module docstring of
+    :mod:`ddfs.science.control.design_model`)."""
+
+    rig_revision: int | None = Field(None, ge=1, le=2**31 - 1, description="Revision of the job's rig the model starts "
+                                     "from, e.g. the one a model_update was applied as (default: the revision the job runs on).")
+    friction_fit_job_id: int | None = Field(None, ge=1, le=2**63 - 1, description="A succeeded friction_fit job: each axis's eq. 20 parameters.")
+    mass_identify_job_id: int | None = Field(None, ge=1, le=2**63 - 1, description="A succeeded mass_identify job: the nut-side masses "
+                                             "m_y1, m_y2 (eq. 21's masses less the stage share and the reflected drive mass).")
+    plant: Literal["rig", "design_model"] = Field(
+        "rig", description="What the gains are tuned against: the job's rig as it is (e.g. the nominal preset), or the "
+        "identified design model itself.")
+
+
+class ControllerTuneParams(sim.LoopParams):
+    controller: sim.ControllerName = Field("ccsmc", description="pid, master_slave, cross_coupled, nccsmc or ccsmc.")
+    trajectory: sim.TrajectoryParams = Field(default_factory=sim.SinusoidParams,
+                                             description="Default: the paper's sinusoid, 200 mm peak at 100 mm/s.")
+    duration_s: float | None = Field(None, gt=0, le=60.0, description="Default: one sinusoid period, or the whole move.",
+                                     json_schema_extra=unit("s"))
+    X_g_values: list[float] | None = Field(None, min_length=1, max_length=10, description="The envelope's X_g (default 0, L/4, L/2).",
+                                           json_schema_extra=unit("m"))
+    Z_g_values: list[float] = Field([0.0, 0.15, 0.3], min_length=1, max_length=10, json_schema_extra=unit("m"))
+    tuned_gains: list[str] | None = Field(None, min_length=1, max_length=6,
+                                          description="Gains searched (default: every gain of the controller); the others stay "
+                                                      "at their defaults or at params.gains.")
+    bounds: dict[str, tuple[float, float]] | None = Field(
+        None, description="Search range (low, high) per tuned gain, in the gain's unit; default: the default / 4 to x 4.")
+    objective: Literal["sync_max", "tracking_max"] = Field(
+        "sync_max", description="Minimised: the worst case over the envelope of the maximum synchronous error |y2 - y1|, or "
+                                "of the worse axis's maximum tracking error.")
+    tracking_limit_m: float | None = Field(None, gt=0, le=1.0, description="Largest tracking error allowed at any configuration "
+                                           "(default: the default gains' worst case).", json_schema_extra=unit("m"))
+    current_limit_a: float | None = Field(None, gt=0, le=1e4, description=f"Each drive's current limit; the plant clips at it "
+                                          f"(default: Table 2's k_a times a {COMMAND_RANGE_V:g} V command).", json_schema_extra=unit("A"))
+    min_decay_rate: float = Field(0.5, ge=0, le=1e4, description="Stability margin: the linearised loop's slowest mode must "
+                                  "decay at least this fast, -ln(spectral radius) / dt.", json_schema_extra=unit("1/s"))
+    sliding_limit: float = Field(1.0, gt=0, le=100.0, description="SMC: largest max |S| / phi allowed (1: the sliding "
+                                 "variables stay inside the boundary layer of eq. 28).", json_schema_extra=unit(""))
+    seed: int = Field(0, ge=0, le=2**32 - 1, description="Seed of differential evolution (the same seed, the same result).")
+    popsize: int = Field(10, ge=2, le=50, description="Population per tuned gain.")
+    maxiter: int = Field(20, ge=1, le=200, description="Most generations.")
+    design_model: DesignModelParams | None = Field(None, description="Design the controller on the identified model "
+                                                   "(default: on the job's rig).")
+
+    @model_validator(mode="after")
+    def _check(self):
+        sim.check_gains(self.controller, self.gains)
+        if self.X_g is not None or self.Z_g is not None:
+            raise ValueError("a tuning sets X_g and Z_g by its envelope: use X_g_values and Z_g_values")
+        names = _numeric_gains(self.controller)
+        for name in self.tuned_gains or ():
+            if name not in names:
+                raise ValueError(f"tuned_gains: {name!r} is not a gain of {self.controller}; its gains are {names}")
+        tuned = self.tuned_gains or names
+        for name, (lo, hi) in (self.bounds or {}).items():
+            if name not in tuned:
+                raise ValueError(f"bounds: {name!r} is not a tuned gain ({tuned})")
+            if not (0 < lo < hi and math.isfinite(hi)):
+                raise ValueError(f"bounds of {name} must be 0 < low < high, got ({lo}, {hi})")
+        for name in tuned:
+            if isinstance((self.gains or {}).get(name), str):
+                raise ValueError(f"gains: {name} is tuned and must be a number")
+        return self
+
+    @property
+    def identification_job_ids(self) -> list[int]:
+        """The friction_fit and mass_identify jobs the runner loads (``JobKind.job_inputs``)."""
+        d = self.design_model
+        return [] if d is None else [j for j in (d.friction_fit_job_id, d.mass_identify_job_id) if j is not None]
+
+    @property
+    def design_revisions(self) -> list[int]:
+        """The rig revision the design model starts from (``JobKind.rig_revisions``)."""
+        d = self.design_model
+        return [] if d is None or d.rig_revision is None else [d.rig_revision]
+
+
+class ModelValue(ResultPart):
+    """One number of the design model and where it came from."""
+
+    parameter: str
+    value: float
+    unit: str = Field(description="The value's SI unit ('' dimensionless).")
+    source: str
+    stderr: float | None = Field(None, description="Standard error, in the value's unit, where the source gives one.")
+
+
+class DesignModelOut(ResultPart):
+    plant: Literal["rig", "design_model"] = Field(description="What the gains were tuned against.")
+    values: list[ModelValue]
+
+
+class GainOut(ResultPart):
+    name: str
+    value: float | str = Field(description="The tuned value (in ``unit``), or the option's choice.")
+    default: float | str
+    unit: str
+    tuned: bool
+    lower: float | None = Field(None, description="Search range, low end (tuned gains).")
+    upper: float | None = Field(None, description="Search range, high end (tuned gains).")
+    description: str
+
+
+class ConfigMetrics(ResultPart):
+    """A configuration's run under one gain set; None: not simulated (unstable) or diverged."""
+
+    sync_max: float | None = Field(json_schema_extra=unit("m"))
+    tracking_max: float | None = Field(description="The worse axis.", json_schema_extra=unit("m"))
+    current_peak: float | None = Field(description="Largest current either drive was asked for.", json_schema_extra=unit("A"))
+    current_rms: float | None = Field(description="RMS of both drives' current commands.", json_schema_extra=unit("A"))
+    sliding_ratio: float | None = Field(description="max |S| / phi (SMC with tanh; 0 otherwise).", json_schema_extra=unit(""))
+    decay_rate: float | None = Field(description="-ln(spectral radius) / dt of the linearised loop.", json_schema_extra=unit("1/s"))
+    ran: bool
+    active: list[str] = Field(description="Constraints violated here: tracking, current, stability, sliding_layer.")
+    violations: dict[str, float | None] = Field(description="Relative violation of each active constraint.")
+
+
+class ConfigRow(ResultPart):
+    X_g: float = Field(json_schema_extra=unit("m"))
+    Z_g: float = Field(json_schema_extra=unit("m"))
+    default: ConfigMetrics
+    tuned: ConfigMetrics
+
+
+class Worst(ResultPart):
+    """Worst cases over the envelope."""
+
+    sync_max: float | None = Field(json_schema_extra=unit("m"))
+    tracking_max: float | None = Field(json_schema_extra=unit("m"))
+    current_peak: float | None = Field(json_schema_extra=unit("A"))
+    current_rms: float | None = Field(json_schema_extra=unit("A"))
+    feasible: bool
+
+
+class PopulationPoint(ResultPart):
+    """One evaluated gain set's worst cases (the Pareto figures' cloud)."""
+
+    index: int = Field(description="Order of evaluation (0: the first after the default gains).")
+    sync_max: float | None = Field(json_schema_extra=unit("m"))
+    tracking_max: float | None = Field(json_schema_extra=unit("m"))
+    current_rms: float | None = Field(json_schema_extra=unit("A"))
+    feasible: bool
+
+
+class ParetoPoint(ResultPart):
+    index: int
+    sync_max: float = Field(json_schema_extra=unit("m"))
+    other: float = Field(description="tracking_max (m) or current_rms (A), as the front says.")
+    gains: dict[str, float]
+
+
+class ParetoFront(ResultPart):
+    against: Literal["tracking_max", "current_rms"]
+    unit: str
+    points: list[ParetoPoint] = Field(description="Feasible gain sets no other feasible set beats on both.")
+
+
+class SensitivityRow(ResultPart):
+    gain: str
+    value: float = Field(description="The tuned value, in the gain's unit.")
+    unit: str
+    step: float = Field(description="Central-difference step in ln g.", json_schema_extra=unit(""))
+    objective_minus: float | None = Field(description="Objective at g e^-step (None: infeasible).", json_schema_extra=unit("m"))
+    objective_plus: float | None = Field(description="Objective at g e^+step.", json_schema_extra=unit("m"))
+    derivative: float | None = Field(description="d objective / d ln g.", json_schema_extra=unit("m"))
+    feasible: bool
+
+
+class ExportRow(ResultPart):
+    """One line of the gain export (docs/controller-tuning.md)."""
+
+    parameter: str
+    value: float | str
+    unit: str
+    group: Literal["gain", "option", "sampling", "limit", "design_model"]
+    description: str
+
+
+class GainExport(ResultPart):
+    controller: str
+    dt_s: float = Field(json_schema_extra=unit("s"))
+    parameters: list[ExportRow]
+
+
+class Constraints(ResultPart):
+    tracking_limit_m: float = Field(json_schema_extra=unit("m"))
+    current_limit_a: float = Field(json_schema_extra=unit("A"))
+    min_decay_rate: float = Field(json_schema_extra=unit("1/s"))
+    sliding_limit: float = Field(json_schema_extra=unit(""))
+
+
+class Optimiser(ResultPart):
+    method: str
+    seed: int
+    popsize: int
+    maxiter: int
+    generations: int
+    gain_sets: int = Field(description="Gain sets evaluated (the default, the population, the sensitivity).")
+    runs: int = Field(description="Closed-loop runs (gain sets x configurations).")
+    converged: bool
+    message: str
+
+
+class ControllerTuneResult(Result):
+    controller: str
+    objective: Literal["sync_max", "tracking_max"]
+    model: str
+    dt_s: float = Field(json_schema_extra=unit("s"))
+    duration_s: float = Field(json_schema_extra=unit("s"))
+    trajectory: dict
+    gains: list[GainOut]
+    tuned_gains: dict[str, float | str] = Field(description="The whole gain set to run with (simulate's params.gains).")
+    default_gains: dict[str, float | str]
+    improvement: float | None = Field(description="Default worst-case objective / tuned.", json_schema_extra=unit(""))
+    default_worst: Worst
+    tuned_worst: Worst
+    configurations: list[ConfigRow]
+    constraints: Constraints
+    pareto: list[ParetoFront]
+    population: list[PopulationPoint]
+    sensitivity: list[SensitivityRow]
+    design_model: DesignModelOut
+    export: GainExport
+    optimiser: Optimiser
+
+
+# ------------------------------------------------------------------------------------
+# The design model from the job's inputs
+# ------------------------------------------------------------------------------------
+
+
+def _typed(ctx: JobContext, job_id: int, model, kind: str):
+    try:
+        return model.model_validate(ctx.job_results[job_id])
+    except (KeyError, ValidationError):
+        raise JobInputError(f"job {job_id} is not a {kind} result (design_model.{kind}_job_id)") from None
+
+
+def build_design_model(ctx: JobContext, d: DesignModelParams | None) -> DesignModel:
+    """The design rig of the job: the rig revision with the identified friction and nut masses."""
+    rig = ctx.rig
+    if rig is None:
+        raise JobInputError("controller_tune needs a rig (rig_id)")
+    revision = ctx.rig_revision
+    if d is not None and d.rig_revision is not None:
+        revision = d.rig_revision
+        if revision not in ctx.rig_revisions:
+            raise JobInputError(f"rig {ctx.rig_id} has no revision {revision}")
+        rig = ctx.rig_revisions[revision]
+    source = f"rig {ctx.rig_id} revision {revision}"
+    friction = stderr = masses = mass_se = None
+    f_source = m_source = None
+    if d is not None and d.friction_fit_job_id is not None:
+        fit = _typed(ctx, d.friction_fit_job_id, FrictionFitResult, "friction_fit")
+        missing = [a for a in ("y1", "y2") if a not in fit.axes]
+        if missing:
+            raise JobInputError(f"friction_fit job {d.friction_fit_job_id} has no axis {', '.join(missing)}")
+        friction = {a: {k: getattr(ax, k) for k in ("F_C", "F_S", "v_s", "delta", "F_v")} for a, ax in fit.axes.items()}
+        stderr = {a: ax.stderr.model_dump() for a, ax in fit.axes.items()}
+        f_source = f"friction_fit job {d.friction_fit_job_id}"
+        if any(ax.asymmetric for ax in fit.axes.values()):
+            f_source += " (positive-velocity set of an asymmetric fit)"
+    if d is not None and d.mass_identify_job_id is not None:
+        jid = d.mass_identify_job_id
+        mi = _typed(ctx, jid, MassIdentifyResult, "mass_identify")
+        if mi.m_y1 is None or mi.m_y2 is None:
+            raise JobInputError(f"mass_identify job {jid} identified {'y1' if mi.m_y1 is not None else 'y2' if mi.m_y2 is not None else 'no axis'} "
+                                "only; the design model needs both drives")
+        x_g = mi.X_g if mi.X_g is not None else rig.X_g
+        # eq. 21's mass less the stage share and the reflected drive mass of the revision the model starts from
+        nut = implied_nut_masses({"m_y1": mi.m_y1, "m_y2": mi.m_y2}, stage_share=rig.stage_shares(x_g),
+                                 reflected={a: rig.reflected_mass(a) for a in ("y1", "y2")})
+        masses = {"y1": nut["m_y1"], "y2": nut["m_y2"]}
+        mass_se = {"y1": mi.stderr.m_y1, "y2": mi.stderr.m_y2}
+        m_source = f"mass_identify job {jid} (eq. 21 mass less the stage share at X_g = {x_g:g} m and the reflected drive mass of {source})"
+    try:
+        return design_model(rig, rig_source=source, friction=friction, friction_stderr=stderr, friction_source=f_source,
+                            nut_masses=masses, nut_mass_stderr=mass_se, mass_source=m_source)
+    except DesignModelError as exc:
+        raise JobInputError(str(exc)) from None
+
+
+# ------------------------------------------------------------------------------------
+# The job
+# ------------------------------------------------------------------------------------
+
+
+def _num(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def _metrics(c) -> ConfigMetrics:
+    return ConfigMetrics(**{k: v for k, v in c.to_dict().items() if k not in ("X_g", "Z_g")})
+
+
+def _worst(e) -> Worst:
+    return Worst(**{k: _num(e.worst(k)) for k in ("sync_max", "tracking_max", "current_peak", "current_rms")}, feasible=e.feasible)
+
+
+def _gain_rows(controller: str, res: TuneResult, default: dict) -> list[GainOut]:
+    spec = CONTROLLERS[controller]
+    rows = []
+    for g in spec.gains:
+        lo, hi = res.bounds.get(g.name, (None, None))
+        rows.append(GainOut(name=g.name, value=res.tuned.gains[g.name], default=default[g.name], unit=g.unit,
+                            tuned=g.name in res.tuned_names, lower=lo, upper=hi, description=g.description))
+    for key in spec.options:
+        rows.append(GainOut(name=key, value=res.tuned.gains[key], default=default[key], unit="", tuned=False,
+                            description=f"option, one of {list(spec.options[key])}"))
+    return rows
+
+
+def _export(controller: str, dt: float, gains: dict, limit: float, model: DesignModel) -> GainExport:
+    spec = CONTROLLERS[controller]
+    rows = [ExportRow(parameter="dt", value=dt, unit="s", group="sampling", description="control period (sample time)")]
+    rows += [ExportRow(parameter=g.name, value=gains[g.name], unit=g.unit, group="gain", description=g.description) for g in spec.gains]
+    rows += [ExportRow(parameter=k, value=gains[k], unit="", group="option", description=f"one of {list(v)}")
+             for k, v in spec.options.items()]
+    rows.append(ExportRow(parameter="current_limit", value=limit, unit="A", group="limit", description="each drive's current limit"))
+    rows += [ExportRow(parameter=p.parameter, value=p.value, unit=p.unit, group="design_model", description=p.source)
+             for p in model.provenance]
+    return GainExport(controller=controller, dt_s=dt, parameters=rows)
+
+
+def _fronts(evaluations) -> list[ParetoFront]:
+    feasible = [i for i, e in enumerate(evaluations) if e.feasible]
+    out = []
+    for against, unit_name in (("tracking_max", "m"), ("current_rms", "A")):
+        pts = [(evaluations[i].worst("sync_max"), evaluations[i].worst(against)) for i in feasible]
+        front = [feasible[j] for j in pareto_front(pts)]
+        out.append(ParetoFront(against=against, unit=unit_name, points=[
+            ParetoPoint(index=i, sync_max=evaluations[i].worst("sync_max"), other=evaluations[i].worst(against),
+                        gains={k: v for k, v in evaluations[i].gains.items() if isinstance(v, float)}) for i in front]))
+    return out
+
+
+def _population(evaluations, fronts: list[ParetoFront]) -> list[PopulationPoint]:
+    keep = {p.index for f in fronts for p in f.points}
+    step = max(1, math.ceil(len(evaluations) / MAX_POPULATION_POINTS))
+    idx = sorted(keep | set(range(0, len(evaluations), step)))
+    return [PopulationPoint(index=i, sync_max=_num(evaluations[i].worst("sync_max")),
+                            tracking_max=_num(evaluations[i].worst("tracking_max")),
+                            current_rms=_num(evaluations[i].worst("current_rms")), feasible=evaluations[i].feasible) for i in idx]
+
+
+def run(ctx: JobContext) -> JobOutput:
+    p: ControllerTuneParams = ctx.params
+    model = build_design_model(ctx, p.design_model)
+    plant_base = model.rig if p.design_model is not None and p.design_model.plant == "design_model" else ctx.rig
+    with sim.science_errors():
+        plant_rig = plant_base.with_changes(**p.plant) if p.plant else plant_base
+        design_rig = model.rig.with_changes(**p.design) if p.design else model.rig
+    xs = list(p.X_g_values) if p.X_g_values is not None else [0.0, ctx.rig.L / 4, ctx.rig.L / 2]
+    configs = [(x, z) for z in p.Z_g_values for x in xs]
+    bad = [x for x in xs if abs(x) > ctx.rig.L / 2]
+    if bad:
+        raise JobInputError(f"X_g_values {bad} m are beyond L/2 = {ctx.rig.L / 2:g} m")
+    traj = sim.build_trajectory(p.trajectory, p.dt_s, p.duration_s)
+    try:
+        limit = p.current_limit_a if p.current_limit_a is not None else current_limit_of(plant_rig)
+    except TuneError as exc:
+        raise JobInputError(str(exc)) from None
+    sim.loop_ready()
+    problem = TuneProblem(controller=p.controller, plant_rig=plant_rig, design_rig=design_rig, trajectory=traj,
+                          configurations=configs, tuned=p.tuned_gains or _numeric_gains(p.controller), current_limit_a=limit,
+                          bounds=p.bounds, base_gains=p.gains, objective=p.objective, tracking_limit_m=p.tracking_limit_m,
+                          min_decay_rate=p.min_decay_rate, sliding_limit=p.sliding_limit, model=p.model,
+                          plant_options={"friction": p.friction, "current_time_constant_s": p.current_time_constant_s,
+                                         "sensors": p.noise.sensor_model()},
+                          errors=p.error_sources.sources(), noise_seed=p.noise.seed)
+    with sim.science_errors():
+        try:
+            res = tune(problem, seed=p.seed, popsize=p.popsize, maxiter=p.maxiter,
+                       progress=lambda done, budget, message: ctx.progress(min(done / budget, 0.99), message))
+        except TuneError as exc:
+            raise JobInputError(str(exc)) from None
+    default = res.default.gains
+    fronts = _fronts(res.evaluations)
+    n_sets = 1 + len(res.evaluations) + 2 * len(res.tuned_names)
+    ratio = res.default.objective / res.tuned.objective if res.tuned.objective > 0 and math.isfinite(res.default.objective) else None
+    result = ControllerTuneResult(
+        controller=p.controller, objective=p.objective, model=p.model, dt_s=traj.dt, duration_s=traj.n_steps * traj.dt,
+        trajectory=traj.description, gains=_gain_rows(p.controller, res, default), tuned_gains=res.tuned.gains,
+        default_gains=default, improvement=ratio, default_worst=_worst(res.default), tuned_worst=_worst(res.tuned),
+        configurations=[ConfigRow(X_g=d.X_g, Z_g=d.Z_g, default=_metrics(d), tuned=_metrics(t))
+                        for d, t in zip(res.default.configurations, res.tuned.configurations)],
+        constraints=Constraints(tracking_limit_m=res.tracking_limit_m, current_limit_a=limit, min_decay_rate=p.min_decay_rate,
+                                sliding_limit=p.sliding_limit),
+        pareto=fronts, population=_population(res.evaluations, fronts),
+        sensitivity=[SensitivityRow(**s, unit=next(g.unit for g in CONTROLLERS[p.controller].gains if g.name == s["gain"]))
+                     for s in res.sensitivity],
+        design_model=DesignModelOut(plant=p.design_model.plant if p.design_model else "rig",
+                                    values=[ModelValue(**v.to_dict()) for v in model.provenance]),
+        export=_export(p.controller, traj.dt, res.tuned.gains, limit, model),
+        optimiser=Optimiser(method="scipy.optimize.differential_evolution (best1bin, Latin hypercube start, deferred updating, "
+                                   "feasibility rule)", seed=p.seed, popsize=p.popsize, maxiter=p.maxiter,
+                            generations=res.generations, gain_sets=n_sets, runs=n_sets * len(configs), converged=res.converged,
+                            message=res.message))
+    worst = res.tuned.objective
+    return JobOutput(result=result, message=(f"worst {p.objective} {worst * 1e6:.3g} µm (default {res.default.objective * 1e6:.3g} µm)"
+                                             + ("" if res.tuned.feasible else "; no feasible gain set found")))
+
+
+def _cost(p: ControllerTuneParams) -> Cost:
+    """What a tuning holds at once: its runs are metrics-only (no channel is kept), each in
+    buffers of at most METRICS_CHUNK control periods x the loop's outputs, one run per core at a
+    time. The number of runs is bounded by the schema (popsize, maxiter, tuned gains, envelope)
+    and the time they take by the job's time limit."""
+    periods = sim.run_duration_s(p.trajectory, p.duration_s) / p.dt_s
+    held = min(periods, METRICS_CHUNK) * sim.RUN_OUTPUTS * available_cores()
+    n_cfg = len(p.X_g_values or (0.0, 0.0, 0.0)) * len(p.Z_g_values)
+    n_tuned = len(p.tuned_gains or _numeric_gains(p.controller))
+    runs = ((p.maxiter + 1) * p.popsize * n_tuned + 1 + 2 * n_tuned) * n_cfg
+    return Cost(values=held, parameters=("duration_s", "dt_s", "trajectory"),
+                what=f"up to {runs} metrics-only runs of {periods:.3g} control periods, {available_cores()} at a time, each holding "
+                     f"{min(periods, METRICS_CHUNK):.3g} periods x {sim.RUN_OUTPUTS} outputs")
+
+
+register(JobKind(
+    name="controller_tune", title="Controller tuning over the CoG envelope",
+    description="Differential evolution over a controller's gains: the worst-case (over an X_g x Z_g envelope) maximum "
+                "synchronous error minimised, tracking no worse than the default gains, the drives within their current "
+                "limit, the linearised loop stable with a margin and an SMC inside its boundary layer; on a design model "
+                "from a rig revision, a friction_fit and a mass_identify. Gains: " + sim.gain_help(),
+    params=ControllerTuneParams, result=ControllerTuneResult, run=run, views=("controller_tune",), needs_rig=True,
+    job_inputs="identification_job_ids", rig_revisions="design_revisions", cost=_cost,
+))

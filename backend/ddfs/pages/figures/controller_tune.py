@@ -1,0 +1,176 @@
+"""``controller_tune`` views, the answer first: the Pareto front of the evaluated gain sets
+(worst-case synchronous error against tracking error, and against RMS current) with the default
+and the tuned gains marked, and per configuration the synchronous error with the default and the
+tuned gains; then the default-versus-tuned table, the tuned gains with their units, the gain export
+(its CSV is the drive engineer's parameter list, docs/controller-tuning.md), the constraints active
+per configuration, the sensitivity of the objective to each gain and the design model's provenance.
+
+Errors are shown in µm and the centre of gravity in mm, as the paper prints them (the result is SI).
+"""
+
+from __future__ import annotations
+
+from ddfs.jobs.kinds.controller_tune import ConfigMetrics, ControllerTuneResult
+from ddfs.pages.figures.numbers import significant
+from ddfs.pages.figures.spec import Column, Figure, Table, ViewJob, Views, axis, colour, figure
+from ddfs.pages.figures.units import MM, UM
+
+_OBJECTIVE = {"sync_max": "maximum synchronous error |y2 - y1|", "tracking_max": "maximum tracking error (worse axis)"}
+
+
+def _config_label(x: float, z: float) -> str:
+    return f"X_g {significant(MM(x))} mm, Z_g {significant(MM(z))} mm"
+
+
+def pareto(r: ControllerTuneResult, against: str) -> Figure:
+    """Worst-case synchronous error against the other quantity over the evaluated population."""
+    front = next(f for f in r.pareto if f.against == against)
+    to_shown = UM if against == "tracking_max" else (lambda v: v)
+    unit_shown = UM.unit if against == "tracking_max" else "A"
+    label = "worst-case max tracking error" if against == "tracking_max" else "worst-case RMS current"
+    cloud_f = [p for p in r.population if p.feasible and p.sync_max is not None]
+    cloud_i = [p for p in r.population if not p.feasible and p.sync_max is not None and getattr(p, against) is not None]
+    traces = [
+        {"type": "scatter", "mode": "markers", "name": "evaluated, feasible", "x": to_shown([getattr(p, against) for p in cloud_f]),
+         "y": UM([p.sync_max for p in cloud_f]), "marker": {"color": colour("neutral"), "size": 4, "opacity": 0.35}},
+        {"type": "scatter", "mode": "markers", "name": "evaluated, a constraint violated",
+         "x": to_shown([getattr(p, against) for p in cloud_i]), "y": UM([p.sync_max for p in cloud_i]),
+         "marker": {"color": colour("neutral"), "size": 4, "opacity": 0.25, "symbol": "x"}, "visible": "legendonly"},
+        {"type": "scatter", "mode": "lines+markers", "name": "Pareto front (feasible)", "x": to_shown([p.other for p in front.points]),
+         "y": UM([p.sync_max for p in front.points]), "line": {"color": colour("selected"), "width": 2, "shape": "hv"},
+         "marker": {"color": colour("selected"), "size": 7}},
+    ]
+    for name, worst, symbol in (("default gains", r.default_worst, "diamond"), ("tuned gains", r.tuned_worst, "star")):
+        value = getattr(worst, against)
+        if worst.sync_max is not None and value is not None:
+            traces.append({"type": "scatter", "mode": "markers", "name": name, "x": to_shown([value]), "y": UM([worst.sync_max]),
+                           "marker": {"color": colour("model" if name == "tuned gains" else "neutral"), "size": 14,
+                                      "symbol": symbol, "line": {"width": 1, "color": "#000"}}})
+    return figure(f"pareto_{against}", f"Pareto front: worst-case synchronous error against {label} ({len(r.population)} gain sets drawn)",
+                  traces, x=axis(label, unit_shown), y=axis("worst-case max synchronous error", UM.unit),
+                  note="Each point is a gain set the optimiser evaluated, at its worst configuration of the envelope.")
+
+
+def bars(r: ControllerTuneResult) -> Figure:
+    """Per configuration: the synchronous and tracking errors with the default and the tuned gains."""
+    labels = [_config_label(c.X_g, c.Z_g) for c in r.configurations]
+    traces = []
+    for key, name, dash in (("sync_max", "synchronous", None), ("tracking_max", "tracking", "tracking")):
+        for side, tone in (("default", "neutral"), ("tuned", "model")):
+            traces.append({"type": "bar", "name": f"max {name} error, {side} gains", "x": labels,
+                           "y": UM([getattr(getattr(c, side), key) for c in r.configurations]),
+                           "marker": {"color": colour(tone), "opacity": 1.0 if dash is None else 0.45},
+                           **({"visible": "legendonly"} if dash else {})})
+    return figure("configurations", "Per configuration: maximum synchronous error with the default and the tuned gains",
+                  traces, x=axis("configuration"), y=axis("maximum error", UM.unit), barmode="group",
+                  note="Tracking errors (the worse axis) are in the legend; click to show them.")
+
+
+def comparison(r: ControllerTuneResult) -> Table:
+    rows = []
+    for c in r.configurations:
+        d, t = c.default, c.tuned
+        rows.append({"config": _config_label(c.X_g, c.Z_g), "sync_default": UM(d.sync_max), "sync_tuned": UM(t.sync_max),
+                     "ratio": (d.sync_max / t.sync_max) if d.sync_max and t.sync_max else None,
+                     "track_default": UM(d.tracking_max), "track_tuned": UM(t.tracking_max),
+                     "current_default": d.current_peak, "current_tuned": t.current_peak,
+                     "active": ", ".join(t.active) or "none"})
+    rows.append({"config": "worst case", "sync_default": UM(r.default_worst.sync_max), "sync_tuned": UM(r.tuned_worst.sync_max),
+                 "ratio": r.improvement if r.objective == "sync_max" else None,
+                 "track_default": UM(r.default_worst.tracking_max), "track_tuned": UM(r.tuned_worst.tracking_max),
+                 "current_default": r.default_worst.current_peak, "current_tuned": r.tuned_worst.current_peak,
+                 "active": "feasible" if r.tuned_worst.feasible else "infeasible"})
+    return Table(id="default_vs_tuned", title="Default against tuned gains, per configuration", rows=rows, columns=[
+        Column(key="config", label="Configuration"),
+        Column(key="sync_default", label="Max sync error, default", unit=UM.unit, digits=4),
+        Column(key="sync_tuned", label="Max sync error, tuned", unit=UM.unit, digits=4),
+        Column(key="ratio", label="Default / tuned", unit="", digits=3),
+        Column(key="track_default", label="Max tracking error, default", unit=UM.unit, digits=4),
+        Column(key="track_tuned", label="Max tracking error, tuned", unit=UM.unit, digits=4),
+        Column(key="current_default", label="Peak current, default", unit="A", digits=4),
+        Column(key="current_tuned", label="Peak current, tuned", unit="A", digits=4),
+        Column(key="active", label="Constraints active (tuned)")],
+        summary_rows=len(rows), note=f"Tracking limit {significant(UM(r.constraints.tracking_limit_m))} µm, current limit "
+        f"{significant(r.constraints.current_limit_a)} A, slowest decay at least {significant(r.constraints.min_decay_rate)} 1/s, "
+        f"max |S| / phi at most {significant(r.constraints.sliding_limit)}.")
+
+
+def gains(r: ControllerTuneResult) -> Table:
+    rows = [{"name": g.name, "value": g.value, "default": g.default, "unit": g.unit or "–", "tuned": "yes" if g.tuned else "no",
+             "lower": g.lower, "upper": g.upper, "description": g.description} for g in r.gains]
+    return Table(id="gains", title=f"Tuned gains of {r.controller.upper()} (SI)", rows=rows, columns=[
+        Column(key="name", label="Gain"), Column(key="value", label="Tuned", digits=6), Column(key="default", label="Default", digits=6),
+        Column(key="unit", label="Unit"), Column(key="tuned", label="Searched"),
+        Column(key="lower", label="Search from", digits=4), Column(key="upper", label="Search to", digits=4),
+        Column(key="description", label="Meaning")])
+
+
+def export(r: ControllerTuneResult) -> Table:
+    rows = [{"parameter": e.parameter, "value": e.value, "unit": e.unit or "–", "group": e.group, "description": e.description}
+            for e in r.export.parameters]
+    return Table(id="gain_export", title="Gain export: parameter, value, unit (download as CSV)", rows=rows, columns=[
+        Column(key="parameter", label="parameter"), Column(key="value", label="value", digits=9), Column(key="unit", label="unit"),
+        Column(key="group", label="group"), Column(key="description", label="description")], collapsed=True,
+        summary=f"{len(rows)} parameters: gains, options, sample time {significant(r.export.dt_s)} s, current limit, design model",
+        note="The CSV keeps every digit; docs/controller-tuning.md says how each line maps onto a drive's parameters.")
+
+
+def constraints(r: ControllerTuneResult) -> Table:
+    rows = []
+    for c in r.configurations:
+        for side in ("default", "tuned"):
+            m: ConfigMetrics = getattr(c, side)
+            rows.append({"config": _config_label(c.X_g, c.Z_g), "gains": side, "decay": m.decay_rate, "sliding": m.sliding_ratio,
+                         "current": m.current_peak, "rms": m.current_rms,
+                         "active": ", ".join(f"{k} (+{significant(100 * v, 3)} %)" if v is not None else k
+                                             for k, v in m.violations.items()) or "none"})
+    return Table(id="constraints", title="Constraints per configuration", rows=rows, collapsed=True, columns=[
+        Column(key="config", label="Configuration"), Column(key="gains", label="Gains"),
+        Column(key="decay", label="Slowest decay of the linearised loop", unit="1/s", digits=4),
+        Column(key="sliding", label="max |S| / phi", unit="", digits=3),
+        Column(key="current", label="Peak current asked", unit="A", digits=4),
+        Column(key="rms", label="RMS current", unit="A", digits=4), Column(key="active", label="Violated (relative excess)")])
+
+
+def sensitivity(r: ControllerTuneResult) -> Table:
+    rows = [{"gain": s.gain, "value": s.value, "unit": s.unit or "–", "minus": UM(s.objective_minus), "plus": UM(s.objective_plus),
+             "derivative": UM(s.derivative), "feasible": "yes" if s.feasible else "no (a constraint binds)"} for s in r.sensitivity]
+    step = significant(100 * r.sensitivity[0].step, 3) if r.sensitivity else "–"
+    return Table(id="sensitivity", title="Sensitivity of the objective to each gain at the optimum", rows=rows, collapsed=True, columns=[
+        Column(key="gain", label="Gain"), Column(key="value", label="Tuned value", digits=6), Column(key="unit", label="Unit"),
+        Column(key="minus", label=f"Objective at g e^-{step} %", unit=UM.unit, digits=4),
+        Column(key="plus", label=f"Objective at g e^+{step} %", unit=UM.unit, digits=4),
+        Column(key="derivative", label="d objective / d ln g", unit=UM.unit, digits=3), Column(key="feasible", label="Both feasible")],
+        note="Central differences in ln g, one gain at a time: the change of the worst-case objective for a relative change of "
+             "the gain. A large value is a gain to set with care on the machine.")
+
+
+def design_model(r: ControllerTuneResult) -> Table:
+    rows = [{"parameter": v.parameter, "value": v.value, "stderr": v.stderr, "unit": v.unit or "–", "source": v.source}
+            for v in r.design_model.values]
+    sources = sorted({v.source for v in r.design_model.values})
+    return Table(id="design_model", title=f"Design model (the plant: {'the identified model' if r.design_model.plant == 'design_model' else 'the job rig'})",
+                 rows=rows, collapsed=True, summary="sources: " + "; ".join(sources), columns=[
+                     Column(key="parameter", label="Parameter"), Column(key="value", label="Value", digits=6),
+                     Column(key="stderr", label="Standard error", digits=2), Column(key="unit", label="Unit"),
+                     Column(key="source", label="Source")])
+
+
+def closing_note(r: ControllerTuneResult) -> str:
+    d, t = r.default_worst, r.tuned_worst
+    ratio = f"{significant(r.improvement, 3)}x lower" if r.improvement else "not compared"
+    return (f"Worst case over the {len(r.configurations)} configurations, {_OBJECTIVE[r.objective]}: default "
+            f"{significant(UM(d.sync_max))} µm sync / {significant(UM(d.tracking_max))} µm tracking, tuned "
+            f"{significant(UM(t.sync_max))} µm sync / {significant(UM(t.tracking_max))} µm tracking ({ratio}), "
+            f"peak current {significant(d.current_peak)} A -> {significant(t.current_peak)} A at a limit of "
+            f"{significant(r.constraints.current_limit_a)} A. {r.optimiser.gain_sets} gain sets, {r.optimiser.runs} runs of "
+            f"{significant(r.duration_s)} s at {significant(r.dt_s * 1e3)} ms, seed {r.optimiser.seed}, "
+            f"{r.optimiser.generations} generations ({r.optimiser.message}).")
+
+
+def build(job: ViewJob) -> Views:
+    r: ControllerTuneResult = job.result
+    notes = [] if r.tuned_worst.feasible else ["No gain set met every constraint: the tuned gains are the least infeasible found."]
+    return Views(figures=[pareto(r, "tracking_max"), bars(r), pareto(r, "current_rms")],
+                 tables=[comparison(r), gains(r), export(r), constraints(r), sensitivity(r), design_model(r)],
+                 notes=notes + [closing_note(r)])

@@ -1,0 +1,98 @@
+"""``controller_tune`` end to end (issue 28): the design model built from a friction_fit and a
+mass_identify job on the rig's revision, the tuning run by the real runner, the result typed,
+its page (Pareto front and per-configuration bars first), the gain export as JSON and CSV, and
+bad input refused (422) before anything is stored."""
+
+from __future__ import annotations
+
+import csv
+import io
+
+import numpy as np
+import pytest
+
+from ddfs.jobs.runner import execute_job
+from ddfs.science.virtual_bench import accel_run, friction_plateau_run
+from tests.jobs.test_simulation_kinds import _rig, _run, _submit, _upload_record, _views
+
+SMALL = {"duration_s": 0.4, "X_g_values": [0.0, 0.4], "Z_g_values": [0.3], "tuned_gains": ["lambda", "phi"],
+         "popsize": 3, "maxiter": 2, "seed": 4}
+
+
+def test_a_tuning_on_the_identified_design_model_with_its_page_and_export(client, db, tmp_path):
+    rig = _rig(client)
+    rng = np.random.default_rng(28)
+    friction = _upload_record(client, rig["id"], friction_plateau_run(_params(client, rig), rng), tmp_path)
+    accel = _upload_record(client, rig["id"], accel_run(_params(client, rig), rng), tmp_path)
+    ff = _run(client, db, "friction_fit", rig["id"], dataset_ids=[friction])
+    mi = _run(client, db, "mass_identify", rig["id"], {"friction": ff["result"]["axes"]}, dataset_ids=[accel])
+    params = {**SMALL, "design_model": {"rig_revision": rig["revision"], "friction_fit_job_id": ff["id"],
+                                        "mass_identify_job_id": mi["id"], "plant": "rig"}}
+    job = _run(client, db, "controller_tune", rig["id"], params)
+    r = job["result"]
+    # provenance of every number of the design model
+    by = {v["parameter"]: v for v in r["design_model"]["values"]}
+    assert by["friction.y1.F_C"]["source"] == f"friction_fit job {ff['id']}"
+    assert by["friction.y1.F_C"]["value"] == ff["result"]["axes"]["y1"]["F_C"] and by["friction.y1.F_C"]["unit"] == "N"
+    assert by["friction.y1.F_C"]["stderr"] == ff["result"]["axes"]["y1"]["stderr"]["F_C"]
+    assert by["m_y1"]["source"].startswith(f"mass_identify job {mi['id']}") and by["m_y1"]["unit"] == "kg"
+    share = mi["result"]["stage_share"]["m_y1"]
+    assert by["m_y1"]["value"] == pytest.approx(mi["result"]["m_y1"] - share - mi["result"]["reflected_drive_mass"]["m_y1"])
+    assert by["k_e1"]["source"] == f"rig {rig['id']} revision {rig['revision']}"
+    # the tuning: two configurations, the gains searched with their units
+    assert [(c["X_g"], c["Z_g"]) for c in r["configurations"]] == [(0.0, 0.3), (0.4, 0.3)]
+    gains = {g["name"]: g for g in r["gains"]}
+    assert gains["lambda"]["tuned"] and gains["lambda"]["unit"] == "1/s" and not gains["kappa"]["tuned"]
+    assert gains["lambda"]["lower"] == pytest.approx(gains["lambda"]["default"] / 4)
+    assert r["tuned_worst"]["sync_max"] <= r["default_worst"]["sync_max"]
+    assert r["tuned_worst"]["feasible"] and r["constraints"]["current_limit_a"] == pytest.approx(77.686)
+    assert r["optimiser"]["seed"] == 4 and r["optimiser"]["runs"] == r["optimiser"]["gain_sets"] * 2
+    assert [s["gain"] for s in r["sensitivity"]] == ["lambda", "phi"]
+    assert {f["against"] for f in r["pareto"]} == {"tracking_max", "current_rms"}
+    # the page: the Pareto front and the bars first, the comparison table with units
+    views = _views(client, job["id"])
+    assert [f["id"] for f in views["figures"]][:2] == ["pareto_tracking_max", "configurations"]
+    assert views["figures"][0]["figure"]["layout"]["yaxis"]["title"]["text"] == "worst-case max synchronous error (µm)"
+    tables = {t["id"]: t for t in views["tables"]}
+    assert views["tables"][0]["id"] == "default_vs_tuned" and tables["default_vs_tuned"]["rows"][-1]["config"] == "worst case"
+    assert any("Worst case over the 2 configurations" in n for n in views["notes"])
+    # the export: JSON in the result, CSV through the tables endpoint, every digit
+    export = {e["parameter"]: e for e in r["export"]["parameters"]}
+    assert export["dt"]["value"] == 1e-4 and export["dt"]["unit"] == "s"
+    assert export["lambda"]["value"] == r["tuned_gains"]["lambda"] and export["k_e1"]["group"] == "design_model"
+    text = client.get(f"/api/v1/jobs/{job['id']}/tables/gain_export.csv")
+    assert text.status_code == 200
+    rows = list(csv.reader(io.StringIO(text.text)))
+    lam = next(row for row in rows if row and row[0] == "lambda")
+    assert float(lam[1]) == r["tuned_gains"]["lambda"]
+
+
+def _params(client, rig):
+    from ddfs.science.rig import RigParameters
+
+    return RigParameters.from_dict(client.get(f"/api/v1/rigs/{rig['id']}").json()["parameters"])
+
+
+@pytest.mark.parametrize("params, field", [
+    ({"tuned_gains": ["K_v"]}, "tuned_gains"),
+    ({"bounds": {"lambda": [10.0, 1.0]}}, "bounds"),
+    ({"bounds": {"kappa": [1.0, 2.0]}, "tuned_gains": ["lambda"]}, "bounds"),
+    ({"X_g": 0.1}, "X_g"),
+    ({"popsize": 1000}, "popsize"),
+    ({"design_model": {"plant": "other"}}, "design_model"),
+])
+def test_bad_tuning_parameters_are_refused_and_nothing_is_stored(client, db, params, field):
+    rig = _rig(client)
+    before = client.get("/api/v1/jobs").json()["total"]
+    r = _submit(client, "controller_tune", rig["id"], params)
+    assert r.status_code == 422, r.text
+    assert field in r.text
+    assert client.get("/api/v1/jobs").json()["total"] == before
+
+
+def test_a_design_model_from_a_job_of_another_kind_fails_the_job_saying_so(client, db):
+    rig = _rig(client)
+    other = _run(client, db, "controller_compare", rig["id"], {"duration_s": 0.1, "controllers": ["pid"]})
+    job = _run(client, db, "controller_tune", rig["id"], {**SMALL, "design_model": {"friction_fit_job_id": other["id"]}},
+               status="failed")
+    assert f"job {other['id']} is not a friction_fit result" in job["error"]
