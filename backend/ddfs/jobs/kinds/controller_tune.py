@@ -462,5 +462,5 @@ register(JobKind(
                 "limit, the linearised loop stable with a margin and an SMC inside its boundary layer; on a design model "
                 "from a rig revision, a friction_fit and a mass_identify. Gains: " + sim.gain_help(),
     params=ControllerTuneParams, result=ControllerTuneResult, run=run, views=("controller_tune",), needs_rig=True,
-    job_inputs="identification_job_ids", rig_revisions="design_revisions", cost=_cost,
+    job_inputs="identification_job_ids", rig_revisions="design_revisions", cost=_cost, prepare=sim.loop_ready,
 ))
