@@ -13,6 +13,9 @@ and runs it; the runs go over 2 threads (``studies.run_parallel``; the loop rele
    machine's 2 cores.
 2. ``simulate(...).metrics()`` (full output) on N / 5 of the same evaluations, its rate scaled.
 Both give the same metrics to the bit (checked on the common evaluations).
+3. The tuner's own evaluation (:func:`ddfs.science.control.tuning.evaluate`): N / 9 gain sets over
+   the 9 configurations, each run designed, checked by the linearised loop's spectral radius and
+   run metrics-only with the drive metrics (``drives=True``), as ``controller_tune`` does.
 
 The machine is shared; the load average is printed before and after (under load the figures
 are upper bounds).
@@ -28,6 +31,7 @@ import numpy as np
 
 from ddfs.science import control
 from ddfs.science.control.studies import fixed_gains, run_parallel
+from ddfs.science.control.tuning import TuneProblem, current_limit_of, evaluate
 from ddfs.science.presets import paper_preset
 
 
@@ -62,6 +66,14 @@ def main(n: int = 1000) -> None:
     full = run_parallel([lambda i=i: task(i, False) for i in range(m)], workers=2)
     t_full = time.perf_counter() - t0
     assert full == only[:m], "metrics-only and full output disagree"
+    problem = TuneProblem(controller="ccsmc", plant_rig=rig, design_rig=rig, trajectory=traj,
+                          configurations=[(r.X_g, r.Z_g) for r in configs], tuned=("lambda", "kappa", "phi"),
+                          current_limit_a=current_limit_of(rig))
+    sets = gain_sets[: max(n // len(configs), 1)]
+    t0 = time.perf_counter()
+    judged = evaluate(problem, sets, tracking_limit=1.0, workers=2)
+    t_tuner = time.perf_counter() - t0
+    n_tuner = len(judged) * len(configs)
     periods = traj.n_steps
     print(f"\n{n} evaluations of 2 s runs at 10 kHz ({periods} periods each), ccsmc, 3 x 3 envelope, 2 threads")
     print(f"  metrics-only   {t_only:7.2f} s   {n / t_only:7.1f} evaluations/s   goal <= 15 s: "
@@ -69,6 +81,8 @@ def main(n: int = 1000) -> None:
     print(f"  full output    {t_full * n / m:7.2f} s   {m / t_full:7.1f} evaluations/s   (measured on {m}, scaled)")
     print(f"  metrics-only / full output: {(n / t_only) / (m / t_full):.2f}x the rate; the same "
           f"metrics to the bit on the {m} common evaluations")
+    print(f"  tuner's evaluate {t_tuner * n / n_tuner:7.2f} s   {n_tuner / t_tuner:7.1f} evaluations/s   (design, spectral "
+          f"radius, metrics-only with drive metrics; measured on {n_tuner}, scaled to {n})")
     print(f"\n{_load()}")
 
 

@@ -133,3 +133,20 @@ def test_the_design_model_says_where_every_number_came_from(rig):
         design_model(rig, rig_source="r", friction={"y1": friction["y1"]}, friction_source="f")
     with pytest.raises(DesignModelError, match="invalid design rig"):
         design_model(rig, rig_source="r", nut_masses={"y1": -1.0, "y2": 8.0}, mass_source="m")
+
+
+def test_progress_is_reported_each_generation_and_may_stop_the_tuning(rig):
+    calls = []
+
+    class Stop(Exception):
+        pass
+
+    def progress(done, budget, message):
+        calls.append((done, budget, message))
+        if len(calls) == 3:
+            raise Stop  # what a cancelled job's progress does (JobCancelled)
+
+    with pytest.raises(Stop):
+        tune(_paper_problem(rig), seed=1, popsize=3, maxiter=10, workers=2, progress=progress)
+    assert len(calls) == 3 and calls[0][0] == 1 and "default gains" in calls[0][2]
+    assert calls[1][0] == 1 + 6 and calls[2][0] == 1 + 12 and calls[2][1] == 11 * 6 + 1 + 4  # one generation = 3 x 2 gain sets
