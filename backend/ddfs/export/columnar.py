@@ -14,18 +14,22 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any, Iterator, Literal, Mapping, Sequence
+from typing import Any, Iterable, Iterator, Literal, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["Columnar", "MEDIA_TYPES", "ROW_GROUP_ROWS", "channels_table", "view_table", "chunks", "META_KEY"]
+__all__ = ["Columnar", "MEDIA_TYPES", "ROW_GROUP_ROWS", "channels_schema", "channels_table", "channel_batches", "view_table", "chunks",
+           "write_batches", "META_KEY"]
 
 Columnar = Literal["parquet", "arrow"]
 MEDIA_TYPES = {"parquet": "application/vnd.apache.parquet", "arrow": "application/vnd.apache.arrow.stream"}
 EXTENSIONS = {"parquet": ".parquet", "arrow": ".arrows"}
 META_KEY = b"ddfs"
-#: Rows of a Parquet row group / an Arrow record batch: 8 MiB of one float64 column.
-ROW_GROUP_ROWS = 1 << 20
+#: Rows of a Parquet row group / an Arrow record batch: 2 MiB of one float64 column, below the
+#: server's mmap threshold (:data:`ddfs.allocator.MMAP_THRESHOLD_BYTES`), so that each block a
+#: streamed channel is decoded into reuses the heap: in 8 MiB blocks, fresh mappings each time,
+#: a 10 M-sample channel took 23,000 page faults and 100 ms to decode, against none and 55 ms.
+ROW_GROUP_ROWS = 1 << 18
 #: Parquet options. Measured signals are noise in their last bits: a general compressor gains
 #: little on float64 (zstd 4 % on a 10 M-sample channel, snappy nothing) and a dictionary
 #: nothing at all, while either costs the writer and every reader time (writing that channel:
@@ -35,6 +39,28 @@ PARQUET_OPTIONS = {"compression": "none", "use_dictionary": False}
 
 def _schema_metadata(metadata: Mapping[str, Any]) -> dict[bytes, bytes]:
     return {META_KEY: json.dumps(dict(metadata), default=str, sort_keys=True).encode("utf-8")}
+
+
+def channels_schema(units: Mapping[str, str], *, metadata: Mapping[str, Any]):
+    """The ``pyarrow.Schema`` of channels (float64 each, in the order of ``units``: channel name
+    -> SI unit), the dataset's facts under the schema key ``ddfs``."""
+    import pyarrow as pa
+
+    fields = [pa.field(name, pa.float64(), metadata={"unit": unit}) for name, unit in units.items()]
+    return pa.schema(fields, metadata=_schema_metadata(metadata))
+
+
+def _padded(values: np.ndarray, n: int):
+    """``values`` as a float64 Arrow array of ``n`` rows, null past its end (shared, not copied,
+    when it is float64 and whole)."""
+    import pyarrow as pa
+
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    if len(values) == n:
+        return pa.array(values)
+    mask = np.zeros(n, dtype=bool)
+    mask[len(values):] = True
+    return pa.array(np.concatenate([values, np.zeros(n - len(values))]), mask=mask)
 
 
 def channels_table(columns: Mapping[str, np.ndarray], units: Mapping[str, str], *, metadata: Mapping[str, Any]):
@@ -52,18 +78,19 @@ def channels_table(columns: Mapping[str, np.ndarray], units: Mapping[str, str], 
     import pyarrow as pa
 
     n = max((len(v) for v in columns.values()), default=0)
-    arrays, fields = [], []
-    for name, values in columns.items():
-        values = np.ascontiguousarray(values, dtype=np.float64)
-        if len(values) < n:
-            mask = np.zeros(n, dtype=bool)
-            mask[len(values):] = True
-            values = np.concatenate([values, np.zeros(n - len(values))])
-            arrays.append(pa.array(values, mask=mask))
-        else:
-            arrays.append(pa.array(values))
-        fields.append(pa.field(name, pa.float64(), metadata={"unit": units.get(name, "")}))
-    return pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=_schema_metadata(metadata)))
+    schema = channels_schema({name: units.get(name, "") for name in columns}, metadata=metadata)
+    return pa.Table.from_arrays([_padded(values, n) for values in columns.values()], schema=schema)
+
+
+def channel_batches(schema, blocks: Iterable[Mapping[str, np.ndarray]]) -> Iterator[Any]:
+    """Record batches of ``schema`` from blocks of rows (``{name: values}``, as
+    :func:`ddfs.storage.datasets.iter_channel_blocks` gives them): a block has as many rows as
+    its longest channel, the others null past their end."""
+    import pyarrow as pa
+
+    for block in blocks:
+        n = max((len(v) for v in block.values()), default=0)
+        yield pa.record_batch([_padded(block[name], n) for name in schema.names], schema=schema)
 
 
 def _exact(value: Any) -> Any:
@@ -106,15 +133,25 @@ def view_table(table: Mapping[str, Any], *, metadata: Mapping[str, Any]):
 
 
 class _Drain:
-    """A write-only file whose bytes are taken out as they accumulate (pyarrow writes into it)."""
+    """A write-only file whose bytes are taken out as they accumulate (pyarrow writes into it).
+
+    An Arrow IPC writer hands over each column's data as the array's own immutable buffer: it is
+    kept as a view, not copied (a 10 M-sample channel is 80 MB); anything else is copied, since
+    the writer may reuse the memory it passed."""
+
+    #: An Arrow buffer shorter than this is copied and joined with the pieces around it.
+    JOIN_BELOW = 1 << 16
 
     def __init__(self) -> None:
-        self._parts: list[bytes] = []
+        import pyarrow as pa
+
+        self._immutable = pa.Buffer
+        self._parts: list[bytes | memoryview] = []
         self._position = 0
         self.closed = False
 
     def write(self, data) -> int:
-        chunk = bytes(data)
+        chunk = memoryview(data) if isinstance(data, self._immutable) else bytes(data)
         self._parts.append(chunk)
         self._position += len(chunk)
         return len(chunk)
@@ -128,38 +165,59 @@ class _Drain:
     def close(self) -> None:
         self.closed = True
 
-    def take(self) -> bytes:
-        out = b"".join(self._parts)
+    def take(self) -> Iterator[bytes | memoryview]:
+        """The bytes written since the last take, in as few pieces as keep the large Arrow
+        buffers uncopied: everything between two of them joined into one piece (a piece costs
+        the response a thread hop and a write of its own; a Parquet row group is hundreds)."""
+        joined: list[bytes | memoryview] = []
+        for part in self._parts:
+            if isinstance(part, memoryview) and len(part) >= self.JOIN_BELOW:
+                if joined:
+                    yield b"".join(joined)
+                    joined = []
+                yield part
+            else:
+                joined.append(part)
+        if joined:
+            yield b"".join(joined)
         self._parts.clear()
-        return out
 
 
-def chunks(table, fmt: Columnar, *, row_group_rows: int = ROW_GROUP_ROWS) -> Iterator[bytes]:
-    """The table as a Parquet file or an Arrow IPC stream, in pieces (one per row group)."""
+def write_batches(schema, batches: Iterable[Any], fmt: Columnar, *, row_group_rows: int = ROW_GROUP_ROWS) -> Iterator[bytes | memoryview]:
+    """Record batches of ``schema`` as a Parquet file (a row group per batch of at most
+    ``row_group_rows``) or an Arrow IPC stream, in pieces, each batch's as soon as it is written."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     sink = _Drain()
     if fmt == "parquet":
-        writer = pq.ParquetWriter(sink, table.schema, store_schema=True, **PARQUET_OPTIONS)
+        writer = pq.ParquetWriter(sink, schema, store_schema=True, **PARQUET_OPTIONS)
     elif fmt == "arrow":
-        writer = pa.ipc.new_stream(sink, table.schema)
+        writer = pa.ipc.new_stream(sink, schema)
     else:
         raise ValueError(f"format must be 'parquet' or 'arrow', got {fmt!r}")
     with writer:
-        for start in range(0, max(table.num_rows, 1), row_group_rows):
-            piece = table.slice(start, row_group_rows)
+        for batch in batches:
             if fmt == "parquet":
-                writer.write_table(piece, row_group_size=row_group_rows)
+                writer.write_batch(batch, row_group_size=row_group_rows)
             else:
-                for batch in piece.to_batches(max_chunksize=row_group_rows):
-                    writer.write_batch(batch)
-            out = sink.take()
-            if out:
-                yield out
-    tail = sink.take()
-    if tail:
-        yield tail
+                writer.write_batch(batch)
+            yield from sink.take()
+    yield from sink.take()
+
+
+def chunks(table, fmt: Columnar, *, row_group_rows: int = ROW_GROUP_ROWS) -> Iterator[bytes | memoryview]:
+    """The table as a Parquet file or an Arrow IPC stream, in pieces (one per row group)."""
+    batches = table.to_batches(max_chunksize=row_group_rows)
+    if not batches:  # an empty table: a Parquet file still has its one (empty) row group
+        batches = [_empty_batch(table.schema)]
+    return write_batches(table.schema, batches, fmt, row_group_rows=row_group_rows)
+
+
+def _empty_batch(schema):
+    import pyarrow as pa
+
+    return pa.record_batch([pa.array([], type=f.type) for f in schema], schema=schema)
 
 
 def as_bytes(table, fmt: Columnar) -> bytes:

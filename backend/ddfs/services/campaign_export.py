@@ -152,7 +152,7 @@ def _dataset_entries(session: Session, archive: _Archive, *, rig_id: int, datase
             yield from archive.entry(name, blobs.iter_bytes(session, ds.sha256))
         else:
             name = f"derived/{stem}.parquet"
-            yield from archive.entry(name, exports.dataset_columnar(session=session, dataset_id=ds.id, fmt="parquet").body())
+            yield from archive.entry(name, exports.columnar_pieces(session=session, dataset_id=ds.id, fmt="parquet"))
         files.append(name)
         if ds.kind == "frf":
             export = archive.attempt({"dataset_id": ds.id, "file": "UFF 58"},

@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import io
 import os
+import queue
 import re
 import tempfile
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator, Literal, Sequence
+from typing import Any, Iterator, Literal, Sequence, TypeVar
 
 import numpy as np
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, sessionmaker
 
 from ddfs.export import columnar, mat, uff
 from ddfs.export.dofs import NUT_NODES, CORNER_NODES, Dof, dof_hints, locate, node_coordinates
@@ -42,6 +44,8 @@ UFF_MEDIA_TYPE = "application/octet-stream"  # a 58b file mixes text headers and
 #: Job kinds with a UFF form: an FRF estimate (its FRFs, dataset 58) and the mode tables (55).
 UFF_JOB_KINDS = ("frf_estimate", "modal_extract", "modal_analysis")
 
+T = TypeVar("T")
+
 
 @dataclass
 class Export:
@@ -50,11 +54,11 @@ class Export:
 
     filename: str
     media_type: str
-    chunks: Iterator[bytes] | None = None
+    chunks: Iterator[bytes | memoryview] | None = None
     path: Path | None = None
     headers: dict[str, str] = field(default_factory=dict)
 
-    def body(self) -> Iterator[bytes]:
+    def body(self) -> Iterator[bytes | memoryview]:
         if self.chunks is not None:
             yield from self.chunks
             return
@@ -64,6 +68,9 @@ class Export:
                 yield piece
 
     def close(self) -> None:
+        close = getattr(self.chunks, "close", None)
+        if close is not None:
+            close()  # a read-ahead stream stops its thread
         if self.path is not None:
             self.path.unlink(missing_ok=True)
 
@@ -84,24 +91,123 @@ def dataset_info(ds: Dataset) -> dict[str, Any]:
     }
 
 
+def _stored_names(ds: Dataset, names: Sequence[str] | None) -> list[str]:
+    """The stored channels named (all when ``names`` is empty); a derived one is refused."""
+    stored = [c.name for c in ds.channels]
+    if not names:
+        return stored
+    wanted = check_channels(ds, names)
+    derived = [n for n in wanted if n not in stored]
+    if derived:
+        raise Invalid(f"{', '.join(derived)} are computed for display, not stored; the stored channels are: {', '.join(stored)}")
+    return wanted
+
+
 def _channels(session: Session, dataset_id: int, names: Sequence[str] | None = None
               ) -> tuple[Dataset, dict[str, np.ndarray], dict[str, str]]:
     ds = with_channels(session=session, dataset_id=dataset_id)
-    stored = [c.name for c in ds.channels]
-    wanted = None
-    if names:
-        wanted = check_channels(ds, names)
-        derived = [n for n in wanted if n not in stored]
-        if derived:
-            raise Invalid(f"{', '.join(derived)} are computed for display, not stored; the stored channels are: {', '.join(stored)}")
+    wanted = _stored_names(ds, names)
     return ds, repo.load_channels(session, ds, wanted), {c.name: c.unit for c in ds.channels}
 
 
-def dataset_columnar(*, session: Session, dataset_id: int, fmt: columnar.Columnar, channels: Sequence[str] | None = None) -> Export:
-    """The channels (all, or those named) at full resolution as Parquet or an Arrow IPC stream."""
-    ds, columns, units = _channels(session, dataset_id, channels)
-    table = columnar.channels_table(columns, units, metadata=dataset_info(ds))
-    return Export(f"{file_stem(ds.name)}{columnar.EXTENSIONS[fmt]}", columnar.MEDIA_TYPES[fmt], chunks=columnar.chunks(table, fmt))
+def dataset_columnar(*, session: Session, factory: sessionmaker[Session], dataset_id: int, fmt: columnar.Columnar,
+                     channels: Sequence[str] | None = None) -> Export:
+    """The channels (all, or those named) at full resolution as Parquet or an Arrow IPC stream,
+    checked in ``session`` (404, 422 before the answer starts) and streamed from a session of
+    their own (a streamed response outlives the request's): a row group or record batch of
+    :data:`ddfs.export.columnar.ROW_GROUP_ROWS` rows at a time, each decoded from the store and
+    encoded while the one before it is sent (:func:`read_ahead`), so a long record is never held
+    decoded and its first bytes leave at once."""
+    ds = with_channels(session=session, dataset_id=dataset_id)
+    wanted = _stored_names(ds, channels)
+    return Export(f"{file_stem(ds.name)}{columnar.EXTENSIONS[fmt]}", columnar.MEDIA_TYPES[fmt],
+                  chunks=read_ahead(_columnar_pieces(factory, dataset_id, wanted, fmt)))
+
+
+def _columnar_pieces(factory: sessionmaker[Session], dataset_id: int, names: list[str], fmt: columnar.Columnar
+                     ) -> Iterator[bytes | memoryview]:
+    with factory() as session:
+        ds = repo.get_with_channels(session, dataset_id)
+        if ds is None:  # deleted since the request was checked: the answer ends short, and its reader says so
+            return
+        yield from _pieces(session, ds, names, fmt)
+
+
+def columnar_pieces(*, session: Session, dataset_id: int, fmt: columnar.Columnar, channels: Sequence[str] | None = None
+                    ) -> Iterator[bytes | memoryview]:
+    """:func:`dataset_columnar`'s bytes read through the caller's ``session`` as they are taken
+    (a campaign's zip writes them from its one snapshot)."""
+    ds = with_channels(session=session, dataset_id=dataset_id)
+    return _pieces(session, ds, _stored_names(ds, channels), fmt)
+
+
+def _pieces(session: Session, ds: Dataset, names: list[str], fmt: columnar.Columnar) -> Iterator[bytes | memoryview]:
+    units = {c.name: c.unit for c in ds.channels}
+    schema = columnar.channels_schema({n: units[n] for n in names}, metadata=dataset_info(ds))
+    blocks = repo.iter_channel_blocks(session, ds, names, columnar.ROW_GROUP_ROWS)
+    yield from columnar.write_batches(schema, columnar.channel_batches(schema, blocks), fmt)
+
+
+#: How long a read-ahead thread waits for its reader to take a piece before it gives up (a
+#: client that stopped reading); the stream then ends and the session it read from closes.
+READ_AHEAD_ABANDON_S = 300.0
+
+
+class _Failed:
+    def __init__(self, error: BaseException) -> None:
+        self.error = error
+
+
+def read_ahead(pieces: Iterator[T], *, depth: int = 2) -> Iterator[T]:
+    """``pieces``, produced on a thread of their own up to ``depth`` pieces ahead of the reader.
+
+    A streamed export's pieces come from reading and decoding the store and encoding the
+    result; the reader sends them. Taken in turn, the next piece waited for the socket to drain
+    (starlette pulls it only once the last is written); here the store's work (SQLite, zstd and
+    numpy release the GIL) runs while the event loop sends. ``pieces`` is used, and closed, on
+    the producing thread only; closing this generator stops it within a piece."""
+    queue_: queue.Queue[object] = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def put(item: object) -> bool:
+        waited = 0.0
+        while not stop.is_set():
+            try:
+                queue_.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                waited += 0.1
+                if waited > READ_AHEAD_ABANDON_S:
+                    return False
+        return False
+
+    def produce() -> None:
+        try:
+            for piece in pieces:
+                if not put(piece):
+                    return
+            put(done)
+        except BaseException as exc:  # handed to the reader, which raises it
+            put(_Failed(exc))
+        finally:
+            close = getattr(pieces, "close", None)
+            if close is not None:
+                close()
+
+    worker = threading.Thread(target=produce, name="export-read-ahead", daemon=True)
+    worker.start()
+    try:
+        while True:
+            item = queue_.get()
+            if item is done:
+                return
+            if isinstance(item, _Failed):
+                raise item.error
+            yield item  # type: ignore[misc]
+    finally:
+        stop.set()
+        worker.join()
 
 
 def _spool_file(tmp_dir: Path, suffix: str) -> Path:

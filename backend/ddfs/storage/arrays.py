@@ -18,7 +18,7 @@ from __future__ import annotations
 import hashlib
 import struct
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Iterable, Iterator
 
 import numpy as np
 import zstandard
@@ -43,7 +43,20 @@ def _shuffle(raw: np.ndarray) -> bytes:
 
 
 def _unshuffle(data: bytes) -> np.ndarray:
-    return np.frombuffer(data, dtype=np.uint8).reshape(_ITEM, -1).T.copy().view("<f8").ravel()
+    out = np.empty(len(data) // _ITEM, dtype="<f8")
+    _unshuffle_into(data, out)
+    return out
+
+
+def _unshuffle_into(data: bytes, out: np.ndarray) -> None:
+    """Write the samples of one decompressed frame into ``out`` (float64, as many samples).
+
+    One byte plane at a time (a contiguous read, a strided write): 30 % faster than copying the
+    transposed planes at once, and no array is allocated on the way (fresh pages fault)."""
+    planes = np.frombuffer(data, dtype=np.uint8).reshape(_ITEM, -1)
+    target = out.view(np.uint8).reshape(-1, _ITEM)
+    for k in range(_ITEM):
+        target[:, k] = planes[k]
 
 
 def encode(values: np.ndarray) -> bytes:
@@ -96,10 +109,64 @@ def decode_range(payload: bytes, codec: str, start: int, stop: int) -> np.ndarra
         return np.empty(0)
     first, last = start // per_frame, (stop - 1) // per_frame
     offsets = body + np.concatenate(([0], np.cumsum(sizes)))
-    decompressor = zstandard.ZstdDecompressor()
-    parts = [_unshuffle(decompressor.decompress(payload[offsets[k]:offsets[k + 1]])) for k in range(first, last + 1)]
-    values = np.concatenate(parts) if len(parts) > 1 else parts[0]
+    values = np.empty(min(n, (last + 1) * per_frame) - first * per_frame, dtype="<f8")
+    _decode_frames_into(memoryview(payload), offsets[first:last + 2], values)
     return values[start - first * per_frame: stop - first * per_frame]
+
+
+def _decode_frames_into(data: memoryview, offsets: np.ndarray, out: np.ndarray) -> None:
+    """Decode the consecutive frames at byte ``offsets`` of ``data`` (one more offset than
+    frames: each frame's start, then the last one's end) into ``out``, one after another."""
+    decompressor = zstandard.ZstdDecompressor()
+    at = 0
+    for lo, hi in zip(offsets[:-1].tolist(), offsets[1:].tolist()):
+        raw = decompressor.decompress(data[lo:hi])
+        samples = len(raw) // _ITEM
+        _unshuffle_into(raw, out[at:at + samples])
+        at += samples
+    if at != len(out):
+        raise ValueError(f"the frames hold {at} samples where their index promises {len(out)}")
+
+
+def iter_decoded(chunks: Iterable[bytes], codec: str, block_samples: int) -> Iterator[np.ndarray]:
+    """The samples of an encoded array given as consecutive pieces of its bytes (the store's
+    chunks), ``block_samples`` at a time (the last block shorter), each decoded as soon as the
+    bytes of its frames have come: a whole channel streams out without being held decoded.
+
+    ``block_samples`` is a multiple of the payload's frame length (a block is whole frames)."""
+    pieces = iter(chunks)
+    if codec == CODEC_WHOLE:
+        values = decode(b"".join(pieces), codec)
+        for start in range(0, len(values), block_samples):
+            yield values[start:start + block_samples]
+        return
+    if codec != CODEC:
+        raise ValueError(f"unknown array codec {codec!r}; this build reads {CODEC!r} and {CODEC_WHOLE!r}")
+    pending, base = bytearray(), 0  # bytes not yet decoded, and where they begin in the payload
+
+    def have(end: int) -> None:
+        while base + len(pending) < end:
+            piece = next(pieces, None)
+            if piece is None:
+                raise ValueError(f"the encoded array ends at byte {base + len(pending)}; its index promises {end}")
+            pending.extend(piece)
+
+    have(_HEAD.size)
+    n, per_frame, count = _HEAD.unpack_from(pending)
+    if block_samples % per_frame:
+        raise ValueError(f"a block of {block_samples} samples is not a whole number of {per_frame}-sample frames")
+    have(_HEAD.size + 8 * count)
+    _, _, sizes, body = _frames(bytes(pending[:_HEAD.size + 8 * count]))
+    offsets = body + np.concatenate(([0], np.cumsum(sizes)))
+    per_block = block_samples // per_frame
+    for first in range(0, count, per_block):
+        last = min(count, first + per_block)
+        have(int(offsets[last]))
+        values = np.empty(min(n, last * per_frame) - first * per_frame, dtype="<f8")
+        _decode_frames_into(memoryview(pending), offsets[first:last + 1] - base, values)
+        del pending[:int(offsets[last]) - base]
+        base = int(offsets[last])
+        yield values
 
 
 def decode(payload: bytes, codec: str = CODEC) -> np.ndarray:

@@ -87,6 +87,11 @@ def iter_bytes(session: Session, sha256: str) -> Iterator[bytes]:
         yield session.scalar(select(BlobChunk.data).where(BlobChunk.sha256 == sha256, BlobChunk.seq == seq).execution_options(**_BYTES))
 
 
+def codecs(session: Session, shas: set[str]) -> dict[str, str]:
+    """``{sha: codec}`` of the blobs."""
+    return {sha: codec for sha, codec in session.execute(select(Blob.sha256, Blob.codec).where(Blob.sha256.in_(shas)))}
+
+
 def read(session: Session, sha256: str) -> bytes:
     return b"".join(iter_bytes(session, sha256))
 

@@ -7,7 +7,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterator, Sequence
 
 import numpy as np
 from sqlalchemy import bindparam, func, select
@@ -267,6 +267,24 @@ def load_channels(session: Session, ds: Dataset, names: Sequence[str] | None = N
         codec, data = payloads[by_name[n].blob_sha256]
         out[n] = arrays.decode(data, codec)
     return out
+
+
+def iter_channel_blocks(session: Session, ds: Dataset, names: Sequence[str], block_samples: int) -> Iterator[dict[str, np.ndarray]]:
+    """The named channels ``block_samples`` rows at a time (``{name: values}``, a channel that
+    has ended shorter or absent), each block decoded from the blob chunks that hold it as they
+    are read: a whole long record goes out without ever being held decoded, and its first
+    bytes leave while the rest is still read. ``block_samples`` is a multiple of
+    :data:`ddfs.storage.arrays.FRAME_SAMPLES`."""
+    by_name = {c.name: c for c in ds.channels}
+    codecs = blobs.codecs(session, {by_name[n].blob_sha256 for n in names})
+    readers = {n: arrays.iter_decoded(blobs.iter_bytes(session, by_name[n].blob_sha256), codecs[by_name[n].blob_sha256], block_samples)
+               for n in names}
+    rows = max((by_name[n].length for n in names), default=0)
+    for _ in range(0, rows, block_samples):
+        yield {n: next(reader, _EMPTY) for n, reader in readers.items()}
+
+
+_EMPTY = np.empty(0)
 
 
 class DecodedChannels:

@@ -55,9 +55,10 @@ _COLUMNAR_DESCRIPTION = {
 
 
 def _columnar_route(fmt: columnar.Columnar) -> None:
-    async def dataset_columnar(dataset_id: IdPath, session: SessionDep, channels: list[str] | None = _CHANNELS):
-        export = await read_in_thread(session, lambda: service.dataset_columnar(session=session, dataset_id=dataset_id, fmt=fmt,
-                                                                                channels=channels))
+    async def dataset_columnar(dataset_id: IdPath, request: Request, session: SessionDep, channels: list[str] | None = _CHANNELS):
+        factory = request.app.state.session_factory
+        export = await read_in_thread(session, lambda: service.dataset_columnar(session=session, factory=factory, dataset_id=dataset_id,
+                                                                                fmt=fmt, channels=channels))
         return _send(export)
 
     dataset_columnar.__name__ = f"dataset_{fmt}"
