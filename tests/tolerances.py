@@ -13,6 +13,7 @@ FEW_ULP_RTOL = 1e-14             # one or two operations apart (a product, a sum
 PRINTED_1DP_ABS = 0.05
 PRINTED_2DP_ABS = 0.005
 PRINTED_3DP_ABS = 5e-4
+PRINTED_4DP_ABS = 5e-5
 
 # --- dynamics (model, modes, sweeps) ---------------------------------------------------
 DYN_MATRIX_RTOL = 1e-12          # layout-derived K vs eq. 15, symmetry, M-orthonormality (relative to max |entry|)
@@ -21,6 +22,9 @@ DYN_RIGID_HZ_RTOL = 1e-7         # rigid-body frequency relative to the highest 
 DYN_SHAPE_ATOL = 1e-9            # mode-shape components (mass-normalised, compared after scaling)
 DYN_FRF_RTOL = 1e-9              # FRF identities (reciprocity, static limit, modal vs direct solve)
 DYN_FRF_PEAK_REL_HZ = 2e-3       # |peak frequency - natural frequency| / f_n on a 0.01 Hz grid, 0.5 % damping
+# A mode coupled to the others only through Z_g = 0.1 mm against its uncoupled closed form, through
+# the crossings with the torsion modes (the coupling's share there); a missing sqrt or a factor 2 is 40 % off
+DYN_WEAK_COUPLING_RTOL = 0.02
 
 # --- identification: FRF estimation and modal extraction -------------------------------
 SPECTRA_MATCH_SCIPY_RTOL = 1e-10  # issue 4: same numbers as scipy.signal.csd / welch
@@ -34,6 +38,9 @@ SYNTHESIS_MASS_LINE_RTOL = 1e-4  # a free body's accelerance far below its first
 SYNTHESIS_NOISE_LEVEL_RTOL = 0.05  # the added noise's sample RMS against its setting over 10 240 samples: 1 / sqrt(2 n) = 0.7 %, seven sigma
 MODAL_NOISE_FREE_FREQUENCY_RTOL = 1e-4  # LSCF on exact synthesised FRFs
 MODAL_NOISE_FREE_DAMPING_RTOL = 1e-3
+# The damping an exponential window adds, as the difference of two extractions of the same exact FRFs
+# (with and without the correction): their fits' rounding (1e-10 seen), where the first-order 1 / (w_n tau) is 8e-4 off
+MODAL_WINDOW_SHIFT_RTOL = 1e-8
 MODAL_HAMMER_FREQUENCY_RTOL = 0.005  # issue 4 goal: 5-hit hammer records, 2 % damping, 1 % noise
 MODAL_HAMMER_DAMPING_RTOL = 0.15  # issue 4 goal, after exponential-window correction
 MODAL_PEAK_FREQUENCY_RTOL = 0.005  # peak picking on exact FRFs with 0.25 Hz lines

@@ -57,7 +57,7 @@ def test_sweep_run_channels_quantisation_and_meta(rig):
     assert set(r.meta["outputs"]) <= set(m.names)
     for ch in ("scale_y1", "scale_y2"):
         steps = m[ch] / GRATING_RESOLUTION_M
-        assert np.allclose(steps, np.round(steps), rtol=0, atol=1e-6)
+        assert np.allclose(steps, np.round(steps), rtol=VB_EXACT_RTOL, atol=0)  # whole steps, to the division's rounding
     assert np.corrcoef(m["force_y1"], m["force_y2"])[0, 1] < 0.05  # uncorrelated inputs for MIMO
     assert [m["frequency_hz"] for m in r.truth["modes"]] == list(modes(rig).frequencies_hz)
     # the measured current is the force through the ball screw and the torque constant
@@ -90,7 +90,9 @@ def test_accel_run_is_eq21():
     for k, ax in enumerate(("y1", "y2")):
         sel = m["axis"] == k + 1.0
         inertia = m["force"][sel] - friction_force(m["velocity"][sel], truth[ax])
-        np.testing.assert_allclose(inertia, masses[ax] * m["acceleration"][sel], rtol=VB_EXACT_RTOL, atol=1e-9)
+        # to the rounding of the force it is taken from (near zero acceleration the inertia is a small difference)
+        np.testing.assert_allclose(inertia, masses[ax] * m["acceleration"][sel], rtol=0,
+                                   atol=VB_EXACT_RTOL * np.abs(m["force"][sel]).max())
     # what the drives accelerate together: the whole moving mass plus both reflected rotors
     reflected = p.reflected_mass("y1") + p.reflected_mass("y2")
     assert reflected == pytest.approx(263.7 + 260.6, abs=2 * PRINTED_1DP_ABS)

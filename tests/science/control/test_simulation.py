@@ -248,20 +248,27 @@ def test_bad_input_is_refused_with_a_message_naming_it(rig):
 
 
 def test_trajectories_reach_their_targets():
-    s = control.sinusoid()
-    assert np.isclose(s.position.max(), 0.2, rtol=1e-6) and np.isclose(s.velocity.max(), 0.1, rtol=1e-6)
+    s = control.sinusoid()  # A = 0.1 m, omega = 1 rad/s
+    # a sample lies within half a step of each peak: 2 A and A omega to (omega dt)^2 / 16 relative
+    peak = (1.0 * s.dt) ** 2
+    assert np.isclose(s.position.max(), 0.2, rtol=peak, atol=0) and np.isclose(s.velocity.max(), 0.1, rtol=peak, atol=0)
     for jerk in (None, 20.0):
         p = control.point_to_point(distance_m=0.2, v_max=0.1, a_max=1.0, jerk=jerk)
         assert np.isclose(p.position[0, -1], 0.2, rtol=ROUND_OFF_RTOL)
-        assert p.velocity.max() <= 0.1 * (1 + 1e-3) and np.abs(p.acceleration).max() <= 1.0 * (1 + 1e-2)
-        # the stored velocity is the derivative of the stored position (to O(a dt), m/s)
+        # the phases are rounded to whole samples by lowering the peak, never by passing the limits
+        assert p.velocity.max() <= 0.1 * (1 + ROUND_OFF_RTOL) and np.abs(p.acceleration).max() <= 1.0 * (1 + ROUND_OFF_RTOL)
+        # the stored velocity is the derivative of the stored position (m/s): exact where the position
+        # is quadratic between samples (the trapezoid: its round-off, a few spacings of 0.2 m per dt),
+        # to j dt^2 / 12 where it is cubic (the S-curve)
+        derivative_error = 8 * np.spacing(0.2) / p.dt if jerk is None else jerk * p.dt**2 / 8
         assert np.allclose(np.diff(p.position[0]) / p.dt, (p.velocity[0, 1:] + p.velocity[0, :-1]) / 2,
-                           atol=1e-4 if jerk is None else 1e-6)
+                           rtol=0, atol=derivative_error)
     short = control.point_to_point(distance_m=0.002, v_max=0.5, a_max=1.0)
-    assert np.isclose(short.position[0, -1], 0.002) and short.velocity.max() < 0.5
+    assert np.isclose(short.position[0, -1], 0.002, rtol=ROUND_OFF_RTOL, atol=0) and short.velocity.max() < 0.5
     t = np.linspace(0, 1, 1001)
     f = control.from_arrays(t, 0.01 * t**2, 0.01 * t**2)
-    assert np.allclose(f.acceleration[:, 5:-5], 0.02, rtol=1e-6)
+    # a quadratic's second difference is exact: its round-off, spacings of 0.01 m per dt^2
+    assert np.allclose(f.acceleration[:, 5:-5], 0.02, rtol=0, atol=64 * np.spacing(0.01) / (t[1] - t[0]) ** 2)
 
 
 def test_stribeck_term_is_skipped_only_where_it_rounds_away(rig):

@@ -4,7 +4,7 @@ import pytest
 from ddfs.science.dynamics import modes, sweep
 from ddfs.science.rig import RigValidationError
 from tests.science.dynamics.rigs import rig
-from tests.tolerances import DYN_FREQ_RTOL
+from tests.tolerances import DYN_FREQ_RTOL, DYN_WEAK_COUPLING_RTOL
 
 
 def test_grid_sweep_equals_per_point_solution():
@@ -47,7 +47,7 @@ def test_tracking_follows_the_pitch_mode_through_a_near_crossing():
     pitch_share = res.shapes[:, 4, pitch_col] ** 2 * p.J_gx
     assert np.all(pitch_share > 0.9)
     f = res.frequencies_hz[:, pitch_col]
-    np.testing.assert_allclose(f, np.sqrt(p.a**2 * k_bz / p.J_gx) / (2 * np.pi), rtol=0.02)
+    np.testing.assert_allclose(f, np.sqrt(p.a**2 * k_bz / p.J_gx) / (2 * np.pi), rtol=DYN_WEAK_COUPLING_RTOL)
     assert np.all(np.diff(f) > 0)
     # it crossed other modes, i.e. sorting alone would have changed its position
     ranks = np.argsort(np.argsort(res.frequencies_hz, axis=1), axis=1)[:, pitch_col]

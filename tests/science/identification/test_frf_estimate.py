@@ -91,7 +91,7 @@ def test_siso_matches_scipy_csd_and_welch():
         np.testing.assert_allclose(est.H[o, 0], gxy / gxx, rtol=SPECTRA_MATCH_SCIPY_RTOL)
         np.testing.assert_allclose(est.coherence[o, 0], np.abs(gxy) ** 2 / (gxx * gyy), rtol=SPECTRA_MATCH_SCIPY_RTOL)
         f, coh = scipy.signal.coherence(x[0], y[o], **kw)
-        np.testing.assert_allclose(est.multiple_coherence[o], coh, rtol=1e-8)
+        np.testing.assert_allclose(est.multiple_coherence[o], coh, rtol=SPECTRA_MATCH_SCIPY_RTOL)
     h2 = estimate_frf(x[0], y, FS, estimator="H2", **{k: v for k, v in kw.items() if k != "fs"})
     _, gyy0 = scipy.signal.welch(y[0], **kw)
     _, gyx0 = scipy.signal.csd(y[0], x[0], **kw)

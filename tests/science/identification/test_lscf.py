@@ -16,10 +16,13 @@ from tests.real_data import real_file
 from tests.tolerances import (
     BEAM_FREQUENCY_RTOL,
     BEAM_VS_SDYPY_FREQUENCY_RTOL,
+    DYN_FREQ_RTOL,
     MODAL_MPC_REAL_MIN,
     MODAL_NOISE_FREE_DAMPING_RTOL,
     MODAL_NOISE_FREE_FREQUENCY_RTOL,
     MODAL_SHAPE_MAC_MIN,
+    MODAL_WINDOW_SHIFT_RTOL,
+    SYNTHESIS_EXACT_RTOL,
 )
 
 BEAM_NOMINAL_HZ = [52, 142, 279, 460, 687, 959]
@@ -51,7 +54,7 @@ def _nearest(found_hz, targets_hz) -> np.ndarray:
 @pytest.mark.parametrize("kind", ["receptance", "accelerance"])
 def test_round_trip_5dof_with_two_modes_4_percent_apart(kind):
     model, _, _ = _close_modes_model()
-    np.testing.assert_allclose(model.natural_frequencies_hz, CLOSE_MODES_HZ, rtol=1e-10)
+    np.testing.assert_allclose(model.natural_frequencies_hz, CLOSE_MODES_HZ, rtol=DYN_FREQ_RTOL)
     f = np.arange(0, 200, 0.25)
     H = synthesize_frf(model, f, inputs=[0], kind=kind)  # (5, 1, n_f): one reference, five sensors
     names = [f"dof{k}" for k in range(5)]
@@ -83,7 +86,7 @@ def test_lsfd_residues_are_the_modal_constants():
     H = synthesize_frf(model, f, inputs=[0], kind="receptance")[:, 0, :]
     fit = lsfd(f, H, model.poles, f_min=5, f_max=180, kind="receptance")
     expected = model.mode_shapes * model.mode_shapes[0][None, :] / (2j * model.poles.imag)[None, :]
-    np.testing.assert_allclose(fit.residues, expected, rtol=1e-5, atol=1e-8 * np.abs(expected).max())
+    np.testing.assert_allclose(fit.residues, expected, rtol=0, atol=SYNTHESIS_EXACT_RTOL * np.abs(expected).max())
 
 
 def test_exponential_window_correction_is_exact_pole_shift():
@@ -97,7 +100,8 @@ def test_exponential_window_correction_is_exact_pole_shift():
     corrected = extract_modes(f, H, f_min=5, f_max=180, max_order=40, window_tau_s=tau)
     np.testing.assert_allclose(corrected.damping_ratios, CLOSE_DAMPING, rtol=MODAL_NOISE_FREE_DAMPING_RTOL * 10)
     added = raw.damping_ratios - corrected.damping_ratios
-    np.testing.assert_allclose(added, 1 / (2 * np.pi * CLOSE_MODES_HZ * tau), rtol=0.02)  # first order
+    # the windowed poles' damping less the true, exactly (1 / (w_n tau) to first order)
+    np.testing.assert_allclose(added, windowed.damping_ratios - CLOSE_DAMPING, rtol=MODAL_WINDOW_SHIFT_RTOL)
     np.testing.assert_allclose(remove_exponential_window(shifted, tau), model.poles)
 
 

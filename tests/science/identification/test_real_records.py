@@ -23,6 +23,7 @@ from tests.tolerances import (
     IDENT_FOUND_FRACTION_MIN,
     IDENT_FREQUENCY_RTOL,
     IDENT_FREQUENCY_RTOL_DAMPED,
+    ROUND_OFF_RTOL,
 )
 
 GOAL = dict(frequency_rtol=IDENT_FREQUENCY_RTOL, frequency_rtol_damped=IDENT_FREQUENCY_RTOL_DAMPED,
@@ -104,8 +105,8 @@ def test_picked_poles_are_the_modes():
     case = cases.roving_hammer_frfs(np.random.default_rng(12))
     picks = pole_from_frequency_damping([1069.0, 2300.0], [0.025, 0.06])
     ex = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind="receptance", poles=picks)
-    np.testing.assert_allclose(ex.frequencies_hz, [1069.0, 2300.0], rtol=1e-12)
-    np.testing.assert_allclose(ex.damping_ratios, [0.025, 0.06], rtol=1e-12)
+    np.testing.assert_allclose(ex.frequencies_hz, [1069.0, 2300.0], rtol=ROUND_OFF_RTOL)
+    np.testing.assert_allclose(ex.damping_ratios, [0.025, 0.06], rtol=ROUND_OFF_RTOL)
     assert ex.modes[0].n_stable_orders > 0 and ex.modes[0].frequency_std_hz is not None  # on a column
     assert ex.stabilisation.to_dict()["selection"] == "picked" and ex.fit_frf is not None
     with pytest.raises(ModalExtractError, match="inside"):
@@ -159,7 +160,7 @@ def test_offset_comes_from_before_the_onset_only():
     case = cases.early_impact_record(np.random.default_rng(3), hit_sample=40, force_offset_n=0.8)
     result = _hammer(case)
     hit = result.hits[0]
-    assert hit.force_offset_n == pytest.approx(0.8, rel=1e-9) and "samples before the pulse onset" in hit.offset_source
+    assert hit.force_offset_n == pytest.approx(0.8, rel=ROUND_OFF_RTOL) and "samples before the pulse onset" in hit.offset_source
     assert _vs_plain_h1(case, result, force_offset_n=0.8) < HAMMER_VS_PLAIN_H1_RTOL
 
 
@@ -183,8 +184,8 @@ def test_adaptive_blocks_keep_double_hits_and_overloads_with_reasons():
     assert [h.accepted for h in first] == [True, False, False, True, True, True]
     assert first[1].reason.startswith("double hit") and "force window" in first[2].reason
     assert all(not h.accepted and h.reason.startswith("overload: acc2") for h in result.hits if h.record_index == 1)
-    # Five hits spaced 2.48 s: every block runs to the next hit's pre-trigger.
-    assert result.block_length_s == pytest.approx(2.48, abs=0.01) and result.frf.n_averages == 4
+    # Five hits spaced 2.48 s: every block runs to the next hit's pre-trigger (whole samples).
+    assert result.block_length_s == pytest.approx(2.48, abs=1.0 / result.sample_rate_hz) and result.frf.n_averages == 4
 
 
 def test_noise_columns_of_a_too_high_order_are_candidates_with_a_reason():
@@ -216,5 +217,5 @@ def test_short_pre_trigger_offset_leaves_out_the_rising_edge():
     case = cases.early_impact_record(np.random.default_rng(3), hit_sample=40, force_offset_n=0.8, pulse_duration_s=2e-3)
     result = _hammer(case, block_length_s=0.99, pre_trigger_s=0.0008)
     hit = result.hits[0]
-    assert hit.force_offset_n == pytest.approx(0.8, rel=1e-9)
+    assert hit.force_offset_n == pytest.approx(0.8, rel=ROUND_OFF_RTOL)  # the mean of noise-free samples
     assert _vs_plain_h1(case, result, force_offset_n=0.8) < HAMMER_VS_PLAIN_H1_RTOL

@@ -72,7 +72,7 @@ def test_sine_power_is_half_amplitude_squared():
     t = np.arange(16000) / FS
     spec = segment_spectra(amplitude * np.sin(2 * np.pi * f0 * t), FS, nperseg=512, window="boxcar", scaling="spectrum")
     power = auto_spectra(spec)[0]
-    assert power[np.argmin(abs(spec.frequency_hz - f0))] == pytest.approx(amplitude**2 / 2, rel=1e-10)
+    assert power[np.argmin(abs(spec.frequency_hz - f0))] == pytest.approx(amplitude**2 / 2, rel=ROUND_OFF_RTOL)
 
 
 def test_concatenate_pools_segments():

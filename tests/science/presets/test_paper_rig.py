@@ -13,7 +13,8 @@ from ddfs.science.presets import (PRESETS, TABLE3_SHAPE_USE, paper_preset, paper
                                   zg_trend_comparison)
 from ddfs.science.rig import reflected_rotor_mass
 from tests.tolerances import (PRESET_FIGURE_END_RTOL, PRESET_FIT_ABOVE_FLOOR, PRESET_SHAPE_MAC_MIN, PRESET_TABLE3_RTOL,
-                              PRINTED_1DP_ABS, PRINTED_2DP_ABS, PRINTED_3DP_ABS, ROUND_OFF_RTOL, UPDATE_FREQ_RTOL)
+                              PRINTED_1DP_ABS, PRINTED_2DP_ABS, PRINTED_3DP_ABS, PRINTED_4DP_ABS, ROUND_OFF_RTOL,
+                              UPDATE_FREQ_RTOL)
 
 
 def test_preset_reproduces_table3_within_one_percent():
@@ -82,7 +83,7 @@ def test_fit_residual_is_the_floor_the_zg_identities_allow():
     z = s * (1.0 - s) / (1.0 + s**2)
     y = 1.0 - s - s * z
     floor = np.sqrt((2 * y**2 + 2 * z**2) / errors.size)
-    assert errors.size == 8 and floor == pytest.approx(0.0041, abs=1e-4)
+    assert errors.size == 8 and floor == pytest.approx(0.0041, abs=PRINTED_4DP_ABS)  # the ~0.4 % above
     # no parameter set beats the floor; the fit reaches it (to 2e-5: the w_4 shape term's share)
     assert floor * (1 - UPDATE_FREQ_RTOL) <= rms <= floor * (1 + PRESET_FIT_ABOVE_FLOOR)
 
@@ -109,5 +110,11 @@ def test_old_reading_stays_available_as_a_named_preset():
 
 def test_table3_comparison_against_table4():
     for r in table3_comparison()[1:]:
-        # within 1 % of Table 3, so within about 1 % of the paper's own error against Table 4
-        assert r["model_error_vs_measured"] == pytest.approx(r["paper_error_vs_measured"], abs=0.012)
+        measured = r["table4_measured_hz"]
+        assert r["model_error_vs_measured"] == pytest.approx(abs(r["model_hz"] - measured) / measured, rel=ROUND_OFF_RTOL)
+        # within 1 % of Table 3, so within 1 % x paper / measured of the paper's own error against
+        # Table 4, and half a unit of the last decimal it prints that error with (0.063, 0.13)
+        printed = r["paper_error_vs_measured"]
+        half_unit = 0.5 * 10.0 ** -len(repr(printed).split(".")[1])
+        bound = PRESET_TABLE3_RTOL * r["paper_hz"] / measured + half_unit
+        assert r["model_error_vs_measured"] == pytest.approx(r["paper_error_vs_measured"], abs=bound)
