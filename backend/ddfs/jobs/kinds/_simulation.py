@@ -19,6 +19,7 @@ from ddfs.jobs.results import ResultPart, unit
 from ddfs.science import control
 from ddfs.science.control.controllers import CONTROLLERS
 from ddfs.science.control.error_sources import ErrorSources, GuidewayPitch, LeadError
+from ddfs.science.blas import single_threaded_blas
 from ddfs.science.decimation import minmax_indices
 from ddfs.science.rig import MODEL_FIELDS, RigParameters, RigValidationError
 from ddfs.settings import get_settings
@@ -229,6 +230,10 @@ def loop_ready() -> None:
     a job run where nothing prepared it (``ddfs demo``, tests) loads it itself."""
     control.configure_cache(get_settings().data_dir / "numba-cache")
     control.closed_loop()
+    # The BLAS libraries' controller, found once per process by scanning every loaded library
+    # (0.02-0.04 s, in every job's first run before): made here, a forked job inherits it.
+    with single_threaded_blas():
+        pass
 
 
 def simulate(plant_rig: RigParameters, design_rig: RigParameters, p: LoopParams, controller: str,
