@@ -31,7 +31,7 @@ shapes come from an LSFD fit with the selected poles fixed (:func:`lsfd`).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Callable, Literal, Mapping, Sequence
 
 import numpy as np
 import scipy.linalg
@@ -44,6 +44,39 @@ FRF_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
 
 class LscfError(InvalidInput):
     """Invalid arguments for LSCF, stabilisation or LSFD."""
+
+
+#: The bounds :func:`check_fields` knows: the test and how the message says it.
+FIELD_BOUNDS: dict[str, tuple[Callable[[float], bool], str]] = {
+    "> 0": (lambda v: v > 0, "must be > 0"),
+    ">= 0": (lambda v: v >= 0, "must be >= 0"),
+    ">= 1": (lambda v: v >= 1, "must be >= 1"),
+    "[0, 1]": (lambda v: 0 <= v <= 1, "must be in [0, 1]"),
+    "(0, 1]": (lambda v: 0 < v <= 1, "must be in (0, 1]"),
+}
+
+
+def check_fields(settings: object, bounds: Mapping[str, Sequence[str]]) -> None:
+    """Refuse a settings object (a criteria dataclass) with a field outside its bound.
+
+    Parameters
+    ----------
+    settings : object
+    bounds : mapping of str to sequence of str
+        A bound of :data:`FIELD_BOUNDS` (``"> 0"``, ``">= 0"``, ``">= 1"``, ``"[0, 1]"``,
+        ``"(0, 1]"``) to the names of the fields it holds for.
+
+    Raises
+    ------
+    LscfError
+        Naming the first field outside its bound and its value (NaN is outside every bound).
+    """
+    for bound, names in bounds.items():
+        test, says = FIELD_BOUNDS[bound]
+        for name in names:
+            value = getattr(settings, name)
+            if not test(value):
+                raise LscfError(f"{name} {says}, got {value}")
 
 
 def pole_frequency_damping(poles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

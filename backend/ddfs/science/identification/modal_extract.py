@@ -305,7 +305,9 @@ def default_band(frequency_hz: np.ndarray, frf: np.ndarray, coherence: np.ndarra
     return float(lines[0]), float(lines[-1]), source
 
 
-def _check_arguments(f: np.ndarray, f_min: float, f_max: float, n_modes, window_tau_s, max_order) -> None:
+def _check_arguments(f: np.ndarray, f_min: float, f_max: float, n_modes, window_tau_s, max_order, method: str) -> None:
+    if method not in ("lscf", "peak"):
+        raise ModalExtractError(f"method must be 'lscf' or 'peak', got {method!r}")
     if not (np.isfinite(f_min) and np.isfinite(f_max) and 0 <= f_min < f_max):
         raise ModalExtractError(f"need 0 <= f_min < f_max, got f_min={f_min}, f_max={f_max}")
     if f_max > f.max() or f_min < f.min():
@@ -476,6 +478,16 @@ def _out_of_band(f: np.ndarray, frf: np.ndarray, f_min: float, f_max: float) -> 
     return notes
 
 
+def _band(f: np.ndarray, frf: np.ndarray, coherence: np.ndarray | None, f_min: float | None, f_max: float | None,
+          min_coherence: float) -> tuple[float, float, str]:
+    """(f_min, f_max, where they came from): each end the user gave, the other from the data
+    (:func:`default_band`)."""
+    if f_min is not None and f_max is not None:
+        return f_min, f_max, "given"
+    lo, hi, source = default_band(f, frf, coherence, min_coherence=min_coherence)
+    return (lo if f_min is None else f_min), (hi if f_max is None else f_max), source
+
+
 def extract_modes(
     frequency_hz: np.ndarray,
     H: np.ndarray,
@@ -545,17 +557,11 @@ def extract_modes(
     confirmation = confirmation or ConfirmationCriteria()
     coh, coherence_note = _informative_coherence(coherence, frf, n_averages)
     notes = [coherence_note] if coherence_note else []
-    band_source = "given"
-    if f_min is None or f_max is None:
-        lo, hi, band_source = default_band(f, frf, coh, min_coherence=confirmation.min_coherence)
-        f_min = lo if f_min is None else f_min
-        f_max = hi if f_max is None else f_max
-    _check_arguments(f, f_min, f_max, n_modes, window_tau_s, max_order)
+    f_min, f_max, band_source = _band(f, frf, coh, f_min, f_max, confirmation.min_coherence)
+    _check_arguments(f, f_min, f_max, n_modes, window_tau_s, max_order, method)
     picked = _picked_poles(poles, f_min, f_max, method)
     if method == "peak":
         return _peak_modes(f, frf, names, f_min, f_max, n_modes, min_prominence_db, frf_kind, window_tau_s)
-    if method != "lscf":
-        raise ModalExtractError(f"method must be 'lscf' or 'peak', got {method!r}")
     with single_threaded_blas():
         return _lscf_modes(f, frf, names, (f_min, f_max), max_order=max_order, stability=stability, confirmation=confirmation,
                            kind=frf_kind, window_tau_s=window_tau_s, coherence=coh, n_modes=n_modes, picked=picked,

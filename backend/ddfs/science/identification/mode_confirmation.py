@@ -50,7 +50,7 @@ import numpy as np
 
 from ddfs.science.dynamics.mac import mac
 from ddfs.science.identification.local_lsfd import line_spacing, local_fit, pole_term, reaching, window_lines
-from ddfs.science.identification.lscf import FrfKind, LscfError, LsfdFit, LsfdProblem, pole_frequency_damping
+from ddfs.science.identification.lscf import FrfKind, LsfdFit, LsfdProblem, check_fields, pole_frequency_damping
 from ddfs.science.identification.mode_indicators import mpc, mpd, summed_frf_power
 from ddfs.science.identification.pole_refinement import Refinement, refine_pole
 from ddfs.science.identification.pole_selection import Column, StabilisationDiagram
@@ -106,12 +106,8 @@ class ConfirmationCriteria:
     refine: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("min_contribution", "min_share", "min_peak_db", "min_coherence", "merge_half_widths"):
-            if not getattr(self, name) >= 0:
-                raise LscfError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("min_coherence", "merge_mac", "min_share"):
-            if not 0 <= getattr(self, name) <= 1:
-                raise LscfError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        check_fields(self, {">= 0": ("min_contribution", "min_share", "min_peak_db", "min_coherence", "merge_half_widths"),
+                            "[0, 1]": ("min_coherence", "merge_mac", "min_share")})
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -505,15 +501,10 @@ def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: Stabilisat
         unstable, promising = ([], []) if picked else _unstable_candidates(data, diagram, shift, np.zeros(0, complex), criteria)
         return Confirmation((), tuple(unstable), None, promising=tuple(promising))
     measured = corrected - shift
+    if picked:
+        return _confirm_picked(data, diagram, columns, corrected, measured, criteria)
     use = np.ones(corrected.shape[0], dtype=bool)
     qualities, residues = _judge(data, measured, columns, use)
-    if picked:
-        modes = [_candidate(c, p, residues[:, r], qualities[r], "picked", _failures(qualities[r], criteria))
-                 for r, (c, p) in enumerate(zip(columns, corrected))]
-        notes = [f"the picked pole at {m.frequency_hz:.4g} Hz is not confirmed by the data: {'; '.join(m.reasons)}"
-                 for m in modes if m.reasons]
-        return Confirmation(tuple(modes), (), _band_fit(data, measured, diagram), tuple(notes))
-
     merged = _merged(measured, qualities, residues, criteria)
     out = [_candidate(columns[j], corrected[j], residues[:, j], qualities[j], "merged", (why,)) for j, why in merged.items()]
     use = np.array([r not in merged for r in range(corrected.shape[0])])
@@ -544,8 +535,27 @@ def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: Stabilisat
     candidates = tuple(sorted(out + unstable, key=lambda c: c.frequency_hz))
     if not passed:
         return Confirmation((), candidates, None, promising=tuple(promising))
-    kept = [columns[r] for r in passed]
-    final_q, _ = _judge(data, accepted, kept, np.ones(len(passed), dtype=bool), tails=True)
+    modes, fit = _accepted_modes(data, diagram, [columns[r] for r in passed], accepted, shift)
+    return Confirmation(modes, candidates, fit, tuple(notes), tuple(promising))
+
+
+def _confirm_picked(data: _Data, diagram: StabilisationDiagram, columns: list[Column | None], corrected: np.ndarray,
+                    measured: np.ndarray, criteria: ConfirmationCriteria) -> Confirmation:
+    """The user's picked poles are the modes, whatever the tests say; each one the data do not
+    confirm says so, with the tests it failed."""
+    qualities, residues = _judge(data, measured, columns, np.ones(corrected.shape[0], dtype=bool))
+    modes = [_candidate(c, p, residues[:, r], qualities[r], "picked", _failures(qualities[r], criteria))
+             for r, (c, p) in enumerate(zip(columns, corrected))]
+    notes = [f"the picked pole at {m.frequency_hz:.4g} Hz is not confirmed by the data: {'; '.join(m.reasons)}"
+             for m in modes if m.reasons]
+    return Confirmation(tuple(modes), (), _band_fit(data, measured, diagram), tuple(notes))
+
+
+def _accepted_modes(data: _Data, diagram: StabilisationDiagram, kept: list[Column | None], accepted: np.ndarray,
+                    shift: float) -> tuple[tuple[Candidate, ...], LsfdFit]:
+    """The accepted poles (as measured) as modes in order of natural frequency, with their final
+    quality records and the band's LSFD fit whose residues are their shapes."""
+    final_q, _ = _judge(data, accepted, kept, np.ones(len(kept), dtype=bool), tails=True)
     order = np.argsort(np.abs(accepted), kind="stable")  # by natural frequency
     fit = _band_fit(data, accepted[order], diagram)
     # The shapes are the band's LSFD residues, the modal model drawn over the FRFs; a local fit's
@@ -553,7 +563,7 @@ def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: Stabilisat
     final_q = [replace(final_q[k], mpc=mpc(fit.residues[:, i]), mpd_deg=mpd(fit.residues[:, i]) if fit.residues.shape[0] > 1 else None)
                for i, k in enumerate(order)]
     modes = tuple(_candidate(kept[k], accepted[k] + shift, fit.residues[:, i], final_q[i], "accepted") for i, k in enumerate(order))
-    return Confirmation(modes, candidates, fit, tuple(notes), tuple(promising))
+    return modes, fit
 
 
 def _band_fit(data: _Data, poles: np.ndarray, diagram: StabilisationDiagram) -> LsfdFit:

@@ -43,7 +43,7 @@ import scipy.cluster.hierarchy
 import scipy.spatial.distance
 
 from ddfs.science.dynamics.mac import mac
-from ddfs.science.identification.lscf import LscfError, OrderEstimate, pole_frequency_damping
+from ddfs.science.identification.lscf import LscfError, OrderEstimate, check_fields, pole_frequency_damping
 
 
 @dataclass(frozen=True)
@@ -81,15 +81,8 @@ class StabilityCriteria:
     min_stable_orders: int = 3
 
     def __post_init__(self) -> None:
-        for name in ("frequency_tol", "damping_tol", "max_damping", "cluster_distance"):
-            if not getattr(self, name) > 0:
-                raise LscfError(f"{name} must be > 0, got {getattr(self, name)}")
-        if not 0 <= self.mac_min <= 1:
-            raise LscfError(f"mac_min must be in [0, 1], got {self.mac_min}")
-        if not 0 < self.min_cluster_fraction <= 1:
-            raise LscfError(f"min_cluster_fraction must be in (0, 1], got {self.min_cluster_fraction}")
-        if self.min_stable_orders < 1:
-            raise LscfError(f"min_stable_orders must be >= 1, got {self.min_stable_orders}")
+        check_fields(self, {"> 0": ("frequency_tol", "damping_tol", "max_damping", "cluster_distance"), "[0, 1]": ("mac_min",),
+                            "(0, 1]": ("min_cluster_fraction",), ">= 1": ("min_stable_orders",)})
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)
