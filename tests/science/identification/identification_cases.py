@@ -33,6 +33,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ddfs.science.synthesis import ModalModel, synthesize_frf, synthesize_hammer_record
+from tests.tolerances import IDENT_DAMPED_ABOVE, IDENT_DAMPING_RTOL, IDENT_FREQUENCY_RTOL, IDENT_FREQUENCY_RTOL_DAMPED
+
+#: The issue's goal as :func:`frequency_matches`' keywords: 0.5 % in frequency (1 % above 3 %
+#: damping) and 30 % in damping (the tests and bench/bench_modes_vs_sdypy.py grade by it).
+GOAL = dict(frequency_rtol=IDENT_FREQUENCY_RTOL, frequency_rtol_damped=IDENT_FREQUENCY_RTOL_DAMPED,
+            damped_above=IDENT_DAMPED_ABOVE, damping_rtol=IDENT_DAMPING_RTOL)
 
 
 @dataclass(frozen=True)

@@ -15,16 +15,13 @@ from ddfs.science.identification.modal_extract import extract_modes
 from ddfs.science.identification.mode_indicators import mpd
 from tests.science.identification import identification_cases as cases
 from tests.tolerances import (
-    IDENT_DAMPED_ABOVE,
-    IDENT_DAMPING_RTOL,
     IDENT_FREQUENCY_RTOL,
     IDENT_FREQUENCY_RTOL_DAMPED,
     SELECTION_PERTURBED_DAMPING_RTOL,
     SELECTION_PERTURBED_FREQUENCY_RTOL,
 )
 
-GOAL = dict(frequency_rtol=IDENT_FREQUENCY_RTOL, frequency_rtol_damped=IDENT_FREQUENCY_RTOL_DAMPED,
-            damped_above=IDENT_DAMPED_ABOVE, damping_rtol=IDENT_DAMPING_RTOL)
+GOAL = cases.GOAL
 #: Relative size of the perturbation the selection must not notice (the issue's figure).
 PERTURBATION = 1e-12
 
@@ -69,6 +66,23 @@ def test_the_same_modes_under_last_digit_perturbations(max_order):
             again = extract_modes(case.frequency_hz, case.H * bump, f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind,
                                   max_order=max_order)
             _same_modes(ex, again)
+
+
+def test_the_same_modes_under_last_digit_perturbations_of_the_real_beam_and_of_coherent_data():
+    """The same 1e-12 perturbations on the real beam FRFs (band given) and on the low-coherence case
+    with its coherence, whose band comes from the data: the same modes, and the same default band."""
+    rng = np.random.default_rng(8)
+    beam = cases.beam_case()
+    coherent = cases.low_coherence_frfs(np.random.default_rng(12))
+    runs = [(beam.frequency_hz, beam.H, dict(f_min=beam.f_min, f_max=beam.f_max, frf_kind=beam.kind)),
+            (coherent.frequency_hz, coherent.H, dict(frf_kind="mobility", coherence=coherent.coherence, n_averages=coherent.n_averages))]
+    for f, H, kw in runs:
+        ex = extract_modes(f, H, **kw)
+        for _ in range(2):
+            bump = 1 + PERTURBATION * (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape))
+            again = extract_modes(f, H * bump, **kw)
+            _same_modes(ex, again)
+            assert (again.f_min_hz, again.f_max_hz) == (ex.f_min_hz, ex.f_max_hz)
 
 
 def test_low_coherence_regions_give_no_modes_and_set_the_default_band():

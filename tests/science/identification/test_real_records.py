@@ -18,16 +18,13 @@ from tests.science.identification import identification_cases as cases
 from tests.science.identification.test_hammer import _record, _rig_like_5dof
 from tests.tolerances import (
     HAMMER_VS_PLAIN_H1_RTOL,
-    IDENT_DAMPED_ABOVE,
-    IDENT_DAMPING_RTOL,
     IDENT_FOUND_FRACTION_MIN,
     IDENT_FREQUENCY_RTOL,
     IDENT_FREQUENCY_RTOL_DAMPED,
     ROUND_OFF_RTOL,
 )
 
-GOAL = dict(frequency_rtol=IDENT_FREQUENCY_RTOL, frequency_rtol_damped=IDENT_FREQUENCY_RTOL_DAMPED,
-            damped_above=IDENT_DAMPED_ABOVE, damping_rtol=IDENT_DAMPING_RTOL)
+GOAL = cases.GOAL
 
 
 def test_goal_ninety_percent_of_modes_with_only_the_band_given():
