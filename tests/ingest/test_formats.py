@@ -7,7 +7,7 @@ import pytest
 
 from ddfs.ingest import IngestError, parse_file
 from tests.ingest.writers import uff58_frf_record, uff58_time_record, write_mat5, write_mat73, write_tdms, write_uff
-from tests.tolerances import ROUND_OFF_RTOL, UFF_HEADER_INCREMENT_RTOL, UNIT_CONVERSION_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, UFF58_ASCII_RTOL, UFF_HEADER_INCREMENT_RTOL, UNIT_CONVERSION_RTOL
 
 N = 512
 DT = 1.0 / 2048.0
@@ -58,8 +58,8 @@ def test_uff58_time_records(tmp_path, signals, binary) -> None:
     # The abscissa increment is printed E13.5 in the ASCII header of both variants.
     assert m.sample_rate == pytest.approx(1.0 / DT, rel=UFF_HEADER_INCREMENT_RTOL)
     # pyuff writes double precision (force_double); ASCII keeps E20.11 digits.
-    np.testing.assert_allclose(m["force"], signals["force"], rtol=0, atol=1e-11 if not binary else 0)
-    np.testing.assert_allclose(m["2-Y"], signals["acc"], rtol=1e-11 if not binary else 0)
+    np.testing.assert_allclose(m["force"], signals["force"], rtol=0 if binary else UFF58_ASCII_RTOL, atol=0)
+    np.testing.assert_allclose(m["2-Y"], signals["acc"], rtol=0 if binary else UFF58_ASCII_RTOL, atol=0)
     assert parsed.meta["dofs"] == ["force", "2-Y"]
 
 
@@ -72,7 +72,7 @@ def test_uff58_frf(tmp_path, binary) -> None:
     m = parse_file(path, filename="h.uff", kind="frf").measurement
     assert m.names == ["frequency", "3+Z/1+Z_re", "3+Z/1+Z_im", "4+Z/1+Z_re", "4+Z/1+Z_im"]
     np.testing.assert_allclose(m["frequency"], f, rtol=ROUND_OFF_RTOL)
-    np.testing.assert_allclose(m.complex("4+Z/1+Z"), 2 * h, rtol=1e-10)
+    np.testing.assert_allclose(m.complex("4+Z/1+Z"), 2 * h, rtol=UFF58_ASCII_RTOL)
 
 
 def test_mat5_vectors_units_and_complex(tmp_path, signals) -> None:

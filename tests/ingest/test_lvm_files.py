@@ -11,6 +11,7 @@ import pytest
 from ddfs.ingest import parse_file
 from ddfs.ingest.units import parse_unit
 from tests.real_data import peer_files
+from tests.tolerances import ROUND_OFF_RTOL
 
 LVM_FILES = peer_files("lvm", "*.lvm")
 
@@ -45,7 +46,7 @@ def test_short_lvm_header_units_clock_and_decimal_comma() -> None:
     assert m.names == ["time", "force", "Response (Trigger)"]
     assert (m.channel("force").unit, m.channel("Response (Trigger)").unit) == ("N", "m/s^2")
     np.testing.assert_array_equal(m["time"], 3.90625e-5 * np.arange(10))
-    assert m.sample_rate == pytest.approx(25_600.0, rel=1e-12)
+    assert m.sample_rate == pytest.approx(25_600.0, rel=ROUND_OFF_RTOL)
     assert m["force"][0] == 0.914018  # written 0,914018
     assert parsed.meta["lvm"]["Decimal_Separator"] == ","
 

@@ -11,6 +11,7 @@ import pytest
 from ddfs.ingest import IngestError, parse_file
 from ddfs.ingest.units import parse_unit
 from tests.real_data import peer_files
+from tests.tolerances import ROUND_OFF_RTOL
 
 #: What a refusal names: the dataset or function type, or the feature the file lacks.
 REFUSALS = ("dataset types present:", "function type", "declares", "same length", "no data rows", "not numeric",
@@ -59,7 +60,7 @@ def test_every_pyuff_file_is_stored_as_pyuff_reads_it_or_refused_for_a_named_rea
         else:
             np.testing.assert_array_equal(m[name], data)
     axis = "frequency" if kind == "frf" else "time"
-    np.testing.assert_allclose(m[axis], np.asarray(_uff_records(path)[0]["x"], dtype=float), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(m[axis], np.asarray(_uff_records(path)[0]["x"], dtype=float), rtol=ROUND_OFF_RTOL, atol=1e-15)
 
 
 TDMS_FILES = peer_files("nptdms", "*.tdms")
@@ -77,7 +78,7 @@ def test_every_nptdms_file_is_stored_as_nptdms_reads_it(path) -> None:
             np.testing.assert_array_equal(m[ch.name], ch[:].astype(np.float64))
         increment = group.channels()[0].properties.get("wf_increment")
         if increment:
-            assert m.sample_rate == pytest.approx(1.0 / increment, rel=1e-12)
+            assert m.sample_rate == pytest.approx(1.0 / increment, rel=ROUND_OFF_RTOL)
 
 
 def _scenarios():

@@ -10,7 +10,7 @@ import pytest
 
 from ddfs.ingest import IngestError, parse_file
 from tests.ingest.exports import HEAD_BYTES, all_exports, crlf_across_the_head
-from tests.tolerances import UNIT_CONVERSION_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, UNIT_CONVERSION_RTOL
 
 EXPORTS = all_exports()
 
@@ -87,7 +87,8 @@ def test_frf_names_magnitude_phase_and_a_frequency_grid(tmp_path) -> None:
     parsed = parse_file(_write(tmp_path, "mp.csv", "Freq [Hz],H1 Magnitude [dB],H1 Phase [deg]\n" + rows), filename="mp.csv", kind="frf")
     settings = parsed.meta["import_settings"]["settings"]
     assert (settings["frf_layout"], settings["magnitude"], settings["phase_unit"]) == ("mag_phase", "db", "deg")
-    np.testing.assert_allclose(parsed.measurement.complex("H1"), h, rtol=1e-10)
+    # printed to 12 decimals: 5e-13 dB is 6e-14 of the magnitude, 5e-13 deg 9e-15 rad of the phase
+    np.testing.assert_allclose(parsed.measurement.complex("H1"), h, rtol=ROUND_OFF_RTOL)
     # Re/Im columns called Real and Imag; no frequency column but a grid from start and step
     body = "Real,Imag\n" + "".join(f"{float(z.real)!r},{float(z.imag)!r}\n" for z in h)
     parsed = parse_file(_write(tmp_path, "ri.csv", body), filename="ri.csv", kind="frf",
@@ -103,7 +104,7 @@ def test_phase_in_radians_is_found_from_its_values(tmp_path) -> None:
     body = "frequency,mag,phase\n" + "".join(f"{k + 1},{float(abs(z))!r},{float(np.angle(z))!r}\n" for k, z in enumerate(h))
     parsed = parse_file(_write(tmp_path, "r.csv", body), filename="r.csv", kind="frf")
     assert parsed.meta["import_settings"]["settings"]["phase_unit"] == "rad"
-    np.testing.assert_allclose(parsed.measurement.complex("H"), h, rtol=1e-12)
+    np.testing.assert_allclose(parsed.measurement.complex("H"), h, rtol=ROUND_OFF_RTOL)
 
 
 def test_a_time_channel_built_from_a_given_sample_rate(tmp_path) -> None:
