@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from tests.api.helpers import upload
+from tests.tolerances import UNIT_CONVERSION_RTOL
 
 # One instrument's export: a 3-line preamble, German names, a units row, decimal commas.
 _PREAMBLE = "Messgeraet: DAQ-7\nKanal-Setup: B\nKommentar: Lauf {run}\n"
@@ -64,7 +65,7 @@ def test_a_recipe_named_in_the_upload_reads_every_file_of_the_export(client) -> 
         assert [c["name"] for c in ds["channels"]] == ["time", "force", "acc_1"]
         data = client.get(f"/api/v1/datasets/{ds['id']}/data", params={"channels": "force,acc_1"}).json()["channels"]
         np.testing.assert_array_equal(data["force"], force)
-        np.testing.assert_allclose(data["acc_1"], acc * 9.80665, rtol=1e-15)
+        np.testing.assert_allclose(data["acc_1"], acc * 9.80665, rtol=UNIT_CONVERSION_RTOL)
         record = ds["import_settings"]
         assert record["recipe"] == {"id": recipe["id"], "name": "DAQ-7", "revision": 1}
         assert set(RECIPE) <= set(record["given"])
@@ -73,7 +74,7 @@ def test_a_recipe_named_in_the_upload_reads_every_file_of_the_export(client) -> 
     ds = upload(client, content, filename="lauf_9.txt", kind="hammer", recipe="DAQ-7",
                 settings=json.dumps({"columns": [{"name": "time", "unit": "s"}, {"name": "force", "unit": "kN"}, "acc_1"]})).json()
     data = client.get(f"/api/v1/datasets/{ds['id']}/data", params={"channels": "force"}).json()["channels"]
-    np.testing.assert_allclose(data["force"], force * 1e3, rtol=1e-15)
+    np.testing.assert_allclose(data["force"], force * 1e3, rtol=UNIT_CONVERSION_RTOL)
     r = upload(client, content, filename="x.txt", kind="hammer", recipe="no such recipe")
     assert r.status_code == 422 and "no import recipe named 'no such recipe'" in r.json()["detail"]
 

@@ -6,7 +6,7 @@ import pytest
 from ddfs.jobs.kinds.modal_analysis import Table3Row
 from ddfs.science.dynamics import frf, modes
 from ddfs.science.presets import paper_preset
-from tests.tolerances import PRESET_SHAPE_MAC_MIN, ROUND_OFF_RTOL
+from tests.tolerances import DYN_FREQ_RTOL, DYN_RIGID_HZ_RTOL, PRESET_SHAPE_MAC_MIN, ROUND_OFF_RTOL, UPDATE_FREQ_RTOL
 
 
 @pytest.fixture
@@ -17,15 +17,15 @@ def rig(client):
 def test_modes_match_the_science_core_and_carry_table3(client, rig):
     body = client.get(f"/api/v1/rigs/{rig['id']}/modes", params={"Z_g": 0.15}).json()
     direct = modes(paper_preset(), Z_g=0.15)
-    assert [m["frequency_hz"] for m in body["modes"]] == pytest.approx(list(direct.frequencies_hz))
-    assert body["modes"][0]["frequency_hz"] == pytest.approx(0.0, abs=1e-9)
+    assert [m["frequency_hz"] for m in body["modes"]] == pytest.approx(list(direct.frequencies_hz), rel=DYN_FREQ_RTOL)
+    assert body["modes"][0]["frequency_hz"] == pytest.approx(0.0, abs=DYN_RIGID_HZ_RTOL * direct.frequencies_hz[-1])
     assert body["rig_revision"] == 1 and body["model"] == "paper"
     assert [r["frequency_hz"] for r in body["paper_table3"]] == [0.0, 48.4, 147.5, 317.2, 341.6]
     # The preset beside Table 3 and Table 4: its errors against the measurements are the paper's.
     rows = {r["row"]: r for r in body["table3"]}
-    assert rows["w_2"]["model_hz"] == pytest.approx(48.4, rel=1e-6) and rows["w_2"]["table4_measured_hz"] == 51.7
+    assert rows["w_2"]["model_hz"] == pytest.approx(48.4, rel=UPDATE_FREQ_RTOL) and rows["w_2"]["table4_measured_hz"] == 51.7
     # One shape with the modal_analysis result's table3: errors are fractions (the views show %).
-    assert rows["w_2"]["model_error_vs_measured"] == pytest.approx(abs(48.4 - 51.7) / 51.7, rel=1e-4)
+    assert rows["w_2"]["model_error_vs_measured"] == pytest.approx(abs(rows["w_2"]["model_hz"] - 51.7) / 51.7, rel=ROUND_OFF_RTOL)
     assert rows["w_2"] == Table3Row.model_validate(rows["w_2"]).model_dump(mode="json")
     assert set(body["modes"][1]["shape"]) == {"y1", "y2", "y", "theta_gz", "theta_gx"}
     # shapes beside the frequencies: Table 3's printed vector, the model's, and their MAC

@@ -13,6 +13,7 @@ from ddfs.jobs.runner import execute_job
 from tests.api.helpers import sweep_csv, upload
 from tests.api.test_access import auth_app, bearer, signed_in  # noqa: F401  (fixtures and helpers of the access tests)
 from tests.science.control.rigs import closed_loop_rig
+from tests.tolerances import ROUND_OFF_RTOL
 
 
 def _campaign_data(html: str) -> dict:
@@ -61,7 +62,7 @@ def test_the_rig_page_tables_are_built_on_the_server(client):
     diff = client.get(f"/rigs/{rig['id']}/revisions/diff.json", params={"a": 1, "b": 2}).json()
     (row,) = diff["tables"][0]["rows"]
     assert row["name"] == "k_e1" and row["unit"] == "N/m" and row["change"]["text"] == "+10"
-    assert row["change"]["value"] == pytest.approx(10.0, rel=1e-12)
+    assert row["change"]["value"] == pytest.approx(10.0, rel=ROUND_OFF_RTOL)
     same = client.get(f"/rigs/{rig['id']}/revisions/diff.json", params={"a": 2, "b": 2}).json()
     assert same["tables"] == [] and same["notes"]
     assert client.get(f"/rigs/{rig['id']}/revisions/diff.json", params={"a": 1, "b": 9}).status_code == 404
