@@ -306,6 +306,27 @@ def test_runs_use_the_typing_the_warm_up_compiled(rig):
     assert len(before) == 1 and list(loop.signatures) == before
 
 
+def test_the_loop_fills_its_named_outputs_and_refuses_buffers_of_another_shape(rig):
+    """kernel.run writes what simulate reports under the outputs' names, and answers -1 (a packing
+    error, never a step count) for any buffer of another shape than kernel.outputs makes."""
+    from ddfs.science.control.simulation import loop_arguments
+
+    plant = control.build_plant(rig)
+    law = control.design("ccsmc", rig, dt=DT)
+    traj = control.sinusoid(duration_s=0.01)
+    args, out = loop_arguments(plant, law, traj)
+    assert kernel.run(args, out) == traj.n_steps
+    res = control.simulate(plant, law, traj)
+    assert np.array_equal(out.state[:, :plant.n_state].T, res.state) and np.array_equal(out.force.T, res.force)
+    assert np.array_equal(out.scales.T, res.scales) and np.array_equal(out.sliding.T, res.sliding)
+    n, ns = traj.n_steps, law.n_sliding
+    for name, wrong in (("state", np.empty((n, kernel.NX - 1))), ("force", np.empty((n, 3))),
+                        ("current", np.empty((n - 1, 2))), ("sliding", np.empty((n, ns - 1))),
+                        ("scales", np.empty((n, 1))), ("work_end", np.empty(kernel.W_SIZE - 1))):
+        assert kernel.run(args, out._replace(**{name: wrong})) == -1, name
+    assert kernel.run(args._replace(work=np.zeros(kernel.W_SIZE + 1)), out) == -1
+
+
 def test_stribeck_reach_rounds_away_at_a_power_of_two_coulomb_force():
     """Just beyond the reach, with F_C a power of two and F_S below it (there the gap of doubles
     below F_C is half the spacing above, so a quarter of the spacing is exactly the rounding
