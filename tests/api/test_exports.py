@@ -180,7 +180,7 @@ def test_frf_as_mat_holds_complex_vectors(client, campaign):
     assert str(m["units"][name]) == "m/s^2/N"
 
 
-def test_result_as_mat_with_units(client, campaign):
+def test_result_as_mat_with_units(client, campaign, tmp_path):
     r = client.get(f"/api/v1/jobs/{campaign['modal']['id']}/mat")
     assert r.status_code == 200, r.text
     m = scipy.io.loadmat(io.BytesIO(r.content), squeeze_me=True, struct_as_record=False)
@@ -189,6 +189,19 @@ def test_result_as_mat_with_units(client, campaign):
     assert [mode.frequency_hz for mode in modes] == [mode["frequency_hz"] for mode in result["modes"]]
     assert m["units"].modes.frequency_hz == "Hz" and m["units"].window_tau_s == "s"
     assert json.loads(m["ddfs"])["job_id"] == campaign["modal"]["id"]
+    assert r.headers["X-MAT-Version"] == "5"  # auto: v5, where it fits
+
+    r = client.get(f"/api/v1/jobs/{campaign['modal']['id']}/mat", params={"version": "7.3"})
+    assert r.status_code == 200 and r.headers["X-MAT-Version"] == "7.3" and r.content[:19] == b"MATLAB 7.3 MAT-file"
+    path = tmp_path / "result73.mat"
+    path.write_bytes(r.content)
+    with h5py.File(path, "r") as f:
+        modes = f["result"]["modes"]
+        assert modes.attrs["MATLAB_class"] == b"cell"
+        assert [f[ref]["frequency_hz"][0, 0] for ref in modes[:, 0]] == [mode["frequency_hz"] for mode in result["modes"]]
+        unit = f["units"]["modes"]["frequency_hz"][()].ravel()
+        assert "".join(map(chr, unit)) == "Hz"
+    assert client.get(f"/api/v1/jobs/{campaign['modal']['id']}/mat", params={"version": "6"}).status_code == 422
 
 
 @pytest.mark.parametrize("fmt", ["parquet", "arrow"])

@@ -135,3 +135,55 @@ def test_parquet_in_row_groups_pads_a_short_channel_with_nulls():
     assert back.num_rows == 10 and pq.ParquetFile(io.BytesIO(b"".join(pieces))).num_row_groups == 4
     assert back["short"].to_pylist() == [0.0, 1.0, 2.0, 3.0] + [None] * 6
     assert columnar.units_of(back.schema) == {"t": "s", "short": ""} and json.loads(back.schema.metadata[b"ddfs"]) == {"dataset_id": 9}
+
+
+def _h5_value(f, node):
+    """A v7.3 value read with h5py alone, as MATLAB's layout stores it (for the test's checks)."""
+    cls = node.attrs["MATLAB_class"].decode()
+    if cls == "struct":
+        return {k: _h5_value(f, node[k]) for k in node.keys()}
+    if cls == "cell":
+        refs = node[()]
+        return [_h5_value(f, f[refs[k, 0]]) for k in range(refs.shape[0])]
+    if node.attrs.get("MATLAB_empty", 0):
+        return None
+    if cls == "char":
+        return node[()].ravel().astype("<u2").tobytes().decode("utf-16-le")
+    if cls == "logical":
+        return bool(node[()].ravel()[0])
+    return node[()].T  # MATLAB is column-major
+
+
+def test_result_mat_v73_holds_what_v5_holds(tmp_path):
+    result = {"modes": [{"f": 1.5, "name": "a"}, {"f": 2.5, "name": "bé"}], "tau": None, "ok": True, "mac": [[1, 0.2], [0.3, 1]],
+              "shape": {"1:acc": [0.5, -0.1]}, "count": 3, "notes": ["one", 2.0]}
+    units = {"modes": {"f": "Hz"}, "tau": "s"}
+    path = tmp_path / "r73.mat"
+    assert mat.write_result_mat(path, result, units=units, info={"job_id": 3}, version="7.3") == "7.3"
+    assert path.read_bytes()[:19] == b"MATLAB 7.3 MAT-file"
+    with h5py.File(path, "r") as f:
+        assert f.userblock_size == 512
+        got = _h5_value(f, f["result"])
+        assert [m["f"][0, 0] for m in got["modes"]] == [1.5, 2.5] and [m["name"] for m in got["modes"]] == ["a", "bé"]
+        np.testing.assert_array_equal(got["mac"], [[1, 0.2], [0.3, 1]])  # the row and column order of the JSON
+        np.testing.assert_array_equal(got["shape"]["x1_acc"], [[0.5, -0.1]])
+        assert got["tau"] is None and got["ok"] is True and got["count"][0, 0] == 3.0
+        assert got["notes"][0] == "one" and got["notes"][1][0, 0] == 2.0
+        assert _h5_value(f, f["units"]) == {"modes": {"f": "Hz"}, "tau": "s"}
+        assert json.loads(_h5_value(f, f["ddfs"])) == {"job_id": 3}
+    v5 = io.BytesIO()
+    assert mat.write_result_mat(v5, result, units=units, info={"job_id": 3}) == "5"  # auto: v5, where it fits
+    m = scipy.io.loadmat(io.BytesIO(v5.getvalue()), squeeze_me=True, struct_as_record=False)
+    assert [x.f for x in m["result"].modes] == [1.5, 2.5]
+    np.testing.assert_array_equal(m["result"].mac, [[1, 0.2], [0.3, 1]])
+
+
+def test_result_mat_version_auto_goes_to_v73_only_for_a_result_of_2_gib():
+    big = np.lib.stride_tricks.as_strided(np.zeros(1), shape=(1, mat.V5_MAX_VARIABLE_BYTES // 16), strides=(0, 0))
+    small = mat.matlab_value({"x": [1.0, 2.0], "name": "a"})
+    assert mat.result_version(small, "auto") == "5"
+    assert mat.result_version({"a": {"x": big}, "b": {"y": big}}, "auto") == "7.3"  # two halves: one struct over the limit
+    assert mat.result_version({"a": big}, "auto") == "5"
+    assert mat.result_version(small, "7.3") == "7.3"
+    with pytest.raises(ValueError, match="version"):
+        mat.result_version(small, "6")  # type: ignore[arg-type]

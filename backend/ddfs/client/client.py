@@ -65,7 +65,7 @@ CALLS: dict[str, Call] = {
     "job_events": Call("GET", "/api/v1/jobs/{job_id}/events"),
     "cancel": Call("POST", "/api/v1/jobs/{job_id}/cancel"),
     "job_uff": Call("GET", "/api/v1/jobs/{job_id}/uff", ("binary", "geometry")),
-    "job_mat": Call("GET", "/api/v1/jobs/{job_id}/mat"),
+    "job_mat": Call("GET", "/api/v1/jobs/{job_id}/mat", ("version",)),
     "job_table": Call("GET", "/api/v1/jobs/{job_id}/tables/{table_id}.{fmt}"),
     "campaign": Call("GET", "/api/v1/rigs/{rig_id}/campaign.zip"),
 }
@@ -404,12 +404,13 @@ class Client:
         return self._save("job_uff", dest, path_args={"job_id": job_id}, params={"binary": binary, "geometry": geometry})
 
     def download_mat(self, dest: str | Path, *, dataset_id: int | None = None, job_id: int | None = None, version: str = "auto") -> Path:
-        """A dataset's channels or a job's result as a MATLAB .mat file, to ``dest``."""
+        """A dataset's channels or a job's result as a MATLAB .mat file, to ``dest`` (``version``
+        ``auto``: v5 where it fits, v7.3 beyond; or ``"5"``, ``"7.3"``)."""
         if (dataset_id is None) == (job_id is None):
             raise ValueError("give dataset_id or job_id")
         if dataset_id is not None:
             return self._save("dataset_mat", dest, path_args={"dataset_id": dataset_id}, params={"version": version})
-        return self._save("job_mat", dest, path_args={"job_id": job_id})
+        return self._save("job_mat", dest, path_args={"job_id": job_id}, params={"version": version})
 
     def job_table(self, job_id: int, table_id: str):
         """One of a job's view tables as a ``pyarrow.Table`` (exact values, units in the fields)."""

@@ -11,7 +11,8 @@ A result's file holds the struct ``result``, its fields as MATLAB values (object
 lists of numbers as vectors, rectangular lists of lists as matrices, other lists as cell
 arrays, null as []), a struct ``units`` mirroring it with the unit of every quantity (from the
 kind's result model: ``units.modes.frequency_hz`` is ``'Hz'``), and ``ddfs`` (the job) as JSON
-text.
+text. It is v5 too unless ``result`` reaches 2 GiB; in v7.3 a cell array is a dataset of
+object references to its elements, kept in the group ``#refs#``, as MATLAB writes it.
 
 MATLAB names hold letters, digits and ``_``, start with a letter and have at most 63
 characters; other names are rewritten (``1:acc_c1_y`` -> ``x1_acc_c1_y``) and a struct
@@ -28,7 +29,8 @@ from typing import Any, BinaryIO, Literal, Mapping
 
 import numpy as np
 
-__all__ = ["Version", "V5_MAX_VARIABLE_BYTES", "matlab_name", "choose_version", "write_channels_mat", "write_result_mat", "schema_units"]
+__all__ = ["Version", "V5_MAX_VARIABLE_BYTES", "matlab_name", "choose_version", "result_version", "write_channels_mat",
+           "write_result_mat", "schema_units"]
 
 Version = Literal["auto", "5", "7.3"]
 #: A v5 variable's size field is 32 bits; MATLAB itself saves variables of 2 GiB and more as v7.3.
@@ -126,30 +128,27 @@ def write_channels_mat(out: BinaryIO | Path, columns: Mapping[str, np.ndarray], 
     renamed = {m: n for n, m in names.items() if m != n}
     text = {"ddfs": json.dumps(dict(info), default=str, sort_keys=True)}
     scalars = {"sample_rate": float(sample_rate)} if sample_rate else {}
+    contents: dict[str, Any] = {**{k: v.reshape(-1, 1) for k, v in arrays.items()}, **text, **scalars}
+    if unit_struct:
+        contents["units"] = unit_struct
+    if renamed:
+        contents["names"] = renamed
     if chosen == "5":
         import scipy.io
 
-        contents: dict[str, Any] = {**{k: v.reshape(-1, 1) for k, v in arrays.items()}, **text, **scalars}
-        if unit_struct:
-            contents["units"] = unit_struct
-        if renamed:
-            contents["names"] = renamed
         scipy.io.savemat(out, contents, format="5", long_field_names=True, do_compression=False, oned_as="column")
-        return chosen
+    else:
+        _write_v73(out, contents)
+    return chosen
+
+
+def _write_v73(out: BinaryIO | Path, contents: Mapping[str, Any]) -> None:
+    """Variables as scipy.io.savemat takes them, written as a v7.3 file."""
     if not isinstance(out, Path):
         raise TypeError("a v7.3 .mat file is written to a path")
     with _Mat73(out) as mat:
-        for name, values in arrays.items():
-            mat.array(name, values)
-        if unit_struct:
-            mat.struct("units", unit_struct)
-        if renamed:
-            mat.struct("names", renamed)
-        for name, value in text.items():
-            mat.char(mat.root, name, value)
-        for name, value in scalars.items():
-            mat.array(name, np.array([value]))
-    return chosen
+        for name, value in contents.items():
+            mat.value(mat.root, name, value)
 
 
 class _Mat73:
@@ -179,16 +178,6 @@ class _Mat73:
             with self.path.open("r+b") as fh:
                 fh.write(header.ljust(self.HEADER_BYTES, b"\x00"))
 
-    def array(self, name: str, values: np.ndarray, parent=None) -> None:
-        parent = self.root if parent is None else parent
-        column = np.asarray(values).reshape(1, -1)  # an N x 1 column vector is stored 1 x N
-        if np.iscomplexobj(column):
-            compound = np.empty(column.shape, dtype=[("real", "<f8"), ("imag", "<f8")])
-            compound["real"], compound["imag"] = column.real, column.imag
-            column = compound
-        ds = parent.create_dataset(name, data=column)
-        ds.attrs["MATLAB_class"] = np.bytes_("double")
-
     def char(self, parent, name: str, text: str) -> None:
         codes = np.frombuffer(text.encode("utf-16-le"), dtype="<u2").reshape(-1, 1) if text else np.zeros((2,), dtype="<u8")
         ds = parent.create_dataset(name, data=codes)
@@ -199,15 +188,54 @@ class _Mat73:
             ds.attrs["MATLAB_empty"] = np.uint8(1)
 
     def struct(self, name: str, fields: Mapping[str, str]) -> None:
-        group = self.root.create_group(name)
+        self.value(self.root, name, dict(fields))
+
+    def _fields(self, group, names: list[str]) -> None:
         group.attrs["MATLAB_class"] = np.bytes_("struct")
         vlen = self._h5py.vlen_dtype(np.dtype("S1"))
-        names = np.empty(len(fields), dtype=object)
-        for k, field in enumerate(fields):
-            names[k] = np.array(list(field), dtype="S1")
-        group.attrs.create("MATLAB_fields", names, dtype=vlen)
-        for field, text in fields.items():
-            self.char(group, field, text)
+        encoded = np.empty(len(names), dtype=object)
+        for k, field in enumerate(names):
+            encoded[k] = np.array(list(field), dtype="S1")
+        group.attrs.create("MATLAB_fields", encoded, dtype=vlen)
+
+    def value(self, parent, name: str, value: Any) -> Any:
+        """Write one value as :func:`matlab_value` makes it (what scipy.io.savemat would write
+        as v5) under ``name`` in ``parent``; returns the dataset or group written."""
+        if isinstance(value, Mapping):
+            group = parent.create_group(name)
+            self._fields(group, list(value))
+            for field, item in value.items():
+                self.value(group, field, item)
+            return group
+        if isinstance(value, str):
+            self.char(parent, name, value)
+            return parent[name]
+        if isinstance(value, np.bool_):
+            ds = parent.create_dataset(name, data=np.array([[value]], dtype=np.uint8))
+            ds.attrs["MATLAB_class"] = np.bytes_("logical")
+            ds.attrs["MATLAB_int_decode"] = np.int32(1)
+            return ds
+        if isinstance(value, np.ndarray) and value.dtype == object:  # a cell array
+            refs = self.root.require_group("#refs#")
+            targets = np.empty(value.T.shape, dtype=self._h5py.ref_dtype)
+            for index in np.ndindex(value.shape):
+                item = self.value(refs, f"c{len(refs)}", value[index])
+                targets[index[::-1]] = item.ref
+            ds = parent.create_dataset(name, data=targets)
+            ds.attrs["MATLAB_class"] = np.bytes_("cell")
+            return ds
+        values = np.atleast_2d(np.asarray(value))
+        if values.size == 0:  # MATLAB's []: the dimensions as the data, flagged empty
+            ds = parent.create_dataset(name, data=np.array(values.shape, dtype=np.uint64))
+            ds.attrs["MATLAB_empty"] = np.uint8(1)
+        elif np.iscomplexobj(values):  # MATLAB's complex double: a compound of real and imag
+            compound = np.empty(values.T.shape, dtype=[("real", "<f8"), ("imag", "<f8")])
+            compound["real"], compound["imag"] = values.T.real, values.T.imag
+            ds = parent.create_dataset(name, data=compound)
+        else:
+            ds = parent.create_dataset(name, data=np.asarray(values.T, dtype=np.float64))  # MATLAB is column-major
+        ds.attrs["MATLAB_class"] = np.bytes_("double")
+        return ds
 
 
 # -- results ------------------------------------------------------------------------------------
@@ -283,20 +311,57 @@ def schema_units(schema: Mapping[str, Any]) -> dict[str, Any]:
     return found if isinstance(found, dict) else {}
 
 
-def write_result_mat(out: BinaryIO, result: Mapping[str, Any], *, units: Mapping[str, Any], info: Mapping[str, Any]) -> None:
-    """Write a job's result as a v5 .mat file (a result is small: v5 always holds it).
+def _value_bytes(value: Any) -> int:
+    """What a :func:`matlab_value` takes in a v5 file, at least (its arrays' and texts' bytes)."""
+    if isinstance(value, Mapping):
+        return sum(_value_bytes(v) for v in value.values())
+    if isinstance(value, str):
+        return 2 * len(value)
+    if isinstance(value, np.ndarray) and value.dtype == object:
+        return sum(_value_bytes(v) for v in value.flat)
+    return int(np.asarray(value).nbytes)
+
+
+def result_version(value: Any, version: Version) -> Literal["5", "7.3"]:
+    """``version``, or for ``"auto"`` v5 unless the variable ``value`` (a :func:`matlab_value`)
+    reaches :data:`V5_MAX_VARIABLE_BYTES`: in v5 a struct is one variable, its size one field."""
+    if version in ("5", "7.3"):
+        return version  # type: ignore[return-value]
+    if version != "auto":
+        raise ValueError(f"version must be 'auto', '5' or '7.3', got {version!r}")
+    return "7.3" if _value_bytes(value) >= V5_MAX_VARIABLE_BYTES else "5"
+
+
+def write_result_mat(out: BinaryIO | Path, result: Mapping[str, Any], *, units: Mapping[str, Any], info: Mapping[str, Any],
+                     version: Version = "auto") -> Literal["5", "7.3"]:
+    """Write a job's result as a .mat file: v5 where it fits, v7.3 beyond (layout in the module
+    docstring).
 
     Parameters
     ----------
+    out : binary file or Path
+        Where to write (v7.3 needs a path: HDF5 writes through its own file handle).
     result : mapping
         The result as JSON (its kind's model dumped).
     units : mapping
         :func:`schema_units` of the kind's result model.
     info : mapping
         The job (id, kind, rig, datasets, status ...), written as JSON text ``ddfs``.
-    """
-    import scipy.io
+    version : {"auto", "5", "7.3"}
 
-    contents = {"result": matlab_value(dict(result)), "units": matlab_value(dict(units)) if units else np.empty((0, 0)),
+    Returns
+    -------
+    str
+        The version written.
+    """
+    value = matlab_value(dict(result))
+    contents = {"result": value, "units": matlab_value(dict(units)) if units else np.empty((0, 0)),
                 "ddfs": json.dumps(dict(info), default=str, sort_keys=True)}
-    scipy.io.savemat(out, contents, format="5", long_field_names=True, do_compression=True, oned_as="row")
+    chosen = result_version(value, version)
+    if chosen == "5":
+        import scipy.io
+
+        scipy.io.savemat(out, contents, format="5", long_field_names=True, do_compression=True, oned_as="row")
+    else:
+        _write_v73(out, contents)
+    return chosen

@@ -16,7 +16,7 @@ import tempfile
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator, Literal, Sequence, TypeVar
+from typing import Any, BinaryIO, Callable, Iterator, Literal, Sequence, TypeVar
 
 import numpy as np
 from sqlalchemy.orm import Session, sessionmaker
@@ -217,20 +217,28 @@ def _spool_file(tmp_dir: Path, suffix: str) -> Path:
     return Path(name)
 
 
-def dataset_mat(*, session: Session, dataset_id: int, version: mat.Version, tmp_dir: Path) -> Export:
-    """Every channel as a .mat file (v5 where it fits), written to a temporary file."""
-    ds, columns, units = _channels(session, dataset_id)
+def _mat_export(tmp_dir: Path, filename: str, chosen: str, write: Callable[[BinaryIO | Path], str]) -> Export:
+    """A .mat file written to a temporary file by ``write`` (v7.3 through the path, as HDF5
+    writes; v5 through an open file), sent with the version it holds."""
     path = _spool_file(tmp_dir, ".mat")
     try:
-        if mat.choose_version(columns, version) == "7.3":
-            written = mat.write_channels_mat(path, columns, units, info=dataset_info(ds), sample_rate=ds.sample_rate, version="7.3")
+        if chosen == "7.3":
+            written = write(path)
         else:
             with path.open("wb") as out:
-                written = mat.write_channels_mat(out, columns, units, info=dataset_info(ds), sample_rate=ds.sample_rate, version="5")
+                written = write(out)
     except BaseException:
         path.unlink(missing_ok=True)
         raise
-    return Export(f"{file_stem(ds.name)}.mat", MAT_MEDIA_TYPE, path=path, headers={"X-MAT-Version": written})
+    return Export(filename, MAT_MEDIA_TYPE, path=path, headers={"X-MAT-Version": written})
+
+
+def dataset_mat(*, session: Session, dataset_id: int, version: mat.Version, tmp_dir: Path) -> Export:
+    """Every channel as a .mat file (v5 where it fits, v7.3 beyond), written to a temporary file."""
+    ds, columns, units = _channels(session, dataset_id)
+    chosen = mat.choose_version(columns, version)
+    return _mat_export(tmp_dir, f"{file_stem(ds.name)}.mat", chosen, lambda out: mat.write_channels_mat(
+        out, columns, units, info=dataset_info(ds), sample_rate=ds.sample_rate, version=chosen))
 
 
 # -- UFF ---------------------------------------------------------------------------------------
@@ -410,15 +418,17 @@ def job_info(job: Job) -> dict[str, Any]:
             "params": job.params or {}, "code_version": job.code_version, "finished_at": job.finished_at}
 
 
-def job_mat(*, session: Session, job_id: int) -> Export:
-    """A succeeded job's result as a v5 .mat file with the units its kind declares."""
+def job_mat(*, session: Session, job_id: int, version: mat.Version = "auto", tmp_dir: Path) -> Export:
+    """A succeeded job's result as a .mat file with the units its kind declares: v5 where it
+    fits (a struct of under 2 GiB: every result the built-in kinds make), v7.3 beyond."""
     job = _succeeded(session, job_id)
     result = _typed(job)
     spec = kinds().get(job.kind)
     units = mat.schema_units(spec.result.model_json_schema()) if spec is not None else {}
-    out = io.BytesIO()
-    mat.write_result_mat(out, result.model_dump(mode="json"), units=units, info=job_info(job))
-    return Export(f"ddfs-job-{job.id}-{job.kind}.mat", MAT_MEDIA_TYPE, chunks=iter([out.getvalue()]), headers={"X-MAT-Version": "5"})
+    values = result.model_dump(mode="json")
+    chosen = mat.result_version(mat.matlab_value(values), version)
+    return _mat_export(tmp_dir, f"ddfs-job-{job.id}-{job.kind}.mat", chosen, lambda out: mat.write_result_mat(
+        out, values, units=units, info=job_info(job), version=chosen))
 
 
 def table_export(*, job_id: int, table: dict[str, Any], fmt: Literal["parquet", "arrow"], info: dict[str, Any]) -> Export:

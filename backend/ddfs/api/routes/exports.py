@@ -113,10 +113,14 @@ async def job_uff(job_id: IdPath, session: SessionDep, binary: bool = _UFF_BINAR
 
 @router.get("/jobs/{job_id}/mat", response_class=StreamingResponse,
             responses=_file(service.MAT_MEDIA_TYPE, "The struct result (the typed result), the struct units mirroring it (the unit "
-                            "of every quantity its kind declares) and ddfs (the job, JSON text); MAT v5.", headers=_MAT_VERSION))
-async def job_mat(job_id: IdPath, session: SessionDep):
+                            "of every quantity its kind declares) and ddfs (the job, JSON text); MAT v5 where it fits, v7.3 beyond.",
+                            headers=_MAT_VERSION))
+async def job_mat(job_id: IdPath, session: SessionDep, settings: SettingsDep,
+                  version: Literal["auto", "5", "7.3"] = Query("auto", description=(
+                      "MAT-file version: auto writes v5 (scipy.io.loadmat) unless the result reaches 2 GiB, then v7.3 (HDF5, h5py)."))):
     """A succeeded job's result as a MATLAB .mat file."""
-    export = await read_in_thread(session, lambda: service.job_mat(session=session, job_id=job_id))
+    export = await read_in_thread(session, lambda: service.job_mat(session=session, job_id=job_id, version=version,
+                                                             tmp_dir=settings.data_dir / "tmp"))
     return _send(export)
 
 
