@@ -56,6 +56,17 @@ def test_a_tuning_on_the_identified_design_model_with_its_page_and_export(client
     tables = {t["id"]: t for t in views["tables"]}
     assert views["tables"][0]["id"] == "default_vs_tuned" and tables["default_vs_tuned"]["rows"][-1]["config"] == "worst case"
     assert any("Worst case over the 2 configurations" in n for n in views["notes"])
+    # the buttons: the tuned gains in a simulate and a controller_compare job at the worst configuration
+    acts = {a["id"]: a for a in views["actions"]}
+    assert set(acts) == {"simulate_tuned", "compare_tuned"}
+    sim_body = acts["simulate_tuned"]["body"]
+    assert sim_body["params"]["gains"] == r["tuned_gains"] and sim_body["params"]["X_g"] in (0.0, 0.4)
+    assert "not simulate parameters" in acts["simulate_tuned"]["description"]
+    for action in acts.values():
+        made = client.post(action["href"], json=action["body"])
+        assert made.status_code == 202, made.text
+        assert made.json()["params"]["Z_g"] == 0.3
+    assert _run(client, db, "simulate", rig["id"], sim_body["params"])["result"]["gains"]["lambda"] == r["tuned_gains"]["lambda"]
     # the export: JSON in the result, CSV through the tables endpoint, every digit
     export = {e["parameter"]: e for e in r["export"]["parameters"]}
     assert export["dt"]["value"] == 1e-4 and export["dt"]["unit"] == "s"

@@ -30,6 +30,7 @@ class Action(ApiModel):
     label: str
     method: Literal['POST'] = Field(default='POST')
     href: str = Field(description='The API call, e.g. /api/v1/jobs/60/apply.')
+    body: dict[str, Any] | None = Field(default=None, description='JSON body of the call (a job to submit); none when absent.')
     description: str | None = None
     done: Link = Field(description='Shown after success: href and text may hold {field} of the answer.')
 

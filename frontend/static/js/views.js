@@ -71,7 +71,7 @@ function actionNode(action) {
   button.addEventListener("click", async () => {
     button.disabled = true; status.textContent = "Working…"; status.className = "status";
     try {
-      const answer = await api(action.href, { method: action.method });
+      const answer = await api(action.href, { method: action.method, body: action.body ?? undefined });
       status.replaceChildren(el("a", { href: fill(action.done.href, answer), dataset: { done: action.id } }, fill(action.done.text, answer)));
       status.className = "status ok";
     } catch (err) {

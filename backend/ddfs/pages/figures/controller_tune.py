@@ -12,8 +12,12 @@ from __future__ import annotations
 
 from ddfs.jobs.kinds.controller_tune import ConfigMetrics, ControllerTuneResult
 from ddfs.pages.figures.numbers import significant
-from ddfs.pages.figures.spec import Column, Figure, Table, ViewJob, Views, axis, colour, figure
+from ddfs.pages.figures.spec import Action, Column, Figure, Link, Table, ViewJob, Views, axis, colour, figure
 from ddfs.pages.figures.units import MM, UM
+
+#: Parameters of the tuning job that a simulate or controller_compare job takes as they are (the plant,
+#: its options and error sources, the sampling).
+_LOOP_KEYS = ("model", "plant", "design", "dt_s", "friction", "current_time_constant_s", "noise", "error_sources")
 
 _OBJECTIVE = {"sync_max": "maximum synchronous error |y2 - y1|", "tracking_max": "maximum tracking error (worse axis)"}
 
@@ -168,9 +172,36 @@ def closing_note(r: ControllerTuneResult) -> str:
             f"{r.optimiser.generations} generations ({r.optimiser.message}).")
 
 
+def actions(job: ViewJob, r: ControllerTuneResult) -> list[Action]:
+    """Run the tuned gains on their own: ``simulate`` at the worst configuration, ``controller_compare``
+    (Table 7) of NCCSMC against the tuned controller there."""
+    if job.rig_id is None:
+        return []
+    worst = max(r.configurations, key=lambda c: c.tuned.sync_max if c.tuned.sync_max is not None else float("inf"))
+    loop = {k: job.params[k] for k in _LOOP_KEYS + ("trajectory", "duration_s") if job.params.get(k) is not None}
+    common = {**loop, "X_g": worst.X_g, "Z_g": worst.Z_g}
+    where = _config_label(worst.X_g, worst.Z_g)
+    caveat = (" The design model's identified friction and masses are not simulate parameters: that run designs on the "
+              "job's rig." if r.design_model.values and any(not v.source.startswith("rig ") for v in r.design_model.values) else "")
+    out = [Action(id="simulate_tuned", label=f"Simulate the tuned gains at {where}", href="/api/v1/jobs",
+                  body={"kind": "simulate", "rig_id": job.rig_id, "params": {**common, "controller": r.controller,
+                                                                              "gains": r.tuned_gains}},
+                  description="A simulate job with the tuned gains at the configuration where they do worst: its run is "
+                              "stored as a sync_error dataset." + caveat,
+                  done=Link(href="/jobs/{id}", text="simulate job {id}"))]
+    others = ["nccsmc", r.controller] if r.controller != "nccsmc" else ["ccsmc", "nccsmc"]
+    out.append(Action(id="compare_tuned", label=f"Compare {others[0].upper()} against the tuned {r.controller.upper()} (Table 7)",
+                      href="/api/v1/jobs",
+                      body={"kind": "controller_compare", "rig_id": job.rig_id,
+                            "params": {**common, "controllers": others, "controller_gains": {r.controller: r.tuned_gains}}},
+                      description=f"A controller_compare job at {where}: {others[0]} with its defaults, {r.controller} tuned." + caveat,
+                      done=Link(href="/jobs/{id}", text="controller_compare job {id}")))
+    return out
+
+
 def build(job: ViewJob) -> Views:
     r: ControllerTuneResult = job.result
     notes = [] if r.tuned_worst.feasible else ["No gain set met every constraint: the tuned gains are the least infeasible found."]
     return Views(figures=[pareto(r, "tracking_max"), bars(r), pareto(r, "current_rms")],
                  tables=[comparison(r), gains(r), export(r), constraints(r), sensitivity(r), design_model(r)],
-                 notes=notes + [closing_note(r)])
+                 notes=notes + [closing_note(r)], actions=actions(job, r))

@@ -107,6 +107,7 @@ class Action(BaseModel):
     label: str
     method: Literal["POST"] = "POST"
     href: str = Field(description="The API call, e.g. /api/v1/jobs/60/apply.")
+    body: dict[str, Any] | None = Field(None, description="JSON body of the call (a job to submit); none when absent.")
     description: str | None = None
     done: Link = Field(description="Shown after success: href and text may hold {field} of the answer.")
 
