@@ -174,7 +174,9 @@ def test_review_cases_read_right(tmp_path):
     np.savetxt(buf, np.column_stack([t, np.sin(t)]), delimiter=",", fmt="%.6g")
     p = tmp_path / "six.csv"
     p.write_text(buf.getvalue())
-    assert parse_file(p, filename=p.name, kind="sweep_sine", meta={}).measurement.sample_rate == pytest.approx(51_200.0, rel=1e-4)
+    # the rate from the span of stamps printed to 6 digits: half a unit of the 6th (5e-6 s) at each end, over the span
+    stamp_rtol = 2 * 0.5e-5 / t[-1]
+    assert parse_file(p, filename=p.name, kind="sweep_sine", meta={}).measurement.sample_rate == pytest.approx(51_200.0, rel=stamp_rtol)
     p = tmp_path / "numbered.csv"
     p.write_text("time,acc(1),acc(2)\n0,1,2\n1,2,3\n")
     assert parse_file(p, filename=p.name, kind="sweep_sine", meta={}).measurement.names == ["time", "acc(1)", "acc(2)"]

@@ -264,7 +264,8 @@ def test_simulate_follows_the_reference_of_a_recorded_run(client, db, tmp_path):
     run = sync_error_run(truth, np.random.default_rng(4), X_g=0.1, duration_s=1.0, scale_noise_m=0.0)
     ds_id = _upload_record(client, rig["id"], run, tmp_path)
     job = _run(client, db, "simulate", rig["id"], {"controller": "pid"}, dataset_ids=[ds_id])
-    assert job["result"]["X_g"] == 0.1 and job["result"]["duration_s"] == pytest.approx(1.0, abs=2e-4)
+    # the reference is the record resampled at dt_s: its 1 s to within one of its samples
+    assert job["result"]["X_g"] == 0.1 and job["result"]["duration_s"] == pytest.approx(1.0, abs=1.0 / run.measurement.sample_rate)
     # the same closed loop on the same reference: the recorded synchronous error is reproduced
     assert abs(job["result"]["metrics"]["sync_max"] - run.truth["metrics"]["sync_max"]) < 1.5e-7
     pitch = _upload_record(client, rig["id"], pitch_error_run(truth, np.random.default_rng(5)), tmp_path)
