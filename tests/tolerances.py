@@ -149,6 +149,7 @@ COMPARE_PAPER_CELL_RTOL = 1e-12  # `ddfs paper`'s printed cells are the stored d
 CALIBRATION_RECOVERY_RTOL = 1e-2  # issue 25: Tables 5-7 calibrations recover the sources of a synthetic campaign (bounded fits on exact targets)
 COMPARE_TREND_INTERP_RTOL = 1e-4  # linear interpolation of a 50-point trend curve between its grid points
 COMPARE_HAMMER_RTOL = 0.01  # error of a perturbed model against hammer-identified modes vs against the true modes (identification error ~0.5 %, twice)
+COMPARE_OVERLAY_DIGITS_RTOL = 1e-5  # an FRF overlay is stored to 6 significant digits (FRF_OVERLAY_DIGITS): half a unit of the 6th
 
 # --- closed-loop control (simulation of section 4) -------------------------------------
 CONTROL_ORACLE_RTOL = 1e-9      # compiled loop vs the plain-NumPy per-step twin (issue 16), relative to max |value|

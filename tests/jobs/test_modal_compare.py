@@ -15,7 +15,7 @@ from ddfs.science.virtual_bench.record import jsonable
 from ddfs.jobs.runner import execute_job
 from tests.api.helpers import run_job
 from tests.science.dynamics.rigs import rig
-from tests.tolerances import COMPARE_HAMMER_RTOL, MODAL_HAMMER_FREQUENCY_RTOL
+from tests.tolerances import COMPARE_HAMMER_RTOL, COMPARE_OVERLAY_DIGITS_RTOL, MODAL_HAMMER_FREQUENCY_RTOL
 
 TRUTH = rig()
 CONFIGS = ((0.0, 0.0), (0.15, TRUTH.L / 4), (0.3, TRUTH.L / 2))
@@ -145,3 +145,28 @@ def test_each_measured_frequency_carries_its_spread_from_the_extraction(client, 
     assert "no measured mode paired" in strict["message"] and "max error" not in strict["message"]
     assert all(r["model_hz"] is None and "below the floor 1" in r["unpaired_reason"] for r in strict["result"]["rows"])
     assert any("unpaired" in n for n in strict["result"]["notes"])
+
+
+def test_an_overlay_leaves_out_a_model_without_the_point_and_says_so():
+    """A pitch (theta_gx) driving point: the 5-DOF model draws it, the 2-DOF model has no such DOF
+    and is left out with a note naming it (no error is swallowed: any other failure propagates)."""
+    from ddfs.jobs.context import InputDataset
+    from ddfs.jobs.kinds.modal_compare import _OverlayInput, _overlay
+    from ddfs.science.comparison import ModelCase
+    from ddfs.science.dynamics import frf
+    from ddfs.science.identification.frf_estimate import FrfEstimate
+    from ddfs.science.measurement import Measurement
+
+    f = np.arange(0.0, 501.0, 1.0)
+    H = frf(TRUTH, input="theta_gx", output="theta_gx", frequency_hz=f, quantity="accelerance")
+    est = FrfEstimate(f, H[None, None, :], np.ones((1, 1, f.size)), np.ones((1, f.size)), "H1", 5, ("force",), ("acc_pitch",))
+    ds = InputDataset(7, "hammer", "pitch hit", {"hit": "theta_gx", "response_dofs": {"acc_pitch": "theta_gx"}},
+                      Measurement.from_arrays({"time": [0.0, 1.0]}))
+    notes: list[str] = []
+    cases = [ModelCase(TRUTH, "paper", 1), ModelCase(TRUTH, "two_dof", 1)]
+    ov = _overlay(_OverlayInput(ds, est, (TRUTH.Z_g, TRUTH.X_g), []), cases, (20.0, 450.0), notes)
+    assert [m["model"] for m in ov["models"]] == ["paper"]
+    assert notes == ["FRF overlay of dataset 7: the two_dof r1 model has no point theta_gx; not drawn"]
+    drawn = np.asarray(ov["models"][0]["re"]) + 1j * np.asarray(ov["models"][0]["im"])
+    exact = np.interp(ov["frequency_hz"], f, H.real) + 1j * np.interp(ov["frequency_hz"], f, H.imag)
+    np.testing.assert_allclose(drawn, exact, rtol=COMPARE_OVERLAY_DIGITS_RTOL)

@@ -411,7 +411,7 @@ def _overlay(item: _OverlayInput, cases: list[ModelCase], band: tuple[float, flo
     fl = f[idx]
     models = []
     for case in cases:
-        points = [loc for loc in (hit, locations[out_ch]) if not is_location(case.params, loc, model=case.model)]
+        points = [loc for loc in dict.fromkeys((hit, locations[out_ch])) if not is_location(case.params, loc, model=case.model)]
         if points:
             notes.append(f"FRF overlay of dataset {ds.id}: the {case.label} model has no point {', '.join(points)}; not drawn")
             continue
