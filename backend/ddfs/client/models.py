@@ -1102,7 +1102,7 @@ class PoleOut(ApiModel):
 
 class PopulationPoint(ApiModel):
     """One evaluated gain set's worst cases (the Pareto figures' cloud)."""
-    index: int = Field(description='Order of evaluation (0: the first after the default gains).')
+    index: int = Field(description='Order of evaluation (0: the default gains).')
     sync_max: float | None = Field(json_schema_extra={'unit': 'm'})
     tracking_max: float | None = Field(json_schema_extra={'unit': 'm'})
     current_rms: float | None = Field(json_schema_extra={'unit': 'A'})

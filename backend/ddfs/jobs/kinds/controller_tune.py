@@ -174,7 +174,7 @@ class Worst(ResultPart):
 class PopulationPoint(ResultPart):
     """One evaluated gain set's worst cases (the Pareto figures' cloud)."""
 
-    index: int = Field(description="Order of evaluation (0: the first after the default gains).")
+    index: int = Field(description="Order of evaluation (0: the default gains).")
     sync_max: float | None = Field(json_schema_extra=unit("m"))
     tracking_max: float | None = Field(json_schema_extra=unit("m"))
     current_rms: float | None = Field(json_schema_extra=unit("A"))
@@ -414,7 +414,8 @@ def run(ctx: JobContext) -> JobOutput:
         except TuneError as exc:
             raise JobInputError(str(exc)) from None
     default = res.default.gains
-    fronts = _fronts(res.evaluations)
+    evaluated = (res.default,) + res.evaluations  # the default gains are an evaluated set too (index 0)
+    fronts = _fronts(evaluated)
     n_sets = 1 + len(res.evaluations) + 2 * len(res.tuned_names)
     ratio = res.default.objective / res.tuned.objective if res.tuned.objective > 0 and math.isfinite(res.default.objective) else None
     result = ControllerTuneResult(
@@ -425,7 +426,7 @@ def run(ctx: JobContext) -> JobOutput:
                         for d, t in zip(res.default.configurations, res.tuned.configurations)],
         constraints=Constraints(tracking_limit_m=res.tracking_limit_m, current_limit_a=limit, min_decay_rate=p.min_decay_rate,
                                 sliding_limit=p.sliding_limit),
-        pareto=fronts, population=_population(res.evaluations, fronts),
+        pareto=fronts, population=_population(evaluated, fronts),
         sensitivity=[SensitivityRow(**s, unit=next(g.unit for g in CONTROLLERS[p.controller].gains if g.name == s["gain"]))
                      for s in res.sensitivity],
         design_model=DesignModelOut(plant=p.design_model.plant if p.design_model else "rig",

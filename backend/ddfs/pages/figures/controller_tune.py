@@ -113,7 +113,7 @@ def export(r: ControllerTuneResult) -> Table:
     rows = [{"parameter": e.parameter, "value": e.value, "unit": e.unit or "–", "group": e.group, "description": e.description}
             for e in r.export.parameters]
     return Table(id="gain_export", title="Gain export: parameter, value, unit (download as CSV)", rows=rows, columns=[
-        Column(key="parameter", label="parameter"), Column(key="value", label="value", digits=9), Column(key="unit", label="unit"),
+        Column(key="parameter", label="parameter"), Column(key="value", label="value", digits=6), Column(key="unit", label="unit"),
         Column(key="group", label="group"), Column(key="description", label="description")], collapsed=True,
         summary=f"{len(rows)} parameters: gains, options, sample time {significant(r.export.dt_s)} s, current limit, design model",
         note="The CSV keeps every digit; docs/controller-tuning.md says how each line maps onto a drive's parameters.")
@@ -162,7 +162,7 @@ def design_model(r: ControllerTuneResult) -> Table:
 
 def closing_note(r: ControllerTuneResult) -> str:
     d, t = r.default_worst, r.tuned_worst
-    ratio = f"{significant(r.improvement, 3)}x lower" if r.improvement else "not compared"
+    ratio = f"default / tuned {significant(r.improvement, 3)}" if r.improvement else "not compared"
     return (f"Worst case over the {len(r.configurations)} configurations, {_OBJECTIVE[r.objective]}: default "
             f"{significant(UM(d.sync_max))} µm sync / {significant(UM(d.tracking_max))} µm tracking, tuned "
             f"{significant(UM(t.sync_max))} µm sync / {significant(UM(t.tracking_max))} µm tracking ({ratio}), "
