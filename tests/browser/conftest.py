@@ -142,28 +142,44 @@ class PageProblems(list):
 _LOAD_FAILED = re.compile(r"Failed to load resource: the server responded with a status of (\d+)")
 
 
+class _WatchedPage:
+    """A page of a new browser context whose console errors, uncaught exceptions and failed
+    requests are collected in ``page.problems`` (the statuses in ``page.expected_statuses``
+    excepted)."""
+
+    def __init__(self, browser, base_url: str):
+        self.context = browser.new_context(viewport=VIEWPORT, base_url=base_url, accept_downloads=True)
+        pg = self.context.new_page()
+        problems = PageProblems()
+        pg.expected_statuses = set()
+
+        def on_console(msg) -> None:
+            if msg.type != "error":
+                return
+            failed = _LOAD_FAILED.search(msg.text)
+            if failed and int(failed.group(1)) in pg.expected_statuses:
+                return
+            problems.append(f"console.error: {msg.text} ({msg.location.get('url', '')})")
+
+        pg.on("console", on_console)
+        pg.on("pageerror", lambda e: problems.append(f"uncaught: {e}"))
+        pg.on("requestfailed", lambda r: problems.append(f"request failed: {r.url} ({r.failure})")
+              if r.failure and "ERR_ABORTED" not in r.failure else None)
+        pg.problems = problems
+        self.page = pg
+
+
+def watched_page(browser, base_url: str) -> Iterator:
+    """Yield a watched page on ``base_url``; fail when it reported any problem (for a ``page``-like
+    fixture on a server of a test module's own)."""
+    w = _WatchedPage(browser, base_url)
+    try:
+        yield w.page
+    finally:
+        w.context.close()
+    assert not w.page.problems, "the page reported errors:\n" + "\n".join(w.page.problems)
+
+
 @pytest.fixture
 def page(browser, server):
-    context = browser.new_context(viewport=VIEWPORT, base_url=server, accept_downloads=True)
-    pg = context.new_page()
-    problems = PageProblems()
-    pg.expected_statuses = set()
-
-    def on_console(msg) -> None:
-        if msg.type != "error":
-            return
-        failed = _LOAD_FAILED.search(msg.text)
-        if failed and int(failed.group(1)) in pg.expected_statuses:
-            return
-        problems.append(f"console.error: {msg.text} ({msg.location.get('url', '')})")
-
-    pg.on("console", on_console)
-    pg.on("pageerror", lambda e: problems.append(f"uncaught: {e}"))
-    pg.on("requestfailed", lambda r: problems.append(f"request failed: {r.url} ({r.failure})")
-          if r.failure and "ERR_ABORTED" not in r.failure else None)
-    pg.problems = problems
-    try:
-        yield pg
-    finally:
-        context.close()
-    assert not problems, "the page reported errors:\n" + "\n".join(problems)
+    yield from watched_page(browser, server)

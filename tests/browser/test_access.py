@@ -17,7 +17,7 @@ PASSWORD = "a long lab password"
 
 @pytest.fixture(scope="module")
 def auth_server(tmp_path_factory):
-    url, proc = start_auth_server(tmp_path_factory.mktemp("ddfs-auth"), {"erin": "engineer"}, PASSWORD)
+    url, proc = start_auth_server(tmp_path_factory.mktemp("ddfs-auth"), {"erin": "engineer", "vera": "viewer"}, PASSWORD)
     try:
         yield url
     finally:
@@ -83,6 +83,43 @@ def test_sign_in_pages_token_and_csrf(browser, auth_server, screenshots):
         pg.click("#sign-out")
         pg.wait_for_url(re.compile(r"^http://[^/]+/login$"))
         assert httpx.get(f"{auth_server}/api/v1/rigs", timeout=30).status_code == 401
+    finally:
+        context.close()
+    assert not problems, problems
+
+
+def sign_in(context, name: str):
+    pg = context.new_page()
+    pg.goto("/login")
+    pg.fill("input[name=name]", name)
+    pg.fill("input[name=password]", PASSWORD)
+    pg.click("#login-submit")
+    pg.wait_for_url(re.compile(r"^http://[^/]+/$"))
+    return pg
+
+
+def test_a_viewer_sees_no_start_button_and_no_write_control(browser, auth_server):
+    engineer = browser.new_context(viewport=VIEWPORT, base_url=auth_server)
+    try:  # a rig to look at, made by an engineer through the page's own API client
+        rig = sign_in(engineer, "erin").evaluate("""async () => {
+            const { api } = await import('/static/js/api.js');
+            return api('rigs/presets/paper', { method: 'POST', query: { name: 'viewed rig' } });
+        }""")
+    finally:
+        engineer.close()
+    context = browser.new_context(viewport=VIEWPORT, base_url=auth_server)
+    pg = sign_in(context, "vera")
+    problems = watch(pg)
+    try:
+        assert "vera (viewer)" in pg.inner_text("header")
+        for path in ("/", "/jobs", "/datasets", f"/rigs/{rig['id']}", f"/rigs/{rig['id']}/campaign"):
+            pg.goto(path)
+            pg.wait_for_load_state("networkidle")
+            starts = pg.get_by_role("button", name=re.compile(r"^(Start|Run|Upload|Add|Save|Apply)", re.I))
+            visible = [starts.nth(i).inner_text() for i in range(starts.count()) if starts.nth(i).is_visible()]
+            assert not visible, f"{path} shows a viewer the write control(s) {visible}"
+        pg.goto("/jobs")
+        assert "viewer role" in pg.inner_text("main")  # says why, in the words of how she signed in
     finally:
         context.close()
     assert not problems, problems
