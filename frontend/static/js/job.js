@@ -10,9 +10,16 @@ const { id, can_write: canWrite } = JSON.parse(document.getElementById("job-data
 const POLL_MS = 2000;
 let rendered = false;
 
+/** Dataset links shown before the rest of a long list folds (a campaign's 18 inputs are one
+ * click away, not six lines of the card). */
+const LINKS_SHOWN = 4;
+
 function links(ids, what) {
   if (!ids || !ids.length) return "–";
-  return ids.map((d, i) => [i ? ", " : "", el("a", { href: `/datasets/${d}` }, `${what} ${d}`)]).flat();
+  const list = (part) => part.map((d, i) => [i ? ", " : "", el("a", { href: `/datasets/${d}` }, `${what} ${d}`)]).flat();
+  if (ids.length <= LINKS_SHOWN + 2) return list(ids);
+  return el("details", { class: "links-fold" }, el("summary", {}, list(ids.slice(0, LINKS_SHOWN)), ` and ${ids.length - LINKS_SHOWN} more`),
+    list(ids.slice(LINKS_SHOWN)));
 }
 
 let known = {};

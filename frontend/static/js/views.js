@@ -189,6 +189,21 @@ function foldNode(Plotly, title, figures, name) {
   return details;
 }
 
+/** Characters of a warning shown before the rest is folded (a list of 20 unpaired modes is one
+ * click away, not a screen of text). */
+const NOTE_SHOWN = 240;
+
+/** A warning of a view: whole when short; else its head (to a word boundary) with the whole
+ * text one click away. */
+function noteNode(note) {
+  const text = String(note);
+  if (text.length <= NOTE_SHOWN) return el("p", { class: "notice" }, unbroken(text));
+  const cut = text.lastIndexOf(" ", NOTE_SHOWN);
+  return el("details", { class: "notice long-note" },
+    el("summary", {}, unbroken(text.slice(0, cut)), el("span", { class: "muted" }, ` … (${text.length - cut} more characters)`)),
+    el("p", {}, unbroken(text)));
+}
+
 /** Draw `views` into `container`; `name` prefixes the export and CSV file names.
  *
  * The picture first: the figures, then the warnings, then the tables (each folded to its summary
@@ -196,7 +211,7 @@ function foldNode(Plotly, title, figures, name) {
  * view folded (`fold`), then the sources; a button that calls the API (an action) stands right
  * under the figures (not on a `readOnly` page: a viewer's). */
 export async function renderViews(container, views, { name = "result", foldTables = false, readOnly = false } = {}) {
-  const notes = (views.notes || []).map((note) => el("p", { class: "notice" }, unbroken(note)));
+  const notes = (views.notes || []).map(noteNode);
   const figures = views.figures || [];
   const lead = figures.filter((f) => !f.fold);
   const folds = new Map();
