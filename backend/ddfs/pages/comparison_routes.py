@@ -13,7 +13,7 @@ from fastapi import APIRouter, Request
 from fastapi import Path as PathParam
 from fastapi.responses import HTMLResponse, JSONResponse, Response
 
-from ddfs.pages.figures import job_views
+from ddfs.pages.figures import first_views, job_views
 from ddfs.pages.figures import paper as paper_view
 from ddfs.pages.report import report_html, table_csv
 from ddfs.pages.routes import PageSession, _not_found, _render
@@ -74,7 +74,16 @@ def campaign_page(request: Request, rig_id: PageId, session: PageSession):
         c = campaign_service.campaign_of(session=session, rig_id=rig_id)
     except NotFound as exc:
         return _not_found(request, exc.detail)
-    return _render(request, "campaign.html", title=f"Campaign of {c['rig']['name']}", c=c)
+    # Each comparison's views travel with the page, their folded figures without data (fetched
+    # when a fold is opened): the first plot waits for no request but Plotly.js.
+    views = {}
+    for cmp in c["comparisons"]:
+        if cmp["latest_succeeded_job"]:
+            try:
+                views[str(cmp["latest_succeeded_job"])] = first_views(job_views(session=session, job_id=cmp["latest_succeeded_job"]))
+            except (NotFound, Conflict):  # the page fetches it and says why
+                pass
+    return _render(request, "campaign.html", title=f"Campaign of {c['rig']['name']}", c=c, views=views)
 
 
 @router.get("/rigs/{rig_id}/campaign/report.html")

@@ -67,13 +67,13 @@ def campaign_of(*, session: Session, rig_id: int) -> dict[str, Any]:
     comparisons = []
     for name, inputs in COMPARISONS.items():
         kind = registered.get(name)
-        latest, _ = job_repo.list_page(session, job_repo.JobFilter(kind=name, rig_id=rig_id), limit=1, offset=0)
-        done, _ = job_repo.list_page(session, job_repo.JobFilter(kind=name, rig_id=rig_id, status="succeeded"), limit=1, offset=0)
+        latest = job_repo.latest(session, job_repo.JobFilter(kind=name, rig_id=rig_id))
+        done = job_repo.latest(session, job_repo.JobFilter(kind=name, rig_id=rig_id, status="succeeded"))
         ids = [d["id"] for k in inputs for d in by_kind.get(k, [])]
         comparisons.append({
             "kind": name, "title": kind.title if kind else name, "available": kind is not None,
-            "latest_job": {"id": latest[0].id, "status": latest[0].status} if latest else None,
-            "latest_succeeded_job": done[0].id if done else None,
+            "latest_job": {"id": latest[0], "status": latest[1]} if latest else None,
+            "latest_succeeded_job": done[0] if done else None,
             "dataset_ids": ids, "input_kinds": list(inputs),
             "startable": kind is not None and (bool(ids) or not inputs),
         })

@@ -70,19 +70,31 @@ def id_of_same(session: Session, *, kind: str, rig_id: int | None, dataset_ids: 
     return None
 
 
+def _filtered(stmt, f: JobFilter):
+    if f.status:
+        stmt = stmt.where(Job.status == f.status)
+    if f.kind:
+        stmt = stmt.where(Job.kind == f.kind)
+    if f.rig_id is not None:
+        stmt = stmt.where(Job.rig_id == f.rig_id)
+    return stmt
+
+
 def list_page(session: Session, f: JobFilter, *, limit: int, offset: int) -> tuple[list[Job], int]:
     def filtered(stmt):
-        if f.status:
-            stmt = stmt.where(Job.status == f.status)
-        if f.kind:
-            stmt = stmt.where(Job.kind == f.kind)
-        if f.rig_id is not None:
-            stmt = stmt.where(Job.rig_id == f.rig_id)
-        return stmt
+        return _filtered(stmt, f)
 
     total = session.scalar(filtered(select(func.count()).select_from(Job))) or 0
     rows = session.scalars(filtered(select(Job)).order_by(Job.created_at.desc(), Job.id.desc()).limit(limit).offset(offset)).all()
     return list(rows), total
+
+
+def latest(session: Session, f: JobFilter) -> tuple[int, str] | None:
+    """(id, status) of the newest job that ``f`` matches (as :func:`list_page` orders them), or
+    None: two columns, not the rows (a campaign's modal_compare result is 0.7 MB of JSON)."""
+    stmt = _filtered(select(Job.id, Job.status), f)
+    row = session.execute(stmt.order_by(Job.created_at.desc(), Job.id.desc()).limit(1)).first()
+    return None if row is None else (int(row[0]), str(row[1]))
 
 
 def claim(session: Session, job_id: int, *, worker_id: str, stale_after_s: float) -> int | None:

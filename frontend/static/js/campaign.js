@@ -1,5 +1,5 @@
 // Campaign page: the latest comparison of each kind, drawn from its job's server-built views
-// (views.js) picture first, its tables folded (the page sums several jobs up; each job's own
+// (views.js; sent with the page, folded figures fetched when opened) picture first, its tables folded (the page sums several jobs up; each job's own
 // page has them unfolded to their summary rows), and the forms that start a new comparison on
 // the rig's measured datasets (the derived ones are never offered).
 
@@ -8,14 +8,22 @@ import { TERMINAL } from "./jobs_common.js";
 import { renderViews } from "./views.js";
 
 const data = JSON.parse(document.getElementById("campaign-data").textContent);
+// each comparison's views as the server sent them with the page (folded figures without data)
+const embedded = JSON.parse(document.getElementById("campaign-views").textContent);
 const POLL_MS = 1500;
 
 async function draw(section, jobId) {
   const box = section.querySelector(".views");
   box.replaceChildren();
   box.dataset.job = String(jobId);
-  const views = await api(`jobs/${jobId}/figures`);
-  await renderViews(box, views, { name: `job-${jobId}`, foldTables: true });
+  const views = embedded[String(jobId)] || await api(`jobs/${jobId}/figures`);
+  // a folded figure sent without its data is fetched with the job's whole views when first opened
+  let whole = null;
+  const deferred = async (id) => {
+    whole = whole || api(`jobs/${jobId}/figures`);
+    return (await whole).figures.find((f) => f.id === id);
+  };
+  await renderViews(box, views, { name: `job-${jobId}`, foldTables: true, deferred });
   box.dataset.state = "drawn";
   if (!performance.getEntriesByName("ddfs:views-drawn").length && [...document.querySelectorAll(".views[data-job]")]
     .every((b) => !b.dataset.job || b.dataset.state === "drawn")) performance.mark("ddfs:views-drawn");

@@ -31,6 +31,23 @@ export function unbroken(text) {
   return out.filter((x) => x !== "");
 }
 
+/** Characters of a cell of words past which it shows one line, the rest a click away (a
+ * candidate's "why not a mode" is a paragraph: whole, it made each row twenty lines tall). */
+const CELL_SHOWN = 90;
+/** A cell of words up to this long is kept on one line ("not stable" in two lines doubled its row). */
+const CELL_WORD = 28;
+
+function textCell(v) {
+  const text = String(v);
+  if (text.length <= CELL_WORD) return el("span", { class: "nobr" }, text);  // a verdict, a name: one line
+  if (text.length <= CELL_SHOWN) return unbroken(text);
+  const box = el("div", { class: "long-text", tabindex: "0", role: "button", "aria-expanded": "false", title: "Click to show it all" }, unbroken(text));
+  const toggle = () => { const open = box.classList.toggle("open"); box.setAttribute("aria-expanded", String(open)); };
+  box.addEventListener("click", toggle);
+  box.addEventListener("keydown", (e) => { if (e.key === "Enter" || e.key === " ") { e.preventDefault(); toggle(); } });
+  return box;
+}
+
 /** A table of a view: its title, then its summary rows with the rest one click away ("Show all"),
  * or folded whole under its title (`collapsed`). The
  * CSV download holds every row, exact. */
@@ -38,7 +55,7 @@ function tableNode(table, name) {
   const columns = table.columns.map((c) => ({ key: c.key, label: c.label, unit: c.unit ?? undefined,
     num: table.rows.some((r) => isCell(r[c.key]) && typeof r[c.key].value === "number"),
     value: (r) => (isCell(r[c.key]) ? r[c.key].value : r[c.key]),
-    format: (v, r) => (isCell(r[c.key]) ? r[c.key].text : v == null ? "–" : unbroken(v)) }));
+    format: (v, r) => (isCell(r[c.key]) ? r[c.key].text : v == null ? "–" : textCell(v)) }));
   const rendered = renderTable(columns, table.rows, { csvName: `${name}-${table.id}` });
   const rows = [...rendered.querySelectorAll("tbody tr")];
   const shown = table.summary_rows ?? rows.length;
@@ -175,7 +192,7 @@ async function drawFigure(Plotly, container, fig, name) {
 
 /** Figures of one `fold` drawn under one folded heading, drawn when it is first opened (a
  * campaign's MAC matrices or FRF overlays: one click away, not twenty plots tall). */
-function foldNode(Plotly, title, figures, name) {
+function foldNode(Plotly, title, figures, name, deferred) {
   const box = el("div", {});
   const details = el("details", { class: "result-block figure-fold", dataset: { fold: title } },
     el("summary", {}, el("h3", { class: "inline" }, title), el("span", { class: "muted" }, ` (${figures.length} figure${figures.length === 1 ? "" : "s"})`)), box);
@@ -183,7 +200,8 @@ function foldNode(Plotly, title, figures, name) {
   details.addEventListener("toggle", async () => {
     if (!details.open || drawn) return;
     drawn = true;
-    for (const fig of figures) await drawFigure(Plotly, box, fig, name);
+    // a figure the page was sent without its data (`deferred`) is fetched now
+    for (const fig of figures) await drawFigure(Plotly, box, fig.deferred ? await deferred(fig.id) : fig, name);
     details.dataset.state = "drawn";
   });
   return details;
@@ -209,8 +227,9 @@ function noteNode(note) {
  * The picture first: the figures, then the warnings, then the tables (each folded to its summary
  * rows; `foldTables` folds them all under one line, where a page sums several views up), then the figures the
  * view folded (`fold`), then the sources; a button that calls the API (an action) stands right
- * under the figures (not on a `readOnly` page: a viewer's). */
-export async function renderViews(container, views, { name = "result", foldTables = false, readOnly = false } = {}) {
+ * under the figures (not on a `readOnly` page: a viewer's). A folded figure sent without its data
+ * (`deferred: true`) is got from `deferred(id)` when its fold is first opened. */
+export async function renderViews(container, views, { name = "result", foldTables = false, readOnly = false, deferred = null } = {}) {
   const notes = (views.notes || []).map(noteNode);
   const figures = views.figures || [];
   const lead = figures.filter((f) => !f.fold);
@@ -237,6 +256,6 @@ export async function renderViews(container, views, { name = "result", foldTable
   if (!figures.length) { container.append(tail); return; }
   const Plotly = await whenPlotly();
   for (const fig of lead) await drawFigure(Plotly, leadBox, fig, name);
-  for (const [title, group] of folds) container.append(foldNode(Plotly, title, group, name));
+  for (const [title, group] of folds) container.append(foldNode(Plotly, title, group, name, deferred));
   container.append(tail);
 }
