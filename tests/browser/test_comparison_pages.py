@@ -110,6 +110,14 @@ def test_paper_page_shows_every_table_and_the_figure(page, screenshots):
     text = page.locator("#paper-views").inner_text()
     for title in ("Table 3", "Table 4", "Figs. 10-12", "Table 5", "Table 6", "Table 7", "Not in the paper"):
         assert title in text
+    # Tables 5-7: simulated beside the printed values, their printed ratios recomputed apart, then the
+    # evidence on NCCSMC and the calibration study, each said to be no reproduction
+    assert "Table 6 beside a simulation (not a reproduction)" in text and "Printed ratio, recomputed" in text
+    assert "coincidence of Table 2's motor damping" in page.inner_text('[data-view="table-nccsmc_damping"]')
+    for table in ("5", "6", "7"):
+        block = page.inner_text(f'[data-view="table-calibration_table_{table}"]')
+        assert f"Table {table} calibrated, not reproduced" in block and "Calibrated / printed" in block
+    assert " um " not in text and "reproduced by the model" in page.inner_text("main")
     fig = page.locator('[data-view="figure-figs_10_12"]')
     names = fig.locator(".legendtext").all_text_contents()
     assert "printed model end points (section 3.2)" in names and "printed experiment end points (section 3.2)" in names

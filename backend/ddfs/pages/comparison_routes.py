@@ -42,7 +42,9 @@ def _computed_dir(request: Request):
 def _paper_views(request: Request) -> dict:
     computed_dir = _computed_dir(request)
     return paper_view.paper_views(paper_service.reproduction(computed_dir=computed_dir),
-                                  paper_service.paper_rigs(computed_dir=computed_dir)).model_dump(mode="json")
+                                  paper_service.paper_rigs(computed_dir=computed_dir),
+                                  calibration=paper_service.calibration(computed_dir=computed_dir),
+                                  nccsmc=paper_service.nccsmc_evidence(computed_dir=computed_dir)).model_dump(mode="json")
 
 
 @router.get("/paper", response_class=HTMLResponse)
@@ -59,13 +61,15 @@ def paper_views(request: Request):
 @router.get("/paper/report.html")
 def paper_report(request: Request):
     html = report_html(_paper_views(request), title="The paper beside DDFS Lab, table by table",
-                       subtitle="Printed Tables 3-7 and Fig. 10-12 end points beside DDFS Lab's numbers for the paper rig.")
-    return _download(html, "ddfs-paper-reproduced.html", "text/html; charset=utf-8")
+                       subtitle="Printed Tables 3-7 and Fig. 10-12 end points beside DDFS Lab's numbers for the paper rig: "
+                                "Tables 3-4 and Figs. 10-12 reproduced, Tables 5-7 simulated beside the printed values and calibrated, "
+                                "not reproduced.")
+    return _download(html, "ddfs-paper-beside-ddfs-lab.html", "text/html; charset=utf-8")
 
 
 @router.get("/paper.csv")
 def paper_csv(request: Request):
-    return _download(paper_service.as_csv(paper_service.reproduction(computed_dir=_computed_dir(request))), "ddfs-paper-reproduced.csv", "text/csv; charset=utf-8")
+    return _download(paper_service.as_csv(paper_service.reproduction(computed_dir=_computed_dir(request))), "ddfs-paper-beside-ddfs-lab.csv", "text/csv; charset=utf-8")
 
 
 @router.get("/rigs/{rig_id}/campaign", response_class=HTMLResponse)

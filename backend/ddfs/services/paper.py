@@ -14,12 +14,14 @@ import os
 
 from ddfs.ingest.csv_writer import rows_csv
 from ddfs.science.comparison.paper_calibration import Calibration, calibrate
+from ddfs.science.comparison.paper_evidence import nccsmc_damping_evidence
 from ddfs.science.comparison.paper_simulated import SIMULATED
 from ddfs.science.comparison.paper_tables import PaperReproduction, reproduce_paper
 from ddfs.services.rigs import preset_parameters
 from ddfs.storage.computed import stored
 
-__all__ = ["paper_rigs", "reproduction", "as_text", "as_csv", "calibration", "calibration_lines", "calibration_csv"]
+__all__ = ["paper_rigs", "reproduction", "as_text", "as_csv", "calibration", "calibration_lines", "calibration_csv",
+           "nccsmc_evidence"]
 
 
 def paper_rigs(*, computed_dir: str | os.PathLike | None = None) -> list[tuple[str, object]]:
@@ -49,6 +51,16 @@ def calibration(*, computed_dir: str | os.PathLike | None = None) -> list[Calibr
         return calibrate(paper_rigs(computed_dir=computed_dir)[0][1])
 
     return stored("paper-calibration", compute, expected=list, folder=computed_dir)
+
+
+def nccsmc_evidence(*, computed_dir: str | os.PathLike | None = None) -> dict:
+    """Table 7's NCCSMC with Table 2's motor damping as printed, equal and exchanged, on the paper
+    preset (:func:`~ddfs.science.comparison.paper_evidence.nccsmc_damping_evidence`), computed once."""
+
+    def compute() -> dict:
+        return nccsmc_damping_evidence(paper_rigs(computed_dir=computed_dir)[0][1])
+
+    return stored("paper-nccsmc-evidence", compute, expected=dict, folder=computed_dir)
 
 
 def calibration_csv(cals: list[Calibration]) -> str:
@@ -101,11 +113,11 @@ def as_text(rep: PaperReproduction) -> str:
         width = max(len(c.row) for c in t.cells)
         cwidth = max(len(c.column) for c in t.cells)
         simulated = t.table in SIMULATED
-        extra = f"  {'ratio':>8}  {'recomputed from printed':>23}" if simulated else ""
+        extra = f"  {'ratio':>8}  {'printed ratio, recomputed':>25}" if simulated else ""
         lines.append(f"  {'row':{width}}  {'column':{cwidth}}  {'printed':>10}  {'DDFS Lab':>10}  {'rel. diff':>9}{extra}  unit")
         for c in t.cells:
             diff = "-" if c.relative_difference is None else f"{100 * c.relative_difference:+.2f} %"
-            more = f"  {_num(c.ratio, 3):>8}  {_num(c.recomputed, 4):>23}" if simulated else ""
+            more = f"  {_num(c.ratio, 3):>8}  {_num(c.recomputed, 4):>25}" if simulated else ""
             lines.append(f"  {c.row:{width}}  {c.column:{cwidth}}  {_num(c.printed):>10}  {_num(c.computed, 6):>10}  {diff:>9}{more}  {c.unit}")
         lines += ["", f"  {t.summary}", ""]
     for p in rep.predictions:

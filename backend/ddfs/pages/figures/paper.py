@@ -4,6 +4,8 @@ update's prediction of the measured 300 mm end points (not in the paper)."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from ddfs.pages.figures.spec import Column, Figure, Table, Views, axis, colour, figure
@@ -14,6 +16,11 @@ from ddfs.science.dynamics import sweep
 
 _DASHES = ("solid", "dash", "dot", "dashdot")
 _POINTS = 121
+
+
+def _micro(text: str | None) -> str | None:
+    """The science's plain-text "um", "urad" as the pages spell them: µm, µrad (one spelling)."""
+    return None if text is None else re.sub(r"\bu(m|rad)\b", r"µ\1", text)
 
 
 def _slug(text: str) -> str:
@@ -35,11 +42,11 @@ def cell_tables(rep: PaperReproduction) -> list[Table]:
                    Column(key="difference", label="Relative difference", unit=PERCENT.unit, digits=3)]
         if simulated:
             columns += [Column(key="ratio", label="Ratio DDFS Lab / printed", unit="", digits=3),
-                        Column(key="recomputed", label="Recomputed from printed values (printed ratio)", digits=4)]
+                        Column(key="recomputed", label="Printed ratio, recomputed (from printed values, no model)", digits=4)]
         title = f"{t.table} beside a simulation (not a reproduction): {t.rig}" if simulated else f"{t.table}: {t.rig}"
-        out.append(Table(id=f"{_slug(t.table)}_{_slug(t.rig)}", title=title, note=t.summary,
+        out.append(Table(id=f"{_slug(t.table)}_{_slug(t.rig)}", title=title, note=_micro(t.summary),
                          columns=columns + [Column(key="note", label="How")],
-                         rows=[{"row": c.row, "column": c.column, "unit": c.unit or "–", "printed": c.printed,
+                         rows=[{"row": c.row, "column": c.column, "unit": _micro(c.unit) or "–", "printed": c.printed,
                                 "computed": c.computed,
                                 "difference": PERCENT(c.relative_difference),
                                 **({"ratio": c.ratio, "recomputed": c.recomputed} if simulated else {}), "note": c.note}
@@ -126,7 +133,55 @@ def trend_figure(rep: PaperReproduction, rigs) -> Figure:
                        "text quotes and Table 4's measurements.")
 
 
-def paper_views(rep: PaperReproduction, rigs) -> Views:
-    return Views(figures=[trend_figure(rep, rigs)], tables=prediction_tables(rep) + cell_tables(rep),
+def _sources_text(c) -> str:
+    def value(v):
+        return ", ".join(f"{x:.3g}" for x in v) if isinstance(v, list) else f"{v:.3g}"
+    return "; ".join(f"{k} = {value(v)} ({'within' if c.within_plausible[k] else 'outside'} its plausible range)"
+                     for k, v in c.sources.items())
+
+
+def calibration_tables(cals) -> list[Table]:
+    """The calibration study (``ddfs paper --calibration``): per table the fitted error sources and
+    every calibrated cell, the printed value beside the model alone (before) and calibrated (after)."""
+    out = []
+    for c in cals:
+        out.append(Table(
+            id=f"calibration_{_slug(c.table)}", title=f"{c.table} calibrated, not reproduced: the error sources it implies",
+            columns=[Column(key="row", label="Row"), Column(key="column", label="Column"), Column(key="unit", label="Unit"),
+                     Column(key="printed", label="Printed", digits=4),
+                     Column(key="before", label="Model alone", digits=4),
+                     Column(key="ratio_before", label="Model alone / printed", unit="", digits=3),
+                     Column(key="after", label="Calibrated", digits=4),
+                     Column(key="ratio_after", label="Calibrated / printed", unit="", digits=3)],
+            rows=[{"row": x["row"], "column": x["column"], "unit": _micro(x["unit"]), "printed": x["printed"], "before": x["before"],
+                   "ratio_before": x.get("ratio_before"), "after": x["after"], "ratio_after": x.get("ratio_after")}
+                  for x in c.cells],
+            note=_micro(f"Fitted: {_sources_text(c)}. {c.summary}")))
+    return out
+
+
+def nccsmc_table(ev: dict) -> Table:
+    """Table 7's NCCSMC with Table 2's motor damping as printed, equal and exchanged: the evidence
+    that its near agreement with the printed cells is a coincidence."""
+    return Table(
+        id="nccsmc_damping", title="Why NCCSMC comes near the printed Table 7: Table 2's motor damping, changed",
+        columns=[Column(key="case", label="Rotor damping B"), Column(key="B_y1", label="B, y1", unit="N m s/rad", digits=3),
+                 Column(key="B_y2", label="B, y2", unit="N m s/rad", digits=3),
+                 Column(key="reflected_y1", label="On axis y1", unit="N s/m", digits=4),
+                 Column(key="reflected_y2", label="On axis y2", unit="N s/m", digits=4),
+                 Column(key="nc_max", label="NCCSMC synchronous max", unit="µm", digits=3),
+                 Column(key="nc_avg", label="NCCSMC synchronous avg", unit="µm", digits=3),
+                 Column(key="cc_max", label="CCSMC synchronous max", unit="µm", digits=3)],
+        rows=[{"case": r["case"], "B_y1": r["B_y1"], "B_y2": r["B_y2"], "reflected_y1": r["reflected_y1"],
+               "reflected_y2": r["reflected_y2"], "nc_max": r["nccsmc"]["sync_max_um"], "nc_avg": r["nccsmc"]["sync_avg_um"],
+               "cc_max": r["ccsmc"]["sync_max_um"]} for r in ev["rows"]],
+        note=_micro(ev["sentence"]) + " Printed (Table 7, experiment): NCCSMC 12.4 / 3.8 µm.")
+
+
+def paper_views(rep: PaperReproduction, rigs, *, calibration=(), nccsmc: dict | None = None) -> Views:
+    """The paper page: Figs. 10-12, the Z_g = 0 prediction, every table's cells; then, for Tables
+    5-7, the evidence that NCCSMC's agreement is a coincidence and the calibration study."""
+    extra = ([nccsmc_table(nccsmc)] if nccsmc else []) + calibration_tables(calibration)
+    return Views(figures=[trend_figure(rep, rigs)], tables=prediction_tables(rep) + cell_tables(rep) + extra,
                  notes=[f"{len(rigs)} reading(s) of the paper rig: " + "; ".join(n for n, _ in rigs) + ". Printed numbers come from "
                         "ddfs.science.paper (table and row); computed numbers from the dynamics core."])

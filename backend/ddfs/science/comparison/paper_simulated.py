@@ -110,7 +110,7 @@ def table6(params: RigParameters) -> tuple[dict, str]:
     softer = run(side, controller="pid", gains=_scaled_pid(params, 0.25), trajectory=_sinusoid()).metrics()
     sentence = (f"Not reproduced. Simulated (pid on the 200 mm / 100 mm/s sinusoid) the 5-DOF model's synchronous errors are "
                 f"{lo:.2g}-{hi:.2g} times the printed ones and {'grow' if grows else 'do not grow'} as the stage moves to the "
-                "side (Fig. 18); {1 / hi:.2g}-{1 / lo:.2g} times below the printed values, which plant is nearer the measurement "
+                f"side (Fig. 18); {1 / hi:.2g}-{1 / lo:.2g} times below the printed values, which plant is nearer the measurement "
                 "says nothing. The gap is not the paper's unknown gains: a quarter of the P-PI gains moves the errors at "
                 f"(l2-l1)/L = 1 from {out[('(l2-l1)/L = 1.0 max', 'proposed_um')]:.3g} to {softer['sync_max'] * _UM:.3g} um (max) "
                 f"and from {out[('(l2-l1)/L = 1.0 avg', 'proposed_um')]:.3g} to {softer['sync_avg'] * _UM:.3g} um (avg), not by "
