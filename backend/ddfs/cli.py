@@ -365,6 +365,7 @@ def cmd_paper(args, settings: Settings) -> int:
             sys.stdout.write(paper.calibration_csv(cals))
         else:
             print("\n".join(paper.calibration_lines(cals)))
+            print("Table 6, P-PI: " + paper.compliance_evidence(computed_dir=settings.computed_dir)["sentence"])
             print("Table 7, NCCSMC: " + paper.nccsmc_evidence(computed_dir=settings.computed_dir)["sentence"])
         return 0
     rep = paper.reproduction(computed_dir=settings.computed_dir)

@@ -114,6 +114,8 @@ def test_paper_page_shows_every_table_and_the_figure(page, screenshots):
     # evidence on NCCSMC and the calibration study, each said to be no reproduction
     assert "Table 6 beside a simulation (not a reproduction)" in text and "Printed ratio, recomputed" in text
     assert "coincidence of Table 2's motor damping" in page.inner_text('[data-view="table-nccsmc_damping"]')
+    compliance = page.inner_text('[data-view="table-pid_compliance"]')
+    assert "nm/N" in compliance and "barely depends on the gains" in compliance
     for table in ("5", "6", "7"):
         block = page.inner_text(f'[data-view="table-calibration_table_{table}"]')
         assert f"Table {table} calibrated, not reproduced" in block and "Calibrated / printed" in block

@@ -44,7 +44,8 @@ def _paper_views(request: Request) -> dict:
     return paper_view.paper_views(paper_service.reproduction(computed_dir=computed_dir),
                                   paper_service.paper_rigs(computed_dir=computed_dir),
                                   calibration=paper_service.calibration(computed_dir=computed_dir),
-                                  nccsmc=paper_service.nccsmc_evidence(computed_dir=computed_dir)).model_dump(mode="json")
+                                  nccsmc=paper_service.nccsmc_evidence(computed_dir=computed_dir),
+                                  compliance=paper_service.compliance_evidence(computed_dir=computed_dir)).model_dump(mode="json")
 
 
 @router.get("/paper", response_class=HTMLResponse)

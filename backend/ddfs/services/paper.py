@@ -14,14 +14,14 @@ import os
 
 from ddfs.ingest.csv_writer import rows_csv
 from ddfs.science.comparison.paper_calibration import Calibration, calibrate
-from ddfs.science.comparison.paper_evidence import nccsmc_damping_evidence
+from ddfs.science.comparison.paper_evidence import nccsmc_damping_evidence, pid_compliance_evidence
 from ddfs.science.comparison.paper_simulated import SIMULATED
 from ddfs.science.comparison.paper_tables import PaperReproduction, reproduce_paper
 from ddfs.services.rigs import preset_parameters
 from ddfs.storage.computed import stored
 
 __all__ = ["paper_rigs", "reproduction", "as_text", "as_csv", "calibration", "calibration_lines", "calibration_csv",
-           "nccsmc_evidence"]
+           "nccsmc_evidence", "compliance_evidence"]
 
 
 def paper_rigs(*, computed_dir: str | os.PathLike | None = None) -> list[tuple[str, object]]:
@@ -61,6 +61,16 @@ def nccsmc_evidence(*, computed_dir: str | os.PathLike | None = None) -> dict:
         return nccsmc_damping_evidence(paper_rigs(computed_dir=computed_dir)[0][1])
 
     return stored("paper-nccsmc-evidence", compute, expected=dict, folder=computed_dir)
+
+
+def compliance_evidence(*, computed_dir: str | os.PathLike | None = None) -> dict:
+    """Table 6's P-PI loop's synchronous compliance on the paper preset, with the study's gains and a
+    quarter of them (:func:`~ddfs.science.comparison.paper_evidence.pid_compliance_evidence`), computed once."""
+
+    def compute() -> dict:
+        return pid_compliance_evidence(paper_rigs(computed_dir=computed_dir)[0][1])
+
+    return stored("paper-compliance-evidence", compute, expected=dict, folder=computed_dir)
 
 
 def calibration_csv(cals: list[Calibration]) -> str:

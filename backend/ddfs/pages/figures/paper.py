@@ -178,10 +178,25 @@ def nccsmc_table(ev: dict) -> Table:
         note=_micro(ev["sentence"]) + " Printed (Table 7, experiment): NCCSMC 12.4 / 3.8 µm.")
 
 
-def paper_views(rep: PaperReproduction, rigs, *, calibration=(), nccsmc: dict | None = None) -> Views:
+def compliance_table(ev: dict) -> Table:
+    """Table 6's P-PI loop: the synchronous compliance at Table 6's positions, two gain sets."""
+    return Table(
+        id="pid_compliance", title="Why Table 6's micrometres are not the P-PI loop's: its synchronous compliance",
+        columns=[Column(key="gains", label="Gains"), Column(key="position", label="(l2 - l1) / L", unit="", digits=3),
+                 Column(key="at_f0", label=f"At the sinusoid's {ev['f0_hz']:.2f} Hz", unit="nm/N", digits=3),
+                 Column(key="band_max", label="Largest up to 10 Hz", unit="nm/N", digits=3)],
+        rows=[{"gains": r["gains"], "position": r["position"], "at_f0": r["at_f0_nm_per_n"], "band_max": r["band_max_nm_per_n"]}
+              for r in ev["rows"]],
+        note=_micro(ev["sentence"]))
+
+
+def paper_views(rep: PaperReproduction, rigs, *, calibration=(), nccsmc: dict | None = None,
+                compliance: dict | None = None) -> Views:
     """The paper page: Figs. 10-12, the Z_g = 0 prediction, every table's cells; then, for Tables
-    5-7, the evidence that NCCSMC's agreement is a coincidence and the calibration study."""
-    extra = ([nccsmc_table(nccsmc)] if nccsmc else []) + calibration_tables(calibration)
+    5-7, the PID loop's compliance, the evidence that NCCSMC's agreement is a coincidence and the
+    calibration study."""
+    extra = (([compliance_table(compliance)] if compliance else []) + ([nccsmc_table(nccsmc)] if nccsmc else [])
+             + calibration_tables(calibration))
     return Views(figures=[trend_figure(rep, rigs)], tables=prediction_tables(rep) + cell_tables(rep) + extra,
                  notes=[f"{len(rigs)} reading(s) of the paper rig: " + "; ".join(n for n, _ in rigs) + ". Printed numbers come from "
                         "ddfs.science.paper (table and row); computed numbers from the dynamics core."])

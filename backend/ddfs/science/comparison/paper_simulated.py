@@ -114,7 +114,8 @@ def table6(params: RigParameters) -> tuple[dict, str]:
                 "says nothing. The gap is not the paper's unknown gains: a quarter of the P-PI gains moves the errors at "
                 f"(l2-l1)/L = 1 from {out[('(l2-l1)/L = 1.0 max', 'proposed_um')]:.3g} to {softer['sync_max'] * _UM:.3g} um (max) "
                 f"and from {out[('(l2-l1)/L = 1.0 avg', 'proposed_um')]:.3g} to {softer['sync_avg'] * _UM:.3g} um (avg), not by "
-                "the factors the printed values need. Micrometres of y2 - y1 need a source the model lacks; a kinematic one is "
+                "the factors the printed values need (the loop's synchronous compliance is tens of nm/N: the paper "
+                "page's table of it). Micrometres of y2 - y1 need a source the model lacks; a kinematic one is "
                 "a lead error that differs between the two screws under a position loop closed on the motor encoders, as "
                 "section 4.1.2 says the bench's is (the calibration of docs/paper-notes.md, section 18).")
     return out, sentence
