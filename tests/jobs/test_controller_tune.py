@@ -27,7 +27,7 @@ def test_a_tuning_on_the_identified_design_model_with_its_page_and_export(client
     ff = _run(client, db, "friction_fit", rig["id"], dataset_ids=[friction])
     mi = _run(client, db, "mass_identify", rig["id"], {"friction": ff["result"]["axes"]}, dataset_ids=[accel])
     params = {**SMALL, "design_model": {"rig_revision": rig["revision"], "friction_fit_job_id": ff["id"],
-                                        "mass_identify_job_id": mi["id"], "plant": "rig"}}
+                                        "mass_identify_job_id": mi["id"], "plant": "rig"}, "plant_variants": 1}
     job = _run(client, db, "controller_tune", rig["id"], params)
     r = job["result"]
     # provenance of every number of the design model
@@ -40,13 +40,15 @@ def test_a_tuning_on_the_identified_design_model_with_its_page_and_export(client
     assert by["m_y1"]["value"] == pytest.approx(mi["result"]["m_y1"] - share - mi["result"]["reflected_drive_mass"]["m_y1"])
     assert by["k_e1"]["source"] == f"rig {rig['id']} revision {rig['revision']}"
     # the tuning: two configurations, the gains searched with their units
-    assert [(c["X_g"], c["Z_g"]) for c in r["configurations"]] == [(0.0, 0.3), (0.4, 0.3)]
+    # the two configurations on the plant and on one variant drawn from the identified values' standard errors
+    assert [(c["X_g"], c["Z_g"], c["variant"]) for c in r["configurations"]] == [(0.0, 0.3, 0), (0.4, 0.3, 0), (0.0, 0.3, 1), (0.4, 0.3, 1)]
+    assert r["configurations"][2]["default"]["sync_max"] != r["configurations"][0]["default"]["sync_max"]
     gains = {g["name"]: g for g in r["gains"]}
     assert gains["lambda"]["tuned"] and gains["lambda"]["unit"] == "1/s" and not gains["kappa"]["tuned"]
     assert gains["lambda"]["lower"] == pytest.approx(gains["lambda"]["default"] / 4)
     assert r["tuned_worst"]["sync_max"] <= r["default_worst"]["sync_max"]
     assert r["tuned_worst"]["feasible"] and r["constraints"]["current_limit_a"] == pytest.approx(77.686)
-    assert r["optimiser"]["seed"] == 4 and r["optimiser"]["runs"] == r["optimiser"]["gain_sets"] * 2
+    assert r["optimiser"]["seed"] == 4 and r["optimiser"]["runs"] == r["optimiser"]["gain_sets"] * 4
     assert [s["gain"] for s in r["sensitivity"]] == ["lambda", "phi"]
     assert {f["against"] for f in r["pareto"]} == {"tracking_max", "current_rms"}
     # the page: the Pareto front and the bars first, the comparison table with units
@@ -55,7 +57,7 @@ def test_a_tuning_on_the_identified_design_model_with_its_page_and_export(client
     assert views["figures"][0]["figure"]["layout"]["yaxis"]["title"]["text"] == "worst-case max synchronous error (µm)"
     tables = {t["id"]: t for t in views["tables"]}
     assert views["tables"][0]["id"] == "default_vs_tuned" and tables["default_vs_tuned"]["rows"][-1]["config"] == "worst case"
-    assert any("Worst case over the 2 configurations" in n for n in views["notes"])
+    assert any("Worst case over the 2 configurations x 2 plants" in n for n in views["notes"])
     # the buttons: the tuned gains in a simulate and a controller_compare job at the worst configuration
     acts = {a["id"]: a for a in views["actions"]}
     assert set(acts) == {"simulate_tuned", "compare_tuned"}
@@ -107,3 +109,5 @@ def test_a_design_model_from_a_job_of_another_kind_fails_the_job_saying_so(clien
     job = _run(client, db, "controller_tune", rig["id"], {**SMALL, "design_model": {"friction_fit_job_id": other["id"]}},
                status="failed")
     assert f"job {other['id']} is not a friction_fit result" in job["error"]
+    job = _run(client, db, "controller_tune", rig["id"], {**SMALL, "plant_variants": 2}, status="failed")
+    assert "plant_variants need identified values with standard errors" in job["error"]

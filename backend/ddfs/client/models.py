@@ -169,6 +169,7 @@ class ConfigMetrics(ApiModel):
 class ConfigRow(ApiModel):
     X_g: float = Field(json_schema_extra={'unit': 'm'})
     Z_g: float = Field(json_schema_extra={'unit': 'm'})
+    variant: int = Field(default=0, description='0: the plant; k > 0: the k-th plant variant (plant_variants).')
     default: ConfigMetrics
     tuned: ConfigMetrics
 

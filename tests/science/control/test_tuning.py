@@ -150,3 +150,16 @@ def test_progress_is_reported_each_generation_and_may_stop_the_tuning(rig):
         tune(_paper_problem(rig), seed=1, popsize=3, maxiter=10, workers=2, progress=progress)
     assert len(calls) == 3 and calls[0][0] == 1 and "default gains" in calls[0][2]
     assert calls[1][0] == 1 + 6 and calls[2][0] == 1 + 12 and calls[2][1] == 11 * 6 + 1 + 4  # one generation = 3 x 2 gain sets
+
+
+def test_plant_variants_widen_the_envelope_and_count_in_the_worst_case(rig):
+    heavy = {"m_y1": 3 * rig.m_y1, "friction": {a: {**rig.friction[a].to_dict(), "F_C": 2 * rig.friction[a].F_C} for a in ("y1", "y2")}}
+    problem = _paper_problem(rig, plant_variants=[heavy])
+    out = evaluate(problem, [fixed_gains("ccsmc", rig)], tracking_limit=1.0)[0]
+    assert [(c.X_g, c.Z_g, c.variant) for c in out.configurations] == [(0.0, 0.0, 0), (rig.L / 2, 0.3, 0), (0.0, 0.0, 1), (rig.L / 2, 0.3, 1)]
+    # the variant's runs are those of a plant that is the variant, the design model staying the rig
+    alone = evaluate(_paper_problem(rig, plant_rig=rig.with_changes(**heavy)), [fixed_gains("ccsmc", rig)], tracking_limit=1.0)[0]
+    nominal = evaluate(_paper_problem(rig), [fixed_gains("ccsmc", rig)], tracking_limit=1.0)[0]
+    assert [c.sync_max for c in out.configurations[:2]] == [c.sync_max for c in nominal.configurations]
+    assert [c.sync_max for c in out.configurations[2:]] == [c.sync_max for c in alone.configurations]
+    assert alone.objective != nominal.objective and out.objective == max(alone.objective, nominal.objective)

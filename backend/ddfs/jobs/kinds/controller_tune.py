@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from typing import Literal
 
+import numpy as np
+
 from pydantic import Field, ValidationError, model_validator
 
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput
@@ -80,6 +82,9 @@ class ControllerTuneParams(sim.LoopParams):
     maxiter: int = Field(20, ge=1, le=200, description="Most generations.")
     design_model: DesignModelParams | None = Field(None, description="Design the controller on the identified model "
                                                    "(default: on the job's rig).")
+    plant_variants: int = Field(0, ge=0, le=8, description="Further plants in the envelope, drawn (seeded by seed) from the "
+                                "design model's identified friction and nut masses with their standard errors (independent "
+                                "normal draws: the fits keep no covariance); every configuration runs on each.")
 
     @model_validator(mode="after")
     def _check(self):
@@ -157,6 +162,7 @@ class ConfigMetrics(ResultPart):
 class ConfigRow(ResultPart):
     X_g: float = Field(json_schema_extra=unit("m"))
     Z_g: float = Field(json_schema_extra=unit("m"))
+    variant: int = Field(0, description="0: the plant; k > 0: the k-th plant variant (plant_variants).")
     default: ConfigMetrics
     tuned: ConfigMetrics
 
@@ -319,6 +325,37 @@ def build_design_model(ctx: JobContext, d: DesignModelParams | None) -> DesignMo
         raise JobInputError(str(exc)) from None
 
 
+def plant_variants(plant: RigParameters, model: DesignModel, n: int, seed: int) -> list[dict]:
+    """``n`` plants around ``plant``: each identified friction parameter and nut mass with a standard
+    error drawn as plant value + N(0, stderr) (independent: the fits keep no covariance), kept
+    positive (a draw below a tenth of the value is set to that tenth)."""
+    if n == 0:
+        return []
+    spread = [(v.parameter, v.stderr) for v in model.provenance
+              if v.stderr is not None and v.stderr > 0 and (v.parameter.startswith("friction.") or v.parameter in ("m_y1", "m_y2"))]
+    if not spread:
+        raise JobInputError("plant_variants need identified values with standard errors: give design_model.friction_fit_job_id "
+                            "or design_model.mass_identify_job_id")
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        friction = {a: plant.friction[a].to_dict() for a in ("y1", "y2")} if plant.friction is not None else None
+        changes: dict = {}
+        for name, se in spread:
+            if name.startswith("friction."):
+                if friction is None:
+                    continue
+                _, axis, key = name.split(".")
+                friction[axis][key] = max(friction[axis][key] + se * rng.standard_normal(), 0.1 * friction[axis][key])
+            else:
+                value = getattr(plant, name)
+                changes[name] = max(value + se * rng.standard_normal(), 0.1 * value)
+        if friction is not None:
+            changes["friction"] = friction
+        out.append(changes)
+    return out
+
+
 # ------------------------------------------------------------------------------------
 # The job
 # ------------------------------------------------------------------------------------
@@ -329,7 +366,7 @@ def _num(x: float | None) -> float | None:
 
 
 def _metrics(c) -> ConfigMetrics:
-    return ConfigMetrics(**{k: v for k, v in c.to_dict().items() if k not in ("X_g", "Z_g")})
+    return ConfigMetrics(**{k: v for k, v in c.to_dict().items() if k not in ("X_g", "Z_g", "variant")})
 
 
 def _worst(e) -> Worst:
@@ -400,13 +437,15 @@ def run(ctx: JobContext) -> JobOutput:
     except TuneError as exc:
         raise JobInputError(str(exc)) from None
     sim.loop_ready()
+    variants = plant_variants(plant_rig, model, p.plant_variants, p.seed)
     problem = TuneProblem(controller=p.controller, plant_rig=plant_rig, design_rig=design_rig, trajectory=traj,
                           configurations=configs, tuned=p.tuned_gains or _numeric_gains(p.controller), current_limit_a=limit,
                           bounds=p.bounds, base_gains=p.gains, objective=p.objective, tracking_limit_m=p.tracking_limit_m,
                           min_decay_rate=p.min_decay_rate, sliding_limit=p.sliding_limit, model=p.model,
                           plant_options={"friction": p.friction, "current_time_constant_s": p.current_time_constant_s,
                                          "sensors": p.noise.sensor_model()},
-                          errors=p.error_sources.sources(), noise_seed=p.noise.seed)
+                          errors=p.error_sources.sources(), noise_seed=p.noise.seed,
+                          plant_variants=variants)
     with sim.science_errors():
         try:
             res = tune(problem, seed=p.seed, popsize=p.popsize, maxiter=p.maxiter,
@@ -422,7 +461,7 @@ def run(ctx: JobContext) -> JobOutput:
         controller=p.controller, objective=p.objective, model=p.model, dt_s=traj.dt, duration_s=traj.n_steps * traj.dt,
         trajectory=traj.description, gains=_gain_rows(p.controller, res, default), tuned_gains=res.tuned.gains,
         default_gains=default, improvement=ratio, default_worst=_worst(res.default), tuned_worst=_worst(res.tuned),
-        configurations=[ConfigRow(X_g=d.X_g, Z_g=d.Z_g, default=_metrics(d), tuned=_metrics(t))
+        configurations=[ConfigRow(X_g=d.X_g, Z_g=d.Z_g, variant=d.variant, default=_metrics(d), tuned=_metrics(t))
                         for d, t in zip(res.default.configurations, res.tuned.configurations)],
         constraints=Constraints(tracking_limit_m=res.tracking_limit_m, current_limit_a=limit, min_decay_rate=p.min_decay_rate,
                                 sliding_limit=p.sliding_limit),
@@ -434,7 +473,8 @@ def run(ctx: JobContext) -> JobOutput:
         export=_export(p.controller, traj.dt, res.tuned.gains, limit, model),
         optimiser=Optimiser(method="scipy.optimize.differential_evolution (best1bin, Latin hypercube start, deferred updating, "
                                    "feasibility rule)", seed=p.seed, popsize=p.popsize, maxiter=p.maxiter,
-                            generations=res.generations, gain_sets=n_sets, runs=n_sets * len(configs), converged=res.converged,
+                            generations=res.generations, gain_sets=n_sets, runs=n_sets * len(configs) * (1 + len(variants)),
+                            converged=res.converged,
                             message=res.message))
     worst = res.tuned.objective
     return JobOutput(result=result, message=(f"worst {p.objective} {worst * 1e6:.3g} µm (default {res.default.objective * 1e6:.3g} µm)"
@@ -448,7 +488,7 @@ def _cost(p: ControllerTuneParams) -> Cost:
     and the time they take by the job's time limit."""
     periods = sim.run_duration_s(p.trajectory, p.duration_s) / p.dt_s
     held = min(periods, METRICS_CHUNK) * sim.RUN_OUTPUTS * available_cores()
-    n_cfg = len(p.X_g_values or (0.0, 0.0, 0.0)) * len(p.Z_g_values)
+    n_cfg = len(p.X_g_values or (0.0, 0.0, 0.0)) * len(p.Z_g_values) * (1 + p.plant_variants)
     n_tuned = len(p.tuned_gains or _numeric_gains(p.controller))
     runs = ((p.maxiter + 1) * p.popsize * n_tuned + 1 + 2 * n_tuned) * n_cfg
     return Cost(values=held, parameters=("duration_s", "dt_s", "trajectory"),

@@ -22,8 +22,8 @@ _LOOP_KEYS = ("model", "plant", "design", "dt_s", "friction", "current_time_cons
 _OBJECTIVE = {"sync_max": "maximum synchronous error |y2 - y1|", "tracking_max": "maximum tracking error (worse axis)"}
 
 
-def _config_label(x: float, z: float) -> str:
-    return f"X_g {significant(MM(x))} mm, Z_g {significant(MM(z))} mm"
+def _config_label(x: float, z: float, variant: int = 0) -> str:
+    return f"X_g {significant(MM(x))} mm, Z_g {significant(MM(z))} mm" + (f", plant variant {variant}" if variant else "")
 
 
 def pareto(r: ControllerTuneResult, against: str) -> Figure:
@@ -57,7 +57,7 @@ def pareto(r: ControllerTuneResult, against: str) -> Figure:
 
 def bars(r: ControllerTuneResult) -> Figure:
     """Per configuration: the synchronous and tracking errors with the default and the tuned gains."""
-    labels = [_config_label(c.X_g, c.Z_g) for c in r.configurations]
+    labels = [_config_label(c.X_g, c.Z_g, c.variant) for c in r.configurations]
     traces = []
     for key, name, dash in (("sync_max", "synchronous", None), ("tracking_max", "tracking", "tracking")):
         for side, tone in (("default", "neutral"), ("tuned", "model")):
@@ -74,7 +74,7 @@ def comparison(r: ControllerTuneResult) -> Table:
     rows = []
     for c in r.configurations:
         d, t = c.default, c.tuned
-        rows.append({"config": _config_label(c.X_g, c.Z_g), "sync_default": UM(d.sync_max), "sync_tuned": UM(t.sync_max),
+        rows.append({"config": _config_label(c.X_g, c.Z_g, c.variant), "sync_default": UM(d.sync_max), "sync_tuned": UM(t.sync_max),
                      "ratio": (d.sync_max / t.sync_max) if d.sync_max and t.sync_max else None,
                      "track_default": UM(d.tracking_max), "track_tuned": UM(t.tracking_max),
                      "current_default": d.current_peak, "current_tuned": t.current_peak,
@@ -124,7 +124,7 @@ def constraints(r: ControllerTuneResult) -> Table:
     for c in r.configurations:
         for side in ("default", "tuned"):
             m: ConfigMetrics = getattr(c, side)
-            rows.append({"config": _config_label(c.X_g, c.Z_g), "gains": side, "decay": m.decay_rate, "sliding": m.sliding_ratio,
+            rows.append({"config": _config_label(c.X_g, c.Z_g, c.variant), "gains": side, "decay": m.decay_rate, "sliding": m.sliding_ratio,
                          "current": m.current_peak, "rms": m.current_rms,
                          "active": ", ".join(f"{k} (+{significant(100 * v, 3)} %)" if v is not None else k
                                              for k, v in m.violations.items()) or "none"})
@@ -163,7 +163,10 @@ def design_model(r: ControllerTuneResult) -> Table:
 def closing_note(r: ControllerTuneResult) -> str:
     d, t = r.default_worst, r.tuned_worst
     ratio = f"default / tuned {significant(r.improvement, 3)}" if r.improvement else "not compared"
-    return (f"Worst case over the {len(r.configurations)} configurations, {_OBJECTIVE[r.objective]}: default "
+    points = len({(c.X_g, c.Z_g) for c in r.configurations})
+    plants = len({c.variant for c in r.configurations})
+    over = f"{points} configurations" + (f" x {plants} plants (the plant and {plants - 1} variant(s))" if plants > 1 else "")
+    return (f"Worst case over the {over}, {_OBJECTIVE[r.objective]}: default "
             f"{significant(UM(d.sync_max))} µm sync / {significant(UM(d.tracking_max))} µm tracking, tuned "
             f"{significant(UM(t.sync_max))} µm sync / {significant(UM(t.tracking_max))} µm tracking ({ratio}), "
             f"peak current {significant(d.current_peak)} A -> {significant(t.current_peak)} A at a limit of "
@@ -177,7 +180,8 @@ def actions(job: ViewJob, r: ControllerTuneResult) -> list[Action]:
     (Table 7) of NCCSMC against the tuned controller there."""
     if job.rig_id is None:
         return []
-    worst = max(r.configurations, key=lambda c: c.tuned.sync_max if c.tuned.sync_max is not None else float("inf"))
+    nominal = [c for c in r.configurations if c.variant == 0]
+    worst = max(nominal, key=lambda c: c.tuned.sync_max if c.tuned.sync_max is not None else float("inf"))
     loop = {k: job.params[k] for k in _LOOP_KEYS + ("trajectory", "duration_s") if job.params.get(k) is not None}
     common = {**loop, "X_g": worst.X_g, "Z_g": worst.Z_g}
     where = _config_label(worst.X_g, worst.Z_g)

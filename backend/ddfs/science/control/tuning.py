@@ -93,6 +93,7 @@ class ConfigurationMetrics:
     sliding_ratio: float
     decay_rate: float
     ran: bool
+    variant: int = 0
     violations: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
@@ -102,6 +103,7 @@ class ConfigurationMetrics:
         return {"X_g": self.X_g, "Z_g": self.Z_g, "sync_max": num(self.sync_max), "tracking_max": num(self.tracking_max),
                 "current_peak": num(self.current_peak), "current_rms": num(self.current_rms),
                 "sliding_ratio": num(self.sliding_ratio), "decay_rate": num(self.decay_rate), "ran": self.ran,
+                "variant": self.variant,
                 "active": sorted(self.violations), "violations": {k: num(v) for k, v in sorted(self.violations.items())}}
 
 
@@ -135,6 +137,10 @@ class TuneProblem:
         The plant and the design model, each moved to every configuration's X_g, Z_g.
     trajectory : Trajectory
     configurations : sequence of (X_g, Z_g), m
+    plant_variants : sequence of mapping, optional
+        Rig field changes of further plants (e.g. drawn from the identified values' uncertainty):
+        every configuration runs on the plant and on each variant (variant 1, 2 ...), all in the
+        worst case.
     tuned : sequence of str
         The gains searched; the others stay at ``base_gains``.
     bounds : mapping of gain -> (low, high), optional
@@ -178,6 +184,7 @@ class TuneProblem:
     plant_options: Mapping | None = None
     errors: ErrorSources | None = None
     noise_seed: int = 0
+    plant_variants: Sequence[Mapping] = ()
 
 
 @dataclass(frozen=True)
@@ -223,25 +230,26 @@ class _Envelope:
         self.p = problem
         self.errors = problem.errors or NO_ERRORS
         options = {**dict(problem.plant_options or {}), "current_limit_a": problem.current_limit_a}
-        self.points: list[tuple[float, float, Plant, RigParameters]] = []
+        self.points: list[tuple[float, float, Plant, RigParameters, int]] = []
         with single_threaded_blas():
-            for x, z in problem.configurations:
-                plant_rig = problem.plant_rig.with_changes(X_g=float(x), Z_g=float(z))
-                design_rig = self.errors.design_rig(problem.design_rig.with_changes(X_g=float(x), Z_g=float(z)))
-                plant = build_plant(plant_rig, model=problem.model, dt=problem.trajectory.dt, errors=self.errors, **options)
-                self.points.append((float(x), float(z), plant, design_rig))
+            for variant, changes in enumerate([{}] + [dict(v) for v in problem.plant_variants]):
+                for x, z in problem.configurations:
+                    plant_rig = problem.plant_rig.with_changes(**changes, X_g=float(x), Z_g=float(z))
+                    design_rig = self.errors.design_rig(problem.design_rig.with_changes(X_g=float(x), Z_g=float(z)))
+                    plant = build_plant(plant_rig, model=problem.model, dt=problem.trajectory.dt, errors=self.errors, **options)
+                    self.points.append((float(x), float(z), plant, design_rig, variant))
         self.dt = problem.trajectory.dt
 
     def tasks(self, gains: dict) -> list[Callable[[], ConfigurationMetrics]]:
         return [lambda point=point: self.run(gains, point) for point in self.points]
 
     def run(self, gains: dict, point) -> ConfigurationMetrics:
-        x, z, plant, design_rig = point
+        x, z, plant, design_rig, variant = point
         with single_threaded_blas():
             law = design(self.p.controller, design_rig, gains, dt=self.dt)
             rho = spectral_radius(plant, law)
         decay = -math.log(rho) / self.dt if rho > 0 else math.inf
-        failed = ConfigurationMetrics(x, z, math.inf, math.inf, math.inf, math.inf, math.inf, decay, False)
+        failed = ConfigurationMetrics(x, z, math.inf, math.inf, math.inf, math.inf, math.inf, decay, False, variant)
         if rho >= 1.0:
             return failed
         rng = np.random.default_rng(self.p.noise_seed) if any(plant.sensors.noise_std) else None
@@ -252,7 +260,7 @@ class _Envelope:
         return ConfigurationMetrics(x, z, m["sync_max"], max(m["tracking_max_y1"], m["tracking_max_y2"]),
                                     max(m["current_peak_y1"], m["current_peak_y2"]),
                                     math.sqrt(0.5 * (m["current_rms_y1"] ** 2 + m["current_rms_y2"] ** 2)),
-                                    m["sliding_ratio_max"], decay, True)
+                                    m["sliding_ratio_max"], decay, True, variant)
 
 
 def _judge(problem: TuneProblem, gains: dict, runs: Sequence[ConfigurationMetrics], tracking_limit: float | None) -> Evaluation:
