@@ -169,8 +169,17 @@ def test_upload_with_unknown_rig_is_422(client):
 
 
 def test_kinds_endpoint(client):
-    kinds = {k["name"] for k in client.get("/api/v1/datasets/kinds").json()}
+    listed = client.get("/api/v1/datasets/kinds").json()
+    kinds = {k["name"] for k in listed}
     assert kinds == {"friction", "sweep_sine", "hammer", "accel_run", "frf", "modal_table", "pitch_error", "sync_error"}
+    # each column with the other names files give it, as the layout step reads them
+    from ddfs.ingest import KINDS
+
+    for kind in listed:
+        for name, column in kind["columns"].items():
+            assert column["aliases"] == list(KINDS[kind["name"]].columns[name].aliases)
+    friction = next(k for k in listed if k["name"] == "friction")
+    assert "friction" in friction["columns"]["force"]["aliases"] and friction["columns"]["force"]["unit"] == "N"
 
 
 def test_filter_by_upload_date(client):

@@ -162,3 +162,27 @@ def test_the_real_beam_frfs_are_proposed_as_frfs_and_ask_only_for_the_frequency_
         np.testing.assert_array_equal(stored["frequency"], np.arange(len(values), dtype=np.float64))
         np.testing.assert_array_equal(stored[f"{name}_re"], values.real)
         np.testing.assert_array_equal(stored[f"{name}_im"], values.imag)
+
+
+def test_a_tdms_file_of_several_groups_is_proposed_with_its_groups_to_choose_from(client, session, tmp_path) -> None:
+    from tests.ingest.writers import write_tdms
+
+    t = np.arange(200) * 1e-3
+    clock = {"wf_increment": 1e-3, "wf_start_offset": 0.0}
+    path = tmp_path / "two_tasks.tdms"
+    write_tdms(path, {"Notes": {"operator": (np.array(["ada", "bob"]), {})},
+                      "Impact": {"force": (np.sin(t), {"unit_string": "N", **clock}), "acc": (np.cos(t), {"unit_string": "m/s^2", **clock})},
+                      "Sweep": {"force": (2 * np.sin(t), {"unit_string": "N", **clock}), "acc": (np.cos(t), {"unit_string": "m/s^2", **clock})}})
+    content = path.read_bytes()
+    proposal = _propose(client, path.name, content, kind="hammer").json()
+    assert proposal["problem"] is None and proposal["choices"] == {"group": ["Notes", "Impact", "Sweep"]}
+    assert proposal["settings"]["group"] == "Impact" and "group" in proposal["detected"]  # the first with numbers
+    assert any("'Sweep'" in w for w in proposal["warnings"])
+    chosen = _propose(client, path.name, content, kind="hammer", settings={"group": "Sweep"}).json()
+    assert chosen["settings"]["group"] == "Sweep" and "group" in chosen["given"] and chosen["choices"]["group"][2] == "Sweep"
+    force = [c["name"] for c in chosen["columns"]].index("force")
+    assert [row[force] for row in chosen["rows"]] == (2 * np.sin(t))[: len(chosen["rows"])].tolist()
+    # the upload with the file and the kind stores what was proposed, and says so
+    stored = upload(client, content, filename=path.name, kind="hammer").json()
+    assert stored["meta"]["tdms"]["group"] == "Impact" and "group" in stored["import_settings"]["detected"]
+    assert any("'Sweep'" in w for w in stored["warnings"])

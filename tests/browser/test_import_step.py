@@ -172,3 +172,30 @@ def test_a_real_export_from_another_lab_goes_in_as_a_new_user_would(page, server
     stored = _stored_values(server, ds_id, list(written))
     for name, values in written.items():
         np.testing.assert_allclose(stored[name], values, rtol=UNIT_SCALING_RTOL, atol=0, err_msg=name)
+
+
+def test_a_tdms_file_of_several_groups_offers_them_to_choose_from(page, server, tmp_path):
+    from tests.ingest.writers import write_tdms
+
+    t = np.arange(300) * 1e-3
+    clock = {"wf_increment": 1e-3, "wf_start_offset": 0.0}
+    path = tmp_path / "two_tasks.tdms"
+    write_tdms(path, {"Impact": {"force": (np.sin(t), {"unit_string": "N", **clock}), "acc": (np.cos(t), {"unit_string": "m/s^2", **clock})},
+                      "Sweep": {"force": (2 * np.sin(t), {"unit_string": "N", **clock}), "acc": (np.cos(t), {"unit_string": "m/s^2", **clock})}})
+    page.goto("/datasets")
+    _drop(page, path.name, path.read_bytes())
+    item = _step(page, path.name)
+    group = item.locator('label[data-setting="group"]')
+    assert group.locator("select option").all_inner_texts() == ["Impact", "Sweep"]
+    assert group.locator("select").input_value() == "Impact" and "detected" in group.inner_text()
+    assert "'Sweep'" in item.locator("ul.warnings").inner_text()
+    group.locator("select").select_option("Sweep")  # the user picks the other group
+    page.wait_for_function(f"""() => document.querySelector('.upload-item[data-file="{path.name}"] label[data-setting="group"] .badge')
+                           ?.textContent === 'set'""", timeout=WAIT_MS)
+    item.locator(".confirm-kind").select_option("sweep_sine")
+    page.wait_for_selector(f'.upload-item[data-file="{path.name}"][data-state="confirm"]', timeout=WAIT_MS)
+    item.get_by_role("button", name="Upload").click()
+    item.locator(".preview table").first.wait_for(timeout=WAIT_MS)
+    ds = http.get(f"{server}/api/v1/datasets/{item.get_attribute('data-dataset-id')}").json()
+    assert ds["meta"]["tdms"]["group"] == "Sweep" and "group" in ds["import_settings"]["given"]
+    np.testing.assert_array_equal(_stored_values(server, str(ds["id"]), ["force"])["force"], 2 * np.sin(t))

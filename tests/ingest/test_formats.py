@@ -42,8 +42,13 @@ def test_tdms_group_chosen_by_meta(tmp_path, signals) -> None:
                       "b": {"time": (signals["time"], {}), "force": (2 * signals["force"], {}), "acc": (signals["acc"], {})}})
     m = parse_file(path, filename="two.tdms", kind="hammer", meta={"group": "b"}).measurement
     np.testing.assert_array_equal(m["force"], 2 * signals["force"])
-    with pytest.raises(IngestError, match="groups 'a', 'b'"):
-        parse_file(path, filename="two.tdms", kind="hammer")
+    # without a group: the first is read, detected, and a warning names the other
+    parsed = parse_file(path, filename="two.tdms", kind="hammer")
+    np.testing.assert_array_equal(parsed.measurement["force"], signals["force"])
+    assert parsed.meta["tdms"]["group"] == "a" and "group" in parsed.meta["import_settings"]["detected"]
+    assert any("group 'a' was read" in w and "'b'" in w for w in parsed.warnings)
+    with pytest.raises(IngestError, match="'c' .* groups: a, b"):
+        parse_file(path, filename="two.tdms", kind="hammer", settings={"group": "c"})
 
 
 @pytest.mark.parametrize("binary", [False, True])

@@ -492,6 +492,7 @@ class ImportProposal(ApiModel):
     warnings: list[str]
     problem: ImportProblem | None = Field(default=None, description='Why these settings give no dataset of the kind (then no rows).')
     complete: bool = Field(description='Whether the bytes sent were the whole file.')
+    choices: dict[str, list[str]] | None = Field(default=None, description='The values a setting can take that the file names, to choose from: a TDMS file\'s groups ({"group": [...]}).')
     recipe: dict[str, Any] | None = Field(default=None, description='The recipe applied (id, name, revision), if one was named.')
 
 

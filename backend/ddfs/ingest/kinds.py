@@ -38,8 +38,8 @@ class ColumnSpec:
     description: str
     aliases: tuple[str, ...] = ()
 
-    def to_dict(self) -> dict[str, str]:
-        return {"name": self.name, "unit": self.unit, "description": self.description}
+    def to_dict(self) -> dict[str, object]:
+        return {"name": self.name, "unit": self.unit, "description": self.description, "aliases": list(self.aliases)}
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,8 @@ class Proposal:
     """What an import of one file would make of it; see the module docstring.
 
     ``columns`` are the stored channels (``name``, SI ``unit``, and the file's own ``source``
-    name), ``rows`` their first values; ``problem`` (``title``, ``detail``) is set instead when
+    name), ``rows`` their first values; ``choices`` the values a setting can take that the file
+    names (a TDMS file's groups); ``problem`` (``title``, ``detail``) is set instead when
     the settings do not give a dataset of the kind, and ``complete`` says whether the head was the
     whole file (a binary format's preview needs the whole file)."""
 
@@ -62,6 +63,7 @@ class Proposal:
     warnings: list[str] = field(default_factory=list)
     problem: dict[str, Any] | None = None
     complete: bool = True
+    choices: dict[str, list[str]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -150,7 +152,7 @@ def _whole_proposal(fmt: FileFormat, head: bytes, path: pathlib.Path, *, complet
                     given: ImportSettings, meta: dict, filename: str, limits: IngestLimits) -> Proposal:
     reason = "chosen"
     if spec is None:
-        spec, reason = _kind_from_binary(fmt, head, path, filename)
+        spec, reason = _kind_from_binary(fmt, head, path, filename, given)
     if not complete and fmt.binary:
         detail = (f"the preview reads the first {len(head) / 2**20:.0f} MiB; a {fmt.title} file is read whole at the upload, "
                   "with these settings")
@@ -159,7 +161,8 @@ def _whole_proposal(fmt: FileFormat, head: bytes, path: pathlib.Path, *, complet
     return _finish(fmt, path, spec, reason, given, given, meta, filename, limits, complete=complete, place=place)
 
 
-def _kind_from_binary(fmt: FileFormat, head: bytes, path: pathlib.Path, filename: str) -> tuple[KindSpec | None, str]:
+def _kind_from_binary(fmt: FileFormat, head: bytes, path: pathlib.Path, filename: str, given: ImportSettings
+                      ) -> tuple[KindSpec | None, str]:
     if fmt.kind is not None:
         return KINDS[fmt.kind], f"a {fmt.title} file holds kind {fmt.kind} only"
     if fmt.name == "uff":
@@ -177,7 +180,8 @@ def _kind_from_binary(fmt: FileFormat, head: bytes, path: pathlib.Path, filename
 
         return None, f"UFF 58, function type {ftype} ({FUNCTION_TYPES.get(ftype, 'unknown')}): no dataset kind holds it"
     try:
-        raw = BY_NAME[fmt.name].read(path, kind=KINDS["sweep_sine"], meta={}, settings=ImportSettings(), filename=filename,
+        # the settings a binary file's reader takes (a TDMS group) decide what it reads
+        raw = BY_NAME[fmt.name].read(path, kind=KINDS["sweep_sine"], meta={}, settings=given, filename=filename,
                                      limits=DEFAULT_LIMITS)
     except IngestError as exc:
         return None, f"the {fmt.title} file could not be read here ({exc.detail[:120]})"
@@ -242,6 +246,7 @@ def _finish(fmt: FileFormat, path: pathlib.Path, spec: KindSpec | None, reason: 
             given: ImportSettings, meta: dict, filename: str, limits: IngestLimits, *, complete: bool, place: dict) -> Proposal:
     """The preview's rows: the file at ``path`` read by the format's reader under ``settings``
     (a text file's as the head's plan resolved them), through the layout step and the checks."""
+    choices: dict[str, list[str]] = {}  # kept when the layout or the checks refuse what was read
     try:
         if spec is None:  # the columns as the file holds them, until a kind says what they are
             raw = fmt.read(path, kind=None, meta={}, settings=settings, filename=filename, limits=limits)
@@ -250,14 +255,15 @@ def _finish(fmt: FileFormat, path: pathlib.Path, spec: KindSpec | None, reason: 
             values = list(raw.columns.values())
             return Proposal(fmt.name, fmt.title, None, reason, shown, [n for n in shown if not given.is_given(n)],
                             sorted(given.given & set(shown)), columns=columns, rows=_rows(values), warnings=list(raw.warnings),
-                            complete=complete, **place)
+                            complete=complete, choices=raw.choices, **place)
         raw = fmt.read(path, kind=spec, meta=meta, settings=settings, filename=filename, limits=limits)
+        choices = raw.choices
         # The reader was held to the head's plan; the layout step detects what the user did not
         # give, as it does at the upload (a column in newtons becomes a hammer's force).
         laid = lay_out(raw, replace(given.over(raw.settings), given=given.given), spec, meta)
         parsed = build_dataset(laid.table, spec, meta, sample_rate_hint=laid.sample_rate_hint)
     except IngestError as exc:
-        return replace(_failed(fmt, spec, given, exc, complete=complete), kind_reason=reason, **place)
+        return replace(_failed(fmt, spec, given, exc, complete=complete), kind_reason=reason, choices=choices, **place)
     shown = _shown(fmt, spec, laid.table.settings)
     origin = {v: k for k, v in parsed.meta.get("column_map", {}).items()}
     m = parsed.measurement
@@ -266,7 +272,7 @@ def _finish(fmt: FileFormat, path: pathlib.Path, spec: KindSpec | None, reason: 
     return Proposal(fmt.name, fmt.title, spec.name, reason, shown, [n for n in shown if not given.is_given(n)],
                     sorted(given.given & set(shown)), columns=columns, rows=rows,
                     sample_rate=m.sample_rate if len(rows) > 1 else None, warnings=list(parsed.warnings), complete=complete,
-                    **place)
+                    choices=raw.choices, **place)
 
 
 def _rows(columns: list[np.ndarray]) -> list[list[float | str | None]]:

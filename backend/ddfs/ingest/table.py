@@ -53,6 +53,9 @@ class RawTable:
         an error when the layout step would build the time from it.
     renamed : dict of str to str
         Columns the layout step renamed: file name -> new name.
+    choices : dict of str to list of str
+        The values a setting can take in this file, where the file names them (a TDMS file's
+        groups): the import step offers them to choose from.
     """
 
     format: str
@@ -67,6 +70,7 @@ class RawTable:
     time_start: float | None = None
     clock_error: str | None = None
     renamed: dict[str, str] = field(default_factory=dict)
+    choices: dict[str, list[str]] = field(default_factory=dict)
 
     @property
     def length(self) -> int:

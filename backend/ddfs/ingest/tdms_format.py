@@ -1,6 +1,8 @@
 """NI TDMS (npTDMS) -> RawTable: the channels of one group.
 
-The ``group`` setting (or ``meta["group"]``) picks the group when the file has several. The
+The ``group`` setting (or ``meta["group"]``) picks the group when the file has several; without
+it the first group that holds a numeric channel is read (a detected setting), and a warning
+names the others, which the import step offers as the setting's choices. The
 clock comes from the channels' ``wf_increment`` and ``wf_start_offset`` properties: when the
 group has no time channel and the kind needs one, the layout step builds
 ``time = wf_start_offset + k * wf_increment`` from it, which needs every channel to start at
@@ -61,8 +63,8 @@ def read_tdms(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], se
     names = [g.name for g in groups]
     if not groups:
         raise IngestError("Corrupt TDMS", "npTDMS read no groups from the TDMS file: it is empty, truncated or corrupt")
-    group = _pick_group(tdms, names, settings)
-    warnings: list[str] = list(notes)
+    group, picked = _pick_group(tdms, names, settings)
+    warnings: list[str] = list(notes) + ([picked] if picked else [])
     columns: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
     clocks: dict[str, tuple[float, float]] = {}
@@ -97,7 +99,8 @@ def read_tdms(path: pathlib.Path, *, kind: KindSpec, meta: Mapping[str, Any], se
     if problem:
         warnings.append(problem)
     return RawTable("tdms", columns, units, file_meta, warnings, settings=settings.with_detected(group=group.name),
-                    detected=settings.detected(("group",)), time_step=step, time_start=start, clock_error=problem)
+                    detected=settings.detected(("group",)), time_step=step, time_start=start, clock_error=problem,
+                    choices={"group": names})
 
 
 class _Complaints(logging.Handler):
@@ -168,16 +171,30 @@ def _check_complete(path: pathlib.Path, complaints: list[str]) -> list[str]:
 
 
 def _pick_group(tdms, names: list[str], settings: ImportSettings):
+    """The group to read and, when the file has several and none was given, the warning that
+    says which was taken: the first with a numeric channel (a logger's first task; groups of
+    text or timestamps alone, such as a file's notes, are passed over)."""
     wanted = settings.group if settings.is_given("group") else None
     if wanted is not None:
         if wanted not in names:
             raise IngestError("Unknown group", f"group {wanted!r} (meta.group or the group setting) is not in the file; "
                               f"groups: {', '.join(names)}")
-        return tdms[wanted]
-    if len(names) == 1:
-        return tdms.groups()[0]
-    raise IngestError("Several groups", f"the TDMS file has groups {', '.join(map(repr, names))}; choose one with the "
-                      "group setting (or meta.group)")
+        return tdms[wanted], None
+    groups = tdms.groups()
+    if len(groups) == 1:
+        return groups[0], None
+    numeric = [g for g in groups if any(_numeric(ch) for ch in g.channels())]
+    if not numeric:
+        raise IngestError("No data", f"none of the TDMS file's groups {', '.join(map(repr, names))} has a numeric channel")
+    chosen = numeric[0]
+    others = ", ".join(repr(n) for n in names if n != chosen.name)
+    return chosen, (f"the TDMS file has {len(names)} groups; group {chosen.name!r} was read (the first with numeric channels), "
+                    f"not {others}: choose another with the group setting")
+
+
+def _numeric(channel) -> bool:
+    dtype = getattr(channel, "dtype", None)
+    return dtype is not None and np.dtype(dtype).kind in "iufcb"
 
 
 def _channel_values(ch, warnings: list[str]) -> dict[str, tuple[np.ndarray, str | None]]:

@@ -87,8 +87,10 @@ export function importStep({ file, item, kinds, recipe, upload, remove, t0 }) {
   function field(key, value, detected) {
     const label = el("label", { class: detected ? "detected" : "given", "data-setting": key }, LABELS[key] || key);
     let input;
+    const named = (proposal.choices || {})[key];  // values the file itself names (a TDMS file's groups)
     if (key === "delimiter") input = select(DELIMITERS, value);
     else if (CHOICES[key]) input = select(CHOICES[key], value);
+    else if (named && named.length) input = select(Object.fromEntries(named.map((v) => [v, v])), value);
     else if (key === "header" || key === "units_row") input = el("input", { type: "checkbox", checked: Boolean(value) });
     else if (key === "time_column") {
       input = el("select", {}, el("option", { value: "" }, "none: from the sample rate"),

@@ -79,8 +79,8 @@ def build() -> None:
     case("truncated.tdms", "hammer", 422, "TDMS file: it is empty, truncated or corrupt").write_bytes(raw[: len(raw) // 2])
     case("garbage_after_leadin.tdms", "hammer", 422, "TDMS file: it is empty, truncated or corrupt").write_bytes(b"TDSm" + bytes(range(256)) * 4)
     text("not_tdms.tdms", "time,force\n0,1\n", "hammer", 422, "lead-in 'TDSm'")
-    write_tdms(case("two_groups.tdms", "hammer", 422, "choose one with the group setting"),
-               {"run1": {"force": (np.ones(8), {})}, "run2": {"force": (np.ones(8), {})}})
+    write_tdms(case("groups_without_numbers.tdms", "hammer", 422, "none of the TDMS file's groups 'run1', 'run2' has a numeric channel"),
+               {"run1": {"operator": (np.array(["ada", "bob"]), {})}, "run2": {"note": (np.array(["x"]), {})}})
     write_tdms(case("unknown_group.tdms", "hammer", 422, "'run9' (meta.group or the group setting) is not in the file; groups: run1", {"group": "run9"}),
                {"run1": {"force": (np.ones(8), {})}})
     write_tdms(case("ragged_channels.tdms", "hammer", 422, "same length"),
