@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 from ddfs.ingest import IngestLimits
 from ddfs.ingest.limits import DEFAULT_LIMITS
 from ddfs.ingest.validate import is_finite_number
-from ddfs.services.errors import Conflict, Invalid, NotFound
+from ddfs.services.errors import Conflict, Invalid, found
 from ddfs.services.form_fields import parse_tags
 from ddfs.services.rigs import merge_patch
 from ddfs.storage import datasets as repo
@@ -32,26 +32,17 @@ def list_page(*, session: Session, limit: int, offset: int, **filters: Any) -> t
 
 
 def get(*, session: Session, dataset_id: int) -> Dataset:
-    ds = repo.get(session, dataset_id)
-    if ds is None:
-        raise NotFound(f"no dataset with id {dataset_id}")
-    return ds
+    return found(repo.get(session, dataset_id), "dataset", dataset_id)
 
 
 def with_channels(*, session: Session, dataset_id: int) -> Dataset:
     """:func:`get` for a read of the dataset's data: its channels loaded, not its tags and sources."""
-    ds = repo.get_with_channels(session, dataset_id)
-    if ds is None:
-        raise NotFound(f"no dataset with id {dataset_id}")
-    return ds
+    return found(repo.get_with_channels(session, dataset_id), "dataset", dataset_id)
 
 
 def read(*, session: Session, dataset_id: int) -> repo.DatasetRecord:
     """The dataset as read for display (:func:`dataset_out`), without the ORM's cost."""
-    found = repo.record(session, dataset_id)
-    if found is None:
-        raise NotFound(f"no dataset with id {dataset_id}")
-    return found
+    return found(repo.record(session, dataset_id), "dataset", dataset_id)
 
 
 def dataset_out(ds: Dataset | repo.DatasetRecord) -> dict[str, Any]:

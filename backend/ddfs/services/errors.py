@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypeVar
+
+T = TypeVar("T")
 
 
 class ServiceError(Exception):
@@ -21,6 +23,14 @@ class ServiceError(Exception):
 class NotFound(ServiceError):
     status = 404
     title = "Not found"
+
+
+def found(record: T | None, what: str, record_id: object) -> T:
+    """``record`` as read by its id; a 404 naming the ``what`` (a dataset, a job) and the id when
+    there is none. Every service's get by id ends in this one check."""
+    if record is None:
+        raise NotFound(f"no {what} with id {record_id}")
+    return record
 
 
 class Conflict(ServiceError):

@@ -32,7 +32,7 @@ from ddfs.services import rigs as rig_service
 from ddfs.services import spool as spool_files
 from ddfs.services.channel_data import check_channels
 from ddfs.services.datasets import with_channels
-from ddfs.services.errors import Conflict, Invalid, NotFound
+from ddfs.services.errors import Conflict, Invalid, NotFound, found
 from ddfs.storage import datasets as repo
 from ddfs.storage.models import Dataset, Job
 
@@ -299,9 +299,7 @@ def _frf_uff(session: Session, ds: Dataset, *, binary: bool) -> bytes:
 
 def dataset_uff(*, session: Session, dataset_id: int, binary: bool) -> Export:
     """An FRF dataset as UFF 58 (ASCII) or 58b (binary, double precision)."""
-    ds = repo.get(session, dataset_id)
-    if ds is None:
-        raise NotFound(f"no dataset with id {dataset_id}")
+    ds = found(repo.get(session, dataset_id), "dataset", dataset_id)
     data = _frf_uff(session, ds, binary=binary)
     return Export(f"{file_stem(ds.name)}.uff", UFF_MEDIA_TYPE, chunks=iter([data]))
 

@@ -12,7 +12,7 @@ from ddfs.jobs.registry import TIME_LIMIT_PARAM, InputSize, kinds
 from ddfs.jobs.results import Result
 from ddfs.services import lineage
 from ddfs.services import rigs as rig_service
-from ddfs.services.errors import Conflict, Invalid, NotFound
+from ddfs.services.errors import Conflict, Invalid, found
 from ddfs.storage import datasets as dataset_repo
 from ddfs.storage import jobs as repo
 from ddfs.storage import rigs as rig_repo
@@ -179,18 +179,12 @@ def find(*, session: Session, job_id: int) -> Job | None:
 
 
 def get(*, session: Session, job_id: int) -> Job:
-    job = repo.get(session, job_id)
-    if job is None:
-        raise NotFound(f"no job with id {job_id}")
-    return job
+    return found(repo.get(session, job_id), "job", job_id)
 
 
 def read(*, session: Session, job_id: int) -> Any:
     """The job as read for display (:func:`job_out`), without the ORM's cost."""
-    job = repo.read(session, job_id)
-    if job is None:
-        raise NotFound(f"no job with id {job_id}")
-    return job
+    return found(repo.read(session, job_id), "job", job_id)
 
 
 def cancel(*, session: Session, job_id: int) -> Job:

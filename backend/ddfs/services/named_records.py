@@ -8,7 +8,7 @@ from typing import Any, TypeVar
 
 from sqlalchemy.orm import Session
 
-from ddfs.services.errors import Conflict, NotFound
+from ddfs.services.errors import Conflict, found
 from ddfs.storage.revisions import NamedRevisions
 
 R = TypeVar("R")
@@ -23,10 +23,7 @@ def free_name(session: Session, records: NamedRevisions, name: str, *, what: str
 
 def existing(session: Session, records: NamedRevisions, record_id: int, *, what: str) -> Any:
     """The record with this id; a 404 naming it otherwise."""
-    record = records.get(session, record_id)
-    if record is None:
-        raise NotFound(f"no {what} with id {record_id}")
-    return record
+    return found(records.get(session, record_id), what, record_id)
 
 
 def rename_and_describe(session: Session, records: NamedRevisions, record: R, *, name: str | None,
