@@ -46,6 +46,9 @@ MODAL_HAMMER_DAMPING_RTOL = 0.15  # issue 4 goal, after exponential-window corre
 MODAL_PEAK_FREQUENCY_RTOL = 0.005  # peak picking on exact FRFs with 0.25 Hz lines
 MODAL_PEAK_DAMPING_RTOL = 0.15  # half-power damping, isolated modes, >= 6 lines per half-power band
 MODAL_SHAPE_MAC_MIN = 0.99  # identified vs true shape
+# MPD (degrees) and MPC (0 ... 1) of exact shapes (a real mode, a rotated real mode, two equal components
+# 90 degrees apart): the round-off of an SVD of a few components, where a wrong formula is degrees off
+MODE_INDICATOR_ABS = 1e-12
 MODAL_MPC_REAL_MIN = 0.99  # proportional damping: real modes
 BEAM_FREQUENCY_RTOL = 0.02  # measured beam vs the nominal 52/142/279/460/687/959 Hz (rounded values)
 BEAM_VS_SDYPY_FREQUENCY_RTOL = 0.001  # issue 4: frequencies agree with sdypy-EMA within 0.1 %
@@ -141,10 +144,17 @@ VB_SCALE_READING_ATOL = 0.05e-6 + 5 * 0.02e-6 + 0.15e-6
 # Mode-shape drawing: corner displacements are one 3x5 matrix product of mass-normalised
 # shapes of order 0.1-1; a few ulp of that, in m per unit modal coordinate.
 PAGES_GEOMETRY_ABS = 1e-14
+# A figure's numbers drawn to PLOT_DIGITS = 5 significant digits (pages/figures/spec.py drawn): half a
+# unit of the 5th relative to a leading 1, the worst case
+PAGES_DRAWN_RTOL = 5e-5
 
 # --- model against bench (modal_compare, held-out prediction, the paper reproduced) ---------
 COMPARE_EXACT_RTOL = 1e-9        # the true rig against its own exact modes: round-off only
 COMPARE_PREDICTION_RTOL = 1e-6   # held-out error of the true model structure updated on noise-free modes
+# The stiffnesses that update returns against the truth: its frequencies meet COMPARE_PREDICTION_RTOL and a
+# stiffness moves a frequency by at most half its own change (f ~ sqrt(k)), so a fraction of this; a 25 % wrong
+# screw or 20 % wrong guides left unfitted is 2500 times over it
+COMPARE_UPDATED_STIFFNESS_RTOL = 1e-4
 COMPARE_PAPER_CELL_RTOL = 1e-12  # `ddfs paper`'s printed cells are the stored data, digit for digit
 CALIBRATION_RECOVERY_RTOL = 1e-2  # issue 25: Tables 5-7 calibrations recover the sources of a synthetic campaign (bounded fits on exact targets)
 COMPARE_TREND_INTERP_RTOL = 1e-4  # linear interpolation of a 50-point trend curve between its grid points

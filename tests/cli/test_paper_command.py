@@ -68,7 +68,8 @@ def test_computed_cells_are_the_models_numbers(output):
         res = modes(params, Z_g=0.0, X_g=0.0)
         t3 = next(t for t in output["tables"] if t["table"] == "Table 3" and t["rig"] == name)
         freqs = [c["computed"] for c in t3["cells"] if c["column"] == "Natural frequency"]
-        assert freqs == pytest.approx(res.frequencies_hz.tolist(), rel=COMPARE_PAPER_CELL_RTOL, abs=1e-9)
+        # abs 0: the rigid-body mode is deflated exactly (dynamics/modal.py), 0.0 Hz on both sides
+        assert freqs == pytest.approx(res.frequencies_hz.tolist(), rel=COMPARE_PAPER_CELL_RTOL, abs=0)
         t4 = next(t for t in output["tables"] if t["table"] == "Table 4" and t["rig"] == name)
         for row in paper.TABLE4:
             f = next(c["computed"] for c in t4["cells"] if c["row"] == row["row"] and c["column"] == "Prediction natural frequency")

@@ -60,7 +60,7 @@ def test_every_pyuff_file_is_stored_as_pyuff_reads_it_or_refused_for_a_named_rea
         else:
             np.testing.assert_array_equal(m[name], data)
     axis = "frequency" if kind == "frf" else "time"
-    np.testing.assert_allclose(m[axis], np.asarray(_uff_records(path)[0]["x"], dtype=float), rtol=ROUND_OFF_RTOL, atol=1e-15)
+    np.testing.assert_allclose(m[axis], np.asarray(_uff_records(path)[0]["x"], dtype=float), rtol=ROUND_OFF_RTOL, atol=0)
 
 
 TDMS_FILES = peer_files("nptdms", "*.tdms")

@@ -29,7 +29,11 @@ def test_an_export_is_read_as_written_from_the_file_and_its_kind(tmp_path, expor
     for name, values in export.si.items():
         np.testing.assert_array_equal(m[name], values)  # the digits written, parsed exactly
     if export.sample_rate:
-        assert m.sample_rate == pytest.approx(export.sample_rate, rel=1e-5)  # stamps printed with 6-7 digits
+        # the rate from the span of the stamps as printed: each end off the true k / fs by its printing's
+        # rounding (the parsed stamps are the printed digits exactly), over the span
+        true = np.arange(len(m["time"])) / export.sample_rate
+        stamp_rtol = 2 * np.abs(m["time"] - true).max() / true[-1] + ROUND_OFF_RTOL
+        assert m.sample_rate == pytest.approx(export.sample_rate, rel=stamp_rtol, abs=0)
     record = parsed.meta["import_settings"]
     assert record["format"] == "csv" and record["given"] == [] and "delimiter" in record["detected"]
 

@@ -29,7 +29,7 @@ def test_a_job_runs_and_records_its_provenance(factory):
         job = repo.get(s, job_id)
         assert job.status == "succeeded" and job.progress == 1.0 and job.attempts == 1
         freqs = [m["frequency_hz"] for m in job.result["modes"]]
-        assert freqs == sorted(freqs) and freqs[0] == pytest.approx(0.0, abs=1e-6)
+        assert freqs == sorted(freqs) and freqs[0] == 0.0  # the rigid-body mode, deflated exactly (dynamics/modal.py)
         prov = job.result["provenance"]
         assert prov["rig_id"] == rig_id and prov["rig_revision"] == 1 and prov["code_version"]
 

@@ -14,6 +14,7 @@ from ddfs.pages.figures.spec import drawn
 from ddfs.science.dynamics import modes
 from ddfs.science.rig import RigParameters
 from tests.jobs.test_modal_compare import hammer_uff_files
+from tests.tolerances import PAGES_DRAWN_RTOL
 
 #: The table's configurations (m): two X_g at two heights.
 TABLE = ((0.0, 0.0), (0.3, 0.0), (0.15, 0.2))
@@ -77,7 +78,7 @@ def test_sweeps_draw_each_measured_mode_in_the_group_of_its_own_configuration(cl
         model = [t for t in traces if t["name"].startswith("5-DOF")]
         k = model[0]["x"].index(z_mm) if z_mm in model[0]["x"] else int(np.argmin(np.abs(np.array(model[0]["x"]) - z_mm)))
         at = sorted(f for f in modes(params, Z_g=model[0]["x"][k] / 1e3, X_g=x_g).frequencies_hz if f > 0)
-        assert sorted(t["y"][k] for t in model) == pytest.approx(at, rel=1e-4)
+        assert sorted(t["y"][k] for t in model) == pytest.approx(at, rel=PAGES_DRAWN_RTOL, abs=0)
     # the table's rows at X_g = 0 (Z_g 0 and 300 mm), its row at X_g = 200 mm, the extracted modes at 100 mm
     (m0,) = [t for t in zg["X_g=0"] if t["name"].startswith("measured")]
     assert sorted(set(m0["x"])) == [0.0, 300.0] and all("dataset" in row[1] for row in m0["customdata"])

@@ -8,7 +8,8 @@ from ddfs.science.comparison import (MeasuredConfiguration, MeasuredMode, ModelC
 from ddfs.science.dynamics import location_vector, modes, sweep
 from ddfs.science.dynamics.mac import COMPARISON_MAC_FLOOR, COMPARISON_MAX_RATIO
 from tests.science.dynamics.rigs import rig
-from tests.tolerances import COMPARE_EXACT_RTOL, COMPARE_PREDICTION_RTOL, COMPARE_TREND_INTERP_RTOL
+from tests.tolerances import (COMPARE_EXACT_RTOL, COMPARE_PREDICTION_RTOL, COMPARE_TREND_INTERP_RTOL,
+                              COMPARE_UPDATED_STIFFNESS_RTOL, ROUND_OFF_RTOL)
 
 SENSORS = ("c1.y", "c2.y", "c3.y", "c4.y", "c1.z", "c2.z", "c3.z", "c4.z", "c1.x")
 TRUTH = rig()
@@ -70,10 +71,10 @@ def test_mac_pairing_survives_swapped_order_and_sign_flips():
     assert a.keys() == b.keys()
     for f in a:
         assert a[f][0] == b[f][0]
-        assert a[f][1] == pytest.approx(b[f][1], abs=1e-12)
-    # against its own model every pair is the same shape: MAC 1
+        assert a[f][1] == pytest.approx(b[f][1], rel=0, abs=ROUND_OFF_RTOL)  # MAC (0 ... 1) ignores order and sign
+    # against its own model every pair is the same shape: MAC 1 to round-off
     own, _ = pair_modes(TRUTH, shuffled_cfg)
-    assert min(own.mac) == pytest.approx(1.0, abs=1e-9)
+    assert min(own.mac) == pytest.approx(1.0, rel=0, abs=ROUND_OFF_RTOL)
 
 
 def test_mac_pairing_follows_shapes_where_frequency_order_would_not():
@@ -103,7 +104,7 @@ def test_held_out_prediction_is_near_zero_for_the_true_structure():
     assert after[False]["n"] == 4 * 6 and after[True]["n"] == 4 * 3
     assert before[False]["max_error"] > 0.01  # the perturbation was visible before updating
     for name in ("k_e1", "k_bx"):
-        assert pred.parameters[name] == pytest.approx(getattr(TRUTH, name), rel=1e-4)
+        assert pred.parameters[name] == pytest.approx(getattr(TRUTH, name), rel=COMPARE_UPDATED_STIFFNESS_RTOL)
 
 
 def test_held_out_prediction_rejects_unknown_or_complete_fit_sets():
@@ -121,7 +122,7 @@ def test_trend_curves_follow_the_tracked_sweep_and_carry_the_measured_points():
     assert len(z_curves) == 4  # the four elastic modes, rigid mode left out
     ref = sweep(PERTURBED.with_changes(X_g=0.0), {"Z_g": np.linspace(0.0, 0.3, 50)})
     for t in z_curves:
-        assert np.allclose(t.frequency_hz, ref.frequencies_hz[:, t.mode], rtol=1e-12)
+        assert np.allclose(t.frequency_hz, ref.frequencies_hz[:, t.mode], rtol=ROUND_OFF_RTOL, atol=0)  # the same sweep
         assert len(t.measured) == 3  # Z_g = 0, 0.15, 0.3 at X_g = 0
         for p in t.measured:
             assert p["model_hz"] == pytest.approx(np.interp(p["Z_g"], t.values_m, t.frequency_hz), rel=COMPARE_TREND_INTERP_RTOL)

@@ -17,6 +17,7 @@ from ddfs.science.synthesis import ModalModel
 from tests.science.identification import identification_cases as cases
 from tests.science.identification.test_hammer import _record, _rig_like_5dof
 from tests.tolerances import (
+    MODE_INDICATOR_ABS,
     HAMMER_VS_PLAIN_H1_RTOL,
     IDENT_FOUND_FRACTION_MIN,
     IDENT_FREQUENCY_RTOL,
@@ -111,10 +112,10 @@ def test_picked_poles_are_the_modes():
 
 
 def test_mode_indicators():
-    assert mpd(np.array([1.0, -2.0, 0.5])) == pytest.approx(0.0, abs=1e-12)
-    assert mpd(np.array([1.0, -2.0, 0.5]) * np.exp(0.7j)) == pytest.approx(0.0, abs=1e-9)  # a rotated real mode
-    assert mpd(np.array([1.0, 1.0j])) == pytest.approx(45.0)  # two equal components 90 degrees apart
-    assert mpc(np.array([1.0, 1.0j])) == pytest.approx(0.0)
+    assert mpd(np.array([1.0, -2.0, 0.5])) == pytest.approx(0.0, abs=MODE_INDICATOR_ABS)
+    assert mpd(np.array([1.0, -2.0, 0.5]) * np.exp(0.7j)) == pytest.approx(0.0, abs=MODE_INDICATOR_ABS)  # a rotated real mode
+    assert mpd(np.array([1.0, 1.0j])) == pytest.approx(45.0, rel=0, abs=MODE_INDICATOR_ABS)  # two equal components 90 degrees apart
+    assert mpc(np.array([1.0, 1.0j])) == pytest.approx(0.0, abs=MODE_INDICATOR_ABS)
     # One MAC kernel: the identification module no longer has its own.
     assert not hasattr(lscf, "mac")
     assert mac(np.array([1.0, 2.0]), np.array([[2.0, 1.0], [4.0, 0.0]])).shape == (1, 2)
