@@ -15,7 +15,7 @@ from ddfs.science.virtual_bench.record import jsonable
 from ddfs.jobs.runner import execute_job
 from tests.api.helpers import run_job
 from tests.science.dynamics.rigs import rig
-from tests.tolerances import COMPARE_HAMMER_RTOL, COMPARE_OVERLAY_DIGITS_RTOL, MODAL_HAMMER_FREQUENCY_RTOL
+from tests.tolerances import COMPARE_EXACT_RTOL, COMPARE_HAMMER_RTOL, COMPARE_OVERLAY_DIGITS_RTOL, MODAL_HAMMER_FREQUENCY_RTOL
 
 TRUTH = rig()
 CONFIGS = ((0.0, 0.0), (0.15, TRUTH.L / 4), (0.3, TRUTH.L / 2))
@@ -72,7 +72,7 @@ def test_true_revision_matches_and_perturbed_revision_misses_by_the_expected_err
     for row in (r for r in res["rows"] if r["model"] == "paper" and r["revision"] == 2):
         f_true = next(t["model_hz"] for t in truth_rows if t["Z_g"] == row["Z_g"] and t["X_g"] == row["X_g"] and t["mode"] == row["mode"])
         f_pert = modes(perturbed, Z_g=row["Z_g"], X_g=row["X_g"]).frequencies_hz
-        assert np.min(np.abs(f_pert - row["model_hz"])) < 1e-9 * row["model_hz"]
+        assert np.min(np.abs(f_pert - row["model_hz"])) < COMPARE_EXACT_RTOL * row["model_hz"]
         assert row["relative_error"] == pytest.approx(abs(row["model_hz"] - f_true) / f_true, abs=COMPARE_HAMMER_RTOL)
     assert summary[("paper", 2)]["max_error"] > 0.03
     assert {p["method"] for p in res["pairings"] if p["model"] == "paper"} == {"mac"}

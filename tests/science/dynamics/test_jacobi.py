@@ -29,7 +29,7 @@ def test_jacobi_matches_lapack_on_random_symmetric_matrices(n):
     Vb = np.moveaxis(V, -1, 0)  # (B, mode, row)
     np.testing.assert_allclose(Vb @ np.swapaxes(Vb, 1, 2), np.broadcast_to(np.eye(n), A.shape), atol=DYN_MATRIX_RTOL)
     residual = np.einsum("bij,bmj->bmi", A, Vb) - w.T[:, :, None] * Vb
-    assert np.abs(residual).max() <= 1e-10 * scale.max()
+    assert np.abs(residual).max() <= DYN_MATRIX_RTOL * scale.max()
 
 
 def test_jacobi_overwrite_a_keeps_the_input_unless_asked():
@@ -94,7 +94,7 @@ def test_any_one_field_sweep_equals_the_point_solutions(model, field, lo, hi, nu
         for r in range(len(ref.frequencies_hz)):  # shapes equal up to sign, matched by frequency
             k = int(np.argmin(np.abs(res.frequencies_hz[i] - ref.frequencies_hz[r])))
             s, e = res.shapes[i, :, k], ref.shapes[:, r]
-            assert min(np.abs(s - e).max(), np.abs(s + e).max()) <= 1e-7 * np.abs(e).max()
+            assert min(np.abs(s - e).max(), np.abs(s + e).max()) <= DYN_SHAPE_ATOL * np.abs(e).max()
 
 
 @pytest.mark.parametrize("model", ["paper", "two_dof"])

@@ -4,7 +4,7 @@ import pytest
 from ddfs.science.dynamics import modes, sweep
 from ddfs.science.rig import RigValidationError
 from tests.science.dynamics.rigs import rig
-from tests.tolerances import DYN_FREQ_RTOL, DYN_WEAK_COUPLING_RTOL
+from tests.tolerances import DYN_FREQ_RTOL, DYN_SHAPE_ATOL, DYN_WEAK_COUPLING_RTOL
 
 
 def test_grid_sweep_equals_per_point_solution():
@@ -22,7 +22,7 @@ def test_grid_sweep_equals_per_point_solution():
             for r in range(5):
                 k = int(np.argmin(np.abs(ref.frequencies_hz - got[r])))
                 s = res.shapes[i, j, :, r]
-                assert min(np.abs(s - ref.shapes[:, k]).max(), np.abs(s + ref.shapes[:, k]).max()) < 1e-8
+                assert min(np.abs(s - ref.shapes[:, k]).max(), np.abs(s + ref.shapes[:, k]).max()) < DYN_SHAPE_ATOL
 
 
 def test_one_parameter_sweep_of_any_field():
