@@ -78,6 +78,16 @@ def simulated(demo) -> dict:
     return {"job_id": job["id"], "dataset_id": job["output_dataset_ids"][0]}
 
 
+@pytest.fixture(scope="module")
+def tuned(demo) -> int:
+    """A short controller_tune job on the demo rig (the demo runs none): its page is measured too."""
+    r = http.post(f"{demo['url']}/api/v1/jobs", json={"kind": "controller_tune", "rig_id": demo["rig_id"], "params": {
+        "duration_s": 0.4, "X_g_values": [0.0, 0.4], "Z_g_values": [0.0, 0.3], "tuned_gains": ["lambda", "phi"],
+        "popsize": 3, "maxiter": 2}})
+    assert r.status_code == 202, r.text
+    return wait_job(demo["url"], r.json()["id"])["id"]
+
+
 def page_height(page) -> int:
     return page.evaluate("() => document.documentElement.scrollHeight")
 
@@ -108,7 +118,7 @@ def test_campaign_page_is_short_and_each_section_opens_with_a_figure(page, demo,
     page.screenshot(path=str(screenshots / "campaign-first.png"))
 
 
-def test_a_job_page_of_each_kind_is_at_most_three_screens(page, demo, simulated):
+def test_a_job_page_of_each_kind_is_at_most_three_screens(page, demo, simulated, tuned):
     kinds = [k["name"] for k in http.get(f"{demo['url']}/api/v1/jobs/kinds").json()]
     jobs = http.get(f"{demo['url']}/api/v1/jobs", params={"status": "succeeded", "limit": 500}).json()["items"]
     latest = {}
@@ -125,7 +135,7 @@ def test_a_job_page_of_each_kind_is_at_most_three_screens(page, demo, simulated)
     uncovered = sorted(set(kinds) - set(heights))
     if uncovered:  # a kind the demo and this module do not run (a kind added since)
         warnings.warn(f"no job of kind(s) {uncovered} to measure the page of")
-    assert {"modal_compare", "simulate", "frf_estimate", "sync_compare"} <= set(heights)
+    assert {"modal_compare", "simulate", "frf_estimate", "sync_compare", "controller_tune"} <= set(heights)
     too_tall = {k: h for k, h in heights.items() if h > MAX_JOB_PX}
     assert not too_tall, f"job pages taller than {MAX_JOB_PX} px before anything is unfolded: {too_tall} (all: {heights})"
 

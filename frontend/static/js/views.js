@@ -250,7 +250,8 @@ export async function renderViews(container, views, { name = "result", foldTable
   } else {
     for (const link of links) tail.append(el("p", {}, el("a", { href: link.href }, link.text)));
   }
-  const leadBox = el("div", { class: "view-figures" });
+  // three or more leading figures stand two abreast on a wide screen (app.css): the answer within three screens
+  const leadBox = el("div", { class: lead.length >= 3 ? "view-figures abreast" : "view-figures" });
   // the picture first; the analysis' warnings under it (above it when there is no figure)
   container.append(...(lead.length ? [leadBox, ...notes] : [...notes, leadBox]), ...(readOnly ? [] : views.actions || []).map(actionNode), tables);
   if (!figures.length) { container.append(tail); return; }
