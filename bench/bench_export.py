@@ -159,7 +159,7 @@ def _line(name: str, times: list[float]) -> str:
 def _server_side(url: str, dataset_id: int) -> tuple[list[float], list[float], list[float]]:
     """The server's own work for one channel read, timed here with the same functions: the
     store's read and decode (block by block, as the answer streams), the Arrow encoding of
-    those blocks, and the whole answer as the route's read-ahead thread makes it."""
+    those blocks, and the whole answer as the route makes it."""
     from ddfs.export import columnar
     from ddfs.services import exports
 

@@ -4,15 +4,12 @@ shorter than the others, a block boundary inside a chunk, the earlier one-frame 
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 import pyarrow as pa
 import pytest
 
 from ddfs.export import columnar
 from ddfs.science.measurement import Measurement
-from ddfs.services.exports import read_ahead
 from ddfs.storage import arrays, blobs
 from ddfs.storage import datasets as repo
 
@@ -65,32 +62,3 @@ def test_channel_blocks_are_the_stored_channels_and_a_short_one_ends_early(sessi
     assert streamed["long"].to_numpy().tolist() == long.tolist()
     assert streamed["short"].null_count == n - len(short)
     assert streamed["short"].to_numpy(zero_copy_only=False)[:len(short)].tolist() == short.tolist()
-
-
-def test_read_ahead_gives_every_piece_raises_the_producers_error_and_stops_when_closed():
-    assert list(read_ahead(iter(range(10)))) == list(range(10))
-
-    def failing():
-        yield 1
-        raise ValueError("the store broke")
-
-    got = read_ahead(failing())
-    assert next(got) == 1
-    with pytest.raises(ValueError, match="the store broke"):
-        next(got)
-
-    closed = threading.Event()
-
-    def endless():
-        try:
-            k = 0
-            while True:
-                yield k
-                k += 1
-        finally:
-            closed.set()  # on the producing thread, when the reader stops
-
-    reader = read_ahead(endless())
-    assert [next(reader) for _ in range(3)] == [0, 1, 2]
-    reader.close()
-    assert closed.is_set()

@@ -10,13 +10,11 @@ from __future__ import annotations
 
 import io
 import os
-import queue
 import re
 import tempfile
-import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO, Callable, Iterator, Literal, Sequence, TypeVar
+from typing import Any, BinaryIO, Callable, Iterator, Literal, Sequence
 
 import numpy as np
 from sqlalchemy.orm import Session, sessionmaker
@@ -44,8 +42,6 @@ UFF_MEDIA_TYPE = "application/octet-stream"  # a 58b file mixes text headers and
 #: Job kinds with a UFF form: an FRF estimate (its FRFs, dataset 58) and the mode tables (55).
 UFF_JOB_KINDS = ("frf_estimate", "modal_extract", "modal_analysis")
 
-T = TypeVar("T")
-
 
 @dataclass
 class Export:
@@ -68,9 +64,6 @@ class Export:
                 yield piece
 
     def close(self) -> None:
-        close = getattr(self.chunks, "close", None)
-        if close is not None:
-            close()  # a read-ahead stream stops its thread
         if self.path is not None:
             self.path.unlink(missing_ok=True)
 
@@ -116,12 +109,12 @@ def dataset_columnar(*, session: Session, factory: sessionmaker[Session], datase
     checked in ``session`` (404, 422 before the answer starts) and streamed from a session of
     their own (a streamed response outlives the request's): a row group or record batch of
     :data:`ddfs.export.columnar.ROW_GROUP_ROWS` rows at a time, each decoded from the store and
-    encoded while the one before it is sent (:func:`read_ahead`), so a long record is never held
-    decoded and its first bytes leave at once."""
+    encoded as the answer is sent, so a long record is never held decoded and its first bytes
+    leave at once."""
     ds = with_channels(session=session, dataset_id=dataset_id)
     wanted = _stored_names(ds, channels)
     return Export(f"{file_stem(ds.name)}{columnar.EXTENSIONS[fmt]}", columnar.MEDIA_TYPES[fmt],
-                  chunks=read_ahead(_columnar_pieces(factory, dataset_id, wanted, fmt)))
+                  chunks=_columnar_pieces(factory, dataset_id, wanted, fmt))
 
 
 def _columnar_pieces(factory: sessionmaker[Session], dataset_id: int, names: list[str], fmt: columnar.Columnar
@@ -146,68 +139,6 @@ def _pieces(session: Session, ds: Dataset, names: list[str], fmt: columnar.Colum
     schema = columnar.channels_schema({n: units[n] for n in names}, metadata=dataset_info(ds))
     blocks = repo.iter_channel_blocks(session, ds, names, columnar.ROW_GROUP_ROWS)
     yield from columnar.write_batches(schema, columnar.channel_batches(schema, blocks), fmt)
-
-
-#: How long a read-ahead thread waits for its reader to take a piece before it gives up (a
-#: client that stopped reading); the stream then ends and the session it read from closes.
-READ_AHEAD_ABANDON_S = 300.0
-
-
-class _Failed:
-    def __init__(self, error: BaseException) -> None:
-        self.error = error
-
-
-def read_ahead(pieces: Iterator[T], *, depth: int = 2) -> Iterator[T]:
-    """``pieces``, produced on a thread of their own up to ``depth`` pieces ahead of the reader.
-
-    A streamed export's pieces come from reading and decoding the store and encoding the
-    result; the reader sends them. Taken in turn, the next piece waited for the socket to drain
-    (starlette pulls it only once the last is written); here the store's work (SQLite, zstd and
-    numpy release the GIL) runs while the event loop sends. ``pieces`` is used, and closed, on
-    the producing thread only; closing this generator stops it within a piece."""
-    queue_: queue.Queue[object] = queue.Queue(maxsize=depth)
-    stop = threading.Event()
-    done = object()
-
-    def put(item: object) -> bool:
-        waited = 0.0
-        while not stop.is_set():
-            try:
-                queue_.put(item, timeout=0.1)
-                return True
-            except queue.Full:
-                waited += 0.1
-                if waited > READ_AHEAD_ABANDON_S:
-                    return False
-        return False
-
-    def produce() -> None:
-        try:
-            for piece in pieces:
-                if not put(piece):
-                    return
-            put(done)
-        except BaseException as exc:  # handed to the reader, which raises it
-            put(_Failed(exc))
-        finally:
-            close = getattr(pieces, "close", None)
-            if close is not None:
-                close()
-
-    worker = threading.Thread(target=produce, name="export-read-ahead", daemon=True)
-    worker.start()
-    try:
-        while True:
-            item = queue_.get()
-            if item is done:
-                return
-            if isinstance(item, _Failed):
-                raise item.error
-            yield item  # type: ignore[misc]
-    finally:
-        stop.set()
-        worker.join()
 
 
 def _spool_file(tmp_dir: Path, suffix: str) -> Path:
