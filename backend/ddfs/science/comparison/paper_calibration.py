@@ -72,11 +72,20 @@ def _plausible(name: str, value: float) -> bool:
 
 
 def _at_bound(sources: Mapping[str, float]) -> str:
-    """A sentence naming the fitted sources that sit on an end of their plausible range (the data
-    would have taken them further), or ""."""
-    ends = [k for k, v in sources.items() if min(abs(v - b) for b in PLAUSIBLE[k]) <= 1e-2 * np.ptp(PLAUSIBLE[k])]
-    return "" if not ends else (" The fit ends on the edge of the plausible range for " + ", ".join(ends)
-                                + ": the printed values would need more.")
+    """A sentence naming the fitted sources that sit on an end of their plausible range, or "": at
+    the upper end the printed values would need more; at the lower end they ask for none of it."""
+    def near(k, v, b):
+        return abs(v - b) <= 1e-2 * np.ptp(PLAUSIBLE[k])
+
+    flat = [(k, x) for k, v in sources.items() for x in (v if isinstance(v, (list, tuple)) else [v])]
+    high = sorted({k for k, x in flat if near(k, x, PLAUSIBLE[k][1])})
+    low = sorted({k for k, x in flat if near(k, x, PLAUSIBLE[k][0]) and k not in high})
+    out = ""
+    if high:
+        out += " The fit ends on the upper edge of the plausible range for " + ", ".join(high) + ": the printed values would need more."
+    if low:
+        out += " The fit ends on the lower edge for " + ", ".join(low) + ": the printed values ask for none of it."
+    return out
 
 
 def _cell(row: str, column: str, unit: str, printed: float, before: float, after: float) -> dict:
