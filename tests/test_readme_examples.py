@@ -19,6 +19,7 @@ from ddfs.settings import Settings
 from ddfs.storage.database import make_engine, make_session_factory
 from ddfs.storage.migrate import upgrade
 from tests.browser.conftest import start_server, stop_server
+from tests.tolerances import ROUND_OFF_RTOL
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 README_URL = "http://127.0.0.1:8000/api/v1"
@@ -70,7 +71,7 @@ def test_the_shell_example_runs_on_the_demo_database(demo_server):
     out = _run(["bash", "-c", script], folder)
     modes, end = json.JSONDecoder().raw_decode(out)  # curl prints the two answers back to back
     job = json.loads(out[end:])
-    assert modes["configuration"]["Z_g"] == pytest.approx(0.15) and len(modes["modes"]) == 5
+    assert modes["configuration"]["Z_g"] == pytest.approx(0.15, rel=ROUND_OFF_RTOL) and len(modes["modes"]) == 5
     assert job["kind"] == "frf_estimate" and job["params"]["segment_s"] == 1.0
     assert job["rig_id"] == 1 and len(job["dataset_ids"]) == 1 and job["dataset_ids"][0] > 1  # a new dataset, not the demo's 1
 

@@ -11,6 +11,7 @@ import pytest
 from ddfs.ingest import KINDS
 from ddfs.pages.figures.datasets import view_module
 from tests.api.helpers import sweep_csv, upload_ok
+from tests.tolerances import ROUND_OFF_RTOL
 
 
 def decoded(spec: dict) -> np.ndarray:
@@ -35,7 +36,7 @@ def test_the_time_figure_has_units_on_every_axis_and_the_records_envelope(client
     for trace in fig["figure"]["data"]:
         x, y = decoded(trace["x"]), decoded(trace["y"])
         raw = cols[trace["name"]]
-        assert x.size == y.size <= 400 and x[-1] == pytest.approx(cols["time"][-1])
+        assert x.size == y.size <= 400 and x[-1] == pytest.approx(cols["time"][-1], rel=ROUND_OFF_RTOL)
         assert y.max() == raw.max() and y.min() == raw.min()
     assert fig["refetch"]["zoom"] and [c["value"] for c in fig["refetch"]["choices"]] == ["u1", "y1", "y2"]
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tests.api.helpers import store_counts, sweep_csv, upload
+from tests.tolerances import ROUND_OFF_RTOL
 
 META = json.dumps({"inputs": ["u1"], "outputs": ["y1", "y2"], "Z_g": 0.15, "X_g": 0.0})
 
@@ -19,8 +20,8 @@ def test_upload_returns_the_dataset(client):
     assert [c["name"] for c in ds["channels"]] == ["time", "u1", "y1", "y2"]
     assert {c["name"]: c["unit"] for c in ds["channels"]}["y1"] == "m"
     assert all(c["length"] == 2000 for c in ds["channels"])
-    assert ds["sample_rate"] == pytest.approx(1000.0)
-    assert ds["meta"]["Z_g"] == pytest.approx(0.15)
+    assert ds["sample_rate"] == pytest.approx(1000.0, rel=ROUND_OFF_RTOL)
+    assert ds["meta"]["Z_g"] == pytest.approx(0.15, rel=ROUND_OFF_RTOL)
     assert ds["tags"] == ["bench-a", "zg150"]
     import hashlib
 

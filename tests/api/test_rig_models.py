@@ -49,7 +49,7 @@ def test_two_dof_model(client, rig):
 
 def test_sweep_over_z_g_and_a_grid(client, rig):
     line = client.get(f"/api/v1/rigs/{rig['id']}/modes/sweep", params={"param": "Z_g", "start": 0, "stop": 0.3, "num": 7}).json()
-    assert line["values"]["Z_g"] == pytest.approx(list(np.linspace(0, 0.3, 7)))
+    assert line["values"]["Z_g"] == pytest.approx(list(np.linspace(0, 0.3, 7)), rel=ROUND_OFF_RTOL)
     assert len(line["modes"]) == 5 and all(len(m["frequency_hz"]) == 7 for m in line["modes"])
     grid = client.get(f"/api/v1/rigs/{rig['id']}/modes/sweep",
                       params={"param": "Z_g", "start": 0, "stop": 0.3, "num": 4, "param2": "X_g", "start2": 0, "stop2": 0.2, "num2": 3}).json()

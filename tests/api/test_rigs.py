@@ -3,6 +3,7 @@
 import pytest
 
 from ddfs.science.presets import paper_preset
+from tests.tolerances import ROUND_OFF_RTOL
 
 
 @pytest.fixture
@@ -14,7 +15,7 @@ def test_create_get_list(client, rig_parameters):
     r = client.post("/api/v1/rigs", json={"name": "bench A", "parameters": rig_parameters})
     assert r.status_code == 201, r.text
     rig = r.json()
-    assert rig["revision"] == 1 and rig["parameters"]["m_s"] == pytest.approx(rig_parameters["m_s"])
+    assert rig["revision"] == 1 and rig["parameters"]["m_s"] == pytest.approx(rig_parameters["m_s"], rel=ROUND_OFF_RTOL)
     assert client.get(f"/api/v1/rigs/{rig['id']}").json()["name"] == "bench A"
     page = client.get("/api/v1/rigs").json()
     assert page["total"] == 1 and page["items"][0]["id"] == rig["id"]
@@ -46,10 +47,10 @@ def test_patch_makes_a_new_revision_and_keeps_the_old(client, rig_parameters):
     rig = client.post("/api/v1/rigs", json={"name": "rev", "parameters": rig_parameters}).json()
     r = client.patch(f"/api/v1/rigs/{rig['id']}", json={"parameters": {"Z_g": 0.15}, "note": "workpiece clamped"})
     assert r.status_code == 200, r.text
-    assert r.json()["revision"] == 2 and r.json()["parameters"]["Z_g"] == pytest.approx(0.15)
+    assert r.json()["revision"] == 2 and r.json()["parameters"]["Z_g"] == pytest.approx(0.15, rel=ROUND_OFF_RTOL)
     revs = client.get(f"/api/v1/rigs/{rig['id']}/revisions").json()
     assert [v["revision"] for v in revs] == [2, 1]
-    assert revs[1]["parameters"]["Z_g"] == pytest.approx(rig_parameters.get("Z_g", 0.0))
+    assert revs[1]["parameters"]["Z_g"] == pytest.approx(rig_parameters.get("Z_g", 0.0), rel=ROUND_OFF_RTOL)
     assert revs[0]["note"] == "workpiece clamped"
     # An unchanged value makes no new revision.
     same = client.patch(f"/api/v1/rigs/{rig['id']}", json={"parameters": {"Z_g": 0.15}}).json()
@@ -82,7 +83,7 @@ def test_rig_with_datasets_cannot_be_deleted(client, rig_parameters):
 def test_paper_preset_endpoint(client):
     r = client.post("/api/v1/rigs/presets/paper")
     assert r.status_code == 201, r.text
-    assert r.json()["parameters"]["m_s"] == pytest.approx(510.0)
+    assert r.json()["parameters"]["m_s"] == pytest.approx(510.0, rel=ROUND_OFF_RTOL)
     assert client.post("/api/v1/rigs/presets/paper").status_code == 201  # a second copy gets its own name
     params = r.json()["parameters"]
     assert params["drive_inertia"] == "rotor_and_lead" and params["m_r1"] is None

@@ -16,7 +16,7 @@ import scipy.io
 from ddfs.export import columnar, mat, uff
 from ddfs.export.dofs import Dof, dof_hints, locate
 from ddfs.ingest import parse_file
-from tests.tolerances import UFF55_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, UFF55_RTOL
 
 
 def _pyuff(content: bytes, tmp_path) -> list[dict]:
@@ -69,7 +69,7 @@ def test_uff55_complex_and_normal_modes_read_back(tmp_path):
     assert w / (2 * np.pi) == pytest.approx(48.123456, rel=UFF55_RTOL) and -first["eig"].real / w == pytest.approx(0.021, rel=UFF55_RTOL)
     normal = _pyuff(uff.modes_uff(modes, geometry=None, complex_shapes=False), tmp_path)
     assert [s["type"] for s in normal] == [164, 55, 55]  # without geometry: the modes alone
-    assert normal[1]["freq"] == pytest.approx(48.123456, rel=UFF55_RTOL) and normal[1]["modal_damp_vis"] == pytest.approx(0.021)
+    assert normal[1]["freq"] == pytest.approx(48.123456, rel=UFF55_RTOL) and normal[1]["modal_damp_vis"] == pytest.approx(0.021, rel=ROUND_OFF_RTOL)
     with pytest.raises(uff.UffError, match="known node"):
         uff.modes_uff([uff.ModeRecord(1, 10.0, 0.01, {(0, 0): 1.0})], geometry=None, complex_shapes=False)
 

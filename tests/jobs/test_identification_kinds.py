@@ -199,7 +199,7 @@ def test_model_update_from_a_modal_table_and_apply(client, db):
     assert job["result"]["unidentifiable"] == [] and job["result"]["weakly_determined"] == []
     applied = client.post(f"/api/v1/jobs/{job['id']}/apply").json()
     assert applied["revision"] == 2
-    assert client.get(f"/api/v1/rigs/{rig['id']}").json()["parameters"]["k_e1"] == pytest.approx(fitted["k_e1"])
+    assert client.get(f"/api/v1/rigs/{rig['id']}").json()["parameters"]["k_e1"] == pytest.approx(fitted["k_e1"], rel=ROUND_OFF_RTOL)
     # Applying the same result again changes nothing: the same revision, no new one.
     again = client.post(f"/api/v1/jobs/{job['id']}/apply")
     assert again.status_code == 200 and again.json()["revision"] == 2

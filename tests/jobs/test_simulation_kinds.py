@@ -149,12 +149,12 @@ def test_pitch_study_grid_with_a_measured_run_in_table5_layout(client, db, tmp_p
     t5 = _values(tables["table5"]["rows"])
     assert len(t5) == 8 and [r["row"] for r in t5[:6]] == ["0", "0", "0", "0.5L", "0.5L", "0.5L"]
     for shown, row in zip(t5[:6], points):
-        assert shown["Z_g_mm"] == pytest.approx(1e3 * row["Z_g"]) and shown["simulated_deg"] == pytest.approx(np.degrees(row["simulated"]))
+        assert shown["Z_g_mm"] == pytest.approx(1e3 * row["Z_g"], rel=ROUND_OFF_RTOL) and shown["simulated_deg"] == pytest.approx(np.degrees(row["simulated"]), rel=ROUND_OFF_RTOL)
     (shown,) = [r for r in t5 if r["measured_deg"] is not None and r["Z_g_mm"] is not None]
     assert shown["error_percent"] == pytest.approx(100 * _rel(shown["simulated_deg"], shown["measured_deg"]), rel=ROUND_OFF_RTOL)
     by_x = np.degrees(pitch).max(axis=0) - np.degrees(pitch).min(axis=0)  # over X_g at each Z_g
     by_z = np.degrees(pitch).max(axis=1) - np.degrees(pitch).min(axis=1)  # over Z_g at each X_g
-    assert t5[6]["simulated_deg"] == pytest.approx(by_x.max()) and t5[7]["simulated_deg"] == pytest.approx(by_z.max())
+    assert t5[6]["simulated_deg"] == pytest.approx(by_x.max(), rel=ROUND_OFF_RTOL) and t5[7]["simulated_deg"] == pytest.approx(by_z.max(), rel=ROUND_OFF_RTOL)
     assert t5[6]["measured_deg"] is None  # one measured run varies over nothing
     fig = _by_id(views["figures"])["fig16"]
     assert _axis_titles(fig) == ("centre-of-gravity height Z_g (mm)", "maximum pitch error theta_gx (deg)")
@@ -163,7 +163,7 @@ def test_pitch_study_grid_with_a_measured_run_in_table5_layout(client, db, tmp_p
             "measured, X_g = 0 mm, (l2 - l1)/L = 0"} <= set(traces)
     assert not any(n.startswith("measured, X_g = 200") for n in traces)  # measured points at their own X_g only
     assert traces["measured, X_g = 0 mm, (l2 - l1)/L = 0"]["x"] == [300.0]
-    assert traces["simulated, X_g = 200 mm, (l2 - l1)/L = 0.5"]["y"] == pytest.approx(np.degrees(pitch[1]).tolist())
+    assert traces["simulated, X_g = 200 mm, (l2 - l1)/L = 0.5"]["y"] == pytest.approx(np.degrees(pitch[1]).tolist(), rel=ROUND_OFF_RTOL)
     assert views["links"] == [{"href": f"/datasets/{ds_id}", "text": f"pitch_error dataset {ds_id} ({measured.name}): Z_g 300 mm, X_g 0 mm"}]
     # another machine (a longer cross beam) is not the paper's: no printed table beside it
     other = views_of(kinds()["pitch_study"], ViewJob(id=job["id"], kind="pitch_study", params={}, rig_id=rig["id"],
@@ -195,7 +195,7 @@ def test_sync_compare_reproduces_closed_loop_runs_of_its_own_rig(client, db, tmp
     assert [(r["dataset_id"], r["statistic"]) for r in t6] == [(i, s) for i in ids for s in ("Max", "Avg")]
     for shown in t6:
         row = next(r for r in rows if r["dataset_id"] == shown["dataset_id"] and r["statistic"].capitalize() == shown["statistic"])
-        assert shown["measured_um"] == pytest.approx(1e6 * row["measured"]) and shown["two_dof_um"] == pytest.approx(1e6 * row["two_dof"])
+        assert shown["measured_um"] == pytest.approx(1e6 * row["measured"], rel=ROUND_OFF_RTOL) and shown["two_dof_um"] == pytest.approx(1e6 * row["two_dof"], rel=ROUND_OFF_RTOL)
         assert shown["paper_percent"] == pytest.approx(100 * _rel(shown["paper_um"], shown["measured_um"]), rel=ROUND_OFF_RTOL)
         assert shown["two_dof_percent"] == pytest.approx(100 * _rel(shown["two_dof_um"], shown["measured_um"]), rel=ROUND_OFF_RTOL)
     assert {c["unit"] for c in tables["table6"]["columns"] if c["key"].endswith("_um")} == {"µm"}
@@ -207,7 +207,7 @@ def test_sync_compare_reproduces_closed_loop_runs_of_its_own_rig(client, db, tmp
         traces = {t["name"]: t for t in fig["figure"]["data"]}
         assert set(traces) == {"measured", "5-DOF model simulated", "2-DOF model simulated"}
         peak = next(r for r in t6 if r["dataset_id"] == i and r["statistic"] == "Max")["measured_um"]
-        assert np.max(np.abs(traces["measured"]["y"])) == pytest.approx(peak)  # the decimation keeps the extremes
+        assert np.max(np.abs(traces["measured"]["y"])) == pytest.approx(peak, rel=ROUND_OFF_RTOL)  # the decimation keeps the extremes
     assert [link["href"] for link in views["links"]] == [f"/datasets/{i}" for i in ids]
 
 

@@ -16,7 +16,7 @@ from ddfs.pages.theme import COLOURS, css_variables
 from ddfs.science.dynamics import modes
 from ddfs.science.presets import paper_preset
 from tests.api.helpers import sweep_csv, upload
-from tests.tolerances import PAGES_GEOMETRY_ABS
+from tests.tolerances import ROUND_OFF_RTOL, PAGES_GEOMETRY_ABS
 
 FRONTEND = Path(__file__).resolve().parents[2] / "frontend"
 
@@ -64,7 +64,7 @@ def test_rig_page(client, rig):
     # every flat parameter has an input with its current value and its unit next to it
     for name, unit in (("m_s", "kg"), ("k_e1", "N/m"), ("L", "m")):
         m = re.search(rf'id="p-{name}"[^>]*value="([^"]*)"', r.text)
-        assert m and float(m.group(1)) == pytest.approx(rig["parameters"][name])
+        assert m and float(m.group(1)) == pytest.approx(rig["parameters"][name], rel=ROUND_OFF_RTOL)
         assert re.search(rf'id="p-{name}".*?<span class="unit">{re.escape(unit)}</span>', r.text, re.S)
     assert PLOTLY_URL in r.text and "cdn" not in r.text.lower()
 

@@ -14,7 +14,7 @@ from ddfs.pages.figures.spec import drawn
 from ddfs.science.dynamics import modes
 from ddfs.science.rig import RigParameters
 from tests.jobs.test_modal_compare import hammer_uff_files
-from tests.tolerances import PAGES_DRAWN_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, PAGES_DRAWN_RTOL
 
 #: The table's configurations (m): two X_g at two heights.
 TABLE = ((0.0, 0.0), (0.3, 0.0), (0.15, 0.2))
@@ -70,7 +70,7 @@ def test_sweeps_draw_each_measured_mode_in_the_group_of_its_own_configuration(cl
     for group, traces in zg.items():
         x_g = float(group.split("=")[1])
         measured = [t for t in traces if t["name"].startswith("measured")]
-        assert all(row[0] == pytest.approx(1e3 * x_g) for t in measured for row in t["customdata"])
+        assert all(row[0] == pytest.approx(1e3 * x_g, rel=ROUND_OFF_RTOL) for t in measured for row in t["customdata"])
         names = {t["name"] for t in traces}
         assert f"5-DOF model, X_g = {1e3 * x_g:.0f} mm" + (" (the rig's)" if x_g == 0 else "") in names
         # the model lines are the dynamics core's modes at this X_g
@@ -91,7 +91,7 @@ def test_sweeps_draw_each_measured_mode_in_the_group_of_its_own_configuration(cl
     assert set(xg) == {"Z_g=0", "Z_g=0.15", "Z_g=0.3"}
     (m150,) = [t for t in xg["Z_g=0.15"] if t["name"].startswith("measured")]
     assert set(m150["x"]) == {100.0, 200.0}  # the extracted modes and the table's row, at their X_g
-    assert all(row[0] == pytest.approx(150.0) for row in m150["customdata"])
+    assert all(row[0] == pytest.approx(150.0, rel=ROUND_OFF_RTOL) for row in m150["customdata"])
 
 
 def test_sweeps_of_a_rig_without_measurements_and_of_a_missing_rig(client):

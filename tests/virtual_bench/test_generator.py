@@ -12,7 +12,7 @@ from ddfs.science.identification.frf_estimate import estimate_frf
 from ddfs.science.virtual_bench import (ModalSimulator, accel_run, equivalent_masses, friction_plateau_run, friction_points,
                                         friction_truth, hammer_test, pitch_error_run, sweep_sine_run, sync_error_run)
 from ddfs.science.virtual_bench.sensors import GRATING_RESOLUTION_M
-from tests.tolerances import (PRINTED_1DP_ABS, VB_EXACT_RTOL, VB_FOH_BOUND_FACTOR, VB_SCALE_READING_ATOL,
+from tests.tolerances import (ROUND_OFF_RTOL, PRINTED_1DP_ABS, VB_EXACT_RTOL, VB_FOH_BOUND_FACTOR, VB_SCALE_READING_ATOL,
                               VB_SIM_VS_SAMPLED_FRF_MAX_RTOL, VB_SIM_VS_SAMPLED_FRF_MEDIAN_RTOL)
 
 
@@ -79,7 +79,7 @@ def test_friction_points_follow_the_stribeck_truth():
 def test_friction_plateaus_span_the_paper_speeds_and_slower():
     r = friction_plateau_run(paper_preset(), np.random.default_rng(3), velocity_noise=0.0, force_noise_percent=0.0)
     speeds = sorted({abs(pl["velocity"]) for pl in r.truth["plateaus"]})
-    assert speeds[0] < 5e-3 and speeds[-1] == pytest.approx(14 / 60)
+    assert speeds[0] < 5e-3 and speeds[-1] == pytest.approx(14 / 60, rel=ROUND_OFF_RTOL)
     assert np.all(np.diff(r.measurement["time"]) > 0)
 
 

@@ -15,7 +15,7 @@ from ddfs.science.friction_model import StribeckParameters
 from ddfs.science.measurement import Measurement
 from ddfs.science.virtual_bench import BenchRecord, accel_run, friction_points, hammer_test
 from tests.api.helpers import run_job, upload_ok
-from tests.tolerances import (VB_DAMPING_RTOL, VB_FREQUENCY_RTOL, VB_FRICTION_CS_RTOL, VB_FRICTION_VISCOUS_RTOL, VB_MASS_RTOL,
+from tests.tolerances import (ROUND_OFF_RTOL, VB_DAMPING_RTOL, VB_FREQUENCY_RTOL, VB_FRICTION_CS_RTOL, VB_FRICTION_VISCOUS_RTOL, VB_MASS_RTOL,
                               VB_STIFFNESS_RTOL)
 
 
@@ -71,7 +71,7 @@ def test_mass_identify_recovers_the_equivalent_masses(client, db, tmp_path, pape
         assert abs(result[name] - m) / m < VB_MASS_RTOL
         # eq. 21's error on ~650 kg, carried over to the nut mass
         assert abs(result["implied_nut_mass"][name] - getattr(tested, name)) < VB_MASS_RTOL * m
-    assert result["X_g_source"] == "datasets" and result["X_g"] == pytest.approx(0.2)
+    assert result["X_g_source"] == "datasets" and result["X_g"] == pytest.approx(0.2, rel=ROUND_OFF_RTOL)
 
 
 def test_model_update_returns_the_generating_stiffness(client, tmp_path, db):

@@ -7,7 +7,7 @@ from ddfs.science import paper
 from ddfs.science.comparison.paper_tables import reproduce_paper, zg0_prediction
 from ddfs.science.dynamics import modes
 from ddfs.science.presets import paper_preset
-from tests.tolerances import COMPARE_PAPER_CELL_RTOL, IDENTITY_RECOVERY_RTOL, TORSION_SHIFT_RTOL, ZG0_PREDICTION_GOAL
+from tests.tolerances import ROUND_OFF_RTOL, COMPARE_PAPER_CELL_RTOL, IDENTITY_RECOVERY_RTOL, TORSION_SHIFT_RTOL, ZG0_PREDICTION_GOAL
 
 
 @pytest.fixture(scope="module")
@@ -50,8 +50,8 @@ def test_zg0_prediction_meets_the_goal_from_the_measured_zg0_frequencies(predict
     assert by["axial and torsion"]["measured_hz"] == 112.9 and by["pitch and torsion"]["measured_hz"] == 361.7
     for mode in ("axial and torsion", "pitch and torsion"):
         assert by[mode]["prediction_error"] < ZG0_PREDICTION_GOAL
-    assert by["axial and torsion"]["paper_model_error"] == pytest.approx(abs(123.7 - 112.9) / 112.9)
-    assert by["pitch and torsion"]["paper_model_error"] == pytest.approx(abs(397.9 - 361.7) / 361.7)
+    assert by["axial and torsion"]["paper_model_error"] == pytest.approx(abs(123.7 - 112.9) / 112.9, rel=ROUND_OFF_RTOL)
+    assert by["pitch and torsion"]["paper_model_error"] == pytest.approx(abs(397.9 - 361.7) / 361.7, rel=ROUND_OFF_RTOL)
     # every point is the mode of its identity: pitch carries the largest pitch share
     assert by["pitch and torsion"]["role"] == "pitch"
     assert by["pitch and torsion"]["pitch_share"] == max(p["pitch_share"] for p in prediction["points"])

@@ -15,7 +15,7 @@ from ddfs.science.control.plant import SensorModel
 from ddfs.science.comparison.paper_tables import half_unit
 from ddfs.science.control.studies import GAIN_DESIGN_POINT, fixed_gains, pitch_grid
 from tests.science.control.oracle import reference_run
-from tests.tolerances import CONTROL_ORACLE_RTOL, CONTROL_STATIC_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, CONTROL_ORACLE_RTOL, CONTROL_STATIC_RTOL
 
 DT = control.CONTROL_PERIOD_S
 ALL = ErrorSources(lead=(LeadError(cumulative_um_per_m=40.0, periodic_um=3.0),
@@ -113,9 +113,9 @@ def test_a_design_model_off_from_the_plant_changes_ccsmc_and_not_the_plant(rig):
     for a, b in ((nominal.Ad, mismatched.Ad), (nominal.Bd, mismatched.Bd), (nominal.friction.F_C, mismatched.friction.F_C)):
         assert np.array_equal(a, b)
     design = off.design_rig(r)
-    assert design.friction["y1"].F_C == pytest.approx(1.3 * r.friction["y1"].F_C)
-    assert design.friction["y2"].F_S == pytest.approx(0.7 * r.friction["y2"].F_S)
-    assert design.k_bz == pytest.approx(0.8 * r.k_bz)
+    assert design.friction["y1"].F_C == pytest.approx(1.3 * r.friction["y1"].F_C, rel=ROUND_OFF_RTOL)
+    assert design.friction["y2"].F_S == pytest.approx(0.7 * r.friction["y2"].F_S, rel=ROUND_OFF_RTOL)
+    assert design.k_bz == pytest.approx(0.8 * r.k_bz, rel=ROUND_OFF_RTOL)
     out = {}
     for name in ("ccsmc", "pid"):
         gains = fixed_gains(name, r)  # the gains stay; only the model inside the controller is off

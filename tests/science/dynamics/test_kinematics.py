@@ -22,11 +22,11 @@ def test_corner_displacements_from_yaw_and_pitch_eq8_9():
     p = rig()
     yaw = corner_displacements(p, np.array([0, 0, 0, 1e-4, 0.0]))
     # eq. 8: blocks at y = -a/2 move +a/2 theta along x
-    assert yaw["c1"][0] == pytest.approx(p.a / 2 * 1e-4)
-    assert yaw["c3"][0] == pytest.approx(-p.a / 2 * 1e-4)
-    assert yaw["c2"][1] == pytest.approx(p.L / 2 * 1e-4)
+    assert yaw["c1"][0] == pytest.approx(p.a / 2 * 1e-4, rel=ROUND_OFF_RTOL)
+    assert yaw["c3"][0] == pytest.approx(-p.a / 2 * 1e-4, rel=ROUND_OFF_RTOL)
+    assert yaw["c2"][1] == pytest.approx(p.L / 2 * 1e-4, rel=ROUND_OFF_RTOL)
     pitch = corner_displacements(p, np.array([0, 0, 0, 0, 1e-4]))
-    assert pitch["c1"][2] == pytest.approx(-p.a / 2 * 1e-4) and pitch["c4"][2] == pytest.approx(p.a / 2 * 1e-4)
+    assert pitch["c1"][2] == pytest.approx(-p.a / 2 * 1e-4, rel=ROUND_OFF_RTOL) and pitch["c4"][2] == pytest.approx(p.a / 2 * 1e-4, rel=ROUND_OFF_RTOL)
     shapes = corner_displacements(p, np.eye(5))
     assert shapes["c2"].shape == (3, 5)
 

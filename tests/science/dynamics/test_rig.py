@@ -6,7 +6,7 @@ import pytest
 from ddfs.science.dynamics import modes, system_matrices
 from ddfs.science.rig import RigParameters, RigValidationError, parameter_schema, reflected_rotor_mass
 from tests.science.dynamics.rigs import BASE, rig
-from tests.tolerances import DYN_FREQ_RTOL, DYN_MATRIX_RTOL, PRINTED_1DP_ABS, READING_EQUAL_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, DYN_FREQ_RTOL, DYN_MATRIX_RTOL, PRINTED_1DP_ABS, READING_EQUAL_RTOL
 
 
 def _errors(data):
@@ -92,7 +92,7 @@ def test_rotor_inertia_and_lead_describe_the_same_rig_as_the_reflected_mass():
     np.testing.assert_allclose(modes(by_rotor, Z_g=0.1).frequencies_hz, modes(by_mass, Z_g=0.1).frequencies_hz,
                                rtol=DYN_FREQ_RTOL)
     M, _ = system_matrices(by_mass)
-    assert M[0, 0] == pytest.approx(7.53 + m_r["y1"]) and M[1, 1] == pytest.approx(7.61 + m_r["y2"])
+    assert M[0, 0] == pytest.approx(7.53 + m_r["y1"], rel=ROUND_OFF_RTOL) and M[1, 1] == pytest.approx(7.61 + m_r["y2"], rel=ROUND_OFF_RTOL)
     for p in (by_rotor, by_mass):
         assert RigParameters.from_dict(json.loads(json.dumps(p.to_dict()))) == p
 

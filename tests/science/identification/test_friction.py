@@ -15,7 +15,7 @@ from ddfs.science.identification.friction import (
     velocity_from_position,
 )
 from tests.real_data import real_file
-from tests.tolerances import (FRICTION_CI_COVERAGE_MIN, FRICTION_COULOMB_STATIC_RTOL, FRICTION_DELTA_RTOL,
+from tests.tolerances import (ROUND_OFF_RTOL, FRICTION_CI_COVERAGE_MIN, FRICTION_COULOMB_STATIC_RTOL, FRICTION_DELTA_RTOL,
                               FRICTION_DERIVATIVE_RTOL, FRICTION_DRIFTING_PLATEAU_VELOCITY_RTOL,
                               FRICTION_PLATEAU_FORCE_RTOL, FRICTION_PLATEAU_VELOCITY_RTOL,
                               FRICTION_REAL_ROBUST_SCALE_FRACTION, FRICTION_STRIBECK_VELOCITY_RTOL,
@@ -96,8 +96,8 @@ def test_asymmetric_fit_separates_directions():
     assert_recovers(fit.negative, neg)
     out = json.loads(json.dumps(fit.to_dict()))
     assert out["asymmetric"] is True
-    assert out["F_C"] == pytest.approx(fit.parameters.F_C)
-    assert out["negative"]["F_C"] == pytest.approx(fit.negative.parameters.F_C)
+    assert out["F_C"] == pytest.approx(fit.parameters.F_C, rel=ROUND_OFF_RTOL)
+    assert out["negative"]["F_C"] == pytest.approx(fit.negative.parameters.F_C, rel=ROUND_OFF_RTOL)
     np.testing.assert_allclose(fit.force(-speed), neg.force(-speed), rtol=FRICTION_COULOMB_STATIC_RTOL)
 
 

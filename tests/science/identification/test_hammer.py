@@ -7,7 +7,7 @@ from ddfs.science.identification.hammer import HammerError, process_hammer_recor
 from ddfs.science.identification.modal_extract import extract_modes
 from ddfs.science.identification.spectra import SAMPLE_RATE_RTOL, SpectraError, common_sample_rate
 from ddfs.science.synthesis import modal_model_from_mk, synthesize_frf, synthesize_hammer_record
-from tests.tolerances import FRF_NOISY_RTOL, MODAL_HAMMER_DAMPING_RTOL, MODAL_HAMMER_FREQUENCY_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, FRF_NOISY_RTOL, MODAL_HAMMER_DAMPING_RTOL, MODAL_HAMMER_FREQUENCY_RTOL
 
 FS = 4096.0  # >= 8 samples per 2 ms pulse: the sampled force must represent the continuous one
 BLOCK_S = 2.0
@@ -47,7 +47,7 @@ def test_accuracy_goal_five_hits_two_percent_damping_one_percent_noise(tau_s):
         # Without the correction the window's damping (1 / (w tau), 0.6 % at 25 Hz) would break the goal.
         uncorrected = extract_modes(result.frf.frequency_hz, result.frf.H, f_min=5, f_max=200, max_order=40)
         assert uncorrected.damping_ratios[0] > model.damping_ratios[0] * (1 + MODAL_HAMMER_DAMPING_RTOL)
-        assert result.added_damping_ratio(25.0) == pytest.approx(1 / (2 * np.pi * 25.0 * tau_s))
+        assert result.added_damping_ratio(25.0) == pytest.approx(1 / (2 * np.pi * 25.0 * tau_s), rel=ROUND_OFF_RTOL)
 
 
 def test_averaging_over_records_gives_true_accelerance():

@@ -22,6 +22,7 @@ from tests.tolerances import (
     MODAL_NOISE_FREE_FREQUENCY_RTOL,
     MODAL_SHAPE_MAC_MIN,
     MODAL_WINDOW_SHIFT_RTOL,
+    ROUND_OFF_RTOL,
     SYNTHESIS_EXACT_RTOL,
 )
 
@@ -133,9 +134,9 @@ def test_n_modes_keeps_the_most_stable_and_metrics():
     f, H = _beam()
     result = extract_modes(f, H, f_min=20, f_max=1000, max_order=60, n_modes=3)
     assert len(result.modes) == 3
-    assert mpc(np.array([1.0, -2.0, 0.5])) == pytest.approx(1.0)
-    assert mpc(np.array([1.0, 1j])) == pytest.approx(0.0)
-    assert mac(np.array([1.0, 2.0]), np.array([2.0, 4.0]))[0, 0] == pytest.approx(1.0)
+    assert mpc(np.array([1.0, -2.0, 0.5])) == pytest.approx(1.0, rel=ROUND_OFF_RTOL)
+    assert mpc(np.array([1.0, 1j])) == pytest.approx(0.0, rel=ROUND_OFF_RTOL)
+    assert mac(np.array([1.0, 2.0]), np.array([2.0, 4.0]))[0, 0] == pytest.approx(1.0, rel=ROUND_OFF_RTOL)
 
 
 def test_validation_names_the_value():

@@ -12,7 +12,7 @@ from ddfs.science.synthesis import (
     synthesize_frf,
     synthesize_hammer_record,
 )
-from tests.tolerances import (SYNTHESIS_EXACT_RTOL, SYNTHESIS_MASS_LINE_RTOL, SYNTHESIS_NOISE_LEVEL_RTOL,
+from tests.tolerances import (ROUND_OFF_RTOL, SYNTHESIS_EXACT_RTOL, SYNTHESIS_MASS_LINE_RTOL, SYNTHESIS_NOISE_LEVEL_RTOL,
                               SYNTHESIS_NUMERIC_RTOL)
 
 
@@ -89,9 +89,9 @@ def test_hammer_record_hits_noise_and_clipping():
         model, sample_rate_hz=2048, duration_s=5.0, input_dof=0, output_dofs=[0, 4], rng=rng,
         n_hits=2, first_hit_s=0.1, noise_percent=0.0, double_hit=(1, 0.004, 0.5), clip_levels={"acc4": 1.0},
     )
-    assert rec.hit_times_s.tolist() == pytest.approx([0.1, 2.55, 2.554])
-    assert rec.hit_amplitudes_n[2] == pytest.approx(0.5 * rec.hit_amplitudes_n[1])
-    assert np.abs(rec.responses[1]).max() == pytest.approx(1.0)
+    assert rec.hit_times_s.tolist() == pytest.approx([0.1, 2.55, 2.554], rel=ROUND_OFF_RTOL)
+    assert rec.hit_amplitudes_n[2] == pytest.approx(0.5 * rec.hit_amplitudes_n[1], rel=ROUND_OFF_RTOL)
+    assert np.abs(rec.responses[1]).max() == pytest.approx(1.0, rel=ROUND_OFF_RTOL)
     m = rec.to_measurement()
     assert m.sample_rate == 2048 and m.names == ["time", "force", "acc0", "acc4"]
     noisy = synthesize_hammer_record(

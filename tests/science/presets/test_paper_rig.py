@@ -51,8 +51,8 @@ def test_preset_matches_table3s_clear_printed_vectors():
 def test_preset_values_and_provenance():
     p = paper_preset()
     assert (p.m_y1, p.m_y2, p.m_s, p.L, p.a) == (7.53, 7.61, 510.0, 0.8, 0.45)
-    assert p.drive_inertia == "rotor_and_lead" and p.lead == pytest.approx(5e-3)
-    assert p.m_r1_effective == pytest.approx(reflected_rotor_mass(0.000167, 5e-3)) == pytest.approx(263.7, abs=PRINTED_1DP_ABS)
+    assert p.drive_inertia == "rotor_and_lead" and p.lead == pytest.approx(5e-3, rel=ROUND_OFF_RTOL)
+    assert p.m_r1_effective == pytest.approx(reflected_rotor_mass(0.000167, 5e-3), rel=ROUND_OFF_RTOL) == pytest.approx(263.7, abs=PRINTED_1DP_ABS)
     assert p.m_r2_effective == pytest.approx(260.6, abs=PRINTED_1DP_ABS)
     assert p.k_e1 == p.k_e2  # eq. 15's single k_e
     prov = paper_preset_provenance()
