@@ -1,4 +1,4 @@
-"""``controller_tune`` end to end (issue 28): the design model built from a friction_fit and a
+"""``controller_tune`` end to end: the design model built from a friction_fit and a
 mass_identify job on the rig's revision, the tuning run by the real runner, the result typed,
 its page (Pareto front and per-configuration bars first), the gain export as JSON and CSV, and
 bad input refused (422) before anything is stored."""
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ddfs.jobs.runner import execute_job
-from ddfs.science.virtual_bench import accel_run, friction_plateau_run
+from ddfs.science.virtual_bench import accel_run, friction_plateau_run, sync_error_run
 from tests.jobs.test_simulation_kinds import _rig, _run, _submit, _upload_record, _views
 
 SMALL = {"duration_s": 0.4, "X_g_values": [0.0, 0.4], "Z_g_values": [0.3], "tuned_gains": ["lambda", "phi"],
@@ -111,3 +111,40 @@ def test_a_design_model_from_a_job_of_another_kind_fails_the_job_saying_so(clien
     assert f"job {other['id']} is not a friction_fit result" in job["error"]
     job = _run(client, db, "controller_tune", rig["id"], {**SMALL, "plant_variants": 2}, status="failed")
     assert "plant_variants need identified values with standard errors" in job["error"]
+
+
+def test_the_rigs_measured_sync_error_runs_against_the_predictions_at_their_configurations(client, db, tmp_path):
+    """A tuning takes the rig's uploaded sync_error runs (a simulate run, derived, is left out
+    and refused when named) and puts each against the closed loop predicted at its X_g, Z_g on
+    its own reference, with the default and the tuned gains; without one it says so."""
+    rig = _rig(client)
+    truth = _params(client, rig)
+    derived = _run(client, db, "simulate", rig["id"], {"duration_s": 0.1, "X_g": 0.0, "Z_g": 0.3})["output_dataset_ids"][0]
+    alone = _run(client, db, "controller_tune", rig["id"], SMALL)
+    assert alone["dataset_ids"] == [] and alone["result"]["measured"]["rows"] == []
+    assert "No measured sync_error run" in alone["result"]["measured"]["note"]
+    views = _views(client, alone["id"])
+    assert "measured" not in [f["id"] for f in views["figures"]]
+    assert any("No measured sync_error run" in n for n in views["notes"])
+
+    records = [sync_error_run(truth, np.random.default_rng(k), X_g=x, Z_g=0.3, duration_s=0.4, controller="ccsmc")
+               for k, x in enumerate((0.0, 0.4))]
+    ids = [_upload_record(client, rig["id"], rec, tmp_path) for rec in records]
+    refused = _submit(client, "controller_tune", rig["id"], SMALL, dataset_ids=[derived])
+    assert refused.status_code == 422 and f"dataset {derived} is made by job" in refused.text
+    job = _run(client, db, "controller_tune", rig["id"], SMALL)
+    assert job["dataset_ids"] == ids
+    r = job["result"]
+    rows = r["measured"]["rows"]
+    assert [(m["dataset_id"], m["X_g"], m["Z_g"]) for m in rows] == [(ids[0], 0.0, 0.3), (ids[1], 0.4, 0.3)]
+    for m, rec in zip(rows, records):
+        assert m["measured_sync_max"] == float(np.max(np.abs(rec.measurement["y2"] - rec.measurement["y1"])))
+        assert m["measured_controller"] == "ccsmc" and m["trajectory"] == "the run's own reference (y1_ref, y2_ref)"
+        assert not m["trajectory_assumed"] and not m["Z_g_assumed"]
+        assert m["default_sync_max"] > 0 and m["tuned_sync_max"] > 0
+        assert m["default_error"] == abs(m["default_sync_max"] - m["measured_sync_max"]) / m["measured_sync_max"]
+    views = _views(client, job["id"])
+    assert [f["id"] for f in views["figures"]][:3] == ["pareto_tracking_max", "configurations", "measured"]
+    assert views["figures"][2]["figure"]["layout"]["yaxis"]["title"]["text"] == "maximum synchronous error (µm)"
+    table = {t["id"]: t for t in views["tables"]}["measured_vs_predicted"]
+    assert [row["dataset"]["value"] for row in table["rows"]] == ids

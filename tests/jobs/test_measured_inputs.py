@@ -20,7 +20,9 @@ from ddfs.storage.models import Job
 from tests.api.helpers import run_job, sweep_csv, upload_ok
 from tests.science.control.rigs import closed_loop_rig
 
-COMPARISONS = ("modal_compare", "pitch_study", "sync_compare")
+# The kinds that read datasets as the bench against the model (controller_tune: the measured
+# sync_error runs against its predictions).
+COMPARISONS = ("modal_compare", "pitch_study", "sync_compare", "controller_tune")
 
 
 def _rig(client) -> dict:

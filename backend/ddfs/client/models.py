@@ -238,6 +238,7 @@ class ControllerTuneResult(ApiModel):
     design_model: DesignModelOut
     export: GainExport
     optimiser: Optimiser
+    measured: MeasuredComparison | None = Field(default=None, description="The rig's measured sync_error runs against the predictions at their configurations (None: a result of a version that did not compare).")
 
 
 class DatasetOut(ApiModel):
@@ -847,6 +848,28 @@ class MassPoints(ApiModel):
     """The samples eq. 21 was fitted to (every n-th when there are more than MAX_PLOT_POINTS)."""
     acceleration: list[float] = Field(json_schema_extra={'unit': 'm/s^2'})
     net_force: list[float] = Field(description='Drive force minus friction, F - F_fric(v).', json_schema_extra={'unit': 'N'})
+
+
+class MeasuredComparison(ApiModel):
+    rows: list[MeasuredRow] = Field(description='One per measured sync_error dataset of the rig the job read.')
+    skipped: list[str] = Field(description='Datasets read but not compared, and why.')
+    note: str
+
+
+class MeasuredRow(ApiModel):
+    """A measured ``sync_error`` run of the rig against the runs predicted at its configuration."""
+    dataset_id: int
+    name: str
+    X_g: float = Field(json_schema_extra={'unit': 'm'})
+    Z_g: float = Field(json_schema_extra={'unit': 'm'})
+    Z_g_assumed: bool = Field(description="The dataset's meta gives no Z_g: the rig's is taken.")
+    measured_controller: str | None = Field(description='The controller its meta.controller names (None: not said).')
+    trajectory: str = Field(description='The reference the predictions ran.')
+    trajectory_assumed: bool = Field(description="The dataset records no reference: the tuning's trajectory is assumed.")
+    measured_sync_max: float = Field(description='max |y2 - y1| of the recorded scales.', json_schema_extra={'unit': 'm'})
+    default_sync_max: float | None = Field(description='Predicted with the default gains (None: unstable or diverged).', json_schema_extra={'unit': 'm'})
+    tuned_sync_max: float | None = Field(description='Predicted with the tuned gains.', json_schema_extra={'unit': 'm'})
+    default_error: float | None = Field(description='|predicted with the default gains - measured| / measured.', json_schema_extra={'unit': ''})
 
 
 class Metrics(ApiModel):
@@ -1538,5 +1561,5 @@ RESULT_MODELS: dict[str, type[ApiModel]] = {
 """The result model of each job kind."""
 
 
-for _model in (Action, Alternative, AxisCounts, AxisForces, AxisMassIntervals, AxisMassOut, AxisMasses, BandOut, CaseOut, ChannelData, ChannelOut, Choice, Column, ColumnOut, ComparisonRowOut, ConfigMetrics, ConfigRow, Configuration, ConfigurationOut, Constraints, ControllerCompareResult, ControllerRow, ControllerTuneResult, DatasetOut, DatasetPatch, DesignModelOut, ErrorSummary, ExportRow, ExtractedModeOut, Figure, FrfEstimateResult, FrfFitOut, FrfOverlay, FrictionAxis, FrictionFitResult, FrictionPoints, FrictionSide, GainExport, GainOut, HTTPValidationError, Health, HitOut, Identifiability, ImportProblem, ImportProposal, JobOut_controller_compare, JobOut_controller_tune, JobOut_frf_estimate, JobOut_friction_fit, JobOut_mass_identify, JobOut_modal_analysis, JobOut_modal_compare, JobOut_modal_extract, JobOut_model_update, JobOut_pitch_study, JobOut_simulate, JobOut_sync_compare, JobOut_unregistered, JobSubmit, Link, Login, MassIdentifyResult, MassPoints, Metrics, ModalAnalysisResult, ModalCompareResult, ModalExtractResult, ModeOut, ModeQualityOut, ModelUpdateResult, ModelValue, Optimiser, OrderOut, OverlayModel, JobPage, DatasetOutPage, RecipeOutPage, RigOutPage, PairedConfiguration, PairedMode, PairingOut, ParameterUncertainty, ParetoFront, ParetoPoint, PitchMeasurement, PitchStudyResult, PoleOut, PopulationPoint, PredictionOut, PrincipalOut, ProposedColumn, Provenance, RecipeCreate, RecipeOut, RecipePatch, RecipeRevisionOut, Refetch, RigCreate, RigOut, RigPatch, RigRevisionOut, SelectedPole, SensitivityRow, Series, ShapeMac, SimulateResult, StabilisationOut, StabilityCriteriaOut, StribeckIntervals, StribeckValues, SyncCompareResult, SyncRow, SyncTrace, Table, Table3Row, Table5Row, TargetOut, TokenCreate, TokenCreated, TokenOut, TrendOut, TrendPoint, Unidentifiable, UserCreate, UserOut, ValidationError, Views, WeakParameter, Worst):
+for _model in (Action, Alternative, AxisCounts, AxisForces, AxisMassIntervals, AxisMassOut, AxisMasses, BandOut, CaseOut, ChannelData, ChannelOut, Choice, Column, ColumnOut, ComparisonRowOut, ConfigMetrics, ConfigRow, Configuration, ConfigurationOut, Constraints, ControllerCompareResult, ControllerRow, ControllerTuneResult, DatasetOut, DatasetPatch, DesignModelOut, ErrorSummary, ExportRow, ExtractedModeOut, Figure, FrfEstimateResult, FrfFitOut, FrfOverlay, FrictionAxis, FrictionFitResult, FrictionPoints, FrictionSide, GainExport, GainOut, HTTPValidationError, Health, HitOut, Identifiability, ImportProblem, ImportProposal, JobOut_controller_compare, JobOut_controller_tune, JobOut_frf_estimate, JobOut_friction_fit, JobOut_mass_identify, JobOut_modal_analysis, JobOut_modal_compare, JobOut_modal_extract, JobOut_model_update, JobOut_pitch_study, JobOut_simulate, JobOut_sync_compare, JobOut_unregistered, JobSubmit, Link, Login, MassIdentifyResult, MassPoints, MeasuredComparison, MeasuredRow, Metrics, ModalAnalysisResult, ModalCompareResult, ModalExtractResult, ModeOut, ModeQualityOut, ModelUpdateResult, ModelValue, Optimiser, OrderOut, OverlayModel, JobPage, DatasetOutPage, RecipeOutPage, RigOutPage, PairedConfiguration, PairedMode, PairingOut, ParameterUncertainty, ParetoFront, ParetoPoint, PitchMeasurement, PitchStudyResult, PoleOut, PopulationPoint, PredictionOut, PrincipalOut, ProposedColumn, Provenance, RecipeCreate, RecipeOut, RecipePatch, RecipeRevisionOut, Refetch, RigCreate, RigOut, RigPatch, RigRevisionOut, SelectedPole, SensitivityRow, Series, ShapeMac, SimulateResult, StabilisationOut, StabilityCriteriaOut, StribeckIntervals, StribeckValues, SyncCompareResult, SyncRow, SyncTrace, Table, Table3Row, Table5Row, TargetOut, TokenCreate, TokenCreated, TokenOut, TrendOut, TrendPoint, Unidentifiable, UserCreate, UserOut, ValidationError, Views, WeakParameter, Worst):
     _model.model_rebuild()

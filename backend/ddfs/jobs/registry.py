@@ -101,6 +101,10 @@ class JobKind:
     # made (a simulation, an FRF estimate: a job anywhere in its lineage), or that a job named
     # by ``job_inputs`` read, is refused at submission with the dataset and the job named.
     measured_inputs: bool = False
+    # Dataset kinds whose measured (uploaded) datasets of the job's rig a job of this kind takes
+    # when it names no datasets: the submission records them as its inputs (a rerun reads the
+    # same ones), in the order of their ids, at most ``max_datasets`` of them.
+    rig_measurements: tuple[str, ...] = ()
     # The job's process is ended after this long, s (its parameter ``time_limit_s`` raises or
     # lowers it, up to the administrator's ceiling ``DDFS_JOB_TIME_LIMIT_MAX_S``).
     time_limit_s: float = DEFAULT_TIME_LIMIT_S

@@ -21,6 +21,11 @@ from ddfs.storage.models import Job
 from ddfs.settings import Settings, get_settings
 
 
+#: Datasets of one kind on a rig that :func:`rig_measurements` reads at most (a campaign of a few
+#: hundred runs fits, as on the campaign page).
+RIG_DATASETS_READ = 2000
+
+
 def _params_errors(exc: ValidationError) -> list[dict[str, str]]:
     return [{"field": "params." + ".".join(str(p) for p in e["loc"]) if e["loc"] else "params", "message": e["msg"]} for e in exc.errors()]
 
@@ -43,6 +48,8 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
     _refuse_beyond_time_ceiling(clean, settings)
 
     ids = list(dict.fromkeys(dataset_ids))
+    if not ids and spec.rig_measurements and rig_id is not None:
+        ids = rig_measurements(session=session, rig_id=rig_id, kinds=spec.rig_measurements, limit=spec.max_datasets)
     if len(ids) < spec.min_datasets:
         raise Invalid(f"{kind} needs at least {spec.min_datasets} dataset(s) of kind {', '.join(spec.input_kinds)}; got {len(ids)}",
                       errors=[{"field": "dataset_ids", "message": "too few datasets"}])
@@ -81,6 +88,20 @@ def submit(*, session: Session, kind: str, rig_id: int | None, dataset_ids: Sequ
     if backend == "procrastinate":
         defer_in_transaction(session, job.id)
     return job
+
+
+def rig_measurements(*, session: Session, rig_id: int, kinds: Sequence[str], limit: int | None = None) -> list[int]:
+    """Ids of the measured datasets of ``kinds`` on rig ``rig_id`` (a dataset with a job in its
+    lineage is derived and left out, :mod:`ddfs.services.lineage`), in the order of their ids,
+    the first ``limit``."""
+    rows = []
+    for kind in kinds:
+        rows += dataset_repo.list_page(session, dataset_repo.DatasetFilter(rig_id=rig_id, kind=kind),
+                                       limit=RIG_DATASETS_READ, offset=0)[0]
+    ids = sorted({d.id for d in rows})
+    made = lineage.derivations(session=session, dataset_ids=ids)
+    measured = [i for i in ids if i not in made]
+    return measured if limit is None else measured[:limit]
 
 
 def _refuse_beyond_time_ceiling(params: dict[str, Any], settings: Settings) -> None:
@@ -135,9 +156,10 @@ def request_differences(job: Job, *, kind: str, rig_id: int | None, dataset_ids:
         differ.append("kind")
     if rig_id is not None and rig_id != job.rig_id:
         differ.append("rig_id")
-    if list(dict.fromkeys(dataset_ids)) != list(job.dataset_ids or []):
-        differ.append("dataset_ids")
     spec = kinds().get(kind)
+    taken = not dataset_ids and spec is not None and bool(spec.rig_measurements)  # the rig's measurements, taken at submission
+    if not taken and list(dict.fromkeys(dataset_ids)) != list(job.dataset_ids or []):
+        differ.append("dataset_ids")
     try:
         clean = spec.params.model_validate(params).model_dump(mode="json") if spec else params
     except ValidationError:

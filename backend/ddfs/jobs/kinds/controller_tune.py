@@ -1,5 +1,6 @@
 """``controller_tune``: the gains of a controller tuned over an envelope of centre-of-gravity
-configurations (issue 28), on a design model built from the bench's identification.
+configurations, on a design model built from the bench's identification, and checked against the
+rig's measured ``sync_error`` runs where there are some.
 
 Science: :mod:`ddfs.science.control.tuning` (differential evolution on metrics-only closed-loop
 runs) and :mod:`ddfs.science.control.design_model` (the design rig from a rig revision, a
@@ -9,6 +10,7 @@ runs) and :mod:`ddfs.science.control.design_model` (the design rig from a rig re
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -21,12 +23,13 @@ from ddfs.jobs.kinds.friction_fit import FrictionFitResult
 from ddfs.jobs.kinds.mass_identify import MassIdentifyResult
 from ddfs.jobs.registry import Cost, JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
+from ddfs.science import control
 from ddfs.science.control.controllers import CONTROLLERS
 from ddfs.science.control.design_model import DesignModel, DesignModelError, design_model
 from ddfs.science.control.simulation import METRICS_CHUNK
-from ddfs.science.control.studies import available_cores, fixed_gains
-from ddfs.science.control.tuning import (COMMAND_RANGE_V, OBJECTIVES, TuneError, TuneProblem, TuneResult,
-                                         current_limit_of, pareto_front, tune)
+from ddfs.science.control.studies import available_cores, error_statistics, relative_error
+from ddfs.science.control.tuning import (COMMAND_RANGE_V, TuneError, TuneProblem, TuneResult, current_limit_of, evaluate,
+                                         pareto_front, tune)
 from ddfs.science.identification.mass import implied_nut_masses
 from ddfs.science.rig import RigParameters
 
@@ -246,6 +249,31 @@ class Optimiser(ResultPart):
     message: str
 
 
+class MeasuredRow(ResultPart):
+    """A measured ``sync_error`` run of the rig against the runs predicted at its configuration."""
+
+    dataset_id: int
+    name: str
+    X_g: float = Field(json_schema_extra=unit("m"))
+    Z_g: float = Field(json_schema_extra=unit("m"))
+    Z_g_assumed: bool = Field(description="The dataset's meta gives no Z_g: the rig's is taken.")
+    measured_controller: str | None = Field(description="The controller its meta.controller names (None: not said).")
+    trajectory: str = Field(description="The reference the predictions ran.")
+    trajectory_assumed: bool = Field(description="The dataset records no reference: the tuning's trajectory is assumed.")
+    measured_sync_max: float = Field(description="max |y2 - y1| of the recorded scales.", json_schema_extra=unit("m"))
+    default_sync_max: float | None = Field(description="Predicted with the default gains (None: unstable or diverged).",
+                                           json_schema_extra=unit("m"))
+    tuned_sync_max: float | None = Field(description="Predicted with the tuned gains.", json_schema_extra=unit("m"))
+    default_error: float | None = Field(description="|predicted with the default gains - measured| / measured.",
+                                        json_schema_extra=unit(""))
+
+
+class MeasuredComparison(ResultPart):
+    rows: list[MeasuredRow] = Field(description="One per measured sync_error dataset of the rig the job read.")
+    skipped: list[str] = Field(description="Datasets read but not compared, and why.")
+    note: str
+
+
 class ControllerTuneResult(Result):
     controller: str
     objective: Literal["sync_max", "tracking_max"]
@@ -267,6 +295,8 @@ class ControllerTuneResult(Result):
     design_model: DesignModelOut
     export: GainExport
     optimiser: Optimiser
+    measured: MeasuredComparison | None = Field(None, description="The rig's measured sync_error runs against the predictions "
+                                                "at their configurations (None: a result of a version that did not compare).")
 
 
 # ------------------------------------------------------------------------------------
@@ -419,6 +449,62 @@ def _population(evaluations, fronts: list[ParetoFront]) -> list[PopulationPoint]
                             current_rms=_num(evaluations[i].worst("current_rms")), feasible=evaluations[i].feasible) for i in idx]
 
 
+def _measured_trajectory(p: ControllerTuneParams, ds, tuning: control.Trajectory) -> tuple[control.Trajectory, str, bool]:
+    """The reference a measured run followed: its recorded y1_ref, y2_ref; else the sinusoid its
+    meta names (amplitude_m, peak_velocity); else, assumed, the tuning's trajectory."""
+    m, meta = ds.measurement, ds.meta
+    if all(c in m for c in ("time", "y1_ref", "y2_ref")):
+        return control.from_arrays(m["time"], m["y1_ref"], m["y2_ref"], dt=p.dt_s, name=ds.name), \
+            "the run's own reference (y1_ref, y2_ref)", False
+    a, v = meta.get("amplitude_m"), meta.get("peak_velocity")
+    if all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in (a, v)):
+        return control.sinusoid(amplitude_m=float(a), peak_velocity=float(v), dt=p.dt_s), \
+            f"the sinusoid its meta names ({float(a) * 1e3:g} mm at {float(v) * 1e3:g} mm/s)", False
+    return tuning, f"assumed: the tuning's trajectory ({tuning.description.get('kind', 'trajectory')})", True
+
+
+def compare_measured(ctx: JobContext, problem: TuneProblem, res: TuneResult, tuning: control.Trajectory) -> MeasuredComparison:
+    """Each measured ``sync_error`` dataset the job read against the closed loop predicted at its
+    configuration (meta X_g, Z_g) with the default and the tuned gains: the same runs as the
+    tuning's (:func:`~ddfs.science.control.tuning.evaluate`, plant and design model moved to that
+    configuration), on the run's own reference. The measured value is max |y2 - y1| of its scales."""
+    p: ControllerTuneParams = ctx.params
+    sets = [res.default.gains, res.tuned.gains]
+    rows, skipped = [], []
+    for ds in ctx.datasets:
+        m, meta = ds.measurement, ds.meta
+        x, z = meta.get("X_g"), meta.get("Z_g")
+        if not all(c in m for c in ("y1", "y2")):
+            skipped.append(f"dataset {ds.id} ({ds.name}): no y1 and y2 channels")
+            continue
+        if not isinstance(x, (int, float)) or isinstance(x, bool):
+            skipped.append(f"dataset {ds.id} ({ds.name}): no numeric meta.X_g, the configuration to predict")
+            continue
+        if abs(x) > ctx.rig.L / 2:
+            skipped.append(f"dataset {ds.id} ({ds.name}): meta.X_g {x:g} m is beyond L/2 = {ctx.rig.L / 2:g} m")
+            continue
+        z_assumed = not isinstance(z, (int, float)) or isinstance(z, bool)
+        z = problem.plant_rig.Z_g if z_assumed else float(z)
+        with sim.science_errors():
+            traj, said, assumed = _measured_trajectory(p, ds, tuning)
+            default, tuned = evaluate(replace(problem, configurations=[(float(x), z)], trajectory=traj, plant_variants=()),
+                                      sets, tracking_limit=res.tracking_limit_m)
+        measured = error_statistics(m["y2"] - m["y1"])["max"]
+        d, t = _num(default.configurations[0].sync_max), _num(tuned.configurations[0].sync_max)
+        named = str(meta.get("controller") or "").strip().lower() or None
+        rows.append(MeasuredRow(dataset_id=ds.id, name=ds.name, X_g=float(x), Z_g=z, Z_g_assumed=z_assumed,
+                                measured_controller=named, trajectory=said, trajectory_assumed=assumed,
+                                measured_sync_max=measured, default_sync_max=d, tuned_sync_max=t,
+                                default_error=relative_error(d, measured)))
+    if not ctx.datasets:
+        note = (f"No measured sync_error run of rig {ctx.rig_id}: predictions only (a dataset a job made, e.g. a "
+                "simulate run, is not a measurement).")
+    else:
+        note = (f"{len(rows)} measured sync_error run(s) of rig {ctx.rig_id} against {p.controller} predicted at each run's "
+                "configuration with the default and the tuned gains." + (f" Not compared: {'; '.join(skipped)}." if skipped else ""))
+    return MeasuredComparison(rows=rows, skipped=skipped, note=note)
+
+
 def run(ctx: JobContext) -> JobOutput:
     p: ControllerTuneParams = ctx.params
     model = build_design_model(ctx, p.design_model)
@@ -452,6 +538,9 @@ def run(ctx: JobContext) -> JobOutput:
                        progress=lambda done, budget, message: ctx.progress(min(done / budget, 0.99), message))
         except TuneError as exc:
             raise JobInputError(str(exc)) from None
+    if ctx.datasets:
+        ctx.progress(0.99, f"predicting {len(ctx.datasets)} measured run(s)")
+    measured = compare_measured(ctx, problem, res, traj)
     default = res.default.gains
     evaluated = (res.default,) + res.evaluations  # the default gains are an evaluated set too (index 0)
     fronts = _fronts(evaluated)
@@ -475,7 +564,8 @@ def run(ctx: JobContext) -> JobOutput:
                                    "feasibility rule)", seed=p.seed, popsize=p.popsize, maxiter=p.maxiter,
                             generations=res.generations, gain_sets=n_sets, runs=n_sets * len(configs) * (1 + len(variants)),
                             converged=res.converged,
-                            message=res.message))
+                            message=res.message),
+        measured=measured)
     worst = res.tuned.objective
     return JobOutput(result=result, message=(f"worst {p.objective} {worst * 1e6:.3g} µm (default {res.default.objective * 1e6:.3g} µm)"
                                              + ("" if res.tuned.feasible else "; no feasible gain set found")))
@@ -501,7 +591,9 @@ register(JobKind(
     description="Differential evolution over a controller's gains: the worst-case (over an X_g x Z_g envelope) maximum "
                 "synchronous error minimised, tracking no worse than the default gains, the drives within their current "
                 "limit, the linearised loop stable with a margin and an SMC inside its boundary layer; on a design model "
-                "from a rig revision, a friction_fit and a mass_identify. Gains: " + sim.gain_help(),
+                "from a rig revision, a friction_fit and a mass_identify; the rig's measured sync_error runs (all of them "
+                "when no dataset is named) against the predictions at their configurations. Gains: " + sim.gain_help(),
     params=ControllerTuneParams, result=ControllerTuneResult, run=run, views=("controller_tune",), needs_rig=True,
+    input_kinds=("sync_error",), max_datasets=20, measured_inputs=True, rig_measurements=("sync_error",),
     job_inputs="identification_job_ids", rig_revisions="design_revisions", cost=_cost, prepare=sim.loop_ready,
 ))

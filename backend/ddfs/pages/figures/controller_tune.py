@@ -1,7 +1,8 @@
 """``controller_tune`` views, the answer first: the Pareto front of the evaluated gain sets
 (worst-case synchronous error against tracking error, and against RMS current) with the default
 and the tuned gains marked, and per configuration the synchronous error with the default and the
-tuned gains; then the default-versus-tuned table, the tuned gains with their units, the gain export
+tuned gains, and the rig's measured sync_error runs against the errors predicted at their
+configurations; then the default-versus-tuned table, the measured-against-predicted table, the tuned gains with their units, the gain export
 (its CSV is the drive engineer's parameter list, docs/controller-tuning.md), the constraints active
 per configuration, the sensitivity of the objective to each gain and the design model's provenance.
 
@@ -13,7 +14,7 @@ from __future__ import annotations
 from ddfs.jobs.kinds.controller_tune import ConfigMetrics, ControllerTuneResult
 from ddfs.pages.figures.numbers import significant
 from ddfs.pages.figures.spec import Action, Column, Figure, Link, Table, ViewJob, Views, axis, colour, figure
-from ddfs.pages.figures.units import MM, UM
+from ddfs.pages.figures.units import MM, PERCENT, UM
 
 #: Parameters of the tuning job that a simulate or controller_compare job takes as they are (the plant,
 #: its options and error sources, the sampling).
@@ -68,6 +69,43 @@ def bars(r: ControllerTuneResult) -> Figure:
     return figure("configurations", "Per configuration: maximum synchronous error with the default and the tuned gains",
                   traces, x=axis("configuration"), y=axis("maximum error", UM.unit), barmode="group",
                   note="Tracking errors (the worse axis) are in the legend; click to show them.")
+
+
+def _measured_label(row) -> str:
+    return f"dataset {row.dataset_id}: " + _config_label(row.X_g, row.Z_g)
+
+
+def measured_figure(r: ControllerTuneResult) -> Figure | None:
+    """Per measured sync_error run: its max synchronous error and the ones predicted there."""
+    if r.measured is None or not r.measured.rows:
+        return None
+    rows = r.measured.rows
+    labels = [_measured_label(m) for m in rows]
+    traces = [{"type": "bar", "name": name, "x": labels, "y": UM([getattr(m, key) for m in rows]), "marker": {"color": colour(tone)}}
+              for key, name, tone in (("measured_sync_max", "measured", "measured"),
+                                      ("default_sync_max", "predicted, default gains", "neutral"),
+                                      ("tuned_sync_max", "predicted, tuned gains", "model"))]
+    return figure("measured", f"Measured against predicted: max synchronous error of the rig's {len(rows)} measured sync_error run(s)",
+                  traces, x=axis("measured run"), y=axis("maximum synchronous error", UM.unit), barmode="group",
+                  note=f"Predicted with {r.controller} at each run's configuration on its reference; the table below names the "
+                       "controller each run was measured with.")
+
+
+def measured_table(r: ControllerTuneResult) -> Table | None:
+    if r.measured is None or not r.measured.rows:
+        return None
+    rows = [{"dataset": m.dataset_id, "config": _config_label(m.X_g, m.Z_g) + (" (Z_g the rig's)" if m.Z_g_assumed else ""),
+             "controller": m.measured_controller or "not said", "measured": UM(m.measured_sync_max),
+             "default": UM(m.default_sync_max), "error": PERCENT(m.default_error), "tuned": UM(m.tuned_sync_max),
+             "trajectory": m.trajectory} for m in r.measured.rows]
+    return Table(id="measured_vs_predicted", title="Measured against predicted, per measured sync_error run", rows=rows, columns=[
+        Column(key="dataset", label="Dataset"), Column(key="config", label="Configuration"),
+        Column(key="controller", label="Measured with"),
+        Column(key="measured", label="Max sync error, measured", unit=UM.unit, digits=4),
+        Column(key="default", label=f"Predicted, {r.controller} default gains", unit=UM.unit, digits=4),
+        Column(key="error", label="Default prediction vs measured", unit=PERCENT.unit, digits=3),
+        Column(key="tuned", label=f"Predicted, {r.controller} tuned gains", unit=UM.unit, digits=4),
+        Column(key="trajectory", label="Reference simulated")], note=r.measured.note)
 
 
 def comparison(r: ControllerTuneResult) -> Table:
@@ -126,7 +164,7 @@ def constraints(r: ControllerTuneResult) -> Table:
             m: ConfigMetrics = getattr(c, side)
             rows.append({"config": _config_label(c.X_g, c.Z_g, c.variant), "gains": side, "decay": m.decay_rate, "sliding": m.sliding_ratio,
                          "current": m.current_peak, "rms": m.current_rms,
-                         "active": ", ".join(f"{k} (+{significant(100 * v, 3)} %)" if v is not None else k
+                         "active": ", ".join(f"{k} (+{significant(PERCENT(v), 3)} %)" if v is not None else k
                                              for k, v in m.violations.items()) or "none"})
     return Table(id="constraints", title="Constraints per configuration", rows=rows, collapsed=True, columns=[
         Column(key="config", label="Configuration"), Column(key="gains", label="Gains"),
@@ -139,7 +177,7 @@ def constraints(r: ControllerTuneResult) -> Table:
 def sensitivity(r: ControllerTuneResult) -> Table:
     rows = [{"gain": s.gain, "value": s.value, "unit": s.unit or "–", "minus": UM(s.objective_minus), "plus": UM(s.objective_plus),
              "derivative": UM(s.derivative), "feasible": "yes" if s.feasible else "no (a constraint binds)"} for s in r.sensitivity]
-    step = significant(100 * r.sensitivity[0].step, 3) if r.sensitivity else "–"
+    step = significant(PERCENT(r.sensitivity[0].step), 3) if r.sensitivity else "–"
     return Table(id="sensitivity", title="Sensitivity of the objective to each gain at the optimum", rows=rows, collapsed=True, columns=[
         Column(key="gain", label="Gain"), Column(key="value", label="Tuned value", digits=6), Column(key="unit", label="Unit"),
         Column(key="minus", label=f"Objective at g e^-{step} %", unit=UM.unit, digits=4),
@@ -206,6 +244,9 @@ def actions(job: ViewJob, r: ControllerTuneResult) -> list[Action]:
 def build(job: ViewJob) -> Views:
     r: ControllerTuneResult = job.result
     notes = [] if r.tuned_worst.feasible else ["No gain set met every constraint: the tuned gains are the least infeasible found."]
-    return Views(figures=[pareto(r, "tracking_max"), bars(r), pareto(r, "current_rms")],
-                 tables=[comparison(r), gains(r), export(r), constraints(r), sensitivity(r), design_model(r)],
+    if r.measured is not None and not r.measured.rows:
+        notes.append(r.measured.note)
+    figures = [pareto(r, "tracking_max"), bars(r), measured_figure(r), pareto(r, "current_rms")]
+    tables = [comparison(r), measured_table(r), gains(r), export(r), constraints(r), sensitivity(r), design_model(r)]
+    return Views(figures=[f for f in figures if f is not None], tables=[t for t in tables if t is not None],
                  notes=notes + [closing_note(r)], actions=actions(job, r))

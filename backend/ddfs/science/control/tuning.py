@@ -1,4 +1,4 @@
-"""Gains tuned over an envelope of configurations (issue 28): differential evolution on closed-loop runs.
+"""Gains tuned over an envelope of configurations: differential evolution on closed-loop runs.
 
 A gain set is judged by closed-loop runs of one trajectory at every configuration (X_g, Z_g) of
 an envelope, the plant and the design model both at that configuration (CCSMC's M, K and F of
