@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from ddfs.ingest import KINDS
+from tests.tolerances import ROUND_OFF_RTOL
 
 pytestmark = pytest.mark.browser
 
@@ -100,7 +101,7 @@ def test_a_long_record_is_drawn_to_its_last_sample_and_a_zoom_refetches_the_rang
                  '{"inputs": ["u1"], "outputs": ["y1"]}')
     page.goto(f"/datasets/{ds['id']}")
     drawn = traces_of(page, "time")
-    assert [tr["x"][-1] for tr in drawn] == [pytest.approx(t[-1], abs=1e-12)] * 2
+    assert [tr["x"][-1] for tr in drawn] == [pytest.approx(t[-1], rel=ROUND_OFF_RTOL, abs=0)] * 2
     assert all(len(tr["x"]) <= 1400 for tr in drawn)
     assert "min/max-decimated" in page.inner_text(f"{fig('time')} + p")
     with page.expect_response(lambda r: "/figures?" in r.url and "x_min=" in r.url) as got:
@@ -129,9 +130,12 @@ def test_a_sync_error_run_draws_the_errors_in_micrometres(page, server):
     drawn = traces_of(page, "time")
     expected = {"sync_error": (y2 - y1) * 1e6, "tracking_error_y1": (y1 - ref) * 1e6, "tracking_error_y2": (y2 - ref) * 1e6}
     assert [tr["name"] for tr in drawn] == list(expected)
-    for tr in drawn:  # the envelope of each derived error, exactly, in um
-        assert max(tr["y"]) == pytest.approx(expected[tr["name"]].max(), rel=1e-9)
-        assert min(tr["y"]) == pytest.approx(expected[tr["name"]].min(), rel=1e-9)
+    # the envelope of each derived error, exactly, in um: a difference of positions 1e4 times larger,
+    # to the rounding of those positions (a few ulp of the largest, in um)
+    cancel = 4 * np.finfo(float).eps * 1e6 * np.abs(np.concatenate([y1, y2, ref])).max()
+    for tr in drawn:
+        assert max(tr["y"]) == pytest.approx(expected[tr["name"]].max(), rel=0, abs=cancel)
+        assert min(tr["y"]) == pytest.approx(expected[tr["name"]].min(), rel=0, abs=cancel)
     assert "y2 - y1" in page.inner_text(f"{fig('time')} + p")
     # the stored positions stay one click away
     assert page.locator('[data-picker="time"] input').evaluate_all("(els) => els.map((e) => e.value)") == [
@@ -149,7 +153,8 @@ def test_a_pitch_error_run_draws_theta_against_position_too(page, server):
     scatter = traces_of(page, "position")
     assert titles(page, "position", "g-x") == ["position (m)"] and titles(page, "position", "g-y") == ["theta_gx (µrad)"]
     x, y = np.array(scatter[0]["x"]), np.array(scatter[0]["y"])
-    np.testing.assert_allclose(y, 5 * np.sin(2 * np.pi * x / 0.1), atol=1e-9)  # true (position, theta) pairs
+    # true (position, theta) pairs: theta in urad (5 urad amplitude) from the same stored position
+    np.testing.assert_allclose(y, 5 * np.sin(2 * np.pi * x / 0.1), rtol=0, atol=ROUND_OFF_RTOL * 5)
 
 
 def _mimo_frf_csv(n_lines: int, outputs: int, inputs: int) -> bytes:
@@ -181,7 +186,8 @@ def test_the_frf_viewer_picks_traces_keeps_the_legend_outside_and_every_line(pag
     # the magnitude is the server's 20 log10 |H| of the stored pair
     f = np.linspace(1.0, 500.0, n_lines)
     w, wn = 2 * np.pi * f, 2 * np.pi * 40
-    np.testing.assert_allclose(magnitudes[0]["y"], 20 * np.log10(np.abs(-(w**2) / (wn**2 - w**2 + 2j * 0.02 * wn * w))), atol=1e-6)
+    expected_db = 20 * np.log10(np.abs(-(w**2) / (wn**2 - w**2 + 2j * 0.02 * wn * w)))
+    np.testing.assert_allclose(magnitudes[0]["y"], expected_db, rtol=0, atol=ROUND_OFF_RTOL * np.abs(expected_db).max())
     # The legend sits right of the plotting area, not over the magnitude panel.
     assert page.evaluate("""(s) => { const gd = document.querySelector(s), z = gd._fullLayout._size;
         return gd.querySelector('.legend').getBoundingClientRect().left - gd.getBoundingClientRect().left >= z.l + z.w - 1; }""", fig("frf-1"))

@@ -124,8 +124,8 @@ def test_settings_saved_as_a_recipe_read_the_next_file_of_the_export(page, serve
     ds = http.get(f"{server}/api/v1/datasets/{item.get_attribute('data-dataset-id')}").json()
     assert ds["import_settings"]["recipe"]["name"] == "Logger 12"
     stored = _stored_values(server, str(ds["id"]), ["force", "disp_y1"])
-    np.testing.assert_allclose(stored["force"], [(t % 7) * 0.5e3 for t in range(40)], rtol=1e-15)
-    np.testing.assert_allclose(stored["disp_y1"], [(5 + t % 3) * 1e-3 for t in range(40)], rtol=1e-15)
+    np.testing.assert_allclose(stored["force"], [(t % 7) * 0.5e3 for t in range(40)], rtol=UNIT_SCALING_RTOL, atol=0)
+    np.testing.assert_allclose(stored["disp_y1"], [(5 + t % 3) * 1e-3 for t in range(40)], rtol=UNIT_SCALING_RTOL, atol=0)
 
 
 REAL_EXPORTS = ["friction/test_data_1.csv", "friction/test_data_2.txt", "beam-frf/meas_point_1.txt",
