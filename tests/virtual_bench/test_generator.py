@@ -115,7 +115,7 @@ def test_pitch_grows_with_the_height_of_the_centre_of_gravity():
     p = paper_preset()
     peaks = [pitch_error_run(p, np.random.default_rng(6), Z_g=z, angle_noise_rad=0.0).truth["theta_gx_per_acceleration"]
              for z in (0.0, 0.15, 0.3)]
-    assert abs(peaks[0]) < 1e-12 and abs(peaks[1]) < abs(peaks[2])
+    assert peaks[0] == 0.0 and abs(peaks[1]) < abs(peaks[2])  # no pitch coupling at Z_g = 0, exactly
 
 
 def test_sync_error_run_is_stable_and_tracks():
