@@ -13,6 +13,7 @@ import pytest
 
 from ddfs.jobs.runner import execute_job
 from ddfs.science.virtual_bench import accel_run, friction_plateau_run, sync_error_run
+from tests.tolerances import ROUND_OFF_RTOL
 from tests.jobs.test_simulation_kinds import _rig, _run, _submit, _upload_record, _views
 
 SMALL = {"duration_s": 0.4, "X_g_values": [0.0, 0.4], "Z_g_values": [0.3], "tuned_gains": ["lambda", "phi"],
@@ -127,7 +128,8 @@ def test_the_rigs_measured_sync_error_runs_against_the_predictions_at_their_conf
     assert "measured" not in [f["id"] for f in views["figures"]]
     assert any("No measured sync_error run" in n for n in views["notes"])
 
-    records = [sync_error_run(truth, np.random.default_rng(k), X_g=x, Z_g=0.3, duration_s=0.4, controller="ccsmc")
+    # at the rig's Z_g, which sync_compare (below) keeps
+    records = [sync_error_run(truth, np.random.default_rng(k), X_g=x, duration_s=0.4, controller="ccsmc")
                for k, x in enumerate((0.0, 0.4))]
     ids = [_upload_record(client, rig["id"], rec, tmp_path) for rec in records]
     refused = _submit(client, "controller_tune", rig["id"], SMALL, dataset_ids=[derived])
@@ -136,13 +138,18 @@ def test_the_rigs_measured_sync_error_runs_against_the_predictions_at_their_conf
     assert job["dataset_ids"] == ids
     r = job["result"]
     rows = r["measured"]["rows"]
-    assert [(m["dataset_id"], m["X_g"], m["Z_g"]) for m in rows] == [(ids[0], 0.0, 0.3), (ids[1], 0.4, 0.3)]
+    assert [(m["dataset_id"], m["X_g"], m["Z_g"]) for m in rows] == [(ids[0], 0.0, truth.Z_g), (ids[1], 0.4, truth.Z_g)]
     for m, rec in zip(rows, records):
         assert m["measured_sync_max"] == float(np.max(np.abs(rec.measurement["y2"] - rec.measurement["y1"])))
         assert m["measured_controller"] == "ccsmc" and m["trajectory"] == "the run's own reference (y1_ref, y2_ref)"
         assert not m["trajectory_assumed"] and not m["Z_g_assumed"]
         assert m["default_sync_max"] > 0 and m["tuned_sync_max"] > 0
         assert m["default_error"] == abs(m["default_sync_max"] - m["measured_sync_max"]) / m["measured_sync_max"]
+    # the default gains' prediction is sync_compare's 5-DOF one of the same run (its reference, the gains, the plant)
+    compared = _run(client, db, "sync_compare", rig["id"], {}, dataset_ids=ids)["result"]["rows"]
+    paper = {c["dataset_id"]: c["paper"] for c in compared if c["statistic"] == "max"}
+    for m in rows:
+        assert m["default_sync_max"] == pytest.approx(paper[m["dataset_id"]], rel=ROUND_OFF_RTOL, abs=0)
     views = _views(client, job["id"])
     assert [f["id"] for f in views["figures"]][:3] == ["pareto_tracking_max", "configurations", "measured"]
     assert views["figures"][2]["figure"]["layout"]["yaxis"]["title"]["text"] == "maximum synchronous error (µm)"
