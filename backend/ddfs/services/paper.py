@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 
 from ddfs.ingest.csv_writer import rows_csv
+from ddfs.jobs.units import PERCENT
 from ddfs.science.comparison.paper_calibration import Calibration, calibrate
 from ddfs.science.comparison.paper_evidence import nccsmc_damping_evidence, pid_compliance_evidence
 from ddfs.science.comparison.paper_simulated import SIMULATED
@@ -126,7 +127,7 @@ def as_text(rep: PaperReproduction) -> str:
         extra = f"  {'ratio':>8}  {'printed ratio, recomputed':>25}" if simulated else ""
         lines.append(f"  {'row':{width}}  {'column':{cwidth}}  {'printed':>10}  {'DDFS Lab':>10}  {'rel. diff':>9}{extra}  unit")
         for c in t.cells:
-            diff = "-" if c.relative_difference is None else f"{100 * c.relative_difference:+.2f} %"
+            diff = "-" if c.relative_difference is None else f"{PERCENT(c.relative_difference):+.2f} %"
             more = f"  {_num(c.ratio, 3):>8}  {_num(c.recomputed, 4):>25}" if simulated else ""
             lines.append(f"  {c.row:{width}}  {c.column:{cwidth}}  {_num(c.printed):>10}  {_num(c.computed, 6):>10}  {diff:>9}{more}  {c.unit}")
         lines += ["", f"  {t.summary}", ""]
@@ -161,8 +162,8 @@ def prediction_lines(p: dict) -> list[str]:
             lines.append(f"{head}: predicted {_hz(pt['predicted_hz'])} (not measured)")
         else:
             lines.append(f"{head}: measured {_hz(pt['measured_hz'])}, predicted {_hz(pt['predicted_hz'])} "
-                         f"(error {100 * pt['prediction_error']:.1f} %), the paper's model {_hz(pt['paper_model_hz'])} "
-                         f"(error {100 * pt['paper_model_error']:.1f} %)")
+                         f"(error {PERCENT(pt['prediction_error']):.1f} %), the paper's model {_hz(pt['paper_model_hz'])} "
+                         f"(error {PERCENT(pt['paper_model_error']):.1f} %)")
     for u in p["undetermined"]:
         value = "" if u["value"] is None else f" = {u['value']:.4g} {u['unit']}".rstrip()
         lines.append(f"  undetermined by Z_g = 0: {u['parameter']}{value}: {u['how']}")
@@ -171,7 +172,7 @@ def prediction_lines(p: dict) -> list[str]:
         f"{m} {p['j_gx_elasticity'][m]:+.3f}" for m in measured_modes))
     for alt in p["j_gx_span"]:
         lines.append(f"    J_gx {alt['label']} = {alt['J_gx']:.4g} kg m^2 (k_bz = {alt['k_bz']:.4g} N/m, Z_g = 0 still matched to "
-                     f"{100 * alt['zg0_max_error']:.1g} %): " + ", ".join(f"{m} {_hz(alt['predicted_hz'][m])}" for m in measured_modes))
+                     f"{PERCENT(alt['zg0_max_error']):.1g} %): " + ", ".join(f"{m} {_hz(alt['predicted_hz'][m])}" for m in measured_modes))
     if p.get("implied_J_gx") is not None:
         lines.append(f"  the measured rise of the sum of f^2 from 0 to 300 mm implies J_gx = {p['implied_J_gx']:.4g} kg m^2 with "
                      "these screws (identity of eq. 15: the sum of omega^2 rises by Z_g^2 (k_e1 + k_e2) / J_gx)")
@@ -181,6 +182,6 @@ def prediction_lines(p: dict) -> list[str]:
         ratio = "-" if alt["product_ratio"] is None else f"{alt['product_ratio']:.3f}"
         implied = "-" if alt["implied_J_gx"] is None else f"{alt['implied_J_gx']:.3g} kg m^2"
         lines.append(f"    {'[chosen] ' if alt['chosen'] else ''}{ids}: product ratio {ratio}, implied J_gx {implied}; "
-                     "300 mm: " + ", ".join(f"{m} {_hz(alt['predicted_hz'][m])} ({100 * e:.1f} %)" for m, e in alt["errors"].items()))
+                     "300 mm: " + ", ".join(f"{m} {_hz(alt['predicted_hz'][m])} ({PERCENT(e):.1f} %)" for m, e in alt["errors"].items()))
     lines.append("")
     return lines

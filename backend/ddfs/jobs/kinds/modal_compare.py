@@ -32,6 +32,7 @@ from ddfs.jobs.kinds import modal_extract as extract_job
 from ddfs.jobs.kinds.model_update import _location, _real_shape
 from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
+from ddfs.jobs.units import PERCENT
 from ddfs.science.comparison import MeasuredConfiguration, MeasuredMode, ModelCase, compare_modes, same_configuration
 from ddfs.science.comparison.modal import DEFAULT_TREND_POINTS, ModalComparison, merge_modes
 from ddfs.science.dynamics import MODELS, frf
@@ -459,13 +460,13 @@ def _message(ctx: JobContext, out: ModalComparison, n_configs: int) -> str:
     if first["max_error"] is None:
         message = head + f"no measured mode paired ({first['unpaired']} unpaired)"
     else:
-        message = head + f"max error {100 * first['max_error']:.1f} %, mean {100 * first['mean_error']:.1f} %"
+        message = head + f"max error {PERCENT(first['max_error']):.1f} %, mean {PERCENT(first['mean_error']):.1f} %"
         if first["unpaired"]:
             message += f", {first['unpaired']} unpaired"
     if out.prediction is not None:
         held = next((s for s in out.prediction.summary if s["stage"] == "after" and s["fitted"] is False), None)
         if held and held["max_error"] is not None:
-            message += f"; held-out after updating: max {100 * held['max_error']:.1f} %"
+            message += f"; held-out after updating: max {PERCENT(held['max_error']):.1f} %"
     return message
 
 

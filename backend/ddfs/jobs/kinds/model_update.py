@@ -12,6 +12,7 @@ from ddfs.jobs.context import JobContext, JobInputError, JobOutput
 from ddfs.jobs.kinds.modal_extract import measured_modes
 from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
+from ddfs.jobs.units import PERCENT
 from ddfs.science.identification.updating import FITTABLE, Target, TargetMode, update_model
 
 
@@ -186,7 +187,7 @@ def run(ctx: JobContext) -> JobOutput:
     result = res.to_dict()
     result["targets"] = [{"label": t.label, "Z_g": t.Z_g, "X_g": t.X_g, "frequencies_hz": [mo.frequency_hz for mo in t.modes]} for t in targets]
     worst = max((abs(r["relative_error"]) for r in res.after if r.get("relative_error") is not None), default=0.0)
-    return JobOutput(result=result, message=f"largest error after updating {100 * worst:.2f} %")
+    return JobOutput(result=result, message=f"largest error after updating {PERCENT(worst):.2f} %")
 
 
 register(JobKind(

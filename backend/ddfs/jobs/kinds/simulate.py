@@ -14,6 +14,7 @@ from ddfs.jobs.context import JobContext, JobInputError, JobOutput, NewDataset
 from ddfs.jobs.kinds import _simulation as sim
 from ddfs.jobs.registry import JobKind, register
 from ddfs.jobs.results import Result, unit
+from ddfs.jobs.units import UM
 from ddfs.science import control
 from ddfs.science.measurement import Measurement
 
@@ -82,7 +83,7 @@ def run(ctx: JobContext) -> JobOutput:
     out = NewDataset(kind="sync_error", name=f"simulated {p.controller} X_g={plant_rig.X_g:g} Z_g={plant_rig.Z_g:g}",
                      measurement=m, meta=meta, source_ids=tuple(d.id for d in ctx.datasets), tags=("simulated",),
                      filename=f"simulate-job-{ctx.job_id}.csv")
-    return JobOutput(result=result, datasets=(out,), message=f"sync max {res.metrics()['sync_max'] * 1e6:.2f} µm")
+    return JobOutput(result=result, datasets=(out,), message=f"sync max {UM(res.metrics()['sync_max']):.2f} {UM.unit}")
 
 
 register(JobKind(
