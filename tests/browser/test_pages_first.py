@@ -223,6 +223,11 @@ def test_fit_on_all_sends_all_nine_configurations(page, demo):
     job_id = int(section.locator(".status a").first.get_attribute("href").rsplit("/", 1)[1])
     stored = http.get(f"{demo['url']}/api/v1/jobs/{job_id}").json()
     assert {(c["Z_g"], c["X_g"]) for c in stored["params"]["fit_on"]} == fit_on
+    # ... and the update runs on all nine: a calibration on the whole campaign, nothing held out
+    done = wait_job(demo["url"], job_id)
+    summary = done["result"]["prediction"]["summary"]
+    assert summary and all(s["fitted"] for s in summary), summary
+    assert "none held out" in done["message"], done["message"]
 
 
 #: a trapezoid move (a union's other member), a noise level (a nested object) and, for simulate,

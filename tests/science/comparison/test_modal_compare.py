@@ -107,12 +107,23 @@ def test_held_out_prediction_is_near_zero_for_the_true_structure():
         assert pred.parameters[name] == pytest.approx(getattr(TRUTH, name), rel=COMPARE_UPDATED_STIFFNESS_RTOL)
 
 
-def test_held_out_prediction_rejects_unknown_or_complete_fit_sets():
+def test_held_out_prediction_rejects_unknown_fit_sets():
     configs = campaign(TRUTH, shapes=False)[:2]
     with pytest.raises(ValueError, match="not among the measured"):
         predict_held_out(ModelCase(TRUTH), configs, [(0.07, 0.0)])
-    with pytest.raises(ValueError, match="nothing is left to predict"):
-        predict_held_out(ModelCase(TRUTH), configs, [c.key for c in configs])
+    with pytest.raises(ValueError, match="at least one measured"):
+        predict_held_out(ModelCase(TRUTH), configs, [])
+
+
+def test_fitting_on_every_configuration_is_a_calibration_with_nothing_held_out():
+    configs = campaign(TRUTH, shapes=False)[:2]
+    pred = predict_held_out(ModelCase(PERTURBED, "paper", 1), configs, [c.key for c in configs], n_starts=2,
+                            rng=np.random.default_rng(1))
+    assert {s["fitted"] for s in pred.summary} == {True}
+    assert all(r.fitted for r in pred.rows) and len(pred.fit_on) == len(configs)
+    after = next(s for s in pred.summary if s["stage"] == "after")
+    before = next(s for s in pred.summary if s["stage"] == "before")
+    assert after["max_error"] < before["max_error"]  # the update fitted the perturbed model towards the truth
 
 
 def test_trend_curves_follow_the_tracked_sweep_and_carry_the_measured_points():

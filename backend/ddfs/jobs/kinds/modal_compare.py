@@ -465,7 +465,9 @@ def _message(ctx: JobContext, out: ModalComparison, n_configs: int) -> str:
             message += f", {first['unpaired']} unpaired"
     if out.prediction is not None:
         held = next((s for s in out.prediction.summary if s["stage"] == "after" and s["fitted"] is False), None)
-        if held and held["max_error"] is not None:
+        if held is None:
+            message += "; updated on every configuration, none held out"
+        elif held["max_error"] is not None:
             message += f"; held-out after updating: max {PERCENT(held['max_error']):.1f} %"
     return message
 

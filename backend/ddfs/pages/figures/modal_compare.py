@@ -260,7 +260,9 @@ def _prediction(r: ModalCompareResult) -> tuple[list[Table], list[Figure]]:
         rows=[{"stage": "updated" if s.stage == "after" else "before updating", "set": "fitted" if s.fitted else "held out",
                "n": s.n, "max": PERCENT(s.max_error), "mean": PERCENT(s.mean_error)}
               for s in sorted(pred.summary, key=lambda s: (s.stage != "before", not s.fitted))],
-        note=f"Updated on {fit_on}; the held-out rows are predictions.")
+        note=(f"Updated on {fit_on}; the held-out rows are predictions." if any(not s.fitted for s in pred.summary) else
+              f"Updated on every measured configuration ({fit_on}): none is held out, so every row is the fit's "
+              "residual, not a prediction."))
     params = Table(id="prediction_parameters", title="Updated parameters", columns=[
         Column(key="parameter", label="Parameter"), Column(key="initial", label="Start", digits=5),
         Column(key="fitted", label="Updated", digits=5), Column(key="change", label="Change", unit=PERCENT.unit, digits=3)],

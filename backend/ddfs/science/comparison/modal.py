@@ -447,8 +447,9 @@ def predict_held_out(case: ModelCase, configs: Sequence[MeasuredConfiguration], 
         The starting model (``model`` must be ``"paper"``: updating works on the 5-DOF model).
     configs : sequence of MeasuredConfiguration
     fit_on : sequence of (Z_g, X_g)
-        Configurations to fit on, m; each must be one of ``configs`` and at least one of
-        ``configs`` must be left out.
+        Configurations to fit on, m; each must be one of ``configs``. Naming every one of
+        ``configs`` is a calibration on the whole campaign: there is then nothing held out, and
+        the rows are the fit's residuals, not predictions (the summary has no held-out group).
     parameters, bounds, n_starts, rng
         Passed to ``update_model`` (which pairs without a MAC floor).
     mac_floor : float or None
@@ -461,7 +462,7 @@ def predict_held_out(case: ModelCase, configs: Sequence[MeasuredConfiguration], 
     Raises
     ------
     ValueError
-        A ``fit_on`` configuration that is not measured, or nothing left to predict.
+        A ``fit_on`` configuration that is not measured, or none of ``configs`` named.
     """
     if case.model != "paper":
         raise InvalidInput(f"held-out prediction updates the 5-DOF 'paper' model, got model {case.model!r}")
@@ -471,8 +472,6 @@ def predict_held_out(case: ModelCase, configs: Sequence[MeasuredConfiguration], 
             raise InvalidInput(f"fit_on configuration Z_g={f[0]!r} m, X_g={f[1]!r} m is not among the measured "
                              f"configurations {[{'Z_g': z, 'X_g': x} for z, x in keys]}")
     is_fit = [any(same_configuration(tuple(map(float, f)), k) for f in fit_on) for k in keys]
-    if all(is_fit):
-        raise InvalidInput("fit_on names every measured configuration: nothing is left to predict")
     if not any(is_fit):
         raise InvalidInput("fit_on must name at least one measured configuration")
     fit_cfgs = [c for c, f in zip(configs, is_fit) if f]
