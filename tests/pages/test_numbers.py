@@ -15,6 +15,7 @@ from ddfs.pages.figures.numbers import cell, interval, percent, scaled, signific
 from ddfs.pages.figures.spec import FOLD_AFTER, SUMMARY_ROWS, Column, Table
 from ddfs.pages.figures.units import DEG, MM, PERCENT, UM, decibels, phase_deg
 from ddfs.pages.report import table_csv, table_html
+from tests.tolerances import ROUND_OFF_RTOL, UNIT_SCALING_RTOL
 
 
 @pytest.mark.parametrize("value, u, text", [
@@ -44,7 +45,7 @@ def test_interval_percent_and_cell():
     assert interval(29.949, 30.297, uncertainty=0.0856) == "[29.95, 30.30]"
     assert interval(-1.9762, 1.9762, uncertainty=0.974) == "[-2.0, 2.0]"
     assert interval(None, 1.0) == "–"
-    assert percent(0.0638) == {"value": pytest.approx(6.38), "text": "6.38"}
+    assert percent(0.0638) == {"value": pytest.approx(6.38, rel=UNIT_SCALING_RTOL), "text": "6.38"}
     assert percent(1.76e-7)["text"] == "< 0.01" and percent(None) is None
     assert cell(1.0 / 3.0) == {"value": 1.0 / 3.0, "text": "0.3333"}
 
@@ -80,11 +81,11 @@ def test_a_table_sends_every_number_as_the_text_the_page_shows():
 
 
 def test_units_scale_in_one_place_and_decibels_leave_a_gap_at_zero():
-    assert MM(0.15) == pytest.approx(150.0) and MM.unit == "mm" and UM.unit == "µm" and PERCENT(0.25) == pytest.approx(25.0)
-    assert MM([0.1, None]) == [pytest.approx(100.0), None] and MM(None) is None
-    assert DEG(np.pi) == pytest.approx(180.0)
+    assert MM(0.15) == pytest.approx(150.0, rel=UNIT_SCALING_RTOL) and MM.unit == "mm" and UM.unit == "µm" and PERCENT(0.25) == pytest.approx(25.0, rel=UNIT_SCALING_RTOL)
+    assert MM([0.1, None]) == [pytest.approx(100.0, rel=UNIT_SCALING_RTOL), None] and MM(None) is None
+    assert DEG(np.pi) == pytest.approx(180.0, rel=UNIT_SCALING_RTOL)
     assert scaled(0.15, MM) == "150 mm" and scaled(2.5e-6, UM) == "2.5 µm"
     h = np.array([1.0, 10.0j, 0.0, 1e-3])
     db = decibels(h)
-    assert db[:2].tolist() == [0.0, 20.0] and np.isnan(db[2]) and db[3] == pytest.approx(-60.0)
+    assert db[:2].tolist() == [0.0, 20.0] and np.isnan(db[2]) and db[3] == pytest.approx(-60.0, rel=ROUND_OFF_RTOL)
     assert phase_deg(np.array([1j, -1.0])).tolist() == [90.0, 180.0]
