@@ -30,6 +30,7 @@ def test_a_tuning_on_the_identified_design_model_with_its_page_and_export(client
     params = {**SMALL, "design_model": {"rig_revision": rig["revision"], "friction_fit_job_id": ff["id"],
                                         "mass_identify_job_id": mi["id"], "plant": "rig"}, "plant_variants": 1}
     job = _run(client, db, "controller_tune", rig["id"], params)
+    plant = _params(client, rig)
     r = job["result"]
     # provenance of every number of the design model
     by = {v["parameter"]: v for v in r["design_model"]["values"]}
@@ -38,7 +39,7 @@ def test_a_tuning_on_the_identified_design_model_with_its_page_and_export(client
     assert by["friction.y1.F_C"]["stderr"] == ff["result"]["axes"]["y1"]["stderr"]["F_C"]
     assert by["m_y1"]["source"].startswith(f"mass_identify job {mi['id']}") and by["m_y1"]["unit"] == "kg"
     share = mi["result"]["stage_share"]["m_y1"]
-    assert by["m_y1"]["value"] == pytest.approx(mi["result"]["m_y1"] - share - mi["result"]["reflected_drive_mass"]["m_y1"])
+    assert by["m_y1"]["value"] == pytest.approx(mi["result"]["m_y1"] - share - mi["result"]["reflected_drive_mass"]["m_y1"], rel=ROUND_OFF_RTOL)
     assert by["k_e1"]["source"] == f"rig {rig['id']} revision {rig['revision']}"
     # the tuning: two configurations, the gains searched with their units
     # the two configurations on the plant and on one variant drawn from the identified values' standard errors
@@ -46,9 +47,10 @@ def test_a_tuning_on_the_identified_design_model_with_its_page_and_export(client
     assert r["configurations"][2]["default"]["sync_max"] != r["configurations"][0]["default"]["sync_max"]
     gains = {g["name"]: g for g in r["gains"]}
     assert gains["lambda"]["tuned"] and gains["lambda"]["unit"] == "1/s" and not gains["kappa"]["tuned"]
-    assert gains["lambda"]["lower"] == pytest.approx(gains["lambda"]["default"] / 4)
+    assert gains["lambda"]["lower"] == pytest.approx(gains["lambda"]["default"] / 4, rel=ROUND_OFF_RTOL)
     assert r["tuned_worst"]["sync_max"] <= r["default_worst"]["sync_max"]
-    assert r["tuned_worst"]["feasible"] and r["constraints"]["current_limit_a"] == pytest.approx(77.686)
+    assert r["tuned_worst"]["feasible"] and r["constraints"]["current_limit_a"] == pytest.approx(
+        10.0 * min(plant.motors["y1"].k_a, plant.motors["y2"].k_a), rel=ROUND_OFF_RTOL)  # Table 2: ±10 V × k_a
     assert r["optimiser"]["seed"] == 4 and r["optimiser"]["runs"] == r["optimiser"]["gain_sets"] * 4
     assert [s["gain"] for s in r["sensitivity"]] == ["lambda", "phi"]
     assert {f["against"] for f in r["pareto"]} == {"tracking_max", "current_rms"}

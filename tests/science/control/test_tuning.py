@@ -14,7 +14,7 @@ from ddfs.science.control.controllers import axis_masses
 from ddfs.science.control.design_model import DesignModelError, design_model
 from ddfs.science.control.studies import fixed_gains
 from ddfs.science.control.tuning import TuneError, TuneProblem, current_limit_of, evaluate, pareto_front, tune
-from tests.tolerances import TUNE_OPTIMUM_RTOL
+from tests.tolerances import ROUND_OFF_RTOL, TUNE_OPTIMUM_RTOL
 
 DT = control.CONTROL_PERIOD_S
 
@@ -50,7 +50,7 @@ def test_the_tuner_finds_the_feed_forward_the_transfer_function_gives(rig, veloc
     res = tune(problem, seed=3, popsize=10, maxiter=30, workers=2)
     assert res.tuned.gains["K_a"] == pytest.approx(optimum, rel=TUNE_OPTIMUM_RTOL)
     assert res.tuned.objective < res.default.objective / 10  # the default K_a = 1 against a 20 % mismatch
-    assert set(res.tuned_names) == {"K_a"} and res.bounds["K_a"] == pytest.approx((0.25, 4.0))
+    assert set(res.tuned_names) == {"K_a"} and res.bounds["K_a"] == pytest.approx((0.25, 4.0), rel=ROUND_OFF_RTOL)  # default 1 ÷ 4 and × 4
 
 
 def _paper_problem(rig, **changes):
@@ -108,7 +108,7 @@ def test_the_pareto_front_keeps_the_points_nothing_beats():
 
 
 def test_the_current_limit_comes_from_table_2(rig):
-    assert current_limit_of(rig) == pytest.approx(10.0 * min(rig.motors["y1"].k_a, rig.motors["y2"].k_a))
+    assert current_limit_of(rig) == pytest.approx(10.0 * min(rig.motors["y1"].k_a, rig.motors["y2"].k_a), rel=ROUND_OFF_RTOL)
 
 
 def test_the_design_model_says_where_every_number_came_from(rig):
