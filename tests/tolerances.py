@@ -52,6 +52,14 @@ MODE_INDICATOR_ABS = 1e-12
 MODAL_MPC_REAL_MIN = 0.99  # proportional damping: real modes
 BEAM_FREQUENCY_RTOL = 0.02  # measured beam vs the nominal 52/142/279/460/687/959 Hz (rounded values)
 BEAM_VS_SDYPY_FREQUENCY_RTOL = 0.001  # issue 4: frequencies agree with sdypy-EMA within 0.1 %
+# The beam's 901 Hz damping refined on windows of +-6 ... 15 lines from three starting poles (0.054-0.2 %)
+# against the one the product reports: measured 0.114-0.119 % against 0.112 % (6 %); a damping the
+# data did not fix would follow the start or the window by tens of percent
+BEAM_901_DAMPING_WINDOW_RTOL = 0.1
+# sdypy-EMA's own LSFD misfit on 891-911 Hz with the product's 901 Hz pole over that with sdypy's:
+# measured 0.19; below this, the data prefer the product's pole by far more than round-off or the
+# pole's last digits move either misfit
+BEAM_901_MISFIT_RATIO_MAX = 0.5
 
 # --- identification: friction and mass -------------------------------------------------
 # Issue 4 accuracy goals on steady-state points with 1 % noise over 0.2 mm/s ... 0.25 m/s.

@@ -331,9 +331,14 @@ def beam_frfs() -> tuple[np.ndarray, np.ndarray]:
 def beam_case() -> FrfCase:
     """The real beam with a truth the product did not compute: sdypy-EMA's LSCF (orders up to 60)
     and its ``select_closest_poles`` at :data:`BEAM_PEAKS_HZ` (the peer's pole nearest each peak). Its damping of the 901 Hz mode (0.054 %) fits the FRFs in that mode's
-    window six times worse than the 0.11 % the product reports (``test_real_records``); the modes'
-    half-power bands (0.05-2 Hz) are at or below the 1 Hz line spacing, so damping is the loosest
-    number here."""
+    window five times worse, by sdypy-EMA's own LSFD, than the 0.11 % the product reports, and is
+    not converged in the peer's order (0.035, 0.054, 0.057, 0.064, 0.074, 0.066, 0.077, 0.081 % at its
+    orders 50, 60, 70, 80, 100, 120, 150, 200); the product's refinement and local rational fits
+    with a sloped background put it at 0.11-0.12 % (window +-4 to 15 lines), a circle fit of the
+    third FRF at 0.08-0.11 % (medians over point pairs), and a 0.054 % mode at these lines and this noise would be read within 10 %
+    (``test_real_records::test_beam_901_hz_damping_is_fixed_by_its_frfs...``,
+    ``bench/beam_901_damping.py``). The modes' half-power bands (0.05-2 Hz) are at or below the
+    1 Hz line spacing, so damping is the loosest number here."""
     import warnings
 
     from sdypy import EMA

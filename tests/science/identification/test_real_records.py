@@ -17,6 +17,8 @@ from ddfs.science.synthesis import ModalModel
 from tests.science.identification import identification_cases as cases
 from tests.science.identification.test_hammer import _record, _rig_like_5dof
 from tests.tolerances import (
+    BEAM_901_DAMPING_WINDOW_RTOL,
+    BEAM_901_MISFIT_RATIO_MAX,
     MODE_INDICATOR_ABS,
     HAMMER_VS_PLAIN_H1_RTOL,
     IDENT_FOUND_FRACTION_MIN,
@@ -217,3 +219,58 @@ def test_short_pre_trigger_offset_leaves_out_the_rising_edge():
     hit = result.hits[0]
     assert hit.force_offset_n == pytest.approx(0.8, rel=ROUND_OFF_RTOL)  # the mean of noise-free samples
     assert _vs_plain_h1(case, result, force_offset_n=0.8) < HAMMER_VS_PLAIN_H1_RTOL
+
+
+def test_beam_901_hz_damping_is_fixed_by_its_frfs_and_sdypy_own_lsfd_prefers_the_products():
+    """The beam's 901 Hz mode (half-power band 1-2 lines at 1 Hz) misses the 30 % damping goal against
+    sdypy-EMA's reading (0.054 % at its order 60; 0.035-0.081 % over its orders 50-200, rising), so is
+    that damping determined by the data? The product's refinement (local LSFD of the mode's window,
+    the other modes held) lands at the same damping from sdypy's pole, from the product's and from
+    0.2 %, on windows of +-6, 10 and 15 lines; and sdypy-EMA's own LSFD on the window fits the FRFs
+    better with the product's pole than with its own (``bench/beam_901_damping.py`` prints the other
+    estimates: circle fit, local rational fits, both LSCFs by order, a synthetic 0.054 % mode)."""
+    import warnings
+
+    from sdypy import EMA
+
+    from ddfs.science.identification.lscf import pole_frequency_damping
+    from ddfs.science.identification.pole_refinement import refine_pole
+
+    f, H = cases.beam_frfs()
+    truth = cases.beam_case().truth
+    r = cases.BEAM_PEAKS_HZ.index(901)
+    ex = extract_modes(f, H, f_min=20.0, f_max=1000.0, frf_kind="accelerance")
+    k = int(np.argmin(np.abs(ex.frequencies_hz - truth.natural_frequencies_hz[r])))
+    f_ours, z_ours = ex.frequencies_hz[k], ex.damping_ratios[k]
+    near = np.abs(ex.frequencies_hz - f_ours) < 60
+    near[k] = False
+    others = pole_from_frequency_damping(ex.frequencies_hz[near], ex.damping_ratios[near])
+    starts = [(truth.natural_frequencies_hz[r], truth.damping_ratios[r]), (f_ours, z_ours), (f_ours, 0.002)]
+    for f0, z0 in starts:
+        for half in (6, 10, 15):
+            window = np.abs(f - f_ours) <= half
+            refined = refine_pole(f[window], H[:, window], complex(pole_from_frequency_damping(f0, z0)), others,
+                                  kind="accelerance", max_damping=0.3)
+            assert refined.refined, refined.note
+            _, zeta = pole_frequency_damping(np.array([refined.pole]))
+            assert zeta[0] == pytest.approx(z_ours, rel=BEAM_901_DAMPING_WINDOW_RTOL), (f0, z0, half)
+
+    peer = EMA.Model(frf=H, freq=f, lower=20, upper=1000, pol_order_high=60, frf_form="accelerance")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        peer.get_poles(show_progress=False)
+        peer.select_closest_poles(list(cases.BEAM_PEAKS_HZ))
+    a, b = (int(v) for v in peer.pole_ind[r])
+    own = peer.all_poles[a][b]
+    band = (peer.freq >= 891) & (peer.freq <= 911)
+
+    def misfit(pole: complex) -> float:
+        peer.all_poles[a][b] = pole if own.imag > 0 else np.conj(pole)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fit, _ = peer.get_constants(whose_poles="own", f_lower=891, f_upper=911)
+        return float(np.sum(np.abs(peer.frf[:, band] - fit[:, band]) ** 2))
+
+    theirs = misfit(complex(own if own.imag > 0 else np.conj(own)))
+    ours = misfit(complex(pole_from_frequency_damping(f_ours, z_ours)))
+    assert ours < BEAM_901_MISFIT_RATIO_MAX * theirs, (ours, theirs)
