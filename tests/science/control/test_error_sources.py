@@ -138,6 +138,19 @@ def test_studies_keep_the_gains_of_the_design_point(rig):
     assert grid.pitch_max[0, 0] == by_hand.metrics()["pitch_max"]
 
 
+def test_a_grid_study_runs_with_sensor_noise_seeded_per_point(rig):
+    """Sensor noise in a grid study (a pitch_study's noise): each point draws from a generator
+    spawned from the seed, so the same seed gives the same grid whatever order the points run in,
+    and the noise changes the result."""
+    noisy = {"sensors": SensorModel(noise_std=(0.0, 0.0, 5e-8, 5e-8, 0.0))}
+    kw = dict(duration_s=0.2, controller="pid", plant_options=noisy, seed=3)
+    serial = pitch_grid(rig, [0.0, 0.1], [0.0], workers=1, **kw)
+    parallel = pitch_grid(rig, [0.0, 0.1], [0.0], workers=2, **kw)
+    assert np.array_equal(serial.pitch_max, parallel.pitch_max) and np.array_equal(serial.sync_max, parallel.sync_max)
+    quiet = pitch_grid(rig, [0.0, 0.1], [0.0], duration_s=0.2, controller="pid", workers=1)
+    assert not np.array_equal(serial.sync_max, quiet.sync_max)
+
+
 def test_error_sources_refuse_bad_values():
     with pytest.raises(ValueError, match="feedback"):
         ErrorSources(feedback="tachometer")

@@ -98,30 +98,34 @@ def pitch_grid(rig: RigParameters, X_g: Sequence[float], Z_g: Sequence[float], *
                acceleration: float = 1.0, distance_m: float = 0.2, duration_s: float | None = None,
                controller: str = "pid", gains: Mapping | None = None, plant_changes: Mapping | None = None,
                design_changes: Mapping | None = None, model: str = "paper", dt: float = 1e-4, plant_options: Mapping | None = None,
-               errors: ErrorSources | None = None, gains_per_configuration: bool = False,
+               errors: ErrorSources | None = None, gains_per_configuration: bool = False, seed: int | None = None,
                workers: int | None = None, progress: Progress | None = None) -> PitchGrid:
     """Simulate a trapezoidal move (Table 5: 100 mm/s, 1 m/s^2) at every (X_g, Z_g) of the grid.
 
     Plant and design rig both take each grid point's X_g and Z_g; ``plant_changes`` and
     ``design_changes`` (rig fields) then apply to one side only (a model mismatch). Every point
     runs with the same gains (:func:`fixed_gains`) unless ``gains_per_configuration``, which
-    takes each point's own defaults (fractions of that configuration's lowest mode).
+    takes each point's own defaults (fractions of that configuration's lowest mode). ``seed``
+    seeds the sensor noise of ``plant_options["sensors"]``: each grid point draws from its own
+    generator spawned from it, so a point's noise does not depend on the order the points run in.
     """
     xs, zs = np.asarray(X_g, dtype=float), np.asarray(Z_g, dtype=float)
     traj = point_to_point(distance_m=distance_m, v_max=speed, a_max=acceleration, dt=dt, duration_s=duration_s)
     if not gains_per_configuration:
         gains = fixed_gains(controller, rig.with_changes(**design_changes) if design_changes else rig, gains)
 
-    def task(x: float, z: float):
+    def task(x: float, z: float, rng: np.random.Generator):
         nominal = rig.with_changes(X_g=x, Z_g=z)
         plant_rig = nominal.with_changes(**plant_changes) if plant_changes else nominal
         design_rig = nominal.with_changes(**design_changes) if design_changes else nominal
         res = run(plant_rig, controller=controller, design_rig=design_rig, gains=gains,
-                  trajectory=traj, model=model, plant_options=plant_options, errors=errors)
+                  trajectory=traj, model=model, plant_options=plant_options, errors=errors, rng=rng)
         m = res.metrics()
         return m["pitch_max"], m["sync_max"]
 
-    tasks = [lambda x=x, z=z: task(x, z) for x in xs for z in zs]
+    points = [(x, z) for x in xs for z in zs]
+    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(points))]
+    tasks = [lambda x=x, z=z, rng=rng: task(x, z, rng) for (x, z), rng in zip(points, rngs)]
     out = np.array(run_parallel(tasks, workers=workers, progress=progress)).reshape(xs.size, zs.size, 2)
     return PitchGrid(X_g=xs, Z_g=zs, pitch_max=out[..., 0], sync_max=out[..., 1])
 
