@@ -98,7 +98,7 @@ def measured_table(r: ControllerTuneResult) -> Table | None:
              "controller": m.measured_controller or "not said", "measured": UM(m.measured_sync_max),
              "default": UM(m.default_sync_max), "error": PERCENT(m.default_error), "tuned": UM(m.tuned_sync_max),
              "trajectory": m.trajectory} for m in r.measured.rows]
-    return Table(id="measured_vs_predicted", title="Measured against predicted, per measured sync_error run", rows=rows, columns=[
+    return Table(id="measured_vs_predicted", title="Measured against predicted, per measured sync_error run", rows=rows, collapsed=True, columns=[
         Column(key="dataset", label="Dataset"), Column(key="config", label="Configuration"),
         Column(key="controller", label="Measured with"),
         Column(key="measured", label="Max sync error, measured", unit=UM.unit, digits=4),
