@@ -10,8 +10,8 @@ campaign, seconds of compute) into a fresh SQLite store, then one real ``ddfs se
 
 from __future__ import annotations
 
+import json
 import time
-import warnings
 
 import httpx
 import pytest
@@ -132,10 +132,8 @@ def test_a_job_page_of_each_kind_is_at_most_three_screens(page, demo, simulated,
         page.wait_for_selector("#result-card:not([hidden])", timeout=DRAW_TIMEOUT_MS)
         page.wait_for_selector('#job-result[data-state="drawn"]', timeout=DRAW_TIMEOUT_MS)
         heights[kind] = page_height(page)
-    uncovered = sorted(set(kinds) - set(heights))
-    if uncovered:  # a kind the demo and this module do not run (a kind added since)
-        warnings.warn(f"no job of kind(s) {uncovered} to measure the page of")
-    assert {"modal_compare", "simulate", "frf_estimate", "sync_compare", "controller_tune"} <= set(heights)
+    # the demo runs every kind but simulate and controller_tune, which this module runs
+    assert set(heights) == set(kinds), f"no job of kind(s) {sorted(set(kinds) - set(heights))} to measure the page of"
     too_tall = {k: h for k, h in heights.items() if h > MAX_JOB_PX}
     assert not too_tall, f"job pages taller than {MAX_JOB_PX} px before anything is unfolded: {too_tall} (all: {heights})"
 
@@ -230,43 +228,126 @@ def test_fit_on_all_sends_all_nine_configurations(page, demo):
     assert "none held out" in done["message"], done["message"]
 
 
-#: a trapezoid move (a union's other member), a noise level (a nested object) and, for simulate,
-#: a gain set (a name -> value map): field id -> value, as typed into the job form
+def measured(url: str, kind: str) -> dict:
+    """The newest measured (not job-made) dataset of ``kind`` in the demo."""
+    items = http.get(f"{url}/api/v1/datasets", params={"kind": kind, "limit": 500}).json()["items"]
+    return next(d for d in items if d["source_job_id"] is None)
+
+
+def demo_job(url: str, kind: str) -> dict:
+    jobs = http.get(f"{url}/api/v1/jobs", params={"kind": kind, "status": "succeeded", "limit": 500}).json()["items"]
+    return http.get(f"{url}/api/v1/jobs/{next(j for j in jobs if j['kind'] == kind)['id']}").json()
+
+
+class Form:
+    """What one kind's job form gets: ``rows`` (a list or row editor's path -> rows to add, in
+    order), ``fields`` (field id -> value, typed or chosen), ``maps`` (a map's path -> {name:
+    value}), ``datasets`` (the kinds of the measured datasets to pick); ``shown``: a text the
+    preview must show before sending; ``ran_with(params, result)``: the stored job carries it."""
+
+    def __init__(self, fields, ran_with, *, shown, maps=None, rows=None, datasets=()):
+        self.fields, self.ran_with, self.shown = fields, ran_with, shown
+        self.maps, self.rows, self.datasets = maps or {}, rows or {}, datasets
+
+
+#: per kind, one non-default nested parameter at least: a trapezoid move (a union's other member),
+#: a noise level (a nested object), a gain set or a plant override (a name -> value map), the FRF
+#: estimate inside a modal extraction (an object in an object), a target mode (rows in rows), a
+#: friction law (raw JSON), a Stribeck exponent left free (a number-or-word union); the other
+#: fields keep each job small
 TRAPEZOID = {"param-trajectory": "trapezoid", "param-trajectory-distance_m": "0.03", "param-trajectory-dwell_s": "0.05"}
+ONE_CONFIGURATION = {"X_g_values": 1, "Z_g_values": 1}
+ZERO_GRID = {'[aria-label="X_g_values item 1"]': "0", '[aria-label="Z_g_values item 1"]': "0"}
 FORMS = {
-    "simulate": ({"param-controller": "pid", **TRAPEZOID, "param-noise-scale_m": "2e-8"}, {"K_p": "20"},
-                 lambda p, res: (p["trajectory"]["kind"] == "trapezoid" and p["trajectory"]["distance_m"] == 0.03
-                                 and p["noise"]["scale_m"] == 2e-8 and p["gains"] == {"K_p": 20} and res["gains"]["K_p"] == 20)),
-    "controller_compare": ({**TRAPEZOID, "param-trajectory-v_max": "0.05", "param-noise-encoder_m": "1e-8"}, {},
-                           lambda p, res: (p["trajectory"] == {**p["trajectory"], "kind": "trapezoid", "distance_m": 0.03, "v_max": 0.05}
-                                           and p["noise"]["encoder_m"] == 1e-8)),
+    "simulate": Form({"param-controller": "pid", **TRAPEZOID, "param-noise-scale_m": "2e-8"}, maps={"gains": {"K_p": "20"}}, shown='"trapezoid"',
+                     ran_with=lambda p, res: (p["trajectory"]["kind"] == "trapezoid" and p["trajectory"]["distance_m"] == 0.03
+                                              and p["noise"]["scale_m"] == 2e-8 and p["gains"] == {"K_p": 20} and res["gains"]["K_p"] == 20)),
+    "controller_compare": Form({**TRAPEZOID, "param-trajectory-v_max": "0.05", "param-noise-encoder_m": "1e-8"}, shown='"trapezoid"',
+                               ran_with=lambda p, res: (p["trajectory"] == {**p["trajectory"], "kind": "trapezoid", "distance_m": 0.03, "v_max": 0.05}
+                                                        and p["noise"]["encoder_m"] == 1e-8)),
+    "pitch_study": Form({**ZERO_GRID, "param-duration_s": "0.3", "param-noise-scale_m": "3e-8"}, rows=ONE_CONFIGURATION, shown='"scale_m"',
+                        maps={"plant": {"m_s": "30"}},
+                        ran_with=lambda p, res: p["noise"]["scale_m"] == 3e-8 and p["plant"] == {"m_s": 30} and p["X_g_values"] == [0]),
+    "sync_compare": Form({"param-noise-encoder_m": "2e-8"}, maps={"gains": {"K_p": "20"}}, datasets=("sync_error",), shown='"encoder_m"',
+                         ran_with=lambda p, res: p["noise"]["encoder_m"] == 2e-8 and p["gains"] == {"K_p": 20}),
+    "controller_tune": Form({**ZERO_GRID, "param-duration_s": "0.3", "param-popsize": "3", "param-maxiter": "1",
+                             '[aria-label="tuned_gains item 1"]': "lambda", "param-noise-scale_m": "2e-8"},
+                            rows={**ONE_CONFIGURATION, "tuned_gains": 1}, shown='"scale_m"',
+                            ran_with=lambda p, res: p["noise"]["scale_m"] == 2e-8 and p["tuned_gains"] == ["lambda"]),
+    "modal_extract": Form({"param-f_min": "20", "param-f_max": "450", "param-n_modes": "4", "param-frf-block_length_s": "1"},
+                          datasets=("hammer",), shown='"block_length_s"',
+                          ran_with=lambda p, res: p["frf"]["block_length_s"] == 1 and p["n_modes"] == 4),
+    "modal_compare": Form({"param-extract-n_modes": "4", "param-extract-frf-block_length_s": "1"}, datasets=("hammer",), shown='"block_length_s"',
+                          ran_with=lambda p, res: p["extract"]["frf"]["block_length_s"] == 1 and p["extract"]["n_modes"] == 4),
+    "friction_fit": Form({"param-delta-type": "1"}, datasets=("friction",), shown='"free"',
+                         ran_with=lambda p, res: p["delta"] == "free"),
 }
 
 
-def fill(page, fields: dict, gains: dict) -> None:
-    for field, value in fields.items():
-        box = page.locator(f"#{field}")
+def demo_forms(url: str) -> dict:
+    """The forms whose values come from the demo's own results: a mass_identify job given the
+    friction a friction_fit found (raw JSON), a model_update job given one measured mode of the
+    demo's update (a row of modes in a row of targets)."""
+    axes = demo_job(url, "friction_fit")["result"]["axes"]
+    target = demo_job(url, "model_update")["params"]["targets"][0]
+    mode = target["modes"][0]
+    return {
+        "mass_identify": Form({"param-friction": json.dumps(axes)}, datasets=("accel_run",), shown='"F_C"',
+                              ran_with=lambda p, res: p["friction"] == axes),
+        "model_update": Form({"param-targets-0-Z_g": repr(target["Z_g"]), "param-targets-0-X_g": repr(target["X_g"]),
+                              "param-targets-0-modes-0-frequency_hz": repr(mode["frequency_hz"]), "param-n_starts": "2",
+                              '[aria-label="parameters item 3"]': "", '[aria-label="parameters item 4"]': ""},
+                             rows={"targets": 1, "targets.0.modes": 1},
+                             shown='"frequency_hz"',
+                             ran_with=lambda p, res: (p["targets"][0]["modes"][0]["frequency_hz"] == mode["frequency_hz"]
+                                                      and p["parameters"] == ["k_e1", "k_e2"])),
+    }
+
+
+def fill(page, form: Form, url: str) -> None:
+    for kind in form.datasets:
+        page.check(f'input[name=dataset_ids][value="{measured(url, kind)["id"]}"]')
+    for path, n in form.rows.items():
+        for _ in range(n):
+            page.locator(f'div.param[data-path="{path}"] > .rows-box > button.add-row').click()
+    for field, value in form.fields.items():
+        box = page.locator(field if field.startswith("[") else f"#{field}")
         box.select_option(value) if box.evaluate("(n) => n.tagName") == "SELECT" else box.fill(value)
-    rows = page.locator('[data-path="gains"]')
-    for name, value in gains.items():
-        rows.locator("button.add-row").click()
-        rows.locator(".map-key").last.fill(name)
-        rows.locator(".map-value").last.fill(value)
+    for path, entries in form.maps.items():
+        rows = page.locator(f'div.param[data-path="{path}"]')
+        for name, value in entries.items():
+            rows.locator("button.add-row").click()
+            rows.locator(".map-key").last.fill(name)
+            rows.locator(".map-value").last.fill(value)
 
 
-@pytest.mark.parametrize("kind", sorted(FORMS))
+NESTED_KINDS = sorted([*FORMS, "mass_identify", "model_update"])
+
+
+def test_every_kind_with_a_nested_parameter_has_a_form_case(demo):
+    """A kind whose parameters nest (an object, a union, rows, a map) is in NESTED_KINDS."""
+    nested = set()
+    for k in http.get(f"{demo['url']}/api/v1/jobs/kinds").json():
+        for prop in k["params_schema"]["properties"].values():
+            text = json.dumps(prop)
+            if any(w in text for w in ('"$ref"', '"oneOf"', '"object"', '"const"')):
+                nested.add(k["name"])
+    assert nested <= set(NESTED_KINDS), sorted(nested - set(NESTED_KINDS))
+
+
+@pytest.mark.parametrize("kind", NESTED_KINDS)
 def test_the_job_form_sends_nested_parameters_and_the_job_runs_with_them(page, demo, kind):
-    fields, gains, ran_with = FORMS[kind]
+    form = FORMS.get(kind) or demo_forms(demo["url"])[kind]
     page.goto(f"/jobs?kind={kind}")
     page.wait_for_selector(f'#job-kinds button[data-kind="{kind}"][aria-pressed="true"]', timeout=DRAW_TIMEOUT_MS)
     page.wait_for_selector("#job-params .params-form")
     if page.locator("#param-rig_id").count():
         page.select_option("#param-rig_id", str(demo["rig_id"]))
-    fill(page, fields, gains)
+    fill(page, form, demo["url"])
     preview = page.inner_text("#job-preview")
-    assert '"trapezoid"' in preview  # what will be sent is shown before it is sent
+    assert form.shown in preview, preview  # what will be sent is shown before it is sent
     page.click("#job-submit")
     page.wait_for_url("**/jobs/*", timeout=DRAW_TIMEOUT_MS)
     job = wait_job(demo["url"], int(page.url.rsplit("/", 1)[1]))
-    assert ran_with(job["params"], job["result"]), job["params"]
+    assert form.ran_with(job["params"], job["result"]), job["params"]
     page.wait_for_selector('#job-state[data-status="succeeded"]', timeout=DRAW_TIMEOUT_MS)
