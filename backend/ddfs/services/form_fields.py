@@ -10,14 +10,22 @@ from ddfs.ingest.limits import DEFAULT_LIMITS, check_json_depth
 from ddfs.services.errors import Invalid
 
 
-def parse_meta(raw: str | None, *, max_depth: int = DEFAULT_LIMITS.max_json_depth) -> dict[str, Any]:
+def json_field(raw: str | None, *, what: str, max_depth: int = DEFAULT_LIMITS.max_json_depth) -> Any:
+    """The JSON value of the text field ``what`` (its depth checked first), or None when the
+    field is not sent or blank; a 422 naming the field when it is not valid JSON."""
     if raw is None or raw.strip() == "":
-        return {}
-    check_json_depth(raw, limit=max_depth, what="meta")  # before json.loads, which recurses
+        return None
+    check_json_depth(raw, limit=max_depth, what=what)  # before json.loads, which recurses
     try:
-        meta = json.loads(raw)
+        return json.loads(raw)
     except json.JSONDecodeError as exc:
-        raise Invalid(f"meta must be a JSON object; it is not valid JSON ({exc.msg} at character {exc.pos})") from None
+        raise Invalid(f"{what} must be a JSON object; it is not valid JSON ({exc.msg} at character {exc.pos})") from None
+
+
+def parse_meta(raw: str | None, *, max_depth: int = DEFAULT_LIMITS.max_json_depth) -> dict[str, Any]:
+    meta = json_field(raw, what="meta", max_depth=max_depth)
+    if meta is None:
+        return {}
     if not isinstance(meta, dict):
         raise Invalid(f"meta must be a JSON object, got {type(meta).__name__}")
     return meta

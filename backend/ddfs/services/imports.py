@@ -4,7 +4,6 @@ import step's preview), and import recipes (named settings, versioned like a rig
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -12,10 +11,11 @@ from typing import Any
 from sqlalchemy.orm import Session
 
 from ddfs.ingest import KINDS, IngestError, IngestLimits
-from ddfs.ingest.limits import DEFAULT_LIMITS, check_json_depth
+from ddfs.ingest.limits import DEFAULT_LIMITS
 from ddfs.ingest.proposal import Proposal, propose
 from ddfs.ingest.settings import ImportSettings
 from ddfs.services.errors import Invalid
+from ddfs.services.form_fields import json_field
 from ddfs.services.named_records import existing, free_name, rename_and_describe
 from ddfs.storage import recipes as recipe_repo
 from ddfs.storage.database import session_scope
@@ -29,12 +29,8 @@ def parse_settings(raw: str | None, *, max_depth: int = DEFAULT_LIMITS.max_json_
     """The ``settings`` form field: a JSON object of import settings (checked here, so that a
     bad one is a 422 naming the setting before any file is read), or None when not sent."""
     if raw is None or raw.strip() == "":
-        return None
-    check_json_depth(raw, limit=max_depth, what="settings")
-    try:
-        value = json.loads(raw)
-    except json.JSONDecodeError as exc:
-        raise Invalid(f"settings must be a JSON object; it is not valid JSON ({exc.msg} at character {exc.pos})") from None
+        return None  # not sent (while a sent ``null`` is the empty set of settings)
+    value = json_field(raw, what="settings", max_depth=max_depth)
     return ImportSettings.from_dict(value).given_dict()
 
 
