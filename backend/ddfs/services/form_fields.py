@@ -6,8 +6,15 @@ from __future__ import annotations
 import json
 from typing import Any, Sequence
 
+from ddfs.ingest import KINDS
 from ddfs.ingest.limits import DEFAULT_LIMITS, check_json_depth
 from ddfs.services.errors import Invalid
+
+
+def check_kind(kind: str) -> None:
+    """A 422 unless ``kind`` is one of the dataset kinds (an upload's, a recipe's)."""
+    if kind not in KINDS:
+        raise Invalid(f"unknown dataset kind {kind!r}; the kinds are: {', '.join(sorted(KINDS))}")
 
 
 def json_field(raw: str | None, *, what: str, max_depth: int = DEFAULT_LIMITS.max_json_depth) -> Any:

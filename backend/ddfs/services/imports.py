@@ -10,12 +10,12 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
-from ddfs.ingest import KINDS, IngestError, IngestLimits
+from ddfs.ingest import IngestError, IngestLimits
 from ddfs.ingest.limits import DEFAULT_LIMITS
 from ddfs.ingest.proposal import Proposal, propose
 from ddfs.ingest.settings import ImportSettings
 from ddfs.services.errors import Invalid
-from ddfs.services.form_fields import json_field
+from ddfs.services.form_fields import check_kind, json_field
 from ddfs.services.named_records import existing, free_name, rename_and_describe
 from ddfs.storage import recipes as recipe_repo
 from ddfs.storage.database import session_scope
@@ -49,8 +49,9 @@ def proposal(*, path: Path, size: int | None, filename: str, kind: str | None, s
 
 # -- recipes ---------------------------------------------------------------------------------
 def _checked_kind(kind: str | None) -> str | None:
-    if kind is not None and kind not in KINDS:
-        raise Invalid(f"unknown dataset kind {kind!r}; the kinds are: {', '.join(sorted(KINDS))}")
+    """A recipe's kind: None (any) or one of the dataset kinds."""
+    if kind is not None:
+        check_kind(kind)
     return kind
 
 

@@ -11,22 +11,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ddfs.ingest import KINDS, IngestError, IngestLimits, ParsedDataset, parse_file
+from ddfs.ingest import IngestError, IngestLimits, ParsedDataset, parse_file
 from ddfs.ingest.isolated import Isolation, ParseChild, ParsedOutline, parse_slots, warm_up
 from ddfs.ingest.limits import DEFAULT_LIMITS
 from ddfs.science.measurement import Measurement
 from ddfs.services import spool as spool_files
 from ddfs.services.errors import Invalid
+from ddfs.services.form_fields import check_kind
 from ddfs.services.spool import Spooled
 from ddfs.storage import datasets as repo
 
 # Column sizes of the store (storage/models.py); PostgreSQL refuses longer values.
 MAX_CHANNEL_NAME, MAX_UNIT = 200, 50
-
-
-def check_kind(kind: str) -> None:
-    if kind not in KINDS:
-        raise Invalid(f"unknown dataset kind {kind!r}; the kinds are: {', '.join(sorted(KINDS))}")
 
 
 def check_channel_sizes(measurement: Measurement) -> None:

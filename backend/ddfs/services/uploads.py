@@ -15,7 +15,8 @@ from ddfs.ingest.limits import DEFAULT_LIMITS
 from ddfs.services.datasets import check_rig
 from ddfs.services.errors import Conflict, Invalid
 from ddfs.services.spool import Spooled, spool
-from ddfs.services.upload_parsing import PendingParse, PreparedUpload, check_kind, prepare_upload
+from ddfs.services.form_fields import check_kind
+from ddfs.services.upload_parsing import PendingParse, PreparedUpload, prepare_upload
 from ddfs.storage import blobs
 from ddfs.storage import datasets as repo
 from ddfs.storage.database import session_scope
