@@ -18,8 +18,8 @@ from typing import Any, Iterable, Iterator, Literal, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["Columnar", "MEDIA_TYPES", "ROW_GROUP_ROWS", "channels_schema", "channels_table", "channel_batches", "view_table", "chunks",
-           "write_batches", "META_KEY"]
+__all__ = ["Columnar", "Drain", "MEDIA_TYPES", "ROW_GROUP_ROWS", "channels_schema", "channels_table", "channel_batches", "view_table",
+           "chunks", "write_batches", "META_KEY"]
 
 Columnar = Literal["parquet", "arrow"]
 MEDIA_TYPES = {"parquet": "application/vnd.apache.parquet", "arrow": "application/vnd.apache.arrow.stream"}
@@ -132,8 +132,9 @@ def view_table(table: Mapping[str, Any], *, metadata: Mapping[str, Any]):
     return pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=_schema_metadata(info)))
 
 
-class _Drain:
-    """A write-only file whose bytes are taken out as they accumulate (pyarrow writes into it).
+class Drain:
+    """A write-only, unseekable file whose bytes are taken out as they accumulate (pyarrow
+    writes into it; so does the campaign export's zip, a data descriptor after each entry).
 
     An Arrow IPC writer hands over each column's data as the array's own immutable buffer: it is
     kept as a view, not copied (a 10 M-sample channel is 80 MB); anything else is copied, since
@@ -189,7 +190,7 @@ def write_batches(schema, batches: Iterable[Any], fmt: Columnar, *, row_group_ro
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    sink = _Drain()
+    sink = Drain()
     if fmt == "parquet":
         writer = pq.ParquetWriter(sink, schema, store_schema=True, **PARQUET_OPTIONS)
     elif fmt == "arrow":

@@ -46,26 +46,6 @@ _COMPRESSED = (".csv", ".json", ".txt", ".tsv", ".lvm", ".dat", ".asc")
 _MODE_KINDS = ("modal_extract", "modal_analysis")
 
 
-class _Drain:
-    """A write-only, unseekable file whose bytes are taken out as they come (zipfile then
-    writes a data descriptor after each entry)."""
-
-    def __init__(self) -> None:
-        self._parts: list[bytes] = []
-
-    def write(self, data) -> int:
-        self._parts.append(bytes(data))
-        return len(data)
-
-    def flush(self) -> None:
-        pass
-
-    def take(self) -> bytes:
-        out = b"".join(self._parts)
-        self._parts.clear()
-        return out
-
-
 def check_rig(*, session: Session, rig_id: int) -> None:
     """NotFound unless the rig exists (before a streamed answer starts)."""
     rig_service.get(session=session, rig_id=rig_id)
@@ -83,10 +63,11 @@ def _rig_entry(session: Session, rig_id: int) -> dict[str, Any]:
 
 
 class _Archive:
-    """The zip being written into a :class:`_Drain`: each entry's bytes are handed out as they
-    are written, and what cannot be written is kept in :attr:`skipped` with its reason."""
+    """The zip being written into a :class:`~ddfs.export.columnar.Drain`: each entry's bytes are
+    handed out as they are written, and what cannot be written is kept in :attr:`skipped` with
+    its reason."""
 
-    def __init__(self, zf: zipfile.ZipFile, sink: _Drain) -> None:
+    def __init__(self, zf: zipfile.ZipFile, sink: columnar.Drain) -> None:
         self.zf, self.sink = zf, sink
         self.skipped: list[dict[str, Any]] = []
 
@@ -97,9 +78,8 @@ class _Archive:
         with self.zf.open(info, "w", force_zip64=True) as out:
             for piece in pieces:
                 out.write(piece)
-                if self.sink._parts:
-                    yield self.sink.take()
-        yield self.sink.take()
+                yield from self.sink.take()
+        yield from self.sink.take()
 
     def attempt(self, what: dict[str, Any], make: Callable[[], Any]) -> Any:
         """``make()``, or None with ``what`` and the reason listed as skipped."""
@@ -112,7 +92,7 @@ class _Archive:
 
 def campaign_zip(factory: sessionmaker[Session], *, rig_id: int, tables_of: TablesOf) -> Iterator[bytes]:
     """The campaign of ``rig_id`` as zip bytes, piece by piece (see the module docstring)."""
-    sink = _Drain()
+    sink = columnar.Drain()
     with factory() as session, zipfile.ZipFile(sink, "w", allowZip64=True) as zf:
         archive = _Archive(zf, sink)
         manifest: dict[str, Any] = {"format": "ddfs-campaign/1", "ddfs_version": __version__,
@@ -133,7 +113,7 @@ def campaign_zip(factory: sessionmaker[Session], *, rig_id: int, tables_of: Tabl
                                    "rig_revision": j["rig_revision"]} for j in job_entries])
         manifest["skipped"] = archive.skipped
         yield from archive.entry("manifest.json", [json.dumps(manifest, indent=1, default=str, sort_keys=False).encode("utf-8")])
-    yield sink.take()
+    yield from sink.take()
 
 
 def _dataset_entries(session: Session, archive: _Archive, *, rig_id: int, datasets: list[dict[str, Any]],
