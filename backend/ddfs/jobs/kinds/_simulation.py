@@ -138,6 +138,11 @@ class LoopParams(Params):
     noise: NoiseParams = Field(default_factory=NoiseParams)
     error_sources: ErrorSourceParams = Field(default_factory=ErrorSourceParams)
 
+    def plant_options(self) -> dict[str, Any]:
+        """The plant's options of a run (``control.run``'s and the studies' ``plant_options``)."""
+        return {"friction": self.friction, "current_time_constant_s": self.current_time_constant_s,
+                "sensors": self.noise.sensor_model()}
+
     @field_validator("plant", "design")
     @classmethod
     def _known_fields(cls, value):
@@ -242,8 +247,7 @@ def simulate(plant_rig: RigParameters, design_rig: RigParameters, p: LoopParams,
     with science_errors():
         return control.run(plant_rig, controller=controller, design_rig=design_rig, gains=gains, trajectory=trajectory,
                            model=p.model, rng=np.random.default_rng(p.noise.seed), errors=p.error_sources.sources(),
-                           plant_options={"friction": p.friction, "current_time_constant_s": p.current_time_constant_s,
-                                          "sensors": p.noise.sensor_model()})
+                           plant_options=p.plant_options())
 
 
 def build_trajectory(t: SinusoidParams | MoveParams, dt: float, duration_s: float | None) -> control.Trajectory:

@@ -528,9 +528,7 @@ def run(ctx: JobContext) -> JobOutput:
                           configurations=configs, tuned=p.tuned_gains or _numeric_gains(p.controller), current_limit_a=limit,
                           bounds=p.bounds, base_gains=p.gains, objective=p.objective, tracking_limit_m=p.tracking_limit_m,
                           min_decay_rate=p.min_decay_rate, sliding_limit=p.sliding_limit, model=p.model,
-                          plant_options={"friction": p.friction, "current_time_constant_s": p.current_time_constant_s,
-                                         "sensors": p.noise.sensor_model()},
-                          errors=p.error_sources.sources(), noise_seed=p.noise.seed,
+                          plant_options=p.plant_options(), errors=p.error_sources.sources(), noise_seed=p.noise.seed,
                           plant_variants=variants)
     with sim.science_errors():
         try:

@@ -97,8 +97,7 @@ def run(ctx: JobContext) -> JobOutput:
                           duration_s=p.duration_s, controller=p.controller, gains=p.gains,
                           plant_changes=p.plant, design_changes=p.design, model=p.model, dt=p.dt_s,
                           errors=p.error_sources.sources(),
-                          plant_options={"friction": p.friction, "current_time_constant_s": p.current_time_constant_s,
-                                         "sensors": p.noise.sensor_model()}, seed=p.noise.seed,
+                          plant_options=p.plant_options(), seed=p.noise.seed,
                           progress=lambda d, n: ctx.progress(d / n, f"{d} of {n} configurations"))
     rows = [Table5Row(**r) for r in table5_rows(grid, ctx.rig.L, measured)]
     return JobOutput(result=PitchStudyResult(controller=p.controller, X_g=xs, Z_g=zs, pitch_max=grid.pitch_max.tolist(),
