@@ -152,6 +152,21 @@ class LoopParams(Params):
         return value
 
 
+class RunParams(LoopParams):
+    """A closed-loop run of one controller along one trajectory (``simulate``, ``controller_tune``)."""
+
+    controller: ControllerName = Field("ccsmc", description="pid, master_slave, cross_coupled, nccsmc or ccsmc.")
+    trajectory: TrajectoryParams = Field(default_factory=SinusoidParams,
+                                         description="Default: the paper's sinusoid, 200 mm peak at 100 mm/s.")
+    duration_s: float | None = Field(None, gt=0, le=60.0, description="Default: one sinusoid period, or the whole move.",
+                                     json_schema_extra=unit("s"))
+
+    @model_validator(mode="after")
+    def _gains(self):
+        check_gains(self.controller, self.gains)
+        return self
+
+
 def run_duration_s(trajectory: SinusoidParams | MoveParams, duration_s: float | None) -> float:
     """The simulated time of one run, s: ``duration_s``, else the trajectory's own length, one
     period 2 pi A / (A omega) of the sinusoid, or a move's dwell, ramps, cruise and dwell (an

@@ -55,12 +55,7 @@ class DesignModelParams(Params):
         "identified design model itself.")
 
 
-class ControllerTuneParams(sim.LoopParams):
-    controller: sim.ControllerName = Field("ccsmc", description="pid, master_slave, cross_coupled, nccsmc or ccsmc.")
-    trajectory: sim.TrajectoryParams = Field(default_factory=sim.SinusoidParams,
-                                             description="Default: the paper's sinusoid, 200 mm peak at 100 mm/s.")
-    duration_s: float | None = Field(None, gt=0, le=60.0, description="Default: one sinusoid period, or the whole move.",
-                                     json_schema_extra=unit("s"))
+class ControllerTuneParams(sim.RunParams):
     X_g_values: list[float] | None = Field(None, min_length=1, max_length=10, description="The envelope's X_g (default 0, L/4, L/2).",
                                            json_schema_extra=unit("m"))
     Z_g_values: list[float] = Field([0.0, 0.15, 0.3], min_length=1, max_length=10, json_schema_extra=unit("m"))
@@ -90,8 +85,7 @@ class ControllerTuneParams(sim.LoopParams):
                                 "normal draws: the fits keep no covariance); every configuration runs on each.")
 
     @model_validator(mode="after")
-    def _check(self):
-        sim.check_gains(self.controller, self.gains)
+    def _check(self):  # after RunParams's check of the gains' names
         if self.X_g is not None or self.Z_g is not None:
             raise ValueError("a tuning sets X_g and Z_g by its envelope: use X_g_values and Z_g_values")
         names = _numeric_gains(self.controller)

@@ -8,7 +8,7 @@ theta_gz, the stage y, currents and forces) with the job (and the input dataset)
 
 from __future__ import annotations
 
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput, NewDataset
 from ddfs.jobs.kinds import _simulation as sim
@@ -22,17 +22,8 @@ UNITS = {"time": "s", "y1_ref": "m", "y1": "m", "y2_ref": "m", "y2": "m", "theta
          "current_y1": "A", "current_y2": "A", "force_y1": "N", "force_y2": "N"}
 
 
-class SimulateParams(sim.LoopParams):
-    controller: sim.ControllerName = Field("ccsmc", description="pid, master_slave, cross_coupled, nccsmc or ccsmc.")
-    trajectory: sim.TrajectoryParams = Field(default_factory=sim.SinusoidParams,
-                                             description="Default: the paper's sinusoid, 200 mm peak at 100 mm/s.")
-    duration_s: float | None = Field(None, gt=0, le=60.0, description="Default: one sinusoid period, or the whole move.",
-                                     json_schema_extra=unit("s"))
-
-    @model_validator(mode="after")
-    def _gains(self):
-        sim.check_gains(self.controller, self.gains)
-        return self
+class SimulateParams(sim.RunParams):
+    pass  # one run: RunParams's fields (a docstring here would become the schema's description)
 
 
 class SimulateResult(Result):
