@@ -357,7 +357,7 @@ def _merge_into(i: int, j: int, f: np.ndarray, z: np.ndarray, residues: np.ndarr
     return ""
 
 
-def _candidate(column: Column | None, pole: complex, residue: np.ndarray, quality: ModeQuality, verdict: Verdict,
+def _candidate(pole: complex, residue: np.ndarray, quality: ModeQuality, verdict: Verdict,
                reasons: Sequence[str] = ()) -> Candidate:
     fn, zeta = pole_frequency_damping(np.array([pole]))
     return Candidate(float(fn[0]), float(zeta[0]), complex(pole), residue, quality, verdict, tuple(reasons))
@@ -463,7 +463,7 @@ def _unstable_candidates(data: _Data, diagram: StabilisationDiagram, shift: floa
         else:
             reasons.append("the data would confirm it: pick it, or lower min_stable_orders or min_cluster_fraction")
             promising.append(c.frequency_hz)
-        out.append(_candidate(c, c.pole, residue, q, "not stable", reasons))
+        out.append(_candidate(c.pole, residue, q, "not stable", reasons))
     return out, promising
 
 
@@ -506,7 +506,7 @@ def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: Stabilisat
     use = np.ones(corrected.shape[0], dtype=bool)
     qualities, residues = _judge(data, measured, columns, use)
     merged = _merged(measured, qualities, residues, criteria)
-    out = [_candidate(columns[j], corrected[j], residues[:, j], qualities[j], "merged", (why,)) for j, why in merged.items()]
+    out = [_candidate(corrected[j], residues[:, j], qualities[j], "merged", (why,)) for j, why in merged.items()]
     use = np.array([r not in merged for r in range(corrected.shape[0])])
     if merged:
         qualities, residues = _judge(data, measured, columns, use)
@@ -514,7 +514,7 @@ def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: Stabilisat
     for r in np.flatnonzero(use):
         failed = _failures(qualities[r], criteria)
         if failed:
-            out.append(_candidate(columns[r], corrected[r], residues[:, r], qualities[r], "rejected", failed))
+            out.append(_candidate(corrected[r], residues[:, r], qualities[r], "rejected", failed))
         else:
             passed.append(int(r))
     passed.sort(key=lambda r: -qualities[r].contribution)
@@ -522,12 +522,12 @@ def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: Stabilisat
     if criteria.refine and passed:
         _, located = _refine_all(data, measured, passed, diagram.criteria.max_damping, modes=False, sweeps=1)
         lost = [r for r in passed if located[r].bounded]
-        out += [_candidate(columns[r], corrected[r], residues[:, r], qualities[r], "rejected", (_unlocated(located[r]),)) for r in lost]
+        out += [_candidate(corrected[r], residues[:, r], qualities[r], "rejected", (_unlocated(located[r]),)) for r in lost]
         passed = [r for r in passed if r not in lost]
         poles, located = _refine_all(data, measured, passed, diagram.criteria.max_damping, modes=True)
         notes = [f"{pole_frequency_damping(measured[r:r + 1])[0][0]:.4g} Hz: {located[r].note}" for r in passed if located[r].note]
     if n_modes is not None and len(passed) > n_modes:
-        out += [_candidate(columns[r], corrected[r], residues[:, r], qualities[r], "beyond n_modes",
+        out += [_candidate(corrected[r], residues[:, r], qualities[r], "beyond n_modes",
                            (f"n_modes = {n_modes} keeps the {n_modes} that explain the most",)) for r in passed[n_modes:]]
         passed = passed[:n_modes]
     accepted = poles[passed]
@@ -544,8 +544,8 @@ def _confirm_picked(data: _Data, diagram: StabilisationDiagram, columns: list[Co
     """The user's picked poles are the modes, whatever the tests say; each one the data do not
     confirm says so, with the tests it failed."""
     qualities, residues = _judge(data, measured, columns, np.ones(corrected.shape[0], dtype=bool))
-    modes = [_candidate(c, p, residues[:, r], qualities[r], "picked", _failures(qualities[r], criteria))
-             for r, (c, p) in enumerate(zip(columns, corrected))]
+    modes = [_candidate(p, residues[:, r], qualities[r], "picked", _failures(qualities[r], criteria))
+             for r, p in enumerate(corrected)]
     notes = [f"the picked pole at {m.frequency_hz:.4g} Hz is not confirmed by the data: {'; '.join(m.reasons)}"
              for m in modes if m.reasons]
     return Confirmation(tuple(modes), (), _band_fit(data, measured, diagram), tuple(notes))
@@ -562,7 +562,7 @@ def _accepted_modes(data: _Data, diagram: StabilisationDiagram, kept: list[Colum
     # background takes part of a lightly damped mode's residue with it (real beam: MPC 0.9 instead of 0.99).
     final_q = [replace(final_q[k], mpc=mpc(fit.residues[:, i]), mpd_deg=mpd(fit.residues[:, i]) if fit.residues.shape[0] > 1 else None)
                for i, k in enumerate(order)]
-    modes = tuple(_candidate(kept[k], accepted[k] + shift, fit.residues[:, i], final_q[i], "accepted") for i, k in enumerate(order))
+    modes = tuple(_candidate(accepted[k] + shift, fit.residues[:, i], final_q[i], "accepted") for i, k in enumerate(order))
     return modes, fit
 
 
