@@ -29,7 +29,7 @@ from ddfs.science.control.design_model import DesignModel, DesignModelError, des
 from ddfs.science.control.simulation import METRICS_CHUNK
 from ddfs.science.control.studies import available_cores, error_statistics, relative_error
 from ddfs.science.control.tuning import (COMMAND_RANGE_V, TuneError, TuneProblem, TuneResult, current_limit_of, evaluate,
-                                         pareto_front, tune)
+                                         evaluation_budget, pareto_front, tune)
 from ddfs.science.identification.mass import implied_nut_masses
 from ddfs.science.rig import RigParameters
 
@@ -572,7 +572,7 @@ def _cost(p: ControllerTuneParams) -> Cost:
     held = min(periods, METRICS_CHUNK) * sim.RUN_OUTPUTS * available_cores()
     n_cfg = len(p.X_g_values or (0.0, 0.0, 0.0)) * len(p.Z_g_values) * (1 + p.plant_variants)
     n_tuned = len(p.tuned_gains or _numeric_gains(p.controller))
-    runs = ((p.maxiter + 1) * p.popsize * n_tuned + 1 + 2 * n_tuned) * n_cfg
+    runs = evaluation_budget(n_tuned, p.popsize, p.maxiter) * n_cfg
     return Cost(values=held, parameters=("duration_s", "dt_s", "trajectory"),
                 what=f"up to {runs} metrics-only runs of {periods:.3g} control periods, {available_cores()} at a time, each holding "
                      f"{min(periods, METRICS_CHUNK):.3g} periods x {sim.RUN_OUTPUTS} outputs")

@@ -50,7 +50,7 @@ from .studies import fixed_gains, run_parallel
 from .trajectory import Trajectory
 
 __all__ = ["TuneError", "TuneProblem", "Evaluation", "ConfigurationMetrics", "TuneResult", "tune", "evaluate",
-           "pareto_front", "OBJECTIVES", "BOUND_FACTOR", "current_limit_of"]
+           "pareto_front", "OBJECTIVES", "BOUND_FACTOR", "current_limit_of", "evaluation_budget"]
 
 #: What the tuner minimises, the first the default.
 OBJECTIVES = ("sync_max", "tracking_max")
@@ -75,6 +75,13 @@ def current_limit_of(rig: RigParameters, command_range_v: float = COMMAND_RANGE_
     if rig.motors is None:
         raise TuneError("the rig has no motors (Table 2's k_a) to take a current limit from: give current_limit_a")
     return float(min(m.k_a for m in rig.motors.values()) * command_range_v)
+
+
+def evaluation_budget(n_tuned: int, popsize: int, maxiter: int) -> int:
+    """Gain sets a :func:`tune` evaluates at most: the default, differential evolution's first
+    population and ``maxiter`` generations of ``popsize`` x ``n_tuned`` members each, and the
+    sensitivity's two per tuned gain."""
+    return (maxiter + 1) * popsize * n_tuned + 1 + 2 * n_tuned
 
 
 @dataclass(frozen=True)
@@ -382,7 +389,7 @@ def tune(problem: TuneProblem, *, seed: int = 0, popsize: int = 10, maxiter: int
     tuned, space = _search_space(problem, base)
     env = _Envelope(problem)
     n_cfg = len(env.points)
-    budget = (maxiter + 1) * popsize * len(tuned) + 1 + 2 * len(tuned)
+    budget = evaluation_budget(len(tuned), popsize, maxiter)
     default = evaluate(problem, [base], tracking_limit=math.inf, workers=workers, envelope=env)[0]
     limit = problem.tracking_limit_m if problem.tracking_limit_m is not None else default.worst("tracking_max")
     default = _judge(problem, base, default.configurations, limit)
