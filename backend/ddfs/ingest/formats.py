@@ -159,11 +159,16 @@ def detect_format(path: pathlib.Path, filename: str) -> FileFormat:
 HEAD_BYTES = 1024
 
 
+def check_not_empty(size: int, filename: str) -> None:
+    """A 422 for a file of ``size`` 0 (an upload checks this before it starts a parse)."""
+    if size == 0:
+        raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
+
+
 def detect_format_of(head: bytes, filename: str) -> FileFormat:
     """:func:`detect_format` from the file's first :data:`HEAD_BYTES` bytes."""
     ext = pathlib.PurePath(filename).suffix.lower()
-    if not head:
-        raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
+    check_not_empty(len(head), filename)
     for magic, what in _KNOWN_OTHERS.items():
         if head.startswith(magic):
             raise unsupported(f"{filename!r} is {what}; accepted formats: {ACCEPTED}")

@@ -10,7 +10,8 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
-from ddfs.ingest import IngestError, IngestLimits
+from ddfs.ingest import IngestLimits
+from ddfs.ingest.formats import check_not_empty
 from ddfs.ingest.limits import DEFAULT_LIMITS
 from ddfs.ingest.proposal import Proposal, propose
 from ddfs.ingest.settings import ImportSettings
@@ -39,8 +40,7 @@ def proposal(*, path: Path, size: int | None, filename: str, kind: str | None, s
     """The proposal for the file whose first bytes are at ``path`` (``size``: the whole file's,
     when the client sent only its head)."""
     sent = path.stat().st_size
-    if sent == 0:
-        raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
+    check_not_empty(sent, filename)
     with path.open("rb") as fh:
         head = fh.read(PROPOSAL_MAX_BYTES)
     complete = (size is None or size <= sent) and len(head) == sent

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from ddfs.ingest import IngestError, IngestLimits, ParsedDataset, parse_file
+from ddfs.ingest.formats import check_not_empty
 from ddfs.ingest.isolated import Isolation, ParseChild, ParsedOutline, parse_slots, warm_up
 from ddfs.ingest.limits import DEFAULT_LIMITS
 from ddfs.science.measurement import Measurement
@@ -87,8 +88,7 @@ class PendingParse:
                settings: dict[str, Any] | None = None) -> PreparedUpload:
         """The whole file is spooled: wait for the parse; a bad file raises here."""
         check_kind(kind)
-        if spooled.size == 0:
-            raise IngestError("Empty file", f"{self.filename!r} is empty (0 bytes)")
+        check_not_empty(spooled.size, self.filename)
         if self._child is None:
             self._slot = self._slots.acquire(timeout=self._isolation.timeout_s)
             if not self._slot:
@@ -124,8 +124,7 @@ def prepare_upload(
     child process bounded in memory and time, returned so that the caller closes it once the
     upload is stored (its payloads are in the child's file until then)."""
     check_kind(kind)
-    if spooled.size == 0:
-        raise IngestError("Empty file", f"{filename!r} is empty (0 bytes)")
+    check_not_empty(spooled.size, filename)
     if isolation is not None:
         pending = PendingParse(spooled.path, filename=filename, tmp_dir=tmp_dir or spooled.path.parent, limits=limits, isolation=isolation)
         try:
