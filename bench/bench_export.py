@@ -29,7 +29,6 @@ import multiprocessing
 import os
 import socket
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -41,6 +40,8 @@ import pyarrow.parquet as pq
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # tests.jobs.procs: the tests' way of starting a real server
+
+from host import cpu_model  # noqa: E402  (bench/host.py, beside this script)
 
 from ddfs.client import Client  # noqa: E402
 from ddfs.science.measurement import Measurement  # noqa: E402
@@ -54,11 +55,6 @@ REPEATS = 5
 CSV_REPEATS = 2  # a CSV answer of 10 M rows takes seconds; two are enough to see its spread
 GOAL_CSV_OVER_PARQUET = 5.0
 GOAL_CLIENT_OVER_DISK = 1.5
-
-
-def cpu_model() -> str:
-    out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-    return next((line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name")), "unknown CPU")
 
 
 def _store(url: str) -> tuple[int, int, int]:

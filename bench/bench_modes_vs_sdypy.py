@@ -35,6 +35,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from host import cpu_model  # noqa: E402  (bench/host.py, beside this script)
+
 from ddfs.jobs.context import InputDataset, JobContext  # noqa: E402
 from ddfs.jobs.kinds import modal_extract as extract_job  # noqa: E402
 from ddfs.science.identification.modal_extract import extract_modes  # noqa: E402
@@ -47,16 +49,6 @@ SDYPY_DEFAULT_ORDER = 100
 FIVE_FRF_GOAL_S = 3.0
 ORDER_160_GOAL_S = 10.0
 REPEATS = 3
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def _score(freqs, zetas, truth) -> tuple[int, int, int]:

@@ -14,7 +14,6 @@ job runs, with the ratio of each to its goal.
 from __future__ import annotations
 
 import argparse
-import platform
 import statistics
 import subprocess
 import sys
@@ -29,19 +28,14 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from host import cpu_model  # noqa: E402  (bench/host.py, beside this script)
+
 from tests.jobs.procs import Server, ddfs_env, wait_for  # noqa: E402
 
 PASSWORD = "bench sign-in password"
 READS_P99_GOAL_S = 0.250
 SIGN_IN_DURING_JOB_GOAL_S = 1.0
 READ_EVERY_S = 0.05
-
-
-def cpu_model() -> str:
-    for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
-        if line.startswith("Model name"):
-            return line.split(":", 1)[1].strip()
-    return platform.processor() or "unknown"
 
 
 def load() -> str:
