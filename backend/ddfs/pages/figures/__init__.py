@@ -9,8 +9,6 @@ any result's plain fields.
 from __future__ import annotations
 
 import importlib
-import threading
-from collections import OrderedDict
 from types import ModuleType
 
 from sqlalchemy.orm import Session
@@ -24,12 +22,6 @@ from ddfs.services.errors import Conflict, NotFound
 
 __all__ = ["DISPLAY_AMPLITUDE", "ModeShapeGeometry", "mode_shape_figure", "mode_shape_geometry", "view_module", "views_of",
            "job_views", "first_views", "ViewJob", "Views"]
-
-#: Views of this many succeeded jobs are kept per process (a campaign's four, a few job pages):
-#: a succeeded job's result and its rig revision never change, so its views are built once.
-VIEWS_KEPT = 8
-_kept: OrderedDict[tuple, Views] = OrderedDict()
-_kept_lock = threading.Lock()
 
 
 def view_module(name: str) -> ModuleType:
@@ -62,31 +54,18 @@ def job_views(*, session: Session, job_id: int) -> Views:
     job = job_service.get(session=session, job_id=job_id)
     if job.status != "succeeded":
         raise Conflict(f"job {job_id} is {job.status}; figures are drawn from a succeeded job's result")
+    result, problem = job_service.typed_result(job)
+    if result is None:
+        raise Conflict(f"job {job_id} has no result to draw: {problem}")
     rig = None
     if job.rig_id is not None:
         try:
             rig, _ = rig_service.parameters_of(session=session, rig_id=job.rig_id, revision=job.rig_revision)
         except NotFound:  # the revision is gone; the views do without it
             rig = None
-    # the job's identity and what its views read: a re-run job (a new finish), another store's job
-    # of the same id (other times) or a gone revision builds anew
-    key = (job.id, job.kind, str(job.created_at), str(job.started_at), str(job.finished_at), job.rig_id, job.rig_revision,
-           rig is not None)
-    with _kept_lock:
-        if key in _kept:
-            _kept.move_to_end(key)
-            return _kept[key]
-    result, problem = job_service.typed_result(job)
-    if result is None:
-        raise Conflict(f"job {job_id} has no result to draw: {problem}")
     view = ViewJob(id=job.id, kind=job.kind, params=dict(job.params or {}), result=result, rig_id=job.rig_id,
                    dataset_ids=tuple(job.dataset_ids or ()), output_dataset_ids=tuple(job.output_dataset_ids or ()), rig=rig)
-    views = views_of(kinds()[job.kind], view)
-    with _kept_lock:
-        _kept[key] = views
-        while len(_kept) > VIEWS_KEPT:
-            _kept.popitem(last=False)
-    return views
+    return views_of(kinds()[job.kind], view)
 
 
 def first_views(views: Views) -> dict:
