@@ -22,7 +22,6 @@ from pydantic import BaseModel, Field, model_validator
 
 from ddfs.jobs.results import Result, unit_of
 from ddfs.pages.figures.numbers import table_cell
-from ddfs.pages.figures.units import PERCENT, UM
 from ddfs.pages.theme import COLOURS
 
 
@@ -145,8 +144,6 @@ class ViewJob:
 
 #: Legend and column names of the models (the API's identifiers are ``paper`` and ``two_dof``).
 MODEL_TITLE = {"paper": "5-DOF model", "two_dof": "2-DOF model"}
-#: Metres to micrometres (tracking and synchronous errors), for a number, None or a list of them.
-in_um = UM
 
 
 #: Significant digits of the numbers a figure draws (the stored result keeps them all): 5 digits
@@ -177,10 +174,6 @@ def drawn(values, digits: int = PLOT_DIGITS) -> list:
     if not np.all(np.isfinite(out)):
         values_out = [x if math.isfinite(x) else None for x in values_out]
     return values_out
-
-
-#: A fraction as a number in % (None stays None); :func:`.numbers.percent` makes the table cell.
-in_percent = PERCENT
 
 
 def with_unit(name: str, unit: str | None) -> str:
