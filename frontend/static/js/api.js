@@ -1,4 +1,5 @@
-// The REST API client the pages share: JSON in and out, problems (RFC 9457) as ApiError.
+// The REST API client the pages share: JSON in and out (or a multipart FormData in), problems
+// (RFC 9457) as ApiError.
 
 export class ApiError extends Error {
   constructor(status, problem) {
@@ -38,23 +39,14 @@ export async function api(path, { method = "GET", body, query, signal } = {}) {
   }
   const init = { method, signal, headers: { Accept: "application/json" } };
   if (!SAFE.has(method) && csrfToken()) init.headers["X-CSRF-Token"] = csrfToken();
-  if (body !== undefined) { init.body = JSON.stringify(body); init.headers["Content-Type"] = "application/json"; }
+  // a FormData body goes as multipart (the browser writes its Content-Type and boundary); any other as JSON
+  if (body instanceof FormData) init.body = body;
+  else if (body !== undefined) { init.body = JSON.stringify(body); init.headers["Content-Type"] = "application/json"; }
   let response;
   try { response = await fetch(url, init); }
   catch (err) { if (err.name === "AbortError") throw err; throw new ApiError(0, { title: "Server unreachable", detail: String(err.message || err) }); }
   if (!response.ok) throw new ApiError(response.status, await problemOf(response));
   if (response.status === 204) return null;
-  return response.json();
-}
-
-/** POST a multipart form (FormData) and read the JSON answer, as api() does. */
-export async function postForm(path, formData) {
-  const headers = { Accept: "application/json" };
-  if (csrfToken()) headers["X-CSRF-Token"] = csrfToken();
-  let response;
-  try { response = await fetch(`/api/v1/${path}`, { method: "POST", body: formData, headers }); }
-  catch (err) { throw new ApiError(0, { title: "Server unreachable", detail: String(err.message || err) }); }
-  if (!response.ok) throw new ApiError(response.status, await problemOf(response));
   return response.json();
 }
 

@@ -4,7 +4,7 @@
 // why, every import setting (detected or given), the first lines and the first rows as they would
 // be stored. A binary file of up to 16 MiB is sent whole: its preview needs all of it.
 
-import { postForm } from "./api.js";
+import { api } from "./api.js";
 
 export const PREVIEW_BYTES = 1 << 20;
 const WHOLE_BINARY_BYTES = 16 << 20;
@@ -19,6 +19,6 @@ export async function fetchProposal(file, { kind = "", settings = null, recipe =
   if (kind) form.append("kind", kind);
   if (recipe) form.append("recipe", recipe);
   if (settings && Object.keys(settings).length) form.append("settings", JSON.stringify(settings));
-  return postForm("datasets/proposal", form);
+  return api("datasets/proposal", { method: "POST", body: form });
 }
 
