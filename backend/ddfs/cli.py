@@ -67,7 +67,7 @@ def cmd_serve(args, settings: Settings) -> int:
 
     # per command, not at the top: `ddfs --help` and `ddfs migrate` should not pay for the app's imports (seconds)
     from ddfs.app import create_app
-    from ddfs.http_limits import configure, uvicorn_options
+    from ddfs.http_limits import uvicorn_config
     from ddfs.serve import serve_workers, worker_count
     from ddfs.storage.migrate import upgrade
 
@@ -91,8 +91,7 @@ def cmd_serve(args, settings: Settings) -> int:
     if workers > 1:
         serve_workers(settings, engine, listener, workers=workers)
         return 0
-    config = configure(uvicorn.Config(create_app(settings, engine=engine, warm=True), host=args.host, port=args.port,
-                                      log_level=settings.log_level, **uvicorn_options(settings)), settings)
+    config = uvicorn_config(create_app(settings, engine=engine, warm=True), settings, host=args.host, port=args.port)
     uvicorn.Server(config).run(sockets=[listener])
     return 0
 

@@ -17,12 +17,13 @@ from __future__ import annotations
 import asyncio
 from typing import Any
 
+import uvicorn
 from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
 
 from ddfs.settings import Settings
 
 
-#: Where :func:`configure` leaves the header timeout on ``uvicorn.Config`` (the config reaches
+#: Where :func:`uvicorn_config` leaves the header timeout on ``uvicorn.Config`` (the config reaches
 #: each HTTP worker process pickled, its attributes with it).
 CONFIG_ATTRIBUTE = "ddfs_header_timeout_s"
 
@@ -63,15 +64,12 @@ class HeaderTimeoutProtocol(HttpToolsProtocol):
         super().connection_lost(exc)
 
 
-def uvicorn_options(settings: Settings) -> dict[str, Any]:
-    """The keyword arguments of ``uvicorn.Config`` that bound connections (both ways of
-    serving); :func:`configure` the config made with them."""
-    return {"http": HeaderTimeoutProtocol, "timeout_keep_alive": settings.keep_alive_s,
-            # uvicorn answers 503 to a request that arrives while the process has this many
-            # connections or tasks; the connections themselves stay bounded by the timeouts.
-            "limit_concurrency": settings.max_connections}
-
-
-def configure(config: Any, settings: Settings) -> Any:
+def uvicorn_config(app: Any, settings: Settings, **options: Any) -> uvicorn.Config:
+    """``uvicorn.Config(app, **options)`` (both ways of serving) with the bounds on connections
+    of ``settings`` and its log level."""
+    config = uvicorn.Config(app, log_level=settings.log_level, http=HeaderTimeoutProtocol, timeout_keep_alive=settings.keep_alive_s,
+                            # uvicorn answers 503 to a request that arrives while the process has this many
+                            # connections or tasks; the connections themselves stay bounded by the timeouts.
+                            limit_concurrency=settings.max_connections, **options)
     setattr(config, CONFIG_ATTRIBUTE, settings.header_timeout_s)
     return config

@@ -83,18 +83,17 @@ def serve_workers(settings: Settings, engine, listener: socket.socket, *, worker
     """Serve on ``listener`` with ``workers`` HTTP processes until SIGTERM or SIGINT; this
     process runs the once-per-server work meanwhile. The database is migrated already
     (``engine``: this process's SQLAlchemy engine)."""
-    import uvicorn
     from uvicorn.supervisors import Multiprocess
 
     from ddfs.app import background_work
-    from ddfs.http_limits import configure, uvicorn_options
+    from ddfs.http_limits import uvicorn_config
     from ddfs.jobs.inprocess import wake_address
 
     address = wake_address(os.getpid()) if settings.runs_jobs_in_server else None
     host, port = listener.getsockname()[:2]
     app_factory = WorkerApp(settings.model_dump_json(), address, os.getpid())
-    config = configure(uvicorn.Config(app_factory, factory=True, host=host, port=port, workers=workers, log_level=settings.log_level,
-                                      timeout_worker_healthcheck=HEALTHCHECK_TIMEOUT_S, **uvicorn_options(settings)), settings)
+    config = uvicorn_config(app_factory, settings, factory=True, host=host, port=port, workers=workers,
+                            timeout_worker_healthcheck=HEALTHCHECK_TIMEOUT_S)
     try:
         with background_work(settings, engine, wake_address=address):
             Multiprocess(config, sockets=[listener]).run()
