@@ -138,6 +138,14 @@ def store_outcome(factory: sessionmaker[Session], job_id: int, worker_id: str, a
         return False
 
 
+def finish_claimed(factory: sessionmaker[Session], claim: Claim, **outcome) -> bool:
+    """Store a claimed job's end (``repo.finish``'s ``status``, ``message`` ...) through
+    :func:`store_outcome`; False when another worker had taken the job."""
+    c = claim
+    return store_outcome(factory, c.job_id, c.worker_id, c.attempt,
+                         lambda s: repo.finish(s, c.job_id, worker_id=c.worker_id, attempt=c.attempt, **outcome))
+
+
 def stall_after_s(heartbeat_s: float | None) -> float:
     """Seconds without a heartbeat after which a running job counts as abandoned."""
     return STALL_HEARTBEATS * (heartbeat_s or 5.0)
@@ -253,10 +261,6 @@ def run_claimed(factory: sessionmaker[Session], claim: Claim, *, report) -> RunO
     message)`` is ``ctx.progress``."""
     c = claim
 
-    def finish(**outcome) -> bool:
-        return store_outcome(factory, c.job_id, c.worker_id, c.attempt,
-                              lambda s: repo.finish(s, c.job_id, worker_id=c.worker_id, attempt=c.attempt, **outcome))
-
     try:
         kind, ctx, provenance = _retry_db(lambda: _load(factory, claim, report), what=f"loading the inputs of job {c.job_id}")
         output: JobOutput = kind.run(ctx)
@@ -273,7 +277,7 @@ def run_claimed(factory: sessionmaker[Session], claim: Claim, *, report) -> RunO
     except JobLost:
         return RunOutcome(c.job_id, "lost")
     except JobCancelled:
-        ok = finish(status="cancelled", message="cancelled by request")
+        ok = finish_claimed(factory, c, status="cancelled", message="cancelled by request")
         return RunOutcome(c.job_id, "cancelled" if ok else "lost")
     except Exception as exc:  # noqa: BLE001 - every failure is recorded on the job, none crashes the worker
         if is_bad_input(exc):  # the message is for the user; the science's names its type
@@ -281,7 +285,7 @@ def run_claimed(factory: sessionmaker[Session], claim: Claim, *, report) -> RunO
         else:
             log.exception("job %s failed with an internal error", c.job_id)
             reason, trace = f"internal error: {one_line(exc)}", tb.format_exc()
-        ok = finish(status="failed", error=reason, traceback=trace, message=reason)
+        ok = finish_claimed(factory, c, status="failed", error=reason, traceback=trace, message=reason)
         return RunOutcome(c.job_id, "failed" if ok else "lost")
 
     result["provenance"] = provenance

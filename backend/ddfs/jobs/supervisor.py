@@ -27,7 +27,7 @@ from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import Session, sessionmaker
 
 from ddfs.lifetime import exit_with_parent
-from ddfs.jobs.runner import (PROGRESS_MIN_INTERVAL_S, Claim, ProgressThrottle, RunOutcome, one_line, store_outcome,
+from ddfs.jobs.runner import (PROGRESS_MIN_INTERVAL_S, Claim, ProgressThrottle, RunOutcome, finish_claimed, one_line,
                               run_claimed)
 from ddfs.storage import jobs as repo
 from ddfs.storage.database import session_scope
@@ -112,9 +112,7 @@ class _Job:
             or now - self.beat_s >= self.heartbeat_s
 
     def finish(self, **outcome) -> bool:
-        c = self.claim
-        return store_outcome(self.factory, c.job_id, c.worker_id, c.attempt,
-                              lambda s: repo.finish(s, c.job_id, worker_id=c.worker_id, attempt=c.attempt, **outcome))
+        return finish_claimed(self.factory, self.claim, **outcome)
 
 
 def supervise(factory: sessionmaker[Session], claim: Claim, *, heartbeat_s: float,
