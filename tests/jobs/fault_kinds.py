@@ -32,6 +32,7 @@ class SlowParams(Params):
     steps: int = Field(10, ge=1, le=1000)
     log_path: str | None = None
     hold_s: float = Field(0.0, ge=0, le=120, description="After the steps, reports 'holding' at once and sleeps this long.")
+    release_path: str | None = Field(None, description="The hold ends early once this file exists.")
 
 
 class SlowResult(Result):
@@ -50,7 +51,9 @@ def run(ctx: JobContext) -> JobOutput:
         ctx.progress((i + 1) / p.steps, f"step {i + 1} of {p.steps}")
     if p.hold_s:  # a report right after another, then a long silent step
         ctx.progress(0.5, "holding")
-        time.sleep(p.hold_s)
+        end = time.monotonic() + p.hold_s
+        while time.monotonic() < end and not (p.release_path and os.path.exists(p.release_path)):
+            time.sleep(0.05)
     return JobOutput(result={"slept_s": p.seconds, "pid": os.getpid(), "worker_pid": os.getppid()})
 
 

@@ -1,11 +1,19 @@
 """The job runner called directly: results, failures, and the claim that makes a job run once."""
 
+import threading
+
 import pytest
 
 from ddfs.jobs.runner import execute_job
 from ddfs.services import jobs as jobs_service
 from ddfs.services import rigs as rigs_service
 from ddfs.storage import jobs as repo
+from ddfs.storage.database import make_engine, make_session_factory
+from ddfs.storage.migrate import upgrade
+from tests.jobs.procs import wait_for
+
+#: A report kept is on the job's row within PROGRESS_MIN_INTERVAL_S (0.2 s); room for a loaded host.
+REPORT_SHOWN_S = 20.0
 
 
 @pytest.fixture
@@ -130,3 +138,36 @@ def test_only_the_sciences_refusal_is_bad_input_and_a_bug_is_an_internal_error_l
     assert body["error"].startswith("internal error: ValueError: operands could not be broadcast"), body["error"]
     assert "Traceback" in body["traceback"] and "run_broken" in body["traceback"]
     assert f"job {broken['id']} failed with an internal error" in caplog.text and "run_broken" in caplog.text
+
+
+def test_the_last_report_before_a_silent_step_is_written_without_a_supervisor(test_kinds, fresh_db_url, tmp_path):
+    """A job run here (no supervisor) reports twice at once, then "holding" at once, then says
+    nothing for a long step: the row shows "holding" during the step (the writer's throttle
+    dropped it before, and the row said "step 1 of 2" until the job ended). Its own database,
+    for the job's thread and this one to commit and read at the same time."""
+    engine = make_engine(fresh_db_url)
+    upgrade(engine)
+    factory, release = make_session_factory(engine), tmp_path / "release"
+    try:
+        with factory() as s:
+            job_id = jobs_service.submit(session=s, kind="test_slow", rig_id=None, dataset_ids=[], backend="inprocess",
+                                         params={"seconds": 0.0, "steps": 2, "hold_s": 60.0, "release_path": str(release)}).id
+            s.commit()
+        outcome = []
+        run = threading.Thread(target=lambda: outcome.append(execute_job(factory, job_id, worker_id="t", heartbeat_s=None)))
+        run.start()
+
+        def row():
+            with factory() as s:
+                return repo.get(s, job_id)
+
+        try:
+            held = wait_for(lambda: (j := row()).message == "holding" and j, timeout=REPORT_SHOWN_S, what="the last report shown")
+            assert held.status == "running" and held.progress == 0.5
+        finally:
+            release.touch()
+            run.join()
+        assert outcome[0].status == "succeeded" and (row().status, row().message) == ("succeeded", "done")
+        assert not [t for t in threading.enumerate() if t.name.startswith("ddfs-progress")]  # closed before the end
+    finally:
+        engine.dispose()

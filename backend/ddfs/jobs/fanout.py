@@ -189,15 +189,15 @@ class FanOut:
 
         ids = retry_db(plan, what=f"planning the batches of job {self.job_id}")
         self.next_seq += len(batches)
-        said = (-1, -float("inf"))  # the last (batches done, time) passed to progress
+        said = -1  # the batches done last passed to progress
 
         def report(done: int) -> None:
-            # Said again every CHECK_S even when unchanged: a job run without a supervisor writes
-            # its reports through a throttle that passes the first of a burst and drops the rest.
+            # Said when it changes only: the latest report is written whether it is the job's
+            # supervisor or its ProgressWriter that writes it (ddfs.jobs.runner).
             nonlocal said
-            if progress is not None and (done != said[0] or time.monotonic() - said[1] >= CHECK_S):
+            if progress is not None and done != said:
                 progress(done, len(ids))
-                said = (done, time.monotonic())
+                said = done
 
         def between() -> None:
             # While this process runs a batch of its own, the workers' batches still count. A

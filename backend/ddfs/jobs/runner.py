@@ -13,6 +13,7 @@ the whole database) anything longer made every other write wait, then fail.
 from __future__ import annotations
 
 import logging
+import threading
 import time
 import traceback as tb
 from dataclasses import dataclass
@@ -188,33 +189,69 @@ def claim_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, he
     return RunOutcome(job_id, "busy" if busy else "skipped")
 
 
-class ProgressThrottle:
-    """Which progress reports to pass on: at most one every :data:`PROGRESS_MIN_INTERVAL_S`,
-    and always the last (fraction 1)."""
-
-    def __init__(self):
-        self.passed_at_s = -float("inf")
-
-    def due(self, fraction: float) -> bool:
-        now = time.monotonic()
-        if now - self.passed_at_s < PROGRESS_MIN_INTERVAL_S and fraction < 1.0:
-            return False
-        self.passed_at_s = now
-        return True
-
-
 class ProgressWriter:
-    """``ctx.progress`` of a job run in the process that claimed it (no supervisor): each
-    report the throttle passes is written in its own short transaction, which also refreshes
-    the heartbeat and reads a cancel request."""
+    """``ctx.progress`` of a job run in the process that claimed it (no supervisor: tests).
+
+    A report is written in its own short transaction, which also refreshes the heartbeat and
+    reads a cancel request, at most one every :data:`PROGRESS_MIN_INTERVAL_S`. A report made
+    sooner is kept (the latest only) and written once it is due by the writer's one thread
+    (started at the first report kept), so that the last report before a long silent step is
+    written too, as the supervisor writes the latest it reads (:mod:`ddfs.jobs.supervisor`); a
+    throttle that dropped it left the row saying the report before for the whole step. A cancel
+    or a takeover that thread finds is raised at the job's next report, where the job sees one.
+    :meth:`close` ends the thread before the job's row is made final: nothing is written after.
+    """
 
     def __init__(self, factory: sessionmaker[Session], claim: Claim):
-        self.factory, self.claim, self.throttle = factory, claim, ProgressThrottle()
+        self.factory, self.claim = factory, claim
+        self.written_s = -float("inf")
+        self.kept: tuple[float, str] | None = None  # the latest report not written yet
+        self.found: Exception | None = None  # JobCancelled or JobLost, seen by the thread
+        self.closed = False
+        # Held for every write, so that the thread and the job's reports write one at a time and
+        # in order, and close() waits for a write under way.
+        self.cond = threading.Condition()
+        self.thread: threading.Thread | None = None
 
     def __call__(self, fraction: float, message: str) -> None:
-        if not self.throttle.due(fraction):
-            return
-        c = self.claim
+        with self.cond:
+            if self.found is not None:
+                raise self.found
+            if time.monotonic() - self.written_s >= PROGRESS_MIN_INTERVAL_S:
+                self.kept = None
+                self._write(fraction, message)
+                return
+            self.kept = (fraction, message)
+            if self.thread is None:
+                self.thread = threading.Thread(target=self._write_kept, name=f"ddfs-progress-{self.claim.job_id}", daemon=True)
+                self.thread.start()
+            self.cond.notify()
+
+    def close(self) -> None:
+        """Write nothing more (a report kept is dropped: the job's end is written next)."""
+        with self.cond:
+            self.closed, self.kept = True, None
+            self.cond.notify()
+        if self.thread is not None:
+            self.thread.join()
+
+    def _write_kept(self) -> None:
+        """The thread: the report kept, once it is due, until :meth:`close`."""
+        with self.cond:
+            while not self.closed and self.found is None:
+                wait_s = self.written_s + PROGRESS_MIN_INTERVAL_S - time.monotonic()
+                if self.kept is None or wait_s > 0:
+                    self.cond.wait(None if self.kept is None else wait_s)
+                    continue
+                (fraction, message), self.kept = self.kept, None
+                try:
+                    self._write(fraction, message)
+                except (JobCancelled, JobLost) as exc:
+                    self.found = exc
+
+    def _write(self, fraction: float, message: str) -> None:
+        """One report written (the lock held); raises JobLost or JobCancelled."""
+        c, self.written_s = self.claim, time.monotonic()
         try:
             with session_scope(self.factory, write=True) as s:
                 owned, cancel = repo.set_progress(s, c.job_id, worker_id=c.worker_id, attempt=c.attempt, progress=fraction,
@@ -266,14 +303,20 @@ def run_claimed(factory: sessionmaker[Session], claim: Claim, *, report, fanout:
     """Run a claimed job here: read its inputs in one short read transaction, compute with no
     transaction open, and write its result and its output datasets (their channels, encoded
     before the transaction opens) in one short transaction at the end. ``report(fraction,
-    message)`` is ``ctx.progress``; ``fanout`` makes ``ctx.fanout``."""
+    message)`` is ``ctx.progress``, closed (its ``close()``, if it has one) once the kind's run
+    has ended, before anything is stored; ``fanout`` makes ``ctx.fanout``."""
     c = claim
 
     try:
         kind, ctx, provenance = retry_db(lambda: load_context(factory, c.job_id, report), what=f"loading the inputs of job {c.job_id}")
         if fanout is not None:
             ctx.fanout = fanout(factory, c)
-        output: JobOutput = kind.run(ctx)
+        try:
+            output: JobOutput = kind.run(ctx)
+        finally:  # a report written after this could land after the job's end (ProgressWriter)
+            close_reports = getattr(report, "close", None)
+            if close_reports is not None:
+                close_reports()
         # Plain JSON only (NaN/inf, an undefined coherence at 0 Hz say, become null, as the API
         # must send them), then the kind's own result model: a result that does not match it
         # is a bug in the kind, recorded on the job and never stored.
