@@ -46,6 +46,16 @@ def is_finite_number(value: Any) -> bool:
         return False
 
 
+def meta_number(meta: Mapping[str, Any], key: str) -> float | None:
+    """``meta[key]`` as a float when it is a finite number (:func:`is_finite_number`), else None:
+    what a dataset's row keeps as its configuration (``x_g``, ``z_g``) and the jobs read from
+    meta. Upload and PATCH refuse anything else for ``X_g``/``Z_g``; meta stored before those
+    checks, or a kind's output meta, may still hold NaN, inf or a 400-digit integer, which is
+    no configuration (and NaN was NULL on SQLite but NaN on PostgreSQL)."""
+    value = meta.get(key)
+    return float(value) if is_finite_number(value) else None
+
+
 def _finite_number(meta: Mapping[str, Any], key: str, *, positive: bool = False) -> float | None:
     value = meta.get(key)
     if value is None:

@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 from ddfs.ingest import IngestLimits
 from ddfs.ingest.limits import DEFAULT_LIMITS
 from ddfs.ingest.errors import IngestError
-from ddfs.ingest.validate import check_meta, is_finite_number, kind_spec
+from ddfs.ingest.validate import check_meta, is_finite_number, kind_spec, meta_number
 from ddfs.services.errors import Conflict, Invalid, found
 from ddfs.services.form_fields import parse_tags
 from ddfs.services.rigs import merge_patch
@@ -93,8 +93,8 @@ def patch(
             if value is not None and not is_finite_number(value):
                 raise Invalid(f"meta.{key} must be a finite number in metres, got {value!r}")
         ds.meta = merged
-        ds.z_g = merged.get("Z_g")
-        ds.x_g = merged.get("X_g")
+        ds.z_g = meta_number(merged, "Z_g")
+        ds.x_g = meta_number(merged, "X_g")
     if rig_id_set:
         check_rig(session, rig_id)
         ds.rig_id = rig_id

@@ -14,6 +14,7 @@ from sqlalchemy import bindparam, func, select
 from sqlalchemy.orm import Session, selectinload
 
 from ddfs.ingest.isolated import MeasurementOutline
+from ddfs.ingest.validate import meta_number
 from ddfs.science.decimation import Overview
 from ddfs.science.measurement import Measurement
 from ddfs.storage import arrays, blobs, overviews
@@ -42,11 +43,6 @@ def _put_payload(session: Session, enc: EncodedChannel) -> str:
     if isinstance(enc.payload, bytes):
         return blobs.put(session, enc.payload, codec=arrays.CODEC, sha256=enc.sha256)
     return blobs.put_chunks(session, enc.payload.chunks(blobs.CHUNK_BYTES), sha256=enc.sha256, size=enc.payload.size, codec=arrays.CODEC)
-
-
-def _meta_float(meta: dict[str, Any], key: str) -> float | None:
-    value = meta.get(key)
-    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
 
 
 def create(
@@ -95,8 +91,8 @@ def create(
         n_samples=n_samples,
         meta=meta,
         warnings=list(warnings),
-        z_g=_meta_float(meta, "Z_g"),
-        x_g=_meta_float(meta, "X_g"),
+        z_g=meta_number(meta, "Z_g"),
+        x_g=meta_number(meta, "X_g"),
         source_job_id=source_job_id,
     )
     if encoded is None:

@@ -12,13 +12,6 @@ from ddfs.science.measurement import Measurement
 ABSCISSAE = ("time", "frequency")
 
 
-def meta_number(meta: Mapping[str, Any], key: str) -> float | None:
-    """``meta[key]`` as a float when it is a number (a bool is not), else None: what a dataset's
-    row keeps as its configuration (``x_g``, ``z_g``) and :class:`~ddfs.jobs.registry.InputSize` shows."""
-    value = meta.get(key)
-    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
-
-
 def response_channels(m: Measurement, *, exclude: Sequence[str]) -> list[str]:
     return response_names(m.names, exclude=exclude)
 

@@ -18,9 +18,9 @@ import numpy as np
 
 from pydantic import Field, ValidationError, model_validator
 
+from ddfs.ingest.validate import meta_number
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput
 from ddfs.jobs.kinds import _simulation as sim
-from ddfs.jobs.kinds._inputs import meta_number
 from ddfs.jobs.kinds.friction_fit import FrictionFitResult
 from ddfs.jobs.kinds.mass_identify import MassIdentifyResult
 from ddfs.jobs.registry import Cost, InputSize, JobKind, Params, register

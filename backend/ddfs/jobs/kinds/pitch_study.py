@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field, model_validator
 
+from ddfs.ingest.validate import meta_number
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput
 from ddfs.jobs.kinds import _simulation as sim
-from ddfs.jobs.kinds._inputs import meta_number
 from ddfs.jobs.registry import JobKind, register
 from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.control.studies import TABLE5_X_G_OVER_L, PitchGridRuns, run_parallel, table5_rows

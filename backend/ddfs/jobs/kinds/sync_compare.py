@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from pydantic import Field, model_validator
 
+from ddfs.ingest.validate import meta_number
 from ddfs.jobs.context import JobContext, JobInputError, JobOutput
 from ddfs.jobs.kinds import _simulation as sim
-from ddfs.jobs.kinds._inputs import meta_number
 from ddfs.jobs.registry import JobKind, register
 from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.control.controllers import CONTROLLERS
