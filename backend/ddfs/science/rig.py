@@ -49,6 +49,18 @@ def envelope_x_g(L: float) -> list[float]:
     return [share * L for share in ENVELOPE_X_G_OVER_L]
 
 
+def x_g_beyond_half_l(X_g, L):
+    """Whether ``|X_g| > L/2`` (m): the centre of gravity past a screw, a lever arm
+    l1 = L/2 - X_g or l2 = L/2 + X_g of eq. 5 negative. Scalars or arrays (broadcast); a bool
+    or an array of them. The one test of that bound, which every caller words its own way."""
+    return np.abs(X_g) > np.asarray(L) / 2.0
+
+
+def x_g_error(X_g: float, L: float) -> str | None:
+    """What is wrong with ``X_g`` on a cross-beam of length ``L`` (m), or None within L/2."""
+    return f"|X_g| must be <= L/2 = {float(L) / 2.0!r} m, got {float(X_g)!r}" if x_g_beyond_half_l(X_g, L) else None
+
+
 #: How a rig describes the drive inertia on the nut DOFs y1, y2 (field ``drive_inertia``):
 #:
 #: ``"nut_only"``
@@ -562,8 +574,8 @@ class RigParameters:
             if v is not None or spec.kind in ("positive_or_none", "nonnegative_or_none"):
                 values[spec.name] = v
         L, X_g = values.get("L"), values.get("X_g")
-        if L is not None and X_g is not None and abs(X_g) > L / 2.0:
-            errors.append({"field": "X_g", "message": f"|X_g| must be <= L/2 = {L / 2.0!r} m, got {X_g!r}"})
+        if L is not None and X_g is not None and x_g_beyond_half_l(X_g, L):
+            errors.append({"field": "X_g", "message": x_g_error(X_g, L)})
         values["friction"] = _parse_per_axis(_plain(data.get("friction")), "friction", _FRICTION_FIELDS, FrictionParameters, errors)
         values["motors"] = _parse_per_axis(_plain(data.get("motors")), "motors", _MOTOR_FIELDS, MotorParameters, errors)
         values["damping"] = _parse_damping(data.get("damping"), errors)

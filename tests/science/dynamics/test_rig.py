@@ -4,7 +4,11 @@ import numpy as np
 import pytest
 
 from ddfs.science.dynamics import modes, system_matrices
-from ddfs.science.rig import RigParameters, RigValidationError, parameter_schema, reflected_rotor_mass
+from ddfs.science.dynamics.sweep import sweep
+from ddfs.science.errors import InvalidInput
+from ddfs.science.identification.updating import Target, TargetMode, update_model
+from ddfs.science.rig import (RigParameters, RigValidationError, parameter_schema, reflected_rotor_mass, x_g_beyond_half_l,
+                              x_g_error)
 from tests.science.dynamics.rigs import BASE, rig
 from tests.tolerances import ROUND_OFF_RTOL, DYN_FREQ_RTOL, DYN_MATRIX_RTOL, PRINTED_1DP_ABS, READING_EQUAL_RTOL
 
@@ -28,6 +32,28 @@ def test_all_problems_are_reported_at_once():
 def test_x_g_beyond_half_screw_distance_is_rejected():
     errs = _errors(dict(BASE, X_g=0.41))
     assert "X_g" in errs and "L/2" in errs["X_g"]
+
+
+def test_the_bound_on_x_g_is_one_test_everywhere_it_is_checked():
+    """|X_g| = L/2 is allowed and a hair beyond is refused, in the same words, by the rig, a
+    modes() override, an updating target and (counted) a sweep's grid: one test (x_g_beyond_half_l)."""
+    half = BASE["L"] / 2.0
+    beyond = float(np.nextafter(half, np.inf))
+    said = f"|X_g| must be <= L/2 = {half!r} m, got {-beyond!r}"
+    assert x_g_error(-half, BASE["L"]) is None and x_g_error(-beyond, BASE["L"]) == said
+    assert list(x_g_beyond_half_l(np.array([-beyond, -half, 0.0, half, beyond]), BASE["L"])) == [True, False, False, False, True]
+    assert _errors(dict(BASE, X_g=-beyond))["X_g"] == said
+    p = rig()
+    assert modes(p, X_g=-half).modes and RigParameters.from_dict(dict(BASE, X_g=half)).X_g == half
+    with pytest.raises(InvalidInput) as info:
+        modes(p, X_g=-beyond)
+    assert str(info.value) == said
+    with pytest.raises(InvalidInput) as info:
+        update_model(p, [Target(modes=(TargetMode(30.0),), X_g=-beyond, label="far")])
+    assert str(info.value) == f"target 'far': {said}"
+    with pytest.raises(RigValidationError) as info:
+        sweep(p, {"X_g": [0.0, half, beyond, -beyond]})
+    assert info.value.errors == [{"field": "X_g", "message": "|X_g| must be <= L/2 at every grid point; 2 points violate it"}]
 
 
 @pytest.mark.parametrize("bad", [True, float("nan"), float("inf"), None])

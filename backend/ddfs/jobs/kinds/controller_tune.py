@@ -34,7 +34,7 @@ from ddfs.science.control.trajectory import REFERENCE_ROWS, sinusoid_period_s
 from ddfs.science.control.tuning import (COMMAND_RANGE_V, ConfigurationMetrics, Envelope, TuneError, TuneProblem, TuneResult,
                                          current_limit_of, evaluate, evaluation_budget, pareto_front, tune)
 from ddfs.science.identification.mass import implied_nut_masses
-from ddfs.science.rig import ENVELOPE_X_G_OVER_L, PAPER_Z_G, RigParameters, envelope_x_g
+from ddfs.science.rig import ENVELOPE_X_G_OVER_L, PAPER_Z_G, RigParameters, envelope_x_g, x_g_beyond_half_l
 
 #: Evaluated gain sets drawn in the population cloud at most (every front point is kept).
 MAX_POPULATION_POINTS = 3000
@@ -487,7 +487,7 @@ def _not_compared(channels: Container[str], x_g: float | None, L: float | None) 
         return "no y1 and y2 channels"
     if x_g is None:
         return "no numeric meta.X_g, the configuration to predict"
-    if L is not None and abs(x_g) > L / 2:
+    if L is not None and x_g_beyond_half_l(x_g, L):
         return f"meta.X_g {x_g:g} m is beyond L/2 = {L / 2:g} m"
     return None
 

@@ -25,7 +25,7 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import InvalidInput
-from ..rig import RigParameters
+from ..rig import RigParameters, x_g_error
 from .jacobi import jacobi_eigh
 from .model import SpringLayout, check_model, mass_diagonal, model_inputs, rigid_body_vectors, spring_layout
 
@@ -557,8 +557,9 @@ def modes(params: RigParameters, *, model: str = "paper", Z_g: float | None = No
                 raise InvalidInput(f"{name} must be finite, got {value!r}")
             overrides[name] = v
     xg = overrides.get("X_g", params.X_g)
-    if abs(xg) > params.L / 2:
-        raise InvalidInput(f"|X_g| must be <= L/2 = {params.L / 2!r} m, got {xg!r}")
+    why = x_g_error(xg, params.L)
+    if why is not None:
+        raise InvalidInput(why)
     sol, layout = solve_model(model_inputs(params, overrides), model)
     role_codes, name_codes = _identify(sol, model)
     names = np.asarray(MODE_NAMES, dtype=object)[name_codes]

@@ -22,7 +22,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..errors import InvalidInput
-from ..rig import RigParameters, RigValidationError, check_field_values
+from ..rig import RigParameters, RigValidationError, check_field_values, x_g_beyond_half_l
 from .modal import MODE_NAMES, dominant_signs, mode_codes, solve_model
 from .model import check_model, model_inputs
 
@@ -287,7 +287,7 @@ def sweep(params: RigParameters, grid: Mapping[str, Sequence[float]], *, model: 
     overrides = dict(zip(names, mesh))
     L = overrides.get("L", params.L)
     X = overrides.get("X_g", params.X_g)
-    bad = np.abs(X) > np.asarray(L) / 2.0
+    bad = x_g_beyond_half_l(X, L)
     if np.any(bad):
         raise RigValidationError([{"field": "X_g", "message": f"|X_g| must be <= L/2 at every grid point; "
                                    f"{int(np.sum(bad))} points violate it"}])

@@ -48,7 +48,7 @@ from ..dynamics.mac import COMPARISON_MAX_RATIO, mac, pair_by_mac
 from ..dynamics.modal import MODE_NAMES, MODE_ROLES, classify_modes, mode_roles, role_of_name, solve_model
 from ..dynamics.model import check_model, model_inputs
 from ..errors import InvalidInput
-from ..rig import RigParameters
+from ..rig import RigParameters, x_g_error
 
 __all__ = ["FITTABLE", "TargetMode", "Target", "UpdateResult", "update_model", "identifiability",
            "UNIDENTIFIABLE_RATIO", "WEAK_PER_PERCENT", "PAIRINGS", "MACHINE_TOOL_BOUNDS", "target_role"]
@@ -441,9 +441,9 @@ def _checked_inputs(params: RigParameters, targets: Sequence[Target], *, paramet
     if n_starts < 1:
         raise InvalidInput(f"n_starts must be >= 1, got {n_starts!r}")
     for t in targets:
-        xg = params.X_g if t.X_g is None else t.X_g
-        if abs(xg) > params.L / 2:
-            raise InvalidInput(f"target {t.label!r}: |X_g| must be <= L/2 = {params.L / 2!r} m, got {xg!r}")
+        why = x_g_error(params.X_g if t.X_g is None else t.X_g, params.L)
+        if why is not None:
+            raise InvalidInput(f"target {t.label!r}: {why}")
     return names, ties, targets
 
 
