@@ -28,6 +28,9 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-backg
 # generous: a server starting beside other test runs on two shared cores took over 60 s
 SERVER_START_TIMEOUT_S = 180.0
 VIEWPORT = {"width": 1440, "height": 900}
+#: How long a page may take to show what its scripts fetch, ms: a busy host costs time, not a
+#: failure (a wait for the network to fall quiet, 30 s, failed once under a load of 4).
+PAGE_SHOWN_TIMEOUT_MS = 120_000
 
 
 def free_port() -> int:
@@ -77,6 +80,14 @@ def start_auth_server(data_dir: Path, users: dict[str, str], password: str) -> t
         subprocess.run([sys.executable, "-m", "ddfs.cli", "user", "add", name, "--role", role], env=env, cwd=REPO,
                        check=True, capture_output=True, timeout=120)
     return start_server(data_dir, env={"DDFS_AUTH": "on"})
+
+
+def shown(page, timeout_ms: float = PAGE_SHOWN_TIMEOUT_MS) -> None:
+    """Until no placeholder of the page's main shows (``.loading``: "Loading jobs…", "Computing
+    the sweeps…"): its scripts have fetched and drawn what they put there (or said why not)."""
+    from playwright.sync_api import expect
+
+    expect(page.locator("main .loading:visible")).to_have_count(0, timeout=timeout_ms)
 
 
 def unfold(page, scope: str = "body", timeout_ms: float = 60_000) -> None:

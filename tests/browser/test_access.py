@@ -8,8 +8,9 @@ import re
 
 import httpx
 import pytest
+from playwright.sync_api import expect
 
-from tests.browser.conftest import VIEWPORT, start_auth_server, stop_server
+from tests.browser.conftest import PAGE_SHOWN_TIMEOUT_MS, VIEWPORT, shown, start_auth_server, stop_server
 
 pytestmark = pytest.mark.browser
 PASSWORD = "a long lab password"
@@ -65,11 +66,14 @@ def test_sign_in_pages_token_and_csrf(browser, auth_server, screenshots):
         csv = "time [s],u1 [V],y1 [m]\n" + "".join(f"{i / 1000},{(i % 7) / 7},{(i % 5) * 1e-6}\n" for i in range(500))
         ds = api.post("/datasets", data={"kind": "sweep_sine", "meta": '{"inputs": ["u1"], "outputs": ["y1"]}'},
                       files={"file": ("run.csv", csv.encode())}).json()
+        # Each page under the CSP until its scripts have shown what they fetch: the placeholders
+        # replaced, and where there are none, what replaces them (the plot, the token's row).
+        drawn = {f"/datasets/{ds['id']}": ".js-plotly-plot", "/tokens": "#tokens-table tbody tr"}
         for path in ("/", "/datasets", f"/datasets/{ds['id']}", f"/rigs/{rig['id']}", "/jobs", "/tokens"):
             pg.goto(path)
-            pg.wait_for_load_state("networkidle")
-        pg.goto(f"/datasets/{ds['id']}")
-        pg.wait_for_selector(".js-plotly-plot")
+            shown(pg)
+            if path in drawn:
+                expect(pg.locator(drawn[path]).first).to_be_visible(timeout=PAGE_SHOWN_TIMEOUT_MS)
 
         # The pages' own API client sends the CSRF token; without it the same call is refused.
         status = pg.evaluate("""async () => {
@@ -114,7 +118,7 @@ def test_a_viewer_sees_no_start_button_and_no_write_control(browser, auth_server
         assert "vera (viewer)" in pg.inner_text("header")
         for path in ("/", "/jobs", "/datasets", f"/rigs/{rig['id']}", f"/rigs/{rig['id']}/campaign"):
             pg.goto(path)
-            pg.wait_for_load_state("networkidle")
+            shown(pg)  # what the scripts add (a job form's Start) is in the page; the campaign's forms come with it
             starts = pg.get_by_role("button", name=re.compile(r"^(Start|Run|Upload|Add|Save|Apply)", re.I))
             visible = [starts.nth(i).inner_text() for i in range(starts.count()) if starts.nth(i).is_visible()]
             assert not visible, f"{path} shows a viewer the write control(s) {visible}"
