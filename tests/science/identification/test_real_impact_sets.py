@@ -68,11 +68,12 @@ def test_five_real_hits_report_no_mode_outside_the_truth_and_both_of_each_close_
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "measured (AMD EPYC): 7 of the 11 expert modes within 0.5 %/30 %, 0 reported outside the truth (one-to-one pairing); "
-    "10 of the 11 are found within 0.1 % in frequency; missed: 851.5 Hz (damping 0.114 % against the truth's 0.052 %, "
+    "measured (AMD EPYC): 8 of the 11 expert modes within 0.5 %/30 %, 0 reported outside the truth (one-to-one pairing); "
+    "all 11 are found within 0.03 % in frequency (3108.8 Hz by the peak search: 3108.7 Hz, 0.038 % against the truth's "
+    "0.052 %); missed: 851.5 Hz (damping 0.114 % against the truth's 0.052 %, "
     "where sdypy-EMA's own order-100 pole says 0.101 % and its own LSFD prefers the product's: the last test), 900.0 Hz "
     "(0.141 % against 0.105 %, +34 %, the same), 2066.8 Hz (0.022 % against 0.073 %; sdypy-EMA's LSFD fits its window "
-    "1.4 times better with the product's), 3108.8 Hz (no column up to order 64, where the order growth stops)"))
+    "1.4 times better with the product's)"))
 def test_five_real_hits_every_expert_mode():
     case, ex = cases.pyfrf_hits_case(), _extract()
     hits = cases.frequency_matches(ex.frequencies_hz, ex.damping_ratios, case.truth, **cases.GOAL)
@@ -80,8 +81,8 @@ def test_five_real_hits_every_expert_mode():
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "measured (AMD EPYC): 7 of 11 expert modes (64 %) within 1 %/30 %, against the goal's 90 % (10 of 11 within 1 % in "
-    "frequency; the three others miss the truth's damping); 0 of 10 reported modes outside the truth (one-to-one pairing; "
+    "measured (AMD EPYC): 8 of 11 expert modes (73 %) within 1 %/30 %, against the goal's 90 % (11 of 11 within 1 % in "
+    "frequency; the three others miss the truth's damping); 0 of 11 reported modes outside the truth (one-to-one pairing; "
     "the goal allows 1 in 10)"))
 def test_five_real_hits_reach_the_unseen_set_goal():
     case, ex = cases.pyfrf_hits_case(), _extract()

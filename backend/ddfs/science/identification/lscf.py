@@ -466,3 +466,54 @@ def lsfd(
     """
     return LsfdProblem(frequency_hz, frf, poles, f_min=f_min, f_max=f_max, kind=kind, lower_residual=lower_residual,
                        upper_residual=upper_residual).fit()
+
+
+#: Arc of the unit circle a window is mapped onto by :func:`zoom_orders` (a fraction of ``pi``
+#: either side of ``z = 1``): half the circle, so the window's ends lie apart on the circle and
+#: a pole outside the window cannot alias into it, while the basis stays well conditioned.
+ZOOM_ARC = 0.5
+
+
+def zoom_orders(frequency_hz, frf, *, f_min: float, f_max: float, max_order: int) -> list[OrderEstimate]:
+    """LSCF poles of every even order up to ``max_order`` on a narrow window ``[f_min, f_max]``.
+
+    The band normalisation of :class:`LscfEstimator` (``dt = 1 / (2 f_max)``) puts a window of a
+    few tens of lines at 3 kHz on ``(f_max - f_min) / f_max`` of the half circle, where the normal
+    equations lose rank at order 2 already. Here the window is centred first: with
+    ``f_c = (f_min + f_max) / 2`` and ``dt = ZOOM_ARC / (2 (f_max - f_min) / 2)``,
+    ``z = exp(j 2 pi (f - f_c) dt)`` spans ``+-ZOOM_ARC pi``. The shifted FRF has no conjugate
+    symmetry, so the polynomials are complex (the reduced normal equations of the module docstring
+    without ``Re``) and each root is one pole, ``s_r = j 2 pi f_c + ln(z_r) / dt``: an order ``n``
+    holds ``n`` poles of the window. The poles are as measured (no window correction).
+    Shapes: ``frequency_hz (n_f,)``, ``frf (n_frf, n_f)``.
+    """
+    f, H = _band(frequency_hz, frf, f_min, f_max)
+    if 2 * f.shape[0] < max_order + 1:
+        raise LscfError(f"max_order {max_order} is too high for {f.shape[0]} frequency lines in the window")
+    centre, half = 0.5 * (f_min + f_max), 0.5 * (f_max - f_min)
+    dt = ZOOM_ARC / (2.0 * half)
+    X = np.exp(2j * np.pi * (f - centre) * dt)[:, None] ** np.arange(max_order + 1)[None, :]
+    R = X.conj().T @ X
+    Y = H[:, :, None] * X[None, :, :]  # (n_frf, n_w, n + 1)
+    S = -np.einsum("kj,okl->ojl", X.conj(), Y)
+    T = np.einsum("okj,okl->ojl", Y.conj(), Y)
+    out = []
+    for order in range(2, max_order + 1, 2):
+        m = order + 1
+        Rm_S = np.linalg.solve(R[:m, :m], S[:, :m, :m].transpose(1, 0, 2).reshape(m, -1)).reshape(m, S.shape[0], m).transpose(1, 0, 2)
+        M = np.sum(T[:, :m, :m] - np.conj(np.transpose(S[:, :m, :m], (0, 2, 1))) @ Rm_S, axis=0)
+        alpha = np.empty(m, dtype=np.complex128)
+        alpha[order] = 1.0
+        alpha[:order] = np.linalg.solve(M[:order, :order], -M[:order, order])
+        beta = -(Rm_S @ alpha)  # (n_frf, m): the numerators
+        roots = np.roots(alpha[::-1]).astype(np.complex128)
+        s = 2j * np.pi * centre + np.log(roots) / dt
+        fn, _ = pole_frequency_damping(s)
+        keep = (s.imag > 0) & (s.real < 0) & (fn >= f_min) & (fn <= f_max)
+        roots, s = roots[keep], s[keep]
+        by_frequency = np.argsort(s.imag)
+        roots, s = roots[by_frequency], s[by_frequency]
+        shapes = (np.array([np.polyval(b[::-1], roots) for b in beta]) / np.polyval(np.polyder(alpha[::-1]), roots)[None, :]
+                  if roots.size else np.zeros((H.shape[0], 0), dtype=np.complex128))
+        out.append(OrderEstimate(order, s, shapes))
+    return out

@@ -22,6 +22,12 @@ LSCF, step by step (each a function below):
    says which modes were still moving. With ``max_order`` the diagram is
    built to that order only.
 
+5. **peaks the modes do not explain**, once the order is settled (converged or not):
+   :func:`~ddfs.science.identification.mode_confirmation.search_unexplained_peaks` looks again,
+   on a local diagram, where a clear, coherent peak of the summed FRF is missed by the modal model
+   (:mod:`ddfs.science.identification.residual_peaks`); a column found there is a mode only if it
+   passes the same confirmation, and says how it was found (its ``reasons``, ``found_by``).
+
 Poles picked by the user (``poles``) replace the automatic selection: LSFD runs on exactly those
 (their quality is still measured, and a pick the data do not confirm is named in ``warnings``).
 
@@ -51,7 +57,7 @@ from ddfs.science.dynamics.mac import mac
 from ddfs.science.errors import InvalidInput
 from ddfs.science.identification.lscf import FrfKind, LscfEstimator, pole_frequency_damping, remove_exponential_window
 from ddfs.science.identification.mode_confirmation import (Candidate, Confirmation, ConfirmationCriteria, ModeQuality,
-                                                           confirm_modes)
+                                                           confirm_modes, search_unexplained_peaks)
 from ddfs.science.identification.mode_indicators import mpc, mpd
 from ddfs.science.identification.peak_picking import pick_peaks
 from ddfs.science.identification.pole_refinement import pole_from_frequency_damping
@@ -101,7 +107,12 @@ class ExtractedMode:
         ``accepted`` or ``picked`` for a mode; for a candidate why not (``rejected``, ``merged``,
         ``not stable``, ``beyond n_modes``); ``peak`` for peak picking.
     reasons : tuple of str
-        The failed tests with their figures (a candidate's), or a picked pole's.
+        The failed tests with their figures (a candidate's), or a picked pole's; for a mode found by
+        the peak search, how it was found.
+    found_by : str
+        ``diagram`` (a column of the band's diagram), ``peak search`` (a column of a local diagram
+        at a peak the diagram's modes did not explain, :func:`~.mode_confirmation.search_unexplained_peaks`),
+        or ``peak`` for peak picking. Not in :meth:`to_dict` (its reasons say it).
     """
 
     frequency_hz: float
@@ -115,6 +126,7 @@ class ExtractedMode:
     quality: ModeQuality | None = None
     verdict: str = "accepted"
     reasons: tuple[str, ...] = ()
+    found_by: str = "diagram"
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -212,6 +224,9 @@ class ModalExtraction:
             return [None] * len(self.modes)
         out = []
         for m in self.modes:
+            if m.found_by != "diagram":  # a local diagram's column: none of the band's diagram
+                out.append(None)
+                continue
             col = self.stabilisation.column_of(complex(pole_from_frequency_damping(m.frequency_hz, m.damping_ratio)))
             out.append(next((k for k, c in enumerate(self.stabilisation.columns) if c is col), None))
         return out
@@ -416,7 +431,7 @@ def _grow(f, frf, estimator: LscfEstimator, stability, confirmation, kind, coher
 def _as_mode(c: Candidate, names: Sequence[str]) -> ExtractedMode:
     q = c.quality
     return ExtractedMode(c.frequency_hz, c.damping_ratio, _normalised_shape(c.residue, names), q.mpc, q.mpd_deg or 0.0,
-                         q.frequency_std_hz, q.damping_std, q.n_stable_orders, q, c.verdict, c.reasons)
+                         q.frequency_std_hz, q.damping_std, q.n_stable_orders, q, c.verdict, c.reasons, c.found_by)
 
 
 def _lscf_modes(f, frf, names, band, *, max_order, stability, confirmation, kind, window_tau_s, coherence, n_modes,
@@ -434,17 +449,28 @@ def _lscf_modes(f, frf, names, band, *, max_order, stability, confirmation, kind
                                             n_modes, picked, n_averages), [], None
     if estimator.order_limit_reason:
         grow_notes.append(estimator.order_limit_reason)
-    diagram, found = step.diagram, step.confirmation
+    diagram = step.diagram
+    # Once the order is settled: peaks its modes leave unexplained, searched on local diagrams.
+    found = search_unexplained_peaks(f, frf, diagram, step.confirmation, kind=kind, criteria=confirmation, coherence=coherence,
+                                     n_averages=n_averages, n_modes=n_modes)
     warnings = list(notes) + list(diagram.warnings) + list(found.notes) + grow_notes
     modes = tuple(_as_mode(m, names) for m in found.modes)
     candidates = tuple(_as_mode(c, names) for c in found.candidates)
     if found.promising:
         warnings.append(f"the data confirm the columns at {_hz(found.promising)}, but the diagram does not call them stable: "
                         "listed as candidates; pick them to keep them")
-    rejected = [c for c in candidates if c.verdict in ("rejected", "merged")]
+    searched = {c.frequency_hz for c in found.candidates if c.found_by == "peak search"}
+    rejected = [c for c in candidates if c.verdict in ("rejected", "merged") and c.frequency_hz not in searched]
+    if searched:
+        warnings.append(f"the peak search found no mode the data confirm at {_hz(sorted(searched))} (columns of local diagrams "
+                        "at peaks the modes did not explain): listed as candidates with their reasons")
     if rejected:
         warnings.append(f"{len(rejected)} stable column(s) not confirmed by the data as modes ({_hz([c.frequency_hz for c in rejected])}): "
                         "listed as candidates with their reasons")
+    found_here = [m.frequency_hz for m in found.modes if m.found_by == "peak search"]
+    if found_here:
+        warnings.append(f"{_hz(found_here)}: found by the peak search (a clear, coherent peak the diagram's modes did not explain, "
+                        "a column of a local diagram there that the data confirm); their reasons say how")
     damped = diagram.damped_warning([m.frequency_hz for m in modes])
     if damped:
         warnings.append(damped)
@@ -454,7 +480,8 @@ def _lscf_modes(f, frf, names, band, *, max_order, stability, confirmation, kind
             warnings.append("no mode identified in the band")
     one_channel = frf.shape[0] < 2
     auto_mac = np.zeros((0, 0)) if one_channel or found.fit is None else mac(found.fit.residues, found.fit.residues)
-    accepted_columns = tuple(k for k, col in enumerate(diagram.columns) if any(diagram.column_of(m.pole) is col for m in found.modes))
+    accepted_columns = tuple(k for k, col in enumerate(diagram.columns)
+                             if any(diagram.column_of(m.pole) is col for m in found.modes if m.found_by == "diagram"))
     return ModalExtraction(modes, "lscf", diagram, float(f_min), float(f_max), window_tau_s, tuple(warnings), auto_mac,
                            diagram.orders[-1].order, None if found.fit is None else found.fit.frequency_hz,
                            None if found.fit is None else found.fit.reconstruction, candidates, band_source,
@@ -584,7 +611,7 @@ def _peak_modes(f, frf, names, f_min, f_max, n_modes, min_prominence_db, frf_kin
             fn_arr, z_arr = pole_frequency_damping(s)
             fn, zeta = float(fn_arr[0]), float(z_arr[0])
         modes.append(ExtractedMode(fn, zeta, _normalised_shape(peak.shape, names), mpc(peak.shape), mpd(peak.shape),
-                                   verdict="peak"))
+                                   verdict="peak", found_by="peak"))
     warnings = []
     if not modes:
         warnings = _out_of_band(f, frf, f_min, f_max) + [

@@ -43,6 +43,18 @@ accepted poles are refined once more, among the modes only (:func:`_located`), t
 local fits on them give each mode's quality record, and an LSFD over the band its shape and the
 modal model drawn over the FRFs. Every candidate that is not a mode is listed with its reasons;
 nothing is kept or dropped silently.
+
+6. **peaks the modes do not explain** (:func:`search_unexplained_peaks`, once the order growth has
+   ended): where a clear, coherent peak of the summed FRF is left unexplained by the modal model
+   (:mod:`.residual_peaks`), a local stabilisation diagram on a window around it
+   (:func:`~.lscf.zoom_orders`, orders up to :data:`~.residual_peaks.SEARCH_MAX_ORDER`, the same
+   :class:`~.pole_selection.StabilityCriteria`) gives its column, which must then pass the tests
+   1-5 among the accepted modes, and own the peak it was searched for: an indicator peak of at
+   least ``min_peak_db`` in its half-power band, no other pole nearer (a pole beside the peak
+   explains another part of the FRF; on the real hits the column at 1520.0 Hz, searched for the
+   side lobe of 1518 Hz at 1521 Hz, has its half-power band end 0.06 Hz short of that peak). A
+   mode found so says so in its reasons; every peak searched and not confirmed is a candidate
+   with its reasons, or, without a stable local column, a note.
 """
 
 from __future__ import annotations
@@ -54,10 +66,12 @@ import numpy as np
 
 from ddfs.science.dynamics.mac import mac
 from ddfs.science.identification.local_lsfd import line_spacing, local_fit, pole_term, reaching, window_lines
-from ddfs.science.identification.lscf import FrfKind, LsfdFit, LsfdProblem, check_fields, pole_frequency_damping
+from ddfs.science.identification.lscf import FrfKind, LsfdFit, LsfdProblem, check_fields, pole_frequency_damping, zoom_orders
 from ddfs.science.identification.mode_indicators import mpc, mpd, summed_frf_power
 from ddfs.science.identification.pole_refinement import Refinement, refine_pole
-from ddfs.science.identification.pole_selection import SPLIT_HALF_WIDTHS, Column, StabilisationDiagram
+from ddfs.science.identification.pole_selection import (SPLIT_HALF_WIDTHS, Column, StabilisationDiagram, StabilityCriteria,
+                                                        stabilisation_diagram)
+from ddfs.science.identification.residual_peaks import SEARCH_MAX_ORDER, Peak, search_window, unexplained_peaks
 
 #: Power of the noise floor assumed where the fit leaves nothing (noise-free synthetic FRFs),
 #: relative to the FRFs' own power in the window: keeps every ratio finite.
@@ -101,6 +115,8 @@ class ConfirmationCriteria:
         ... when its residues' MAC with the stronger one's is at least this (default 0.5).
     refine : bool
         Refine the accepted poles on the data (:mod:`.pole_refinement`).
+    search_peaks : bool
+        Search the peaks the accepted modes do not explain (:func:`search_unexplained_peaks`).
     """
 
     min_contribution: float = 20.0
@@ -110,6 +126,7 @@ class ConfirmationCriteria:
     merge_half_widths: float = SPLIT_HALF_WIDTHS
     merge_mac: float = 0.5
     refine: bool = True
+    search_peaks: bool = True
 
     def __post_init__(self) -> None:
         check_fields(self, {">= 0": ("min_contribution", "min_share", "min_peak_db", "min_coherence", "merge_half_widths"),
@@ -181,7 +198,11 @@ class Candidate:
         ``accepted`` / ``picked`` (a mode), or why not: ``rejected``, ``merged``, ``not stable``,
         ``beyond n_modes``.
     reasons : tuple of str
-        Sentences naming the failed tests and their figures (empty for an accepted mode).
+        Sentences naming the failed tests and their figures (empty for an accepted mode of the
+        diagram; for one found by the peak search, how it was found).
+    found_by : str
+        ``diagram`` (a column of the global diagram) or ``peak search``
+        (:func:`search_unexplained_peaks`).
     """
 
     frequency_hz: float
@@ -191,6 +212,7 @@ class Candidate:
     quality: ModeQuality
     verdict: Verdict
     reasons: tuple[str, ...] = ()
+    found_by: str = "diagram"
 
     @property
     def is_mode(self) -> bool:
@@ -608,3 +630,129 @@ def _accepted_modes(data: _Data, diagram: StabilisationDiagram, kept: list[Colum
 def _band_fit(data: _Data, poles: np.ndarray, diagram: StabilisationDiagram) -> LsfdFit:
     """The modal model over the whole band (LSFD with residual terms), to draw over the FRFs."""
     return LsfdProblem(data.f, data.H, poles, f_min=diagram.f_min_hz, f_max=diagram.f_max_hz, kind=data.kind).fit()
+
+
+def _hz_list(values: Sequence[float]) -> str:
+    return ", ".join(f"{v:.5g}" for v in values) + " Hz"
+
+
+#: Says how a mode found by :func:`search_unexplained_peaks` was found (its reasons' first words).
+SEARCH_NOTE = "found by the peak search"
+
+
+def _local_column(data: _Data, peak: Peak, criteria: StabilityCriteria, reach_half_widths: float) -> tuple[Column | None, str]:
+    """The stable column of the local diagram around ``peak`` nearest to it, within ``reach_half_widths``
+    half-power half-widths (its own or the peak's, the wider) of the peak, or None and why."""
+    lo, hi = search_window(data.f, peak)
+    lines = int(np.count_nonzero((data.f >= lo) & (data.f <= hi)))
+    top = min(SEARCH_MAX_ORDER, 2 * ((lines - 1) // 4))
+    if top < 2:
+        return None, f"its window {lo:.5g}-{hi:.5g} Hz holds {lines} lines, too few for a local diagram"
+    local = stabilisation_diagram(zoom_orders(data.f, data.H, f_min=lo, f_max=hi, max_order=top), criteria=criteria,
+                                  f_min=lo, f_max=hi)
+    if not local.selected:
+        return None, f"its local diagram on {lo:.5g}-{hi:.5g} Hz (orders 2-{top}) has no stable column"
+    k = min(local.selected, key=lambda k: abs(local.columns[k].frequency_hz - peak.frequency_hz))
+    column = local.columns[k]
+    half = max(column.damping_ratio * column.frequency_hz, peak.half_width_hz, data.df)
+    if abs(column.frequency_hz - peak.frequency_hz) > reach_half_widths * half:
+        return None, (f"the stable column of its local diagram on {lo:.5g}-{hi:.5g} Hz (orders 2-{top}) nearest to it, at "
+                      f"{column.frequency_hz:.5g} Hz, lies {abs(column.frequency_hz - peak.frequency_hz) / half:.2g} half-power "
+                      f"half-widths away (merge_half_widths = {reach_half_widths:g})")
+    return column, ""
+
+
+def _owns(q: ModeQuality, peak: Peak, criteria: ConfirmationCriteria) -> str:
+    """'' when the candidate owns the peak it was searched for, else why not."""
+    if q.indicator_peak_db is not None and q.indicator_peak_db >= criteria.min_peak_db and q.indicator_peak_hz == peak.frequency_hz:
+        return ""
+    held = ("no peak of its own in its half-power band" if q.indicator_peak_db is None
+            else f"a peak of {q.indicator_peak_db:.2g} dB at {q.indicator_peak_hz:.5g} Hz in its half-power band")
+    return (f"it does not own the peak it was searched for: {held} (min_peak_db = {criteria.min_peak_db:g} at "
+            f"{peak.frequency_hz:.5g} Hz)")
+
+
+def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram: StabilisationDiagram, found: Confirmation, *,
+                             kind: FrfKind, criteria: ConfirmationCriteria, coherence: np.ndarray | None = None,
+                             n_averages: int | None = None, n_modes: int | None = None) -> Confirmation:
+    """``found`` with the modes a local diagram finds at peaks its modal model does not explain
+    (module docstring, test 6); the same when there are none. The arguments are those of
+    :func:`confirm_modes` and its result; poles picked by the user are left as they are, and no
+    mode is added past ``n_modes`` (the peaks left are named in the notes)."""
+    if diagram.picked is not None or found.fit is None or not criteria.search_peaks:
+        return found
+    shift = 1.0 / diagram.window_tau_s if diagram.window_tau_s is not None else 0.0
+    data = _Data.on_band(frequency_hz, frf, diagram.f_min_hz, diagram.f_max_hz, coherence, kind, n_averages)
+    if found.fit.reconstruction.shape != data.H.shape:  # the band fit leaves out 0 Hz only, which the data do too
+        return found
+    weight = np.abs(data.H) ** 2
+    coh = None if data.coherence is None else np.sum(data.coherence * weight, axis=0) / np.where(data.power > 0, data.power, 1.0)
+    peaks = unexplained_peaks(data.f, data.power, np.sum(np.abs(data.H - found.fit.reconstruction) ** 2, axis=0),
+                              found.poles() - shift, explained_half_widths=criteria.merge_half_widths,
+                              random_error_power=data.random_error_power, coherence=coh)
+    if not peaks:
+        return found
+    poles = found.poles() - shift
+    columns: list[Column | None] = [diagram.column_of(m.pole) for m in found.modes]
+    strength = [m.quality.contribution or 0.0 for m in found.modes]
+    residues = [m.residue for m in found.modes]
+    added: dict[complex, str] = {}
+    out, notes, bare = list(found.candidates), list(found.notes), []
+    max_damping = diagram.criteria.max_damping
+    for i_peak, peak in enumerate(peaks):
+        if n_modes is not None and poles.shape[0] >= n_modes:
+            notes.append(f"n_modes = {n_modes} reached: the unexplained peaks at {_hz_list([p.frequency_hz for p in peaks[i_peak:]])} "
+                         "were not searched")
+            break
+        fn, zeta = pole_frequency_damping(poles)
+        if np.any(np.abs(fn - peak.frequency_hz) <= criteria.merge_half_widths * np.maximum(zeta * fn, data.df)):
+            continue  # a mode found at an earlier peak explains this one
+        column, why_none = _local_column(data, peak, diagram.criteria, criteria.merge_half_widths)
+        if column is None:
+            bare.append(f"{peak.frequency_hz:.5g} Hz ({peak.prominence_db:.1f} dB: {why_none})")
+            continue
+        trial = np.concatenate([poles, [column.pole]])
+        r = trial.shape[0] - 1
+        everyone = np.ones(trial.shape[0], dtype=bool)
+        q, residue = _quality(data, trial, everyone, r, column)
+        failed = _failures(q, criteria)
+        owns = _owns(q, peak, criteria)
+        if owns:
+            failed.append(owns)
+        ft, zt = pole_frequency_damping(trial)
+        shapes = np.column_stack(residues + [residue])
+        qualities = [ModeQuality()] * r + [q]
+        failed += [w for i in range(r) if strength[i] >= q.contribution
+                   and (w := _merge_into(i, r, ft, zt, shapes, qualities, criteria))]
+        if not failed and criteria.refine:
+            failed = [w for w in [_unlocated(_located(data, trial, r, everyone, max_damping))] if w]
+        searched = f"searched at {peak.describe()}: its column of the local diagram"
+        if failed:
+            out.append(replace(_candidate(column.pole + shift, residue, q, "rejected", [searched + " is not confirmed"] + failed),
+                               found_by="peak search"))
+            continue
+        if criteria.refine:
+            for _ in range(REFINEMENT_SWEEPS):
+                refined = _located(data, trial, r, everyone, max_damping, modes=True)
+                if refined.refined:
+                    trial[r] = refined.pole
+        poles = trial
+        columns.append(column)
+        strength.append(q.contribution)
+        residues.append(residue)
+        added[complex(trial[r])] = (f"{SEARCH_NOTE}: {peak.describe()}; its column of the local diagram is stable at "
+                                    f"{column.n_orders} of {column.span_orders} orders")
+    if bare:
+        notes.append("the peak search found no column at the unexplained peaks at " + "; ".join(bare))
+    if not added:
+        return replace(found, candidates=tuple(sorted(out, key=lambda c: c.frequency_hz)), notes=tuple(notes))
+    modes, fit = _accepted_modes(data, diagram, columns, poles, shift)
+    new = np.array(list(added), dtype=np.complex128)
+    notes_of = list(added.values())
+
+    def note(m: Candidate) -> str:
+        k = int(np.argmin(np.abs(new - (m.pole - shift))))
+        return notes_of[k] if abs(new[k] - (m.pole - shift)) <= 1e-9 * abs(new[k]) else ""
+
+    modes = tuple(replace(m, reasons=(why,), found_by="peak search") if (why := note(m)) else m for m in modes)
+    return Confirmation(modes, tuple(sorted(out, key=lambda c: c.frequency_hz)), fit, tuple(notes), found.promising)

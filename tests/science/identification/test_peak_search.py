@@ -1,0 +1,79 @@
+"""The peak search (issue 24): where a clear, coherent peak of the measured FRFs is left unexplained by the
+modes of the band's diagram, a local diagram looks again, and what it finds is a mode only when the same
+confirmation accepts it; peaks searched and not confirmed are candidates with their reasons."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from ddfs.science.identification.lscf import LscfEstimator, pole_frequency_damping, zoom_orders
+from ddfs.science.identification.modal_extract import extract_modes
+from ddfs.science.identification.mode_confirmation import SEARCH_NOTE, ConfirmationCriteria
+from ddfs.science.synthesis import ModalModel, synthesize_frf
+from tests.science.identification import identification_cases as cases
+from tests.science.identification.test_real_impact_sets import _extract
+from tests.tolerances import IDENT_FREQUENCY_RTOL, MODAL_NOISE_FREE_DAMPING_RTOL, MODAL_NOISE_FREE_FREQUENCY_RTOL
+
+
+def test_a_local_diagram_resolves_a_lightly_damped_mode_in_a_narrow_window_at_3_khz():
+    """40 lines at 3.1 kHz: the band normalisation of the global estimator carries order 2 at most there;
+    the centred window carries the mode (0.05 %) from order 4 (a pole for it, one for its neighbour's tail)."""
+    model = ModalModel(np.array([3035.0, 3108.8]), np.array([0.0002, 0.0005]), np.array([[1.0, 0.3]]))
+    f = np.arange(0.0, 4001.0, 1.0)
+    H = synthesize_frf(model, f, inputs=[0], kind="accelerance")[:, 0, :]
+    assert LscfEstimator(f, H, f_min=3089.0, f_max=3129.0, max_order=12).max_order <= 2
+    orders = zoom_orders(f, H, f_min=3089.0, f_max=3129.0, max_order=12)
+    assert [o.order for o in orders] == [2, 4, 6, 8, 10, 12]
+    for o in orders[1:]:
+        fn, zeta = pole_frequency_damping(o.poles)
+        k = int(np.argmin(np.abs(fn - 3108.8)))
+        assert abs(fn[k] - 3108.8) <= MODAL_NOISE_FREE_FREQUENCY_RTOL * 3108.8, (o.order, fn)
+        assert abs(zeta[k] - 0.0005) <= MODAL_NOISE_FREE_DAMPING_RTOL * 0.0005, (o.order, zeta)
+
+
+def test_the_real_hits_3108_hz_mode_comes_from_the_peak_search_and_the_peaks_it_did_not_confirm_are_candidates():
+    case, ex = cases.pyfrf_hits_case(), _extract()
+    without = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind,
+                            coherence=cases.pyfrf_hits_frf().multiple_coherence, n_averages=cases.pyfrf_hits_frf().n_averages,
+                            confirmation=ConfirmationCriteria(search_peaks=False))
+    assert not np.any(np.abs(without.frequencies_hz - 3108.8) < IDENT_FREQUENCY_RTOL * 3108.8), without.frequencies_hz
+    found = [m for m in ex.modes if m.found_by == "peak search"]
+    assert [round(m.frequency_hz) for m in found] == [3109], ex.frequencies_hz
+    mode = found[0]
+    assert mode.verdict == "accepted" and mode.reasons[0].startswith(SEARCH_NOTE) and mode.quality.n_stable_orders >= 3
+    assert mode.to_dict()["reasons"] == list(mode.reasons)
+    k = [m.frequency_hz for m in ex.modes].index(mode.frequency_hz)
+    assert ex.to_dict()["stabilisation"]["selected"][k]["order"] is None  # no column of the band's diagram
+    # The peaks at 824 Hz (a decaying component of every hit, not in the truth) and 1521 Hz (the side lobe
+    # of 1518 Hz) were searched: candidates, each with the test it failed.
+    searched = {int(re.search(r"peak at (\d+) Hz", c.reasons[0]).group(1)): c for c in ex.candidates if c.found_by == "peak search"}
+    assert set(searched) == {824, 1521}, sorted(searched)
+    assert "do not locate it" in " ".join(searched[824].reasons)
+    assert "does not own the peak it was searched for" in " ".join(searched[1521].reasons)
+    assert any("peak search found no mode" in w for w in ex.warnings) and any("found by the peak search" in w for w in ex.warnings)
+
+
+def test_a_diagram_of_too_low_an_order_gains_a_true_mode_from_the_peak_search_and_nothing_else():
+    """The roving set at order 10: the diagram holds 1069 Hz only; the clear peak at 1950 Hz is searched and
+    confirmed, the others (2-6 % damped, 2300-3300 Hz) show no peak the model misses by a quarter of its power."""
+    case = cases.roving_hammer_frfs(np.random.default_rng(12))
+    kw = dict(f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind, max_order=10)
+    before = extract_modes(case.frequency_hz, case.H, confirmation=ConfirmationCriteria(search_peaks=False), **kw)
+    after = extract_modes(case.frequency_hz, case.H, **kw)
+    assert len(after.modes) == len(before.modes) + 1
+    assert [m.found_by for m in after.modes].count("peak search") == 1
+    truth = case.truth.natural_frequencies_hz
+    assert not cases.unpaired_modes(after.frequencies_hz, truth), after.frequencies_hz
+    hits = cases.frequency_matches(after.frequencies_hz, after.damping_ratios, case.truth, **cases.GOAL)
+    assert hits.sum() == cases.frequency_matches(before.frequencies_hz, before.damping_ratios, case.truth, **cases.GOAL).sum() + 1
+
+
+def test_picked_poles_and_n_modes_are_not_searched_past():
+    case = cases.roving_hammer_frfs(np.random.default_rng(12))
+    kw = dict(f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind, max_order=10)
+    capped = extract_modes(case.frequency_hz, case.H, n_modes=1, **kw)
+    assert len(capped.modes) == 1 and any("n_modes = 1 reached" in w for w in capped.warnings)
+    picked = extract_modes(case.frequency_hz, case.H, poles=[capped.stabilisation.selected_poles()[0]], **kw)
+    assert len(picked.modes) == 1 and all(m.found_by == "diagram" for m in picked.modes)
