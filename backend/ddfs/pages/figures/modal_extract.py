@@ -105,20 +105,22 @@ def _candidates(r: ModalExtractResult) -> Table | None:
                           column("verdict", "Verdict"), column("reasons", "Why not a mode"), *_quality_columns()],
                  rows=[{"frequency_hz": c.frequency_hz, "damping_percent": PERCENT(c.damping_ratio), "verdict": c.verdict,
                         "reasons": "; ".join(c.reasons) or "–", **_quality_cells(c.quality)} for c in r.candidates],
-                 note="Stable columns of the diagram that failed a test of the measured FRFs (contribution, indicator peak or "
+                 note="Stable columns of the diagram (or of a local diagram at a peak the modes did not explain) that failed a "
+                      "test of the measured FRFs (contribution, indicator peak or "
                       "share, coherence, a split resonance, the refinement's bounds). They stay here: the rig page, the campaign "
                       "and modal_compare use the modes only.")
 
 
 def _mode_quality(r: ModalExtractResult) -> Table | None:
     """What the diagram and the data say of each reported mode (the record its acceptance rests on)."""
-    rows = [{"mode": k + 1, "frequency_hz": m.frequency_hz, "verdict": m.verdict, **_quality_cells(m.quality)}
-            for k, m in enumerate(r.modes) if m.quality is not None]
+    rows = [{"mode": k + 1, "frequency_hz": m.frequency_hz, "verdict": m.verdict, "reasons": "; ".join(m.reasons) or "–",
+             **_quality_cells(m.quality)} for k, m in enumerate(r.modes) if m.quality is not None]
     if not rows:
         return None
+    # A mode's reasons say how the peak search found it, or which tests a picked pole failed.
     return Table(id="mode_quality", title="Quality record of the modes", collapsed=True,
                  columns=[column("mode", "Mode"), column("frequency_hz", "Frequency", model=ExtractedModeOut, digits=6),
-                          column("verdict", "Verdict"), *_quality_columns()], rows=rows)
+                          column("verdict", "Verdict"), column("reasons", "Notes"), *_quality_columns()], rows=rows)
 
 
 def build(job: ViewJob) -> Views:
@@ -134,7 +136,8 @@ def build(job: ViewJob) -> Views:
                          "damping_percent": PERCENT(m.damping_ratio), "damping_std_percent": PERCENT(m.damping_std),
                          "n_stable_orders": m.n_stable_orders, "mpc": m.mpc, "mpd_deg": m.mpd_deg}
                         for k, m in enumerate(r.modes)],
-                  note="Spreads are standard deviations over the stable orders of each mode's column of the diagram.")
+                  note="Spreads are standard deviations over the stable orders of each mode's column of the diagram (of a local "
+                       "diagram for a mode found by the peak search: its notes in the quality record say so).")
     tables = [modes, _candidates(r), _mode_quality(r), _auto_mac(r), summary.fields_table(r, id="summary", title="Extraction", skip=("warnings",))]
     figures = [f for f in (_stabilisation(r), _frf_fit(r)) if f]
     links = [Link(href=f"/jobs/{r.from_job_id}", text=f"poles picked on the diagram of job {r.from_job_id}")] if r.from_job_id else []

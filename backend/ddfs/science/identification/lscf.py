@@ -469,8 +469,10 @@ def lsfd(
 
 
 #: Arc of the unit circle a window is mapped onto by :func:`zoom_orders` (a fraction of ``pi``
-#: either side of ``z = 1``): half the circle, so the window's ends lie apart on the circle and
-#: a pole outside the window cannot alias into it, while the basis stays well conditioned.
+#: either side of ``z = 1``): half the circle. The basis ``z^k`` is periodic over the circle, so the
+#: window's two ends must not meet (the whole circle would make them neighbours and the fit would
+#: join the FRF's two ends), while an arc much shorter than the circle conditions the normal
+#: equations as badly as the band normalisation does.
 ZOOM_ARC = 0.5
 
 
