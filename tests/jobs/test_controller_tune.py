@@ -175,7 +175,7 @@ def test_measured_runs_without_a_configuration_to_predict_at_are_passed_over_say
     measured = job["result"]["measured"]
     assert measured["rows"] == []
     assert measured["skipped"] == [
-        f"dataset {no_x['id']} ({no_x['name']}): no numeric meta.X_g, the configuration to predict",
+        f"dataset {no_x['id']} ({no_x['name']}): no finite numeric meta.X_g, the configuration to predict",
         f"dataset {far['id']} ({far['name']}): meta.X_g {1.25 * half:g} m is beyond L/2 = {half:g} m"]
 
 

@@ -382,8 +382,8 @@ def execute_job(factory: sessionmaker[Session], job_id: int, *, worker_id: str, 
     process of its own, forked from this one, which opens its sessions with ``job_factory()``;
     this process supervises it (:mod:`ddfs.jobs.supervisor`): the heartbeat every
     ``heartbeat_s``, progress, a cancel within :data:`~ddfs.jobs.supervisor.CANCEL_POLL_S`
-    and the time limit, by ending the job's process. Without it (tests, ``ddfs demo``) the job
-    runs here, and its progress reports are what see a cancel. ``fanout``: see :func:`run_claimed`.
+    and the time limit, by ending the job's process. Without it (tests) the job runs here, and
+    its progress reports are what see a cancel (:class:`ProgressWriter`). ``fanout``: see :func:`run_claimed`.
     """
     claim = claim_job(factory, job_id, worker_id=worker_id, heartbeat_s=heartbeat_s)
     if isinstance(claim, RunOutcome):

@@ -482,11 +482,11 @@ def _measured_trajectory(p: ControllerTuneParams, ds, tuning: control.Trajectory
 
 def _not_compared(channels: Container[str], x_g: float | None, L: float | None) -> str | None:
     """Why :func:`compare_measured` passes over a measured run, or None: no y1 and y2 channels, no
-    numeric meta.X_g, or (``L`` known: the rig's) an X_g beyond L/2."""
+    finite numeric meta.X_g, or (``L`` known: the rig's) an X_g beyond L/2."""
     if not all(c in channels for c in ("y1", "y2")):
         return "no y1 and y2 channels"
     if x_g is None:
-        return "no numeric meta.X_g, the configuration to predict"
+        return "no finite numeric meta.X_g, the configuration to predict"
     if L is not None and x_g_beyond_half_l(x_g, L):
         return f"meta.X_g {x_g:g} m is beyond L/2 = {L / 2:g} m"
     return None

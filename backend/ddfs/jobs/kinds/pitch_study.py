@@ -89,7 +89,7 @@ def _grid(ctx: JobContext) -> tuple[PitchGridRuns, dict, list[PitchMeasurement]]
             raise JobInputError(f"dataset {ds.id} ({ds.name}) has no theta_gx channel")
         x, z = meta_number(ds.meta, "X_g"), meta_number(ds.meta, "Z_g")
         if x is None or z is None:
-            raise JobInputError(f"dataset {ds.id} ({ds.name}) needs numeric meta.X_g and meta.Z_g")
+            raise JobInputError(f"dataset {ds.id} ({ds.name}) needs finite numeric meta.X_g and meta.Z_g")
         xs += [x] if not np.any(np.isclose(xs, x, rtol=0, atol=1e-9)) else []
         zs += [z] if not np.any(np.isclose(zs, z, rtol=0, atol=1e-9)) else []
         key = (min(xs, key=lambda v: abs(v - x)), min(zs, key=lambda v: abs(v - z)))

@@ -76,7 +76,7 @@ def run(ctx: JobContext) -> JobOutput:
                                 "time, y1_ref, y1, y2_ref, y2")
         x_g = meta_number(ds.meta, "X_g")
         if x_g is None:
-            raise JobInputError(f"dataset {ds.id} ({ds.name}) has no numeric meta.X_g: the configuration to simulate")
+            raise JobInputError(f"dataset {ds.id} ({ds.name}) has no finite numeric meta.X_g: the configuration to simulate")
         traj = sim.recorded_reference(ds, p.dt_s)
         plant_rig, design_rig = sim.rigs(ctx.rig, p, X_g=x_g)
         controller = _controller(p, ds.meta)
