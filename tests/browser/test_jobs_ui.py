@@ -137,7 +137,11 @@ def test_a_job_page_watched_live_keeps_every_fact_after_the_job_ends(browser, id
         # The job ends while the page watches it over the event stream.
         assert http.post(f"{idle_server}/api/v1/jobs/{job['id']}/cancel").status_code == 200
         page.wait_for_selector('#job-state[data-status="cancelled"]', timeout=WAIT_MS)
-        page.wait_for_timeout(500)  # the "end" event comes after the last update
+        # The "end" event comes after the last update, and the page then reads the whole job once
+        # more: its finish time is the last fact to arrive (a fixed wait passed before it on a busy host).
+        page.wait_for_function("""() => { const dd = [...document.querySelectorAll('#job-facts dt')]
+            .find((dt) => dt.textContent === 'Finished')?.nextElementSibling;
+            return dd && dd.textContent.endsWith('UTC'); }""", timeout=WAIT_MS)
         facts = page.inner_text("#job-facts")
         assert f"rig {rig['id']} at revision 1" in facts and f"dataset {ds['id']}" in facts
         # "0 parameters" only as a whole number: a kind with 10 parameters prints "10 parameters".
