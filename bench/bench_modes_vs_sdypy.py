@@ -20,7 +20,9 @@ The goals (on this machine, 2 cores, run alone through /work/team/run-bench):
 Real sets the selection was not tuned on (``tests/data/real/impact-hits``: five hammer hits, band
 50-4000 Hz given, truth by the expert's rule of ``identification_cases.expert_modes``) are also
 graded by the issue's goal for them: 1 % in frequency and 30 % in damping, at least 90 % of the
-true modes, at most one reported mode in ten outside the truth.
+true modes, at most one reported mode in ten outside the truth; the product and sdypy-EMA each
+against both truths of the hits: the expert's, and the same modes with the damping of the hits'
+free decays (``identification_cases.pyfrf_hits_decay_case``).
 
     python bench/bench_modes_vs_sdypy.py
 """
@@ -48,6 +50,7 @@ from ddfs.science.identification.modal_extract import extract_modes  # noqa: E40
 from ddfs.science.measurement import Measurement  # noqa: E402
 from tests.science.identification import identification_cases as cases  # noqa: E402
 from tests.science.identification.test_real_impact_sets import UNSEEN_GOAL  # noqa: E402
+from tests.tolerances import IDENT_FOUND_FRACTION_MIN, IDENT_SPURIOUS_FRACTION_MAX  # noqa: E402
 
 #: sdypy-EMA's own default highest order.
 SDYPY_DEFAULT_ORDER = 100
@@ -100,7 +103,7 @@ def _sdypy(case, order: int):
 
 
 def compare(case, *, label: str | None = None, product_kw: dict | None = None, goal_s: float | None = None,
-            unseen: bool = False) -> dict:
+            unseen: bool = False, second_truth=None) -> dict:
     t_prod, ex = _product(case, **(product_kw or {}))
     order = max(ex.max_order or 0, SDYPY_DEFAULT_ORDER)
     t_peer, peer = _sdypy(case, order)
@@ -117,10 +120,16 @@ def compare(case, *, label: str | None = None, product_kw: dict | None = None, g
     print(f"  truth:    {_modes_text(case.truth.natural_frequencies_hz, case.truth.damping_ratios)}")
     print(f"  time ratio product / sdypy-EMA: {t_prod / t_peer:.3f}")
     if unseen:
-        found, total, spurious = _score(ex.frequencies_hz, ex.damping_ratios, case.truth, UNSEEN_GOAL)
-        met = found >= 0.9 * total and spurious <= 0.1 * max(len(ex.frequencies_hz), 1)
-        print(f"  GOAL on an unseen real set (1 %/30 %, >= 90 % found, <= 1 in 10 not in the truth): {found}/{total} found, "
-              f"{spurious} of {len(ex.frequencies_hz)} not in the truth: {'met' if met else 'NOT MET'}")
+        truths = [("the expert's truth", case.truth)] + ([("the decay truth", second_truth)] if second_truth is not None else [])
+        if second_truth is not None:
+            print(f"  decay truth (the expert's modes, damping from the hits' free decays): "
+                  f"{_modes_text(second_truth.natural_frequencies_hz, second_truth.damping_ratios)}")
+        for name, truth in truths:
+            for who, (freqs, zetas) in (("product", (ex.frequencies_hz, ex.damping_ratios)), ("sdypy-EMA", (peer.nat_freq, peer.nat_xi))):
+                found, total, spurious = _score(freqs, zetas, truth, UNSEEN_GOAL)
+                met = found >= IDENT_FOUND_FRACTION_MIN * total and spurious <= IDENT_SPURIOUS_FRACTION_MAX * max(len(freqs), 1)
+                print(f"  GOAL on an unseen real set (1 %/30 %, >= 90 % found, <= 1 in 10 not in the truth), {who} against "
+                      f"{name}: {found}/{total} found, {spurious} of {len(freqs)} not in the truth: {'met' if met else 'NOT MET'}")
     if goal_s is not None:
         print(f"  GOAL {goal_s:g} s: {'met' if t_prod <= goal_s else 'NOT MET'} ({t_prod:.3f} s)")
     return {"case": label or case.name, "product_s": t_prod, "sdypy_s": t_peer, "ours": ours, "theirs": theirs}
@@ -170,7 +179,8 @@ def main() -> None:
                  cases.beam_case()):
         rows.append(compare(case))
     hits, hits_frf = cases.pyfrf_hits_case(), cases.pyfrf_hits_frf()
-    rows.append(compare(hits, product_kw={"coherence": hits_frf.multiple_coherence, "n_averages": hits_frf.n_averages}, unseen=True))
+    rows.append(compare(hits, product_kw={"coherence": hits_frf.multiple_coherence, "n_averages": hits_frf.n_averages}, unseen=True,
+                        second_truth=cases.pyfrf_hits_decay_case().truth))
     job_s, job_modes = hits_job_seconds()
     print(f"  the modal_extract job's run on the five hit records (hammer processing included): {job_s:.3f} s, {job_modes} modes")
     print("\n| case | product: found / true, not in truth, s | sdypy-EMA (told the truth): found / true, s | ratio |")

@@ -225,6 +225,25 @@ HAMMER_VS_PLAIN_H1_RTOL = 1e-3       # issue 12: hammer H1 = plain H1 of the sam
 SELECTION_PERTURBED_FREQUENCY_RTOL = 1e-5
 SELECTION_PERTURBED_DAMPING_RTOL = 1e-3
 
+# Damping from free decays (tests/science/identification/free_decay.py: zoom + matrix pencil), a second
+# truth of the five real hits. Noise-free decays: pole against the analytic one (measured 9e-6 in damping,
+# 1e-6 in frequency: the decimation filters' stopband and the pencil's round-off) ...
+FREE_DECAY_EXACT_RTOL = 1e-4
+# ... five synthetic hits at the real records' amplitudes and noise, the median over the hits against the
+# analytic damping: an isolated mode (neighbours 2-40 Hz away; measured at worst 3.2 % over the tests' three
+# sets of five hits, 3.4 % over six, AMD EPYC) ...
+FREE_DECAY_DAMPING_RTOL = 0.05
+# ... each component of a pair 1 Hz apart (2066.7/2067.7 Hz, amplitude 2:1; measured -16 % to -1 % over
+# three sets, -16 % to +10 % over six) and the weakest mode (3109.2 Hz, 0.07 m/s^2 at the hit, below the
+# noise's rms; measured -19 % to +0.3 % over three, -31 % to +21 % over six): the decay truth there is this loose
+FREE_DECAY_CLOSE_PAIR_RTOL = 0.25
+FREE_DECAY_WEAK_RTOL = 0.4
+# The real hits' median decay damping of a mode not flagged close, under M + 1..3 poles, the span's start
+# 50 ms later or its end at 0.7 s, 100 Hz in place of 200 Hz after decimation (measured at worst 6.2 %) ...
+FREE_DECAY_VARIANT_RTOL = 0.1
+# ... and the five hits' decay damping at 851.5 and 900 Hz, (max - min) / median (measured 3.9 %, 7.0 %)
+FREE_DECAY_HITS_SPREAD_RTOL = 0.1
+
 # --- served limits (a real ddfs serve probed as a hostile client would) -----------------
 SIGN_IN_BODY_MEMORY_MB = 50      # issue 26: a 250 MiB body to the sign-in grows the server's memory by less than this
 UNIT_SCALING_RTOL = 1e-15  # a value written in uN or mm, times its unit's factor: one rounding of the product

@@ -490,6 +490,35 @@ def pyfrf_hits_case() -> FrfCase:
     return FrfCase("five real hits on a lab structure (pyFRF), H1 over the hits", f, H, "accelerance", *PYFRF_BAND_HZ, truth)
 
 
+def pyfrf_hit_arrays() -> tuple:
+    """The five real hits as stored: ``(time_s, force, acceleration)`` arrays, each shape ``(25600,)``."""
+    from tests.real_data import real_files
+
+    return tuple(tuple(np.load(path)) for path in real_files("impact-hits", "measurements_*.npy"))
+
+
+@functools.lru_cache(maxsize=1)
+def pyfrf_hits_decay() -> tuple:
+    """The free decay (``free_decay.hits_decay``: zoom, matrix pencil) of each of the five real hits
+    at each mode of the expert's truth, with the truth's own pole window and damping bound."""
+    from tests.science.identification.free_decay import hits_decay
+
+    return hits_decay(pyfrf_hit_arrays(), pyfrf_hits_case().truth.natural_frequencies_hz, window_rtol=EXPERT_POLE_RTOL,
+                      max_damping=EXPERT_MAX_DAMPING)
+
+
+@functools.lru_cache(maxsize=1)
+def pyfrf_hits_decay_case() -> FrfCase:
+    """The five real hits with the second truth: the expert's modes and frequencies (:func:`expert_modes`),
+    each damping the median over the hits of its free decay's (:func:`pyfrf_hits_decay`; NaN where no
+    hit holds a pole near the mode, which no found mode then matches)."""
+    case = pyfrf_hits_case()
+    zeta = np.array([d.damping_ratio for d in pyfrf_hits_decay()])
+    truth = ModalModel(case.truth.natural_frequencies_hz, zeta, case.truth.mode_shapes)
+    return FrfCase("five real hits on a lab structure (pyFRF), damping from the free decays", case.frequency_hz, case.H,
+                   case.kind, case.f_min, case.f_max, truth)
+
+
 def sdypy_window_misfit(peer, r: int, pole: complex, f_lower: float, f_upper: float) -> float:
     """sdypy-EMA's own LSFD misfit (sum of |H - fit|^2 over ``[f_lower, f_upper]``) of its model ``peer``
     (after ``get_poles`` and ``select_closest_poles``) with its selected pole ``r`` replaced by ``pole``

@@ -1,7 +1,10 @@
 """Issue 24's goal on real impact tests the selection was not tuned on: five hammer hits on a lab
 structure (ladisk/pyFRF's measurements, ``tests/data/real/impact-hits``), band 50-4000 Hz given and
 nothing else. The truth is the expert's rule of ``identification_cases.expert_modes`` (a clear,
-coherent peak held by sdypy-EMA's LSCF over its orders), stated in ``tests/data/real/README.md``.
+coherent peak held by sdypy-EMA's LSCF over its orders), stated in ``tests/data/real/README.md``;
+a second truth keeps its modes and frequencies and takes each damping from the hits' free decays
+(``identification_cases.pyfrf_hits_decay_case``, ``free_decay.py``), and the product is graded
+against both.
 
 Where the product does not reach the goal, the test says so as a strict xfail with the measured
 figure: it fails the day the product reaches it, and the xfail is then removed."""
@@ -21,6 +24,8 @@ from tests.science.identification.test_mode_selection import PERTURBATION, _same
 #: mode's own lines, its neighbours (>= 40 Hz away) outside.
 HITS_MISFIT_WINDOW_LINES = 5
 from tests.tolerances import (
+    FREE_DECAY_EXACT_RTOL,
+    FREE_DECAY_HITS_SPREAD_RTOL,
     HITS_MISFIT_RATIO_MAX,
     IDENT_DAMPED_ABOVE,
     IDENT_DAMPING_RTOL,
@@ -85,7 +90,12 @@ def test_five_real_hits_every_expert_mode():
     "frequency; the three others miss the truth's damping); 0 of 11 reported modes outside the truth (one-to-one pairing; "
     "the goal allows 1 in 10)"))
 def test_five_real_hits_reach_the_unseen_set_goal():
-    case, ex = cases.pyfrf_hits_case(), _extract()
+    _assert_unseen_goal(cases.pyfrf_hits_case())
+
+
+def _assert_unseen_goal(case):
+    """The product on the five hits against ``case``'s truth by the issue's goal for unseen real sets."""
+    ex = _extract()
     hits = cases.frequency_matches(ex.frequencies_hz, ex.damping_ratios, case.truth, **UNSEEN_GOAL)
     spurious = _spurious(ex.frequencies_hz, case.truth.natural_frequencies_hz)
     assert len(spurious) <= IDENT_SPURIOUS_FRACTION_MAX * len(ex.modes), spurious
@@ -139,3 +149,41 @@ def test_at_851_and_900_hz_sdypy_own_lsfd_prefers_the_products_damping_to_the_tr
     ours = cases.sdypy_window_misfit(peer, r, complex(pole_from_frequency_damping(ex.frequencies_hz[k], ex.damping_ratios[k])), lo, hi)
     theirs = cases.sdypy_window_misfit(peer, r, cases.sdypy_own_pole(peer, r), lo, hi)
     assert ours < HITS_MISFIT_RATIO_MAX * theirs, (ours, theirs)
+
+
+# --- the second truth: the expert's modes, damping from the five hits' free decays ----------------
+
+def test_the_decay_truth_of_the_five_hits():
+    """The median over the hits of each expert mode's free-decay damping (``free_decay.py``), pinned so
+    that a change of the estimator shows; the modes flagged close (two components within two lines)
+    are 2066.8 Hz (2066.7 Hz 0.047 % beside 2067.6 Hz 0.021 %) and 3689.6 Hz (beside 3690.9 Hz 0.022 %)."""
+    decays = cases.pyfrf_hits_decay()
+    np.testing.assert_allclose([d.damping_ratio for d in decays],
+                               [1.2174e-3, 1.1294e-3, 1.4353e-3, 3.138e-4, 4.719e-4, 2.480e-4, 1.0663e-3, 2.113e-4, 3.458e-4,
+                                2.398e-4, 3.057e-4], rtol=FREE_DECAY_EXACT_RTOL * 10)
+    assert [d.close_hits for d in decays] == [0, 0, 0, 0, 5, 0, 0, 0, 0, 0, 5]
+    assert all(all(m is not None for m in d.per_hit) for d in decays)  # every hit holds every mode
+
+
+@pytest.mark.parametrize("frequency_hz", [851.5, 900.0])
+def test_at_851_and_900_hz_the_five_hits_decays_agree_and_the_expert_damping_lies_below_them_all(frequency_hz):
+    """At 851.5 and 900 Hz the five hits' decay damping agrees within FREE_DECAY_HITS_SPREAD_RTOL
+    ((max - min) / median: measured 3.9 % and 7.0 %, 0.113-0.117 % and 0.143-0.153 %), the product's
+    (0.114 %, 0.141 %) lies within that of their median (+0.9 %, -1.8 %), and the expert's truth
+    (0.052 %, 0.105 %) below the least of them: the truth's damping is off there, not the product's."""
+    case, decays, ex = cases.pyfrf_hits_case(), cases.pyfrf_hits_decay(), _extract()
+    r = int(np.argmin(np.abs(case.truth.natural_frequencies_hz - frequency_hz)))
+    zeta = np.array([m.damping_ratio for m in decays[r].per_hit])
+    assert (zeta.max() - zeta.min()) <= FREE_DECAY_HITS_SPREAD_RTOL * np.median(zeta), zeta
+    assert case.truth.damping_ratios[r] < zeta.min(), (case.truth.damping_ratios[r], zeta)
+    k = int(np.argmin(np.abs(ex.frequencies_hz - frequency_hz)))
+    assert abs(ex.damping_ratios[k] - np.median(zeta)) <= FREE_DECAY_HITS_SPREAD_RTOL * np.median(zeta), (ex.damping_ratios[k], zeta)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured (AMD EPYC): 9 of 11 modes (82 %) of the decay-damping truth within 1 %/30 %, against the goal's 90 % "
+    "(11 of 11 within 1 % in frequency; 3108.8 Hz 0.038 % against the decays' 0.035 %); missed: 1518.0 Hz (0.019 % "
+    "against the decays' 0.031 %, -39 %), 2066.8 Hz (0.022 % against 0.047 %, -53 %: a close pair, the decays' other "
+    "component, 2067.6 Hz, is 0.021 %); 0 of 11 reported modes outside the truth"))
+def test_five_real_hits_reach_the_unseen_set_goal_by_the_decay_truth():
+    _assert_unseen_goal(cases.pyfrf_hits_decay_case())
