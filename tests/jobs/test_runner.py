@@ -4,7 +4,8 @@ import threading
 
 import pytest
 
-from ddfs.jobs.runner import execute_job
+from ddfs.jobs.context import JobCancelled
+from ddfs.jobs.runner import ProgressWriter, claim_job, execute_job
 from ddfs.services import jobs as jobs_service
 from ddfs.services import rigs as rigs_service
 from ddfs.storage import jobs as repo
@@ -169,5 +170,32 @@ def test_the_last_report_before_a_silent_step_is_written_without_a_supervisor(te
             run.join()
         assert outcome[0].status == "succeeded" and (row().status, row().message) == ("succeeded", "done")
         assert not [t for t in threading.enumerate() if t.name.startswith("ddfs-progress")]  # closed before the end
+    finally:
+        engine.dispose()
+
+
+def test_a_cancel_the_writers_thread_finds_ends_the_job_cancelled_when_it_reports_nothing_more(test_kinds, fresh_db_url):
+    """A report kept (made within PROGRESS_MIN_INTERVAL_S of the last) is written by the writer's
+    thread, which finds the cancel asked meanwhile; the job reports nothing more, so the writer's
+    close() at the end of its run raises it (the job ended 'succeeded' before: the cancel was lost)."""
+    engine = make_engine(fresh_db_url)
+    upgrade(engine)
+    factory = make_session_factory(engine)
+    try:
+        with factory() as s:
+            job_id = jobs_service.submit(session=s, kind="test_slow", rig_id=None, dataset_ids=[], backend="inprocess",
+                                         params={"seconds": 0.0, "steps": 1}).id
+            s.commit()
+        claim = claim_job(factory, job_id, worker_id="t", heartbeat_s=None)
+        writer = ProgressWriter(factory, claim)
+        writer(0.1, "written")
+        with factory() as s:
+            jobs_service.cancel(session=s, job_id=job_id)
+            s.commit()
+        writer(0.2, "kept")  # within the interval: the thread writes it, and finds the cancel
+        writer.thread.join(timeout=REPORT_SHOWN_S)
+        assert not writer.thread.is_alive()
+        with pytest.raises(JobCancelled):
+            writer.close()
     finally:
         engine.dispose()

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from pydantic import BaseModel
-from sqlalchemy.exc import DBAPIError
+from sqlalchemy.exc import DBAPIError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
 from ddfs import __version__
@@ -198,15 +198,18 @@ class ProgressWriter:
     (started at the first report kept), so that the last report before a long silent step is
     written too, as the supervisor writes the latest it reads (:mod:`ddfs.jobs.supervisor`); a
     throttle that dropped it left the row saying the report before for the whole step. A cancel
-    or a takeover that thread finds is raised at the job's next report, where the job sees one.
-    :meth:`close` ends the thread before the job's row is made final: nothing is written after.
+    or a takeover that thread finds is raised at the job's next report, where the job sees one,
+    or by :meth:`close` when the job reports nothing more; so is anything else the thread meets
+    (a bug there fails the job instead of silently ending the reports). :meth:`close` ends the
+    thread before the job's row is made final: nothing is written after. Never report inside a
+    write transaction of one's own: the thread's write would wait for it with the lock held.
     """
 
     def __init__(self, factory: sessionmaker[Session], claim: Claim):
         self.factory, self.claim = factory, claim
         self.written_s = -float("inf")
         self.kept: tuple[float, str] | None = None  # the latest report not written yet
-        self.found: Exception | None = None  # JobCancelled or JobLost, seen by the thread
+        self.found: Exception | None = None  # what the thread met (JobCancelled, JobLost, a bug), raised here
         self.closed = False
         # Held for every write, so that the thread and the job's reports write one at a time and
         # in order, and close() waits for a write under way.
@@ -228,12 +231,16 @@ class ProgressWriter:
             self.cond.notify()
 
     def close(self) -> None:
-        """Write nothing more (a report kept is dropped: the job's end is written next)."""
+        """Write nothing more (a report kept is dropped: the job's end is written next), and
+        raise what the thread met since the job's last report (a cancel it found must end the
+        job cancelled, not succeeded)."""
         with self.cond:
             self.closed, self.kept = True, None
             self.cond.notify()
         if self.thread is not None:
             self.thread.join()
+        if self.found is not None:
+            raise self.found
 
     def _write_kept(self) -> None:
         """The thread: the report kept, once it is due, until :meth:`close`."""
@@ -246,7 +253,7 @@ class ProgressWriter:
                 (fraction, message), self.kept = self.kept, None
                 try:
                     self._write(fraction, message)
-                except (JobCancelled, JobLost) as exc:
+                except Exception as exc:  # noqa: BLE001 - raised in the job's thread (__call__, close)
                     self.found = exc
 
     def _write(self, fraction: float, message: str) -> None:
@@ -256,7 +263,7 @@ class ProgressWriter:
             with session_scope(self.factory, write=True) as s:
                 owned, cancel = repo.set_progress(s, c.job_id, worker_id=c.worker_id, attempt=c.attempt, progress=fraction,
                                                   message=message)
-        except DBAPIError as exc:  # database away or busy for a moment: keep computing
+        except SQLAlchemyError as exc:  # database away or busy for a moment, a pool timeout: keep computing
             log.warning("progress of job %s not stored: %s", c.job_id, one_line(exc))
             return
         if not owned:
