@@ -224,6 +224,10 @@ HAMMER_VS_PLAIN_H1_RTOL = 1e-3       # issue 12: hammer H1 = plain H1 of the sam
 # damping; 500 and 2000 times below the 0.5 % and 30 % goals).
 SELECTION_PERTURBED_FREQUENCY_RTOL = 1e-5
 SELECTION_PERTURBED_DAMPING_RTOL = 1e-3
+# A column the tests reject among the modes alone clears the threshold it fails by at least this factor
+# (measured on the demo's z hit at Z_g 300 mm, X_g 400 mm: 346.8 Hz explains 4.9 lines' worth of noise
+# against min_contribution = 20 and holds 0.29 % against min_share = 5 %, AMD EPYC): no last digit decides it
+SELECTION_REJECTED_MARGIN = 0.5
 
 # Damping from free decays (tests/science/identification/free_decay.py: zoom + matrix pencil), a second
 # truth of the five real hits. Noise-free decays: pole against the analytic one (measured 9e-6 in damping,

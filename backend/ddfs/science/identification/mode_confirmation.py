@@ -39,8 +39,11 @@ see :class:`ConfirmationCriteria`):
    above); a pole fitted to noise or to smooth structure runs to the bound.
 
 Candidates that are merged are left out before the tests 1-3 are made again on the others. The
-accepted poles are refined once more, among the modes only (:func:`_located`), twice over; the
-local fits on them give each mode's quality record, and an LSFD over the band its shape and the
+accepted poles are refined once more, among the modes only (:func:`_located`), twice over, and the
+tests 1-3 made again among the modes alone (:func:`_among_modes`): a candidate that passed them only
+beside columns they rejected (the demo's 346.8 Hz: 1.1e4 lines' worth of noise among the candidates,
+4.9 among the modes) is dropped, the weakest first, and the others refined and judged again. The
+local fits on the modes give each mode's quality record, and an LSFD over the band its shape and the
 modal model drawn over the FRFs. Every candidate that is not a mode is listed with its reasons;
 nothing is kept or dropped silently.
 
@@ -96,7 +99,9 @@ class ConfirmationCriteria:
         Least energy the mode explains, in lines' worth of noise power (default 20). Against the
         noise the fit leaves, modes gave 75 (a weak mode of the real beam) to 6e7; noise and edge
         poles -11 to 4.4. Against the measured noise (coherent data) the real hits' modes gave 3.7e3
-        to 7.7e5 and their rejected columns 31 to 4e4: there the other tests decide.
+        to 7.7e5 and their rejected columns 31 to 4e4: there the other tests decide. Among the modes
+        alone (:func:`_among_modes`) the suite's modes gave 68 and more, the demo's 28 and more, and
+        the demo's column on a flank at 346.8 Hz 4.9.
     min_share : float
         Least share of the summed FRF in its half-power band (RMS ratio of the mode's term to the
         measured FRFs), unless it has a peak there (default 0.05). Modes 0.10-1.0; poles on flanks
@@ -579,25 +584,69 @@ def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: Stabilisat
         else:
             passed.append(int(r))
     passed.sort(key=lambda r: -qualities[r].contribution)
-    poles, notes = measured.copy(), []
     if criteria.refine and passed:
         _, located = _refine_all(data, measured, passed, diagram.criteria.max_damping, modes=False, sweeps=1)
         lost = [r for r in passed if located[r].bounded]
         out += [_candidate(corrected[r], residues[:, r], qualities[r], "rejected", (_unlocated(located[r]),)) for r in lost]
         passed = [r for r in passed if r not in lost]
-        poles, located = _refine_all(data, measured, passed, diagram.criteria.max_damping, modes=True)
-        notes = [f"{pole_frequency_damping(measured[r:r + 1])[0][0]:.4g} Hz: {located[r].note}" for r in passed if located[r].note]
+    passed, poles, notes, final_q, weak = _among_modes(data, measured, corrected, passed, columns, criteria,
+                                                       diagram.criteria.max_damping)
+    out += weak
     if n_modes is not None and len(passed) > n_modes:
         out += [_candidate(corrected[r], residues[:, r], qualities[r], "beyond n_modes",
                            (f"n_modes = {n_modes} keeps the {n_modes} that explain the most",)) for r in passed[n_modes:]]
-        passed = passed[:n_modes]
+        passed, final_q = passed[:n_modes], None
     accepted = poles[passed]
     unstable, promising = _unstable_candidates(data, diagram, shift, accepted, criteria)
     candidates = tuple(sorted(out + unstable, key=lambda c: c.frequency_hz))
     if not passed:
         return Confirmation((), candidates, None, promising=tuple(promising))
-    modes, fit = _accepted_modes(data, diagram, [columns[r] for r in passed], accepted, shift)
+    modes, fit = _accepted_modes(data, diagram, [columns[r] for r in passed], accepted, shift, final_q)
     return Confirmation(modes, candidates, fit, tuple(notes), tuple(promising))
+
+
+#: The first words of the reasons of a candidate that passed the tests among the candidates but
+#: fails them among the modes (:func:`_among_modes`).
+AMONG_MODES_NOTE = ("it passed the tests beside the columns they rejected, but not among the modes alone (the model "
+                    "it would be reported in)")
+
+
+def _among_modes(data: _Data, measured: np.ndarray, corrected: np.ndarray, passed: list[int], columns: list[Column | None],
+                 criteria: ConfirmationCriteria, max_damping: float
+                 ) -> tuple[list[int], np.ndarray, list[str], list[ModeQuality] | None, list[Candidate]]:
+    """The candidates that passed the tests 1-3 among all the candidates, judged again among the
+    modes alone (refined, neighbours' tails held: the quality record each mode is reported with),
+    the weakest that fails dropped and the others refined and judged again, until none fails.
+
+    Beside columns the tests reject, a candidate's local fit can owe its figures to them: a pole and
+    its rejected neighbours with large opposite residues (ill-conditioned) make each one's removal
+    look costly. On the z hit of ``ddfs demo`` at Z_g 300 mm, X_g 400 mm the column at 346.8 Hz, on the smooth flank between the modes at 326.9 and 447.6 Hz with noise
+    columns at 339.8 and 354.9 Hz beside it, explained 1.1e4 lines' worth of noise and held 17 % of
+    the summed FRF among the candidates; among the modes alone 4.9 and 0.29 % (no peak), and its
+    refinement ran to the bound. The suite's modes, judged so, explain 68 or more (the demo's 28 or
+    more; ``min_contribution`` 20) and hold 8 % or more where they have no peak (the demo's 23 %;
+    ``min_share`` 5 %).
+
+    Returns the modes' indices (strongest first), their poles (refined when ``criteria.refine``),
+    the refinement's notes, the modes' quality records (``passed`` order; None without modes) and
+    the dropped candidates with their reasons.
+    """
+    dropped: list[Candidate] = []
+    while True:
+        poles, located = (_refine_all(data, measured, passed, max_damping, modes=True) if criteria.refine and passed
+                          else (measured.copy(), {}))
+        if not passed:
+            return passed, poles, [], None, dropped
+        qualities, residues = _judge(data, poles[passed], [columns[r] for r in passed], np.ones(len(passed), dtype=bool), tails=True)
+        failing = {k: why for k in range(len(passed)) if (why := _failures(qualities[k], criteria))}
+        if not failing:
+            notes = [f"{pole_frequency_damping(measured[r:r + 1])[0][0]:.4g} Hz: {located[r].note}"
+                     for r in passed if r in located and located[r].note]
+            return passed, poles, notes, qualities, dropped
+        # The weakest first: a mode beside it may fail only because it takes part of that mode's resonance.
+        k = min(failing, key=lambda k: qualities[k].contribution)
+        dropped.append(_candidate(corrected[passed[k]], residues[:, k], qualities[k], "rejected", [AMONG_MODES_NOTE] + failing[k]))
+        passed = passed[:k] + passed[k + 1:]
 
 
 def _confirm_picked(data: _Data, diagram: StabilisationDiagram, columns: list[Column | None], corrected: np.ndarray,
@@ -613,10 +662,11 @@ def _confirm_picked(data: _Data, diagram: StabilisationDiagram, columns: list[Co
 
 
 def _accepted_modes(data: _Data, diagram: StabilisationDiagram, kept: list[Column | None], accepted: np.ndarray,
-                    shift: float) -> tuple[tuple[Candidate, ...], LsfdFit]:
+                    shift: float, qualities: list[ModeQuality] | None = None) -> tuple[tuple[Candidate, ...], LsfdFit]:
     """The accepted poles (as measured) as modes in order of natural frequency, with their final
-    quality records and the band's LSFD fit whose residues are their shapes."""
-    final_q, _ = _judge(data, accepted, kept, np.ones(len(kept), dtype=bool), tails=True)
+    quality records (``qualities``, in ``accepted`` order, when :func:`_among_modes` has them) and
+    the band's LSFD fit whose residues are their shapes."""
+    final_q = qualities if qualities is not None else _judge(data, accepted, kept, np.ones(len(kept), dtype=bool), tails=True)[0]
     order = np.argsort(np.abs(accepted), kind="stable")  # by natural frequency
     fit = _band_fit(data, accepted[order], diagram)
     # The shapes are the band's LSFD residues, the modal model drawn over the FRFs; a local fit's
