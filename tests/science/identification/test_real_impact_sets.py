@@ -17,6 +17,7 @@ import pytest
 from ddfs.jobs.context import InputDataset, JobContext
 from ddfs.jobs.kinds import modal_extract as extract_job
 from ddfs.science.identification.modal_extract import extract_modes, pole_from_frequency_damping
+from ddfs.science.identification.mode_confirmation import HELD_NOTE
 from tests.science.identification import identification_cases as cases
 from tests.science.identification.test_mode_selection import PERTURBATION, _same_modes, _spurious
 
@@ -75,7 +76,8 @@ def test_five_real_hits_report_no_mode_outside_the_truth_and_both_of_each_close_
 @pytest.mark.xfail(strict=True, reason=(
     "measured (AMD EPYC): 8 of the 11 expert modes within 0.5 %/30 %, 0 reported outside the truth (one-to-one pairing); "
     "all 11 are found within 0.03 % in frequency (3108.8 Hz by the peak search: 3108.7 Hz, 0.038 % against the truth's "
-    "0.052 %); missed: 851.5 Hz (damping 0.114 % against the truth's 0.052 %, "
+    "0.052 %; 1518.0 Hz at 0.0315 % against the truth's 0.0242 %, +29.9 %, where the five hits' free decays say "
+    "0.031 %); missed: 851.5 Hz (damping 0.114 % against the truth's 0.052 %, "
     "where sdypy-EMA's own order-100 pole says 0.101 % and its own LSFD prefers the product's: the last test), 900.0 Hz "
     "(0.141 % against 0.105 %, +34 %, the same), 2066.8 Hz (0.022 % against 0.073 %; sdypy-EMA's LSFD fits its window "
     "1.4 times better with the product's)"))
@@ -180,10 +182,21 @@ def test_at_851_and_900_hz_the_five_hits_decays_agree_and_the_expert_damping_lie
     assert abs(ex.damping_ratios[k] - np.median(zeta)) <= FREE_DECAY_HITS_SPREAD_RTOL * np.median(zeta), (ex.damping_ratios[k], zeta)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured (AMD EPYC): 9 of 11 modes (82 %) of the decay-damping truth within 1 %/30 %, against the goal's 90 % "
-    "(11 of 11 within 1 % in frequency; 3108.8 Hz 0.038 % against the decays' 0.035 %); missed: 1518.0 Hz (0.019 % "
-    "against the decays' 0.031 %, -39 %), 2066.8 Hz (0.022 % against 0.047 %, -53 %: a close pair, the decays' other "
-    "component, 2067.6 Hz, is 0.021 %); 0 of 11 reported modes outside the truth"))
 def test_five_real_hits_reach_the_unseen_set_goal_by_the_decay_truth():
+    """Measured (AMD EPYC): 10 of 11 modes (91 %) of the decay-damping truth within 1 %/30 %, 0 of 11 reported
+    outside it; 1518.0 Hz is 0.0315 % against the decays' 0.031 % since the searched side lobe at 1520.2 Hz is
+    held in its local model (0.019 % without it); missed: 2066.8 Hz (0.022 % against 0.047 %, -53 %: a close
+    pair, the decays' other component, 2067.6 Hz, is 0.021 %)."""
     _assert_unseen_goal(cases.pyfrf_hits_decay_case())
+
+
+def test_the_side_lobe_beside_1518_hz_is_held_and_not_reported():
+    """The column searched at 1521 Hz (1520.2 Hz, its peak 2.6 dB < min_peak_db) is a candidate, held in the
+    local model of the mode at 1518 Hz, whose damping then agrees with the five hits' free decays."""
+    ex, decays = _extract(), cases.pyfrf_hits_decay()
+    side = [c for c in ex.candidates if abs(c.frequency_hz - 1520.2) < 0.5]
+    assert len(side) == 1 and HELD_NOTE in side[0].reasons, [c.frequency_hz for c in ex.candidates]
+    assert not any(abs(m.frequency_hz - 1520.2) < 1.0 for m in ex.modes), ex.frequencies_hz
+    k = int(np.argmin(np.abs(ex.frequencies_hz - 1518.0)))
+    zeta = np.array([m.damping_ratio for m in decays[3].per_hit])
+    assert abs(ex.damping_ratios[k] - np.median(zeta)) <= FREE_DECAY_HITS_SPREAD_RTOL * np.median(zeta), (ex.damping_ratios[k], zeta)

@@ -57,7 +57,13 @@ nothing is kept or dropped silently.
    explains another part of the FRF; on the real hits the column at 1520.0 Hz, searched for the
    side lobe of 1518 Hz at 1521 Hz, has its half-power band end 0.06 Hz short of that peak). A
    mode found so says so in its reasons; every peak searched and not confirmed is a candidate
-   with its reasons, or, without a stable local column, a note.
+   with its reasons, or, without a stable local column, a note. A column that passes every test
+   but owning its peak, and that the data locate, is a term the data hold though it is not
+   reported (a side lobe, or a close mode merged into its neighbour): the modes whose windows it
+   reaches are refined again with it in their local model (:data:`HELD_NOTE`), since a one-pole
+   window cannot fit the pair and trades the mode's damping for the misfit (1518.1 Hz on the
+   real hits: 0.019 % and a window misfit 711 times the H1 random error; the pair refined,
+   0.0315 % and 3.1 times; the hits' free decays say 0.031 %).
 """
 
 from __future__ import annotations
@@ -439,7 +445,8 @@ def _merged(poles: np.ndarray, qualities: list[ModeQuality], residues: np.ndarra
     return merged
 
 
-def _located(data: _Data, poles: np.ndarray, r: int, use: np.ndarray, max_damping: float, *, modes: bool = False) -> Refinement:
+def _located(data: _Data, poles: np.ndarray, r: int, use: np.ndarray, max_damping: float, *, modes: bool = False,
+             held: np.ndarray | None = None) -> Refinement:
     """Pole ``r`` refined on its window (:mod:`.pole_refinement`).
 
     A candidate (the test of whether the data locate it) is refined with the poles in ``use`` held
@@ -449,6 +456,8 @@ def _located(data: _Data, poles: np.ndarray, r: int, use: np.ndarray, max_dampin
     farther away leaves a tail the background takes up. A mode (its final value) is refined on the data less every other mode's
     term and the residual terms of the band's LSFD of the modes in ``use``: the other modes' tails
     exactly as the modal model has them (the local background takes up what that model leaves).
+    ``held`` (modes only): poles of terms the data hold that are not modes (:func:`search_unexplained_peaks`),
+    fitted with the modes over the band and, where they reach the window, held in its local model.
     """
     fn, zeta = (float(v[0]) for v in pole_frequency_damping(poles[r : r + 1]))
     window = window_lines(data.f, fn, zeta)
@@ -459,11 +468,16 @@ def _located(data: _Data, poles: np.ndarray, r: int, use: np.ndarray, max_dampin
         half = max(zeta * fn, line_spacing(data.f))
         others = others[reaching(np.array([data.f[window][0] - half, data.f[window][-1] + half]), others)]
         return refine_pole(data.f[window], data.H[:, window], complex(poles[r]), others, kind=data.kind, max_damping=max_damping)
-    problem = LsfdProblem(data.f, data.H, poles[use], f_min=float(data.f[0]), f_max=float(data.f[-1]), kind=data.kind)
+    held = np.zeros(0, complex) if held is None else np.asarray(held, dtype=np.complex128)
+    n_use = int(np.count_nonzero(use))
+    problem = LsfdProblem(data.f, data.H, np.concatenate([poles[use], held]), f_min=float(data.f[0]), f_max=float(data.f[-1]),
+                          kind=data.kind)
     fit = problem.fit()
     k = int(np.count_nonzero(use[:r]))
-    others_terms = fit.reconstruction[:, window] - problem.term(k, fit.residues[:, k])[:, window]
-    return refine_pole(data.f[window], data.H[:, window] - others_terms, complex(poles[r]), np.zeros(0, complex),
+    inside = reaching(data.f[window], held)
+    refitted = [k] + [n_use + int(j) for j in np.flatnonzero(inside)]
+    others_terms = fit.reconstruction[:, window] - sum(problem.term(i, fit.residues[:, i])[:, window] for i in refitted)
+    return refine_pole(data.f[window], data.H[:, window] - others_terms, complex(poles[r]), held[inside],
                        kind=data.kind, max_damping=max_damping)
 
 
@@ -722,6 +736,49 @@ def _owns(q: ModeQuality, peak: Peak, criteria: ConfirmationCriteria) -> str:
             f"{peak.frequency_hz:.5g} Hz)")
 
 
+#: Said of a searched column that passes every test but owning its peak (a side lobe, or a mode the
+#: report merges into its stronger neighbour), which the data locate: the data hold its term, so the
+#: modes whose windows it reaches are refined again with it in their local model (:func:`_refined_beside`).
+HELD_NOTE = "held in the local model of the modes whose windows it reaches, whose poles were refined again with it"
+
+
+#: Sweeps of :func:`_refined_beside`: each refines the held poles with the modes in their local
+#: model, then the modes with the held poles in theirs (the pair's joint fit, one pole at a time).
+BESIDE_SWEEPS = 3
+
+
+def _refined_beside(data: _Data, poles: np.ndarray, held: np.ndarray, max_damping: float) -> list[int]:
+    """The modes (``poles``, as measured, changed in place) whose window a ``held`` pole reaches,
+    refined again with the held poles in their local model (:func:`_located`), each held pole
+    refined in turn with the modes in its own (:data:`BESIDE_SWEEPS` times); returns the modes that
+    moved. A held pole's start is its local column's pole, a median over a few orders, which the
+    last digits of the data moved (1520.17 Hz 0.0368 % against 1520.18 Hz 0.0385 % under a 1e-12
+    perturbation): refined, it is the window's best fit, as the mode's is.
+
+    A term the local model lacks pulls the mode's pole towards what fits the rest: on the real five
+    hits the side lobe at 1520.1 Hz, 2 Hz from the mode at 1518.1 Hz, left a one-pole window misfit
+    711 times the H1 random error there, with the damping at 0.019 % (the hits' free decays: 0.031 %);
+    the pair refined, 3.1 times, and 0.0315 %."""
+    held = held.copy()
+    n = poles.shape[0]
+    near = [r for r in range(n) if np.any(reaching(data.f[window_lines(data.f, *(float(v[0]) for v in pole_frequency_damping(poles[r : r + 1])))],
+                                                   held))]
+    use = np.ones(n, dtype=bool)
+    everyone = np.ones(n + held.shape[0], dtype=bool)
+    moved = set()
+    for _ in range(BESIDE_SWEEPS):
+        for j in range(held.shape[0]):
+            refined = _located(data, np.concatenate([poles, held]), n + j, everyone, max_damping)
+            if refined.refined:
+                held[j] = refined.pole
+        for r in near:
+            refined = _located(data, poles, r, use, max_damping, modes=True, held=held)
+            if refined.refined:
+                poles[r] = refined.pole
+                moved.add(r)
+    return sorted(moved)
+
+
 def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram: StabilisationDiagram, found: Confirmation, *,
                              kind: FrfKind, criteria: ConfirmationCriteria, coherence: np.ndarray | None = None,
                              n_averages: int | None = None, n_modes: int | None = None) -> Confirmation:
@@ -747,6 +804,7 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
     strength = [m.quality.contribution or 0.0 for m in found.modes]
     residues = [m.residue for m in found.modes]
     added: dict[complex, str] = {}
+    held: list[complex] = []  # columns the data hold that are not modes (HELD_NOTE)
     out, notes, bare = list(found.candidates), list(found.notes), []
     max_damping = diagram.criteria.max_damping
     for i_peak, peak in enumerate(peaks):
@@ -777,6 +835,11 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
         if not failed and criteria.refine:
             failed = [w for w in [_unlocated(_located(data, trial, r, everyone, max_damping))] if w]
         searched = f"searched at {peak.describe()}: its column of the local diagram"
+        if failed == [owns] and criteria.refine:
+            located = _located(data, trial, r, everyone, max_damping)
+            if not located.bounded:
+                held.append(complex(trial[r]))
+                failed.append(HELD_NOTE)
         if failed:
             out.append(replace(_candidate(column.pole + shift, residue, q, "rejected", [searched + " is not confirmed"] + failed),
                                found_by="peak search"))
@@ -794,7 +857,8 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
                                     f"{column.n_orders} of {column.span_orders} orders")
     if bare:
         notes.append("the peak search found no column at the unexplained peaks at " + "; ".join(bare))
-    if not added:
+    moved = _refined_beside(data, poles, np.array(held, dtype=np.complex128), max_damping) if held else []
+    if not added and not moved:
         return replace(found, candidates=tuple(sorted(out, key=lambda c: c.frequency_hz)), notes=tuple(notes))
     modes, fit = _accepted_modes(data, diagram, columns, poles, shift)
     new = np.array(list(added), dtype=np.complex128)
