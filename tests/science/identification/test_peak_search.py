@@ -11,6 +11,7 @@ import numpy as np
 from ddfs.science.identification.lscf import LscfEstimator, pole_frequency_damping, zoom_orders
 from ddfs.science.identification.modal_extract import extract_modes
 from ddfs.science.identification.mode_confirmation import SEARCH_NOTE, ConfirmationCriteria
+from ddfs.science.identification.residual_peaks import unexplained_peaks
 from ddfs.science.synthesis import ModalModel, synthesize_frf
 from tests.science.identification import identification_cases as cases
 from tests.science.identification.test_real_impact_sets import _extract
@@ -77,3 +78,40 @@ def test_picked_poles_and_n_modes_are_not_searched_past():
     assert len(capped.modes) == 1 and any("n_modes = 1 reached" in w for w in capped.warnings)
     picked = extract_modes(case.frequency_hz, case.H, poles=[capped.stabilisation.selected_poles()[0]], **kw)
     assert len(picked.modes) == 1 and all(m.found_by == "diagram" for m in picked.modes)
+
+
+def _noise_floor_case(seed: int, floor: float, n_frf: int):
+    """Four modes (300-2500 Hz, 1-2 %) under a complex noise floor of ``floor`` (0.02 or 0.1) times the FRFs' RMS,
+    no coherence: the reviewer's case (its floors drawn in that order from one generator)."""
+    rng = np.random.default_rng(seed)
+    model = ModalModel(np.array([300.0, 900.0, 1700.0, 2500.0]), np.array([0.01, 0.02, 0.01, 0.015]), rng.standard_normal((2, 4)))
+    f = np.arange(0.0, 4001.0, 1.0)
+    H = synthesize_frf(model, f, inputs=[0], kind="accelerance")[:, 0, :]
+    rms = np.sqrt(np.mean(np.abs(H) ** 2))
+    noisy = {level: H + level * rms * (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) for level in (0.02, 0.1)}
+    return f, noisy[floor][:n_frf]
+
+
+def test_without_coherence_the_ripples_of_a_noise_floor_are_not_searched():
+    """A single FRF, floor 10 %: before the noise gate without coherence (the data's own noise around the peak),
+    363 ripples of 6 dB or more were searched, 124 candidates and a 44,000-character warning came of them."""
+    f, H = _noise_floor_case(0, 0.1, 1)
+    ex = extract_modes(f, H, f_min=100.0, f_max=3500.0, frf_kind="accelerance")
+    assert not [c.frequency_hz for c in ex.candidates if c.found_by == "peak search"]
+    assert not any("peak search" in w for w in ex.warnings), [w[:200] for w in ex.warnings]
+
+
+def test_a_peak_the_synthesis_has_beside_it_is_the_models_error_not_a_missing_mode():
+    """The misfit is two-sided: where the model's own peak stands one line beside the data's, it misses the
+    data's peak by far more than a quarter of its power, yet no mode is missing there."""
+    f = np.arange(0.0, 200.0, 1.0)
+    power = np.ones_like(f)
+    power[100] = 100.0
+    shifted = np.ones_like(f)
+    shifted[101] = 100.0
+    common = dict(explained_half_widths=1.5, data_noise_power=np.full_like(f, 1e-3))
+    assert [p.frequency_hz for p in unexplained_peaks(f, power, power + shifted, np.zeros(0), **common)] == [100.0]
+    assert unexplained_peaks(f, power, power + shifted, np.zeros(0), synthesis_power=shifted, **common) == []
+    # A model that stands above the data but has no peak there (the real hits at 3108.8 Hz) does not explain it.
+    assert [p.frequency_hz for p in unexplained_peaks(f, power, np.full_like(f, 500.0), np.zeros(0),
+                                                      synthesis_power=np.full_like(f, 400.0), **common)] == [100.0]

@@ -80,7 +80,8 @@ from ddfs.science.identification.mode_indicators import mpc, mpd, summed_frf_pow
 from ddfs.science.identification.pole_refinement import Refinement, refine_pole
 from ddfs.science.identification.pole_selection import (SPLIT_HALF_WIDTHS, Column, StabilisationDiagram, StabilityCriteria,
                                                         stabilisation_diagram)
-from ddfs.science.identification.residual_peaks import SEARCH_MAX_ORDER, Peak, search_window, unexplained_peaks
+from ddfs.science.identification.residual_peaks import (SEARCH_MAX_ORDER, Peak, difference_noise_power, search_window,
+                                                        unexplained_peaks)
 
 #: Power of the noise floor assumed where the fit leaves nothing (noise-free synthetic FRFs),
 #: relative to the FRFs' own power in the window: keeps every ratio finite.
@@ -702,6 +703,8 @@ def _hz_list(values: Sequence[float]) -> str:
 
 #: Says how a mode found by :func:`search_unexplained_peaks` was found (its reasons' first words).
 SEARCH_NOTE = "found by the peak search"
+#: The unexplained peaks without a local column that the note names one by one (the others are counted).
+SEARCH_NOTE_PEAKS = 3
 
 
 def _local_column(data: _Data, peak: Peak, criteria: StabilityCriteria, reach_half_widths: float) -> tuple[Column | None, str]:
@@ -796,7 +799,9 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
     coh = None if data.coherence is None else np.sum(data.coherence * weight, axis=0) / np.where(data.power > 0, data.power, 1.0)
     peaks = unexplained_peaks(data.f, data.power, np.sum(np.abs(data.H - found.fit.reconstruction) ** 2, axis=0),
                               found.poles() - shift, explained_half_widths=criteria.merge_half_widths,
-                              random_error_power=data.random_error_power, coherence=coh)
+                              synthesis_power=summed_frf_power(found.fit.reconstruction),
+                              random_error_power=data.random_error_power, data_noise_power=difference_noise_power(data.H),
+                              coherence=coh)
     if not peaks:
         return found
     poles = found.poles() - shift
@@ -856,7 +861,8 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
         added[complex(trial[r])] = (f"{SEARCH_NOTE}: {peak.describe()}; its column of the local diagram is stable at "
                                     f"{column.n_orders} of {column.span_orders} orders")
     if bare:
-        notes.append("the peak search found no column at the unexplained peaks at " + "; ".join(bare))
+        more = f"; and {len(bare) - SEARCH_NOTE_PEAKS} more" if len(bare) > SEARCH_NOTE_PEAKS else ""
+        notes.append(f"the peak search found no column at {len(bare)} unexplained peak(s): " + "; ".join(bare[:SEARCH_NOTE_PEAKS]) + more)
     moved = _refined_beside(data, poles, np.array(held, dtype=np.complex128), max_damping) if held else []
     if not added and not moved:
         return replace(found, candidates=tuple(sorted(out, key=lambda c: c.frequency_hz)), notes=tuple(notes))

@@ -13,10 +13,21 @@ but adds spurious columns elsewhere). A peak is searched again when all of these
 2. **no accepted mode stands for it**: none lies within ``merge_half_widths`` of its half-power
    half-widths (``max(zeta f, df)``) from the peak, the reach within which the confirmation calls
    two poles one resonance;
-3. the **synthesis misses it**: the misfit of the band's LSFD of the modes at the peak line,
-   ``sum_o |H_o - fit_o|^2``, is at least :data:`SEARCH_MIN_MISS` of the peak's own power and,
-   where the coherence states the noise, :data:`SEARCH_MIN_MISS_NOISE` times the H1 random error
-   power there (:func:`~.mode_confirmation.h1_random_error_power`);
+3. the **synthesis misses it**: the modal model (the band's LSFD of the modes) has no peak of its
+   own there, i.e. no local maximum of ``sum_o |fit_o|^2`` within the same reach of the peak (the
+   misfit ``sum_o |H_o - fit_o|^2`` below is two-sided: where the model stands above the data, an
+   anti-resonance or a residual term's tail, or where its own peak lies beside the data's, it is
+   the model's error, not a missing mode; on the real hits the band model stands 13.6 times above
+   the data at 3108.8 Hz but has no peak there, and the mode is missing), and that misfit at the
+   peak line is at least :data:`SEARCH_MIN_MISS` of the peak's own power and
+   :data:`SEARCH_MIN_MISS_NOISE` times the noise there: the H1 random error power
+   (:func:`~.mode_confirmation.h1_random_error_power`) where the coherence states it, else the
+   noise the data show around the peak (the median of :func:`difference_noise_power` on
+   :func:`search_window`'s lines, the peak's half-power band left out; not the band fit's misfit,
+   which beside a missing mode is the model's overshoot). Without the second, every ripple of a
+   noise floor that stands 6 dB above its surroundings misses a quarter of its power and would be
+   searched (a 4-mode case with a floor of 2-10 % of the FRFs' RMS and no coherence: 2 to 363
+   peaks per extraction);
 4. it is **coherent**, where the coherence says something: its ``|H|^2``-weighted coherence at the
    peak line reaches :data:`SEARCH_MIN_COHERENCE`.
 
@@ -79,9 +90,12 @@ class Peak:
     miss : float
         The modal model's misfit at the peak line over the peak's power.
     miss_noise : float or None
-        The same misfit over the H1 random error power there (None without informative coherence).
+        The same misfit over the noise power there (None when nothing states it).
     coherence : float or None
         ``|H|^2``-weighted coherence at the peak line (None where it says nothing).
+    noise_source : str
+        What ``miss_noise`` is measured against: ``the random error`` (H1, from the coherence) or
+        ``the noise of the data around it`` (module docstring, test 3).
     """
 
     frequency_hz: float
@@ -90,11 +104,12 @@ class Peak:
     miss: float
     miss_noise: float | None
     coherence: float | None
+    noise_source: str = "the random error"
 
     def describe(self) -> str:
         parts = [f"{self.prominence_db:.1f} dB", f"the modal model misses {self.miss:.2g} of its power"]
         if self.miss_noise is not None:
-            parts.append(f"{self.miss_noise:.3g} times the random error")
+            parts.append(f"{self.miss_noise:.3g} times {self.noise_source}")
         if self.coherence is not None:
             parts.append(f"coherence {self.coherence:.3f}")
         return f"the unexplained peak at {self.frequency_hz:.5g} Hz ({', '.join(parts)})"
@@ -112,8 +127,37 @@ def _half_width(power: np.ndarray, k: int, df: float) -> float:
     return max(0.5 * (right - left) * df, df)
 
 
+def _window(frequency_hz: np.ndarray, fk: float, half_width_hz: float) -> tuple[float, float]:
+    """:func:`search_window`'s ends for a peak at ``fk`` of half-power half-width ``half_width_hz``."""
+    reach = max(SEARCH_WINDOW_HALF_WIDTHS * half_width_hz, SEARCH_WINDOW_LINES * line_spacing(frequency_hz))
+    return max(fk - reach, float(frequency_hz[0])), min(fk + reach, float(frequency_hz[-1]))
+
+
+def difference_noise_power(frf: np.ndarray) -> np.ndarray:
+    """The noise power of the FRFs per line read off the data alone, summed over the FRFs, shape
+    ``(n_f,)`` (the ends repeat their neighbours): ``sum_o |H_o[k] - (H_o[k-1] + H_o[k+1]) / 2|^2 / 1.5``.
+
+    The second difference cancels a resonance that spans several lines to ``O((df / (zeta f))^2)``
+    and leaves white noise of variance ``s^2`` per line as ``1.5 s^2``; a lightly damped peak one or
+    two lines wide does not cancel, which is why :func:`unexplained_peaks` takes its median around
+    a peak, the peak's half-power band left out. It does not depend on the modal model, which can
+    stand far above the data beside a missing mode (the real hits at 3108.8 Hz: 13.6 times)."""
+    H = np.asarray(frf)
+    d = np.sum(np.abs(H[:, 1:-1] - 0.5 * (H[:, :-2] + H[:, 2:])) ** 2, axis=0) / 1.5
+    return np.concatenate([d[:1], d, d[-1:]]) if d.size else np.zeros(H.shape[1])
+
+
+def _noise_around(frequency_hz: np.ndarray, noise_power: np.ndarray, fk: float, half_width_hz: float) -> float | None:
+    """The median of ``noise_power`` on a peak's window outside its half-power band (None when the
+    window holds no such line)."""
+    lo, hi = _window(frequency_hz, fk, half_width_hz)
+    around = (frequency_hz >= lo) & (frequency_hz <= hi) & (np.abs(frequency_hz - fk) > half_width_hz)
+    return float(np.median(noise_power[around])) if np.any(around) else None
+
+
 def unexplained_peaks(frequency_hz: np.ndarray, power: np.ndarray, misfit_power: np.ndarray, poles: np.ndarray, *,
-                      explained_half_widths: float, random_error_power: np.ndarray | None = None,
+                      explained_half_widths: float, synthesis_power: np.ndarray | None = None,
+                      random_error_power: np.ndarray | None = None, data_noise_power: np.ndarray | None = None,
                       coherence: np.ndarray | None = None) -> list[Peak]:
     """The peaks to search again (module docstring), most prominent first.
 
@@ -128,9 +172,15 @@ def unexplained_peaks(frequency_hz: np.ndarray, power: np.ndarray, misfit_power:
     poles : numpy.ndarray
         The accepted modes' poles, rad/s, as measured.
     explained_half_widths : float
-        A mode this many of its half-power half-widths from a peak, or nearer, explains it.
+        A mode this many of its half-power half-widths from a peak, or nearer, explains it; so does
+        a peak of the synthesis this many of the peak's half-widths from it.
+    synthesis_power : numpy.ndarray, optional
+        ``sum_o |fit_o|^2`` of the modal model, shape ``(n_f,)`` (test 3; without it, not applied).
     random_error_power : numpy.ndarray, optional
         The H1 random error power per line (NaN where unknown), shape ``(n_f,)``.
+    data_noise_power : numpy.ndarray, optional
+        :func:`difference_noise_power` of the FRFs, shape ``(n_f,)``: where the random error is not
+        known, its median around the peak stands for the noise.
     coherence : numpy.ndarray, optional
         ``|H|^2``-weighted coherence per line, shape ``(n_f,)``, where it is informative.
     """
@@ -142,26 +192,32 @@ def unexplained_peaks(frequency_hz: np.ndarray, power: np.ndarray, misfit_power:
     df = line_spacing(frequency_hz)
     fn, zeta = pole_frequency_damping(np.asarray(poles, dtype=np.complex128))
     reach = explained_half_widths * np.maximum(zeta * fn, df)
+    model_peaks = (np.zeros(0) if synthesis_power is None
+                   else frequency_hz[scipy.signal.find_peaks(np.asarray(synthesis_power, dtype=float))[0]])
     out = []
     for k, prom in zip(found, prominence):
         fk = float(frequency_hz[k])
         if prom < SEARCH_MIN_PROMINENCE_DB or np.any(np.abs(fn - fk) <= reach):
             continue
+        half_width = _half_width(power, int(k), df)
+        if np.any(np.abs(model_peaks - fk) <= explained_half_widths * half_width):
+            continue  # the model has a resonance of its own here: its misfit is its error, not a missing mode
         miss = float(misfit_power[k] / power[k]) if power[k] > 0 else 0.0
-        noise = None if random_error_power is None or not np.isfinite(random_error_power[k]) else float(random_error_power[k])
+        stated = None if random_error_power is None or not np.isfinite(random_error_power[k]) else float(random_error_power[k])
+        noise = (stated if stated is not None or data_noise_power is None
+                 else _noise_around(frequency_hz, data_noise_power, fk, half_width))
         miss_noise = None if noise is None else (float(misfit_power[k] / noise) if noise > 0 else float("inf"))
         coh = None if coherence is None else float(coherence[k])
         if miss < SEARCH_MIN_MISS or (miss_noise is not None and miss_noise < SEARCH_MIN_MISS_NOISE):
             continue
         if coh is not None and coh < SEARCH_MIN_COHERENCE:
             continue
-        out.append(Peak(fk, float(prom), _half_width(power, int(k), df), miss, miss_noise, coh))
+        out.append(Peak(fk, float(prom), half_width, miss, miss_noise, coh,
+                        "the random error" if stated is not None else "the noise of the data around it"))
     return sorted(out, key=lambda p: -p.prominence_db)
 
 
 def search_window(frequency_hz: np.ndarray, peak: Peak) -> tuple[float, float]:
     """The local diagram's window around a peak, Hz: ``max(SEARCH_WINDOW_HALF_WIDTHS`` of its
     half-widths, ``SEARCH_WINDOW_LINES`` lines) either side, inside the band."""
-    df = line_spacing(frequency_hz)
-    reach = max(SEARCH_WINDOW_HALF_WIDTHS * peak.half_width_hz, SEARCH_WINDOW_LINES * df)
-    return max(peak.frequency_hz - reach, float(frequency_hz[0])), min(peak.frequency_hz + reach, float(frequency_hz[-1]))
+    return _window(frequency_hz, peak.frequency_hz, peak.half_width_hz)
