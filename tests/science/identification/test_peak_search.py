@@ -115,3 +115,25 @@ def test_a_peak_the_synthesis_has_beside_it_is_the_models_error_not_a_missing_mo
     # A model that stands above the data but has no peak there (the real hits at 3108.8 Hz) does not explain it.
     assert [p.frequency_hz for p in unexplained_peaks(f, power, np.full_like(f, 500.0), np.zeros(0),
                                                       synthesis_power=np.full_like(f, 400.0), **common)] == [100.0]
+
+
+def test_a_near_miss_the_peak_search_found_as_a_mode_is_not_also_to_be_picked():
+    """The reviewer's sweep (close pair at 1137/1145 Hz, order 10): the search adds 300 and 1800 Hz, whose band
+    columns were near misses the data would confirm; they were listed as "pick it" and warned of as well."""
+    rng = np.random.default_rng(0)
+    fa, gap, za, zb = rng.uniform(500, 1500), rng.uniform(1.0, 4.0), rng.uniform(0.003, 0.02), rng.uniform(0.0005, 0.005)
+    fns, zs = np.array([300.0, fa, fa * (1 + gap * za), 1800.0]), np.array([0.01, za, zb, 0.01])
+    amps = np.array([1.0, 1.0, rng.uniform(0.05, 0.5), 1.0])
+    shapes = rng.standard_normal((int(rng.integers(1, 4)), 4)) * amps
+    f = np.arange(0.0, 2001.0, 0.5)
+    H = synthesize_frf(ModalModel(fns, zs, shapes), f, inputs=[0], kind="accelerance")[:, 0, :]
+    H = H + 1e-3 * np.sqrt(np.mean(np.abs(H) ** 2)) * (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape))
+    ex = extract_modes(f, H, frf_kind="accelerance", f_min=100.0, f_max=2000.0, max_order=10)
+    added = [m.frequency_hz for m in ex.modes if m.found_by == "peak search"]
+    assert [round(v, -2) for v in added] == [300.0, 1800.0], ex.frequencies_hz
+    assert not cases.unpaired_modes(ex.frequencies_hz, fns), ex.frequencies_hz
+    to_pick = [c.frequency_hz for c in ex.candidates if "pick it" in " ".join(c.reasons)]
+    assert not [v for v in to_pick if np.min(np.abs(np.array(added) - v)) <= 0.01 * v], to_pick
+    same = [c for c in ex.candidates if c.verdict == "not stable" and "the peak search found the mode at" in " ".join(c.reasons)]
+    assert len(same) == 2, [(c.frequency_hz, c.reasons) for c in ex.candidates]
+    assert not any("the data confirm the columns at" in w for w in ex.warnings), ex.warnings

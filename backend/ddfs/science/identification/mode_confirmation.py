@@ -81,7 +81,7 @@ from ddfs.science.identification.pole_refinement import Refinement, refine_pole
 from ddfs.science.identification.pole_selection import (SPLIT_HALF_WIDTHS, Column, StabilisationDiagram, StabilityCriteria,
                                                         stabilisation_diagram)
 from ddfs.science.identification.residual_peaks import (SEARCH_MAX_ORDER, Peak, difference_noise_power, search_window,
-                                                        unexplained_peaks)
+                                                        unexplained_peaks, within_reach)
 
 #: Power of the noise floor assumed where the fit leaves nothing (noise-free synthetic FRFs),
 #: relative to the FRFs' own power in the window: keeps every ratio finite.
@@ -518,6 +518,10 @@ def _unlocated(refinement: Refinement) -> str:
             if refinement.bounded else "")
 
 
+#: The reason of a near miss of the cluster rule that the data would confirm.
+NEAR_MISS_CONFIRMED = "the data would confirm it: pick it, or lower min_stable_orders or min_cluster_fraction"
+
+
 def _unstable_candidates(data: _Data, diagram: StabilisationDiagram, shift: float, modes: np.ndarray,
                          criteria: ConfirmationCriteria) -> tuple[list[Candidate], list[float]]:
     """The near misses of the cluster rule (named in the diagram's warnings) as candidates, each
@@ -538,7 +542,7 @@ def _unstable_candidates(data: _Data, diagram: StabilisationDiagram, shift: floa
         if failed:
             reasons += failed
         else:
-            reasons.append("the data would confirm it: pick it, or lower min_stable_orders or min_cluster_fraction")
+            reasons.append(NEAR_MISS_CONFIRMED)
             promising.append(c.frequency_hz)
         out.append(_candidate(c.pole, residue, q, "not stable", reasons))
     return out, promising
@@ -817,8 +821,7 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
             notes.append(f"n_modes = {n_modes} reached: the unexplained peaks at {_hz_list([p.frequency_hz for p in peaks[i_peak:]])} "
                          "were not searched")
             break
-        fn, zeta = pole_frequency_damping(poles)
-        if np.any(np.abs(fn - peak.frequency_hz) <= criteria.merge_half_widths * np.maximum(zeta * fn, data.df)):
+        if np.any(within_reach(poles, peak.frequency_hz, half_widths=criteria.merge_half_widths, df=data.df)):
             continue  # a mode found at an earlier peak explains this one
         column, why_none = _local_column(data, peak, diagram.criteria, criteria.merge_half_widths)
         if column is None:
@@ -875,4 +878,27 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
         return notes_of[k] if abs(new[k] - (m.pole - shift)) <= 1e-9 * abs(new[k]) else ""
 
     modes = tuple(replace(m, reasons=(why,), found_by="peak search") if (why := note(m)) else m for m in modes)
-    return Confirmation(modes, tuple(sorted(out, key=lambda c: c.frequency_hz)), fit, tuple(notes), found.promising)
+    # The band's near misses these modes stand for are the same resonances: not "pick it" as well.
+    new_modes = [m for m in modes if m.found_by == "peak search"]
+    out = [_stood_for(c, new_modes, shift, criteria.merge_half_widths, data.df) for c in out]
+    promising = tuple(f for f in found.promising
+                      if not any(_stands_for(m, f, shift, criteria.merge_half_widths, data.df) for m in new_modes))
+    return Confirmation(modes, tuple(sorted(out, key=lambda c: c.frequency_hz)), fit, tuple(notes), promising)
+
+
+def _stands_for(mode: Candidate, frequency_hz: float, shift: float, half_widths: float, df: float) -> bool:
+    """``mode`` (its pole as measured) is within reach of a resonance at ``frequency_hz``."""
+    return bool(within_reach(np.array([mode.pole - shift]), frequency_hz, half_widths=half_widths, df=df)[0])
+
+
+def _stood_for(c: Candidate, new_modes: Sequence[Candidate], shift: float, half_widths: float, df: float) -> Candidate:
+    """A near miss of the band's diagram that a mode of the peak search stands for no longer says
+    "pick it" (nor counts as promising): it names that mode instead."""
+    if c.verdict != "not stable" or c.found_by != "diagram":
+        return c
+    by = next((m for m in new_modes if _stands_for(m, c.frequency_hz, shift, half_widths, df)), None)
+    if by is None:
+        return c
+    return replace(c, reasons=tuple(r for r in c.reasons if r != NEAR_MISS_CONFIRMED) + (
+        f"the peak search found the mode at {by.frequency_hz:.5g} Hz within merge_half_widths = {half_widths:g} of it: "
+        "the same resonance",))

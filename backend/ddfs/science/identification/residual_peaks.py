@@ -115,6 +115,13 @@ class Peak:
         return f"the unexplained peak at {self.frequency_hz:.5g} Hz ({', '.join(parts)})"
 
 
+def within_reach(poles: np.ndarray, frequency_hz: float, *, half_widths: float, df: float) -> np.ndarray:
+    """Which of ``poles`` (rad/s, as measured) stand for a resonance at ``frequency_hz``: those no more
+    than ``half_widths`` of their half-power half-widths (``max(zeta f, df)``, Hz) from it. Shape ``(n_poles,)``."""
+    fn, zeta = pole_frequency_damping(np.asarray(poles, dtype=np.complex128).reshape(-1))
+    return np.abs(fn - frequency_hz) <= half_widths * np.maximum(zeta * fn, df)
+
+
 def _half_width(power: np.ndarray, k: int, df: float) -> float:
     """Half the width (Hz) over which the summed FRF stays above half the peak's power."""
     half = power[k] / 2
@@ -190,14 +197,12 @@ def unexplained_peaks(frequency_hz: np.ndarray, power: np.ndarray, misfit_power:
         return []
     prominence = scipy.signal.peak_prominences(level, found)[0]
     df = line_spacing(frequency_hz)
-    fn, zeta = pole_frequency_damping(np.asarray(poles, dtype=np.complex128))
-    reach = explained_half_widths * np.maximum(zeta * fn, df)
     model_peaks = (np.zeros(0) if synthesis_power is None
                    else frequency_hz[scipy.signal.find_peaks(np.asarray(synthesis_power, dtype=float))[0]])
     out = []
     for k, prom in zip(found, prominence):
         fk = float(frequency_hz[k])
-        if prom < SEARCH_MIN_PROMINENCE_DB or np.any(np.abs(fn - fk) <= reach):
+        if prom < SEARCH_MIN_PROMINENCE_DB or np.any(within_reach(poles, fk, half_widths=explained_half_widths, df=df)):
             continue
         half_width = _half_width(power, int(k), df)
         if np.any(np.abs(model_peaks - fk) <= explained_half_widths * half_width):
