@@ -137,3 +137,21 @@ def test_a_near_miss_the_peak_search_found_as_a_mode_is_not_also_to_be_picked():
     same = [c for c in ex.candidates if c.verdict == "not stable" and "the peak search found the mode at" in " ".join(c.reasons)]
     assert len(same) == 2, [(c.frequency_hz, c.reasons) for c in ex.candidates]
     assert not any("the data confirm the columns at" in w for w in ex.warnings), ex.warnings
+
+
+def test_a_diagram_that_accepts_no_mode_is_still_searched():
+    """Four clear modes at order 6: no pole of the band's diagram is stable, so no mode was accepted and, the
+    model being None, nothing was searched; the model is now 0 there, and each peak is searched and confirmed."""
+    rng = np.random.default_rng(0)
+    fns = np.array([400.0, 1000.0, 1600.0, 1900.0])
+    model = ModalModel(fns, np.array([0.01, 0.01, 0.01, 0.005]), 0.5 + rng.random((3, 4)))
+    f = np.arange(0.0, 2001.0, 1.0)
+    H = synthesize_frf(model, f, inputs=[0], kind="accelerance")[:, 0, :]
+    H = H + 1e-3 * np.sqrt(np.mean(np.abs(H) ** 2)) * (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape))
+    off = extract_modes(f, H, frf_kind="accelerance", f_min=100.0, f_max=2000.0, max_order=6,
+                        confirmation=ConfirmationCriteria(search_peaks=False))
+    assert not off.modes
+    ex = extract_modes(f, H, frf_kind="accelerance", f_min=100.0, f_max=2000.0, max_order=6)
+    assert [m.found_by for m in ex.modes] == ["peak search"] * 4
+    assert not cases.unpaired_modes(ex.frequencies_hz, fns), ex.frequencies_hz
+    assert np.all(np.abs(ex.frequencies_hz - fns) <= IDENT_FREQUENCY_RTOL * fns), ex.frequencies_hz

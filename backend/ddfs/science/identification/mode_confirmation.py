@@ -793,17 +793,19 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
     (module docstring, test 6); the same when there are none. The arguments are those of
     :func:`confirm_modes` and its result; poles picked by the user are left as they are, and no
     mode is added past ``n_modes`` (the peaks left are named in the notes)."""
-    if diagram.picked is not None or found.fit is None or not criteria.search_peaks:
+    if diagram.picked is not None or not criteria.search_peaks:
         return found
     shift = 1.0 / diagram.window_tau_s if diagram.window_tau_s is not None else 0.0
     data = _Data.on_band(frequency_hz, frf, diagram.f_min_hz, diagram.f_max_hz, coherence, kind, n_averages)
-    if found.fit.reconstruction.shape != data.H.shape:  # the band fit leaves out 0 Hz only, which the data do too
+    # Without a mode the model is 0: every clear peak is unexplained (a diagram of too low an order).
+    synthesis = np.zeros_like(data.H) if found.fit is None else found.fit.reconstruction
+    if synthesis.shape != data.H.shape:  # the band fit leaves out 0 Hz only, which the data do too
         return found
     weight = np.abs(data.H) ** 2
     coh = None if data.coherence is None else np.sum(data.coherence * weight, axis=0) / np.where(data.power > 0, data.power, 1.0)
-    peaks = unexplained_peaks(data.f, data.power, np.sum(np.abs(data.H - found.fit.reconstruction) ** 2, axis=0),
+    peaks = unexplained_peaks(data.f, data.power, np.sum(np.abs(data.H - synthesis) ** 2, axis=0),
                               found.poles() - shift, explained_half_widths=criteria.merge_half_widths,
-                              synthesis_power=summed_frf_power(found.fit.reconstruction),
+                              synthesis_power=summed_frf_power(synthesis),
                               random_error_power=data.random_error_power, data_noise_power=difference_noise_power(data.H),
                               coherence=coh)
     if not peaks:
