@@ -54,8 +54,10 @@ nothing is kept or dropped silently.
    :class:`~.pole_selection.StabilityCriteria`) gives its column, which must then pass the tests
    1-5 among the accepted modes, and own the peak it was searched for: an indicator peak of at
    least ``min_peak_db`` in its half-power band, no other pole nearer (a pole beside the peak
-   explains another part of the FRF; on the real hits the column at 1520.0 Hz, searched for the
-   side lobe of 1518 Hz at 1521 Hz, has its half-power band end 0.06 Hz short of that peak). A
+   explains another part of the FRF; on the real hits the column at 1520.17 Hz, searched for the
+   side lobe of 1518 Hz at 1521 Hz, holds that peak in its half-power band, one line either side,
+   0.83 Hz away, but only 2.56 dB high, under ``min_peak_db`` = 3; the 3108.7 Hz mode owns its
+   peak at 3.41 dB, a margin of 0.4 dB). A
    mode found so says so in its reasons; every peak searched and not confirmed is a candidate
    with its reasons, or, without a stable local column, a note. A column that passes every test
    but owning its peak, and that the data locate, is a term the data hold though it is not

@@ -54,7 +54,9 @@ from ddfs.science.identification.local_lsfd import line_spacing
 from ddfs.science.identification.lscf import pole_frequency_damping
 
 #: Least prominence of a peak of the summed FRF to be searched, dB (the expert's rule: a peak that
-#: stands twice its surroundings in amplitude).
+#: stands twice its surroundings in amplitude). It equals the suite's expert rule for the real hits'
+#: truth (``identification_cases.EXPERT_PEAK_PROMINENCE_DB``): the gain measured on the real hits
+#: (10 -> 11 modes) is therefore measured on the set it was chosen with, not on unseen data.
 SEARCH_MIN_PROMINENCE_DB = 6.0
 #: Least misfit of the modal model at the peak line, as a fraction of the peak's power: the
 #: synthesis misses half the peak's amplitude or more (real hits: 0.56-8.7 at the peaks searched,
@@ -64,7 +66,10 @@ SEARCH_MIN_MISS = 0.25
 #: (real hits: 815-5e3 at the peaks searched).
 SEARCH_MIN_MISS_NOISE = 20.0
 #: Least coherence at the peak line where it is informative (real hits: 0.970-0.999 at the clear
-#: peaks, 0.78-0.93 in the anti-resonance region the band fit does not reproduce).
+#: peaks, 0.78-0.93 in the anti-resonance region the band fit does not reproduce). It equals the
+#: suite's expert rule for the real hits' truth (``identification_cases.EXPERT_MIN_COHERENCE``), and
+#: SEARCH_MIN_MISS and SEARCH_MIN_MISS_NOISE rest on figures of the same hits: the real-hit gain is
+#: measured on the set these were chosen with.
 SEARCH_MIN_COHERENCE = 0.95
 #: Half-width of the local diagram's window, in lines at least (a lightly damped mode spans one or
 #: two; the window also holds the background either side) ...
