@@ -155,3 +155,17 @@ def test_a_diagram_that_accepts_no_mode_is_still_searched():
     assert [m.found_by for m in ex.modes] == ["peak search"] * 4
     assert not cases.unpaired_modes(ex.frequencies_hz, fns), ex.frequencies_hz
     assert np.all(np.abs(ex.frequencies_hz - fns) <= IDENT_FREQUENCY_RTOL * fns), ex.frequencies_hz
+
+
+def test_a_nan_coherence_of_one_frf_at_the_peak_is_unknown_not_infinite_noise():
+    """The roving set at order 10 with a coherence of 0.99 and one FRF's NaN at the 1950 Hz peak line: that NaN
+    made the line's H1 random error infinite, which the window's mean carried into every pole there, and the true
+    1950 Hz mode "explains 0 lines' worth of noise power"."""
+    case = cases.roving_hammer_frfs(np.random.default_rng(12))
+    coherence = np.full(case.H.shape, 0.99)
+    k = int(np.argmin(np.abs(case.frequency_hz - 1950.0)))
+    coherence[0, k] = np.nan
+    ex = extract_modes(case.frequency_hz, case.H, frf_kind=case.kind, max_order=10, f_min=800.0, f_max=4000.0,
+                       coherence=coherence, n_averages=10)
+    assert np.any(np.abs(ex.frequencies_hz - 1950.0) <= IDENT_FREQUENCY_RTOL * 1950.0), ex.frequencies_hz
+    assert not cases.unpaired_modes(ex.frequencies_hz, case.truth.natural_frequencies_hz), ex.frequencies_hz

@@ -302,13 +302,14 @@ def h1_random_error_power(frf: np.ndarray, coherence: np.ndarray, n_averages: in
     ``|H1|`` and the standard deviation of its phase (rad) are both ``sqrt(1 - g2) / (|g| sqrt(2 n))``
     for ``n`` averages and coherence ``g2``, so the complex estimate scatters by
     ``E|dH|^2 = (1 - g2) / (n g2) |H|^2``. A coherence of 0 beside an FRF that is not 0 says the
-    line is all noise (infinite variance); both 0 (a line nothing excites) say nothing: NaN there.
+    line is all noise (infinite variance); both 0 (a line nothing excites) say nothing: NaN there, as
+    where any FRF's coherence is NaN (not measured: not a coherence of 0).
     Shapes: ``frf, coherence (n_frf, n_f)``.
     """
     g2 = np.clip(np.asarray(coherence, dtype=float), 0.0, 1.0)
     power = np.abs(frf) ** 2
     ratio = np.where(g2 > 0, (1.0 - g2) / (n_averages * np.where(g2 > 0, g2, 1.0)), np.inf)
-    known = (g2 > 0) | (power > 0)
+    known = ((g2 > 0) | (power > 0)) & ~np.isnan(g2)
     return np.sum(np.where(known, ratio * np.where(known, power, 1.0), np.nan), axis=0)
 
 
@@ -361,7 +362,7 @@ def _quality(data: _Data, poles: np.ndarray, use: np.ndarray, r: int, column: Co
     # The noise a pole must explain more than: the measured one (the H1 random error the coherence
     # states) where the coherence is informative, else what the fit with it leaves.
     stated = np.zeros(0) if data.random_error_power is None else data.random_error_power[window]
-    stated = stated[~np.isnan(stated)]
+    stated = stated[np.isfinite(stated)]  # a line of infinite variance says nothing of the others' noise
     measured_noise = float(np.mean(stated)) if stated.size else with_it.noise_power
     noise = max(measured_noise, floor, np.finfo(float).tiny)
     residue = with_it.residues[:, int(np.flatnonzero(local == r)[0])]
