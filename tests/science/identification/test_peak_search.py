@@ -7,8 +7,9 @@ from __future__ import annotations
 import re
 
 import numpy as np
+import pytest
 
-from ddfs.science.identification.lscf import LscfEstimator, pole_frequency_damping, zoom_orders
+from ddfs.science.identification.lscf import LscfError, LscfEstimator, pole_frequency_damping, zoom_orders
 from ddfs.science.identification.modal_extract import extract_modes
 from ddfs.science.identification.mode_confirmation import SEARCH_NOTE, ConfirmationCriteria
 from ddfs.science.identification.residual_peaks import unexplained_peaks
@@ -169,3 +170,14 @@ def test_a_nan_coherence_of_one_frf_at_the_peak_is_unknown_not_infinite_noise():
                        coherence=coherence, n_averages=10)
     assert np.any(np.abs(ex.frequencies_hz - 1950.0) <= IDENT_FREQUENCY_RTOL * 1950.0), ex.frequencies_hz
     assert not cases.unpaired_modes(ex.frequencies_hz, case.truth.natural_frequencies_hz), ex.frequencies_hz
+
+
+def test_zoom_orders_refuses_an_order_its_window_does_not_determine():
+    """Complex coefficients need 2 n + 1 lines for order n on one FRF: 10 lines carry order 4. Before, the guard
+    (2 n_lines >= n + 1) let 10 lines return order 18's underdetermined poles without a word."""
+    model = ModalModel(np.array([300.0]), np.array([0.005]), np.array([[1.0]]))
+    f = np.arange(0.0, 401.0, 1.0)
+    H = synthesize_frf(model, f, inputs=[0], kind="accelerance")[:, 0, :]
+    assert [o.order for o in zoom_orders(f, H, f_min=295.0, f_max=304.0, max_order=4)] == [2, 4]
+    with pytest.raises(LscfError, match="2 n \\+ 1 lines"):
+        zoom_orders(f, H, f_min=295.0, f_max=304.0, max_order=18)

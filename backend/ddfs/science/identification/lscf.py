@@ -285,22 +285,26 @@ class LscfEstimator:
         # Numerators beta_o = -R^-1 S_o alpha = -L^-T (W_o alpha), on the leading block.
         w_alpha = self._W[:, :m, :m] @ alpha  # (n_frf, m)
         beta = -scipy.linalg.solve_triangular(self._L[:m, :m], w_alpha.T, lower=True, trans="T").T
-        roots = np.roots(alpha[::-1]).astype(np.complex128)
-        s = remove_exponential_window(np.log(roots) / self.dt, self.window_tau_s)
-        fn, _ = pole_frequency_damping(s)
-        keep = (s.imag > 0) & (s.real < 0) & (fn >= self.f_min) & (fn <= self.f_max)
-        roots, s = roots[keep], s[keep]
-        by_frequency = np.argsort(s.imag)
-        roots, s = roots[by_frequency], s[by_frequency]
-        if roots.size:
-            d_prime = np.polyval(np.polyder(alpha[::-1]), roots)
-            numer = np.array([np.polyval(b[::-1], roots) for b in beta])
-            shapes = numer / d_prime[None, :]
-        else:
-            shapes = np.zeros((beta.shape[0], 0), dtype=np.complex128)
-        estimate = OrderEstimate(order, s, shapes)
+        estimate = _order_estimate(order, alpha, beta, lambda z: remove_exponential_window(np.log(z) / self.dt, self.window_tau_s),
+                                   self.f_min, self.f_max)
         self._cache[order] = estimate
         return estimate
+
+
+def _order_estimate(order: int, alpha: np.ndarray, beta: np.ndarray, pole_of, f_min: float, f_max: float) -> OrderEstimate:
+    """The poles of the denominator ``alpha`` (coefficients from ``z^0``) that are stable, of positive
+    frequency and in ``[f_min, f_max]``, by frequency, with the residues of the numerators ``beta``
+    (``(n_frf, order + 1)``) at them, ``b(z_r) / a'(z_r)``; ``pole_of`` maps the roots ``z_r`` to poles, rad/s."""
+    roots = np.roots(alpha[::-1]).astype(np.complex128)
+    s = pole_of(roots)
+    fn, _ = pole_frequency_damping(s)
+    keep = (s.imag > 0) & (s.real < 0) & (fn >= f_min) & (fn <= f_max)
+    roots, s = roots[keep], s[keep]
+    by_frequency = np.argsort(s.imag)
+    roots, s = roots[by_frequency], s[by_frequency]
+    shapes = (np.array([np.polyval(b[::-1], roots) for b in beta]) / np.polyval(np.polyder(alpha[::-1]), roots)[None, :]
+              if roots.size else np.zeros((beta.shape[0], 0), dtype=np.complex128))
+    return OrderEstimate(order, s, shapes)
 
 
 def lscf_orders(
@@ -476,6 +480,13 @@ def lsfd(
 ZOOM_ARC = 0.5
 
 
+def zoom_order_limit(n_lines: int) -> int:
+    """The highest even order :func:`zoom_orders` determines on ``n_lines`` lines: complex coefficients,
+    ``n`` free ones in the denominator and ``n + 1`` in each numerator, need ``n_lines >= 2 n + 1``
+    on one FRF (the fewest FRFs a window may hold)."""
+    return 2 * ((n_lines - 1) // 4)
+
+
 def zoom_orders(frequency_hz, frf, *, f_min: float, f_max: float, max_order: int) -> list[OrderEstimate]:
     """LSCF poles of every even order up to ``max_order`` on a narrow window ``[f_min, f_max]``.
 
@@ -490,12 +501,16 @@ def zoom_orders(frequency_hz, frf, *, f_min: float, f_max: float, max_order: int
     Shapes: ``frequency_hz (n_f,)``, ``frf (n_frf, n_f)``.
     """
     f, H = _band(frequency_hz, frf, f_min, f_max)
-    if 2 * f.shape[0] < max_order + 1:
-        raise LscfError(f"max_order {max_order} is too high for {f.shape[0]} frequency lines in the window")
+    if max_order > zoom_order_limit(f.shape[0]):
+        raise LscfError(f"max_order {max_order} is too high for {f.shape[0]} frequency lines in the window: complex "
+                        f"coefficients need 2 n + 1 lines for order n on one FRF (at most {zoom_order_limit(f.shape[0])})")
     centre, half = 0.5 * (f_min + f_max), 0.5 * (f_max - f_min)
     dt = ZOOM_ARC / (2.0 * half)
     X = np.exp(2j * np.pi * (f - centre) * dt)[:, None] ** np.arange(max_order + 1)[None, :]
     R = X.conj().T @ X
+    if _determined_order(R) < max_order:
+        raise LscfError(f"the normal equations of the window [{f_min:g}, {f_max:g}] Hz exceed the condition number "
+                        f"{NORMAL_EQUATIONS_COND_MAX:.0e} above order {_determined_order(R)} (max_order {max_order})")
     Y = H[:, :, None] * X[None, :, :]  # (n_frf, n_w, n + 1)
     S = -np.einsum("kj,okl->ojl", X.conj(), Y)
     T = np.einsum("okj,okl->ojl", Y.conj(), Y)
@@ -508,14 +523,5 @@ def zoom_orders(frequency_hz, frf, *, f_min: float, f_max: float, max_order: int
         alpha[order] = 1.0
         alpha[:order] = np.linalg.solve(M[:order, :order], -M[:order, order])
         beta = -(Rm_S @ alpha)  # (n_frf, m): the numerators
-        roots = np.roots(alpha[::-1]).astype(np.complex128)
-        s = 2j * np.pi * centre + np.log(roots) / dt
-        fn, _ = pole_frequency_damping(s)
-        keep = (s.imag > 0) & (s.real < 0) & (fn >= f_min) & (fn <= f_max)
-        roots, s = roots[keep], s[keep]
-        by_frequency = np.argsort(s.imag)
-        roots, s = roots[by_frequency], s[by_frequency]
-        shapes = (np.array([np.polyval(b[::-1], roots) for b in beta]) / np.polyval(np.polyder(alpha[::-1]), roots)[None, :]
-                  if roots.size else np.zeros((H.shape[0], 0), dtype=np.complex128))
-        out.append(OrderEstimate(order, s, shapes))
+        out.append(_order_estimate(order, alpha, beta, lambda z: 2j * np.pi * centre + np.log(z) / dt, f_min, f_max))
     return out

@@ -61,7 +61,7 @@ from ddfs.science.identification.mode_confirmation import (Candidate, Confirmati
 from ddfs.science.identification.mode_indicators import mpc, mpd
 from ddfs.science.identification.peak_picking import pick_peaks
 from ddfs.science.identification.pole_refinement import pole_from_frequency_damping
-from ddfs.science.identification.pole_selection import StabilisationDiagram, StabilityCriteria, stabilisation_diagram
+from ddfs.science.identification.pole_selection import StabilisationDiagram, StabilityCriteria, hz_list, stabilisation_diagram
 
 __all__ = ["AUTO_ORDERS", "ModalExtractError", "ExtractedMode", "ModalExtraction", "default_band", "extract_modes",
            "pole_from_frequency_damping"]
@@ -373,16 +373,12 @@ def _moving(last: np.ndarray, previous: np.ndarray, criteria: StabilityCriteria)
     kept = [f for f in fl if f not in new]
     parts = []
     if new:
-        parts.append("new at the last step: " + _hz(new))
+        parts.append("new at the last step: " + hz_list(new))
     if gone:
-        parts.append("gone at the last step: " + _hz(gone))
+        parts.append("gone at the last step: " + hz_list(gone))
     if not parts:
-        parts.append("frequency or damping still moving among " + _hz(kept))
+        parts.append("frequency or damping still moving among " + hz_list(kept))
     return "; ".join(parts)
-
-
-def _hz(values) -> str:
-    return ", ".join(f"{v:.4g}" for v in values) + " Hz"
 
 
 @dataclass(frozen=True)
@@ -423,7 +419,7 @@ def _grow(f, frf, estimator: LscfEstimator, stability, confirmation, kind, coher
         return latest, [], False
     moving = _moving(latest.confirmation.poles(), before.confirmation.poles(), stability)
     if _same_modes(latest.confirmation.poles(), before.confirmation.poles(), stability):
-        moving = "columns the data confirm but the diagram does not call stable: " + _hz(_newly_promising(latest, before, stability))
+        moving = "columns the data confirm but the diagram does not call stable: " + hz_list(_newly_promising(latest, before, stability))
     return latest, [f"the accepted modes were still changing at the highest order tried ({steps[-1]}): {moving}; "
                     "check the diagram or set max_order"], False
 
@@ -457,19 +453,19 @@ def _lscf_modes(f, frf, names, band, *, max_order, stability, confirmation, kind
     modes = tuple(_as_mode(m, names) for m in found.modes)
     candidates = tuple(_as_mode(c, names) for c in found.candidates)
     if found.promising:
-        warnings.append(f"the data confirm the columns at {_hz(found.promising)}, but the diagram does not call them stable: "
+        warnings.append(f"the data confirm the columns at {hz_list(found.promising)}, but the diagram does not call them stable: "
                         "listed as candidates; pick them to keep them")
     searched = {c.frequency_hz for c in found.candidates if c.found_by == "peak search"}
     rejected = [c for c in candidates if c.verdict in ("rejected", "merged") and c.frequency_hz not in searched]
     if searched:
-        warnings.append(f"the peak search found no mode the data confirm at {_hz(sorted(searched))} (columns of local diagrams "
+        warnings.append(f"the peak search found no mode the data confirm at {hz_list(sorted(searched))} (columns of local diagrams "
                         "at peaks the modes did not explain): listed as candidates with their reasons")
     if rejected:
-        warnings.append(f"{len(rejected)} stable column(s) not confirmed by the data as modes ({_hz([c.frequency_hz for c in rejected])}): "
+        warnings.append(f"{len(rejected)} stable column(s) not confirmed by the data as modes ({hz_list([c.frequency_hz for c in rejected])}): "
                         "listed as candidates with their reasons")
     found_here = [m.frequency_hz for m in found.modes if m.found_by == "peak search"]
     if found_here:
-        warnings.append(f"{_hz(found_here)}: found by the peak search (a clear, coherent peak the diagram's modes did not explain, "
+        warnings.append(f"{hz_list(found_here)}: found by the peak search (a clear, coherent peak the diagram's modes did not explain, "
                         "a column of a local diagram there that the data confirm); their reasons say how")
     damped = diagram.damped_warning([m.frequency_hz for m in modes])
     if damped:

@@ -77,11 +77,12 @@ import numpy as np
 
 from ddfs.science.dynamics.mac import mac
 from ddfs.science.identification.local_lsfd import line_spacing, local_fit, pole_term, reaching, window_lines
-from ddfs.science.identification.lscf import FrfKind, LsfdFit, LsfdProblem, check_fields, pole_frequency_damping, zoom_orders
+from ddfs.science.identification.lscf import (FrfKind, LscfError, LsfdFit, LsfdProblem, check_fields, pole_frequency_damping,
+                                              zoom_order_limit, zoom_orders)
 from ddfs.science.identification.mode_indicators import mpc, mpd, summed_frf_power
 from ddfs.science.identification.pole_refinement import Refinement, refine_pole
 from ddfs.science.identification.pole_selection import (SPLIT_HALF_WIDTHS, Column, StabilisationDiagram, StabilityCriteria,
-                                                        stabilisation_diagram)
+                                                        hz_list, stabilisation_diagram)
 from ddfs.science.identification.residual_peaks import (SEARCH_MAX_ORDER, Peak, difference_noise_power, search_window,
                                                         unexplained_peaks, within_reach)
 
@@ -704,10 +705,6 @@ def _band_fit(data: _Data, poles: np.ndarray, diagram: StabilisationDiagram) -> 
     return LsfdProblem(data.f, data.H, poles, f_min=diagram.f_min_hz, f_max=diagram.f_max_hz, kind=data.kind).fit()
 
 
-def _hz_list(values: Sequence[float]) -> str:
-    return ", ".join(f"{v:.5g}" for v in values) + " Hz"
-
-
 #: Says how a mode found by :func:`search_unexplained_peaks` was found (its reasons' first words).
 SEARCH_NOTE = "found by the peak search"
 #: The unexplained peaks without a local column that the note names one by one (the others are counted).
@@ -719,11 +716,14 @@ def _local_column(data: _Data, peak: Peak, criteria: StabilityCriteria, reach_ha
     half-power half-widths (its own or the peak's, the wider) of the peak, or None and why."""
     lo, hi = search_window(data.f, peak)
     lines = int(np.count_nonzero((data.f >= lo) & (data.f <= hi)))
-    top = min(SEARCH_MAX_ORDER, 2 * ((lines - 1) // 4))
+    top = min(SEARCH_MAX_ORDER, zoom_order_limit(lines))
     if top < 2:
         return None, f"its window {lo:.5g}-{hi:.5g} Hz holds {lines} lines, too few for a local diagram"
-    local = stabilisation_diagram(zoom_orders(data.f, data.H, f_min=lo, f_max=hi, max_order=top), criteria=criteria,
-                                  f_min=lo, f_max=hi)
+    try:
+        orders = zoom_orders(data.f, data.H, f_min=lo, f_max=hi, max_order=top)
+    except LscfError as e:  # a window its normal equations do not determine: a note, not a failed extraction
+        return None, f"no local diagram on {lo:.5g}-{hi:.5g} Hz: {e}"
+    local = stabilisation_diagram(orders, criteria=criteria, f_min=lo, f_max=hi)
     if not local.selected:
         return None, f"its local diagram on {lo:.5g}-{hi:.5g} Hz (orders 2-{top}) has no stable column"
     k = min(local.selected, key=lambda k: abs(local.columns[k].frequency_hz - peak.frequency_hz))
@@ -823,7 +823,7 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
     max_damping = diagram.criteria.max_damping
     for i_peak, peak in enumerate(peaks):
         if n_modes is not None and poles.shape[0] >= n_modes:
-            notes.append(f"n_modes = {n_modes} reached: the unexplained peaks at {_hz_list([p.frequency_hz for p in peaks[i_peak:]])} "
+            notes.append(f"n_modes = {n_modes} reached: the unexplained peaks at {hz_list([p.frequency_hz for p in peaks[i_peak:]], 5)} "
                          "were not searched")
             break
         if np.any(within_reach(poles, peak.frequency_hz, half_widths=criteria.merge_half_widths, df=data.df)):

@@ -370,8 +370,9 @@ def _is_stable(column: Column, criteria: StabilityCriteria) -> bool:
     return column.n_orders >= criteria.min_stable_orders and column.n_orders >= criteria.min_cluster_fraction * column.span_orders
 
 
-def _hz(values: Sequence[float]) -> str:
-    return ", ".join(f"{v:.4g}" for v in values) + " Hz"
+def hz_list(values: Sequence[float], digits: int = 4) -> str:
+    """Frequencies for a message: ``"300, 1800 Hz"`` (``digits`` significant digits)."""
+    return ", ".join(f"{v:.{digits}g}" for v in values) + " Hz"
 
 
 def _heavily_damped(entries: Sequence[OrderPoles], criteria: StabilityCriteria) -> list[tuple[float, float]]:
@@ -443,7 +444,7 @@ def stabilisation_diagram(
     rejected = [columns[k] for k in near]
     if rejected:
         warnings.append(
-            f"columns at {_hz([c.frequency_hz for c in rejected])} (present at "
+            f"columns at {hz_list([c.frequency_hz for c in rejected])} (present at "
             f"{', '.join(f'{c.n_orders} of {c.span_orders}' for c in rejected)} orders) were rejected by the "
             f"cluster rule (min_stable_orders = {criteria.min_stable_orders}, min_cluster_fraction = "
             f"{criteria.min_cluster_fraction:g}); lower them, raise max_order, or pick poles")
