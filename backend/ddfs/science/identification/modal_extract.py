@@ -455,10 +455,10 @@ def _lscf_modes(f, frf, names, band, *, max_order, stability, confirmation, kind
     if found.promising:
         warnings.append(f"the data confirm the columns at {hz_list(found.promising)}, but the diagram does not call them stable: "
                         "listed as candidates; pick them to keep them")
-    searched = {c.frequency_hz for c in found.candidates if c.found_by == "peak search"}
-    rejected = [c for c in candidates if c.verdict in ("rejected", "merged") and c.frequency_hz not in searched]
+    searched = sorted(c.frequency_hz for c in found.candidates if c.found_by == "peak search")
+    rejected = [c for c in candidates if c.verdict in ("rejected", "merged") and c.found_by == "diagram"]
     if searched:
-        warnings.append(f"the peak search found no mode the data confirm at {hz_list(sorted(searched))} (columns of local diagrams "
+        warnings.append(f"the peak search found no mode the data confirm at {hz_list(searched)} (columns of local diagrams "
                         "at peaks the modes did not explain): listed as candidates with their reasons")
     if rejected:
         warnings.append(f"{len(rejected)} stable column(s) not confirmed by the data as modes ({hz_list([c.frequency_hz for c in rejected])}): "

@@ -684,13 +684,18 @@ def _confirm_picked(data: _Data, diagram: StabilisationDiagram, columns: list[Co
     return Confirmation(tuple(modes), (), _band_fit(data, measured, diagram), tuple(notes))
 
 
+def _by_frequency(poles: np.ndarray) -> np.ndarray:
+    """The order of ``poles`` by natural frequency (``|s|``), the order the modes are reported in."""
+    return np.argsort(np.abs(poles), kind="stable")
+
+
 def _accepted_modes(data: _Data, diagram: StabilisationDiagram, kept: list[Column | None], accepted: np.ndarray,
                     shift: float, qualities: list[ModeQuality] | None = None) -> tuple[tuple[Candidate, ...], LsfdFit]:
     """The accepted poles (as measured) as modes in order of natural frequency, with their final
     quality records (``qualities``, in ``accepted`` order, when :func:`_among_modes` has them) and
     the band's LSFD fit whose residues are their shapes."""
     final_q = qualities if qualities is not None else _judge(data, accepted, kept, np.ones(len(kept), dtype=bool), tails=True)[0]
-    order = np.argsort(np.abs(accepted), kind="stable")  # by natural frequency
+    order = _by_frequency(accepted)
     fit = _band_fit(data, accepted[order], diagram)
     # The shapes are the band's LSFD residues, the modal model drawn over the FRFs; a local fit's
     # background takes part of a lightly damped mode's residue with it (real beam: MPC 0.9 instead of 0.99).
@@ -817,7 +822,7 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
     columns: list[Column | None] = [diagram.column_of(m.pole) for m in found.modes]
     strength = [m.quality.contribution or 0.0 for m in found.modes]
     residues = [m.residue for m in found.modes]
-    added: dict[complex, str] = {}
+    added: dict[int, str] = {}  # index in ``poles`` -> how it was found
     held: list[complex] = []  # columns the data hold that are not modes (HELD_NOTE)
     out, notes, bare = list(found.candidates), list(found.notes), []
     max_damping = diagram.criteria.max_damping
@@ -866,8 +871,8 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
         columns.append(column)
         strength.append(q.contribution)
         residues.append(residue)
-        added[complex(trial[r])] = (f"{SEARCH_NOTE}: {peak.describe()}; its column of the local diagram is stable at "
-                                    f"{column.n_orders} of {column.span_orders} orders")
+        added[r] = (f"{SEARCH_NOTE}: {peak.describe()}; its column of the local diagram is stable at "
+                    f"{column.n_orders} of {column.span_orders} orders")
     if bare:
         more = f"; and {len(bare) - SEARCH_NOTE_PEAKS} more" if len(bare) > SEARCH_NOTE_PEAKS else ""
         notes.append(f"the peak search found no column at {len(bare)} unexplained peak(s): " + "; ".join(bare[:SEARCH_NOTE_PEAKS]) + more)
@@ -875,14 +880,10 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
     if not added and not moved:
         return replace(found, candidates=tuple(sorted(out, key=lambda c: c.frequency_hz)), notes=tuple(notes))
     modes, fit = _accepted_modes(data, diagram, columns, poles, shift)
-    new = np.array(list(added), dtype=np.complex128)
-    notes_of = list(added.values())
-
-    def note(m: Candidate) -> str:
-        k = int(np.argmin(np.abs(new - (m.pole - shift))))
-        return notes_of[k] if abs(new[k] - (m.pole - shift)) <= 1e-9 * abs(new[k]) else ""
-
-    modes = tuple(replace(m, reasons=(why,), found_by="peak search") if (why := note(m)) else m for m in modes)
+    # The modes come in order of natural frequency; an added one is known by its index, not by its
+    # pole, which _refined_beside may have moved.
+    modes = tuple(replace(m, reasons=(added[int(k)],), found_by="peak search") if int(k) in added else m
+                  for m, k in zip(modes, _by_frequency(poles)))
     # The band's near misses these modes stand for are the same resonances: not "pick it" as well.
     new_modes = [m for m in modes if m.found_by == "peak search"]
     out = [_stood_for(c, new_modes, shift, criteria.merge_half_widths, data.df) for c in out]
