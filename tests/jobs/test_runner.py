@@ -177,7 +177,8 @@ def test_the_last_report_before_a_silent_step_is_written_without_a_supervisor(te
 def test_a_cancel_the_writers_thread_finds_ends_the_job_cancelled_when_it_reports_nothing_more(test_kinds, fresh_db_url):
     """A report kept (made within PROGRESS_MIN_INTERVAL_S of the last) is written by the writer's
     thread, which finds the cancel asked meanwhile; the job reports nothing more, so the writer's
-    close() at the end of its run raises it (the job ended 'succeeded' before: the cancel was lost)."""
+    close() at the end of its run returns it for run_claimed to raise (the job ended 'succeeded'
+    before: the cancel was lost)."""
     engine = make_engine(fresh_db_url)
     upgrade(engine)
     factory = make_session_factory(engine)
@@ -195,7 +196,6 @@ def test_a_cancel_the_writers_thread_finds_ends_the_job_cancelled_when_it_report
         writer(0.2, "kept")  # within the interval: the thread writes it, and finds the cancel
         writer.thread.join(timeout=REPORT_SHOWN_S)
         assert not writer.thread.is_alive()
-        with pytest.raises(JobCancelled):
-            writer.close()
+        assert isinstance(writer.close(), JobCancelled)
     finally:
         engine.dispose()

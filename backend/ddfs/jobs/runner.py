@@ -20,7 +20,8 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from pydantic import BaseModel
-from sqlalchemy.exc import DBAPIError, SQLAlchemyError
+from sqlalchemy.exc import DBAPIError
+from sqlalchemy.exc import TimeoutError as SQLAlchemyTimeoutError
 from sqlalchemy.orm import Session, sessionmaker
 
 from ddfs import __version__
@@ -199,8 +200,8 @@ class ProgressWriter:
     written too, as the supervisor writes the latest it reads (:mod:`ddfs.jobs.supervisor`); a
     throttle that dropped it left the row saying the report before for the whole step. A cancel
     or a takeover that thread finds is raised at the job's next report, where the job sees one,
-    or by :meth:`close` when the job reports nothing more; so is anything else the thread meets
-    (a bug there fails the job instead of silently ending the reports). :meth:`close` ends the
+    or returned by :meth:`close` when the job reports nothing more; so is anything else the thread
+    meets (a bug there fails the job instead of silently ending the reports). :meth:`close` ends the
     thread before the job's row is made final: nothing is written after. Never report inside a
     write transaction of one's own: the thread's write would wait for it with the lock held.
     """
@@ -230,17 +231,16 @@ class ProgressWriter:
                 self.thread.start()
             self.cond.notify()
 
-    def close(self) -> None:
+    def close(self) -> Exception | None:
         """Write nothing more (a report kept is dropped: the job's end is written next), and
-        raise what the thread met since the job's last report (a cancel it found must end the
-        job cancelled, not succeeded)."""
+        return what the thread met since the job's last report (a cancel it found must end the
+        job cancelled, not succeeded: :func:`run_claimed` raises it)."""
         with self.cond:
             self.closed, self.kept = True, None
             self.cond.notify()
         if self.thread is not None:
             self.thread.join()
-        if self.found is not None:
-            raise self.found
+        return self.found
 
     def _write_kept(self) -> None:
         """The thread: the report kept, once it is due, until :meth:`close`."""
@@ -263,7 +263,7 @@ class ProgressWriter:
             with session_scope(self.factory, write=True) as s:
                 owned, cancel = repo.set_progress(s, c.job_id, worker_id=c.worker_id, attempt=c.attempt, progress=fraction,
                                                   message=message)
-        except SQLAlchemyError as exc:  # database away or busy for a moment, a pool timeout: keep computing
+        except (DBAPIError, SQLAlchemyTimeoutError) as exc:  # database away or busy for a moment, a pool timeout: keep computing
             log.warning("progress of job %s not stored: %s", c.job_id, one_line(exc))
             return
         if not owned:
@@ -306,6 +306,12 @@ def is_bad_input(exc: BaseException) -> bool:
 FanOutMaker = Callable[[sessionmaker[Session], Claim], Any]
 
 
+def _close_reports(report) -> Exception | None:
+    """``report.close()`` where the reports have one (:class:`ProgressWriter`): what they met."""
+    close = getattr(report, "close", None)
+    return None if close is None else close()
+
+
 def run_claimed(factory: sessionmaker[Session], claim: Claim, *, report, fanout: FanOutMaker | None = None) -> RunOutcome:
     """Run a claimed job here: read its inputs in one short read transaction, compute with no
     transaction open, and write its result and its output datasets (their channels, encoded
@@ -318,12 +324,17 @@ def run_claimed(factory: sessionmaker[Session], claim: Claim, *, report, fanout:
         kind, ctx, provenance = retry_db(lambda: load_context(factory, c.job_id, report), what=f"loading the inputs of job {c.job_id}")
         if fanout is not None:
             ctx.fanout = fanout(factory, c)
+        # The reports end with the kind's run (one written after it could land after the job's
+        # end); a cancel or a takeover they met ends the job so, whatever the run did, and
+        # anything else they met fails a run that succeeded, never hides the run's own failure.
         try:
             output: JobOutput = kind.run(ctx)
-        finally:  # a report written after this could land after the job's end (ProgressWriter)
-            close_reports = getattr(report, "close", None)
-            if close_reports is not None:
-                close_reports()
+        except Exception as exc:
+            met = _close_reports(report)
+            raise met if isinstance(met, (JobCancelled, JobLost)) else exc
+        met = _close_reports(report)
+        if met is not None:
+            raise met
         # Plain JSON only (NaN/inf, an undefined coherence at 0 Hz say, become null, as the API
         # must send them), then the kind's own result model: a result that does not match it
         # is a bug in the kind, recorded on the job and never stored.
