@@ -181,3 +181,19 @@ def test_zoom_orders_refuses_an_order_its_window_does_not_determine():
     assert [o.order for o in zoom_orders(f, H, f_min=295.0, f_max=304.0, max_order=4)] == [2, 4]
     with pytest.raises(LscfError, match="2 n \\+ 1 lines"):
         zoom_orders(f, H, f_min=295.0, f_max=304.0, max_order=18)
+
+
+def test_a_window_of_zero_filled_lines_is_refused_with_a_note_and_the_extraction_succeeds():
+    """The second reviewer's case: one FRF, a mode at 300 Hz, zeros on 601-720 Hz but one line at 651 Hz. That
+    lone line is a clear, unexplained peak; its window's normal equations are exactly singular (M, from the data,
+    not R, the window's geometry), and numpy's LinAlgError failed the extraction as an internal error."""
+    f = np.arange(1.0, 1001.0, 1.0)
+    w = 2j * np.pi * f
+    s = -0.01 * 2 * np.pi * 300.0 + 2j * np.pi * 300.0
+    H = (w**2 * (1 / (w - s) + 1 / (w - np.conj(s))))[None, :] * (1 + 1e-3 * np.random.default_rng(0).standard_normal(f.size))
+    H[:, 600:720] = 0
+    H[:, 650] = H[0, 300]
+    ex = extract_modes(f, H, frf_kind="accelerance", max_order=8, f_min=50.0, f_max=950.0)
+    assert len(ex.modes) == 1 and abs(ex.frequencies_hz[0] - 300.0) <= IDENT_FREQUENCY_RTOL * 300.0, ex.frequencies_hz
+    note = [w for w in ex.warnings if "found no column" in w]
+    assert len(note) == 1 and "651 Hz" in note[0] and "do not determine the denominator of order 2" in note[0], ex.warnings

@@ -281,7 +281,7 @@ class LscfEstimator:
         M = self._T[:m, :m] - self._gram[order]
         alpha = np.empty(m)
         alpha[order] = 1.0
-        alpha[:order] = np.linalg.solve(M[:order, :order], -M[:order, order])
+        alpha[:order] = _denominator(M, order, f"the band [{self.f_min:g}, {self.f_max:g}] Hz")
         # Numerators beta_o = -R^-1 S_o alpha = -L^-T (W_o alpha), on the leading block.
         w_alpha = self._W[:, :m, :m] @ alpha  # (n_frf, m)
         beta = -scipy.linalg.solve_triangular(self._L[:m, :m], w_alpha.T, lower=True, trans="T").T
@@ -289,6 +289,27 @@ class LscfEstimator:
                                    self.f_min, self.f_max)
         self._cache[order] = estimate
         return estimate
+
+
+def _denominator(M: np.ndarray, order: int, where: str) -> np.ndarray:
+    """``alpha[:order] = -M[:order, :order]^-1 M[:order, order]`` (module docstring, with ``alpha_n = 1``).
+
+    ``M`` depends on the data: FRFs that are zero over a stretch of the band (zero-filled lines)
+    can make it exactly singular where ``R``, the band's geometry alone, is well conditioned. Its
+    condition is not bounded as ``R``'s is (:data:`NORMAL_EQUATIONS_COND_MAX`): noise-free FRFs
+    make it nearly singular at every order above twice their modes' count, and those orders still
+    give the modes' poles; only an exact singularity, which has no solution, is refused.
+
+    Raises
+    ------
+    LscfError
+        When ``M[:order, :order]`` is singular, naming the order and ``where`` (the band or window).
+    """
+    try:
+        return np.linalg.solve(M[:order, :order], -M[:order, order])
+    except np.linalg.LinAlgError:
+        raise LscfError(f"the FRFs on {where} do not determine the denominator of order {order} "
+                        "(its normal equations are singular: are lines of the FRFs zero-filled?)") from None
 
 
 def _order_estimate(order: int, alpha: np.ndarray, beta: np.ndarray, pole_of, f_min: float, f_max: float) -> OrderEstimate:
@@ -521,7 +542,7 @@ def zoom_orders(frequency_hz, frf, *, f_min: float, f_max: float, max_order: int
         M = np.sum(T[:, :m, :m] - np.conj(np.transpose(S[:, :m, :m], (0, 2, 1))) @ Rm_S, axis=0)
         alpha = np.empty(m, dtype=np.complex128)
         alpha[order] = 1.0
-        alpha[:order] = np.linalg.solve(M[:order, :order], -M[:order, order])
+        alpha[:order] = _denominator(M, order, f"the window [{f_min:g}, {f_max:g}] Hz")
         beta = -(Rm_S @ alpha)  # (n_frf, m): the numerators
         out.append(_order_estimate(order, alpha, beta, lambda z: 2j * np.pi * centre + np.log(z) / dt, f_min, f_max))
     return out
