@@ -11,12 +11,12 @@ import pytest
 
 from ddfs.science.identification.lscf import LscfError, LscfEstimator, pole_frequency_damping, zoom_orders
 from ddfs.science.identification.modal_extract import extract_modes
-from ddfs.science.identification.mode_confirmation import SEARCH_NOTE, ConfirmationCriteria
+from ddfs.science.identification.mode_confirmation import SEARCH_NOTE, ConfirmationCriteria, weighted_coherence
 from ddfs.science.identification.residual_peaks import unexplained_peaks
 from ddfs.science.synthesis import ModalModel, synthesize_frf
 from tests.science.identification import identification_cases as cases
 from tests.science.identification.test_real_impact_sets import _extract
-from tests.tolerances import IDENT_FREQUENCY_RTOL, MODAL_NOISE_FREE_DAMPING_RTOL, MODAL_NOISE_FREE_FREQUENCY_RTOL
+from tests.tolerances import IDENT_FREQUENCY_RTOL, MODAL_NOISE_FREE_DAMPING_RTOL, MODAL_NOISE_FREE_FREQUENCY_RTOL, ROUND_OFF_RTOL
 
 
 def test_a_local_diagram_resolves_a_lightly_damped_mode_in_a_narrow_window_at_3_khz():
@@ -197,3 +197,22 @@ def test_a_window_of_zero_filled_lines_is_refused_with_a_note_and_the_extraction
     assert len(ex.modes) == 1 and abs(ex.frequencies_hz[0] - 300.0) <= IDENT_FREQUENCY_RTOL * 300.0, ex.frequencies_hz
     note = [w for w in ex.warnings if "found no column" in w]
     assert len(note) == 1 and "651 Hz" in note[0] and "do not determine the denominator of order 2" in note[0], ex.warnings
+
+
+
+def test_a_nan_coherence_line_has_zero_weight_and_is_unknown_not_zero():
+    """One NaN line made the |H|^2-weighted coherence over a mode's half-power band NaN, which no `<` test fails
+    (the mode's coherence test was off) and the peak search printed "coherence nan"; extract_modes had made the NaN
+    a coherence of 0, which pulled the mode's coherence down by that line's weight instead."""
+    H = np.array([[1.0, 2.0, 1.0], [1.0, 1.0, 1.0]])
+    assert weighted_coherence(np.array([[0.2, np.nan, 0.2], [0.2, 0.2, 0.2]]), H) == pytest.approx(0.2, rel=ROUND_OFF_RTOL)
+    np.testing.assert_allclose(weighted_coherence(np.array([[0.2, np.nan, 0.2], [0.4, np.nan, 0.4]]), H, axis=0),
+                               [0.3, np.nan, 0.3], rtol=ROUND_OFF_RTOL)
+    # The roving set at order 10, coherence 0.99 but one FRF's NaN at the 1069 Hz mode's peak line.
+    case = cases.roving_hammer_frfs(np.random.default_rng(12))
+    coherence = np.full(case.H.shape, 0.99)
+    coherence[0, int(np.argmin(np.abs(case.frequency_hz - 1069.0)))] = np.nan
+    ex = extract_modes(case.frequency_hz, case.H, frf_kind=case.kind, max_order=10, f_min=800.0, f_max=4000.0,
+                       coherence=coherence, n_averages=10)
+    mode = [m for m in ex.modes if abs(m.frequency_hz - 1069.0) <= IDENT_FREQUENCY_RTOL * 1069.0]
+    assert len(mode) == 1 and mode[0].quality.coherence == pytest.approx(0.99, rel=ROUND_OFF_RTOL), [m.quality.coherence for m in ex.modes]

@@ -57,7 +57,7 @@ from ddfs.science.dynamics.mac import mac
 from ddfs.science.errors import InvalidInput
 from ddfs.science.identification.lscf import FrfKind, LscfEstimator, pole_frequency_damping, remove_exponential_window
 from ddfs.science.identification.mode_confirmation import (Candidate, Confirmation, ConfirmationCriteria, ModeQuality,
-                                                           confirm_modes, search_unexplained_peaks)
+                                                           confirm_modes, search_unexplained_peaks, weighted_coherence)
 from ddfs.science.identification.mode_indicators import mpc, mpd
 from ddfs.science.identification.peak_picking import pick_peaks
 from ddfs.science.identification.pole_refinement import pole_from_frequency_damping
@@ -288,7 +288,7 @@ def _informative_coherence(coherence, frf: np.ndarray, n_averages: int | None) -
                       "nothing, so neither the band nor the modes were judged by it")
     if not finite.any():
         return None, ""
-    return np.where(finite, c, 0.0), ""
+    return c, ""  # a NaN line is not measured: unknown (zero weight in every mean), not a coherence of 0
 
 
 def default_band(frequency_hz: np.ndarray, frf: np.ndarray, coherence: np.ndarray | None, *,
@@ -305,9 +305,7 @@ def default_band(frequency_hz: np.ndarray, frf: np.ndarray, coherence: np.ndarra
         raise ModalExtractError("fewer than 4 finite FRF lines above 0 Hz: no band to analyse")
     source = "the measured band (no informative coherence)"
     if coherence is not None:
-        weight = np.abs(frf) ** 2
-        with np.errstate(invalid="ignore", divide="ignore"):
-            c = np.where(usable, np.sum(coherence * weight, axis=0) / np.sum(weight, axis=0), 0.0)
+        c = np.where(usable, weighted_coherence(coherence, frf, axis=0), 0.0)
         width = max(COHERENCE_SMOOTHING_LINES, f.shape[0] // 100) | 1
         smooth = scipy.ndimage.median_filter(np.nan_to_num(c), size=width, mode="nearest")
         good = usable & (smooth >= min_coherence)

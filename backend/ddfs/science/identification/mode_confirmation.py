@@ -339,12 +339,23 @@ def _nearest_pole(poles: np.ndarray, use: np.ndarray, r: int, frequency_hz: floa
     return int(candidates[int(np.argmin(np.abs(fn - frequency_hz)))])
 
 
+def weighted_coherence(coherence: np.ndarray, frf: np.ndarray, axis: int | None = None) -> np.ndarray:
+    """The ``|H|^2``-weighted mean of ``coherence`` over ``axis`` (None: all; 0: the FRFs, per line),
+    shapes ``coherence, frf (n_frf, n_f)``. A non-finite coherence (not measured: ingest accepts it
+    with a warning) has zero weight, so one NaN line does not make the whole mean NaN, which no
+    ``<`` test fails; NaN where no line of finite coherence and non-zero ``|H|`` is left."""
+    known = np.isfinite(coherence)
+    weight = np.where(known, np.abs(frf) ** 2, 0.0)
+    total = np.sum(weight, axis=axis)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(total > 0, np.sum(np.where(known, coherence, 0.0) * weight, axis=axis) / total, np.nan)
+
+
 def _coherence_at(data: _Data, band: np.ndarray) -> float | None:
     if data.coherence is None:
         return None
-    weight = np.abs(data.H[:, band]) ** 2
-    total = float(weight.sum())
-    return float(np.sum(data.coherence[:, band] * weight) / total) if total > 0 else None
+    value = float(weighted_coherence(data.coherence[:, band], data.H[:, band]))
+    return value if np.isfinite(value) else None
 
 
 def _quality(data: _Data, poles: np.ndarray, use: np.ndarray, r: int, column: Column | None, *,
@@ -809,8 +820,7 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
     synthesis = np.zeros_like(data.H) if found.fit is None else found.fit.reconstruction
     if synthesis.shape != data.H.shape:  # the band fit leaves out 0 Hz only, which the data do too
         return found
-    weight = np.abs(data.H) ** 2
-    coh = None if data.coherence is None else np.sum(data.coherence * weight, axis=0) / np.where(data.power > 0, data.power, 1.0)
+    coh = None if data.coherence is None else weighted_coherence(data.coherence, data.H, axis=0)
     peaks = unexplained_peaks(data.f, data.power, np.sum(np.abs(data.H - synthesis) ** 2, axis=0),
                               found.poles() - shift, explained_half_widths=criteria.merge_half_widths,
                               synthesis_power=summed_frf_power(synthesis),

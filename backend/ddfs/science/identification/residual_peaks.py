@@ -194,7 +194,8 @@ def unexplained_peaks(frequency_hz: np.ndarray, power: np.ndarray, misfit_power:
         :func:`difference_noise_power` of the FRFs, shape ``(n_f,)``: where the random error is not
         known, its median around the peak stands for the noise.
     coherence : numpy.ndarray, optional
-        ``|H|^2``-weighted coherence per line, shape ``(n_f,)``, where it is informative.
+        ``|H|^2``-weighted coherence per line, shape ``(n_f,)``, where it is informative (NaN: a
+        line where no FRF's coherence is known, which says nothing: test 4 is not made there).
     """
     level = 10 * np.log10(np.maximum(power, np.finfo(float).tiny))
     found, _ = scipy.signal.find_peaks(level)
@@ -217,7 +218,7 @@ def unexplained_peaks(frequency_hz: np.ndarray, power: np.ndarray, misfit_power:
         noise = (stated if stated is not None or data_noise_power is None
                  else _noise_around(frequency_hz, data_noise_power, fk, half_width))
         miss_noise = None if noise is None else (float(misfit_power[k] / noise) if noise > 0 else float("inf"))
-        coh = None if coherence is None else float(coherence[k])
+        coh = None if coherence is None or not np.isfinite(coherence[k]) else float(coherence[k])
         if miss < SEARCH_MIN_MISS or (miss_noise is not None and miss_noise < SEARCH_MIN_MISS_NOISE):
             continue
         if coh is not None and coh < SEARCH_MIN_COHERENCE:
