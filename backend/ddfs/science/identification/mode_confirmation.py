@@ -841,8 +841,9 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
             notes.append(f"n_modes = {n_modes} reached: the unexplained peaks at {hz_list([p.frequency_hz for p in peaks[i_peak:]], 5)} "
                          "were not searched")
             break
-        if np.any(within_reach(poles, peak.frequency_hz, half_widths=criteria.merge_half_widths, df=data.df)):
-            continue  # a mode found at an earlier peak explains this one
+        if np.any(within_reach(np.concatenate([poles, np.array(held, dtype=np.complex128)]), peak.frequency_hz,
+                               half_widths=criteria.merge_half_widths, df=data.df)):
+            continue  # a mode found at an earlier peak, or a column held there (HELD_NOTE), explains this one
         column, why_none = _local_column(data, peak, diagram.criteria, criteria.merge_half_widths)
         if column is None:
             bare.append(f"{peak.frequency_hz:.5g} Hz ({peak.prominence_db:.1f} dB: {why_none})")
