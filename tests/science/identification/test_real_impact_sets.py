@@ -33,6 +33,8 @@ from tests.tolerances import (
     IDENT_FOUND_FRACTION_MIN,
     IDENT_FREQUENCY_RTOL_DAMPED,
     IDENT_SPURIOUS_FRACTION_MAX,
+    SELECTION_PERTURBED_DAMPING_RTOL,
+    SELECTION_PERTURBED_FREQUENCY_RTOL,
 )
 
 #: The goal on real sets not tuned on: 1 % in frequency whatever the damping, 30 % in damping.
@@ -104,13 +106,22 @@ def _assert_unseen_goal(case):
     assert hits.mean() >= IDENT_FOUND_FRACTION_MIN, (hits.sum(), hits.size, ex.frequencies_hz)
 
 
+def _held(ex):
+    return [c for c in ex.candidates if HELD_NOTE in c.reasons]
+
+
 def test_five_real_hits_give_the_same_modes_under_last_digit_perturbations():
+    """... and the same held column (HELD_NOTE): it reports its refined pole, 1520.13 Hz 0.0343 %; its local
+    column's, reported before, moved from 1520.17 Hz 0.0368 % to 1520.18 Hz 0.0385 % under such a perturbation."""
     rng = np.random.default_rng(24)
     H = cases.pyfrf_hits_case().H
     ex = _extract()
     for _ in range(2):
         again = _extract(H * (1 + PERTURBATION * (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape))))
         _same_modes(ex, again)
+        assert len(_held(ex)) == len(_held(again)) == 1, ([c.frequency_hz for c in _held(ex)], [c.frequency_hz for c in _held(again)])
+        np.testing.assert_allclose(_held(again)[0].frequency_hz, _held(ex)[0].frequency_hz, rtol=SELECTION_PERTURBED_FREQUENCY_RTOL)
+        np.testing.assert_allclose(_held(again)[0].damping_ratio, _held(ex)[0].damping_ratio, rtol=SELECTION_PERTURBED_DAMPING_RTOL)
 
 
 def test_the_modal_extract_job_on_the_hit_records_gives_the_science_modes():

@@ -773,11 +773,11 @@ HELD_NOTE = "held in the local model of the modes whose windows it reaches, whos
 BESIDE_SWEEPS = 3
 
 
-def _refined_beside(data: _Data, poles: np.ndarray, held: np.ndarray, max_damping: float) -> list[int]:
+def _refined_beside(data: _Data, poles: np.ndarray, held: np.ndarray, max_damping: float) -> tuple[list[int], np.ndarray]:
     """The modes (``poles``, as measured, changed in place) whose window a ``held`` pole reaches,
     refined again with the held poles in their local model (:func:`_located`), each held pole
     refined in turn with the modes in its own (:data:`BESIDE_SWEEPS` times); returns the modes that
-    moved. A held pole's start is its local column's pole, a median over a few orders, which the
+    moved and the held poles refined (as measured), which their candidates report. A held pole's start is its local column's pole, a median over a few orders, which the
     last digits of the data moved (1520.17 Hz 0.0368 % against 1520.18 Hz 0.0385 % under a 1e-12
     perturbation): refined, it is the window's best fit, as the mode's is.
 
@@ -802,7 +802,7 @@ def _refined_beside(data: _Data, poles: np.ndarray, held: np.ndarray, max_dampin
             if refined.refined:
                 poles[r] = refined.pole
                 moved.add(r)
-    return sorted(moved)
+    return sorted(moved), held
 
 
 def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram: StabilisationDiagram, found: Confirmation, *,
@@ -834,6 +834,7 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
     residues = [m.residue for m in found.modes]
     added: dict[int, str] = {}  # index in ``poles`` -> how it was found
     held: list[complex] = []  # columns the data hold that are not modes (HELD_NOTE)
+    held_at: list[int] = []  # their candidates' places in ``out``
     out, notes, bare = list(found.candidates), list(found.notes), []
     max_damping = diagram.criteria.max_damping
     for i_peak, peak in enumerate(peaks):
@@ -868,6 +869,7 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
             located = _located(data, trial, r, everyone, max_damping)
             if not located.bounded:
                 held.append(complex(trial[r]))
+                held_at.append(len(out))
                 failed.append(HELD_NOTE)
         if failed:
             out.append(replace(_candidate(column.pole + shift, residue, q, "rejected", [searched + " is not confirmed"] + failed),
@@ -887,7 +889,14 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
     if bare:
         more = f"; and {len(bare) - SEARCH_NOTE_PEAKS} more" if len(bare) > SEARCH_NOTE_PEAKS else ""
         notes.append(f"the peak search found no column at {len(bare)} unexplained peak(s): " + "; ".join(bare[:SEARCH_NOTE_PEAKS]) + more)
-    moved = _refined_beside(data, poles, np.array(held, dtype=np.complex128), max_damping) if held else []
+    moved, refined_held = (_refined_beside(data, poles, np.array(held, dtype=np.complex128), max_damping) if held
+                           else ([], np.zeros(0, complex)))
+    # A held candidate reports its refined pole, the window's best fit beside the modes: its column's
+    # pole, a median over a few orders, follows the data's last digits (1520.17 Hz 0.0368 % against
+    # 1520.18 Hz 0.0385 % under a 1e-12 perturbation). Its quality record is its column's.
+    for i, pole in zip(held_at, refined_held):
+        fn, zeta = pole_frequency_damping(np.array([pole + shift]))
+        out[i] = replace(out[i], frequency_hz=float(fn[0]), damping_ratio=float(zeta[0]), pole=complex(pole + shift))
     if not added and not moved:
         return replace(found, candidates=tuple(sorted(out, key=lambda c: c.frequency_hz)), notes=tuple(notes))
     modes, fit = _accepted_modes(data, diagram, columns, poles, shift)
