@@ -48,8 +48,8 @@ def test_the_real_hits_3108_hz_mode_comes_from_the_peak_search_and_the_peaks_it_
     assert mode.to_dict()["reasons"] == list(mode.reasons)
     k = [m.frequency_hz for m in ex.modes].index(mode.frequency_hz)
     assert ex.to_dict()["stabilisation"]["selected"][k]["order"] is None  # no column of the band's diagram
-    # The peaks at 824 Hz (a decaying component of every hit, not in the truth) and 1521 Hz (the side lobe
-    # of 1518 Hz) were searched: candidates, each with the test it failed.
+    # The peaks at 824 Hz (a decaying component of every hit, not in the truth) and 1521 Hz (the close
+    # component beside 1518 Hz) were searched: candidates, each with the test it failed.
     searched = {int(re.search(r"peak at (\d+) Hz", c.reasons[0]).group(1)): c for c in ex.candidates if c.found_by == "peak search"}
     assert set(searched) == {824, 1521}, sorted(searched)
     assert "do not locate it" in " ".join(searched[824].reasons)

@@ -195,15 +195,17 @@ def test_at_851_and_900_hz_the_five_hits_decays_agree_and_the_expert_damping_lie
 
 def test_five_real_hits_reach_the_unseen_set_goal_by_the_decay_truth():
     """Measured (AMD EPYC): 10 of 11 modes (91 %) of the decay-damping truth within 1 %/30 %, 0 of 11 reported
-    outside it; 1518.0 Hz is 0.0315 % against the decays' 0.031 % since the searched side lobe at 1520.2 Hz is
+    outside it; 1518.0 Hz is 0.0315 % against the decays' 0.031 % since the searched close component at 1520.1 Hz is
     held in its local model (0.019 % without it); missed: 2066.8 Hz (0.022 % against 0.047 %, -53 %: a close
     pair, the decays' other component, 2067.6 Hz, is 0.021 %)."""
     _assert_unseen_goal(cases.pyfrf_hits_decay_case())
 
 
-def test_the_side_lobe_beside_1518_hz_is_held_and_not_reported():
-    """The column searched at 1521 Hz (1520.2 Hz, its peak 2.6 dB < min_peak_db) is a candidate, held in the
-    local model of the mode at 1518 Hz, whose damping then agrees with the five hits' free decays."""
+def test_the_close_component_beside_1518_hz_is_held_and_not_reported():
+    """The column searched at 1521 Hz (1520.13 Hz refined, its peak 2.6 dB < min_peak_db) is a candidate, held in the
+    local model of the mode at 1518 Hz, whose damping then agrees with the five hits' free decays. It is no leakage
+    side lobe (which has no time-domain component): every hit's free decay holds a damped exponential at
+    1520.11-1520.16 Hz, at 0.54-0.56 of 1518 Hz's amplitude; it may be a mode the rule does not report."""
     ex, decays = _extract(), cases.pyfrf_hits_decay()
     side = [c for c in ex.candidates if abs(c.frequency_hz - 1520.2) < 0.5]
     assert len(side) == 1 and HELD_NOTE in side[0].reasons, [c.frequency_hz for c in ex.candidates]

@@ -55,13 +55,17 @@ nothing is kept or dropped silently.
    1-5 among the accepted modes, and own the peak it was searched for: an indicator peak of at
    least ``min_peak_db`` in its half-power band, no other pole nearer (a pole beside the peak
    explains another part of the FRF; on the real hits the column at 1520.17 Hz, searched for the
-   side lobe of 1518 Hz at 1521 Hz, holds that peak in its half-power band, one line either side,
+   close component beside 1518 Hz at 1521 Hz, holds that peak in its half-power band, one line either side,
    0.83 Hz away, but only 2.56 dB high, under ``min_peak_db`` = 3; the 3108.7 Hz mode owns its
    peak at 3.41 dB, a margin of 0.4 dB). A
    mode found so says so in its reasons; every peak searched and not confirmed is a candidate
    with its reasons, or, without a stable local column, a note. A column that passes every test
-   but owning its peak, and that the data locate, is a term the data hold though it is not
-   reported (a side lobe, or a close mode merged into its neighbour): the modes whose windows it
+   but owning its peak (the merge test among them: it is not merged), and that the data locate, is
+   a term the data hold though it is not reported: a close component beside a mode, which may be a
+   mode the rule does not report (the real hits' 1520.1 Hz is no leakage side lobe, which has no
+   time-domain component: the free decay of every hit holds a damped exponential at 1520.11-1520.16
+   Hz, at 0.54-0.56 of 1518 Hz's amplitude). Its candidate reports its pole refined beside the
+   modes (1520.13 Hz, 0.0343 %), and the modes whose windows it
    reaches are refined again with it in their local model (:data:`HELD_NOTE`), since a one-pole
    window cannot fit the pair and trades the mode's damping for the misfit (1518.1 Hz on the
    real hits: 0.019 % and a window misfit 711 times the H1 random error; the pair refined,
@@ -114,8 +118,9 @@ class ConfirmationCriteria:
         the demo's column on a flank at 346.8 Hz 4.9.
     min_share : float
         Least share of the summed FRF in its half-power band (RMS ratio of the mode's term to the
-        measured FRFs), unless it has a peak there (default 0.05). Modes 0.10-1.0; poles on flanks
-        0.003-0.03.
+        measured FRFs), unless it has a peak there (default 0.05). Modes without a peak of their own
+        0.08 and more, judged among the modes alone as they are reported (:func:`_among_modes`; the
+        demo's 0.23); poles on flanks 0.003-0.03.
     min_peak_db : float
         Prominence of a peak of the summed FRF that counts as the mode's own (default 3 dB; noise
         ripple on a resonance flank is a few tenths).
@@ -762,10 +767,13 @@ def _owns(q: ModeQuality, peak: Peak, criteria: ConfirmationCriteria) -> str:
             f"{peak.frequency_hz:.5g} Hz)")
 
 
-#: Said of a searched column that passes every test but owning its peak (a side lobe, or a mode the
-#: report merges into its stronger neighbour), which the data locate: the data hold its term, so the
-#: modes whose windows it reaches are refined again with it in their local model (:func:`_refined_beside`).
-HELD_NOTE = "held in the local model of the modes whose windows it reaches, whose poles were refined again with it"
+#: Said of a searched column that passes every test but owning its peak (the merge test among them),
+#: which the data locate: a close component beside a mode (not a leakage side lobe: the real hits'
+#: 1520.1 Hz is a damped exponential of every hit's free decay), which may be a mode the rule does not
+#: report. The data hold its term, so the modes whose windows it reaches are refined again with it in
+#: their local model (:func:`_refined_beside`).
+HELD_NOTE = ("a close component the data hold, which may be a mode this rule does not report: held in the local model of "
+             "the modes whose windows it reaches, whose poles were refined again with it")
 
 
 #: Sweeps of :func:`_refined_beside`: each refines the held poles with the modes in their local
@@ -777,12 +785,12 @@ def _refined_beside(data: _Data, poles: np.ndarray, held: np.ndarray, max_dampin
     """The modes (``poles``, as measured, changed in place) whose window a ``held`` pole reaches,
     refined again with the held poles in their local model (:func:`_located`), each held pole
     refined in turn with the modes in its own (:data:`BESIDE_SWEEPS` times); returns the modes that
-    moved and the held poles refined (as measured), which their candidates report. A held pole's start is its local column's pole, a median over a few orders, which the
-    last digits of the data moved (1520.17 Hz 0.0368 % against 1520.18 Hz 0.0385 % under a 1e-12
+    moved and the held poles refined (as measured), which their candidates report. A held pole's
+    start is its local column's pole, a median over a few orders, which the last digits of the data moved (1520.17 Hz 0.0368 % against 1520.18 Hz 0.0385 % under a 1e-12
     perturbation): refined, it is the window's best fit, as the mode's is.
 
     A term the local model lacks pulls the mode's pole towards what fits the rest: on the real five
-    hits the side lobe at 1520.1 Hz, 2 Hz from the mode at 1518.1 Hz, left a one-pole window misfit
+    hits the close component at 1520.1 Hz, 2 Hz from the mode at 1518.1 Hz, left a one-pole window misfit
     711 times the H1 random error there, with the damping at 0.019 % (the hits' free decays: 0.031 %);
     the pair refined, 3.1 times, and 0.0315 %."""
     held = held.copy()

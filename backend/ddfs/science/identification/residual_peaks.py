@@ -37,8 +37,9 @@ of :mod:`.mode_confirmation` (:func:`~.mode_confirmation.search_unexplained_peak
 
 The figures of the suite (the real hits, band 50-4000 Hz, the model of the 10 modes the diagram
 accepts): the 3108 Hz peak misses 8.7 times its own power and 1.4e3 times the random error, at
-coherence 0.970; 824 Hz (a decaying component of every hit) 0.74 and 815, coherence 0.995; the side
-lobe of 1518 Hz at 1521 Hz (2.9 of that mode's half-widths away) 0.56; the anti-resonance region
+coherence 0.970; 824 Hz (a decaying component of every hit) 0.74 and 815, coherence 0.995; the close
+component beside 1518 Hz at 1521 Hz (2.9 of that mode's half-widths away; a damped exponential of
+every hit's free decay, not a leakage side lobe) 0.56; the anti-resonance region
 3121-3196 Hz, where the band fit stands 10-40 times above the data, has coherence 0.78-0.93 (0.951
 at 3121 Hz, 3.6 dB); the peak at 3712 Hz beside the 3669/3690 Hz pair misses 0.06 of its power.
 """
