@@ -216,3 +216,11 @@ def test_a_nan_coherence_line_has_zero_weight_and_is_unknown_not_zero():
                        coherence=coherence, n_averages=10)
     mode = [m for m in ex.modes if abs(m.frequency_hz - 1069.0) <= IDENT_FREQUENCY_RTOL * 1069.0]
     assert len(mode) == 1 and mode[0].quality.coherence == pytest.approx(0.99, rel=ROUND_OFF_RTOL), [m.quality.coherence for m in ex.modes]
+
+
+def test_an_all_zero_band_is_a_clear_error_not_numpys_linalgerror():
+    """The band estimator solves the same data-dependent system as zoom_orders: FRFs that are zero over the whole
+    band make it singular, and numpy's LinAlgError failed the extraction as an internal error."""
+    f = np.arange(1.0, 1001.0, 1.0)
+    with pytest.raises(LscfError, match="do not determine the denominator of order 2"):
+        extract_modes(f, np.zeros((1, f.size), dtype=complex), frf_kind="accelerance", max_order=8, f_min=50.0, f_max=950.0)
