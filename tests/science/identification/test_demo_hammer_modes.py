@@ -25,12 +25,12 @@ from ddfs.science.virtual_bench.built_machine import built_machine
 from ddfs.services.demo import DEMO_SEED, jobs_for
 from ddfs.services.rigs import preset_parameters
 from tests.science.identification import identification_cases as cases
+from tests.science.identification.test_mode_selection import PERTURBATION
 from tests.tolerances import (IDENT_DAMPING_RTOL, IDENT_FREQUENCY_RTOL, SELECTION_PERTURBED_DAMPING_RTOL,
                               SELECTION_PERTURBED_FREQUENCY_RTOL, SELECTION_REJECTED_MARGIN)
 
 #: The demo's 18th record: the z hit at Z_g 300 mm, X_g 400 mm (hammer records come first, y then z per configuration).
 RECORD = "hammer_c1z_zg300_xg400"
-PERTURBATION = 1e-12  # relative, as test_mode_selection's
 
 
 @pytest.fixture(scope="module")
