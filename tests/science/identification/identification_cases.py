@@ -216,6 +216,21 @@ def unpaired_modes(found_hz: np.ndarray, truth_hz: np.ndarray) -> list[float]:
     return [float(f) for k, f in enumerate(np.asarray(found_hz, dtype=float).ravel()) if k not in paired]
 
 
+def merged_into_rejected(candidates) -> list[tuple[float, float]]:
+    """The merged candidates whose stronger resonance ("part of the stronger resonance at X Hz") is a
+    rejected candidate, a column that is no mode, as (merged candidate's Hz, X); each rejected one
+    named as the reason names it (4 significant digits, its frequency as the diagram's pole: no
+    exponential window)."""
+    rejected = {f"{c.frequency_hz:.4g}" for c in candidates if c.verdict == "rejected"}
+    out = []
+    for c in candidates:
+        if c.verdict == "merged":
+            into = c.reasons[0].split("stronger resonance at ", 1)[1].split(" Hz", 1)[0]
+            if into in rejected:
+                out.append((float(c.frequency_hz), float(into)))
+    return out
+
+
 def frequency_matches(found_hz: np.ndarray, found_zeta: np.ndarray, truth: ModalModel, *,
                       frequency_rtol: float, frequency_rtol_damped: float, damped_above: float,
                       damping_rtol: float) -> np.ndarray:

@@ -112,18 +112,38 @@ def test_the_same_modes_under_last_digit_perturbations_of_the_demo_record(record
 SPLIT_HALF_WIDTHS = 0.8
 
 
-@pytest.mark.parametrize("refine", [True, False], ids=["refined", "not refined"])
-def test_a_split_pole_of_the_column_dropped_among_the_modes_is_judged_in_its_place(record, refine):
-    """The z hit's diagram with one more column 0.8 half-power half-widths above the flank column at
-    346.8 Hz, a split pole such as a noise floor breeds, is merged into 346.8 Hz, which the tests
-    among the modes then drop. Before, it stayed "merged" into "the stronger resonance at 346.8 Hz",
-    a resonance that is no mode, and was never judged; now it takes that column's place, is judged
-    beside the modes and rejected with its own reasons (refined: the data do not locate it, 346.3 Hz
-    on the bound; not refined, without test 5: it explains 1.25 lines' worth of noise among the
-    modes), and the modes are those of the diagram without it."""
+@pytest.fixture(scope="module")
+def extracted(record):
+    return _extract(record)
+
+
+#: Columns of the z hit's final diagram (order 160) that are no mode, each with the first words of
+#: why: the flank column at 346.8 Hz passes the tests among the candidates and fails them among the
+#: modes; 354.9 Hz (415 lines' worth of noise) fails test 2 among the candidates (3.9 % of the summed
+#: FRF, no peak); 412.2 Hz (2.6e3) passes them and test 5 does not locate it.
+REJECTED_COLUMNS = {"among the modes": (346.84, AMONG_MODES_NOTE), "by test 2": (354.93, "the summed FRF has no peak"),
+                    "by test 5": (412.19, "the data do not locate it")}
+
+
+@pytest.mark.parametrize("rejected, refine", [("among the modes", True), ("among the modes", False), ("by test 2", True),
+                                              ("by test 2", False), ("by test 5", True)],
+                         ids=["among the modes, refined", "among the modes, not refined", "by test 2, refined",
+                              "by test 2, not refined", "by test 5, refined"])
+def test_a_split_pole_of_a_rejected_column_is_judged_in_its_place(record, extracted, rejected, refine):
+    """The z hit's diagram with one more column 0.8 half-power half-widths above a column that is no
+    mode, a split pole such as a noise floor breeds, is merged into that column, which the tests then
+    reject (among the modes, or among the candidates: test 2 or test 5). Before, it stayed "merged"
+    into "the stronger resonance at X Hz", a resonance that is no mode, and was never judged (e4fd278
+    judged it only in the place of a column the tests among the modes drop); now it takes that
+    column's place, is judged beside the modes and rejected with its own reasons (beside 346.8 Hz
+    refined: the data do not locate it, 346.3 Hz on the bound; not refined, without test 5: it
+    explains 1.25 lines' worth of noise among the modes), the modes are those of the diagram without
+    it, and no merged candidate names a rejected column as its stronger resonance. (Beside 412.2 Hz
+    the split pole is the stronger: 412.2 Hz is merged into it, and judged in its place.)"""
+    column_hz, first_words = REJECTED_COLUMNS[rejected]
     est, H, _ = _frfs(record)
-    d = _extract(record).stabilisation
-    flank = next(c for c in d.columns if abs(c.frequency_hz - 346.8) < 0.1)
+    d = extracted.stabilisation
+    flank = next(c for c in d.columns if abs(c.frequency_hz - column_hz) < 0.1)
     split = replace(flank, frequency_hz=flank.frequency_hz * (1 + SPLIT_HALF_WIDTHS * flank.damping_ratio))
     order = sorted(range(len(d.columns) + 1), key=lambda k: (d.columns + (split,))[k].frequency_hz)
     place = {k: order.index(k) for k in order}  # old column index (the split pole's: len(d.columns)) -> new
@@ -138,16 +158,17 @@ def test_a_split_pole_of_the_column_dropped_among_the_modes_is_judged_in_its_pla
     # the split pole changes no mode
     np.testing.assert_allclose([m.frequency_hz for m in found.modes], [m.frequency_hz for m in without.modes], rtol=ROUND_OFF_RTOL)
     np.testing.assert_allclose([m.damping_ratio for m in found.modes], [m.damping_ratio for m in without.modes], rtol=ROUND_OFF_RTOL)
-    dropped = [c for c in found.candidates if abs(c.frequency_hz - flank.frequency_hz) < 0.1]
-    assert len(dropped) == 1 and dropped[0].reasons[0] == AMONG_MODES_NOTE, [(c.frequency_hz, c.reasons) for c in dropped]
-    heir = [c for c in found.candidates if c.frequency_hz == pytest.approx(split.frequency_hz, rel=ROUND_OFF_RTOL)]
-    assert len(heir) == 1, [(c.frequency_hz, c.verdict) for c in found.candidates if 340 < c.frequency_hz < 355]
-    assert heir[0].verdict == "rejected" and heir[0].reasons[0] == IN_PLACE_NOTE, heir[0].reasons
-    assert f"{flank.frequency_hz:.4g} Hz" in heir[0].reasons[1] and len(heir[0].reasons) > 2, heir[0].reasons
-    # no merged candidate names a column that is no mode as its stronger resonance
-    for c in found.candidates:
-        if c.verdict == "merged":
-            assert f"at {flank.frequency_hz:.4g} Hz" not in c.reasons[0], c.reasons
+    # the stronger of the two (the column, or the split pole beside 412.2 Hz) is rejected as the column was
+    # without it, the other in its place, with reasons of its own
+    pair = [c for c in found.candidates
+            if any(c.frequency_hz == pytest.approx(x.frequency_hz, rel=ROUND_OFF_RTOL) for x in (flank, split))]
+    assert len(pair) == 2, [(c.frequency_hz, c.verdict) for c in found.candidates if abs(c.frequency_hz - column_hz) < 8]
+    heir = [c for c in pair if c.reasons[0] == IN_PLACE_NOTE]
+    assert len(heir) == 1 and all(c.verdict == "rejected" for c in pair), [(c.frequency_hz, c.verdict, c.reasons) for c in pair]
+    dropped = next(c for c in pair if c is not heir[0])
+    assert dropped.reasons[0].startswith(first_words), dropped.reasons
+    assert f"{dropped.frequency_hz:.4g} Hz" in heir[0].reasons[1] and len(heir[0].reasons) > 2, heir[0].reasons
+    assert not cases.merged_into_rejected(found.candidates), cases.merged_into_rejected(found.candidates)
 
 
 def test_n_modes_gives_the_place_of_a_mode_the_final_check_drops_to_the_next(record):

@@ -11,7 +11,7 @@ from ddfs.science.identification import lscf
 from ddfs.science.identification.hammer import process_hammer_records
 from ddfs.science.identification.mode_indicators import mpc, mpd
 from ddfs.science.identification.modal_extract import ModalExtractError, extract_modes, pole_from_frequency_damping
-from ddfs.science.identification.mode_confirmation import ConfirmationCriteria
+from ddfs.science.identification.mode_confirmation import IN_PLACE_NOTE, ConfirmationCriteria
 from ddfs.science.identification.pole_selection import StabilityCriteria
 from ddfs.science.synthesis import ModalModel
 from tests.science.identification import identification_cases as cases
@@ -200,7 +200,9 @@ def test_noise_columns_of_a_too_high_order_are_candidates_with_a_reason():
     assert len(rejected) >= 5
     for c in rejected:
         assert c.reasons and c.quality is not None
-        if c.quality.contribution < ConfirmationCriteria().min_contribution:
+        if c.reasons[0] == IN_PLACE_NOTE:  # merged into a noise column: judged in its place, with reasons of its own
+            assert "it was merged into is no mode" in c.reasons[1] and len(c.reasons) > 2, c.reasons
+        elif c.quality.contribution < ConfirmationCriteria().min_contribution:
             assert "min_contribution = 20" in c.reasons[0]
     assert max(c.quality.contribution for c in rejected) < 0.75 * ConfirmationCriteria().min_contribution  # a margin, not a tie
     assert min(m.quality.contribution for m in ex.modes) > 5 * ConfirmationCriteria().min_contribution

@@ -45,9 +45,10 @@ Candidates that are merged are left out before the tests 1-3 are made again on t
 accepted poles are refined once more, among the modes only (:func:`_located`), twice over, and the
 tests 1-3 made again among the modes alone (:func:`_among_modes`): a candidate that passed them only
 beside columns they rejected (the demo's 346.8 Hz: 1.1e4 lines' worth of noise among the candidates,
-4.9 among the modes) is dropped, the weakest first, and the others refined and judged again; the
-candidates merged into it take its place (located beside the modes and judged among them), since
-the resonance they were called part of is no mode. The
+4.9 among the modes) is dropped, the weakest first, and the others refined and judged again. The
+candidates merged into a column that is rejected (by the tests 1-3 among the candidates, test 5 or
+among the modes) take its place (located beside the modes and judged among them), since the
+resonance they were called part of is no mode. The
 local fits on the modes give each mode's quality record, and an LSFD over the band its shape and the
 modal model drawn over the FRFs. Every candidate that is not a mode is listed with its reasons;
 nothing is kept or dropped silently.
@@ -644,13 +645,14 @@ def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: Stabilisat
     if merged:
         first_q, first_residues = qualities, residues
         qualities, residues = _judge(data, measured, columns, use)
-        for j in merged:  # a merged candidate judged again in place of a dropped one (_among_modes) keeps these
+        for j in merged:  # a merged candidate judged again in place of a rejected one keeps these
             qualities[j], residues[:, j] = first_q[j], first_residues[:, j]
-    passed = []
+    passed, rejected = [], []
     for r in np.flatnonzero(use):
         failed = _failures(qualities[r], criteria)
         if failed:
             out.append(_candidate(corrected[r], residues[:, r], qualities[r], "rejected", failed))
+            rejected.append(int(r))
         else:
             passed.append(int(r))
     passed.sort(key=lambda r: -qualities[r].contribution)
@@ -658,10 +660,19 @@ def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: Stabilisat
         _, located = _refine_all(data, measured, passed, diagram.criteria.max_damping, modes=False, sweeps=1)
         lost = [r for r in passed if located[r].bounded]
         out += [_candidate(corrected[r], residues[:, r], qualities[r], "rejected", (_unlocated(located[r]),)) for r in lost]
+        rejected += lost
         passed = [r for r in passed if r not in lost]
+    # A column the tests 1-3 or 5 reject is no mode either: the candidates merged into it take its place,
+    # as they take the place of one the tests among the modes drop (_among_modes).
+    merged_into = {j: (into, as_merged[j]) for j, (into, _) in merged.items()}
+    in_place: dict[int, int] = {}
+    for r in sorted(rejected, key=lambda r: -qualities[r].contribution):
+        heirs, lost_heirs = _in_place_of(data, measured, r, passed, merged_into, criteria, diagram.criteria.max_damping)
+        in_place.update({j: r for j in heirs + list(lost_heirs)})
+        out += lost_heirs.values()
+        passed = sorted(passed + heirs, key=lambda p: -qualities[p].contribution)
     passed, poles, notes, final_q, weak, judged_again = _among_modes(data, measured, corrected, passed, columns, criteria,
-                                                                     diagram.criteria.max_damping,
-                                                                     {j: (into, as_merged[j]) for j, (into, _) in merged.items()})
+                                                                     diagram.criteria.max_damping, merged_into, in_place)
     out += weak + [c for j, c in as_merged.items() if j not in judged_again]
     if n_modes is not None and len(passed) > n_modes:
         passed, final_q, beyond = _n_modes_kept(data, corrected, poles, passed, columns, qualities, residues, n_modes, criteria)
@@ -739,15 +750,15 @@ def _n_modes_kept(data: _Data, corrected: np.ndarray, poles: np.ndarray, passed:
 #: fails them among the modes (:func:`_among_modes`).
 AMONG_MODES_NOTE = ("it passed the tests beside the columns they rejected, but not among the modes alone (the model "
                     "it would be reported in)")
-#: The first words of the reasons of a candidate merged into one that :func:`_among_modes` then
-#: dropped, which fails the tests among the modes in its place.
-IN_PLACE_NOTE = ("it was merged into a column that then failed the tests among the modes; judged in its place among "
-                 "the modes, it fails them too")
+#: The first words of the reasons of a candidate merged into one that the tests then rejected (among
+#: the candidates, test 5 or :func:`_among_modes`), which fails the tests among the modes in its place.
+IN_PLACE_NOTE = ("it was merged into a column that the tests then rejected; judged in its place among the modes, it "
+                 "fails them too")
 
 
 def _among_modes(data: _Data, measured: np.ndarray, corrected: np.ndarray, passed: list[int], columns: list[Column | None],
                  criteria: ConfirmationCriteria, max_damping: float,
-                 merged_into: dict[int, tuple[int, Candidate]] | None = None
+                 merged_into: dict[int, tuple[int, Candidate]] | None = None, in_place: dict[int, int] | None = None
                  ) -> tuple[list[int], np.ndarray, list[str], list[ModeQuality] | None, list[Candidate], set[int]]:
     """The candidates that passed the tests 1-3 among all the candidates, judged again among the
     modes alone (refined, neighbours' tails held: the quality record each mode is reported with),
@@ -758,7 +769,9 @@ def _among_modes(data: _Data, measured: np.ndarray, corrected: np.ndarray, passe
     take its place, each located as test 5 locates a candidate (beside the modes) and then judged
     among the modes with the others (:func:`_in_place_of`). One that passes is a mode (a note says
     whose place it took); one that fails says so (:data:`IN_PLACE_NOTE`, naming the dropped column)
-    instead of naming a mode that is not there.
+    instead of naming a mode that is not there. ``in_place`` (merged candidate -> the column it was
+    merged into): those already in ``passed`` in the place of a column the tests 1-3 or 5 rejected
+    among the candidates.
 
     Beside columns the tests reject, a candidate's local fit can owe its figures to them: a pole and
     its rejected neighbours with large opposite residues (ill-conditioned) make each one's removal
@@ -775,7 +788,7 @@ def _among_modes(data: _Data, measured: np.ndarray, corrected: np.ndarray, passe
     reasons and the merged candidates judged again (modes now, or among the dropped).
     """
     dropped: list[Candidate] = []
-    in_place: dict[int, int] = {}  # merged candidate judged again -> the dropped one it was merged into
+    in_place = dict(in_place or {})  # merged candidate judged again -> the dropped one it was merged into
     while True:
         poles, located = (_refine_all(data, measured, passed, max_damping, modes=True) if criteria.refine and passed
                           else (measured.copy(), {}))
@@ -788,7 +801,7 @@ def _among_modes(data: _Data, measured: np.ndarray, corrected: np.ndarray, passe
             notes = [f"{pole_frequency_damping(measured[r:r + 1])[0][0]:.4g} Hz: {located[r].note}"
                      for r in passed if r in located and located[r].note]
             notes += [f"{_hz(measured, j):.4g} Hz: a mode in the place of the column at {_hz(measured, i):.4g} Hz it was merged "
-                      "into, which failed the tests among the modes" for j, i in in_place.items() if j in passed]
+                      "into, which the tests rejected" for j, i in in_place.items() if j in passed]
             return passed, poles, notes, qualities, dropped, set(in_place)
         # The weakest first: a mode beside it may fail only because it takes part of that mode's resonance.
         k = min(failing, key=lambda k: qualities[k].contribution)
