@@ -262,3 +262,8 @@ H1_RANDOM_ERROR_RTOL = 0.05
 # a 0.05 % mode refined from a start 18 times too damped (0.9 %, as the real hits' 857.9 Hz column): its
 # damping within this of the truth's at 0.2 % noise and 1 Hz lines (measured +0.34 %)
 REFINED_FROM_ABOVE_DAMPING_RTOL = 0.05
+# The peak search's noise gate on pure noise (test_peak_search, Monte Carlo at tail 1e-2, 8,750 lines per
+# case, about 90 false alarms at the tail): the rate over the tail within this factor either way. Measured:
+# 0.90-1.23 against the stated mean; 0.86-1.73 against the median of the data around (its 38 lines' spread);
+# before, 5.4 for one FRF against the median and 3.7 / 15 for noise two / ten FRFs share
+NOISE_GATE_FALSE_ALARM_FACTOR = 2.5

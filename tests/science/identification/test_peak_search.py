@@ -13,11 +13,14 @@ from ddfs.science.identification.lscf import LscfError, LscfEstimator, pole_freq
 from ddfs.science.identification.modal_extract import extract_modes
 from ddfs.science.identification.mode_confirmation import ConfirmationCriteria, _failures, weighted_coherence
 from ddfs.science.identification.peak_search import SEARCH_NOTE
-from ddfs.science.identification.residual_peaks import SEARCH_MIN_MISS_NOISE, miss_noise_gate, noise_frfs, unexplained_peaks
+from ddfs.science.identification.residual_peaks import (SEARCH_MIN_MISS_NOISE, SEARCH_MISS_NOISE_TAIL, difference_noise_power,
+                                                        difference_residuals, line_noise, miss_noise_gate, noise_frfs,
+                                                        unexplained_peaks)
 from ddfs.science.synthesis import ModalModel, synthesize_frf
 from tests.science.identification import identification_cases as cases
 from tests.science.identification.test_real_impact_sets import _extract
-from tests.tolerances import IDENT_FREQUENCY_RTOL, MODAL_NOISE_FREE_DAMPING_RTOL, MODAL_NOISE_FREE_FREQUENCY_RTOL, ROUND_OFF_RTOL
+from tests.tolerances import (IDENT_FREQUENCY_RTOL, MODAL_NOISE_FREE_DAMPING_RTOL, MODAL_NOISE_FREE_FREQUENCY_RTOL,
+                              NOISE_GATE_FALSE_ALARM_FACTOR, ROUND_OFF_RTOL)
 
 
 def test_a_local_diagram_resolves_a_lightly_damped_mode_in_a_narrow_window_at_3_khz():
@@ -237,9 +240,63 @@ def test_the_noise_gate_of_n_frfs_is_one_frfs_tail_probability():
     assert noise_frfs(np.array([0.5, np.nan, 0.5])) == 2.0  # an unknown FRF's noise is left out
 
 
+def test_against_the_median_of_the_noise_around_the_gate_is_the_same_tail_probability():
+    """The noise the data show around a peak is a median, theta gamma.median(nu) for a misfit Gamma(nu, theta): the
+    gate in its units is gamma.isf(tail, nu) / gamma.median(nu), at which the misfit exceeds it with the same tail
+    probability as the mean's gate (read against the mean's gate, the median applied 9.5e-7 for one FRF)."""
+    import scipy.stats
+
+    for nu in (1.0, 2.0, 10.0):
+        exceeded = scipy.stats.gamma.sf(miss_noise_gate(nu, median=True) * scipy.stats.gamma.median(nu), nu)
+        assert exceeded == pytest.approx(SEARCH_MISS_NOISE_TAIL, rel=ROUND_OFF_RTOL)
+        assert scipy.stats.gamma.sf(miss_noise_gate(nu) * nu, nu) == pytest.approx(SEARCH_MISS_NOISE_TAIL, rel=ROUND_OFF_RTOL)
+    assert miss_noise_gate(1.0, median=True) == pytest.approx(SEARCH_MIN_MISS_NOISE / np.log(2), rel=ROUND_OFF_RTOL)
+    # noise all FRFs share is one FRF's, whatever the FRFs' powers say
+    assert noise_frfs(np.array([0.5, 0.5]), np.ones((2, 2))) == 1.0 and noise_frfs(np.array([0.5, 0.5]), np.eye(2)) == 2.0
+
+
+#: The Monte Carlo's tail: about 90 false alarms in its 8,750 lines per case (the gate's own tail, 2e-9, is
+#: not measurable; the gate is the same law's level at any tail).
+_MC_TAIL = 1e-2
+
+
+def _false_alarms(rng, n_frfs, *, shared, median, records=250, n_f=401):
+    """The rate over _MC_TAIL at which pure complex noise of unit power per FRF passes the gate (line_noise, as
+    unexplained_peaks reads it) at every 10th line: ``shared``, one noise for all FRFs in their own phases (a common
+    force channel); ``median``, against the median of the data around (no coherence), else the stated random error."""
+    f = np.arange(n_f, dtype=float)
+    passed = lines = 0
+    for _ in range(records):
+        e = (rng.standard_normal((n_frfs, n_f)) + 1j * rng.standard_normal((n_frfs, n_f))) / np.sqrt(2)
+        if shared:
+            e = e[:1] * np.exp(1j * rng.uniform(0.0, 2 * np.pi, (n_frfs, 1)))
+        misfit = np.sum(np.abs(e) ** 2, axis=0)
+        noise = (dict(data_noise_power=difference_noise_power(e, per_frf=True)) if median
+                 else dict(random_error_power=np.ones((n_frfs, n_f))))
+        for k in range(30, n_f - 30, 10):
+            at = line_noise(f, k, 1.0, noise_residuals=difference_residuals(e), tail=_MC_TAIL, **noise)
+            passed += misfit[k] >= at.gate * at.noise
+            lines += 1
+    return passed / lines / _MC_TAIL
+
+
+@pytest.mark.parametrize("median", [False, True], ids=["stated mean", "median around"])
+@pytest.mark.parametrize("n_frfs, shared", [(1, False), (2, False), (10, False), (2, True), (10, True)],
+                         ids=["1 FRF", "2 FRFs", "10 FRFs", "2 FRFs, one force", "10 FRFs, one force"])
+def test_on_pure_noise_the_gate_passes_at_its_tail_probability(n_frfs, shared, median):
+    """Pure noise (no mode: the misfit is the data) passes the gate at the tail it names, within
+    NOISE_GATE_FALSE_ALARM_FACTOR, for 1, 2 and 10 FRFs, against the stated mean and against the median around, and
+    where the FRFs share one noise (a force channel common to all): their correlation on the window says so
+    (noise_correlation), the noise is one FRF's. Taken as independent, the shared noise of ten FRFs passed 15 times
+    the tail; against the median, one FRF's passed 5.4 times (the mean's gate)."""
+    rate = _false_alarms(np.random.default_rng(24), n_frfs, shared=shared, median=median)
+    assert 1 / NOISE_GATE_FALSE_ALARM_FACTOR <= rate <= NOISE_GATE_FALSE_ALARM_FACTOR, rate
+
+
 def test_a_peak_is_gated_by_the_frfs_its_noise_is_spread_over():
-    """A peak missing 15 times the noise: searched when two FRFs share the noise (gate 11.6), not when one FRF holds
-    it all, nor when only the sum is given (its split unknown: one FRF's gate, 20)."""
+    """A peak missing 15 times the noise: searched when two FRFs share the noise (gate 13.8 against the median of the
+    noise around, 11.6 against the stated mean), not when one FRF holds it all, nor when only the sum is given (its
+    split unknown: one FRF's gate, 28.9 against the median)."""
     f = np.arange(0.0, 200.0, 1.0)
     power = np.ones_like(f)
     power[100] = 15.0
@@ -259,8 +316,9 @@ def test_a_peak_is_gated_by_the_frfs_its_noise_is_spread_over():
 def test_a_true_mode_under_the_noise_of_two_frfs_is_searched_and_found():
     """The reviewer's noise-floor case, seed 2, floor 10 %, two FRFs: the 300 Hz mode's peak line misses 19.8 times the
     noise around it. Against one FRF's gate (20) it was not searched, though two FRFs' noise exceeds 20 times its mean
-    with probability 1.7e-16 where one FRF's does with 2e-9; at the same tail for two FRFs (11.6) it is searched, and
-    the local column found there is confirmed (299.3 Hz, 0.97 %). In the case's 24 extractions (seeds 0-5, floors 2
+    with probability 1.7e-16 where one FRF's does with 2e-9; at the same tail for two FRFs (13.8 against the median of
+    the noise around, the noise found spread over 2.0 FRFs) it is searched, and the local column found there is
+    confirmed (299.3 Hz, 0.97 %). In the case's 24 extractions (seeds 0-5, floors 2
     and 10 %, one and two FRFs) the noise's ripples reached 7.8 times the noise with two FRFs; the other 23 give the
     same modes as before."""
     f, H = _noise_floor_case(2, 0.1, 2)

@@ -47,8 +47,8 @@ from ddfs.science.identification.mode_confirmation import (FINAL_NOTE, NEAR_MISS
 from ddfs.science.identification.mode_indicators import summed_frf_power
 from ddfs.science.identification.pole_selection import (Column, StabilisationDiagram, StabilityCriteria, hz_list,
                                                         stabilisation_diagram)
-from ddfs.science.identification.residual_peaks import (SEARCH_MAX_ORDER, Peak, difference_noise_power, search_window,
-                                                        unexplained_peaks, within_reach)
+from ddfs.science.identification.residual_peaks import (SEARCH_MAX_ORDER, Peak, difference_noise_power, difference_residuals,
+                                                        search_window, unexplained_peaks, within_reach)
 
 #: Says how a mode found by :func:`search_unexplained_peaks` was found (its reasons' first words).
 SEARCH_NOTE = "found by the peak search"
@@ -158,6 +158,7 @@ def search_unexplained_peaks(frequency_hz: np.ndarray, frf: np.ndarray, diagram:
                               synthesis_power=summed_frf_power(synthesis),
                               random_error_power=data.random_error_power_per_frf,
                               data_noise_power=difference_noise_power(data.H, per_frf=True),
+                              noise_residuals=difference_residuals(data.H),
                               coherence=coh)
     if not peaks:
         return found
