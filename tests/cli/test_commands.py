@@ -147,7 +147,8 @@ def test_a_meta_shaped_like_a_binary_reference_restores_as_it_was(tmp_path):
 
 
 def _edited_backup(backup, edited, table: str, edit) -> None:
-    """``backup`` with ``edit(doc)`` applied to each row of ``table``, written to ``edited``."""
+    """``backup`` with ``edit(doc)`` applied to each row of ``table``, written to ``edited``; an
+    edit that returns a str writes that line as it is (JSON text json.dumps does not write)."""
     import zipfile
 
     with zipfile.ZipFile(backup) as src, zipfile.ZipFile(edited, "w") as dst:
@@ -155,8 +156,19 @@ def _edited_backup(backup, edited, table: str, edit) -> None:
             data = src.read(info)
             if info.filename.startswith(f"tables/{table}"):
                 docs = [json.loads(line) for line in data.splitlines()]
-                data = b"".join(json.dumps(edit(d)).encode() + b"\n" for d in docs)
+                data = b"".join((e if isinstance(e := edit(d), str) else json.dumps(e)).encode() + b"\n" for d in docs)
             dst.writestr(info, data)
+
+
+#: A number no exported row holds, written over by the text of a number json.dumps does not write.
+SENTINEL = "0.123456789"
+
+
+def _with_number(doc: dict, key: str, value, number: str) -> str:
+    """``doc`` with ``value`` at ``key`` as one JSON line, the :data:`SENTINEL` in it written as ``number``."""
+    line = json.dumps({**doc, key: value})
+    assert line.count(SENTINEL) == 1, line
+    return line.replace(SENTINEL, number)
 
 
 @pytest.mark.parametrize("edit, said", [
@@ -169,8 +181,12 @@ def _edited_backup(backup, edited, table: str, edit) -> None:
     # refused it with a database error, not a RestoreError (review finding 5)
     (lambda d: {**d, "meta": {"note": float("nan")}}, "row 1 of datasets: its meta holds NaN, not a finite number"),
     (lambda d: {**d, "meta": {"peaks": [1.0, float("-inf")]}}, "row 1 of datasets: its meta holds -Infinity, not a finite number"),
+    # a number beyond a float's range: json.loads reads it as inf without a constant (parse_constant never sees it)
+    (lambda d: _with_number(d, "x_g", float(SENTINEL), "1e400"), "row 1 of datasets: its x_g holds 1e400 (inf as a float), not a finite number"),
+    (lambda d: _with_number(d, "meta", {"peaks": [1.0, float(SENTINEL)]}, "-1e400"),
+     "row 1 of datasets: its meta holds -1e400 (-inf as a float), not a finite number"),
 ], ids=["an unknown column", "a column missing", "a NaN configuration", "an infinite sample rate", "a NaN in meta",
-        "a -inf deep in meta"])
+        "a -inf deep in meta", "1e400 as a configuration", "-1e400 deep in meta"])
 @pytest.mark.parametrize("target", BOTH)
 def test_a_restore_refuses_a_row_of_other_columns_or_values_and_stores_nothing(tmp_path, edit, said, target):
     source_url = f"sqlite:///{tmp_path / 'source.db'}"

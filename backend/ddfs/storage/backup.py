@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import shutil
 import tempfile
 import zipfile
@@ -400,22 +401,33 @@ def _restore(engine: Engine, path: Path, *, progress: Callable[[str], None], bat
 
 
 class _NotFinite(Exception):
-    """json.loads met NaN, Infinity or -Infinity (its ``parse_constant``)."""
+    """json.loads met NaN, Infinity or -Infinity (its ``parse_constant``), or a number beyond a
+    float's range (its ``parse_float``)."""
 
 
 def _not_finite(constant: str) -> float:
     raise _NotFinite(constant)
 
 
+def _finite_float(number: str) -> float:
+    """A JSON number as a float; one beyond a float's range (1e400) is no finite number either:
+    json.loads reads it as inf, whatever ``parse_constant`` says of the constants."""
+    value = float(number)
+    if not math.isfinite(value):
+        raise _NotFinite(f"{number} ({value} as a float)")
+    return value
+
+
 def _row(line: bytes, *, where: str) -> Any:
     """One line of a table's entry, as strict JSON: json.loads takes NaN, Infinity and -Infinity,
-    and a store at this migration holds none, in a float column (0010: NULL where there is no
-    number) or in a JSON document (SQLite would keep text no strict JSON reader takes, PostgreSQL
-    refuses it with a database error). Refused here, naming the column, for every column at once."""
+    and reads a number beyond a float's range (1e400) as inf, and a store at this migration holds
+    none, in a float column (0010: NULL where there is no number) or in a JSON document (SQLite
+    would keep text no strict JSON reader takes, PostgreSQL refuses it with a database error).
+    Refused here, naming the column, for every column at once."""
     try:
-        return json.loads(line, parse_constant=_not_finite)
+        return json.loads(line, parse_constant=_not_finite, parse_float=_finite_float)
     except _NotFinite as exc:
-        doc = json.loads(line)  # read again with the constants, only to name the column that holds one
+        doc = json.loads(line)  # read again with the constants (and inf), only to name the column that holds one
         columns = [k for k, v in doc.items() if non_finite_at(v, k) is not None] if isinstance(doc, dict) else []
         raise RestoreError(f"{where}: {f'its {columns[0]}' if columns else 'it'} holds {exc.args[0]}, not a finite number "
                            "(none is stored: NULL where there is no number); not a DDFS Lab export of this version") from None
