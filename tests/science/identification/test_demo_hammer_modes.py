@@ -194,4 +194,7 @@ def test_n_modes_gives_the_place_of_a_mode_the_final_check_drops_to_the_next(rec
         kept, final_q, out = _n_modes_kept(data, poles, poles, passed, columns, qualities, residues, 2, criteria)
     assert kept == [at[326.9], at[126.1]], [columns[r].frequency_hz for r in kept]
     assert [_failures(q, criteria) for q in final_q] == [[], []]
-    assert [(c.frequency_hz, c.verdict, c.reasons[0]) for c in out] == [(columns[at[346.8]].frequency_hz, "rejected", FINAL_NOTE)]
+    # The candidate's frequency is recomputed from its pole: equal to the column's to round-off, not to the last digit
+    # (346.8360845963817 against ...816 on one AMD EPYC host).
+    assert [(c.verdict, c.reasons[0]) for c in out] == [("rejected", FINAL_NOTE)]
+    assert out[0].frequency_hz == pytest.approx(columns[at[346.8]].frequency_hz, rel=ROUND_OFF_RTOL)
