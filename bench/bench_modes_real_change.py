@@ -18,9 +18,10 @@ the thin margins the last closing note named (3108.7 Hz: its own peak against ``
 coherence; 1518 Hz: damping against the expert's); then, per truth mode, in how many runs it is
 found within 1 %/30 % by each truth, and the damping range the runs gave it; then, per 4-hit run,
 the near misses of the order-64 diagram (the order the five hits converge at) that have no peak of
-their own and hold between half and twice ``min_share`` of the summed FRF: a near miss the data
-confirm keeps the order growing (``modal_extract._newly_promising``), and the growth past 64 is
-where spurious modes come in. No timing goal: the wall time is printed for scale only.
+their own and hold between half and twice ``min_share`` of the summed FRF: before
+``mode_confirmation.awaits_order`` a near miss the data confirm kept the order growing, with a peak
+or without (``modal_extract._newly_promising``), and the growth past 64 is where spurious modes
+came in; now only one with a peak of its own does. No timing goal: the wall time is printed for scale only.
 
     python bench/bench_modes_real_change.py        (about a minute: the truths' sdypy-EMA runs, 10 jobs)
 """

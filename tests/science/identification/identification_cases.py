@@ -286,6 +286,22 @@ def weak_beside_strong_frfs(rng: np.random.Generator) -> FrfCase:
     return FrfCase("weak mode on a strong one's flank", f, _noisy(H, rng, 0.5, 0.05), "accelerance", 300.0, 900.0, model)
 
 
+def eleven_light_modes_one_frf(rng: np.random.Generator) -> FrfCase:
+    """One accelerance (1 Hz lines) of a structure with the real hits' eleven modes (810-3690 Hz,
+    0.02-0.14 % damping, two pairs 0.6-0.9 % apart), their strengths spread by 30 %, under 2 % H1
+    noise and a floor of 0.2 %: the shape of ``pyfrf_hits_case`` with a known truth, band 50-4000 Hz.
+    The modes settle by order 64; at each order from 96 the diagram shows a new near miss the data
+    would confirm by its share alone (no peak of its own), as the real hits without hit 3 did at
+    3381.6 Hz."""
+    f_hz = np.array([810.0, 852.0, 900.0, 1518.0, 2067.0, 2640.0, 3007.0, 3035.0, 3109.0, 3669.0, 3690.0])
+    zeta = np.array([0.0013, 0.0011, 0.0014, 0.0003, 0.0003, 0.00025, 0.0012, 0.0002, 0.0004, 0.00025, 0.0002])
+    strength = np.array([1.0, 0.8, 1.5, 0.3, 0.15, 0.6, 0.5, 0.7, 0.1, 0.4, 0.4]) * (1 + 0.3 * rng.standard_normal(f_hz.size))
+    model = ModalModel(f_hz, zeta, strength[None, :])
+    f = np.arange(0.0, 4501.0, 1.0)
+    H = synthesize_frf(model, f, inputs=[0], kind="accelerance")[:, 0, :]
+    return FrfCase("eleven light modes on one FRF, 2 % H1 noise", f, _noisy(H, rng, 2.0), "accelerance", 50.0, 4000.0, model)
+
+
 @dataclass(frozen=True)
 class HitsCase:
     """Impact records of one structure and the modes in the band analysed."""

@@ -72,11 +72,13 @@ def test_the_expert_truth_of_the_ruler():
 
 @pytest.mark.xfail(strict=True, reason=(
     "measured (AMD EPYC): 5 of the 7 expert modes (71 %) within 1 %/30 %, against the goal's 90 %; 6 of the 12 reported "
-    "modes outside the truth, against the goal's 1 in 10. Missed: 968.86 Hz (reported at 965.9 Hz, 2.08 % against 1.38 %) and "
-    "1721.33 Hz (a candidate at 1720 Hz the data confirm but the diagram does not call stable). Outside the truth: 39.4 and "
-    "212.1 Hz (peaks the rule's window rejects), 269.98, 825.6, 1113.7 and 1386.1 Hz (MPC among the modes 0.74-0.88, above "
-    "the shape test's floor; band-fit MPC 0.006 and 0.24 at 270.0 and 1113.7 Hz); the selection was still changing at order "
-    "160. The shape test (MIN_MPC) was written after these figures were first seen: the module docstring"))
+    "modes outside the truth, against the goal's 1 in 10. Missed: 968.86 Hz (reported at 965.9 Hz, 2.15 % against 1.38 %) and "
+    "1721.33 Hz (a stable column at 1708.7 Hz the data do not locate; 1759.3 Hz reported, 2.2 % away). Outside the truth: 39.4 "
+    "and 212.1 Hz (peaks the rule's window rejects), 826.0, 1113.7, 1394.1 and 1759.3 Hz (band-fit MPC 0.92, 0.34, 0.75 and "
+    "0.15). The growth ends at order 64 since a near miss without a peak no longer keeps it going "
+    "(mode_confirmation.awaits_order); before, it was still changing at 160, with 269.98, 825.6 and 1386.1 Hz outside the truth "
+    "in place of 826.0, 1394.1 and 1759.3 Hz, and the same counts. The shape test (MIN_MPC) was written after these figures "
+    "were first seen: the module docstring"))
 def test_the_ruler_reaches_the_unseen_set_goal():
     case, ex = cases.ruler_case(), _extract()
     hits, spurious = _graded(ex, case)

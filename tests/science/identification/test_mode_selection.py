@@ -140,6 +140,26 @@ def test_a_dominant_mode_split_over_two_poles_of_one_order_is_one_mode():
     assert near.sum() == 1 and len(ex.modes) == case.truth.natural_frequencies_hz.size, ex.frequencies_hz
 
 
+def test_a_near_miss_without_a_peak_does_not_keep_the_order_growing():
+    """The hits' eleven modes on one FRF (identification_cases.eleven_light_modes_one_frf): the modes
+    settle by order 64, and at orders 96, 128 and 160 the diagram shows a new near miss the data would
+    confirm by its share alone (1696 Hz, 5.4 % of the summed FRF, no peak; then 2862 and 2490 Hz).
+    Before mode_confirmation.awaits_order the growth waited for each, ran to 160 and said the selection
+    was still changing there; now a near miss without a peak of its own is listed ("pick it") and not
+    waited for, and the growth ends with the same eleven modes."""
+    from ddfs.science.identification.mode_confirmation import NEAR_MISS_CONFIRMED, ConfirmationCriteria
+
+    case = cases.eleven_light_modes_one_frf(np.random.default_rng(12))
+    ex = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind)
+    hits = cases.frequency_matches(ex.frequencies_hz, ex.damping_ratios, case.truth, **GOAL)
+    assert hits.all() and not _spurious(ex.frequencies_hz, case.truth.natural_frequencies_hz), ex.frequencies_hz
+    assert ex.converged and ex.max_order < 160 and not any("still changing" in w for w in ex.warnings), (ex.max_order, ex.warnings)
+    min_peak_db = ConfirmationCriteria().min_peak_db
+    listed = [c for c in ex.candidates if c.verdict == "not stable" and NEAR_MISS_CONFIRMED in c.reasons]
+    assert listed and all((c.quality.indicator_peak_db or 0.0) < min_peak_db for c in listed), [
+        (c.frequency_hz, c.quality.indicator_peak_db) for c in listed]
+
+
 def _with_a_circular_term(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Six accelerances at 1 Hz lines: two lightly damped real modes (400 Hz 0.5 %, 900 Hz 0.4 %;
     residues on one line of the complex plane) and a resonance at 650 Hz (0.5 %) whose residues have

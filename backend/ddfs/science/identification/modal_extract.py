@@ -18,9 +18,10 @@ LSCF, step by step (each a function below):
 4. **order**: without ``max_order`` the diagram grows through :data:`AUTO_ORDERS` (up to what the
    band's lines and the normal equations carry) until the accepted modes stop changing between two
    steps (as many, frequencies within ``frequency_tol``, damping within twice ``damping_tol``) and
-   no column the data would confirm is still short of stable; when that never happens, the result
-   says which modes were still moving. With ``max_order`` the diagram is
-   built to that order only.
+   no column the data would confirm, with a peak of its own in the summed FRF, became short of
+   stable at the last step (:func:`~ddfs.science.identification.mode_confirmation.awaits_order`);
+   when that never happens, the result says which modes were still moving. With ``max_order`` the
+   diagram is built to that order only.
 
 5. **peaks the modes do not explain**, once the order is settled (converged or not):
    :func:`~ddfs.science.identification.peak_search.search_unexplained_peaks` looks again,
@@ -398,11 +399,12 @@ def _step(f, frf, estimator: LscfEstimator, order: int, stability: StabilityCrit
 
 
 def _newly_promising(latest: _Step, before: _Step, criteria: StabilityCriteria) -> list[float]:
-    """Columns the data would confirm that are short of stable at the latest step and were not so
-    at the step before: one more step may make them modes (one that stays short is listed, not
-    waited for)."""
-    old = np.array(before.confirmation.promising)
-    return [f for f in latest.confirmation.promising if not np.any(np.abs(old - f) <= criteria.frequency_tol * f)]
+    """Columns the data would confirm, with a peak of their own, that are short of stable at the
+    latest step and were not so at the step before: one more step may make them modes (one that
+    stays short is listed, not waited for; one without a peak is listed and never waited for,
+    :func:`~.mode_confirmation.awaits_order`)."""
+    old = np.array(before.confirmation.awaited)
+    return [f for f in latest.confirmation.awaited if not np.any(np.abs(old - f) <= criteria.frequency_tol * f)]
 
 
 def _grow(f, frf, estimator: LscfEstimator, stability, confirmation, kind, coherence, n_modes, picked,

@@ -133,7 +133,9 @@ class ConfirmationCriteria:
         Least share of the summed FRF in its half-power band (RMS ratio of the mode's term to the
         measured FRFs), unless it has a peak there (default 0.05). Modes without a peak of their own
         0.08 and more, judged among the modes alone as they are reported (:func:`_among_modes`; the
-        demo's 0.23); poles on flanks 0.003-0.03.
+        demo's 0.23); poles on flanks 0.003-0.03. Near misses of the cluster rule without a peak held
+        4.3-5.6 % on the real hits' order-64 diagrams, on both sides of it: a share alone does not keep
+        the order growing (:func:`awaits_order`).
     min_peak_db : float
         Prominence of a peak of the summed FRF that counts as the mode's own (default 3 dB; noise
         ripple on a resonance flank is a few tenths).
@@ -273,6 +275,9 @@ class Confirmation:
     promising : tuple of float
         Frequencies (Hz) of columns the data would confirm but the diagram does not call stable
         (yet): a higher order may make them modes.
+    awaited : tuple of float
+        Those of ``promising`` whose summed FRF has a peak of its own (:func:`awaits_order`): the
+        automatic order growth waits for these only.
     """
 
     modes: tuple[Candidate, ...]
@@ -280,6 +285,7 @@ class Confirmation:
     fit: LsfdFit | None
     notes: tuple[str, ...] = ()
     promising: tuple[float, ...] = ()
+    awaited: tuple[float, ...] = ()
 
     def poles(self) -> np.ndarray:
         """The modes' poles, rad/s, window-corrected."""
@@ -570,12 +576,31 @@ def _unlocated(refinement: Refinement) -> str:
 NEAR_MISS_CONFIRMED = "the data would confirm it: pick it, or lower min_stable_orders or min_cluster_fraction"
 
 
+def awaits_order(q: ModeQuality, criteria: ConfirmationCriteria) -> bool:
+    """A near miss the data would confirm is worth a higher order only when the summed FRF has a
+    peak of its own in its half-power band (``min_peak_db``; no other pole nearer to it).
+
+    Why: the order grows to give each resonance the data show a stable column. A peak is such a
+    resonance; a near miss the data confirm by its share alone (test 2) is not one the data show:
+    on the real hits' order-64 diagrams (``bench/bench_modes_real_change.py``, each 4-of-5 subset)
+    such near misses, broad columns of 2.6-9 % damping on flanks, held 4.3-5.6 % of the summed FRF,
+    on both sides of ``min_share`` (5 %). Without hit 3 the one at 3381.6 Hz (8.5 %) held 5.2 %
+    and kept the growth going to order 160, where 8 columns of noise passed every test on the one
+    FRF; without hit 4 the same column held 4.8 % and the growth stopped at 64 with no spurious
+    mode. The growth's end then hung on a share inside the spread of noise columns. A near miss
+    with no peak is still listed with the reason that the data would confirm it (pick it); a clear
+    peak the modes leave unexplained is searched for once the growth has ended
+    (:mod:`.peak_search`)."""
+    return q.indicator_peak_db is not None and q.indicator_peak_db >= criteria.min_peak_db
+
+
 def _unstable_candidates(data: _Data, diagram: StabilisationDiagram, shift: float, modes: np.ndarray,
-                         criteria: ConfirmationCriteria) -> tuple[list[Candidate], list[float]]:
+                         criteria: ConfirmationCriteria) -> tuple[list[Candidate], list[float], list[float]]:
     """The near misses of the cluster rule (named in the diagram's warnings) as candidates, each
-    tested against the data with the modes (as measured) that reach its window; and the frequencies
-    of those the data would confirm (a column the diagram may yet make stable at a higher order)."""
-    out, promising = [], []
+    tested against the data with the modes (as measured) that reach its window; the frequencies
+    of those the data would confirm (a column the diagram may yet make stable at a higher order);
+    and of those among them the order growth waits for (:func:`awaits_order`)."""
+    out, promising, awaited = [], [], []
     for k in diagram.near_misses:
         c = diagram.columns[k]
         poles = np.concatenate([[c.pole - shift], modes])
@@ -592,8 +617,10 @@ def _unstable_candidates(data: _Data, diagram: StabilisationDiagram, shift: floa
         else:
             reasons.append(NEAR_MISS_CONFIRMED)
             promising.append(c.frequency_hz)
+            if awaits_order(q, criteria):
+                awaited.append(c.frequency_hz)
         out.append(_candidate(c.pole, residue, q, "not stable", reasons))
-    return out, promising
+    return out, promising, awaited
 
 
 def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: StabilisationDiagram, *, kind: FrfKind,
@@ -631,8 +658,9 @@ def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: Stabilisat
     corrected = diagram.picked if picked else np.array([c.pole for c in columns], dtype=np.complex128)
     data = _Data.on_band(frequency_hz, frf, diagram.f_min_hz, diagram.f_max_hz, coherence, kind, n_averages)
     if not corrected.size:
-        unstable, promising = ([], []) if picked else _unstable_candidates(data, diagram, shift, np.zeros(0, complex), criteria)
-        return Confirmation((), tuple(unstable), None, promising=tuple(promising))
+        unstable, promising, awaited = (([], [], []) if picked
+                                        else _unstable_candidates(data, diagram, shift, np.zeros(0, complex), criteria))
+        return Confirmation((), tuple(unstable), None, promising=tuple(promising), awaited=tuple(awaited))
     measured = corrected - shift
     if picked:
         return _confirm_picked(data, diagram, columns, corrected, measured, criteria)
@@ -678,12 +706,12 @@ def confirm_modes(frequency_hz: np.ndarray, frf: np.ndarray, diagram: Stabilisat
         passed, final_q, beyond = _n_modes_kept(data, corrected, poles, passed, columns, qualities, residues, n_modes, criteria)
         out += beyond
     accepted = poles[passed]
-    unstable, promising = _unstable_candidates(data, diagram, shift, accepted, criteria)
+    unstable, promising, awaited = _unstable_candidates(data, diagram, shift, accepted, criteria)
     candidates = tuple(sorted(out + unstable, key=lambda c: c.frequency_hz))
     if not passed:
-        return Confirmation((), candidates, None, promising=tuple(promising))
+        return Confirmation((), candidates, None, promising=tuple(promising), awaited=tuple(awaited))
     modes, fit = _accepted_modes(data, diagram, accepted, shift, final_q)
-    return Confirmation(modes, candidates, fit, tuple(notes), tuple(promising))
+    return Confirmation(modes, candidates, fit, tuple(notes), tuple(promising), tuple(awaited))
 
 
 #: The first words of the reasons of a mode whose quality record among the modes as they are
