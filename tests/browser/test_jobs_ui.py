@@ -85,6 +85,34 @@ def test_parameter_labels_are_whole_and_name_their_unit_once(page, server):
             assert f"({unit})" not in label.inner_text()  # the unit column names it; the label does not repeat it
 
 
+def test_the_shape_tests_min_mpc_is_a_field_of_the_modal_extract_form_refused_outside_0_to_1(page, server):
+    """min_mpc (the shape test's threshold, mode_confirmation.MIN_MPC) in the job form: at its default,
+    dimensionless (no unit), with its help from the schema. 1.5 comes back as the server's 422 in that
+    field's slot and nothing is stored; 0.3 is sent and stored with the job."""
+    _upload(server, "mpc-form-frf.csv", _frf_with_channels(3), "frf")
+    jobs = lambda: http.get(f"{server}/api/v1/jobs", params={"kind": "modal_extract"}).json()["total"]  # noqa: E731
+    before = jobs()
+    page.expected_statuses.add(422)  # the refusal of 1.5, provoked on purpose
+    page.goto("/jobs?kind=modal_extract")
+    field = page.locator("#param-min_mpc")
+    field.wait_for(timeout=WAIT_MS)
+    assert field.input_value() == "0.5"
+    assert page.locator('#job-params .param[data-path="min_mpc"] > .unit').inner_text().strip() == ""
+    help_text = page.locator("#param-min_mpc-help").inner_text()
+    assert "MPC" in help_text and "non-proportional damping" in help_text and "0 switches the test off" in help_text
+    page.locator("#dataset-pick-table tbody tr", has_text="mpc-form-frf.csv").locator("input[type=checkbox]").check()
+    field.fill("1.5")
+    page.click("#job-submit")
+    page.wait_for_selector("#param-min_mpc-error:has-text('less than or equal to 1')", timeout=WAIT_MS)
+    assert "min_mpc" in page.locator("#job-error").inner_text()
+    assert page.url.endswith("/jobs?kind=modal_extract") and jobs() == before
+    field.fill("0.3")
+    page.click("#job-submit")
+    page.wait_for_url("**/jobs/*", timeout=WAIT_MS)
+    job = http.get(f"{server}/api/v1/jobs/{int(page.url.rsplit('/', 1)[1])}").json()
+    assert job["kind"] == "modal_extract" and job["params"]["min_mpc"] == 0.3 and jobs() == before + 1
+
+
 def test_datasets_list_shows_a_channel_count_that_expands(page, server):
     _upload(server, "many-channels-frf.csv", _frf_with_channels(40), "frf")
     page.goto("/datasets?q=many-channels")

@@ -16,7 +16,7 @@ from ddfs.science.friction_model import StribeckParameters, friction_force
 from tests.api.helpers import accel_cycles, csv_bytes, run_job, upload_ok
 from tests.real_data import real_file, real_files
 from tests.science.identification.identification_cases import early_impact_record
-from tests.tolerances import (FRICTION_EXACT_RTOL, FRICTION_REAL_COULOMB_LINE_RTOL, JOB_FIT_RESIDUAL, JOB_FRF_RTOL,
+from tests.tolerances import (FRICTION_EXACT_RTOL, IDENT_FREQUENCY_RTOL, FRICTION_REAL_COULOMB_LINE_RTOL, JOB_FIT_RESIDUAL, JOB_FRF_RTOL,
                               JOB_FRICTION_RTOL, JOB_MASS_RTOL, JOB_MODAL_FREQ_RTOL, JOB_UPDATE_RTOL,
                               MASS_IDENTITY_RTOL, PRINTED_1DP_ABS, ROUND_OFF_RTOL)
 
@@ -227,6 +227,35 @@ def test_modal_extract_on_picked_poles_is_a_new_job_with_lineage(client, db):
     r = client.post("/api/v1/jobs", json={"kind": "modal_extract", "dataset_ids": ids,
                                           "params": {"f_min": 20, "f_max": 1000, "poles": [{"frequency_hz": 50, "damping_ratio": 1.5}]}})
     assert r.status_code == 422 and r.headers["content-type"].startswith("application/problem+json")
+
+
+def test_modal_extract_reports_complex_modes_when_min_mpc_is_lowered(client, db):
+    """The shape test's threshold through the API: the twin-drive gantry with a damper on one side
+    (identification_cases.local_damper_frfs, its true pair of modes MPC 0.32 and 0.34; the science
+    test test_mode_selection::test_complex_modes_of_a_local_damper_... has the figures). With the
+    default min_mpc (0.5) the job reports the 349.6 Hz mode alone and lists the 518 Hz resonance as a
+    candidate whose reason names min_mpc; with min_mpc = 0.3 it reports it (517.9 Hz, MPC 0.74)."""
+    from ddfs.science.identification.mode_confirmation import MIN_MPC
+    from tests.science.identification.identification_cases import local_damper_frfs
+    from tests.science.identification.test_mode_selection import COMPLEX_MODES_MIN_MPC
+
+    case = local_damper_frfs(np.random.default_rng(12))
+    columns = {"frequency": case.frequency_hz}
+    for k, h in enumerate(case.H):
+        columns[f"acc_{k + 1}__hammer_re"], columns[f"acc_{k + 1}__hammer_im"] = h.real, h.imag
+    ds = upload_ok(client, csv_bytes(columns), kind="frf", filename="local_damper_frf.csv", meta=json.dumps({"quantity": "accelerance"}))
+    band = {"f_min": case.f_min, "f_max": case.f_max}
+    default = run_job(client, db[1], "modal_extract", dataset_ids=[ds["id"]], params=band)
+    lowered = run_job(client, db[1], "modal_extract", dataset_ids=[ds["id"]], params={**band, "min_mpc": COMPLEX_MODES_MIN_MPC})
+    assert default["params"]["min_mpc"] == MIN_MPC and lowered["params"]["min_mpc"] == COMPLEX_MODES_MIN_MPC
+    beam_hz, pair_hz = case.truth.natural_frequencies_hz[0], case.truth.natural_frequencies_hz[1:]
+    np.testing.assert_allclose([m["frequency_hz"] for m in default["result"]["modes"]], [beam_hz], rtol=IDENT_FREQUENCY_RTOL)
+    at_pair = [c for c in default["result"]["candidates"] if abs(c["frequency_hz"] - pair_hz.mean()) < 2 * np.ptp(pair_hz)]
+    assert at_pair and all(f"below min_mpc = {MIN_MPC:g}" in " ".join(c["reasons"]) for c in at_pair), default["result"]["candidates"]
+    modes = lowered["result"]["modes"]
+    assert len(modes) == 2, [m["frequency_hz"] for m in modes]
+    np.testing.assert_allclose(modes[1]["frequency_hz"], pair_hz, rtol=IDENT_FREQUENCY_RTOL)
+    assert modes[1]["verdict"] == "accepted" and modes[1]["mpc"] > COMPLEX_MODES_MIN_MPC
 
 
 def test_frf_estimate_takes_an_impact_at_the_first_samples_with_the_defaults(client, db):

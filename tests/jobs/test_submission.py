@@ -271,3 +271,35 @@ def test_a_bench_sweep_of_thirteen_channels_is_under_the_default_ceiling():
                    ranges={n: (0.0, 1.0) for n in names}, meta={"inputs": ["u1"]})
     cost = welch_cost(FrfEstimateParams(), [ds])
     assert cost.values == 179 * 5001 * 2 * 13 <= Settings().job_max_values
+
+
+@pytest.mark.parametrize("value, words", [(1.5, "less than or equal to 1"), (-0.1, "greater than or equal to 0"),
+                                          ("abc", "a valid number"), ("NaN", "finite number"), (float("nan"), "finite number"),
+                                          (None, "a valid number")])
+def test_modal_extracts_min_mpc_outside_0_to_1_is_refused_naming_it(client, value, words):
+    """The shape test's threshold (mode_confirmation.MIN_MPC) is a job parameter, an MPC between 0 and 1:
+    anything else is a 422 naming params.min_mpc, and nothing is stored. A NaN in the JSON body (Python's
+    json writes it) is refused like the word."""
+    body = json.dumps({"kind": "modal_extract", "params": {"min_mpc": value}})  # allow_nan: NaN as a bare token
+    r = client.post("/api/v1/jobs", content=body, headers={"Content-Type": "application/json"})
+    assert r.status_code == 422, r.text
+    problem = r.json()
+    assert "params.min_mpc" in {e["field"] for e in problem["errors"]} and "min_mpc" in problem["detail"], problem
+    assert words in " ".join(e["message"] for e in problem["errors"]), problem
+    assert client.get("/api/v1/jobs").json()["total"] == 0
+
+
+def test_modal_extracts_min_mpc_is_a_dimensionless_parameter_with_its_default_and_is_stored(client):
+    from ddfs.science.identification.mode_confirmation import MIN_MPC
+
+    kind = {k["name"]: k for k in client.get("/api/v1/jobs/kinds").json()}["modal_extract"]
+    field = kind["params_schema"]["properties"]["min_mpc"]
+    assert (field["minimum"], field["maximum"], field["unit"], field["default"]) == (0, 1, "", MIN_MPC)
+    assert "MPC" in field["description"] and "non-proportional damping" in field["description"]
+    assert kind["params_defaults"]["min_mpc"] == MIN_MPC
+    ds = upload_ok(client, sweep_csv()[0], kind="sweep_sine", meta=json.dumps({"inputs": ["u1"], "outputs": ["y1"]}))
+    for asked, stored in (({}, MIN_MPC), ({"min_mpc": 0}, 0.0), ({"min_mpc": 0.3}, 0.3), ({"min_mpc": 1}, 1.0)):
+        r = client.post("/api/v1/jobs", json={"kind": "modal_extract", "dataset_ids": [ds["id"]], "params": asked})
+        assert r.status_code == 202, r.text
+        assert r.json()["params"]["min_mpc"] == stored
+        assert client.get(f"/api/v1/jobs/{r.json()['id']}").json()["params"]["min_mpc"] == stored

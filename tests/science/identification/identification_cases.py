@@ -21,6 +21,9 @@ and each way the selection reported modes that were not there, or missed ones th
   14th digit, three modes and one above 3 kHz, averaged into FRFs with coherence;
 * :func:`low_coherence_frfs`: FRFs with regions where noise dominates (coherence low) below and
   above the excited band, analysed with or without a band given.
+* :func:`local_damper_frfs`: a twin-drive gantry whose damper on one side (non-proportional
+  damping) makes its two close nut modes complex (MPC 0.32 and 0.34): the shape test's
+  (``min_mpc``) counter-case.
 
 Every function takes a ``numpy.random.Generator`` and returns the truth beside the data.
 """
@@ -31,6 +34,7 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from ddfs.science.synthesis import ModalModel, synthesize_frf, synthesize_hammer_record
 from tests.tolerances import IDENT_DAMPED_ABOVE, IDENT_DAMPING_RTOL, IDENT_FREQUENCY_RTOL, IDENT_FREQUENCY_RTOL_DAMPED
@@ -300,6 +304,63 @@ def eleven_light_modes_one_frf(rng: np.random.Generator) -> FrfCase:
     f = np.arange(0.0, 4501.0, 1.0)
     H = synthesize_frf(model, f, inputs=[0], kind="accelerance")[:, 0, :]
     return FrfCase("eleven light modes on one FRF, 2 % H1 noise", f, _noisy(H, rng, 2.0), "accelerance", 50.0, 4000.0, model)
+
+
+#: The twin-drive gantry of :func:`local_damper_frfs`: y1 nut, beam centre, y2 nut (kg); each nut on
+#: its screw (N/m), the beam between them (N/m), the beam centre's own support (N/m); proportional
+#: damping ``beta K`` (s) and the local damper at the y2 nut (N s/m).
+LOCAL_DAMPER_MASSES_KG = (2.0, 1.0, 2.0)
+LOCAL_DAMPER_SCREW_N_PER_M = 2e7
+LOCAL_DAMPER_BEAM_N_PER_M = 1e6
+LOCAL_DAMPER_CENTRE_N_PER_M = 3e6
+LOCAL_DAMPER_BETA_S = 2e-6
+LOCAL_DAMPER_N_S_PER_M = 90.0
+
+
+def local_damper_structure() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """M, C, K (SI, 3 x 3) of a twin-drive gantry with a local damper on one side: two nuts of 2 kg,
+    each on a screw of 2e7 N/m, joined through a beam (1e6 N/m to its centre, 1 kg, held by 3e6 N/m);
+    light proportional damping (``2e-6 K``) and a 90 N s/m damper (a damped guide carriage) at the y2
+    nut only. The two nut modes (in phase and in opposition) lie 2.5 Hz apart at 517 Hz; the damper,
+    on one side only, couples them: non-proportional damping, complex modes."""
+    m = np.diag(LOCAL_DAMPER_MASSES_KG)
+    ks, kb, kc = LOCAL_DAMPER_SCREW_N_PER_M, LOCAL_DAMPER_BEAM_N_PER_M, LOCAL_DAMPER_CENTRE_N_PER_M
+    k = np.array([[ks + kb, -kb, 0.0], [-kb, 2 * kb + kc, -kb], [0.0, -kb, ks + kb]])
+    c = LOCAL_DAMPER_BETA_S * k
+    c[2, 2] += LOCAL_DAMPER_N_S_PER_M
+    return m, c, k
+
+
+def complex_modes(m: np.ndarray, c: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The damped modes of ``M x'' + C x' + K x = f``: poles (rad/s, upper half plane, by frequency),
+    shape ``(n_modes,)``, and their complex shapes, ``(n_dof, n_modes)``, from the first-order form."""
+    n = m.shape[0]
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, c)]])
+    poles, vectors = np.linalg.eig(a)
+    upper = np.flatnonzero(poles.imag > 0)
+    upper = upper[np.argsort(poles[upper].imag)]
+    return poles[upper], vectors[:n, upper]
+
+
+def local_damper_frfs(rng: np.random.Generator) -> FrfCase:
+    """Accelerances of :func:`local_damper_structure`, hammer at the y1 nut, the three DOFs measured
+    (3 FRFs: the shape test applies), 0.5 Hz lines, 1 % noise, band 200-800 Hz.
+
+    The FRFs are the exact ``-w^2 (K - w^2 M + j w C)^-1`` (no modal truncation). The truth's
+    frequencies and damping are the damped modes' (:func:`complex_modes`: ``|s| / 2 pi``,
+    ``-Re s / |s|``); its ``mode_shapes`` are the undamped structure's normal modes, for reference
+    only: the damped shapes are complex (MPC of :func:`complex_modes`' shapes: 1.0, 0.32, 0.34).
+    """
+    m, c, k = local_damper_structure()
+    poles, _ = complex_modes(m, c, k)
+    _, vectors = scipy.linalg.eigh(k, m)  # mass-normalised normal modes of the undamped structure
+    truth = ModalModel(np.abs(poles) / (2 * np.pi), -poles.real / np.abs(poles), vectors)
+    f = np.arange(0.0, 1000.5, 0.5)
+    w = 2 * np.pi * f
+    hit = np.eye(3)[:, 0]
+    H = np.stack([-wi**2 * np.linalg.solve(k - wi**2 * m + 1j * wi * c, hit) for wi in w], axis=1)
+    return FrfCase("twin-drive gantry with a damper on one side: complex modes 2.5 Hz apart", f, _noisy(H, rng, 1.0),
+                   "accelerance", 200.0, 800.0, truth)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ import pytest
 
 from ddfs.science.identification.hammer import HammerError, process_hammer_records
 from ddfs.science.identification.modal_extract import extract_modes
-from ddfs.science.identification.mode_indicators import mpd
+from ddfs.science.identification.mode_indicators import mpc, mpd
 from tests.science.identification import identification_cases as cases
 from tests.tolerances import (
     IDENT_FREQUENCY_RTOL_DAMPED,
@@ -197,3 +197,51 @@ def test_a_resonance_whose_residues_point_anywhere_is_no_mode_where_shapes_exist
     np.testing.assert_allclose(kept.frequencies_hz, [400.0, 650.0, 900.0], rtol=IDENT_FREQUENCY_RTOL_DAMPED / 10)
     two = extract_modes(f, H[:MIN_MPC_FRFS - 1], f_min=200.0, f_max=1100.0)
     assert np.any(np.abs(two.frequencies_hz - 650.0) < 1.0), two.frequencies_hz
+
+
+#: What an engineer who knows the structure's damper sets ``min_mpc`` to: below the 0.44 the rejected
+#: column has among the modes (0.44 on seeds 12, 1 and 2), and below the true pair's own MPC (0.32, 0.34).
+COMPLEX_MODES_MIN_MPC = 0.3
+
+
+def test_complex_modes_of_a_local_damper_are_rejected_by_the_default_shape_test_and_kept_with_min_mpc_lowered():
+    """The counter-case of the shape test (``min_mpc``, mode_confirmation.MIN_MPC): a twin-drive gantry
+    with a damper on one side only (identification_cases.local_damper_frfs: 3 FRFs, hammer at the y1
+    nut, 1 % noise). The damper couples its two nut modes, 516.63 Hz (0.675 %) and 519.11 Hz (0.657 %),
+    2.5 Hz apart (0.7 half-power half-widths): their true shapes are complex, MPC 0.32 and 0.34 (MPD 32
+    and 24 deg); the 349.56 Hz beam mode stays real (MPC 1.0).
+
+    Measured (AMD EPYC): with the default (0.5) the 36 dB resonance at 518 Hz is not reported at all:
+    its diagram column (516.70 Hz) and the peak search's (517.91 Hz) both have MPC 0.44 among the modes,
+    "below min_mpc = 0.5" (kept from min_mpc 0.43, refused at 0.45); only 349.56 Hz is a mode (MPC 0.95,
+    its residues bent by the term the model lacks). With min_mpc = 0.3 the pair is one mode, 517.91 Hz,
+    0.52 % (one peak, one hammer position: one reference cannot part two modes 0.7 half-widths apart),
+    MPC 0.74 and MPD 18.6 deg as reported, within 0.5 % of both true frequencies and 30 % of both
+    dampings; 349.56 Hz then has MPC 0.999, and nothing else is reported (the 223 Hz column, MPC 0.33, still fails its contribution and share).
+    The record the column is judged on (MPC 0.44) and the one it is reported with once accepted (0.74,
+    after the modes' final refinement) differ: with min_mpc between them it is refused as complex
+    while its reported shape would pass."""
+    from ddfs.science.identification.mode_confirmation import MIN_MPC, ConfirmationCriteria
+
+    case = cases.local_damper_frfs(np.random.default_rng(12))
+    _, shapes = cases.complex_modes(*cases.local_damper_structure())
+    true_mpc = [mpc(shapes[:, r]) for r in range(shapes.shape[1])]
+    assert max(true_mpc[1:]) < MIN_MPC < true_mpc[0], true_mpc  # 0.32, 0.34; 1.0
+    beam_hz, pair_hz = case.truth.natural_frequencies_hz[0], case.truth.natural_frequencies_hz[1:]
+    pair_zeta = case.truth.damping_ratios[1:]
+
+    default = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind)
+    np.testing.assert_allclose(default.frequencies_hz, [beam_hz], rtol=GOAL["frequency_rtol"])
+    at_pair = [c for c in default.candidates if abs(c.frequency_hz - pair_hz.mean()) < 2 * np.ptp(pair_hz)]
+    assert at_pair and all(f"below min_mpc = {MIN_MPC:g}" in " ".join(c.reasons) for c in at_pair), \
+        [(c.frequency_hz, c.reasons) for c in default.candidates]
+    assert all(COMPLEX_MODES_MIN_MPC < c.quality.mpc < MIN_MPC for c in at_pair), [c.quality.mpc for c in at_pair]  # 0.44
+
+    lowered = extract_modes(case.frequency_hz, case.H, f_min=case.f_min, f_max=case.f_max, frf_kind=case.kind,
+                            confirmation=ConfirmationCriteria(min_mpc=COMPLEX_MODES_MIN_MPC))
+    assert lowered.frequencies_hz.shape == (2,), lowered.frequencies_hz
+    np.testing.assert_allclose(lowered.frequencies_hz[0], beam_hz, rtol=GOAL["frequency_rtol"])
+    pair = lowered.modes[1]
+    np.testing.assert_allclose(pair.frequency_hz, pair_hz, rtol=GOAL["frequency_rtol"])  # 517.91 Hz
+    np.testing.assert_allclose(pair.damping_ratio, pair_zeta, rtol=GOAL["damping_rtol"])  # 0.52 %
+    assert pair.verdict == "accepted" and pair.mpc > COMPLEX_MODES_MIN_MPC, pair.mpc  # 0.74, MPD 18.6 deg

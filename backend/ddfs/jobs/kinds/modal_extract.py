@@ -15,7 +15,7 @@ from ddfs.jobs.kinds._inputs import frf_matrix, same_grid
 from ddfs.jobs.registry import JobKind, Params, register
 from ddfs.jobs.results import Result, ResultPart, unit
 from ddfs.science.identification.modal_extract import extract_modes, pole_from_frequency_damping
-from ddfs.science.identification.mode_confirmation import ConfirmationCriteria
+from ddfs.science.identification.mode_confirmation import MIN_MPC, MIN_MPC_FRFS, ConfirmationCriteria
 from ddfs.science.identification.pole_selection import StabilityCriteria
 
 _DEFAULTS = StabilityCriteria()
@@ -69,6 +69,11 @@ class ModalExtractParams(Params):
     min_coherence: float = Field(_CONFIRM.min_coherence, ge=0, le=1, description=(
         "... and the coherence at the mode reaches this where it is informative (more than one average; default 0.5). "
         "Also the level that sets the default band."), json_schema_extra=unit(""))
+    min_mpc: float = Field(_CONFIRM.min_mpc, ge=0, le=1, description=(
+        f"... and, on {MIN_MPC_FRFS} FRFs or more, its residues (judged among the modes) reach this modal phase collinearity "
+        f"(MPC; default {MIN_MPC:g}): a lightly damped mode's residues lie on one line of the complex plane, a noise pole's "
+        "scatter. Strongly non-proportional damping (a local damper) gives complex modes: lower it there; 0 switches the "
+        "test off."), json_schema_extra=unit(""))
     merge_half_widths: float = Field(_CONFIRM.merge_half_widths, ge=0, le=100, description=(
         "A weaker candidate this many half-power half-widths of a stronger one, shaped alike and without a peak of its own, "
         "is the same resonance split over two poles and is merged into it (default 1.5; 0 never merges)."), json_schema_extra=unit(""))
@@ -283,7 +288,7 @@ def _criteria(p: ModalExtractParams) -> tuple[StabilityCriteria, ConfirmationCri
                                   cluster_distance=p.cluster_distance, min_cluster_fraction=p.min_cluster_fraction,
                                   min_stable_orders=p.min_stable_orders)
     confirmation = ConfirmationCriteria(min_contribution=p.min_contribution, min_share=p.min_share, min_coherence=p.min_coherence,
-                                        merge_half_widths=p.merge_half_widths)
+                                        min_mpc=p.min_mpc, merge_half_widths=p.merge_half_widths)
     return stability, confirmation
 
 
