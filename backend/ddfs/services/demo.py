@@ -69,9 +69,12 @@ DEMO_SEED = 20240601
 #: File format each kind is written in, so the demo exercises every importer.
 FORMAT_OF_KIND = {"hammer": "uff", "sweep_sine": "tdms", "friction": "csv", "accel_run": "csv",
                   "pitch_error": "csv", "sync_error": "tdms"}
-#: Hammer blocks and modal band used by the demo's jobs.
+#: Hammer blocks and modal band used by the demo's jobs (modal_extract and modal_compare). The band
+#: holds the rig's four elastic modes at every configuration the demo tests (37-448 Hz; the fifth is
+#: the rigid-body mode at 0 Hz): at 450 Hz it ended inside the 447.6 Hz mode at Z_g 300 mm,
+#: X_g 400 mm, which neither hit then reported.
 HAMMER_BLOCK_S = 1.0
-MODAL_BAND_HZ = (20.0, 450.0)
+MODAL_BAND_HZ = (20.0, 500.0)
 _SAME_MODE_RTOL = 0.01
 
 
@@ -220,7 +223,10 @@ def _modal_compare(factory: sessionmaker[Session], rig_id: int, modal_jobs: list
             return None
         records = sorted({ds for job in done.values() for ds in job.dataset_ids})
         fit_on = sorted({(z, x) for jid, z, x, _ in modal_jobs if jid in done and z == 0.0})
-        params = {"fit_on": [{"Z_g": z, "X_g": x} for z, x in fit_on], "n_starts": 4}
+        # the records extracted as the demo's own modal_extract jobs extract them (band and blocks),
+        # so that the comparison's measured modes are those the job pages show
+        (_, _), (_, extract) = jobs_for("hammer", {})
+        params = {"fit_on": [{"Z_g": z, "X_g": x} for z, x in fit_on], "n_starts": 4, "extract": extract}
         jid = summary.job(_find_or_submit(s, kind="modal_compare", rig_id=rig_id, dataset_ids=records, params=params, backend=backend))
     return jid
 

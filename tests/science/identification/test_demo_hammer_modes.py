@@ -2,7 +2,9 @@
 
 The records are synthesised here as ``ddfs demo`` makes them (its seed, plan and built machine from
 revision 1 of the paper preset, :func:`ddfs.services.demo.run_demo`) and their FRFs estimated with
-the parameters of the demo's jobs (:func:`ddfs.services.demo.jobs_for`). The truth is the 5-DOF
+the parameters of the demo's jobs (:func:`ddfs.services.demo.jobs_for`), then extracted on 20-450 Hz
+(:data:`FIXTURE_BAND_HZ`, the demo's band when these figures were measured; one test uses the
+demo's own, 20-500 Hz). The truth is the 5-DOF
 model that made each record (its ``truth["modes"]``): at Z_g 300 mm, X_g 400 mm it has no mode
 between 326.9 and 447.6 Hz, and the z hit there reported one at 346.8 Hz beside 327.2 Hz.
 """
@@ -34,6 +36,10 @@ from tests.tolerances import (IDENT_DAMPING_RTOL, IDENT_FREQUENCY_RTOL, ROUND_OF
 
 #: The demo's 18th record: the z hit at Z_g 300 mm, X_g 400 mm (hammer records come first, y then z per configuration).
 RECORD = "hammer_c1z_zg300_xg400"
+#: The band the tests below extract the record on, Hz: the demo's until it was widened to
+#: ``demo.MODAL_BAND_HZ`` = 20-500 Hz. At 450 Hz the band ends inside the truth's 447.6 Hz mode, whose flank
+#: holds the smooth-flank column at 346.8 Hz these tests are about; pinned here so that they keep testing it.
+FIXTURE_BAND_HZ = (20.0, 450.0)
 
 
 @pytest.fixture(scope="module")
@@ -62,11 +68,13 @@ def _frfs(record, bump=None):
     return est, H, p
 
 
-def _extract(record, bump=None):
-    """The demo job's FRF estimate and extraction (its band) of the record."""
+def _extract(record, bump=None, band_hz=FIXTURE_BAND_HZ):
+    """The demo job's FRF estimate and extraction of the record, on ``band_hz`` (the demo job's own:
+    ``(p.f_min, p.f_max)`` of :func:`_frfs`)."""
     est, H, p = _frfs(record, bump)
     f = est.frequency_hz
-    return extract_modes(f, H, f_min=p.f_min, f_max=min(p.f_max, float(f[-1])), channel_names=est.output_names,
+    f_min, f_max = band_hz
+    return extract_modes(f, H, f_min=f_min, f_max=min(f_max, float(f[-1])), channel_names=est.output_names,
                          window_tau_s=p.frf.exponential_tau_s, coherence=est.multiple_coherence, n_averages=est.n_averages)
 
 
@@ -95,6 +103,24 @@ def test_the_z_hit_at_the_raised_far_configuration_reports_the_truths_modes_only
     q = flank[0].quality
     assert q.contribution < SELECTION_REJECTED_MARGIN * c.min_contribution
     assert q.share < SELECTION_REJECTED_MARGIN * c.min_share and q.indicator_peak_db is None
+
+
+def test_on_the_demos_own_band_the_z_hit_reports_the_447_hz_mode_too(record):
+    """The demo's band (``demo.MODAL_BAND_HZ``, 20-500 Hz) holds the truth's 447.6 Hz mode, which the
+    tests above, on 20-450 Hz, have at their band's edge: the z hit reports it beside 126.1 and 326.9 Hz
+    (the demo, AMD EPYC: 126.10, 326.94, 447.55 Hz), each within the goal, and nothing the truth lacks."""
+    (_, _), (_, modal) = jobs_for(record.kind, record.meta)
+    band = (modal["f_min"], modal["f_max"])
+    truth = [m for m in record.truth["modes"] if band[0] < m["frequency_hz"] < band[1]]
+    truth_hz = np.array([m["frequency_hz"] for m in truth])
+    ex = _extract(record, band_hz=band)
+    assert not cases.unpaired_modes(ex.frequencies_hz, truth_hz), (ex.frequencies_hz, truth_hz)
+    pairs = cases.pair_modes(ex.frequencies_hz, truth_hz)
+    found = {int(t): int(k) for t, k in enumerate(pairs) if k >= 0}
+    assert sorted(round(truth_hz[t]) for t in found) == [126, 327, 448], ex.frequencies_hz
+    for t, k in found.items():
+        assert ex.frequencies_hz[k] == pytest.approx(truth_hz[t], rel=IDENT_FREQUENCY_RTOL)
+        assert ex.damping_ratios[k] == pytest.approx(truth[t]["damping_ratio"], rel=IDENT_DAMPING_RTOL)
 
 
 def test_the_same_modes_under_last_digit_perturbations_of_the_demo_record(record):
