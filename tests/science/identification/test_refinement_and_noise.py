@@ -9,7 +9,7 @@ from ddfs.science.identification.mode_confirmation import h1_random_error_power
 from ddfs.science.identification.pole_refinement import pole_from_frequency_damping, refine_pole
 from ddfs.science.identification.lscf import pole_frequency_damping
 from ddfs.science.synthesis import ModalModel, synthesize_frf
-from tests.tolerances import H1_RANDOM_ERROR_RTOL, REFINED_FROM_ABOVE_DAMPING_RTOL
+from tests.tolerances import H1_RANDOM_ERROR_RTOL, REFINED_FROM_ABOVE_DAMPING_RTOL, ROUND_OFF_RTOL
 
 
 def test_h1_random_error_power_is_the_scatter_of_h1_over_its_averages():
@@ -49,3 +49,49 @@ def test_a_lightly_damped_mode_is_located_from_a_diagram_damping_far_above_it():
     assert refined.refined and not refined.bounded, refined.note
     fn, zeta = pole_frequency_damping(np.array([refined.pole]))
     assert abs(fn[0] - 851.5) < 0.1 and abs(zeta[0] / 0.0005 - 1) < REFINED_FROM_ABOVE_DAMPING_RTOL, (fn, zeta)
+
+
+def _three_close_modes(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Three FRFs of three modes (two of them 5 % apart) with 0.2 % noise, and the modes' poles."""
+    model = ModalModel(np.array([810.0, 851.5, 900.0]), np.array([0.0014, 0.0005, 0.0014]),
+                       np.array([[1.0, 0.5, 1.0], [0.7, -1.0, 0.3], [0.2, 0.8, -0.9]]))
+    f = np.arange(1.0, 1001.0, 1.0)
+    H = synthesize_frf(model, f, inputs=[0], kind="accelerance")[:, 0, :]
+    H = H + 0.002 * np.abs(H) * (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape))
+    return f, H, pole_from_frequency_damping(model.natural_frequencies_hz, model.damping_ratios)
+
+
+def test_the_refinements_projected_residual_is_the_full_least_squares_residual():
+    """The residual the refinement's optimiser sees (the held columns factored once, the trial pole's
+    projected off them) is the least squares of the trial pole, the held ones and the background
+    solved whole, to rounding (bench: the ruler's extraction made 56,000 of them)."""
+    from ddfs.science.identification.local_lsfd import local_system
+    from ddfs.science.identification.pole_refinement import _projected_residual
+
+    f, H, poles = _three_close_modes(np.random.default_rng(7))
+    window = np.abs(f - 851.5) <= 40
+    rhs = np.vstack([H[:, window].real.T, H[:, window].imag.T])
+    for trial in (complex(pole_from_frequency_damping(858.0, 0.009)), complex(poles[1])):
+        residual = _projected_residual(f[window], rhs, poles[[0, 2]], "accelerance", lambda x: trial)(np.zeros(2))
+        system = local_system(f[window], np.concatenate([[trial], poles[[0, 2]]]), "accelerance")
+        system = system / np.linalg.norm(system, axis=0)
+        coef, *_ = np.linalg.lstsq(system, rhs, rcond=None)
+        whole = (rhs - system @ coef).ravel()
+        assert np.max(np.abs(residual - whole)) <= ROUND_OFF_RTOL * np.max(np.abs(rhs)), np.max(np.abs(residual - whole))
+
+
+def test_the_band_model_a_mode_is_refined_beside_is_the_band_lsfd():
+    """What the refinement among the modes subtracts from a mode's window (the band's LSFD of the modes
+    less the mode's own term) is LsfdProblem's fit, to rounding, with the columns kept between calls."""
+    from ddfs.science.identification.lscf import LsfdProblem
+    from ddfs.science.identification.mode_confirmation import _Data
+
+    f, H, poles = _three_close_modes(np.random.default_rng(7))
+    data = _Data.on_band(f, H, 700.0, 1000.0, None, "accelerance")
+    window = np.abs(data.f - 851.5) <= 40
+    for moved in (poles, poles * (1 + 1e-4), poles):  # one set, a moved one, the first again (columns kept)
+        problem = LsfdProblem(data.f, data.H, moved, f_min=float(data.f[0]), f_max=float(data.f[-1]), kind="accelerance")
+        fit = problem.fit()
+        expected = fit.reconstruction[:, window] - problem.term(1, fit.residues[:, 1])[:, window]
+        model = data.band_model_less(moved, [1], window)
+        assert np.max(np.abs(model - expected)) <= ROUND_OFF_RTOL * np.max(np.abs(data.H)), np.max(np.abs(model - expected))

@@ -35,9 +35,11 @@ def line_spacing(frequency_hz: np.ndarray) -> float:
     return float(np.median(np.diff(frequency_hz))) if frequency_hz.shape[0] > 1 else 1.0
 
 
-def window_lines(frequency_hz: np.ndarray, frequency_hz_mode: float, damping_ratio: float) -> np.ndarray:
-    """Lines (bool, shape ``(n_f,)``) within ``max(5 zeta f, 10 df)`` of a mode at ``f``."""
-    reach = max(WINDOW_HALF_WIDTHS * damping_ratio * frequency_hz_mode, WINDOW_MIN_LINES * line_spacing(frequency_hz))
+def window_lines(frequency_hz: np.ndarray, frequency_hz_mode: float, damping_ratio: float, *, df: float | None = None) -> np.ndarray:
+    """Lines (bool, shape ``(n_f,)``) within ``max(5 zeta f, 10 df)`` of a mode at ``f``; ``df`` the
+    lines' :func:`line_spacing` when the caller has it (a median over the band, on every call otherwise)."""
+    df = line_spacing(frequency_hz) if df is None else df
+    reach = max(WINDOW_HALF_WIDTHS * damping_ratio * frequency_hz_mode, WINDOW_MIN_LINES * df)
     return np.abs(frequency_hz - frequency_hz_mode) <= reach
 
 
@@ -85,21 +87,32 @@ class LocalFit:
         return float(np.sum(self.misfit_power)) / self.dof_lines
 
 
-def local_system(frequency_hz: np.ndarray, poles: np.ndarray, kind: FrfKind) -> np.ndarray:
-    """The real columns (stacked ``[re; im]``, shape ``(2 n_w, 2 n_poles + 4)``) of the poles' terms
-    (``Re A``, ``Im A`` of each) and of the background."""
+def pole_columns(frequency_hz: np.ndarray, poles: np.ndarray, kind: FrfKind) -> np.ndarray:
+    """The poles' own columns of :func:`local_system` (``Re A``, ``Im A`` of each, stacked ``[re; im]``),
+    shape ``(2 n_w, 2 n_poles)``."""
     jw = 2j * np.pi * frequency_hz
     factor = jw ** FRF_POWER[kind]
-    columns = []
-    for s in np.atleast_1d(poles):
-        a, b = factor / (jw - s), factor / (jw - np.conj(s))
-        columns += [a + b, 1j * (a - b)]
+    poles = np.atleast_1d(poles)
+    a = factor[:, None] / (jw[:, None] - poles[None, :])
+    b = factor[:, None] / (jw[:, None] - np.conj(poles)[None, :])
+    block = np.empty((frequency_hz.shape[0], 2 * poles.shape[0]), dtype=np.complex128)
+    block[:, 0::2], block[:, 1::2] = a + b, 1j * (a - b)
+    return np.vstack([block.real, block.imag])
+
+
+def background_columns(frequency_hz: np.ndarray) -> np.ndarray:
+    """The background's columns of :func:`local_system` (a complex constant and slope), shape ``(2 n_w, 4)``."""
     span = max(float(frequency_hz[-1] - frequency_hz[0]), np.finfo(float).tiny)
     x = 2.0 * (frequency_hz - frequency_hz[0]) / span - 1.0
     one = np.ones_like(frequency_hz, dtype=np.complex128)
-    columns += [one, 1j * one, x, 1j * x]
-    block = np.column_stack(columns)
+    block = np.column_stack([one, 1j * one, x, 1j * x])
     return np.vstack([block.real, block.imag])
+
+
+def local_system(frequency_hz: np.ndarray, poles: np.ndarray, kind: FrfKind) -> np.ndarray:
+    """The real columns (stacked ``[re; im]``, shape ``(2 n_w, 2 n_poles + 4)``) of the poles' terms
+    (``Re A``, ``Im A`` of each: :func:`pole_columns`) and of the background (:func:`background_columns`)."""
+    return np.hstack([pole_columns(frequency_hz, poles, kind), background_columns(frequency_hz)])
 
 
 def local_fit(frequency_hz: np.ndarray, H: np.ndarray, poles: np.ndarray, kind: FrfKind) -> LocalFit:

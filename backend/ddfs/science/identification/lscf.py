@@ -389,6 +389,25 @@ class LsfdFit:
     frequency_hz: np.ndarray
 
 
+def lsfd_columns(frequency_hz: np.ndarray, poles: np.ndarray, kind: FrfKind, *, lower_residual: bool = True,
+                 upper_residual: bool = True) -> np.ndarray:
+    """The complex LSFD columns of :class:`LsfdProblem` on ``frequency_hz`` (shape ``(n_f, 2 n_poles
+    + residual terms)``): ``(jw)^p (a + b)`` and ``(jw)^p j (a - b)`` of each pole, then the residual
+    terms ``(jw)^p / (jw)^2`` and ``(jw)^p``."""
+    jw = 1j * 2 * np.pi * np.asarray(frequency_hz, dtype=np.float64)
+    factor = jw ** FRF_POWER[kind]
+    poles = np.asarray(poles, dtype=np.complex128).ravel()
+    a = 1.0 / (jw[:, None] - poles[None, :])
+    b = 1.0 / (jw[:, None] - np.conj(poles)[None, :])
+    columns = np.empty((jw.shape[0], 2 * poles.shape[0] + int(lower_residual) + int(upper_residual)), dtype=np.complex128)
+    columns[:, 0 : 2 * poles.shape[0] : 2] = (a + b) * factor[:, None]  # real part of A
+    columns[:, 1 : 2 * poles.shape[0] : 2] = 1j * (a - b) * factor[:, None]  # imaginary part of A
+    rest = ([factor / jw**2] if lower_residual else []) + ([factor] if upper_residual else [])
+    for k, column in enumerate(rest):
+        columns[:, 2 * poles.shape[0] + k] = column
+    return columns
+
+
 class LsfdProblem:
     """The LSFD basis of a set of poles on a band, to fit with all of them or any subset.
 
@@ -424,19 +443,7 @@ class LsfdProblem:
         self.poles = np.asarray(poles, dtype=np.complex128).ravel()
         self.kind = kind
         self.lower_residual, self.upper_residual = lower_residual, upper_residual
-        jw = 1j * 2 * np.pi * self.frequency_hz
-        factor = jw ** FRF_POWER[kind]
-        columns = []
-        for s in self.poles:
-            a = 1.0 / (jw - s)
-            b = 1.0 / (jw - np.conj(s))
-            columns.append((a + b) * factor)  # real part of A
-            columns.append(1j * (a - b) * factor)  # imaginary part of A
-        if lower_residual:
-            columns.append(factor / jw**2)
-        if upper_residual:
-            columns.append(factor)
-        self.basis = np.column_stack(columns) if columns else np.zeros((self.frequency_hz.shape[0], 0), dtype=np.complex128)
+        self.basis = lsfd_columns(self.frequency_hz, self.poles, kind, lower_residual=lower_residual, upper_residual=upper_residual)
 
     def fit(self, use: np.ndarray | None = None) -> LsfdFit:
         """Residues of the poles in ``use`` (a boolean mask over :attr:`poles`; all by default)."""

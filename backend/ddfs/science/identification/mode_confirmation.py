@@ -65,10 +65,12 @@ from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal, Sequence
 
 import numpy as np
+import scipy.linalg
 
 from ddfs.science.dynamics.mac import mac
 from ddfs.science.identification.local_lsfd import line_spacing, local_fit, pole_term, reaching, window_lines
-from ddfs.science.identification.lscf import FrfKind, LsfdFit, LsfdProblem, check_fields, pole_frequency_damping
+from ddfs.science.identification.lscf import (FrfKind, LscfError, LsfdFit, LsfdProblem, check_fields, lsfd_columns,
+                                             pole_frequency_damping)
 from ddfs.science.identification.mode_indicators import mpc, mpd, summed_frf_power
 from ddfs.science.identification.pole_refinement import Refinement, refine_pole
 from ddfs.science.identification.pole_selection import SPLIT_HALF_WIDTHS, Column, StabilisationDiagram
@@ -305,6 +307,10 @@ class _Data:
     power: np.ndarray = field(init=False)
     random_error_power_per_frf: np.ndarray | None = field(init=False)  # (n_frf, n_f): the peak search's gate needs the split
     random_error_power: np.ndarray | None = field(init=False)  # (n_f,): their sum, the noise the tests judge against
+    # band_model_less: scaled columns and norms per pole (None: residual terms), their products, the data stacked
+    _columns: dict[complex | None, tuple[np.ndarray, np.ndarray]] = field(init=False, default_factory=dict, repr=False)
+    _inner: dict[tuple, np.ndarray] = field(init=False, default_factory=dict, repr=False)
+    _rhs: np.ndarray | None = field(init=False, default=None, repr=False)
 
     def __post_init__(self) -> None:
         self.df = line_spacing(self.f)
@@ -324,6 +330,105 @@ class _Data:
 
     def half_band(self, f_r: float, zeta: float) -> np.ndarray:
         return np.abs(self.f - f_r) <= max(zeta * f_r, self.df)
+
+    def band_model_less(self, poles: np.ndarray, left_out: Sequence[int], window: np.ndarray) -> np.ndarray:
+        """The band's LSFD of ``poles`` (as measured, with both residual terms: the fit of
+        :class:`~.lscf.LsfdProblem` on these lines) on the ``window``'s lines, less the terms of the
+        poles ``left_out`` (indices into ``poles``): shape ``(n_frf, n_w)``.
+
+        :func:`_located` asks it for every mode at every sweep of every refinement among the modes
+        (1,466 times on the ruler, a quarter of the extraction's time under a profiler), each time with
+        one pole moved since the call before. Each pole's two columns over the band (scaled to unit
+        norm, as the fit scales them) and their products with the other columns and with the data are
+        computed once (:meth:`_scaled_columns`, :meth:`_products`), so a call costs the new pole's
+        products and a Cholesky factor of the normal equations; their solution is the QR's to
+        ``eps cond(gram)`` (1e-12 at :data:`BAND_FIT_GRAM_DIRECT_MAX`; the ruler's modes 200, with the
+        columns they drop 1,700). Worse conditioned, the normal equations are corrected twice by the
+        residual (each correction gains a factor ``eps cond(gram)``); beyond
+        :data:`BAND_FIT_GRAM_COND_MAX`, the fit is ``lstsq``'s, as LsfdProblem's (which cuts small
+        singular values). The model is evaluated on the window alone."""
+        n_lines = self.f.shape[0]
+        if n_lines < 4:  # LsfdProblem refuses it, saying why
+            LsfdProblem(self.f, self.H, poles, f_min=float(self.f[0]), f_max=float(self.f[-1]), kind=self.kind)
+        keys = [complex(s) for s in np.ravel(poles)] + [None]  # None: the residual terms
+        n_unknowns = 2 * len(keys)
+        if 2 * n_lines < n_unknowns:
+            raise LscfError(f"{n_lines} lines cannot determine {n_unknowns} LSFD unknowns")
+        gram = np.empty((n_unknowns, n_unknowns))
+        projected = np.empty((n_unknowns, self.H.shape[0]))
+        for i, p in enumerate(keys):
+            row = self._products(p, keys[i:])
+            gram[2 * i : 2 * i + 2, 2 * i :] = row[:, :-self.H.shape[0]]
+            gram[2 * i :, 2 * i : 2 * i + 2] = row[:, :-self.H.shape[0]].T
+            projected[2 * i : 2 * i + 2] = row[:, -self.H.shape[0]:]
+        eigenvalues = np.linalg.eigvalsh(gram)
+        if eigenvalues[0] > eigenvalues[-1] / BAND_FIT_GRAM_DIRECT_MAX:
+            coef = scipy.linalg.cho_solve(scipy.linalg.cho_factor(gram), projected)
+        else:
+            scaled, rhs = np.hstack([self._scaled_columns(p)[0] for p in keys]), self._band_rhs()
+            if eigenvalues[0] > eigenvalues[-1] / BAND_FIT_GRAM_COND_MAX:
+                cholesky = scipy.linalg.cho_factor(gram)
+                coef = scipy.linalg.cho_solve(cholesky, projected)
+                for _ in range(2):
+                    coef += scipy.linalg.cho_solve(cholesky, scaled.T @ (rhs - scaled @ coef))
+            else:
+                coef, *_ = np.linalg.lstsq(scaled, rhs, rcond=None)
+        keep = np.ones(n_unknowns, dtype=bool)
+        for i in left_out:
+            keep[2 * i : 2 * i + 2] = False
+        lines = np.flatnonzero(window)
+        at = np.concatenate([lines, n_lines + lines])
+        window_columns = np.hstack([self._scaled_columns(p)[0][at] for p in keys])[:, keep]
+        model = window_columns @ coef[keep]  # (2 n_w, n_frf): [re; im]
+        return (model[: lines.shape[0]] + 1j * model[lines.shape[0] :]).T
+
+    def _scaled_columns(self, pole: complex | None) -> tuple[np.ndarray, np.ndarray]:
+        """Pole ``pole``'s two LSFD columns over the band (None: the residual terms'), ``[re; im]``
+        (shape ``(2 n_f, 2)``) as :class:`~.lscf.LsfdProblem` makes them, scaled to unit norm, and
+        their norms; kept for the poles asked for again."""
+        kept = self._columns.get(pole)
+        if kept is None:
+            if len(self._columns) >= BAND_COLUMNS_KEPT:
+                self._columns.clear()
+                self._inner.clear()
+            pair = (lsfd_columns(self.f, np.zeros(0, complex), self.kind) if pole is None
+                    else lsfd_columns(self.f, np.array([pole]), self.kind, lower_residual=False, upper_residual=False))
+            block = np.vstack([pair.real, pair.imag])
+            norms = np.linalg.norm(block, axis=0)
+            norms[norms == 0] = 1.0
+            kept = self._columns[pole] = (block / norms, norms)
+        return kept
+
+    def _products(self, pole: complex | None, others: Sequence[complex | None]) -> np.ndarray:
+        """The products of ``pole``'s scaled columns with those of ``others`` and with the data
+        (shape ``(2, 2 len(others) + n_frf)``), each pair computed once."""
+        own = self._scaled_columns(pole)[0]
+        blocks = []
+        for q in others:
+            block = self._inner.get((pole, q))
+            if block is None:
+                block = own.T @ self._scaled_columns(q)[0]
+                self._inner[(pole, q)], self._inner[(q, pole)] = block, block.T
+            blocks.append(block)
+        with_data = self._inner.get((pole, "data"))
+        if with_data is None:
+            with_data = self._inner[(pole, "data")] = own.T @ self._band_rhs()
+        return np.hstack(blocks + [with_data])
+
+    def _band_rhs(self) -> np.ndarray:
+        if self._rhs is None:
+            self._rhs = np.vstack([self.H.real.T, self.H.imag.T])
+        return self._rhs
+
+
+#: Largest condition number of the Gram matrix of the scaled LSFD columns (the square of theirs) at
+#: which :meth:`_Data.band_model_less` takes the normal equations' solution as it is ...
+BAND_FIT_GRAM_DIRECT_MAX = 1e4
+#: ... and at which it corrects it by the residual; above it the fit is ``lstsq``'s, as
+#: :class:`~.lscf.LsfdProblem`'s.
+BAND_FIT_GRAM_COND_MAX = 1e9
+#: Poles whose band columns :meth:`_Data.band_model_less` keeps (about 100 kB each on the ruler's band).
+BAND_COLUMNS_KEPT = 256
 
 
 def h1_random_error_power(frf: np.ndarray, coherence: np.ndarray, n_averages: int, *, per_frf: bool = False) -> np.ndarray:
@@ -396,7 +501,7 @@ def _quality(data: _Data, poles: np.ndarray, use: np.ndarray, r: int, column: Co
     (of the local fit with the others that reach its window; with ``tails``, among modes, also
     those whose tails bend there)."""
     fn, zeta = (float(v[0]) for v in pole_frequency_damping(poles[r : r + 1]))
-    window = window_lines(data.f, fn, zeta)
+    window = window_lines(data.f, fn, zeta, df=data.df)
     near = use & reaching(data.f[window], poles, tails=tails)
     near[r] = True
     local = np.flatnonzero(near)
@@ -515,23 +620,20 @@ def _located(data: _Data, poles: np.ndarray, r: int, use: np.ndarray, max_dampin
     fitted with the modes over the band and, where they reach the window, held in its local model.
     """
     fn, zeta = (float(v[0]) for v in pole_frequency_damping(poles[r : r + 1]))
-    window = window_lines(data.f, fn, zeta)
+    window = window_lines(data.f, fn, zeta, df=data.df)
     if not modes:
         held = use.copy()
         held[r] = False
         others = poles[held]
-        half = max(zeta * fn, line_spacing(data.f))
+        half = max(zeta * fn, data.df)
         others = others[reaching(np.array([data.f[window][0] - half, data.f[window][-1] + half]), others)]
         return refine_pole(data.f[window], data.H[:, window], complex(poles[r]), others, kind=data.kind, max_damping=max_damping)
     held = np.zeros(0, complex) if held is None else np.asarray(held, dtype=np.complex128)
     n_use = int(np.count_nonzero(use))
-    problem = LsfdProblem(data.f, data.H, np.concatenate([poles[use], held]), f_min=float(data.f[0]), f_max=float(data.f[-1]),
-                          kind=data.kind)
-    fit = problem.fit()
     k = int(np.count_nonzero(use[:r]))
     inside = reaching(data.f[window], held)
     refitted = [k] + [n_use + int(j) for j in np.flatnonzero(inside)]
-    others_terms = fit.reconstruction[:, window] - sum(problem.term(i, fit.residues[:, i])[:, window] for i in refitted)
+    others_terms = data.band_model_less(np.concatenate([poles[use], held]), refitted, window)
     return refine_pole(data.f[window], data.H[:, window] - others_terms, complex(poles[r]), held[inside],
                        kind=data.kind, max_damping=max_damping)
 

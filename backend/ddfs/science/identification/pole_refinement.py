@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize
 
-from ddfs.science.identification.local_lsfd import line_spacing, local_system
-from ddfs.science.identification.lscf import FrfKind, pole_frequency_damping
+from ddfs.science.identification.local_lsfd import background_columns, line_spacing, local_system, pole_columns
+from ddfs.science.identification.lscf import FRF_POWER, FrfKind, pole_frequency_damping
 
 #: The refined damping stays below this factor times the diagram's, and may fall to a third of it
 #: at least ...
@@ -94,11 +94,7 @@ def refine_pole(frequency_hz: np.ndarray, H: np.ndarray, pole: complex, others: 
     def trial(x: np.ndarray) -> complex:
         return complex(pole_from_frequency_damping(f0 + x[0] * reach, z0 * np.exp(x[1])))
 
-    def residual(x: np.ndarray) -> np.ndarray:
-        system = local_system(frequency_hz, np.concatenate([[trial(x)], others]), kind)
-        system = system / np.linalg.norm(system, axis=0)
-        coef, *_ = np.linalg.lstsq(system, rhs, rcond=None)
-        return (rhs - system @ coef).ravel()
+    residual = _projected_residual(frequency_hz, rhs, others, kind, trial)
 
     resolved = MIN_HALF_WIDTH_LINES * line_spacing(frequency_hz) / f0
     lower = np.array([-1.0, min(-np.log(DAMPING_FACTOR), np.log(resolved / z0))])
@@ -116,3 +112,64 @@ def refine_pole(frequency_hz: np.ndarray, H: np.ndarray, pole: complex, others: 
     if not solution.cost <= 0.5 * float(np.sum(residual(start) ** 2)):
         return Refinement(complex(pole), False, "the refinement did not improve the fit: the diagram's pole is kept")
     return Refinement(trial(solution.x), True)
+
+
+#: Least singular value (of columns scaled to unit norm) at which :func:`_projected_residual` projects
+#: on the held columns' factor; below it, or where the trial pole's columns come that near them, each
+#: residual is the full least squares of before (``lstsq``, which cuts singular values at ``n eps``).
+PROJECTION_MIN_SINGULAR = 1e-6
+
+
+def _projected_residual(frequency_hz: np.ndarray, rhs: np.ndarray, others: np.ndarray, kind: FrfKind, trial):
+    """The variable-projection residual ``x -> rhs - P(x) rhs`` of :func:`refine_pole`, ``P(x)`` the
+    projection on the columns of the trial pole ``trial(x)``, the held poles ``others`` and the
+    background (:func:`~.local_lsfd.local_system`, scaled to unit norm), raveled as before.
+
+    The held columns do not move with ``x``: they are factored once (QR), the data projected off them
+    once, and each residual projects only the trial pole's two columns (``P = P_F + P_T'`` with ``T'``
+    the trial's columns less their part in the held ones' span, orthogonalised twice). The least
+    squares the optimiser sees are the same to rounding, without a factorisation of the whole
+    system per call (the ruler's extraction makes 56,000 of them: 15.7 of its 45 s under a profiler
+    as full ``lstsq``)."""
+    fixed = np.hstack([pole_columns(frequency_hz, others, kind), background_columns(frequency_hz)])
+    norms = np.linalg.norm(fixed, axis=0)
+    q_fixed, r_fixed = np.linalg.qr(fixed / np.where(norms > 0, norms, 1.0))
+    singular = np.linalg.svd(r_fixed, compute_uv=False)
+
+    def full(x: np.ndarray) -> np.ndarray:
+        system = local_system(frequency_hz, np.concatenate([[trial(x)], others]), kind)
+        system = system / np.linalg.norm(system, axis=0)
+        coef, *_ = np.linalg.lstsq(system, rhs, rcond=None)
+        return (rhs - system @ coef).ravel()
+
+    if not np.all(norms > 0) or not singular[-1] >= PROJECTION_MIN_SINGULAR:
+        return full
+    rhs_off = rhs - q_fixed @ (q_fixed.T @ rhs)
+    jw = 2j * np.pi * frequency_hz
+    factor = jw ** FRF_POWER[kind]
+    n_w = frequency_hz.shape[0]
+
+    def projected(x: np.ndarray) -> np.ndarray:
+        s = trial(x)
+        a, b = factor / (jw - s), factor / (jw - np.conj(s))  # pole_columns' terms, for one pole
+        plus, minus = a + b, 1j * (a - b)
+        own = np.empty((2 * n_w, 2))
+        own[:n_w, 0], own[:n_w, 1], own[n_w:, 0], own[n_w:, 1] = plus.real, minus.real, plus.imag, minus.imag
+        own /= np.sqrt(np.sum(own * own, axis=0))
+        off = own - q_fixed @ (q_fixed.T @ own)
+        off -= q_fixed @ (q_fixed.T @ off)
+        # Gram-Schmidt of the two columns, each orthogonalised twice (a QR call costs more than the rest);
+        # unit columns that leave less than PROJECTION_MIN_SINGULAR off the others are near dependent.
+        length = np.sqrt(off[:, 0] @ off[:, 0])
+        if not length >= PROJECTION_MIN_SINGULAR:
+            return full(x)
+        first = off[:, 0] / length
+        second = off[:, 1] - first * (first @ off[:, 1])
+        second -= first * (first @ second)
+        length = np.sqrt(second @ second)
+        if not length >= PROJECTION_MIN_SINGULAR:
+            return full(x)
+        basis = np.column_stack([first, second / length])
+        return (rhs_off - basis @ (basis.T @ rhs_off)).ravel()
+
+    return projected
