@@ -13,7 +13,7 @@ import httpx
 import pytest
 
 from tests.api.helpers import multipart_around, sweep_csv
-from tests.jobs.procs import Server, running, wait_for
+from tests.jobs.procs import Server, cmdline, running, wait_for
 
 pytestmark = pytest.mark.slow
 META = json.dumps({"inputs": ["u1"], "outputs": ["y1", "y2"]})
@@ -36,15 +36,8 @@ def _descendants(pid: int) -> set[int]:
 def _parse_children(server_pid: int) -> set[int]:
     """The fork server's children: the parse children."""
     family = _descendants(server_pid)
-    forkservers = {p for p in family if "forkserver" in _cmdline(p)}
+    forkservers = {p for p in family if "forkserver" in cmdline(p)}
     return {p for p in family if _parent(p) in forkservers}
-
-
-def _cmdline(pid: int) -> str:
-    try:
-        return Path(f"/proc/{pid}/cmdline").read_text()
-    except OSError:
-        return ""
 
 
 def _parent(pid: int) -> int | None:

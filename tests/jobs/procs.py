@@ -114,6 +114,15 @@ def running(*procs):
             p.stop()
 
 
+def cmdline(pid: int) -> str:
+    """The command line of process ``pid``; "" once it has exited (a child listed from /proc a moment
+    ago may be gone, or reaped, by the time it is read)."""
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text()
+    except OSError:
+        return ""
+
+
 def wait_for(predicate, *, timeout: float, interval: float = 0.2, what: str = "condition"):
     deadline = time.monotonic() + timeout
     last = None

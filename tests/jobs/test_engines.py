@@ -13,7 +13,7 @@ from sqlalchemy import text
 
 from ddfs.storage.database import make_engine
 from ddfs.storage.migrate import upgrade
-from tests.jobs.procs import Server, Worker, running, wait_for
+from tests.jobs.procs import Server, Worker, cmdline, running, wait_for
 from tests.jobs.tcp_proxy import TcpProxy
 
 pytestmark = pytest.mark.slow
@@ -161,7 +161,7 @@ def test_job_processes_end_with_the_server_even_when_only_the_server_is_signalle
     try:
         job = _submit(server.base, "test_slow", params={"seconds": 30.0, "steps": 300})
         _wait_computing(server.base, job["id"])
-        pool = {p for p in _children(server.proc.pid) if "spawn_main" in Path(f"/proc/{p}/cmdline").read_text()}
+        pool = {p for p in _children(server.proc.pid) if "spawn_main" in cmdline(p)}
         assert pool
         server.proc.send_signal(sig)  # the server's pid only, not its process group
         server.proc.wait(timeout=30)

@@ -13,7 +13,7 @@ import httpx
 import pytest
 
 from tests.api.helpers import multipart_around
-from tests.jobs.procs import Server, running, wait_for
+from tests.jobs.procs import Server, cmdline, running, wait_for
 from tests.jobs.test_engines import _alive, _children
 
 pytestmark = pytest.mark.slow
@@ -22,7 +22,7 @@ EXIT_TIMEOUT_S = 15.0
 
 def _http_workers(server: Server) -> set[int]:
     """The server's spawned children (with DDFS_JOB_WORKERS=0 these are its HTTP processes)."""
-    return {p for p in _children(server.proc.pid) if "spawn_main" in Path(f"/proc/{p}/cmdline").read_text()}
+    return {p for p in _children(server.proc.pid) if "spawn_main" in cmdline(p)}
 
 
 def _job_wake_sockets(pid: int) -> int:
