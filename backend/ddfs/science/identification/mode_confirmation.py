@@ -553,8 +553,7 @@ def _failures(q: ModeQuality, criteria: ConfirmationCriteria, *, among_modes_frf
     if q.contribution is not None and q.contribution < criteria.min_contribution:
         out.append(f"it explains {q.contribution:.3g} lines' worth of noise power, below min_contribution = "
                    f"{criteria.min_contribution:g}: a pole fitted to noise or to what other terms describe")
-    peak = q.indicator_peak_db is not None and q.indicator_peak_db >= criteria.min_peak_db
-    if not peak and q.share is not None and q.share < criteria.min_share:
+    if not _has_peak(q, criteria) and q.share is not None and q.share < criteria.min_share:
         out.append(f"the summed FRF has no peak in its half-power band and it holds {100 * q.share:.2g} % of it there, "
                    f"below min_share = {100 * criteria.min_share:g} %")
     if q.coherence is not None and q.coherence < criteria.min_coherence:
@@ -565,9 +564,14 @@ def _failures(q: ModeQuality, criteria: ConfirmationCriteria, *, among_modes_frf
     return out
 
 
+def _has_peak(q: ModeQuality, criteria: ConfirmationCriteria) -> bool:
+    """The summed FRF has a peak of at least ``min_peak_db`` in the candidate's half-power band."""
+    return q.indicator_peak_db is not None and q.indicator_peak_db >= criteria.min_peak_db
+
+
 def _own_peak(q: ModeQuality, f_own: float, f_other: float, criteria: ConfirmationCriteria) -> bool:
     """The candidate has a peak of the indicator, nearer to it than to the other candidate."""
-    return (q.indicator_peak_db is not None and q.indicator_peak_db >= criteria.min_peak_db
+    return (_has_peak(q, criteria)
             and abs(q.indicator_peak_hz - f_own) < abs(q.indicator_peak_hz - f_other))
 
 
@@ -693,7 +697,7 @@ def awaits_order(q: ModeQuality, criteria: ConfirmationCriteria) -> bool:
     with no peak is still listed with the reason that the data would confirm it (pick it); a clear
     peak the modes leave unexplained is searched for once the growth has ended
     (:mod:`.peak_search`)."""
-    return q.indicator_peak_db is not None and q.indicator_peak_db >= criteria.min_peak_db
+    return _has_peak(q, criteria)
 
 
 def _unstable_candidates(data: _Data, diagram: StabilisationDiagram, shift: float, modes: np.ndarray,
